@@ -1,0 +1,76 @@
+"""Frames of spec/model.md section 1: world W (ENU), local L, spherical S, and NED at the edge.
+
+W: x east, y north, z up. L: W rotated about z by the heading ψ, centred on the agent.
+S: [r, θ, φ] with θ elevation and φ azimuth in L. NED and PX4 yaw appear only in adapters.
+All functions accept a single vector (3,) or a stack (..., 3).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+FloatArray = NDArray[np.float64]
+
+
+def rz(alpha: float) -> FloatArray:
+    """Rotation about z by `alpha` (rad, counter-clockwise), spec Rz(α)."""
+    c, s = np.cos(alpha), np.sin(alpha)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def world_to_local(x: ArrayLike, p_agent: ArrayLike, heading: float) -> FloatArray:
+    """t_W→L(x) = Rz(-ψ)(x - p_agent): world points (m) into the agent's local frame L."""
+    d = np.asarray(x, dtype=float) - np.asarray(p_agent, dtype=float)
+    return d @ rz(-heading).T
+
+
+def local_to_world_vector(v: ArrayLike, heading: float) -> FloatArray:
+    """Rotate a free vector (an acceleration) from L into W: Rz(ψ) v."""
+    return np.asarray(v, dtype=float) @ rz(heading).T
+
+
+def cartesian_to_spherical(x: ArrayLike) -> FloatArray:
+    """[x, y, z] -> [r, θ, φ] with θ ∈ [-π/2, π/2] elevation and φ ∈ [0, 2π) azimuth."""
+    a = np.asarray(x, dtype=float)
+    r = np.linalg.norm(a, axis=-1)
+    theta = np.arctan2(a[..., 2], np.hypot(a[..., 0], a[..., 1]))
+    phi = np.mod(np.arctan2(a[..., 1], a[..., 0]), 2 * np.pi)
+    return np.stack([r, theta, phi], axis=-1)
+
+
+def spherical_to_cartesian(s: ArrayLike) -> FloatArray:
+    """[r, θ, φ] -> [r cos θ cos φ, r cos θ sin φ, r sin θ]."""
+    a = np.asarray(s, dtype=float)
+    r, theta, phi = a[..., 0], a[..., 1], a[..., 2]
+    return np.stack(
+        [r * np.cos(theta) * np.cos(phi), r * np.cos(theta) * np.sin(phi), r * np.sin(theta)],
+        axis=-1,
+    )
+
+
+def enu_to_ned(v: ArrayLike) -> FloatArray:
+    """ENU (x east, y north, z up) -> NED (north, east, down): (y, x, -z)."""
+    a = np.asarray(v, dtype=float)
+    return np.stack([a[..., 1], a[..., 0], -a[..., 2]], axis=-1)
+
+
+def ned_to_enu(v: ArrayLike) -> FloatArray:
+    """NED (north, east, down) -> ENU (east, north, up): the same swap, its own inverse."""
+    return enu_to_ned(v)
+
+
+def wrap_angle(angle: float) -> float:
+    """An angle in (-π, π]."""
+    wrapped = float(np.mod(angle + np.pi, 2 * np.pi) - np.pi)
+    return np.pi if wrapped == -np.pi else wrapped
+
+
+def heading_to_yaw(heading: float) -> float:
+    """ENU heading ψ (rad, CCW from east) -> PX4 yaw (rad, CW from north), in (-π, π]."""
+    return wrap_angle(np.pi / 2 - heading)
+
+
+def yaw_to_heading(yaw: float) -> float:
+    """PX4 yaw (rad, CW from north) -> ENU heading ψ = π/2 - yaw, in (-π, π]."""
+    return wrap_angle(np.pi / 2 - yaw)

@@ -1,0 +1,652 @@
+"""The one loader of mission files: YAML -> validated, frozen `Mission`.
+
+A bad file fails with one line, `FILE: FIELD: PROBLEM`, as a `MissionError`. Every default
+is the one of `../shared/spec/contracts.md`; unknown keys and duplicate keys are errors.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any, TypeVar
+
+import yaml
+
+from visswarm_fly.core.params import (
+    DEFAULT_TARGET_GAINS,
+    AltitudeBandConfig,
+    ControllerConfig,
+    ObservationConfig,
+    PIDGains,
+    SpeedConfig,
+    WallsConfig,
+)
+from visswarm_fly.errors import InputError
+from visswarm_fly.mission.schema import (
+    Action,
+    After,
+    AgentGroup,
+    At,
+    BoxFence,
+    CylinderFence,
+    FlightConfig,
+    LandAction,
+    Mission,
+    Origin,
+    ReleaseAction,
+    SimConfig,
+    SpeedAction,
+    Step,
+    SwarmAction,
+    SwarmConfig,
+    TakeoffAction,
+    TargetAction,
+    Trigger,
+    Until,
+    Vec3,
+)
+
+T = TypeVar("T")
+_MISSING = object()
+
+
+class MissionError(InputError):
+    """A mission file that cannot be flown: `FILE: FIELD: PROBLEM`."""
+
+
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """SafeLoader that rejects a key given twice in one mapping (YAML keeps the last silently)."""
+
+
+def _construct_unique_mapping(loader: _UniqueKeyLoader, node: yaml.MappingNode) -> dict[Any, Any]:
+    seen: set[Any] = set()
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node)  # type: ignore[no-untyped-call]
+        if key in seen:
+            raise yaml.constructor.ConstructorError(
+                None, None, f"duplicate key {key!r}", key_node.start_mark
+            )
+        seen.add(key)
+    return loader.construct_mapping(node)
+
+
+_UniqueKeyLoader.add_constructor(
+    yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG,
+    _construct_unique_mapping,  # type: ignore[arg-type]
+)
+
+
+class _Section:
+    """A mapping being read: every read names its field; `done()` rejects what is left."""
+
+    def __init__(self, source: str, path: str, data: Any) -> None:
+        self.source = source
+        self.path = path
+        if data is None:
+            data = {}
+        if not isinstance(data, Mapping):
+            raise self.error(f"must be a mapping, got {_kind(data)}", key=None)
+        for key in data:
+            if not isinstance(key, str):
+                # YAML 1.1 reads a bare `on`/`off`/`yes` key as a boolean: say so.
+                raise self.error(f"key {key!r} is not a name (quote it)", key=None)
+        self.data: dict[str, Any] = dict(data)
+
+    def field(self, key: str | None) -> str:
+        if key is None:
+            return self.path or "(top level)"
+        return f"{self.path}.{key}" if self.path else key
+
+    def error(self, problem: str, key: str | None) -> MissionError:
+        return MissionError(f"{self.source}: {self.field(key)}: {problem}")
+
+    def has(self, key: str) -> bool:
+        return key in self.data
+
+    def raw(self, key: str, default: Any = _MISSING) -> Any:
+        if key in self.data:
+            return self.data.pop(key)
+        if default is _MISSING:
+            raise self.error("is required", key)
+        return default
+
+    def number(
+        self,
+        key: str,
+        default: Any = _MISSING,
+        *,
+        minimum: float | None = None,
+        maximum: float | None = None,
+        positive: bool = False,
+    ) -> Any:
+        value = self.raw(key, default)
+        if value is default or (value is None and default is None):
+            return value
+        return self.check_number(value, key, minimum=minimum, maximum=maximum, positive=positive)
+
+    def check_number(
+        self,
+        value: Any,
+        key: str,
+        *,
+        minimum: float | None = None,
+        maximum: float | None = None,
+        positive: bool = False,
+    ) -> float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise self.error(f"must be a number, got {_kind(value)}", key)
+        number = float(value)
+        if not math.isfinite(number):
+            raise self.error(f"must be finite, got {value!r}", key)
+        if positive and number <= 0:
+            raise self.error(f"must be > 0, got {value!r}", key)
+        if minimum is not None and number < minimum:
+            raise self.error(f"must be >= {minimum:g}, got {value!r}", key)
+        if maximum is not None and number > maximum:
+            raise self.error(f"must be <= {maximum:g}, got {value!r}", key)
+        return number
+
+    def integer(self, key: str, default: Any = _MISSING, *, minimum: int | None = None) -> Any:
+        value = self.raw(key, default)
+        if value is default:
+            return value
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.error(f"must be a whole number, got {_kind(value)}", key)
+        if minimum is not None and value < minimum:
+            raise self.error(f"must be >= {minimum}, got {value}", key)
+        return value
+
+    def boolean(self, key: str, default: Any = _MISSING) -> Any:
+        value = self.raw(key, default)
+        if value is default:
+            return value
+        if isinstance(value, str) and value.lower() in ("on", "off"):
+            return value.lower() == "on"
+        if not isinstance(value, bool):
+            raise self.error(f"must be on/off (true/false), got {_kind(value)}", key)
+        return value
+
+    def choice(self, key: str, default: str, choices: tuple[str, ...]) -> str:
+        value = self.raw(key, default)
+        if value not in choices:
+            raise self.error(f"must be one of {', '.join(choices)}, got {value!r}", key)
+        return str(value)
+
+    def string(self, key: str, default: Any = _MISSING) -> Any:
+        value = self.raw(key, default)
+        if value is default:
+            return value
+        if not isinstance(value, str) or not value:
+            raise self.error(f"must be a non-empty string, got {_kind(value)}", key)
+        return value
+
+    def vector(self, key: str, length: int, default: Any = _MISSING) -> Any:
+        value = self.raw(key, default)
+        if value is default or value is None:
+            return value
+        return self.check_vector(value, key, length)
+
+    def check_vector(self, value: Any, key: str, length: int) -> tuple[float, ...]:
+        if not isinstance(value, list | tuple) or len(value) != length:
+            raise self.error(f"must be a list of {length} numbers, got {_kind(value)}", key)
+        return tuple(self.check_number(v, key) for v in value)
+
+    def section(self, key: str, *, required: bool = False) -> _Section | None:
+        if key not in self.data:
+            if required:
+                raise self.error("is required", key)
+            return None
+        value = self.data.pop(key)
+        if value is None and not required:
+            return None
+        return _Section(self.source, self.field(key), value)
+
+    def done(self) -> None:
+        if self.data:
+            key = sorted(self.data)[0]
+            raise self.error("unknown key", key)
+
+
+def _kind(value: Any) -> str:
+    if value is None:
+        return "nothing (null)"
+    if isinstance(value, bool):
+        return f"a boolean ({value})"
+    if isinstance(value, str):
+        return f"a string ({value!r})"
+    if isinstance(value, list | tuple):
+        return f"a list of {len(value)}"
+    if isinstance(value, Mapping):
+        return "a mapping"
+    return f"{type(value).__name__} ({value!r})"
+
+
+def _read(section: _Section | None, reader: Callable[[_Section], T]) -> T | None:
+    if section is None:
+        return None
+    result = reader(section)
+    section.done()
+    return result
+
+
+# --------------------------------------------------------------------------- sections
+
+
+def _observation(s: _Section, base: ObservationConfig) -> ObservationConfig:
+    resolution = s.raw("resolution", None)
+    if resolution is None:
+        res = base.resolution
+    else:
+        if (
+            not isinstance(resolution, list | tuple)
+            or len(resolution) != 2
+            or not all(isinstance(v, int) and not isinstance(v, bool) for v in resolution)
+        ):
+            raise s.error(f"must be [h, w], two whole numbers, got {_kind(resolution)}", "resolution")
+        h, w = int(resolution[0]), int(resolution[1])
+        if h < 3 or w < 4:
+            raise s.error(f"must be at least [3, 4], got [{h}, {w}]", "resolution")
+        res = (h, w)
+    return ObservationConfig(
+        resolution=res,
+        radius=base.radius,
+        range=s.number("range", base.range, positive=True),
+        blind_spots=s.choice("blind_spots", base.blind_spots, ("none", "vertical", "uvdar")),  # type: ignore[arg-type]
+        noise_std=s.number("noise_std", base.noise_std, minimum=0.0),
+        heading_rate=s.number("heading_rate", base.heading_rate),
+    )
+
+
+def _pid(s: _Section, base: PIDGains) -> PIDGains:
+    return PIDGains(
+        kp=s.number("kp", base.kp, minimum=0.0),
+        ki=s.number("ki", base.ki, minimum=0.0),
+        kd=s.number("kd", base.kd, minimum=0.0),
+        max=s.number("max", base.max, positive=True),
+        strength=s.number("strength", base.strength, minimum=0.0),
+    )
+
+
+def _speed(s: _Section, base: SpeedConfig) -> SpeedConfig:
+    return SpeedConfig(
+        target=s.number("target", base.target, minimum=0.0),
+        kp=s.number("kp", base.kp, minimum=0.0),
+        ki=s.number("ki", base.ki, minimum=0.0),
+        kd=s.number("kd", base.kd, minimum=0.0),
+        max=s.number("max", base.max, positive=True),
+        strength=s.number("strength", base.strength, minimum=0.0),
+    )
+
+
+def _altitude_band(s: _Section, base: AltitudeBandConfig) -> AltitudeBandConfig:
+    band = AltitudeBandConfig(
+        min=s.number("min", base.min),
+        max=s.number("max", base.max),
+        kp=s.number("kp", base.kp, minimum=0.0),
+        ki=s.number("ki", base.ki, minimum=0.0),
+        kd=s.number("kd", base.kd, minimum=0.0),
+        max_accel=s.number("max_accel", base.max_accel, positive=True),
+        strength=s.number("strength", base.strength, minimum=0.0),
+    )
+    if band.min > band.max:
+        raise s.error(f"min ({band.min:g}) is above max ({band.max:g})", "min")
+    return band
+
+
+def _walls(s: _Section, base: WallsConfig | None) -> WallsConfig:
+    lo = s.vector("min", 3, base.min if base else _MISSING)
+    hi = s.vector("max", 3, base.max if base else _MISSING)
+    if any(a >= b for a, b in zip(lo, hi, strict=True)):
+        raise s.error(f"every component of min {list(lo)} must be below max {list(hi)}", "min")
+    return WallsConfig(
+        min=lo,
+        max=hi,
+        reach=s.number("reach", base.reach if base else 15.0, positive=True),
+        gain=s.number("gain", base.gain if base else 3.0, minimum=0.0),
+        strength=s.number("strength", base.strength if base else 1.0, minimum=0.0),
+    )
+
+
+def _optional(
+    s: _Section, key: str, base: T | None, reader: Callable[[_Section, T], T], default: T
+) -> T | None:
+    """A sub-section that is `null` (off), absent (inherit `base`) or a mapping (on)."""
+    if not s.has(key):
+        return base
+    sub = s.section(key)
+    if sub is None:
+        return None
+    result = reader(sub, base if base is not None else default)
+    sub.done()
+    return result
+
+
+def _controller(s: _Section, base: ControllerConfig) -> ControllerConfig:
+    target = base.target
+    if s.has("target"):
+        sub = s.section("target", required=True)
+        assert sub is not None
+        target = _pid(sub, base.target)
+        sub.done()
+    walls: WallsConfig | None = base.walls
+    if s.has("walls"):
+        sub = s.section("walls")
+        walls = None
+        if sub is not None:
+            walls = _walls(sub, base.walls)
+            sub.done()
+    return ControllerConfig(
+        response=s.choice("response", base.response, ("spherical", "planar")),  # type: ignore[arg-type]
+        s_rep=s.number("s_rep", base.s_rep, minimum=0.0),
+        s_att=s.number("s_att", base.s_att, minimum=0.0),
+        s_vis=s.number("s_vis", base.s_vis, minimum=0.0),
+        drag=s.number("drag", base.drag, minimum=0.0),
+        turning=s.number("turning", base.turning, minimum=0.0, maximum=1.0),
+        target=target,
+        speed=_optional(s, "speed", base.speed, _speed, SpeedConfig()),
+        altitude_band=_optional(
+            s, "altitude_band", base.altitude_band, _altitude_band, AltitudeBandConfig()
+        ),
+        walls=walls,
+    )
+
+
+def _sim(s: _Section, base: SimConfig) -> SimConfig:
+    sim = SimConfig(
+        duration=s.number("duration", base.duration, positive=True),
+        physics_hz=s.integer("physics_hz", base.physics_hz, minimum=1),
+        control_hz=s.integer("control_hz", base.control_hz, minimum=1),
+        max_speed=s.number("max_speed", base.max_speed, positive=True),
+        max_accel=s.number("max_accel", base.max_accel, positive=True),
+        seed=s.integer("seed", base.seed, minimum=0),
+    )
+    if sim.physics_hz % sim.control_hz:
+        raise s.error(
+            f"must divide physics_hz ({sim.physics_hz}), got {sim.control_hz}", "control_hz"
+        )
+    return sim
+
+
+def _geofence(s: _Section) -> BoxFence | CylinderFence:
+    if s.has("radius"):
+        center = s.vector("center", 2, (0.0, 0.0))
+        ceiling = s.number("ceiling")
+        floor = s.number("floor", -1.0)
+        if floor >= ceiling:
+            raise s.error(f"must be above floor ({floor:g}), got {ceiling:g}", "ceiling")
+        return CylinderFence(
+            center=center, radius=s.number("radius", positive=True), ceiling=ceiling, floor=floor
+        )
+    lo, hi = s.vector("min", 3), s.vector("max", 3)
+    if any(a >= b for a, b in zip(lo, hi, strict=True)):
+        raise s.error(f"every component of min {list(lo)} must be below max {list(hi)}", "min")
+    return BoxFence(min=lo, max=hi)
+
+
+def _flight(s: _Section) -> FlightConfig:
+    d = FlightConfig()
+    flight = FlightConfig(
+        takeoff_altitude=s.number("takeoff_altitude", d.takeoff_altitude, positive=True),
+        max_speed=s.number("max_speed", d.max_speed, positive=True),
+        max_accel=s.number("max_accel", d.max_accel, positive=True),
+        peer_timeout=s.number("peer_timeout", d.peer_timeout, positive=True),
+        pose_timeout=s.number("pose_timeout", d.pose_timeout, positive=True),
+        ground_hold_after=s.number("ground_hold_after", d.ground_hold_after, positive=True),
+        ground_land_after=s.number("ground_land_after", d.ground_land_after, positive=True),
+        stall_timeout=s.number("stall_timeout", d.stall_timeout, positive=True),
+        brake_time=s.number("brake_time", d.brake_time, positive=True),
+        geofence=_read(s.section("geofence"), _geofence),
+    )
+    if flight.ground_land_after < flight.ground_hold_after:
+        raise s.error(
+            f"must be >= ground_hold_after ({flight.ground_hold_after:g})", "ground_land_after"
+        )
+    return flight
+
+
+def _start(s: _Section, agents: int) -> tuple[tuple[Vec3, ...], float]:
+    jitter = s.number("jitter", 0.0, minimum=0.0)
+    grid = s.section("grid")
+    if grid is not None:
+        if s.has("positions"):
+            raise s.error("give either grid or positions, not both", "positions")
+        shape = grid.raw("shape")
+        if (
+            not isinstance(shape, list | tuple)
+            or len(shape) != 3
+            or not all(isinstance(v, int) and not isinstance(v, bool) and v >= 1 for v in shape)
+        ):
+            raise grid.error(f"must be [nx, ny, nz], whole numbers >= 1, got {_kind(shape)}", "shape")
+        spacing = grid.number("spacing", positive=True)
+        center = grid.vector("center", 3, (0.0, 0.0, 10.0))
+        grid.done()
+        nx, ny, nz = (int(v) for v in shape)
+        if nx * ny * nz != agents:
+            raise grid.error(
+                f"{nx}x{ny}x{nz} = {nx * ny * nz} places for {agents} agents (swarm.agents)",
+                "shape",
+            )
+        positions = tuple(
+            (
+                center[0] + (ix - (nx - 1) / 2) * spacing,
+                center[1] + (iy - (ny - 1) / 2) * spacing,
+                center[2] + (iz - (nz - 1) / 2) * spacing,
+            )
+            for iz in range(nz)
+            for iy in range(ny)
+            for ix in range(nx)
+        )
+        return positions, jitter
+    rows = s.raw("positions")
+    if not isinstance(rows, list) or len(rows) != agents:
+        raise s.error(f"must be a list of {agents} [x, y, z] rows, got {_kind(rows)}", "positions")
+    positions = tuple(
+        s.check_vector(row, f"positions[{i}]", 3) for i, row in enumerate(rows)
+    )
+    return positions, jitter  # type: ignore[return-value]
+
+
+def _agents(s: _Section, key: str, count: int) -> tuple[int, ...]:
+    value = s.raw(key)
+    if value == "all":
+        return tuple(range(1, count + 1))
+    if isinstance(value, int) and not isinstance(value, bool):
+        value = [value]
+    if not isinstance(value, list) or not value:
+        raise s.error(f"must be 'all' or a list of ids, got {_kind(value)}", key)
+    ids: list[int] = []
+    for v in value:
+        if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= count:
+            raise s.error(f"ids run from 1 to {count} (swarm.agents), got {v!r}", key)
+        if v in ids:
+            raise s.error(f"id {v} is listed twice", key)
+        ids.append(v)
+    return tuple(ids)
+
+
+_TRIGGERS = ("at", "after", "until")
+_ACTIONS = ("target", "release", "speed", "swarm", "takeoff", "land")
+
+
+def _step(s: _Section, index: int, count: int) -> Step:
+    triggers = [k for k in _TRIGGERS if s.has(k)]
+    if len(triggers) != 1:
+        raise s.error(f"needs exactly one trigger of {', '.join(_TRIGGERS)}", None)
+    trigger: Trigger
+    if triggers[0] == "at":
+        trigger = At(time=s.number("at", minimum=0.0))
+    elif triggers[0] == "after":
+        trigger = After(delay=s.number("after", minimum=0.0))
+    else:
+        u = s.section("until", required=True)
+        assert u is not None
+        trigger = Until(
+            com_within=u.number("com_within", None, positive=True),
+            speed_below=u.number("speed_below", None, positive=True),
+            timeout=u.number("timeout", None, positive=True),
+        )
+        u.done()
+        if trigger == Until():
+            raise u.error("needs at least one of com_within, speed_below, timeout", None)
+    actions = [k for k in _ACTIONS if s.has(k)]
+    if len(actions) != 1:
+        raise s.error(f"needs exactly one action of {', '.join(_ACTIONS)}", None)
+    name = s.string("name", "")
+    a = s.section(actions[0], required=True)
+    assert a is not None
+    action: Action
+    agents = _agents(a, "agents", count)
+    if actions[0] == "target":
+        position = a.vector("position", 3, None)
+        direction = a.vector("direction", 3, None)
+        if (position is None) == (direction is None):
+            raise a.error("give exactly one of position or direction", None)
+        if direction is not None:
+            norm = math.sqrt(sum(c * c for c in direction))
+            if norm < 1e-9:
+                raise a.error("must not be the zero vector", "direction")
+            direction = tuple(c / norm for c in direction)
+        action = TargetAction(agents=agents, position=position, direction=direction)
+    elif actions[0] == "release":
+        action = ReleaseAction(agents=agents)
+    elif actions[0] == "speed":
+        action = SpeedAction(
+            agents=agents,
+            on=a.boolean("state"),
+            target=a.number("target", None, minimum=0.0),
+        )
+    elif actions[0] == "swarm":
+        action = SwarmAction(agents=agents, on=a.boolean("state"))
+    elif actions[0] == "takeoff":
+        action = TakeoffAction(agents=agents, altitude=a.number("altitude", positive=True))
+    else:
+        action = LandAction(agents=agents)
+    a.done()
+    return Step(index=index, trigger=trigger, action=action, name=name)
+
+
+def _group(
+    s: _Section,
+    count: int,
+    controller: ControllerConfig,
+    observation: ObservationConfig,
+    sim: SimConfig,
+) -> AgentGroup:
+    agents = _agents(s, "agents", count)
+    c, o, m = s.section("controller"), s.section("observation"), s.section("sim")
+    group = AgentGroup(
+        agents=agents,
+        controller=_read(c, lambda x: _controller(x, controller)) or controller,
+        observation=_read(o, lambda x: _observation(x, observation)) or observation,
+        sim=_read(m, lambda x: _sim(x, sim)) or sim,
+    )
+    return group
+
+
+# --------------------------------------------------------------------------- entry points
+
+
+def parse_mission(data: Any, source: str = "<mission>") -> Mission:
+    """Validate already-parsed YAML data (a mapping) into a `Mission`."""
+    top = _Section(source, "", data)
+    name = top.string("name", Path(source).stem if source != "<mission>" else "mission")
+
+    swarm_section = top.section("swarm", required=True)
+    assert swarm_section is not None
+    agents = swarm_section.integer("agents", minimum=1)
+    radius = swarm_section.number("radius", 0.5, positive=True)
+    start_section = swarm_section.section("start", required=True)
+    assert start_section is not None
+    positions, jitter = _start(start_section, agents)
+    start_section.done()
+    swarm_section.done()
+    swarm = SwarmConfig(agents=agents, radius=radius, start_positions=positions, jitter=jitter)
+
+    origin = _read(
+        top.section("origin"),
+        lambda s: Origin(
+            lat=s.number("lat", Origin.lat, minimum=-90.0, maximum=90.0),
+            lon=s.number("lon", Origin.lon, minimum=-180.0, maximum=180.0),
+            alt=s.number("alt", Origin.alt),
+        ),
+    ) or Origin()
+
+    base_observation = ObservationConfig(radius=radius)
+    observation = (
+        _read(top.section("observation"), lambda s: _observation(s, base_observation))
+        or base_observation
+    )
+    controller = (
+        _read(top.section("controller"), lambda s: _controller(s, ControllerConfig()))
+        or ControllerConfig()
+    )
+    sim = _read(top.section("sim"), lambda s: _sim(s, SimConfig())) or SimConfig()
+    flight = _read(top.section("flight"), _flight) or FlightConfig()
+
+    raw_steps = top.raw("steps", None) or []
+    if not isinstance(raw_steps, list):
+        raise top.error(f"must be a list of steps, got {_kind(raw_steps)}", "steps")
+    steps = tuple(
+        _read(_Section(source, f"steps[{i}]", raw), lambda s, i=i: _step(s, i, agents))  # type: ignore[misc]
+        for i, raw in enumerate(raw_steps)
+    )
+
+    raw_groups = top.raw("groups", None) or []
+    if not isinstance(raw_groups, list):
+        raise top.error(f"must be a list of agent groups, got {_kind(raw_groups)}", "groups")
+    groups = tuple(
+        _read(
+            _Section(source, f"groups[{i}]", raw),
+            lambda s: _group(s, agents, controller, observation, sim),
+        )
+        for i, raw in enumerate(raw_groups)
+    )
+    seen: set[int] = set()
+    for i, group in enumerate(groups):
+        assert group is not None
+        twice = seen.intersection(group.agents)
+        if twice:
+            raise MissionError(f"{source}: groups[{i}].agents: id {min(twice)} is in two groups")
+        seen.update(group.agents)
+    top.done()
+    return Mission(
+        name=name,
+        source=source,
+        swarm=swarm,
+        origin=origin,
+        observation=observation,
+        controller=controller,
+        sim=sim,
+        flight=flight,
+        steps=steps,  # type: ignore[arg-type]
+        groups=groups,  # type: ignore[arg-type]
+    )
+
+
+def load_mission(path: str | Path) -> Mission:
+    """Read and validate a mission file; raise `MissionError` (one line) when it is bad."""
+    source = str(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except OSError as error:
+        raise MissionError(f"{source}: cannot read: {error.strerror or error}") from None
+    try:
+        data = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
+    except yaml.YAMLError as error:
+        mark = getattr(error, "problem_mark", None)
+        where = f"line {mark.line + 1}" if mark is not None else "(yaml)"
+        problem = getattr(error, "problem", None) or str(error).splitlines()[0]
+        raise MissionError(f"{source}: {where}: not valid YAML: {problem}") from None
+    return parse_mission(data, source)
+
+
+def replace_sim(mission: Mission, **changes: Any) -> Mission:
+    """The same mission with some `sim` values changed (command-line overrides)."""
+    sim = dataclasses.replace(mission.sim, **changes)
+    groups = tuple(dataclasses.replace(g, sim=dataclasses.replace(g.sim, **changes)) for g in mission.groups)
+    return dataclasses.replace(mission, sim=sim, groups=groups)
+
+
+__all__ = ["DEFAULT_TARGET_GAINS", "MissionError", "load_mission", "parse_mission", "replace_sim"]

@@ -1,0 +1,244 @@
+"""The mission file as frozen dataclasses: one format for the simulator and for real flight.
+
+Every position is local ENU about the mission origin (metres); times in seconds. The
+loader (`visswarm_fly.mission.loader`) fills these from YAML and validates them; nothing
+else builds a `Mission` from a file.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+from dataclasses import dataclass, field
+from typing import Any
+
+from visswarm_fly.core.params import ControllerConfig, ObservationConfig
+
+Vec3 = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class Origin:
+    """Geodetic origin of local ENU (WGS-84): degrees and metres above mean sea level."""
+
+    lat: float = 50.0764
+    lon: float = 14.4180
+    alt: float = 300.0
+
+
+@dataclass(frozen=True)
+class SwarmConfig:
+    """The agents: ids 1..agents, and where they start (id k at start_positions[k-1])."""
+
+    agents: int
+    radius: float
+    start_positions: tuple[Vec3, ...]
+    jitter: float = 0.0  # m, uniform offset per axis added by the simulator
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Simulator timing and limits (spec section 6)."""
+
+    duration: float = 120.0
+    physics_hz: int = 120
+    control_hz: int = 30
+    max_speed: float = 5.0
+    max_accel: float = 5.0
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class BoxFence:
+    """Geofence: an axis-aligned box in local ENU, m."""
+
+    min: Vec3
+    max: Vec3
+
+    def contains(self, p: Vec3) -> bool:
+        return all(lo <= x <= hi for lo, x, hi in zip(self.min, p, self.max, strict=True))
+
+
+@dataclass(frozen=True)
+class CylinderFence:
+    """Geofence: a vertical cylinder about `center` (x, y) from `floor` up to `ceiling`, m."""
+
+    center: tuple[float, float]
+    radius: float
+    ceiling: float
+    floor: float = -1.0
+
+    def contains(self, p: Vec3) -> bool:
+        dx, dy = p[0] - self.center[0], p[1] - self.center[1]
+        return dx * dx + dy * dy <= self.radius**2 and self.floor <= p[2] <= self.ceiling
+
+
+@dataclass(frozen=True)
+class FlightConfig:
+    """Real-flight settings: limits and the timeouts of every failure reaction."""
+
+    takeoff_altitude: float = 10.0  # m above home
+    max_speed: float = 3.0  # m/s, horizontal and vertical speed of the swarm
+    max_accel: float = 3.0  # m/s², clamp of every acceleration setpoint
+    peer_timeout: float = 0.5  # s, a neighbour older than this is forgotten
+    pose_timeout: float = 0.5  # s, own position older than this: hold
+    ground_hold_after: float = 5.0  # s of ground-station silence before holding
+    ground_land_after: float = 20.0  # s of ground-station silence before landing
+    stall_timeout: float = 0.2  # s without a control tick before the watchdog brakes
+    brake_time: float = 1.0  # s of braking velocity setpoint before hold
+    geofence: BoxFence | CylinderFence | None = None
+
+
+@dataclass(frozen=True)
+class At:
+    """Fires at mission time `time` (s)."""
+
+    time: float
+
+
+@dataclass(frozen=True)
+class After:
+    """Fires `delay` seconds after the previous step fired (mission start for the first)."""
+
+    delay: float
+
+
+@dataclass(frozen=True)
+class Until:
+    """Fires when every condition given holds, or when `timeout` (s after the previous step) runs out."""
+
+    com_within: float | None = None  # m, centre of mass to the last target position
+    speed_below: float | None = None  # m/s, |v_swarm|
+    timeout: float | None = None
+
+
+Trigger = At | After | Until
+
+
+@dataclass(frozen=True)
+class TargetAction:
+    """Give agents a target position, or a direction goal (unit vector), making them leaders."""
+
+    agents: tuple[int, ...]
+    position: Vec3 | None = None
+    direction: Vec3 | None = None
+
+
+@dataclass(frozen=True)
+class ReleaseAction:
+    """Drop the agents' target: they become followers."""
+
+    agents: tuple[int, ...]
+
+
+@dataclass(frozen=True)
+class SpeedAction:
+    """Switch self-propulsion on or off (optionally with a new target speed, m/s)."""
+
+    agents: tuple[int, ...]
+    on: bool
+    target: float | None = None
+
+
+@dataclass(frozen=True)
+class SwarmAction:
+    """Switch the swarm controller on or off."""
+
+    agents: tuple[int, ...]
+    on: bool
+
+
+@dataclass(frozen=True)
+class TakeoffAction:
+    """Take off and climb to `altitude` (m, local ENU z)."""
+
+    agents: tuple[int, ...]
+    altitude: float
+
+
+@dataclass(frozen=True)
+class LandAction:
+    """Land: descend to the ground and leave the swarm."""
+
+    agents: tuple[int, ...]
+
+
+Action = TargetAction | ReleaseAction | SpeedAction | SwarmAction | TakeoffAction | LandAction
+
+
+@dataclass(frozen=True)
+class Step:
+    """One mission step: wait for `trigger`, then do `action`."""
+
+    index: int
+    trigger: Trigger
+    action: Action
+    name: str = ""
+
+
+@dataclass(frozen=True)
+class AgentGroup:
+    """Per-group overrides (flight configs): the settings of `agents` differ from the swarm's."""
+
+    agents: tuple[int, ...]
+    controller: ControllerConfig
+    observation: ObservationConfig
+    sim: SimConfig
+
+
+@dataclass(frozen=True)
+class Mission:
+    """A whole mission file, validated."""
+
+    name: str
+    source: str  # the file it came from (for messages)
+    swarm: SwarmConfig
+    origin: Origin
+    observation: ObservationConfig
+    controller: ControllerConfig
+    sim: SimConfig
+    flight: FlightConfig
+    steps: tuple[Step, ...] = ()
+    groups: tuple[AgentGroup, ...] = field(default=())
+
+    @property
+    def agent_ids(self) -> tuple[int, ...]:
+        return tuple(range(1, self.swarm.agents + 1))
+
+    def _group_of(self, agent_id: int) -> AgentGroup | None:
+        for group in self.groups:
+            if agent_id in group.agents:
+                return group
+        return None
+
+    def controller_for(self, agent_id: int) -> ControllerConfig:
+        group = self._group_of(agent_id)
+        return group.controller if group else self.controller
+
+    def observation_for(self, agent_id: int) -> ObservationConfig:
+        group = self._group_of(agent_id)
+        return group.observation if group else self.observation
+
+    def sim_for(self, agent_id: int) -> SimConfig:
+        group = self._group_of(agent_id)
+        return group.sim if group else self.sim
+
+    def settings_hash(self, agent_id: int) -> str:
+        """Short hash of the controller and observation settings `agent_id` flies with."""
+        blob = json.dumps(
+            {
+                "controller": _plain(self.controller_for(agent_id)),
+                "observation": _plain(self.observation_for(agent_id)),
+                "flight": _plain(self.flight),
+                "origin": _plain(self.origin),
+            },
+            sort_keys=True,
+        )
+        return hashlib.sha256(blob.encode()).hexdigest()[:12]
+
+
+def _plain(value: Any) -> Any:
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {"_type": type(value).__name__, **dataclasses.asdict(value)}
+    return value

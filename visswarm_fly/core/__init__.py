@@ -1,0 +1,11 @@
+"""The model core (spec/model.md): pure numpy and numba, no I/O, no clocks, no networking.
+
+Public API (contracts.md):
+
+    from visswarm_fly.core import render_observation, visual_acceleration
+"""
+
+from visswarm_fly.core.observation import render_observation
+from visswarm_fly.core.visual import visual_acceleration
+
+__all__ = ["render_observation", "visual_acceleration"]

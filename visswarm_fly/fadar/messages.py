@@ -1,0 +1,397 @@
+"""The Zenoh payloads: frozen dataclasses, JSON on the wire, strict validation on receipt.
+
+Every payload is one JSON object with a schema version `v` (= `SCHEMA_VERSION`). Decoding
+checks the size, the JSON, the version, that every field is present with the right type,
+in range and finite, and that no unknown field is there; any failure raises one
+`MessageError(reason, detail)` so the receiver can drop the message and count it by
+`reason` (one of `REASONS`). Encoding refuses non-finite numbers too, so nothing we send
+can be rejected for that.
+
+Units and frames: stamps are unix time (s); lat/lon in degrees (WGS-84), alt in metres
+above mean sea level; `vel_ned` in m/s north-east-down (as MAVLink reports it); every
+`position`/`velocity`/`target`/`direction` in a `Command` or `Status` is local ENU about
+the mission origin (m, m/s).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import re
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+SCHEMA_VERSION = 1
+MAX_MESSAGE_BYTES = 256 * 1024  # a mission hand-out carries a whole YAML file
+MAX_ID = 255  # MAVLink system ids
+_MAX_SEQ = 2**53  # exact in a JSON number everywhere
+_MAX_COORD = 1.0e5  # m, local ENU: 100 km is far beyond any field
+_MAX_SPEED = 100.0  # m/s
+
+REASONS = (
+    "undecodable",  # not UTF-8 JSON, or too large
+    "invalid",  # a field missing, unknown, of the wrong type or out of range
+    "non_finite",  # NaN or infinity anywhere
+    "wrong_version",  # schema version is not ours
+    "unknown_id",  # an agent id that is not in the mission
+    "duplicate_id",  # our own id, put by another process
+    "out_of_order",  # sequence number not newer than the last one seen
+    "stale",  # stamp too old to use
+)
+
+Vec3 = tuple[float, float, float]
+CommandKind = Literal[
+    "takeoff", "goto", "swarm", "target", "direction", "release",
+    "speed", "land", "hold", "abort", "heartbeat", "mission",
+]  # fmt: skip
+COMMAND_KINDS: tuple[str, ...] = CommandKind.__args__  # type: ignore[attr-defined]
+
+# Fields each command kind needs (required) and may carry (optional); all others must be absent.
+_KIND_FIELDS: dict[str, tuple[frozenset[str], frozenset[str]]] = {
+    "takeoff": (frozenset({"altitude"}), frozenset()),
+    "goto": (frozenset({"position"}), frozenset()),
+    "swarm": (frozenset({"on"}), frozenset()),
+    "target": (frozenset({"position"}), frozenset()),
+    "direction": (frozenset({"direction"}), frozenset()),
+    "speed": (frozenset({"on"}), frozenset({"speed"})),
+    "mission": (frozenset({"mission_yaml", "mission_hash"}), frozenset()),
+    **{k: (frozenset(), frozenset()) for k in ("release", "land", "hold", "abort", "heartbeat")},
+}
+_IDENT = re.compile(r"^[A-Za-z0-9_.\-]{1,32}$")
+
+
+class MessageError(ValueError):
+    """A payload we drop: `reason` is one of `REASONS` (the counter key), `detail` says why."""
+
+    def __init__(self, reason: str, detail: str) -> None:
+        super().__init__(f"{reason}: {detail}")
+        self.reason = reason
+        self.detail = detail
+
+
+# ---------------------------------------------------------------------------- messages
+
+
+@dataclass(frozen=True)
+class Pose:
+    """One agent's own position (FADAR), put at 10 Hz on pose/<id>."""
+
+    id: int
+    seq: int
+    stamp: float  # unix s
+    lat: float  # deg
+    lon: float  # deg
+    alt: float  # m AMSL
+    vel_ned: Vec3  # m/s
+    # MAVLink GPS_FIX_TYPE: 0 none, 1 no fix, 2 2D, 3 3D, 4 DGPS, 5 RTK float, 6 RTK fixed
+    fix_type: int = 6
+
+
+@dataclass(frozen=True)
+class Command:
+    """A ground-station command on cmd/<id> or cmd/all (or the mission hand-out on mission).
+
+    Kind-specific fields: takeoff `altitude` (m, local z); goto/target `position` (ENU m);
+    direction `direction` (unit ENU); swarm `on`; speed `on` and optional `speed` (m/s);
+    mission `mission_yaml` and `mission_hash` (`mission_text_hash` of the text).
+    """
+
+    seq: int
+    stamp: float  # unix s
+    sender: str
+    target: int | Literal["all"]
+    kind: CommandKind
+    altitude: float | None = None
+    position: Vec3 | None = None
+    direction: Vec3 | None = None
+    on: bool | None = None
+    speed: float | None = None
+    mission_yaml: str | None = None
+    mission_hash: str | None = None
+
+
+@dataclass(frozen=True)
+class Ack:
+    """The agent's answer to the last command it handled."""
+
+    seq: int
+    accepted: bool
+    reason: str = ""
+    kind: str = ""
+
+
+@dataclass(frozen=True)
+class Status:
+    """An agent's state, put at 2 Hz on status/<id>. Positions ENU about the origin (m, m/s)."""
+
+    id: int
+    seq: int
+    stamp: float  # unix s
+    state: str  # the agent's lifecycle state (an identifier such as "idle", "swarm")
+    flight_mode: str = ""
+    armed: bool = False
+    in_air: bool = False
+    swarm_on: bool = False
+    target: Vec3 | None = None
+    position: Vec3 | None = None
+    velocity: Vec3 | None = None
+    neighbours: Mapping[int, float] = field(default_factory=dict)  # id -> age of its pose, s
+    loop_period: float | None = None  # s, mean control-loop period
+    loop_jitter: float | None = None  # s, std of the period
+    dropped: Mapping[str, int] = field(default_factory=dict)  # reason -> count
+    last_error: str = ""
+    settings_hash: str = ""
+    ack: Ack | None = None
+    battery: float | None = None  # % remaining, 0..100
+
+
+def mission_text_hash(text: str) -> str:
+    """SHA-256 (hex) of a mission file's text: what the mission hand-out carries."""
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+# ---------------------------------------------------------------------------- encode
+
+
+def _encode(fields: dict[str, Any]) -> bytes:
+    body = {"v": SCHEMA_VERSION, **{k: v for k, v in fields.items() if v is not None}}
+    try:
+        return json.dumps(body, allow_nan=False, separators=(",", ":")).encode("utf-8")
+    except ValueError as error:
+        raise MessageError("non_finite", f"cannot send: {error}") from error
+
+
+def encode_pose(pose: Pose) -> bytes:
+    return _encode({**vars(pose), "vel_ned": list(pose.vel_ned)})
+
+
+def encode_command(command: Command) -> bytes:
+    return _encode(dict(vars(command)))
+
+
+def encode_status(status: Status) -> bytes:
+    fields = dict(vars(status))
+    fields["neighbours"] = {str(k): v for k, v in status.neighbours.items()}
+    fields["dropped"] = dict(status.dropped)
+    fields["ack"] = dict(vars(status.ack)) if status.ack else None
+    return _encode(fields)
+
+
+# ---------------------------------------------------------------------------- decode
+
+
+def _reject_constant(name: str) -> float:
+    raise MessageError("non_finite", f"{name} in payload")
+
+
+def _load(payload: bytes | bytearray | str) -> dict[str, Any]:
+    if len(payload) > MAX_MESSAGE_BYTES:
+        raise MessageError("undecodable", f"{len(payload)} bytes > {MAX_MESSAGE_BYTES}")
+    try:
+        data = json.loads(payload, parse_constant=_reject_constant)
+    except MessageError:
+        raise
+    except (ValueError, UnicodeDecodeError, RecursionError) as error:
+        raise MessageError("undecodable", str(error)[:80]) from error
+    if not isinstance(data, dict):
+        raise MessageError("invalid", "payload is not a JSON object")
+    if "v" not in data:
+        raise MessageError("wrong_version", "no schema version 'v'")
+    if type(data["v"]) is not int or data["v"] != SCHEMA_VERSION:
+        raise MessageError("wrong_version", f"v={data['v']!r}, expected {SCHEMA_VERSION}")
+    return data
+
+
+class _Reader:
+    """Reads typed fields out of one decoded object and insists nothing else is there."""
+
+    def __init__(self, data: dict[str, Any], what: str) -> None:
+        self.data = data
+        self.what = what
+        self.used = {"v"}
+
+    def _get(self, key: str, optional: bool) -> Any:
+        self.used.add(key)
+        if key not in self.data or self.data[key] is None:
+            if optional:
+                return None
+            raise MessageError("invalid", f"{self.what}.{key} missing")
+        return self.data[key]
+
+    def _fail(self, key: str, problem: str) -> MessageError:
+        return MessageError("invalid", f"{self.what}.{key} {problem}")
+
+    def number(self, key: str, lo: float, hi: float, optional: bool = False) -> Any:
+        value = self._get(key, optional)
+        if value is None:
+            return None
+        return _check_number(value, lo, hi, lambda p: self._fail(key, p))
+
+    def integer(self, key: str, lo: int, hi: int, optional: bool = False) -> Any:
+        value = self._get(key, optional)
+        if value is None:
+            return None
+        if type(value) is not int:
+            raise self._fail(key, f"is not an integer: {value!r}"[:80])
+        if not lo <= value <= hi:
+            raise self._fail(key, f"{value} outside [{lo}, {hi}]")
+        return value
+
+    def boolean(self, key: str, optional: bool = False) -> Any:
+        value = self._get(key, optional)
+        if value is not None and type(value) is not bool:
+            raise self._fail(key, "is not true/false")
+        return value
+
+    def text(self, key: str, max_len: int, optional: bool = False, ident: bool = False) -> Any:
+        value = self._get(key, optional)
+        if value is None:
+            return None
+        if not isinstance(value, str) or len(value) > max_len:
+            raise self._fail(key, f"is not a string of at most {max_len} characters")
+        if ident and not _IDENT.match(value):
+            raise self._fail(key, f"{value!r} is not an identifier"[:80])
+        return value
+
+    def vec3(self, key: str, bound: float, optional: bool = False) -> Any:
+        value = self._get(key, optional)
+        if value is None:
+            return None
+        if not isinstance(value, list) or len(value) != 3:
+            raise self._fail(key, "is not a list of 3 numbers")
+        fail = lambda p: self._fail(key, p)  # noqa: E731
+        return tuple(float(_check_number(x, -bound, bound, fail)) for x in value)
+
+    def mapping(self, key: str) -> dict[str, Any]:
+        value = self._get(key, optional=True)
+        if value is None:
+            return {}
+        if not isinstance(value, dict) or len(value) > 512:
+            raise self._fail(key, "is not an object of at most 512 entries")
+        return value
+
+    def finish(self) -> None:
+        unknown = sorted(set(self.data) - self.used)
+        if unknown:
+            raise MessageError("invalid", f"{self.what}: unknown field {unknown[0]!r}"[:120])
+
+
+def _check_number(value: Any, lo: float, hi: float, fail: Any) -> float:
+    if type(value) not in (int, float):
+        raise fail(f"is not a number: {value!r}"[:80])
+    if not math.isfinite(value):
+        raise MessageError("non_finite", "number is not finite")
+    if not lo <= value <= hi:
+        raise fail(f"{value} outside [{lo}, {hi}]")
+    return float(value)
+
+
+def decode_pose(payload: bytes | bytearray | str) -> Pose:
+    r = _Reader(_load(payload), "pose")
+    pose = Pose(
+        id=r.integer("id", 1, MAX_ID),
+        seq=r.integer("seq", 0, _MAX_SEQ),
+        stamp=r.number("stamp", 0.0, 1.0e11),
+        lat=r.number("lat", -90.0, 90.0),
+        lon=r.number("lon", -180.0, 180.0),
+        alt=r.number("alt", -1000.0, 20000.0),
+        vel_ned=r.vec3("vel_ned", _MAX_SPEED),
+        fix_type=r.integer("fix_type", 0, 8),
+    )
+    r.finish()
+    return pose
+
+
+def decode_command(payload: bytes | bytearray | str) -> Command:
+    r = _Reader(_load(payload), "command")
+    kind = r.text("kind", 16)
+    if kind not in _KIND_FIELDS:
+        raise MessageError("invalid", f"command.kind {kind!r} unknown"[:80])
+    raw_target = r.data.get("target")
+    target: int | Literal["all"]
+    if raw_target == "all":
+        r.used.add("target")
+        target = "all"
+    else:
+        target = r.integer("target", 1, MAX_ID)
+    required, optional = _KIND_FIELDS[kind]
+    for key in ("altitude", "position", "direction", "on", "speed", "mission_yaml", "mission_hash"):
+        present = r.data.get(key) is not None
+        if key in required and not present:
+            raise MessageError("invalid", f"command.{key} missing for kind {kind}")
+        if present and key not in required | optional:
+            raise MessageError("invalid", f"command.{key} not allowed for kind {kind}")
+    command = Command(
+        seq=r.integer("seq", 0, _MAX_SEQ),
+        stamp=r.number("stamp", 0.0, 1.0e11),
+        sender=r.text("sender", 32, ident=True),
+        target=target,
+        kind=kind,
+        altitude=r.number("altitude", 0.5, 1000.0, optional=True),
+        position=r.vec3("position", _MAX_COORD, optional=True),
+        direction=r.vec3("direction", 1.01, optional=True),
+        on=r.boolean("on", optional=True),
+        speed=r.number("speed", 0.0, _MAX_SPEED, optional=True),
+        mission_yaml=r.text("mission_yaml", MAX_MESSAGE_BYTES, optional=True),
+        mission_hash=r.text("mission_hash", 64, optional=True),
+    )
+    r.finish()
+    if command.direction is not None and abs(math.hypot(*command.direction) - 1.0) > 1e-3:
+        raise MessageError("invalid", "command.direction is not a unit vector")
+    if command.mission_yaml is not None and command.mission_hash != mission_text_hash(
+        command.mission_yaml
+    ):
+        raise MessageError("invalid", "command.mission_hash does not match mission_yaml")
+    return command
+
+
+def decode_status(payload: bytes | bytearray | str) -> Status:
+    r = _Reader(_load(payload), "status")
+    neighbours: dict[int, float] = {}
+    for key, age in r.mapping("neighbours").items():
+        if not key.isdigit() or not 1 <= int(key) <= MAX_ID:
+            raise MessageError("invalid", f"status.neighbours id {key!r} is not 1..255"[:80])
+        neighbours[int(key)] = _check_number(
+            age, 0.0, 1.0e9, lambda p: MessageError("invalid", f"status.neighbours {p}")
+        )
+    dropped: dict[str, int] = {}
+    for key, count in r.mapping("dropped").items():
+        if not _IDENT.match(key) or type(count) is not int or not 0 <= count <= _MAX_SEQ:
+            raise MessageError("invalid", f"status.dropped {key!r}: {count!r}"[:80])
+        dropped[key] = count
+    ack_data = r.mapping("ack")
+    ack = None
+    if ack_data:
+        a = _Reader({"v": SCHEMA_VERSION, **ack_data}, "status.ack")
+        ack = Ack(
+            seq=a.integer("seq", 0, _MAX_SEQ),
+            accepted=a.boolean("accepted"),
+            reason=a.text("reason", 200, optional=True) or "",
+            kind=a.text("kind", 16, optional=True) or "",
+        )
+        a.finish()
+    status = Status(
+        id=r.integer("id", 1, MAX_ID),
+        seq=r.integer("seq", 0, _MAX_SEQ),
+        stamp=r.number("stamp", 0.0, 1.0e11),
+        state=r.text("state", 32, ident=True),
+        flight_mode=r.text("flight_mode", 32, optional=True) or "",
+        armed=bool(r.boolean("armed", optional=True)),
+        in_air=bool(r.boolean("in_air", optional=True)),
+        swarm_on=bool(r.boolean("swarm_on", optional=True)),
+        target=r.vec3("target", _MAX_COORD, optional=True),
+        position=r.vec3("position", _MAX_COORD, optional=True),
+        velocity=r.vec3("velocity", _MAX_SPEED, optional=True),
+        neighbours=neighbours,
+        loop_period=r.number("loop_period", 0.0, 60.0, optional=True),
+        loop_jitter=r.number("loop_jitter", 0.0, 60.0, optional=True),
+        dropped=dropped,
+        last_error=r.text("last_error", 400, optional=True) or "",
+        settings_hash=r.text("settings_hash", 64, optional=True) or "",
+        ack=ack,
+        battery=r.number("battery", 0.0, 100.0, optional=True),
+    )
+    r.finish()
+    return status

@@ -56,7 +56,7 @@ def test_round_trips_below_a_millimetre_over_a_kilometre() -> None:
     assert np.max(np.abs(back - enu)) < 1e-3
     assert lat.shape == (200,)
     ecef = geodetic_to_ecef(lat, lon, alt)
-    lat2, lon2, alt2 = ecef_to_geodetic(ecef)
+    lat2, _lon2, alt2 = ecef_to_geodetic(ecef)
     assert np.max(np.abs(lat2 - lat)) < 1e-9
     assert np.max(np.abs(alt2 - alt)) < 1e-3
 

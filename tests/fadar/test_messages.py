@@ -101,7 +101,8 @@ EXAMPLES = {
 def test_every_command_kind_round_trips(kind: str) -> None:
     command = _command(kind, **EXAMPLES.get(kind, {}))
     assert decode_command(encode_command(command)) == command
-    single = Command(seq=1, stamp=1.0, sender="ground", target=4, kind=kind, **EXAMPLES.get(kind, {}))  # type: ignore[arg-type]
+    fields = EXAMPLES.get(kind, {})
+    single = Command(seq=1, stamp=1.0, sender="ground", target=4, kind=kind, **fields)  # type: ignore[arg-type]
     assert decode_command(encode_command(single)).target == 4
 
 
@@ -183,8 +184,15 @@ def test_keys_and_ids_parsed_back() -> None:
     assert keys.alive_all("blue") == "visswarm/blue/alive/*"
     assert keys.mission_key("blue") == "visswarm/blue/mission"
     assert keys.id_from_key("visswarm/blue/pose/12", "pose", "blue") == 12
-    for bad in ("visswarm/blue/pose/0", "visswarm/blue/pose/x", "visswarm/blue/status/3",
-                "visswarm/red/pose/3", "visswarm/blue/pose/3/extra", "visswarm/blue/pose/256"):  # fmt: skip
+    bad_keys = (
+        "visswarm/blue/pose/0",
+        "visswarm/blue/pose/x",
+        "visswarm/blue/status/3",
+        "visswarm/red/pose/3",
+        "visswarm/blue/pose/3/x",
+        "visswarm/blue/pose/256",
+    )
+    for bad in bad_keys:
         with pytest.raises(ValueError):
             keys.id_from_key(bad, "pose", "blue")
     with pytest.raises(ValueError):

@@ -27,7 +27,8 @@ def _get(config: object, key: str) -> object:
 
 
 def test_config_defaults_to_peer_without_multicast() -> None:
-    config = build_config(ZenohSettings(listen=("tcp/127.0.0.1:45999",), connect=("tcp/1.2.3.4:1",)))
+    settings = ZenohSettings(listen=("tcp/127.0.0.1:45999",), connect=("tcp/1.2.3.4:1",))
+    config = build_config(settings)
     assert _get(config, "mode") == "peer"
     assert _get(config, "scouting/multicast/enabled") is False
     assert _get(config, "listen/endpoints") == ["tcp/127.0.0.1:45999"]

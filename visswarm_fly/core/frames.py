@@ -13,21 +13,38 @@ from numpy.typing import ArrayLike, NDArray
 FloatArray = NDArray[np.float64]
 
 
-def rz(alpha: float) -> FloatArray:
-    """Rotation about z by `alpha` (rad, counter-clockwise), spec Rz(α)."""
-    c, s = np.cos(alpha), np.sin(alpha)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+def rz(alpha: ArrayLike) -> FloatArray:
+    """Rotation about z by `alpha` (rad, counter-clockwise), spec Rz(α).
+
+    A scalar gives one (3, 3) matrix; an array of angles (...) gives a stack (..., 3, 3).
+    """
+    a = np.asarray(alpha, dtype=float)
+    c, s = np.cos(a), np.sin(a)
+    zero, one = np.zeros_like(a), np.ones_like(a)
+    rows = [np.stack([c, -s, zero], -1), np.stack([s, c, zero], -1)]
+    return np.stack([*rows, np.stack([zero, zero, one], -1)], axis=-2)
 
 
-def world_to_local(x: ArrayLike, p_agent: ArrayLike, heading: float) -> FloatArray:
-    """t_W→L(x) = Rz(-ψ)(x - p_agent): world points (m) into the agent's local frame L."""
+def _rotate_z(v: FloatArray, alpha: ArrayLike) -> FloatArray:
+    """Rz(alpha) v for vectors (..., 3); alpha a scalar or one angle per vector (...)."""
+    a = np.asarray(alpha, dtype=float)
+    c, s = np.cos(a), np.sin(a)
+    return np.stack([c * v[..., 0] - s * v[..., 1], s * v[..., 0] + c * v[..., 1], v[..., 2]], -1)
+
+
+def world_to_local(x: ArrayLike, p_agent: ArrayLike, heading: ArrayLike) -> FloatArray:
+    """t_W→L(x) = Rz(-ψ)(x - p_agent): world points (m) into the agent's local frame L.
+
+    `p_agent` and `heading` broadcast against the points: one agent for all of them, or
+    one agent position (..., 3) and heading (...) per point (the batched simulator).
+    """
     d = np.asarray(x, dtype=float) - np.asarray(p_agent, dtype=float)
-    return d @ rz(-heading).T
+    return _rotate_z(d, -np.asarray(heading, dtype=float))
 
 
-def local_to_world_vector(v: ArrayLike, heading: float) -> FloatArray:
-    """Rotate a free vector (an acceleration) from L into W: Rz(ψ) v."""
-    return np.asarray(v, dtype=float) @ rz(heading).T
+def local_to_world_vector(v: ArrayLike, heading: ArrayLike) -> FloatArray:
+    """Rotate a free vector (an acceleration) from L into W: Rz(ψ) v (heading per vector or one)."""
+    return _rotate_z(np.asarray(v, dtype=float), heading)
 
 
 def cartesian_to_spherical(x: ArrayLike) -> FloatArray:

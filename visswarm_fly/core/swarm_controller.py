@@ -14,14 +14,12 @@ section 2). Neighbours come as CSR: agent i's neighbours are rows starts[i]:star
 
 from __future__ import annotations
 
-import itertools
-
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from visswarm_fly.core.augmented import AugmentedController
 from visswarm_fly.core.frames import local_to_world_vector, world_to_local
-from visswarm_fly.core.observation import neighbours_in_view
+from visswarm_fly.core.observation import add_position_noise, visible_mask
 from visswarm_fly.core.params import ControllerConfig, ObservationConfig
 from visswarm_fly.core.pid import BoolArray, FloatArray, as_mask
 from visswarm_fly.core.visual import visual_accelerations_batch
@@ -35,22 +33,17 @@ def visible_neighbours(
     config: ObservationConfig,
     rng: np.random.Generator | None,
 ) -> tuple[FloatArray, IntArray]:
-    """Apply `observation.neighbours_in_view` to every agent's CSR block.
+    """`observation.neighbours_in_view` for every agent's CSR block at once.
 
-    Returns the kept (noisy) offsets in L and their new CSR `starts` (N+1,). Without noise,
-    range limit or blind spots every neighbour is visible and the input is returned as is.
+    The same two steps on all T rows together: noise (`add_position_noise`), then the range
+    and blind-spot filter (`visible_mask`) on the noisy offsets. Returns the kept offsets in
+    L (M, 3) and their CSR `starts` (N+1,): agent i keeps rows starts[i]:starts[i+1].
     """
-    if config.noise_std == 0.0 and config.range is None and config.blind_spots == "none":
-        return offsets_local, starts
-    blocks = [
-        neighbours_in_view(offsets_local[a:b], config, rng)
-        for a, b in itertools.pairwise(starts.tolist())
-    ]
-    counts = np.array([len(block) for block in blocks], dtype=np.int64)
-    new_starts = np.zeros(len(blocks) + 1, dtype=np.int64)
-    np.cumsum(counts, out=new_starts[1:])
-    kept = np.concatenate(blocks) if blocks else np.zeros((0, 3))
-    return np.ascontiguousarray(kept.reshape(-1, 3), dtype=np.float64), new_starts
+    noisy = add_position_noise(offsets_local, config.noise_std, rng)
+    keep = visible_mask(noisy, config)
+    kept_before = np.zeros(len(keep) + 1, dtype=np.int64)
+    np.cumsum(keep, out=kept_before[1:])
+    return np.ascontiguousarray(noisy[keep]), kept_before[starts]
 
 
 class SwarmController:
@@ -134,7 +127,10 @@ class SwarmController:
         others = np.asarray(neighbour_positions, dtype=float).reshape(-1, 3)
         csr = np.asarray(starts, dtype=np.int64).reshape(self.n + 1)
         owner = np.repeat(np.arange(self.n), np.diff(csr))
-        offsets = world_to_local(others, p[owner], psi[owner])
+        # A non-finite neighbour (bad input) is dropped by the view filter; rotating it first
+        # makes inf * 0 = nan, which is expected and harmless here.
+        with np.errstate(invalid="ignore"):
+            offsets = world_to_local(others, p[owner], psi[owner])
         seen, seen_starts = visible_neighbours(offsets, csr, self.observation, self.rng)
         c, o = self.controller, self.observation
         a_local = visual_accelerations_batch(

@@ -1,0 +1,189 @@
+"""Every lifecycle transition and every refusal, from commands and vehicle events."""
+
+from __future__ import annotations
+
+import pytest
+
+from visswarm_fly.agent.lifecycle import (
+    Goto,
+    Hold,
+    Land,
+    Lifecycle,
+    Release,
+    Request,
+    SetDirection,
+    SetSpeed,
+    SetTarget,
+    State,
+    StopCommanding,
+    SwarmOff,
+    SwarmOn,
+    Takeoff,
+)
+
+
+def at(state: State) -> Lifecycle:
+    return Lifecycle(state)
+
+
+def test_full_flight_sequence() -> None:
+    life = Lifecycle()
+    d = life.request(Request("takeoff", altitude=10.0))
+    assert d.accepted and d.effects == (Takeoff(10.0),) and life.state is State.TAKING_OFF
+    assert life.on_airborne().accepted and life.state is State.HOLD
+    d = life.request(Request("goto", position=(1.0, 2.0, 10.0)))
+    assert d.effects == (Goto((1.0, 2.0, 10.0)),) and life.state is State.GOTO
+    d = life.request(Request("swarm", on=True))
+    assert d.effects == (SwarmOn(),) and life.state is State.SWARM and life.swarm_on
+    assert life.request(Request("target", position=(5.0, 0.0, 10.0))).effects == (
+        SetTarget((5.0, 0.0, 10.0)),
+    )
+    assert life.request(Request("direction", direction=(1.0, 0.0, 0.0))).effects == (
+        SetDirection((1.0, 0.0, 0.0)),
+    )
+    assert life.request(Request("release")).effects == (Release(),)
+    assert not life.has_target
+    assert life.request(Request("speed", on=True, speed_target=2.0)).effects == (
+        SetSpeed(True, 2.0),
+    )
+    assert life.speed_on
+    d = life.request(Request("land"))
+    assert d.effects == (Land(),) and life.state is State.LANDING
+    assert life.on_landed().accepted and life.state is State.IDLE
+    assert not life.speed_on and not life.has_target
+
+
+@pytest.mark.parametrize(
+    ("state", "request_", "reason_part"),
+    [
+        (State.TAKING_OFF, Request("takeoff", altitude=5.0), "takeoff only from idle"),
+        (State.SWARM, Request("takeoff", altitude=5.0), "takeoff only from idle"),
+        (State.IDLE, Request("takeoff"), "positive altitude"),
+        (State.IDLE, Request("takeoff", altitude=-1.0), "positive altitude"),
+        (State.IDLE, Request("hold"), "hold only in the air"),
+        (State.IDLE, Request("land"), "land only in the air"),
+        (State.IDLE, Request("abort"), "abort only in the air"),
+        (State.IDLE, Request("goto", position=(0.0, 0.0, 5.0)), "goto only from"),
+        (State.TAKING_OFF, Request("goto", position=(0.0, 0.0, 5.0)), "goto only from"),
+        (State.LANDING, Request("goto", position=(0.0, 0.0, 5.0)), "goto only from"),
+        (State.HOLD, Request("goto"), "needs a position"),
+        (State.IDLE, Request("swarm", on=True), "swarm on only from"),
+        (State.TAKING_OFF, Request("swarm", on=True), "swarm on only from"),
+        (State.LANDING, Request("swarm", on=True), "swarm on only from"),
+        (State.HOLD, Request("swarm"), "needs on or off"),
+        (State.HOLD, Request("target", position=(0.0, 0.0, 5.0)), "only with the swarm on"),
+        (State.GOTO, Request("direction", direction=(1.0, 0.0, 0.0)), "only with the swarm on"),
+        (State.HOLD, Request("release"), "only with the swarm on"),
+        (State.IDLE, Request("speed", on=True), "only with the swarm on"),
+        (State.SWARM, Request("speed"), "needs on or off"),
+        (State.SWARM, Request("target"), "needs a position"),
+        (State.SWARM, Request("direction"), "needs a unit vector"),
+        (State.HOLD, Request("mission"), "only on the ground"),
+        (State.IDLE, Request("dance"), "unknown command"),
+    ],
+)
+def test_refusals_keep_state_and_say_why(state: State, request_: Request, reason_part: str) -> None:
+    life = at(state)
+    decision = life.request(request_)
+    assert not decision.accepted
+    assert reason_part in decision.reason
+    assert decision.effects == ()
+    assert life.state is state
+
+
+@pytest.mark.parametrize("state", [State.TAKING_OFF, State.GOTO, State.SWARM, State.FAILSAFE])
+def test_hold_from_every_airborne_state(state: State) -> None:
+    life = at(state)
+    d = life.request(Request("hold"))
+    assert d.accepted and d.effects == (Hold(),) and life.state is State.HOLD
+
+
+@pytest.mark.parametrize("state", [State.HOLD, State.GOTO, State.SWARM, State.FAILSAFE])
+def test_abort_holds_then_lands(state: State) -> None:
+    life = at(state)
+    d = life.request(Request("abort"))
+    assert d.effects == (Hold(), Land()) and life.state is State.LANDING
+
+
+def test_land_while_landing_is_accepted_without_effect() -> None:
+    life = at(State.LANDING)
+    for kind in ("land", "abort"):
+        d = life.request(Request(kind))
+        assert d.accepted and d.effects == () and life.state is State.LANDING
+
+
+def test_swarm_on_twice_and_off_twice() -> None:
+    life = at(State.SWARM)
+    assert life.request(Request("swarm", on=True)).effects == ()
+    d = life.request(Request("swarm", on=False))
+    assert d.effects == (SwarmOff(), Hold()) and life.state is State.HOLD
+    d = life.request(Request("swarm", on=False))
+    assert d.accepted and d.effects == () and life.state is State.HOLD
+
+
+def test_swarm_on_sets_target_to_own_position_flag() -> None:
+    life = at(State.HOLD)
+    life.request(Request("swarm", on=True))
+    assert life.has_target  # SwarmOn: the agent sets the target to where it is
+
+
+def test_passive_commands_never_change_state() -> None:
+    for state in State:
+        life = at(state)
+        assert life.request(Request("heartbeat")).accepted
+        assert life.state is state
+    assert at(State.IDLE).request(Request("mission")).accepted
+
+
+def test_takeoff_failure_returns_to_idle() -> None:
+    life = at(State.TAKING_OFF)
+    assert life.on_takeoff_failed("arm refused").accepted
+    assert life.state is State.IDLE and life.last_reason == "arm refused"
+    assert not at(State.HOLD).on_takeoff_failed("x").accepted
+
+
+def test_airborne_event_only_when_taking_off() -> None:
+    assert not at(State.IDLE).on_airborne().accepted
+    life = at(State.SWARM)
+    assert not life.on_airborne().accepted and life.state is State.SWARM
+
+
+def test_landed_event() -> None:
+    assert not at(State.IDLE).on_landed().accepted
+    assert not at(State.TAKING_OFF).on_landed().accepted  # still on the ground before lift-off
+    for state in (State.HOLD, State.GOTO, State.SWARM, State.LANDING, State.FAILSAFE):
+        life = at(state)
+        assert life.on_landed().accepted and life.state is State.IDLE
+
+
+@pytest.mark.parametrize("state", [State.GOTO, State.SWARM])
+def test_safety_hold_from_commanded_states(state: State) -> None:
+    life = at(state)
+    d = life.on_safety_hold("outside geofence")
+    assert d.accepted and d.effects == (Hold(),) and life.state is State.HOLD
+    assert life.last_reason == "outside geofence"
+
+
+@pytest.mark.parametrize("state", [State.IDLE, State.HOLD, State.LANDING, State.FAILSAFE])
+def test_safety_hold_ignored_when_not_commanding(state: State) -> None:
+    life = at(state)
+    assert not life.on_safety_hold("x").accepted and life.state is state
+
+
+def test_safety_land_from_any_airborne_state() -> None:
+    for state in (State.TAKING_OFF, State.HOLD, State.GOTO, State.SWARM, State.FAILSAFE):
+        life = at(state)
+        d = life.on_safety_land("ground station silent")
+        assert d.effects == (Land(),) and life.state is State.LANDING
+    assert not at(State.IDLE).on_safety_land("x").accepted
+
+
+def test_failsafe_stops_commanding_and_only_a_command_leaves_it() -> None:
+    life = at(State.SWARM)
+    d = life.on_failsafe("offboard lost")
+    assert d.effects == (StopCommanding(),) and life.state is State.FAILSAFE
+    assert not life.on_failsafe("again").accepted and life.state is State.FAILSAFE
+    assert not life.on_airborne().accepted and life.state is State.FAILSAFE
+    assert life.request(Request("swarm", on=True)).effects == (SwarmOn(),)
+    for state in (State.IDLE, State.LANDING):
+        assert not at(state).on_failsafe("x").accepted

@@ -1,0 +1,327 @@
+"""The agent's lifecycle: a pure state machine from commands and vehicle events to effects.
+
+No I/O and no clocks: the agent feeds it ground-station commands (`request`) and facts about
+the vehicle (`on_*` events); it answers with a `Decision` (accepted or refused with a
+reason, and the effects to carry out, in order). The agent carries the effects out on the
+vehicle and the swarm controller, and acknowledges the command in `status/<id>`.
+
+    idle --takeoff--> taking_off --(airborne)--> hold --goto--> goto --swarm on--> swarm
+    swarm: target / direction / release / speed on|off; swarm off -> hold
+    any airborne state --land--> landing --(landed)--> idle
+    any airborne state --hold--> hold;  abort = hold, then land
+    safety (ground silent, stale position, geofence) -> hold (or land) with a reason
+    offboard lost / link lost / watchdog -> failsafe: the agent stops commanding and the
+    autopilot's own failsafe acts; only a command (hold, land, goto, swarm on) leaves it.
+
+Swarm on first sets the target controller to the agent's current position (as in the real
+flights): the swarm starts in place, and leaders get their targets by later commands.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import StrEnum
+
+Vec3 = tuple[float, float, float]
+
+
+class State(StrEnum):
+    IDLE = "idle"  # on the ground (landed, disarmed or about to arm)
+    TAKING_OFF = "taking_off"
+    HOLD = "hold"  # airborne, the autopilot holds position
+    GOTO = "goto"  # airborne, flying to / holding a position setpoint
+    SWARM = "swarm"  # airborne, the swarm controller commands accelerations
+    LANDING = "landing"
+    FAILSAFE = "failsafe"  # we stopped commanding; the autopilot's failsafe acts
+
+
+AIRBORNE = frozenset({State.TAKING_OFF, State.HOLD, State.GOTO, State.SWARM, State.FAILSAFE})
+
+
+# ---- effects: what the agent must do, in order ----
+
+
+@dataclass(frozen=True)
+class Takeoff:
+    altitude: float  # m above home
+
+
+@dataclass(frozen=True)
+class Hold:
+    """Leave offboard (if in it) and let the autopilot hold position."""
+
+
+@dataclass(frozen=True)
+class Land:
+    """Leave offboard (if in it) and land."""
+
+
+@dataclass(frozen=True)
+class Goto:
+    position: Vec3  # local ENU about the mission origin, m
+
+
+@dataclass(frozen=True)
+class SwarmOn:
+    """Target := current position, reset the controller, start offboard accelerations."""
+
+
+@dataclass(frozen=True)
+class SwarmOff:
+    """Stop offboard accelerations (the agent then holds)."""
+
+
+@dataclass(frozen=True)
+class SetTarget:
+    position: Vec3  # local ENU, m
+
+
+@dataclass(frozen=True)
+class SetDirection:
+    direction: Vec3  # unit vector, ENU
+
+
+@dataclass(frozen=True)
+class Release:
+    """Drop the target: the agent becomes a follower."""
+
+
+@dataclass(frozen=True)
+class SetSpeed:
+    on: bool
+    target: float | None = None  # m/s
+
+
+@dataclass(frozen=True)
+class StopCommanding:
+    """Stop sending setpoints; the autopilot's failsafe acts."""
+
+
+Effect = (
+    Takeoff
+    | Hold
+    | Land
+    | Goto
+    | SwarmOn
+    | SwarmOff
+    | SetTarget
+    | SetDirection
+    | Release
+    | SetSpeed
+    | StopCommanding
+)
+
+
+@dataclass(frozen=True)
+class Decision:
+    accepted: bool
+    reason: str = ""
+    effects: tuple[Effect, ...] = field(default=())
+
+
+def _refuse(reason: str) -> Decision:
+    return Decision(False, reason)
+
+
+def _accept(*effects: Effect, reason: str = "") -> Decision:
+    return Decision(True, reason, effects)
+
+
+@dataclass(frozen=True)
+class Request:
+    """A ground-station command, as the lifecycle sees it (kinds of `fadar.messages.Command`)."""
+
+    kind: str
+    altitude: float | None = None
+    position: Vec3 | None = None
+    direction: Vec3 | None = None
+    on: bool | None = None
+    speed_target: float | None = None
+
+
+# Commands handled outside the state machine (they never change the state).
+PASSIVE_KINDS = frozenset({"heartbeat", "mission"})
+
+
+class Lifecycle:
+    """The state and the rules. `state` is read by status; change it only through methods."""
+
+    def __init__(self, state: State = State.IDLE) -> None:
+        self.state = state
+        self.speed_on = False
+        self.has_target = False
+        self.last_reason = ""
+
+    @property
+    def airborne(self) -> bool:
+        return self.state in AIRBORNE
+
+    @property
+    def swarm_on(self) -> bool:
+        return self.state is State.SWARM
+
+    # ---- ground-station commands ----
+
+    def request(self, req: Request) -> Decision:
+        """Decide on one command; on acceptance the state changes at once."""
+        handler = getattr(self, f"_cmd_{req.kind}", None)
+        if handler is None:
+            return _refuse(f"unknown command {req.kind!r}")
+        decision: Decision = handler(req)
+        return decision
+
+    def _cmd_heartbeat(self, req: Request) -> Decision:
+        return _accept()
+
+    def _cmd_mission(self, req: Request) -> Decision:
+        if self.state is not State.IDLE:
+            return _refuse(f"mission settings change only on the ground, state is {self.state}")
+        return _accept()
+
+    def _cmd_takeoff(self, req: Request) -> Decision:
+        if req.altitude is None or not req.altitude > 0.0:
+            return _refuse("takeoff needs a positive altitude")
+        if self.state is not State.IDLE:
+            return _refuse(f"takeoff only from idle, state is {self.state}")
+        self.state = State.TAKING_OFF
+        return _accept(Takeoff(req.altitude))
+
+    def _cmd_hold(self, req: Request) -> Decision:
+        if not self.airborne:
+            return _refuse(f"hold only in the air, state is {self.state}")
+        self.state = State.HOLD
+        return _accept(Hold())
+
+    def _cmd_land(self, req: Request) -> Decision:
+        if self.state is State.LANDING:
+            return _accept(reason="already landing")
+        if not self.airborne:
+            return _refuse(f"land only in the air, state is {self.state}")
+        self.state = State.LANDING
+        return _accept(Land())
+
+    def _cmd_abort(self, req: Request) -> Decision:
+        if self.state is State.LANDING:
+            return _accept(reason="already landing")
+        if not self.airborne:
+            return _refuse(f"abort only in the air, state is {self.state}")
+        self.state = State.LANDING
+        return _accept(Hold(), Land())
+
+    def _cmd_goto(self, req: Request) -> Decision:
+        if req.position is None:
+            return _refuse("goto needs a position")
+        if self.state not in (State.HOLD, State.GOTO, State.FAILSAFE):
+            return _refuse(f"goto only from hold, goto or failsafe, state is {self.state}")
+        self.state = State.GOTO
+        return _accept(Goto(req.position))
+
+    def _cmd_swarm(self, req: Request) -> Decision:
+        if req.on is None:
+            return _refuse("swarm needs on or off")
+        if req.on:
+            if self.state is State.SWARM:
+                return _accept(reason="swarm already on")
+            if self.state not in (State.HOLD, State.GOTO, State.FAILSAFE):
+                return _refuse(f"swarm on only from hold, goto or failsafe, state is {self.state}")
+            self.state = State.SWARM
+            self.has_target = True
+            self.speed_on = False
+            return _accept(SwarmOn())
+        if self.state is not State.SWARM:
+            return _accept(reason="swarm already off")
+        self.state = State.HOLD
+        return _accept(SwarmOff(), Hold())
+
+    def _in_swarm(self, what: str) -> Decision | None:
+        if self.state is not State.SWARM:
+            return _refuse(f"{what} only with the swarm on, state is {self.state}")
+        return None
+
+    def _cmd_target(self, req: Request) -> Decision:
+        if req.position is None:
+            return _refuse("target needs a position")
+        refusal = self._in_swarm("target")
+        if refusal:
+            return refusal
+        self.has_target = True
+        return _accept(SetTarget(req.position))
+
+    def _cmd_direction(self, req: Request) -> Decision:
+        if req.direction is None:
+            return _refuse("direction needs a unit vector")
+        refusal = self._in_swarm("direction")
+        if refusal:
+            return refusal
+        self.has_target = True
+        return _accept(SetDirection(req.direction))
+
+    def _cmd_release(self, req: Request) -> Decision:
+        refusal = self._in_swarm("release")
+        if refusal:
+            return refusal
+        self.has_target = False
+        return _accept(Release())
+
+    def _cmd_speed(self, req: Request) -> Decision:
+        if req.on is None:
+            return _refuse("speed needs on or off")
+        refusal = self._in_swarm("speed")
+        if refusal:
+            return refusal
+        self.speed_on = req.on
+        return _accept(SetSpeed(req.on, req.speed_target))
+
+    # ---- vehicle and safety events ----
+
+    def on_airborne(self) -> Decision:
+        """Take-off finished (the vehicle reached its take-off altitude)."""
+        if self.state is not State.TAKING_OFF:
+            return _refuse(f"not taking off, state is {self.state}")
+        self.state = State.HOLD
+        return _accept()
+
+    def on_takeoff_failed(self, reason: str) -> Decision:
+        """Arming or take-off was refused: back on the ground, with the reason."""
+        if self.state is not State.TAKING_OFF:
+            return _refuse(f"not taking off, state is {self.state}")
+        self.state = State.IDLE
+        self.last_reason = reason
+        return _accept(reason=reason)
+
+    def on_landed(self) -> Decision:
+        """The vehicle is on the ground (landed, or disarmed)."""
+        if self.state in (State.IDLE, State.TAKING_OFF):
+            return _refuse(f"landed event ignored in {self.state}")
+        self.state = State.IDLE
+        self.has_target = False
+        self.speed_on = False
+        return _accept()
+
+    def on_safety_hold(self, reason: str) -> Decision:
+        """A safety check asks for hold (stale position, geofence, ground station silent)."""
+        if self.state not in (State.GOTO, State.SWARM):
+            return _refuse(f"already not commanding in {self.state}")
+        self.state = State.HOLD
+        self.last_reason = reason
+        return _accept(Hold(), reason=reason)
+
+    def on_safety_land(self, reason: str) -> Decision:
+        """A safety check asks for landing (ground station silent for long)."""
+        if not self.airborne:
+            return _refuse(f"not airborne in {self.state}")
+        self.state = State.LANDING
+        self.last_reason = reason
+        return _accept(Land(), reason=reason)
+
+    def on_failsafe(self, reason: str) -> Decision:
+        """Offboard refused or lost, autopilot link lost, or the watchdog braked and held.
+
+        We stop commanding and leave the vehicle to the autopilot; only a command re-enters.
+        """
+        if self.state in (State.IDLE, State.LANDING, State.FAILSAFE):
+            self.last_reason = reason
+            return _refuse(f"failsafe noted in {self.state}")
+        self.state = State.FAILSAFE
+        self.last_reason = reason
+        return _accept(StopCommanding(), reason=reason)

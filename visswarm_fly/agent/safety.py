@@ -1,0 +1,151 @@
+"""The agent's safety decisions: pure functions of the facts, with every timestamp passed in.
+
+Nothing here reads a clock or touches the vehicle: the control loop gathers the facts
+(times in seconds on one monotonic clock, positions in local ENU about the mission origin,
+m), asks these functions, and carries out what they say. That keeps every reaction
+unit-testable with exact times.
+
+Reactions (docs/agent.md lists them with their timeouts):
+
+- ground station silent > `flight.ground_hold_after`: hold; > `flight.ground_land_after`: land
+- own position invalid (no fix, non-finite) or older than `flight.pose_timeout`: hold
+- outside `flight.geofence` (box, or cylinder with floor and ceiling): hold and report
+- every acceleration command is clamped to `flight.max_accel` (norm) and stops pushing
+  along the velocity once the speed reaches `flight.max_speed`; every velocity command is
+  clamped to `flight.max_speed` (norm); a non-finite command becomes zero.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import StrEnum
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from visswarm_fly.mission.schema import BoxFence, CylinderFence, FlightConfig
+
+FloatArray = NDArray[np.float64]
+
+
+class Reaction(StrEnum):
+    """What a safety check asks for, in rising severity."""
+
+    OK = "ok"
+    HOLD = "hold"
+    LAND = "land"
+
+
+_SEVERITY = {Reaction.OK: 0, Reaction.HOLD: 1, Reaction.LAND: 2}
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """One check's reaction and, unless OK, why (goes into status `last_error`)."""
+
+    reaction: Reaction
+    reason: str = ""
+
+
+OK = Verdict(Reaction.OK)
+
+
+def worst(*verdicts: Verdict) -> Verdict:
+    """The most severe of several verdicts (the first of equals), OK if none."""
+    result = OK
+    for verdict in verdicts:
+        if _SEVERITY[verdict.reaction] > _SEVERITY[result.reaction]:
+            result = verdict
+    return result
+
+
+def ground_link_verdict(now: float, last_heard: float, flight: FlightConfig) -> Verdict:
+    """Ground station silence: hold after `ground_hold_after` s, land after `ground_land_after` s.
+
+    `last_heard` is when the last valid command or heartbeat arrived (or when the agent
+    started, if nothing ever did). Only meaningful in the air; the caller skips it on the ground.
+    """
+    silent = now - last_heard
+    if silent > flight.ground_land_after:
+        return Verdict(Reaction.LAND, f"ground station silent for {silent:.1f} s")
+    if silent > flight.ground_hold_after:
+        return Verdict(Reaction.HOLD, f"ground station silent for {silent:.1f} s")
+    return OK
+
+
+def own_position_verdict(
+    now: float, stamp: float | None, position: ArrayLike | None, flight: FlightConfig
+) -> Verdict:
+    """Own position missing, non-finite, or older than `pose_timeout` s: hold."""
+    if stamp is None or position is None:
+        return Verdict(Reaction.HOLD, "own position invalid: no position")
+    p = np.asarray(position, dtype=float)
+    if p.shape != (3,) or not np.all(np.isfinite(p)):
+        return Verdict(Reaction.HOLD, "own position invalid: not finite")
+    age = now - stamp
+    if age > flight.pose_timeout:
+        return Verdict(Reaction.HOLD, f"own position stale: {age:.2f} s old")
+    return OK
+
+
+def geofence_verdict(position: ArrayLike, fence: BoxFence | CylinderFence | None) -> Verdict:
+    """Outside the mission geofence (local ENU, m): hold and report. No fence: OK."""
+    if fence is None:
+        return OK
+    p = np.asarray(position, dtype=float)
+    point = (float(p[0]), float(p[1]), float(p[2]))
+    if fence.contains(point):
+        return OK
+    return Verdict(
+        Reaction.HOLD,
+        f"outside geofence at ({point[0]:.1f}, {point[1]:.1f}, {point[2]:.1f})",
+    )
+
+
+def clamp_norm(vector: ArrayLike, limit: float) -> FloatArray:
+    """`vector` (3,) scaled down to norm `limit` if longer; a non-finite vector becomes zero."""
+    v = np.asarray(vector, dtype=float).reshape(3)
+    if not np.all(np.isfinite(v)):
+        return np.zeros(3)
+    norm = float(np.linalg.norm(v))
+    if norm > limit > 0.0:
+        return v * (limit / norm)
+    if limit <= 0.0:
+        return np.zeros(3)
+    return v.copy()
+
+
+def clamp_acceleration(
+    acceleration: ArrayLike, velocity: ArrayLike, max_accel: float, max_speed: float
+) -> FloatArray:
+    """An acceleration command (m/s², any frame) safe to send.
+
+    Clamped to norm `max_accel`; when the speed |velocity| (same frame, m/s) is at or
+    above `max_speed`, the part of the command that would speed the vehicle up further
+    (the positive component along the velocity) is removed, so the swarm never
+    accelerates past the limit but can always brake and turn.
+    """
+    a = clamp_norm(acceleration, max_accel)
+    v = np.asarray(velocity, dtype=float).reshape(3)
+    if not np.all(np.isfinite(v)):
+        return a
+    speed = float(np.linalg.norm(v))
+    if speed >= max_speed and speed > 0.0:
+        unit = v / speed
+        along = float(a @ unit)
+        if along > 0.0:
+            a = a - along * unit
+    return a
+
+
+def clamp_velocity(velocity: ArrayLike, max_speed: float) -> FloatArray:
+    """A velocity command (m/s) clamped to norm `max_speed`; non-finite becomes zero."""
+    return clamp_norm(velocity, max_speed)
+
+
+def clamp_yaw_rate(rate: float, limit: float) -> float:
+    """A yaw-rate command (rad/s) within ±`limit`; non-finite becomes zero."""
+    if not math.isfinite(rate):
+        return 0.0
+    return max(-limit, min(limit, rate))

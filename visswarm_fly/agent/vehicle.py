@@ -1,0 +1,408 @@
+"""The autopilot link through MAVSDK 4: telemetry in, actions and offboard setpoints out.
+
+This is the one place where frames change: MAVLink speaks NED and yaw clockwise from north,
+the rest of the agent speaks local ENU about the mission origin (m, m/s) and heading ψ
+counter-clockwise from east (`visswarm_fly.core.frames`). Geodetic positions from the
+autopilot are converted to ENU about the mission origin here too (`fadar.geodesy`).
+
+Why the synchronous MAVSDK plugin objects: `mavsdk.asyncio`'s plugins are thin
+`run_in_executor` shims over exactly these objects. The watchdog must command the vehicle
+from its own thread while the event loop is stalled, and two plugin instances on one
+system would each keep their own setpoint stream, so the agent holds one set of sync
+plugins, calls the quick ones (setpoint updates) directly and offloads the ones that wait
+for an ACK (`asyncio.to_thread`). Telemetry callbacks run on MAVSDK's thread and only
+update a locked snapshot.
+
+Setpoint paths (see docs/agent.md):
+- heading rate 0 (the usual case): the Offboard plugin's acceleration setpoint
+  (`set_acceleration_ned`), re-sent by MAVSDK at 20 Hz; go-to with `set_position_ned`.
+- heading rate != 0: the Offboard plugin's acceleration setpoint carries no yaw, so the agent
+  sends SET_POSITION_TARGET_LOCAL_NED itself through the MavlinkDirect plugin with a type
+  mask of acceleration + yaw rate (position + yaw rate for go-to) every control tick, and
+  enters offboard with MAV_CMD_DO_SET_MODE (PX4 custom main mode 6), as PX4 expects.
+Every setpoint is clamped to the flight limits here, just before it leaves the process.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import json
+import math
+import threading
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from visswarm_fly.agent.safety import clamp_acceleration, clamp_velocity, clamp_yaw_rate
+from visswarm_fly.core.frames import enu_to_ned, heading_to_yaw, ned_to_enu, yaw_to_heading
+from visswarm_fly.fadar.geodesy import geodetic_to_enu
+from visswarm_fly.mission.schema import Origin
+
+# SET_POSITION_TARGET_LOCAL_NED type mask bits (POSITION_TARGET_TYPEMASK): a set bit ignores.
+_IGNORE_POS = 1 | 2 | 4
+_IGNORE_VEL = 8 | 16 | 32
+_IGNORE_ACC = 64 | 128 | 256
+_IGNORE_YAW = 1024
+MASK_ACCEL_YAW_RATE = _IGNORE_POS | _IGNORE_VEL | _IGNORE_YAW  # 1087
+MASK_POSITION_YAW_RATE = _IGNORE_VEL | _IGNORE_ACC | _IGNORE_YAW  # 1528
+MASK_VELOCITY_YAW_RATE = _IGNORE_POS | _IGNORE_ACC | _IGNORE_YAW  # 1479
+MAV_FRAME_LOCAL_NED = 1
+MAV_CMD_DO_SET_MODE = 176
+PX4_MAIN_MODE_OFFBOARD = 6
+MAX_YAW_RATE = 1.0  # rad/s: no mission needs a faster sweep; a cap against a bad config
+
+
+Vec3 = tuple[float, float, float]
+
+
+class VehicleError(RuntimeError):
+    """The autopilot refused or did not answer (the message says what and why)."""
+
+
+@dataclass(frozen=True)
+class Limits:
+    """What any setpoint may ask: m/s², m/s, rad/s."""
+
+    max_accel: float
+    max_speed: float
+    max_yaw_rate: float = MAX_YAW_RATE
+
+
+@dataclass(frozen=True)
+class VehicleSnapshot:
+    """The latest telemetry; `*_stamp` are `time.monotonic()` s at receipt (None: never)."""
+
+    connected: bool = False
+    position_stamp: float | None = None
+    position: np.ndarray | None = None  # ENU about the mission origin, m
+    lat: float = math.nan
+    lon: float = math.nan
+    alt: float = math.nan  # m AMSL
+    relative_alt: float = math.nan  # m above home
+    velocity_stamp: float | None = None
+    velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))  # ENU m/s
+    velocity_ned: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    local_ned: np.ndarray | None = None  # the autopilot's own local frame, m
+    heading: float = 0.0  # ENU ψ, rad
+    armed: bool = False
+    in_air: bool = False
+    flight_mode: str = "UNKNOWN"
+    battery: float | None = None  # % remaining
+    fix_type: int = 0
+    global_ok: bool = False
+    home_ok: bool = False
+
+
+_MODE_NAMES = {
+    0: "UNKNOWN", 1: "READY", 2: "TAKEOFF", 3: "HOLD", 4: "MISSION", 5: "RETURN_TO_LAUNCH",
+    6: "LAND", 7: "OFFBOARD", 8: "FOLLOW_ME", 9: "MANUAL", 10: "ALTCTL", 11: "POSCTL",
+    12: "ACRO", 13: "STABILIZED", 14: "RATTITUDE",
+}  # fmt: skip
+
+
+class Vehicle:
+    """One vehicle through MAVSDK 4. `connect()` first; `close()` at the end."""
+
+    def __init__(
+        self, url: str, origin: Origin, limits: Limits, direct_setpoints: bool = False
+    ) -> None:
+        self.url = url
+        self.origin = origin
+        self.limits = limits
+        # True: fly SET_POSITION_TARGET_LOCAL_NED ourselves (heading rate != 0).
+        self.direct_setpoints = direct_setpoints
+        self._lock = threading.Lock()
+        self._state: dict[str, Any] = {}
+        self._owner = "none"  # who may send setpoints: "none" | "loop" | "watchdog"
+        self._mavsdk: Any = None
+        self._system: Any = None
+        self.system_id = 0
+        self.telemetry: Any = None
+        self.action: Any = None
+        self.offboard: Any = None
+        self.direct: Any = None
+        self._boot = time.monotonic()
+        self.setpoints_sent = 0
+        self.setpoints_refused = 0
+
+    # ------------------------------------------------------------------ connection
+
+    async def connect(self, timeout: float = 20.0) -> None:
+        """Listen on `url`, wait for the autopilot, create plugins, subscribe telemetry."""
+        from mavsdk import ComponentType, Configuration, Mavsdk
+        from mavsdk.plugins.action import Action
+        from mavsdk.plugins.mavlink_direct import MavlinkDirect
+        from mavsdk.plugins.offboard import Offboard
+        from mavsdk.plugins.telemetry import Telemetry
+
+        config = Configuration.create_with_component_type(ComponentType.COMPANION_COMPUTER)
+        self._mavsdk = Mavsdk(config)
+        await asyncio.to_thread(self._mavsdk.add_any_connection_with_handle, self.url)
+        system = await asyncio.to_thread(self._mavsdk.first_autopilot, timeout)
+        if system is None:
+            raise VehicleError(f"no autopilot on {self.url} within {timeout:g} s")
+        self._system = system
+        self.system_id = int(system.get_system_id())
+        self.telemetry = Telemetry(system)
+        self.action = Action(system)
+        self.offboard = Offboard(system)
+        self.direct = MavlinkDirect(system)
+        self._subscribe()
+        with self._lock:
+            self._state["connected"] = True
+
+    def _set(self, **values: Any) -> None:
+        with self._lock:
+            self._state.update(values)
+
+    def _subscribe(self) -> None:
+        t = self.telemetry
+        t.subscribe_position(lambda p, _u: self._on_position(p))
+        t.subscribe_velocity_ned(lambda v, _u: self._on_velocity(v))
+        t.subscribe_position_velocity_ned(
+            lambda pv, _u: self._set(
+                local_ned=np.array([pv.position.north_m, pv.position.east_m, pv.position.down_m])
+            )
+        )
+        t.subscribe_heading(
+            lambda h, _u: self._set(heading=yaw_to_heading(math.radians(h.heading_deg)))
+        )
+        t.subscribe_armed(lambda a, _u: self._set(armed=bool(a)))
+        t.subscribe_in_air(lambda a, _u: self._set(in_air=bool(a)))
+        t.subscribe_flight_mode(
+            lambda m, _u: self._set(flight_mode=_MODE_NAMES.get(int(m), str(m)))
+        )
+        t.subscribe_battery(lambda b, _u: self._set(battery=_finite_or_none(b.remaining_percent)))
+        t.subscribe_gps_info(lambda g, _u: self._set(fix_type=int(g.fix_type)))
+        t.subscribe_health(
+            lambda h, _u: self._set(
+                global_ok=bool(h.is_global_position_ok), home_ok=bool(h.is_home_position_ok)
+            )
+        )
+        self._system.subscribe_is_connected(lambda c, _u: self._set(connected=bool(c)))
+        for setter, rate in ((t.set_rate_position, 30.0), (t.set_rate_velocity_ned, 30.0)):
+            # An autopilot may refuse a rate; its default rate still flows.
+            with contextlib.suppress(Exception):
+                setter(rate)
+
+    def _on_position(self, p: Any) -> None:
+        lat, lon, alt = p.latitude_deg, p.longitude_deg, p.absolute_altitude_m
+        enu = None
+        if all(math.isfinite(x) for x in (lat, lon, alt)):
+            enu = geodetic_to_enu(lat, lon, alt, self.origin).reshape(3)
+        self._set(
+            position_stamp=time.monotonic(),
+            position=enu,
+            lat=lat,
+            lon=lon,
+            alt=alt,
+            relative_alt=p.relative_altitude_m,
+        )
+
+    def _on_velocity(self, v: Any) -> None:
+        ned = (float(v.north_m_s), float(v.east_m_s), float(v.down_m_s))
+        self._set(velocity_stamp=time.monotonic(), velocity=ned_to_enu(ned), velocity_ned=ned)
+
+    def snapshot(self) -> VehicleSnapshot:
+        with self._lock:
+            return VehicleSnapshot(**self._state)
+
+    async def wait_healthy(self, timeout: float = 30.0) -> None:
+        """Wait until the autopilot reports a healthy global position and home."""
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            s = self.snapshot()
+            if s.global_ok and s.home_ok and s.position is not None:
+                return
+            await asyncio.sleep(0.1)
+        raise VehicleError(f"vehicle {self.system_id} not healthy within {timeout:g} s")
+
+    # ------------------------------------------------------------------ actions
+
+    async def _call(self, what: str, fn: Any, *args: Any) -> None:
+        try:
+            await asyncio.to_thread(fn, *args)
+        except Exception as error:
+            raise VehicleError(f"{what}: {error}") from error
+
+    async def takeoff(self, altitude: float) -> None:
+        """Arm and take off to `altitude` m above home."""
+        self.release_setpoints()
+        await self._call("set takeoff altitude", self.action.set_takeoff_altitude, altitude)
+        await self._call("arm", self.action.arm)
+        await self._call("takeoff", self.action.takeoff)
+
+    async def hold(self) -> None:
+        """Stop our setpoints and hold position (leaves offboard)."""
+        await asyncio.to_thread(self.hold_now)
+
+    async def land(self) -> None:
+        self.release_setpoints()
+        await self._call("land", self.action.land)
+
+    async def return_to_launch(self) -> None:
+        self.release_setpoints()
+        await self._call("return", self.action.return_to_launch)
+
+    # ------------------------------------------------------------------ offboard
+
+    def take_setpoints(self) -> None:
+        """The control loop owns the setpoints from now on (before entering offboard)."""
+        with self._lock:
+            self._owner = "loop"
+
+    def release_setpoints(self) -> None:
+        """Nobody sends setpoints (failsafe: let the autopilot act)."""
+        with self._lock:
+            self._owner = "none"
+
+    @property
+    def setpoint_owner(self) -> str:
+        with self._lock:
+            return self._owner
+
+    async def enter_offboard(self) -> None:
+        """Switch to offboard; a setpoint must have been sent just before (PX4 insists)."""
+        if self.direct_setpoints:
+            await self._call("offboard", self._set_mode_offboard)
+        else:
+            await self._call("offboard", self.offboard.start)
+
+    def _set_mode_offboard(self) -> None:
+        from mavsdk.plugins.mavlink_direct import MavlinkMessage
+
+        fields = {
+            "target_system": self.system_id, "target_component": 1,
+            "command": MAV_CMD_DO_SET_MODE, "confirmation": 0,
+            "param1": 1.0, "param2": float(PX4_MAIN_MODE_OFFBOARD), "param3": 0.0,
+            "param4": 0.0, "param5": 0.0, "param6": 0.0, "param7": 0.0,
+        }  # fmt: skip
+        message = MavlinkMessage("COMMAND_LONG", 0, 0, self.system_id, 1, json.dumps(fields))
+        ack = self.direct.send_command(message)
+        result = json.loads(ack.fields_json or "{}").get("result", -1)
+        if result != 0:
+            raise VehicleError(f"DO_SET_MODE offboard refused (MAV_RESULT {result})")
+
+    def command_acceleration(self, accel_enu: ArrayLike, heading_rate: float) -> bool:
+        """Send an acceleration (ENU m/s²) and heading rate (rad/s CCW); False if not ours."""
+        s = self.snapshot()
+        limits = self.limits
+        (n, e, d), yaw_rate = acceleration_setpoint(accel_enu, s.velocity, heading_rate, limits)
+        with self._lock:
+            if self._owner != "loop":
+                self.setpoints_refused += 1
+                return False
+            if self.direct_setpoints:
+                self._send_target(MASK_ACCEL_YAW_RATE, acc=(n, e, d), yaw_rate=yaw_rate)
+            else:
+                from mavsdk.plugins.offboard import AccelerationNed
+
+                self.offboard.set_acceleration_ned(AccelerationNed(n, e, d))
+            self.setpoints_sent += 1
+        return True
+
+    def command_position(self, position_enu: ArrayLike, heading_rate: float = 0.0) -> bool:
+        """Fly to a position (ENU about the mission origin, m); False if not ours or unknown."""
+        s = self.snapshot()
+        if s.position is None or s.local_ned is None:
+            return False
+        n, e, d = position_setpoint(position_enu, s.position, s.local_ned)
+        yaw_deg = math.degrees(heading_to_yaw(s.heading))
+        with self._lock:
+            if self._owner != "loop":
+                self.setpoints_refused += 1
+                return False
+            if self.direct_setpoints:
+                rate = -clamp_yaw_rate(heading_rate, self.limits.max_yaw_rate)
+                self._send_target(MASK_POSITION_YAW_RATE, pos=(n, e, d), yaw_rate=rate)
+            else:
+                from mavsdk.plugins.offboard import PositionNedYaw
+
+                self.offboard.set_position_ned(PositionNedYaw(n, e, d, yaw_deg))
+            self.setpoints_sent += 1
+        return True
+
+    def _send_target(
+        self,
+        mask: int,
+        pos: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        vel: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        acc: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        yaw_rate: float = 0.0,
+    ) -> None:
+        from mavsdk.plugins.mavlink_direct import MavlinkMessage
+
+        fields = {
+            "time_boot_ms": int((time.monotonic() - self._boot) * 1000) & 0xFFFFFFFF,
+            "target_system": self.system_id, "target_component": 1,
+            "coordinate_frame": MAV_FRAME_LOCAL_NED, "type_mask": mask,
+            "x": pos[0], "y": pos[1], "z": pos[2], "vx": vel[0], "vy": vel[1], "vz": vel[2],
+            "afx": acc[0], "afy": acc[1], "afz": acc[2], "yaw": 0.0, "yaw_rate": yaw_rate,
+        }  # fmt: skip
+        message = MavlinkMessage(
+            "SET_POSITION_TARGET_LOCAL_NED", 0, 0, self.system_id, 1, json.dumps(fields)
+        )
+        self.direct.send_message(message)
+
+    # ------------------------------------------------------------------ watchdog side (any thread)
+
+    def brake_now(self) -> None:
+        """Zero-velocity setpoint, taking the setpoints from the loop (thread-safe, no loop)."""
+        zero = clamp_velocity((0.0, 0.0, 0.0), self.limits.max_speed)
+        with self._lock:
+            self._owner = "watchdog"
+            if self.direct_setpoints:
+                self._send_target(MASK_VELOCITY_YAW_RATE, vel=(0.0, 0.0, 0.0))
+            else:
+                from mavsdk.plugins.offboard import VelocityNedYaw
+
+                yaw = math.degrees(heading_to_yaw(float(self._state.get("heading", 0.0))))
+                self.offboard.set_velocity_ned(VelocityNedYaw(*map(float, zero), yaw))
+
+    def hold_now(self) -> None:
+        """Stop our setpoints and switch to hold (blocking; thread-safe)."""
+        with self._lock:
+            self._owner = "none"
+        if not self.direct_setpoints and self.offboard.is_active():
+            self.offboard.stop()  # stops MAVSDK's re-sending and switches to Hold
+        else:
+            self.action.hold()
+
+    def close(self) -> None:
+        self.release_setpoints()
+        if self._mavsdk is not None:
+            self._mavsdk.destroy()
+            self._mavsdk = None
+
+
+def acceleration_setpoint(
+    accel_enu: ArrayLike, velocity_enu: ArrayLike, heading_rate: float, limits: Limits
+) -> tuple[Vec3, float]:
+    """ENU acceleration (m/s²) and heading rate (rad/s CCW) -> clamped NED acceleration and
+    NED yaw rate (rad/s, clockwise: the sign flips)."""
+    a = clamp_acceleration(accel_enu, velocity_enu, limits.max_accel, limits.max_speed)
+    n, e, d = (float(x) for x in enu_to_ned(a))
+    return (n, e, d), -clamp_yaw_rate(heading_rate, limits.max_yaw_rate)
+
+
+def position_setpoint(target_enu: ArrayLike, own_enu: ArrayLike, own_local_ned: ArrayLike) -> Vec3:
+    """A target in mission ENU (m) as a position in the autopilot's local NED frame.
+
+    The autopilot's local frame is about its own home, not the mission origin, so the
+    target is placed relative to where the vehicle is in both frames.
+    """
+    offset = np.asarray(target_enu, dtype=float) - np.asarray(own_enu, dtype=float)
+    n, e, d = (float(x) for x in np.asarray(own_local_ned, dtype=float) + enu_to_ned(offset))
+    return n, e, d
+
+
+def _finite_or_none(value: Any) -> float | None:
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        return None
+    return number if math.isfinite(number) else None

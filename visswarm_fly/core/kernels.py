@@ -1,0 +1,398 @@
+"""Numba kernels of the observation (spec section 2) and the visual controller (section 3).
+
+The direct method tests every pixel against every neighbour (h·w·N tests). These kernels
+touch only the pixels a neighbour can cover: the rows of its elevation interval
+θc ± α (α = asin(R/|c|), its angular radius) and, in each such row, the columns of the
+azimuth interval φc ± Δφ(θ) where the row crosses the cap. Both intervals get one pixel of
+margin and the exact per-pixel rule of the spec decides inside them, with the same
+floating-point expression as the reference, so the image is bit-identical to it.
+
+Every newly lit pixel is appended to a `lit` list; the controller sums area and edges over
+that list only (each lit pixel once, because a pixel is appended only when it turns on)
+and then clears exactly those pixels, so a scratch image is all-zero again after each agent.
+
+No fastmath anywhere: reassociation or fused multiply-add in the pixel rule would flip
+pixels on the silhouette boundary and break bit-identity with the reference.
+
+Images here are flat uint8 arrays of length h·w, index k = r·w + c.
+Tables (per resolution, cached in `pixel_tables`): sin θ(r), cos θ(r), cos φ(c), sin φ(c)
+with θ(r) = π/2 - π r/(h-1), φ(c) = 2π c/w, computed by numpy exactly as the reference does.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+
+import numba
+import numpy as np
+from numba import njit, prange
+from numpy.typing import NDArray
+
+RESPONSE_CODES = {"spherical": 0, "planar": 1}
+
+# Below this value of cos θ(row)·cos θc the azimuth half-width is ill-conditioned (a row at
+# a pole, or a neighbour straight above/below): the whole row is scanned instead.
+_POLE_GUARD = 1e-6
+
+
+@lru_cache(maxsize=16)
+def pixel_tables(
+    h: int, w: int
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """(sin θ, cos θ) per row and (cos φ, sin φ) per column of an h×w image; computed once.
+
+    The caller must not modify them (they are shared by every call at this resolution).
+    """
+    theta = np.pi / 2 - np.pi * np.arange(h, dtype=np.float64) / (h - 1)
+    phi = 2 * np.pi * np.arange(w, dtype=np.float64) / w
+    return np.sin(theta), np.cos(theta), np.cos(phi), np.sin(phi)
+
+
+@njit(cache=True)
+def light_row(
+    img: NDArray[np.uint8],
+    lit: NDArray[np.int32],
+    n_lit: int,
+    r: int,
+    c_lo: int,
+    c_hi: int,
+    cx: float,
+    cy: float,
+    cz: float,
+    c2: float,
+    r2: float,
+    ct: float,
+    st: float,
+    cos_p: NDArray[np.float64],
+    sin_p: NDArray[np.float64],
+) -> int:
+    """Apply the pixel rule d·c > 0 and |c|² - (d·c)² <= R² to columns c_lo..c_hi of row r.
+
+    The expression is the reference's, term for term, so the result is bit-identical.
+    Newly lit pixels go to lit[n_lit:] as k = r·w + c; returns the new n_lit.
+    """
+    base = r * cos_p.shape[0]
+    for c in range(c_lo, c_hi + 1):
+        k = base + c
+        if img[k] == 0:
+            dot = (ct * cos_p[c]) * cx + (ct * sin_p[c]) * cy + st * cz
+            if dot > 0.0 and c2 - dot * dot <= r2:
+                img[k] = 1
+                lit[n_lit] = k
+                n_lit += 1
+    return n_lit
+
+
+@njit(cache=True)
+def render_neighbour(
+    img: NDArray[np.uint8],
+    lit: NDArray[np.int32],
+    n_lit: int,
+    cx: float,
+    cy: float,
+    cz: float,
+    radius: float,
+    sin_t: NDArray[np.float64],
+    cos_t: NDArray[np.float64],
+    cos_p: NDArray[np.float64],
+    sin_p: NDArray[np.float64],
+) -> int:
+    """Light the pixels of one neighbour centred at (cx, cy, cz) in L; return the new n_lit.
+
+    A non-finite centre lights nothing (as in the reference, where every comparison fails).
+    """
+    h = sin_t.shape[0]
+    w = cos_p.shape[0]
+    r2 = radius * radius
+    c2 = cx * cx + cy * cy + cz * cz
+    if not (c2 < np.inf):
+        return n_lit
+    if c2 <= r2:
+        # Inside the sphere: the hemisphere d·c >= 0 (a collision: scanning every pixel is fine).
+        for r in range(h):
+            ct = cos_t[r]
+            st = sin_t[r]
+            base = r * w
+            for c in range(w):
+                k = base + c
+                if img[k] == 0:
+                    dot = (ct * cos_p[c]) * cx + (ct * sin_p[c]) * cy + st * cz
+                    if dot >= 0.0:
+                        img[k] = 1
+                        lit[n_lit] = k
+                        n_lit += 1
+        return n_lit
+
+    dist = math.sqrt(c2)
+    sin_a = min(radius / dist, 1.0)
+    alpha = math.asin(sin_a)
+    cos_a = math.sqrt(max(1.0 - sin_a * sin_a, 0.0))
+    horiz = math.sqrt(cx * cx + cy * cy)
+    theta_c = math.atan2(cz, horiz)
+    phi_c = math.atan2(cy, cx)
+    sin_tc = cz / dist
+    cos_tc = horiz / dist
+
+    rows_per_rad = (h - 1) / math.pi
+    cols_per_rad = w / (2.0 * math.pi)
+    r_lo = max(math.floor((math.pi / 2 - theta_c - alpha) * rows_per_rad) - 1, 0)
+    r_hi = min(math.ceil((math.pi / 2 - theta_c + alpha) * rows_per_rad) + 1, h - 1)
+    for r in range(r_lo, r_hi + 1):
+        ct = cos_t[r]
+        st = sin_t[r]
+        c_lo = 0
+        c_hi = w - 1
+        denom = ct * cos_tc
+        if denom >= _POLE_GUARD:
+            # The row crosses the cap where cos(φ - φc) >= (cos α - sin θ sin θc) / (cos θ cos θc).
+            x = (cos_a - st * sin_tc) / denom
+            if x > -1.0:
+                half = math.acos(min(x, 1.0))
+                lo = math.floor((phi_c - half) * cols_per_rad) - 1
+                hi = math.ceil((phi_c + half) * cols_per_rad) + 1
+                if hi - lo + 1 < w:
+                    c_lo = lo
+                    c_hi = hi
+        # The azimuth seam: a column range reaching below 0 or beyond w-1 wraps to the other end.
+        if c_lo < 0:
+            n_lit = light_row(
+                img, lit, n_lit, r, c_lo + w, w - 1, cx, cy, cz, c2, r2, ct, st, cos_p, sin_p
+            )
+            c_lo = 0
+        elif c_hi >= w:
+            n_lit = light_row(
+                img, lit, n_lit, r, 0, c_hi - w, cx, cy, cz, c2, r2, ct, st, cos_p, sin_p
+            )
+            c_hi = w - 1
+        n_lit = light_row(img, lit, n_lit, r, c_lo, c_hi, cx, cy, cz, c2, r2, ct, st, cos_p, sin_p)
+    return n_lit
+
+
+@njit(cache=True)
+def react_lit(
+    img: NDArray[np.uint8],
+    lit: NDArray[np.int32],
+    n_lit: int,
+    sin_t: NDArray[np.float64],
+    cos_t: NDArray[np.float64],
+    cos_p: NDArray[np.float64],
+    sin_p: NDArray[np.float64],
+    s_rep: float,
+    s_att: float,
+    response: int,
+) -> tuple[float, float, float]:
+    """a_vis in L (m/s²) from the lit pixels lit[:n_lit] of img (each listed once).
+
+    a = -S_rep Δα² A + S_att Δα E with A the area sum and E the edge sum of the response
+    vectors times cos θ; spherical: both of (cos θ cos φ, cos θ sin φ, sin θ);
+    planar: A of (cos φ, sin φ, 0), E of (cos φ, sin φ, sin θ).
+    """
+    h = sin_t.shape[0]
+    w = cos_p.shape[0]
+    a0 = 0.0
+    a1 = 0.0
+    a2 = 0.0
+    e0 = 0.0
+    e1 = 0.0
+    e2 = 0.0
+    for i in range(n_lit):
+        k = lit[i]
+        r = k // w
+        c = k - r * w
+        row = k - c
+        edge = (
+            (r > 0 and img[k - w] == 0)
+            or (r < h - 1 and img[k + w] == 0)
+            or img[row + (c - 1 if c > 0 else w - 1)] == 0
+            or img[row + (c + 1 if c < w - 1 else 0)] == 0
+        )
+        ct = cos_t[r]
+        if response == 0:  # spherical: r_rep = -r_att = -(cos θ cos φ, cos θ sin φ, sin θ)
+            vx = ct * cos_p[c] * ct
+            vy = ct * sin_p[c] * ct
+            vz = sin_t[r] * ct
+            a2 += vz
+        else:  # planar: r_rep = -(cos φ, sin φ, 0), r_att = (cos φ, sin φ, sin θ)
+            vx = cos_p[c] * ct
+            vy = sin_p[c] * ct
+            vz = sin_t[r] * ct
+        a0 += vx
+        a1 += vy
+        if edge:
+            e0 += vx
+            e1 += vy
+            e2 += vz
+    d_alpha = 2.0 * math.pi / w
+    k_rep = -s_rep * d_alpha * d_alpha
+    k_att = s_att * d_alpha
+    return (k_rep * a0 + k_att * e0, k_rep * a1 + k_att * e1, k_rep * a2 + k_att * e2)
+
+
+@njit(cache=True)
+def clear_lit(img: NDArray[np.uint8], lit: NDArray[np.int32], n_lit: int) -> None:
+    """Reset exactly the pixels lit[:n_lit] so the scratch image is all-zero again."""
+    for i in range(n_lit):
+        img[lit[i]] = 0
+
+
+@njit(cache=True)
+def render_image(
+    centres: NDArray[np.float64],
+    radius: float,
+    sin_t: NDArray[np.float64],
+    cos_t: NDArray[np.float64],
+    cos_p: NDArray[np.float64],
+    sin_p: NDArray[np.float64],
+) -> NDArray[np.uint8]:
+    """The flat observation image (0/1 per pixel) of the neighbour centres (N, 3) in L."""
+    n_pixels = sin_t.shape[0] * cos_p.shape[0]
+    img = np.zeros(n_pixels, dtype=np.uint8)
+    lit = np.empty(n_pixels, dtype=np.int32)
+    n_lit = 0
+    for j in range(centres.shape[0]):
+        n_lit = render_neighbour(
+            img, lit, n_lit, centres[j, 0], centres[j, 1], centres[j, 2], radius,
+            sin_t, cos_t, cos_p, sin_p,
+        )  # fmt: skip
+    return img
+
+
+@njit(cache=True)
+def react_image(
+    img: NDArray[np.uint8],
+    sin_t: NDArray[np.float64],
+    cos_t: NDArray[np.float64],
+    cos_p: NDArray[np.float64],
+    sin_p: NDArray[np.float64],
+    s_rep: float,
+    s_att: float,
+    response: int,
+) -> tuple[float, float, float]:
+    """a_vis in L (m/s²) of a whole flat image (any source): lists its lit pixels, then reacts."""
+    lit = np.empty(img.shape[0], dtype=np.int32)
+    n_lit = 0
+    for k in range(img.shape[0]):
+        if img[k] != 0:
+            lit[n_lit] = k
+            n_lit += 1
+    return react_lit(img, lit, n_lit, sin_t, cos_t, cos_p, sin_p, s_rep, s_att, response)
+
+
+@njit(cache=True)
+def observe_and_react(
+    offsets: NDArray[np.float64],
+    start: int,
+    stop: int,
+    radius: float,
+    sin_t: NDArray[np.float64],
+    cos_t: NDArray[np.float64],
+    cos_p: NDArray[np.float64],
+    sin_p: NDArray[np.float64],
+    s_rep: float,
+    s_att: float,
+    response: int,
+    img: NDArray[np.uint8],
+    lit: NDArray[np.int32],
+) -> tuple[float, float, float]:
+    """One agent's fused render + react over offsets[start:stop] in its L; img must be all-zero
+    on entry and is all-zero again on return."""
+    n_lit = 0
+    for j in range(start, stop):
+        n_lit = render_neighbour(
+            img, lit, n_lit, offsets[j, 0], offsets[j, 1], offsets[j, 2], radius,
+            sin_t, cos_t, cos_p, sin_p,
+        )  # fmt: skip
+    a = react_lit(img, lit, n_lit, sin_t, cos_t, cos_p, sin_p, s_rep, s_att, response)
+    clear_lit(img, lit, n_lit)
+    return a
+
+
+@njit(cache=True)
+def accelerations_serial(
+    offsets: NDArray[np.float64],
+    starts: NDArray[np.int64],
+    radius: float,
+    sin_t: NDArray[np.float64],
+    cos_t: NDArray[np.float64],
+    cos_p: NDArray[np.float64],
+    sin_p: NDArray[np.float64],
+    s_rep: float,
+    s_att: float,
+    response: int,
+    images: NDArray[np.uint8],
+    lits: NDArray[np.int32],
+) -> NDArray[np.float64]:
+    """(N, 3) a_vis of N agents, one after the other on the scratch images[0] (few agents)."""
+    n = starts.shape[0] - 1
+    out = np.empty((n, 3))
+    for i in range(n):
+        a = observe_and_react(
+            offsets, starts[i], starts[i + 1], radius, sin_t, cos_t, cos_p, sin_p,
+            s_rep, s_att, response, images[0], lits[0],
+        )  # fmt: skip
+        out[i, 0] = a[0]
+        out[i, 1] = a[1]
+        out[i, 2] = a[2]
+    return out
+
+
+@njit(cache=True, parallel=True)
+def accelerations_parallel(
+    offsets: NDArray[np.float64],
+    starts: NDArray[np.int64],
+    radius: float,
+    sin_t: NDArray[np.float64],
+    cos_t: NDArray[np.float64],
+    cos_p: NDArray[np.float64],
+    sin_p: NDArray[np.float64],
+    s_rep: float,
+    s_att: float,
+    response: int,
+    images: NDArray[np.uint8],
+    lits: NDArray[np.int32],
+) -> NDArray[np.float64]:
+    """(N, 3) a_vis of N agents: the agents are cut into one contiguous block per scratch
+    image and the blocks run in parallel (each block owns its image, so no sharing)."""
+    n = starts.shape[0] - 1
+    n_blocks = images.shape[0]
+    out = np.empty((n, 3))
+    for b in prange(n_blocks):
+        img = images[b]
+        lit = lits[b]
+        for i in range(b * n // n_blocks, (b + 1) * n // n_blocks):
+            a = observe_and_react(
+                offsets, starts[i], starts[i + 1], radius, sin_t, cos_t, cos_p, sin_p,
+                s_rep, s_att, response, img, lit,
+            )  # fmt: skip
+            out[i, 0] = a[0]
+            out[i, 1] = a[1]
+            out[i, 2] = a[2]
+    return out
+
+
+class ScratchImages:
+    """Per-resolution scratch images (all-zero between calls) and lit lists, one per block.
+
+    Numba kernels run with the GIL held (no nogil), so two Python threads never share them.
+    """
+
+    def __init__(self) -> None:
+        self._store: dict[tuple[int, int, int], tuple[NDArray[np.uint8], NDArray[np.int32]]] = {}
+
+    def get(self, h: int, w: int, blocks: int) -> tuple[NDArray[np.uint8], NDArray[np.int32]]:
+        key = (h, w, blocks)
+        if key not in self._store:
+            self._store[key] = (
+                np.zeros((blocks, h * w), dtype=np.uint8),
+                np.zeros((blocks, h * w), dtype=np.int32),
+            )
+        return self._store[key]
+
+
+SCRATCH = ScratchImages()
+
+
+def thread_count() -> int:
+    """Numba's current worker-thread count (the number of parallel blocks)."""
+    return int(numba.get_num_threads())

@@ -40,7 +40,7 @@ def test_a_point_100m_north_and_east() -> None:
     north = geodetic_to_enu(ORIGIN.lat + np.degrees(100.0 / m), ORIGIN.lon, ORIGIN.alt, ORIGIN)
     assert north[0] == pytest.approx(0.0, abs=1e-6)
     assert north[1] == pytest.approx(100.0, abs=0.01)
-    assert north[2] == pytest.approx(-100.0**2 / (2 * m), abs=1e-3)  # the earth curves away
+    assert north[2] == pytest.approx(-(100.0**2) / (2 * m), abs=1e-3)  # the earth curves away
     dlon = np.degrees(100.0 / (n * np.cos(np.radians(ORIGIN.lat))))
     east = geodetic_to_enu(ORIGIN.lat, ORIGIN.lon + dlon, ORIGIN.alt, ORIGIN)
     assert east[0] == pytest.approx(100.0, abs=0.01)

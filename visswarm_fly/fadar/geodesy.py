@@ -80,8 +80,6 @@ def geodetic_to_enu(lat: ArrayLike, lon: ArrayLike, alt: ArrayLike, origin: Orig
     return ecef_to_enu(geodetic_to_ecef(lat, lon, alt), origin)
 
 
-def enu_to_geodetic(
-    enu: ArrayLike, origin: Origin
-) -> tuple[FloatArray, FloatArray, FloatArray]:
+def enu_to_geodetic(enu: ArrayLike, origin: Origin) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Local ENU (..., 3) about `origin` -> (lat deg, lon deg, alt m)."""
     return ecef_to_geodetic(enu_to_ecef(enu, origin))

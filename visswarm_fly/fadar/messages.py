@@ -39,6 +39,7 @@ REASONS = (
     "duplicate_id",  # our own id, put by another process
     "out_of_order",  # sequence number not newer than the last one seen
     "stale",  # stamp too old to use
+    "overflow",  # the receiver's queue was full
 )
 
 Vec3 = tuple[float, float, float]

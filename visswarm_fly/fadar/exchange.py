@@ -1,0 +1,277 @@
+"""The agent's side of FADAR over Zenoh: pose exchange, commands in, status out.
+
+Zenoh calls its callbacks on its own threads. Every callback here only copies the key
+and payload bytes, notes the receive time, and hands them to the asyncio loop with
+`loop.call_soon_threadsafe`; decoding, validation and all state live on the loop.
+
+QoS: poses and status are latest-value streams, put with congestion control DROP (a slow
+link drops an old pose rather than blocking the 30 Hz loop) and `express` (no batching
+delay); poses at INTERACTIVE_HIGH so they overtake status (DATA). Commands are put by the
+ground station with BLOCK and REAL_TIME: a land command must not be dropped.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import time
+from collections import Counter
+from collections.abc import Callable
+from typing import Any
+
+from visswarm_fly.fadar import keys
+from visswarm_fly.fadar.messages import (
+    Command,
+    MessageError,
+    Pose,
+    Status,
+    decode_command,
+    encode_pose,
+    encode_status,
+)
+from visswarm_fly.fadar.neighbour_table import NeighbourTable
+
+Clock = Callable[[], float]
+
+
+def _hand_over(loop: asyncio.AbstractEventLoop, handler: Callable[..., object], *args: Any) -> None:
+    """Schedule `handler(*args)` on `loop` from a Zenoh thread (dropped if the loop is gone)."""
+    with contextlib.suppress(RuntimeError):  # loop closed while Zenoh was still delivering
+        loop.call_soon_threadsafe(handler, *args)
+
+
+def _sample_parts(sample: Any) -> tuple[str, bytes, bool]:
+    """(key, payload, is_delete) of a zenoh.Sample, copied out inside the callback."""
+    import zenoh
+
+    return (
+        str(sample.key_expr),
+        sample.payload.to_bytes(),
+        sample.kind == zenoh.SampleKind.DELETE,
+    )
+
+
+class FadarExchange:
+    """Own pose out at the caller's rate (10 Hz), everyone else's into a `NeighbourTable`.
+
+    Also declares the liveliness token alive/<own id> and follows alive/* so that a peer
+    whose process is gone is forgotten at once. `duplicate_id` is set once a pose with our
+    own id arrives from another session: the agent must refuse to fly.
+    """
+
+    def __init__(
+        self,
+        session: Any,
+        swarm: str,
+        own_id: int,
+        table: NeighbourTable,
+        loop: asyncio.AbstractEventLoop,
+        monotonic: Clock = time.monotonic,
+        wall: Clock = time.time,
+    ) -> None:
+        self.session = session
+        self.swarm = swarm
+        self.own_id = own_id
+        self.table = table
+        self.loop = loop
+        self.monotonic = monotonic
+        self.wall = wall
+        self.duplicate_id = False
+        self.sent = 0
+        self._declared: list[Any] = []
+        self._publisher: Any = None
+
+    def start(self) -> None:
+        """Declare publisher, subscribers and the liveliness token (call on the loop's thread)."""
+        import zenoh
+
+        self._publisher = self.session.declare_publisher(
+            keys.pose_key(self.swarm, self.own_id),
+            congestion_control=zenoh.CongestionControl.DROP,
+            priority=zenoh.Priority.INTERACTIVE_HIGH,
+            express=True,
+        )
+        loop, clock = self.loop, self.monotonic
+
+        def on_pose(sample: Any) -> None:
+            key, payload, _ = _sample_parts(sample)
+            _hand_over(loop, self._on_pose, key, payload, clock())
+
+        def on_alive(sample: Any) -> None:
+            key, _, gone = _sample_parts(sample)
+            _hand_over(loop, self._on_alive, key, not gone)
+
+        self._declared = [
+            self._publisher,
+            # REMOTE: our own puts are not looped back, so any pose with our id is another process.
+            self.session.declare_subscriber(
+                keys.pose_all(self.swarm), on_pose, allowed_origin=zenoh.Locality.REMOTE
+            ),
+            self.session.liveliness().declare_subscriber(
+                keys.alive_all(self.swarm), on_alive, history=True
+            ),
+            self.session.liveliness().declare_token(keys.alive_key(self.swarm, self.own_id)),
+        ]
+
+    def publish(self, pose: Pose) -> None:
+        """Put our own pose (never blocks; a non-finite pose is refused by the encoder)."""
+        if self._publisher is None:
+            raise RuntimeError("FadarExchange.start() first")
+        self._publisher.put(encode_pose(pose))
+        self.sent += 1
+
+    def close(self) -> None:
+        """Undeclare everything (the session itself belongs to the caller)."""
+        for entity in reversed(self._declared):
+            with contextlib.suppress(Exception):  # the session may be closed already
+                entity.undeclare()
+        self._declared = []
+        self._publisher = None
+
+    def _on_pose(self, key: str, payload: bytes, received: float) -> None:
+        before = self.table.dropped["duplicate_id"]
+        self.table.offer_payload(key, payload, received, self.wall(), self.swarm)
+        if self.table.dropped["duplicate_id"] > before:
+            self.duplicate_id = True
+
+    def _on_alive(self, key: str, alive: bool) -> None:
+        try:
+            agent_id = keys.id_from_key(key, "alive", self.swarm)
+        except ValueError:
+            self.table.dropped["invalid"] += 1
+            return
+        if agent_id != self.own_id:
+            self.table.liveliness(agent_id, alive)
+
+
+class CommandChannel:
+    """Validated commands for one agent: cmd/<id>, cmd/all and the mission hand-out.
+
+    `queue` receives every accepted `Command`, heartbeats included (the agent's
+    ground-station silence failsafe watches `last_heard`, the monotonic time of the last
+    accepted command). Dropped and counted in `dropped[reason]`: undecodable, invalid,
+    non-finite, wrong version, a target that does not match the key or us, a sequence
+    number not newer than the last one from the same sender (`out_of_order`), a stamp
+    older than `max_age` s (`stale`), and commands arriving while the queue is full.
+    """
+
+    def __init__(
+        self,
+        session: Any,
+        swarm: str,
+        own_id: int,
+        loop: asyncio.AbstractEventLoop,
+        max_age: float | None = 10.0,
+        queue_size: int = 256,
+        monotonic: Clock = time.monotonic,
+        wall: Clock = time.time,
+    ) -> None:
+        self.session = session
+        self.swarm = swarm
+        self.own_id = own_id
+        self.loop = loop
+        self.max_age = max_age
+        self.monotonic = monotonic
+        self.wall = wall
+        self.queue: asyncio.Queue[Command] = asyncio.Queue(maxsize=queue_size)
+        self.dropped: Counter[str] = Counter()
+        self.last_heard: float | None = None
+        self._last_seq: dict[str, int] = {}
+        self._declared: list[Any] = []
+
+    def start(self) -> None:
+        loop, clock = self.loop, self.monotonic
+
+        def on_command(sample: Any) -> None:
+            key, payload, gone = _sample_parts(sample)
+            if not gone:
+                _hand_over(loop, self.offer, key, payload, clock())
+
+        self._declared = [
+            self.session.declare_subscriber(key, on_command)
+            for key in (
+                keys.cmd_key(self.swarm, self.own_id),
+                keys.cmd_key(self.swarm, keys.ALL),
+                keys.mission_key(self.swarm),
+            )
+        ]
+
+    def close(self) -> None:
+        for entity in reversed(self._declared):
+            with contextlib.suppress(Exception):
+                entity.undeclare()
+        self._declared = []
+
+    def offer(self, key: str, payload: bytes, received: float) -> Command | None:
+        """Validate one received command (on the loop); queue it, or count why it was dropped."""
+        try:
+            command = self._validate(key, payload)
+        except MessageError as error:
+            self.dropped[error.reason] += 1
+            return None
+        if self.queue.full():
+            self.dropped["overflow"] += 1
+            return None
+        self._last_seq[command.sender] = command.seq
+        self.last_heard = received
+        self.queue.put_nowait(command)
+        return command
+
+    def _validate(self, key: str, payload: bytes) -> Command:
+        command = decode_command(payload)
+        if key == keys.mission_key(self.swarm):
+            if command.kind != "mission" or command.target != keys.ALL:
+                raise MessageError("invalid", "the mission key carries only mission commands")
+        elif key == keys.cmd_key(self.swarm, keys.ALL):
+            if command.target != keys.ALL:
+                raise MessageError("invalid", f"target {command.target} on cmd/all")
+        elif command.target != self.own_id:
+            raise MessageError("unknown_id", f"target {command.target} on {key}")
+        last = self._last_seq.get(command.sender)
+        if last is not None and command.seq <= last:
+            raise MessageError("out_of_order", f"seq {command.seq} after {last}")
+        if self.max_age is not None and self.wall() - command.stamp > self.max_age:
+            raise MessageError("stale", f"command {self.wall() - command.stamp:.1f} s old")
+        return command
+
+
+class StatusPublisher:
+    """Puts the agent's `Status` on status/<id> (DROP, express, DATA priority)."""
+
+    def __init__(self, session: Any, swarm: str, own_id: int) -> None:
+        import zenoh
+
+        self._publisher = session.declare_publisher(
+            keys.status_key(swarm, own_id),
+            congestion_control=zenoh.CongestionControl.DROP,
+            priority=zenoh.Priority.DATA,
+            express=True,
+        )
+
+    def publish(self, status: Status) -> None:
+        self._publisher.put(encode_status(status))
+
+    def close(self) -> None:
+        with contextlib.suppress(Exception):
+            self._publisher.undeclare()
+
+
+async def id_in_use(session: Any, swarm: str, agent_id: int, wait: float = 1.5) -> bool:
+    """True if another process holds the liveliness token alive/<agent_id> right now.
+
+    Call it BEFORE declaring your own token. Peers may take up to ~1 s to connect after
+    the session opens (connect retry), so the token is looked for repeatedly for `wait` s.
+    """
+    key = keys.alive_key(swarm, agent_id)
+
+    def query() -> bool:
+        replies = session.liveliness().get(key, timeout=0.3)
+        return any(reply.ok is not None for reply in replies)
+
+    deadline = time.monotonic() + wait
+    while True:
+        if await asyncio.to_thread(query):
+            return True
+        if time.monotonic() >= deadline:
+            return False
+        await asyncio.sleep(0.1)

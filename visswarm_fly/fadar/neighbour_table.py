@@ -1,0 +1,155 @@
+"""The neighbour table: the latest pose of every other agent, in local ENU, with its age.
+
+Pure logic (no Zenoh, no clocks): every call passes the receive time `now` (monotonic s)
+and, where stamps are checked, the wall time `wall` (unix s). A pose is accepted only if
+it decodes and validates (`messages.decode_pose`), its key names the same id as its body,
+the id is one of the mission's agents, it is not our own id (then another process flies
+with our id: `duplicate_id`), its sequence number is newer than the last one seen from
+that agent, and its stamp is not older than `max_stamp_age` against our wall clock.
+Everything else is dropped and counted in `dropped[reason]`; it never reaches `current()`.
+
+A peer is forgotten when its last pose was received more than `peer_timeout` ago or when
+its liveliness token goes away; forgetting also clears its last sequence number, so a
+restarted agent (whose sequence starts again at 0) is accepted again.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from visswarm_fly.core.frames import ned_to_enu
+from visswarm_fly.fadar import keys
+from visswarm_fly.fadar.geodesy import geodetic_to_enu
+from visswarm_fly.fadar.messages import MessageError, Pose, decode_pose
+from visswarm_fly.mission.schema import Origin
+
+Vec3 = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class Neighbour:
+    """The latest pose of one peer, in local ENU about the mission origin."""
+
+    id: int
+    seq: int
+    position: Vec3  # m, ENU
+    velocity: Vec3  # m/s, ENU
+    stamp: float  # the sender's unix time of the pose, s
+    received: float  # our monotonic receive time, s
+    fix_type: int
+
+
+class NeighbourTable:
+    """Latest pose per peer; `own_id` None for a listener that is not an agent (the ground)."""
+
+    def __init__(
+        self,
+        origin: Origin,
+        known_ids: Iterable[int],
+        own_id: int | None = None,
+        peer_timeout: float = 0.5,
+        max_stamp_age: float | None = 5.0,
+    ) -> None:
+        self.origin = origin
+        self.known_ids = frozenset(known_ids)
+        self.own_id = own_id
+        self.peer_timeout = peer_timeout
+        self.max_stamp_age = max_stamp_age
+        self.dropped: Counter[str] = Counter()
+        self.accepted = 0
+        self._latest: dict[int, Neighbour] = {}
+        self._last_seq: dict[int, int] = {}
+        self.alive: set[int] = set()
+
+    # ------------------------------------------------------------------ input
+
+    def offer_payload(
+        self, key: str, payload: bytes, now: float, wall: float, swarm: str | None = None
+    ) -> Neighbour | None:
+        """Decode, validate and store one received pose; None (and counted) if it was dropped."""
+        try:
+            key_id = keys.id_from_key(key, "pose", swarm)
+            pose = decode_pose(payload)
+            if pose.id != key_id:
+                raise MessageError("invalid", f"pose id {pose.id} on key of {key_id}")
+            return self.offer(pose, now, wall)
+        except MessageError as error:
+            self.dropped[error.reason] += 1
+            return None
+        except ValueError:  # a key that is not pose/<id>
+            self.dropped["invalid"] += 1
+            return None
+
+    def offer(self, pose: Pose, now: float, wall: float) -> Neighbour:
+        """Store a decoded pose; raises MessageError (not counted) if it must be dropped."""
+        if pose.id == self.own_id:
+            raise MessageError("duplicate_id", f"a pose with our own id {pose.id}")
+        if pose.id not in self.known_ids:
+            raise MessageError("unknown_id", f"id {pose.id} is not in the mission")
+        last = self._last_seq.get(pose.id)
+        if last is not None and pose.seq <= last:
+            raise MessageError("out_of_order", f"seq {pose.seq} after {last}")
+        if self.max_stamp_age is not None and wall - pose.stamp > self.max_stamp_age:
+            raise MessageError("stale", f"pose {wall - pose.stamp:.1f} s old")
+        enu = geodetic_to_enu(pose.lat, pose.lon, pose.alt, self.origin)
+        vel = ned_to_enu(np.asarray(pose.vel_ned, dtype=float))
+        neighbour = Neighbour(
+            id=pose.id,
+            seq=pose.seq,
+            position=(float(enu[0]), float(enu[1]), float(enu[2])),
+            velocity=(float(vel[0]), float(vel[1]), float(vel[2])),
+            stamp=pose.stamp,
+            received=now,
+            fix_type=pose.fix_type,
+        )
+        self._last_seq[pose.id] = pose.seq
+        self._latest[pose.id] = neighbour
+        self.accepted += 1
+        return neighbour
+
+    def liveliness(self, agent_id: int, alive: bool) -> None:
+        """A liveliness token appeared (True) or went away (False): gone peers are forgotten."""
+        if alive:
+            self.alive.add(agent_id)
+        else:
+            self.alive.discard(agent_id)
+            self.forget(agent_id)
+
+    def forget(self, agent_id: int) -> None:
+        self._latest.pop(agent_id, None)
+        self._last_seq.pop(agent_id, None)
+
+    def set_known_ids(self, known_ids: Iterable[int]) -> None:
+        """A new mission: only its agents are accepted from now on."""
+        self.known_ids = frozenset(known_ids)
+        for agent_id in list(self._latest):
+            if agent_id not in self.known_ids:
+                self.forget(agent_id)
+
+    # ------------------------------------------------------------------ output
+
+    def current(self, now: float) -> list[Neighbour]:
+        """Peers heard within `peer_timeout`, by id; older ones are forgotten here."""
+        for agent_id, n in list(self._latest.items()):
+            if now - n.received > self.peer_timeout:
+                self.forget(agent_id)
+        return [self._latest[k] for k in sorted(self._latest)]
+
+    def positions(self, now: float) -> tuple[tuple[int, ...], NDArray[np.float64]]:
+        """(ids, ENU positions (M, 3)) of the current peers: what the controller sees."""
+        peers = self.current(now)
+        array = np.array([n.position for n in peers], dtype=float).reshape(len(peers), 3)
+        return tuple(n.id for n in peers), array
+
+    def ages(self, now: float) -> dict[int, float]:
+        """id -> seconds since its last pose was received (current peers only)."""
+        return {n.id: max(0.0, now - n.received) for n in self.current(now)}
+
+    def latest(self, agent_id: int) -> Neighbour | None:
+        """The last pose of `agent_id` whatever its age (the ground station's view)."""
+        return self._latest.get(agent_id)

@@ -115,7 +115,12 @@ class Command:
 
 @dataclass(frozen=True)
 class Ack:
-    """The agent's answer to the last command it handled."""
+    """The agent's answer to the last command it handled (`seq` and `kind` of that command).
+
+    Heartbeats and repeated mission hand-outs with an unchanged hash are NOT acknowledged:
+    they arrive every 0.5 s / 1 s and would overwrite the answer to a real command before
+    the ground station sees it (status goes out at 2 Hz).
+    """
 
     seq: int
     accepted: bool

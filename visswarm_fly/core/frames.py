@@ -53,6 +53,8 @@ def cartesian_to_spherical(x: ArrayLike) -> FloatArray:
     r = np.linalg.norm(a, axis=-1)
     theta = np.arctan2(a[..., 2], np.hypot(a[..., 0], a[..., 1]))
     phi = np.mod(np.arctan2(a[..., 1], a[..., 0]), 2 * np.pi)
+    # mod of a tiny negative angle rounds to exactly 2π: fold it back into [0, 2π).
+    phi = np.where(phi >= 2 * np.pi, 0.0, phi)
     return np.stack([r, theta, phi], axis=-1)
 
 

@@ -305,13 +305,17 @@ class Vehicle:
             self.setpoints_sent += 1
         return True
 
-    def command_position(self, position_enu: ArrayLike, heading_rate: float = 0.0) -> bool:
-        """Fly to a position (ENU about the mission origin, m); False if not ours or unknown."""
+    def local_ned_of(self, position_enu: ArrayLike) -> Vec3 | None:
+        """A mission ENU position (m) in the autopilot's local NED frame (None: unknown)."""
         s = self.snapshot()
         if s.position is None or s.local_ned is None:
-            return False
-        n, e, d = position_setpoint(position_enu, s.position, s.local_ned)
-        yaw_deg = math.degrees(heading_to_yaw(s.heading))
+            return None
+        return position_setpoint(position_enu, s.position, s.local_ned)
+
+    def command_position_ned(self, target_ned: Vec3, heading_rate: float = 0.0) -> bool:
+        """Fly to a position in the autopilot's local NED (m); False if not ours to send."""
+        n, e, d = (float(x) for x in target_ned)
+        yaw_deg = math.degrees(heading_to_yaw(self.snapshot().heading))
         with self._lock:
             if self._owner != "loop":
                 self.setpoints_refused += 1

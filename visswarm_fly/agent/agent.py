@@ -1,0 +1,228 @@
+"""The onboard agent: one asyncio process per vehicle.
+
+Start-up: open the Zenoh session; refuse to run if another process holds our id's
+liveliness token; get the mission (`--mission FILE`, or wait for the ground station's
+hand-out); connect the vehicle and wait until it is healthy; start the FADAR exchange
+(pose out at 10 Hz, neighbours in), the watchdog thread, status at 2 Hz, and the 30 Hz
+control loop (`ControlLoop.tick`, in `agent/ticker.py`). Shutdown (Ctrl-C, SIGTERM): if we
+were commanding offboard, hold; then close everything.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import os
+import signal
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from visswarm_fly.agent.lifecycle import Lifecycle
+from visswarm_fly.agent.run_log import RunLog
+from visswarm_fly.agent.ticker import ControlLoop
+from visswarm_fly.agent.vehicle import Limits, Vehicle
+from visswarm_fly.agent.watchdog import Watchdog
+from visswarm_fly.errors import InputError
+from visswarm_fly.fadar.exchange import CommandChannel, FadarExchange, StatusPublisher, id_in_use
+from visswarm_fly.fadar.messages import Ack, Command
+from visswarm_fly.fadar.neighbour_table import NeighbourTable
+from visswarm_fly.fadar.session import ZenohSettings, open_session
+from visswarm_fly.mission.loader import load_mission
+from visswarm_fly.mission.schema import Mission
+
+TEST_HOOKS_ENV = "VISSWARM_TEST_HOOKS"  # "1": SIGUSR1 blocks the loop (the stalled-loop test)
+TEST_STALL_ENV = "VISSWARM_TEST_STALL"  # seconds of that blocking pause (default 2)
+
+
+@dataclass(frozen=True)
+class AgentOptions:
+    agent_id: int
+    connect: str  # MAVSDK connection URL, e.g. udpin://0.0.0.0:14540
+    swarm: str
+    mission_path: str | None
+    zenoh: ZenohSettings
+    log_dir: str | None = None
+    connect_timeout: float = 30.0
+    control_hz: float = 30.0
+    pose_hz: float = 10.0
+    status_hz: float = 2.0
+
+
+def mission_from_text(text: str, digest: str, log_dir: str | None) -> Mission:
+    """A handed-out mission, saved (log dir, else temp dir) and read by the one mission loader."""
+    directory = Path(log_dir) if log_dir else Path(tempfile.gettempdir())
+    directory.mkdir(parents=True, exist_ok=True)
+    path = directory / f"mission-{digest[:12]}.yaml"
+    path.write_text(text, encoding="utf-8")
+    return load_mission(path)
+
+
+class Agent:
+    def __init__(self, options: AgentOptions) -> None:
+        self.options = options
+        self.log = RunLog(options.log_dir, options.agent_id)
+        self.stop = asyncio.Event()
+        self.exit_code = 0
+
+    async def run(self) -> int:
+        o = self.options
+        loop = asyncio.get_running_loop()
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            loop.add_signal_handler(sig, self.stop.set)
+        self.log.event("start", swarm=o.swarm, connect=o.connect, mission=o.mission_path)
+        session = await asyncio.to_thread(open_session, o.zenoh)
+        try:
+            if await id_in_use(session, o.swarm, o.agent_id):
+                self.log.event("refused", reason="id in use")
+                raise InputError(
+                    f"--id: agent id {o.agent_id} is already in use in swarm {o.swarm!r} "
+                    "(another agent holds its liveliness token)"
+                )
+            return await self._run_with_session(session, loop)
+        finally:
+            await asyncio.to_thread(session.close)
+            self.log.event("stop", exit_code=self.exit_code)
+            self.log.close()
+
+    async def _run_with_session(self, session: object, loop: asyncio.AbstractEventLoop) -> int:
+        o = self.options
+        channel = CommandChannel(session, o.swarm, o.agent_id, loop)
+        channel.start()
+        status = StatusPublisher(session, o.swarm, o.agent_id)
+        try:
+            mission = await self._get_mission(channel)
+            if mission is None:
+                return self.exit_code
+            return await self._fly(session, loop, mission, channel, status)
+        finally:
+            channel.close()
+            status.close()
+
+    async def _get_mission(self, channel: CommandChannel) -> Mission | None:
+        o = self.options
+        if o.mission_path:
+            mission = load_mission(o.mission_path)
+        else:
+            self.log.event("waiting_for_mission")
+            mission = None
+            while mission is None:
+                command = await self._next_command(channel)
+                if command is None:
+                    return None
+                if command.kind == "mission" and command.mission_yaml and command.mission_hash:
+                    try:
+                        mission = mission_from_text(
+                            command.mission_yaml, command.mission_hash, o.log_dir
+                        )
+                    except InputError as error:
+                        self.log.event("bad_mission", error=str(error))
+        assert mission is not None
+        if o.agent_id not in mission.agent_ids:
+            raise InputError(
+                f"--id: {o.agent_id} is not one of the mission's agents 1..{mission.swarm.agents}"
+            )
+        self.log.event("mission", mission=mission.name, hash=mission.settings_hash(o.agent_id))
+        return mission
+
+    async def _next_command(self, channel: CommandChannel) -> Command | None:
+        get = asyncio.ensure_future(channel.queue.get())
+        stop = asyncio.ensure_future(self.stop.wait())
+        done, pending = await asyncio.wait({get, stop}, return_when=asyncio.FIRST_COMPLETED)
+        for task in pending:
+            task.cancel()
+        return get.result() if get in done else None
+
+    async def _fly(
+        self,
+        session: object,
+        loop: asyncio.AbstractEventLoop,
+        mission: Mission,
+        channel: CommandChannel,
+        status: StatusPublisher,
+    ) -> int:
+        o, flight = self.options, mission.flight
+        heading_rate = mission.observation_for(o.agent_id).heading_rate
+        vehicle = Vehicle(
+            o.connect,
+            mission.origin,
+            Limits(flight.max_accel, flight.max_speed),
+            direct_setpoints=heading_rate != 0.0,
+        )
+        self.log.event("connecting", url=o.connect, direct_setpoints=vehicle.direct_setpoints)
+        try:
+            await vehicle.connect(o.connect_timeout)
+            if vehicle.system_id != o.agent_id:
+                self.log.event("warning", problem=f"autopilot system id {vehicle.system_id}")
+            await vehicle.wait_healthy(o.connect_timeout)
+            self.log.event("healthy", system_id=vehicle.system_id)
+            table = NeighbourTable(
+                mission.origin, mission.agent_ids, o.agent_id, peer_timeout=flight.peer_timeout
+            )
+            exchange = FadarExchange(session, o.swarm, o.agent_id, table, loop)
+            exchange.start()
+            control = ControlLoop(
+                o.agent_id, mission, Lifecycle(), vehicle, table, exchange, channel, status,
+                self.log, o.control_hz,
+            )  # fmt: skip
+            control.mission_loader = lambda text, digest: mission_from_text(text, digest, o.log_dir)
+            watchdog = Watchdog(
+                flight.stall_timeout,
+                flight.brake_time,
+                vehicle.brake_now,
+                vehicle.hold_now,
+                lambda stalled: control.note_watchdog(stalled),
+            )
+            control.watchdog = watchdog
+            watchdog.start()
+            self._install_test_hooks(loop, control)
+            try:
+                await self._run_tasks(control, exchange)
+            finally:
+                watchdog.stop()
+                exchange.close()
+                if control.commanding:
+                    with contextlib.suppress(Exception):
+                        await asyncio.wait_for(asyncio.to_thread(vehicle.hold_now), 5.0)
+                    self.log.event("shutdown_hold")
+        finally:
+            vehicle.close()
+        return self.exit_code
+
+    async def _run_tasks(self, control: ControlLoop, exchange: FadarExchange) -> None:
+        o = self.options
+        tasks = [
+            asyncio.create_task(control.run(1.0 / o.control_hz), name="control"),
+            asyncio.create_task(control.publish_poses(1.0 / o.pose_hz), name="pose"),
+            asyncio.create_task(control.publish_status(1.0 / o.status_hz), name="status"),
+            asyncio.create_task(control.run_effects(), name="effects"),
+            asyncio.create_task(self.stop.wait(), name="stop"),
+        ]
+        try:
+            done, _ = await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
+            for task in done:
+                if task.get_name() != "stop" and task.exception() is not None:
+                    raise task.exception()  # type: ignore[misc]
+                if exchange.duplicate_id:
+                    self.exit_code = 2
+        finally:
+            for task in tasks:
+                task.cancel()
+            await asyncio.gather(*tasks, return_exceptions=True)
+
+    def _install_test_hooks(self, loop: asyncio.AbstractEventLoop, control: ControlLoop) -> None:
+        """Test hook (env VISSWARM_TEST_HOOKS=1 only): SIGUSR1 blocks the loop for a while."""
+        if os.environ.get(TEST_HOOKS_ENV) != "1":
+            return
+        seconds = float(os.environ.get(TEST_STALL_ENV, "2.0"))
+
+        def stall() -> None:
+            self.log.event("test_stall", seconds=seconds)
+            time.sleep(seconds)  # deliberately blocks the event loop
+
+        loop.add_signal_handler(signal.SIGUSR1, lambda: loop.call_soon(stall))
+
+
+def ack_of(command: Command, accepted: bool, reason: str) -> Ack:
+    return Ack(seq=command.seq, accepted=accepted, reason=reason[:200], kind=command.kind)

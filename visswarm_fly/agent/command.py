@@ -1,0 +1,131 @@
+"""`visswarm-fly agent`: the onboard agent of one vehicle.
+
+    visswarm-fly agent --id K --connect URL [--swarm NAME] [--mission MISSION]
+                       [--zenoh-listen EP] [--zenoh-connect EP]... [--zenoh-config FILE]
+                       [--log-dir DIR]
+
+Without `--mission` the agent waits for the mission the ground station hands out.
+Exit status 2 with one line on stderr for a bad argument or file, and when another agent
+already flies with the same id in the same swarm.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from visswarm_fly.errors import InputError
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--id",
+        type=int,
+        required=True,
+        metavar="K",
+        help="the vehicle's id (its MAVLink system id, 1..255)",
+    )
+    parser.add_argument(
+        "--connect",
+        required=True,
+        metavar="URL",
+        help="MAVSDK connection URL of the autopilot, e.g. udpin://0.0.0.0:14540",
+    )
+    parser.add_argument(
+        "--swarm",
+        default="visswarm",
+        metavar="NAME",
+        help="swarm name in the Zenoh keys (default: visswarm)",
+    )
+    parser.add_argument(
+        "--mission",
+        metavar="MISSION",
+        help="mission file with the controller settings; default: wait for the "
+        "ground station's hand-out",
+    )
+    parser.add_argument(
+        "--zenoh-listen",
+        action="append",
+        default=[],
+        metavar="ENDPOINT",
+        help="Zenoh endpoint to listen on, e.g. tcp/127.0.0.1:7448 (repeatable)",
+    )
+    parser.add_argument(
+        "--zenoh-connect",
+        action="append",
+        default=[],
+        metavar="ENDPOINT",
+        help="Zenoh endpoint to connect to (repeatable)",
+    )
+    parser.add_argument(
+        "--zenoh-config",
+        metavar="FILE",
+        help="Zenoh JSON5 config file (routers, TLS); the endpoints above are added",
+    )
+    parser.add_argument(
+        "--log-dir", metavar="DIR", help="write this run's structured JSON log into DIR"
+    )
+    parser.add_argument(
+        "--connect-timeout",
+        type=float,
+        default=30.0,
+        metavar="S",
+        help="seconds to wait for the autopilot and its health (default 30)",
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    import asyncio
+
+    from visswarm_fly.agent.agent import Agent, AgentOptions
+    from visswarm_fly.fadar.keys import check_swarm
+    from visswarm_fly.fadar.session import ZenohSettings
+
+    if not 1 <= args.id <= 255:
+        raise InputError(f"--id: {args.id} is not a MAVLink system id 1..255")
+    try:
+        check_swarm(args.swarm)
+    except ValueError as error:
+        raise InputError(f"--swarm: {error}") from None
+    if "://" not in args.connect:
+        raise InputError(f"--connect: {args.connect!r} is not a URL such as udpin://0.0.0.0:14540")
+    if not args.connect_timeout > 0:
+        raise InputError("--connect-timeout: must be positive")
+    zenoh = ZenohSettings(
+        listen=tuple(args.zenoh_listen),
+        connect=tuple(args.zenoh_connect),
+        config_file=args.zenoh_config,
+    )
+    if args.mission:
+        from visswarm_fly.mission.loader import load_mission
+
+        load_mission(args.mission)  # a bad file fails here, before anything starts
+    options = AgentOptions(
+        agent_id=args.id,
+        connect=args.connect,
+        swarm=args.swarm,
+        mission_path=args.mission,
+        zenoh=zenoh,
+        log_dir=args.log_dir,
+        connect_timeout=args.connect_timeout,
+    )
+    return asyncio.run(Agent(options).run())
+
+
+def main(argv: list[str] | None = None) -> int:
+    """`python -m visswarm_fly.agent.command ...`: the same as `visswarm-fly agent ...`."""
+    import sys
+
+    parser = argparse.ArgumentParser(prog="visswarm-fly agent", description=__doc__)
+    add_arguments(parser)
+    args = parser.parse_args(argv)
+    try:
+        return run(args)
+    except InputError as error:
+        print(f"visswarm-fly agent: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,56 @@
+"""Structured logs of one agent run: one JSON object per line, one file per run.
+
+Every line has `t` (unix s), `mono` (monotonic s), `agent` (id) and `event`, plus the
+event's own fields. Lines are flushed as written, so a killed agent leaves a complete log
+up to its last event. Without a log directory the events go nowhere (tests, quick runs).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from pathlib import Path
+from typing import Any, TextIO
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    if hasattr(value, "tolist"):
+        return _plain(value.tolist())
+    if isinstance(value, str | int | float | bool) or value is None:
+        return value
+    return str(value)
+
+
+class RunLog:
+    """`event(name, **fields)` appends a JSON line to `<log_dir>/agent-<id>-<stamp>.jsonl`."""
+
+    def __init__(self, log_dir: str | Path | None, agent_id: int) -> None:
+        self.agent_id = agent_id
+        self.path: Path | None = None
+        self._file: TextIO | None = None
+        if log_dir is not None:
+            directory = Path(log_dir)
+            directory.mkdir(parents=True, exist_ok=True)
+            stamp = time.strftime("%Y%m%d-%H%M%S", time.gmtime())
+            self.path = directory / f"agent-{agent_id}-{stamp}.jsonl"
+            self._file = self.path.open("a", encoding="utf-8")
+
+    def event(self, name: str, **fields: Any) -> None:
+        if self._file is None:
+            return
+        line = {"t": time.time(), "mono": time.monotonic(), "agent": self.agent_id, "event": name}
+        line.update({k: _plain(v) for k, v in fields.items()})
+        self._file.write(json.dumps(line, separators=(",", ":")) + "\n")
+        self._file.flush()
+
+    def close(self) -> None:
+        if self._file is not None:
+            self._file.close()
+            self._file = None

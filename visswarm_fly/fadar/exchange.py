@@ -34,13 +34,13 @@ from visswarm_fly.fadar.neighbour_table import NeighbourTable
 Clock = Callable[[], float]
 
 
-def _hand_over(loop: asyncio.AbstractEventLoop, handler: Callable[..., object], *args: Any) -> None:
+def hand_over(loop: asyncio.AbstractEventLoop, handler: Callable[..., object], *args: Any) -> None:
     """Schedule `handler(*args)` on `loop` from a Zenoh thread (dropped if the loop is gone)."""
     with contextlib.suppress(RuntimeError):  # loop closed while Zenoh was still delivering
         loop.call_soon_threadsafe(handler, *args)
 
 
-def _sample_parts(sample: Any) -> tuple[str, bytes, bool]:
+def sample_parts(sample: Any) -> tuple[str, bytes, bool]:
     """(key, payload, is_delete) of a zenoh.Sample, copied out inside the callback."""
     import zenoh
 
@@ -94,12 +94,12 @@ class FadarExchange:
         loop, clock = self.loop, self.monotonic
 
         def on_pose(sample: Any) -> None:
-            key, payload, _ = _sample_parts(sample)
-            _hand_over(loop, self._on_pose, key, payload, clock())
+            key, payload, _ = sample_parts(sample)
+            hand_over(loop, self._on_pose, key, payload, clock())
 
         def on_alive(sample: Any) -> None:
-            key, _, gone = _sample_parts(sample)
-            _hand_over(loop, self._on_alive, key, not gone)
+            key, _, gone = sample_parts(sample)
+            hand_over(loop, self._on_alive, key, not gone)
 
         self._declared = [
             self._publisher,
@@ -183,9 +183,9 @@ class CommandChannel:
         loop, clock = self.loop, self.monotonic
 
         def on_command(sample: Any) -> None:
-            key, payload, gone = _sample_parts(sample)
+            key, payload, gone = sample_parts(sample)
             if not gone:
-                _hand_over(loop, self.offer, key, payload, clock())
+                hand_over(loop, self.offer, key, payload, clock())
 
         self._declared = [
             self.session.declare_subscriber(key, on_command)

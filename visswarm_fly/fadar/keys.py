@@ -15,10 +15,11 @@
 from __future__ import annotations
 
 import re
+from typing import Final
 
 DEFAULT_SWARM = "visswarm"
 ROOT = "visswarm"
-ALL = "all"
+ALL: Final = "all"
 
 _SWARM_NAME = re.compile(r"^[A-Za-z0-9_\-]{1,64}$")
 

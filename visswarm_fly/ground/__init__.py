@@ -1,0 +1,1 @@
+"""The ground station: `visswarm-fly mission run|status|target|release|land|abort`."""

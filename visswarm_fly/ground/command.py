@@ -1,0 +1,145 @@
+"""`visswarm-fly mission ...`: the ground station.
+
+    visswarm-fly mission run MISSION [--out DIR] [zenoh options]
+    visswarm-fly mission status                          [zenoh options]
+    visswarm-fly mission target X Y Z [--agents 1,2]     [zenoh options]
+    visswarm-fly mission release --agents 2,4            [zenoh options]
+    visswarm-fly mission land [--agents 1,2]             [zenoh options]
+    visswarm-fly mission abort [--agents 1,2]            [zenoh options]
+
+Zenoh options (all commands): --swarm NAME, --zenoh-listen EP, --zenoh-connect EP
+(repeatable), --zenoh-config FILE (a Zenoh JSON5 file for routers/TLS; the endpoints
+given are added to it). Multicast scouting stays off unless --zenoh-multicast.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from visswarm_fly.errors import InputError
+
+if TYPE_CHECKING:
+    from visswarm_fly.fadar.session import ZenohSettings
+
+ONE_SHOT = ("status", "target", "release", "land", "abort")
+
+
+def _zenoh_arguments(parser: argparse.ArgumentParser) -> None:
+    group = parser.add_argument_group("network")
+    group.add_argument(
+        "--swarm",
+        default="visswarm",
+        metavar="NAME",
+        help="swarm name in the Zenoh keys (default: visswarm)",
+    )
+    group.add_argument(
+        "--zenoh-listen",
+        action="append",
+        default=[],
+        metavar="ENDPOINT",
+        help="Zenoh endpoint to listen on, e.g. tcp/127.0.0.1:7447 (repeatable)",
+    )
+    group.add_argument(
+        "--zenoh-connect",
+        action="append",
+        default=[],
+        metavar="ENDPOINT",
+        help="Zenoh endpoint to connect to, e.g. tcp/10.0.0.11:7447 (repeatable)",
+    )
+    group.add_argument(
+        "--zenoh-config",
+        metavar="FILE",
+        help="Zenoh JSON5 config file (routers, TLS); endpoints above are added",
+    )
+    group.add_argument(
+        "--zenoh-multicast",
+        action="store_true",
+        help="allow Zenoh multicast scouting (off by default)",
+    )
+
+
+def _agents(text: str) -> tuple[int, ...]:
+    try:
+        ids = tuple(int(part) for part in text.split(",") if part.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a list of ids such as 1,2,5") from None
+    if not ids or not all(1 <= i <= 255 for i in ids):
+        raise argparse.ArgumentTypeError(f"{text!r}: ids are 1..255")
+    return ids
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    sub = parser.add_subparsers(dest="mission_command", metavar="ACTION", required=True)
+    run_p = sub.add_parser("run", help="fly a mission with the agents on the network")
+    run_p.add_argument("mission", metavar="MISSION", help="mission file (YAML)")
+    run_p.add_argument(
+        "--out", metavar="DIR", help="run directory (default: runs/<mission>-<time>)"
+    )
+    run_p.add_argument(
+        "--ready-timeout",
+        type=float,
+        default=60.0,
+        metavar="S",
+        help="seconds to wait for every agent to be ready (default 60)",
+    )
+    _zenoh_arguments(run_p)
+    helps = {
+        "status": "print every agent's status",
+        "target": "give agents a target position (local ENU, m)",
+        "release": "drop agents' targets: they become followers",
+        "land": "land agents",
+        "abort": "every agent holds, then lands",
+    }
+    for name in ONE_SHOT:
+        p = sub.add_parser(name, help=helps[name], description=helps[name])
+        if name == "target":
+            p.add_argument("position", type=float, nargs=3, metavar=("X", "Y", "Z"))
+        if name != "status":
+            p.add_argument(
+                "--agents",
+                type=_agents,
+                required=name == "release",
+                metavar="IDS",
+                help="comma-separated ids (default: every agent)",
+            )
+        p.add_argument(
+            "--wait",
+            type=float,
+            default=2.0,
+            metavar="S",
+            help="seconds to listen for status / acknowledgements (default 2)",
+        )
+        _zenoh_arguments(p)
+
+
+def zenoh_settings(args: argparse.Namespace) -> ZenohSettings:
+    from visswarm_fly.fadar.keys import check_swarm
+    from visswarm_fly.fadar.session import ZenohSettings
+
+    try:
+        check_swarm(args.swarm)
+    except ValueError as error:
+        raise InputError(f"--swarm: {error}") from None
+    if args.zenoh_config and not Path(args.zenoh_config).is_file():
+        raise InputError(f"{args.zenoh_config}: --zenoh-config: no such file")
+    return ZenohSettings(
+        listen=tuple(args.zenoh_listen),
+        connect=tuple(args.zenoh_connect),
+        config_file=args.zenoh_config,
+        multicast_scouting=args.zenoh_multicast,
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    import asyncio
+
+    settings = zenoh_settings(args)
+    if args.mission_command == "run":
+        from visswarm_fly.ground.runner import run_mission
+
+        return asyncio.run(run_mission(args, settings))
+    from visswarm_fly.ground.one_shot import one_shot
+
+    return asyncio.run(one_shot(args, settings))

@@ -1,0 +1,219 @@
+"""The ground station's side of Zenoh: poses and status in, commands and heartbeats out.
+
+Everything received is validated and either stored or dropped and counted, exactly like on
+the agents (the same `NeighbourTable` and decoders). Commands go out with congestion
+control BLOCK and priority REAL_TIME (a land command must not be dropped), sequence
+numbers start at the wall-clock millisecond so that a restarted ground station (or a
+one-shot `mission land`) is never taken for a replay by the agents.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import time
+from collections import Counter
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from typing import Any
+
+from visswarm_fly.fadar import keys
+from visswarm_fly.fadar.exchange import hand_over, sample_parts
+from visswarm_fly.fadar.messages import (
+    Command,
+    MessageError,
+    Status,
+    decode_status,
+    encode_command,
+    mission_text_hash,
+)
+from visswarm_fly.fadar.neighbour_table import Neighbour, NeighbourTable
+from visswarm_fly.mission.schema import Mission
+
+PoseListener = Callable[[Neighbour], None]
+
+
+@dataclass(frozen=True)
+class ReceivedStatus:
+    status: Status
+    received: float  # monotonic s
+
+
+class GroundLink:
+    """Zenoh I/O of the ground station, bridged onto one asyncio loop."""
+
+    def __init__(
+        self,
+        session: Any,
+        swarm: str,
+        mission: Mission,
+        loop: asyncio.AbstractEventLoop,
+        sender: str = "ground",
+        pose_timeout: float = 2.0,
+    ) -> None:
+        self.session = session
+        self.swarm = swarm
+        self.mission = mission
+        self.loop = loop
+        self.sender = sender
+        self.poses = NeighbourTable(mission.origin, mission.agent_ids, None, pose_timeout)
+        self.statuses: dict[int, ReceivedStatus] = {}
+        self.alive: set[int] = set()
+        self.dropped: Counter[str] = Counter()  # status and liveliness problems
+        self.pose_listeners: list[PoseListener] = []
+        self._seq = int(time.time() * 1000)
+        self._declared: list[Any] = []
+        self._heartbeat: asyncio.Task[None] | None = None
+
+    # ------------------------------------------------------------------ set-up
+
+    def start(self, heartbeat_hz: float | None = 2.0) -> None:
+        """Subscribe poses, status and liveliness; start the keep-alive heartbeat (None: off)."""
+        loop = self.loop
+
+        def on_pose(sample: Any) -> None:
+            key, payload, _ = sample_parts(sample)
+            hand_over(loop, self._on_pose, key, payload, time.monotonic())
+
+        def on_status(sample: Any) -> None:
+            key, payload, _ = sample_parts(sample)
+            hand_over(loop, self._on_status, key, payload, time.monotonic())
+
+        def on_alive(sample: Any) -> None:
+            key, _, gone = sample_parts(sample)
+            hand_over(loop, self._on_alive, key, not gone)
+
+        liveliness = self.session.liveliness()
+        self._declared = [
+            self.session.declare_subscriber(keys.pose_all(self.swarm), on_pose),
+            self.session.declare_subscriber(keys.status_all(self.swarm), on_status),
+            liveliness.declare_subscriber(keys.alive_all(self.swarm), on_alive, history=True),
+        ]
+        if heartbeat_hz:
+            self._heartbeat = loop.create_task(self._beat(1.0 / heartbeat_hz))
+
+    def close(self) -> None:
+        if self._heartbeat is not None:
+            self._heartbeat.cancel()
+            self._heartbeat = None
+        for entity in reversed(self._declared):
+            with contextlib.suppress(Exception):
+                entity.undeclare()
+        self._declared = []
+
+    async def _beat(self, period: float) -> None:
+        while True:
+            self.send("heartbeat")
+            await asyncio.sleep(period)
+
+    # ------------------------------------------------------------------ input
+
+    def _on_pose(self, key: str, payload: bytes, received: float) -> None:
+        neighbour = self.poses.offer_payload(key, payload, received, time.time(), self.swarm)
+        if neighbour is not None:
+            for listener in self.pose_listeners:
+                listener(neighbour)
+
+    def _on_status(self, key: str, payload: bytes, received: float) -> None:
+        try:
+            agent_id = keys.id_from_key(key, "status", self.swarm)
+            status = decode_status(payload)
+            if status.id != agent_id:
+                raise MessageError("invalid", f"status id {status.id} on key of {agent_id}")
+            if agent_id not in self.mission.agent_ids:
+                raise MessageError("unknown_id", f"id {agent_id} is not in the mission")
+            last = self.statuses.get(agent_id)
+            # A restarted agent starts again at seq 0: accept a lower seq after 2 s of silence.
+            if last and status.seq <= last.status.seq and received - last.received < 2.0:
+                raise MessageError("out_of_order", f"status seq {status.seq}")
+        except MessageError as error:
+            self.dropped[error.reason] += 1
+            return
+        except ValueError:
+            self.dropped["invalid"] += 1
+            return
+        self.statuses[agent_id] = ReceivedStatus(status, received)
+
+    def _on_alive(self, key: str, alive: bool) -> None:
+        try:
+            agent_id = keys.id_from_key(key, "alive", self.swarm)
+        except ValueError:
+            self.dropped["invalid"] += 1
+            return
+        self.poses.liveliness(agent_id, alive)
+        if alive:
+            self.alive.add(agent_id)
+        else:
+            self.alive.discard(agent_id)
+
+    # ------------------------------------------------------------------ output
+
+    def send(self, kind: str, target: int | str = keys.ALL, **fields: Any) -> Command:
+        """Put one command on cmd/<target> (or cmd/all); returns it (its seq identifies the ack)."""
+        import zenoh
+
+        self._seq += 1
+        command = Command(
+            seq=self._seq,
+            stamp=time.time(),
+            sender=self.sender,
+            target=target,  # type: ignore[arg-type]
+            kind=kind,  # type: ignore[arg-type]
+            **fields,
+        )
+        self.session.put(
+            keys.cmd_key(self.swarm, target),
+            encode_command(command),
+            congestion_control=zenoh.CongestionControl.BLOCK,
+            priority=zenoh.Priority.REAL_TIME,
+        )
+        return command
+
+    def send_to(self, kind: str, agents: Iterable[int], **fields: Any) -> list[Command]:
+        """One command for `agents`: a single cmd/all when that is every mission agent."""
+        agents = tuple(agents)
+        if set(agents) == set(self.mission.agent_ids):
+            return [self.send(kind, keys.ALL, **fields)]
+        return [self.send(kind, agent_id, **fields) for agent_id in agents]
+
+    def hand_out_mission(self, text: str) -> Command:
+        """Put the mission file's text on the mission key (agents take it on the ground)."""
+        import zenoh
+
+        self._seq += 1
+        command = Command(
+            seq=self._seq,
+            stamp=time.time(),
+            sender=self.sender,
+            target=keys.ALL,
+            kind="mission",
+            mission_yaml=text,
+            mission_hash=mission_text_hash(text),
+        )
+        self.session.put(
+            keys.mission_key(self.swarm),
+            encode_command(command),
+            congestion_control=zenoh.CongestionControl.BLOCK,
+            priority=zenoh.Priority.DATA_HIGH,
+        )
+        return command
+
+    # ------------------------------------------------------------------ views
+
+    def fresh_status(self, agent_id: int, now: float, max_age: float = 2.0) -> Status | None:
+        """The agent's last status if it is at most `max_age` s old."""
+        entry = self.statuses.get(agent_id)
+        if entry is None or now - entry.received > max_age:
+            return None
+        return entry.status
+
+    def link_age(self, agent_id: int, now: float) -> float | None:
+        """Seconds since anything (pose or status) was heard from `agent_id`."""
+        times = []
+        pose = self.poses.latest(agent_id)
+        if pose is not None:
+            times.append(pose.received)
+        entry = self.statuses.get(agent_id)
+        if entry is not None:
+            times.append(entry.received)
+        return now - max(times) if times else None

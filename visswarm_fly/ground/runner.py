@@ -1,0 +1,88 @@
+"""`mission run`: set up the Zenoh link, the run directory and signals; fly; report."""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import signal
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+from visswarm_fly.errors import InputError
+from visswarm_fly.fadar.session import ZenohSettings, open_session
+from visswarm_fly.ground.link import GroundLink
+from visswarm_fly.ground.station import MissionStation, StationOptions
+from visswarm_fly.mission.loader import load_mission
+
+
+class EventLog:
+    """Timestamped event lines into `ground.log` of the run directory, echoed on a terminal."""
+
+    def __init__(self, path: Path, echo: bool) -> None:
+        self.file = open(path, "a", encoding="utf-8")  # noqa: SIM115 (closed in close())
+        self.echo = echo
+
+    def __call__(self, text: str) -> None:
+        line = f"{time.strftime('%H:%M:%S')} {text}"
+        self.file.write(line + "\n")
+        self.file.flush()
+        if self.echo:
+            print(line, file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        self.file.close()
+
+
+def _ask_in_thread(loop: asyncio.AbstractEventLoop, station: MissionStation) -> None:
+    """Ask the pilot on the terminal; a daemon thread, so a pending question never blocks exit."""
+
+    def ask() -> None:
+        print("\nCtrl-C: [l]and everyone or [h]old? (Ctrl-C again lands) ", end="", flush=True)
+        answer = sys.stdin.readline()
+        loop.call_soon_threadsafe(station.answer, answer or "land")
+
+    threading.Thread(target=ask, name="ctrl-c-question", daemon=True).start()
+
+
+async def run_mission(args: argparse.Namespace, settings: ZenohSettings) -> int:
+    mission = load_mission(args.mission)
+    text = Path(args.mission).read_text(encoding="utf-8")
+    out = (
+        Path(args.out)
+        if args.out
+        else Path("runs") / (f"{mission.name}-{time.strftime('%Y%m%d-%H%M%S')}")
+    )
+    if out.exists() and not out.is_dir():
+        raise InputError(f"{out}: --out: exists and is not a directory")
+    out.mkdir(parents=True, exist_ok=True)
+    tty = sys.stdout.isatty()
+    say = EventLog(out / "ground.log", echo=tty)
+    loop = asyncio.get_running_loop()
+    session: Any = await asyncio.to_thread(open_session, settings)
+    link = GroundLink(session, args.swarm, mission, loop)
+    options = StationOptions(out_dir=out, ready_timeout=args.ready_timeout, table=tty)
+    station = MissionStation(mission, text, link, options, say)
+    interactive = tty and sys.stdin.isatty()
+    loop.add_signal_handler(
+        signal.SIGINT,
+        lambda: station.interrupt((lambda: _ask_in_thread(loop, station)) if interactive else None),
+    )
+    loop.add_signal_handler(signal.SIGTERM, lambda: station.interrupt(None))
+    say(f"mission {mission.name} ({args.mission}), agents {list(mission.agent_ids)}, run dir {out}")
+    try:
+        link.start()
+        code = await station.run()
+    finally:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            loop.remove_signal_handler(sig)
+        link.close()
+        await asyncio.to_thread(session.close)
+        say.close()
+    summary = getattr(station, "summary", {})
+    print(f"run directory: {out}")
+    print(json.dumps(summary, indent=2))
+    return code

@@ -1,0 +1,347 @@
+"""`mission run`: fly one mission with the agents on the network.
+
+Phases, each with a timeout (a phase that fails lands everyone and ends with status 1):
+
+1. hand out the mission (mission key, every second) until every agent is alive, reports
+   a fresh status, stands idle and flies with the mission's `settings_hash`;
+2. take off to `flight.takeoff_altitude`, wait until everyone holds in the air;
+3. send each agent to its `swarm.start` position and wait until all are there;
+4. switch the swarm on (mission time 0: recording into the run directory starts);
+5. fire the mission steps with the triggers of contracts.md (`sim.triggers.StepSequencer`,
+   the simulator's own), fed with the centre of mass and swarm speed of the poses of the
+   agents in the air; after the last step, wait until `sim.duration` and land everyone;
+6. wait until everyone has landed, close the run directory.
+
+Throughout, a heartbeat goes to cmd/all at 2 Hz (the agents' ground-silence failsafe).
+Ctrl-C (`interrupt()`) pauses the steps and asks whether to land or hold; a second one
+lands everyone at once. Not on a terminal, the first Ctrl-C (or SIGTERM) lands.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from visswarm_fly.fadar.neighbour_table import Neighbour
+from visswarm_fly.ground import plan
+from visswarm_fly.ground.link import GroundLink
+from visswarm_fly.ground.status_table import agent_row, render
+from visswarm_fly.mission.schema import Mission, Step
+from visswarm_fly.rundir.writer import RunWriter
+from visswarm_fly.sim.triggers import StepSequencer
+
+AIRBORNE_STATES = frozenset({"taking_off", "hold", "goto", "swarm", "failsafe", "landing"})
+
+
+class PhaseFailed(RuntimeError):
+    """A phase ran out of time or an agent refused: the station lands everyone."""
+
+
+@dataclass(frozen=True)
+class StationOptions:
+    out_dir: Path
+    ready_timeout: float = 60.0  # s for every agent to be alive, idle, with the same settings
+    takeoff_timeout: float = 40.0
+    start_timeout: float = 60.0
+    start_tolerance: float = 1.0  # m from the start position
+    start_speed: float = 0.5  # m/s, below this an agent counts as arrived
+    swarm_on_timeout: float = 10.0
+    land_timeout: float = 90.0
+    tick_hz: float = 10.0  # step triggers and metrics rows
+    table: bool = False  # draw the live table (a terminal)
+    status_max_age: float = 2.0  # s, an older status counts as missing
+
+
+class MissionStation:
+    """Flies `mission` through `link`; `run()` returns the exit status (0: flown and landed)."""
+
+    def __init__(
+        self,
+        mission: Mission,
+        mission_text: str,
+        link: GroundLink,
+        options: StationOptions,
+        say: Callable[[str], None],
+    ) -> None:
+        self.mission = mission
+        self.text = mission_text
+        self.link = link
+        self.options = options
+        self.say = say
+        self.ids = mission.agent_ids
+        self.writer: RunWriter | None = None
+        self.t0: float | None = None  # monotonic time of swarm on = mission time 0
+        self.phase = "starting"
+        self.paused = False
+        self.landing = False
+        self.outcome = "completed"
+        self.sequencer = StepSequencer(mission.steps)
+        self._interrupts = 0
+        self._last_table = 0.0
+        link.pose_listeners.append(self._record)
+
+    # ------------------------------------------------------------------ facts
+
+    def statuses(self) -> dict[int, Any]:
+        now = time.monotonic()
+        return {i: self.link.fresh_status(i, now, self.options.status_max_age) for i in self.ids}
+
+    def airborne(self) -> set[int]:
+        return {
+            i
+            for i, s in self.statuses().items()
+            if s is not None and (s.in_air or s.state in AIRBORNE_STATES)
+        }
+
+    def flying_poses(self) -> list[Neighbour]:
+        now, flying = time.monotonic(), self.airborne()
+        poses = [self.link.poses.latest(i) for i in sorted(flying)]
+        return [p for p in poses if p is not None and now - p.received < 1.0]
+
+    def mission_time(self) -> float:
+        return 0.0 if self.t0 is None else time.monotonic() - self.t0
+
+    # ------------------------------------------------------------------ recording
+
+    def _record(self, pose: Neighbour) -> None:
+        if self.writer is not None and self.t0 is not None:
+            t = pose.received - self.t0
+            self.writer.add_trajectory(t, [pose.id], [pose.position], [pose.velocity])
+
+    def _sample_metrics(self) -> None:
+        poses = self.flying_poses()
+        if self.writer is not None and poses:
+            self.writer.add_metrics(
+                self.mission_time(),
+                [p.position for p in poses],
+                [p.velocity for p in poses],
+                ids=[p.id for p in poses],
+            )
+
+    # ------------------------------------------------------------------ display
+
+    def show(self, force: bool = False) -> None:
+        now = time.monotonic()
+        if not self.options.table or (now - self._last_table < 0.5 and not force):
+            return
+        self._last_table = now
+        statuses = self.statuses()
+        rows = [
+            agent_row(i, statuses[i], self.link.poses.latest(i), self.link.link_age(i, now))
+            for i in self.ids
+        ]
+        poses = self.flying_poses()
+        com, speed = plan.swarm_state(poses)
+        dmin = None
+        if len(poses) >= 2:
+            from visswarm_fly.core import metrics
+
+            dmin = float(metrics.d_min(np.array([p.position for p in poses])))
+        step = self.sequencer.next_index
+        title = (
+            f"visswarm-fly mission run {self.mission.name}   phase {self.phase}"
+            f"   t {self.mission_time():6.1f} s   step {step}/{len(self.mission.steps)}"
+            + ("   PAUSED" if self.paused else "")
+        )
+        com_list = None if com is None else [float(c) for c in com]
+        print("\x1b[H\x1b[2J" + render(title, rows, dmin, speed, com_list), flush=True)
+
+    # ------------------------------------------------------------------ waiting
+
+    async def wait_for(
+        self,
+        what: str,
+        problems: Callable[[], list[str]],
+        timeout: float,
+        every: Callable[[], None] | None = None,
+    ) -> None:
+        """Wait until `problems()` is empty; PhaseFailed with the last problems on timeout."""
+        self.phase = what
+        self.say(f"{what} ...")
+        deadline = time.monotonic() + timeout
+        last: list[str] = []
+        while True:
+            if self.landing and what != "landing":
+                raise PhaseFailed("landing requested")
+            last = problems()
+            if not last:
+                self.say(f"{what}: done")
+                return
+            if time.monotonic() > deadline:
+                raise PhaseFailed(f"{what}: timed out after {timeout:.0f} s: " + "; ".join(last))
+            if every is not None:
+                every()
+            self.show()
+            await asyncio.sleep(1.0 / self.options.tick_hz)
+
+    # ------------------------------------------------------------------ phases
+
+    async def run(self) -> int:
+        o = self.options
+        try:
+            await self._prepare()
+            self.say("swarm on")
+            self.link.send_to("swarm", self.ids, on=True)
+            await self.wait_for(
+                "switching the swarm on",
+                lambda: plan.state_problems(self.ids, self.statuses(), frozenset({"swarm"})),
+                o.swarm_on_timeout,
+            )
+            self.t0 = time.monotonic()
+            self.writer = RunWriter(o.out_dir, self.mission.name, self.ids)
+            await self._fly_steps()
+        except PhaseFailed as error:
+            self.outcome = "aborted" if self.landing else "failed"
+            self.say(f"{error}: landing everyone")
+        if not self.landing:
+            self.land_all()
+        return await self._finish()
+
+    async def _prepare(self) -> None:
+        o = self.options
+        last_hand_out = [0.0]
+
+        def hand_out() -> None:
+            if time.monotonic() - last_hand_out[0] >= 1.0:
+                self.link.hand_out_mission(self.text)
+                last_hand_out[0] = time.monotonic()
+
+        await self.wait_for(
+            "waiting for the agents",
+            lambda: plan.readiness_problems(self.mission, self.link.alive, self.statuses()),
+            o.ready_timeout,
+            every=hand_out,
+        )
+        self.link.send_to("takeoff", self.ids, altitude=self.mission.flight.takeoff_altitude)
+        await self.wait_for(
+            "taking off",
+            self._failing_or(frozenset({"hold"})),
+            o.takeoff_timeout,
+        )
+        for agent_id, start in zip(self.ids, self.mission.swarm.start_positions, strict=True):
+            self.link.send("goto", agent_id, position=tuple(start))
+        await self.wait_for(
+            "flying to the start positions",
+            lambda: plan.start_problems(
+                self.mission,
+                {i: self.link.poses.latest(i) for i in self.ids},
+                o.start_tolerance,
+                o.start_speed,
+            ),
+            o.start_timeout,
+        )
+
+    def _failing_or(self, wanted: frozenset[str]) -> Callable[[], list[str]]:
+        """Problems until every agent is in `wanted`; an agent back on the ground fails at once."""
+
+        def problems() -> list[str]:
+            statuses = self.statuses()
+            for agent_id, status in statuses.items():
+                if status is not None and status.state == "idle" and status.last_error:
+                    raise PhaseFailed(f"agent {agent_id} stayed on the ground: {status.last_error}")
+            return plan.state_problems(self.ids, statuses, wanted)
+
+        return problems
+
+    async def _fly_steps(self) -> None:
+        self.phase = "mission"
+        period = 1.0 / self.options.tick_hz
+        while not self.landing:
+            t = self.mission_time()
+            self._sample_metrics()
+            if not self.paused:
+                com, speed = plan.swarm_state(self.flying_poses())
+                for fired in self.sequencer.due(t, com, speed):
+                    self._fire(fired.step, t, fired.how)
+                if self.sequencer.finished and t >= self.mission.sim.duration:
+                    self.say(f"mission time {t:.0f} s is over: landing everyone")
+                    self.land_all()
+                if self._everyone_down():
+                    self.landing = True
+            self.show()
+            await asyncio.sleep(period)
+
+    def _fire(self, step: Step, t: float, how: str) -> None:
+        label = step.name or type(step.action).__name__
+        self.say(f"t {t:6.1f} s  step {step.index} ({how}): {label}")
+        if self.writer is not None:
+            self.writer.mark_step(t, step.index, how, step.name)
+        for send in plan.sends_for(step.action, self.airborne()):
+            self.link.send_to(send.kind, send.agents, **send.fields)
+
+    def _everyone_down(self) -> bool:
+        """Every agent that took part was told to land and is idle on the ground again."""
+        landed = plan.state_problems(self.ids, self.statuses(), plan.DONE_STATES)
+        return not landed and not self.airborne()
+
+    def land_all(self) -> None:
+        self.landing = True
+        self.paused = True
+        self.link.send_to("land", self.ids)
+
+    def hold_all(self) -> None:
+        self.paused = True
+        self.link.send_to("hold", self.ids)
+        self.say("everyone holds: Ctrl-C again to land")
+
+    def _landing_problems(self) -> list[str]:
+        if self._everyone_down():
+            return []
+        return [
+            "not everyone down",
+            *plan.state_problems(self.ids, self.statuses(), plan.DONE_STATES),
+        ]
+
+    async def _finish(self) -> int:
+        try:
+            await self.wait_for(
+                "landing", self._landing_problems, self.options.land_timeout, self._sample_metrics
+            )
+            landed = True
+        except PhaseFailed as error:
+            self.say(str(error))
+            landed = False
+        self.show(force=True)
+        statuses = self.statuses()
+        extra = {
+            "source": "flight",
+            "outcome": self.outcome,
+            "landed": landed,
+            "disarmed": all(s is not None and not s.armed for s in statuses.values()),
+            "ground_dropped": dict(self.link.poses.dropped + self.link.dropped),
+            "agents_dropped": {
+                str(i): dict(s.dropped) for i, s in statuses.items() if s is not None
+            },
+        }
+        writer = self.writer or RunWriter(self.options.out_dir, self.mission.name, self.ids)
+        summary = writer.close(extra)
+        self.summary = summary
+        ok = self.outcome == "completed" and landed
+        return 0 if ok else 1
+
+    # ------------------------------------------------------------------ interrupts
+
+    def interrupt(self, ask: Callable[[], None] | None) -> None:
+        """Ctrl-C: first pauses and `ask()`s land or hold (or lands without `ask`); second lands."""
+        self._interrupts += 1
+        if self._interrupts >= 2 or ask is None:
+            self.say("interrupted: landing everyone")
+            self.outcome = "aborted"
+            self.land_all()
+            return
+        self.paused = True
+        ask()
+
+    def answer(self, text: str) -> None:
+        """The pilot's answer to the Ctrl-C question: 'h' holds, anything else lands."""
+        if text.strip().lower().startswith("h"):
+            self.hold_all()
+        else:
+            self.outcome = "aborted"
+            self.land_all()

@@ -1,0 +1,53 @@
+"""The live status table of the ground station (plain text; the caller decides where it goes)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+from visswarm_fly.fadar.messages import Status
+from visswarm_fly.fadar.neighbour_table import Neighbour
+
+HEADER = (
+    f"{'id':>3} {'state':<10} {'mode':<10} {'arm':<3} {'air':<3} "
+    f"{'x':>7} {'y':>7} {'z':>6} {'nbrs':>4} {'link s':>6} {'drop':>5}  error"
+)
+
+
+def _fmt(value: float | None, width: int, digits: int = 1) -> str:
+    if value is None or not math.isfinite(value):
+        return "-".rjust(width)
+    return f"{value:{width}.{digits}f}"
+
+
+def agent_row(
+    agent_id: int, status: Status | None, pose: Neighbour | None, link_age: float | None
+) -> str:
+    """One agent's line: its state, position (pose, ENU m), neighbours seen, link age (s)."""
+    x = y = z = None
+    if pose is not None:
+        x, y, z = pose.position
+    if status is None:
+        return f"{agent_id:>3} {'?':<10} {'':<10} {'':<3} {'':<3} {_fmt(x, 7)} {_fmt(y, 7)} " + (
+            f"{_fmt(z, 6)} {'-':>4} {_fmt(link_age, 6)} {'-':>5}  no status"
+        )
+    dropped = sum(status.dropped.values())
+    return (
+        f"{agent_id:>3} {status.state[:10]:<10} {status.flight_mode[:10]:<10} "
+        f"{'yes' if status.armed else 'no':<3} {'yes' if status.in_air else 'no':<3} "
+        f"{_fmt(x, 7)} {_fmt(y, 7)} {_fmt(z, 6)} {len(status.neighbours):>4} "
+        f"{_fmt(link_age, 6)} {dropped:>5}  {status.last_error[:40]}"
+    )
+
+
+def render(
+    title: str,
+    rows: Sequence[str],
+    dmin: float | None,
+    speed: float | None,
+    com: Sequence[float] | None,
+) -> str:
+    """The whole table: a title line, swarm metrics, the header and one row per agent."""
+    com_text = "-" if com is None else "(" + ", ".join(f"{c:.1f}" for c in com) + ")"
+    metrics = f"dmin {_fmt(dmin, 0)} m   swarm speed {_fmt(speed, 0, 2)} m/s   COM {com_text}"
+    return "\n".join([title, metrics, HEADER, *rows])

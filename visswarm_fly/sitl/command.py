@@ -1,0 +1,77 @@
+"""`visswarm-fly sitl`: N simulated PX4-like vehicles until Ctrl-C."""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+from dataclasses import replace
+from pathlib import Path
+from types import FrameType
+
+from visswarm_fly.errors import InputError
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--count", type=int, default=None,
+                        help="number of vehicles (default: the fleet file's, else 1)")
+    parser.add_argument("--base-port", type=int, default=None,
+                        help="vehicle i sends to 127.0.0.1:BASE+i and listens on BASE+40+i "
+                             "(default 14540)")
+    parser.add_argument("--fleet", type=Path, default=None,
+                        help="fleet description (YAML, see sitl/fleet.yaml)")
+    parser.add_argument("--gcs-port", type=int, action="append", default=[],
+                        help="also stream every vehicle to 127.0.0.1:PORT (QGroundControl: "
+                             "14550); repeatable")
+    parser.add_argument("--tlog-dir", type=Path, default=None,
+                        help="record each vehicle's traffic to DIR/vehicle<ID>.tlog")
+    parser.add_argument("--bind", default="127.0.0.1",
+                        help="address the vehicles listen on (default 127.0.0.1)")
+
+
+def run(args: argparse.Namespace) -> int:
+    import logging
+
+    from visswarm_fly.sitl.fleet import Fleet, FleetConfig, load_fleet_file
+
+    config = load_fleet_file(args.fleet) if args.fleet is not None else FleetConfig()
+    if args.count is not None:
+        if args.count < 1:
+            raise InputError(f"--count: must be >= 1, got {args.count}")
+        config = replace(config, count=args.count)
+    if args.base_port is not None:
+        if not 1024 <= args.base_port <= 65535 - 40 - config.count:
+            raise InputError(f"--base-port: {args.base_port} leaves no room for "
+                             f"{config.count} vehicles")
+        config = replace(config, base_port=args.base_port)
+    for port in args.gcs_port:
+        if not 0 < port < 65536:
+            raise InputError(f"--gcs-port: {port} is not a UDP port")
+    outputs = config.outputs + tuple(("127.0.0.1", port) for port in args.gcs_port)
+    config = replace(config, outputs=outputs, bind_host=args.bind, tlog_dir=args.tlog_dir)
+
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    fleet = Fleet(config)
+    try:
+        fleet._open()
+    except OSError as error:
+        raise InputError(f"--base-port: cannot bind the vehicles' ports "
+                         f"({config.listen_port(0)}..{config.listen_port(config.count - 1)}): "
+                         f"{error.strerror or error}") from error
+
+    def on_signal(signum: int, frame: FrameType | None) -> None:
+        fleet.request_stop()
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    print(f"sitl: {config.count} vehicle(s); vehicle i: sysid i+1, sends to "
+          f"127.0.0.1:{config.base_port}+i, listens on {config.bind_host}:"
+          f"{config.listen_port(0)}+i. Ctrl-C stops.", file=sys.stderr, flush=True)
+    try:
+        fleet.run()
+    finally:
+        fleet.stop()
+        dropped = sum(sum(v.stats.values()) - v.stats["messages_in"] for v in fleet.vehicles)
+        print(f"sitl: stopped {config.count} vehicle(s) cleanly ({dropped} inputs dropped or "
+              "ignored)", file=sys.stderr)
+    return 0

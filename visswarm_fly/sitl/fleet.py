@@ -1,0 +1,309 @@
+"""Many simulated vehicles in one process, driven by one scheduler thread.
+
+`FleetConfig` says where the vehicles live (homes), how they fly (physics rate, lag,
+wind, battery, parameter overrides) and where they talk (ports, extra outputs, tlogs);
+`load_fleet_file` reads it from YAML (see sitl/fleet.yaml). `Fleet` runs it in real
+time: every physics tick (default 100 Hz) it steps every vehicle and sends the
+telemetry that is due, and between ticks it waits on all sockets at once.
+"""
+
+from __future__ import annotations
+
+import logging
+import selectors
+import threading
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from types import TracebackType
+from typing import Any
+
+from visswarm_fly.sitl.flight import BatteryConfig
+from visswarm_fly.sitl.geodesy import GeoPoint, ned_to_geodetic
+from visswarm_fly.sitl.link import Address, VehicleLink
+from visswarm_fly.sitl.params import ParameterTable
+from visswarm_fly.sitl.physics import WindConfig
+from visswarm_fly.sitl.vehicle import Vehicle
+
+log = logging.getLogger("visswarm_fly.sitl")
+
+DEFAULT_ORIGIN = GeoPoint(50.0764, 14.4180, 300.0)  # the mission files' default origin
+DEFAULT_BASE_PORT = 14540
+LISTEN_OFFSET = 40  # vehicle i listens on base + 40 + i (PX4: 14580 + i)
+RESYNC_AFTER_S = 0.25  # behind schedule by more than this: skip ticks instead of racing
+
+
+@dataclass(frozen=True)
+class FleetConfig:
+    """A fleet. Vehicle i (0-based) has system id i+1, listens on base_port+40+i and
+    sends to 127.0.0.1:base_port+i. Its home is homes[i] if given, else `origin` moved
+    i * spacing metres east."""
+
+    count: int = 1
+    base_port: int = DEFAULT_BASE_PORT
+    origin: GeoPoint = DEFAULT_ORIGIN
+    spacing: float = 6.0  # m
+    homes: tuple[GeoPoint, ...] = ()
+    physics_hz: float = 100.0
+    lag: float = 0.1  # s, first-order lag between commanded and actual acceleration
+    wind: WindConfig | None = None
+    battery: BatteryConfig = field(default_factory=BatteryConfig)
+    params: tuple[tuple[str, float], ...] = ()  # PX4 parameter overrides for every vehicle
+    outputs: tuple[Address, ...] = ()  # extra destinations of every vehicle (e.g. QGC 14550)
+    bind_host: str = "127.0.0.1"
+    tlog_dir: Path | None = None  # one vehicle<sysid>.tlog per vehicle when set
+
+    def home_of(self, index: int) -> GeoPoint:
+        if index < len(self.homes):
+            return self.homes[index]
+        return ned_to_geodetic(self.origin, 0.0, index * self.spacing, 0.0)
+
+    def listen_port(self, index: int) -> int:
+        return self.base_port + LISTEN_OFFSET + index
+
+    def destination(self, index: int) -> Address:
+        return ("127.0.0.1", self.base_port + index)
+
+
+class Fleet:
+    """The vehicles of a FleetConfig, flying in real time on a background thread.
+
+    >>> with Fleet(count=3, base_port=24000) as fleet:   # doctest: +SKIP
+    ...     fleet.vehicles[0].state.position
+    """
+
+    def __init__(self, config: FleetConfig | None = None, **changes: Any) -> None:
+        self.config = replace(config or FleetConfig(), **changes)
+        if self.config.count < 1:
+            raise ValueError("a fleet needs at least one vehicle")
+        self.lock = threading.RLock()
+        self.vehicles: list[Vehicle] = []
+        self.overruns = 0  # times the scheduler fell behind by more than RESYNC_AFTER_S
+        self.ticks = 0
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    # -- lifecycle ------------------------------------------------------------------
+    def start(self) -> Fleet:
+        """Bind every vehicle's socket and start flying. Raises OSError if a port is taken."""
+        if self._thread is not None:
+            return self
+        self._open()
+        self._stop.clear()
+        self._thread = threading.Thread(target=self.run, name="sitl-fleet", daemon=True)
+        self._thread.start()
+        return self
+
+    def stop(self) -> None:
+        """Stop the scheduler and close every socket and tlog (idempotent)."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=5.0)
+            self._thread = None
+        for vehicle in self.vehicles:
+            vehicle.link.close()
+
+    def __enter__(self) -> Fleet:
+        return self.start()
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        self.stop()
+
+    def _open(self) -> None:
+        cfg = self.config
+        now, unix = time.monotonic(), time.time()
+        if cfg.tlog_dir is not None:
+            Path(cfg.tlog_dir).mkdir(parents=True, exist_ok=True)
+        overrides = dict(cfg.params)
+        try:
+            for index in range(cfg.count):
+                sysid = index + 1
+                tlog = None if cfg.tlog_dir is None else Path(cfg.tlog_dir) / f"vehicle{sysid}.tlog"
+                link = VehicleLink(cfg.listen_port(index), cfg.destination(index), cfg.outputs,
+                                   cfg.bind_host, tlog)
+                self.vehicles.append(Vehicle(
+                    sysid, cfg.home_of(index), link, now, unix, ParameterTable(overrides),
+                    lag_tau=cfg.lag, wind=cfg.wind, battery=cfg.battery,
+                    physics_hz=cfg.physics_hz,
+                    uid=(0x5653_0000_0000_0000 | (cfg.base_port << 16) | sysid),
+                    lock=self.lock))
+        except OSError:
+            for vehicle in self.vehicles:
+                vehicle.link.close()
+            self.vehicles = []
+            raise
+
+    # -- the scheduler -------------------------------------------------------------
+    def run(self) -> None:
+        """The loop: tick every vehicle at the physics rate, serve sockets in between.
+        Runs until stop(); start() runs it on a thread, the CLI on its main thread."""
+        dt = 1.0 / self.config.physics_hz
+        selector = selectors.DefaultSelector()
+        for vehicle in self.vehicles:
+            selector.register(vehicle.link.sock, selectors.EVENT_READ, vehicle)
+        next_tick = time.monotonic()
+        try:
+            while not self._stop.is_set():
+                now = time.monotonic()
+                if now >= next_tick:
+                    with self.lock:
+                        for vehicle in self.vehicles:
+                            vehicle.tick(next_tick)
+                    self.ticks += 1
+                    next_tick += dt
+                    if time.monotonic() - next_tick > RESYNC_AFTER_S:
+                        self.overruns += 1
+                        next_tick = time.monotonic()
+                    continue
+                for key, _ in selector.select(timeout=next_tick - now):
+                    vehicle = key.data
+                    datagrams = vehicle.link.receive()
+                    with self.lock:
+                        for data, address in datagrams:
+                            vehicle.receive(data, address, time.monotonic())
+        finally:
+            selector.close()
+
+    def request_stop(self) -> None:
+        """Ask a loop started with run() to end (e.g. from a signal handler)."""
+        self._stop.set()
+
+
+# -- fleet file ------------------------------------------------------------------------
+def _fail(path: Path, where: str, problem: str) -> ValueError:
+    from visswarm_fly.errors import InputError
+
+    return InputError(f"{path}: {where}: {problem}")
+
+
+def _number(path: Path, where: str, value: Any, minimum: float | None = None) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise _fail(path, where, f"expected a number, got {value!r}")
+    number = float(value)
+    if number != number or number in (float("inf"), float("-inf")):
+        raise _fail(path, where, "must be finite")
+    if minimum is not None and number < minimum:
+        raise _fail(path, where, f"must be >= {minimum:g}, got {number:g}")
+    return number
+
+
+def _mapping(path: Path, where: str, value: Any, allowed: set[str]) -> Mapping[str, Any]:
+    if not isinstance(value, dict):
+        raise _fail(path, where, f"expected a mapping, got {value!r}")
+    unknown = sorted(set(map(str, value)) - allowed)
+    if unknown:
+        raise _fail(path, f"{where}.{unknown[0]}" if where else unknown[0], "unknown key")
+    return value
+
+
+def _geo(path: Path, where: str, value: Any, origin: GeoPoint) -> GeoPoint:
+    data = _mapping(path, where, value, {"lat", "lon", "alt", "north", "east"})
+    if "lat" in data or "lon" in data:
+        for key in ("lat", "lon"):
+            if key not in data:
+                raise _fail(path, f"{where}.{key}", "missing")
+        lat = _number(path, f"{where}.lat", data["lat"])
+        lon = _number(path, f"{where}.lon", data["lon"])
+        if not (-90 <= lat <= 90 and -180 <= lon <= 180):
+            raise _fail(path, where, "lat must be in [-90, 90] and lon in [-180, 180]")
+        alt = _number(path, f"{where}.alt", data.get("alt", origin.alt))
+        return GeoPoint(lat, lon, alt)
+    north = _number(path, f"{where}.north", data.get("north", 0.0))
+    east = _number(path, f"{where}.east", data.get("east", 0.0))
+    point = ned_to_geodetic(origin, north, east, 0.0)
+    return replace(point, alt=_number(path, f"{where}.alt", data.get("alt", origin.alt)))
+
+
+def parse_fleet(data: Any, path: Path) -> FleetConfig:
+    """A FleetConfig from parsed YAML; InputError("FILE: FIELD: PROBLEM") if it is bad."""
+    if data is None:
+        data = {}
+    top = _mapping(path, "", data, {"count", "origin", "spacing", "homes", "physics_hz", "lag",
+                                    "wind", "battery", "params", "outputs"})
+    cfg = FleetConfig()
+    changes: dict[str, Any] = {}
+    origin = cfg.origin
+    if "origin" in top:
+        origin = _geo(path, "origin", top["origin"], cfg.origin)
+        changes["origin"] = origin
+    if "count" in top:
+        count = _number(path, "count", top["count"], 1)
+        if count != int(count):
+            raise _fail(path, "count", "must be a whole number")
+        changes["count"] = int(count)
+    if "spacing" in top:
+        changes["spacing"] = _number(path, "spacing", top["spacing"], 0.0)
+    if "physics_hz" in top:
+        changes["physics_hz"] = _number(path, "physics_hz", top["physics_hz"], 50.0)
+    if "lag" in top:
+        changes["lag"] = _number(path, "lag", top["lag"], 0.0)
+    if top.get("homes") is not None:
+        if not isinstance(top["homes"], list):
+            raise _fail(path, "homes", "expected a list")
+        changes["homes"] = tuple(
+            _geo(path, f"homes[{i}]", h, origin) for i, h in enumerate(top["homes"])
+        )
+        changes.setdefault("count", max(1, len(changes["homes"])))
+    if top.get("wind") is not None:
+        wind = _mapping(path, "wind", top["wind"], {"steady", "gust_std", "gust_tau", "seed"})
+        steady = wind.get("steady", [0.0, 0.0, 0.0])
+        if not isinstance(steady, list) or len(steady) != 3:
+            raise _fail(path, "wind.steady", "expected [north, east, down] in m/s^2")
+        changes["wind"] = WindConfig(
+            steady=tuple(_number(path, f"wind.steady[{i}]", s) for i, s in enumerate(steady)),  # type: ignore[arg-type]
+            gust_std=_number(path, "wind.gust_std", wind.get("gust_std", 0.0), 0.0),
+            gust_tau=_number(path, "wind.gust_tau", wind.get("gust_tau", 2.0), 0.01),
+            seed=int(_number(path, "wind.seed", wind.get("seed", 0))))
+    if top.get("battery") is not None:
+        bat = _mapping(path, "battery", top["battery"], {"cells", "endurance", "capacity_mah"})
+        changes["battery"] = BatteryConfig(
+            cells=int(_number(path, "battery.cells", bat.get("cells", 4), 1)),
+            endurance_s=_number(path, "battery.endurance", bat.get("endurance", 1200.0), 1.0),
+            capacity_mah=_number(path, "battery.capacity_mah", bat.get("capacity_mah", 5000.0),
+                                 1.0))
+    if top.get("params") is not None:
+        params = _mapping(path, "params", top["params"], set(ParameterTable().names()))
+        checked = ParameterTable()
+        pairs = []
+        for name, value in params.items():
+            number = _number(path, f"params.{name}", value)
+            spec = checked.spec(name)
+            if not checked.set(name, number):
+                raise _fail(path, f"params.{name}",
+                            f"must be in [{spec.minimum:g}, {spec.maximum:g}]")
+            pairs.append((str(name), number))
+        changes["params"] = tuple(pairs)
+    if top.get("outputs") is not None:
+        if not isinstance(top["outputs"], list):
+            raise _fail(path, "outputs", "expected a list of 'host:port'")
+        changes["outputs"] = tuple(
+            parse_address(str(o), path, f"outputs[{i}]") for i, o in enumerate(top["outputs"])
+        )
+    return replace(cfg, **changes)
+
+
+def parse_address(text: str, path: Path | str, where: str) -> Address:
+    host, _, port = text.rpartition(":")
+    if not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise _fail(Path(path), where, f"expected host:port, got {text!r}")
+    return host, int(port)
+
+
+def load_fleet_file(path: str | Path) -> FleetConfig:
+    """Read a fleet YAML file (see sitl/fleet.yaml); InputError names file and field."""
+    import yaml
+
+    file = Path(path)
+    try:
+        text = file.read_text(encoding="utf-8")
+    except OSError as error:
+        raise _fail(file, "file", f"cannot read: {error.strerror or error}") from error
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as error:
+        mark = getattr(error, "problem_mark", None)
+        where = f"line {mark.line + 1}" if mark is not None else "yaml"
+        raise _fail(file, where, "not valid YAML") from error
+    return parse_fleet(data, file)

@@ -1,0 +1,302 @@
+"""The flight state machine of one vehicle: arming, modes, failsafes, battery, physics.
+
+No sockets and no clocks here: the caller passes `now` (s, monotonic) and steps it at
+the physics rate. Positions are local NED about the vehicle's home (z = 0 is the
+ground); results are MAV_RESULT codes as PX4 returns them.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+from pymavlink.dialects.v20 import common as mavlink
+
+from visswarm_fly.sitl.control import NAN, Setpoint, descent_speed, hold_at, track
+from visswarm_fly.sitl.modes import FlightMode
+from visswarm_fly.sitl.params import ParameterTable
+from visswarm_fly.sitl.physics import Airframe, Limits, Vec3, WindConfig
+
+ACCEPTED = mavlink.MAV_RESULT_ACCEPTED
+TEMPORARILY_REJECTED = mavlink.MAV_RESULT_TEMPORARILY_REJECTED
+DENIED = mavlink.MAV_RESULT_DENIED
+
+TAKEOFF_DONE_M = 0.15  # m from the takeoff altitude at which TAKEOFF hands over to LOITER
+RTL_AT_ALT_M = 0.3  # m from the return altitude at which RTL starts flying home
+RTL_OVER_HOME_M = 0.5  # m from home at which RTL starts descending
+HARD_LANDING_MPS = 1.5  # m/s touchdown speed counted as a hard landing
+
+
+@dataclass(frozen=True)
+class BatteryConfig:
+    """A 4S battery that drains linearly with armed time."""
+
+    cells: int = 4
+    endurance_s: float = 1200.0  # s of armed time from full to empty
+    capacity_mah: float = 5000.0
+
+
+class FlightModel:
+    """Arming, flight modes, failsafes and the airframe of one vehicle."""
+
+    def __init__(self, params: ParameterTable, lag_tau: float = 0.1,
+                 wind: WindConfig | None = None, battery: BatteryConfig | None = None) -> None:
+        self.params = params
+        self.body = Airframe(lag_tau=lag_tau, wind=wind)
+        self.battery = battery or BatteryConfig()
+        self.mode = FlightMode.LOITER  # PX4 without RC boots into Hold
+        self.armed = False
+        self.armed_seconds = 0.0  # total armed time, drains the battery
+        self.arm_time = 0.0
+        self.has_flown = False  # since the last arming
+        self.landed_since: float | None = None
+        self.setpoint = Setpoint()
+        self.setpoint_time: float | None = None  # last valid offboard setpoint, s
+        self.hold: Setpoint = hold_at((0.0, 0.0, 0.0), 0.0)
+        self.takeoff_z = 0.0
+        self.rtl_phase = "climb"
+        self.rtl_z = 0.0
+        self.notices: list[tuple[int, str]] = []  # (MAV_SEVERITY, text) for STATUSTEXT
+        self.events: dict[str, int] = {}  # counted happenings, e.g. "offboard_lost"
+
+    # -- queries ---------------------------------------------------------------
+    @property
+    def on_ground(self) -> bool:
+        return self.body.on_ground
+
+    @property
+    def battery_remaining(self) -> float:
+        """Remaining charge, 0..1."""
+        return max(0.0, 1.0 - self.armed_seconds / self.battery.endurance_s)
+
+    @property
+    def armable(self) -> bool:
+        """PX4's pre-arm checks: here only a battery that is not nearly empty."""
+        return self.battery_remaining > 0.05
+
+    def landed_state(self) -> int:
+        """MAV_LANDED_STATE for EXTENDED_SYS_STATE."""
+        if self.on_ground:
+            return mavlink.MAV_LANDED_STATE_ON_GROUND
+        if self.armed and self.mode is FlightMode.TAKEOFF:
+            return mavlink.MAV_LANDED_STATE_TAKEOFF
+        if self.armed and (self.mode is FlightMode.LAND or
+                           (self.mode is FlightMode.RTL and self.rtl_phase == "land")):
+            return mavlink.MAV_LANDED_STATE_LANDING
+        return mavlink.MAV_LANDED_STATE_IN_AIR
+
+    def limits(self) -> Limits:
+        p = self.params
+        return Limits(p["MPC_XY_VEL_MAX"], p["MPC_Z_VEL_MAX_UP"], p["MPC_Z_VEL_MAX_DN"],
+                      p["MPC_ACC_HOR_MAX"], p["MPC_ACC_UP_MAX"], p["MPC_ACC_DOWN_MAX"])
+
+    def offboard_streaming(self, now: float) -> bool:
+        """Setpoints arrived within COM_OF_LOSS_T (PX4's offboard-available check)."""
+        return self.setpoint_time is not None and (
+            now - self.setpoint_time <= max(self.params["COM_OF_LOSS_T"], 0.05)
+        )
+
+    # -- commands --------------------------------------------------------------
+    def arm(self, now: float) -> int:
+        if self.armed:
+            return ACCEPTED
+        if not self.armable:
+            self.notice(mavlink.MAV_SEVERITY_CRITICAL, "Arming denied: battery low")
+            return TEMPORARILY_REJECTED
+        if self.mode is FlightMode.OFFBOARD and not self.offboard_streaming(now):
+            self.notice(mavlink.MAV_SEVERITY_CRITICAL, "Arming denied: no offboard signal")
+            return TEMPORARILY_REJECTED
+        self.armed = True
+        self.arm_time = now
+        self.has_flown = not self.on_ground
+        self.landed_since = None
+        if self.mode in (FlightMode.LOITER, FlightMode.POSCTL):
+            self._enter_hold(self.mode)
+        self.notice(mavlink.MAV_SEVERITY_INFO, "Armed by external command")
+        return ACCEPTED
+
+    def disarm(self, force: bool, reason: str = "external command") -> int:
+        if not self.armed:
+            return ACCEPTED
+        if not self.on_ground and not force:
+            self.notice(mavlink.MAV_SEVERITY_CRITICAL, "Disarming denied: not landed")
+            return TEMPORARILY_REJECTED
+        self.armed = False
+        self.notice(mavlink.MAV_SEVERITY_INFO, f"Disarmed by {reason}")
+        return ACCEPTED
+
+    def takeoff(self, altitude_amsl: float, home_alt: float) -> int:
+        """Climb vertically to `altitude_amsl` (NaN: MIS_TAKEOFF_ALT above home, which is
+        also the minimum), then LOITER there."""
+        if not self.armed:
+            self.notice(mavlink.MAV_SEVERITY_CRITICAL, "Takeoff denied: disarmed")
+            return TEMPORARILY_REJECTED
+        minimum = self.params["MIS_TAKEOFF_ALT"]
+        height = minimum if not math.isfinite(altitude_amsl) else max(
+            altitude_amsl - home_alt, minimum
+        )
+        p = self.body.position
+        self.takeoff_z = -height
+        self.hold = hold_at((p[0], p[1], -height), self.body.yaw)
+        self.mode = FlightMode.TAKEOFF
+        self.notice(mavlink.MAV_SEVERITY_INFO, f"Takeoff to {height:.1f} m above home")
+        return ACCEPTED
+
+    def set_mode(self, mode: FlightMode, now: float, home_alt: float) -> int:
+        if mode is self.mode:
+            return ACCEPTED
+        if mode is FlightMode.OFFBOARD:
+            if not self.offboard_streaming(now):
+                self.notice(mavlink.MAV_SEVERITY_CRITICAL, "Switching to Offboard denied: "
+                            "no setpoints")
+                return TEMPORARILY_REJECTED
+            self.mode = mode
+            return ACCEPTED
+        if mode is FlightMode.TAKEOFF:
+            return self.takeoff(NAN, home_alt)
+        if mode is FlightMode.RTL:
+            if not self.armed or self.on_ground:
+                return TEMPORARILY_REJECTED
+            self._enter_rtl()
+            return ACCEPTED
+        if mode is FlightMode.LAND:
+            self._enter_land()
+            return ACCEPTED
+        self._enter_hold(mode)
+        return ACCEPTED
+
+    def land(self) -> int:
+        self._enter_land()
+        return ACCEPTED
+
+    def return_to_launch(self) -> int:
+        return self.set_mode(FlightMode.RTL, 0.0, 0.0)
+
+    def reposition(self, target: Vec3) -> int:
+        """Fly to and hold a local NED point (DO_REPOSITION): LOITER there."""
+        if not self.armed or self.on_ground:
+            return TEMPORARILY_REJECTED
+        self.mode = FlightMode.LOITER
+        self.hold = hold_at(target, self.body.yaw)
+        return ACCEPTED
+
+    def offboard_setpoint(self, setpoint: Setpoint, now: float) -> None:
+        self.setpoint = setpoint
+        self.setpoint_time = now
+
+    # -- time step -------------------------------------------------------------
+    def step(self, now: float, dt: float) -> None:
+        """Advance mode logic, failsafes and physics by `dt` s ending at `now`."""
+        if self.mode is FlightMode.OFFBOARD and not self.offboard_streaming(now):
+            self._offboard_lost()
+        accel, yaw_rate = self._command()
+        self.body.step(dt, accel, yaw_rate, self.limits(), thrust=self.armed)
+        if self.armed:
+            self.armed_seconds += dt
+            self._landing_logic(now)
+        if self.mode is FlightMode.TAKEOFF and (
+            abs(self.body.position[2] - self.takeoff_z) < TAKEOFF_DONE_M
+        ):
+            self._enter_hold(FlightMode.LOITER, at=(self.hold.position))
+        elif self.mode is FlightMode.RTL:
+            self._rtl_progress()
+
+    def _command(self) -> tuple[Vec3, float]:
+        body, params = self.body, self.params
+        if not self.armed:
+            return (0.0, 0.0, 0.0), 0.0
+        if self.mode is FlightMode.OFFBOARD:
+            return track(self.setpoint, body, params)
+        if self.mode is FlightMode.TAKEOFF:
+            return track(self.hold, body, params, climb_speed=params["MPC_TKO_SPEED"])
+        if self.mode is FlightMode.LAND or (
+            self.mode is FlightMode.RTL and self.rtl_phase == "land"
+        ):
+            hp = self.hold.position
+            land = Setpoint(position=(hp[0], hp[1], NAN),
+                            velocity=(NAN, NAN, descent_speed(body, params)), yaw=self.hold.yaw)
+            return track(land, body, params, descent_speed=descent_speed(body, params))
+        if self.mode is FlightMode.RTL:
+            return track(self.hold, body, params, xy_speed=params["MPC_XY_CRUISE"])
+        return track(self.hold, body, params)
+
+    def _landing_logic(self, now: float) -> None:
+        if not self.on_ground:
+            self.has_flown = True
+            self.landed_since = None
+            return
+        if self.has_flown and self.landed_since is None:
+            self.landed_since = now
+            if self.body.last_impact_speed > HARD_LANDING_MPS:
+                self.count("hard_landing")
+        p = self.params
+        if not self.has_flown:
+            if 0.0 < p["COM_DISARM_PRFLT"] < now - self.arm_time:
+                self.disarm(force=True, reason="auto preflight disarming")
+                self.count("auto_disarm_preflight")
+        elif self.landed_since is not None and 0.0 < p["COM_DISARM_LAND"] < (
+            now - self.landed_since
+        ):
+            self.disarm(force=True, reason="auto disarm on land")
+            self.count("auto_disarm_land")
+
+    def _offboard_lost(self) -> None:
+        self.count("offboard_lost")
+        action = int(self.params["COM_OBL_RC_ACT"])
+        self.notice(mavlink.MAV_SEVERITY_WARNING, "Failsafe: offboard signal lost")
+        if action == 3 and self.armed and not self.on_ground:
+            self._enter_rtl()
+        elif action == 4:
+            self._enter_land()
+        elif action in (0, 1, 2):
+            self._enter_hold(FlightMode.POSCTL)
+        else:
+            self._enter_hold(FlightMode.LOITER)
+
+    def _enter_hold(self, mode: FlightMode, at: Vec3 | None = None) -> None:
+        p = self.body.position
+        self.mode = mode
+        self.hold = hold_at(at if at is not None else (p[0], p[1], p[2]), self.body.yaw)
+
+    def _enter_land(self) -> None:
+        p = self.body.position
+        self.mode = FlightMode.LAND
+        self.hold = hold_at((p[0], p[1], p[2]), self.body.yaw)
+
+    def _enter_rtl(self) -> None:
+        p = self.body.position
+        self.mode = FlightMode.RTL
+        self.rtl_phase = "climb"
+        self.rtl_z = -max(-p[2], self.params["RTL_RETURN_ALT"])
+        self.hold = hold_at((p[0], p[1], self.rtl_z), self.body.yaw)
+
+    def _rtl_progress(self) -> None:
+        p = self.body.position
+        if self.rtl_phase == "climb" and abs(p[2] - self.rtl_z) < RTL_AT_ALT_M:
+            self.rtl_phase = "return"
+            self.hold = hold_at((0.0, 0.0, self.rtl_z), self.body.yaw)
+        elif self.rtl_phase == "return" and math.hypot(p[0], p[1]) < RTL_OVER_HOME_M:
+            self.rtl_phase = "land"
+            self.hold = hold_at((0.0, 0.0, p[2]), self.body.yaw)
+
+    # -- bookkeeping -----------------------------------------------------------
+    def notice(self, severity: int, text: str) -> None:
+        self.notices.append((severity, text))
+
+    def count(self, event: str) -> None:
+        self.events[event] = self.events.get(event, 0) + 1
+
+    def set_state(self, position: Vec3, velocity: Vec3 = (0.0, 0.0, 0.0),
+                  yaw: float = 0.0) -> None:
+        """Teleport (tests and scenario setup): place the airframe, keep mode/arming."""
+        self.body.position = list(position)
+        self.body.velocity = list(velocity)
+        self.body.yaw = yaw
+        self.body.on_ground = position[2] >= 0.0
+        if self.mode in (FlightMode.LOITER, FlightMode.POSCTL):
+            self._enter_hold(self.mode)
+
+    @staticmethod
+    def params_from(overrides: Mapping[str, float] | None) -> ParameterTable:
+        return ParameterTable(overrides)

@@ -14,10 +14,13 @@ import asyncio
 import contextlib
 import os
 import signal
+import sys
 import tempfile
 import time
+from collections.abc import Coroutine
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from visswarm_fly.agent.lifecycle import Lifecycle
 from visswarm_fly.agent.run_log import RunLog
@@ -72,6 +75,7 @@ class Agent:
         for sig in (signal.SIGINT, signal.SIGTERM):
             loop.add_signal_handler(sig, self.stop.set)
         self.log.event("start", swarm=o.swarm, connect=o.connect, mission=o.mission_path)
+        self._route_mavsdk_logs()
         session = await asyncio.to_thread(open_session, o.zenoh)
         try:
             if await id_in_use(session, o.swarm, o.agent_id):
@@ -85,6 +89,16 @@ class Agent:
             await asyncio.to_thread(session.close)
             self.log.event("stop", exit_code=self.exit_code)
             self.log.close()
+
+    def _route_mavsdk_logs(self) -> None:
+        """MAVSDK's own log lines go into our JSON log instead of stdout."""
+        from mavsdk import log_subscribe
+
+        def on_log(level: Any, message: str, file: str | None, line: int) -> bool:
+            self.log.event("mavsdk", level=getattr(level, "name", str(level)), message=message)
+            return True  # suppress MAVSDK's default printing
+
+        log_subscribe(on_log)
 
     async def _run_with_session(self, session: object, loop: asyncio.AbstractEventLoop) -> int:
         o = self.options
@@ -150,18 +164,19 @@ class Agent:
             Limits(flight.max_accel, flight.max_speed),
             direct_setpoints=heading_rate != 0.0,
         )
+        # Pose exchange and liveliness token first: a second agent with our id started
+        # while we wait for the vehicle must already see us.
+        table = NeighbourTable(
+            mission.origin, mission.agent_ids, o.agent_id, peer_timeout=flight.peer_timeout
+        )
+        exchange = FadarExchange(session, o.swarm, o.agent_id, table, loop)
+        exchange.start()
         self.log.event("connecting", url=o.connect, direct_setpoints=vehicle.direct_setpoints)
         try:
-            await vehicle.connect(o.connect_timeout)
-            if vehicle.system_id != o.agent_id:
-                self.log.event("warning", problem=f"autopilot system id {vehicle.system_id}")
-            await vehicle.wait_healthy(o.connect_timeout)
-            self.log.event("healthy", system_id=vehicle.system_id)
-            table = NeighbourTable(
-                mission.origin, mission.agent_ids, o.agent_id, peer_timeout=flight.peer_timeout
-            )
-            exchange = FadarExchange(session, o.swarm, o.agent_id, table, loop)
-            exchange.start()
+            if not await self._until_stopped(self._connect(vehicle)):
+                return self.exit_code
+            if exchange.duplicate_id:
+                raise InputError(f"--id: another process flies with id {o.agent_id}")
             control = ControlLoop(
                 o.agent_id, mission, Lifecycle(), vehicle, table, exchange, channel, status,
                 self.log, o.control_hz,
@@ -181,14 +196,36 @@ class Agent:
                 await self._run_tasks(control, exchange)
             finally:
                 watchdog.stop()
-                exchange.close()
                 if control.commanding:
                     with contextlib.suppress(Exception):
                         await asyncio.wait_for(asyncio.to_thread(vehicle.hold_now), 5.0)
                     self.log.event("shutdown_hold")
         finally:
+            exchange.close()
             vehicle.close()
         return self.exit_code
+
+    async def _connect(self, vehicle: Vehicle) -> None:
+        o = self.options
+        await vehicle.connect(o.connect_timeout)
+        if vehicle.system_id != o.agent_id:
+            self.log.event("warning", problem=f"autopilot system id {vehicle.system_id}")
+        await vehicle.wait_healthy(o.connect_timeout)
+        self.log.event("healthy", system_id=vehicle.system_id)
+
+    async def _until_stopped(self, work: Coroutine[Any, Any, None]) -> bool:
+        """Run `work` unless a stop signal comes first (then False)."""
+        task = asyncio.ensure_future(work)
+        stop = asyncio.ensure_future(self.stop.wait())
+        await asyncio.wait({task, stop}, return_when=asyncio.FIRST_COMPLETED)
+        stop.cancel()
+        if not task.done():
+            task.cancel()
+            with contextlib.suppress(asyncio.CancelledError, Exception):
+                await task
+            return False
+        task.result()
+        return True
 
     async def _run_tasks(self, control: ControlLoop, exchange: FadarExchange) -> None:
         o = self.options
@@ -198,18 +235,32 @@ class Agent:
             asyncio.create_task(control.publish_status(1.0 / o.status_hz), name="status"),
             asyncio.create_task(control.run_effects(), name="effects"),
             asyncio.create_task(self.stop.wait(), name="stop"),
+            asyncio.create_task(self._watch_duplicate(control, exchange), name="duplicate"),
         ]
         try:
             done, _ = await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
             for task in done:
-                if task.get_name() != "stop" and task.exception() is not None:
-                    raise task.exception()  # type: ignore[misc]
-                if exchange.duplicate_id:
-                    self.exit_code = 2
+                error = task.exception()
+                if error is not None:
+                    raise error
+            if exchange.duplicate_id:
+                self.exit_code = 2
         finally:
             for task in tasks:
                 task.cancel()
             await asyncio.gather(*tasks, return_exceptions=True)
+
+    async def _watch_duplicate(self, control: ControlLoop, exchange: FadarExchange) -> None:
+        """Another process puts poses with our id: refuse (exit 2) unless we are in the air."""
+        while True:
+            await asyncio.sleep(0.2)
+            if exchange.duplicate_id:
+                reason = f"another process flies with id {self.options.agent_id}"
+                control.last_error = reason
+                if not control.life.airborne:
+                    self.log.event("refused", reason=reason)
+                    print(f"visswarm-fly agent: --id: {reason}", file=sys.stderr)
+                    return
 
     def _install_test_hooks(self, loop: asyncio.AbstractEventLoop, control: ControlLoop) -> None:
         """Test hook (env VISSWARM_TEST_HOOKS=1 only): SIGUSR1 blocks the loop for a while."""

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import threading
 import time
 from pathlib import Path
 from typing import Any, TextIO
@@ -35,6 +36,7 @@ class RunLog:
         self.agent_id = agent_id
         self.path: Path | None = None
         self._file: TextIO | None = None
+        self._lock = threading.Lock()  # MAVSDK's log callback writes from its own thread
         if log_dir is not None:
             directory = Path(log_dir)
             directory.mkdir(parents=True, exist_ok=True)
@@ -47,10 +49,14 @@ class RunLog:
             return
         line = {"t": time.time(), "mono": time.monotonic(), "agent": self.agent_id, "event": name}
         line.update({k: _plain(v) for k, v in fields.items()})
-        self._file.write(json.dumps(line, separators=(",", ":")) + "\n")
-        self._file.flush()
+        text = json.dumps(line, separators=(",", ":")) + "\n"
+        with self._lock:
+            if self._file is not None:
+                self._file.write(text)
+                self._file.flush()
 
     def close(self) -> None:
-        if self._file is not None:
-            self._file.close()
-            self._file = None
+        with self._lock:
+            if self._file is not None:
+                self._file.close()
+                self._file = None

@@ -328,7 +328,8 @@ class ControlLoop:
                 self.log.event("watchdog", reason=reason, accepted=decision.accepted)
             return
         if state is lc.State.TAKING_OFF:
-            if s.in_air and s.relative_alt >= AIRBORNE_FRACTION * self.takeoff_altitude:
+            climbed = s.relative_alt >= AIRBORNE_FRACTION * self.takeoff_altitude
+            if s.in_air and climbed and s.flight_mode != "TAKEOFF":  # the autopilot is holding
                 self.life.on_airborne()
                 self.log.event("airborne", altitude=s.relative_alt)
         elif (state in lc.AIRBORNE or state is lc.State.LANDING) and (

@@ -115,7 +115,11 @@ class Vehicle:
         self.limits = limits
         # True: fly SET_POSITION_TARGET_LOCAL_NED ourselves (heading rate != 0).
         self.direct_setpoints = direct_setpoints
+        # Two locks, never nested the other way round: `_lock` guards the telemetry snapshot
+        # (MAVSDK's callback thread takes it) and is never held across a MAVSDK call;
+        # `_command_lock` guards who owns the setpoints and is held while one is sent.
         self._lock = threading.Lock()
+        self._command_lock = threading.Lock()
         self._state: dict[str, Any] = {}
         self._owner = "none"  # who may send setpoints: "none" | "loop" | "watchdog"
         self._mavsdk: Any = None
@@ -142,7 +146,23 @@ class Vehicle:
         config = Configuration.create_with_component_type(ComponentType.COMPANION_COMPUTER)
         self._mavsdk = Mavsdk(config)
         await asyncio.to_thread(self._mavsdk.add_any_connection_with_handle, self.url)
-        system = await asyncio.to_thread(self._mavsdk.first_autopilot, timeout)
+        # The callback form, so that a stop while waiting cancels cleanly (destroying Mavsdk
+        # under a thread blocked in first_autopilot() crashes the process).
+        loop = asyncio.get_running_loop()
+        found: asyncio.Future[Any] = loop.create_future()
+
+        def settle(system: Any) -> None:
+            if not found.done():
+                found.set_result(system)
+
+        mavsdk = self._mavsdk
+        handle = mavsdk.first_autopilot_async(
+            timeout, lambda system: loop.call_soon_threadsafe(settle, system)
+        )
+        try:
+            system = await found
+        finally:
+            mavsdk.cancel_first_autopilot(handle)
         if system is None:
             raise VehicleError(f"no autopilot on {self.url} within {timeout:g} s")
         self._system = system
@@ -252,17 +272,17 @@ class Vehicle:
 
     def take_setpoints(self) -> None:
         """The control loop owns the setpoints from now on (before entering offboard)."""
-        with self._lock:
+        with self._command_lock:
             self._owner = "loop"
 
     def release_setpoints(self) -> None:
         """Nobody sends setpoints (failsafe: let the autopilot act)."""
-        with self._lock:
+        with self._command_lock:
             self._owner = "none"
 
     @property
     def setpoint_owner(self) -> str:
-        with self._lock:
+        with self._command_lock:
             return self._owner
 
     async def enter_offboard(self) -> None:
@@ -292,7 +312,7 @@ class Vehicle:
         s = self.snapshot()
         limits = self.limits
         (n, e, d), yaw_rate = acceleration_setpoint(accel_enu, s.velocity, heading_rate, limits)
-        with self._lock:
+        with self._command_lock:
             if self._owner != "loop":
                 self.setpoints_refused += 1
                 return False
@@ -316,7 +336,7 @@ class Vehicle:
         """Fly to a position in the autopilot's local NED (m); False if not ours to send."""
         n, e, d = (float(x) for x in target_ned)
         yaw_deg = math.degrees(heading_to_yaw(self.snapshot().heading))
-        with self._lock:
+        with self._command_lock:
             if self._owner != "loop":
                 self.setpoints_refused += 1
                 return False
@@ -357,19 +377,20 @@ class Vehicle:
     def brake_now(self) -> None:
         """Zero-velocity setpoint, taking the setpoints from the loop (thread-safe, no loop)."""
         zero = clamp_velocity((0.0, 0.0, 0.0), self.limits.max_speed)
-        with self._lock:
+        heading = self.snapshot().heading
+        with self._command_lock:
             self._owner = "watchdog"
             if self.direct_setpoints:
                 self._send_target(MASK_VELOCITY_YAW_RATE, vel=(0.0, 0.0, 0.0))
             else:
                 from mavsdk.plugins.offboard import VelocityNedYaw
 
-                yaw = math.degrees(heading_to_yaw(float(self._state.get("heading", 0.0))))
+                yaw = math.degrees(heading_to_yaw(heading))
                 self.offboard.set_velocity_ned(VelocityNedYaw(*map(float, zero), yaw))
 
     def hold_now(self) -> None:
         """Stop our setpoints and switch to hold (blocking; thread-safe)."""
-        with self._lock:
+        with self._command_lock:
             self._owner = "none"
         if not self.direct_setpoints and self.offboard.is_active():
             self.offboard.stop()  # stops MAVSDK's re-sending and switches to Hold

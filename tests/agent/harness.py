@@ -1,0 +1,195 @@
+"""Real parts for the agent's integration tests: SITL fleet, agent processes, a test ground link.
+
+Ports: MAVLink and Zenoh base ports picked at random in 31000-38999 and checked free, so
+concurrent test runs of other helpers (other ranges) and of ourselves do not collide.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import random
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from visswarm_fly.fadar import keys
+from visswarm_fly.fadar.messages import (
+    Command,
+    MessageError,
+    Status,
+    decode_status,
+    encode_command,
+)
+from visswarm_fly.fadar.session import ZenohSettings, open_session
+
+SWARM = "agenttest"
+PORT_RANGE = (31000, 38999)
+
+
+def _free(port: int, kind: int) -> bool:
+    with socket.socket(socket.AF_INET, kind) as sock:
+        try:
+            sock.bind(("127.0.0.1", port))
+        except OSError:
+            return False
+    return True
+
+
+def free_block(size: int) -> int:
+    """A base port B such that B..B+size-1 are free for TCP and UDP on loopback."""
+    for _ in range(200):
+        base = random.randint(PORT_RANGE[0], PORT_RANGE[1] - size)
+        if all(_free(p, k) for p in range(base, base + size) for k in (1, 2)):
+            return base
+    raise RuntimeError("no free port block")
+
+
+def write_mission(path: Path, agents: int, flight: dict[str, Any] | None = None,
+                  observation: dict[str, Any] | None = None) -> Path:
+    """A small flight mission: ids 1..agents, homes 6 m apart along east like the SITL fleet."""
+    data: dict[str, Any] = {
+        "name": "agent-test",
+        "swarm": {"agents": agents, "start": {
+            "positions": [[6.0 * i, 0.0, 5.0] for i in range(agents)]}},
+        "controller": {"s_vis": 1.5, "drag": 0.5, "target": {"kp": 0.3, "ki": 0.0, "kd": 1.2,
+                                                              "max": 1.0}},
+        "flight": {"takeoff_altitude": 5.0, "max_speed": 3.0, "max_accel": 3.0,
+                   "ground_hold_after": 30.0, "ground_land_after": 60.0, **(flight or {})},
+    }  # fmt: skip
+    if observation:
+        data["observation"] = observation
+    path.write_text(yaml.safe_dump(data), encoding="utf-8")
+    return path
+
+
+class AgentProcess:
+    """`python -m visswarm_fly.agent.command` for one id, in its own process group."""
+
+    def __init__(self, agent_id: int, mav_base: int, zenoh_base: int, agents: int,
+                 mission: Path, log_dir: Path, hooks: bool = False, stall: float = 2.0) -> None:
+        self.id = agent_id
+        listen = f"tcp/127.0.0.1:{zenoh_base + agent_id}"
+        args = [sys.executable, "-m", "visswarm_fly.agent.command", "--id", str(agent_id),
+                "--connect", f"udpin://127.0.0.1:{mav_base + agent_id - 1}", "--swarm", SWARM,
+                "--mission", str(mission), "--zenoh-listen", listen, "--log-dir", str(log_dir)]
+        for k in range(agents + 1):
+            if k != agent_id:
+                args += ["--zenoh-connect", f"tcp/127.0.0.1:{zenoh_base + k}"]
+        env = dict(os.environ)
+        if hooks:
+            env["VISSWARM_TEST_HOOKS"] = "1"
+            env["VISSWARM_TEST_STALL"] = str(stall)
+        self.stderr_path = log_dir / f"agent-{agent_id}.stderr"
+        self._stderr = self.stderr_path.open("wb")
+        self.proc = subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL,
+                                     stderr=self._stderr, start_new_session=True)  # fmt: skip
+
+    def signal(self, sig: int) -> None:
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(self.proc.pid, sig)
+
+    def stop(self) -> None:
+        if self.proc.poll() is None:
+            self.signal(signal.SIGTERM)
+            try:
+                self.proc.wait(8.0)
+            except subprocess.TimeoutExpired:
+                with contextlib.suppress(ProcessLookupError):
+                    os.killpg(self.proc.pid, signal.SIGKILL)
+                self.proc.wait(5.0)
+        self._stderr.close()
+
+    def stderr(self) -> str:
+        return self.stderr_path.read_text(errors="replace")
+
+
+class GroundLink:
+    """The test's stand-in for the ground station: commands out, statuses in, heartbeat."""
+
+    def __init__(self, zenoh_base: int, agents: int, heartbeat: bool = True) -> None:
+        settings = ZenohSettings(
+            listen=(f"tcp/127.0.0.1:{zenoh_base}",),
+            connect=tuple(f"tcp/127.0.0.1:{zenoh_base + k}" for k in range(1, agents + 1)),
+        )
+        self.session = open_session(settings)
+        self.lock = threading.Lock()
+        self.statuses: dict[int, Status] = {}
+        self.history: dict[int, list[Status]] = {}
+        self.seq = int(time.time() * 1000)  # newer than any earlier run's
+        self._sub = self.session.declare_subscriber(keys.status_all(SWARM), self._on_status)
+        self._stop = threading.Event()
+        self._beat = threading.Thread(target=self._heartbeat, daemon=True)
+        self.heartbeat_on = heartbeat
+        self._beat.start()
+
+    def _on_status(self, sample: Any) -> None:
+        try:
+            status = decode_status(sample.payload.to_bytes())
+        except MessageError:
+            return
+        with self.lock:
+            self.statuses[status.id] = status
+            self.history.setdefault(status.id, []).append(status)
+
+    def _heartbeat(self) -> None:
+        while not self._stop.wait(0.5):
+            if self.heartbeat_on:
+                self.send("all", "heartbeat")
+
+    def send(self, target: int | str, kind: str, **fields: Any) -> int:
+        with self.lock:
+            self.seq += 1
+            seq = self.seq
+        command = Command(seq=seq, stamp=time.time(), sender="test", target=target,  # type: ignore[arg-type]
+                          kind=kind, **fields)  # type: ignore[arg-type]
+        self.session.put(keys.cmd_key(SWARM, target), encode_command(command))
+        return seq
+
+    def put_raw(self, key: str, payload: bytes) -> None:
+        self.session.put(key, payload)
+
+    def status(self, agent_id: int) -> Status | None:
+        with self.lock:
+            return self.statuses.get(agent_id)
+
+    def wait_for(self, agent_id: int, predicate: Callable[[Status], bool], timeout: float,
+                 what: str = "") -> Status:
+        end = time.monotonic() + timeout
+        last = None
+        while time.monotonic() < end:
+            last = self.status(agent_id)
+            if last is not None and predicate(last):
+                return last
+            time.sleep(0.05)
+        raise AssertionError(f"agent {agent_id}: timed out waiting for {what}; last status {last}")
+
+    def command(self, target: int, kind: str, timeout: float = 10.0, **fields: Any) -> Status:
+        """Send a command to one agent and wait for its acknowledgement (accepted or not)."""
+        seq = self.send(target, kind, **fields)
+        return self.wait_for(target, lambda s: s.ack is not None and s.ack.seq == seq, timeout,
+                             f"ack of {kind}")
+
+    def close(self) -> None:
+        self._stop.set()
+        self._beat.join(2.0)
+        with contextlib.suppress(Exception):
+            self._sub.undeclare()
+        self.session.close()
+
+
+@contextlib.contextmanager
+def agents_running(agents: list[AgentProcess]) -> Iterator[list[AgentProcess]]:
+    try:
+        yield agents
+    finally:
+        for agent in agents:
+            agent.stop()

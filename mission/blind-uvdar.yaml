@@ -1,0 +1,24 @@
+# Blind spots, UVDAR pattern (spec section 7): a planar swarm of 25 agents (5x5 grid) with
+# the vertical limit plus two 20-degree side gaps (80-100 and 260-280 degrees). A constant
+# heading rate of 0.5 rad/s sweeps the gaps around every agent, so no neighbour stays
+# hidden for long and the swarm holds together.
+name: blind-uvdar
+swarm:
+  agents: 25
+  radius: 0.5
+  start:
+    grid: {shape: [5, 5, 1], spacing: 6.0, center: [0.0, 0.0, 10.0]}
+    jitter: 0.2
+observation:
+  blind_spots: uvdar
+  noise_std: 0.05
+  heading_rate: 0.5
+controller:
+  response: planar
+  s_rep: 80.0
+  s_att: 2.7
+  s_vis: 1.5
+  drag: 0.05
+sim:
+  duration: 120.0
+  seed: 7

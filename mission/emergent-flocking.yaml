@@ -1,0 +1,25 @@
+# Emergent flocking (spec section 7): 27 agents (3x3x3 grid, spherical response) with
+# self-propulsion toward 2 m/s and the turning limiter K = 0.5, inside a walled cube of
+# 100 m. The swarm picks a direction and flies it, re-aligning after each wall; the
+# polarization stays high. The wall planes also hold any agent that reaches them.
+name: emergent-flocking
+swarm:
+  agents: 27
+  radius: 0.5
+  start:
+    grid: {shape: [3, 3, 3], spacing: 6.0, center: [0.0, 0.0, 50.0]}
+    jitter: 0.2
+observation:
+  noise_std: 0.05
+controller:
+  response: spherical
+  s_rep: 80.0
+  s_att: 2.7
+  s_vis: 1.5
+  drag: 0.05
+  turning: 0.5
+  speed: {target: 2.0, kp: 0.9, ki: 0.1, kd: 0.5, max: 0.5}
+  walls: {min: [-50.0, -50.0, 0.0], max: [50.0, 50.0, 100.0], reach: 15.0, gain: 3.0}
+sim:
+  duration: 240.0
+  seed: 5

@@ -1,0 +1,23 @@
+# A large swarm (spec section 7): 200 agents (8x5x5 grid, spherical response) that see
+# neighbours within 15 m only, with the stronger attraction of limited-range.yaml. The
+# range limit makes a big swarm safer: far agents no longer squeeze the centre. The
+# simulator uses a k-d tree, so this costs ~N·k pairs per tick instead of N².
+name: large-swarm
+swarm:
+  agents: 200
+  radius: 0.5
+  start:
+    grid: {shape: [8, 5, 5], spacing: 6.0, center: [0.0, 0.0, 30.0]}
+    jitter: 0.2
+observation:
+  range: 15.0
+  noise_std: 0.05
+controller:
+  response: spherical
+  s_rep: 80.0
+  s_att: 3.5
+  s_vis: 1.5
+  drag: 0.05
+sim:
+  duration: 60.0
+  seed: 9

@@ -1,0 +1,22 @@
+# Limited range (spec section 7): 27 agents (3x3x3 grid, spherical response) that detect
+# neighbours only within 15 m. With the default S_att the swarm tears; a slightly
+# stronger attraction (S_att 3.5 instead of 2.7) keeps it in one piece.
+name: limited-range
+swarm:
+  agents: 27
+  radius: 0.5
+  start:
+    grid: {shape: [3, 3, 3], spacing: 6.0, center: [0.0, 0.0, 20.0]}
+    jitter: 0.2
+observation:
+  range: 15.0
+  noise_std: 0.05
+controller:
+  response: spherical
+  s_rep: 80.0
+  s_att: 3.5
+  s_vis: 1.5
+  drag: 0.05
+sim:
+  duration: 120.0
+  seed: 8

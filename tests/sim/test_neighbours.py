@@ -1,0 +1,43 @@
+"""Neighbour lists: all pairs without a range, the k-d tree pre-filter with one."""
+
+from __future__ import annotations
+
+from itertools import pairwise
+
+import numpy as np
+
+from visswarm_fly.sim.neighbours import NeighbourIndex
+
+
+def _as_sets(neighbours: np.ndarray, starts: np.ndarray) -> list[set[int]]:
+    return [set(neighbours[a:b].tolist()) for a, b in pairwise(starts)]
+
+
+def test_all_pairs_gives_every_visible_agent_but_itself() -> None:
+    p = np.random.default_rng(0).uniform(-50, 50, (6, 3))
+    visible = np.array([True, True, False, True, True, True])
+    index = NeighbourIndex(None)
+    index.update(p, visible)
+    agents = np.array([0, 2, 3, 5])
+    observing = np.array([True, False, True, True])
+    neighbours, starts = index.lists(agents, observing, ranged=False)
+    assert _as_sets(neighbours, starts) == [{1, 3, 4, 5}, set(), {0, 1, 4, 5}, {0, 1, 3, 4}]
+
+
+def test_range_prefilter_matches_brute_force() -> None:
+    rng = np.random.default_rng(1)
+    p = rng.uniform(-60, 60, (300, 3))
+    visible = rng.random(300) > 0.1
+    index = NeighbourIndex(15.0)
+    index.update(p, visible)
+    agents = np.arange(0, 300, 2)
+    observing = visible[agents]
+    neighbours, starts = index.lists(agents, observing, ranged=True)
+    got = _as_sets(neighbours, starts)
+    distance = np.linalg.norm(p[:, None] - p[None], axis=-1)
+    for k, i in enumerate(agents):
+        expected = set(np.flatnonzero((distance[i] <= 15.0) & visible).tolist()) - {int(i)}
+        assert got[k] == (expected if observing[k] else set())
+    # sorted by neighbour index within each observer: a deterministic order
+    for a, b in pairwise(starts):
+        assert np.all(np.diff(neighbours[a:b]) > 0)

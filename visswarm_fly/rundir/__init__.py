@@ -1,0 +1,31 @@
+"""The run directory of contracts.md: what a simulated or a real flight leaves behind.
+
+Written by `visswarm-fly sim`, `demo` and `mission run`; read back by `visswarm-fly plot`.
+
+    out/
+      trajectory.csv   t,id,x,y,z,vx,vy,vz          (s, -, m local ENU, m/s)
+      metrics.csv      t,dmin,davgmin,polarization,vx,vy,vz,speed,com_x,com_y,com_z
+      summary.json     mission, agents, duration, min_dmin, mean_davgmin, pairs_below_3m,
+                       steps_fired [{index, time, how, name}], final_com, version, ...
+      metrics.png      distances (3 m safety line), polarization, swarm speed; fired steps
+      trajectory.png   top view of every path, a marker every 5 s
+
+The API (small and stable; the ground station records real flights with it):
+
+    from visswarm_fly.rundir import RunWriter
+    writer = RunWriter(out_dir, mission_name, agent_ids)
+    writer.add_trajectory(t, ids, positions, velocities)   # one row per agent given
+    writer.add_metrics(t, positions, velocities, ids=None) # one metrics row (ids: pair counts)
+    writer.record(t, ids, positions, velocities)           # both of the above
+    writer.mark_step(t, index, how, name="")               # a fired mission step
+    summary = writer.close(extra={...})                    # summary.json + plots
+
+`how` is "at", "after", "condition" or "timeout". Rows are streamed to disk as they come
+(nothing grows with the run's length except the set of close pairs), with fixed float
+formatting (`%.4f`) so that equal inputs give byte-identical files. `redraw(run_dir)`
+draws both pictures again from the CSVs.
+"""
+
+from visswarm_fly.rundir.writer import SAFETY_DISTANCE, RunWriter, read_summary
+
+__all__ = ["SAFETY_DISTANCE", "RunWriter", "read_summary"]

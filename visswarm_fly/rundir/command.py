@@ -1,0 +1,29 @@
+"""`visswarm-fly plot RUN_DIR`: redraw metrics.png and trajectory.png from a run's CSVs."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from visswarm_fly.errors import InputError
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "run_dir", metavar="RUN_DIR", type=Path, help="a run directory (sim, demo or mission run)"
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    run_dir: Path = args.run_dir
+    for name in ("metrics.csv", "trajectory.csv"):
+        if not (run_dir / name).is_file():
+            raise InputError(f"{run_dir}: {name}: missing (not a run directory?)")
+    from visswarm_fly.rundir.plots import redraw
+
+    try:
+        metrics_png, trajectory_png = redraw(run_dir)
+    except ValueError as error:
+        raise InputError(f"{run_dir}: csv: cannot read: {error}") from None
+    print(f"{metrics_png}\n{trajectory_png}")
+    return 0

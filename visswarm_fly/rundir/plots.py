@@ -1,0 +1,138 @@
+"""The two pictures of a run directory, drawn from its CSVs (matplotlib Agg, no screen).
+
+- `metrics.png`: three panels over time, like the figures of the model's papers: the
+  distances d_min and d_avgmin with the 3 m safety line, the polarization, and the swarm
+  speed; every fired mission step is a dotted vertical line, labelled with its index.
+- `trajectory.png`: top view (x east, y north, m) of every agent's path, a dot every 5 s,
+  a circle at the start and a cross at the end.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from visswarm_fly.rundir.writer import SAFETY_DISTANCE
+
+MARKER_EVERY = 5.0  # s between the dots on trajectory.png
+_MAX_LINE_POINTS = 2000  # per agent path; denser paths are thinned before drawing
+
+
+def _read_csv(path: Path, columns: int) -> npt.NDArray[np.float64]:
+    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2, dtype=np.float64)
+    if data.size == 0:
+        return np.zeros((0, columns))
+    return data
+
+
+def _summary(run_dir: Path) -> dict[str, Any]:
+    try:
+        summary = json.loads((run_dir / "summary.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return {}
+    return summary if isinstance(summary, dict) else {}
+
+
+def _steps(run_dir: Path) -> list[dict[str, Any]]:
+    steps = _summary(run_dir).get("steps_fired", [])
+    return steps if isinstance(steps, list) else []
+
+
+def _title(run_dir: Path) -> str:
+    return str(_summary(run_dir).get("mission", run_dir.name))
+
+
+def draw_metrics(run_dir: Path, out: Path | None = None) -> Path:
+    """metrics.png of `run_dir` from its metrics.csv (and steps from summary.json)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    run_dir = Path(run_dir)
+    m = _read_csv(run_dir / "metrics.csv", 11)
+    t = m[:, 0]
+    fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True, constrained_layout=True)
+    ax_d, ax_p, ax_s = axes
+    ax_d.plot(t, m[:, 1], color="tab:red", lw=1.2, label="$d_{min}$")
+    ax_d.plot(t, m[:, 2], color="tab:blue", lw=1.2, label="$d_{avgmin}$")
+    ax_d.axhline(SAFETY_DISTANCE, color="k", ls="--", lw=1.0, label="safety 3 m")
+    ax_d.set_ylabel("distance [m]")
+    ax_d.set_ylim(bottom=0.0)
+    ax_d.legend(loc="upper right", fontsize=8, ncol=3)
+    ax_p.plot(t, m[:, 3], color="tab:green", lw=1.2)
+    ax_p.set_ylabel("polarization")
+    ax_p.set_ylim(-0.02, 1.02)
+    ax_s.plot(t, m[:, 7], color="tab:purple", lw=1.2)
+    ax_s.set_ylabel("swarm speed [m/s]")
+    ax_s.set_ylim(bottom=0.0)
+    ax_s.set_xlabel("time [s]")
+    for step in _steps(run_dir):
+        x = float(step.get("time", 0.0))
+        for ax in axes:
+            ax.axvline(x, color="0.4", ls=":", lw=1.0)
+        ax_d.annotate(
+            str(step.get("index", "")),
+            (x, 1.0),
+            xycoords=("data", "axes fraction"),
+            xytext=(2, -10),
+            textcoords="offset points",
+            fontsize=7,
+            color="0.3",
+        )
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"{_title(run_dir)}: swarm metrics", fontsize=10)
+    path = Path(out) if out else run_dir / "metrics.png"
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
+def draw_trajectory(run_dir: Path, out: Path | None = None) -> Path:
+    """trajectory.png of `run_dir`: top view of every path from trajectory.csv."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    run_dir = Path(run_dir)
+    data = _read_csv(run_dir / "trajectory.csv", 8)
+    fig, ax = plt.subplots(figsize=(7, 7), constrained_layout=True)
+    # Group rows by id once (stable sort keeps each agent's rows in time order).
+    data = data[np.argsort(data[:, 1], kind="stable")]
+    ids, firsts = np.unique(data[:, 1], return_index=True)
+    cmap = plt.get_cmap("viridis")
+    paths = np.split(data, firsts[1:]) if data.size else []
+    for k, rows in enumerate(paths):
+        t, x, y = rows[:, 0], rows[:, 2], rows[:, 3]
+        color = cmap(k / max(len(ids) - 1, 1))
+        step = max(1, len(t) // _MAX_LINE_POINTS)
+        ax.plot(x[::step], y[::step], color=color, lw=0.8, alpha=0.8)
+        marks = np.searchsorted(t, np.arange(t[0], t[-1] + 1e-9, MARKER_EVERY))
+        marks = marks[marks < len(t)]
+        ax.plot(x[marks], y[marks], ".", color=color, ms=3)
+        ax.plot(x[0], y[0], "o", mfc="none", color=color, ms=5)
+        ax.plot(x[-1], y[-1], "x", color=color, ms=5)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x (east) [m]")
+    ax.set_ylabel("y (north) [m]")
+    ax.set_title(
+        f"{_title(run_dir)}: paths from above (o start, x end, dots every {MARKER_EVERY:g} s)",
+        fontsize=10,
+    )
+    ax.grid(alpha=0.3)
+    path = Path(out) if out else run_dir / "trajectory.png"
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
+def redraw(run_dir: Path | str) -> tuple[Path, Path]:
+    """Draw metrics.png and trajectory.png of `run_dir` from its CSVs."""
+    run_dir = Path(run_dir)
+    return draw_metrics(run_dir), draw_trajectory(run_dir)

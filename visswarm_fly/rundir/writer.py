@@ -1,0 +1,206 @@
+"""`RunWriter`: streams trajectory and metric rows to CSV and closes with summary.json + plots.
+
+Units: seconds, metres (local ENU), m/s. See the package docstring for the file layout.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+import numpy.typing as npt
+
+from visswarm_fly import __version__
+from visswarm_fly.core import metrics
+
+SAFETY_DISTANCE = metrics.SAFETY_DISTANCE  # m, centre to centre (spec section 5)
+
+TRAJECTORY_COLUMNS = ("t", "id", "x", "y", "z", "vx", "vy", "vz")
+METRICS_COLUMNS = (
+    "t", "dmin", "davgmin", "polarization", "vx", "vy", "vz", "speed", "com_x", "com_y", "com_z",
+)  # fmt: skip
+
+_TRAJECTORY_ROW = "%.4f,%d,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f\n"
+_METRICS_ROW = ",".join(["%.4f"] * len(METRICS_COLUMNS)) + "\n"
+
+FloatArray = npt.NDArray[np.float64]
+
+
+class RunWriter:
+    """Writes one run directory; rows are flushed to disk as they are added.
+
+    `agent_ids` are all the agents of the mission (the summary's `agents` count, and the
+    ids assumed by `add_metrics` when it is given no ids).
+    """
+
+    def __init__(self, out_dir: Path | str, mission_name: str, agent_ids: Sequence[int]) -> None:
+        self.out_dir = Path(out_dir)
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        self.mission_name = mission_name
+        self.agent_ids = tuple(int(i) for i in agent_ids)
+        self._trajectory: IO[str] = open(self.out_dir / "trajectory.csv", "w", encoding="ascii")  # noqa: SIM115
+        self._metrics: IO[str] = open(self.out_dir / "metrics.csv", "w", encoding="ascii")  # noqa: SIM115
+        self._trajectory.write(",".join(TRAJECTORY_COLUMNS) + "\n")
+        self._metrics.write(",".join(METRICS_COLUMNS) + "\n")
+        self._row_formats: dict[int, str] = {}
+        self._close_pairs: set[tuple[int, int]] = set()
+        self._min_dmin = math.inf
+        self._sum_davgmin = 0.0
+        self._count_davgmin = 0
+        self._last_t = 0.0
+        self._first_t: float | None = None
+        self._final_com: list[float] | None = None
+        self._steps: list[dict[str, Any]] = []
+        self._closed = False
+
+    # ------------------------------------------------------------------ rows
+
+    def add_trajectory(
+        self,
+        t: float,
+        ids: Sequence[int] | npt.NDArray[np.integer[Any]],
+        positions: npt.ArrayLike,
+        velocities: npt.ArrayLike,
+    ) -> None:
+        """One `t,id,x,y,z,vx,vy,vz` row per agent in `ids` (positions/velocities (n, 3))."""
+        p = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
+        v = np.asarray(velocities, dtype=np.float64).reshape(-1, 3)
+        n = p.shape[0]
+        if n == 0:
+            return
+        block = np.empty((n, 8), dtype=np.float64)
+        block[:, 0] = t
+        block[:, 1] = np.asarray(ids, dtype=np.float64)
+        block[:, 2:5] = p
+        block[:, 5:8] = v
+        fmt = self._row_formats.get(n)
+        if fmt is None:
+            fmt = self._row_formats[n] = _TRAJECTORY_ROW * n
+        # One %-format of a preformatted block is ~10x faster than savetxt's per-row loop.
+        self._trajectory.write(fmt % tuple(block.ravel().tolist()))
+        self._note_time(t)
+
+    def add_metrics(
+        self,
+        t: float,
+        positions: npt.ArrayLike,
+        velocities: npt.ArrayLike,
+        ids: Sequence[int] | npt.NDArray[np.integer[Any]] | None = None,
+    ) -> None:
+        """One metrics row for the agents given (the swarm: landed agents left out by the caller).
+
+        `ids` name the rows of `positions` for counting distinct close pairs; without them
+        the rows are taken to be `agent_ids` in order. With fewer than two agents the
+        distances are `nan`.
+        """
+        p = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
+        v = np.asarray(velocities, dtype=np.float64).reshape(-1, 3)
+        row_ids = np.asarray(self.agent_ids if ids is None else ids, dtype=np.int64)
+        n = p.shape[0]
+        nan = math.nan
+        if n == 0:
+            values = [t] + [nan] * (len(METRICS_COLUMNS) - 1)
+        else:
+            now = metrics.swarm_metrics(p, v)
+            dmin, davgmin = now.dmin, now.davgmin
+            if n >= 2:
+                if dmin < SAFETY_DISTANCE:  # pairs exist only then: skip the search otherwise
+                    for i, j in metrics.pairs_closer_than(p, SAFETY_DISTANCE):
+                        a, b = int(row_ids[i]), int(row_ids[j])
+                        self._close_pairs.add((min(a, b), max(a, b)))
+                self._min_dmin = min(self._min_dmin, dmin)
+                self._sum_davgmin += davgmin
+                self._count_davgmin += 1
+            values = [
+                t,
+                dmin,
+                davgmin,
+                now.polarization,
+                *now.velocity.tolist(),
+                now.speed,
+                *now.com.tolist(),
+            ]
+            self._final_com = [round(float(c), 4) for c in now.com]
+        self._metrics.write(_METRICS_ROW % tuple(values))
+        self._note_time(t)
+
+    def record(
+        self,
+        t: float,
+        ids: Sequence[int] | npt.NDArray[np.integer[Any]],
+        positions: npt.ArrayLike,
+        velocities: npt.ArrayLike,
+    ) -> None:
+        """`add_trajectory` and `add_metrics` for the same agents."""
+        self.add_trajectory(t, ids, positions, velocities)
+        self.add_metrics(t, positions, velocities, ids=ids)
+
+    def mark_step(self, t: float, index: int, how: str, name: str = "") -> None:
+        """A mission step fired at `t`: `how` is "at", "after", "condition" or "timeout"."""
+        entry: dict[str, Any] = {"index": int(index), "time": round(float(t), 4), "how": how}
+        if name:
+            entry["name"] = name
+        self._steps.append(entry)
+
+    def _note_time(self, t: float) -> None:
+        if self._first_t is None:
+            self._first_t = float(t)
+        self._last_t = max(self._last_t, float(t))
+
+    # ------------------------------------------------------------------ close
+
+    @property
+    def pairs_below_safety(self) -> int:
+        """Distinct pairs that came closer than 3 m so far."""
+        return len(self._close_pairs)
+
+    def close(self, extra: dict[str, Any] | None = None, *, plots: bool = True) -> dict[str, Any]:
+        """Finish the CSVs, write summary.json (contract fields + `extra`) and the plots."""
+        if not self._closed:
+            self._trajectory.close()
+            self._metrics.close()
+            self._closed = True
+        duration = self._last_t - (self._first_t or 0.0) if self._first_t is not None else 0.0
+        summary: dict[str, Any] = {
+            "mission": self.mission_name,
+            "agents": len(self.agent_ids),
+            "duration": round(duration, 4),
+            "min_dmin": round(self._min_dmin, 4) if math.isfinite(self._min_dmin) else None,
+            "mean_davgmin": (
+                round(self._sum_davgmin / self._count_davgmin, 4) if self._count_davgmin else None
+            ),
+            "pairs_below_3m": len(self._close_pairs),
+            "close_pairs": [list(pair) for pair in sorted(self._close_pairs)][:100],
+            "steps_fired": self._steps,
+            "final_com": self._final_com,
+            "version": __version__,
+        }
+        summary.update(extra or {})
+        (self.out_dir / "summary.json").write_text(
+            json.dumps(summary, indent=2, sort_keys=False) + "\n", encoding="utf-8"
+        )
+        if plots:
+            from visswarm_fly.rundir.plots import redraw
+
+            redraw(self.out_dir)
+        return summary
+
+    def __enter__(self) -> RunWriter:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if not self._closed:
+            self.close(plots=False)
+
+
+def read_summary(run_dir: Path | str) -> dict[str, Any]:
+    """The summary.json of a run directory."""
+    data: dict[str, Any] = json.loads((Path(run_dir) / "summary.json").read_text(encoding="utf-8"))
+    return data
+
+
+__all__ = ["METRICS_COLUMNS", "SAFETY_DISTANCE", "TRAJECTORY_COLUMNS", "RunWriter", "read_summary"]

@@ -1,0 +1,8 @@
+"""The fast multi-agent simulator (`visswarm-fly sim`): missions in simulated time.
+
+- `physics`: point masses, explicit Euler, speed/acceleration limits, hard wall planes;
+- `neighbours`: who could be in whose picture (all pairs, or a k-d tree with a range);
+- `triggers`: mission step triggers at/after/until (reusable by the ground station);
+- `runner`: `Simulation(mission, out_dir).run()`, the control loop over SwarmControllers;
+- `agent_count`: `--agents N` re-gridding; `progress`: the terminal bar; `command`: the CLI.
+"""

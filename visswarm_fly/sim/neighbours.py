@@ -1,0 +1,92 @@
+"""Who could be in whose picture: the CSR neighbour lists `SwarmController.step` takes.
+
+The simulator knows every position; an agent's controller must only get the others it
+could see. Unlimited range: every visible agent but itself (all pairs, N-1 each). With a
+detection range: one `scipy.spatial.cKDTree` query per control tick for the pairs within
+`range + margin`, so a large swarm costs ~N·k, not N². The margin leaves the exact range
+test (after the observation noise is applied) to the core's `neighbours_in_view`; this is
+only a pre-filter that must never drop an agent the core would keep.
+
+CSR layout (as in visswarm_fly.core): observer i's neighbours are
+`neighbours[starts[i]:starts[i+1]]`, here as indices into the simulator's agent arrays,
+sorted by observer then by neighbour index (deterministic order).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+from scipy.spatial import cKDTree
+
+FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
+IntArray = npt.NDArray[np.int64]
+
+
+def _csr_from_counts(counts: IntArray) -> IntArray:
+    starts = np.zeros(len(counts) + 1, dtype=np.int64)
+    np.cumsum(counts, out=starts[1:])
+    return starts
+
+
+class NeighbourIndex:
+    """Neighbour lists of one instant: call `update` once per control tick, then `lists`.
+
+    `query_range` (m) is the largest pre-filter radius any group needs, or None when no
+    group has a range limit (then no tree is built).
+    """
+
+    def __init__(self, query_range: float | None) -> None:
+        self.query_range = query_range
+        self._visible: BoolArray = np.zeros(0, dtype=bool)
+        self._visible_idx: IntArray = np.zeros(0, dtype=np.int64)
+        self._edge_dst: IntArray = np.zeros(0, dtype=np.int64)
+        self._edge_starts: IntArray = np.zeros(1, dtype=np.int64)
+
+    def update(self, positions: FloatArray, visible: BoolArray) -> None:
+        """Index the `visible` agents (N,) at `positions` (N, 3), m, W."""
+        n = positions.shape[0]
+        self._visible = np.asarray(visible, dtype=bool)
+        self._visible_idx = np.flatnonzero(self._visible).astype(np.int64)
+        if self.query_range is None:
+            return
+        vis = self._visible_idx
+        if len(vis) >= 2:
+            tree = cKDTree(positions[vis])
+            pairs = tree.query_pairs(self.query_range, output_type="ndarray").astype(np.int64)
+        else:
+            pairs = np.zeros((0, 2), dtype=np.int64)
+        src = vis[np.concatenate([pairs[:, 0], pairs[:, 1]])]
+        dst = vis[np.concatenate([pairs[:, 1], pairs[:, 0]])]
+        order = np.lexsort((dst, src))
+        src, self._edge_dst = src[order], dst[order]
+        self._edge_starts = np.searchsorted(src, np.arange(n + 1)).astype(np.int64)
+
+    def lists(
+        self, agents: IntArray, observing: BoolArray, ranged: bool
+    ) -> tuple[IntArray, IntArray]:
+        """CSR neighbour lists for `agents` (n,) (indices into the simulator's arrays).
+
+        Only `observing` agents (n,) get neighbours, the others get empty lists. `ranged`:
+        use the range pre-filter (the group has a range limit) rather than all pairs.
+        Returns (neighbour indices (T,), starts (n+1,)).
+        """
+        agents = np.asarray(agents, dtype=np.int64)
+        observing = np.asarray(observing, dtype=bool)
+        if ranged and self.query_range is not None:
+            lo = self._edge_starts[agents]
+            counts = np.where(observing, self._edge_starts[agents + 1] - lo, 0)
+            starts = _csr_from_counts(counts)
+            total = int(starts[-1])
+            flat = np.repeat(lo - starts[:-1], counts) + np.arange(total, dtype=np.int64)
+            return self._edge_dst[flat], starts
+        vis = self._visible_idx
+        m = len(vis)
+        observers = agents[observing]
+        if m == 0 or len(observers) == 0:
+            return np.zeros(0, dtype=np.int64), np.zeros(len(agents) + 1, dtype=np.int64)
+        tiled = np.tile(vis, len(observers))
+        keep = tiled != np.repeat(observers, m)
+        counts = np.zeros(len(agents), dtype=np.int64)
+        counts[observing] = m - self._visible[observers].astype(np.int64)
+        return tiled[keep], _csr_from_counts(counts)

@@ -1,0 +1,324 @@
+"""The mission runner: a whole mission in simulated time, written into a run directory.
+
+One control tick (every 1/control_hz s of mission time t):
+
+1. fire the mission steps that are due (`triggers.StepSequencer`) and apply their actions;
+2. record every agent into trajectory.csv and the swarm into metrics.csv;
+3. draw every controlled agent's neighbours (one spatial-index update) and call each
+   group's `SwarmController` once (one controller per distinct controller+observation
+   config; the same code path the onboard agent flies);
+4. hold that command for physics_hz/control_hz Euler substeps (`physics.PointMasses`).
+
+Agent states: `GROUND` (not seen, not controlled, does not move), `CLIMB` (a takeoff:
+climbs to its altitude at CLIMB_RATE, not part of the swarm yet), `SWARM` (in the air, seen
+by the others, flown by its SwarmController while its swarm is on, else braking to a
+hover), `DESCEND` (a land: leaves the swarm at once, descends at LAND_RATE to the ground).
+An agent starts on the ground below its start position when the mission has a `takeoff`
+step for it, else in the air at its start position (plus uniform jitter), in the swarm.
+
+The metrics and `com_within`/`speed_below` conditions are over the agents in `SWARM`.
+Determinism: one numpy Generator seeded from sim.seed draws the start jitter, then (inside
+the controllers, in group order, every tick) the observation noise and propulsion draws.
+The run ends at sim.duration, when every step has fired and every agent is on the ground,
+or on Ctrl-C (what was simulated is still written).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from visswarm_fly.core import metrics
+from visswarm_fly.core.params import ControllerConfig, ObservationConfig
+from visswarm_fly.core.swarm_controller import SwarmController
+from visswarm_fly.mission.schema import (
+    LandAction,
+    Mission,
+    ReleaseAction,
+    SpeedAction,
+    Step,
+    SwarmAction,
+    TakeoffAction,
+    TargetAction,
+)
+from visswarm_fly.rundir import RunWriter
+from visswarm_fly.sim.neighbours import NeighbourIndex
+from visswarm_fly.sim.physics import GROUND_Z, PointMasses
+from visswarm_fly.sim.triggers import FiredStep, StepSequencer
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+
+GROUND, CLIMB, SWARM, DESCEND = 0, 1, 2, 3
+
+CLIMB_RATE = 1.5  # m/s, takeoff climb (PX4's default MPC_TKO_SPEED)
+LAND_RATE = 1.0  # m/s, landing descent
+PROFILE_GAIN = 4.0  # 1/s, velocity tracking of the takeoff/land profiles and of the hover brake
+CLIMB_GAIN = 0.8  # 1/s, climb velocity per metre still to climb (overdamped with PROFILE_GAIN)
+ARRIVED = 0.05  # m, a climb has arrived within this of its altitude...
+SETTLED = 0.01  # m/s, ...and this slow (the swarm has almost no drag to stop a climb)
+NOISE_MARGIN = 5.0  # range pre-filter margin in noise standard deviations
+
+
+@dataclass
+class _Group:
+    """The agents that share one controller + observation config, and their controller."""
+
+    agents: IntArray  # 0-based indices into the simulator's arrays
+    controller: SwarmController
+    ranged: bool
+    active: npt.NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, dtype=bool))
+
+
+@dataclass(frozen=True)
+class SimOutcome:
+    """What a run ended with: the summary written, and whether Ctrl-C cut it short."""
+
+    summary: dict[str, Any]
+    interrupted: bool
+    out_dir: Path
+
+
+ProgressCallback = Callable[[float, float], None]  # (sim time s, duration s)
+
+
+class Simulation:
+    """A mission ready to run; `run()` simulates it and writes the run directory."""
+
+    def __init__(self, mission: Mission, out_dir: Path | str, *, plots: bool = True) -> None:
+        self.mission = mission
+        self.out_dir = Path(out_dir)
+        self.plots = plots
+        sim = mission.sim
+        self.control_hz = sim.control_hz
+        self.substeps = sim.physics_hz // sim.control_hz
+        self.dt_physics = 1.0 / sim.physics_hz
+        self.dt_control = 1.0 / sim.control_hz
+        self.ids = np.array(mission.agent_ids, dtype=np.int64)
+        n = len(self.ids)
+        self.rng = np.random.default_rng(sim.seed)
+
+        starts = np.array(mission.swarm.start_positions, dtype=np.float64).reshape(n, 3)
+        if mission.swarm.jitter > 0.0:
+            j = mission.swarm.jitter
+            starts = starts + self.rng.uniform(-j, j, size=(n, 3))
+        takes_off = {
+            i for s in mission.steps if isinstance(s.action, TakeoffAction) for i in s.action.agents
+        }
+        self.state = np.full(n, SWARM, dtype=np.int8)
+        for k, agent_id in enumerate(mission.agent_ids):
+            if agent_id in takes_off:
+                self.state[k] = GROUND
+                starts[k, 2] = GROUND_Z
+        per_agent = [mission.sim_for(i) for i in mission.agent_ids]
+        lo = np.full((n, 3), -np.inf)
+        hi = np.full((n, 3), np.inf)
+        for k, agent_id in enumerate(mission.agent_ids):
+            walls = mission.controller_for(agent_id).walls
+            if walls is not None:
+                lo[k], hi[k] = walls.min, walls.max
+        self.body = PointMasses(
+            starts,
+            max_speed=np.array([s.max_speed for s in per_agent]),
+            max_accel=np.array([s.max_accel for s in per_agent]),
+            walls_lo=lo,
+            walls_hi=hi,
+        )
+        self.swarm_on = np.ones(n, dtype=bool)
+        self.climb_to = np.zeros(n)
+        self.groups, self.group_of, self.local_index = self._make_groups()
+        observations = {mission.observation_for(i) for i in mission.agent_ids}
+        ranges = [
+            o.range + NOISE_MARGIN * o.noise_std for o in observations if o.range is not None
+        ]
+        self.index = NeighbourIndex(max(ranges) if ranges else None)
+        self.heading_rates = np.array(
+            [mission.observation_for(i).heading_rate for i in mission.agent_ids]
+        )
+        self.sequencer = StepSequencer(mission.steps)
+
+    def _make_groups(self) -> tuple[list[_Group], IntArray, IntArray]:
+        m = self.mission
+        configs: dict[tuple[ControllerConfig, ObservationConfig, float], list[int]] = {}
+        for k, agent_id in enumerate(m.agent_ids):
+            key = (
+                m.controller_for(agent_id),
+                m.observation_for(agent_id),
+                m.sim_for(agent_id).max_accel,
+            )
+            configs.setdefault(key, []).append(k)
+        groups: list[_Group] = []
+        group_of = np.zeros(len(self.ids), dtype=np.int64)
+        local = np.zeros(len(self.ids), dtype=np.int64)
+        for g, ((controller, observation, max_accel), members) in enumerate(configs.items()):
+            agents = np.array(members, dtype=np.int64)
+            swarm = SwarmController(controller, observation, len(agents), max_accel, self.rng)
+            swarm.set_active(None, False)
+            groups.append(
+                _Group(
+                    agents, swarm, observation.range is not None, np.zeros(len(agents), dtype=bool)
+                )
+            )
+            group_of[agents] = g
+            local[agents] = np.arange(len(agents))
+        return groups, group_of, local
+
+    # ------------------------------------------------------------------ actions
+
+    def _apply(self, step: Step) -> None:
+        action = step.action
+        index = np.array([k - 1 for k in action.agents], dtype=np.int64)  # ids are 1..N
+        if isinstance(action, TakeoffAction):
+            self.climb_to[index] = action.altitude
+            self.state[index] = CLIMB
+            return
+        if isinstance(action, LandAction):
+            airborne = index[self.state[index] != GROUND]
+            self.state[airborne] = DESCEND
+            return
+        if isinstance(action, SwarmAction):
+            self.swarm_on[index] = action.on
+        for g, group in enumerate(self.groups):
+            selection = self.local_index[index[self.group_of[index] == g]]
+            if len(selection) == 0:
+                continue
+            swarm = group.controller
+            if isinstance(action, TargetAction):
+                if action.position is not None:
+                    swarm.set_target(selection, action.position)
+                elif action.direction is not None:
+                    swarm.set_direction(selection, action.direction)
+            elif isinstance(action, ReleaseAction):
+                swarm.release(selection)
+            elif isinstance(action, SpeedAction):
+                swarm.set_speed(selection, action.on, action.target)
+
+    # ------------------------------------------------------------------ one tick
+
+    def _swarm_state(self) -> tuple[FloatArray | None, float | None]:
+        members = self.state == SWARM
+        if not members.any():
+            return None, None
+        p, v = self.body.p[members], self.body.v[members]
+        return metrics.centre_of_mass(p), metrics.swarm_speed(v)
+
+    def _record(self, writer: RunWriter, t: float) -> None:
+        b = self.body
+        writer.add_trajectory(t, self.ids, b.p, b.v)
+        members = self.state == SWARM
+        writer.add_metrics(t, b.p[members], b.v[members], ids=self.ids[members])
+
+    def _commands(self) -> FloatArray:
+        b = self.body
+        n = b.n
+        command = np.zeros((n, 3))
+        in_swarm = self.state == SWARM
+        controlled = in_swarm & self.swarm_on
+        self.index.update(b.p, in_swarm)
+        for group in self.groups:
+            wanted = controlled[group.agents]
+            swarm = group.controller
+            if np.any(wanted & ~group.active):
+                swarm.set_active(wanted & ~group.active, True)
+            if np.any(~wanted & group.active):
+                swarm.set_active(~wanted & group.active, False)
+            group.active = wanted
+            if not wanted.any():
+                continue
+            neighbours, starts = self.index.lists(group.agents, wanted, group.ranged)
+            a = swarm.step(
+                b.p[group.agents],
+                b.v[group.agents],
+                b.heading[group.agents],
+                b.p[neighbours],
+                starts,
+                self.dt_control,
+            )
+            command[group.agents[wanted]] = a[wanted]
+        # Profiles and the hover brake: velocity tracking, clipped to max_accel by the physics.
+        desired = np.zeros((n, 3))
+        climbing = self.state == CLIMB
+        desired[climbing, 2] = np.clip(
+            CLIMB_GAIN * (self.climb_to[climbing] - b.p[climbing, 2]), -CLIMB_RATE, CLIMB_RATE
+        )
+        descending = self.state == DESCEND
+        desired[descending, 2] = -LAND_RATE
+        braking = climbing | descending | (in_swarm & ~self.swarm_on)
+        command[braking] = PROFILE_GAIN * (desired[braking] - b.v[braking])
+        return command
+
+    def _transitions(self) -> None:
+        b = self.body
+        speed = np.linalg.norm(b.v, axis=1)
+        arrived = (
+            (self.state == CLIMB)
+            & (np.abs(self.climb_to - b.p[:, 2]) < ARRIVED)
+            & (speed < SETTLED)
+        )
+        self.state[arrived] = SWARM
+        landed = (self.state == DESCEND) & (b.p[:, 2] <= GROUND_Z + 1e-3)
+        self.state[landed] = GROUND
+        b.v[landed] = 0.0
+
+    # ------------------------------------------------------------------ the run
+
+    def run(self, progress: ProgressCallback | None = None) -> SimOutcome:
+        """Simulate the mission and write the run directory; Ctrl-C ends it early, cleanly."""
+        m = self.mission
+        duration = m.sim.duration
+        ticks = math.floor(duration * self.control_hz + 1e-9)
+        writer = RunWriter(self.out_dir, m.name, m.agent_ids)
+        started = time.perf_counter()
+        interrupted = False
+        end = "duration"
+        t = 0.0
+        moving = np.zeros(self.body.n, dtype=bool)
+        try:
+            for k in range(ticks + 1):
+                t = k / self.control_hz
+                com, speed = self._swarm_state()
+                for fired in self.sequencer.due(t, com, speed):
+                    self._fire(writer, fired)
+                self._record(writer, t)
+                if k == ticks:
+                    break
+                if self.sequencer.finished and np.all(self.state == GROUND) and m.steps:
+                    end = "landed"
+                    break
+                command = self._commands()
+                np.not_equal(self.state, GROUND, out=moving)
+                self.body.advance(
+                    command, moving, self.substeps, self.dt_physics, self.heading_rates
+                )
+                self._transitions()
+                if progress is not None:
+                    progress(t, duration)
+        except KeyboardInterrupt:
+            interrupted = True
+            end = "interrupted"
+        wall = time.perf_counter() - started
+        extra: dict[str, Any] = {
+            "end": end,
+            "interrupted": interrupted,
+            "seed": m.sim.seed,
+            "physics_hz": m.sim.physics_hz,
+            "control_hz": m.sim.control_hz,
+            "wall_events": int(self.body.wall_events.sum()),
+            "steps_total": len(m.steps),
+            "sim_time": round(t, 4),
+            "wall_time": round(wall, 3),
+            "real_time_factor": round(t / wall, 2) if wall > 0 else None,
+        }
+        summary = writer.close(extra, plots=self.plots)
+        return SimOutcome(summary=summary, interrupted=interrupted, out_dir=self.out_dir)
+
+    def _fire(self, writer: RunWriter, fired: FiredStep) -> None:
+        self._apply(fired.step)
+        writer.mark_step(fired.time, fired.step.index, fired.how, fired.step.name)

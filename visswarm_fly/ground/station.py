@@ -276,9 +276,12 @@ class MissionStation:
             self.link.send_to(send.kind, send.agents, **send.fields)
 
     def _everyone_down(self) -> bool:
-        """Every agent that took part was told to land and is idle on the ground again."""
-        landed = plan.state_problems(self.ids, self.statuses(), plan.DONE_STATES)
-        return not landed and not self.airborne()
+        """Every agent is idle on the ground again, and disarmed (the autopilot disarms
+        a few seconds after touch-down)."""
+        statuses = self.statuses()
+        landed = plan.state_problems(self.ids, statuses, plan.DONE_STATES)
+        armed = any(s is not None and s.armed for s in statuses.values())
+        return not landed and not armed and not self.airborne()
 
     def land_all(self) -> None:
         self.landing = True

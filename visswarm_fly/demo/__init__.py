@@ -1,0 +1,1 @@
+"""`visswarm-fly demo`: SITL vehicles, onboard agents and the ground station on one machine."""

@@ -1,0 +1,232 @@
+"""Start, watch and stop the demo's processes; report the flight.
+
+Ports: MAVLink vehicle i sends to 127.0.0.1:M+i and listens on M+40+i (M = 14540 when
+free, else a free block in 41000-48999); Zenoh uses the loopback layout of
+`fadar.session` on a free TCP block Z..Z+N (ground station Z, agent k Z+k).
+"""
+
+from __future__ import annotations
+
+import json
+import random
+import signal
+import socket
+import sys
+import time
+from pathlib import Path
+from types import FrameType
+from typing import Any
+
+from visswarm_fly.demo.processes import Child, ProcessGroup
+from visswarm_fly.demo.scaled import scaled_mission_text
+from visswarm_fly.fadar.session import loopback_settings
+from visswarm_fly.mission.loader import load_mission
+
+SITL_LISTEN_OFFSET = 40  # the SITL fleet's vehicle i listens on base + 40 + i
+
+
+def _free(port: int, kind: int) -> bool:
+    with socket.socket(socket.AF_INET, kind) as s:
+        try:
+            s.bind(("127.0.0.1" if kind == socket.SOCK_STREAM else "0.0.0.0", port))
+        except OSError:
+            return False
+    return True
+
+
+def _block_free(ports: list[int], kind: int) -> bool:
+    return all(_free(p, kind) for p in ports)
+
+
+def mavlink_base(agents: int, preferred: int = 14540) -> int:
+    """A base port whose vehicle ports (base+i and base+40+i) are all free UDP ports."""
+
+    def ports(base: int) -> list[int]:
+        return [base + i for i in range(agents)] + [
+            base + SITL_LISTEN_OFFSET + i for i in range(agents)
+        ]
+
+    if _block_free(ports(preferred), socket.SOCK_DGRAM):
+        return preferred
+    for _ in range(200):
+        base = random.randrange(41000, 48999 - SITL_LISTEN_OFFSET - agents)
+        if _block_free(ports(base), socket.SOCK_DGRAM):
+            return base
+    raise RuntimeError("no free UDP ports for the SITL fleet")
+
+
+def zenoh_base(count: int, avoid: range) -> int:
+    """A base port with count free TCP ports, clear of the MAVLink ports `avoid`."""
+    for _ in range(200):
+        base = random.randrange(41000, 48999 - count)
+        if any(p in avoid for p in range(base, base + count)):
+            continue
+        if _block_free(list(range(base, base + count)), socket.SOCK_STREAM):
+            return base
+    raise RuntimeError("no free TCP ports for Zenoh")
+
+
+def _zenoh_args(base: int, me: int, agents: int) -> list[str]:
+    settings = loopback_settings(base, me, agents)
+    args = [arg for ep in settings.listen for arg in ("--zenoh-listen", ep)]
+    return args + [arg for ep in settings.connect for arg in ("--zenoh-connect", ep)]
+
+
+class _Tail:
+    """Echo new lines of a growing log file (the ground station's events) on a terminal."""
+
+    def __init__(self, path: Path) -> None:
+        self.path, self.offset = path, 0
+
+    def poll(self) -> None:
+        if not self.path.exists():
+            return
+        with open(self.path, encoding="utf-8", errors="replace") as f:
+            f.seek(self.offset)
+            text = f.read()
+            self.offset = f.tell()
+        for line in text.splitlines():
+            print(f"  ground {line}", flush=True)
+
+
+def verdict(summary: dict[str, Any]) -> tuple[bool, list[str]]:
+    """Safe = no pair ever closer than 3 m, everyone landed and disarmed."""
+    problems = []
+    if summary.get("pairs_below_3m") != 0:
+        problems.append(f"pairs below 3 m: {summary.get('pairs_below_3m')}")
+    if not summary.get("landed"):
+        problems.append("not everyone landed")
+    if not summary.get("disarmed"):
+        problems.append("not everyone disarmed")
+    return not problems, problems
+
+
+def run_demo(mission_path: Path, agents: int, out: Path | None, timeout: float, swarm: str) -> int:
+    tty = sys.stdout.isatty()
+    out = out or Path("runs") / f"demo-{time.strftime('%Y%m%d-%H%M%S')}"
+    out.mkdir(parents=True, exist_ok=True)
+    mission_file = out / "mission.yaml"
+    mission_file.write_text(scaled_mission_text(mission_path, agents), encoding="utf-8")
+    load_mission(mission_file)  # the scaled file must load (InputError: exit 2)
+    mav = mavlink_base(agents)
+    zen = zenoh_base(agents + 1, range(mav, mav + SITL_LISTEN_OFFSET + agents))
+    logs = out / "logs"
+    group = ProcessGroup(logs)
+    interrupts = [0]
+
+    def on_signal(signum: int, frame: FrameType | None) -> None:
+        interrupts[0] += 1
+
+    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    if tty:
+        print(
+            f"demo: {agents} SITL vehicles on UDP {mav}+i, Zenoh tcp/127.0.0.1:{zen}+k, "
+            f"run directory {out}",
+            flush=True,
+        )
+    started = time.monotonic()
+    ground: Child | None = None
+    ground_code: int | None = None
+    try:
+        group.start("sitl", ["sitl", "--count", str(agents), "--base-port", str(mav)])
+        for k in range(1, agents + 1):
+            group.start(
+                f"agent-{k}",
+                [
+                    "agent",
+                    "--id",
+                    str(k),
+                    "--connect",
+                    f"udpin://0.0.0.0:{mav + k - 1}",
+                    "--swarm",
+                    swarm,
+                    "--log-dir",
+                    str(logs / f"agent-{k}"),
+                    *_zenoh_args(zen, k, agents),
+                ],
+            )
+        ground = group.start(
+            "ground",
+            [
+                "mission",
+                "run",
+                str(mission_file),
+                "--out",
+                str(out),
+                "--swarm",
+                swarm,
+                "--ready-timeout",
+                "90",
+                *_zenoh_args(zen, 0, agents),
+            ],
+        )
+        ground_code = _watch(group, ground, started, timeout, interrupts, tty, out)
+    finally:
+        group.stop_all()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    return _report(out, ground_code, time.monotonic() - started)
+
+
+def _watch(
+    group: ProcessGroup,
+    ground: Child,
+    started: float,
+    timeout: float,
+    interrupts: list[int],
+    tty: bool,
+    out: Path,
+) -> int | None:
+    """Wait for the ground station; on timeout or Ctrl-C ask it to land everyone first."""
+    tail = _Tail(out / "ground.log") if tty else None
+    asked_to_land = False
+    land_deadline = float("inf")
+    while ground.running:
+        time.sleep(0.2)
+        if tail is not None:
+            tail.poll()
+        late = time.monotonic() - started > timeout
+        if (interrupts[0] or late) and not asked_to_land:
+            why = "interrupted" if interrupts[0] else f"timeout {timeout:.0f} s"
+            print(f"demo: {why}: the ground station lands everyone", file=sys.stderr, flush=True)
+            group.signal(ground, signal.SIGTERM)
+            asked_to_land, land_deadline = True, time.monotonic() + 30.0
+        if interrupts[0] >= 2 or time.monotonic() > land_deadline:
+            print("demo: stopping everything now", file=sys.stderr, flush=True)
+            return None
+        dead = [c.name for c in group.children if c is not ground and not c.running]
+        if dead and not asked_to_land:
+            print(
+                f"demo: {', '.join(dead)} stopped early: see {out / 'logs'}",
+                file=sys.stderr,
+                flush=True,
+            )
+            group.signal(ground, signal.SIGTERM)
+            asked_to_land, land_deadline = True, time.monotonic() + 30.0
+    if tail is not None:
+        tail.poll()
+    return ground.process.returncode
+
+
+def _report(out: Path, ground_code: int | None, elapsed: float) -> int:
+    path = out / "summary.json"
+    summary: dict[str, Any] = json.loads(path.read_text()) if path.exists() else {}
+    safe, problems = verdict(summary) if summary else (False, ["no summary.json written"])
+    keys = (
+        "mission",
+        "agents",
+        "duration",
+        "min_dmin",
+        "mean_davgmin",
+        "pairs_below_3m",
+        "final_com",
+        "outcome",
+        "landed",
+        "disarmed",
+        "steps_fired",
+    )
+    print(f"run directory: {out}")
+    print(json.dumps({k: summary[k] for k in keys if k in summary}, indent=2))
+    print(f"flight safe: {'yes' if safe else 'NO'}" + ("" if safe else f" ({'; '.join(problems)})"))
+    print(f"demo took {elapsed:.0f} s; logs in {out / 'logs'}", flush=True)
+    return 0 if safe and ground_code == 0 else 1

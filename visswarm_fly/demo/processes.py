@@ -1,0 +1,89 @@
+"""Child processes that never outlive the demo.
+
+Each child runs in its own process group (so a terminal's Ctrl-C reaches only the demo,
+which decides the order of shutdown) with its output in a log file. `stop_all` sends
+SIGTERM to every group, waits, then SIGKILLs what is left; it is registered with `atexit`
+and is safe to call more than once.
+"""
+
+from __future__ import annotations
+
+import atexit
+import contextlib
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO
+
+
+@dataclass
+class Child:
+    name: str
+    process: subprocess.Popen[bytes]
+    log: IO[bytes]
+
+    @property
+    def running(self) -> bool:
+        return self.process.poll() is None
+
+
+@dataclass
+class ProcessGroup:
+    """The demo's children, stopped in reverse start order."""
+
+    log_dir: Path
+    children: list[Child] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        atexit.register(self.stop_all)
+
+    def start(self, name: str, argv: Sequence[str], env: dict[str, str] | None = None) -> Child:
+        """Start `visswarm-fly argv...` (this interpreter) with its output in `<name>.log`."""
+        log = open(self.log_dir / f"{name}.log", "wb")  # noqa: SIM115 (closed in stop_all)
+        command = [sys.executable, "-m", "visswarm_fly.demo.launch", *argv]
+        log.write((" ".join(command) + "\n").encode())
+        log.flush()
+        process = subprocess.Popen(
+            command,
+            stdin=subprocess.DEVNULL,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,  # its own process group: we deliver every signal
+            env={**os.environ, **(env or {})},
+        )
+        child = Child(name, process, log)
+        self.children.append(child)
+        return child
+
+    def signal(self, child: Child, sig: int) -> None:
+        if child.running:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(child.process.pid, sig)
+
+    def stop(self, children: Sequence[Child], grace: float = 8.0) -> None:
+        """SIGTERM each, wait up to `grace` s in total, SIGKILL the rest and reap them."""
+        for child in children:
+            self.signal(child, signal.SIGTERM)
+        deadline = time.monotonic() + grace
+        for child in children:
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                child.process.wait(max(0.0, deadline - time.monotonic()))
+        for child in children:
+            if child.running:
+                self.signal(child, signal.SIGKILL)
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                child.process.wait(5.0)
+            # Grandchildren left in the group (none expected) go too.
+            with contextlib.suppress(ProcessLookupError, PermissionError):
+                os.killpg(child.process.pid, signal.SIGKILL)
+            child.log.close()
+
+    def stop_all(self) -> None:
+        self.stop(list(reversed(self.children)))
+        self.children.clear()

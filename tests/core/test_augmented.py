@@ -13,8 +13,8 @@ from visswarm_fly.core.augmented import (
     AugmentedController,
     altitude_band_error,
     limit_turning,
-    propulsion_directions,
-    wall_repulsion,
+    random_unit_vectors,
+    wall_push,
 )
 from visswarm_fly.core.params import (
     AltitudeBandConfig,
@@ -51,13 +51,13 @@ def step(
 
 @given(vectors, vectors)
 def test_limiter_with_k_one_is_the_identity(a: np.ndarray, v: np.ndarray) -> None:
-    out = limit_turning(a[None], v[None], 1.0)
-    np.testing.assert_allclose(out[0], a, atol=1e-9)
+    out = limit_turning(a, v, 1.0)
+    np.testing.assert_allclose(out, a, atol=1e-9)
 
 
 @given(vectors, vectors)
 def test_limiter_with_k_zero_keeps_only_the_part_along_v(a: np.ndarray, v: np.ndarray) -> None:
-    out = limit_turning(a[None], v[None], 0.0)[0]
+    out = limit_turning(a, v, 0.0)
     if np.linalg.norm(v) > 0.1:
         assert np.linalg.norm(np.cross(out, v)) <= 1e-9 * (
             1 + np.linalg.norm(a) * np.linalg.norm(v)
@@ -70,9 +70,8 @@ def test_limiter_with_k_zero_keeps_only_the_part_along_v(a: np.ndarray, v: np.nd
 def test_limiter_blends_linearly_and_is_off_at_low_speed() -> None:
     a = np.array([[1.0, 2.0, 0.0], [1.0, 2.0, 0.0]])
     v = np.array([[3.0, 0.0, 0.0], [0.1, 0.0, 0.0]])  # second: exactly 0.1 m/s, inactive
-    out = limit_turning(a, v, 0.25)
-    np.testing.assert_allclose(out[0], [1.0, 0.5, 0.0])
-    np.testing.assert_array_equal(out[1], a[1])
+    np.testing.assert_allclose(limit_turning(a[0], v[0], 0.25), [1.0, 0.5, 0.0])
+    np.testing.assert_array_equal(limit_turning(a[1], v[1], 0.25), a[1])
 
 
 def test_controller_applies_limiter_to_a_vis_only_when_configured() -> None:
@@ -193,7 +192,7 @@ def test_speed_pid_at_rest_pushes_along_a_random_direction_from_the_rng() -> Non
 
 
 def test_random_propulsion_directions_are_unit_and_spread() -> None:
-    d = propulsion_directions(np.zeros((2000, 3)), np.random.default_rng(1))
+    d = random_unit_vectors(2000, np.random.default_rng(1))
     np.testing.assert_allclose(np.linalg.norm(d, axis=1), 1.0)
     assert np.linalg.norm(d.mean(axis=0)) < 0.1  # no preferred direction
 
@@ -213,6 +212,11 @@ def test_speed_off_by_default_and_switchable_per_agent() -> None:
 
 
 WALLS = WallsConfig(min=(-50.0, -50.0, 0.0), max=(50.0, 50.0, 40.0), reach=15.0, gain=3.0)
+
+
+def wall_repulsion(positions: np.ndarray, walls: WallsConfig) -> np.ndarray:
+    lo, hi = np.array(walls.min), np.array(walls.max)
+    return np.array([wall_push(p, lo, hi, walls.reach, walls.gain) for p in positions])
 
 
 def test_walls_zero_beyond_reach_linear_inside_it_gain_at_and_past_the_wall() -> None:
@@ -249,7 +253,8 @@ BAND = AltitudeBandConfig(min=5.0, max=30.0, kp=0.7, ki=0.05, kd=1.3, max_accel=
 
 def test_band_error_is_the_signed_distance_back_into_the_band() -> None:
     z = np.array([2.0, 5.0, 17.0, 30.0, 33.0])
-    np.testing.assert_allclose(altitude_band_error(z, BAND), [3.0, 0.0, 0.0, 0.0, -3.0])
+    errors = [altitude_band_error(h, BAND.min, BAND.max) for h in z]
+    np.testing.assert_allclose(errors, [3.0, 0.0, 0.0, 0.0, -3.0])
 
 
 def test_altitude_band_is_zero_inside_even_while_climbing() -> None:

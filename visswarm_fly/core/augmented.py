@@ -11,71 +11,146 @@ simulator runs it for hundreds of agents at once, the onboard agent for N = 1: o
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike
 
-from visswarm_fly.core.params import AltitudeBandConfig, ControllerConfig, SpeedConfig, WallsConfig
-from visswarm_fly.core.pid import BoolArray, FloatArray, VectorPID, as_mask, clip_norm
+from visswarm_fly.core.params import AltitudeBandConfig, ControllerConfig, SpeedConfig
+from visswarm_fly.core.pid import (
+    BoolArray,
+    FloatArray,
+    VectorPID,
+    as_mask,
+    clip_norm_in_place,
+    measured_rate,
+    pid_step,
+)
 
 # Below this speed (m/s) the turning limiter is off: the direction of v is too uncertain.
 TURNING_MIN_SPEED = 0.1
-# Below this speed (m/s) v has no direction: self-propulsion pushes along a random one.
+# At or below this speed (m/s) v has no direction: self-propulsion pushes along a random one.
 STILL_SPEED = 1e-9
 
 
-def drag(velocities: FloatArray, d: float) -> FloatArray:
-    """a = -D v, (N, 3)."""
-    return -d * velocities
+# --------------------------------------------------------------------------- the parts
+# One agent each (3-vectors in W), compiled: the loop over agents is in `_control_agents`.
 
 
-def limit_turning(a_vis: FloatArray, velocities: FloatArray, k: float) -> FloatArray:
+@njit(cache=True)
+def limit_turning(a_vis: FloatArray, v: FloatArray, k: float) -> FloatArray:
     """p + K (a_vis - p) with p = (v vᵀ/|v|²) a_vis, the part of a_vis along v.
 
-    K = 1 leaves a_vis unchanged, K = 0 keeps only the part along v. Agents at
-    |v| <= 0.1 m/s keep a_vis unchanged.
+    K = 1 leaves a_vis unchanged, K = 0 keeps only the part along v. At |v| <= 0.1 m/s
+    the limiter is off and a_vis comes back unchanged.
     """
-    speed_sq = np.einsum("ij,ij->i", velocities, velocities)
-    moving = speed_sq > TURNING_MIN_SPEED**2
-    out = a_vis.copy()
-    v = velocities[moving]
-    along = (np.einsum("ij,ij->i", v, a_vis[moving]) / speed_sq[moving])[:, None] * v
-    out[moving] = along + k * (a_vis[moving] - along)
-    return out
+    speed_sq = v[0] * v[0] + v[1] * v[1] + v[2] * v[2]
+    if speed_sq <= TURNING_MIN_SPEED * TURNING_MIN_SPEED:
+        return a_vis.copy()
+    along = (v[0] * a_vis[0] + v[1] * a_vis[1] + v[2] * a_vis[2]) / speed_sq * v
+    return along + k * (a_vis - along)
 
 
-def wall_repulsion(positions: FloatArray, walls: WallsConfig) -> FloatArray:
-    """Push from the 6 faces of the walls box along their inward normals, (N, 3) in m/s².
+@njit(cache=True)
+def wall_push(
+    p: FloatArray, lo: FloatArray, hi: FloatArray, reach: float, gain: float
+) -> FloatArray:
+    """Push (m/s²) from the 6 faces of the box [lo, hi] along their inward normals.
 
-    Each face pushes 0 at `reach` from it (inside the box), growing linearly to `gain`
+    Each face pushes 0 at `reach` (m) from it inside the box, growing linearly to `gain`
     at the face, and `gain` beyond it (an agent outside the box is pushed back in).
     """
-    lo = np.asarray(walls.min, dtype=float)
-    hi = np.asarray(walls.max, dtype=float)
-    from_low = np.clip(1.0 - (positions - lo) / walls.reach, 0.0, 1.0)
-    from_high = np.clip(1.0 - (hi - positions) / walls.reach, 0.0, 1.0)
-    return walls.gain * (from_low - from_high)
+    push = np.zeros(3)
+    for axis in range(3):
+        from_low = min(max(1.0 - (p[axis] - lo[axis]) / reach, 0.0), 1.0)
+        from_high = min(max(1.0 - (hi[axis] - p[axis]) / reach, 0.0), 1.0)
+        push[axis] = gain * (from_low - from_high)
+    return push
 
 
-def altitude_band_error(z: FloatArray, band: AltitudeBandConfig) -> FloatArray:
-    """Signed distance (m) from z (N,) back into [min, max]: + below, - above, 0 inside."""
-    return np.where(z < band.min, band.min - z, np.where(z > band.max, band.max - z, 0.0))
+@njit(cache=True)
+def altitude_band_error(z: float, z_min: float, z_max: float) -> float:
+    """Signed distance (m) from z back into [z_min, z_max]: + below, - above, 0 inside."""
+    if z < z_min:
+        return z_min - z
+    if z > z_max:
+        return z_max - z
+    return 0.0
 
 
 def random_unit_vectors(count: int, rng: np.random.Generator) -> FloatArray:
     """`count` directions uniform on the unit sphere, (count, 3)."""
     vectors = rng.normal(size=(count, 3))
     norms = np.linalg.norm(vectors, axis=1, keepdims=True)
-    return vectors / np.maximum(norms, 1e-12)
+    return np.asarray(vectors / np.maximum(norms, 1e-12))
 
 
-def propulsion_directions(velocities: FloatArray, rng: np.random.Generator) -> FloatArray:
-    """v/|v| per agent, a random unit vector from `rng` where v = 0, (N, 3)."""
-    speeds = np.linalg.norm(velocities, axis=1)
-    still = speeds <= STILL_SPEED
-    out = np.empty_like(velocities)
-    out[~still] = velocities[~still] / speeds[~still, None]
-    out[still] = random_unit_vectors(int(still.sum()), rng)
-    return out
+# --------------------------------------------------------------------------- the sum
+
+
+@njit(cache=True)
+def _control_agents(
+    a_vis: FloatArray, p: FloatArray, v: FloatArray, dt: float, out: FloatArray,
+    s_vis: float, drag: float, turning: float,
+    targets: FloatArray, has_target: BoolArray, directions: FloatArray,
+    has_direction: BoolArray, target_integral: FloatArray,
+    t_kp: float, t_ki: float, t_kd: float, t_max: float, t_strength: float,
+    speed_on: BoolArray, speed_targets: FloatArray, still: BoolArray, still_dirs: FloatArray,
+    speed_integral: FloatArray, speed_previous: FloatArray, speed_has_previous: BoolArray,
+    s_kp: float, s_ki: float, s_kd: float, s_max: float, s_strength: float,
+    walls_on: bool, walls_lo: FloatArray, walls_hi: FloatArray,
+    w_reach: float, w_gain: float, w_strength: float,
+    band_on: bool, z_min: float, z_max: float, band_integral: FloatArray,
+    b_kp: float, b_ki: float, b_kd: float, b_max: float, b_strength: float,
+    max_accel: float,
+) -> None:  # fmt: skip
+    """a_aug = S_vis a_vis + Σ S_i a_i for every agent, clamped to max_accel, into `out`.
+
+    turning < 0 means the limiter is off. PID states are updated in place.
+    """
+    part = np.empty(3)
+    value = np.empty(1)
+    rate = np.empty(1)
+    error = np.empty(1)
+    x = np.empty(1)
+    for i in range(p.shape[0]):
+        a = limit_turning(a_vis[i], v[i], turning) if turning >= 0.0 else a_vis[i]
+        total = s_vis * a - drag * v[i]
+
+        if has_target[i]:  # PID on e = p_target - p; the measurement's rate is v
+            pid_step(targets[i] - p[i], v[i], dt, target_integral[i],
+                     t_kp, t_ki, t_kd, t_max, part)  # fmt: skip
+            total += t_strength * part
+        elif has_direction[i]:  # constant push of norm M along the goal direction
+            total += t_strength * t_max * directions[i]
+
+        if speed_on[i]:  # PID on |v| toward the target speed, applied along v/|v|
+            speed = math.sqrt(v[i, 0] ** 2 + v[i, 1] ** 2 + v[i, 2] ** 2)
+            value[0] = speed
+            measured_rate(value, speed_previous[i], speed_has_previous[i], dt, rate)
+            speed_has_previous[i] = True
+            error[0] = speed_targets[i] - speed
+            pid_step(error, rate, dt, speed_integral[i], s_kp, s_ki, s_kd, s_max, x)
+            heading = still_dirs[i] if still[i] else v[i] / speed
+            total += s_strength * x[0] * heading
+
+        if walls_on:
+            total += w_strength * wall_push(p[i], walls_lo, walls_hi, w_reach, w_gain)
+
+        if band_on:
+            error[0] = altitude_band_error(p[i, 2], z_min, z_max)
+            if error[0] == 0.0:
+                # Inside the band the PID is off and forgets its integral, so it never
+                # fights the vertical motion the swarm asks for there.
+                band_integral[i, 0] = 0.0
+            else:
+                rate[0] = v[i, 2]
+                pid_step(error, rate, dt, band_integral[i], b_kp, b_ki, b_kd, b_max, x)
+                total[2] += b_strength * x[0]
+
+        clip_norm_in_place(total, max_accel)
+        out[i] = total
 
 
 class AugmentedController:
@@ -104,8 +179,15 @@ class AugmentedController:
         self.target_pid = VectorPID(n, 3, gains.kp, gains.ki, gains.kd, gains.max)
         s = self.speed
         self.speed_pid = VectorPID(n, 1, s.kp, s.ki, s.kd, s.max)
-        band = config.altitude_band or AltitudeBandConfig()
-        self.altitude_pid = VectorPID(n, 1, band.kp, band.ki, band.kd, band.max_accel)
+        self._band = config.altitude_band or AltitudeBandConfig()
+        b = self._band
+        self.altitude_pid = VectorPID(n, 1, b.kp, b.ki, b.kd, b.max_accel)
+        walls = config.walls
+        self._walls_lo = np.array(walls.min if walls else (0.0, 0.0, 0.0), dtype=np.float64)
+        self._walls_hi = np.array(walls.max if walls else (0.0, 0.0, 0.0), dtype=np.float64)
+        self._walls = (walls.reach, walls.gain, walls.strength) if walls else (1.0, 0.0, 0.0)
+        self._no_agents: BoolArray = np.zeros(n, dtype=bool)
+        self._no_directions: FloatArray = np.zeros((n, 3))
 
     # ------------------------------------------------------------------ commands
 
@@ -155,9 +237,9 @@ class AugmentedController:
 
     def step(
         self,
-        a_vis: FloatArray,
-        positions: FloatArray,
-        velocities: FloatArray,
+        a_vis: ArrayLike,
+        positions: ArrayLike,
+        velocities: ArrayLike,
         dt: float,
         rng: np.random.Generator,
     ) -> FloatArray:
@@ -168,41 +250,30 @@ class AugmentedController:
         rng: the random direction of self-propulsion at zero speed.
         """
         c = self.config
-        a_vis = np.asarray(a_vis, dtype=float)
-        p = np.asarray(positions, dtype=float)
-        v = np.asarray(velocities, dtype=float)
-        if c.turning is not None:
-            a_vis = limit_turning(a_vis, v, c.turning)
-        total = c.s_vis * a_vis + drag(v, c.drag)
-
-        a_target = self.target_pid.update(
-            self.targets - p, dt, measurement_rate=v, active=self.has_target
-        )
-        a_target[self.has_direction] = c.target.max * self.directions[self.has_direction]
-        total += c.target.strength * a_target
-
+        n = self.n
+        a = np.ascontiguousarray(a_vis, dtype=np.float64).reshape(n, 3)
+        p = np.ascontiguousarray(positions, dtype=np.float64).reshape(n, 3)
+        v = np.ascontiguousarray(velocities, dtype=np.float64).reshape(n, 3)
+        still = self._no_agents
+        still_dirs = self._no_directions
         if self.speed_on.any():
-            speeds = np.linalg.norm(v, axis=1)
-            x = self.speed_pid.update(
-                (self.speed_targets - speeds)[:, None],
-                dt,
-                measurement=speeds[:, None],
-                active=self.speed_on,
-            )
-            total += self.speed.strength * x * propulsion_directions(v, rng)
-
-        if c.walls is not None:
-            total += c.walls.strength * wall_repulsion(p, c.walls)
-
-        if c.altitude_band is not None:
-            error = altitude_band_error(p[:, 2], c.altitude_band)
-            outside = error != 0.0
-            # Inside the band the PID is off and forgets its state, so it never fights the
-            # vertical motion the swarm asks for there (no held integral, no damping).
-            self.altitude_pid.reset(~outside)
-            a_z = self.altitude_pid.update(
-                error[:, None], dt, measurement_rate=v[:, 2:3], active=outside
-            )
-            total[:, 2] += c.altitude_band.strength * a_z[:, 0]
-
-        return clip_norm(total, self.max_accel)
+            still = self.speed_on & (np.einsum("ij,ij->i", v, v) <= STILL_SPEED**2)
+            if still.any():
+                still_dirs = np.zeros((n, 3))
+                still_dirs[still] = random_unit_vectors(int(still.sum()), rng)
+        out = np.empty((n, 3))
+        t, s, w, b = c.target, self.speed, self._walls, self._band
+        _control_agents(
+            a, p, v, float(dt), out,
+            c.s_vis, c.drag, -1.0 if c.turning is None else c.turning,
+            self.targets, self.has_target, self.directions, self.has_direction,
+            self.target_pid.integral, t.kp, t.ki, t.kd, t.max, t.strength,
+            self.speed_on, self.speed_targets, still, still_dirs,
+            self.speed_pid.integral, self.speed_pid.previous, self.speed_pid.has_previous,
+            s.kp, s.ki, s.kd, s.max, s.strength,
+            c.walls is not None, self._walls_lo, self._walls_hi, w[0], w[1], w[2],
+            c.altitude_band is not None, b.min, b.max, self.altitude_pid.integral,
+            b.kp, b.ki, b.kd, b.max_accel, b.strength,
+            self.max_accel,
+        )  # fmt: skip
+        return out

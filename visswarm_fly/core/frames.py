@@ -7,6 +7,8 @@ All functions accept a single vector (3,) or a stack (..., 3).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -19,6 +21,9 @@ def rz(alpha: ArrayLike) -> FloatArray:
     A scalar gives one (3, 3) matrix; an array of angles (...) gives a stack (..., 3, 3).
     """
     a = np.asarray(alpha, dtype=float)
+    if a.ndim == 0:
+        c, s = math.cos(float(a)), math.sin(float(a))
+        return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
     c, s = np.cos(a), np.sin(a)
     zero, one = np.zeros_like(a), np.ones_like(a)
     rows = [np.stack([c, -s, zero], -1), np.stack([s, c, zero], -1)]
@@ -28,8 +33,14 @@ def rz(alpha: ArrayLike) -> FloatArray:
 def _rotate_z(v: FloatArray, alpha: ArrayLike) -> FloatArray:
     """Rz(alpha) v for vectors (..., 3); alpha a scalar or one angle per vector (...)."""
     a = np.asarray(alpha, dtype=float)
+    if a.ndim == 0:  # one rotation for all: a matrix product is the cheapest
+        return np.asarray(v @ rz(a).T)
     c, s = np.cos(a), np.sin(a)
-    return np.stack([c * v[..., 0] - s * v[..., 1], s * v[..., 0] + c * v[..., 1], v[..., 2]], -1)
+    out = np.empty(np.broadcast_shapes(v.shape, (*a.shape, 3)))
+    out[..., 0] = c * v[..., 0] - s * v[..., 1]
+    out[..., 1] = s * v[..., 0] + c * v[..., 1]
+    out[..., 2] = v[..., 2]
+    return out
 
 
 def world_to_local(x: ArrayLike, p_agent: ArrayLike, heading: ArrayLike) -> FloatArray:

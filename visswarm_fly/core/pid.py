@@ -13,11 +13,17 @@ the PID differences it against the value it kept from the previous update.
 Anti-windup by conditional integration: an agent whose output would be clipped keeps its
 old integral unless integrating shrinks the output, so the integral never winds up while
 the output is saturated but still unwinds as soon as the error changes sign.
+
+The per-agent arithmetic (`pid_step`, `measured_rate`) is numba-compiled: the augmented
+controller calls it from its own compiled loop, and `VectorPID.update` from this one.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 FloatArray = NDArray[np.float64]
@@ -36,6 +42,96 @@ def clip_norm(vectors: FloatArray, max_norm: float | FloatArray) -> FloatArray:
     over = norms > limit
     scale[over] = limit[over] / norms[over]
     return vectors * scale[:, None]
+
+
+@njit(cache=True)
+def clip_norm_in_place(vector: FloatArray, max_norm: float) -> None:
+    """Scale one vector (d,) down to norm `max_norm` when it is longer, keeping its direction."""
+    norm_sq = 0.0
+    for k in range(vector.shape[0]):
+        norm_sq += vector[k] * vector[k]
+    if norm_sq > max_norm * max_norm:
+        scale = max_norm / math.sqrt(norm_sq)
+        for k in range(vector.shape[0]):
+            vector[k] *= scale
+
+
+@njit(cache=True)
+def measured_rate(
+    value: FloatArray, previous: FloatArray, known: bool, dt: float, rate: FloatArray
+) -> None:
+    """One agent's d(measurement)/dt (d,) by difference with its kept previous value (0 when
+    there is none: right after a reset), written to `rate`; keeps `value` in `previous`."""
+    for k in range(value.shape[0]):
+        rate[k] = (value[k] - previous[k]) / dt if known and dt > 0.0 else 0.0
+        previous[k] = value[k]
+
+
+@njit(cache=True)
+def pid_step(
+    error: FloatArray,
+    rate: FloatArray,
+    dt: float,
+    integral: FloatArray,
+    kp: float,
+    ki: float,
+    kd: float,
+    max_norm: float,
+    out: FloatArray,
+) -> None:
+    """One agent's PID step: out = kp e + ki ∫e dt - kd rate, norm clipped to `max_norm`.
+
+    error, rate, integral, out: (d,). `integral` is updated in place, except while the
+    output saturates and integrating would make it larger (conditional anti-windup).
+    """
+    d = error.shape[0]
+    held_sq = 0.0
+    grown_sq = 0.0
+    for k in range(d):
+        fixed = kp * error[k] - kd * rate[k]
+        held = fixed + ki * integral[k]
+        grown = held + ki * error[k] * dt
+        held_sq += held * held
+        grown_sq += grown * grown
+    winding = grown_sq > max_norm * max_norm and grown_sq > held_sq
+    for k in range(d):
+        if not winding:
+            integral[k] += error[k] * dt
+        out[k] = kp * error[k] - kd * rate[k] + ki * integral[k]
+    clip_norm_in_place(out, max_norm)
+
+
+@njit(cache=True)
+def _update_rows(
+    errors: FloatArray,
+    rates: FloatArray,
+    dt: float,
+    integral: FloatArray,
+    active: BoolArray,
+    kp: float,
+    ki: float,
+    kd: float,
+    max_norm: float,
+    out: FloatArray,
+) -> None:
+    for i in range(errors.shape[0]):
+        if active[i]:
+            pid_step(errors[i], rates[i], dt, integral[i], kp, ki, kd, max_norm, out[i])
+
+
+@njit(cache=True)
+def _difference_rows(
+    values: FloatArray,
+    previous: FloatArray,
+    has_previous: BoolArray,
+    active: BoolArray,
+    dt: float,
+    rates: FloatArray,
+) -> None:
+    for i in range(values.shape[0]):
+        if active[i]:
+            measured_rate(values[i], previous[i], has_previous[i], dt, rates[i])
+            has_previous[i] = True
 
 
 def as_mask(selection: ArrayLike | None, n: int) -> BoolArray:
@@ -80,12 +176,12 @@ class VectorPID:
 
     def update(
         self,
-        error: FloatArray,
+        error: ArrayLike,
         dt: float,
         *,
-        measurement: FloatArray | None = None,
-        measurement_rate: FloatArray | None = None,
-        active: BoolArray | None = None,
+        measurement: ArrayLike | None = None,
+        measurement_rate: ArrayLike | None = None,
+        active: ArrayLike | None = None,
     ) -> FloatArray:
         """One control step; returns the outputs (N, dim), each row's norm clipped to `max_norm`.
 
@@ -94,26 +190,19 @@ class VectorPID:
         otherwise measurement: (N, dim), differenced against the previous update's value.
         active: (N,) bool; inactive agents output zero and their state does not change.
         """
-        error = np.asarray(error, dtype=float).reshape(self.n, self.dim)
+        errors = np.ascontiguousarray(error, dtype=np.float64).reshape(self.n, self.dim)
         mask = np.ones(self.n, dtype=bool) if active is None else np.asarray(active, dtype=bool)
-        rate = np.zeros((self.n, self.dim))
+        rates = np.zeros((self.n, self.dim))
         if measurement_rate is not None:
-            rate = np.asarray(measurement_rate, dtype=float).reshape(self.n, self.dim)
+            rates = np.ascontiguousarray(measurement_rate, dtype=np.float64)
+            rates = rates.reshape(self.n, self.dim)
         elif measurement is not None:
-            value = np.asarray(measurement, dtype=float).reshape(self.n, self.dim)
-            known = mask & self.has_previous
-            if dt > 0:
-                rate[known] = (value[known] - self.previous[known]) / dt
-            self.previous[mask] = value[mask]
-            self.has_previous[mask] = True
-        candidate = self.integral + error * dt
-        fixed = self.kp * error - self.kd * rate
-        held = np.linalg.norm(fixed + self.ki * self.integral, axis=1)
-        grown = np.linalg.norm(fixed + self.ki * candidate, axis=1)
-        # Conditional integration: where the output saturates, integrate only to unwind.
-        winding = (grown > self.max_norm) & (grown > held)
-        candidate[winding] = self.integral[winding]
-        output = fixed + self.ki * candidate
-        self.integral[mask] = candidate[mask]
-        output[~mask] = 0.0
-        return clip_norm(output, self.max_norm)
+            values = np.ascontiguousarray(measurement, dtype=np.float64)
+            values = values.reshape(self.n, self.dim)
+            _difference_rows(values, self.previous, self.has_previous, mask, float(dt), rates)
+        out = np.zeros((self.n, self.dim))
+        _update_rows(
+            errors, rates, float(dt), self.integral, mask,
+            self.kp, self.ki, self.kd, self.max_norm, out,
+        )  # fmt: skip
+        return out

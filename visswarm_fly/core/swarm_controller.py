@@ -41,6 +41,8 @@ def visible_neighbours(
     """
     noisy = add_position_noise(offsets_local, config.noise_std, rng)
     keep = visible_mask(noisy, config)
+    if keep.all():  # the common case without range or blind spots: nothing to move
+        return noisy, starts
     kept_before = np.zeros(len(keep) + 1, dtype=np.int64)
     np.cumsum(keep, out=kept_before[1:])
     return np.ascontiguousarray(noisy[keep]), kept_before[starts]
@@ -126,15 +128,19 @@ class SwarmController:
         psi = np.asarray(headings, dtype=float).reshape(self.n)
         others = np.asarray(neighbour_positions, dtype=float).reshape(-1, 3)
         csr = np.asarray(starts, dtype=np.int64).reshape(self.n + 1)
-        owner = np.repeat(np.arange(self.n), np.diff(csr))
+        if self.n == 1:  # the onboard agent: one frame for all rows, a matrix product
+            origin, heading = p[0], psi[0]
+        else:
+            owner = np.repeat(np.arange(self.n), np.diff(csr))
+            origin, heading = p[owner], psi[owner]
         # A non-finite neighbour (bad input) is dropped by the view filter; rotating it first
         # makes inf * 0 = nan, which is expected and harmless here.
         with np.errstate(invalid="ignore"):
-            offsets = world_to_local(others, p[owner], psi[owner])
+            offsets = world_to_local(others, origin, heading)
         seen, seen_starts = visible_neighbours(offsets, csr, self.observation, self.rng)
         c, o = self.controller, self.observation
         a_local = visual_accelerations_batch(
-            np.ascontiguousarray(seen, dtype=np.float64),
+            seen,
             seen_starts,
             o.radius,
             o.resolution,
@@ -142,8 +148,9 @@ class SwarmController:
             c.s_att,
             c.response,
         )
-        self.seen_counts = np.diff(seen_starts)
-        self.visual_world = local_to_world_vector(a_local, psi)
+        self.seen_counts = seen_starts[1:] - seen_starts[:-1]
+        self.visual_world = local_to_world_vector(a_local, psi[0] if self.n == 1 else psi)
         accel = self.augmented.step(self.visual_world, p, v, dt, self.rng)
-        accel[~self.active] = 0.0
+        if not self.active.all():
+            accel[~self.active] = 0.0
         return accel

@@ -50,122 +50,115 @@ def pixel_tables(
 
 
 @njit(cache=True)
-def light_row(
+def render_neighbours(
     img: NDArray[np.uint8],
     lit: NDArray[np.int32],
     n_lit: int,
-    r: int,
-    c_lo: int,
-    c_hi: int,
-    cx: float,
-    cy: float,
-    cz: float,
-    c2: float,
-    r2: float,
-    ct: float,
-    st: float,
-    cos_p: NDArray[np.float64],
-    sin_p: NDArray[np.float64],
-) -> int:
-    """Apply the pixel rule d·c > 0 and |c|² - (d·c)² <= R² to columns c_lo..c_hi of row r.
-
-    The expression is the reference's, term for term, so the result is bit-identical.
-    Newly lit pixels go to lit[n_lit:] as k = r·w + c; returns the new n_lit.
-    """
-    base = r * cos_p.shape[0]
-    for c in range(c_lo, c_hi + 1):
-        k = base + c
-        if img[k] == 0:
-            dot = (ct * cos_p[c]) * cx + (ct * sin_p[c]) * cy + st * cz
-            if dot > 0.0 and c2 - dot * dot <= r2:
-                img[k] = 1
-                lit[n_lit] = k
-                n_lit += 1
-    return n_lit
-
-
-@njit(cache=True)
-def render_neighbour(
-    img: NDArray[np.uint8],
-    lit: NDArray[np.int32],
-    n_lit: int,
-    cx: float,
-    cy: float,
-    cz: float,
+    centres: NDArray[np.float64],
+    start: int,
+    stop: int,
     radius: float,
     sin_t: NDArray[np.float64],
     cos_t: NDArray[np.float64],
     cos_p: NDArray[np.float64],
     sin_p: NDArray[np.float64],
 ) -> int:
-    """Light the pixels of one neighbour centred at (cx, cy, cz) in L; return the new n_lit.
+    """Light the pixels of the neighbours centres[start:stop] (in L, m); return the new n_lit.
 
     A non-finite centre lights nothing (as in the reference, where every comparison fails).
+    All neighbours are drawn in this one call: numba function calls pass every array with
+    a reference-count increment, which costs more than the pixels of a far neighbour.
     """
     h = sin_t.shape[0]
     w = cos_p.shape[0]
     r2 = radius * radius
-    c2 = cx * cx + cy * cy + cz * cz
-    if not (c2 < np.inf):
-        return n_lit
-    if c2 <= r2:
-        # Inside the sphere: the hemisphere d·c >= 0 (a collision: scanning every pixel is fine).
-        for r in range(h):
+    for j in range(start, stop):
+        cx = centres[j, 0]
+        cy = centres[j, 1]
+        cz = centres[j, 2]
+        c2 = cx * cx + cy * cy + cz * cz
+        if not (c2 < np.inf):
+            continue
+        if c2 <= r2:
+            # Inside the sphere: the hemisphere d·c >= 0 (a collision: scan every pixel).
+            for r in range(h):
+                ct = cos_t[r]
+                st = sin_t[r]
+                base = r * w
+                for c in range(w):
+                    k = base + c
+                    if img[k] == 0:
+                        dot = (ct * cos_p[c]) * cx + (ct * sin_p[c]) * cy + st * cz
+                        if dot >= 0.0:
+                            img[k] = 1
+                            lit[n_lit] = k
+                            n_lit += 1
+            continue
+
+        # Bounds of the cap (angular radius α = asin(R/|c|)) without asin or acos, which are
+        # slow: upper bounds, tight for small angles (asin s <= s/sqrt(1-s²) and, for
+        # u = 1 - x in [0, 1], acos x <= sqrt(2u)(1 + 0.1108 u): acos x / sqrt(2u) is convex in
+        # u with value 1 at u = 0 and π/(2√2) < 1.1108 at u = 1), and every range gets one
+        # more pixel of margin on top.
+        dist = math.sqrt(c2)
+        tangent = math.sqrt(c2 - r2)  # > 0 here, since c2 > r2
+        alpha = radius / tangent  # >= α
+        cos_a = tangent / dist
+        horiz = math.sqrt(cx * cx + cy * cy)
+        theta_c = math.atan2(cz, horiz)
+        phi_c = math.atan2(cy, cx)
+        if phi_c < 0.0:
+            phi_c += 2.0 * math.pi  # in [0, 2π], so a column range crosses the seam at most once
+        sin_tc = cz / dist
+        cos_tc = horiz / dist
+
+        rows_per_rad = (h - 1) / math.pi
+        cols_per_rad = w / (2.0 * math.pi)
+        row_lo = max(math.floor((math.pi / 2 - theta_c - alpha) * rows_per_rad) - 1, 0)
+        row_hi = min(math.ceil((math.pi / 2 - theta_c + alpha) * rows_per_rad) + 1, h - 1)
+        for r in range(row_lo, row_hi + 1):
             ct = cos_t[r]
             st = sin_t[r]
-            base = r * w
-            for c in range(w):
-                k = base + c
-                if img[k] == 0:
-                    dot = (ct * cos_p[c]) * cx + (ct * sin_p[c]) * cy + st * cz
-                    if dot >= 0.0:
-                        img[k] = 1
-                        lit[n_lit] = k
-                        n_lit += 1
-        return n_lit
-
-    dist = math.sqrt(c2)
-    sin_a = min(radius / dist, 1.0)
-    alpha = math.asin(sin_a)
-    cos_a = math.sqrt(max(1.0 - sin_a * sin_a, 0.0))
-    horiz = math.sqrt(cx * cx + cy * cy)
-    theta_c = math.atan2(cz, horiz)
-    phi_c = math.atan2(cy, cx)
-    sin_tc = cz / dist
-    cos_tc = horiz / dist
-
-    rows_per_rad = (h - 1) / math.pi
-    cols_per_rad = w / (2.0 * math.pi)
-    r_lo = max(math.floor((math.pi / 2 - theta_c - alpha) * rows_per_rad) - 1, 0)
-    r_hi = min(math.ceil((math.pi / 2 - theta_c + alpha) * rows_per_rad) + 1, h - 1)
-    for r in range(r_lo, r_hi + 1):
-        ct = cos_t[r]
-        st = sin_t[r]
-        c_lo = 0
-        c_hi = w - 1
-        denom = ct * cos_tc
-        if denom >= _POLE_GUARD:
-            # The row crosses the cap where cos(φ - φc) >= (cos α - sin θ sin θc) / (cos θ cos θc).
-            x = (cos_a - st * sin_tc) / denom
-            if x > -1.0:
-                half = math.acos(min(x, 1.0))
-                lo = math.floor((phi_c - half) * cols_per_rad) - 1
-                hi = math.ceil((phi_c + half) * cols_per_rad) + 1
-                if hi - lo + 1 < w:
-                    c_lo = lo
-                    c_hi = hi
-        # The azimuth seam: a column range reaching below 0 or beyond w-1 wraps to the other end.
-        if c_lo < 0:
-            n_lit = light_row(
-                img, lit, n_lit, r, c_lo + w, w - 1, cx, cy, cz, c2, r2, ct, st, cos_p, sin_p
-            )
+            # Columns 0..w-1 unless the row crosses the cap in an interval φc ± Δφ narrower
+            # than a half turn, where cos Δφ = x = (cos α - sin θ sin θc) / (cos θ cos θc);
+            # near a pole x is ill-conditioned, so such rows are scanned whole.
             c_lo = 0
-        elif c_hi >= w:
-            n_lit = light_row(
-                img, lit, n_lit, r, 0, c_hi - w, cx, cy, cz, c2, r2, ct, st, cos_p, sin_p
-            )
             c_hi = w - 1
-        n_lit = light_row(img, lit, n_lit, r, c_lo, c_hi, cx, cy, cz, c2, r2, ct, st, cos_p, sin_p)
+            denom = ct * cos_tc
+            if denom >= _POLE_GUARD:
+                u = 1.0 - (cos_a - st * sin_tc) / denom
+                if u < 1.0:
+                    u = max(u, 0.0)
+                    half = math.sqrt(2.0 * u) * (1.0 + 0.1108 * u)  # >= acos(1 - u)
+                    lo = math.floor((phi_c - half) * cols_per_rad) - 1
+                    hi = math.ceil((phi_c + half) * cols_per_rad) + 1
+                    if hi - lo + 1 < w:
+                        c_lo = lo
+                        c_hi = hi
+            # The azimuth seam: a range reaching below column 0 or beyond w-1 continues at the
+            # other end, so a row is at most two runs of columns.
+            run2_lo = 0
+            run2_hi = -1
+            if c_lo < 0:
+                run2_lo = c_lo + w
+                run2_hi = w - 1
+                c_lo = 0
+            elif c_hi >= w:
+                run2_hi = c_hi - w
+                c_hi = w - 1
+            base = r * w
+            for run in range(2):
+                lo = c_lo if run == 0 else run2_lo
+                hi = c_hi if run == 0 else run2_hi
+                for c in range(lo, hi + 1):
+                    k = base + c
+                    if img[k] == 0:
+                        # The reference's expression, term for term: bit-identical pixels.
+                        dot = (ct * cos_p[c]) * cx + (ct * sin_p[c]) * cy + st * cz
+                        if dot > 0.0 and c2 - dot * dot <= r2:
+                            img[k] = 1
+                            lit[n_lit] = k
+                            n_lit += 1
     return n_lit
 
 
@@ -196,17 +189,25 @@ def react_lit(
     e0 = 0.0
     e1 = 0.0
     e2 = 0.0
+    inv_w = 1.0 / w
     for i in range(n_lit):
         k = lit[i]
-        r = k // w
+        # r = k // w without an integer division (slow, and in the hot loop): the float
+        # quotient is off by at most one, which the two comparisons repair.
+        r = int(k * inv_w)
+        if r * w > k:
+            r -= 1
+        elif (r + 1) * w <= k:
+            r += 1
         c = k - r * w
         row = k - c
-        edge = (
-            (r > 0 and img[k - w] == 0)
-            or (r < h - 1 and img[k + w] == 0)
-            or img[row + (c - 1 if c > 0 else w - 1)] == 0
-            or img[row + (c + 1 if c < w - 1 else 0)] == 0
-        )
+        # Edge: some 4-neighbour dark. Branch-free (selects, not `or`): whether a pixel is an
+        # edge is close to a coin flip for small silhouettes, which defeats branch prediction.
+        up = img[k - w] if r > 0 else 1
+        down = img[k + w] if r < h - 1 else 1
+        left = img[row + c - 1] if c > 0 else img[row + w - 1]
+        right = img[row + c + 1] if c < w - 1 else img[row]
+        edge = 1.0 - float(up & down & left & right)
         ct = cos_t[r]
         if response == 0:  # spherical: r_rep = -r_att = -(cos θ cos φ, cos θ sin φ, sin θ)
             vx = ct * cos_p[c] * ct
@@ -219,10 +220,9 @@ def react_lit(
             vz = sin_t[r] * ct
         a0 += vx
         a1 += vy
-        if edge:
-            e0 += vx
-            e1 += vy
-            e2 += vz
+        e0 += edge * vx
+        e1 += edge * vy
+        e2 += edge * vz
     d_alpha = 2.0 * math.pi / w
     k_rep = -s_rep * d_alpha * d_alpha
     k_att = s_att * d_alpha
@@ -249,12 +249,7 @@ def render_image(
     n_pixels = sin_t.shape[0] * cos_p.shape[0]
     img = np.zeros(n_pixels, dtype=np.uint8)
     lit = np.empty(n_pixels, dtype=np.int32)
-    n_lit = 0
-    for j in range(centres.shape[0]):
-        n_lit = render_neighbour(
-            img, lit, n_lit, centres[j, 0], centres[j, 1], centres[j, 2], radius,
-            sin_t, cos_t, cos_p, sin_p,
-        )  # fmt: skip
+    render_neighbours(img, lit, 0, centres, 0, centres.shape[0], radius, sin_t, cos_t, cos_p, sin_p)
     return img
 
 
@@ -297,12 +292,7 @@ def observe_and_react(
 ) -> tuple[float, float, float]:
     """One agent's fused render + react over offsets[start:stop] in its L; img must be all-zero
     on entry and is all-zero again on return."""
-    n_lit = 0
-    for j in range(start, stop):
-        n_lit = render_neighbour(
-            img, lit, n_lit, offsets[j, 0], offsets[j, 1], offsets[j, 2], radius,
-            sin_t, cos_t, cos_p, sin_p,
-        )  # fmt: skip
+    n_lit = render_neighbours(img, lit, 0, offsets, start, stop, radius, sin_t, cos_t, cos_p, sin_p)
     a = react_lit(img, lit, n_lit, sin_t, cos_t, cos_p, sin_p, s_rep, s_att, response)
     clear_lit(img, lit, n_lit)
     return a

@@ -195,3 +195,18 @@ def test_heading_rates_come_from_the_observation_config() -> None:
     spinning = dataclasses.replace(SEEING, heading_rate=0.4)
     controller = SwarmController(VISION_ONLY, spinning, 3, 5.0, np.random.default_rng(0))
     np.testing.assert_array_equal(controller.heading_rates, [0.4, 0.4, 0.4])
+
+
+def test_a_non_finite_own_state_commands_zero_and_recovers() -> None:
+    config = ControllerConfig(drag=0.0, s_vis=0.0, target=PIDGains(1.0, 1.0, 0.0, 100.0))
+    controller = SwarmController(config, SEEING, 2, 5.0, np.random.default_rng(0))
+    controller.set_target(None, [1.0, 0.0, 0.0])
+    positions = np.array([[0.0, 0.0, 0.0], [np.nan, 0.0, 0.0]])
+    out = swarm_step(controller, positions)
+    np.testing.assert_array_equal(out[1], 0.0)
+    assert out[0, 0] > 0.0
+    assert controller.non_finite_steps.tolist() == [0, 1]
+    assert np.all(np.isfinite(controller.augmented.target_pid.integral))
+    out = swarm_step(controller, np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]))
+    np.testing.assert_allclose(out[1], [1.0 + DT, 0.0, 0.0])  # fresh PID, finite again
+    np.testing.assert_allclose(out[0], [1.0 + 2 * DT, 0.0, 0.0])

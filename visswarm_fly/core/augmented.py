@@ -45,11 +45,14 @@ def limit_turning(a_vis: FloatArray, v: FloatArray, k: float) -> FloatArray:
     K = 1 leaves a_vis unchanged, K = 0 keeps only the part along v. At |v| <= 0.1 m/s
     the limiter is off and a_vis comes back unchanged.
     """
+    out = a_vis.copy()
     speed_sq = v[0] * v[0] + v[1] * v[1] + v[2] * v[2]
-    if speed_sq <= TURNING_MIN_SPEED * TURNING_MIN_SPEED:
-        return a_vis.copy()
-    along = (v[0] * a_vis[0] + v[1] * a_vis[1] + v[2] * a_vis[2]) / speed_sq * v
-    return along + k * (a_vis - along)
+    if speed_sq > TURNING_MIN_SPEED * TURNING_MIN_SPEED:
+        along = (v[0] * a_vis[0] + v[1] * a_vis[1] + v[2] * a_vis[2]) / speed_sq
+        for axis in range(3):
+            p = along * v[axis]
+            out[axis] = p + k * (a_vis[axis] - p)
+    return out
 
 
 @njit(cache=True)
@@ -110,20 +113,26 @@ def _control_agents(
     turning < 0 means the limiter is off. PID states are updated in place.
     """
     part = np.empty(3)
+    error3 = np.empty(3)
     value = np.empty(1)
     rate = np.empty(1)
     error = np.empty(1)
     x = np.empty(1)
     for i in range(p.shape[0]):
         a = limit_turning(a_vis[i], v[i], turning) if turning >= 0.0 else a_vis[i]
-        total = s_vis * a - drag * v[i]
+        total = np.empty(3)
+        for k in range(3):
+            total[k] = s_vis * a[k] - drag * v[i, k]
 
         if has_target[i]:  # PID on e = p_target - p; the measurement's rate is v
-            pid_step(targets[i] - p[i], v[i], dt, target_integral[i],
-                     t_kp, t_ki, t_kd, t_max, part)  # fmt: skip
-            total += t_strength * part
+            for k in range(3):
+                error3[k] = targets[i, k] - p[i, k]
+            pid_step(error3, v[i], dt, target_integral[i], t_kp, t_ki, t_kd, t_max, part)
+            for k in range(3):
+                total[k] += t_strength * part[k]
         elif has_direction[i]:  # constant push of norm M along the goal direction
-            total += t_strength * t_max * directions[i]
+            for k in range(3):
+                total[k] += t_strength * t_max * directions[i, k]
 
         if speed_on[i]:  # PID on |v| toward the target speed, applied along v/|v|
             speed = math.sqrt(v[i, 0] ** 2 + v[i, 1] ** 2 + v[i, 2] ** 2)
@@ -132,11 +141,14 @@ def _control_agents(
             speed_has_previous[i] = True
             error[0] = speed_targets[i] - speed
             pid_step(error, rate, dt, speed_integral[i], s_kp, s_ki, s_kd, s_max, x)
-            heading = still_dirs[i] if still[i] else v[i] / speed
-            total += s_strength * x[0] * heading
+            for k in range(3):
+                along = still_dirs[i, k] if still[i] else v[i, k] / speed
+                total[k] += s_strength * x[0] * along
 
         if walls_on:
-            total += w_strength * wall_push(p[i], walls_lo, walls_hi, w_reach, w_gain)
+            push = wall_push(p[i], walls_lo, walls_hi, w_reach, w_gain)
+            for k in range(3):
+                total[k] += w_strength * push[k]
 
         if band_on:
             error[0] = altitude_band_error(p[i, 2], z_min, z_max)
@@ -150,7 +162,8 @@ def _control_agents(
                 total[2] += b_strength * x[0]
 
         clip_norm_in_place(total, max_accel)
-        out[i] = total
+        for k in range(3):
+            out[i, k] = total[k]
 
 
 class AugmentedController:

@@ -73,6 +73,8 @@ class SwarmController:
         # What the last step saw and asked for (for status reports and logs).
         self.seen_counts: IntArray = np.zeros(n, dtype=np.int64)
         self.visual_world: FloatArray = np.zeros((n, 3))
+        # Steps whose output was not finite (bad own state), per agent: output zero instead.
+        self.non_finite_steps: IntArray = np.zeros(n, dtype=np.int64)
 
     @property
     def heading_rates(self) -> FloatArray:
@@ -118,7 +120,8 @@ class SwarmController:
         starts: ArrayLike,
         dt: float,
     ) -> FloatArray:
-        """World accelerations (N, 3), m/s², |a| <= max_accel; zero for inactive agents.
+        """World accelerations (N, 3), m/s², |a| <= max_accel; zero for inactive agents and
+        for agents whose own state is not finite (counted in `non_finite_steps`).
 
         positions (N, 3) m, velocities (N, 3) m/s, headings (N,) rad (CCW from east), all W;
         neighbour_positions (T, 3) world m with CSR starts (N+1,); dt s since the last step.
@@ -153,4 +156,11 @@ class SwarmController:
         accel = self.augmented.step(self.visual_world, p, v, dt, self.rng)
         if not self.active.all():
             accel[~self.active] = 0.0
+        finite = np.isfinite(accel).all(axis=1)
+        if not finite.all():
+            # A non-finite own state or dt: never command it, and forget the PID states it
+            # poisoned so the agent recovers cleanly once its state is valid again.
+            accel[~finite] = 0.0
+            self.augmented.reset(~finite)
+            self.non_finite_steps += ~finite
         return accel

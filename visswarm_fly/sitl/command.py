@@ -71,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
         fleet.run()
     finally:
         fleet.stop()
-        dropped = sum(sum(v.stats.values()) - v.stats["messages_in"] for v in fleet.vehicles)
-        print(f"sitl: stopped {config.count} vehicle(s) cleanly ({dropped} inputs dropped or "
-              "ignored)", file=sys.stderr)
+        dropped = sum(v.stats["dropped"] for v in fleet.vehicles)
+        print(f"sitl: stopped {config.count} vehicle(s) cleanly ({dropped} bad or unexpected "
+              "inputs dropped)", file=sys.stderr)
     return 0

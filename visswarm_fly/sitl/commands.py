@@ -2,7 +2,10 @@
 
 Every command addressed to the vehicle gets one COMMAND_ACK. A command repeated by the
 same sender with the same parameters within REPEAT_WINDOW_S (MAVSDK retries when an ACK
-is lost) is acknowledged again with the first result but not executed twice.
+is lost) is acknowledged again but not executed twice - as long as the first one was
+ACCEPTED and the vehicle's mode and arming have not changed since (then the repeat is a
+new request: e.g. OFFBOARD again after an offboard-loss failsafe). Rejected commands
+are always evaluated afresh, since re-evaluating them cannot act twice.
 """
 
 from __future__ import annotations
@@ -36,7 +39,7 @@ class CommandHandler:
 
     def __init__(self, vehicle: Vehicle) -> None:
         self.vehicle = vehicle
-        self._recent: dict[bytes, tuple[float, int]] = {}
+        self._recent: dict[bytes, tuple[float, tuple[object, bool]]] = {}
         self.handled: dict[int, int] = {}  # command id -> times executed
 
     def handle(self, msg: mavlink.MAVLink_message, command: int, params: tuple[float, ...],
@@ -45,13 +48,17 @@ class CommandHandler:
         sender = (msg.get_srcSystem(), msg.get_srcComponent())
         key = _key(sender, command, params)
         self._recent = {k: e for k, e in self._recent.items() if v.now - e[0] < REPEAT_WINDOW_S}
-        if key in self._recent:
+        situation = (v.model.mode, v.model.armed)
+        if key in self._recent and self._recent[key][1] == situation:
             v.stats["command_repeats"] += 1
-            self.ack(sender, command, self._recent[key][1])
+            self.ack(sender, command, ACCEPTED)
             return
         result = self.execute(command, params, is_int)  # type: ignore[arg-type]
         self.handled[command] = self.handled.get(command, 0) + 1
-        self._recent[key] = (v.now, result)
+        if result == ACCEPTED:
+            self._recent[key] = (v.now, (v.model.mode, v.model.armed))
+        else:
+            self._recent.pop(key, None)
         if result == UNSUPPORTED:
             v.drop(f"command_unsupported_{command}")
         self.ack(sender, command, result)
@@ -104,7 +111,7 @@ class CommandHandler:
         elif command == mavlink.MAV_CMD_GET_MESSAGE_INTERVAL:
             msgid = round(p[0])
             interval = v.intervals[msgid]
-            v.send(v.mav.message_interval_encode(msgid, int(interval * 1e6) if interval else -1))
+            v.send(v.mav.message_interval_encode(msgid, round(interval * 1e6) if interval else -1))
 
     def set_mode(self, p: Params) -> int:
         v = self.vehicle

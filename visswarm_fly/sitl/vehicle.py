@@ -164,6 +164,7 @@ class Vehicle:
     def drop(self, kind: str, detail: str = "") -> None:
         """Count a dropped input; log the first of each kind."""
         self.stats[kind] += 1
+        self.stats["dropped"] += 1
         if kind not in self._logged:
             self._logged.add(kind)
             log.warning("vehicle %d: dropped %s (%s); further ones only counted",

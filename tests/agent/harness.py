@@ -193,3 +193,45 @@ def agents_running(agents: list[AgentProcess]) -> Iterator[list[AgentProcess]]:
     finally:
         for agent in agents:
             agent.stop()
+
+
+def set_message_interval(mav_base: int, index: int, msgid: int, interval_us: float) -> None:
+    """Ask SITL vehicle `index` (a ground tool on its port) to change one stream's rate."""
+    from pymavlink import mavutil
+
+    conn = mavutil.mavlink_connection(f"udpout:127.0.0.1:{mav_base + 40 + index}",
+                                      source_system=250, source_component=190)
+    try:
+        for _ in range(3):
+            conn.mav.command_long_send(index + 1, 1, 511, 0, msgid, interval_us, 0, 0, 0, 0, 0)
+            if conn.recv_match(type="COMMAND_ACK", blocking=True, timeout=0.5) is not None:
+                return
+    finally:
+        conn.close()
+    raise AssertionError("SET_MESSAGE_INTERVAL not acknowledged")
+
+
+def enu_of(position_ned: tuple[float, float, float], index: int) -> tuple[float, float, float]:
+    """SITL local NED about vehicle `index`'s home (6 m east per index) -> mission ENU, m."""
+    n, e, d = position_ned
+    return (e + 6.0 * index, n, -d)
+
+
+def take_off(ground: GroundLink, agent_id: int, altitude: float = 5.0) -> None:
+    ground.wait_for(agent_id, lambda s: s.state == "idle", 30.0, "idle status")
+    status = ground.command(agent_id, "takeoff", altitude=altitude)
+    assert status.ack is not None and status.ack.accepted, status.ack
+    ground.wait_for(agent_id, lambda s: s.state == "hold" and s.in_air, 30.0, "airborne hold")
+
+
+def swarm_on(ground: GroundLink, agent_id: int) -> Status:
+    status = ground.command(agent_id, "swarm", on=True)
+    assert status.ack is not None and status.ack.accepted, status.ack
+    return ground.wait_for(agent_id, lambda s: s.state == "swarm" and s.flight_mode == "OFFBOARD",
+                           10.0, "offboard swarm")
+
+
+def land(ground: GroundLink, agent_id: int) -> None:
+    status = ground.command(agent_id, "land")
+    assert status.ack is not None and status.ack.accepted, status.ack
+    ground.wait_for(agent_id, lambda s: s.state == "idle" and not s.in_air, 40.0, "landed")

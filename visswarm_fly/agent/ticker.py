@@ -346,7 +346,7 @@ class ControlLoop:
                 self._failsafe(f"offboard lost: flight mode {s.flight_mode}")
                 return
         if self.life.airborne:
-            stamp = s.velocity_stamp
+            stamp = s.telemetry_stamp
             lost = not s.connected or stamp is None or now - stamp > LINK_TIMEOUT
             if lost and self.life.state is not lc.State.FAILSAFE:
                 self._failsafe("autopilot link lost")

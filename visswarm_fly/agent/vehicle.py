@@ -77,6 +77,7 @@ class VehicleSnapshot:
     """The latest telemetry; `*_stamp` are `time.monotonic()` s at receipt (None: never)."""
 
     connected: bool = False
+    telemetry_stamp: float | None = None  # the last telemetry of any kind
     position_stamp: float | None = None
     position: np.ndarray | None = None  # ENU about the mission origin, m
     lat: float = math.nan
@@ -176,6 +177,7 @@ class Vehicle:
             self._state["connected"] = True
 
     def _set(self, **values: Any) -> None:
+        values["telemetry_stamp"] = time.monotonic()  # any message: the link is alive
         with self._lock:
             self._state.update(values)
 

@@ -394,3 +394,41 @@ def test_parse_mission_takes_parsed_data() -> None:
     with pytest.raises(MissionError, match=r"^<mission>: \(top level\): must be a mapping"):
         parse_mission([1, 2])
     assert math.isclose(mission.controller.s_vis, 1.5)
+
+
+# --------------------------------------------------------------------------- flight
+
+
+def test_flight_settings_and_geofences(tmp_path: Path) -> None:
+    box = load_mission(
+        write(
+            tmp_path,
+            MINIMAL
+            + "flight:\n  max_accel: 2.0\n  geofence: {min: [-9, -9, 0], max: [9, 9, 20]}\n",
+        )
+    ).flight
+    assert box.max_accel == 2.0 and box.max_speed == FlightConfig().max_speed
+    assert box.geofence is not None
+    assert box.geofence.contains((0.0, 0.0, 10.0)) and not box.geofence.contains((0.0, 10.0, 10.0))
+    cylinder = load_mission(
+        write(tmp_path, MINIMAL + "flight: {geofence: {center: [5, 0], radius: 10, ceiling: 30}}\n")
+    ).flight.geofence
+    assert cylinder is not None
+    assert cylinder.contains((14.0, 0.0, 0.0)) and not cylinder.contains((16.0, 0.0, 0.0))
+    assert not cylinder.contains((5.0, 0.0, 31.0)) and not cylinder.contains((5.0, 0.0, -2.0))
+
+
+@pytest.mark.parametrize(
+    ("fence", "field", "problem"),
+    [
+        ("{radius: 10, ceiling: 30, min: [0, 0, 0]}", "flight.geofence.radius", "not both"),
+        ("{radius: 10}", "flight.geofence.ceiling", "is required"),
+        ("{radius: 10, ceiling: 3, floor: 5}", "flight.geofence.ceiling", "above floor"),
+        ("{min: [0, 0, 0], max: [1, 1, 0]}", "flight.geofence.min", "must be below max"),
+        ("{min: [0, 0, 0]}", "flight.geofence.max", "is required"),
+    ],
+)
+def test_bad_geofences(tmp_path: Path, fence: str, field: str, problem: str) -> None:
+    message = error_of(tmp_path, MINIMAL + f"flight: {{geofence: {fence}}}\n")
+    assert f": {field}: " in message
+    assert problem in message

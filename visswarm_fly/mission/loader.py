@@ -10,7 +10,7 @@ import dataclasses
 import math
 from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, TypeVar, cast
 
 import yaml
 
@@ -63,7 +63,7 @@ class _UniqueKeyLoader(yaml.SafeLoader):
 def _construct_unique_mapping(loader: _UniqueKeyLoader, node: yaml.MappingNode) -> dict[Any, Any]:
     seen: set[Any] = set()
     for key_node, _ in node.value:
-        key = loader.construct_object(key_node)  # type: ignore[no-untyped-call]
+        key = loader.construct_object(key_node)
         if key in seen:
             raise yaml.constructor.ConstructorError(
                 None, None, f"duplicate key {key!r}", key_node.start_mark
@@ -74,7 +74,7 @@ def _construct_unique_mapping(loader: _UniqueKeyLoader, node: yaml.MappingNode) 
 
 _UniqueKeyLoader.add_constructor(
     yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG,
-    _construct_unique_mapping,  # type: ignore[arg-type]
+    _construct_unique_mapping,
 )
 
 
@@ -244,7 +244,8 @@ def _observation(s: _Section, base: ObservationConfig) -> ObservationConfig:
             or len(resolution) != 2
             or not all(isinstance(v, int) and not isinstance(v, bool) for v in resolution)
         ):
-            raise s.error(f"must be [h, w], two whole numbers, got {_kind(resolution)}", "resolution")
+            problem = f"must be [h, w], two whole numbers, got {_kind(resolution)}"
+            raise s.error(problem, "resolution")
         h, w = int(resolution[0]), int(resolution[1])
         if h < 3 or w < 4:
             raise s.error(f"must be at least [3, 4], got [{h}, {w}]", "resolution")
@@ -370,6 +371,8 @@ def _sim(s: _Section, base: SimConfig) -> SimConfig:
 
 
 def _geofence(s: _Section) -> BoxFence | CylinderFence:
+    if s.has("radius") and (s.has("min") or s.has("max")):
+        raise s.error("give either radius (a cylinder) or min/max (a box), not both", "radius")
     if s.has("radius"):
         center = s.vector("center", 2, (0.0, 0.0))
         ceiling = s.number("ceiling")
@@ -418,7 +421,8 @@ def _start(s: _Section, agents: int) -> tuple[tuple[Vec3, ...], float]:
             or len(shape) != 3
             or not all(isinstance(v, int) and not isinstance(v, bool) and v >= 1 for v in shape)
         ):
-            raise grid.error(f"must be [nx, ny, nz], whole numbers >= 1, got {_kind(shape)}", "shape")
+            problem = f"must be [nx, ny, nz], whole numbers >= 1, got {_kind(shape)}"
+            raise grid.error(problem, "shape")
         spacing = grid.number("spacing", positive=True)
         center = grid.vector("center", 3, (0.0, 0.0, 10.0))
         grid.done()
@@ -442,10 +446,10 @@ def _start(s: _Section, agents: int) -> tuple[tuple[Vec3, ...], float]:
     rows = s.raw("positions")
     if not isinstance(rows, list) or len(rows) != agents:
         raise s.error(f"must be a list of {agents} [x, y, z] rows, got {_kind(rows)}", "positions")
-    positions = tuple(
-        s.check_vector(row, f"positions[{i}]", 3) for i, row in enumerate(rows)
+    rows_read: tuple[Vec3, ...] = tuple(
+        cast(Vec3, s.check_vector(row, f"positions[{i}]", 3)) for i, row in enumerate(rows)
     )
-    return positions, jitter  # type: ignore[return-value]
+    return rows_read, jitter
 
 
 def _agents(s: _Section, key: str, count: int) -> tuple[int, ...]:
@@ -633,7 +637,7 @@ def load_mission(path: str | Path) -> Mission:
     except OSError as error:
         raise MissionError(f"{source}: cannot read: {error.strerror or error}") from None
     try:
-        data = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
+        data = yaml.load(text, Loader=_UniqueKeyLoader)  # a SafeLoader subclass: safe
     except yaml.YAMLError as error:
         mark = getattr(error, "problem_mark", None)
         where = f"line {mark.line + 1}" if mark is not None else "(yaml)"
@@ -645,7 +649,9 @@ def load_mission(path: str | Path) -> Mission:
 def replace_sim(mission: Mission, **changes: Any) -> Mission:
     """The same mission with some `sim` values changed (command-line overrides)."""
     sim = dataclasses.replace(mission.sim, **changes)
-    groups = tuple(dataclasses.replace(g, sim=dataclasses.replace(g.sim, **changes)) for g in mission.groups)
+    groups = tuple(
+        dataclasses.replace(g, sim=dataclasses.replace(g.sim, **changes)) for g in mission.groups
+    )
     return dataclasses.replace(mission, sim=sim, groups=groups)
 
 

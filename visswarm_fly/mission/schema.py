@@ -106,7 +106,8 @@ class After:
 
 @dataclass(frozen=True)
 class Until:
-    """Fires when every condition given holds, or when `timeout` (s after the previous step) runs out."""
+    """Fires when every condition given holds, or when `timeout` runs out (s after the
+    previous step)."""
 
     com_within: float | None = None  # m, centre of mass to the last target position
     speed_below: float | None = None  # m/s, |v_swarm|

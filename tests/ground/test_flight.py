@@ -1,0 +1,157 @@
+"""Whole-system flights: SITL stub, onboard agents and ground station as separate processes,
+real MAVSDK, real Zenoh on loopback (ports randomised in 41000-48999)."""
+
+from __future__ import annotations
+
+import asyncio
+import csv
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from tests.fadar.ports import free_port_block
+from visswarm_fly.demo.orchestra import SITL_LISTEN_OFFSET, _zenoh_args
+from visswarm_fly.demo.processes import ProcessGroup
+from visswarm_fly.fadar.session import loopback_settings, open_session
+from visswarm_fly.ground.link import GroundLink
+from visswarm_fly.mission.loader import load_mission
+
+pytestmark = [pytest.mark.integration, pytest.mark.slow]
+
+
+def _rows(path: Path) -> list[dict[str, float]]:
+    with open(path) as f:
+        return [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
+
+
+@pytest.mark.timeout(240)
+def test_demo_with_three_agents_flies_safely(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    done = subprocess.run(
+        [sys.executable, "-m", "visswarm_fly.demo.launch", "demo", "--agents", "3",
+         "--out", str(out)],
+        capture_output=True, text=True, timeout=230,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    assert "flight safe: yes" in done.stdout
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["pairs_below_3m"] == 0 and summary["landed"] and summary["disarmed"]
+    assert summary["agents"] == 3 and summary["outcome"] == "completed"
+    for name in ("trajectory.csv", "metrics.csv", "metrics.png", "mission.yaml"):
+        assert (out / name).is_file()
+    fired = {s["name"]: s for s in summary["steps_fired"]}
+    assert list(fired) == [
+        "take off",
+        "shared goal",
+        "release 2 and 4",
+        "leaders lead back",
+        "land",
+    ]
+    # The centre of mass reached each target: both `until` steps fired on their condition.
+    assert fired["release 2 and 4"]["how"] == "condition"
+    assert fired["land"]["how"] == "condition"
+    metrics = _rows(out / "metrics.csv")
+    com_at = {
+        name: min(metrics, key=lambda r: abs(r["t"] - fired[name]["time"]))
+        for name in ("release 2 and 4", "land")
+    }
+    assert (
+        np.hypot(
+            com_at["release 2 and 4"]["com_x"] - 12.0, com_at["release 2 and 4"]["com_y"] - 30.0
+        )
+        < 2.0
+    )
+    assert np.hypot(com_at["land"]["com_x"] - 12.0, com_at["land"]["com_y"] - 0.0) < 2.5
+    # The follower (2, released) came back with the leaders (1, 3): it stays close to them.
+    trajectory = _rows(out / "trajectory.csv")
+    t_release, t_land = fired["release 2 and 4"]["time"], fired["land"]["time"]
+    follower = [r for r in trajectory if r["id"] == 2 and t_release <= r["t"] <= t_land]
+    assert follower[-1]["y"] < 8.0, "the follower did not come back with the leaders"
+    leaders = {
+        k: [r for r in trajectory if r["id"] == k and t_release <= r["t"] <= t_land] for k in (1, 3)
+    }
+    for row in follower[::10]:
+        nearest = min(
+            np.hypot(row["x"] - leader["x"], row["y"] - leader["y"])
+            for k in (1, 3)
+            for leader in [min(leaders[k], key=lambda r: abs(r["t"] - row["t"]))]
+        )
+        assert nearest < 15.0
+
+
+MISSION_GROUND_KILLED = {
+    "name": "ground-killed",
+    "swarm": {"agents": 2, "radius": 0.5,
+              "start": {"positions": [[0.0, 0.0, 5.0], [6.0, 0.0, 5.0]]}},
+    "controller": {"response": "planar", "s_att": 3.0, "s_vis": 10.0, "drag": 0.75,
+                   "target": {"kp": 0.2, "ki": 0.0, "kd": 0.9, "max": 1.0}},
+    "flight": {"takeoff_altitude": 5.0, "ground_hold_after": 1.5, "ground_land_after": 5.0},
+    "steps": [{"at": 300.0, "land": {"agents": "all"}}],
+}  # fmt: skip
+
+
+@pytest.mark.timeout(150)
+def test_ground_station_killed_agents_hold_then_land(tmp_path: Path) -> None:
+    path = tmp_path / "mission.yaml"
+    path.write_text(yaml.safe_dump(MISSION_GROUND_KILLED))
+    mission = load_mission(path)
+    mav = free_port_block(SITL_LISTEN_OFFSET + 2)
+    zen = free_port_block(4)
+    group = ProcessGroup(tmp_path / "logs")
+    try:
+        group.start("sitl", ["sitl", "--count", "2", "--base-port", str(mav)])
+        for k in (1, 2):
+            url = f"udpin://0.0.0.0:{mav + k - 1}"
+            group.start(f"agent-{k}", ["agent", "--id", str(k), "--connect", url, "--swarm", "gk",
+                                       "--log-dir", str(tmp_path / "logs"),
+                                       *_zenoh_args(zen, k, 3)])  # fmt: skip
+        ground = group.start("ground", ["mission", "run", str(path), "--out", str(tmp_path / "run"),
+                                        "--swarm", "gk", *_zenoh_args(zen, 0, 3)])  # fmt: skip
+        log = tmp_path / "run" / "ground.log"
+        deadline = time.monotonic() + 90.0
+        while not (log.exists() and "switching the swarm on: done" in log.read_text()):
+            assert ground.running and time.monotonic() < deadline, (
+                tmp_path / "logs" / "ground.log"
+            ).read_text()
+            time.sleep(0.2)
+        group.signal(ground, signal.SIGKILL)  # no goodbye: the heartbeat just stops
+        killed = time.monotonic()
+        states = asyncio.run(_watch_states(mission, zen, killed))
+    finally:
+        group.stop_all()
+    hold_at = min(t for t, s in states if all(v == "hold" for v in s.values()))
+    assert 1.0 <= hold_at <= 4.5, states
+    land_at = min(t for t, s in states if all(v in ("landing", "idle") for v in s.values()))
+    assert 4.5 <= land_at <= 9.0, states
+    assert all(v == "idle" for v in states[-1][1].values()), states[-1]
+
+
+async def _watch_states(mission, zen: int, killed: float) -> list[tuple[float, dict[int, str]]]:  # type: ignore[no-untyped-def]
+    """Listen (as a silent observer: no heartbeat) until both agents are idle again."""
+    session = await asyncio.to_thread(open_session, loopback_settings(zen, 3, 3))
+    link = GroundLink(session, "gk", mission, asyncio.get_running_loop())
+    link.start(heartbeat_hz=None)
+    states: list[tuple[float, dict[int, str]]] = []
+    try:
+        deadline = killed + 60.0
+        while time.monotonic() < deadline:
+            now = time.monotonic()
+            current = {
+                i: s.status.state for i, s in link.statuses.items() if now - s.received < 1.5
+            }
+            if len(current) == 2:
+                states.append((now - killed, current))
+                if now - killed > 5.0 and all(v == "idle" for v in current.values()):
+                    break
+            await asyncio.sleep(0.1)
+    finally:
+        link.close()
+        await asyncio.to_thread(session.close)
+    return states

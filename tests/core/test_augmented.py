@@ -331,3 +331,33 @@ def test_reset_clears_every_pid_state() -> None:
     for pid in (controller.target_pid, controller.speed_pid, controller.altitude_pid):
         assert not pid.integral.any()
         assert not pid.has_previous.any()
+
+
+def test_n_agents_at_once_equal_n_single_agent_controllers() -> None:
+    """The simulator's batch and the onboard N = 1 controller are the same controller."""
+    config = ControllerConfig(
+        turning=0.5,
+        target=PIDGains(kp=0.2, ki=0.05, kd=0.9, max=0.5),
+        speed=SpeedConfig(),
+        walls=WALLS,
+        altitude_band=BAND,
+    )
+    rng = np.random.default_rng(4)
+    n = 6
+    batch = AugmentedController(config, n, 5.0)
+    singles = [AugmentedController(config, 1, 5.0) for _ in range(n)]
+    batch.set_target([0, 1], [20.0, 0.0, 10.0])
+    batch.set_direction([2], [0.0, 1.0, 0.0])
+    batch.set_speed([3], False)
+    for i in (0, 1):
+        singles[i].set_target(None, [20.0, 0.0, 10.0])
+    singles[2].set_direction(None, [0.0, 1.0, 0.0])
+    singles[3].set_speed(None, False)
+    for _ in range(5):
+        a_vis = rng.normal(size=(n, 3))
+        p = rng.uniform(-60, 60, (n, 3))
+        v = rng.normal(size=(n, 3))
+        got = batch.step(a_vis, p, v, DT, np.random.default_rng(0))
+        for i, single in enumerate(singles):
+            alone = single.step(a_vis[i : i + 1], p[i : i + 1], v[i : i + 1], DT, rng)
+            np.testing.assert_allclose(got[i], alone[0], rtol=1e-12, atol=1e-15)

@@ -4,9 +4,14 @@
 
 Everything here is in the world frame W (ENU): positions in m, velocities in m/s,
 accelerations in m/s². `a_vis` arrives already rotated from the agent's local frame into W.
-The parts are small pure functions below; `AugmentedController` holds the per-agent state
-(targets, direction goals, self-propulsion on/off, PID states) and sums the parts. The
-simulator runs it for hundreds of agents at once, the onboard agent for N = 1: one code path.
+The parts are small pure functions below, one agent each; `_control_agents` sums them for
+every agent; `AugmentedController` holds the per-agent state (targets, direction goals,
+self-propulsion on/off, PID states) and the commands that change it. The simulator runs it
+for hundreds of agents at once, the onboard agent for N = 1: one code path.
+
+The parts and the sum are numba-compiled: in numpy, the dozens of tiny array operations of
+one agent's step cost ~90 µs on the 2-core machine, compiled ~5 µs (the onboard budget for
+observation + control together is 25 µs).
 """
 
 from __future__ import annotations

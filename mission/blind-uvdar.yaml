@@ -1,7 +1,8 @@
 # Blind spots, UVDAR pattern (spec section 7): a planar swarm of 25 agents (5x5 grid) with
 # the vertical limit plus two 20-degree side gaps (80-100 and 260-280 degrees). A constant
-# heading rate of 0.5 rad/s sweeps the gaps around every agent, so no neighbour stays
-# hidden for long and the swarm holds together.
+# heading rate of 2 rad/s sweeps the gaps around every agent, so no neighbour stays hidden
+# for long and the swarm holds together (at 0.5 rad/s neighbours hidden in a gap come
+# closer than 3 m).
 name: blind-uvdar
 swarm:
   agents: 25
@@ -12,7 +13,7 @@ swarm:
 observation:
   blind_spots: uvdar
   noise_std: 0.05
-  heading_rate: 0.5
+  heading_rate: 2.0
 controller:
   response: planar
   s_rep: 80.0

@@ -1,7 +1,10 @@
 # Emergent flocking (spec section 7): 27 agents (3x3x3 grid, spherical response) with
 # self-propulsion toward 2 m/s and the turning limiter K = 0.5, inside a walled cube of
-# 100 m. The swarm picks a direction and flies it, re-aligning after each wall; the
-# polarization stays high. The wall planes also hold any agent that reaches them.
+# 100 m. The flock flies one direction and re-aligns after each wall (polarization ~0.9).
+# Started from rest, this 3-D swarm mills for minutes (polarization ~0.15) before any
+# direction wins, so a 10 s direction goal kicks it off; after the release nothing but
+# vision, propulsion and the limiter keeps it flocking. The wall planes also hold any agent
+# that would reach them.
 name: emergent-flocking
 swarm:
   agents: 27
@@ -23,3 +26,10 @@ controller:
 sim:
   duration: 240.0
   seed: 5
+steps:
+  - at: 0.0
+    name: kick-off direction
+    target: {agents: all, direction: [1.0, 0.0, 0.0]}
+  - at: 10.0
+    name: release, flock on its own
+    release: {agents: all}

@@ -1,7 +1,8 @@
 # A large swarm (spec section 7): 200 agents (8x5x5 grid, spherical response) that see
-# neighbours within 15 m only, with the stronger attraction of limited-range.yaml. The
-# range limit makes a big swarm safer: far agents no longer squeeze the centre. The
-# simulator uses a k-d tree, so this costs ~N·k pairs per tick instead of N².
+# neighbours within 15 m only. The range limit makes a big swarm safer: far agents no
+# longer squeeze the centre. Inside this dense ball every agent sees dozens of neighbours,
+# so the default S_att 2.7 holds it together (the 3.0 of limited-range.yaml squeezes it
+# below 3 m). The simulator uses a k-d tree: ~N·k pairs per tick instead of N².
 name: large-swarm
 swarm:
   agents: 200
@@ -15,7 +16,7 @@ observation:
 controller:
   response: spherical
   s_rep: 80.0
-  s_att: 3.5
+  s_att: 2.7
   s_vis: 1.5
   drag: 0.05
 sim:

@@ -1,6 +1,6 @@
 # Limited range (spec section 7): 27 agents (3x3x3 grid, spherical response) that detect
 # neighbours only within 15 m. With the default S_att the swarm tears; a slightly
-# stronger attraction (S_att 3.5 instead of 2.7) keeps it in one piece.
+# stronger attraction (S_att 3.0 instead of 2.7) keeps it in one piece.
 name: limited-range
 swarm:
   agents: 27
@@ -14,7 +14,7 @@ observation:
 controller:
   response: spherical
   s_rep: 80.0
-  s_att: 3.5
+  s_att: 3.0
   s_vis: 1.5
   drag: 0.05
 sim:

@@ -1,0 +1,112 @@
+"""`visswarm-fly sim` and `visswarm-fly plot` through the real command line."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tests.sim.missions import mission_data, write_mission
+from visswarm_fly.cli import main
+from visswarm_fly.rundir.writer import METRICS_COLUMNS, TRAJECTORY_COLUMNS
+
+SUMMARY_KEYS = {
+    "mission", "agents", "duration", "min_dmin", "mean_davgmin", "pairs_below_3m",
+    "steps_fired", "final_com", "version",
+}  # fmt: skip
+
+
+def _one_error_line(capsys: pytest.CaptureFixture[str]) -> str:
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    return err[0]
+
+
+@pytest.mark.parametrize(
+    ("change", "field"),
+    [
+        (lambda d: d["controller"].update(s_repp=1.0), "controller.s_repp"),
+        (lambda d: d["controller"].update(s_rep="strong"), "controller.s_rep"),
+        (lambda d: d["sim"].update(control_hz=7), "sim.control_hz"),
+        (lambda d: d["swarm"].update(agents=5), "swarm.start.grid.shape"),
+        (lambda d: d.update(steps=[{"at": 1, "land": {"agents": [9]}}]), "steps[0].land.agents"),
+    ],
+)  # fmt: skip
+def test_bad_mission_exits_2_with_one_line_naming_file_and_field(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], change: object, field: str
+) -> None:
+    data = mission_data()
+    change(data)  # type: ignore[operator]
+    path = write_mission(tmp_path / "bad.yaml", data)
+    assert main(["sim", str(path), "--out", str(tmp_path / "out")]) == 2
+    line = _one_error_line(capsys)
+    assert str(path) in line and field in line
+    assert not (tmp_path / "out").exists()
+
+
+def test_missing_file_and_bad_arguments_exit_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["sim", str(tmp_path / "nope.yaml")]) == 2
+    assert "nope.yaml" in _one_error_line(capsys)
+    path = write_mission(tmp_path / "ok.yaml", mission_data())
+    assert main(["sim", str(path), "--agents", "0"]) == 2
+    assert "--agents" in _one_error_line(capsys)
+    assert main(["sim", str(path), "--duration", "-1"]) == 2
+    assert "--duration" in _one_error_line(capsys)
+
+
+def test_run_directory_has_exactly_the_contracted_outputs(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = write_mission(
+        tmp_path / "m.yaml",
+        mission_data(steps=[{"at": 0.5, "target": {"agents": "all", "position": [5, 0, 10]}}]),
+    )
+    out = tmp_path / "run"
+    assert main(["sim", str(path), "--out", str(out), "--duration", "2", "--seed", "3"]) == 0
+    printed = capsys.readouterr().out.strip().splitlines()
+    assert len(printed) == 1 and str(out) in printed[0]  # piped: no bar, one summary line
+    for name in ("trajectory.csv", "metrics.csv", "summary.json", "metrics.png", "trajectory.png"):
+        assert (out / name).stat().st_size > 0, name
+    header = (out / "trajectory.csv").read_text().splitlines()[0]
+    assert header == ",".join(TRAJECTORY_COLUMNS) == "t,id,x,y,z,vx,vy,vz"
+    header = (out / "metrics.csv").read_text().splitlines()[0]
+    assert header == ",".join(METRICS_COLUMNS)
+    assert header == "t,dmin,davgmin,polarization,vx,vy,vz,speed,com_x,com_y,com_z"
+    summary = json.loads((out / "summary.json").read_text())
+    assert set(summary) >= SUMMARY_KEYS
+    assert summary["agents"] == 4 and summary["duration"] == 2.0 and summary["seed"] == 3
+    assert summary["steps_fired"] == [{"index": 0, "time": 0.5, "how": "at"}]
+    metrics = np.loadtxt(out / "metrics.csv", delimiter=",", skiprows=1)
+    np.testing.assert_allclose(summary["final_com"], metrics[-1, 8:11], atol=1e-4)
+    assert summary["min_dmin"] == pytest.approx(metrics[:, 1].min(), abs=1e-4)
+
+
+def test_agents_override_regrids_with_the_same_spacing(tmp_path: Path) -> None:
+    path = write_mission(tmp_path / "m.yaml", mission_data())
+    out = tmp_path / "run"
+    assert main(["sim", str(path), "--out", str(out), "--duration", "0.1", "--agents", "9"]) == 0
+    rows = np.loadtxt(out / "trajectory.csv", delimiter=",", skiprows=1)
+    first = rows[rows[:, 0] == 0.0]
+    assert first.shape[0] == 9
+    np.testing.assert_allclose(first[:, 2:5].mean(axis=0), [0.0, 0.0, 10.0], atol=1e-9)
+    np.testing.assert_allclose(sorted(set(first[:, 2])), [-6.0, 0.0, 6.0])  # 3x3, 6 m apart
+
+
+def test_plot_redraws_both_pictures_from_the_csvs(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = write_mission(tmp_path / "m.yaml", mission_data())
+    out = tmp_path / "run"
+    assert main(["sim", str(path), "--out", str(out), "--duration", "1"]) == 0
+    for name in ("metrics.png", "trajectory.png"):
+        (out / name).unlink()
+    capsys.readouterr()
+    assert main(["plot", str(out)]) == 0
+    assert (out / "metrics.png").stat().st_size > 10_000
+    assert (out / "trajectory.png").stat().st_size > 10_000
+    assert main(["plot", str(tmp_path / "empty")]) == 2
+    assert "metrics.csv" in _one_error_line(capsys)

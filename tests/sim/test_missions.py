@@ -1,0 +1,47 @@
+"""Every shipped mission runs (shortened where needed) and keeps every pair 3 m apart."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from visswarm_fly.mission.loader import load_mission, replace_sim
+from visswarm_fly.sim.runner import Simulation
+
+MISSIONS = Path(__file__).resolve().parents[2] / "mission"
+
+# mission file -> simulated seconds in the suite (None: the whole mission)
+SHORTENED: dict[str, float | None] = {
+    "no-goal-spherical.yaml": 20.0,
+    "no-goal-planar.yaml": 20.0,
+    "shared-goal.yaml": 40.0,
+    "leaders-followers.yaml": 30.0,
+    "emergent-flocking.yaml": 30.0,
+    "blind-vertical.yaml": 20.0,
+    "blind-uvdar.yaml": 20.0,
+    "limited-range.yaml": 20.0,
+    "large-swarm.yaml": 4.0,
+    "demo.yaml": None,
+}
+
+
+def test_every_shipped_mission_is_in_the_suite() -> None:
+    assert sorted(p.name for p in MISSIONS.glob("*.yaml")) == sorted(SHORTENED)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(SHORTENED))
+def test_mission_runs_safely(tmp_path: Path, name: str) -> None:
+    mission = load_mission(MISSIONS / name)
+    duration = SHORTENED[name]
+    if duration is not None:
+        mission = replace_sim(mission, duration=duration)
+    summary = Simulation(mission, tmp_path / "run", plots=False).run().summary
+    assert summary["pairs_below_3m"] == 0, summary["close_pairs"]
+    assert summary["min_dmin"] is not None and summary["min_dmin"] >= 3.0
+    assert not summary["interrupted"]
+    if name == "demo.yaml":
+        assert summary["end"] == "landed"  # took off, flew every step and landed
+        assert [s["index"] for s in summary["steps_fired"]] == [0, 1, 2, 3, 4]
+        assert summary["sim_time"] < 180.0

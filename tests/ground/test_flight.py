@@ -31,6 +31,46 @@ def _rows(path: Path) -> list[dict[str, float]]:
         return [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
 
 
+def _processes_mentioning(text: str) -> list[str]:
+    found = []
+    for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
+        try:
+            args = cmdline.read_bytes().replace(b"\0", b" ").decode(errors="replace")
+        except OSError:
+            continue
+        if text in args:
+            found.append(f"{cmdline.parent.name}: {args[:120]}")
+    return found
+
+
+@pytest.mark.timeout(90)
+def test_demo_interrupted_lands_and_leaves_no_process(tmp_path: Path) -> None:
+    out = tmp_path / "interrupted"
+    demo = subprocess.Popen(
+        [sys.executable, "-m", "visswarm_fly.demo.launch", "demo", "--agents", "1",
+         "--out", str(out)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        log = out / "ground.log"
+        deadline = time.monotonic() + 60.0
+        while not (log.exists() and "taking off ..." in log.read_text()):
+            assert demo.poll() is None and time.monotonic() < deadline
+            time.sleep(0.2)
+        demo.send_signal(signal.SIGINT)  # Ctrl-C: the ground station lands everyone
+        stdout, stderr = demo.communicate(timeout=60)
+    finally:
+        if demo.poll() is None:
+            demo.kill()
+    assert demo.returncode == 1  # not a completed flight
+    assert "interrupted" in stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["outcome"] == "aborted" and summary["landed"], stdout
+    commands = [log.read_text().splitlines()[0] for log in (out / "logs").glob("*.log")]
+    assert len(commands) == 3  # sitl, agent-1, ground
+    assert [p for c in commands for p in _processes_mentioning(c)] == []
+
+
 @pytest.mark.timeout(240)
 def test_demo_with_three_agents_flies_safely(tmp_path: Path) -> None:
     out = tmp_path / "run"
@@ -124,6 +164,15 @@ def test_ground_station_killed_agents_hold_then_land(tmp_path: Path) -> None:
         group.signal(ground, signal.SIGKILL)  # no goodbye: the heartbeat just stops
         killed = time.monotonic()
         states = asyncio.run(_watch_states(mission, zen, killed))
+        # One-shot commands reach the (landed) swarm: status lists both, release is refused.
+        status = _one_shot(["status"], zen)
+        assert status.returncode == 0, status.stdout + status.stderr
+        assert [line.split()[:2] for line in status.stdout.splitlines()[1:]] == [
+            ["1", "idle"], ["2", "idle"]
+        ]  # fmt: skip
+        release = _one_shot(["release", "--agents", "1"], zen)
+        assert release.returncode == 1
+        assert "agent 1: release refused release only with the swarm on" in release.stdout
     finally:
         group.stop_all()
     hold_at = min(t for t, s in states if all(v == "hold" for v in s.values()))
@@ -131,6 +180,15 @@ def test_ground_station_killed_agents_hold_then_land(tmp_path: Path) -> None:
     land_at = min(t for t, s in states if all(v in ("landing", "idle") for v in s.values()))
     assert 4.5 <= land_at <= 9.0, states
     assert all(v == "idle" for v in states[-1][1].values()), states[-1]
+
+
+def _one_shot(argv: list[str], zen: int) -> subprocess.CompletedProcess[str]:
+    connect = [a for k in (1, 2) for a in ("--zenoh-connect", f"tcp/127.0.0.1:{zen + k}")]
+    return subprocess.run(
+        [sys.executable, "-m", "visswarm_fly.demo.launch", "mission", *argv, "--swarm", "gk",
+         "--wait", "2", *connect],
+        capture_output=True, text=True, timeout=30,
+    )  # fmt: skip
 
 
 async def _watch_states(mission, zen: int, killed: float) -> list[tuple[float, dict[int, str]]]:  # type: ignore[no-untyped-def]

@@ -196,6 +196,7 @@ class Agent:
                 await self._run_tasks(control, exchange)
             finally:
                 watchdog.stop()
+                control.log_summary()
                 if control.commanding:
                     with contextlib.suppress(Exception):
                         await asyncio.wait_for(asyncio.to_thread(vehicle.hold_now), 5.0)

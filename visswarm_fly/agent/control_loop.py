@@ -100,6 +100,7 @@ class LoopTiming:
     def __init__(self, period: float, window: int = 300) -> None:
         self.period = period
         self.periods: deque[float] = deque(maxlen=window)
+        self.all_periods: deque[float] = deque(maxlen=200_000)  # for the run's summary
         self.iterations = 0
         self.missed = 0
         self._last: float | None = None
@@ -108,6 +109,7 @@ class LoopTiming:
         """An iteration started at `start`; it was due at `scheduled` (if on a schedule)."""
         if self._last is not None:
             self.periods.append(start - self._last)
+            self.all_periods.append(start - self._last)
         self._last = start
         self.iterations += 1
         if scheduled is not None and start - scheduled > 0.5 * self.period:
@@ -128,3 +130,18 @@ class LoopTiming:
     @property
     def missed_fraction(self) -> float:
         return self.missed / self.iterations if self.iterations else 0.0
+
+    def summary(self) -> dict[str, float | int | None]:
+        """The whole run: period percentiles and |period - nominal| (jitter) percentiles, s."""
+        periods = np.asarray(self.all_periods, dtype=float)
+        if periods.size == 0:
+            return {"iterations": self.iterations, "missed": self.missed}
+        jitter = np.abs(periods - self.period)
+        return {
+            "iterations": self.iterations,
+            "missed": self.missed,
+            "period_p50": float(np.percentile(periods, 50)),
+            "period_p99": float(np.percentile(periods, 99)),
+            "jitter_p50": float(np.percentile(jitter, 50)),
+            "jitter_p99": float(np.percentile(jitter, 99)),
+        }

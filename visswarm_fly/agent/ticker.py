@@ -100,7 +100,7 @@ class ControlLoop:
         self.last_tick = self.started
         self.last_error = ""
         self.last_ack: Ack | None = None
-        self.neighbour_ages: deque[float] = deque(maxlen=3000)  # ages of poses when used, s
+        self.neighbour_ages: deque[float] = deque(maxlen=200_000)  # ages of poses when used, s
         self.pose_seq = 0
         self.status_seq = 0
         self.watchdog_trip: float | None = None
@@ -381,6 +381,15 @@ class ControlLoop:
         self._apply(decision.effects)
 
     # ------------------------------------------------------------------ status
+
+    def log_summary(self) -> None:
+        """The run's loop timing and the ages of the neighbour poses the controller used."""
+        ages = np.asarray(self.neighbour_ages, dtype=float)
+        extra = {}
+        if ages.size:
+            extra = {"age_p50": float(np.percentile(ages, 50)),
+                     "age_p99": float(np.percentile(ages, 99))}  # fmt: skip
+        self.log.event("summary", **self.timing.summary(), **extra, dropped=self.dropped())
 
     def dropped(self) -> dict[str, int]:
         counts = {f"pose.{k}": int(n) for k, n in self.table.dropped.items() if n}

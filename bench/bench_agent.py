@@ -1,0 +1,215 @@
+"""Onboard agents at scale: N agent processes + N SITL stub vehicles on this machine.
+
+    .venv/bin/python bench/bench_agent.py [--agents 10] [--fly 20]
+
+Takes every agent off, switches the swarm on, gives everyone a shared target (so the
+swarm moves), flies `--fly` seconds, lands, stops the agents and reads each agent's
+run-log summary. Prints per agent and overall: control-loop period and jitter
+(|period - 1/30 s|) p50/p99, missed deadlines (an iteration starting more than half a
+period late), age of the neighbour poses when the controller used them (p50/p99), and the
+CPU each agent process used while swarming (% of one core). Targets (issue 5): missed
+deadlines < 1 %, neighbour age p99 < 150 ms.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import random
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from visswarm_fly.fadar import keys
+from visswarm_fly.fadar.messages import Command, MessageError, Status, decode_status, encode_command
+from visswarm_fly.fadar.session import ZenohSettings, open_session
+from visswarm_fly.sitl import Fleet
+
+SWARM = "bench"
+CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
+
+
+def free_block(size: int) -> int:
+    for _ in range(200):
+        base = random.randint(31000, 38999 - size)
+        ok = True
+        for port in range(base, base + size):
+            for kind in (socket.SOCK_STREAM, socket.SOCK_DGRAM):
+                with socket.socket(socket.AF_INET, kind) as sock:
+                    try:
+                        sock.bind(("127.0.0.1", port))
+                    except OSError:
+                        ok = False
+        if ok:
+            return base
+    raise RuntimeError("no free ports")
+
+
+def cpu_seconds(pid: int) -> float:
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / CLOCK_TICKS  # utime + stime
+
+
+class Ground:
+    """Commands out, statuses in, heartbeat at 2 Hz."""
+
+    def __init__(self, zen: int, n: int) -> None:
+        self.session = open_session(ZenohSettings(
+            listen=(f"tcp/127.0.0.1:{zen}",),
+            connect=tuple(f"tcp/127.0.0.1:{zen + k}" for k in range(1, n + 1)),
+        ))  # fmt: skip
+        self.statuses: dict[int, Status] = {}
+        self.lock = threading.Lock()
+        self.seq = int(time.time() * 1000)
+        self.sub = self.session.declare_subscriber(keys.status_all(SWARM), self._on_status)
+        self.stop = threading.Event()
+        self.beat = threading.Thread(target=self._beat, daemon=True)
+        self.beat.start()
+
+    def _on_status(self, sample: Any) -> None:
+        try:
+            status = decode_status(sample.payload.to_bytes())
+        except MessageError:
+            return
+        with self.lock:
+            self.statuses[status.id] = status
+
+    def _beat(self) -> None:
+        while not self.stop.wait(0.5):
+            self.send("heartbeat")
+
+    def send(self, kind: str, **fields: Any) -> None:
+        with self.lock:
+            self.seq += 1
+            seq = self.seq
+        command = Command(seq=seq, stamp=time.time(), sender="bench", target="all",
+                          kind=kind, **fields)  # type: ignore[arg-type]
+        self.session.put(keys.cmd_key(SWARM, "all"), encode_command(command))
+
+    def wait_all(self, n: int, state: str, timeout: float) -> bool:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            with self.lock:
+                states = [self.statuses[k].state if k in self.statuses else "" for k in
+                          range(1, n + 1)]  # fmt: skip
+            if all(s == state for s in states):
+                return True
+            time.sleep(0.1)
+        print(f"  timed out waiting for {state}: {states}", file=sys.stderr)
+        return False
+
+    def close(self) -> None:
+        self.stop.set()
+        self.beat.join(2.0)
+        self.sub.undeclare()
+        self.session.close()
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--agents", type=int, default=10)
+    parser.add_argument("--fly", type=float, default=20.0, help="seconds of swarming measured")
+    args = parser.parse_args()
+    n = args.agents
+    work = Path(tempfile.mkdtemp(prefix="bench-agent-"))
+    mission = work / "mission.yaml"
+    mission.write_text(yaml.safe_dump({
+        "name": "bench-agent",
+        "swarm": {"agents": n, "start": {"positions": [[6.0 * i, 0.0, 5.0] for i in range(n)]}},
+        "controller": {"drag": 0.5, "target": {"kp": 0.3, "ki": 0.0, "kd": 1.2, "max": 1.0}},
+        "flight": {"takeoff_altitude": 5.0, "ground_hold_after": 30.0, "ground_land_after": 60.0},
+    }))  # fmt: skip
+    mav, zen = free_block(40 + n + 1), free_block(n + 2)
+    procs: list[subprocess.Popen[bytes]] = []
+    with Fleet(count=n, base_port=mav) as fleet:
+        ground = Ground(zen, n)
+        try:
+            for k in range(1, n + 1):
+                cmd = [sys.executable, "-m", "visswarm_fly.agent.command", "--id", str(k),
+                       "--connect", f"udpin://127.0.0.1:{mav + k - 1}", "--swarm", SWARM,
+                       "--mission", str(mission), "--log-dir", str(work),
+                       "--zenoh-listen", f"tcp/127.0.0.1:{zen + k}"]  # fmt: skip
+                for j in range(n + 1):
+                    if j != k:
+                        cmd += ["--zenoh-connect", f"tcp/127.0.0.1:{zen + j}"]
+                procs.append(subprocess.Popen(cmd, stdout=subprocess.DEVNULL,
+                                              stderr=(work / f"agent-{k}.err").open("wb")))
+            print(f"{n} agents + {n} SITL vehicles, logs in {work}")
+            if not ground.wait_all(n, "idle", 120.0):
+                return 1
+            ground.send("takeoff", altitude=5.0)
+            if not ground.wait_all(n, "hold", 90.0):
+                return 1
+            ground.send("swarm", on=True)
+            if not ground.wait_all(n, "swarm", 30.0):
+                return 1
+            ground.send("target", position=(27.0, 10.0, 6.0))
+            cpu0, t0 = [cpu_seconds(p.pid) for p in procs], time.monotonic()
+            time.sleep(args.fly)
+            cpu1, t1 = [cpu_seconds(p.pid) for p in procs], time.monotonic()
+            ground.send("land")
+            ground.wait_all(n, "idle", 60.0)
+            print(f"  SITL scheduler overruns: {fleet.overruns}")
+        finally:
+            for p in procs:
+                if p.poll() is None:
+                    p.send_signal(signal.SIGTERM)
+            for p in procs:
+                try:
+                    p.wait(10.0)
+                except subprocess.TimeoutExpired:
+                    p.kill()
+            ground.close()
+    report(work, n, [(b - a) / (t1 - t0) for a, b in zip(cpu0, cpu1, strict=True)])
+    return 0
+
+
+def report(work: Path, n: int, cpu: list[float]) -> None:
+    rows = []
+    for k in range(1, n + 1):
+        summary: dict[str, Any] = {}
+        for path in work.glob(f"agent-{k}-*.jsonl"):
+            for line in path.read_text().splitlines():
+                event = json.loads(line)
+                if event.get("event") == "summary":
+                    summary = event
+        rows.append(summary)
+    ms = 1000.0
+    print(f"{'id':>3} {'period p50/p99 ms':>18} {'jitter p50/p99 ms':>18} {'missed':>8} "
+          f"{'age p50/p99 ms':>15} {'cpu %':>6}")  # fmt: skip
+    for k, (row, c) in enumerate(zip(rows, cpu, strict=True), start=1):
+        if "period_p50" not in row:
+            print(f"{k:>3} no summary")
+            continue
+        missed = 100.0 * row["missed"] / max(1, row["iterations"])
+        a50, a99 = (row.get(q, float("nan")) * ms for q in ("age_p50", "age_p99"))
+        print(f"{k:>3} {row['period_p50'] * ms:8.1f}/{row['period_p99'] * ms:<8.1f} "
+              f"{row['jitter_p50'] * ms:8.2f}/{row['jitter_p99'] * ms:<8.2f} {missed:7.2f}% "
+              f"{a50:6.0f}/{a99:<7.0f}"
+              f" {100 * c:6.1f}")  # fmt: skip
+    good = [r for r in rows if "period_p50" in r]
+    if not good:
+        return
+    iterations = sum(r["iterations"] for r in good)
+    missed = sum(r["missed"] for r in good)
+    ages99 = [r["age_p99"] for r in good if "age_p99" in r]
+    print(f"overall: period p50 {np.median([r['period_p50'] for r in good]) * ms:.1f} ms, "
+          f"worst p99 {max(r['period_p99'] for r in good) * ms:.1f} ms; jitter p99 worst "
+          f"{max(r['jitter_p99'] for r in good) * ms:.2f} ms; missed deadlines "
+          f"{100.0 * missed / iterations:.2f} % of {iterations} (target < 1 %); neighbour age "
+          f"p99 worst {max(ages99) * ms if ages99 else float('nan'):.0f} ms (target < 150 ms); "
+          f"CPU per agent mean {100 * float(np.mean(cpu)):.1f} % of a core")
+
+
+if __name__ == "__main__":
+    sys.exit(main())

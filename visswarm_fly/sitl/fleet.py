@@ -31,7 +31,7 @@ log = logging.getLogger("visswarm_fly.sitl")
 DEFAULT_ORIGIN = GeoPoint(50.0764, 14.4180, 300.0)  # the mission files' default origin
 DEFAULT_BASE_PORT = 14540
 LISTEN_OFFSET = 40  # vehicle i listens on base + 40 + i (PX4: 14580 + i)
-RESYNC_AFTER_S = 0.25  # behind schedule by more than this: skip ticks instead of racing
+MAX_CATCH_UP_S = 1.0  # further behind than this: drop the lost time instead of catching up
 
 
 @dataclass(frozen=True)
@@ -79,8 +79,9 @@ class Fleet:
             raise ValueError("a fleet needs at least one vehicle")
         self.lock = threading.RLock()
         self.vehicles: list[Vehicle] = []
-        self.overruns = 0  # times the scheduler fell behind by more than RESYNC_AFTER_S
-        self.ticks = 0
+        self.overruns = 0  # times the scheduler fell behind by more than MAX_CATCH_UP_S
+        self.ticks = 0  # physics steps run
+        self.late_ticks = 0  # physics steps run late, catching up after a CPU stall
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
 
@@ -148,14 +149,22 @@ class Fleet:
             while not self._stop.is_set():
                 now = time.monotonic()
                 if now >= next_tick:
-                    with self.lock:
-                        for vehicle in self.vehicles:
-                            vehicle.tick(next_tick)
-                    self.ticks += 1
-                    next_tick += dt
-                    if time.monotonic() - next_tick > RESYNC_AFTER_S:
+                    if now - next_tick > MAX_CATCH_UP_S:  # e.g. the process was stopped
                         self.overruns += 1
-                        next_tick = time.monotonic()
+                        next_tick = now
+                    with self.lock:
+                        # Physics keeps real time: run every tick that is due (a CPU-starved
+                        # process catches up), then send the telemetry due now, once.
+                        steps = 0
+                        while next_tick <= now:
+                            for vehicle in self.vehicles:
+                                vehicle.step(next_tick)
+                            next_tick += dt
+                            steps += 1
+                        for vehicle in self.vehicles:
+                            vehicle.send_due(now)
+                    self.ticks += steps
+                    self.late_ticks += steps - 1
                     continue
                 for key, _ in selector.select(timeout=next_tick - now):
                     vehicle = key.data

@@ -30,6 +30,7 @@ from visswarm_fly.sitl.telemetry import DEFAULT_RATES_HZ, TelemetryBuilder
 
 log = logging.getLogger("visswarm_fly.sitl")
 COMPONENT_ID = mavlink.MAV_COMP_ID_AUTOPILOT1
+STREAM_CATCH_UP_S = 0.25
 
 
 @dataclass(frozen=True)
@@ -108,15 +109,26 @@ class Vehicle:
 
     def tick(self, now: float) -> None:
         """One physics step ending at `now`, then every telemetry stream that is due."""
+        self.step(now)
+        self.send_due(now)
+
+    def step(self, now: float) -> None:
+        """One physics step ending at `now` (s, monotonic)."""
         self.now = now
         self.model.step(now, self.physics_dt)
+
+    def send_due(self, now: float) -> None:
+        """Send the telemetry that is due at `now`, one message per stream per tick. A
+        stream a little behind (the process was starved of CPU for a moment) catches up
+        over the next ticks; one further behind than STREAM_CATCH_UP_S drops the backlog."""
+        self.now = max(self.now, now)
         self.flush_notices()
         for msgid, interval in self.intervals.items():
             if interval <= 0.0 or now < self.next_due[msgid]:
                 continue
             self.send_message(msgid)
             due = self.next_due[msgid] + interval
-            self.next_due[msgid] = due if due > now else now + interval
+            self.next_due[msgid] = due if due > now - STREAM_CATCH_UP_S else now + interval
 
     def flush_notices(self) -> None:
         while self.model.notices:

@@ -34,6 +34,10 @@ RESPONSE_CODES = {"spherical": 0, "planar": 1}
 # Below this value of cos θ(row)·cos θc the azimuth half-width is ill-conditioned (a row at
 # a pole, or a neighbour straight above/below): the whole row is scanned instead.
 _POLE_GUARD = 1e-6
+# One column range per cap (a box) when the cap is small (sin α / cos θc below this) and
+# stays below this latitude (rad); the box then covers at most ~30% more pixels than the cap.
+_BOX_MAX_SIN = 0.35
+_BOX_MAX_LATITUDE = 1.2
 
 
 @lru_cache(maxsize=16)
@@ -116,16 +120,29 @@ def render_neighbours(
         cols_per_rad = w / (2.0 * math.pi)
         row_lo = max(math.floor((math.pi / 2 - theta_c - alpha) * rows_per_rad) - 1, 0)
         row_hi = min(math.ceil((math.pi / 2 - theta_c + alpha) * rows_per_rad) + 1, h - 1)
+        # A small cap away from the poles gets one column range for all its rows, its
+        # widest azimuth half-width asin(sin α / cos θc) (bounded as above): per-row ranges
+        # would save fewer pixel tests than they cost. Other caps get a range per row.
+        per_row = True
+        box_lo = 0
+        box_hi = w - 1
+        if cos_tc > 0.0 and abs(theta_c) + alpha < _BOX_MAX_LATITUDE:
+            s_box = radius / (dist * cos_tc)  # sin α / cos θc
+            if s_box < _BOX_MAX_SIN:
+                half = s_box / math.sqrt(1.0 - s_box * s_box)  # >= asin(s_box)
+                box_lo = math.floor((phi_c - half) * cols_per_rad) - 1
+                box_hi = math.ceil((phi_c + half) * cols_per_rad) + 1
+                per_row = False
         for r in range(row_lo, row_hi + 1):
             ct = cos_t[r]
             st = sin_t[r]
-            # Columns 0..w-1 unless the row crosses the cap in an interval φc ± Δφ narrower
-            # than a half turn, where cos Δφ = x = (cos α - sin θ sin θc) / (cos θ cos θc);
-            # near a pole x is ill-conditioned, so such rows are scanned whole.
-            c_lo = 0
-            c_hi = w - 1
+            c_lo = box_lo
+            c_hi = box_hi
             denom = ct * cos_tc
-            if denom >= _POLE_GUARD:
+            if per_row and denom >= _POLE_GUARD:
+                # Columns 0..w-1 unless the row crosses the cap in an interval φc ± Δφ
+                # narrower than a half turn, cos Δφ = x = (cos α - sin θ sin θc)/(cos θ cos θc);
+                # near a pole x is ill-conditioned, so such rows are scanned whole.
                 u = 1.0 - (cos_a - st * sin_tc) / denom
                 if u < 1.0:
                     u = max(u, 0.0)
@@ -135,6 +152,9 @@ def render_neighbours(
                     if hi - lo + 1 < w:
                         c_lo = lo
                         c_hi = hi
+            if c_hi - c_lo + 1 >= w:
+                c_lo = 0
+                c_hi = w - 1
             # The azimuth seam: a range reaching below column 0 or beyond w-1 continues at the
             # other end, so a row is at most two runs of columns.
             run2_lo = 0
@@ -244,13 +264,15 @@ def render_image(
     cos_t: NDArray[np.float64],
     cos_p: NDArray[np.float64],
     sin_p: NDArray[np.float64],
-) -> NDArray[np.uint8]:
-    """The flat observation image (0/1 per pixel) of the neighbour centres (N, 3) in L."""
-    n_pixels = sin_t.shape[0] * cos_p.shape[0]
-    img = np.zeros(n_pixels, dtype=np.uint8)
-    lit = np.empty(n_pixels, dtype=np.int32)
+    img: NDArray[np.uint8],
+) -> None:
+    """Draw the neighbour centres (N, 3) in L into the all-zero flat image img (0/1 per pixel).
+
+    The caller allocates every array a kernel hands back: boxing a new array for Python
+    costs an unpickle per call, more than drawing a far neighbour.
+    """
+    lit = np.empty(img.shape[0], dtype=np.int32)
     render_neighbours(img, lit, 0, centres, 0, centres.shape[0], radius, sin_t, cos_t, cos_p, sin_p)
-    return img
 
 
 @njit(cache=True)
@@ -312,10 +334,10 @@ def accelerations_serial(
     response: int,
     images: NDArray[np.uint8],
     lits: NDArray[np.int32],
-) -> NDArray[np.float64]:
-    """(N, 3) a_vis of N agents, one after the other on the scratch images[0] (few agents)."""
+    out: NDArray[np.float64],
+) -> None:
+    """Into out (N, 3): a_vis of N agents one after the other, on scratch images[0]."""
     n = starts.shape[0] - 1
-    out = np.empty((n, 3))
     for i in range(n):
         a = observe_and_react(
             offsets, starts[i], starts[i + 1], radius, sin_t, cos_t, cos_p, sin_p,
@@ -324,7 +346,6 @@ def accelerations_serial(
         out[i, 0] = a[0]
         out[i, 1] = a[1]
         out[i, 2] = a[2]
-    return out
 
 
 @njit(cache=True, parallel=True)
@@ -341,12 +362,12 @@ def accelerations_parallel(
     response: int,
     images: NDArray[np.uint8],
     lits: NDArray[np.int32],
-) -> NDArray[np.float64]:
-    """(N, 3) a_vis of N agents: the agents are cut into one contiguous block per scratch
+    out: NDArray[np.float64],
+) -> None:
+    """Into out (N, 3): a_vis of N agents: the agents are cut into one contiguous block per scratch
     image and the blocks run in parallel (each block owns its image, so no sharing)."""
     n = starts.shape[0] - 1
     n_blocks = images.shape[0]
-    out = np.empty((n, 3))
     for b in prange(n_blocks):
         img = images[b]
         lit = lits[b]
@@ -358,7 +379,6 @@ def accelerations_parallel(
             out[i, 0] = a[0]
             out[i, 1] = a[1]
             out[i, 2] = a[2]
-    return out
 
 
 class ScratchImages:
@@ -386,3 +406,56 @@ SCRATCH = ScratchImages()
 def thread_count() -> int:
     """Numba's current worker-thread count (the number of parallel blocks)."""
     return int(numba.get_num_threads())
+
+
+BLIND_SPOT_CODES = {"none": 0, "vertical": 1, "uvdar": 2}
+
+
+@njit(cache=True)
+def view_mask(
+    centres: NDArray[np.float64],
+    max_range: float,
+    blind_spots: int,
+    vertical_limit: float,
+    gaps: NDArray[np.float64],
+    keep: NDArray[np.bool_],
+) -> None:
+    """Into keep (N,): True for the centres (N, 3) in L an agent can see (spec section 2).
+
+    Finite, centre distance <= max_range (inf: unlimited), and for blind_spots 1 (`vertical`)
+    or 2 (`uvdar`) elevation |θ| <= vertical_limit; for 2 also φ ∈ [0, 2π) outside every
+    closed interval gaps[i] = (low, high). One compiled loop: at N = 1 agent the numpy
+    version's dozen small array calls cost more than the drawing.
+    """
+    n = centres.shape[0]
+    range2 = max_range * max_range
+    for i in range(n):
+        x = centres[i, 0]
+        y = centres[i, 1]
+        z = centres[i, 2]
+        ok = math.isfinite(x) and math.isfinite(y) and math.isfinite(z)
+        if ok and max_range < np.inf:
+            ok = x * x + y * y + z * z <= range2
+        if ok and blind_spots > 0:
+            ok = abs(math.atan2(z, math.hypot(x, y))) <= vertical_limit
+            if ok and blind_spots == 2:
+                phi = math.atan2(y, x)
+                if phi < 0.0:
+                    phi += 2.0 * math.pi
+                for g in range(gaps.shape[0]):
+                    if gaps[g, 0] <= phi <= gaps[g, 1]:
+                        ok = False
+        keep[i] = ok
+
+
+@njit(cache=True)
+def starts_are_valid(starts: NDArray[np.int64], n_rows: int) -> bool:
+    """CSR row offsets: starts[0] == 0, never decreasing, starts[-1] == n_rows."""
+    if starts.shape[0] == 0:
+        return False
+    if starts[0] != 0 or starts[starts.shape[0] - 1] != n_rows:
+        return False
+    for i in range(starts.shape[0] - 1):  # noqa: SIM110 (numba compiles loops, not generators)
+        if starts[i + 1] < starts[i]:
+            return False
+    return True

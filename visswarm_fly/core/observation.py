@@ -18,11 +18,14 @@ from visswarm_fly.core.params import ObservationConfig
 # Blind spots on the neighbour's centre direction (rad), spec section 2.
 VERTICAL_LIMIT = np.pi / 4  # `vertical`: keep θ ∈ [-π/4, π/4]
 UVDAR_GAPS = ((1.40, 1.75), (4.54, 4.89))  # `uvdar`: also drop these φ ∈ [0, 2π) intervals
+_UVDAR_GAPS_ARRAY = np.array(UVDAR_GAPS, dtype=np.float64)
 
 
 def check_resolution(resolution: tuple[int, int]) -> tuple[int, int]:
     """(h, w) as ints, h >= 2 (θ needs two rows) and w >= 1; else ValueError."""
-    h, w = (int(n) for n in resolution)
+    if len(resolution) != 2:
+        raise ValueError(f"resolution must be (h, w), got {resolution}")
+    h, w = int(resolution[0]), int(resolution[1])
     if h < 2 or w < 1:
         raise ValueError(f"resolution must be (h >= 2, w >= 1), got {tuple(resolution)}")
     return h, w
@@ -30,6 +33,14 @@ def check_resolution(resolution: tuple[int, int]) -> tuple[int, int]:
 
 def as_centres(points: ArrayLike) -> NDArray[np.float64]:
     """Neighbour centres as a C-contiguous (N, 3) float64 array (ValueError on another shape)."""
+    if (
+        isinstance(points, np.ndarray)
+        and points.dtype == np.float64
+        and points.ndim == 2
+        and points.shape[1] == 3
+        and points.flags.c_contiguous
+    ):
+        return points  # already in kernel form: the fast path of every control step
     centres = np.ascontiguousarray(points, dtype=np.float64)
     if centres.size == 0:
         return np.zeros((0, 3))
@@ -50,28 +61,23 @@ def render_observation(
     h, w = check_resolution(resolution)
     if not radius >= 0.0:
         raise ValueError(f"radius must be >= 0, got {radius}")
-    tables = kernels.pixel_tables(h, w)
-    flat = kernels.render_image(as_centres(neighbours), float(radius), *tables)
+    flat = np.zeros(h * w, dtype=np.uint8)
+    kernels.render_image(as_centres(neighbours), float(radius), *kernels.pixel_tables(h, w), flat)
     return flat.view(np.bool_).reshape(h, w)
 
 
 def visible_mask(offsets_local: ArrayLike, config: ObservationConfig) -> NDArray[np.bool_]:
     """(N,) True for the neighbours the agent can see: finite, within `config.range` (centre
     distance, inclusive) and outside the blind spots (tested on the centre direction in L)."""
-    c = as_centres(offsets_local)
-    keep = np.all(np.isfinite(c), axis=1)
-    if config.range is not None:
-        keep &= np.einsum("ij,ij->i", c, c) <= config.range * config.range
-    if config.blind_spots != "none":
-        theta = np.arctan2(c[:, 2], np.hypot(c[:, 0], c[:, 1]))
-        keep &= np.abs(theta) <= VERTICAL_LIMIT
-        if config.blind_spots == "uvdar":
-            phi = np.mod(np.arctan2(c[:, 1], c[:, 0]), 2 * np.pi)
-            for low, high in UVDAR_GAPS:
-                keep &= ~((phi >= low) & (phi <= high))
-        elif config.blind_spots != "vertical":
-            raise ValueError(f"unknown blind_spots {config.blind_spots!r}")
-    return np.asarray(keep, dtype=np.bool_)
+    try:
+        blind_spots = kernels.BLIND_SPOT_CODES[config.blind_spots]
+    except KeyError:
+        raise ValueError(f"unknown blind_spots {config.blind_spots!r}") from None
+    max_range = np.inf if config.range is None else float(config.range)
+    centres = as_centres(offsets_local)
+    keep = np.empty(centres.shape[0], dtype=np.bool_)
+    kernels.view_mask(centres, max_range, blind_spots, VERTICAL_LIMIT, _UVDAR_GAPS_ARRAY, keep)
+    return keep
 
 
 def add_position_noise(

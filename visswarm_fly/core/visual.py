@@ -65,11 +65,9 @@ def visual_accelerations_batch(
         raise ValueError(f"radius must be >= 0, got {radius}")
     offsets = as_centres(offsets_local)
     bounds = np.ascontiguousarray(starts, dtype=np.int64)
+    if bounds.ndim != 1 or not kernels.starts_are_valid(bounds, offsets.shape[0]):
+        raise ValueError("starts must be N + 1 row offsets rising from 0 to len(offsets_local)")
     n = bounds.shape[0] - 1
-    if bounds.ndim != 1 or n < 0:
-        raise ValueError("starts must be a 1-D array of N + 1 row offsets")
-    if n and (bounds[0] != 0 or bounds[-1] != offsets.shape[0] or np.any(np.diff(bounds) < 0)):
-        raise ValueError("starts must rise from 0 to len(offsets_local)")
     code = response_code(response)
     tables = kernels.pixel_tables(h, w)
     if n < PARALLEL_MIN_AGENTS:
@@ -78,7 +76,7 @@ def visual_accelerations_batch(
     else:
         images, lits = kernels.SCRATCH.get(h, w, min(kernels.thread_count(), n))
         kernel = kernels.accelerations_parallel
-    return np.asarray(
-        kernel(offsets, bounds, float(radius), *tables, float(s_rep), float(s_att), code,
-               images, lits)
-    )  # fmt: skip
+    out = np.empty((n, 3))
+    kernel(offsets, bounds, float(radius), *tables, float(s_rep), float(s_att), code,
+           images, lits, out)  # fmt: skip
+    return out

@@ -1,0 +1,152 @@
+"""Core kernel benchmark: one agent's full control step vs the direct reference.
+
+    .venv/bin/python bench/bench_core.py
+
+Scene (issue 2): the centre agent of a 5×5 planar grid at 6 m spacing (24 neighbours),
+181×360 pixels, default controller (spherical, S_rep 80, S_att 2.7) and observation.
+Prints medians of single calls (so other processes' noise falls out), in microseconds:
+
+- agent step: `SwarmController.step` for N = 1 (the onboard agent's whole control step:
+  world -> local, view filter, render + react, L -> W, augmented controller, clamp);
+- the same step for all 25 agents at once (the simulator's form), per agent;
+- the fused observation + visual kernel alone, render_observation alone,
+  visual_acceleration alone;
+- the reference (tests/core/reference.py: every pixel against every neighbour in numpy,
+  then the direct sums) on the same input, and the ratio reference / agent step.
+Benchmarks print; no test asserts wall-clock time.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import statistics
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # for tests.core.reference
+
+from tests.core.reference import reference_acceleration, reference_render
+from visswarm_fly.core import render_observation, visual_acceleration
+from visswarm_fly.core.frames import world_to_local
+from visswarm_fly.core.params import ControllerConfig, ObservationConfig
+from visswarm_fly.core.swarm_controller import SwarmController
+from visswarm_fly.core.visual import visual_accelerations_batch
+
+SPACING = 6.0
+RESOLUTION = (181, 360)
+HEADING = 0.3  # rad: any heading, so the world -> local rotation is not the identity
+
+
+def median_us(call: Callable[[], object], seconds: float, max_calls: int = 200_000) -> float:
+    """Median wall time of single calls (µs) over about `seconds` of calls, after a warm-up."""
+    for _ in range(3):
+        call()
+    samples: list[float] = []
+    deadline = time.perf_counter() + seconds
+    while time.perf_counter() < deadline and len(samples) < max_calls:
+        start = time.perf_counter_ns()
+        call()
+        samples.append((time.perf_counter_ns() - start) / 1000.0)
+    return statistics.median(samples)
+
+
+def grid() -> np.ndarray:
+    """(25, 3) world positions: a 5×5 grid at 6 m in the plane z = 10 m, id order x first."""
+    xs = (np.arange(5) - 2) * SPACING
+    return np.array([[x, y, 10.0] for y in xs for x in xs])
+
+
+def machine() -> str:
+    import numba
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return (
+        f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+        f"numpy {np.__version__}, numba {numba.__version__} "
+        f"({numba.get_num_threads()} threads)"
+    )
+
+
+def main() -> int:
+    positions = grid()
+    centre = 12
+    others = np.delete(positions, centre, axis=0)
+    controller, observation = ControllerConfig(), ObservationConfig()
+    rng = np.random.default_rng(0)
+    dt = 1 / 30
+
+    agent = SwarmController(controller, observation, 1, 5.0, rng)
+    agent.set_target(None, [60.0, 0.0, 10.0])  # a leader: the target PID runs too
+    own_p, own_v, own_psi = positions[centre : centre + 1], np.zeros((1, 3)), np.array([HEADING])
+    starts_one = np.array([0, len(others)], dtype=np.int64)
+
+    def agent_step() -> object:
+        return agent.step(own_p, own_v, own_psi, others, starts_one, dt)
+
+    swarm = SwarmController(controller, observation, 25, 5.0, rng)
+    neighbour_rows = np.concatenate([np.delete(positions, i, axis=0) for i in range(25)])
+    starts_all = np.arange(26, dtype=np.int64) * 24
+    all_v, all_psi = np.zeros((25, 3)), np.full(25, HEADING)
+
+    def swarm_step() -> object:
+        return swarm.step(positions, all_v, all_psi, neighbour_rows, starts_all, dt)
+
+    offsets = np.ascontiguousarray(world_to_local(others, positions[centre], HEADING))
+    radius, (s_rep, s_att) = observation.radius, (controller.s_rep, controller.s_att)
+
+    def fused() -> object:
+        return visual_accelerations_batch(
+            offsets, starts_one, radius, RESOLUTION, s_rep, s_att, controller.response
+        )
+
+    image = render_observation(offsets, radius, RESOLUTION)
+
+    def reference() -> object:
+        return reference_acceleration(reference_render(offsets, radius, RESOLUTION), s_rep, s_att)
+
+    # The fast result must be the reference's before any timing means anything.
+    np.testing.assert_array_equal(image, reference_render(offsets, radius, RESOLUTION))
+    fast_a = visual_accelerations_batch(
+        offsets, starts_one, radius, RESOLUTION, s_rep, s_att, controller.response
+    )[0]
+    np.testing.assert_allclose(fast_a, np.asarray(reference()), rtol=1e-9, atol=1e-12)
+
+    print("visswarm-fly core benchmark: centre agent of a 5x5 grid at 6 m, 24 neighbours, 181x360")
+    print(f"machine: {machine()}")
+    t_agent = median_us(agent_step, 3.0)
+    t_swarm = median_us(swarm_step, 3.0) / 25
+    t_fused = median_us(fused, 2.0)
+    t_render = median_us(lambda: render_observation(offsets, radius, RESOLUTION), 2.0)
+    t_react = median_us(lambda: visual_acceleration(image, s_rep, s_att), 2.0)
+    t_reference = median_us(reference, 3.0, max_calls=200)
+    rows = [
+        ("agent step, N=1 (SwarmController.step: observation + augmented control)", t_agent),
+        ("agent step in a 25-agent batch (simulator form), per agent", t_swarm),
+        ("fused observation + visual kernel (visual_accelerations_batch, N=1)", t_fused),
+        ("render_observation alone", t_render),
+        ("visual_acceleration alone (whole-image scan)", t_react),
+        ("reference render + acceleration (tests/core/reference.py)", t_reference),
+    ]
+    for label, value in rows:
+        print(f"  {label:<74} {value:>10.1f} us")
+    print(f"  ratio reference / agent step N=1: {t_reference / t_agent:>8.0f}x")
+    print(f"  ratio reference / agent step in the batch: {t_reference / t_swarm:>8.0f}x")
+    print(f"  ratio reference / fused kernel: {t_reference / t_fused:>8.0f}x")
+    print("targets: agent step <= 25 us, >= 500x the reference")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -10,7 +10,7 @@ swarm:
     jitter: 0.2
 observation:
   blind_spots: vertical
-  noise_std: 0.05
+  noise_std: 0.02
 controller:
   response: planar
   s_rep: 80.0

@@ -10,7 +10,7 @@ swarm:
     grid: {shape: [5, 5, 1], spacing: 6.0, center: [0.0, 0.0, 10.0]}
     jitter: 0.2
 observation:
-  noise_std: 0.05
+  noise_std: 0.02
 controller:
   response: planar
   s_rep: 80.0

@@ -13,15 +13,15 @@ MISSIONS = Path(__file__).resolve().parents[2] / "mission"
 
 # mission file -> simulated seconds in the suite (None: the whole mission)
 SHORTENED: dict[str, float | None] = {
-    "no-goal-spherical.yaml": 20.0,
-    "no-goal-planar.yaml": 20.0,
-    "shared-goal.yaml": 40.0,
-    "leaders-followers.yaml": 30.0,
-    "emergent-flocking.yaml": 30.0,
-    "blind-vertical.yaml": 20.0,
-    "blind-uvdar.yaml": 20.0,
-    "limited-range.yaml": 20.0,
-    "large-swarm.yaml": 4.0,
+    "no-goal-spherical.yaml": 40.0,
+    "no-goal-planar.yaml": 60.0,
+    "shared-goal.yaml": 70.0,  # both `until` steps fire on their condition
+    "leaders-followers.yaml": 60.0,
+    "emergent-flocking.yaml": 40.0,
+    "blind-vertical.yaml": 40.0,
+    "blind-uvdar.yaml": 40.0,
+    "limited-range.yaml": 30.0,
+    "large-swarm.yaml": 10.0,
     "demo.yaml": None,
 }
 
@@ -41,6 +41,8 @@ def test_mission_runs_safely(tmp_path: Path, name: str) -> None:
     assert summary["pairs_below_3m"] == 0, summary["close_pairs"]
     assert summary["min_dmin"] is not None and summary["min_dmin"] >= 3.0
     assert not summary["interrupted"]
+    if name == "shared-goal.yaml":
+        assert [s["how"] for s in summary["steps_fired"]] == ["at", "condition", "condition"]
     if name == "demo.yaml":
         assert summary["end"] == "landed"  # took off, flew every step and landed
         assert [s["index"] for s in summary["steps_fired"]] == [0, 1, 2, 3, 4]

@@ -250,3 +250,16 @@ def test_rtl_climbs_returns_and_lands_at_home() -> None:
     assert peak == pytest.approx(15.0, abs=0.5)
     assert model.on_ground and not model.armed
     assert math.hypot(model.body.position[0], model.body.position[1]) < 0.6
+
+
+def test_battery_drains_with_armed_time_only() -> None:
+    model = FlightModel(ParameterTable({"COM_DISARM_PRFLT": -1.0}))
+    fly(model, 5.0)
+    assert model.battery_remaining == 1.0
+    model.arm(5.0)
+    fly(model, 60.0, 5.0)
+    assert model.battery_remaining == pytest.approx(1.0 - 60.0 / 1200.0, abs=1e-6)
+    assert model.armable
+    model.armed_seconds = 1190.0
+    model.disarm(force=True)
+    assert not model.armable and model.arm(0.0) == TEMPORARILY_REJECTED

@@ -345,3 +345,65 @@ def test_tlog_is_readable_by_mavutil(tmp_path: Path) -> None:
     log.close()
     assert kinds.get("HEARTBEAT", 0) >= 1 and kinds.get("LOCAL_POSITION_NED", 0) >= 10
     assert kinds.get("COMMAND_ACK") == 1 and incoming == 1
+
+
+ACCEL_YAW_RATE = 0b0000_0100_0011_1111  # acceleration + yaw rate: what the onboard agent sends
+VELOCITY_ONLY = 0b0000_1101_1100_0111  # velocity only: the agent's watchdog brake
+
+
+def test_offboard_acceleration_with_yaw_rate_tilt_and_velocity_brake(fleet: Fleet) -> None:
+    client = agent_side(fleet, 3)
+    vehicle = fleet.vehicles[3]
+    try:
+        vehicle.place((0.0, 0.0, -5.0))  # start in the air, holding
+        assert client.command(4, mav.MAV_CMD_COMPONENT_ARM_DISARM, 1.0).result == 0
+
+        def push(north: float, yaw_rate: float) -> None:
+            client.conn.mav.set_position_target_local_ned_send(
+                0, 4, 1, mav.MAV_FRAME_LOCAL_NED, ACCEL_YAW_RATE, 0, 0, 0, 0, 0, 0,
+                north, 0.0, 0.0, 0.0, yaw_rate)
+
+        push(0.0, 0.0)
+        assert client.set_mode(4, 6, 0).result == mav.MAV_RESULT_ACCEPTED
+        yaw0 = vehicle.state.yaw
+        began = time.monotonic()
+        while time.monotonic() - began < 1.0:
+            push(2.0, 0.5)
+            time.sleep(0.05)
+        client.drain()  # older telemetry is still queued
+        attitude = client.wait("ATTITUDE", 1.0)
+        turned = time.monotonic() - began
+        assert attitude.yaw - yaw0 == pytest.approx(0.5 * turned, abs=0.1)
+        assert attitude.yawspeed == pytest.approx(0.5, abs=1e-3)
+        # Tilt produces the 2 m/s^2 north at the current yaw: |tilt| = atan(2 / g).
+        tilt = math.acos(math.cos(attitude.roll) * math.cos(attitude.pitch))
+        assert tilt == pytest.approx(math.atan2(2.0, 9.80665), abs=0.02)
+        assert attitude.pitch < 0.0  # mostly nose down: north is still mostly ahead
+        position = client.wait("GLOBAL_POSITION_INT", 1.0)
+        heading = math.radians(position.hdg / 100.0)
+        assert math.cos(heading - vehicle.state.yaw) > 0.99
+        assert vehicle.state.velocity[0] > 1.5
+        for _ in range(40):  # brake: velocity setpoint zero
+            client.conn.mav.set_position_target_local_ned_send(
+                0, 4, 1, mav.MAV_FRAME_LOCAL_NED, VELOCITY_ONLY, 0, 0, 0, 0.0, 0.0, 0.0,
+                0, 0, 0, 0, 0)
+            time.sleep(0.05)
+        assert math.hypot(*vehicle.state.velocity) < 0.2
+        assert vehicle.state.mode is FlightMode.OFFBOARD
+        client.command(4, mav.MAV_CMD_NAV_LAND)
+    finally:
+        client.close()
+
+
+def test_extra_output_streams_every_vehicle_to_a_gcs_port() -> None:
+    base = free_base_port(2)
+    gcs_port = free_base_port(1)
+    listener = MavClient(f"udpin:127.0.0.1:{gcs_port}")
+    try:
+        with Fleet(count=2, base_port=base, outputs=(("127.0.0.1", gcs_port),)):
+            assert listener.heartbeat(1) is not None and listener.heartbeat(2) is not None
+            # QGroundControl answers to the source port: the vehicle's own.
+            ack = listener.command(2, mav.MAV_CMD_REQUEST_MESSAGE, 0.0)
+            assert ack is not None and ack.result == mav.MAV_RESULT_ACCEPTED
+    finally:
+        listener.close()

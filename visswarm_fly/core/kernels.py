@@ -278,6 +278,7 @@ def render_image(
 @njit(cache=True)
 def react_image(
     img: NDArray[np.uint8],
+    words: NDArray[np.uint64],
     sin_t: NDArray[np.float64],
     cos_t: NDArray[np.float64],
     cos_p: NDArray[np.float64],
@@ -286,10 +287,18 @@ def react_image(
     s_att: float,
     response: int,
 ) -> tuple[float, float, float]:
-    """a_vis in L (m/s²) of a whole flat image (any source): lists its lit pixels, then reacts."""
+    """a_vis in L (m/s²) of a whole flat 0/1 image (any source): lists its lit pixels, then
+    reacts. `words` is the image's first 8·(len // 8) bytes viewed as uint64, so the scan
+    skips eight dark pixels at a time (most of a typical image is dark)."""
     lit = np.empty(img.shape[0], dtype=np.int32)
     n_lit = 0
-    for k in range(img.shape[0]):
+    for i in range(words.shape[0]):
+        if words[i] != 0:
+            for k in range(8 * i, 8 * i + 8):
+                if img[k] != 0:
+                    lit[n_lit] = k
+                    n_lit += 1
+    for k in range(8 * words.shape[0], img.shape[0]):
         if img[k] != 0:
             lit[n_lit] = k
             n_lit += 1

@@ -38,9 +38,13 @@ def visual_acceleration(
     if image.dtype != np.bool_:
         image = image != 0
     flat = np.ascontiguousarray(image).reshape(-1).view(np.uint8)
+    if flat.ctypes.data % 8:  # an offset view: copy so the uint64 words are aligned
+        flat = flat.copy()
+    words = flat[: 8 * (flat.shape[0] // 8)].view(np.uint64)
     a = kernels.react_image(
-        flat, *kernels.pixel_tables(h, w), float(s_rep), float(s_att), response_code(response)
-    )
+        flat, words, *kernels.pixel_tables(h, w), float(s_rep), float(s_att),
+        response_code(response),
+    )  # fmt: skip
     return np.array(a, dtype=np.float64)
 
 

@@ -25,7 +25,7 @@ pytestmark = [pytest.mark.integration, pytest.mark.timeout(150)]
 GLOBAL_POSITION_INT = 33
 
 
-def test_one_agent_flies_a_target_holds_on_stale_position_and_lands(tmp_path: Path) -> None:
+def test_one_agent_goto_swarm_target_stale_position_hold_land(tmp_path: Path) -> None:
     mav, zen = free_block(48), free_block(4)
     mission = write_mission(tmp_path / "m.yaml", 1, flight={"pose_timeout": 0.5})
     with Fleet(count=1, base_port=mav) as fleet:
@@ -33,6 +33,10 @@ def test_one_agent_flies_a_target_holds_on_stale_position_and_lands(tmp_path: Pa
         try:
             with agents_running([AgentProcess(1, mav, zen, 1, mission, tmp_path)]):
                 take_off(ground, 1)
+                status = ground.command(1, "goto", position=(0.0, 3.0, 6.0))
+                assert status.ack is not None and status.ack.accepted
+                ground.wait_for(1, lambda s: s.state == "goto" and s.position is not None
+                                and math.dist(s.position, (0.0, 3.0, 6.0)) < 0.5, 20.0, "goto")
                 s = swarm_on(ground, 1)
                 assert s.target is not None and s.position is not None
                 assert math.dist(s.target, s.position) < 1.0  # target := own position at swarm on

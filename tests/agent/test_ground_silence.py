@@ -34,7 +34,7 @@ def test_silent_ground_station_hold_then_land(tmp_path: Path) -> None:
                 ground.heartbeat_on = False
                 silent = time.monotonic()
                 s = ground.wait_for(1, lambda s: s.state == "hold", 5.0, "hold")
-                assert 2.0 <= time.monotonic() - silent < 4.0
+                assert 2.0 <= time.monotonic() - silent < 5.0  # after hold_after, before land_after
                 assert "ground station silent" in s.last_error
                 s = ground.wait_for(1, lambda s: s.state in ("landing", "idle"), 6.0, "landing")
                 assert time.monotonic() - silent >= 5.0

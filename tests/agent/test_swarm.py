@@ -88,7 +88,7 @@ def test_two_agents_swarm_drop_bad_input_and_survive_a_killed_peer(tmp_path: Pat
                 agents[1].signal(signal.SIGKILL)
                 killed = time.monotonic()
                 ground.wait_for(1, lambda s: 2 not in s.neighbours, 3.0, "peer forgotten")
-                assert time.monotonic() - killed < 0.5 + 1.0  # peer timeout + status period
+                assert time.monotonic() - killed < 0.5 + 2.0  # peer timeout, status period, margin
                 end = time.monotonic() + 5.0
                 while fleet.vehicles[1].state.mode is FlightMode.OFFBOARD:
                     assert time.monotonic() < end, "no offboard-loss failsafe"

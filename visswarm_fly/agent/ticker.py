@@ -239,6 +239,14 @@ class ControlLoop:
                 self.swarm.set_speed(effect.on, effect.target)
             elif isinstance(effect, lc.SwarmOff):
                 self._stop_commanding()
+            elif isinstance(effect, lc.SwarmOn):
+                position = self.vehicle.snapshot().position
+                if position is not None:
+                    self.swarm.start(position)  # target := where we are now, at once
+                else:
+                    self.swarm.release()  # no stale target; the worker then refuses
+                self.goto_ned = None
+                self.effects.put_nowait(effect)
             else:
                 if isinstance(effect, lc.Hold | lc.Land | lc.StopCommanding | lc.Goto):
                     self._stop_commanding()
@@ -271,10 +279,8 @@ class ControlLoop:
             self.goto_ned = target
             await self._enter_offboard(lambda: v.command_position_ned(target))
         elif isinstance(effect, lc.SwarmOn):
-            s = v.snapshot()
-            if s.position is None:
+            if self.swarm.target is None and self.swarm.direction is None:
                 raise VehicleError("swarm on: own position unknown")
-            self.swarm.start(s.position)  # target := where we are now
             await self._enter_offboard(lambda: v.command_acceleration(np.zeros(3), 0.0))
             swarming = self.commanding and self.life.state is lc.State.SWARM
             if self.watchdog is not None and swarming:

@@ -63,7 +63,7 @@ def draw_metrics(run_dir: Path, out: Path | None = None) -> Path:
     ax_d.axhline(SAFETY_DISTANCE, color="k", ls="--", lw=1.0, label="safety 3 m")
     ax_d.set_ylabel("distance [m]")
     ax_d.set_ylim(bottom=0.0)
-    ax_d.legend(loc="upper right", fontsize=8, ncol=3)
+    ax_d.legend(loc="lower right", fontsize=8, ncol=3)
     ax_p.plot(t, m[:, 3], color="tab:green", lw=1.2)
     ax_p.set_ylabel("polarization")
     ax_p.set_ylim(-0.02, 1.02)
@@ -99,6 +99,7 @@ def draw_trajectory(run_dir: Path, out: Path | None = None) -> Path:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.collections import LineCollection
 
     run_dir = Path(run_dir)
     data = _read_csv(run_dir / "trajectory.csv", 8)
@@ -108,16 +109,26 @@ def draw_trajectory(run_dir: Path, out: Path | None = None) -> Path:
     ids, firsts = np.unique(data[:, 1], return_index=True)
     cmap = plt.get_cmap("viridis")
     paths = np.split(data, firsts[1:]) if data.size else []
-    for k, rows in enumerate(paths):
-        t, x, y = rows[:, 0], rows[:, 2], rows[:, 3]
-        color = cmap(k / max(len(ids) - 1, 1))
+    colors = [cmap(k / max(len(ids) - 1, 1)) for k in range(len(paths))]
+    lines, dots, dot_colors = [], [], []
+    for rows, color in zip(paths, colors, strict=True):
+        t, xy = rows[:, 0], rows[:, 2:4]
         step = max(1, len(t) // _MAX_LINE_POINTS)
-        ax.plot(x[::step], y[::step], color=color, lw=0.8, alpha=0.8)
+        lines.append(xy[::step])
         marks = np.searchsorted(t, np.arange(t[0], t[-1] + 1e-9, MARKER_EVERY))
         marks = marks[marks < len(t)]
-        ax.plot(x[marks], y[marks], ".", color=color, ms=3)
-        ax.plot(x[0], y[0], "o", mfc="none", color=color, ms=5)
-        ax.plot(x[-1], y[-1], "x", color=color, ms=5)
+        dots.append(xy[marks])
+        dot_colors.extend([color] * len(marks))
+    if paths:
+        # One collection per kind, not one artist per agent: a 1000-agent run draws in ~1 s.
+        ax.add_collection(LineCollection(lines, colors=colors, linewidths=0.8, alpha=0.8))
+        every = np.concatenate(dots)
+        ax.scatter(every[:, 0], every[:, 1], s=4, c=dot_colors, marker=".")
+        starts = np.array([line[0] for line in lines])
+        ends = np.array([p[-1, 2:4] for p in paths])
+        ax.scatter(starts[:, 0], starts[:, 1], s=25, facecolors="none", edgecolors=colors)
+        ax.scatter(ends[:, 0], ends[:, 1], s=25, c=colors, marker="x")
+        ax.autoscale_view()
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x (east) [m]")
     ax.set_ylabel("y (north) [m]")

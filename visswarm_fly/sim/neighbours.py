@@ -58,7 +58,7 @@ class NeighbourIndex:
             pairs = np.zeros((0, 2), dtype=np.int64)
         src = vis[np.concatenate([pairs[:, 0], pairs[:, 1]])]
         dst = vis[np.concatenate([pairs[:, 1], pairs[:, 0]])]
-        order = np.lexsort((dst, src))
+        order = np.argsort(src * n + dst)  # by observer, then neighbour; keys are unique
         src, self._edge_dst = src[order], dst[order]
         self._edge_starts = np.searchsorted(src, np.arange(n + 1)).astype(np.int64)
 

@@ -22,14 +22,24 @@ with θ(r) = π/2 - π r/(h-1), φ(c) = 2π c/w, computed by numpy exactly as th
 from __future__ import annotations
 
 import math
+import os
 from functools import lru_cache
 
 import numba
 import numpy as np
 from numba import njit, prange
+from numba.core import config as numba_config
 from numpy.typing import NDArray
 
 RESPONSE_CODES = {"spherical": 0, "planar": 1}
+
+# Numba's own `workqueue` thread pool for the parallel batch, unless the user chose a layer:
+# with OpenMP (libgomp) threads spin-wait at every barrier, and on a machine whose cores
+# are busy with other work a 25-agent batch took 50x longer than serially (measured,
+# docs/performance.md); workqueue threads sleep instead. Must be set before the first
+# parallel call, which is why it is here and not in the simulator.
+if "NUMBA_THREADING_LAYER" not in os.environ:
+    numba_config.THREADING_LAYER = "workqueue"  # type: ignore[attr-defined]  # set at runtime
 
 # Below this value of cos θ(row)·cos θc the azimuth half-width is ill-conditioned (a row at
 # a pole, or a neighbour straight above/below): the whole row is scanned instead.

@@ -15,8 +15,9 @@ from numpy.typing import ArrayLike, NDArray
 from visswarm_fly.core import kernels
 from visswarm_fly.core.observation import as_centres, check_resolution
 
-# Below this many agents the parallel kernel's thread start-up costs more than it saves.
-PARALLEL_MIN_AGENTS = 4
+# Below this many agents the parallel kernel's thread hand-off costs more than it saves, and
+# on shared cores one descheduled worker stalls the whole call (docs/performance.md).
+PARALLEL_MIN_AGENTS = 32
 
 
 def response_code(response: str) -> int:

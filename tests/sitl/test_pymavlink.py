@@ -15,7 +15,7 @@ import pytest
 from pymavlink import mavutil
 
 from tests.sitl.helpers import MavClient, free_base_port
-from visswarm_fly.sitl import Fleet, FlightMode
+from visswarm_fly.sitl import Fleet, FlightMode, ned_to_geodetic
 
 pytestmark = pytest.mark.integration
 mav = mavutil.mavlink
@@ -25,7 +25,7 @@ ACCEL_ONLY = 0b0000_1100_0011_1111  # accelerations used; position, velocity, ya
 
 @pytest.fixture(scope="module")
 def fleet() -> Iterator[Fleet]:
-    with Fleet(count=6, base_port=free_base_port(6)) as running:
+    with Fleet(count=7, base_port=free_base_port(7)) as running:
         yield running
 
 
@@ -407,3 +407,62 @@ def test_extra_output_streams_every_vehicle_to_a_gcs_port() -> None:
             assert ack is not None and ack.result == mav.MAV_RESULT_ACCEPTED
     finally:
         listener.close()
+
+
+def test_reposition_by_command_int_and_kill(fleet: Fleet) -> None:
+    client = agent_side(fleet, 6)
+    vehicle = fleet.vehicles[6]
+    try:
+        here = vehicle.state.geodetic
+        target = ned_to_geodetic(vehicle.home, 4.0, -3.0, -6.0)
+
+        def reposition() -> int:
+            client.conn.mav.command_int_send(
+                7, 1, mav.MAV_FRAME_GLOBAL, mav.MAV_CMD_DO_REPOSITION, 0, 0, -1, 0, 0, NAN,
+                round(target.lat * 1e7), round(target.lon * 1e7), target.alt)
+            ack = client.wait("COMMAND_ACK", 2.0,
+                              lambda m: m.command == mav.MAV_CMD_DO_REPOSITION)
+            return int(ack.result)
+
+        assert here.alt == pytest.approx(300.0)
+        assert reposition() == mav.MAV_RESULT_TEMPORARILY_REJECTED  # on the ground
+        vehicle.place((0.0, 0.0, -6.0))
+        assert client.command(7, mav.MAV_CMD_COMPONENT_ARM_DISARM, 1.0).result == 0
+        assert reposition() == mav.MAV_RESULT_ACCEPTED
+        deadline = time.monotonic() + 10.0
+        while time.monotonic() < deadline:
+            p = vehicle.state.position
+            if math.dist(p, (4.0, -3.0, -6.0)) < 0.2:
+                break
+            time.sleep(0.1)
+        assert vehicle.state.position == pytest.approx((4.0, -3.0, -6.0), abs=0.2)
+        assert vehicle.state.mode is FlightMode.LOITER
+        # PROTOCOL_VERSION is not in pymavlink's dialects: the stub cannot send it.
+        ack = client.command(7, mav.MAV_CMD_REQUEST_PROTOCOL_VERSION, 1.0)
+        assert ack.result == mav.MAV_RESULT_UNSUPPORTED
+        client.command(7, mav.MAV_CMD_COMPONENT_ARM_DISARM, 0.0, 21196.0)  # kill: falls
+        deadline = time.monotonic() + 5.0
+        while not vehicle.state.landed and time.monotonic() < deadline:
+            time.sleep(0.1)
+        state = vehicle.state
+        assert state.landed and not state.armed and state.events.get("hard_landing") == 1
+    finally:
+        client.close()
+
+
+def test_fleet_restarts_and_refuses_a_taken_port() -> None:
+    base = free_base_port(1)
+    fleet = Fleet(count=1, base_port=base)
+    fleet.start()
+    try:
+        with pytest.raises(OSError):
+            Fleet(count=1, base_port=base).start()
+    finally:
+        fleet.stop()
+    assert fleet.vehicles[0].state.sysid == 1  # still readable after stop
+    with fleet:  # the same Fleet starts again on the same ports
+        client = MavClient(f"udpin:127.0.0.1:{base}")
+        try:
+            assert client.heartbeat(1) is not None
+        finally:
+            client.close()

@@ -53,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     fleet = Fleet(config)
     try:
-        fleet._open()
+        fleet.bind()
     except OSError as error:
         raise InputError(f"--base-port: cannot bind the vehicles' ports "
                          f"({config.listen_port(0)}..{config.listen_port(config.count - 1)}): "
@@ -70,8 +70,8 @@ def run(args: argparse.Namespace) -> int:
     try:
         fleet.run()
     finally:
-        fleet.stop()
         dropped = sum(v.stats["dropped"] for v in fleet.vehicles)
+        fleet.stop()
         print(f"sitl: stopped {config.count} vehicle(s) cleanly ({dropped} bad or unexpected "
               "inputs dropped)", file=sys.stderr)
     return 0

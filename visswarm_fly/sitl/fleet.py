@@ -84,13 +84,14 @@ class Fleet:
         self.late_ticks = 0  # physics steps run late, catching up after a CPU stall
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
+        self._bound = False
 
     # -- lifecycle ------------------------------------------------------------------
     def start(self) -> Fleet:
         """Bind every vehicle's socket and start flying. Raises OSError if a port is taken."""
         if self._thread is not None:
             return self
-        self._open()
+        self.bind()
         self._stop.clear()
         self._thread = threading.Thread(target=self.run, name="sitl-fleet", daemon=True)
         self._thread.start()
@@ -103,7 +104,8 @@ class Fleet:
             self._thread.join(timeout=5.0)
             self._thread = None
         for vehicle in self.vehicles:
-            vehicle.link.close()
+            vehicle.link.close()  # the vehicles stay readable (state, stats) after stop
+        self._bound = False
 
     def __enter__(self) -> Fleet:
         return self.start()
@@ -112,7 +114,12 @@ class Fleet:
                  tb: TracebackType | None) -> None:
         self.stop()
 
-    def _open(self) -> None:
+    def bind(self) -> None:
+        """Create the vehicles and bind their sockets (start() does it; the CLI calls it
+        before run()). Raises OSError, with nothing left open, if a port is taken."""
+        if self._bound:
+            return
+        self.vehicles = []
         cfg = self.config
         now, unix = time.monotonic(), time.time()
         if cfg.tlog_dir is not None:
@@ -130,6 +137,7 @@ class Fleet:
                     physics_hz=cfg.physics_hz,
                     uid=(0x5653_0000_0000_0000 | (cfg.base_port << 16) | sysid),
                     lock=self.lock))
+            self._bound = True
         except OSError:
             for vehicle in self.vehicles:
                 vehicle.link.close()

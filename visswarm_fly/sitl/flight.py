@@ -191,7 +191,14 @@ class FlightModel:
         if self.mode is FlightMode.OFFBOARD and not self.offboard_streaming(now):
             self._offboard_lost()
         accel, yaw_rate = self._command()
+        was_on_ground = self.body.on_ground
         self.body.step(dt, accel, yaw_rate, self.limits(), thrust=self.armed)
+        if self.body.on_ground and not was_on_ground and (
+            self.body.last_impact_speed > HARD_LANDING_MPS
+        ):
+            self.count("hard_landing")
+            self.notice(mavlink.MAV_SEVERITY_CRITICAL,
+                        f"Hard landing at {self.body.last_impact_speed:.1f} m/s")
         if self.armed:
             self.armed_seconds += dt
             self._landing_logic(now)
@@ -228,8 +235,6 @@ class FlightModel:
             return
         if self.has_flown and self.landed_since is None:
             self.landed_since = now
-            if self.body.last_impact_speed > HARD_LANDING_MPS:
-                self.count("hard_landing")
         p = self.params
         if not self.has_flown:
             if 0.0 < p["COM_DISARM_PRFLT"] < now - self.arm_time:

@@ -127,20 +127,13 @@ def main() -> int:
     print(f"machine: {machine()}")
     t_agent = median_us(agent_step, 3.0)
     t_swarm = median_us(swarm_step, 3.0) / 25
-    import numba
-
-    threads = numba.get_num_threads()
-    numba.set_num_threads(1)
-    t_swarm_serial = median_us(swarm_step, 3.0) / 25
-    numba.set_num_threads(threads)
     t_fused = median_us(fused, 2.0)
     t_render = median_us(lambda: render_observation(offsets, radius, RESOLUTION), 2.0)
     t_react = median_us(lambda: visual_acceleration(image, s_rep, s_att), 2.0)
     t_reference = median_us(reference, 3.0, max_calls=200)
     rows = [
         ("agent step, N=1 (SwarmController.step: observation + augmented control)", t_agent),
-        (f"agent step in a 25-agent batch (simulator form), per agent, {threads} threads", t_swarm),
-        ("agent step in a 25-agent batch, per agent, 1 thread", t_swarm_serial),
+        ("agent step in a 25-agent batch (simulator form), per agent", t_swarm),
         ("fused observation + visual kernel (visual_accelerations_batch, N=1)", t_fused),
         ("render_observation alone", t_render),
         ("visual_acceleration alone (whole-image scan)", t_react),
@@ -149,8 +142,7 @@ def main() -> int:
     for label, value in rows:
         print(f"  {label:<74} {value:>10.1f} us")
     print(f"  ratio reference / agent step N=1: {t_reference / t_agent:>8.0f}x")
-    best_batch = min(t_swarm, t_swarm_serial)
-    print(f"  ratio reference / agent step in the batch: {t_reference / best_batch:>8.0f}x")
+    print(f"  ratio reference / agent step in the batch: {t_reference / t_swarm:>8.0f}x")
     print(f"  ratio reference / fused kernel: {t_reference / t_fused:>8.0f}x")
     print("targets: agent step <= 25 us, >= 500x the reference")
     return 0

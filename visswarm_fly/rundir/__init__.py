@@ -15,7 +15,7 @@ The API (small and stable; the ground station records real flights with it):
     from visswarm_fly.rundir import RunWriter
     writer = RunWriter(out_dir, mission_name, agent_ids)
     writer.add_trajectory(t, ids, positions, velocities)   # one row per agent given
-    writer.add_metrics(t, positions, velocities, ids=None) # one metrics row (ids: pair counts)
+    writer.add_metrics(t, positions, velocities, ids=None) # one metrics row -> SwarmMetrics
     writer.record(t, ids, positions, velocities)           # both of the above
     writer.mark_step(t, index, how, name="")               # a fired mission step
     summary = writer.close(extra={...})                    # summary.json + plots

@@ -53,7 +53,7 @@ class RunWriter:
         self._count_davgmin = 0
         self._last_t = 0.0
         self._first_t: float | None = None
-        self._final_com: list[float] | None = None
+        self._final_com: FloatArray | None = None
         self._steps: list[dict[str, Any]] = []
         self._closed = False
 
@@ -90,18 +90,19 @@ class RunWriter:
         positions: npt.ArrayLike,
         velocities: npt.ArrayLike,
         ids: Sequence[int] | npt.NDArray[np.integer[Any]] | None = None,
-    ) -> None:
+    ) -> metrics.SwarmMetrics | None:
         """One metrics row for the agents given (the swarm: landed agents left out by the caller).
 
         `ids` name the rows of `positions` for counting distinct close pairs; without them
         the rows are taken to be `agent_ids` in order. With fewer than two agents the
-        distances are `nan`.
+        distances are `nan`. Returns the metrics written (None when no agent was given).
         """
         p = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
         v = np.asarray(velocities, dtype=np.float64).reshape(-1, 3)
         row_ids = np.asarray(self.agent_ids if ids is None else ids, dtype=np.int64)
         n = p.shape[0]
         nan = math.nan
+        now: metrics.SwarmMetrics | None = None
         if n == 0:
             values = [t] + [nan] * (len(METRICS_COLUMNS) - 1)
         else:
@@ -124,9 +125,10 @@ class RunWriter:
                 now.speed,
                 *now.com.tolist(),
             ]
-            self._final_com = [round(float(c), 4) for c in now.com]
+            self._final_com = now.com
         self._metrics.write(_METRICS_ROW % tuple(values))
         self._note_time(t)
+        return now
 
     def record(
         self,
@@ -176,7 +178,9 @@ class RunWriter:
             "pairs_below_3m": len(self._close_pairs),
             "close_pairs": [list(pair) for pair in sorted(self._close_pairs)][:100],
             "steps_fired": self._steps,
-            "final_com": self._final_com,
+            "final_com": (
+                None if self._final_com is None else [round(float(c), 4) for c in self._final_com]
+            ),
             "version": __version__,
         }
         summary.update(extra or {})

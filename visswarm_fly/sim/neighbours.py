@@ -42,6 +42,8 @@ class NeighbourIndex:
         self._visible_idx: IntArray = np.zeros(0, dtype=np.int64)
         self._edge_dst: IntArray = np.zeros(0, dtype=np.int64)
         self._edge_starts: IntArray = np.zeros(1, dtype=np.int64)
+        # All-pairs lists depend only on who is visible and observing: kept per agent set.
+        self._all_pairs: dict[bytes, tuple[bytes, tuple[IntArray, IntArray]]] = {}
 
     def update(self, positions: FloatArray, visible: BoolArray) -> None:
         """Index the `visible` agents (N,) at `positions` (N, 3), m, W."""
@@ -80,6 +82,16 @@ class NeighbourIndex:
             total = int(starts[-1])
             flat = np.repeat(lo - starts[:-1], counts) + np.arange(total, dtype=np.int64)
             return self._edge_dst[flat], starts
+        group_key = agents.tobytes()
+        state_key = observing.tobytes() + self._visible.tobytes()
+        cached = self._all_pairs.get(group_key)
+        if cached is not None and cached[0] == state_key:
+            return cached[1]
+        result = self._all_pairs_lists(agents, observing)
+        self._all_pairs[group_key] = (state_key, result)
+        return result
+
+    def _all_pairs_lists(self, agents: IntArray, observing: BoolArray) -> tuple[IntArray, IntArray]:
         vis = self._visible_idx
         m = len(vis)
         observers = agents[observing]

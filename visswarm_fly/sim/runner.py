@@ -35,7 +35,6 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from visswarm_fly.core import metrics
 from visswarm_fly.core.params import ControllerConfig, ObservationConfig
 from visswarm_fly.core.swarm_controller import SwarmController
 from visswarm_fly.mission.schema import (
@@ -202,18 +201,15 @@ class Simulation:
 
     # ------------------------------------------------------------------ one tick
 
-    def _swarm_state(self) -> tuple[FloatArray | None, float | None]:
-        members = self.state == SWARM
-        if not members.any():
-            return None, None
-        p, v = self.body.p[members], self.body.v[members]
-        return metrics.centre_of_mass(p), metrics.swarm_speed(v)
-
-    def _record(self, writer: RunWriter, t: float) -> None:
+    def _record(self, writer: RunWriter, t: float) -> tuple[FloatArray | None, float | None]:
+        """Write tick `t`; return the swarm's centre of mass and speed (None: no swarm)."""
         b = self.body
         writer.add_trajectory(t, self.ids, b.p, b.v)
         members = self.state == SWARM
-        writer.add_metrics(t, b.p[members], b.v[members], ids=self.ids[members])
+        now = writer.add_metrics(t, b.p[members], b.v[members], ids=self.ids[members])
+        if now is None:
+            return None, None
+        return now.com, now.speed
 
     def _commands(self) -> FloatArray:
         b = self.body
@@ -243,18 +239,21 @@ class Simulation:
             )
             command[group.agents[wanted]] = a[wanted]
         # Profiles and the hover brake: velocity tracking, clipped to max_accel by the physics.
-        desired = np.zeros((n, 3))
         climbing = self.state == CLIMB
-        desired[climbing, 2] = np.clip(
-            CLIMB_GAIN * (self.climb_to[climbing] - b.p[climbing, 2]), -CLIMB_RATE, CLIMB_RATE
-        )
         descending = self.state == DESCEND
-        desired[descending, 2] = -LAND_RATE
         braking = climbing | descending | (in_swarm & ~self.swarm_on)
-        command[braking] = PROFILE_GAIN * (desired[braking] - b.v[braking])
+        if braking.any():
+            desired = np.zeros((n, 3))
+            desired[climbing, 2] = np.clip(
+                CLIMB_GAIN * (self.climb_to[climbing] - b.p[climbing, 2]), -CLIMB_RATE, CLIMB_RATE
+            )
+            desired[descending, 2] = -LAND_RATE
+            command[braking] = PROFILE_GAIN * (desired[braking] - b.v[braking])
         return command
 
     def _transitions(self) -> None:
+        if not np.any((self.state == CLIMB) | (self.state == DESCEND)):
+            return
         b = self.body
         speed = np.linalg.norm(b.v, axis=1)
         arrived = (
@@ -283,13 +282,13 @@ class Simulation:
         try:
             for k in range(ticks + 1):
                 t = k / self.control_hz
-                com, speed = self._swarm_state()
+                # Record first: the steps act on commands, not on this tick's state.
+                com, speed = self._record(writer, t)
                 for fired in self.sequencer.due(t, com, speed):
                     self._fire(writer, fired)
-                self._record(writer, t)
                 if k == ticks:
                     break
-                if self.sequencer.finished and np.all(self.state == GROUND) and m.steps:
+                if self.sequencer.finished and m.steps and np.all(self.state == GROUND):
                     end = "landed"
                     break
                 command = self._commands()

@@ -15,9 +15,8 @@ from visswarm_fly.errors import InputError
 from visswarm_fly.sitl.fleet import load_fleet_file, parse_fleet
 
 REPO = Path(__file__).resolve().parents[2]
-# `python -m visswarm_fly.sitl` is exactly the `visswarm-fly sitl` subcommand (same
-# add_arguments/run); it does not need the other subcommands' modules to import.
-SITL = [sys.executable, "-m", "visswarm_fly.sitl"]
+# The real console entry point (`visswarm-fly` = visswarm_fly.cli:main).
+SITL = [sys.executable, "-m", "visswarm_fly.cli", "sitl"]
 
 
 @pytest.mark.integration
@@ -41,6 +40,16 @@ def test_sitl_process_serves_two_vehicles_and_stops_on_ctrl_c(tmp_path: Path) ->
     assert process.returncode == 0, err
     assert "stopped 2 vehicle(s) cleanly" in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["vehicle1.tlog", "vehicle2.tlog"]
+
+
+@pytest.mark.integration
+def test_standalone_module_entry_point_matches_the_subcommand(tmp_path: Path) -> None:
+    path = tmp_path / "fleet.yaml"
+    path.write_text("count: 0\n")
+    result = subprocess.run([sys.executable, "-m", "visswarm_fly.sitl", "--fleet", str(path)],
+                            capture_output=True, text=True, cwd=REPO, timeout=30)
+    assert result.returncode == 2
+    assert result.stderr.strip() == f"visswarm-fly sitl: {path}: count: must be >= 1, got 0"
 
 
 @pytest.mark.parametrize(

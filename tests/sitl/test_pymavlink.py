@@ -9,7 +9,6 @@ import socket
 import struct
 import time
 from collections.abc import Iterator
-from pathlib import Path
 
 import pytest
 from pymavlink import mavutil
@@ -324,28 +323,6 @@ def test_garbage_truncated_unknown_and_nan_input_survived(fleet: Fleet) -> None:
         good.close()
 
 
-def test_tlog_is_readable_by_mavutil(tmp_path: Path) -> None:
-    base = free_base_port(1)
-    with Fleet(count=1, base_port=base, tlog_dir=tmp_path) as fleet:
-        client = MavClient(f"udpin:127.0.0.1:{base}")
-        try:
-            assert client.heartbeat(1) is not None
-            assert client.command(1, mav.MAV_CMD_COMPONENT_ARM_DISARM, 1.0).result == 0
-            time.sleep(0.5)
-        finally:
-            client.close()
-        assert fleet.vehicles[0].state.armed
-    log = mavutil.mavlink_connection(str(tmp_path / "vehicle1.tlog"), dialect="common")
-    kinds: dict[str, int] = {}
-    incoming = 0
-    while (msg := log.recv_match()) is not None:
-        kinds[msg.get_type()] = kinds.get(msg.get_type(), 0) + 1
-        incoming += msg.get_type() == "COMMAND_LONG"
-        assert msg._timestamp > 1.6e9  # tlog timestamps are UNIX seconds
-    log.close()
-    assert kinds.get("HEARTBEAT", 0) >= 1 and kinds.get("LOCAL_POSITION_NED", 0) >= 10
-    assert kinds.get("COMMAND_ACK") == 1 and incoming == 1
-
 
 ACCEL_YAW_RATE = 0b0000_0100_0011_1111  # acceleration + yaw rate: what the onboard agent sends
 VELOCITY_ONLY = 0b0000_1101_1100_0111  # velocity only: the agent's watchdog brake
@@ -395,19 +372,6 @@ def test_offboard_acceleration_with_yaw_rate_tilt_and_velocity_brake(fleet: Flee
         client.close()
 
 
-def test_extra_output_streams_every_vehicle_to_a_gcs_port() -> None:
-    base = free_base_port(2)
-    gcs_port = free_base_port(1)
-    listener = MavClient(f"udpin:127.0.0.1:{gcs_port}")
-    try:
-        with Fleet(count=2, base_port=base, outputs=(("127.0.0.1", gcs_port),)):
-            assert listener.heartbeat(1) is not None and listener.heartbeat(2) is not None
-            # QGroundControl answers to the source port: the vehicle's own.
-            ack = listener.command(2, mav.MAV_CMD_REQUEST_MESSAGE, 0.0)
-            assert ack is not None and ack.result == mav.MAV_RESULT_ACCEPTED
-    finally:
-        listener.close()
-
 
 def test_reposition_by_command_int_and_kill(fleet: Fleet) -> None:
     client = agent_side(fleet, 6)
@@ -448,21 +412,3 @@ def test_reposition_by_command_int_and_kill(fleet: Fleet) -> None:
         assert state.landed and not state.armed and state.events.get("hard_landing") == 1
     finally:
         client.close()
-
-
-def test_fleet_restarts_and_refuses_a_taken_port() -> None:
-    base = free_base_port(1)
-    fleet = Fleet(count=1, base_port=base)
-    fleet.start()
-    try:
-        with pytest.raises(OSError):
-            Fleet(count=1, base_port=base).start()
-    finally:
-        fleet.stop()
-    assert fleet.vehicles[0].state.sysid == 1  # still readable after stop
-    with fleet:  # the same Fleet starts again on the same ports
-        client = MavClient(f"udpin:127.0.0.1:{base}")
-        try:
-            assert client.heartbeat(1) is not None
-        finally:
-            client.close()

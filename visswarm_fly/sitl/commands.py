@@ -19,7 +19,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from visswarm_fly.sitl.flight import ACCEPTED, DENIED, TEMPORARILY_REJECTED
 from visswarm_fly.sitl.geodesy import GeoPoint, geodetic_to_ned
 from visswarm_fly.sitl.modes import MainMode, flight_mode_from_request
-from visswarm_fly.sitl.telemetry import DEFAULT_RATES_HZ, TelemetryBuilder
+from visswarm_fly.sitl.telemetry import DEFAULT_RATES_HZ
 
 if TYPE_CHECKING:
     from visswarm_fly.sitl.vehicle import Vehicle
@@ -131,7 +131,7 @@ class CommandHandler:
         AMSL in param7; NaN (or 0 in COMMAND_INT) keeps the current coordinate."""
         v = self.vehicle
         body = v.model.body
-        here = TelemetryBuilder.position(v.telemetry, v.model)
+        here = v.telemetry.position(v.model)
         scale = 1e-7 if is_int else 1.0
         lat = p[4] * scale if math.isfinite(p[4]) and (p[4] != 0 or not is_int) else here.lat
         lon = p[5] * scale if math.isfinite(p[5]) and (p[5] != 0 or not is_int) else here.lon

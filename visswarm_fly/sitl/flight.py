@@ -8,7 +8,6 @@ ground); results are MAV_RESULT codes as PX4 returns them.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import common as mavlink
@@ -156,10 +155,7 @@ class FlightModel:
         if mode is FlightMode.TAKEOFF:
             return self.takeoff(NAN, home_alt)
         if mode is FlightMode.RTL:
-            if not self.armed or self.on_ground:
-                return TEMPORARILY_REJECTED
-            self._enter_rtl()
-            return ACCEPTED
+            return self.return_to_launch()
         if mode is FlightMode.LAND:
             self._enter_land()
             return ACCEPTED
@@ -171,7 +167,11 @@ class FlightModel:
         return ACCEPTED
 
     def return_to_launch(self) -> int:
-        return self.set_mode(FlightMode.RTL, 0.0, 0.0)
+        """Climb to max(height, RTL_RETURN_ALT), fly home, land; refused on the ground."""
+        if not self.armed or self.on_ground:
+            return TEMPORARILY_REJECTED
+        self._enter_rtl()
+        return ACCEPTED
 
     def reposition(self, target: Vec3) -> int:
         """Fly to and hold a local NED point (DO_REPOSITION): LOITER there."""
@@ -301,7 +301,3 @@ class FlightModel:
         self.body.on_ground = position[2] >= 0.0
         if self.mode in (FlightMode.LOITER, FlightMode.POSCTL):
             self._enter_hold(self.mode)
-
-    @staticmethod
-    def params_from(overrides: Mapping[str, float] | None) -> ParameterTable:
-        return ParameterTable(overrides)

@@ -235,3 +235,21 @@ def land(ground: GroundLink, agent_id: int) -> None:
     status = ground.command(agent_id, "land")
     assert status.ack is not None and status.ack.accepted, status.ack
     ground.wait_for(agent_id, lambda s: s.state == "idle" and not s.in_air, 40.0, "landed")
+
+
+def set_mode(mav_base: int, index: int, main_mode: int, sub_mode: int) -> None:
+    """A pilot's ground tool switches SITL vehicle `index` to a PX4 custom mode."""
+    from pymavlink import mavutil
+
+    conn = mavutil.mavlink_connection(f"udpout:127.0.0.1:{mav_base + 40 + index}",
+                                      source_system=251, source_component=190)
+    try:
+        for _ in range(3):
+            conn.mav.command_long_send(index + 1, 1, 176, 0, 1, main_mode, sub_mode, 0, 0, 0, 0)
+            ack = conn.recv_match(type="COMMAND_ACK", blocking=True, timeout=0.5)
+            if ack is not None and ack.command == 176:
+                assert ack.result == 0, ack
+                return
+    finally:
+        conn.close()
+    raise AssertionError("DO_SET_MODE not acknowledged")

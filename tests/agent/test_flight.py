@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 from pathlib import Path
 
 import pytest
@@ -15,14 +16,16 @@ from tests.agent.harness import (
     free_block,
     land,
     set_message_interval,
+    set_mode,
     swarm_on,
     take_off,
     write_mission,
 )
-from visswarm_fly.sitl import Fleet
+from visswarm_fly.sitl import Fleet, FlightMode
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(150)]
 GLOBAL_POSITION_INT = 33
+PX4_AUTO, PX4_AUTO_LOITER = 4, 3  # PX4 custom main mode AUTO, sub mode LOITER (Hold)
 
 
 def test_one_agent_goto_swarm_target_stale_position_hold_land(tmp_path: Path) -> None:
@@ -46,6 +49,15 @@ def test_one_agent_goto_swarm_target_stale_position_hold_land(tmp_path: Path) ->
                                 and math.dist(s.position, (0.0, 8.0, 6.0)) < 1.5, 30.0, "target")
                 p = enu_of(fleet.vehicles[0].state.position, 0)
                 assert math.dist(p, (0.0, 8.0, 6.0)) < 2.0  # the vehicle agrees with the status
+
+                # A pilot takes the vehicle out of offboard: failsafe, the agent stops
+                # commanding and does not take it back; only a command re-enters.
+                set_mode(mav, 0, PX4_AUTO, PX4_AUTO_LOITER)
+                s = ground.wait_for(1, lambda s: s.state == "failsafe", 5.0, "failsafe")
+                assert "offboard lost" in s.last_error
+                time.sleep(1.0)
+                assert fleet.vehicles[0].state.mode is FlightMode.LOITER
+                swarm_on(ground, 1)
 
                 refused = ground.command(1, "takeoff", altitude=5.0)
                 assert refused.ack is not None and not refused.ack.accepted

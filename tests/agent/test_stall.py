@@ -29,10 +29,18 @@ def speed(fleet: Fleet) -> float:
     return math.hypot(*fleet.vehicles[0].state.velocity)
 
 
-def test_stalled_loop_is_braked_then_held_by_the_watchdog(tmp_path: Path) -> None:
+@pytest.mark.parametrize(
+    "heading_rate",
+    [0.0, 0.2],  # MAVSDK Offboard setpoints (re-sent by MAVSDK); direct accel + yaw rate
+    ids=["offboard-plugin", "direct-yaw-rate"],
+)
+def test_stalled_loop_is_braked_then_held_by_the_watchdog(
+    tmp_path: Path, heading_rate: float
+) -> None:
     mav, zen = free_block(48), free_block(4)
     mission = write_mission(tmp_path / "m.yaml", 1,
-                            flight={"stall_timeout": 0.2, "brake_time": 1.0})
+                            flight={"stall_timeout": 0.2, "brake_time": 1.0},
+                            observation={"heading_rate": heading_rate})
     with Fleet(count=1, base_port=mav) as fleet:
         ground = GroundLink(zen, 1)
         try:

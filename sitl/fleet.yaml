@@ -20,7 +20,7 @@ homes: null
 #  - {north: 0.0, east: 0.0}
 #  - {lat: 50.07645, lon: 14.41810, alt: 300.0}
 
-physics_hz: 100   # Hz, physics and telemetry scheduler rate (>= 50)
+physics_hz: 100   # Hz, physics and telemetry scheduler rate (>= 100)
 lag: 0.1          # s, first-order lag between commanded and actual acceleration
 
 # Wind, as the disturbance acceleration it causes (m/s^2, NED): steady + seeded gusts.

@@ -253,7 +253,7 @@ def parse_fleet(data: Any, path: Path) -> FleetConfig:
     if "spacing" in top:
         changes["spacing"] = _number(path, "spacing", top["spacing"], 0.0)
     if "physics_hz" in top:
-        changes["physics_hz"] = _number(path, "physics_hz", top["physics_hz"], 50.0)
+        changes["physics_hz"] = _number(path, "physics_hz", top["physics_hz"], 100.0)
     if "lag" in top:
         changes["lag"] = _number(path, "lag", top["lag"], 0.0)
     if top.get("homes") is not None:

@@ -44,11 +44,11 @@ class Scenario:
 
 
 SCENARIOS = (
-    Scenario("25 agents, unlimited range", "shared-goal.yaml", 25, (5, 5, 1), 20.0, 50.0, {}, {}),
-    Scenario("100 agents, unlimited range", "shared-goal.yaml", 100, (5, 5, 1), 6.0, 5.0, {}, {}),
+    Scenario("25 agents, unlimited range", "shared-goal.yaml", 25, (5, 5, 1), 60.0, 50.0, {}, {}),
+    Scenario("100 agents, unlimited range", "shared-goal.yaml", 100, (5, 5, 1), 12.0, 5.0, {}, {}),
     Scenario(
         "1000 agents, planar, 15 m range", "no-goal-planar.yaml", 1000, (5, 5, 1), 3.0, 1.0,
-        {"range": 15.0}, {"response": "planar", "s_att": 3.5},
+        {"range": 15.0}, {"response": "planar", "s_att": 3.0},
     ),
 )  # fmt: skip
 

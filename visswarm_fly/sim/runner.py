@@ -138,9 +138,9 @@ class Simulation:
             o.range + NOISE_MARGIN * o.noise_std for o in observations if o.range is not None
         ]
         self.index = NeighbourIndex(max(ranges) if ranges else None)
-        self.heading_rates = np.array(
-            [mission.observation_for(i).heading_rate for i in mission.agent_ids]
-        )
+        self.heading_rates = np.zeros(n)  # rad/s, what each agent's controller asks for
+        for group in self.groups:
+            self.heading_rates[group.agents] = group.controller.heading_rates
         self.sequencer = StepSequencer(mission.steps)
 
     def _make_groups(self) -> tuple[list[_Group], IntArray, IntArray]:

@@ -58,7 +58,7 @@ def neighbour_sets(draw: st.DrawFn) -> tuple[np.ndarray, float]:
     return np.array(rows, dtype=np.float64).reshape(-1, 3), radius
 
 
-@settings(max_examples=80)
+@settings(max_examples=100)
 @given(neighbour_sets(), st.sampled_from(RESOLUTIONS), st.sampled_from(["spherical", "planar"]))
 def test_fast_equals_reference(
     case: tuple[np.ndarray, float], resolution: tuple[int, int], response: str
@@ -76,7 +76,7 @@ def test_fast_equals_reference(
     assert_same_acceleration(fused[0], ref_a, ref_image)
 
 
-@settings(max_examples=25)
+@settings(max_examples=30)
 @given(
     st.lists(neighbour_sets(), min_size=1, max_size=9),
     st.sampled_from(RESOLUTIONS),
@@ -96,8 +96,7 @@ def test_batch_equals_one_agent_at_a_time(
         image = render_observation(centres, radius, resolution)
         single = visual_acceleration(image, 80.0, 2.7, response)
         assert_same_acceleration(batch[i], single, image)
-    for images in kernels.SCRATCH._store.values():  # every scratch image is all-zero again
-        assert not images[0].any()
+    assert kernels.SCRATCH.is_clear()  # every scratch image is all-zero again
 
 
 def test_batch_edge_cases() -> None:

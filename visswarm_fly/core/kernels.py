@@ -2,9 +2,11 @@
 
 The direct method tests every pixel against every neighbour (h·w·N tests). These kernels
 touch only the pixels a neighbour can cover: the rows of its elevation interval
-θc ± α (α = asin(R/|c|), its angular radius) and, in each such row, the columns of the
-azimuth interval φc ± Δφ(θ) where the row crosses the cap. Both intervals get one pixel of
-margin and the exact per-pixel rule of the spec decides inside them, with the same
+θc ± α (α = asin(R/|c|), its angular radius) and the columns of its azimuth interval:
+for a small cap away from the poles one range for all rows, φc ± asin(sin α / cos θc);
+otherwise a range per row, φc ± Δφ(θ) where that row crosses the cap, and whole rows
+where the cap reaches a pole. Ranges across the azimuth seam wrap. Every range gets one
+pixel of margin and the exact per-pixel rule of the spec decides inside, with the same
 floating-point expression as the reference, so the image is bit-identical to it.
 
 Every newly lit pixel is appended to a `lit` list; the controller sums area and edges over
@@ -45,7 +47,8 @@ if "NUMBA_THREADING_LAYER" not in os.environ:
 # a pole, or a neighbour straight above/below): the whole row is scanned instead.
 _POLE_GUARD = 1e-6
 # One column range per cap (a box) when the cap is small (sin α / cos θc below this) and
-# stays below this latitude (rad); the box then covers at most ~30% more pixels than the cap.
+# stays below this latitude (rad): the box's extra corner pixels (about 4/π of the cap,
+# plus margins) cost less than a range per row (measured: 6 vs 9 µs for the bench scene).
 _BOX_MAX_SIN = 0.35
 _BOX_MAX_LATITUDE = 1.2
 
@@ -408,6 +411,10 @@ class ScratchImages:
 
     def __init__(self) -> None:
         self._store: dict[tuple[int, int, int], tuple[NDArray[np.uint8], NDArray[np.int32]]] = {}
+
+    def is_clear(self) -> bool:
+        """True when every scratch image is all-zero (the invariant between calls)."""
+        return not any(images.any() for images, _ in self._store.values())
 
     def get(self, h: int, w: int, blocks: int) -> tuple[NDArray[np.uint8], NDArray[np.int32]]:
         key = (h, w, blocks)

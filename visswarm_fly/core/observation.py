@@ -22,11 +22,12 @@ _UVDAR_GAPS_ARRAY = np.array(UVDAR_GAPS, dtype=np.float64)
 
 
 def check_resolution(resolution: tuple[int, int]) -> tuple[int, int]:
-    """(h, w) as ints, h >= 2 (θ needs two rows) and w >= 1; else ValueError."""
+    """(h, w) as ints, h >= 2 (θ needs two rows), w >= 1 and h·w < 2³¹ (the kernels index
+    pixels with int32); else ValueError."""
     if len(resolution) != 2:
         raise ValueError(f"resolution must be (h, w), got {resolution}")
     h, w = int(resolution[0]), int(resolution[1])
-    if h < 2 or w < 1:
+    if h < 2 or w < 1 or h * w >= 2**31:
         raise ValueError(f"resolution must be (h >= 2, w >= 1), got {tuple(resolution)}")
     return h, w
 

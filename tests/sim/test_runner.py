@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from tests.sim.missions import make_mission, simulate
+from visswarm_fly.sim.runner import Simulation
 
 CONTROL_HZ = 30
 
@@ -161,3 +162,18 @@ def test_swarm_off_brakes_to_a_hover(tmp_path: Path) -> None:
     traj = _trajectory(simulate(tmp_path, mission).out_dir)
     assert np.linalg.norm(traj[8 * CONTROL_HZ, :, 5:8], axis=1).min() > 0.5
     assert np.linalg.norm(traj[-1, :, 5:8], axis=1).max() < 0.05
+
+
+def test_groups_with_their_own_configs_get_their_own_controllers(tmp_path: Path) -> None:
+    mission = make_mission(
+        sim={"duration": 6.0, "max_speed": 3.0},
+        groups=[{"agents": [1, 2], "controller": {"drag": 0.5}, "sim": {"max_speed": 0.5}}],
+        steps=[{"at": 0.0, "target": {"agents": "all", "direction": [0.0, 1.0, 0.0]}}],
+    )
+    simulation = Simulation(mission, tmp_path / "run", plots=False)
+    assert [g.agents.tolist() for g in simulation.groups] == [[0, 1], [2, 3]]
+    simulation.run()
+    traj = _trajectory(tmp_path / "run")
+    speed = np.linalg.norm(traj[:, :, 5:8], axis=2)
+    assert speed[:, :2].max() <= 0.5 + 1e-3  # the group's own limit
+    assert speed[:, 2:].max() > 2.0

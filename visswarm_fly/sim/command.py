@@ -15,7 +15,8 @@ from pathlib import Path
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("mission", metavar="MISSION", type=Path, help="a mission file (YAML)")
     parser.add_argument(
-        "--out", type=Path, default=None, help="run directory (default runs/<mission>-<time>)"
+        "--out", type=Path, default=None, metavar="DIR",
+        help="run directory (default runs/<mission>-<time>)",
     )
     parser.add_argument(
         "--agents", type=int, default=None, metavar="N",

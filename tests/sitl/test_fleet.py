@@ -67,3 +67,22 @@ def test_fleet_restarts_and_refuses_a_taken_port() -> None:
             assert client.heartbeat(1) is not None
         finally:
             client.close()
+
+
+def test_a_failing_vehicle_does_not_stop_the_others() -> None:
+    base = free_base_port(2)
+    with Fleet(count=2, base_port=base) as fleet:
+        broken = fleet.vehicles[0]
+
+        def fault(now: float, dt: float) -> None:  # injected bug in vehicle 1's model
+            raise ZeroDivisionError("injected")
+
+        with fleet.lock:
+            broken.model.step = fault  # type: ignore[method-assign]
+        client = MavClient(f"udpin:127.0.0.1:{base + 1}")
+        try:
+            assert client.heartbeat(2) is not None
+            assert client.count("LOCAL_POSITION_NED", 0.5, 2) >= 10
+        finally:
+            client.close()
+        assert broken.state.stats["tick_error"] > 10

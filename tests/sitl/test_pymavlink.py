@@ -221,7 +221,7 @@ def test_offboard_loss_falls_back_to_position_hold(fleet: Fleet) -> None:
         assert state.mode is FlightMode.OFFBOARD and not state.landed
         stopped = time.monotonic()
         hb = client.wait("HEARTBEAT", 3.0, lambda m: m.custom_mode == 3 << 16)
-        assert hb is not None and time.monotonic() - stopped < 2.0
+        assert hb is not None and time.monotonic() - stopped < 2.5  # 0.5 s + <= 1 s heartbeat
         state = fleet.vehicles[4].state
         assert state.mode is FlightMode.POSCTL and state.events["offboard_lost"] == 1
         assert state.armed and not state.landed

@@ -13,7 +13,7 @@ import logging
 import selectors
 import threading
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from types import TracebackType
@@ -166,11 +166,11 @@ class Fleet:
                         steps = 0
                         while next_tick <= now:
                             for vehicle in self.vehicles:
-                                vehicle.step(next_tick)
+                                self._guarded(vehicle, vehicle.step, next_tick)
                             next_tick += dt
                             steps += 1
                         for vehicle in self.vehicles:
-                            vehicle.send_due(now)
+                            self._guarded(vehicle, vehicle.send_due, now)
                     self.ticks += steps
                     self.late_ticks += steps - 1
                     continue
@@ -182,6 +182,14 @@ class Fleet:
                             vehicle.receive(data, address, time.monotonic())
         finally:
             selector.close()
+
+    @staticmethod
+    def _guarded(vehicle: Vehicle, action: Callable[[float], None], when: float) -> None:
+        # A bug in one vehicle must not stop the scheduler (and every other vehicle).
+        try:
+            action(when)
+        except Exception as error:
+            vehicle.drop("tick_error", repr(error))
 
     def request_stop(self) -> None:
         """Ask a loop started with run() to end (e.g. from a signal handler)."""

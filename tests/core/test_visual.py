@@ -77,6 +77,13 @@ def test_rows_beyond_the_poles_do_not_count_as_dark() -> None:
     # term cancels by symmetry.
     np.testing.assert_array_equal(visual_acceleration(full, s_rep=0.0, s_att=1.0), [0.0, 0.0, 0.0])
     np.testing.assert_allclose(visual_acceleration(full), [0.0, 0.0, 0.0], atol=1e-12)
+    # The northern hemisphere (rows 0..90): its only edges are row 90 (θ = 0 exactly, so
+    # zero vertical weight sin θ cos θ). Row 0 counted as an edge would add 360 pixels of
+    # weight cos θ(0) > 0 (~6e-17 each) to the vertical component.
+    north = np.zeros((H, W), bool)
+    north[:91] = True
+    for response in ("spherical", "planar"):
+        assert visual_acceleration(north, s_rep=0.0, s_att=1.0, response=response)[2] == 0.0
 
 
 def test_any_truthy_image_and_bad_arguments() -> None:

@@ -263,3 +263,15 @@ def test_battery_drains_with_armed_time_only() -> None:
     model.armed_seconds = 1190.0
     model.disarm(force=True)
     assert not model.armable and model.arm(0.0) == TEMPORARILY_REJECTED
+
+
+def test_forced_disarm_in_the_air_falls_and_counts_a_hard_landing() -> None:
+    model = FlightModel(ParameterTable())
+    model.set_state((0.0, 0.0, -8.0))
+    model.arm(0.0)
+    now = fly(model, 0.5)
+    assert model.disarm(force=False) == TEMPORARILY_REJECTED
+    assert model.disarm(force=True) == ACCEPTED and not model.armed
+    fly(model, 2.0, now)
+    assert model.on_ground and model.events["hard_landing"] == 1
+    assert model.body.last_impact_speed == pytest.approx(math.sqrt(2 * 9.80665 * 8.0), rel=0.05)

@@ -373,7 +373,7 @@ def test_offboard_acceleration_with_yaw_rate_tilt_and_velocity_brake(fleet: Flee
 
 
 
-def test_reposition_by_command_int_and_kill(fleet: Fleet) -> None:
+def test_reposition_by_command_int_and_flight_termination(fleet: Fleet) -> None:
     client = agent_side(fleet, 6)
     vehicle = fleet.vehicles[6]
     try:
@@ -404,7 +404,7 @@ def test_reposition_by_command_int_and_kill(fleet: Fleet) -> None:
         # PROTOCOL_VERSION is not in pymavlink's dialects: the stub cannot send it.
         ack = client.command(7, mav.MAV_CMD_REQUEST_PROTOCOL_VERSION, 1.0)
         assert ack.result == mav.MAV_RESULT_UNSUPPORTED
-        client.command(7, mav.MAV_CMD_COMPONENT_ARM_DISARM, 0.0, 21196.0)  # kill: falls
+        assert client.command(7, mav.MAV_CMD_DO_FLIGHTTERMINATION, 1.0).result == 0  # falls
         deadline = time.monotonic() + 5.0
         while not vehicle.state.landed and time.monotonic() < deadline:
             time.sleep(0.1)

@@ -78,6 +78,12 @@ class CommandHandler:
                 return DENIED
             force = round(p[1]) == FORCE_MAGIC if math.isfinite(p[1]) else False
             return model.arm(v.now) if p[0] == 1.0 else model.disarm(force)
+        if command == mavlink.MAV_CMD_DO_FLIGHTTERMINATION:
+            if not math.isfinite(p[0]):
+                return DENIED
+            # PX4: motors off at once, whatever the state (the vehicle falls).
+            return model.disarm(force=True, reason="flight termination") if p[0] > 0.5 else (
+                ACCEPTED)
         if command == mavlink.MAV_CMD_NAV_TAKEOFF:
             return model.takeoff(p[6], v.home.alt)
         if command == mavlink.MAV_CMD_NAV_LAND:

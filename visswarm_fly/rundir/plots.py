@@ -56,7 +56,9 @@ def draw_metrics(run_dir: Path, out: Path | None = None) -> Path:
     run_dir = Path(run_dir)
     m = _read_csv(run_dir / "metrics.csv", 11)
     t = m[:, 0]
-    fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True, constrained_layout=True)
+    # Fixed margins: constrained_layout would cost as much as drawing the figure.
+    fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
+    fig.subplots_adjust(left=0.09, right=0.98, bottom=0.07, top=0.95, hspace=0.08)
     ax_d, ax_p, ax_s = axes
     ax_d.plot(t, m[:, 1], color="tab:red", lw=1.2, label="$d_{min}$")
     ax_d.plot(t, m[:, 2], color="tab:blue", lw=1.2, label="$d_{avgmin}$")
@@ -103,7 +105,8 @@ def draw_trajectory(run_dir: Path, out: Path | None = None) -> Path:
 
     run_dir = Path(run_dir)
     data = _read_csv(run_dir / "trajectory.csv", 8)
-    fig, ax = plt.subplots(figsize=(7, 7), constrained_layout=True)
+    fig, ax = plt.subplots(figsize=(7, 7))
+    fig.subplots_adjust(left=0.1, right=0.97, bottom=0.08, top=0.95)
     # Group rows by id once (stable sort keeps each agent's rows in time order).
     data = data[np.argsort(data[:, 1], kind="stable")]
     ids, firsts = np.unique(data[:, 1], return_index=True)

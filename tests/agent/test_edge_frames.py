@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from visswarm_fly.agent.vehicle import (
+from visswarm_fly.agent.setpoints import (
     MASK_ACCEL_YAW_RATE,
     MASK_POSITION_YAW_RATE,
     MASK_VELOCITY_YAW_RATE,

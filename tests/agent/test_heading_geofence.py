@@ -15,7 +15,6 @@ from tests.agent.harness import (
     agents_running,
     enu_of,
     free_block,
-    land,
     swarm_on,
     take_off,
     write_mission,
@@ -54,6 +53,5 @@ def test_heading_rate_is_flown_and_geofence_breach_holds(tmp_path: Path) -> None
                 assert 10.0 < y < 14.0  # stopped just past the fence, not at the target
                 assert vehicle.state.mode is FlightMode.LOITER
                 assert math.hypot(*vehicle.state.velocity) < 0.5
-                land(ground, 1)
         finally:
             ground.close()

@@ -14,7 +14,6 @@ from tests.agent.harness import (
     GroundLink,
     agents_running,
     free_block,
-    land,
     swarm_on,
     take_off,
     write_mission,
@@ -69,6 +68,5 @@ def test_stalled_loop_is_braked_then_held_by_the_watchdog(
                 time.sleep(1.0)  # the resumed loop must not take the vehicle back
                 assert fleet.vehicles[0].state.mode is not FlightMode.OFFBOARD
                 assert speed(fleet) < 0.5
-                land(ground, 1)
         finally:
             ground.close()

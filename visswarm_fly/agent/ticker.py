@@ -31,10 +31,11 @@ from visswarm_fly.agent.safety import (
     ground_link_verdict,
     own_position_verdict,
 )
+from visswarm_fly.agent.status_report import build_status, run_summary
 from visswarm_fly.agent.vehicle import Vehicle, VehicleError
 from visswarm_fly.agent.watchdog import Watchdog
 from visswarm_fly.fadar.exchange import CommandChannel, FadarExchange, StatusPublisher
-from visswarm_fly.fadar.messages import Ack, Command, Pose, Status
+from visswarm_fly.fadar.messages import Ack, Command, Pose
 from visswarm_fly.fadar.neighbour_table import NeighbourTable
 from visswarm_fly.mission.schema import Mission
 
@@ -388,46 +389,14 @@ class ControlLoop:
 
     # ------------------------------------------------------------------ status
 
-    def log_summary(self) -> None:
-        """The run's loop timing and the ages of the neighbour poses the controller used."""
-        ages = np.asarray(self.neighbour_ages, dtype=float)
-        extra = {}
-        if ages.size:
-            extra = {"age_p50": float(np.percentile(ages, 50)),
-                     "age_p99": float(np.percentile(ages, 99))}  # fmt: skip
-        self.log.event("summary", **self.timing.summary(), **extra, dropped=self.dropped())
-
     def dropped(self) -> dict[str, int]:
+        """Dropped input by key kind and reason: `pose.<reason>`, `cmd.<reason>`."""
         counts = {f"pose.{k}": int(n) for k, n in self.table.dropped.items() if n}
         counts.update({f"cmd.{k}": int(n) for k, n in self.channel.dropped.items() if n})
         return counts
 
     def send_status(self) -> None:
-        s = self.vehicle.snapshot()
-        now = time.monotonic()
-        self.status_seq += 1
-        target = self.swarm.target if self.life.state is lc.State.SWARM else None
-        status = Status(
-            id=self.id,
-            seq=self.status_seq,
-            stamp=time.time(),
-            state=str(self.life.state),
-            flight_mode=s.flight_mode,
-            armed=s.armed,
-            in_air=s.in_air,
-            swarm_on=self.life.swarm_on,
-            target=target,
-            position=_vec(s.position) if s.position is not None else None,
-            velocity=_vec(np.clip(s.velocity, -99.0, 99.0)),
-            neighbours={k: round(a, 3) for k, a in self.table.ages(now).items()},
-            loop_period=self.timing.mean,
-            loop_jitter=self.timing.jitter,
-            dropped=self.dropped(),
-            last_error=self.last_error[:400],
-            settings_hash=self.mission.settings_hash(self.id),
-            ack=self.last_ack,
-            battery=s.battery if s.battery is None else min(100.0, max(0.0, s.battery)),
-        )
+        status = build_status(self)
         try:
             self.status.publish(status)
         except Exception as error:
@@ -438,3 +407,7 @@ class ControlLoop:
                 missed=self.timing.missed, iterations=self.timing.iterations,
                 state=str(self.life.state), neighbours=len(status.neighbours),
             )  # fmt: skip
+
+    def log_summary(self) -> None:
+        """The run's loop timing and the ages of the neighbour poses the controller used."""
+        self.log.event("summary", **run_summary(self), dropped=self.dropped())

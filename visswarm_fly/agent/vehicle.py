@@ -37,39 +37,26 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from visswarm_fly.agent.safety import clamp_acceleration, clamp_velocity, clamp_yaw_rate
-from visswarm_fly.core.frames import enu_to_ned, heading_to_yaw, ned_to_enu, yaw_to_heading
+from visswarm_fly.agent.safety import clamp_velocity, clamp_yaw_rate
+from visswarm_fly.agent.setpoints import (
+    MASK_ACCEL_YAW_RATE,
+    MASK_POSITION_YAW_RATE,
+    MASK_VELOCITY_YAW_RATE,
+    MAV_CMD_DO_SET_MODE,
+    MAV_FRAME_LOCAL_NED,
+    PX4_MAIN_MODE_OFFBOARD,
+    Limits,
+    Vec3,
+    acceleration_setpoint,
+    position_setpoint,
+)
+from visswarm_fly.core.frames import heading_to_yaw, ned_to_enu, yaw_to_heading
 from visswarm_fly.fadar.geodesy import geodetic_to_enu
 from visswarm_fly.mission.schema import Origin
-
-# SET_POSITION_TARGET_LOCAL_NED type mask bits (POSITION_TARGET_TYPEMASK): a set bit ignores.
-_IGNORE_POS = 1 | 2 | 4
-_IGNORE_VEL = 8 | 16 | 32
-_IGNORE_ACC = 64 | 128 | 256
-_IGNORE_YAW = 1024
-MASK_ACCEL_YAW_RATE = _IGNORE_POS | _IGNORE_VEL | _IGNORE_YAW  # 1087
-MASK_POSITION_YAW_RATE = _IGNORE_VEL | _IGNORE_ACC | _IGNORE_YAW  # 1528
-MASK_VELOCITY_YAW_RATE = _IGNORE_POS | _IGNORE_ACC | _IGNORE_YAW  # 1479
-MAV_FRAME_LOCAL_NED = 1
-MAV_CMD_DO_SET_MODE = 176
-PX4_MAIN_MODE_OFFBOARD = 6
-MAX_YAW_RATE = 1.0  # rad/s: no mission needs a faster sweep; a cap against a bad config
-
-
-Vec3 = tuple[float, float, float]
 
 
 class VehicleError(RuntimeError):
     """The autopilot refused or did not answer (the message says what and why)."""
-
-
-@dataclass(frozen=True)
-class Limits:
-    """What any setpoint may ask: m/s², m/s, rad/s."""
-
-    max_accel: float
-    max_speed: float
-    max_yaw_rate: float = MAX_YAW_RATE
 
 
 @dataclass(frozen=True)
@@ -404,27 +391,6 @@ class Vehicle:
         if self._mavsdk is not None:
             self._mavsdk.destroy()
             self._mavsdk = None
-
-
-def acceleration_setpoint(
-    accel_enu: ArrayLike, velocity_enu: ArrayLike, heading_rate: float, limits: Limits
-) -> tuple[Vec3, float]:
-    """ENU acceleration (m/s²) and heading rate (rad/s CCW) -> clamped NED acceleration and
-    NED yaw rate (rad/s, clockwise: the sign flips)."""
-    a = clamp_acceleration(accel_enu, velocity_enu, limits.max_accel, limits.max_speed)
-    n, e, d = (float(x) for x in enu_to_ned(a))
-    return (n, e, d), -clamp_yaw_rate(heading_rate, limits.max_yaw_rate)
-
-
-def position_setpoint(target_enu: ArrayLike, own_enu: ArrayLike, own_local_ned: ArrayLike) -> Vec3:
-    """A target in mission ENU (m) as a position in the autopilot's local NED frame.
-
-    The autopilot's local frame is about its own home, not the mission origin, so the
-    target is placed relative to where the vehicle is in both frames.
-    """
-    offset = np.asarray(target_enu, dtype=float) - np.asarray(own_enu, dtype=float)
-    n, e, d = (float(x) for x in np.asarray(own_local_ned, dtype=float) + enu_to_ned(offset))
-    return n, e, d
 
 
 def _finite_or_none(value: Any) -> float | None:

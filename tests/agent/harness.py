@@ -75,12 +75,15 @@ class AgentProcess:
     """`python -m visswarm_fly.agent.command` for one id, in its own process group."""
 
     def __init__(self, agent_id: int, mav_base: int, zenoh_base: int, agents: int,
-                 mission: Path, log_dir: Path, hooks: bool = False, stall: float = 2.0) -> None:
+                 mission: Path | None, log_dir: Path, hooks: bool = False,
+                 stall: float = 2.0) -> None:
         self.id = agent_id
         listen = f"tcp/127.0.0.1:{zenoh_base + agent_id}"
         args = [sys.executable, "-m", "visswarm_fly.agent.command", "--id", str(agent_id),
                 "--connect", f"udpin://127.0.0.1:{mav_base + agent_id - 1}", "--swarm", SWARM,
-                "--mission", str(mission), "--zenoh-listen", listen, "--log-dir", str(log_dir)]
+                "--zenoh-listen", listen, "--log-dir", str(log_dir)]
+        if mission is not None:
+            args += ["--mission", str(mission)]
         for k in range(agents + 1):
             if k != agent_id:
                 args += ["--zenoh-connect", f"tcp/127.0.0.1:{zenoh_base + k}"]
@@ -153,6 +156,21 @@ class GroundLink:
                           kind=kind, **fields)  # type: ignore[arg-type]
         self.session.put(keys.cmd_key(SWARM, target), encode_command(command))
         return seq
+
+    def hand_out(self, text: str) -> None:
+        """The ground station's mission hand-out on the mission key."""
+        from visswarm_fly.fadar.messages import mission_text_hash
+
+        self.send_on(keys.mission_key(SWARM), "all", "mission", mission_yaml=text,
+                     mission_hash=mission_text_hash(text))
+
+    def send_on(self, key: str, target: int | str, kind: str, **fields: Any) -> None:
+        with self.lock:
+            self.seq += 1
+            seq = self.seq
+        command = Command(seq=seq, stamp=time.time(), sender="test", target=target,  # type: ignore[arg-type]
+                          kind=kind, **fields)  # type: ignore[arg-type]
+        self.session.put(key, encode_command(command))
 
     def put_raw(self, key: str, payload: bytes) -> None:
         self.session.put(key, payload)

@@ -1,0 +1,41 @@
+"""Integration: an agent started without --mission takes the mission the ground hands out."""
+
+from __future__ import annotations
+
+import threading
+from pathlib import Path
+
+import pytest
+
+from tests.agent.harness import AgentProcess, GroundLink, agents_running, free_block, write_mission
+from visswarm_fly.mission.loader import load_mission
+from visswarm_fly.sitl import Fleet
+
+pytestmark = [pytest.mark.integration, pytest.mark.timeout(90)]
+
+
+def test_agent_takes_the_handed_out_mission(tmp_path: Path) -> None:
+    mav, zen = free_block(48), free_block(4)
+    path = write_mission(tmp_path / "m.yaml", 1, observation={"noise_std": 0.01})
+    expected = load_mission(path).settings_hash(1)
+    with Fleet(count=1, base_port=mav):
+        ground = GroundLink(zen, 1)
+        stop = threading.Event()
+
+        def hand_out() -> None:  # re-sent at 1 Hz, as the ground station does
+            while not stop.wait(1.0):
+                ground.hand_out(path.read_text())
+
+        sender = threading.Thread(target=hand_out, daemon=True)
+        sender.start()
+        try:
+            with agents_running([AgentProcess(1, mav, zen, 1, None, tmp_path)]):
+                s = ground.wait_for(1, lambda s: s.state == "idle", 40.0, "idle with a mission")
+                assert s.settings_hash == expected
+                assert list(tmp_path.glob("mission-*.yaml"))  # kept next to the run log
+                status = ground.command(1, "hold")  # still a working agent
+                assert status.ack is not None and not status.ack.accepted
+        finally:
+            stop.set()
+            sender.join(2.0)
+            ground.close()

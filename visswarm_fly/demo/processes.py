@@ -1,7 +1,8 @@
 """Child processes that never outlive the demo.
 
 Each child runs in its own process group (so a terminal's Ctrl-C reaches only the demo,
-which decides the order of shutdown) with its output in a log file. `stop_all` sends
+which decides the order of shutdown) with its output in a log file, and is told to
+terminate if the demo itself dies (Linux `PR_SET_PDEATHSIG`, even on SIGKILL). `stop_all` sends
 SIGTERM to every group, waits, then SIGKILLs what is left; it is registered with `atexit`
 and is safe to call more than once.
 """
@@ -19,6 +20,16 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO
+
+
+def _die_with_parent() -> None:
+    """In the child before exec: SIGTERM it if the demo dies, even by SIGKILL (Linux)."""
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        pr_set_pdeathsig = 1
+        with contextlib.suppress(OSError, AttributeError):
+            ctypes.CDLL("libc.so.6", use_errno=True).prctl(pr_set_pdeathsig, signal.SIGTERM)
 
 
 @dataclass
@@ -55,6 +66,7 @@ class ProcessGroup:
             stdout=log,
             stderr=subprocess.STDOUT,
             start_new_session=True,  # its own process group: we deliver every signal
+            preexec_fn=_die_with_parent,
             env={**os.environ, **(env or {})},
         )
         child = Child(name, process, log)

@@ -25,7 +25,7 @@ from typing import Any
 from visswarm_fly.agent.lifecycle import Lifecycle
 from visswarm_fly.agent.run_log import RunLog
 from visswarm_fly.agent.ticker import ControlLoop
-from visswarm_fly.agent.vehicle import Limits, Vehicle
+from visswarm_fly.agent.vehicle import Limits, Vehicle, VehicleError
 from visswarm_fly.agent.watchdog import Watchdog
 from visswarm_fly.errors import InputError
 from visswarm_fly.fadar.exchange import CommandChannel, FadarExchange, StatusPublisher, id_in_use
@@ -68,6 +68,7 @@ class Agent:
         self.log = RunLog(options.log_dir, options.agent_id)
         self.stop = asyncio.Event()
         self.exit_code = 0
+        self.mission_digest: str | None = None  # of the handed-out mission we fly
 
     async def run(self) -> int:
         o = self.options
@@ -85,6 +86,11 @@ class Agent:
                     "(another agent holds its liveliness token)"
                 )
             return await self._run_with_session(session, loop)
+        except VehicleError as error:  # no autopilot, or it refused to become healthy
+            self.log.event("vehicle_error", error=str(error))
+            print(f"visswarm-fly agent: {error}", file=sys.stderr)
+            self.exit_code = 1
+            return 1
         finally:
             await asyncio.to_thread(session.close)
             self.log.event("stop", exit_code=self.exit_code)
@@ -130,6 +136,7 @@ class Agent:
                         mission = mission_from_text(
                             command.mission_yaml, command.mission_hash, o.log_dir
                         )
+                        self.mission_digest = command.mission_hash
                     except InputError as error:
                         self.log.event("bad_mission", error=str(error))
         assert mission is not None
@@ -182,6 +189,7 @@ class Agent:
                 self.log, o.control_hz,
             )  # fmt: skip
             control.mission_loader = lambda text, digest: mission_from_text(text, digest, o.log_dir)
+            control.mission_digest = self.mission_digest
             watchdog = Watchdog(
                 flight.stall_timeout,
                 flight.brake_time,

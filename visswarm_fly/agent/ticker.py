@@ -124,7 +124,12 @@ class ControlLoop:
     async def publish_poses(self, period: float) -> None:
         while True:
             s = self.vehicle.snapshot()
-            if s.position is not None and all(math.isfinite(x) for x in (s.lat, s.lon, s.alt)):
+            fresh = (
+                s.position_stamp is not None
+                and time.monotonic() - s.position_stamp <= self.flight.pose_timeout
+            )  # never re-publish a stale own position as if it were new
+            finite = all(math.isfinite(x) for x in (s.lat, s.lon, s.alt))
+            if s.position is not None and fresh and finite:
                 self.pose_seq += 1
                 vel = tuple(float(x) for x in s.velocity_ned)
                 pose = Pose(

@@ -37,6 +37,17 @@ async def _agents_and_station(
         asyncio.to_thread(open_session, loopback_settings(base, 0, 1)),
         asyncio.to_thread(open_session, loopback_settings(base, 1, 1)),
     )
+    try:
+        return await _declare(ground_s, agents_s, tmp_path, hashes)
+    except BaseException:
+        ground_s.close()  # an open session with subscribers hangs the interpreter at exit
+        agents_s.close()
+        raise
+
+
+async def _declare(
+    ground_s: Any, agents_s: Any, tmp_path: Path, hashes: dict[int, str]
+) -> tuple[Any, Any, MissionStation, list[str], list[tuple[str, str]]]:
     commands: list[tuple[str, str]] = []
     agents_s.declare_subscriber(
         f"visswarm/{SWARM}/cmd/*",

@@ -105,8 +105,10 @@ def _get_json(config: Any, key: str) -> Any:
 def open_session(settings: ZenohSettings) -> Any:
     """Open a `zenoh.Session` (blocking, ~0.5 s when some connect endpoint is not up yet).
 
-    Call it from a thread (`asyncio.to_thread`) inside an event loop. Close it with
-    `session.close()` when done; every declaration made on it goes with it.
+    Call it from a thread (`asyncio.to_thread`) inside an event loop. ALWAYS close it
+    with `session.close()` (in a `finally`): a session left open with a Python-callback
+    subscriber makes the interpreter hang at exit (eclipse-zenoh 1.10; an `atexit` close
+    does not help). Every declaration made on it goes with it.
     """
     import zenoh
 

@@ -63,23 +63,24 @@ async def run_mission(args: argparse.Namespace, settings: ZenohSettings) -> int:
     say = EventLog(out / "ground.log", echo=tty)
     loop = asyncio.get_running_loop()
     session: Any = await asyncio.to_thread(open_session, settings)
-    link = GroundLink(session, args.swarm, mission, loop)
-    options = StationOptions(out_dir=out, ready_timeout=args.ready_timeout, table=tty)
-    station = MissionStation(mission, text, link, options, say)
-    interactive = tty and sys.stdin.isatty()
-    loop.add_signal_handler(
-        signal.SIGINT,
-        lambda: station.interrupt((lambda: _ask_in_thread(loop, station)) if interactive else None),
-    )
-    loop.add_signal_handler(signal.SIGTERM, lambda: station.interrupt(None))
-    say(f"mission {mission.name} ({args.mission}), agents {list(mission.agent_ids)}, run dir {out}")
-    try:
+    link: GroundLink | None = None
+    try:  # from here on the session is closed whatever happens (see fadar.session)
+        link = GroundLink(session, args.swarm, mission, loop)
+        options = StationOptions(out_dir=out, ready_timeout=args.ready_timeout, table=tty)
+        station = MissionStation(mission, text, link, options, say)
+        interactive = tty and sys.stdin.isatty()
+        ask = (lambda: _ask_in_thread(loop, station)) if interactive else None
+        loop.add_signal_handler(signal.SIGINT, lambda: station.interrupt(ask))
+        loop.add_signal_handler(signal.SIGTERM, lambda: station.interrupt(None))
+        say(f"mission {mission.name} ({args.mission}), agents {list(mission.agent_ids)}")
+        say(f"run directory {out}")
         link.start()
         code = await station.run()
     finally:
         for sig in (signal.SIGINT, signal.SIGTERM):
             loop.remove_signal_handler(sig)
-        link.close()
+        if link is not None:
+            link.close()
         await asyncio.to_thread(session.close)
         say.close()
     summary = getattr(station, "summary", {})

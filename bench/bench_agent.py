@@ -89,12 +89,13 @@ class Ground:
             self.send("heartbeat")
 
     def send(self, kind: str, **fields: Any) -> None:
+        # Numbered and put under one lock: the heartbeat thread sends too, and a command
+        # put after a newer-numbered one would be dropped as out of order.
         with self.lock:
             self.seq += 1
-            seq = self.seq
-        command = Command(seq=seq, stamp=time.time(), sender="bench", target="all",
-                          kind=kind, **fields)  # type: ignore[arg-type]
-        self.session.put(keys.cmd_key(SWARM, "all"), encode_command(command))
+            command = Command(seq=self.seq, stamp=time.time(), sender="bench", target="all",
+                              kind=kind, **fields)  # type: ignore[arg-type]
+            self.session.put(keys.cmd_key(SWARM, "all"), encode_command(command))
 
     def wait_all(self, n: int, state: str, timeout: float) -> bool:
         end = time.monotonic() + timeout
@@ -186,16 +187,17 @@ def report(work: Path, n: int, cpu: list[float]) -> None:
         rows.append(summary)
     ms = 1000.0
     print(f"{'id':>3} {'period p50/p99 ms':>18} {'jitter p50/p99 ms':>18} {'missed':>8} "
-          f"{'age p50/p99 ms':>15} {'cpu %':>6}")  # fmt: skip
+          f"{'age p50/p99(rx) ms':>18} {'cpu %':>6}")  # fmt: skip
     for k, (row, c) in enumerate(zip(rows, cpu, strict=True), start=1):
         if "period_p50" not in row:
             print(f"{k:>3} no summary")
             continue
         missed = 100.0 * row["missed"] / max(1, row["iterations"])
-        a50, a99 = (row.get(q, float("nan")) * ms for q in ("age_p50", "age_p99"))
+        a50, a99, r99 = (row.get(q, float("nan")) * ms
+                         for q in ("age_p50", "age_p99", "receive_age_p99"))  # fmt: skip
         print(f"{k:>3} {row['period_p50'] * ms:8.1f}/{row['period_p99'] * ms:<8.1f} "
               f"{row['jitter_p50'] * ms:8.2f}/{row['jitter_p99'] * ms:<8.2f} {missed:7.2f}% "
-              f"{a50:6.0f}/{a99:<7.0f}"
+              f"{a50:6.0f}/{a99:<4.0f}({r99:3.0f})"
               f" {100 * c:6.1f}")  # fmt: skip
     good = [r for r in rows if "period_p50" in r]
     if not good:
@@ -203,11 +205,14 @@ def report(work: Path, n: int, cpu: list[float]) -> None:
     iterations = sum(r["iterations"] for r in good)
     missed = sum(r["missed"] for r in good)
     ages99 = [r["age_p99"] for r in good if "age_p99" in r]
+    rx99 = [r["receive_age_p99"] for r in good if "receive_age_p99" in r]
     print(f"overall: period p50 {np.median([r['period_p50'] for r in good]) * ms:.1f} ms, "
           f"worst p99 {max(r['period_p99'] for r in good) * ms:.1f} ms; jitter p99 worst "
           f"{max(r['jitter_p99'] for r in good) * ms:.2f} ms; missed deadlines "
           f"{100.0 * missed / iterations:.2f} % of {iterations} (target < 1 %); neighbour age "
-          f"p99 worst {max(ages99) * ms if ages99 else float('nan'):.0f} ms (target < 150 ms); "
+          f"p99 worst {max(ages99) * ms if ages99 else float('nan'):.0f} ms from the sender's "
+          f"stamp, {max(rx99) * ms if rx99 else float('nan'):.0f} ms from arrival "
+          f"(target < 150 ms); "
           f"CPU per agent mean {100 * float(np.mean(cpu)):.1f} % of a core")
 
 

@@ -149,13 +149,7 @@ class GroundLink:
                 self.send("all", "heartbeat")
 
     def send(self, target: int | str, kind: str, **fields: Any) -> int:
-        with self.lock:
-            self.seq += 1
-            seq = self.seq
-        command = Command(seq=seq, stamp=time.time(), sender="test", target=target,  # type: ignore[arg-type]
-                          kind=kind, **fields)  # type: ignore[arg-type]
-        self.session.put(keys.cmd_key(SWARM, target), encode_command(command))
-        return seq
+        return self.send_on(keys.cmd_key(SWARM, target), target, kind, **fields)
 
     def hand_out(self, text: str) -> None:
         """The ground station's mission hand-out on the mission key."""
@@ -164,13 +158,15 @@ class GroundLink:
         self.send_on(keys.mission_key(SWARM), "all", "mission", mission_yaml=text,
                      mission_hash=mission_text_hash(text))
 
-    def send_on(self, key: str, target: int | str, kind: str, **fields: Any) -> None:
+    def send_on(self, key: str, target: int | str, kind: str, **fields: Any) -> int:
+        # Numbered and put under one lock: the heartbeat thread sends too, and a command
+        # put after a newer-numbered one would be dropped as out of order.
         with self.lock:
             self.seq += 1
-            seq = self.seq
-        command = Command(seq=seq, stamp=time.time(), sender="test", target=target,  # type: ignore[arg-type]
-                          kind=kind, **fields)  # type: ignore[arg-type]
-        self.session.put(key, encode_command(command))
+            command = Command(seq=self.seq, stamp=time.time(), sender="test",
+                              target=target, kind=kind, **fields)  # type: ignore[arg-type]
+            self.session.put(key, encode_command(command))
+            return self.seq
 
     def put_raw(self, key: str, payload: bytes) -> None:
         self.session.put(key, payload)

@@ -38,15 +38,7 @@ def inject_bad_messages(ground: GroundLink) -> None:
     ground.put_raw(keys.pose_key(SWARM, 9), encode_pose(Pose(**{**vars(good), "id": 9})))
     ground.put_raw(keys.cmd_key(SWARM, 1), b"{")  # undecodable command
     ground.put_raw(keys.cmd_key(SWARM, 1), b'{"v":99,"kind":"land"}')  # wrong version
-    ground.session.put(keys.cmd_key(SWARM, 1), _retarget_last(ground))  # agent 2's, on cmd/1
-
-
-def _retarget_last(ground: GroundLink) -> bytes:
-    from visswarm_fly.fadar.messages import Command, encode_command
-
-    ground.seq += 1
-    return encode_command(Command(seq=ground.seq, stamp=time.time(), sender="test", target=2,
-                                  kind="land"))
+    ground.send_on(keys.cmd_key(SWARM, 1), 2, "land")  # agent 2's command, on cmd/1
 
 
 def test_two_agents_swarm_drop_bad_input_and_survive_a_killed_peer(tmp_path: Path) -> None:

@@ -251,6 +251,7 @@ class Agent:
             for task in done:
                 error = task.exception()
                 if error is not None:
+                    self.log.event("crash", task=task.get_name(), error=repr(error))
                     raise error
             if exchange.duplicate_id:
                 self.exit_code = 2

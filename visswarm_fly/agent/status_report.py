@@ -55,10 +55,16 @@ def build_status(loop: ControlLoop) -> Status:
 
 
 def run_summary(loop: ControlLoop) -> dict[str, Any]:
-    """Loop-period percentiles, missed deadlines, ages (s) of the neighbour poses used."""
+    """Loop-period percentiles, missed deadlines, ages (s) of the neighbour poses used.
+
+    `age_*`: from the sender's stamp (when its autopilot's position reached it) to the
+    moment of use; `receive_age_*`: from the pose's arrival at this agent.
+    """
     summary: dict[str, Any] = dict(loop.timing.summary())
-    ages = np.asarray(loop.neighbour_ages, dtype=float)
-    if ages.size:
-        summary["age_p50"] = float(np.percentile(ages, 50))
-        summary["age_p99"] = float(np.percentile(ages, 99))
+    kinds = (("age", loop.neighbour_ages), ("receive_age", loop.neighbour_receive_ages))
+    for name, values in kinds:
+        ages = np.asarray(values, dtype=float)
+        if ages.size:
+            summary[f"{name}_p50"] = float(np.percentile(ages, 50))
+            summary[f"{name}_p99"] = float(np.percentile(ages, 99))
     return summary

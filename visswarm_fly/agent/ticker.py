@@ -101,7 +101,10 @@ class ControlLoop:
         self.last_tick = self.started
         self.last_error = ""
         self.last_ack: Ack | None = None
-        self.neighbour_ages: deque[float] = deque(maxlen=200_000)  # ages of poses when used, s
+        # Ages (s) of the neighbour poses the controller used: from the sender's stamp, and
+        # from their arrival here.
+        self.neighbour_ages: deque[float] = deque(maxlen=200_000)
+        self.neighbour_receive_ages: deque[float] = deque(maxlen=200_000)
         self.pose_seq = 0
         self.status_seq = 0
         self.watchdog_trip: float | None = None
@@ -124,16 +127,17 @@ class ControlLoop:
     async def publish_poses(self, period: float) -> None:
         while True:
             s = self.vehicle.snapshot()
-            fresh = (
-                s.position_stamp is not None
-                and time.monotonic() - s.position_stamp <= self.flight.pose_timeout
-            )  # never re-publish a stale own position as if it were new
+            stamp = s.position_stamp
+            age = time.monotonic() - stamp if stamp is not None else math.inf
             finite = all(math.isfinite(x) for x in (s.lat, s.lon, s.alt))
-            if s.position is not None and fresh and finite:
+            # Never re-publish a stale own position as if it were new.
+            if s.position is not None and age <= self.flight.pose_timeout and finite:
                 self.pose_seq += 1
                 vel = tuple(float(x) for x in s.velocity_ned)
+                # Stamped when the autopilot's position arrived, not when it is sent.
+                measured = time.time() - age
                 pose = Pose(
-                    id=self.id, seq=self.pose_seq, stamp=time.time(), lat=s.lat, lon=s.lon,
+                    id=self.id, seq=self.pose_seq, stamp=measured, lat=s.lat, lon=s.lon,
                     alt=s.alt, vel_ned=(vel[0], vel[1], vel[2]), fix_type=s.fix_type,
                 )  # fmt: skip
                 try:
@@ -174,8 +178,13 @@ class ControlLoop:
         if s.position is None:
             return
         ids, positions = self.table.positions(now)
-        ages = self.table.ages(now)
-        self.neighbour_ages.extend(ages[i] for i in ids)
+        # Age of each pose used, from the sender's stamp (the instant its autopilot's
+        # position reached it) to now: the whole pipeline, valid when clocks agree (one
+        # machine, or NTP/PTP-synchronised vehicles).
+        wall = time.time()
+        used = [n for n in (self.table.latest(i) for i in ids) if n is not None]
+        self.neighbour_ages.extend(wall - n.stamp for n in used)
+        self.neighbour_receive_ages.extend(now - n.received for n in used)
         dt = self.timing.periods[-1] if self.timing.periods else self.timing.period
         accel = self.swarm.step(s.position, s.velocity, s.heading, positions, min(dt, 0.2))
         self.vehicle.command_acceleration(accel, self.swarm.heading_rate)

@@ -87,6 +87,36 @@ def altitude_band_error(z: float, z_min: float, z_max: float) -> float:
     return 0.0
 
 
+def float_rows(values: ArrayLike, n: int, width: int = 3) -> FloatArray:
+    """`values` as a C-contiguous float64 array (n, width) (n = -1: any number of rows).
+
+    Returned as is when it already is one, the case of every control step: the conversion
+    and reshape calls alone would cost about a microsecond per array.
+    """
+    if (
+        isinstance(values, np.ndarray)
+        and values.dtype == np.float64
+        and values.ndim == 2
+        and values.shape[1] == width
+        and (n < 0 or values.shape[0] == n)
+        and values.flags.c_contiguous
+    ):
+        return values
+    return np.ascontiguousarray(np.asarray(values, dtype=np.float64).reshape(n, width))
+
+
+def float_vector(values: ArrayLike, n: int) -> FloatArray:
+    """`values` as a C-contiguous float64 array (n,), as is when it already is one."""
+    if (
+        isinstance(values, np.ndarray)
+        and values.dtype == np.float64
+        and values.shape == (n,)
+        and values.flags.c_contiguous
+    ):
+        return values
+    return np.ascontiguousarray(np.asarray(values, dtype=np.float64).reshape(n))
+
+
 def random_unit_vectors(count: int, rng: np.random.Generator) -> FloatArray:
     """`count` directions uniform on the unit sphere, (count, 3)."""
     vectors = rng.normal(size=(count, 3))
@@ -100,11 +130,12 @@ def random_unit_vectors(count: int, rng: np.random.Generator) -> FloatArray:
 @njit(cache=True)
 def _control_agents(
     a_vis: FloatArray, p: FloatArray, v: FloatArray, dt: float, out: FloatArray,
+    still: BoolArray, still_dirs: FloatArray,
     s_vis: float, drag: float, turning: float,
     targets: FloatArray, has_target: BoolArray, directions: FloatArray,
     has_direction: BoolArray, target_integral: FloatArray,
     t_kp: float, t_ki: float, t_kd: float, t_max: float, t_strength: float,
-    speed_on: BoolArray, speed_targets: FloatArray, still: BoolArray, still_dirs: FloatArray,
+    speed_on: BoolArray, speed_targets: FloatArray,
     speed_integral: FloatArray, speed_previous: FloatArray, speed_has_previous: BoolArray,
     s_kp: float, s_ki: float, s_kd: float, s_max: float, s_strength: float,
     walls_on: bool, walls_lo: FloatArray, walls_hi: FloatArray,
@@ -115,7 +146,8 @@ def _control_agents(
 ) -> None:  # fmt: skip
     """a_aug = S_vis a_vis + Σ S_i a_i for every agent, clamped to max_accel, into `out`.
 
-    turning < 0 means the limiter is off. PID states are updated in place.
+    turning < 0 means the limiter is off. PID states are updated in place. `still` (N,)
+    marks the agents with self-propulsion on and no speed, pushed along still_dirs instead.
     """
     part = np.empty(3)
     error3 = np.empty(3)
@@ -206,6 +238,22 @@ class AugmentedController:
         self._walls = (walls.reach, walls.gain, walls.strength) if walls else (1.0, 0.0, 0.0)
         self._no_agents: BoolArray = np.zeros(n, dtype=bool)
         self._no_directions: FloatArray = np.zeros((n, 3))
+        self._any_speed_on = bool(self.speed_on.any())
+        # `_control_agents`' arguments after `still_dirs`: the gains never change and the
+        # state arrays are only ever updated in place, so the tuple is built once.
+        c, t, s, w, b = config, config.target, self.speed, self._walls, self._band
+        self._fixed_args = (
+            c.s_vis, c.drag, -1.0 if c.turning is None else c.turning,
+            self.targets, self.has_target, self.directions, self.has_direction,
+            self.target_pid.integral, t.kp, t.ki, t.kd, t.max, t.strength,
+            self.speed_on, self.speed_targets,
+            self.speed_pid.integral, self.speed_pid.previous, self.speed_pid.has_previous,
+            s.kp, s.ki, s.kd, s.max, s.strength,
+            c.walls is not None, self._walls_lo, self._walls_hi, w[0], w[1], w[2],
+            c.altitude_band is not None, b.min, b.max, self.altitude_pid.integral,
+            b.kp, b.ki, b.kd, b.max_accel, b.strength,
+            self.max_accel,
+        )  # fmt: skip
 
     # ------------------------------------------------------------------ commands
 
@@ -240,6 +288,7 @@ class AugmentedController:
         """Self-propulsion on/off for the selected agents, optionally a new target speed (m/s)."""
         mask = as_mask(selection, self.n)
         self.speed_on[mask] = on
+        self._any_speed_on = bool(self.speed_on.any())
         if target is not None:
             self.speed_targets[mask] = float(target)
         self.speed_pid.reset(mask)
@@ -267,31 +316,17 @@ class AugmentedController:
         (N, 3) m/s in W; dt: s since the previous step (PID integral and differences);
         rng: the random direction of self-propulsion at zero speed.
         """
-        c = self.config
         n = self.n
-        a = np.ascontiguousarray(a_vis, dtype=np.float64).reshape(n, 3)
-        p = np.ascontiguousarray(positions, dtype=np.float64).reshape(n, 3)
-        v = np.ascontiguousarray(velocities, dtype=np.float64).reshape(n, 3)
+        a = float_rows(a_vis, n)
+        p = float_rows(positions, n)
+        v = float_rows(velocities, n)
         still = self._no_agents
         still_dirs = self._no_directions
-        if self.speed_on.any():
+        if self._any_speed_on:
             still = self.speed_on & (np.einsum("ij,ij->i", v, v) <= STILL_SPEED**2)
             if still.any():
                 still_dirs = np.zeros((n, 3))
                 still_dirs[still] = random_unit_vectors(int(still.sum()), rng)
         out = np.empty((n, 3))
-        t, s, w, b = c.target, self.speed, self._walls, self._band
-        _control_agents(
-            a, p, v, float(dt), out,
-            c.s_vis, c.drag, -1.0 if c.turning is None else c.turning,
-            self.targets, self.has_target, self.directions, self.has_direction,
-            self.target_pid.integral, t.kp, t.ki, t.kd, t.max, t.strength,
-            self.speed_on, self.speed_targets, still, still_dirs,
-            self.speed_pid.integral, self.speed_pid.previous, self.speed_pid.has_previous,
-            s.kp, s.ki, s.kd, s.max, s.strength,
-            c.walls is not None, self._walls_lo, self._walls_hi, w[0], w[1], w[2],
-            c.altitude_band is not None, b.min, b.max, self.altitude_pid.integral,
-            b.kp, b.ki, b.kd, b.max_accel, b.strength,
-            self.max_accel,
-        )  # fmt: skip
+        _control_agents(a, p, v, float(dt), out, still, still_dirs, *self._fixed_args)
         return out

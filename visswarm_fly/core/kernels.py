@@ -438,6 +438,38 @@ BLIND_SPOT_CODES = {"none": 0, "vertical": 1, "uvdar": 2}
 
 
 @njit(cache=True)
+def is_visible(
+    x: float,
+    y: float,
+    z: float,
+    max_range: float,
+    blind_spots: int,
+    vertical_limit: float,
+    gaps: NDArray[np.float64],
+) -> bool:
+    """True when an agent can see a neighbour centred at (x, y, z) in its L (spec section 2).
+
+    Finite, centre distance <= max_range (inf: unlimited), and for blind_spots 1 (`vertical`)
+    or 2 (`uvdar`) elevation |θ| <= vertical_limit; for 2 also φ ∈ [0, 2π) outside every
+    closed interval gaps[i] = (low, high). The one definition of the view filter: `view_mask`
+    and the fused control step (`swarm_controller.see_and_react`) both call it.
+    """
+    ok = math.isfinite(x) and math.isfinite(y) and math.isfinite(z)
+    if ok and max_range < np.inf:
+        ok = x * x + y * y + z * z <= max_range * max_range
+    if ok and blind_spots > 0:
+        ok = abs(math.atan2(z, math.hypot(x, y))) <= vertical_limit
+        if ok and blind_spots == 2:
+            phi = math.atan2(y, x)
+            if phi < 0.0:
+                phi += 2.0 * math.pi
+            for g in range(gaps.shape[0]):
+                if gaps[g, 0] <= phi <= gaps[g, 1]:
+                    ok = False
+    return ok
+
+
+@njit(cache=True)
 def view_mask(
     centres: NDArray[np.float64],
     max_range: float,
@@ -446,32 +478,13 @@ def view_mask(
     gaps: NDArray[np.float64],
     keep: NDArray[np.bool_],
 ) -> None:
-    """Into keep (N,): True for the centres (N, 3) in L an agent can see (spec section 2).
-
-    Finite, centre distance <= max_range (inf: unlimited), and for blind_spots 1 (`vertical`)
-    or 2 (`uvdar`) elevation |θ| <= vertical_limit; for 2 also φ ∈ [0, 2π) outside every
-    closed interval gaps[i] = (low, high). One compiled loop: at N = 1 agent the numpy
-    version's dozen small array calls cost more than the drawing.
-    """
-    n = centres.shape[0]
-    range2 = max_range * max_range
-    for i in range(n):
-        x = centres[i, 0]
-        y = centres[i, 1]
-        z = centres[i, 2]
-        ok = math.isfinite(x) and math.isfinite(y) and math.isfinite(z)
-        if ok and max_range < np.inf:
-            ok = x * x + y * y + z * z <= range2
-        if ok and blind_spots > 0:
-            ok = abs(math.atan2(z, math.hypot(x, y))) <= vertical_limit
-            if ok and blind_spots == 2:
-                phi = math.atan2(y, x)
-                if phi < 0.0:
-                    phi += 2.0 * math.pi
-                for g in range(gaps.shape[0]):
-                    if gaps[g, 0] <= phi <= gaps[g, 1]:
-                        ok = False
-        keep[i] = ok
+    """Into keep (N,): `is_visible` of every centre (N, 3) in L. One compiled loop: at N = 1
+    agent the numpy version's dozen small array calls cost more than the drawing."""
+    for i in range(centres.shape[0]):
+        keep[i] = is_visible(
+            centres[i, 0], centres[i, 1], centres[i, 2],
+            max_range, blind_spots, vertical_limit, gaps,
+        )  # fmt: skip
 
 
 @njit(cache=True)

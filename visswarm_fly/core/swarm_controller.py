@@ -3,26 +3,37 @@
 For N controlled agents sharing one ControllerConfig and ObservationConfig, one step is
 
     neighbour world positions --t_W→L--> offsets in each agent's L
-        --neighbours_in_view (noise, range, blind spots)--> what each agent can see
-        --visual_accelerations_batch (render + react)--> a_vis in L
+        --noise, range, blind spots (as observation.neighbours_in_view)--> what it can see
+        --render + react (kernels.observe_and_react)--> a_vis in L
         --Rz(ψ)--> a_vis in W --AugmentedController--> a_aug in W, |a_aug| <= max_accel
 
-Neighbour positions are used only to draw each agent's picture, then thrown away (spec
-section 2). Neighbours come as CSR: agent i's neighbours are rows starts[i]:starts[i+1] of
+Everything up to a_vis in W is one compiled loop over agents (`see_and_react`), because at
+N = 1 the numpy glue around the kernels cost twice the kernels themselves. Neighbour
+positions are used only to draw each agent's picture, then thrown away (spec section 2).
+Neighbours come as CSR: agent i's neighbours are rows starts[i]:starts[i+1] of
 `neighbour_positions` (world ENU, m). The onboard agent uses N = 1, the simulator N = all.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import njit, prange
 from numpy.typing import ArrayLike, NDArray
 
-from visswarm_fly.core.augmented import AugmentedController
-from visswarm_fly.core.frames import local_to_world_vector, world_to_local
-from visswarm_fly.core.observation import add_position_noise, visible_mask
+from visswarm_fly.core import kernels
+from visswarm_fly.core.augmented import AugmentedController, float_rows, float_vector
+from visswarm_fly.core.observation import (
+    _UVDAR_GAPS_ARRAY,
+    VERTICAL_LIMIT,
+    add_position_noise,
+    check_resolution,
+    visible_mask,
+)
 from visswarm_fly.core.params import ControllerConfig, ObservationConfig
 from visswarm_fly.core.pid import BoolArray, FloatArray, as_mask
-from visswarm_fly.core.visual import visual_accelerations_batch
+from visswarm_fly.core.visual import PARALLEL_MIN_AGENTS, response_code
 
 IntArray = NDArray[np.int64]
 
@@ -38,6 +49,7 @@ def visible_neighbours(
     The same two steps on all T rows together: noise (`add_position_noise`), then the range
     and blind-spot filter (`visible_mask`) on the noisy offsets. Returns the kept offsets in
     L (M, 3) and their CSR `starts` (N+1,): agent i keeps rows starts[i]:starts[i+1].
+    (`SwarmController.step` does the same inside its compiled `see_and_react`.)
     """
     noisy = add_position_noise(offsets_local, config.noise_std, rng)
     keep = visible_mask(noisy, config)
@@ -46,6 +58,134 @@ def visible_neighbours(
     kept_before = np.zeros(len(keep) + 1, dtype=np.int64)
     np.cumsum(keep, out=kept_before[1:])
     return np.ascontiguousarray(noisy[keep]), kept_before[starts]
+
+
+# --------------------------------------------------------------------------- compiled step
+# At N = 1 (the onboard agent) a dozen small numpy calls for the frames and the view filter
+# cost more than drawing the picture, so the whole vision part of a step is one compiled
+# loop per agent. The frame formulas are those of `frames.world_to_local` and
+# `frames.local_to_world_vector` (tests/core/test_step_kernel.py checks that they agree),
+# the view filter is `kernels.is_visible` itself.
+
+
+@njit(cache=True)
+def see_and_react_agents(
+    lo: int, hi: int,
+    world: FloatArray, starts: IntArray, positions: FloatArray, headings: FloatArray,
+    noise: FloatArray, seen: FloatArray, seen_counts: IntArray, out: FloatArray,
+    radius: float, max_range: float, blind_spots: int, vertical_limit: float,
+    gaps: FloatArray, sin_t: FloatArray, cos_t: FloatArray, cos_p: FloatArray, sin_p: FloatArray,
+    s_rep: float, s_att: float, response: int, img: NDArray[np.uint8], lit: NDArray[np.int32],
+) -> None:  # fmt: skip
+    """a_vis in W (m/s²) of agents lo..hi-1 into out, on the scratch image img.
+
+    Agent i: its neighbours world[starts[i]:starts[i+1]] (m, W) into its L,
+    t_W→L(x) = Rz(-ψ)(x - p); plus noise[j] when noise has a row per neighbour (else it
+    has none); kept when `kernels.is_visible`, compacted into seen[starts[i]:] (its count
+    into seen_counts[i]); drawn and reacted to; the result rotated back into W by Rz(ψ).
+    """
+    noisy = noise.shape[0] > 0
+    for i in range(lo, hi):
+        px = positions[i, 0]
+        py = positions[i, 1]
+        pz = positions[i, 2]
+        c = math.cos(-headings[i])
+        s = math.sin(-headings[i])
+        first = starts[i]
+        m = first
+        for j in range(first, starts[i + 1]):
+            dx = world[j, 0] - px
+            dy = world[j, 1] - py
+            x = c * dx - s * dy
+            y = s * dx + c * dy
+            z = world[j, 2] - pz
+            if noisy:
+                x += noise[j, 0]
+                y += noise[j, 1]
+                z += noise[j, 2]
+            if kernels.is_visible(x, y, z, max_range, blind_spots, vertical_limit, gaps):
+                seen[m, 0] = x
+                seen[m, 1] = y
+                seen[m, 2] = z
+                m += 1
+        seen_counts[i] = m - first
+        a = kernels.observe_and_react(
+            seen, first, m, radius, sin_t, cos_t, cos_p, sin_p, s_rep, s_att, response, img, lit
+        )
+        c = math.cos(headings[i])
+        s = math.sin(headings[i])
+        out[i, 0] = c * a[0] - s * a[1]
+        out[i, 1] = s * a[0] + c * a[1]
+        out[i, 2] = a[2]
+
+
+@njit(cache=True)
+def see_and_react(
+    world: FloatArray, starts: IntArray, positions: FloatArray, headings: FloatArray,
+    noise: FloatArray, seen: FloatArray, seen_counts: IntArray, out: FloatArray,
+    radius: float, max_range: float, blind_spots: int, vertical_limit: float,
+    gaps: FloatArray, sin_t: FloatArray, cos_t: FloatArray, cos_p: FloatArray, sin_p: FloatArray,
+    s_rep: float, s_att: float, response: int, images: NDArray[np.uint8],
+    lits: NDArray[np.int32],
+) -> bool:  # fmt: skip
+    """`see_and_react_agents` for all N agents one after the other, on images[0]; False
+    (and nothing computed) when `starts` is not a valid CSR of len(world) rows for N agents."""
+    n = positions.shape[0]
+    if starts.shape[0] != n + 1 or not kernels.starts_are_valid(starts, world.shape[0]):
+        return False
+    see_and_react_agents(
+        0, n, world, starts, positions, headings, noise, seen, seen_counts, out,
+        radius, max_range, blind_spots, vertical_limit, gaps, sin_t, cos_t, cos_p, sin_p,
+        s_rep, s_att, response, images[0], lits[0],
+    )  # fmt: skip
+    return True
+
+
+@njit(cache=True, parallel=True)
+def see_and_react_parallel(
+    world: FloatArray, starts: IntArray, positions: FloatArray, headings: FloatArray,
+    noise: FloatArray, seen: FloatArray, seen_counts: IntArray, out: FloatArray,
+    radius: float, max_range: float, blind_spots: int, vertical_limit: float,
+    gaps: FloatArray, sin_t: FloatArray, cos_t: FloatArray, cos_p: FloatArray, sin_p: FloatArray,
+    s_rep: float, s_att: float, response: int, images: NDArray[np.uint8],
+    lits: NDArray[np.int32],
+) -> bool:  # fmt: skip
+    """`see_and_react` with the agents cut into one contiguous block per scratch image, the
+    blocks in parallel (each owns its image; agents write only their own rows)."""
+    n = positions.shape[0]
+    if starts.shape[0] != n + 1 or not kernels.starts_are_valid(starts, world.shape[0]):
+        return False
+    n_blocks = images.shape[0]
+    for b in prange(n_blocks):
+        see_and_react_agents(
+            b * n // n_blocks, (b + 1) * n // n_blocks,
+            world, starts, positions, headings, noise, seen, seen_counts, out,
+            radius, max_range, blind_spots, vertical_limit, gaps, sin_t, cos_t, cos_p, sin_p,
+            s_rep, s_att, response, images[b], lits[b],
+        )  # fmt: skip
+    return True
+
+
+@njit(cache=True)
+def zero_unusable_rows(accel: FloatArray, active: BoolArray, non_finite: BoolArray) -> int:
+    """Zero the rows of inactive agents, then flag (in non_finite) and zero every other
+    row that is not finite; returns how many were flagged."""
+    count = 0
+    for i in range(accel.shape[0]):
+        bad = False
+        if active[i]:
+            bad = not (
+                math.isfinite(accel[i, 0])
+                and math.isfinite(accel[i, 1])
+                and math.isfinite(accel[i, 2])
+            )
+            count += bad
+        if bad or not active[i]:
+            accel[i, 0] = 0.0
+            accel[i, 1] = 0.0
+            accel[i, 2] = 0.0
+        non_finite[i] = bad
+    return count
 
 
 class SwarmController:
@@ -75,6 +215,31 @@ class SwarmController:
         self.visual_world: FloatArray = np.zeros((n, 3))
         # Steps whose output was not finite (bad own state), per agent: output zero instead.
         self.non_finite_steps: IntArray = np.zeros(n, dtype=np.int64)
+        # Everything of the compiled vision step that is fixed by the configs, checked here
+        # once (the step runs at 30 Hz on every agent).
+        h, w = check_resolution(observation.resolution)
+        if not observation.radius >= 0.0:
+            raise ValueError(f"radius must be >= 0, got {observation.radius}")
+        try:
+            blind_spots = kernels.BLIND_SPOT_CODES[observation.blind_spots]
+        except KeyError:
+            raise ValueError(f"unknown blind_spots {observation.blind_spots!r}") from None
+        if observation.noise_std > 0.0 and rng is None:
+            raise ValueError("noise_std > 0 needs a numpy.random.Generator")
+        self._vision_args = (
+            float(observation.radius),
+            np.inf if observation.range is None else float(observation.range),
+            blind_spots, VERTICAL_LIMIT, _UVDAR_GAPS_ARRAY, *kernels.pixel_tables(h, w),
+            float(controller.s_rep), float(controller.s_att), response_code(controller.response),
+        )  # fmt: skip
+        if n < PARALLEL_MIN_AGENTS:
+            self._see_and_react = see_and_react
+            self._scratch = kernels.SCRATCH.get(h, w, 1)
+        else:
+            self._see_and_react = see_and_react_parallel
+            self._scratch = kernels.SCRATCH.get(h, w, min(kernels.thread_count(), n))
+        self._no_noise: FloatArray = np.zeros((0, 3))
+        self._non_finite: BoolArray = np.zeros(n, dtype=bool)
 
     @property
     def heading_rates(self) -> FloatArray:
@@ -126,41 +291,35 @@ class SwarmController:
         positions (N, 3) m, velocities (N, 3) m/s, headings (N,) rad (CCW from east), all W;
         neighbour_positions (T, 3) world m with CSR starts (N+1,); dt s since the last step.
         """
-        p = np.asarray(positions, dtype=float).reshape(self.n, 3)
-        v = np.asarray(velocities, dtype=float).reshape(self.n, 3)
-        psi = np.asarray(headings, dtype=float).reshape(self.n)
-        others = np.asarray(neighbour_positions, dtype=float).reshape(-1, 3)
-        csr = np.asarray(starts, dtype=np.int64).reshape(self.n + 1)
-        if self.n == 1:  # the onboard agent: one frame for all rows, a matrix product
-            origin, heading = p[0], psi[0]
-        else:
-            owner = np.repeat(np.arange(self.n), np.diff(csr))
-            origin, heading = p[owner], psi[owner]
-        # A non-finite neighbour (bad input) is dropped by the view filter; rotating it first
-        # makes inf * 0 = nan, which is expected and harmless here.
-        with np.errstate(invalid="ignore"):
-            offsets = world_to_local(others, origin, heading)
-        seen, seen_starts = visible_neighbours(offsets, csr, self.observation, self.rng)
-        c, o = self.controller, self.observation
-        a_local = visual_accelerations_batch(
-            seen,
-            seen_starts,
-            o.radius,
-            o.resolution,
-            c.s_rep,
-            c.s_att,
-            c.response,
+        n = self.n
+        p = float_rows(positions, n, 3)
+        v = float_rows(velocities, n, 3)
+        psi = float_vector(headings, n)
+        others = float_rows(neighbour_positions, -1, 3)
+        csr = np.ascontiguousarray(starts, dtype=np.int64).reshape(-1)
+        noise_std = self.observation.noise_std
+        noise = (
+            self.rng.normal(0.0, noise_std, size=others.shape)
+            if not noise_std <= 0.0  # as `add_position_noise`
+            else self._no_noise
         )
-        self.seen_counts = seen_starts[1:] - seen_starts[:-1]
-        self.visual_world = local_to_world_vector(a_local, psi[0] if self.n == 1 else psi)
-        accel = self.augmented.step(self.visual_world, p, v, dt, self.rng)
-        if not self.active.all():
-            accel[~self.active] = 0.0
-        finite = np.isfinite(accel).all(axis=1)
-        if not finite.all():
+        seen = np.empty_like(others)
+        seen_counts = np.empty(n, dtype=np.int64)
+        visual_world = np.empty((n, 3))
+        images, lits = self._scratch
+        # A non-finite neighbour (bad input) is dropped by the view filter inside.
+        if not self._see_and_react(
+            others, csr, p, psi, noise, seen, seen_counts, visual_world,
+            *self._vision_args, images, lits,
+        ):  # fmt: skip
+            raise ValueError("starts must be N + 1 row offsets rising from 0 to len(neighbours)")
+        self.seen_counts = seen_counts
+        self.visual_world = visual_world
+        accel = self.augmented.step(visual_world, p, v, dt, self.rng)
+        non_finite = self._non_finite
+        if zero_unusable_rows(accel, self.active, non_finite):
             # A non-finite own state or dt: never command it, and forget the PID states it
             # poisoned so the agent recovers cleanly once its state is valid again.
-            accel[~finite] = 0.0
-            self.augmented.reset(~finite)
-            self.non_finite_steps += ~finite
+            self.augmented.reset(non_finite)
+            self.non_finite_steps += non_finite
         return accel

@@ -14,6 +14,7 @@ Effects that wait for the autopilot (arm, take off, mode changes) run one after 
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import math
 import time
 from collections import deque
@@ -125,7 +126,26 @@ class ControlLoop:
             await asyncio.sleep(max(0.0, next_due - time.monotonic()))
 
     async def publish_poses(self, period: float) -> None:
+        """Own pose at 1/`period` Hz, each one sent just after a fresh autopilot position
+        (waiting at most 50 ms for it), so the pose is as young as it can be."""
+        loop = asyncio.get_running_loop()
+        fresh_fix = asyncio.Event()
+        self.vehicle.on_position = lambda: loop.call_soon_threadsafe(fresh_fix.set)
+        try:
+            await self._publish_poses(period, fresh_fix)
+        finally:
+            self.vehicle.on_position = None
+
+    async def _publish_poses(self, period: float, fresh_fix: asyncio.Event) -> None:
+        next_due = time.monotonic()
         while True:
+            await asyncio.sleep(max(0.0, next_due - time.monotonic()))
+            fresh_fix.clear()
+            with contextlib.suppress(TimeoutError):
+                await asyncio.wait_for(fresh_fix.wait(), 0.05)
+            next_due += period
+            if next_due < time.monotonic():
+                next_due = time.monotonic() + period
             s = self.vehicle.snapshot()
             stamp = s.position_stamp
             age = time.monotonic() - stamp if stamp is not None else math.inf
@@ -144,7 +164,6 @@ class ControlLoop:
                     self.exchange.publish(pose)
                 except Exception as error:  # never let a network hiccup stop the agent
                     self.last_error = f"pose publish: {error}"
-            await asyncio.sleep(period)
 
     async def publish_status(self, period: float) -> None:
         while True:

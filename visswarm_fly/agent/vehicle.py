@@ -31,6 +31,7 @@ import json
 import math
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -120,6 +121,9 @@ class Vehicle:
         self._boot = time.monotonic()
         self.setpoints_sent = 0
         self.setpoints_refused = 0
+        # Called on MAVSDK's thread after each new position (must only hand over, e.g.
+        # `loop.call_soon_threadsafe`): lets the pose publisher send fresh fixes.
+        self.on_position: Callable[[], object] | None = None
 
     # ------------------------------------------------------------------ connection
 
@@ -211,6 +215,8 @@ class Vehicle:
             alt=alt,
             relative_alt=p.relative_altitude_m,
         )
+        if self.on_position is not None:
+            self.on_position()
 
     def _on_velocity(self, v: Any) -> None:
         ned = (float(v.north_m_s), float(v.east_m_s), float(v.down_m_s))

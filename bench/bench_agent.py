@@ -156,8 +156,12 @@ def main() -> int:
                 return 1
             ground.send("target", position=(27.0, 10.0, 6.0))
             cpu0, t0 = [cpu_seconds(p.pid) for p in procs], time.monotonic()
+            load0 = os.getloadavg()[0]
             time.sleep(args.fly)
             cpu1, t1 = [cpu_seconds(p.pid) for p in procs], time.monotonic()
+            # The machine may be shared: the figures depend on what else runs.
+            print(f"  load average (1 min) {load0:.1f} -> {os.getloadavg()[0]:.1f} "
+                  f"on {os.cpu_count()} CPUs while swarming")
             ground.send("land")
             ground.wait_all(n, "idle", 60.0)
             print(f"  SITL scheduler overruns: {fleet.overruns}")

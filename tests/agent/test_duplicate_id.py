@@ -33,3 +33,17 @@ def test_second_agent_with_same_id_is_refused(tmp_path: Path) -> None:
         assert first.proc.poll() is None  # the first one is unaffected
     finally:
         first.stop()
+
+
+def test_agent_refuses_a_vehicle_with_another_system_id(tmp_path: Path) -> None:
+    from visswarm_fly.sitl import Fleet
+
+    mav, zen = free_block(48), free_block(4)
+    mission = write_mission(tmp_path / "m.yaml", 2)
+    with Fleet(count=1, base_port=mav):  # system id 1 sends to mav + 0
+        agent = AgentProcess(2, mav - 1, zen, 2, mission, tmp_path)  # --id 2 on mav + 0
+        try:
+            assert agent.proc.wait(40.0) == 2
+        finally:
+            agent.stop()
+        assert "has system id 1, not --id 2" in agent.stderr()

@@ -218,7 +218,12 @@ class Agent:
         o = self.options
         await vehicle.connect(o.connect_timeout)
         if vehicle.system_id != o.agent_id:
-            self.log.event("warning", problem=f"autopilot system id {vehicle.system_id}")
+            # Our id is the vehicle's system id: anything else is a wiring mistake that
+            # would put this agent's pose under another vehicle's name.
+            raise InputError(
+                f"--connect: the autopilot on {o.connect} has system id {vehicle.system_id}, "
+                f"not --id {o.agent_id}"
+            )
         await vehicle.wait_healthy(o.connect_timeout)
         self.log.event("healthy", system_id=vehicle.system_id)
 

@@ -318,6 +318,9 @@ class MissionStation:
             "landed": landed,
             "disarmed": all(s is not None and not s.armed for s in statuses.values()),
             "ground_dropped": dict(self.link.poses.dropped + self.link.dropped),
+            "agent_errors": {
+                str(i): s.last_error for i, s in statuses.items() if s is not None and s.last_error
+            },
             "agents_dropped": {
                 str(i): dict(s.dropped) for i, s in statuses.items() if s is not None
             },

@@ -68,6 +68,9 @@ class MavClient:
     def command(self, sysid: int, command: int, *params: float, confirmation: int = 0,
                 timeout: float = 2.0, component: int = 1) -> Any:
         """Send COMMAND_LONG and return its COMMAND_ACK (None if none came)."""
+        # A socket left unread for seconds is full of old telemetry; the kernel would drop
+        # the reply, so empty it first.
+        self.drain()
         values = [*params, *([0.0] * (7 - len(params)))]
         self.conn.mav.command_long_send(sysid, component, command, confirmation, *values)
         return self.wait("COMMAND_ACK", timeout,
@@ -78,10 +81,12 @@ class MavClient:
                             float(sub))
 
     def set_param(self, sysid: int, name: str, value: float, kind: int = 9) -> Any:
+        self.drain()
         self.conn.mav.param_set_send(sysid, 1, name.encode(), value, kind)
         return self.wait("PARAM_VALUE", 2.0, lambda m: m.param_id == name)
 
     def read_param(self, sysid: int, name: str) -> Any:
+        self.drain()
         self.conn.mav.param_request_read_send(sysid, 1, name.encode(), -1)
         return self.wait("PARAM_VALUE", 2.0, lambda m: m.param_id == name)
 

@@ -225,9 +225,15 @@ def test_offboard_loss_falls_back_to_position_hold(fleet: Fleet) -> None:
         state = fleet.vehicles[4].state
         assert state.mode is FlightMode.POSCTL and state.events["offboard_lost"] == 1
         assert state.armed and not state.landed
-        height = -state.position[2]
-        time.sleep(1.0)
-        assert -fleet.vehicles[4].state.position[2] == pytest.approx(height, abs=0.6)
+        lost_at = -state.position[2]
+        time.sleep(2.5)  # it was climbing at ~1.5 m/s: it brakes, then holds
+        settled = fleet.vehicles[4].state
+        time.sleep(0.5)
+        held = fleet.vehicles[4].state
+        assert math.hypot(*held.velocity) < 0.2
+        assert -held.position[2] == pytest.approx(-settled.position[2], abs=0.1)
+        assert -held.position[2] == pytest.approx(lost_at, abs=1.0)
+        assert held.mode is FlightMode.POSCTL
         client.command(5, mav.MAV_CMD_NAV_LAND)
     finally:
         client.close()
@@ -381,6 +387,7 @@ def test_reposition_by_command_int_and_flight_termination(fleet: Fleet) -> None:
         target = ned_to_geodetic(vehicle.home, 4.0, -3.0, -6.0)
 
         def reposition() -> int:
+            client.drain()
             client.conn.mav.command_int_send(
                 7, 1, mav.MAV_FRAME_GLOBAL, mav.MAV_CMD_DO_REPOSITION, 0, 0, -1, 0, 0, NAN,
                 round(target.lat * 1e7), round(target.lon * 1e7), target.alt)

@@ -4,11 +4,14 @@
 
 Scene (issue 2): the centre agent of a 5×5 planar grid at 6 m spacing (24 neighbours),
 181×360 pixels, default controller (spherical, S_rep 80, S_att 2.7) and observation.
-Prints medians of single calls (so other processes' noise falls out), in microseconds:
+Prints medians of single calls (so other processes' noise falls out; the calls take
+turns in short slices so a burst of load hits all figures alike), in microseconds:
 
 - agent step: `SwarmController.step` for N = 1 (the onboard agent's whole control step:
   world -> local, view filter, render + react, L -> W, augmented controller, clamp);
 - the same step for all 25 agents at once (the simulator's form), per agent;
+- the step's two parts alone: its compiled vision part (`swarm_controller.see_and_react`:
+  world -> local, view filter, render + react, L -> W) and `AugmentedController.step`;
 - the fused observation + visual kernel alone, render_observation alone,
   visual_acceleration alone;
 - the reference (tests/core/reference.py: every pixel against every neighbour in numpy,
@@ -34,7 +37,7 @@ from tests.core.reference import reference_acceleration, reference_render
 from visswarm_fly.core import render_observation, visual_acceleration
 from visswarm_fly.core.frames import world_to_local
 from visswarm_fly.core.params import ControllerConfig, ObservationConfig
-from visswarm_fly.core.swarm_controller import SwarmController
+from visswarm_fly.core.swarm_controller import SwarmController, see_and_react
 from visswarm_fly.core.visual import visual_accelerations_batch
 
 SPACING = 6.0
@@ -42,17 +45,26 @@ RESOLUTION = (181, 360)
 HEADING = 0.3  # rad: any heading, so the world -> local rotation is not the identity
 
 
-def median_us(call: Callable[[], object], seconds: float, max_calls: int = 200_000) -> float:
-    """Median wall time of single calls (µs) over about `seconds` of calls, after a warm-up."""
-    for _ in range(3):
-        call()
-    samples: list[float] = []
-    deadline = time.perf_counter() + seconds
-    while time.perf_counter() < deadline and len(samples) < max_calls:
-        start = time.perf_counter_ns()
-        call()
-        samples.append((time.perf_counter_ns() - start) / 1000.0)
-    return statistics.median(samples)
+def medians_us(
+    calls: dict[str, Callable[[], object]], seconds: float, rounds: int = 6
+) -> dict[str, float]:
+    """Median wall time of single calls (µs) of each call, over about `seconds` each.
+
+    The calls take turns in `rounds` short slices (after a warm-up), so a burst of other
+    processes' work on the shared cores lands on all figures alike, not on one of them.
+    """
+    samples: dict[str, list[float]] = {name: [] for name in calls}
+    for call in calls.values():
+        for _ in range(3):
+            call()
+    for _ in range(rounds):
+        for name, call in calls.items():
+            deadline = time.perf_counter() + seconds / rounds
+            while time.perf_counter() < deadline:
+                start = time.perf_counter_ns()
+                call()
+                samples[name].append((time.perf_counter_ns() - start) / 1000.0)
+    return {name: statistics.median(values) for name, values in samples.items()}
 
 
 def grid() -> np.ndarray:
@@ -95,6 +107,18 @@ def main() -> int:
     def agent_step() -> object:
         return agent.step(own_p, own_v, own_psi, others, starts_one, dt)
 
+    seen, seen_counts, a_vis = np.empty_like(others), np.empty(1, dtype=np.int64), np.zeros((1, 3))
+    images, lits = agent._scratch
+
+    def vision_part() -> object:
+        return see_and_react(
+            0, 1, others, starts_one, own_p, own_psi, np.zeros((0, 3)), seen, seen_counts,
+            a_vis, *agent._vision_args, images, lits,
+        )  # fmt: skip
+
+    def augmented_part() -> object:
+        return agent.augmented.step(a_vis, own_p, own_v, dt, rng)
+
     swarm = SwarmController(controller, observation, 25, 5.0, rng)
     neighbour_rows = np.concatenate([np.delete(positions, i, axis=0) for i in range(25)])
     starts_all = np.arange(26, dtype=np.int64) * 24
@@ -125,14 +149,26 @@ def main() -> int:
 
     print("visswarm-fly core benchmark: centre agent of a 5x5 grid at 6 m, 24 neighbours, 181x360")
     print(f"machine: {machine()}")
-    t_agent = median_us(agent_step, 3.0)
-    t_swarm = median_us(swarm_step, 3.0) / 25
-    t_fused = median_us(fused, 2.0)
-    t_render = median_us(lambda: render_observation(offsets, radius, RESOLUTION), 2.0)
-    t_react = median_us(lambda: visual_acceleration(image, s_rep, s_att), 2.0)
-    t_reference = median_us(reference, 3.0, max_calls=200)
+    t = medians_us(
+        {
+            "agent": agent_step,
+            "swarm": swarm_step,
+            "vision": vision_part,
+            "augmented": augmented_part,
+            "fused": fused,
+            "render": lambda: render_observation(offsets, radius, RESOLUTION),
+            "react": lambda: visual_acceleration(image, s_rep, s_att),
+        },
+        seconds=2.5,
+    )
+    t_agent, t_swarm = t["agent"], t["swarm"] / 25
+    t_vision, t_augmented, t_fused = t["vision"], t["augmented"], t["fused"]
+    t_render, t_react = t["render"], t["react"]
+    t_reference = medians_us({"reference": reference}, seconds=3.0, rounds=1)["reference"]
     rows = [
         ("agent step, N=1 (SwarmController.step: observation + augmented control)", t_agent),
+        ("  its vision part (see_and_react: frames, view filter, render + react)", t_vision),
+        ("  its augmented controller (AugmentedController.step)", t_augmented),
         ("agent step in a 25-agent batch (simulator form), per agent", t_swarm),
         ("fused observation + visual kernel (visual_accelerations_batch, N=1)", t_fused),
         ("render_observation alone", t_render),

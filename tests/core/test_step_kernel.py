@@ -43,7 +43,7 @@ def run(
     seen, counts, out = np.empty_like(rows), np.empty(n, dtype=np.int64), np.empty((n, 3))
     images, lits = controller._scratch
     ok = kernel(  # type: ignore[operator]
-        rows, starts, positions, headings, np.zeros((0, 3)), seen, counts, out,
+        0, n, rows, starts, positions, headings, np.zeros((0, 3)), seen, counts, out,
         *controller._vision_args, images, lits,
     )  # fmt: skip
     return bool(ok), seen, counts, out

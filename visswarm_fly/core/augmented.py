@@ -317,9 +317,16 @@ class AugmentedController:
         rng: the random direction of self-propulsion at zero speed.
         """
         n = self.n
-        a = float_rows(a_vis, n)
-        p = float_rows(positions, n)
-        v = float_rows(velocities, n)
+        return self.step_rows(
+            float_rows(a_vis, n), float_rows(positions, n), float_rows(velocities, n), dt, rng
+        )
+
+    def step_rows(
+        self, a_vis: FloatArray, p: FloatArray, v: FloatArray, dt: float, rng: np.random.Generator
+    ) -> FloatArray:
+        """`step` for arguments already in kernel form: C-contiguous float64 (N, 3) each
+        (see `float_rows`; SwarmController has converted them once for its own kernel)."""
+        n = self.n
         still = self._no_agents
         still_dirs = self._no_directions
         if self._any_speed_on:
@@ -328,5 +335,5 @@ class AugmentedController:
                 still_dirs = np.zeros((n, 3))
                 still_dirs[still] = random_unit_vectors(int(still.sum()), rng)
         out = np.empty((n, 3))
-        _control_agents(a, p, v, float(dt), out, still, still_dirs, *self._fixed_args)
+        _control_agents(a_vis, p, v, float(dt), out, still, still_dirs, *self._fixed_args)
         return out

@@ -69,21 +69,31 @@ def visible_neighbours(
 
 
 @njit(cache=True)
-def see_and_react_agents(
+def see_and_react(
     lo: int, hi: int,
     world: FloatArray, starts: IntArray, positions: FloatArray, headings: FloatArray,
     noise: FloatArray, seen: FloatArray, seen_counts: IntArray, out: FloatArray,
     radius: float, max_range: float, blind_spots: int, vertical_limit: float,
     gaps: FloatArray, sin_t: FloatArray, cos_t: FloatArray, cos_p: FloatArray, sin_p: FloatArray,
-    s_rep: float, s_att: float, response: int, img: NDArray[np.uint8], lit: NDArray[np.int32],
-) -> None:  # fmt: skip
-    """a_vis in W (m/s²) of agents lo..hi-1 into out, on the scratch image img.
+    s_rep: float, s_att: float, response: int, images: NDArray[np.uint8],
+    lits: NDArray[np.int32],
+) -> bool:  # fmt: skip
+    """a_vis in W (m/s²) of agents lo..hi-1 into out, one after the other on images[0].
 
     Agent i: its neighbours world[starts[i]:starts[i+1]] (m, W) into its L,
     t_W→L(x) = Rz(-ψ)(x - p); plus noise[j] when noise has a row per neighbour (else it
     has none); kept when `kernels.is_visible`, compacted into seen[starts[i]:] (its count
     into seen_counts[i]); drawn and reacted to; the result rotated back into W by Rz(ψ).
+    Returns False, computing nothing, when `starts` is not a CSR of len(world) rows for
+    len(positions) agents. One function, not a wrapper around a per-agent one: every
+    layer of compiled calls costs about a second of cold-start compilation.
     """
+    if starts.shape[0] != positions.shape[0] + 1 or not kernels.starts_are_valid(
+        starts, world.shape[0]
+    ):
+        return False
+    img = images[0]
+    lit = lits[0]
     noisy = noise.shape[0] > 0
     for i in range(lo, hi):
         px = positions[i, 0]
@@ -117,32 +127,12 @@ def see_and_react_agents(
         out[i, 0] = c * a[0] - s * a[1]
         out[i, 1] = s * a[0] + c * a[1]
         out[i, 2] = a[2]
-
-
-@njit(cache=True)
-def see_and_react(
-    world: FloatArray, starts: IntArray, positions: FloatArray, headings: FloatArray,
-    noise: FloatArray, seen: FloatArray, seen_counts: IntArray, out: FloatArray,
-    radius: float, max_range: float, blind_spots: int, vertical_limit: float,
-    gaps: FloatArray, sin_t: FloatArray, cos_t: FloatArray, cos_p: FloatArray, sin_p: FloatArray,
-    s_rep: float, s_att: float, response: int, images: NDArray[np.uint8],
-    lits: NDArray[np.int32],
-) -> bool:  # fmt: skip
-    """`see_and_react_agents` for all N agents one after the other, on images[0]; False
-    (and nothing computed) when `starts` is not a valid CSR of len(world) rows for N agents."""
-    n = positions.shape[0]
-    if starts.shape[0] != n + 1 or not kernels.starts_are_valid(starts, world.shape[0]):
-        return False
-    see_and_react_agents(
-        0, n, world, starts, positions, headings, noise, seen, seen_counts, out,
-        radius, max_range, blind_spots, vertical_limit, gaps, sin_t, cos_t, cos_p, sin_p,
-        s_rep, s_att, response, images[0], lits[0],
-    )  # fmt: skip
     return True
 
 
 @njit(cache=True, parallel=True)
 def see_and_react_parallel(
+    lo: int, hi: int,
     world: FloatArray, starts: IntArray, positions: FloatArray, headings: FloatArray,
     noise: FloatArray, seen: FloatArray, seen_counts: IntArray, out: FloatArray,
     radius: float, max_range: float, blind_spots: int, vertical_limit: float,
@@ -150,18 +140,20 @@ def see_and_react_parallel(
     s_rep: float, s_att: float, response: int, images: NDArray[np.uint8],
     lits: NDArray[np.int32],
 ) -> bool:  # fmt: skip
-    """`see_and_react` with the agents cut into one contiguous block per scratch image, the
-    blocks in parallel (each owns its image; agents write only their own rows)."""
-    n = positions.shape[0]
-    if starts.shape[0] != n + 1 or not kernels.starts_are_valid(starts, world.shape[0]):
+    """`see_and_react` with agents lo..hi-1 cut into one contiguous block per scratch image,
+    the blocks in parallel (each owns its image; agents write only their own rows)."""
+    if starts.shape[0] != positions.shape[0] + 1 or not kernels.starts_are_valid(
+        starts, world.shape[0]
+    ):
         return False
+    n = hi - lo
     n_blocks = images.shape[0]
     for b in prange(n_blocks):
-        see_and_react_agents(
-            b * n // n_blocks, (b + 1) * n // n_blocks,
+        see_and_react(
+            lo + b * n // n_blocks, lo + (b + 1) * n // n_blocks,
             world, starts, positions, headings, noise, seen, seen_counts, out,
             radius, max_range, blind_spots, vertical_limit, gaps, sin_t, cos_t, cos_p, sin_p,
-            s_rep, s_att, response, images[b], lits[b],
+            s_rep, s_att, response, images[b : b + 1], lits[b : b + 1],
         )  # fmt: skip
     return True
 
@@ -309,13 +301,13 @@ class SwarmController:
         images, lits = self._scratch
         # A non-finite neighbour (bad input) is dropped by the view filter inside.
         if not self._see_and_react(
-            others, csr, p, psi, noise, seen, seen_counts, visual_world,
+            0, n, others, csr, p, psi, noise, seen, seen_counts, visual_world,
             *self._vision_args, images, lits,
         ):  # fmt: skip
             raise ValueError("starts must be N + 1 row offsets rising from 0 to len(neighbours)")
         self.seen_counts = seen_counts
         self.visual_world = visual_world
-        accel = self.augmented.step(visual_world, p, v, dt, self.rng)
+        accel = self.augmented.step_rows(visual_world, p, v, dt, self.rng)
         non_finite = self._non_finite
         if zero_unusable_rows(accel, self.active, non_finite):
             # A non-finite own state or dt: never command it, and forget the PID states it

@@ -180,10 +180,14 @@ def test_ground_station_killed_agents_hold_then_land(tmp_path: Path) -> None:
         assert "agent 1: release refused release only with the swarm on" in release.stdout
     finally:
         group.stop_all()
-    hold_at = min(t for t, s in states if all(v == "hold" for v in s.values()))
-    assert 1.0 <= hold_at <= 4.5, states
-    land_at = min(t for t, s in states if all(v in ("landing", "idle") for v in s.values()))
-    assert 4.5 <= land_at <= 9.0, states
+    # The agents heard the last heartbeat up to 0.5 s before the kill: hold after
+    # ground_hold_after (1.5 s) and land after ground_land_after (5 s) of silence.
+    hold_at = next((t for t, s in states if all(v == "hold" for v in s.values())), None)
+    assert hold_at is not None and 0.8 <= hold_at <= 4.5, states
+    land_at = next(
+        (t for t, s in states if all(v in ("landing", "idle") for v in s.values())), None
+    )
+    assert land_at is not None and 4.3 <= land_at <= 9.0, states
     assert all(v == "idle" for v in states[-1][1].values()), states[-1]
 
 

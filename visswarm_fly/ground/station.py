@@ -186,6 +186,13 @@ class MissionStation:
         o = self.options
         try:
             await self._prepare()
+            disagree = [
+                f"agent {i}: settings {s.settings_hash} != mission {self.mission.settings_hash(i)}"
+                for i, s in self.statuses().items()
+                if s is not None and s.settings_hash != self.mission.settings_hash(i)
+            ]
+            if disagree:  # never switch on a swarm whose agents fly different settings
+                raise PhaseFailed("agents disagree on the settings: " + "; ".join(disagree))
             self.say("swarm on")
             self.link.send_to("swarm", self.ids, on=True)
             await self.wait_for(

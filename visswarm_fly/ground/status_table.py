@@ -23,10 +23,13 @@ def _fmt(value: float | None, width: int, digits: int = 1) -> str:
 def agent_row(
     agent_id: int, status: Status | None, pose: Neighbour | None, link_age: float | None
 ) -> str:
-    """One agent's line: its state, position (pose, ENU m), neighbours seen, link age (s)."""
+    """One agent's line: state, position (ENU m, from its pose or else its status),
+    neighbours seen, link age (s)."""
     x = y = z = None
     if pose is not None:
         x, y, z = pose.position
+    elif status is not None and status.position is not None:
+        x, y, z = status.position  # the agent's own report (one-shot `mission status`)
     if status is None:
         return f"{agent_id:>3} {'?':<10} {'':<10} {'':<3} {'':<3} {_fmt(x, 7)} {_fmt(y, 7)} " + (
             f"{_fmt(z, 6)} {'-':>4} {_fmt(link_age, 6)} {'-':>5}  no status"

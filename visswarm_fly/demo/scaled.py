@@ -32,6 +32,8 @@ def scaled_mission_text(path: Path, agents: int) -> str:
     swarm = data["swarm"]
     if swarm.get("agents") == agents:
         return path.read_text(encoding="utf-8")
+    if "positions" not in swarm.get("start", {}):
+        raise InputError(f"{path}: swarm.start: --agents needs a `positions` start to cut or grow")
     positions = [list(p) for p in swarm["start"]["positions"]]
     while len(positions) < agents:
         last = positions[-1]

@@ -1,0 +1,56 @@
+"""The demo's pure parts: the mission scaled to N agents, the port choice, the verdict."""
+
+from __future__ import annotations
+
+import socket
+from pathlib import Path
+
+import pytest
+
+from visswarm_fly.demo.orchestra import SITL_LISTEN_OFFSET, mavlink_base, verdict, zenoh_base
+from visswarm_fly.demo.scaled import default_demo_mission, scaled_mission_text
+from visswarm_fly.errors import InputError
+from visswarm_fly.mission.loader import load_mission
+
+
+@pytest.mark.parametrize("agents", [1, 3, 5, 7])
+def test_demo_mission_scaled_to_n_agents_loads(tmp_path: Path, agents: int) -> None:
+    path = tmp_path / "m.yaml"
+    path.write_text(scaled_mission_text(default_demo_mission(), agents))
+    mission = load_mission(path)
+    assert mission.swarm.agents == agents
+    assert [p[0] for p in mission.swarm.start_positions] == [6.0 * k for k in range(agents)]
+    for step in mission.steps:
+        assert step.action.agents and max(step.action.agents) <= agents
+    names = [step.name for step in mission.steps]
+    assert names[0] == "take off" and names[-1] == "land"
+    if agents == 1:  # nobody left to release: that step and its trigger are dropped
+        assert "release 2 and 4" not in names
+
+
+def test_a_grid_start_cannot_be_scaled(tmp_path: Path) -> None:
+    path = tmp_path / "grid.yaml"
+    grid = "{grid: {shape: [2, 2, 1], spacing: 6.0}}"
+    path.write_text(f"name: g\nswarm: {{agents: 4, radius: 0.5, start: {grid}}}\n")
+    assert scaled_mission_text(path, 4) == path.read_text()
+    with pytest.raises(InputError, match="positions"):
+        scaled_mission_text(path, 3)
+
+
+def test_ports_are_free() -> None:
+    mav = mavlink_base(3)
+    for port in [mav + i for i in range(3)] + [mav + SITL_LISTEN_OFFSET + i for i in range(3)]:
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            s.bind(("0.0.0.0", port))
+    zen = zenoh_base(4, range(mav, mav + 50))
+    assert not set(range(zen, zen + 4)) & set(range(mav, mav + 50))
+
+
+def test_verdict() -> None:
+    good = {"pairs_below_3m": 0, "landed": True, "disarmed": True}
+    assert verdict(good) == (True, [])
+    assert verdict({**good, "pairs_below_3m": 2}) == (False, ["pairs below 3 m: 2"])
+    assert verdict({**good, "landed": False, "disarmed": False})[1] == [
+        "not everyone landed",
+        "not everyone disarmed",
+    ]

@@ -46,25 +46,36 @@ HEADING = 0.3  # rad: any heading, so the world -> local rotation is not the ide
 
 
 def medians_us(
-    calls: dict[str, Callable[[], object]], seconds: float, rounds: int = 6
-) -> dict[str, float]:
-    """Median wall time of single calls (µs) of each call, over about `seconds` each.
+    calls: dict[str, Callable[[], object]], seconds: float, rounds: int = 8
+) -> dict[str, tuple[float, float]]:
+    """(median, quietest slice's median) wall time of single calls (µs) of each call, over
+    about `seconds` each.
 
     The calls take turns in `rounds` short slices (after a warm-up), so a burst of other
     processes' work on the shared cores lands on all figures alike, not on one of them.
+    The median is over all calls; the quietest slice's median (the lowest of the slices'
+    medians) shows what the code costs when the other processes leave the cores alone.
     """
-    samples: dict[str, list[float]] = {name: [] for name in calls}
+    samples: dict[str, list[list[float]]] = {name: [] for name in calls}
     for call in calls.values():
         for _ in range(3):
             call()
     for _ in range(rounds):
         for name, call in calls.items():
+            slice_samples: list[float] = []
             deadline = time.perf_counter() + seconds / rounds
             while time.perf_counter() < deadline:
                 start = time.perf_counter_ns()
                 call()
-                samples[name].append((time.perf_counter_ns() - start) / 1000.0)
-    return {name: statistics.median(values) for name, values in samples.items()}
+                slice_samples.append((time.perf_counter_ns() - start) / 1000.0)
+            samples[name].append(slice_samples)
+    return {
+        name: (
+            statistics.median([x for part in slices for x in part]),
+            min(statistics.median(part) for part in slices),
+        )
+        for name, slices in samples.items()
+    }
 
 
 def grid() -> np.ndarray:
@@ -161,25 +172,25 @@ def main() -> int:
         },
         seconds=2.5,
     )
-    t_agent, t_swarm = t["agent"], t["swarm"] / 25
-    t_vision, t_augmented, t_fused = t["vision"], t["augmented"], t["fused"]
-    t_render, t_react = t["render"], t["react"]
-    t_reference = medians_us({"reference": reference}, seconds=3.0, rounds=1)["reference"]
-    rows = [
-        ("agent step, N=1 (SwarmController.step: observation + augmented control)", t_agent),
-        ("  its vision part (see_and_react: frames, view filter, render + react)", t_vision),
-        ("  its augmented controller (AugmentedController.step)", t_augmented),
-        ("agent step in a 25-agent batch (simulator form), per agent", t_swarm),
-        ("fused observation + visual kernel (visual_accelerations_batch, N=1)", t_fused),
-        ("render_observation alone", t_render),
-        ("visual_acceleration alone (whole-image scan)", t_react),
-        ("reference render + acceleration (tests/core/reference.py)", t_reference),
-    ]
-    for label, value in rows:
-        print(f"  {label:<74} {value:>10.1f} us")
-    print(f"  ratio reference / agent step N=1: {t_reference / t_agent:>8.0f}x")
-    print(f"  ratio reference / agent step in the batch: {t_reference / t_swarm:>8.0f}x")
-    print(f"  ratio reference / fused kernel: {t_reference / t_fused:>8.0f}x")
+    t["swarm"] = (t["swarm"][0] / 25, t["swarm"][1] / 25)
+    t |= medians_us({"reference": reference}, seconds=3.0, rounds=1)
+    labels = {
+        "agent": "agent step, N=1 (SwarmController.step: observation + augmented control)",
+        "vision": "  its vision part (see_and_react: frames, view filter, render + react)",
+        "augmented": "  its augmented controller (AugmentedController.step)",
+        "swarm": "agent step in a 25-agent batch (simulator form), per agent",
+        "fused": "fused observation + visual kernel (visual_accelerations_batch, N=1)",
+        "render": "render_observation alone",
+        "react": "visual_acceleration alone (whole-image scan)",
+        "reference": "reference render + acceleration (tests/core/reference.py)",
+    }
+    print(f"  {'(us)':<74} {'median':>10} {'quietest':>10}")
+    for name, label in labels.items():
+        print(f"  {label:<74} {t[name][0]:>10.1f} {t[name][1]:>10.1f}")
+    ref = t["reference"][0]
+    print(f"  ratio reference / agent step N=1: {ref / t['agent'][0]:>8.0f}x")
+    print(f"  ratio reference / agent step in the batch: {ref / t['swarm'][0]:>8.0f}x")
+    print(f"  ratio reference / fused kernel: {ref / t['fused'][0]:>8.0f}x")
     print("targets: agent step <= 25 us, >= 500x the reference")
     return 0
 

@@ -124,7 +124,7 @@ class GroundLink:
             connect=tuple(f"tcp/127.0.0.1:{zenoh_base + k}" for k in range(1, agents + 1)),
         )
         self.session = open_session(settings)
-        self.lock = threading.Lock()
+        self.lock = threading.RLock()
         self.statuses: dict[int, Status] = {}
         self.history: dict[int, list[Status]] = {}
         self.seq = int(time.time() * 1000)  # newer than any earlier run's
@@ -132,6 +132,7 @@ class GroundLink:
         self._stop = threading.Event()
         self._beat = threading.Thread(target=self._heartbeat, daemon=True)
         self.heartbeat_on = heartbeat
+        self.last_heartbeat = time.monotonic()
         self._beat.start()
 
     def _on_status(self, sample: Any) -> None:
@@ -145,8 +146,16 @@ class GroundLink:
 
     def _heartbeat(self) -> None:
         while not self._stop.wait(0.5):
-            if self.heartbeat_on:
-                self.send("all", "heartbeat")
+            with self.lock:  # so that switching it off is final once the lock is free
+                if self.heartbeat_on:
+                    self.send("all", "heartbeat")
+                    self.last_heartbeat = time.monotonic()
+
+    def silence(self) -> float:
+        """Stop the heartbeat; returns when the last one was sent (monotonic s)."""
+        with self.lock:
+            self.heartbeat_on = False
+            return self.last_heartbeat
 
     def send(self, target: int | str, kind: str, **fields: Any) -> int:
         return self.send_on(keys.cmd_key(SWARM, target), target, kind, **fields)

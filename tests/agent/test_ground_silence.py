@@ -31,8 +31,7 @@ def test_silent_ground_station_hold_then_land(tmp_path: Path) -> None:
             with agents_running([AgentProcess(1, mav, zen, 1, mission, tmp_path)]):
                 take_off(ground, 1)
                 swarm_on(ground, 1)
-                ground.heartbeat_on = False
-                silent = time.monotonic()
+                silent = ground.silence()  # the last heartbeat went out then
                 s = ground.wait_for(1, lambda s: s.state == "hold", 5.0, "hold")
                 assert 2.0 <= time.monotonic() - silent < 5.0  # after hold_after, before land_after
                 assert "ground station silent" in s.last_error

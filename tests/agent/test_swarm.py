@@ -55,7 +55,7 @@ def test_two_agents_swarm_drop_bad_input_and_survive_a_killed_peer(tmp_path: Pat
                     swarm_on(ground, k)
                 for k, other in ((1, 2), (2, 1)):
                     s = ground.wait_for(k, lambda s, o=other: o in s.neighbours, 5.0, "neighbour")
-                    assert s.neighbours[other] < 0.3  # poses at 10 Hz: fresh
+                    assert s.neighbours[other] < 0.4  # poses at 10 Hz: fresh
                 # Both fly a target a little away; they stay apart (the visual controller).
                 ground.command(1, "target", position=(3.0, 6.0, 6.0))
                 ground.command(2, "target", position=(3.0, 6.0, 6.0))

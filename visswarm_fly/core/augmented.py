@@ -131,24 +131,32 @@ def random_unit_vectors(count: int, rng: np.random.Generator) -> FloatArray:
 def _control_agents(
     a_vis: FloatArray, p: FloatArray, v: FloatArray, dt: float, out: FloatArray,
     still: BoolArray, still_dirs: FloatArray,
-    s_vis: float, drag: float, turning: float,
     targets: FloatArray, has_target: BoolArray, directions: FloatArray,
     has_direction: BoolArray, target_integral: FloatArray,
-    t_kp: float, t_ki: float, t_kd: float, t_max: float, t_strength: float,
     speed_on: BoolArray, speed_targets: FloatArray,
     speed_integral: FloatArray, speed_previous: FloatArray, speed_has_previous: BoolArray,
-    s_kp: float, s_ki: float, s_kd: float, s_max: float, s_strength: float,
-    walls_on: bool, walls_lo: FloatArray, walls_hi: FloatArray,
-    w_reach: float, w_gain: float, w_strength: float,
-    band_on: bool, z_min: float, z_max: float, band_integral: FloatArray,
-    b_kp: float, b_ki: float, b_kd: float, b_max: float, b_strength: float,
-    max_accel: float,
+    band_integral: FloatArray, walls_lo: FloatArray, walls_hi: FloatArray,
+    base: FloatArray, target_gains: FloatArray, speed_gains: FloatArray,
+    walls: FloatArray, band: FloatArray,
 ) -> None:  # fmt: skip
     """a_aug = S_vis a_vis + Σ S_i a_i for every agent, clamped to max_accel, into `out`.
 
-    turning < 0 means the limiter is off. PID states are updated in place. `still` (N,)
-    marks the agents with self-propulsion on and no speed, pushed along still_dirs instead.
+    PID states are updated in place. `still` (N,) marks the agents with self-propulsion on
+    and no speed, pushed along still_dirs instead. The fixed numbers come packed in five
+    small arrays (a numba call costs tens of ns per argument: 30 scalars cost more than one
+    agent's arithmetic), unpacked by name first thing (layouts: `AugmentedController`'s
+    `_fixed_args`): base [S_vis, D, K (< 0: limiter off), max_accel]; target_gains and
+    speed_gains [kp, ki, kd, max, strength]; walls [on, reach, gain, strength];
+    band [on, min, max, kp, ki, kd, max, strength].
     """
+    s_vis, drag, turning, max_accel = base[0], base[1], base[2], base[3]
+    t_kp, t_ki, t_kd = target_gains[0], target_gains[1], target_gains[2]
+    t_max, t_strength = target_gains[3], target_gains[4]
+    s_kp, s_ki, s_kd = speed_gains[0], speed_gains[1], speed_gains[2]
+    s_max, s_strength = speed_gains[3], speed_gains[4]
+    walls_on, w_reach, w_gain, w_strength = walls[0] != 0.0, walls[1], walls[2], walls[3]
+    band_on, z_min, z_max = band[0] != 0.0, band[1], band[2]
+    b_kp, b_ki, b_kd, b_max, b_strength = band[3], band[4], band[5], band[6], band[7]
     part = np.empty(3)
     error3 = np.empty(3)
     value = np.empty(1)
@@ -242,17 +250,19 @@ class AugmentedController:
         # `_control_agents`' arguments after `still_dirs`: the gains never change and the
         # state arrays are only ever updated in place, so the tuple is built once.
         c, t, s, w, b = config, config.target, self.speed, self._walls, self._band
+        turning = -1.0 if c.turning is None else c.turning
         self._fixed_args = (
-            c.s_vis, c.drag, -1.0 if c.turning is None else c.turning,
             self.targets, self.has_target, self.directions, self.has_direction,
-            self.target_pid.integral, t.kp, t.ki, t.kd, t.max, t.strength,
+            self.target_pid.integral,
             self.speed_on, self.speed_targets,
             self.speed_pid.integral, self.speed_pid.previous, self.speed_pid.has_previous,
-            s.kp, s.ki, s.kd, s.max, s.strength,
-            c.walls is not None, self._walls_lo, self._walls_hi, w[0], w[1], w[2],
-            c.altitude_band is not None, b.min, b.max, self.altitude_pid.integral,
-            b.kp, b.ki, b.kd, b.max_accel, b.strength,
-            self.max_accel,
+            self.altitude_pid.integral, self._walls_lo, self._walls_hi,
+            np.array([c.s_vis, c.drag, turning, self.max_accel], dtype=np.float64),
+            np.array([t.kp, t.ki, t.kd, t.max, t.strength], dtype=np.float64),
+            np.array([s.kp, s.ki, s.kd, s.max, s.strength], dtype=np.float64),
+            np.array([c.walls is not None, w[0], w[1], w[2]], dtype=np.float64),
+            np.array([c.altitude_band is not None, b.min, b.max,
+                      b.kp, b.ki, b.kd, b.max_accel, b.strength], dtype=np.float64),
         )  # fmt: skip
 
     # ------------------------------------------------------------------ commands

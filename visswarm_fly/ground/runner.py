@@ -20,7 +20,7 @@ from visswarm_fly.mission.loader import load_mission
 
 
 class EventLog:
-    """Timestamped event lines into `ground.log` of the run directory, echoed on a terminal."""
+    """Timestamped event lines into `ground.log` of the run directory (optionally echoed)."""
 
     def __init__(self, path: Path, echo: bool) -> None:
         self.file = open(path, "a", encoding="utf-8")  # noqa: SIM115 (closed in close())
@@ -38,10 +38,10 @@ class EventLog:
 
 
 def _ask_in_thread(loop: asyncio.AbstractEventLoop, station: MissionStation) -> None:
-    """Ask the pilot on the terminal; a daemon thread, so a pending question never blocks exit."""
+    """Read the pilot's answer (the live table shows the question); a daemon thread, so a
+    pending question never blocks exit."""
 
     def ask() -> None:
-        print("\nCtrl-C: [l]and everyone or [h]old? (Ctrl-C again lands) ", end="", flush=True)
         answer = sys.stdin.readline()
         loop.call_soon_threadsafe(station.answer, answer or "land")
 
@@ -60,7 +60,7 @@ async def run_mission(args: argparse.Namespace, settings: ZenohSettings) -> int:
         raise InputError(f"{out}: --out: exists and is not a directory")
     out.mkdir(parents=True, exist_ok=True)
     tty = sys.stdout.isatty()
-    say = EventLog(out / "ground.log", echo=tty)
+    say = EventLog(out / "ground.log", echo=False)  # a terminal shows them under the table
     loop = asyncio.get_running_loop()
     session: Any = await asyncio.to_thread(open_session, settings)
     link: GroundLink | None = None

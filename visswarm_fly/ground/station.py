@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import asyncio
 import time
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -73,7 +74,8 @@ class MissionStation:
         self.text = mission_text
         self.link = link
         self.options = options
-        self.say = say
+        self._say = say
+        self.events: deque[str] = deque(maxlen=8)  # the last events, under the live table
         self.ids = mission.agent_ids
         self.writer: RunWriter | None = None
         self.t0: float | None = None  # monotonic time of swarm on = mission time 0
@@ -83,8 +85,13 @@ class MissionStation:
         self.outcome = "completed"
         self.sequencer = StepSequencer(mission.steps)
         self._interrupts = 0
+        self.question: str | None = None  # the Ctrl-C question while it waits for an answer
         self._last_table = 0.0
         link.pose_listeners.append(self._record)
+
+    def say(self, text: str) -> None:
+        self.events.append(f"{time.strftime('%H:%M:%S')} {text}")
+        self._say(text)
 
     # ------------------------------------------------------------------ facts
 
@@ -150,7 +157,10 @@ class MissionStation:
             + ("   PAUSED" if self.paused else "")
         )
         com_list = None if com is None else [float(c) for c in com]
-        print("\x1b[H\x1b[2J" + render(title, rows, dmin, speed, com_list), flush=True)
+        table = render(title, rows, dmin, speed, com_list)
+        question = f"\n\n{self.question} " if self.question else ""
+        text = "\x1b[H\x1b[2J" + table + "\n\n" + "\n".join(self.events) + question
+        print(text, end="" if question else "\n", flush=True)
 
     # ------------------------------------------------------------------ waiting
 
@@ -344,15 +354,21 @@ class MissionStation:
         """Ctrl-C: first pauses and `ask()`s land or hold (or lands without `ask`); second lands."""
         self._interrupts += 1
         if self._interrupts >= 2 or ask is None:
+            self.question = None
             self.say("interrupted: landing everyone")
             self.outcome = "aborted"
             self.land_all()
             return
         self.paused = True
+        self.question = "Ctrl-C: [l]and everyone or [h]old? (letter, Enter; Ctrl-C again lands)"
+        self.show(force=True)
         ask()
 
     def answer(self, text: str) -> None:
         """The pilot's answer to the Ctrl-C question: 'h' holds, anything else lands."""
+        if self.question is None:
+            return  # a second Ctrl-C already decided
+        self.question = None
         if text.strip().lower().startswith("h"):
             self.hold_all()
         else:

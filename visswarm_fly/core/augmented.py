@@ -10,8 +10,8 @@ self-propulsion on/off, PID states) and the commands that change it. The simulat
 for hundreds of agents at once, the onboard agent for N = 1: one code path.
 
 The parts and the sum are numba-compiled: in numpy, the dozens of tiny array operations of
-one agent's step cost ~90 µs on the 2-core machine, compiled ~5 µs (the onboard budget for
-observation + control together is 25 µs).
+one agent's step cost ~90 µs on the 2-core machine, compiled ~3.5 µs, most of it the
+Python -> numba call itself (the onboard budget for observation + control is 25 µs).
 """
 
 from __future__ import annotations

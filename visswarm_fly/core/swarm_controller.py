@@ -231,6 +231,7 @@ class SwarmController:
             self._see_and_react = see_and_react_parallel
             self._scratch = kernels.SCRATCH.get(h, w, min(kernels.thread_count(), n))
         self._no_noise: FloatArray = np.zeros((0, 3))
+        self._seen: FloatArray = np.zeros((0, 3))
         self._non_finite: BoolArray = np.zeros(n, dtype=bool)
 
     @property
@@ -295,7 +296,9 @@ class SwarmController:
             if not noise_std <= 0.0  # as `add_position_noise`
             else self._no_noise
         )
-        seen = np.empty_like(others)
+        seen = self._seen  # scratch for the kept offsets, internal: reused between steps
+        if seen.shape[0] < others.shape[0]:
+            seen = self._seen = np.empty_like(others)
         seen_counts = np.empty(n, dtype=np.int64)
         visual_world = np.empty((n, 3))
         images, lits = self._scratch

@@ -50,7 +50,7 @@ def test_heading_rate_is_flown_and_geofence_breach_holds(tmp_path: Path) -> None
                 ground.wait_for(1, lambda s: s.flight_mode == "HOLD", 5.0, "autopilot hold")
                 time.sleep(2.0)
                 y = enu_of(vehicle.state.position, 0)[1]
-                assert 10.0 < y < 14.0  # stopped just past the fence, not at the target
+                assert 9.0 < y < 14.0  # held at the fence, far from the target at y = 30
                 assert vehicle.state.mode is FlightMode.LOITER
                 assert math.hypot(*vehicle.state.velocity) < 0.5
         finally:

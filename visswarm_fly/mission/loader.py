@@ -8,9 +8,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, TypeVar, cast
+from typing import Any, cast
 
 import yaml
 
@@ -23,7 +23,15 @@ from visswarm_fly.core.params import (
     SpeedConfig,
     WallsConfig,
 )
-from visswarm_fly.errors import InputError
+from visswarm_fly.mission.fields import (
+    MISSING,
+    MissionError,
+    Section,
+    T,
+    UniqueKeyLoader,
+    kind,
+    read,
+)
 from visswarm_fly.mission.schema import (
     Action,
     After,
@@ -48,193 +56,10 @@ from visswarm_fly.mission.schema import (
     Vec3,
 )
 
-T = TypeVar("T")
-_MISSING = object()
-
-
-class MissionError(InputError):
-    """A mission file that cannot be flown: `FILE: FIELD: PROBLEM`."""
-
-
-class _UniqueKeyLoader(yaml.SafeLoader):
-    """SafeLoader that rejects a key given twice in one mapping (YAML keeps the last silently)."""
-
-
-def _construct_unique_mapping(loader: _UniqueKeyLoader, node: yaml.MappingNode) -> dict[Any, Any]:
-    seen: set[Any] = set()
-    for key_node, _ in node.value:
-        key = loader.construct_object(key_node)
-        if key in seen:
-            raise yaml.constructor.ConstructorError(
-                None, None, f"duplicate key {key!r}", key_node.start_mark
-            )
-        seen.add(key)
-    return loader.construct_mapping(node)
-
-
-_UniqueKeyLoader.add_constructor(
-    yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG,
-    _construct_unique_mapping,
-)
-
-
-class _Section:
-    """A mapping being read: every read names its field; `done()` rejects what is left."""
-
-    def __init__(self, source: str, path: str, data: Any) -> None:
-        self.source = source
-        self.path = path
-        if data is None:
-            data = {}
-        if not isinstance(data, Mapping):
-            raise self.error(f"must be a mapping, got {_kind(data)}", key=None)
-        for key in data:
-            if not isinstance(key, str):
-                # YAML 1.1 reads a bare `on`/`off`/`yes` key as a boolean: say so.
-                raise self.error(f"key {key!r} is not a name (quote it)", key=None)
-        self.data: dict[str, Any] = dict(data)
-
-    def field(self, key: str | None) -> str:
-        if key is None:
-            return self.path or "(top level)"
-        return f"{self.path}.{key}" if self.path else key
-
-    def error(self, problem: str, key: str | None) -> MissionError:
-        return MissionError(f"{self.source}: {self.field(key)}: {problem}")
-
-    def has(self, key: str) -> bool:
-        return key in self.data
-
-    def raw(self, key: str, default: Any = _MISSING) -> Any:
-        if key in self.data:
-            return self.data.pop(key)
-        if default is _MISSING:
-            raise self.error("is required", key)
-        return default
-
-    def number(
-        self,
-        key: str,
-        default: Any = _MISSING,
-        *,
-        minimum: float | None = None,
-        maximum: float | None = None,
-        positive: bool = False,
-    ) -> Any:
-        value = self.raw(key, default)
-        if value is default or (value is None and default is None):
-            return value
-        return self.check_number(value, key, minimum=minimum, maximum=maximum, positive=positive)
-
-    def check_number(
-        self,
-        value: Any,
-        key: str,
-        *,
-        minimum: float | None = None,
-        maximum: float | None = None,
-        positive: bool = False,
-    ) -> float:
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise self.error(f"must be a number, got {_kind(value)}", key)
-        number = float(value)
-        if not math.isfinite(number):
-            raise self.error(f"must be finite, got {value!r}", key)
-        if positive and number <= 0:
-            raise self.error(f"must be > 0, got {value!r}", key)
-        if minimum is not None and number < minimum:
-            raise self.error(f"must be >= {minimum:g}, got {value!r}", key)
-        if maximum is not None and number > maximum:
-            raise self.error(f"must be <= {maximum:g}, got {value!r}", key)
-        return number
-
-    def integer(self, key: str, default: Any = _MISSING, *, minimum: int | None = None) -> Any:
-        value = self.raw(key, default)
-        if value is default:
-            return value
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise self.error(f"must be a whole number, got {_kind(value)}", key)
-        if minimum is not None and value < minimum:
-            raise self.error(f"must be >= {minimum}, got {value}", key)
-        return value
-
-    def boolean(self, key: str, default: Any = _MISSING) -> Any:
-        value = self.raw(key, default)
-        if value is default:
-            return value
-        if isinstance(value, str) and value.lower() in ("on", "off"):
-            return value.lower() == "on"
-        if not isinstance(value, bool):
-            raise self.error(f"must be on/off (true/false), got {_kind(value)}", key)
-        return value
-
-    def choice(self, key: str, default: str, choices: tuple[str, ...]) -> str:
-        value = self.raw(key, default)
-        if value not in choices:
-            raise self.error(f"must be one of {', '.join(choices)}, got {value!r}", key)
-        return str(value)
-
-    def string(self, key: str, default: Any = _MISSING) -> Any:
-        value = self.raw(key, default)
-        if value is default:
-            return value
-        if not isinstance(value, str) or not value:
-            raise self.error(f"must be a non-empty string, got {_kind(value)}", key)
-        return value
-
-    def vector(self, key: str, length: int, default: Any = _MISSING) -> Any:
-        value = self.raw(key, default)
-        if value is default or value is None:
-            return value
-        return self.check_vector(value, key, length)
-
-    def check_vector(self, value: Any, key: str, length: int) -> tuple[float, ...]:
-        if not isinstance(value, list | tuple) or len(value) != length:
-            raise self.error(f"must be a list of {length} numbers, got {_kind(value)}", key)
-        return tuple(self.check_number(v, key) for v in value)
-
-    def section(self, key: str, *, required: bool = False) -> _Section | None:
-        if key not in self.data:
-            if required:
-                raise self.error("is required", key)
-            return None
-        value = self.data.pop(key)
-        if value is None and not required:
-            return None
-        return _Section(self.source, self.field(key), value)
-
-    def done(self) -> None:
-        if self.data:
-            key = sorted(self.data)[0]
-            raise self.error("unknown key", key)
-
-
-def _kind(value: Any) -> str:
-    if value is None:
-        return "nothing (null)"
-    if isinstance(value, bool):
-        return f"a boolean ({value})"
-    if isinstance(value, str):
-        return f"a string ({value!r})"
-    if isinstance(value, list | tuple):
-        return f"a list of {len(value)}"
-    if isinstance(value, Mapping):
-        return "a mapping"
-    return f"{type(value).__name__} ({value!r})"
-
-
-def _read(section: _Section | None, reader: Callable[[_Section], T]) -> T | None:
-    if section is None:
-        return None
-    result = reader(section)
-    section.done()
-    return result
-
-
 # --------------------------------------------------------------------------- sections
 
 
-def _observation(s: _Section, base: ObservationConfig) -> ObservationConfig:
+def _observation(s: Section, base: ObservationConfig) -> ObservationConfig:
     resolution = s.raw("resolution", None)
     if resolution is None:
         res = base.resolution
@@ -244,7 +69,7 @@ def _observation(s: _Section, base: ObservationConfig) -> ObservationConfig:
             or len(resolution) != 2
             or not all(isinstance(v, int) and not isinstance(v, bool) for v in resolution)
         ):
-            problem = f"must be [h, w], two whole numbers, got {_kind(resolution)}"
+            problem = f"must be [h, w], two whole numbers, got {kind(resolution)}"
             raise s.error(problem, "resolution")
         h, w = int(resolution[0]), int(resolution[1])
         if h < 3 or w < 4:
@@ -260,7 +85,7 @@ def _observation(s: _Section, base: ObservationConfig) -> ObservationConfig:
     )
 
 
-def _pid(s: _Section, base: PIDGains) -> PIDGains:
+def _pid(s: Section, base: PIDGains) -> PIDGains:
     return PIDGains(
         kp=s.number("kp", base.kp, minimum=0.0),
         ki=s.number("ki", base.ki, minimum=0.0),
@@ -270,7 +95,7 @@ def _pid(s: _Section, base: PIDGains) -> PIDGains:
     )
 
 
-def _speed(s: _Section, base: SpeedConfig) -> SpeedConfig:
+def _speed(s: Section, base: SpeedConfig) -> SpeedConfig:
     return SpeedConfig(
         target=s.number("target", base.target, minimum=0.0),
         kp=s.number("kp", base.kp, minimum=0.0),
@@ -281,7 +106,7 @@ def _speed(s: _Section, base: SpeedConfig) -> SpeedConfig:
     )
 
 
-def _altitude_band(s: _Section, base: AltitudeBandConfig) -> AltitudeBandConfig:
+def _altitude_band(s: Section, base: AltitudeBandConfig) -> AltitudeBandConfig:
     band = AltitudeBandConfig(
         min=s.number("min", base.min),
         max=s.number("max", base.max),
@@ -296,9 +121,9 @@ def _altitude_band(s: _Section, base: AltitudeBandConfig) -> AltitudeBandConfig:
     return band
 
 
-def _walls(s: _Section, base: WallsConfig | None) -> WallsConfig:
-    lo = s.vector("min", 3, base.min if base else _MISSING)
-    hi = s.vector("max", 3, base.max if base else _MISSING)
+def _walls(s: Section, base: WallsConfig | None) -> WallsConfig:
+    lo = s.vector("min", 3, base.min if base else MISSING)
+    hi = s.vector("max", 3, base.max if base else MISSING)
     if any(a >= b for a, b in zip(lo, hi, strict=True)):
         raise s.error(f"every component of min {list(lo)} must be below max {list(hi)}", "min")
     return WallsConfig(
@@ -311,7 +136,7 @@ def _walls(s: _Section, base: WallsConfig | None) -> WallsConfig:
 
 
 def _optional(
-    s: _Section, key: str, base: T | None, reader: Callable[[_Section, T], T], default: T
+    s: Section, key: str, base: T | None, reader: Callable[[Section, T], T], default: T
 ) -> T | None:
     """A sub-section that is `null` (off), absent (inherit `base`) or a mapping (on)."""
     if not s.has(key):
@@ -324,7 +149,7 @@ def _optional(
     return result
 
 
-def _controller(s: _Section, base: ControllerConfig) -> ControllerConfig:
+def _controller(s: Section, base: ControllerConfig) -> ControllerConfig:
     target = base.target
     if s.has("target"):
         sub = s.section("target", required=True)
@@ -354,7 +179,7 @@ def _controller(s: _Section, base: ControllerConfig) -> ControllerConfig:
     )
 
 
-def _sim(s: _Section, base: SimConfig) -> SimConfig:
+def _sim(s: Section, base: SimConfig) -> SimConfig:
     sim = SimConfig(
         duration=s.number("duration", base.duration, positive=True),
         physics_hz=s.integer("physics_hz", base.physics_hz, minimum=1),
@@ -370,7 +195,7 @@ def _sim(s: _Section, base: SimConfig) -> SimConfig:
     return sim
 
 
-def _geofence(s: _Section) -> BoxFence | CylinderFence:
+def _geofence(s: Section) -> BoxFence | CylinderFence:
     if s.has("radius") and (s.has("min") or s.has("max")):
         raise s.error("give either radius (a cylinder) or min/max (a box), not both", "radius")
     if s.has("radius"):
@@ -388,7 +213,7 @@ def _geofence(s: _Section) -> BoxFence | CylinderFence:
     return BoxFence(min=lo, max=hi)
 
 
-def _flight(s: _Section) -> FlightConfig:
+def _flight(s: Section) -> FlightConfig:
     d = FlightConfig()
     flight = FlightConfig(
         takeoff_altitude=s.number("takeoff_altitude", d.takeoff_altitude, positive=True),
@@ -400,7 +225,7 @@ def _flight(s: _Section) -> FlightConfig:
         ground_land_after=s.number("ground_land_after", d.ground_land_after, positive=True),
         stall_timeout=s.number("stall_timeout", d.stall_timeout, positive=True),
         brake_time=s.number("brake_time", d.brake_time, positive=True),
-        geofence=_read(s.section("geofence"), _geofence),
+        geofence=read(s.section("geofence"), _geofence),
     )
     if flight.ground_land_after < flight.ground_hold_after:
         raise s.error(
@@ -409,7 +234,7 @@ def _flight(s: _Section) -> FlightConfig:
     return flight
 
 
-def _start(s: _Section, agents: int) -> tuple[tuple[Vec3, ...], float]:
+def _start(s: Section, agents: int) -> tuple[tuple[Vec3, ...], float]:
     jitter = s.number("jitter", 0.0, minimum=0.0)
     grid = s.section("grid")
     if grid is not None:
@@ -421,7 +246,7 @@ def _start(s: _Section, agents: int) -> tuple[tuple[Vec3, ...], float]:
             or len(shape) != 3
             or not all(isinstance(v, int) and not isinstance(v, bool) and v >= 1 for v in shape)
         ):
-            problem = f"must be [nx, ny, nz], whole numbers >= 1, got {_kind(shape)}"
+            problem = f"must be [nx, ny, nz], whole numbers >= 1, got {kind(shape)}"
             raise grid.error(problem, "shape")
         spacing = grid.number("spacing", positive=True)
         center = grid.vector("center", 3, (0.0, 0.0, 10.0))
@@ -445,21 +270,21 @@ def _start(s: _Section, agents: int) -> tuple[tuple[Vec3, ...], float]:
         return positions, jitter
     rows = s.raw("positions")
     if not isinstance(rows, list) or len(rows) != agents:
-        raise s.error(f"must be a list of {agents} [x, y, z] rows, got {_kind(rows)}", "positions")
+        raise s.error(f"must be a list of {agents} [x, y, z] rows, got {kind(rows)}", "positions")
     rows_read: tuple[Vec3, ...] = tuple(
         cast(Vec3, s.check_vector(row, f"positions[{i}]", 3)) for i, row in enumerate(rows)
     )
     return rows_read, jitter
 
 
-def _agents(s: _Section, key: str, count: int) -> tuple[int, ...]:
+def _agents(s: Section, key: str, count: int) -> tuple[int, ...]:
     value = s.raw(key)
     if value == "all":
         return tuple(range(1, count + 1))
     if isinstance(value, int) and not isinstance(value, bool):
         value = [value]
     if not isinstance(value, list) or not value:
-        raise s.error(f"must be 'all' or a list of ids, got {_kind(value)}", key)
+        raise s.error(f"must be 'all' or a list of ids, got {kind(value)}", key)
     ids: list[int] = []
     for v in value:
         if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= count:
@@ -474,7 +299,7 @@ _TRIGGERS = ("at", "after", "until")
 _ACTIONS = ("target", "release", "speed", "swarm", "takeoff", "land")
 
 
-def _step(s: _Section, index: int, count: int) -> Step:
+def _step(s: Section, index: int, count: int) -> Step:
     triggers = [k for k in _TRIGGERS if s.has(k)]
     if len(triggers) != 1:
         raise s.error(f"needs exactly one trigger of {', '.join(_TRIGGERS)}", None)
@@ -532,7 +357,7 @@ def _step(s: _Section, index: int, count: int) -> Step:
 
 
 def _group(
-    s: _Section,
+    s: Section,
     count: int,
     controller: ControllerConfig,
     observation: ObservationConfig,
@@ -542,9 +367,9 @@ def _group(
     c, o, m = s.section("controller"), s.section("observation"), s.section("sim")
     group = AgentGroup(
         agents=agents,
-        controller=_read(c, lambda x: _controller(x, controller)) or controller,
-        observation=_read(o, lambda x: _observation(x, observation)) or observation,
-        sim=_read(m, lambda x: _sim(x, sim)) or sim,
+        controller=read(c, lambda x: _controller(x, controller)) or controller,
+        observation=read(o, lambda x: _observation(x, observation)) or observation,
+        sim=read(m, lambda x: _sim(x, sim)) or sim,
     )
     return group
 
@@ -554,7 +379,7 @@ def _group(
 
 def parse_mission(data: Any, source: str = "<mission>") -> Mission:
     """Validate already-parsed YAML data (a mapping) into a `Mission`."""
-    top = _Section(source, "", data)
+    top = Section(source, "", data)
     name = top.string("name", Path(source).stem if source != "<mission>" else "mission")
 
     swarm_section = top.section("swarm", required=True)
@@ -568,7 +393,7 @@ def parse_mission(data: Any, source: str = "<mission>") -> Mission:
     swarm_section.done()
     swarm = SwarmConfig(agents=agents, radius=radius, start_positions=positions, jitter=jitter)
 
-    origin = _read(
+    origin = read(
         top.section("origin"),
         lambda s: Origin(
             lat=s.number("lat", Origin.lat, minimum=-90.0, maximum=90.0),
@@ -579,30 +404,30 @@ def parse_mission(data: Any, source: str = "<mission>") -> Mission:
 
     base_observation = ObservationConfig(radius=radius)
     observation = (
-        _read(top.section("observation"), lambda s: _observation(s, base_observation))
+        read(top.section("observation"), lambda s: _observation(s, base_observation))
         or base_observation
     )
     controller = (
-        _read(top.section("controller"), lambda s: _controller(s, ControllerConfig()))
+        read(top.section("controller"), lambda s: _controller(s, ControllerConfig()))
         or ControllerConfig()
     )
-    sim = _read(top.section("sim"), lambda s: _sim(s, SimConfig())) or SimConfig()
-    flight = _read(top.section("flight"), _flight) or FlightConfig()
+    sim = read(top.section("sim"), lambda s: _sim(s, SimConfig())) or SimConfig()
+    flight = read(top.section("flight"), _flight) or FlightConfig()
 
     raw_steps = top.raw("steps", None) or []
     if not isinstance(raw_steps, list):
-        raise top.error(f"must be a list of steps, got {_kind(raw_steps)}", "steps")
+        raise top.error(f"must be a list of steps, got {kind(raw_steps)}", "steps")
     steps = tuple(
-        _read(_Section(source, f"steps[{i}]", raw), lambda s, i=i: _step(s, i, agents))  # type: ignore[misc]
+        read(Section(source, f"steps[{i}]", raw), lambda s, i=i: _step(s, i, agents))  # type: ignore[misc]
         for i, raw in enumerate(raw_steps)
     )
 
     raw_groups = top.raw("groups", None) or []
     if not isinstance(raw_groups, list):
-        raise top.error(f"must be a list of agent groups, got {_kind(raw_groups)}", "groups")
+        raise top.error(f"must be a list of agent groups, got {kind(raw_groups)}", "groups")
     groups = tuple(
-        _read(
-            _Section(source, f"groups[{i}]", raw),
+        read(
+            Section(source, f"groups[{i}]", raw),
             lambda s: _group(s, agents, controller, observation, sim),
         )
         for i, raw in enumerate(raw_groups)
@@ -637,7 +462,7 @@ def load_mission(path: str | Path) -> Mission:
     except OSError as error:
         raise MissionError(f"{source}: cannot read: {error.strerror or error}") from None
     try:
-        data = yaml.load(text, Loader=_UniqueKeyLoader)  # a SafeLoader subclass: safe
+        data = yaml.load(text, Loader=UniqueKeyLoader)  # a SafeLoader subclass: safe
     except yaml.YAMLError as error:
         mark = getattr(error, "problem_mark", None)
         where = f"line {mark.line + 1}" if mark is not None else "(yaml)"

@@ -68,3 +68,19 @@ def test_progress_bar_draws_only_on_a_terminal() -> None:
     assert "5.0/10 s" in text and "x real time" in text and "#" * 15 in text
     bar.finish()
     assert terminal.getvalue().endswith("\r\033[K")
+
+
+def test_first_ctrl_c_is_a_request_a_second_one_raises() -> None:
+    import os
+
+    from visswarm_fly.sim.interrupt import StopRequest
+
+    before = signal.getsignal(signal.SIGINT)
+    with StopRequest() as stop:
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.01)  # the handler runs at the next bytecode boundary
+        assert stop.requested
+        with pytest.raises(KeyboardInterrupt):
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.01)
+    assert signal.getsignal(signal.SIGINT) is before

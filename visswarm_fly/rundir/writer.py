@@ -16,6 +16,8 @@ import numpy.typing as npt
 
 from visswarm_fly import __version__
 from visswarm_fly.core import metrics
+from visswarm_fly.rundir.csv_rows import ROW_BYTES, format_trajectory_rows
+from visswarm_fly.rundir.metrics_row import Candidates, MetricsRow
 
 SAFETY_DISTANCE = metrics.SAFETY_DISTANCE  # m, centre to centre (spec section 5)
 
@@ -42,11 +44,13 @@ class RunWriter:
         self.out_dir.mkdir(parents=True, exist_ok=True)
         self.mission_name = mission_name
         self.agent_ids = tuple(int(i) for i in agent_ids)
-        self._trajectory: IO[str] = open(self.out_dir / "trajectory.csv", "w", encoding="ascii")  # noqa: SIM115
+        # Binary: the compiled row formatter hands over bytes (ASCII, "\n" line ends).
+        self._trajectory: IO[bytes] = open(self.out_dir / "trajectory.csv", "wb")  # noqa: SIM115
         self._metrics: IO[str] = open(self.out_dir / "metrics.csv", "w", encoding="ascii")  # noqa: SIM115
-        self._trajectory.write(",".join(TRAJECTORY_COLUMNS) + "\n")
+        self._trajectory.write((",".join(TRAJECTORY_COLUMNS) + "\n").encode("ascii"))
         self._metrics.write(",".join(METRICS_COLUMNS) + "\n")
-        self._row_formats: dict[int, str] = {}
+        self._row_buffer = np.zeros(0, dtype=np.uint8)
+        self._metrics_row = MetricsRow(SAFETY_DISTANCE)
         self._close_pairs: set[tuple[int, int]] = set()
         self._min_dmin = math.inf
         self._sum_davgmin = 0.0
@@ -67,21 +71,23 @@ class RunWriter:
         velocities: npt.ArrayLike,
     ) -> None:
         """One `t,id,x,y,z,vx,vy,vz` row per agent in `ids` (positions/velocities (n, 3))."""
-        p = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
-        v = np.asarray(velocities, dtype=np.float64).reshape(-1, 3)
+        p = np.ascontiguousarray(positions, dtype=np.float64).reshape(-1, 3)
+        v = np.ascontiguousarray(velocities, dtype=np.float64).reshape(-1, 3)
         n = p.shape[0]
         if n == 0:
             return
-        block = np.empty((n, 8), dtype=np.float64)
-        block[:, 0] = t
-        block[:, 1] = np.asarray(ids, dtype=np.float64)
-        block[:, 2:5] = p
-        block[:, 5:8] = v
-        fmt = self._row_formats.get(n)
-        if fmt is None:
-            fmt = self._row_formats[n] = _TRAJECTORY_ROW * n
-        # One %-format of a preformatted block is ~10x faster than savetxt's per-row loop.
-        self._trajectory.write(fmt % tuple(block.ravel().tolist()))
+        row_ids = np.ascontiguousarray(ids, dtype=np.int64)
+        if self._row_buffer.shape[0] < ROW_BYTES * n:
+            self._row_buffer = np.zeros(ROW_BYTES * n, dtype=np.uint8)
+        length = format_trajectory_rows(t, row_ids, p, v, self._row_buffer)
+        if length >= 0:
+            self._trajectory.write(self._row_buffer[:length].data)
+        else:  # a value the compiled formatter does not take (nan, huge): the %-format
+            rows = "".join(
+                _TRAJECTORY_ROW % (t, i, *a, *b)
+                for i, a, b in zip(row_ids.tolist(), p.tolist(), v.tolist(), strict=True)
+            )
+            self._trajectory.write(rows.encode("ascii"))
         self._note_time(t)
 
     def add_metrics(
@@ -90,45 +96,50 @@ class RunWriter:
         positions: npt.ArrayLike,
         velocities: npt.ArrayLike,
         ids: Sequence[int] | npt.NDArray[np.integer[Any]] | None = None,
+        *,
+        candidates: Candidates | None = None,
     ) -> metrics.SwarmMetrics | None:
         """One metrics row for the agents given (the swarm: landed agents left out by the caller).
 
         `ids` name the rows of `positions` for counting distinct close pairs; without them
         the rows are taken to be `agent_ids` in order. With fewer than two agents the
         distances are `nan`. Returns the metrics written (None when no agent was given).
+        `candidates` (optional, over these rows): lists that hold every agent within their
+        radius of each row (a large swarm's nearest distances then cost N·k, not a tree).
+        The values are those of `core.metrics.swarm_metrics`, bit for bit.
         """
-        p = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
-        v = np.asarray(velocities, dtype=np.float64).reshape(-1, 3)
-        row_ids = np.asarray(self.agent_ids if ids is None else ids, dtype=np.int64)
+        p = np.ascontiguousarray(positions, dtype=np.float64).reshape(-1, 3)
+        v = np.ascontiguousarray(velocities, dtype=np.float64).reshape(-1, 3)
         n = p.shape[0]
-        nan = math.nan
-        now: metrics.SwarmMetrics | None = None
         if n == 0:
-            values = [t] + [nan] * (len(METRICS_COLUMNS) - 1)
-        else:
-            now = metrics.swarm_metrics(p, v)
-            dmin, davgmin = now.dmin, now.davgmin
-            if n >= 2:
-                if dmin < SAFETY_DISTANCE:  # pairs exist only then: skip the search otherwise
-                    for i, j in metrics.pairs_closer_than(p, SAFETY_DISTANCE):
-                        a, b = int(row_ids[i]), int(row_ids[j])
-                        self._close_pairs.add((min(a, b), max(a, b)))
-                self._min_dmin = min(self._min_dmin, dmin)
-                self._sum_davgmin += davgmin
-                self._count_davgmin += 1
-            values = [
-                t,
-                dmin,
-                davgmin,
-                now.polarization,
-                *now.velocity.tolist(),
-                now.speed,
-                *now.com.tolist(),
-            ]
-            self._final_com = now.com
-        self._metrics.write(_METRICS_ROW % tuple(values))
+            self._metrics.write(_METRICS_ROW % ((t,) + (math.nan,) * (len(METRICS_COLUMNS) - 1)))
+            self._note_time(t)
+            return None
+        values, speed, close = self._metrics_row.compute(p, v, candidates)
+        dmin, davgmin, polarization, vx, vy, vz, cx, cy, cz = values.tolist()
+        if n >= 2:
+            if len(close):
+                row_ids = np.asarray(self.agent_ids if ids is None else ids, dtype=np.int64)
+                for i, j in close.tolist():
+                    a, b = int(row_ids[i]), int(row_ids[j])
+                    self._close_pairs.add((min(a, b), max(a, b)))
+            self._min_dmin = min(self._min_dmin, dmin)
+            self._sum_davgmin += davgmin
+            self._count_davgmin += 1
+        com = values[6:9].copy()
+        self._final_com = com
+        self._metrics.write(
+            _METRICS_ROW % (t, dmin, davgmin, polarization, vx, vy, vz, speed, cx, cy, cz)
+        )
         self._note_time(t)
-        return now
+        return metrics.SwarmMetrics(
+            dmin=dmin,
+            davgmin=davgmin,
+            polarization=polarization,
+            velocity=values[3:6].copy(),
+            speed=speed,
+            com=com,
+        )
 
     def record(
         self,

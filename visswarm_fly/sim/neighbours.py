@@ -18,6 +18,8 @@ import numpy as np
 import numpy.typing as npt
 from scipy.spatial import cKDTree
 
+from visswarm_fly.rundir.metrics_row import Candidates
+
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
 IntArray = npt.NDArray[np.int64]
@@ -63,6 +65,24 @@ class NeighbourIndex:
         order = np.argsort(src * n + dst)  # by observer, then neighbour; keys are unique
         src, self._edge_dst = src[order], dst[order]
         self._edge_starts = np.searchsorted(src, np.arange(n + 1)).astype(np.int64)
+
+    def candidates(self, members: IntArray) -> Candidates | None:
+        """The range pre-filter as candidate lists over the rows `members` (the visible
+        agents, ascending), for the swarm metrics of the same instant; None without a tree.
+
+        Row k's candidates are the member rows within `query_range` of member k.
+        """
+        if self.query_range is None:
+            return None
+        members = np.asarray(members, dtype=np.int64)
+        n = len(self._visible)
+        if len(members) == n:  # every agent visible: the lists are over the rows already
+            return Candidates(self._edge_dst, self._edge_starts, self.query_range)
+        # Invisible agents have empty lists, so the members' blocks are back to back.
+        row_of = np.zeros(n, dtype=np.int64)
+        row_of[members] = np.arange(len(members))
+        starts = np.append(self._edge_starts[members], self._edge_starts[n])
+        return Candidates(row_of[self._edge_dst], starts, self.query_range)
 
     def lists(
         self, agents: IntArray, observing: BoolArray, ranged: bool

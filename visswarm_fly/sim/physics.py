@@ -10,7 +10,7 @@ them; the planes only make sure nothing passes through: an agent reaching a plan
 on it, the velocity component into the plane is dropped, and each arrival is counted.
 
 Frames: world ENU, metres, seconds. The integrator is one numba loop over agents and
-substeps (a control tick costs microseconds even for a thousand agents).
+substeps (a control tick costs microseconds even for a thousand agents), headings included.
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ BoolArray = npt.NDArray[np.bool_]
 IntArray = npt.NDArray[np.int64]
 
 GROUND_Z = 0.0  # m, the ground plane of local ENU
+_TWO_PI = 2.0 * np.pi
 
 
 @numba.njit(cache=True)
@@ -41,9 +42,17 @@ def _integrate(
     ground: float,
     contact: BoolArray,
     wall_events: IntArray,
+    heading: FloatArray,
+    heading_rates: FloatArray,
+    turn_time: float,
 ) -> None:
     n = p.shape[0]
     for i in range(n):
+        # Headings as numpy did them (h += rate·(substeps·dt) if moving, then h mod 2π
+        # for all, Python's float modulo): the same bits, so runs do not change.
+        if moving[i]:
+            heading[i] += heading_rates[i] * turn_time
+        heading[i] = heading[i] % _TWO_PI
         if not moving[i]:
             continue
         ax, ay, az = command[i, 0], command[i, 1], command[i, 2]
@@ -129,7 +138,8 @@ class PointMasses:
     ) -> None:
         """`substeps` Euler steps of `dt` s, `command` (N, 3) m/s² held; only `moving` agents move.
 
-        Headings integrate `heading_rates` (rad/s) for every moving agent.
+        Headings integrate `heading_rates` (rad/s) for every moving agent (in the same
+        compiled call).
         """
         _integrate(
             self.p,
@@ -145,6 +155,7 @@ class PointMasses:
             GROUND_Z,
             self.contact,
             self.wall_events,
+            self.heading,
+            np.ascontiguousarray(heading_rates, dtype=np.float64),
+            substeps * dt,
         )
-        self.heading[moving] += heading_rates[moving] * (substeps * dt)
-        np.mod(self.heading, 2.0 * np.pi, out=self.heading)

@@ -48,6 +48,7 @@ from visswarm_fly.mission.schema import (
     TargetAction,
 )
 from visswarm_fly.rundir import RunWriter
+from visswarm_fly.sim.interrupt import StopRequest
 from visswarm_fly.sim.neighbours import NeighbourIndex
 from visswarm_fly.sim.physics import GROUND_Z, PointMasses
 from visswarm_fly.sim.triggers import FiredStep, StepSequencer
@@ -142,6 +143,20 @@ class Simulation:
         for group in self.groups:
             self.heading_rates[group.agents] = group.controller.heading_rates
         self.sequencer = StepSequencer(mission.steps)
+        # Scratch reused every tick, and the masks derived from the agent states, which
+        # change only when a step fires or a climb/landing ends (`_masks_stale`).
+        self._command = np.zeros((n, 3))
+        self._gathered: dict[int, FloatArray] = {}
+        self._masks_stale = True
+        self._indexed = False  # the neighbour index holds this tick's positions and swarm
+        self._in_swarm = np.zeros(n, dtype=bool)
+        self._members = np.zeros(0, dtype=np.int64)
+        self._all_in_swarm = False
+        self._moving = np.zeros(n, dtype=bool)
+        self._braking = np.zeros(n, dtype=bool)
+        self._any_braking = False
+        self._any_profile = False
+        self._wanted: list[npt.NDArray[np.bool_]] = [g.active for g in self.groups]
 
     def _make_groups(self) -> tuple[list[_Group], IntArray, IntArray]:
         m = self.mission
@@ -172,6 +187,7 @@ class Simulation:
     # ------------------------------------------------------------------ actions
 
     def _apply(self, step: Step) -> None:
+        self._masks_stale = True
         action = step.action
         index = np.array([k - 1 for k in action.agents], dtype=np.int64)  # ids are 1..N
         if isinstance(action, TakeoffAction):
@@ -201,49 +217,82 @@ class Simulation:
 
     # ------------------------------------------------------------------ one tick
 
+    def _refresh_masks(self) -> None:
+        """Recompute what depends only on the agent states and swarm switches."""
+        state = self.state
+        np.equal(state, SWARM, out=self._in_swarm)
+        self._members = np.flatnonzero(self._in_swarm).astype(np.int64)
+        self._all_in_swarm = len(self._members) == len(state)
+        np.not_equal(state, GROUND, out=self._moving)
+        climbing = state == CLIMB
+        descending = state == DESCEND
+        self._any_profile = bool(climbing.any() or descending.any())
+        np.logical_or(climbing | descending, self._in_swarm & ~self.swarm_on, out=self._braking)
+        self._any_braking = bool(self._braking.any())
+        controlled = self._in_swarm & self.swarm_on
+        for g, group in enumerate(self.groups):
+            self._wanted[g] = controlled[group.agents]
+        self._masks_stale = False
+        self._indexed = False
+
+    def _index_swarm(self) -> None:
+        """The neighbour index over the agents in SWARM at their current positions."""
+        if self._masks_stale:
+            self._refresh_masks()
+        if not self._indexed:
+            self.index.update(self.body.p, self._in_swarm)
+            self._indexed = True
+
     def _record(self, writer: RunWriter, t: float) -> tuple[FloatArray | None, float | None]:
         """Write tick `t`; return the swarm's centre of mass and speed (None: no swarm)."""
         b = self.body
         writer.add_trajectory(t, self.ids, b.p, b.v)
-        members = self.state == SWARM
-        now = writer.add_metrics(t, b.p[members], b.v[members], ids=self.ids[members])
+        self._index_swarm()  # the metrics reuse its range pre-filter lists
+        candidates = self.index.candidates(self._members)
+        if self._all_in_swarm:
+            now = writer.add_metrics(t, b.p, b.v, ids=self.ids, candidates=candidates)
+        else:
+            members = self._members
+            now = writer.add_metrics(
+                t, b.p[members], b.v[members], ids=self.ids[members], candidates=candidates
+            )
         if now is None:
             return None, None
         return now.com, now.speed
 
     def _commands(self) -> FloatArray:
         b = self.body
-        n = b.n
-        command = np.zeros((n, 3))
-        in_swarm = self.state == SWARM
-        controlled = in_swarm & self.swarm_on
-        self.index.update(b.p, in_swarm)
-        for group in self.groups:
-            wanted = controlled[group.agents]
+        self._index_swarm()  # again only if a fired step changed who is in the swarm
+        command = self._command
+        command.fill(0.0)
+        for g, group in enumerate(self.groups):
+            wanted = self._wanted[g]
             swarm = group.controller
-            if np.any(wanted & ~group.active):
-                swarm.set_active(wanted & ~group.active, True)
-            if np.any(~wanted & group.active):
-                swarm.set_active(~wanted & group.active, False)
-            group.active = wanted
+            if wanted is not group.active:
+                if np.any(wanted & ~group.active):
+                    swarm.set_active(wanted & ~group.active, True)
+                if np.any(~wanted & group.active):
+                    swarm.set_active(~wanted & group.active, False)
+                group.active = wanted
             if not wanted.any():
                 continue
             neighbours, starts = self.index.lists(group.agents, wanted, group.ranged)
+            whole = len(group.agents) == b.n  # one group of everyone: no copies
             a = swarm.step(
-                b.p[group.agents],
-                b.v[group.agents],
-                b.heading[group.agents],
-                b.p[neighbours],
+                b.p if whole else b.p[group.agents],
+                b.v if whole else b.v[group.agents],
+                b.heading if whole else b.heading[group.agents],
+                self._gather(g, neighbours),
                 starts,
                 self.dt_control,
             )
             command[group.agents[wanted]] = a[wanted]
         # Profiles and the hover brake: velocity tracking, clipped to max_accel by the physics.
-        climbing = self.state == CLIMB
-        descending = self.state == DESCEND
-        braking = climbing | descending | (in_swarm & ~self.swarm_on)
-        if braking.any():
-            desired = np.zeros((n, 3))
+        if self._any_braking:
+            climbing = self.state == CLIMB
+            descending = self.state == DESCEND
+            braking = self._braking
+            desired = np.zeros((b.n, 3))
             desired[climbing, 2] = np.clip(
                 CLIMB_GAIN * (self.climb_to[climbing] - b.p[climbing, 2]), -CLIMB_RATE, CLIMB_RATE
             )
@@ -251,8 +300,20 @@ class Simulation:
             command[braking] = PROFILE_GAIN * (desired[braking] - b.v[braking])
         return command
 
+    def _gather(self, group: int, neighbours: IntArray) -> FloatArray:
+        """Positions of `neighbours` (T, 3), into a buffer kept per group."""
+        rows = len(neighbours)
+        buffer = self._gathered.get(group)
+        if buffer is None or buffer.shape[0] < rows:
+            buffer = self._gathered[group] = np.empty((max(rows, 1), 3))
+        out = buffer[:rows]
+        np.take(self.body.p, neighbours, axis=0, out=out)
+        return out
+
     def _transitions(self) -> None:
-        if not np.any((self.state == CLIMB) | (self.state == DESCEND)):
+        if self._masks_stale:
+            self._refresh_masks()
+        if not self._any_profile:
             return
         b = self.body
         speed = np.linalg.norm(b.v, axis=1)
@@ -261,26 +322,36 @@ class Simulation:
             & (np.abs(self.climb_to - b.p[:, 2]) < ARRIVED)
             & (speed < SETTLED)
         )
-        self.state[arrived] = SWARM
         landed = (self.state == DESCEND) & (b.p[:, 2] <= GROUND_Z + 1e-3)
-        self.state[landed] = GROUND
-        b.v[landed] = 0.0
+        if arrived.any() or landed.any():
+            self.state[arrived] = SWARM
+            self.state[landed] = GROUND
+            b.v[landed] = 0.0
+            self._masks_stale = True
 
     # ------------------------------------------------------------------ the run
 
     def run(self, progress: ProgressCallback | None = None) -> SimOutcome:
-        """Simulate the mission and write the run directory; Ctrl-C ends it early, cleanly."""
+        """Simulate the mission and write the run directory; Ctrl-C ends it early, cleanly
+        (at the end of the tick it lands in: see `interrupt.StopRequest`)."""
+        writer = RunWriter(self.out_dir, self.mission.name, self.mission.agent_ids)
+        with StopRequest() as stop:
+            summary, interrupted = self._loop(writer, stop, progress)
+        return SimOutcome(summary=summary, interrupted=interrupted, out_dir=self.out_dir)
+
+    def _loop(
+        self, writer: RunWriter, stop: StopRequest, progress: ProgressCallback | None
+    ) -> tuple[dict[str, Any], bool]:
         m = self.mission
         duration = m.sim.duration
         ticks = math.floor(duration * self.control_hz + 1e-9)
-        writer = RunWriter(self.out_dir, m.name, m.agent_ids)
         started = time.perf_counter()
         interrupted = False
         end = "duration"
         t = 0.0
-        moving = np.zeros(self.body.n, dtype=bool)
         try:
             for k in range(ticks + 1):
+                self._indexed = False  # new positions
                 t = k / self.control_hz
                 # Record first: the steps act on commands, not on this tick's state.
                 com, speed = self._record(writer, t)
@@ -288,18 +359,21 @@ class Simulation:
                     self._fire(writer, fired)
                 if k == ticks:
                     break
+                if stop.requested:  # Ctrl-C: end on a whole tick
+                    interrupted = True
+                    end = "interrupted"
+                    break
                 if self.sequencer.finished and m.steps and np.all(self.state == GROUND):
                     end = "landed"
                     break
                 command = self._commands()
-                np.not_equal(self.state, GROUND, out=moving)
                 self.body.advance(
-                    command, moving, self.substeps, self.dt_physics, self.heading_rates
+                    command, self._moving, self.substeps, self.dt_physics, self.heading_rates
                 )
                 self._transitions()
                 if progress is not None:
                     progress(t, duration)
-        except KeyboardInterrupt:
+        except KeyboardInterrupt:  # off the main thread, or a second Ctrl-C
             interrupted = True
             end = "interrupted"
         wall = time.perf_counter() - started
@@ -315,8 +389,7 @@ class Simulation:
             "wall_time": round(wall, 3),
             "real_time_factor": round(t / wall, 2) if wall > 0 else None,
         }
-        summary = writer.close(extra, plots=self.plots)
-        return SimOutcome(summary=summary, interrupted=interrupted, out_dir=self.out_dir)
+        return writer.close(extra, plots=self.plots), interrupted
 
     def _fire(self, writer: RunWriter, fired: FiredStep) -> None:
         self._apply(fired.step)

@@ -1,0 +1,116 @@
+"""The compiled per-tick output paths give exactly what the numpy / %-format paths give.
+
+trajectory.csv rows (`rundir.csv_rows`) must be the bytes of `"%.4f,%d,..." % row`, and the
+metrics row (`rundir.metrics_row`) the bits of `core.metrics.swarm_metrics` and
+`pairs_closer_than`: a run's files must not depend on which path wrote them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+from visswarm_fly.core import metrics
+from visswarm_fly.rundir.csv_rows import ROW_BYTES, format_trajectory_rows
+from visswarm_fly.rundir.metrics_row import BRUTE_FORCE_MAX, Candidates, MetricsRow
+from visswarm_fly.rundir.writer import _TRAJECTORY_ROW
+
+# Rounding edge cases of %.4f: exact binary ties (1/32 -> 312.5e-4), near-ties, signed
+# zeros, values that round to zero from below, subnormals, large magnitudes.
+_EDGES = np.array([
+    0.0, -0.0, 0.03125, 0.09375, 0.00005, 0.00015, 2.5e-5, 7.5e-5, 1.25e-4, 0.99995, 9.99995,
+    1.00005, 4.99999999e-5, 5.00000001e-5, 1e-300, 5e-324, 2.0**-15, 3 * 2.0**-17, 0.5, 1.5,
+    123456789.12345, 99999999999999.0, 1e13 + 0.5,
+])  # fmt: skip
+
+
+def _reference_rows(t: float, ids: np.ndarray, p: np.ndarray, v: np.ndarray) -> bytes:
+    rows = (
+        _TRAJECTORY_ROW % (t, i, *a, *b)
+        for i, a, b in zip(ids.tolist(), p.tolist(), v.tolist(), strict=True)
+    )
+    return "".join(rows).encode("ascii")
+
+
+@pytest.mark.parametrize("kind", ["random", "edges", "binary_ties", "decimal_ties"])
+def test_trajectory_rows_are_the_bytes_of_the_percent_format(kind: str) -> None:
+    rng = np.random.default_rng(["random", "edges", "binary_ties", "decimal_ties"].index(kind))
+    out = np.zeros(ROW_BYTES * 64, dtype=np.uint8)
+    for _ in range(300):
+        n = int(rng.integers(1, 64))
+        if kind == "random":
+            p = rng.normal(size=(n, 3)) * 10.0 ** rng.uniform(-6, 6)
+        elif kind == "edges":
+            p = rng.choice(_EDGES, size=(n, 3)) * rng.choice([1.0, -1.0], size=(n, 3))
+        elif kind == "binary_ties":
+            p = rng.integers(-(10**6), 10**6, size=(n, 3)) / 2.0 ** rng.integers(0, 30, (n, 3))
+        else:  # x·10^4 within an ulp of a half
+            p = (rng.integers(-(10**8), 10**8, size=(n, 3)) + 0.5) / 1e4
+            step = rng.choice([-np.inf, np.inf], size=(n, 3))
+            p = np.where(rng.random((n, 3)) < 0.66, np.nextafter(p, step), p)
+        v = rng.normal(size=(n, 3))
+        ids = rng.integers(0, 10**6, size=n)
+        t = float(rng.integers(0, 10**6)) / 30.0
+        length = format_trajectory_rows(t, ids, np.ascontiguousarray(p), v, out)
+        assert bytes(out[:length]) == _reference_rows(t, ids, p, v)
+
+
+def test_values_the_formatter_does_not_take_are_refused() -> None:
+    out = np.zeros(ROW_BYTES, dtype=np.uint8)
+    ids = np.array([1])
+    for bad in (np.nan, np.inf, -np.inf, 1e15):
+        p = np.array([[0.0, bad, 0.0]])
+        assert format_trajectory_rows(0.0, ids, p, np.zeros((1, 3)), out) == -1
+
+
+def _candidates(p: np.ndarray, radius: float) -> Candidates:
+    n = len(p)
+    pairs = cKDTree(p).query_pairs(radius, output_type="ndarray").astype(np.int64)
+    src = np.concatenate([pairs[:, 0], pairs[:, 1]])
+    dst = np.concatenate([pairs[:, 1], pairs[:, 0]])
+    order = np.argsort(src * n + dst)
+    starts = np.searchsorted(src[order], np.arange(n + 1)).astype(np.int64)
+    return Candidates(dst[order], starts, radius)
+
+
+def _same_bits(a: list[float], b: list[float]) -> bool:
+    x, y = np.array(a), np.array(b)
+    equal = (x == y) & (np.signbit(x) == np.signbit(y))
+    return bool(np.all(equal | (np.isnan(x) & np.isnan(y))))
+
+
+@pytest.mark.parametrize(
+    "n", [1, 2, 3, 8, 9, 25, 63, 64, 129, 257, BRUTE_FORCE_MAX, BRUTE_FORCE_MAX + 1, 1000]
+)
+def test_metrics_row_is_core_metrics_bit_for_bit(n: int) -> None:
+    rng = np.random.default_rng(n)
+    row = MetricsRow()
+    for trial in range(6):
+        p = rng.uniform(-1, 1, size=(n, 3)) * rng.uniform(1, 8) * n ** (1 / 3)
+        if trial % 2:
+            p[:, 2] = 10.0  # planar
+        v = rng.normal(size=(n, 3))
+        v[rng.random(n) < 0.2] = 0.0  # hovering agents: zero unit vectors
+        v[rng.random((n, 3)) < 0.2] = -0.0
+        if trial == 3:
+            v[:] = -0.0
+        if n > 3 and trial == 4:
+            p[1] = p[0]  # twins at distance 0
+        candidates = _candidates(p, float(rng.choice([3.5, 15.25]))) if trial % 3 else None
+        values, speed, close = row.compute(p, v, candidates)
+        m = metrics.swarm_metrics(p, v)
+        expected = [m.dmin, m.davgmin, m.polarization, *m.velocity.tolist(), *m.com.tolist()]
+        assert _same_bits(values.tolist(), expected)
+        assert _same_bits([speed], [m.speed])
+        expected_pairs = metrics.pairs_closer_than(p, 3.0) if n >= 2 else set()
+        assert {(int(i), int(j)) for i, j in close.tolist()} == expected_pairs
+
+
+def test_candidate_lists_that_miss_an_agent_far_away_still_find_its_nearest() -> None:
+    p = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [50.0, 0.0, 0.0], [80.0, 0.0, 0.0]])
+    v = np.zeros((4, 3))
+    values, _, close = MetricsRow().compute(p, v, _candidates(p, 5.0))
+    # agents 2 and 3 have no candidates within 5 m: searched in full (30 m apart)
+    assert values[0] == 1.0 and values[1] == (1.0 + 1.0 + 30.0 + 30.0) / 4
+    assert close.tolist() == [[0, 1]]

@@ -7,12 +7,14 @@ metrics row (`rundir.metrics_row`) the bits of `core.metrics.swarm_metrics` and
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
 from visswarm_fly.core import metrics
-from visswarm_fly.rundir.csv_rows import ROW_BYTES, format_trajectory_rows
+from visswarm_fly.rundir.csv_rows import ROW_BYTES, format_trajectory_rows, parse_rows
 from visswarm_fly.rundir.metrics_row import BRUTE_FORCE_MAX, Candidates, MetricsRow
 from visswarm_fly.rundir.writer import _TRAJECTORY_ROW
 
@@ -114,3 +116,19 @@ def test_candidate_lists_that_miss_an_agent_far_away_still_find_its_nearest() ->
     # agents 2 and 3 have no candidates within 5 m: searched in full (30 m apart)
     assert values[0] == 1.0 and values[1] == (1.0 + 1.0 + 30.0 + 30.0) / 4
     assert close.tolist() == [[0, 1]]
+
+
+def test_csv_reader_gives_loadtxt_values_or_declines(tmp_path: Path) -> None:
+    rng = np.random.default_rng(7)
+    p = rng.normal(size=(50, 3)) * 100.0
+    out = np.zeros(ROW_BYTES * 50, dtype=np.uint8)
+    length = format_trajectory_rows(1.0 / 3.0, np.arange(1, 51), p, -p, out)
+    path = tmp_path / "trajectory.csv"
+    path.write_bytes(b"t,id,x,y,z,vx,vy,vz\n" + bytes(out[:length]))
+    fast = parse_rows(path.read_bytes(), 8)
+    assert fast is not None
+    np.testing.assert_array_equal(fast, np.loadtxt(path, delimiter=",", skiprows=1))
+    with_nan = parse_rows(b"t,a\n0.5000,nan\n", 2)
+    assert with_nan is not None and with_nan[0, 0] == 0.5 and np.isnan(with_nan[0, 1])
+    for text in (b"t,a\n1.5,inf\n", b"t,a\n1e3,1\n", b"t,a\n1.5\n", b"t,a\n1,2,3\n", b"t,a\n,1\n"):
+        assert parse_rows(text, 2) is None

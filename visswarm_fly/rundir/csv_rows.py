@@ -132,4 +132,84 @@ def format_trajectory_rows(
     return int(_format_rows(float(t), ids, positions, velocities, out))
 
 
-__all__ = ["ROW_BYTES", "format_trajectory_rows"]
+@numba.njit(cache=True)
+def _parse_rows(text: ByteArray, start: int, out: FloatArray) -> int:
+    """Parse lines of `columns` comma-separated plain decimals from text[start:] into out.
+
+    Returns the rows parsed, or -1 at anything else (inf, exponents, > 15 digits, a wrong
+    number of fields): the caller then uses numpy's general reader.
+    """
+    columns = out.shape[1]
+    n = text.shape[0]
+    pos = start
+    row = 0
+    while pos < n:
+        if text[pos] == 10:  # an empty line
+            pos += 1
+            continue
+        if row >= out.shape[0]:
+            return -1
+        for col in range(columns):
+            negative = False
+            if pos < n and text[pos] == 45:
+                negative = True
+                pos += 1
+            if pos + 2 < n and text[pos] == 110 and text[pos + 1] == 97 and text[pos + 2] == 110:
+                out[row, col] = np.nan  # "nan": a metric without a pair
+                pos += 3
+                value = -1
+            else:
+                value = 0
+            digits = 0
+            scale = 0
+            seen_point = False
+            while value >= 0 and pos < n:
+                c = text[pos]
+                if 48 <= c <= 57:
+                    value = value * 10 + (c - 48)
+                    digits += 1
+                    if seen_point:
+                        scale += 1
+                elif c == 46 and not seen_point:
+                    seen_point = True
+                else:
+                    break
+                pos += 1
+            if value >= 0:
+                if digits == 0 or digits > 15:
+                    return -1
+                # value < 10^15 < 2^53 and 10^scale are exact: the division rounds once,
+                # to the double nearest the decimal, as strtod does.
+                x = value / 10.0**scale if scale > 0 else float(value)
+                out[row, col] = -x if negative else x
+            last = col == columns - 1
+            if pos < n:
+                c = text[pos]
+                if last:
+                    if c == 13:
+                        pos += 1
+                        c = text[pos] if pos < n else 10
+                    if c != 10:
+                        return -1
+                elif c != 44:
+                    return -1
+                pos += 1
+            elif not last:
+                return -1
+        row += 1
+    return row
+
+
+def parse_rows(data: bytes, columns: int) -> FloatArray | None:
+    """The rows of a CSV text (header line skipped) as (rows, columns) float64, the values
+    numpy's loadtxt would give; None when the text is not plain decimals (use loadtxt)."""
+    text = np.frombuffer(data, dtype=np.uint8)
+    first = data.find(b"\n")
+    if first < 0:
+        return np.zeros((0, columns))
+    out = np.empty((data.count(b"\n", first + 1) + 1, columns))
+    rows = int(_parse_rows(text, first + 1, out))
+    return None if rows < 0 else out[:rows]
+
+
+__all__ = ["ROW_BYTES", "format_trajectory_rows", "parse_rows"]

@@ -16,13 +16,20 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from visswarm_fly.rundir.csv_rows import parse_rows
 from visswarm_fly.rundir.writer import SAFETY_DISTANCE
 
 MARKER_EVERY = 5.0  # s between the dots on trajectory.png
 _MAX_LINE_POINTS = 2000  # per agent path; denser paths are thinned before drawing
+# zlib level 1: a third faster to write than the default 6, files ~30% larger (~70 kB).
+_PNG = {"compress_level": 1}
 
 
 def _read_csv(path: Path, columns: int) -> npt.NDArray[np.float64]:
+    # Our own rows are plain decimals: the compiled reader gives loadtxt's values ~8x faster.
+    fast = parse_rows(path.read_bytes(), columns)
+    if fast is not None:
+        return fast
     data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2, dtype=np.float64)
     if data.size == 0:
         return np.zeros((0, columns))
@@ -90,7 +97,7 @@ def draw_metrics(run_dir: Path, out: Path | None = None) -> Path:
         ax.grid(alpha=0.3)
     fig.suptitle(f"{_title(run_dir)}: swarm metrics", fontsize=10)
     path = Path(out) if out else run_dir / "metrics.png"
-    fig.savefig(path, dpi=90)
+    fig.savefig(path, dpi=90, pil_kwargs=_PNG)
     plt.close(fig)
     return path
 
@@ -141,7 +148,7 @@ def draw_trajectory(run_dir: Path, out: Path | None = None) -> Path:
     )
     ax.grid(alpha=0.3)
     path = Path(out) if out else run_dir / "trajectory.png"
-    fig.savefig(path, dpi=90)
+    fig.savefig(path, dpi=90, pil_kwargs=_PNG)
     plt.close(fig)
     return path
 

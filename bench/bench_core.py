@@ -14,6 +14,9 @@ turns in short slices so a burst of load hits all figures alike), in microsecond
   world -> local, view filter, render + react, L -> W) and `AugmentedController.step`;
 - the fused observation + visual kernel alone, render_observation alone,
   visual_acceleration alone;
+- the fused kernel for many neighbours: all 100 agents of a 10×10 grid at 6 m (99
+  neighbours each, the simulator's 100-agent scene), one thread
+  (`kernels.accelerations_serial`), per agent;
 - the reference (tests/core/reference.py: every pixel against every neighbour in numpy,
   then the direct sums) on the same input, and the ratio reference / agent step.
 Benchmarks print; no test asserts wall-clock time.
@@ -34,11 +37,11 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # for tests.core.reference
 
 from tests.core.reference import reference_acceleration, reference_render
-from visswarm_fly.core import render_observation, visual_acceleration
+from visswarm_fly.core import kernels, render_observation, visual_acceleration
 from visswarm_fly.core.frames import world_to_local
 from visswarm_fly.core.params import ControllerConfig, ObservationConfig
 from visswarm_fly.core.swarm_controller import SwarmController, see_and_react
-from visswarm_fly.core.visual import visual_accelerations_batch
+from visswarm_fly.core.visual import response_code, visual_accelerations_batch
 
 SPACING = 6.0
 RESOLUTION = (181, 360)
@@ -78,9 +81,10 @@ def medians_us(
     }
 
 
-def grid() -> np.ndarray:
-    """(25, 3) world positions: a 5×5 grid at 6 m in the plane z = 10 m, id order x first."""
-    xs = (np.arange(5) - 2) * SPACING
+def grid(side: int = 5) -> np.ndarray:
+    """(side², 3) world positions: a side×side grid at 6 m in the plane z = 10 m, centred,
+    id order x first."""
+    xs = (np.arange(side) - (side - 1) / 2) * SPACING
     return np.array([[x, y, 10.0] for y in xs for x in xs])
 
 
@@ -146,6 +150,19 @@ def main() -> int:
             offsets, starts_one, radius, RESOLUTION, s_rep, s_att, controller.response
         )
 
+    big = grid(10)
+    big_offsets = np.concatenate([np.delete(big, i, axis=0) - big[i] for i in range(100)])
+    big_starts = np.arange(101, dtype=np.int64) * 99
+    big_out = np.empty((100, 3))
+    images, lits = kernels.SCRATCH.get(*RESOLUTION, 1)
+    tables = kernels.pixel_tables(*RESOLUTION)
+    code = response_code(controller.response)
+
+    def many() -> object:
+        return kernels.accelerations_serial(
+            big_offsets, big_starts, radius, *tables, s_rep, s_att, code, images, lits, big_out
+        )
+
     image = render_observation(offsets, radius, RESOLUTION)
 
     def reference() -> object:
@@ -169,10 +186,12 @@ def main() -> int:
             "fused": fused,
             "render": lambda: render_observation(offsets, radius, RESOLUTION),
             "react": lambda: visual_acceleration(image, s_rep, s_att),
+            "many": many,
         },
         seconds=2.5,
     )
     t["swarm"] = (t["swarm"][0] / 25, t["swarm"][1] / 25)
+    t["many"] = (t["many"][0] / 100, t["many"][1] / 100)
     t |= medians_us({"reference": reference}, seconds=3.0, rounds=1)
     labels = {
         "agent": "agent step, N=1 (SwarmController.step: observation + augmented control)",
@@ -182,6 +201,7 @@ def main() -> int:
         "fused": "fused observation + visual kernel (visual_accelerations_batch, N=1)",
         "render": "render_observation alone",
         "react": "visual_acceleration alone (whole-image scan)",
+        "many": "fused kernel, 99 neighbours (10x10 grid, serial), per agent",
         "reference": "reference render + acceleration (tests/core/reference.py)",
     }
     print(f"  {'(us)':<74} {'median':>10} {'quietest':>10}")

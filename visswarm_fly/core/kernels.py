@@ -1,13 +1,10 @@
 """Numba kernels of the observation (spec section 2) and the visual controller (section 3).
 
-The direct method tests every pixel against every neighbour (h·w·N tests). These kernels
-touch only the pixels a neighbour can cover: the rows of its elevation interval
-θc ± α (α = asin(R/|c|), its angular radius) and the columns of its azimuth interval:
-for a small cap away from the poles one range for all rows, φc ± asin(sin α / cos θc);
-otherwise a range per row, φc ± Δφ(θ) where that row crosses the cap, and whole rows
-where the cap reaches a pole. Ranges across the azimuth seam wrap. Every range gets one
-pixel of margin and the exact per-pixel rule of the spec decides inside, with the same
-floating-point expression as the reference, so the image is bit-identical to it.
+The direct method tests every pixel against every neighbour (h·w·N tests). Here each
+neighbour is drawn row by row (`kernels_render.render_neighbours`): the pixels a sphere
+lights in one image row are one azimuth interval, which a formula gives and the exact
+per-pixel rule of the spec checks at both ends, so the image is bit-identical to the
+reference with about four pixel tests per row of the silhouette.
 
 Every newly lit pixel is appended to a `lit` list; the controller sums area and edges over
 that list only (each lit pixel once, because a pixel is appended only when it turns on)
@@ -15,6 +12,10 @@ and then clears exactly those pixels, so a scratch image is all-zero again after
 
 No fastmath anywhere: reassociation or fused multiply-add in the pixel rule would flip
 pixels on the silhouette boundary and break bit-identity with the reference.
+
+Numba's on-disk cache (cache=True) recompiles a function when ITS file changes, not when a
+function it calls from another file does: after editing kernels_render.py, also touch the
+callers' files (this one, swarm_controller.py) or clear the caches.
 
 Images here are flat uint8 arrays of length h·w, index k = r·w + c.
 Tables (per resolution, cached in `pixel_tables`): sin θ(r), cos θ(r), cos φ(c), sin φ(c)
@@ -33,6 +34,8 @@ from numba import njit, prange
 from numba.core import config as numba_config
 from numpy.typing import NDArray
 
+from visswarm_fly.core.kernels_render import render_neighbours
+
 RESPONSE_CODES = {"spherical": 0, "planar": 1}
 
 # Numba's own `workqueue` thread pool for the parallel batch, unless the user chose a layer:
@@ -42,15 +45,6 @@ RESPONSE_CODES = {"spherical": 0, "planar": 1}
 # parallel call, which is why it is here and not in the simulator.
 if "NUMBA_THREADING_LAYER" not in os.environ:
     numba_config.THREADING_LAYER = "workqueue"  # type: ignore[attr-defined]  # set at runtime
-
-# Below this value of cos θ(row)·cos θc the azimuth half-width is ill-conditioned (a row at
-# a pole, or a neighbour straight above/below): the whole row is scanned instead.
-_POLE_GUARD = 1e-6
-# One column range per cap (a box) when the cap is small (sin α / cos θc below this) and
-# stays below this latitude (rad): the box's extra corner pixels (about 4/π of the cap,
-# plus margins) cost less than a range per row (measured: 6 vs 9 µs for the bench scene).
-_BOX_MAX_SIN = 0.35
-_BOX_MAX_LATITUDE = 1.2
 
 
 @lru_cache(maxsize=16)
@@ -64,135 +58,6 @@ def pixel_tables(
     theta = np.pi / 2 - np.pi * np.arange(h, dtype=np.float64) / (h - 1)
     phi = 2 * np.pi * np.arange(w, dtype=np.float64) / w
     return np.sin(theta), np.cos(theta), np.cos(phi), np.sin(phi)
-
-
-@njit(cache=True)
-def render_neighbours(
-    img: NDArray[np.uint8],
-    lit: NDArray[np.int32],
-    n_lit: int,
-    centres: NDArray[np.float64],
-    start: int,
-    stop: int,
-    radius: float,
-    sin_t: NDArray[np.float64],
-    cos_t: NDArray[np.float64],
-    cos_p: NDArray[np.float64],
-    sin_p: NDArray[np.float64],
-) -> int:
-    """Light the pixels of the neighbours centres[start:stop] (in L, m); return the new n_lit.
-
-    A non-finite centre lights nothing (as in the reference, where every comparison fails).
-    All neighbours are drawn in this one call: numba function calls pass every array with
-    a reference-count increment, which costs more than the pixels of a far neighbour.
-    """
-    h = sin_t.shape[0]
-    w = cos_p.shape[0]
-    r2 = radius * radius
-    for j in range(start, stop):
-        cx = centres[j, 0]
-        cy = centres[j, 1]
-        cz = centres[j, 2]
-        c2 = cx * cx + cy * cy + cz * cz
-        if not (c2 < np.inf):
-            continue
-        if c2 <= r2:
-            # Inside the sphere: the hemisphere d·c >= 0 (a collision: scan every pixel).
-            for r in range(h):
-                ct = cos_t[r]
-                st = sin_t[r]
-                base = r * w
-                for c in range(w):
-                    k = base + c
-                    if img[k] == 0:
-                        dot = (ct * cos_p[c]) * cx + (ct * sin_p[c]) * cy + st * cz
-                        if dot >= 0.0:
-                            img[k] = 1
-                            lit[n_lit] = k
-                            n_lit += 1
-            continue
-
-        # Bounds of the cap (angular radius α = asin(R/|c|)) without asin or acos, which are
-        # slow: upper bounds, tight for small angles (asin s <= s/sqrt(1-s²) and, for
-        # u = 1 - x in [0, 1], acos x <= sqrt(2u)(1 + 0.1108 u): acos x / sqrt(2u) is convex in
-        # u with value 1 at u = 0 and π/(2√2) < 1.1108 at u = 1), and every range gets one
-        # more pixel of margin on top.
-        dist = math.sqrt(c2)
-        tangent = math.sqrt(c2 - r2)  # > 0 here, since c2 > r2
-        alpha = radius / tangent  # >= α
-        cos_a = tangent / dist
-        horiz = math.sqrt(cx * cx + cy * cy)
-        theta_c = math.atan2(cz, horiz)
-        phi_c = math.atan2(cy, cx)
-        if phi_c < 0.0:
-            phi_c += 2.0 * math.pi  # in [0, 2π], so a column range crosses the seam at most once
-        sin_tc = cz / dist
-        cos_tc = horiz / dist
-
-        rows_per_rad = (h - 1) / math.pi
-        cols_per_rad = w / (2.0 * math.pi)
-        row_lo = max(math.floor((math.pi / 2 - theta_c - alpha) * rows_per_rad) - 1, 0)
-        row_hi = min(math.ceil((math.pi / 2 - theta_c + alpha) * rows_per_rad) + 1, h - 1)
-        # A small cap away from the poles gets one column range for all its rows, its
-        # widest azimuth half-width asin(sin α / cos θc) (bounded as above): per-row ranges
-        # would save fewer pixel tests than they cost. Other caps get a range per row.
-        per_row = True
-        box_lo = 0
-        box_hi = w - 1
-        if cos_tc > 0.0 and abs(theta_c) + alpha < _BOX_MAX_LATITUDE:
-            s_box = radius / (dist * cos_tc)  # sin α / cos θc
-            if s_box < _BOX_MAX_SIN:
-                half = s_box / math.sqrt(1.0 - s_box * s_box)  # >= asin(s_box)
-                box_lo = math.floor((phi_c - half) * cols_per_rad) - 1
-                box_hi = math.ceil((phi_c + half) * cols_per_rad) + 1
-                per_row = False
-        for r in range(row_lo, row_hi + 1):
-            ct = cos_t[r]
-            st = sin_t[r]
-            c_lo = box_lo
-            c_hi = box_hi
-            denom = ct * cos_tc
-            if per_row and denom >= _POLE_GUARD:
-                # Columns 0..w-1 unless the row crosses the cap in an interval φc ± Δφ
-                # narrower than a half turn, cos Δφ = x = (cos α - sin θ sin θc)/(cos θ cos θc);
-                # near a pole x is ill-conditioned, so such rows are scanned whole.
-                u = 1.0 - (cos_a - st * sin_tc) / denom
-                if u < 1.0:
-                    u = max(u, 0.0)
-                    half = math.sqrt(2.0 * u) * (1.0 + 0.1108 * u)  # >= acos(1 - u)
-                    lo = math.floor((phi_c - half) * cols_per_rad) - 1
-                    hi = math.ceil((phi_c + half) * cols_per_rad) + 1
-                    if hi - lo + 1 < w:
-                        c_lo = lo
-                        c_hi = hi
-            if c_hi - c_lo + 1 >= w:
-                c_lo = 0
-                c_hi = w - 1
-            # The azimuth seam: a range reaching below column 0 or beyond w-1 continues at the
-            # other end, so a row is at most two runs of columns.
-            run2_lo = 0
-            run2_hi = -1
-            if c_lo < 0:
-                run2_lo = c_lo + w
-                run2_hi = w - 1
-                c_lo = 0
-            elif c_hi >= w:
-                run2_hi = c_hi - w
-                c_hi = w - 1
-            base = r * w
-            for run in range(2):
-                lo = c_lo if run == 0 else run2_lo
-                hi = c_hi if run == 0 else run2_hi
-                for c in range(lo, hi + 1):
-                    k = base + c
-                    if img[k] == 0:
-                        # The reference's expression, term for term: bit-identical pixels.
-                        dot = (ct * cos_p[c]) * cx + (ct * sin_p[c]) * cy + st * cz
-                        if dot > 0.0 and c2 - dot * dot <= r2:
-                            img[k] = 1
-                            lit[n_lit] = k
-                            n_lit += 1
-    return n_lit
 
 
 @njit(cache=True)

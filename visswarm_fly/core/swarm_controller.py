@@ -65,7 +65,9 @@ def visible_neighbours(
 # cost more than drawing the picture, so the whole vision part of a step is one compiled
 # loop per agent. The frame formulas are those of `frames.world_to_local` and
 # `frames.local_to_world_vector` (tests/core/test_step_kernel.py checks that they agree),
-# the view filter is `kernels.is_visible` itself.
+# the view filter is `kernels.is_visible` itself, the drawing `kernels_render.render_neighbours`
+# (via `kernels.observe_and_react`; numba's cache does not see edits to those files, see
+# `kernels`).
 
 
 @njit(cache=True)

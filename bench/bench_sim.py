@@ -6,9 +6,14 @@ loaded once by a short warm-up run first (a one-off cost of every process, repor
 separately). Scenarios (issue 3): 25 agents unlimited range (target >= 50x), 100 agents
 unlimited (>= 5x), 1000 agents planar with a 15 m range (>= 1x).
 
-    .venv/bin/python bench/bench_sim.py [--scale 1.0]
+    .venv/bin/python bench/bench_sim.py [--rounds 3] [--scale 1.0]
 
-`--scale` multiplies the simulated durations (keep it short on a shared machine).
+Every round runs each scenario once (rounds interleave the scenarios, so a busy moment
+of a shared machine spreads over all of them); per scenario it prints the median, min
+and max whole-run factor over the rounds, the median of the loop alone (summary.json's
+`real_time_factor`: without the plots and summary), the target and whether the median
+meets it, and the load average before and after. `--scale` multiplies the simulated
+durations (keep it short on a shared machine).
 """
 
 from __future__ import annotations
@@ -16,6 +21,7 @@ from __future__ import annotations
 import argparse
 import copy
 import os
+import statistics
 import tempfile
 import time
 from dataclasses import dataclass
@@ -74,26 +80,46 @@ def _run(data: dict[str, Any], out: Path) -> tuple[float, float, dict[str, Any]]
     return float(outcome.summary["sim_time"]), wall, outcome.summary
 
 
+def _load() -> str:
+    one, five, _ = os.getloadavg()
+    return f"load average {one:.2f} (1 min), {five:.2f} (5 min)"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rounds", type=int, default=3, help="runs per scenario")
     parser.add_argument("--scale", type=float, default=1.0, help="multiply simulated durations")
     args = parser.parse_args()
     print(f"simulator real-time factor ({os.cpu_count()} cores), whole run incl. outputs")
+    print(f"  before: {_load()}")
+    whole: dict[int, list[float]] = {k: [] for k in range(len(SCENARIOS))}
+    loop: dict[int, list[float]] = {k: [] for k in range(len(SCENARIOS))}
     with tempfile.TemporaryDirectory() as tmp:
         started = time.perf_counter()
         _run(_mission_data(SCENARIOS[0], 0.2), Path(tmp) / "warmup")
         warmup = time.perf_counter() - started
         print(f"  warm-up (load compiled kernels, first plots): {warmup:.1f} s")
-        for k, scenario in enumerate(SCENARIOS):
-            data = _mission_data(scenario, scenario.duration * args.scale)
-            sim_time, wall, summary = _run(data, Path(tmp) / f"run{k}")
-            factor = sim_time / wall
-            verdict = "ok" if factor >= scenario.target else "BELOW TARGET"
-            print(
-                f"  {scenario.label:34s} {sim_time:5.1f} s sim in {wall:6.2f} s wall: "
-                f"{factor:7.2f}x (target >= {scenario.target:g}x, {factor / scenario.target:4.2f} "
-                f"of it) {verdict}; loop only {summary['real_time_factor']}x"
-            )
+        for r in range(args.rounds):
+            for k, scenario in enumerate(SCENARIOS):
+                data = _mission_data(scenario, scenario.duration * args.scale)
+                sim_time, wall, summary = _run(data, Path(tmp) / f"run{r}-{k}")
+                whole[k].append(sim_time / wall)
+                loop[k].append(float(summary["real_time_factor"]))
+            print(f"  round {r + 1}: " + ", ".join(f"{w[-1]:.2f}x" for w in whole.values()))
+    print(f"  after: {_load()}")
+    print(
+        f"  {'scenario':34s} {'sim s':>6s} {'median':>8s} {'min-max':>14s} "
+        f"{'loop only':>10s}  target"
+    )
+    for k, scenario in enumerate(SCENARIOS):
+        median = statistics.median(whole[k])
+        verdict = "met" if median >= scenario.target else "NOT MET"
+        spread = f"{min(whole[k]):.2f}-{max(whole[k]):.2f}x"
+        print(
+            f"  {scenario.label:34s} {scenario.duration * args.scale:6.1f} {median:7.2f}x "
+            f"{spread:>14s} {statistics.median(loop[k]):9.2f}x  >= {scenario.target:g}x "
+            f"({median / scenario.target:.2f} of it): {verdict}"
+        )
 
 
 if __name__ == "__main__":

@@ -14,6 +14,7 @@ sorted by observer then by neighbour index (deterministic order).
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 import numpy.typing as npt
 from scipy.spatial import cKDTree
@@ -29,6 +30,36 @@ def _csr_from_counts(counts: IntArray) -> IntArray:
     starts = np.zeros(len(counts) + 1, dtype=np.int64)
     np.cumsum(counts, out=starts[1:])
     return starts
+
+
+@numba.njit(cache=True)
+def _pairs_to_csr(
+    pairs: IntArray, visible: IntArray, n: int, dst: IntArray, starts: IntArray
+) -> None:
+    """Both directions of every pair (rows of `visible`) as CSR over all n agents: observer
+    i's neighbours dst[starts[i]:starts[i+1]], ascending (a counting sort by observer, then
+    an insertion sort of each short row: the order numpy's argsort of i·n + j gave)."""
+    starts[:] = 0
+    for e in range(pairs.shape[0]):
+        starts[visible[pairs[e, 0]] + 1] += 1
+        starts[visible[pairs[e, 1]] + 1] += 1
+    for i in range(n):
+        starts[i + 1] += starts[i]
+    fill = starts[:-1].copy()
+    for e in range(pairs.shape[0]):
+        a, b = visible[pairs[e, 0]], visible[pairs[e, 1]]
+        dst[fill[a]] = b
+        fill[a] += 1
+        dst[fill[b]] = a
+        fill[b] += 1
+    for i in range(n):
+        for k in range(starts[i] + 1, starts[i + 1]):
+            x = dst[k]
+            m = k - 1
+            while m >= starts[i] and dst[m] > x:
+                dst[m + 1] = dst[m]
+                m -= 1
+            dst[m + 1] = x
 
 
 class NeighbourIndex:
@@ -56,15 +87,13 @@ class NeighbourIndex:
             return
         vis = self._visible_idx
         if len(vis) >= 2:
-            tree = cKDTree(positions[vis])
+            tree = cKDTree(positions if len(vis) == n else positions[vis])
             pairs = tree.query_pairs(self.query_range, output_type="ndarray").astype(np.int64)
         else:
             pairs = np.zeros((0, 2), dtype=np.int64)
-        src = vis[np.concatenate([pairs[:, 0], pairs[:, 1]])]
-        dst = vis[np.concatenate([pairs[:, 1], pairs[:, 0]])]
-        order = np.argsort(src * n + dst)  # by observer, then neighbour; keys are unique
-        src, self._edge_dst = src[order], dst[order]
-        self._edge_starts = np.searchsorted(src, np.arange(n + 1)).astype(np.int64)
+        self._edge_dst = np.empty(2 * len(pairs), dtype=np.int64)
+        self._edge_starts = np.empty(n + 1, dtype=np.int64)
+        _pairs_to_csr(np.ascontiguousarray(pairs), vis, n, self._edge_dst, self._edge_starts)
 
     def candidates(self, members: IntArray) -> Candidates | None:
         """The range pre-filter as candidate lists over the rows `members` (the visible

@@ -157,6 +157,8 @@ class Simulation:
         self._any_braking = False
         self._any_profile = False
         self._wanted: list[npt.NDArray[np.bool_]] = [g.active for g in self.groups]
+        self._everyone_flown = False  # every agent in the swarm and flown by its controller
+        self._lists: list[tuple[IntArray, IntArray] | None] = [None] * len(self.groups)
 
     def _make_groups(self) -> tuple[list[_Group], IntArray, IntArray]:
         m = self.mission
@@ -230,6 +232,7 @@ class Simulation:
         np.logical_or(climbing | descending, self._in_swarm & ~self.swarm_on, out=self._braking)
         self._any_braking = bool(self._braking.any())
         controlled = self._in_swarm & self.swarm_on
+        self._everyone_flown = bool(controlled.all())
         for g, group in enumerate(self.groups):
             self._wanted[g] = controlled[group.agents]
         self._masks_stale = False
@@ -274,9 +277,15 @@ class Simulation:
                 if np.any(~wanted & group.active):
                     swarm.set_active(~wanted & group.active, False)
                 group.active = wanted
+                self._lists[g] = None
             if not wanted.any():
                 continue
-            neighbours, starts = self.index.lists(group.agents, wanted, group.ranged)
+            if group.ranged or self._lists[g] is None:
+                # All-pairs lists change only with the masks; ranged ones every tick.
+                self._lists[g] = self.index.lists(group.agents, wanted, group.ranged)
+            lists = self._lists[g]
+            assert lists is not None
+            neighbours, starts = lists
             whole = len(group.agents) == b.n  # one group of everyone: no copies
             a = swarm.step(
                 b.p if whole else b.p[group.agents],
@@ -286,7 +295,10 @@ class Simulation:
                 starts,
                 self.dt_control,
             )
-            command[group.agents[wanted]] = a[wanted]
+            if whole and self._everyone_flown:
+                command = a  # a fresh array of the controller's: every row is a command
+            else:
+                command[group.agents[wanted]] = a[wanted]
         # Profiles and the hover brake: velocity tracking, clipped to max_accel by the physics.
         if self._any_braking:
             climbing = self.state == CLIMB

@@ -70,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"{out}: --out: exists and is not a directory")
 
     bar = ProgressBar(mission.name)
-    outcome = Simulation(mission, out).run(progress=bar)
+    outcome = Simulation(mission, out).run(progress=bar if bar.enabled else None)
     bar.finish()
     print(_summary_line(outcome.summary, out), flush=True)
     return 130 if outcome.interrupted else 0

@@ -363,7 +363,8 @@ class Simulation:
         t = 0.0
         try:
             for k in range(ticks + 1):
-                self._indexed = False  # new positions
+                if self.index.query_range is not None:
+                    self._indexed = False  # new positions: a new tree (all pairs: only masks)
                 t = k / self.control_hz
                 # Record first: the steps act on commands, not on this tick's state.
                 com, speed = self._record(writer, t)

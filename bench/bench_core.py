@@ -14,8 +14,9 @@ turns in short slices so a burst of load hits all figures alike), in microsecond
   world -> local, view filter, render + react, L -> W) and `AugmentedController.step`;
 - the fused observation + visual kernel alone, render_observation alone,
   visual_acceleration alone;
-- the fused kernel for many neighbours: all 100 agents of a 10×10 grid at 6 m (99
-  neighbours each, the simulator's 100-agent scene), one thread
+- the fused kernel for many neighbours: all 100 agents of a 10×10 grid at 6 m with the
+  simulator's start jitter (0.2 m, seeded; 99 neighbours each, bench_sim's 100-agent
+  scene), one thread
   (`kernels.accelerations_serial`), per agent;
 - the reference (tests/core/reference.py: every pixel against every neighbour in numpy,
   then the direct sums) on the same input, and the ratio reference / agent step.
@@ -150,7 +151,7 @@ def main() -> int:
             offsets, starts_one, radius, RESOLUTION, s_rep, s_att, controller.response
         )
 
-    big = grid(10)
+    big = grid(10) + np.random.default_rng(1).normal(0.0, 0.2, (100, 3))
     big_offsets = np.concatenate([np.delete(big, i, axis=0) - big[i] for i in range(100)])
     big_starts = np.arange(101, dtype=np.int64) * 99
     big_out = np.empty((100, 3))
@@ -201,7 +202,7 @@ def main() -> int:
         "fused": "fused observation + visual kernel (visual_accelerations_batch, N=1)",
         "render": "render_observation alone",
         "react": "visual_acceleration alone (whole-image scan)",
-        "many": "fused kernel, 99 neighbours (10x10 grid, serial), per agent",
+        "many": "fused kernel, 99 neighbours (10x10 grid, jitter, serial), per agent",
         "reference": "reference render + acceleration (tests/core/reference.py)",
     }
     print(f"  {'(us)':<74} {'median':>10} {'quietest':>10}")

@@ -16,13 +16,16 @@ The API (small and stable; the ground station records real flights with it):
     writer = RunWriter(out_dir, mission_name, agent_ids)
     writer.add_trajectory(t, ids, positions, velocities)   # one row per agent given
     writer.add_metrics(t, positions, velocities, ids=None) # one metrics row -> SwarmMetrics
+                                            # (candidates=...: a range pre-filter to reuse)
     writer.record(t, ids, positions, velocities)           # both of the above
     writer.mark_step(t, index, how, name="")               # a fired mission step
     summary = writer.close(extra={...})                    # summary.json + plots
 
 `how` is "at", "after", "condition" or "timeout". Rows are streamed to disk as they come
 (nothing grows with the run's length except the set of close pairs), with fixed float
-formatting (`%.4f`) so that equal inputs give byte-identical files. `redraw(run_dir)`
+formatting (`%.4f`) so that equal inputs give byte-identical files. Per tick the rows and
+the metrics are one compiled call each (`csv_rows`, `metrics_row`), exactly what the
+%-format and `core.metrics` give. `redraw(run_dir)`
 draws both pictures again from the CSVs.
 """
 

@@ -2,12 +2,19 @@
 
 One control tick (every 1/control_hz s of mission time t):
 
-1. fire the mission steps that are due (`triggers.StepSequencer`) and apply their actions;
-2. record every agent into trajectory.csv and the swarm into metrics.csv;
-3. draw every controlled agent's neighbours (one spatial-index update) and call each
-   group's `SwarmController` once (one controller per distinct controller+observation
-   config; the same code path the onboard agent flies);
+1. update the neighbour index (a k-d tree with a range), record every agent into
+   trajectory.csv and the swarm into metrics.csv (with a range the metrics reuse the
+   index's lists of this instant);
+2. fire the mission steps that are due (`triggers.StepSequencer`, given this tick's
+   centre of mass and swarm speed) and apply their actions;
+3. draw every controlled agent's neighbours (the index again only if a fired step changed
+   who is in the swarm) and call each group's `SwarmController` once (one controller per
+   distinct controller+observation config; the same code path the onboard agent flies);
 4. hold that command for physics_hz/control_hz Euler substeps (`physics.PointMasses`).
+
+Per-tick costs outside the controller are kept to compiled calls: the masks derived from
+the agent states are recomputed only when a step fires or a climb or landing ends, and
+the all-pairs neighbour lists with them (docs/performance.md, "Simulator").
 
 Agent states: `GROUND` (not seen, not controlled, does not move), `CLIMB` (a takeoff:
 climbs to its altitude at CLIMB_RATE, not part of the swarm yet), `SWARM` (in the air, seen
@@ -20,7 +27,8 @@ The metrics and `com_within`/`speed_below` conditions are over the agents in `SW
 Determinism: one numpy Generator seeded from sim.seed draws the start jitter, then (inside
 the controllers, in group order, every tick) the observation noise and propulsion draws.
 The run ends at sim.duration, when every step has fired and every agent is on the ground,
-or on Ctrl-C (what was simulated is still written).
+or on Ctrl-C at the end of the tick it lands in (`interrupt.StopRequest`; what was
+simulated is still written).
 """
 
 from __future__ import annotations

@@ -132,3 +132,16 @@ def test_csv_reader_gives_loadtxt_values_or_declines(tmp_path: Path) -> None:
     assert with_nan is not None and with_nan[0, 0] == 0.5 and np.isnan(with_nan[0, 1])
     for text in (b"t,a\n1.5,inf\n", b"t,a\n1e3,1\n", b"t,a\n1.5\n", b"t,a\n1,2,3\n", b"t,a\n,1\n"):
         assert parse_rows(text, 2) is None
+
+
+def test_metrics_row_with_a_bad_pose_is_core_metrics() -> None:
+    rng = np.random.default_rng(3)
+    for n in (2, 5, 40):  # (from 64 agents on, core.metrics refuses nan: its k-d tree)
+        p = rng.normal(size=(n, 3)) * 10.0
+        v = rng.normal(size=(n, 3))
+        p[1, 0] = np.nan
+        v[0, 2] = np.inf
+        values, speed, _ = MetricsRow().compute(p, v)
+        m = metrics.swarm_metrics(p, v)
+        expected = [m.dmin, m.davgmin, m.polarization, *m.velocity.tolist(), *m.com.tolist()]
+        assert _same_bits(values.tolist(), expected) and _same_bits([speed], [m.speed])

@@ -188,6 +188,15 @@ def _nearest_candidates(
 
 
 @numba.njit(cache=True)
+def _all_finite(p: FloatArray, v: FloatArray) -> bool:
+    for i in range(p.shape[0]):
+        for k in range(3):
+            if not (math.isfinite(p[i, k]) and math.isfinite(v[i, k])):
+                return False
+    return True
+
+
+@numba.njit(cache=True)
 def _swarm_row(p: FloatArray, v: FloatArray, nearest: FloatArray, out: FloatArray) -> None:
     """out = [dmin, davgmin, polarization, vx, vy, vz, com_x, com_y, com_z] (n >= 1)."""
     n = p.shape[0]
@@ -247,6 +256,8 @@ class MetricsRow:
         """
         p, v = positions, velocities
         n = p.shape[0]
+        if not _all_finite(p, v):
+            return self._core(p, v)
         if self._nearest.shape[0] < n:
             self._nearest = np.zeros(max(n, 2 * self._nearest.shape[0]))
         nearest = self._nearest[:n]
@@ -263,6 +274,16 @@ class MetricsRow:
                 return self.values, self._speed(), pairs
         _swarm_row(p, v, nearest, self.values)
         return self.values, self._speed(), self._pairs[:found]
+
+    def _core(self, p: FloatArray, v: FloatArray) -> tuple[FloatArray, float, IntArray]:
+        """`core.metrics` itself, for input with nan or inf (a bad pose of a real flight):
+        its NaN propagation is what the summary has always shown."""
+        now = metrics.swarm_metrics(p, v)
+        self.values[:] = [now.dmin, now.davgmin, now.polarization, *now.velocity, *now.com]
+        close: list[tuple[int, int]] = []
+        if len(p) >= 2 and now.dmin < self.safety:
+            close = sorted(metrics.pairs_closer_than(p, self.safety))
+        return self.values, now.speed, np.array(close, dtype=np.int64).reshape(-1, 2)
 
     def _nearest_into(
         self, p: FloatArray, nearest: FloatArray, candidates: Candidates | None

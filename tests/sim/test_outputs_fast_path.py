@@ -134,6 +134,7 @@ def test_csv_reader_gives_loadtxt_values_or_declines(tmp_path: Path) -> None:
         assert parse_rows(text, 2) is None
 
 
+@pytest.mark.filterwarnings("ignore:invalid value:RuntimeWarning")  # core: inf / inf
 def test_metrics_row_with_a_bad_pose_is_core_metrics() -> None:
     rng = np.random.default_rng(3)
     for n in (2, 5, 40):  # (from 64 agents on, core.metrics refuses nan: its k-d tree)

@@ -1,8 +1,9 @@
-"""The compiled per-tick output paths give exactly what the numpy / %-format paths give.
+"""The compiled trajectory rows give exactly the bytes of the %-format.
 
-trajectory.csv rows (`rundir.csv_rows`) must be the bytes of `"%.4f,%d,..." % row`, and the
-metrics row (`rundir.metrics_row`) the bits of `core.metrics.swarm_metrics` and
-`pairs_closer_than`: a run's files must not depend on which path wrote them.
+trajectory.csv rows (`rundir.csv_rows`) must be the bytes of `"%.4f,%d,..." % row` (the
+writer falls back to it for values the formatter does not take), and the compiled CSV
+reader the values of loadtxt: a run's files must not depend on which path wrote them.
+(The metrics have one implementation, `core.metrics`: tests/core/test_metrics.py.)
 """
 
 from __future__ import annotations
@@ -11,11 +12,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy.spatial import cKDTree
 
-from visswarm_fly.core import metrics
 from visswarm_fly.rundir.csv_rows import ROW_BYTES, format_trajectory_rows, parse_rows
-from visswarm_fly.rundir.metrics_row import BRUTE_FORCE_MAX, Candidates, MetricsRow
 from visswarm_fly.rundir.writer import _TRAJECTORY_ROW
 
 # Rounding edge cases of %.4f: exact binary ties (1/32 -> 312.5e-4), near-ties, signed
@@ -66,58 +64,6 @@ def test_values_the_formatter_does_not_take_are_refused() -> None:
         assert format_trajectory_rows(0.0, ids, p, np.zeros((1, 3)), out) == -1
 
 
-def _candidates(p: np.ndarray, radius: float) -> Candidates:
-    n = len(p)
-    pairs = cKDTree(p).query_pairs(radius, output_type="ndarray").astype(np.int64)
-    src = np.concatenate([pairs[:, 0], pairs[:, 1]])
-    dst = np.concatenate([pairs[:, 1], pairs[:, 0]])
-    order = np.argsort(src * n + dst)
-    starts = np.searchsorted(src[order], np.arange(n + 1)).astype(np.int64)
-    return Candidates(dst[order], starts, radius)
-
-
-def _same_bits(a: list[float], b: list[float]) -> bool:
-    x, y = np.array(a), np.array(b)
-    equal = (x == y) & (np.signbit(x) == np.signbit(y))
-    return bool(np.all(equal | (np.isnan(x) & np.isnan(y))))
-
-
-@pytest.mark.parametrize(
-    "n", [1, 2, 3, 8, 9, 25, 63, 64, 129, 257, BRUTE_FORCE_MAX, BRUTE_FORCE_MAX + 1, 1000]
-)
-def test_metrics_row_is_core_metrics_bit_for_bit(n: int) -> None:
-    rng = np.random.default_rng(n)
-    row = MetricsRow()
-    for trial in range(6):
-        p = rng.uniform(-1, 1, size=(n, 3)) * rng.uniform(1, 8) * n ** (1 / 3)
-        if trial % 2:
-            p[:, 2] = 10.0  # planar
-        v = rng.normal(size=(n, 3))
-        v[rng.random(n) < 0.2] = 0.0  # hovering agents: zero unit vectors
-        v[rng.random((n, 3)) < 0.2] = -0.0
-        if trial == 3:
-            v[:] = -0.0
-        if n > 3 and trial == 4:
-            p[1] = p[0]  # twins at distance 0
-        candidates = _candidates(p, float(rng.choice([3.5, 15.25]))) if trial % 3 else None
-        values, speed, close = row.compute(p, v, candidates)
-        m = metrics.swarm_metrics(p, v)
-        expected = [m.dmin, m.davgmin, m.polarization, *m.velocity.tolist(), *m.com.tolist()]
-        assert _same_bits(values.tolist(), expected)
-        assert _same_bits([speed], [m.speed])
-        expected_pairs = metrics.pairs_closer_than(p, 3.0) if n >= 2 else set()
-        assert {(int(i), int(j)) for i, j in close.tolist()} == expected_pairs
-
-
-def test_candidate_lists_that_miss_an_agent_far_away_still_find_its_nearest() -> None:
-    p = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [50.0, 0.0, 0.0], [80.0, 0.0, 0.0]])
-    v = np.zeros((4, 3))
-    values, _, close = MetricsRow().compute(p, v, _candidates(p, 5.0))
-    # agents 2 and 3 have no candidates within 5 m: searched in full (30 m apart)
-    assert values[0] == 1.0 and values[1] == (1.0 + 1.0 + 30.0 + 30.0) / 4
-    assert close.tolist() == [[0, 1]]
-
-
 def test_csv_reader_gives_loadtxt_values_or_declines(tmp_path: Path) -> None:
     rng = np.random.default_rng(7)
     p = rng.normal(size=(50, 3)) * 100.0
@@ -132,17 +78,3 @@ def test_csv_reader_gives_loadtxt_values_or_declines(tmp_path: Path) -> None:
     assert with_nan is not None and with_nan[0, 0] == 0.5 and np.isnan(with_nan[0, 1])
     for text in (b"t,a\n1.5,inf\n", b"t,a\n1e3,1\n", b"t,a\n1.5\n", b"t,a\n1,2,3\n", b"t,a\n,1\n"):
         assert parse_rows(text, 2) is None
-
-
-@pytest.mark.filterwarnings("ignore:invalid value:RuntimeWarning")  # core: inf / inf
-def test_metrics_row_with_a_bad_pose_is_core_metrics() -> None:
-    rng = np.random.default_rng(3)
-    for n in (2, 5, 40):  # (from 64 agents on, core.metrics refuses nan: its k-d tree)
-        p = rng.normal(size=(n, 3)) * 10.0
-        v = rng.normal(size=(n, 3))
-        p[1, 0] = np.nan
-        v[0, 2] = np.inf
-        values, speed, _ = MetricsRow().compute(p, v)
-        m = metrics.swarm_metrics(p, v)
-        expected = [m.dmin, m.davgmin, m.polarization, *m.velocity.tolist(), *m.com.tolist()]
-        assert _same_bits(values.tolist(), expected) and _same_bits([speed], [m.speed])

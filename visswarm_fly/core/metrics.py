@@ -4,22 +4,40 @@ Inputs are positions (m) and velocities (m/s) in the world frame W: (N, 3) for o
 (T, N, 3) for a trajectory of T instants. Distances are centre to centre. With fewer than
 two agents no pair exists and the distance metrics are NaN.
 
-Nearest-neighbour distances use a k-d tree (scipy's cKDTree) for large swarms and the
-direct N × N distance matrix for small ones, where it is faster; both give the same values.
+One implementation, compiled (numba), used by the simulator's every tick, the ground
+station and the tests alike. Nearest distances and close pairs come from
+- all pairs, up to `BRUTE_FORCE_MAX` agents;
+- above that, the caller's `Candidates` when given (for every agent, every other agent
+  within `radius` is listed, e.g. the simulator's neighbour pre-filter of the same
+  instant: N·k instead of a tree), an agent with no candidate inside the radius being
+  searched in full;
+- otherwise a k-d tree (scipy's cKDTree).
+All three give the same values (each distance is sqrt((dx² + dy²) + dz²) of the same pair).
+
+Non-finite input (a diverged simulation, a bad pose that got through): it never raises.
+Any non-finite position makes every nearest distance, d_min and d_avgmin NaN; close pairs
+are still found among the finite agents (a pair with an undefined distance is not closer
+than anything). Any non-finite velocity makes the polarization NaN. Swarm velocity, speed
+and centre of mass are plain means and follow IEEE arithmetic (NaN or ±inf).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
 FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
 
-# At and above this many agents the k-d tree beats the N × N distance matrix.
-KDTREE_MIN_AGENTS = 64
+# Up to this many agents all pairs (N²/2 distances, ~0.4 ms at the top) beat building a tree.
+BRUTE_FORCE_MAX = 600
+# At and above this many agents, without candidate lists, the k-d tree is used.
+KDTREE_MIN_AGENTS = BRUTE_FORCE_MAX + 1
 # The safety bar of every scenario: no pair closer than this (m, centre to centre).
 SAFETY_DISTANCE = 3.0
 
@@ -48,125 +66,337 @@ class TrajectoryMetrics:
     com: FloatArray  # (T, 3)
 
 
-def _points(positions: ArrayLike) -> FloatArray:
-    p = np.asarray(positions, dtype=np.float64)
-    if p.ndim != 2 or p.shape[1] != 3:
-        raise ValueError(f"positions must have shape (N, 3), got {p.shape}")
-    return p
+@dataclass(frozen=True)
+class Candidates:
+    """CSR candidate lists over the rows of one instant: row i's candidates are
+    `neighbours[starts[i]:starts[i+1]]` (row indices), and every row closer to i than
+    `radius` (m) is among them (more may be listed; i itself is skipped)."""
+
+    neighbours: IntArray  # (E,) int64
+    starts: IntArray  # (n+1,) int64
+    radius: float  # m
 
 
-def _pair_distances(p: FloatArray) -> FloatArray:
-    """(N, N) centre distances with +inf on the diagonal (an agent is not its own neighbour)."""
-    d = np.linalg.norm(p[:, None, :] - p[None, :, :], axis=-1)
-    np.fill_diagonal(d, np.inf)
-    return d
+# ---------------------------------------------------------------- compiled kernels
 
 
-def nearest_distances(positions: ArrayLike) -> FloatArray:
+@numba.njit(cache=True)
+def _distance(p: FloatArray, i: int, j: int) -> float:
+    dx = p[i, 0] - p[j, 0]
+    dy = p[i, 1] - p[j, 1]
+    dz = p[i, 2] - p[j, 2]
+    return math.sqrt((dx * dx + dy * dy) + dz * dz)
+
+
+@numba.njit(cache=True)
+def _all_finite(a: FloatArray) -> bool:
+    for i in range(a.shape[0]):
+        for k in range(3):
+            if not math.isfinite(a[i, k]):
+                return False
+    return True
+
+
+@numba.njit(cache=True)
+def _add_pair(pairs: IntArray, found: int, i: int, j: int) -> int:
+    if found < pairs.shape[0]:  # past the end only counted: the caller retries bigger
+        pairs[found, 0] = i
+        pairs[found, 1] = j
+    return found + 1
+
+
+@numba.njit(cache=True)
+def _all_pairs(p: FloatArray, bar: float, nearest: FloatArray, pairs: IntArray) -> int:
+    """nearest[i] = min_j d(i, j); pairs (i < j) with d < bar; returns their count."""
+    n = p.shape[0]
+    nearest[:] = np.inf
+    found = 0
+    for i in range(n):
+        for j in range(i + 1, n):
+            d = _distance(p, i, j)
+            if d < nearest[i]:
+                nearest[i] = d
+            if d < nearest[j]:
+                nearest[j] = d
+            if d < bar:
+                found = _add_pair(pairs, found, i, j)
+    return found
+
+
+@numba.njit(cache=True)
+def _from_candidates(
+    p: FloatArray,
+    neighbours: IntArray,
+    starts: IntArray,
+    radius: float,
+    bar: float,
+    nearest: FloatArray,
+    pairs: IntArray,
+) -> int:
+    """As `_all_pairs` over the candidate lists (bar below the radius)."""
+    n = p.shape[0]
+    found = 0
+    # A nearest distance this close to the radius may have a missing twin just outside
+    # the lists' own (squared, rounded) range test: such an agent is searched in full.
+    sure = radius * (1.0 - 1e-9)
+    for i in range(n):
+        best = np.inf
+        for e in range(starts[i], starts[i + 1]):
+            j = neighbours[e]
+            if j == i:
+                continue
+            d = _distance(p, i, j)
+            if d < best:
+                best = d
+            if d < bar and i < j:
+                found = _add_pair(pairs, found, i, j)
+        if not best < sure:
+            for j in range(n):
+                if j != i:
+                    d = _distance(p, i, j)
+                    if d < best:
+                        best = d
+        nearest[i] = best
+    return found
+
+
+@numba.njit(cache=True)
+def _polarization(v: FloatArray) -> float:
+    """|mean of v_i/|v_i||; a zero velocity adds a zero vector, a non-finite one gives NaN."""
+    n = v.shape[0]
+    ux = uy = uz = 0.0
+    for i in range(n):
+        a, b, c = v[i, 0], v[i, 1], v[i, 2]
+        if not (math.isfinite(a) and math.isfinite(b) and math.isfinite(c)):
+            return np.nan
+        s = math.sqrt((a * a + b * b) + c * c)
+        if s > 0.0:
+            ux += a / s
+            uy += b / s
+            uz += c / s
+    ux, uy, uz = ux / n, uy / n, uz / n
+    return math.sqrt((ux * ux + uy * uy) + uz * uz)
+
+
+@numba.njit(cache=True)
+def _mean_rows(a: FloatArray, out: FloatArray) -> None:
+    """out[:3] = mean over the rows of a (n, 3), n >= 1."""
+    n = a.shape[0]
+    x = y = z = 0.0
+    for i in range(n):
+        x += a[i, 0]
+        y += a[i, 1]
+        z += a[i, 2]
+    out[0], out[1], out[2] = x / n, y / n, z / n
+
+
+@numba.njit(cache=True)
+def _swarm_row(p: FloatArray, v: FloatArray, nearest: FloatArray, out: FloatArray) -> None:
+    """out = [dmin, davgmin, polarization, vx, vy, vz, speed, com_x, com_y, com_z] (n >= 1;
+    nearest (n,) already filled, ignored below two agents)."""
+    n = p.shape[0]
+    if n >= 2:
+        dmin = nearest[0]
+        total = 0.0
+        for i in range(n):
+            dmin = min(dmin, nearest[i])
+            total += nearest[i]
+        out[0], out[1] = dmin, total / n
+    else:
+        out[0] = out[1] = np.nan
+    out[2] = _polarization(v)
+    _mean_rows(v, out[3:6])
+    out[6] = math.sqrt((out[3] * out[3] + out[4] * out[4]) + out[5] * out[5])
+    _mean_rows(p, out[7:10])
+
+
+# ---------------------------------------------------------------- the one instant
+
+
+def _points(values: ArrayLike, what: str = "positions") -> FloatArray:
+    a = np.ascontiguousarray(values, dtype=np.float64)
+    if a.ndim != 2 or a.shape[1] != 3:
+        raise ValueError(f"{what} must have shape (N, 3), got {a.shape}")
+    return a
+
+
+def _kdtree(p: FloatArray, bar: float, want_pairs: bool) -> tuple[FloatArray, IntArray]:
+    """Nearest distances and pairs closer than bar of finite positions p, by a k-d tree."""
+    tree = cKDTree(p)
+    # k=2: the nearest point is the agent itself (or a twin at distance 0, also right).
+    _, index = tree.query(p, k=2)
+    j = np.asarray(index[:, 1], dtype=np.int64)
+    d = p - p[j]
+    nearest = np.sqrt((d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]) + d[:, 2] * d[:, 2])
+    if not want_pairs:
+        return nearest, np.zeros((0, 2), dtype=np.int64)
+    pairs = np.asarray(tree.query_pairs(bar, output_type="ndarray"), dtype=np.int64)
+    pairs = np.sort(pairs.reshape(-1, 2), axis=1)
+    d = p[pairs[:, 0]] - p[pairs[:, 1]]
+    within = np.sqrt((d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]) + d[:, 2] * d[:, 2]) < bar
+    pairs = pairs[within]  # query_pairs keeps d <= r; the bar is strict
+    return nearest, pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
+
+
+def _nearest_and_pairs(
+    p: FloatArray, bar: float, candidates: Candidates | None, want_pairs: bool = True
+) -> tuple[FloatArray, IntArray]:
+    """(nearest distances (n,), pairs (k, 2) of rows i < j with d(i, j) < bar), n >= 2."""
+    n = p.shape[0]
+    want_pairs = want_pairs and bar > 0.0
+    if not _all_finite(p):
+        finite = np.flatnonzero(np.isfinite(p).all(axis=1))
+        pairs = np.zeros((0, 2), dtype=np.int64)
+        if want_pairs and len(finite) >= 2:
+            _, pairs = _nearest_and_pairs(np.ascontiguousarray(p[finite]), bar, None)
+            pairs = finite[pairs]
+        return np.full(n, np.nan), pairs
+    usable = candidates is not None and bar < candidates.radius * (1.0 - 1e-9)
+    if n > BRUTE_FORCE_MAX and not usable:
+        return _kdtree(p, bar, want_pairs)
+    nearest = np.empty(n)
+    pairs = np.empty((n + 16, 2), dtype=np.int64)
+    while True:
+        if candidates is not None and usable:
+            found = _from_candidates(
+                p,
+                np.ascontiguousarray(candidates.neighbours, dtype=np.int64),
+                np.ascontiguousarray(candidates.starts, dtype=np.int64),
+                float(candidates.radius),
+                bar,
+                nearest,
+                pairs,
+            )
+        else:
+            found = _all_pairs(p, bar, nearest, pairs)
+        if found <= pairs.shape[0]:
+            return nearest, pairs[:found]
+        pairs = np.empty((found, 2), dtype=np.int64)
+
+
+def metrics_and_close_pairs(
+    positions: ArrayLike,
+    velocities: ArrayLike,
+    distance: float = SAFETY_DISTANCE,
+    candidates: Candidates | None = None,
+) -> tuple[SwarmMetrics, IntArray]:
+    """Every metric of one instant and the close pairs, in one pass.
+
+    positions (N, 3) m and velocities (N, 3) m/s in W, N >= 1; `candidates` (optional)
+    over these rows. Returns (metrics, pairs (k, 2) of rows i < j with centres
+    strictly closer than `distance` m).
+    """
+    p = _points(positions)
+    v = _points(velocities, "velocities")
+    n = p.shape[0]
+    if n == 0 or v.shape[0] != n:
+        raise ValueError(f"need N >= 1 positions and as many velocities, got {n}, {len(v)}")
+    if n >= 2:
+        nearest, pairs = _nearest_and_pairs(p, float(distance), candidates)
+    else:
+        nearest, pairs = np.full(1, np.nan), np.zeros((0, 2), dtype=np.int64)
+    row = np.empty(10)
+    _swarm_row(p, v, nearest, row)
+    values = row.tolist()
+    now = SwarmMetrics(
+        dmin=values[0],
+        davgmin=values[1],
+        polarization=values[2],
+        velocity=row[3:6],
+        speed=values[6],
+        com=row[7:10],
+    )
+    return now, pairs
+
+
+def swarm_metrics(
+    positions: ArrayLike, velocities: ArrayLike, candidates: Candidates | None = None
+) -> SwarmMetrics:
+    """Every metric of one instant: positions (N, 3) m and velocities (N, 3) m/s in W."""
+    return metrics_and_close_pairs(positions, velocities, -math.inf, candidates)[0]
+
+
+def nearest_distances(positions: ArrayLike, candidates: Candidates | None = None) -> FloatArray:
     """min_{j != i} d(i, j) for every agent i, (N,) m; NaN for all when N < 2."""
     p = _points(positions)
-    n = len(p)
-    if n < 2:
-        return np.full(n, np.nan)
-    if n >= KDTREE_MIN_AGENTS:
-        # k=2: the nearest point is the agent itself (or a twin at distance 0, also right).
-        distances, _ = cKDTree(p).query(p, k=2)
-        return np.asarray(distances[:, 1], dtype=np.float64)
-    return np.asarray(_pair_distances(p).min(axis=1), dtype=np.float64)
+    if len(p) < 2:
+        return np.full(len(p), np.nan)
+    return _nearest_and_pairs(p, -math.inf, candidates, want_pairs=False)[0]
 
 
-def d_min(positions: ArrayLike) -> float:
+def d_min(positions: ArrayLike, candidates: Candidates | None = None) -> float:
     """Minimal distance d_min = min_{i != j} d(i, j), m (NaN with fewer than two agents)."""
-    nearest = nearest_distances(positions)
+    nearest = nearest_distances(positions, candidates)
     return float(nearest.min()) if len(nearest) >= 2 else float("nan")
 
 
-def d_avgmin(positions: ArrayLike) -> float:
+def d_avgmin(positions: ArrayLike, candidates: Candidates | None = None) -> float:
     """Average minimal distance (1/|I|) Σ_i min_{j != i} d(i, j), m (NaN below two agents)."""
-    nearest = nearest_distances(positions)
+    nearest = nearest_distances(positions, candidates)
     return float(nearest.mean()) if len(nearest) >= 2 else float("nan")
 
 
 def polarization(velocities: ArrayLike) -> float:
     """P = (1/|I|) |Σ_i v_i/|v_i||, in [0, 1]; a zero velocity contributes a zero vector."""
-    v = np.asarray(velocities, dtype=np.float64).reshape(-1, 3)
-    if len(v) == 0:
-        return float("nan")
-    return float(_polarizations(v[None])[0])
-
-
-def _polarizations(v: FloatArray) -> FloatArray:
-    """Polarization of every instant of velocities (T, N, 3) -> (T,)."""
-    speeds = np.linalg.norm(v, axis=-1, keepdims=True)
-    units = np.divide(v, speeds, out=np.zeros_like(v), where=speeds > 0.0)
-    return np.asarray(np.linalg.norm(units.mean(axis=-2), axis=-1), dtype=np.float64)
+    v = np.ascontiguousarray(velocities, dtype=np.float64).reshape(-1, 3)
+    return float(_polarization(v)) if len(v) else float("nan")
 
 
 def swarm_velocity(velocities: ArrayLike) -> FloatArray:
     """v_swarm = (1/|I|) Σ_i v_i, (3,) m/s in W."""
-    return np.asarray(np.asarray(velocities, dtype=np.float64).reshape(-1, 3).mean(axis=0))
+    v = np.ascontiguousarray(velocities, dtype=np.float64).reshape(-1, 3)
+    out = np.full(3, np.nan)
+    if len(v):
+        _mean_rows(v, out)
+    return out
 
 
 def swarm_speed(velocities: ArrayLike) -> float:
     """|v_swarm|, m/s."""
-    return float(np.linalg.norm(swarm_velocity(velocities)))
+    x, y, z = swarm_velocity(velocities).tolist()
+    return math.sqrt((x * x + y * y) + z * z)
 
 
 def centre_of_mass(positions: ArrayLike) -> FloatArray:
     """(1/|I|) Σ_i p_i, (3,) m in W (every agent weighs the same)."""
-    return np.asarray(_points(positions).mean(axis=0))
+    p = _points(positions)
+    out = np.full(3, np.nan)
+    if len(p):
+        _mean_rows(p, out)
+    return out
 
 
-def swarm_metrics(positions: ArrayLike, velocities: ArrayLike) -> SwarmMetrics:
-    """Every metric of one instant: positions (N, 3) m and velocities (N, 3) m/s in W."""
-    nearest = nearest_distances(positions)
-    velocity = swarm_velocity(velocities)
-    few = len(nearest) < 2
-    return SwarmMetrics(
-        dmin=float("nan") if few else float(nearest.min()),
-        davgmin=float("nan") if few else float(nearest.mean()),
-        polarization=polarization(velocities),
-        velocity=velocity,
-        speed=float(np.linalg.norm(velocity)),
-        com=centre_of_mass(positions),
-    )
+def pairs_closer_than(
+    positions: ArrayLike, distance: float = SAFETY_DISTANCE, candidates: Candidates | None = None
+) -> set[tuple[int, int]]:
+    """Distinct pairs (i, j), i < j, 0-based, with centres strictly closer than `distance` m."""
+    p = _points(positions)
+    if len(p) < 2:
+        return set()
+    pairs = _nearest_and_pairs(p, float(distance), candidates)[1]
+    return {(int(i), int(j)) for i, j in pairs.tolist()}
+
+
+# ---------------------------------------------------------------- trajectories
 
 
 def trajectory_metrics(positions: ArrayLike, velocities: ArrayLike) -> TrajectoryMetrics:
     """Every metric at every instant: positions and velocities (T, N, 3) -> arrays over T."""
     p = np.asarray(positions, dtype=np.float64)
     v = np.asarray(velocities, dtype=np.float64)
-    if p.ndim != 3 or p.shape[2] != 3 or v.shape != p.shape:
+    if p.ndim != 3 or p.shape[2] != 3 or v.shape != p.shape or p.shape[1] == 0:
         raise ValueError(
-            f"positions and velocities must both be (T, N, 3), got {p.shape}, {v.shape}"
+            f"positions and velocities must both be (T, N, 3), N >= 1, got {p.shape}, {v.shape}"
         )
-    nearest = np.array([nearest_distances(frame) for frame in p]).reshape(len(p), -1)
-    few = p.shape[1] < 2
-    velocity = v.mean(axis=1)
+    frames = [swarm_metrics(p[t], v[t]) for t in range(len(p))]
     return TrajectoryMetrics(
-        dmin=np.full(len(p), np.nan) if few else nearest.min(axis=1),
-        davgmin=np.full(len(p), np.nan) if few else nearest.mean(axis=1),
-        polarization=_polarizations(v),
-        velocity=velocity,
-        speed=np.linalg.norm(velocity, axis=1),
-        com=p.mean(axis=1),
+        dmin=np.array([m.dmin for m in frames]),
+        davgmin=np.array([m.davgmin for m in frames]),
+        polarization=np.array([m.polarization for m in frames]),
+        velocity=np.array([m.velocity for m in frames]).reshape(-1, 3),
+        speed=np.array([m.speed for m in frames]),
+        com=np.array([m.com for m in frames]).reshape(-1, 3),
     )
-
-
-def pairs_closer_than(
-    positions: ArrayLike, distance: float = SAFETY_DISTANCE
-) -> set[tuple[int, int]]:
-    """Distinct pairs (i, j), i < j, 0-based, with centres strictly closer than `distance` m."""
-    p = _points(positions)
-    if len(p) >= KDTREE_MIN_AGENTS:
-        # query_pairs keeps d <= r; the bar is strict, so drop the pairs exactly at it.
-        candidates = cKDTree(p).query_pairs(distance, output_type="ndarray")
-        i, j = candidates[:, 0], candidates[:, 1]
-        close = np.linalg.norm(p[i] - p[j], axis=1) < distance
-        i, j = i[close], j[close]
-    else:
-        i, j = np.nonzero(np.triu(_pair_distances(p) < distance, k=1))
-    return {(int(a), int(b)) if a < b else (int(b), int(a)) for a, b in zip(i, j, strict=True)}
 
 
 def pairs_ever_closer_than(

@@ -23,9 +23,9 @@ The API (small and stable; the ground station records real flights with it):
 
 `how` is "at", "after", "condition" or "timeout". Rows are streamed to disk as they come
 (nothing grows with the run's length except the set of close pairs), with fixed float
-formatting (`%.4f`) so that equal inputs give byte-identical files. Per tick the rows and
-the metrics are one compiled call each (`csv_rows`, `metrics_row`), exactly what the
-%-format and `core.metrics` give. `redraw(run_dir)`
+formatting (`%.4f`) so that equal inputs give byte-identical files. Per tick the rows are
+one compiled call (`csv_rows`, exactly what the %-format gives) and the metrics are
+`core.metrics.metrics_and_close_pairs` (the one implementation). `redraw(run_dir)`
 draws both pictures again from the CSVs.
 """
 

@@ -16,8 +16,8 @@ import numpy.typing as npt
 
 from visswarm_fly import __version__
 from visswarm_fly.core import metrics
+from visswarm_fly.core.metrics import Candidates
 from visswarm_fly.rundir.csv_rows import ROW_BYTES, format_trajectory_rows
-from visswarm_fly.rundir.metrics_row import Candidates, MetricsRow
 
 SAFETY_DISTANCE = metrics.SAFETY_DISTANCE  # m, centre to centre (spec section 5)
 
@@ -50,7 +50,6 @@ class RunWriter:
         self._trajectory.write((",".join(TRAJECTORY_COLUMNS) + "\n").encode("ascii"))
         self._metrics.write(",".join(METRICS_COLUMNS) + "\n")
         self._row_buffer = np.zeros(0, dtype=np.uint8)
-        self._metrics_row = MetricsRow(SAFETY_DISTANCE)
         self._close_pairs: set[tuple[int, int]] = set()
         self._min_dmin = math.inf
         self._sum_davgmin = 0.0
@@ -106,7 +105,9 @@ class RunWriter:
         distances are `nan`. Returns the metrics written (None when no agent was given).
         `candidates` (optional, over these rows): lists that hold every agent within their
         radius of each row (a large swarm's nearest distances then cost N·k, not a tree).
-        The values are those of `core.metrics.swarm_metrics`, bit for bit.
+        The values are `core.metrics.metrics_and_close_pairs` (the one implementation).
+        A tick whose davgmin is undefined (nan: a non-finite pose) is left out of the
+        summary's mean, as its nan dmin is left out of the minimum.
         """
         p = np.ascontiguousarray(positions, dtype=np.float64).reshape(-1, 3)
         v = np.ascontiguousarray(velocities, dtype=np.float64).reshape(-1, 3)
@@ -115,31 +116,26 @@ class RunWriter:
             self._metrics.write(_METRICS_ROW % ((t,) + (math.nan,) * (len(METRICS_COLUMNS) - 1)))
             self._note_time(t)
             return None
-        values, speed, close = self._metrics_row.compute(p, v, candidates)
-        dmin, davgmin, polarization, vx, vy, vz, cx, cy, cz = values.tolist()
-        if n >= 2:
-            if len(close):
-                row_ids = np.asarray(self.agent_ids if ids is None else ids, dtype=np.int64)
-                for i, j in close.tolist():
-                    a, b = int(row_ids[i]), int(row_ids[j])
-                    self._close_pairs.add((min(a, b), max(a, b)))
-            self._min_dmin = min(self._min_dmin, dmin)
-            self._sum_davgmin += davgmin
+        now, close = metrics.metrics_and_close_pairs(p, v, SAFETY_DISTANCE, candidates)
+        if len(close):
+            row_ids = np.asarray(self.agent_ids if ids is None else ids, dtype=np.int64)
+            for i, j in close.tolist():
+                a, b = int(row_ids[i]), int(row_ids[j])
+                self._close_pairs.add((min(a, b), max(a, b)))
+        if now.dmin < self._min_dmin:  # false for nan (fewer than two agents, bad pose)
+            self._min_dmin = now.dmin
+        if math.isfinite(now.davgmin):
+            self._sum_davgmin += now.davgmin
             self._count_davgmin += 1
-        com = values[6:9].copy()
-        self._final_com = com
+        self._final_com = now.com
+        vx, vy, vz = now.velocity.tolist()
+        cx, cy, cz = now.com.tolist()
         self._metrics.write(
-            _METRICS_ROW % (t, dmin, davgmin, polarization, vx, vy, vz, speed, cx, cy, cz)
+            _METRICS_ROW
+            % (t, now.dmin, now.davgmin, now.polarization, vx, vy, vz, now.speed, cx, cy, cz)
         )
         self._note_time(t)
-        return metrics.SwarmMetrics(
-            dmin=dmin,
-            davgmin=davgmin,
-            polarization=polarization,
-            velocity=values[3:6].copy(),
-            speed=speed,
-            com=com,
-        )
+        return now
 
     def record(
         self,

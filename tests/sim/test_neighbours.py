@@ -41,3 +41,11 @@ def test_range_prefilter_matches_brute_force() -> None:
     # sorted by neighbour index within each observer: a deterministic order
     for a, b in pairwise(starts):
         assert np.all(np.diff(neighbours[a:b]) > 0)
+
+
+def test_a_non_finite_position_is_in_nobody_s_range_and_does_not_raise() -> None:
+    p = np.array([[0.0, 0, 0], [1.0, 0, 0], [np.nan, 0, 0], [2.0, np.inf, 0], [30.0, 0, 0]])
+    index = NeighbourIndex(5.0)
+    index.update(p, np.ones(5, dtype=bool))
+    neighbours, starts = index.lists(np.arange(5), np.ones(5, dtype=bool), ranged=True)
+    assert _as_sets(neighbours, starts) == [{1}, {0}, set(), set(), set()]

@@ -185,8 +185,10 @@ class RunWriter:
             "pairs_below_3m": len(self._close_pairs),
             "close_pairs": [list(pair) for pair in sorted(self._close_pairs)][:100],
             "steps_fired": self._steps,
-            "final_com": (
-                None if self._final_com is None else [round(float(c), 4) for c in self._final_com]
+            "final_com": (  # a non-finite coordinate (a bad last pose) as null: valid JSON
+                None
+                if self._final_com is None
+                else [round(c, 4) if math.isfinite(c) else None for c in self._final_com.tolist()]
             ),
             "version": __version__,
         }

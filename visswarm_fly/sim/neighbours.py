@@ -86,6 +86,9 @@ class NeighbourIndex:
         if self.query_range is None:
             return
         vis = self._visible_idx
+        finite = np.isfinite(positions[vis]).all(axis=1)
+        if not finite.all():  # a diverged agent is in nobody's range (a tree refuses nan)
+            vis = vis[finite]
         if len(vis) >= 2:
             tree = cKDTree(positions if len(vis) == n else positions[vis])
             pairs = tree.query_pairs(self.query_range, output_type="ndarray").astype(np.int64)

@@ -149,6 +149,8 @@ def test_bad_shapes_are_rejected() -> None:
     with pytest.raises(ValueError):
         d_min(np.zeros((4, 2)))
     with pytest.raises(ValueError):
+        nearest_distances(LINE, candidate_lists(LINE[:3], 5.0))
+    with pytest.raises(ValueError):
         trajectory_metrics(np.zeros((3, 4, 3)), np.zeros((3, 5, 3)))
 
 

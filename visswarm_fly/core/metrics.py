@@ -243,6 +243,8 @@ def _nearest_and_pairs(
 ) -> tuple[FloatArray, IntArray]:
     """(nearest distances (n,), pairs (k, 2) of rows i < j with d(i, j) < bar), n >= 2."""
     n = p.shape[0]
+    if candidates is not None and len(candidates.starts) != n + 1:
+        raise ValueError(f"candidate lists over {len(candidates.starts) - 1} rows, not {n}")
     want_pairs = want_pairs and bar > 0.0
     if not _all_finite(p):
         finite = np.flatnonzero(np.isfinite(p).all(axis=1))

@@ -29,6 +29,21 @@ one compiled call (`csv_rows`, exactly what the %-format gives) and the metrics 
 draws both pictures again from the CSVs.
 """
 
-from visswarm_fly.rundir.writer import SAFETY_DISTANCE, RunWriter, read_summary
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from visswarm_fly.rundir.writer import SAFETY_DISTANCE, RunWriter, read_summary
 
 __all__ = ["SAFETY_DISTANCE", "RunWriter", "read_summary"]
+
+
+def __getattr__(name: str) -> Any:
+    # Lazy: the writer pulls in numba and the compiled metrics, which `visswarm-fly plot
+    # --help` (and every other command's --help, through the CLI's table) should not pay for.
+    if name in __all__:
+        from visswarm_fly.rundir import writer
+
+        return getattr(writer, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

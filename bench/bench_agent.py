@@ -136,7 +136,7 @@ def main() -> int:
         ground = Ground(zen, n)
         try:
             for k in range(1, n + 1):
-                cmd = [sys.executable, "-m", "visswarm_fly.agent.command", "--id", str(k),
+                cmd = [sys.executable, "-m", "visswarm_fly.cli", "agent", "--id", str(k),
                        "--connect", f"udpin://127.0.0.1:{mav + k - 1}", "--swarm", SWARM,
                        "--mission", str(mission), "--log-dir", str(work),
                        "--zenoh-listen", f"tcp/127.0.0.1:{zen + k}"]  # fmt: skip

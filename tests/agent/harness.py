@@ -72,14 +72,14 @@ def write_mission(path: Path, agents: int, flight: dict[str, Any] | None = None,
 
 
 class AgentProcess:
-    """`python -m visswarm_fly.agent.command` for one id, in its own process group."""
+    """`visswarm-fly agent` (`python -m visswarm_fly.cli agent`) for one id, own process group."""
 
     def __init__(self, agent_id: int, mav_base: int, zenoh_base: int, agents: int,
                  mission: Path | None, log_dir: Path, hooks: bool = False,
                  stall: float = 2.0) -> None:
         self.id = agent_id
         listen = f"tcp/127.0.0.1:{zenoh_base + agent_id}"
-        args = [sys.executable, "-m", "visswarm_fly.agent.command", "--id", str(agent_id),
+        args = [sys.executable, "-m", "visswarm_fly.cli", "agent", "--id", str(agent_id),
                 "--connect", f"udpin://127.0.0.1:{mav_base + agent_id - 1}", "--swarm", SWARM,
                 "--zenoh-listen", listen, "--log-dir", str(log_dir)]
         if mission is not None:

@@ -47,7 +47,7 @@ def _processes_mentioning(text: str) -> list[str]:
 def test_demo_interrupted_lands_and_leaves_no_process(tmp_path: Path) -> None:
     out = tmp_path / "interrupted"
     demo = subprocess.Popen(
-        [sys.executable, "-m", "visswarm_fly.demo.launch", "demo", "--agents", "1",
+        [sys.executable, "-m", "visswarm_fly.cli", "demo", "--agents", "1",
          "--out", str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
@@ -75,7 +75,7 @@ def test_demo_interrupted_lands_and_leaves_no_process(tmp_path: Path) -> None:
 def test_demo_with_three_agents_flies_safely(tmp_path: Path) -> None:
     out = tmp_path / "run"
     done = subprocess.run(
-        [sys.executable, "-m", "visswarm_fly.demo.launch", "demo", "--agents", "3",
+        [sys.executable, "-m", "visswarm_fly.cli", "demo", "--agents", "3",
          "--out", str(out)],
         capture_output=True, text=True, timeout=230,
     )  # fmt: skip
@@ -194,7 +194,7 @@ def test_ground_station_killed_agents_hold_then_land(tmp_path: Path) -> None:
 def _one_shot(argv: list[str], zen: int) -> subprocess.CompletedProcess[str]:
     connect = [a for k in (1, 2) for a in ("--zenoh-connect", f"tcp/127.0.0.1:{zen + k}")]
     return subprocess.run(
-        [sys.executable, "-m", "visswarm_fly.demo.launch", "mission", *argv, "--swarm", "gk",
+        [sys.executable, "-m", "visswarm_fly.cli", "mission", *argv, "--swarm", "gk",
          "--wait", "2", *connect],
         capture_output=True, text=True, timeout=30,
     )  # fmt: skip

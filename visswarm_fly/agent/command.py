@@ -109,23 +109,3 @@ def run(args: argparse.Namespace) -> int:
         connect_timeout=args.connect_timeout,
     )
     return asyncio.run(Agent(options).run())
-
-
-def main(argv: list[str] | None = None) -> int:
-    """`python -m visswarm_fly.agent.command ...`: the same as `visswarm-fly agent ...`."""
-    import sys
-
-    parser = argparse.ArgumentParser(prog="visswarm-fly agent", description=__doc__)
-    add_arguments(parser)
-    args = parser.parse_args(argv)
-    try:
-        return run(args)
-    except InputError as error:
-        print(f"visswarm-fly agent: {error}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        return 130
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

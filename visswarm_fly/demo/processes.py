@@ -57,7 +57,7 @@ class ProcessGroup:
     def start(self, name: str, argv: Sequence[str], env: dict[str, str] | None = None) -> Child:
         """Start `visswarm-fly argv...` (this interpreter) with its output in `<name>.log`."""
         log = open(self.log_dir / f"{name}.log", "wb")  # noqa: SIM115 (closed in stop_all)
-        command = [sys.executable, "-m", "visswarm_fly.demo.launch", *argv]
+        command = [sys.executable, "-m", "visswarm_fly.cli", *argv]
         log.write((" ".join(command) + "\n").encode())
         log.flush()
         process = subprocess.Popen(

@@ -54,6 +54,7 @@ from visswarm_fly.mission.schema import (
     Trigger,
     Until,
     Vec3,
+    grid_positions,
 )
 
 # --------------------------------------------------------------------------- sections
@@ -257,17 +258,7 @@ def _start(s: Section, agents: int) -> tuple[tuple[Vec3, ...], float]:
                 f"{nx}x{ny}x{nz} = {nx * ny * nz} places for {agents} agents (swarm.agents)",
                 "shape",
             )
-        positions = tuple(
-            (
-                center[0] + (ix - (nx - 1) / 2) * spacing,
-                center[1] + (iy - (ny - 1) / 2) * spacing,
-                center[2] + (iz - (nz - 1) / 2) * spacing,
-            )
-            for iz in range(nz)
-            for iy in range(ny)
-            for ix in range(nx)
-        )
-        return positions, jitter
+        return grid_positions((nx, ny, nz), spacing, center), jitter
     rows = s.raw("positions")
     if not isinstance(rows, list) or len(rows) != agents:
         raise s.error(f"must be a list of {agents} [x, y, z] rows, got {kind(rows)}", "positions")

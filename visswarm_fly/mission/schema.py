@@ -27,6 +27,22 @@ class Origin:
     alt: float = 300.0
 
 
+def grid_positions(shape: tuple[int, int, int], spacing: float, center: Vec3) -> tuple[Vec3, ...]:
+    """The places of a `start: grid` (local ENU, m): ids run along x first, then y, then z,
+    `spacing` apart, the whole grid centred on `center`."""
+    nx, ny, nz = shape
+    return tuple(
+        (
+            center[0] + (ix - (nx - 1) / 2) * spacing,
+            center[1] + (iy - (ny - 1) / 2) * spacing,
+            center[2] + (iz - (nz - 1) / 2) * spacing,
+        )
+        for iz in range(nz)
+        for iy in range(ny)
+        for ix in range(nx)
+    )
+
+
 @dataclass(frozen=True)
 class SwarmConfig:
     """The agents: ids 1..agents, and where they start (id k at start_positions[k-1])."""

@@ -16,6 +16,7 @@ from typing import Any
 
 from visswarm_fly.errors import InputError
 from visswarm_fly.mission.schema import AgentGroup, Mission, Vec3
+from visswarm_fly.mission.schema import grid_positions as grid_places
 
 
 def grid_positions(
@@ -28,18 +29,7 @@ def grid_positions(
     for k in axes[:-1]:
         shape[k] = side
     shape[axes[-1]] = math.ceil(count / side ** (len(axes) - 1))
-    nx, ny, nz = shape
-    places = [
-        (
-            center[0] + (ix - (nx - 1) / 2) * spacing,
-            center[1] + (iy - (ny - 1) / 2) * spacing,
-            center[2] + (iz - (nz - 1) / 2) * spacing,
-        )
-        for iz in range(nz)
-        for iy in range(ny)
-        for ix in range(nx)
-    ]
-    return tuple(places[:count])
+    return grid_places((shape[0], shape[1], shape[2]), spacing, center)[:count]
 
 
 def _ids(agents: tuple[int, ...], old: int, new: int) -> tuple[int, ...]:

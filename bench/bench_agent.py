@@ -16,9 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import random
 import signal
-import socket
 import subprocess
 import sys
 import tempfile
@@ -30,6 +28,9 @@ from typing import Any
 import numpy as np
 import yaml
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # for tests.ports
+
+from tests.ports import free_port_block
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.messages import Command, MessageError, Status, decode_status, encode_command
 from visswarm_fly.fadar.session import ZenohSettings, open_session
@@ -40,19 +41,7 @@ CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
 
 
 def free_block(size: int) -> int:
-    for _ in range(200):
-        base = random.randint(31000, 38999 - size)
-        ok = True
-        for port in range(base, base + size):
-            for kind in (socket.SOCK_STREAM, socket.SOCK_DGRAM):
-                with socket.socket(socket.AF_INET, kind) as sock:
-                    try:
-                        sock.bind(("127.0.0.1", port))
-                    except OSError:
-                        ok = False
-        if ok:
-            return base
-    raise RuntimeError("no free ports")
+    return free_port_block(size, 31000, 38999)
 
 
 def cpu_seconds(pid: int) -> float:

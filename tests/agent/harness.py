@@ -8,9 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import os
-import random
 import signal
-import socket
 import subprocess
 import sys
 import threading
@@ -21,6 +19,7 @@ from typing import Any
 
 import yaml
 
+from tests.ports import free_port_block
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.messages import (
     Command,
@@ -35,22 +34,9 @@ SWARM = "agenttest"
 PORT_RANGE = (31000, 38999)
 
 
-def _free(port: int, kind: int) -> bool:
-    with socket.socket(socket.AF_INET, kind) as sock:
-        try:
-            sock.bind(("127.0.0.1", port))
-        except OSError:
-            return False
-    return True
-
-
 def free_block(size: int) -> int:
     """A base port B such that B..B+size-1 are free for TCP and UDP on loopback."""
-    for _ in range(200):
-        base = random.randint(PORT_RANGE[0], PORT_RANGE[1] - size)
-        if all(_free(p, k) for p in range(base, base + size) for k in (1, 2)):
-            return base
-    raise RuntimeError("no free port block")
+    return free_port_block(size, *PORT_RANGE)
 
 
 def write_mission(path: Path, agents: int, flight: dict[str, Any] | None = None,

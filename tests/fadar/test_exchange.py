@@ -10,8 +10,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-from tests.fadar.ports import free_port_block
 from tests.fadar.test_neighbour_table import ORIGIN, pose_at
+from tests.ports import free_port_block
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.exchange import CommandChannel, FadarExchange, StatusPublisher, id_in_use
 from visswarm_fly.fadar.messages import (

@@ -8,7 +8,7 @@ import time
 
 import pytest
 
-from tests.fadar.ports import free_port_block
+from tests.ports import free_port_block
 from visswarm_fly.errors import InputError
 from visswarm_fly.fadar.session import ZenohSettings, build_config, loopback_settings, open_session
 

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 import yaml
 
-from tests.fadar.ports import free_port_block
+from tests.ports import free_port_block
 from visswarm_fly.demo.orchestra import SITL_LISTEN_OFFSET, _zenoh_args
 from visswarm_fly.demo.processes import ProcessGroup
 from visswarm_fly.fadar.session import loopback_settings, open_session

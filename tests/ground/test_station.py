@@ -11,7 +11,7 @@ from typing import Any
 
 import pytest
 
-from tests.fadar.ports import free_port_block
+from tests.ports import free_port_block
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.exchange import StatusPublisher
 from visswarm_fly.fadar.messages import Status, decode_command

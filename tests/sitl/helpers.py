@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import os
-import random
-import socket
 import time
 from typing import Any
 
@@ -12,28 +10,13 @@ os.environ.setdefault("MAVLINK20", "1")  # before mavutil: speak MAVLink 2 like 
 
 from pymavlink import mavutil
 
-
-def _free(port: int) -> bool:
-    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    try:
-        sock.bind(("127.0.0.1", port))
-        return True
-    except OSError:
-        return False
-    finally:
-        sock.close()
+from tests.ports import free_port_block
 
 
 def free_base_port(count: int) -> int:
     """A base port in 21000-28999 whose agent ports (base+i) and vehicle ports (base+40+i)
     are all free right now; random, so concurrent test runs do not collide."""
-    rng = random.Random()
-    for _ in range(200):
-        base = rng.randrange(21000, 28900 - count)
-        ports = [base + i for i in range(count)] + [base + 40 + i for i in range(count)]
-        if all(_free(p) for p in ports):
-            return base
-    raise RuntimeError("no free port range in 21000-28999")
+    return free_port_block(40 + count, 21000, 28999)
 
 
 class MavClient:

@@ -11,38 +11,21 @@ import math
 from collections.abc import Callable, Mapping
 from typing import Any, TypeVar
 
-import yaml
-
-from visswarm_fly.errors import InputError
+from visswarm_fly.errors import InputError, quoted
+from visswarm_fly.mission.yaml_file import BoundedLoader
 
 T = TypeVar("T")
 MISSING = object()
+# No field of a mission is larger than this in size (m, s, Hz, gains): 1000 km, 11 days.
+# Tighter bounds are the field's own; this one keeps every number far from overflow.
+MAX_MAGNITUDE = 1e6
 
 
 class MissionError(InputError):
     """A mission file that cannot be flown: `FILE: FIELD: PROBLEM`."""
 
 
-class UniqueKeyLoader(yaml.SafeLoader):
-    """SafeLoader that rejects a key given twice in one mapping (YAML keeps the last silently)."""
-
-
-def construct_unique_mapping(loader: UniqueKeyLoader, node: yaml.MappingNode) -> dict[Any, Any]:
-    seen: set[Any] = set()
-    for key_node, _ in node.value:
-        key = loader.construct_object(key_node)
-        if key in seen:
-            raise yaml.constructor.ConstructorError(
-                None, None, f"duplicate key {key!r}", key_node.start_mark
-            )
-        seen.add(key)
-    return loader.construct_mapping(node)
-
-
-UniqueKeyLoader.add_constructor(
-    yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG,
-    construct_unique_mapping,
-)
+UniqueKeyLoader = BoundedLoader  # the name the loader used before the caps existed
 
 
 class Section:
@@ -58,7 +41,7 @@ class Section:
         for key in data:
             if not isinstance(key, str):
                 # YAML 1.1 reads a bare `on`/`off`/`yes` key as a boolean: say so.
-                raise self.error(f"key {key!r} is not a name (quote it)", key=None)
+                raise self.error(f"key {quoted(key)} is not a name (quote it)", key=None)
         self.data: dict[str, Any] = dict(data)
 
     def field(self, key: str | None) -> str:
@@ -104,25 +87,38 @@ class Section:
     ) -> float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise self.error(f"must be a number, got {kind(value)}", key)
+        if isinstance(value, int) and abs(value) > MAX_MAGNITUDE:
+            raise self.error(f"must be at most {MAX_MAGNITUDE:g} in size, got {quoted(value)}", key)
         number = float(value)
         if not math.isfinite(number):
-            raise self.error(f"must be finite, got {value!r}", key)
+            raise self.error(f"must be finite, got {quoted(value)}", key)
+        if abs(number) > MAX_MAGNITUDE:
+            raise self.error(f"must be at most {MAX_MAGNITUDE:g} in size, got {value:g}", key)
         if positive and number <= 0:
-            raise self.error(f"must be > 0, got {value!r}", key)
+            raise self.error(f"must be > 0, got {value:g}", key)
         if minimum is not None and number < minimum:
-            raise self.error(f"must be >= {minimum:g}, got {value!r}", key)
+            raise self.error(f"must be >= {minimum:g}, got {value:g}", key)
         if maximum is not None and number > maximum:
-            raise self.error(f"must be <= {maximum:g}, got {value!r}", key)
+            raise self.error(f"must be <= {maximum:g}, got {value:g}", key)
         return number
 
-    def integer(self, key: str, default: Any = MISSING, *, minimum: int | None = None) -> Any:
+    def integer(
+        self,
+        key: str,
+        default: Any = MISSING,
+        *,
+        minimum: int | None = None,
+        maximum: int = int(MAX_MAGNITUDE),
+    ) -> Any:
         value = self.raw(key, default)
         if value is default:
             return value
         if isinstance(value, bool) or not isinstance(value, int):
             raise self.error(f"must be a whole number, got {kind(value)}", key)
         if minimum is not None and value < minimum:
-            raise self.error(f"must be >= {minimum}, got {value}", key)
+            raise self.error(f"must be >= {minimum}, got {quoted(value)}", key)
+        if value > maximum:
+            raise self.error(f"must be <= {maximum}, got {quoted(value)}", key)
         return value
 
     def boolean(self, key: str, default: Any = MISSING) -> Any:
@@ -138,7 +134,7 @@ class Section:
     def choice(self, key: str, default: str, choices: tuple[str, ...]) -> str:
         value = self.raw(key, default)
         if value not in choices:
-            raise self.error(f"must be one of {', '.join(choices)}, got {value!r}", key)
+            raise self.error(f"must be one of {', '.join(choices)}, got {quoted(value)}", key)
         return str(value)
 
     def string(self, key: str, default: Any = MISSING) -> Any:
@@ -182,12 +178,12 @@ def kind(value: Any) -> str:
     if isinstance(value, bool):
         return f"a boolean ({value})"
     if isinstance(value, str):
-        return f"a string ({value!r})"
+        return f"a string ({quoted(value)})"
     if isinstance(value, list | tuple):
         return f"a list of {len(value)}"
     if isinstance(value, Mapping):
         return "a mapping"
-    return f"{type(value).__name__} ({value!r})"
+    return f"{type(value).__name__} ({quoted(value)})"
 
 
 def read(section: Section | None, reader: Callable[[Section], T]) -> T | None:

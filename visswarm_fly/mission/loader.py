@@ -12,8 +12,6 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, cast
 
-import yaml
-
 from visswarm_fly.core.params import (
     DEFAULT_TARGET_GAINS,
     AltitudeBandConfig,
@@ -23,15 +21,16 @@ from visswarm_fly.core.params import (
     SpeedConfig,
     WallsConfig,
 )
+from visswarm_fly.errors import InputError, quoted
 from visswarm_fly.mission.fields import (
     MISSING,
     MissionError,
     Section,
     T,
-    UniqueKeyLoader,
     kind,
     read,
 )
+from visswarm_fly.mission.physical import check_start
 from visswarm_fly.mission.schema import (
     Action,
     After,
@@ -56,6 +55,11 @@ from visswarm_fly.mission.schema import (
     Vec3,
     grid_positions,
 )
+from visswarm_fly.mission.yaml_file import parse_yaml, read_text
+
+MAX_AGENTS = 100_000  # swarm.agents; what a run of that size costs is the simulator's check
+MAX_PHYSICS_HZ = 10_000  # sim.physics_hz and sim.control_hz, Hz
+MAX_PIXELS = 10_000_000  # observation.resolution h·w (the default is 181·360 = 65 160)
 
 # --------------------------------------------------------------------------- sections
 
@@ -75,6 +79,10 @@ def _observation(s: Section, base: ObservationConfig) -> ObservationConfig:
         h, w = int(resolution[0]), int(resolution[1])
         if h < 3 or w < 4:
             raise s.error(f"must be at least [3, 4], got [{h}, {w}]", "resolution")
+        if h * w > MAX_PIXELS:
+            raise s.error(
+                f"must have at most {MAX_PIXELS:g} pixels (h·w), got [{h}, {w}]", "resolution"
+            )
         res = (h, w)
     return ObservationConfig(
         resolution=res,
@@ -183,11 +191,11 @@ def _controller(s: Section, base: ControllerConfig) -> ControllerConfig:
 def _sim(s: Section, base: SimConfig) -> SimConfig:
     sim = SimConfig(
         duration=s.number("duration", base.duration, positive=True),
-        physics_hz=s.integer("physics_hz", base.physics_hz, minimum=1),
-        control_hz=s.integer("control_hz", base.control_hz, minimum=1),
+        physics_hz=s.integer("physics_hz", base.physics_hz, minimum=1, maximum=MAX_PHYSICS_HZ),
+        control_hz=s.integer("control_hz", base.control_hz, minimum=1, maximum=MAX_PHYSICS_HZ),
         max_speed=s.number("max_speed", base.max_speed, positive=True),
         max_accel=s.number("max_accel", base.max_accel, positive=True),
-        seed=s.integer("seed", base.seed, minimum=0),
+        seed=s.integer("seed", base.seed, minimum=0, maximum=2**32 - 1),
     )
     if sim.physics_hz % sim.control_hz:
         raise s.error(
@@ -279,7 +287,7 @@ def _agents(s: Section, key: str, count: int) -> tuple[int, ...]:
     ids: list[int] = []
     for v in value:
         if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= count:
-            raise s.error(f"ids run from 1 to {count} (swarm.agents), got {v!r}", key)
+            raise s.error(f"ids run from 1 to {count} (swarm.agents), got {quoted(v)}", key)
         if v in ids:
             raise s.error(f"id {v} is listed twice", key)
         ids.append(v)
@@ -324,7 +332,7 @@ def _step(s: Section, index: int, count: int) -> Step:
         if (position is None) == (direction is None):
             raise a.error("give exactly one of position or direction", None)
         if direction is not None:
-            norm = math.sqrt(sum(c * c for c in direction))
+            norm = math.hypot(*direction)  # no overflow for large components
             if norm < 1e-9:
                 raise a.error("must not be the zero vector", "direction")
             direction = tuple(c / norm for c in direction)
@@ -375,7 +383,7 @@ def parse_mission(data: Any, source: str = "<mission>") -> Mission:
 
     swarm_section = top.section("swarm", required=True)
     assert swarm_section is not None
-    agents = swarm_section.integer("agents", minimum=1)
+    agents = swarm_section.integer("agents", minimum=1, maximum=MAX_AGENTS)
     radius = swarm_section.number("radius", 0.5, positive=True)
     start_section = swarm_section.section("start", required=True)
     assert start_section is not None
@@ -431,7 +439,7 @@ def parse_mission(data: Any, source: str = "<mission>") -> Mission:
             raise MissionError(f"{source}: groups[{i}].agents: id {min(twice)} is in two groups")
         seen.update(group.agents)
     top.done()
-    return Mission(
+    mission = Mission(
         name=name,
         source=source,
         swarm=swarm,
@@ -443,22 +451,19 @@ def parse_mission(data: Any, source: str = "<mission>") -> Mission:
         steps=steps,  # type: ignore[arg-type]
         groups=groups,  # type: ignore[arg-type]
     )
+    check_start(mission)
+    return mission
 
 
 def load_mission(path: str | Path) -> Mission:
     """Read and validate a mission file; raise `MissionError` (one line) when it is bad."""
     source = str(path)
     try:
-        text = Path(path).read_text(encoding="utf-8")
-    except OSError as error:
-        raise MissionError(f"{source}: cannot read: {error.strerror or error}") from None
-    try:
-        data = yaml.load(text, Loader=UniqueKeyLoader)  # a SafeLoader subclass: safe
-    except yaml.YAMLError as error:
-        mark = getattr(error, "problem_mark", None)
-        where = f"line {mark.line + 1}" if mark is not None else "(yaml)"
-        problem = getattr(error, "problem", None) or str(error).splitlines()[0]
-        raise MissionError(f"{source}: {where}: not valid YAML: {problem}") from None
+        data = parse_yaml(read_text(path), source)
+    except MissionError:
+        raise
+    except InputError as error:  # the file's size, encoding or YAML
+        raise MissionError(str(error)) from None
     return parse_mission(data, source)
 
 

@@ -1,0 +1,76 @@
+"""Can the mission's start be flown at all? Refused with the reason if not.
+
+The same file flies real drones: agents that overlap at the start (closer than two radii),
+that start below the ground, outside the walls or outside the geofence are refused here,
+once, for the loader and for every later change of the start (`sim --agents`).
+Local ENU about the mission origin, m; the ground is z = 0.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from visswarm_fly.mission.fields import MAX_MAGNITUDE, MissionError
+from visswarm_fly.mission.schema import Mission, Vec3
+
+
+def _where(p: Vec3) -> str:
+    return "[" + ", ".join(f"{c:g}" for c in p) + "]"
+
+
+def closest_pair(positions: np.ndarray, within: float) -> tuple[int, int, float] | None:
+    """The closest pair (i < j, 0-based rows, distance) of `positions` (n, 3) among those
+    closer than `within`, or None. A k-d tree: O(n log n) for 100 000 starts."""
+    if len(positions) < 2:
+        return None
+    from scipy.spatial import cKDTree
+
+    pairs = cKDTree(positions).query_pairs(within, output_type="ndarray")
+    if len(pairs) == 0:
+        return None
+    d = np.linalg.norm(positions[pairs[:, 0]] - positions[pairs[:, 1]], axis=1)
+    k = int(np.argmin(d))
+    i, j = sorted((int(pairs[k, 0]), int(pairs[k, 1])))
+    return i, j, float(d[k])
+
+
+def check_start(mission: Mission) -> None:
+    """Raise MissionError naming the first agent whose start cannot be flown."""
+    source = mission.source
+    field = "swarm.start"
+    starts = mission.swarm.start_positions
+    for k, p in enumerate(starts, start=1):
+        if not all(abs(c) <= MAX_MAGNITUDE for c in p):
+            raise MissionError(
+                f"{source}: {field}: agent {k} starts at {_where(p)}, "
+                f"more than {MAX_MAGNITUDE:g} m from the origin"
+            )
+        if p[2] < 0.0:
+            raise MissionError(
+                f"{source}: {field}: agent {k} starts below the ground at {_where(p)}"
+            )
+        walls = mission.controller_for(k).walls
+        if walls is not None and not all(
+            lo <= c <= hi for lo, c, hi in zip(walls.min, p, walls.max, strict=True)
+        ):
+            raise MissionError(
+                f"{source}: {field}: agent {k} starts at {_where(p)}, outside the walls "
+                f"{_where(walls.min)}..{_where(walls.max)} (controller.walls)"
+            )
+        fence = mission.flight.geofence
+        if fence is not None and not fence.contains(p):
+            raise MissionError(
+                f"{source}: {field}: agent {k} starts at {_where(p)}, outside the geofence "
+                "(flight.geofence)"
+            )
+    radius = mission.swarm.radius
+    pair = closest_pair(np.asarray(starts, dtype=np.float64).reshape(-1, 3), 2.0 * radius)
+    if pair is not None:
+        i, j, d = pair
+        raise MissionError(
+            f"{source}: {field}: agents {i + 1} and {j + 1} start {d:.3g} m apart, closer than "
+            f"two radii ({2 * radius:g} m, swarm.radius {radius:g}): they overlap"
+        )
+
+
+__all__ = ["check_start", "closest_pair"]

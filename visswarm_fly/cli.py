@@ -12,7 +12,8 @@ import sys
 from collections.abc import Sequence
 
 from visswarm_fly import __version__
-from visswarm_fly.errors import InputError
+from visswarm_fly.arguments import OneLineParser
+from visswarm_fly.errors import InputError, one_line
 
 # name -> (module, one-line help); order is the order of `visswarm-fly --help`.
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -27,7 +28,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="visswarm-fly",
         description="Vision-based multirotor swarming: simulator, onboard agent, ground station.",
     )
@@ -41,16 +42,35 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _user_error(error: BaseException) -> str | None:
+    """The one line for an error a user's input caused, or None for a bug (traceback)."""
+    if isinstance(error, InputError):
+        return str(error)
+    if isinstance(error, OSError):  # a last resort: the commands check their paths first
+        where = error.filename if error.filename is not None else "(system)"
+        return f"{where}: {error.strerror or error}"
+    if type(error).__name__ == "ZError":  # zenoh's one error type: a bad endpoint or config
+        from visswarm_fly.arguments import zenoh_problem
+
+        return f"zenoh: {zenoh_problem(error)}"
+    return None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run one subcommand; argparse errors exit 2 (SystemExit) with one line on stderr,
+    bad input found later returns 2 with one line, Ctrl-C returns 130."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         return int(args._run(args))
-    except InputError as error:
-        print(f"visswarm-fly {args.command}: {error}", file=sys.stderr)
-        return 2
     except KeyboardInterrupt:
         return 130
+    except Exception as error:
+        line = _user_error(error)
+        if line is None:
+            raise
+        print(one_line(f"visswarm-fly {args.command}: {line}"), file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

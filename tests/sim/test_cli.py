@@ -52,10 +52,11 @@ def test_missing_file_and_bad_arguments_exit_2(
     assert main(["sim", str(tmp_path / "nope.yaml")]) == 2
     assert "nope.yaml" in _one_error_line(capsys)
     path = write_mission(tmp_path / "ok.yaml", mission_data())
-    assert main(["sim", str(path), "--agents", "0"]) == 2
-    assert "--agents" in _one_error_line(capsys)
-    assert main(["sim", str(path), "--duration", "-1"]) == 2
-    assert "--duration" in _one_error_line(capsys)
+    for argv, flag in ((["--agents", "0"], "--agents"), (["--duration", "-1"], "--duration")):
+        with pytest.raises(SystemExit) as exit_info:  # refused by argparse, before loading
+            main(["sim", str(path), *argv])
+        assert exit_info.value.code == 2
+        assert flag in _one_error_line(capsys)
 
 
 def test_run_directory_has_exactly_the_contracted_outputs(

@@ -23,6 +23,7 @@ from visswarm_fly.core.params import (
 )
 from visswarm_fly.errors import InputError, quoted
 from visswarm_fly.mission.fields import (
+    MAX_AGENTS,
     MISSING,
     MissionError,
     Section,
@@ -57,7 +58,6 @@ from visswarm_fly.mission.schema import (
 )
 from visswarm_fly.mission.yaml_file import parse_yaml, read_text
 
-MAX_AGENTS = 100_000  # swarm.agents; what a run of that size costs is the simulator's check
 MAX_PHYSICS_HZ = 10_000  # sim.physics_hz and sim.control_hz, Hz
 MAX_PIXELS = 10_000_000  # observation.resolution h·w (the default is 181·360 = 65 160)
 

@@ -8,10 +8,13 @@ Local ENU about the mission origin, m; the ground is z = 0.
 
 from __future__ import annotations
 
-import numpy as np
+from typing import TYPE_CHECKING
 
 from visswarm_fly.mission.fields import MAX_MAGNITUDE, MissionError
 from visswarm_fly.mission.schema import Mission, Vec3
+
+if TYPE_CHECKING:
+    import numpy as np
 
 
 def _where(p: Vec3) -> str:
@@ -23,6 +26,7 @@ def closest_pair(positions: np.ndarray, within: float) -> tuple[int, int, float]
     closer than `within`, or None. A k-d tree: O(n log n) for 100 000 starts."""
     if len(positions) < 2:
         return None
+    import numpy as np
     from scipy.spatial import cKDTree
 
     pairs = cKDTree(positions).query_pairs(within, output_type="ndarray")
@@ -63,6 +67,8 @@ def check_start(mission: Mission) -> None:
                 f"{source}: {field}: agent {k} starts at {_where(p)}, outside the geofence "
                 "(flight.geofence)"
             )
+    import numpy as np
+
     radius = mission.swarm.radius
     pair = closest_pair(np.asarray(starts, dtype=np.float64).reshape(-1, 3), 2.0 * radius)
     if pair is not None:

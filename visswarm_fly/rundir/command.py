@@ -15,15 +15,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from visswarm_fly.arguments import output_file
+
     run_dir: Path = args.run_dir
     for name in ("metrics.csv", "trajectory.csv"):
         if not (run_dir / name).is_file():
             raise InputError(f"{run_dir}: {name}: missing (not a run directory?)")
+    for name in ("metrics.png", "trajectory.png"):
+        output_file(run_dir / name, "output")
     from visswarm_fly.rundir.plots import redraw
 
-    try:
-        metrics_png, trajectory_png = redraw(run_dir)
-    except ValueError as error:
-        raise InputError(f"{run_dir}: csv: cannot read: {error}") from None
+    metrics_png, trajectory_png = redraw(run_dir)  # InputError for a corrupted CSV/summary
     print(f"{metrics_png}\n{trajectory_png}")
     return 0

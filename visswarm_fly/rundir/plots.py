@@ -9,15 +9,13 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import numpy.typing as npt
 
-from visswarm_fly.rundir.csv_rows import parse_rows
-from visswarm_fly.rundir.writer import SAFETY_DISTANCE
+from visswarm_fly.rundir.reading import read_summary, read_table
+from visswarm_fly.rundir.writer import METRICS_COLUMNS, SAFETY_DISTANCE, TRAJECTORY_COLUMNS
 
 MARKER_EVERY = 5.0  # s between the dots on trajectory.png
 _MAX_LINE_POINTS = 2000  # per agent path; denser paths are thinned before drawing
@@ -25,32 +23,13 @@ _MAX_LINE_POINTS = 2000  # per agent path; denser paths are thinned before drawi
 _PNG = {"compress_level": 1}
 
 
-def _read_csv(path: Path, columns: int) -> npt.NDArray[np.float64]:
-    # Our own rows are plain decimals: the compiled reader gives loadtxt's values ~8x faster.
-    fast = parse_rows(path.read_bytes(), columns)
-    if fast is not None:
-        return fast
-    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2, dtype=np.float64)
-    if data.size == 0:
-        return np.zeros((0, columns))
-    return data
-
-
-def _summary(run_dir: Path) -> dict[str, Any]:
-    try:
-        summary = json.loads((run_dir / "summary.json").read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return {}
-    return summary if isinstance(summary, dict) else {}
-
-
 def _steps(run_dir: Path) -> list[dict[str, Any]]:
-    steps = _summary(run_dir).get("steps_fired", [])
-    return steps if isinstance(steps, list) else []
+    steps: list[dict[str, Any]] = read_summary(run_dir).get("steps_fired", [])
+    return steps
 
 
 def _title(run_dir: Path) -> str:
-    return str(_summary(run_dir).get("mission", run_dir.name))
+    return str(read_summary(run_dir).get("mission", run_dir.name))
 
 
 def draw_metrics(run_dir: Path, out: Path | None = None) -> Path:
@@ -61,7 +40,7 @@ def draw_metrics(run_dir: Path, out: Path | None = None) -> Path:
     import matplotlib.pyplot as plt
 
     run_dir = Path(run_dir)
-    m = _read_csv(run_dir / "metrics.csv", 11)
+    m = read_table(run_dir / "metrics.csv", METRICS_COLUMNS)
     t = m[:, 0]
     # Fixed margins: constrained_layout would cost as much as drawing the figure.
     fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
@@ -111,7 +90,7 @@ def draw_trajectory(run_dir: Path, out: Path | None = None) -> Path:
     from matplotlib.collections import LineCollection
 
     run_dir = Path(run_dir)
-    data = _read_csv(run_dir / "trajectory.csv", 8)
+    data = read_table(run_dir / "trajectory.csv", TRAJECTORY_COLUMNS)
     fig, ax = plt.subplots(figsize=(7, 7))
     fig.subplots_adjust(left=0.1, right=0.97, bottom=0.08, top=0.95)
     # Group rows by id once (stable sort keeps each agent's rows in time order).

@@ -1,31 +1,46 @@
-"""`visswarm-fly sim MISSION [--out DIR] [--agents N] [--duration S] [--seed K]`.
+"""`visswarm-fly sim MISSION [--out DIR] [--force] [--agents N] [--duration S] [--seed K]`.
 
 Runs a mission in the fast simulator (no MAVLink, no network) and writes the run directory
 of contracts.md. A progress bar on a terminal; one summary line at the end (always: it says
 where the run went); exit 0, or 130 after Ctrl-C (what was simulated is still written).
+A run that broke the 3 m safety distance adds one warning line (count, closest pair) on
+stderr; the exit status stays 0. `--out` of an existing run is refused unless `--force`.
+The mission's estimated memory and time are checked before anything runs.
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from pathlib import Path
+
+from visswarm_fly.arguments import number, whole
+from visswarm_fly.mission.fields import MAX_AGENTS
+
+MAX_DURATION_S = 1e6  # sim.duration's bound in the mission file too
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("mission", metavar="MISSION", type=Path, help="a mission file (YAML)")
     parser.add_argument(
         "--out", type=Path, default=None, metavar="DIR",
-        help="run directory (default runs/<mission>-<time>)",
+        help="run directory (default runs/<mission>-<time>, never an existing one)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--force", action="store_true", help="overwrite the run already in --out DIR"
     )
     parser.add_argument(
-        "--agents", type=int, default=None, metavar="N",
+        "--agents", type=whole(1, MAX_AGENTS), default=None, metavar="N",
         help="fly N agents instead (a grid start is re-gridded with the same spacing and centre)",
     )  # fmt: skip
     parser.add_argument(
-        "--duration", type=float, default=None, metavar="S", help="simulated seconds"
+        "--duration", type=number(None, MAX_DURATION_S, above=0.0, unit=" s"), default=None,
+        metavar="S", help="simulated seconds",
+    )  # fmt: skip
+    parser.add_argument(
+        "--seed", type=whole(0, 2**32 - 1), default=None, metavar="K", help="random seed"
     )
-    parser.add_argument("--seed", type=int, default=None, metavar="K", help="random seed")
 
 
 def _summary_line(summary: dict[str, object], out: Path) -> str:
@@ -40,37 +55,56 @@ def _summary_line(summary: dict[str, object], out: Path) -> str:
     )
 
 
-def run(args: argparse.Namespace) -> int:
-    import yaml
+def safety_warning(summary: dict[str, object], run_dir: Path) -> str | None:
+    """One warning line when pairs came closer than 3 m (None when none did)."""
+    from visswarm_fly.rundir.reading import closest_listed_pair
 
-    from visswarm_fly.errors import InputError
+    count = summary.get("pairs_below_3m")
+    if not isinstance(count, int) or count <= 0:
+        return None
+    pairs = summary.get("close_pairs")
+    worst = closest_listed_pair(run_dir, pairs if isinstance(pairs, list) else [])
+    where = ""
+    if worst is not None:
+        (a, b), distance, t = worst
+        where = f"; closest: agents {a} and {b}, {distance:.2f} m at t = {t:.1f} s"
+    return (
+        f"warning: {count} pair(s) of agents came closer than the 3 m safety distance"
+        f"{where}: this mission is not safe to fly"
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    from visswarm_fly.arguments import fresh_run_dir, output_dir
     from visswarm_fly.mission.loader import load_mission, replace_sim
-    from visswarm_fly.sim.agent_count import with_agent_count
+    from visswarm_fly.mission.yaml_file import load_yaml
+    from visswarm_fly.sim.agent_count import check_cost, with_agent_count
     from visswarm_fly.sim.progress import ProgressBar
     from visswarm_fly.sim.runner import Simulation
 
     mission = load_mission(args.mission)
-    source = mission.source
     changes: dict[str, object] = {}
     if args.duration is not None:
-        if not args.duration > 0:
-            raise InputError(f"{source}: --duration: must be > 0, got {args.duration}")
         changes["duration"] = float(args.duration)
     if args.seed is not None:
-        if args.seed < 0:
-            raise InputError(f"{source}: --seed: must be >= 0, got {args.seed}")
         changes["seed"] = int(args.seed)
     if changes:
         mission = replace_sim(mission, **changes)
     if args.agents is not None:
-        raw = yaml.safe_load(Path(args.mission).read_text(encoding="utf-8"))
+        raw = load_yaml(args.mission)  # valid: load_mission read the same file
         mission = with_agent_count(mission, int(args.agents), raw["swarm"]["start"])
-    out: Path = args.out or Path("runs") / f"{mission.name}-{time.strftime('%Y%m%d-%H%M%S')}"
-    if out.exists() and not out.is_dir():
-        raise InputError(f"{out}: --out: exists and is not a directory")
+    check_cost(mission)
+    if args.out is not None:
+        out = output_dir(args.out, "--out", force=args.force)
+    else:
+        stamp = time.strftime("%Y%m%d-%H%M%S")
+        out = output_dir(fresh_run_dir(Path("runs"), mission.name, stamp), "--out")
 
     bar = ProgressBar(mission.name)
     outcome = Simulation(mission, out).run(progress=bar if bar.enabled else None)
     bar.finish()
     print(_summary_line(outcome.summary, out), flush=True)
+    warning = safety_warning(outcome.summary, out)
+    if warning:
+        print(f"visswarm-fly sim: {warning}", file=sys.stderr, flush=True)
     return 130 if outcome.interrupted else 0

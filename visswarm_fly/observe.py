@@ -14,7 +14,10 @@ import csv
 import math
 from pathlib import Path
 
-from visswarm_fly.errors import InputError
+from visswarm_fly.errors import InputError, quoted
+
+DEFAULT_OUT = Path("runs") / "observation.png"  # runs/ holds every output (not in git)
+MAX_COORDINATE_M = 1e6  # the mission files' bound on every number
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -40,17 +43,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="image rows and columns (181 360)",
     )
     parser.add_argument(
-        "-o", "--out", type=Path, default=Path("observation.png"), help="PNG to write"
-    )
+        "-o", "--out", type=Path, default=None,
+        help=f"PNG to write (default {DEFAULT_OUT}, the folder is made if missing)",
+    )  # fmt: skip
     parser.add_argument("--title", help="figure title (default: a summary of the inputs)")
 
 
 def read_positions(path: Path) -> list[tuple[float, float, float]]:
     """Neighbour centres from a CSV or YAML file; InputError naming the file and the row."""
-    try:
-        text = path.read_text()
-    except OSError as error:
-        raise InputError(f"{path}: cannot read: {error.strerror or error}") from None
+    from visswarm_fly.mission.yaml_file import read_text
+
+    text = read_text(path)  # bounded size, UTF-8, one-line errors
     if path.suffix.lower() in (".yaml", ".yml"):
         return _positions_from_yaml(path, text)
     if path.suffix.lower() in (".csv", ".txt"):
@@ -66,15 +69,13 @@ def _positions_from_csv(path: Path, text: str) -> list[tuple[float, float, float
 
 
 def _positions_from_yaml(path: Path, text: str) -> list[tuple[float, float, float]]:
-    import yaml
+    from visswarm_fly.mission.yaml_file import parse_yaml
 
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as error:
-        raise InputError(f"{path}: YAML: {str(error).splitlines()[0]}") from None
+    data = parse_yaml(text, str(path))  # bounded depth, aliases; keys are names
     if isinstance(data, dict):
         if set(data) != {"neighbours"}:
-            raise InputError(f"{path}: keys: expected only `neighbours`, got {sorted(data)}")
+            keys = quoted(sorted(map(str, data)))
+            raise InputError(f"{path}: keys: expected only `neighbours`, got {keys}")
         data = data["neighbours"]
     if not isinstance(data, list):
         raise InputError(f"{path}: neighbours: expected a list of [x, y, z]")
@@ -87,30 +88,38 @@ def _as_position(path: Path, field: str, item: object) -> tuple[float, float, fl
     try:
         x, y, z = (float(v) for v in item)
     except (TypeError, ValueError):
-        raise InputError(f"{path}: {field}: expected three numbers x, y, z, got {item}") from None
-    if not all(math.isfinite(v) for v in (x, y, z)):
-        raise InputError(f"{path}: {field}: coordinates must be finite")
+        raise InputError(
+            f"{path}: {field}: expected three numbers x, y, z, got {quoted(item)}"
+        ) from None
+    if not all(math.isfinite(v) and abs(v) <= MAX_COORDINATE_M for v in (x, y, z)):
+        raise InputError(f"{path}: {field}: coordinates must be finite, at most 1e6 m in size")
     return x, y, z
 
 
 def check_arguments(args: argparse.Namespace) -> list[tuple[float, float, float]]:
     """All neighbour centres, after checking every argument (InputError on a bad one)."""
     positions = [(float(x), float(y), float(z)) for x, y, z in args.neighbour]
-    if not all(math.isfinite(v) for p in positions for v in p):
-        raise InputError("--neighbour: coordinates must be finite")
+    if not all(math.isfinite(v) and abs(v) <= MAX_COORDINATE_M for p in positions for v in p):
+        raise InputError("--neighbour: coordinates must be finite, at most 1e6 m in size")
     if args.file is not None:
         positions += read_positions(args.file)
     if not positions:
         raise InputError("--neighbour: give at least one neighbour (or --file)")
-    if not (math.isfinite(args.radius) and args.radius > 0.0):
+    if not (math.isfinite(args.radius) and 0.0 < args.radius <= MAX_COORDINATE_M):
         raise InputError(f"--radius: must be a positive number of metres, got {args.radius}")
     h, w = args.resolution
     if h < 2 or w < 2 or h * w > 10_000_000:
         raise InputError(f"--resolution: need H >= 2, W >= 2 and H*W <= 1e7, got {h} {w}")
+    from visswarm_fly.arguments import output_file
+
+    if args.out is None:
+        args.out = DEFAULT_OUT
+        output_file(args.out, "--out", create_parent=True)
     if args.out.suffix.lower() != ".png":
         raise InputError(f"--out: {args.out}: must end in .png")
     if not args.out.parent.is_dir():
         raise InputError(f"--out: {args.out}: folder {args.out.parent} does not exist")
+    output_file(args.out, "--out")
     return positions
 
 

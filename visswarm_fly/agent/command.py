@@ -13,19 +13,21 @@ from __future__ import annotations
 
 import argparse
 
+from visswarm_fly.arguments import mavsdk_url, seconds, whole, zenoh_endpoint
 from visswarm_fly.errors import InputError
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--id",
-        type=int,
+        type=whole(1, 255),
         required=True,
         metavar="K",
         help="the vehicle's id (its MAVLink system id, 1..255)",
     )
     parser.add_argument(
         "--connect",
+        type=mavsdk_url,
         required=True,
         metavar="URL",
         help="MAVSDK connection URL of the autopilot, e.g. udpin://0.0.0.0:14540",
@@ -44,6 +46,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--zenoh-listen",
+        type=zenoh_endpoint,
         action="append",
         default=[],
         metavar="ENDPOINT",
@@ -51,6 +54,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--zenoh-connect",
+        type=zenoh_endpoint,
         action="append",
         default=[],
         metavar="ENDPOINT",
@@ -66,7 +70,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--connect-timeout",
-        type=float,
+        type=seconds(3600.0),
         default=30.0,
         metavar="S",
         help="seconds to wait for the autopilot and its health (default 30)",
@@ -77,19 +81,17 @@ def run(args: argparse.Namespace) -> int:
     import asyncio
 
     from visswarm_fly.agent.agent import Agent, AgentOptions
+    from visswarm_fly.arguments import check_zenoh_config, output_dir
     from visswarm_fly.fadar.keys import check_swarm
     from visswarm_fly.fadar.session import ZenohSettings
 
-    if not 1 <= args.id <= 255:
-        raise InputError(f"--id: {args.id} is not a MAVLink system id 1..255")
     try:
         check_swarm(args.swarm)
     except ValueError as error:
         raise InputError(f"--swarm: {error}") from None
-    if "://" not in args.connect:
-        raise InputError(f"--connect: {args.connect!r} is not a URL such as udpin://0.0.0.0:14540")
-    if not args.connect_timeout > 0:
-        raise InputError("--connect-timeout: must be positive")
+    check_zenoh_config(args.zenoh_config)
+    if args.log_dir is not None:
+        output_dir(args.log_dir, "--log-dir", force=True)  # logs are added, never replaced
     zenoh = ZenohSettings(
         listen=tuple(args.zenoh_listen),
         connect=tuple(args.zenoh_connect),

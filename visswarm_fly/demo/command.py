@@ -12,16 +12,19 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from visswarm_fly.arguments import seconds, whole
 from visswarm_fly.errors import InputError
+
+MAX_AGENTS = 40  # = sitl.fleet.MAX_VEHICLES: one SITL fleet's port layout
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--agents",
-        type=int,
+        type=whole(1, MAX_AGENTS),
         default=5,
         metavar="N",
-        help="number of vehicles and agents (default 5)",
+        help=f"number of vehicles and agents, 1..{MAX_AGENTS} (default 5)",
     )
     parser.add_argument(
         "--out",
@@ -39,7 +42,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--timeout",
-        type=float,
+        type=seconds(),
         default=175.0,
         metavar="S",
         help="give up (land, stop everything) after S seconds (default 175)",
@@ -50,14 +53,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from visswarm_fly.arguments import output_dir
     from visswarm_fly.demo.orchestra import run_demo
     from visswarm_fly.demo.scaled import default_demo_mission
+    from visswarm_fly.fadar.keys import check_swarm
+    from visswarm_fly.mission.loader import load_mission
 
-    if not 1 <= args.agents <= 50:
-        raise InputError(f"--agents: {args.agents} is not 1..50")
-    if not args.timeout > 0:
-        raise InputError("--timeout: must be positive")
+    try:
+        check_swarm(args.swarm)
+    except ValueError as error:
+        raise InputError(f"--swarm: {error}") from None
     mission = args.mission or default_demo_mission()
     if not mission.is_file():
         raise InputError(f"{mission}: --mission: no such file")
+    load_mission(mission)  # a bad file fails here, before any process starts
+    if args.out is not None:
+        output_dir(args.out, "--out")
     return run_demo(mission, args.agents, args.out, args.timeout, args.swarm)

@@ -15,15 +15,17 @@ given are added to it). Multicast scouting stays off unless --zenoh-multicast.
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 from typing import TYPE_CHECKING
 
+from visswarm_fly.arguments import number, seconds, zenoh_endpoint
 from visswarm_fly.errors import InputError
 
 if TYPE_CHECKING:
     from visswarm_fly.fadar.session import ZenohSettings
 
 ONE_SHOT = ("status", "target", "release", "land", "abort")
+MAX_WAIT_S = 3600.0  # --wait of a one-shot command
+MAX_COORDINATE_M = 1e6  # the mission files' bound on every number
 
 
 def _zenoh_arguments(parser: argparse.ArgumentParser) -> None:
@@ -36,6 +38,7 @@ def _zenoh_arguments(parser: argparse.ArgumentParser) -> None:
     )
     group.add_argument(
         "--zenoh-listen",
+        type=zenoh_endpoint,
         action="append",
         default=[],
         metavar="ENDPOINT",
@@ -43,6 +46,7 @@ def _zenoh_arguments(parser: argparse.ArgumentParser) -> None:
     )
     group.add_argument(
         "--zenoh-connect",
+        type=zenoh_endpoint,
         action="append",
         default=[],
         metavar="ENDPOINT",
@@ -78,8 +82,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--out", metavar="DIR", help="run directory (default: runs/<mission>-<time>)"
     )
     run_p.add_argument(
+        "--force", action="store_true", help="overwrite the run already in --out DIR"
+    )
+    run_p.add_argument(
         "--ready-timeout",
-        type=float,
+        type=seconds(),
         default=60.0,
         metavar="S",
         help="seconds to wait for every agent to be ready (default 60)",
@@ -95,18 +102,24 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     for name in ONE_SHOT:
         p = sub.add_parser(name, help=helps[name], description=helps[name])
         if name == "target":
-            p.add_argument("position", type=float, nargs=3, metavar=("X", "Y", "Z"))
+            # Three positionals, not one nargs=3 with a tuple metavar (argparse's help
+            # formatter fails on that); run() joins them into args.position.
+            coordinate = number(-MAX_COORDINATE_M, MAX_COORDINATE_M, unit=" m")
+            for axis in ("x", "y", "z"):
+                p.add_argument(axis, type=coordinate, metavar=axis.upper(), help=f"{axis}, m")
         if name != "status":
             p.add_argument(
                 "--agents",
                 type=_agents,
                 required=name == "release",
                 metavar="IDS",
-                help="comma-separated ids (default: every agent)",
+                help="comma-separated ids (required)"
+                if name == "release"
+                else "comma-separated ids (default: every agent)",
             )
         p.add_argument(
             "--wait",
-            type=float,
+            type=seconds(MAX_WAIT_S),
             default=2.0,
             metavar="S",
             help="seconds to listen for status / acknowledgements (default 2)",
@@ -115,6 +128,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def zenoh_settings(args: argparse.Namespace) -> ZenohSettings:
+    from visswarm_fly.arguments import check_zenoh_config
     from visswarm_fly.fadar.keys import check_swarm
     from visswarm_fly.fadar.session import ZenohSettings
 
@@ -122,8 +136,7 @@ def zenoh_settings(args: argparse.Namespace) -> ZenohSettings:
         check_swarm(args.swarm)
     except ValueError as error:
         raise InputError(f"--swarm: {error}") from None
-    if args.zenoh_config and not Path(args.zenoh_config).is_file():
-        raise InputError(f"{args.zenoh_config}: --zenoh-config: no such file")
+    check_zenoh_config(args.zenoh_config)
     return ZenohSettings(
         listen=tuple(args.zenoh_listen),
         connect=tuple(args.zenoh_connect),
@@ -136,7 +149,20 @@ def run(args: argparse.Namespace) -> int:
     import asyncio
 
     settings = zenoh_settings(args)
+    if args.mission_command == "target":
+        args.position = (args.x, args.y, args.z)
     if args.mission_command == "run":
+        import time
+        from pathlib import Path
+
+        from visswarm_fly.arguments import fresh_run_dir, output_dir
+        from visswarm_fly.mission.loader import load_mission
+
+        mission = load_mission(args.mission)  # a bad file fails here, before the network
+        if not args.out:  # a safe name of the mission under runs/, never an existing run
+            stamp = time.strftime("%Y%m%d-%H%M%S")
+            args.out = str(fresh_run_dir(Path("runs"), mission.name, stamp))
+        output_dir(args.out, "--out", force=args.force)
         from visswarm_fly.ground.runner import run_mission
 
         return asyncio.run(run_mission(args, settings))

@@ -9,18 +9,22 @@ from dataclasses import replace
 from pathlib import Path
 from types import FrameType
 
+from visswarm_fly.arguments import port, whole
 from visswarm_fly.errors import InputError
+
+MAX_VEHICLES = 40  # = sitl.fleet.MAX_VEHICLES (the port layout; not imported: --help stays fast)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--count", type=int, default=None,
-                        help="number of vehicles (default: the fleet file's, else 1)")
-    parser.add_argument("--base-port", type=int, default=None,
+    parser.add_argument("--count", type=whole(1, MAX_VEHICLES), default=None,
+                        help=f"number of vehicles, 1..{MAX_VEHICLES} (default: the fleet "
+                             "file's, else 1)")
+    parser.add_argument("--base-port", type=whole(1024, 65535), default=None,
                         help="vehicle i sends to 127.0.0.1:BASE+i and listens on BASE+40+i "
                              "(default 14540)")
     parser.add_argument("--fleet", type=Path, default=None,
                         help="fleet description (YAML, see sitl/fleet.yaml)")
-    parser.add_argument("--gcs-port", type=int, action="append", default=[],
+    parser.add_argument("--gcs-port", type=port, action="append", default=[],
                         help="also stream every vehicle to 127.0.0.1:PORT (QGroundControl: "
                              "14550); repeatable")
     parser.add_argument("--tlog-dir", type=Path, default=None,
@@ -32,21 +36,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import logging
 
+    from visswarm_fly.arguments import output_dir
     from visswarm_fly.sitl.fleet import Fleet, FleetConfig, load_fleet_file
 
     config = load_fleet_file(args.fleet) if args.fleet is not None else FleetConfig()
     if args.count is not None:
-        if args.count < 1:
-            raise InputError(f"--count: must be >= 1, got {args.count}")
         config = replace(config, count=args.count)
     if args.base_port is not None:
-        if not 1024 <= args.base_port <= 65535 - 40 - config.count:
-            raise InputError(f"--base-port: {args.base_port} leaves no room for "
-                             f"{config.count} vehicles")
         config = replace(config, base_port=args.base_port)
-    for port in args.gcs_port:
-        if not 0 < port < 65536:
-            raise InputError(f"--gcs-port: {port} is not a UDP port")
+    problem = config.layout_problem()
+    if problem:
+        raise InputError(f"--count/--base-port: {problem}")
+    if args.tlog_dir is not None:
+        output_dir(args.tlog_dir, "--tlog-dir", force=True)  # tlogs are per vehicle id
     outputs = config.outputs + tuple(("127.0.0.1", port) for port in args.gcs_port)
     config = replace(config, outputs=outputs, bind_host=args.bind, tlog_dir=args.tlog_dir)
 

@@ -31,6 +31,7 @@ log = logging.getLogger("visswarm_fly.sitl")
 DEFAULT_ORIGIN = GeoPoint(50.0764, 14.4180, 300.0)  # the mission files' default origin
 DEFAULT_BASE_PORT = 14540
 LISTEN_OFFSET = 40  # vehicle i listens on base + 40 + i (PX4: 14580 + i)
+MAX_VEHICLES = LISTEN_OFFSET  # vehicle 41 would send into vehicle 1's listening port
 MAX_CATCH_UP_S = 1.0  # further behind than this: drop the lost time instead of catching up
 
 
@@ -65,6 +66,18 @@ class FleetConfig:
     def destination(self, index: int) -> Address:
         return ("127.0.0.1", self.base_port + index)
 
+    def layout_problem(self) -> str | None:
+        """Why these vehicles cannot share the port layout and the system ids, or None."""
+        if not 1 <= self.count <= MAX_VEHICLES:
+            return (f"{self.count} vehicles: the port layout holds 1..{MAX_VEHICLES} (vehicle "
+                    f"{MAX_VEHICLES + 1} would send into vehicle 1's port base+{LISTEN_OFFSET})")
+        if not 1024 <= self.base_port <= 65535 - LISTEN_OFFSET - (self.count - 1):
+            return (f"base port {self.base_port} leaves no room for {self.count} vehicles "
+                    f"(ports base..base+{LISTEN_OFFSET + self.count - 1} must be 1024..65535)")
+        if len(self.homes) > self.count:
+            return f"{len(self.homes)} homes for {self.count} vehicles"
+        return None
+
 
 class Fleet:
     """The vehicles of a FleetConfig, flying in real time on a background thread.
@@ -75,8 +88,9 @@ class Fleet:
 
     def __init__(self, config: FleetConfig | None = None, **changes: Any) -> None:
         self.config = replace(config or FleetConfig(), **changes)
-        if self.config.count < 1:
-            raise ValueError("a fleet needs at least one vehicle")
+        problem = self.config.layout_problem()
+        if problem:
+            raise ValueError(problem)
         self.lock = threading.RLock()
         self.vehicles: list[Vehicle] = []
         self.overruns = 0  # times the scheduler fell behind by more than MAX_CATCH_UP_S
@@ -204,11 +218,18 @@ def _fail(path: Path, where: str, problem: str) -> ValueError:
 
 
 def _number(path: Path, where: str, value: Any, minimum: float | None = None) -> float:
+    from visswarm_fly.errors import quoted
+    from visswarm_fly.mission.fields import MAX_MAGNITUDE
+
     if isinstance(value, bool) or not isinstance(value, int | float):
-        raise _fail(path, where, f"expected a number, got {value!r}")
+        raise _fail(path, where, f"expected a number, got {quoted(value)}")
+    if isinstance(value, int) and abs(value) > MAX_MAGNITUDE:
+        raise _fail(path, where, f"must be at most {MAX_MAGNITUDE:g} in size")
     number = float(value)
     if number != number or number in (float("inf"), float("-inf")):
         raise _fail(path, where, "must be finite")
+    if abs(number) > MAX_MAGNITUDE:
+        raise _fail(path, where, f"must be at most {MAX_MAGNITUDE:g} in size, got {number:g}")
     if minimum is not None and number < minimum:
         raise _fail(path, where, f"must be >= {minimum:g}, got {number:g}")
     return number
@@ -216,7 +237,7 @@ def _number(path: Path, where: str, value: Any, minimum: float | None = None) ->
 
 def _mapping(path: Path, where: str, value: Any, allowed: set[str]) -> Mapping[str, Any]:
     if not isinstance(value, dict):
-        raise _fail(path, where, f"expected a mapping, got {value!r}")
+        raise _fail(path, where, f"expected a mapping, got {type(value).__name__}")
     unknown = sorted(set(map(str, value)) - allowed)
     if unknown:
         raise _fail(path, f"{where}.{unknown[0]}" if where else unknown[0], "unknown key")
@@ -257,6 +278,9 @@ def parse_fleet(data: Any, path: Path) -> FleetConfig:
         count = _number(path, "count", top["count"], 1)
         if count != int(count):
             raise _fail(path, "count", "must be a whole number")
+        if count > MAX_VEHICLES:
+            raise _fail(path, "count", f"must be <= {MAX_VEHICLES} (the port layout), got "
+                        f"{count:g}")
         changes["count"] = int(count)
     if "spacing" in top:
         changes["spacing"] = _number(path, "spacing", top["spacing"], 0.0)
@@ -267,6 +291,9 @@ def parse_fleet(data: Any, path: Path) -> FleetConfig:
     if top.get("homes") is not None:
         if not isinstance(top["homes"], list):
             raise _fail(path, "homes", "expected a list")
+        if len(top["homes"]) > MAX_VEHICLES:
+            raise _fail(path, "homes", f"at most {MAX_VEHICLES} homes (the port layout), got "
+                        f"{len(top['homes'])}")
         changes["homes"] = tuple(
             _geo(path, f"homes[{i}]", h, origin) for i, h in enumerate(top["homes"])
         )
@@ -312,23 +339,17 @@ def parse_fleet(data: Any, path: Path) -> FleetConfig:
 def parse_address(text: str, path: Path | str, where: str) -> Address:
     host, _, port = text.rpartition(":")
     if not host or not port.isdigit() or not 0 < int(port) < 65536:
-        raise _fail(Path(path), where, f"expected host:port, got {text!r}")
+        raise _fail(Path(path), where, f"expected host:port, got {text[:60]!r}")
     return host, int(port)
 
 
 def load_fleet_file(path: str | Path) -> FleetConfig:
     """Read a fleet YAML file (see sitl/fleet.yaml); InputError names file and field."""
-    import yaml
+    from visswarm_fly.mission.yaml_file import load_yaml
 
     file = Path(path)
-    try:
-        text = file.read_text(encoding="utf-8")
-    except OSError as error:
-        raise _fail(file, "file", f"cannot read: {error.strerror or error}") from error
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as error:
-        mark = getattr(error, "problem_mark", None)
-        where = f"line {mark.line + 1}" if mark is not None else "yaml"
-        raise _fail(file, where, "not valid YAML") from error
-    return parse_fleet(data, file)
+    config = parse_fleet(load_yaml(file), file)  # bounded: size, UTF-8, depth, aliases
+    problem = config.layout_problem()
+    if problem:
+        raise _fail(file, "count", problem)
+    return config

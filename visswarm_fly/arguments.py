@@ -142,7 +142,8 @@ def mavsdk_url(text: str) -> str:
         if not device:
             raise argparse.ArgumentTypeError(f"{quoted(text)}: serial://DEVICE[:BAUD]")
         return text
-    _host_port(rest, "a MAVSDK URL such as udpin://0.0.0.0:14540")
+    what = "a MAVSDK URL such as udpin://0.0.0.0:14540"
+    _host_port(rest if not rest.startswith(":") else "0.0.0.0" + rest, what)  # udp://:14540
     return text
 
 
@@ -180,10 +181,6 @@ def check_zenoh_config(path: str | None) -> None:
 
 def _problem_of_dir(path: Path) -> str | None:
     """Why files cannot be made in `path` (created if missing), or None."""
-    if str(path) == "":
-        return "is empty"
-    if "\0" in str(path):
-        return "contains a NUL character"
     if path.exists() and not path.is_dir():
         return "exists and is not a directory"
     try:
@@ -201,6 +198,8 @@ def output_dir(path: Path | str, flag: str, *, force: bool = False) -> Path:
     InputError when it cannot be created or written, and (unless `force`) when it already
     holds a run: a run directory is never overwritten silently.
     """
+    if str(path) == "" or "\0" in str(path):  # Path("") would be "." (here)
+        raise InputError(f"{quoted(str(path))}: {flag}: not a directory name")
     directory = Path(path)
     if directory.exists() and directory.is_dir() and not force and (
         directory / "summary.json"

@@ -28,7 +28,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--out",
-        type=Path,
+        type=str,
         default=None,
         metavar="DIR",
         help="run directory (default runs/demo-<time>)",
@@ -69,4 +69,5 @@ def run(args: argparse.Namespace) -> int:
     load_mission(mission)  # a bad file fails here, before any process starts
     if args.out is not None:
         output_dir(args.out, "--out")
-    return run_demo(mission, args.agents, args.out, args.timeout, args.swarm)
+    out = None if args.out is None else Path(args.out)
+    return run_demo(mission, args.agents, out, args.timeout, args.swarm)

@@ -21,6 +21,7 @@ MAX_FILE_BYTES = 1_000_000  # a 1000-agent positions list is ~40 kB; 1 MB is far
 MAX_DEPTH = 50  # nesting levels of YAML collections (a mission needs 5)
 MAX_NODES = 200_000  # scalar + collection nodes after alias expansion
 MAX_ALIASES = 1_000  # `*alias` uses in one document
+MAX_DIGITS = 40  # of a whole number
 
 
 def read_text(path: str | Path, *, limit: int = MAX_FILE_BYTES) -> str:
@@ -100,7 +101,16 @@ def _construct_mapping(loader: BoundedLoader, node: yaml.MappingNode) -> dict[An
     return loader.construct_mapping(node)
 
 
+def _construct_int(loader: BoundedLoader, node: yaml.ScalarNode) -> int:
+    if len(str(node.value)) > MAX_DIGITS:  # int() of 5000 digits raises; no field needs 40
+        raise yaml.constructor.ConstructorError(
+            None, None, f"a whole number of more than {MAX_DIGITS} digits", node.start_mark
+        )
+    return int(loader.construct_yaml_int(node))
+
+
 BoundedLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+BoundedLoader.add_constructor("tag:yaml.org,2002:int", _construct_int)
 
 
 def parse_yaml(text: str, source: str) -> Any:

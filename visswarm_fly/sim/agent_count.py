@@ -82,7 +82,7 @@ MAX_ESTIMATED_S = 6 * 3600.0  # what one simulation may plan to take (wall-clock
 _PAIR_BYTES = 32  # per ordered pair without a range: an int64 list entry + a relative xyz
 _PAIR_S = 20e-9  # per ordered pair and control tick (observation + controller), rough
 _AGENT_SUBSTEP_S = 10e-9  # per agent and physics substep (compiled point masses), rough
-_TICK_S = 20e-6  # per control tick (Python overhead, CSV rows)
+_TICK_S = 100e-6  # per control tick (Python overhead, CSV rows; ~165 us for 5 agents)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -24,7 +24,7 @@ MAX_DURATION_S = 1e6  # sim.duration's bound in the mission file too
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("mission", metavar="MISSION", type=Path, help="a mission file (YAML)")
     parser.add_argument(
-        "--out", type=Path, default=None, metavar="DIR",
+        "--out", type=str, default=None, metavar="DIR",
         help="run directory (default runs/<mission>-<time>, never an existing one)",
     )  # fmt: skip
     parser.add_argument(

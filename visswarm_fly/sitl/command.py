@@ -27,7 +27,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--gcs-port", type=port, action="append", default=[],
                         help="also stream every vehicle to 127.0.0.1:PORT (QGroundControl: "
                              "14550); repeatable")
-    parser.add_argument("--tlog-dir", type=Path, default=None,
+    parser.add_argument("--tlog-dir", type=str, default=None,
                         help="record each vehicle's traffic to DIR/vehicle<ID>.tlog")
     parser.add_argument("--bind", default="127.0.0.1",
                         help="address the vehicles listen on (default 127.0.0.1)")
@@ -50,7 +50,8 @@ def run(args: argparse.Namespace) -> int:
     if args.tlog_dir is not None:
         output_dir(args.tlog_dir, "--tlog-dir", force=True)  # tlogs are per vehicle id
     outputs = config.outputs + tuple(("127.0.0.1", port) for port in args.gcs_port)
-    config = replace(config, outputs=outputs, bind_host=args.bind, tlog_dir=args.tlog_dir)
+    tlogs = None if args.tlog_dir is None else Path(args.tlog_dir)
+    config = replace(config, outputs=outputs, bind_host=args.bind, tlog_dir=tlogs)
 
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     fleet = Fleet(config)

@@ -40,7 +40,7 @@ class CommandHandler:
     def __init__(self, vehicle: Vehicle) -> None:
         self.vehicle = vehicle
         self._recent: dict[bytes, tuple[float, tuple[object, bool]]] = {}
-        self.handled: dict[int, int] = {}  # command id -> times executed
+        self.handled: dict[int, int] = {}  # supported command id -> times executed
 
     def handle(self, msg: mavlink.MAVLink_message, command: int, params: tuple[float, ...],
                is_int: bool) -> None:
@@ -54,13 +54,14 @@ class CommandHandler:
             self.ack(sender, command, ACCEPTED)
             return
         result = self.execute(command, params, is_int)  # type: ignore[arg-type]
-        self.handled[command] = self.handled.get(command, 0) + 1
+        if result != UNSUPPORTED:  # a key per supported command only: a bounded map
+            self.handled[command] = self.handled.get(command, 0) + 1
         if result == ACCEPTED:
             self._recent[key] = (v.now, (v.model.mode, v.model.armed))
         else:
             self._recent.pop(key, None)
         if result == UNSUPPORTED:
-            v.drop(f"command_unsupported_{command}")
+            v.drop("command_unsupported", f"command {command}", key=str(command))
         self.ack(sender, command, result)
         if result == ACCEPTED:
             self.after_ack(command, params)
@@ -147,6 +148,8 @@ class CommandHandler:
         target = geodetic_to_ned(v.home, GeoPoint(lat, lon, alt))
         if target[2] > 0.0:
             target = (target[0], target[1], min(body.position[2], 0.0))
+        if -target[2] > v.params["GF_MAX_VER_DIST"]:
+            return DENIED  # above the stub's ceiling
         return v.model.reposition(target)
 
     def set_interval(self, p: Params) -> int:

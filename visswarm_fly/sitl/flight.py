@@ -127,11 +127,16 @@ class FlightModel:
 
     def takeoff(self, altitude_amsl: float, home_alt: float) -> int:
         """Climb vertically to `altitude_amsl` (NaN: MIS_TAKEOFF_ALT above home, which is
-        also the minimum), then LOITER there."""
+        also the minimum), then LOITER there. DENIED above GF_MAX_VER_DIST over home."""
         if not self.armed:
             self.notice(mavlink.MAV_SEVERITY_CRITICAL, "Takeoff denied: disarmed")
             return TEMPORARILY_REJECTED
         minimum = self.params["MIS_TAKEOFF_ALT"]
+        ceiling = self.params["GF_MAX_VER_DIST"]
+        if math.isfinite(altitude_amsl) and altitude_amsl - home_alt > ceiling:
+            self.notice(mavlink.MAV_SEVERITY_CRITICAL,
+                        f"Takeoff denied: above the {ceiling:.0f} m ceiling (GF_MAX_VER_DIST)")
+            return DENIED
         height = minimum if not math.isfinite(altitude_amsl) else max(
             altitude_amsl - home_alt, minimum
         )

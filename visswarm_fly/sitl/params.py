@@ -36,6 +36,10 @@ class ParamSpec:
 # PX4 defaults (v1.14). Units as in PX4's parameter reference.
 PARAM_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("MIS_TAKEOFF_ALT", 2.5, REAL32, 0.0, 80.0, "m", "takeoff altitude above home"),
+    # PX4's GF_MAX_VER_DIST defaults to 0 (no limit); the stub always has a ceiling, so
+    # NAV_TAKEOFF / DO_REPOSITION far above home are DENIED rather than flown.
+    ParamSpec("GF_MAX_VER_DIST", 500.0, REAL32, 10.0, 10000.0, "m",
+              "highest takeoff or reposition above home (beyond: MAV_RESULT_DENIED)"),
     ParamSpec("COM_OF_LOSS_T", 1.0, REAL32, 0.0, 60.0, "s", "offboard setpoint loss timeout"),
     ParamSpec("COM_OBL_RC_ACT", 0, INT32, 0, 7, "",
               "offboard loss action: 0,1,2 position hold, 3 RTL, 4 land, 5 hold, 6,7 hold"),

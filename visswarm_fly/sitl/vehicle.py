@@ -31,6 +31,7 @@ from visswarm_fly.sitl.telemetry import DEFAULT_RATES_HZ, TelemetryBuilder
 log = logging.getLogger("visswarm_fly.sitl")
 COMPONENT_ID = mavlink.MAV_COMP_ID_AUTOPILOT1
 STREAM_CATCH_UP_S = 0.25
+MAX_DROP_DETAILS = 32  # distinct message/command ids remembered per kind of drop
 
 
 @dataclass(frozen=True)
@@ -91,6 +92,9 @@ class Vehicle:
         self.telemetry = TelemetryBuilder(self.mav, home, self.uid)
         self.stats: Counter[str] = Counter()
         self._logged: set[str] = set()
+        # kind -> id -> count, at most MAX_DROP_DETAILS ids a kind (the rest as "other"):
+        # which unknown messages or commands arrive, without a key per id in `stats`.
+        self.drop_details: dict[str, Counter[str]] = {}
         self.intervals: dict[int, float] = {
             msgid: (1.0 / hz if hz > 0 else 0.0) for msgid, hz in DEFAULT_RATES_HZ.items()
         }
@@ -173,10 +177,15 @@ class Vehicle:
         if len(data) > 0 and not messages:
             self.drop("incomplete_packet", f"{len(data)} bytes without a whole packet")
 
-    def drop(self, kind: str, detail: str = "") -> None:
-        """Count a dropped input; log the first of each kind."""
+    def drop(self, kind: str, detail: str = "", key: str | None = None) -> None:
+        """Count a dropped input under `kind` (one of a fixed set; the id of an unknown
+        message or command goes in `key`, kept in the bounded `drop_details`); log the
+        first of each kind only."""
         self.stats[kind] += 1
         self.stats["dropped"] += 1
+        if key is not None:
+            ids = self.drop_details.setdefault(kind, Counter())
+            ids[key if key in ids or len(ids) < MAX_DROP_DETAILS else "other"] += 1
         if kind not in self._logged:
             self._logged.add(kind)
             log.warning("vehicle %d: dropped %s (%s); further ones only counted",
@@ -199,7 +208,7 @@ class Vehicle:
             return
         handler = getattr(self, f"on_{kind.lower()}", None)
         if handler is None:
-            self.drop(f"unhandled_{kind}")
+            self.drop("unhandled_message", kind, key=kind)
             return
         if not self.addressed_to_me(msg):
             self.drop("not_for_me", kind)

@@ -111,3 +111,62 @@ def test_plot_redraws_both_pictures_from_the_csvs(
     assert (out / "trajectory.png").stat().st_size > 10_000
     assert main(["plot", str(tmp_path / "empty")]) == 2
     assert "metrics.csv" in _one_error_line(capsys)
+
+
+def test_an_existing_run_is_kept_unless_force(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = write_mission(tmp_path / "m.yaml", mission_data())
+    out = tmp_path / "run"
+    assert main(["sim", str(path), "--out", str(out), "--duration", "0.2"]) == 0
+    before = (out / "summary.json").read_text()
+    capsys.readouterr()
+    assert main(["sim", str(path), "--out", str(out), "--duration", "0.4"]) == 2
+    assert "--force" in _one_error_line(capsys)
+    assert (out / "summary.json").read_text() == before
+    assert main(["sim", str(path), "--out", str(out), "--duration", "0.4", "--force"]) == 0
+    assert json.loads((out / "summary.json").read_text())["duration"] == pytest.approx(0.4)
+
+
+def test_default_run_names_are_fresh_and_safe(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    data = mission_data()
+    data["name"] = "../../escape/x"
+    path = write_mission(tmp_path / "m.yaml", data)
+    for _ in range(2):  # the same second twice: two directories
+        assert main(["sim", str(path), "--duration", "0.1"]) == 0
+    runs = sorted(p.name for p in (tmp_path / "runs").iterdir())
+    assert len(runs) == 2 and all(r.startswith("escape_x-") for r in runs), runs
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["m.yaml", "runs"]
+    data["name"] = "a\x00b"
+    path = write_mission(tmp_path / "m.yaml", data)
+    assert main(["sim", str(path), "--duration", "0.1"]) == 2
+    assert "name: must be" in _one_error_line(capsys)
+
+
+def test_an_unsafe_run_warns_with_the_count_and_the_closest_pair(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    start = {"positions": [[0.0, 0.0, 10.0], [1.5, 0.0, 10.0], [20.0, 0.0, 10.0]]}
+    data = mission_data(swarm={"agents": 3, "radius": 0.5, "start": start})
+    path = write_mission(tmp_path / "close.yaml", data)
+    assert main(["sim", str(path), "--out", str(tmp_path / "run"), "--duration", "0.2"]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    assert "1 pair(s)" in err[0] and "agents 1 and 2" in err[0] and "3 m" in err[0], err
+    path = write_mission(tmp_path / "safe.yaml", mission_data())
+    assert main(["sim", str(path), "--out", str(tmp_path / "safe"), "--duration", "0.2"]) == 0
+    assert capsys.readouterr().err == ""
+
+
+def test_the_cost_is_estimated_before_anything_runs(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = write_mission(tmp_path / "m.yaml", mission_data())
+    out = tmp_path / "run"
+    assert main(["sim", str(path), "--out", str(out), "--agents", "100000"]) == 2
+    line = _one_error_line(capsys)
+    assert "GiB" in line and "set observation.range" in line
+    assert not out.exists()

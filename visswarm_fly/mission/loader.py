@@ -59,6 +59,7 @@ from visswarm_fly.mission.schema import (
 from visswarm_fly.mission.yaml_file import parse_yaml, read_text
 
 MAX_PHYSICS_HZ = 10_000  # sim.physics_hz and sim.control_hz, Hz
+MAX_NAME = 200  # characters of `name` (run directories take the first 64, made safe)
 MAX_PIXELS = 10_000_000  # observation.resolution h·w (the default is 181·360 = 65 160)
 
 # --------------------------------------------------------------------------- sections
@@ -380,6 +381,11 @@ def parse_mission(data: Any, source: str = "<mission>") -> Mission:
     """Validate already-parsed YAML data (a mapping) into a `Mission`."""
     top = Section(source, "", data)
     name = top.string("name", Path(source).stem if source != "<mission>" else "mission")
+    if any(ord(c) < 32 or ord(c) == 127 for c in name) or len(name) > MAX_NAME:
+        raise top.error(
+            f"must be at most {MAX_NAME} characters, no control characters, got {quoted(name)}",
+            "name",
+        )
 
     swarm_section = top.section("swarm", required=True)
     assert swarm_section is not None

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 from tests.cli.invoke import invoke
@@ -34,3 +36,13 @@ def test_target_help_names_x_y_z_and_release_says_agents_is_required() -> None:
     assert "X Y Z" in target
     release = invoke(["mission", "release", "--help"]).out
     assert "required" in release and "default: every agent" not in release
+
+
+def test_observe_writes_under_runs_by_default(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    outcome = invoke(["observe", "--neighbour", "2", "0", "0", "--resolution", "31", "60"])
+    assert outcome.code == 0, outcome
+    assert (tmp_path / "runs" / "observation.png").stat().st_size > 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["runs"]

@@ -103,9 +103,9 @@ def _textual(text: str, rng: random.Random) -> bytes:
     if how == 2:  # truncated
         return text.encode()[: rng.randrange(len(text))]
     if how == 3:  # a flipped byte
-        raw = bytearray(text.encode())
-        raw[rng.randrange(len(raw))] ^= 1 << rng.randrange(8)
-        return bytes(raw)
+        flipped = bytearray(text.encode())
+        flipped[rng.randrange(len(flipped))] ^= 1 << rng.randrange(8)
+        return bytes(flipped)
     if how == 4:  # an alias bomb in front
         levels, width = rng.choice([(4, 10), (8, 10), (12, 4)])
         bomb = "a0: &a0 [x, x, x, x, x, x, x, x, x, x]\n" + "".join(

@@ -74,8 +74,6 @@ class FleetConfig:
         if not 1024 <= self.base_port <= 65535 - LISTEN_OFFSET - (self.count - 1):
             return (f"base port {self.base_port} leaves no room for {self.count} vehicles "
                     f"(ports base..base+{LISTEN_OFFSET + self.count - 1} must be 1024..65535)")
-        if len(self.homes) > self.count:
-            return f"{len(self.homes)} homes for {self.count} vehicles"
         return None
 
 

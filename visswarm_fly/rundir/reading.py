@@ -83,38 +83,42 @@ def read_summary(run_dir: Path) -> dict[str, Any]:
     return summary
 
 
-def closest_listed_pair(
-    run_dir: Path, pairs: list[Any]
-) -> tuple[tuple[int, int], float, float] | None:
-    """Of the `close_pairs` of a summary, the pair that came closest: ((a, b), m, t s),
-    from trajectory.csv (None when the file or the pairs cannot say)."""
+MAX_SCAN_ROWS = 5_000_000  # trajectory rows `closest_pair` reads (~200 MB); beyond: None
+
+
+def closest_pair(run_dir: Path, within: float) -> tuple[tuple[int, int], float, float] | None:
+    """The two agents that came closest in trajectory.csv, if closer than `within` (m):
+    ((a, b) ids, distance m, time s); None when no pair did, or the file is missing,
+    corrupted or longer than MAX_SCAN_ROWS rows. One k-d tree per recorded instant."""
+    from scipy.spatial import cKDTree
+
     from visswarm_fly.rundir.writer import TRAJECTORY_COLUMNS
 
-    wanted = [
-        (int(p[0]), int(p[1]))
-        for p in pairs
-        if isinstance(p, list) and len(p) == 2 and all(isinstance(v, int) for v in p)
-    ]
-    if not wanted:
-        return None
+    path = run_dir / "trajectory.csv"
     try:
-        rows = read_table(run_dir / "trajectory.csv", TRAJECTORY_COLUMNS)
-    except InputError:
+        if path.stat().st_size > MAX_SCAN_ROWS * 40:  # a row is ~40-60 bytes
+            return None
+        rows = read_table(path, TRAJECTORY_COLUMNS)
+    except (OSError, InputError):
         return None
     best: tuple[tuple[int, int], float, float] | None = None
-    by_id = {int(i): rows[rows[:, 1] == i] for i in {a for p in wanted for a in p}}
-    for a, b in wanted:
-        ra, rb = by_id.get(a), by_id.get(b)
-        if ra is None or rb is None or not len(ra) or not len(rb):
+    order = np.argsort(rows[:, 0], kind="stable")  # rows of one instant together
+    times = np.unique(rows[:, 0])
+    bounds = [*np.searchsorted(rows[order, 0], times), len(rows)]
+    for k, t in enumerate(times):
+        frame = rows[order[bounds[k] : bounds[k + 1]]]
+        positions = frame[:, 2:5]
+        if len(frame) < 2 or not np.isfinite(positions).all():
             continue
-        times, ia, ib = np.intersect1d(ra[:, 0], rb[:, 0], return_indices=True)
-        if not len(times):
+        pairs = cKDTree(positions).query_pairs(within, output_type="ndarray")
+        if not len(pairs):
             continue
-        d = np.linalg.norm(ra[ia, 2:5] - rb[ib, 2:5], axis=1)
-        k = int(np.nanargmin(d)) if np.isfinite(d).any() else -1
-        if k >= 0 and (best is None or d[k] < best[1]):
-            best = ((a, b), float(d[k]), float(times[k]))
+        d = np.linalg.norm(positions[pairs[:, 0]] - positions[pairs[:, 1]], axis=1)
+        j = int(np.argmin(d))
+        if best is None or d[j] < best[1]:
+            a, b = sorted((int(frame[pairs[j, 0], 1]), int(frame[pairs[j, 1], 1])))
+            best = ((a, b), float(d[j]), float(t))
     return best
 
 
-__all__ = ["closest_listed_pair", "read_summary", "read_table"]
+__all__ = ["closest_pair", "read_summary", "read_table"]

@@ -57,13 +57,13 @@ def _summary_line(summary: dict[str, object], out: Path) -> str:
 
 def safety_warning(summary: dict[str, object], run_dir: Path) -> str | None:
     """One warning line when pairs came closer than 3 m (None when none did)."""
-    from visswarm_fly.rundir.reading import closest_listed_pair
+    from visswarm_fly.rundir.reading import closest_pair
+    from visswarm_fly.rundir.writer import SAFETY_DISTANCE
 
     count = summary.get("pairs_below_3m")
     if not isinstance(count, int) or count <= 0:
         return None
-    pairs = summary.get("close_pairs")
-    worst = closest_listed_pair(run_dir, pairs if isinstance(pairs, list) else [])
+    worst = closest_pair(run_dir, SAFETY_DISTANCE)
     where = ""
     if worst is not None:
         (a, b), distance, t = worst

@@ -35,16 +35,22 @@ class Outcome:
 
 @contextlib.contextmanager
 def time_bound(seconds: float) -> Iterator[None]:
+    """Raise Hang in the block after `seconds`; an outer SIGALRM timer (pytest-timeout's
+    signal method) is put back afterwards with what was left of it."""
+
     def on_alarm(signum: int, frame: FrameType | None) -> None:
         raise Hang(f"still running after {seconds:g} s")
 
     previous = signal.signal(signal.SIGALRM, on_alarm)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
+    start = time.monotonic()
+    outer, _ = signal.setitimer(signal.ITIMER_REAL, seconds)
     try:
         yield
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0)
         signal.signal(signal.SIGALRM, previous)
+        if outer > 0:
+            signal.setitimer(signal.ITIMER_REAL, max(outer - (time.monotonic() - start), 0.01))
 
 
 def invoke(argv: Sequence[str], timeout: float = 60.0) -> Outcome:

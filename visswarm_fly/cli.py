@@ -21,6 +21,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "sitl": ("visswarm_fly.sitl.command", "simulated PX4-like vehicles until Ctrl-C"),
     "agent": ("visswarm_fly.agent.command", "the onboard agent of one vehicle"),
     "mission": ("visswarm_fly.ground.command", "the ground station"),
+    "keys": ("visswarm_fly.security.command", "the swarm's keys, revocation and Zenoh configs"),
     "plot": ("visswarm_fly.rundir.command", "the metric plots of a run directory"),
     "observe": ("visswarm_fly.observe", "draw one observation image to PNG"),
 }

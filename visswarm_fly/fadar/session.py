@@ -34,7 +34,9 @@ class ZenohSettings:
 
     `listen`/`connect`: Zenoh endpoints such as "tcp/127.0.0.1:7447". `config_file`: a
     Zenoh JSON5 config used as the base (then `mode` and `multicast_scouting` are left
-    as the file says unless the file leaves them out).
+    as the file says unless the file leaves them out). `config_overrides`: (Zenoh config
+    path, JSON value) pairs inserted last, over everything else: how TLS and access
+    control are added (`visswarm_fly.security.zenoh_config.secure_settings`).
     """
 
     mode: Literal["peer", "client", "router"] = "peer"
@@ -44,6 +46,7 @@ class ZenohSettings:
     config_file: str | None = None
     retry_init_ms: int = 250
     retry_max_ms: int = 1000
+    config_overrides: tuple[tuple[str, str], ...] = ()
 
 
 def loopback_settings(base_port: int, me: int, agents: int) -> ZenohSettings:
@@ -91,6 +94,11 @@ def build_config(settings: ZenohSettings) -> Any:
     if settings.connect:
         existing = list(_get_json(config, "connect/endpoints") or [])
         config.insert_json5("connect/endpoints", json.dumps(existing + list(settings.connect)))
+    for key, value in settings.config_overrides:
+        try:
+            config.insert_json5(key, value)
+        except Exception as error:  # zenoh's ZError names the bad key or value
+            raise InputError(f"zenoh config: {key}: {error}") from error
     return config
 
 

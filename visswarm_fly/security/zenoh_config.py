@@ -1,0 +1,242 @@
+"""Each node's Zenoh configuration from the key directory: TLS only, mutual auth, ACL.
+
+What every generated configuration says (the same for every node except its own files):
+
+- `transport/link/protocols: ["tls"]`: the node neither listens nor connects on anything
+  else, so a plain `tcp/` peer cannot even start a handshake.
+- `transport/link/tls`: the swarm CA as the only root, the node's own certificate and key
+  on both the listening and the connecting side, `enable_mtls` (a listener demands a
+  client certificate signed by the CA), and `verify_name_on_connect` (the listener's
+  certificate must name the host connected to: node certificates carry the hosts of
+  `keys init --host`, by default 127.0.0.1 and localhost).
+- `scouting/multicast/enabled: false`.
+- `access_control`: enabled, default deny, one subject per node (its certificate common
+  name). The policy is the swarm's, identical on every node, so that every RECEIVER
+  enforces what each SENDER may do (ingress), whatever the sender's own configuration:
+
+      agent-K  put               pose/K, status/K
+               liveliness_token  alive/K
+               declare_subscriber  pose/*, cmd/K, cmd/all, mission
+      ground   put               cmd/**, mission
+               declare_subscriber  visswarm/<swarm>/**
+      both     declare_liveliness_subscriber, liveliness_query  alive/*
+      any node (egress: what this node may send to a swarm node) everything under
+               visswarm/<swarm>/**
+
+  A node whose certificate is revoked (`revoked.crl`) is left out of the subjects: its
+  TLS link may still open but every message to or from it is denied.
+
+`node_config(...)` is the configuration as a JSON-able dict (written by `keys
+zenoh-config`); `secure_settings(...)` turns plain `ZenohSettings` (e.g. the demo's
+`loopback_settings`) into the same thing for `fadar.session.open_session`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime as dt
+import json
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from visswarm_fly.errors import InputError
+from visswarm_fly.fadar import keys as key_space
+from visswarm_fly.fadar.session import ZenohSettings
+from visswarm_fly.security.keydir import GROUND, KeyDir, agent_id_of, load_private_key
+from visswarm_fly.security.keyring import load_keyring
+
+ALL_MESSAGES = (
+    "put", "delete", "declare_subscriber", "query", "reply", "declare_queryable",
+    "liveliness_token", "liveliness_query", "declare_liveliness_subscriber",
+)  # fmt: skip
+
+
+def _rule(
+    rule_id: str, messages: Sequence[str], flow: str, key_exprs: Sequence[str]
+) -> dict[str, Any]:
+    return {
+        "id": rule_id,
+        "messages": list(messages),
+        "flows": [flow],
+        "permission": "allow",
+        "key_exprs": list(key_exprs),
+    }
+
+
+def acl_policy(swarm: str, nodes: Sequence[str]) -> dict[str, Any]:
+    """The swarm's `access_control` section for the (unrevoked) `nodes`."""
+    prefix = f"{key_space.ROOT}/{key_space.check_swarm(swarm)}"
+    rules = [
+        _rule("egress", ALL_MESSAGES, "egress", [f"{prefix}/**"]),
+        _rule("liveliness", ["declare_liveliness_subscriber", "liveliness_query"], "ingress",
+              [key_space.alive_all(swarm)]),
+    ]  # fmt: skip
+    subjects = []
+    policies = []
+    for node in nodes:
+        agent_id = agent_id_of(node)
+        subjects.append({"id": node, "cert_common_names": [node]})
+        if agent_id is None:
+            own = [
+                _rule(f"{node}-put", ["put"], "ingress",
+                      [f"{prefix}/cmd/**", key_space.mission_key(swarm)]),
+                _rule(f"{node}-sub", ["declare_subscriber"], "ingress", [f"{prefix}/**"]),
+            ]  # fmt: skip
+        else:
+            own = [
+                _rule(f"{node}-put", ["put"], "ingress",
+                      [key_space.pose_key(swarm, agent_id), key_space.status_key(swarm, agent_id)]),
+                _rule(f"{node}-token", ["liveliness_token"], "ingress",
+                      [key_space.alive_key(swarm, agent_id)]),
+                _rule(f"{node}-sub", ["declare_subscriber"], "ingress", [
+                    key_space.pose_all(swarm),
+                    key_space.cmd_key(swarm, agent_id),
+                    key_space.cmd_key(swarm, key_space.ALL),
+                    key_space.mission_key(swarm),
+                ]),
+            ]  # fmt: skip
+        rules.extend(own)
+        policies.append(
+            {"id": node, "rules": [r["id"] for r in own] + ["liveliness"], "subjects": [node]}
+        )
+    if nodes:
+        policies.append({"id": "egress", "rules": ["egress"], "subjects": list(nodes)})
+    return {
+        "enabled": True,
+        "default_permission": "deny",
+        "rules": rules,
+        "subjects": subjects,
+        "policies": policies,
+    }
+
+
+def tls_section(keydir: KeyDir, node: str, verify_names: bool = True) -> dict[str, Any]:
+    """`transport/link/tls` for `node` (absolute paths; the node's key is checked 0600)."""
+    load_private_key(keydir.key(node))  # refuse a readable or broken key here, not in Zenoh
+    cert, key = str(keydir.cert(node).resolve()), str(keydir.key(node).resolve())
+    return {
+        "root_ca_certificate": str(keydir.ca_cert.resolve()),
+        "listen_certificate": cert,
+        "listen_private_key": key,
+        "connect_certificate": cert,
+        "connect_private_key": key,
+        "enable_mtls": True,
+        "verify_name_on_connect": verify_names,
+    }
+
+
+def check_endpoints(endpoints: Sequence[str], flag: str) -> tuple[str, ...]:
+    """`endpoints` if each is `tls/HOST:PORT`; InputError otherwise (TLS only)."""
+    for endpoint in endpoints:
+        proto, _, address = endpoint.partition("/")
+        host, _, port = address.rpartition(":")
+        if proto != "tls" or not host or not port.split("#")[0].isdigit():
+            raise InputError(f"{flag}: {endpoint!r} is not tls/HOST:PORT (TLS only)")
+    return tuple(endpoints)
+
+
+def _checked_node(keydir: KeyDir, node: str, now: dt.datetime) -> tuple[str, ...]:
+    """The unrevoked nodes of the key directory, after checking `node` is one of them."""
+    try:
+        agent_id_of(node)
+    except ValueError as error:
+        raise InputError(f"--node: {error}") from None
+    keyring = load_keyring(keydir, now)
+    if node in keyring.revoked:
+        raise InputError(f"{keydir.cert(node)}: {node} is revoked")
+    if node not in keyring.keys:
+        raise InputError(f"{keydir.cert(node)}: no certificate for {node}")
+    return tuple(n for n in keydir.nodes() if n in keyring.keys)
+
+
+def secure_sections(
+    keydir: KeyDir,
+    node: str,
+    swarm: str = key_space.DEFAULT_SWARM,
+    verify_names: bool = True,
+    now: dt.datetime | None = None,
+) -> dict[str, Any]:
+    """The security sections of `node`'s config, keyed by Zenoh config path."""
+    nodes = _checked_node(keydir, node, now or dt.datetime.now(dt.UTC))
+    return {
+        "transport/link/protocols": ["tls"],
+        "transport/link/tls": tls_section(keydir, node, verify_names),
+        "scouting/multicast/enabled": False,
+        "access_control": acl_policy(swarm, nodes),
+    }
+
+
+def node_config(
+    keydir: KeyDir,
+    node: str,
+    listen: Sequence[str],
+    connect: Sequence[str],
+    swarm: str = key_space.DEFAULT_SWARM,
+    verify_names: bool = True,
+    now: dt.datetime | None = None,
+) -> dict[str, Any]:
+    """`node`'s whole Zenoh config (peer mode) as a JSON-able dict."""
+    sections = secure_sections(keydir, node, swarm, verify_names, now)
+    return {
+        "mode": "peer",
+        "listen": {"endpoints": list(check_endpoints(listen, "--listen"))},
+        "connect": {
+            "endpoints": list(check_endpoints(connect, "--connect")),
+            "retry": {"period_init_ms": 250, "period_max_ms": 1000, "period_increase_factor": 2},
+        },
+        "scouting": {"multicast": {"enabled": False}},
+        "transport": {
+            "link": {
+                "protocols": sections["transport/link/protocols"],
+                "tls": sections["transport/link/tls"],
+            }
+        },
+        "access_control": sections["access_control"],
+    }
+
+
+def config_text(config: dict[str, Any], node: str) -> str:
+    """The JSON5 file `keys zenoh-config` writes (JSON with a header comment)."""
+    header = (
+        f"// Zenoh config of {node}, generated by `visswarm-fly keys zenoh-config`.\n"
+        "// TLS only with mutual authentication; access control by certificate common name.\n"
+        "// Regenerate it (do not edit) after `keys add` or `keys revoke`.\n"
+    )
+    return header + json.dumps(config, indent=2) + "\n"
+
+
+def _tls(endpoint: str) -> str:
+    proto, _, rest = endpoint.partition("/")
+    return f"tls/{rest}" if proto == "tcp" else endpoint
+
+
+def secure_settings(
+    settings: ZenohSettings,
+    keydir: KeyDir | Path | str,
+    node: str,
+    swarm: str = key_space.DEFAULT_SWARM,
+    verify_names: bool = True,
+    now: dt.datetime | None = None,
+) -> ZenohSettings:
+    """`settings` secured for `node`: tcp/ endpoints become tls/, plus TLS, ACL, no multicast.
+
+    E.g. `secure_settings(loopback_settings(B, 3, n), run_dir / "keys", "agent-3", swarm)`.
+    InputError for a bad key directory, an unknown or revoked node, a readable key, or an
+    endpoint that is neither tcp/ nor tls/.
+    """
+    keydir = keydir if isinstance(keydir, KeyDir) else KeyDir(Path(keydir))
+    listen = check_endpoints([_tls(e) for e in settings.listen], "listen")
+    connect = check_endpoints([_tls(e) for e in settings.connect], "connect")
+    sections = secure_sections(keydir, node, swarm, verify_names, now)
+    overrides = tuple((key, json.dumps(value)) for key, value in sections.items())
+    return dataclasses.replace(
+        settings,
+        listen=listen,
+        connect=connect,
+        multicast_scouting=False,
+        config_overrides=settings.config_overrides + overrides,
+    )
+
+
+__all__ = ["GROUND", "acl_policy", "config_text", "node_config", "secure_settings"]

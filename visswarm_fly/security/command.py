@@ -1,9 +1,9 @@
 """`visswarm-fly keys ...`: the swarm's CA, node keys, revocation and Zenoh configs.
 
-    keys init DIR --agents N | --ids 1,3,7 [--host H ...] [--days D]
-    keys add DIR --ids K [--host H ...] [--days D]        (re-issues a revoked node)
-    keys revoke DIR --ids K [--ground]
-    keys zenoh-config DIR --node agent-3 --listen tls/H:P --connect tls/H:P [-o FILE]
+keys init DIR --agents N | --ids 1,3,7 [--host H ...] [--days D]
+keys add DIR --ids K [--host H ...] [--days D]        (re-issues a revoked node)
+keys revoke DIR --ids K [--ground]
+keys zenoh-config DIR --node agent-3 --listen tls/H:P --connect tls/H:P [-o FILE]
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Free TCP/UDP port blocks on loopback for tests and benches (randomised, checked free).
 
 Each test package uses its own range so that concurrent runs never collide:
-sitl 21000-28999, agent 31000-38999, fadar/ground 41000-48999.
+sitl 21000-28999, agent 31000-38999, fadar/ground 41000-48999, security 51000-54999.
 """
 
 from __future__ import annotations

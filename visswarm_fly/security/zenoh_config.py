@@ -147,7 +147,7 @@ def _checked_node(keydir: KeyDir, node: str, now: dt.datetime) -> tuple[str, ...
         raise InputError(f"{keydir.cert(node)}: {node} is revoked")
     if node not in keyring.keys:
         raise InputError(f"{keydir.cert(node)}: no certificate for {node}")
-    return tuple(n for n in keydir.nodes() if n in keyring.keys)
+    return tuple(n for n in keydir.nodes() if n in keyring.keys and n not in keyring.revoked)
 
 
 def secure_sections(
@@ -229,6 +229,8 @@ def secure_settings(
     listen = check_endpoints([_tls(e) for e in settings.listen], "listen")
     connect = check_endpoints([_tls(e) for e in settings.connect], "connect")
     sections = secure_sections(keydir, node, swarm, verify_names, now)
+    # always say where to listen: Zenoh's default (tcp/[::]:0 for a peer) is not TLS
+    sections["listen/endpoints"] = list(listen)
     overrides = tuple((key, json.dumps(value)) for key, value in sections.items())
     return dataclasses.replace(
         settings,

@@ -160,19 +160,19 @@ def test_only_each_nodes_own_keys_get_through(
         cmd_all: b"forged", keys.cmd_key(SWARM, 1): b"forged", keys.mission_key(SWARM): b"forged",
     }  # fmt: skip
     evil2.session.liveliness().declare_token(keys.alive_key(SWARM, 3))
-    for marker in (b"marker-1", b"marker-2"):  # 2 rounds: the first may race the declarations
+    own_pose = keys.pose_key(SWARM, 2)
 
-        def forge_then_mark(marker: bytes = marker) -> None:
+    def forge_then_mark(marker: bytes) -> bool:
+        def put_all() -> None:
             for key, payload in forged.items():
                 evil2.session.put(key, payload)
-            evil2.session.put(keys.pose_key(SWARM, 2), marker)
+            evil2.session.put(own_pose, marker)
 
-        own_pose = keys.pose_key(SWARM, 2)
-        assert wait_for(
-            lambda m=marker: ground.got(own_pose, m) and agent3.got(own_pose, m),  # type: ignore[misc]
-            JOIN,
-            forge_then_mark,
-        )
+        arrived = lambda: ground.got(own_pose, marker) and agent3.got(own_pose, marker)  # noqa: E731
+        return wait_for(arrived, JOIN, put_all)
+
+    # two rounds: in the first, a forged put may race the receivers' declarations
+    assert forge_then_mark(b"marker-1") and forge_then_mark(b"marker-2")
     evil2.session.liveliness().declare_token(keys.alive_key(SWARM, 2))  # its own, allowed
     assert wait_for(lambda: keys.alive_key(SWARM, 2) in ground.alive, JOIN)
     for key in forged:

@@ -134,3 +134,15 @@ def test_keys_add_needs_the_ca_key(tmp_path: Path) -> None:
     (directory / "ca.key").unlink()
     assert keys("add", str(directory), "--ids", "2") == 2
     assert keys("revoke", str(directory), "--ids", "1") == 2
+
+
+def test_a_router_key_and_its_config(tmp_path: Path) -> None:
+    directory = tmp_path / "k"
+    assert keys("init", str(directory), "--agents", "1", "--router") == 0
+    assert KeyDir(directory).nodes() == ("ground", "router", "agent-1")
+    out = tmp_path / "router.json5"
+    argv = ["zenoh-config", str(directory), "--node", "router", "-o", str(out)]
+    assert keys(*argv, "--listen", "tls/127.0.0.1:7447") == 0
+    text = out.read_text()
+    assert '"mode": "router"' in text and '"cert_common_names": [\n        "router"' in text
+    assert keys("add", str(directory)) == 2  # neither --ids nor --router

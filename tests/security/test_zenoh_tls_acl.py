@@ -276,3 +276,57 @@ def test_a_revoked_agent_gets_nothing_through(
     # agent-2's link opened before agent-3's put round ended; give it 20 more rounds
     wait_for(lambda: False, 4.0, both_put)
     assert not ground.got(pose2)
+
+
+def test_through_a_router_its_acl_checks_each_node(
+    base: int, nodes: list[Node], tmp_path: Path
+) -> None:
+    """Agents and ground station as clients of a router: the router sees each node's
+    certificate, so ITS access control keeps agent-2 to its own keys; the clients see
+    only the router (whose subject is allowed everything it forwards). Run with the
+    router's access control off, this test fails: the clients' own rules cannot help."""
+    keydir = init_keydir(tmp_path / "keys", [2, 3], ["127.0.0.1"], NOW, 365, router=True)
+    router_ep = f"tls/127.0.0.1:{base}"
+
+    def client(node: str) -> ZenohSettings:
+        return secure_settings(
+            ZenohSettings(mode="client", connect=(router_ep,)), keydir, node, SWARM
+        )
+
+    router = Node(
+        secure_settings(ZenohSettings(mode="router", listen=(router_ep,)), keydir, "router", SWARM)
+    )
+    nodes.append(router)
+    ground, agent3 = Node(client("ground")), Node(client("agent-3"))
+    nodes += [ground, agent3]
+    evil2 = Node(without_acl(client("agent-2")))
+    nodes.append(evil2)
+    ground.subscribe(keys.pose_all(SWARM), keys.status_all(SWARM))
+    agent3.subscribe(keys.cmd_key(SWARM, keys.ALL), keys.mission_key(SWARM))
+    agent3.subscribe(keys.pose_all(SWARM))
+    pose3, cmd_all, own_pose = (
+        keys.pose_key(SWARM, 3),
+        keys.cmd_key(SWARM, keys.ALL),
+        keys.pose_key(SWARM, 2),
+    )
+    assert wait_for(
+        lambda: ground.got(pose3, b"genuine"), JOIN, lambda: agent3.session.put(pose3, b"genuine")
+    )
+    assert wait_for(
+        lambda: agent3.got(cmd_all, b"ground"), JOIN, lambda: ground.session.put(cmd_all, b"ground")
+    )
+    forged = {pose3: b"forged", cmd_all: b"forged", keys.mission_key(SWARM): b"forged"}
+
+    def forge_then_mark(marker: bytes) -> bool:
+        def put_all() -> None:
+            for key, payload in forged.items():
+                evil2.session.put(key, payload)
+            evil2.session.put(own_pose, marker)
+
+        return wait_for(
+            lambda: ground.got(own_pose, marker) and agent3.got(own_pose, marker), JOIN, put_all
+        )
+
+    assert forge_then_mark(b"marker-1") and forge_then_mark(b"marker-2")
+    for key in forged:
+        assert not ground.got(key, b"forged") and not agent3.got(key, b"forged"), key

@@ -33,17 +33,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     which = init.add_mutually_exclusive_group(required=True)
     which.add_argument("--agents", type=int, metavar="N", help="agents 1..N")
     which.add_argument("--ids", metavar="1,3,7", help="these agent ids")
+    init.add_argument("--router", action="store_true", help="also a key for a Zenoh router")
     hosts_and_days(init)
 
     add = sub.add_parser("add", help="keys for more agents (or a revoked one re-issued)")
     add.add_argument("dir", metavar="DIR", type=Path)
-    add.add_argument("--ids", required=True, metavar="K[,K...]")
+    add.add_argument("--ids", metavar="K[,K...]")
+    add.add_argument("--router", action="store_true", help="a key for a Zenoh router")
     hosts_and_days(add)
 
     revoke = sub.add_parser("revoke", help="revoke nodes (the CA-signed revoked.crl in DIR)")
     revoke.add_argument("dir", metavar="DIR", type=Path)
     revoke.add_argument("--ids", metavar="K[,K...]", help="agent ids to revoke")
     revoke.add_argument("--ground", action="store_true", help="revoke the ground station's key")
+    revoke.add_argument("--router", action="store_true", help="revoke the router's key")
 
     config = sub.add_parser("zenoh-config", help="one node's Zenoh config (TLS, mTLS, ACL)")
     config.add_argument("dir", metavar="DIR", type=Path)
@@ -51,6 +54,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     config.add_argument("--listen", action="append", default=[], metavar="tls/HOST:PORT")
     config.add_argument("--connect", action="append", default=[], metavar="tls/HOST:PORT")
     config.add_argument("--swarm", default="visswarm", help="swarm name (default visswarm)")
+    config.add_argument(
+        "--mode",
+        choices=("peer", "client", "router"),
+        help="Zenoh mode (default: router for node router, else peer)",
+    )
     config.add_argument(
         "--no-verify-names",
         action="store_true",
@@ -83,20 +91,24 @@ def run(args: argparse.Namespace) -> int:
         if args.agents is not None and not 1 <= args.agents <= kd.MAX_ID:
             raise InputError(f"--agents: {args.agents} is not 1..{kd.MAX_ID}")
         ids = tuple(range(1, args.agents + 1)) if args.agents else kd.parse_ids(args.ids)
-        kd.init_keydir(args.dir, ids, hosts, _now(), days)
+        kd.init_keydir(args.dir, ids, hosts, _now(), days, router=args.router)
         print(f"{args.dir}: swarm CA, ground, {len(ids)} agents (keep ca.key off the drones)")
     elif action == "add":
         if not directory.ca_key.exists():
             raise InputError(f"{directory.ca_key}: missing (keys add needs the CA's key)")
-        nodes = [kd.agent_name(k) for k in kd.parse_ids(args.ids)]
+        nodes = [kd.agent_name(k) for k in kd.parse_ids(args.ids)] if args.ids else []
+        nodes += [kd.ROUTER] if args.router else []
+        if not nodes:
+            raise InputError("keys add: name --ids K and/or --router")
         revoked = load_keyring(directory, _now()).revoked
         kd.issue_nodes(directory, nodes, hosts, _now(), days, replace_revoked=revoked)
         print(f"{args.dir}: issued {', '.join(nodes)}")
     elif action == "revoke":
         nodes = [kd.agent_name(k) for k in kd.parse_ids(args.ids)] if args.ids else []
         nodes += [kd.GROUND] if args.ground else []
+        nodes += [kd.ROUTER] if args.router else []
         if not nodes:
-            raise InputError("keys revoke: name --ids K and/or --ground")
+            raise InputError("keys revoke: name --ids K, --ground and/or --router")
         revocations = revoke(directory, nodes, _now())
         print(
             f"{directory.revocation_list}: number {revocations.number},"
@@ -112,6 +124,7 @@ def run(args: argparse.Namespace) -> int:
             args.connect,
             swarm=_swarm(args.swarm),
             verify_names=not args.no_verify_names,
+            mode=args.mode,
         )
         output = args.output or directory.path / f"{args.node}.zenoh.json5"
         output.write_text(config_text(config, args.node))

@@ -41,6 +41,7 @@ from visswarm_fly.errors import InputError
 
 CA = "ca"
 GROUND = "ground"
+ROUTER = "router"  # an optional Zenoh router between the nodes (`keys add --router`)
 CA_COMMON_NAME = "visswarm-fly swarm CA"
 DEFAULT_HOSTS = ("127.0.0.1", "localhost")
 DEFAULT_DAYS = 365
@@ -56,12 +57,12 @@ def agent_name(agent_id: int) -> str:
 
 
 def agent_id_of(node: str) -> int | None:
-    """The id of node name `agent-<id>`, None for `ground`; ValueError for anything else."""
-    if node == GROUND:
+    """The id of node name `agent-<id>`, None for `ground` and `router`; ValueError else."""
+    if node in (GROUND, ROUTER):
         return None
     match = _AGENT.match(node)
     if not match or int(match.group(1)) > MAX_ID:
-        raise ValueError(f"node {node!r} is not 'ground' or 'agent-<1..255>'")
+        raise ValueError(f"node {node!r} is not 'ground', 'router' or 'agent-<1..255>'")
     return int(match.group(1))
 
 
@@ -101,7 +102,7 @@ class KeyDir:
         return self.path / f"{node}.key"
 
     def nodes(self) -> tuple[str, ...]:
-        """Names of the nodes with a certificate here: `ground` first, then agents by id."""
+        """Names of the nodes with a certificate here: `ground`, `router`, agents by id."""
         found = []
         for path in self.path.glob("*.pem"):
             try:
@@ -109,7 +110,8 @@ class KeyDir:
             except ValueError:
                 continue
             found.append(path.stem)
-        return tuple(sorted(found, key=lambda n: (n != GROUND, agent_id_of(n) or 0)))
+        order = {GROUND: 0, ROUTER: 1}
+        return tuple(sorted(found, key=lambda n: (order.get(n, 2), agent_id_of(n) or 0)))
 
 
 # ---------------------------------------------------------------------------- issue
@@ -307,9 +309,14 @@ def issue_nodes(
 
 
 def init_keydir(
-    path: Path, agent_ids: Sequence[int], hosts: Sequence[str], now: dt.datetime, days: int
+    path: Path,
+    agent_ids: Sequence[int],
+    hosts: Sequence[str],
+    now: dt.datetime,
+    days: int,
+    router: bool = False,
 ) -> KeyDir:
-    """A new key directory at `path`: CA, ground station, and agents `agent_ids`."""
+    """A new key directory at `path`: CA, ground station, agents `agent_ids` (and router)."""
     keydir = KeyDir(path)
     if keydir.ca_cert.exists() or keydir.ca_key.exists():
         raise InputError(f"{keydir.ca_cert}: a swarm CA exists already (use `keys add`)")
@@ -317,5 +324,6 @@ def init_keydir(
     ca_key, ca_cert = make_ca(now, days)
     write_private_key(keydir.ca_key, ca_key)
     write_certificate(keydir.ca_cert, ca_cert)
-    issue_nodes(keydir, [GROUND, *(agent_name(k) for k in agent_ids)], hosts, now, days)
+    nodes = [GROUND, *([ROUTER] if router else []), *(agent_name(k) for k in agent_ids)]
+    issue_nodes(keydir, nodes, hosts, now, days)
     return keydir

@@ -20,6 +20,8 @@ What every generated configuration says (the same for every node except its own 
       ground   put               cmd/**, mission
                declare_subscriber  visswarm/<swarm>/**
       both     declare_liveliness_subscriber, liveliness_query  alive/*
+      router   everything under visswarm/<swarm>/** (it forwards every node's traffic:
+               the router's own copy of this policy checks each node it serves)
       any node (egress: what this node may send to a swarm node) everything under
                visswarm/<swarm>/**
 
@@ -43,7 +45,7 @@ from typing import Any
 from visswarm_fly.errors import InputError
 from visswarm_fly.fadar import keys as key_space
 from visswarm_fly.fadar.session import ZenohSettings
-from visswarm_fly.security.keydir import GROUND, KeyDir, agent_id_of, load_private_key
+from visswarm_fly.security.keydir import GROUND, ROUTER, KeyDir, agent_id_of, load_private_key
 from visswarm_fly.security.keyring import load_keyring
 
 ALL_MESSAGES = (
@@ -77,7 +79,9 @@ def acl_policy(swarm: str, nodes: Sequence[str]) -> dict[str, Any]:
     for node in nodes:
         agent_id = agent_id_of(node)
         subjects.append({"id": node, "cert_common_names": [node]})
-        if agent_id is None:
+        if node == ROUTER:
+            own = [_rule(f"{node}-all", ALL_MESSAGES, "ingress", [f"{prefix}/**"])]
+        elif agent_id is None:
             own = [
                 _rule(f"{node}-put", ["put"], "ingress",
                       [f"{prefix}/cmd/**", key_space.mission_key(swarm)]),
@@ -175,11 +179,16 @@ def node_config(
     swarm: str = key_space.DEFAULT_SWARM,
     verify_names: bool = True,
     now: dt.datetime | None = None,
+    mode: str | None = None,
 ) -> dict[str, Any]:
-    """`node`'s whole Zenoh config (peer mode) as a JSON-able dict."""
+    """`node`'s whole Zenoh config as a JSON-able dict. `mode`: peer (default), client
+    (of a router), or router (the default for node `router`)."""
+    mode = mode or ("router" if node == ROUTER else "peer")
+    if mode not in ("peer", "client", "router"):
+        raise InputError(f"--mode: {mode!r} is not peer, client or router")
     sections = secure_sections(keydir, node, swarm, verify_names, now)
     return {
-        "mode": "peer",
+        "mode": mode,
         "listen": {"endpoints": list(check_endpoints(listen, "--listen"))},
         "connect": {
             "endpoints": list(check_endpoints(connect, "--connect")),

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import datetime as dt
 import ipaddress
+import json
 import stat
 from pathlib import Path
 
@@ -143,6 +144,7 @@ def test_a_router_key_and_its_config(tmp_path: Path) -> None:
     out = tmp_path / "router.json5"
     argv = ["zenoh-config", str(directory), "--node", "router", "-o", str(out)]
     assert keys(*argv, "--listen", "tls/127.0.0.1:7447") == 0
-    text = out.read_text()
-    assert '"mode": "router"' in text and '"cert_common_names": [\n        "router"' in text
+    config = json.loads(out.read_text().split("\n", 3)[3])  # after the 3 comment lines
+    assert config["mode"] == "router"
+    assert {"id": "router", "cert_common_names": ["router"]} in config["access_control"]["subjects"]
     assert keys("add", str(directory)) == 2  # neither --ids nor --router

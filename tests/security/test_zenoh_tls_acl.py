@@ -330,3 +330,20 @@ def test_through_a_router_its_acl_checks_each_node(
     assert forge_then_mark(b"marker-1") and forge_then_mark(b"marker-2")
     for key in forged:
         assert not ground.got(key, b"forged") and not agent3.got(key, b"forged"), key
+
+
+@pytest.mark.parametrize("verify_names", [True, False])
+def test_the_listener_must_be_named_in_its_certificate(
+    base: int, nodes: list[Node], tmp_path: Path, verify_names: bool
+) -> None:
+    """Certificates naming only 10.9.9.9: connecting to 127.0.0.1 fails the name check,
+    unless it is turned off (`--no-verify-names`)."""
+    keydir = init_keydir(tmp_path / "keys", [1], ["10.9.9.9"], NOW, 365)
+    ground = Node(secured(keydir, base, 0, verify_names=verify_names))
+    nodes.append(ground)
+    agent = Node(secured(keydir, base, 1, verify_names=verify_names))
+    nodes.append(agent)
+    joined = wait_for(
+        lambda: ground.peers() == 1 and agent.peers() == 1, 10.0 if verify_names else JOIN
+    )
+    assert joined is not verify_names

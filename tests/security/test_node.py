@@ -93,3 +93,18 @@ def test_zenoh_settings_keep_the_loopback_layout_on_tls(keydir: KeyDir) -> None:
     settings = node.zenoh_settings(loopback_settings(47000, 2, 3))
     assert settings.listen == ("tls/127.0.0.1:47002",)
     assert settings.connect == tuple(f"tls/127.0.0.1:{47000 + k}" for k in (0, 1, 3))
+
+
+def test_a_drones_directory_is_enough(keydir: KeyDir, tmp_path: Path) -> None:
+    """What docs/flight.md puts on drone 3: ca.pem, every certificate, its own key only."""
+    drone = KeyDir(tmp_path / "drone")
+    drone.path.mkdir()
+    for pem in keydir.path.glob("*.pem"):
+        shutil.copy(pem, drone.path / pem.name)
+    shutil.copy(keydir.key("agent-3"), drone.key("agent-3"))
+    node = load_node(drone.path, "agent-3", S, NOW)
+    assert set(node.guard.keyring.keys) == {"ground", "agent-1", "agent-2", "agent-3"}
+    settings = node.zenoh_settings(loopback_settings(47000, 3, 3))
+    assert (
+        str(drone.key("agent-3").resolve()) in dict(settings.config_overrides)["transport/link/tls"]
+    )

@@ -8,7 +8,8 @@ What every generated configuration says (the same for every node except its own 
   on both the listening and the connecting side, `enable_mtls` (a listener demands a
   client certificate signed by the CA), and `verify_name_on_connect` (the listener's
   certificate must name the host connected to: node certificates carry the hosts of
-  `keys init --host`, by default 127.0.0.1 and localhost).
+  `keys init --host`, by default 127.0.0.1 and localhost), and
+  `close_link_on_expiration` (a link ends when the remote certificate expires).
 - `scouting/multicast/enabled: false`.
 - `access_control`: enabled, default deny, one subject per node (its certificate common
   name). The policy is the swarm's, identical on every node, so that every RECEIVER
@@ -127,6 +128,7 @@ def tls_section(keydir: KeyDir, node: str, verify_names: bool = True) -> dict[st
         "connect_private_key": key,
         "enable_mtls": True,
         "verify_name_on_connect": verify_names,
+        "close_link_on_expiration": True,  # an expired certificate ends its link, too
     }
 
 

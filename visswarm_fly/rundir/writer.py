@@ -37,6 +37,11 @@ class RunWriter:
 
     `agent_ids` are all the agents of the mission (the summary's `agents` count, and the
     ids assumed by `add_metrics` when it is given no ids).
+
+    `final_com` (summary) is defined here once for the simulator and for flight: the centre
+    of mass of every agent's last known position (from trajectory or metrics rows), so an
+    agent that landed early still counts where it stands. It is NOT the com of the last
+    metrics row, which holds only the agents still in the swarm.
     """
 
     def __init__(self, out_dir: Path | str, mission_name: str, agent_ids: Sequence[int]) -> None:
@@ -56,7 +61,9 @@ class RunWriter:
         self._count_davgmin = 0
         self._last_t = 0.0
         self._first_t: float | None = None
-        self._final_com: FloatArray | None = None
+        # Last known position of each agent, indexed by id (nan: never seen).
+        self._last_position: FloatArray = np.full((max(self.agent_ids, default=0) + 1, 3), np.nan)
+        self._seen = np.zeros(self._last_position.shape[0], dtype=bool)
         self._steps: list[dict[str, Any]] = []
         self._closed = False
 
@@ -87,6 +94,7 @@ class RunWriter:
                 for i, a, b in zip(row_ids.tolist(), p.tolist(), v.tolist(), strict=True)
             )
             self._trajectory.write(rows.encode("ascii"))
+        self._note_positions(row_ids, p)
         self._note_time(t)
 
     def add_metrics(
@@ -117,8 +125,9 @@ class RunWriter:
             self._note_time(t)
             return None
         now, close = metrics.metrics_and_close_pairs(p, v, SAFETY_DISTANCE, candidates)
+        row_ids = np.asarray(self.agent_ids if ids is None else ids, dtype=np.int64)
+        self._note_positions(row_ids, p)
         if len(close):
-            row_ids = np.asarray(self.agent_ids if ids is None else ids, dtype=np.int64)
             for i, j in close.tolist():
                 a, b = int(row_ids[i]), int(row_ids[j])
                 self._close_pairs.add((min(a, b), max(a, b)))
@@ -127,7 +136,6 @@ class RunWriter:
         if math.isfinite(now.davgmin):
             self._sum_davgmin += now.davgmin
             self._count_davgmin += 1
-        self._final_com = now.com
         vx, vy, vz = now.velocity.tolist()
         cx, cy, cz = now.com.tolist()
         self._metrics.write(
@@ -154,6 +162,28 @@ class RunWriter:
         if name:
             entry["name"] = name
         self._steps.append(entry)
+
+    def _note_positions(self, ids: npt.NDArray[np.int64], positions: FloatArray) -> None:
+        """Remember the latest position of each agent in `ids` (for `final_com`)."""
+        if ids.shape[0] != positions.shape[0] or ids.shape[0] == 0:
+            return
+        if ids.min() < 0:
+            return  # not an agent id: nothing to remember
+        top = int(ids.max())
+        if top >= self._last_position.shape[0]:  # an id beyond the mission's: grow
+            grown = np.full((top + 1, 3), np.nan)
+            grown[: self._last_position.shape[0]] = self._last_position
+            self._last_position = grown
+            self._seen = np.concatenate([self._seen, np.zeros(top + 1 - self._seen.shape[0], bool)])
+        self._last_position[ids] = positions
+        self._seen[ids] = True
+
+    @property
+    def final_com(self) -> FloatArray | None:
+        """Centre of mass (local ENU, m) of every agent's last known position; None if none."""
+        if not self._seen.any():
+            return None
+        return np.asarray(self._last_position[self._seen].mean(axis=0), dtype=np.float64)
 
     def _note_time(self, t: float) -> None:
         if self._first_t is None:
@@ -187,8 +217,8 @@ class RunWriter:
             "steps_fired": self._steps,
             "final_com": (  # a non-finite coordinate (a bad last pose) as null: valid JSON
                 None
-                if self._final_com is None
-                else [round(c, 4) if math.isfinite(c) else None for c in self._final_com.tolist()]
+                if (final_com := self.final_com) is None
+                else [round(c, 4) if math.isfinite(c) else None for c in final_com.tolist()]
             ),
             "version": __version__,
         }

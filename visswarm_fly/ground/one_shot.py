@@ -15,6 +15,7 @@ from typing import Any
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.messages import Command, Status, decode_status, encode_command
 from visswarm_fly.fadar.session import ZenohSettings, open_session
+from visswarm_fly.ground.network_hint import nobody_seen
 from visswarm_fly.ground.status_table import HEADER, agent_row
 
 
@@ -51,7 +52,8 @@ async def one_shot(args: argparse.Namespace, settings: ZenohSettings) -> int:
             for agent_id in sorted(statuses):
                 print(agent_row(agent_id, statuses[agent_id], None, None))
             if not statuses:
-                print("no agent answered")
+                silent = f"no agent answered within {args.wait:g} s"
+                print(nobody_seen(silent, args.swarm, settings))
             return 0 if statuses else 1
         await asyncio.sleep(min(1.0, args.wait / 2))  # let the agents' statuses arrive
         fields: dict[str, Any] = {}
@@ -91,7 +93,8 @@ async def one_shot(args: argparse.Namespace, settings: ZenohSettings) -> int:
                 print(f"agent {agent_id}: {args.mission_command} {verdict} {ack.reason}".rstrip())
                 ok = ok and ack.accepted
         if not expected:
-            print(f"{args.mission_command} sent; no agent status seen")
+            print(nobody_seen(f"{args.mission_command} sent; no agent status seen", args.swarm,
+                              settings))  # fmt: skip
         return 0 if ok else 1
     finally:
         await asyncio.to_thread(session.close)

@@ -151,7 +151,10 @@ class CommandChannel:
     ground-station silence failsafe watches `last_heard`, the monotonic time of the last
     accepted command). Dropped and counted in `dropped[reason]`: undecodable, invalid,
     non-finite, wrong version, a target that does not match the key or us, a sequence
-    number not newer than the last one from the same sender (`out_of_order`), a stamp
+    number not newer than the last one from the same sender on the same key
+    (`out_of_order`: one sequence per sender and key, because Zenoh delivers each
+    subscriber's samples on its own thread, so cmd/<id>, cmd/all and mission may
+    overtake each other even when they were put in order), a stamp
     older than `max_age` s (`stale`), and commands arriving while the queue is full.
     """
 
@@ -176,7 +179,7 @@ class CommandChannel:
         self.queue: asyncio.Queue[Command] = asyncio.Queue(maxsize=queue_size)
         self.dropped: Counter[str] = Counter()
         self.last_heard: float | None = None
-        self._last_seq: dict[str, int] = {}
+        self._last_seq: dict[tuple[str, str], int] = {}  # (sender, key) -> seq
         self._declared: list[Any] = []
 
     def start(self) -> None:
@@ -212,7 +215,7 @@ class CommandChannel:
         if self.queue.full():
             self.dropped["overflow"] += 1
             return None
-        self._last_seq[command.sender] = command.seq
+        self._last_seq[(command.sender, key)] = command.seq
         self.last_heard = received
         self.queue.put_nowait(command)
         return command
@@ -227,7 +230,7 @@ class CommandChannel:
                 raise MessageError("invalid", f"target {command.target} on cmd/all")
         elif command.target != self.own_id:
             raise MessageError("unknown_id", f"target {command.target} on {key}")
-        last = self._last_seq.get(command.sender)
+        last = self._last_seq.get((command.sender, key))
         if last is not None and command.seq <= last:
             raise MessageError("out_of_order", f"seq {command.seq} after {last}")
         if self.max_age is not None and self.wall() - command.stamp > self.max_age:

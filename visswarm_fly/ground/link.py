@@ -1,10 +1,13 @@
 """The ground station's side of Zenoh: poses and status in, commands and heartbeats out.
 
 Everything received is validated and either stored or dropped and counted, exactly like on
-the agents (the same `NeighbourTable` and decoders). Commands go out with congestion
-control BLOCK and priority REAL_TIME (a land command must not be dropped), sequence
-numbers start at the wall-clock millisecond so that a restarted ground station (or a
-one-shot `mission land`) is never taken for a replay by the agents.
+the agents (the same `NeighbourTable` and decoders). Commands AND the mission hand-out go
+out with congestion control BLOCK and priority REAL_TIME (a land command must not be
+dropped): they share one sequence number per sender, which the agents check in order, so
+they must share one priority too, or a heartbeat overtakes a hand-out put just before it
+and the agent drops the hand-out as `out_of_order`. Sequence numbers start at the
+wall-clock millisecond so that a restarted ground station (or a one-shot `mission land`)
+is never taken for a replay by the agents.
 """
 
 from __future__ import annotations
@@ -177,7 +180,9 @@ class GroundLink:
         return [self.send(kind, agent_id, **fields) for agent_id in agents]
 
     def hand_out_mission(self, text: str) -> Command:
-        """Put the mission file's text on the mission key (agents take it on the ground)."""
+        """Put the mission file's text on the mission key (agents take it on the ground).
+
+        Same priority as every command: one sequence, one queue, received in order."""
         import zenoh
 
         self._seq += 1
@@ -194,7 +199,7 @@ class GroundLink:
             keys.mission_key(self.swarm),
             encode_command(command),
             congestion_control=zenoh.CongestionControl.BLOCK,
-            priority=zenoh.Priority.DATA_HIGH,
+            priority=zenoh.Priority.REAL_TIME,
         )
         return command
 

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 import yaml
 
+from tests.ground.flight_logs import assert_no_traceback
 from tests.ports import free_port_block
 from visswarm_fly.demo.orchestra import SITL_LISTEN_OFFSET, _zenoh_args
 from visswarm_fly.demo.processes import ProcessGroup
@@ -65,7 +66,12 @@ def test_demo_interrupted_lands_and_leaves_no_process(tmp_path: Path) -> None:
     assert demo.returncode == 1  # not a completed flight
     assert "interrupted" in stderr
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["outcome"] == "aborted" and summary["landed"], stdout
+    assert summary["outcome"] == "aborted" and summary["exit_status"] == 3, stdout
+    # The ground station leaves within seconds; the demo watches the landing to the end.
+    landed_after = "everyone landed and disarmed after the ground station left: yes"
+    assert summary["landed"] or landed_after in stdout, stdout
+    assert "flight safe: yes" in stdout, stdout
+    assert_no_traceback(out)
     commands = [log.read_text().splitlines()[0] for log in (out / "logs").glob("*.log")]
     assert len(commands) == 3  # sitl, agent-1, ground
     assert [p for c in commands for p in _processes_mentioning(c)] == []
@@ -84,6 +90,13 @@ def test_demo_with_three_agents_flies_safely(tmp_path: Path) -> None:
     summary = json.loads((out / "summary.json").read_text())
     assert summary["pairs_below_3m"] == 0 and summary["landed"] and summary["disarmed"]
     assert summary["agents"] == 3 and summary["outcome"] == "completed"
+    assert summary["exit_status"] == 0
+    assert_no_traceback(out)  # no `write to closed file` from late pose callbacks, or any other
+    # Pre-flight, nothing was dropped anywhere (the station's own hand-out included).
+    assert summary["preflight_dropped"] == {"1": {}, "2": {}, "3": {}} or all(
+        not any(d.values()) for d in summary["preflight_dropped"].values()
+    ), summary["preflight_dropped"]
+    assert len(summary["preflight_dropped"]) == 3
     for name in ("trajectory.csv", "metrics.csv", "metrics.png", "mission.yaml"):
         assert (out / name).is_file()
     fired = {s["name"]: s for s in summary["steps_fired"]}

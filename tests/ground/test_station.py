@@ -107,6 +107,7 @@ async def test_ctrl_c_asks_then_holds_and_a_second_one_lands(tmp_path: Path) -> 
     ground_s, agents_s, station, said, commands = await _agents_and_station(base, tmp_path, {})
     try:
         await asyncio.sleep(0.5)
+        station.took_off = True  # as in flight: there is somebody to land
         asked: list[bool] = []
         station.interrupt(lambda: asked.append(True))
         assert asked == [True] and station.paused and not station.landing
@@ -115,7 +116,7 @@ async def test_ctrl_c_asks_then_holds_and_a_second_one_lands(tmp_path: Path) -> 
         assert (keys.cmd_key(SWARM, "all"), "hold") in commands
         station.interrupt(lambda: asked.append(True))  # the second Ctrl-C does not ask
         await asyncio.sleep(0.5)
-        assert asked == [True] and station.landing and station.outcome == "aborted"
+        assert asked == [True] and station.landing and station.interrupted
         assert (keys.cmd_key(SWARM, "all"), "land") in commands
         # Off a terminal there is nobody to ask: the first Ctrl-C lands.
         station2 = MissionStation(MISSION, "", station.link, station.options, said.append)

@@ -127,6 +127,7 @@ def run_demo(mission_path: Path, agents: int, out: Path | None, timeout: float, 
     started = time.monotonic()
     ground: Child | None = None
     ground_code: int | None = None
+    landed_after: bool | None = None  # everyone landed after the ground station had left
     try:
         group.start("sitl", ["sitl", "--count", str(agents), "--base-port", str(mav)])
         for k in range(1, agents + 1):
@@ -160,12 +161,20 @@ def run_demo(mission_path: Path, agents: int, out: Path | None, timeout: float, 
                 *_zenoh_args(zen, 0, agents),
             ],
         )
-        ground_code = _watch(group, ground, started, timeout, interrupts, tty, out)
+        ground_code, asked_to_land = _watch(group, ground, started, timeout, interrupts, tty, out)
+        if asked_to_land and interrupts[0] < 2 and not _summary(out).get("landed", True):
+            print("demo: the ground station has left; waiting for the agents to land "
+                  "(Ctrl-C again: stop now)", file=sys.stderr, flush=True)  # fmt: skip
+            from visswarm_fly.demo.landing_watch import wait_until_down
+
+            landed_after = wait_until_down(
+                mission_file, zen, swarm, 60.0, lambda: interrupts[0] >= 2
+            )
     finally:
         group.stop_all()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
-    return _report(out, ground_code, time.monotonic() - started)
+    return _report(out, ground_code, time.monotonic() - started, landed_after)
 
 
 def _watch(
@@ -176,8 +185,9 @@ def _watch(
     interrupts: list[int],
     tty: bool,
     out: Path,
-) -> int | None:
-    """Wait for the ground station; on timeout or Ctrl-C ask it to land everyone first."""
+) -> tuple[int | None, bool]:
+    """Wait for the ground station; on timeout or Ctrl-C ask it to land everyone first.
+    Returns its exit status (None: it was stopped) and whether it was asked to land."""
     tail = _Tail(out / "ground.log") if tty else None
     asked_to_land = False
     land_deadline = float("inf")
@@ -193,7 +203,7 @@ def _watch(
             asked_to_land, land_deadline = True, time.monotonic() + 30.0
         if interrupts[0] >= 2 or time.monotonic() > land_deadline:
             print("demo: stopping everything now", file=sys.stderr, flush=True)
-            return None
+            return None, asked_to_land
         dead = [c.name for c in group.children if c is not ground and not c.running]
         if dead and not asked_to_land:
             print(
@@ -205,12 +215,21 @@ def _watch(
             asked_to_land, land_deadline = True, time.monotonic() + 30.0
     if tail is not None:
         tail.poll()
-    return ground.process.returncode
+    return ground.process.returncode, asked_to_land
 
 
-def _report(out: Path, ground_code: int | None, elapsed: float) -> int:
+def _summary(out: Path) -> dict[str, Any]:
     path = out / "summary.json"
     summary: dict[str, Any] = json.loads(path.read_text()) if path.exists() else {}
+    return summary
+
+
+def _report(
+    out: Path, ground_code: int | None, elapsed: float, landed_after: bool | None = None
+) -> int:
+    summary = _summary(out)
+    if landed_after:  # the demo saw the landing the ground station left before
+        summary = {**summary, "landed": True, "disarmed": True}
     safe, problems = verdict(summary) if summary else (False, ["no summary.json written"])
     keys = (
         "mission",
@@ -227,6 +246,9 @@ def _report(out: Path, ground_code: int | None, elapsed: float) -> int:
     )
     print(f"run directory: {out}")
     print(json.dumps({k: summary[k] for k in keys if k in summary}, indent=2))
+    if landed_after is not None:
+        after = "yes" if landed_after else "NO"
+        print(f"everyone landed and disarmed after the ground station left: {after}")
     print(f"flight safe: {'yes' if safe else 'NO'}" + ("" if safe else f" ({'; '.join(problems)})"))
     print(f"demo took {elapsed:.0f} s; logs in {out / 'logs'}", flush=True)
     return 0 if safe and ground_code == 0 else 1

@@ -26,6 +26,7 @@ from visswarm_fly.fadar.messages import (
     Command,
     MessageError,
     Status,
+    decode_command,
     decode_status,
     encode_command,
     mission_text_hash,
@@ -34,6 +35,8 @@ from visswarm_fly.fadar.neighbour_table import Neighbour, NeighbourTable
 from visswarm_fly.mission.schema import Mission
 
 PoseListener = Callable[[Neighbour], None]
+StatusListener = Callable[[Status], None]
+CommandListener = Callable[[Command, bool], None]  # (command, sent by this link)
 
 
 @dataclass(frozen=True)
@@ -64,6 +67,9 @@ class GroundLink:
         self.alive: set[int] = set()
         self.dropped: Counter[str] = Counter()  # status and liveliness problems
         self.pose_listeners: list[PoseListener] = []
+        self.status_listeners: list[StatusListener] = []
+        # Every command that reaches the swarm: our own (True) and other processes' (False).
+        self.command_listeners: list[CommandListener] = []
         self._seq = int(time.time() * 1000)
         self._declared: list[Any] = []
         self._heartbeat: asyncio.Task[None] | None = None
@@ -71,7 +77,10 @@ class GroundLink:
     # ------------------------------------------------------------------ set-up
 
     def start(self, heartbeat_hz: float | None = 2.0) -> None:
-        """Subscribe poses, status and liveliness; start the keep-alive heartbeat (None: off)."""
+        """Subscribe poses, status, liveliness and other processes' commands (cmd/*,
+        mission); start the keep-alive heartbeat (None: off)."""
+        import zenoh
+
         loop = self.loop
 
         def on_pose(sample: Any) -> None:
@@ -86,23 +95,45 @@ class GroundLink:
             key, _, gone = sample_parts(sample)
             hand_over(loop, self._on_alive, key, not gone)
 
+        def on_command(sample: Any) -> None:
+            key, payload, gone = sample_parts(sample)
+            if not gone:
+                hand_over(loop, self._on_command, key, payload)
+
         liveliness = self.session.liveliness()
+        remote = zenoh.Locality.REMOTE  # our own commands are noted when sent
         self._declared = [
             self.session.declare_subscriber(keys.pose_all(self.swarm), on_pose),
             self.session.declare_subscriber(keys.status_all(self.swarm), on_status),
             liveliness.declare_subscriber(keys.alive_all(self.swarm), on_alive, history=True),
+            self.session.declare_subscriber(
+                keys.cmd_key(self.swarm, keys.ALL).rsplit("/", 1)[0] + "/*",  # cmd/<id>, cmd/all
+                on_command,
+                allowed_origin=remote,
+            ),
+            self.session.declare_subscriber(
+                keys.mission_key(self.swarm), on_command, allowed_origin=remote
+            ),
         ]
         if heartbeat_hz:
             self._heartbeat = loop.create_task(self._beat(1.0 / heartbeat_hz))
+
+    def stop_input(self) -> None:
+        """Undeclare every subscriber and forget the listeners: nothing received reaches
+        the caller any more (call before closing what the listeners write to)."""
+        for entity in reversed(self._declared):
+            with contextlib.suppress(Exception):
+                entity.undeclare()
+        self._declared = []
+        self.pose_listeners.clear()
+        self.status_listeners.clear()
+        self.command_listeners.clear()
 
     def close(self) -> None:
         if self._heartbeat is not None:
             self._heartbeat.cancel()
             self._heartbeat = None
-        for entity in reversed(self._declared):
-            with contextlib.suppress(Exception):
-                entity.undeclare()
-        self._declared = []
+        self.stop_input()
 
     async def _beat(self, period: float) -> None:
         while True:
@@ -136,6 +167,18 @@ class GroundLink:
             self.dropped["invalid"] += 1
             return
         self.statuses[agent_id] = ReceivedStatus(status, received)
+        for listener in self.status_listeners:
+            listener(status)
+
+    def _on_command(self, key: str, payload: bytes) -> None:
+        """Another process's command (a one-shot `mission land`, another ground station)."""
+        try:
+            command = decode_command(payload)
+        except MessageError as error:
+            self.dropped[f"cmd_{error.reason}"] += 1
+            return
+        for listener in self.command_listeners:
+            listener(command, False)
 
     def _on_alive(self, key: str, alive: bool) -> None:
         try:
@@ -170,7 +213,12 @@ class GroundLink:
             congestion_control=zenoh.CongestionControl.BLOCK,
             priority=zenoh.Priority.REAL_TIME,
         )
+        self._noted(command)
         return command
+
+    def _noted(self, command: Command) -> None:
+        for listener in self.command_listeners:
+            listener(command, True)
 
     def send_to(self, kind: str, agents: Iterable[int], **fields: Any) -> list[Command]:
         """One command for `agents`: a single cmd/all when that is every mission agent."""
@@ -201,6 +249,7 @@ class GroundLink:
             congestion_control=zenoh.CongestionControl.BLOCK,
             priority=zenoh.Priority.REAL_TIME,
         )
+        self._noted(command)
         return command
 
     # ------------------------------------------------------------------ views

@@ -15,6 +15,7 @@ from typing import Any
 from visswarm_fly.errors import InputError
 from visswarm_fly.fadar.session import ZenohSettings, open_session
 from visswarm_fly.ground.link import GroundLink
+from visswarm_fly.ground.network_hint import nobody_seen
 from visswarm_fly.ground.station import MissionStation, StationOptions
 from visswarm_fly.mission.loader import load_mission
 
@@ -66,7 +67,14 @@ async def run_mission(args: argparse.Namespace, settings: ZenohSettings) -> int:
     link: GroundLink | None = None
     try:  # from here on the session is closed whatever happens (see fadar.session)
         link = GroundLink(session, args.swarm, mission, loop)
-        options = StationOptions(out_dir=out, ready_timeout=args.ready_timeout, table=tty)
+        hint = nobody_seen(
+            f"no agent was seen within --ready-timeout {args.ready_timeout:g} s",
+            args.swarm,
+            settings,
+        )
+        options = StationOptions(
+            out_dir=out, ready_timeout=args.ready_timeout, table=tty, nobody_hint=hint
+        )
         station = MissionStation(mission, text, link, options, say)
         interactive = tty and sys.stdin.isatty()
         ask = (lambda: _ask_in_thread(loop, station)) if interactive else None
@@ -83,7 +91,6 @@ async def run_mission(args: argparse.Namespace, settings: ZenohSettings) -> int:
             link.close()
         await asyncio.to_thread(session.close)
         say.close()
-    summary = getattr(station, "summary", {})
     print(f"run directory: {out}")
-    print(json.dumps(summary, indent=2))
+    print(json.dumps(station.summary, indent=2))
     return code

@@ -12,9 +12,18 @@ Phases, each with a timeout (a phase that fails lands everyone and ends with sta
    agents in the air; after the last step, wait until `sim.duration` and land everyone;
 6. wait until everyone has landed, close the run directory.
 
-Throughout, a heartbeat goes to cmd/all at 2 Hz (the agents' ground-silence failsafe).
-Ctrl-C (`interrupt()`) pauses the steps and asks whether to land or hold; a second one
-lands everyone at once. Not on a terminal, the first Ctrl-C (or SIGTERM) lands.
+Throughout, a heartbeat goes to cmd/all at 2 Hz (the agents' ground-silence failsafe), and
+every command that reaches the swarm (ours, another process's on cmd/*, an agent's own
+failsafe) goes into the flight record (`ground.record`) with the agents' answers; a
+`land` or `abort` for all from another process ends the mission (everyone lands).
+
+Ctrl-C on a terminal (`interrupt()`) pauses the steps and asks whether to land or hold.
+Landing on an interrupt (the answer "land", the next Ctrl-C, SIGTERM, or the first Ctrl-C
+off a terminal) commands land, watches the landing for `stop_grace` s, writes the run
+directory and returns: the station leaves within 5 s even when vehicles cannot land (they
+keep landing on the command; one that missed it holds and lands on the agents' own
+ground-silence failsafe). A Ctrl-C while it is leaving (or while it asks) leaves at once.
+Phases that fail before take-off land nobody and do not wait for agents never seen.
 """
 
 from __future__ import annotations
@@ -29,9 +38,11 @@ from typing import Any
 
 import numpy as np
 
+from visswarm_fly.fadar.messages import Command, Status
 from visswarm_fly.fadar.neighbour_table import Neighbour
 from visswarm_fly.ground import plan
 from visswarm_fly.ground.link import GroundLink
+from visswarm_fly.ground.record import FlightRecord, exit_status, outcome
 from visswarm_fly.ground.status_table import agent_row, render
 from visswarm_fly.mission.schema import Mission, Step
 from visswarm_fly.rundir.writer import RunWriter
@@ -57,6 +68,8 @@ class StationOptions:
     tick_hz: float = 10.0  # step triggers and metrics rows
     table: bool = False  # draw the live table (a terminal)
     status_max_age: float = 2.0  # s, an older status counts as missing
+    stop_grace: float = 3.0  # s to watch the landing after an interrupt before leaving
+    nobody_hint: str = "no agent was seen"  # the line when no agent was ever seen
 
 
 class MissionStation:
@@ -82,12 +95,22 @@ class MissionStation:
         self.phase = "starting"
         self.paused = False
         self.landing = False
+        self.took_off = False  # a takeoff was sent: from now on everyone must land
+        self.failed = False  # a phase failed
+        self.interrupted = False  # Ctrl-C / SIGTERM landed everyone
+        self.stop_at: float | None = None  # monotonic s of that interrupt
+        self.hurry = False  # leave at once (a further Ctrl-C)
         self.outcome = "completed"
+        self.record = FlightRecord()
+        self.preflight_dropped: dict[str, dict[str, int]] = {}
         self.sequencer = StepSequencer(mission.steps)
         self._interrupts = 0
         self.question: str | None = None  # the Ctrl-C question while it waits for an answer
         self._last_table = 0.0
+        self.summary: dict[str, Any] = {}
         link.pose_listeners.append(self._record)
+        link.status_listeners.append(self._on_status)
+        link.command_listeners.append(self._on_command)
 
     def say(self, text: str) -> None:
         self.events.append(f"{time.strftime('%H:%M:%S')} {text}")
@@ -113,6 +136,38 @@ class MissionStation:
 
     def mission_time(self) -> float:
         return 0.0 if self.t0 is None else time.monotonic() - self.t0
+
+    def _t(self) -> float | None:
+        return None if self.t0 is None else time.monotonic() - self.t0
+
+    def seen(self) -> set[int]:
+        """Agents heard from at all (liveliness, status or pose)."""
+        link = self.link
+        return {
+            i
+            for i in self.ids
+            if i in link.alive or i in link.statuses or link.poses.latest(i) is not None
+        }
+
+    # ------------------------------------------------------------------ the record
+
+    def _on_command(self, command: Command, own: bool) -> None:
+        entry = self.record.command(command, own, self._t(), self.phase)
+        if entry is None:
+            return
+        fields = "".join(f" {k}={v}" for k, v in entry.fields.items() if k != "mission_hash")
+        origin = "" if own else " (another process)"
+        self.say(f"command {command.kind}{fields} to {command.target} from "
+                 f"{command.sender}{origin}, seq {command.seq}")  # fmt: skip
+        ends = command.kind in ("land", "abort") and command.target == "all"
+        if ends and not own and not self.landing:
+            self.say(f"{command.kind} for all from {command.sender}: the mission ends")
+            self.landing = True
+            self.paused = True
+
+    def _on_status(self, status: Status) -> None:
+        for line in self.record.status(status, self._t(), self.phase):
+            self.say(line)
 
     # ------------------------------------------------------------------ recording
 
@@ -177,6 +232,8 @@ class MissionStation:
         deadline = time.monotonic() + timeout
         last: list[str] = []
         while True:
+            if self.hurry:
+                raise PhaseFailed(f"{what}: left at once")
             if self.landing and what != "landing":
                 raise PhaseFailed("landing requested")
             last = problems()
@@ -214,9 +271,14 @@ class MissionStation:
             self.writer = RunWriter(o.out_dir, self.mission.name, self.ids)
             await self._fly_steps()
         except PhaseFailed as error:
-            self.outcome = "aborted" if self.landing else "failed"
-            self.say(f"{error}: landing everyone")
-        if not self.landing:
+            self.failed = not self.landing  # else an interrupt or an operator's land
+            if not self.took_off:
+                self.say(f"{error}: nobody took off")
+                if not self.seen():
+                    self.say(self.options.nobody_hint)
+            elif not self.landing:
+                self.say(f"{error}: landing everyone")
+        if self.took_off and not self.landing:
             self.land_all()
         return await self._finish()
 
@@ -235,6 +297,8 @@ class MissionStation:
             o.ready_timeout,
             every=hand_out,
         )
+        self._note_preflight_drops()
+        self.took_off = True
         self.link.send_to("takeoff", self.ids, altitude=self.mission.flight.takeoff_altitude)
         await self.wait_for(
             "taking off",
@@ -253,6 +317,15 @@ class MissionStation:
             ),
             o.start_timeout,
         )
+
+    def _note_preflight_drops(self) -> None:
+        """Every agent's drop counters when all are ready: all 0 on a healthy network."""
+        self.preflight_dropped = {
+            str(i): dict(s.dropped) for i, s in self.statuses().items() if s is not None
+        }
+        nonzero = {i: d for i, d in self.preflight_dropped.items() if any(d.values())}
+        if nonzero:
+            self.say(f"pre-flight drop counters not 0: {nonzero}")
 
     def _failing_or(self, wanted: frozenset[str]) -> Callable[[], list[str]]:
         """Problems until every agent is in `wanted`; an agent back on the ground fails at once."""
@@ -293,10 +366,11 @@ class MissionStation:
             self.link.send_to(send.kind, send.agents, **send.fields)
 
     def _everyone_down(self) -> bool:
-        """Every agent is idle on the ground again, and disarmed (the autopilot disarms
-        a few seconds after touch-down)."""
+        """Every agent ever seen is idle on the ground again, and disarmed (the autopilot
+        disarms a few seconds after touch-down)."""
+        seen = sorted(self.seen())
         statuses = self.statuses()
-        landed = plan.state_problems(self.ids, statuses, plan.DONE_STATES)
+        landed = plan.state_problems(seen, statuses, plan.DONE_STATES)
         armed = any(s is not None and s.armed for s in statuses.values())
         return not landed and not armed and not self.airborne()
 
@@ -315,25 +389,49 @@ class MissionStation:
             return []
         return [
             "not everyone down",
-            *plan.state_problems(self.ids, self.statuses(), plan.DONE_STATES),
+            *plan.state_problems(sorted(self.seen()), self.statuses(), plan.DONE_STATES),
         ]
 
     async def _finish(self) -> int:
-        try:
-            await self.wait_for(
-                "landing", self._landing_problems, self.options.land_timeout, self._sample_metrics
+        landed = not self.took_off  # nobody took off: nobody to land
+        if self.took_off and not self.hurry:
+            timeout = self.options.land_timeout
+            if self.stop_at is not None:  # interrupted: watch the landing a moment, then leave
+                timeout = max(0.0, self.stop_at + self.options.stop_grace - time.monotonic())
+            try:
+                await self.wait_for(
+                    "landing", self._landing_problems, timeout, self._sample_metrics
+                )
+                landed = True
+            except PhaseFailed as error:
+                self.say(str(error))
+        if self.took_off and not landed and self.stop_at is not None:
+            f = self.mission.flight
+            self.say(
+                "leaving while agents land: land was commanded; an agent that missed it "
+                f"holds after {f.ground_hold_after:g} s and lands after "
+                f"{f.ground_land_after:g} s of ground-station silence"
             )
-            landed = True
-        except PhaseFailed as error:
-            self.say(str(error))
-            landed = False
         self.show(force=True)
+        self.outcome = outcome(self.record, self.failed, self.interrupted)
+        code = exit_status(self.outcome, landed)
+        self.say(f"outcome: {self.outcome} (exit status {code})")
+        self.link.stop_input()  # no callback may reach the writer once it is closed
+        self.summary = self._close_run_directory(landed, code)
+        return code
+
+    def _close_run_directory(self, landed: bool, code: int) -> dict[str, Any]:
         statuses = self.statuses()
         extra = {
             "source": "flight",
             "outcome": self.outcome,
+            "exit_status": code,
             "landed": landed,
             "disarmed": all(s is not None and not s.armed for s in statuses.values()),
+            "interrupted": self.interrupted,
+            "commands": self.record.as_json(),
+            "commands_left_out": self.record.left_out,
+            "preflight_dropped": self.preflight_dropped,
             "ground_dropped": dict(self.link.poses.dropped + self.link.dropped),
             "agent_errors": {
                 str(i): s.last_error for i, s in statuses.items() if s is not None and s.last_error
@@ -343,26 +441,43 @@ class MissionStation:
             },
         }
         writer = self.writer or RunWriter(self.options.out_dir, self.mission.name, self.ids)
-        summary = writer.close(extra)
-        self.summary = summary
-        ok = self.outcome == "completed" and landed
-        return 0 if ok else 1
+        return writer.close(extra, plots=not self.hurry)
 
     # ------------------------------------------------------------------ interrupts
 
     def interrupt(self, ask: Callable[[], None] | None) -> None:
-        """Ctrl-C: first pauses and `ask()`s land or hold (or lands without `ask`); second lands."""
+        """Ctrl-C / SIGTERM. On a terminal (`ask`) the first pauses and asks land or hold;
+        otherwise, or at the next one, land everyone and leave (`stop`); once leaving (or
+        while asking), leave at once."""
         self._interrupts += 1
-        if self._interrupts >= 2 or ask is None:
-            self.question = None
-            self.say("interrupted: landing everyone")
-            self.outcome = "aborted"
-            self.land_all()
+        if self.stop_at is not None:
+            self.hurry = True
+            self.say("interrupted again: leaving at once")
             return
-        self.paused = True
-        self.question = "Ctrl-C: [l]and everyone or [h]old? (letter, Enter; Ctrl-C again lands)"
-        self.show(force=True)
-        ask()
+        if self.question is not None:
+            self.question = None
+            self.stop(hurry=True)
+            return
+        if ask is not None and self._interrupts == 1:
+            self.paused = True
+            self.question = "Ctrl-C: [l]and everyone or [h]old? (letter, Enter; Ctrl-C again lands)"
+            self.show(force=True)
+            ask()
+            return
+        self.stop()
+
+    def stop(self, hurry: bool = False) -> None:
+        """Land everyone (if anyone took off) and leave within `stop_grace` s."""
+        self.interrupted = True
+        self.stop_at = time.monotonic()
+        self.hurry = hurry
+        if self.took_off:
+            self.say(f"interrupted: landing everyone, leaving within {self.options.stop_grace:g} s"
+                     " (Ctrl-C again: at once)")  # fmt: skip
+            self.land_all()
+        else:
+            self.landing = True
+            self.say("interrupted: nobody took off, leaving")
 
     def answer(self, text: str) -> None:
         """The pilot's answer to the Ctrl-C question: 'h' holds, anything else lands."""
@@ -372,5 +487,4 @@ class MissionStation:
         if text.strip().lower().startswith("h"):
             self.hold_all()
         else:
-            self.outcome = "aborted"
-            self.land_all()
+            self.stop()

@@ -1,0 +1,52 @@
+"""After an interrupted demo: watch the agents land before stopping them.
+
+The ground station leaves within 5 s of an interrupt (it commands land and writes the run
+directory without waiting for touch-down), so the demo, which owns the vehicles, watches
+the agents' status on Zenoh (connecting to every agent, listening on nothing and sending
+nothing) until every agent is idle and disarmed, or `timeout` s pass, or `give_up()`.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from visswarm_fly.fadar.session import ZenohSettings, open_session
+from visswarm_fly.ground.link import GroundLink
+from visswarm_fly.mission.loader import load_mission
+
+
+def wait_until_down(
+    mission_file: Path,
+    zenoh_base: int,
+    swarm: str,
+    timeout: float,
+    give_up: Callable[[], bool],
+) -> bool:
+    """True once every agent reports idle and disarmed (agent k on tcp/127.0.0.1:base+k)."""
+    return asyncio.run(_until_down(mission_file, zenoh_base, swarm, timeout, give_up))
+
+
+async def _until_down(
+    mission_file: Path, base: int, swarm: str, timeout: float, give_up: Callable[[], bool]
+) -> bool:
+    mission = load_mission(mission_file)
+    settings = ZenohSettings(connect=tuple(f"tcp/127.0.0.1:{base + k}" for k in mission.agent_ids))
+    session: Any = await asyncio.to_thread(open_session, settings)
+    link = GroundLink(session, swarm, mission, asyncio.get_running_loop())
+    link.start(heartbeat_hz=None)
+    try:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline and not give_up():
+            now = time.monotonic()
+            statuses = [link.fresh_status(i, now) for i in mission.agent_ids]
+            if all(s is not None and s.state == "idle" and not s.armed for s in statuses):
+                return True
+            await asyncio.sleep(0.2)
+        return False
+    finally:
+        link.close()
+        await asyncio.to_thread(session.close)

@@ -1,0 +1,220 @@
+"""The flight record: every command that reached the swarm, who sent it, who answered, and
+what the flight's outcome was. Pure: the station feeds it commands and statuses with the
+times; nothing here reads a clock or the network.
+
+What goes in (`entries`, in the order seen):
+
+- every command put on cmd/<id>, cmd/all or mission by this ground station (`own`) or by
+  any other process (a one-shot `mission land` in another terminal, a second ground
+  station): heartbeats are left out (2 Hz keep-alive), a mission hand-out once per text;
+- each agent's acknowledgement of a command (its status carries the `seq` and `kind` of
+  the last command it handled, accepted or refused with the reason);
+- an agent's own failsafe (its state became `failsafe`, with its `last_error` as the
+  reason) and any new `last_error` an agent reports (`agent_error`).
+
+Outcome names and the exit status of `mission run` (`EXIT_STATUS`), first match wins:
+
+    failed              1  a phase failed (agents not ready, a timeout, a refusal)
+    aborted             3  Ctrl-C / SIGTERM at the ground station, or an `abort` from anywhere
+    landed by operator  4  a `land` from another process (e.g. `mission land`)
+    failsafe            5  an agent went into failsafe and was not resumed
+    completed           0  the mission ran to its end (1 instead if not everyone was seen
+                           landed and disarmed)
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+from typing import Any
+
+from visswarm_fly.fadar.messages import Command, Status
+
+MAX_ENTRIES = 2000  # a sender that floods the swarm must not grow the record without bound
+_FIELDS = ("altitude", "position", "direction", "on", "speed")
+
+EXIT_STATUS = {
+    "completed": 0,
+    "failed": 1,
+    "aborted": 3,
+    "landed by operator": 4,
+    "failsafe": 5,
+}
+
+
+@dataclass
+class Entry:
+    """One line of the record. `t`: mission time (s, None before the swarm was on);
+    `stamp`: the sender's unix time (s); `acks`: agent id -> (accepted, reason)."""
+
+    index: int
+    t: float | None
+    stamp: float
+    phase: str
+    sender: str
+    kind: str
+    target: int | str
+    own: bool
+    seq: int | None = None
+    fields: dict[str, Any] = field(default_factory=dict)
+    reason: str = ""
+    acks: dict[int, tuple[bool, str]] = field(default_factory=dict)
+
+    def addressed(self, agent_id: int) -> bool:
+        return self.target == "all" or self.target == agent_id
+
+    def as_json(self) -> dict[str, Any]:
+        data: dict[str, Any] = {
+            "t": None if self.t is None else round(self.t, 3),
+            "stamp": round(self.stamp, 3),
+            "phase": self.phase,
+            "sender": self.sender,
+            "own": self.own,
+            "kind": self.kind,
+            "target": self.target,
+        }
+        if self.seq is not None:
+            data["seq"] = self.seq
+        if self.fields:
+            data["fields"] = self.fields
+        if self.reason:
+            data["reason"] = self.reason
+        if self.seq is not None:
+            data["acks"] = {
+                str(i): {"accepted": ok, "reason": why}
+                for i, (ok, why) in sorted(self.acks.items())
+            }
+        return data
+
+
+class FlightRecord:
+    """Commands, acknowledgements and agents' failsafes of one flight."""
+
+    def __init__(self) -> None:
+        self.entries: list[Entry] = []
+        self.left_out = 0
+        self._hand_outs: set[tuple[str, str]] = set()  # (sender, hash) already recorded
+        self._states: dict[int, str] = {}
+        self._errors: dict[int, str] = {}
+        self._acked: dict[int, tuple[int, str]] = {}  # agent -> (seq, kind) already matched
+
+    def _add(self, entry: Entry) -> Entry | None:
+        if len(self.entries) >= MAX_ENTRIES:
+            self.left_out += 1
+            return None
+        self.entries.append(entry)
+        return entry
+
+    def command(self, command: Command, own: bool, t: float | None, phase: str) -> Entry | None:
+        """Note a command seen on the network (or sent by us); the entry, or None when it
+        is not recorded (a heartbeat, a repeated hand-out, the record full)."""
+        if command.kind == "heartbeat":
+            return None
+        fields = {k: getattr(command, k) for k in _FIELDS if getattr(command, k) is not None}
+        if command.kind == "mission":
+            key = (command.sender, command.mission_hash or "")
+            if key in self._hand_outs:
+                return None
+            self._hand_outs.add(key)
+            fields = {"mission_hash": command.mission_hash}
+        fields = {k: list(v) if isinstance(v, tuple) else v for k, v in fields.items()}
+        return self._add(
+            Entry(
+                len(self.entries),
+                t,
+                command.stamp,
+                phase,
+                command.sender,
+                command.kind,
+                command.target,
+                own,
+                command.seq,
+                fields,
+            )
+        )
+
+    def status(self, status: Status, t: float | None, phase: str) -> list[str]:
+        """Note one agent status: its acknowledgement, a failsafe, a new error. Returns the
+        lines worth logging."""
+        lines: list[str] = []
+        agent = status.id
+        ack = status.ack
+        if ack is not None and self._acked.get(agent) != (ack.seq, ack.kind):
+            self._acked[agent] = (ack.seq, ack.kind)
+            for entry in reversed(self.entries):
+                if entry.seq == ack.seq and entry.kind == ack.kind and entry.addressed(agent):
+                    if agent not in entry.acks:
+                        entry.acks[agent] = (ack.accepted, ack.reason)
+                        verdict = "accepted" if ack.accepted else "refused"
+                        lines.append(
+                            f"agent {agent}: {ack.kind} from {entry.sender} {verdict}"
+                            + (f": {ack.reason}" if ack.reason else "")
+                        )
+                    break
+        before = self._states.get(agent)
+        self._states[agent] = status.state
+        if status.state == "failsafe" and before != "failsafe":
+            reason = status.last_error or "no reason given"
+            self._add(Entry(len(self.entries), t, status.stamp, phase, f"agent-{agent}",
+                            "failsafe", agent, False, reason=reason))  # fmt: skip
+            lines.append(
+                f"agent {agent} in failsafe: {reason}; "
+                f"`visswarm-fly mission resume {agent}` takes it back when it is safe"
+            )
+        elif status.last_error and _shape(status.last_error) != self._errors.get(agent, ""):
+            self._add(Entry(len(self.entries), t, status.stamp, phase, f"agent-{agent}",
+                            "agent_error", agent, False, reason=status.last_error))  # fmt: skip
+            lines.append(f"agent {agent} ({status.state}): {status.last_error}")
+        self._errors[agent] = _shape(status.last_error)
+        return lines
+
+    # ------------------------------------------------------------------ verdicts
+
+    def others(self, kind: str) -> list[Entry]:
+        """Commands of `kind` that another process sent."""
+        return [e for e in self.entries if e.kind == kind and not e.own and e.seq is not None]
+
+    def unresolved_failsafes(self) -> list[int]:
+        """Agents whose last failsafe was not followed by an accepted `resume`."""
+        agents: list[int] = []
+        for entry in self.entries:
+            if entry.kind != "failsafe":
+                continue
+            agent = int(entry.target)
+            resumed = any(
+                e.kind == "resume" and e.acks.get(agent, (False, ""))[0]
+                for e in self.entries[entry.index + 1 :]
+            )
+            if resumed:
+                agents = [a for a in agents if a != agent]
+            elif agent not in agents:
+                agents.append(agent)
+        return agents
+
+    def as_json(self) -> list[dict[str, Any]]:
+        return [entry.as_json() for entry in self.entries]
+
+
+def _shape(error: str) -> str:
+    """An error without its numbers: "silent for 5.3 s" and "silent for 5.8 s" are one."""
+    return re.sub(r"[0-9][0-9.]*", "#", error)
+
+
+def outcome(record: FlightRecord, failed: bool, interrupted: bool) -> str:
+    """The flight's outcome name (see the module docstring for the order)."""
+    if failed:
+        return "failed"
+    if interrupted or record.others("abort"):
+        return "aborted"
+    if record.others("land"):
+        return "landed by operator"
+    if record.unresolved_failsafes():
+        return "failsafe"
+    return "completed"
+
+
+def exit_status(name: str, landed: bool) -> int:
+    """`mission run`'s exit status for outcome `name` (a completed flight not seen landed: 1)."""
+    if name == "completed" and not landed:
+        return EXIT_STATUS["failed"]
+    return EXIT_STATUS[name]

@@ -1,6 +1,8 @@
 """SIGTERM and Ctrl-C reach a real `mission run` process while its vehicle cannot land (an
 agent stand-in on real Zenoh that takes off and never comes down): the station commands
-land, writes the run directory and leaves within 5 s; a second Ctrl-C leaves at once."""
+land, writes the run directory and leaves within 5 s; a second Ctrl-C leaves at once.
+With no agent on the network it gives up right after --ready-timeout and says where it
+looked."""
 
 from __future__ import annotations
 
@@ -101,3 +103,32 @@ async def test_a_second_ctrl_c_leaves_at_once(tmp_path: Path) -> None:
     assert "leaving at once" in (out / "ground.log").read_text()
     assert not (out / "metrics.png").exists()  # at once: no plots (`visswarm-fly plot` draws them)
     assert_no_traceback(out)
+
+
+def test_ready_timeout_with_no_agent_gives_up_at_once_and_says_where_it_looked(
+    tmp_path: Path,
+) -> None:
+    path = tmp_path / "mission.yaml"
+    path.write_text(yaml.safe_dump(MISSION))
+    port = free_port_block(2)
+    listen, connect = f"tcp/127.0.0.1:{port}", f"tcp/127.0.0.1:{port + 1}"
+    started = time.monotonic()
+    done = subprocess.run(
+        [sys.executable, "-m", "visswarm_fly.cli", "mission", "run", str(path),
+         "--out", str(tmp_path / "run"), "--ready-timeout", "5", "--swarm", "nobody",
+         "--zenoh-listen", listen, "--zenoh-connect", connect],
+        capture_output=True, text=True, timeout=100,
+    )  # fmt: skip
+    elapsed = time.monotonic() - started
+    # 5 s of waiting plus start-up and the plots on a loaded machine; without the fix it
+    # waited land_timeout (90 s) to land agents it never saw.
+    assert elapsed < 5.0 + 25.0, elapsed
+    assert done.returncode == 1, done.stderr
+    line = done.stderr.strip().splitlines()[-1]
+    assert line.startswith("mission run: failed: no agent was seen within --ready-timeout 5 s")
+    assert "swarm 'nobody'" in line and listen in line and connect in line, line
+    assert "Traceback" not in done.stderr
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert summary["outcome"] == "failed" and summary["exit_status"] == 1
+    assert [c["kind"] for c in summary["commands"]] == ["mission"]  # no takeoff, no land
+    assert "landing ..." not in (tmp_path / "run" / "ground.log").read_text()

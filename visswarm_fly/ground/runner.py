@@ -93,4 +93,7 @@ async def run_mission(args: argparse.Namespace, settings: ZenohSettings) -> int:
         say.close()
     print(f"run directory: {out}")
     print(json.dumps(station.summary, indent=2))
+    if station.outcome != "completed" or code != 0:
+        why = f": {station.ending}" if station.ending else ""
+        print(f"mission run: {station.outcome}{why} (exit status {code})", file=sys.stderr)
     return code

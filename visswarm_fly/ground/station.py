@@ -108,6 +108,7 @@ class MissionStation:
         self.question: str | None = None  # the Ctrl-C question while it waits for an answer
         self._last_table = 0.0
         self.summary: dict[str, Any] = {}
+        self.ending = ""  # one line: why the flight ended the way it did (not completed)
         link.pose_listeners.append(self._record)
         link.status_listeners.append(self._on_status)
         link.command_listeners.append(self._on_command)
@@ -161,7 +162,8 @@ class MissionStation:
                  f"{command.sender}{origin}, seq {command.seq}")  # fmt: skip
         ends = command.kind in ("land", "abort") and command.target == "all"
         if ends and not own and not self.landing:
-            self.say(f"{command.kind} for all from {command.sender}: the mission ends")
+            self.ending = f"{command.kind} for all from {command.sender}: the mission ends"
+            self.say(self.ending)
             self.landing = True
             self.paused = True
 
@@ -272,10 +274,13 @@ class MissionStation:
             await self._fly_steps()
         except PhaseFailed as error:
             self.failed = not self.landing  # else an interrupt or an operator's land
+            if self.failed:
+                self.ending = str(error)
             if not self.took_off:
                 self.say(f"{error}: nobody took off")
                 if not self.seen():
-                    self.say(self.options.nobody_hint)
+                    self.ending = self.options.nobody_hint
+                    self.say(self.ending)
             elif not self.landing:
                 self.say(f"{error}: landing everyone")
         if self.took_off and not self.landing:
@@ -469,6 +474,7 @@ class MissionStation:
     def stop(self, hurry: bool = False) -> None:
         """Land everyone (if anyone took off) and leave within `stop_grace` s."""
         self.interrupted = True
+        self.ending = "interrupted (Ctrl-C or SIGTERM)"
         self.stop_at = time.monotonic()
         self.hurry = hurry
         if self.took_off:

@@ -126,3 +126,57 @@ async def test_ctrl_c_asks_then_holds_and_a_second_one_lands(tmp_path: Path) -> 
         station.link.close()
         ground_s.close()
         agents_s.close()
+
+
+@pytest.mark.asyncio
+async def test_poses_arriving_after_the_run_directory_closed_reach_no_writer(
+    tmp_path: Path,
+) -> None:
+    """Poses keep coming while the station closes its run directory: no callback may
+    write to the closed files (`ValueError: write to closed file` tracebacks)."""
+    from visswarm_fly.fadar.messages import Pose, encode_pose
+    from visswarm_fly.rundir.writer import RunWriter
+
+    base = free_port_block(2)
+    ground_s, agents_s, station, _, _ = await _agents_and_station(base, tmp_path, {})
+    loop = asyncio.get_running_loop()
+    errors: list[dict[str, Any]] = []
+    loop.set_exception_handler(lambda _loop, context: errors.append(context))
+    publisher = agents_s.declare_publisher(keys.pose_key(SWARM, 1))
+    o = MISSION.origin
+
+    async def poses(stop: asyncio.Event) -> None:
+        seq = 0
+        while not stop.is_set():
+            seq += 1
+            pose = Pose(id=1, seq=seq, stamp=time.time(), lat=o.lat, lon=o.lon, alt=o.alt + 10,
+                        vel_ned=(0.0, 0.0, 0.0))  # fmt: skip
+            publisher.put(encode_pose(pose))
+
+            await asyncio.sleep(0.01)
+
+    stop = asyncio.Event()
+    putting = asyncio.create_task(poses(stop))
+    try:
+        deadline = time.monotonic() + 10.0
+        while station.link.poses.latest(1) is None:  # the sessions find each other
+            assert time.monotonic() < deadline
+            await asyncio.sleep(0.05)
+        station.t0 = time.monotonic()  # as after swarm on: poses are recorded
+        station.writer = RunWriter(tmp_path / "run", MISSION.name, MISSION.agent_ids)
+        recorded = station.link.poses.accepted
+        while station.link.poses.accepted < recorded + 5:  # (the first row compiles the writer)
+            assert time.monotonic() < deadline + 30.0
+            await asyncio.sleep(0.05)
+        await station._finish()  # nobody took off: closes the run directory at once
+        await asyncio.sleep(1.0)  # poses still arrive
+    finally:
+        stop.set()
+        await putting
+        loop.set_exception_handler(None)
+        station.link.close()
+        ground_s.close()
+        agents_s.close()
+    assert errors == []
+    rows = (tmp_path / "run" / "trajectory.csv").read_text().splitlines()
+    assert len(rows) > 2  # poses were recorded while the run was open

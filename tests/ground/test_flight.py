@@ -190,7 +190,7 @@ def test_ground_station_killed_agents_hold_then_land(tmp_path: Path) -> None:
         ]  # fmt: skip
         release = _one_shot(["release", "--agents", "1"], zen)
         assert release.returncode == 1
-        assert "agent 1: release refused release only with the swarm on" in release.stdout
+        assert "agent 1: release refused: release only with the swarm on" in release.stdout
     finally:
         group.stop_all()
     # The agents heard the last heartbeat up to 0.5 s before the kill: hold after

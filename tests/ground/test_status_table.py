@@ -22,3 +22,12 @@ def test_rows_and_table() -> None:
     assert lines[0] == "title" and lines[2] == HEADER and lines[3] == row
     assert "dmin 5.5 m" in lines[1] and "0.25 m/s" in lines[1] and "(1.0, 2.0, 3.0)" in lines[1]
     assert "dmin - m" in render("t", [], None, None, None)
+
+
+def test_an_agent_in_failsafe_shows_its_reason_and_the_way_back() -> None:
+    reason = "offboard lost: the autopilot holds (RC mode switch or PX4 failsafe)"
+    status = Status(id=2, seq=1, stamp=1.0, state="failsafe", flight_mode="HOLD", armed=True,
+                    in_air=True, last_error=reason)  # fmt: skip
+    row = agent_row(2, status, None, 0.5)
+    assert row.split()[1] == "failsafe"
+    assert row.endswith(f"{reason} (mission resume 2)")

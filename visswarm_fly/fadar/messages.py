@@ -45,7 +45,7 @@ REASONS = (
 Vec3 = tuple[float, float, float]
 CommandKind = Literal[
     "takeoff", "goto", "swarm", "target", "direction", "release",
-    "speed", "land", "hold", "abort", "heartbeat", "mission",
+    "speed", "land", "hold", "abort", "heartbeat", "mission", "resume",
 ]  # fmt: skip
 COMMAND_KINDS: tuple[str, ...] = CommandKind.__args__  # type: ignore[attr-defined]
 
@@ -59,6 +59,7 @@ _KIND_FIELDS: dict[str, tuple[frozenset[str], frozenset[str]]] = {
     "speed": (frozenset({"on"}), frozenset({"speed"})),
     "mission": (frozenset({"mission_yaml", "mission_hash"}), frozenset()),
     **{k: (frozenset(), frozenset()) for k in ("release", "land", "hold", "abort", "heartbeat")},
+    "resume": (frozenset(), frozenset()),  # back into the swarm from failsafe/hold
 }
 _IDENT = re.compile(r"^[A-Za-z0-9_.\-]{1,32}$")
 

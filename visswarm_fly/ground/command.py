@@ -6,6 +6,7 @@
     visswarm-fly mission release --agents 2,4            [zenoh options]
     visswarm-fly mission land [--agents 1,2]             [zenoh options]
     visswarm-fly mission abort [--agents 1,2]            [zenoh options]
+    visswarm-fly mission resume [K]                      [zenoh options]
 
 Zenoh options (all commands): --swarm NAME, --zenoh-listen EP, --zenoh-connect EP
 (repeatable), --zenoh-config FILE (a Zenoh JSON5 file for routers/TLS; the endpoints
@@ -23,7 +24,7 @@ from visswarm_fly.errors import InputError
 if TYPE_CHECKING:
     from visswarm_fly.fadar.session import ZenohSettings
 
-ONE_SHOT = ("status", "target", "release", "land", "abort")
+ONE_SHOT = ("status", "target", "release", "land", "abort", "resume")
 
 
 def _zenoh_arguments(parser: argparse.ArgumentParser) -> None:
@@ -91,12 +92,22 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "release": "drop agents' targets: they become followers",
         "land": "land agents",
         "abort": "every agent holds, then lands",
+        "resume": "take agents in failsafe or hold back into the swarm (each answers "
+        "accepted, or refused with the reason when it is unsafe); exit 0 if all accepted",
     }
     for name in ONE_SHOT:
         p = sub.add_parser(name, help=helps[name], description=helps[name])
         if name == "target":
             p.add_argument("position", type=float, nargs=3, metavar=("X", "Y", "Z"))
-        if name != "status":
+        if name == "resume":
+            p.add_argument(
+                "agents",
+                nargs="?",
+                type=_agents,
+                metavar="K",
+                help="agent id (default: every agent)",
+            )
+        elif name != "status":
             p.add_argument(
                 "--agents",
                 type=_agents,

@@ -1,8 +1,10 @@
-"""One-shot ground commands to a running swarm: status, target, release, land, abort.
+"""One-shot ground commands to a running swarm: status, target, release, land, abort, resume.
 
 Each opens a Zenoh session, listens for `--wait` seconds (status), or sends one command and
-waits that long for every addressed agent to acknowledge it in its status. Exit status 0
-when every addressed agent answered (and accepted), 1 otherwise.
+waits that long for every addressed agent to acknowledge it in its status, printing each
+answer (`agent K: resume accepted`, `agent K: resume refused: <reason>`). Exit status 0
+when every addressed agent answered and accepted, 1 otherwise. A running `mission run`
+sees these commands on cmd/* and puts them, with the answers, in its flight record.
 """
 
 from __future__ import annotations
@@ -90,7 +92,8 @@ async def one_shot(args: argparse.Namespace, settings: ZenohSettings) -> int:
                 print(f"agent {agent_id}: no acknowledgement")
             else:
                 verdict = "accepted" if ack.accepted else "refused"
-                print(f"agent {agent_id}: {args.mission_command} {verdict} {ack.reason}".rstrip())
+                why = f": {ack.reason}" if ack.reason else ""
+                print(f"agent {agent_id}: {args.mission_command} {verdict}{why}")
                 ok = ok and ack.accepted
         if not expected:
             print(nobody_seen(f"{args.mission_command} sent; no agent status seen", args.swarm,

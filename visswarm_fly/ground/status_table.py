@@ -24,7 +24,8 @@ def agent_row(
     agent_id: int, status: Status | None, pose: Neighbour | None, link_age: float | None
 ) -> str:
     """One agent's line: state, position (ENU m, from its pose or else its status),
-    neighbours seen, link age (s)."""
+    neighbours seen, link age (s), its last error (an agent in `failsafe`: the reason in
+    full and the command that takes it back)."""
     x = y = z = None
     if pose is not None:
         x, y, z = pose.position
@@ -35,11 +36,14 @@ def agent_row(
             f"{_fmt(z, 6)} {'-':>4} {_fmt(link_age, 6)} {'-':>5}  no status"
         )
     dropped = sum(status.dropped.values())
+    error = status.last_error[:40]
+    if status.state == "failsafe":  # the reason in full, and the way back
+        error = f"{status.last_error or 'no reason given'} (mission resume {agent_id})"
     return (
         f"{agent_id:>3} {status.state[:10]:<10} {status.flight_mode[:10]:<10} "
         f"{'yes' if status.armed else 'no':<3} {'yes' if status.in_air else 'no':<3} "
         f"{_fmt(x, 7)} {_fmt(y, 7)} {_fmt(z, 6)} {len(status.neighbours):>4} "
-        f"{_fmt(link_age, 6)} {dropped:>5}  {status.last_error[:40]}"
+        f"{_fmt(link_age, 6)} {dropped:>5}  {error}"
     )
 
 

@@ -235,3 +235,58 @@ async def _watch_states(mission, zen: int, killed: float) -> list[tuple[float, d
         link.close()
         await asyncio.to_thread(session.close)
     return states
+
+
+MISSION_OPERATOR_LANDS = {**MISSION_GROUND_KILLED, "name": "operator-lands"}
+
+
+@pytest.mark.timeout(180)
+def test_a_land_from_another_terminal_is_in_the_record_and_the_outcome(tmp_path: Path) -> None:
+    """Real SITL, agents and ground station: a one-shot `mission land` during the mission
+    ends it; the record has the command, its sender and both agents' answers; outcome
+    `landed by operator`, exit status 4; pre-flight every drop counter read 0."""
+    path = tmp_path / "mission.yaml"
+    path.write_text(yaml.safe_dump(MISSION_OPERATOR_LANDS))
+    mav = free_port_block(SITL_LISTEN_OFFSET + 2)
+    zen = free_port_block(4)
+    group = ProcessGroup(tmp_path / "logs")
+    run = tmp_path / "run"
+    try:
+        group.start("sitl", ["sitl", "--count", "2", "--base-port", str(mav)])
+        for k in (1, 2):
+            url = f"udpin://0.0.0.0:{mav + k - 1}"
+            group.start(f"agent-{k}", ["agent", "--id", str(k), "--connect", url, "--swarm", "gk",
+                                       "--log-dir", str(tmp_path / "logs"),
+                                       *_zenoh_args(zen, k, 3)])  # fmt: skip
+        ground = group.start("ground", ["mission", "run", str(path), "--out", str(run),
+                                        "--swarm", "gk", *_zenoh_args(zen, 0, 3)])  # fmt: skip
+        log = run / "ground.log"
+        deadline = time.monotonic() + 100.0
+        while not (log.exists() and "switching the swarm on: done" in log.read_text()):
+            assert ground.running and time.monotonic() < deadline, (
+                tmp_path / "logs" / "ground.log"
+            ).read_text()
+            time.sleep(0.2)
+        land = _one_shot(["land"], zen)
+        assert land.returncode == 0, land.stdout + land.stderr
+        code = ground.process.wait(90)
+    finally:
+        group.stop_all()
+    summary = json.loads((run / "summary.json").read_text())
+    assert code == 4 and summary["outcome"] == "landed by operator", summary
+    assert summary["exit_status"] == 4 and summary["landed"] and summary["disarmed"]
+    lands = [c for c in summary["commands"] if c["kind"] == "land"]
+    assert len(lands) == 1 and lands[0]["sender"] == "cli" and not lands[0]["own"], lands
+    assert lands[0]["target"] == "all" and lands[0]["t"] > 0.0
+    assert lands[0]["acks"] == {
+        "1": {"accepted": True, "reason": ""}, "2": {"accepted": True, "reason": ""}
+    }  # fmt: skip
+    text = (run / "ground.log").read_text()
+    assert "command land to all from cli (another process)" in text
+    assert "agent 1: land from cli accepted" in text and "agent 2: land from cli accepted" in text
+    assert "outcome: landed by operator (exit status 4)" in text
+    assert summary["preflight_dropped"] == {"1": {}, "2": {}} or not any(
+        n for counters in summary["preflight_dropped"].values() for n in counters.values()
+    ), summary["preflight_dropped"]
+    assert len(summary["preflight_dropped"]) == 2
+    assert_no_traceback(tmp_path)

@@ -1,0 +1,74 @@
+"""The flight record (pure): commands from everyone, acknowledgements, failsafes, outcome."""
+
+from __future__ import annotations
+
+from visswarm_fly.fadar.messages import Ack, Command, Status
+from visswarm_fly.ground.record import FlightRecord, exit_status, outcome
+
+
+def _command(kind: str, seq: int, sender: str = "ground", target: int | str = "all",
+             **fields: object) -> Command:  # fmt: skip
+    return Command(seq=seq, stamp=100.0 + seq, sender=sender, target=target, kind=kind,  # type: ignore[arg-type]
+                   **fields)  # type: ignore[arg-type]  # fmt: skip
+
+
+def _status(agent: int, state: str, ack: Ack | None = None, error: str = "") -> Status:
+    return Status(id=agent, seq=1, stamp=200.0, state=state, ack=ack, last_error=error)
+
+
+def test_commands_from_everyone_with_acks_in_order() -> None:
+    record = FlightRecord()
+    assert record.command(_command("heartbeat", 1), True, None, "waiting") is None
+    mission = _command("mission", 2, mission_yaml="name: m\n", mission_hash="ab")
+    assert record.command(mission, True, None, "waiting") is not None
+    assert record.command(_command("mission", 3, mission_yaml="name: m\n", mission_hash="ab"),
+                          True, None, "waiting") is None  # fmt: skip  # the same hand-out again
+    record.command(_command("target", 4, position=(1.0, 2.0, 3.0)), True, 5.0, "mission")
+    land = record.command(_command("land", 7, sender="cli"), False, 9.5, "mission")
+    assert land is not None
+    lines = record.status(_status(1, "landing", Ack(7, True, "", "land")), 9.8, "mission")
+    assert lines == ["agent 1: land from cli accepted"]
+    assert record.status(_status(1, "landing", Ack(7, True, "", "land")), 9.9, "mission") == []
+    refused = Ack(7, False, "land only in the air, state is idle", "land")
+    assert record.status(_status(2, "idle", refused), 9.9, "mission") == [
+        "agent 2: land from cli refused: land only in the air, state is idle"
+    ]
+    entries = record.as_json()
+    assert [(e["kind"], e["sender"], e["own"]) for e in entries] == [
+        ("mission", "ground", True), ("target", "ground", True), ("land", "cli", False)
+    ]  # fmt: skip
+    assert entries[1]["fields"] == {"position": [1.0, 2.0, 3.0]} and entries[1]["t"] == 5.0
+    assert entries[2]["acks"] == {
+        "1": {"accepted": True, "reason": ""},
+        "2": {"accepted": False, "reason": "land only in the air, state is idle"},
+    }
+    assert outcome(record, failed=False, interrupted=False) == "landed by operator"
+    assert exit_status("landed by operator", landed=True) == 4
+
+
+def test_failsafe_counts_until_resumed_and_the_outcome_order() -> None:
+    record = FlightRecord()
+    record.status(_status(3, "swarm"), 1.0, "mission")
+    lines = record.status(_status(3, "failsafe", error="offboard lost"), 2.0, "mission")
+    assert lines == ["agent 3 in failsafe: offboard lost; "
+                     "`visswarm-fly mission resume 3` takes it back when it is safe"]  # fmt: skip
+    assert record.status(_status(3, "failsafe", error="offboard lost"), 2.5, "mission") == []
+    assert record.unresolved_failsafes() == [3]
+    assert outcome(record, failed=False, interrupted=False) == "failsafe"
+    record.command(_command("resume", 10, sender="cli", target=3), False, 4.0, "mission")
+    record.status(_status(3, "swarm", Ack(10, True, "", "resume")), 4.5, "mission")
+    assert record.unresolved_failsafes() == []
+    assert outcome(record, failed=False, interrupted=False) == "completed"
+    assert exit_status("completed", landed=True) == 0
+    assert exit_status("completed", landed=False) == 1  # not seen down: not a success
+    record.command(_command("abort", 11, sender="cli"), False, 5.0, "mission")
+    assert outcome(record, failed=False, interrupted=False) == "aborted"
+    assert outcome(record, failed=True, interrupted=True) == "failed"
+    assert exit_status("aborted", landed=False) == 3 and exit_status("failsafe", True) == 5
+
+
+def test_an_error_with_changing_numbers_is_one_entry() -> None:
+    record = FlightRecord()
+    record.status(_status(1, "hold", error="ground station silent for 5.3 s"), 1.0, "mission")
+    record.status(_status(1, "hold", error="ground station silent for 5.8 s"), 1.5, "mission")
+    assert [e["kind"] for e in record.as_json()] == ["agent_error"]

@@ -36,19 +36,16 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from visswarm_fly.fadar.messages import Command, Status
 from visswarm_fly.fadar.neighbour_table import Neighbour
 from visswarm_fly.ground import plan
 from visswarm_fly.ground.link import GroundLink
 from visswarm_fly.ground.record import FlightRecord, exit_status, outcome
-from visswarm_fly.ground.status_table import agent_row, render
+from visswarm_fly.ground.status_table import screen
+from visswarm_fly.ground.swarm_view import SwarmView
 from visswarm_fly.mission.schema import Mission, Step
 from visswarm_fly.rundir.writer import RunWriter
 from visswarm_fly.sim.triggers import StepSequencer
-
-AIRBORNE_STATES = frozenset({"taking_off", "hold", "goto", "swarm", "failsafe", "landing"})
 
 
 class PhaseFailed(RuntimeError):
@@ -90,6 +87,7 @@ class MissionStation:
         self._say = say
         self.events: deque[str] = deque(maxlen=8)  # the last events, under the live table
         self.ids = mission.agent_ids
+        self.view = SwarmView(link, self.ids, options.status_max_age)
         self.writer: RunWriter | None = None
         self.t0: float | None = None  # monotonic time of swarm on = mission time 0
         self.phase = "starting"
@@ -119,36 +117,17 @@ class MissionStation:
 
     # ------------------------------------------------------------------ facts
 
-    def statuses(self) -> dict[int, Any]:
-        now = time.monotonic()
-        return {i: self.link.fresh_status(i, now, self.options.status_max_age) for i in self.ids}
+    def statuses(self) -> dict[int, Status | None]:
+        return self.view.statuses()
 
     def airborne(self) -> set[int]:
-        return {
-            i
-            for i, s in self.statuses().items()
-            if s is not None and (s.in_air or s.state in AIRBORNE_STATES)
-        }
-
-    def flying_poses(self) -> list[Neighbour]:
-        now, flying = time.monotonic(), self.airborne()
-        poses = [self.link.poses.latest(i) for i in sorted(flying)]
-        return [p for p in poses if p is not None and now - p.received < 1.0]
+        return self.view.airborne()
 
     def mission_time(self) -> float:
         return 0.0 if self.t0 is None else time.monotonic() - self.t0
 
     def _t(self) -> float | None:
         return None if self.t0 is None else time.monotonic() - self.t0
-
-    def seen(self) -> set[int]:
-        """Agents heard from at all (liveliness, status or pose)."""
-        link = self.link
-        return {
-            i
-            for i in self.ids
-            if i in link.alive or i in link.statuses or link.poses.latest(i) is not None
-        }
 
     # ------------------------------------------------------------------ the record
 
@@ -179,7 +158,7 @@ class MissionStation:
             self.writer.add_trajectory(t, [pose.id], [pose.position], [pose.velocity])
 
     def _sample_metrics(self) -> None:
-        poses = self.flying_poses()
+        poses = self.view.flying_poses()
         if self.writer is not None and poses:
             self.writer.add_metrics(
                 self.mission_time(),
@@ -191,30 +170,17 @@ class MissionStation:
     # ------------------------------------------------------------------ display
 
     def show(self, force: bool = False) -> None:
+        """Redraw the live table (a terminal only; at most every 0.5 s unless `force`)."""
         now = time.monotonic()
         if not self.options.table or (now - self._last_table < 0.5 and not force):
             return
         self._last_table = now
-        statuses = self.statuses()
-        rows = [
-            agent_row(i, statuses[i], self.link.poses.latest(i), self.link.link_age(i, now))
-            for i in self.ids
-        ]
-        poses = self.flying_poses()
-        com, speed = plan.swarm_state(poses)
-        dmin = None
-        if len(poses) >= 2:
-            from visswarm_fly.core import metrics
-
-            dmin = float(metrics.d_min(np.array([p.position for p in poses])))
-        step = self.sequencer.next_index
         title = (
             f"visswarm-fly mission run {self.mission.name}   phase {self.phase}"
-            f"   t {self.mission_time():6.1f} s   step {step}/{len(self.mission.steps)}"
-            + ("   PAUSED" if self.paused else "")
+            f"   t {self.mission_time():6.1f} s   step {self.sequencer.next_index}/"
+            f"{len(self.mission.steps)}" + ("   PAUSED" if self.paused else "")
         )
-        com_list = None if com is None else [float(c) for c in com]
-        table = render(title, rows, dmin, speed, com_list)
+        table = screen(title, self.view, now)
         question = f"\n\n{self.question} " if self.question else ""
         text = "\x1b[H\x1b[2J" + table + "\n\n" + "\n".join(self.events) + question
         print(text, end="" if question else "\n", flush=True)
@@ -278,7 +244,7 @@ class MissionStation:
                 self.ending = str(error)
             if not self.took_off:
                 self.say(f"{error}: nobody took off")
-                if not self.seen():
+                if not self.view.seen():
                     self.ending = self.options.nobody_hint
                     self.say(self.ending)
             elif not self.landing:
@@ -351,13 +317,13 @@ class MissionStation:
             t = self.mission_time()
             self._sample_metrics()
             if not self.paused:
-                com, speed = plan.swarm_state(self.flying_poses())
+                com, speed = plan.swarm_state(self.view.flying_poses())
                 for fired in self.sequencer.due(t, com, speed):
                     self._fire(fired.step, t, fired.how)
                 if self.sequencer.finished and t >= self.mission.sim.duration:
                     self.say(f"mission time {t:.0f} s is over: landing everyone")
                     self.land_all()
-                if self._everyone_down():
+                if self.view.everyone_down():
                     self.landing = True
             self.show()
             await asyncio.sleep(period)
@@ -370,15 +336,6 @@ class MissionStation:
         for send in plan.sends_for(step.action, self.airborne()):
             self.link.send_to(send.kind, send.agents, **send.fields)
 
-    def _everyone_down(self) -> bool:
-        """Every agent ever seen is idle on the ground again, and disarmed (the autopilot
-        disarms a few seconds after touch-down)."""
-        seen = sorted(self.seen())
-        statuses = self.statuses()
-        landed = plan.state_problems(seen, statuses, plan.DONE_STATES)
-        armed = any(s is not None and s.armed for s in statuses.values())
-        return not landed and not armed and not self.airborne()
-
     def land_all(self) -> None:
         self.landing = True
         self.paused = True
@@ -389,14 +346,6 @@ class MissionStation:
         self.link.send_to("hold", self.ids)
         self.say("everyone holds: Ctrl-C again to land")
 
-    def _landing_problems(self) -> list[str]:
-        if self._everyone_down():
-            return []
-        return [
-            "not everyone down",
-            *plan.state_problems(sorted(self.seen()), self.statuses(), plan.DONE_STATES),
-        ]
-
     async def _finish(self) -> int:
         landed = not self.took_off  # nobody took off: nobody to land
         if self.took_off and not self.hurry:
@@ -405,7 +354,7 @@ class MissionStation:
                 timeout = max(0.0, self.stop_at + self.options.stop_grace - time.monotonic())
             try:
                 await self.wait_for(
-                    "landing", self._landing_problems, timeout, self._sample_metrics
+                    "landing", self.view.landing_problems, timeout, self._sample_metrics
                 )
                 landed = True
             except PhaseFailed as error:

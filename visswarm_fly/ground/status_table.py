@@ -4,9 +4,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 from visswarm_fly.fadar.messages import Status
 from visswarm_fly.fadar.neighbour_table import Neighbour
+
+if TYPE_CHECKING:
+    from visswarm_fly.ground.swarm_view import SwarmView
 
 HEADER = (
     f"{'id':>3} {'state':<10} {'mode':<10} {'arm':<3} {'air':<3} "
@@ -58,3 +62,23 @@ def render(
     com_text = "-" if com is None else "(" + ", ".join(f"{c:.1f}" for c in com) + ")"
     metrics = f"dmin {_fmt(dmin, 0)} m   swarm speed {_fmt(speed, 0, 2)} m/s   COM {com_text}"
     return "\n".join([title, metrics, HEADER, *rows])
+
+
+def screen(title: str, view: SwarmView, now: float) -> str:
+    """The live table of `mission run`: every agent's row and the metrics of those flying."""
+    import numpy as np
+
+    from visswarm_fly.ground import plan
+
+    statuses, link = view.statuses(), view.link
+    rows = [
+        agent_row(i, statuses[i], link.poses.latest(i), link.link_age(i, now)) for i in view.ids
+    ]
+    poses = view.flying_poses()
+    com, speed = plan.swarm_state(poses)
+    dmin = None
+    if len(poses) >= 2:
+        from visswarm_fly.core import metrics
+
+        dmin = float(metrics.d_min(np.array([p.position for p in poses])))
+    return render(title, rows, dmin, speed, None if com is None else [float(c) for c in com])

@@ -44,7 +44,7 @@ def _processes_mentioning(text: str) -> list[str]:
     return found
 
 
-@pytest.mark.timeout(90)
+@pytest.mark.timeout(150)
 def test_demo_interrupted_lands_and_leaves_no_process(tmp_path: Path) -> None:
     out = tmp_path / "interrupted"
     demo = subprocess.Popen(
@@ -55,11 +55,13 @@ def test_demo_interrupted_lands_and_leaves_no_process(tmp_path: Path) -> None:
     try:
         log = out / "ground.log"
         deadline = time.monotonic() + 60.0
-        while not (log.exists() and "taking off ..." in log.read_text()):
+        # In the air: the ground station leaves within 5 s, before the vehicle is down,
+        # and the demo watches the landing to the end.
+        while not (log.exists() and "taking off: done" in log.read_text()):
             assert demo.poll() is None and time.monotonic() < deadline
             time.sleep(0.2)
         demo.send_signal(signal.SIGINT)  # Ctrl-C: the ground station lands everyone
-        stdout, stderr = demo.communicate(timeout=60)
+        stdout, stderr = demo.communicate(timeout=100)
     finally:
         if demo.poll() is None:
             demo.kill()
@@ -68,8 +70,8 @@ def test_demo_interrupted_lands_and_leaves_no_process(tmp_path: Path) -> None:
     summary = json.loads((out / "summary.json").read_text())
     assert summary["outcome"] == "aborted" and summary["exit_status"] == 3, stdout
     # The ground station leaves within seconds; the demo watches the landing to the end.
-    landed_after = "everyone landed and disarmed after the ground station left: yes"
-    assert summary["landed"] or landed_after in stdout, stdout
+    assert not summary["landed"], "the vehicle was in the air: the station did not wait"
+    assert "everyone landed and disarmed after the ground station left: yes" in stdout, stdout
     assert "flight safe: yes" in stdout, stdout
     assert_no_traceback(out)
     commands = [log.read_text().splitlines()[0] for log in (out / "logs").glob("*.log")]

@@ -244,7 +244,7 @@ class MissionStation:
                 self.ending = str(error)
             if not self.took_off:
                 self.say(f"{error}: nobody took off")
-                if not self.view.seen():
+                if self.failed and not self.view.seen():
                     self.ending = self.options.nobody_hint
                     self.say(self.ending)
             elif not self.landing:

@@ -137,7 +137,7 @@ class MissionStation:
             return
         fields = "".join(f" {k}={v}" for k, v in entry.fields.items() if k != "mission_hash")
         origin = "" if own else " (another process)"
-        self.say(f"command {command.kind}{fields} to {command.target} from "
+        self.say(f"{self._at()}command {command.kind}{fields} to {command.target} from "
                  f"{command.sender}{origin}, seq {command.seq}")  # fmt: skip
         ends = command.kind in ("land", "abort") and command.target == "all"
         if ends and not own and not self.landing:
@@ -148,7 +148,12 @@ class MissionStation:
 
     def _on_status(self, status: Status) -> None:
         for line in self.record.status(status, self._t(), self.phase):
-            self.say(line)
+            self.say(self._at() + line)
+
+    def _at(self) -> str:
+        """'t   12.3 s  ' in the mission (the prefix of the record's lines), else ''."""
+        t = self._t()
+        return "" if t is None else f"t {t:6.1f} s  "
 
     # ------------------------------------------------------------------ recording
 

@@ -157,7 +157,7 @@ async def test_command_channel_and_status() -> None:
             (keys.cmd_key(SWARM, 1), b"{not json"),
             (keys.cmd_key(SWARM, 1), cmd(4, "land", 2)),  # for agent 2 on agent 1's key
             (keys.cmd_key(SWARM, "all"), cmd(5, "land", 1)),  # a single target on cmd/all
-            (keys.cmd_key(SWARM, 1), cmd(2, "land", 1)),  # replayed sequence number
+            (keys.cmd_key(SWARM, 1), cmd(1, "land", 1)),  # replayed seq (per sender and key)
             (keys.mission_key(SWARM), cmd(6, "land")),
             (
                 keys.cmd_key(SWARM, 1),

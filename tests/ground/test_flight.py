@@ -204,6 +204,7 @@ def test_ground_station_killed_agents_hold_then_land(tmp_path: Path) -> None:
     )
     assert land_at is not None and 4.3 <= land_at <= 9.0, states
     assert all(v == "idle" for v in states[-1][1].values()), states[-1]
+    assert_no_traceback(tmp_path)
 
 
 def _one_shot(argv: list[str], zen: int) -> subprocess.CompletedProcess[str]:

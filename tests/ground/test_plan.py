@@ -125,3 +125,16 @@ def test_until_times_out_without_poses() -> None:
     sequencer.due(0.0, None, None)
     assert sequencer.due(59.0, None, None) == []
     assert [f.how for f in sequencer.due(60.0, None, None)] == ["timeout"]
+
+
+def test_interrupt_reactions() -> None:
+    def react(can_ask: bool, first: bool, asking: bool = False, leaving: bool = False) -> str:
+        return plan.interrupt_reaction(can_ask=can_ask, first=first, asking=asking,
+                                       leaving=leaving)  # fmt: skip
+
+    assert react(can_ask=True, first=True) == "ask"  # a terminal: land or hold?
+    assert react(can_ask=True, first=False, asking=True) == "land now"  # Ctrl-C at the question
+    assert react(can_ask=True, first=False) == "land"  # after holding
+    assert react(can_ask=False, first=True) == "land"  # SIGTERM / no terminal
+    assert react(can_ask=False, first=False, leaving=True) == "leave now"
+    assert react(can_ask=True, first=True, leaving=True) == "leave now"

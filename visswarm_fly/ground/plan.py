@@ -122,6 +122,24 @@ def sends_for(action: Action, airborne: set[int]) -> list[Send]:
     return [Send("land", agents, {})]
 
 
+def interrupt_reaction(*, can_ask: bool, first: bool, asking: bool, leaving: bool) -> str:
+    """What one Ctrl-C / SIGTERM does to `mission run`:
+
+    - "leave now": it is already leaving (land was commanded): leave at once;
+    - "land now": it is asking land-or-hold: land everyone and leave at once;
+    - "ask": the first Ctrl-C on a terminal (`can_ask`): pause and ask land or hold;
+    - "land": otherwise (SIGTERM, off a terminal, after a hold): land everyone, watch the
+      landing for the grace period, write the run directory, leave.
+    """
+    if leaving:
+        return "leave now"
+    if asking:
+        return "land now"
+    if can_ask and first:
+        return "ask"
+    return "land"
+
+
 def swarm_state(
     poses: Sequence[Neighbour],
 ) -> tuple[np.ndarray | None, float | None]:

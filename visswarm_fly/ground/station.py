@@ -405,25 +405,26 @@ class MissionStation:
     # ------------------------------------------------------------------ interrupts
 
     def interrupt(self, ask: Callable[[], None] | None) -> None:
-        """Ctrl-C / SIGTERM. On a terminal (`ask`) the first pauses and asks land or hold;
-        otherwise, or at the next one, land everyone and leave (`stop`); once leaving (or
-        while asking), leave at once."""
+        """Ctrl-C / SIGTERM (`ask`: how to ask the pilot, None off a terminal and for
+        SIGTERM); `plan.interrupt_reaction` decides."""
         self._interrupts += 1
-        if self.stop_at is not None:
+        reaction = plan.interrupt_reaction(
+            can_ask=ask is not None,
+            first=self._interrupts == 1,
+            asking=self.question is not None,
+            leaving=self.stop_at is not None,
+        )
+        if reaction == "leave now":
             self.hurry = True
             self.say("interrupted again: leaving at once")
-            return
-        if self.question is not None:
-            self.question = None
-            self.stop(hurry=True)
-            return
-        if ask is not None and self._interrupts == 1:
+        elif reaction == "ask" and ask is not None:
             self.paused = True
             self.question = "Ctrl-C: [l]and everyone or [h]old? (letter, Enter; Ctrl-C again lands)"
             self.show(force=True)
             ask()
-            return
-        self.stop()
+        else:
+            self.question = None
+            self.stop(hurry=reaction == "land now")
 
     def stop(self, hurry: bool = False) -> None:
         """Land everyone (if anyone took off) and leave within `stop_grace` s."""

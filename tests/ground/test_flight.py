@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 import yaml
 
+from tests.ground.flight_logs import assert_no_traceback
 from tests.ports import free_port_block
 from visswarm_fly.demo.orchestra import SITL_LISTEN_OFFSET, _zenoh_args
 from visswarm_fly.demo.processes import ProcessGroup
@@ -43,7 +44,7 @@ def _processes_mentioning(text: str) -> list[str]:
     return found
 
 
-@pytest.mark.timeout(90)
+@pytest.mark.timeout(150)
 def test_demo_interrupted_lands_and_leaves_no_process(tmp_path: Path) -> None:
     out = tmp_path / "interrupted"
     demo = subprocess.Popen(
@@ -54,18 +55,25 @@ def test_demo_interrupted_lands_and_leaves_no_process(tmp_path: Path) -> None:
     try:
         log = out / "ground.log"
         deadline = time.monotonic() + 60.0
-        while not (log.exists() and "taking off ..." in log.read_text()):
+        # In the air: the ground station leaves within 5 s, before the vehicle is down,
+        # and the demo watches the landing to the end.
+        while not (log.exists() and "taking off: done" in log.read_text()):
             assert demo.poll() is None and time.monotonic() < deadline
             time.sleep(0.2)
         demo.send_signal(signal.SIGINT)  # Ctrl-C: the ground station lands everyone
-        stdout, stderr = demo.communicate(timeout=60)
+        stdout, stderr = demo.communicate(timeout=100)
     finally:
         if demo.poll() is None:
             demo.kill()
     assert demo.returncode == 1  # not a completed flight
     assert "interrupted" in stderr
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["outcome"] == "aborted" and summary["landed"], stdout
+    assert summary["outcome"] == "aborted" and summary["exit_status"] == 3, stdout
+    # The ground station leaves within seconds; the demo watches the landing to the end.
+    assert not summary["landed"], "the vehicle was in the air: the station did not wait"
+    assert "everyone landed and disarmed after the ground station left: yes" in stdout, stdout
+    assert "flight safe: yes" in stdout, stdout
+    assert_no_traceback(out)
     commands = [log.read_text().splitlines()[0] for log in (out / "logs").glob("*.log")]
     assert len(commands) == 3  # sitl, agent-1, ground
     assert [p for c in commands for p in _processes_mentioning(c)] == []
@@ -84,6 +92,13 @@ def test_demo_with_three_agents_flies_safely(tmp_path: Path) -> None:
     summary = json.loads((out / "summary.json").read_text())
     assert summary["pairs_below_3m"] == 0 and summary["landed"] and summary["disarmed"]
     assert summary["agents"] == 3 and summary["outcome"] == "completed"
+    assert summary["exit_status"] == 0
+    assert_no_traceback(out)  # no `write to closed file` from late pose callbacks, or any other
+    # Pre-flight, nothing was dropped anywhere (the station's own hand-out included).
+    assert summary["preflight_dropped"] == {"1": {}, "2": {}, "3": {}} or all(
+        not any(d.values()) for d in summary["preflight_dropped"].values()
+    ), summary["preflight_dropped"]
+    assert len(summary["preflight_dropped"]) == 3
     for name in ("trajectory.csv", "metrics.csv", "metrics.png", "mission.yaml"):
         assert (out / name).is_file()
     fired = {s["name"]: s for s in summary["steps_fired"]}
@@ -177,7 +192,7 @@ def test_ground_station_killed_agents_hold_then_land(tmp_path: Path) -> None:
         ]  # fmt: skip
         release = _one_shot(["release", "--agents", "1"], zen)
         assert release.returncode == 1
-        assert "agent 1: release refused release only with the swarm on" in release.stdout
+        assert "agent 1: release refused: release only with the swarm on" in release.stdout
     finally:
         group.stop_all()
     # The agents heard the last heartbeat up to 0.5 s before the kill: hold after
@@ -189,6 +204,7 @@ def test_ground_station_killed_agents_hold_then_land(tmp_path: Path) -> None:
     )
     assert land_at is not None and 4.3 <= land_at <= 9.0, states
     assert all(v == "idle" for v in states[-1][1].values()), states[-1]
+    assert_no_traceback(tmp_path)
 
 
 def _one_shot(argv: list[str], zen: int) -> subprocess.CompletedProcess[str]:
@@ -222,3 +238,58 @@ async def _watch_states(mission, zen: int, killed: float) -> list[tuple[float, d
         link.close()
         await asyncio.to_thread(session.close)
     return states
+
+
+MISSION_OPERATOR_LANDS = {**MISSION_GROUND_KILLED, "name": "operator-lands"}
+
+
+@pytest.mark.timeout(180)
+def test_a_land_from_another_terminal_is_in_the_record_and_the_outcome(tmp_path: Path) -> None:
+    """Real SITL, agents and ground station: a one-shot `mission land` during the mission
+    ends it; the record has the command, its sender and both agents' answers; outcome
+    `landed by operator`, exit status 4; pre-flight every drop counter read 0."""
+    path = tmp_path / "mission.yaml"
+    path.write_text(yaml.safe_dump(MISSION_OPERATOR_LANDS))
+    mav = free_port_block(SITL_LISTEN_OFFSET + 2)
+    zen = free_port_block(4)
+    group = ProcessGroup(tmp_path / "logs")
+    run = tmp_path / "run"
+    try:
+        group.start("sitl", ["sitl", "--count", "2", "--base-port", str(mav)])
+        for k in (1, 2):
+            url = f"udpin://0.0.0.0:{mav + k - 1}"
+            group.start(f"agent-{k}", ["agent", "--id", str(k), "--connect", url, "--swarm", "gk",
+                                       "--log-dir", str(tmp_path / "logs"),
+                                       *_zenoh_args(zen, k, 3)])  # fmt: skip
+        ground = group.start("ground", ["mission", "run", str(path), "--out", str(run),
+                                        "--swarm", "gk", *_zenoh_args(zen, 0, 3)])  # fmt: skip
+        log = run / "ground.log"
+        deadline = time.monotonic() + 100.0
+        while not (log.exists() and "switching the swarm on: done" in log.read_text()):
+            assert ground.running and time.monotonic() < deadline, (
+                tmp_path / "logs" / "ground.log"
+            ).read_text()
+            time.sleep(0.2)
+        land = _one_shot(["land"], zen)
+        assert land.returncode == 0, land.stdout + land.stderr
+        code = ground.process.wait(90)
+    finally:
+        group.stop_all()
+    summary = json.loads((run / "summary.json").read_text())
+    assert code == 4 and summary["outcome"] == "landed by operator", summary
+    assert summary["exit_status"] == 4 and summary["landed"] and summary["disarmed"]
+    lands = [c for c in summary["commands"] if c["kind"] == "land"]
+    assert len(lands) == 1 and lands[0]["sender"] == "cli" and not lands[0]["own"], lands
+    assert lands[0]["target"] == "all" and lands[0]["t"] > 0.0
+    assert lands[0]["acks"] == {
+        "1": {"accepted": True, "reason": ""}, "2": {"accepted": True, "reason": ""}
+    }  # fmt: skip
+    text = (run / "ground.log").read_text()
+    assert "command land to all from cli (another process)" in text
+    assert "agent 1: land from cli accepted" in text and "agent 2: land from cli accepted" in text
+    assert "outcome: landed by operator (exit status 4)" in text
+    assert summary["preflight_dropped"] == {"1": {}, "2": {}} or not any(
+        n for counters in summary["preflight_dropped"].values() for n in counters.values()
+    ), summary["preflight_dropped"]
+    assert len(summary["preflight_dropped"]) == 2
+    assert_no_traceback(tmp_path)

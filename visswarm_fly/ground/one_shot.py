@@ -1,8 +1,10 @@
-"""One-shot ground commands to a running swarm: status, target, release, land, abort.
+"""One-shot ground commands to a running swarm: status, target, release, land, abort, resume.
 
 Each opens a Zenoh session, listens for `--wait` seconds (status), or sends one command and
-waits that long for every addressed agent to acknowledge it in its status. Exit status 0
-when every addressed agent answered (and accepted), 1 otherwise.
+waits that long for every addressed agent to acknowledge it in its status, printing each
+answer (`agent K: resume accepted`, `agent K: resume refused: <reason>`). Exit status 0
+when every addressed agent answered and accepted, 1 otherwise. A running `mission run`
+sees these commands on cmd/* and puts them, with the answers, in its flight record.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from typing import Any
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.messages import Command, Status, decode_status, encode_command
 from visswarm_fly.fadar.session import ZenohSettings, open_session
+from visswarm_fly.ground.network_hint import nobody_seen
 from visswarm_fly.ground.status_table import HEADER, agent_row
 
 
@@ -51,7 +54,8 @@ async def one_shot(args: argparse.Namespace, settings: ZenohSettings) -> int:
             for agent_id in sorted(statuses):
                 print(agent_row(agent_id, statuses[agent_id], None, None))
             if not statuses:
-                print("no agent answered")
+                silent = f"no agent answered within {args.wait:g} s"
+                print(nobody_seen(silent, args.swarm, settings))
             return 0 if statuses else 1
         await asyncio.sleep(min(1.0, args.wait / 2))  # let the agents' statuses arrive
         fields: dict[str, Any] = {}
@@ -88,10 +92,12 @@ async def one_shot(args: argparse.Namespace, settings: ZenohSettings) -> int:
                 print(f"agent {agent_id}: no acknowledgement")
             else:
                 verdict = "accepted" if ack.accepted else "refused"
-                print(f"agent {agent_id}: {args.mission_command} {verdict} {ack.reason}".rstrip())
+                why = f": {ack.reason}" if ack.reason else ""
+                print(f"agent {agent_id}: {args.mission_command} {verdict}{why}")
                 ok = ok and ack.accepted
         if not expected:
-            print(f"{args.mission_command} sent; no agent status seen")
+            print(nobody_seen(f"{args.mission_command} sent; no agent status seen", args.swarm,
+                              settings))  # fmt: skip
         return 0 if ok else 1
     finally:
         await asyncio.to_thread(session.close)

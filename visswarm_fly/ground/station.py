@@ -12,9 +12,18 @@ Phases, each with a timeout (a phase that fails lands everyone and ends with sta
    agents in the air; after the last step, wait until `sim.duration` and land everyone;
 6. wait until everyone has landed, close the run directory.
 
-Throughout, a heartbeat goes to cmd/all at 2 Hz (the agents' ground-silence failsafe).
-Ctrl-C (`interrupt()`) pauses the steps and asks whether to land or hold; a second one
-lands everyone at once. Not on a terminal, the first Ctrl-C (or SIGTERM) lands.
+Throughout, a heartbeat goes to cmd/all at 2 Hz (the agents' ground-silence failsafe), and
+every command that reaches the swarm (ours, another process's on cmd/*, an agent's own
+failsafe) goes into the flight record (`ground.record`) with the agents' answers; a
+`land` or `abort` for all from another process ends the mission (everyone lands).
+
+Ctrl-C on a terminal (`interrupt()`) pauses the steps and asks whether to land or hold.
+Landing on an interrupt (the answer "land", the next Ctrl-C, SIGTERM, or the first Ctrl-C
+off a terminal) commands land, watches the landing for `stop_grace` s, writes the run
+directory and returns: the station leaves within 5 s even when vehicles cannot land (they
+keep landing on the command; one that missed it holds and lands on the agents' own
+ground-silence failsafe). A Ctrl-C while it is leaving (or while it asks) leaves at once.
+Phases that fail before take-off land nobody and do not wait for agents never seen.
 """
 
 from __future__ import annotations
@@ -27,17 +36,16 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
+from visswarm_fly.fadar.messages import Command, Status
 from visswarm_fly.fadar.neighbour_table import Neighbour
 from visswarm_fly.ground import plan
 from visswarm_fly.ground.link import GroundLink
-from visswarm_fly.ground.status_table import agent_row, render
+from visswarm_fly.ground.record import FlightRecord, exit_status, outcome
+from visswarm_fly.ground.status_table import screen
+from visswarm_fly.ground.swarm_view import SwarmView
 from visswarm_fly.mission.schema import Mission, Step
 from visswarm_fly.rundir.writer import RunWriter
 from visswarm_fly.sim.triggers import StepSequencer
-
-AIRBORNE_STATES = frozenset({"taking_off", "hold", "goto", "swarm", "failsafe", "landing"})
 
 
 class PhaseFailed(RuntimeError):
@@ -57,6 +65,8 @@ class StationOptions:
     tick_hz: float = 10.0  # step triggers and metrics rows
     table: bool = False  # draw the live table (a terminal)
     status_max_age: float = 2.0  # s, an older status counts as missing
+    stop_grace: float = 3.0  # s to watch the landing after an interrupt before leaving
+    nobody_hint: str = "no agent was seen"  # the line when no agent was ever seen
 
 
 class MissionStation:
@@ -77,17 +87,29 @@ class MissionStation:
         self._say = say
         self.events: deque[str] = deque(maxlen=8)  # the last events, under the live table
         self.ids = mission.agent_ids
+        self.view = SwarmView(link, self.ids, options.status_max_age)
         self.writer: RunWriter | None = None
         self.t0: float | None = None  # monotonic time of swarm on = mission time 0
         self.phase = "starting"
         self.paused = False
         self.landing = False
+        self.took_off = False  # a takeoff was sent: from now on everyone must land
+        self.failed = False  # a phase failed
+        self.interrupted = False  # Ctrl-C / SIGTERM landed everyone
+        self.stop_at: float | None = None  # monotonic s of that interrupt
+        self.hurry = False  # leave at once (a further Ctrl-C)
         self.outcome = "completed"
+        self.record = FlightRecord()
+        self.preflight_dropped: dict[str, dict[str, int]] = {}
         self.sequencer = StepSequencer(mission.steps)
         self._interrupts = 0
         self.question: str | None = None  # the Ctrl-C question while it waits for an answer
         self._last_table = 0.0
+        self.summary: dict[str, Any] = {}
+        self.ending = ""  # one line: why the flight ended the way it did (not completed)
         link.pose_listeners.append(self._record)
+        link.status_listeners.append(self._on_status)
+        link.command_listeners.append(self._on_command)
 
     def say(self, text: str) -> None:
         self.events.append(f"{time.strftime('%H:%M:%S')} {text}")
@@ -95,24 +117,43 @@ class MissionStation:
 
     # ------------------------------------------------------------------ facts
 
-    def statuses(self) -> dict[int, Any]:
-        now = time.monotonic()
-        return {i: self.link.fresh_status(i, now, self.options.status_max_age) for i in self.ids}
+    def statuses(self) -> dict[int, Status | None]:
+        return self.view.statuses()
 
     def airborne(self) -> set[int]:
-        return {
-            i
-            for i, s in self.statuses().items()
-            if s is not None and (s.in_air or s.state in AIRBORNE_STATES)
-        }
-
-    def flying_poses(self) -> list[Neighbour]:
-        now, flying = time.monotonic(), self.airborne()
-        poses = [self.link.poses.latest(i) for i in sorted(flying)]
-        return [p for p in poses if p is not None and now - p.received < 1.0]
+        return self.view.airborne()
 
     def mission_time(self) -> float:
         return 0.0 if self.t0 is None else time.monotonic() - self.t0
+
+    def _t(self) -> float | None:
+        return None if self.t0 is None else time.monotonic() - self.t0
+
+    # ------------------------------------------------------------------ the record
+
+    def _on_command(self, command: Command, own: bool) -> None:
+        entry = self.record.command(command, own, self._t(), self.phase)
+        if entry is None:
+            return
+        fields = "".join(f" {k}={v}" for k, v in entry.fields.items() if k != "mission_hash")
+        origin = "" if own else " (another process)"
+        self.say(f"{self._at()}command {command.kind}{fields} to {command.target} from "
+                 f"{command.sender}{origin}, seq {command.seq}")  # fmt: skip
+        ends = command.kind in ("land", "abort") and command.target == "all"
+        if ends and not own and not self.landing:
+            self.ending = f"{command.kind} for all from {command.sender}: the mission ends"
+            self.say(self.ending)
+            self.landing = True
+            self.paused = True
+
+    def _on_status(self, status: Status) -> None:
+        for line in self.record.status(status, self._t(), self.phase):
+            self.say(self._at() + line)
+
+    def _at(self) -> str:
+        """'t   12.3 s  ' in the mission (the prefix of the record's lines), else ''."""
+        t = self._t()
+        return "" if t is None else f"t {t:6.1f} s  "
 
     # ------------------------------------------------------------------ recording
 
@@ -122,7 +163,7 @@ class MissionStation:
             self.writer.add_trajectory(t, [pose.id], [pose.position], [pose.velocity])
 
     def _sample_metrics(self) -> None:
-        poses = self.flying_poses()
+        poses = self.view.flying_poses()
         if self.writer is not None and poses:
             self.writer.add_metrics(
                 self.mission_time(),
@@ -134,30 +175,17 @@ class MissionStation:
     # ------------------------------------------------------------------ display
 
     def show(self, force: bool = False) -> None:
+        """Redraw the live table (a terminal only; at most every 0.5 s unless `force`)."""
         now = time.monotonic()
         if not self.options.table or (now - self._last_table < 0.5 and not force):
             return
         self._last_table = now
-        statuses = self.statuses()
-        rows = [
-            agent_row(i, statuses[i], self.link.poses.latest(i), self.link.link_age(i, now))
-            for i in self.ids
-        ]
-        poses = self.flying_poses()
-        com, speed = plan.swarm_state(poses)
-        dmin = None
-        if len(poses) >= 2:
-            from visswarm_fly.core import metrics
-
-            dmin = float(metrics.d_min(np.array([p.position for p in poses])))
-        step = self.sequencer.next_index
         title = (
             f"visswarm-fly mission run {self.mission.name}   phase {self.phase}"
-            f"   t {self.mission_time():6.1f} s   step {step}/{len(self.mission.steps)}"
-            + ("   PAUSED" if self.paused else "")
+            f"   t {self.mission_time():6.1f} s   step {self.sequencer.next_index}/"
+            f"{len(self.mission.steps)}" + ("   PAUSED" if self.paused else "")
         )
-        com_list = None if com is None else [float(c) for c in com]
-        table = render(title, rows, dmin, speed, com_list)
+        table = screen(title, self.view, now)
         question = f"\n\n{self.question} " if self.question else ""
         text = "\x1b[H\x1b[2J" + table + "\n\n" + "\n".join(self.events) + question
         print(text, end="" if question else "\n", flush=True)
@@ -177,6 +205,8 @@ class MissionStation:
         deadline = time.monotonic() + timeout
         last: list[str] = []
         while True:
+            if self.hurry:
+                raise PhaseFailed(f"{what}: left at once")
             if self.landing and what != "landing":
                 raise PhaseFailed("landing requested")
             last = problems()
@@ -214,9 +244,17 @@ class MissionStation:
             self.writer = RunWriter(o.out_dir, self.mission.name, self.ids)
             await self._fly_steps()
         except PhaseFailed as error:
-            self.outcome = "aborted" if self.landing else "failed"
-            self.say(f"{error}: landing everyone")
-        if not self.landing:
+            self.failed = not self.landing  # else an interrupt or an operator's land
+            if self.failed:
+                self.ending = str(error)
+            if not self.took_off:
+                self.say(f"{error}: nobody took off")
+                if self.failed and not self.view.seen():
+                    self.ending = self.options.nobody_hint
+                    self.say(self.ending)
+            elif not self.landing:
+                self.say(f"{error}: landing everyone")
+        if self.took_off and not self.landing:
             self.land_all()
         return await self._finish()
 
@@ -235,6 +273,8 @@ class MissionStation:
             o.ready_timeout,
             every=hand_out,
         )
+        self._note_preflight_drops()
+        self.took_off = True
         self.link.send_to("takeoff", self.ids, altitude=self.mission.flight.takeoff_altitude)
         await self.wait_for(
             "taking off",
@@ -253,6 +293,15 @@ class MissionStation:
             ),
             o.start_timeout,
         )
+
+    def _note_preflight_drops(self) -> None:
+        """Every agent's drop counters when all are ready: all 0 on a healthy network."""
+        self.preflight_dropped = {
+            str(i): dict(s.dropped) for i, s in self.statuses().items() if s is not None
+        }
+        nonzero = {i: d for i, d in self.preflight_dropped.items() if any(d.values())}
+        if nonzero:
+            self.say(f"pre-flight drop counters not 0: {nonzero}")
 
     def _failing_or(self, wanted: frozenset[str]) -> Callable[[], list[str]]:
         """Problems until every agent is in `wanted`; an agent back on the ground fails at once."""
@@ -273,13 +322,13 @@ class MissionStation:
             t = self.mission_time()
             self._sample_metrics()
             if not self.paused:
-                com, speed = plan.swarm_state(self.flying_poses())
+                com, speed = plan.swarm_state(self.view.flying_poses())
                 for fired in self.sequencer.due(t, com, speed):
                     self._fire(fired.step, t, fired.how)
                 if self.sequencer.finished and t >= self.mission.sim.duration:
                     self.say(f"mission time {t:.0f} s is over: landing everyone")
                     self.land_all()
-                if self._everyone_down():
+                if self.view.everyone_down():
                     self.landing = True
             self.show()
             await asyncio.sleep(period)
@@ -292,14 +341,6 @@ class MissionStation:
         for send in plan.sends_for(step.action, self.airborne()):
             self.link.send_to(send.kind, send.agents, **send.fields)
 
-    def _everyone_down(self) -> bool:
-        """Every agent is idle on the ground again, and disarmed (the autopilot disarms
-        a few seconds after touch-down)."""
-        statuses = self.statuses()
-        landed = plan.state_problems(self.ids, statuses, plan.DONE_STATES)
-        armed = any(s is not None and s.armed for s in statuses.values())
-        return not landed and not armed and not self.airborne()
-
     def land_all(self) -> None:
         self.landing = True
         self.paused = True
@@ -310,30 +351,46 @@ class MissionStation:
         self.link.send_to("hold", self.ids)
         self.say("everyone holds: Ctrl-C again to land")
 
-    def _landing_problems(self) -> list[str]:
-        if self._everyone_down():
-            return []
-        return [
-            "not everyone down",
-            *plan.state_problems(self.ids, self.statuses(), plan.DONE_STATES),
-        ]
-
     async def _finish(self) -> int:
-        try:
-            await self.wait_for(
-                "landing", self._landing_problems, self.options.land_timeout, self._sample_metrics
+        landed = not self.took_off  # nobody took off: nobody to land
+        if self.took_off and not self.hurry:
+            timeout = self.options.land_timeout
+            if self.stop_at is not None:  # interrupted: watch the landing a moment, then leave
+                timeout = max(0.0, self.stop_at + self.options.stop_grace - time.monotonic())
+            try:
+                await self.wait_for(
+                    "landing", self.view.landing_problems, timeout, self._sample_metrics
+                )
+                landed = True
+            except PhaseFailed as error:
+                self.say(str(error))
+        if self.took_off and not landed and self.stop_at is not None:
+            f = self.mission.flight
+            self.say(
+                "leaving while agents land: land was commanded; an agent that missed it "
+                f"holds after {f.ground_hold_after:g} s and lands after "
+                f"{f.ground_land_after:g} s of ground-station silence"
             )
-            landed = True
-        except PhaseFailed as error:
-            self.say(str(error))
-            landed = False
         self.show(force=True)
+        self.outcome = outcome(self.record, self.failed, self.interrupted)
+        code = exit_status(self.outcome, landed)
+        self.say(f"outcome: {self.outcome} (exit status {code})")
+        self.link.stop_input()  # no callback may reach the writer once it is closed
+        self.summary = self._close_run_directory(landed, code)
+        return code
+
+    def _close_run_directory(self, landed: bool, code: int) -> dict[str, Any]:
         statuses = self.statuses()
         extra = {
             "source": "flight",
             "outcome": self.outcome,
+            "exit_status": code,
             "landed": landed,
             "disarmed": all(s is not None and not s.armed for s in statuses.values()),
+            "interrupted": self.interrupted,
+            "commands": self.record.as_json(),
+            "commands_left_out": self.record.left_out,
+            "preflight_dropped": self.preflight_dropped,
             "ground_dropped": dict(self.link.poses.dropped + self.link.dropped),
             "agent_errors": {
                 str(i): s.last_error for i, s in statuses.items() if s is not None and s.last_error
@@ -343,26 +400,45 @@ class MissionStation:
             },
         }
         writer = self.writer or RunWriter(self.options.out_dir, self.mission.name, self.ids)
-        summary = writer.close(extra)
-        self.summary = summary
-        ok = self.outcome == "completed" and landed
-        return 0 if ok else 1
+        return writer.close(extra, plots=not self.hurry)
 
     # ------------------------------------------------------------------ interrupts
 
     def interrupt(self, ask: Callable[[], None] | None) -> None:
-        """Ctrl-C: first pauses and `ask()`s land or hold (or lands without `ask`); second lands."""
+        """Ctrl-C / SIGTERM (`ask`: how to ask the pilot, None off a terminal and for
+        SIGTERM); `plan.interrupt_reaction` decides."""
         self._interrupts += 1
-        if self._interrupts >= 2 or ask is None:
+        reaction = plan.interrupt_reaction(
+            can_ask=ask is not None,
+            first=self._interrupts == 1,
+            asking=self.question is not None,
+            leaving=self.stop_at is not None,
+        )
+        if reaction == "leave now":
+            self.hurry = True
+            self.say("interrupted again: leaving at once")
+        elif reaction == "ask" and ask is not None:
+            self.paused = True
+            self.question = "Ctrl-C: [l]and everyone or [h]old? (letter, Enter; Ctrl-C again lands)"
+            self.show(force=True)
+            ask()
+        else:
             self.question = None
-            self.say("interrupted: landing everyone")
-            self.outcome = "aborted"
+            self.stop(hurry=reaction == "land now")
+
+    def stop(self, hurry: bool = False) -> None:
+        """Land everyone (if anyone took off) and leave within `stop_grace` s."""
+        self.interrupted = True
+        self.ending = "interrupted (Ctrl-C or SIGTERM)"
+        self.stop_at = time.monotonic()
+        self.hurry = hurry
+        if self.took_off:
+            self.say(f"interrupted: landing everyone, leaving within {self.options.stop_grace:g} s"
+                     " (Ctrl-C again: at once)")  # fmt: skip
             self.land_all()
-            return
-        self.paused = True
-        self.question = "Ctrl-C: [l]and everyone or [h]old? (letter, Enter; Ctrl-C again lands)"
-        self.show(force=True)
-        ask()
+        else:
+            self.landing = True
+            self.say("interrupted: nobody took off, leaving")
 
     def answer(self, text: str) -> None:
         """The pilot's answer to the Ctrl-C question: 'h' holds, anything else lands."""
@@ -372,5 +448,4 @@ class MissionStation:
         if text.strip().lower().startswith("h"):
             self.hold_all()
         else:
-            self.outcome = "aborted"
-            self.land_all()
+            self.stop()

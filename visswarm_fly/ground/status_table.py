@@ -4,9 +4,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 from visswarm_fly.fadar.messages import Status
 from visswarm_fly.fadar.neighbour_table import Neighbour
+
+if TYPE_CHECKING:
+    from visswarm_fly.ground.swarm_view import SwarmView
 
 HEADER = (
     f"{'id':>3} {'state':<10} {'mode':<10} {'arm':<3} {'air':<3} "
@@ -24,7 +28,8 @@ def agent_row(
     agent_id: int, status: Status | None, pose: Neighbour | None, link_age: float | None
 ) -> str:
     """One agent's line: state, position (ENU m, from its pose or else its status),
-    neighbours seen, link age (s)."""
+    neighbours seen, link age (s), its last error (an agent in `failsafe`: the reason in
+    full and the command that takes it back)."""
     x = y = z = None
     if pose is not None:
         x, y, z = pose.position
@@ -35,11 +40,14 @@ def agent_row(
             f"{_fmt(z, 6)} {'-':>4} {_fmt(link_age, 6)} {'-':>5}  no status"
         )
     dropped = sum(status.dropped.values())
+    error = status.last_error[:40]
+    if status.state == "failsafe":  # the reason in full, and the way back
+        error = f"{status.last_error or 'no reason given'} (mission resume {agent_id})"
     return (
         f"{agent_id:>3} {status.state[:10]:<10} {status.flight_mode[:10]:<10} "
         f"{'yes' if status.armed else 'no':<3} {'yes' if status.in_air else 'no':<3} "
         f"{_fmt(x, 7)} {_fmt(y, 7)} {_fmt(z, 6)} {len(status.neighbours):>4} "
-        f"{_fmt(link_age, 6)} {dropped:>5}  {status.last_error[:40]}"
+        f"{_fmt(link_age, 6)} {dropped:>5}  {error}"
     )
 
 
@@ -54,3 +62,23 @@ def render(
     com_text = "-" if com is None else "(" + ", ".join(f"{c:.1f}" for c in com) + ")"
     metrics = f"dmin {_fmt(dmin, 0)} m   swarm speed {_fmt(speed, 0, 2)} m/s   COM {com_text}"
     return "\n".join([title, metrics, HEADER, *rows])
+
+
+def screen(title: str, view: SwarmView, now: float) -> str:
+    """The live table of `mission run`: every agent's row and the metrics of those flying."""
+    import numpy as np
+
+    from visswarm_fly.ground import plan
+
+    statuses, link = view.statuses(), view.link
+    rows = [
+        agent_row(i, statuses[i], link.poses.latest(i), link.link_age(i, now)) for i in view.ids
+    ]
+    poses = view.flying_poses()
+    com, speed = plan.swarm_state(poses)
+    dmin = None
+    if len(poses) >= 2:
+        from visswarm_fly.core import metrics
+
+        dmin = float(metrics.d_min(np.array([p.position for p in poses])))
+    return render(title, rows, dmin, speed, None if com is None else [float(c) for c in com])

@@ -23,6 +23,7 @@ from visswarm_fly.core.params import (
     SpeedConfig,
     WallsConfig,
 )
+from visswarm_fly.dynamics import WindConfig
 from visswarm_fly.mission.fields import (
     MISSING,
     MissionError,
@@ -180,6 +181,16 @@ def _controller(s: Section, base: ControllerConfig) -> ControllerConfig:
     )
 
 
+def _wind(s: Section, base: WindConfig) -> WindConfig:
+    """`sim.wind`: steady [east, north, up] m/s², gust_std m/s², gust_tau s, seed."""
+    return WindConfig(
+        steady=s.vector("steady", 3, base.steady),
+        gust_std=s.number("gust_std", base.gust_std, minimum=0.0),
+        gust_tau=s.number("gust_tau", base.gust_tau, positive=True),
+        seed=s.integer("seed", base.seed, minimum=0),
+    )
+
+
 def _sim(s: Section, base: SimConfig) -> SimConfig:
     sim = SimConfig(
         duration=s.number("duration", base.duration, positive=True),
@@ -188,6 +199,9 @@ def _sim(s: Section, base: SimConfig) -> SimConfig:
         max_speed=s.number("max_speed", base.max_speed, positive=True),
         max_accel=s.number("max_accel", base.max_accel, positive=True),
         seed=s.integer("seed", base.seed, minimum=0),
+        lag=s.number("lag", base.lag, minimum=0.0),
+        wind=_optional(s, "wind", base.wind, _wind, WindConfig()),
+        ground_friction=s.boolean("ground_friction", base.ground_friction),
     )
     if sim.physics_hz % sim.control_hz:
         raise s.error(

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from visswarm_fly.core.params import ControllerConfig, ObservationConfig
+from visswarm_fly.dynamics import ModelConfig, WindConfig
 
 Vec3 = tuple[float, float, float]
 
@@ -55,7 +56,11 @@ class SwarmConfig:
 
 @dataclass(frozen=True)
 class SimConfig:
-    """Simulator timing and limits (spec section 6)."""
+    """Simulator timing, limits (spec section 6) and vehicle model (docs/model.md).
+
+    `lag`, `wind` and `ground_friction` default to the spec's point mass (no lag, calm,
+    sliding ground); the SITL stub flies with lag 0.1 s and friction. `wind` is local ENU.
+    """
 
     duration: float = 120.0
     physics_hz: int = 120
@@ -63,6 +68,13 @@ class SimConfig:
     max_speed: float = 5.0
     max_accel: float = 5.0
     seed: int = 0
+    lag: float = 0.0  # s, first-order thrust lag time constant (0: none)
+    wind: WindConfig | None = None  # disturbance acceleration, m/s² ENU; None: calm
+    ground_friction: bool = False  # on the ground without a lifting command: stop
+
+    def model(self) -> ModelConfig:
+        """The vehicle model settings these ask for."""
+        return ModelConfig(lag=self.lag, wind=self.wind, ground_friction=self.ground_friction)
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,8 @@ One control tick (every 1/control_hz s of mission time t):
 3. draw every controlled agent's neighbours (the index again only if a fired step changed
    who is in the swarm) and call each group's `SwarmController` once (one controller per
    distinct controller+observation config; the same code path the onboard agent flies);
-4. hold that command for physics_hz/control_hz Euler substeps (`physics.PointMasses`).
+4. hold that command for physics_hz/control_hz Euler substeps (`physics.PointMasses`: the
+   one vehicle model of `visswarm_fly.dynamics`, with the mission's lag, wind and ground).
 
 Per-tick costs outside the controller are kept to compiled calls: the masks derived from
 the agent states are recomputed only when a step fires or a climb or landing ends, and
@@ -138,6 +139,7 @@ class Simulation:
             max_accel=np.array([s.max_accel for s in per_agent]),
             walls_lo=lo,
             walls_hi=hi,
+            configs=[s.model() for s in per_agent],
         )
         self.swarm_on = np.ones(n, dtype=bool)
         self.climb_to = np.zeros(n)

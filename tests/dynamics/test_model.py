@@ -52,8 +52,17 @@ def test_norm_and_axis_limits_both_apply() -> None:
     np.testing.assert_allclose(norm.a[0], [0.0, 0.6, 0.8])  # |a| = 1, direction kept
     _fly(norm, (0.0, 30.0, 40.0), 5.0)
     assert np.linalg.norm(norm.v[0]) == pytest.approx(2.0)
-    axes = _one(limits=Limits(horizontal_speed=2.0, climb_speed=1.0, descent_speed=0.5,
-                              horizontal_accel=3.0, up_accel=2.0, down_accel=1.5), z=50.0)
+    axes = _one(
+        limits=Limits(
+            horizontal_speed=2.0,
+            climb_speed=1.0,
+            descent_speed=0.5,
+            horizontal_accel=3.0,
+            up_accel=2.0,
+            down_accel=1.5,
+        ),
+        z=50.0,
+    )
     _fly(axes, (100.0, 0.0, 100.0), 5.0)
     assert math.hypot(axes.v[0, 0], axes.v[0, 1]) == pytest.approx(2.0)
     assert axes.v[0, 2] == pytest.approx(1.0)
@@ -107,8 +116,11 @@ def test_steady_wind_pushes_and_gusts_are_seeded() -> None:
 
 
 def test_inactive_vehicles_are_left_exactly_alone() -> None:
-    body = Vehicles(np.array([[0.0, 0.0, 10.0], [5.0, 0.0, 10.0]]), Limits(),
-                    ModelConfig(lag=0.1, wind=WindConfig(steady=(1.0, 0.0, 0.0), gust_std=0.2)))
+    body = Vehicles(
+        np.array([[0.0, 0.0, 10.0], [5.0, 0.0, 10.0]]),
+        Limits(),
+        ModelConfig(lag=0.1, wind=WindConfig(steady=(1.0, 0.0, 0.0), gust_std=0.2)),
+    )
     body.advance(np.ones((2, 3)), 10, DT, active=np.array([True, False]))
     np.testing.assert_array_equal(body.p[1], [5.0, 0.0, 10.0])
     np.testing.assert_array_equal(body.v[1], 0.0)
@@ -124,9 +136,16 @@ def test_simulator_and_sitl_stub_fly_the_same_model() -> None:
     stub.position = [1.0, 2.0, -10.0]
     stub.on_ground = False
     wide = StubLimits(20.0, 8.0, 8.0, 15.0, 15.0, 15.0)  # nothing clips
-    sim = PointMasses(np.array([[1.0, 2.0, 10.0]]), np.array([50.0]), np.array([50.0]),
-                      configs=ModelConfig(lag=lag, ground_friction=True, wind=WindConfig(
-                          steady=(wind_ned[0], wind_ned[1], -wind_ned[2]))))
+    sim = PointMasses(
+        np.array([[1.0, 2.0, 10.0]]),
+        np.array([50.0]),
+        np.array([50.0]),
+        configs=ModelConfig(
+            lag=lag,
+            ground_friction=True,
+            wind=WindConfig(steady=(wind_ned[0], wind_ned[1], -wind_ned[2])),
+        ),
+    )
     rng = np.random.default_rng(3)
     for _ in range(300):
         ned = rng.normal(0.0, 1.0, 3)

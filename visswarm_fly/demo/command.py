@@ -35,7 +35,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         type=Path,
         default=None,
         metavar="MISSION",
-        help="mission to fly instead of mission/demo.yaml",
+        help="mission file (or bundled mission name) to fly instead of mission/demo.yaml",
     )
     parser.add_argument(
         "--timeout",
@@ -52,12 +52,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from visswarm_fly.demo.orchestra import run_demo
     from visswarm_fly.demo.scaled import default_demo_mission
+    from visswarm_fly.mission.bundled import resolve_mission
 
     if not 1 <= args.agents <= 50:
         raise InputError(f"--agents: {args.agents} is not 1..50")
     if not args.timeout > 0:
         raise InputError("--timeout: must be positive")
-    mission = args.mission or default_demo_mission()
+    mission = resolve_mission(args.mission) if args.mission else default_demo_mission()
     if not mission.is_file():
         raise InputError(f"{mission}: --mission: no such file")
     return run_demo(mission, args.agents, args.out, args.timeout, args.swarm)

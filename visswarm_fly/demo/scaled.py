@@ -13,14 +13,14 @@ from typing import Any
 import yaml
 
 from visswarm_fly.errors import InputError
+from visswarm_fly.mission.bundled import bundled_mission
 
 SPACING = 6.0  # m, the SITL fleet's default spacing of homes along x
 
 
 def default_demo_mission() -> Path:
-    """`mission/demo.yaml` of the source tree, else of the working directory."""
-    here = Path(__file__).resolve().parents[2] / "mission" / "demo.yaml"
-    return here if here.is_file() else Path("mission") / "demo.yaml"
+    """`mission/demo.yaml` as shipped (the checkout's, or the installed package data)."""
+    return bundled_mission("demo")
 
 
 def scaled_mission_text(path: Path, agents: int) -> str:

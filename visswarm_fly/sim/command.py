@@ -1,5 +1,7 @@
 """`visswarm-fly sim MISSION [--out DIR] [--agents N] [--duration S] [--seed K]`.
 
+MISSION is a file, or the name of a mission shipped with the package (`mission.bundled`).
+
 Runs a mission in the fast simulator (no MAVLink, no network) and writes the run directory
 of contracts.md. A progress bar on a terminal; one summary line at the end (always: it says
 where the run went); exit 0, or 130 after Ctrl-C (what was simulated is still written).
@@ -13,7 +15,10 @@ from pathlib import Path
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("mission", metavar="MISSION", type=Path, help="a mission file (YAML)")
+    parser.add_argument(
+        "mission", metavar="MISSION", type=Path,
+        help="a mission file (YAML), or the name of a bundled one (e.g. shared-goal)",
+    )  # fmt: skip
     parser.add_argument(
         "--out", type=Path, default=None, metavar="DIR",
         help="run directory (default runs/<mission>-<time>)",
@@ -44,12 +49,14 @@ def run(args: argparse.Namespace) -> int:
     import yaml
 
     from visswarm_fly.errors import InputError
+    from visswarm_fly.mission.bundled import resolve_mission
     from visswarm_fly.mission.loader import load_mission, replace_sim
     from visswarm_fly.sim.agent_count import with_agent_count
     from visswarm_fly.sim.progress import ProgressBar
     from visswarm_fly.sim.runner import Simulation
 
-    mission = load_mission(args.mission)
+    path = resolve_mission(args.mission)
+    mission = load_mission(path)
     source = mission.source
     changes: dict[str, object] = {}
     if args.duration is not None:
@@ -63,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
     if changes:
         mission = replace_sim(mission, **changes)
     if args.agents is not None:
-        raw = yaml.safe_load(Path(args.mission).read_text(encoding="utf-8"))
+        raw = yaml.safe_load(path.read_text(encoding="utf-8"))
         mission = with_agent_count(mission, int(args.agents), raw["swarm"]["start"])
     out: Path = args.out or Path("runs") / f"{mission.name}-{time.strftime('%Y%m%d-%H%M%S')}"
     if out.exists() and not out.is_dir():

@@ -1,6 +1,6 @@
 """The fast multi-agent simulator (`visswarm-fly sim`): missions in simulated time.
 
-- `physics`: point masses, explicit Euler, speed/acceleration limits, hard wall planes;
+- `physics`: the agents as vehicles of the one vehicle model (`visswarm_fly.dynamics`), headings;
 - `neighbours`: who could be in whose picture (all pairs, or a k-d tree with a range);
 - `triggers`: mission step triggers at/after/until (reusable by the ground station);
 - `runner`: `Simulation(mission, out_dir).run()`, the control loop over SwarmControllers;

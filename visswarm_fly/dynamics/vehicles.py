@@ -126,6 +126,10 @@ class Vehicles:
         self._sources: list[tuple[IntArray, GustNoise]] = []
         self._noise: FloatArray = np.zeros((n, 0, 3))
         self._make_sources()
+        # Load (or compile) the kernel now, not in the first step: that takes up to a second,
+        # and a SITL vehicle's first tick must not stall its fleet's scheduler. Zero substeps
+        # change nothing.
+        self.advance(self.a, 0, 0.0)
 
     @property
     def n(self) -> int:

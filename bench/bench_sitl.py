@@ -12,6 +12,7 @@ nothing is asserted (speed is a measurement, not a test).
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import random
 import selectors
@@ -65,12 +66,17 @@ def main() -> int:
     last_lpn = [0.0] * args.count
     gaps: list[float] = []
     try:
-        warm_until = time.monotonic() + 2.0
+        # 2 s of warm-up from the first message (the stub's start-up, numba's import and
+        # its kernel load, takes 1-3 s on a busy machine), given up after 30 s of silence.
+        launched = time.monotonic()
+        warm_until = math.inf
         start = end = 0.0
         cpu_start = 0.0
         measuring = False
         while True:
             now = time.monotonic()
+            if warm_until == math.inf and now - launched > 30.0:
+                raise SystemExit("the stub sent nothing for 30 s")
             if not measuring and now >= warm_until:
                 measuring, start, cpu_start = True, now, cpu_seconds(stub.pid)
                 end = start + args.seconds
@@ -93,6 +99,8 @@ def main() -> int:
                     except BlockingIOError:
                         break
                     for msg in parser_i.parse_buffer(data) or []:
+                        if warm_until == math.inf:
+                            warm_until = time.monotonic() + 2.0
                         kind = msg.get_type()
                         if kind in counts[index]:
                             counts[index][kind] += 1

@@ -38,7 +38,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         type=Path,
         default=None,
         metavar="MISSION",
-        help="mission to fly instead of mission/demo.yaml",
+        help="mission file (or bundled mission name) to fly instead of mission/demo.yaml",
     )
     parser.add_argument(
         "--timeout",
@@ -56,6 +56,7 @@ def run(args: argparse.Namespace) -> int:
     from visswarm_fly.arguments import output_dir
     from visswarm_fly.demo.orchestra import run_demo
     from visswarm_fly.demo.scaled import default_demo_mission
+    from visswarm_fly.mission.bundled import resolve_mission
     from visswarm_fly.fadar.keys import check_swarm
     from visswarm_fly.mission.loader import load_mission
 
@@ -63,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
         check_swarm(args.swarm)
     except ValueError as error:
         raise InputError(f"--swarm: {error}") from None
-    mission = args.mission or default_demo_mission()
+    mission = resolve_mission(args.mission) if args.mission else default_demo_mission()
     if not mission.is_file():
         raise InputError(f"{mission}: --mission: no such file")
     load_mission(mission)  # a bad file fails here, before any process starts

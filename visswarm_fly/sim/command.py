@@ -1,5 +1,7 @@
 """`visswarm-fly sim MISSION [--out DIR] [--force] [--agents N] [--duration S] [--seed K]`.
 
+MISSION is a file, or the name of a mission shipped with the package (`mission.bundled`).
+
 Runs a mission in the fast simulator (no MAVLink, no network) and writes the run directory
 of contracts.md. A progress bar on a terminal; one summary line at the end (always: it says
 where the run went); exit 0, or 130 after Ctrl-C (what was simulated is still written).
@@ -22,7 +24,10 @@ MAX_DURATION_S = 1e6  # sim.duration's bound in the mission file too
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("mission", metavar="MISSION", type=Path, help="a mission file (YAML)")
+    parser.add_argument(
+        "mission", metavar="MISSION", type=Path,
+        help="a mission file (YAML), or the name of a bundled one (e.g. shared-goal)",
+    )  # fmt: skip
     parser.add_argument(
         "--out", type=str, default=None, metavar="DIR",
         help="run directory (default runs/<mission>-<time>, never an existing one)",
@@ -76,13 +81,15 @@ def safety_warning(summary: dict[str, object], run_dir: Path) -> str | None:
 
 def run(args: argparse.Namespace) -> int:
     from visswarm_fly.arguments import fresh_run_dir, output_dir
+    from visswarm_fly.mission.bundled import resolve_mission
     from visswarm_fly.mission.loader import load_mission, replace_sim
     from visswarm_fly.mission.yaml_file import load_yaml
     from visswarm_fly.sim.agent_count import check_cost, with_agent_count
     from visswarm_fly.sim.progress import ProgressBar
     from visswarm_fly.sim.runner import Simulation
 
-    mission = load_mission(args.mission)
+    path = resolve_mission(args.mission)
+    mission = load_mission(path)
     changes: dict[str, object] = {}
     if args.duration is not None:
         changes["duration"] = float(args.duration)
@@ -91,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
     if changes:
         mission = replace_sim(mission, **changes)
     if args.agents is not None:
-        raw = load_yaml(args.mission)  # valid: load_mission read the same file
+        raw = load_yaml(path)  # valid: load_mission read the same file
         mission = with_agent_count(mission, int(args.agents), raw["swarm"]["start"])
     check_cost(mission)
     if args.out is not None:

@@ -56,8 +56,8 @@ def run(args: argparse.Namespace) -> int:
     from visswarm_fly.arguments import output_dir
     from visswarm_fly.demo.orchestra import run_demo
     from visswarm_fly.demo.scaled import default_demo_mission
-    from visswarm_fly.mission.bundled import resolve_mission
     from visswarm_fly.fadar.keys import check_swarm
+    from visswarm_fly.mission.bundled import resolve_mission
     from visswarm_fly.mission.loader import load_mission
 
     try:

@@ -51,7 +51,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def read_positions(path: Path) -> list[tuple[float, float, float]]:
     """Neighbour centres from a CSV or YAML file; InputError naming the file and the row."""
-    from visswarm_fly.mission.yaml_file import read_text
+    from visswarm_fly.yaml_file import read_text
 
     text = read_text(path)  # bounded size, UTF-8, one-line errors
     if path.suffix.lower() in (".yaml", ".yml"):
@@ -69,7 +69,7 @@ def _positions_from_csv(path: Path, text: str) -> list[tuple[float, float, float
 
 
 def _positions_from_yaml(path: Path, text: str) -> list[tuple[float, float, float]]:
-    from visswarm_fly.mission.yaml_file import parse_yaml
+    from visswarm_fly.yaml_file import parse_yaml
 
     data = parse_yaml(text, str(path))  # bounded depth, aliases; keys are names
     if isinstance(data, dict):

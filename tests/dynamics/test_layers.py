@@ -1,5 +1,6 @@
 """The vehicle model's place in the layers (docs/architecture.md): it imports nothing of the
-project, and the SITL stub imports of the project only `errors` and the vehicle model."""
+project, and the SITL stub imports of the project only `errors`, the bounded YAML reader and
+the vehicle model (its command line, `command.py`, also the shared argument checks)."""
 
 from __future__ import annotations
 
@@ -34,8 +35,14 @@ def test_the_vehicle_model_imports_nothing_of_the_project() -> None:
 
 
 def test_the_sitl_stub_imports_only_errors_and_the_vehicle_model() -> None:
-    # __main__ is the module entry (`python -m visswarm_fly.sitl`), the command line's.
-    imports = project_imports("sitl", skip=("__main__.py",))
+    # __main__ is the module entry (`python -m visswarm_fly.sitl`) and command.py the command
+    # line's (arguments.py); the stub itself stands in for PX4.
+    imports = project_imports("sitl", skip=("__main__.py", "command.py"))
     assert "visswarm_fly.dynamics" in imports
-    allowed = ("visswarm_fly.sitl", "visswarm_fly.errors", "visswarm_fly.dynamics")
+    allowed = (
+        "visswarm_fly.sitl",
+        "visswarm_fly.errors",
+        "visswarm_fly.yaml_file",
+        "visswarm_fly.dynamics",
+    )
     assert outside(imports, allowed) == set()

@@ -13,7 +13,7 @@ import yaml
 
 from visswarm_fly.errors import InputError, one_line, quoted
 from visswarm_fly.mission.loader import MissionError, load_mission, parse_mission
-from visswarm_fly.mission.yaml_file import MAX_FILE_BYTES, parse_yaml
+from visswarm_fly.yaml_file import MAX_FILE_BYTES, parse_yaml
 
 BASE: dict[str, Any] = {
     "name": "hostile",

@@ -12,13 +12,10 @@ from collections.abc import Callable, Mapping
 from typing import Any, TypeVar
 
 from visswarm_fly.errors import InputError, quoted
-from visswarm_fly.mission.yaml_file import BoundedLoader
+from visswarm_fly.yaml_file import MAX_MAGNITUDE, BoundedLoader
 
 T = TypeVar("T")
 MISSING = object()
-# No field of a mission is larger than this in size (m, s, Hz, gains): 1000 km, 11 days.
-# Tighter bounds are the field's own; this one keeps every number far from overflow.
-MAX_MAGNITUDE = 1e6
 MAX_AGENTS = 100_000  # swarm.agents; what a run of that size costs is the simulator's check
 
 

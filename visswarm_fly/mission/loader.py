@@ -57,7 +57,7 @@ from visswarm_fly.mission.schema import (
     Vec3,
     grid_positions,
 )
-from visswarm_fly.mission.yaml_file import parse_yaml, read_text
+from visswarm_fly.yaml_file import parse_yaml, read_text
 
 MAX_PHYSICS_HZ = 10_000  # sim.physics_hz and sim.control_hz, Hz
 MAX_NAME = 200  # characters of `name` (run directories take the first 64, made safe)

@@ -83,10 +83,10 @@ def run(args: argparse.Namespace) -> int:
     from visswarm_fly.arguments import fresh_run_dir, output_dir
     from visswarm_fly.mission.bundled import resolve_mission
     from visswarm_fly.mission.loader import load_mission, replace_sim
-    from visswarm_fly.mission.yaml_file import load_yaml
     from visswarm_fly.sim.agent_count import check_cost, with_agent_count
     from visswarm_fly.sim.progress import ProgressBar
     from visswarm_fly.sim.runner import Simulation
+    from visswarm_fly.yaml_file import load_yaml
 
     path = resolve_mission(args.mission)
     mission = load_mission(path)

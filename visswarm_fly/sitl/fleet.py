@@ -217,7 +217,7 @@ def _fail(path: Path, where: str, problem: str) -> ValueError:
 
 def _number(path: Path, where: str, value: Any, minimum: float | None = None) -> float:
     from visswarm_fly.errors import quoted
-    from visswarm_fly.mission.fields import MAX_MAGNITUDE
+    from visswarm_fly.yaml_file import MAX_MAGNITUDE
 
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise _fail(path, where, f"expected a number, got {quoted(value)}")
@@ -343,7 +343,7 @@ def parse_address(text: str, path: Path | str, where: str) -> Address:
 
 def load_fleet_file(path: str | Path) -> FleetConfig:
     """Read a fleet YAML file (see sitl/fleet.yaml); InputError names file and field."""
-    from visswarm_fly.mission.yaml_file import load_yaml
+    from visswarm_fly.yaml_file import load_yaml
 
     file = Path(path)
     config = parse_fleet(load_yaml(file), file)  # bounded: size, UTF-8, depth, aliases

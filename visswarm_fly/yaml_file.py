@@ -22,6 +22,9 @@ MAX_DEPTH = 50  # nesting levels of YAML collections (a mission needs 5)
 MAX_NODES = 200_000  # scalar + collection nodes after alias expansion
 MAX_ALIASES = 1_000  # `*alias` uses in one document
 MAX_DIGITS = 40  # of a whole number
+# No number in a mission or fleet file is larger than this in size (m, s, Hz, gains): 1000 km,
+# 11 days. Tighter bounds are each field's own; this one keeps every number far from overflow.
+MAX_MAGNITUDE = 1e6
 
 
 def read_text(path: str | Path, *, limit: int = MAX_FILE_BYTES) -> str:

@@ -101,6 +101,47 @@ class AgentProcess:
         return self.stderr_path.read_text(errors="replace")
 
 
+class SitlProcess:
+    """`visswarm-fly sitl` in its own process (to be killed and started again on its ports)."""
+
+    def __init__(self, count: int, mav_base: int, log_dir: Path, name: str = "sitl") -> None:
+        self.stderr_path = log_dir / f"{name}.stderr"
+        self._stderr = self.stderr_path.open("ab")
+        args = [sys.executable, "-m", "visswarm_fly.cli", "sitl", "--count", str(count),
+                "--base-port", str(mav_base)]
+        self.proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=self._stderr,
+                                     start_new_session=True)  # fmt: skip
+
+    def kill(self) -> None:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(self.proc.pid, signal.SIGKILL)
+        self.proc.wait(10.0)
+
+    def stop(self) -> None:
+        if self.proc.poll() is None:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(self.proc.pid, signal.SIGTERM)
+            try:
+                self.proc.wait(8.0)
+            except subprocess.TimeoutExpired:
+                self.kill()
+        self._stderr.close()
+
+
+def log_events(log_dir: Path, agent_id: int, event: str) -> list[dict[str, Any]]:
+    """The agent's JSON log lines of one event kind (every run of that id in `log_dir`)."""
+    import json
+
+    found = []
+    for path in sorted(log_dir.glob(f"agent-{agent_id}-*.jsonl")):
+        for line in path.read_text().splitlines():
+            with contextlib.suppress(ValueError):
+                record = json.loads(line)
+                if record.get("event") == event:
+                    found.append(record)
+    return found
+
+
 class GroundLink:
     """The test's stand-in for the ground station: commands out, statuses in, heartbeat."""
 

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from visswarm_fly.agent.control_loop import LoopTiming, SwarmStep
+from visswarm_fly.agent.loop_timing import LoopTiming
+from visswarm_fly.agent.swarm_step import SwarmStep
 from visswarm_fly.mission.loader import parse_mission
 
 

@@ -1,4 +1,5 @@
-"""Integration: an agent started without --mission takes the mission the ground hands out."""
+"""Integration: an agent started without --mission says so (status `idle`, "no mission", at
+2 Hz) and takes the mission the ground hands out."""
 
 from __future__ import annotations
 
@@ -27,15 +28,27 @@ def test_agent_takes_the_handed_out_mission(tmp_path: Path) -> None:
                 ground.hand_out(path.read_text())
 
         sender = threading.Thread(target=hand_out, daemon=True)
-        sender.start()
         try:
             with agents_running([AgentProcess(1, mav, zen, 1, None, tmp_path)]):
-                s = ground.wait_for(1, lambda s: s.state == "idle", 40.0, "idle with a mission")
-                assert s.settings_hash == expected
+                # Before the hand-out: idle, "no mission", at 2 Hz (issue 15).
+                s = ground.wait_for(1, lambda s: s.reason == "no mission", 40.0, "no mission")
+                assert s.state == "idle" and s.last_error == "no mission" and not s.settings_hash
+                first = s
+                s = ground.wait_for(1, lambda s: s.seq >= first.seq + 4, 10.0, "2 Hz status")
+                assert s.stamp - first.stamp < 4 * 0.5 + 3.0  # 2 Hz, a generous margin
+                status = ground.command(1, "takeoff", altitude=5.0)
+                assert status.ack is not None and not status.ack.accepted
+                assert status.ack.reason == "no mission" and status.state == "idle"
+
+                sender.start()
+                s = ground.wait_for(1, lambda s: s.state == "idle" and s.settings_hash == expected,
+                                    40.0, "idle with a mission")  # fmt: skip
+                assert s.reason == "" and s.last_error == ""
                 assert list(tmp_path.glob("mission-*.yaml"))  # kept next to the run log
                 status = ground.command(1, "hold")  # still a working agent
                 assert status.ack is not None and not status.ack.accepted
         finally:
             stop.set()
-            sender.join(2.0)
+            if sender.is_alive():
+                sender.join(2.0)
             ground.close()

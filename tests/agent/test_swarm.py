@@ -28,13 +28,17 @@ pytestmark = [pytest.mark.integration, pytest.mark.timeout(180)]
 
 
 def inject_bad_messages(ground: GroundLink) -> None:
-    pose2 = keys.pose_key(SWARM, 2)
-    good = Pose(id=2, seq=0, stamp=time.time(), lat=50.0764, lon=14.4180, alt=305.0,
-                vel_ned=(0.0, 0.0, 0.0))
-    ground.put_raw(pose2, b"\xff not json")  # undecodable
-    ground.put_raw(pose2, encode_pose(good).replace(b'"alt":305.0', b'"alt":NaN'))  # non-finite
-    ground.put_raw(pose2, encode_pose(good).replace(b'"lat":50.0764', b'"lat":"x"'))  # invalid
-    ground.put_raw(pose2, encode_pose(good))  # seq 0: older than agent 2's own poses
+    # Agent 3 is in the mission but does not fly; a pose of agent 2's own id from another
+    # process would make agent 2 hold (a duplicate id), so the junk goes on pose/3.
+    pose3 = keys.pose_key(SWARM, 3)
+    far = Pose(id=3, seq=5, stamp=time.time(), lat=50.2, lon=14.4180, alt=305.0,
+               vel_ned=(0.0, 0.0, 0.0), state="landing")  # 14 km away, not drawn
+    good = Pose(**{**vars(far), "seq": 1})
+    ground.put_raw(pose3, b"\xff not json")  # undecodable
+    ground.put_raw(pose3, encode_pose(good).replace(b'"alt":305.0', b'"alt":NaN'))  # non-finite
+    ground.put_raw(pose3, encode_pose(good).replace(b'"lat":50.2', b'"lat":"x"'))  # invalid
+    ground.put_raw(pose3, encode_pose(far))
+    ground.put_raw(pose3, encode_pose(good))  # seq 1 after seq 5: out of order
     ground.put_raw(keys.pose_key(SWARM, 9), encode_pose(Pose(**{**vars(good), "id": 9})))
     ground.put_raw(keys.cmd_key(SWARM, 1), b"{")  # undecodable command
     ground.put_raw(keys.cmd_key(SWARM, 1), b'{"v":99,"kind":"land"}')  # wrong version
@@ -43,7 +47,7 @@ def inject_bad_messages(ground: GroundLink) -> None:
 
 def test_two_agents_swarm_drop_bad_input_and_survive_a_killed_peer(tmp_path: Path) -> None:
     mav, zen = free_block(48), free_block(4)
-    mission = write_mission(tmp_path / "m.yaml", 2, flight={"peer_timeout": 0.5})
+    mission = write_mission(tmp_path / "m.yaml", 3, flight={"peer_timeout": 0.5})
     with Fleet(count=2, base_port=mav) as fleet:
         ground = GroundLink(zen, 2)
         try:
@@ -69,7 +73,8 @@ def test_two_agents_swarm_drop_bad_input_and_survive_a_killed_peer(tmp_path: Pat
                                     "cmd.undecodable", "cmd.wrong_version", "cmd.unknown_id"}
                                     <= set(s.dropped), 5.0, "dropped counters")
                 assert s.state == "swarm" and s.flight_mode == "OFFBOARD"
-                assert set(s.neighbours) == {2} and s.target == (3.0, 6.0, 6.0)
+                s = ground.wait_for(1, lambda s: set(s.neighbours) == {2}, 3.0, "3 forgotten")
+                assert s.target == (3.0, 6.0, 6.0)
                 assert ground.status(2).state == "swarm"  # type: ignore[union-attr]
                 p1, p2 = (v.state.position for v in fleet.vehicles)
                 a, b = (p1[1] + 0.0, p1[0], -p1[2]), (p2[1] + 6.0, p2[0], -p2[2])

@@ -15,6 +15,7 @@ from tests.ports import free_port_block
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.exchange import CommandChannel, FadarExchange, StatusPublisher, id_in_use
 from visswarm_fly.fadar.messages import (
+    SCHEMA_VERSION,
     Command,
     Status,
     decode_status,
@@ -103,7 +104,9 @@ async def test_bad_poses_are_counted_not_delivered_and_duplicate_id_is_seen() ->
                 b"\x00garbage",
                 encode_pose(pose_at(2, 999, (50.0, 0.0, 10.0))).replace(b"50.", b"NaN"),
                 encode_pose(pose_at(2, 1, (60.0, 0.0, 10.0), stamp=time.time())),  # old seq
-                encode_pose(pose_at(2, 998, (70.0, 0.0, 10.0))).replace(b'"v":1', b'"v":7'),
+                encode_pose(pose_at(2, 998, (70.0, 0.0, 10.0))).replace(
+                    f'"v":{SCHEMA_VERSION}'.encode(), b'"v":7'
+                ),
             ],
             keys.pose_key(SWARM, 9): [encode_pose(pose_at(9, 0, (0.0, 0.0, 10.0)))],
         }

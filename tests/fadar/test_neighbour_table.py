@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from visswarm_fly.fadar.geodesy import enu_to_geodetic
-from visswarm_fly.fadar.messages import Pose, encode_pose
+from visswarm_fly.fadar.messages import SCHEMA_VERSION, Pose, encode_pose
 from visswarm_fly.fadar.neighbour_table import NeighbourTable
 from visswarm_fly.mission.schema import Origin
 
@@ -16,10 +16,11 @@ ORIGIN = Origin()
 WALL = 1.7e9
 
 
-def pose_at(agent_id: int, seq: int, enu: tuple[float, float, float], stamp: float = WALL) -> Pose:
+def pose_at(agent_id: int, seq: int, enu: tuple[float, float, float], stamp: float = WALL,
+            state: str = "swarm") -> Pose:
     lat, lon, alt = enu_to_geodetic(np.array(enu), ORIGIN)
     return Pose(id=agent_id, seq=seq, stamp=stamp, lat=float(lat), lon=float(lon),
-                alt=float(alt), vel_ned=(1.0, 2.0, -0.5), fix_type=6)  # fmt: skip
+                alt=float(alt), vel_ned=(1.0, 2.0, -0.5), fix_type=6, state=state)  # fmt: skip
 
 
 def key(agent_id: int | str) -> str:
@@ -45,6 +46,24 @@ def test_accepted_pose_is_in_local_enu() -> None:
     assert not t.dropped
 
 
+def test_only_airborne_peers_not_climbing_or_landing_are_drawn() -> None:
+    """As in the simulator: peers on the ground, taking off or landing are not drawn (the
+    landed peer that pulled the swarm down in issue 8); they are still heard (status)."""
+    t = table()
+    states = {2: "idle", 3: "taking_off", 4: "landing", 5: "swarm"}
+    for agent_id, state in states.items():
+        pose = pose_at(agent_id, 0, (6.0 * agent_id, 0.0, 10.0), state=state)
+        assert t.offer_payload(key(agent_id), encode_pose(pose), 100.0, WALL) is not None
+    ids, positions = t.positions(100.1)
+    assert ids == (5,) and positions.shape == (1, 3)
+    assert set(t.ages(100.1)) == {2, 3, 4, 5}
+    for drawn in ("hold", "goto", "failsafe"):
+        t.offer_payload(key(2), encode_pose(pose_at(2, 9, (12.0, 0.0, 10.0), state=drawn)),
+                        100.2, WALL)  # fmt: skip
+        assert t.positions(100.3)[0] == (2, 5), drawn
+        t.forget(2)
+
+
 def test_peer_timeout_forgets_and_restart_is_accepted() -> None:
     t = table(peer_timeout=0.5)
     t.offer_payload(key(3), encode_pose(pose_at(3, 40, (0.0, 0.0, 10.0))), 10.0, WALL)
@@ -68,7 +87,7 @@ def test_liveliness_gone_forgets_at_once() -> None:
     ("k", "payload", "reason"),
     [
         (key(2), b"garbage", "undecodable"),
-        (key(2), GOOD.replace(b'"v":1', b'"v":9'), "wrong_version"),
+        (key(2), GOOD.replace(f'"v":{SCHEMA_VERSION}'.encode(), b'"v":9'), "wrong_version"),
         (key(2), json.dumps({**json.loads(GOOD), "lat": 99}).encode(), "invalid"),
         (key(2), GOOD.replace(b'"seq":0', b'"seq":NaN'), "non_finite"),
         (key(3), encode_pose(pose_at(2, 0, (0, 0, 10))), "invalid"),  # body id != key id

@@ -1,14 +1,17 @@
 """The onboard agent (`visswarm-fly agent`): one asyncio process per vehicle (docs/agent.md).
 
-    command.py        the CLI subcommand
-    agent.py          start-up, tasks, shutdown
-    ticker.py         the 30 Hz control loop: commands, vehicle events, safety, setpoints
-    lifecycle.py      the pure state machine of commands and events
-    safety.py         pure safety decisions and the clamps of every command
-    control_loop.py   the core SwarmController for one agent, and loop timing
-    setpoints.py      ENU commands -> clamped NED setpoints and type masks (pure)
-    vehicle.py        the autopilot link through MAVSDK 4 (the only MAVLink edge)
-    watchdog.py       the thread that brakes and holds a stalled loop
-    status_report.py  status messages and the run summary
-    run_log.py        structured JSON logs
+    command.py         the CLI subcommand
+    agent.py           start-up, tasks, shutdown (and the status while no mission is there)
+    control_loop.py    the 30 Hz tick: commands, vehicle events, safety, setpoints
+    lifecycle.py       the pure state machine of commands and events
+    safety.py          pure safety decisions and the clamps of every command
+    autopilot_link.py  pure up/down monitor of the autopilot link
+    effects.py         carrying out the lifecycle's effects on controller and autopilot
+    publishing.py      pose and status messages, the run summary
+    swarm_step.py      the core SwarmController for one agent
+    loop_timing.py     the loop's period statistics
+    setpoints.py       ENU commands -> clamped NED setpoints and type masks (pure)
+    vehicle.py         the autopilot link through MAVSDK 4 (the only MAVLink edge)
+    watchdog.py        the thread that brakes and holds a stalled loop
+    run_log.py         structured JSON logs
 """

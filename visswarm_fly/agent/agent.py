@@ -4,8 +4,11 @@ Start-up: open the Zenoh session; refuse to run if another process holds our id'
 liveliness token; get the mission (`--mission FILE`, or wait for the ground station's
 hand-out); connect the vehicle and wait until it is healthy; start the FADAR exchange
 (pose out at 10 Hz, neighbours in), the watchdog thread, status at 2 Hz, and the 30 Hz
-control loop (`ControlLoop.tick`, in `agent/ticker.py`). Shutdown (Ctrl-C, SIGTERM): if we
-were commanding offboard, hold; then close everything.
+control loop (`ControlLoop.tick`, in `agent/control_loop.py`). Until a mission is there the
+agent publishes status `idle` with reason "no mission" at 2 Hz. Shutdown (Ctrl-C, SIGTERM):
+if we were commanding offboard, hold; then close everything. No error ends the agent while
+its vehicle is armed (a crashed task is logged and started again); the log's `stop` event
+carries the real exit status.
 """
 
 from __future__ import annotations
@@ -17,19 +20,19 @@ import signal
 import sys
 import tempfile
 import time
-from collections.abc import Coroutine
+from collections.abc import Callable, Coroutine
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from visswarm_fly.agent.control_loop import ControlLoop
 from visswarm_fly.agent.lifecycle import Lifecycle
 from visswarm_fly.agent.run_log import RunLog
-from visswarm_fly.agent.ticker import ControlLoop
 from visswarm_fly.agent.vehicle import Limits, Vehicle, VehicleError
 from visswarm_fly.agent.watchdog import Watchdog
 from visswarm_fly.errors import InputError
 from visswarm_fly.fadar.exchange import CommandChannel, FadarExchange, StatusPublisher, id_in_use
-from visswarm_fly.fadar.messages import Ack, Command
+from visswarm_fly.fadar.messages import Ack, Command, Status
 from visswarm_fly.fadar.neighbour_table import NeighbourTable
 from visswarm_fly.fadar.session import ZenohSettings, open_session
 from visswarm_fly.mission.loader import load_mission
@@ -91,6 +94,13 @@ class Agent:
             print(f"visswarm-fly agent: {error}", file=sys.stderr)
             self.exit_code = 1
             return 1
+        except InputError:
+            self.exit_code = 2
+            raise
+        except BaseException as error:
+            self.exit_code = 1
+            self.log.event("crash", error=repr(error))
+            raise
         finally:
             await asyncio.to_thread(session.close)
             self.log.event("stop", exit_code=self.exit_code)
@@ -112,7 +122,7 @@ class Agent:
         channel.start()
         status = StatusPublisher(session, o.swarm, o.agent_id)
         try:
-            mission = await self._get_mission(channel)
+            mission = await self._get_mission(channel, status)
             if mission is None:
                 return self.exit_code
             return await self._fly(session, loop, mission, channel, status)
@@ -120,26 +130,18 @@ class Agent:
             channel.close()
             status.close()
 
-    async def _get_mission(self, channel: CommandChannel) -> Mission | None:
+    async def _get_mission(
+        self, channel: CommandChannel, status: StatusPublisher
+    ) -> Mission | None:
         o = self.options
+        mission: Mission | None
         if o.mission_path:
             mission = load_mission(o.mission_path)
         else:
             self.log.event("waiting_for_mission")
-            mission = None
-            while mission is None:
-                command = await self._next_command(channel)
-                if command is None:
-                    return None
-                if command.kind == "mission" and command.mission_yaml and command.mission_hash:
-                    try:
-                        mission = mission_from_text(
-                            command.mission_yaml, command.mission_hash, o.log_dir
-                        )
-                        self.mission_digest = command.mission_hash
-                    except InputError as error:
-                        self.log.event("bad_mission", error=str(error))
-        assert mission is not None
+            mission = await self._wait_for_mission(channel, status)
+            if mission is None:
+                return None
         if o.agent_id not in mission.agent_ids:
             raise InputError(
                 f"--id: {o.agent_id} is not one of the mission's agents 1..{mission.swarm.agents}"
@@ -147,12 +149,44 @@ class Agent:
         self.log.event("mission", mission=mission.name, hash=mission.settings_hash(o.agent_id))
         return mission
 
-    async def _next_command(self, channel: CommandChannel) -> Command | None:
+    async def _wait_for_mission(
+        self, channel: CommandChannel, status: StatusPublisher
+    ) -> Mission | None:
+        """The ground station's hand-out; meanwhile status `idle`, "no mission", at 2 Hz."""
+        o = self.options
+        waiting = WaitingStatus(o.agent_id)
+        while True:
+            waiting.publish(status)
+            command = await self._next_command(channel, 1.0 / o.status_hz)
+            if command is None:
+                if self.stop.is_set():
+                    return None
+                continue
+            if command.kind == "mission" and command.mission_yaml and command.mission_hash:
+                try:
+                    mission = mission_from_text(
+                        command.mission_yaml, command.mission_hash, o.log_dir
+                    )
+                except InputError as error:
+                    self.log.event("bad_mission", error=str(error))
+                    waiting.ack = ack_of(command, False, f"bad mission: {error}")
+                    continue
+                self.mission_digest = command.mission_hash
+                return mission
+            if command.kind not in ("heartbeat", "mission"):
+                waiting.ack = ack_of(command, False, NO_MISSION)
+
+    async def _next_command(self, channel: CommandChannel, timeout: float) -> Command | None:
+        """The next command within `timeout` s; None on a stop signal or the timeout."""
         get = asyncio.ensure_future(channel.queue.get())
         stop = asyncio.ensure_future(self.stop.wait())
-        done, pending = await asyncio.wait({get, stop}, return_when=asyncio.FIRST_COMPLETED)
+        done, pending = await asyncio.wait(
+            {get, stop}, timeout=timeout, return_when=asyncio.FIRST_COMPLETED
+        )
         for task in pending:
             task.cancel()
+        with contextlib.suppress(asyncio.CancelledError):
+            await asyncio.gather(*pending, return_exceptions=True)
         return get.result() if get in done else None
 
     async def _fly(
@@ -242,40 +276,52 @@ class Agent:
         return True
 
     async def _run_tasks(self, control: ControlLoop, exchange: FadarExchange) -> None:
+        """Run the agent's tasks until a stop signal or a duplicate-id exit. A task that
+        crashes is logged and started again while the vehicle is armed or in the air."""
         o = self.options
-        tasks = [
-            asyncio.create_task(control.run(1.0 / o.control_hz), name="control"),
-            asyncio.create_task(control.publish_poses(1.0 / o.pose_hz), name="pose"),
-            asyncio.create_task(control.publish_status(1.0 / o.status_hz), name="status"),
-            asyncio.create_task(control.run_effects(), name="effects"),
-            asyncio.create_task(self.stop.wait(), name="stop"),
-            asyncio.create_task(self._watch_duplicate(control, exchange), name="duplicate"),
-        ]
+        factories: dict[str, Callable[[], Coroutine[Any, Any, None]]] = {
+            "control": lambda: control.run(1.0 / o.control_hz),
+            "pose": lambda: control.publish_poses(1.0 / o.pose_hz),
+            "status": lambda: control.publish_status(1.0 / o.status_hz),
+            "effects": lambda: control.run_effects(),
+            "stop": lambda: self._wait_stop(),
+            "duplicate": lambda: self._watch_duplicate(control),
+        }
+        tasks = {name: asyncio.create_task(make(), name=name) for name, make in factories.items()}
         try:
-            done, _ = await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
-            for task in done:
-                error = task.exception()
-                if error is not None:
-                    self.log.event("crash", task=task.get_name(), error=repr(error))
-                    raise error
-            if exchange.duplicate_id:
-                self.exit_code = 2
+            while True:
+                done, _ = await asyncio.wait(tasks.values(), return_when=asyncio.FIRST_COMPLETED)
+                ended = {task.get_name() for task in done}
+                if ended & {"stop", "duplicate"}:
+                    if "duplicate" in ended and not self.stop.is_set():
+                        self.exit_code = 2
+                    return
+                for task in done:
+                    error = task.exception()
+                    name = task.get_name()
+                    self.log.event("crash", task=name, error=repr(error))
+                    if control.life.may_exit(control.vehicle.snapshot().armed):
+                        self.exit_code = 1
+                        raise error or RuntimeError(f"task {name} ended")
+                    tasks[name] = asyncio.create_task(factories[name](), name=name)
         finally:
-            for task in tasks:
+            for task in tasks.values():
                 task.cancel()
-            await asyncio.gather(*tasks, return_exceptions=True)
+            await asyncio.gather(*tasks.values(), return_exceptions=True)
 
-    async def _watch_duplicate(self, control: ControlLoop, exchange: FadarExchange) -> None:
-        """Another process puts poses with our id: refuse (exit 2) unless we are in the air."""
+    async def _wait_stop(self) -> None:
+        await self.stop.wait()
+
+    async def _watch_duplicate(self, control: ControlLoop) -> None:
+        """Another process puts poses with our id: the control loop holds (or keeps
+        landing) and reports; the agent leaves (exit 2) only once idle and disarmed."""
         while True:
             await asyncio.sleep(0.2)
-            if exchange.duplicate_id:
-                reason = f"another process flies with id {self.options.agent_id}"
-                control.last_error = reason
-                if not control.life.airborne:
-                    self.log.event("refused", reason=reason)
-                    print(f"visswarm-fly agent: --id: {reason}", file=sys.stderr)
-                    return
+            life = control.life
+            if life.duplicate and life.may_exit(control.vehicle.snapshot().armed):
+                self.log.event("refused", reason=life.duplicate)
+                print(f"visswarm-fly agent: --id: {life.duplicate}", file=sys.stderr)
+                return
 
     def _install_test_hooks(self, loop: asyncio.AbstractEventLoop, control: ControlLoop) -> None:
         """Test hook (env VISSWARM_TEST_HOOKS=1 only): SIGUSR1 blocks the loop for a while."""
@@ -292,3 +338,22 @@ class Agent:
 
 def ack_of(command: Command, accepted: bool, reason: str) -> Ack:
     return Ack(seq=command.seq, accepted=accepted, reason=reason[:200], kind=command.kind)
+
+
+NO_MISSION = "no mission"
+
+
+class WaitingStatus:
+    """The status of an agent that has no mission yet: `idle`, reason "no mission"."""
+
+    def __init__(self, agent_id: int) -> None:
+        self.id = agent_id
+        self.seq = 0
+        self.ack: Ack | None = None  # the answer to the last command (refused: no mission)
+
+    def publish(self, publisher: StatusPublisher) -> None:
+        self.seq += 1
+        status = Status(id=self.id, seq=self.seq, stamp=time.time(), state="idle",
+                        last_error=NO_MISSION, reason=NO_MISSION, ack=self.ack)  # fmt: skip
+        with contextlib.suppress(Exception):  # a network hiccup must not stop the wait
+            publisher.publish(status)

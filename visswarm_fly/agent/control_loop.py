@@ -1,147 +1,375 @@
-"""One agent's control step and the timing of its 30 Hz loop.
+"""The agent's 30 Hz control loop: commands -> lifecycle -> safety -> controller -> setpoint.
 
-`SwarmStep` is the onboard use of `core.SwarmController` with N = 1 — the same code and
-configuration as the simulator (visual controller, drag, target PID, altitude band, walls,
-turning limiter, speed), so nothing about the model is re-implemented here. Input: own
-position and velocity (ENU about the mission origin, m, m/s), heading ψ (rad), and the
-neighbours' positions (ENU, m) from the FADAR table; output: a world acceleration (ENU
-m/s², already norm-clamped by the core to `flight.max_accel`) and the heading rate to fly.
-
-`LoopTiming` measures the loop: period mean and jitter (standard deviation), percentiles,
-and missed deadlines (an iteration that starts more than half a period late).
+One `tick()` per period, on the event loop, in this order:
+1. tell the watchdog we are alive;
+2. commands that arrived -> `lifecycle` decision -> acknowledgement in status;
+3. what the vehicle did (autopilot link lost/back, airborne, landed, offboard lost,
+   watchdog trip) -> lifecycle events;
+4. safety checks (`safety`: ground station silent, own position stale/invalid, geofence;
+   another process with our id) -> lifecycle events;
+5. in `swarm`: own state + drawn neighbours -> `SwarmStep` (the core `SwarmController`)
+   -> clamped NED acceleration setpoint; in `goto`: the position setpoint.
+The decisions are the pure `lifecycle` and `safety`; `EffectRunner` carries out their
+effects (the autopilot's part in its own task, so the loop never waits for an ACK);
+`publishing` puts pose and status. A tick never raises: an autopilot error (a
+`VehicleError`) or a bug is noted in `last_error` and the log, and the loop goes on.
 """
 
 from __future__ import annotations
 
+import asyncio
+import time
 from collections import deque
+from collections.abc import Callable
+from typing import Any
 
-import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from visswarm_fly.agent import lifecycle as lc
+from visswarm_fly.agent.autopilot_link import AutopilotLink, LinkChange
+from visswarm_fly.agent.effects import EffectRunner, VehicleEffect
+from visswarm_fly.agent.loop_timing import LoopTiming
+from visswarm_fly.agent.publishing import PosePublisher, build_status, run_summary
+from visswarm_fly.agent.run_log import RunLog
+from visswarm_fly.agent.safety import (
+    Reaction,
+    geofence_verdict,
+    ground_link_verdict,
+    own_position_verdict,
+    resume_blocker,
+)
+from visswarm_fly.agent.swarm_step import SwarmStep
+from visswarm_fly.agent.vehicle import Vehicle, VehicleError, VehicleSnapshot
+from visswarm_fly.agent.watchdog import Watchdog
+from visswarm_fly.fadar.exchange import CommandChannel, FadarExchange, StatusPublisher
+from visswarm_fly.fadar.messages import Ack, Command
+from visswarm_fly.fadar.neighbour_table import NeighbourTable
+from visswarm_fly.mission.schema import FlightConfig, Mission
 
-from visswarm_fly.core.swarm_controller import SwarmController
-from visswarm_fly.mission.schema import Mission
-
-FloatArray = NDArray[np.float64]
+AIRBORNE_FRACTION = 0.9  # of the take-off altitude at which take-off counts as done
 
 
-class SwarmStep:
-    """The swarm controller of one agent (`agent_id`), with the mission's settings for it."""
+def _vec(value: Any) -> tuple[float, float, float] | None:
+    if value is None:
+        return None
+    x, y, z = (float(v) for v in value)
+    return (x, y, z)
 
-    def __init__(self, mission: Mission, agent_id: int, seed: int | None = None) -> None:
-        self.mission = mission
-        self.agent_id = agent_id
-        self.rng = np.random.default_rng(seed if seed is not None else agent_id)
-        self.controller = SwarmController(
-            mission.controller_for(agent_id),
-            mission.observation_for(agent_id),
-            1,
-            mission.flight.max_accel,
-            self.rng,
-        )
-        self.controller.set_active(None, False)
-        self.target: tuple[float, float, float] | None = None
-        self.direction: tuple[float, float, float] | None = None
 
-    @property
-    def heading_rate(self) -> float:
-        """rad/s, CCW (ENU): the mission's sweep of the free heading."""
-        return float(self.controller.heading_rates[0])
+def request_of(command: Command, unsafe: str = "") -> lc.Request:
+    return lc.Request(
+        kind=command.kind,
+        altitude=command.altitude,
+        position=_vec(command.position),
+        direction=_vec(command.direction),
+        on=command.on,
+        speed_target=command.speed,
+        unsafe=unsafe,
+    )
 
-    def start(self, position: ArrayLike) -> None:
-        """Swarm on: fresh PIDs, and the target set to where the agent is now."""
-        p = tuple(float(x) for x in np.asarray(position, dtype=float).reshape(3))
-        self.controller.set_active(None, False)
-        self.controller.set_active(None, True)
-        self.set_target((p[0], p[1], p[2]))
 
-    def stop(self) -> None:
-        self.controller.set_active(None, False)
+class ControlLoop:
+    """Everything the running agent does between start-up and shutdown."""
 
-    def set_target(self, position: tuple[float, float, float]) -> None:
-        self.controller.set_target(None, position)
-        self.target, self.direction = position, None
-
-    def set_direction(self, direction: tuple[float, float, float]) -> None:
-        self.controller.set_direction(None, direction)
-        self.target, self.direction = None, direction
-
-    def release(self) -> None:
-        self.controller.release(None)
-        self.target = self.direction = None
-
-    def set_speed(self, on: bool, target: float | None) -> None:
-        self.controller.set_speed(None, on, target)
-
-    def step(
+    def __init__(
         self,
-        position: ArrayLike,
-        velocity: ArrayLike,
-        heading: float,
-        neighbours: ArrayLike,
-        dt: float,
-    ) -> FloatArray:
-        """World acceleration (3,) m/s² for this agent; neighbours (K, 3) ENU m."""
-        others = np.asarray(neighbours, dtype=float).reshape(-1, 3)
-        starts = np.array([0, len(others)], dtype=np.int64)
-        accel = self.controller.step(
-            np.asarray(position, dtype=float).reshape(1, 3),
-            np.asarray(velocity, dtype=float).reshape(1, 3),
-            np.array([heading]),
-            others,
-            starts,
-            dt,
-        )
-        return np.asarray(accel[0], dtype=float)
-
-
-class LoopTiming:
-    """Start times of loop iterations (s, one monotonic clock) -> period statistics."""
-
-    def __init__(self, period: float, window: int = 300) -> None:
-        self.period = period
-        self.periods: deque[float] = deque(maxlen=window)
-        self.all_periods: deque[float] = deque(maxlen=200_000)  # for the run's summary
-        self.iterations = 0
-        self.missed = 0
-        self._last: float | None = None
-
-    def record(self, start: float, scheduled: float | None = None) -> None:
-        """An iteration started at `start`; it was due at `scheduled` (if on a schedule)."""
-        if self._last is not None:
-            self.periods.append(start - self._last)
-            self.all_periods.append(start - self._last)
-        self._last = start
-        self.iterations += 1
-        if scheduled is not None and start - scheduled > 0.5 * self.period:
-            self.missed += 1
-
-    @property
-    def mean(self) -> float | None:
-        return float(np.mean(self.periods)) if self.periods else None
+        agent_id: int,
+        mission: Mission,
+        life: lc.Lifecycle,
+        vehicle: Vehicle,
+        table: NeighbourTable,
+        exchange: FadarExchange,
+        channel: CommandChannel,
+        status: StatusPublisher,
+        log: RunLog,
+        control_hz: float,
+    ) -> None:
+        self.id = agent_id
+        self.mission = mission
+        self.life = life
+        self.vehicle = vehicle
+        self.table = table
+        self.exchange = exchange
+        self.channel = channel
+        self.status = status
+        self.log = log
+        self.timing = LoopTiming(1.0 / control_hz)
+        self.link = AutopilotLink()
+        self.runner = EffectRunner(vehicle, SwarmStep(mission, agent_id), life, log,
+                                   self._vehicle_refused)  # fmt: skip
+        self.runner.takeoff_altitude = mission.flight.takeoff_altitude
+        self.poses = PosePublisher(
+            agent_id, vehicle, exchange, lambda: str(self.life.state),
+            lambda: self.mission.flight.pose_timeout, self._note_error,
+        )  # fmt: skip
+        self.watchdog_trip: float | None = None  # set from the watchdog's thread
+        self.mission_loader: Callable[[str, str], Mission] | None = None
+        self.mission_digest: str | None = None  # hash of the last handed-out mission text
+        self.started = time.monotonic()
+        self.last_error = ""
+        self.last_ack: Ack | None = None
+        self.status_seq = 0
+        # Ages (s) of the neighbour poses the controller used: from the sender's stamp, and
+        # from their arrival here.
+        self.neighbour_ages: deque[float] = deque(maxlen=200_000)
+        self.neighbour_receive_ages: deque[float] = deque(maxlen=200_000)
 
     @property
-    def jitter(self) -> float | None:
-        """Standard deviation of the period, s."""
-        return float(np.std(self.periods)) if len(self.periods) > 1 else None
-
-    def percentile(self, q: float) -> float | None:
-        return float(np.percentile(self.periods, q)) if self.periods else None
+    def flight(self) -> FlightConfig:
+        return self.mission.flight
 
     @property
-    def missed_fraction(self) -> float:
-        return self.missed / self.iterations if self.iterations else 0.0
+    def commanding(self) -> bool:
+        return self.runner.commanding
 
-    def summary(self) -> dict[str, float | int | None]:
-        """The whole run: period percentiles and |period - nominal| (jitter) percentiles, s."""
-        periods = np.asarray(self.all_periods, dtype=float)
-        if periods.size == 0:
-            return {"iterations": self.iterations, "missed": self.missed}
-        jitter = np.abs(periods - self.period)
-        return {
-            "iterations": self.iterations,
-            "missed": self.missed,
-            "period_p50": float(np.percentile(periods, 50)),
-            "period_p99": float(np.percentile(periods, 99)),
-            "jitter_p50": float(np.percentile(jitter, 50)),
-            "jitter_p99": float(np.percentile(jitter, 99)),
-        }
+    @property
+    def watchdog(self) -> Watchdog | None:
+        return self.runner.watchdog
+
+    @watchdog.setter
+    def watchdog(self, watchdog: Watchdog | None) -> None:
+        self.runner.watchdog = watchdog
+
+    # ------------------------------------------------------------------ tasks
+
+    async def run(self, period: float) -> None:
+        """Tick at `period` s on an absolute schedule (no drift); late ticks are counted."""
+        next_due = time.monotonic()
+        while True:
+            now = time.monotonic()
+            self.timing.record(now, next_due)
+            self.tick(now)
+            next_due += period
+            if next_due < time.monotonic():  # far behind (a stall): restart the schedule
+                next_due = time.monotonic() + period
+            await asyncio.sleep(max(0.0, next_due - time.monotonic()))
+
+    async def publish_poses(self, period: float) -> None:
+        await self.poses.run(period)
+
+    async def publish_status(self, period: float) -> None:
+        while True:
+            self.send_status()
+            await asyncio.sleep(period)
+
+    async def run_effects(self) -> None:
+        await self.runner.run()
+
+    # ------------------------------------------------------------------ one tick
+
+    def tick(self, now: float) -> None:
+        if self.watchdog is not None:
+            self.watchdog.tick()
+        try:
+            s = self.vehicle.snapshot()
+            self._handle_commands(s, now)
+            self._vehicle_events(s, now)
+            self._safety(s, now)
+            self._fly(s, now)
+        except VehicleError as error:  # a setpoint the autopilot link did not take
+            self._note_error(str(error))
+        except Exception as error:  # a bug must not end an agent in the air
+            self._note_error(f"control loop: {error!r}"[:300])
+
+    def _note_error(self, error: str) -> None:
+        if error != self.last_error:
+            self.log.event("error", error=error, state=str(self.life.state))
+        self.last_error = error
+
+    def _fly(self, s: VehicleSnapshot, now: float) -> None:
+        if not self.commanding:
+            return
+        if self.life.state is lc.State.SWARM and s.position is not None:
+            ids, positions = self.table.positions(now)  # drawn peers only
+            # Age of each pose used, from the sender's stamp (the instant its autopilot's
+            # position reached it) to now: the whole pipeline, valid when clocks agree.
+            wall = time.time()
+            used = [n for n in (self.table.latest(i) for i in ids) if n is not None]
+            self.neighbour_ages.extend(wall - n.stamp for n in used)
+            self.neighbour_receive_ages.extend(now - n.received for n in used)
+            dt = self.timing.periods[-1] if self.timing.periods else self.timing.period
+            swarm = self.runner.swarm
+            accel = swarm.step(s.position, s.velocity, s.heading, positions, min(dt, 0.2))
+            self.vehicle.command_acceleration(accel, swarm.heading_rate)
+        elif self.life.state is lc.State.GOTO and self.runner.goto_ned:
+            self.vehicle.command_position_ned(self.runner.goto_ned, self.runner.swarm.heading_rate)
+
+    # ------------------------------------------------------------------ commands
+
+    def _handle_commands(self, s: VehicleSnapshot, now: float) -> None:
+        handled = False
+        while not self.channel.queue.empty():
+            command = self.channel.queue.get_nowait()
+            if command.kind == "heartbeat":
+                continue
+            if command.kind == "mission":
+                if command.mission_hash != self.mission_digest:  # re-sent at 1 Hz: once is enough
+                    handled = True
+                    self._new_mission(command)
+                continue
+            handled = True
+            unsafe = self._resume_blocker(s, now) if command.kind == "resume" else ""
+            decision = self.life.request(request_of(command, unsafe))
+            self._ack(command, decision.accepted, decision.reason)
+            if decision.accepted:
+                self.runner.apply(decision.effects)
+        if handled:
+            self.send_status()
+
+    def _resume_blocker(self, s: VehicleSnapshot, now: float) -> str:
+        heard = self.channel.last_heard if self.channel.last_heard is not None else self.started
+        return resume_blocker(now, self.link.up, s.in_air, s.position_stamp, s.position, heard,
+                              self.flight)  # fmt: skip
+
+    def _ack(self, command: Command, accepted: bool, reason: str) -> None:
+        self.last_ack = Ack(command.seq, accepted, reason[:200], command.kind)
+        self.log.event(
+            "command", kind=command.kind, seq=command.seq, accepted=accepted, reason=reason,
+            state=str(self.life.state),
+        )  # fmt: skip
+
+    def _new_mission(self, command: Command) -> None:
+        digest = command.mission_hash or ""
+        self.mission_digest = digest
+        decision = self.life.request(lc.Request("mission"))
+        if not decision.accepted:
+            self._ack(command, False, decision.reason)
+            return
+        if command.mission_yaml is None or self.mission_loader is None:
+            self._ack(command, False, "no mission text")
+            return
+        try:
+            mission = self.mission_loader(command.mission_yaml, digest)
+        except Exception as error:
+            self._ack(command, False, f"bad mission: {error}")
+            return
+        if self.id not in mission.agent_ids or mission.origin != self.mission.origin:
+            self._ack(command, False, "mission without this agent or with another origin")
+            return
+        self.mission = mission
+        self.runner.swarm = SwarmStep(mission, self.id)
+        self.runner.takeoff_altitude = mission.flight.takeoff_altitude
+        self.table.set_known_ids(mission.agent_ids)
+        self.table.peer_timeout = mission.flight.peer_timeout
+        self._ack(command, True, f"mission {mission.name} {mission.settings_hash(self.id)}")
+
+    # ------------------------------------------------------------------ vehicle events
+
+    def _decided(self, what: str, decision: lc.Decision, reason: str) -> None:
+        """Note an event's reason and carry out the decision's effects, if accepted."""
+        self.last_error = reason
+        self.log.event(what, reason=reason, accepted=decision.accepted,
+                       state=str(self.life.state))  # fmt: skip
+        if decision.accepted:
+            self.runner.apply(decision.effects)
+
+    def _failsafe(self, reason: str) -> None:
+        self._decided("failsafe", self.life.on_failsafe(reason), reason)
+
+    def _vehicle_refused(self, effect: VehicleEffect, reason: str) -> None:
+        self.last_error = reason
+        self.log.event("vehicle_error", effect=type(effect).__name__, error=reason)
+        if isinstance(effect, lc.Takeoff):
+            self.life.on_takeoff_failed(reason)
+        elif isinstance(effect, lc.Goto | lc.SwarmOn):
+            self._failsafe(f"offboard refused: {reason}")
+
+    def note_watchdog(self, stalled: float) -> None:
+        """Called from the watchdog thread after it braked and held."""
+        self.watchdog_trip = stalled
+
+    def _vehicle_events(self, s: VehicleSnapshot, now: float) -> None:
+        change = self.link.update(now, s.connected, s.telemetry_stamp)
+        if change is LinkChange.LOST:
+            self._decided("link_lost", self.life.on_link_lost(), lc.LINK_LOST)
+        elif change is LinkChange.REGAINED:
+            decision = self.life.on_link_regained(s.in_air)
+            self.log.event("link_back", in_air=s.in_air, armed=s.armed, mode=s.flight_mode)
+            self._decided("link_back", decision, decision.reason)
+        if not self.link.up:
+            return  # the snapshot is stale: nothing else is decided from it
+        if self.watchdog_trip is not None or self.vehicle.setpoint_owner == "watchdog":
+            self._watchdog_tripped()
+            return
+        state = self.life.state
+        if state is lc.State.TAKING_OFF:
+            climbed = s.relative_alt >= AIRBORNE_FRACTION * self.runner.takeoff_altitude
+            if s.in_air and climbed and s.flight_mode != "TAKEOFF":  # the autopilot is holding
+                self.life.on_airborne()
+                self.log.event("airborne", altitude=s.relative_alt)
+        elif (state in lc.AIRBORNE or state is lc.State.LANDING) and (
+            not s.armed or (state is lc.State.LANDING and not s.in_air)
+        ):
+            self.runner.stop_commanding()
+            self.life.on_landed()
+            self.log.event("landed")
+            return
+        if self.commanding and state in (lc.State.GOTO, lc.State.SWARM):
+            if s.flight_mode == "OFFBOARD":
+                self.runner.offboard_confirmed = True
+            elif self.runner.offboard_confirmed:
+                self._failsafe(f"offboard lost: flight mode {s.flight_mode}")
+
+    def _watchdog_tripped(self) -> None:
+        # The watchdog braked (and holds, or is about to): it owns the vehicle now, so no
+        # Hold effect from here — that would cut the braking short.
+        stalled, self.watchdog_trip = self.watchdog_trip, None
+        self.runner.stop_commanding()
+        reason = "control loop stalled: watchdog braked and held"
+        if stalled is not None:
+            reason = f"control loop stalled {stalled:.2f} s: watchdog braked and held"
+        decision = self.life.on_safety_hold(reason)
+        if decision.accepted or stalled is not None:
+            self.last_error = reason
+            self.log.event("watchdog", reason=reason, accepted=decision.accepted)
+
+    # ------------------------------------------------------------------ safety
+
+    def _safety(self, s: VehicleSnapshot, now: float) -> None:
+        if self.exchange.duplicate_id and not self.life.duplicate:
+            reason = f"another process flies with id {self.id}"
+            self._decided("duplicate_id", self.life.on_duplicate_id(reason), reason)
+        if not self.life.airborne:
+            return
+        heard = self.channel.last_heard if self.channel.last_heard is not None else self.started
+        ground = ground_link_verdict(now, heard, self.flight)
+        if ground.reaction is Reaction.LAND:
+            decision = self.life.on_safety_land(ground.reason)
+            if decision.accepted:
+                self._decided("safety", decision, ground.reason)
+            return
+        if self.life.state not in (lc.State.GOTO, lc.State.SWARM):
+            return
+        verdicts = [ground, own_position_verdict(now, s.position_stamp, s.position, self.flight)]
+        if s.position is not None:
+            verdicts.append(geofence_verdict(s.position, self.flight.geofence))
+        for verdict in verdicts:
+            if verdict.reaction is Reaction.HOLD:
+                decision = self.life.on_safety_hold(verdict.reason)
+                if decision.accepted:
+                    self._decided("safety", decision, verdict.reason)
+                return
+
+    # ------------------------------------------------------------------ status
+
+    def dropped(self) -> dict[str, int]:
+        """Dropped input by key kind and reason: `pose.<reason>`, `cmd.<reason>`."""
+        counts = {f"pose.{k}": int(n) for k, n in self.table.dropped.items() if n}
+        counts.update({f"cmd.{k}": int(n) for k, n in self.channel.dropped.items() if n})
+        return counts
+
+    def send_status(self) -> None:
+        try:
+            status = build_status(self)
+            self.status.publish(status)
+        except Exception as error:
+            self._note_error(f"status publish: {error}")
+            return
+        if self.status_seq % 4 == 0:
+            self.log.event(
+                "loop", period=self.timing.mean, jitter=self.timing.jitter,
+                missed=self.timing.missed, iterations=self.timing.iterations,
+                state=str(self.life.state), neighbours=len(status.neighbours),
+            )  # fmt: skip
+
+    def log_summary(self) -> None:
+        """The run's loop timing and the ages of the neighbour poses the controller used."""
+        self.log.event("summary", **run_summary(self), dropped=self.dropped())

@@ -11,7 +11,14 @@ vehicle and the swarm controller, and acknowledges the command in `status/<id>`.
     any airborne state --hold--> hold;  abort = hold, then land
     safety (ground silent, stale position, geofence) -> hold (or land) with a reason
     offboard lost / link lost / watchdog -> failsafe: the agent stops commanding and the
-    autopilot's own failsafe acts; only a command (hold, land, goto, swarm on) leaves it.
+    autopilot's own failsafe acts; only a command (hold, land, goto, swarm on, resume)
+    leaves it.
+    resume: failsafe or hold (airborne) -> swarm, keeping the agent's target, direction or
+    follower role; refused with the reason the agent's facts give when unsafe.
+    autopilot link lost -> failsafe (landing stays landing); every command is refused
+    until it is back; back -> hold if airborne (landing: land again), idle if on the ground.
+    another process flies with our id -> hold (landing stays landing); nothing that starts
+    flying is accepted any more; the agent leaves only once idle and disarmed.
 
 Swarm on first sets the target controller to the agent's current position (as in the real
 flights): the swarm starts in place, and leaders get their targets by later commands.
@@ -63,7 +70,12 @@ class Goto:
 
 @dataclass(frozen=True)
 class SwarmOn:
-    """Target := current position, reset the controller, start offboard accelerations."""
+    """Target := current position, reset the controller, start offboard accelerations.
+
+    `resume`: keep the target, direction or follower role the agent had (fresh PIDs).
+    """
+
+    resume: bool = False
 
 
 @dataclass(frozen=True)
@@ -137,10 +149,21 @@ class Request:
     direction: Vec3 | None = None
     on: bool | None = None
     speed_target: float | None = None
+    # resume only: why the agent's facts make it unsafe now ("" = safe), from
+    # `safety.resume_blocker`.
+    unsafe: str = ""
 
 
 # Commands handled outside the state machine (they never change the state).
 PASSIVE_KINDS = frozenset({"heartbeat", "mission"})
+# Commands that start or continue flying under the agent (refused under a duplicate id).
+FLYING_KINDS = frozenset({"takeoff", "goto", "swarm", "resume"})
+
+# Reasons the lifecycle reports (status `reason`), for the ground station and the tests.
+LINK_LOST = "autopilot link lost"
+LINK_BACK_AIRBORNE = "autopilot link back: airborne, holding"
+LINK_BACK_LANDING = "autopilot link back: landing"
+LINK_BACK_GROUND = "autopilot link back: on the ground"
 
 
 class Lifecycle:
@@ -151,6 +174,8 @@ class Lifecycle:
         self.speed_on = False
         self.has_target = False
         self.last_reason = ""
+        self.link_up = True  # the autopilot link (False between link lost and link back)
+        self.duplicate = ""  # why our id is not ours alone ("" = it is)
 
     @property
     def airborne(self) -> bool:
@@ -167,8 +192,20 @@ class Lifecycle:
         handler = getattr(self, f"_cmd_{req.kind}", None)
         if handler is None:
             return _refuse(f"unknown command {req.kind!r}")
+        if req.kind not in PASSIVE_KINDS and not self.link_up:
+            return _refuse(f"{LINK_LOST}: {req.kind} refused until it is back")
+        if req.kind in FLYING_KINDS and self.duplicate:
+            return _refuse(f"{self.duplicate}: {req.kind} refused")
+        before = self.state
         decision: Decision = handler(req)
+        if decision.accepted and self.state is not before:
+            self.last_reason = ""  # a command put the agent where it is
         return decision
+
+    @property
+    def reason(self) -> str:
+        """Why the agent is in its state when an event (not a command) put it there."""
+        return self.last_reason
 
     def _cmd_heartbeat(self, req: Request) -> Decision:
         return _accept()
@@ -232,6 +269,14 @@ class Lifecycle:
             return _accept(reason="swarm already off")
         self.state = State.HOLD
         return _accept(SwarmOff(), Hold())
+
+    def _cmd_resume(self, req: Request) -> Decision:
+        if self.state not in (State.FAILSAFE, State.HOLD):
+            return _refuse(f"resume only from failsafe or hold, state is {self.state}")
+        if req.unsafe:
+            return _refuse(req.unsafe)
+        self.state = State.SWARM
+        return _accept(SwarmOn(resume=True))
 
     def _in_swarm(self, what: str) -> Decision | None:
         if self.state is not State.SWARM:
@@ -325,3 +370,46 @@ class Lifecycle:
         self.state = State.FAILSAFE
         self.last_reason = reason
         return _accept(StopCommanding(), reason=reason)
+
+    def on_link_lost(self) -> Decision:
+        """The autopilot link is gone: stop commanding (failsafe); landing stays landing."""
+        self.link_up = False
+        self.last_reason = LINK_LOST
+        if self.state in (State.TAKING_OFF, State.HOLD, State.GOTO, State.SWARM):
+            self.state = State.FAILSAFE
+            return _accept(StopCommanding(), reason=LINK_LOST)
+        return _refuse(f"link loss noted in {self.state}")
+
+    def on_link_regained(self, in_air: bool) -> Decision:
+        """The link is back, and the vehicle's fresh telemetry says where it is."""
+        self.link_up = True
+        if not in_air:
+            self.last_reason = LINK_BACK_GROUND
+            if self.state is State.IDLE:
+                return _accept(reason=LINK_BACK_GROUND)
+            self.state = State.IDLE
+            self.has_target = False
+            self.speed_on = False
+            return _accept(StopCommanding(), reason=LINK_BACK_GROUND)
+        if self.state is State.LANDING:
+            self.last_reason = LINK_BACK_LANDING
+            return _accept(Land(), reason=LINK_BACK_LANDING)
+        self.state = State.HOLD
+        self.last_reason = LINK_BACK_AIRBORNE
+        return _accept(Hold(), reason=LINK_BACK_AIRBORNE)
+
+    def on_duplicate_id(self, reason: str) -> Decision:
+        """Another process flies with our id: hold if commanding (landing keeps landing)."""
+        first = not self.duplicate
+        self.duplicate = reason
+        if self.state in (State.TAKING_OFF, State.GOTO, State.SWARM):
+            self.state = State.HOLD
+            self.last_reason = reason
+            return _accept(Hold(), reason=reason)
+        if first:
+            self.last_reason = reason
+        return _refuse(f"duplicate id noted in {self.state}")
+
+    def may_exit(self, armed: bool) -> bool:
+        """Whether the agent may end its process now: on the ground and disarmed only."""
+        return self.state is State.IDLE and not armed

@@ -10,6 +10,7 @@ Reactions (docs/agent.md lists them with their timeouts):
 - ground station silent > `flight.ground_hold_after`: hold; > `flight.ground_land_after`: land
 - own position invalid (no fix, non-finite) or older than `flight.pose_timeout`: hold
 - outside `flight.geofence` (box, or cylinder with floor and ceiling): hold and report
+- `resume` (back into the swarm from failsafe/hold) only when `resume_blocker` finds nothing
 - every acceleration command is clamped to `flight.max_accel` (norm) and stops pushing
   along the velocity once the speed reaches `flight.max_speed`; every velocity command is
   clamped to `flight.max_speed` (norm); a non-finite command becomes zero.
@@ -101,6 +102,39 @@ def geofence_verdict(position: ArrayLike, fence: BoxFence | CylinderFence | None
         Reaction.HOLD,
         f"outside geofence at ({point[0]:.1f}, {point[1]:.1f}, {point[2]:.1f})",
     )
+
+
+RESUME_LINK_DOWN = "autopilot link down"
+RESUME_ON_GROUND = "on the ground"
+
+
+def resume_blocker(
+    now: float,
+    link_up: bool,
+    in_air: bool,
+    position_stamp: float | None,
+    position: ArrayLike | None,
+    ground_last_heard: float,
+    flight: FlightConfig,
+) -> str:
+    """Why re-entering the swarm is unsafe now ("" when it is safe), the first reason found:
+    autopilot link down, on the ground, own position invalid or stale, outside the
+    geofence, ground station silent. Times s on one monotonic clock; position ENU m."""
+    if not link_up:
+        return RESUME_LINK_DOWN
+    if not in_air:
+        return RESUME_ON_GROUND
+    own = own_position_verdict(now, position_stamp, position, flight)
+    if own.reaction is not Reaction.OK:
+        return own.reason
+    assert position is not None
+    fence = geofence_verdict(position, flight.geofence)
+    if fence.reaction is not Reaction.OK:
+        return fence.reason
+    ground = ground_link_verdict(now, ground_last_heard, flight)
+    if ground.reaction is not Reaction.OK:
+        return ground.reason
+    return ""
 
 
 def clamp_norm(vector: ArrayLike, limit: float) -> FloatArray:

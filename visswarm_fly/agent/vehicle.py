@@ -57,7 +57,25 @@ from visswarm_fly.mission.schema import Origin
 
 
 class VehicleError(RuntimeError):
-    """The autopilot refused or did not answer (the message says what and why)."""
+    """The autopilot refused or did not answer (the message says what and why).
+
+    The only error the vehicle lets out: every MAVSDK call goes through `guarded` (any
+    thread, quick calls) or `Vehicle._call` (awaited, with a timeout), which turn MAVSDK's
+    own errors (OffboardError, ActionError, ...) and timeouts into this one.
+    """
+
+
+CALL_TIMEOUT = 5.0  # s: longest wait for an autopilot's answer (MAVSDK retries inside)
+
+
+def guarded(what: str, fn: Callable[..., Any], *args: Any) -> Any:
+    """Call one MAVSDK function; any error it raises comes out as a VehicleError."""
+    try:
+        return fn(*args)
+    except VehicleError:
+        raise
+    except Exception as error:
+        raise VehicleError(f"{what}: {type(error).__name__}: {error}"[:300]) from error
 
 
 @dataclass(frozen=True)
@@ -135,9 +153,13 @@ class Vehicle:
         from mavsdk.plugins.offboard import Offboard
         from mavsdk.plugins.telemetry import Telemetry
 
-        config = Configuration.create_with_component_type(ComponentType.COMPANION_COMPUTER)
-        self._mavsdk = Mavsdk(config)
-        await asyncio.to_thread(self._mavsdk.add_any_connection_with_handle, self.url)
+        config = guarded(
+            "configuration",
+            Configuration.create_with_component_type,
+            ComponentType.COMPANION_COMPUTER,
+        )
+        self._mavsdk = guarded("start", Mavsdk, config)
+        await self._call("connection", self._mavsdk.add_any_connection_with_handle, self.url)
         # The callback form, so that a stop while waiting cancels cleanly (destroying Mavsdk
         # under a thread blocked in first_autopilot() crashes the process).
         loop = asyncio.get_running_loop()
@@ -148,22 +170,25 @@ class Vehicle:
                 found.set_result(system)
 
         mavsdk = self._mavsdk
-        handle = mavsdk.first_autopilot_async(
-            timeout, lambda system: loop.call_soon_threadsafe(settle, system)
+        handle = guarded(
+            "autopilot discovery",
+            mavsdk.first_autopilot_async,
+            timeout,
+            lambda system: loop.call_soon_threadsafe(settle, system),
         )
         try:
             system = await found
         finally:
-            mavsdk.cancel_first_autopilot(handle)
+            guarded("autopilot discovery", mavsdk.cancel_first_autopilot, handle)
         if system is None:
             raise VehicleError(f"no autopilot on {self.url} within {timeout:g} s")
         self._system = system
-        self.system_id = int(system.get_system_id())
-        self.telemetry = Telemetry(system)
-        self.action = Action(system)
-        self.offboard = Offboard(system)
-        self.direct = MavlinkDirect(system)
-        self._subscribe()
+        self.system_id = int(guarded("system id", system.get_system_id))
+        self.telemetry = guarded("telemetry plugin", Telemetry, system)
+        self.action = guarded("action plugin", Action, system)
+        self.offboard = guarded("offboard plugin", Offboard, system)
+        self.direct = guarded("mavlink direct plugin", MavlinkDirect, system)
+        guarded("telemetry subscriptions", self._subscribe)
         with self._lock:
             self._state["connected"] = True
 
@@ -199,8 +224,8 @@ class Vehicle:
         self._system.subscribe_is_connected(lambda c, _u: self._set(connected=bool(c)))
         for setter, rate in ((t.set_rate_position, 30.0), (t.set_rate_velocity_ned, 30.0)):
             # An autopilot may refuse a rate; its default rate still flows.
-            with contextlib.suppress(Exception):
-                setter(rate)
+            with contextlib.suppress(VehicleError):
+                guarded("telemetry rate", setter, rate)
 
     def _on_position(self, p: Any) -> None:
         lat, lon, alt = p.latitude_deg, p.longitude_deg, p.absolute_altitude_m
@@ -238,11 +263,14 @@ class Vehicle:
 
     # ------------------------------------------------------------------ actions
 
-    async def _call(self, what: str, fn: Any, *args: Any) -> None:
+    async def _call(
+        self, what: str, fn: Callable[..., Any], *args: Any, timeout: float = CALL_TIMEOUT
+    ) -> Any:
+        """An autopilot call that waits for an answer, off the event loop, within `timeout` s."""
         try:
-            await asyncio.to_thread(fn, *args)
-        except Exception as error:
-            raise VehicleError(f"{what}: {error}") from error
+            return await asyncio.wait_for(asyncio.to_thread(guarded, what, fn, *args), timeout)
+        except TimeoutError as error:
+            raise VehicleError(f"{what}: no answer within {timeout:g} s") from error
 
     async def takeoff(self, altitude: float) -> None:
         """Arm and take off to `altitude` m above home."""
@@ -253,7 +281,7 @@ class Vehicle:
 
     async def hold(self) -> None:
         """Stop our setpoints and hold position (leaves offboard)."""
-        await asyncio.to_thread(self.hold_now)
+        await self._call("hold", self.hold_now)
 
     async def land(self) -> None:
         self.release_setpoints()
@@ -297,7 +325,7 @@ class Vehicle:
             "param4": 0.0, "param5": 0.0, "param6": 0.0, "param7": 0.0,
         }  # fmt: skip
         message = MavlinkMessage("COMMAND_LONG", 0, 0, self.system_id, 1, json.dumps(fields))
-        ack = self.direct.send_command(message)
+        ack = guarded("DO_SET_MODE offboard", self.direct.send_command, message)
         result = json.loads(ack.fields_json or "{}").get("result", -1)
         if result != 0:
             raise VehicleError(f"DO_SET_MODE offboard refused (MAV_RESULT {result})")
@@ -316,7 +344,11 @@ class Vehicle:
             else:
                 from mavsdk.plugins.offboard import AccelerationNed
 
-                self.offboard.set_acceleration_ned(AccelerationNed(n, e, d))
+                guarded(
+                    "acceleration setpoint",
+                    self.offboard.set_acceleration_ned,
+                    AccelerationNed(n, e, d),
+                )
             self.setpoints_sent += 1
         return True
 
@@ -341,7 +373,11 @@ class Vehicle:
             else:
                 from mavsdk.plugins.offboard import PositionNedYaw
 
-                self.offboard.set_position_ned(PositionNedYaw(n, e, d, yaw_deg))
+                guarded(
+                    "position setpoint",
+                    self.offboard.set_position_ned,
+                    PositionNedYaw(n, e, d, yaw_deg),
+                )
             self.setpoints_sent += 1
         return True
 
@@ -365,7 +401,7 @@ class Vehicle:
         message = MavlinkMessage(
             "SET_POSITION_TARGET_LOCAL_NED", 0, 0, self.system_id, 1, json.dumps(fields)
         )
-        self.direct.send_message(message)
+        guarded("SET_POSITION_TARGET_LOCAL_NED", self.direct.send_message, message)
 
     # ------------------------------------------------------------------ watchdog side (any thread)
 
@@ -381,21 +417,26 @@ class Vehicle:
                 from mavsdk.plugins.offboard import VelocityNedYaw
 
                 yaw = math.degrees(heading_to_yaw(heading))
-                self.offboard.set_velocity_ned(VelocityNedYaw(*map(float, zero), yaw))
+                guarded(
+                    "brake setpoint",
+                    self.offboard.set_velocity_ned,
+                    VelocityNedYaw(*map(float, zero), yaw),
+                )
 
     def hold_now(self) -> None:
         """Stop our setpoints and switch to hold (blocking; thread-safe)."""
         with self._command_lock:
             self._owner = "none"
-        if not self.direct_setpoints and self.offboard.is_active():
-            self.offboard.stop()  # stops MAVSDK's re-sending and switches to Hold
+        if not self.direct_setpoints and guarded("offboard state", self.offboard.is_active):
+            guarded("offboard stop", self.offboard.stop)  # stops re-sending, switches to Hold
         else:
-            self.action.hold()
+            guarded("hold", self.action.hold)
 
     def close(self) -> None:
         self.release_setpoints()
         if self._mavsdk is not None:
-            self._mavsdk.destroy()
+            with contextlib.suppress(VehicleError):
+                guarded("close", self._mavsdk.destroy)
             self._mavsdk = None
 
 

@@ -23,7 +23,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
-SCHEMA_VERSION = 1
+# 2: Pose carries the sender's flight `state`; Status its `reason`; Command kind "resume".
+SCHEMA_VERSION = 2
 MAX_MESSAGE_BYTES = 256 * 1024  # a mission hand-out carries a whole YAML file
 MAX_ID = 255  # MAVLink system ids
 _MAX_SEQ = 2**53  # exact in a JSON number everywhere
@@ -45,7 +46,7 @@ REASONS = (
 Vec3 = tuple[float, float, float]
 CommandKind = Literal[
     "takeoff", "goto", "swarm", "target", "direction", "release",
-    "speed", "land", "hold", "abort", "heartbeat", "mission",
+    "speed", "land", "hold", "abort", "heartbeat", "mission", "resume",
 ]  # fmt: skip
 COMMAND_KINDS: tuple[str, ...] = CommandKind.__args__  # type: ignore[attr-defined]
 
@@ -58,8 +59,16 @@ _KIND_FIELDS: dict[str, tuple[frozenset[str], frozenset[str]]] = {
     "direction": (frozenset({"direction"}), frozenset()),
     "speed": (frozenset({"on"}), frozenset({"speed"})),
     "mission": (frozenset({"mission_yaml", "mission_hash"}), frozenset()),
-    **{k: (frozenset(), frozenset()) for k in ("release", "land", "hold", "abort", "heartbeat")},
+    **{
+        k: (frozenset(), frozenset())
+        for k in ("release", "land", "hold", "abort", "heartbeat", "resume")
+    },
 }
+# The agent lifecycle's states (`agent.lifecycle.State`), as a pose's `state` carries them.
+FLIGHT_STATES = ("idle", "taking_off", "hold", "goto", "swarm", "landing", "failsafe")
+# The states in which a peer is drawn in the observation (as in the simulator: not on the
+# ground, not climbing, not landing; those fly straight up/down at their own position).
+DRAWN_STATES = frozenset({"hold", "goto", "swarm", "failsafe"})
 _IDENT = re.compile(r"^[A-Za-z0-9_.\-]{1,32}$")
 
 
@@ -88,6 +97,9 @@ class Pose:
     vel_ned: Vec3  # m/s
     # MAVLink GPS_FIX_TYPE: 0 none, 1 no fix, 2 2D, 3 3D, 4 DGPS, 5 RTK float, 6 RTK fixed
     fix_type: int = 6
+    # The sender's lifecycle state (one of FLIGHT_STATES): receivers draw it only in
+    # DRAWN_STATES.
+    state: str = "swarm"
 
 
 @dataclass(frozen=True)
@@ -151,6 +163,9 @@ class Status:
     settings_hash: str = ""
     ack: Ack | None = None
     battery: float | None = None  # % remaining, 0..100
+    # Why the agent is in `state` when no command put it there ("autopilot link lost",
+    # "no mission", "control loop stalled ..."); "" when a command did.
+    reason: str = ""
 
 
 def mission_text_hash(text: str) -> str:
@@ -305,8 +320,11 @@ def decode_pose(payload: bytes | bytearray | str) -> Pose:
         alt=r.number("alt", -1000.0, 20000.0),
         vel_ned=r.vec3("vel_ned", _MAX_SPEED),
         fix_type=r.integer("fix_type", 0, 8),
+        state=r.text("state", 16),
     )
     r.finish()
+    if pose.state not in FLIGHT_STATES:
+        raise MessageError("invalid", f"pose.state {pose.state!r} unknown"[:80])
     return pose
 
 
@@ -398,6 +416,7 @@ def decode_status(payload: bytes | bytearray | str) -> Status:
         settings_hash=r.text("settings_hash", 64, optional=True) or "",
         ack=ack,
         battery=r.number("battery", 0.0, 100.0, optional=True),
+        reason=r.text("reason", 400, optional=True) or "",
     )
     r.finish()
     return status

@@ -6,6 +6,8 @@ it decodes and validates (`messages.decode_pose`), its key names the same id as 
 the id is one of the mission's agents, it is not our own id (then another process flies
 with our id: `duplicate_id`), its sequence number is newer than the last one seen from
 that agent, and its stamp is not older than `max_stamp_age` against our wall clock.
+`positions()` (the controller's input) holds only peers whose pose says they are airborne
+and not climbing or landing (`messages.DRAWN_STATES`).
 Everything else is dropped and counted in `dropped[reason]`; it never reaches `current()`.
 
 A peer is forgotten when its last pose was received more than `peer_timeout` ago or when
@@ -25,7 +27,7 @@ from numpy.typing import NDArray
 from visswarm_fly.core.frames import ned_to_enu
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.geodesy import geodetic_to_enu
-from visswarm_fly.fadar.messages import MessageError, Pose, decode_pose
+from visswarm_fly.fadar.messages import DRAWN_STATES, MessageError, Pose, decode_pose
 from visswarm_fly.mission.schema import Origin
 
 Vec3 = tuple[float, float, float]
@@ -42,6 +44,12 @@ class Neighbour:
     stamp: float  # the sender's unix time of the pose, s
     received: float  # our monotonic receive time, s
     fix_type: int
+    state: str = "swarm"  # the sender's lifecycle state (messages.FLIGHT_STATES)
+
+    @property
+    def drawn(self) -> bool:
+        """Whether the controller sees it: airborne and not climbing or landing."""
+        return self.state in DRAWN_STATES
 
 
 class NeighbourTable:
@@ -106,6 +114,7 @@ class NeighbourTable:
             stamp=pose.stamp,
             received=now,
             fix_type=pose.fix_type,
+            state=pose.state,
         )
         self._last_seq[pose.id] = pose.seq
         self._latest[pose.id] = neighbour
@@ -141,8 +150,10 @@ class NeighbourTable:
         return [self._latest[k] for k in sorted(self._latest)]
 
     def positions(self, now: float) -> tuple[tuple[int, ...], NDArray[np.float64]]:
-        """(ids, ENU positions (M, 3)) of the current peers: what the controller sees."""
-        peers = self.current(now)
+        """(ids, ENU positions (M, 3)) of the current peers in a drawn state (hold, goto,
+        swarm, failsafe): what the controller sees. Peers on the ground, taking off or
+        landing are left out, as in the simulator."""
+        peers = [n for n in self.current(now) if n.drawn]
         array = np.array([n.position for n in peers], dtype=float).reshape(len(peers), 3)
         return tuple(n.id for n in peers), array
 

@@ -1,0 +1,146 @@
+"""What the agent puts on the network: its pose (pose/<id>, 10 Hz), status (status/<id>, 2 Hz).
+
+`PosePublisher` sends the own position just after each fresh autopilot fix, stamped when
+the fix arrived, with the agent's lifecycle state (peers draw it only when airborne and
+not climbing or landing); a stale or non-finite own position is never sent. `build_status`
+and `run_summary` are pure reads of the running `ControlLoop`. A publish error is noted,
+never raised.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import math
+import time
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from visswarm_fly.agent import lifecycle as lc
+from visswarm_fly.agent.vehicle import Vehicle, VehicleSnapshot
+from visswarm_fly.fadar.exchange import FadarExchange
+from visswarm_fly.fadar.messages import Pose, Status
+
+if TYPE_CHECKING:
+    from visswarm_fly.agent.control_loop import ControlLoop
+
+Vec3 = tuple[float, float, float]
+
+
+def _vec(value: Any) -> Vec3 | None:
+    if value is None:
+        return None
+    x, y, z = (float(v) for v in value)
+    return (x, y, z)
+
+
+class PosePublisher:
+    """The own pose, at most `1/period` Hz, each just after a fresh fix (waits ≤ 50 ms)."""
+
+    def __init__(
+        self,
+        agent_id: int,
+        vehicle: Vehicle,
+        exchange: FadarExchange,
+        state: Callable[[], str],
+        pose_timeout: Callable[[], float],
+        on_error: Callable[[str], None],
+    ) -> None:
+        self.id = agent_id
+        self.vehicle = vehicle
+        self.exchange = exchange
+        self.state = state  # the lifecycle state to put in each pose
+        self.pose_timeout = pose_timeout  # s: an older own position is not sent
+        self.on_error = on_error
+        self.seq = 0
+
+    async def run(self, period: float) -> None:
+        loop = asyncio.get_running_loop()
+        fresh_fix = asyncio.Event()
+        self.vehicle.on_position = lambda: loop.call_soon_threadsafe(fresh_fix.set)
+        try:
+            next_due = time.monotonic()
+            while True:
+                await asyncio.sleep(max(0.0, next_due - time.monotonic()))
+                fresh_fix.clear()
+                with contextlib.suppress(TimeoutError):
+                    await asyncio.wait_for(fresh_fix.wait(), 0.05)
+                next_due += period
+                if next_due < time.monotonic():
+                    next_due = time.monotonic() + period
+                self.publish(self.vehicle.snapshot(), time.monotonic(), time.time())
+        finally:
+            self.vehicle.on_position = None
+
+    def pose_of(self, s: VehicleSnapshot, now: float, wall: float) -> Pose | None:
+        """The pose to send for snapshot `s` at `now` (monotonic s) / `wall` (unix s), or
+        None when the own position is missing, non-finite or older than the pose timeout."""
+        age = now - s.position_stamp if s.position_stamp is not None else math.inf
+        finite = all(math.isfinite(x) for x in (s.lat, s.lon, s.alt))
+        if s.position is None or age > self.pose_timeout() or not finite:
+            return None
+        self.seq += 1
+        vel = tuple(float(x) for x in s.velocity_ned)
+        return Pose(
+            id=self.id, seq=self.seq, stamp=wall - age,  # when the autopilot's fix arrived
+            lat=s.lat, lon=s.lon, alt=s.alt, vel_ned=(vel[0], vel[1], vel[2]),
+            fix_type=s.fix_type, state=self.state(),
+        )  # fmt: skip
+
+    def publish(self, s: VehicleSnapshot, now: float, wall: float) -> None:
+        pose = self.pose_of(s, now, wall)
+        if pose is None:
+            return  # never re-publish a stale own position as if it were new
+        try:
+            self.exchange.publish(pose)
+        except Exception as error:  # never let a network hiccup stop the agent
+            self.on_error(f"pose publish: {error}")
+
+
+def build_status(loop: ControlLoop) -> Status:
+    """The next status message (positions ENU about the mission origin, m, m/s)."""
+    s = loop.vehicle.snapshot()
+    now = time.monotonic()
+    loop.status_seq += 1
+    target = loop.runner.swarm.target if loop.life.state is lc.State.SWARM else None
+    return Status(
+        id=loop.id,
+        seq=loop.status_seq,
+        stamp=time.time(),
+        state=str(loop.life.state),
+        flight_mode=s.flight_mode,
+        armed=s.armed,
+        in_air=s.in_air,
+        swarm_on=loop.life.swarm_on,
+        target=target,
+        position=_vec(s.position),
+        velocity=_vec(np.clip(s.velocity, -99.0, 99.0)),  # the schema bounds speeds at 100
+        neighbours={k: round(a, 3) for k, a in loop.table.ages(now).items()},
+        loop_period=loop.timing.mean,
+        loop_jitter=loop.timing.jitter,
+        dropped=loop.dropped(),
+        last_error=loop.last_error[:400],
+        settings_hash=loop.mission.settings_hash(loop.id),
+        ack=loop.last_ack,
+        battery=None if s.battery is None else min(100.0, max(0.0, s.battery)),
+        reason=loop.life.reason[:400],
+    )
+
+
+def run_summary(loop: ControlLoop) -> dict[str, Any]:
+    """Loop-period percentiles, missed deadlines, ages (s) of the neighbour poses used.
+
+    `age_*`: from the sender's stamp (when its autopilot's position reached it) to the
+    moment of use; `receive_age_*`: from the pose's arrival at this agent.
+    """
+    summary: dict[str, Any] = dict(loop.timing.summary())
+    kinds = (("age", loop.neighbour_ages), ("receive_age", loop.neighbour_receive_ages))
+    for name, values in kinds:
+        ages = np.asarray(values, dtype=float)
+        if ages.size:
+            summary[f"{name}_p50"] = float(np.percentile(ages, 50))
+            summary[f"{name}_p99"] = float(np.percentile(ages, 99))
+    summary["link_losses"] = loop.link.losses
+    return summary

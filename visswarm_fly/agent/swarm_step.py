@@ -1,0 +1,94 @@
+"""One agent's control step: the core swarm controller with N = 1.
+
+`SwarmStep` is the onboard use of `core.SwarmController` with N = 1 — the same code and
+configuration as the simulator (visual controller, drag, target PID, altitude band, walls,
+turning limiter, speed), so nothing about the model is re-implemented here. Input: own
+position and velocity (ENU about the mission origin, m, m/s), heading ψ (rad), and the
+neighbours' positions (ENU, m) from the FADAR table; output: a world acceleration (ENU
+m/s², already norm-clamped by the core to `flight.max_accel`) and the heading rate to fly.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from visswarm_fly.core.swarm_controller import SwarmController
+from visswarm_fly.mission.schema import Mission
+
+FloatArray = NDArray[np.float64]
+
+
+class SwarmStep:
+    """The swarm controller of one agent (`agent_id`), with the mission's settings for it."""
+
+    def __init__(self, mission: Mission, agent_id: int, seed: int | None = None) -> None:
+        self.mission = mission
+        self.agent_id = agent_id
+        self.rng = np.random.default_rng(seed if seed is not None else agent_id)
+        self.controller = SwarmController(
+            mission.controller_for(agent_id),
+            mission.observation_for(agent_id),
+            1,
+            mission.flight.max_accel,
+            self.rng,
+        )
+        self.controller.set_active(None, False)
+        self.target: tuple[float, float, float] | None = None
+        self.direction: tuple[float, float, float] | None = None
+
+    @property
+    def heading_rate(self) -> float:
+        """rad/s, CCW (ENU): the mission's sweep of the free heading."""
+        return float(self.controller.heading_rates[0])
+
+    def start(self, position: ArrayLike) -> None:
+        """Swarm on: fresh PIDs, and the target set to where the agent is now."""
+        p = tuple(float(x) for x in np.asarray(position, dtype=float).reshape(3))
+        self.controller.set_active(None, False)
+        self.controller.set_active(None, True)
+        self.set_target((p[0], p[1], p[2]))
+
+    def resume(self) -> None:
+        """Back into the swarm with fresh PIDs, keeping the target, direction or follower role."""
+        self.controller.set_active(None, False)
+        self.controller.set_active(None, True)
+
+    def stop(self) -> None:
+        self.controller.set_active(None, False)
+
+    def set_target(self, position: tuple[float, float, float]) -> None:
+        self.controller.set_target(None, position)
+        self.target, self.direction = position, None
+
+    def set_direction(self, direction: tuple[float, float, float]) -> None:
+        self.controller.set_direction(None, direction)
+        self.target, self.direction = None, direction
+
+    def release(self) -> None:
+        self.controller.release(None)
+        self.target = self.direction = None
+
+    def set_speed(self, on: bool, target: float | None) -> None:
+        self.controller.set_speed(None, on, target)
+
+    def step(
+        self,
+        position: ArrayLike,
+        velocity: ArrayLike,
+        heading: float,
+        neighbours: ArrayLike,
+        dt: float,
+    ) -> FloatArray:
+        """World acceleration (3,) m/s² for this agent; neighbours (K, 3) ENU m."""
+        others = np.asarray(neighbours, dtype=float).reshape(-1, 3)
+        starts = np.array([0, len(others)], dtype=np.int64)
+        accel = self.controller.step(
+            np.asarray(position, dtype=float).reshape(1, 3),
+            np.asarray(velocity, dtype=float).reshape(1, 3),
+            np.array([heading]),
+            others,
+            starts,
+            dt,
+        )
+        return np.asarray(accel[0], dtype=float)

@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
+from pymavlink import mavutil
+from pymavlink.dialects.v20 import common as mavlink
 
 from visswarm_fly.agent.safety import clamp_acceleration, clamp_yaw_rate
 from visswarm_fly.core.frames import enu_to_ned
@@ -19,16 +21,29 @@ from visswarm_fly.core.frames import enu_to_ned
 Vec3 = tuple[float, float, float]
 
 # SET_POSITION_TARGET_LOCAL_NED type mask bits (POSITION_TARGET_TYPEMASK): a set bit ignores.
-_IGNORE_POS = 1 | 2 | 4
-_IGNORE_VEL = 8 | 16 | 32
-_IGNORE_ACC = 64 | 128 | 256
-_IGNORE_YAW = 1024
+_IGNORE_POS = (
+    mavlink.POSITION_TARGET_TYPEMASK_X_IGNORE
+    | mavlink.POSITION_TARGET_TYPEMASK_Y_IGNORE
+    | mavlink.POSITION_TARGET_TYPEMASK_Z_IGNORE
+)
+_IGNORE_VEL = (
+    mavlink.POSITION_TARGET_TYPEMASK_VX_IGNORE
+    | mavlink.POSITION_TARGET_TYPEMASK_VY_IGNORE
+    | mavlink.POSITION_TARGET_TYPEMASK_VZ_IGNORE
+)
+_IGNORE_ACC = (
+    mavlink.POSITION_TARGET_TYPEMASK_AX_IGNORE
+    | mavlink.POSITION_TARGET_TYPEMASK_AY_IGNORE
+    | mavlink.POSITION_TARGET_TYPEMASK_AZ_IGNORE
+)
+_IGNORE_YAW = mavlink.POSITION_TARGET_TYPEMASK_YAW_IGNORE
 MASK_ACCEL_YAW_RATE = _IGNORE_POS | _IGNORE_VEL | _IGNORE_YAW  # 1087
 MASK_POSITION_YAW_RATE = _IGNORE_VEL | _IGNORE_ACC | _IGNORE_YAW  # 1528
 MASK_VELOCITY_YAW_RATE = _IGNORE_POS | _IGNORE_ACC | _IGNORE_YAW  # 1479
-MAV_FRAME_LOCAL_NED = 1
-MAV_CMD_DO_SET_MODE = 176
-PX4_MAIN_MODE_OFFBOARD = 6
+MAV_FRAME_LOCAL_NED = mavlink.MAV_FRAME_LOCAL_NED
+MAV_CMD_DO_SET_MODE = mavlink.MAV_CMD_DO_SET_MODE
+MAV_MODE_FLAG_CUSTOM_MODE_ENABLED = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED  # DO_SET_MODE p1
+PX4_MAIN_MODE_OFFBOARD = mavutil.PX4_CUSTOM_MAIN_MODE_OFFBOARD
 MAX_YAW_RATE = 1.0  # rad/s: no mission needs a faster sweep; a cap against a bad config
 
 

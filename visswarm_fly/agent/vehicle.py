@@ -37,6 +37,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
+from pymavlink.dialects.v20.common import MAV_RESULT_ACCEPTED
 
 from visswarm_fly.agent.safety import clamp_velocity, clamp_yaw_rate
 from visswarm_fly.agent.setpoints import (
@@ -45,6 +46,7 @@ from visswarm_fly.agent.setpoints import (
     MASK_VELOCITY_YAW_RATE,
     MAV_CMD_DO_SET_MODE,
     MAV_FRAME_LOCAL_NED,
+    MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
     PX4_MAIN_MODE_OFFBOARD,
     Limits,
     Vec3,
@@ -104,11 +106,14 @@ class VehicleSnapshot:
     home_ok: bool = False
 
 
-_MODE_NAMES = {
-    0: "UNKNOWN", 1: "READY", 2: "TAKEOFF", 3: "HOLD", 4: "MISSION", 5: "RETURN_TO_LAUNCH",
-    6: "LAND", 7: "OFFBOARD", 8: "FOLLOW_ME", 9: "MANUAL", 10: "ALTCTL", 11: "POSCTL",
-    12: "ACRO", 13: "STABILIZED", 14: "RATTITUDE",
-}  # fmt: skip
+def _mode_name(mode: Any) -> str:
+    """MAVSDK's flight mode (telemetry.FlightMode, or its number) as its name: "OFFBOARD"."""
+    from mavsdk.plugins.telemetry import FlightMode
+
+    try:
+        return FlightMode(int(mode)).name
+    except (TypeError, ValueError):
+        return str(mode)
 
 
 class Vehicle:
@@ -212,7 +217,7 @@ class Vehicle:
         t.subscribe_armed(lambda a, _u: self._set(armed=bool(a)))
         t.subscribe_in_air(lambda a, _u: self._set(in_air=bool(a)))
         t.subscribe_flight_mode(
-            lambda m, _u: self._set(flight_mode=_MODE_NAMES.get(int(m), str(m)))
+            lambda m, _u: self._set(flight_mode=_mode_name(m))
         )
         t.subscribe_battery(lambda b, _u: self._set(battery=_finite_or_none(b.remaining_percent)))
         t.subscribe_gps_info(lambda g, _u: self._set(fix_type=int(g.fix_type)))
@@ -321,13 +326,14 @@ class Vehicle:
         fields = {
             "target_system": self.system_id, "target_component": 1,
             "command": MAV_CMD_DO_SET_MODE, "confirmation": 0,
-            "param1": 1.0, "param2": float(PX4_MAIN_MODE_OFFBOARD), "param3": 0.0,
+            "param1": float(MAV_MODE_FLAG_CUSTOM_MODE_ENABLED),
+            "param2": float(PX4_MAIN_MODE_OFFBOARD), "param3": 0.0,
             "param4": 0.0, "param5": 0.0, "param6": 0.0, "param7": 0.0,
         }  # fmt: skip
         message = MavlinkMessage("COMMAND_LONG", 0, 0, self.system_id, 1, json.dumps(fields))
         ack = guarded("DO_SET_MODE offboard", self.direct.send_command, message)
         result = json.loads(ack.fields_json or "{}").get("result", -1)
-        if result != 0:
+        if result != MAV_RESULT_ACCEPTED:
             raise VehicleError(f"DO_SET_MODE offboard refused (MAV_RESULT {result})")
 
     def command_acceleration(self, accel_enu: ArrayLike, heading_rate: float) -> bool:

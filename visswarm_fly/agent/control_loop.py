@@ -253,11 +253,11 @@ class ControlLoop:
 
     # ------------------------------------------------------------------ vehicle events
 
-    def _decided(self, what: str, decision: lc.Decision, reason: str) -> None:
+    def _decided(self, what: str, decision: lc.Decision, reason: str, **facts: Any) -> None:
         """Note an event's reason and carry out the decision's effects, if accepted."""
         self.last_error = reason
         self.log.event(what, reason=reason, accepted=decision.accepted,
-                       state=str(self.life.state))  # fmt: skip
+                       state=str(self.life.state), **facts)  # fmt: skip
         if decision.accepted:
             self.runner.apply(decision.effects)
 
@@ -282,8 +282,8 @@ class ControlLoop:
             self._decided("link_lost", self.life.on_link_lost(), lc.LINK_LOST)
         elif change is LinkChange.REGAINED:
             decision = self.life.on_link_regained(s.in_air)
-            self.log.event("link_back", in_air=s.in_air, armed=s.armed, mode=s.flight_mode)
-            self._decided("link_back", decision, decision.reason)
+            self._decided("link_back", decision, decision.reason, in_air=s.in_air,
+                          armed=s.armed, mode=s.flight_mode)  # fmt: skip
         if not self.link.up:
             return  # the snapshot is stale: nothing else is decided from it
         if self.watchdog_trip is not None or self.vehicle.setpoint_owner == "watchdog":

@@ -3,6 +3,8 @@
     command.py         the CLI subcommand
     agent.py           start-up, tasks, shutdown (and the status while no mission is there)
     control_loop.py    the 30 Hz tick: commands, vehicle events, safety, setpoints
+    command_intake.py  ground-station commands -> lifecycle -> effects, acknowledgements
+    vehicle_events.py  pure: what the vehicle did (airborne, landed, offboard lost)
     lifecycle.py       the pure state machine of commands and events
     safety.py          pure safety decisions and the clamps of every command
     autopilot_link.py  pure up/down monitor of the autopilot link

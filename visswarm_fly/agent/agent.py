@@ -222,8 +222,10 @@ class Agent:
                 o.agent_id, mission, Lifecycle(), vehicle, table, exchange, channel, status,
                 self.log, o.control_hz,
             )  # fmt: skip
-            control.mission_loader = lambda text, digest: mission_from_text(text, digest, o.log_dir)
-            control.mission_digest = self.mission_digest
+            control.intake.mission_loader = lambda text, digest: mission_from_text(
+                text, digest, o.log_dir
+            )
+            control.intake.mission_digest = self.mission_digest
             watchdog = Watchdog(
                 flight.stall_timeout,
                 flight.brake_time,

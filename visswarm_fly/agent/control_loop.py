@@ -2,11 +2,11 @@
 
 One `tick()` per period, on the event loop, in this order:
 1. tell the watchdog we are alive;
-2. commands that arrived -> `lifecycle` decision -> acknowledgement in status;
-3. what the vehicle did (autopilot link lost/back, airborne, landed, offboard lost,
-   watchdog trip) -> lifecycle events;
-4. safety checks (`safety`: ground station silent, own position stale/invalid, geofence;
-   another process with our id) -> lifecycle events;
+2. commands that arrived (`CommandIntake`) -> `lifecycle` decision -> acknowledgement;
+3. what the vehicle did (`autopilot_link`: link lost/back; `vehicle_events`: airborne,
+   landed, offboard lost; the watchdog's trip) -> lifecycle events;
+4. safety checks (`safety.airborne_verdict`: ground station silent, own position
+   stale/invalid, geofence; another process with our id) -> lifecycle events;
 5. in `swarm`: own state + drawn neighbours -> `SwarmStep` (the core `SwarmController`)
    -> clamped NED acceleration setpoint; in `goto`: the position setpoint.
 The decisions are the pure `lifecycle` and `safety`; `EffectRunner` carries out their
@@ -20,50 +20,24 @@ from __future__ import annotations
 import asyncio
 import time
 from collections import deque
-from collections.abc import Callable
 from typing import Any
 
 from visswarm_fly.agent import lifecycle as lc
 from visswarm_fly.agent.autopilot_link import AutopilotLink, LinkChange
+from visswarm_fly.agent.command_intake import CommandIntake
 from visswarm_fly.agent.effects import EffectRunner, VehicleEffect
 from visswarm_fly.agent.loop_timing import LoopTiming
 from visswarm_fly.agent.publishing import PosePublisher, build_status, run_summary
 from visswarm_fly.agent.run_log import RunLog
-from visswarm_fly.agent.safety import (
-    Reaction,
-    geofence_verdict,
-    ground_link_verdict,
-    own_position_verdict,
-    resume_blocker,
-)
+from visswarm_fly.agent.safety import Reaction, airborne_verdict, resume_blocker
 from visswarm_fly.agent.swarm_step import SwarmStep
 from visswarm_fly.agent.vehicle import Vehicle, VehicleError, VehicleSnapshot
+from visswarm_fly.agent.vehicle_events import VehicleEvent, vehicle_event
 from visswarm_fly.agent.watchdog import Watchdog
 from visswarm_fly.fadar.exchange import CommandChannel, FadarExchange, StatusPublisher
-from visswarm_fly.fadar.messages import Ack, Command
+from visswarm_fly.fadar.messages import Ack
 from visswarm_fly.fadar.neighbour_table import NeighbourTable
 from visswarm_fly.mission.schema import FlightConfig, Mission
-
-AIRBORNE_FRACTION = 0.9  # of the take-off altitude at which take-off counts as done
-
-
-def _vec(value: Any) -> tuple[float, float, float] | None:
-    if value is None:
-        return None
-    x, y, z = (float(v) for v in value)
-    return (x, y, z)
-
-
-def request_of(command: Command, unsafe: str = "") -> lc.Request:
-    return lc.Request(
-        kind=command.kind,
-        altitude=command.altitude,
-        position=_vec(command.position),
-        direction=_vec(command.direction),
-        on=command.on,
-        speed_target=command.speed,
-        unsafe=unsafe,
-    )
 
 
 class ControlLoop:
@@ -100,12 +74,11 @@ class ControlLoop:
             agent_id, vehicle, exchange, lambda: str(self.life.state),
             lambda: self.mission.flight.pose_timeout, self._note_error,
         )  # fmt: skip
+        self.intake = CommandIntake(agent_id, channel, life, self.runner, log,
+                                    lambda: self.mission, self._take_mission)  # fmt: skip
         self.watchdog_trip: float | None = None  # set from the watchdog's thread
-        self.mission_loader: Callable[[str, str], Mission] | None = None
-        self.mission_digest: str | None = None  # hash of the last handed-out mission text
         self.started = time.monotonic()
         self.last_error = ""
-        self.last_ack: Ack | None = None
         self.status_seq = 0
         # Ages (s) of the neighbour poses the controller used: from the sender's stamp, and
         # from their arrival here.
@@ -115,6 +88,10 @@ class ControlLoop:
     @property
     def flight(self) -> FlightConfig:
         return self.mission.flight
+
+    @property
+    def last_ack(self) -> Ack | None:
+        return self.intake.last_ack
 
     @property
     def commanding(self) -> bool:
@@ -195,61 +172,24 @@ class ControlLoop:
     # ------------------------------------------------------------------ commands
 
     def _handle_commands(self, s: VehicleSnapshot, now: float) -> None:
-        handled = False
-        while not self.channel.queue.empty():
-            command = self.channel.queue.get_nowait()
-            if command.kind == "heartbeat":
-                continue
-            if command.kind == "mission":
-                if command.mission_hash != self.mission_digest:  # re-sent at 1 Hz: once is enough
-                    handled = True
-                    self._new_mission(command)
-                continue
-            handled = True
-            unsafe = self._resume_blocker(s, now) if command.kind == "resume" else ""
-            decision = self.life.request(request_of(command, unsafe))
-            self._ack(command, decision.accepted, decision.reason)
-            if decision.accepted:
-                self.runner.apply(decision.effects)
-        if handled:
+        if self.intake.handle(lambda: self._resume_blocker(s, now)):
             self.send_status()
 
     def _resume_blocker(self, s: VehicleSnapshot, now: float) -> str:
-        heard = self.channel.last_heard if self.channel.last_heard is not None else self.started
-        return resume_blocker(now, self.link.up, s.in_air, s.position_stamp, s.position, heard,
-                              self.flight)  # fmt: skip
+        return resume_blocker(now, self.link.up, s.in_air, s.position_stamp, s.position,
+                              self._ground_last_heard(), self.flight)  # fmt: skip
 
-    def _ack(self, command: Command, accepted: bool, reason: str) -> None:
-        self.last_ack = Ack(command.seq, accepted, reason[:200], command.kind)
-        self.log.event(
-            "command", kind=command.kind, seq=command.seq, accepted=accepted, reason=reason,
-            state=str(self.life.state),
-        )  # fmt: skip
+    def _ground_last_heard(self) -> float:
+        heard = self.channel.last_heard
+        return heard if heard is not None else self.started
 
-    def _new_mission(self, command: Command) -> None:
-        digest = command.mission_hash or ""
-        self.mission_digest = digest
-        decision = self.life.request(lc.Request("mission"))
-        if not decision.accepted:
-            self._ack(command, False, decision.reason)
-            return
-        if command.mission_yaml is None or self.mission_loader is None:
-            self._ack(command, False, "no mission text")
-            return
-        try:
-            mission = self.mission_loader(command.mission_yaml, digest)
-        except Exception as error:
-            self._ack(command, False, f"bad mission: {error}")
-            return
-        if self.id not in mission.agent_ids or mission.origin != self.mission.origin:
-            self._ack(command, False, "mission without this agent or with another origin")
-            return
+    def _take_mission(self, mission: Mission) -> None:
+        """A handed-out mission (accepted on the ground) replaces the settings."""
         self.mission = mission
         self.runner.swarm = SwarmStep(mission, self.id)
         self.runner.takeoff_altitude = mission.flight.takeoff_altitude
         self.table.set_known_ids(mission.agent_ids)
         self.table.peer_timeout = mission.flight.peer_timeout
-        self._ack(command, True, f"mission {mission.name} {mission.settings_hash(self.id)}")
 
     # ------------------------------------------------------------------ vehicle events
 
@@ -289,24 +229,20 @@ class ControlLoop:
         if self.watchdog_trip is not None or self.vehicle.setpoint_owner == "watchdog":
             self._watchdog_tripped()
             return
-        state = self.life.state
-        if state is lc.State.TAKING_OFF:
-            climbed = s.relative_alt >= AIRBORNE_FRACTION * self.runner.takeoff_altitude
-            if s.in_air and climbed and s.flight_mode != "TAKEOFF":  # the autopilot is holding
-                self.life.on_airborne()
-                self.log.event("airborne", altitude=s.relative_alt)
-        elif (state in lc.AIRBORNE or state is lc.State.LANDING) and (
-            not s.armed or (state is lc.State.LANDING and not s.in_air)
-        ):
-            self.runner.stop_commanding()
+        r = self.runner
+        event = vehicle_event(self.life.state, s, r.takeoff_altitude, r.commanding,
+                              r.offboard_confirmed)  # fmt: skip
+        if event is VehicleEvent.AIRBORNE:
+            self.life.on_airborne()
+            self.log.event("airborne", altitude=s.relative_alt)
+        elif event is VehicleEvent.LANDED:
+            r.stop_commanding()
             self.life.on_landed()
             self.log.event("landed")
-            return
-        if self.commanding and state in (lc.State.GOTO, lc.State.SWARM):
-            if s.flight_mode == "OFFBOARD":
-                self.runner.offboard_confirmed = True
-            elif self.runner.offboard_confirmed:
-                self._failsafe(f"offboard lost: flight mode {s.flight_mode}")
+        elif event is VehicleEvent.OFFBOARD_CONFIRMED:
+            r.offboard_confirmed = True
+        elif event is VehicleEvent.OFFBOARD_LOST:
+            self._failsafe(f"offboard lost: flight mode {s.flight_mode}")
 
     def _watchdog_tripped(self) -> None:
         # The watchdog braked (and holds, or is about to): it owns the vehicle now, so no
@@ -329,24 +265,17 @@ class ControlLoop:
             self._decided("duplicate_id", self.life.on_duplicate_id(reason), reason)
         if not self.life.airborne:
             return
-        heard = self.channel.last_heard if self.channel.last_heard is not None else self.started
-        ground = ground_link_verdict(now, heard, self.flight)
-        if ground.reaction is Reaction.LAND:
-            decision = self.life.on_safety_land(ground.reason)
-            if decision.accepted:
-                self._decided("safety", decision, ground.reason)
+        commanding = self.life.state in (lc.State.GOTO, lc.State.SWARM)
+        verdict = airborne_verdict(now, commanding, self._ground_last_heard(),
+                                   s.position_stamp, s.position, self.flight)  # fmt: skip
+        if verdict.reaction is Reaction.LAND:
+            decision = self.life.on_safety_land(verdict.reason)
+        elif verdict.reaction is Reaction.HOLD:
+            decision = self.life.on_safety_hold(verdict.reason)
+        else:
             return
-        if self.life.state not in (lc.State.GOTO, lc.State.SWARM):
-            return
-        verdicts = [ground, own_position_verdict(now, s.position_stamp, s.position, self.flight)]
-        if s.position is not None:
-            verdicts.append(geofence_verdict(s.position, self.flight.geofence))
-        for verdict in verdicts:
-            if verdict.reaction is Reaction.HOLD:
-                decision = self.life.on_safety_hold(verdict.reason)
-                if decision.accepted:
-                    self._decided("safety", decision, verdict.reason)
-                return
+        if decision.accepted:
+            self._decided("safety", decision, verdict.reason)
 
     # ------------------------------------------------------------------ status
 

@@ -104,6 +104,32 @@ def geofence_verdict(position: ArrayLike, fence: BoxFence | CylinderFence | None
     )
 
 
+def airborne_verdict(
+    now: float,
+    commanding: bool,
+    ground_last_heard: float,
+    position_stamp: float | None,
+    position: ArrayLike | None,
+    flight: FlightConfig,
+) -> Verdict:
+    """The safety reaction for an agent in the air, at `now` (s, monotonic).
+
+    Ground station silent long: LAND (from any airborne state). While `commanding`
+    (goto/swarm) only: ground station silent, own position invalid or stale, or outside
+    the geofence: HOLD, the first of these found. Otherwise OK.
+    """
+    ground = ground_link_verdict(now, ground_last_heard, flight)
+    if ground.reaction is Reaction.LAND or not commanding:
+        return ground if ground.reaction is Reaction.LAND else OK
+    checks = [ground, own_position_verdict(now, position_stamp, position, flight)]
+    if position is not None:
+        checks.append(geofence_verdict(position, flight.geofence))
+    for verdict in checks:
+        if verdict.reaction is not Reaction.OK:
+            return verdict
+    return OK
+
+
 RESUME_LINK_DOWN = "autopilot link down"
 RESUME_ON_GROUND = "on the ground"
 

@@ -1,0 +1,114 @@
+"""Ground-station commands into the lifecycle: decide, carry out, acknowledge.
+
+`CommandIntake.handle()` drains the command channel once per tick: heartbeats only feed
+the ground-silence check (the channel notes when it last heard the ground); a mission
+hand-out is taken once per text (it is re-sent at 1 Hz); every other command goes to
+`Lifecycle.request` (a `resume` with the reason the agent's facts make it unsafe, from
+`safety.resume_blocker`), its accepted effects to the `EffectRunner`, and the answer
+into `last_ack`, which the next status carries.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from visswarm_fly.agent import lifecycle as lc
+from visswarm_fly.agent.effects import EffectRunner
+from visswarm_fly.agent.run_log import RunLog
+from visswarm_fly.fadar.exchange import CommandChannel
+from visswarm_fly.fadar.messages import Ack, Command
+from visswarm_fly.mission.schema import Mission
+
+
+def _vec(value: Any) -> tuple[float, float, float] | None:
+    if value is None:
+        return None
+    x, y, z = (float(v) for v in value)
+    return (x, y, z)
+
+
+def request_of(command: Command, unsafe: str = "") -> lc.Request:
+    """The lifecycle's view of a command (`unsafe`: resume only, why it is unsafe now)."""
+    return lc.Request(
+        kind=command.kind,
+        altitude=command.altitude,
+        position=_vec(command.position),
+        direction=_vec(command.direction),
+        on=command.on,
+        speed_target=command.speed,
+        unsafe=unsafe,
+    )
+
+
+class CommandIntake:
+    """The command channel's queue -> lifecycle decisions -> effects and acknowledgements."""
+
+    def __init__(
+        self,
+        agent_id: int,
+        channel: CommandChannel,
+        life: lc.Lifecycle,
+        runner: EffectRunner,
+        log: RunLog,
+        current_mission: Callable[[], Mission],
+        take_mission: Callable[[Mission], None],
+    ) -> None:
+        self.id = agent_id
+        self.channel = channel
+        self.life = life
+        self.runner = runner
+        self.log = log
+        self.current_mission = current_mission
+        self.take_mission = take_mission  # installs an accepted hand-out
+        self.mission_loader: Callable[[str, str], Mission] | None = None
+        self.mission_digest: str | None = None  # hash of the last handed-out mission text
+        self.last_ack: Ack | None = None
+
+    def handle(self, resume_blocker: Callable[[], str]) -> bool:
+        """Every queued command; True if one was answered (then status goes out at once)."""
+        handled = False
+        while not self.channel.queue.empty():
+            command = self.channel.queue.get_nowait()
+            if command.kind == "heartbeat":
+                continue
+            if command.kind == "mission":
+                if command.mission_hash != self.mission_digest:  # re-sent at 1 Hz: once is enough
+                    handled = True
+                    self._new_mission(command)
+                continue
+            handled = True
+            unsafe = resume_blocker() if command.kind == "resume" else ""
+            decision = self.life.request(request_of(command, unsafe))
+            self._ack(command, decision.accepted, decision.reason)
+            if decision.accepted:
+                self.runner.apply(decision.effects)
+        return handled
+
+    def _ack(self, command: Command, accepted: bool, reason: str) -> None:
+        self.last_ack = Ack(command.seq, accepted, reason[:200], command.kind)
+        self.log.event(
+            "command", kind=command.kind, seq=command.seq, accepted=accepted, reason=reason,
+            state=str(self.life.state),
+        )  # fmt: skip
+
+    def _new_mission(self, command: Command) -> None:
+        digest = command.mission_hash or ""
+        self.mission_digest = digest
+        decision = self.life.request(lc.Request("mission"))
+        if not decision.accepted:
+            self._ack(command, False, decision.reason)
+            return
+        if command.mission_yaml is None or self.mission_loader is None:
+            self._ack(command, False, "no mission text")
+            return
+        try:
+            mission = self.mission_loader(command.mission_yaml, digest)
+        except Exception as error:
+            self._ack(command, False, f"bad mission: {error}")
+            return
+        if self.id not in mission.agent_ids or mission.origin != self.current_mission().origin:
+            self._ack(command, False, "mission without this agent or with another origin")
+            return
+        self.take_mission(mission)
+        self._ack(command, True, f"mission {mission.name} {mission.settings_hash(self.id)}")

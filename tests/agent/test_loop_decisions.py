@@ -69,3 +69,19 @@ def test_airborne_verdict(commanding: bool, heard: float, stamp: float | None,
                           position: object, reaction: Reaction, reason: str) -> None:  # fmt: skip
     v = airborne_verdict(100.0, commanding, heard, stamp, position, FLIGHT)  # type: ignore[arg-type]
     assert (v.reaction, v.reason) == (reaction, reason)
+
+
+def test_pose_carries_the_state_and_a_stale_position_is_never_sent() -> None:
+    from visswarm_fly.agent.publishing import PosePublisher
+
+    state = ["landing"]
+    poses = PosePublisher(3, None, None, lambda: state[0], lambda: 0.5, print)  # type: ignore[arg-type]
+    fix = snap(position=np.array([1.0, 2.0, 10.0]), position_stamp=99.8, lat=50.0, lon=14.0,
+               alt=310.0, velocity_ned=(1.0, 0.0, 0.0), fix_type=3)  # fmt: skip
+    pose = poses.pose_of(fix, now=100.0, wall=1.7e9)
+    assert pose is not None and pose.state == "landing" and pose.id == 3 and pose.seq == 1
+    assert pose.stamp == pytest.approx(1.7e9 - 0.2)  # stamped when the fix arrived
+    state[0] = "swarm"
+    assert poses.pose_of(fix, now=100.2, wall=1.7e9).state == "swarm"  # type: ignore[union-attr]
+    assert poses.pose_of(fix, now=100.4, wall=1.7e9) is None  # 0.6 s old > pose_timeout
+    assert poses.pose_of(snap(position=None), now=100.0, wall=1.7e9) is None

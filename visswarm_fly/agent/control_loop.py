@@ -1,147 +1,304 @@
-"""One agent's control step and the timing of its 30 Hz loop.
+"""The agent's 30 Hz control loop: commands -> lifecycle -> safety -> controller -> setpoint.
 
-`SwarmStep` is the onboard use of `core.SwarmController` with N = 1 — the same code and
-configuration as the simulator (visual controller, drag, target PID, altitude band, walls,
-turning limiter, speed), so nothing about the model is re-implemented here. Input: own
-position and velocity (ENU about the mission origin, m, m/s), heading ψ (rad), and the
-neighbours' positions (ENU, m) from the FADAR table; output: a world acceleration (ENU
-m/s², already norm-clamped by the core to `flight.max_accel`) and the heading rate to fly.
-
-`LoopTiming` measures the loop: period mean and jitter (standard deviation), percentiles,
-and missed deadlines (an iteration that starts more than half a period late).
+One `tick()` per period, on the event loop, in this order:
+1. tell the watchdog we are alive;
+2. commands that arrived (`CommandIntake`) -> `lifecycle` decision -> acknowledgement;
+3. what the vehicle did (`autopilot_link`: link lost/back; `vehicle_events`: airborne,
+   landed, offboard lost; the watchdog's trip) -> lifecycle events;
+4. safety checks (`safety.airborne_verdict`: ground station silent, own position
+   stale/invalid, geofence; another process with our id) -> lifecycle events;
+5. in `swarm`: own state + drawn neighbours -> `SwarmStep` (the core `SwarmController`)
+   -> clamped NED acceleration setpoint; in `goto`: the position setpoint.
+The decisions are the pure `lifecycle` and `safety`; `EffectRunner` carries out their
+effects (the autopilot's part in its own task, so the loop never waits for an ACK);
+`publishing` puts pose and status. A tick never raises: an autopilot error (a
+`VehicleError`) or a bug is noted in `last_error` and the log, and the loop goes on.
 """
 
 from __future__ import annotations
 
+import asyncio
+import time
 from collections import deque
+from typing import Any
 
-import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from visswarm_fly.agent import lifecycle as lc
+from visswarm_fly.agent.autopilot_link import AutopilotLink, LinkChange
+from visswarm_fly.agent.command_intake import CommandIntake
+from visswarm_fly.agent.effects import EffectRunner, VehicleEffect
+from visswarm_fly.agent.loop_timing import LoopTiming
+from visswarm_fly.agent.publishing import PosePublisher, build_status, run_summary
+from visswarm_fly.agent.run_log import RunLog
+from visswarm_fly.agent.safety import Reaction, airborne_verdict, resume_blocker
+from visswarm_fly.agent.swarm_step import SwarmStep
+from visswarm_fly.agent.vehicle import Vehicle, VehicleError, VehicleSnapshot
+from visswarm_fly.agent.vehicle_events import VehicleEvent, vehicle_event
+from visswarm_fly.agent.watchdog import Watchdog
+from visswarm_fly.fadar.exchange import CommandChannel, FadarExchange, StatusPublisher
+from visswarm_fly.fadar.messages import Ack
+from visswarm_fly.fadar.neighbour_table import NeighbourTable
+from visswarm_fly.mission.schema import FlightConfig, Mission
 
-from visswarm_fly.core.swarm_controller import SwarmController
-from visswarm_fly.mission.schema import Mission
 
-FloatArray = NDArray[np.float64]
+class ControlLoop:
+    """Everything the running agent does between start-up and shutdown."""
 
-
-class SwarmStep:
-    """The swarm controller of one agent (`agent_id`), with the mission's settings for it."""
-
-    def __init__(self, mission: Mission, agent_id: int, seed: int | None = None) -> None:
-        self.mission = mission
-        self.agent_id = agent_id
-        self.rng = np.random.default_rng(seed if seed is not None else agent_id)
-        self.controller = SwarmController(
-            mission.controller_for(agent_id),
-            mission.observation_for(agent_id),
-            1,
-            mission.flight.max_accel,
-            self.rng,
-        )
-        self.controller.set_active(None, False)
-        self.target: tuple[float, float, float] | None = None
-        self.direction: tuple[float, float, float] | None = None
-
-    @property
-    def heading_rate(self) -> float:
-        """rad/s, CCW (ENU): the mission's sweep of the free heading."""
-        return float(self.controller.heading_rates[0])
-
-    def start(self, position: ArrayLike) -> None:
-        """Swarm on: fresh PIDs, and the target set to where the agent is now."""
-        p = tuple(float(x) for x in np.asarray(position, dtype=float).reshape(3))
-        self.controller.set_active(None, False)
-        self.controller.set_active(None, True)
-        self.set_target((p[0], p[1], p[2]))
-
-    def stop(self) -> None:
-        self.controller.set_active(None, False)
-
-    def set_target(self, position: tuple[float, float, float]) -> None:
-        self.controller.set_target(None, position)
-        self.target, self.direction = position, None
-
-    def set_direction(self, direction: tuple[float, float, float]) -> None:
-        self.controller.set_direction(None, direction)
-        self.target, self.direction = None, direction
-
-    def release(self) -> None:
-        self.controller.release(None)
-        self.target = self.direction = None
-
-    def set_speed(self, on: bool, target: float | None) -> None:
-        self.controller.set_speed(None, on, target)
-
-    def step(
+    def __init__(
         self,
-        position: ArrayLike,
-        velocity: ArrayLike,
-        heading: float,
-        neighbours: ArrayLike,
-        dt: float,
-    ) -> FloatArray:
-        """World acceleration (3,) m/s² for this agent; neighbours (K, 3) ENU m."""
-        others = np.asarray(neighbours, dtype=float).reshape(-1, 3)
-        starts = np.array([0, len(others)], dtype=np.int64)
-        accel = self.controller.step(
-            np.asarray(position, dtype=float).reshape(1, 3),
-            np.asarray(velocity, dtype=float).reshape(1, 3),
-            np.array([heading]),
-            others,
-            starts,
-            dt,
-        )
-        return np.asarray(accel[0], dtype=float)
-
-
-class LoopTiming:
-    """Start times of loop iterations (s, one monotonic clock) -> period statistics."""
-
-    def __init__(self, period: float, window: int = 300) -> None:
-        self.period = period
-        self.periods: deque[float] = deque(maxlen=window)
-        self.all_periods: deque[float] = deque(maxlen=200_000)  # for the run's summary
-        self.iterations = 0
-        self.missed = 0
-        self._last: float | None = None
-
-    def record(self, start: float, scheduled: float | None = None) -> None:
-        """An iteration started at `start`; it was due at `scheduled` (if on a schedule)."""
-        if self._last is not None:
-            self.periods.append(start - self._last)
-            self.all_periods.append(start - self._last)
-        self._last = start
-        self.iterations += 1
-        if scheduled is not None and start - scheduled > 0.5 * self.period:
-            self.missed += 1
-
-    @property
-    def mean(self) -> float | None:
-        return float(np.mean(self.periods)) if self.periods else None
+        agent_id: int,
+        mission: Mission,
+        life: lc.Lifecycle,
+        vehicle: Vehicle,
+        table: NeighbourTable,
+        exchange: FadarExchange,
+        channel: CommandChannel,
+        status: StatusPublisher,
+        log: RunLog,
+        control_hz: float,
+    ) -> None:
+        self.id = agent_id
+        self.mission = mission
+        self.life = life
+        self.vehicle = vehicle
+        self.table = table
+        self.exchange = exchange
+        self.channel = channel
+        self.status = status
+        self.log = log
+        self.timing = LoopTiming(1.0 / control_hz)
+        self.link = AutopilotLink()
+        self.runner = EffectRunner(vehicle, SwarmStep(mission, agent_id), life, log,
+                                   self._vehicle_refused)  # fmt: skip
+        self.runner.takeoff_altitude = mission.flight.takeoff_altitude
+        self.poses = PosePublisher(
+            agent_id, vehicle, exchange, lambda: str(self.life.state),
+            lambda: self.mission.flight.pose_timeout, self._note_error,
+        )  # fmt: skip
+        self.intake = CommandIntake(agent_id, channel, life, self.runner, log,
+                                    lambda: self.mission, self._take_mission)  # fmt: skip
+        self.watchdog_trip: float | None = None  # set from the watchdog's thread
+        self.started = time.monotonic()
+        self.last_error = ""
+        self.status_seq = 0
+        # Ages (s) of the neighbour poses the controller used: from the sender's stamp, and
+        # from their arrival here.
+        self.neighbour_ages: deque[float] = deque(maxlen=200_000)
+        self.neighbour_receive_ages: deque[float] = deque(maxlen=200_000)
 
     @property
-    def jitter(self) -> float | None:
-        """Standard deviation of the period, s."""
-        return float(np.std(self.periods)) if len(self.periods) > 1 else None
-
-    def percentile(self, q: float) -> float | None:
-        return float(np.percentile(self.periods, q)) if self.periods else None
+    def flight(self) -> FlightConfig:
+        return self.mission.flight
 
     @property
-    def missed_fraction(self) -> float:
-        return self.missed / self.iterations if self.iterations else 0.0
+    def last_ack(self) -> Ack | None:
+        return self.intake.last_ack
 
-    def summary(self) -> dict[str, float | int | None]:
-        """The whole run: period percentiles and |period - nominal| (jitter) percentiles, s."""
-        periods = np.asarray(self.all_periods, dtype=float)
-        if periods.size == 0:
-            return {"iterations": self.iterations, "missed": self.missed}
-        jitter = np.abs(periods - self.period)
-        return {
-            "iterations": self.iterations,
-            "missed": self.missed,
-            "period_p50": float(np.percentile(periods, 50)),
-            "period_p99": float(np.percentile(periods, 99)),
-            "jitter_p50": float(np.percentile(jitter, 50)),
-            "jitter_p99": float(np.percentile(jitter, 99)),
-        }
+    @property
+    def commanding(self) -> bool:
+        return self.runner.commanding
+
+    @property
+    def watchdog(self) -> Watchdog | None:
+        return self.runner.watchdog
+
+    @watchdog.setter
+    def watchdog(self, watchdog: Watchdog | None) -> None:
+        self.runner.watchdog = watchdog
+
+    # ------------------------------------------------------------------ tasks
+
+    async def run(self, period: float) -> None:
+        """Tick at `period` s on an absolute schedule (no drift); late ticks are counted."""
+        next_due = time.monotonic()
+        while True:
+            now = time.monotonic()
+            self.timing.record(now, next_due)
+            self.tick(now)
+            next_due += period
+            if next_due < time.monotonic():  # far behind (a stall): restart the schedule
+                next_due = time.monotonic() + period
+            await asyncio.sleep(max(0.0, next_due - time.monotonic()))
+
+    async def publish_poses(self, period: float) -> None:
+        await self.poses.run(period)
+
+    async def publish_status(self, period: float) -> None:
+        while True:
+            self.send_status()
+            await asyncio.sleep(period)
+
+    async def run_effects(self) -> None:
+        await self.runner.run()
+
+    # ------------------------------------------------------------------ one tick
+
+    def tick(self, now: float) -> None:
+        if self.watchdog is not None:
+            self.watchdog.tick()
+        try:
+            s = self.vehicle.snapshot()
+            self._handle_commands(s, now)
+            self._vehicle_events(s, now)
+            self._safety(s, now)
+            self._fly(s, now)
+        except VehicleError as error:  # a setpoint the autopilot link did not take
+            self._note_error(str(error))
+        except Exception as error:  # a bug must not end an agent in the air
+            self._note_error(f"control loop: {error!r}"[:300])
+
+    def _note_error(self, error: str) -> None:
+        if error != self.last_error:
+            self.log.event("error", error=error, state=str(self.life.state))
+        self.last_error = error
+
+    def _fly(self, s: VehicleSnapshot, now: float) -> None:
+        if not self.commanding:
+            return
+        if self.life.state is lc.State.SWARM and s.position is not None:
+            ids, positions = self.table.positions(now)  # drawn peers only
+            # Age of each pose used, from the sender's stamp (the instant its autopilot's
+            # position reached it) to now: the whole pipeline, valid when clocks agree.
+            wall = time.time()
+            used = [n for n in (self.table.latest(i) for i in ids) if n is not None]
+            self.neighbour_ages.extend(wall - n.stamp for n in used)
+            self.neighbour_receive_ages.extend(now - n.received for n in used)
+            dt = self.timing.periods[-1] if self.timing.periods else self.timing.period
+            swarm = self.runner.swarm
+            accel = swarm.step(s.position, s.velocity, s.heading, positions, min(dt, 0.2))
+            self.vehicle.command_acceleration(accel, swarm.heading_rate)
+        elif self.life.state is lc.State.GOTO and self.runner.goto_ned:
+            self.vehicle.command_position_ned(self.runner.goto_ned, self.runner.swarm.heading_rate)
+
+    # ------------------------------------------------------------------ commands
+
+    def _handle_commands(self, s: VehicleSnapshot, now: float) -> None:
+        if self.intake.handle(lambda: self._resume_blocker(s, now)):
+            self.send_status()
+
+    def _resume_blocker(self, s: VehicleSnapshot, now: float) -> str:
+        return resume_blocker(now, self.link.up, s.in_air, s.position_stamp, s.position,
+                              self._ground_last_heard(), self.flight)  # fmt: skip
+
+    def _ground_last_heard(self) -> float:
+        heard = self.channel.last_heard
+        return heard if heard is not None else self.started
+
+    def _take_mission(self, mission: Mission) -> None:
+        """A handed-out mission (accepted on the ground) replaces the settings."""
+        self.mission = mission
+        self.runner.swarm = SwarmStep(mission, self.id)
+        self.runner.takeoff_altitude = mission.flight.takeoff_altitude
+        self.table.set_known_ids(mission.agent_ids)
+        self.table.peer_timeout = mission.flight.peer_timeout
+
+    # ------------------------------------------------------------------ vehicle events
+
+    def _decided(self, what: str, decision: lc.Decision, reason: str, **facts: Any) -> None:
+        """Note an event's reason and carry out the decision's effects, if accepted."""
+        self.last_error = reason
+        self.log.event(what, reason=reason, accepted=decision.accepted,
+                       state=str(self.life.state), **facts)  # fmt: skip
+        if decision.accepted:
+            self.runner.apply(decision.effects)
+
+    def _failsafe(self, reason: str) -> None:
+        self._decided("failsafe", self.life.on_failsafe(reason), reason)
+
+    def _vehicle_refused(self, effect: VehicleEffect, reason: str) -> None:
+        self.last_error = reason
+        self.log.event("vehicle_error", effect=type(effect).__name__, error=reason)
+        if isinstance(effect, lc.Takeoff):
+            self.life.on_takeoff_failed(reason)
+        elif isinstance(effect, lc.Goto | lc.SwarmOn):
+            self._failsafe(f"offboard refused: {reason}")
+
+    def note_watchdog(self, stalled: float) -> None:
+        """Called from the watchdog thread after it braked and held."""
+        self.watchdog_trip = stalled
+
+    def _vehicle_events(self, s: VehicleSnapshot, now: float) -> None:
+        change = self.link.update(now, s.connected, s.telemetry_stamp)
+        if change is LinkChange.LOST:
+            self._decided("link_lost", self.life.on_link_lost(), lc.LINK_LOST)
+        elif change is LinkChange.REGAINED:
+            decision = self.life.on_link_regained(s.in_air)
+            self._decided("link_back", decision, decision.reason, in_air=s.in_air,
+                          armed=s.armed, mode=s.flight_mode)  # fmt: skip
+        if not self.link.up:
+            return  # the snapshot is stale: nothing else is decided from it
+        if self.watchdog_trip is not None or self.vehicle.setpoint_owner == "watchdog":
+            self._watchdog_tripped()
+            return
+        r = self.runner
+        event = vehicle_event(self.life.state, s, r.takeoff_altitude, r.commanding,
+                              r.offboard_confirmed)  # fmt: skip
+        if event is VehicleEvent.AIRBORNE:
+            self.life.on_airborne()
+            self.log.event("airborne", altitude=s.relative_alt)
+        elif event is VehicleEvent.LANDED:
+            r.stop_commanding()
+            self.life.on_landed()
+            self.log.event("landed")
+        elif event is VehicleEvent.OFFBOARD_CONFIRMED:
+            r.offboard_confirmed = True
+        elif event is VehicleEvent.OFFBOARD_LOST:
+            self._failsafe(f"offboard lost: flight mode {s.flight_mode}")
+
+    def _watchdog_tripped(self) -> None:
+        # The watchdog braked (and holds, or is about to): it owns the vehicle now, so no
+        # Hold effect from here — that would cut the braking short.
+        stalled, self.watchdog_trip = self.watchdog_trip, None
+        self.runner.stop_commanding()
+        reason = "control loop stalled: watchdog braked and held"
+        if stalled is not None:
+            reason = f"control loop stalled {stalled:.2f} s: watchdog braked and held"
+        decision = self.life.on_safety_hold(reason)
+        if decision.accepted or stalled is not None:
+            self.last_error = reason
+            self.log.event("watchdog", reason=reason, accepted=decision.accepted)
+
+    # ------------------------------------------------------------------ safety
+
+    def _safety(self, s: VehicleSnapshot, now: float) -> None:
+        if self.exchange.duplicate_id and not self.life.duplicate:
+            reason = f"another process flies with id {self.id}"
+            self._decided("duplicate_id", self.life.on_duplicate_id(reason), reason)
+        if not self.life.airborne:
+            return
+        commanding = self.life.state in (lc.State.GOTO, lc.State.SWARM)
+        verdict = airborne_verdict(now, commanding, self._ground_last_heard(),
+                                   s.position_stamp, s.position, self.flight)  # fmt: skip
+        if verdict.reaction is Reaction.LAND:
+            decision = self.life.on_safety_land(verdict.reason)
+        elif verdict.reaction is Reaction.HOLD:
+            decision = self.life.on_safety_hold(verdict.reason)
+        else:
+            return
+        if decision.accepted:
+            self._decided("safety", decision, verdict.reason)
+
+    # ------------------------------------------------------------------ status
+
+    def dropped(self) -> dict[str, int]:
+        """Dropped input by key kind and reason: `pose.<reason>`, `cmd.<reason>`."""
+        counts = {f"pose.{k}": int(n) for k, n in self.table.dropped.items() if n}
+        counts.update({f"cmd.{k}": int(n) for k, n in self.channel.dropped.items() if n})
+        return counts
+
+    def send_status(self) -> None:
+        try:
+            status = build_status(self)
+            self.status.publish(status)
+        except Exception as error:
+            self._note_error(f"status publish: {error}")
+            return
+        if self.status_seq % 4 == 0:
+            self.log.event(
+                "loop", period=self.timing.mean, jitter=self.timing.jitter,
+                missed=self.timing.missed, iterations=self.timing.iterations,
+                state=str(self.life.state), neighbours=len(status.neighbours),
+            )  # fmt: skip
+
+    def log_summary(self) -> None:
+        """The run's loop timing and the ages of the neighbour poses the controller used."""
+        self.log.event("summary", **run_summary(self), dropped=self.dropped())

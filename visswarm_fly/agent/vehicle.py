@@ -37,6 +37,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
+from pymavlink.dialects.v20.common import MAV_RESULT_ACCEPTED
 
 from visswarm_fly.agent.safety import clamp_velocity, clamp_yaw_rate
 from visswarm_fly.agent.setpoints import (
@@ -45,6 +46,7 @@ from visswarm_fly.agent.setpoints import (
     MASK_VELOCITY_YAW_RATE,
     MAV_CMD_DO_SET_MODE,
     MAV_FRAME_LOCAL_NED,
+    MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
     PX4_MAIN_MODE_OFFBOARD,
     Limits,
     Vec3,
@@ -57,7 +59,25 @@ from visswarm_fly.mission.schema import Origin
 
 
 class VehicleError(RuntimeError):
-    """The autopilot refused or did not answer (the message says what and why)."""
+    """The autopilot refused or did not answer (the message says what and why).
+
+    The only error the vehicle lets out: every MAVSDK call goes through `guarded` (any
+    thread, quick calls) or `Vehicle._call` (awaited, with a timeout), which turn MAVSDK's
+    own errors (OffboardError, ActionError, ...) and timeouts into this one.
+    """
+
+
+CALL_TIMEOUT = 5.0  # s: longest wait for an autopilot's answer (MAVSDK retries inside)
+
+
+def guarded(what: str, fn: Callable[..., Any], *args: Any) -> Any:
+    """Call one MAVSDK function; any error it raises comes out as a VehicleError."""
+    try:
+        return fn(*args)
+    except VehicleError:
+        raise
+    except Exception as error:
+        raise VehicleError(f"{what}: {type(error).__name__}: {error}"[:300]) from error
 
 
 @dataclass(frozen=True)
@@ -86,11 +106,14 @@ class VehicleSnapshot:
     home_ok: bool = False
 
 
-_MODE_NAMES = {
-    0: "UNKNOWN", 1: "READY", 2: "TAKEOFF", 3: "HOLD", 4: "MISSION", 5: "RETURN_TO_LAUNCH",
-    6: "LAND", 7: "OFFBOARD", 8: "FOLLOW_ME", 9: "MANUAL", 10: "ALTCTL", 11: "POSCTL",
-    12: "ACRO", 13: "STABILIZED", 14: "RATTITUDE",
-}  # fmt: skip
+def _mode_name(mode: Any) -> str:
+    """MAVSDK's flight mode (telemetry.FlightMode, or its number) as its name: "OFFBOARD"."""
+    from mavsdk.plugins.telemetry import FlightMode
+
+    try:
+        return FlightMode(int(mode)).name
+    except (TypeError, ValueError):
+        return str(mode)
 
 
 class Vehicle:
@@ -135,9 +158,13 @@ class Vehicle:
         from mavsdk.plugins.offboard import Offboard
         from mavsdk.plugins.telemetry import Telemetry
 
-        config = Configuration.create_with_component_type(ComponentType.COMPANION_COMPUTER)
-        self._mavsdk = Mavsdk(config)
-        await asyncio.to_thread(self._mavsdk.add_any_connection_with_handle, self.url)
+        config = guarded(
+            "configuration",
+            Configuration.create_with_component_type,
+            ComponentType.COMPANION_COMPUTER,
+        )
+        self._mavsdk = guarded("start", Mavsdk, config)
+        await self._call("connection", self._mavsdk.add_any_connection_with_handle, self.url)
         # The callback form, so that a stop while waiting cancels cleanly (destroying Mavsdk
         # under a thread blocked in first_autopilot() crashes the process).
         loop = asyncio.get_running_loop()
@@ -148,22 +175,25 @@ class Vehicle:
                 found.set_result(system)
 
         mavsdk = self._mavsdk
-        handle = mavsdk.first_autopilot_async(
-            timeout, lambda system: loop.call_soon_threadsafe(settle, system)
+        handle = guarded(
+            "autopilot discovery",
+            mavsdk.first_autopilot_async,
+            timeout,
+            lambda system: loop.call_soon_threadsafe(settle, system),
         )
         try:
             system = await found
         finally:
-            mavsdk.cancel_first_autopilot(handle)
+            guarded("autopilot discovery", mavsdk.cancel_first_autopilot, handle)
         if system is None:
             raise VehicleError(f"no autopilot on {self.url} within {timeout:g} s")
         self._system = system
-        self.system_id = int(system.get_system_id())
-        self.telemetry = Telemetry(system)
-        self.action = Action(system)
-        self.offboard = Offboard(system)
-        self.direct = MavlinkDirect(system)
-        self._subscribe()
+        self.system_id = int(guarded("system id", system.get_system_id))
+        self.telemetry = guarded("telemetry plugin", Telemetry, system)
+        self.action = guarded("action plugin", Action, system)
+        self.offboard = guarded("offboard plugin", Offboard, system)
+        self.direct = guarded("mavlink direct plugin", MavlinkDirect, system)
+        guarded("telemetry subscriptions", self._subscribe)
         with self._lock:
             self._state["connected"] = True
 
@@ -187,7 +217,7 @@ class Vehicle:
         t.subscribe_armed(lambda a, _u: self._set(armed=bool(a)))
         t.subscribe_in_air(lambda a, _u: self._set(in_air=bool(a)))
         t.subscribe_flight_mode(
-            lambda m, _u: self._set(flight_mode=_MODE_NAMES.get(int(m), str(m)))
+            lambda m, _u: self._set(flight_mode=_mode_name(m))
         )
         t.subscribe_battery(lambda b, _u: self._set(battery=_finite_or_none(b.remaining_percent)))
         t.subscribe_gps_info(lambda g, _u: self._set(fix_type=int(g.fix_type)))
@@ -199,8 +229,8 @@ class Vehicle:
         self._system.subscribe_is_connected(lambda c, _u: self._set(connected=bool(c)))
         for setter, rate in ((t.set_rate_position, 30.0), (t.set_rate_velocity_ned, 30.0)):
             # An autopilot may refuse a rate; its default rate still flows.
-            with contextlib.suppress(Exception):
-                setter(rate)
+            with contextlib.suppress(VehicleError):
+                guarded("telemetry rate", setter, rate)
 
     def _on_position(self, p: Any) -> None:
         lat, lon, alt = p.latitude_deg, p.longitude_deg, p.absolute_altitude_m
@@ -238,11 +268,14 @@ class Vehicle:
 
     # ------------------------------------------------------------------ actions
 
-    async def _call(self, what: str, fn: Any, *args: Any) -> None:
+    async def _call(
+        self, what: str, fn: Callable[..., Any], *args: Any, timeout: float = CALL_TIMEOUT
+    ) -> Any:
+        """An autopilot call that waits for an answer, off the event loop, within `timeout` s."""
         try:
-            await asyncio.to_thread(fn, *args)
-        except Exception as error:
-            raise VehicleError(f"{what}: {error}") from error
+            return await asyncio.wait_for(asyncio.to_thread(guarded, what, fn, *args), timeout)
+        except TimeoutError as error:
+            raise VehicleError(f"{what}: no answer within {timeout:g} s") from error
 
     async def takeoff(self, altitude: float) -> None:
         """Arm and take off to `altitude` m above home."""
@@ -253,7 +286,7 @@ class Vehicle:
 
     async def hold(self) -> None:
         """Stop our setpoints and hold position (leaves offboard)."""
-        await asyncio.to_thread(self.hold_now)
+        await self._call("hold", self.hold_now)
 
     async def land(self) -> None:
         self.release_setpoints()
@@ -293,13 +326,14 @@ class Vehicle:
         fields = {
             "target_system": self.system_id, "target_component": 1,
             "command": MAV_CMD_DO_SET_MODE, "confirmation": 0,
-            "param1": 1.0, "param2": float(PX4_MAIN_MODE_OFFBOARD), "param3": 0.0,
+            "param1": float(MAV_MODE_FLAG_CUSTOM_MODE_ENABLED),
+            "param2": float(PX4_MAIN_MODE_OFFBOARD), "param3": 0.0,
             "param4": 0.0, "param5": 0.0, "param6": 0.0, "param7": 0.0,
         }  # fmt: skip
         message = MavlinkMessage("COMMAND_LONG", 0, 0, self.system_id, 1, json.dumps(fields))
-        ack = self.direct.send_command(message)
+        ack = guarded("DO_SET_MODE offboard", self.direct.send_command, message)
         result = json.loads(ack.fields_json or "{}").get("result", -1)
-        if result != 0:
+        if result != MAV_RESULT_ACCEPTED:
             raise VehicleError(f"DO_SET_MODE offboard refused (MAV_RESULT {result})")
 
     def command_acceleration(self, accel_enu: ArrayLike, heading_rate: float) -> bool:
@@ -316,7 +350,11 @@ class Vehicle:
             else:
                 from mavsdk.plugins.offboard import AccelerationNed
 
-                self.offboard.set_acceleration_ned(AccelerationNed(n, e, d))
+                guarded(
+                    "acceleration setpoint",
+                    self.offboard.set_acceleration_ned,
+                    AccelerationNed(n, e, d),
+                )
             self.setpoints_sent += 1
         return True
 
@@ -341,7 +379,11 @@ class Vehicle:
             else:
                 from mavsdk.plugins.offboard import PositionNedYaw
 
-                self.offboard.set_position_ned(PositionNedYaw(n, e, d, yaw_deg))
+                guarded(
+                    "position setpoint",
+                    self.offboard.set_position_ned,
+                    PositionNedYaw(n, e, d, yaw_deg),
+                )
             self.setpoints_sent += 1
         return True
 
@@ -365,7 +407,7 @@ class Vehicle:
         message = MavlinkMessage(
             "SET_POSITION_TARGET_LOCAL_NED", 0, 0, self.system_id, 1, json.dumps(fields)
         )
-        self.direct.send_message(message)
+        guarded("SET_POSITION_TARGET_LOCAL_NED", self.direct.send_message, message)
 
     # ------------------------------------------------------------------ watchdog side (any thread)
 
@@ -381,21 +423,26 @@ class Vehicle:
                 from mavsdk.plugins.offboard import VelocityNedYaw
 
                 yaw = math.degrees(heading_to_yaw(heading))
-                self.offboard.set_velocity_ned(VelocityNedYaw(*map(float, zero), yaw))
+                guarded(
+                    "brake setpoint",
+                    self.offboard.set_velocity_ned,
+                    VelocityNedYaw(*map(float, zero), yaw),
+                )
 
     def hold_now(self) -> None:
         """Stop our setpoints and switch to hold (blocking; thread-safe)."""
         with self._command_lock:
             self._owner = "none"
-        if not self.direct_setpoints and self.offboard.is_active():
-            self.offboard.stop()  # stops MAVSDK's re-sending and switches to Hold
+        if not self.direct_setpoints and guarded("offboard state", self.offboard.is_active):
+            guarded("offboard stop", self.offboard.stop)  # stops re-sending, switches to Hold
         else:
-            self.action.hold()
+            guarded("hold", self.action.hold)
 
     def close(self) -> None:
         self.release_setpoints()
         if self._mavsdk is not None:
-            self._mavsdk.destroy()
+            with contextlib.suppress(VehicleError):
+                guarded("close", self._mavsdk.destroy)
             self._mavsdk = None
 
 

@@ -138,9 +138,7 @@ class TcpRelay:
 
     async def _start(self) -> None:
         for listen, upstream in self.routes.items():
-            server = await asyncio.start_server(
-                lambda r, w, up=upstream: self._accept(r, w, up), HOST, listen
-            )
+            server = await asyncio.start_server(self._acceptor(upstream), HOST, listen)
             self._servers.append(server)
 
     async def _stop(self) -> None:
@@ -179,6 +177,13 @@ class TcpRelay:
         task = asyncio.get_running_loop().create_task(coro)
         self._tasks.add(task)
         task.add_done_callback(self._tasks.discard)
+
+    def _acceptor(self, upstream: int) -> Callable[
+            [asyncio.StreamReader, asyncio.StreamWriter], Coroutine[Any, Any, None]]:
+        async def accept(reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
+            await self._accept(reader, writer, upstream)
+
+        return accept
 
     async def _accept(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter,
                       upstream: int) -> None:

@@ -247,9 +247,9 @@ class TcpRelay:
                 wait = release - time.monotonic()
                 if wait > 0:
                     await asyncio.sleep(wait)
+                self.stats.forwarded += len(data)
                 writer.write(data)
                 await writer.drain()
-                self.stats.forwarded += len(data)
 
 
 class _UdpSide(asyncio.DatagramProtocol):
@@ -303,8 +303,8 @@ class UdpRelay:
         target = self.forward if to_forward else self._back
         if target is None or self._transport is None:
             return
+        self.stats.forwarded += 1  # before the send: a reader may look as soon as it lands
         self._transport.sendto(data, target)
-        self.stats.forwarded += 1
 
     def close(self) -> None:
         if self._transport is not None:

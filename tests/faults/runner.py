@@ -1,0 +1,92 @@
+"""Fault flights side by side: each test names a `FaultCase`; the session flies them all.
+
+Real-time flights mostly wait, so `FlightPool` flies up to `VISSWARM_FAULT_FLIGHTS`
+(default 3) of them at once, each on its own free ports and in its own directory, and
+each test waits for its own result. A case = a `FlightPlan` (how the flight is set up)
+and an `inject` function, called once the swarm is on, that puts the fault in, watches
+the reaction and returns what it saw; the test then asserts on that and on the
+`FlightReport` every fault flight gets.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from tests.faults.flight import FaultFlight, FlightPlan, FlightReport, fault_mission
+
+Inject = Callable[[FaultFlight, float], dict[str, Any]]
+
+
+@dataclass(frozen=True)
+class FaultCase:
+    plan: FlightPlan
+    inject: Inject  # (flight, monotonic time the swarm went on) -> what it saw
+    finish_timeout: float = 150.0
+
+
+@dataclass
+class FaultResult:
+    report: FlightReport
+    seen: dict[str, Any] = field(default_factory=dict)
+    took: float = 0.0  # s, wall time of the whole flight
+
+
+def fly(case: FaultCase, root: Path) -> FaultResult:
+    """Fly one case; processes are stopped whatever happens (the inject's error re-raised)."""
+    started = time.monotonic()
+    flight = FaultFlight(root, case.plan)
+    try:
+        flight.start()
+        swarm_on = flight.wait_swarming()
+        try:
+            seen = case.inject(flight, swarm_on)
+        except AssertionError as error:
+            raise AssertionError(f"{error} (logs: {flight.logs})") from error
+        report = flight.finish(case.finish_timeout)
+    finally:
+        flight.close()
+    return FaultResult(report, seen, time.monotonic() - started)
+
+
+def warm_up(root: Path) -> None:
+    """Compile the core's Numba kernels once (on-disk cache) before any agent swarms: a
+    cold cache stalls the first agent's loop for seconds at `swarm on`."""
+    root.mkdir(parents=True, exist_ok=True)
+    mission = root / "warm-up.yaml"
+    mission.write_text(yaml.safe_dump(fault_mission(3, "warm-up")), encoding="utf-8")
+    subprocess.run([sys.executable, "-m", "visswarm_fly.cli", "sim", str(mission),
+                    "--duration", "1", "--out", str(root / "warm-up")],
+                   capture_output=True, timeout=300, check=True)  # fmt: skip
+
+
+class FlightPool:
+    """Flies the cases given to `submit` on a few threads; `result` waits for one."""
+
+    def __init__(self, root: Path, workers: int | None = None) -> None:
+        self.root = root
+        workers = workers or int(os.environ.get("VISSWARM_FAULT_FLIGHTS", "3"))
+        self._pool = ThreadPoolExecutor(max_workers=max(1, workers),
+                                        thread_name_prefix="fault-flight")
+        self._futures: dict[str, Future[FaultResult]] = {}
+        self.started = time.monotonic()
+
+    def submit(self, case: FaultCase) -> None:
+        if case.plan.name not in self._futures:
+            self._futures[case.plan.name] = self._pool.submit(fly, case, self.root / case.plan.name)
+
+    def result(self, case: FaultCase) -> FaultResult:
+        self.submit(case)
+        return self._futures[case.plan.name].result()
+
+    def close(self) -> None:
+        self._pool.shutdown(wait=True, cancel_futures=True)

@@ -67,7 +67,7 @@ def fault_mission(agents: int, name: str, **flight: float) -> dict[str, Any]:
                        "target": {"kp": 0.2, "ki": 0.0, "kd": 0.9, "max": 1.0}},
         "sim": {"duration": 40.0},
         "flight": {"takeoff_altitude": 5.0, "max_speed": 2.0, "max_accel": 2.0,
-                   "ground_hold_after": 2.0, "ground_land_after": 8.0, **flight},
+                   "ground_hold_after": 5.0, "ground_land_after": 10.0, **flight},
         "steps": [
             {"at": 8.0, "name": "target",
              "target": {"agents": "all", "position": [SPACING * (agents - 1) / 2, 12.0, 5.0]}},

@@ -72,7 +72,7 @@ def _kill_ground(flight: FaultFlight, swarm_on: float) -> dict[str, Any]:
     killed = time.monotonic()
     held = {k: flight.observer.wait_for(k, lambda s: s.state == "hold", 15.0, "hold",
                                         since=killed) for k in (1, 2, 3)}  # fmt: skip
-    landing = {k: flight.observer.wait_for(k, lambda s: s.state in ("landing", "idle"), 30.0,
+    landing = {k: flight.observer.wait_for(k, lambda s: s.state in ("landing", "idle"), 40.0,
                                            "landing", since=killed) for k in (1, 2, 3)}  # fmt: skip
     return {
         "hold_after": {k: s.at - killed for k, s in held.items()},
@@ -88,9 +88,9 @@ KILL_GROUND = FaultCase(FlightPlan("sigkill-ground"), _kill_ground)
 def test_sigkill_ground_station_agents_hold_then_land(fault_flights: FlightPool) -> None:
     result = fault_flights.result(KILL_GROUND)
     seen = result.seen
-    # ground_hold_after 2 s, ground_land_after 8 s of silence (the station's last heartbeat
+    # ground_hold_after 5 s, ground_land_after 10 s of silence (the station's last heartbeat
     # came up to 1 s before the kill); generous upper bounds for a busy machine.
-    assert all(0.5 <= t <= 6.0 for t in seen["hold_after"].values()), seen
+    assert all(3.5 <= t <= 9.0 for t in seen["hold_after"].values()), seen
     assert all("ground station silent" in r for r in seen["hold_reason"].values()), seen
-    assert all(5.5 <= t <= 14.0 for t in seen["land_after"].values()), seen
+    assert all(8.5 <= t <= 16.0 for t in seen["land_after"].values()), seen
     result.report.assert_safe({"ground": -signal.SIGKILL})

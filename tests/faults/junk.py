@@ -18,12 +18,12 @@ from typing import Any
 
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.messages import (
+    MAX_MESSAGE_BYTES,
     Command,
     Pose,
     Status,
     encode_command,
     encode_pose,
-    MAX_MESSAGE_BYTES,
     encode_status,
 )
 from visswarm_fly.fadar.session import ZenohSettings, open_session

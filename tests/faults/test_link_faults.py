@@ -41,7 +41,8 @@ def _partition(flight: FaultFlight, swarm_on: float) -> dict[str, Any]:
     states_3 = {s.status.state for s in flight.observer.since(3, swarm_on)
                 if s.at < cut + sees_again}  # fmt: skip
     return {
-        "forgotten": forgotten, "alone": alone, "states_3": states_3, "rejoined": rejoined, "sees_again": sees_again,
+        "forgotten": forgotten, "alone": alone, "states_3": states_3, "rejoined": rejoined,
+        "sees_again": sees_again,
         "others_states": {k: {s.status.state for s in v} for k, v in others.items()},
         "reconnected": flight.zenoh_relay.stats.connections - connections,
         "refused": flight.zenoh_relay.stats.refused,
@@ -81,7 +82,8 @@ def _delay(flight: FaultFlight, swarm_on: float) -> dict[str, Any]:
     states = {k: {s.status.state for s in flight.observer.since(k, swarm_on)} for k in (1, 2, 3)}
     errors = {k: {s.status.last_error for s in flight.observer.since(k, swarm_on)}
               for k in (1, 2, 3)}  # fmt: skip
-    return {"carried": relay.stats.forwarded - carried, "cuts": relay.stats.cuts, "drawn": sum(seen_3) / max(1, len(seen_3)), "states": states,
+    return {"carried": relay.stats.forwarded - carried, "cuts": relay.stats.cuts,
+            "drawn": sum(seen_3) / max(1, len(seen_3)), "states": states,
             "errors": errors}  # fmt: skip
 
 

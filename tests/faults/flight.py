@@ -306,6 +306,7 @@ class FlightPlan:
     zenoh_relay: int | None = None  # agent id whose Zenoh links all pass a TcpRelay
     mavlink_relay: int | None = None  # agent id whose MAVLink passes a UdpRelay
     flight: dict[str, float] = field(default_factory=dict)  # mission `flight:` overrides
+    mission: dict[str, Any] | None = None  # a whole mission instead of fault_mission()
 
 
 class FaultFlight:
@@ -317,8 +318,8 @@ class FaultFlight:
         self.logs = root / "logs"
         self.run_dir = root / "run"
         self.mission_path = root / "mission.yaml"
-        self.mission_path.write_text(
-            yaml.safe_dump(fault_mission(self.n, plan.name, **plan.flight)), encoding="utf-8")
+        mission = plan.mission or fault_mission(self.n, plan.name, **plan.flight)
+        self.mission_path.write_text(yaml.safe_dump(mission), encoding="utf-8")
         self.zenoh_config = root / "zenoh.json5"
         self.zenoh_config.write_text(json.dumps(ZENOH_CONFIG), encoding="utf-8")
         self.mav = free_port_block(SITL_LISTEN_OFFSET + self.n, *PORT_RANGE)
@@ -415,8 +416,14 @@ class FaultFlight:
             time.sleep(0.2)
 
     def wait_swarming(self, timeout: float = 150.0) -> float:
-        """Until the ground station switched the swarm on; returns then (monotonic s)."""
+        """Until the ground station switched the swarm on and every agent reports swarming
+        in OFFBOARD (its swarm-on effect done); returns then (monotonic s)."""
         self.wait_ground("switching the swarm on: done", timeout)
+        assert self.observer is not None
+        since = time.monotonic() - 1.0
+        for k in range(1, self.n + 1):
+            self.observer.wait_for(k, lambda s: s.state == "swarm" and s.flight_mode == "OFFBOARD",
+                                   30.0, "swarm in OFFBOARD", since=since)  # fmt: skip
         return time.monotonic()
 
     def wait_vehicles_down(self, timeout: float) -> None:

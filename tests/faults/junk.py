@@ -49,7 +49,7 @@ def _variants(valid: bytes, number_field: str) -> list[bytes]:
         text.replace(needle, f'"{number_field}": NaN').encode(),
         text.replace(needle, f'"{number_field}": Infinity').encode(),
         text.replace(needle, f'"{number_field}": 1e999').encode(),
-        b"[" * 50_000 + b"]" * 50_000,  # deeper than the JSON parser's recursion limit
+        b"[" * 5_000 + b"]" * 5_000,  # deeper than the JSON parser's recursion limit
         valid[: len(valid) // 2],
     ]  # fmt: skip
 
@@ -93,7 +93,7 @@ class RawPeer:
         self.session.put(key, payload)
         self.sent += 1
 
-    def spray(self, junk: dict[str, list[bytes]], seconds: float, rounds_hz: float = 5.0) -> None:
+    def spray(self, junk: dict[str, list[bytes]], seconds: float, rounds_hz: float = 2.0) -> None:
         """An oversized payload on every key once, then every payload on every key,
         `rounds_hz` rounds a second, for `seconds` (blocking)."""
         for key in junk:

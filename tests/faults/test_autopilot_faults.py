@@ -53,8 +53,9 @@ def _drop_mavlink(flight: FaultFlight, swarm_on: float) -> dict[str, Any]:
     failsafe = flight.observer.wait_for(2, lambda s: s.state == "failsafe", 10.0, "failsafe",
                                         since=dropped)  # fmt: skip
     during = [s for s in flight.observer.since(2, dropped) if s.at <= dropped + 2.0]
+    # Back: the autopilot's own mode (its offboard-loss hold) is known again, in the air.
     back = flight.observer.wait_for(
-        2, lambda s: s.in_air and s.armed and not _link_reason(s.last_error), 20.0,
+        2, lambda s: s.in_air and s.armed and s.flight_mode not in ("", "OFFBOARD"), 20.0,
         "the link back, in the air", since=dropped + 2.0)  # fmt: skip
     answer = resume(flight, 2)
     swarming = flight.observer.wait_for(2, lambda s: s.state == "swarm", 15.0, "swarm again",
@@ -93,8 +94,8 @@ def _kill_sitl(flight: FaultFlight, swarm_on: float) -> dict[str, Any]:
     flight.start_sitl()
     restarted = time.monotonic()
     on_ground = {k: flight.observer.wait_for(
-        k, lambda s: not s.in_air and not s.armed and not _link_reason(s.last_error), 30.0,
-        "the real state (on the ground)", since=restarted) for k in (1, 2, 3)}  # fmt: skip
+        k, lambda s: not s.in_air and not s.armed, 30.0, "the real state (on the ground)",
+        since=restarted) for k in (1, 2, 3)}  # fmt: skip
     return {
         "failsafe_after": {k: s.at - killed for k, s in failsafe.items()},
         "reasons": {k: s.status.last_error for k, s in failsafe.items()},

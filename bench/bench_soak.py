@@ -1,0 +1,347 @@
+"""Soak: 10 agents on the SITL stub fly a long mission with a seeded random fault every ~60 s.
+
+    .venv/bin/python bench/bench_soak.py [--agents 10] [--duration 1200] [--every 60]
+                                         [--seed 0] [--out DIR]
+
+Real processes (SITL fleet, agents, the ground station: tests/faults/flight.py) on free
+loopback ports. The mission repeats a 120 s cycle: a shared goal 25 m north, release the
+even ids (followers) while the odd ones lead back, land the last two, take them off again
+and switch them back into the swarm; at `--duration` everyone lands. Every `--every` s
+(± 15 s, seeded) one fault from tests/faults: SIGKILL an agent (the pilot lands its
+vehicle, the agent is restarted), SIGSTOP an agent 3 s (then `mission resume`), drop one
+vehicle's MAVLink 2 s, partition one agent's Zenoh links 3 s, delay them 300 ms for 20 s,
+a peer with stale stamps, junk on every key. Prints: crashes (tracebacks, unexpected exit
+codes), pairs closer than 3 m, vehicles landed and disarmed at the end, the faults by kind
+with the reaction seen (the agent's states and reasons over the next 15 s), and agent CPU
+(% of one core) and memory (RSS) over time. Also writes `<out>/soak.json`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import random
+import signal
+import sys
+import tempfile
+import threading
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # for tests.faults
+
+from tests.faults.flight import SPACING, SWARM, FaultFlight, FlightPlan, pilot_lands, vehicle_state
+from tests.faults.junk import RawPeer, junk_payloads
+from tests.faults.runner import warm_up
+from tests.faults.test_autopilot_faults import resume
+
+CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
+CYCLE = 120.0  # s of mission time
+MAVLINK_RELAYED = 2  # the vehicle whose MAVLink passes the UDP relay
+ZENOH_RELAYED = 3  # the agent whose Zenoh links pass the TCP relay
+
+
+def soak_mission(agents: int, duration: float) -> dict[str, Any]:
+    """The long mission (see the module docstring) as mission-file data."""
+    mid = SPACING * (agents - 1) / 2
+    evens = [k for k in range(1, agents + 1) if k % 2 == 0]
+    odds = [k for k in range(1, agents + 1) if k % 2 == 1]
+    last_two = [agents - 1, agents]
+    steps: list[dict[str, Any]] = []
+    t = 5.0
+    while t + CYCLE <= duration:
+        steps += [
+            {"at": t, "name": "shared goal north",
+             "target": {"agents": "all", "position": [mid, 25.0, 5.0]}},
+            {"at": t + 35.0, "name": "release the even ids", "release": {"agents": evens}},
+            {"at": t + 35.0, "name": "odd ids lead back",
+             "target": {"agents": odds, "position": [mid, 0.0, 5.0]}},
+            {"at": t + 65.0, "name": "land the last two", "land": {"agents": last_two}},
+            {"at": t + 85.0, "name": "take them off again",
+             "takeoff": {"agents": last_two, "altitude": 5.0}},
+            {"at": t + 100.0, "name": "swarm them on again",
+             "swarm": {"agents": last_two, "on": True}},
+        ]  # fmt: skip
+        t += CYCLE
+    steps.append({"at": duration, "name": "land everyone", "land": {"agents": "all"}})
+    return {
+        "name": "soak",
+        "swarm": {"agents": agents, "radius": 0.5,
+                  "start": {"positions": [[SPACING * i, 0.0, 5.0] for i in range(agents)]}},
+        "controller": {"response": "planar", "s_att": 3.0, "s_vis": 10.0, "drag": 0.75,
+                       "target": {"kp": 0.2, "ki": 0.0, "kd": 0.9, "max": 1.0}},
+        "sim": {"duration": duration},
+        "flight": {"takeoff_altitude": 5.0, "max_speed": 2.0, "max_accel": 2.0},
+        "steps": steps,
+    }  # fmt: skip
+
+
+# ---------------------------------------------------------------------------- faults
+
+
+def reaction(flight: FaultFlight, agent_id: int, since: float, seconds: float = 15.0) -> str:
+    """The agent's states (in order, repeats folded) and reasons over `seconds` from `since`."""
+    time.sleep(max(0.0, since + seconds - time.monotonic()))
+    assert flight.observer is not None
+    states: list[str] = []
+    errors: list[str] = []
+    for seen in flight.observer.since(agent_id, since):
+        if not states or states[-1] != seen.status.state:
+            states.append(seen.status.state)
+        if seen.status.last_error and seen.status.last_error not in errors:
+            errors.append(seen.status.last_error)
+    return "->".join(states) + (f" ({'; '.join(errors)})" if errors else "")
+
+
+def _swarming(flight: FaultFlight, rng: random.Random, exclude: set[int]) -> int | None:
+    assert flight.observer is not None
+    ids = []
+    for k in range(1, flight.n + 1):
+        seen = flight.observer.latest(k)
+        if k not in exclude and seen is not None and seen.status.state == "swarm":
+            ids.append(k)
+    return rng.choice(ids) if ids else None
+
+
+def kill_agent(flight: FaultFlight, k: int) -> str:
+    t0 = time.monotonic()
+    flight.signal(f"agent-{k}", signal.SIGKILL)
+    time.sleep(4.0)
+    held = vehicle_state(flight.mav, k - 1)
+    pilot_lands(flight.mav, k - 1)
+    end = time.monotonic() + 60.0
+    while not ((s := vehicle_state(flight.mav, k - 1, 2.0)) and s.landed and not s.armed):
+        if time.monotonic() > end:
+            return f"held {held}; NOT down 60 s after the pilot's land"
+        time.sleep(0.5)
+    flight.start_agent(k)
+    back = reaction(flight, k, time.monotonic(), 20.0)
+    alt = f"{held.altitude:.1f} m" if held else "?"
+    return f"autopilot held at {alt}; pilot landed it in {time.monotonic() - t0:.0f} s; " \
+           f"restarted agent: {back}"
+
+
+def freeze_agent(flight: FaultFlight, k: int) -> str:
+    flight.signal(f"agent-{k}", signal.SIGSTOP)
+    time.sleep(3.0)
+    flight.signal(f"agent-{k}", signal.SIGCONT)
+    t0 = time.monotonic()
+    seen = reaction(flight, k, t0, 8.0)
+    answer = resume(flight, k)
+    return f"{seen}; resume: {answer.stdout.strip() or answer.stderr.strip()[-120:]}; after: " \
+           f"{reaction(flight, k, time.monotonic(), 8.0)}"
+
+
+def drop_mavlink(flight: FaultFlight, k: int) -> str:
+    assert flight.mavlink_relay is not None
+    t0 = time.monotonic()
+    flight.mavlink_relay.drop(2.0)
+    seen = reaction(flight, k, t0, 10.0)
+    if "failsafe" in seen:
+        answer = resume(flight, k)
+        seen += f"; resume: {answer.stdout.strip() or answer.stderr.strip()[-120:]}"
+    return seen
+
+
+def partition(flight: FaultFlight, k: int) -> str:
+    assert flight.zenoh_relay is not None
+    t0 = time.monotonic()
+    flight.zenoh_relay.cut(3.0)
+    return reaction(flight, k, t0, 15.0)
+
+
+def delay(flight: FaultFlight, k: int) -> str:
+    assert flight.zenoh_relay is not None
+    t0 = time.monotonic()
+    flight.zenoh_relay.impair(delay=0.3)
+    time.sleep(20.0)
+    flight.zenoh_relay.impair()
+    return reaction(flight, k, t0, 20.0)
+
+
+def stale_peer(flight: FaultFlight, k: int) -> str:
+    others = [f"tcp/127.0.0.1:{flight.zen + j}" for j in range(1, flight.n + 1) if j != k]
+    peer = RawPeer(SWARM, others, flight.zenoh_config)
+    t0 = time.monotonic()
+    try:
+        peer.stale_poses(k, age=5.0)
+        time.sleep(6.0)
+    finally:
+        peer.close()
+    time.sleep(1.0)
+    assert flight.observer is not None
+    other = 1 if k != 1 else 2
+    seen = flight.observer.latest(other)
+    stale = seen.status.dropped.get("pose.stale", 0) if seen else 0
+    return f"{peer.sent} stale poses of {k}; agent {other} counts pose.stale={stale}; " \
+           f"agent {k}: {reaction(flight, k, t0, 8.0)}"
+
+
+def junk(flight: FaultFlight, k: int) -> str:
+    peer = RawPeer(SWARM, [f"tcp/127.0.0.1:{flight.zen + j}" for j in range(flight.n + 1)],
+                   flight.zenoh_config)
+    t0 = time.monotonic()
+    try:
+        peer.spray(junk_payloads(SWARM), 3.0)
+    finally:
+        peer.close()
+    time.sleep(1.0)
+    assert flight.observer is not None
+    seen = flight.observer.latest(k)
+    dropped = sum(seen.status.dropped.values()) if seen else 0
+    return f"{peer.sent} junk messages; agent {k} dropped {dropped}; " \
+           f"{reaction(flight, k, t0, 8.0)}"
+
+
+FAULTS: dict[str, tuple[Callable[[FaultFlight, int], str], int | None]] = {
+    # kind -> (inject, the agent it must hit: None = a random swarming one)
+    "sigkill_agent": (kill_agent, None),
+    "sigstop_agent": (freeze_agent, None),
+    "mavlink_drop": (drop_mavlink, MAVLINK_RELAYED),
+    "zenoh_partition": (partition, ZENOH_RELAYED),
+    "zenoh_delay": (delay, ZENOH_RELAYED),
+    "stale_stamps": (stale_peer, None),
+    "junk": (junk, None),
+}
+
+
+# ---------------------------------------------------------------------------- resources
+
+
+class Sampler(threading.Thread):
+    """Every `period` s: each agent process's CPU (% of one core since the last sample)
+    and RSS (MB)."""
+
+    def __init__(self, flight: FaultFlight, period: float = 10.0) -> None:
+        super().__init__(daemon=True)
+        self.flight, self.period = flight, period
+        self.rows: list[dict[str, float]] = []
+        self.stop = threading.Event()
+        self.t0 = time.monotonic()
+
+    def _read(self) -> dict[int, tuple[float, float]]:
+        out = {}
+        for name, child in list(self.flight.children.items()):
+            if not name.startswith("agent-") or not child.running:
+                continue
+            pid = child.process.pid
+            try:
+                stat = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+                rss = int(Path(f"/proc/{pid}/statm").read_text().split()[1]) * os.sysconf(
+                    "SC_PAGE_SIZE") / 1e6
+            except (OSError, IndexError):
+                continue
+            out[pid] = ((int(stat[11]) + int(stat[12])) / CLOCK_TICKS, rss)
+        return out
+
+    def run(self) -> None:
+        last, last_t = self._read(), time.monotonic()
+        while not self.stop.wait(self.period):
+            now_read, now = self._read(), time.monotonic()
+            cpu = [100.0 * (c - last[p][0]) / (now - last_t) for p, (c, _) in now_read.items()
+                   if p in last]  # fmt: skip
+            rss = [r for _, r in now_read.values()]
+            if cpu and rss:
+                self.rows.append({"t": now - self.t0, "cpu_mean": sum(cpu) / len(cpu),
+                                  "cpu_max": max(cpu), "rss_mean": sum(rss) / len(rss),
+                                  "rss_max": max(rss)})  # fmt: skip
+            last, last_t = now_read, now
+
+
+# ---------------------------------------------------------------------------- main
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--agents", type=int, default=10)
+    parser.add_argument("--duration", type=float, default=1200.0, help="mission s (default 1200)")
+    parser.add_argument("--every", type=float, default=60.0, help="s between faults (about)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", type=Path, default=None)
+    args = parser.parse_args()
+    if args.agents < 4:
+        parser.error("--agents: at least 4 (the relayed vehicles are 2 and 3)")
+    out = args.out or Path(tempfile.mkdtemp(prefix="soak-"))
+    rng = random.Random(args.seed)
+    warm_up(out)
+    plan = FlightPlan("soak", agents=args.agents, zenoh_relay=ZENOH_RELAYED,
+                      mavlink_relay=MAVLINK_RELAYED,
+                      mission=soak_mission(args.agents, args.duration))  # fmt: skip
+    flight = FaultFlight(out / "flight", plan)
+    injected: list[dict[str, Any]] = []
+    expected_exit: dict[str, int | None] = {}
+    started = time.monotonic()
+    flight.start()
+    sampler = Sampler(flight)
+    try:
+        swarm_on = flight.wait_swarming(300.0)
+        print(f"soak: {args.agents} agents swarming after {swarm_on - started:.0f} s; "
+              f"run directory {out}", flush=True)
+        sampler.start()
+        next_at = swarm_on + args.every + rng.uniform(-15.0, 15.0)
+        while next_at < swarm_on + args.duration - 45.0:
+            time.sleep(max(0.0, next_at - time.monotonic()))
+            if not flight.children["ground"].running:
+                break
+            kind = rng.choice(sorted(FAULTS))
+            inject, target = FAULTS[kind]
+            k = target if target is not None else _swarming(flight, rng, {MAVLINK_RELAYED})
+            if k is None:
+                seen = "skipped: no agent swarming"
+            else:
+                at = time.monotonic() - swarm_on
+                print(f"soak: t {at:6.0f} s  {kind} on agent {k} ...", flush=True)
+                if kind == "sigkill_agent":  # the process it kills (restarts get new names)
+                    expected_exit[flight.children[f"agent-{k}"].name] = -signal.SIGKILL
+                seen = inject(flight, k)
+            injected.append({"t": time.monotonic() - swarm_on, "kind": kind, "agent": k,
+                             "reaction": seen})
+            print(f"soak:          {seen}", flush=True)
+            next_at = max(time.monotonic() + 10.0,
+                          next_at + args.every + rng.uniform(-15.0, 15.0))
+        report = flight.finish(args.duration + 400.0)
+    finally:
+        sampler.stop.set()
+        flight.close()
+    expected = {name: 0 for name in report.exit_codes} | expected_exit
+    unexpected = {n: c for n, c in report.exit_codes.items() if c != expected[n]}
+    down = {k: bool(s and s.landed and not s.armed) for k, s in report.vehicles.items()}
+    result = {
+        "agents": args.agents, "duration": args.duration, "seed": args.seed,
+        "wall": time.monotonic() - started,
+        "crashes": {"tracebacks": report.tracebacks, "unexpected_exit_codes": unexpected},
+        "pairs_below_3m": report.pairs_below_3m, "closest_pair": report.closest_pair,
+        "landed_and_disarmed": f"{sum(down.values())}/{len(down)}",
+        "faults": injected, "resources": sampler.rows,
+        "outcome": (report.summary or {}).get("outcome"),
+    }  # fmt: skip
+    (out / "soak.json").write_text(json.dumps(result, indent=2, default=str))
+    print(f"\nsoak: {args.agents} agents, {args.duration:.0f} s mission, seed {args.seed}, "
+          f"wall {result['wall']:.0f} s, outcome {result['outcome']}")
+    print(f"crashes: {len(report.tracebacks)} tracebacks {sorted(report.tracebacks)}, "
+          f"unexpected exit codes {unexpected}")
+    print(f"pairs below 3 m: {len(report.pairs_below_3m)} (closest {report.closest_pair:.2f} m)")
+    print(f"landed and disarmed at the end: {result['landed_and_disarmed']}")
+    print("faults:")
+    by_kind: dict[str, int] = {}
+    for fault in injected:
+        by_kind[fault["kind"]] = by_kind.get(fault["kind"], 0) + 1
+        print(f"  t {fault['t']:6.0f} s  {fault['kind']:15s} agent {fault['agent']}: "
+              f"{fault['reaction']}")
+    print("  by kind: " + ", ".join(f"{k} {n}" for k, n in sorted(by_kind.items())))
+    print("agent CPU (% of one core) and RSS (MB) over time:")
+    print("      t   cpu mean   cpu max   rss mean   rss max")
+    for row in sampler.rows[:: max(1, len(sampler.rows) // 20)]:
+        print(f"  {row['t']:5.0f}   {row['cpu_mean']:8.1f}  {row['cpu_max']:8.1f}"
+              f"   {row['rss_mean']:8.1f}  {row['rss_max']:8.1f}")
+    print(f"written: {out / 'soak.json'}")
+    ok = not report.tracebacks and not unexpected and not report.pairs_below_3m and all(
+        down.values())
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

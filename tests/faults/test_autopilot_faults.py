@@ -6,7 +6,8 @@ The expected reactions (issue 8; docs/agent.md's failsafe table): the agent ente
 timeout (1 s), keeps publishing status, keeps reconnecting, and when the link is back
 reports the vehicle's real state (in the air holding, or on the ground) and accepts
 commands again. A frozen agent: the autopilot's offboard-loss failsafe holds the vehicle;
-after SIGCONT the agent reports `failsafe` with its reason, and `visswarm-fly mission
+after SIGCONT the agent reports `failsafe` (or `hold`, its watchdog's reaction to the frozen
+loop) with its reason, the ground station shows it, and `visswarm-fly mission
 resume K` (Command kind `resume`) takes it back into the swarm.
 """
 
@@ -44,6 +45,17 @@ def resume(flight: FaultFlight, agent_id: int) -> subprocess.CompletedProcess[st
     )  # fmt: skip
 
 
+def swarming_again(flight: FaultFlight, agent_id: int,
+                   answer: subprocess.CompletedProcess[str]) -> bool:
+    """After an accepted `mission resume`: is the agent swarming (in OFFBOARD) within 15 s?"""
+    assert flight.observer is not None
+    if answer.returncode != 0:
+        return False
+    flight.observer.wait_for(agent_id, lambda s: s.state == "swarm" and s.flight_mode == "OFFBOARD",
+                             15.0, "swarm again", since=time.monotonic() - 1.0)  # fmt: skip
+    return True
+
+
 def _drop_mavlink(flight: FaultFlight, swarm_on: float) -> dict[str, Any]:
     """Vehicle 2's MAVLink dropped (both ways) for 2 s while swarming."""
     assert flight.observer is not None and flight.mavlink_relay is not None
@@ -58,11 +70,9 @@ def _drop_mavlink(flight: FaultFlight, swarm_on: float) -> dict[str, Any]:
         2, lambda s: s.in_air and s.armed and s.flight_mode not in ("", "OFFBOARD"), 20.0,
         "the link back, in the air", since=dropped + 2.0)  # fmt: skip
     answer = resume(flight, 2)
-    swarming = flight.observer.wait_for(2, lambda s: s.state == "swarm", 15.0, "swarm again",
-                                        since=time.monotonic() - 1.0)  # fmt: skip
     return {"failsafe_after": failsafe.at - dropped, "reason": failsafe.status.last_error,
             "statuses_during": len(during), "back_after": back.at - dropped,
-            "back": back.status, "resume": answer, "swarming": swarming.status}  # fmt: skip
+            "back": back.status, "resume": answer, "swarming": swarming_again(flight, 2, answer)}
 
 
 DROP_MAVLINK = FaultCase(FlightPlan("mavlink-drop", mavlink_relay=2), _drop_mavlink)
@@ -76,6 +86,7 @@ def test_mavlink_dropped_2_s_failsafe_then_back(fault_flights: FlightPool) -> No
     assert seen["statuses_during"] >= 2, seen  # it keeps publishing while the link is down
     assert seen["back_after"] <= 15.0 and seen["back"].state in AIRBORNE, seen
     assert seen["resume"].returncode == 0, seen["resume"].stdout + seen["resume"].stderr
+    assert seen["swarming"]
     result.report.assert_safe()
 
 
@@ -133,16 +144,18 @@ def _freeze_agent(flight: FaultFlight, swarm_on: float) -> dict[str, Any]:
     second = vehicle_state(flight.mav, 1, 1.0)
     flight.signal("agent-2", signal.SIGCONT)
     resumed = time.monotonic()
-    failsafe = flight.observer.wait_for(2, lambda s: s.state == "failsafe", 10.0, "failsafe",
-                                        since=resumed)  # fmt: skip
+    # It does not take the vehicle back by itself: failsafe (or hold) with its reason.
+    stopped_swarming = flight.observer.wait_for(
+        2, lambda s: s.state in ("failsafe", "hold") and bool(s.last_error), 10.0,
+        "failsafe or hold with a reason", since=resumed)  # fmt: skip
     time.sleep(2.0)
-    shown = "failsafe" in flight.ground_log()[-4000:]
+    log = flight.ground_log()
+    shown = "agent 2 in failsafe" in log or "agent 2 (hold)" in log
     answer = resume(flight, 2)
-    swarming = flight.observer.wait_for(2, lambda s: s.state == "swarm", 15.0, "swarm again",
-                                        since=time.monotonic() - 1.0)  # fmt: skip
-    return {"held": (first, second), "failsafe_after": failsafe.at - resumed,
-            "reason": failsafe.status.last_error, "ground_shows": shown, "resume": answer,
-            "ack": swarming.status.ack}  # fmt: skip
+    return {"held": (first, second), "failsafe_after": stopped_swarming.at - resumed,
+            "state": stopped_swarming.status.state, "reason": stopped_swarming.status.last_error,
+            "ground_shows": shown, "resume": answer,
+            "swarming": swarming_again(flight, 2, answer)}  # fmt: skip
 
 
 FREEZE = FaultCase(FlightPlan("sigstop-agent"), _freeze_agent)
@@ -162,4 +175,5 @@ def test_frozen_agent_autopilot_holds_then_mission_resume(fault_flights: FlightP
     assert seen["ground_shows"], "the ground station does not show the failsafe"
     assert seen["resume"].returncode == 0, seen["resume"].stdout + seen["resume"].stderr
     assert "agent 2: resume accepted" in seen["resume"].stdout
+    assert seen["swarming"]
     result.report.assert_safe()

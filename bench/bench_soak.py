@@ -63,7 +63,7 @@ def soak_mission(agents: int, duration: float) -> dict[str, Any]:
             {"at": t + 85.0, "name": "take them off again",
              "takeoff": {"agents": last_two, "altitude": 5.0}},
             {"at": t + 100.0, "name": "swarm them on again",
-             "swarm": {"agents": last_two, "on": True}},
+             "swarm": {"agents": last_two, "state": True}},
         ]  # fmt: skip
         t += CYCLE
     steps.append({"at": duration, "name": "land everyone", "land": {"agents": "all"}})
@@ -274,9 +274,9 @@ def main() -> int:
     injected: list[dict[str, Any]] = []
     expected_exit: dict[str, int | None] = {}
     started = time.monotonic()
-    flight.start()
     sampler = Sampler(flight)
     try:
+        flight.start()
         swarm_on = flight.wait_swarming(300.0)
         print(f"soak: {args.agents} agents swarming after {swarm_on - started:.0f} s; "
               f"run directory {out}", flush=True)

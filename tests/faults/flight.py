@@ -320,6 +320,7 @@ class FaultFlight:
         self.mission_path = root / "mission.yaml"
         mission = plan.mission or fault_mission(self.n, plan.name, **plan.flight)
         self.mission_path.write_text(yaml.safe_dump(mission), encoding="utf-8")
+        self.origin = load_mission(self.mission_path).origin  # a bad mission fails here
         self.zenoh_config = root / "zenoh.json5"
         self.zenoh_config.write_text(json.dumps(ZENOH_CONFIG), encoding="utf-8")
         self.mav = free_port_block(SITL_LISTEN_OFFSET + self.n, *PORT_RANGE)
@@ -372,7 +373,7 @@ class FaultFlight:
             "mission", "run", str(self.mission_path), "--out", str(self.run_dir),
             "--swarm", SWARM, "--ready-timeout", "90", *self._zenoh_args(0)])  # fmt: skip
         self.observer = Observer([f"tcp/127.0.0.1:{self.zen + k}" for k in range(1, self.n + 1)],
-                                 self.zenoh_config, load_mission(self.mission_path).origin)
+                                 self.zenoh_config, self.origin)
 
     def _start(self, part: str, argv: list[str]) -> None:
         """Start `part` (a replacement is logged as `<part>-2`, ...; the old one must be gone)."""

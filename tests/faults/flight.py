@@ -231,11 +231,14 @@ class FlightReport:
     summary: dict[str, Any] | None
     logs: Path
 
-    def assert_safe(self, expected_exit: dict[str, int | None] | None = None) -> None:
-        """No traceback, exit codes as expected (default 0), no pair < 3 m, all down, disarmed."""
+    def assert_safe(self, expected_exit: dict[str, int | None] | None = None,
+                    ignore: tuple[str, ...] = ()) -> None:
+        """No traceback, exit codes as expected (default 0; `ignore`: not checked), no pair
+        < 3 m, every vehicle down and disarmed."""
         assert not self.tracebacks, f"tracebacks in {self.logs}: {self.tracebacks}"
-        expected = {name: 0 for name in self.exit_codes} | (expected_exit or {})
-        assert self.exit_codes == expected, f"exit codes (see {self.logs})"
+        codes = {n: c for n, c in self.exit_codes.items() if n not in ignore}
+        expected = {name: 0 for name in codes} | (expected_exit or {})
+        assert codes == expected, f"exit codes (see {self.logs})"
         assert not self.pairs_below_3m, (self.pairs_below_3m, self.closest_pair)
         for agent_id, state in self.vehicles.items():
             assert state is not None, f"vehicle {agent_id}: no telemetry at the end"

@@ -36,7 +36,9 @@ def _link_reason(reason: str) -> bool:
 
 def resume(flight: FaultFlight, agent_id: int) -> subprocess.CompletedProcess[str]:
     """`visswarm-fly mission resume K` as an operator runs it, beside the running station."""
-    connect = [a for k in range(1, flight.n + 1)
+    # To the ground station too: it keeps the flight record of every command (peer mode
+    # with gossip off delivers only to the peers a node is connected to).
+    connect = [a for k in range(flight.n + 1)
                for a in ("--zenoh-connect", f"tcp/127.0.0.1:{flight.zen + k}")]  # fmt: skip
     return subprocess.run(
         [sys.executable, "-m", "visswarm_fly.cli", "mission", "resume", str(agent_id),
@@ -129,7 +131,8 @@ def test_sitl_killed_and_restarted_agents_failsafe_then_report_the_ground(
     assert all(seen["alive"].values()), seen  # no agent ended with its vehicle's link gone
     assert all(n >= 4 for n in seen["statuses_during"].values()), seen  # 2 Hz for 3 s
     assert all(t <= 25.0 for t in seen["on_ground_after"].values()), seen
-    result.report.assert_safe({"sitl": -signal.SIGKILL})
+    # The station's own outcome after a failsafe nobody resumed is its business (tests/ground).
+    result.report.assert_safe({"sitl": -signal.SIGKILL}, ignore=("ground",))
 
 
 def _freeze_agent(flight: FaultFlight, swarm_on: float) -> dict[str, Any]:

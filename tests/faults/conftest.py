@@ -16,6 +16,7 @@ def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line("markers", "fault_case(case): the FaultCase this test checks")
 
 
+@pytest.hookimpl(trylast=True)  # after -m/-k deselection: fly only the selected cases
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     _SELECTED.clear()
     for item in items:

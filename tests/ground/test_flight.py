@@ -102,11 +102,11 @@ def test_demo_with_three_agents_flies_safely(tmp_path: Path) -> None:
     for name in ("trajectory.csv", "metrics.csv", "metrics.png", "mission.yaml"):
         assert (out / name).is_file()
     fired = {s["name"]: s for s in summary["steps_fired"]}
-    if any("watchdog" in error for error in summary["agent_errors"].values()):
-        # Safe, landed, disarmed (asserted above), but an agent's control loop stalled on
-        # this shared machine and its watchdog held it as it must: the formation claims
-        # below are void for this run.
-        pytest.skip(f"an agent's watchdog held it: {summary['agent_errors']}")
+    # A watchdog that held an agent is a failed demo, never a skipped check (issue 8): the
+    # agent warms its compiled controller up before it is ready, so swarm on costs no stall.
+    assert not any("watchdog" in e for e in summary["agent_errors"].values()), summary[
+        "agent_errors"
+    ]
     assert list(fired) == [
         "take off",
         "shared goal",

@@ -36,6 +36,34 @@ class SwarmStep:
         self.controller.set_active(None, False)
         self.target: tuple[float, float, float] | None = None
         self.direction: tuple[float, float, float] | None = None
+        self._warm_up()
+
+    def _warm_up(self) -> None:
+        """Run one step of a scratch controller with the same settings now.
+
+        The core's compiled kernels load from numba's cache on their first call: up to a
+        second on a busy machine. Made here (at start and at a mission hand-out, on the
+        ground), that load never falls in the first 30 Hz tick after swarm on, where the
+        watchdog would see a stalled loop and hold the vehicle. The agent's own controller
+        and random stream are untouched.
+        """
+        scratch = SwarmController(
+            self.mission.controller_for(self.agent_id),
+            self.mission.observation_for(self.agent_id),
+            1,
+            self.mission.flight.max_accel,
+            np.random.default_rng(0),
+        )
+        scratch.set_active(None, True)
+        scratch.set_target(None, (0.0, 0.0, 10.0))
+        scratch.step(
+            np.array([[0.0, 0.0, 10.0]]),
+            np.zeros((1, 3)),
+            np.zeros(1),
+            np.array([[3.0, 0.0, 10.0]]),
+            np.array([0, 1], dtype=np.int64),
+            1.0 / 30.0,
+        )
 
     @property
     def heading_rate(self) -> float:

@@ -28,6 +28,7 @@ from visswarm_fly.agent.ticker import ControlLoop
 from visswarm_fly.agent.vehicle import Limits, Vehicle, VehicleError
 from visswarm_fly.agent.watchdog import Watchdog
 from visswarm_fly.errors import InputError
+from visswarm_fly.fadar.codec import PLAIN, Codec
 from visswarm_fly.fadar.exchange import CommandChannel, FadarExchange, StatusPublisher, id_in_use
 from visswarm_fly.fadar.messages import Ack, Command
 from visswarm_fly.fadar.neighbour_table import NeighbourTable
@@ -51,6 +52,7 @@ class AgentOptions:
     control_hz: float = 30.0
     pose_hz: float = 10.0
     status_hz: float = 2.0
+    codec: Codec = PLAIN  # how every message is sealed and opened (fadar/codec.py)
 
 
 def mission_from_text(text: str, digest: str, log_dir: str | None) -> Mission:
@@ -108,9 +110,9 @@ class Agent:
 
     async def _run_with_session(self, session: object, loop: asyncio.AbstractEventLoop) -> int:
         o = self.options
-        channel = CommandChannel(session, o.swarm, o.agent_id, loop)
+        channel = CommandChannel(session, o.swarm, o.agent_id, loop, codec=o.codec)
         channel.start()
-        status = StatusPublisher(session, o.swarm, o.agent_id)
+        status = StatusPublisher(session, o.swarm, o.agent_id, o.codec)
         try:
             mission = await self._get_mission(channel)
             if mission is None:
@@ -176,7 +178,7 @@ class Agent:
         table = NeighbourTable(
             mission.origin, mission.agent_ids, o.agent_id, peer_timeout=flight.peer_timeout
         )
-        exchange = FadarExchange(session, o.swarm, o.agent_id, table, loop)
+        exchange = FadarExchange(session, o.swarm, o.agent_id, table, loop, codec=o.codec)
         exchange.start()
         self.log.event("connecting", url=o.connect, direct_setpoints=vehicle.direct_setpoints)
         try:

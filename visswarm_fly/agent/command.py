@@ -2,11 +2,13 @@
 
     visswarm-fly agent --id K --connect URL [--swarm NAME] [--mission MISSION]
                        [--zenoh-listen EP] [--zenoh-connect EP]... [--zenoh-config FILE]
-                       [--log-dir DIR]
+                       [--log-dir DIR] (--keys DIR | --insecure)
 
 Without `--mission` the agent waits for the mission the ground station hands out.
-Exit status 2 with one line on stderr for a bad argument or file, and when another agent
-already flies with the same id in the same swarm.
+`--keys DIR` (node `agent-<id>`): TLS, access control and signed messages; without keys
+it runs only with `--insecure` (a warning on every start).
+Exit status 2 with one line on stderr for a bad argument or file, for neither `--keys`
+nor `--insecure`, and when another agent already flies with the same id in the same swarm.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import argparse
 
 from visswarm_fly.arguments import mavsdk_url, seconds, whole, zenoh_endpoint
 from visswarm_fly.errors import InputError
+from visswarm_fly.security.options import add_security_arguments
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -75,6 +78,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="S",
         help="seconds to wait for the autopilot and its health (default 30)",
     )
+    add_security_arguments(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -101,6 +105,9 @@ def run(args: argparse.Namespace) -> int:
         from visswarm_fly.mission.loader import load_mission
 
         load_mission(args.mission)  # a bad file fails here, before anything starts
+    from visswarm_fly.security.options import secure_or_insecure
+
+    zenoh, codec = secure_or_insecure(args, f"agent-{args.id}", args.swarm, zenoh)
     options = AgentOptions(
         agent_id=args.id,
         connect=args.connect,
@@ -109,5 +116,6 @@ def run(args: argparse.Namespace) -> int:
         zenoh=zenoh,
         log_dir=args.log_dir,
         connect_timeout=args.connect_timeout,
+        codec=codec,
     )
     return asyncio.run(Agent(options).run())

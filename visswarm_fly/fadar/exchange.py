@@ -8,6 +8,10 @@ QoS: poses and status are latest-value streams, put with congestion control DROP
 link drops an old pose rather than blocking the 30 Hz loop) and `express` (no batching
 delay); poses at INTERACTIVE_HIGH so they overtake status (DATA). Commands are put by the
 ground station with BLOCK and REAL_TIME: a land command must not be dropped.
+
+Every payload goes out through the node's `codec` (fadar/codec.py: signed envelope, or
+plain with `--insecure`) and comes in through it: what it refuses is counted by the
+envelope's reason in the same `dropped` counters as every other bad message.
 """
 
 from __future__ import annotations
@@ -20,6 +24,7 @@ from collections.abc import Callable
 from typing import Any
 
 from visswarm_fly.fadar import keys
+from visswarm_fly.fadar.codec import PLAIN, Codec
 from visswarm_fly.fadar.messages import (
     Command,
     MessageError,
@@ -32,6 +37,7 @@ from visswarm_fly.fadar.messages import (
 from visswarm_fly.fadar.neighbour_table import NeighbourTable
 
 Clock = Callable[[], float]
+MAX_ORIGINS = 4096  # command ordering entries kept (origin, sender, key); then start afresh
 
 
 def hand_over(loop: asyncio.AbstractEventLoop, handler: Callable[..., object], *args: Any) -> None:
@@ -68,6 +74,7 @@ class FadarExchange:
         loop: asyncio.AbstractEventLoop,
         monotonic: Clock = time.monotonic,
         wall: Clock = time.time,
+        codec: Codec = PLAIN,
     ) -> None:
         self.session = session
         self.swarm = swarm
@@ -76,6 +83,8 @@ class FadarExchange:
         self.loop = loop
         self.monotonic = monotonic
         self.wall = wall
+        self.codec = codec
+        self._pose_key = keys.pose_key(swarm, own_id)
         self.duplicate_id = False
         self.sent = 0
         self._declared: list[Any] = []
@@ -86,7 +95,7 @@ class FadarExchange:
         import zenoh
 
         self._publisher = self.session.declare_publisher(
-            keys.pose_key(self.swarm, self.own_id),
+            self._pose_key,
             congestion_control=zenoh.CongestionControl.DROP,
             priority=zenoh.Priority.INTERACTIVE_HIGH,
             express=True,
@@ -117,7 +126,7 @@ class FadarExchange:
         """Put our own pose (never blocks; a non-finite pose is refused by the encoder)."""
         if self._publisher is None:
             raise RuntimeError("FadarExchange.start() first")
-        self._publisher.put(encode_pose(pose))
+        self._publisher.put(self.codec.seal(encode_pose(pose), pose.stamp, self._pose_key))
         self.sent += 1
 
     def close(self) -> None:
@@ -128,9 +137,15 @@ class FadarExchange:
         self._declared = []
         self._publisher = None
 
-    def _on_pose(self, key: str, payload: bytes, received: float) -> None:
+    def _on_pose(self, key: str, data: bytes, received: float) -> None:
+        wall = self.wall()
+        try:
+            opened = self.codec.open(key, data, wall)
+        except MessageError as error:  # signature, signer, replay: never reaches the table
+            self.table.dropped[error.reason] += 1
+            return
         before = self.table.dropped["duplicate_id"]
-        self.table.offer_payload(key, payload, received, self.wall(), self.swarm)
+        self.table.offer_payload(key, opened.payload, received, wall, self.swarm, opened.origin)
         if self.table.dropped["duplicate_id"] > before:
             self.duplicate_id = True
 
@@ -154,7 +169,10 @@ class CommandChannel:
     number not newer than the last one from the same sender on the same key
     (`out_of_order`: one sequence per sender and key, because Zenoh delivers each
     subscriber's samples on its own thread, so cmd/<id>, cmd/all and mission may
-    overtake each other even when they were put in order), a stamp
+    overtake each other even when they were put in order; in secure mode also per boot
+    of the signer, so a restarted ground station is obeyed at once, and only the
+    ground's key can move it), whatever the codec refuses (signature, signer, replay:
+    the envelope's reasons), a stamp
     older than `max_age` s (`stale`), and commands arriving while the queue is full.
     """
 
@@ -168,18 +186,20 @@ class CommandChannel:
         queue_size: int = 256,
         monotonic: Clock = time.monotonic,
         wall: Clock = time.time,
+        codec: Codec = PLAIN,
     ) -> None:
         self.session = session
         self.swarm = swarm
         self.own_id = own_id
         self.loop = loop
+        self.codec = codec
         self.max_age = max_age
         self.monotonic = monotonic
         self.wall = wall
         self.queue: asyncio.Queue[Command] = asyncio.Queue(maxsize=queue_size)
         self.dropped: Counter[str] = Counter()
         self.last_heard: float | None = None
-        self._last_seq: dict[tuple[str, str], int] = {}  # (sender, key) -> seq
+        self._last_seq: dict[tuple[bytes, str, str], int] = {}  # (origin, sender, key) -> seq
         self._declared: list[Any] = []
 
     def start(self) -> None:
@@ -205,22 +225,25 @@ class CommandChannel:
                 entity.undeclare()
         self._declared = []
 
-    def offer(self, key: str, payload: bytes, received: float) -> Command | None:
+    def offer(self, key: str, data: bytes, received: float) -> Command | None:
         """Validate one received command (on the loop); queue it, or count why it was dropped."""
         try:
-            command = self._validate(key, payload)
+            opened = self.codec.open(key, data, self.wall())
+            command = self._validate(key, opened.payload, opened.origin)
         except MessageError as error:
             self.dropped[error.reason] += 1
             return None
         if self.queue.full():
             self.dropped["overflow"] += 1
             return None
-        self._last_seq[(command.sender, key)] = command.seq
+        if len(self._last_seq) > MAX_ORIGINS:  # one entry per boot, sender and key: bounded
+            self._last_seq.clear()
+        self._last_seq[(opened.origin, command.sender, key)] = command.seq
         self.last_heard = received
         self.queue.put_nowait(command)
         return command
 
-    def _validate(self, key: str, payload: bytes) -> Command:
+    def _validate(self, key: str, payload: bytes, origin: bytes) -> Command:
         command = decode_command(payload)
         if key == keys.mission_key(self.swarm):
             if command.kind != "mission" or command.target != keys.ALL:
@@ -230,7 +253,7 @@ class CommandChannel:
                 raise MessageError("invalid", f"target {command.target} on cmd/all")
         elif command.target != self.own_id:
             raise MessageError("unknown_id", f"target {command.target} on {key}")
-        last = self._last_seq.get((command.sender, key))
+        last = self._last_seq.get((origin, command.sender, key))
         if last is not None and command.seq <= last:
             raise MessageError("out_of_order", f"seq {command.seq} after {last}")
         if self.max_age is not None and self.wall() - command.stamp > self.max_age:
@@ -241,18 +264,20 @@ class CommandChannel:
 class StatusPublisher:
     """Puts the agent's `Status` on status/<id> (DROP, express, DATA priority)."""
 
-    def __init__(self, session: Any, swarm: str, own_id: int) -> None:
+    def __init__(self, session: Any, swarm: str, own_id: int, codec: Codec = PLAIN) -> None:
         import zenoh
 
+        self.codec = codec
+        self._key = keys.status_key(swarm, own_id)
         self._publisher = session.declare_publisher(
-            keys.status_key(swarm, own_id),
+            self._key,
             congestion_control=zenoh.CongestionControl.DROP,
             priority=zenoh.Priority.DATA,
             express=True,
         )
 
     def publish(self, status: Status) -> None:
-        self._publisher.put(encode_status(status))
+        self._publisher.put(self.codec.seal(encode_status(status), status.stamp, self._key))
 
     def close(self) -> None:
         with contextlib.suppress(Exception):

@@ -38,8 +38,14 @@ REASONS = (
     "unknown_id",  # an agent id that is not in the mission
     "duplicate_id",  # our own id, put by another process
     "out_of_order",  # sequence number not newer than the last one seen
-    "stale",  # stamp too old to use
+    "stale",  # stamp too old to use (or, in an envelope, outside the stamp window)
     "overflow",  # the receiver's queue was full
+    # the signed envelope's (security/envelope.py; secure mode only)
+    "bad_signature",  # the signature does not verify: tampered, or not the signer's key
+    "unknown_signer",  # a signer the keyring has no certificate for
+    "wrong_signer",  # signed by another node than the one the key demands
+    "replayed",  # this signer's boot and sequence number were accepted already
+    "revoked",  # the signer's certificate is on the revocation list
 )
 
 Vec3 = tuple[float, float, float]

@@ -10,7 +10,9 @@ Everything else is dropped and counted in `dropped[reason]`; it never reaches `c
 
 A peer is forgotten when its last pose was received more than `peer_timeout` ago or when
 its liveliness token goes away; forgetting also clears its last sequence number, so a
-restarted agent (whose sequence starts again at 0) is accepted again.
+restarted agent (whose sequence starts again at 0) is accepted again. In secure mode each
+pose also carries its `origin` (the signer and boot of its envelope, fadar/codec.py): a
+pose from a new boot of the agent starts its sequence afresh at once.
 """
 
 from __future__ import annotations
@@ -63,21 +65,28 @@ class NeighbourTable:
         self.dropped: Counter[str] = Counter()
         self.accepted = 0
         self._latest: dict[int, Neighbour] = {}
-        self._last_seq: dict[int, int] = {}
+        self._last_seq: dict[int, tuple[bytes, int]] = {}  # id -> (origin, seq)
         self.alive: set[int] = set()
 
     # ------------------------------------------------------------------ input
 
     def offer_payload(
-        self, key: str, payload: bytes, now: float, wall: float, swarm: str | None = None
+        self,
+        key: str,
+        payload: bytes,
+        now: float,
+        wall: float,
+        swarm: str | None = None,
+        origin: bytes = b"",
     ) -> Neighbour | None:
-        """Decode, validate and store one received pose; None (and counted) if it was dropped."""
+        """Decode, validate and store one received pose; None (and counted) if it was dropped.
+        `origin`: the sender's boot as the codec authenticated it (b"": plain)."""
         try:
             key_id = keys.id_from_key(key, "pose", swarm)
             pose = decode_pose(payload)
             if pose.id != key_id:
                 raise MessageError("invalid", f"pose id {pose.id} on key of {key_id}")
-            return self.offer(pose, now, wall)
+            return self.offer(pose, now, wall, origin)
         except MessageError as error:
             self.dropped[error.reason] += 1
             return None
@@ -85,15 +94,15 @@ class NeighbourTable:
             self.dropped["invalid"] += 1
             return None
 
-    def offer(self, pose: Pose, now: float, wall: float) -> Neighbour:
+    def offer(self, pose: Pose, now: float, wall: float, origin: bytes = b"") -> Neighbour:
         """Store a decoded pose; raises MessageError (not counted) if it must be dropped."""
         if pose.id == self.own_id:
             raise MessageError("duplicate_id", f"a pose with our own id {pose.id}")
         if pose.id not in self.known_ids:
             raise MessageError("unknown_id", f"id {pose.id} is not in the mission")
         last = self._last_seq.get(pose.id)
-        if last is not None and pose.seq <= last:
-            raise MessageError("out_of_order", f"seq {pose.seq} after {last}")
+        if last is not None and last[0] == origin and pose.seq <= last[1]:
+            raise MessageError("out_of_order", f"seq {pose.seq} after {last[1]}")
         if self.max_stamp_age is not None and wall - pose.stamp > self.max_stamp_age:
             raise MessageError("stale", f"pose {wall - pose.stamp:.1f} s old")
         enu = geodetic_to_enu(pose.lat, pose.lon, pose.alt, self.origin)
@@ -107,7 +116,7 @@ class NeighbourTable:
             received=now,
             fix_type=pose.fix_type,
         )
-        self._last_seq[pose.id] = pose.seq
+        self._last_seq[pose.id] = (origin, pose.seq)
         self._latest[pose.id] = neighbour
         self.accepted += 1
         return neighbour

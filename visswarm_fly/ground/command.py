@@ -11,6 +11,8 @@
 Zenoh options (all commands): --swarm NAME, --zenoh-listen EP, --zenoh-connect EP
 (repeatable), --zenoh-config FILE (a Zenoh JSON5 file for routers/TLS; the endpoints
 given are added to it). Multicast scouting stays off unless --zenoh-multicast.
+Security (all commands): --keys DIR (node `ground`: TLS, access control, signed
+commands and missions), or --insecure (a warning on every start); neither: exit 2.
 """
 
 from __future__ import annotations
@@ -63,6 +65,9 @@ def _zenoh_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="allow Zenoh multicast scouting (off by default)",
     )
+    from visswarm_fly.security.options import add_security_arguments
+
+    add_security_arguments(parser.add_argument_group("security"))
 
 
 def _agents(text: str) -> tuple[int, ...]:
@@ -159,6 +164,8 @@ def zenoh_settings(args: argparse.Namespace) -> ZenohSettings:
 def run(args: argparse.Namespace) -> int:
     import asyncio
 
+    from visswarm_fly.security.options import secure_or_insecure
+
     settings = zenoh_settings(args)
     if args.mission_command == "target":
         args.position = (args.x, args.y, args.z)
@@ -176,7 +183,9 @@ def run(args: argparse.Namespace) -> int:
         output_dir(args.out, "--out", force=args.force)
         from visswarm_fly.ground.runner import run_mission
 
-        return asyncio.run(run_mission(args, settings))
+        settings, codec = secure_or_insecure(args, "ground", args.swarm, settings)
+        return asyncio.run(run_mission(args, settings, codec))
     from visswarm_fly.ground.one_shot import one_shot
 
-    return asyncio.run(one_shot(args, settings))
+    settings, codec = secure_or_insecure(args, "ground", args.swarm, settings)
+    return asyncio.run(one_shot(args, settings, codec))

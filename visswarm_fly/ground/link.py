@@ -8,6 +8,11 @@ they must share one priority too, or a heartbeat overtakes a hand-out put just b
 and the agent drops the hand-out as `out_of_order`. Sequence numbers start at the
 wall-clock millisecond so that a restarted ground station (or a one-shot `mission land`)
 is never taken for a replay by the agents.
+
+Everything goes out sealed and comes in opened by the station's `codec` (fadar/codec.py):
+signed with the ground key in secure mode, plain with `--insecure`. A status the codec
+refuses is counted in `dropped` by the envelope's reason; another process's command it
+refuses (not signed by the ground key) as `cmd_<reason>`, and it never reaches the record.
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from visswarm_fly.fadar import keys
+from visswarm_fly.fadar.codec import PLAIN, Codec
 from visswarm_fly.fadar.exchange import hand_over, sample_parts
 from visswarm_fly.fadar.messages import (
     Command,
@@ -43,6 +49,7 @@ CommandListener = Callable[[Command, bool], None]  # (command, sent by this link
 class ReceivedStatus:
     status: Status
     received: float  # monotonic s
+    origin: bytes = b""  # the sender's boot (codec), b"" in plain mode
 
 
 class GroundLink:
@@ -56,8 +63,10 @@ class GroundLink:
         loop: asyncio.AbstractEventLoop,
         sender: str = "ground",
         pose_timeout: float = 2.0,
+        codec: Codec = PLAIN,
     ) -> None:
         self.session = session
+        self.codec = codec
         self.swarm = swarm
         self.mission = mission
         self.loop = loop
@@ -142,23 +151,38 @@ class GroundLink:
 
     # ------------------------------------------------------------------ input
 
-    def _on_pose(self, key: str, payload: bytes, received: float) -> None:
-        neighbour = self.poses.offer_payload(key, payload, received, time.time(), self.swarm)
+    def _on_pose(self, key: str, data: bytes, received: float) -> None:
+        wall = time.time()
+        try:
+            opened = self.codec.open(key, data, wall)
+        except MessageError as error:  # never recorded as the agent's track
+            self.poses.dropped[error.reason] += 1
+            return
+        neighbour = self.poses.offer_payload(
+            key, opened.payload, received, wall, self.swarm, opened.origin
+        )
         if neighbour is not None:
             for listener in self.pose_listeners:
                 listener(neighbour)
 
-    def _on_status(self, key: str, payload: bytes, received: float) -> None:
+    def _on_status(self, key: str, data: bytes, received: float) -> None:
         try:
+            opened = self.codec.open(key, data, time.time())
             agent_id = keys.id_from_key(key, "status", self.swarm)
-            status = decode_status(payload)
+            status = decode_status(opened.payload)
             if status.id != agent_id:
                 raise MessageError("invalid", f"status id {status.id} on key of {agent_id}")
             if agent_id not in self.mission.agent_ids:
                 raise MessageError("unknown_id", f"id {agent_id} is not in the mission")
             last = self.statuses.get(agent_id)
-            # A restarted agent starts again at seq 0: accept a lower seq after 2 s of silence.
-            if last and status.seq <= last.status.seq and received - last.received < 2.0:
+            # A restarted agent starts again at seq 0: accept a lower seq after 2 s of
+            # silence, or at once from a new authenticated boot (secure mode).
+            if (
+                last
+                and last.origin == opened.origin
+                and status.seq <= last.status.seq
+                and received - last.received < 2.0
+            ):
                 raise MessageError("out_of_order", f"status seq {status.seq}")
         except MessageError as error:
             self.dropped[error.reason] += 1
@@ -166,14 +190,14 @@ class GroundLink:
         except ValueError:
             self.dropped["invalid"] += 1
             return
-        self.statuses[agent_id] = ReceivedStatus(status, received)
+        self.statuses[agent_id] = ReceivedStatus(status, received, opened.origin)
         for listener in self.status_listeners:
             listener(status)
 
-    def _on_command(self, key: str, payload: bytes) -> None:
+    def _on_command(self, key: str, data: bytes) -> None:
         """Another process's command (a one-shot `mission land`, another ground station)."""
         try:
-            command = decode_command(payload)
+            command = decode_command(self.codec.open(key, data, time.time()).payload)
         except MessageError as error:
             self.dropped[f"cmd_{error.reason}"] += 1
             return
@@ -207,9 +231,10 @@ class GroundLink:
             kind=kind,  # type: ignore[arg-type]
             **fields,
         )
+        key = keys.cmd_key(self.swarm, target)
         self.session.put(
-            keys.cmd_key(self.swarm, target),
-            encode_command(command),
+            key,
+            self.codec.seal(encode_command(command), command.stamp, key),
             congestion_control=zenoh.CongestionControl.BLOCK,
             priority=zenoh.Priority.REAL_TIME,
         )
@@ -243,9 +268,10 @@ class GroundLink:
             mission_yaml=text,
             mission_hash=mission_text_hash(text),
         )
+        key = keys.mission_key(self.swarm)
         self.session.put(
-            keys.mission_key(self.swarm),
-            encode_command(command),
+            key,
+            self.codec.seal(encode_command(command), command.stamp, key),
             congestion_control=zenoh.CongestionControl.BLOCK,
             priority=zenoh.Priority.REAL_TIME,
         )

@@ -5,6 +5,8 @@ waits that long for every addressed agent to acknowledge it in its status, print
 answer (`agent K: resume accepted`, `agent K: resume refused: <reason>`). Exit status 0
 when every addressed agent answered and accepted, 1 otherwise. A running `mission run`
 sees these commands on cmd/* and puts them, with the answers, in its flight record.
+Commands go out sealed by `codec` (signed with the ground key unless `--insecure`) and
+statuses are shown only when it opens them.
 """
 
 from __future__ import annotations
@@ -15,19 +17,22 @@ import time
 from typing import Any
 
 from visswarm_fly.fadar import keys
+from visswarm_fly.fadar.codec import PLAIN, Codec
 from visswarm_fly.fadar.messages import Command, Status, decode_status, encode_command
 from visswarm_fly.fadar.session import ZenohSettings, open_session
 from visswarm_fly.ground.network_hint import nobody_seen
 from visswarm_fly.ground.status_table import HEADER, agent_row
 
 
-def _collect(session: Any, swarm: str, loop: asyncio.AbstractEventLoop) -> dict[int, Status]:
+def _collect(
+    session: Any, swarm: str, loop: asyncio.AbstractEventLoop, codec: Codec
+) -> dict[int, Status]:
     statuses: dict[int, Status] = {}
 
-    def store(key: str, payload: bytes) -> None:
+    def store(key: str, data: bytes) -> None:
         try:
             agent_id = keys.id_from_key(key, "status", swarm)
-            status = decode_status(payload)
+            status = decode_status(codec.open(key, data, time.time()).payload)
         except ValueError:  # MessageError is a ValueError: bad status, not shown
             return
         if status.id == agent_id:
@@ -41,13 +46,15 @@ def _collect(session: Any, swarm: str, loop: asyncio.AbstractEventLoop) -> dict[
     return statuses
 
 
-async def one_shot(args: argparse.Namespace, settings: ZenohSettings) -> int:
+async def one_shot(
+    args: argparse.Namespace, settings: ZenohSettings, codec: Codec = PLAIN
+) -> int:
     import zenoh
 
     loop = asyncio.get_running_loop()
     session: Any = await asyncio.to_thread(open_session, settings)
     try:
-        statuses = _collect(session, args.swarm, loop)
+        statuses = _collect(session, args.swarm, loop, codec)
         if args.mission_command == "status":
             await asyncio.sleep(args.wait)
             print(HEADER)
@@ -68,9 +75,10 @@ async def one_shot(args: argparse.Namespace, settings: ZenohSettings) -> int:
             seq += 1
             command = Command(seq=seq, stamp=time.time(), sender="cli", target=target,  # type: ignore[arg-type]
                               kind=args.mission_command, **fields)  # fmt: skip
+            key = keys.cmd_key(args.swarm, target)
             session.put(
-                keys.cmd_key(args.swarm, target),
-                encode_command(command),
+                key,
+                codec.seal(encode_command(command), command.stamp, key),
                 congestion_control=zenoh.CongestionControl.BLOCK,
                 priority=zenoh.Priority.REAL_TIME,
             )

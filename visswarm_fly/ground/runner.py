@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from visswarm_fly.errors import InputError
+from visswarm_fly.fadar.codec import PLAIN, Codec
 from visswarm_fly.fadar.session import ZenohSettings, open_session
 from visswarm_fly.ground.link import GroundLink
 from visswarm_fly.ground.network_hint import nobody_seen
@@ -49,7 +50,9 @@ def _ask_in_thread(loop: asyncio.AbstractEventLoop, station: MissionStation) -> 
     threading.Thread(target=ask, name="ctrl-c-question", daemon=True).start()
 
 
-async def run_mission(args: argparse.Namespace, settings: ZenohSettings) -> int:
+async def run_mission(
+    args: argparse.Namespace, settings: ZenohSettings, codec: Codec = PLAIN
+) -> int:
     mission = load_mission(args.mission)
     text = Path(args.mission).read_text(encoding="utf-8")
     out = (
@@ -66,7 +69,7 @@ async def run_mission(args: argparse.Namespace, settings: ZenohSettings) -> int:
     session: Any = await asyncio.to_thread(open_session, settings)
     link: GroundLink | None = None
     try:  # from here on the session is closed whatever happens (see fadar.session)
-        link = GroundLink(session, args.swarm, mission, loop)
+        link = GroundLink(session, args.swarm, mission, loop, codec=codec)
         hint = nobody_seen(
             f"no agent was seen within --ready-timeout {args.ready_timeout:g} s",
             args.swarm,

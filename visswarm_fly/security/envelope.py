@@ -132,3 +132,10 @@ def open(  # `envelope.open` reads as what it is (shadows the builtin in this mo
         raise MessageError("stale", "stamp is not finite")
     window.admit(signer, boot_id, seq, stamp, now)
     return data[head:-SIGNATURE_BYTES]
+
+
+def origin(data: bytes) -> bytes:
+    """Who sent an envelope `open` accepted, in which boot: the signer name and boot id
+    bytes (a key to scope a payload's own sequence numbers to one boot of one sender)."""
+    n = data[4]
+    return bytes(data[5 : 5 + n + 8])

@@ -1,0 +1,86 @@
+"""How a payload travels on Zenoh: sealed in a signed envelope, or plain (`--insecure`).
+
+One place seals on publish and opens on receive, for every kind of message (pose,
+status, command, mission): the `FadarExchange`, `CommandChannel` and `StatusPublisher`
+of an agent and the ground station's `GroundLink` are each handed the node's codec.
+
+- `SignedCodec(node)`: `seal` puts the payload in the node's envelope (its key, its boot
+  id, the next sequence number, the stamp, bound to the Zenoh key it is put on);
+  `open` checks it with the node's guard (the signer the key demands, the keyring, the
+  replay window) and raises `MessageError` with the envelope's reason (`bad_signature`,
+  `unknown_signer`, `wrong_signer`, `revoked`, `replayed`, `stale`, `undecodable`).
+- `PLAIN` (`PlainCodec`): the payload as it is. Anyone who reaches the network can send
+  anything: for tests and the bench, only with an explicit `--insecure`.
+
+`open` also returns the message's `origin`: the signer and boot id in secure mode, b""
+in plain mode. Receivers scope a payload's own sequence numbers (`out_of_order`) per
+origin, so a restarted sender (a new boot) is accepted again at once, and a sequence
+number can only be raised by a boot of the node that signed it; the envelope's replay
+window already refuses every duplicate and every message outside the stamp window.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Protocol
+
+if TYPE_CHECKING:
+    from visswarm_fly.security.node import SecureNode
+
+INSECURE_WARNING = (
+    "WARNING: --insecure: no TLS, no access control, no signatures: anyone who reaches"
+    " this network can command the swarm"
+)
+
+
+@dataclass(frozen=True)
+class Opened:
+    """A received payload and who sent it in which boot (b"": unknown, plain mode)."""
+
+    payload: bytes
+    origin: bytes = b""
+
+
+class Codec(Protocol):
+    secure: bool
+
+    def seal(self, payload: bytes, stamp: float, key: str) -> bytes:
+        """The bytes to put on `key` for `payload` (`stamp`: its unix time, s)."""
+        ...
+
+    def open(self, key: str, data: bytes, wall: float) -> Opened:
+        """The payload received on `key`, or MessageError (`wall`: unix s now)."""
+        ...
+
+
+class PlainCodec:
+    """Payloads as they are: no signature, no origin (`--insecure`)."""
+
+    secure = False
+
+    def seal(self, payload: bytes, stamp: float, key: str) -> bytes:
+        return payload
+
+    def open(self, key: str, data: bytes, wall: float) -> Opened:
+        return Opened(data)
+
+
+PLAIN = PlainCodec()
+
+
+class SignedCodec:
+    """Every payload signed with the node's key and checked with its guard."""
+
+    secure = True
+
+    def __init__(self, node: SecureNode) -> None:
+        self.node = node
+
+    def seal(self, payload: bytes, stamp: float, key: str) -> bytes:
+        return self.node.sealer.seal(payload, stamp, key)
+
+    def open(self, key: str, data: bytes, wall: float) -> Opened:
+        from visswarm_fly.security.envelope import origin
+
+        payload = self.node.guard.open(key, data, wall)
+        return Opened(payload, origin(data))

@@ -2,6 +2,10 @@
 
 Ports: MAVLink and Zenoh base ports picked at random in 31000-38999 and checked free, so
 concurrent test runs of other helpers (other ranges) and of ourselves do not collide.
+
+Security: with `keys` (a key directory, e.g. the session's `swarm_keys` fixture) the
+agents run with `--keys` and the test ground link joins as `ground` (TLS, access control,
+signed messages); without, everything runs `--insecure` (tests about something else).
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ import yaml
 
 from tests.ports import free_port_block
 from visswarm_fly.fadar import keys
+from visswarm_fly.fadar.codec import PLAIN, Codec, SignedCodec
 from visswarm_fly.fadar.messages import (
     Command,
     MessageError,
@@ -62,7 +67,7 @@ class AgentProcess:
 
     def __init__(self, agent_id: int, mav_base: int, zenoh_base: int, agents: int,
                  mission: Path | None, log_dir: Path, hooks: bool = False,
-                 stall: float = 2.0) -> None:
+                 stall: float = 2.0, keys_dir: Path | None = None) -> None:
         self.id = agent_id
         listen = f"tcp/127.0.0.1:{zenoh_base + agent_id}"
         args = [sys.executable, "-m", "visswarm_fly.cli", "agent", "--id", str(agent_id),
@@ -70,6 +75,7 @@ class AgentProcess:
                 "--zenoh-listen", listen, "--log-dir", str(log_dir)]
         if mission is not None:
             args += ["--mission", str(mission)]
+        args += ["--keys", str(keys_dir)] if keys_dir is not None else ["--insecure"]
         for k in range(agents + 1):
             if k != agent_id:
                 args += ["--zenoh-connect", f"tcp/127.0.0.1:{zenoh_base + k}"]
@@ -104,11 +110,18 @@ class AgentProcess:
 class GroundLink:
     """The test's stand-in for the ground station: commands out, statuses in, heartbeat."""
 
-    def __init__(self, zenoh_base: int, agents: int, heartbeat: bool = True) -> None:
+    def __init__(self, zenoh_base: int, agents: int, heartbeat: bool = True,
+                 keys_dir: Path | None = None, node: str = "ground") -> None:
         settings = ZenohSettings(
             listen=(f"tcp/127.0.0.1:{zenoh_base}",),
             connect=tuple(f"tcp/127.0.0.1:{zenoh_base + k}" for k in range(1, agents + 1)),
         )
+        self.codec: Codec = PLAIN
+        if keys_dir is not None:
+            from visswarm_fly.security.node import load_node
+
+            secure = load_node(keys_dir, node, SWARM)
+            settings, self.codec = secure.zenoh_settings(settings), SignedCodec(secure)
         self.session = open_session(settings)
         self.lock = threading.RLock()
         self.statuses: dict[int, Status] = {}
@@ -122,11 +135,13 @@ class GroundLink:
         self._beat.start()
 
     def _on_status(self, sample: Any) -> None:
-        try:
-            status = decode_status(sample.payload.to_bytes())
-        except MessageError:
-            return
         with self.lock:
+            try:
+                opened = self.codec.open(str(sample.key_expr), sample.payload.to_bytes(),
+                                         time.time())
+                status = decode_status(opened.payload)
+            except MessageError:
+                return
             self.statuses[status.id] = status
             self.history.setdefault(status.id, []).append(status)
 
@@ -160,7 +175,7 @@ class GroundLink:
             self.seq += 1
             command = Command(seq=self.seq, stamp=time.time(), sender="test",
                               target=target, kind=kind, **fields)  # type: ignore[arg-type]
-            self.session.put(key, encode_command(command))
+            self.session.put(key, self.codec.seal(encode_command(command), command.stamp, key))
             return self.seq
 
     def put_raw(self, key: str, payload: bytes) -> None:

@@ -67,7 +67,7 @@ async def test_failsafes_and_a_resume_are_in_the_record(tmp_path: Path) -> None:
         resume = await asyncio.to_thread(
             subprocess.run,
             [sys.executable, "-m", "visswarm_fly.cli", "mission", "resume", "1", "--swarm", SWARM,
-             "--wait", "3", "--zenoh-connect", f"tcp/127.0.0.1:{base + 1}"],
+             "--wait", "3", "--zenoh-connect", f"tcp/127.0.0.1:{base + 1}", "--insecure"],
             capture_output=True, text=True, timeout=60,
         )  # fmt: skip
         assert resume.returncode == 0, resume.stdout + resume.stderr

@@ -207,11 +207,14 @@ def test_ground_station_killed_agents_hold_then_land(tmp_path: Path) -> None:
     assert_no_traceback(tmp_path)
 
 
-def _one_shot(argv: list[str], zen: int) -> subprocess.CompletedProcess[str]:
+def _one_shot(
+    argv: list[str], zen: int, keys: Path | None = None
+) -> subprocess.CompletedProcess[str]:
     connect = [a for k in (1, 2) for a in ("--zenoh-connect", f"tcp/127.0.0.1:{zen + k}")]
+    security = ["--keys", str(keys)] if keys is not None else ["--insecure"]
     return subprocess.run(
         [sys.executable, "-m", "visswarm_fly.cli", "mission", *argv, "--swarm", "gk",
-         "--wait", "2", *connect],
+         "--wait", "2", *connect, *security],
         capture_output=True, text=True, timeout=30,
     )  # fmt: skip
 
@@ -244,10 +247,14 @@ MISSION_OPERATOR_LANDS = {**MISSION_GROUND_KILLED, "name": "operator-lands"}
 
 
 @pytest.mark.timeout(180)
-def test_a_land_from_another_terminal_is_in_the_record_and_the_outcome(tmp_path: Path) -> None:
-    """Real SITL, agents and ground station: a one-shot `mission land` during the mission
-    ends it; the record has the command, its sender and both agents' answers; outcome
-    `landed by operator`, exit status 4; pre-flight every drop counter read 0."""
+def test_a_land_from_another_terminal_is_in_the_record_and_the_outcome(
+    tmp_path: Path, swarm_keys: Path
+) -> None:
+    """Real SITL, agents and ground station, secured (`--keys`: TLS, access control,
+    signatures): a one-shot `mission land` (signed with the ground key, its own boot)
+    during the mission ends it; the record has the command, its sender and both agents'
+    answers; outcome `landed by operator`, exit status 4; pre-flight every drop counter
+    read 0."""
     path = tmp_path / "mission.yaml"
     path.write_text(yaml.safe_dump(MISSION_OPERATOR_LANDS))
     mav = free_port_block(SITL_LISTEN_OFFSET + 2)
@@ -260,9 +267,9 @@ def test_a_land_from_another_terminal_is_in_the_record_and_the_outcome(tmp_path:
             url = f"udpin://0.0.0.0:{mav + k - 1}"
             group.start(f"agent-{k}", ["agent", "--id", str(k), "--connect", url, "--swarm", "gk",
                                        "--log-dir", str(tmp_path / "logs"),
-                                       *_zenoh_args(zen, k, 3)])  # fmt: skip
-        ground = group.start("ground", ["mission", "run", str(path), "--out", str(run),
-                                        "--swarm", "gk", *_zenoh_args(zen, 0, 3)])  # fmt: skip
+                                       *_zenoh_args(zen, k, 3, swarm_keys)])  # fmt: skip
+        ground = group.start("ground", ["mission", "run", str(path), "--out", str(run), "--swarm",
+                                        "gk", *_zenoh_args(zen, 0, 3, swarm_keys)])  # fmt: skip
         log = run / "ground.log"
         deadline = time.monotonic() + 100.0
         while not (log.exists() and "switching the swarm on: done" in log.read_text()):
@@ -270,7 +277,7 @@ def test_a_land_from_another_terminal_is_in_the_record_and_the_outcome(tmp_path:
                 tmp_path / "logs" / "ground.log"
             ).read_text()
             time.sleep(0.2)
-        land = _one_shot(["land"], zen)
+        land = _one_shot(["land"], zen, swarm_keys)
         assert land.returncode == 0, land.stdout + land.stderr
         code = ground.process.wait(90)
     finally:

@@ -116,7 +116,7 @@ def test_ready_timeout_with_no_agent_gives_up_at_once_and_says_where_it_looked(
     done = subprocess.run(
         [sys.executable, "-m", "visswarm_fly.cli", "mission", "run", str(path),
          "--out", str(tmp_path / "run"), "--ready-timeout", "5", "--swarm", "nobody",
-         "--zenoh-listen", listen, "--zenoh-connect", connect],
+         "--zenoh-listen", listen, "--zenoh-connect", connect, "--insecure"],
         capture_output=True, text=True, timeout=100,
     )  # fmt: skip
     elapsed = time.monotonic() - started

@@ -19,7 +19,7 @@ pytestmark = [pytest.mark.integration, pytest.mark.timeout(60)]
 
 def _cli(*argv: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
-        [sys.executable, "-m", "visswarm_fly.cli", "mission", *argv],
+        [sys.executable, "-m", "visswarm_fly.cli", "mission", *argv, "--insecure"],
         capture_output=True, text=True, timeout=45,
     )  # fmt: skip
 

@@ -2,9 +2,11 @@
 
 Starts the SITL fleet (`visswarm-fly sitl`), N onboard agents (`visswarm-fly agent`) and
 the ground station (`visswarm-fly mission run`) flying `mission/demo.yaml`, all on
-loopback with Zenoh in peer mode (`fadar.session.loopback_settings` layout), waits for the
-ground station to finish, stops everything, and prints the run directory, the summary and
-whether the flight was safe. Every process logs into `<run dir>/logs/`.
+loopback with Zenoh in peer mode (`fadar.session.loopback_settings` layout) on TLS with
+access control and signed messages (keys made fresh in `<run dir>/keys/`; `--insecure`:
+none of that, loudly), waits for the ground station to finish, stops everything, and
+prints the run directory, the summary and whether the flight was safe. Every process
+logs into `<run dir>/logs/`.
 """
 
 from __future__ import annotations
@@ -50,6 +52,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--swarm", default="demo", metavar="NAME", help="swarm name on Zenoh (default demo)"
     )
+    parser.add_argument(
+        "--insecure",
+        action="store_true",
+        help="run every node WITHOUT keys: no TLS, access control or signatures (default:"
+        " fresh keys in <run dir>/keys/, every node secured)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -71,4 +79,4 @@ def run(args: argparse.Namespace) -> int:
     if args.out is not None:
         output_dir(args.out, "--out")
     out = None if args.out is None else Path(args.out)
-    return run_demo(mission, args.agents, out, args.timeout, args.swarm)
+    return run_demo(mission, args.agents, out, args.timeout, args.swarm, args.insecure)

@@ -4,6 +4,7 @@ The ground station leaves within 5 s of an interrupt (it commands land and write
 directory without waiting for touch-down), so the demo, which owns the vehicles, watches
 the agents' status on Zenoh (connecting to every agent, listening on nothing and sending
 nothing) until every agent is idle and disarmed, or `timeout` s pass, or `give_up()`.
+With the demo's `keys` it joins as the ground station (TLS, access control, signatures).
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from visswarm_fly.fadar.codec import PLAIN, Codec, SignedCodec
 from visswarm_fly.fadar.session import ZenohSettings, open_session
 from visswarm_fly.ground.link import GroundLink
 from visswarm_fly.mission.loader import load_mission
@@ -25,18 +27,31 @@ def wait_until_down(
     swarm: str,
     timeout: float,
     give_up: Callable[[], bool],
+    keys: Path | None = None,
 ) -> bool:
-    """True once every agent reports idle and disarmed (agent k on tcp/127.0.0.1:base+k)."""
-    return asyncio.run(_until_down(mission_file, zenoh_base, swarm, timeout, give_up))
+    """True once every agent reports idle and disarmed (agent k on tcp/127.0.0.1:base+k,
+    tls/ with `keys`)."""
+    return asyncio.run(_until_down(mission_file, zenoh_base, swarm, timeout, give_up, keys))
 
 
 async def _until_down(
-    mission_file: Path, base: int, swarm: str, timeout: float, give_up: Callable[[], bool]
+    mission_file: Path,
+    base: int,
+    swarm: str,
+    timeout: float,
+    give_up: Callable[[], bool],
+    keys: Path | None,
 ) -> bool:
     mission = load_mission(mission_file)
     settings = ZenohSettings(connect=tuple(f"tcp/127.0.0.1:{base + k}" for k in mission.agent_ids))
+    codec: Codec = PLAIN
+    if keys is not None:
+        from visswarm_fly.security.node import load_node
+
+        node = load_node(keys, "ground", swarm)
+        settings, codec = node.zenoh_settings(settings), SignedCodec(node)
     session: Any = await asyncio.to_thread(open_session, settings)
-    link = GroundLink(session, swarm, mission, asyncio.get_running_loop())
+    link = GroundLink(session, swarm, mission, asyncio.get_running_loop(), codec=codec)
     link.start(heartbeat_hz=None)
     try:
         deadline = time.monotonic() + timeout

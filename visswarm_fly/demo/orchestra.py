@@ -3,6 +3,11 @@
 Ports: MAVLink vehicle i sends to 127.0.0.1:M+i and listens on M+40+i (M = 14540 when
 free, else a free block in 41000-48999); Zenoh uses the loopback layout of
 `fadar.session` on a free TCP block Z..Z+N (ground station Z, agent k Z+k).
+
+Secure by default: the demo makes a fresh key directory `<run dir>/keys/` (swarm CA,
+`ground`, `agent-<k>`) and runs every node with `--keys` on it: TLS with mutual
+authentication on tls/127.0.0.1:Z+k, the swarm's access control, signed messages.
+`--insecure` runs them all without (plain tcp/, loud warnings in every log).
 """
 
 from __future__ import annotations
@@ -19,6 +24,7 @@ from typing import Any
 
 from visswarm_fly.demo.processes import Child, ProcessGroup
 from visswarm_fly.demo.scaled import scaled_mission_text
+from visswarm_fly.fadar.codec import INSECURE_WARNING
 from visswarm_fly.fadar.session import loopback_settings
 from visswarm_fly.mission.loader import load_mission
 
@@ -66,10 +72,30 @@ def zenoh_base(count: int, avoid: range) -> int:
     raise RuntimeError("no free TCP ports for Zenoh")
 
 
-def _zenoh_args(base: int, me: int, agents: int) -> list[str]:
+def _zenoh_args(base: int, me: int, agents: int, keys: Path | None = None) -> list[str]:
+    """A node's Zenoh arguments in the loopback layout; with `keys`, `--keys` and tls/
+    endpoints, else `--insecure` and tcp/."""
     settings = loopback_settings(base, me, agents)
-    args = [arg for ep in settings.listen for arg in ("--zenoh-listen", ep)]
-    return args + [arg for ep in settings.connect for arg in ("--zenoh-connect", ep)]
+    proto = "tls/" if keys is not None else "tcp/"
+
+    def ep(endpoint: str) -> str:
+        return proto + endpoint.partition("/")[2]
+
+    args = [arg for e in settings.listen for arg in ("--zenoh-listen", ep(e))]
+    args += [arg for e in settings.connect for arg in ("--zenoh-connect", ep(e))]
+    return args + (["--keys", str(keys)] if keys is not None else ["--insecure"])
+
+
+def make_demo_keys(out: Path, agents: int) -> Path:
+    """A fresh key directory `<out>/keys/` for the ground station and agents 1..agents
+    (CA, certificates for 127.0.0.1 and localhost, valid 30 days); its path."""
+    import datetime as dt
+
+    from visswarm_fly.security.keydir import DEFAULT_HOSTS, init_keydir
+
+    path = out / "keys"
+    init_keydir(path, range(1, agents + 1), DEFAULT_HOSTS, dt.datetime.now(dt.UTC), 30)
+    return path
 
 
 class _Tail:
@@ -101,10 +127,18 @@ def verdict(summary: dict[str, Any]) -> tuple[bool, list[str]]:
     return not problems, problems
 
 
-def run_demo(mission_path: Path, agents: int, out: Path | None, timeout: float, swarm: str) -> int:
+def run_demo(
+    mission_path: Path,
+    agents: int,
+    out: Path | None,
+    timeout: float,
+    swarm: str,
+    insecure: bool = False,
+) -> int:
     tty = sys.stdout.isatty()
     out = out or Path("runs") / f"demo-{time.strftime('%Y%m%d-%H%M%S')}"
     out.mkdir(parents=True, exist_ok=True)
+    keys = None if insecure else make_demo_keys(out, agents)
     mission_file = out / "mission.yaml"
     mission_file.write_text(scaled_mission_text(mission_path, agents), encoding="utf-8")
     load_mission(mission_file)  # the scaled file must load (InputError: exit 2)
@@ -118,12 +152,17 @@ def run_demo(mission_path: Path, agents: int, out: Path | None, timeout: float, 
         interrupts[0] += 1
 
     previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
-    if tty:
-        print(
-            f"demo: {agents} SITL vehicles on UDP {mav}+i, Zenoh tcp/127.0.0.1:{zen}+k, "
-            f"run directory {out}",
-            flush=True,
-        )
+    if insecure:
+        print(f"demo: {INSECURE_WARNING}", file=sys.stderr, flush=True)
+    network = (
+        f"Zenoh base port {zen}: ground station tls/127.0.0.1:{zen}, agent k on {zen}+k"
+        f" (TLS, access control, signed messages; keys in {keys})"
+        if keys is not None
+        else f"Zenoh base port {zen}: ground station tcp/127.0.0.1:{zen}, agent k on {zen}+k"
+        " (INSECURE: no TLS, no access control, no signatures)"
+    )
+    print(f"demo: {agents} SITL vehicles on UDP {mav}+i; {network}; run directory {out}",
+          flush=True)  # fmt: skip
     started = time.monotonic()
     ground: Child | None = None
     ground_code: int | None = None
@@ -143,7 +182,7 @@ def run_demo(mission_path: Path, agents: int, out: Path | None, timeout: float, 
                     swarm,
                     "--log-dir",
                     str(logs / f"agent-{k}"),
-                    *_zenoh_args(zen, k, agents),
+                    *_zenoh_args(zen, k, agents, keys),
                 ],
             )
         ground = group.start(
@@ -158,7 +197,7 @@ def run_demo(mission_path: Path, agents: int, out: Path | None, timeout: float, 
                 swarm,
                 "--ready-timeout",
                 "90",
-                *_zenoh_args(zen, 0, agents),
+                *_zenoh_args(zen, 0, agents, keys),
             ],
         )
         ground_code, asked_to_land = _watch(group, ground, started, timeout, interrupts, tty, out)
@@ -168,7 +207,7 @@ def run_demo(mission_path: Path, agents: int, out: Path | None, timeout: float, 
             from visswarm_fly.demo.landing_watch import wait_until_down
 
             landed_after = wait_until_down(
-                mission_file, zen, swarm, 60.0, lambda: interrupts[0] >= 2
+                mission_file, zen, swarm, 60.0, lambda: interrupts[0] >= 2, keys
             )
     finally:
         group.stop_all()

@@ -43,6 +43,7 @@ class Opened:
 
 class Codec(Protocol):
     secure: bool
+    own_origin: bytes  # the origin of what this node seals (b"": plain, unknown)
 
     def seal(self, payload: bytes, stamp: float, key: str) -> bytes:
         """The bytes to put on `key` for `payload` (`stamp`: its unix time, s)."""
@@ -57,6 +58,7 @@ class PlainCodec:
     """Payloads as they are: no signature, no origin (`--insecure`)."""
 
     secure = False
+    own_origin = b""
 
     def seal(self, payload: bytes, stamp: float, key: str) -> bytes:
         return payload
@@ -75,6 +77,7 @@ class SignedCodec:
 
     def __init__(self, node: SecureNode) -> None:
         self.node = node
+        self.own_origin = node.name.encode("ascii") + node.sealer.boot_id
 
     def seal(self, payload: bytes, stamp: float, key: str) -> bytes:
         return self.node.sealer.seal(payload, stamp, key)

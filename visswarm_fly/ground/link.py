@@ -197,7 +197,10 @@ class GroundLink:
     def _on_command(self, key: str, data: bytes) -> None:
         """Another process's command (a one-shot `mission land`, another ground station)."""
         try:
-            command = decode_command(self.codec.open(key, data, time.time()).payload)
+            opened = self.codec.open(key, data, time.time())
+            if opened.origin and opened.origin == self.codec.own_origin:
+                raise MessageError("replayed", "our own boot's command, put by another process")
+            command = decode_command(opened.payload)
         except MessageError as error:
             self.dropped[f"cmd_{error.reason}"] += 1
             return

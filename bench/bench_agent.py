@@ -1,6 +1,6 @@
 """Onboard agents at scale: N agent processes + N SITL stub vehicles on this machine.
 
-    .venv/bin/python bench/bench_agent.py [--agents 10] [--fly 20]
+    .venv/bin/python bench/bench_agent.py [--agents 10] [--fly 20] [--secure]
 
 Takes every agent off, switches the swarm on, gives everyone a shared target (so the
 swarm moves), flies `--fly` seconds, lands, stops the agents and reads each agent's
@@ -8,7 +8,8 @@ run-log summary. Prints per agent and overall: control-loop period and jitter
 (|period - 1/30 s|) p50/p99, missed deadlines (an iteration starting more than half a
 period late), age of the neighbour poses when the controller used them (p50/p99), and the
 CPU each agent process used while swarming (% of one core). Targets (issue 5): missed
-deadlines < 1 %, neighbour age p99 < 150 ms.
+deadlines < 1 %, neighbour age p99 < 150 ms. `--secure`: every node with keys made
+for the run (TLS, access control, signed messages); default `--insecure` agents.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # for tests.ports
 
 from tests.ports import free_port_block
 from visswarm_fly.fadar import keys
+from visswarm_fly.fadar.codec import PLAIN, Codec, SignedCodec
 from visswarm_fly.fadar.messages import Command, MessageError, Status, decode_status, encode_command
 from visswarm_fly.fadar.session import ZenohSettings, open_session
 from visswarm_fly.sitl import Fleet
@@ -52,11 +54,18 @@ def cpu_seconds(pid: int) -> float:
 class Ground:
     """Commands out, statuses in, heartbeat at 2 Hz."""
 
-    def __init__(self, zen: int, n: int) -> None:
-        self.session = open_session(ZenohSettings(
+    def __init__(self, zen: int, n: int, keys_dir: Path | None = None) -> None:
+        settings = ZenohSettings(
             listen=(f"tcp/127.0.0.1:{zen}",),
             connect=tuple(f"tcp/127.0.0.1:{zen + k}" for k in range(1, n + 1)),
-        ))  # fmt: skip
+        )
+        self.codec: Codec = PLAIN
+        if keys_dir is not None:
+            from visswarm_fly.security.node import load_node
+
+            node = load_node(keys_dir, "ground", SWARM)
+            settings, self.codec = node.zenoh_settings(settings), SignedCodec(node)
+        self.session = open_session(settings)
         self.statuses: dict[int, Status] = {}
         self.lock = threading.Lock()
         self.seq = int(time.time() * 1000)
@@ -66,11 +75,13 @@ class Ground:
         self.beat.start()
 
     def _on_status(self, sample: Any) -> None:
-        try:
-            status = decode_status(sample.payload.to_bytes())
-        except MessageError:
-            return
         with self.lock:
+            try:
+                opened = self.codec.open(str(sample.key_expr), sample.payload.to_bytes(),
+                                         time.time())
+                status = decode_status(opened.payload)
+            except MessageError:
+                return
             self.statuses[status.id] = status
 
     def _beat(self) -> None:
@@ -84,7 +95,8 @@ class Ground:
             self.seq += 1
             command = Command(seq=self.seq, stamp=time.time(), sender="bench", target="all",
                               kind=kind, **fields)  # type: ignore[arg-type]
-            self.session.put(keys.cmd_key(SWARM, "all"), encode_command(command))
+            key = keys.cmd_key(SWARM, "all")
+            self.session.put(key, self.codec.seal(encode_command(command), command.stamp, key))
 
     def wait_all(self, n: int, state: str, timeout: float) -> bool:
         end = time.monotonic() + timeout
@@ -109,9 +121,19 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--agents", type=int, default=10)
     parser.add_argument("--fly", type=float, default=20.0, help="seconds of swarming measured")
+    parser.add_argument("--secure", action="store_true", help="TLS, access control, signatures")
     args = parser.parse_args()
     n = args.agents
     work = Path(tempfile.mkdtemp(prefix="bench-agent-"))
+    keys_dir = None
+    if args.secure:
+        import datetime as dt
+
+        from visswarm_fly.security.keydir import DEFAULT_HOSTS, init_keydir
+
+        keys_dir = work / "keys"
+        init_keydir(keys_dir, range(1, n + 1), DEFAULT_HOSTS, dt.datetime.now(dt.UTC), 2)
+    security = ["--keys", str(keys_dir)] if keys_dir is not None else ["--insecure"]
     mission = work / "mission.yaml"
     mission.write_text(yaml.safe_dump({
         "name": "bench-agent",
@@ -122,19 +144,20 @@ def main() -> int:
     mav, zen = free_block(40 + n + 1), free_block(n + 2)
     procs: list[subprocess.Popen[bytes]] = []
     with Fleet(count=n, base_port=mav) as fleet:
-        ground = Ground(zen, n)
+        ground = Ground(zen, n, keys_dir)
         try:
             for k in range(1, n + 1):
                 cmd = [sys.executable, "-m", "visswarm_fly.cli", "agent", "--id", str(k),
                        "--connect", f"udpin://127.0.0.1:{mav + k - 1}", "--swarm", SWARM,
                        "--mission", str(mission), "--log-dir", str(work),
-                       "--zenoh-listen", f"tcp/127.0.0.1:{zen + k}"]  # fmt: skip
+                       "--zenoh-listen", f"tcp/127.0.0.1:{zen + k}", *security]  # fmt: skip
                 for j in range(n + 1):
                     if j != k:
                         cmd += ["--zenoh-connect", f"tcp/127.0.0.1:{zen + j}"]
                 procs.append(subprocess.Popen(cmd, stdout=subprocess.DEVNULL,
                                               stderr=(work / f"agent-{k}.err").open("wb")))
-            print(f"{n} agents + {n} SITL vehicles, logs in {work}")
+            mode = "secured" if keys_dir is not None else "insecure"
+            print(f"{n} agents ({mode}) + {n} SITL vehicles, logs in {work}")
             if not ground.wait_all(n, "idle", 120.0):
                 return 1
             ground.send("takeoff", altitude=5.0)

@@ -1,4 +1,5 @@
-"""Integration: a second agent launched with an id already flying is refused (exit 2)."""
+"""Integration: a second agent launched with an id already flying is refused (exit 2);
+secured, like a real flight (both hold agent-1's certificate: the liveliness token is its own)."""
 
 from __future__ import annotations
 
@@ -12,10 +13,11 @@ from tests.agent.harness import AgentProcess, free_block, write_mission
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(60)]
 
 
-def test_second_agent_with_same_id_is_refused(tmp_path: Path) -> None:
+def test_second_agent_with_same_id_is_refused(tmp_path: Path, swarm_keys: Path) -> None:
     mav, zen = free_block(48), free_block(4)
     mission = write_mission(tmp_path / "m.yaml", 2)
-    first = AgentProcess(1, mav, zen, 2, mission, tmp_path)  # waits for its (absent) vehicle
+    # waits for its (absent) vehicle
+    first = AgentProcess(1, mav, zen, 2, mission, tmp_path, keys_dir=swarm_keys)
     try:
         end = time.monotonic() + 20.0
         while not any('"connecting"' in p.read_text() for p in tmp_path.glob("agent-1-*.jsonl")):
@@ -24,7 +26,7 @@ def test_second_agent_with_same_id_is_refused(tmp_path: Path) -> None:
         log_dir = tmp_path / "second"
         log_dir.mkdir()
         # The second one listens where agent 2 would, so the two meet on loopback.
-        second = AgentProcess(1, mav + 1, zen + 1, 2, mission, log_dir)
+        second = AgentProcess(1, mav + 1, zen + 1, 2, mission, log_dir, keys_dir=swarm_keys)
         code = second.proc.wait(30.0)
         second.stop()
         assert code == 2

@@ -1,4 +1,5 @@
-"""Integration: an agent started without --mission takes the mission the ground hands out."""
+"""Integration: an agent started without --mission takes the mission the ground hands out
+(secured: the hand-out is signed with the ground key, the agent runs with --keys)."""
 
 from __future__ import annotations
 
@@ -14,12 +15,12 @@ from visswarm_fly.sitl import Fleet
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(90)]
 
 
-def test_agent_takes_the_handed_out_mission(tmp_path: Path) -> None:
+def test_agent_takes_the_handed_out_mission(tmp_path: Path, swarm_keys: Path) -> None:
     mav, zen = free_block(48), free_block(4)
     path = write_mission(tmp_path / "m.yaml", 1, observation={"noise_std": 0.01})
     expected = load_mission(path).settings_hash(1)
     with Fleet(count=1, base_port=mav):
-        ground = GroundLink(zen, 1)
+        ground = GroundLink(zen, 1, keys_dir=swarm_keys)
         stop = threading.Event()
 
         def hand_out() -> None:  # re-sent at 1 Hz, as the ground station does
@@ -29,7 +30,8 @@ def test_agent_takes_the_handed_out_mission(tmp_path: Path) -> None:
         sender = threading.Thread(target=hand_out, daemon=True)
         sender.start()
         try:
-            with agents_running([AgentProcess(1, mav, zen, 1, None, tmp_path)]):
+            agent = AgentProcess(1, mav, zen, 1, None, tmp_path, keys_dir=swarm_keys)
+            with agents_running([agent]):
                 s = ground.wait_for(1, lambda s: s.state == "idle", 40.0, "idle with a mission")
                 assert s.settings_hash == expected
                 assert list(tmp_path.glob("mission-*.yaml"))  # kept next to the run log

@@ -25,5 +25,5 @@ def nobody_seen(what: str, swarm: str, settings: ZenohSettings) -> str:
     return (
         f"{what} on {network_used(swarm, settings)}; check that the agents run with "
         f"--swarm {swarm} and that their --zenoh-listen/--zenoh-connect endpoints reach these "
-        "(address, port, firewall)"
+        "(address, port, firewall), with keys of the same swarm CA (--keys) or all --insecure"
     )

@@ -240,8 +240,10 @@ def secure_settings(
     listen = check_endpoints([_tls(e) for e in settings.listen], "listen")
     connect = check_endpoints([_tls(e) for e in settings.connect], "connect")
     sections = secure_sections(keydir, node, swarm, verify_names, now)
-    # always say where to listen: Zenoh's default (tcp/[::]:0 for a peer) is not TLS
-    sections["listen/endpoints"] = list(listen)
+    # always say where to listen: Zenoh's default (tcp/[::]:0 for a peer) is not TLS;
+    # but a config file's own listen endpoints (they must be tls/) are kept
+    if listen or not settings.config_file:
+        sections["listen/endpoints"] = list(listen)
     overrides = tuple((key, json.dumps(value)) for key, value in sections.items())
     return dataclasses.replace(
         settings,

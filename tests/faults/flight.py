@@ -272,29 +272,13 @@ def closest_pairs(rows: list[tuple[float, int, float, float, float]],
     return closest, sorted(below)
 
 
-# Tracebacks that are known bugs being fixed elsewhere, tolerated ONLY after the flight is
-# over: (log file, text that must be in the traceback, text that must come before it in the
-# log). Remove an entry once its fix is merged.
-KNOWN_LATE_TRACEBACKS = (
-    # ground station: a pose arrives after the run directory's writer was closed
-    # (ground/station.py `_record` after `RunWriter.close`); fixed by the ground's flight record
-    ("ground.log", "ValueError: write to closed file", "landing: done"),
-)
-
-
 def _traceback(log: Path, ground_log: str) -> str | None:
-    """The first traceback of `log` that is not a known late one (None: no traceback)."""
+    """The first traceback of `log` (None: no traceback). No traceback is tolerated."""
     text = log.read_text(errors="replace")
-    for block in text.split("Traceback (most recent call last):")[1:]:
-        tail = block[:1500]
-        known = any(
-            log.name == name and sign in block.split("\nTraceback")[0]
-            and after in ground_log
-            for name, sign, after in KNOWN_LATE_TRACEBACKS
-        )
-        if not known:
-            return "Traceback (most recent call last):" + tail
-    return None
+    marker = "Traceback (most recent call last):"
+    if marker not in text:
+        return None
+    return marker + text.split(marker, 1)[1][:1500]
 
 
 # ---------------------------------------------------------------------------- the flight
@@ -348,7 +332,9 @@ class FaultFlight:
         return f"tcp/127.0.0.1:{self.zen + k}"
 
     def _zenoh_args(self, me: int) -> list[str]:
-        args = ["--zenoh-config", str(self.zenoh_config),
+        # Insecure on purpose: these tests are about faults, not security (tests/security
+        # flies secured), and a raw observer / junk publisher must reach the decoders.
+        args = ["--insecure", "--zenoh-config", str(self.zenoh_config),
                 "--zenoh-listen", f"tcp/127.0.0.1:{self.zen + me}"]
         for k in range(self.n + 1):
             if k != me:

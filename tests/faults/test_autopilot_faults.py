@@ -42,7 +42,8 @@ def resume(flight: FaultFlight, agent_id: int) -> subprocess.CompletedProcess[st
                for a in ("--zenoh-connect", f"tcp/127.0.0.1:{flight.zen + k}")]  # fmt: skip
     return subprocess.run(
         [sys.executable, "-m", "visswarm_fly.cli", "mission", "resume", str(agent_id),
-         "--swarm", SWARM, "--wait", "5", "--zenoh-config", str(flight.zenoh_config), *connect],
+         "--swarm", SWARM, "--wait", "5", "--insecure",
+         "--zenoh-config", str(flight.zenoh_config), *connect],
         capture_output=True, text=True, timeout=60,
     )  # fmt: skip
 

@@ -66,8 +66,12 @@ def fault_mission(agents: int, name: str, **flight: float) -> dict[str, Any]:
         "controller": {"response": "planar", "s_att": 3.0, "s_vis": 10.0, "drag": 0.75,
                        "target": {"kp": 0.2, "ki": 0.0, "kd": 0.9, "max": 1.0}},
         "sim": {"duration": 40.0},
+        # stall_timeout 1 s and pose_timeout 1 s: two flights share two cores here, and a
+        # scheduling gap of a few tenths of a second is the machine, not the fault under test
+        # (the stalled loop and the stale own position have their own tests).
         "flight": {"takeoff_altitude": 5.0, "max_speed": 2.0, "max_accel": 2.0,
-                   "ground_hold_after": 5.0, "ground_land_after": 10.0, **flight},
+                   "ground_hold_after": 5.0, "ground_land_after": 10.0,
+                   "stall_timeout": 1.0, "pose_timeout": 1.0, **flight},
         "steps": [
             {"at": 8.0, "name": "target",
              "target": {"agents": "all", "position": [SPACING * (agents - 1) / 2, 12.0, 5.0]}},

@@ -1,7 +1,7 @@
 """Fault flights side by side: each test names a `FaultCase`; the session flies them all.
 
 Real-time flights mostly wait, so `FlightPool` flies up to `VISSWARM_FAULT_FLIGHTS`
-(default 3) of them at once, each on its own free ports and in its own directory, and
+(default 2: two cores, seven processes a flight) of them at once, each on its own free ports and in its own directory, and
 each test waits for its own result. A case = a `FlightPlan` (how the flight is set up)
 and an `inject` function, called once the swarm is on, that puts the fault in, watches
 the reaction and returns what it saw; the test then asserts on that and on the
@@ -74,7 +74,7 @@ class FlightPool:
 
     def __init__(self, root: Path, workers: int | None = None) -> None:
         self.root = root
-        workers = workers or int(os.environ.get("VISSWARM_FAULT_FLIGHTS", "3"))
+        workers = workers or int(os.environ.get("VISSWARM_FAULT_FLIGHTS", "2"))
         self._pool = ThreadPoolExecutor(max_workers=max(1, workers),
                                         thread_name_prefix="fault-flight")
         self._futures: dict[str, Future[FaultResult]] = {}

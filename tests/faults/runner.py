@@ -3,9 +3,9 @@
 Real-time flights mostly wait, so `FlightPool` flies up to `VISSWARM_FAULT_FLIGHTS`
 (default 2: two cores, seven processes a flight) of them at once, each on its own free
 ports and in its own directory, and each test waits for its own result. A case = a
-`FlightPlan` (how the flight is set up) and an `inject` function, called once the swarm is on, that puts the fault in, watches
-the reaction and returns what it saw; the test then asserts on that and on the
-`FlightReport` every fault flight gets.
+`FlightPlan` (how the flight is set up) and an `inject` function, called once the swarm
+is on, that puts the fault in, watches the reaction and returns what it saw; the test
+then asserts on that and on the `FlightReport` every fault flight gets.
 """
 
 from __future__ import annotations

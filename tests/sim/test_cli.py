@@ -80,7 +80,10 @@ def test_run_directory_has_exactly_the_contracted_outputs(
     summary = json.loads((out / "summary.json").read_text())
     assert set(summary) >= SUMMARY_KEYS
     assert summary["agents"] == 4 and summary["duration"] == 2.0 and summary["seed"] == 3
-    assert summary["steps_fired"] == [{"index": 0, "time": 0.5, "how": "at"}]
+    assert summary["steps_fired"] == [{
+        "index": 0, "time": 0.5, "how": "at",
+        "target": {"agents": [1, 2, 3, 4], "position": [5.0, 0.0, 10.0]},
+    }]  # fmt: skip
     metrics = np.loadtxt(out / "metrics.csv", delimiter=",", skiprows=1)
     np.testing.assert_allclose(summary["final_com"], metrics[-1, 8:11], atol=1e-4)
     assert summary["min_dmin"] == pytest.approx(metrics[:, 1].min(), abs=1e-4)

@@ -337,7 +337,7 @@ class MissionStation:
         label = step.name or type(step.action).__name__
         self.say(f"t {t:6.1f} s  step {step.index} ({how}): {label}")
         if self.writer is not None:
-            self.writer.mark_step(t, step.index, how, step.name)
+            self.writer.mark_step(t, step.index, how, step.name, action=step.action)
         for send in plan.sends_for(step.action, self.airborne()):
             self.link.send_to(send.kind, send.agents, **send.fields)
 

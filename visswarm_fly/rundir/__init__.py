@@ -6,8 +6,9 @@ Written by `visswarm-fly sim`, `demo` and `mission run`; read back by `visswarm-
       trajectory.csv   t,id,x,y,z,vx,vy,vz          (s, -, m local ENU, m/s)
       metrics.csv      t,dmin,davgmin,polarization,vx,vy,vz,speed,com_x,com_y,com_z
       summary.json     mission, agents, duration, min_dmin, mean_davgmin, pairs_below_3m,
-                       steps_fired [{index, time, how, name}], final_com (centre of mass
-                       of every agent's last known position, landed ones too), version, ...
+                       steps_fired [{index, time, how, name, target|release}], final_com
+                       (centre of mass of every agent's last known position, landed ones
+                       too), version, ...
       metrics.png      distances (3 m safety line), polarization, swarm speed; fired steps
       trajectory.png   top view of every path, a marker every 5 s
 
@@ -19,7 +20,7 @@ The API (small and stable; the ground station records real flights with it):
     writer.add_metrics(t, positions, velocities, ids=None) # one metrics row -> SwarmMetrics
                                             # (candidates=...: a range pre-filter to reuse)
     writer.record(t, ids, positions, velocities)           # both of the above
-    writer.mark_step(t, index, how, name="")               # a fired mission step
+    writer.mark_step(t, index, how, name="", action=None) # a fired mission step
     summary = writer.close(extra={...})                    # summary.json + plots
 
 `how` is "at", "after", "condition" or "timeout". Rows are streamed to disk as they come

@@ -2,50 +2,111 @@
 
 - `metrics.png`: three panels over time, like the figures of the model's papers: the
   distances d_min and d_avgmin with the 3 m safety line, the polarization, and the swarm
-  speed; every fired mission step is a dotted vertical line, labelled with its index.
+  speed; every fired mission step is a dotted vertical line through all panels, named
+  ("index: name") in a strip above them; labels that would overlap are put on further rows.
 - `trajectory.png`: top view (x east, y north, m) of every agent's path, a dot every 5 s,
-  a circle at the start and a cross at the end.
+  a circle at the start and a cross at the end (drawn over every path). Leaders (agents
+  given a target by a step) are thick warm lines, followers thin cool ones; every target
+  position is a star with its step's index; agent ids are written at the track ends (up to
+  ID_LABELS_UP_TO agents; a bigger swarm is told apart only by the leader/follower legend).
 """
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from visswarm_fly.rundir.reading import read_summary, read_table
 from visswarm_fly.rundir.writer import METRICS_COLUMNS, SAFETY_DISTANCE, TRAJECTORY_COLUMNS
 
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+    from matplotlib.text import Text
+
 MARKER_EVERY = 5.0  # s between the dots on trajectory.png
+ID_LABELS_UP_TO = 60  # agents; more and the ids at the track ends would be a blot
+STEP_LABEL_GID = "step-label"  # gid of the step names on metrics.png (tests find them by it)
+AGENT_ID_GID = "agent-id"  # gid of the ids at the track ends on trajectory.png
 _MAX_LINE_POINTS = 2000  # per agent path; denser paths are thinned before drawing
+_STEP_ROWS = 3  # rows of the step strip before labels start to share a row
 # zlib level 1: a third faster to write than the default 6, files ~30% larger (~70 kB).
 _PNG = {"compress_level": 1}
 
 
 def _steps(run_dir: Path) -> list[dict[str, Any]]:
     steps: list[dict[str, Any]] = read_summary(run_dir).get("steps_fired", [])
-    return steps
+    return sorted(steps, key=lambda s: float(s["time"]))
 
 
 def _title(run_dir: Path) -> str:
     return str(read_summary(run_dir).get("mission", run_dir.name))
 
 
-def draw_metrics(run_dir: Path, out: Path | None = None) -> Path:
-    """metrics.png of `run_dir` from its metrics.csv (and steps from summary.json)."""
+def _step_label(step: dict[str, Any]) -> str:
+    name = step.get("name") or step.get("how") or ""
+    return f"{step.get('index', '?')}: {name}" if name else str(step.get("index", "?"))
+
+
+def _pyplot() -> Any:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    return plt
+
+
+def _place_step_labels(fig: Figure, strip: Axes, steps: list[dict[str, Any]]) -> list[Text]:
+    """Name each step at its time in `strip`; a label goes on the first row where it
+    overlaps no label already placed (measured by the renderer), the least crowded row
+    when every row is taken. Rows run top to bottom; a label near the right edge is
+    right-aligned at its line so it stays inside the figure."""
+    renderer = fig.canvas.get_renderer()  # type: ignore[attr-defined]
+    x_min, x_max = strip.get_xlim()
+    rows: list[list[Any]] = [[] for _ in range(_STEP_ROWS)]
+    placed: list[Text] = []
+    pad = 3.0  # px between neighbours in a row
+    for step in steps:
+        x = float(step["time"])
+        right = x > x_min + 0.8 * (x_max - x_min)
+        text = strip.text(
+            x, 0.0, _step_label(step), ha="right" if right else "left", va="center",
+            fontsize=7, color="0.15", gid=STEP_LABEL_GID, clip_on=False,
+        )  # fmt: skip
+        best, best_overlaps = 0, math.inf
+        for r in range(_STEP_ROWS):
+            text.set_y(_STEP_ROWS - r - 0.5)
+            box = text.get_window_extent(renderer).expanded(1.0, 1.0)
+            overlaps = sum(
+                box.x0 - pad < other.x1 and other.x0 < box.x1 + pad for other in rows[r]
+            )
+            if overlaps < best_overlaps:
+                best, best_overlaps = r, overlaps
+            if overlaps == 0:
+                break
+        text.set_y(_STEP_ROWS - best - 0.5)
+        rows[best].append(text.get_window_extent(renderer))
+        placed.append(text)
+    return placed
+
+
+def metrics_figure(run_dir: Path) -> Figure:
+    """The figure of metrics.png (not saved; the caller closes it)."""
+    plt = _pyplot()
     run_dir = Path(run_dir)
     m = read_table(run_dir / "metrics.csv", METRICS_COLUMNS)
+    steps = _steps(run_dir)
     t = m[:, 0]
     # Fixed margins: constrained_layout would cost as much as drawing the figure.
-    fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
+    fig, axes = plt.subplots(
+        4, 1, figsize=(8, 7.6), sharex=True, gridspec_kw={"height_ratios": [0.34, 1, 1, 1]}
+    )
     fig.subplots_adjust(left=0.09, right=0.98, bottom=0.07, top=0.95, hspace=0.08)
-    ax_d, ax_p, ax_s = axes
+    strip, ax_d, ax_p, ax_s = axes
     ax_d.plot(t, m[:, 1], color="tab:red", lw=1.2, label="$d_{min}$")
     ax_d.plot(t, m[:, 2], color="tab:blue", lw=1.2, label="$d_{avgmin}$")
     ax_d.axhline(SAFETY_DISTANCE, color="k", ls="--", lw=1.0, label="safety 3 m")
@@ -59,76 +120,153 @@ def draw_metrics(run_dir: Path, out: Path | None = None) -> Path:
     ax_s.set_ylabel("swarm speed [m/s]")
     ax_s.set_ylim(bottom=0.0)
     ax_s.set_xlabel("time [s]")
-    for step in _steps(run_dir):
-        x = float(step.get("time", 0.0))
+    if t.size:
+        ax_s.set_xlim(float(t[0]), float(t[-1]) if t[-1] > t[0] else float(t[0]) + 1.0)
+    strip.set_ylim(0.0, _STEP_ROWS)
+    strip.set_yticks([])
+    strip.tick_params(axis="x", length=0)
+    for side in ("left", "right", "top"):
+        strip.spines[side].set_visible(False)
+    strip.set_ylabel("steps", fontsize=8, rotation=0, ha="right", va="center")
+    for step in steps:
         for ax in axes:
-            ax.axvline(x, color="0.4", ls=":", lw=1.0)
-        ax_d.annotate(
-            str(step.get("index", "")),
-            (x, 1.0),
-            xycoords=("data", "axes fraction"),
-            xytext=(2, -10),
-            textcoords="offset points",
-            fontsize=7,
-            color="0.3",
-        )
-    for ax in axes:
+            ax.axvline(float(step["time"]), color="0.4", ls=":", lw=1.0)
+    _place_step_labels(fig, strip, steps)
+    for ax in axes[1:]:
         ax.grid(alpha=0.3)
     fig.suptitle(f"{_title(run_dir)}: swarm metrics", fontsize=10)
+    return fig
+
+
+def draw_metrics(run_dir: Path, out: Path | None = None) -> Path:
+    """metrics.png of `run_dir` from its metrics.csv (and steps from summary.json)."""
+    run_dir = Path(run_dir)
+    fig = metrics_figure(run_dir)
     path = Path(out) if out else run_dir / "metrics.png"
     fig.savefig(path, dpi=90, pil_kwargs=_PNG)
-    plt.close(fig)
+    _pyplot().close(fig)
     return path
 
 
-def draw_trajectory(run_dir: Path, out: Path | None = None) -> Path:
-    """trajectory.png of `run_dir`: top view of every path from trajectory.csv."""
-    import matplotlib
+def _targets(steps: list[dict[str, Any]]) -> tuple[set[int], list[tuple[str, list[float]]]]:
+    """The ids of every agent a step gave a target (the leaders), and each target
+    position with its step's index. Malformed entries (a hand-edited summary) are skipped."""
+    leaders: set[int] = set()
+    positions: list[tuple[str, list[float]]] = []
+    for step in steps:
+        target = step.get("target")
+        if not isinstance(target, dict):
+            continue
+        agents = target.get("agents")
+        if isinstance(agents, list):
+            leaders.update(int(a) for a in agents if isinstance(a, int))
+        pos = target.get("position")
+        if (
+            isinstance(pos, list) and len(pos) == 3
+            and all(isinstance(v, int | float) and math.isfinite(v) for v in pos)
+        ):  # fmt: skip
+            positions.append((str(step.get("index", "?")), [float(v) for v in pos]))
+    return leaders, positions
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+
+def trajectory_figure(run_dir: Path) -> Figure:
+    """The figure of trajectory.png (not saved; the caller closes it)."""
+    plt = _pyplot()
     from matplotlib.collections import LineCollection
+    from matplotlib.lines import Line2D
 
     run_dir = Path(run_dir)
     data = read_table(run_dir / "trajectory.csv", TRAJECTORY_COLUMNS)
+    leaders, targets = _targets(_steps(run_dir))
     fig, ax = plt.subplots(figsize=(7, 7))
     fig.subplots_adjust(left=0.1, right=0.97, bottom=0.08, top=0.95)
     # Group rows by id once (stable sort keeps each agent's rows in time order).
     data = data[np.argsort(data[:, 1], kind="stable")]
     ids, firsts = np.unique(data[:, 1], return_index=True)
-    cmap = plt.get_cmap("viridis")
     paths = np.split(data, firsts[1:]) if data.size else []
-    colors = [cmap(k / max(len(ids) - 1, 1)) for k in range(len(paths))]
+    is_leader = [int(i) in leaders for i in ids]
+    n_lead = max(sum(is_leader), 1)
+    n_follow = max(len(ids) - sum(is_leader), 1)
+    warm, cool = plt.get_cmap("autumn"), plt.get_cmap("winter")
+    colors, k_lead, k_follow = [], 0, 0
+    for lead in is_leader:  # leaders red to orange, followers blue to green
+        if lead:
+            colors.append(warm(0.75 * k_lead / max(n_lead - 1, 1)))
+            k_lead += 1
+        else:
+            colors.append(cool(k_follow / max(n_follow - 1, 1)))
+            k_follow += 1
     lines, dots, dot_colors = [], [], []
     for rows, color in zip(paths, colors, strict=True):
         t, xy = rows[:, 0], rows[:, 2:4]
         step = max(1, len(t) // _MAX_LINE_POINTS)
-        lines.append(xy[::step])
+        lines.append(np.vstack([xy[::step], xy[-1:]]))
         marks = np.searchsorted(t, np.arange(t[0], t[-1] + 1e-9, MARKER_EVERY))
         marks = marks[marks < len(t)]
         dots.append(xy[marks])
         dot_colors.extend([color] * len(marks))
     if paths:
         # One collection per kind, not one artist per agent: a 1000-agent run draws in ~1 s.
-        ax.add_collection(LineCollection(lines, colors=colors, linewidths=0.8, alpha=0.8))
+        for lead, width, alpha, z in ((False, 0.6, 0.45, 2.0), (True, 1.8, 0.9, 2.5)):
+            kind = [k for k, is_lead in enumerate(is_leader) if is_lead == lead]
+            if kind:  # followers first and faint, leaders over them
+                ax.add_collection(LineCollection(
+                    [lines[k] for k in kind], colors=[colors[k] for k in kind],
+                    linewidths=width, alpha=alpha, zorder=z,
+                ))  # fmt: skip
         every = np.concatenate(dots)
-        ax.scatter(every[:, 0], every[:, 1], s=4, c=dot_colors, marker=".")
+        ax.scatter(every[:, 0], every[:, 1], s=3, c=dot_colors, marker=".", zorder=3)
         starts = np.array([line[0] for line in lines])
         ends = np.array([p[-1, 2:4] for p in paths])
-        ax.scatter(starts[:, 0], starts[:, 1], s=25, facecolors="none", edgecolors=colors)
-        ax.scatter(ends[:, 0], ends[:, 1], s=25, c=colors, marker="x")
-        ax.autoscale_view()
+        ax.scatter(
+            starts[:, 0], starts[:, 1], s=22, facecolors="none", edgecolors=colors, zorder=4
+        )
+        # Ends over everything (a long run's paths must not bury them), white-rimmed.
+        ax.scatter(ends[:, 0], ends[:, 1], s=60, c="white", marker="x", lw=3.0, zorder=5)
+        ax.scatter(ends[:, 0], ends[:, 1], s=40, c=colors, marker="x", lw=1.5, zorder=6)
+        if len(ids) <= ID_LABELS_UP_TO:
+            for agent, end in zip(ids, ends, strict=True):
+                ax.annotate(
+                    str(int(agent)), (float(end[0]), float(end[1])), xytext=(4, 3),
+                    textcoords="offset points", fontsize=7, zorder=7, gid=AGENT_ID_GID,
+                    color="0.1",
+                )  # fmt: skip
+    for index, (label, pos) in enumerate(targets):
+        ax.scatter([pos[0]], [pos[1]], s=160, marker="*", c="gold", edgecolors="k",
+                   lw=0.8, zorder=8)  # fmt: skip
+        ax.annotate(f"target {label}", (pos[0], pos[1]), xytext=(6, -10 - 8 * (index % 2)),
+                    textcoords="offset points", fontsize=7, zorder=8)  # fmt: skip
+    ax.autoscale_view()
+    n_leaders = sum(is_leader)
+    handles = [
+        Line2D([], [], color=warm(0.0), lw=1.8, label=f"leader ({n_leaders})"),
+        Line2D([], [], color=cool(0.3), lw=0.6, label=f"follower ({len(ids) - n_leaders})"),
+    ][(0 if n_leaders else 1) : (2 if n_leaders < len(ids) else 1)]
+    handles += [
+        Line2D([], [], color="0.3", marker="o", mfc="none", ls="", label="start"),
+        Line2D([], [], color="0.3", marker="x", ls="", label="end (id beside it)"),
+    ]  # fmt: skip
+    if targets:
+        handles.append(Line2D([], [], color="gold", marker="*", mec="k", ms=11, ls="",
+                              label="target (step index)"))  # fmt: skip
+    ax.legend(handles=handles, loc="best", fontsize=7, framealpha=0.85)
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x (east) [m]")
     ax.set_ylabel("y (north) [m]")
     ax.set_title(
-        f"{_title(run_dir)}: paths from above (o start, x end, dots every {MARKER_EVERY:g} s)",
-        fontsize=10,
+        f"{_title(run_dir)}: paths from above (dots every {MARKER_EVERY:g} s)", fontsize=10
     )
     ax.grid(alpha=0.3)
+    return fig
+
+
+def draw_trajectory(run_dir: Path, out: Path | None = None) -> Path:
+    """trajectory.png of `run_dir`: top view of every path from trajectory.csv."""
+    run_dir = Path(run_dir)
+    fig = trajectory_figure(run_dir)
     path = Path(out) if out else run_dir / "trajectory.png"
     fig.savefig(path, dpi=90, pil_kwargs=_PNG)
-    plt.close(fig)
+    _pyplot().close(fig)
     return path
 
 

@@ -156,11 +156,18 @@ class RunWriter:
         self.add_trajectory(t, ids, positions, velocities)
         self.add_metrics(t, positions, velocities, ids=ids)
 
-    def mark_step(self, t: float, index: int, how: str, name: str = "") -> None:
-        """A mission step fired at `t`: `how` is "at", "after", "condition" or "timeout"."""
+    def mark_step(
+        self, t: float, index: int, how: str, name: str = "", action: object = None
+    ) -> None:
+        """A mission step fired at `t`: `how` is "at", "after", "condition" or "timeout".
+
+        `action` (the step's mission action): a target adds `"target": {agents, position
+        or direction}`, a release `"release": {agents}` (trajectory.png marks the leaders
+        and their targets from these)."""
         entry: dict[str, Any] = {"index": int(index), "time": round(float(t), 4), "how": how}
         if name:
             entry["name"] = name
+        entry.update(_action_record(action))
         self._steps.append(entry)
 
     def _note_positions(self, ids: npt.NDArray[np.int64], positions: FloatArray) -> None:
@@ -238,6 +245,22 @@ class RunWriter:
     def __exit__(self, *exc: object) -> None:
         if not self._closed:
             self.close(plots=False)
+
+
+def _action_record(action: object) -> dict[str, Any]:
+    """The summary fields of a step's action that the pictures use (targets, releases)."""
+    from visswarm_fly.mission.schema import ReleaseAction, TargetAction
+
+    if isinstance(action, TargetAction):
+        target: dict[str, Any] = {"agents": list(action.agents)}
+        if action.position is not None:
+            target["position"] = [float(v) for v in action.position]
+        if action.direction is not None:
+            target["direction"] = [float(v) for v in action.direction]
+        return {"target": target}
+    if isinstance(action, ReleaseAction):
+        return {"release": {"agents": list(action.agents)}}
+    return {}
 
 
 def read_summary(run_dir: Path | str) -> dict[str, Any]:

@@ -416,4 +416,6 @@ class Simulation:
 
     def _fire(self, writer: RunWriter, fired: FiredStep) -> None:
         self._apply(fired.step)
-        writer.mark_step(fired.time, fired.step.index, fired.how, fired.step.name)
+        writer.mark_step(
+            fired.time, fired.step.index, fired.how, fired.step.name, action=fired.step.action
+        )

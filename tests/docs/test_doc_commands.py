@@ -1,0 +1,186 @@
+"""Every `visswarm-fly ...` command line of README.md and docs/*.md works as written.
+
+The table COVERAGE says, for each command exactly as the docs print it, how it is checked:
+
+- RUN: run as written (in a fresh directory holding the repository's mission/ and sitl/).
+- SHORT: run with a shortened variant (a `sim` for 2 s instead of minutes, its own
+  `--out`); the variant keeps every argument of the doc's line.
+- PARSE: needs a live swarm, vehicles or the field's hardware (demo, sitl, agent, mission
+  run and the one-shot mission commands): the real parser takes the line (a wrong flag or
+  value exits 2) and `<subcommand> --help` answers; agent and mission lines must name
+  `--keys DIR` or `--insecure`.
+
+A doc that gains a command the table does not cover, or a table row no doc has any more,
+fails the first test: review the new line, then add it to the table.
+"""
+
+from __future__ import annotations
+
+import os
+import shlex
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+from tests.docs.doc_commands import ROOT, all_doc_commands
+from visswarm_fly.cli import build_parser, main
+
+# quickstart.md's $Z, as it defines it
+Z = ("--keys runs/keys --zenoh-connect tls/127.0.0.1:7448 --zenoh-connect tls/127.0.0.1:7449"
+     " --zenoh-connect tls/127.0.0.1:7450")  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Check:
+    how: str  # "run", "short" or "parse"
+    argv: str = ""  # the variant run or parsed ("" = the doc's line itself)
+
+
+RUN, PARSE = Check("run"), Check("parse")
+
+
+def short(argv: str) -> Check:
+    return Check("short", argv)
+
+
+def parse(argv: str) -> Check:
+    return Check("parse", argv)
+
+
+COVERAGE: dict[tuple[str, str], Check] = {
+    ("README.md", "visswarm-fly sim mission/shared-goal.yaml --out runs/shared-goal"):
+        short("sim mission/shared-goal.yaml --out runs/shared-goal --duration 2"),
+    ("README.md", "visswarm-fly plot runs/shared-goal"): RUN,
+    ("README.md", "visswarm-fly observe --neighbour 2 0 0 --neighbour 1 3 2"): RUN,
+    ("docs/agent.md",
+     "visswarm-fly agent --id K --connect URL [--swarm NAME] [--mission MISSION]"):
+        parse("agent --id 1 --connect udpin://0.0.0.0:14540 --swarm s"
+              " --mission mission/demo.yaml --insecure"),
+    ("docs/flight.md", "visswarm-fly agent --id 3 --connect serial:///dev/ttyAMA0:921600 --keys"
+     " /etc/visswarm/keys --zenoh-listen tls/10.0.0.13:7447 --zenoh-connect tls/10.0.0.2:7447"
+     " --zenoh-connect tls/10.0.0.11:7447 --zenoh-connect tls/10.0.0.12:7447"): PARSE,
+    ("docs/flight.md", "visswarm-fly mission run mission/field.yaml --keys keys/ --zenoh-listen"
+     " tls/10.0.0.2:7447 --zenoh-connect tls/10.0.0.11:7447 --zenoh-connect tls/10.0.0.12:7447"
+     " --zenoh-connect tls/10.0.0.13:7447"): PARSE,
+    ("docs/flight.md", "visswarm-fly agent --id 3 --connect serial:///dev/ttyAMA0:921600"
+     " --zenoh-config zenoh-field.json5 --keys /etc/visswarm/keys"): PARSE,
+    ("docs/flight.md",
+     "visswarm-fly mission run mission/field.yaml --zenoh-config zenoh-field.json5 --keys keys/"):
+        PARSE,
+    ("docs/flight.md", "visswarm-fly keys init keys/ --agents 6"): RUN,
+    ("docs/flight.md", "visswarm-fly keys init keys/ --ids 1,2,3 --host 10.0.0.2 --host"
+     " 10.0.0.11 --host 10.0.0.12 --host 10.0.0.13"):
+        short("keys init keys-hosts/ --ids 1,2,3 --host 10.0.0.2 --host 10.0.0.11"
+              " --host 10.0.0.12 --host 10.0.0.13"),  # a second directory: the doc's alternative
+    ("docs/flight.md", "visswarm-fly keys zenoh-config keys/ --node agent-3 --listen"
+     " tls/10.0.0.13:7447 --connect tls/10.0.0.2:7447 --connect tls/10.0.0.11:7447"
+     " --connect tls/10.0.0.12:7447"): RUN,
+    ("docs/flight.md",
+     "visswarm-fly agent --id 3 --connect serial:///dev/ttyAMA0:921600"
+     " --keys /etc/visswarm/keys ..."):
+        parse("agent --id 3 --connect serial:///dev/ttyAMA0:921600 --keys /etc/visswarm/keys"),
+    ("docs/flight.md", "visswarm-fly mission run mission/field.yaml --keys keys/ ..."):
+        parse("mission run mission/field.yaml --keys keys/"),
+    ("docs/flight.md", "visswarm-fly mission land --keys keys/ ..."):
+        parse("mission land --keys keys/"),
+    ("docs/quickstart.md", "visswarm-fly demo"): PARSE,
+    ("docs/quickstart.md", "visswarm-fly demo --agents 3 --out runs/demo-3"): PARSE,
+    ("docs/quickstart.md", "visswarm-fly sim mission/demo.yaml --out runs/sim-demo"):
+        short("sim mission/demo.yaml --out runs/sim-demo --duration 2"),
+    ("docs/quickstart.md", "visswarm-fly keys init runs/keys --agents 3"): RUN,
+    ("docs/quickstart.md", "visswarm-fly sitl --count 3"): PARSE,
+    **{
+        ("docs/quickstart.md", f"visswarm-fly agent --id {k} --connect udpin://0.0.0.0:{14539 + k}"
+         f" --keys runs/keys --zenoh-listen tls/127.0.0.1:{7447 + k} "
+         + " ".join(f"--zenoh-connect tls/127.0.0.1:{p}" for p in (7447, 7448, 7449, 7450)
+                    if p != 7447 + k)
+         + " --log-dir runs/logs"): PARSE
+        for k in (1, 2, 3)
+    },
+    ("docs/quickstart.md", "visswarm-fly mission run demo-3.yaml --out runs/by-hand --keys"
+     " runs/keys --zenoh-listen tls/127.0.0.1:7447 --zenoh-connect tls/127.0.0.1:7448"
+     " --zenoh-connect tls/127.0.0.1:7449 --zenoh-connect tls/127.0.0.1:7450"): PARSE,
+    ("docs/quickstart.md", "visswarm-fly mission status $Z"): PARSE,
+    ("docs/quickstart.md", "visswarm-fly mission target 0 20 10 --agents 1,3 $Z"): PARSE,
+    ("docs/quickstart.md", "visswarm-fly mission release --agents 2 $Z"): PARSE,
+    ("docs/quickstart.md", "visswarm-fly mission land $Z"): PARSE,
+    ("docs/quickstart.md", "visswarm-fly mission abort $Z"): PARSE,
+    ("docs/quickstart.md", "visswarm-fly mission resume 2 $Z"): PARSE,
+    ("docs/simulator.md", "visswarm-fly sim mission/shared-goal.yaml"):
+        short("sim mission/shared-goal.yaml --duration 2"),
+    ("docs/simulator.md", "visswarm-fly sim shared-goal"): short("sim shared-goal --duration 2"),
+    ("docs/simulator.md",
+     "visswarm-fly sim mission/large-swarm.yaml --duration 20 --out /tmp/big"):
+        short("sim mission/large-swarm.yaml --duration 1 --out big"),
+    ("docs/simulator.md", "visswarm-fly sim mission/large-swarm.yaml --agents 100 --seed 3"):
+        short("sim mission/large-swarm.yaml --agents 100 --seed 3 --duration 2"),
+    ("docs/simulator.md", "visswarm-fly plot runs/shared-goal-20261212-230000"):
+        short("plot {latest shared-goal-}"),  # the directory the sim above just wrote
+    ("docs/sitl.md", "visswarm-fly sitl --count 5"): PARSE,
+    ("docs/sitl.md", "visswarm-fly sitl --count 5 --base-port 24000 --fleet sitl/fleet.yaml"):
+        PARSE,
+    ("docs/sitl.md", "visswarm-fly sitl --count 3 --gcs-port 14550"): PARSE,
+    ("docs/sitl.md", "visswarm-fly sitl --tlog-dir runs/tlogs"): PARSE,
+}  # fmt: skip
+
+
+def _argv(doc_line: str, check: Check, cwd: Path) -> list[str]:
+    line = check.argv or doc_line.removeprefix("visswarm-fly ")
+    words = shlex.split(line.replace("$Z", Z))
+    if "{latest" in line:  # "{latest PREFIX}": the newest runs/PREFIX* directory
+        prefix = line.split("{latest ")[1].rstrip("}")
+        newest = max((cwd / "runs").glob(prefix + "*"), key=lambda p: p.stat().st_mtime)
+        words = [w for w in words if not w.startswith("{") and not w.endswith("}")]
+        words.append(str(newest.relative_to(cwd)))
+    return words
+
+
+def test_every_doc_command_is_in_the_table() -> None:
+    in_docs = all_doc_commands()
+    missing = [c for c in in_docs if c not in COVERAGE]
+    assert not missing, f"doc commands the table does not cover (review, then add): {missing}"
+    gone = [c for c in COVERAGE if c not in in_docs]
+    assert not gone, f"table rows no doc has any more: {gone}"
+
+
+def _parse_checks() -> list[tuple[str, str]]:
+    return [key for key, check in COVERAGE.items() if check.how == "parse"]
+
+
+@pytest.mark.parametrize(("doc", "line"), _parse_checks())
+def test_live_command_parses_and_its_help_answers(
+    doc: str, line: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    words = _argv(line, COVERAGE[(doc, line)], tmp_path)
+    build_parser().parse_args(words)  # a wrong flag or value: SystemExit(2), the test fails
+    if words[0] in ("agent", "mission"):
+        assert "--keys" in words or "--insecure" in words, f"{doc}: {line}: no --keys/--insecure"
+    path = words[:2] if words[0] in ("mission", "keys") else words[:1]
+    with pytest.raises(SystemExit) as ended:
+        main([*path, "--help"])
+    assert ended.value.code == 0
+    assert "usage:" in capsys.readouterr().out
+
+
+def test_runnable_doc_commands_work_in_document_order(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """RUN and SHORT lines, one working directory per document, in the document's order
+    (README's `plot` draws what its `sim` wrote)."""
+    by_doc: dict[str, list[tuple[str, Check]]] = {}
+    for (doc, line), check in COVERAGE.items():
+        if check.how in ("run", "short"):
+            by_doc.setdefault(doc, []).append((line, check))
+    for doc, lines in by_doc.items():
+        cwd = tmp_path / doc.replace("/", "_")
+        cwd.mkdir()
+        for name in ("mission", "sitl"):
+            os.symlink(ROOT / name, cwd / name)
+        monkeypatch.chdir(cwd)
+        for line, check in lines:
+            words = _argv(line, check, cwd)
+            status = main(words)
+            out = capsys.readouterr()
+            assert status == 0, f"{doc}: {line} -> {words}: exit {status}\n{out.err}"
+            assert "Traceback" not in out.err, f"{doc}: {line}\n{out.err}"

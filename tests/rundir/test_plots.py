@@ -75,6 +75,26 @@ def test_step_labels_are_named_and_never_overlap(tmp_path: Path) -> None:
         plt.close(fig)
 
 
+def test_many_steps_at_once_get_rows_of_their_own(tmp_path: Path) -> None:
+    run = _run_dir(tmp_path / "run", seconds=2)
+    burst = [{"index": k, "time": 1.0, "how": "after", "name": f"step number {k}"}
+             for k in range(5)]  # fmt: skip
+    (run / "summary.json").write_text(json.dumps({"steps_fired": burst}))
+    fig = metrics_figure(run)
+    try:
+        renderer = fig.canvas.get_renderer()  # type: ignore[attr-defined]
+        boxes = [t.get_window_extent(renderer) for t in _texts(fig, STEP_LABEL_GID)]
+        assert len(boxes) == 5
+        for k, a in enumerate(boxes):
+            assert all(not a.overlaps(b) for b in boxes[k + 1:]), k
+        strip = fig.axes[0].get_window_extent(renderer)
+        assert all(strip.y0 <= b.y0 and b.y1 <= strip.y1 + 1 for b in boxes)
+        line_x = fig.axes[0].transData.transform((1.0, 0.0))[0]
+        assert all(0 < b.x0 - line_x < 10 for b in boxes)  # just right of the step's line
+    finally:
+        plt.close(fig)
+
+
 def test_trajectory_has_ids_legend_leaders_and_targets(tmp_path: Path) -> None:
     fig = trajectory_figure(_run_dir(tmp_path / "run"))
     try:

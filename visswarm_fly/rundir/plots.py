@@ -32,7 +32,8 @@ ID_LABELS_UP_TO = 60  # agents; more and the ids at the track ends would be a bl
 STEP_LABEL_GID = "step-label"  # gid of the step names on metrics.png (tests find them by it)
 AGENT_ID_GID = "agent-id"  # gid of the ids at the track ends on trajectory.png
 _MAX_LINE_POINTS = 2000  # per agent path; denser paths are thinned before drawing
-_STEP_ROWS = 3  # rows of the step strip before labels start to share a row
+_MIN_STEP_ROWS = 3  # the strip is divided into at least this many rows (label height)
+_MAX_STEP_ROWS = 5  # more and labels share a row (the strip is ~60 px high)
 # zlib level 1: a third faster to write than the default 6, files ~30% larger (~70 kB).
 _PNG = {"compress_level": 1}
 
@@ -61,37 +62,46 @@ def _pyplot() -> Any:
 
 
 def _place_step_labels(fig: Figure, strip: Axes, steps: list[dict[str, Any]]) -> list[Text]:
-    """Name each step at its time in `strip`; a label goes on the first row where it
-    overlaps no label already placed (measured by the renderer), the least crowded row
-    when every row is taken. Rows run top to bottom; a label near the right edge is
-    right-aligned at its line so it stays inside the figure."""
+    """Name each step at its time in `strip`. A label goes on the first row where its
+    horizontal extent (measured by the renderer) meets no label already there; as many
+    rows as needed up to _MAX_STEP_ROWS, then the least crowded row. Rows run top down
+    and share the strip's height; a label in the last fifth of the time axis is
+    right-aligned at its line so that it stays inside the figure."""
+    from matplotlib.transforms import offset_copy
+
     renderer = fig.canvas.get_renderer()  # type: ignore[attr-defined]
     x_min, x_max = strip.get_xlim()
-    rows: list[list[Any]] = [[] for _ in range(_STEP_ROWS)]
-    placed: list[Text] = []
-    pad = 3.0  # px between neighbours in a row
+    spans: list[list[tuple[float, float]]] = []  # per row: (x0, x1) px of its labels
+    placed: list[tuple[Text, int]] = []
+    pad = 4.0  # px between neighbours in a row
     for step in steps:
         x = float(step["time"])
         right = x > x_min + 0.8 * (x_max - x_min)
         text = strip.text(
-            x, 0.0, _step_label(step), ha="right" if right else "left", va="center",
+            x, 0.5, _step_label(step), ha="right" if right else "left", va="center",
             fontsize=7, color="0.15", gid=STEP_LABEL_GID, clip_on=False,
+            # x: time (2.5 pt off its line), y: fraction of the strip
+            transform=offset_copy(
+                strip.get_xaxis_transform(), fig, x=-2.5 if right else 2.5, units="points"
+            ),
         )  # fmt: skip
-        best, best_overlaps = 0, math.inf
-        for r in range(_STEP_ROWS):
-            text.set_y(_STEP_ROWS - r - 0.5)
-            box = text.get_window_extent(renderer).expanded(1.0, 1.0)
-            overlaps = sum(
-                box.x0 - pad < other.x1 and other.x0 < box.x1 + pad for other in rows[r]
-            )
-            if overlaps < best_overlaps:
-                best, best_overlaps = r, overlaps
-            if overlaps == 0:
-                break
-        text.set_y(_STEP_ROWS - best - 0.5)
-        rows[best].append(text.get_window_extent(renderer))
-        placed.append(text)
-    return placed
+        box = text.get_window_extent(renderer)
+        crowding = [
+            sum(box.x0 - pad < x1 and x0 < box.x1 + pad for x0, x1 in row) for row in spans
+        ]
+        if 0 in crowding:
+            row = crowding.index(0)
+        elif len(spans) < _MAX_STEP_ROWS:
+            row = len(spans)
+            spans.append([])
+        else:
+            row = crowding.index(min(crowding))
+        spans[row].append((box.x0, box.x1))
+        placed.append((text, row))
+    rows = max(len(spans), _MIN_STEP_ROWS)
+    for text, row in placed:
+        text.set_y(1.0 - (row + 0.5) / rows)
+    return [text for text, _ in placed]
 
 
 def metrics_figure(run_dir: Path) -> Figure:
@@ -122,7 +132,6 @@ def metrics_figure(run_dir: Path) -> Figure:
     ax_s.set_xlabel("time [s]")
     if t.size:
         ax_s.set_xlim(float(t[0]), float(t[-1]) if t[-1] > t[0] else float(t[0]) + 1.0)
-    strip.set_ylim(0.0, _STEP_ROWS)
     strip.set_yticks([])
     strip.tick_params(axis="x", length=0)
     for side in ("left", "right", "top"):
@@ -225,11 +234,17 @@ def trajectory_figure(run_dir: Path) -> Figure:
         ax.scatter(ends[:, 0], ends[:, 1], s=60, c="white", marker="x", lw=3.0, zorder=5)
         ax.scatter(ends[:, 0], ends[:, 1], s=40, c=colors, marker="x", lw=1.5, zorder=6)
         if len(ids) <= ID_LABELS_UP_TO:
-            for agent, end in zip(ids, ends, strict=True):
+            # Each id pushed away from the centre of the ends: a swarm that ends in a
+            # cluster spreads its ids around it instead of stacking them.
+            away = ends - ends.mean(axis=0)
+            norms = np.hypot(away[:, 0], away[:, 1])
+            for agent, end, d, norm in zip(ids, ends, away, norms, strict=True):
+                ux, uy = (d / norm) if norm > 1e-6 else (0.7, 0.7)
                 ax.annotate(
-                    str(int(agent)), (float(end[0]), float(end[1])), xytext=(4, 3),
-                    textcoords="offset points", fontsize=7, zorder=7, gid=AGENT_ID_GID,
-                    color="0.1",
+                    str(int(agent)), (float(end[0]), float(end[1])),
+                    xytext=(7 * ux, 7 * uy), textcoords="offset points", fontsize=7,
+                    ha="left" if ux >= 0 else "right", va="bottom" if uy >= 0 else "top",
+                    zorder=7, gid=AGENT_ID_GID, color="0.1",
                 )  # fmt: skip
     for index, (label, pos) in enumerate(targets):
         ax.scatter([pos[0]], [pos[1]], s=160, marker="*", c="gold", edgecolors="k",

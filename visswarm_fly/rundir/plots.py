@@ -187,8 +187,8 @@ def trajectory_figure(run_dir: Path) -> Figure:
     run_dir = Path(run_dir)
     data = read_table(run_dir / "trajectory.csv", TRAJECTORY_COLUMNS)
     leaders, targets = _targets(_steps(run_dir))
-    fig, ax = plt.subplots(figsize=(7, 7))
-    fig.subplots_adjust(left=0.1, right=0.97, bottom=0.08, top=0.95)
+    fig, ax = plt.subplots(figsize=(7, 7.3))
+    fig.subplots_adjust(left=0.1, right=0.97, bottom=0.11, top=0.95)
     # Group rows by id once (stable sort keeps each agent's rows in time order).
     data = data[np.argsort(data[:, 1], kind="stable")]
     ids, firsts = np.unique(data[:, 1], return_index=True)
@@ -264,7 +264,9 @@ def trajectory_figure(run_dir: Path) -> Figure:
     if targets:
         handles.append(Line2D([], [], color="gold", marker="*", mec="k", ms=11, ls="",
                               label="target (step index)"))  # fmt: skip
-    ax.legend(handles=handles, loc="best", fontsize=7, framealpha=0.85)
+    # Below the axes: it never hides a path (and "best" would cost ~0.2 s to find a place).
+    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.07),
+              ncol=len(handles), fontsize=7, frameon=False, handlelength=1.5)  # fmt: skip
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x (east) [m]")
     ax.set_ylabel("y (north) [m]")

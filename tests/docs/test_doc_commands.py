@@ -184,3 +184,25 @@ def test_runnable_doc_commands_work_in_document_order(
             out = capsys.readouterr()
             assert status == 0, f"{doc}: {line} -> {words}: exit {status}\n{out.err}"
             assert "Traceback" not in out.err, f"{doc}: {line}\n{out.err}"
+
+
+def test_quickstart_writes_the_mission_its_ground_station_flies(tmp_path: Path) -> None:
+    """The by-hand run of quickstart.md flies demo-3.yaml, written by the `python -c`
+    line just before it: that line, run as printed, writes a 3-agent mission that loads."""
+    import re
+    import subprocess
+    import sys
+
+    from visswarm_fly.mission.loader import load_mission
+
+    text = (ROOT / "docs" / "quickstart.md").read_text(encoding="utf-8")
+    found = re.search(r'^python -c "(.*?)" > demo-3\.yaml$', text, re.S | re.M)
+    assert found, "quickstart.md no longer writes demo-3.yaml with python -c"
+    written = subprocess.run(
+        [sys.executable, "-c", found.group(1)], cwd=tmp_path, capture_output=True, text=True,
+        check=True, timeout=120,
+    )  # fmt: skip
+    (tmp_path / "demo-3.yaml").write_text(written.stdout)
+    mission = load_mission(tmp_path / "demo-3.yaml")
+    assert mission.swarm.agents == 3
+    assert "visswarm-fly mission run demo-3.yaml" in text

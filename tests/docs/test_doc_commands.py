@@ -4,7 +4,10 @@ The table COVERAGE says, for each command exactly as the docs print it, how it i
 
 - RUN: run as written (in a fresh directory holding the repository's mission/ and sitl/).
 - SHORT: run with a shortened variant (a `sim` for 2 s instead of minutes, its own
-  `--out`); the variant keeps every argument of the doc's line.
+  `--out`); the variant keeps every other argument of the doc's line.
+
+A `sim` run here must not warn of agents closer than 3 m: the docs show no unsafe run as
+a routine example.
 - PARSE: needs a live swarm, vehicles or the field's hardware (demo, sitl, agent, mission
   run and the one-shot mission commands): the real parser takes the line (a wrong flag or
   value exits 2) and `<subcommand> --help` answers; agent and mission lines must name
@@ -113,8 +116,8 @@ COVERAGE: dict[tuple[str, str], Check] = {
     ("docs/simulator.md",
      "visswarm-fly sim mission/large-swarm.yaml --duration 20 --out /tmp/big"):
         short("sim mission/large-swarm.yaml --duration 1 --out big"),
-    ("docs/simulator.md", "visswarm-fly sim mission/large-swarm.yaml --agents 100 --seed 3"):
-        short("sim mission/large-swarm.yaml --agents 100 --seed 3 --duration 2"),
+    # run whole (~20 s): its comment says it is safe
+    ("docs/simulator.md", "visswarm-fly sim mission/large-swarm.yaml --agents 100 --seed 3"): RUN,
     ("docs/simulator.md", "visswarm-fly plot runs/shared-goal-20261212-230000"):
         short("plot {latest shared-goal-}"),  # the directory the sim above just wrote
     ("docs/sitl.md", "visswarm-fly sitl --count 5"): PARSE,
@@ -184,6 +187,8 @@ def test_runnable_doc_commands_work_in_document_order(
             out = capsys.readouterr()
             assert status == 0, f"{doc}: {line} -> {words}: exit {status}\n{out.err}"
             assert "Traceback" not in out.err, f"{doc}: {line}\n{out.err}"
+            # the docs show no unsafe run as a routine example
+            assert "came closer than" not in out.err, f"{doc}: {line}\n{out.err}"
 
 
 def test_quickstart_writes_the_mission_its_ground_station_flies(tmp_path: Path) -> None:

@@ -10,7 +10,9 @@ Written by `visswarm-fly sim`, `demo` and `mission run`; read back by `visswarm-
                        (centre of mass of every agent's last known position, landed ones
                        too), version, ...
       metrics.png      distances (3 m safety line), polarization, swarm speed; fired steps
-      trajectory.png   top view of every path, a marker every 5 s
+                       named in a strip above the panels
+      trajectory.png   top view of every path, a marker every 5 s; leaders apart from
+                       followers, targets starred, ids at the track ends
 
 The API (small and stable; the ground station records real flights with it):
 

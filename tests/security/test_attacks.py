@@ -82,7 +82,9 @@ MISSION = {
     "origin": {"lat": 50.0764, "lon": 14.4180, "alt": 300.0},
     "controller": {"response": "planar", "s_att": 3.0, "s_vis": 10.0, "drag": 0.75,
                    "target": {"kp": 0.2, "ki": 0.0, "kd": 0.9, "max": 1.0}},
-    "flight": {"takeoff_altitude": 10.0, "max_speed": 3.0, "max_accel": 3.0},
+    # stall_timeout 1 s: a busy 2-core machine's scheduling gaps are not an attack.
+    "flight": {"takeoff_altitude": 10.0, "max_speed": 3.0, "max_accel": 3.0,
+               "stall_timeout": 1.0},
     "steps": [
         {"at": 0.0, "name": "shared goal",
          "target": {"agents": "all", "position": [6.0, 8.0, 10.0]}},

@@ -67,6 +67,7 @@ class Ground:
             settings, self.codec = node.zenoh_settings(settings), SignedCodec(node)
         self.session = open_session(settings)
         self.statuses: dict[int, Status] = {}
+        self.rejected: dict[str, int] = {}  # statuses this side could not open, by reason
         self.lock = threading.Lock()
         self.seq = int(time.time() * 1000)
         self.sub = self.session.declare_subscriber(keys.status_all(SWARM), self._on_status)
@@ -80,7 +81,8 @@ class Ground:
                 opened = self.codec.open(str(sample.key_expr), sample.payload.to_bytes(),
                                          time.time())
                 status = decode_status(opened.payload)
-            except MessageError:
+            except MessageError as error:
+                self.rejected[error.reason] = self.rejected.get(error.reason, 0) + 1
                 return
             self.statuses[status.id] = status
 
@@ -160,6 +162,7 @@ def main() -> int:
             print(f"{n} agents ({mode}) + {n} SITL vehicles, logs in {work}")
             if not ground.wait_all(n, "idle", 120.0):
                 return 1
+            print(f"  agent 1's Zenoh port {zen + 1}: {probe_tls(zen + 1, keys_dir)}")
             ground.send("takeoff", altitude=5.0)
             if not ground.wait_all(n, "hold", 90.0):
                 return 1
@@ -174,6 +177,7 @@ def main() -> int:
             # The machine may be shared: the figures depend on what else runs.
             print(f"  load average (1 min) {load0:.1f} -> {os.getloadavg()[0]:.1f} "
                   f"on {os.cpu_count()} CPUs while swarming")
+            print_drops(ground)
             ground.send("land")
             ground.wait_all(n, "idle", 60.0)
             print(f"  SITL scheduler overruns: {fleet.overruns}")
@@ -189,6 +193,47 @@ def main() -> int:
             ground.close()
     report(work, n, [(b - a) / (t1 - t0) for a, b in zip(cpu0, cpu1, strict=True)])
     return 0
+
+
+def print_drops(ground: Ground) -> None:
+    """Messages dropped so far, by reason: each agent's own counters (its last status) and
+    the statuses the bench could not open. All 0 when every node seals and opens alike."""
+    with ground.lock:
+        dropped = {k: dict(s.dropped) for k, s in sorted(ground.statuses.items())}
+        rejected = dict(ground.rejected)
+    total: dict[str, int] = {}
+    for counts in dropped.values():
+        for reason, count in counts.items():
+            total[reason] = total.get(reason, 0) + count
+    nonzero = {k: v for k, v in dropped.items() if any(v.values())}
+    print(f"  dropped by the agents, all reasons: {sum(total.values())} {total or ''}"
+          f"{' per agent ' + str(nonzero) if nonzero else ''}; statuses the bench could not "
+          f"open: {sum(rejected.values())} {rejected or ''}")
+
+
+def probe_tls(port: int, keys_dir: Path | None) -> str:
+    """What agent 1's Zenoh listen port answers to a TLS handshake (as the ground, with
+    the run's keys): the protocol and the agent's certificate, or why it failed."""
+    import socket
+    import ssl
+
+    context = ssl.SSLContext(ssl.PROTOCOL_TLS_CLIENT)
+    context.check_hostname = False
+    if keys_dir is None:
+        context.verify_mode = ssl.CERT_NONE
+    else:
+        context.load_verify_locations(keys_dir / "ca.pem")
+        context.load_cert_chain(keys_dir / "ground.pem", keys_dir / "ground.key")
+    try:
+        with (
+            socket.create_connection(("127.0.0.1", port), 5.0) as raw,
+            context.wrap_socket(raw) as tls,
+        ):
+            cert = tls.getpeercert() or {}
+            verified = ", verified by the swarm CA" if keys_dir is not None else ""
+            return f"{tls.version()}, certificate subject {cert.get('subject', '?')}{verified}"
+    except (OSError, ssl.SSLError) as error:
+        return f"no TLS ({type(error).__name__}: {error})"
 
 
 def report(work: Path, n: int, cpu: list[float]) -> None:
@@ -227,7 +272,8 @@ def report(work: Path, n: int, cpu: list[float]) -> None:
           f"{max(r['jitter_p99'] for r in good) * ms:.2f} ms; missed deadlines "
           f"{100.0 * missed / iterations:.2f} % of {iterations} (target < 1 %); neighbour age "
           f"p99 worst {max(ages99) * ms if ages99 else float('nan'):.0f} ms from the sender's "
-          f"stamp, {max(rx99) * ms if rx99 else float('nan'):.0f} ms from arrival "
+          f"stamp (mean of the agents' p99 {np.mean(ages99) * ms if ages99 else float('nan'):.0f} "
+          f"ms), {max(rx99) * ms if rx99 else float('nan'):.0f} ms from arrival "
           f"(target < 150 ms); "
           f"CPU per agent mean {100 * float(np.mean(cpu)):.1f} % of a core")
 

@@ -28,6 +28,7 @@ import tempfile
 import threading
 import time
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -254,6 +255,28 @@ class Sampler(threading.Thread):
 # ---------------------------------------------------------------------------- main
 
 
+def swarming(flight: FaultFlight, tries: int = 3) -> float:
+    """`flight.wait_swarming`; an agent that went to failsafe at swarm-on (on a loaded
+    machine the SITL process can stall past the offboard timeouts) gets `mission resume`,
+    as an operator would, up to `tries` times. Printed: it is part of the figures."""
+    for attempt in range(1, tries + 1):
+        try:
+            return flight.wait_swarming(300.0)
+        except AssertionError as error:
+            if attempt == tries:
+                raise
+            assert flight.observer is not None
+            failed = [k for k in range(1, flight.n + 1)
+                      if (seen := flight.observer.latest(k)) and seen.status.state == "failsafe"]
+            print(f"soak: swarm-on {attempt} failed ({str(error)[:160]}...); agents in "
+                  f"failsafe {failed}: mission resume", flush=True)  # fmt: skip
+            with ThreadPoolExecutor(max_workers=max(1, len(failed))) as pool:
+                answers = pool.map(lambda k: resume(flight, k), failed)
+                for k, answer in zip(failed, answers, strict=True):
+                    print(f"soak:   resume {k}: {answer.stdout.strip()[-100:]}", flush=True)
+    raise AssertionError("unreachable")
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--agents", type=int, default=10)
@@ -277,7 +300,7 @@ def main() -> int:
     sampler = Sampler(flight)
     try:
         flight.start()
-        swarm_on = flight.wait_swarming(300.0)
+        swarm_on = swarming(flight)
         print(f"soak: {args.agents} agents swarming after {swarm_on - started:.0f} s; "
               f"run directory {out}", flush=True)
         sampler.start()

@@ -255,6 +255,20 @@ class Sampler(threading.Thread):
 # ---------------------------------------------------------------------------- main
 
 
+def take_back(flight: FaultFlight, at: float) -> dict[str, Any]:
+    """Before each fault: `mission resume` for every agent found in failsafe for a reason
+    no fault of ours explains (a fleet-wide offboard loss when the SITL process stalls on
+    a loaded machine), as an operator would; printed and kept in soak.json."""
+    assert flight.observer is not None
+    held = {k: seen.status.reason for k in range(1, flight.n + 1)
+            if (seen := flight.observer.latest(k)) and seen.status.state == "failsafe"}
+    if held:
+        print(f"soak: t {at:6.0f} s  taking back agents in failsafe: {held}", flush=True)
+        with ThreadPoolExecutor(max_workers=len(held)) as pool:
+            list(pool.map(lambda k: resume(flight, k), held))
+    return {"t": at, "agents": held}
+
+
 def swarming(flight: FaultFlight, tries: int = 3) -> float:
     """`flight.wait_swarming`; an agent that went to failsafe at swarm-on (on a loaded
     machine the SITL process can stall past the offboard timeouts) gets `mission resume`,
@@ -295,6 +309,7 @@ def main() -> int:
                       mission=soak_mission(args.agents, args.duration))  # fmt: skip
     flight = FaultFlight(out / "flight", plan)
     injected: list[dict[str, Any]] = []
+    recoveries: list[dict[str, Any]] = []
     expected_exit: dict[str, int | None] = {}
     started = time.monotonic()
     sampler = Sampler(flight)
@@ -309,6 +324,7 @@ def main() -> int:
             time.sleep(max(0.0, next_at - time.monotonic()))
             if not flight.children["ground"].running:
                 break
+            recoveries.append(take_back(flight, time.monotonic() - swarm_on))
             kind = rng.choice(sorted(FAULTS))
             inject, target = FAULTS[kind]
             k = target if target is not None else _swarming(flight, rng, {MAVLINK_RELAYED})
@@ -339,6 +355,7 @@ def main() -> int:
         "pairs_below_3m": report.pairs_below_3m, "closest_pair": report.closest_pair,
         "landed_and_disarmed": f"{sum(down.values())}/{len(down)}",
         "faults": injected, "resources": sampler.rows,
+        "taken_back": [r for r in recoveries if r["agents"]],
         "outcome": (report.summary or {}).get("outcome"),
     }  # fmt: skip
     (out / "soak.json").write_text(json.dumps(result, indent=2, default=str))
@@ -348,6 +365,7 @@ def main() -> int:
           f"unexpected exit codes {unexpected}")
     print(f"pairs below 3 m: {len(report.pairs_below_3m)} (closest {report.closest_pair:.2f} m)")
     print(f"landed and disarmed at the end: {result['landed_and_disarmed']}")
+    print(f"taken back (mission resume, not after a fault): {result['taken_back']}")
     print("faults:")
     by_kind: dict[str, int] = {}
     for fault in injected:

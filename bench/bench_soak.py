@@ -14,6 +14,9 @@ a peer with stale stamps, junk on every key. Prints: crashes (tracebacks, unexpe
 codes), pairs closer than 3 m, vehicles landed and disarmed at the end, the faults by kind
 with the reaction seen (the agent's states and reasons over the next 15 s), and agent CPU
 (% of one core) and memory (RSS) over time. Also writes `<out>/soak.json`.
+An agent in failsafe at swarm-on, or before a fault for a reason no fault explains, gets
+`mission resume` (printed; `taken_back` in soak.json). `bench/soak_close_pairs.py OUT`
+says where the close pairs came from.
 """
 
 from __future__ import annotations

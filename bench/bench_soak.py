@@ -14,6 +14,9 @@ a peer with stale stamps, junk on every key. Prints: crashes (tracebacks, unexpe
 codes), pairs closer than 3 m, vehicles landed and disarmed at the end, the faults by kind
 with the reaction seen (the agent's states and reasons over the next 15 s), and agent CPU
 (% of one core) and memory (RSS) over time. Also writes `<out>/soak.json`.
+An agent in failsafe at swarm-on, or before a fault for a reason no fault explains, gets
+`mission resume` (printed; `taken_back` in soak.json). `bench/soak_close_pairs.py OUT`
+says where the close pairs came from.
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ import tempfile
 import threading
 import time
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -254,6 +258,42 @@ class Sampler(threading.Thread):
 # ---------------------------------------------------------------------------- main
 
 
+def take_back(flight: FaultFlight, at: float) -> dict[str, Any]:
+    """Before each fault: `mission resume` for every agent found in failsafe for a reason
+    no fault of ours explains (a fleet-wide offboard loss when the SITL process stalls on
+    a loaded machine), as an operator would; printed and kept in soak.json."""
+    assert flight.observer is not None
+    held = {k: seen.status.reason for k in range(1, flight.n + 1)
+            if (seen := flight.observer.latest(k)) and seen.status.state == "failsafe"}
+    if held:
+        print(f"soak: t {at:6.0f} s  taking back agents in failsafe: {held}", flush=True)
+        with ThreadPoolExecutor(max_workers=len(held)) as pool:
+            list(pool.map(lambda k: resume(flight, k), held))
+    return {"t": at, "agents": held}
+
+
+def swarming(flight: FaultFlight, tries: int = 3) -> float:
+    """`flight.wait_swarming`; an agent that went to failsafe at swarm-on (on a loaded
+    machine the SITL process can stall past the offboard timeouts) gets `mission resume`,
+    as an operator would, up to `tries` times. Printed: it is part of the figures."""
+    for attempt in range(1, tries + 1):
+        try:
+            return flight.wait_swarming(300.0)
+        except AssertionError as error:
+            if attempt == tries:
+                raise
+            assert flight.observer is not None
+            failed = [k for k in range(1, flight.n + 1)
+                      if (seen := flight.observer.latest(k)) and seen.status.state == "failsafe"]
+            print(f"soak: swarm-on {attempt} failed ({str(error)[:160]}...); agents in "
+                  f"failsafe {failed}: mission resume", flush=True)  # fmt: skip
+            with ThreadPoolExecutor(max_workers=max(1, len(failed))) as pool:
+                answers = pool.map(lambda k: resume(flight, k), failed)
+                for k, answer in zip(failed, answers, strict=True):
+                    print(f"soak:   resume {k}: {answer.stdout.strip()[-100:]}", flush=True)
+    raise AssertionError("unreachable")
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--agents", type=int, default=10)
@@ -272,12 +312,13 @@ def main() -> int:
                       mission=soak_mission(args.agents, args.duration))  # fmt: skip
     flight = FaultFlight(out / "flight", plan)
     injected: list[dict[str, Any]] = []
+    recoveries: list[dict[str, Any]] = []
     expected_exit: dict[str, int | None] = {}
     started = time.monotonic()
     sampler = Sampler(flight)
     try:
         flight.start()
-        swarm_on = flight.wait_swarming(300.0)
+        swarm_on = swarming(flight)
         print(f"soak: {args.agents} agents swarming after {swarm_on - started:.0f} s; "
               f"run directory {out}", flush=True)
         sampler.start()
@@ -286,6 +327,7 @@ def main() -> int:
             time.sleep(max(0.0, next_at - time.monotonic()))
             if not flight.children["ground"].running:
                 break
+            recoveries.append(take_back(flight, time.monotonic() - swarm_on))
             kind = rng.choice(sorted(FAULTS))
             inject, target = FAULTS[kind]
             k = target if target is not None else _swarming(flight, rng, {MAVLINK_RELAYED})
@@ -316,6 +358,7 @@ def main() -> int:
         "pairs_below_3m": report.pairs_below_3m, "closest_pair": report.closest_pair,
         "landed_and_disarmed": f"{sum(down.values())}/{len(down)}",
         "faults": injected, "resources": sampler.rows,
+        "taken_back": [r for r in recoveries if r["agents"]],
         "outcome": (report.summary or {}).get("outcome"),
     }  # fmt: skip
     (out / "soak.json").write_text(json.dumps(result, indent=2, default=str))
@@ -325,6 +368,7 @@ def main() -> int:
           f"unexpected exit codes {unexpected}")
     print(f"pairs below 3 m: {len(report.pairs_below_3m)} (closest {report.closest_pair:.2f} m)")
     print(f"landed and disarmed at the end: {result['landed_and_disarmed']}")
+    print(f"taken back (mission resume, not after a fault): {result['taken_back']}")
     print("faults:")
     by_kind: dict[str, int] = {}
     for fault in injected:

@@ -9,7 +9,14 @@ from pathlib import Path
 
 import pytest
 
-from tests.agent.harness import AgentProcess, GroundLink, agents_running, free_block, write_mission
+from tests.agent.harness import (
+    AgentProcess,
+    GroundLink,
+    agents_running,
+    free_block,
+    log_events,
+    write_mission,
+)
 from visswarm_fly.mission.loader import load_mission
 from visswarm_fly.sitl import Fleet
 
@@ -47,6 +54,8 @@ def test_agent_takes_the_handed_out_mission(tmp_path: Path, swarm_keys: Path) ->
                                     40.0, "idle with a mission")  # fmt: skip
                 assert s.reason == "" and s.last_error == ""
                 assert list(tmp_path.glob("mission-*.yaml"))  # kept next to the run log
+                # The run log says the agent runs secured (TLS, access control, signatures).
+                assert [e["secured"] for e in log_events(tmp_path, 1, "start")] == [True]
                 status = ground.command(1, "hold")  # still a working agent
                 assert status.ack is not None and not status.ack.accepted
         finally:

@@ -80,7 +80,8 @@ class Agent:
         loop = asyncio.get_running_loop()
         for sig in (signal.SIGINT, signal.SIGTERM):
             loop.add_signal_handler(sig, self.stop.set)
-        self.log.event("start", swarm=o.swarm, connect=o.connect, mission=o.mission_path)
+        self.log.event("start", swarm=o.swarm, connect=o.connect, mission=o.mission_path,
+                       secured=o.codec.secure)  # fmt: skip
         self._route_mavsdk_logs()
         session = await asyncio.to_thread(open_session, o.zenoh)
         try:

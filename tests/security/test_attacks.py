@@ -326,7 +326,10 @@ def test_attacks_on_an_airborne_secured_flight_change_nothing(
     for reason in ("wrong_signer", "invalid", "cmd_wrong_signer", "cmd_replayed",
                    "cmd_bad_signature", "cmd_stale"):  # fmt: skip
         assert summary["ground_dropped"].get(reason, 0) >= 1, (reason, summary["ground_dropped"])
-    assert all(c["own"] for c in summary["commands"] if c["kind"] != "failsafe")
+    # (Entries that are not its own are only the agents' own events: a failsafe, or an error
+    # an agent reported; never a command from another process.)
+    assert all(c["own"] or c["kind"] in ("failsafe", "agent_error")
+               for c in summary["commands"]), summary["commands"]  # fmt: skip
     # The ground station's record: genuine poses of 1..3 only, none near the forged place.
     with open(run / "trajectory.csv") as f:
         rows = [line.split(",") for line in f.read().splitlines()[1:]]

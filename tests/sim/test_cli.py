@@ -81,7 +81,7 @@ def test_run_directory_has_exactly_the_contracted_outputs(
     assert set(summary) >= SUMMARY_KEYS
     assert summary["agents"] == 4 and summary["duration"] == 2.0 and summary["seed"] == 3
     assert summary["steps_fired"] == [{
-        "index": 0, "time": 0.5, "how": "at",
+        "index": 0, "time": 0.5, "how": "at", "action": "target",
         "target": {"agents": [1, 2, 3, 4], "position": [5.0, 0.0, 10.0]},
     }]  # fmt: skip
     metrics = np.loadtxt(out / "metrics.csv", delimiter=",", skiprows=1)

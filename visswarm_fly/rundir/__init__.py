@@ -6,7 +6,7 @@ Written by `visswarm-fly sim`, `demo` and `mission run`; read back by `visswarm-
       trajectory.csv   t,id,x,y,z,vx,vy,vz          (s, -, m local ENU, m/s)
       metrics.csv      t,dmin,davgmin,polarization,vx,vy,vz,speed,com_x,com_y,com_z
       summary.json     mission, agents, duration, min_dmin, mean_davgmin, pairs_below_3m,
-                       steps_fired [{index, time, how, name, target|release}], final_com
+                       steps_fired [{index, time, how, name, action, target|release}], final_com
                        (centre of mass of every agent's last known position, landed ones
                        too), version, ...
       metrics.png      distances (3 m safety line), polarization, swarm speed; fired steps

@@ -161,8 +161,10 @@ class RunWriter:
     ) -> None:
         """A mission step fired at `t`: `how` is "at", "after", "condition" or "timeout".
 
-        `action` (the step's mission action): a target adds `"target": {agents, position
-        or direction}`, a release `"release": {agents}` (trajectory.png marks the leaders
+        `action` (the step's mission action): its mission key is `"action"` ("takeoff",
+        "target", "release", "speed", "swarm", "land"; `compare` aligns runs on the first
+        step after takeoff by it); a target adds `"target": {agents, position or
+        direction}`, a release `"release": {agents}` (trajectory.png marks the leaders
         and their targets from these)."""
         entry: dict[str, Any] = {"index": int(index), "time": round(float(t), 4), "how": how}
         if name:
@@ -248,7 +250,21 @@ class RunWriter:
 
 
 def _action_record(action: object) -> dict[str, Any]:
-    """The summary fields of a step's action that the pictures use (targets, releases)."""
+    """The summary fields of a step's action: its mission key (`action`), and what the
+    pictures use (targets, releases)."""
+    from visswarm_fly.mission import schema
+
+    kinds = {
+        schema.TakeoffAction: "takeoff", schema.TargetAction: "target",
+        schema.ReleaseAction: "release", schema.SpeedAction: "speed",
+        schema.SwarmAction: "swarm", schema.LandAction: "land",
+    }  # fmt: skip
+    kind = kinds.get(type(action))
+    record: dict[str, Any] = {} if kind is None else {"action": kind}
+    return record | _action_details(action)
+
+
+def _action_details(action: object) -> dict[str, Any]:
     from visswarm_fly.mission.schema import ReleaseAction, TargetAction
 
     if isinstance(action, TargetAction):

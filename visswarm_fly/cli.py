@@ -24,6 +24,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "mission": ("visswarm_fly.ground.command", "the ground station"),
     "keys": ("visswarm_fly.security.command", "the swarm's keys, revocation and Zenoh configs"),
     "plot": ("visswarm_fly.rundir.command", "the metric plots of a run directory"),
+    "compare": (
+        "visswarm_fly.rundir.compare_command",
+        "several run directories overlaid on one time axis; a table of their differences",
+    ),
     "observe": ("visswarm_fly.observe", "draw one observation image to PNG"),
 }
 

@@ -3,7 +3,7 @@ VENV  ?= .venv
 PY    := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: test demo lint bench clean
+.PHONY: test demo lint bench clean compare-demo
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || python3 -m venv $(VENV)
@@ -20,6 +20,14 @@ lint: $(STAMP)
 
 demo: $(STAMP)
 	$(VENV)/bin/visswarm-fly demo
+
+# docs/img/compare-demo.png (docs/simulator.md): the demo mission simulated and flown, overlaid
+compare-demo: $(STAMP)
+	rm -rf runs/compare-demo
+	$(VENV)/bin/visswarm-fly demo --out runs/compare-demo/demo-flight
+	$(VENV)/bin/visswarm-fly sim mission/demo.yaml --out runs/compare-demo/demo-sim
+	$(VENV)/bin/visswarm-fly compare runs/compare-demo/demo-sim runs/compare-demo/demo-flight \
+	  -o docs/img/compare-demo.png
 
 bench: $(STAMP)
 	$(PY) bench/bench_core.py

@@ -120,6 +120,21 @@ COVERAGE: dict[tuple[str, str], Check] = {
     ("docs/simulator.md", "visswarm-fly sim mission/large-swarm.yaml --agents 100 --seed 3"): RUN,
     ("docs/simulator.md", "visswarm-fly plot runs/shared-goal-20261212-230000"):
         short("plot {latest shared-goal-}"),  # the directory the sim above just wrote
+    ("docs/simulator.md",
+     "visswarm-fly sim mission/leaders-followers.yaml --seed 1 --out runs/lf-1"):
+        short("sim mission/leaders-followers.yaml --seed 1 --out runs/lf-1 --duration 2"),
+    ("docs/simulator.md",
+     "visswarm-fly sim mission/leaders-followers.yaml --seed 2 --out runs/lf-2"):
+        short("sim mission/leaders-followers.yaml --seed 2 --out runs/lf-2 --duration 2"),
+    ("docs/simulator.md", "visswarm-fly compare runs/lf-1 runs/lf-2 -o runs/lf-seeds.png"): RUN,
+    ("docs/simulator.md", "visswarm-fly demo --out runs/compare-demo/demo-flight"): PARSE,
+    ("docs/simulator.md", "visswarm-fly sim mission/demo.yaml --out runs/compare-demo/demo-sim"):
+        short("sim mission/demo.yaml --out runs/compare-demo/demo-sim --duration 12"),
+    # the flight is not flown here: the sim (past its step 1 at 10 s) compared with itself
+    ("docs/simulator.md", "visswarm-fly compare runs/compare-demo/demo-sim"
+     " runs/compare-demo/demo-flight -o docs/img/compare-demo.png"):
+        short("compare runs/compare-demo/demo-sim runs/compare-demo/demo-sim"
+              " -o compare-demo.png"),
     ("docs/sitl.md", "visswarm-fly sitl --count 5"): PARSE,
     ("docs/sitl.md", "visswarm-fly sitl --count 5 --base-port 24000 --fleet sitl/fleet.yaml"):
         PARSE,

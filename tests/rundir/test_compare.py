@@ -290,6 +290,7 @@ def test_every_bad_invocation_is_one_line_and_exit_2(
         (["compare", a, b, "--align", "99"], f"{a}: --align: no fired step '99'"),
         (["compare", a, b, "--align", "nope"], "fired: 0: take off, 1: go, 2: loose"),
         (["compare", a, b, "--align"], "--align"),
+        (["compare", a, b, "--align", " "], "--align"),
         (["compare", a, b, "-o", str(tmp_path)], "is a directory"),
         (["compare", a, b, "-o", str(tmp_path / "nofolder" / "x.png")], "does not exist"),
         (["compare", a, b, "--moving-speed", "-1"], "--moving-speed"),

@@ -20,6 +20,16 @@ from visswarm_fly.rundir.compare import MOVING_SPEED, FiredStep, Run
 RUN_FILES = ("summary.json", "metrics.csv", "trajectory.csv")
 
 
+def step_name(text: str) -> str:
+    """An argparse type: a step's index or name (not empty)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("needs a step index or name, got nothing")
+    return text
+
+
+step_name.__name__ = "step"
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from visswarm_fly.arguments import number
 
@@ -29,7 +39,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "reference the differences are taken to",
     )  # fmt: skip
     parser.add_argument(
-        "--align", metavar="STEP", default=None,
+        "--align", metavar="STEP", type=step_name, default=None,
         help="the mission step (index or name) every run's clock is set to 0 at "
         "(default: the first step of the first run that is not a takeoff)",
     )  # fmt: skip

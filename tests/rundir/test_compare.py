@@ -16,7 +16,7 @@ import pytest
 import yaml
 
 from tests.cli.invoke import assert_refused, invoke
-from visswarm_fly.rundir.compare import MOVING_SPEED, Comparison, compare
+from visswarm_fly.rundir.compare import MOVING_SPEED, Comparison, FiredStep, Run, compare, table
 from visswarm_fly.rundir.compare_command import load_run
 
 REPO = Path(__file__).resolve().parents[2]
@@ -314,3 +314,34 @@ def test_refused_as_a_real_process(runs: dict[str, Path], tmp_path: Path) -> Non
     lines = result.stderr.splitlines()
     assert len(lines) == 1 and "did not fire" in lines[0] and "Traceback" not in result.stderr
     assert not (tmp_path / "x.png").exists()
+
+
+# --------------------------------------------------------------------------- the table
+
+
+def _hand_run(name: str, steps: list[FiredStep], speed: float) -> Run:
+    t = np.arange(0.0, 10.0, 0.5)
+    metrics = np.zeros((t.size, 11))
+    metrics[:, 0], metrics[:, 1], metrics[:, 2] = t, 4.0, 5.0
+    metrics[:, 3], metrics[:, 7] = 0.5, speed
+    return Run(path=f"runs/{name}", name=name, kind="run", mission="m", steps=tuple(steps),
+               metrics=metrics, final_positions=np.array([[1.0, 2.0, 3.0]]),
+               start=0.0, end=9.5)  # fmt: skip
+
+
+def test_the_table_lines_up_and_marks_what_a_run_lacks() -> None:
+    # runs recorded before steps named their action: the default is their first step
+    first = _hand_run("first", [FiredStep(0, 1.0, "up"), FiredStep(1, 4.0, "on")], 1.0)
+    second = _hand_run("second-with-a-long-name", [FiredStep(0, 2.5, "up")], 0.1)
+    c = compare([first, second])
+    assert (c.alignment.index, c.alignment.shifts) == (0, (1.0, 2.5))
+    text = table(c)
+    lines = text.splitlines()
+    body = lines[lines.index("") + 1:]
+    assert len({len(line) for line in body if not line.startswith("final com to")}) == 1
+    rows = _table_rows(text)
+    assert rows["step 1 on [s]"] == ["3.00", "-", "-"]  # not fired in B
+    assert rows["polarization (speed > 0.3 m/s)"] == ["0.500", "-", "-"]  # B never moved
+    assert rows["final com to A's [m]"] == ["0.00", "0.00"]
+    assert rows["duration [s]"] == ["9.5", "9.5", "0.0"]
+    assert lines[1].split()[:3] == ["B", "second-with-a-long-name", "run"]

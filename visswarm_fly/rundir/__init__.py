@@ -1,6 +1,7 @@
 """The run directory of contracts.md: what a simulated or a real flight leaves behind.
 
-Written by `visswarm-fly sim`, `demo` and `mission run`; read back by `visswarm-fly plot`.
+Written by `visswarm-fly sim`, `demo` and `mission run`; read back by `visswarm-fly plot`
+and `visswarm-fly compare` (several runs aligned at a step: `compare`, `compare_plot`).
 
     out/
       trajectory.csv   t,id,x,y,z,vx,vy,vz          (s, -, m local ENU, m/s)

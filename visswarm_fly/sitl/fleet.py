@@ -4,7 +4,11 @@
 wind, battery, parameter overrides) and where they talk (ports, extra outputs, tlogs);
 `load_fleet_file` reads it from YAML (see sitl/fleet.yaml). `Fleet` runs it in real
 time: every physics tick (default 100 Hz) it steps every vehicle and sends the
-telemetry that is due, and between ticks it waits on all sockets at once.
+telemetry that is due, and between ticks it waits on all sockets at once. Received
+datagrams are always handed to the vehicles before the physics ticks that are due, so a
+process that runs late does not take setpoints that did arrive for a lost link.
+The scheduler's time comes from the clock `run` is given; `serve(now)` is one pass of
+it, which a test drives with a clock of its own (lockstep).
 """
 
 from __future__ import annotations
@@ -33,6 +37,10 @@ DEFAULT_BASE_PORT = 14540
 LISTEN_OFFSET = 40  # vehicle i listens on base + 40 + i (PX4: 14580 + i)
 MAX_VEHICLES = LISTEN_OFFSET  # vehicle 41 would send into vehicle 1's listening port
 MAX_CATCH_UP_S = 1.0  # further behind than this: drop the lost time instead of catching up
+MAX_TICKS_PER_READ = 5  # physics ticks a catch-up runs before it reads the sockets again
+MAX_READS_PER_PASS = 16  # rounds of reading in one pass (64 datagrams a socket each)
+
+Clock = Callable[[], float]
 
 
 @dataclass(frozen=True)
@@ -94,6 +102,9 @@ class Fleet:
         self.overruns = 0  # times the scheduler fell behind by more than MAX_CATCH_UP_S
         self.ticks = 0  # physics steps run
         self.late_ticks = 0  # physics steps run late, catching up after a CPU stall
+        self.skipped_seconds = 0.0  # s of physics skipped in overruns (not caught up)
+        self._next_tick: float | None = None  # s (the run's clock): the next physics tick
+        self._sockets: selectors.BaseSelector | None = None  # every vehicle's socket
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._bound = False
@@ -115,9 +126,13 @@ class Fleet:
         if self._thread is not None:
             self._thread.join(timeout=5.0)
             self._thread = None
+        if self._sockets is not None:
+            self._sockets.close()
+            self._sockets = None
         for vehicle in self.vehicles:
             vehicle.link.close()  # the vehicles stay readable (state, stats) after stop
         self._bound = False
+        self._next_tick = None
 
     def __enter__(self) -> Fleet:
         return self.start()
@@ -157,43 +172,77 @@ class Fleet:
             raise
 
     # -- the scheduler -------------------------------------------------------------
-    def run(self) -> None:
-        """The loop: tick every vehicle at the physics rate, serve sockets in between.
-        Runs until stop(); start() runs it on a thread, the CLI on its main thread."""
+    def run(self, clock: Clock = time.monotonic) -> None:
+        """The loop: `serve` at the physics rate, waiting on every socket in between.
+        Runs until stop(); start() runs it on a thread, the CLI on its main thread.
+        `clock` (s, monotonic) is the scheduler's only source of time."""
+        selector = self._selector()
+        self._next_tick = clock()
+        while not self._stop.is_set():
+            next_tick = self.serve(clock())
+            wait = next_tick - clock()
+            if wait > 0:
+                selector.select(timeout=wait)  # wakes on data; the next serve reads it
+
+    def serve(self, now: float) -> float:
+        """One scheduler pass at `now` (s, monotonic); returns when the next tick is due.
+
+        Reads every datagram waiting first, then runs the physics ticks due by `now`, at
+        most MAX_TICKS_PER_READ of them before reading the sockets again, then sends the
+        telemetry due. So a late process (starved of CPU, or paused) sees the setpoints
+        that arrived while it was late before it runs the ticks it missed, and offboard
+        stays alive for every vehicle whose setpoints kept coming (a vehicle whose
+        setpoints stopped still loses offboard on time). Received data is stamped `now`.
+        Further behind than MAX_CATCH_UP_S, the lost time is skipped, not caught up
+        (`overruns`, `skipped_seconds`)."""
+        if self._next_tick is None:
+            self._next_tick = now
         dt = 1.0 / self.config.physics_hz
-        selector = selectors.DefaultSelector()
-        for vehicle in self.vehicles:
-            selector.register(vehicle.link.sock, selectors.EVENT_READ, vehicle)
-        next_tick = time.monotonic()
-        try:
-            while not self._stop.is_set():
-                now = time.monotonic()
-                if now >= next_tick:
-                    if now - next_tick > MAX_CATCH_UP_S:  # e.g. the process was stopped
-                        self.overruns += 1
-                        next_tick = now
-                    with self.lock:
-                        # Physics keeps real time: run every tick that is due (a CPU-starved
-                        # process catches up), then send the telemetry due now, once.
-                        steps = 0
-                        while next_tick <= now:
-                            for vehicle in self.vehicles:
-                                self._guarded(vehicle, vehicle.step, next_tick)
-                            next_tick += dt
-                            steps += 1
-                        for vehicle in self.vehicles:
-                            self._guarded(vehicle, vehicle.send_due, now)
-                    self.ticks += steps
-                    self.late_ticks += steps - 1
-                    continue
-                for key, _ in selector.select(timeout=next_tick - now):
-                    vehicle = key.data
-                    datagrams = vehicle.link.receive()
-                    with self.lock:
-                        for data, address in datagrams:
-                            vehicle.receive(data, address, time.monotonic())
-        finally:
-            selector.close()
+        if now - self._next_tick > MAX_CATCH_UP_S:  # e.g. the process was stopped
+            self.overruns += 1
+            self.skipped_seconds += now - self._next_tick
+            self._next_tick = now
+        self._read_all(now)
+        steps = 0
+        while self._next_tick <= now:
+            with self.lock:
+                for _ in range(MAX_TICKS_PER_READ):
+                    if self._next_tick > now:
+                        break
+                    for vehicle in self.vehicles:
+                        self._guarded(vehicle, vehicle.step, self._next_tick)
+                    self._next_tick += dt
+                    steps += 1
+            if self._next_tick <= now:
+                self._read_all(now)  # a long catch-up: what arrived meanwhile comes first
+        if steps:
+            with self.lock:
+                for vehicle in self.vehicles:
+                    self._guarded(vehicle, vehicle.send_due, now)
+            self.ticks += steps
+            self.late_ticks += steps - 1
+        return self._next_tick
+
+    def _selector(self) -> selectors.BaseSelector:
+        if self._sockets is None:
+            self._sockets = selectors.DefaultSelector()
+            for vehicle in self.vehicles:
+                self._sockets.register(vehicle.link.sock, selectors.EVENT_READ, vehicle)
+        return self._sockets
+
+    def _read_all(self, now: float) -> None:
+        """Hand every datagram waiting on any socket to its vehicle (never blocks)."""
+        selector = self._selector()
+        for _ in range(MAX_READS_PER_PASS):
+            ready = selector.select(timeout=0)
+            if not ready:
+                return
+            for key, _ in ready:
+                vehicle = key.data
+                datagrams = vehicle.link.receive()
+                with self.lock:
+                    for data, address in datagrams:
+                        vehicle.receive(data, address, now)
 
     @staticmethod
     def _guarded(vehicle: Vehicle, action: Callable[[float], None], when: float) -> None:

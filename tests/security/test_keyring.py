@@ -77,10 +77,12 @@ def test_a_revocation_list_not_from_the_ca_is_refused(keydir: KeyDir, tmp_path: 
     other = init_keydir(tmp_path / "other", [1], ["127.0.0.1"], NOW, 365)
     revoke(other, ["agent-1"], NOW)
     keyring = load_keyring(keydir, NOW)
-    with pytest.raises(InputError, match="not signed by the swarm CA"):
+    with pytest.raises(MessageError, match="not signed by the swarm CA") as caught:
         keyring.with_revocation_list(other.revocation_list.read_bytes())
-    with pytest.raises(InputError, match="not a PEM revocation list"):
+    assert caught.value.reason == "bad_signature"
+    with pytest.raises(MessageError, match="not a revocation list") as caught:
         keyring.with_revocation_list(b"-----BEGIN X509 CRL-----\nAAAA\n-----END X509 CRL-----\n")
+    assert caught.value.reason == "undecodable"
     mine = copy(keydir, tmp_path)
     shutil.copy(other.revocation_list, mine.revocation_list)
     with pytest.raises(InputError, match=r"revoked.crl: not signed by the swarm CA"):

@@ -140,6 +140,7 @@ def test_only_each_nodes_own_keys_get_through(
     ground.subscribe(keys.status_all(SWARM), keys.pose_all(SWARM))
     ground.follow_liveliness()
     agent3.subscribe(keys.cmd_key(SWARM, keys.ALL), keys.mission_key(SWARM), keys.cmd_key(SWARM, 3))
+    agent3.subscribe(keys.crl_key(SWARM))
     agent3.subscribe(keys.pose_all(SWARM))  # declared last: it carries the markers
     evil2.subscribe(keys.cmd_key(SWARM, 3))  # not its business: ACL must not route it there
     evil2.subscribe(keys.cmd_key(SWARM, keys.ALL))  # its own: the marker for cmd/3
@@ -153,11 +154,16 @@ def test_only_each_nodes_own_keys_get_through(
     assert wait_for(
         lambda: agent3.got(cmd_all, b"ground"), JOIN, lambda: ground.session.put(cmd_all, b"ground")
     )
+    crl = keys.crl_key(SWARM)  # the revocation-list hand-out: the ground's to put
+    assert wait_for(
+        lambda: agent3.got(crl, b"ground"), JOIN, lambda: ground.session.put(crl, b"ground")
+    )
 
     # agent-2's forgeries: another's pose and status, a command, a mission, a liveliness token
     forged = {
         pose3: b"forged", keys.status_key(SWARM, 3): b"forged",
         cmd_all: b"forged", keys.cmd_key(SWARM, 1): b"forged", keys.mission_key(SWARM): b"forged",
+        keys.crl_key(SWARM): b"forged",
     }  # fmt: skip
     evil2.session.liveliness().declare_token(keys.alive_key(SWARM, 3))
     own_pose = keys.pose_key(SWARM, 2)
@@ -302,7 +308,7 @@ def test_through_a_router_its_acl_checks_each_node(
     evil2 = Node(without_acl(client("agent-2")))
     nodes.append(evil2)
     ground.subscribe(keys.pose_all(SWARM), keys.status_all(SWARM))
-    agent3.subscribe(keys.cmd_key(SWARM, keys.ALL), keys.mission_key(SWARM))
+    agent3.subscribe(keys.cmd_key(SWARM, keys.ALL), keys.mission_key(SWARM), keys.crl_key(SWARM))
     agent3.subscribe(keys.pose_all(SWARM))
     pose3, cmd_all, own_pose = (
         keys.pose_key(SWARM, 3),
@@ -315,7 +321,12 @@ def test_through_a_router_its_acl_checks_each_node(
     assert wait_for(
         lambda: agent3.got(cmd_all, b"ground"), JOIN, lambda: ground.session.put(cmd_all, b"ground")
     )
-    forged = {pose3: b"forged", cmd_all: b"forged", keys.mission_key(SWARM): b"forged"}
+    crl = keys.crl_key(SWARM)  # the revocation-list hand-out: the ground's to put
+    assert wait_for(
+        lambda: agent3.got(crl, b"ground"), JOIN, lambda: ground.session.put(crl, b"ground")
+    )
+    forged = {pose3: b"forged", cmd_all: b"forged", keys.mission_key(SWARM): b"forged",
+              crl: b"forged"}  # fmt: skip
 
     def forge_then_mark(marker: bytes) -> bool:
         def put_all() -> None:

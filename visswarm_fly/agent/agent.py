@@ -35,6 +35,7 @@ from visswarm_fly.fadar.codec import PLAIN, Codec
 from visswarm_fly.fadar.exchange import CommandChannel, FadarExchange, StatusPublisher, id_in_use
 from visswarm_fly.fadar.messages import Ack, Command, Status
 from visswarm_fly.fadar.neighbour_table import NeighbourTable
+from visswarm_fly.fadar.revocations import RevocationFeed
 from visswarm_fly.fadar.session import ZenohSettings, open_session
 from visswarm_fly.mission.loader import load_mission
 from visswarm_fly.mission.schema import Mission
@@ -74,6 +75,7 @@ class Agent:
         self.stop = asyncio.Event()
         self.exit_code = 0
         self.mission_digest: str | None = None  # of the handed-out mission we fly
+        self.revocations: RevocationFeed | None = None  # the ground's lists (secure mode)
 
     async def run(self) -> int:
         o = self.options
@@ -124,12 +126,22 @@ class Agent:
         channel = CommandChannel(session, o.swarm, o.agent_id, loop, codec=o.codec)
         channel.start()
         status = StatusPublisher(session, o.swarm, o.agent_id, o.codec)
+        self.revocations = RevocationFeed.of(session, o.swarm, loop, o.codec)
+        if self.revocations is not None:
+            self.revocations.listeners.append(
+                lambda number, names: self.log.event(
+                    "revocation_list", number=number, revoked=sorted(names)
+                )
+            )
+            self.revocations.start()
         try:
             mission = await self._get_mission(channel, status)
             if mission is None:
                 return self.exit_code
             return await self._fly(session, loop, mission, channel, status)
         finally:
+            if self.revocations is not None:
+                self.revocations.close()
             channel.close()
             status.close()
 
@@ -159,6 +171,9 @@ class Agent:
         o = self.options
         waiting = WaitingStatus(o.agent_id)
         while True:
+            if self.revocations is not None and self.revocations.own_revoked:
+                self.log.event("refused", reason=self.revocations.own_revoked)
+                raise InputError(f"--keys: {self.revocations.own_revoked}")
             waiting.publish(status)
             command = await self._next_command(channel, 1.0 / o.status_hz)
             if command is None:
@@ -229,6 +244,7 @@ class Agent:
                 text, digest, o.log_dir
             )
             control.intake.mission_digest = self.mission_digest
+            control.revocations = self.revocations
             watchdog = Watchdog(
                 flight.stall_timeout,
                 flight.brake_time,
@@ -318,14 +334,16 @@ class Agent:
         await self.stop.wait()
 
     async def _watch_duplicate(self, control: ControlLoop) -> None:
-        """Another process puts poses with our id: the control loop holds (or keeps
-        landing) and reports; the agent leaves (exit 2) only once idle and disarmed."""
+        """Another process puts poses with our id (the control loop holds, or keeps
+        landing), or our own key was revoked (it lands): the agent reports and leaves
+        (exit 2) only once idle and disarmed."""
         while True:
             await asyncio.sleep(0.2)
             life = control.life
-            if life.duplicate and life.may_exit(control.vehicle.snapshot().armed):
-                self.log.event("refused", reason=life.duplicate)
-                print(f"visswarm-fly agent: --id: {life.duplicate}", file=sys.stderr)
+            why, flag = (life.duplicate, "--id") if life.duplicate else (life.revoked, "--keys")
+            if why and life.may_exit(control.vehicle.snapshot().armed):
+                self.log.event("refused", reason=why)
+                print(f"visswarm-fly agent: {flag}: {why}", file=sys.stderr)
                 return
 
     def _install_test_hooks(self, loop: asyncio.AbstractEventLoop, control: ControlLoop) -> None:

@@ -37,6 +37,7 @@ from visswarm_fly.agent.watchdog import Watchdog
 from visswarm_fly.fadar.exchange import CommandChannel, FadarExchange, StatusPublisher
 from visswarm_fly.fadar.messages import Ack
 from visswarm_fly.fadar.neighbour_table import NeighbourTable
+from visswarm_fly.fadar.revocations import RevocationFeed
 from visswarm_fly.mission.schema import FlightConfig, Mission
 
 
@@ -77,6 +78,7 @@ class ControlLoop:
         self.intake = CommandIntake(agent_id, channel, life, self.runner, log,
                                     lambda: self.mission, self._take_mission)  # fmt: skip
         self.watchdog_trip: float | None = None  # set from the watchdog's thread
+        self.revocations: RevocationFeed | None = None  # the ground's revocation lists
         self.started = time.monotonic()
         self.last_error = ""
         self.status_seq = 0
@@ -263,6 +265,9 @@ class ControlLoop:
         if self.exchange.duplicate_id and not self.life.duplicate:
             reason = f"another process flies with id {self.id}"
             self._decided("duplicate_id", self.life.on_duplicate_id(reason), reason)
+        own = self.revocations.own_revoked if self.revocations is not None else ""
+        if own and not self.life.revoked:
+            self._decided("revoked", self.life.on_revoked(own), own)
         if not self.life.airborne:
             return
         commanding = self.life.state in (lc.State.GOTO, lc.State.SWARM)
@@ -280,9 +285,12 @@ class ControlLoop:
     # ------------------------------------------------------------------ status
 
     def dropped(self) -> dict[str, int]:
-        """Dropped input by key kind and reason: `pose.<reason>`, `cmd.<reason>`."""
+        """Dropped input by key kind and reason: `pose.<reason>`, `cmd.<reason>`,
+        `crl.<reason>` (revocation lists the guard refused)."""
         counts = {f"pose.{k}": int(n) for k, n in self.table.dropped.items() if n}
         counts.update({f"cmd.{k}": int(n) for k, n in self.channel.dropped.items() if n})
+        if self.revocations is not None:
+            counts.update({f"crl.{k}": int(n) for k, n in self.revocations.dropped.items() if n})
         return counts
 
     def send_status(self) -> None:

@@ -19,6 +19,9 @@ vehicle and the swarm controller, and acknowledges the command in `status/<id>`.
     until it is back; back -> hold if airborne (landing: land again), idle if on the ground.
     another process flies with our id -> hold (landing stays landing); nothing that starts
     flying is accepted any more; the agent leaves only once idle and disarmed.
+    our own key revoked (the ground station's revocation list names us: the others drop
+    our poses, we are invisible to them) -> land; nothing that starts flying is accepted
+    any more; the agent leaves only once idle and disarmed.
 
 Swarm on first sets the target controller to the agent's current position (as in the real
 flights): the swarm starts in place, and leaders get their targets by later commands.
@@ -176,6 +179,7 @@ class Lifecycle:
         self.last_reason = ""
         self.link_up = True  # the autopilot link (False between link lost and link back)
         self.duplicate = ""  # why our id is not ours alone ("" = it is)
+        self.revoked = ""  # why our key is no longer trusted ("" = it is)
 
     @property
     def airborne(self) -> bool:
@@ -194,8 +198,8 @@ class Lifecycle:
             return _refuse(f"unknown command {req.kind!r}")
         if req.kind not in PASSIVE_KINDS and not self.link_up:
             return _refuse(f"{LINK_LOST}: {req.kind} refused until it is back")
-        if req.kind in FLYING_KINDS and self.duplicate:
-            return _refuse(f"{self.duplicate}: {req.kind} refused")
+        if req.kind in FLYING_KINDS and (self.duplicate or self.revoked):
+            return _refuse(f"{self.duplicate or self.revoked}: {req.kind} refused")
         before = self.state
         decision: Decision = handler(req)
         if decision.accepted and self.state is not before:
@@ -409,6 +413,16 @@ class Lifecycle:
         if first:
             self.last_reason = reason
         return _refuse(f"duplicate id noted in {self.state}")
+
+    def on_revoked(self, reason: str) -> Decision:
+        """Our own certificate is revoked: the other agents no longer see us, so leave the
+        swarm's airspace straight down (land; landing keeps landing) and fly no more."""
+        self.revoked = reason
+        self.last_reason = reason
+        if self.state in (State.TAKING_OFF, State.HOLD, State.GOTO, State.SWARM, State.FAILSAFE):
+            self.state = State.LANDING
+            return _accept(Land(), reason=reason)
+        return _refuse(f"revocation noted in {self.state}")
 
     def may_exit(self, armed: bool) -> bool:
         """Whether the agent may end its process now: on the ground and disarmed only."""

@@ -8,6 +8,8 @@
     visswarm/<swarm>/mission       ground station: the mission hand-out (a `Command` of kind
                                    "mission" carrying the YAML text and its hash), put with
                                    the latest value re-sent at 1 Hz while `mission run` runs
+    visswarm/<swarm>/crl           ground station (secure mode): the swarm CA's revocation list
+                                   (DER, as the CA signed it), put at 1 Hz (fadar/revocations.py)
 
 `<swarm>` defaults to "visswarm"; an id is the vehicle's MAVLink system id (1..255).
 """
@@ -70,6 +72,11 @@ def alive_all(swarm: str) -> str:
 def mission_key(swarm: str) -> str:
     """The one key of the mission hand-out (our extension of the contract's key space)."""
     return f"{_prefix(swarm)}/mission"
+
+
+def crl_key(swarm: str) -> str:
+    """The key of the revocation-list hand-out (our extension of the contract's key space)."""
+    return f"{_prefix(swarm)}/crl"
 
 
 def id_from_key(key: str, kind: str, swarm: str | None = None) -> int:

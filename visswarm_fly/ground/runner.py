@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import json
 import signal
 import sys
@@ -14,6 +15,7 @@ from typing import Any
 
 from visswarm_fly.errors import InputError
 from visswarm_fly.fadar.codec import PLAIN, Codec
+from visswarm_fly.fadar.revocations import RevocationHandout
 from visswarm_fly.fadar.session import ZenohSettings, open_session
 from visswarm_fly.ground.link import GroundLink
 from visswarm_fly.ground.network_hint import nobody_seen
@@ -68,6 +70,7 @@ async def run_mission(
     loop = asyncio.get_running_loop()
     session: Any = await asyncio.to_thread(open_session, settings)
     link: GroundLink | None = None
+    hand_out: asyncio.Task[None] | None = None
     try:  # from here on the session is closed whatever happens (see fadar.session)
         link = GroundLink(session, args.swarm, mission, loop, codec=codec)
         hint = nobody_seen(
@@ -86,8 +89,15 @@ async def run_mission(
         say(f"mission {mission.name} ({args.mission}), agents {list(mission.agent_ids)}")
         say(f"run directory {out}")
         link.start()
+        revocations = RevocationHandout.of(session, args.swarm, codec, station.say)
+        if revocations is not None:  # secure mode: the revocation list at 1 Hz
+            hand_out = loop.create_task(revocations.run())
         code = await station.run()
     finally:
+        if hand_out is not None:
+            hand_out.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await hand_out
         for sig in (signal.SIGINT, signal.SIGTERM):
             loop.remove_signal_handler(sig)
         if link is not None:

@@ -10,7 +10,9 @@ can only take keys away. A mission hand-out never touches it.
 Revocation is an X.509 CRL (`revoked.crl`, PEM) signed by the CA and numbered
 (CRLNumber): `revoke(...)` adds the current certificates of the given nodes to it. A node
 is revoked when its certificate's serial number is listed; a re-issued certificate (new
-key, new serial: `keys add` after `keys revoke`) is trusted again.
+key, new serial: `keys add` after `keys revoke`) is trusted again. In flight the ground
+station hands the list out (fadar/revocations.py); a node takes a received list only if
+the CA signed it and its number is higher than the one it holds.
 """
 
 from __future__ import annotations
@@ -65,30 +67,62 @@ class Keyring:
             raise MessageError("revoked", f"{name} is revoked")
         return key
 
-    def with_revocation_list(self, crl_pem: bytes) -> Keyring:
-        """This keyring with a newer CA-signed revocation list applied (e.g. handed out by
-        the ground station). The union of old and new revocations is kept: a list can never
-        un-revoke. InputError if the list is not the CA's; an older list changes nothing."""
-        revocations = parse_revocation_list(crl_pem, self.ca, "revocation list")
-        if revocations.number <= self.revocations.number:
+    def with_revocation_list(self, crl: bytes) -> Keyring:
+        """This keyring with a received revocation list applied (DER or PEM, e.g. handed
+        out by the ground station), if it is the CA's and NEWER than the one it has (a
+        higher CRL number). The union of old and new revocations is kept: a list can never
+        un-revoke, and an older or equal one changes nothing (`newer_revocations`).
+        MessageError `undecodable` / `bad_signature` / `invalid` (`read_revocation_list`)."""
+        revocations = read_revocation_list(crl, self.ca)
+        if not newer_revocations(self.revocations, revocations):
             return self
         merged = Revocations(revocations.number, revocations.serials | self.revocations.serials)
         return Keyring(self.ca, self.keys, self.serials, merged)
 
+    def names_of(self, serials: frozenset[int]) -> frozenset[str]:
+        """The nodes whose certificates have these serial numbers."""
+        return frozenset(n for n, s in self.serials.items() if s in serials)
 
-def parse_revocation_list(crl_pem: bytes, ca: x509.Certificate, where: str) -> Revocations:
-    """The revocations of a PEM CRL after checking the CA signed it; InputError otherwise."""
+
+MAX_CRL_BYTES = 256 * 1024  # 255 agents' serials are ~10 kB
+
+
+def newer_revocations(current: Revocations, received: Revocations) -> bool:
+    """The CRL-number rule: a received list is taken only if its number is higher than the
+    one held (never roll back; the same list handed out again changes nothing)."""
+    return received.number > current.number
+
+
+def read_revocation_list(data: bytes, ca: x509.Certificate) -> Revocations:
+    """The revocations of a CRL (PEM or DER) after checking that the swarm CA signed it.
+
+    MessageError `undecodable` (not a CRL, or larger than MAX_CRL_BYTES), `bad_signature`
+    (not signed by the CA's key, e.g. by a node's key, or another issuer), `invalid` (no
+    CRL number)."""
+    if len(data) > MAX_CRL_BYTES:
+        raise MessageError("undecodable", f"revocation list of {len(data)} bytes")
     try:
-        crl = x509.load_pem_x509_crl(crl_pem)
+        if data.lstrip().startswith(b"-----BEGIN"):
+            crl = x509.load_pem_x509_crl(data)
+        else:
+            crl = x509.load_der_x509_crl(data)
     except ValueError as error:
-        raise InputError(f"{where}: not a PEM revocation list ({str(error)[:60]})") from None
+        raise MessageError("undecodable", f"not a revocation list ({str(error)[:60]})") from None
     if crl.issuer != ca.subject or not crl.is_signature_valid(ca.public_key()):  # type: ignore[arg-type]
-        raise InputError(f"{where}: not signed by the swarm CA")
+        raise MessageError("bad_signature", "not signed by the swarm CA")
     try:
         number = crl.extensions.get_extension_for_class(x509.CRLNumber).value.crl_number
     except x509.ExtensionNotFound:
-        raise InputError(f"{where}: no CRL number") from None
+        raise MessageError("invalid", "no CRL number") from None
     return Revocations(number, frozenset(r.serial_number for r in crl))
+
+
+def parse_revocation_list(crl_pem: bytes, ca: x509.Certificate, where: str) -> Revocations:
+    """`read_revocation_list` of a file: InputError "WHERE: PROBLEM" instead."""
+    try:
+        return read_revocation_list(crl_pem, ca)
+    except MessageError as error:
+        raise InputError(f"{where}: {error.detail}") from None
 
 
 def _check_issued(

@@ -26,7 +26,7 @@ from visswarm_fly.fadar.session import ZenohSettings
 from visswarm_fly.security import envelope
 from visswarm_fly.security.envelope import Sealer
 from visswarm_fly.security.keydir import GROUND, KeyDir, agent_id_of, agent_name, load_private_key
-from visswarm_fly.security.keyring import Keyring, load_keyring
+from visswarm_fly.security.keyring import Keyring, load_keyring, read_revocation_list
 from visswarm_fly.security.replay import ReplayWindow
 from visswarm_fly.security.zenoh_config import secure_settings
 
@@ -57,9 +57,24 @@ class Guard:
         """The payload put on `key`, or MessageError with the reason to count (`now`: unix s)."""
         return envelope.open(data, self.keyring, signer_for(key, self.swarm), now, self.window, key)
 
-    def apply_revocation_list(self, crl_pem: bytes) -> None:
-        """Take a newer CA-signed revocation list (InputError if it is not the CA's)."""
-        self.keyring = self.keyring.with_revocation_list(crl_pem)
+    def apply_revocation_list(self, crl: bytes) -> frozenset[str]:
+        """Take a received revocation list (DER or PEM) if the CA signed it and its CRL
+        number is higher than the one held; returns the nodes it newly revokes (empty: the
+        same list again, or one that revokes nobody new). MessageError `undecodable`,
+        `bad_signature` (not the CA's), `invalid` (no number), `rolled_back` (an older
+        number: a list never replaces a newer one)."""
+        held = self.keyring.revocations.number
+        received = read_revocation_list(crl, self.keyring.ca)
+        if received.number < held:
+            raise MessageError("rolled_back", f"list {received.number} after {held}")
+        before = self.keyring.revoked
+        self.keyring = self.keyring.with_revocation_list(crl)
+        return self.keyring.revoked - before
+
+    @property
+    def revocation_number(self) -> int:
+        """The CRL number of the revocation list held (-1: none)."""
+        return self.keyring.revocations.number
 
 
 @dataclass

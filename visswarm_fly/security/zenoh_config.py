@@ -17,8 +17,8 @@ What every generated configuration says (the same for every node except its own 
 
       agent-K  put               pose/K, status/K
                liveliness_token  alive/K
-               declare_subscriber  pose/*, cmd/K, cmd/all, mission
-      ground   put               cmd/**, mission
+               declare_subscriber  pose/*, cmd/K, cmd/all, mission, crl
+      ground   put               cmd/**, mission, crl (the revocation list it hands out)
                declare_subscriber  visswarm/<swarm>/**
       both     declare_liveliness_subscriber, liveliness_query  alive/*
       router   everything under visswarm/<swarm>/** (it forwards every node's traffic:
@@ -85,7 +85,7 @@ def acl_policy(swarm: str, nodes: Sequence[str]) -> dict[str, Any]:
         elif agent_id is None:
             own = [
                 _rule(f"{node}-put", ["put"], "ingress",
-                      [f"{prefix}/cmd/**", key_space.mission_key(swarm)]),
+                      [f"{prefix}/cmd/**", key_space.mission_key(swarm), key_space.crl_key(swarm)]),
                 _rule(f"{node}-sub", ["declare_subscriber"], "ingress", [f"{prefix}/**"]),
             ]  # fmt: skip
         else:
@@ -99,6 +99,7 @@ def acl_policy(swarm: str, nodes: Sequence[str]) -> dict[str, Any]:
                     key_space.cmd_key(swarm, agent_id),
                     key_space.cmd_key(swarm, key_space.ALL),
                     key_space.mission_key(swarm),
+                    key_space.crl_key(swarm),
                 ]),
             ]  # fmt: skip
         rules.extend(own)

@@ -39,21 +39,23 @@ def reason_of(node: SecureNode, data: bytes) -> str:
     return caught.value.reason
 
 
-def forged_list(keydir: KeyDir, signer: str, number: int, nodes: list[str]) -> bytes:
+def forged_list(
+    keydir: KeyDir, signer: str, number: int, nodes: list[str], now: dt.datetime = NOW
+) -> bytes:
     """A CRL naming the CA as its issuer, revoking `nodes`, signed by `signer`'s key."""
-    keyring = load_keyring(keydir, NOW)
+    keyring = load_keyring(keydir, now)
     builder = (
         x509.CertificateRevocationListBuilder()
         .issuer_name(keyring.ca.subject)
-        .last_update(NOW)
-        .next_update(NOW + dt.timedelta(days=1))
+        .last_update(now)
+        .next_update(now + dt.timedelta(days=1))
         .add_extension(x509.CRLNumber(number), critical=False)
     )
     for node in nodes:
         builder = builder.add_revoked_certificate(
             x509.RevokedCertificateBuilder()
             .serial_number(keyring.serials[node])
-            .revocation_date(NOW)
+            .revocation_date(now)
             .build()
         )
     crl = builder.sign(load_private_key(keydir.key(signer)), None)

@@ -189,10 +189,13 @@ def test_a_revocation_handed_out_in_flight_shuts_the_revoked_agent_out(
                 "landing", "idle")
             _until(landing, SOON, "agent 2 landing on its own revocation", others)
             # 3. the station re-puts the list at 1 Hz; a replay of it changes nothing
-            with tap.lock:
-                crls = [d for d in tap.raw.get(keys.crl_key(SWARM), []) if d not in tap.sent]
-            assert len(crls) >= 3, "the station did not re-put the list"
-            tap.put(keys.crl_key(SWARM), crls[0])
+            def handed_out() -> list[bytes]:
+                with tap.lock:
+                    return [d for d in tap.raw.get(keys.crl_key(SWARM), []) if d not in tap.sent]
+
+            _until(lambda: len(handed_out()) >= 3, SOON, "the list put again", others)
+            assert len(set(handed_out())) == 1  # the same list every time
+            tap.put(keys.crl_key(SWARM), handed_out()[0])
             time.sleep(5.0)  # the others keep flying; the station keeps recording them
             for k, other in ((1, 3), (3, 1)):
                 recent = tap.statuses()[k][-4:]

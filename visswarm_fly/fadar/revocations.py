@@ -103,7 +103,9 @@ class RevocationHandout:
                      " the agents will refuse its commands")  # fmt: skip
 
     def put(self) -> None:
-        """Put the list held (if any) on the crl key."""
+        """Put the list held (if any) on the crl key: congestion control DROP and below
+        the commands' priority (a slow link drops a copy, the next comes within a second;
+        the station's loop never waits for it and a land command is never behind it)."""
         import zenoh
 
         if self.current is None:
@@ -111,8 +113,8 @@ class RevocationHandout:
         self.session.put(
             self.key,
             self.current,
-            congestion_control=zenoh.CongestionControl.BLOCK,
-            priority=zenoh.Priority.REAL_TIME,
+            congestion_control=zenoh.CongestionControl.DROP,
+            priority=zenoh.Priority.DATA_HIGH,
         )
         self.puts += 1
 

@@ -234,3 +234,39 @@ def test_a_revocation_handed_out_in_flight_shuts_the_revoked_agent_out(
     assert set(tracks) == {1, 2, 3}
     assert _closest(tracks) > 3.0
     assert_no_traceback(tmp_path)
+
+
+@pytest.mark.timeout(200)
+def test_an_agent_waiting_for_its_mission_leaves_when_its_key_is_revoked(
+    tmp_path: Path, swarm_keys: Path
+) -> None:
+    from visswarm_fly.security.keyring import revoke
+    from visswarm_fly.security.node import load_node
+
+    zen = free_port_block(5, 51000, 54999)
+    group = ProcessGroup(tmp_path / "logs")
+    network = load_node(swarm_keys, "ground", SWARM)
+    try:
+        agent = group.start("agent-2", [
+            "agent", "--id", "2", "--connect", "udpin://127.0.0.1:1", "--swarm", SWARM,
+            "--log-dir", str(tmp_path / "logs" / "agent-2"),
+            *_zenoh_args(zen, 2, 3, swarm_keys)])  # fmt: skip
+        tap = Tap(network.zenoh_settings(ZenohSettings(connect=(f"tcp/127.0.0.1:{zen + 2}",))),
+                  network)  # fmt: skip
+        with _taps(tap):
+            tap.capture(keys.status_all(SWARM))
+            _until(lambda: _latest(tap, 2) is not None, 90.0, "agent 2 waiting", [agent])
+            assert _latest(tap, 2).reason == "no mission"  # type: ignore[union-attr]
+            revoke(KeyDir(swarm_keys), ["agent-2"], dt.datetime.now(dt.UTC))
+            listed = KeyDir(swarm_keys).revocation_list.read_bytes()  # PEM, as the file is
+            deadline = time.monotonic() + 60.0
+            while agent.running and time.monotonic() < deadline:
+                tap.put(keys.crl_key(SWARM), listed)
+                time.sleep(1.0)
+            code = agent.process.wait(30)
+    finally:
+        group.stop_all()
+    assert code == 2
+    log = (tmp_path / "logs" / "agent-2.log").read_text()
+    assert "visswarm-fly agent: --keys: this agent's key (agent-2) is revoked" in log
+    assert_no_traceback(tmp_path)

@@ -27,7 +27,9 @@ What every generated configuration says (the same for every node except its own 
                visswarm/<swarm>/**
 
   A node whose certificate is revoked (`revoked.crl`) is left out of the subjects: its
-  TLS link may still open but every message to or from it is denied.
+  TLS link may still open but every message to or from it is denied. (That holds for
+  configs made after the revocation; a running node learns of it from the ground
+  station's hand-out, fadar/revocations.py, and then refuses its signatures.)
 
 `node_config(...)` is the configuration as a JSON-able dict (written by `keys
 zenoh-config`); `secure_settings(...)` turns plain `ZenohSettings` (e.g. the demo's

@@ -2,6 +2,9 @@
 VENV  ?= .venv
 PY    := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
+# tests/view opens pages in Debian's chromium (driven by the playwright package, never its
+# own browser download); installed once when missing (we run as root on CI machines).
+BROWSER_STAMP := $(VENV)/.chromium-stamp
 
 .PHONY: test demo lint bench clean
 
@@ -11,7 +14,11 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install -q -e '.[test]'
 	touch $(STAMP)
 
-test: $(STAMP) lint
+$(BROWSER_STAMP): $(STAMP)
+	command -v chromium >/dev/null || (apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y chromium)
+	touch $(BROWSER_STAMP)
+
+test: $(STAMP) $(BROWSER_STAMP) lint
 	$(PY) -m pytest
 
 lint: $(STAMP)

@@ -24,6 +24,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "mission": ("visswarm_fly.ground.command", "the ground station"),
     "keys": ("visswarm_fly.security.command", "the swarm's keys, revocation and Zenoh configs"),
     "plot": ("visswarm_fly.rundir.command", "the metric plots of a run directory"),
+    "view": ("visswarm_fly.view.command", "a self-contained 3-D replay page of a run"),
+    "animate": ("visswarm_fly.view.animate_command", "an animation (GIF or MP4) of a run"),
     "observe": ("visswarm_fly.observe", "draw one observation image to PNG"),
 }
 

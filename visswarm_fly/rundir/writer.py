@@ -163,7 +163,7 @@ class RunWriter:
 
         `action` (the step's mission action): a target adds `"target": {agents, position
         or direction}`, a release `"release": {agents}` (trajectory.png marks the leaders
-        and their targets from these)."""
+        and their targets from these), a land `"land": {agents}`."""
         entry: dict[str, Any] = {"index": int(index), "time": round(float(t), 4), "how": how}
         if name:
             entry["name"] = name
@@ -249,7 +249,7 @@ class RunWriter:
 
 def _action_record(action: object) -> dict[str, Any]:
     """The summary fields of a step's action that the pictures use (targets, releases)."""
-    from visswarm_fly.mission.schema import ReleaseAction, TargetAction
+    from visswarm_fly.mission.schema import LandAction, ReleaseAction, TargetAction
 
     if isinstance(action, TargetAction):
         target: dict[str, Any] = {"agents": list(action.agents)}
@@ -260,6 +260,8 @@ def _action_record(action: object) -> dict[str, Any]:
         return {"target": target}
     if isinstance(action, ReleaseAction):
         return {"release": {"agents": list(action.agents)}}
+    if isinstance(action, LandAction):  # the replay viewer shows these agents landing
+        return {"land": {"agents": list(action.agents)}}
     return {}
 
 

@@ -1,0 +1,46 @@
+"""`visswarm-fly view RUN_DIR [-o FILE.html]`: the run's self-contained 3-D replay page."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from visswarm_fly.arguments import number
+from visswarm_fly.errors import InputError
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "run_dir", metavar="RUN_DIR", type=Path, help="a run directory (sim, demo or mission run)"
+    )
+    parser.add_argument(
+        "-o", "--out", type=Path, default=None, metavar="FILE.html",
+        help="the page to write (default: RUN_DIR/replay.html)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--rate", type=number(above=0.0, maximum=1000.0, unit=" Hz"), default=10.0,
+        help="frames per second of run time kept in the page (10)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--radius", type=number(above=0.0, maximum=100.0, unit=" m"), default=None,
+        help="sphere radius, m (default: the summary's radius, else 0.5)",
+    )  # fmt: skip
+
+
+def run(args: argparse.Namespace) -> int:
+    from visswarm_fly.arguments import output_file
+
+    out: Path = args.out if args.out is not None else args.run_dir / "replay.html"
+    if out.suffix.lower() not in (".html", ".htm"):
+        raise InputError(f"{out}: -o: the page must be an .html file")
+    output_file(out, "-o")
+    from visswarm_fly.view.page import write_page
+    from visswarm_fly.view.replay import load_replay
+
+    replay = load_replay(args.run_dir, args.rate, args.radius)
+    size = write_page(replay, out)
+    print(
+        f"{out} ({size / 1e6:.1f} MB: {len(replay.ids)} agents, {replay.frames} frames at "
+        f"{args.rate:g} Hz)"
+    )
+    return 0

@@ -383,6 +383,7 @@ class MissionStation:
         statuses = self.statuses()
         extra = {
             "source": "flight",
+            "radius": self.mission.swarm.radius,  # m, the spheres `visswarm-fly view` draws
             "outcome": self.outcome,
             "exit_status": code,
             "landed": landed,

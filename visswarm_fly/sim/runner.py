@@ -404,6 +404,7 @@ class Simulation:
             "end": end,
             "interrupted": interrupted,
             "seed": m.sim.seed,
+            "radius": m.swarm.radius,  # m, the spheres `visswarm-fly view` draws
             "physics_hz": m.sim.physics_hz,
             "control_hz": m.sim.control_hz,
             "wall_events": int(self.body.wall_events.sum()),

@@ -93,7 +93,7 @@
   const controls = new THREE.OrbitControls(camera, renderer.domElement);
   controls.target.copy(centre);
   function preset(name) {
-    const d = size * 1.6;
+    const d = size * (name === "3d" ? 0.75 : 1.1); // about fills the view (fov 45 deg)
     const offsets = { "3d": [0.6 * d, -0.9 * d, 0.6 * d], top: [0, -1e-3 * d, d], side: [0, -d, 0] };
     const o = offsets[name];
     controls.target.copy(centre);
@@ -102,7 +102,8 @@
     dirty = true;
   }
 
-  const grid = new THREE.GridHelper(Math.ceil(size * 2 / 10) * 10, Math.ceil(size * 2 / 10), 0xb8bec9, 0xdde1e7);
+  const cells = Math.max(2, Math.ceil(size * 1.4 / 5)); // 5 m squares
+  const grid = new THREE.GridHelper(cells * 5, cells, 0xb8bec9, 0xdde1e7);
   grid.rotation.x = Math.PI / 2; // XZ plane -> XY (the ground, z = 0)
   grid.position.set(Math.round(centre.x), Math.round(centre.y), 0);
   scene.add(grid);

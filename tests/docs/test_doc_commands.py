@@ -55,6 +55,8 @@ COVERAGE: dict[tuple[str, str], Check] = {
     ("README.md", "visswarm-fly sim mission/shared-goal.yaml --out runs/shared-goal"):
         short("sim mission/shared-goal.yaml --out runs/shared-goal --duration 2"),
     ("README.md", "visswarm-fly plot runs/shared-goal"): RUN,
+    ("README.md", "visswarm-fly view runs/shared-goal"): RUN,
+    ("README.md", "visswarm-fly animate runs/shared-goal -o runs/shared-goal.gif"): RUN,
     ("README.md", "visswarm-fly observe --neighbour 2 0 0 --neighbour 1 3 2"): RUN,
     ("docs/agent.md",
      "visswarm-fly agent --id K --connect URL [--swarm NAME] [--mission MISSION]"):
@@ -91,6 +93,7 @@ COVERAGE: dict[tuple[str, str], Check] = {
     ("docs/quickstart.md", "visswarm-fly demo --agents 3 --out runs/demo-3"): PARSE,
     ("docs/quickstart.md", "visswarm-fly sim mission/demo.yaml --out runs/sim-demo"):
         short("sim mission/demo.yaml --out runs/sim-demo --duration 2"),
+    ("docs/quickstart.md", "visswarm-fly view runs/sim-demo"): RUN,
     ("docs/quickstart.md", "visswarm-fly keys init runs/keys --agents 3"): RUN,
     ("docs/quickstart.md", "visswarm-fly sitl --count 3"): PARSE,
     **{
@@ -121,6 +124,11 @@ COVERAGE: dict[tuple[str, str], Check] = {
     ("docs/simulator.md", "visswarm-fly plot runs/shared-goal-20261212-230000"):
         short("plot {latest shared-goal-}"),  # the directory the sim above just wrote
     ("docs/sitl.md", "visswarm-fly sitl --count 5"): PARSE,
+    ("docs/viewing.md", "visswarm-fly sim mission/leaders-followers.yaml --out runs/lf"):
+        short("sim mission/leaders-followers.yaml --out runs/lf --duration 2"),
+    ("docs/viewing.md", "visswarm-fly view runs/lf -o runs/lf.html"): RUN,
+    ("docs/viewing.md", "visswarm-fly animate runs/lf -o runs/lf.gif"): RUN,
+    ("docs/viewing.md", "visswarm-fly animate runs/lf -o runs/lf.mp4 --fps 25 --speed 2"): RUN,
     ("docs/sitl.md", "visswarm-fly sitl --count 5 --base-port 24000 --fleet sitl/fleet.yaml"):
         PARSE,
     ("docs/sitl.md", "visswarm-fly sitl --count 3 --gcs-port 14550"): PARSE,

@@ -81,3 +81,7 @@ def test_installed_wheel_runs_the_demo_help_and_a_bundled_mission(tmp_path: Path
     summary = json.loads((work / "run" / "summary.json").read_text())
     assert summary["mission"] == "shared-goal" and summary["sim_time"] == 2.0
     assert summary["pairs_below_3m"] == 0
+    # the replay page's assets (three.js, the viewer) are package data of the wheel
+    _run([cli, "view", "run", "-o", "run.html"], work)
+    page = (work / "run.html").read_text()
+    assert "OrbitControls" in page and "replay-data" in page

@@ -80,6 +80,16 @@ def _agents(text: str) -> tuple[int, ...]:
     return ids
 
 
+def _dashboard_address(text: str) -> str:
+    from visswarm_fly.dashboard.station_feed import parse_address
+
+    try:
+        parse_address(text)
+    except InputError as error:
+        raise argparse.ArgumentTypeError(str(error).removeprefix("--dashboard: ")) from None
+    return text
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     sub = parser.add_subparsers(dest="mission_command", metavar="ACTION", required=True)
     run_p = sub.add_parser("run", help="fly a mission with the agents on the network")
@@ -96,6 +106,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=60.0,
         metavar="S",
         help="seconds to wait for every agent to be ready (default 60)",
+    )
+    run_p.add_argument(
+        "--dashboard",
+        nargs="?",
+        const="127.0.0.1:8080",
+        type=_dashboard_address,
+        metavar="[HOST:]PORT",
+        help="serve the live dashboard (default 127.0.0.1:8080; loopback unless HOST is "
+        "given); its URL with this run's token is printed",
     )
     _zenoh_arguments(run_p)
     helps = {

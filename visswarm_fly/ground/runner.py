@@ -68,6 +68,7 @@ async def run_mission(
     loop = asyncio.get_running_loop()
     session: Any = await asyncio.to_thread(open_session, settings)
     link: GroundLink | None = None
+    dashboard: Any = None
     try:  # from here on the session is closed whatever happens (see fadar.session)
         link = GroundLink(session, args.swarm, mission, loop, codec=codec)
         hint = nobody_seen(
@@ -79,6 +80,10 @@ async def run_mission(
             out_dir=out, ready_timeout=args.ready_timeout, table=tty, nobody_hint=hint
         )
         station = MissionStation(mission, text, link, options, say)
+        if getattr(args, "dashboard", None):  # the live dashboard (visswarm_fly.dashboard)
+            from visswarm_fly.dashboard.station_feed import open_dashboard
+
+            dashboard = await open_dashboard(args.dashboard, station)
         interactive = tty and sys.stdin.isatty()
         ask = (lambda: _ask_in_thread(loop, station)) if interactive else None
         loop.add_signal_handler(signal.SIGINT, lambda: station.interrupt(ask))
@@ -90,6 +95,8 @@ async def run_mission(
     finally:
         for sig in (signal.SIGINT, signal.SIGTERM):
             loop.remove_signal_handler(sig)
+        if dashboard is not None:
+            await dashboard.close()
         if link is not None:
             link.close()
         await asyncio.to_thread(session.close)

@@ -7,6 +7,7 @@ sequencer, its phase and events) and calls what its own Ctrl-C handling calls (`
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Callable
 from typing import TYPE_CHECKING
@@ -18,7 +19,7 @@ if TYPE_CHECKING:
     from visswarm_fly.dashboard.server import DashboardServer
     from visswarm_fly.ground.station import MissionStation
 
-DEFAULT_ADDRESS = "127.0.0.1:8080"
+TOKEN_ENV = "VISSWARM_DASHBOARD_TOKEN"  # set by `demo --dashboard`, which prints the URL
 
 
 def _action_name(action: object) -> str:
@@ -110,15 +111,23 @@ def parse_address(text: str) -> tuple[str, int]:
     return host, port
 
 
+def dashboard_url(address: str, token: str) -> str:
+    """The page's URL for `address` ([HOST:]PORT) and `token`."""
+    host, port = parse_address(address)
+    shown = f"[{host}]" if ":" in host else host
+    return f"http://{shown}:{port}/?token={token}"
+
+
 async def open_dashboard(address: str, station: MissionStation) -> DashboardServer:
     """Start the dashboard of `station` on `address` ([HOST:]PORT); print its URL."""
     from visswarm_fly.dashboard.page import dashboard_page
     from visswarm_fly.dashboard.server import DashboardServer, new_token
 
     host, port = parse_address(address)
+    token = os.environ.get(TOKEN_ENV) or new_token()
     server = DashboardServer(
         dashboard_page(), lambda: station_snapshot(station), station_command(station),
-        station.ids, new_token(),
+        station.ids, token,
     )  # fmt: skip
     url = await server.start(host, port)
     print(f"dashboard: {url}", flush=True)
@@ -126,5 +135,5 @@ async def open_dashboard(address: str, station: MissionStation) -> DashboardServ
     return server
 
 
-__all__ = ["DEFAULT_ADDRESS", "open_dashboard", "parse_address", "station_command",
+__all__ = ["TOKEN_ENV", "dashboard_url", "open_dashboard", "parse_address", "station_command",
            "station_snapshot"]  # fmt: skip

@@ -58,6 +58,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="run every node WITHOUT keys: no TLS, access control or signatures (default:"
         " fresh keys in <run dir>/keys/, every node secured)",
     )
+    from visswarm_fly.ground.command import DASHBOARD_DEFAULT, dashboard_address
+
+    parser.add_argument(
+        "--dashboard",
+        nargs="?",
+        const=DASHBOARD_DEFAULT,
+        type=dashboard_address,
+        metavar="[HOST:]PORT",
+        help=f"serve the ground station's live dashboard (default {DASHBOARD_DEFAULT}); its "
+        "URL with this run's token is printed",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -79,4 +90,6 @@ def run(args: argparse.Namespace) -> int:
     if args.out is not None:
         output_dir(args.out, "--out")
     out = None if args.out is None else Path(args.out)
-    return run_demo(mission, args.agents, out, args.timeout, args.swarm, args.insecure)
+    return run_demo(
+        mission, args.agents, out, args.timeout, args.swarm, args.insecure, args.dashboard
+    )

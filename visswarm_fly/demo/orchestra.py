@@ -134,6 +134,7 @@ def run_demo(
     timeout: float,
     swarm: str,
     insecure: bool = False,
+    dashboard: str | None = None,
 ) -> int:
     tty = sys.stdout.isatty()
     out = out or Path("runs") / f"demo-{time.strftime('%Y%m%d-%H%M%S')}"
@@ -163,6 +164,13 @@ def run_demo(
     )
     print(f"demo: {agents} SITL vehicles on UDP {mav}+i; {network}; run directory {out}",
           flush=True)  # fmt: skip
+    dashboard_env = None
+    if dashboard:  # the demo makes the token to print the URL; the ground station uses it
+        from visswarm_fly.dashboard.server import new_token
+        from visswarm_fly.dashboard.station_feed import TOKEN_ENV, dashboard_url
+
+        dashboard_env = {TOKEN_ENV: new_token()}
+        print(f"demo: dashboard {dashboard_url(dashboard, dashboard_env[TOKEN_ENV])}", flush=True)
     started = time.monotonic()
     ground: Child | None = None
     ground_code: int | None = None
@@ -198,7 +206,9 @@ def run_demo(
                 "--ready-timeout",
                 "90",
                 *_zenoh_args(zen, 0, agents, keys),
+                *(["--dashboard", dashboard] if dashboard else []),
             ],
+            env=dashboard_env,
         )
         ground_code, asked_to_land = _watch(group, ground, started, timeout, interrupts, tty, out)
         if asked_to_land and interrupts[0] < 2 and not _summary(out).get("landed", True):

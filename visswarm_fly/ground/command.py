@@ -80,7 +80,11 @@ def _agents(text: str) -> tuple[int, ...]:
     return ids
 
 
-def _dashboard_address(text: str) -> str:
+DASHBOARD_DEFAULT = "127.0.0.1:8080"  # `--dashboard` without a value
+
+
+def dashboard_address(text: str) -> str:
+    """An argparse type: `[HOST:]PORT` of the live dashboard, checked, as given."""
     from visswarm_fly.dashboard.station_feed import parse_address
 
     try:
@@ -110,8 +114,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     run_p.add_argument(
         "--dashboard",
         nargs="?",
-        const="127.0.0.1:8080",
-        type=_dashboard_address,
+        const=DASHBOARD_DEFAULT,
+        type=dashboard_address,
         metavar="[HOST:]PORT",
         help="serve the live dashboard (default 127.0.0.1:8080; loopback unless HOST is "
         "given); its URL with this run's token is printed",

@@ -1,0 +1,62 @@
+"""The dashboard's pure parts: the button presses it accepts, the address, the step marks,
+the snapshot's JSON (no NaN), and the refusals of a bad --dashboard (exit 2, one line)."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+
+from tests.cli.invoke import assert_refused, invoke
+from visswarm_fly.dashboard.commands import DashboardCommand, parse_command
+from visswarm_fly.dashboard.snapshot import AgentSnapshot, Snapshot, as_json, step_statuses
+from visswarm_fly.dashboard.station_feed import dashboard_url, parse_address
+from visswarm_fly.errors import InputError
+
+IDS = (1, 2, 3)
+
+
+def test_button_presses_accepted_and_refused() -> None:
+    assert parse_command({"action": "land", "agent": "all"}, IDS) == DashboardCommand(
+        "land", IDS, True
+    )
+    assert parse_command({"action": "hold", "agent": 2}, IDS) == DashboardCommand(
+        "hold", (2,), False
+    )
+    bad = [None, [], {"action": "land"}, {"action": "fly", "agent": 1},
+           {"action": "land", "agent": 9}, {"action": "land", "agent": True},
+           {"action": "land", "agent": "1"}, {"action": "land", "agent": 1, "x": 0}]  # fmt: skip
+    for body in bad:
+        assert isinstance(parse_command(body, IDS), str), body
+
+
+def test_addresses() -> None:
+    assert parse_address("8080") == ("127.0.0.1", 8080)  # loopback unless told
+    assert parse_address("0.0.0.0:9000") == ("0.0.0.0", 9000)
+    assert parse_address("[::1]:9000") == ("::1", 9000)
+    assert dashboard_url("[::1]:9000", "t") == "http://[::1]:9000/?token=t"
+    for bad in ("", "x", "host:", "127.0.0.1:0", "127.0.0.1:70000"):
+        with pytest.raises(InputError):
+            parse_address(bad)
+
+
+def test_step_marks() -> None:
+    assert step_statuses(4, 0) == ["next", "waiting", "waiting", "waiting"]
+    assert step_statuses(4, 2) == ["fired", "running", "next", "waiting"]
+    assert step_statuses(2, 2) == ["fired", "running"]
+
+
+def test_the_snapshot_json_has_no_nan() -> None:
+    agent = AgentSnapshot(1, "swarm", "OFFBOARD", True, True, True, False, 6, None,
+                          (math.nan, 0.0, 5.0), 0.1, math.inf, {"invalid": 2}, "")  # fmt: skip
+    snapshot = Snapshot("m", "mission", 1.0, False, 0.5, (agent,), (), (), {})
+    text = json.dumps(as_json(snapshot), allow_nan=False)
+    assert json.loads(text)["agents"][0]["position"] == [None, 0.0, 5.0]
+
+
+def test_a_bad_dashboard_address_exits_2() -> None:
+    for argv in (["mission", "run", "m.yaml", "--insecure", "--dashboard", "nope"],
+                 ["demo", "--dashboard", "1:2:x"]):  # fmt: skip
+        line = assert_refused(invoke(argv), argv)
+        assert "--dashboard" in line

@@ -91,6 +91,7 @@ COVERAGE: dict[tuple[str, str], Check] = {
         parse("mission land --keys keys/"),
     ("docs/quickstart.md", "visswarm-fly demo"): PARSE,
     ("docs/quickstart.md", "visswarm-fly demo --agents 3 --out runs/demo-3"): PARSE,
+    ("docs/quickstart.md", "visswarm-fly demo --dashboard"): PARSE,
     ("docs/quickstart.md", "visswarm-fly sim mission/demo.yaml --out runs/sim-demo"):
         short("sim mission/demo.yaml --out runs/sim-demo --duration 2"),
     ("docs/quickstart.md", "visswarm-fly view runs/sim-demo"): RUN,
@@ -129,6 +130,11 @@ COVERAGE: dict[tuple[str, str], Check] = {
     ("docs/viewing.md", "visswarm-fly view runs/lf -o runs/lf.html"): RUN,
     ("docs/viewing.md", "visswarm-fly animate runs/lf -o runs/lf.gif"): RUN,
     ("docs/viewing.md", "visswarm-fly animate runs/lf -o runs/lf.mp4 --fps 25 --speed 2"): RUN,
+    ("docs/viewing.md", "visswarm-fly mission run mission/field.yaml --keys keys/ --dashboard"):
+        PARSE,
+    ("docs/viewing.md",
+     "visswarm-fly mission run mission/field.yaml --keys keys/ --dashboard 0.0.0.0:8080"): PARSE,
+    ("docs/viewing.md", "visswarm-fly demo --dashboard 8090"): PARSE,
     ("docs/sitl.md", "visswarm-fly sitl --count 5 --base-port 24000 --fleet sitl/fleet.yaml"):
         PARSE,
     ("docs/sitl.md", "visswarm-fly sitl --count 3 --gcs-port 14550"): PARSE,

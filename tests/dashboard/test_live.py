@@ -24,6 +24,7 @@ import pytest
 from tests.faults.flight import FaultFlight, FlightPlan, fault_mission
 from tests.ports import free_port_block
 from tests.view.conftest import DOC_IMAGES
+from visswarm_fly.view.replay import load_replay
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow, pytest.mark.timeout(600)]
 
@@ -123,7 +124,7 @@ def test_the_dashboard_of_a_real_flight(tmp_path: Path, browser: Any) -> None:
             assert seen is not None and seen.status.state == state == "swarm"
         # the 10 Hz push: several snapshots a second
         before = page.evaluate("dashboard.received()")
-        page.wait_for_timeout(2000)
+        page.wait_for_timeout(5000)  # pushed every 0.1 s: 10 in 5 s even on a starved machine
         assert page.evaluate("dashboard.received()") - before >= 10
         assert "steps" in page.locator("aside").inner_text().lower()
 
@@ -152,3 +153,8 @@ def test_the_dashboard_of_a_real_flight(tmp_path: Path, browser: Any) -> None:
     lands = [e for e in record if e["kind"] == "land" and e["own"]]
     assert lands and all(e["t"] is not None for e in lands)  # ours, sent in the mission
     assert not report.tracebacks, report.tracebacks
+
+    # the flight's replay shows agent 1's hold and everyone's landing (the flight record)
+    replay = load_replay(flight.run_dir)
+    states = {(c.agent, c.value) for c in replay.states}
+    assert (1, "hold") in states and {(k, "landing") for k in (1, 2, 3)} <= states

@@ -21,15 +21,15 @@
   sun.position.set(1, -2, 3);
   scene.add(sun);
   let framed = false;
-  function frameOn(agents) { // once: aim the camera at the agents seen first
+  function frameOn(agents) { // once every agent has a pose: aim the camera at them
     const ps = agents.filter((a) => a.position).map((a) => a.position);
-    if (!ps.length) return;
+    if (!ps.length || ps.length < agents.length) return;
     const lo = [0, 1, 2].map((k) => Math.min(...ps.map((p) => p[k])));
     const hi = [0, 1, 2].map((k) => Math.max(...ps.map((p) => p[k])));
     const c = [0, 1, 2].map((k) => (lo[k] + hi[k]) / 2);
-    const size = Math.max(hi[0] - lo[0], hi[1] - lo[1], 15);
+    const size = Math.max(hi[0] - lo[0], hi[1] - lo[1], 20);
     controls.target.set(c[0], c[1], c[2]);
-    camera.position.set(c[0] + 0.5 * size, c[1] - 1.2 * size, c[2] + 0.8 * size);
+    camera.position.set(c[0] + 0.3 * size, c[1] - 1.1 * size, c[2] + 0.7 * size);
     controls.update();
     framed = true;
   }

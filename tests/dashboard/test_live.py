@@ -91,6 +91,9 @@ def test_the_dashboard_of_a_real_flight(tmp_path: Path, browser: Any) -> None:
         url = flight.dashboard_url()
         base, token = url.split("/?token=")
         assert base == f"http://127.0.0.1:{port}" and len(token) >= 20
+        url_file = flight.run_dir / "dashboard.url"  # for a terminal, whose table redraws
+        assert url_file.read_text().strip() == url
+        assert url_file.stat().st_mode & 0o777 == 0o600
 
         # without the token (or with a wrong one): refused, and nothing reaches the swarm
         body = json.dumps({"action": "land", "agent": "all"}).encode()
@@ -147,6 +150,7 @@ def test_the_dashboard_of_a_real_flight(tmp_path: Path, browser: Any) -> None:
     finally:
         flight.close()
     assert report.exit_codes["ground"] == 0, report.logs
+    assert not (flight.run_dir / "dashboard.url").exists()  # the token is dead: removed
     for agent, vehicle in report.vehicles.items():
         assert vehicle is not None and vehicle.landed and not vehicle.armed, (agent, vehicle)
     record = (report.summary or {}).get("commands", [])

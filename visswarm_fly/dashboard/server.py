@@ -52,6 +52,7 @@ class DashboardServer:
         self.url = ""
         self._runner: Any = None
         self._sockets: set[Any] = set()
+        self.on_close: list[Callable[[], None]] = []  # called once the server has stopped
 
     # ------------------------------------------------------------------ checks
 
@@ -140,6 +141,9 @@ class DashboardServer:
         if self._runner is not None:
             await self._runner.cleanup()
             self._runner = None
+        for callback in self.on_close:
+            callback()
+        self.on_close.clear()
 
 
 __all__ = ["TOKEN_HEADER", "DashboardServer", "new_token"]

@@ -19,6 +19,7 @@ if TYPE_CHECKING:
     from visswarm_fly.dashboard.server import DashboardServer
     from visswarm_fly.ground.station import MissionStation
 
+URL_FILE = "dashboard.url"
 TOKEN_ENV = "VISSWARM_DASHBOARD_TOKEN"  # set by `demo --dashboard`, which prints the URL
 
 
@@ -131,9 +132,19 @@ async def open_dashboard(address: str, station: MissionStation) -> DashboardServ
     )  # fmt: skip
     url = await server.start(host, port)
     print(f"dashboard: {url}", flush=True)
-    station.say(f"dashboard on http://{host}:{port}/ (the token is printed by mission run)")
+    # A terminal's live table redraws over that line: the URL is also in its events (the
+    # screen only, not ground.log) and in <run dir>/dashboard.url (owner only, while it runs).
+    station.events.append(f"dashboard: {url}")
+    station.say(f"dashboard on http://{host}:{port}/ (URL with the token: dashboard.url)")
+    path = station.options.out_dir / URL_FILE
+    path.touch(mode=0o600)
+    path.chmod(0o600)
+    path.write_text(url + "\n", encoding="utf-8")
+    server.on_close.append(lambda: path.unlink(missing_ok=True))
     return server
 
 
-__all__ = ["TOKEN_ENV", "dashboard_url", "open_dashboard", "parse_address", "station_command",
-           "station_snapshot"]  # fmt: skip
+__all__ = [
+    "TOKEN_ENV", "URL_FILE", "dashboard_url", "open_dashboard", "parse_address",
+    "station_command", "station_snapshot",
+]  # fmt: skip

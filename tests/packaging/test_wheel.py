@@ -85,3 +85,5 @@ def test_installed_wheel_runs_the_demo_help_and_a_bundled_mission(tmp_path: Path
     _run([cli, "view", "run", "-o", "run.html"], work)
     page = (work / "run.html").read_text()
     assert "OrbitControls" in page and "replay-data" in page
+    dashboard = "from visswarm_fly.dashboard.page import dashboard_page as d; print(len(d()))"
+    assert int(_run([str(python), "-c", dashboard], work).stdout) > 700_000  # three.js inline

@@ -56,7 +56,7 @@ COVERAGE: dict[tuple[str, str], Check] = {
         short("sim mission/shared-goal.yaml --out runs/shared-goal --duration 2"),
     ("README.md", "visswarm-fly plot runs/shared-goal"): RUN,
     ("README.md", "visswarm-fly view runs/shared-goal"): RUN,
-    ("README.md", "visswarm-fly animate runs/shared-goal -o runs/shared-goal.gif"): RUN,
+    ("README.md", "visswarm-fly animate runs/shared-goal -o runs/shared-goal.gif --speed 8"): RUN,
     ("README.md", "visswarm-fly observe --neighbour 2 0 0 --neighbour 1 3 2"): RUN,
     ("docs/agent.md",
      "visswarm-fly agent --id K --connect URL [--swarm NAME] [--mission MISSION]"):

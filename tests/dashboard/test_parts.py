@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import pytest
 
@@ -60,3 +61,21 @@ def test_a_bad_dashboard_address_exits_2() -> None:
                  ["demo", "--dashboard", "1:2:x"]):  # fmt: skip
         line = assert_refused(invoke(argv), argv)
         assert "--dashboard" in line
+
+
+def test_a_dashboard_port_in_use_exits_2_before_anything_flies(tmp_path: Path) -> None:
+    import socket
+
+    from tests.ports import free_port_block
+
+    root = Path(__file__).resolve().parents[2]
+    port = free_port_block(1, 59000, 59900)
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", port))
+        taken.listen()
+        argv = ["mission", "run", str(root / "mission" / "demo.yaml"), "--insecure",
+                "--out", str(tmp_path / "run"), "--dashboard", f"127.0.0.1:{port}"]  # fmt: skip
+        outcome = invoke(argv, timeout=60.0)
+    assert outcome.code == 2 and "Traceback" not in outcome.err, outcome
+    assert "--insecure" in outcome.err_lines[0]  # the warning of every insecure start
+    assert outcome.err_lines[1:] == [outcome.err_lines[-1]] and "cannot listen" in outcome.err

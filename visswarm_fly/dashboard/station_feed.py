@@ -130,7 +130,15 @@ async def open_dashboard(address: str, station: MissionStation) -> DashboardServ
         dashboard_page(), lambda: station_snapshot(station), station_command(station),
         station.ids, token,
     )  # fmt: skip
-    url = await server.start(host, port)
+    try:
+        url = await server.start(host, port)
+    except OSError as error:  # in use, or not an address of this machine: before take-off
+        from visswarm_fly.errors import InputError
+
+        await server.close()
+        raise InputError(
+            f"--dashboard: {address}: cannot listen: {error.strerror or error}"
+        ) from None
     print(f"dashboard: {url}", flush=True)
     # A terminal's live table redraws over that line: the URL is also in its events (the
     # screen only, not ground.log) and in <run dir>/dashboard.url (owner only, while it runs).

@@ -80,8 +80,10 @@ def trajectory_at(run_dir: Path, t: float) -> dict[int, np.ndarray]:
     return {int(r[1]): r[2:5] for r in here}
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def browser() -> Iterator[Any]:
+    """Chromium for one test module. Not longer: playwright's sync API keeps an asyncio
+    loop running on this thread while it is open, and other tests' asyncio.run would fail."""
     if not os.access(CHROMIUM, os.X_OK):
         pytest.fail(f"{CHROMIUM} is missing: `make test` installs Debian's chromium")
     from playwright.sync_api import sync_playwright

@@ -28,6 +28,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "visswarm_fly.rundir.compare_command",
         "several run directories overlaid on one time axis; a table of their differences",
     ),
+    "view": ("visswarm_fly.view.command", "a self-contained 3-D replay page of a run"),
+    "animate": ("visswarm_fly.view.animate_command", "an animation (GIF or MP4) of a run"),
     "observe": ("visswarm_fly.observe", "draw one observation image to PNG"),
 }
 

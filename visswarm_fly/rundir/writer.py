@@ -165,7 +165,7 @@ class RunWriter:
         "target", "release", "speed", "swarm", "land"; `compare` aligns runs on the first
         step after takeoff by it); a target adds `"target": {agents, position or
         direction}`, a release `"release": {agents}` (trajectory.png marks the leaders
-        and their targets from these)."""
+        and their targets from these), a land `"land": {agents}`."""
         entry: dict[str, Any] = {"index": int(index), "time": round(float(t), 4), "how": how}
         if name:
             entry["name"] = name
@@ -265,7 +265,7 @@ def _action_record(action: object) -> dict[str, Any]:
 
 
 def _action_details(action: object) -> dict[str, Any]:
-    from visswarm_fly.mission.schema import ReleaseAction, TargetAction
+    from visswarm_fly.mission.schema import LandAction, ReleaseAction, TargetAction
 
     if isinstance(action, TargetAction):
         target: dict[str, Any] = {"agents": list(action.agents)}
@@ -276,6 +276,8 @@ def _action_details(action: object) -> dict[str, Any]:
         return {"target": target}
     if isinstance(action, ReleaseAction):
         return {"release": {"agents": list(action.agents)}}
+    if isinstance(action, LandAction):  # the replay viewer shows these agents landing
+        return {"land": {"agents": list(action.agents)}}
     return {}
 
 

@@ -1,24 +1,15 @@
-"""The ground station's pure decisions: readiness, start positions, what each step sends,
-and the mission-step triggers fed from poses."""
+"""The ground station's pure decisions: readiness, start positions, and the mission-step
+triggers fed from poses (what each step sends: tests/mission/test_interpreter.py)."""
 
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from visswarm_fly.fadar.messages import Status
 from visswarm_fly.fadar.neighbour_table import Neighbour
 from visswarm_fly.ground import plan
 from visswarm_fly.mission.loader import parse_mission
-from visswarm_fly.mission.schema import (
-    LandAction,
-    ReleaseAction,
-    SpeedAction,
-    SwarmAction,
-    TakeoffAction,
-    TargetAction,
-)
-from visswarm_fly.sim.triggers import StepSequencer
+from visswarm_fly.mission.triggers import StepSequencer
 
 MISSION = parse_mission(
     {
@@ -83,27 +74,8 @@ def test_start_positions_reached() -> None:
 P, D = (1.0, 2.0, 3.0), (0.0, 1.0, 0.0)
 
 
-@pytest.mark.parametrize(
-    ("action", "airborne", "expected"),
-    [
-        (TargetAction((1, 2), position=P), set(), [("target", (1, 2), {"position": P})]),
-        (TargetAction((3,), direction=D), set(), [("direction", (3,), {"direction": D})]),
-        (ReleaseAction((2,)), set(), [("release", (2,), {})]),
-        (SpeedAction((1,), True, 2.0), set(), [("speed", (1,), {"on": True, "speed": 2.0})]),
-        (SpeedAction((1,), False), set(), [("speed", (1,), {"on": False})]),
-        (SwarmAction((1, 2, 3), False), set(), [("swarm", (1, 2, 3), {"on": False})]),
-        (LandAction((1, 2, 3)), set(), [("land", (1, 2, 3), {})]),
-        (TakeoffAction((1, 2, 3), 10.0), {1, 2}, [("takeoff", (3,), {"altitude": 10.0})]),
-        (TakeoffAction((1, 2), 10.0), {1, 2}, []),  # already in the air: nothing to send
-    ],
-)  # fmt: skip
-def test_sends_for_each_action(action: object, airborne: set[int], expected: list[tuple]) -> None:  # type: ignore[type-arg]
-    sends = plan.sends_for(action, airborne)  # type: ignore[arg-type]
-    assert [(s.kind, s.agents, dict(s.fields)) for s in sends] == expected
-
-
 def test_triggers_fed_from_received_poses() -> None:
-    # The simulator's own StepSequencer, fed the way the ground station feeds it.
+    # The mission interpreter's StepSequencer, fed the way the ground station feeds it.
     sequencer = StepSequencer(MISSION.steps)
     far = [pose(1, (0, 0, 10)), pose(2, (6, 0, 10)), pose(3, (12, 0, 10))]
     com, speed = plan.swarm_state(far)

@@ -1,4 +1,4 @@
-"""The mission runner: determinism, limits, walls, goals, followers, range, takeoff/land."""
+"""The mission runner: determinism, limits, walls, goals, followers, range, land/takeoff."""
 
 from __future__ import annotations
 
@@ -96,7 +96,11 @@ def test_followers_follow_their_leaders(tmp_path: Path) -> None:
         swarm={"agents": 9, "start": {"grid": {"shape": [3, 3, 1], "spacing": 6.0}}},
         controller={"response": "planar"},
         sim={"duration": 40.0},
-        steps=[{"at": 0.0, "target": {"agents": [1, 9], "position": [30.0, 0.0, 10.0]}}],
+        steps=[
+            # swarm on gave everyone a target at its own position: followers first
+            {"at": 0.0, "release": {"agents": "all"}},
+            {"at": 0.0, "target": {"agents": [1, 9], "position": [30.0, 0.0, 10.0]}},
+        ],
     )
     traj = _trajectory(simulate(tmp_path, mission).out_dir)
     followers = [k for k in range(9) if k not in (0, 8)]
@@ -122,33 +126,38 @@ def test_range_limit_drops_far_agents(tmp_path: Path) -> None:
     assert gap_blind == 20.0
 
 
-def test_takeoff_climbs_and_land_leaves_the_swarm(tmp_path: Path) -> None:
+def test_land_leaves_the_swarm_and_takeoff_climbs_back(tmp_path: Path) -> None:
+    # The start is in the air (where the flight's prelude ends): a takeoff reaches only
+    # agents on the ground, here 1 and 2 after they landed.
     mission = make_mission(
-        sim={"duration": 40.0},
+        sim={"duration": 70.0},
         steps=[
-            {"at": 0.0, "takeoff": {"agents": "all", "altitude": 8.0}},
-            {"at": 12.0, "land": {"agents": [1, 2]}},
-            {"at": 26.0, "land": {"agents": "all"}},
+            {"at": 0.0, "takeoff": {"agents": "all", "altitude": 8.0}},  # nobody is on the ground
+            {"at": 1.0, "land": {"agents": [1, 2]}},
+            {"at": 16.0, "takeoff": {"agents": "all", "altitude": 8.0}},  # reaches 1 and 2
+            {"at": 40.0, "land": {"agents": "all"}},
         ],
     )
     outcome = simulate(tmp_path, mission)
     traj = _trajectory(outcome.out_dir)
-    np.testing.assert_allclose(traj[0, :, 4], 0.0)  # start on the ground
-    at_10s = traj[10 * CONTROL_HZ]
-    np.testing.assert_allclose(at_10s[:, 4], 8.0, atol=0.3)
+    np.testing.assert_allclose(traj[0, :, 4], 10.0)  # start in the air
+    np.testing.assert_allclose(traj[CONTROL_HZ, :, 4], 10.0, atol=1e-6)  # the takeoff: no one
     vz = traj[:, :, 7]
     assert vz.max() <= 1.5 + 1e-3  # the fixed climb rate
-    assert traj[:, :, 7].min() >= -1.0 - 1e-3  # the fixed descent rate
-    at_24s = traj[24 * CONTROL_HZ]
-    np.testing.assert_allclose(at_24s[:2, 4], 0.0)  # 1 and 2 landed
-    np.testing.assert_allclose(at_24s[2:, 4], 8.0, atol=0.3)  # 3 and 4 still fly
+    assert vz.max() > 1.4  # a climb happened
+    assert vz.min() >= -1.0 - 1e-3  # the fixed descent rate
+    at_14s = traj[14 * CONTROL_HZ]
+    np.testing.assert_allclose(at_14s[:2, 4], 0.0)  # 1 and 2 landed
+    np.testing.assert_allclose(at_14s[2:, 4], 10.0, atol=0.3)  # 3 and 4 still fly
     metrics = np.loadtxt(outcome.out_dir / "metrics.csv", delimiter=",", skiprows=1)
-    # With only agents 3 and 4 in the swarm, the centre of mass is theirs.
-    np.testing.assert_allclose(
-        metrics[24 * CONTROL_HZ, 8:11], at_24s[2:, 2:5].mean(axis=0), atol=1e-3
-    )
+    # With only agents 3 and 4 drawn, the centre of mass is theirs.
+    row = metrics[np.argmin(np.abs(metrics[:, 0] - 14.0))]
+    np.testing.assert_allclose(row[8:11], at_14s[2:, 2:5].mean(axis=0), atol=1e-3)
+    at_38s = traj[38 * CONTROL_HZ]
+    np.testing.assert_allclose(at_38s[:2, 4], 8.0, atol=0.3)  # 1 and 2 climbed back
     assert outcome.summary["end"] == "landed"
-    assert outcome.summary["sim_time"] < 40.0
+    assert outcome.summary["sim_time"] < 70.0
+    assert outcome.summary["refused"] == []
 
 
 def test_swarm_off_brakes_to_a_hover(tmp_path: Path) -> None:

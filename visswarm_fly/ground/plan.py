@@ -1,4 +1,6 @@
-"""Pure decisions of the ground station: is the swarm ready, what does a step send, are we there.
+"""Pure decisions of the ground station: is the swarm ready, are we there, what an interrupt does.
+
+What a mission step sends is the mission interpreter's (`mission.interpreter`).
 
 No Zenoh and no clocks: `station.py` gathers the facts (statuses, poses) and asks here.
 """
@@ -6,35 +8,15 @@ No Zenoh and no clocks: `station.py` gathers the facts (statuses, poses) and ask
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
 from visswarm_fly.fadar.messages import Status
 from visswarm_fly.fadar.neighbour_table import Neighbour
-from visswarm_fly.mission.schema import (
-    Action,
-    LandAction,
-    Mission,
-    ReleaseAction,
-    SpeedAction,
-    SwarmAction,
-    TakeoffAction,
-    TargetAction,
-)
+from visswarm_fly.mission.schema import Mission
 
 GROUND_STATES = frozenset({"idle"})
 DONE_STATES = frozenset({"idle"})  # an agent that has landed is idle again
-
-
-@dataclass(frozen=True)
-class Send:
-    """One command of `kind` with `fields` for `agents`."""
-
-    kind: str
-    agents: tuple[int, ...]
-    fields: Mapping[str, Any]
 
 
 def readiness_problems(
@@ -93,33 +75,6 @@ def start_problems(
         if distance > tolerance or speed > max_speed:
             problems.append(f"agent {agent_id}: {distance:.1f} m from start at {speed:.1f} m/s")
     return problems
-
-
-def sends_for(action: Action, airborne: set[int]) -> list[Send]:
-    """The commands one mission step sends.
-
-    A `takeoff` step only reaches agents still on the ground (the ground station has taken
-    the swarm off before mission time 0, as `start` positions are after take-off).
-    """
-    agents = action.agents
-    if isinstance(action, TargetAction):
-        if action.position is not None:
-            return [Send("target", agents, {"position": tuple(action.position)})]
-        return [Send("direction", agents, {"direction": tuple(action.direction or (1, 0, 0))})]
-    if isinstance(action, ReleaseAction):
-        return [Send("release", agents, {})]
-    if isinstance(action, SpeedAction):
-        fields: dict[str, Any] = {"on": action.on}
-        if action.target is not None:
-            fields["speed"] = action.target
-        return [Send("speed", agents, fields)]
-    if isinstance(action, SwarmAction):
-        return [Send("swarm", agents, {"on": action.on})]
-    if isinstance(action, TakeoffAction):
-        grounded = tuple(a for a in agents if a not in airborne)
-        return [Send("takeoff", grounded, {"altitude": action.altitude})] if grounded else []
-    assert isinstance(action, LandAction)
-    return [Send("land", agents, {})]
 
 
 def interrupt_reaction(*, can_ask: bool, first: bool, asking: bool, leaving: bool) -> str:

@@ -25,6 +25,7 @@ Outcome names and the exit status of `mission run` (`EXIT_STATUS`), first match 
 from __future__ import annotations
 
 import re
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -190,6 +191,31 @@ class FlightRecord:
             elif agent not in agents:
                 agents.append(agent)
         return agents
+
+    def refusals(self, orders: Mapping[int, tuple[int | None, str, float]]) -> list[dict[str, Any]]:
+        """The refused acknowledgements of our own commands that carried a mission order:
+        `orders` maps a command's seq to (step index or None for the start, name, fire
+        time s). One entry per refusing agent, the same fields as the simulator's
+        summary.json `refused`: {t, step, name, agent, kind, reason}."""
+        refused: list[dict[str, Any]] = []
+        for entry in self.entries:
+            if not entry.own or entry.seq is None or entry.seq not in orders:
+                continue
+            step, name, fired = orders[entry.seq]
+            t = fired if entry.t is None else entry.t
+            for agent, (accepted, reason) in sorted(entry.acks.items()):
+                if not accepted:
+                    refused.append(
+                        {
+                            "t": round(t, 4),
+                            "step": step,
+                            "name": name,
+                            "agent": agent,
+                            "kind": entry.kind,
+                            "reason": reason,
+                        }
+                    )
+        return refused
 
     def as_json(self) -> list[dict[str, Any]]:
         return [entry.as_json() for entry in self.entries]

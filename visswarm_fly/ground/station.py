@@ -6,15 +6,18 @@ Phases, each with a timeout (a phase that fails lands everyone and ends with sta
    a fresh status, stands idle and flies with the mission's `settings_hash`;
 2. take off to `flight.takeoff_altitude`, wait until everyone holds in the air;
 3. send each agent to its `swarm.start` position and wait until all are there;
-4. switch the swarm on (mission time 0: recording into the run directory starts);
-5. fire the mission steps with the triggers of contracts.md (`sim.triggers.StepSequencer`,
-   the simulator's own), fed with the centre of mass and swarm speed of the poses of the
-   agents in the air; after the last step, wait until `sim.duration` and land everyone;
+4. send the mission start the interpreter says (swarm on for every agent; mission time 0:
+   recording into the run directory starts);
+5. fire the mission steps with the mission interpreter (`mission.interpreter`, the
+   simulator's own), fed with the centre of mass and swarm speed of the poses of the
+   agents drawn in the observation (hold, goto, swarm, failsafe) and the agents' states;
+   after the last step, wait until `sim.duration` and land everyone;
 6. wait until everyone has landed, close the run directory.
 
 Throughout, a heartbeat goes to cmd/all at 2 Hz (the agents' ground-silence failsafe), and
 every command that reaches the swarm (ours, another process's on cmd/*, an agent's own
-failsafe) goes into the flight record (`ground.record`) with the agents' answers; a
+failsafe) goes into the flight record (`ground.record`) with the agents' answers (a
+refused request of the start or of a step also goes into the summary's `refused`); a
 `land` or `abort` for all from another process ends the mission (everyone lands).
 
 Ctrl-C on a terminal (`interrupt()`) pauses the steps and asks whether to land or hold.
@@ -43,9 +46,9 @@ from visswarm_fly.ground.link import GroundLink
 from visswarm_fly.ground.record import FlightRecord, exit_status, outcome
 from visswarm_fly.ground.status_table import screen
 from visswarm_fly.ground.swarm_view import SwarmView
-from visswarm_fly.mission.schema import Mission, Step
+from visswarm_fly.mission.interpreter import MissionInterpreter, Order, Send
+from visswarm_fly.mission.schema import Mission
 from visswarm_fly.rundir.writer import RunWriter
-from visswarm_fly.sim.triggers import StepSequencer
 
 
 class PhaseFailed(RuntimeError):
@@ -101,7 +104,8 @@ class MissionStation:
         self.outcome = "completed"
         self.record = FlightRecord()
         self.preflight_dropped: dict[str, dict[str, int]] = {}
-        self.sequencer = StepSequencer(mission.steps)
+        self.interpreter = MissionInterpreter(mission)
+        self.orders: dict[int, Order] = {}  # seq of a command we sent -> the order it carried
         self._interrupts = 0
         self.question: str | None = None  # the Ctrl-C question while it waits for an answer
         self._last_table = 0.0
@@ -163,7 +167,7 @@ class MissionStation:
             self.writer.add_trajectory(t, [pose.id], [pose.position], [pose.velocity])
 
     def _sample_metrics(self) -> None:
-        poses = self.view.flying_poses()
+        poses = self.view.drawn_poses()
         if self.writer is not None and poses:
             self.writer.add_metrics(
                 self.mission_time(),
@@ -182,7 +186,7 @@ class MissionStation:
         self._last_table = now
         title = (
             f"visswarm-fly mission run {self.mission.name}   phase {self.phase}"
-            f"   t {self.mission_time():6.1f} s   step {self.sequencer.next_index}/"
+            f"   t {self.mission_time():6.1f} s   step {self.interpreter.next_index}/"
             f"{len(self.mission.steps)}" + ("   PAUSED" if self.paused else "")
         )
         table = screen(title, self.view, now)
@@ -234,7 +238,9 @@ class MissionStation:
             if disagree:  # never switch on a swarm whose agents fly different settings
                 raise PhaseFailed("agents disagree on the settings: " + "; ".join(disagree))
             self.say("swarm on")
-            self.link.send_to("swarm", self.ids, on=True)
+            start = self.interpreter.start()
+            for send in start.sends:
+                self._send(start, send)
             await self.wait_for(
                 "switching the swarm on",
                 lambda: plan.state_problems(self.ids, self.statuses(), frozenset({"swarm"})),
@@ -322,10 +328,11 @@ class MissionStation:
             t = self.mission_time()
             self._sample_metrics()
             if not self.paused:
-                com, speed = plan.swarm_state(self.view.flying_poses())
-                for fired in self.sequencer.due(t, com, speed):
-                    self._fire(fired.step, t, fired.how)
-                if self.sequencer.finished and t >= self.mission.sim.duration:
+                com, speed = plan.swarm_state(self.view.drawn_poses())
+                states = {i: s.state if s else None for i, s in self.statuses().items()}
+                for order in self.interpreter.due(t, com, speed, states):
+                    self._fire(order)
+                if self.interpreter.finished and t >= self.mission.sim.duration:
                     self.say(f"mission time {t:.0f} s is over: landing everyone")
                     self.land_all()
                 if self.view.everyone_down():
@@ -333,13 +340,18 @@ class MissionStation:
             self.show()
             await asyncio.sleep(period)
 
-    def _fire(self, step: Step, t: float, how: str) -> None:
-        label = step.name or type(step.action).__name__
-        self.say(f"t {t:6.1f} s  step {step.index} ({how}): {label}")
+    def _fire(self, order: Order) -> None:
+        step, t = order.step, order.time
+        assert step is not None
+        self.say(f"t {t:6.1f} s  step {step.index} ({order.how}): {order.name}")
         if self.writer is not None:
-            self.writer.mark_step(t, step.index, how, step.name, action=step.action)
-        for send in plan.sends_for(step.action, self.airborne()):
-            self.link.send_to(send.kind, send.agents, **send.fields)
+            self.writer.mark_step(t, step.index, order.how, step.name, action=step.action)
+        for send in order.sends:
+            self._send(order, send)
+
+    def _send(self, order: Order, send: Send) -> None:
+        for command in self.link.send_to(send.kind, send.agents, **send.fields):
+            self.orders[command.seq] = order  # its refusals go into the summary's `refused`
 
     def land_all(self) -> None:
         self.landing = True
@@ -389,6 +401,9 @@ class MissionStation:
             "disarmed": all(s is not None and not s.armed for s in statuses.values()),
             "interrupted": self.interrupted,
             "commands": self.record.as_json(),
+            "refused": self.record.refusals(
+                {seq: (o.index, o.name, o.time) for seq, o in self.orders.items()}
+            ),
             "commands_left_out": self.record.left_out,
             "preflight_dropped": self.preflight_dropped,
             "ground_dropped": dict(self.link.poses.dropped + self.link.dropped),

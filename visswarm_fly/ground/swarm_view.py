@@ -40,6 +40,12 @@ class SwarmView:
         poses = [self.link.poses.latest(i) for i in sorted(flying)]
         return [p for p in poses if p is not None and now - p.received < 1.0]
 
+    def drawn_poses(self) -> list[Neighbour]:
+        """The latest pose (under 1 s old) of every agent in the air that its peers draw
+        (hold, goto, swarm, failsafe: not climbing, not landing), as the simulator counts
+        the swarm."""
+        return [p for p in self.flying_poses() if p.drawn]
+
     def seen(self) -> set[int]:
         """Agents heard from at all (liveliness, status or pose)."""
         link = self.link

@@ -145,6 +145,8 @@ class Section:
 
     def vector(self, key: str, length: int, default: Any = MISSING) -> Any:
         value = self.raw(key, default)
+        if value is None and default is not MISSING:
+            return default  # `key: null` is the default (a grid's center: null crashed)
         if value is default or value is None:
             return value
         return self.check_vector(value, key, length)

@@ -79,6 +79,26 @@ def safety_warning(summary: dict[str, object], run_dir: Path) -> str | None:
     )
 
 
+def refusal_warnings(summary: dict[str, object]) -> list[str]:
+    """One warning line per refused request of a step (or of the start): which agents'
+    lifecycles refused it and why, the reason flight's agents would give."""
+    refused = summary.get("refused")
+    if not isinstance(refused, list):
+        return []
+    groups: dict[tuple[object, ...], list[str]] = {}
+    for r in refused:
+        key = (r["t"], r["step"], r["name"], r["kind"], r["reason"])
+        groups.setdefault(key, []).append(str(r["agent"]))
+    lines = []
+    for (t, step, name, kind, reason), agents in groups.items():
+        which = "the start" if step is None else f"step {step}"
+        lines.append(
+            f"warning: t = {t:.1f} s, {which} ({name}): {kind} refused by agent(s) "
+            f"{', '.join(agents)}: {reason} (flight refuses it too)"
+        )
+    return lines
+
+
 def run(args: argparse.Namespace) -> int:
     from visswarm_fly.arguments import fresh_run_dir, output_dir
     from visswarm_fly.mission.bundled import resolve_mission
@@ -114,4 +134,6 @@ def run(args: argparse.Namespace) -> int:
     warning = safety_warning(outcome.summary, out)
     if warning:
         print(f"visswarm-fly sim: {warning}", file=sys.stderr, flush=True)
+    for line in refusal_warnings(outcome.summary):
+        print(f"visswarm-fly sim: {line}", file=sys.stderr, flush=True)
     return 130 if outcome.interrupted else 0

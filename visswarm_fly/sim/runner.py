@@ -1,30 +1,34 @@
 """The mission runner: a whole mission in simulated time, written into a run directory.
 
+The start is where the flight's prelude ends: every agent in the air at its start position
+(plus uniform jitter), at rest, its lifecycle holding. At mission time 0 the mission
+interpreter (`mission.interpreter`, the ground station's own) switches the swarm on; its
+steps then say which requests go to which agents, and each agent's own lifecycle
+(`agents.SimAgents`: `agent.lifecycle`, the onboard agent's) accepts or refuses them. A
+refusal goes into summary.json `refused` with the lifecycle's reason.
+
 One control tick (every 1/control_hz s of mission time t):
 
 1. update the neighbour index (a k-d tree with a range), record every agent into
-   trajectory.csv and the swarm into metrics.csv (with a range the metrics reuse the
-   index's lists of this instant);
-2. fire the mission steps that are due (`triggers.StepSequencer`, given this tick's
-   centre of mass and swarm speed) and apply their actions;
+   trajectory.csv and the drawn agents into metrics.csv (with a range the metrics reuse
+   the index's lists of this instant);
+2. ask the interpreter which steps fire (given this tick's centre of mass and swarm speed
+   over the drawn agents, and every agent's lifecycle state) and carry their requests out;
 3. draw every controlled agent's neighbours (the index again only if a fired step changed
-   who is in the swarm) and call each group's `SwarmController` once (one controller per
+   who is drawn) and call each group's `SwarmController` once (one controller per
    distinct controller+observation config; the same code path the onboard agent flies);
 4. hold that command for physics_hz/control_hz Euler substeps (`physics.PointMasses`: the
    one vehicle model of `visswarm_fly.dynamics`, with the mission's lag, wind and ground).
 
 Per-tick costs outside the controller are kept to compiled calls: the masks derived from
-the agent states are recomputed only when a step fires or a climb or landing ends, and
+the motion modes are recomputed only when a step fires or a climb or landing ends, and
 the all-pairs neighbour lists with them (docs/performance.md, "Simulator").
 
-Agent states: `GROUND` (not seen, not controlled, does not move), `CLIMB` (a takeoff:
-climbs to its altitude at CLIMB_RATE, not part of the swarm yet), `SWARM` (in the air, seen
-by the others, flown by its SwarmController while its swarm is on, else braking to a
-hover), `DESCEND` (a land: leaves the swarm at once, descends at LAND_RATE to the ground).
-An agent starts on the ground below its start position when the mission has a `takeoff`
-step for it, else in the air at its start position (plus uniform jitter), in the swarm.
+Motion modes (`agents`): `GROUND` (idle: not drawn, does not move), `CLIMB` (taking off at
+CLIMB_RATE to its altitude, not drawn), `HOVER` (hold or swarm off: braking to a hover,
+drawn), `GOTO` (flying to a position, drawn), `SWARM` (flown by its SwarmController,
+drawn), `DESCEND` (landing at LAND_RATE, not drawn).
 
-The metrics and `com_within`/`speed_below` conditions are over the agents in `SWARM`.
 Determinism: one numpy Generator seeded from sim.seed draws the start jitter, then (inside
 the controllers, in group order, every tick) the observation noise and propulsion draws.
 The run ends at sim.duration, when every step has fired and every agent is on the ground,
@@ -44,32 +48,24 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from visswarm_fly.agent import lifecycle as lc
 from visswarm_fly.core.params import ControllerConfig, ObservationConfig
 from visswarm_fly.core.swarm_controller import SwarmController
-from visswarm_fly.mission.schema import (
-    LandAction,
-    Mission,
-    ReleaseAction,
-    SpeedAction,
-    Step,
-    SwarmAction,
-    TakeoffAction,
-    TargetAction,
-)
+from visswarm_fly.mission.interpreter import MissionInterpreter, Order
+from visswarm_fly.mission.schema import Mission
 from visswarm_fly.rundir import RunWriter
+from visswarm_fly.sim.agents import CLIMB, DESCEND, GOTO, GROUND, HOVER, SWARM, Control, SimAgents
 from visswarm_fly.sim.interrupt import StopRequest
 from visswarm_fly.sim.neighbours import NeighbourIndex
 from visswarm_fly.sim.physics import GROUND_Z, PointMasses
-from visswarm_fly.sim.triggers import FiredStep, StepSequencer
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
 
-GROUND, CLIMB, SWARM, DESCEND = 0, 1, 2, 3
-
 CLIMB_RATE = 1.5  # m/s, takeoff climb (PX4's default MPC_TKO_SPEED)
 LAND_RATE = 1.0  # m/s, landing descent
-PROFILE_GAIN = 4.0  # 1/s, velocity tracking of the takeoff/land profiles and of the hover brake
+PROFILE_GAIN = 4.0  # 1/s, velocity tracking of the takeoff/land/goto profiles and the hover brake
+GOTO_GAIN = 0.8  # 1/s, goto velocity per metre still to fly (bounded by sim.max_speed)
 CLIMB_GAIN = 0.8  # 1/s, climb velocity per metre still to climb (overdamped with PROFILE_GAIN)
 ARRIVED = 0.05  # m, a climb has arrived within this of its altitude...
 SETTLED = 0.01  # m/s, ...and this slow (the swarm has almost no drag to stop a climb)
@@ -118,14 +114,8 @@ class Simulation:
         if mission.swarm.jitter > 0.0:
             j = mission.swarm.jitter
             starts = starts + self.rng.uniform(-j, j, size=(n, 3))
-        takes_off = {
-            i for s in mission.steps if isinstance(s.action, TakeoffAction) for i in s.action.agents
-        }
-        self.state = np.full(n, SWARM, dtype=np.int8)
-        for k, agent_id in enumerate(mission.agent_ids):
-            if agent_id in takes_off:
-                self.state[k] = GROUND
-                starts[k, 2] = GROUND_Z
+        self.agents = SimAgents(mission.agent_ids)
+        self.mode = self.agents.mode  # the motion modes (changed only by `self.agents`)
         per_agent = [mission.sim_for(i) for i in mission.agent_ids]
         lo = np.full((n, 3), -np.inf)
         hi = np.full((n, 3), np.inf)
@@ -141,8 +131,7 @@ class Simulation:
             walls_hi=hi,
             configs=[s.model() for s in per_agent],
         )
-        self.swarm_on = np.ones(n, dtype=bool)
-        self.climb_to = np.zeros(n)
+        self.max_speed = np.array([s.max_speed for s in per_agent])
         self.groups, self.group_of, self.local_index = self._make_groups()
         observations = {mission.observation_for(i) for i in mission.agent_ids}
         ranges = [
@@ -152,8 +141,8 @@ class Simulation:
         self.heading_rates = np.zeros(n)  # rad/s, what each agent's controller asks for
         for group in self.groups:
             self.heading_rates[group.agents] = group.controller.heading_rates
-        self.sequencer = StepSequencer(mission.steps)
-        # Scratch reused every tick, and the masks derived from the agent states, which
+        self.interpreter = MissionInterpreter(mission)
+        # Scratch reused every tick, and the masks derived from the motion modes, which
         # change only when a step fires or a climb/landing ends (`_masks_stale`).
         self._command = np.zeros((n, 3))
         self._gathered: dict[int, FloatArray] = {}
@@ -198,50 +187,44 @@ class Simulation:
 
     # ------------------------------------------------------------------ actions
 
-    def _apply(self, step: Step) -> None:
+    def _carry_out(self, order: Order) -> None:
+        """The order's requests through the agents' lifecycles, then the controller calls."""
         self._masks_stale = True
-        action = step.action
-        index = np.array([k - 1 for k in action.agents], dtype=np.int64)  # ids are 1..N
-        if isinstance(action, TakeoffAction):
-            self.climb_to[index] = action.altitude
-            self.state[index] = CLIMB
-            return
-        if isinstance(action, LandAction):
-            airborne = index[self.state[index] != GROUND]
-            self.state[airborne] = DESCEND
-            return
-        if isinstance(action, SwarmAction):
-            self.swarm_on[index] = action.on
+        for call in self.agents.carry_out(order):
+            self._control(call)
+
+    def _control(self, call: Control) -> None:
+        effect, index = call.effect, call.index
         for g, group in enumerate(self.groups):
-            selection = self.local_index[index[self.group_of[index] == g]]
-            if len(selection) == 0:
+            mine = index[self.group_of[index] == g]
+            if len(mine) == 0:
                 continue
+            selection = self.local_index[mine]
             swarm = group.controller
-            if isinstance(action, TargetAction):
-                if action.position is not None:
-                    swarm.set_target(selection, action.position)
-                elif action.direction is not None:
-                    swarm.set_direction(selection, action.direction)
-            elif isinstance(action, ReleaseAction):
+            if isinstance(effect, lc.SwarmOn):  # target := where each one is now
+                swarm.set_target(selection, self.body.p[mine])
+            elif isinstance(effect, lc.SetTarget):
+                swarm.set_target(selection, effect.position)
+            elif isinstance(effect, lc.SetDirection):
+                swarm.set_direction(selection, effect.direction)
+            elif isinstance(effect, lc.Release):
                 swarm.release(selection)
-            elif isinstance(action, SpeedAction):
-                swarm.set_speed(selection, action.on, action.target)
+            elif isinstance(effect, lc.SetSpeed):
+                swarm.set_speed(selection, effect.on, effect.target)
 
     # ------------------------------------------------------------------ one tick
 
     def _refresh_masks(self) -> None:
-        """Recompute what depends only on the agent states and swarm switches."""
-        state = self.state
-        np.equal(state, SWARM, out=self._in_swarm)
+        """Recompute what depends only on the motion modes."""
+        mode = self.mode
+        controlled = mode == SWARM
+        np.logical_or(controlled, (mode == HOVER) | (mode == GOTO), out=self._in_swarm)  # drawn
         self._members = np.flatnonzero(self._in_swarm).astype(np.int64)
-        self._all_in_swarm = len(self._members) == len(state)
-        np.not_equal(state, GROUND, out=self._moving)
-        climbing = state == CLIMB
-        descending = state == DESCEND
-        self._any_profile = bool(climbing.any() or descending.any())
-        np.logical_or(climbing | descending, self._in_swarm & ~self.swarm_on, out=self._braking)
+        self._all_in_swarm = len(self._members) == len(mode)
+        np.not_equal(mode, GROUND, out=self._moving)
+        self._any_profile = bool(np.any((mode == CLIMB) | (mode == DESCEND)))
+        np.logical_and(self._moving, ~controlled, out=self._braking)  # a profile or the brake
         self._any_braking = bool(self._braking.any())
-        controlled = self._in_swarm & self.swarm_on
         self._everyone_flown = bool(controlled.all())
         for g, group in enumerate(self.groups):
             self._wanted[g] = controlled[group.agents]
@@ -249,7 +232,7 @@ class Simulation:
         self._indexed = False
 
     def _index_swarm(self) -> None:
-        """The neighbour index over the agents in SWARM at their current positions."""
+        """The neighbour index over the drawn agents at their current positions."""
         if self._masks_stale:
             self._refresh_masks()
         if not self._indexed:
@@ -311,16 +294,26 @@ class Simulation:
                 command[group.agents[wanted]] = a[wanted]
         # Profiles and the hover brake: velocity tracking, clipped to max_accel by the physics.
         if self._any_braking:
-            climbing = self.state == CLIMB
-            descending = self.state == DESCEND
-            braking = self._braking
-            desired = np.zeros((b.n, 3))
-            desired[climbing, 2] = np.clip(
-                CLIMB_GAIN * (self.climb_to[climbing] - b.p[climbing, 2]), -CLIMB_RATE, CLIMB_RATE
+            command[self._braking] = PROFILE_GAIN * (
+                self._desired_velocity()[self._braking] - b.v[self._braking]
             )
-            desired[descending, 2] = -LAND_RATE
-            command[braking] = PROFILE_GAIN * (desired[braking] - b.v[braking])
         return command
+
+    def _desired_velocity(self) -> FloatArray:
+        """m/s: the climb, landing and goto profiles' velocities (0: the hover brake)."""
+        b, mode, agents = self.body, self.mode, self.agents
+        desired = np.zeros((b.n, 3))
+        climbing, descending, going = mode == CLIMB, mode == DESCEND, mode == GOTO
+        desired[climbing, 2] = np.clip(
+            CLIMB_GAIN * (agents.climb_to[climbing] - b.p[climbing, 2]), -CLIMB_RATE, CLIMB_RATE
+        )
+        desired[descending, 2] = -LAND_RATE
+        if going.any():
+            v = GOTO_GAIN * (agents.goto_to[going] - b.p[going])
+            norm = np.linalg.norm(v, axis=1, keepdims=True)
+            cap = self.max_speed[going, None]
+            desired[going] = np.where(norm > cap, v * cap / np.maximum(norm, 1e-12), v)
+        return desired
 
     def _gather(self, group: int, neighbours: IntArray) -> FloatArray:
         """Positions of `neighbours` (T, 3), into a buffer kept per group."""
@@ -340,14 +333,13 @@ class Simulation:
         b = self.body
         speed = np.linalg.norm(b.v, axis=1)
         arrived = (
-            (self.state == CLIMB)
-            & (np.abs(self.climb_to - b.p[:, 2]) < ARRIVED)
+            (self.mode == CLIMB)
+            & (np.abs(self.agents.climb_to - b.p[:, 2]) < ARRIVED)
             & (speed < SETTLED)
         )
-        landed = (self.state == DESCEND) & (b.p[:, 2] <= GROUND_Z + 1e-3)
+        landed = (self.mode == DESCEND) & (b.p[:, 2] <= GROUND_Z + 1e-3)
         if arrived.any() or landed.any():
-            self.state[arrived] = SWARM
-            self.state[landed] = GROUND
+            self.agents.arrived(arrived, landed)  # on_airborne -> hold, on_landed -> idle
             b.v[landed] = 0.0
             self._masks_stale = True
 
@@ -378,15 +370,17 @@ class Simulation:
                 t = k / self.control_hz
                 # Record first: the steps act on commands, not on this tick's state.
                 com, speed = self._record(writer, t)
-                for fired in self.sequencer.due(t, com, speed):
-                    self._fire(writer, fired)
+                if k == 0:  # mission time 0: the interpreter switches the swarm on
+                    self._carry_out(self.interpreter.start())
+                for order in self.interpreter.due(t, com, speed, self.agents.states()):
+                    self._fire(writer, order)
                 if k == ticks:
                     break
                 if stop.requested:  # Ctrl-C: end on a whole tick
                     interrupted = True
                     end = "interrupted"
                     break
-                if self.sequencer.finished and m.steps and np.all(self.state == GROUND):
+                if self.interpreter.finished and m.steps and np.all(self.mode == GROUND):
                     end = "landed"
                     break
                 command = self._commands()
@@ -408,14 +402,15 @@ class Simulation:
             "control_hz": m.sim.control_hz,
             "wall_events": int(self.body.wall_events.sum()),
             "steps_total": len(m.steps),
+            "refused": [r.as_json() for r in self.agents.refused],
             "sim_time": round(t, 4),
             "wall_time": round(wall, 3),
             "real_time_factor": round(t / wall, 2) if wall > 0 else None,
         }
         return writer.close(extra, plots=self.plots), interrupted
 
-    def _fire(self, writer: RunWriter, fired: FiredStep) -> None:
-        self._apply(fired.step)
-        writer.mark_step(
-            fired.time, fired.step.index, fired.how, fired.step.name, action=fired.step.action
-        )
+    def _fire(self, writer: RunWriter, order: Order) -> None:
+        assert order.step is not None
+        self._carry_out(order)
+        writer.mark_step(order.time, order.step.index, order.how, order.step.name,
+                         action=order.step.action)  # fmt: skip

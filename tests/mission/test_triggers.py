@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from visswarm_fly.mission.schema import After, At, ReleaseAction, Step, TargetAction, Until
-from visswarm_fly.sim.triggers import StepSequencer
+from visswarm_fly.mission.triggers import StepSequencer
 
 
 def _release(index: int, trigger: At | After | Until) -> Step:

@@ -1,0 +1,94 @@
+"""The simulator's agents go through the onboard agent's lifecycle: a request flight would
+refuse is refused in sim too, with the lifecycle's reason, in summary.json `refused` and
+a warning line of `visswarm-fly sim` (the flight side: tests/parity/test_refusal_flight.py)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tests.sim.missions import make_mission, mission_data, simulate, write_mission
+from visswarm_fly.agent.lifecycle import Lifecycle, Request, State
+from visswarm_fly.cli import main
+from visswarm_fly.sim.runner import Simulation
+
+TARGET_WHILE_HOLDING = [
+    {"at": 1.0, "name": "swarm off", "swarm": {"agents": "all", "state": "off"}},
+    {"at": 2.0, "name": "too early", "target": {"agents": [1, 2], "position": [5.0, 5.0, 10.0]}},
+    {"at": 3.0, "name": "swarm on", "swarm": {"agents": "all", "state": "on"}},
+]
+
+
+def _reason(state: State, request: Request) -> str:
+    decision = Lifecycle(state).request(request)
+    assert not decision.accepted
+    return decision.reason
+
+
+def test_a_target_while_holding_is_refused_with_the_lifecycle_s_reason(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = write_mission(tmp_path / "m.yaml", mission_data(sim={"duration": 6.0},
+                                                          steps=TARGET_WHILE_HOLDING))  # fmt: skip
+    assert main(["sim", str(path), "--out", str(tmp_path / "out")]) == 0
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    reason = _reason(State.HOLD, Request("target", position=(5.0, 5.0, 10.0)))
+    assert reason == "target only with the swarm on, state is hold"
+    assert summary["refused"] == [
+        {"t": 2.0, "step": 1, "name": "too early", "agent": a, "kind": "target", "reason": reason}
+        for a in (1, 2)
+    ]
+    assert [s["index"] for s in summary["steps_fired"]] == [0, 1, 2]  # the steps still fire
+    err = capsys.readouterr().err
+    assert f"step 1 (too early): target refused by agent(s) 1, 2: {reason}" in err
+
+
+@pytest.mark.parametrize(
+    ("steps", "state", "asked"),
+    [
+        # release and speed only with the swarm on
+        ([{"at": 0.5, "swarm": {"agents": [3], "state": "off"}},
+          {"at": 1.0, "release": {"agents": [3]}}], State.HOLD, Request("release")),
+        ([{"at": 0.5, "swarm": {"agents": [3], "state": "off"}},
+          {"at": 1.0, "speed": {"agents": [3], "state": "on"}}],
+         State.HOLD, Request("speed", on=True)),
+        ([{"at": 0.5, "swarm": {"agents": [3], "state": "off"}},
+          {"at": 1.0, "target": {"agents": [3], "direction": [1.0, 0.0, 0.0]}}],
+         State.HOLD, Request("direction", direction=(1.0, 0.0, 0.0))),
+        # land only in the air: a second land once on the ground (12 s after the first)
+        ([{"at": 0.0, "land": {"agents": [3]}}, {"at": 14.0, "land": {"agents": [3]}}],
+         State.IDLE, Request("land")),
+        # swarm on only from hold, goto or failsafe: not while landing
+        ([{"at": 0.0, "land": {"agents": [3]}},
+          {"at": 1.0, "swarm": {"agents": [3], "state": "on"}}],
+         State.LANDING, Request("swarm", on=True)),
+    ],
+)  # fmt: skip
+def test_each_lifecycle_rule_refuses_in_sim(
+    tmp_path: Path,
+    steps: list[dict],
+    state: State,
+    asked: Request,  # type: ignore[type-arg]
+) -> None:
+    outcome = simulate(tmp_path, make_mission(sim={"duration": 16.0}, steps=steps))
+    refused = outcome.summary["refused"]
+    assert [(r["step"], r["agent"], r["kind"]) for r in refused] == [(1, 3, asked.kind)]
+    assert refused[0]["reason"] == _reason(state, asked)
+
+
+def test_swarm_on_at_the_start_targets_each_agent_s_own_position(tmp_path: Path) -> None:
+    mission = make_mission(sim={"duration": 2.0}, swarm={
+        "agents": 4, "radius": 0.5, "start": {
+            "grid": {"shape": [2, 2, 1], "spacing": 6.0, "center": [0.0, 0.0, 10.0]},
+            "jitter": 0.3}})  # fmt: skip
+    simulation = Simulation(mission, tmp_path / "run", plots=False)
+    starts = simulation.body.p.copy()
+    outcome = simulation.run()
+    assert outcome.summary["refused"] == []
+    augmented = simulation.groups[0].controller.augmented
+    assert augmented.has_target.all()
+    np.testing.assert_allclose(augmented.targets, starts)  # the jittered start positions
+    assert {str(life.state) for life in simulation.agents.lives} == {"swarm"}

@@ -1,0 +1,149 @@
+"""The simulator's agents: one `agent.lifecycle.Lifecycle` each (the onboard agent's own,
+pure), and the motion mode its effects put each agent in.
+
+The interpreter's requests (`mission.interpreter.Send`) go through each agent's
+`Lifecycle.request`; a refusal is recorded (`Refusal`, summary.json `refused`) with the
+lifecycle's reason, exactly as an onboard agent refuses it in flight. Accepted effects map
+onto the simulator:
+
+    SwarmOn          -> SWARM: the swarm controller flies it; target := current position
+                        (resume: the target, direction or follower role stay)
+    SwarmOff, Hold   -> HOVER: braking to a hover in place (still drawn by its peers)
+    Goto             -> GOTO: a bounded velocity-tracking flight to the position
+    SetTarget, SetDirection, Release, SetSpeed -> the SwarmController calls (`Control`)
+    Takeoff          -> CLIMB to the altitude; arrived: `on_airborne()` -> HOVER (hold)
+    Land             -> DESCEND; on the ground: `on_landed()` -> GROUND (idle)
+
+Drawn in the observation, counted in the metrics and in the step conditions: HOVER, GOTO
+and SWARM, the lifecycle states hold, goto and swarm (`fadar.messages.DRAWN_STATES`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from visswarm_fly.agent import lifecycle as lc
+from visswarm_fly.mission.interpreter import Order, Send
+
+GROUND, CLIMB, HOVER, GOTO, SWARM, DESCEND = 0, 1, 2, 3, 4, 5  # motion modes
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+
+
+@dataclass(frozen=True)
+class Refusal:
+    """A request an agent's lifecycle refused: at mission time `t` (s), from step `step`
+    (its index; None: the mission start) named `name`."""
+
+    t: float
+    step: int | None
+    name: str
+    agent: int
+    kind: str
+    reason: str
+
+    def as_json(self) -> dict[str, Any]:
+        return {"t": round(self.t, 4), "step": self.step, "name": self.name,
+                "agent": self.agent, "kind": self.kind, "reason": self.reason}  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Control:
+    """One SwarmController call for the agents `index` (0-based): `effect` is a SetTarget,
+    SetDirection, Release or SetSpeed, or a SwarmOn (target := each one's position)."""
+
+    effect: lc.Effect
+    index: IntArray
+
+
+def request_of(send: Send) -> lc.Request:
+    """The lifecycle's view of a request (as `agent.command_intake.request_of` of a command)."""
+    f = send.fields
+
+    def vec(name: str) -> lc.Vec3 | None:
+        v = f.get(name)
+        return None if v is None else (float(v[0]), float(v[1]), float(v[2]))
+
+    return lc.Request(
+        kind=send.kind,
+        altitude=f.get("altitude"),
+        position=vec("position"),
+        direction=vec("direction"),
+        on=f.get("on"),
+        speed_target=f.get("speed"),
+    )
+
+
+class SimAgents:
+    """The lifecycles and motion modes of the simulator's agents (index k: agent ids[k])."""
+
+    def __init__(self, ids: Sequence[int]) -> None:
+        n = len(ids)
+        self.ids = tuple(int(i) for i in ids)
+        self._index = {agent_id: k for k, agent_id in enumerate(self.ids)}
+        # The start: in the air at the start positions, holding (where flight's prelude ends).
+        self.lives = [lc.Lifecycle(lc.State.HOLD) for _ in range(n)]
+        self.mode = np.full(n, HOVER, dtype=np.int8)
+        self.climb_to = np.zeros(n)  # m, the altitude of a climb
+        self.goto_to = np.zeros((n, 3))  # m, local ENU, the position of a goto
+        self.refused: list[Refusal] = []
+
+    def states(self) -> dict[int, str]:
+        """Each agent's lifecycle state (the interpreter's observed states)."""
+        return {
+            agent_id: str(life.state) for agent_id, life in zip(self.ids, self.lives, strict=True)
+        }
+
+    def carry_out(self, order: Order) -> list[Control]:
+        """Every request of `order` through the agents' lifecycles; the motion modes change
+        here, the controller calls come back (grouped: one per distinct effect)."""
+        calls: dict[lc.Effect, list[int]] = {}
+        for send in order.sends:
+            request = request_of(send)
+            for agent_id in send.agents:
+                k = self._index[agent_id]
+                decision = self.lives[k].request(request)
+                if not decision.accepted:
+                    self.refused.append(Refusal(order.time, order.index, order.name,
+                                                agent_id, send.kind, decision.reason))  # fmt: skip
+                    continue
+                for effect in decision.effects:
+                    if self._move(k, effect):
+                        calls.setdefault(effect, []).append(k)
+        return [Control(e, np.sort(np.array(ks, dtype=np.int64))) for e, ks in calls.items()]
+
+    def _move(self, k: int, effect: lc.Effect) -> bool:
+        """The motion part of one effect; True when the controller has a part too."""
+        if isinstance(effect, lc.SwarmOn):
+            self.mode[k] = SWARM
+            return not effect.resume
+        if isinstance(effect, lc.SwarmOff | lc.Hold | lc.StopCommanding):
+            self.mode[k] = HOVER
+            return False
+        if isinstance(effect, lc.Goto):
+            self.mode[k] = GOTO
+            self.goto_to[k] = effect.position
+            return False
+        if isinstance(effect, lc.Takeoff):
+            self.mode[k] = CLIMB
+            self.climb_to[k] = effect.altitude
+            return False
+        if isinstance(effect, lc.Land):
+            self.mode[k] = DESCEND
+            return False
+        return True  # SetTarget, SetDirection, Release, SetSpeed
+
+    def arrived(self, climbed: npt.NDArray[np.bool_], landed: npt.NDArray[np.bool_]) -> None:
+        """Climbs that reached their altitude hold; descents on the ground are idle."""
+        for k in np.flatnonzero(climbed):
+            self.lives[k].on_airborne()
+            self.mode[k] = HOVER
+        for k in np.flatnonzero(landed):
+            self.lives[k].on_landed()
+            self.mode[k] = GROUND

@@ -2,7 +2,7 @@
 
 - `physics`: the agents as vehicles of the one vehicle model (`visswarm_fly.dynamics`), headings;
 - `neighbours`: who could be in whose picture (all pairs, or a k-d tree with a range);
-- `triggers`: mission step triggers at/after/until (reusable by the ground station);
+- `agents`: each agent's lifecycle (the onboard agent's) and motion mode;
 - `runner`: `Simulation(mission, out_dir).run()`, the control loop over SwarmControllers;
 - `agent_count`: `--agents N` re-gridding; `progress`: the terminal bar; `command`: the CLI.
 """

@@ -72,3 +72,26 @@ def test_an_error_with_changing_numbers_is_one_entry() -> None:
     record.status(_status(1, "hold", error="ground station silent for 5.3 s"), 1.0, "mission")
     record.status(_status(1, "hold", error="ground station silent for 5.8 s"), 1.5, "mission")
     assert [e["kind"] for e in record.as_json()] == ["agent_error"]
+
+
+def test_refusals_of_our_mission_orders_in_the_simulator_s_fields() -> None:
+    record = FlightRecord()
+    reason = "target only with the swarm on, state is hold"
+    record.command(_command("swarm", 3, on=True), True, None, "switching the swarm on")
+    record.command(_command("target", 4, position=(1.0, 2.0, 3.0)), True, 4.05, "mission")
+    record.command(_command("release", 5, sender="cli"), False, 6.0, "mission")  # not ours
+    record.command(_command("hold", 6), True, 7.0, "mission")  # ours, not a mission order
+    record.status(_status(1, "swarm", Ack(3, True, "", "swarm")), None, "switching")
+    record.status(_status(2, "hold", Ack(3, False, "swarm on only from hold", "swarm")), None,
+                  "switching")  # fmt: skip
+    record.status(_status(1, "hold", Ack(4, False, reason, "target")), 4.1, "mission")
+    record.status(_status(2, "hold", Ack(4, False, reason, "target")), 4.1, "mission")
+    record.status(_status(1, "hold", Ack(5, False, "release only", "release")), 6.1, "mission")
+    record.status(_status(1, "hold", Ack(6, False, "no", "hold")), 7.1, "mission")
+    orders = {3: (None, "swarm on (mission start)", 0.0), 4: (1, "too early", 4.0)}
+    assert record.refusals(orders) == [
+        {"t": 0.0, "step": None, "name": "swarm on (mission start)", "agent": 2,
+         "kind": "swarm", "reason": "swarm on only from hold"},
+        *({"t": 4.05, "step": 1, "name": "too early", "agent": a, "kind": "target",
+           "reason": reason} for a in (1, 2)),
+    ]  # fmt: skip

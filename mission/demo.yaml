@@ -3,7 +3,9 @@
 # row 6 m apart along x (east), like the SITL default fleet. They take off to 10 m, fly a
 # shared goal 30 m north, then a leaders-followers leg (agents 2 and 4 are released and
 # follow by sight while 1, 3 and 5 lead back), and land. About 100 s of flight.
-# `start.positions` are where the agents are after takeoff, before the swarm starts.
+# `start.positions` are where the agents are after takeoff, before the swarm starts: in
+# flight the ground station takes everyone off and sends them there before mission time 0,
+# the simulator starts there; so the `take off` step reaches no one (everyone is in the air).
 # Gains: the "simulation of the real flight" row of spec section 6 (S_att 3, S_vis 10,
 # D 0.75) with the real-flight altitude band; the target PID is the real-flight xy one
 # with its output clipped to 1.5 m/s^2 (instead of 4) to keep the demo gentle.

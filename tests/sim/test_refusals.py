@@ -92,3 +92,31 @@ def test_swarm_on_at_the_start_targets_each_agent_s_own_position(tmp_path: Path)
     assert augmented.has_target.all()
     np.testing.assert_allclose(augmented.targets, starts)  # the jittered start positions
     assert {str(life.state) for life in simulation.agents.lives} == {"swarm"}
+
+
+def test_each_accepted_effect_sets_the_motion_mode() -> None:
+    from visswarm_fly.mission.interpreter import Order, Send
+    from visswarm_fly.sim import agents as sa
+
+    agents = sa.SimAgents((1, 2))
+
+    def order(kind: str, who: tuple[int, ...], **fields: object) -> list[sa.Control]:
+        return agents.carry_out(Order(None, 0.0, "start", (Send(kind, who, fields),)))
+
+    assert list(agents.mode) == [sa.HOVER, sa.HOVER]  # the start: in the air, holding
+    calls = order("swarm", (1, 2), on=True)
+    assert [(type(c.effect).__name__, list(c.index)) for c in calls] == [("SwarmOn", [0, 1])]
+    assert list(agents.mode) == [sa.SWARM, sa.SWARM]
+    calls = order("target", (2,), position=(1.0, 2.0, 3.0))
+    assert [(type(c.effect).__name__, list(c.index)) for c in calls] == [("SetTarget", [1])]
+    assert order("swarm", (1,), on=False) == [] and agents.mode[0] == sa.HOVER
+    assert order("goto", (1,), position=(5.0, 0.0, 10.0)) == []
+    assert agents.mode[0] == sa.GOTO and tuple(agents.goto_to[0]) == (5.0, 0.0, 10.0)
+    assert order("land", (1, 2)) == [] and list(agents.mode) == [sa.DESCEND, sa.DESCEND]
+    agents.arrived(np.array([False, False]), np.array([True, True]))
+    assert list(agents.mode) == [sa.GROUND, sa.GROUND]
+    assert agents.states() == {1: "idle", 2: "idle"}
+    assert order("takeoff", (1,), altitude=8.0) == [] and agents.mode[0] == sa.CLIMB
+    agents.arrived(np.array([True, False]), np.array([False, False]))
+    assert agents.states() == {1: "hold", 2: "idle"} and agents.mode[0] == sa.HOVER
+    assert agents.refused == []

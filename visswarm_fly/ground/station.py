@@ -39,6 +39,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+from visswarm_fly.core import metrics
 from visswarm_fly.fadar.messages import Command, Status
 from visswarm_fly.fadar.neighbour_table import Neighbour
 from visswarm_fly.ground import plan
@@ -49,6 +52,16 @@ from visswarm_fly.ground.swarm_view import SwarmView
 from visswarm_fly.mission.interpreter import MissionInterpreter, Order, Send
 from visswarm_fly.mission.schema import Mission
 from visswarm_fly.rundir.writer import RunWriter
+
+
+def _warm_up_metrics() -> None:
+    """Load the metrics' compiled kernels now, with everyone on the ground: done by the first
+    metrics row after swarm on instead, it blocked the station's loop for ~8 s on a loaded
+    2-core machine (0.7 s of CPU), long enough for the agents to hold on ground silence."""
+    from visswarm_fly.rundir.writer import SAFETY_DISTANCE
+
+    p = np.array([[0.0, 0.0, 10.0], [6.0, 0.0, 10.0]])
+    metrics.metrics_and_close_pairs(p, np.zeros_like(p), SAFETY_DISTANCE, None)
 
 
 class PhaseFailed(RuntimeError):
@@ -228,6 +241,7 @@ class MissionStation:
 
     async def run(self) -> int:
         o = self.options
+        _warm_up_metrics()
         try:
             await self._prepare()
             disagree = [

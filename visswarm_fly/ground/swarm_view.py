@@ -13,8 +13,7 @@ from visswarm_fly.fadar.messages import Status
 from visswarm_fly.fadar.neighbour_table import Neighbour
 from visswarm_fly.ground import plan
 from visswarm_fly.ground.link import GroundLink
-
-AIRBORNE_STATES = frozenset({"taking_off", "hold", "goto", "swarm", "failsafe", "landing"})
+from visswarm_fly.mission.interpreter import AIRBORNE_STATES
 
 
 class SwarmView:

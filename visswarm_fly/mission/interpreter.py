@@ -21,7 +21,7 @@ with the same reason.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -150,8 +150,3 @@ class MissionInterpreter:
             Order(f.step, f.time, f.how, tuple(sends_for(f.step.action, states)))
             for f in self.sequencer.due(t, com, swarm_speed)
         ]
-
-
-def drawn(states: Mapping[int, str | None]) -> Sequence[int]:
-    """The agents drawn in the observation (and counted in the swarm's metrics), sorted."""
-    return sorted(i for i, s in states.items() if s in DRAWN_STATES)

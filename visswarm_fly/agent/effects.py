@@ -46,6 +46,7 @@ class EffectRunner:
         self.offboard_confirmed = False  # the autopilot reported OFFBOARD since we entered it
         self.goto_ned: Vec3 | None = None  # the go-to target in the autopilot's local NED, m
         self.takeoff_altitude = 0.0  # m above home, of the last take-off
+        self.started_unplaced = False  # the last swarm on found no own position
 
     # ------------------------------------------------------------------ immediate part
 
@@ -77,6 +78,7 @@ class EffectRunner:
         if effect.resume:
             return  # the target, direction or follower role stays as it was
         position = self.vehicle.snapshot().position
+        self.started_unplaced = position is None
         if position is not None:
             self.swarm.start(position)  # target := where we are now, at once
         else:
@@ -121,9 +123,9 @@ class EffectRunner:
             self.goto_ned = target
             await self._enter_offboard(lambda: v.command_position_ned(target))
         elif isinstance(effect, lc.SwarmOn):
-            if v.snapshot().position is None or (
-                not effect.resume and self.swarm.target is None and self.swarm.direction is None
-            ):
+            # Not "target is None": a release right after swarm on (a mission's followers
+            # at t = 0) arrives before this runs and must not fail it.
+            if v.snapshot().position is None or (not effect.resume and self.started_unplaced):
                 raise VehicleError("swarm on: own position unknown")
             if effect.resume:
                 self.swarm.resume()

@@ -1,0 +1,87 @@
+"""The parity missions (YAML-like dicts), each flown and simulated by tests/parity.
+
+Every one has the stub's vehicle settings in `sim:` (flights.FLEET) and the flight's
+timeouts of a loaded machine (`LOADED_MACHINE`: as tests/agent/harness.py, a scheduling
+gap of a few tenths of a second on a busy 2-core machine is the machine, not the subject;
+with the defaults, a stub or agent starved for 0.5 s made an agent hold on a stale own
+position, or its peers forget it, and the swarm's flight was then not the mission's).
+"""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from tests.parity.flights import with_stub_vehicle
+
+REPO = Path(__file__).resolve().parents[2]
+LOADED_MACHINE = {"stall_timeout": 1.0, "pose_timeout": 1.5, "peer_timeout": 1.5}
+ROW = [[6.0 * i, 0.0, 10.0] for i in range(5)]  # over the SITL fleet's homes, 10 m up
+
+
+def _flight(data: dict[str, Any]) -> dict[str, Any]:
+    data = copy.deepcopy(data)
+    data["flight"] = {**data.get("flight", {}), **LOADED_MACHINE}
+    return with_stub_vehicle(data)
+
+
+def demo() -> dict[str, Any]:
+    """mission/demo.yaml as shipped (5 agents: take off, shared goal, leaders back, land)."""
+    data = yaml.safe_load((REPO / "mission" / "demo.yaml").read_text(encoding="utf-8"))
+    return _flight(data)
+
+
+def _base(name: str, positions: list[list[float]], steps: list[dict[str, Any]]) -> dict[str, Any]:
+    demo_data = yaml.safe_load((REPO / "mission" / "demo.yaml").read_text(encoding="utf-8"))
+    data = {
+        "name": name,
+        "swarm": {"agents": len(positions), "radius": 0.5,
+                  "start": {"positions": positions, "jitter": 0.0}},
+        "origin": demo_data["origin"],
+        "observation": demo_data["observation"],
+        "controller": demo_data["controller"],  # the demo's gains
+        "sim": {"duration": 100.0, "max_speed": 3.0, "max_accel": 3.0, "seed": 0},
+        "flight": {"takeoff_altitude": 10.0, "max_speed": 3.0, "max_accel": 3.0,
+                   "geofence": {"min": [-30.0, -30.0, -1.0], "max": [60.0, 60.0, 25.0]}},
+        "steps": steps,
+    }  # fmt: skip
+    return _flight(data)
+
+
+def no_goal() -> dict[str, Any]:
+    """4 agents after take-off: nothing but the start's swarm on, 40 s, land."""
+    square = [[0.0, 0.0, 10.0], [7.0, 0.0, 10.0], [0.0, 7.0, 10.0], [7.0, 7.0, 10.0]]
+    return _base("parity-no-goal", square, [
+        {"at": 0.0, "name": "take off", "takeoff": {"agents": "all", "altitude": 10.0}},
+        {"at": 40.0, "name": "land", "land": {"agents": "all"}},
+    ])  # fmt: skip
+
+
+def leaders_followers() -> dict[str, Any]:
+    """5 agents in a row: all followers, the middle three lead them 20 m north, 3 is
+    released and 2 and 4 lead back, land (both `until` steps on their condition)."""
+    return _base("parity-leaders-followers", ROW, [
+        {"at": 0.0, "name": "followers", "release": {"agents": "all"}},
+        {"at": 0.0, "name": "leaders go",
+         "target": {"agents": [2, 3, 4], "position": [12.0, 20.0, 10.0]}},
+        {"until": {"com_within": 3.0, "speed_below": 0.3, "timeout": 45.0},
+         "name": "release 3", "release": {"agents": [3]}},
+        {"after": 0.0, "name": "2 and 4 lead back",
+         "target": {"agents": [2, 4], "position": [12.0, 5.0, 10.0]}},
+        {"until": {"com_within": 3.0, "speed_below": 0.3, "timeout": 45.0},
+         "name": "land", "land": {"agents": "all"}},
+    ])  # fmt: skip
+
+
+def refusal() -> dict[str, Any]:
+    """2 agents: swarm off, a target while holding (refused), swarm on, land."""
+    return _base("parity-refusal", ROW[:2], [
+        {"at": 2.0, "name": "swarm off", "swarm": {"agents": "all", "state": "off"}},
+        {"at": 4.0, "name": "too early",
+         "target": {"agents": "all", "position": [3.0, 10.0, 10.0]}},
+        {"at": 6.0, "name": "swarm on", "swarm": {"agents": "all", "state": "on"}},
+        {"at": 10.0, "name": "land", "land": {"agents": "all"}},
+    ])  # fmt: skip

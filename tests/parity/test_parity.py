@@ -83,12 +83,11 @@ def _report(name: str, sim: dict[str, Any], flight: dict[str, Any]) -> str:
 DELAY = (
     "no observation delay in the simulator yet; measured flight - sim: the demo's land step "
     "+1.2..+6.1 s, min d_min 3.2..5.4 m vs 5.36 m, final COM 1.1..2.5 m apart; "
-    "leaders-followers until steps on timeout in flight (sim: condition at 30.2 s, 55.8 s)"
+    "leaders-followers' until steps +4.7 s, its final COM 2.5 m apart"
 )
 KNOWN_GAPS: dict[tuple[str, str], str] = {
-    (name, check): DELAY
-    for name in ("demo", "leaders-followers")
-    for check in ("step times", "distances", "final com")
+    **{("demo", check): DELAY for check in ("step times", "distances", "final com")},
+    **{("leaders-followers", check): DELAY for check in ("step times", "final com")},
 }
 PARITY = ["demo", "no-goal", "leaders-followers"]
 CHECKS = ["steps", "step times", "distances", "final com"]

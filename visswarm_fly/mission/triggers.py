@@ -1,8 +1,8 @@
 """Mission step triggers: which steps fire now, and how (contracts.md, "Mission file").
 
-Pure logic, no clock of its own: the caller (the simulator, or the ground station with
-real poses) feeds mission time, the swarm's centre of mass and its speed, and gets back the
-steps that fire, in order. Several steps can fire at the same instant.
+Pure logic, no clock of its own: the caller (`mission.interpreter`, which the simulator
+and the ground station run) feeds mission time, the swarm's centre of mass and its speed,
+and gets back the steps that fire, in order. Several steps can fire at the same instant.
 
 - `at: T` fires when mission time t >= T                                   (how "at")
 - `after: D` fires D s after the previous step fired (mission start first) (how "after")
@@ -10,8 +10,8 @@ steps that fire, in order. Several steps can fire at the same instant.
   (how "condition"), or when `timeout` s have passed since the previous step (how
   "timeout"). `com_within` is the distance (m) from the centre of mass to the target
   position set last by a fired `target` step (it cannot hold before one fired);
-  `speed_below` bounds the swarm speed |v_swarm| (m/s). Without a swarm (no agent in the
-  air) no condition holds.
+  `speed_below` bounds the swarm speed |v_swarm| (m/s). Without a swarm (no agent drawn:
+  in hold, goto, swarm or failsafe) no condition holds.
 """
 
 from __future__ import annotations

@@ -27,7 +27,6 @@ from typing import Any
 
 import numpy.typing as npt
 
-from visswarm_fly.fadar.messages import DRAWN_STATES
 from visswarm_fly.mission.schema import (
     Action,
     LandAction,
@@ -41,7 +40,7 @@ from visswarm_fly.mission.schema import (
 )
 from visswarm_fly.mission.triggers import StepSequencer
 
-__all__ = ["DRAWN_STATES", "START_NAME", "MissionInterpreter", "Order", "Send", "sends_for"]
+__all__ = ["AIRBORNE_STATES", "START_NAME", "MissionInterpreter", "Order", "Send", "sends_for"]
 
 # Lifecycle states in the air (`agent.lifecycle.State` values, as statuses carry them).
 AIRBORNE_STATES = frozenset({"taking_off", "hold", "goto", "swarm", "failsafe", "landing"})

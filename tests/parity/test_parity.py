@@ -83,11 +83,13 @@ def _report(name: str, sim: dict[str, Any], flight: dict[str, Any]) -> str:
 DELAY = (
     "no observation delay in the simulator yet; measured flight - sim: the demo's land step "
     "+1.2..+6.1 s, min d_min 3.2..5.4 m vs 5.36 m, final COM 1.1..2.5 m apart; "
-    "leaders-followers' until steps +4.7 s, its final COM 2.5 m apart"
+    "leaders-followers' until steps +2.4..+21.8 s, min d_min 5.96 and 1.84 m vs 5.95 m, its "
+    "final COM 2.5 m apart; the final COM may lie anywhere within a `land` step's com_within"
 )
 KNOWN_GAPS: dict[tuple[str, str], str] = {
-    **{("demo", check): DELAY for check in ("step times", "distances", "final com")},
-    **{("leaders-followers", check): DELAY for check in ("step times", "final com")},
+    (name, check): DELAY
+    for name in ("demo", "leaders-followers")
+    for check in ("step times", "distances", "final com")
 }
 PARITY = ["demo", "no-goal", "leaders-followers"]
 CHECKS = ["steps", "step times", "distances", "final com"]

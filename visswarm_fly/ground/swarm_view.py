@@ -13,8 +13,7 @@ from visswarm_fly.fadar.messages import Status
 from visswarm_fly.fadar.neighbour_table import Neighbour
 from visswarm_fly.ground import plan
 from visswarm_fly.ground.link import GroundLink
-
-AIRBORNE_STATES = frozenset({"taking_off", "hold", "goto", "swarm", "failsafe", "landing"})
+from visswarm_fly.mission.interpreter import AIRBORNE_STATES
 
 
 class SwarmView:
@@ -39,6 +38,12 @@ class SwarmView:
         now, flying = time.monotonic(), self.airborne()
         poses = [self.link.poses.latest(i) for i in sorted(flying)]
         return [p for p in poses if p is not None and now - p.received < 1.0]
+
+    def drawn_poses(self) -> list[Neighbour]:
+        """The latest pose (under 1 s old) of every agent in the air that its peers draw
+        (hold, goto, swarm, failsafe: not climbing, not landing), as the simulator counts
+        the swarm."""
+        return [p for p in self.flying_poses() if p.drawn]
 
     def seen(self) -> set[int]:
         """Agents heard from at all (liveliness, status or pose)."""

@@ -59,7 +59,7 @@ def station_snapshot(station: MissionStation) -> Snapshot:
             )
         )
     steps = station.mission.steps
-    marks = step_statuses(len(steps), station.sequencer.next_index)
+    marks = step_statuses(len(steps), station.interpreter.next_index)
     return Snapshot(
         mission=station.mission.name,
         phase=station.phase,

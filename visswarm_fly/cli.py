@@ -19,6 +19,7 @@ from visswarm_fly.errors import InputError, one_line
 COMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("visswarm_fly.demo.command", "the whole system on one machine"),
     "sim": ("visswarm_fly.sim.command", "the fast multi-agent simulator"),
+    "sweep": ("visswarm_fly.sweep.command", "mission settings × seeds, run in parallel"),
     "sitl": ("visswarm_fly.sitl.command", "simulated PX4-like vehicles until Ctrl-C"),
     "agent": ("visswarm_fly.agent.command", "the onboard agent of one vehicle"),
     "mission": ("visswarm_fly.ground.command", "the ground station"),

@@ -12,6 +12,9 @@ Derived figures (from the run directory's CSVs and summary):
   time from its step firing until the centre of mass (metrics.csv) first comes within
   the mission's first `until.com_within` (DEFAULT_WITHIN without one) of it; empty when
   no position target fired or the swarm never got there.
+- `centre_dmin` (m): at the last instant, the smallest distance from an agent of the
+  central quarter (the quarter of the agents closest to their centre of mass, at least
+  one) to any other agent: where a big swarm without a range limit squeezes.
 - `oscillation` (m): the standard deviation of `davgmin` (metrics.csv) over the second half
   of the run: how much the swarm still breathes after it settled.
 
@@ -34,7 +37,7 @@ from visswarm_fly.mission.schema import Mission, Until
 FloatArray = npt.NDArray[np.float64]
 
 DEFAULT_WITHIN = 2.0  # m, time_to_target's radius when no step has until.com_within
-DERIVED = ("torn_apart", "groups", "collided", "time_to_target", "oscillation")
+DERIVED = ("torn_apart", "groups", "collided", "centre_dmin", "time_to_target", "oscillation")
 SUMMARY_FIELDS = (
     "mission", "agents", "duration", "min_dmin", "mean_davgmin", "pairs_below_3m",
     "close_pairs", "steps_fired", "final_com_x", "final_com_y", "final_com_z", "version",
@@ -43,7 +46,7 @@ SUMMARY_FIELDS = (
 )  # fmt: skip
 # What sweep.png draws when the sweep file has no `collect`.
 PLOTTED_BY_DEFAULT = (
-    "torn_apart", "groups", "collided", "min_dmin", "mean_davgmin", "time_to_target",
+    "torn_apart", "groups", "collided", "min_dmin", "centre_dmin", "time_to_target",
     "oscillation",
 )  # fmt: skip
 # The only figures that differ between two runs of the same mission and seed.
@@ -97,6 +100,19 @@ def sees_groups(positions: FloatArray, ranges: FloatArray) -> int:
     graph = coo_matrix((np.ones(i.size), (i, j)), shape=(n, n))
     count, _ = connected_components(graph, directed=False)
     return int(count)
+
+
+def centre_dmin(positions: FloatArray) -> float | None:
+    """The central quarter's smallest distance to another agent (m); None below 2 agents."""
+    from scipy.spatial import cKDTree
+
+    n = positions.shape[0]
+    if n < 2:
+        return None
+    from_centre = np.linalg.norm(positions - positions.mean(axis=0), axis=1)
+    central = np.argsort(from_centre, kind="stable")[: max(1, n // 4)]
+    distance, _ = cKDTree(positions).query(positions[central], k=2)
+    return round(float(distance[:, 1].min()), 4)
 
 
 def last_positions(table: FloatArray) -> FloatArray:
@@ -166,6 +182,7 @@ def run_figures(run_dir: Path, mission: Mission) -> dict[str, Any]:
         torn_apart=int(groups > 1),
         groups=groups,
         collided=int(int(summary.get("pairs_below_3m") or 0) > 0),
+        centre_dmin=centre_dmin(ids_xyz[:, 1:4]),
         time_to_target=arrival,
         oscillation=oscillation(t, metrics[:, 2]),
     )
@@ -173,6 +190,7 @@ def run_figures(run_dir: Path, mission: Mission) -> dict[str, Any]:
 
 
 __all__ = [
-    "DERIVED", "PLOTTED_BY_DEFAULT", "WALL_CLOCK", "check_figure_name", "oscillation",
+    "DERIVED", "PLOTTED_BY_DEFAULT", "WALL_CLOCK", "centre_dmin", "check_figure_name",
+    "oscillation",
     "run_figures", "sees_groups", "summary_figures", "time_to_target",
 ]  # fmt: skip

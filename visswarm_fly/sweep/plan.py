@@ -44,8 +44,15 @@ class Run:
 
     @property
     def label(self) -> str:
-        shown = " ".join(f"{key.split('.')[-1]}={value}" for key, value in self.settings)
+        shown = " ".join(f"{key.split('.')[-1]}={shown_value(v)}" for key, v in self.settings)
         return f"{shown} seed#{self.seed_index}"
+
+
+def shown_value(value: Any) -> str:
+    """A setting's value as sweep.csv and the pictures show it (null as `null`)."""
+    return (
+        json.dumps(value) if value is None or isinstance(value, list | dict | bool) else str(value)
+    )
 
 
 class OverrideError(ValueError):
@@ -181,9 +188,11 @@ def check_plan(spec: SweepSpec, base: dict[str, Any], runs: list[Run]) -> None:
         try:
             check_cost(build_mission(run.data, run.agents, mission_source))
         except InputError as error:
-            shown = ", ".join(f"{k}={v}" for k, v in run.settings)
+            shown = ", ".join(f"{k}={shown_value(v)}" for k, v in run.settings)
             problem = str(error).removeprefix(f"{mission_source}: ")
             raise InputError(f"{spec.source}: vary: the setting {shown}: {problem}") from None
 
 
-__all__ = ["Run", "build_mission", "check_plan", "plan_runs", "read_base", "set_dotted"]
+__all__ = [
+    "Run", "build_mission", "check_plan", "plan_runs", "read_base", "set_dotted", "shown_value",
+]  # fmt: skip

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from visswarm_fly.sweep.figures import PLOTTED_BY_DEFAULT
-from visswarm_fly.sweep.plan import Run
+from visswarm_fly.sweep.plan import Run, shown_value
 from visswarm_fly.sweep.spec import SweepSpec
 from visswarm_fly.sweep.worker import Result
 
@@ -65,7 +65,7 @@ def write_csv(path: Path, spec: SweepSpec, runs: Sequence[Run], results: dict[st
             result = results.get(run.run_id)
             if result is None:
                 continue
-            row = [run.run_id, *(_cell(v) for _, v in run.settings), run.seed_index, run.seed]
+            row = [run.run_id, *(shown_value(v) for _, v in run.settings), run.seed_index, run.seed]
             row += [_cell(result.figures.get(name)) for name in figures]
             out.writerow(row + ([result.error or ""] if failed else []))
 
@@ -82,7 +82,7 @@ def _axis(values: tuple[Any, ...]) -> tuple[np.ndarray, list[str] | None]:
     """Plot positions of a key's values: the numbers themselves, else 0, 1, ... + labels."""
     if all(isinstance(v, int | float) and not isinstance(v, bool) for v in values):
         return np.array(values, dtype=np.float64), None
-    return np.arange(len(values), dtype=np.float64), [str(v) for v in values]
+    return np.arange(len(values), dtype=np.float64), [shown_value(v) for v in values]
 
 
 def _table(
@@ -117,8 +117,8 @@ def _heat(ax: Any, spec: SweepSpec, table: np.ndarray, name: str) -> None:
     mean, spread = _stats(table)
     image = ax.imshow(mean.T, origin="lower", aspect="auto", cmap="viridis")
     ax.figure.colorbar(image, ax=ax, shrink=0.85)
-    ax.set_xticks(range(len(xs)), [str(v) for v in xs], fontsize=7)
-    ax.set_yticks(range(len(ys)), [str(v) for v in ys], fontsize=7)
+    ax.set_xticks(range(len(xs)), [shown_value(v) for v in xs], fontsize=7)
+    ax.set_yticks(range(len(ys)), [shown_value(v) for v in ys], fontsize=7)
     ax.set_xlabel(key_x)
     ax.set_ylabel(key_y)
     if len(xs) * len(ys) <= 64:
@@ -137,7 +137,9 @@ def _lines(ax: Any, spec: SweepSpec, table: np.ndarray, name: str) -> None:
         where: tuple[Any, ...] = (slice(None), *combo)
         cells = table[where]  # (values of key 0, seeds)
         mean, spread = _stats(cells)
-        tag = ", ".join(f"{k.split('.')[-1]}={v[i]}" for (k, v), i in zip(rest, combo, strict=True))
+        tag = ", ".join(
+            f"{k.split('.')[-1]}={shown_value(v[i])}" for (k, v), i in zip(rest, combo, strict=True)
+        )
         line = ax.plot(positions, mean, marker="o", ms=3, label=tag or None)[0]
         ax.fill_between(positions, mean - spread, mean + spread, color=line.get_color(), alpha=0.2)
         for s in range(cells.shape[1]):

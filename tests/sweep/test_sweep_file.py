@@ -14,6 +14,7 @@ from visswarm_fly.sweep.plan import OverrideError, plan_runs, read_base, set_dot
 from visswarm_fly.sweep.spec import derive_seeds, load_sweep
 
 HEAD = "mission: base.yaml\n"
+ONE = HEAD + "vary: {controller.s_att: [1.0]}\n"
 
 BAD = {
     "unknown mission key": (HEAD + "vary: {controller.s_attt: [1.0]}", "vary.controller.s_attt:"),
@@ -27,14 +28,13 @@ BAD = {
         HEAD + "vary: {controller.s_att: {from: 1, to: 2}}", "vary.controller.s_att.steps:"
     ),
     "bad draws": (
-        HEAD + "vary: {controller.s_att: {uniform: [2, 1], count: 3}}", "vary.controller.s_att.uniform:"
+        HEAD + "vary: {controller.s_att: {uniform: [2, 1], count: 3}}",
+        "vary.controller.s_att.uniform:",
     ),
     "bad agents": (HEAD + "vary: {swarm.agents: [0]}", "vary.swarm.agents:"),
     "list index": (HEAD + "vary: {steps.5.at: [1.0]}", "vary.steps.5.at:"),
-    "bad set": (HEAD + "vary: {controller.s_att: [1.0]}\nset: {sim.durations: 3}", "set.sim.durations:"),
-    "set and vary": (
-        HEAD + "vary: {controller.s_att: [1.0]}\nset: {controller.s_att: 2.0}", "set.controller.s_att:"
-    ),
+    "bad set": (ONE + "set: {sim.durations: 3}", "set.sim.durations:"),
+    "set and vary": (ONE + "set: {controller.s_att: 2.0}", "set.controller.s_att:"),
     "no seeds": (HEAD + "vary: {controller.s_att: [1.0]}\nseeds: {count: 0}", "seeds.count:"),
     "unknown figure": (HEAD + "vary: {controller.s_att: [1.0]}\ncollect: [speedz]", "collect:"),
     "unknown top key": (HEAD + "vary: {controller.s_att: [1.0]}\nvaries: {}", "varies:"),
@@ -83,7 +83,8 @@ def test_runs_are_the_grid_times_the_seeds_named_by_their_settings(tmp_path: Pat
     ]
     assert len({r.run_id for r in runs}) == 8
     assert [r.run_id for r in plan_runs(spec, read_base(spec))] == [r.run_id for r in runs]
-    assert runs[0].data["controller"]["s_att"] == 1.0 and runs[0].data["sim"]["seed"] == runs[0].seed
+    assert runs[0].data["controller"]["s_att"] == 1.0
+    assert runs[0].data["sim"]["seed"] == runs[0].seed
     # a changed fixed override is another run (no stale resume)
     other = load_sweep(write_tiny(tmp_path / "b", (tmp_path / "sweep.yaml").read_text()
                                   + "set: {sim.duration: 3.0}\n"))  # fmt: skip

@@ -120,6 +120,14 @@ COVERAGE: dict[tuple[str, str], Check] = {
     ("docs/simulator.md", "visswarm-fly sim mission/large-swarm.yaml --agents 100 --seed 3"): RUN,
     ("docs/simulator.md", "visswarm-fly plot runs/shared-goal-20261212-230000"):
         short("plot {latest shared-goal-}"),  # the directory the sim above just wrote
+    # the sweeps: planned whole (every setting validated), not run (minutes of CPU)
+    ("docs/simulator.md", "visswarm-fly sweep mission/sweeps/range-limit.yaml --plan"): RUN,
+    ("docs/simulator.md",
+     "visswarm-fly sweep range-limit --seeds 4 --duration 60 --out runs/range-limit-small"):
+        short("sweep range-limit --seeds 4 --duration 60 --out runs/range-limit-small --plan"),
+    ("docs/simulator.md", "visswarm-fly sweep range-limit --engine dask --workers 2"): PARSE,
+    ("docs/simulator.md", "visswarm-fly sweep range-limit --engine dask --address"
+     " tcp://HOST:8786 --out /shared/sweeps/range-limit"): PARSE,
     ("docs/sitl.md", "visswarm-fly sitl --count 5"): PARSE,
     ("docs/sitl.md", "visswarm-fly sitl --count 5 --base-port 24000 --fleet sitl/fleet.yaml"):
         PARSE,

@@ -124,8 +124,9 @@ def _heat(ax: Any, spec: SweepSpec, table: np.ndarray, name: str) -> None:
     if len(xs) * len(ys) <= 64:
         for i, j in itertools.product(range(len(xs)), range(len(ys))):
             if math.isfinite(mean[i, j]):
+                bright = float(image.norm(mean[i, j])) > 0.6  # viridis is light at the top
                 ax.text(i, j, f"{mean[i, j]:.3g}\n±{spread[i, j]:.2g}", ha="center",
-                        va="center", fontsize=6, color="w")  # fmt: skip
+                        va="center", fontsize=6, color="k" if bright else "w")  # fmt: skip
     ax.set_title(f"{name} (mean over seeds)", fontsize=9)
 
 

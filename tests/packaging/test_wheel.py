@@ -81,3 +81,6 @@ def test_installed_wheel_runs_the_demo_help_and_a_bundled_mission(tmp_path: Path
     summary = json.loads((work / "run" / "summary.json").read_text())
     assert summary["mission"] == "shared-goal" and summary["sim_time"] == 2.0
     assert summary["pairs_below_3m"] == 0
+    # the bundled sweep studies are package data too (mission/sweeps/)
+    planned = _run([cli, "sweep", "range-limit", "--plan", "--out", "sweep"], work).stdout
+    assert "= 120 runs" in planned

@@ -66,6 +66,18 @@ def test_bad_options_are_refused_with_one_line(argv: list[str], says: str, tmp_p
     assert says in assert_refused(invoke(full), full)
 
 
+def test_without_dask_the_dask_engine_says_which_extra_to_install(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import sys
+
+    monkeypatch.setitem(sys.modules, "distributed", None)  # `import distributed` fails
+    argv = ["sweep", str(write_tiny(tmp_path)), "--engine", "dask", "--out", str(tmp_path / "o")]
+    line = assert_refused(invoke(argv), argv)
+    assert "pip install 'visswarm-fly[dask]'" in line
+    assert not (tmp_path / "o").exists()  # refused before anything ran
+
+
 def test_seeds_are_derived_reproducibly_from_the_root() -> None:
     assert derive_seeds(7, 3) == derive_seeds(7, 3)
     assert derive_seeds(7, 5)[:3] == derive_seeds(7, 3)  # more seeds keep the first ones

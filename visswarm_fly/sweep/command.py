@@ -84,12 +84,13 @@ def sweep_file(argument: str) -> Path:
 def run(args: argparse.Namespace) -> int:
     import dataclasses
 
-    from visswarm_fly.sweep.engines import default_workers, run_tasks
+    from visswarm_fly.sweep.engines import check_engine, default_workers, run_tasks
     from visswarm_fly.sweep.plan import check_plan, plan_runs, read_base
     from visswarm_fly.sweep.results import plot_png, write_csv
     from visswarm_fly.sweep.spec import load_sweep
     from visswarm_fly.sweep.worker import Result, Task, is_finished
 
+    check_engine(args.engine, args.address)
     spec = load_sweep(sweep_file(args.sweep), seed_count=args.seeds)
     if args.duration is not None:
         if "sim.duration" in spec.keys:

@@ -99,23 +99,29 @@ def run_dask(tasks: Sequence[Task], workers: int, address: str | None) -> Iterat
             cluster.close()  # type: ignore[attr-defined]
 
 
-def run_tasks(
-    engine: str, tasks: Sequence[Task], workers: int, address: str | None
-) -> Iterator[Result]:
-    """The results of `tasks` on `engine` ("local", "dask"; "ray": InputError)."""
-    if engine == "local":
-        if address is not None:
-            raise InputError("--address: only for --engine dask (local runs on this machine)")
-        return run_local(tasks, workers)
+def check_engine(engine: str, address: str | None) -> None:
+    """InputError (one line) for an engine that cannot run here, before anything runs."""
+    if engine == "local" and address is not None:
+        raise InputError("--address: only for --engine dask (local runs on this machine)")
     if engine == "dask":
         _require_dask()
-        return run_dask(tasks, workers, address)
-    if engine == "ray":
+    elif engine == "ray":
         raise InputError(
             "--engine ray: not supported; the distributed engine is Dask: --engine dask "
             "(pip install 'visswarm-fly[dask]')"
         )
-    raise InputError(f"--engine: must be one of {', '.join(ENGINES)}, got {engine}")
+    elif engine != "local":
+        raise InputError(f"--engine: must be one of {', '.join(ENGINES)}, got {engine}")
 
 
-__all__ = ["ENGINES", "default_workers", "run_tasks"]
+def run_tasks(
+    engine: str, tasks: Sequence[Task], workers: int, address: str | None
+) -> Iterator[Result]:
+    """The results of `tasks` on `engine` ("local", "dask"; others: InputError)."""
+    check_engine(engine, address)
+    if engine == "dask":
+        return run_dask(tasks, workers, address)
+    return run_local(tasks, workers)
+
+
+__all__ = ["ENGINES", "check_engine", "default_workers", "run_tasks"]

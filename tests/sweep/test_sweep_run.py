@@ -81,18 +81,27 @@ def test_dask_sweep_gives_the_same_figures(local: Path) -> None:
     assert figures(out) == figures(local)
 
 
-def test_resume_runs_only_the_missing_run(local: Path) -> None:
+def test_resume_runs_only_the_missing_and_unfinished_runs(local: Path) -> None:
+    """One run directory deleted, one cut short (no summary.json: killed mid-run), one
+    whose summary says it was interrupted (Ctrl-C): those three run again, only those."""
     out = local.parent / "resumed"
     shutil.copytree(local, out)
-    gone = rows(out)[5]["run"]
+    names = [row["run"] for row in rows(out)]
+    gone, killed, stopped = names[5], names[1], names[6]
     shutil.rmtree(out / gone)
+    (out / killed / "summary.json").unlink()
+    summary = json.loads((out / stopped / "summary.json").read_text())
+    (out / stopped / "summary.json").write_text(json.dumps({**summary, "interrupted": True}))
+    again = {gone, killed, stopped}
     before = {p.parent.name: p.stat().st_mtime_ns for p in out.glob("run-*/summary.json")}
     done = sweep(local.parent / "sweep.yaml", out)
-    assert "(1 to run, 7 already done)" in done.stdout
-    assert "1 run, 7 already done, 0 failed" in done.stdout
-    assert done.stdout.count(f"] {gone} ") == 1
+    assert "(3 to run, 5 already done)" in done.stdout
+    assert "3 run, 5 already done, 0 failed" in done.stdout
+    assert all(done.stdout.count(f"] {name} ") == 1 for name in again), done.stdout
     after = {p.parent.name: p.stat().st_mtime_ns for p in out.glob("run-*/summary.json")}
-    assert {k: v for k, v in after.items() if k != gone} == before
+    assert {k: v for k, v in after.items() if k not in again} == {
+        k: v for k, v in before.items() if k not in again
+    }
     assert figures(out) == figures(local)  # deterministic by seed
 
 

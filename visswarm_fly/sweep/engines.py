@@ -18,7 +18,7 @@ from collections.abc import Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 
 from visswarm_fly.errors import InputError
-from visswarm_fly.sweep.worker import Result, Task, one_numba_thread, run_one
+from visswarm_fly.sweep.worker import Result, Task, one_numba_thread, run_one, stop_on_interrupt
 
 ENGINES = ("local", "dask", "ray")
 ADDRESS_VARIABLE = "DASK_SCHEDULER_ADDRESS"  # Dask's own: dask.config "scheduler-address"
@@ -33,13 +33,21 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+def _local_worker() -> None:
+    """A local worker: one numba thread; Ctrl-C (sent to the whole process group) ends a
+    run in progress at its next tick (the simulator's own handler), and no queued run
+    starts after it (`worker.stop_on_interrupt`)."""
+    stop_on_interrupt()
+    one_numba_thread()
+
+
 def run_local(tasks: Sequence[Task], workers: int) -> Iterator[Result]:
     """The runs in `workers` spawned processes of this machine."""
     if not tasks:
         return
     context = multiprocessing.get_context("spawn")  # no numba/thread state copied by fork
     with ProcessPoolExecutor(
-        max_workers=min(workers, len(tasks)), mp_context=context, initializer=one_numba_thread
+        max_workers=min(workers, len(tasks)), mp_context=context, initializer=_local_worker
     ) as pool:
         futures = [pool.submit(run_one, task) for task in tasks]
         try:

@@ -16,6 +16,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import signal
 import tempfile
 import time
 from dataclasses import dataclass, field
@@ -25,6 +26,18 @@ from typing import Any
 from visswarm_fly.errors import one_line
 
 _WARM = False  # this process has flown its warm-up
+_STOPPING = False  # Ctrl-C reached this process: the runs still queued here do not start
+
+
+def stop_on_interrupt() -> None:
+    """Install the SIGINT handler of a local worker: note the stop, raise nothing (a run
+    in progress has the simulator's own handler and ends at its next tick)."""
+
+    def note(signum: int, frame: object) -> None:
+        global _STOPPING
+        _STOPPING = True
+
+    signal.signal(signal.SIGINT, note)
 
 
 @dataclass(frozen=True)
@@ -91,9 +104,12 @@ def run_one(task: Task) -> Result:
     from visswarm_fly.sweep.figures import run_figures
     from visswarm_fly.sweep.plan import build_mission
 
+    global _STOPPING
     started = time.monotonic()
     run_dir = Path(task.out_dir)
     ran = False
+    if _STOPPING:
+        return Result(task.run_id, error="interrupted", pid=os.getpid())
     try:
         mission = build_mission(task.data, task.agents, task.source)
         if not is_finished(run_dir):
@@ -108,6 +124,7 @@ def run_one(task: Task) -> Result:
             outcome = Simulation(mission, run_dir, plots=task.plots).run()
             ran = True
             if outcome.interrupted:
+                _STOPPING = True
                 raise KeyboardInterrupt
         figures = run_figures(run_dir, mission)
     except KeyboardInterrupt:
@@ -121,4 +138,4 @@ def run_one(task: Task) -> Result:
     )  # fmt: skip
 
 
-__all__ = ["Result", "Task", "is_finished", "one_numba_thread", "run_one"]
+__all__ = ["Result", "Task", "is_finished", "one_numba_thread", "run_one", "stop_on_interrupt"]

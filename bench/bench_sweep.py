@@ -7,10 +7,14 @@ to exit: `local --workers 1`, `local --workers 2`, `dask --workers 2` (a LocalCl
 2 processes started by the sweep); against the same missions run one after another with
 `visswarm-fly sim` (one process each, as a user would without `sweep`).
 
-The overhead per run of an engine is (its wall time × its workers − the sum of the runs'
-own loop times, summary.json `wall_time`) / runs: process start, numba cache loading and
-warm-up, hand-out, the figures, sweep.csv and sweep.png, spread over the runs; printed as
-a share of the mean run's loop time (target < 5 % for 30 s, ~25-agent runs).
+The overhead per run of an engine is counted in CPU seconds (a shared machine's load
+stretches wall time, not CPU time): the CPU time of the whole `sweep` process tree
+(getrusage of the children, workers included) per run, minus the CPU time of the same
+mission's simulation loop alone (each mission run once more inside this process after a
+warm-up, without plots: `Simulation(...).run()` under time.process_time). It is process
+start, numba cache loading and warm-up, hand-out, the figures, sweep.csv and sweep.png,
+spread over the runs; printed as a share of the mean loop (target < 5 % for 30 s,
+~25-agent runs).
 
     .venv/bin/python bench/bench_sweep.py [--settings 4] [--seeds 2] [--duration 30]
 """
@@ -18,13 +22,14 @@ a share of the mean run's loop time (target < 5 % for 30 s, ~25-agent runs).
 from __future__ import annotations
 
 import argparse
-import json
 import os
+import resource
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import yaml
 
@@ -32,15 +37,39 @@ ROOT = Path(__file__).resolve().parent.parent
 SETTINGS = [(2.7, 15.0), (3.0, 15.0), (2.7, 20.0), (3.0, 20.0), (3.3, 15.0), (3.3, 20.0)]
 
 
-def _cli(*args: str, cwd: Path) -> float:
+def _children_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def _cli(*args: str, cwd: Path) -> tuple[float, float]:
+    """(wall s, CPU s of the process tree) of one `visswarm-fly` command."""
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     env.pop("DASK_SCHEDULER_ADDRESS", None)
-    start = time.monotonic()
+    start, cpu = time.monotonic(), _children_cpu()
     subprocess.run(
         [sys.executable, "-m", "visswarm_fly.cli", *args], cwd=cwd, env=env, check=True,
         stdout=subprocess.DEVNULL,
     )  # fmt: skip
-    return time.monotonic() - start
+    return time.monotonic() - start, _children_cpu() - cpu
+
+
+def _loop_cpu(runs: list[Any], source: str, scratch: Path) -> list[float]:
+    """CPU s of each run's simulation alone, in this process, after one warm-up."""
+    from visswarm_fly.sim.runner import Simulation
+    from visswarm_fly.sweep.plan import build_mission
+
+    from visswarm_fly.sweep.worker import one_numba_thread
+
+    one_numba_thread()  # as in a sweep's worker
+    missions = [build_mission(run.data, run.agents, source) for run in runs]
+    Simulation(missions[0], scratch / "warm", plots=False).run()
+    seconds = []
+    for k, mission in enumerate(missions):
+        start = time.process_time()
+        Simulation(mission, scratch / f"loop-{k}", plots=False).run()
+        seconds.append(time.process_time() - start)
+    return seconds
 
 
 def _sweep_file(folder: Path, settings: int, seeds: int, duration: float) -> Path:
@@ -58,11 +87,11 @@ def _sweep_file(folder: Path, settings: int, seeds: int, duration: float) -> Pat
     return path
 
 
-def _loop_seconds(out: Path) -> list[float]:
-    return [
-        float(json.loads(p.read_text())["wall_time"])
-        for p in sorted(out.glob("run-*/summary.json"))
-    ]
+def _report(label: str, runs: int, wall: float, cpu: float, loop: float) -> None:
+    overhead = cpu / runs - loop
+    print(f"{label:<28} {60 * runs / wall:6.1f} runs/min ({wall:.1f} s wall, {cpu / runs:.2f} "
+          f"CPU s a run); overhead {overhead:+.2f} CPU s a run = {100 * overhead / loop:+.0f} % "
+          f"of the loop")  # fmt: skip
 
 
 def main() -> None:
@@ -81,28 +110,23 @@ def main() -> None:
         spec = load_sweep(sweep)
         runs = plan_runs(spec, read_base(spec))
         print(f"{len(runs)} runs of {args.duration:g} s, 27 agents; load {os.getloadavg()[0]:.1f}")
+        loops = _loop_cpu(runs, str(spec.mission), work)
+        loop = sum(loops) / len(loops)
+        print(f"{'the loop alone, in-process':<28} {loop:.2f} CPU s a run")
         missions = work / "missions"
         missions.mkdir()
-        sequential = 0.0
-        loops: list[float] = []
+        wall = cpu = 0.0
         for run in runs:
             path = missions / f"{run.run_id}.yaml"
             path.write_text(yaml.safe_dump(run.data))
-            sequential += _cli("sim", str(path), "--out", str(work / "sim" / run.run_id), cwd=work)
-            loops.append(json.loads((work / "sim" / run.run_id / "summary.json").read_text())[
-                "wall_time"])  # fmt: skip
-        mean_loop = sum(loops) / len(loops)
-        print(f"{'sim, one after another':<28} {60 * len(runs) / sequential:6.1f} runs/min "
-              f"({sequential:.1f} s; a run's loop {mean_loop:.2f} s)")  # fmt: skip
+            w, c = _cli("sim", str(path), "--out", str(work / "sim" / run.run_id), cwd=work)
+            wall, cpu = wall + w, cpu + c
+        _report("sim, one after another", len(runs), wall, cpu, loop)
         for engine, workers in (("local", 1), ("local", 2), ("dask", 2)):
             out = work / f"{engine}-{workers}"
-            wall = _cli("sweep", str(sweep), "--engine", engine, "--workers", str(workers),
-                        "--out", str(out), cwd=work)  # fmt: skip
-            own = _loop_seconds(out)
-            overhead = (wall * workers - sum(own)) / len(own)
-            print(f"{f'sweep {engine} --workers {workers}':<28} {60 * len(runs) / wall:6.1f} "
-                  f"runs/min ({wall:.1f} s); overhead {overhead:.2f} s a run = "
-                  f"{100 * overhead / (sum(own) / len(own)):.0f} % of its loop")  # fmt: skip
+            wall, cpu = _cli("sweep", str(sweep), "--engine", engine, "--workers", str(workers),
+                             "--out", str(out), cwd=work)  # fmt: skip
+            _report(f"sweep {engine} --workers {workers}", len(runs), wall, cpu, loop)
         print(f"load {os.getloadavg()[0]:.1f}")
 
 

@@ -14,7 +14,9 @@ mission's simulation loop alone (each mission run once more inside this process 
 warm-up, without plots: `Simulation(...).run()` under time.process_time). It is process
 start, numba cache loading and warm-up, hand-out, the figures, sweep.csv and sweep.png,
 spread over the runs; printed as a share of the mean loop (target < 5 % for 30 s,
-~25-agent runs).
+~25-agent runs). Its part that every further run costs: the same `local --workers 1`
+sweep with twice the seeds, its CPU time beyond the first sweep's over the runs added,
+minus their loop (the rest is the fixed cost of starting the workers, once a sweep).
 
     .venv/bin/python bench/bench_sweep.py [--settings 4] [--seeds 2] [--duration 30]
 """
@@ -58,7 +60,6 @@ def _loop_cpu(runs: list[Any], source: str, scratch: Path) -> list[float]:
     """CPU s of each run's simulation alone, in this process, after one warm-up."""
     from visswarm_fly.sim.runner import Simulation
     from visswarm_fly.sweep.plan import build_mission
-
     from visswarm_fly.sweep.worker import one_numba_thread
 
     one_numba_thread()  # as in a sweep's worker
@@ -72,7 +73,9 @@ def _loop_cpu(runs: list[Any], source: str, scratch: Path) -> list[float]:
     return seconds
 
 
-def _sweep_file(folder: Path, settings: int, seeds: int, duration: float) -> Path:
+def _sweep_file(
+    folder: Path, settings: int, seeds: int, duration: float, name: str = "bench.yaml"
+) -> Path:
     chosen = SETTINGS[:settings]
     s_att = sorted({a for a, _ in chosen})
     ranges = sorted({r for _, r in chosen})
@@ -82,7 +85,7 @@ def _sweep_file(folder: Path, settings: int, seeds: int, duration: float) -> Pat
         "seeds": {"count": seeds, "root": 1},
         "set": {"sim.duration": duration},
     })  # fmt: skip
-    path = folder / "bench.yaml"
+    path = folder / name
     path.write_text(text)
     return path
 
@@ -122,11 +125,21 @@ def main() -> None:
             w, c = _cli("sim", str(path), "--out", str(work / "sim" / run.run_id), cwd=work)
             wall, cpu = wall + w, cpu + c
         _report("sim, one after another", len(runs), wall, cpu, loop)
+        base_cpu = 0.0
         for engine, workers in (("local", 1), ("local", 2), ("dask", 2)):
             out = work / f"{engine}-{workers}"
             wall, cpu = _cli("sweep", str(sweep), "--engine", engine, "--workers", str(workers),
                              "--out", str(out), cwd=work)  # fmt: skip
             _report(f"sweep {engine} --workers {workers}", len(runs), wall, cpu, loop)
+            if (engine, workers) == ("local", 1):
+                base_cpu = cpu
+        # the marginal cost of a run: the same sweep with twice the seeds, minus the first
+        more = _sweep_file(work, args.settings, 2 * args.seeds, args.duration, "more.yaml")
+        _, cpu = _cli("sweep", str(more), "--workers", "1", "--out", str(work / "more"), cwd=work)
+        extra = cpu - base_cpu  # the runs added: as many as the first sweep's
+        marginal = extra / len(runs) - loop
+        print(f"{'a further run (local, 1)':<28} {extra / len(runs):.2f} CPU s; overhead "
+              f"{marginal:+.2f} CPU s = {100 * marginal / loop:+.0f} % of the loop")  # fmt: skip
         print(f"load {os.getloadavg()[0]:.1f}")
 
 

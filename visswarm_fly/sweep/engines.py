@@ -14,6 +14,7 @@ from __future__ import annotations
 import logging
 import multiprocessing
 import os
+import uuid
 from collections.abc import Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 
@@ -90,11 +91,12 @@ def run_dask(tasks: Sequence[Task], workers: int, address: str | None) -> Iterat
     if not tasks:
         return
     client, cluster = _dask_client(address, workers)
+    token = uuid.uuid4().hex[:8]  # this sweep's task keys: another sweep on the cluster has others
     from distributed import as_completed as dask_completed
 
     try:
         futures = client.map(  # type: ignore[attr-defined]
-            run_one, list(tasks), key=[task.run_id for task in tasks], pure=False
+            run_one, list(tasks), key=[f"{task.run_id}-{token}" for task in tasks], pure=False
         )
         try:
             for future in dask_completed(futures):

@@ -27,11 +27,13 @@ pytestmark = pytest.mark.integration
 TIMEOUT_S = 240.0  # generous: a busy 2-core machine
 
 
-def sweep(sweep_file: Path, out: Path, *extra: str) -> subprocess.CompletedProcess[str]:
+def sweep(
+    sweep_file: Path, out: Path, *extra: str, workers: int = 2
+) -> subprocess.CompletedProcess[str]:
     env = {k: v for k, v in os.environ.items() if k != "DASK_SCHEDULER_ADDRESS"}
     done = subprocess.run(
         [sys.executable, "-m", "visswarm_fly.cli", "sweep", str(sweep_file), "--out", str(out),
-         "--workers", "2", *extra],
+         "--workers", str(workers), *extra],
         capture_output=True, text=True, timeout=TIMEOUT_S, env=env, check=False,
     )  # fmt: skip
     assert done.returncode == 0, done.stderr
@@ -94,7 +96,7 @@ def test_resume_runs_only_the_missing_and_unfinished_runs(local: Path) -> None:
     (out / stopped / "summary.json").write_text(json.dumps({**summary, "interrupted": True}))
     again = {gone, killed, stopped}
     before = {p.parent.name: p.stat().st_mtime_ns for p in out.glob("run-*/summary.json")}
-    done = sweep(local.parent / "sweep.yaml", out)
+    done = sweep(local.parent / "sweep.yaml", out, workers=1)  # one process: less CPU
     assert "(3 to run, 5 already done)" in done.stdout
     assert "3 run, 5 already done, 0 failed" in done.stdout
     assert all(done.stdout.count(f"] {name} ") == 1 for name in again), done.stdout

@@ -139,6 +139,14 @@ COVERAGE: dict[tuple[str, str], Check] = {
      " runs/compare-demo/demo-flight -o docs/img/compare-demo.png"):
         short("compare runs/compare-demo/demo-sim runs/compare-demo/demo-sim"
               " -o compare-demo.png"),
+    # the sweeps: planned whole (every setting validated), not run (minutes of CPU)
+    ("docs/simulator.md", "visswarm-fly sweep mission/sweeps/range-limit.yaml --plan"): RUN,
+    ("docs/simulator.md",
+     "visswarm-fly sweep range-limit --seeds 4 --duration 60 --out runs/range-limit-small"):
+        short("sweep range-limit --seeds 4 --duration 60 --out runs/range-limit-small --plan"),
+    ("docs/simulator.md", "visswarm-fly sweep range-limit --engine dask --workers 2"): PARSE,
+    ("docs/simulator.md", "visswarm-fly sweep range-limit --engine dask --address"
+     " tcp://HOST:8786 --out /shared/sweeps/range-limit"): PARSE,
     ("docs/sitl.md", "visswarm-fly sitl --count 5"): PARSE,
     ("docs/viewing.md", "visswarm-fly sim mission/leaders-followers.yaml --out runs/lf"):
         short("sim mission/leaders-followers.yaml --out runs/lf --duration 2"),

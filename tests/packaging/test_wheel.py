@@ -87,3 +87,6 @@ def test_installed_wheel_runs_the_demo_help_and_a_bundled_mission(tmp_path: Path
     assert "OrbitControls" in page and "replay-data" in page
     dashboard = "from visswarm_fly.dashboard.page import dashboard_page as d; print(len(d()))"
     assert int(_run([str(python), "-c", dashboard], work).stdout) > 700_000  # three.js inline
+    # the bundled sweep studies are package data too (mission/sweeps/)
+    planned = _run([cli, "sweep", "range-limit", "--plan", "--out", "sweep"], work).stdout
+    assert "= 120 runs" in planned

@@ -40,6 +40,7 @@ from visswarm_fly.mission.schema import (
     At,
     BoxFence,
     CylinderFence,
+    FadarConfig,
     FlightConfig,
     LandAction,
     Mission,
@@ -62,6 +63,8 @@ from visswarm_fly.yaml_file import parse_yaml, read_text
 MAX_PHYSICS_HZ = 10_000  # sim.physics_hz and sim.control_hz, Hz
 MAX_NAME = 200  # characters of `name` (run directories take the first 64, made safe)
 MAX_PIXELS = 10_000_000  # observation.resolution h·w (the default is 181·360 = 65 160)
+FADAR_RATES = (1.0, 30.0)  # Hz, observation.fadar.rate: the thesis's 10 Hz up to the loop's 30
+MAX_DELAY = 10.0  # s, observation.fadar.delay/jitter/horizon
 
 # --------------------------------------------------------------------------- sections
 
@@ -93,6 +96,21 @@ def _observation(s: Section, base: ObservationConfig) -> ObservationConfig:
         blind_spots=s.choice("blind_spots", base.blind_spots, ("none", "vertical", "uvdar")),  # type: ignore[arg-type]
         noise_std=s.number("noise_std", base.noise_std, minimum=0.0),
         heading_rate=s.number("heading_rate", base.heading_rate),
+    )
+
+
+def _fadar(s: Section) -> FadarConfig:
+    """`observation.fadar`: the shared positions' rate, the simulator's network model and
+    the latency compensation (schema.FadarConfig)."""
+    d = FadarConfig()
+    lo, hi = FADAR_RATES
+    return FadarConfig(
+        rate=s.number("rate", d.rate, minimum=lo, maximum=hi),
+        delay=s.number("delay", d.delay, minimum=0.0, maximum=MAX_DELAY),
+        jitter=s.number("jitter", d.jitter, minimum=0.0, maximum=MAX_DELAY),
+        loss=s.number("loss", d.loss, minimum=0.0, maximum=0.99),
+        compensate=s.boolean("compensate", d.compensate),
+        horizon=s.number("horizon", d.horizon, positive=True, maximum=MAX_DELAY),
     )
 
 
@@ -379,6 +397,8 @@ def _group(
 ) -> AgentGroup:
     agents = _agents(s, "agents", count)
     c, o, m = s.section("controller"), s.section("observation"), s.section("sim")
+    if o is not None and o.has("fadar"):
+        raise o.error("is set for the whole swarm only (top-level observation.fadar)", "fadar")
     group = AgentGroup(
         agents=agents,
         controller=read(c, lambda x: _controller(x, controller)) or controller,
@@ -422,9 +442,12 @@ def parse_mission(data: Any, source: str = "<mission>") -> Mission:
     ) or Origin()
 
     base_observation = ObservationConfig(radius=radius)
-    observation = (
-        read(top.section("observation"), lambda s: _observation(s, base_observation))
-        or base_observation
+    observation_section = top.section("observation")
+    fadar = FadarConfig()
+    if observation_section is not None:
+        fadar = read(observation_section.section("fadar"), _fadar) or fadar
+    observation = read(observation_section, lambda s: _observation(s, base_observation)) or (
+        base_observation
     )
     controller = (
         read(top.section("controller"), lambda s: _controller(s, ControllerConfig()))
@@ -470,6 +493,7 @@ def parse_mission(data: Any, source: str = "<mission>") -> Mission:
         flight=flight,
         steps=steps,  # type: ignore[arg-type]
         groups=groups,  # type: ignore[arg-type]
+        fadar=fadar,
     )
     check_start(mission)
     return mission

@@ -119,6 +119,36 @@ class FlightConfig:
 
 
 @dataclass(frozen=True)
+class FadarConfig:
+    """The shared positions (FADAR): mission key `observation.fadar`, for the whole swarm.
+
+    `rate`: Hz at which every agent publishes its pose (flight and simulator). `compensate`:
+    draw each neighbour where it is now, its shared position moved by its velocity over the
+    pose's age (`fadar.compensation`); a pose older than `horizon` s is then not drawn.
+    `delay` (s), `jitter` (s, uniform ±) and `loss` (fraction of poses) are the simulator's
+    model of the network (`sim.shared_positions`); a flight has the real network instead.
+    """
+
+    rate: float = 10.0  # Hz
+    delay: float = 0.0  # s, simulator only
+    jitter: float = 0.0  # s, simulator only
+    loss: float = 0.0  # fraction 0..1, simulator only
+    compensate: bool = True
+    horizon: float = 0.5  # s
+
+    @property
+    def ideal(self) -> bool:
+        """Whether the simulator draws the true positions at once (its default, the paper's
+        scenarios): the default rate and no delay, jitter or loss. Any other setting turns its
+        model of the shared positions on (`sim.shared_positions`)."""
+        return (self.rate, self.delay, self.jitter, self.loss) == (FadarConfig.rate, 0.0, 0.0, 0.0)
+
+    def flight_settings(self) -> dict[str, Any]:
+        """The part an agent flies with (the settings hash; delay/jitter/loss are sim only)."""
+        return {"rate": self.rate, "compensate": self.compensate, "horizon": self.horizon}
+
+
+@dataclass(frozen=True)
 class At:
     """Fires at mission time `time` (s)."""
 
@@ -230,6 +260,7 @@ class Mission:
     flight: FlightConfig
     steps: tuple[Step, ...] = ()
     groups: tuple[AgentGroup, ...] = field(default=())
+    fadar: FadarConfig = field(default=FadarConfig())
 
     @property
     def agent_ids(self) -> tuple[int, ...]:
@@ -261,6 +292,12 @@ class Mission:
                 "observation": _plain(self.observation_for(agent_id)),
                 "flight": _plain(self.flight),
                 "origin": _plain(self.origin),
+                # Only when not the defaults, so the hashes of older missions do not change.
+                **(
+                    {"fadar": self.fadar.flight_settings()}
+                    if self.fadar.flight_settings() != FadarConfig().flight_settings()
+                    else {}
+                ),
             },
             sort_keys=True,
         )

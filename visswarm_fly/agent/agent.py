@@ -25,6 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from visswarm_fly.agent.clock import ClockSource, SwarmClock
 from visswarm_fly.agent.control_loop import ControlLoop
 from visswarm_fly.agent.lifecycle import Lifecycle
 from visswarm_fly.agent.run_log import RunLog
@@ -53,7 +54,7 @@ class AgentOptions:
     log_dir: str | None = None
     connect_timeout: float = 30.0
     control_hz: float = 30.0
-    pose_hz: float = 10.0
+    clock: ClockSource = "autopilot"  # agent.clock: the autopilot's GNSS time, or the host's
     status_hz: float = 2.0
     codec: Codec = PLAIN  # how every message is sealed and opened (fadar/codec.py)
 
@@ -208,6 +209,8 @@ class Agent:
             Limits(flight.max_accel, flight.max_speed),
             direct_setpoints=heading_rate != 0.0,
         )
+        clock = SwarmClock(o.clock)
+        vehicle.on_unix_time = clock.on_autopilot_time  # SYSTEM_TIME from the first message
         # Pose exchange and liveliness token first: a second agent with our id started
         # while we wait for the vehicle must already see us.
         table = NeighbourTable(
@@ -223,7 +226,7 @@ class Agent:
                 raise InputError(f"--id: another process flies with id {o.agent_id}")
             control = ControlLoop(
                 o.agent_id, mission, Lifecycle(), vehicle, table, exchange, channel, status,
-                self.log, o.control_hz,
+                self.log, o.control_hz, clock,
             )  # fmt: skip
             control.intake.mission_loader = lambda text, digest: mission_from_text(
                 text, digest, o.log_dir
@@ -286,7 +289,7 @@ class Agent:
         o = self.options
         factories: dict[str, Callable[[], Coroutine[Any, Any, None]]] = {
             "control": lambda: control.run(1.0 / o.control_hz),
-            "pose": lambda: control.publish_poses(1.0 / o.pose_hz),
+            "pose": lambda: control.publish_poses(),
             "status": lambda: control.publish_status(1.0 / o.status_hz),
             "effects": lambda: control.run_effects(),
             "stop": lambda: self._wait_stop(),

@@ -2,7 +2,7 @@
 
     visswarm-fly agent --id K --connect URL [--swarm NAME] [--mission MISSION]
                        [--zenoh-listen EP] [--zenoh-connect EP]... [--zenoh-config FILE]
-                       [--log-dir DIR] (--keys DIR | --insecure)
+                       [--log-dir DIR] [--clock autopilot|host] (--keys DIR | --insecure)
 
 Without `--mission` the agent waits for the mission the ground station hands out.
 `--keys DIR` (node `agent-<id>`): TLS, access control and signed messages; without keys
@@ -78,6 +78,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="S",
         help="seconds to wait for the autopilot and its health (default 30)",
     )
+    parser.add_argument(
+        "--clock",
+        choices=("autopilot", "host"),
+        default="autopilot",
+        help="the swarm's clock (pose stamps and ages): the autopilot's GNSS time from "
+        "MAVLink SYSTEM_TIME (default), or this host's clock when it is NTP/PTP-synchronised",
+    )
     add_security_arguments(parser)
 
 
@@ -116,6 +123,7 @@ def run(args: argparse.Namespace) -> int:
         zenoh=zenoh,
         log_dir=args.log_dir,
         connect_timeout=args.connect_timeout,
+        clock=args.clock,
         codec=codec,
     )
     return asyncio.run(Agent(options).run())

@@ -29,7 +29,7 @@ def _vec(value: Any) -> tuple[float, float, float] | None:
 
 
 def request_of(command: Command, unsafe: str = "") -> lc.Request:
-    """The lifecycle's view of a command (`unsafe`: resume only, why it is unsafe now)."""
+    """The lifecycle's view of a command (`unsafe`: resume, swarm on: why it is unsafe now)."""
     return lc.Request(
         kind=command.kind,
         altitude=command.altitude,
@@ -65,7 +65,7 @@ class CommandIntake:
         self.mission_digest: str | None = None  # hash of the last handed-out mission text
         self.last_ack: Ack | None = None
 
-    def handle(self, resume_blocker: Callable[[], str]) -> bool:
+    def handle(self, blocker: Callable[[Command], str]) -> bool:
         """Every queued command; True if one was answered (then status goes out at once)."""
         handled = False
         while not self.channel.queue.empty():
@@ -78,7 +78,7 @@ class CommandIntake:
                     self._new_mission(command)
                 continue
             handled = True
-            unsafe = resume_blocker() if command.kind == "resume" else ""
+            unsafe = blocker(command)  # resume, swarm on: why it is unsafe now
             decision = self.life.request(request_of(command, unsafe))
             self._ack(command, decision.accepted, decision.reason)
             if decision.accepted:

@@ -24,6 +24,7 @@ from typing import Any
 
 from visswarm_fly.agent import lifecycle as lc
 from visswarm_fly.agent.autopilot_link import AutopilotLink, LinkChange
+from visswarm_fly.agent.clock import SwarmClock, clock_blocker
 from visswarm_fly.agent.command_intake import CommandIntake
 from visswarm_fly.agent.effects import EffectRunner, VehicleEffect
 from visswarm_fly.agent.loop_timing import LoopTiming
@@ -34,8 +35,9 @@ from visswarm_fly.agent.swarm_step import SwarmStep
 from visswarm_fly.agent.vehicle import Vehicle, VehicleError, VehicleSnapshot
 from visswarm_fly.agent.vehicle_events import VehicleEvent, vehicle_event
 from visswarm_fly.agent.watchdog import Watchdog
+from visswarm_fly.fadar.compensation import BeyondHorizon, DrawnNeighbours, draw_neighbours
 from visswarm_fly.fadar.exchange import CommandChannel, FadarExchange, StatusPublisher
-from visswarm_fly.fadar.messages import Ack
+from visswarm_fly.fadar.messages import Ack, Command
 from visswarm_fly.fadar.neighbour_table import NeighbourTable
 from visswarm_fly.mission.schema import FlightConfig, Mission
 
@@ -55,6 +57,7 @@ class ControlLoop:
         status: StatusPublisher,
         log: RunLog,
         control_hz: float,
+        clock: SwarmClock | None = None,
     ) -> None:
         self.id = agent_id
         self.mission = mission
@@ -67,12 +70,13 @@ class ControlLoop:
         self.log = log
         self.timing = LoopTiming(1.0 / control_hz)
         self.link = AutopilotLink()
+        self.clock = clock if clock is not None else SwarmClock("host")
         self.runner = EffectRunner(vehicle, SwarmStep(mission, agent_id), life, log,
                                    self._vehicle_refused)  # fmt: skip
         self.runner.takeoff_altitude = mission.flight.takeoff_altitude
         self.poses = PosePublisher(
             agent_id, vehicle, exchange, lambda: str(self.life.state),
-            lambda: self.mission.flight.pose_timeout, self._note_error,
+            lambda: self.mission.flight.pose_timeout, self._note_error, self.clock.now,
         )  # fmt: skip
         self.intake = CommandIntake(agent_id, channel, life, self.runner, log,
                                     lambda: self.mission, self._take_mission)  # fmt: skip
@@ -84,6 +88,7 @@ class ControlLoop:
         # from their arrival here.
         self.neighbour_ages: deque[float] = deque(maxlen=200_000)
         self.neighbour_receive_ages: deque[float] = deque(maxlen=200_000)
+        self.beyond_horizon = BeyondHorizon()
 
     @property
     def flight(self) -> FlightConfig:
@@ -119,8 +124,9 @@ class ControlLoop:
                 next_due = time.monotonic() + period
             await asyncio.sleep(max(0.0, next_due - time.monotonic()))
 
-    async def publish_poses(self, period: float) -> None:
-        await self.poses.run(period)
+    async def publish_poses(self) -> None:
+        """At the mission's pose rate (`observation.fadar.rate`, read at every pose)."""
+        await self.poses.run(lambda: 1.0 / self.mission.fadar.rate)
 
     async def publish_status(self, period: float) -> None:
         while True:
@@ -155,29 +161,51 @@ class ControlLoop:
         if not self.commanding:
             return
         if self.life.state is lc.State.SWARM and s.position is not None:
-            ids, positions = self.table.positions(now)  # drawn peers only
-            # Age of each pose used, from the sender's stamp (the instant its autopilot's
-            # position reached it) to now: the whole pipeline, valid when clocks agree.
-            wall = time.time()
-            used = [n for n in (self.table.latest(i) for i in ids) if n is not None]
-            self.neighbour_ages.extend(wall - n.stamp for n in used)
-            self.neighbour_receive_ages.extend(now - n.received for n in used)
+            drawn = self._neighbours(now)
             dt = self.timing.periods[-1] if self.timing.periods else self.timing.period
             swarm = self.runner.swarm
-            accel = swarm.step(s.position, s.velocity, s.heading, positions, min(dt, 0.2))
+            accel = swarm.step(s.position, s.velocity, s.heading, drawn.positions, min(dt, 0.2))
             self.vehicle.command_acceleration(accel, swarm.heading_rate)
         elif self.life.state is lc.State.GOTO and self.runner.goto_ned:
             self.vehicle.command_position_ned(self.runner.goto_ned, self.runner.swarm.heading_rate)
 
+    def _neighbours(self, now: float) -> DrawnNeighbours:
+        """The drawn peers where they are now (`fadar.compensation`), their ages noted.
+
+        Age of each pose, from the sender's stamp (the instant its autopilot's position
+        reached it) to now on the synchronised clock: the whole pipeline. A pose older than
+        the horizon is left out and counted once, as `pose.beyond_horizon`."""
+        peers = self.table.drawn(now)  # drawn peers only
+        fadar = self.mission.fadar
+        drawn = draw_neighbours(peers, self.clock.now(), fadar.horizon, fadar.compensate)
+        for n in peers:
+            if n.id in drawn.beyond and self.beyond_horizon.seen(n.id, n.seq):
+                self.table.dropped["beyond_horizon"] += 1
+        self.neighbour_ages.extend(float(a) for a in drawn.ages)
+        self.neighbour_receive_ages.extend(now - n.received for n in peers if n.id in drawn.ids)
+        return drawn
+
     # ------------------------------------------------------------------ commands
 
     def _handle_commands(self, s: VehicleSnapshot, now: float) -> None:
-        if self.intake.handle(lambda: self._resume_blocker(s, now)):
+        if self.intake.handle(lambda command: self._blocker(command, s, now)):
             self.send_status()
+
+    def _blocker(self, command: Command, s: VehicleSnapshot, now: float) -> str:
+        """Why `command` (resume, swarm on) is unsafe now ("" when it is not)."""
+        if command.kind == "resume":
+            return self._resume_blocker(s, now) or self._clock_blocker()
+        if command.kind == "swarm" and command.on:
+            return self._clock_blocker()
+        return ""
 
     def _resume_blocker(self, s: VehicleSnapshot, now: float) -> str:
         return resume_blocker(now, self.link.up, s.in_air, s.position_stamp, s.position,
                               self._ground_last_heard(), self.flight)  # fmt: skip
+
+    def _clock_blocker(self) -> str:
+        return clock_blocker(self.clock.source, self.clock.estimate(),
+                             self.flight.max_clock_offset)  # fmt: skip
 
     def _ground_last_heard(self) -> float:
         heard = self.channel.last_heard

@@ -149,8 +149,8 @@ class Request:
     direction: Vec3 | None = None
     on: bool | None = None
     speed_target: float | None = None
-    # resume only: why the agent's facts make it unsafe now ("" = safe), from
-    # `safety.resume_blocker`.
+    # resume and swarm on: why the agent's facts make it unsafe now ("" = safe), from
+    # `safety.resume_blocker` and `clock.clock_blocker`.
     unsafe: str = ""
 
 
@@ -261,6 +261,8 @@ class Lifecycle:
                 return _accept(reason="swarm already on")
             if self.state not in (State.HOLD, State.GOTO, State.FAILSAFE):
                 return _refuse(f"swarm on only from hold, goto or failsafe, state is {self.state}")
+            if req.unsafe:
+                return _refuse(req.unsafe)
             self.state = State.SWARM
             self.has_target = True
             self.speed_on = False

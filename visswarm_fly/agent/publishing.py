@@ -1,4 +1,5 @@
-"""What the agent puts on the network: its pose (pose/<id>, 10 Hz), status (status/<id>, 2 Hz).
+"""What the agent puts on the network: its pose (pose/<id>, at the mission's
+`observation.fadar.rate`, 10 Hz by default), status (status/<id>, 2 Hz).
 
 `PosePublisher` sends the own position just after each fresh autopilot fix, stamped when
 the fix arrived, with the agent's lifecycle state (peers draw it only when airborne and
@@ -47,6 +48,7 @@ class PosePublisher:
         state: Callable[[], str],
         pose_timeout: Callable[[], float],
         on_error: Callable[[str], None],
+        wall: Callable[[], float] = time.time,
     ) -> None:
         self.id = agent_id
         self.vehicle = vehicle
@@ -54,9 +56,11 @@ class PosePublisher:
         self.state = state  # the lifecycle state to put in each pose
         self.pose_timeout = pose_timeout  # s: an older own position is not sent
         self.on_error = on_error
+        self.wall = wall  # unix s, the synchronised clock (`agent.clock`): the poses' stamps
         self.seq = 0
 
-    async def run(self, period: float) -> None:
+    async def run(self, period: Callable[[], float]) -> None:
+        """Publish every `period()` s (the mission's rate may change with a hand-out)."""
         loop = asyncio.get_running_loop()
         fresh_fix = asyncio.Event()
         self.vehicle.on_position = lambda: loop.call_soon_threadsafe(fresh_fix.set)
@@ -67,10 +71,11 @@ class PosePublisher:
                 fresh_fix.clear()
                 with contextlib.suppress(TimeoutError):
                     await asyncio.wait_for(fresh_fix.wait(), 0.05)
-                next_due += period
+                step = period()
+                next_due += step
                 if next_due < time.monotonic():
-                    next_due = time.monotonic() + period
-                self.publish(self.vehicle.snapshot(), time.monotonic(), time.time())
+                    next_due = time.monotonic() + step
+                self.publish(self.vehicle.snapshot(), time.monotonic(), self.wall())
         finally:
             self.vehicle.on_position = None
 
@@ -99,12 +104,18 @@ class PosePublisher:
             self.on_error(f"pose publish: {error}")
 
 
+def _clock(seconds: float | None) -> float | None:
+    """A clock figure for the status: µs resolution, within the schema's bound."""
+    return None if seconds is None else round(max(-1.0e9, min(1.0e9, seconds)), 6)
+
+
 def build_status(loop: ControlLoop) -> Status:
     """The next status message (positions ENU about the mission origin, m, m/s)."""
     s = loop.vehicle.snapshot()
     now = time.monotonic()
     loop.status_seq += 1
     target = loop.runner.swarm.target if loop.life.state is lc.State.SWARM else None
+    clock = loop.clock.estimate()
     return Status(
         id=loop.id,
         seq=loop.status_seq,
@@ -126,6 +137,8 @@ def build_status(loop: ControlLoop) -> Status:
         ack=loop.last_ack,
         battery=None if s.battery is None else min(100.0, max(0.0, s.battery)),
         reason=loop.life.reason[:400],
+        clock_offset=_clock(clock.offset),
+        clock_spread=_clock(clock.spread),
     )
 
 

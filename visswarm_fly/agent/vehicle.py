@@ -147,6 +147,9 @@ class Vehicle:
         # Called on MAVSDK's thread after each new position (must only hand over, e.g.
         # `loop.call_soon_threadsafe`): lets the pose publisher send fresh fixes.
         self.on_position: Callable[[], object] | None = None
+        # Called on MAVSDK's thread with each SYSTEM_TIME's unix time (µs): the agent's
+        # clock synchronisation (`agent.clock.SwarmClock.on_autopilot_time`).
+        self.on_unix_time: Callable[[int], object] | None = None
 
     # ------------------------------------------------------------------ connection
 
@@ -226,6 +229,7 @@ class Vehicle:
                 global_ok=bool(h.is_global_position_ok), home_ok=bool(h.is_home_position_ok)
             )
         )
+        t.subscribe_unix_epoch_time(lambda us, _u: self._on_unix_time(int(us)))
         self._system.subscribe_is_connected(lambda c, _u: self._set(connected=bool(c)))
         for setter, rate in ((t.set_rate_position, 30.0), (t.set_rate_velocity_ned, 30.0)):
             # An autopilot may refuse a rate; its default rate still flows.
@@ -247,6 +251,10 @@ class Vehicle:
         )
         if self.on_position is not None:
             self.on_position()
+
+    def _on_unix_time(self, time_unix_usec: int) -> None:
+        if self.on_unix_time is not None:
+            self.on_unix_time(time_unix_usec)
 
     def _on_velocity(self, v: Any) -> None:
         ned = (float(v.north_m_s), float(v.east_m_s), float(v.down_m_s))

@@ -24,6 +24,9 @@ from dataclasses import dataclass, field
 from typing import Any, Literal
 
 # 2: Pose carries the sender's flight `state`; Status its `reason`; Command kind "resume".
+# Optional fields added within version 2 (Status `clock_offset`, `clock_spread`,
+# `late_commands`; Command `at`) are left out of the payload when unset, so a message that
+# does not use them is byte for byte what it was; a receiver of this release reads both.
 SCHEMA_VERSION = 2
 MAX_MESSAGE_BYTES = 256 * 1024  # a mission hand-out carries a whole YAML file
 MAX_ID = 255  # MAVLink system ids
@@ -172,6 +175,10 @@ class Status:
     # Why the agent is in `state` when no command put it there ("autopilot link lost",
     # "no mission", "control loop stalled ..."); "" when a command did.
     reason: str = ""
+    # The agent's clock (agent.clock): offset autopilot − host and its uncertainty, s
+    # (None: no time from the autopilot yet).
+    clock_offset: float | None = None
+    clock_spread: float | None = None
 
 
 def mission_text_hash(text: str) -> str:
@@ -423,6 +430,8 @@ def decode_status(payload: bytes | bytearray | str) -> Status:
         ack=ack,
         battery=r.number("battery", 0.0, 100.0, optional=True),
         reason=r.text("reason", 400, optional=True) or "",
+        clock_offset=r.number("clock_offset", -1.0e9, 1.0e9, optional=True),
+        clock_spread=r.number("clock_spread", 0.0, 1.0e9, optional=True),
     )
     r.finish()
     return status

@@ -162,9 +162,14 @@ class NeighbourTable:
         """(ids, ENU positions (M, 3)) of the current peers in a drawn state (hold, goto,
         swarm, failsafe): what the controller sees. Peers on the ground, taking off or
         landing are left out, as in the simulator."""
-        peers = [n for n in self.current(now) if n.drawn]
+        peers = self.drawn(now)
         array = np.array([n.position for n in peers], dtype=float).reshape(len(peers), 3)
         return tuple(n.id for n in peers), array
+
+    def drawn(self, now: float) -> list[Neighbour]:
+        """The current peers in a drawn state, by id (their poses, for `positions` and for
+        the latency compensation, `fadar.compensation`)."""
+        return [n for n in self.current(now) if n.drawn]
 
     def ages(self, now: float) -> dict[int, float]:
         """id -> seconds since its last pose was received (current peers only)."""

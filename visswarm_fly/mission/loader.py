@@ -267,6 +267,7 @@ def _flight(s: Section) -> FlightConfig:
         ground_land_after=s.number("ground_land_after", d.ground_land_after, positive=True),
         stall_timeout=s.number("stall_timeout", d.stall_timeout, positive=True),
         brake_time=s.number("brake_time", d.brake_time, positive=True),
+        max_clock_offset=s.number("max_clock_offset", d.max_clock_offset, positive=True),
         geofence=read(s.section("geofence"), _geofence),
     )
     if flight.ground_land_after < flight.ground_hold_after:

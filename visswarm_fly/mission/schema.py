@@ -115,6 +115,9 @@ class FlightConfig:
     ground_land_after: float = 20.0  # s of ground-station silence before landing
     stall_timeout: float = 0.2  # s without a control tick before the watchdog brakes
     brake_time: float = 1.0  # s of braking velocity setpoint before hold
+    # s, the worst clock synchronisation `swarm on`/`resume` accept (agent.clock): the
+    # uncertainty of the autopilot-time offset, or the host clock's distance from it
+    max_clock_offset: float = 0.25
     geofence: BoxFence | CylinderFence | None = None
 
 

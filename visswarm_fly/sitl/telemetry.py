@@ -138,6 +138,11 @@ class TelemetryBuilder:
             round(g.lon * 1e7), round(g.alt * 1000), 30, 40, int(speed * 100), cog, 22,
             round(g.alt * 1000), 20, 30, 50, 0, 0)
 
+    def system_time(self, model: FlightModel, boot_s: float,
+                    unix_s: float) -> mavlink.MAVLink_message:
+        """SYSTEM_TIME: the GNSS unix time (µs) and the boot time (ms), as PX4 sends it."""
+        return self.mav.system_time_encode(int(unix_s * 1e6), int(boot_s * 1000) & 0xFFFFFFFF)
+
     def home_position(self, model: FlightModel, boot_s: float,
                       unix_s: float) -> mavlink.MAVLink_message:
         h = self.home
@@ -186,6 +191,7 @@ _BUILDERS = {
     mavlink.MAVLINK_MSG_ID_ATTITUDE: TelemetryBuilder.attitude,
     mavlink.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: TelemetryBuilder.attitude_quaternion,
     mavlink.MAVLINK_MSG_ID_GPS_RAW_INT: TelemetryBuilder.gps_raw_int,
+    mavlink.MAVLINK_MSG_ID_SYSTEM_TIME: TelemetryBuilder.system_time,
     mavlink.MAVLINK_MSG_ID_HOME_POSITION: TelemetryBuilder.home_position,
     mavlink.MAVLINK_MSG_ID_BATTERY_STATUS: TelemetryBuilder.battery_status,
     mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION: TelemetryBuilder.autopilot_version,
@@ -201,6 +207,7 @@ DEFAULT_RATES_HZ: dict[int, float] = {
     mavlink.MAVLINK_MSG_ID_ATTITUDE: 50.0,
     mavlink.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: 0.0,
     mavlink.MAVLINK_MSG_ID_GPS_RAW_INT: 10.0,
+    mavlink.MAVLINK_MSG_ID_SYSTEM_TIME: 1.0,
     mavlink.MAVLINK_MSG_ID_HOME_POSITION: 0.5,
     mavlink.MAVLINK_MSG_ID_BATTERY_STATUS: 0.5,
     mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION: 0.0,

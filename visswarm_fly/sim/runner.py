@@ -10,6 +10,8 @@ One control tick (every 1/control_hz s of mission time t):
 3. draw every controlled agent's neighbours (the index again only if a fired step changed
    who is in the swarm) and call each group's `SwarmController` once (one controller per
    distinct controller+observation config; the same code path the onboard agent flies);
+   the positions drawn are the true ones, or with a non-ideal `observation.fadar` the
+   delayed, lossy, compensated shared positions of `sim.shared_positions`;
 4. hold that command for physics_hz/control_hz Euler substeps (`physics.PointMasses`: the
    one vehicle model of `visswarm_fly.dynamics`, with the mission's lag, wind and ground).
 
@@ -60,6 +62,7 @@ from visswarm_fly.rundir import RunWriter
 from visswarm_fly.sim.interrupt import StopRequest
 from visswarm_fly.sim.neighbours import NeighbourIndex
 from visswarm_fly.sim.physics import GROUND_Z, PointMasses
+from visswarm_fly.sim.shared_positions import SharedPositions
 from visswarm_fly.sim.triggers import FiredStep, StepSequencer
 
 FloatArray = npt.NDArray[np.float64]
@@ -169,6 +172,14 @@ class Simulation:
         self._wanted: list[npt.NDArray[np.bool_]] = [g.active for g in self.groups]
         self._everyone_flown = False  # every agent in the swarm and flown by its controller
         self._lists: list[tuple[IntArray, IntArray] | None] = [None] * len(self.groups)
+        # What the agents draw of each other: the true positions, or (observation.fadar
+        # not ideal) the shared positions as a FADAR agent would have received them.
+        self.shared: SharedPositions | None = None
+        if not mission.fadar.ideal:
+            self.shared = SharedPositions(
+                mission.fadar, self.body.p, self.body.v, sim.control_hz,
+                mission.flight.peer_timeout, sim.seed,
+            )  # fmt: skip
 
     def _make_groups(self) -> tuple[list[_Group], IntArray, IntArray]:
         m = self.mission
@@ -278,6 +289,8 @@ class Simulation:
         self._index_swarm()  # again only if a fired step changed who is in the swarm
         command = self._command
         command.fill(0.0)
+        if self.shared is not None:
+            self.shared.tick(b.p, b.v)
         for g, group in enumerate(self.groups):
             wanted = self._wanted[g]
             swarm = group.controller
@@ -296,6 +309,8 @@ class Simulation:
             lists = self._lists[g]
             assert lists is not None
             neighbours, starts = lists
+            if self.shared is not None:
+                neighbours, starts = self.shared.keep(neighbours, starts)
             whole = len(group.agents) == b.n  # one group of everyone: no copies
             a = swarm.step(
                 b.p if whole else b.p[group.agents],
@@ -329,7 +344,8 @@ class Simulation:
         if buffer is None or buffer.shape[0] < rows:
             buffer = self._gathered[group] = np.empty((max(rows, 1), 3))
         out = buffer[:rows]
-        np.take(self.body.p, neighbours, axis=0, out=out)
+        drawn = self.body.p if self.shared is None else self.shared.positions
+        np.take(drawn, neighbours, axis=0, out=out)
         return out
 
     def _transitions(self) -> None:

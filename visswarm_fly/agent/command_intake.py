@@ -5,15 +5,18 @@ the ground-silence check (the channel notes when it last heard the ground); a mi
 hand-out is taken once per text (it is re-sent at 1 Hz); every other command goes to
 `Lifecycle.request` (a `resume` with the reason the agent's facts make it unsafe, from
 `safety.resume_blocker`), its accepted effects to the `EffectRunner`, and the answer
-into `last_ack`, which the next status carries.
+into `last_ack`, which the next status carries. A command with an execution time `at`
+waits for it in `schedule` (`command_schedule`; decided and acknowledged then).
 """
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from typing import Any
 
 from visswarm_fly.agent import lifecycle as lc
+from visswarm_fly.agent.command_schedule import CommandSchedule
 from visswarm_fly.agent.effects import EffectRunner
 from visswarm_fly.agent.run_log import RunLog
 from visswarm_fly.fadar.exchange import CommandChannel
@@ -64,12 +67,17 @@ class CommandIntake:
         self.mission_loader: Callable[[str, str], Mission] | None = None
         self.mission_digest: str | None = None  # hash of the last handed-out mission text
         self.last_ack: Ack | None = None
+        self.schedule = CommandSchedule()
+        self.clock: Callable[[], float] = time.time  # unix s, the agent's synchronised clock
 
     def handle(self, blocker: Callable[[Command], str]) -> bool:
         """Every queued command; True if one was answered (then status goes out at once)."""
         handled = False
+        arrived = []
         while not self.channel.queue.empty():
-            command = self.channel.queue.get_nowait()
+            arrived.append(self.channel.queue.get_nowait())
+        # Timed commands wait for their time (`command_schedule`, the synchronised clock).
+        for command in self.schedule.ready(arrived, self.clock()):
             if command.kind == "heartbeat":
                 continue
             if command.kind == "mission":

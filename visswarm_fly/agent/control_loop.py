@@ -80,6 +80,7 @@ class ControlLoop:
         )  # fmt: skip
         self.intake = CommandIntake(agent_id, channel, life, self.runner, log,
                                     lambda: self.mission, self._take_mission)  # fmt: skip
+        self.intake.clock = self.clock.now
         self.watchdog_trip: float | None = None  # set from the watchdog's thread
         self.started = time.monotonic()
         self.last_error = ""
@@ -325,6 +326,7 @@ class ControlLoop:
                 "loop", period=self.timing.mean, jitter=self.timing.jitter,
                 missed=self.timing.missed, iterations=self.timing.iterations,
                 state=str(self.life.state), neighbours=len(status.neighbours),
+                clock_offset=status.clock_offset, clock_spread=status.clock_spread,
             )  # fmt: skip
 
     def log_summary(self) -> None:

@@ -23,6 +23,7 @@ from visswarm_fly.agent import lifecycle as lc
 from visswarm_fly.agent.vehicle import Vehicle, VehicleSnapshot
 from visswarm_fly.fadar.exchange import FadarExchange
 from visswarm_fly.fadar.messages import Pose, Status
+from visswarm_fly.fadar.neighbour_table import Neighbour
 
 if TYPE_CHECKING:
     from visswarm_fly.agent.control_loop import ControlLoop
@@ -109,6 +110,12 @@ def _clock(seconds: float | None) -> float | None:
     return None if seconds is None else round(max(-1.0e9, min(1.0e9, seconds)), 6)
 
 
+def pose_ages(peers: list[Neighbour], wall: float) -> dict[int, float]:
+    """id -> s from each peer's pose stamp to `wall` (unix s, the synchronised clock), ms
+    resolution; negative when the clocks disagree by more than the age."""
+    return {n.id: round(max(-1.0e9, min(1.0e9, wall - n.stamp)), 3) for n in peers}
+
+
 def build_status(loop: ControlLoop) -> Status:
     """The next status message (positions ENU about the mission origin, m, m/s)."""
     s = loop.vehicle.snapshot()
@@ -139,6 +146,8 @@ def build_status(loop: ControlLoop) -> Status:
         reason=loop.life.reason[:400],
         clock_offset=_clock(clock.offset),
         clock_spread=_clock(clock.spread),
+        late_commands=loop.intake.schedule.late or None,
+        pose_ages=pose_ages(loop.table.current(now), loop.clock.now()) or None,
     )
 
 

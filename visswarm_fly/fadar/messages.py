@@ -25,8 +25,9 @@ from typing import Any, Literal
 
 # 2: Pose carries the sender's flight `state`; Status its `reason`; Command kind "resume".
 # Optional fields added within version 2 (Status `clock_offset`, `clock_spread`,
-# `late_commands`; Command `at`) are left out of the payload when unset, so a message that
-# does not use them is byte for byte what it was; a receiver of this release reads both.
+# `late_commands`, `pose_ages`; Command `at`) are left out of the payload when unset, so a
+# message that does not use them is byte for byte what it was; a receiver of this release
+# reads both.
 SCHEMA_VERSION = 2
 MAX_MESSAGE_BYTES = 256 * 1024  # a mission hand-out carries a whole YAML file
 MAX_ID = 255  # MAVLink system ids
@@ -132,6 +133,10 @@ class Command:
     speed: float | None = None
     mission_yaml: str | None = None
     mission_hash: str | None = None
+    # unix s on the swarm's clock: carry the command out then, not on arrival (synchronised
+    # commands: the ground station's step commands); one that arrives later is carried out
+    # at once and counted late. None: at once.
+    at: float | None = None
 
 
 @dataclass(frozen=True)
@@ -179,6 +184,10 @@ class Status:
     # (None: no time from the autopilot yet).
     clock_offset: float | None = None
     clock_spread: float | None = None
+    late_commands: int | None = None  # timed commands that arrived after their time
+    # id -> age of its latest pose from the sender's stamp, s (the swarm's clock): the whole
+    # way from its autopilot to here. None: not reported.
+    pose_ages: Mapping[int, float] | None = None
 
 
 def mission_text_hash(text: str) -> str:
@@ -209,6 +218,8 @@ def encode_status(status: Status) -> bytes:
     fields = dict(vars(status))
     fields["neighbours"] = {str(k): v for k, v in status.neighbours.items()}
     fields["dropped"] = dict(status.dropped)
+    if status.pose_ages is not None:
+        fields["pose_ages"] = {str(k): v for k, v in status.pose_ages.items()}
     fields["ack"] = dict(vars(status.ack)) if status.ack else None
     return _encode(fields)
 
@@ -373,6 +384,7 @@ def decode_command(payload: bytes | bytearray | str) -> Command:
         speed=r.number("speed", 0.0, _MAX_SPEED, optional=True),
         mission_yaml=r.text("mission_yaml", MAX_MESSAGE_BYTES, optional=True),
         mission_hash=r.text("mission_hash", 64, optional=True),
+        at=r.number("at", 0.0, 1.0e11, optional=True),
     )
     r.finish()
     if command.direction is not None and abs(math.hypot(*command.direction) - 1.0) > 1e-3:
@@ -384,15 +396,24 @@ def decode_command(payload: bytes | bytearray | str) -> Command:
     return command
 
 
+def _ages(mapping: dict[str, Any], name: str, lowest: float) -> dict[int, float]:
+    """A status's id -> seconds mapping (`neighbours`, `pose_ages`), validated."""
+    ages: dict[int, float] = {}
+    for key, age in mapping.items():
+        if not key.isdigit() or not 1 <= int(key) <= MAX_ID:
+            raise MessageError("invalid", f"status.{name} id {key!r} is not 1..255"[:80])
+        ages[int(key)] = _check_number(
+            age, lowest, 1.0e9, lambda p: MessageError("invalid", f"status.{name} {p}")
+        )
+    return ages
+
+
 def decode_status(payload: bytes | bytearray | str) -> Status:
     r = _Reader(_load(payload), "status")
-    neighbours: dict[int, float] = {}
-    for key, age in r.mapping("neighbours").items():
-        if not key.isdigit() or not 1 <= int(key) <= MAX_ID:
-            raise MessageError("invalid", f"status.neighbours id {key!r} is not 1..255"[:80])
-        neighbours[int(key)] = _check_number(
-            age, 0.0, 1.0e9, lambda p: MessageError("invalid", f"status.neighbours {p}")
-        )
+    neighbours = _ages(r.mapping("neighbours"), "neighbours", 0.0)
+    pose_ages: dict[int, float] | None = None
+    if r.data.get("pose_ages") is not None:
+        pose_ages = _ages(r.mapping("pose_ages"), "pose_ages", -1.0e9)
     dropped: dict[str, int] = {}
     for key, count in r.mapping("dropped").items():
         if not _IDENT.match(key) or type(count) is not int or not 0 <= count <= _MAX_SEQ:
@@ -432,6 +453,8 @@ def decode_status(payload: bytes | bytearray | str) -> Status:
         reason=r.text("reason", 400, optional=True) or "",
         clock_offset=r.number("clock_offset", -1.0e9, 1.0e9, optional=True),
         clock_spread=r.number("clock_spread", 0.0, 1.0e9, optional=True),
+        late_commands=r.integer("late_commands", 0, _MAX_SEQ, optional=True),
+        pose_ages=pose_ages,
     )
     r.finish()
     return status

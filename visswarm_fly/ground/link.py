@@ -38,6 +38,7 @@ from visswarm_fly.fadar.messages import (
     mission_text_hash,
 )
 from visswarm_fly.fadar.neighbour_table import Neighbour, NeighbourTable
+from visswarm_fly.ground.command_retry import DEFAULT_LEAD, CommandRetry, execution_time
 from visswarm_fly.mission.schema import Mission
 
 PoseListener = Callable[[Neighbour], None]
@@ -80,6 +81,10 @@ class GroundLink:
         # Every command that reaches the swarm: our own (True) and other processes' (False).
         self.command_listeners: list[CommandListener] = []
         self._seq = int(time.time() * 1000)
+        # Synchronised step commands (`command_retry`): execution time now + lead, retried
+        # until answered.
+        self.lead = DEFAULT_LEAD
+        self.retry = CommandRetry()
         self._declared: list[Any] = []
         self._heartbeat: asyncio.Task[None] | None = None
 
@@ -147,6 +152,7 @@ class GroundLink:
     async def _beat(self, period: float) -> None:
         while True:
             self.send("heartbeat")
+            self.resend_due()
             await asyncio.sleep(period)
 
     # ------------------------------------------------------------------ input
@@ -191,6 +197,8 @@ class GroundLink:
             self.dropped["invalid"] += 1
             return
         self.statuses[agent_id] = ReceivedStatus(status, received, opened.origin)
+        if status.ack is not None:
+            self.retry.acked(agent_id, status.ack.seq)
         for listener in self.status_listeners:
             listener(status)
 
@@ -254,6 +262,25 @@ class GroundLink:
         if set(agents) == set(self.mission.agent_ids):
             return [self.send(kind, keys.ALL, **fields)]
         return [self.send(kind, agent_id, **fields) for agent_id in agents]
+
+    def send_step(self, kind: str, agents: Iterable[int], **fields: Any) -> list[Command]:
+        """A mission step's command for `agents`, to be carried out by all at `lead` s from
+        now (`at`), followed until each agent has answered it (`command_retry`)."""
+        agents = tuple(agents)
+        fields = {**fields, "at": execution_time(time.time(), self.lead)}
+        commands = self.send_to(kind, agents, **fields)
+        for command in commands:
+            targets = set(agents) if command.target == keys.ALL else {int(command.target)}
+            self.retry.sent(kind, fields, command.seq, targets, time.monotonic())
+        return commands
+
+    def resend_due(self) -> None:
+        """Send again the step commands an agent has not answered in time."""
+        for resend in self.retry.due(time.monotonic()):
+            try:
+                self.send(resend.kind, resend.agent_id, **resend.fields)
+            except Exception as error:  # a closed session: the next beat tries again
+                self.dropped[f"resend_{type(error).__name__}"] += 1
 
     def hand_out_mission(self, text: str) -> Command:
         """Put the mission file's text on the mission key (agents take it on the ground).

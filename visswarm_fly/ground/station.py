@@ -339,7 +339,7 @@ class MissionStation:
         if self.writer is not None:
             self.writer.mark_step(t, step.index, how, step.name, action=step.action)
         for send in plan.sends_for(step.action, self.airborne()):
-            self.link.send_to(send.kind, send.agents, **send.fields)
+            self.link.send_step(send.kind, send.agents, **send.fields)  # timed, retried
 
     def land_all(self) -> None:
         self.landing = True
@@ -394,6 +394,11 @@ class MissionStation:
             "ground_dropped": dict(self.link.poses.dropped + self.link.dropped),
             "agent_errors": {
                 str(i): s.last_error for i, s in statuses.items() if s is not None and s.last_error
+            },
+            "never_acknowledged": self.link.retry.never_acknowledged,
+            "command_retries": self.link.retry.retries,
+            "late_commands": {
+                str(i): s.late_commands for i, s in statuses.items() if s and s.late_commands
             },
             "agents_dropped": {
                 str(i): dict(s.dropped) for i, s in statuses.items() if s is not None

@@ -1,0 +1,59 @@
+"""Optional fields added within schema version 2: left out when unset, read when present."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from visswarm_fly.fadar.messages import (
+    Command,
+    MessageError,
+    Status,
+    decode_command,
+    decode_status,
+    encode_command,
+    encode_status,
+)
+
+
+def test_unset_fields_are_not_on_the_wire() -> None:
+    command = Command(seq=1, stamp=10.0, sender="ground", target=2, kind="release")
+    body = json.loads(encode_command(command))
+    assert "at" not in body
+    status = json.loads(encode_status(Status(id=1, seq=1, stamp=10.0, state="idle")))
+    assert not {"clock_offset", "clock_spread", "late_commands", "pose_ages"} & set(status)
+
+
+def test_the_execution_time_and_the_clock_figures_round_trip() -> None:
+    command = Command(seq=1, stamp=10.0, sender="ground", target="all", kind="target",
+                      position=(1.0, 2.0, 3.0), at=10.5)  # fmt: skip
+    assert decode_command(encode_command(command)) == command
+    status = Status(id=3, seq=4, stamp=10.0, state="swarm", clock_offset=-0.0123,
+                    clock_spread=0.002, late_commands=2,
+                    pose_ages={2: 0.123, 4: -0.01})  # fmt: skip
+    assert decode_status(encode_status(status)) == status
+
+
+@pytest.mark.parametrize(
+    "change",
+    [
+        {"late_commands": -1},
+        {"late_commands": 1.5},
+        {"clock_spread": -0.1},
+        {"pose_ages": {"x": 0.1}},
+        {"pose_ages": {"2": "old"}},
+    ],
+)
+def test_bad_values_are_invalid(change: dict[str, object]) -> None:
+    body = json.loads(encode_status(Status(id=1, seq=1, stamp=10.0, state="idle")))
+    with pytest.raises(MessageError) as info:
+        decode_status(json.dumps({**body, **change}))
+    assert info.value.reason == "invalid"
+
+
+def test_a_negative_execution_time_is_invalid() -> None:
+    body = json.loads(encode_command(Command(seq=1, stamp=1.0, sender="g", target=1, kind="hold")))
+    with pytest.raises(MessageError) as info:
+        decode_command(json.dumps({**body, "at": -1.0}))
+    assert info.value.reason == "invalid"

@@ -1,0 +1,41 @@
+"""Synchronised step commands on the ground: execution time, retries, agents that never answer."""
+
+from __future__ import annotations
+
+from visswarm_fly.ground.command_retry import CommandRetry, Resend, execution_time
+
+TARGET = {"position": (1.0, 2.0, 3.0), "at": 1000.5}
+
+
+def test_the_execution_time_is_now_plus_the_lead() -> None:
+    assert execution_time(1000.0) == 1000.5
+    assert execution_time(1000.0, lead=2.0) == 1002.0
+
+
+def test_answered_commands_are_not_sent_again() -> None:
+    retry = CommandRetry(retry_after=1.5, tries=3)
+    retry.sent("target", TARGET, seq=10, agents={1, 2, 3}, now=0.0)
+    retry.acked(1, 10)
+    retry.acked(2, 12)  # a later command answered: agents handle commands in order
+    retry.acked(3, 9)  # an older one: not this
+    assert retry.waiting == {3: 1}
+    assert retry.due(1.4) == []
+    assert retry.due(1.5) == [Resend(3, "target", TARGET)]
+    retry.acked(3, 31)  # the retry's (new) sequence number
+    assert retry.waiting == {} and retry.due(10.0) == [] and retry.never_acknowledged == []
+    assert retry.retries == 1
+
+
+def test_an_agent_that_never_answers_is_given_up_and_reported() -> None:
+    retry = CommandRetry(retry_after=1.0, tries=3)
+    retry.sent("release", {"at": 5.5}, seq=20, agents={4}, now=5.0)
+    sends = [len(retry.due(t)) for t in (5.5, 6.0, 6.5, 7.0, 7.5, 8.0, 9.0)]
+    assert sends == [0, 1, 0, 1, 0, 0, 0]  # two retries after the first send, 1 s apart
+    assert retry.never_acknowledged == [{"agent": 4, "kind": "release", "seq": 20}]
+    assert retry.waiting == {}
+
+
+def test_an_empty_send_is_not_followed() -> None:
+    retry = CommandRetry()
+    retry.sent("speed", {}, seq=1, agents=set(), now=0.0)
+    assert retry.waiting == {} and retry.due(100.0) == []

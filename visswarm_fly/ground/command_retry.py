@@ -1,0 +1,107 @@
+"""Synchronised step commands on the ground: their execution time, retries, the silent agents.
+
+Each mission step's commands go out stamped `at` = the station's clock (unix s; the host's,
+NTP/PTP-synchronised like the agents' `--clock host`, or as close to GNSS time as the
+agents' autopilots) + `lead` (s, default 0.5: well above the command latency of a working
+link, so every agent carries the command out in the same instant; `agent.command_schedule`).
+
+`CommandRetry` follows each such command until every agent it was for has acknowledged it:
+an agent's status carries the ack of the last command it handled, and agents handle one
+sender's commands in sequence order, so an ack with a sequence number at or above the
+command's answers it (accepted or refused). An agent that has not answered `retry_after` s
+after a send gets the command again on its own key (a new sequence number, the same `at`:
+by then usually past, so it is carried out at once and counted late); after `tries` sends
+without an answer it is given up and listed in `never_acknowledged`.
+
+Pure: times (monotonic s) passed in.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+DEFAULT_LEAD = 0.5  # s from the step to its execution time
+RETRY_AFTER = 1.5  # s without an answer before the command goes again (lead + 2 Hz status)
+TRIES = 3  # sends (the first and two retries) before an agent is given up
+
+
+def execution_time(now_unix: float, lead: float = DEFAULT_LEAD) -> float:
+    """`at` of a step command sent at `now_unix` (unix s)."""
+    return now_unix + lead
+
+
+@dataclass
+class Tracked:
+    """One step command and the agents that have not answered it yet."""
+
+    kind: str
+    fields: dict[str, Any]
+    first_seq: int
+    waiting: set[int]
+    sent: dict[int, float]  # agent -> monotonic s of its last send
+    tries: dict[int, int] = field(default_factory=dict)  # agent -> sends so far
+
+
+@dataclass(frozen=True)
+class Resend:
+    """Send `kind` with `fields` again to `agent_id` (a retry)."""
+
+    agent_id: int
+    kind: str
+    fields: dict[str, Any]
+
+
+class CommandRetry:
+    """Step commands until answered; `due` gives the retries, `never_acknowledged` the rest."""
+
+    def __init__(self, retry_after: float = RETRY_AFTER, tries: int = TRIES) -> None:
+        self.retry_after = retry_after
+        self.tries = tries
+        self._tracked: list[Tracked] = []
+        self.retries = 0
+        self.never_acknowledged: list[dict[str, Any]] = []  # {agent, kind, seq}
+
+    def sent(
+        self, kind: str, fields: dict[str, Any], seq: int, agents: set[int], now: float
+    ) -> None:
+        """A step command `seq` went to `agents` at `now`."""
+        if agents:
+            sent, tries = dict.fromkeys(agents, now), dict.fromkeys(agents, 1)
+            self._tracked.append(Tracked(kind, dict(fields), seq, set(agents), sent, tries))
+
+    def acked(self, agent_id: int, ack_seq: int) -> None:
+        """An agent's status carries the ack of command `ack_seq`."""
+        for entry in self._tracked:
+            if agent_id in entry.waiting and ack_seq >= entry.first_seq:
+                entry.waiting.discard(agent_id)
+        self._tracked = [entry for entry in self._tracked if entry.waiting]
+
+    def due(self, now: float) -> list[Resend]:
+        """The retries to send now (each counted as a send); agents out of tries are given up."""
+        resends: list[Resend] = []
+        for entry in self._tracked:
+            for agent_id in sorted(entry.waiting):
+                if now - entry.sent[agent_id] < self.retry_after:
+                    continue
+                if entry.tries[agent_id] >= self.tries:
+                    entry.waiting.discard(agent_id)
+                    self.never_acknowledged.append(
+                        {"agent": agent_id, "kind": entry.kind, "seq": entry.first_seq}
+                    )
+                    continue
+                entry.tries[agent_id] += 1
+                entry.sent[agent_id] = now
+                self.retries += 1
+                resends.append(Resend(agent_id, entry.kind, entry.fields))
+        self._tracked = [entry for entry in self._tracked if entry.waiting]
+        return resends
+
+    @property
+    def waiting(self) -> dict[int, int]:
+        """agent -> how many step commands it has not answered yet."""
+        counts: dict[int, int] = {}
+        for entry in self._tracked:
+            for agent_id in entry.waiting:
+                counts[agent_id] = counts.get(agent_id, 0) + 1
+        return counts

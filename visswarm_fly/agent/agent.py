@@ -216,7 +216,8 @@ class Agent:
         table = NeighbourTable(
             mission.origin, mission.agent_ids, o.agent_id, peer_timeout=flight.peer_timeout
         )
-        exchange = FadarExchange(session, o.swarm, o.agent_id, table, loop, codec=o.codec)
+        exchange = FadarExchange(session, o.swarm, o.agent_id, table, loop, wall=clock.now,
+                                 codec=o.codec)  # poses checked on the swarm's clock
         exchange.start()
         self.log.event("connecting", url=o.connect, direct_setpoints=vehicle.direct_setpoints)
         try:

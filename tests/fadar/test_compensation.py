@@ -112,3 +112,23 @@ def test_a_pose_beyond_the_horizon_is_left_out() -> None:
 def test_a_fresh_pose_is_drawn_where_shared(horizon: float) -> None:
     c = compensate([[1.0, 1.0, 1.0]], [[3.0, 3.0, 3.0]], [100.0], now=100.0, horizon=horizon)
     np.testing.assert_array_equal(c.positions, [[1.0, 1.0, 1.0]])
+
+
+def test_the_control_loop_draws_compensated_neighbours_and_counts_the_old_ones() -> None:
+    """The agent's own tick path (`ControlLoop._neighbours`, on the swarm's clock)."""
+    from visswarm_fly.agent.clock import SwarmClock
+    from visswarm_fly.agent.control_loop import ControlLoop
+    from visswarm_fly.agent.lifecycle import Lifecycle
+    from visswarm_fly.agent.run_log import RunLog
+
+    table = NeighbourTable(ORIGIN, MISSION.agent_ids, own_id=1)
+    loop = ControlLoop(1, MISSION, Lifecycle(), None, table, None, None, None,  # type: ignore[arg-type]
+                       RunLog(None, 1), 30.0, SwarmClock("host", host=lambda: WALL))  # fmt: skip
+    table.offer(_pose(2, 1, (4.0, 0.0, 10.0), (2.0, 0.0, 0.0), WALL - 0.25), 50.0, WALL)
+    table.offer(_pose(3, 1, (0.0, 4.0, 10.0), (0.0, 0.0, 0.0), WALL - 0.75), 50.0, WALL)
+    for _ in range(3):  # every tick leaves agent 3 out; its pose is counted once
+        drawn = loop._neighbours(50.1)
+    assert drawn.ids == (2,)
+    np.testing.assert_allclose(drawn.positions, [[4.0, 0.5, 10.0]], atol=1e-6)
+    assert dict(table.dropped) == {"beyond_horizon": 1}  # status: pose.beyond_horizon
+    assert list(loop.neighbour_ages)[:1] == pytest.approx([0.25], abs=1e-6)

@@ -39,3 +39,15 @@ def test_due_commands_go_by_time_then_arrival_before_the_new_ones() -> None:
     hold = cmd(8, "hold")
     assert schedule.ready([hold], now=100.7) == [b, c, hold]
     assert schedule.ready([], now=100.8) == [a]
+
+
+def test_every_arrival_notes_its_delay_for_the_ground_stations_lead() -> None:
+    schedule = CommandSchedule()
+    assert schedule.delay is None
+    beat = Command(seq=1, stamp=99.9, sender="ground", target="all", kind="heartbeat")
+    schedule.ready([beat, cmd(2, at=100.5)], now=100.2)  # stamps 99.9 and 100.0
+    assert abs(schedule.delay - 0.3) < 1e-9  # type: ignore[operator]
+    for k in range(25):  # only the last 20 count
+        schedule.ready([Command(seq=3 + k, stamp=200.0, sender="g", target=1, kind="heartbeat")],
+                       now=200.05)  # fmt: skip
+    assert abs(schedule.delay - 0.05) < 1e-9  # type: ignore[operator]

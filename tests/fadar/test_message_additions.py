@@ -22,7 +22,8 @@ def test_unset_fields_are_not_on_the_wire() -> None:
     body = json.loads(encode_command(command))
     assert "at" not in body
     status = json.loads(encode_status(Status(id=1, seq=1, stamp=10.0, state="idle")))
-    assert not {"clock_offset", "clock_spread", "late_commands", "pose_ages"} & set(status)
+    added = {"clock_offset", "clock_spread", "late_commands", "command_delay", "pose_ages"}
+    assert not added & set(status)
 
 
 def test_the_execution_time_and_the_clock_figures_round_trip() -> None:
@@ -30,7 +31,7 @@ def test_the_execution_time_and_the_clock_figures_round_trip() -> None:
                       position=(1.0, 2.0, 3.0), at=10.5)  # fmt: skip
     assert decode_command(encode_command(command)) == command
     status = Status(id=3, seq=4, stamp=10.0, state="swarm", clock_offset=-0.0123,
-                    clock_spread=0.002, late_commands=2,
+                    clock_spread=0.002, late_commands=2, command_delay=0.04,
                     pose_ages={2: 0.123, 4: -0.01})  # fmt: skip
     assert decode_status(encode_status(status)) == status
 

@@ -39,3 +39,13 @@ def test_an_empty_send_is_not_followed() -> None:
     retry = CommandRetry()
     retry.sent("speed", {}, seq=1, agents=set(), now=0.0)
     assert retry.waiting == {} and retry.due(100.0) == []
+
+
+def test_the_lead_grows_with_the_slowest_agents_command_delay() -> None:
+    from visswarm_fly.ground.command_retry import MAX_LEAD, command_lead
+
+    assert command_lead([]) == 0.5
+    assert command_lead([0.01, 0.05]) == 0.5  # a working link: the default
+    assert abs(command_lead([0.02, 2.0]) - 4.1) < 1e-9  # one agent 2 s late: 2 × 2 + 0.1
+    assert command_lead([30.0]) == MAX_LEAD
+    assert command_lead([0.1], default=1.0) == 1.0

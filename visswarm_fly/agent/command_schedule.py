@@ -7,11 +7,16 @@ synchronised clock (`agent.clock`) reaches `at`, then hands them on in the order
 are due (by `at`, then by arrival). A command without `at` is handed on at once; one that
 arrives after its `at` too, and is counted in `late` (the status's `late_commands`).
 
+It also notes how late every command arrives (its stamp to `now`, heartbeats included):
+`delay`, the largest of the last 20, goes into the status (`command_delay`) and the ground
+station makes its lead longer than that (`ground.command_retry.command_lead`).
+
 Pure: the clock's reading `now` (unix s) is passed in.
 """
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Iterable
 
 from visswarm_fly.fadar.messages import Command
@@ -24,6 +29,14 @@ class CommandSchedule:
         self._waiting: list[tuple[float, int, Command]] = []  # (at, arrival order, command)
         self._arrivals = 0
         self.late = 0
+        # s from each arrived command's stamp (the sender's clock) to its arrival here (ours):
+        # the last 20, about 10 s of the ground station's 2 Hz heartbeat.
+        self.delays: deque[float] = deque(maxlen=20)
+
+    @property
+    def delay(self) -> float | None:
+        """The largest recent command delay (s), what the ground station sets its lead from."""
+        return max(self.delays) if self.delays else None
 
     def __len__(self) -> int:
         return len(self._waiting)
@@ -33,6 +46,7 @@ class CommandSchedule:
         arrival order), after every waiting one whose time has come."""
         immediate: list[Command] = []
         for command in arrived:
+            self.delays.append(now - command.stamp)
             if command.at is None:
                 immediate.append(command)
             elif command.at <= now:

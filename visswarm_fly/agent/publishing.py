@@ -147,6 +147,7 @@ def build_status(loop: ControlLoop) -> Status:
         clock_offset=_clock(clock.offset),
         clock_spread=_clock(clock.spread),
         late_commands=loop.intake.schedule.late or None,
+        command_delay=_clock(loop.intake.schedule.delay),
         pose_ages=pose_ages(loop.table.current(now), loop.clock.now()) or None,
     )
 

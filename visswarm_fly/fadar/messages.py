@@ -25,9 +25,9 @@ from typing import Any, Literal
 
 # 2: Pose carries the sender's flight `state`; Status its `reason`; Command kind "resume".
 # Optional fields added within version 2 (Status `clock_offset`, `clock_spread`,
-# `late_commands`, `pose_ages`; Command `at`) are left out of the payload when unset, so a
-# message that does not use them is byte for byte what it was; a receiver of this release
-# reads both.
+# `late_commands`, `command_delay`, `pose_ages`; Command `at`) are left out of the payload
+# when unset, so a message that does not use them is byte for byte what it was; a receiver
+# of this release reads both.
 SCHEMA_VERSION = 2
 MAX_MESSAGE_BYTES = 256 * 1024  # a mission hand-out carries a whole YAML file
 MAX_ID = 255  # MAVLink system ids
@@ -185,6 +185,8 @@ class Status:
     clock_offset: float | None = None
     clock_spread: float | None = None
     late_commands: int | None = None  # timed commands that arrived after their time
+    # s, the largest recent delay of a command (its stamp to its arrival, heartbeats included)
+    command_delay: float | None = None
     # id -> age of its latest pose from the sender's stamp, s (the swarm's clock): the whole
     # way from its autopilot to here. None: not reported.
     pose_ages: Mapping[int, float] | None = None
@@ -454,6 +456,7 @@ def decode_status(payload: bytes | bytearray | str) -> Status:
         clock_offset=r.number("clock_offset", -1.0e9, 1.0e9, optional=True),
         clock_spread=r.number("clock_spread", 0.0, 1.0e9, optional=True),
         late_commands=r.integer("late_commands", 0, _MAX_SEQ, optional=True),
+        command_delay=r.number("command_delay", -1.0e9, 1.0e9, optional=True),
         pose_ages=pose_ages,
     )
     r.finish()

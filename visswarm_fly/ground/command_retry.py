@@ -3,7 +3,8 @@
 Each mission step's commands go out stamped `at` = the station's clock (unix s; the host's,
 NTP/PTP-synchronised like the agents' `--clock host`, or as close to GNSS time as the
 agents' autopilots) + `lead` (s, default 0.5: well above the command latency of a working
-link, so every agent carries the command out in the same instant; `agent.command_schedule`).
+link, so every agent carries the command out in the same instant; `agent.command_schedule`),
+made longer when an agent reports its commands arriving later (`command_lead`).
 
 `CommandRetry` follows each such command until every agent it was for has acknowledged it:
 an agent's status carries the ack of the last command it handled, and agents handle one
@@ -18,12 +19,23 @@ Pure: times (monotonic s) passed in.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
 DEFAULT_LEAD = 0.5  # s from the step to its execution time
 RETRY_AFTER = 1.5  # s without an answer before the command goes again (lead + 2 Hz status)
 TRIES = 3  # sends (the first and two retries) before an agent is given up
+
+
+MAX_LEAD = 5.0  # s: a link slower than this is the failsafes' business, not the lead's
+
+
+def command_lead(delays: Iterable[float], default: float = DEFAULT_LEAD) -> float:
+    """The lead (s) for the agents' reported command delays (status `command_delay`): twice
+    the worst plus 0.1 s, at least `default`, at most MAX_LEAD."""
+    worst = max(delays, default=0.0)
+    return max(default, min(MAX_LEAD, 2.0 * worst + 0.1))
 
 
 def execution_time(now_unix: float, lead: float = DEFAULT_LEAD) -> float:

@@ -38,7 +38,12 @@ from visswarm_fly.fadar.messages import (
     mission_text_hash,
 )
 from visswarm_fly.fadar.neighbour_table import Neighbour, NeighbourTable
-from visswarm_fly.ground.command_retry import DEFAULT_LEAD, CommandRetry, execution_time
+from visswarm_fly.ground.command_retry import (
+    DEFAULT_LEAD,
+    CommandRetry,
+    command_lead,
+    execution_time,
+)
 from visswarm_fly.mission.schema import Mission
 
 PoseListener = Callable[[Neighbour], None]
@@ -83,8 +88,9 @@ class GroundLink:
         self._seq = int(time.time() * 1000)
         # Synchronised step commands (`command_retry`): execution time now + lead, retried
         # until answered.
-        self.lead = DEFAULT_LEAD
+        self.lead = DEFAULT_LEAD  # at least; longer for agents whose commands arrive later
         self.retry = CommandRetry()
+        self.command_delays: dict[int, float] = {}  # agent -> its status's command_delay, s
         self._declared: list[Any] = []
         self._heartbeat: asyncio.Task[None] | None = None
 
@@ -199,6 +205,8 @@ class GroundLink:
         self.statuses[agent_id] = ReceivedStatus(status, received, opened.origin)
         if status.ack is not None:
             self.retry.acked(agent_id, status.ack.seq)
+        if status.command_delay is not None:
+            self.command_delays[agent_id] = status.command_delay
         for listener in self.status_listeners:
             listener(status)
 
@@ -267,7 +275,8 @@ class GroundLink:
         """A mission step's command for `agents`, to be carried out by all at `lead` s from
         now (`at`), followed until each agent has answered it (`command_retry`)."""
         agents = tuple(agents)
-        fields = {**fields, "at": execution_time(time.time(), self.lead)}
+        lead = command_lead(self.command_delays.values(), self.lead)
+        fields = {**fields, "at": execution_time(time.time(), lead)}
         commands = self.send_to(kind, agents, **fields)
         for command in commands:
             targets = set(agents) if command.target == keys.ALL else {int(command.target)}

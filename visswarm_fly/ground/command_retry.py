@@ -9,8 +9,9 @@ made longer when an agent reports its commands arriving later (`command_lead`).
 `CommandRetry` follows each such command until every agent it was for has acknowledged it:
 an agent's status carries the ack of the last command it handled, and agents handle one
 sender's commands in sequence order, so an ack with a sequence number at or above the
-command's answers it (accepted or refused). An agent that has not answered `retry_after` s
-after a send gets the command again on its own key (a new sequence number, the same `at`:
+command's answers it (accepted or refused). An agent answers a timed command when it
+carries it out; one that has not answered `retry_after` s after that time (or after a
+retry) gets the command again on its own key (a new sequence number, the same `at`:
 by then usually past, so it is carried out at once and counted late); after `tries` sends
 without an answer it is given up and listed in `never_acknowledged`.
 
@@ -77,7 +78,8 @@ class CommandRetry:
     def sent(
         self, kind: str, fields: dict[str, Any], seq: int, agents: set[int], now: float
     ) -> None:
-        """A step command `seq` went to `agents` at `now`."""
+        """A step command `seq` went to `agents`, to be carried out at `now` (monotonic s;
+        the agents answer it then, so the first retry counts from there)."""
         if agents:
             sent, tries = dict.fromkeys(agents, now), dict.fromkeys(agents, 1)
             self._tracked.append(Tracked(kind, dict(fields), seq, set(agents), sent, tries))

@@ -280,7 +280,8 @@ class GroundLink:
         commands = self.send_to(kind, agents, **fields)
         for command in commands:
             targets = set(agents) if command.target == keys.ALL else {int(command.target)}
-            self.retry.sent(kind, fields, command.seq, targets, time.monotonic())
+            # Answered when carried out: retries count from the execution time.
+            self.retry.sent(kind, fields, command.seq, targets, time.monotonic() + lead)
         return commands
 
     def resend_due(self) -> None:

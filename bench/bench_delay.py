@@ -17,6 +17,7 @@ import csv
 import json
 import tempfile
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -26,7 +27,9 @@ from visswarm_fly.sim.runner import Simulation
 from visswarm_fly.yaml_file import parse_yaml, read_text
 
 
-def fly(data: dict, out: Path, duration: float, fadar: dict | None) -> dict[str, float]:
+def fly(
+    data: dict[str, Any], out: Path, duration: float, fadar: dict[str, Any] | None
+) -> dict[str, float]:
     mission_data = json.loads(json.dumps(data))
     mission_data.setdefault("sim", {})["duration"] = duration
     if fadar is not None:
@@ -54,7 +57,9 @@ def main() -> None:
     data = parse_yaml(read_text(path), str(path))
     out = args.out or Path(tempfile.mkdtemp(prefix="bench-delay-"))
     out.mkdir(parents=True, exist_ok=True)
-    rows = [{"delay": "ideal", "compensate": "", **fly(data, out / "ideal", args.duration, None)}]
+    rows: list[dict[str, Any]] = [
+        {"delay": "ideal", "compensate": "", **fly(data, out / "ideal", args.duration, None)}
+    ]
     print(f"ideal: {rows[0]}", flush=True)
     for delay in (float(d) for d in args.delays.split(",")):
         for compensate in (False, True):

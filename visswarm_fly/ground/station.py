@@ -364,7 +364,7 @@ class MissionStation:
             self._send(order, send)
 
     def _send(self, order: Order, send: Send) -> None:
-        for command in self.link.send_to(send.kind, send.agents, **send.fields):
+        for command in self.link.send_step(send.kind, send.agents, **send.fields)  # timed, retried:
             self.orders[command.seq] = order  # its refusals go into the summary's `refused`
 
     def land_all(self) -> None:
@@ -424,6 +424,11 @@ class MissionStation:
             "ground_dropped": dict(self.link.poses.dropped + self.link.dropped),
             "agent_errors": {
                 str(i): s.last_error for i, s in statuses.items() if s is not None and s.last_error
+            },
+            "never_acknowledged": self.link.retry.never_acknowledged,
+            "command_retries": self.link.retry.retries,
+            "late_commands": {
+                str(i): s.late_commands for i, s in statuses.items() if s and s.late_commands
             },
             "agents_dropped": {
                 str(i): dict(s.dropped) for i, s in statuses.items() if s is not None

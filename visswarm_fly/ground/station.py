@@ -364,7 +364,8 @@ class MissionStation:
             self._send(order, send)
 
     def _send(self, order: Order, send: Send) -> None:
-        for command in self.link.send_step(send.kind, send.agents, **send.fields)  # timed, retried:
+        # timed (all agents act at the same instant) and retried until answered
+        for command in self.link.send_step(send.kind, send.agents, **send.fields):
             self.orders[command.seq] = order  # its refusals go into the summary's `refused`
 
     def land_all(self) -> None:

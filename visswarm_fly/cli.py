@@ -28,7 +28,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The whole command line; with `only`, the arguments of that subcommand alone (the
+    others are listed for `--help` but their modules, and what they import, stay unloaded:
+    `sim` does not pay for MAVSDK, Zenoh or the SITL's kernels). `only=""`: none."""
     parser = OneLineParser(
         prog="visswarm-fly",
         description="Vision-based multirotor swarming: simulator, onboard agent, ground station.",
@@ -36,8 +39,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"visswarm-fly {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name, (module_name, help_text) in COMMANDS.items():
-        module = importlib.import_module(module_name)
         command_parser = sub.add_parser(name, help=help_text, description=help_text)
+        if only is not None and name != only:
+            continue
+        module = importlib.import_module(module_name)
         module.add_arguments(command_parser)
         command_parser.set_defaults(_run=module.run)
     return parser
@@ -60,8 +65,12 @@ def _user_error(error: BaseException) -> str | None:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run one subcommand; argparse errors exit 2 (SystemExit) with one line on stderr,
     bad input found later returns 2 with one line, Ctrl-C returns 130."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    words = list(sys.argv[1:] if argv is None else argv)
+    # The subcommand is the first word that is not an option (the top level has only
+    # --help and --version); anything else is argparse's to refuse.
+    named = next((w for w in words if not w.startswith("-")), "")
+    parser = build_parser(named if named in COMMANDS else "")
+    args = parser.parse_args(words)
     try:
         return int(args._run(args))
     except KeyboardInterrupt:

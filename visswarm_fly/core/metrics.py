@@ -29,7 +29,6 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.spatial import cKDTree
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -222,6 +221,8 @@ def _points(values: ArrayLike, what: str = "positions") -> FloatArray:
 
 def _kdtree(p: FloatArray, bar: float, want_pairs: bool) -> tuple[FloatArray, IntArray]:
     """Nearest distances and pairs closer than bar of finite positions p, by a k-d tree."""
+    from scipy.spatial import cKDTree  # here: scipy costs ~0.2 s to import, few runs need it
+
     tree = cKDTree(p)
     # k=2: the nearest point is the agent itself (or a twin at distance 0, also right).
     _, index = tree.query(p, k=2)

@@ -27,9 +27,15 @@ def closest_pair(positions: np.ndarray, within: float) -> tuple[int, int, float]
     if len(positions) < 2:
         return None
     import numpy as np
-    from scipy.spatial import cKDTree
 
-    pairs = cKDTree(positions).query_pairs(within, output_type="ndarray")
+    if len(positions) <= 1000:  # all pairs: cheaper than importing scipy (~0.2 s)
+        i_all, j_all = np.triu_indices(len(positions), k=1)
+        near = np.linalg.norm(positions[i_all] - positions[j_all], axis=1) <= within
+        pairs = np.stack([i_all[near], j_all[near]], axis=1)
+    else:
+        from scipy.spatial import cKDTree
+
+        pairs = cKDTree(positions).query_pairs(within, output_type="ndarray")
     if len(pairs) == 0:
         return None
     d = np.linalg.norm(positions[pairs[:, 0]] - positions[pairs[:, 1]], axis=1)

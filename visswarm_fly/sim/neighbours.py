@@ -17,7 +17,6 @@ from __future__ import annotations
 import numba
 import numpy as np
 import numpy.typing as npt
-from scipy.spatial import cKDTree
 
 from visswarm_fly.core.metrics import Candidates
 
@@ -90,6 +89,8 @@ class NeighbourIndex:
         if not finite.all():  # a diverged agent is in nobody's range (a tree refuses nan)
             vis = vis[finite]
         if len(vis) >= 2:
+            from scipy.spatial import cKDTree  # only runs with a range pay for scipy
+
             tree = cKDTree(positions if len(vis) == n else positions[vis])
             pairs = tree.query_pairs(self.query_range, output_type="ndarray").astype(np.int64)
         else:

@@ -59,14 +59,24 @@ class PosePublisher:
     async def run(self, period: float) -> None:
         loop = asyncio.get_running_loop()
         fresh_fix = asyncio.Event()
-        self.vehicle.on_position = lambda: loop.call_soon_threadsafe(fresh_fix.set)
+        # Only a fix that arrives while a pose is due wakes the loop (10 of the 30 fixes a
+        # second): each wake-up from MAVSDK's thread costs both threads a pipe write/read.
+        waiting = [False]
+
+        def on_position() -> None:
+            if waiting[0]:
+                loop.call_soon_threadsafe(fresh_fix.set)
+
+        self.vehicle.on_position = on_position
         try:
             next_due = time.monotonic()
             while True:
                 await asyncio.sleep(max(0.0, next_due - time.monotonic()))
                 fresh_fix.clear()
+                waiting[0] = True
                 with contextlib.suppress(TimeoutError):
                     await asyncio.wait_for(fresh_fix.wait(), 0.05)
+                waiting[0] = False
                 next_due += period
                 if next_due < time.monotonic():
                     next_due = time.monotonic() + period

@@ -11,6 +11,9 @@ a few km is negligible.
 
 from __future__ import annotations
 
+import functools
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -77,7 +80,36 @@ def enu_to_ecef(enu: ArrayLike, origin: Origin) -> FloatArray:
 
 def geodetic_to_enu(lat: ArrayLike, lon: ArrayLike, alt: ArrayLike, origin: Origin) -> FloatArray:
     """(lat, lon deg, alt m) -> local ENU (..., 3) about `origin`, m."""
+    if type(lat) is float and type(lon) is float and type(alt) is float:
+        return np.array(point_to_enu(lat, lon, alt, origin))
     return ecef_to_enu(geodetic_to_ecef(lat, lon, alt), origin)
+
+
+@functools.lru_cache(maxsize=8)
+def _origin_frame(origin: Origin) -> tuple[tuple[float, float, float], tuple[float, ...]]:
+    """The origin's ECEF point and its ENU rotation (row-major), as plain floats."""
+    o = geodetic_to_ecef(origin.lat, origin.lon, origin.alt)
+    rotation = _enu_rotation(origin)
+    return (float(o[0]), float(o[1]), float(o[2])), tuple(float(v) for v in rotation.flat)
+
+
+def point_to_enu(lat: float, lon: float, alt: float, origin: Origin) -> tuple[float, float, float]:
+    """One point's `geodetic_to_enu` in scalar arithmetic (the agent converts every fix and
+    every neighbour pose: numpy's per-call cost was most of that); the same formulas, equal
+    to the array path within 1e-9 m near the origin (tests/fadar/test_geodesy_scalar.py)."""
+    phi, lam = math.radians(lat), math.radians(lon)
+    sp, cp = math.sin(phi), math.cos(phi)
+    n = WGS84_A / math.sqrt(1.0 - WGS84_E2 * sp**2)
+    dx = (n + alt) * cp * math.cos(lam)
+    dy = (n + alt) * cp * math.sin(lam)
+    dz = (n * (1.0 - WGS84_E2) + alt) * sp
+    (ox, oy, oz), r = _origin_frame(origin)
+    dx, dy, dz = dx - ox, dy - oy, dz - oz
+    return (
+        dx * r[0] + dy * r[1] + dz * r[2],
+        dx * r[3] + dy * r[4] + dz * r[5],
+        dx * r[6] + dy * r[7] + dz * r[8],
+    )
 
 
 def enu_to_geodetic(enu: ArrayLike, origin: Origin) -> tuple[FloatArray, FloatArray, FloatArray]:

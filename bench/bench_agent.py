@@ -51,6 +51,13 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / CLOCK_TICKS  # utime + stime
 
 
+def rss_mb(pid: int) -> float:
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024.0
+    return float("nan")
+
+
 class Ground:
     """Commands out, statuses in, heartbeat at 2 Hz."""
 
@@ -67,6 +74,7 @@ class Ground:
             settings, self.codec = node.zenoh_settings(settings), SignedCodec(node)
         self.session = open_session(settings)
         self.statuses: dict[int, Status] = {}
+        self.first_idle: dict[int, float] = {}  # monotonic s of each agent's first "idle"
         self.rejected: dict[str, int] = {}  # statuses this side could not open, by reason
         self.lock = threading.Lock()
         self.seq = int(time.time() * 1000)
@@ -85,6 +93,8 @@ class Ground:
                 self.rejected[error.reason] = self.rejected.get(error.reason, 0) + 1
                 return
             self.statuses[status.id] = status
+            if status.state == "idle":
+                self.first_idle.setdefault(status.id, time.monotonic())
 
     def _beat(self) -> None:
         while not self.stop.wait(0.5):
@@ -147,6 +157,7 @@ def main() -> int:
     procs: list[subprocess.Popen[bytes]] = []
     with Fleet(count=n, base_port=mav) as fleet:
         ground = Ground(zen, n, keys_dir)
+        launched = time.monotonic()
         try:
             for k in range(1, n + 1):
                 cmd = [sys.executable, "-m", "visswarm_fly.cli", "agent", "--id", str(k),
@@ -162,6 +173,9 @@ def main() -> int:
             print(f"{n} agents ({mode}) + {n} SITL vehicles, logs in {work}")
             if not ground.wait_all(n, "idle", 120.0):
                 return 1
+            ready = sorted(t - launched for t in ground.first_idle.values())
+            print(f"  start to ready (first idle status; all {n} started at once): "
+                  f"median {ready[len(ready) // 2]:.2f} s, last {ready[-1]:.2f} s")
             print(f"  agent 1's Zenoh port {zen + 1}: {probe_tls(zen + 1, keys_dir)}")
             ground.send("takeoff", altitude=5.0)
             if not ground.wait_all(n, "hold", 90.0):
@@ -174,6 +188,9 @@ def main() -> int:
             load0 = os.getloadavg()[0]
             time.sleep(args.fly)
             cpu1, t1 = [cpu_seconds(p.pid) for p in procs], time.monotonic()
+            rss = [rss_mb(p.pid) for p in procs]
+            print(f"  RSS per agent while swarming: mean {sum(rss) / n:.0f} MB, "
+                  f"max {max(rss):.0f} MB")
             # The machine may be shared: the figures depend on what else runs.
             print(f"  load average (1 min) {load0:.1f} -> {os.getloadavg()[0]:.1f} "
                   f"on {os.cpu_count()} CPUs while swarming")

@@ -13,6 +13,7 @@ The mission's estimated memory and time are checked before anything runs.
 from __future__ import annotations
 
 import argparse
+import gc
 import sys
 import time
 from pathlib import Path
@@ -80,6 +81,17 @@ def safety_warning(summary: dict[str, object], run_dir: Path) -> str | None:
 
 
 def run(args: argparse.Namespace) -> int:
+    # Start-up allocates about a million long-lived objects (numba, numpy, the mission):
+    # collecting while they are made finds nothing, and once made they are frozen out of
+    # every later collection (~0.1 s of start-up; docs/performance.md).
+    gc.disable()
+    try:
+        return _run(args)
+    finally:
+        gc.enable()
+
+
+def _run(args: argparse.Namespace) -> int:
     from visswarm_fly.arguments import fresh_run_dir, output_dir
     from visswarm_fly.mission.bundled import resolve_mission
     from visswarm_fly.mission.loader import load_mission, replace_sim
@@ -108,7 +120,10 @@ def run(args: argparse.Namespace) -> int:
         out = output_dir(fresh_run_dir(Path("runs"), mission.name, stamp), "--out")
 
     bar = ProgressBar(mission.name)
-    outcome = Simulation(mission, out).run(progress=bar if bar.enabled else None)
+    simulation = Simulation(mission, out)
+    gc.freeze()
+    gc.enable()
+    outcome = simulation.run(progress=bar if bar.enabled else None)
     bar.finish()
     print(_summary_line(outcome.summary, out), flush=True)
     warning = safety_warning(outcome.summary, out)

@@ -2,7 +2,8 @@
 
 Zenoh calls its callbacks on its own threads. Every callback here only copies the key
 and payload bytes, notes the receive time, and hands them to the asyncio loop with
-`loop.call_soon_threadsafe`; decoding, validation and all state live on the loop.
+`loop.call_soon_threadsafe` (poses through `BatchedHandover`: one wake-up per batch);
+decoding, validation and all state live on the loop.
 
 QoS: poses and status are latest-value streams, put with congestion control DROP (a slow
 link drops an old pose rather than blocking the 30 Hz loop) and `express` (no batching
@@ -19,7 +20,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import time
-from collections import Counter
+from collections import Counter, deque
 from collections.abc import Callable
 from typing import Any
 
@@ -44,6 +45,41 @@ def hand_over(loop: asyncio.AbstractEventLoop, handler: Callable[..., object], *
     """Schedule `handler(*args)` on `loop` from a Zenoh thread (dropped if the loop is gone)."""
     with contextlib.suppress(RuntimeError):  # loop closed while Zenoh was still delivering
         loop.call_soon_threadsafe(handler, *args)
+
+
+class BatchedHandover:
+    """Calls `handler(*args)` on `loop`, in arrival order, for every `put` from any thread,
+    waking the loop once per batch: a put while a drain is already scheduled only queues.
+    (Each `call_soon_threadsafe` is a pipe write on the sender's thread and a read plus a
+    loop iteration on the loop's; poses from 24 peers are 240 a second.) A handler that
+    raises is reported to the loop's exception handler, like a `call_soon` callback, and
+    the rest of the batch still runs."""
+
+    def __init__(self, loop: asyncio.AbstractEventLoop, handler: Callable[..., object]) -> None:
+        self.loop = loop
+        self.handler = handler
+        self._items: deque[tuple[Any, ...]] = deque()  # append/popleft are thread-safe
+        self._scheduled = False
+
+    def put(self, *args: Any) -> None:
+        self._items.append(args)
+        if not self._scheduled:
+            self._scheduled = True
+            hand_over(self.loop, self._drain)
+
+    def _drain(self) -> None:
+        # Cleared before the queue is read: an item put after this schedules a new drain
+        # (which may find the queue empty), so no item waits for a later put.
+        self._scheduled = False
+        items = self._items
+        while items:
+            args = items.popleft()
+            try:
+                self.handler(*args)
+            except Exception as error:
+                self.loop.call_exception_handler(
+                    {"message": "exception in a handed-over callback", "exception": error}
+                )
 
 
 def sample_parts(sample: Any) -> tuple[str, bytes, bool]:
@@ -101,10 +137,11 @@ class FadarExchange:
             express=True,
         )
         loop, clock = self.loop, self.monotonic
+        poses = BatchedHandover(loop, self._on_pose)
 
         def on_pose(sample: Any) -> None:
             key, payload, _ = sample_parts(sample)
-            hand_over(loop, self._on_pose, key, payload, clock())
+            poses.put(key, payload, clock())
 
         def on_alive(sample: Any) -> None:
             key, _, gone = sample_parts(sample)

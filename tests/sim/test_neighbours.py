@@ -49,3 +49,25 @@ def test_a_non_finite_position_is_in_nobody_s_range_and_does_not_raise() -> None
     index.update(p, np.ones(5, dtype=bool))
     neighbours, starts = index.lists(np.arange(5), np.ones(5, dtype=bool), ranged=True)
     assert _as_sets(neighbours, starts) == [{1}, {0}, set(), set(), set()]
+
+
+def test_csr_of_pairs_equals_an_argsort_of_both_directions() -> None:
+    from visswarm_fly.sim.neighbours import _pairs_to_csr
+
+    rng = np.random.default_rng(14)
+    for n, e in ((1, 0), (2, 1), (7, 10), (50, 400), (300, 3000)):
+        m = int(rng.integers(max(2, n // 2), n + 1)) if n >= 2 else n
+        visible = np.sort(rng.choice(n, size=m, replace=False)).astype(np.int64)
+        all_pairs = np.array([(i, j) for i in range(m) for j in range(i + 1, m)], dtype=np.int64)
+        pairs = all_pairs[rng.permutation(len(all_pairs))[:e]] if len(all_pairs) else all_pairs
+        pairs = np.ascontiguousarray(pairs.reshape(-1, 2))
+        dst = np.empty(2 * len(pairs), dtype=np.int64)
+        starts = np.empty(n + 1, dtype=np.int64)
+        _pairs_to_csr(pairs, visible, n, dst, starts)
+        src_all = np.concatenate([visible[pairs[:, 0]], visible[pairs[:, 1]]])
+        dst_all = np.concatenate([visible[pairs[:, 1]], visible[pairs[:, 0]]])
+        order = np.argsort(src_all * n + dst_all, kind="stable")
+        assert np.array_equal(dst, dst_all[order])
+        assert np.array_equal(
+            starts, np.concatenate([[0], np.cumsum(np.bincount(src_all, minlength=n))])
+        )

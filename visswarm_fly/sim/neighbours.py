@@ -36,29 +36,29 @@ def _pairs_to_csr(
     pairs: IntArray, visible: IntArray, n: int, dst: IntArray, starts: IntArray
 ) -> None:
     """Both directions of every pair (rows of `visible`) as CSR over all n agents: observer
-    i's neighbours dst[starts[i]:starts[i+1]], ascending (a counting sort by observer, then
-    an insertion sort of each short row: the order numpy's argsort of i·n + j gave)."""
+    i's neighbours dst[starts[i]:starts[i+1]], ascending (the order numpy's argsort of
+    i·n + j gave). Two linear counting sorts: the directed edges by neighbour, then, in
+    that order, stably by observer (a per-row insertion sort cost ~k² per row)."""
     starts[:] = 0
-    for e in range(pairs.shape[0]):
+    for e in range(pairs.shape[0]):  # an agent has as many edges in as out
         starts[visible[pairs[e, 0]] + 1] += 1
         starts[visible[pairs[e, 1]] + 1] += 1
     for i in range(n):
         starts[i + 1] += starts[i]
+    by_neighbour = np.empty(2 * pairs.shape[0], dtype=np.int64)  # observers, grouped by neighbour
     fill = starts[:-1].copy()
     for e in range(pairs.shape[0]):
         a, b = visible[pairs[e, 0]], visible[pairs[e, 1]]
-        dst[fill[a]] = b
-        fill[a] += 1
-        dst[fill[b]] = a
+        by_neighbour[fill[b]] = a  # a sees b
         fill[b] += 1
-    for i in range(n):
-        for k in range(starts[i] + 1, starts[i + 1]):
-            x = dst[k]
-            m = k - 1
-            while m >= starts[i] and dst[m] > x:
-                dst[m + 1] = dst[m]
-                m -= 1
-            dst[m + 1] = x
+        by_neighbour[fill[a]] = b  # b sees a
+        fill[a] += 1
+    fill[:] = starts[:-1]
+    for neighbour in range(n):  # ascending: each observer's row fills in ascending order
+        for k in range(starts[neighbour], starts[neighbour + 1]):
+            observer = by_neighbour[k]
+            dst[fill[observer]] = neighbour
+            fill[observer] += 1
 
 
 class NeighbourIndex:

@@ -55,6 +55,9 @@ steps:
   - after: 0.0
     name: leaders lead back
     target: {agents: [1, 3, 5], position: [12.0, 0.0, 10.0]}
-  - until: {com_within: 2.0, speed_below: 0.3, timeout: 50.0}
+  - after: 20.0
+    name: all home
+    target: {agents: all, position: [12.0, 0.0, 10.0]}
+  - until: {com_within: 1.0, speed_below: 0.3, timeout: 40.0}
     name: land
     land: {agents: all}

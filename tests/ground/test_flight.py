@@ -112,6 +112,7 @@ def test_demo_with_three_agents_flies_safely(tmp_path: Path) -> None:
         "shared goal",
         "release 2 and 4",
         "leaders lead back",
+        "all home",
         "land",
     ]
     # The centre of mass reached each target: both `until` steps fired on their condition.

@@ -25,6 +25,12 @@ ROW = [[6.0 * i, 0.0, 10.0] for i in range(5)]  # over the SITL fleet's homes, 1
 def _flight(data: dict[str, Any]) -> dict[str, Any]:
     data = copy.deepcopy(data)
     data["flight"] = {**data.get("flight", {}), **LOADED_MACHINE}
+    # What a flight's agents see of each other: poses at observation.fadar's 10 Hz, a few
+    # hundredths of a second on their way over loopback (the autopilot's telemetry, Zenoh),
+    # drawn compensated (the flight's defaults). The simulator models the same; the flight
+    # ignores delay/jitter (simulator-only keys, not in the settings hash).
+    observation = data.setdefault("observation", {})
+    observation["fadar"] = {**observation.get("fadar", {}), "delay": 0.03, "jitter": 0.02}
     return with_stub_vehicle(data)
 
 
@@ -62,7 +68,9 @@ def no_goal() -> dict[str, Any]:
 
 def leaders_followers() -> dict[str, Any]:
     """5 agents in a row: all followers, the middle three lead them 20 m north, 3 is
-    released and 2 and 4 lead back, land (both `until` steps on their condition)."""
+    released and 2 and 4 lead back, then everyone home and land (both `until` steps on
+    their condition: the land step only once the whole swarm has settled on its target,
+    so that where it lands is the mission's, not a moment of a swarm still turning)."""
     return _base("parity-leaders-followers", ROW, [
         {"at": 0.0, "name": "followers", "release": {"agents": "all"}},
         {"at": 0.0, "name": "leaders go",
@@ -71,7 +79,9 @@ def leaders_followers() -> dict[str, Any]:
          "name": "release 3", "release": {"agents": [3]}},
         {"after": 0.0, "name": "2 and 4 lead back",
          "target": {"agents": [2, 4], "position": [12.0, 5.0, 10.0]}},
-        {"until": {"com_within": 3.0, "speed_below": 0.3, "timeout": 45.0},
+        {"after": 15.0, "name": "all home",
+         "target": {"agents": "all", "position": [12.0, 5.0, 10.0]}},
+        {"until": {"com_within": 1.0, "speed_below": 0.3, "timeout": 40.0},
          "name": "land", "land": {"agents": "all"}},
     ])  # fmt: skip
 

@@ -71,38 +71,14 @@ def _report(name: str, sim: dict[str, Any], flight: dict[str, Any]) -> str:
     )
 
 
-# Measured gaps, their cause, and what closes them (docs/simulator.md, "Parity, tested").
-# The simulator sees its peers' positions at once, a flight through 10 Hz poses some 0.1 s
-# old: simulated with a 0.1 s observation delay (3 control ticks) the demo's `land`
-# condition fires at 76.7 s instead of 73.2 s, as flown (72.8-79.3 s). On a loaded 2-core
-# machine the flights also vary from run to run far more than the bounds (the demo's
-# min d_min 3.2-5.4 m in five flights, the sim's 5.36 m). Kept as expected failures (not
-# strict: an XPASS is reported, never hidden) until the simulator models the shared
-# positions' rate and delay (`observation.fadar`, a later change) and the flights run on
-# a quieter machine; the no-goal mission and the order of the steps hold strictly.
-DELAY = (
-    "no observation delay in the simulator yet; measured flight - sim: the demo's land step "
-    "-0.4..+6.1 s, min d_min 3.2..5.4 m vs 5.36 m, final COM 1.1..2.5 m apart; "
-    "leaders-followers' until steps +2.4..+21.8 s, min d_min 5.96 and 1.84 m vs 5.95 m, its "
-    "final COM 2.5 m apart; the final COM may lie anywhere within a `land` step's com_within"
-)
-KNOWN_GAPS: dict[tuple[str, str], str] = {
-    (name, check): DELAY
-    for name in ("demo", "leaders-followers")
-    for check in ("step times", "distances", "final com")
-}
 PARITY = ["demo", "no-goal", "leaders-followers"]
 CHECKS = ["steps", "step times", "distances", "final com"]
 
 
 def _cases() -> list[Any]:
-    cases = []
-    for name in PARITY:
-        for check in CHECKS:
-            gap = KNOWN_GAPS.get((name, check))
-            marks = [pytest.mark.xfail(reason=gap, strict=False)] if gap else []
-            cases.append(pytest.param(name, check, marks=marks, id=f"{name}-{check}"))
-    return cases
+    return [
+        pytest.param(name, check, id=f"{name}-{check}") for name in PARITY for check in CHECKS
+    ]
 
 
 @pytest.mark.timeout(1200)

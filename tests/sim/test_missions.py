@@ -56,5 +56,5 @@ def test_mission_runs_safely(tmp_path: Path, name: str) -> None:
         assert last_10s[:, 7].mean() > 1.0
     if name == "demo.yaml":
         assert summary["end"] == "landed"  # took off, flew every step and landed
-        assert [s["index"] for s in summary["steps_fired"]] == [0, 1, 2, 3, 4]
+        assert [s["index"] for s in summary["steps_fired"]] == [0, 1, 2, 3, 4, 5]
         assert summary["sim_time"] < 180.0

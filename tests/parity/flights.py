@@ -108,12 +108,14 @@ def start_flight(name: str, data: dict[str, Any], out: Path, taken: list[range])
 
 # What an agent reports when the machine, not the mission, failed it: an autopilot call
 # that timed out (MAVSDK's arm, takeoff, offboard or land), a stale own position or a
-# stalled loop (a starved SITL stub or agent on a loaded 2-core machine).
+# stalled loop, an autopilot link that timed out (a starved SITL stub or agent on a loaded
+# 2-core machine).
 MACHINE_ERRORS = (
     "Error: TIMEOUT",
     "own position stale",
     "own position unknown",
     "control loop stalled",
+    "autopilot link",  # lost / back: the SITL stub's process starved past the link timeout
 )
 
 

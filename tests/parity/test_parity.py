@@ -6,6 +6,13 @@ min d_min and mean d_avgmin within 10 %; the final centre of mass within 1.5 m; 
 in either. And one lifecycle rule flown (the refusal mission): a target while the swarm is
 off is refused in flight with the same reason, step and agents as in the simulator.
 
+"The simulator" is the mission simulated with SIM_SEEDS seeds: the seed draws what the
+flight's network draws (each agent's pose phase, the poses' jitter), and one seed's
+figure is one sample of the simulator's answer (the leaders-followers mission's min d_min
+is 5.44-5.94 m over three seeds). The bounds hold against that spread: a flight's figure
+within 10 % of the range of the seeds' (a step within 2 s of it; the final centre of mass
+within 1.5 m of one seed's).
+
 The flights run one after the other by default (VISSWARM_PARITY_FLIGHTS=2 flies two side
 by side, each on its own ports): about 7 minutes of wall time for the module. Two or four
 at once overloaded a busy 2-core machine (MAVSDK's offboard and land calls timed out).
@@ -36,8 +43,14 @@ FLIGHTS_TIMEOUT = 900.0  # s for every flight to end (generous: a loaded 2-core 
 STEP_TIME = 2.0  # s
 METRIC_SHARE = 0.10
 FINAL_COM = 1.5  # m
+SIM_SEEDS = (0, 1, 2, 3, 4)
 
-Runs = dict[str, tuple[dict[str, Any], dict[str, Any]]]  # name -> (sim summary, flight summary)
+# name -> (the sim's summaries, one per seed; the flight's summary)
+Runs = dict[str, tuple[list[dict[str, Any]], dict[str, Any]]]
+
+
+def _seeded(data: dict[str, Any], seed: int) -> dict[str, Any]:
+    return {**data, "sim": {**data["sim"], "seed": seed}}
 
 
 @pytest.fixture(scope="module")
@@ -45,7 +58,11 @@ def runs(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Runs]:
     root = tmp_path_factory.mktemp("parity")
     # The simulations first: they also compile the core's kernels into the on-disk cache
     # before any agent swarms (a cold cache stalls an agent's first swarm tick).
-    sims = {name: simulate(make(), root / "sim" / name) for name, make in MISSIONS.items()}
+    sims = {
+        name: [simulate(_seeded(make(), seed), root / "sim" / f"{name}-{seed}")
+               for seed in SIM_SEEDS]
+        for name, make in MISSIONS.items()
+    }  # fmt: skip
     parallel = int(os.environ.get("VISSWARM_PARITY_FLIGHTS", "1"))
     missions_data = {name: make() for name, make in MISSIONS.items()}
     flights = fly_all(missions_data, root / "flight", parallel, FLIGHTS_TIMEOUT)
@@ -58,16 +75,22 @@ def _fired(summary: dict[str, Any]) -> list[tuple[int, str, float]]:
     return [(s["index"], s.get("name", ""), s["time"]) for s in summary["steps_fired"]]
 
 
-def _close(a: float, b: float, share: float) -> bool:
-    return abs(a - b) <= share * max(abs(a), abs(b))
+def _within(value: float, sims: list[float], share: float) -> bool:
+    """`value` within `share` of the range of the simulator's seeds."""
+    return (1.0 - share) * min(sims) <= value <= (1.0 + share) * max(sims)
 
 
-def _report(name: str, sim: dict[str, Any], flight: dict[str, Any]) -> str:
+def _report(name: str, sims: list[dict[str, Any]], flight: dict[str, Any]) -> str:
+    def each(key: str) -> list[Any]:
+        return [sim[key] for sim in sims]
+
     return (
-        f"{name}: sim steps {_fired(sim)} flight steps {_fired(flight)}; min d_min "
-        f"{sim['min_dmin']} / {flight['min_dmin']}; mean d_avgmin {sim['mean_davgmin']} / "
-        f"{flight['mean_davgmin']}; final COM {sim['final_com']} / {flight['final_com']}; "
-        f"flight outcome {flight['outcome']}, agent errors {flight.get('agent_errors')}"
+        f"{name}: flight steps {_fired(flight)}, sim steps (seed {SIM_SEEDS[0]}) "
+        f"{_fired(sims[0])}, the seeds' last step at {[_fired(s)[-1][2] for s in sims]}; "
+        f"min d_min {flight['min_dmin']} / seeds {each('min_dmin')}; mean d_avgmin "
+        f"{flight['mean_davgmin']} / seeds {each('mean_davgmin')}; final COM "
+        f"{flight['final_com']} / seeds {each('final_com')}; flight outcome "
+        f"{flight['outcome']}, agent errors {flight.get('agent_errors')}"
     )
 
 
@@ -84,28 +107,34 @@ def _cases() -> list[Any]:
 @pytest.mark.timeout(1200)
 @pytest.mark.parametrize(("name", "check"), _cases())
 def test_the_flight_flies_what_the_simulator_simulated(runs: Runs, name: str, check: str) -> None:
-    sim, flight = runs[name]
-    report = _report(name, sim, flight)
-    assert sim["agents"] <= 5 and sim["sim_time"] <= 100.0  # CI's budget (issue 10)
+    sims, flight = runs[name]
+    report = _report(name, sims, flight)
+    for sim in sims:
+        assert sim["agents"] <= 5 and sim["sim_time"] <= 100.0  # CI's budget (issue 10)
+        assert sim["refused"] == [], report
     assert flight["outcome"] == "completed", report
-    assert sim["refused"] == [] and flight["refused"] == [], report
-    sim_steps, flight_steps = _fired(sim), _fired(flight)
+    assert flight["refused"] == [], report
+    flight_steps = _fired(flight)
+    order = [s[:2] for s in flight_steps]
     if check == "steps":  # the same steps in the same order
-        assert [s[:2] for s in flight_steps] == [s[:2] for s in sim_steps], report
+        for sim in sims:
+            assert [s[:2] for s in _fired(sim)] == order, report
     elif check == "step times":
-        assert [s[:2] for s in flight_steps] == [s[:2] for s in sim_steps], report
-        for (index, _, t_sim), (_, _, t_flight) in zip(sim_steps, flight_steps, strict=True):
-            assert abs(t_flight - t_sim) <= STEP_TIME, f"step {index}: {report}"
+        for k, (index, _, t_flight) in enumerate(flight_steps):
+            times = [_fired(sim)[k][2] for sim in sims]
+            low, high = min(times) - STEP_TIME, max(times) + STEP_TIME
+            assert low <= t_flight <= high, f"step {index}: {report}"
     elif check == "distances":
-        assert _close(flight["min_dmin"], sim["min_dmin"], METRIC_SHARE), report
-        assert _close(flight["mean_davgmin"], sim["mean_davgmin"], METRIC_SHARE), report
+        for key in ("min_dmin", "mean_davgmin"):
+            assert _within(flight[key], [sim[key] for sim in sims], METRIC_SHARE), report
     else:
-        assert math.dist(flight["final_com"], sim["final_com"]) <= FINAL_COM, report
+        nearest = min(math.dist(flight["final_com"], sim["final_com"]) for sim in sims)
+        assert nearest <= FINAL_COM, report
 
 
 @pytest.mark.timeout(1200)
 def test_a_target_while_holding_is_refused_in_flight_as_in_sim(runs: Runs) -> None:
-    sim, flight = runs["refusal"]
+    sim, flight = runs["refusal"][0][0], runs["refusal"][1]
     reason = "target only with the swarm on, state is hold"
 
     def refusals(summary: dict[str, Any]) -> list[tuple[Any, ...]]:

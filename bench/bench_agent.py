@@ -1,6 +1,6 @@
 """Onboard agents at scale: N agent processes + N SITL stub vehicles on this machine.
 
-    .venv/bin/python bench/bench_agent.py [--agents 10] [--fly 20] [--secure]
+    .venv/bin/python bench/bench_agent.py [--agents 10] [--fly 20] [--secure] [--pose-rate 10]
 
 Takes every agent off, switches the swarm on, gives everyone a shared target (so the
 swarm moves), flies `--fly` seconds, lands, stops the agents and reads each agent's
@@ -10,6 +10,7 @@ period late), age of the neighbour poses when the controller used them (p50/p99)
 CPU each agent process used while swarming (% of one core). Targets (issue 5): missed
 deadlines < 1 %, neighbour age p99 < 150 ms. `--secure`: every node with keys made
 for the run (TLS, access control, signed messages); default `--insecure` agents.
+`--pose-rate HZ`: the mission's `observation.fadar.rate` (poses per second, 10 default).
 """
 
 from __future__ import annotations
@@ -124,6 +125,8 @@ def main() -> int:
     parser.add_argument("--agents", type=int, default=10)
     parser.add_argument("--fly", type=float, default=20.0, help="seconds of swarming measured")
     parser.add_argument("--secure", action="store_true", help="TLS, access control, signatures")
+    parser.add_argument("--pose-rate", type=float, default=10.0,
+                        help="observation.fadar.rate: poses per second each agent shares")
     args = parser.parse_args()
     n = args.agents
     work = Path(tempfile.mkdtemp(prefix="bench-agent-"))
@@ -142,6 +145,7 @@ def main() -> int:
         "swarm": {"agents": n, "start": {"positions": [[6.0 * i, 0.0, 5.0] for i in range(n)]}},
         "controller": {"drag": 0.5, "target": {"kp": 0.3, "ki": 0.0, "kd": 1.2, "max": 1.0}},
         "flight": {"takeoff_altitude": 5.0, "ground_hold_after": 30.0, "ground_land_after": 60.0},
+        "observation": {"fadar": {"rate": args.pose_rate}},
     }))  # fmt: skip
     mav, zen = free_block(40 + n + 1), free_block(n + 2)
     procs: list[subprocess.Popen[bytes]] = []
@@ -159,7 +163,8 @@ def main() -> int:
                 procs.append(subprocess.Popen(cmd, stdout=subprocess.DEVNULL,
                                               stderr=(work / f"agent-{k}.err").open("wb")))
             mode = "secured" if keys_dir is not None else "insecure"
-            print(f"{n} agents ({mode}) + {n} SITL vehicles, logs in {work}")
+            print(f"{n} agents ({mode}, poses at {args.pose_rate:g} Hz) + {n} SITL vehicles, "
+                  f"logs in {work}")
             if not ground.wait_all(n, "idle", 120.0):
                 return 1
             print(f"  agent 1's Zenoh port {zen + 1}: {probe_tls(zen + 1, keys_dir)}")

@@ -20,9 +20,9 @@ def pytest_configure(config: pytest.Config) -> None:
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     _SELECTED.clear()
     for item in items:
-        marker = item.get_closest_marker("fault_case")
-        if marker is not None:
-            _SELECTED.append(marker.args[0])
+        for marker in item.iter_markers("fault_case"):  # a test may compare several
+            if marker.args[0] not in _SELECTED:
+                _SELECTED.append(marker.args[0])
 
 
 @pytest.fixture(scope="session")

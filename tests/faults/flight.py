@@ -7,7 +7,7 @@ JSON5 config: peer mode, multicast AND gossip scouting off, so that a peer can o
 another through the endpoints given (a relay in between cannot be bypassed by a locator
 learnt by gossip). Optionally one agent's Zenoh links (both ways: its connects and the
 others' connects to it) go through a `TcpRelay`, and one vehicle's MAVLink through a
-`UdpRelay`.
+`UdpRelay`; or (`relay_all`) every Zenoh link between the nodes passes the `TcpRelay`.
 
 The mission (3 agents): take off to 5 m, fly to the start row, swarm on, a shared target
 12 m north at mission time 8 s, land when there (or after 25 s). A test injects its fault
@@ -104,6 +104,7 @@ class Observer:
         self.lock = threading.Lock()
         self.history: dict[int, list[Seen]] = defaultdict(list)
         self.poses: list[tuple[float, int, float, float, float]] = []
+        self.speeds: list[tuple[float, int, float]] = []  # (monotonic s, id, horizontal m/s)
         self._subs = [
             self.session.declare_subscriber(keys.status_all(SWARM), self._on_status),
             self.session.declare_subscriber(keys.pose_all(SWARM), self._on_pose),
@@ -116,7 +117,9 @@ class Observer:
             return
         e, n, u = geodetic_to_enu(pose.lat, pose.lon, pose.alt, self.origin)
         with self.lock:
-            self.poses.append((time.monotonic(), pose.id, float(e), float(n), float(u)))
+            now = time.monotonic()
+            self.poses.append((now, pose.id, float(e), float(n), float(u)))
+            self.speeds.append((now, pose.id, float(np.hypot(pose.vel_ned[0], pose.vel_ned[1]))))
 
     def _on_status(self, sample: Any) -> None:  # Zenoh's thread: only append
         try:
@@ -295,6 +298,7 @@ class FlightPlan:
     name: str
     agents: int = 3
     zenoh_relay: int | None = None  # agent id whose Zenoh links all pass a TcpRelay
+    relay_all: bool = False  # every Zenoh link between the nodes passes the TcpRelay
     mavlink_relay: int | None = None  # agent id whose MAVLink passes a UdpRelay
     flight: dict[str, float] = field(default_factory=dict)  # mission `flight:` overrides
     mission: dict[str, Any] | None = None  # a whole mission instead of fault_mission()
@@ -316,7 +320,8 @@ class FaultFlight:
         self.zenoh_config.write_text(json.dumps(ZENOH_CONFIG), encoding="utf-8")
         self.mav = free_port_block(SITL_LISTEN_OFFSET + self.n, *PORT_RANGE)
         self.zen = free_port_block(self.n + 1, *PORT_RANGE)
-        self.relay_base = free_port_block(self.n + 1, *PORT_RANGE) if plan.zenoh_relay else None
+        relayed = plan.zenoh_relay or plan.relay_all
+        self.relay_base = free_port_block(self.n + 1, *PORT_RANGE) if relayed else None
         self.group = ProcessGroup(self.logs)
         self.children: dict[str, Child] = {}  # the current process of each part
         self.started: list[Child] = []  # every process, restarts included (log names unique)
@@ -331,7 +336,7 @@ class FaultFlight:
     def _endpoint(self, me: int, k: int) -> str:
         """Where node `me` (0 = ground station) connects to reach node k."""
         relayed = self.plan.zenoh_relay
-        if self.relay_base is not None and relayed in (me, k):
+        if self.relay_base is not None and (self.plan.relay_all or relayed in (me, k)):
             return f"tcp/127.0.0.1:{self.relay_base + k}"
         return f"tcp/127.0.0.1:{self.zen + k}"
 

@@ -8,8 +8,12 @@ run-log summary. Prints per agent and overall: control-loop period and jitter
 (|period - 1/30 s|) p50/p99, missed deadlines (an iteration starting more than half a
 period late), age of the neighbour poses when the controller used them (p50/p99), and the
 CPU each agent process used while swarming (% of one core). Targets (issue 5): missed
-deadlines < 1 %, neighbour age p99 < 150 ms. `--secure`: every node with keys made
-for the run (TLS, access control, signed messages); default `--insecure` agents.
+deadlines < 1 %, neighbour age p99 < 150 ms. Also each agent's Zenoh bandwidth while
+swarming (bytes/s out and in, from the kernel's per-socket counters, `ss`), and what a
+30 Hz tick would draw against the SITL's truth (bench/pose_probe.py: pose age, position
+error with and without latency compensation, p50/p99).
+`--secure`: every node with keys made for the run (TLS, access control, signed
+messages); default `--insecure` agents.
 `--pose-rate HZ`: the mission's `observation.fadar.rate` (poses per second, 10 default).
 """
 
@@ -32,11 +36,14 @@ import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # for tests.ports
 
+from pose_probe import PoseProbe  # bench/ itself: the script's directory
+
 from tests.ports import free_port_block
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.codec import PLAIN, Codec, SignedCodec
 from visswarm_fly.fadar.messages import Command, MessageError, Status, decode_status, encode_command
 from visswarm_fly.fadar.session import ZenohSettings, open_session
+from visswarm_fly.mission.loader import load_mission
 from visswarm_fly.sitl import Fleet
 
 SWARM = "bench"
@@ -45,6 +52,26 @@ CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
 
 def free_block(size: int) -> int:
     return free_port_block(size, 31000, 38999)
+
+
+def tcp_bytes(pids: list[int]) -> dict[int, tuple[int, int]]:
+    """(sent, received) TCP payload bytes so far over every open socket of each process
+    (Linux `ss -tinp`: the kernel's per-socket counters; Zenoh's framing included, TCP/IP
+    headers not). Sockets closed in between are missed, so sample while the mesh is up."""
+    out = subprocess.run(["ss", "-tinpH"], capture_output=True, text=True).stdout
+    totals = {pid: [0, 0] for pid in pids}
+    owner: int | None = None
+    for line in out.splitlines():
+        if "users:((" in line:
+            owner = next((p for p in pids if f"pid={p}," in line), None)
+        elif owner is not None:
+            for field in line.split():
+                if field.startswith("bytes_sent:"):
+                    totals[owner][0] += int(field.split(":")[1])
+                elif field.startswith("bytes_received:"):
+                    totals[owner][1] += int(field.split(":")[1])
+            owner = None
+    return {pid: (sent, received) for pid, (sent, received) in totals.items()}
 
 
 def cpu_seconds(pid: int) -> float:
@@ -175,10 +202,17 @@ def main() -> int:
             if not ground.wait_all(n, "swarm", 30.0):
                 return 1
             ground.send("target", position=(27.0, 10.0, 6.0))
+            probe = PoseProbe(ground.session, SWARM, fleet, load_mission(mission).origin)
+            probe.start()
+            pids = [p.pid for p in procs]
+            net0 = tcp_bytes(pids)
             cpu0, t0 = [cpu_seconds(p.pid) for p in procs], time.monotonic()
             load0 = os.getloadavg()[0]
             time.sleep(args.fly)
             cpu1, t1 = [cpu_seconds(p.pid) for p in procs], time.monotonic()
+            print_bandwidth(net0, tcp_bytes(pids), t1 - t0)
+            probe.stop()
+            print_probe(probe.figures())
             # The machine may be shared: the figures depend on what else runs.
             print(f"  load average (1 min) {load0:.1f} -> {os.getloadavg()[0]:.1f} "
                   f"on {os.cpu_count()} CPUs while swarming")
@@ -198,6 +232,29 @@ def main() -> int:
             ground.close()
     report(work, n, [(b - a) / (t1 - t0) for a, b in zip(cpu0, cpu1, strict=True)])
     return 0
+
+
+def print_bandwidth(before: dict[int, tuple[int, int]], after: dict[int, tuple[int, int]],
+                    seconds: float) -> None:
+    """Each agent's Zenoh traffic while swarming, bytes/s out and in (mean and worst)."""
+    rates = [((after[p][0] - before[p][0]) / seconds, (after[p][1] - before[p][1]) / seconds)
+             for p in before]  # fmt: skip
+    out, into = [r[0] for r in rates], [r[1] for r in rates]
+    print(f"  bandwidth per agent while swarming (TCP payload, Zenoh framing included): out "
+          f"mean {np.mean(out):.0f} B/s (max {max(out):.0f}), in mean {np.mean(into):.0f} B/s "
+          f"(max {max(into):.0f})")
+
+
+def print_probe(f: dict[str, float]) -> None:
+    """The pose probe's figures (bench/pose_probe.py): what a 30 Hz tick would draw."""
+    if not f:
+        print("  pose probe: no poses")
+        return
+    print(f"  pose probe ({f['samples']:.0f} tick x vehicle samples): pose age p50/p99 "
+          f"{f['age_p50'] * 1000:.0f}/{f['age_p99'] * 1000:.0f} ms; position error "
+          f"compensated p50/p99 {f['comp_err_p50']:.3f}/{f['comp_err_p99']:.3f} m, "
+          f"uncompensated {f['raw_err_p50']:.3f}/{f['raw_err_p99']:.3f} m; past the horizon "
+          f"{100 * f['dropped']:.2f} %")
 
 
 def print_drops(ground: Ground) -> None:

@@ -152,6 +152,8 @@ def main() -> int:
     parser.add_argument("--agents", type=int, default=10)
     parser.add_argument("--fly", type=float, default=20.0, help="seconds of swarming measured")
     parser.add_argument("--secure", action="store_true", help="TLS, access control, signatures")
+    parser.add_argument("--ready-timeout", type=float, default=120.0,
+                        help="s to wait for every agent to start (many agents, loaded machine)")
     parser.add_argument("--pose-rate", type=float, default=10.0,
                         help="observation.fadar.rate: poses per second each agent shares")
     args = parser.parse_args()
@@ -192,7 +194,7 @@ def main() -> int:
             mode = "secured" if keys_dir is not None else "insecure"
             print(f"{n} agents ({mode}, poses at {args.pose_rate:g} Hz) + {n} SITL vehicles, "
                   f"logs in {work}")
-            if not ground.wait_all(n, "idle", 120.0):
+            if not ground.wait_all(n, "idle", args.ready_timeout):
                 return 1
             print(f"  agent 1's Zenoh port {zen + 1}: {probe_tls(zen + 1, keys_dir)}")
             ground.send("takeoff", altitude=5.0)

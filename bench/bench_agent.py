@@ -1,6 +1,6 @@
 """Onboard agents at scale: N agent processes + N SITL stub vehicles on this machine.
 
-    .venv/bin/python bench/bench_agent.py [--agents 10] [--fly 20] [--secure]
+    .venv/bin/python bench/bench_agent.py [--agents 10] [--fly 20] [--secure] [--pose-rate 10]
 
 Takes every agent off, switches the swarm on, gives everyone a shared target (so the
 swarm moves), flies `--fly` seconds, lands, stops the agents and reads each agent's
@@ -8,8 +8,13 @@ run-log summary. Prints per agent and overall: control-loop period and jitter
 (|period - 1/30 s|) p50/p99, missed deadlines (an iteration starting more than half a
 period late), age of the neighbour poses when the controller used them (p50/p99), and the
 CPU each agent process used while swarming (% of one core). Targets (issue 5): missed
-deadlines < 1 %, neighbour age p99 < 150 ms. `--secure`: every node with keys made
-for the run (TLS, access control, signed messages); default `--insecure` agents.
+deadlines < 1 %, neighbour age p99 < 150 ms. Also each agent's Zenoh bandwidth while
+swarming (bytes/s out and in, from the kernel's per-socket counters, `ss`), and what a
+30 Hz tick would draw against the SITL's truth (bench/pose_probe.py: pose age, position
+error with and without latency compensation, p50/p99).
+`--secure`: every node with keys made for the run (TLS, access control, signed
+messages); default `--insecure` agents.
+`--pose-rate HZ`: the mission's `observation.fadar.rate` (poses per second, 10 default).
 """
 
 from __future__ import annotations
@@ -31,11 +36,14 @@ import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # for tests.ports
 
+from pose_probe import PoseProbe  # bench/ itself: the script's directory
+
 from tests.ports import free_port_block
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.codec import PLAIN, Codec, SignedCodec
 from visswarm_fly.fadar.messages import Command, MessageError, Status, decode_status, encode_command
 from visswarm_fly.fadar.session import ZenohSettings, open_session
+from visswarm_fly.mission.loader import load_mission
 from visswarm_fly.sitl import Fleet
 
 SWARM = "bench"
@@ -44,6 +52,26 @@ CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
 
 def free_block(size: int) -> int:
     return free_port_block(size, 31000, 38999)
+
+
+def tcp_bytes(pids: list[int]) -> dict[int, tuple[int, int]]:
+    """(sent, received) TCP payload bytes so far over every open socket of each process
+    (Linux `ss -tinp`: the kernel's per-socket counters; Zenoh's framing included, TCP/IP
+    headers not). Sockets closed in between are missed, so sample while the mesh is up."""
+    out = subprocess.run(["ss", "-tinpH"], capture_output=True, text=True).stdout
+    totals = {pid: [0, 0] for pid in pids}
+    owner: int | None = None
+    for line in out.splitlines():
+        if "users:((" in line:
+            owner = next((p for p in pids if f"pid={p}," in line), None)
+        elif owner is not None:
+            for field in line.split():
+                if field.startswith("bytes_sent:"):
+                    totals[owner][0] += int(field.split(":")[1])
+                elif field.startswith("bytes_received:"):
+                    totals[owner][1] += int(field.split(":")[1])
+            owner = None
+    return {pid: (sent, received) for pid, (sent, received) in totals.items()}
 
 
 def cpu_seconds(pid: int) -> float:
@@ -134,6 +162,10 @@ def main() -> int:
     parser.add_argument("--agents", type=int, default=10)
     parser.add_argument("--fly", type=float, default=20.0, help="seconds of swarming measured")
     parser.add_argument("--secure", action="store_true", help="TLS, access control, signatures")
+    parser.add_argument("--ready-timeout", type=float, default=120.0,
+                        help="s to wait for every agent to start (many agents, loaded machine)")
+    parser.add_argument("--pose-rate", type=float, default=10.0,
+                        help="observation.fadar.rate: poses per second each agent shares")
     args = parser.parse_args()
     n = args.agents
     work = Path(tempfile.mkdtemp(prefix="bench-agent-"))
@@ -152,6 +184,7 @@ def main() -> int:
         "swarm": {"agents": n, "start": {"positions": [[6.0 * i, 0.0, 5.0] for i in range(n)]}},
         "controller": {"drag": 0.5, "target": {"kp": 0.3, "ki": 0.0, "kd": 1.2, "max": 1.0}},
         "flight": {"takeoff_altitude": 5.0, "ground_hold_after": 30.0, "ground_land_after": 60.0},
+        "observation": {"fadar": {"rate": args.pose_rate}},
     }))  # fmt: skip
     mav, zen = free_block(40 + n + 1), free_block(n + 2)
     procs: list[subprocess.Popen[bytes]] = []
@@ -170,8 +203,9 @@ def main() -> int:
                 procs.append(subprocess.Popen(cmd, stdout=subprocess.DEVNULL,
                                               stderr=(work / f"agent-{k}.err").open("wb")))
             mode = "secured" if keys_dir is not None else "insecure"
-            print(f"{n} agents ({mode}) + {n} SITL vehicles, logs in {work}")
-            if not ground.wait_all(n, "idle", 120.0):
+            print(f"{n} agents ({mode}, poses at {args.pose_rate:g} Hz) + {n} SITL vehicles, "
+                  f"logs in {work}")
+            if not ground.wait_all(n, "idle", args.ready_timeout):
                 return 1
             ready = sorted(t - launched for t in ground.first_idle.values())
             print(f"  start to ready (first idle status; all {n} started at once): "
@@ -184,6 +218,10 @@ def main() -> int:
             if not ground.wait_all(n, "swarm", 30.0):
                 return 1
             ground.send("target", position=(27.0, 10.0, 6.0))
+            probe = PoseProbe(ground.session, SWARM, fleet, load_mission(mission).origin)
+            probe.start()
+            pids = [p.pid for p in procs]
+            net0 = tcp_bytes(pids)
             cpu0, t0 = [cpu_seconds(p.pid) for p in procs], time.monotonic()
             load0 = os.getloadavg()[0]
             time.sleep(args.fly)
@@ -191,6 +229,9 @@ def main() -> int:
             rss = [rss_mb(p.pid) for p in procs]
             print(f"  RSS per agent while swarming: mean {sum(rss) / n:.0f} MB, "
                   f"max {max(rss):.0f} MB")
+            print_bandwidth(net0, tcp_bytes(pids), t1 - t0)
+            probe.stop()
+            print_probe(probe.figures())
             # The machine may be shared: the figures depend on what else runs.
             print(f"  load average (1 min) {load0:.1f} -> {os.getloadavg()[0]:.1f} "
                   f"on {os.cpu_count()} CPUs while swarming")
@@ -210,6 +251,29 @@ def main() -> int:
             ground.close()
     report(work, n, [(b - a) / (t1 - t0) for a, b in zip(cpu0, cpu1, strict=True)])
     return 0
+
+
+def print_bandwidth(before: dict[int, tuple[int, int]], after: dict[int, tuple[int, int]],
+                    seconds: float) -> None:
+    """Each agent's Zenoh traffic while swarming, bytes/s out and in (mean and worst)."""
+    rates = [((after[p][0] - before[p][0]) / seconds, (after[p][1] - before[p][1]) / seconds)
+             for p in before]  # fmt: skip
+    out, into = [r[0] for r in rates], [r[1] for r in rates]
+    print(f"  bandwidth per agent while swarming (TCP payload, Zenoh framing included): out "
+          f"mean {np.mean(out):.0f} B/s (max {max(out):.0f}), in mean {np.mean(into):.0f} B/s "
+          f"(max {max(into):.0f})")
+
+
+def print_probe(f: dict[str, float]) -> None:
+    """The pose probe's figures (bench/pose_probe.py): what a 30 Hz tick would draw."""
+    if not f:
+        print("  pose probe: no poses")
+        return
+    print(f"  pose probe ({f['samples']:.0f} tick x vehicle samples): pose age p50/p99 "
+          f"{f['age_p50'] * 1000:.0f}/{f['age_p99'] * 1000:.0f} ms; position error "
+          f"compensated p50/p99 {f['comp_err_p50']:.3f}/{f['comp_err_p99']:.3f} m, "
+          f"uncompensated {f['raw_err_p50']:.3f}/{f['raw_err_p99']:.3f} m; past the horizon "
+          f"{100 * f['dropped']:.2f} %")
 
 
 def print_drops(ground: Ground) -> None:

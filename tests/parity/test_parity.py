@@ -13,9 +13,10 @@ is 5.44-5.94 m over three seeds). The bounds hold against that spread: a flight'
 within 10 % of the range of the seeds' (a step within 2 s of it; the final centre of mass
 within 1.5 m of one seed's).
 
-The flights run one after the other by default (VISSWARM_PARITY_FLIGHTS=2 flies two side
-by side, each on its own ports): about 7 minutes of wall time for the module. Two or four
-at once overloaded a busy 2-core machine (MAVSDK's offboard and land calls timed out).
+The flights run two side by side by default, each on its own ports (CI's time budget;
+VISSWARM_PARITY_FLIGHTS=1 flies them one after the other, about 6 minutes of wall time for
+the module). Four at once overloaded a busy 2-core machine (MAVSDK's offboard and land
+calls timed out).
 """
 
 from __future__ import annotations
@@ -33,11 +34,13 @@ from tests.parity.flights import fly_all, simulate
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
+# In this order two at a time: the short refusal flight beside the demo, then the
+# leaders-followers and the no-goal flights (at most 9 agents at once).
 MISSIONS: dict[str, Callable[[], dict[str, Any]]] = {
     "demo": missions.demo,
-    "no-goal": missions.no_goal,
-    "leaders-followers": missions.leaders_followers,
     "refusal": missions.refusal,
+    "leaders-followers": missions.leaders_followers,
+    "no-goal": missions.no_goal,
 }
 FLIGHTS_TIMEOUT = 900.0  # s for every flight to end (generous: a loaded 2-core machine)
 STEP_TIME = 2.0  # s
@@ -63,7 +66,7 @@ def runs(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Runs]:
                for seed in SIM_SEEDS]
         for name, make in MISSIONS.items()
     }  # fmt: skip
-    parallel = int(os.environ.get("VISSWARM_PARITY_FLIGHTS", "1"))
+    parallel = int(os.environ.get("VISSWARM_PARITY_FLIGHTS", "2"))
     missions_data = {name: make() for name, make in MISSIONS.items()}
     flights = fly_all(missions_data, root / "flight", parallel, FLIGHTS_TIMEOUT)
     yield {name: (sims[name], flights[name].summary()) for name in MISSIONS}

@@ -19,7 +19,7 @@ $(BROWSER_STAMP): $(STAMP)
 	touch $(BROWSER_STAMP)
 
 test: $(STAMP) $(BROWSER_STAMP) lint
-	$(PY) -m pytest
+	$(PY) tests/lanes.py
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check visswarm_fly tests bench

@@ -29,11 +29,14 @@ def _latest_dropped(flight: FaultFlight, k: int) -> dict[str, int]:
 
 
 def _stale_peer(flight: FaultFlight, swarm_on: float) -> dict[str, Any]:
-    """A peer (joined to agents 1 and 2 only) puts agent 3's pose stamped 5 s ago."""
+    """A peer (joined to agents 1 and 2 only) puts agent 3's pose stamped 6 s ago: a second
+    past the agents' 5 s limit (`max_stamp_age`), not on it (the agents' clock follows the
+    autopilot's, a fraction of a millisecond behind the host's: a stamp exactly 5 s old
+    would be stale or not by the loopback's delay)."""
     assert flight.observer is not None
     peer = RawPeer(SWARM, [_endpoint(flight, 1), _endpoint(flight, 2)], flight.zenoh_config)
     try:
-        peer.stale_poses(3, age=5.0)
+        peer.stale_poses(3, age=6.0)
         time.sleep(6.0)
     finally:
         peer.close()

@@ -3,8 +3,8 @@
 The suite is mostly real-time flights that wait (SITL stubs, agents, ground stations on
 loopback): one lane alone keeps a 2-core machine about a quarter busy (a whole sequential
 run: ~31 min of wall time for ~17 min of CPU). Lane "flights" runs the fault-injection and
-parity flights (tests/faults, tests/parity; each already flies two at a time on its own
-ports), lane "rest" everything else, at the same time; every test keeps its own ports,
+parity flights (tests/faults, tests/parity; one flight at a time, each on its own ports),
+lane "rest" everything else, at the same time; every test keeps its own ports,
 swarm names and temporary directories, so the lanes never share anything.
 
     python tests/lanes.py [PYTEST ARGS...]    # what `make test` runs; exit 1 if a lane failed
@@ -14,6 +14,7 @@ The flights lane writes its output to .pytest-flights.log and prints it when it 
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -26,8 +27,11 @@ def main(argv: list[str]) -> int:
     pytest = [sys.executable, "-m", "pytest", *argv]
     log = REPO / ".pytest-flights.log"
     with log.open("w") as out:
+        # One flight at a time in this lane (each module flies two at once when alone):
+        # with the other lane's own flights, never more than two at once on the machine.
+        env = {**os.environ, "VISSWARM_FAULT_FLIGHTS": "1", "VISSWARM_PARITY_FLIGHTS": "1"}
         flights = subprocess.Popen([*pytest, *FLIGHTS], cwd=REPO, stdout=out,
-                                   stderr=subprocess.STDOUT)  # fmt: skip
+                                   stderr=subprocess.STDOUT, env=env)  # fmt: skip
         try:
             ignore = [f"--ignore={path}" for path in FLIGHTS]
             rest = subprocess.run([*pytest, *ignore], cwd=REPO).returncode

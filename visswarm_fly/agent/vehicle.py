@@ -68,6 +68,8 @@ class VehicleError(RuntimeError):
 
 
 CALL_TIMEOUT = 5.0  # s: longest wait for an autopilot's answer (MAVSDK retries inside)
+POSITION_RATE = 30.0  # Hz asked of GLOBAL_POSITION_INT: position, velocity, heading
+LOCAL_RATE = 5.0  # Hz asked of LOCAL_POSITION_NED: only goto/hold targets need it
 
 
 def guarded(what: str, fn: Callable[..., Any], *args: Any) -> Any:
@@ -96,6 +98,7 @@ class VehicleSnapshot:
     velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))  # ENU m/s
     velocity_ned: tuple[float, float, float] = (0.0, 0.0, 0.0)
     local_ned: np.ndarray | None = None  # the autopilot's own local frame, m
+    local_enu: np.ndarray | None = None  # `position` when `local_ned` came (the same instant)
     heading: float = 0.0  # ENU ψ, rad
     armed: bool = False
     in_air: bool = False
@@ -206,17 +209,18 @@ class Vehicle:
             self._state.update(values)
 
     def _subscribe(self) -> None:
+        """Telemetry, with as few Python callbacks as the loop needs (issue 14's profile).
+
+        GLOBAL_POSITION_INT (30 Hz, requested) carries position, velocity and heading: one
+        callback (`subscribe_position`) reads the other two from MAVSDK's cache (its
+        getters, same message), instead of three callbacks for one message.
+        LOCAL_POSITION_NED only places goto/hold targets in the autopilot's local frame, so
+        it is asked at 5 Hz; its callback pairs it with the position of that instant (the
+        two frames are fixed to each other, so the pair stays valid between callbacks).
+        """
         t = self.telemetry
         t.subscribe_position(lambda p, _u: self._on_position(p))
-        t.subscribe_velocity_ned(lambda v, _u: self._on_velocity(v))
-        t.subscribe_position_velocity_ned(
-            lambda pv, _u: self._set(
-                local_ned=np.array([pv.position.north_m, pv.position.east_m, pv.position.down_m])
-            )
-        )
-        t.subscribe_heading(
-            lambda h, _u: self._set(heading=yaw_to_heading(math.radians(h.heading_deg)))
-        )
+        t.subscribe_position_velocity_ned(lambda pv, _u: self._on_local_ned(pv))
         t.subscribe_armed(lambda a, _u: self._set(armed=bool(a)))
         t.subscribe_in_air(lambda a, _u: self._set(in_air=bool(a)))
         t.subscribe_flight_mode(
@@ -231,7 +235,11 @@ class Vehicle:
         )
         t.subscribe_unix_epoch_time(lambda us, _u: self._on_unix_time(int(us)))
         self._system.subscribe_is_connected(lambda c, _u: self._set(connected=bool(c)))
-        for setter, rate in ((t.set_rate_position, 30.0), (t.set_rate_velocity_ned, 30.0)):
+        rates = (
+            (t.set_rate_position, POSITION_RATE),
+            (t.set_rate_position_velocity_ned, LOCAL_RATE),
+        )
+        for setter, rate in rates:
             # An autopilot may refuse a rate; its default rate still flows.
             with contextlib.suppress(VehicleError):
                 guarded("telemetry rate", setter, rate)
@@ -241,24 +249,40 @@ class Vehicle:
         enu = None
         if all(math.isfinite(x) for x in (lat, lon, alt)):
             enu = geodetic_to_enu(lat, lon, alt, self.origin).reshape(3)
+        now = time.monotonic()
+        try:  # the same GLOBAL_POSITION_INT's velocity and heading, from MAVSDK's cache
+            v = self.telemetry.velocity_ned()
+            yaw_deg = float(self.telemetry.heading().heading_deg)
+        except Exception:  # a plugin closing under us: drop this sample
+            return
+        ned = (float(v.north_m_s), float(v.east_m_s), float(v.down_m_s))
+        heading = yaw_to_heading(math.radians(yaw_deg))
         self._set(
-            position_stamp=time.monotonic(),
+            position_stamp=now,
             position=enu,
             lat=lat,
             lon=lon,
             alt=alt,
             relative_alt=p.relative_altitude_m,
+            velocity_stamp=now,
+            velocity=ned_to_enu(ned),
+            velocity_ned=ned,
+            heading=heading,
         )
         if self.on_position is not None:
             self.on_position()
 
+    def _on_local_ned(self, pv: Any) -> None:
+        local = np.array([pv.position.north_m, pv.position.east_m, pv.position.down_m])
+        with self._lock:
+            self._state.update(
+                local_ned=local, local_enu=self._state.get("position"),
+                telemetry_stamp=time.monotonic(),
+            )
+
     def _on_unix_time(self, time_unix_usec: int) -> None:
         if self.on_unix_time is not None:
             self.on_unix_time(time_unix_usec)
-
-    def _on_velocity(self, v: Any) -> None:
-        ned = (float(v.north_m_s), float(v.east_m_s), float(v.down_m_s))
-        self._set(velocity_stamp=time.monotonic(), velocity=ned_to_enu(ned), velocity_ned=ned)
 
     def snapshot(self) -> VehicleSnapshot:
         with self._lock:
@@ -369,9 +393,9 @@ class Vehicle:
     def local_ned_of(self, position_enu: ArrayLike) -> Vec3 | None:
         """A mission ENU position (m) in the autopilot's local NED frame (None: unknown)."""
         s = self.snapshot()
-        if s.position is None or s.local_ned is None:
+        if s.local_enu is None or s.local_ned is None:
             return None
-        return position_setpoint(position_enu, s.position, s.local_ned)
+        return position_setpoint(position_enu, s.local_enu, s.local_ned)
 
     def command_position_ned(self, target_ned: Vec3, heading_rate: float = 0.0) -> bool:
         """Fly to a position in the autopilot's local NED (m); False if not ours to send."""

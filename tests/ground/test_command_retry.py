@@ -49,3 +49,15 @@ def test_the_lead_grows_with_the_slowest_agents_command_delay() -> None:
     assert abs(command_lead([0.02, 2.0]) - 4.1) < 1e-9  # one agent 2 s late: 2 × 2 + 0.1
     assert command_lead([30.0]) == MAX_LEAD
     assert command_lead([0.1], default=1.0) == 1.0
+
+
+def test_a_slow_agent_is_waited_for_twice_its_command_delay_before_a_retry() -> None:
+    retry = CommandRetry(retry_after=1.5, tries=3)
+    retry.sent("target", TARGET, seq=10, agents={1, 3}, now=0.0)
+    delays = {1: 0.02, 3: 2.0}  # agent 3's commands (and so its answers) take 2 s
+    assert retry.due(1.6, delays) == [Resend(1, "target", TARGET)]  # 1.5 + 0.04 s
+    retry.acked(1, 11)
+    assert retry.due(5.4, delays) == []  # agent 3: 1.5 + 2 × 2.0 s
+    assert retry.due(5.5, delays) == [Resend(3, "target", TARGET)]
+    retry.acked(3, 12)
+    assert retry.due(100.0, {3: 1000.0}) == [] and retry.retries == 2

@@ -20,7 +20,7 @@ Pure: times (monotonic s) passed in.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -91,12 +91,19 @@ class CommandRetry:
                 entry.waiting.discard(agent_id)
         self._tracked = [entry for entry in self._tracked if entry.waiting]
 
-    def due(self, now: float) -> list[Resend]:
-        """The retries to send now (each counted as a send); agents out of tries are given up."""
+    def due(self, now: float, delays: Mapping[int, float] | None = None) -> list[Resend]:
+        """The retries to send now (each counted as a send); agents out of tries are given up.
+
+        `delays`: each agent's reported command delay (s, status `command_delay`). Its
+        answer takes about as long to come back as its commands take to arrive, so an agent
+        is waited for `retry_after` + twice its delay (at most MAX_LEAD more) before a retry:
+        a slow link is not mistaken for a lost command."""
         resends: list[Resend] = []
+        delays = delays or {}
         for entry in self._tracked:
             for agent_id in sorted(entry.waiting):
-                if now - entry.sent[agent_id] < self.retry_after:
+                slow = min(MAX_LEAD, 2.0 * max(0.0, delays.get(agent_id, 0.0)))
+                if now - entry.sent[agent_id] < self.retry_after + slow:
                     continue
                 if entry.tries[agent_id] >= self.tries:
                     entry.waiting.discard(agent_id)

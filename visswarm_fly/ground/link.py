@@ -286,7 +286,7 @@ class GroundLink:
 
     def resend_due(self) -> None:
         """Send again the step commands an agent has not answered in time."""
-        for resend in self.retry.due(time.monotonic()):
+        for resend in self.retry.due(time.monotonic(), self.command_delays):
             try:
                 self.send(resend.kind, resend.agent_id, **resend.fields)
             except Exception as error:  # a closed session: the next beat tries again

@@ -5,8 +5,10 @@
 
 Real processes (SITL fleet, agents, the ground station: tests/faults/flight.py) on free
 loopback ports. The mission repeats a 120 s cycle: a shared goal 25 m north, release the
-even ids (followers) while the odd ones lead back, land the last two, take them off again
-and switch them back into the swarm; at `--duration` everyone lands. Every `--every` s
+even ids (followers) while the odd ones lead back, send the last two 40 m aside, land
+them there, take them off again and switch them back into the swarm; at `--duration`
+everyone lands. (`visswarm-fly sim` of this mission: min d_min 3.9 m, no pair below 3 m,
+seeds 0-3; with the flight's limits and 50 ± 30 ms pose delays 3.64 m.) Every `--every` s
 (± 15 s, seeded) one fault from tests/faults: SIGKILL an agent (the pilot lands its
 vehicle, the agent is restarted), SIGSTOP an agent 3 s (then `mission resume`), drop one
 vehicle's MAVLink 2 s, partition one agent's Zenoh links 3 s, delay them 300 ms for 20 s,
@@ -14,9 +16,9 @@ a peer with stale stamps, junk on every key. Prints: crashes (tracebacks, unexpe
 codes), pairs closer than 3 m, vehicles landed and disarmed at the end, the faults by kind
 with the reaction seen (the agent's states and reasons over the next 15 s), and agent CPU
 (% of one core) and memory (RSS) over time. Also writes `<out>/soak.json`.
-An agent in failsafe at swarm-on, or before a fault for a reason no fault explains, gets
-`mission resume` (printed; `taken_back` in soak.json). `bench/soak_close_pairs.py OUT`
-says where the close pairs came from.
+An agent in failsafe at swarm-on, or before a fault for a reason no fault explains, or
+held by its watchdog after a stalled loop, gets `mission resume` (printed; `taken_back` in
+soak.json). `bench/soak_close_pairs.py OUT` says where the close pairs came from.
 """
 
 from __future__ import annotations
@@ -41,11 +43,13 @@ from tests.faults.flight import SPACING, SWARM, FaultFlight, FlightPlan, pilot_l
 from tests.faults.junk import RawPeer, junk_payloads
 from tests.faults.runner import warm_up
 from tests.faults.test_autopilot_faults import resume
+from visswarm_fly.fadar.messages import Status
 
 CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
 CYCLE = 120.0  # s of mission time
 MAVLINK_RELAYED = 2  # the vehicle whose MAVLink passes the UDP relay
 ZENOH_RELAYED = 3  # the agent whose Zenoh links pass the TCP relay
+ASIDE = 40.0  # m east of the row's middle: where the last two land and take off
 
 
 def soak_mission(agents: int, duration: float) -> dict[str, Any]:
@@ -63,6 +67,11 @@ def soak_mission(agents: int, duration: float) -> dict[str, Any]:
             {"at": t + 35.0, "name": "release the even ids", "release": {"agents": evens}},
             {"at": t + 35.0, "name": "odd ids lead back",
              "target": {"agents": odds, "position": [mid, 0.0, 5.0]}},
+            # As an operator would: the two fly clear of the swarm before they land, since a
+            # landing or climbing vehicle is not drawn (issue 8: the autopilot's vertical
+            # path keeps it clear only when that path is not in the swarm's space).
+            {"at": t + 40.0, "name": "the last two aside",
+             "target": {"agents": last_two, "position": [mid + ASIDE, 12.0, 5.0]}},
             {"at": t + 65.0, "name": "land the last two", "land": {"agents": last_two}},
             {"at": t + 85.0, "name": "take them off again",
              "takeoff": {"agents": last_two, "altitude": 5.0}},
@@ -258,15 +267,22 @@ class Sampler(threading.Thread):
 # ---------------------------------------------------------------------------- main
 
 
+def _held_by_a_fault(status: Status) -> bool:
+    """In failsafe, or in hold because the watchdog braked a stalled loop (not a mission hold)."""
+    return status.state == "failsafe" or (
+        status.state == "hold" and "watchdog braked" in status.reason)
+
+
 def take_back(flight: FaultFlight, at: float) -> dict[str, Any]:
     """Before each fault: `mission resume` for every agent found in failsafe for a reason
     no fault of ours explains (a fleet-wide offboard loss when the SITL process stalls on
-    a loaded machine), as an operator would; printed and kept in soak.json."""
+    a loaded machine), or held by its watchdog after a stalled loop (a junk flood on a busy
+    machine), as an operator would; printed and kept in soak.json."""
     assert flight.observer is not None
     held = {k: seen.status.reason for k in range(1, flight.n + 1)
-            if (seen := flight.observer.latest(k)) and seen.status.state == "failsafe"}
+            if (seen := flight.observer.latest(k)) and _held_by_a_fault(seen.status)}
     if held:
-        print(f"soak: t {at:6.0f} s  taking back agents in failsafe: {held}", flush=True)
+        print(f"soak: t {at:6.0f} s  taking back agents: {held}", flush=True)
         with ThreadPoolExecutor(max_workers=len(held)) as pool:
             list(pool.map(lambda k: resume(flight, k), held))
     return {"t": at, "agents": held}

@@ -4,13 +4,13 @@
                                          [--seed 0] [--out DIR]
 
 Real processes (SITL fleet, agents, the ground station: tests/faults/flight.py) on free
-loopback ports. The mission repeats a 120 s cycle: a shared goal 25 m north, release the
-even ids (followers) while the odd ones lead back, send the last two 40 m aside, land
-them there, take them off again and switch them back into the swarm; at `--duration`
-everyone lands. (`visswarm-fly sim` of this mission: min d_min 3.9 m, no pair below 3 m,
-seeds 0-3; with the flight's limits and 50 ± 30 ms pose delays 3.64 m.) Every `--every` s
-(± 15 s, seeded) one fault from tests/faults: SIGKILL an agent (the pilot lands its
-vehicle, the agent is restarted), SIGSTOP an agent 3 s (then `mission resume`), drop one
+loopback ports. The mission repeats a 120 s cycle: a shared goal 25 m north, send the
+last two 40 m aside (before anyone is a follower), release the other even ids (followers)
+while the other odd ones lead back, land the last two where they are, take them off again
+and switch them back into the swarm; at `--duration` everyone lands. (`visswarm-fly sim`
+of this mission: min d_min 4.39 m, no pair below 3 m; with 50 ± 30 ms pose delays 4.44 m.)
+Every `--every` s (± 15 s, seeded) one fault from tests/faults: SIGKILL an agent (the pilot
+lands its vehicle, the agent is restarted), SIGSTOP an agent 3 s (then `mission resume`), drop one
 vehicle's MAVLink 2 s, partition one agent's Zenoh links 3 s, delay them 300 ms for 20 s,
 a peer with stale stamps, junk on every key. Prints: crashes (tracebacks, unexpected exit
 codes), pairs closer than 3 m, vehicles landed and disarmed at the end, the faults by kind
@@ -55,27 +55,28 @@ ASIDE = 40.0  # m east of the row's middle: where the last two land and take off
 def soak_mission(agents: int, duration: float) -> dict[str, Any]:
     """The long mission (see the module docstring) as mission-file data."""
     mid = SPACING * (agents - 1) / 2
-    evens = [k for k in range(1, agents + 1) if k % 2 == 0]
-    odds = [k for k in range(1, agents + 1) if k % 2 == 1]
     last_two = [agents - 1, agents]
+    evens = [k for k in range(1, agents + 1) if k % 2 == 0 and k not in last_two]
+    odds = [k for k in range(1, agents + 1) if k % 2 == 1 and k not in last_two]
     steps: list[dict[str, Any]] = []
     t = 5.0
     while t + CYCLE <= duration:
         steps += [
             {"at": t, "name": "shared goal north",
              "target": {"agents": "all", "position": [mid, 25.0, 5.0]}},
+            # As an operator would: the two fly clear of the swarm before they land, and
+            # before anyone is a follower (a follower follows whoever it sees), since a
+            # landing or climbing vehicle is not drawn (issue 8: the autopilot's vertical
+            # path keeps it clear only when that path is not in the swarm's space).
+            {"at": t + 20.0, "name": "the last two aside",
+             "target": {"agents": last_two, "position": [mid + ASIDE, 12.0, 5.0]}},
             {"at": t + 35.0, "name": "release the even ids", "release": {"agents": evens}},
             {"at": t + 35.0, "name": "odd ids lead back",
              "target": {"agents": odds, "position": [mid, 0.0, 5.0]}},
-            # As an operator would: the two fly clear of the swarm before they land, since a
-            # landing or climbing vehicle is not drawn (issue 8: the autopilot's vertical
-            # path keeps it clear only when that path is not in the swarm's space).
-            {"at": t + 40.0, "name": "the last two aside",
-             "target": {"agents": last_two, "position": [mid + ASIDE, 12.0, 5.0]}},
-            {"at": t + 65.0, "name": "land the last two", "land": {"agents": last_two}},
-            {"at": t + 85.0, "name": "take them off again",
+            {"at": t + 50.0, "name": "land the last two", "land": {"agents": last_two}},
+            {"at": t + 70.0, "name": "take them off again",
              "takeoff": {"agents": last_two, "altitude": 5.0}},
-            {"at": t + 100.0, "name": "swarm them on again",
+            {"at": t + 85.0, "name": "swarm them on again",
              "swarm": {"agents": last_two, "state": True}},
         ]  # fmt: skip
         t += CYCLE
@@ -86,7 +87,7 @@ def soak_mission(agents: int, duration: float) -> dict[str, Any]:
                   "start": {"positions": [[SPACING * i, 0.0, 5.0] for i in range(agents)]}},
         "controller": {"response": "planar", "s_att": 3.0, "s_vis": 10.0, "drag": 0.75,
                        "target": {"kp": 0.2, "ki": 0.0, "kd": 0.9, "max": 1.0}},
-        "sim": {"duration": duration},
+        "sim": {"duration": duration, "max_speed": 2.0, "max_accel": 2.0},  # the flight's
         "flight": {"takeoff_altitude": 5.0, "max_speed": 2.0, "max_accel": 2.0},
         "steps": steps,
     }  # fmt: skip

@@ -7,7 +7,8 @@ JSON5 config: peer mode, multicast AND gossip scouting off, so that a peer can o
 another through the endpoints given (a relay in between cannot be bypassed by a locator
 learnt by gossip). Optionally one agent's Zenoh links (both ways: its connects and the
 others' connects to it) go through a `TcpRelay`, and one vehicle's MAVLink through a
-`UdpRelay`; or (`relay_all`) every Zenoh link between the nodes passes the `TcpRelay`.
+`UdpRelay`; or (`relay_all`) every Zenoh link between the nodes passes the `TcpRelay`; or
+(`ground_relay`) only the link between the ground station and one agent does.
 
 The mission (3 agents): take off to 5 m, fly to the start row, swarm on, a shared target
 12 m north at mission time 8 s, land when there (or after 25 s). A test injects its fault
@@ -299,6 +300,7 @@ class FlightPlan:
     agents: int = 3
     zenoh_relay: int | None = None  # agent id whose Zenoh links all pass a TcpRelay
     relay_all: bool = False  # every Zenoh link between the nodes passes the TcpRelay
+    ground_relay: int | None = None  # agent id whose link with the ground station passes it
     mavlink_relay: int | None = None  # agent id whose MAVLink passes a UdpRelay
     flight: dict[str, float] = field(default_factory=dict)  # mission `flight:` overrides
     mission: dict[str, Any] | None = None  # a whole mission instead of fault_mission()
@@ -320,7 +322,7 @@ class FaultFlight:
         self.zenoh_config.write_text(json.dumps(ZENOH_CONFIG), encoding="utf-8")
         self.mav = free_port_block(SITL_LISTEN_OFFSET + self.n, *PORT_RANGE)
         self.zen = free_port_block(self.n + 1, *PORT_RANGE)
-        relayed = plan.zenoh_relay or plan.relay_all
+        relayed = plan.zenoh_relay or plan.relay_all or plan.ground_relay
         self.relay_base = free_port_block(self.n + 1, *PORT_RANGE) if relayed else None
         self.group = ProcessGroup(self.logs)
         self.children: dict[str, Child] = {}  # the current process of each part
@@ -335,8 +337,9 @@ class FaultFlight:
 
     def _endpoint(self, me: int, k: int) -> str:
         """Where node `me` (0 = ground station) connects to reach node k."""
-        relayed = self.plan.zenoh_relay
-        if self.relay_base is not None and (self.plan.relay_all or relayed in (me, k)):
+        relayed, ground = self.plan.zenoh_relay, self.plan.ground_relay
+        through = self.plan.relay_all or relayed in (me, k) or {me, k} == {0, ground}
+        if self.relay_base is not None and through:
             return f"tcp/127.0.0.1:{self.relay_base + k}"
         return f"tcp/127.0.0.1:{self.zen + k}"
 

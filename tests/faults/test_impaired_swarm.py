@@ -125,11 +125,14 @@ def _figures(result: FaultResult) -> tuple[float, float]:
 
 
 # The compensated flight's oscillation against the clean flight's, at most: regression
-# bounds, NOT issue 11's 1.5x, which this stack does not meet. Measured in five runs on this
-# machine (load 2-16): RMS speed 1.17-1.84x, d_avgmin spread 1.28-2.72x of the clean
-# flight's (whose own spread varies 0.09-0.15 m between runs); uncompensated 1.6-1.9x and
-# 2.2-3.2x worse again (docs/performance.md, "Impaired links, flown").
+# bounds, NOT issue 11's 1.5x, which this stack does not meet. Measured in six runs on this
+# machine (load 2-16): RMS speed 1.17-1.84x, d_avgmin spread 1.28-2.99x of the clean
+# flight's; uncompensated 1.6-1.9x and 2.2-3.2x worse again (docs/performance.md,
+# "Impaired links, flown"). The clean flight's own spread varies 0.07-0.15 m between runs:
+# below SPREAD_FLOOR it is the measurement's noise, so the spread is compared with at least
+# that (the compensated spreads were 0.15-0.24 m).
 RMS_RATIO, SPREAD_RATIO = 2.5, 3.5
+SPREAD_FLOOR = 0.1  # m
 
 
 @pytest.mark.fault_case(CLEAN)
@@ -145,7 +148,7 @@ def test_250_ms_and_loss_fly_safely_and_hold_within_bounds_of_clean_with_compens
     print(f"clean: rms {rms_clean:.3f} m/s spread {spread_clean:.3f} m; "
           f"impaired, compensated: rms {rms:.3f} m/s spread {spread:.3f} m")
     assert rms <= RMS_RATIO * rms_clean, (rms, rms_clean)
-    assert spread <= SPREAD_RATIO * spread_clean, (spread, spread_clean)
+    assert spread <= SPREAD_RATIO * max(spread_clean, SPREAD_FLOOR), (spread, spread_clean)
 
 
 @pytest.mark.fault_case(IMPAIRED)

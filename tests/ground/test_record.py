@@ -95,3 +95,27 @@ def test_refusals_of_our_mission_orders_in_the_simulator_s_fields() -> None:
         *({"t": 4.05, "step": 1, "name": "too early", "agent": a, "kind": "target",
            "reason": reason} for a in (1, 2)),
     ]  # fmt: skip
+
+
+def test_an_ack_that_overtakes_its_command_is_matched_when_the_command_arrives() -> None:
+    """Another process's land and an agent's answer to it race each other to the station
+    (seen on a loaded machine): the answer first, the command a moment later."""
+    record = FlightRecord()
+    answer = _status(2, "landing", Ack(7, True, "", "land"))
+    assert record.status(answer, 9.6, "mission") == []  # its command not seen yet
+    record.command(_command("land", 7, sender="cli"), False, 9.7, "mission")
+    assert record.status(answer, 10.1, "mission") == ["agent 2: land from cli accepted"]
+    assert record.status(answer, 10.6, "mission") == []
+    assert record.as_json()[0]["acks"] == {"2": {"accepted": True, "reason": ""}}
+
+
+def test_an_ack_of_a_command_never_recorded_is_given_up_after_a_while() -> None:
+    from visswarm_fly.ground.record import ACK_TRIES
+
+    record = FlightRecord()
+    orphan = _status(1, "swarm", Ack(99, True, "", "speed"))
+    for _ in range(ACK_TRIES):
+        assert record.status(orphan, 1.0, "mission") == []
+    record.command(_command("speed", 99), False, 12.0, "mission")  # far too late: not matched
+    assert record.status(orphan, 12.5, "mission") == []
+    assert record.as_json()[0]["acks"] == {}

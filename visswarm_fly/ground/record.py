@@ -29,9 +29,10 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from visswarm_fly.fadar.messages import Command, Status
+from visswarm_fly.fadar.messages import Ack, Command, Status
 
 MAX_ENTRIES = 2000  # a sender that floods the swarm must not grow the record without bound
+ACK_TRIES = 20  # statuses (~10 s at 2 Hz) an ack waits for its command to be recorded
 _FIELDS = ("altitude", "position", "direction", "on", "speed")
 
 EXIT_STATUS = {
@@ -98,6 +99,10 @@ class FlightRecord:
         self._states: dict[int, str] = {}
         self._errors: dict[int, str] = {}
         self._acked: dict[int, tuple[int, str]] = {}  # agent -> (seq, kind) already matched
+        # agent -> (seq, kind) of an ack whose command is not (yet) recorded, and how many
+        # statuses have carried it: its command may still be on its way to us (another
+        # process's command and the agent's answer to it race each other over the network).
+        self._unmatched: dict[int, tuple[tuple[int, str], int]] = {}
 
     def _add(self, entry: Entry) -> Entry | None:
         if len(self.entries) >= MAX_ENTRIES:
@@ -141,17 +146,7 @@ class FlightRecord:
         agent = status.id
         ack = status.ack
         if ack is not None and self._acked.get(agent) != (ack.seq, ack.kind):
-            self._acked[agent] = (ack.seq, ack.kind)
-            for entry in reversed(self.entries):
-                if entry.seq == ack.seq and entry.kind == ack.kind and entry.addressed(agent):
-                    if agent not in entry.acks:
-                        entry.acks[agent] = (ack.accepted, ack.reason)
-                        verdict = "accepted" if ack.accepted else "refused"
-                        lines.append(
-                            f"agent {agent}: {ack.kind} from {entry.sender} {verdict}"
-                            + (f": {ack.reason}" if ack.reason else "")
-                        )
-                    break
+            lines += self._match_ack(agent, ack)
         before = self._states.get(agent)
         self._states[agent] = status.state
         if status.state == "failsafe" and before != "failsafe":
@@ -168,6 +163,29 @@ class FlightRecord:
             lines.append(f"agent {agent} ({status.state}): {status.last_error}")
         self._errors[agent] = _shape(status.last_error)
         return lines
+
+    def _match_ack(self, agent: int, ack: Ack) -> list[str]:
+        """Put an agent's ack on its command's entry; an ack whose command has not reached
+        us is tried again with the agent's next statuses (up to ACK_TRIES of them)."""
+        key = (ack.seq, ack.kind)
+        for entry in reversed(self.entries):
+            if entry.seq == ack.seq and entry.kind == ack.kind and entry.addressed(agent):
+                self._acked[agent] = key
+                self._unmatched.pop(agent, None)
+                if agent in entry.acks:
+                    return []
+                entry.acks[agent] = (ack.accepted, ack.reason)
+                verdict = "accepted" if ack.accepted else "refused"
+                return [f"agent {agent}: {ack.kind} from {entry.sender} {verdict}"
+                        + (f": {ack.reason}" if ack.reason else "")]  # fmt: skip
+        seen, tries = self._unmatched.get(agent, (key, 0))
+        tries = tries + 1 if seen == key else 1
+        if tries >= ACK_TRIES:  # not a command we record (or never seen): stop looking
+            self._acked[agent] = key
+            self._unmatched.pop(agent, None)
+        else:
+            self._unmatched[agent] = (key, tries)
+        return []
 
     # ------------------------------------------------------------------ verdicts
 

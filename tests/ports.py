@@ -1,7 +1,9 @@
 """Free TCP/UDP port blocks on loopback for tests and benches (randomised, checked free).
 
 Each test package uses its own range so that concurrent runs never collide:
-sitl 21000-28999, agent 31000-38999, fadar/ground 41000-48999, security 51000-54999.
+faults 10000-17999, sitl 21000-28999, agent 31000-38999, fadar/ground 41000-48999, security
+51000-54999 (faults and sitl lie below Linux's ephemeral ports, 32768-60999; the others do not
+yet, and an outgoing connection can take one of their ports between the check and the bind).
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """A fault flight: N SITL vehicles, N agents and the ground station as real processes.
 
-Everything on loopback on free ports (range 51000-58999, so that the other test packages'
+Everything on loopback on free ports (range 10000-17999, so that the other test packages'
 ranges never collide). Processes are `visswarm_fly.demo.processes.ProcessGroup` children
 (own process group, output in `<root>/logs/<name>.log`). Every Zenoh node gets the same
 JSON5 config: peer mode, multicast AND gossip scouting off, so that a peer can only reach
@@ -46,7 +46,8 @@ from visswarm_fly.fadar.session import ZenohSettings, open_session
 from visswarm_fly.mission.loader import load_mission
 from visswarm_fly.mission.schema import Origin
 
-PORT_RANGE = (51000, 58999)
+PORT_RANGE = (10000, 17999)  # below Linux's ephemeral ports (32768-60999): an outgoing
+# connection's local port once took an agent's listen port between the check and the bind
 SWARM = "faults"
 SPACING = 6.0  # m, the SITL fleet's homes along east
 ZENOH_CONFIG = {

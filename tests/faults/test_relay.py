@@ -10,7 +10,7 @@ import pytest
 from tests.faults.relay import TcpRelay, UdpRelay
 from tests.ports import free_port_block
 
-RANGE = (51000, 58999)
+RANGE = (10000, 17999)  # as tests/faults/flight.py
 
 
 def _echo_server(port: int) -> socket.socket:

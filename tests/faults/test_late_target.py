@@ -12,7 +12,6 @@ slow answers are waited for, not retried.
 
 from __future__ import annotations
 
-import time
 from typing import Any
 
 import pytest
@@ -56,7 +55,7 @@ def _delay_ground_link(flight: FaultFlight, swarm_on: float) -> dict[str, Any]:
         delays[k] = max((s.command_delay for s in seen if s.command_delay is not None),
                         default=float("nan"))  # fmt: skip
         late[k] = max((s.late_commands or 0 for s in seen), default=0)
-    return {"applied": applied, "command_delay": delays, "late": late, "t": time.monotonic()}
+    return {"applied": applied, "command_delay": delays, "late": late}
 
 
 NAME = "late-target-2s"

@@ -38,7 +38,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # for tests.ports
 
 from pose_probe import PoseProbe  # bench/ itself: the script's directory
 
-from tests.ports import free_port_block
+from tests.ports import AGENT, free_port_block
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.codec import PLAIN, Codec, SignedCodec
 from visswarm_fly.fadar.messages import Command, MessageError, Status, decode_status, encode_command
@@ -51,7 +51,7 @@ CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
 
 
 def free_block(size: int) -> int:
-    return free_port_block(size, 31000, 38999)
+    return free_port_block(size, *AGENT)
 
 
 def tcp_bytes(pids: list[int]) -> dict[int, tuple[int, int]]:

@@ -1,15 +1,23 @@
 """Free TCP/UDP port blocks on loopback for tests and benches (randomised, checked free).
 
-Each test package uses its own range so that concurrent runs never collide:
-faults 10000-17999, sitl 21000-28999, agent 31000-38999, fadar/ground 41000-48999, security
-51000-54999 (faults and sitl lie below Linux's ephemeral ports, 32768-60999; the others do not
-yet, and an outgoing connection can take one of their ports between the check and the bind).
+Each test package uses its own range so that concurrent runs (the two lanes of `make test`)
+never collide, and every range lies below Linux's ephemeral ports (32768-60999): there, an
+outgoing connection's local port could take a test's port between the check and the bind
+(the loaded suite's run 3 lost a flight so).
 """
 
 from __future__ import annotations
 
 import random
 import socket
+
+SECURITY = (2000, 4999)
+DASHBOARD = (5000, 5999)
+DEFAULT = (6000, 9999)  # fadar, ground
+FAULTS = (10000, 17999)
+PARITY = (18000, 20999)
+SITL = (21000, 28999)
+AGENT = (29000, 32699)
 
 
 def _free(port: int) -> bool:
@@ -22,7 +30,7 @@ def _free(port: int) -> bool:
     return True
 
 
-def free_port_block(count: int, low: int = 41000, high: int = 48999) -> int:
+def free_port_block(count: int, low: int = DEFAULT[0], high: int = DEFAULT[1]) -> int:
     """A base port B with B..B+count-1 all free right now (TCP and UDP) on loopback."""
     rng = random.Random()
     for _ in range(200):

@@ -1,6 +1,6 @@
 """Real parts for the agent's integration tests: SITL fleet, agent processes, a test ground link.
 
-Ports: MAVLink and Zenoh base ports picked at random in 31000-38999 and checked free, so
+Ports: MAVLink and Zenoh base ports picked at random in 29000-32699 and checked free, so
 concurrent test runs of other helpers (other ranges) and of ourselves do not collide.
 
 Security: with `keys` (a key directory, e.g. the session's `swarm_keys` fixture) the
@@ -23,7 +23,7 @@ from typing import Any
 
 import yaml
 
-from tests.ports import free_port_block
+from tests.ports import AGENT, free_port_block
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.codec import PLAIN, Codec, SignedCodec
 from visswarm_fly.fadar.messages import (
@@ -36,7 +36,7 @@ from visswarm_fly.fadar.messages import (
 from visswarm_fly.fadar.session import ZenohSettings, open_session
 
 SWARM = "agenttest"
-PORT_RANGE = (31000, 38999)
+PORT_RANGE = AGENT
 
 
 def free_block(size: int) -> int:

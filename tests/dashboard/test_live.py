@@ -22,7 +22,7 @@ from typing import Any
 import pytest
 
 from tests.faults.flight import FaultFlight, FlightPlan, fault_mission
-from tests.ports import free_port_block
+from tests.ports import DASHBOARD, free_port_block
 from tests.view.conftest import DOC_IMAGES
 from visswarm_fly.view.replay import load_replay
 
@@ -83,7 +83,7 @@ def _mission() -> dict[str, Any]:
 
 
 def test_the_dashboard_of_a_real_flight(tmp_path: Path, browser: Any) -> None:
-    port = free_port_block(1, 59000, 59900)
+    port = free_port_block(1, *DASHBOARD)
     plan = FlightPlan("dashboard", mission=_mission())
     flight = DashboardFlight(tmp_path / "flight", plan, port)
     try:

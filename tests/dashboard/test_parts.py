@@ -66,10 +66,10 @@ def test_a_bad_dashboard_address_exits_2() -> None:
 def test_a_dashboard_port_in_use_exits_2_before_anything_flies(tmp_path: Path) -> None:
     import socket
 
-    from tests.ports import free_port_block
+    from tests.ports import DASHBOARD, free_port_block
 
     root = Path(__file__).resolve().parents[2]
-    port = free_port_block(1, 59000, 59900)
+    port = free_port_block(1, *DASHBOARD)
     with socket.socket() as taken:
         taken.bind(("127.0.0.1", port))
         taken.listen()

@@ -36,7 +36,7 @@ import numpy as np
 import yaml
 
 from tests.faults.relay import TcpRelay, UdpRelay
-from tests.ports import free_port_block
+from tests.ports import FAULTS, free_port_block
 from visswarm_fly.demo.orchestra import SITL_LISTEN_OFFSET
 from visswarm_fly.demo.processes import Child, ProcessGroup
 from visswarm_fly.fadar import keys
@@ -46,8 +46,7 @@ from visswarm_fly.fadar.session import ZenohSettings, open_session
 from visswarm_fly.mission.loader import load_mission
 from visswarm_fly.mission.schema import Origin
 
-PORT_RANGE = (10000, 17999)  # below Linux's ephemeral ports (32768-60999): an outgoing
-# connection's local port once took an agent's listen port between the check and the bind
+PORT_RANGE = FAULTS
 SWARM = "faults"
 SPACING = 6.0  # m, the SITL fleet's homes along east
 ZENOH_CONFIG = {

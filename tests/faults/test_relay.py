@@ -8,9 +8,9 @@ import time
 import pytest
 
 from tests.faults.relay import TcpRelay, UdpRelay
-from tests.ports import free_port_block
+from tests.ports import FAULTS, free_port_block
 
-RANGE = (10000, 17999)  # as tests/faults/flight.py
+RANGE = FAULTS
 
 
 def _echo_server(port: int) -> socket.socket:

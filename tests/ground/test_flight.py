@@ -1,5 +1,5 @@
 """Whole-system flights: SITL stub, onboard agents and ground station as separate processes,
-real MAVSDK, real Zenoh on loopback (ports randomised in 41000-48999)."""
+real MAVSDK, real Zenoh on loopback (ports randomised in 6000-9999)."""
 
 from __future__ import annotations
 

@@ -15,13 +15,13 @@ from typing import Any
 
 import yaml
 
-from tests.ports import free_port_block
+from tests.ports import PARITY, free_port_block
 from visswarm_fly.demo.orchestra import SITL_LISTEN_OFFSET, _zenoh_args
 from visswarm_fly.demo.processes import Child, ProcessGroup
 from visswarm_fly.mission.loader import load_mission
 from visswarm_fly.sim.runner import Simulation
 
-PORT_RANGE = (56000, 60999)
+PORT_RANGE = PARITY
 # The SITL stub's fleet for the parity flights (`sitl --fleet`): its default vehicle (a
 # 0.1 s first-order thrust lag, no wind; its ground holds with friction), and PX4's
 # offboard-loss timeout raised from 1 s to 5 s: on a loaded 2-core machine a stub starved

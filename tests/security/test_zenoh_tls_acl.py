@@ -17,7 +17,7 @@ from typing import Any
 
 import pytest
 
-from tests.ports import free_port_block
+from tests.ports import SECURITY, free_port_block
 from visswarm_fly.cli import main
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.session import ZenohSettings, loopback_settings, open_session
@@ -32,7 +32,7 @@ pytestmark = [pytest.mark.integration, pytest.mark.timeout(240)]
 SWARM = "sec"
 AGENTS = 3
 JOIN = 60.0  # s: generous, the machine is busy
-LOW, HIGH = 51000, 54999  # this package's port range (tests/ports.py)
+LOW, HIGH = SECURITY  # this package's port range
 
 
 def wait_for(

@@ -10,13 +10,13 @@ os.environ.setdefault("MAVLINK20", "1")  # before mavutil: speak MAVLink 2 like 
 
 from pymavlink import mavutil
 
-from tests.ports import free_port_block
+from tests.ports import SITL, free_port_block
 
 
 def free_base_port(count: int) -> int:
     """A base port in 21000-28999 whose agent ports (base+i) and vehicle ports (base+40+i)
     are all free right now; random, so concurrent test runs do not collide."""
-    return free_port_block(40 + count, 21000, 28999)
+    return free_port_block(40 + count, *SITL)
 
 
 class MavClient:

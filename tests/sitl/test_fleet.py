@@ -3,8 +3,10 @@ and port conflicts. Each test runs its own small fleet."""
 
 from __future__ import annotations
 
+import threading
 import time
 from pathlib import Path
+from typing import Any
 
 import pytest
 from pymavlink import mavutil
@@ -86,3 +88,30 @@ def test_a_failing_vehicle_does_not_stop_the_others() -> None:
         finally:
             client.close()
         assert broken.state.stats["tick_error"] > 10
+
+
+def test_the_gnss_time_follows_the_wall_clock_across_a_pause() -> None:
+    """A virtual machine paused for 28 s: its monotonic clock stops, its wall clock does
+    not. The stub's GNSS time (SYSTEM_TIME) follows the wall clock, as a receiver's follows
+    the world's: otherwise the agents' clocks (the autopilot's) fall behind the ground
+    station's and it drops every pose as stale. The pause is a step of the injected wall
+    clock; nothing is timed by it."""
+    base = free_base_port(1)
+    fleet = Fleet(count=1, base_port=base)
+    fleet.bind()
+    shift = [0.0]
+    thread = threading.Thread(target=fleet.run, kwargs={"wall": lambda: time.time() + shift[0]})
+    client = MavClient(f"udpin:127.0.0.1:{base}")
+    try:
+        thread.start()
+
+        def on_wall(msg: Any) -> bool:
+            return abs(msg.time_unix_usec / 1e6 - (time.time() + shift[0])) < 1.0
+
+        assert client.wait("SYSTEM_TIME", 10.0, on_wall) is not None
+        shift[0] = 28.0
+        assert client.wait("SYSTEM_TIME", 10.0, on_wall) is not None
+    finally:
+        client.close()
+        fleet.stop()
+        thread.join(10.0)

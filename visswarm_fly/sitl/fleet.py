@@ -37,6 +37,7 @@ DEFAULT_BASE_PORT = 14540
 LISTEN_OFFSET = 40  # vehicle i listens on base + 40 + i (PX4: 14580 + i)
 MAX_VEHICLES = LISTEN_OFFSET  # vehicle 41 would send into vehicle 1's listening port
 MAX_CATCH_UP_S = 1.0  # further behind than this: drop the lost time instead of catching up
+WALL_SLACK_S = 0.05  # s: the GNSS time follows the wall clock when further from it than this
 MAX_TICKS_PER_READ = 5  # physics ticks a catch-up runs before it reads the sockets again
 MAX_READS_PER_PASS = 16  # rounds of reading in one pass (64 datagrams a socket each)
 
@@ -172,14 +173,17 @@ class Fleet:
             raise
 
     # -- the scheduler -------------------------------------------------------------
-    def run(self, clock: Clock = time.monotonic) -> None:
+    def run(self, clock: Clock = time.monotonic, wall: Clock = time.time) -> None:
         """The loop: `serve` at the physics rate, waiting on every socket in between.
         Runs until stop(); start() runs it on a thread, the CLI on its main thread.
-        `clock` (s, monotonic) is the scheduler's only source of time."""
+        `clock` (s, monotonic) is the scheduler's only source of time; `wall` (unix s) is
+        the vehicles' GNSS time (`_follow_wall`)."""
         selector = self._selector()
         self._next_tick = clock()
         while not self._stop.is_set():
-            next_tick = self.serve(clock())
+            now = clock()
+            self._follow_wall(now, wall())
+            next_tick = self.serve(now)
             wait = next_tick - clock()
             if wait > 0:
                 selector.select(timeout=wait)  # wakes on data; the next serve reads it
@@ -222,6 +226,16 @@ class Fleet:
             self.ticks += steps
             self.late_ticks += steps - 1
         return self._next_tick
+
+    def _follow_wall(self, now: float, unix: float) -> None:
+        """Keep every vehicle's GNSS time on the host's wall clock, as a real receiver's is
+        on the world's: a virtual machine's monotonic clock stops while the machine is
+        paused and its wall clock does not (a 28 s pause once put the stub's GNSS time, and
+        so the agents' clocks, 28 s behind the ground station's, which then dropped every
+        pose as stale). Within WALL_SLACK_S the time is left alone (no jitter from here)."""
+        for vehicle in self.vehicles:
+            if abs(vehicle.unix_seconds(now) - unix) > WALL_SLACK_S:
+                vehicle.set_unix_at(now, unix)
 
     def _selector(self) -> selectors.BaseSelector:
         if self._sockets is None:

@@ -109,7 +109,13 @@ class Vehicle:
         return now - self.boot_time
 
     def unix_seconds(self, now: float) -> float:
+        """The GNSS unix time (s) at `now` (s, the fleet's monotonic clock)."""
         return self.boot_unix + (now - self.boot_time)
+
+    def set_unix_at(self, now: float, unix: float) -> None:
+        """The GNSS time is `unix` (s) at `now` (s, monotonic) from here on: the fleet's
+        real-time loop keeps it on the host's wall clock (`Fleet.run`)."""
+        self.boot_unix = unix - (now - self.boot_time)
 
     def tick(self, now: float) -> None:
         """One physics step ending at `now`, then every telemetry stream that is due."""

@@ -1,7 +1,7 @@
 """Real flights for the parity tests: per flight a SITL stub fleet, one onboard agent per
 vehicle and the ground station (`mission run`), all separate processes, real MAVSDK and
 real Zenoh on loopback (`--insecure`: security is not the subject here); a few flights
-side by side (`fly_all`), each on its own ports (randomised in 56000-60999, checked free,
+side by side (`fly_all`), each on its own ports (randomised in 18000-20999, checked free,
 never shared) and swarm name; and the same mission simulated (in-process).
 """
 
@@ -133,6 +133,29 @@ def machine_failure(summary: dict[str, Any] | None) -> str:
     return ""
 
 
+PAUSE_S = 0.5  # s: the wall clock ran this far ahead of the monotonic clock at once
+
+
+def machine_paused(out: Path) -> str:
+    """Why a flight's figures are not the software's: the whole machine was paused (a
+    virtual machine's monotonic clock stops while it is, its wall clock does not: seen as a
+    step in `t - mono` between two lines of an agent's log; a 1.2 s pause in the middle of a
+    flight, every process frozen and the stub's physics then skipping ahead, is not a
+    drone's flight). "" = no pause seen."""
+    for path in sorted(out.glob("logs/agent-*/*.jsonl")):
+        previous = None
+        for line in path.read_text(errors="replace").splitlines():
+            try:
+                entry = json.loads(line)
+                offset = float(entry["t"]) - float(entry["mono"])
+            except (ValueError, KeyError, TypeError):
+                continue
+            if previous is not None and offset - previous > PAUSE_S:
+                return f"the machine was paused {offset - previous:.1f} s ({path.name})"
+            previous = offset
+    return ""
+
+
 def fly_all(
     missions: dict[str, dict[str, Any]],
     root: Path,
@@ -142,9 +165,9 @@ def fly_all(
 ) -> dict[str, Flight]:
     """Fly every mission, `parallel` at a time (each on its own ports), until every ground
     station has left; a flight still running after `timeout` s is stopped (the station
-    first: it lands everyone). A flight that the machine failed (`machine_failure`) flies
-    again, up to `retries` times, in a fresh directory. Every process is stopped on the
-    way out."""
+    first: it lands everyone). A flight that the machine failed (`machine_failure`) or paused
+    (`machine_paused`) flies again, up to `retries` times, in a fresh directory. Every
+    process is stopped on the way out."""
     taken: list[range] = []
     waiting = [(name, data, 0) for name, data in missions.items()]
     flights: dict[str, Flight] = {}
@@ -155,7 +178,7 @@ def fly_all(
             for name, flight in list(flights.items()):
                 if flight.running or flight.ground is None or attempts[name] >= retries:
                     continue
-                why = machine_failure(flight.summary_or_none())
+                why = machine_failure(flight.summary_or_none()) or machine_paused(flight.out)
                 if why:
                     print(f"parity flight {name}: the machine failed it ({why}): again")
                     flight.group.stop_all()

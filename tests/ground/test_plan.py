@@ -110,3 +110,16 @@ def test_interrupt_reactions() -> None:
     assert react(can_ask=False, first=True) == "land"  # SIGTERM / no terminal
     assert react(can_ask=False, first=False, leaving=True) == "leave now"
     assert react(can_ask=True, first=True, leaving=True) == "leave now"
+
+
+def test_the_metrics_are_of_one_instant() -> None:
+    """Agent 1's latest pose is 0.3 s old, moving east at 2 m/s; agent 2's is fresh, 5 m
+    east of where 1 was: at this instant they are 4.4 m apart, not 5. A pose older than
+    the horizon (by its stamp) is taken where it was shared."""
+    wall = 1000.0
+    one = Neighbour(1, 7, (0.0, 0.0, 10.0), (2.0, 0.0, 0.0), wall - 0.3, 50.0, 3)
+    two = Neighbour(2, 9, (5.0, 0.0, 10.0), (0.0, 0.0, 0.0), wall, 50.1, 3)
+    now = plan.at_one_instant([one, two], wall)
+    assert np.allclose(now, [[0.6, 0.0, 10.0], [5.0, 0.0, 10.0]])
+    old = Neighbour(1, 7, (0.0, 0.0, 10.0), (2.0, 0.0, 0.0), wall - 2.0, 50.0, 3)
+    assert np.allclose(plan.at_one_instant([old], wall), [[0.0, 0.0, 10.0]])

@@ -106,3 +106,23 @@ def swarm_state(
     positions = np.array([p.position for p in poses], dtype=float)
     velocities = np.array([p.velocity for p in poses], dtype=float)
     return metrics.centre_of_mass(positions), float(metrics.swarm_speed(velocities))
+
+
+METRICS_HORIZON = 1.0  # s: a pose older than this (by its stamp) is taken where it was shared
+
+
+def at_one_instant(
+    poses: Sequence[Neighbour], wall: float, horizon: float = METRICS_HORIZON
+) -> np.ndarray:
+    """Where the agents of `poses` are at `wall` (unix s, this host's clock): each pose (ENU
+    m) moved by its velocity (m/s) over its age, from its stamp (the sender's synchronised
+    clock) to `wall`, up to `horizon` s (`fadar.compensation`, as an agent draws its
+    neighbours). The station's metrics are of one instant, as the simulator's: on a loaded
+    machine two agents' latest poses can be tenths of a second apart in age, and their
+    distance then off by speed × that. (M, 3) float."""
+    from visswarm_fly.fadar.compensation import compensate
+
+    positions = [p.position for p in poses]
+    velocities = [p.velocity for p in poses]
+    return compensate(positions, velocities, [p.stamp for p in poses], wall, horizon).positions
+

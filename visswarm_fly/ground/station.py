@@ -180,11 +180,12 @@ class MissionStation:
             self.writer.add_trajectory(t, [pose.id], [pose.position], [pose.velocity])
 
     def _sample_metrics(self) -> None:
+        """One metrics row of the swarm at one instant (`plan.at_one_instant`)."""
         poses = self.view.drawn_poses()
         if self.writer is not None and poses:
             self.writer.add_metrics(
                 self.mission_time(),
-                [p.position for p in poses],
+                plan.at_one_instant(poses, time.time()),
                 [p.velocity for p in poses],
                 ids=[p.id for p in poses],
             )

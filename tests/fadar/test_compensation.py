@@ -108,6 +108,18 @@ def test_a_pose_beyond_the_horizon_is_left_out() -> None:
     assert off.ids == (2, 3) and off.beyond == ()
 
 
+def test_a_silent_peer_is_drawn_where_it_was_last_heard_whatever_its_age() -> None:
+    """Agent 3 fell silent 5 s ago while flying east at 1 m/s (its autopilot holds it): drawn
+    after the heard ones where its last pose put it, not moved, not counted in the ages."""
+    table = NeighbourTable(ORIGIN, MISSION.agent_ids, own_id=1, silent_hold=60.0)
+    table.offer(_pose(3, 1, (0.0, 4.0, 10.0), (0.0, 1.0, 0.0), WALL - 5.0), 45.0, WALL - 5.0)
+    table.offer(_pose(2, 1, (4.0, 0.0, 10.0), (0.0, 0.0, 0.0), WALL - 0.1), 50.0, WALL)
+    drawn = draw_neighbours(table.drawn(50.0), WALL, 0.5, silent=table.silent(50.0))
+    assert drawn.ids == (2, 3) and drawn.silent == (3,) and drawn.beyond == ()
+    np.testing.assert_allclose(drawn.positions, [[4.0, 0.0, 10.0], [0.0, 4.0, 10.0]], atol=1e-6)
+    assert drawn.ages.shape == (1,)
+
+
 @pytest.mark.parametrize("horizon", [0.1, 0.5, 2.0])
 def test_a_fresh_pose_is_drawn_where_shared(horizon: float) -> None:
     c = compensate([[1.0, 1.0, 1.0]], [[3.0, 3.0, 3.0]], [100.0], now=100.0, horizon=horizon)

@@ -74,6 +74,38 @@ def test_peer_timeout_forgets_and_restart_is_accepted() -> None:
     assert t.offer_payload(key(3), encode_pose(pose_at(3, 0, (0.0, 0.0, 10.0))), 11.0, WALL)
 
 
+def test_a_peer_fallen_silent_while_drawn_is_drawn_where_it_was_last_heard() -> None:
+    """Its agent killed or frozen, its vehicle held in the air by the autopilot (issue 8's
+    soak: a peer flew to 1.17 m of such a vehicle, which it had forgotten): no longer heard
+    (not in `current`, the status's neighbours), still drawn, not moved, until silent_hold s
+    after its last pose; a peer last heard landing is not kept; a new pose ends it."""
+    t = table(peer_timeout=0.5, silent_hold=30.0)
+    t.offer_payload(key(3), encode_pose(pose_at(3, 40, (4.0, 0.0, 10.0))), 10.0, WALL)
+    t.offer_payload(key(4), encode_pose(pose_at(4, 7, (9.0, 0.0, 10.0), state="landing")),
+                    10.0, WALL)  # fmt: skip
+    assert t.current(10.6) == [] and t.ages(10.6) == {}
+    assert [n.id for n in t.silent(10.6)] == [3]
+    ids, positions = t.positions(10.6)
+    assert ids == (3,) and np.allclose(positions, [[4.0, 0.0, 10.0]], atol=1e-3)
+    assert [n.id for n in t.silent(39.9)] == [3] and t.silent(40.1) == []
+    # Heard again (a restarted agent, its sequence from 0): drawn from its poses again.
+    t.offer_payload(key(3), encode_pose(pose_at(3, 41, (4.0, 0.0, 10.0))), 20.0, WALL)
+    t.current(20.6)
+    assert t.offer_payload(key(3), encode_pose(pose_at(3, 0, (5.0, 0.0, 10.0))), 21.0, WALL)
+    assert t.silent(21.1) == [] and [n.id for n in t.drawn(21.1)] == [3]
+    # Its liveliness token gone (killed): silent at once; a new mission forgets it all.
+    t.liveliness(3, False)
+    assert t.current(21.2) == [] and [n.id for n in t.silent(21.2)] == [3]
+    t.set_known_ids([1, 2])
+    assert t.silent(21.3) == []
+
+
+def test_without_silent_hold_a_silent_peer_is_gone() -> None:
+    t = table(peer_timeout=0.5)  # the ground station's table: silent_hold 0
+    t.offer_payload(key(3), encode_pose(pose_at(3, 40, (4.0, 0.0, 10.0))), 10.0, WALL)
+    assert t.silent(10.6) == [] and t.positions(10.6)[0] == ()
+
+
 def test_liveliness_gone_forgets_at_once() -> None:
     t = table()
     t.liveliness(4, True)

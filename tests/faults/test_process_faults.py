@@ -7,6 +7,7 @@ exit codes, no pair closer than 3 m, every vehicle landed and disarmed at the en
 
 from __future__ import annotations
 
+import json
 import signal
 import time
 from typing import Any
@@ -18,6 +19,17 @@ from tests.faults.flight import FaultFlight, FlightPlan, pilot_lands, vehicle_st
 from tests.faults.runner import FaultCase, FlightPool
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow, pytest.mark.timeout(900)]
+
+
+def _silent_peers(flight: FaultFlight, k: int) -> list[list[int]]:
+    """Agent k's `silent_peers` log events: the ids it drew where they were last heard."""
+    events = []
+    for path in sorted((flight.logs / f"agent-{k}").glob("*.jsonl")):
+        for line in path.read_text(errors="replace").splitlines():
+            entry = json.loads(line)
+            if entry.get("event") == "silent_peers":
+                events.append(list(entry["ids"]))
+    return events
 
 
 def _kill_agent(flight: FaultFlight, swarm_on: float) -> dict[str, Any]:
@@ -34,6 +46,7 @@ def _kill_agent(flight: FaultFlight, swarm_on: float) -> dict[str, Any]:
     }  # fmt: skip
     time.sleep(max(0.0, killed + 4.0 - time.monotonic()))
     held = vehicle_state(flight.mav, 2)  # 4 s later: the autopilot's offboard-loss hold
+    silent = {k: _silent_peers(flight, k) for k in (1, 2)}
     pilot_lands(flight.mav, 2)
     end = time.monotonic() + 40.0
     while not ((s := vehicle_state(flight.mav, 2, 2.0)) and s.landed and not s.armed):
@@ -42,18 +55,21 @@ def _kill_agent(flight: FaultFlight, swarm_on: float) -> dict[str, Any]:
     flight.start_agent(3)  # the operator's way back: the vehicle is on the ground
     back = flight.observer.wait_for(3, lambda s: s.state == "idle" and not s.in_air, 60.0,
                                     "agent 3 back, idle", since=time.monotonic())
-    return {"forgotten": forgotten, "before": before, "held": held, "back": back.status}
+    return {"forgotten": forgotten, "before": before, "held": held, "back": back.status,
+            "silent": silent}
 
 
 KILL_AGENT = FaultCase(FlightPlan("sigkill-agent"), _kill_agent)
 
 
 @pytest.mark.fault_case(KILL_AGENT)
-def test_sigkill_agent_autopilot_holds_peers_forget_it(fault_flights: FlightPool) -> None:
+def test_sigkill_agent_autopilot_holds_peers_draw_it(fault_flights: FlightPool) -> None:
     result = fault_flights.result(KILL_AGENT)
     seen = result.seen
     # The others forget it at once (liveliness) or within peer_timeout 0.5 s (+ status 2 Hz).
     assert all(t < 3.0 for t in seen["forgotten"].values()), seen["forgotten"]
+    # ... and still draw it where it was last heard (flight.silent_peer_hold 60 s).
+    assert all([3] in events for events in seen["silent"].values()), seen["silent"]
     # The autopilot held the vehicle in the air where it was (offboard loss -> hold).
     before, held = seen["before"], seen["held"]
     assert before is not None and held is not None

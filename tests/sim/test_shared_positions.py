@@ -124,3 +124,18 @@ def test_the_ideal_settings_leave_the_simulator_as_it_was(tmp_path: Path) -> Non
     data = yaml.safe_load(MISSION.read_text())
     data["observation"]["fadar"] = {"rate": 10.0, "delay": 0.0, "compensate": False, "horizon": 0.1}
     assert Simulation(parse_mission(data, str(MISSION)), tmp_path / "a").shared is None
+
+
+def test_a_silent_peer_is_drawn_where_it_was_last_heard_for_the_silent_hold() -> None:
+    """As the neighbour table keeps a peer fallen silent (flight.silent_peer_hold): nothing
+    arrives (loss 0.99), so after peer_timeout each agent is drawn where its newest pose put
+    it, not moved, and after silent_hold not at all."""
+    shared = SharedPositions(FadarConfig(loss=0.99, compensate=True), np.zeros((2, 3)),
+                             np.zeros((2, 3)), CONTROL_HZ, 0.5, 1, silent_hold=2.0)  # fmt: skip
+    shared.next_publication[:] = 0.0
+    fly(shared, 1.0)
+    assert shared.time - shared.received[0] > 0.5  # seeded: nothing arrived for 0.5 s
+    assert shared.kept.tolist() == [True, True]
+    np.testing.assert_allclose(shared.positions[0], shared.p[0])  # as heard, not moved
+    fly(shared, 3.0)
+    assert not shared.kept.any()

@@ -228,9 +228,9 @@ class Agent:
         vehicle.on_unix_time = clock.on_autopilot_time  # SYSTEM_TIME from the first message
         # Pose exchange and liveliness token first: a second agent with our id started
         # while we wait for the vehicle must already see us.
-        table = NeighbourTable(
-            mission.origin, mission.agent_ids, o.agent_id, peer_timeout=flight.peer_timeout
-        )
+        table = NeighbourTable(mission.origin, mission.agent_ids, o.agent_id,
+                               peer_timeout=flight.peer_timeout,
+                               silent_hold=flight.silent_peer_hold)  # fmt: skip
         exchange = FadarExchange(session, o.swarm, o.agent_id, table, loop, wall=clock.now,
                                  codec=o.codec)  # poses checked on the swarm's clock
         exchange.start()

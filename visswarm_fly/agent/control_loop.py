@@ -92,6 +92,7 @@ class ControlLoop:
         self.neighbour_ages: deque[float] = deque(maxlen=200_000)
         self.neighbour_receive_ages: deque[float] = deque(maxlen=200_000)
         self.beyond_horizon = BeyondHorizon()
+        self.silent_peers: tuple[int, ...] = ()  # drawn where last heard (the log says when)
 
     @property
     def flight(self) -> FlightConfig:
@@ -177,10 +178,18 @@ class ControlLoop:
 
         Age of each pose, from the sender's stamp (the instant its autopilot's position
         reached it) to now on the synchronised clock: the whole pipeline. A pose older than
-        the horizon is left out and counted once, as `pose.beyond_horizon`."""
+        the horizon is left out and counted once, as `pose.beyond_horizon`. Peers fallen
+        silent while drawn are drawn where they were last heard (`NeighbourTable.silent`);
+        the log says when that set changes (`silent_peers`)."""
         peers = self.table.drawn(now)  # drawn peers only
+        silent = self.table.silent(now)
         fadar = self.mission.fadar
-        drawn = draw_neighbours(peers, self.clock.now(), fadar.horizon, fadar.compensate)
+        drawn = draw_neighbours(peers, self.clock.now(), fadar.horizon, fadar.compensate,
+                                silent)  # fmt: skip
+        if drawn.silent != self.silent_peers:
+            self.silent_peers = drawn.silent
+            self.log.event("silent_peers", ids=list(drawn.silent),
+                           positions=[[round(c, 2) for c in n.position] for n in silent])
         for n in peers:
             if n.id in drawn.beyond and self.beyond_horizon.seen(n.id, n.seq):
                 self.table.dropped["beyond_horizon"] += 1
@@ -221,6 +230,7 @@ class ControlLoop:
         self.runner.takeoff_altitude = mission.flight.takeoff_altitude
         self.table.set_known_ids(mission.agent_ids)
         self.table.peer_timeout = mission.flight.peer_timeout
+        self.table.silent_hold = mission.flight.silent_peer_hold
 
     # ------------------------------------------------------------------ vehicle events
 

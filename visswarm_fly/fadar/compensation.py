@@ -63,19 +63,27 @@ def compensate(
 @dataclass(frozen=True)
 class DrawnNeighbours:
     """What the controller draws this tick: `ids`, `positions` (K, 3) ENU m (compensated),
-    `ages` (K,) s of their poses; `beyond` the ids left out for being older than the horizon."""
+    `ages` (K,) s of their poses; `beyond` the ids left out for being older than the horizon;
+    `silent` the ids drawn where they were last heard (`NeighbourTable.silent`, after the
+    heard ones in `ids`; their poses' ages are not in `ages`)."""
 
     ids: tuple[int, ...]
     positions: FloatArray
     ages: FloatArray
     beyond: tuple[int, ...]
+    silent: tuple[int, ...] = ()
 
 
 def draw_neighbours(
-    neighbours: Sequence[Neighbour], now: float, horizon: float, on: bool = True
+    neighbours: Sequence[Neighbour],
+    now: float,
+    horizon: float,
+    on: bool = True,
+    silent: Sequence[Neighbour] = (),
 ) -> DrawnNeighbours:
     """The table's drawn peers (`NeighbourTable.drawn`) as the controller sees them at `now`
-    (synchronised unix s)."""
+    (synchronised unix s), then the `silent` ones (`NeighbourTable.silent`) as they were
+    last heard: not moved, whatever their age (their autopilots hold them there)."""
     c = compensate(
         [n.position for n in neighbours],
         [n.velocity for n in neighbours],
@@ -85,11 +93,13 @@ def draw_neighbours(
         on,
     )
     ids = [n.id for n in neighbours]
+    still = np.array([n.position for n in silent], dtype=np.float64).reshape(len(silent), 3)
     return DrawnNeighbours(
-        ids=tuple(i for i, k in zip(ids, c.kept, strict=True) if k),
-        positions=c.positions[c.kept],
+        ids=tuple(i for i, k in zip(ids, c.kept, strict=True) if k) + tuple(n.id for n in silent),
+        positions=np.concatenate([c.positions[c.kept], still]),
         ages=c.ages[c.kept],
         beyond=tuple(i for i, k in zip(ids, c.kept, strict=True) if not k),
+        silent=tuple(n.id for n in silent),
     )
 
 

@@ -12,7 +12,11 @@ Everything else is dropped and counted in `dropped[reason]`; it never reaches `c
 
 A peer is forgotten when its last pose was received more than `peer_timeout` ago or when
 its liveliness token goes away; forgetting also clears its last sequence number, so a
-restarted agent (whose sequence starts again at 0) is accepted again. In secure mode each
+restarted agent (whose sequence starts again at 0) is accepted again. A peer that falls
+silent so while drawn (its agent killed, frozen or cut off, its vehicle still in the air:
+the autopilot's offboard-loss failsafe holds it where it was) is still drawn where it was
+last heard, not moving, until `silent_hold` s after its last pose or until it is heard
+again (`silent`; 0 turns this off): a camera would still see it there. In secure mode each
 pose also carries its `origin` (the signer and boot of its envelope, fadar/codec.py): a
 pose from a new boot of the agent starts its sequence afresh at once.
 """
@@ -64,15 +68,18 @@ class NeighbourTable:
         own_id: int | None = None,
         peer_timeout: float = 0.5,
         max_stamp_age: float | None = 5.0,
+        silent_hold: float = 0.0,
     ) -> None:
         self.origin = origin
         self.known_ids = frozenset(known_ids)
         self.own_id = own_id
         self.peer_timeout = peer_timeout
         self.max_stamp_age = max_stamp_age
+        self.silent_hold = silent_hold  # s after its last pose a silent drawn peer is drawn
         self.dropped: Counter[str] = Counter()
         self.accepted = 0
         self._latest: dict[int, Neighbour] = {}
+        self._silent: dict[int, Neighbour] = {}  # id -> last pose of a peer fallen silent
         self._last_seq: dict[int, tuple[bytes, int]] = {}  # id -> (origin, seq)
         self.alive: set[int] = set()
 
@@ -127,6 +134,7 @@ class NeighbourTable:
         )
         self._last_seq[pose.id] = (origin, pose.seq)
         self._latest[pose.id] = neighbour
+        self._silent.pop(pose.id, None)
         self.accepted += 1
         return neighbour
 
@@ -136,16 +144,25 @@ class NeighbourTable:
             self.alive.add(agent_id)
         else:
             self.alive.discard(agent_id)
-            self.forget(agent_id)
+            self._fall_silent(agent_id)
 
     def forget(self, agent_id: int) -> None:
+        """Nothing of `agent_id` is kept (not even as a silent peer)."""
         self._latest.pop(agent_id, None)
         self._last_seq.pop(agent_id, None)
+        self._silent.pop(agent_id, None)
+
+    def _fall_silent(self, agent_id: int) -> None:
+        """`agent_id` is heard no more: forgotten, and kept as silent if it was drawn."""
+        last = self._latest.get(agent_id)
+        self.forget(agent_id)
+        if last is not None and last.drawn and self.silent_hold > 0.0:
+            self._silent[agent_id] = last
 
     def set_known_ids(self, known_ids: Iterable[int]) -> None:
         """A new mission: only its agents are accepted from now on."""
         self.known_ids = frozenset(known_ids)
-        for agent_id in list(self._latest):
+        for agent_id in {*self._latest, *self._silent}:
             if agent_id not in self.known_ids:
                 self.forget(agent_id)
 
@@ -155,14 +172,24 @@ class NeighbourTable:
         """Peers heard within `peer_timeout`, by id; older ones are forgotten here."""
         for agent_id, n in list(self._latest.items()):
             if now - n.received > self.peer_timeout:
-                self.forget(agent_id)
+                self._fall_silent(agent_id)
         return [self._latest[k] for k in sorted(self._latest)]
+
+    def silent(self, now: float) -> list[Neighbour]:
+        """The peers that fell silent while drawn, within `silent_hold` s of their last pose,
+        by id: to be drawn where they were last heard (their poses as they came)."""
+        self.current(now)
+        for agent_id, n in list(self._silent.items()):
+            if now - n.received > self.silent_hold:
+                del self._silent[agent_id]
+        return [self._silent[k] for k in sorted(self._silent)]
 
     def positions(self, now: float) -> tuple[tuple[int, ...], NDArray[np.float64]]:
         """(ids, ENU positions (M, 3)) of the current peers in a drawn state (hold, goto,
-        swarm, failsafe): what the controller sees. Peers on the ground, taking off or
-        landing are left out, as in the simulator."""
-        peers = self.drawn(now)
+        swarm, failsafe), and the silent ones where they were last heard: what the controller
+        sees (uncompensated). Peers on the ground, taking off or landing are left out, as in
+        the simulator."""
+        peers = sorted(self.drawn(now) + self.silent(now), key=lambda n: n.id)
         array = np.array([n.position for n in peers], dtype=float).reshape(len(peers), 3)
         return tuple(n.id for n in peers), array
 

@@ -262,6 +262,7 @@ def _flight(s: Section) -> FlightConfig:
         max_speed=s.number("max_speed", d.max_speed, positive=True),
         max_accel=s.number("max_accel", d.max_accel, positive=True),
         peer_timeout=s.number("peer_timeout", d.peer_timeout, positive=True),
+        silent_peer_hold=s.number("silent_peer_hold", d.silent_peer_hold, minimum=0.0),
         pose_timeout=s.number("pose_timeout", d.pose_timeout, positive=True),
         ground_hold_after=s.number("ground_hold_after", d.ground_hold_after, positive=True),
         ground_land_after=s.number("ground_land_after", d.ground_land_after, positive=True),

@@ -110,6 +110,9 @@ class FlightConfig:
     max_speed: float = 3.0  # m/s, horizontal and vertical speed of the swarm
     max_accel: float = 3.0  # m/s², clamp of every acceleration setpoint
     peer_timeout: float = 0.5  # s, a neighbour older than this is forgotten
+    # s after its last pose that a peer fallen silent while drawn is still drawn where it
+    # was last heard (its autopilot holds it there; fadar.neighbour_table); 0: off
+    silent_peer_hold: float = 60.0
     pose_timeout: float = 0.5  # s, own position older than this: hold
     ground_hold_after: float = 5.0  # s of ground-station silence before holding
     ground_land_after: float = 20.0  # s of ground-station silence before landing

@@ -167,7 +167,7 @@ class Simulation:
         if not mission.fadar.ideal:
             self.shared = SharedPositions(
                 mission.fadar, self.body.p, self.body.v, sim.control_hz,
-                mission.flight.peer_timeout, sim.seed,
+                mission.flight.peer_timeout, sim.seed, mission.flight.silent_peer_hold,
             )  # fmt: skip
 
     def _make_groups(self) -> tuple[list[_Group], IntArray, IntArray]:

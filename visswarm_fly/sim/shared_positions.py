@@ -11,8 +11,9 @@ once, the paper's scenarios). With a rate other than 10 Hz or any delay, jitter 
 3. every agent draws each neighbour from the newest publication that has arrived (an
    older one arriving late is ignored, as the neighbour table drops it as out of order),
    through the agent's own `fadar.compensation.compensate` at the tick's time (`compensate`,
-   `horizon`); a neighbour nothing has arrived from for `flight.peer_timeout` s is not drawn,
-   as the table forgets it.
+   `horizon`); a neighbour nothing has arrived from for `flight.peer_timeout` s is drawn
+   where its newest publication put it, not moved, until `flight.silent_peer_hold` s after
+   that publication arrived, then not at all, as the table keeps a peer fallen silent.
 
 The draws come from a generator of their own (seeded from sim.seed), so the network's
 settings never change the start jitter or the controllers' noise. Publications waiting to
@@ -48,12 +49,14 @@ class SharedPositions:
         control_hz: float,
         peer_timeout: float,
         seed: int,
+        silent_hold: float = 0.0,
     ) -> None:
         n = len(positions)
         self.config = config
         self.dt = 1.0 / control_hz
         self.period = 1.0 / config.rate
         self.peer_timeout = peer_timeout
+        self.silent_hold = silent_hold
         self.rng = np.random.default_rng([seed, STREAM])
         self.ticks = 0
         self.next_publication = self.rng.uniform(0.0, self.period, n)
@@ -85,8 +88,10 @@ class SharedPositions:
         self._receive(t)
         c = self.config
         drawn = compensate(self.p, self.v, self.stamp, t, c.horizon, c.compensate)
-        self.positions = drawn.positions
-        self.kept = drawn.kept & (t - self.received <= self.peer_timeout)
+        quiet = t - self.received
+        silent = (quiet > self.peer_timeout) & (quiet <= self.silent_hold)
+        self.positions = np.where(silent[:, None], self.p, drawn.positions)
+        self.kept = (drawn.kept & (quiet <= self.peer_timeout)) | silent
         self.ticks += 1
 
     def _publish(self, t: float, positions: FloatArray, velocities: FloatArray) -> None:

@@ -134,6 +134,10 @@ def machine_failure(summary: dict[str, Any] | None) -> str:
 
 
 PAUSE_S = 0.5  # s: the wall clock ran this far ahead of the monotonic clock at once
+# s, p99 of the pose ages an agent drew (stamp to use): the missions simulate poses 0.03 ±
+# 0.02 s on their way at 10 Hz (p99 about 0.15 s; a quiet machine flies 0.12-0.13 s); a
+# starved machine's 0.41 s is another network than the one simulated (it flew 4.88 m).
+POSE_AGE_P99 = 0.25
 
 
 def machine_paused(out: Path) -> str:
@@ -156,6 +160,22 @@ def machine_paused(out: Path) -> str:
     return ""
 
 
+def machine_slow(out: Path) -> str:
+    """Why a flight's figures are not comparable with its simulation: the machine was so
+    starved that an agent drew poses older than POSE_AGE_P99 (p99, its run log's summary).
+    "" = none."""
+    for path in sorted(out.glob("logs/agent-*/*.jsonl")):
+        for line in path.read_text(errors="replace").splitlines():
+            try:
+                entry = json.loads(line)
+                age = float(entry["age_p99"]) if entry.get("event") == "summary" else 0.0
+            except (ValueError, KeyError, TypeError):
+                continue
+            if age > POSE_AGE_P99:
+                return f"poses {age:.2f} s old (p99, {path.name}) > {POSE_AGE_P99} s"
+    return ""
+
+
 def fly_all(
     missions: dict[str, dict[str, Any]],
     root: Path,
@@ -165,9 +185,9 @@ def fly_all(
 ) -> dict[str, Flight]:
     """Fly every mission, `parallel` at a time (each on its own ports), until every ground
     station has left; a flight still running after `timeout` s is stopped (the station
-    first: it lands everyone). A flight that the machine failed (`machine_failure`) or paused
-    (`machine_paused`) flies again, up to `retries` times, in a fresh directory. Every
-    process is stopped on the way out."""
+    first: it lands everyone). A flight that the machine failed (`machine_failure`), paused
+    (`machine_paused`) or starved (`machine_slow`) flies again, up to `retries` times, in a
+    fresh directory. Every process is stopped on the way out."""
     taken: list[range] = []
     waiting = [(name, data, 0) for name, data in missions.items()]
     flights: dict[str, Flight] = {}
@@ -175,21 +195,26 @@ def fly_all(
     deadline = time.monotonic() + timeout
     try:
         while time.monotonic() < deadline:
-            for name, flight in list(flights.items()):
-                if flight.running or flight.ground is None or attempts[name] >= retries:
+            # Looked at once ended (the same snapshot decides the end: a flight that ended
+            # after it is looked at on the next pass, never left unlooked at).
+            ended = {name for name, flight in flights.items() if not flight.running}
+            for name in sorted(ended):
+                flight = flights[name]
+                if flight.ground is None or attempts[name] >= retries:
                     continue
-                why = machine_failure(flight.summary_or_none()) or machine_paused(flight.out)
+                flight.group.stop_all()  # its agents write their run logs' summaries
+                why = (machine_failure(flight.summary_or_none()) or machine_paused(flight.out)
+                       or machine_slow(flight.out))  # fmt: skip
+                flight.ground = None  # looked at
                 if why:
                     print(f"parity flight {name}: the machine failed it ({why}): again")
-                    flight.group.stop_all()
-                    flight.ground = None  # looked at
                     waiting.append((name, missions[name], attempts[name] + 1))
             while waiting and sum(f.running for f in flights.values()) < parallel:
                 name, data, attempt = waiting.pop(0)
                 attempts[name] = attempt
                 out = root / (name if attempt == 0 else f"{name}-again-{attempt}")
                 flights[name] = start_flight(name, data, out, taken)
-            if not waiting and not any(f.running for f in flights.values()):
+            if not waiting and ended == set(flights):
                 break
             time.sleep(1.0)
         assert not waiting, f"not flown within {timeout:.0f} s: {[n for n, _, _ in waiting]}"

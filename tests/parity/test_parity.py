@@ -13,6 +13,9 @@ is 5.44-5.94 m over three seeds). The bounds hold against that spread: a flight'
 within 10 % of the range of the seeds' (a step within 2 s of it; the final centre of mass
 within 1.5 m of one seed's).
 
+A flight the machine failed, paused or starved flies once more (tests/parity/flights.py:
+`machine_failure`, `machine_paused`, `machine_slow`; the reason is printed).
+
 The flights run two side by side by default, each on its own ports (CI's time budget;
 VISSWARM_PARITY_FLIGHTS=1 flies them one after the other, about 6 minutes of wall time for
 the module). Four at once overloaded a busy 2-core machine (MAVSDK's offboard and land

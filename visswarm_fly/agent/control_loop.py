@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import asyncio
 import time
-from collections import deque
 from typing import Any
 
 from visswarm_fly.agent import lifecycle as lc
@@ -28,6 +27,7 @@ from visswarm_fly.agent.clock import SwarmClock, clock_blocker
 from visswarm_fly.agent.command_intake import CommandIntake
 from visswarm_fly.agent.effects import EffectRunner, VehicleEffect
 from visswarm_fly.agent.loop_timing import LoopTiming
+from visswarm_fly.agent.percentiles import StreamingPercentiles
 from visswarm_fly.agent.publishing import PosePublisher, build_status, run_summary
 from visswarm_fly.agent.run_log import RunLog
 from visswarm_fly.agent.safety import Reaction, airborne_verdict, resume_blocker
@@ -89,8 +89,8 @@ class ControlLoop:
         self.status_seq = 0
         # Ages (s) of the neighbour poses the controller used: from the sender's stamp, and
         # from their arrival here.
-        self.neighbour_ages: deque[float] = deque(maxlen=200_000)
-        self.neighbour_receive_ages: deque[float] = deque(maxlen=200_000)
+        self.neighbour_ages = StreamingPercentiles()
+        self.neighbour_receive_ages = StreamingPercentiles()
         self.beyond_horizon = BeyondHorizon()
         self.silent_peers: tuple[int, ...] = ()  # drawn where last heard (the log says when)
 
@@ -193,8 +193,8 @@ class ControlLoop:
         for n in peers:
             if n.id in drawn.beyond and self.beyond_horizon.seen(n.id, n.seq):
                 self.table.dropped["beyond_horizon"] += 1
-        self.neighbour_ages.extend(float(a) for a in drawn.ages)
-        self.neighbour_receive_ages.extend(now - n.received for n in peers if n.id in drawn.ids)
+        self.neighbour_ages.add(drawn.ages)
+        self.neighbour_receive_ages.add([now - n.received for n in peers if n.id in drawn.ids])
         return drawn
 
     # ------------------------------------------------------------------ commands

@@ -2,7 +2,8 @@
 
 `LoopTiming` measures the loop: period mean and jitter (standard deviation), percentiles,
 and missed deadlines (an iteration that starts more than half a period late). Times are s
-on one monotonic clock, passed in.
+on one monotonic clock, passed in; the whole run's percentiles in constant memory
+(`agent.percentiles`).
 """
 
 from __future__ import annotations
@@ -11,6 +12,8 @@ from collections import deque
 
 import numpy as np
 
+from visswarm_fly.agent.percentiles import StreamingPercentiles
+
 
 class LoopTiming:
     """Start times of loop iterations (s, one monotonic clock) -> period statistics."""
@@ -18,7 +21,8 @@ class LoopTiming:
     def __init__(self, period: float, window: int = 300) -> None:
         self.period = period
         self.periods: deque[float] = deque(maxlen=window)
-        self.all_periods: deque[float] = deque(maxlen=200_000)  # for the run's summary
+        self.all_periods = StreamingPercentiles()  # for the run's summary
+        self.all_jitter = StreamingPercentiles()  # |period - nominal|
         self.iterations = 0
         self.missed = 0
         self._last: float | None = None
@@ -27,7 +31,8 @@ class LoopTiming:
         """An iteration started at `start`; it was due at `scheduled` (if on a schedule)."""
         if self._last is not None:
             self.periods.append(start - self._last)
-            self.all_periods.append(start - self._last)
+            self.all_periods.add(start - self._last)
+            self.all_jitter.add(abs(start - self._last - self.period))
         self._last = start
         self.iterations += 1
         if scheduled is not None and start - scheduled > 0.5 * self.period:
@@ -51,15 +56,13 @@ class LoopTiming:
 
     def summary(self) -> dict[str, float | int | None]:
         """The whole run: period percentiles and |period - nominal| (jitter) percentiles, s."""
-        periods = np.asarray(self.all_periods, dtype=float)
-        if periods.size == 0:
+        if self.all_periods.count == 0:
             return {"iterations": self.iterations, "missed": self.missed}
-        jitter = np.abs(periods - self.period)
         return {
             "iterations": self.iterations,
             "missed": self.missed,
-            "period_p50": float(np.percentile(periods, 50)),
-            "period_p99": float(np.percentile(periods, 99)),
-            "jitter_p50": float(np.percentile(jitter, 50)),
-            "jitter_p99": float(np.percentile(jitter, 99)),
+            "period_p50": self.all_periods.percentile(50),
+            "period_p99": self.all_periods.percentile(99),
+            "jitter_p50": self.all_jitter.percentile(50),
+            "jitter_p99": self.all_jitter.percentile(99),
         }

@@ -170,10 +170,9 @@ def run_summary(loop: ControlLoop) -> dict[str, Any]:
     """
     summary: dict[str, Any] = dict(loop.timing.summary())
     kinds = (("age", loop.neighbour_ages), ("receive_age", loop.neighbour_receive_ages))
-    for name, values in kinds:
-        ages = np.asarray(values, dtype=float)
-        if ages.size:
-            summary[f"{name}_p50"] = float(np.percentile(ages, 50))
-            summary[f"{name}_p99"] = float(np.percentile(ages, 99))
+    for name, ages in kinds:
+        if ages.count:
+            summary[f"{name}_p50"] = ages.percentile(50)
+            summary[f"{name}_p99"] = ages.percentile(99)
     summary["link_losses"] = loop.link.losses
     return summary

@@ -1,8 +1,10 @@
 """Start, watch and stop the demo's processes; report the flight.
 
 Ports: MAVLink vehicle i sends to 127.0.0.1:M+i and listens on M+40+i (M = 14540 when
-free, else a free block in 41000-48999); Zenoh uses the loopback layout of
-`fadar.session` on a free TCP block Z..Z+N (ground station Z, agent k Z+k).
+free, else a free block in PORT_RANGE); Zenoh uses the loopback layout of `fadar.session`
+on a free TCP block Z..Z+N in PORT_RANGE (ground station Z, agent k Z+k). PORT_RANGE lies
+below the ephemeral ports of Linux (32768-60999) and Windows (49152-65535): an outgoing
+connection's local port cannot take a demo port between the free-port check and the bind.
 
 Secure by default: the demo makes a fresh key directory `<run dir>/keys/` (swarm CA,
 `ground`, `agent-<k>`) and runs every node with `--keys` on it: TLS with mutual
@@ -29,6 +31,7 @@ from visswarm_fly.fadar.session import loopback_settings
 from visswarm_fly.mission.loader import load_mission
 
 SITL_LISTEN_OFFSET = 40  # the SITL fleet's vehicle i listens on base + 40 + i
+PORT_RANGE = (22000, 28999)  # the demo's ports when 14540 is taken, and its Zenoh ports
 
 
 def _free(port: int, kind: int) -> bool:
@@ -55,7 +58,7 @@ def mavlink_base(agents: int, preferred: int = 14540) -> int:
     if _block_free(ports(preferred), socket.SOCK_DGRAM):
         return preferred
     for _ in range(200):
-        base = random.randrange(41000, 48999 - SITL_LISTEN_OFFSET - agents)
+        base = random.randrange(PORT_RANGE[0], PORT_RANGE[1] - SITL_LISTEN_OFFSET - agents)
         if _block_free(ports(base), socket.SOCK_DGRAM):
             return base
     raise RuntimeError("no free UDP ports for the SITL fleet")
@@ -64,7 +67,7 @@ def mavlink_base(agents: int, preferred: int = 14540) -> int:
 def zenoh_base(count: int, avoid: range) -> int:
     """A base port with count free TCP ports, clear of the MAVLink ports `avoid`."""
     for _ in range(200):
-        base = random.randrange(41000, 48999 - count)
+        base = random.randrange(PORT_RANGE[0], PORT_RANGE[1] - count)
         if any(p in avoid for p in range(base, base + count)):
             continue
         if _block_free(list(range(base, base + count)), socket.SOCK_STREAM):

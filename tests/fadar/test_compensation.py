@@ -143,4 +143,5 @@ def test_the_control_loop_draws_compensated_neighbours_and_counts_the_old_ones()
     assert drawn.ids == (2,)
     np.testing.assert_allclose(drawn.positions, [[4.0, 0.5, 10.0]], atol=1e-6)
     assert dict(table.dropped) == {"beyond_horizon": 1}  # status: pose.beyond_horizon
-    assert list(loop.neighbour_ages)[:1] == pytest.approx([0.25], abs=1e-6)
+    ages = loop.neighbour_ages  # agent 2's pose on each of the 3 ticks (the run's summary)
+    assert ages.count == 3 and ages.percentile(0) == pytest.approx(0.25, abs=ages.resolution)

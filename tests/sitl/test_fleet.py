@@ -113,5 +113,7 @@ def test_the_gnss_time_follows_the_wall_clock_across_a_pause() -> None:
         assert client.wait("SYSTEM_TIME", 10.0, on_wall) is not None
     finally:
         client.close()
-        fleet.stop()
+        fleet.request_stop()  # the loop runs on this test's thread: end it, then close
         thread.join(10.0)
+        fleet.stop()
+    assert not thread.is_alive()

@@ -181,7 +181,7 @@ def stale_peer(flight: FaultFlight, k: int) -> str:
     peer = RawPeer(SWARM, others, flight.zenoh_config)
     t0 = time.monotonic()
     try:
-        peer.stale_poses(k, age=5.0)
+        peer.stale_poses(k, age=6.0)  # past the 5 s limit (5.0: a coin toss on the clocks)
         time.sleep(6.0)
     finally:
         peer.close()

@@ -6,6 +6,11 @@ ports and in its own directory, and each test waits for its own result. A case =
 `FlightPlan` (how the flight is set up) and an `inject` function, called once the swarm
 is on, that puts the fault in, watches the reaction and returns what it saw; the test
 then asserts on that and on the `FlightReport` every fault flight gets.
+
+A case whose checks a starved machine can fail on its own (a loop that the machine, not
+the fault, stalled past `stall_timeout`; a figure of the swarm's motion) names a
+`starved` check (tests/machine.py): a flight it finds starved flies again, once, in a
+fresh directory, and the printed line says why.
 """
 
 from __future__ import annotations
@@ -32,6 +37,10 @@ class FaultCase:
     plan: FlightPlan
     inject: Inject  # (flight, monotonic time the swarm went on) -> what it saw
     finish_timeout: float = 150.0
+    # (the flight's directory) -> why the machine, not the software, decided the flight
+    # ("" = it did not): such a flight flies again (None: never)
+    starved: Callable[[Path], str] | None = None
+    retries: int = 1
 
 
 @dataclass
@@ -39,9 +48,33 @@ class FaultResult:
     report: FlightReport
     seen: dict[str, Any] = field(default_factory=dict)
     took: float = 0.0  # s, wall time of the whole flight
+    again: list[str] = field(default_factory=list)  # why earlier attempts were flown again
 
 
 def fly(case: FaultCase, root: Path) -> FaultResult:
+    """Fly one case, again (up to `case.retries` times) while `case.starved` finds that the
+    machine starved it: the last attempt's result or error is the case's."""
+    again: list[str] = []
+    for attempt in range(1 + (case.retries if case.starved is not None else 0)):
+        out = root if attempt == 0 else root.with_name(f"{root.name}-again-{attempt}")
+        last = attempt == case.retries or case.starved is None
+        try:
+            result = fly_once(case, out)
+        except AssertionError:
+            why = case.starved(out) if case.starved is not None else ""
+            if last or not why:
+                raise
+        else:
+            why = case.starved(out) if case.starved is not None else ""
+            if last or not why:
+                result.again = again
+                return result
+        again.append(why)
+        print(f"fault flight {case.plan.name}: the machine starved it ({why}): again", flush=True)
+    raise AssertionError("unreachable")
+
+
+def fly_once(case: FaultCase, root: Path) -> FaultResult:
     """Fly one case; processes are stopped whatever happens (the inject's error re-raised)."""
     started = time.monotonic()
     flight = FaultFlight(root, case.plan)

@@ -22,6 +22,8 @@ from __future__ import annotations
 import json
 import math
 import time
+from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -29,6 +31,7 @@ import pytest
 
 from tests.faults.flight import SPACING, FaultFlight, FlightPlan, fault_mission
 from tests.faults.runner import FaultCase, FaultResult, FlightPool
+from tests.machine import POSE_AGE_P99, machine_starved
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow, pytest.mark.timeout(900)]
 
@@ -98,10 +101,18 @@ def _fly_and_measure(impaired: bool) -> Any:
     return inject
 
 
+def _starved(impaired: bool) -> Callable[[Path], str]:
+    """A flight the machine paused, or whose loop it stalled, flies again: its figures are
+    the machine's (one loaded run measured the uncompensated flight only 1.09x worse, six
+    others 1.6-2.8x). The clean flight's poses must also be as fresh as a quiet machine's
+    (the impaired flights' are 0.3-0.5 s old by design)."""
+    return lambda out: machine_starved(out, None if impaired else POSE_AGE_P99)
+
+
 def _case(name: str, impaired: bool, compensate: bool) -> FaultCase:
     plan = FlightPlan(name, agents=AGENTS, relay_all=True,
                       mission=shared_goal_mission(name, compensate))  # fmt: skip
-    return FaultCase(plan, _fly_and_measure(impaired))
+    return FaultCase(plan, _fly_and_measure(impaired), starved=_starved(impaired))
 
 
 CLEAN = _case("swarm-clean", impaired=False, compensate=True)

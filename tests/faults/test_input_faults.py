@@ -14,6 +14,7 @@ import pytest
 from tests.faults.flight import SWARM, FaultFlight, FlightPlan
 from tests.faults.junk import RawPeer, junk_payloads
 from tests.faults.runner import FaultCase, FlightPool
+from tests.machine import machine_starved
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow, pytest.mark.timeout(900)]
 
@@ -48,7 +49,9 @@ def _stale_peer(flight: FaultFlight, swarm_on: float) -> dict[str, Any]:
             "states": states, "drawn": sum(drawn) / max(1, len(drawn))}  # fmt: skip
 
 
-STALE = FaultCase(FlightPlan("stale-stamps"), _stale_peer)
+# Its states check (no `hold`) fails if the machine stalls a loop past the 1 s
+# `stall_timeout`: seen once under two busy loops (a 1.04 s stall, poses 0.46 s old at p99).
+STALE = FaultCase(FlightPlan("stale-stamps"), _stale_peer, starved=machine_starved)
 
 
 @pytest.mark.fault_case(STALE)

@@ -15,6 +15,7 @@ from typing import Any
 
 import yaml
 
+from tests.machine import machine_paused, machine_slow
 from tests.ports import PARITY, free_port_block
 from visswarm_fly.demo.orchestra import SITL_LISTEN_OFFSET, _zenoh_args
 from visswarm_fly.demo.processes import Child, ProcessGroup
@@ -130,49 +131,6 @@ def machine_failure(summary: dict[str, Any] | None) -> str:
         return ""
     if all(any(m in e for m in MACHINE_ERRORS) for e in errors):
         return "; ".join(sorted(set(errors)))
-    return ""
-
-
-PAUSE_S = 0.5  # s: the wall clock ran this far ahead of the monotonic clock at once
-# s, p99 of the pose ages an agent drew (stamp to use): the missions simulate poses 0.03 ±
-# 0.02 s on their way at 10 Hz (p99 about 0.15 s; a quiet machine flies 0.12-0.13 s); a
-# starved machine's 0.41 s is another network than the one simulated (it flew 4.88 m).
-POSE_AGE_P99 = 0.25
-
-
-def machine_paused(out: Path) -> str:
-    """Why a flight's figures are not the software's: the whole machine was paused (a
-    virtual machine's monotonic clock stops while it is, its wall clock does not: seen as a
-    step in `t - mono` between two lines of an agent's log; a 1.2 s pause in the middle of a
-    flight, every process frozen and the stub's physics then skipping ahead, is not a
-    drone's flight). "" = no pause seen."""
-    for path in sorted(out.glob("logs/agent-*/*.jsonl")):
-        previous = None
-        for line in path.read_text(errors="replace").splitlines():
-            try:
-                entry = json.loads(line)
-                offset = float(entry["t"]) - float(entry["mono"])
-            except (ValueError, KeyError, TypeError):
-                continue
-            if previous is not None and offset - previous > PAUSE_S:
-                return f"the machine was paused {offset - previous:.1f} s ({path.name})"
-            previous = offset
-    return ""
-
-
-def machine_slow(out: Path) -> str:
-    """Why a flight's figures are not comparable with its simulation: the machine was so
-    starved that an agent drew poses older than POSE_AGE_P99 (p99, its run log's summary).
-    "" = none."""
-    for path in sorted(out.glob("logs/agent-*/*.jsonl")):
-        for line in path.read_text(errors="replace").splitlines():
-            try:
-                entry = json.loads(line)
-                age = float(entry["age_p99"]) if entry.get("event") == "summary" else 0.0
-            except (ValueError, KeyError, TypeError):
-                continue
-            if age > POSE_AGE_P99:
-                return f"poses {age:.2f} s old (p99, {path.name}) > {POSE_AGE_P99} s"
     return ""
 
 

@@ -14,7 +14,7 @@ within 10 % of the range of the seeds' (a step within 2 s of it; the final centr
 within 1.5 m of one seed's).
 
 A flight the machine failed, paused or starved flies once more (tests/parity/flights.py:
-`machine_failure`, `machine_paused`, `machine_slow`; the reason is printed).
+`machine_failure`, and `machine_paused`, `machine_slow` of tests/machine.py; the reason is printed).
 
 The flights run two side by side by default, each on its own ports (CI's time budget;
 VISSWARM_PARITY_FLIGHTS=1 flies them one after the other, about 6 minutes of wall time for

@@ -2,7 +2,8 @@
 
 Zenoh calls its callbacks on its own threads. Every callback here only copies the key
 and payload bytes, notes the receive time, and hands them to the asyncio loop with
-`loop.call_soon_threadsafe` (poses through `BatchedHandover`: one wake-up per batch);
+`loop.call_soon_threadsafe` (poses and commands through `BatchedHandover`: one wake-up
+per batch);
 decoding, validation and all state live on the loop.
 
 QoS: poses and status are latest-value streams, put with congestion control DROP (a slow
@@ -240,12 +241,15 @@ class CommandChannel:
         self._declared: list[Any] = []
 
     def start(self) -> None:
-        loop, clock = self.loop, self.monotonic
+        clock = self.monotonic
+        # One loop wake-up per batch, as for poses: a flood of junk commands (tests/faults)
+        # costs each agent a pipe write and a loop iteration per message otherwise.
+        handover = BatchedHandover(self.loop, self.offer)
 
         def on_command(sample: Any) -> None:
             key, payload, gone = sample_parts(sample)
             if not gone:
-                hand_over(loop, self.offer, key, payload, clock())
+                handover.put(key, payload, clock())
 
         self._declared = [
             self.session.declare_subscriber(key, on_command)

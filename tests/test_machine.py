@@ -6,6 +6,8 @@ import json
 from pathlib import Path
 from typing import Any
 
+import pytest
+
 from tests.machine import loop_stalled, machine_paused, machine_slow, machine_starved
 
 
@@ -57,3 +59,29 @@ def test_a_tripped_watchdog_is_a_stalled_loop(tmp_path: Path) -> None:
     _log(tmp_path, [{"t": 1.0, "mono": 1.0, "event": "hold", "reason": reason}])
     assert loop_stalled(tmp_path) == f"{reason} (agent-2-20261215-134720.jsonl)"
     assert machine_starved(tmp_path, None) == loop_stalled(tmp_path)
+
+
+def test_a_fault_flight_the_machine_starved_flies_again_once(tmp_path: Path) -> None:
+    from tests.faults.flight import FlightPlan
+    from tests.faults.runner import FaultCase, FaultResult, fly
+
+    flown: list[str] = []
+
+    def once(case: FaultCase, out: Path) -> FaultResult:
+        flown.append(out.name)
+        if out.name == "case":  # the first attempt fails, starved
+            raise AssertionError("states include hold")
+        return FaultResult(report=None, seen={"out": out.name})  # type: ignore[arg-type]
+
+    def starved(out: Path) -> str:
+        return "a loop stalled" if out.name in ("case", "case-again-1") else ""
+
+    case = FaultCase(FlightPlan("case"), lambda flight, t: {}, starved=starved)
+    result = fly(case, tmp_path / "case", once)
+    assert flown == ["case", "case-again-1"]  # the second, starved too, is the last: kept
+    assert result.seen == {"out": "case-again-1"} and result.again == ["a loop stalled"]
+
+    flown.clear()
+    with pytest.raises(AssertionError, match="states include hold"):
+        fly(FaultCase(FlightPlan("case"), lambda flight, t: {}), tmp_path / "case", once)
+    assert flown == ["case"]  # no `starved` check: never again

@@ -51,15 +51,18 @@ class FaultResult:
     again: list[str] = field(default_factory=list)  # why earlier attempts were flown again
 
 
-def fly(case: FaultCase, root: Path) -> FaultResult:
-    """Fly one case, again (up to `case.retries` times) while `case.starved` finds that the
-    machine starved it: the last attempt's result or error is the case's."""
+def fly(case: FaultCase, root: Path,
+        once: Callable[[FaultCase, Path], FaultResult] | None = None) -> FaultResult:
+    """Fly one case (`once`: `fly_once`), again (up to `case.retries` times, in
+    `<root>-again-<n>`) while `case.starved` finds that the machine starved it: the last
+    attempt's result or error is the case's."""
+    once = once or fly_once
     again: list[str] = []
     for attempt in range(1 + (case.retries if case.starved is not None else 0)):
         out = root if attempt == 0 else root.with_name(f"{root.name}-again-{attempt}")
         last = attempt == case.retries or case.starved is None
         try:
-            result = fly_once(case, out)
+            result = once(case, out)
         except AssertionError:
             why = case.starved(out) if case.starved is not None else ""
             if last or not why:

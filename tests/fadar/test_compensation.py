@@ -6,7 +6,12 @@ import numpy as np
 import pytest
 
 from visswarm_fly.agent.swarm_step import SwarmStep
-from visswarm_fly.fadar.compensation import BeyondHorizon, compensate, draw_neighbours
+from visswarm_fly.fadar.compensation import (
+    BeyondHorizon,
+    acceleration,
+    compensate,
+    draw_neighbours,
+)
 from visswarm_fly.fadar.geodesy import enu_to_geodetic
 from visswarm_fly.fadar.messages import Pose
 from visswarm_fly.fadar.neighbour_table import NeighbourTable
@@ -145,3 +150,77 @@ def test_the_control_loop_draws_compensated_neighbours_and_counts_the_old_ones()
     assert dict(table.dropped) == {"beyond_horizon": 1}  # status: pose.beyond_horizon
     ages = loop.neighbour_ages  # agent 2's pose on each of the 3 ticks (the run's summary)
     assert ages.count == 3 and ages.percentile(0) == pytest.approx(0.25, abs=ages.resolution)
+
+
+# ------------------------------------------------------------------ second order
+
+
+def test_acceleration_is_the_velocity_change_over_the_stamps_clamped_and_windowed() -> None:
+    a = acceleration(
+        [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]],
+        [10.0, 10.0, 10.0, 10.0, 10.0],
+        [[0.1, -0.15, 0.0], [1.0, 1.0, 0.0], [3.0, 4.0, 0.0], [1.0, 0.0, 0.0], [1.0, 0.0, 0.0]],
+        [10.1, 10.5, 10.5, 10.6, 10.0],
+        limit=2.0,
+    )
+    np.testing.assert_allclose(a[0], [1.0, -1.5, 0.0])  # (0.1, -0.15) / 0.1 s
+    np.testing.assert_allclose(a[1], [0.0, 2.0, 0.0])  # 1 m/s in 0.5 s: the window's edge
+    np.testing.assert_allclose(a[2], [1.2, 1.6, 0.0])  # (6, 8) m/s² clamped to norm 2
+    np.testing.assert_array_equal(a[3:], np.zeros((2, 3)))  # 0.6 s apart; the same stamp
+
+
+def test_with_accelerations_each_moves_by_half_of_them_times_the_age_squared() -> None:
+    c = compensate([[0.0, 0.0, 10.0], [0.0, 0.0, 10.0]], [[1.0, 0.0, 0.0], [1.0, 0.0, 0.0]],
+                   [99.6, 99.0], now=100.0, horizon=0.5,
+                   accelerations=[[0.0, 2.0, 0.0], [9.0, 9.0, 9.0]])  # fmt: skip
+    np.testing.assert_allclose(c.positions[0], [0.4, 0.16, 10.0])  # v t + a t² / 2, t = 0.4 s
+    assert c.kept.tolist() == [True, False]
+    np.testing.assert_array_equal(c.positions[1], [0.0, 0.0, 10.0])  # beyond: not moved
+    off = compensate([[0.0, 0.0, 0.0]], [[1.0, 0.0, 0.0]], [99.6], 100.0, 0.5, on=False,
+                     accelerations=[[5.0, 0.0, 0.0]])  # fmt: skip
+    np.testing.assert_array_equal(off.positions, [[0.0, 0.0, 0.0]])
+
+
+def test_a_turning_peer_is_drawn_where_it_is_now_not_on_its_old_tangent() -> None:
+    """Agent 2 turns (its north velocity grows 1 m/s² in NED, east in ENU) under a link that
+    delivers its poses 0.4 s late: second order draws it at its true position, first order
+    0.08 m behind; accelerations come from consecutive poses through the real table."""
+    table = NeighbourTable(ORIGIN, MISSION.agent_ids, own_id=1)
+
+    def true(t: float) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+        return (4.0 + 0.5 * t * t, 2.0 * t, 10.0), (t, 2.0, 0.0)  # ENU m, m/s
+
+    for seq, t in enumerate([0.0, 0.1, 0.2]):
+        (e, n, u), (ve, vn, vu) = true(t)
+        table.offer(_pose(2, seq + 1, (e, n, u), (vn, ve, -vu), WALL + t), 50.0 + t, WALL + t)
+    peer = table.drawn(50.2)[0]
+    assert peer.previous_stamp == WALL + 0.1 and peer.stamp == WALL + 0.2
+    np.testing.assert_allclose(peer.previous_velocity, [0.1, 2.0, 0.0], atol=1e-9)
+    now = WALL + 0.6
+    second = draw_neighbours(table.drawn(50.6), now, horizon=0.5, second_order=True,
+                             acceleration_limit=3.0)  # fmt: skip
+    first = draw_neighbours(table.drawn(50.6), now, horizon=0.5)
+    np.testing.assert_allclose(second.positions[0], true(0.6)[0], atol=1e-5)
+    behind = np.linalg.norm(first.positions[0] - np.array(true(0.6)[0]))
+    assert behind == pytest.approx(0.08, abs=1e-4)
+
+
+def test_no_acceleration_across_a_restart_of_the_peer() -> None:
+    """A pose from a new boot of the sender (secure mode: another `origin`) is not compared
+    with the old boot's last one; nor is a peer's first pose."""
+    table = NeighbourTable(ORIGIN, MISSION.agent_ids, own_id=1)
+
+    def drawn_at(now: float) -> np.ndarray:  # 0.4 s after the newest pose
+        return draw_neighbours(table.drawn(now), WALL + now - 50.0 + 0.4, horizon=0.5,
+                               second_order=True).positions  # fmt: skip
+
+    table.offer(_pose(2, 5, (4.0, 0.0, 10.0), (0.0, 0.0, 0.0), WALL), 50.0, WALL, b"boot-1")
+    assert table.latest(2).previous_stamp == -np.inf  # type: ignore[union-attr]
+    np.testing.assert_allclose(drawn_at(50.0), [[4.0, 0.0, 10.0]], atol=1e-6)
+    table.offer(_pose(2, 1, (4.0, 0.0, 10.0), (1.0, 0.0, 0.0), WALL + 0.1), 50.1, WALL + 0.1,
+                b"boot-2")  # fmt: skip
+    np.testing.assert_allclose(drawn_at(50.1), [[4.0, 0.4, 10.0]], atol=1e-5)  # first order
+    table.offer(_pose(2, 2, (4.0, 0.0, 10.0), (1.2, 0.0, 0.0), WALL + 0.2), 50.2, WALL + 0.2,
+                b"boot-2")  # fmt: skip
+    # north (ENU y) 1.2 m/s × 0.4 s + ½ × 2 m/s² × 0.4² s²
+    np.testing.assert_allclose(drawn_at(50.2), [[4.0, 0.64, 10.0]], atol=1e-4)

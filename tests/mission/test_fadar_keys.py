@@ -33,17 +33,18 @@ def error_of(tmp_path: Path, text: str) -> str:
 
 def test_defaults_are_the_ideal_shared_positions(tmp_path: Path) -> None:
     mission = load(tmp_path, MINIMAL)
-    assert mission.fadar == FadarConfig(10.0, 0.0, 0.0, 0.0, True, 0.5)
-    assert mission.fadar.ideal
+    assert mission.fadar == FadarConfig(10.0, 0.0, 0.0, 0.0, True, 0.5, "velocity")
+    assert mission.fadar.ideal and not mission.fadar.second_order
 
 
 def test_every_key_is_read(tmp_path: Path) -> None:
     text = MINIMAL + (
         "observation:\n  noise_std: 0.1\n  fadar: {rate: 25, delay: 0.25, jitter: 0.05,"
-        " loss: 0.1, compensate: off, horizon: 0.8}\n"
+        " loss: 0.1, compensate: off, horizon: 0.8, extrapolate: acceleration}\n"
     )
     mission = load(tmp_path, text)
-    assert mission.fadar == FadarConfig(25.0, 0.25, 0.05, 0.1, False, 0.8)
+    assert mission.fadar == FadarConfig(25.0, 0.25, 0.05, 0.1, False, 0.8, "acceleration")
+    assert mission.fadar.second_order
     assert not mission.fadar.ideal
     assert mission.observation.noise_std == 0.1  # the rest of observation is still read
 
@@ -57,6 +58,8 @@ def test_every_key_is_read(tmp_path: Path) -> None:
         ("{loss: 1.0}", "observation.fadar.loss: must be <= 0.99, got 1"),
         ("{horizon: 0}", "observation.fadar.horizon: must be > 0, got 0"),
         ("{compensate: 2}", "observation.fadar.compensate: must be on/off"),
+        ("{extrapolate: jerk}",
+         "observation.fadar.extrapolate: must be one of velocity, acceleration, got 'jerk'"),
         ("{lag: 0.1}", "observation.fadar.lag: unknown key"),
         ("[1, 2]", "observation.fadar: must be a mapping"),
     ],
@@ -74,9 +77,13 @@ def test_a_group_cannot_set_it(tmp_path: Path) -> None:
 
 def test_settings_hash_sees_the_flight_settings_only(tmp_path: Path) -> None:
     plain = load(tmp_path, MINIMAL, "a.yaml").settings_hash(1)
-    explicit = MINIMAL + "observation:\n  fadar: {rate: 10, compensate: on, horizon: 0.5}\n"
+    explicit = MINIMAL + (
+        "observation:\n  fadar: {rate: 10, compensate: on, horizon: 0.5,"
+        " extrapolate: velocity}\n"
+    )
     assert load(tmp_path, explicit, "b.yaml").settings_hash(1) == plain  # the defaults
-    for flight in ("{rate: 20}", "{compensate: off}", "{horizon: 0.3}"):
+    changed = ("{rate: 20}", "{compensate: off}", "{horizon: 0.3}", "{extrapolate: acceleration}")
+    for flight in changed:
         text = MINIMAL + f"observation:\n  fadar: {flight}\n"
         assert load(tmp_path, text, "c.yaml").settings_hash(1) != plain, flight
     # The network model is the simulator's: an agent flies the same with or without it.

@@ -139,3 +139,24 @@ def test_a_silent_peer_is_drawn_where_it_was_last_heard_for_the_silent_hold() ->
     np.testing.assert_allclose(shared.positions[0], shared.p[0])  # as heard, not moved
     fly(shared, 3.0)
     assert not shared.kept.any()
+
+
+def test_second_order_draws_an_accelerating_agent_where_it_is() -> None:
+    """Agent 0 accelerates at 1 m/s² along x; poses 0.3 s late. The acceleration comes from
+    the last two arrivals, as the agent's table estimates it; `velocity` leaves it out."""
+
+    def run(extrapolate: str) -> SharedPositions:
+        shared = moving(FadarConfig(delay=0.3, extrapolate=extrapolate))
+        while shared.ticks <= 30:  # to t = 1 s
+            t = shared.ticks / CONTROL_HZ
+            p = np.array([[0.5 * t * t, 0.0, 0.0], [5.0, 0.0, 0.0]])
+            v = np.array([[t, 0.0, 0.0], [0.0, 0.0, 0.0]])
+            shared.tick(p, v)
+        return shared
+
+    second, first = run("acceleration"), run("velocity")
+    t = 30 / CONTROL_HZ
+    np.testing.assert_allclose(second.a[0], [1.0, 0.0, 0.0], atol=1e-9)
+    assert second.positions[0, 0] == pytest.approx(0.5 * t * t, abs=1e-9)
+    assert first.positions[0, 0] == pytest.approx(0.5 * t * t - 0.5 * 0.3**2, abs=1e-9)
+    np.testing.assert_allclose(second.positions[1], [5.0, 0.0, 0.0])

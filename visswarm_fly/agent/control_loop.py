@@ -184,8 +184,8 @@ class ControlLoop:
         peers = self.table.drawn(now)  # drawn peers only
         silent = self.table.silent(now)
         fadar = self.mission.fadar
-        drawn = draw_neighbours(peers, self.clock.now(), fadar.horizon, fadar.compensate,
-                                silent)  # fmt: skip
+        drawn = draw_neighbours(peers, self.clock.now(), fadar.horizon, fadar.compensate, silent,
+                                fadar.second_order, self.mission.flight.max_accel)  # fmt: skip
         if drawn.silent != self.silent_peers:
             self.silent_peers = drawn.silent
             self.log.event("silent_peers", ids=list(drawn.silent),

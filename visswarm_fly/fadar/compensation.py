@@ -2,12 +2,22 @@
 
 A shared pose is `age` seconds old when it is drawn: age = now − stamp, `now` the drawing
 agent's synchronised clock and `stamp` the sender's (both unix s, `agent.clock`). With
-compensation on, the neighbour is drawn at position + velocity × age (local ENU, m and m/s),
-and a pose older than the horizon is not drawn at all (the neighbour is dropped, as the
+compensation on, the neighbour is drawn at position + velocity × age (local ENU, m and
+m/s; `observation.fadar.extrapolate: velocity`, the default) or at position + velocity ×
+age + ½ acceleration × age² (m/s²; `extrapolate: acceleration`), and a pose older than
+the horizon is not drawn at all (the neighbour is dropped, as the
 stale rule of the neighbour table drops old poses). A stamp from the future (the two clocks
 disagree by more than the pose's age) counts as age 0: drawn where it was shared. With
 compensation off the shared positions are drawn as they came, whatever their age (the
 receive timeout of the table still forgets silent peers).
+
+The acceleration is not in the pose: the receiver estimates it from the velocities of
+the peer's last two poses over their stamps (`acceleration`; the table keeps the previous
+one's velocity and stamp with each peer), clamped to a norm (the mission's
+`flight.max_accel`). Why: after a stall of the link a pose is 0.3-0.6 s old and
+its velocity with it; the first-order term alone left a swarm holding behind a 250 ms
+lossy link oscillating 1.2-1.8× as much as on a clean one, the second-order one as little
+as on the clean one (docs/performance.md, "Impaired links, flown").
 
 Pure: no clocks, no I/O. The onboard agent (`agent.control_loop`) and the simulator's
 model of the shared positions (`sim.shared_positions`) call the same `compensate`.
@@ -37,6 +47,31 @@ class Compensated:
     ages: FloatArray
 
 
+ACCELERATION_WINDOW = 0.5  # s: two poses further apart than this give no acceleration
+
+
+def acceleration(
+    previous_velocities: ArrayLike,
+    previous_stamps: ArrayLike,
+    velocities: ArrayLike,
+    stamps: ArrayLike,
+    limit: float,
+) -> FloatArray:
+    """Each peer's acceleration (M, 3) m/s², from the velocities (M, 3) m/s of its previous
+    and its newest pose and their stamps (M,) s: their difference over the time between
+    the stamps, its norm clamped to `limit` m/s²; zero where the two stamps are not 0 to
+    ACCELERATION_WINDOW s apart (no previous pose, a gap, a clock step)."""
+    v0 = np.asarray(previous_velocities, dtype=np.float64).reshape(-1, 3)
+    v1 = np.asarray(velocities, dtype=np.float64).reshape(-1, 3)
+    dt = (np.asarray(stamps, dtype=np.float64).reshape(-1)
+          - np.asarray(previous_stamps, dtype=np.float64).reshape(-1))  # fmt: skip
+    usable = (dt > 1e-3) & (dt <= ACCELERATION_WINDOW)
+    a = np.where(usable[:, None], (v1 - v0) / np.where(usable, dt, 1.0)[:, None], 0.0)
+    norm = np.linalg.norm(a, axis=1)
+    scale = np.where(norm > limit, limit / np.maximum(norm, 1e-12), 1.0)
+    return np.asarray(a * scale[:, None], dtype=np.float64)
+
+
 def compensate(
     positions: ArrayLike,
     velocities: ArrayLike,
@@ -44,11 +79,13 @@ def compensate(
     now: float,
     horizon: float,
     on: bool = True,
+    accelerations: ArrayLike | None = None,
 ) -> Compensated:
     """Positions (M, 3) m and velocities (M, 3) m/s shared at `stamps` (M,) s, drawn at `now` s.
 
-    On: each moved by velocity × age and kept only when age ≤ `horizon` s. Off: as shared,
-    all kept. `positions` of dropped rows are the shared ones (never drawn anyway).
+    On: each moved by velocity × age (and ½ `accelerations` (M, 3) m/s² × age² when given)
+    and kept only when age ≤ `horizon` s. Off: as shared, all kept. `positions` of dropped
+    rows are the shared ones (never drawn anyway).
     """
     p = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
     v = np.asarray(velocities, dtype=np.float64).reshape(-1, 3)
@@ -56,7 +93,10 @@ def compensate(
     if not on:
         return Compensated(p.copy(), np.ones(len(p), dtype=bool), ages)
     kept = ages <= horizon
-    moved = p + v * np.where(kept, ages, 0.0)[:, None]
+    age = np.where(kept, ages, 0.0)[:, None]
+    moved = p + v * age
+    if accelerations is not None:
+        moved += 0.5 * np.asarray(accelerations, dtype=np.float64).reshape(-1, 3) * age**2
     return Compensated(moved, kept, ages)
 
 
@@ -80,17 +120,29 @@ def draw_neighbours(
     horizon: float,
     on: bool = True,
     silent: Sequence[Neighbour] = (),
+    second_order: bool = False,
+    acceleration_limit: float = 3.0,
 ) -> DrawnNeighbours:
     """The table's drawn peers (`NeighbourTable.drawn`) as the controller sees them at `now`
     (synchronised unix s), then the `silent` ones (`NeighbourTable.silent`) as they were
-    last heard: not moved, whatever their age (their autopilots hold them there)."""
+    last heard: not moved, whatever their age (their autopilots hold them there).
+    `second_order`: extrapolate with each peer's acceleration too, estimated from its last
+    two poses and clamped to `acceleration_limit` m/s²."""
+    velocities = [n.velocity for n in neighbours]
+    stamps = [n.stamp for n in neighbours]
+    accelerations = None
+    if second_order and neighbours:
+        accelerations = acceleration([n.previous_velocity for n in neighbours],
+                                     [n.previous_stamp for n in neighbours],
+                                     velocities, stamps, acceleration_limit)  # fmt: skip
     c = compensate(
         [n.position for n in neighbours],
-        [n.velocity for n in neighbours],
-        [n.stamp for n in neighbours],
+        velocities,
+        stamps,
         now,
         horizon,
         on,
+        accelerations,
     )
     ids = [n.id for n in neighbours]
     still = np.array([n.position for n in silent], dtype=np.float64).reshape(len(silent), 3)

@@ -23,6 +23,7 @@ pose from a new boot of the agent starts its sequence afresh at once.
 
 from __future__ import annotations
 
+import math
 from collections import Counter
 from collections.abc import Iterable
 from dataclasses import dataclass
@@ -51,6 +52,10 @@ class Neighbour:
     received: float  # our monotonic receive time, s
     fix_type: int
     state: str = "swarm"  # the sender's lifecycle state (messages.FLIGHT_STATES)
+    # The velocity (m/s, ENU) and stamp (unix s) of the pose before this one from the same
+    # boot of the peer (-inf: none), for its acceleration (`compensation.acceleration`).
+    previous_velocity: Vec3 = (0.0, 0.0, 0.0)
+    previous_stamp: float = -math.inf
 
     @property
     def drawn(self) -> bool:
@@ -122,6 +127,9 @@ class NeighbourTable:
             raise MessageError("stale", f"pose {wall - pose.stamp:.1f} s old")
         enu = geodetic_to_enu(pose.lat, pose.lon, pose.alt, self.origin)
         vel = ned_to_enu(np.asarray(pose.vel_ned, dtype=float))
+        previous = self._latest.get(pose.id)
+        if previous is None or last is None or last[0] != origin:
+            previous = None  # a first pose, or the first of a new boot of the peer
         neighbour = Neighbour(
             id=pose.id,
             seq=pose.seq,
@@ -131,6 +139,8 @@ class NeighbourTable:
             received=now,
             fix_type=pose.fix_type,
             state=pose.state,
+            previous_velocity=previous.velocity if previous else (0.0, 0.0, 0.0),
+            previous_stamp=previous.stamp if previous else -math.inf,
         )
         self._last_seq[pose.id] = (origin, pose.seq)
         self._latest[pose.id] = neighbour

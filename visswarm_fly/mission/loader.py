@@ -111,6 +111,7 @@ def _fadar(s: Section) -> FadarConfig:
         loss=s.number("loss", d.loss, minimum=0.0, maximum=0.99),
         compensate=s.boolean("compensate", d.compensate),
         horizon=s.number("horizon", d.horizon, positive=True, maximum=MAX_DELAY),
+        extrapolate=s.choice("extrapolate", d.extrapolate, ("velocity", "acceleration")),
     )
 
 

@@ -130,7 +130,10 @@ class FadarConfig:
 
     `rate`: Hz at which every agent publishes its pose (flight and simulator). `compensate`:
     draw each neighbour where it is now, its shared position moved by its velocity over the
-    pose's age (`fadar.compensation`); a pose older than `horizon` s is then not drawn.
+    pose's age (`fadar.compensation`), and also by half its estimated acceleration times
+    the age squared when `extrapolate` is "acceleration" (the default "velocity": first
+    order only, as the contract's `compensate` reads); a pose older than `horizon` s is then
+    not drawn.
     `delay` (s), `jitter` (s, uniform ±) and `loss` (fraction of poses) are the simulator's
     model of the network (`sim.shared_positions`); a flight has the real network instead.
     """
@@ -141,6 +144,12 @@ class FadarConfig:
     loss: float = 0.0  # fraction 0..1, simulator only
     compensate: bool = True
     horizon: float = 0.5  # s
+    extrapolate: str = "velocity"  # or "acceleration"
+
+    @property
+    def second_order(self) -> bool:
+        """Whether compensation extrapolates with the peers' estimated accelerations too."""
+        return self.extrapolate == "acceleration"
 
     @property
     def ideal(self) -> bool:
@@ -151,7 +160,11 @@ class FadarConfig:
 
     def flight_settings(self) -> dict[str, Any]:
         """The part an agent flies with (the settings hash; delay/jitter/loss are sim only)."""
-        return {"rate": self.rate, "compensate": self.compensate, "horizon": self.horizon}
+        settings: dict[str, Any] = {"rate": self.rate, "compensate": self.compensate,
+                                    "horizon": self.horizon}  # fmt: skip
+        if self.second_order:  # the default leaves the hash of earlier missions as it was
+            settings["extrapolate"] = self.extrapolate
+        return settings
 
 
 @dataclass(frozen=True)

@@ -168,6 +168,7 @@ class Simulation:
             self.shared = SharedPositions(
                 mission.fadar, self.body.p, self.body.v, sim.control_hz,
                 mission.flight.peer_timeout, sim.seed, mission.flight.silent_peer_hold,
+                mission.flight.max_accel,
             )  # fmt: skip
 
     def _make_groups(self) -> tuple[list[_Group], IntArray, IntArray]:

@@ -11,7 +11,9 @@ once, the paper's scenarios). With a rate other than 10 Hz or any delay, jitter 
 3. every agent draws each neighbour from the newest publication that has arrived (an
    older one arriving late is ignored, as the neighbour table drops it as out of order),
    through the agent's own `fadar.compensation.compensate` at the tick's time (`compensate`,
-   `horizon`); a neighbour nothing has arrived from for `flight.peer_timeout` s is drawn
+   `horizon`, `extrapolate`: with the acceleration estimated, as the agent's neighbour
+   table does, from the velocities of the last two publications that arrived, clamped to
+   `flight.max_accel`); a neighbour nothing has arrived from for `flight.peer_timeout` s is drawn
    where its newest publication put it, not moved, until `flight.silent_peer_hold` s after
    that publication arrived, then not at all, as the table keeps a peer fallen silent.
 
@@ -28,7 +30,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from visswarm_fly.fadar.compensation import compensate
+from visswarm_fly.fadar.compensation import acceleration, compensate
 from visswarm_fly.mission.schema import FadarConfig
 
 FloatArray = npt.NDArray[np.float64]
@@ -50,8 +52,10 @@ class SharedPositions:
         peer_timeout: float,
         seed: int,
         silent_hold: float = 0.0,
+        acceleration_limit: float = 3.0,
     ) -> None:
         n = len(positions)
+        self.acceleration_limit = acceleration_limit  # m/s²
         self.config = config
         self.dt = 1.0 / control_hz
         self.period = 1.0 / config.rate
@@ -73,6 +77,7 @@ class SharedPositions:
         self.received = np.zeros(n)
         self.p = np.array(positions, dtype=np.float64)
         self.v = np.array(velocities, dtype=np.float64)
+        self.a = np.zeros_like(self.v)  # estimated from the last two that arrived, m/s²
         self.positions = self.p.copy()  # what is drawn this tick (compensated)
         self.kept = np.ones(n, dtype=bool)
 
@@ -87,7 +92,8 @@ class SharedPositions:
         self._publish(t, positions, velocities)
         self._receive(t)
         c = self.config
-        drawn = compensate(self.p, self.v, self.stamp, t, c.horizon, c.compensate)
+        drawn = compensate(self.p, self.v, self.stamp, t, c.horizon, c.compensate,
+                           self.a if c.second_order else None)  # fmt: skip
         quiet = t - self.received
         silent = (quiet > self.peer_timeout) & (quiet <= self.silent_hold)
         self.positions = np.where(silent[:, None], self.p, drawn.positions)
@@ -125,6 +131,8 @@ class SharedPositions:
         newest = sent[best, self._columns]
         take = np.flatnonzero(newest > -np.inf)
         rows = best[take]
+        self.a[take] = acceleration(self.v[take], self.stamp[take], self._v[rows, take],
+                                    newest[take], self.acceleration_limit)  # fmt: skip
         self.stamp[take] = newest[take]
         self.received[take] = t
         self.p[take] = self._p[rows, take]

@@ -2,7 +2,8 @@
 (agents and ground station, both ways) through one `TcpRelay`, three flights side by side:
 
     clean       the relay adds nothing (the same path, so the comparison is fair)
-    impaired    250 ms ± 50 ms per chunk and 10 % "loss", latency compensation on (default)
+    impaired    250 ms ± 50 ms per chunk and 10 % "loss", latency compensation to second
+                order (`extrapolate: acceleration`; the clean flight too)
     raw         the same impairment, `observation.fadar.compensate: false`
 
 Loss over TCP: Zenoh's TCP link never loses a frame; a lost segment shows as a stall while
@@ -43,7 +44,8 @@ DELAY, JITTER, LOSS, STALL = 0.25, 0.05, 0.1, 0.2  # s, s, probability, s
 def shared_goal_mission(name: str, compensate: bool) -> dict[str, Any]:
     goal = [SPACING * (AGENTS - 1) / 2, 12.0, 5.0]
     mission = fault_mission(AGENTS, name)
-    mission["observation"] = {"fadar": {"compensate": compensate}}
+    # Second order (+ ½ estimated acceleration × age²) when compensated: what meets the bound
+    mission["observation"] = {"fadar": {"compensate": compensate, "extrapolate": "acceleration"}}
     mission["steps"] = [
         {"at": 8.0, "name": "shared goal", "target": {"agents": "all", "position": goal}},
         # the same goal again: a marker of when the swarm is there (the hold starts)
@@ -135,14 +137,15 @@ def _figures(result: FaultResult) -> tuple[float, float]:
     return seen["rms_speed"], seen["davgmin_spread"]
 
 
-# The compensated flight's oscillation against the clean flight's, at most: regression
-# bounds, NOT issue 11's 1.5x, which this stack does not meet. Measured in six runs on this
-# machine (load 2-16): RMS speed 1.17-1.84x, d_avgmin spread 1.28-2.99x of the clean
-# flight's; uncompensated 1.6-1.9x and 2.2-3.2x worse again (docs/performance.md,
+# Issue 11's bound: compensated, the oscillation at most 1.5x the clean flight's. Measured
+# with second-order compensation (`extrapolate: acceleration`): RMS speed
+# 0.81x and d_avgmin spread 0.64x of the clean flight's (2026-12-23, two busy loops); the
+# simulator's model of this flight (bench/bench_hold_delay.py, 5 seeds) 0.92x / 0.77x.
+# First order only measured 1.17-1.84x and 1.28-2.99x in seven runs (docs/performance.md,
 # "Impaired links, flown"). The clean flight's own spread varies 0.07-0.15 m between runs:
 # below SPREAD_FLOOR it is the measurement's noise, so the spread is compared with at least
-# that (the compensated spreads were 0.15-0.24 m).
-RMS_RATIO, SPREAD_RATIO = 2.5, 3.5
+# that.
+RMS_RATIO, SPREAD_RATIO = 1.5, 1.5
 SPREAD_FLOOR = 0.1  # m
 
 
@@ -172,5 +175,6 @@ def test_without_compensation_the_same_link_holds_measurably_worse(
     (rms, spread), (rms_raw, spread_raw) = _figures(impaired), _figures(raw)
     print(f"impaired, compensated: rms {rms:.3f} spread {spread:.3f}; "
           f"raw: rms {rms_raw:.3f} spread {spread_raw:.3f}")
-    # Measured 1.6-1.9x (RMS) and 2.2-3.2x (spread) worse than compensated.
+    # Measured 1.6-1.9x (RMS) and 2.2-3.2x (spread) worse than first-order compensation,
+    # 2.75x and 6.2x worse than second order (docs/performance.md).
     assert rms_raw > 1.2 * rms and spread_raw > 1.5 * spread, (rms, spread, rms_raw, spread_raw)

@@ -1,10 +1,12 @@
-"""The simulator's shared positions: d_min and oscillation against delay, with and without
-latency compensation (`observation.fadar`, sim/shared_positions.py).
+"""The simulator's shared positions: d_min and oscillation against delay, without latency
+compensation and with it to first (`extrapolate: velocity`) and second order
+(`extrapolate: acceleration`, the default) (`observation.fadar`, sim/shared_positions.py).
 
     .venv/bin/python bench/bench_delay.py [--mission shared-goal] [--duration 60]
         [--delays 0,0.1,0.2,0.3,0.4,0.5] [--jitter 0.05] [--loss 0.1] [--out DIR]
 
-Flies the mission once per delay and compensation setting (one seed) and prints, per run,
+Flies the mission once per delay and compensation setting (one seed: `off`, `velocity`,
+`acceleration`) and prints, per run,
 the smallest d_min (m), the spread of d_avgmin (its standard deviation over the second
 half of the run, m: how much the swarm breathes) and the pairs that came closer than 3 m;
 writes `delay.csv` and `delay.png` into `--out` (default: a temporary directory).
@@ -25,6 +27,10 @@ from visswarm_fly.mission.bundled import resolve_mission
 from visswarm_fly.mission.loader import parse_mission
 from visswarm_fly.sim.runner import Simulation
 from visswarm_fly.yaml_file import parse_yaml, read_text
+
+COMPENSATIONS = ("off", "velocity", "acceleration")  # observation.fadar compensate/extrapolate
+LABELS = {"off": "not compensated", "velocity": "compensated, first order",
+          "acceleration": "compensated, second order"}  # fmt: skip
 
 
 def fly(
@@ -62,10 +68,12 @@ def main() -> None:
     ]
     print(f"ideal: {rows[0]}", flush=True)
     for delay in (float(d) for d in args.delays.split(",")):
-        for compensate in (False, True):
+        for compensate in COMPENSATIONS:
             fadar = {"delay": delay, "jitter": args.jitter, "loss": args.loss,
-                     "compensate": compensate}  # fmt: skip
-            name = f"d{delay:g}-{'on' if compensate else 'off'}"
+                     "compensate": compensate != "off"}  # fmt: skip
+            if compensate != "off":
+                fadar["extrapolate"] = compensate
+            name = f"d{delay:g}-{compensate}"
             row = {"delay": delay, "compensate": compensate,
                    **fly(data, out / name, args.duration, fadar)}  # fmt: skip
             rows.append(row)
@@ -80,9 +88,9 @@ def main() -> None:
     import matplotlib.pyplot as plt
 
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4))
-    for compensate, style in ((False, "o--"), (True, "s-")):
+    for compensate, style in zip(COMPENSATIONS, ("o--", "s:", "^-"), strict=True):
         sel = [r for r in rows[1:] if r["compensate"] == compensate]
-        label = "compensated" if compensate else "not compensated"
+        label = LABELS[compensate]
         ax1.plot([r["delay"] for r in sel], [r["min_dmin"] for r in sel], style, label=label)
         ax2.plot([r["delay"] for r in sel], [r["davgmin_spread"] for r in sel], style, label=label)
     ax1.axhline(3.0, color="red", lw=0.8, label="3 m safety distance")

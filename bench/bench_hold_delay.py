@@ -59,24 +59,14 @@ class TcpStalls(SharedPositions):
         super().__init__(*args, **kwargs)
         self._last_arrival = np.full(len(self.p), -np.inf)
 
-    def _publish(self, t: float, positions: Any, velocities: Any) -> None:
-        due = np.flatnonzero(self.next_publication <= t + 1e-9)
-        if len(due) == 0:
-            return
+    def _arrivals(self, t: float, due: Any) -> Any:
         c = self.config
         delay = c.delay + self.rng.uniform(-c.jitter, c.jitter, len(due))
         arrives = t + np.maximum(delay, 0.0)
         arrives += np.where(self.rng.random(len(due)) < c.loss, STALL, 0.0)
         arrives = np.maximum(arrives, self._last_arrival[due])  # TCP keeps order
         self._last_arrival[due] = arrives
-        rows = self._slot[due]
-        self._sent[rows, due] = t
-        self._arrives[rows, due] = arrives
-        self._p[rows, due] = positions[due]
-        self._v[rows, due] = velocities[due]
-        self._slot[due] = (rows + 1) % self.depth
-        late = t - self.next_publication[due]
-        self.next_publication[due] += self.period * (np.floor(late / self.period + 1e-9) + 1.0)
+        return arrives
 
 
 def hold_figures(run: Path, t0: float, t1: float) -> tuple[float, float]:

@@ -104,13 +104,7 @@ class SharedPositions:
         due = np.flatnonzero(self.next_publication <= t + 1e-9)
         if len(due) == 0:
             return
-        c = self.config
-        delay = np.full(len(due), c.delay)
-        if c.jitter > 0.0:
-            delay += self.rng.uniform(-c.jitter, c.jitter, len(due))
-        arrives = t + np.maximum(delay, 0.0)
-        if c.loss > 0.0:
-            arrives[self.rng.random(len(due)) < c.loss] = np.inf
+        arrives = self._arrivals(t, due)
         rows = self._slot[due]
         self._sent[rows, due] = t
         self._arrives[rows, due] = arrives
@@ -121,6 +115,18 @@ class SharedPositions:
         # agent publishing at more than the tick rate is sampled once a tick).
         late = t - self.next_publication[due]
         self.next_publication[due] += self.period * (np.floor(late / self.period + 1e-9) + 1.0)
+
+    def _arrivals(self, t: float, due: IntArray) -> FloatArray:
+        """When the publications of agents `due` at `t` s arrive (s; inf: lost): the
+        network's model (a benchmark may replace it, see bench/bench_hold_delay.py)."""
+        c = self.config
+        delay = np.full(len(due), c.delay)
+        if c.jitter > 0.0:
+            delay += self.rng.uniform(-c.jitter, c.jitter, len(due))
+        arrives = t + np.maximum(delay, 0.0)
+        if c.loss > 0.0:
+            arrives[self.rng.random(len(due)) < c.loss] = np.inf
+        return arrives
 
     def _receive(self, t: float) -> None:
         arrived = (self._arrives <= t + 1e-9) & (self._sent > self.stamp)

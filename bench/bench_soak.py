@@ -5,10 +5,12 @@
 
 Real processes (SITL fleet, agents, the ground station: tests/faults/flight.py) on free
 loopback ports. The mission repeats a 120 s cycle: a shared goal 25 m north, send the
-last two 40 m aside (before anyone is a follower), release the other even ids (followers)
-while the other odd ones lead back, land the last two where they are, take them off again
-and switch them back into the swarm; at `--duration` everyone lands. (`visswarm-fly sim`
-of this mission: min d_min 4.39 m, no pair below 3 m; with 50 ± 30 ms pose delays 4.44 m.)
+last two 40 m aside (before anyone is a follower), the other odd ones lead back, land the
+last two where they are, release the other even ids (followers) once the two are landing
+(not drawn: no follower follows them to their spot), take the two off again and switch
+them back into the swarm; at `--duration` everyone lands. (`visswarm-fly sim` of this
+mission: min d_min 4.32 m, no pair below 3 m; of the mission before the release came after
+the landing, 4.39 m.)
 Every `--every` s (± 15 s, seeded) one fault from tests/faults: SIGKILL an agent (the pilot
 lands its vehicle, the agent is restarted), SIGSTOP an agent 3 s (then `mission resume`), drop one
 vehicle's MAVLink 2 s, partition one agent's Zenoh links 3 s, delay them 300 ms for 20 s,
@@ -70,10 +72,13 @@ def soak_mission(agents: int, duration: float) -> dict[str, Any]:
             # path keeps it clear only when that path is not in the swarm's space).
             {"at": t + 20.0, "name": "the last two aside",
              "target": {"agents": last_two, "position": [mid + ASIDE, 12.0, 5.0]}},
-            {"at": t + 35.0, "name": "release the even ids", "release": {"agents": evens}},
             {"at": t + 35.0, "name": "odd ids lead back",
              "target": {"agents": odds, "position": [mid, 0.0, 5.0]}},
             {"at": t + 50.0, "name": "land the last two", "land": {"agents": last_two}},
+            # Released only once the two are landing (not drawn): a follower released while
+            # they still swarm aside may follow them, hover over their spot and be there
+            # when they climb straight up again (the soak's fourth run: 0.28 m).
+            {"at": t + 55.0, "name": "release the even ids", "release": {"agents": evens}},
             {"at": t + 70.0, "name": "take them off again",
              "takeoff": {"agents": last_two, "altitude": 5.0}},
             {"at": t + 85.0, "name": "swarm them on again",

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from tests.core.reference import pixel_directions, reference_render
@@ -85,6 +85,7 @@ def test_straight_above_or_below_and_inside(
     ),
     st.sampled_from(["spherical", "planar"]),
 )
+@example((181, 360), [(1.0, 0.0, 1.0), (0.0, 0.0, 0.0)], "spherical")  # z cancels to ~1e-12
 def test_seam_inside_and_overlapping_caps(
     resolution: tuple[int, int], picks: list[tuple[float, float, float]], response: str
 ) -> None:
@@ -97,9 +98,11 @@ def test_seam_inside_and_overlapping_caps(
     image = render_observation(centres, radius, resolution)
     starts = np.array([0, len(centres)], dtype=np.int64)
     fused = visual_accelerations_batch(centres, starts, radius, resolution, 80.0, 2.7, response)
-    np.testing.assert_allclose(
-        fused[0], visual_acceleration(image, 80.0, 2.7, response), rtol=1e-9, atol=1e-12
-    )
+    expected = visual_acceleration(image, 80.0, 2.7, response)
+    # atol relative to the result's size: a component that cancels to ~0 carries the
+    # rounding of the others (seen: 1.2e-12 against 3e-14 next to 251, a flake at 1e-12)
+    scale = 1.0 + float(np.abs(expected).sum())
+    np.testing.assert_allclose(fused[0], expected, rtol=1e-9, atol=1e-13 * scale)
 
 
 @pytest.mark.parametrize("resolution", RESOLUTIONS)

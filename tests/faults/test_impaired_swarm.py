@@ -139,7 +139,8 @@ def _figures(result: FaultResult) -> tuple[float, float]:
 
 # Issue 11's bound: compensated, the oscillation at most 1.5x the clean flight's. Measured
 # with second-order compensation (`extrapolate: acceleration`): RMS speed
-# 0.81x and d_avgmin spread 0.64x of the clean flight's (2026-12-23, two busy loops); the
+# 0.81-1.22x and d_avgmin spread 0.64-1.09x of the clean flight's (four flights on
+# 2026-12-23, two busy loops, the spread against the floor below); the
 # simulator's model of this flight (bench/bench_hold_delay.py, 5 seeds) 0.92x / 0.77x.
 # First order only measured 1.17-1.84x and 1.28-2.99x in seven runs (docs/performance.md,
 # "Impaired links, flown"). The clean flight's own spread varies 0.07-0.15 m between runs:

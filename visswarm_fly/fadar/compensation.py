@@ -16,8 +16,8 @@ the peer's last two poses over their stamps (`acceleration`; the table keeps the
 one's velocity and stamp with each peer), clamped to a norm (the mission's
 `flight.max_accel`). Why: after a stall of the link a pose is 0.3-0.6 s old and
 its velocity with it; the first-order term alone left a swarm holding behind a 250 ms
-lossy link oscillating 1.2-1.8× as much as on a clean one, the second-order one as little
-as on the clean one (docs/performance.md, "Impaired links, flown").
+lossy link oscillating 1.2-1.8× as much as on a clean one, the second-order one about as
+much as on the clean one (docs/performance.md, "Impaired links, flown").
 
 Pure: no clocks, no I/O. The onboard agent (`agent.control_loop`) and the simulator's
 model of the shared positions (`sim.shared_positions`) call the same `compensate`.

@@ -137,8 +137,9 @@ class SharedPositions:
         newest = sent[best, self._columns]
         take = np.flatnonzero(newest > -np.inf)
         rows = best[take]
-        self.a[take] = acceleration(self.v[take], self.stamp[take], self._v[rows, take],
-                                    newest[take], self.acceleration_limit)  # fmt: skip
+        if self.config.second_order:  # only estimated when it is used
+            self.a[take] = acceleration(self.v[take], self.stamp[take], self._v[rows, take],
+                                        newest[take], self.acceleration_limit)  # fmt: skip
         self.stamp[take] = newest[take]
         self.received[take] = t
         self.p[take] = self._p[rows, take]

@@ -135,6 +135,16 @@ def test_passive_commands_never_change_state() -> None:
     assert at(State.IDLE).request(Request("mission")).accepted
 
 
+def test_an_unsafe_takeoff_is_refused_with_its_reason_and_stays_idle() -> None:
+    life = at(State.IDLE)
+    why = "takeoff refused: agent 2 is in the air 1.0 m from this spot (clearance 3 m)"
+    decision = life.request(Request("takeoff", altitude=5.0, unsafe=why))
+    assert not decision.accepted and decision.reason == why and decision.effects == ()
+    assert life.state is State.IDLE
+    assert life.request(Request("takeoff", altitude=5.0)).accepted  # once clear
+    assert life.state is State.TAKING_OFF
+
+
 def test_takeoff_failure_returns_to_idle() -> None:
     life = at(State.TAKING_OFF)
     assert life.on_takeoff_failed("arm refused").accepted

@@ -20,6 +20,7 @@ from visswarm_fly.agent.safety import (
     geofence_verdict,
     ground_link_verdict,
     own_position_verdict,
+    takeoff_blocker,
     worst,
 )
 from visswarm_fly.mission.schema import BoxFence, CylinderFence, FlightConfig
@@ -104,3 +105,27 @@ def test_velocity_and_yaw_rate_clamps() -> None:
     np.testing.assert_allclose(clamp_velocity([0.0, 6.0, 8.0], 5.0), [0.0, 3.0, 4.0])
     assert clamp_yaw_rate(2.0, 1.0) == 1.0 and clamp_yaw_rate(-2.0, 1.0) == -1.0
     assert clamp_yaw_rate(0.3, 1.0) == 0.3
+
+
+@pytest.mark.parametrize(
+    ("peers", "reason"),
+    [([], ""),
+     ([(2, (3.0, 0.0, 9.0))], ""),  # exactly the clearance aside: clear
+     ([(2, (0.0, 2.99, 30.0))], "agent 2 is in the air 3.0 m"),  # any height counts
+     ([(2, (2.0, 0.0, 5.0)), (3, (1.0, 0.0, 20.0)), (4, (0.5, 0.0, 5.0))],
+      "agent 4 is in the air 0.5 m"),  # the nearest aside is named
+     ([(5, (10.0, 10.0, 1.0))], "")],
+)  # fmt: skip
+def test_takeoff_blocker_names_the_nearest_peer_over_the_spot(
+    peers: list[tuple[int, tuple[float, float, float]]], reason: str
+) -> None:
+    blocker = takeoff_blocker((0.0, 0.0, 0.0), peers)
+    if not reason:
+        assert blocker == ""
+    else:
+        assert blocker == f"takeoff refused: {reason} from this spot (clearance 3 m)"
+
+
+def test_takeoff_blocker_without_an_own_position_blocks_nothing() -> None:
+    assert takeoff_blocker(None, [(2, (0.0, 0.0, 5.0))]) == ""
+    assert takeoff_blocker((0.0, 0.0, 0.0), [(2, (4.0, 0.0, 5.0))], clearance=5.0) != ""

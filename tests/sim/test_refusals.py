@@ -99,9 +99,10 @@ def test_each_accepted_effect_sets_the_motion_mode() -> None:
     from visswarm_fly.sim import agents as sa
 
     agents = sa.SimAgents((1, 2))
+    apart = np.array([[0.0, 0.0, 10.0], [10.0, 0.0, 10.0]])  # m ENU: no takeoff clearance issue
 
     def order(kind: str, who: tuple[int, ...], **fields: object) -> list[sa.Control]:
-        return agents.carry_out(Order(None, 0.0, "start", (Send(kind, who, fields),)))
+        return agents.carry_out(Order(None, 0.0, "start", (Send(kind, who, fields),)), apart)
 
     assert list(agents.mode) == [sa.HOVER, sa.HOVER]  # the start: in the air, holding
     calls = order("swarm", (1, 2), on=True)
@@ -120,3 +121,41 @@ def test_each_accepted_effect_sets_the_motion_mode() -> None:
     agents.arrived(np.array([True, False]), np.array([False, False]))
     assert agents.states() == {1: "hold", 2: "idle"} and agents.mode[0] == sa.HOVER
     assert agents.refused == []
+
+
+def test_a_takeoff_under_a_vehicle_in_the_air_is_refused_then_accepted_once_clear() -> None:
+    from visswarm_fly.agent.safety import takeoff_blocker
+    from visswarm_fly.mission.interpreter import Order, Send
+    from visswarm_fly.sim import agents as sa
+
+    agents = sa.SimAgents((1, 2))
+    takeoff = Order(None, 0.0, "start", (Send("takeoff", (1,), {"altitude": 5.0}),))
+    assert agents.carry_out(Order(None, 0.0, "start", (Send("land", (1,), {}),)),
+                            np.zeros((2, 3))) == []  # fmt: skip
+    agents.arrived(np.array([False, False]), np.array([True, False]))  # 1 on the ground
+    under = np.array([[0.0, 0.0, 0.0], [2.0, 1.0, 9.0]])  # 2 hovers 2.24 m aside, 9 m up
+    assert agents.carry_out(takeoff, under) == []
+    reason = takeoff_blocker(under[0], [(2, under[1])])
+    assert reason == "takeoff refused: agent 2 is in the air 2.2 m from this spot (clearance 3 m)"
+    assert [(r.agent, r.kind, r.reason) for r in agents.refused] == [(1, "takeoff", reason)]
+    assert agents.states()[1] == "idle"
+    clear = np.array([[0.0, 0.0, 0.0], [3.0, 0.5, 9.0]])  # 3.04 m aside
+    agents.carry_out(takeoff, clear)
+    assert agents.states()[1] == "taking_off" and agents.mode[0] == sa.CLIMB
+    assert len(agents.refused) == 1
+
+
+def test_a_takeoff_step_under_a_hovering_agent_is_refused_in_a_simulated_mission(
+    tmp_path: Path,
+) -> None:
+    """Agent 3 lands under agent 1 (both hold after the start's swarm on), the mission takes
+    it off again: refused with the lifecycle's reason, as an onboard agent refuses it."""
+    swarm = {"agents": 4, "radius": 0.5, "start": {"positions": [
+        [1.0, 0.0, 14.0], [20.0, 0.0, 10.0], [0.0, 0.0, 10.0], [20.0, 20.0, 10.0]]}}
+    steps = [{"at": 0.0, "name": "all hold", "swarm": {"agents": "all", "state": "off"}},
+             {"at": 0.5, "name": "3 lands", "land": {"agents": [3]}},
+             {"at": 20.0, "name": "3 takes off", "takeoff": {"agents": [3], "altitude": 10.0}}]
+    outcome = simulate(tmp_path, make_mission(sim={"duration": 22.0}, swarm=swarm, steps=steps))
+    refused = outcome.summary["refused"]
+    assert [(r["step"], r["agent"], r["kind"]) for r in refused] == [(2, 3, "takeoff")]
+    assert refused[0]["reason"].startswith("takeoff refused: agent 1 is in the air 1.0 m")

@@ -30,7 +30,12 @@ from visswarm_fly.agent.loop_timing import LoopTiming
 from visswarm_fly.agent.percentiles import StreamingPercentiles
 from visswarm_fly.agent.publishing import PosePublisher, build_status, run_summary
 from visswarm_fly.agent.run_log import RunLog
-from visswarm_fly.agent.safety import Reaction, airborne_verdict, resume_blocker
+from visswarm_fly.agent.safety import (
+    Reaction,
+    airborne_verdict,
+    resume_blocker,
+    takeoff_blocker,
+)
 from visswarm_fly.agent.swarm_step import SwarmStep
 from visswarm_fly.agent.vehicle import Vehicle, VehicleError, VehicleSnapshot
 from visswarm_fly.agent.vehicle_events import VehicleEvent, vehicle_event
@@ -40,6 +45,7 @@ from visswarm_fly.fadar.exchange import CommandChannel, FadarExchange, StatusPub
 from visswarm_fly.fadar.messages import Ack, Command
 from visswarm_fly.fadar.neighbour_table import NeighbourTable
 from visswarm_fly.fadar.revocations import RevocationFeed
+from visswarm_fly.mission.interpreter import AIRBORNE_STATES
 from visswarm_fly.mission.schema import FlightConfig, Mission
 
 
@@ -204,12 +210,21 @@ class ControlLoop:
             self.send_status()
 
     def _blocker(self, command: Command, s: VehicleSnapshot, now: float) -> str:
-        """Why `command` (resume, swarm on) is unsafe now ("" when it is not)."""
+        """Why `command` (resume, swarm on, takeoff) is unsafe now ("" when it is not)."""
         if command.kind == "resume":
             return self._resume_blocker(s, now) or self._clock_blocker()
         if command.kind == "swarm" and command.on:
             return self._clock_blocker()
+        if command.kind == "takeoff":
+            return self._takeoff_blocker(s, now)
         return ""
+
+    def _takeoff_blocker(self, s: VehicleSnapshot, now: float) -> str:
+        """A peer in the air over our spot: current peers in an airborne state (climbing
+        and landing ones too) and the silent ones where they were last heard."""
+        airborne = [n for n in self.table.current(now) if n.state in AIRBORNE_STATES]
+        airborne += self.table.silent(now)
+        return takeoff_blocker(s.position, [(n.id, n.position) for n in airborne])
 
     def _resume_blocker(self, s: VehicleSnapshot, now: float) -> str:
         return resume_blocker(now, self.link.up, s.in_air, s.position_stamp, s.position,

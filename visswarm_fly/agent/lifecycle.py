@@ -152,8 +152,8 @@ class Request:
     direction: Vec3 | None = None
     on: bool | None = None
     speed_target: float | None = None
-    # resume and swarm on: why the agent's facts make it unsafe now ("" = safe), from
-    # `safety.resume_blocker` and `clock.clock_blocker`.
+    # resume, swarm on and takeoff: why the agent's facts make it unsafe now ("" = safe),
+    # from `safety.resume_blocker`, `clock.clock_blocker` and `safety.takeoff_blocker`.
     unsafe: str = ""
 
 
@@ -224,6 +224,8 @@ class Lifecycle:
             return _refuse("takeoff needs a positive altitude")
         if self.state is not State.IDLE:
             return _refuse(f"takeoff only from idle, state is {self.state}")
+        if req.unsafe:
+            return _refuse(req.unsafe)
         self.state = State.TAKING_OFF
         return _accept(Takeoff(req.altitude))
 

@@ -11,6 +11,8 @@ Reactions (docs/agent.md lists them with their timeouts):
 - own position invalid (no fix, non-finite) or older than `flight.pose_timeout`: hold
 - outside `flight.geofence` (box, or cylinder with floor and ceiling): hold and report
 - `resume` (back into the swarm from failsafe/hold) only when `resume_blocker` finds nothing
+- `takeoff` only when `takeoff_blocker` finds no airborne peer within `TAKEOFF_CLEARANCE`
+  (horizontally) of the spot: the climb is straight up, and climbing peers are not drawn
 - every acceleration command is clamped to `flight.max_accel` (norm) and stops pushing
   along the velocity once the speed reaches `flight.max_speed`; every velocity command is
   clamped to `flight.max_speed` (norm); a non-finite command becomes zero.
@@ -19,6 +21,7 @@ Reactions (docs/agent.md lists them with their timeouts):
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import StrEnum
 
@@ -161,6 +164,34 @@ def resume_blocker(
     if ground.reaction is not Reaction.OK:
         return ground.reason
     return ""
+
+
+TAKEOFF_CLEARANCE = 3.0  # m, horizontal: the safety distance (`core.metrics.SAFETY_DISTANCE`)
+
+
+def takeoff_blocker(
+    position: ArrayLike | None,
+    airborne: Sequence[tuple[int, ArrayLike]],
+    clearance: float = TAKEOFF_CLEARANCE,
+) -> str:
+    """Why climbing straight up from `position` is unsafe now ("" when it is not): the
+    nearest of the `airborne` peers (id, position) closer than `clearance` horizontally,
+    at any height. Positions ENU m. A take-off climbs straight up and a climbing vehicle is
+    not drawn by its peers, so nobody else keeps clear of it: a vehicle hovering over the
+    spot would be hit from below (the soak, docs/performance.md: 1.63 m). An unknown own
+    position blocks nothing here (the autopilot refuses to arm without a fix)."""
+    if position is None:
+        return ""
+    here = np.asarray(position, dtype=float).reshape(3)
+    nearest: tuple[float, int] | None = None
+    for peer_id, there in airborne:
+        aside = float(np.hypot(*(np.asarray(there, dtype=float).reshape(3)[:2] - here[:2])))
+        if aside < clearance and (nearest is None or aside < nearest[0]):
+            nearest = (aside, peer_id)
+    if nearest is None:
+        return ""
+    return (f"takeoff refused: agent {nearest[1]} is in the air {nearest[0]:.1f} m from this "
+            f"spot (clearance {clearance:g} m)")  # fmt: skip
 
 
 def clamp_norm(vector: ArrayLike, limit: float) -> FloatArray:

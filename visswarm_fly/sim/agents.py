@@ -21,13 +21,14 @@ and SWARM, the lifecycle states hold, goto and swarm (`fadar.messages.DRAWN_STAT
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 from visswarm_fly.agent import lifecycle as lc
+from visswarm_fly.agent.safety import takeoff_blocker
 from visswarm_fly.mission.interpreter import Order, Send
 
 GROUND, CLIMB, HOVER, GOTO, SWARM, DESCEND = 0, 1, 2, 3, 4, 5  # motion modes
@@ -100,15 +101,19 @@ class SimAgents:
             agent_id: str(life.state) for agent_id, life in zip(self.ids, self.lives, strict=True)
         }
 
-    def carry_out(self, order: Order) -> list[Control]:
+    def carry_out(self, order: Order, positions: FloatArray) -> list[Control]:
         """Every request of `order` through the agents' lifecycles; the motion modes change
-        here, the controller calls come back (grouped: one per distinct effect)."""
+        here, the controller calls come back (grouped: one per distinct effect). `positions`
+        (N, 3) m ENU: where each agent's peers see it (a takeoff's clearance, as on board)."""
         calls: dict[lc.Effect, list[int]] = {}
         for send in order.sends:
             request = request_of(send)
             for agent_id in send.agents:
                 k = self._index[agent_id]
-                decision = self.lives[k].request(request)
+                asked = request
+                if send.kind == "takeoff":
+                    asked = replace(request, unsafe=self._takeoff_blocker(k, positions))
+                decision = self.lives[k].request(asked)
                 if not decision.accepted:
                     self.refused.append(Refusal(order.time, order.index, order.name,
                                                 agent_id, send.kind, decision.reason))  # fmt: skip
@@ -117,6 +122,12 @@ class SimAgents:
                     if self._move(k, effect):
                         calls.setdefault(effect, []).append(k)
         return [Control(e, np.sort(np.array(ks, dtype=np.int64))) for e, ks in calls.items()]
+
+    def _takeoff_blocker(self, k: int, positions: FloatArray) -> str:
+        """`agent.safety.takeoff_blocker` for agent index `k`: its peers in the air."""
+        airborne = [(self.ids[j], positions[j]) for j in np.flatnonzero(self.mode != GROUND)
+                    if j != k]  # fmt: skip
+        return takeoff_blocker(positions[k], airborne)
 
     def _move(self, k: int, effect: lc.Effect) -> bool:
         """The motion part of one effect; True when the controller has a part too."""

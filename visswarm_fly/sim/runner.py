@@ -202,7 +202,8 @@ class Simulation:
     def _carry_out(self, order: Order) -> None:
         """The order's requests through the agents' lifecycles, then the controller calls."""
         self._masks_stale = True
-        for call in self.agents.carry_out(order):
+        seen = self.body.p if self.shared is None else self.shared.positions
+        for call in self.agents.carry_out(order, seen):
             self._control(call)
 
     def _control(self, call: Control) -> None:

@@ -8,9 +8,10 @@ loopback ports. The mission repeats a 120 s cycle: a shared goal 25 m north, sen
 last two 40 m aside (before anyone is a follower), the other odd ones lead back, land the
 last two where they are, release the other even ids (followers) once the two are landing
 (not drawn: no follower follows them to their spot), take the two off again and switch
-them back into the swarm; at `--duration` everyone lands. (`visswarm-fly sim` of this
-mission: min d_min 4.32 m, no pair below 3 m; of the mission before the release came after
-the landing, 4.39 m.)
+them back into the swarm; at `--duration` everyone lands. The mission's `sim:` has the stub
+fleet's vehicle (0.1 s thrust lag, its ground) and its `observation.fadar` the poses' delay
+measured in the soak (simulator-only keys), so `visswarm-fly sim` of it is the flight's
+simulator. The soak simulates it first (three seeds) and prints that answer beside the flight's.
 Every `--every` s (± 15 s, seeded) one fault from tests/faults: SIGKILL an agent (the pilot
 lands its vehicle, the agent is restarted), SIGSTOP an agent 3 s (then `mission resume`), drop one
 vehicle's MAVLink 2 s, partition one agent's Zenoh links 3 s, delay them 300 ms for 20 s,
@@ -30,6 +31,7 @@ import json
 import os
 import random
 import signal
+import subprocess
 import sys
 import tempfile
 import threading
@@ -39,12 +41,15 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
+import yaml
+
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # for tests.faults
 
 from tests.faults.flight import SPACING, SWARM, FaultFlight, FlightPlan, pilot_lands, vehicle_state
 from tests.faults.junk import RawPeer, junk_payloads
 from tests.faults.runner import warm_up
 from tests.faults.test_autopilot_faults import resume
+from tests.parity.flights import with_stub_vehicle
 from visswarm_fly.fadar.messages import Status
 
 CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
@@ -86,16 +91,41 @@ def soak_mission(agents: int, duration: float) -> dict[str, Any]:
         ]  # fmt: skip
         t += CYCLE
     steps.append({"at": duration, "name": "land everyone", "land": {"agents": "all"}})
-    return {
+    return with_stub_vehicle({
         "name": "soak",
         "swarm": {"agents": agents, "radius": 0.5,
                   "start": {"positions": [[SPACING * i, 0.0, 5.0] for i in range(agents)]}},
-        "controller": {"response": "planar", "s_att": 3.0, "s_vis": 10.0, "drag": 0.75,
+        # S_vis 3, not the demo's 10: with the stub's 0.1 s thrust lag the demo's gain flies
+        # this 10-agent mission to a min d_min of 2.3-3.1 m in the simulator (3 seeds; the
+        # soak flew 2.72 m without faults, 2026-12-23), S_vis 3 to 4.0-4.5 m (5 seeds each,
+        # lag 0.1-0.15 s, poses 0.05-0.15 s late). docs/performance.md, the soak's sixth run.
+        "controller": {"response": "planar", "s_att": 3.0, "s_vis": 3.0, "drag": 0.75,
                        "target": {"kp": 0.2, "ki": 0.0, "kd": 0.9, "max": 1.0}},
+        # The soak's agents drew poses 0.048 s (p50) / 0.10 s (p99) after they were sent.
+        "observation": {"fadar": {"delay": 0.05, "jitter": 0.03}},
         "sim": {"duration": duration, "max_speed": 2.0, "max_accel": 2.0},  # the flight's
         "flight": {"takeoff_altitude": 5.0, "max_speed": 2.0, "max_accel": 2.0},
         "steps": steps,
-    }  # fmt: skip
+    })  # fmt: skip
+
+
+def simulated(out: Path, mission: dict[str, Any], seeds: range) -> list[dict[str, Any]]:
+    """`visswarm-fly sim` of the soak's mission, one run per seed (two at a time): each
+    run's seed, min d_min (m) and pairs below 3 m, from its summary.json."""
+    path = out / "soak-sim.yaml"
+    path.write_text(yaml.safe_dump(mission), encoding="utf-8")
+
+    def one(seed: int) -> dict[str, Any]:
+        run = out / f"sim-seed-{seed}"
+        subprocess.run([sys.executable, "-m", "visswarm_fly.cli", "sim", str(path), "--seed",
+                        str(seed), "--out", str(run), "--force"],
+                       capture_output=True, timeout=600, check=True)  # fmt: skip
+        summary = json.loads((run / "summary.json").read_text())
+        return {"seed": seed, "min_dmin": summary["min_dmin"],
+                "pairs_below_3m": summary["pairs_below_3m"]}  # fmt: skip
+
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        return list(pool.map(one, seeds))
 
 
 # ---------------------------------------------------------------------------- faults
@@ -329,9 +359,13 @@ def main() -> int:
     out = args.out or Path(tempfile.mkdtemp(prefix="soak-"))
     rng = random.Random(args.seed)
     warm_up(out)
+    mission = soak_mission(args.agents, args.duration)
+    sims = simulated(out, mission, range(3))
+    print("soak: the simulator: " + "; ".join(
+        f"seed {r['seed']} min d_min {r['min_dmin']:.2f} m, {r['pairs_below_3m']} pairs below 3 m"
+        for r in sims), flush=True)  # fmt: skip
     plan = FlightPlan("soak", agents=args.agents, zenoh_relay=ZENOH_RELAYED,
-                      mavlink_relay=MAVLINK_RELAYED,
-                      mission=soak_mission(args.agents, args.duration))  # fmt: skip
+                      mavlink_relay=MAVLINK_RELAYED, mission=mission)  # fmt: skip
     flight = FaultFlight(out / "flight", plan)
     injected: list[dict[str, Any]] = []
     recoveries: list[dict[str, Any]] = []
@@ -378,6 +412,7 @@ def main() -> int:
         "wall": time.monotonic() - started,
         "crashes": {"tracebacks": report.tracebacks, "unexpected_exit_codes": unexpected},
         "pairs_below_3m": report.pairs_below_3m, "closest_pair": report.closest_pair,
+        "simulator": sims,
         "landed_and_disarmed": f"{sum(down.values())}/{len(down)}",
         "faults": injected, "resources": sampler.rows,
         "taken_back": [r for r in recoveries if r["agents"]],
@@ -388,7 +423,9 @@ def main() -> int:
           f"wall {result['wall']:.0f} s, outcome {result['outcome']}")
     print(f"crashes: {len(report.tracebacks)} tracebacks {sorted(report.tracebacks)}, "
           f"unexpected exit codes {unexpected}")
-    print(f"pairs below 3 m: {len(report.pairs_below_3m)} (closest {report.closest_pair:.2f} m)")
+    print(f"pairs below 3 m: {len(report.pairs_below_3m)} (closest {report.closest_pair:.2f} m); "
+          f"the simulator's min d_min {min(r['min_dmin'] for r in sims):.2f}-"
+          f"{max(r['min_dmin'] for r in sims):.2f} m over {len(sims)} seeds")
     print(f"landed and disarmed at the end: {result['landed_and_disarmed']}")
     print(f"taken back (mission resume, not after a fault): {result['taken_back']}")
     print("faults:")

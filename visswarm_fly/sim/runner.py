@@ -199,11 +199,15 @@ class Simulation:
 
     # ------------------------------------------------------------------ actions
 
+    def _seen_positions(self) -> FloatArray:
+        """Where the agents' peers see them (N, 3) m ENU: the shared positions (poses with
+        their delay) when the mission simulates them, else the true ones."""
+        return self.body.p if self.shared is None else self.shared.positions
+
     def _carry_out(self, order: Order) -> None:
         """The order's requests through the agents' lifecycles, then the controller calls."""
         self._masks_stale = True
-        seen = self.body.p if self.shared is None else self.shared.positions
-        for call in self.agents.carry_out(order, seen):
+        for call in self.agents.carry_out(order, self._seen_positions()):
             self._control(call)
 
     def _control(self, call: Control) -> None:
@@ -339,8 +343,7 @@ class Simulation:
         if buffer is None or buffer.shape[0] < rows:
             buffer = self._gathered[group] = np.empty((max(rows, 1), 3))
         out = buffer[:rows]
-        drawn = self.body.p if self.shared is None else self.shared.positions
-        np.take(drawn, neighbours, axis=0, out=out)
+        np.take(self._seen_positions(), neighbours, axis=0, out=out)
         return out
 
     def _transitions(self) -> None:

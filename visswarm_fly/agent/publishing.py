@@ -79,8 +79,13 @@ class PosePublisher:
                 await asyncio.sleep(max(0.0, next_due - time.monotonic()))
                 fresh_fix.clear()
                 waiting[0] = True
+                # asyncio.timeout, never wait_for: Python 3.11's wait_for returns the result
+                # instead of raising when it is cancelled in the instant its future is done
+                # (a fix arriving with the shutdown's cancel), and this loop then ran on
+                # forever: the agent never stopped (tests/agent/test_cancellation.py).
                 with contextlib.suppress(TimeoutError):
-                    await asyncio.wait_for(fresh_fix.wait(), 0.05)
+                    async with asyncio.timeout(0.05):
+                        await fresh_fix.wait()
                 waiting[0] = False
                 step = period()
                 next_due += step

@@ -305,7 +305,8 @@ class Vehicle:
     ) -> Any:
         """An autopilot call that waits for an answer, off the event loop, within `timeout` s."""
         try:
-            return await asyncio.wait_for(asyncio.to_thread(guarded, what, fn, *args), timeout)
+            async with asyncio.timeout(timeout):  # not wait_for: see agent/publishing.py
+                return await asyncio.to_thread(guarded, what, fn, *args)
         except TimeoutError as error:
             raise VehicleError(f"{what}: no answer within {timeout:g} s") from error
 

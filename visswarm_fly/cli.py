@@ -7,7 +7,9 @@ its heavy imports (numba, MAVSDK, Zenoh, matplotlib) inside `run`, so `--help` i
 from __future__ import annotations
 
 import argparse
+import faulthandler
 import importlib
+import signal
 import sys
 from collections.abc import Sequence
 
@@ -78,6 +80,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     named = next((w for w in words if not w.startswith("-")), "")
     parser = build_parser(named if named in COMMANDS else "")
     args = parser.parse_args(words)
+    # `kill -USR2 <pid>` writes every thread's Python stack to stderr (the process goes on):
+    # how a hung part is looked into, and what ProcessGroup sends before a SIGKILL. It is
+    # faulthandler's C handler, so it answers even while a thread holds the interpreter.
+    faulthandler.register(signal.SIGUSR2, file=sys.stderr, all_threads=True)
     try:
         return int(args._run(args))
     except KeyboardInterrupt:

@@ -5,16 +5,19 @@ liveliness token; get the mission (`--mission FILE`, or wait for the ground stat
 hand-out); connect the vehicle and wait until it is healthy; start the FADAR exchange
 (pose out at 10 Hz, neighbours in), the watchdog thread, status at 2 Hz, and the 30 Hz
 control loop (`ControlLoop.tick`, in `agent/control_loop.py`). Until a mission is there the
-agent publishes status `idle` with reason "no mission" at 2 Hz. Shutdown (Ctrl-C, SIGTERM):
-if we were commanding offboard, hold; then close everything. No error ends the agent while
-its vehicle is armed (a crashed task is logged and started again); the log's `stop` event
-carries the real exit status.
+agent publishes status `idle` with reason "no mission" at 2 Hz. Shutdown (Ctrl-C, SIGTERM,
+seen on a thread of their own, `agent/stop_signals.py`): if we were commanding offboard,
+hold; then close everything; a shutdown still running 7 s after the signal, or a second
+signal, ends the process at once (exit 3, the threads' stacks on stderr). No error ends the
+agent while its vehicle is armed (a crashed task is logged and started again); the log's
+`stop` event carries the real exit status.
 """
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
+import faulthandler
 import os
 import signal
 import sys
@@ -29,6 +32,7 @@ from visswarm_fly.agent.clock import ClockSource, SwarmClock
 from visswarm_fly.agent.control_loop import ControlLoop
 from visswarm_fly.agent.lifecycle import Lifecycle
 from visswarm_fly.agent.run_log import RunLog
+from visswarm_fly.agent.stop_signals import FORCED_EXIT, StopSignals
 from visswarm_fly.agent.vehicle import Limits, Vehicle, VehicleError
 from visswarm_fly.agent.watchdog import Watchdog
 from visswarm_fly.errors import InputError
@@ -81,8 +85,7 @@ class Agent:
     async def run(self) -> int:
         o = self.options
         loop = asyncio.get_running_loop()
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            loop.add_signal_handler(sig, self.stop.set)
+        self._watch_stop_signals(loop)
         self.log.event("start", swarm=o.swarm, connect=o.connect, mission=o.mission_path,
                        secured=o.codec.secure)  # fmt: skip
         self._route_mavsdk_logs()
@@ -111,6 +114,30 @@ class Agent:
             await asyncio.to_thread(session.close)
             self.log.event("stop", exit_code=self.exit_code)
             self.log.close()
+
+    def _watch_stop_signals(self, loop: asyncio.AbstractEventLoop) -> None:
+        """SIGINT/SIGTERM set `stop` through the loop; a shutdown that does not end in time
+        (or a second signal) ends the process here and now (`agent/stop_signals.py`)."""
+        signals: StopSignals
+
+        def on_stop(sig: int) -> None:
+            self.log.event("stop_signal", signal=signal.Signals(sig).name,
+                           deadline=signals.deadline)  # fmt: skip
+            # The backstop needs no interpreter at all: should even our own thread not get
+            # to run, faulthandler's C thread writes the stacks and exits a little later.
+            faulthandler.dump_traceback_later(signals.deadline + 3.0, exit=True, file=sys.stderr)
+            loop.call_soon_threadsafe(self.stop.set)
+
+        def on_late(why: str) -> None:
+            self.log.event("shutdown_forced", reason=why, exit_code=FORCED_EXIT)
+            print(f"visswarm-fly agent: shutdown forced: {why}; the threads' stacks:",
+                  file=sys.stderr, flush=True)  # fmt: skip
+            faulthandler.dump_traceback(file=sys.stderr, all_threads=True)
+            sys.stderr.flush()
+            os._exit(FORCED_EXIT)
+
+        signals = StopSignals(on_stop, on_late)
+        signals.start()
 
     def _route_mavsdk_logs(self) -> None:
         """MAVSDK's own log lines go into our JSON log instead of stdout."""
@@ -266,7 +293,8 @@ class Agent:
                 control.log_summary()
                 if control.commanding:
                     with contextlib.suppress(Exception):
-                        await asyncio.wait_for(asyncio.to_thread(vehicle.hold_now), 5.0)
+                        async with asyncio.timeout(5.0):  # not wait_for: agent/publishing.py
+                            await asyncio.to_thread(vehicle.hold_now)
                     self.log.event("shutdown_hold")
         finally:
             exchange.close()

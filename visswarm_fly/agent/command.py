@@ -89,6 +89,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from visswarm_fly.agent.stop_signals import stop_signals_blocked
+
+    with stop_signals_blocked():  # before any thread starts: the agent's own thread takes them
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> int:
     import asyncio
 
     from visswarm_fly.agent.agent import Agent, AgentOptions

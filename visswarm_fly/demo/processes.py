@@ -3,8 +3,8 @@
 Each child runs in its own process group (so a terminal's Ctrl-C reaches only the demo,
 which decides the order of shutdown) with its output in a log file, and is told to
 terminate if the demo itself dies (Linux `PR_SET_PDEATHSIG`, even on SIGKILL). `stop_all` sends
-SIGTERM to every group, waits, then SIGKILLs what is left; it is registered with `atexit`
-and is safe to call more than once.
+SIGTERM to every group, waits, asks what is left for its stacks (SIGUSR2, into its log),
+then SIGKILLs it; it is registered with `atexit` and is safe to call more than once.
 """
 
 from __future__ import annotations
@@ -20,6 +20,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO
+
+STACKS_WAIT = 1.0  # s a hung child gets to write its stacks (SIGUSR2) before its SIGKILL
 
 
 def _die_with_parent() -> None:
@@ -79,13 +81,20 @@ class ProcessGroup:
                 os.killpg(child.process.pid, sig)
 
     def stop(self, children: Sequence[Child], grace: float = 8.0) -> None:
-        """SIGTERM each, wait up to `grace` s in total, SIGKILL the rest and reap them."""
+        """SIGTERM each, wait up to `grace` s in total, SIGKILL the rest and reap them. A
+        child still there after `grace` first gets SIGUSR2 (it writes its threads' stacks
+        into its log: why it did not stop) and `STACKS_WAIT` s to do so."""
         for child in children:
             self.signal(child, signal.SIGTERM)
         deadline = time.monotonic() + grace
         for child in children:
             with contextlib.suppress(subprocess.TimeoutExpired):
                 child.process.wait(max(0.0, deadline - time.monotonic()))
+        hung = [child for child in children if child.running]
+        for child in hung:
+            self.signal(child, signal.SIGUSR2)
+        if hung:
+            time.sleep(STACKS_WAIT)
         for child in children:
             if child.running:
                 self.signal(child, signal.SIGKILL)

@@ -152,7 +152,8 @@ def test_an_agent_whose_loop_is_stuck_still_ends_after_sigterm_with_its_stacks(
     assert log_events(tmp_path, 1, "stop") == []  # the orderly shutdown never got there
     stderr = agent.stderr()
     assert "shutdown forced" in stderr
-    assert "in stall" in stderr  # the stacks show where the loop was stuck
+    assert "in stall" in stderr  # the threads' stacks show where the loop was stuck
+    assert "Stack for <Task pending name='control'" in stderr  # and where each task waits
 
 
 @pytest.mark.integration

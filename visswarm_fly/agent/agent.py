@@ -32,7 +32,7 @@ from visswarm_fly.agent.clock import ClockSource, SwarmClock
 from visswarm_fly.agent.control_loop import ControlLoop
 from visswarm_fly.agent.lifecycle import Lifecycle
 from visswarm_fly.agent.run_log import RunLog
-from visswarm_fly.agent.stop_signals import FORCED_EXIT, StopSignals
+from visswarm_fly.agent.stop_signals import FORCED_EXIT, StopSignals, end_now
 from visswarm_fly.agent.vehicle import Limits, Vehicle, VehicleError
 from visswarm_fly.agent.watchdog import Watchdog
 from visswarm_fly.errors import InputError
@@ -130,11 +130,7 @@ class Agent:
 
         def on_late(why: str) -> None:
             self.log.event("shutdown_forced", reason=why, exit_code=FORCED_EXIT)
-            print(f"visswarm-fly agent: shutdown forced: {why}; the threads' stacks:",
-                  file=sys.stderr, flush=True)  # fmt: skip
-            faulthandler.dump_traceback(file=sys.stderr, all_threads=True)
-            sys.stderr.flush()
-            os._exit(FORCED_EXIT)
+            end_now(f"shutdown forced: {why}", loop)
 
         signals = StopSignals(on_stop, on_late)
         signals.start()

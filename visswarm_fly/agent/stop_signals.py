@@ -19,10 +19,15 @@ Times are seconds of the host's monotonic clock (the deadline is a timeout of `s
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
+import faulthandler
+import os
 import signal
+import sys
 import threading
 from collections.abc import Callable, Iterator
+from typing import NoReturn
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 # s from the first stop signal to a forced exit: the orderly shutdown's slowest part is the
@@ -48,6 +53,18 @@ def stop_signals_are_blocked() -> bool:
     """True if this thread blocks both stop signals (inside `stop_signals_blocked()`)."""
     blocked = signal.pthread_sigmask(signal.SIG_BLOCK, [])
     return all(sig in blocked for sig in STOP_SIGNALS)
+
+
+def end_now(why: str, loop: asyncio.AbstractEventLoop) -> NoReturn:
+    """End the process at once (`FORCED_EXIT`), after writing `why`, every thread's Python
+    stack and every task of `loop` with its await point to stderr (from any thread)."""
+    print(f"visswarm-fly agent: {why}; the threads' stacks:", file=sys.stderr, flush=True)
+    faulthandler.dump_traceback(file=sys.stderr, all_threads=True)
+    with contextlib.suppress(Exception):  # read from another thread than the loop's: best effort
+        for task in list(asyncio.all_tasks(loop)):
+            task.print_stack(file=sys.stderr)
+    sys.stderr.flush()
+    os._exit(FORCED_EXIT)
 
 
 class StopSignals:

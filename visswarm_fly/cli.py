@@ -7,6 +7,7 @@ its heavy imports (numba, MAVSDK, Zenoh, matplotlib) inside `run`, so `--help` i
 from __future__ import annotations
 
 import argparse
+import contextlib
 import faulthandler
 import importlib
 import signal
@@ -83,7 +84,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     # `kill -USR2 <pid>` writes every thread's Python stack to stderr (the process goes on):
     # how a hung part is looked into, and what ProcessGroup sends before a SIGKILL. It is
     # faulthandler's C handler, so it answers even while a thread holds the interpreter.
-    faulthandler.register(signal.SIGUSR2, file=sys.stderr, all_threads=True)
+    # (Not where stderr is no file: a caller that captures it, as the tests' in-process runs.)
+    with contextlib.suppress(ValueError, OSError, AttributeError):
+        faulthandler.register(signal.SIGUSR2, file=sys.stderr, all_threads=True)
     try:
         return int(args._run(args))
     except KeyboardInterrupt:

@@ -30,11 +30,12 @@ def test_sigusr2_writes_the_stacks_and_the_process_goes_on(tmp_path: Path) -> No
              "--base-port", str(base)],
             stdout=subprocess.DEVNULL, stderr=err)  # fmt: skip
         try:
-            # Until its handler is in (a SIGUSR2 before would end it): /proc's caught signals.
-            end = time.monotonic() + 60.0
-            while not _catches(process.pid, signal.SIGUSR2):
+            # Until its handlers are in (a SIGUSR2 or SIGTERM before would end it; SIGTERM's
+            # comes last, once the fleet runs): /proc's caught signals.
+            end = time.monotonic() + 90.0
+            while not all(_catches(process.pid, s) for s in (signal.SIGUSR2, signal.SIGTERM)):
                 assert process.poll() is None, stderr.read_text()
-                assert time.monotonic() < end, "SIGUSR2 never caught"
+                assert time.monotonic() < end, "SIGUSR2 or SIGTERM never caught"
                 time.sleep(0.1)
             process.send_signal(signal.SIGUSR2)
             end = time.monotonic() + 30.0

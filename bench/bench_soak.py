@@ -65,7 +65,9 @@ def soak_mission(agents: int, duration: float) -> dict[str, Any]:
     last_two = [agents - 1, agents]
     evens = [k for k in range(1, agents + 1) if k % 2 == 0 and k not in last_two]
     odds = [k for k in range(1, agents + 1) if k % 2 == 1 and k not in last_two]
-    steps: list[dict[str, Any]] = []
+    # Everyone holds its place from swarm on (the start rule would make them followers).
+    here = {"position": "here"}
+    steps: list[dict[str, Any]] = [{"at": 0.0, "name": "hold", "target": {"agents": "all", **here}}]
     t = 5.0
     while t + CYCLE <= duration:
         steps += [
@@ -88,6 +90,8 @@ def soak_mission(agents: int, duration: float) -> dict[str, Any]:
              "takeoff": {"agents": last_two, "altitude": 5.0}},
             {"at": t + 85.0, "name": "swarm them on again",
              "swarm": {"agents": last_two, "state": True}},
+            {"at": t + 85.0, "name": "they hold there",
+             "target": {"agents": last_two, **here}},
         ]  # fmt: skip
         t += CYCLE
     steps.append({"at": duration, "name": "land everyone", "land": {"agents": "all"}})

@@ -5,8 +5,9 @@
 # follow by sight while 1, 3 and 5 lead back), and land. About 100 s of flight.
 # `start.positions` are where the agents are after takeoff, before the swarm starts: in
 # flight the ground station takes everyone off and sends them there before mission time 0,
-# the simulator starts there; so the `take off` step reaches no one (everyone is in the air).
-# Gains: the "simulation of the real flight" row of spec section 6 (S_att 3, S_vis 10,
+# the simulator starts there. At mission time 0 (swarm on) they hold the row (`position:
+# here`): without that step every agent would be a follower from the start.
+# Gains: the "simulation of the real flight" row of the model's parameter table (S_att 3, S_vis 10,
 # D 0.75) with the real-flight altitude band; the target PID is the real-flight xy one
 # with its output clipped to 1.5 m/s^2 (instead of 4) to keep the demo gentle.
 name: demo
@@ -44,8 +45,8 @@ flight:
   geofence: {min: [-30.0, -30.0, -1.0], max: [60.0, 70.0, 25.0]}
 steps:
   - at: 0.0
-    name: take off
-    takeoff: {agents: all, altitude: 10.0}
+    name: hold the row
+    target: {agents: all, position: here}
   - after: 10.0
     name: shared goal
     target: {agents: all, position: [12.0, 30.0, 10.0]}

@@ -22,9 +22,3 @@ controller:
 sim:
   duration: 60.0
   seed: 9
-steps:
-  # Swarm on (mission time 0) gives every agent a target at its own position: the
-  # scenario's agents are followers from the start, so release them at once.
-  - at: 0.0
-    name: followers
-    release: {agents: all}

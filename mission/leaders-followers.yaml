@@ -22,11 +22,7 @@ sim:
   duration: 240.0
   seed: 4
 steps:
-  # Swarm on (mission time 0) gives every agent a target at its own position: all start
-  # as followers, then four leaders get the goal.
-  - at: 0.0
-    name: followers
-    release: {agents: all}
+  # Swarm on (mission time 0): every agent is a follower until a step gives it a target.
   - at: 0.0
     name: leaders go
     target: {agents: [7, 9, 17, 19], position: [50.0, 0.0, 10.0]}

@@ -19,9 +19,3 @@ controller:
 sim:
   duration: 120.0
   seed: 2
-steps:
-  # Swarm on (mission time 0) gives every agent a target at its own position: the
-  # scenario's agents are followers from the start, so release them at once.
-  - at: 0.0
-    name: followers
-    release: {agents: all}

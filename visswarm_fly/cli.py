@@ -21,6 +21,7 @@ from visswarm_fly.errors import InputError, one_line
 # name -> (module, one-line help); order is the order of `visswarm-fly --help`.
 COMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("visswarm_fly.demo.command", "the whole system on one machine"),
+    "check": ("visswarm_fly.mission.check_command", "what a mission will do, before it flies"),
     "sim": ("visswarm_fly.sim.command", "the fast multi-agent simulator"),
     "sweep": ("visswarm_fly.sweep.command", "mission settings × seeds, run in parallel"),
     "sitl": ("visswarm_fly.sitl.command", "simulated PX4-like vehicles until Ctrl-C"),

@@ -347,11 +347,17 @@ def take_off(ground: GroundLink, agent_id: int, altitude: float = 5.0) -> None:
     ground.wait_for(agent_id, lambda s: s.state == "hold" and s.in_air, 30.0, "airborne hold")
 
 
-def swarm_on(ground: GroundLink, agent_id: int) -> Status:
+def swarm_on(ground: GroundLink, agent_id: int, hold: bool = True) -> Status:
+    """Swarm on, offboard; `hold`: then `target here` (swarm on alone leaves a follower)."""
     status = ground.command(agent_id, "swarm", on=True)
     assert status.ack is not None and status.ack.accepted, status.ack
-    return ground.wait_for(agent_id, lambda s: s.state == "swarm" and s.flight_mode == "OFFBOARD",
-                           10.0, "offboard swarm")
+    ground.wait_for(agent_id, lambda s: s.state == "swarm" and s.flight_mode == "OFFBOARD",
+                    10.0, "offboard swarm")
+    if hold:
+        status = ground.command(agent_id, "target", here=True)
+        assert status.ack is not None and status.ack.accepted, status.ack
+    return ground.wait_for(agent_id, lambda s: s.state == "swarm" and s.flight_mode == "OFFBOARD"
+                           and (s.target is not None or not hold), 10.0, "offboard swarm")
 
 
 def land(ground: GroundLink, agent_id: int) -> None:

@@ -42,7 +42,7 @@ def test_one_agent_goto_swarm_target_stale_position_hold_land(tmp_path: Path) ->
                                 and math.dist(s.position, (0.0, 3.0, 6.0)) < 0.5, 20.0, "goto")
                 s = swarm_on(ground, 1)
                 assert s.target is not None and s.position is not None
-                assert math.dist(s.target, s.position) < 1.0  # target := own position at swarm on
+                assert math.dist(s.target, s.position) < 1.0  # target here: its own position
                 status = ground.command(1, "target", position=(0.0, 8.0, 6.0))
                 assert status.ack is not None and status.ack.accepted
                 ground.wait_for(1, lambda s: s.position is not None

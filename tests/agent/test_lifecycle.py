@@ -19,6 +19,7 @@ from visswarm_fly.agent.lifecycle import (
     SwarmOff,
     SwarmOn,
     Takeoff,
+    TargetHere,
 )
 
 
@@ -121,10 +122,13 @@ def test_swarm_on_twice_and_off_twice() -> None:
     assert d.accepted and d.effects == () and life.state is State.HOLD
 
 
-def test_swarm_on_sets_target_to_own_position_flag() -> None:
+def test_swarm_on_gives_no_target_and_target_here_holds_in_place() -> None:
     life = at(State.HOLD)
-    life.request(Request("swarm", on=True))
-    assert life.has_target  # SwarmOn: the agent sets the target to where it is
+    assert life.request(Request("swarm", on=True)).effects == (SwarmOn(),)
+    assert not life.has_target  # the start rule: a follower
+    d = life.request(Request("target", here=True))
+    assert d.accepted and d.effects == (TargetHere(),) and life.has_target
+    assert not life.request(Request("target")).accepted  # neither a position nor here
 
 
 def test_passive_commands_never_change_state() -> None:

@@ -23,7 +23,7 @@ def test_demo_mission_scaled_to_n_agents_loads(tmp_path: Path, agents: int) -> N
     for step in mission.steps:
         assert step.action.agents and max(step.action.agents) <= agents
     names = [step.name for step in mission.steps]
-    assert names[0] == "take off" and names[-1] == "land"
+    assert names[0] == "hold the row" and names[-1] == "land"
     if agents == 1:  # nobody left to release: that step and its trigger are dropped
         assert "release 2 and 4" not in names
 

@@ -55,6 +55,8 @@ COVERAGE: dict[tuple[str, str], Check] = {
     ("README.md", "visswarm-fly sim mission/shared-goal.yaml --out runs/shared-goal"):
         short("sim mission/shared-goal.yaml --out runs/shared-goal --duration 2"),
     ("README.md", "visswarm-fly plot runs/shared-goal"): RUN,
+    ("docs/quickstart.md", "visswarm-fly check mission/demo.yaml"): RUN,
+    ("docs/simulator.md", "visswarm-fly check mission/demo.yaml"): RUN,
     ("README.md", "visswarm-fly view runs/shared-goal"): RUN,
     ("README.md", "visswarm-fly animate runs/shared-goal -o runs/shared-goal.gif --speed 8"): RUN,
     ("README.md", "visswarm-fly observe --neighbour 2 0 0 --neighbour 1 3 2"): RUN,

@@ -94,7 +94,8 @@ def test_the_controller_gets_the_extrapolated_positions() -> None:
 
     def accel(neighbours: np.ndarray) -> np.ndarray:
         step = SwarmStep(MISSION, 1)
-        step.start((0.0, 0.0, 10.0))
+        step.start()
+        step.set_target((0.0, 0.0, 10.0))
         return step.step((0.0, 0.0, 10.0), (0.0, 0.0, 0.0), 0.0, neighbours, 1.0 / 30.0)
 
     np.testing.assert_array_equal(accel(drawn.positions), accel(drawn.positions.copy()))

@@ -201,3 +201,19 @@ def test_keys_and_ids_parsed_back() -> None:
             keys.id_from_key(bad, "pose", "blue")
     with pytest.raises(ValueError):
         keys.pose_key("has/slash", 1)
+
+
+def test_a_target_here_goes_on_the_wire_and_needs_exactly_one_of_position_and_here() -> None:
+    here = Command(seq=1, stamp=1.0, sender="ground", target=2, kind="target", here=True)
+    assert decode_command(encode_command(here)) == here
+    for fields, problem in (({}, "exactly one"), ({"here": True, "position": [1, 2, 3]},
+                            "exactly one"), ({"here": False}, "true or absent")):  # fmt: skip
+        body = {"v": SCHEMA_VERSION, "seq": 1, "stamp": 1.0, "sender": "g", "target": 2,
+                "kind": "target", **fields}  # fmt: skip
+        with pytest.raises(MessageError, match=problem) as caught:
+            decode_command(json.dumps(body).encode())
+        assert caught.value.reason == "invalid"
+    with pytest.raises(MessageError, match="here not allowed"):
+        body = {"v": SCHEMA_VERSION, "seq": 1, "stamp": 1.0, "sender": "g", "target": 2,
+                "kind": "goto", "position": [1, 2, 3], "here": True}  # fmt: skip
+        decode_command(json.dumps(body).encode())

@@ -58,6 +58,11 @@ ZENOH_CONFIG = {
 AGENT_RELAY_OFFSET = 20  # a relayed agent k listens for MAVLink on mav + 20 + k - 1
 
 
+# Every agent holds its place from the start until the mission gives it a target (without
+# this step each would be a follower from swarm on: the start rule).
+HOLD_STEP = {"at": 0.0, "name": "hold", "target": {"agents": "all", "position": "here"}}
+
+
 def fault_mission(agents: int, name: str, **flight: float) -> dict[str, Any]:
     """The short fault mission (see the module docstring) as mission-file data."""
     return {
@@ -74,6 +79,7 @@ def fault_mission(agents: int, name: str, **flight: float) -> dict[str, Any]:
                    "ground_hold_after": 5.0, "ground_land_after": 10.0,
                    "stall_timeout": 1.0, "pose_timeout": 1.0, **flight},
         "steps": [
+            HOLD_STEP,
             {"at": 8.0, "name": "target",
              "target": {"agents": "all", "position": [SPACING * (agents - 1) / 2, 12.0, 5.0]}},
             {"until": {"com_within": 2.0, "speed_below": 0.5, "timeout": 25.0},

@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from tests.faults.flight import SPACING, FaultFlight, FlightPlan, fault_mission
+from tests.faults.flight import HOLD_STEP, SPACING, FaultFlight, FlightPlan, fault_mission
 from tests.faults.runner import FaultCase, FaultResult, FlightPool
 from tests.machine import POSE_AGE_P99, machine_starved
 
@@ -47,6 +47,7 @@ def shared_goal_mission(name: str, compensate: bool) -> dict[str, Any]:
     # Second order (+ ½ estimated acceleration × age²) when compensated: what meets the bound
     mission["observation"] = {"fadar": {"compensate": compensate, "extrapolate": "acceleration"}}
     mission["steps"] = [
+        HOLD_STEP,
         {"at": 8.0, "name": "shared goal", "target": {"agents": "all", "position": goal}},
         # the same goal again: a marker of when the swarm is there (the hold starts)
         {"until": {"com_within": 1.5, "speed_below": 0.5, "timeout": 30.0},
@@ -125,7 +126,7 @@ RAW = _case("swarm-250ms-loss-raw", impaired=True, compensate=False)
 def _completed_and_safe(result: FaultResult) -> None:
     summary = result.report.summary
     assert summary is not None and summary["outcome"] == "completed", summary
-    assert [s["name"] for s in summary["steps_fired"]] == ["shared goal", "arrived", "land"]
+    assert [s["name"] for s in summary["steps_fired"]] == ["hold", "shared goal", "arrived", "land"]
     assert summary["refused"] == [] and summary["never_acknowledged"] == [], summary
     result.report.assert_safe()  # no pair below 3 m, every exit 0, all down and disarmed
     assert result.report.closest_pair > 3.0

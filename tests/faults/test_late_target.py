@@ -17,7 +17,7 @@ from typing import Any
 import pytest
 
 from tests.agent.harness import log_events
-from tests.faults.flight import SPACING, FaultFlight, FlightPlan, fault_mission
+from tests.faults.flight import HOLD_STEP, SPACING, FaultFlight, FlightPlan, fault_mission
 from tests.faults.runner import FaultCase, FaultResult, FlightPool
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow, pytest.mark.timeout(900)]
@@ -32,6 +32,7 @@ def late_target_mission(name: str) -> dict[str, Any]:
     mission = fault_mission(AGENTS, name, ground_hold_after=8.0, ground_land_after=15.0)
     mid = SPACING * (AGENTS - 1) / 2
     mission["steps"] = [
+        HOLD_STEP,
         {"at": 12.0, "name": "north", "target": {"agents": "all", "position": [mid, 12.0, 5.0]}},
         {"at": 32.0, "name": "back", "target": {"agents": "all", "position": [mid, 0.0, 5.0]}},
         {"until": {"com_within": 2.0, "speed_below": 0.5, "timeout": 25.0},
@@ -71,7 +72,7 @@ def test_a_2_s_late_link_to_one_agent_and_every_target_still_changes_in_the_same
     seen = result.seen
     summary = result.report.summary
     assert summary is not None and summary["outcome"] == "completed", summary
-    assert [s["name"] for s in summary["steps_fired"]] == ["north", "back", "land"]
+    assert [s["name"] for s in summary["steps_fired"]] == ["hold", "north", "back", "land"]
     # The premise: agent 3's commands really came 2 s late, the others' at once.
     delays = seen["command_delay"]
     assert delays[LATE] > DELAY - 0.3, seen

@@ -24,8 +24,8 @@ import yaml
 
 from tests.cli.invoke import assert_refused, invoke, time_bound
 from visswarm_fly.errors import InputError
+from visswarm_fly.mission.cost import check_cost
 from visswarm_fly.mission.loader import load_mission
-from visswarm_fly.sim.agent_count import check_cost
 
 REPO = Path(__file__).resolve().parents[2]
 MISSIONS = sorted((REPO / "mission").glob("*.yaml"))

@@ -35,7 +35,7 @@ def _flight(data: dict[str, Any]) -> dict[str, Any]:
 
 
 def demo() -> dict[str, Any]:
-    """mission/demo.yaml as shipped (5 agents: take off, shared goal, leaders back, land)."""
+    """mission/demo.yaml as shipped (5 agents: hold the row, shared goal, leaders back, land)."""
     data = yaml.safe_load((REPO / "mission" / "demo.yaml").read_text(encoding="utf-8"))
     return _flight(data)
 
@@ -58,10 +58,10 @@ def _base(name: str, positions: list[list[float]], steps: list[dict[str, Any]]) 
 
 
 def no_goal() -> dict[str, Any]:
-    """4 agents after take-off: nothing but the start's swarm on, 40 s, land."""
+    """4 agents after take-off: swarm on holding their places for 40 s, land."""
     square = [[0.0, 0.0, 10.0], [7.0, 0.0, 10.0], [0.0, 7.0, 10.0], [7.0, 7.0, 10.0]]
     return _base("parity-no-goal", square, [
-        {"at": 0.0, "name": "take off", "takeoff": {"agents": "all", "altitude": 10.0}},
+        {"at": 0.0, "name": "hold", "target": {"agents": "all", "position": "here"}},
         {"at": 40.0, "name": "land", "land": {"agents": "all"}},
     ])  # fmt: skip
 
@@ -72,7 +72,6 @@ def leaders_followers() -> dict[str, Any]:
     their condition: the land step only once the whole swarm has settled on its target,
     so that where it lands is the mission's, not a moment of a swarm still turning)."""
     return _base("parity-leaders-followers", ROW, [
-        {"at": 0.0, "name": "followers", "release": {"agents": "all"}},
         {"at": 0.0, "name": "leaders go",
          "target": {"agents": [2, 3, 4], "position": [12.0, 20.0, 10.0]}},
         {"until": {"com_within": 3.0, "speed_below": 0.3, "timeout": 45.0},
@@ -89,6 +88,7 @@ def leaders_followers() -> dict[str, Any]:
 def refusal() -> dict[str, Any]:
     """2 agents: swarm off, a target while holding (refused), swarm on, land."""
     return _base("parity-refusal", ROW[:2], [
+        {"at": 0.0, "name": "hold", "target": {"agents": "all", "position": "here"}},
         {"at": 2.0, "name": "swarm off", "swarm": {"agents": "all", "state": "off"}},
         {"at": 4.0, "name": "too early",
          "target": {"agents": "all", "position": [3.0, 10.0, 10.0]}},

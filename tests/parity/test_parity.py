@@ -147,7 +147,7 @@ def test_a_target_while_holding_is_refused_in_flight_as_in_sim(runs: Runs) -> No
         return [(r["step"], r["name"], r["agent"], r["kind"], r["reason"])
                 for r in summary["refused"]]  # fmt: skip
 
-    expected = [(1, "too early", agent, "target", reason) for agent in (1, 2)]
+    expected = [(2, "too early", agent, "target", reason) for agent in (1, 2)]
     assert refusals(sim) == expected
     assert refusals(flight) == expected, flight["refused"]
     for r in flight["refused"]:

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -13,6 +14,7 @@ import pytest
 from tests.sim.missions import make_mission, mission_data, simulate, write_mission
 from visswarm_fly.agent.lifecycle import Lifecycle, Request, State
 from visswarm_fly.cli import main
+from visswarm_fly.mission.schema import Mission
 from visswarm_fly.sim.runner import Simulation
 
 TARGET_WHILE_HOLDING = [
@@ -79,19 +81,31 @@ def test_each_lifecycle_rule_refuses_in_sim(
     assert refused[0]["reason"] == _reason(state, asked)
 
 
-def test_swarm_on_at_the_start_targets_each_agent_s_own_position(tmp_path: Path) -> None:
-    mission = make_mission(sim={"duration": 2.0}, swarm={
+def _start_of_four(steps: list[dict[str, Any]]) -> Mission:
+    return make_mission(sim={"duration": 2.0}, steps=steps, swarm={
         "agents": 4, "radius": 0.5, "start": {
             "grid": {"shape": [2, 2, 1], "spacing": 6.0, "center": [0.0, 0.0, 10.0]},
             "jitter": 0.3}})  # fmt: skip
-    simulation = Simulation(mission, tmp_path / "run", plots=False)
+
+
+def test_swarm_on_at_the_start_leaves_every_agent_without_a_target(tmp_path: Path) -> None:
+    simulation = Simulation(_start_of_four([]), tmp_path / "run", plots=False)
+    outcome = simulation.run()
+    assert outcome.summary["refused"] == []
+    augmented = simulation.groups[0].controller.augmented
+    assert not augmented.has_target.any() and not augmented.has_direction.any()
+    assert {str(life.state) for life in simulation.agents.lives} == {"swarm"}
+
+
+def test_a_target_here_at_the_start_holds_each_agent_s_own_position(tmp_path: Path) -> None:
+    steps = [{"at": 0.0, "target": {"agents": [1, 3], "position": "here"}}]
+    simulation = Simulation(_start_of_four(steps), tmp_path / "run", plots=False)
     starts = simulation.body.p.copy()
     outcome = simulation.run()
     assert outcome.summary["refused"] == []
     augmented = simulation.groups[0].controller.augmented
-    assert augmented.has_target.all()
-    np.testing.assert_allclose(augmented.targets, starts)  # the jittered start positions
-    assert {str(life.state) for life in simulation.agents.lives} == {"swarm"}
+    assert augmented.has_target.tolist() == [True, False, True, False]
+    np.testing.assert_allclose(augmented.targets[[0, 2]], starts[[0, 2]])  # jittered starts
 
 
 def test_each_accepted_effect_sets_the_motion_mode() -> None:

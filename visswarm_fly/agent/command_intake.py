@@ -37,6 +37,7 @@ def request_of(command: Command, unsafe: str = "") -> lc.Request:
         kind=command.kind,
         altitude=command.altitude,
         position=_vec(command.position),
+        here=bool(command.here),
         direction=_vec(command.direction),
         on=command.on,
         speed_target=command.speed,

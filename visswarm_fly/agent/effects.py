@@ -55,6 +55,8 @@ class EffectRunner:
         for effect in effects:
             if isinstance(effect, lc.SetTarget):
                 self.swarm.set_target(effect.position)
+            elif isinstance(effect, lc.TargetHere):
+                self._target_here()
             elif isinstance(effect, lc.SetDirection):
                 self.swarm.set_direction(effect.direction)
             elif isinstance(effect, lc.Release):
@@ -77,12 +79,18 @@ class EffectRunner:
         self.goto_ned = None
         if effect.resume:
             return  # the target, direction or follower role stays as it was
+        self.started_unplaced = self.vehicle.snapshot().position is None  # `run()` refuses
+        self.swarm.start()  # fresh, no target: a follower until a command gives one
+
+    def _target_here(self) -> None:
+        """Target := where we are now; with no own position, no target (a follower)."""
         position = self.vehicle.snapshot().position
-        self.started_unplaced = position is None
-        if position is not None:
-            self.swarm.start(position)  # target := where we are now, at once
-        else:
-            self.swarm.release()  # no stale target; `run()` then refuses
+        if position is None:
+            self.log.event("error", where="effects", error="target here: own position unknown")
+            self.swarm.release()
+            return
+        x, y, z = (float(c) for c in position)
+        self.swarm.set_target((x, y, z))
 
     def stop_commanding(self) -> None:
         self.commanding = False

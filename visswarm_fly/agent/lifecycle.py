@@ -23,8 +23,8 @@ vehicle and the swarm controller, and acknowledges the command in `status/<id>`.
     our poses, we are invisible to them) -> land; nothing that starts flying is accepted
     any more; the agent leaves only once idle and disarmed.
 
-Swarm on first sets the target controller to the agent's current position (as in the real
-flights): the swarm starts in place, and leaders get their targets by later commands.
+Swarm on starts the swarm controller with no target (the start rule): the agent is a
+follower until a command gives it a target, a direction, or `target here` (hold its place).
 """
 
 from __future__ import annotations
@@ -73,7 +73,7 @@ class Goto:
 
 @dataclass(frozen=True)
 class SwarmOn:
-    """Target := current position, reset the controller, start offboard accelerations.
+    """Fresh controller with no target (a follower), start offboard accelerations.
 
     `resume`: keep the target, direction or follower role the agent had (fresh PIDs).
     """
@@ -89,6 +89,11 @@ class SwarmOff:
 @dataclass(frozen=True)
 class SetTarget:
     position: Vec3  # local ENU, m
+
+
+@dataclass(frozen=True)
+class TargetHere:
+    """Target := where the agent is now (local ENU, m): it holds its place in the swarm."""
 
 
 @dataclass(frozen=True)
@@ -120,6 +125,7 @@ Effect = (
     | SwarmOn
     | SwarmOff
     | SetTarget
+    | TargetHere
     | SetDirection
     | Release
     | SetSpeed
@@ -149,6 +155,7 @@ class Request:
     kind: str
     altitude: float | None = None
     position: Vec3 | None = None
+    here: bool = False  # target: where the agent is now (instead of `position`)
     direction: Vec3 | None = None
     on: bool | None = None
     speed_target: float | None = None
@@ -270,7 +277,7 @@ class Lifecycle:
             if req.unsafe:
                 return _refuse(req.unsafe)
             self.state = State.SWARM
-            self.has_target = True
+            self.has_target = False
             self.speed_on = False
             return _accept(SwarmOn())
         if self.state is not State.SWARM:
@@ -292,12 +299,14 @@ class Lifecycle:
         return None
 
     def _cmd_target(self, req: Request) -> Decision:
-        if req.position is None:
+        if req.position is None and not req.here:
             return _refuse("target needs a position")
         refusal = self._in_swarm("target")
         if refusal:
             return refusal
         self.has_target = True
+        if req.position is None:
+            return _accept(TargetHere())
         return _accept(SetTarget(req.position))
 
     def _cmd_direction(self, req: Request) -> Decision:

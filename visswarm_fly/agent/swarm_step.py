@@ -70,12 +70,11 @@ class SwarmStep:
         """rad/s, CCW (ENU): the mission's sweep of the free heading."""
         return float(self.controller.heading_rates[0])
 
-    def start(self, position: ArrayLike) -> None:
-        """Swarm on: fresh PIDs, and the target set to where the agent is now."""
-        p = tuple(float(x) for x in np.asarray(position, dtype=float).reshape(3))
+    def start(self) -> None:
+        """Swarm on: fresh PIDs and no target or direction (the start rule: a follower)."""
         self.controller.set_active(None, False)
         self.controller.set_active(None, True)
-        self.set_target((p[0], p[1], p[2]))
+        self.release()
 
     def resume(self) -> None:
         """Back into the swarm with fresh PIDs, keeping the target, direction or follower role."""

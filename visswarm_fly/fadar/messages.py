@@ -25,7 +25,7 @@ from typing import Any, Literal
 
 # 2: Pose carries the sender's flight `state`; Status its `reason`; Command kind "resume".
 # Optional fields added within version 2 (Status `clock_offset`, `clock_spread`,
-# `late_commands`, `command_delay`, `pose_ages`; Command `at`) are left out of the payload
+# `late_commands`, `command_delay`, `pose_ages`; Command `at`, `here`) are left out of the payload
 # when unset, so a message that does not use them is byte for byte what it was; a receiver
 # of this release reads both.
 SCHEMA_VERSION = 2
@@ -65,7 +65,7 @@ _KIND_FIELDS: dict[str, tuple[frozenset[str], frozenset[str]]] = {
     "takeoff": (frozenset({"altitude"}), frozenset()),
     "goto": (frozenset({"position"}), frozenset()),
     "swarm": (frozenset({"on"}), frozenset()),
-    "target": (frozenset({"position"}), frozenset()),
+    "target": (frozenset(), frozenset({"position", "here"})),  # exactly one of the two
     "direction": (frozenset({"direction"}), frozenset()),
     "speed": (frozenset({"on"}), frozenset({"speed"})),
     "mission": (frozenset({"mission_yaml", "mission_hash"}), frozenset()),
@@ -117,6 +117,7 @@ class Command:
     """A ground-station command on cmd/<id> or cmd/all (or the mission hand-out on mission).
 
     Kind-specific fields: takeoff `altitude` (m, local z); goto/target `position` (ENU m);
+    target `here` (True instead of a position: hold where the agent is when it arrives);
     direction `direction` (unit ENU); swarm `on`; speed `on` and optional `speed` (m/s);
     mission `mission_yaml` and `mission_hash` (`mission_text_hash` of the text).
     """
@@ -133,6 +134,7 @@ class Command:
     speed: float | None = None
     mission_yaml: str | None = None
     mission_hash: str | None = None
+    here: bool | None = None
     # unix s on the swarm's clock: carry the command out then, not on arrival (synchronised
     # commands: the ground station's step commands); one that arrives later is carried out
     # at once and counted late. None: at once.
@@ -367,7 +369,9 @@ def decode_command(payload: bytes | bytearray | str) -> Command:
     else:
         target = r.integer("target", 1, MAX_ID)
     required, optional = _KIND_FIELDS[kind]
-    for key in ("altitude", "position", "direction", "on", "speed", "mission_yaml", "mission_hash"):
+    for key in (
+        "altitude", "position", "direction", "on", "speed", "mission_yaml", "mission_hash", "here",
+    ):  # fmt: skip
         present = r.data.get(key) is not None
         if key in required and not present:
             raise MessageError("invalid", f"command.{key} missing for kind {kind}")
@@ -386,9 +390,14 @@ def decode_command(payload: bytes | bytearray | str) -> Command:
         speed=r.number("speed", 0.0, _MAX_SPEED, optional=True),
         mission_yaml=r.text("mission_yaml", MAX_MESSAGE_BYTES, optional=True),
         mission_hash=r.text("mission_hash", 64, optional=True),
+        here=r.boolean("here", optional=True),
         at=r.number("at", 0.0, 1.0e11, optional=True),
     )
     r.finish()
+    if kind == "target" and (command.position is None) == (command.here is None):
+        raise MessageError("invalid", "command target needs exactly one of position and here")
+    if command.here is False:
+        raise MessageError("invalid", "command.here is true or absent")
     if command.direction is not None and abs(math.hypot(*command.direction) - 1.0) > 1e-3:
         raise MessageError("invalid", "command.direction is not a unit vector")
     if command.mission_yaml is not None and command.mission_hash != mission_text_hash(

@@ -18,6 +18,7 @@ commands and missions), or --insecure (a warning on every start); neither: exit 
 from __future__ import annotations
 
 import argparse
+import sys
 from typing import TYPE_CHECKING
 
 from visswarm_fly.arguments import number, seconds, zenoh_endpoint
@@ -197,9 +198,12 @@ def run(args: argparse.Namespace) -> int:
         from pathlib import Path
 
         from visswarm_fly.arguments import fresh_run_dir, output_dir
+        from visswarm_fly.mission.briefing import mission_warnings
         from visswarm_fly.mission.loader import load_mission
 
         mission = load_mission(args.mission)  # a bad file fails here, before the network
+        for line in mission_warnings(mission):  # what `visswarm-fly check` warns of
+            print(f"visswarm-fly mission: warning: {line}", file=sys.stderr, flush=True)
         if not args.out:  # a safe name of the mission under runs/, never an existing run
             stamp = time.strftime("%Y%m%d-%H%M%S")
             args.out = str(fresh_run_dir(Path("runs"), mission.name, stamp))

@@ -33,7 +33,7 @@ from visswarm_fly.fadar.messages import Ack, Command, Status
 
 MAX_ENTRIES = 2000  # a sender that floods the swarm must not grow the record without bound
 ACK_TRIES = 20  # statuses (~10 s at 2 Hz) an ack waits for its command to be recorded
-_FIELDS = ("altitude", "position", "direction", "on", "speed")
+_FIELDS = ("altitude", "position", "here", "direction", "on", "speed")
 
 EXIT_STATUS = {
     "completed": 0,

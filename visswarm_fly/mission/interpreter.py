@@ -11,10 +11,11 @@ board and in the simulator alike, so a request the lifecycle refuses is refused 
 with the same reason.
 
 - The start (`start()`, mission time 0): `swarm on` for every mission agent. The agents
-  are in the air at their `swarm.start` positions, holding (in flight the ground station
-  took them off and sent them there before; the simulator starts there). Swarm on sets
-  each agent's target to where it is: a mission whose agents start as followers says so
-  with a first `release` step.
+  are in the air at their `swarm.start` positions (in flight the ground station took them
+  off and sent them there before; the simulator starts there). The start rule: swarm on
+  gives no agent a target, so an agent that no step gives one is a follower, held to the
+  swarm by the visual controller alone. A mission that wants agents to hold their places
+  says so with a step `target: {agents: ..., position: here}` (at 0 s: from the start).
 - The steps (`due()`): the triggers of `mission.triggers.StepSequencer`; each fired step's
   action becomes requests by `sends_for`. A `takeoff` reaches only agents on the ground.
 """
@@ -51,7 +52,8 @@ START_NAME = "swarm on (mission start)"  # the name of the start in records and 
 class Send:
     """One request of `kind` (a `fadar.messages.Command` kind) with `fields` for `agents`.
 
-    Fields, by kind: takeoff `altitude` (m); target `position` (m, local ENU); direction
+    Fields, by kind: takeoff `altitude` (m); target `position` (m, local ENU) or `here`
+    (True: each agent's target is where it is when the request reaches it); direction
     `direction` (unit vector, ENU); swarm `on`; speed `on` and optionally `speed` (m/s)."""
 
     kind: str
@@ -91,6 +93,8 @@ def sends_for(action: Action, states: Mapping[int, str | None]) -> list[Send]:
     """
     agents = action.agents
     if isinstance(action, TargetAction):
+        if action.here:
+            return [Send("target", agents, {"here": True})]
         if action.position is not None:
             return [Send("target", agents, {"position": tuple(action.position)})]
         return [Send("direction", agents, {"direction": tuple(action.direction or (1, 0, 0))})]
@@ -129,7 +133,8 @@ class MissionInterpreter:
         return self.sequencer.next_index
 
     def start(self) -> Order:
-        """The mission start (mission time 0): swarm on for every mission agent."""
+        """The mission start (mission time 0): swarm on for every mission agent, each a
+        follower until a step gives it a target (the start rule)."""
         self.started = True
         agents = tuple(self.mission.agent_ids)
         return Order(None, 0.0, "start", (Send("swarm", agents, {"on": True}),))

@@ -331,6 +331,7 @@ def _agents(s: Section, key: str, count: int) -> tuple[int, ...]:
 
 
 _TRIGGERS = ("at", "after", "until")
+HERE = "here"  # `target: {position: here}`: hold where the step finds each agent
 _ACTIONS = ("target", "release", "speed", "swarm", "takeoff", "land")
 
 
@@ -363,16 +364,23 @@ def _step(s: Section, index: int, count: int) -> Step:
     action: Action
     agents = _agents(a, "agents", count)
     if actions[0] == "target":
-        position = a.vector("position", 3, None)
+        written = a.data.get("position")
+        here = written == HERE
+        if isinstance(written, str) and not here:
+            raise a.error(f"must be [x, y, z] or {HERE!r}, got {quoted(written)}", "position")
+        if here:
+            a.raw("position")
+        position = None if here else a.vector("position", 3, None)
         direction = a.vector("direction", 3, None)
-        if (position is None) == (direction is None):
-            raise a.error("give exactly one of position or direction", None)
+        if (position is None and not here) == (direction is None):
+            problem = "give exactly one of position or direction (position may be 'here')"
+            raise a.error(problem, None)
         if direction is not None:
             norm = math.hypot(*direction)  # no overflow for large components
             if norm < 1e-9:
                 raise a.error("must not be the zero vector", "direction")
             direction = tuple(c / norm for c in direction)
-        action = TargetAction(agents=agents, position=position, direction=direction)
+        action = TargetAction(agents=agents, position=position, direction=direction, here=here)
     elif actions[0] == "release":
         action = ReleaseAction(agents=agents)
     elif actions[0] == "speed":

@@ -1,8 +1,10 @@
-"""Can the mission's start be flown at all? Refused with the reason if not.
+"""Can the mission's start be flown at all, and is a point one to send agents to?
 
 The same file flies real drones: agents that overlap at the start (closer than two radii),
 that start below the ground, outside the walls or outside the geofence are refused here,
-once, for the loader and for every later change of the start (`sim --agents`).
+once, for the loader and for every later change of the start (`sim --agents`). A point a
+command or a step sends agents to (`point_problem`) is checked by the same rules, plus the
+altitude band: by `check`, by the ground station before it sends, and again on board.
 Local ENU about the mission origin, m; the ground is z = 0.
 """
 
@@ -85,4 +87,32 @@ def check_start(mission: Mission) -> None:
         )
 
 
-__all__ = ["check_start", "closest_pair"]
+def point_problem(mission: Mission, point: Vec3, agents: tuple[int, ...]) -> str:
+    """Why `point` (local ENU, m) is no place to send `agents` ("" = it is one): below the
+    ground, outside the geofence (flight.geofence), or outside the walls or the altitude
+    band of any of the agents (controller.walls / altitude_band, per group)."""
+    if point[2] < 0.0:
+        return f"{_where(point)} is below the ground (z < 0)"
+    fence = mission.flight.geofence
+    if fence is not None and not fence.contains(point):
+        return f"{_where(point)} is outside the geofence (flight.geofence)"
+    for agent_id in agents:
+        controller = mission.controller_for(agent_id)
+        walls = controller.walls
+        if walls is not None and not all(
+            lo <= c <= hi for lo, c, hi in zip(walls.min, point, walls.max, strict=True)
+        ):
+            return (
+                f"{_where(point)} is outside the walls {_where(walls.min)}..{_where(walls.max)}"
+                " (controller.walls)"
+            )
+        band = controller.altitude_band
+        if band is not None and not band.min <= point[2] <= band.max:
+            return (
+                f"{_where(point)} is outside the altitude band {band.min:g}..{band.max:g} m"
+                " (controller.altitude_band)"
+            )
+    return ""
+
+
+__all__ = ["check_start", "closest_pair", "point_problem"]

@@ -196,11 +196,15 @@ Trigger = At | After | Until
 
 @dataclass(frozen=True)
 class TargetAction:
-    """Give agents a target position, or a direction goal (unit vector), making them leaders."""
+    """Give agents a target position, or a direction goal (unit vector), making them leaders.
+
+    `here` (the file's `position: here`): each agent's target is where it is when the step
+    reaches it (m, local ENU), so it holds its place under the target PID."""
 
     agents: tuple[int, ...]
     position: Vec3 | None = None
     direction: Vec3 | None = None
+    here: bool = False
 
 
 @dataclass(frozen=True)

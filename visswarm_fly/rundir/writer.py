@@ -273,6 +273,8 @@ def _action_details(action: object) -> dict[str, Any]:
             target["position"] = [float(v) for v in action.position]
         if action.direction is not None:
             target["direction"] = [float(v) for v in action.direction]
+        if action.here:
+            target["position"] = "here"
         return {"target": target}
     if isinstance(action, ReleaseAction):
         return {"release": {"agents": list(action.agents)}}

@@ -6,11 +6,12 @@ The interpreter's requests (`mission.interpreter.Send`) go through each agent's
 lifecycle's reason, exactly as an onboard agent refuses it in flight. Accepted effects map
 onto the simulator:
 
-    SwarmOn          -> SWARM: the swarm controller flies it; target := current position
+    SwarmOn          -> SWARM: the swarm controller flies it, with no target (a follower)
                         (resume: the target, direction or follower role stay)
     SwarmOff, Hold   -> HOVER: braking to a hover in place (still drawn by its peers)
     Goto             -> GOTO: a bounded velocity-tracking flight to the position
-    SetTarget, SetDirection, Release, SetSpeed -> the SwarmController calls (`Control`)
+    SetTarget, TargetHere, SetDirection, Release, SetSpeed -> the SwarmController calls
+                        (`Control`; TargetHere: target := each one's position)
     Takeoff          -> CLIMB to the altitude; arrived: `on_airborne()` -> HOVER (hold)
     Land             -> DESCEND; on the ground: `on_landed()` -> GROUND (idle)
 
@@ -57,7 +58,8 @@ class Refusal:
 @dataclass(frozen=True)
 class Control:
     """One SwarmController call for the agents `index` (0-based): `effect` is a SetTarget,
-    SetDirection, Release or SetSpeed, or a SwarmOn (target := each one's position)."""
+    TargetHere (target := each one's position), SetDirection, Release or SetSpeed, or a
+    SwarmOn (no target: followers)."""
 
     effect: lc.Effect
     index: IntArray
@@ -75,6 +77,7 @@ def request_of(send: Send) -> lc.Request:
         kind=send.kind,
         altitude=f.get("altitude"),
         position=vec("position"),
+        here=bool(f.get("here")),
         direction=vec("direction"),
         on=f.get("on"),
         speed_target=f.get("speed"),
@@ -88,7 +91,7 @@ class SimAgents:
         n = len(ids)
         self.ids = tuple(int(i) for i in ids)
         self._index = {agent_id: k for k, agent_id in enumerate(self.ids)}
-        # The start: in the air at the start positions, holding (where flight's prelude ends).
+        # The start: in the air at the start positions, in hold (where flight's prelude ends).
         self.lives = [lc.Lifecycle(lc.State.HOLD) for _ in range(n)]
         self.mode = np.full(n, HOVER, dtype=np.int8)
         self.climb_to = np.zeros(n)  # m, the altitude of a climb
@@ -148,7 +151,7 @@ class SimAgents:
         if isinstance(effect, lc.Land):
             self.mode[k] = DESCEND
             return False
-        return True  # SetTarget, SetDirection, Release, SetSpeed
+        return True  # SetTarget, TargetHere, SetDirection, Release, SetSpeed
 
     def arrived(self, climbed: npt.NDArray[np.bool_], landed: npt.NDArray[np.bool_]) -> None:
         """Climbs that reached their altitude hold; descents on the ground are idle."""

@@ -7,7 +7,8 @@ of contracts.md. A progress bar on a terminal; one summary line at the end (alwa
 where the run went); exit 0, or 130 after Ctrl-C (what was simulated is still written).
 A run that broke the 3 m safety distance adds one warning line (count, closest pair) on
 stderr; the exit status stays 0. `--out` of an existing run is refused unless `--force`.
-The mission's estimated memory and time are checked before anything runs.
+The mission's estimated memory and time are checked before anything runs, and the
+warnings of `visswarm-fly check` go to stderr before it starts.
 """
 
 from __future__ import annotations
@@ -113,9 +114,11 @@ def run(args: argparse.Namespace) -> int:
 
 def _run(args: argparse.Namespace) -> int:
     from visswarm_fly.arguments import fresh_run_dir, output_dir
+    from visswarm_fly.mission.briefing import mission_warnings
     from visswarm_fly.mission.bundled import resolve_mission
+    from visswarm_fly.mission.cost import check_cost
     from visswarm_fly.mission.loader import load_mission, replace_sim
-    from visswarm_fly.sim.agent_count import check_cost, with_agent_count
+    from visswarm_fly.sim.agent_count import with_agent_count
     from visswarm_fly.sim.progress import ProgressBar
     from visswarm_fly.sim.runner import Simulation
     from visswarm_fly.yaml_file import load_yaml
@@ -133,6 +136,8 @@ def _run(args: argparse.Namespace) -> int:
         raw = load_yaml(path)  # valid: load_mission read the same file
         mission = with_agent_count(mission, int(args.agents), raw["swarm"]["start"])
     check_cost(mission)
+    for line in mission_warnings(mission):  # what `visswarm-fly check` warns of
+        print(f"visswarm-fly sim: warning: {line}", file=sys.stderr, flush=True)
     if args.out is not None:
         out = output_dir(args.out, "--out", force=args.force)
     else:

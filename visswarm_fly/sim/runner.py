@@ -218,7 +218,9 @@ class Simulation:
                 continue
             selection = self.local_index[mine]
             swarm = group.controller
-            if isinstance(effect, lc.SwarmOn):  # target := where each one is now
+            if isinstance(effect, lc.SwarmOn):  # the start rule: no target, a follower
+                swarm.release(selection)
+            elif isinstance(effect, lc.TargetHere):  # target := where each one is now
                 swarm.set_target(selection, self.body.p[mine])
             elif isinstance(effect, lc.SetTarget):
                 swarm.set_target(selection, effect.position)

@@ -167,7 +167,7 @@ def read_base(spec: SweepSpec) -> dict[str, Any]:
 def check_plan(spec: SweepSpec, base: dict[str, Any], runs: list[Run]) -> None:
     """Every key alone, then every setting of the grid, through the mission loader and the
     simulator's cost check: one line `SWEEP: vary.KEY: PROBLEM` (or `set.KEY`) when bad."""
-    from visswarm_fly.sim.agent_count import check_cost
+    from visswarm_fly.mission.cost import check_cost
 
     mission_source = str(spec.mission)
     fixed = [("set", key, value) for key, value in spec.fixed]

@@ -28,7 +28,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="append",
         default=[],
         metavar=("X", "Y", "Z"),
-        help="a neighbour centre in the observer's local frame, m (repeatable)",
+        help="a neighbour centre in the observer's local frame, m (repeatable); at least two "
+        "radii from the observer (their spheres may not overlap, as in a mission's start)",
     )
     parser.add_argument(
         "--file", type=Path, help="neighbour centres from a CSV (x,y,z rows) or YAML file"
@@ -107,6 +108,15 @@ def check_arguments(args: argparse.Namespace) -> list[tuple[float, float, float]
         raise InputError("--neighbour: give at least one neighbour (or --file)")
     if not (math.isfinite(args.radius) and 0.0 < args.radius <= MAX_COORDINATE_M):
         raise InputError(f"--radius: must be a positive number of metres, got {args.radius}")
+    for k, p in enumerate(positions):  # spheres of one radius overlap closer than 2 radii
+        if math.hypot(*p) < 2.0 * args.radius:
+            where = f"--neighbour {' '.join(f'{c:g}' for c in p)}"
+            if k >= len(args.neighbour):
+                where = f"{args.file}: neighbour {k - len(args.neighbour) + 1}"
+            raise InputError(
+                f"{where}: {math.hypot(*p):.3g} m from the observer, closer than two radii "
+                f"({2.0 * args.radius:g} m, --radius {args.radius:g}): the spheres overlap"
+            )
     h, w = args.resolution
     if h < 2 or w < 2 or h * w > 10_000_000:
         raise InputError(f"--resolution: need H >= 2, W >= 2 and H*W <= 1e7, got {h} {w}")

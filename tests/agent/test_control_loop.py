@@ -19,12 +19,13 @@ def mission(**extra: object) -> object:
     return parse_mission(data, "test.yaml")
 
 
-def test_swarm_off_gives_zero_and_on_targets_own_position() -> None:
+def test_swarm_off_gives_zero_and_on_starts_a_follower() -> None:
     step = SwarmStep(mission(), 1)  # type: ignore[arg-type]
     p, v = np.array([0.0, 0.0, 10.0]), np.zeros(3)
     assert np.all(step.step(p, v, 0.0, np.zeros((0, 3)), 1 / 30) == 0.0)
-    step.start(p)
-    assert step.target == (0.0, 0.0, 10.0)
+    step.start()
+    assert step.target is None and step.direction is None  # the start rule
+    step.set_target((0.0, 0.0, 10.0))  # target here
     # Alone, at its target and still: nothing to do.
     np.testing.assert_allclose(step.step(p, v, 0.0, np.zeros((0, 3)), 1 / 30), 0.0, atol=1e-12)
 
@@ -32,11 +33,11 @@ def test_swarm_off_gives_zero_and_on_targets_own_position() -> None:
 def test_close_neighbour_repels_far_one_attracts() -> None:
     step = SwarmStep(mission(), 1)  # type: ignore[arg-type]
     p = np.array([0.0, 0.0, 10.0])
-    step.start(p)
+    step.start()
     step.release()
     near = step.step(p, np.zeros(3), 0.3, np.array([[1.5, 0.0, 10.0]]), 1 / 30)
     assert near[0] < 0.0  # pushed away (-x) from a neighbour at +x, whatever the heading
-    step.start(p)
+    step.start()
     step.release()
     far = step.step(p, np.zeros(3), 0.3, np.array([[30.0, 0.0, 10.0]]), 1 / 30)
     assert far[0] > 0.0
@@ -46,7 +47,7 @@ def test_target_pulls_and_output_is_clamped_to_flight_max_accel() -> None:
     m = mission(flight={"max_accel": 0.3})
     step = SwarmStep(m, 2)  # type: ignore[arg-type]
     p = np.array([6.0, 0.0, 10.0])
-    step.start(p)
+    step.start()
     step.set_target((60.0, 0.0, 10.0))
     a = step.step(p, np.zeros(3), 0.0, np.zeros((0, 3)), 1 / 30)
     assert a[0] > 0.0 and np.linalg.norm(a) <= 0.3 + 1e-9

@@ -46,6 +46,7 @@ from visswarm_fly.fadar.messages import Ack, Command
 from visswarm_fly.fadar.neighbour_table import NeighbourTable
 from visswarm_fly.fadar.revocations import RevocationFeed
 from visswarm_fly.mission.interpreter import AIRBORNE_STATES
+from visswarm_fly.mission.physical import point_refusal
 from visswarm_fly.mission.schema import FlightConfig, Mission
 
 
@@ -210,13 +211,17 @@ class ControlLoop:
             self.send_status()
 
     def _blocker(self, command: Command, s: VehicleSnapshot, now: float) -> str:
-        """Why `command` (resume, swarm on, takeoff) is unsafe now ("" when it is not)."""
+        """Why `command` (resume, swarm on, takeoff, a target or goto point) is unsafe now
+        ("" when it is not)."""
         if command.kind == "resume":
             return self._resume_blocker(s, now) or self._clock_blocker()
         if command.kind == "swarm" and command.on:
             return self._clock_blocker()
         if command.kind == "takeoff":
             return self._takeoff_blocker(s, now)
+        if command.kind in ("target", "goto") and command.position is not None:
+            x, y, z = (float(c) for c in command.position)
+            return point_refusal(self.mission, command.kind, (x, y, z), self.id)
         return ""
 
     def _takeoff_blocker(self, s: VehicleSnapshot, now: float) -> str:

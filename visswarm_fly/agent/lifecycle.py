@@ -160,7 +160,8 @@ class Request:
     on: bool | None = None
     speed_target: float | None = None
     # resume, swarm on and takeoff: why the agent's facts make it unsafe now ("" = safe),
-    # from `safety.resume_blocker`, `clock.clock_blocker` and `safety.takeoff_blocker`.
+    # from `safety.resume_blocker`, `clock.clock_blocker` and `safety.takeoff_blocker`;
+    # target and goto: why the point is no place to fly (`physical.point_refusal`).
     unsafe: str = ""
 
 
@@ -263,6 +264,8 @@ class Lifecycle:
             return _refuse("goto needs a position")
         if self.state not in (State.HOLD, State.GOTO, State.FAILSAFE):
             return _refuse(f"goto only from hold, goto or failsafe, state is {self.state}")
+        if req.unsafe:
+            return _refuse(req.unsafe)
         self.state = State.GOTO
         return _accept(Goto(req.position))
 
@@ -304,6 +307,8 @@ class Lifecycle:
         refusal = self._in_swarm("target")
         if refusal:
             return refusal
+        if req.unsafe:
+            return _refuse(req.unsafe)
         self.has_target = True
         if req.position is None:
             return _accept(TargetHere())

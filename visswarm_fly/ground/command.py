@@ -137,8 +137,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
             # Three positionals, not one nargs=3 with a tuple metavar (argparse's help
             # formatter fails on that); run() joins them into args.position.
             coordinate = number(-MAX_COORDINATE_M, MAX_COORDINATE_M, unit=" m")
+            height = number(0.0, MAX_COORDINATE_M, unit=" m (below the ground)")
             for axis in ("x", "y", "z"):
-                p.add_argument(axis, type=coordinate, metavar=axis.upper(), help=f"{axis}, m")
+                p.add_argument(axis, type=height if axis == "z" else coordinate,
+                               metavar=axis.upper(), help=f"{axis}, m")  # fmt: skip
+            p.add_argument(
+                "--mission", metavar="MISSION", default=None,
+                help="the mission the swarm flies: a point outside its geofence, walls or "
+                "altitude band is refused here, before anything is sent (each agent "
+                "refuses such a point too, with the reason, and so does one below the ground)",
+            )  # fmt: skip
         if name == "resume":
             p.add_argument(
                 "agents",
@@ -185,6 +193,22 @@ def zenoh_settings(args: argparse.Namespace) -> ZenohSettings:
     )
 
 
+def _check_point(args: argparse.Namespace) -> None:
+    """`mission target --mission M`: refuse a point the addressed agents must not fly to."""
+    from visswarm_fly.mission.bundled import resolve_mission
+    from visswarm_fly.mission.loader import load_mission
+    from visswarm_fly.mission.physical import point_problem
+
+    mission = load_mission(resolve_mission(args.mission))
+    agents = tuple(args.agents) if args.agents else mission.agent_ids
+    unknown = [a for a in agents if a not in mission.agent_ids]
+    if unknown:
+        raise InputError(f"--agents: agent {unknown[0]} is not in {mission.source}")
+    problem = point_problem(mission, args.position, agents)
+    if problem:
+        raise InputError(f"target refused: {problem} ({mission.source}); nothing sent")
+
+
 def run(args: argparse.Namespace) -> int:
     import asyncio
 
@@ -193,6 +217,8 @@ def run(args: argparse.Namespace) -> int:
     settings = zenoh_settings(args)
     if args.mission_command == "target":
         args.position = (args.x, args.y, args.z)
+        if args.mission is not None:
+            _check_point(args)
     if args.mission_command == "run":
         import time
         from pathlib import Path

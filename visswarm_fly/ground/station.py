@@ -50,6 +50,7 @@ from visswarm_fly.ground.record import FlightRecord, exit_status, outcome
 from visswarm_fly.ground.status_table import screen
 from visswarm_fly.ground.swarm_view import SwarmView
 from visswarm_fly.mission.interpreter import MissionInterpreter, Order, Send
+from visswarm_fly.mission.physical import point_refusal
 from visswarm_fly.mission.schema import Mission
 from visswarm_fly.rundir.writer import RunWriter
 
@@ -119,6 +120,9 @@ class MissionStation:
         self.preflight_dropped: dict[str, dict[str, int]] = {}
         self.interpreter = MissionInterpreter(mission)
         self.orders: dict[int, Order] = {}  # seq of a command we sent -> the order it carried
+        # the requests of steps this station refused itself (a target it must not send):
+        # summary.json `refused` entries, as the agents' own refusals
+        self.ground_refused: list[dict[str, Any]] = []
         self._interrupts = 0
         self.question: str | None = None  # the Ctrl-C question while it waits for an answer
         self._last_table = 0.0
@@ -365,8 +369,21 @@ class MissionStation:
             self._send(order, send)
 
     def _send(self, order: Order, send: Send) -> None:
+        agents = send.agents
+        point = send.fields.get("position")
+        if point is not None:  # no agent is sent where it must not fly (it would refuse too)
+            refusals = {a: point_refusal(self.mission, send.kind, point, a) for a in agents}
+            for agent, reason in refusals.items():
+                if reason:
+                    self.say(f"agent {agent}: {reason} (not sent)")
+                    entry = {"t": round(order.time, 4), "step": order.index, "name": order.name,
+                             "agent": agent, "kind": send.kind, "reason": reason}  # fmt: skip
+                    self.ground_refused.append(entry)
+            agents = tuple(a for a in agents if not refusals[a])
+            if not agents:
+                return
         # timed (all agents act at the same instant) and retried until answered
-        for command in self.link.send_step(send.kind, send.agents, **send.fields):
+        for command in self.link.send_step(send.kind, agents, **send.fields):
             self.orders[command.seq] = order  # its refusals go into the summary's `refused`
 
     def land_all(self) -> None:
@@ -418,8 +435,10 @@ class MissionStation:
             "disarmed": all(s is not None and not s.armed for s in statuses.values()),
             "interrupted": self.interrupted,
             "commands": self.record.as_json(),
-            "refused": self.record.refusals(
-                {seq: (o.index, o.name, o.time) for seq, o in self.orders.items()}
+            "refused": sorted(
+                self.record.refusals(
+                    {seq: (o.index, o.name, o.time) for seq, o in self.orders.items()}
+                ) + self.ground_refused, key=lambda r: (r["t"], r["step"] is not None, r["agent"]),
             ),
             "commands_left_out": self.record.left_out,
             "preflight_dropped": self.preflight_dropped,

@@ -13,9 +13,12 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+import numpy as np
+
 from visswarm_fly.mission.briefing import brief
 from visswarm_fly.mission.bundled import resolve_mission
 from visswarm_fly.mission.loader import load_mission
+from visswarm_fly.mission.physical import check_start, jittered_starts
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -35,6 +38,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     mission = load_mission(resolve_mission(args.mission))
+    if mission.swarm.jitter > 0.0:  # the starts as the simulator draws them, checked as it does
+        check_start(mission, jittered_starts(mission, np.random.default_rng(mission.sim.seed)))
     briefing = brief(mission)
     print("\n".join(briefing.lines))
     if briefing.warnings:

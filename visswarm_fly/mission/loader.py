@@ -65,6 +65,9 @@ MAX_NAME = 200  # characters of `name` (run directories take the first 64, made 
 MAX_PIXELS = 10_000_000  # observation.resolution h·w (the default is 181·360 = 65 160)
 FADAR_RATES = (1.0, 30.0)  # Hz, observation.fadar.rate: the thesis's 10 Hz up to the loop's 30
 MAX_DELAY = 10.0  # s, observation.fadar.delay/jitter/horizon
+# m, swarm.start.jitter: an offset per axis around each start; the jittered starts are
+# checked again where the simulator draws them (`physical.check_start`)
+MAX_JITTER = 100.0
 
 # --------------------------------------------------------------------------- sections
 
@@ -280,7 +283,7 @@ def _flight(s: Section) -> FlightConfig:
 
 
 def _start(s: Section, agents: int) -> tuple[tuple[Vec3, ...], float]:
-    jitter = s.number("jitter", 0.0, minimum=0.0)
+    jitter = s.number("jitter", 0.0, minimum=0.0, maximum=MAX_JITTER)
     grid = s.section("grid")
     if grid is not None:
         if s.has("positions"):

@@ -10,6 +10,7 @@ Local ENU about the mission origin, m; the ground is z = 0.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 from visswarm_fly.mission.fields import MAX_MAGNITUDE, MissionError
@@ -46,11 +47,30 @@ def closest_pair(positions: np.ndarray, within: float) -> tuple[int, int, float]
     return i, j, float(d[k])
 
 
-def check_start(mission: Mission) -> None:
-    """Raise MissionError naming the first agent whose start cannot be flown."""
+def jittered_starts(mission: Mission, rng: np.random.Generator) -> np.ndarray:
+    """The start positions as the simulator flies them (n, 3) m ENU: each plus a uniform
+    offset in ±`swarm.start.jitter` per axis, drawn from `rng` (the simulator's own, seeded
+    from `sim.seed`; its first draw)."""
+    import numpy as np
+
+    n = mission.swarm.agents
+    starts = np.array(mission.swarm.start_positions, dtype=np.float64).reshape(n, 3)
+    j = mission.swarm.jitter
+    if j > 0.0:
+        starts = starts + rng.uniform(-j, j, size=(n, 3))
+    return starts
+
+
+def check_start(mission: Mission, flown: np.ndarray | None = None) -> None:
+    """Raise MissionError naming the first agent whose start cannot be flown: the
+    mission's start positions, or `flown` (n, 3), the same after the simulator's jitter."""
     source = mission.source
     field = "swarm.start"
-    starts = mission.swarm.start_positions
+    starts: Sequence[Vec3] = mission.swarm.start_positions
+    if flown is not None:
+        field = (f"swarm.start.jitter ({mission.swarm.jitter:g} m, drawn with sim.seed "
+                 f"{mission.sim.seed})")  # fmt: skip
+        starts = [(float(x), float(y), float(z)) for x, y, z in flown]
     for k, p in enumerate(starts, start=1):
         if not all(abs(c) <= MAX_MAGNITUDE for c in p):
             raise MissionError(
@@ -115,4 +135,12 @@ def point_problem(mission: Mission, point: Vec3, agents: tuple[int, ...]) -> str
     return ""
 
 
-__all__ = ["check_start", "closest_pair", "point_problem"]
+def point_refusal(mission: Mission, kind: str, point: Vec3, agent_id: int) -> str:
+    """The refusal of a `target` or `goto` to `point` for `agent_id` ("" = none): the same
+    words from the ground station (which then does not send it), the onboard agent and
+    the simulator's agents."""
+    problem = point_problem(mission, point, (agent_id,))
+    return f"{kind} refused: {problem}" if problem else ""
+
+
+__all__ = ["check_start", "closest_pair", "jittered_starts", "point_problem", "point_refusal"]

@@ -31,6 +31,11 @@ step_name.__name__ = "step"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.epilog = (
+        "A run directory is read as its writer wrote it: every CSV with its header, every "
+        "value a plain number within 1e9 in size or nan; an infinite or larger value is refused "
+        "with the file, the row and the column (exit 2)."
+    )
     from visswarm_fly.arguments import number
 
     parser.add_argument(

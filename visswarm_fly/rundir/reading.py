@@ -38,7 +38,26 @@ def read_table(path: Path, columns: tuple[str, ...]) -> FloatArray:
         table = _slow_rows(path, data, len(columns))
     if not np.isfinite(table[:, 0]).all():
         raise InputError(f"{path}: t: every row needs a finite time")
+    _check_magnitudes(path, table, columns)
     return table
+
+
+MAX_VALUE = 1e9  # |value| in a run CSV: far beyond any field (m, m/s, s), drawable by plots
+
+
+def _check_magnitudes(path: Path, table: FloatArray, columns: tuple[str, ...]) -> None:
+    """Every value is "nan" (not known) or finite within MAX_VALUE: a row with an infinite
+    or absurd value names its row, column and value (a plot could not draw it)."""
+    with np.errstate(invalid="ignore"):
+        bad = np.abs(table) > MAX_VALUE  # inf too; nan compares False
+    if not bad.any():
+        return
+    row, column = (int(k) for k in np.argwhere(bad)[0])
+    value = float(table[row, column])
+    raise InputError(
+        f"{path}: row {row + 1}: {columns[column]} = {value:g}: not a value a run writes "
+        f"(|value| <= {MAX_VALUE:g}, or nan)"
+    )
 
 
 def _slow_rows(path: Path, data: bytes, columns: int) -> FloatArray:

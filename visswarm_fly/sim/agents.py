@@ -31,6 +31,8 @@ import numpy.typing as npt
 from visswarm_fly.agent import lifecycle as lc
 from visswarm_fly.agent.safety import takeoff_blocker
 from visswarm_fly.mission.interpreter import Order, Send
+from visswarm_fly.mission.physical import point_refusal
+from visswarm_fly.mission.schema import Mission
 
 GROUND, CLIMB, HOVER, GOTO, SWARM, DESCEND = 0, 1, 2, 3, 4, 5  # motion modes
 
@@ -87,8 +89,9 @@ def request_of(send: Send) -> lc.Request:
 class SimAgents:
     """The lifecycles and motion modes of the simulator's agents (index k: agent ids[k])."""
 
-    def __init__(self, ids: Sequence[int]) -> None:
+    def __init__(self, ids: Sequence[int], mission: Mission | None = None) -> None:
         n = len(ids)
+        self.mission = mission  # where targets may go (`physical.point_refusal`); None: anywhere
         self.ids = tuple(int(i) for i in ids)
         self._index = {agent_id: k for k, agent_id in enumerate(self.ids)}
         # The start: in the air at the start positions, in hold (where flight's prelude ends).
@@ -116,6 +119,9 @@ class SimAgents:
                 asked = request
                 if send.kind == "takeoff":
                     asked = replace(request, unsafe=self._takeoff_blocker(k, positions))
+                elif request.position is not None and self.mission is not None:
+                    unsafe = point_refusal(self.mission, send.kind, request.position, agent_id)
+                    asked = replace(request, unsafe=unsafe)
                 decision = self.lives[k].request(asked)
                 if not decision.accepted:
                     self.refused.append(Refusal(order.time, order.index, order.name,

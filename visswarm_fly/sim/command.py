@@ -26,6 +26,13 @@ MAX_DURATION_S = 1e6  # sim.duration's bound in the mission file too
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.epilog = (
+        "Refused (exit 2): starts closer than two radii, below the ground, outside the walls "
+        "or the geofence, checked on the starts as flown (after swarm.start.jitter, drawn "
+        "with the seed; the jitter is at most 100 m); a run estimated beyond 4 GiB or 6 h. "
+        "Warned of before it runs (stderr): what `visswarm-fly check` warns of, among them "
+        "more than 500 agents without observation.range (a cost quadratic in the agents)."
+    )
     parser.add_argument(
         "mission", metavar="MISSION", type=Path,
         help="a mission file (YAML), or the name of a bundled one (e.g. shared-goal)",

@@ -54,6 +54,7 @@ from visswarm_fly.agent import lifecycle as lc
 from visswarm_fly.core.params import ControllerConfig, ObservationConfig
 from visswarm_fly.core.swarm_controller import SwarmController
 from visswarm_fly.mission.interpreter import MissionInterpreter, Order
+from visswarm_fly.mission.physical import check_start, jittered_starts
 from visswarm_fly.mission.schema import Mission
 from visswarm_fly.rundir import RunWriter
 from visswarm_fly.sim.agents import CLIMB, DESCEND, GOTO, GROUND, HOVER, SWARM, Control, SimAgents
@@ -113,11 +114,10 @@ class Simulation:
         n = len(self.ids)
         self.rng = np.random.default_rng(sim.seed)
 
-        starts = np.array(mission.swarm.start_positions, dtype=np.float64).reshape(n, 3)
+        starts = jittered_starts(mission, self.rng)
         if mission.swarm.jitter > 0.0:
-            j = mission.swarm.jitter
-            starts = starts + self.rng.uniform(-j, j, size=(n, 3))
-        self.agents = SimAgents(mission.agent_ids)
+            check_start(mission, starts)  # where the agents really start
+        self.agents = SimAgents(mission.agent_ids, mission)
         self.mode = self.agents.mode  # the motion modes (changed only by `self.agents`)
         per_agent = [mission.sim_for(i) for i in mission.agent_ids]
         lo = np.full((n, 3), -np.inf)

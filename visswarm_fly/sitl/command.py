@@ -23,7 +23,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="vehicle i sends to 127.0.0.1:BASE+i and listens on BASE+40+i "
                              "(default 14540)")
     parser.add_argument("--fleet", type=Path, default=None,
-                        help="fleet description (YAML, see sitl/fleet.yaml)")
+                        help="fleet description (YAML, see sitl/fleet.yaml); a parameter of PX4 "
+                        "integer type (INT32, e.g. COM_OBL_RC_ACT) takes whole numbers only")
     parser.add_argument("--gcs-port", type=port, action="append", default=[],
                         help="also stream every vehicle to 127.0.0.1:PORT (QGroundControl: "
                              "14550); repeatable")

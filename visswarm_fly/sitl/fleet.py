@@ -26,7 +26,7 @@ from typing import Any
 from visswarm_fly.sitl.flight import BatteryConfig
 from visswarm_fly.sitl.geodesy import GeoPoint, ned_to_geodetic
 from visswarm_fly.sitl.link import Address, VehicleLink
-from visswarm_fly.sitl.params import ParameterTable
+from visswarm_fly.sitl.params import INT32, ParameterTable
 from visswarm_fly.sitl.physics import WindConfig
 from visswarm_fly.sitl.vehicle import Vehicle
 
@@ -383,6 +383,9 @@ def parse_fleet(data: Any, path: Path) -> FleetConfig:
         for name, value in params.items():
             number = _number(path, f"params.{name}", value)
             spec = checked.spec(name)
+            if spec.kind == INT32 and (isinstance(value, bool) or not isinstance(value, int)):
+                problem = f"PX4 gives it an integer type (INT32): a whole number, got {value!r}"
+                raise _fail(path, f"params.{name}", problem)
             if not checked.set(name, number):
                 raise _fail(path, f"params.{name}",
                             f"must be in [{spec.minimum:g}, {spec.maximum:g}]")

@@ -10,6 +10,11 @@ from visswarm_fly.arguments import number, whole
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.epilog = (
+        "A run directory is read as its writer wrote it: every CSV with its header, every "
+        "value a plain number within 1e9 in size or nan; an infinite or larger value is refused "
+        "with the file, the row and the column (exit 2)."
+    )
     parser.add_argument(
         "run_dir", metavar="RUN_DIR", type=Path, help="a run directory (sim, demo or mission run)"
     )

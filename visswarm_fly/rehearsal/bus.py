@@ -1,0 +1,335 @@
+"""The network between a rehearsal's nodes, in memory: the part of a Zenoh session that the
+FADAR exchange, the command channel, the status publisher, the revocation feed and the
+ground station's link use, on one event loop and its (virtual) time.
+
+Each node opens a `BusSession` (`Bus.session(name)`): puts, publishers, subscribers (key
+expressions with `*` and `**`), liveliness tokens and their subscribers, and liveliness
+queries. A put reaches every other node's matching subscribers after the link's delay
+(`LinkModel`: delay, uniform ± jitter, loss; drawn from the bus's own seeded generator, in
+the order the puts happen) and the sender's own at once unless they asked for remote
+samples only, as Zenoh's `allowed_origin=Locality.REMOTE`. Faults cut links:
+`cut(a, b)` (a partition, both ways) and `down(name)` (a dead or frozen node: nothing in,
+nothing out). A session that closes, or a node whose links are all cut for longer than
+the lease (`LEASE_S`, as Zenoh's), takes its liveliness tokens with it for those who can
+no longer reach it; they come back when the link does.
+
+Samples look like Zenoh's where the receivers read them: `key_expr` (str() gives the
+key), `payload.to_bytes()`, `kind` (zenoh.SampleKind PUT or DELETE).
+"""
+
+from __future__ import annotations
+
+import asyncio
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import zenoh
+
+__all__ = ["Bus", "BusSession", "LinkModel", "key_matches"]
+
+LEASE_S = 10.0  # s: Zenoh's default lease; a peer unheard this long has lost its tokens
+
+
+def key_matches(expression: str, key: str) -> bool:
+    """Whether `key` matches the key expression (`*`: one chunk, `**`: any number)."""
+    return _match(expression.split("/"), key.split("/"))
+
+
+def _match(pattern: list[str], chunks: list[str]) -> bool:
+    if not pattern:
+        return not chunks
+    head, rest = pattern[0], pattern[1:]
+    if head == "**":
+        return any(_match(rest, chunks[k:]) for k in range(len(chunks) + 1))
+    if not chunks:
+        return False
+    return (head == "*" or head == chunks[0]) and _match(rest, chunks[1:])
+
+
+@dataclass(frozen=True)
+class LinkModel:
+    """A link between two nodes: `delay` s plus uniform ±`jitter` s, `loss` a fraction."""
+
+    delay: float = 0.0
+    jitter: float = 0.0
+    loss: float = 0.0
+
+
+class _Payload:
+    __slots__ = ("_data",)
+
+    def __init__(self, data: bytes) -> None:
+        self._data = data
+
+    def to_bytes(self) -> bytes:
+        return self._data
+
+
+class Sample:
+    """What a subscriber's callback gets (the fields the receivers read)."""
+
+    __slots__ = ("key_expr", "kind", "payload")
+
+    def __init__(self, key: str, data: bytes, kind: zenoh.SampleKind) -> None:
+        self.key_expr = key
+        self.payload = _Payload(data)
+        self.kind = kind
+
+
+class _Reply:
+    __slots__ = ("ok",)
+
+    def __init__(self, sample: Sample) -> None:
+        self.ok = sample
+
+
+@dataclass
+class _Subscriber:
+    session: BusSession
+    expression: str
+    callback: Callable[[Sample], Any]
+    remote_only: bool
+    liveliness: bool
+    alive: bool = True
+    known: dict[int, str] | None = None  # liveliness: token serial -> key, as told
+
+    def undeclare(self) -> None:
+        self.alive = False
+
+
+class _Publisher:
+    def __init__(self, session: BusSession, key: str) -> None:
+        self.session = session
+        self.key = key
+
+    def put(self, payload: bytes) -> None:
+        self.session.put(self.key, payload)
+
+    def undeclare(self) -> None:
+        pass
+
+
+class _Token:
+    def __init__(self, session: BusSession, key: str, serial: int) -> None:
+        self.session = session
+        self.key = key
+        self.serial = serial  # the order tokens were declared in: the order they are told
+
+    def undeclare(self) -> None:
+        self.session.bus.drop_token(self)
+
+
+class _Liveliness:
+    def __init__(self, session: BusSession) -> None:
+        self.session = session
+
+    def declare_token(self, key: str) -> _Token:
+        return self.session.bus.add_token(self.session, key)
+
+    def declare_subscriber(
+        self, expression: str, callback: Callable[[Sample], Any], history: bool = False
+    ) -> _Subscriber:
+        sub = _Subscriber(self.session, expression, callback, False, liveliness=True)
+        self.session.bus.subscribe(sub, history)
+        return sub
+
+    def get(self, key: str, timeout: float = 0.0) -> list[_Reply]:
+        """The tokens matching `key` that this node can reach now (answered at once)."""
+        return [_Reply(Sample(t.key, b"", zenoh.SampleKind.PUT))
+                for t in self.session.bus.visible_tokens(self.session)
+                if key_matches(key, t.key)]  # fmt: skip
+
+
+class BusSession:
+    """One node's session on the bus (the subset of `zenoh.Session` the project uses)."""
+
+    def __init__(self, bus: Bus, name: str) -> None:
+        self.bus = bus
+        self.name = name
+        self.closed = False
+        self._liveliness = _Liveliness(self)
+
+    def put(self, key: str, payload: bytes, **_options: Any) -> None:
+        if not self.closed:
+            self.bus.publish(self, key, bytes(payload))
+
+    def declare_publisher(self, key: str, **_options: Any) -> _Publisher:
+        return _Publisher(self, key)
+
+    def declare_subscriber(
+        self,
+        expression: str,
+        callback: Callable[[Sample], Any],
+        allowed_origin: Any = None,
+        **_options: Any,
+    ) -> _Subscriber:
+        remote_only = allowed_origin == zenoh.Locality.REMOTE
+        sub = _Subscriber(self, expression, callback, remote_only, liveliness=False)
+        self.bus.subscribe(sub, history=False)
+        return sub
+
+    def liveliness(self) -> _Liveliness:
+        return self._liveliness
+
+    def close(self) -> None:
+        if not self.closed:
+            self.closed = True
+            self.bus.close_session(self)
+
+
+class Bus:
+    """Every node's session, the links between them and the faults on them."""
+
+    def __init__(self, loop: asyncio.AbstractEventLoop, seed: int = 0) -> None:
+        self.loop = loop
+        self.rng = np.random.default_rng(seed)
+        self.default_link = LinkModel()
+        self.links: dict[tuple[str, str], LinkModel] = {}
+        self.sessions: list[BusSession] = []
+        self.subscribers: list[_Subscriber] = []
+        self.tokens: list[_Token] = []
+        self._cut: set[frozenset[str]] = set()
+        self._down: set[str] = set()
+        self._since: dict[str | frozenset[str], float] = {}  # node or pair -> unreachable since
+        self._serial = 0
+        self.delivered = 0
+        self.lost = 0
+
+    # ------------------------------------------------------------------ nodes and faults
+
+    def session(self, name: str) -> BusSession:
+        s = BusSession(self, name)
+        self.sessions.append(s)
+        return s
+
+    def link(self, a: str, b: str) -> LinkModel:
+        return self.links.get((a, b), self.default_link)
+
+    def reachable(self, a: str, b: str) -> bool:
+        return a == b or (a not in self._down and b not in self._down
+                          and frozenset((a, b)) not in self._cut)  # fmt: skip
+
+    def cut(self, a: str, b: str) -> None:
+        """No message between `a` and `b` either way; their tokens lapse after the lease."""
+        pair = frozenset((a, b))
+        self._cut.add(pair)
+        self._since.setdefault(pair, self.loop.time())
+        self.loop.call_later(LEASE_S, self._refresh_tokens)
+
+    def mend(self, a: str, b: str) -> None:
+        pair = frozenset((a, b))
+        self._cut.discard(pair)
+        self._since.pop(pair, None)
+        self._refresh_tokens()
+
+    def down(self, name: str) -> None:
+        """Nothing reaches `name` and nothing leaves it (a frozen process: its sockets stay
+        open); its tokens lapse for the others after the lease."""
+        self._down.add(name)
+        self._since.setdefault(name, self.loop.time())
+        self.loop.call_later(LEASE_S, self._refresh_tokens)
+
+    def up(self, name: str) -> None:
+        self._down.discard(name)
+        self._since.pop(name, None)
+        self._refresh_tokens()
+
+    # ------------------------------------------------------------------ data
+
+    def subscribe(self, sub: _Subscriber, history: bool) -> None:
+        self.subscribers.append(sub)
+        if sub.liveliness:
+            sub.known = {} if history else {
+                t.serial: t.key for t in self._tokens_for(sub)}  # fmt: skip
+            self._tell(sub)
+
+    def publish(self, sender: BusSession, key: str, payload: bytes) -> None:
+        for sub in list(self.subscribers):
+            if not sub.alive or sub.liveliness or not key_matches(sub.expression, key):
+                continue
+            receiver = sub.session.name
+            if receiver == sender.name:
+                if not sub.remote_only:
+                    self.loop.call_soon(self._call, sub, Sample(key, payload,
+                                                                zenoh.SampleKind.PUT))  # fmt: skip
+                continue
+            if not self.reachable(sender.name, receiver):
+                continue
+            model = self.link(sender.name, receiver)
+            if model.loss > 0.0 and self.rng.random() < model.loss:
+                self.lost += 1
+                continue
+            delay = model.delay
+            if model.jitter > 0.0:
+                delay += self.rng.uniform(-model.jitter, model.jitter)
+            self.loop.call_later(max(0.0, delay), self._arrive, sender.name, sub,
+                                 Sample(key, payload, zenoh.SampleKind.PUT))  # fmt: skip
+
+    def _arrive(self, sender: str, sub: _Subscriber, sample: Sample) -> None:
+        if self.reachable(sender, sub.session.name):  # a cut while it was on its way
+            self._call(sub, sample)
+
+    def _call(self, sub: _Subscriber, sample: Sample) -> None:
+        if sub.alive and not sub.session.closed:
+            self.delivered += 1
+            sub.callback(sample)
+
+    # ------------------------------------------------------------------ liveliness
+
+    def add_token(self, session: BusSession, key: str) -> _Token:
+        self._serial += 1
+        token = _Token(session, key, self._serial)
+        self.tokens.append(token)
+        self._refresh_tokens()
+        return token
+
+    def drop_token(self, token: _Token) -> None:
+        if token in self.tokens:
+            self.tokens.remove(token)
+        self._refresh_tokens()
+
+    def close_session(self, session: BusSession) -> None:
+        self.tokens = [t for t in self.tokens if t.session is not session]
+        for sub in self.subscribers:
+            if sub.session is session:
+                sub.alive = False
+        self.subscribers = [s for s in self.subscribers if s.alive]
+        self._refresh_tokens()
+
+    def visible_tokens(self, viewer: BusSession) -> list[_Token]:
+        """The tokens `viewer` sees: its own, and those of nodes it has heard within the
+        lease (a cut or a node gone down takes them away only after LEASE_S)."""
+        return [t for t in self.tokens if self._in_lease(viewer.name, t.session.name)]
+
+    def _in_lease(self, a: str, b: str) -> bool:
+        if self.reachable(a, b):
+            return True
+        since = self._unreachable_since(a, b)
+        return since is not None and self.loop.time() - since < LEASE_S
+
+    def _unreachable_since(self, a: str, b: str) -> float | None:
+        times = [self._since.get(k) for k in (a, b, frozenset((a, b)))]
+        known = [t for t in times if t is not None]
+        return min(known) if known else None
+
+    def _tokens_for(self, sub: _Subscriber) -> list[_Token]:
+        return [t for t in self.visible_tokens(sub.session) if key_matches(sub.expression, t.key)]
+
+    def _tell(self, sub: _Subscriber) -> None:
+        """PUT for each token `sub` now sees and was not told of, DELETE for each gone."""
+        assert sub.known is not None
+        visible = {t.serial: t.key for t in self._tokens_for(sub)}
+        for serial in sorted(set(sub.known) - set(visible)):
+            key = sub.known.pop(serial)
+            self.loop.call_soon(self._call, sub, Sample(key, b"", zenoh.SampleKind.DELETE))
+        for serial in sorted(set(visible) - set(sub.known)):
+            sub.known[serial] = visible[serial]
+            self.loop.call_soon(self._call, sub, Sample(visible[serial], b"",
+                                                        zenoh.SampleKind.PUT))  # fmt: skip
+
+    def _refresh_tokens(self) -> None:
+        for sub in list(self.subscribers):
+            if sub.alive and sub.liveliness:
+                self._tell(sub)

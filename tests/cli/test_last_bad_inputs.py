@@ -33,9 +33,12 @@ def test_a_run_directory_that_cannot_be_drawn_is_refused_in_one_line(
     tmp_path: Path, command: str, row: str
 ) -> None:
     run = _run_dir(tmp_path / "run", row)
-    argv = {"plot": ["plot", str(run)], "view": ["view", str(run)],
-            "animate": ["animate", str(run), "-o", str(tmp_path / "a.gif")],
-            "compare": ["compare", str(run), str(run), "-o", str(tmp_path / "c.png")]}[command]  # fmt: skip
+    argv = {
+        "plot": ["plot", str(run)],
+        "view": ["view", str(run)],
+        "animate": ["animate", str(run), "-o", str(tmp_path / "a.gif")],
+        "compare": ["compare", str(run), str(run), "-o", str(tmp_path / "c.png")],
+    }[command]
     line = assert_refused(invoke(argv), argv)
     assert f"{run / 'trajectory.csv'}: row 2: " in line and "not a value a run writes" in line
 
@@ -91,12 +94,12 @@ def test_a_point_outside_the_limits_is_refused_by_the_lifecycle_with_the_reason(
 
 
 def test_the_simulator_s_agents_refuse_an_underground_step_as_flight_does(tmp_path: Path) -> None:
-    mission = make_mission(swarm={"agents": 2, "radius": 0.5, "start": ROW}, sim={"duration": 2.0},
-                           steps=[{"at": 1.0, "name": "dig",
-                                   "target": {"agents": "all", "position": [0, 0, -1000]}}])  # fmt: skip
+    dig = {"at": 1.0, "name": "dig", "target": {"agents": "all", "position": [0, 0, -1000]}}
+    swarm = {"agents": 2, "radius": 0.5, "start": ROW}
+    mission = make_mission(swarm=swarm, sim={"duration": 2.0}, steps=[dig])
     refused = simulate(tmp_path, mission).summary["refused"]
-    assert [(r["step"], r["agent"], r["kind"]) for r in refused] == [(0, 1, "target"),
-                                                                       (0, 2, "target")]  # fmt: skip
+    got = [(r["step"], r["agent"], r["kind"]) for r in refused]
+    assert got == [(0, 1, "target"), (0, 2, "target")]
     assert refused[0]["reason"] == "target refused: [0, 0, -1000] is below the ground (z < 0)"
 
 
@@ -132,5 +135,6 @@ def test_a_large_swarm_without_a_range_is_warned_of_before_it_runs(tmp_path: Pat
         swarm={"agents": 600, "radius": 0.5, "start": start}, sim={"duration": 0.05}))  # fmt: skip
     outcome = invoke(["sim", str(path), "--out", str(tmp_path / "run")], timeout=120.0)
     assert outcome.code == 0, outcome
-    assert outcome.err_lines[0].startswith("visswarm-fly sim: warning: observation.range: 600 "
-                                           "agents without a range each look at every other")  # fmt: skip
+    first = outcome.err_lines[0]
+    assert first.startswith("visswarm-fly sim: warning: observation.range: 600 agents without")
+    assert "each look at every other" in first

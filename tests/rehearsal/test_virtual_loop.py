@@ -32,7 +32,7 @@ def test_an_hour_of_timers_passes_without_waiting_and_in_order() -> None:
                                                                             10 * 3600))  # fmt: skip
         return time.monotonic() - started
 
-    loop, wall = _run(main)
+    _, wall = _run(main)
     assert order[-1][0] == pytest.approx(3600.0)
     assert [t for t, _ in order] == sorted(t for t, _ in order)
     assert len(order) == 40 * 3600

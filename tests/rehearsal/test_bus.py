@@ -10,7 +10,7 @@ from visswarm_fly.fadar.messages import Pose
 from visswarm_fly.fadar.neighbour_table import NeighbourTable
 from visswarm_fly.mission.schema import Origin
 from visswarm_fly.rehearsal.bus import LEASE_S, Bus, LinkModel, key_matches
-from visswarm_fly.rehearsal.virtual_loop import VirtualTimeLoop
+from visswarm_fly.rehearsal.virtual_loop import World
 
 ORIGIN = Origin()
 
@@ -29,13 +29,14 @@ def _pose(agent: int, seq: int, stamp: float) -> Pose:
 
 
 def test_poses_and_tokens_between_two_agents() -> None:
-    loop = VirtualTimeLoop()
-    bus = Bus(loop, seed=1)
+    world = World()
+    bus = Bus(world, seed=1)
     bus.default_link = LinkModel(delay=0.05)
-    clock = loop.clock
+    clock = world.clock
+    loops = {k: world.node(f"agent-{k}") for k in (1, 2)}
     tables = {k: NeighbourTable(ORIGIN, (1, 2), k) for k in (1, 2)}
-    sessions = {k: bus.session(f"agent-{k}") for k in (1, 2)}
-    exchanges = {k: FadarExchange(sessions[k], "s", k, tables[k], loop, clock.monotonic,
+    sessions = {k: bus.session(f"agent-{k}", loops[k]) for k in (1, 2)}
+    exchanges = {k: FadarExchange(sessions[k], "s", k, tables[k], loops[k], clock.monotonic,
                                   clock.time) for k in (1, 2)}  # fmt: skip
 
     async def main() -> dict[str, object]:
@@ -55,15 +56,14 @@ def test_poses_and_tokens_between_two_agents() -> None:
         seen["through a cut"] = tables[2].latest(1).seq  # type: ignore[union-attr]
         bus.mend("agent-1", "agent-2")
         sessions[1].close()  # the process is gone: its token with it
-        await asyncio.sleep(0.0)
-        await asyncio.sleep(0.0)
+        await asyncio.sleep(0.001)
         seen["after close"] = tables[2].latest(1)
         return seen
 
     try:
-        seen = loop.run_until_complete(main())
+        seen = world.run_until_complete(loops[1], main())
     finally:
-        loop.close()
+        world.close()
     assert seen["before the delay"] == [] and seen["after it"] == [1]
     assert seen["own pose back"] == []
     assert seen["through a cut"] == 1
@@ -71,9 +71,10 @@ def test_poses_and_tokens_between_two_agents() -> None:
 
 
 def test_a_token_lapses_only_after_the_lease_and_returns_with_the_link() -> None:
-    loop = VirtualTimeLoop()
-    bus = Bus(loop)
-    a, b = bus.session("a"), bus.session("b")
+    world = World()
+    bus = Bus(world)
+    loop = world.node("a")
+    a, b = bus.session("a", loop), bus.session("b", loop)
     told: list[tuple[float, str]] = []
 
     async def main() -> None:
@@ -88,9 +89,9 @@ def test_a_token_lapses_only_after_the_lease_and_returns_with_the_link() -> None
         await asyncio.sleep(1.0)
 
     try:
-        loop.run_until_complete(main())
+        world.run_until_complete(loop, main())
     finally:
-        loop.close()
+        world.close()
     assert [(round(t, 3), kind) for t, kind in told] == [
         (0.0, "SampleKind.PUT"), (1.0 + LEASE_S, "SampleKind.DELETE"),
         (2.0 + LEASE_S, "SampleKind.PUT")]  # fmt: skip

@@ -1,4 +1,5 @@
-"""The virtual-time event loop: sleeps, timers and timeouts run in order without waiting."""
+"""Virtual time: nodes' sleeps, timers and timeouts run in lockstep without waiting; a
+frozen node runs late, a killed one never again."""
 
 from __future__ import annotations
 
@@ -7,40 +8,37 @@ import time
 
 import pytest
 
-from visswarm_fly.rehearsal.virtual_loop import StuckLoop, VirtualTimeLoop
+from visswarm_fly.rehearsal.virtual_loop import StuckWorld, World
 
 
-def _run(coro_factory):  # type: ignore[no-untyped-def]
-    loop = VirtualTimeLoop()
-    try:
-        return loop, loop.run_until_complete(coro_factory(loop))
-    finally:
-        loop.close()
-
-
-def test_an_hour_of_timers_passes_without_waiting_and_in_order() -> None:
+def test_an_hour_of_two_nodes_timers_passes_without_waiting_and_in_order() -> None:
+    world = World()
+    a, b = world.node("a"), world.node("b")
     order: list[tuple[float, str]] = []
 
-    async def ticker(loop: VirtualTimeLoop, name: str, period: float, n: int) -> None:
+    async def ticker(name: str, period: float, n: int) -> None:
         for _ in range(n):
             await asyncio.sleep(period)
-            order.append((round(loop.time(), 6), name))
+            order.append((round(asyncio.get_running_loop().time(), 6), name))
 
-    async def main(loop: VirtualTimeLoop) -> float:
-        started = time.monotonic()
-        await asyncio.gather(ticker(loop, "30 Hz", 1 / 30, 30 * 3600), ticker(loop, "10 Hz", 0.1,
-                                                                            10 * 3600))  # fmt: skip
-        return time.monotonic() - started
-
-    _, wall = _run(main)
+    started = time.monotonic()
+    ta = a.create_task(ticker("a", 1 / 30, 30 * 3600))
+    tb = b.create_task(ticker("b", 0.1, 10 * 3600))
+    world.run(done=lambda: ta.done() and tb.done())
+    wall = time.monotonic() - started
+    world.close()
     assert order[-1][0] == pytest.approx(3600.0)
     assert [t for t, _ in order] == sorted(t for t, _ in order)
     assert len(order) == 40 * 3600
-    assert wall < 60.0  # an hour of virtual time; generous for a loaded machine
+    assert wall < 120.0  # an hour of virtual time; generous for a loaded machine
 
 
-def test_timeouts_and_call_at_use_virtual_time() -> None:
-    async def main(loop: VirtualTimeLoop) -> list[float]:
+def test_timeouts_and_call_at_use_the_world_s_time() -> None:
+    world = World()
+    node = world.node("n")
+
+    async def main() -> list[float]:
+        loop = asyncio.get_running_loop()
         seen: list[float] = []
         loop.call_at(7.5, lambda: seen.append(loop.time()))
         with pytest.raises(TimeoutError):
@@ -50,22 +48,42 @@ def test_timeouts_and_call_at_use_virtual_time() -> None:
         await asyncio.sleep(3.0)
         return seen
 
-    _, seen = _run(main)
-    assert seen == [5.0, 7.5]
+    assert world.run_until_complete(node, main()) == [5.0, 7.5]
+    assert world.clock.time() - world.unix_epoch == world.clock.monotonic() == 8.0
+    world.close()
 
 
-def test_the_virtual_wall_clock_follows_the_loop() -> None:
-    async def main(loop: VirtualTimeLoop) -> tuple[float, float]:
-        await asyncio.sleep(2.0)
-        return loop.clock.monotonic(), loop.clock.time() - loop.unix_epoch
+def test_a_frozen_node_runs_late_and_a_killed_one_never() -> None:
+    world = World()
+    frozen, killed, clock = world.node("frozen"), world.node("killed"), world.node("clock")
+    ticks: dict[str, list[float]] = {"frozen": [], "killed": []}
 
-    _, (monotonic, wall) = _run(main)
-    assert monotonic == wall == 2.0
+    async def tick(name: str) -> None:
+        while True:
+            await asyncio.sleep(1.0)
+            ticks[name].append(asyncio.get_running_loop().time())
+
+    async def faults() -> None:
+        await asyncio.sleep(2.5)
+        world.freeze(frozen, 3.0)
+        world.kill(killed)
+        await asyncio.sleep(5.0)
+
+    frozen.create_task(tick("frozen"))
+    killed.create_task(tick("killed"))
+    world.run_until_complete(clock, faults())
+    world.close()
+    assert ticks["killed"] == [1.0, 2.0]
+    assert ticks["frozen"] == [1.0, 2.0, 5.5, 6.5, 7.5]  # 3.0 ran late at 5.5, then on
 
 
 def test_waiting_for_nothing_is_reported_not_hung() -> None:
-    async def main(loop: VirtualTimeLoop) -> None:
+    world = World()
+    node = world.node("n")
+
+    async def main() -> None:
         await asyncio.get_running_loop().create_future()
 
-    with pytest.raises(StuckLoop):
-        _run(main)
+    with pytest.raises(StuckWorld):
+        world.run_until_complete(node, main())
+    world.close()

@@ -2,7 +2,7 @@
 FADAR exchange, the command channel, the status publisher, the revocation feed and the
 ground station's link use, on one event loop and its (virtual) time.
 
-Each node opens a `BusSession` (`Bus.session(name)`): puts, publishers, subscribers (key
+Each node opens a `BusSession` (`Bus.session(name, its loop)`): puts, publishers, subscribers (key
 expressions with `*` and `**`), liveliness tokens and their subscribers, and liveliness
 queries. A put reaches every other node's matching subscribers after the link's delay
 (`LinkModel`: delay, uniform ± jitter, loss; drawn from the bus's own seeded generator, in
@@ -26,6 +26,8 @@ from typing import Any
 
 import numpy as np
 import zenoh
+
+from visswarm_fly.rehearsal.virtual_loop import World
 
 __all__ = ["Bus", "BusSession", "LinkModel", "key_matches"]
 
@@ -143,11 +145,13 @@ class _Liveliness:
 
 
 class BusSession:
-    """One node's session on the bus (the subset of `zenoh.Session` the project uses)."""
+    """One node's session on the bus (the subset of `zenoh.Session` the project uses);
+    its subscribers' callbacks run on `loop`, the node's own."""
 
-    def __init__(self, bus: Bus, name: str) -> None:
+    def __init__(self, bus: Bus, name: str, loop: asyncio.AbstractEventLoop) -> None:
         self.bus = bus
         self.name = name
+        self.loop = loop
         self.closed = False
         self._liveliness = _Liveliness(self)
 
@@ -182,8 +186,9 @@ class BusSession:
 class Bus:
     """Every node's session, the links between them and the faults on them."""
 
-    def __init__(self, loop: asyncio.AbstractEventLoop, seed: int = 0) -> None:
-        self.loop = loop
+    def __init__(self, world: World, seed: int = 0) -> None:
+        self.world = world
+        self.loop = world.node("network")  # the lease timers run here
         self.rng = np.random.default_rng(seed)
         self.default_link = LinkModel()
         self.links: dict[tuple[str, str], LinkModel] = {}
@@ -199,8 +204,8 @@ class Bus:
 
     # ------------------------------------------------------------------ nodes and faults
 
-    def session(self, name: str) -> BusSession:
-        s = BusSession(self, name)
+    def session(self, name: str, loop: asyncio.AbstractEventLoop) -> BusSession:
+        s = BusSession(self, name, loop)
         self.sessions.append(s)
         return s
 
@@ -215,7 +220,7 @@ class Bus:
         """No message between `a` and `b` either way; their tokens lapse after the lease."""
         pair = frozenset((a, b))
         self._cut.add(pair)
-        self._since.setdefault(pair, self.loop.time())
+        self._since.setdefault(pair, self.world.now)
         self.loop.call_later(LEASE_S, self._refresh_tokens)
 
     def mend(self, a: str, b: str) -> None:
@@ -228,7 +233,7 @@ class Bus:
         """Nothing reaches `name` and nothing leaves it (a frozen process: its sockets stay
         open); its tokens lapse for the others after the lease."""
         self._down.add(name)
-        self._since.setdefault(name, self.loop.time())
+        self._since.setdefault(name, self.world.now)
         self.loop.call_later(LEASE_S, self._refresh_tokens)
 
     def up(self, name: str) -> None:
@@ -252,8 +257,8 @@ class Bus:
             receiver = sub.session.name
             if receiver == sender.name:
                 if not sub.remote_only:
-                    self.loop.call_soon(self._call, sub, Sample(key, payload,
-                                                                zenoh.SampleKind.PUT))  # fmt: skip
+                    sample = Sample(key, payload, zenoh.SampleKind.PUT)
+                    sub.session.loop.call_soon(self._call, sub, sample)
                 continue
             if not self.reachable(sender.name, receiver):
                 continue
@@ -264,8 +269,8 @@ class Bus:
             delay = model.delay
             if model.jitter > 0.0:
                 delay += self.rng.uniform(-model.jitter, model.jitter)
-            self.loop.call_later(max(0.0, delay), self._arrive, sender.name, sub,
-                                 Sample(key, payload, zenoh.SampleKind.PUT))  # fmt: skip
+            sample = Sample(key, payload, zenoh.SampleKind.PUT)
+            sub.session.loop.call_later(max(0.0, delay), self._arrive, sender.name, sub, sample)
 
     def _arrive(self, sender: str, sub: _Subscriber, sample: Sample) -> None:
         if self.reachable(sender, sub.session.name):  # a cut while it was on its way
@@ -307,7 +312,7 @@ class Bus:
         if self.reachable(a, b):
             return True
         since = self._unreachable_since(a, b)
-        return since is not None and self.loop.time() - since < LEASE_S
+        return since is not None and self.world.now - since < LEASE_S
 
     def _unreachable_since(self, a: str, b: str) -> float | None:
         times = [self._since.get(k) for k in (a, b, frozenset((a, b)))]
@@ -323,11 +328,11 @@ class Bus:
         visible = {t.serial: t.key for t in self._tokens_for(sub)}
         for serial in sorted(set(sub.known) - set(visible)):
             key = sub.known.pop(serial)
-            self.loop.call_soon(self._call, sub, Sample(key, b"", zenoh.SampleKind.DELETE))
+            sub.session.loop.call_soon(self._call, sub, Sample(key, b"", zenoh.SampleKind.DELETE))
         for serial in sorted(set(visible) - set(sub.known)):
             sub.known[serial] = visible[serial]
-            self.loop.call_soon(self._call, sub, Sample(visible[serial], b"",
-                                                        zenoh.SampleKind.PUT))  # fmt: skip
+            sample = Sample(visible[serial], b"", zenoh.SampleKind.PUT)
+            sub.session.loop.call_soon(self._call, sub, sample)
 
     def _refresh_tokens(self) -> None:
         for sub in list(self.subscribers):

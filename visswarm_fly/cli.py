@@ -23,6 +23,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("visswarm_fly.demo.command", "the whole system on one machine"),
     "check": ("visswarm_fly.mission.check_command", "what a mission will do, before it flies"),
     "sim": ("visswarm_fly.sim.command", "the fast multi-agent simulator"),
+    "rehearse": (
+        "visswarm_fly.rehearsal.command",
+        "a mission through the whole flight stack on virtual time, with faults",
+    ),
     "sweep": ("visswarm_fly.sweep.command", "mission settings × seeds, run in parallel"),
     "sitl": ("visswarm_fly.sitl.command", "simulated PX4-like vehicles until Ctrl-C"),
     "agent": ("visswarm_fly.agent.command", "the onboard agent of one vehicle"),

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from visswarm_fly.agent.autopilot_port import AutopilotPort
 from visswarm_fly.agent.clock import ClockSource, SwarmClock
 from visswarm_fly.agent.control_loop import ControlLoop
 from visswarm_fly.agent.lifecycle import Lifecycle
@@ -44,6 +45,7 @@ from visswarm_fly.fadar.revocations import RevocationFeed
 from visswarm_fly.fadar.session import ZenohSettings, open_session
 from visswarm_fly.mission.loader import load_mission
 from visswarm_fly.mission.schema import Mission
+from visswarm_fly.timebase import SYSTEM_CLOCK, BlockingRunner, Clock, on_a_thread
 
 TEST_HOOKS_ENV = "VISSWARM_TEST_HOOKS"  # "1": SIGUSR1 blocks the loop (the stalled-loop test)
 TEST_STALL_ENV = "VISSWARM_TEST_STALL"  # seconds of that blocking pause (default 2)
@@ -64,6 +66,30 @@ class AgentOptions:
     codec: Codec = PLAIN  # how every message is sealed and opened (fadar/codec.py)
 
 
+def mavsdk_vehicle(options: AgentOptions, mission: Mission) -> AutopilotPort:
+    """The real autopilot port: MAVSDK on `options.connect`."""
+    flight = mission.flight
+    heading_rate = mission.observation_for(options.agent_id).heading_rate
+    return Vehicle(
+        options.connect,
+        mission.origin,
+        Limits(flight.max_accel, flight.max_speed),
+        direct_setpoints=heading_rate != 0.0,
+    )
+
+
+@dataclass(frozen=True)
+class AgentPorts:
+    """How the agent reaches time, blocking calls, its autopilot and its watchdog: the
+    machine's (the defaults) or a rehearsal's (virtual time, the vehicle model in
+    process, a watchdog on the loop). The agent's decisions are the same with either."""
+
+    clock: Clock = SYSTEM_CLOCK
+    run_blocking: BlockingRunner = on_a_thread
+    vehicle: Callable[[AgentOptions, Mission], AutopilotPort] = mavsdk_vehicle
+    watchdog: type[Watchdog] = Watchdog
+
+
 def mission_from_text(text: str, digest: str, log_dir: str | None) -> Mission:
     """A handed-out mission, saved (log dir, else temp dir) and read by the one mission loader."""
     directory = Path(log_dir) if log_dir else Path(tempfile.gettempdir())
@@ -74,15 +100,19 @@ def mission_from_text(text: str, digest: str, log_dir: str | None) -> Mission:
 
 
 class Agent:
-    def __init__(self, options: AgentOptions) -> None:
+    def __init__(self, options: AgentOptions, ports: AgentPorts | None = None) -> None:
         self.options = options
-        self.log = RunLog(options.log_dir, options.agent_id)
+        self.ports = ports or AgentPorts()
+        self.log = RunLog(options.log_dir, options.agent_id, self.ports.clock)
+        self.waiting = WaitingStatus(options.agent_id, self.ports.clock)  # before a mission
+        self.control: ControlLoop | None = None  # once it flies (for a rehearsal's report)
         self.stop = asyncio.Event()
         self.exit_code = 0
         self.mission_digest: str | None = None  # of the handed-out mission we fly
         self.revocations: RevocationFeed | None = None  # the ground's lists (secure mode)
 
     async def run(self) -> int:
+        """The agent as a process: stop signals, MAVSDK's log lines, its own Zenoh session."""
         o = self.options
         loop = asyncio.get_running_loop()
         self._watch_stop_signals(loop)
@@ -90,8 +120,16 @@ class Agent:
                        secured=o.codec.secure)  # fmt: skip
         self._route_mavsdk_logs()
         session = await asyncio.to_thread(open_session, o.zenoh)
+        return await self.run_node(session)
+
+    async def run_node(self, session: Any) -> int:
+        """The agent on an open `session` (closed here when it ends)."""
+        o = self.options
+        loop = asyncio.get_running_loop()
         try:
-            if await id_in_use(session, o.swarm, o.agent_id):
+            if await id_in_use(session, o.swarm, o.agent_id,
+                               monotonic=self.ports.clock.monotonic,
+                               run_blocking=self.ports.run_blocking):  # fmt: skip
                 self.log.event("refused", reason="id in use")
                 raise InputError(
                     f"--id: agent id {o.agent_id} is already in use in swarm {o.swarm!r} "
@@ -111,7 +149,7 @@ class Agent:
             self.log.event("crash", error=repr(error))
             raise
         finally:
-            await asyncio.to_thread(session.close)
+            await self.ports.run_blocking(session.close)
             self.log.event("stop", exit_code=self.exit_code)
             self.log.close()
 
@@ -147,7 +185,9 @@ class Agent:
 
     async def _run_with_session(self, session: object, loop: asyncio.AbstractEventLoop) -> int:
         o = self.options
-        channel = CommandChannel(session, o.swarm, o.agent_id, loop, codec=o.codec)
+        clock = self.ports.clock
+        channel = CommandChannel(session, o.swarm, o.agent_id, loop, monotonic=clock.monotonic,
+                                 wall=clock.time, codec=o.codec)  # fmt: skip
         channel.start()
         status = StatusPublisher(session, o.swarm, o.agent_id, o.codec)
         self.revocations = RevocationFeed.of(session, o.swarm, loop, o.codec)
@@ -193,7 +233,7 @@ class Agent:
     ) -> Mission | None:
         """The ground station's hand-out; meanwhile status `idle`, "no mission", at 2 Hz."""
         o = self.options
-        waiting = WaitingStatus(o.agent_id)
+        waiting = self.waiting
         while True:
             if self.revocations is not None and self.revocations.own_revoked:
                 self.log.event("refused", reason=self.revocations.own_revoked)
@@ -239,22 +279,17 @@ class Agent:
         channel: CommandChannel,
         status: StatusPublisher,
     ) -> int:
-        o, flight = self.options, mission.flight
-        heading_rate = mission.observation_for(o.agent_id).heading_rate
-        vehicle = Vehicle(
-            o.connect,
-            mission.origin,
-            Limits(flight.max_accel, flight.max_speed),
-            direct_setpoints=heading_rate != 0.0,
-        )
-        clock = SwarmClock(o.clock)
+        o, flight, ports = self.options, mission.flight, self.ports
+        vehicle = ports.vehicle(o, mission)
+        clock = SwarmClock(o.clock, host=ports.clock.time)
         vehicle.on_unix_time = clock.on_autopilot_time  # SYSTEM_TIME from the first message
         # Pose exchange and liveliness token first: a second agent with our id started
         # while we wait for the vehicle must already see us.
         table = NeighbourTable(mission.origin, mission.agent_ids, o.agent_id,
                                peer_timeout=flight.peer_timeout,
                                silent_hold=flight.silent_peer_hold)  # fmt: skip
-        exchange = FadarExchange(session, o.swarm, o.agent_id, table, loop, wall=clock.now,
+        exchange = FadarExchange(session, o.swarm, o.agent_id, table, loop,
+                                 monotonic=ports.clock.monotonic, wall=clock.now,
                                  codec=o.codec)  # poses checked on the swarm's clock
         exchange.start()
         self.log.event("connecting", url=o.connect, direct_setpoints=vehicle.direct_setpoints)
@@ -265,19 +300,21 @@ class Agent:
                 raise InputError(f"--id: another process flies with id {o.agent_id}")
             control = ControlLoop(
                 o.agent_id, mission, Lifecycle(), vehicle, table, exchange, channel, status,
-                self.log, o.control_hz, clock,
+                self.log, o.control_hz, clock, ports.clock,
             )  # fmt: skip
+            self.control = control
             control.intake.mission_loader = lambda text, digest: mission_from_text(
                 text, digest, o.log_dir
             )
             control.intake.mission_digest = self.mission_digest
             control.revocations = self.revocations
-            watchdog = Watchdog(
+            watchdog = ports.watchdog(
                 flight.stall_timeout,
                 flight.brake_time,
                 vehicle.brake_now,
                 vehicle.hold_now,
                 lambda stalled: control.note_watchdog(stalled),
+                ports.clock.monotonic,
             )
             control.watchdog = watchdog
             watchdog.start()
@@ -290,14 +327,14 @@ class Agent:
                 if control.commanding:
                     with contextlib.suppress(Exception):
                         async with asyncio.timeout(5.0):  # not wait_for: agent/publishing.py
-                            await asyncio.to_thread(vehicle.hold_now)
+                            await ports.run_blocking(vehicle.hold_now)
                     self.log.event("shutdown_hold")
         finally:
             exchange.close()
             vehicle.close()
         return self.exit_code
 
-    async def _connect(self, vehicle: Vehicle) -> None:
+    async def _connect(self, vehicle: AutopilotPort) -> None:
         o = self.options
         await vehicle.connect(o.connect_timeout)
         if vehicle.system_id != o.agent_id:
@@ -397,14 +434,15 @@ NO_MISSION = "no mission"
 class WaitingStatus:
     """The status of an agent that has no mission yet: `idle`, reason "no mission"."""
 
-    def __init__(self, agent_id: int) -> None:
+    def __init__(self, agent_id: int, clock: Clock = SYSTEM_CLOCK) -> None:
         self.id = agent_id
+        self.clock = clock
         self.seq = 0
         self.ack: Ack | None = None  # the answer to the last command (refused: no mission)
 
     def publish(self, publisher: StatusPublisher) -> None:
         self.seq += 1
-        status = Status(id=self.id, seq=self.seq, stamp=time.time(), state="idle",
+        status = Status(id=self.id, seq=self.seq, stamp=self.clock.time(), state="idle",
                         last_error=NO_MISSION, reason=NO_MISSION, ack=self.ack)  # fmt: skip
         with contextlib.suppress(Exception):  # a network hiccup must not stop the wait
             publisher.publish(status)

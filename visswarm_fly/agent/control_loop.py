@@ -18,11 +18,11 @@ effects (the autopilot's part in its own task, so the loop never waits for an AC
 from __future__ import annotations
 
 import asyncio
-import time
 from typing import Any
 
 from visswarm_fly.agent import lifecycle as lc
 from visswarm_fly.agent.autopilot_link import AutopilotLink, LinkChange
+from visswarm_fly.agent.autopilot_port import AutopilotPort
 from visswarm_fly.agent.clock import SwarmClock, clock_blocker
 from visswarm_fly.agent.command_intake import CommandIntake
 from visswarm_fly.agent.effects import EffectRunner, VehicleEffect
@@ -37,7 +37,7 @@ from visswarm_fly.agent.safety import (
     takeoff_blocker,
 )
 from visswarm_fly.agent.swarm_step import SwarmStep
-from visswarm_fly.agent.vehicle import Vehicle, VehicleError, VehicleSnapshot
+from visswarm_fly.agent.vehicle import VehicleError, VehicleSnapshot
 from visswarm_fly.agent.vehicle_events import VehicleEvent, vehicle_event
 from visswarm_fly.agent.watchdog import Watchdog
 from visswarm_fly.fadar.compensation import BeyondHorizon, DrawnNeighbours, draw_neighbours
@@ -48,6 +48,7 @@ from visswarm_fly.fadar.revocations import RevocationFeed
 from visswarm_fly.mission.interpreter import AIRBORNE_STATES
 from visswarm_fly.mission.physical import point_refusal
 from visswarm_fly.mission.schema import FlightConfig, Mission
+from visswarm_fly.timebase import SYSTEM_CLOCK, Clock
 
 
 class ControlLoop:
@@ -58,7 +59,7 @@ class ControlLoop:
         agent_id: int,
         mission: Mission,
         life: lc.Lifecycle,
-        vehicle: Vehicle,
+        vehicle: AutopilotPort,
         table: NeighbourTable,
         exchange: FadarExchange,
         channel: CommandChannel,
@@ -66,7 +67,9 @@ class ControlLoop:
         log: RunLog,
         control_hz: float,
         clock: SwarmClock | None = None,
+        host: Clock = SYSTEM_CLOCK,
     ) -> None:
+        self.host = host  # the machine's clocks (monotonic s for the loop's schedule)
         self.id = agent_id
         self.mission = mission
         self.life = life
@@ -85,13 +88,14 @@ class ControlLoop:
         self.poses = PosePublisher(
             agent_id, vehicle, exchange, lambda: str(self.life.state),
             lambda: self.mission.flight.pose_timeout, self._note_error, self.clock.now,
+            host.monotonic,
         )  # fmt: skip
         self.intake = CommandIntake(agent_id, channel, life, self.runner, log,
                                     lambda: self.mission, self._take_mission)  # fmt: skip
         self.intake.clock = self.clock.now
         self.watchdog_trip: float | None = None  # set from the watchdog's thread
         self.revocations: RevocationFeed | None = None  # the ground's revocation lists
-        self.started = time.monotonic()
+        self.started = host.monotonic()
         self.last_error = ""
         self.status_seq = 0
         # Ages (s) of the neighbour poses the controller used: from the sender's stamp, and
@@ -125,15 +129,16 @@ class ControlLoop:
 
     async def run(self, period: float) -> None:
         """Tick at `period` s on an absolute schedule (no drift); late ticks are counted."""
-        next_due = time.monotonic()
+        clock = self.host.monotonic
+        next_due = clock()
         while True:
-            now = time.monotonic()
+            now = clock()
             self.timing.record(now, next_due)
             self.tick(now)
             next_due += period
-            if next_due < time.monotonic():  # far behind (a stall): restart the schedule
-                next_due = time.monotonic() + period
-            await asyncio.sleep(max(0.0, next_due - time.monotonic()))
+            if next_due < clock():  # far behind (a stall): restart the schedule
+                next_due = clock() + period
+            await asyncio.sleep(max(0.0, next_due - clock()))
 
     async def publish_poses(self) -> None:
         """At the mission's pose rate (`observation.fadar.rate`, read at every pose)."""

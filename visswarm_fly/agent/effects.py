@@ -15,9 +15,10 @@ from collections.abc import Callable
 import numpy as np
 
 from visswarm_fly.agent import lifecycle as lc
+from visswarm_fly.agent.autopilot_port import AutopilotPort
 from visswarm_fly.agent.run_log import RunLog
 from visswarm_fly.agent.swarm_step import SwarmStep
-from visswarm_fly.agent.vehicle import Vehicle, VehicleError
+from visswarm_fly.agent.vehicle import VehicleError
 from visswarm_fly.agent.watchdog import Watchdog
 
 Vec3 = tuple[float, float, float]
@@ -29,7 +30,7 @@ class EffectRunner:
 
     def __init__(
         self,
-        vehicle: Vehicle,
+        vehicle: AutopilotPort,
         swarm: SwarmStep,
         life: lc.Lifecycle,
         log: RunLog,

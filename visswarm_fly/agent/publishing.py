@@ -20,7 +20,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from visswarm_fly.agent import lifecycle as lc
-from visswarm_fly.agent.vehicle import Vehicle, VehicleSnapshot
+from visswarm_fly.agent.autopilot_port import AutopilotPort
+from visswarm_fly.agent.vehicle import VehicleSnapshot
 from visswarm_fly.fadar.exchange import FadarExchange
 from visswarm_fly.fadar.messages import Pose, Status
 from visswarm_fly.fadar.neighbour_table import Neighbour
@@ -44,14 +45,16 @@ class PosePublisher:
     def __init__(
         self,
         agent_id: int,
-        vehicle: Vehicle,
+        vehicle: AutopilotPort,
         exchange: FadarExchange,
         state: Callable[[], str],
         pose_timeout: Callable[[], float],
         on_error: Callable[[str], None],
         wall: Callable[[], float] = time.time,
+        monotonic: Callable[[], float] = time.monotonic,
     ) -> None:
         self.id = agent_id
+        self.monotonic = monotonic  # s, the machine's (or a rehearsal's) monotonic clock
         self.vehicle = vehicle
         self.exchange = exchange
         self.state = state  # the lifecycle state to put in each pose
@@ -74,9 +77,10 @@ class PosePublisher:
 
         self.vehicle.on_position = on_position
         try:
-            next_due = time.monotonic()
+            clock = self.monotonic
+            next_due = clock()
             while True:
-                await asyncio.sleep(max(0.0, next_due - time.monotonic()))
+                await asyncio.sleep(max(0.0, next_due - clock()))
                 fresh_fix.clear()
                 waiting[0] = True
                 # asyncio.timeout, never wait_for: Python 3.11's wait_for returns the result
@@ -89,9 +93,9 @@ class PosePublisher:
                 waiting[0] = False
                 step = period()
                 next_due += step
-                if next_due < time.monotonic():
-                    next_due = time.monotonic() + step
-                self.publish(self.vehicle.snapshot(), time.monotonic(), self.wall())
+                if next_due < clock():
+                    next_due = clock() + step
+                self.publish(self.vehicle.snapshot(), clock(), self.wall())
         finally:
             self.vehicle.on_position = None
 
@@ -134,14 +138,14 @@ def pose_ages(peers: list[Neighbour], wall: float) -> dict[int, float]:
 def build_status(loop: ControlLoop) -> Status:
     """The next status message (positions ENU about the mission origin, m, m/s)."""
     s = loop.vehicle.snapshot()
-    now = time.monotonic()
+    now = loop.host.monotonic()
     loop.status_seq += 1
     target = loop.runner.swarm.target if loop.life.state is lc.State.SWARM else None
     clock = loop.clock.estimate()
     return Status(
         id=loop.id,
         seq=loop.status_seq,
-        stamp=time.time(),
+        stamp=loop.host.time(),
         state=str(loop.life.state),
         flight_mode=s.flight_mode,
         armed=s.armed,

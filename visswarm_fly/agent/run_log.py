@@ -14,6 +14,8 @@ import time
 from pathlib import Path
 from typing import Any, TextIO
 
+from visswarm_fly.timebase import SYSTEM_CLOCK, Clock
+
 
 def _plain(value: Any) -> Any:
     if isinstance(value, float) and not math.isfinite(value):
@@ -32,22 +34,27 @@ def _plain(value: Any) -> Any:
 class RunLog:
     """`event(name, **fields)` appends a JSON line to `<log_dir>/agent-<id>-<stamp>.jsonl`."""
 
-    def __init__(self, log_dir: str | Path | None, agent_id: int) -> None:
+    def __init__(
+        self, log_dir: str | Path | None, agent_id: int, clock: Clock = SYSTEM_CLOCK
+    ) -> None:
         self.agent_id = agent_id
+        self.clock = clock
         self.path: Path | None = None
         self._file: TextIO | None = None
         self._lock = threading.Lock()  # MAVSDK's log callback writes from its own thread
         if log_dir is not None:
             directory = Path(log_dir)
             directory.mkdir(parents=True, exist_ok=True)
-            stamp = time.strftime("%Y%m%d-%H%M%S", time.gmtime())
+            stamp = time.strftime("%Y%m%d-%H%M%S", time.gmtime(clock.time()))
             self.path = directory / f"agent-{agent_id}-{stamp}.jsonl"
             self._file = self.path.open("a", encoding="utf-8")
 
     def event(self, name: str, **fields: Any) -> None:
         if self._file is None:
             return
-        line = {"t": time.time(), "mono": time.monotonic(), "agent": self.agent_id, "event": name}
+        clock = self.clock
+        line = {"t": clock.time(), "mono": clock.monotonic(), "agent": self.agent_id,
+                "event": name}  # fmt: skip
         line.update({k: _plain(v) for k, v in fields.items()})
         text = json.dumps(line, separators=(",", ":")) + "\n"
         with self._lock:

@@ -79,14 +79,20 @@ class Watchdog:
     def _poll_period(self) -> float:
         return max(0.005, min(0.05, self.stall_timeout / 4.0))
 
+    def check(self) -> float | None:
+        """One look: how long the loop has been silent if that trips the watchdog (it is
+        then disarmed), else None."""
+        with self._lock:
+            stalled_for = self._clock() - self._last_tick
+            trip = self._armed and stalled_for > self.stall_timeout
+            if trip:
+                self._armed = False
+        return stalled_for if trip else None
+
     def _run(self) -> None:
         while not self._stop.wait(self._poll_period()):
-            with self._lock:
-                stalled_for = self._clock() - self._last_tick
-                trip = self._armed and stalled_for > self.stall_timeout
-                if trip:
-                    self._armed = False
-            if trip:
+            stalled_for = self.check()
+            if stalled_for is not None:
                 self._trip(stalled_for)
 
     def _call(self, action: Callable[[], None]) -> None:
@@ -102,6 +108,10 @@ class Watchdog:
         while self._clock() < end and not self._stop.is_set():
             self._call(self._brake)
             self._stop.wait(BRAKE_RESEND_PERIOD)
+        self._tripped(stalled_for)
+
+    def _tripped(self, stalled_for: float) -> None:
+        """After the braking: hold, and report."""
         self._call(self._hold)
         if self._on_trip is not None:
             self._call(lambda: self._on_trip(stalled_for) if self._on_trip else None)

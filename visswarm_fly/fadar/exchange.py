@@ -37,6 +37,7 @@ from visswarm_fly.fadar.messages import (
     encode_status,
 )
 from visswarm_fly.fadar.neighbour_table import NeighbourTable
+from visswarm_fly.timebase import BlockingRunner, on_a_thread
 
 Clock = Callable[[], float]
 MAX_ORIGINS = 4096  # command ordering entries kept (origin, sender, key); then start afresh
@@ -325,11 +326,19 @@ class StatusPublisher:
             self._publisher.undeclare()
 
 
-async def id_in_use(session: Any, swarm: str, agent_id: int, wait: float = 1.5) -> bool:
+async def id_in_use(
+    session: Any,
+    swarm: str,
+    agent_id: int,
+    wait: float = 1.5,
+    monotonic: Clock = time.monotonic,
+    run_blocking: BlockingRunner = on_a_thread,
+) -> bool:
     """True if another process holds the liveliness token alive/<agent_id> right now.
 
     Call it BEFORE declaring your own token. Peers may take up to ~1 s to connect after
     the session opens (connect retry), so the token is looked for repeatedly for `wait` s.
+    The query blocks (Zenoh's `get`): `run_blocking` runs it (a thread, for real).
     """
     key = keys.alive_key(swarm, agent_id)
 
@@ -337,10 +346,10 @@ async def id_in_use(session: Any, swarm: str, agent_id: int, wait: float = 1.5) 
         replies = session.liveliness().get(key, timeout=0.3)
         return any(reply.ok is not None for reply in replies)
 
-    deadline = time.monotonic() + wait
+    deadline = monotonic() + wait
     while True:
-        if await asyncio.to_thread(query):
+        if await run_blocking(query):
             return True
-        if time.monotonic() >= deadline:
+        if monotonic() >= deadline:
             return False
         await asyncio.sleep(0.1)

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-import time
 from collections import Counter
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
@@ -45,6 +44,7 @@ from visswarm_fly.ground.command_retry import (
     execution_time,
 )
 from visswarm_fly.mission.schema import Mission
+from visswarm_fly.timebase import SYSTEM_CLOCK, Clock
 
 PoseListener = Callable[[Neighbour], None]
 StatusListener = Callable[[Status], None]
@@ -70,7 +70,9 @@ class GroundLink:
         sender: str = "ground",
         pose_timeout: float = 2.0,
         codec: Codec = PLAIN,
+        clock: Clock = SYSTEM_CLOCK,
     ) -> None:
+        self.clock = clock  # the machine's clocks (or a rehearsal's)
         self.session = session
         self.codec = codec
         self.swarm = swarm
@@ -85,7 +87,7 @@ class GroundLink:
         self.status_listeners: list[StatusListener] = []
         # Every command that reaches the swarm: our own (True) and other processes' (False).
         self.command_listeners: list[CommandListener] = []
-        self._seq = int(time.time() * 1000)
+        self._seq = int(self.clock.time() * 1000)
         # Synchronised step commands (`command_retry`): execution time now + lead, retried
         # until answered.
         self.lead = DEFAULT_LEAD  # at least; longer for agents whose commands arrive later
@@ -105,11 +107,11 @@ class GroundLink:
 
         def on_pose(sample: Any) -> None:
             key, payload, _ = sample_parts(sample)
-            hand_over(loop, self._on_pose, key, payload, time.monotonic())
+            hand_over(loop, self._on_pose, key, payload, self.clock.monotonic())
 
         def on_status(sample: Any) -> None:
             key, payload, _ = sample_parts(sample)
-            hand_over(loop, self._on_status, key, payload, time.monotonic())
+            hand_over(loop, self._on_status, key, payload, self.clock.monotonic())
 
         def on_alive(sample: Any) -> None:
             key, _, gone = sample_parts(sample)
@@ -164,7 +166,7 @@ class GroundLink:
     # ------------------------------------------------------------------ input
 
     def _on_pose(self, key: str, data: bytes, received: float) -> None:
-        wall = time.time()
+        wall = self.clock.time()
         try:
             opened = self.codec.open(key, data, wall)
         except MessageError as error:  # never recorded as the agent's track
@@ -179,7 +181,7 @@ class GroundLink:
 
     def _on_status(self, key: str, data: bytes, received: float) -> None:
         try:
-            opened = self.codec.open(key, data, time.time())
+            opened = self.codec.open(key, data, self.clock.time())
             agent_id = keys.id_from_key(key, "status", self.swarm)
             status = decode_status(opened.payload)
             if status.id != agent_id:
@@ -213,7 +215,7 @@ class GroundLink:
     def _on_command(self, key: str, data: bytes) -> None:
         """Another process's command (a one-shot `mission land`, another ground station)."""
         try:
-            opened = self.codec.open(key, data, time.time())
+            opened = self.codec.open(key, data, self.clock.time())
             if opened.origin and opened.origin == self.codec.own_origin:
                 raise MessageError("replayed", "our own boot's command, put by another process")
             command = decode_command(opened.payload)
@@ -244,7 +246,7 @@ class GroundLink:
         self._seq += 1
         command = Command(
             seq=self._seq,
-            stamp=time.time(),
+            stamp=self.clock.time(),
             sender=self.sender,
             target=target,  # type: ignore[arg-type]
             kind=kind,  # type: ignore[arg-type]
@@ -276,17 +278,17 @@ class GroundLink:
         now (`at`), followed until each agent has answered it (`command_retry`)."""
         agents = tuple(agents)
         lead = command_lead(self.command_delays.values(), self.lead)
-        fields = {**fields, "at": execution_time(time.time(), lead)}
+        fields = {**fields, "at": execution_time(self.clock.time(), lead)}
         commands = self.send_to(kind, agents, **fields)
         for command in commands:
             targets = set(agents) if command.target == keys.ALL else {int(command.target)}
             # Answered when carried out: retries count from the execution time.
-            self.retry.sent(kind, fields, command.seq, targets, time.monotonic() + lead)
+            self.retry.sent(kind, fields, command.seq, targets, self.clock.monotonic() + lead)
         return commands
 
     def resend_due(self) -> None:
         """Send again the step commands an agent has not answered in time."""
-        for resend in self.retry.due(time.monotonic(), self.command_delays):
+        for resend in self.retry.due(self.clock.monotonic(), self.command_delays):
             try:
                 self.send(resend.kind, resend.agent_id, **resend.fields)
             except Exception as error:  # a closed session: the next beat tries again
@@ -301,7 +303,7 @@ class GroundLink:
         self._seq += 1
         command = Command(
             seq=self._seq,
-            stamp=time.time(),
+            stamp=self.clock.time(),
             sender=self.sender,
             target=keys.ALL,
             kind="mission",

@@ -21,17 +21,19 @@ from visswarm_fly.ground.link import GroundLink
 from visswarm_fly.ground.network_hint import nobody_seen
 from visswarm_fly.ground.station import MissionStation, StationOptions
 from visswarm_fly.mission.loader import load_mission
+from visswarm_fly.timebase import SYSTEM_CLOCK, Clock
 
 
 class EventLog:
     """Timestamped event lines into `ground.log` of the run directory (optionally echoed)."""
 
-    def __init__(self, path: Path, echo: bool) -> None:
+    def __init__(self, path: Path, echo: bool, clock: Clock = SYSTEM_CLOCK) -> None:
         self.file = open(path, "a", encoding="utf-8")  # noqa: SIM115 (closed in close())
         self.echo = echo
+        self.clock = clock
 
     def __call__(self, text: str) -> None:
-        line = f"{time.strftime('%H:%M:%S')} {text}"
+        line = f"{time.strftime('%H:%M:%S', time.localtime(self.clock.time()))} {text}"
         self.file.write(line + "\n")
         self.file.flush()
         if self.echo:

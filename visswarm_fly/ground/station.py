@@ -84,6 +84,7 @@ class StationOptions:
     status_max_age: float = 2.0  # s, an older status counts as missing
     stop_grace: float = 3.0  # s to watch the landing after an interrupt before leaving
     nobody_hint: str = "no agent was seen"  # the line when no agent was ever seen
+    source: str = "flight"  # summary.json `source`: "flight", or "rehearsal"
 
 
 class MissionStation:
@@ -97,6 +98,7 @@ class MissionStation:
         options: StationOptions,
         say: Callable[[str], None],
     ) -> None:
+        self.clock = link.clock  # the machine's clocks (or a rehearsal's)
         self.mission = mission
         self.text = mission_text
         self.link = link
@@ -104,7 +106,7 @@ class MissionStation:
         self._say = say
         self.events: deque[str] = deque(maxlen=8)  # the last events, under the live table
         self.ids = mission.agent_ids
-        self.view = SwarmView(link, self.ids, options.status_max_age)
+        self.view = SwarmView(link, self.ids, options.status_max_age, link.clock)
         self.writer: RunWriter | None = None
         self.t0: float | None = None  # monotonic time of swarm on = mission time 0
         self.phase = "starting"
@@ -133,7 +135,7 @@ class MissionStation:
         link.command_listeners.append(self._on_command)
 
     def say(self, text: str) -> None:
-        self.events.append(f"{time.strftime('%H:%M:%S')} {text}")
+        self.events.append(f"{time.strftime('%H:%M:%S', time.localtime(self.clock.time()))} {text}")
         self._say(text)
 
     # ------------------------------------------------------------------ facts
@@ -145,10 +147,10 @@ class MissionStation:
         return self.view.airborne()
 
     def mission_time(self) -> float:
-        return 0.0 if self.t0 is None else time.monotonic() - self.t0
+        return 0.0 if self.t0 is None else self.clock.monotonic() - self.t0
 
     def _t(self) -> float | None:
-        return None if self.t0 is None else time.monotonic() - self.t0
+        return None if self.t0 is None else self.clock.monotonic() - self.t0
 
     # ------------------------------------------------------------------ the record
 
@@ -189,7 +191,7 @@ class MissionStation:
         if self.writer is not None and poses:
             self.writer.add_metrics(
                 self.mission_time(),
-                plan.at_one_instant(poses, time.time()),
+                plan.at_one_instant(poses, self.clock.time()),
                 [p.velocity for p in poses],
                 ids=[p.id for p in poses],
             )
@@ -198,7 +200,7 @@ class MissionStation:
 
     def show(self, force: bool = False) -> None:
         """Redraw the live table (a terminal only; at most every 0.5 s unless `force`)."""
-        now = time.monotonic()
+        now = self.clock.monotonic()
         if not self.options.table or (now - self._last_table < 0.5 and not force):
             return
         self._last_table = now
@@ -224,7 +226,7 @@ class MissionStation:
         """Wait until `problems()` is empty; PhaseFailed with the last problems on timeout."""
         self.phase = what
         self.say(f"{what} ...")
-        deadline = time.monotonic() + timeout
+        deadline = self.clock.monotonic() + timeout
         last: list[str] = []
         while True:
             if self.hurry:
@@ -235,7 +237,7 @@ class MissionStation:
             if not last:
                 self.say(f"{what}: done")
                 return
-            if time.monotonic() > deadline:
+            if self.clock.monotonic() > deadline:
                 raise PhaseFailed(f"{what}: timed out after {timeout:.0f} s: " + "; ".join(last))
             if every is not None:
                 every()
@@ -265,7 +267,7 @@ class MissionStation:
                 lambda: plan.state_problems(self.ids, self.statuses(), frozenset({"swarm"})),
                 o.swarm_on_timeout,
             )
-            self.t0 = time.monotonic()
+            self.t0 = self.clock.monotonic()
             self.writer = RunWriter(o.out_dir, self.mission.name, self.ids)
             await self._fly_steps()
         except PhaseFailed as error:
@@ -288,9 +290,9 @@ class MissionStation:
         last_hand_out = [0.0]
 
         def hand_out() -> None:
-            if time.monotonic() - last_hand_out[0] >= 1.0:
+            if self.clock.monotonic() - last_hand_out[0] >= 1.0:
                 self.link.hand_out_mission(self.text)
-                last_hand_out[0] = time.monotonic()
+                last_hand_out[0] = self.clock.monotonic()
 
         await self.wait_for(
             "waiting for the agents",
@@ -401,7 +403,7 @@ class MissionStation:
         if self.took_off and not self.hurry:
             timeout = self.options.land_timeout
             if self.stop_at is not None:  # interrupted: watch the landing a moment, then leave
-                timeout = max(0.0, self.stop_at + self.options.stop_grace - time.monotonic())
+                timeout = max(0.0, self.stop_at + self.options.stop_grace - self.clock.monotonic())
             try:
                 await self.wait_for(
                     "landing", self.view.landing_problems, timeout, self._sample_metrics
@@ -427,7 +429,7 @@ class MissionStation:
     def _close_run_directory(self, landed: bool, code: int) -> dict[str, Any]:
         statuses = self.statuses()
         extra = {
-            "source": "flight",
+            "source": self.options.source,
             "radius": self.mission.swarm.radius,  # m, the spheres `visswarm-fly view` draws
             "outcome": self.outcome,
             "exit_status": code,
@@ -486,7 +488,7 @@ class MissionStation:
         """Land everyone (if anyone took off) and leave within `stop_grace` s."""
         self.interrupted = True
         self.ending = "interrupted (Ctrl-C or SIGTERM)"
-        self.stop_at = time.monotonic()
+        self.stop_at = self.clock.monotonic()
         self.hurry = hurry
         if self.took_off:
             self.say(f"interrupted: landing everyone, leaving within {self.options.stop_grace:g} s"

@@ -7,23 +7,25 @@ Times are the monotonic clock of the link's receive stamps.
 
 from __future__ import annotations
 
-import time
-
 from visswarm_fly.fadar.messages import Status
 from visswarm_fly.fadar.neighbour_table import Neighbour
 from visswarm_fly.ground import plan
 from visswarm_fly.ground.link import GroundLink
 from visswarm_fly.mission.interpreter import AIRBORNE_STATES
+from visswarm_fly.timebase import Clock
 
 
 class SwarmView:
-    def __init__(self, link: GroundLink, ids: tuple[int, ...], status_max_age: float) -> None:
+    def __init__(
+        self, link: GroundLink, ids: tuple[int, ...], status_max_age: float, clock: Clock
+    ) -> None:
+        self.clock = clock
         self.link = link
         self.ids = ids
         self.status_max_age = status_max_age  # s, an older status counts as missing
 
     def statuses(self) -> dict[int, Status | None]:
-        now = time.monotonic()
+        now = self.clock.monotonic()
         return {i: self.link.fresh_status(i, now, self.status_max_age) for i in self.ids}
 
     def airborne(self) -> set[int]:
@@ -35,7 +37,7 @@ class SwarmView:
 
     def flying_poses(self) -> list[Neighbour]:
         """The latest pose (under 1 s old) of every agent in the air."""
-        now, flying = time.monotonic(), self.airborne()
+        now, flying = self.clock.monotonic(), self.airborne()
         poses = [self.link.poses.latest(i) for i in sorted(flying)]
         return [p for p in poses if p is not None and now - p.received < 1.0]
 

@@ -50,6 +50,17 @@ def _match(pattern: list[str], chunks: list[str]) -> bool:
     return (head == "*" or head == chunks[0]) and _match(rest, chunks[1:])
 
 
+def _soon(loop: asyncio.AbstractEventLoop, fn: Callable[..., Any], *args: Any,
+          delay: float = 0.0) -> None:  # fmt: skip
+    """Schedule a delivery on a node's loop (none for a node whose loop is closed)."""
+    if loop.is_closed():
+        return
+    if delay > 0.0:
+        loop.call_later(delay, fn, *args)
+    else:
+        loop.call_soon(fn, *args)
+
+
 @dataclass(frozen=True)
 class LinkModel:
     """A link between two nodes: `delay` s plus uniform ±`jitter` s, `loss` a fraction."""
@@ -199,6 +210,7 @@ class Bus:
         self._down: set[str] = set()
         self._since: dict[str | frozenset[str], float] = {}  # node or pair -> unreachable since
         self._serial = 0
+        self._stalled: set[str] = set()
         self.delivered = 0
         self.lost = 0
 
@@ -236,6 +248,19 @@ class Bus:
         self._since.setdefault(name, self.world.now)
         self.loop.call_later(LEASE_S, self._refresh_tokens)
 
+    def stall(self, name: str) -> None:
+        """`name` stops answering (a frozen process): what is sent to it waits in its
+        sockets, but its tokens lapse for the others if it stays silent past the lease."""
+        self._stalled.add(name)
+        self._since.setdefault(name, self.world.now)
+        self.loop.call_later(LEASE_S, self._refresh_tokens)
+
+    def unstall(self, name: str) -> None:
+        self._stalled.discard(name)
+        if name not in self._down:
+            self._since.pop(name, None)
+        self._refresh_tokens()
+
     def up(self, name: str) -> None:
         self._down.discard(name)
         self._since.pop(name, None)
@@ -258,7 +283,7 @@ class Bus:
             if receiver == sender.name:
                 if not sub.remote_only:
                     sample = Sample(key, payload, zenoh.SampleKind.PUT)
-                    sub.session.loop.call_soon(self._call, sub, sample)
+                    _soon(sub.session.loop, self._call, sub, sample)
                 continue
             if not self.reachable(sender.name, receiver):
                 continue
@@ -270,7 +295,7 @@ class Bus:
             if model.jitter > 0.0:
                 delay += self.rng.uniform(-model.jitter, model.jitter)
             sample = Sample(key, payload, zenoh.SampleKind.PUT)
-            sub.session.loop.call_later(max(0.0, delay), self._arrive, sender.name, sub, sample)
+            _soon(sub.session.loop, self._arrive, sender.name, sub, sample, delay=max(0.0, delay))
 
     def _arrive(self, sender: str, sub: _Subscriber, sample: Sample) -> None:
         if self.reachable(sender, sub.session.name):  # a cut while it was on its way
@@ -309,7 +334,7 @@ class Bus:
         return [t for t in self.tokens if self._in_lease(viewer.name, t.session.name)]
 
     def _in_lease(self, a: str, b: str) -> bool:
-        if self.reachable(a, b):
+        if a == b or (self.reachable(a, b) and not ({a, b} & self._stalled)):
             return True
         since = self._unreachable_since(a, b)
         return since is not None and self.world.now - since < LEASE_S
@@ -328,11 +353,11 @@ class Bus:
         visible = {t.serial: t.key for t in self._tokens_for(sub)}
         for serial in sorted(set(sub.known) - set(visible)):
             key = sub.known.pop(serial)
-            sub.session.loop.call_soon(self._call, sub, Sample(key, b"", zenoh.SampleKind.DELETE))
+            _soon(sub.session.loop, self._call, sub, Sample(key, b"", zenoh.SampleKind.DELETE))
         for serial in sorted(set(visible) - set(sub.known)):
             sub.known[serial] = visible[serial]
             sample = Sample(visible[serial], b"", zenoh.SampleKind.PUT)
-            sub.session.loop.call_soon(self._call, sub, sample)
+            _soon(sub.session.loop, self._call, sub, sample)
 
     def _refresh_tokens(self) -> None:
         for sub in list(self.subscribers):

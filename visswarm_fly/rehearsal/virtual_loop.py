@@ -23,6 +23,7 @@ world's time 0 stands for (`VirtualClock.time`).
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import math
 import selectors
 from collections.abc import Callable, Mapping
@@ -150,9 +151,11 @@ class World:
             if node.is_closed():
                 continue
             tasks = asyncio.all_tasks(node)
-            if node.dead:
+            if node.dead:  # SIGKILLed: its code never runs again; end its coroutines quietly
                 for task in tasks:
                     task._log_destroy_pending = False  # type: ignore[attr-defined]
+                    with contextlib.suppress(BaseException):
+                        task.get_coro().close()
             else:
                 for task in tasks:
                     task.cancel()

@@ -1,0 +1,194 @@
+"""The faults a rehearsal injects (`rehearse --fault SPEC`, or a mission's `faults:` list).
+
+Specs (T and D: seconds of mission time, from swarm on):
+
+- `kill:ID@T`: agent ID's process dies (SIGKILL: no shutdown). Its session's tokens go at
+  once; its vehicle gets no setpoints, and its offboard-loss failsafe follows.
+- `restart:ID@T`: the same, and a new agent process for ID starts at once.
+- `freeze:ID@T+D`: agent ID does not run for D s (SIGSTOP). What is sent to it waits; its
+  token lapses after Zenoh's lease if D is longer.
+- `link:ID@T+D`: agent ID's autopilot link is cut for D s (no telemetry, no setpoints, no
+  answers).
+- `ground@T+D`: the ground station is cut off from every agent for D s.
+- `partition:1,2/3,4,5@T+D`: no message between the groups for D s (the ground station
+  reaches all).
+
+`parse_fault` reads one spec (ValueError naming the problem); `FaultInjector` runs them on
+a node of its own and reports, for each, what each node concerned was doing when it began,
+when it ended and 5 s later (summary.json `faults`).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import re
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from visswarm_fly.ground.station import MissionStation
+    from visswarm_fly.rehearsal.runner import Rehearsal
+
+KINDS = ("kill", "restart", "freeze", "link", "ground", "partition")
+AFTER_S = 5.0  # s after a fault's end at which the reaction is looked at once more
+_NUMBER = r"(\d+(?:\.\d+)?)"
+_SPEC = re.compile(
+    rf"^(?:(kill|restart):(\d+)@{_NUMBER}|(freeze|link):(\d+)@{_NUMBER}\+{_NUMBER}"
+    rf"|(ground)@{_NUMBER}\+{_NUMBER}|(partition):([\d,/]+)@{_NUMBER}\+{_NUMBER})$"
+)
+
+
+@dataclass(frozen=True)
+class Fault:
+    """One fault: `kind`, the agents it acts on (`groups` for a partition), when (`at`, s of
+    mission time) and for how long (`duration`, s; 0 for kill and restart)."""
+
+    spec: str
+    kind: str
+    agents: tuple[int, ...] = ()
+    groups: tuple[tuple[int, ...], ...] = ()
+    at: float = 0.0
+    duration: float = 0.0
+
+
+def parse_fault(spec: str, agent_ids: tuple[int, ...] | None = None) -> Fault:
+    """One fault spec (see the module docstring); ValueError when it is not one."""
+    m = _SPEC.match(spec.strip())
+    if m is None:
+        raise ValueError(
+            f"{spec!r} is not a fault: kill:ID@T, restart:ID@T, freeze:ID@T+D, link:ID@T+D, "
+            "ground@T+D or partition:1,2/3,4@T+D (T, D in seconds)"
+        )
+    g = m.groups()
+    if g[0]:
+        fault = Fault(spec, g[0], (int(g[1]),), at=float(g[2]))
+    elif g[3]:
+        fault = Fault(spec, g[3], (int(g[4]),), at=float(g[5]), duration=float(g[6]))
+    elif g[7]:
+        fault = Fault(spec, "ground", at=float(g[8]), duration=float(g[9]))
+    else:
+        groups = tuple(tuple(int(i) for i in part.split(",") if i) for part in g[11].split("/"))
+        if len(groups) < 2 or any(not part for part in groups):
+            raise ValueError(f"{spec!r}: a partition needs two or more groups of ids (1,2/3)")
+        flat = [i for part in groups for i in part]
+        if len(set(flat)) != len(flat):
+            raise ValueError(f"{spec!r}: an agent is in two groups")
+        fault = Fault(spec, "partition", tuple(flat), groups, float(g[12]), float(g[13]))
+    if fault.kind in ("freeze", "link", "ground", "partition") and fault.duration <= 0.0:
+        raise ValueError(f"{spec!r}: the duration D must be > 0")
+    if agent_ids is not None:
+        unknown = [i for i in fault.agents if i not in agent_ids]
+        if unknown:
+            raise ValueError(f"{spec!r}: agent {unknown[0]} is not in the mission")
+    return fault
+
+
+class FaultInjector:
+    """Runs a rehearsal's faults on its `faults` node; `report()` says what each did."""
+
+    def __init__(self, rehearsal: Rehearsal) -> None:
+        self.rehearsal = rehearsal
+        self.loop = rehearsal.world.node("faults")
+        self.reports: list[dict[str, Any]] = []
+        self.landed_by_pilot: list[dict[str, Any]] = []  # vehicles whose agent was gone
+
+    def schedule(self, station: MissionStation) -> None:
+        for fault in sorted(self.rehearsal.faults, key=lambda f: (f.at, f.spec)):
+            self.loop.create_task(self._run(fault, station), name=fault.spec)
+        if self.rehearsal.faults:
+            self.loop.create_task(self._pilot(station), name="pilot")
+
+    async def _pilot(self, station: MissionStation) -> None:
+        """The pilot lands, with a ground tool (NAV_LAND), every vehicle left in the air
+        without a running agent once the ground station lands everyone."""
+        r = self.rehearsal
+        while not station.landing:
+            await asyncio.sleep(0.1)
+        for agent_id in sorted(r.agents):
+            node, model = r.agents[agent_id], r.fleet.models[agent_id]
+            if node.loop.dead and not model.on_ground:
+                model.land()
+                self.landed_by_pilot.append(
+                    {"agent": agent_id, "t": round(r.world.now - (station.t0 or 0.0), 3)})
+
+    async def _run(self, fault: Fault, station: MissionStation) -> None:
+        clock = self.rehearsal.world.clock
+        while station.t0 is None:  # mission time starts at swarm on
+            await asyncio.sleep(0.05)
+        await asyncio.sleep(max(0.0, station.t0 + fault.at - clock.monotonic()))
+        report: dict[str, Any] = {"fault": fault.spec, "kind": fault.kind, "t": fault.at,
+                                  "duration": fault.duration}  # fmt: skip
+        self.reports.append(report)
+        report["at_start"] = self._look(fault)
+        self._begin(fault)
+        if fault.duration > 0.0:
+            await asyncio.sleep(fault.duration)
+            self._end(fault)
+        report["at_end"] = self._look(fault)
+        await asyncio.sleep(AFTER_S)
+        report[f"{AFTER_S:g}_s_later"] = self._look(fault)
+
+    def _begin(self, fault: Fault) -> None:
+        r, bus = self.rehearsal, self.rehearsal.bus
+        if fault.kind in ("kill", "restart"):
+            node = r.agents[fault.agents[0]]
+            r.world.kill(node.loop)
+            node.session.close()  # its sockets close with it: the peers see it gone
+            node.agent.log.close()  # and it writes nothing more
+            if fault.kind == "restart":
+                r.restart_agent(fault.agents[0])
+        elif fault.kind == "freeze":
+            node = r.agents[fault.agents[0]]
+            r.world.freeze(node.loop, fault.duration)
+            bus.stall(node.session.name)
+        elif fault.kind == "link":
+            vehicle = r.agents[fault.agents[0]].vehicle
+            if vehicle is not None:
+                vehicle.link_up = False
+        elif fault.kind == "ground":
+            bus.down("ground")
+        else:
+            for a, b in _across(fault.groups):
+                bus.cut(f"agent-{a}", f"agent-{b}")
+
+    def _end(self, fault: Fault) -> None:
+        r, bus = self.rehearsal, self.rehearsal.bus
+        if fault.kind == "freeze":
+            bus.unstall(r.agents[fault.agents[0]].session.name)
+        elif fault.kind == "link":
+            vehicle = r.agents[fault.agents[0]].vehicle
+            if vehicle is not None:
+                vehicle.link_up = True
+        elif fault.kind == "ground":
+            bus.up("ground")
+        elif fault.kind == "partition":
+            for a, b in _across(fault.groups):
+                bus.mend(f"agent-{a}", f"agent-{b}")
+
+    def _look(self, fault: Fault) -> dict[str, Any]:
+        """What each agent the fault concerns (every agent, for the ground and partitions)
+        is doing now: its lifecycle state and reason, and its vehicle's mode."""
+        r = self.rehearsal
+        ids = fault.agents if fault.kind in ("kill", "restart", "freeze", "link") else tuple(
+            r.agents)  # fmt: skip
+        seen: dict[str, Any] = {}
+        for agent_id in ids:
+            node = r.agents[agent_id]
+            model = r.fleet.models[agent_id]
+            control = node.agent.control
+            seen[str(agent_id)] = {
+                "process": "dead" if node.loop.dead else (
+                    "frozen" if node.loop.frozen_until > r.world.now else "running"),
+                "state": None if control is None else str(control.life.state),
+                "reason": None if control is None else control.life.reason,
+                "vehicle_mode": model.mode.name, "armed": model.armed,
+                "on_ground": model.on_ground,
+            }  # fmt: skip
+        return seen
+
+    def report(self) -> list[dict[str, Any]]:
+        return list(self.reports)
+
+
+def _across(groups: tuple[tuple[int, ...], ...]) -> list[tuple[int, int]]:
+    return [(a, b) for i, g in enumerate(groups) for h in groups[i + 1 :] for a in g for b in h]

@@ -1,0 +1,284 @@
+"""The autopilot port of a rehearsed agent: the SITL stub's own vehicle model, in process.
+
+`ModelVehicle` offers the onboard agent what `agent.vehicle.Vehicle` offers it through
+MAVSDK (telemetry snapshots, arm and take off, hold, land, offboard setpoints, the
+watchdog's brake and hold), with the same clamps (`agent.setpoints`) and the same frames,
+over `sitl.flight.FlightModel`: PX4-like modes, arming, the offboard-loss failsafe with
+`COM_OF_LOSS_T` / `COM_OBL_RC_ACT` and the rest of the stub's parameters at their values.
+
+What MAVSDK's threads do in a real agent process runs on the agent's own node loop here,
+so it stops when the agent is frozen or killed, as it would: telemetry arrives at 30 Hz
+(`TELEMETRY_HZ`), SYSTEM_TIME at 1 Hz, and the offboard plugin re-sends the last
+setpoint at 20 Hz. `FleetModel` steps every vehicle's physics on a node of its own, at the
+stub's physics rate. A cut autopilot link (`link_up = False`) stops telemetry and
+setpoints both ways; the connection drops after `HEARTBEAT_TIMEOUT_S`, and a call that
+waits for an answer fails after `CALL_TIMEOUT` s, as MAVSDK's do.
+
+Frames: the model flies local NED about its home; the agent sees ENU about the mission
+origin through the same geodesy as a real autopilot's GLOBAL_POSITION_INT.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import math
+from collections.abc import Callable
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from visswarm_fly.agent.safety import clamp_velocity
+from visswarm_fly.agent.setpoints import Limits, Vec3, acceleration_setpoint, position_setpoint
+from visswarm_fly.agent.vehicle import CALL_TIMEOUT, VehicleError, VehicleSnapshot
+from visswarm_fly.core.frames import ned_to_enu, yaw_to_heading
+from visswarm_fly.fadar.geodesy import enu_to_geodetic, geodetic_to_enu
+from visswarm_fly.mission.schema import Origin
+from visswarm_fly.sitl.control import NAN, Setpoint
+from visswarm_fly.sitl.flight import ACCEPTED, FlightModel
+from visswarm_fly.sitl.geodesy import GeoPoint, ned_to_geodetic
+from visswarm_fly.sitl.modes import FlightMode
+from visswarm_fly.sitl.params import ParameterTable
+from visswarm_fly.timebase import Clock
+
+TELEMETRY_HZ = 30.0  # GLOBAL_POSITION_INT as the agent asks for it
+SYSTEM_TIME_HZ = 1.0
+RESEND_HZ = 20.0  # MAVSDK's offboard plugin re-sends the last setpoint
+HEARTBEAT_TIMEOUT_S = 3.0  # MAVSDK calls a system gone after this long without a message
+PHYSICS_HZ = 100.0  # the SITL stub's default physics rate
+MODE_NAMES = {
+    FlightMode.POSCTL: "POSCTL", FlightMode.OFFBOARD: "OFFBOARD", FlightMode.TAKEOFF: "TAKEOFF",
+    FlightMode.LOITER: "HOLD", FlightMode.RTL: "RETURN_TO_LAUNCH", FlightMode.LAND: "LAND",
+}  # fmt: skip (MAVSDK's telemetry.FlightMode names)
+
+
+class ModelVehicle:
+    """One agent's autopilot link to its vehicle model (the `agent.vehicle.Vehicle` port)."""
+
+    def __init__(
+        self,
+        sysid: int,
+        model: FlightModel,
+        home: GeoPoint,
+        origin: Origin,
+        limits: Limits,
+        clock: Clock,
+    ) -> None:
+        self.system_id = sysid
+        self.model = model
+        self.home = home
+        self.origin = origin
+        self.limits = limits
+        self.clock = clock
+        self.direct_setpoints = False  # one setpoint path here (the offboard plugin's)
+        self.link_up = True  # the autopilot link (a `link:` fault cuts it)
+        self.on_position: Callable[[], object] | None = None
+        self.on_unix_time: Callable[[int], object] | None = None
+        self.setpoints_sent = 0
+        self.setpoints_refused = 0
+        self._owner = "none"
+        self._offboard_active = False  # MAVSDK's offboard plugin started (it re-sends)
+        self._last: Setpoint | None = None
+        self._state = VehicleSnapshot()
+        self._heard = -math.inf  # monotonic s of the last message from the autopilot
+        self._tasks: list[asyncio.Task[None]] = []
+
+    # ------------------------------------------------------------------ connection
+
+    async def connect(self, timeout: float = 20.0) -> None:
+        """Start MAVSDK's work on this loop: telemetry, SYSTEM_TIME, setpoint re-sending."""
+        loop = asyncio.get_running_loop()
+        self._tasks = [
+            loop.create_task(self._every(1.0 / TELEMETRY_HZ, self._telemetry)),
+            loop.create_task(self._every(1.0 / SYSTEM_TIME_HZ, self._system_time)),
+            loop.create_task(self._every(1.0 / RESEND_HZ, self._resend)),
+        ]
+        self._telemetry()
+
+    async def _every(self, period: float, work: Callable[[], None]) -> None:
+        while True:
+            await asyncio.sleep(period)
+            work()
+
+    async def wait_healthy(self, timeout: float = 30.0) -> None:
+        end = self.clock.monotonic() + timeout
+        while self.clock.monotonic() < end:
+            if self._state.position is not None and self._state.global_ok:
+                return
+            await asyncio.sleep(0.1)
+        raise VehicleError(f"vehicle {self.system_id} not healthy within {timeout:g} s")
+
+    def close(self) -> None:
+        self.release_setpoints()
+        for task in self._tasks:
+            task.cancel()
+
+    # ------------------------------------------------------------------ telemetry
+
+    def _telemetry(self) -> None:
+        now = self.clock.monotonic()
+        if not self.link_up:
+            if now - self._heard > HEARTBEAT_TIMEOUT_S and self._state.connected:
+                self._state = _replace(self._state, connected=False)
+            return
+        self._heard = now
+        m = self.model
+        n, e, d = (float(c) for c in m.body.position)
+        g = ned_to_geodetic(self.home, n, e, d)
+        enu = geodetic_to_enu(g.lat, g.lon, g.alt, self.origin).reshape(3)
+        v_ned = tuple(float(c) for c in m.body.velocity)
+        self._state = VehicleSnapshot(
+            connected=True, telemetry_stamp=now, position_stamp=now, position=enu,
+            lat=g.lat, lon=g.lon, alt=g.alt, relative_alt=g.alt - self.home.alt,
+            velocity_stamp=now, velocity=ned_to_enu(v_ned), velocity_ned=v_ned,  # type: ignore[arg-type]
+            local_ned=np.array([n, e, d]), local_enu=enu,
+            heading=yaw_to_heading(m.body.yaw), armed=m.armed, in_air=not m.on_ground,
+            flight_mode=MODE_NAMES.get(m.mode, "UNKNOWN"),
+            battery=100.0 * m.battery_remaining, fix_type=6, global_ok=True, home_ok=True,
+        )  # fmt: skip
+        if self.on_position is not None:
+            self.on_position()
+
+    def _system_time(self) -> None:
+        if self.link_up and self.on_unix_time is not None:
+            self.on_unix_time(int(self.clock.time() * 1e6))
+
+    def snapshot(self) -> VehicleSnapshot:
+        return self._state
+
+    # ------------------------------------------------------------------ actions
+
+    async def _answer(self, what: str, act: Callable[[], int]) -> None:
+        """An autopilot call that waits for its ACK (none on a cut link: a timeout)."""
+        if not self.link_up:
+            await asyncio.sleep(CALL_TIMEOUT)
+            raise VehicleError(f"{what}: no answer within {CALL_TIMEOUT:g} s")
+        await asyncio.sleep(0.0)  # the ACK comes back through the loop, as MAVSDK's does
+        result = act()
+        if result != ACCEPTED:
+            raise VehicleError(f"{what}: refused (MAV_RESULT {result})")
+
+    async def takeoff(self, altitude: float) -> None:
+        self.release_setpoints()
+        await self._answer("set takeoff altitude",
+                           lambda: ACCEPTED if self.model.params.set("MIS_TAKEOFF_ALT", altitude)
+                           else 1)  # fmt: skip
+        await self._answer("arm", lambda: self.model.arm(self.clock.monotonic()))
+        await self._answer("takeoff", lambda: self.model.takeoff(NAN, self.home.alt))
+
+    async def hold(self) -> None:
+        await self._answer("hold", self._hold_result)
+
+    async def land(self) -> None:
+        self.release_setpoints()
+        await self._answer("land", self.model.land)
+
+    async def return_to_launch(self) -> None:
+        self.release_setpoints()
+        await self._answer("return", self.model.return_to_launch)
+
+    # ------------------------------------------------------------------ offboard
+
+    def take_setpoints(self) -> None:
+        self._owner = "loop"
+
+    def release_setpoints(self) -> None:
+        self._owner = "none"
+
+    @property
+    def setpoint_owner(self) -> str:
+        return self._owner
+
+    async def enter_offboard(self) -> None:
+        def start() -> int:
+            result = self.model.set_mode(FlightMode.OFFBOARD, self.clock.monotonic(),
+                                         self.home.alt)  # fmt: skip
+            self._offboard_active = result == ACCEPTED
+            return result
+
+        await self._answer("offboard", start)
+
+    def _send(self, setpoint: Setpoint) -> None:
+        self._last = setpoint
+        if self.link_up:
+            self.model.offboard_setpoint(setpoint, self.clock.monotonic())
+
+    def _resend(self) -> None:
+        if self._offboard_active and self._owner != "none" and self._last is not None:
+            self._send(self._last)
+
+    def command_acceleration(self, accel_enu: ArrayLike, heading_rate: float) -> bool:
+        (n, e, d), _ = acceleration_setpoint(accel_enu, self._state.velocity, heading_rate,
+                                             self.limits)  # fmt: skip
+        if self._owner != "loop":
+            self.setpoints_refused += 1
+            return False
+        self._send(Setpoint(acceleration=(n, e, d)))
+        self.setpoints_sent += 1
+        return True
+
+    def local_ned_of(self, position_enu: ArrayLike) -> Vec3 | None:
+        s = self._state
+        if s.local_enu is None or s.local_ned is None:
+            return None
+        return position_setpoint(position_enu, s.local_enu, s.local_ned)
+
+    def command_position_ned(self, target_ned: Vec3, heading_rate: float = 0.0) -> bool:
+        if self._owner != "loop":
+            self.setpoints_refused += 1
+            return False
+        n, e, d = (float(x) for x in target_ned)
+        self._send(Setpoint(position=(n, e, d), yaw=self.model.body.yaw))
+        self.setpoints_sent += 1
+        return True
+
+    # ------------------------------------------------------------------ watchdog side
+
+    def brake_now(self) -> None:
+        zero = clamp_velocity((0.0, 0.0, 0.0), self.limits.max_speed)
+        self._owner = "watchdog"
+        self._send(Setpoint(velocity=tuple(float(c) for c in zero), yaw=self.model.body.yaw))  # type: ignore[arg-type]
+
+    def _hold_result(self) -> int:
+        self._owner = "none"
+        self._offboard_active = False
+        return self.model.set_mode(FlightMode.LOITER, self.clock.monotonic(), self.home.alt)
+
+    def hold_now(self) -> None:
+        if self.link_up:
+            self._hold_result()
+
+
+def _replace(snapshot: VehicleSnapshot, **changes: object) -> VehicleSnapshot:
+    import dataclasses
+
+    return dataclasses.replace(snapshot, **changes)  # type: ignore[arg-type]
+
+
+class FleetModel:
+    """Every rehearsed vehicle's model, stepped together at `physics_hz` on a node of its own
+    (the SITL stub's scheduler). Homes are on the ground under each agent's start."""
+
+    def __init__(self, clock: Clock, physics_hz: float = PHYSICS_HZ) -> None:
+        self.clock = clock
+        self.dt = 1.0 / physics_hz
+        self.models: dict[int, FlightModel] = {}
+        self.homes: dict[int, GeoPoint] = {}
+
+    def add(self, sysid: int, origin: Origin, home_enu: Vec3, params: ParameterTable,
+            lag: float) -> FlightModel:  # fmt: skip
+        """A vehicle on the ground at `home_enu` (m, mission ENU; z is ignored: the ground)."""
+        lat, lon, alt = (float(c) for c in enu_to_geodetic(
+            np.array([home_enu[0], home_enu[1], 0.0]), origin))  # fmt: skip
+        model = FlightModel(params, lag_tau=lag)
+        self.models[sysid] = model
+        self.homes[sysid] = GeoPoint(lat, lon, alt)
+        return model
+
+    async def run(self) -> None:
+        next_due = self.clock.monotonic()
+        while True:
+            next_due += self.dt
+            await asyncio.sleep(max(0.0, next_due - self.clock.monotonic()))
+            now = self.clock.monotonic()
+            for sysid in sorted(self.models):
+                self.models[sysid].step(now, self.dt)

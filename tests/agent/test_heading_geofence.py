@@ -44,13 +44,17 @@ def test_heading_rate_is_flown_and_geofence_breach_holds(tmp_path: Path) -> None
                 rate = wrap_angle(yaw1 - yaw0) / (t1 - t0)
                 assert rate == pytest.approx(-HEADING_RATE, abs=0.06)  # NED yaw is clockwise
 
-                ground.command(1, "target", position=(0.0, 30.0, 6.0))  # beyond the fence
+                # A target beyond the fence is refused; a direction goal flies there.
+                refused = ground.command(1, "target", position=(0.0, 30.0, 6.0))
+                assert refused.ack is not None and not refused.ack.accepted
+                assert "outside the geofence" in refused.ack.reason
+                ground.command(1, "direction", direction=(0.0, 1.0, 0.0))  # north, at the fence
                 s = ground.wait_for(1, lambda s: s.state == "hold", 30.0, "geofence hold")
                 assert "outside geofence" in s.last_error
                 ground.wait_for(1, lambda s: s.flight_mode == "HOLD", 5.0, "autopilot hold")
                 time.sleep(2.0)
                 y = enu_of(vehicle.state.position, 0)[1]
-                assert 9.0 < y < 14.0  # held at the fence, far from the target at y = 30
+                assert 9.0 < y < 14.0  # held at the fence
                 assert vehicle.state.mode is FlightMode.LOITER
                 assert math.hypot(*vehicle.state.velocity) < 0.5
         finally:

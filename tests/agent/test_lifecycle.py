@@ -201,3 +201,14 @@ def test_failsafe_stops_commanding_and_only_a_command_leaves_it() -> None:
     assert life.request(Request("swarm", on=True)).effects == (SwarmOn(),)
     for state in (State.IDLE, State.LANDING):
         assert not at(state).on_failsafe("x").accepted
+
+
+def test_an_agent_started_with_its_vehicle_in_the_air_is_in_failsafe_and_can_land() -> None:
+    from visswarm_fly.agent.lifecycle import STARTED_AIRBORNE
+
+    life = Lifecycle()
+    d = life.on_started_airborne()
+    assert d.accepted and d.effects == () and life.state is State.FAILSAFE
+    assert life.reason == STARTED_AIRBORNE
+    assert not life.on_started_airborne().accepted  # once
+    assert life.request(Request("land")).accepted and life.state is State.LANDING

@@ -123,7 +123,7 @@ def test_demo_with_three_agents_flies_safely(tmp_path: Path) -> None:
         "agent_errors"
     ]
     assert list(fired) == [
-        "take off",
+        "hold the row",
         "shared goal",
         "release 2 and 4",
         "leaders lead back",

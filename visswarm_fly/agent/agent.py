@@ -298,8 +298,11 @@ class Agent:
                 return self.exit_code
             if exchange.duplicate_id:
                 raise InputError(f"--id: another process flies with id {o.agent_id}")
+            life = Lifecycle()
+            if vehicle.snapshot().in_air:  # a restarted agent: the vehicle is the autopilot's
+                self.log.event("started_airborne", reason=life.on_started_airborne().reason)
             control = ControlLoop(
-                o.agent_id, mission, Lifecycle(), vehicle, table, exchange, channel, status,
+                o.agent_id, mission, life, vehicle, table, exchange, channel, status,
                 self.log, o.control_hz, clock, ports.clock,
             )  # fmt: skip
             self.control = control

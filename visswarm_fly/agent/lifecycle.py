@@ -19,6 +19,8 @@ vehicle and the swarm controller, and acknowledges the command in `status/<id>`.
     until it is back; back -> hold if airborne (landing: land again), idle if on the ground.
     another process flies with our id -> hold (landing stays landing); nothing that starts
     flying is accepted any more; the agent leaves only once idle and disarmed.
+    started with the vehicle already in the air (a restarted agent) -> failsafe: the
+    autopilot holds it until a command takes it back.
     our own key revoked (the ground station's revocation list names us: the others drop
     our poses, we are invisible to them) -> land; nothing that starts flying is accepted
     any more; the agent leaves only once idle and disarmed.
@@ -175,6 +177,7 @@ LINK_LOST = "autopilot link lost"
 LINK_BACK_AIRBORNE = "autopilot link back: airborne, holding"
 LINK_BACK_LANDING = "autopilot link back: landing"
 LINK_BACK_GROUND = "autopilot link back: on the ground"
+STARTED_AIRBORNE = "agent started with its vehicle in the air: the autopilot holds it"
 
 
 class Lifecycle:
@@ -392,6 +395,16 @@ class Lifecycle:
         self.state = State.FAILSAFE
         self.last_reason = reason
         return _accept(StopCommanding(), reason=reason)
+
+    def on_started_airborne(self) -> Decision:
+        """The agent (re)started and found its vehicle in the air (a restarted process):
+        we do not command it; the autopilot's failsafe holds it, and only a command (hold,
+        land, goto, swarm on, resume) takes it back."""
+        if self.state is not State.IDLE:
+            return _refuse(f"start in the air noted in {self.state}")
+        self.state = State.FAILSAFE
+        self.last_reason = STARTED_AIRBORNE
+        return _accept(reason=STARTED_AIRBORNE)
 
     def on_link_lost(self) -> Decision:
         """The autopilot link is gone: stop commanding (failsafe); landing stays landing."""

@@ -83,6 +83,7 @@ class Rehearsal:
         self.out_dir.mkdir(parents=True, exist_ok=True)
         for stale in (self.out_dir / "ground.log", *sorted(self.out_dir.glob("agents/*"))):
             stale.unlink(missing_ok=True)  # a --force run starts its logs afresh
+        (self.out_dir / "mission.yaml").write_text(self.mission_text, encoding="utf-8")
         self.world = World()
         self.bus = Bus(self.world, seed=self.seed)
         fadar = self.mission.fadar
@@ -105,8 +106,12 @@ class Rehearsal:
         name = f"agent-{agent_id}"
         loop = self.world.node(name if boot == 1 else f"{name}-boot{boot}")
         session = self.bus.session(name, loop)
+        # The first boot waits for the ground station's hand-out, as the demo's agents do; a
+        # restarted one is started with the mission file, as a service on board would be.
+        mission_path = None if boot == 1 else str(self.out_dir / "mission.yaml")
         options = AgentOptions(
-            agent_id=agent_id, connect="rehearsal://vehicle", swarm=SWARM, mission_path=None,
+            agent_id=agent_id, connect="rehearsal://vehicle", swarm=SWARM,
+            mission_path=mission_path,
             zenoh=ZenohSettings(), log_dir=str(self.out_dir / "agents"),
             codec=self.codecs.get(name, PLAIN),
         )  # fmt: skip

@@ -10,7 +10,7 @@ from typing import Any
 import pytest
 
 from tests.cli.invoke import assert_refused, invoke
-from visswarm_fly.rehearsal.faults import Fault, parse_fault
+from visswarm_fly.mission.faults import Fault, parse_fault
 
 pytestmark = pytest.mark.timeout(300)
 SAME = ("trajectory.csv", "metrics.csv", "summary.json", "ground.log")
@@ -108,3 +108,18 @@ def test_a_bad_fault_is_refused_in_one_line(tmp_path: Path) -> None:
     argv = ["rehearse", "demo", "--out", str(tmp_path / "r"), "--fault", "kill:9@5"]
     line = assert_refused(invoke(argv), argv)
     assert "--fault: 'kill:9@5': agent 9 is not in the mission" in line
+
+
+def test_a_mission_may_list_its_faults(tmp_path: Path) -> None:
+    from tests.sim.missions import mission_data, write_mission
+    from visswarm_fly.mission.briefing import brief
+    from visswarm_fly.mission.loader import load_mission
+
+    data = mission_data(faults=["kill:2@20", "partition:1/2,3@5+2"])
+    mission = load_mission(write_mission(tmp_path / "m.yaml", data))
+    assert mission.faults == ("kill:2@20", "partition:1/2,3@5+2")
+    assert any(line.startswith("faults (`visswarm-fly rehearse` injects them")
+               for line in brief(mission).lines)  # fmt: skip
+    bad = write_mission(tmp_path / "bad.yaml", mission_data(faults=["kill:7@1"]))
+    line = assert_refused(invoke(["check", str(bad)]), ["check", str(bad)])
+    assert "bad.yaml: faults[0]: 'kill:7@1': agent 7 is not in the mission" in line

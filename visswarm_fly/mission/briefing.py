@@ -316,6 +316,9 @@ def brief(mission: Mission) -> Briefing:
     lines.append("steps:" if steps else "steps: none")
     lines.extend(steps)
     lines.extend(_limits(mission))
+    if mission.faults:
+        lines.append(f"faults (`visswarm-fly rehearse` injects them; sim and flight do not): "
+                     f"{', '.join(mission.faults)}")  # fmt: skip
     cost = quadratic_warning(mission)
     if cost:
         walk.warnings.append(cost)

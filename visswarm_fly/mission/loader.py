@@ -23,6 +23,7 @@ from visswarm_fly.core.params import (
 )
 from visswarm_fly.dynamics import WindConfig
 from visswarm_fly.errors import InputError, quoted
+from visswarm_fly.mission.faults import parse_fault
 from visswarm_fly.mission.fields import (
     MAX_AGENTS,
     MISSING,
@@ -478,6 +479,17 @@ def parse_mission(data: Any, source: str = "<mission>") -> Mission:
         for i, raw in enumerate(raw_steps)
     )
 
+    raw_faults = top.raw("faults", None) or []
+    if not isinstance(raw_faults, list):
+        raise top.error(f"must be a list of fault specs, got {kind(raw_faults)}", "faults")
+    for i, spec in enumerate(raw_faults):
+        if not isinstance(spec, str):
+            raise top.error(f"must be a fault spec string, got {kind(spec)}", f"faults[{i}]")
+        try:
+            parse_fault(spec, tuple(range(1, agents + 1)))
+        except ValueError as error:
+            raise top.error(str(error), f"faults[{i}]") from None
+
     raw_groups = top.raw("groups", None) or []
     if not isinstance(raw_groups, list):
         raise top.error(f"must be a list of agent groups, got {kind(raw_groups)}", "groups")
@@ -508,6 +520,7 @@ def parse_mission(data: Any, source: str = "<mission>") -> Mission:
         steps=steps,  # type: ignore[arg-type]
         groups=groups,  # type: ignore[arg-type]
         fadar=fadar,
+        faults=tuple(str(s).strip() for s in raw_faults),
     )
     check_start(mission)
     return mission

@@ -284,6 +284,7 @@ class Mission:
     steps: tuple[Step, ...] = ()
     groups: tuple[AgentGroup, ...] = field(default=())
     fadar: FadarConfig = field(default=FadarConfig())
+    faults: tuple[str, ...] = ()  # fault specs a rehearsal injects (`mission.faults`)
 
     @property
     def agent_ids(self) -> tuple[int, ...]:

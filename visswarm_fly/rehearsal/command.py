@@ -41,14 +41,14 @@ def run(args: argparse.Namespace) -> int:
     from visswarm_fly.errors import InputError
     from visswarm_fly.mission.briefing import mission_warnings
     from visswarm_fly.mission.bundled import resolve_mission
+    from visswarm_fly.mission.faults import parse_fault
     from visswarm_fly.mission.loader import load_mission
-    from visswarm_fly.rehearsal.faults import parse_fault
     from visswarm_fly.rehearsal.runner import Rehearsal
     from visswarm_fly.yaml_file import read_text
 
     path = resolve_mission(args.mission)
     mission = load_mission(path)
-    faults = []
+    faults = [parse_fault(spec, mission.agent_ids) for spec in mission.faults]
     for spec in args.fault:
         try:
             faults.append(parse_fault(spec, mission.agent_ids))

@@ -37,9 +37,10 @@ from visswarm_fly.fadar.session import ZenohSettings
 from visswarm_fly.ground.link import GroundLink
 from visswarm_fly.ground.runner import EventLog
 from visswarm_fly.ground.station import MissionStation, StationOptions
+from visswarm_fly.mission.faults import Fault
 from visswarm_fly.mission.schema import Mission
 from visswarm_fly.rehearsal.bus import Bus, BusSession, LinkModel
-from visswarm_fly.rehearsal.faults import Fault, FaultInjector
+from visswarm_fly.rehearsal.faults import FaultInjector
 from visswarm_fly.rehearsal.loop_watchdog import LoopWatchdog
 from visswarm_fly.rehearsal.model_vehicle import FleetModel, ModelVehicle
 from visswarm_fly.rehearsal.virtual_loop import NodeLoop, World

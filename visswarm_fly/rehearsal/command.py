@@ -32,7 +32,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--fault", action="append", default=[], metavar="SPEC",
         help="kill:ID@T, restart:ID@T, freeze:ID@T+D, link:ID@T+D, ground@T+D or "
-        "partition:1,2/3,4@T+D (T, D: s of mission time; repeatable)",
+        "partition:1,2/3,4@T+D (T, D: s of mission time; repeatable; added to the "
+        "mission's own faults: list)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--secure", action="store_true",
+        help="fresh keys in DIR/keys for every node; every message signed and checked as "
+        "in a secured flight (replay windows, revocation list hand-out)",
     )  # fmt: skip
 
 
@@ -63,7 +69,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         out = output_dir(fresh_run_dir(Path("runs"), mission.name, "rehearsal"), "--out")
     seed = mission.sim.seed if args.seed is None else int(args.seed)
-    rehearsal = Rehearsal(mission, read_text(path), out, seed=seed, faults=tuple(faults))
+    rehearsal = Rehearsal(mission, read_text(path), out, seed=seed, faults=tuple(faults),
+                          secure=args.secure)  # fmt: skip
     summary = rehearsal.run()
     fired = len(summary.get("steps_fired", []))
     print(f"{mission.name}: rehearsed, outcome {summary.get('outcome')}, "

@@ -33,6 +33,7 @@ from visswarm_fly.agent.agent import Agent, AgentOptions, AgentPorts
 from visswarm_fly.agent.autopilot_port import AutopilotPort
 from visswarm_fly.agent.setpoints import Limits
 from visswarm_fly.fadar.codec import PLAIN, Codec
+from visswarm_fly.fadar.revocations import RevocationHandout
 from visswarm_fly.fadar.session import ZenohSettings
 from visswarm_fly.ground.link import GroundLink
 from visswarm_fly.ground.runner import EventLog
@@ -74,7 +75,8 @@ class Rehearsal:
     out_dir: Path
     seed: int = 0
     faults: tuple[Fault, ...] = ()
-    codecs: dict[str, Codec] = field(default_factory=dict)  # node -> codec (secure mode)
+    secure: bool = False  # keys generated in out_dir/keys, every message signed and checked
+    codecs: dict[str, Codec] = field(init=False, default_factory=dict)  # node -> its codec
     world: World = field(init=False)
     bus: Bus = field(init=False)
     fleet: FleetModel = field(init=False)
@@ -86,6 +88,8 @@ class Rehearsal:
             stale.unlink(missing_ok=True)  # a --force run starts its logs afresh
         (self.out_dir / "mission.yaml").write_text(self.mission_text, encoding="utf-8")
         self.world = World()
+        if self.secure:
+            self.codecs = self._secure_codecs()
         self.bus = Bus(self.world, seed=self.seed)
         fadar = self.mission.fadar
         self.bus.default_link = LinkModel(fadar.delay, fadar.jitter, fadar.loss)
@@ -100,6 +104,23 @@ class Rehearsal:
         for agent_id in self.mission.agent_ids:
             self.agents[agent_id] = self._agent_node(agent_id, boot=1)
         self.injector = FaultInjector(self)
+
+    def _secure_codecs(self) -> dict[str, Codec]:
+        """A fresh swarm CA and a key per node (out_dir/keys, issued at the world's start),
+        and each node's signing codec with its own replay windows."""
+        import datetime as dt
+        import shutil
+
+        from visswarm_fly.fadar.codec import SignedCodec
+        from visswarm_fly.security.keydir import agent_name, init_keydir
+        from visswarm_fly.security.node import load_node
+
+        path = self.out_dir / "keys"
+        shutil.rmtree(path, ignore_errors=True)
+        now = dt.datetime.fromtimestamp(self.world.unix_epoch, dt.UTC)
+        keydir = init_keydir(path, self.mission.agent_ids, ("localhost",), now, days=30)
+        names = ["ground", *(agent_name(k) for k in self.mission.agent_ids)]
+        return {n: SignedCodec(load_node(keydir.path, n, SWARM, now=now)) for n in names}
 
     # ------------------------------------------------------------------ nodes
 
@@ -157,9 +178,13 @@ class Rehearsal:
         for node in self.agents.values():
             self.start_agent(node)
         self.injector.schedule(station)
+        codec = self.codecs.get("ground", PLAIN)
 
         async def fly() -> int:
             link.start()
+            revocations = RevocationHandout.of(self.ground_session, SWARM, codec, station.say)
+            if revocations is not None:  # secure mode: the revocation list at 1 Hz
+                self.ground_loop.create_task(revocations.run(), name="revocations")
             try:
                 return await station.run()
             finally:

@@ -20,6 +20,7 @@ key), `payload.to_bytes()`, `kind` (zenoh.SampleKind PUT or DELETE).
 from __future__ import annotations
 
 import asyncio
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -34,6 +35,7 @@ __all__ = ["Bus", "BusSession", "LinkModel", "key_matches"]
 LEASE_S = 10.0  # s: Zenoh's default lease; a peer unheard this long has lost its tokens
 
 
+@functools.lru_cache(maxsize=65536)
 def key_matches(expression: str, key: str) -> bool:
     """Whether `key` matches the key expression (`*`: one chunk, `**`: any number)."""
     return _match(expression.split("/"), key.split("/"))

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import heapq
 import math
 import selectors
 from collections.abc import Callable, Mapping
@@ -78,6 +79,23 @@ class NodeLoop(asyncio.SelectorEventLoop):
     def time(self) -> float:
         return self.world.now
 
+    # Anything scheduled on this loop may move its next callback: the world looks again.
+    def call_soon(self, *args: Any, **kwargs: Any) -> asyncio.Handle:  # type: ignore[override]
+        self.world.touched.add(self)
+        return super().call_soon(*args, **kwargs)
+
+    def call_soon_threadsafe(self, *args: Any, **kwargs: Any) -> asyncio.Handle:  # type: ignore[override]
+        self.world.touched.add(self)
+        return super().call_soon_threadsafe(*args, **kwargs)
+
+    def call_at(self, *args: Any, **kwargs: Any) -> asyncio.TimerHandle:  # type: ignore[override]
+        self.world.touched.add(self)
+        return super().call_at(*args, **kwargs)
+
+    def _write_to_self(self) -> None:
+        """No other thread feeds this loop: nothing to wake (`call_soon_threadsafe` from
+        the loop's own thread is then just `call_soon`)."""
+
     def next_due(self) -> float:
         """World time of this node's next callback (inf: none; now: one is ready)."""
         if self.dead:
@@ -87,8 +105,6 @@ class NodeLoop(asyncio.SelectorEventLoop):
         else:
             scheduled = self._scheduled  # type: ignore[attr-defined]
             while scheduled and scheduled[0]._cancelled:
-                import heapq
-
                 heapq.heappop(scheduled)._scheduled = False
                 self._timer_cancelled_count -= 1  # type: ignore[attr-defined]
             due = scheduled[0]._when if scheduled else math.inf
@@ -110,6 +126,7 @@ class World:
         self.now = float(start)
         self.unix_epoch = float(unix_epoch)
         self.nodes: list[NodeLoop] = []
+        self.touched: set[NodeLoop] = set()  # nodes whose next callback may have moved
         self.clock = VirtualClock(self)
 
     def node(self, name: str) -> NodeLoop:
@@ -119,24 +136,43 @@ class World:
 
     def freeze(self, node: NodeLoop, seconds: float) -> None:
         node.frozen_until = max(node.frozen_until, self.now + seconds)
+        self.touched.add(node)
 
     def kill(self, node: NodeLoop) -> None:
         node.dead = True
+        self.touched.add(node)
 
     def run(self, until: float | None = None, done: Callable[[], bool] | None = None) -> None:
         """Run every node until world time `until` (s) or until `done()` is true.
 
         Raises `StuckWorld` when no node has anything left to run before either."""
+        dues: dict[int, float] = {}  # node index -> its next callback's time
+        heap: list[tuple[float, int]] = []  # (due, index); stale entries skipped
+        index = {id(n): k for k, n in enumerate(self.nodes)}
+        self.touched = set(self.nodes)
         while done is None or not done():
-            candidates = [(n.next_due(), k) for k, n in enumerate(self.nodes)]
-            due, k = min(candidates, default=(math.inf, -1))
+            if len(index) != len(self.nodes):  # a node was added (a restarted agent)
+                index = {id(n): k for k, n in enumerate(self.nodes)}
+                self.touched.update(self.nodes)
+            for node in self.touched:
+                k = index[id(node)]
+                due = node.next_due()
+                if dues.get(k) != due:
+                    dues[k] = due
+                    heapq.heappush(heap, (due, k))
+            self.touched.clear()
+            while heap and dues[heap[0][1]] != heap[0][0]:
+                heapq.heappop(heap)
+            due, k = heap[0] if heap else (math.inf, -1)
             if until is not None and due > until:
                 self.now = max(self.now, until)
                 return
             if math.isinf(due):
                 raise StuckWorld("no node has anything scheduled: the rehearsal is stuck")
             self.now = max(self.now, due)
-            self.nodes[k].step()
+            node = self.nodes[k]
+            node.step()
+            self.touched.add(node)
 
     def run_until_complete(self, node: NodeLoop, awaitable: Any) -> Any:
         """Run the world until `awaitable`, a task on `node`, is done; its result."""

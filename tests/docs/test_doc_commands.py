@@ -55,7 +55,15 @@ COVERAGE: dict[tuple[str, str], Check] = {
     ("README.md", "visswarm-fly sim mission/shared-goal.yaml --out runs/shared-goal"):
         short("sim mission/shared-goal.yaml --out runs/shared-goal --duration 2"),
     ("README.md", "visswarm-fly plot runs/shared-goal"): RUN,
+    ("README.md", "visswarm-fly check mission/shared-goal.yaml"): RUN,
+    ("README.md", "visswarm-fly rehearse demo --fault kill:2@20"): PARSE,
     ("docs/quickstart.md", "visswarm-fly check mission/demo.yaml"): RUN,
+    # rehearsals are slow for this table: tests/rehearsal rehearses these (the kill too)
+    ("docs/quickstart.md",
+     "visswarm-fly rehearse mission/demo.yaml --fault kill:2@20 --out runs/demo-kill-2"): PARSE,
+    ("docs/simulator.md", "visswarm-fly rehearse demo --out runs/demo-rehearsal"): PARSE,
+    ("docs/simulator.md", "visswarm-fly rehearse demo --fault kill:2@20 --fault ground@50+8"):
+        PARSE,
     ("docs/simulator.md", "visswarm-fly check mission/demo.yaml"): RUN,
     ("README.md", "visswarm-fly view runs/shared-goal"): RUN,
     ("README.md", "visswarm-fly animate runs/shared-goal -o runs/shared-goal.gif --speed 8"): RUN,

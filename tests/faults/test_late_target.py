@@ -77,12 +77,13 @@ def test_a_2_s_late_link_to_one_agent_and_every_target_still_changes_in_the_same
     delays = seen["command_delay"]
     assert delays[LATE] > DELAY - 0.3, seen
     assert all(delays[k] < 0.5 for k in range(1, AGENTS + 1) if k != LATE), seen
-    # Both targets, all three agents, one instant.
+    # The hold at swarm on, then both targets, all three agents, one instant.
     applied = seen["applied"]
-    assert all(len(applied[k]) == 2 for k in applied), seen
-    for step in (0, 1):
+    assert all(len(applied[k]) == 3 for k in applied), seen
+    for step in (1, 2):
         times = [applied[k][step] for k in applied]
         assert max(times) - min(times) < SAME_INSTANT, (step, times)
-    assert seen["late"] == {k: 0 for k in range(1, AGENTS + 1)}, seen
+    # Only the hold, sent at swarm on when the 2 s link begins, reached agent 3 late.
+    assert seen["late"] == {1: 0, 2: 0, LATE: 1}, seen
     assert summary["command_retries"] == 0 and summary["never_acknowledged"] == [], summary
     result.report.assert_safe()  # no pair below 3 m, every exit 0, all down and disarmed

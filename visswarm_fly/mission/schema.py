@@ -309,7 +309,14 @@ class Mission:
         return group.sim if group else self.sim
 
     def settings_hash(self, agent_id: int) -> str:
-        """Short hash of the controller and observation settings `agent_id` flies with."""
+        """Short hash of the controller and observation settings `agent_id` flies with
+        (computed once per agent: every status carries it, at 2 Hz)."""
+        cache: dict[int, str] = self.__dict__.setdefault("_settings_hashes", {})
+        if agent_id not in cache:
+            cache[agent_id] = self._settings_hash(agent_id)
+        return cache[agent_id]
+
+    def _settings_hash(self, agent_id: int) -> str:
         blob = json.dumps(
             {
                 "controller": _plain(self.controller_for(agent_id)),

@@ -122,6 +122,8 @@ class FaultInjector:
                 "reason": None if control is None else control.life.reason,
                 "vehicle_mode": model.mode.name, "armed": model.armed,
                 "on_ground": model.on_ground,
+                "position": [round(c, 3) for c in r.fleet.position_enu(agent_id,
+                                                                       r.mission.origin)],
             }  # fmt: skip
         return seen
 

@@ -274,6 +274,13 @@ class FleetModel:
         self.homes[sysid] = GeoPoint(lat, lon, alt)
         return model
 
+    def position_enu(self, sysid: int, origin: Origin) -> Vec3:
+        """Where vehicle `sysid` is (m, ENU about the mission `origin`)."""
+        n, e, d = (float(c) for c in self.models[sysid].body.position)
+        g = ned_to_geodetic(self.homes[sysid], n, e, d)
+        x, y, z = (float(c) for c in geodetic_to_enu(g.lat, g.lon, g.alt, origin).reshape(3))
+        return (x, y, z)
+
     async def run(self) -> None:
         next_due = self.clock.monotonic()
         while True:

@@ -50,7 +50,8 @@ def _partition(flight: FaultFlight, swarm_on: float) -> dict[str, Any]:
 
 
 # Ground silence 8 s before a hold: the 3 s cut plus Zenoh's reconnect (1 s backoff, more on
-# a busy machine) must not read as a lost ground station (that reaction is tests/rehearsal/test_process_faults.py's).
+# a busy machine) must not read as a lost ground station (tests/rehearsal/test_process_faults.py
+# rehearses that reaction).
 PARTITION = FaultCase(
     FlightPlan("partition", zenoh_relay=3,
                flight={"ground_hold_after": 8.0, "ground_land_after": 16.0}),

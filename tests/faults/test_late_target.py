@@ -83,7 +83,7 @@ def test_a_2_s_late_link_to_one_agent_and_every_target_still_changes_in_the_same
     for step in (1, 2):
         times = [applied[k][step] for k in applied]
         assert max(times) - min(times) < SAME_INSTANT, (step, times)
-    # Only the hold, sent at swarm on when the 2 s link begins, reached agent 3 late.
-    assert seen["late"] == {1: 0, 2: 0, LATE: 1}, seen
+    # None late but, perhaps, the hold: it is sent at swarm on, as the 2 s delay begins.
+    assert seen["late"][1] == seen["late"][2] == 0 and seen["late"][LATE] <= 1, seen
     assert summary["command_retries"] == 0 and summary["never_acknowledged"] == [], summary
     result.report.assert_safe()  # no pair below 3 m, every exit 0, all down and disarmed

@@ -212,6 +212,7 @@ class Bus:
         self._down: set[str] = set()
         self._since: dict[str | frozenset[str], float] = {}  # node or pair -> unreachable since
         self._serial = 0
+        self._routes: dict[str, list[_Subscriber]] = {}  # key -> its data subscribers
         self._stalled: set[str] = set()
         self.delivered = 0
         self.lost = 0
@@ -272,19 +273,25 @@ class Bus:
 
     def subscribe(self, sub: _Subscriber, history: bool) -> None:
         self.subscribers.append(sub)
+        self._routes.clear()
         if sub.liveliness:
             sub.known = {} if history else {
                 t.serial: t.key for t in self._tokens_for(sub)}  # fmt: skip
             self._tell(sub)
 
     def publish(self, sender: BusSession, key: str, payload: bytes) -> None:
-        for sub in list(self.subscribers):
-            if not sub.alive or sub.liveliness or not key_matches(sub.expression, key):
+        route = self._routes.get(key)
+        if route is None:  # the subscribers of this key, until one is added or a node goes
+            route = [s for s in self.subscribers
+                     if not s.liveliness and key_matches(s.expression, key)]  # fmt: skip
+            self._routes[key] = route
+        sample = Sample(key, payload, zenoh.SampleKind.PUT)  # read-only: one for all
+        for sub in route:
+            if not sub.alive:
                 continue
             receiver = sub.session.name
             if receiver == sender.name:
                 if not sub.remote_only:
-                    sample = Sample(key, payload, zenoh.SampleKind.PUT)
                     _soon(sub.session.loop, self._call, sub, sample)
                 continue
             if not self.reachable(sender.name, receiver):
@@ -296,7 +303,6 @@ class Bus:
             delay = model.delay
             if model.jitter > 0.0:
                 delay += self.rng.uniform(-model.jitter, model.jitter)
-            sample = Sample(key, payload, zenoh.SampleKind.PUT)
             _soon(sub.session.loop, self._arrive, sender.name, sub, sample, delay=max(0.0, delay))
 
     def _arrive(self, sender: str, sub: _Subscriber, sample: Sample) -> None:
@@ -328,6 +334,7 @@ class Bus:
             if sub.session is session:
                 sub.alive = False
         self.subscribers = [s for s in self.subscribers if s.alive]
+        self._routes.clear()
         self._refresh_tokens()
 
     def visible_tokens(self, viewer: BusSession) -> list[_Token]:

@@ -31,7 +31,7 @@ from visswarm_fly.agent.safety import clamp_velocity
 from visswarm_fly.agent.setpoints import Limits, Vec3, acceleration_setpoint, position_setpoint
 from visswarm_fly.agent.vehicle import CALL_TIMEOUT, VehicleError, VehicleSnapshot
 from visswarm_fly.core.frames import ned_to_enu, yaw_to_heading
-from visswarm_fly.fadar.geodesy import enu_to_geodetic, geodetic_to_enu
+from visswarm_fly.fadar.geodesy import enu_to_geodetic, point_to_enu
 from visswarm_fly.mission.schema import Origin
 from visswarm_fly.sitl.control import NAN, Setpoint
 from visswarm_fly.sitl.flight import ACCEPTED, FlightModel
@@ -124,7 +124,7 @@ class ModelVehicle:
         m = self.model
         n, e, d = (float(c) for c in m.body.position)
         g = ned_to_geodetic(self.home, n, e, d)
-        enu = geodetic_to_enu(g.lat, g.lon, g.alt, self.origin).reshape(3)
+        enu = np.array(point_to_enu(g.lat, g.lon, g.alt, self.origin))
         v_ned = tuple(float(c) for c in m.body.velocity)
         self._state = VehicleSnapshot(
             connected=True, telemetry_stamp=now, position_stamp=now, position=enu,
@@ -278,8 +278,7 @@ class FleetModel:
         """Where vehicle `sysid` is (m, ENU about the mission `origin`)."""
         n, e, d = (float(c) for c in self.models[sysid].body.position)
         g = ned_to_geodetic(self.homes[sysid], n, e, d)
-        x, y, z = (float(c) for c in geodetic_to_enu(g.lat, g.lon, g.alt, origin).reshape(3))
-        return (x, y, z)
+        return point_to_enu(g.lat, g.lon, g.alt, origin)
 
     async def run(self) -> None:
         next_due = self.clock.monotonic()

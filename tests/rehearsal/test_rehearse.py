@@ -123,3 +123,20 @@ def test_a_mission_may_list_its_faults(tmp_path: Path) -> None:
     bad = write_mission(tmp_path / "bad.yaml", mission_data(faults=["kill:7@1"]))
     line = assert_refused(invoke(["check", str(bad)]), ["check", str(bad)])
     assert "bad.yaml: faults[0]: 'kill:7@1': agent 7 is not in the mission" in line
+
+
+def test_a_secured_rehearsal_signs_and_checks_every_message(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    outcome = invoke(["rehearse", "demo", "--out", str(out), "--secure"], timeout=240.0)
+    assert outcome.code == 0, outcome
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["outcome"] == "completed" and summary["pairs_below_3m"] == 0
+    assert sorted(p.name for p in (out / "keys").glob("*.pem")) == [
+        "agent-1.pem", "agent-2.pem", "agent-3.pem", "agent-4.pem", "agent-5.pem", "ca.pem",
+        "ground.pem"]  # fmt: skip
+    dropped = summary["agents_dropped"]
+    for reason in ("bad_signature", "unknown_signer", "wrong_signer", "replayed", "revoked"):
+        assert not any(reason in str(d) for d in dropped.values()), dropped
+    (log,) = (out / "agents").glob("agent-1-*.jsonl")
+    start = json.loads(log.read_text().splitlines()[0])
+    assert start["event"] == "start" and start["secured"] is True

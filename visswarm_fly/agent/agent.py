@@ -116,8 +116,6 @@ class Agent:
         o = self.options
         loop = asyncio.get_running_loop()
         self._watch_stop_signals(loop)
-        self.log.event("start", swarm=o.swarm, connect=o.connect, mission=o.mission_path,
-                       secured=o.codec.secure)  # fmt: skip
         self._route_mavsdk_logs()
         session = await asyncio.to_thread(open_session, o.zenoh)
         return await self.run_node(session)
@@ -126,6 +124,8 @@ class Agent:
         """The agent on an open `session` (closed here when it ends)."""
         o = self.options
         loop = asyncio.get_running_loop()
+        self.log.event("start", swarm=o.swarm, connect=o.connect, mission=o.mission_path,
+                       secured=o.codec.secure)  # fmt: skip
         try:
             if await id_in_use(session, o.swarm, o.agent_id,
                                monotonic=self.ports.clock.monotonic,

@@ -38,8 +38,8 @@ class StuckWorld(RuntimeError):
 
 
 class _PollingSelector(selectors.BaseSelector):
-    """A node loop's selector: real file descriptors (its self-pipe) are polled, never
-    waited on; the world decides when the node runs next."""
+    """A node loop's selector: it holds the loop's registrations (its self-pipe) but never
+    waits or polls; the world decides when the node runs next."""
 
     def __init__(self) -> None:
         self._real = selectors.DefaultSelector()
@@ -54,7 +54,9 @@ class _PollingSelector(selectors.BaseSelector):
         return self._real.modify(fileobj, events, data)
 
     def select(self, timeout: float | None = None) -> list[tuple[selectors.SelectorKey, int]]:
-        return self._real.select(0)
+        # Nothing outside the world feeds a node (no thread, no socket; the loop's
+        # self-pipe is never written: `NodeLoop._write_to_self`), so there is nothing to poll.
+        return []
 
     def get_key(self, fileobj: Any) -> selectors.SelectorKey:
         return self._real.get_key(fileobj)

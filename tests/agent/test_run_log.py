@@ -47,3 +47,33 @@ def test_bad_handed_out_mission_is_a_mission_error(tmp_path: Path) -> None:
     text = MISSION + "bogus: 1\n"
     with pytest.raises(MissionError, match="bogus"):
         mission_from_text(text, mission_text_hash(text), str(tmp_path))
+
+
+def test_a_hand_out_flies_its_verified_text_never_a_file_a_path_could_swap(
+    tmp_path: Path,
+) -> None:
+    import os
+    import tempfile
+
+    digest = mission_text_hash(MISSION)
+    name = f"mission-{digest[:12]}.yaml"
+    planted = Path(tempfile.gettempdir()) / name  # where the text used to be written, and read
+    planted.unlink(missing_ok=True)
+    victim = tmp_path / "victim.txt"
+    victim.write_text("precious")
+    try:
+        planted.symlink_to(victim)  # another user's link at the predictable temp path
+        assert mission_from_text(MISSION, digest, None).name == "handed"
+        assert victim.read_text() == "precious"  # nothing written through it
+        # the copy beside the run log: exclusive, owner-only, never through a link
+        elsewhere = tmp_path / "elsewhere.yaml"
+        (tmp_path / "logs").mkdir()
+        (tmp_path / "logs" / name).symlink_to(elsewhere)
+        assert mission_from_text(MISSION, digest, str(tmp_path / "logs")).name == "handed"
+        assert not elsewhere.exists()
+        fresh = tmp_path / "fresh"
+        mission_from_text(MISSION, digest, str(fresh))
+        assert (fresh / name).read_text() == MISSION
+        assert os.stat(fresh / name).st_mode & 0o777 == 0o600
+    finally:
+        planted.unlink(missing_ok=True)

@@ -21,7 +21,6 @@ import faulthandler
 import os
 import signal
 import sys
-import tempfile
 import time
 from collections.abc import Callable, Coroutine
 from dataclasses import dataclass
@@ -43,9 +42,10 @@ from visswarm_fly.fadar.messages import Ack, Command, Status
 from visswarm_fly.fadar.neighbour_table import NeighbourTable
 from visswarm_fly.fadar.revocations import RevocationFeed
 from visswarm_fly.fadar.session import ZenohSettings, open_session
-from visswarm_fly.mission.loader import load_mission
+from visswarm_fly.mission.loader import load_mission, parse_mission
 from visswarm_fly.mission.schema import Mission
 from visswarm_fly.timebase import SYSTEM_CLOCK, BlockingRunner, Clock, on_a_thread
+from visswarm_fly.yaml_file import parse_yaml
 
 TEST_HOOKS_ENV = "VISSWARM_TEST_HOOKS"  # "1": SIGUSR1 blocks the loop (the stalled-loop test)
 TEST_STALL_ENV = "VISSWARM_TEST_STALL"  # seconds of that blocking pause (default 2)
@@ -91,12 +91,20 @@ class AgentPorts:
 
 
 def mission_from_text(text: str, digest: str, log_dir: str | None) -> Mission:
-    """A handed-out mission, saved (log dir, else temp dir) and read by the one mission loader."""
-    directory = Path(log_dir) if log_dir else Path(tempfile.gettempdir())
-    directory.mkdir(parents=True, exist_ok=True)
-    path = directory / f"mission-{digest[:12]}.yaml"
-    path.write_text(text, encoding="utf-8")
-    return load_mission(path)
+    """A handed-out mission, read from its verified text by the one mission loader (in
+    memory: what flies is the text whose hash was checked, never a file that a path could
+    swap); a copy is kept beside the run log (created exclusively, owner-only), if any."""
+    name = f"mission-{digest[:12]}.yaml"
+    mission = parse_mission(parse_yaml(text, name), name)
+    if log_dir:
+        directory = Path(log_dir)
+        directory.mkdir(parents=True, exist_ok=True)
+        with contextlib.suppress(FileExistsError):  # the same text (its hash names it)
+            fd = os.open(directory / name, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW,
+                         0o600)  # fmt: skip
+            with os.fdopen(fd, "w", encoding="utf-8") as copy:
+                copy.write(text)
+    return mission
 
 
 class Agent:

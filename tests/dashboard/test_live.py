@@ -76,8 +76,8 @@ def _mission() -> dict[str, Any]:
     # ground silence: hold after 15 s, land after 30 s (a loaded 2-core machine with a
     # browser on it can starve the ground station for seconds; silence is not under test)
     mission = fault_mission(3, "dashboard", ground_hold_after=15.0, ground_land_after=30.0)
-    mission["steps"][0]["at"] = 60.0
-    mission["steps"][1]["until"]["timeout"] = 60.0
+    mission["steps"][1]["at"] = 60.0  # after the hold at 0 s: the shared target
+    mission["steps"][2]["until"]["timeout"] = 60.0
     mission["sim"]["duration"] = 120.0
     return mission
 

@@ -92,9 +92,9 @@ def _fly_and_measure(impaired: bool) -> Any:
         assert flight.zenoh_relay is not None
         if impaired:
             flight.zenoh_relay.impair(delay=DELAY, jitter=JITTER, loss=LOSS, stall=STALL)
-        flight.wait_ground("step 1 (", 150.0)  # "arrived"
+        flight.wait_ground("step 2 (", 150.0)  # "arrived" (after "hold" and "shared goal")
         t0 = time.monotonic()
-        flight.wait_ground("step 2 (", HOLD + 30.0)  # "land"
+        flight.wait_ground("step 3 (", HOLD + 30.0)  # "land"
         t1 = time.monotonic()
         flight.wait_ground("landing: done", 120.0)
         seen = {**_hold_figures(flight, t0, t1), "stalled": flight.zenoh_relay.stats.stalled}

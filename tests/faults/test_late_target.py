@@ -17,7 +17,7 @@ from typing import Any
 import pytest
 
 from tests.agent.harness import log_events
-from tests.faults.flight import HOLD_STEP, SPACING, FaultFlight, FlightPlan, fault_mission
+from tests.faults.flight import SPACING, FaultFlight, FlightPlan, fault_mission
 from tests.faults.runner import FaultCase, FaultResult, FlightPool
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow, pytest.mark.timeout(900)]
@@ -31,8 +31,9 @@ SAME_INSTANT = 0.6  # s: both targets applied by all three within this (30 Hz ti
 def late_target_mission(name: str) -> dict[str, Any]:
     mission = fault_mission(AGENTS, name, ground_hold_after=8.0, ground_land_after=15.0)
     mid = SPACING * (AGENTS - 1) / 2
+    # No hold step: the agents follow each other until the first target (a hold at swarm on
+    # would be one more command through the 2 s link, late and retried, beside the test).
     mission["steps"] = [
-        HOLD_STEP,
         {"at": 12.0, "name": "north", "target": {"agents": "all", "position": [mid, 12.0, 5.0]}},
         {"at": 32.0, "name": "back", "target": {"agents": "all", "position": [mid, 0.0, 5.0]}},
         {"until": {"com_within": 2.0, "speed_below": 0.5, "timeout": 25.0},
@@ -72,19 +73,17 @@ def test_a_2_s_late_link_to_one_agent_and_every_target_still_changes_in_the_same
     seen = result.seen
     summary = result.report.summary
     assert summary is not None and summary["outcome"] == "completed", summary
-    assert [s["name"] for s in summary["steps_fired"]] == ["hold", "north", "back", "land"]
+    assert [s["name"] for s in summary["steps_fired"]] == ["north", "back", "land"]
     # The premise: agent 3's commands really came 2 s late, the others' at once.
     delays = seen["command_delay"]
     assert delays[LATE] > DELAY - 0.3, seen
     assert all(delays[k] < 0.5 for k in range(1, AGENTS + 1) if k != LATE), seen
-    # Both targets (the last two applied, after the hold at swarm on), all three agents,
-    # one instant.
-    applied = {k: times[-2:] for k, times in seen["applied"].items()}
+    # Both targets, all three agents, one instant.
+    applied = seen["applied"]
     assert all(len(applied[k]) == 2 for k in applied), seen
     for step in (0, 1):
         times = [applied[k][step] for k in applied]
         assert max(times) - min(times) < SAME_INSTANT, (step, times)
-    # None late but, perhaps, the hold: it is sent at swarm on, as the 2 s delay begins.
-    assert seen["late"][1] == seen["late"][2] == 0 and seen["late"][LATE] <= 1, seen
+    assert seen["late"] == {k: 0 for k in range(1, AGENTS + 1)}, seen
     assert summary["command_retries"] == 0 and summary["never_acknowledged"] == [], summary
     result.report.assert_safe()  # no pair below 3 m, every exit 0, all down and disarmed

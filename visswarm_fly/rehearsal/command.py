@@ -10,6 +10,7 @@ Exit status: the ground station's (0: flown and landed).
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from visswarm_fly.arguments import whole
@@ -60,8 +61,6 @@ def run(args: argparse.Namespace) -> int:
             faults.append(parse_fault(spec, mission.agent_ids))
         except ValueError as error:
             raise InputError(f"--fault: {error}") from None
-    import sys
-
     for line in mission_warnings(mission):
         print(f"visswarm-fly rehearse: warning: {line}", file=sys.stderr, flush=True)
     if args.out is not None:

@@ -137,9 +137,8 @@ class Rehearsal:
             zenoh=ZenohSettings(), log_dir=str(self.out_dir / "agents"),
             codec=self.codecs.get(name, PLAIN),
         )  # fmt: skip
-        node = AgentNode(agent_id, loop, session, Agent(options, self._ports(agent_id)))
-        node.boots = boot
-        return node
+        return AgentNode(agent_id, loop, session, Agent(options, self._ports(agent_id)),
+                         boots=boot)  # fmt: skip
 
     def _ports(self, agent_id: int) -> AgentPorts:
         def vehicle(options: AgentOptions, mission: Mission) -> AutopilotPort:

@@ -45,10 +45,18 @@ import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # for tests.faults
 
-from tests.faults.flight import SPACING, SWARM, FaultFlight, FlightPlan, pilot_lands, vehicle_state
 from tests.faults.junk import RawPeer, junk_payloads
-from tests.faults.runner import warm_up
 from tests.faults.test_autopilot_faults import resume
+
+from tests.faults.flight import (
+    SPACING,
+    SWARM,
+    FaultFlight,
+    FlightPlan,
+    pilot_lands,
+    vehicle_state,
+    warm_up,
+)
 from tests.parity.flights import with_stub_vehicle
 from visswarm_fly.fadar.messages import Status
 

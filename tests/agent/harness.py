@@ -53,10 +53,8 @@ def write_mission(path: Path, agents: int, flight: dict[str, Any] | None = None,
             "positions": [[6.0 * i, 0.0, 5.0] for i in range(agents)]}},
         "controller": {"s_vis": 1.5, "drag": 0.5, "target": {"kp": 0.3, "ki": 0.0, "kd": 1.2,
                                                               "max": 1.0}},
-        # stall_timeout 1 s: tests share two cores with other work, and a scheduling gap of a
-        # few tenths of a second is the machine, not the test's subject (test_stall sets 0.2).
+        # the shipped safety timeouts (the test's ground link heartbeats at 2 Hz)
         "flight": {"takeoff_altitude": 5.0, "max_speed": 3.0, "max_accel": 3.0,
-                   "ground_hold_after": 30.0, "ground_land_after": 60.0, "stall_timeout": 1.0,
                    **(flight or {})},
     }  # fmt: skip
     if observation:

@@ -29,7 +29,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from tests.faults.runner import warm_up
+from tests.faults.flight import warm_up
 from tests.net.netns import TestNetwork, unavailable
 from visswarm_fly.demo.orchestra import verdict
 from visswarm_fly.demo.processes import Child, ProcessGroup, _die_with_parent

@@ -1,21 +1,18 @@
-"""Real flights for the parity tests: per flight a SITL stub fleet, one onboard agent per
-vehicle and the ground station (`mission run`), all separate processes, real MAVSDK and
-real Zenoh on loopback (`--insecure`: security is not the subject here); a few flights
-side by side (`fly_all`), each on its own ports (randomised in 18000-20999, checked free,
-never shared) and swarm name; and the same mission simulated (in-process).
+"""A real flight for the parity test: a SITL stub fleet, one onboard agent per vehicle and
+the ground station (`mission run`), all separate processes, real MAVSDK and real Zenoh on
+loopback (`--insecure`: security is not the subject here), on its own ports (randomised in
+18000-20999, checked free) and swarm name; and the same mission simulated (in-process).
 """
 
 from __future__ import annotations
 
 import json
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import yaml
 
-from tests.machine import machine_paused, machine_slow
 from tests.ports import PARITY, free_port_block
 from visswarm_fly.demo.orchestra import SITL_LISTEN_OFFSET, _zenoh_args
 from visswarm_fly.demo.processes import Child, ProcessGroup
@@ -24,10 +21,9 @@ from visswarm_fly.sim.runner import Simulation
 
 PORT_RANGE = PARITY
 # The SITL stub's fleet for the parity flights (`sitl --fleet`): its default vehicle (a
-# 0.1 s first-order thrust lag, no wind; its ground holds with friction), and PX4's
-# offboard-loss timeout raised from 1 s to 5 s: on a loaded 2-core machine a stub starved
-# for a second is the machine, not the subject (one parity flight lost offboard so).
-FLEET: dict[str, Any] = {"lag": 0.1, "wind": None, "params": {"COM_OF_LOSS_T": 5.0}}
+# 0.1 s first-order thrust lag, no wind; its ground holds with friction) and its shipped
+# parameters.
+FLEET: dict[str, Any] = {"lag": 0.1, "wind": None}
 
 
 def with_stub_vehicle(data: dict[str, Any]) -> dict[str, Any]:
@@ -107,81 +103,19 @@ def start_flight(name: str, data: dict[str, Any], out: Path, taken: list[range])
     return flight
 
 
-# What an agent reports when the machine, not the mission, failed it: an autopilot call
-# that timed out (MAVSDK's arm, takeoff, offboard or land), a stale own position or a
-# stalled loop, an autopilot link that timed out (a starved SITL stub or agent on a loaded
-# 2-core machine).
-MACHINE_ERRORS = (
-    "Error: TIMEOUT",
-    "own position stale",
-    "own position unknown",
-    "control loop stalled",
-    "autopilot link",  # lost / back: the SITL stub's process starved past the link timeout
-)
-
-
-def machine_failure(summary: dict[str, Any] | None) -> str:
-    """Why a flight did not fly its mission because the machine was too slow ("" = it did,
-    or it failed otherwise): every agent error is one of MACHINE_ERRORS, never a refusal,
-    another safety reaction or a crash."""
-    if summary is None:
-        return "no summary"
-    errors = list(summary.get("agent_errors", {}).values())
-    if not errors:
-        return ""
-    if all(any(m in e for m in MACHINE_ERRORS) for e in errors):
-        return "; ".join(sorted(set(errors)))
-    return ""
-
-
-def fly_all(
-    missions: dict[str, dict[str, Any]],
-    root: Path,
-    parallel: int,
-    timeout: float,
-    retries: int = 1,
-) -> dict[str, Flight]:
-    """Fly every mission, `parallel` at a time (each on its own ports), until every ground
-    station has left; a flight still running after `timeout` s is stopped (the station
-    first: it lands everyone). A flight that the machine failed (`machine_failure`), paused
-    (`machine_paused`) or starved (`machine_slow`) flies again, up to `retries` times, in a
-    fresh directory. Every process is stopped on the way out."""
-    taken: list[range] = []
-    waiting = [(name, data, 0) for name, data in missions.items()]
-    flights: dict[str, Flight] = {}
-    attempts: dict[str, int] = {}
-    deadline = time.monotonic() + timeout
+def fly(name: str, data: dict[str, Any], out: Path, timeout: float) -> Flight:
+    """Fly the mission once, until its ground station has left; a flight still running
+    after `timeout` s is stopped (the station first: it lands everyone). Every process is
+    stopped on the way out."""
+    flight = start_flight(name, data, out, [])
     try:
-        while time.monotonic() < deadline:
-            # Looked at once ended (the same snapshot decides the end: a flight that ended
-            # after it is looked at on the next pass, never left unlooked at).
-            ended = {name for name, flight in flights.items() if not flight.running}
-            for name in sorted(ended):
-                flight = flights[name]
-                if flight.ground is None or attempts[name] >= retries:
-                    continue
-                flight.group.stop_all()  # its agents write their run logs' summaries
-                why = (machine_failure(flight.summary_or_none()) or machine_paused(flight.out)
-                       or machine_slow(flight.out))  # fmt: skip
-                flight.ground = None  # looked at
-                if why:
-                    print(f"parity flight {name}: the machine failed it ({why}): again")
-                    waiting.append((name, missions[name], attempts[name] + 1))
-            while waiting and sum(f.running for f in flights.values()) < parallel:
-                name, data, attempt = waiting.pop(0)
-                attempts[name] = attempt
-                out = root / (name if attempt == 0 else f"{name}-again-{attempt}")
-                flights[name] = start_flight(name, data, out, taken)
-            if not waiting and ended == set(flights):
-                break
-            time.sleep(1.0)
-        assert not waiting, f"not flown within {timeout:.0f} s: {[n for n, _, _ in waiting]}"
+        assert flight.ground is not None
+        flight.ground.process.wait(timeout)
     finally:
-        for flight in flights.values():
-            if flight.ground is not None:
-                flight.group.stop([flight.ground], grace=20.0)  # lands everyone, writes
-            flight.group.stop_all()
-    return flights
+        if flight.ground is not None and flight.ground.running:
+            flight.group.stop([flight.ground], grace=20.0)  # lands everyone, writes
+        flight.group.stop_all()
+    return flight
 
 
 def simulate(data: dict[str, Any], out: Path) -> dict[str, Any]:

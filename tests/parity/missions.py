@@ -1,10 +1,8 @@
-"""The parity missions (YAML-like dicts), each flown and simulated by tests/parity.
+"""The parity missions (YAML-like dicts): the demo flown for real (tests/parity), every one
+rehearsed and simulated (tests/rehearsal/test_parity.py).
 
-Every one has the stub's vehicle settings in `sim:` (flights.FLEET) and the flight's
-timeouts of a loaded machine (`LOADED_MACHINE`: as tests/agent/harness.py, a scheduling
-gap of a few tenths of a second on a busy 2-core machine is the machine, not the subject;
-with the defaults, a stub or agent starved for 0.5 s made an agent hold on a stale own
-position, or its peers forget it, and the swarm's flight was then not the mission's).
+Every one has the stub's vehicle settings in `sim:` (flights.FLEET) and flies with the
+shipped flight timeouts.
 """
 
 from __future__ import annotations
@@ -18,13 +16,11 @@ import yaml
 from tests.parity.flights import with_stub_vehicle
 
 REPO = Path(__file__).resolve().parents[2]
-LOADED_MACHINE = {"stall_timeout": 1.0, "pose_timeout": 1.5, "peer_timeout": 1.5}
 ROW = [[6.0 * i, 0.0, 10.0] for i in range(5)]  # over the SITL fleet's homes, 10 m up
 
 
 def _flight(data: dict[str, Any]) -> dict[str, Any]:
     data = copy.deepcopy(data)
-    data["flight"] = {**data.get("flight", {}), **LOADED_MACHINE}
     # What a flight's agents see of each other: poses at observation.fadar's 10 Hz, a few
     # hundredths of a second on their way over loopback (the autopilot's telemetry, Zenoh),
     # drawn compensated (the flight's defaults). The simulator models the same; the flight

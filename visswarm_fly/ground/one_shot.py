@@ -13,26 +13,28 @@ from __future__ import annotations
 
 import argparse
 import asyncio
-import time
-from typing import Any
+from dataclasses import dataclass
+from typing import Any, Literal, cast
 
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.codec import PLAIN, Codec
-from visswarm_fly.fadar.messages import Command, Status, decode_status, encode_command
+from visswarm_fly.fadar.messages import Command, CommandKind, Status, decode_status, encode_command
 from visswarm_fly.fadar.session import ZenohSettings, open_session
 from visswarm_fly.ground.network_hint import nobody_seen
 from visswarm_fly.ground.status_table import HEADER, agent_row
+from visswarm_fly.timebase import SYSTEM_CLOCK, Clock
 
 
 def _collect(
-    session: Any, swarm: str, loop: asyncio.AbstractEventLoop, codec: Codec
-) -> dict[int, Status]:
+    session: Any, swarm: str, loop: asyncio.AbstractEventLoop, codec: Codec, clock: Clock
+) -> tuple[dict[int, Status], Any]:
+    """The latest status of each agent, kept up to date on `loop`; and the subscriber."""
     statuses: dict[int, Status] = {}
 
     def store(key: str, data: bytes) -> None:
         try:
             agent_id = keys.id_from_key(key, "status", swarm)
-            status = decode_status(codec.open(key, data, time.time()).payload)
+            status = decode_status(codec.open(key, data, clock.time()).payload)
         except ValueError:  # MessageError is a ValueError: bad status, not shown
             return
         if status.id == agent_id:
@@ -42,70 +44,104 @@ def _collect(
         key, payload = str(sample.key_expr), sample.payload.to_bytes()
         loop.call_soon_threadsafe(store, key, payload)
 
-    session.declare_subscriber(keys.status_all(swarm), on_status)
-    return statuses
+    return statuses, session.declare_subscriber(keys.status_all(swarm), on_status)
 
 
 async def one_shot(
     args: argparse.Namespace, settings: ZenohSettings, codec: Codec = PLAIN
 ) -> int:
-    import zenoh
-
-    loop = asyncio.get_running_loop()
+    """The command line's shell: open a session, carry the command out, print, close."""
     session: Any = await asyncio.to_thread(open_session, settings)
     try:
-        statuses = _collect(session, args.swarm, loop, codec)
-        if args.mission_command == "status":
-            await asyncio.sleep(args.wait)
-            print(HEADER)
-            for agent_id in sorted(statuses):
-                print(agent_row(agent_id, statuses[agent_id], None, None))
-            if not statuses:
-                silent = f"no agent answered within {args.wait:g} s"
-                print(nobody_seen(silent, args.swarm, settings))
-            return 0 if statuses else 1
-        await asyncio.sleep(min(1.0, args.wait / 2))  # let the agents' statuses arrive
         fields: dict[str, Any] = {}
         if args.mission_command == "target":
             fields["position"] = tuple(args.position)
-        targets: list[int | str] = list(args.agents) if args.agents else [keys.ALL]
-        seq = int(time.time() * 1000)
-        sent: dict[int | str, int] = {}
-        for target in targets:
-            seq += 1
-            command = Command(seq=seq, stamp=time.time(), sender="cli", target=target,  # type: ignore[arg-type]
-                              kind=args.mission_command, **fields)  # fmt: skip
-            key = keys.cmd_key(args.swarm, target)
-            session.put(
-                key,
-                codec.seal(encode_command(command), command.stamp, key),
-                congestion_control=zenoh.CongestionControl.BLOCK,
-                priority=zenoh.Priority.REAL_TIME,
-            )
-            sent[target] = seq
-        expected = set(args.agents) if args.agents else set(statuses)
-        deadline = time.monotonic() + args.wait
-        answers: dict[int, Status] = {}
-        while time.monotonic() < deadline and set(answers) != expected:
-            await asyncio.sleep(0.05)
-            for agent_id, status in statuses.items():
-                seq_for = sent.get(agent_id, sent.get(keys.ALL))
-                if status.ack is not None and status.ack.seq == seq_for:
-                    answers[agent_id] = status
-                    expected.add(agent_id)
-        ok = bool(expected) and set(answers) == expected
-        for agent_id in sorted(expected | set(answers)):
-            ack = answers[agent_id].ack if agent_id in answers else None
-            if ack is None:
-                print(f"agent {agent_id}: no acknowledgement")
-            else:
-                verdict = "accepted" if ack.accepted else "refused"
-                why = f": {ack.reason}" if ack.reason else ""
-                print(f"agent {agent_id}: {args.mission_command} {verdict}{why}")
-                ok = ok and ack.accepted
-        if not expected:
-            print(nobody_seen(f"{args.mission_command} sent; no agent status seen", args.swarm,
-                              settings))  # fmt: skip
-        return 0 if ok else 1
+        agents = tuple(getattr(args, "agents", None) or ())  # `status` names none
+        answer = await carry_out(session, args.swarm, args.mission_command, agents, args.wait,
+                                 codec, fields=fields)
+        for line in answer.lines:
+            print(line)
+        if answer.nobody:
+            print(nobody_seen(answer.nobody, args.swarm, settings))
+        return 0 if answer.ok else 1
     finally:
         await asyncio.to_thread(session.close)
+
+
+@dataclass(frozen=True)
+class Answer:
+    """What a one-shot command got: the lines to show, whether every addressed agent
+    answered and accepted, and (when nobody was seen) what to say about it."""
+
+    lines: tuple[str, ...]
+    ok: bool
+    nobody: str = ""
+
+
+async def carry_out(
+    session: Any, swarm: str, kind: str, agents: tuple[int, ...], wait: float,
+    codec: Codec = PLAIN, fields: dict[str, Any] | None = None, clock: Clock = SYSTEM_CLOCK,
+) -> Answer:
+    """Send one command of `kind` (to `agents`, or everyone) on an open `session` and wait
+    up to `wait` s (of `clock`) for each addressed agent's acknowledgement in its status;
+    `status` only listens that long. The operator's code path, for real and rehearsed."""
+    loop = asyncio.get_running_loop()
+    statuses, subscriber = _collect(session, swarm, loop, codec, clock)
+    try:
+        return await _send_and_wait(session, swarm, kind, agents, wait, codec, fields or {},
+                                    clock, statuses)  # fmt: skip
+    finally:
+        subscriber.undeclare()
+
+
+async def _send_and_wait(
+    session: Any, swarm: str, kind: str, agents: tuple[int, ...], wait: float, codec: Codec,
+    fields: dict[str, Any], clock: Clock, statuses: dict[int, Status],
+) -> Answer:
+    import zenoh
+
+    if kind == "status":
+        await asyncio.sleep(wait)
+        table = [HEADER, *(agent_row(k, statuses[k], None, None) for k in sorted(statuses))]
+        silent = "" if statuses else f"no agent answered within {wait:g} s"
+        return Answer(tuple(table), bool(statuses), silent)
+    await asyncio.sleep(min(1.0, wait / 2))  # let the agents' statuses arrive
+    targets: list[int | str] = list(agents) if agents else [keys.ALL]
+    seq = int(clock.time() * 1000)
+    sent: dict[int | str, int] = {}
+    for target in targets:
+        seq += 1
+        command = Command(seq=seq, stamp=clock.time(), sender="cli",
+                          target=cast(int | Literal["all"], target),
+                          kind=cast(CommandKind, kind), **fields)  # fmt: skip
+        key = keys.cmd_key(swarm, target)
+        session.put(
+            key,
+            codec.seal(encode_command(command), command.stamp, key),
+            congestion_control=zenoh.CongestionControl.BLOCK,
+            priority=zenoh.Priority.REAL_TIME,
+        )
+        sent[target] = seq
+    expected = set(agents) if agents else set(statuses)
+    deadline = clock.monotonic() + wait
+    answers: dict[int, Status] = {}
+    while clock.monotonic() < deadline and set(answers) != expected:
+        await asyncio.sleep(0.05)
+        for agent_id, status in statuses.items():
+            seq_for = sent.get(agent_id, sent.get(keys.ALL))
+            if status.ack is not None and status.ack.seq == seq_for:
+                answers[agent_id] = status
+                expected.add(agent_id)
+    ok = bool(expected) and set(answers) == expected
+    lines: list[str] = []
+    for agent_id in sorted(expected | set(answers)):
+        ack = answers[agent_id].ack if agent_id in answers else None
+        if ack is None:
+            lines.append(f"agent {agent_id}: no acknowledgement")
+        else:
+            verdict = "accepted" if ack.accepted else "refused"
+            why = f": {ack.reason}" if ack.reason else ""
+            lines.append(f"agent {agent_id}: {kind} {verdict}{why}")
+            ok = ok and ack.accepted
+    nobody = "" if expected else f"{kind} sent; no agent status seen"
+    return Answer(tuple(lines), ok, nobody)

@@ -65,11 +65,18 @@ def _soon(loop: asyncio.AbstractEventLoop, fn: Callable[..., Any], *args: Any,
 
 @dataclass(frozen=True)
 class LinkModel:
-    """A link between two nodes: `delay` s plus uniform ±`jitter` s, `loss` a fraction."""
+    """A link between two nodes: `delay` s plus uniform ±`jitter` s, `loss` a fraction.
+
+    `ordered`: what is sent arrives in the order it was sent (a TCP stream: a message
+    never overtakes the one before it). `stall` > 0 s: a lost message is not dropped but
+    arrives `stall` s late, and what follows waits behind it (TCP's retransmission and
+    head-of-line blocking; implies `ordered`)."""
 
     delay: float = 0.0
     jitter: float = 0.0
     loss: float = 0.0
+    ordered: bool = False
+    stall: float = 0.0
 
 
 class _Payload:
@@ -216,6 +223,8 @@ class Bus:
         self._stalled: set[str] = set()
         self.delivered = 0
         self.lost = 0
+        self.stalled = 0
+        self._last_arrival: dict[tuple[str, str], float] = {}  # ordered links: world s
 
     # ------------------------------------------------------------------ nodes and faults
 
@@ -297,13 +306,22 @@ class Bus:
             if not self.reachable(sender.name, receiver):
                 continue
             model = self.link(sender.name, receiver)
-            if model.loss > 0.0 and self.rng.random() < model.loss:
-                self.lost += 1
-                continue
             delay = model.delay
+            if model.loss > 0.0 and self.rng.random() < model.loss:
+                if model.stall <= 0.0:
+                    self.lost += 1
+                    continue
+                self.stalled += 1
+                delay += model.stall
             if model.jitter > 0.0:
                 delay += self.rng.uniform(-model.jitter, model.jitter)
-            _soon(sub.session.loop, self._arrive, sender.name, sub, sample, delay=max(0.0, delay))
+            delay = max(0.0, delay)
+            if model.ordered or model.stall > 0.0:
+                pair = (sender.name, receiver)
+                now = self.world.now
+                delay = max(delay, self._last_arrival.get(pair, now) - now)
+                self._last_arrival[pair] = now + delay
+            _soon(sub.session.loop, self._arrive, sender.name, sub, sample, delay=delay)
 
     def _arrive(self, sender: str, sub: _Subscriber, sample: Sample) -> None:
         if self.reachable(sender, sub.session.name):  # a cut while it was on its way

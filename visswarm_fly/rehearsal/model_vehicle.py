@@ -32,7 +32,7 @@ from visswarm_fly.agent.setpoints import Limits, Vec3, acceleration_setpoint, po
 from visswarm_fly.agent.vehicle import CALL_TIMEOUT, VehicleError, VehicleSnapshot
 from visswarm_fly.core.frames import ned_to_enu, yaw_to_heading
 from visswarm_fly.fadar.geodesy import enu_to_geodetic, point_to_enu
-from visswarm_fly.mission.schema import Origin
+from visswarm_fly.mission.schema import Mission, Origin
 from visswarm_fly.sitl.control import NAN, Setpoint
 from visswarm_fly.sitl.flight import ACCEPTED, FlightModel
 from visswarm_fly.sitl.geodesy import GeoPoint, ned_to_geodetic
@@ -273,6 +273,12 @@ class FleetModel:
         self.models[sysid] = model
         self.homes[sysid] = GeoPoint(lat, lon, alt)
         return model
+
+    def vehicle(self, sysid: int, mission: Mission) -> ModelVehicle:
+        """A new autopilot link to vehicle `sysid` for an agent flying `mission`."""
+        flight = mission.flight
+        return ModelVehicle(sysid, self.models[sysid], self.homes[sysid], mission.origin,
+                            Limits(flight.max_accel, flight.max_speed), self.clock)  # fmt: skip
 
     def position_enu(self, sysid: int, origin: Origin) -> Vec3:
         """Where vehicle `sysid` is (m, ENU about the mission `origin`)."""

@@ -14,7 +14,9 @@ The nodes, each on its own loop of one `World` (virtual_loop.py):
   and the run directory);
 - `network`: the in-memory bus between them (`Bus`), each link delayed, jittered and lossy
   as the mission's `observation.fadar` says;
-- `faults`: the `--fault` specs at their mission times (faults.py).
+- `faults`: the `--fault` specs at their mission times (faults.py);
+- `operator`: an operator's actions at their mission times (operator.py: a `mission resume`
+  after a failsafe, a test's probe).
 
 Nothing waits on the wall clock; the same mission, seed and faults give the same run
 directory byte for byte (summary.json `"source": "rehearsal"`; no wall-clock figure in it).
@@ -31,7 +33,6 @@ from typing import Any
 
 from visswarm_fly.agent.agent import Agent, AgentOptions, AgentPorts
 from visswarm_fly.agent.autopilot_port import AutopilotPort
-from visswarm_fly.agent.setpoints import Limits
 from visswarm_fly.fadar.codec import PLAIN, Codec
 from visswarm_fly.fadar.revocations import RevocationHandout
 from visswarm_fly.fadar.session import ZenohSettings
@@ -44,6 +45,7 @@ from visswarm_fly.rehearsal.bus import Bus, BusSession, LinkModel
 from visswarm_fly.rehearsal.faults import FaultInjector
 from visswarm_fly.rehearsal.loop_watchdog import LoopWatchdog
 from visswarm_fly.rehearsal.model_vehicle import FleetModel, ModelVehicle
+from visswarm_fly.rehearsal.operator import Action, Operator
 from visswarm_fly.rehearsal.virtual_loop import NodeLoop, World
 from visswarm_fly.sitl.params import ParameterTable
 from visswarm_fly.timebase import inline
@@ -76,6 +78,7 @@ class Rehearsal:
     seed: int = 0
     faults: tuple[Fault, ...] = ()
     secure: bool = False  # keys generated in out_dir/keys, every message signed and checked
+    actions: tuple[Action, ...] = ()  # the operator's, at their mission times
     codecs: dict[str, Codec] = field(init=False, default_factory=dict)  # node -> its codec
     world: World = field(init=False)
     bus: Bus = field(init=False)
@@ -84,7 +87,8 @@ class Rehearsal:
 
     def __post_init__(self) -> None:
         self.out_dir.mkdir(parents=True, exist_ok=True)
-        for stale in (self.out_dir / "ground.log", *sorted(self.out_dir.glob("agents/*"))):
+        logs = (self.out_dir / "ground.log", self.out_dir / "operator.log")
+        for stale in (*logs, *sorted(self.out_dir.glob("agents/*"))):
             stale.unlink(missing_ok=True)  # a --force run starts its logs afresh
         (self.out_dir / "mission.yaml").write_text(self.mission_text, encoding="utf-8")
         self.world = World()
@@ -104,10 +108,13 @@ class Rehearsal:
         for agent_id in self.mission.agent_ids:
             self.agents[agent_id] = self._agent_node(agent_id, boot=1)
         self.injector = FaultInjector(self)
+        self.operator = Operator(self)
+        self.station: MissionStation | None = None
 
     def _secure_codecs(self) -> dict[str, Codec]:
         """A fresh swarm CA and a key per node (out_dir/keys, issued at the world's start),
-        and each node's signing codec with its own replay windows."""
+        and each node's signing codec with its own replay windows (`operator`: a one-shot
+        command's process, with the ground station's key)."""
         import datetime as dt
         import shutil
 
@@ -120,7 +127,15 @@ class Rehearsal:
         now = dt.datetime.fromtimestamp(self.world.unix_epoch, dt.UTC)
         keydir = init_keydir(path, self.mission.agent_ids, ("localhost",), now, days=30)
         names = ["ground", *(agent_name(k) for k in self.mission.agent_ids)]
-        return {n: SignedCodec(load_node(keydir.path, n, SWARM, now=now)) for n in names}
+        codecs: dict[str, Codec] = {
+            n: SignedCodec(load_node(keydir.path, n, SWARM, now=now)) for n in names}
+        # The operator's one-shot commands: the ground key, another process (its own boot)
+        codecs["operator"] = SignedCodec(load_node(keydir.path, "ground", SWARM, now=now))
+        return codecs
+
+    @property
+    def swarm(self) -> str:
+        return SWARM
 
     # ------------------------------------------------------------------ nodes
 
@@ -142,10 +157,7 @@ class Rehearsal:
 
     def _ports(self, agent_id: int) -> AgentPorts:
         def vehicle(options: AgentOptions, mission: Mission) -> AutopilotPort:
-            flight = mission.flight
-            v = ModelVehicle(agent_id, self.fleet.models[agent_id], self.fleet.homes[agent_id],
-                             mission.origin, Limits(flight.max_accel, flight.max_speed),
-                             self.world.clock)  # fmt: skip
+            v = self.fleet.vehicle(agent_id, mission)
             self.agents[agent_id].vehicle = v
             return v
 
@@ -173,10 +185,12 @@ class Rehearsal:
                           codec=self.codecs.get("ground", PLAIN), clock=clock)  # fmt: skip
         options = StationOptions(out_dir=self.out_dir, source="rehearsal")
         station = MissionStation(self.mission, self.mission_text, link, options, say)
+        self.station = station
         self.sitl.create_task(self.fleet.run(), name="physics")
         for node in self.agents.values():
             self.start_agent(node)
         self.injector.schedule(station)
+        self.operator.schedule(station, self.actions)
         codec = self.codecs.get("ground", PLAIN)
 
         async def fly() -> int:
@@ -195,6 +209,7 @@ class Rehearsal:
             code = ground.result()
             self._stop_agents()
         finally:
+            self.operator.close()
             say.close()
             self.world.close()
         summary = dict(station.summary)

@@ -10,9 +10,10 @@ others' connects to it) go through a `TcpRelay`, and one vehicle's MAVLink throu
 `UdpRelay`; or (`relay_all`) every Zenoh link between the nodes passes the `TcpRelay`; or
 (`ground_relay`) only the link between the ground station and one agent does.
 
-The mission (3 agents): take off to 5 m, fly to the start row, swarm on, a shared target
-12 m north at mission time 8 s, land when there (or after 25 s). A test injects its fault
-after `wait_swarming()`, watches the agents with `observer` (a silent Zenoh peer that
+The mission (3 agents; tests/rehearsal/flight.py's `fault_mission`, the shipped timeouts):
+take off to 5 m, fly to the start row, swarm on, a shared target 12 m north at mission time
+8 s, land when there (or after 25 s); the SITL fleet's homes under the start row. A test
+injects its fault after `wait_swarming()`, watches the agents with `observer` (a silent Zenoh peer that
 records every status), then calls `finish()` for a `FlightReport` with what every test
 checks: exit codes, tracebacks in any log, the closest pair in `trajectory.csv`, and each
 vehicle's armed/landed state read from the SITL itself.
@@ -24,6 +25,8 @@ import contextlib
 import csv
 import json
 import signal
+import subprocess
+import sys
 import threading
 import time
 from collections import defaultdict
@@ -37,6 +40,7 @@ import yaml
 
 from tests.faults.relay import TcpRelay, UdpRelay
 from tests.ports import FAULTS, free_port_block
+from tests.rehearsal.flight import fault_mission
 from visswarm_fly.demo.orchestra import SITL_LISTEN_OFFSET
 from visswarm_fly.demo.processes import Child, ProcessGroup
 from visswarm_fly.fadar import keys
@@ -48,7 +52,6 @@ from visswarm_fly.mission.schema import Origin
 
 PORT_RANGE = FAULTS
 SWARM = "faults"
-SPACING = 6.0  # m, the SITL fleet's homes along east
 ZENOH_CONFIG = {
     "mode": "peer",
     "scouting": {"multicast": {"enabled": False}, "gossip": {"enabled": False}},
@@ -58,34 +61,15 @@ ZENOH_CONFIG = {
 AGENT_RELAY_OFFSET = 20  # a relayed agent k listens for MAVLink on mav + 20 + k - 1
 
 
-# Every agent holds its place from the start until the mission gives it a target (without
-# this step each would be a follower from swarm on: the start rule).
-HOLD_STEP = {"at": 0.0, "name": "hold", "target": {"agents": "all", "position": "here"}}
-
-
-def fault_mission(agents: int, name: str, **flight: float) -> dict[str, Any]:
-    """The short fault mission (see the module docstring) as mission-file data."""
-    return {
-        "name": f"fault-{name}",
-        "swarm": {"agents": agents, "radius": 0.5,
-                  "start": {"positions": [[SPACING * i, 0.0, 5.0] for i in range(agents)]}},
-        "controller": {"response": "planar", "s_att": 3.0, "s_vis": 10.0, "drag": 0.75,
-                       "target": {"kp": 0.2, "ki": 0.0, "kd": 0.9, "max": 1.0}},
-        "sim": {"duration": 40.0},
-        # stall_timeout 1 s and pose_timeout 1 s: two flights share two cores here, and a
-        # scheduling gap of a few tenths of a second is the machine, not the fault under test
-        # (the stalled loop and the stale own position have their own tests).
-        "flight": {"takeoff_altitude": 5.0, "max_speed": 2.0, "max_accel": 2.0,
-                   "ground_hold_after": 5.0, "ground_land_after": 10.0,
-                   "stall_timeout": 1.0, "pose_timeout": 1.0, **flight},
-        "steps": [
-            HOLD_STEP,
-            {"at": 8.0, "name": "target",
-             "target": {"agents": "all", "position": [SPACING * (agents - 1) / 2, 12.0, 5.0]}},
-            {"until": {"com_within": 2.0, "speed_below": 0.5, "timeout": 25.0},
-             "name": "land", "land": {"agents": "all"}},
-        ],
-    }  # fmt: skip
+def warm_up(root: Path) -> None:
+    """Compile the core's Numba kernels once (on-disk cache) before any agent swarms: a
+    cold cache stalls the first agent's loop for seconds at `swarm on`."""
+    root.mkdir(parents=True, exist_ok=True)
+    mission = root / "warm-up.yaml"
+    mission.write_text(yaml.safe_dump(fault_mission(3, "warm-up")), encoding="utf-8")
+    subprocess.run([sys.executable, "-m", "visswarm_fly.cli", "sim", str(mission),
+                    "--duration", "1", "--out", str(root / "warm-up")],
+                   capture_output=True, timeout=300, check=True)  # fmt: skip
 
 
 # ---------------------------------------------------------------------------- observer

@@ -1,5 +1,4 @@
-"""Bad network input for the fault tests: a raw zenoh-python peer that puts junk on the
-swarm's keys, and a peer that publishes an agent's pose with stale stamps.
+"""Bad network input for the input-fault tests: junk for every key of the swarm.
 
 Every junk payload fails to decode (so none of it is a spoofed but valid message): bytes
 that are not JSON, JSON that is not an object, a wrong or missing schema version, wrong
@@ -9,11 +8,7 @@ literals and 1e999), deep nesting, and oversized payloads.
 
 from __future__ import annotations
 
-import contextlib
 import json
-import threading
-import time
-from pathlib import Path
 from typing import Any
 
 from visswarm_fly.fadar import keys
@@ -26,7 +21,6 @@ from visswarm_fly.fadar.messages import (
     encode_pose,
     encode_status,
 )
-from visswarm_fly.fadar.session import ZenohSettings, open_session
 
 ORIGIN_LAT, ORIGIN_LON, ORIGIN_ALT = 50.0764, 14.4180, 300.0
 
@@ -59,9 +53,9 @@ def oversized(valid: bytes) -> bytes:
     return b'{"v": 1, "pad": "' + b"a" * (MAX_MESSAGE_BYTES + 1024) + b'"}' + valid[:0]
 
 
-def junk_payloads(swarm: str) -> dict[str, list[bytes]]:
-    """Key -> junk payloads, for every key the agents and the ground station listen to."""
-    now = time.time()
+def junk_payloads(swarm: str, now: float) -> dict[str, list[bytes]]:
+    """Key -> junk payloads, for every key the agents and the ground station listen to
+    (`now`: unix s, the stamps of the messages broken)."""
     pose = encode_pose(Pose(id=1, seq=1, stamp=now, lat=ORIGIN_LAT, lon=ORIGIN_LON,
                             alt=ORIGIN_ALT + 5.0, vel_ned=(0.0, 0.0, 0.0)))  # fmt: skip
     cmd = encode_command(Command(seq=1, stamp=now, sender="junk", target="all", kind="heartbeat"))
@@ -76,53 +70,3 @@ def junk_payloads(swarm: str) -> dict[str, list[bytes]]:
     junk[f"visswarm/{swarm}/pose/not-an-id"] = [pose]
     junk[f"visswarm/{swarm}/cmd/0"] = [cmd]
     return junk
-
-
-class RawPeer:
-    """A zenoh-python peer of its own (no listen, gossip off) that puts what it is told."""
-
-    def __init__(self, swarm: str, endpoints: list[str], config_file: Path) -> None:
-        self.swarm = swarm
-        self.session = open_session(ZenohSettings(connect=tuple(endpoints),
-                                                  config_file=str(config_file)))
-        self.sent = 0
-        self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
-
-    def put(self, key: str, payload: bytes) -> None:
-        self.session.put(key, payload)
-        self.sent += 1
-
-    def spray(self, junk: dict[str, list[bytes]], seconds: float, rounds_hz: float = 2.0) -> None:
-        """An oversized payload on every key once, then every payload on every key,
-        `rounds_hz` rounds a second, for `seconds` (blocking)."""
-        for key in junk:
-            self.put(key, oversized(b""))
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            for key, payloads in junk.items():
-                for payload in payloads:
-                    self.put(key, payload)
-            time.sleep(1.0 / rounds_hz)
-
-    def stale_poses(self, agent_id: int, age: float, hz: float = 10.0) -> None:
-        """Start putting `agent_id`'s pose stamped `age` s in the past (until close())."""
-
-        def run() -> None:
-            seq = 10**12  # far ahead of the real agent's: never dropped as out of order
-            while not self._stop.wait(1.0 / hz):
-                seq += 1
-                pose = Pose(id=agent_id, seq=seq, stamp=time.time() - age, lat=ORIGIN_LAT,
-                            lon=ORIGIN_LON, alt=ORIGIN_ALT + 5.0, vel_ned=(0.0, 0.0, 0.0))
-                self.put(keys.pose_key(self.swarm, agent_id), encode_pose(pose))
-
-        self._thread = threading.Thread(target=run, daemon=True)
-        self._thread.start()
-
-    def close(self) -> None:
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join(2.0)
-        with contextlib.suppress(Exception):
-            self.session.close()
-

@@ -1,0 +1,55 @@
+"""The parity bounds: what "flies what was simulated" means, one place for every pair
+(a real flight and its rehearsal, a rehearsal and the simulator).
+
+A run's summary (`summary.json`) against the summaries of the reference over `SEEDS`
+(one seed's figure is one sample of the reference's answer: the seed draws each agent's
+pose phase and the poses' jitter): the same steps in the same order, each within
+`STEP_TIME` s of the seeds' range; min d_min and mean d_avgmin within `METRIC_SHARE` of
+the seeds' range; the final centre of mass within `FINAL_COM` m of a seed's; no refusal.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+STEP_TIME = 2.0  # s
+METRIC_SHARE = 0.10
+FINAL_COM = 1.5  # m
+SEEDS = (0, 1, 2, 3, 4)
+
+
+def fired(summary: dict[str, Any]) -> list[tuple[int, str, float]]:
+    """(index, name, mission time s) of every step fired."""
+    return [(s["index"], s.get("name", ""), s["time"]) for s in summary["steps_fired"]]
+
+
+def within(value: float, references: list[float], share: float = METRIC_SHARE) -> bool:
+    """`value` within `share` of the range of the references."""
+    return (1.0 - share) * min(references) <= value <= (1.0 + share) * max(references)
+
+
+def report(name: str, run: dict[str, Any], references: list[dict[str, Any]]) -> str:
+    """One line saying both sides' figures (a failed assertion's message)."""
+    seeds = [(r["min_dmin"], r["mean_davgmin"], r["final_com"]) for r in references]
+    return (f"{name}: steps {fired(run)}; min d_min {run['min_dmin']} mean d_avgmin "
+            f"{run['mean_davgmin']} final COM {run['final_com']} outcome {run['outcome']} "
+            f"errors {run.get('agent_errors')}; reference (min d_min, mean d_avgmin, final "
+            f"COM) {seeds}, steps {[fired(r) for r in references]}")  # fmt: skip
+
+
+def assert_parity(name: str, run: dict[str, Any], references: list[dict[str, Any]]) -> None:
+    """`run` flies what `references` flew, within the bounds above."""
+    why = report(name, run, references)
+    assert run["outcome"] == "completed" and run["refused"] == [], why
+    steps = fired(run)
+    for reference in references:
+        assert reference["refused"] == [], why
+        assert [s[:2] for s in fired(reference)] == [s[:2] for s in steps], why
+    for k, (index, _, t) in enumerate(steps):
+        times = [fired(r)[k][2] for r in references]
+        assert min(times) - STEP_TIME <= t <= max(times) + STEP_TIME, f"step {index}: {why}"
+    for key in ("min_dmin", "mean_davgmin"):
+        assert within(run[key], [r[key] for r in references]), f"{key}: {why}"
+    nearest = min(math.dist(run["final_com"], r["final_com"]) for r in references)
+    assert nearest <= FINAL_COM, f"final COM {nearest:.2f} m off: {why}"

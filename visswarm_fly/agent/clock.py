@@ -48,17 +48,24 @@ class ClockOffset:
     def __init__(self, window: int = 10) -> None:
         self._samples: deque[float] = deque(maxlen=window)
         self.count = 0
+        self._estimate: ClockEstimate | None = None
 
     def add(self, autopilot_unix: float, host_unix: float) -> None:
         """One SYSTEM_TIME: the autopilot's unix time (s) and the host's when it arrived."""
         self._samples.append(autopilot_unix - host_unix)
         self.count += 1
+        self._estimate = None
 
     def estimate(self) -> ClockEstimate:
-        if not self._samples:
-            return ClockEstimate(None, None, 0)
-        best = max(self._samples)
-        return ClockEstimate(best, best - statistics.median(self._samples), self.count)
+        """The best offset seen in the window (the least delayed sample) and its spread
+        about the median; computed once per sample (it is read every tick)."""
+        if self._estimate is None:
+            if not self._samples:
+                return ClockEstimate(None, None, 0)
+            best = max(self._samples)
+            spread = best - statistics.median(self._samples)
+            self._estimate = ClockEstimate(best, spread, self.count)
+        return self._estimate
 
 
 CLOCK_NONE = "no time from the autopilot yet (SYSTEM_TIME): clock not synchronised"

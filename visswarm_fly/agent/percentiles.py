@@ -31,18 +31,25 @@ class StreamingPercentiles:
     def add(self, values: ArrayLike) -> None:
         """Count `values` (s; non-finite ones are left out)."""
         if isinstance(values, float):  # one a tick: no arrays
-            if math.isfinite(values):
-                top = len(self._counts) - 1
-                self._counts[min(max(round(values / self.resolution), 0), top)] += 1
-                self.count += 1
+            self._add_each((values,))
             return
         v = np.asarray(values, dtype=np.float64).reshape(-1)
+        if v.size <= 16:  # a tick's few ages: one at a time costs less than the arrays
+            self._add_each(v.tolist())
+            return
         v = v[np.isfinite(v)]
         if v.size == 0:
             return
         bins = np.clip(np.rint(v / self.resolution), 0, len(self._counts) - 1).astype(np.int64)
         np.add.at(self._counts, bins, 1)
         self.count += int(v.size)
+
+    def _add_each(self, values: list[float] | tuple[float, ...]) -> None:
+        counts, top, resolution = self._counts, len(self._counts) - 1, self.resolution
+        for value in values:
+            if math.isfinite(value):
+                counts[min(max(round(value / resolution), 0), top)] += 1
+                self.count += 1
 
     def percentile(self, q: float) -> float | None:
         """The q-th percentile (0-100, s), None without any value."""

@@ -82,6 +82,8 @@ def spherical_to_cartesian(s: ArrayLike) -> FloatArray:
 def enu_to_ned(v: ArrayLike) -> FloatArray:
     """ENU (x east, y north, z up) -> NED (north, east, down): (y, x, -z)."""
     a = np.asarray(v, dtype=float)
+    if a.shape == (3,):  # one vector (every tick, every pose): no stacking
+        return np.array((a[1], a[0], -a[2]))
     return np.stack([a[..., 1], a[..., 0], -a[..., 2]], axis=-1)
 
 

@@ -93,10 +93,13 @@ def _origin_frame(origin: Origin) -> tuple[tuple[float, float, float], tuple[flo
     return (float(o[0]), float(o[1]), float(o[2])), tuple(float(v) for v in rotation.flat)
 
 
+@functools.lru_cache(maxsize=1024)
 def point_to_enu(lat: float, lon: float, alt: float, origin: Origin) -> tuple[float, float, float]:
     """One point's `geodetic_to_enu` in scalar arithmetic (the agent converts every fix and
     every neighbour pose: numpy's per-call cost was most of that); the same formulas, equal
-    to the array path within 1e-9 m near the origin (tests/fadar/test_geodesy_scalar.py)."""
+    to the array path within 1e-9 m near the origin (tests/fadar/test_geodesy_scalar.py).
+    Pure, so a point converted once is not converted again (every receiver of one pose in
+    one process: the ground station's link and table, a rehearsal's nodes)."""
     phi, lam = math.radians(lat), math.radians(lon)
     sp, cp = math.sin(phi), math.cos(phi)
     n = WGS84_A / math.sqrt(1.0 - WGS84_E2 * sp**2)

@@ -15,6 +15,7 @@ the mission origin (m, m/s).
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -338,6 +339,20 @@ def _check_number(value: Any, lo: float, hi: float, fail: Any) -> float:
 
 
 def decode_pose(payload: bytes | bytearray | str) -> Pose:
+    """A pose from its payload (MessageError: why not). Decoding is pure and a `Pose`
+    immutable, so the same bytes decode once (every receiver in one process shares it: a
+    rehearsal's nodes, the ground station's link and table)."""
+    if isinstance(payload, bytes) and len(payload) <= MAX_MESSAGE_BYTES:
+        return _decode_pose_once(payload)
+    return _decode_pose(payload)
+
+
+@functools.lru_cache(maxsize=512)
+def _decode_pose_once(payload: bytes) -> Pose:
+    return _decode_pose(payload)
+
+
+def _decode_pose(payload: bytes | bytearray | str) -> Pose:
     r = _Reader(_load(payload), "pose")
     pose = Pose(
         id=r.integer("id", 1, MAX_ID),

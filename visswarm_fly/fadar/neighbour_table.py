@@ -31,9 +31,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from visswarm_fly.core.frames import ned_to_enu
 from visswarm_fly.fadar import keys
-from visswarm_fly.fadar.geodesy import geodetic_to_enu
+from visswarm_fly.fadar.geodesy import point_to_enu
 from visswarm_fly.fadar.messages import DRAWN_STATES, MessageError, Pose, decode_pose
 from visswarm_fly.mission.schema import Origin
 
@@ -125,16 +124,17 @@ class NeighbourTable:
             raise MessageError("out_of_order", f"seq {pose.seq} after {last[1]}")
         if self.max_stamp_age is not None and wall - pose.stamp > self.max_stamp_age:
             raise MessageError("stale", f"pose {wall - pose.stamp:.1f} s old")
-        enu = geodetic_to_enu(pose.lat, pose.lon, pose.alt, self.origin)
-        vel = ned_to_enu(np.asarray(pose.vel_ned, dtype=float))
+        enu = point_to_enu(pose.lat, pose.lon, pose.alt, self.origin)
+        north, east, down = pose.vel_ned
+        vel = (east, north, -down)  # NED -> ENU
         previous = self._latest.get(pose.id)
         if previous is None or last is None or last[0] != origin:
             previous = None  # a first pose, or the first of a new boot of the peer
         neighbour = Neighbour(
             id=pose.id,
             seq=pose.seq,
-            position=(float(enu[0]), float(enu[1]), float(enu[2])),
-            velocity=(float(vel[0]), float(vel[1]), float(vel[2])),
+            position=enu,
+            velocity=vel,
             stamp=pose.stamp,
             received=now,
             fix_type=pose.fix_type,

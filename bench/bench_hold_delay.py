@@ -29,10 +29,10 @@ from typing import Any
 import numpy as np
 import yaml
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # for tests.faults
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # for tests.rehearsal
 
 import visswarm_fly.sim.runner as sim_runner
-from tests.faults.test_impaired_swarm import shared_goal_mission
+from tests.rehearsal.test_impaired_swarm import shared_goal_mission
 from visswarm_fly.mission.loader import load_mission
 from visswarm_fly.sim.shared_positions import SharedPositions
 

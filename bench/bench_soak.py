@@ -43,24 +43,13 @@ from typing import Any
 
 import yaml
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # for tests.faults
-
-from tests.faults.junk import RawPeer, junk_payloads
-from tests.faults.test_autopilot_faults import resume
-
-from tests.faults.flight import (
-    SPACING,
-    SWARM,
-    FaultFlight,
-    FlightPlan,
-    pilot_lands,
-    vehicle_state,
-    warm_up,
-)
-from tests.parity.flights import with_stub_vehicle
 from visswarm_fly.fadar.messages import Status
+from visswarm_fly.launch.ground_tool import pilot_lands, vehicle_state
+from visswarm_fly.launch.junk import RawPeer, junk_payloads
+from visswarm_fly.launch.local_flight import SWARM, FlightPlan, LocalFlight, warm_up
 
 CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
+HOME_SPACING = 6.0  # m east between the SITL fleet's homes (under the start row)
 CYCLE = 120.0  # s of mission time
 MAVLINK_RELAYED = 2  # the vehicle whose MAVLink passes the UDP relay
 ZENOH_RELAYED = 3  # the agent whose Zenoh links pass the TCP relay
@@ -69,7 +58,7 @@ ASIDE = 40.0  # m east of the row's middle: where the last two land and take off
 
 def soak_mission(agents: int, duration: float) -> dict[str, Any]:
     """The long mission (see the module docstring) as mission-file data."""
-    mid = SPACING * (agents - 1) / 2
+    mid = HOME_SPACING * (agents - 1) / 2
     last_two = [agents - 1, agents]
     evens = [k for k in range(1, agents + 1) if k % 2 == 0 and k not in last_two]
     odds = [k for k in range(1, agents + 1) if k % 2 == 1 and k not in last_two]
@@ -103,10 +92,10 @@ def soak_mission(agents: int, duration: float) -> dict[str, Any]:
         ]  # fmt: skip
         t += CYCLE
     steps.append({"at": duration, "name": "land everyone", "land": {"agents": "all"}})
-    return with_stub_vehicle({
+    return {
         "name": "soak",
         "swarm": {"agents": agents, "radius": 0.5,
-                  "start": {"positions": [[SPACING * i, 0.0, 5.0] for i in range(agents)]}},
+                  "start": {"positions": [[HOME_SPACING * i, 0.0, 5.0] for i in range(agents)]}},
         # S_vis 3, not the demo's 10: with the stub's 0.1 s thrust lag the demo's gain flies
         # this 10-agent mission to a min d_min of 2.3-3.1 m in the simulator (3 seeds; the
         # soak flew 2.72 m without faults, 2026-12-23), S_vis 3 to 4.0-4.5 m (5 seeds each,
@@ -115,10 +104,12 @@ def soak_mission(agents: int, duration: float) -> dict[str, Any]:
                        "target": {"kp": 0.2, "ki": 0.0, "kd": 0.9, "max": 1.0}},
         # The soak's agents drew poses 0.048 s (p50) / 0.10 s (p99) after they were sent.
         "observation": {"fadar": {"delay": 0.05, "jitter": 0.03}},
-        "sim": {"duration": duration, "max_speed": 2.0, "max_accel": 2.0},  # the flight's
+        # the flight's limits, the SITL stub's vehicle (0.1 s thrust lag, ground friction)
+        "sim": {"duration": duration, "max_speed": 2.0, "max_accel": 2.0, "lag": 0.1,
+                "ground_friction": True},
         "flight": {"takeoff_altitude": 5.0, "max_speed": 2.0, "max_accel": 2.0},
         "steps": steps,
-    })  # fmt: skip
+    }  # fmt: skip
 
 
 def simulated(out: Path, mission: dict[str, Any], seeds: range) -> list[dict[str, Any]]:
@@ -143,7 +134,7 @@ def simulated(out: Path, mission: dict[str, Any], seeds: range) -> list[dict[str
 # ---------------------------------------------------------------------------- faults
 
 
-def reaction(flight: FaultFlight, agent_id: int, since: float, seconds: float = 15.0) -> str:
+def reaction(flight: LocalFlight, agent_id: int, since: float, seconds: float = 15.0) -> str:
     """The agent's states (in order, repeats folded) and reasons over `seconds` from `since`."""
     time.sleep(max(0.0, since + seconds - time.monotonic()))
     assert flight.observer is not None
@@ -157,7 +148,7 @@ def reaction(flight: FaultFlight, agent_id: int, since: float, seconds: float = 
     return "->".join(states) + (f" ({'; '.join(errors)})" if errors else "")
 
 
-def _swarming(flight: FaultFlight, rng: random.Random, exclude: set[int]) -> int | None:
+def _swarming(flight: LocalFlight, rng: random.Random, exclude: set[int]) -> int | None:
     assert flight.observer is not None
     ids = []
     for k in range(1, flight.n + 1):
@@ -167,7 +158,7 @@ def _swarming(flight: FaultFlight, rng: random.Random, exclude: set[int]) -> int
     return rng.choice(ids) if ids else None
 
 
-def kill_agent(flight: FaultFlight, k: int) -> str:
+def kill_agent(flight: LocalFlight, k: int) -> str:
     t0 = time.monotonic()
     flight.signal(f"agent-{k}", signal.SIGKILL)
     time.sleep(4.0)
@@ -185,36 +176,36 @@ def kill_agent(flight: FaultFlight, k: int) -> str:
            f"restarted agent: {back}"
 
 
-def freeze_agent(flight: FaultFlight, k: int) -> str:
+def freeze_agent(flight: LocalFlight, k: int) -> str:
     flight.signal(f"agent-{k}", signal.SIGSTOP)
     time.sleep(3.0)
     flight.signal(f"agent-{k}", signal.SIGCONT)
     t0 = time.monotonic()
     seen = reaction(flight, k, t0, 8.0)
-    answer = resume(flight, k)
+    answer = flight.one_shot("resume", str(k))
     return f"{seen}; resume: {answer.stdout.strip() or answer.stderr.strip()[-120:]}; after: " \
            f"{reaction(flight, k, time.monotonic(), 8.0)}"
 
 
-def drop_mavlink(flight: FaultFlight, k: int) -> str:
+def drop_mavlink(flight: LocalFlight, k: int) -> str:
     assert flight.mavlink_relay is not None
     t0 = time.monotonic()
     flight.mavlink_relay.drop(2.0)
     seen = reaction(flight, k, t0, 10.0)
     if "failsafe" in seen:
-        answer = resume(flight, k)
+        answer = flight.one_shot("resume", str(k))
         seen += f"; resume: {answer.stdout.strip() or answer.stderr.strip()[-120:]}"
     return seen
 
 
-def partition(flight: FaultFlight, k: int) -> str:
+def partition(flight: LocalFlight, k: int) -> str:
     assert flight.zenoh_relay is not None
     t0 = time.monotonic()
     flight.zenoh_relay.cut(3.0)
     return reaction(flight, k, t0, 15.0)
 
 
-def delay(flight: FaultFlight, k: int) -> str:
+def delay(flight: LocalFlight, k: int) -> str:
     assert flight.zenoh_relay is not None
     t0 = time.monotonic()
     flight.zenoh_relay.impair(delay=0.3)
@@ -223,7 +214,7 @@ def delay(flight: FaultFlight, k: int) -> str:
     return reaction(flight, k, t0, 20.0)
 
 
-def stale_peer(flight: FaultFlight, k: int) -> str:
+def stale_peer(flight: LocalFlight, k: int) -> str:
     others = [f"tcp/127.0.0.1:{flight.zen + j}" for j in range(1, flight.n + 1) if j != k]
     peer = RawPeer(SWARM, others, flight.zenoh_config)
     t0 = time.monotonic()
@@ -241,12 +232,12 @@ def stale_peer(flight: FaultFlight, k: int) -> str:
            f"agent {k}: {reaction(flight, k, t0, 8.0)}"
 
 
-def junk(flight: FaultFlight, k: int) -> str:
+def junk(flight: LocalFlight, k: int) -> str:
     peer = RawPeer(SWARM, [f"tcp/127.0.0.1:{flight.zen + j}" for j in range(flight.n + 1)],
                    flight.zenoh_config)
     t0 = time.monotonic()
     try:
-        peer.spray(junk_payloads(SWARM), 3.0)
+        peer.spray(junk_payloads(SWARM, time.time()), 3.0)
     finally:
         peer.close()
     time.sleep(1.0)
@@ -257,7 +248,7 @@ def junk(flight: FaultFlight, k: int) -> str:
            f"{reaction(flight, k, t0, 8.0)}"
 
 
-FAULTS: dict[str, tuple[Callable[[FaultFlight, int], str], int | None]] = {
+FAULTS: dict[str, tuple[Callable[[LocalFlight, int], str], int | None]] = {
     # kind -> (inject, the agent it must hit: None = a random swarming one)
     "sigkill_agent": (kill_agent, None),
     "sigstop_agent": (freeze_agent, None),
@@ -276,7 +267,7 @@ class Sampler(threading.Thread):
     """Every `period` s: each agent process's CPU (% of one core since the last sample)
     and RSS (MB)."""
 
-    def __init__(self, flight: FaultFlight, period: float = 10.0) -> None:
+    def __init__(self, flight: LocalFlight, period: float = 10.0) -> None:
         super().__init__(daemon=True)
         self.flight, self.period = flight, period
         self.rows: list[dict[str, float]] = []
@@ -321,7 +312,7 @@ def _held_by_a_fault(status: Status) -> bool:
         status.state == "hold" and "watchdog braked" in status.reason)
 
 
-def take_back(flight: FaultFlight, at: float) -> dict[str, Any]:
+def take_back(flight: LocalFlight, at: float) -> dict[str, Any]:
     """Before each fault: `mission resume` for every agent found in failsafe for a reason
     no fault of ours explains (a fleet-wide offboard loss when the SITL process stalls on
     a loaded machine), or held by its watchdog after a stalled loop (a junk flood on a busy
@@ -332,11 +323,11 @@ def take_back(flight: FaultFlight, at: float) -> dict[str, Any]:
     if held:
         print(f"soak: t {at:6.0f} s  taking back agents: {held}", flush=True)
         with ThreadPoolExecutor(max_workers=len(held)) as pool:
-            list(pool.map(lambda k: resume(flight, k), held))
+            list(pool.map(lambda k: flight.one_shot("resume", str(k)), held))
     return {"t": at, "agents": held}
 
 
-def swarming(flight: FaultFlight, tries: int = 3) -> float:
+def swarming(flight: LocalFlight, tries: int = 3) -> float:
     """`flight.wait_swarming`; an agent that went to failsafe at swarm-on (on a loaded
     machine the SITL process can stall past the offboard timeouts) gets `mission resume`,
     as an operator would, up to `tries` times. Printed: it is part of the figures."""
@@ -352,7 +343,7 @@ def swarming(flight: FaultFlight, tries: int = 3) -> float:
             print(f"soak: swarm-on {attempt} failed ({str(error)[:160]}...); agents in "
                   f"failsafe {failed}: mission resume", flush=True)  # fmt: skip
             with ThreadPoolExecutor(max_workers=max(1, len(failed))) as pool:
-                answers = pool.map(lambda k: resume(flight, k), failed)
+                answers = pool.map(lambda k: flight.one_shot("resume", str(k)), failed)
                 for k, answer in zip(failed, answers, strict=True):
                     print(f"soak:   resume {k}: {answer.stdout.strip()[-100:]}", flush=True)
     raise AssertionError("unreachable")
@@ -370,15 +361,15 @@ def main() -> int:
         parser.error("--agents: at least 4 (the relayed vehicles are 2 and 3)")
     out = args.out or Path(tempfile.mkdtemp(prefix="soak-"))
     rng = random.Random(args.seed)
-    warm_up(out)
     mission = soak_mission(args.agents, args.duration)
+    warm_up(out, mission)
     sims = simulated(out, mission, range(3))
     print("soak: the simulator: " + "; ".join(
         f"seed {r['seed']} min d_min {r['min_dmin']:.2f} m, {r['pairs_below_3m']} pairs below 3 m"
         for r in sims), flush=True)  # fmt: skip
-    plan = FlightPlan("soak", agents=args.agents, zenoh_relay=ZENOH_RELAYED,
-                      mavlink_relay=MAVLINK_RELAYED, mission=mission)  # fmt: skip
-    flight = FaultFlight(out / "flight", plan)
+    plan = FlightPlan("soak", mission, zenoh_relay=ZENOH_RELAYED,
+                      mavlink_relay=MAVLINK_RELAYED)  # fmt: skip
+    flight = LocalFlight(out / "flight", plan)
     injected: list[dict[str, Any]] = []
     recoveries: list[dict[str, Any]] = []
     expected_exit: dict[str, int | None] = {}

@@ -19,9 +19,7 @@ from bisect import bisect_right
 from pathlib import Path
 from typing import Any
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # for tests.faults
-
-from tests.faults.flight import trajectory_rows
+from visswarm_fly.launch.report import trajectory_rows
 
 
 class StateLog:

@@ -2,14 +2,12 @@
 
 Each test package uses its own range so that concurrent runs (the two lanes of `make test`)
 never collide, and every range lies below Linux's ephemeral ports (32768-60999): there, an
-outgoing connection's local port could take a test's port between the check and the bind
-(the loaded suite's run 3 lost a flight so).
+outgoing connection's local port could take a test's port between the check and the bind.
 """
 
 from __future__ import annotations
 
-import random
-import socket
+from visswarm_fly.launch import ports as launch_ports
 
 SECURITY = (2000, 4999)
 DASHBOARD = (5000, 5999)
@@ -20,21 +18,6 @@ SITL = (21000, 28999)
 AGENT = (29000, 32699)
 
 
-def _free(port: int) -> bool:
-    for kind in (socket.SOCK_STREAM, socket.SOCK_DGRAM):
-        with socket.socket(socket.AF_INET, kind) as s:
-            try:
-                s.bind(("127.0.0.1", port))
-            except OSError:
-                return False
-    return True
-
-
 def free_port_block(count: int, low: int = DEFAULT[0], high: int = DEFAULT[1]) -> int:
     """A base port B with B..B+count-1 all free right now (TCP and UDP) on loopback."""
-    rng = random.Random()
-    for _ in range(200):
-        base = rng.randrange(low, high - count)
-        if all(_free(base + k) for k in range(count)):
-            return base
-    raise RuntimeError("no free port block")
+    return launch_ports.free_port_block(count, low, high)

@@ -7,10 +7,12 @@ import time
 
 import pytest
 
-from tests.faults.relay import TcpRelay, UdpRelay
 from tests.ports import FAULTS, free_port_block
+from visswarm_fly.launch.relays import TcpRelay, UdpRelay
 
 RANGE = FAULTS
+# real sockets and the relays' own threads on the wall clock
+pytestmark = pytest.mark.integration
 
 
 def _echo_server(port: int) -> socket.socket:

@@ -1,10 +1,8 @@
 """Start, watch and stop the demo's processes; report the flight.
 
-Ports: MAVLink vehicle i sends to 127.0.0.1:M+i and listens on M+40+i (M = 14540 when
-free, else a free block in PORT_RANGE); Zenoh uses the loopback layout of `fadar.session`
-on a free TCP block Z..Z+N in PORT_RANGE (ground station Z, agent k Z+k). PORT_RANGE lies
-below the ephemeral ports of Linux (32768-60999) and Windows (49152-65535): an outgoing
-connection's local port cannot take a demo port between the free-port check and the bind.
+Ports (`launch.ports`): MAVLink vehicle i sends to 127.0.0.1:M+i and listens on M+40+i
+(M = 14540 when free, else a free block); Zenoh uses the loopback layout of `fadar.session`
+on a free TCP block Z..Z+N (ground station Z, agent k Z+k).
 
 Secure by default: the demo makes a fresh key directory `<run dir>/keys/` (swarm CA,
 `ground`, `agent-<k>`) and runs every node with `--keys` on it: TLS with mutual
@@ -15,78 +13,18 @@ authentication on tls/127.0.0.1:Z+k, the swarm's access control, signed messages
 from __future__ import annotations
 
 import json
-import random
 import signal
-import socket
 import sys
 import time
 from pathlib import Path
 from types import FrameType
 from typing import Any
 
-from visswarm_fly.demo.processes import Child, ProcessGroup
 from visswarm_fly.demo.scaled import scaled_mission_text
 from visswarm_fly.fadar.codec import INSECURE_WARNING
-from visswarm_fly.fadar.session import loopback_settings
+from visswarm_fly.launch.ports import SITL_LISTEN_OFFSET, mavlink_base, zenoh_args, zenoh_base
+from visswarm_fly.launch.processes import Child, ProcessGroup
 from visswarm_fly.mission.loader import load_mission
-
-SITL_LISTEN_OFFSET = 40  # the SITL fleet's vehicle i listens on base + 40 + i
-PORT_RANGE = (22000, 28999)  # the demo's ports when 14540 is taken, and its Zenoh ports
-
-
-def _free(port: int, kind: int) -> bool:
-    with socket.socket(socket.AF_INET, kind) as s:
-        try:
-            s.bind(("127.0.0.1" if kind == socket.SOCK_STREAM else "0.0.0.0", port))
-        except OSError:
-            return False
-    return True
-
-
-def _block_free(ports: list[int], kind: int) -> bool:
-    return all(_free(p, kind) for p in ports)
-
-
-def mavlink_base(agents: int, preferred: int = 14540) -> int:
-    """A base port whose vehicle ports (base+i and base+40+i) are all free UDP ports."""
-
-    def ports(base: int) -> list[int]:
-        return [base + i for i in range(agents)] + [
-            base + SITL_LISTEN_OFFSET + i for i in range(agents)
-        ]
-
-    if _block_free(ports(preferred), socket.SOCK_DGRAM):
-        return preferred
-    for _ in range(200):
-        base = random.randrange(PORT_RANGE[0], PORT_RANGE[1] - SITL_LISTEN_OFFSET - agents)
-        if _block_free(ports(base), socket.SOCK_DGRAM):
-            return base
-    raise RuntimeError("no free UDP ports for the SITL fleet")
-
-
-def zenoh_base(count: int, avoid: range) -> int:
-    """A base port with count free TCP ports, clear of the MAVLink ports `avoid`."""
-    for _ in range(200):
-        base = random.randrange(PORT_RANGE[0], PORT_RANGE[1] - count)
-        if any(p in avoid for p in range(base, base + count)):
-            continue
-        if _block_free(list(range(base, base + count)), socket.SOCK_STREAM):
-            return base
-    raise RuntimeError("no free TCP ports for Zenoh")
-
-
-def _zenoh_args(base: int, me: int, agents: int, keys: Path | None = None) -> list[str]:
-    """A node's Zenoh arguments in the loopback layout; with `keys`, `--keys` and tls/
-    endpoints, else `--insecure` and tcp/."""
-    settings = loopback_settings(base, me, agents)
-    proto = "tls/" if keys is not None else "tcp/"
-
-    def ep(endpoint: str) -> str:
-        return proto + endpoint.partition("/")[2]
-
-    args = [arg for e in settings.listen for arg in ("--zenoh-listen", ep(e))]
-    args += [arg for e in settings.connect for arg in ("--zenoh-connect", ep(e))]
-    return args + (["--keys", str(keys)] if keys is not None else ["--insecure"])
 
 
 def make_demo_keys(out: Path, agents: int) -> Path:
@@ -193,7 +131,7 @@ def run_demo(
                     swarm,
                     "--log-dir",
                     str(logs / f"agent-{k}"),
-                    *_zenoh_args(zen, k, agents, keys),
+                    *zenoh_args(zen, k, agents, keys),
                 ],
             )
         ground = group.start(
@@ -208,7 +146,7 @@ def run_demo(
                 swarm,
                 "--ready-timeout",
                 "90",
-                *_zenoh_args(zen, 0, agents, keys),
+                *zenoh_args(zen, 0, agents, keys),
                 *(["--dashboard", dashboard] if dashboard else []),
             ],
             env=dashboard_env,

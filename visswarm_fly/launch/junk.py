@@ -1,4 +1,5 @@
-"""Bad network input for the input-fault tests: junk for every key of the swarm.
+"""Bad network input for fault tests and the soak bench: junk for every key of a swarm, and
+a raw zenoh-python peer that puts it (or anything else) on a real network.
 
 Every junk payload fails to decode (so none of it is a spoofed but valid message): bytes
 that are not JSON, JSON that is not an object, a wrong or missing schema version, wrong
@@ -8,7 +9,11 @@ literals and 1e999), deep nesting, and oversized payloads.
 
 from __future__ import annotations
 
+import contextlib
 import json
+import threading
+import time
+from pathlib import Path
 from typing import Any
 
 from visswarm_fly.fadar import keys
@@ -21,6 +26,7 @@ from visswarm_fly.fadar.messages import (
     encode_pose,
     encode_status,
 )
+from visswarm_fly.fadar.session import ZenohSettings, open_session
 
 ORIGIN_LAT, ORIGIN_LON, ORIGIN_ALT = 50.0764, 14.4180, 300.0
 
@@ -70,3 +76,52 @@ def junk_payloads(swarm: str, now: float) -> dict[str, list[bytes]]:
     junk[f"visswarm/{swarm}/pose/not-an-id"] = [pose]
     junk[f"visswarm/{swarm}/cmd/0"] = [cmd]
     return junk
+
+
+class RawPeer:
+    """A zenoh-python peer of its own (no listen) that puts what it is told, and counts it."""
+
+    def __init__(self, swarm: str, endpoints: list[str], config_file: Path) -> None:
+        self.swarm = swarm
+        self.session = open_session(ZenohSettings(connect=tuple(endpoints),
+                                                  config_file=str(config_file)))  # fmt: skip
+        self.sent = 0
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    def put(self, key: str, payload: bytes) -> None:
+        self.session.put(key, payload)
+        self.sent += 1
+
+    def spray(self, junk: dict[str, list[bytes]], seconds: float, rounds_hz: float = 2.0) -> None:
+        """An oversized payload on every key once, then every payload on every key,
+        `rounds_hz` rounds a second, for `seconds` (blocking, on the wall clock)."""
+        for key in junk:
+            self.put(key, oversized(b""))
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            for key, payloads in junk.items():
+                for payload in payloads:
+                    self.put(key, payload)
+            time.sleep(1.0 / rounds_hz)
+
+    def stale_poses(self, agent_id: int, age: float, hz: float = 10.0) -> None:
+        """Start putting `agent_id`'s pose stamped `age` s in the past (until close())."""
+
+        def run() -> None:
+            seq = 10**12  # far ahead of the real agent's: never dropped as out of order
+            while not self._stop.wait(1.0 / hz):
+                seq += 1
+                pose = Pose(id=agent_id, seq=seq, stamp=time.time() - age, lat=ORIGIN_LAT,
+                            lon=ORIGIN_LON, alt=ORIGIN_ALT + 5.0, vel_ned=(0.0, 0.0, 0.0))
+                self.put(keys.pose_key(self.swarm, agent_id), encode_pose(pose))
+
+        self._thread = threading.Thread(target=run, daemon=True)
+        self._thread.start()
+
+    def close(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(2.0)
+        with contextlib.suppress(Exception):
+            self.session.close()

@@ -150,7 +150,8 @@ class TcpRelay:
         await asyncio.gather(*self._tasks, return_exceptions=True)
         for server in self._servers:
             with contextlib.suppress(Exception):
-                await asyncio.wait_for(server.wait_closed(), 2.0)
+                async with asyncio.timeout(2.0):
+                    await server.wait_closed()
 
     def _do_cut(self, seconds: float | None) -> None:
         self._cut = True

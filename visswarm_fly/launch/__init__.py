@@ -1,0 +1,1 @@
+"""Real processes on one machine: SITL, agents, ground station, relays, fault injection."""

@@ -1,15 +1,17 @@
-"""`make test`'s pytest run in two lanes side by side, to keep the suite within CI's budget.
+"""`make test`'s pytest run in two lanes side by side.
 
-The suite is mostly real-time flights that wait (SITL stubs, agents, ground stations on
-loopback): one lane alone keeps a 2-core machine about a quarter busy (a whole sequential
-run: ~31 min of wall time for ~17 min of CPU). Lane "flights" runs the fault-injection and
-parity flights (tests/faults, tests/parity; one flight at a time, each on its own ports),
-lane "rest" everything else, at the same time; every test keeps its own ports,
-swarm names and temporary directories, so the lanes never share anything.
+Lane "real-time" runs the tests marked `integration`: real processes, real MAVSDK, real
+Zenoh, a real browser, on the wall clock (what only they can show; each with generous
+bounds and the shipped timeouts). Lane "virtual" runs everything else: unit tests and the
+rehearsed flights on virtual time, which only need CPU. The virtual lane runs at the lowest
+scheduling priority (nice 19), so that it takes only what the real-time lane leaves: a
+real flight's processes are never kept waiting by a test that does not care when it runs.
+Every test keeps its own ports, swarm names and temporary directories, so the lanes never
+share anything.
 
     python tests/lanes.py [PYTEST ARGS...]    # what `make test` runs; exit 1 if a lane failed
 
-The flights lane writes its output to .pytest-flights.log and prints it when it ends.
+The real-time lane writes its output to .pytest-real-time.log and prints it when it ends.
 """
 
 from __future__ import annotations
@@ -20,27 +22,28 @@ import sys
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-FLIGHTS = ["tests/faults", "tests/parity"]
+LOWEST = 19  # nice
+
+
+def _lowest_priority() -> None:
+    os.nice(LOWEST)
 
 
 def main(argv: list[str]) -> int:
     pytest = [sys.executable, "-m", "pytest", *argv]
-    log = REPO / ".pytest-flights.log"
+    log = REPO / ".pytest-real-time.log"
     with log.open("w") as out:
-        # One flight at a time in this lane (each module flies two at once when alone):
-        # with the other lane's own flights, never more than two at once on the machine.
-        env = {**os.environ, "VISSWARM_FAULT_FLIGHTS": "1", "VISSWARM_PARITY_FLIGHTS": "1"}
-        flights = subprocess.Popen([*pytest, *FLIGHTS], cwd=REPO, stdout=out,
-                                   stderr=subprocess.STDOUT, env=env)  # fmt: skip
+        real_time = subprocess.Popen([*pytest, "-m", "integration"], cwd=REPO, stdout=out,
+                                     stderr=subprocess.STDOUT)  # fmt: skip
         try:
-            ignore = [f"--ignore={path}" for path in FLIGHTS]
-            rest = subprocess.run([*pytest, *ignore], cwd=REPO).returncode
+            virtual = subprocess.run([*pytest, "-m", "not integration"], cwd=REPO,
+                                     preexec_fn=_lowest_priority).returncode  # fmt: skip
         finally:
-            flights_code = flights.wait()
-    print(f"\n===== lane flights ({' '.join(FLIGHTS)}) =====", flush=True)
+            real_time_code = real_time.wait()
+    print("\n===== lane real-time (-m integration) =====", flush=True)
     print(log.read_text(errors="replace"), flush=True)
-    print(f"lane rest: exit {rest}; lane flights: exit {flights_code}", flush=True)
-    return 0 if rest == 0 and flights_code == 0 else 1
+    print(f"lane virtual: exit {virtual}; lane real-time: exit {real_time_code}", flush=True)
+    return 0 if virtual == 0 and real_time_code == 0 else 1
 
 
 if __name__ == "__main__":

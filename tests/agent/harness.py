@@ -135,61 +135,6 @@ class SitlProcess:
         self._stderr.close()
 
 
-class UdpRelay:
-    """A MAVLink cable the test can cut: vehicle -> 127.0.0.1:`listen` -> agent on
-    127.0.0.1:`agent_port`, and the agent's answers back to the vehicle. `cut()` drops
-    everything in both directions until `restore()`."""
-
-    def __init__(self, listen: int, agent_port: int) -> None:
-        import socket
-
-        self.vehicle_side = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.vehicle_side.bind(("127.0.0.1", listen))
-        self.agent_side = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.agent_side.bind(("127.0.0.1", 0))
-        for sock in (self.vehicle_side, self.agent_side):
-            sock.settimeout(0.2)
-        self.agent = ("127.0.0.1", agent_port)
-        self.vehicle: tuple[str, int] | None = None
-        self.open = threading.Event()
-        self.open.set()
-        self._stop = threading.Event()
-        self._threads = [threading.Thread(target=self._pump, args=(up,), daemon=True)
-                         for up in (True, False)]  # fmt: skip
-        for thread in self._threads:
-            thread.start()
-
-    def _pump(self, up: bool) -> None:
-        source = self.vehicle_side if up else self.agent_side
-        while not self._stop.is_set():
-            try:
-                data, sender = source.recvfrom(65536)
-            except OSError:  # timeout, or closed
-                continue
-            if up:
-                self.vehicle = sender
-            if not self.open.is_set():
-                continue
-            with contextlib.suppress(OSError):
-                if up:
-                    self.agent_side.sendto(data, self.agent)
-                elif self.vehicle is not None:
-                    self.vehicle_side.sendto(data, self.vehicle)
-
-    def cut(self) -> None:
-        self.open.clear()
-
-    def restore(self) -> None:
-        self.open.set()
-
-    def close(self) -> None:
-        self._stop.set()
-        for thread in self._threads:
-            thread.join(2.0)
-        self.vehicle_side.close()
-        self.agent_side.close()
-
-
 def log_events(log_dir: Path, agent_id: int, event: str) -> list[dict[str, Any]]:
     """The agent's JSON log lines of one event kind (every run of that id in `log_dir`)."""
     import json

@@ -19,6 +19,7 @@ from pathlib import Path
 import visswarm_fly
 from visswarm_fly.agent.publishing import PosePublisher
 from visswarm_fly.agent.vehicle import VehicleSnapshot
+from visswarm_fly.rehearsal.virtual_loop import World
 
 
 class _Telemetry:
@@ -55,7 +56,12 @@ def test_the_pose_loop_ends_when_cancelled_in_the_instant_a_fix_arrives() -> Non
             await asyncio.wait({task}, timeout=5.0)
         return task in done and task.cancelled()
 
-    assert asyncio.run(scenario()), "the pose loop went on after its cancellation"
+    world = World()  # virtual time: "inside the 50 ms wait" holds whatever the machine does
+    try:
+        cancelled = world.run_until_complete(world.node("agent"), scenario())
+    finally:
+        world.close()
+    assert cancelled, "the pose loop went on after its cancellation"
 
 
 def test_the_package_never_uses_asyncio_wait_for() -> None:

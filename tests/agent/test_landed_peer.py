@@ -1,4 +1,5 @@
-"""Integration: a peer on the ground is heard but not drawn (issue 8, bug 2).
+"""A peer on the ground is heard but not drawn (issue 8, bug 2). (Virtual time, the shipped
+code: tests/rehearsal/swarm.py.)
 
 Agent 2 sits on the ground publishing its pose (state `idle`); agent 1 flies as a follower
 (no target): with agent 2 drawn, the visual attraction would pull it down and sideways
@@ -9,49 +10,33 @@ not drawn, so agent 1 stays where it is.
 from __future__ import annotations
 
 import math
-import time
 from pathlib import Path
 
 import pytest
 
-from tests.agent.harness import (
-    AgentProcess,
-    GroundLink,
-    agents_running,
-    enu_of,
-    free_block,
-    land,
-    swarm_on,
-    take_off,
-    write_mission,
-)
-from visswarm_fly.sitl import Fleet
+from tests.agent.harness import land, swarm_on, take_off, write_mission
+from tests.rehearsal.swarm import VirtualSwarm
 
-pytestmark = [pytest.mark.integration, pytest.mark.timeout(150)]
+pytestmark = pytest.mark.timeout(120)
 
 
 def test_a_landed_peer_does_not_pull_the_swarm_down(tmp_path: Path) -> None:
-    mav, zen = free_block(48), free_block(4)
     mission = write_mission(tmp_path / "m.yaml", 2)
-    with Fleet(count=2, base_port=mav) as fleet:
-        ground = GroundLink(zen, 2)
-        try:
-            agents = [AgentProcess(k, mav, zen, 2, mission, tmp_path) for k in (1, 2)]
-            with agents_running(agents):
-                ground.wait_for(2, lambda s: s.state == "idle", 30.0, "agent 2 idle")
-                take_off(ground, 1)
-                swarm_on(ground, 1)
-                status = ground.command(1, "release")  # a follower: only what it sees moves it
-                assert status.ack is not None and status.ack.accepted
-                ground.wait_for(1, lambda s: 2 in s.neighbours, 5.0, "agent 2 heard")
-                start = enu_of(fleet.vehicles[0].state.position, 0)
-                time.sleep(10.0)
-                s = ground.status(1)
-                assert s is not None and s.state == "swarm" and 2 in s.neighbours  # heard
-                end = enu_of(fleet.vehicles[0].state.position, 0)
-                assert abs(end[2] - start[2]) < 0.6, (start, end)  # unfixed: > 1.4 m down
-                assert math.dist(start, end) < 1.0, (start, end)
-                assert ground.status(2).state == "idle"  # type: ignore[union-attr]
-                land(ground, 1)
-        finally:
-            ground.close()
+    with VirtualSwarm(mission, 2, tmp_path) as swarm:
+        ground = swarm.ground
+        ground.wait_for(2, lambda s: s.state == "idle", 30.0, "agent 2 idle")
+        take_off(ground, 1)
+        swarm_on(ground, 1)
+        status = ground.command(1, "release")  # a follower: only what it sees moves it
+        assert status.ack is not None and status.ack.accepted
+        ground.wait_for(1, lambda s: 2 in s.neighbours, 5.0, "agent 2 heard")
+        start = swarm.position_enu(1)
+        swarm.run_for(10.0)
+        s = ground.status(1)
+        assert s is not None and s.state == "swarm" and 2 in s.neighbours  # heard
+        end = swarm.position_enu(1)
+        assert abs(end[2] - start[2]) < 0.6, (start, end)  # unfixed: > 1.4 m down
+        assert math.dist(start, end) < 1.0, (start, end)
+        assert ground.status(2).state == "idle"  # type: ignore[union-attr]
+        assert swarm.model(2).on_ground and not swarm.model(2).armed
+        land(ground, 1)

@@ -21,15 +21,16 @@ from typing import Any
 
 import pytest
 
-from tests.faults.flight import FaultFlight, FlightPlan, fault_mission
 from tests.ports import DASHBOARD, free_port_block
+from tests.rehearsal.flight import fault_mission
 from tests.view.conftest import DOC_IMAGES
+from visswarm_fly.launch.local_flight import FlightPlan, LocalFlight
 from visswarm_fly.view.replay import load_replay
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow, pytest.mark.timeout(600)]
 
 
-class DashboardFlight(FaultFlight):
+class DashboardFlight(LocalFlight):
     """A fault-test flight whose ground station serves the dashboard on `port`."""
 
     def __init__(self, root: Path, plan: FlightPlan, port: int) -> None:
@@ -73,9 +74,7 @@ def _table_states(page: Any) -> dict[int, str]:
 
 def _mission() -> dict[str, Any]:
     """The fault tests' mission with its steps late: the buttons come first."""
-    # ground silence: hold after 15 s, land after 30 s (a loaded 2-core machine with a
-    # browser on it can starve the ground station for seconds; silence is not under test)
-    mission = fault_mission(3, "dashboard", ground_hold_after=15.0, ground_land_after=30.0)
+    mission = fault_mission(3, "dashboard")
     mission["steps"][1]["at"] = 60.0  # after the hold at 0 s: the shared target
     mission["steps"][2]["until"]["timeout"] = 60.0
     mission["sim"]["duration"] = 120.0
@@ -84,7 +83,7 @@ def _mission() -> dict[str, Any]:
 
 def test_the_dashboard_of_a_real_flight(tmp_path: Path, browser: Any) -> None:
     port = free_port_block(1, *DASHBOARD)
-    plan = FlightPlan("dashboard", mission=_mission())
+    plan = FlightPlan("dashboard", _mission())
     flight = DashboardFlight(tmp_path / "flight", plan, port)
     try:
         flight.start()

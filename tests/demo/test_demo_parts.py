@@ -7,9 +7,10 @@ from pathlib import Path
 
 import pytest
 
-from visswarm_fly.demo.orchestra import SITL_LISTEN_OFFSET, mavlink_base, verdict, zenoh_base
+from visswarm_fly.demo.orchestra import verdict
 from visswarm_fly.demo.scaled import default_demo_mission, scaled_mission_text
 from visswarm_fly.errors import InputError
+from visswarm_fly.launch.ports import SITL_LISTEN_OFFSET, mavlink_base, zenoh_base
 from visswarm_fly.mission.loader import load_mission
 
 
@@ -57,7 +58,8 @@ def test_verdict() -> None:
 
 
 def test_demo_nodes_are_secured_on_the_loopback_layout(tmp_path: Path) -> None:
-    from visswarm_fly.demo.orchestra import _zenoh_args, make_demo_keys
+    from visswarm_fly.demo.orchestra import make_demo_keys
+    from visswarm_fly.launch.ports import zenoh_args
 
     keys = make_demo_keys(tmp_path, 2)
     assert keys == tmp_path / "keys"
@@ -65,13 +67,13 @@ def test_demo_nodes_are_secured_on_the_loopback_layout(tmp_path: Path) -> None:
     assert names == ["agent-1.key", "agent-1.pem", "agent-2.key", "agent-2.pem", "ca.key",
                      "ca.pem", "ground.key", "ground.pem"]  # fmt: skip
     assert all((keys / n).stat().st_mode & 0o077 == 0 for n in names if n.endswith(".key"))
-    ground = _zenoh_args(7000, 0, 2, keys)
+    ground = zenoh_args(7000, 0, 2, keys)
     assert ground == ["--zenoh-listen", "tls/127.0.0.1:7000",
                       "--zenoh-connect", "tls/127.0.0.1:7001",
                       "--zenoh-connect", "tls/127.0.0.1:7002", "--keys", str(keys)]  # fmt: skip
-    agent = _zenoh_args(7000, 2, 2, keys)
+    agent = zenoh_args(7000, 2, 2, keys)
     assert agent[:2] == ["--zenoh-listen", "tls/127.0.0.1:7002"]
     assert agent[-2:] == ["--keys", str(keys)]
-    insecure = _zenoh_args(7000, 1, 2)
+    insecure = zenoh_args(7000, 1, 2)
     assert insecure[:2] == ["--zenoh-listen", "tcp/127.0.0.1:7001"]
     assert insecure[-1] == "--insecure" and "--keys" not in insecure

@@ -17,7 +17,8 @@ from pathlib import Path
 
 import pytest
 
-from tests.faults.flight import FaultFlight, FlightPlan
+from tests.rehearsal.flight import fault_mission
+from visswarm_fly.launch.local_flight import FlightPlan, LocalFlight, warm_up
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow, pytest.mark.timeout(900)]
 
@@ -27,7 +28,9 @@ AGENTS = (1, 2, 3)
 def test_sitl_killed_and_restarted_agents_failsafe_then_report_the_ground(
     tmp_path: Path,
 ) -> None:
-    flight = FaultFlight(tmp_path / "flight", FlightPlan("sigkill-sitl"))
+    mission = fault_mission(3, "sigkill-sitl")
+    warm_up(tmp_path / "warm-up", mission)  # no agent compiles its kernels at swarm on
+    flight = LocalFlight(tmp_path / "flight", FlightPlan("sigkill-sitl", mission))
     try:
         flight.start()
         flight.wait_swarming()

@@ -18,8 +18,8 @@ import yaml
 from tests.ground.flight_logs import assert_no_traceback
 from tests.ground.standin import StandIn, run_standins
 from tests.ports import free_port_block
-from visswarm_fly.demo.orchestra import _zenoh_args
 from visswarm_fly.fadar.session import loopback_settings, open_session
+from visswarm_fly.launch.ports import zenoh_args
 from visswarm_fly.mission.loader import load_mission
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(150)]
@@ -54,7 +54,7 @@ async def test_failsafes_and_a_resume_are_in_the_record(tmp_path: Path) -> None:
     serving = asyncio.create_task(run_standins(session, standins, stop))
     ground = subprocess.Popen(
         [sys.executable, "-m", "visswarm_fly.cli", "mission", "run", str(path), "--out", str(out),
-         "--swarm", SWARM, *_zenoh_args(base, 0, 2)],
+         "--swarm", SWARM, *zenoh_args(base, 0, 2)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     log = out / "ground.log"

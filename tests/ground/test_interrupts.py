@@ -20,8 +20,8 @@ import yaml
 from tests.ground.flight_logs import assert_no_traceback
 from tests.ground.standin import StandIn, run_standins
 from tests.ports import free_port_block
-from visswarm_fly.demo.orchestra import _zenoh_args
 from visswarm_fly.fadar.session import loopback_settings, open_session
+from visswarm_fly.launch.ports import zenoh_args
 from visswarm_fly.mission.loader import load_mission
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(120)]
@@ -48,7 +48,7 @@ async def _interrupt_in_takeoff(tmp_path: Path, signals: list[int]) -> tuple[int
     serving = asyncio.create_task(run_standins(session, [standin], stop))
     ground = subprocess.Popen(
         [sys.executable, "-m", "visswarm_fly.cli", "mission", "run", str(path), "--out", str(out),
-         "--swarm", SWARM, *_zenoh_args(base, 0, 1)],
+         "--swarm", SWARM, *zenoh_args(base, 0, 1)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     try:

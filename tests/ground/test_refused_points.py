@@ -16,8 +16,8 @@ import yaml
 from tests.ground.flight_logs import assert_no_traceback
 from tests.ground.standin import StandIn, run_standins
 from tests.ports import free_port_block
-from visswarm_fly.demo.orchestra import _zenoh_args
 from visswarm_fly.fadar.session import loopback_settings, open_session
+from visswarm_fly.launch.ports import zenoh_args
 from visswarm_fly.mission.loader import load_mission
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(150)]
@@ -55,7 +55,7 @@ async def test_the_station_refuses_a_step_s_point_the_agents_must_not_fly_to(
         ground = await asyncio.to_thread(
             subprocess.run,
             [sys.executable, "-m", "visswarm_fly.cli", "mission", "run", str(path), "--out",
-             str(out), "--swarm", SWARM, *_zenoh_args(base, 0, 2)],
+             str(out), "--swarm", SWARM, *zenoh_args(base, 0, 2)],
             capture_output=True, text=True, timeout=120,
         )  # fmt: skip
     finally:

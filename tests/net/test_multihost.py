@@ -29,11 +29,11 @@ from pathlib import Path
 import pytest
 import yaml
 
-from tests.faults.flight import warm_up
 from tests.net.netns import TestNetwork, unavailable
 from visswarm_fly.demo.orchestra import verdict
-from visswarm_fly.demo.processes import Child, ProcessGroup, _die_with_parent
 from visswarm_fly.demo.scaled import default_demo_mission, scaled_mission_text
+from visswarm_fly.launch.local_flight import warm_up
+from visswarm_fly.launch.processes import Child, ProcessGroup, _die_with_parent
 from visswarm_fly.security.keydir import init_keydir
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow, pytest.mark.timeout(600)]
@@ -83,15 +83,13 @@ def _zenoh_args(net: TestNetwork, me: str, keys: Path) -> list[str]:
 
 def test_demo_mission_flies_across_network_namespaces(network: TestNetwork,
                                                       tmp_path: Path) -> None:
-    warm_up(tmp_path / "warm-up")  # the Numba cache, so that no agent stalls at swarm on
+    # the Numba cache, so that no agent stalls at swarm on
+    warm_up(tmp_path / "warm-up", yaml.safe_load(default_demo_mission().read_text()))
     keys = tmp_path / "keys"
     addresses = [network.address(h) for h in HOSTS]
     init_keydir(keys, range(1, AGENTS + 1), addresses, dt.datetime.now(dt.UTC), 1)
     mission = tmp_path / "mission.yaml"
     data = yaml.safe_load(scaled_mission_text(default_demo_mission(), AGENTS))
-    # As in the fault flights (tests/faults/flight.py): on a loaded 2-core machine a
-    # scheduling gap of a few tenths of a second is the machine, not the network under test.
-    data["flight"] |= {"stall_timeout": 1.0, "pose_timeout": 1.0}
     mission.write_text(yaml.safe_dump(data), encoding="utf-8")
     out = tmp_path / "run"
     group = ProcessGroup(tmp_path / "logs")

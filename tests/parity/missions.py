@@ -1,7 +1,7 @@
 """The parity missions (YAML-like dicts): the demo flown for real (tests/parity), every one
 rehearsed and simulated (tests/rehearsal/test_parity.py).
 
-Every one has the stub's vehicle settings in `sim:` (flights.FLEET) and flies with the
+Every one has the stub's vehicle settings in `sim:` (flights.STUB_VEHICLE) and flies with the
 shipped flight timeouts.
 """
 

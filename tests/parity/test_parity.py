@@ -1,14 +1,21 @@
-"""What you rehearse is what you fly: the demo mission flown on the SITL stub (onboard
-agents and ground station, real processes, the shipped timeouts) and rehearsed over five
-seeds (the same code on virtual time), held to the parity bounds (tests/parity/bounds.py:
-the same steps in the same order, each within 2 s; min d_min and mean d_avgmin within
-10 % of the seeds' range; the final centre of mass within 1.5 m of a seed's; no refusal).
-The rehearsal in turn agrees with the simulator (tests/rehearsal/test_parity.py), and the
-other parity missions are rehearsed there.
+"""The demo, flown for real, and what you rehearse is what you fly.
+
+`visswarm-fly demo` as a user runs it (the bundled 5-agent mission, secured: SITL stub,
+onboard agents and ground station as separate processes, real MAVSDK, real Zenoh with TLS,
+access control and signatures on loopback, the shipped timeouts) must fly safely and
+completely; and its flight must agree with the same mission rehearsed over five seeds (the
+same code on virtual time) within the parity bounds (tests/parity/bounds.py: the same steps
+in the same order, each within 2 s; min d_min and mean d_avgmin within 10 % of the seeds'
+range; the final centre of mass within 1.5 m of a seed's; no refusal). The rehearsal in
+turn agrees with the simulator (tests/rehearsal/test_parity.py), where the other parity
+missions are rehearsed.
 """
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -16,18 +23,38 @@ import pytest
 from tests.ground.flight_logs import assert_no_traceback
 from tests.parity import missions
 from tests.parity.bounds import SEEDS, assert_parity
-from tests.parity.flights import fly
 from tests.rehearsal.test_parity import rehearse
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
-FLIGHT_TIMEOUT = 600.0  # s for the flight to end (generous: a loaded 2-core machine)
+DEMO_STEPS = ["hold the row", "shared goal", "release 2 and 4", "leaders lead back",
+              "all home", "land"]  # fmt: skip
 
 
-@pytest.mark.timeout(900)
-def test_the_demo_flies_what_its_rehearsal_rehearsed(tmp_path: Path) -> None:
-    data = missions.demo()
-    rehearsals = [rehearse(data, tmp_path / f"rehearsal-{seed}", seed) for seed in SEEDS]
-    flight = fly("demo", data, tmp_path / "flight", FLIGHT_TIMEOUT)
-    assert_no_traceback(flight.out)
-    assert_parity("demo flown", flight.summary(), rehearsals)
+@pytest.mark.timeout(600)
+def test_the_demo_flies_safely_and_what_its_rehearsal_rehearsed(tmp_path: Path) -> None:
+    rehearsals = [rehearse(missions.demo(), tmp_path / f"rehearsal-{seed}", seed)
+                  for seed in SEEDS]  # fmt: skip
+    out = tmp_path / "demo"
+    done = subprocess.run([sys.executable, "-m", "visswarm_fly.cli", "demo", "--out", str(out)],
+                          capture_output=True, text=True, timeout=400)  # fmt: skip
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    assert "flight safe: yes" in done.stdout
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["pairs_below_3m"] == 0 and summary["landed"] and summary["disarmed"]
+    assert summary["agents"] == 5 and summary["outcome"] == "completed"
+    assert summary["exit_status"] == 0
+    assert_no_traceback(out)  # no `write to closed file` from late pose callbacks, or any other
+    # Pre-flight, nothing was dropped anywhere (the station's own hand-out included).
+    dropped = summary["preflight_dropped"]
+    assert len(dropped) == 5 and not any(n for d in dropped.values() for n in d.values()), dropped
+    for name in ("trajectory.csv", "metrics.csv", "metrics.png", "mission.yaml"):
+        assert (out / name).is_file()
+    # A watchdog that held an agent is a failed demo, never a skipped check.
+    assert not any("watchdog" in e for e in summary["agent_errors"].values()), summary[
+        "agent_errors"]  # fmt: skip
+    fired = {s["name"]: s for s in summary["steps_fired"]}
+    assert list(fired) == DEMO_STEPS
+    # The centre of mass reached each target: both `until` steps fired on their condition.
+    assert fired["release 2 and 4"]["how"] == fired["land"]["how"] == "condition"
+    assert_parity("the demo flown", summary, rehearsals)

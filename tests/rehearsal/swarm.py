@@ -212,7 +212,7 @@ class VirtualSwarm:
         return agent.exit_code
 
     def close(self) -> None:
-        living = [a for a in self.agents.values() if not a.task.done()]
+        living = [a for a in self.agents.values() if not a.task.done() and not a.loop.dead]
         for agent in living:
             agent.loop.call_soon(agent.agent.stop.set)
         with contextlib.suppress(Exception):

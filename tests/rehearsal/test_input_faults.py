@@ -10,9 +10,9 @@ from pathlib import Path
 import pytest
 
 from tests.rehearsal.flight import RehearsedFlight, Seen, fault_mission
-from tests.rehearsal.junk import ORIGIN_ALT, ORIGIN_LAT, ORIGIN_LON, junk_payloads, oversized
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.messages import Pose, encode_pose
+from visswarm_fly.launch.junk import ORIGIN_ALT, ORIGIN_LAT, ORIGIN_LON, junk_payloads, oversized
 from visswarm_fly.rehearsal.bus import BusSession
 from visswarm_fly.rehearsal.operator import Action
 from visswarm_fly.rehearsal.runner import Rehearsal

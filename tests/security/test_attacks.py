@@ -48,8 +48,6 @@ import yaml
 
 from tests.ground.flight_logs import assert_no_traceback
 from tests.ports import SECURITY, free_port_block
-from visswarm_fly.demo.orchestra import SITL_LISTEN_OFFSET, _zenoh_args
-from visswarm_fly.demo.processes import ProcessGroup
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.codec import SignedCodec
 from visswarm_fly.fadar.geodesy import enu_to_geodetic
@@ -65,6 +63,8 @@ from visswarm_fly.fadar.messages import (
     mission_text_hash,
 )
 from visswarm_fly.fadar.session import ZenohSettings, open_session
+from visswarm_fly.launch.ports import SITL_LISTEN_OFFSET, zenoh_args
+from visswarm_fly.launch.processes import ProcessGroup
 from visswarm_fly.mission.loader import load_mission
 from visswarm_fly.security.keydir import DEFAULT_HOSTS, KeyDir, init_keydir
 from visswarm_fly.security.keyring import revoke
@@ -220,7 +220,7 @@ def test_attacks_on_an_airborne_secured_flight_change_nothing(
             group.start(f"agent-{k}", [
                 "agent", "--id", str(k), "--connect", f"udpin://0.0.0.0:{mav + k - 1}",
                 "--swarm", SWARM, "--log-dir", str(tmp_path / "logs" / f"agent-{k}"),
-                *_zenoh_args(zen, k, 3, attack_keys)])  # fmt: skip
+                *zenoh_args(zen, k, 3, attack_keys)])  # fmt: skip
         tap = Tap(network.zenoh_settings(ZenohSettings(connect=everyone)), network)
         mole = Tap(compromised.zenoh_settings(ZenohSettings(connect=everyone)), compromised)
         ghost = Tap(revoked_settings, None)
@@ -231,7 +231,7 @@ def test_attacks_on_an_airborne_secured_flight_change_nothing(
                 tap.capture(expr)
             ground = group.start("ground", [
                 "mission", "run", str(path), "--out", str(run), "--swarm", SWARM,
-                "--ready-timeout", "90", *_zenoh_args(zen, 0, 3, attack_keys)])  # fmt: skip
+                "--ready-timeout", "90", *zenoh_args(zen, 0, 3, attack_keys)])  # fmt: skip
             log = run / "ground.log"
             in_the_air = "agent 3: target from ground accepted"
             _wait(lambda: log.exists() and in_the_air in log.read_text(), 150.0,

@@ -38,12 +38,12 @@ from tests.ground.flight_logs import assert_no_traceback
 from tests.ports import SECURITY, free_port_block
 from tests.security.test_attacks import Tap, _taps
 from tests.security.test_revocations import forged_list
-from visswarm_fly.demo.orchestra import SITL_LISTEN_OFFSET, _zenoh_args
-from visswarm_fly.demo.processes import ProcessGroup
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.geodesy import geodetic_to_enu
 from visswarm_fly.fadar.messages import MessageError, Status, decode_pose
 from visswarm_fly.fadar.session import ZenohSettings
+from visswarm_fly.launch.ports import SITL_LISTEN_OFFSET, zenoh_args
+from visswarm_fly.launch.processes import ProcessGroup
 from visswarm_fly.mission.loader import load_mission
 from visswarm_fly.security.keydir import DEFAULT_HOSTS, KeyDir, init_keydir
 
@@ -145,7 +145,7 @@ def test_a_revocation_handed_out_in_flight_shuts_the_revoked_agent_out(
             agents[k] = group.start(f"agent-{k}", [
                 "agent", "--id", str(k), "--connect", f"udpin://0.0.0.0:{mav + k - 1}",
                 "--swarm", SWARM, "--log-dir", str(tmp_path / "logs" / f"agent-{k}"),
-                *_zenoh_args(zen, k, 3, swarm_keys)])  # fmt: skip
+                *zenoh_args(zen, k, 3, swarm_keys)])  # fmt: skip
         tap = Tap(network.zenoh_settings(ZenohSettings(connect=everyone)), network)
         with _taps(tap):
             tap.capture(keys.pose_all(SWARM))
@@ -153,7 +153,7 @@ def test_a_revocation_handed_out_in_flight_shuts_the_revoked_agent_out(
             tap.capture(keys.crl_key(SWARM))
             ground = group.start("ground", [
                 "mission", "run", str(path), "--out", str(run), "--swarm", SWARM,
-                "--ready-timeout", "90", *_zenoh_args(zen, 0, 3, swarm_keys)])  # fmt: skip
+                "--ready-timeout", "90", *zenoh_args(zen, 0, 3, swarm_keys)])  # fmt: skip
             log = run / "ground.log"
             flying = [ground, *agents.values()]
             _until(lambda: log.exists() and "agent 3: target from ground accepted"
@@ -250,7 +250,7 @@ def test_an_agent_waiting_for_its_mission_leaves_when_its_key_is_revoked(
         agent = group.start("agent-2", [
             "agent", "--id", "2", "--connect", "udpin://127.0.0.1:1", "--swarm", SWARM,
             "--log-dir", str(tmp_path / "logs" / "agent-2"),
-            *_zenoh_args(zen, 2, 3, swarm_keys)])  # fmt: skip
+            *zenoh_args(zen, 2, 3, swarm_keys)])  # fmt: skip
         tap = Tap(network.zenoh_settings(ZenohSettings(connect=(f"tcp/127.0.0.1:{zen + 2}",))),
                   network)  # fmt: skip
         with _taps(tap):

@@ -239,15 +239,24 @@ class Agent:
     async def _wait_for_mission(
         self, channel: CommandChannel, status: StatusPublisher
     ) -> Mission | None:
-        """The ground station's hand-out; meanwhile status `idle`, "no mission", at 2 Hz."""
+        """The ground station's hand-out; meanwhile status `idle`, "no mission", at 2 Hz
+        (`status_hz`), and at once to answer a command it refuses."""
         o = self.options
         waiting = self.waiting
+        monotonic = self.ports.clock.monotonic
+        due = monotonic()  # the next status
+        published = object()  # the ack the last status carried
         while True:
             if self.revocations is not None and self.revocations.own_revoked:
                 self.log.event("refused", reason=self.revocations.own_revoked)
                 raise InputError(f"--keys: {self.revocations.own_revoked}")
-            waiting.publish(status)
-            command = await self._next_command(channel, 1.0 / o.status_hz)
+            now = monotonic()
+            if now >= due or waiting.ack is not published:  # due, or an answer to give
+                waiting.publish(status)
+                published = waiting.ack
+                if now >= due:
+                    due = now + 1.0 / o.status_hz
+            command = await self._next_command(channel, max(0.0, due - monotonic()))
             if command is None:
                 if self.stop.is_set():
                     return None

@@ -4,7 +4,7 @@ order (`observation.fadar.extrapolate`).
 
     .venv/bin/python bench/bench_hold_delay.py [--seeds 5] [--out DIR]
 
-The mission is `tests/faults/test_impaired_swarm.py`'s (four agents, a shared goal 12 m
+The mission is `tests/rehearsal/test_impaired_swarm.py`'s (four agents, a shared goal 12 m
 north, hold 25 s, land) with the SITL stub's vehicle (0.1 s thrust lag). The network:
 "clean" is the loopback's 30 ± 20 ms; "lossy" the test's relay, 250 ± 50 ms per pose and
 10 % of them "lost". Over TCP (Zenoh's link) nothing is lost: a lost segment is sent again

@@ -3,7 +3,7 @@
     .venv/bin/python bench/bench_soak.py [--agents 10] [--duration 1200] [--every 60]
                                          [--seed 0] [--out DIR]
 
-Real processes (SITL fleet, agents, the ground station: tests/faults/flight.py) on free
+Real processes (SITL fleet, agents, the ground station: visswarm_fly/launch) on free
 loopback ports. The mission repeats a 120 s cycle: a shared goal 25 m north, send the
 last two 40 m aside (before anyone is a follower), the other odd ones lead back, land the
 last two where they are, release the other even ids (followers) once the two are landing
@@ -12,7 +12,7 @@ them back into the swarm; at `--duration` everyone lands. The mission's `sim:` h
 fleet's vehicle (0.1 s thrust lag, its ground) and its `observation.fadar` the poses' delay
 measured in the soak (simulator-only keys), so `visswarm-fly sim` of it is the flight's
 simulator. The soak simulates it first (three seeds) and prints that answer beside the flight's.
-Every `--every` s (± 15 s, seeded) one fault from tests/faults: SIGKILL an agent (the pilot
+Every `--every` s (± 15 s, seeded) one fault of these: SIGKILL an agent (the pilot
 lands its vehicle, the agent is restarted), SIGSTOP an agent 3 s (then `mission resume`), drop one
 vehicle's MAVLink 2 s, partition one agent's Zenoh links 3 s, delay them 300 ms for 20 s,
 a peer with stale stamps, junk on every key. Prints: crashes (tracebacks, unexpected exit

@@ -1,6 +1,7 @@
 """The autopilot link goes while the agent swarms (issue 8, bug 1).
 
-The autopilot (a real SITL process) is SIGKILLed: the agent must not crash. It enters
+The one real process fault of the suite: the autopilot (a real SITL process) is
+SIGKILLed: the agent must not crash. It enters
 failsafe with reason "autopilot link lost", keeps publishing status, refuses commands
 while the link is gone, and when the SITL is started again on the same ports it reports
 the vehicle's real state (the restarted stub is on the ground: idle) and flies again on

@@ -303,7 +303,6 @@ def test_messages_name_what_is_wrong(
         assert needle.format(**world) in line, (argv, line)
 
 
-@pytest.mark.integration
 @pytest.mark.timeout(240)
 @pytest.mark.parametrize("case", [
     ["sim", "{bomb_yaml}"],

@@ -42,7 +42,6 @@ def _run(command: list[str], cwd: Path, timeout: float = 300.0) -> subprocess.Co
 
 
 @pytest.mark.slow
-@pytest.mark.integration
 def test_installed_wheel_runs_the_demo_help_and_a_bundled_mission(tmp_path: Path) -> None:
     source = tmp_path / "src"
     source.mkdir()

@@ -14,9 +14,13 @@ missions are rehearsed.
 from __future__ import annotations
 
 import json
+import multiprocessing
+import os
 import subprocess
 import sys
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -31,13 +35,24 @@ DEMO_STEPS = ["hold the row", "shared goal", "release 2 and 4", "leaders lead ba
               "all home", "land"]  # fmt: skip
 
 
+def _lowest_priority() -> None:
+    os.nice(19)  # the rehearsals wait for CPU the flight leaves (they run on virtual time)
+
+
+def _rehearse_seed(root: Path, seed: int) -> dict[str, Any]:
+    return rehearse(missions.demo(), root / f"rehearsal-{seed}", seed)
+
+
 @pytest.mark.timeout(600)
 def test_the_demo_flies_safely_and_what_its_rehearsal_rehearsed(tmp_path: Path) -> None:
-    rehearsals = [rehearse(missions.demo(), tmp_path / f"rehearsal-{seed}", seed)
-                  for seed in SEEDS]  # fmt: skip
-    out = tmp_path / "demo"
-    done = subprocess.run([sys.executable, "-m", "visswarm_fly.cli", "demo", "--out", str(out)],
-                          capture_output=True, text=True, timeout=400)  # fmt: skip
+    # The rehearsals in another process at the lowest priority while the demo flies.
+    with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"),
+                             initializer=_lowest_priority) as pool:  # fmt: skip
+        rehearsing = [pool.submit(_rehearse_seed, tmp_path, seed) for seed in SEEDS]
+        out = tmp_path / "demo"
+        done = subprocess.run([sys.executable, "-m", "visswarm_fly.cli", "demo", "--out",
+                               str(out)], capture_output=True, text=True, timeout=400)  # fmt: skip
+        rehearsals = [r.result(timeout=300) for r in rehearsing]
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     assert "flight safe: yes" in done.stdout
     summary = json.loads((out / "summary.json").read_text())

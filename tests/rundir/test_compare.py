@@ -303,7 +303,6 @@ def test_every_bad_invocation_is_one_line_and_exit_2(
     assert list(out.iterdir()) == []
 
 
-@pytest.mark.integration
 def test_refused_as_a_real_process(runs: dict[str, Path], tmp_path: Path) -> None:
     result = subprocess.run(
         [sys.executable, "-m", "visswarm_fly.cli", "compare", str(runs["a"]),

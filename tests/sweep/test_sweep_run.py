@@ -23,7 +23,6 @@ import pytest
 from tests.sweep.tiny import write_tiny
 from visswarm_fly.sweep.figures import WALL_CLOCK
 
-pytestmark = pytest.mark.integration
 TIMEOUT_S = 240.0  # generous: a busy 2-core machine
 
 

@@ -8,13 +8,11 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
 from PIL import Image
 
 from tests.cli.invoke import assert_refused, invoke
 from visswarm_fly.view.animation import VIDEO_EXTRA, frame_count
 
-pytestmark = [pytest.mark.integration]
 ROOT = Path(__file__).resolve().parents[2]
 
 

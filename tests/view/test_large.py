@@ -15,7 +15,7 @@ import pytest
 from tests.cli.invoke import invoke
 from tests.view.synthetic import write_large_run
 
-pytestmark = [pytest.mark.integration, pytest.mark.slow]
+pytestmark = [pytest.mark.slow]
 
 MAX_PAGE_BYTES = 8_000_000  # measured 5.0 MB (three.js 0.77 MB of it)
 

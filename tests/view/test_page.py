@@ -14,13 +14,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pytest
 
 from tests.view.conftest import DOC_IMAGES, trajectory_at
 from visswarm_fly.rundir.reading import read_table
 from visswarm_fly.rundir.writer import TRAJECTORY_COLUMNS
-
-pytestmark = [pytest.mark.integration]
 
 
 def _clean(opened: Any) -> None:

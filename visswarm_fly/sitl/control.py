@@ -54,11 +54,12 @@ def track(setpoint: Setpoint, body: Airframe, params: ParameterTable,
     dn_max = params["MPC_Z_VEL_MAX_DN"] if descent_speed is None else descent_speed
     gains_p = (params["MPC_XY_P"], params["MPC_XY_P"], params["MPC_Z_P"])
     gains_v = (params["MPC_XY_VEL_P_ACC"], params["MPC_XY_VEL_P_ACC"], params["MPC_Z_VEL_P_ACC"])
+    position, velocity = body.position, body.velocity  # one read each (they are copies)
     desired: list[float] = [NAN, NAN, NAN]
     for k in range(3):
         p_sp, v_sp, a_sp = setpoint.position[k], setpoint.velocity[k], setpoint.acceleration[k]
         if not math.isnan(p_sp):
-            desired[k] = gains_p[k] * (p_sp - body.position[k]) + (
+            desired[k] = gains_p[k] * (p_sp - position[k]) + (
                 0.0 if math.isnan(v_sp) else v_sp
             )
         elif not math.isnan(v_sp):
@@ -81,7 +82,7 @@ def track(setpoint: Setpoint, body: Airframe, params: ParameterTable,
         else:
             if k < 2 and math.isnan(desired[1 - k]):
                 desired[k] = _clip(desired[k], -xy_max, xy_max)
-            accel[k] = gains_v[k] * (desired[k] - body.velocity[k]) + a_ff
+            accel[k] = gains_v[k] * (desired[k] - velocity[k]) + a_ff
     return (accel[0], accel[1], accel[2]), yaw_command(setpoint, body, params)
 
 

@@ -58,6 +58,7 @@ class FlightModel:
         self.rtl_z = 0.0
         self.notices: list[tuple[int, str]] = []  # (MAV_SEVERITY, text) for STATUSTEXT
         self.events: dict[str, int] = {}  # counted happenings, e.g. "offboard_lost"
+        self._limits: tuple[int, Limits] | None = None  # (params.version, its limits)
 
     # -- queries ---------------------------------------------------------------
     @property
@@ -86,9 +87,14 @@ class FlightModel:
         return mavlink.MAV_LANDED_STATE_IN_AIR
 
     def limits(self) -> Limits:
+        """The speed and acceleration limits of the parameters in force (read once per
+        change of a parameter, not every physics step)."""
         p = self.params
-        return Limits(p["MPC_XY_VEL_MAX"], p["MPC_Z_VEL_MAX_UP"], p["MPC_Z_VEL_MAX_DN"],
-                      p["MPC_ACC_HOR_MAX"], p["MPC_ACC_UP_MAX"], p["MPC_ACC_DOWN_MAX"])
+        if self._limits is None or self._limits[0] != p.version:
+            self._limits = (p.version, Limits(
+                p["MPC_XY_VEL_MAX"], p["MPC_Z_VEL_MAX_UP"], p["MPC_Z_VEL_MAX_DN"],
+                p["MPC_ACC_HOR_MAX"], p["MPC_ACC_UP_MAX"], p["MPC_ACC_DOWN_MAX"]))  # fmt: skip
+        return self._limits[1]
 
     def offboard_streaming(self, now: float) -> bool:
         """Setpoints arrived within COM_OF_LOSS_T (PX4's offboard-available check)."""

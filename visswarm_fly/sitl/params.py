@@ -76,6 +76,7 @@ class ParameterTable:
         self._specs = {spec.name: spec for spec in PARAM_SPECS}
         self._names = [spec.name for spec in PARAM_SPECS]
         self._values = {spec.name: float(spec.default) for spec in PARAM_SPECS}
+        self.version = 0  # raised by every change: what derives from the values may cache
         for name, value in (overrides or {}).items():
             if not self.set(name, float(value)):
                 raise ValueError(f"{name}: unknown parameter or value {value!r} out of range")
@@ -110,6 +111,7 @@ class ParameterTable:
         if not spec.minimum <= value <= spec.maximum:
             return False
         self._values[name] = float(round(value)) if spec.kind == INT32 else float(value)
+        self.version += 1
         return True
 
     def encode(self, name: str) -> float:

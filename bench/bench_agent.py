@@ -177,7 +177,16 @@ def main() -> int:
 
         keys_dir = work / "keys"
         init_keydir(keys_dir, range(1, n + 1), DEFAULT_HOSTS, dt.datetime.now(dt.UTC), 2)
-    security = ["--keys", str(keys_dir)] if keys_dir is not None else ["--insecure"]
+
+    def security(k: int) -> list[str]:
+        """Agent k's own key directory (a node refuses the master copy keys_dir)."""
+        if keys_dir is None:
+            return ["--insecure"]
+        from visswarm_fly.security.node import export_node
+
+        own = export_node(keys_dir, f"agent-{k}", work / "node-keys" / f"agent-{k}")
+        return ["--keys", str(own.path)]
+
     mission = work / "mission.yaml"
     mission.write_text(yaml.safe_dump({
         "name": "bench-agent",
@@ -196,7 +205,7 @@ def main() -> int:
                 cmd = [sys.executable, "-m", "visswarm_fly.cli", "agent", "--id", str(k),
                        "--connect", f"udpin://127.0.0.1:{mav + k - 1}", "--swarm", SWARM,
                        "--mission", str(mission), "--log-dir", str(work),
-                       "--zenoh-listen", f"tcp/127.0.0.1:{zen + k}", *security]  # fmt: skip
+                       "--zenoh-listen", f"tcp/127.0.0.1:{zen + k}", *security(k)]  # fmt: skip
                 for j in range(n + 1):
                     if j != k:
                         cmd += ["--zenoh-connect", f"tcp/127.0.0.1:{zen + j}"]

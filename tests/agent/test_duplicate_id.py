@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import inspect
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -40,11 +41,14 @@ WATCH = 0.2  # s, how often the agent looks whether it may leave (`Agent._watch_
 
 @pytest.mark.integration
 @pytest.mark.timeout(60)
-def test_second_agent_with_same_id_is_refused(tmp_path: Path, swarm_keys: Path) -> None:
+def test_second_agent_with_same_id_is_refused(
+    tmp_path: Path, node_keys: Callable[[str], Path]
+) -> None:
     mav, zen = free_block(48), free_block(4)
     mission = write_mission(tmp_path / "m.yaml", 2)
     # waits for its (absent) vehicle
-    first = AgentProcess(1, mav, zen, 2, mission, tmp_path, keys_dir=swarm_keys)
+    own = node_keys("agent-1")  # agent 1's own key directory, for both
+    first = AgentProcess(1, mav, zen, 2, mission, tmp_path, keys_dir=own)
     try:
         end = time.monotonic() + 20.0
         while not any('"connecting"' in p.read_text() for p in tmp_path.glob("agent-1-*.jsonl")):
@@ -53,7 +57,7 @@ def test_second_agent_with_same_id_is_refused(tmp_path: Path, swarm_keys: Path) 
         log_dir = tmp_path / "second"
         log_dir.mkdir()
         # The second one listens where agent 2 would, so the two meet on loopback.
-        second = AgentProcess(1, mav + 1, zen + 1, 2, mission, log_dir, keys_dir=swarm_keys)
+        second = AgentProcess(1, mav + 1, zen + 1, 2, mission, log_dir, keys_dir=own)
         code = second.proc.wait(30.0)
         second.stop()
         assert code == 2

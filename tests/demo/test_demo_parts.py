@@ -61,19 +61,27 @@ def test_demo_nodes_are_secured_on_the_loopback_layout(tmp_path: Path) -> None:
     from visswarm_fly.demo.orchestra import make_demo_keys
     from visswarm_fly.launch.ports import zenoh_args
 
-    keys = make_demo_keys(tmp_path, 2)
-    assert keys == tmp_path / "keys"
-    names = sorted(p.name for p in keys.iterdir())
+    root = make_demo_keys(tmp_path, 2)
+    assert root == tmp_path / "keys"
+    assert sorted(p.name for p in root.iterdir()) == ["agent-1", "agent-2", "ground", "master"]
+    names = sorted(p.name for p in (root / "master").iterdir())
     assert names == ["agent-1.key", "agent-1.pem", "agent-2.key", "agent-2.pem", "ca.key",
                      "ca.pem", "ground.key", "ground.pem"]  # fmt: skip
-    assert all((keys / n).stat().st_mode & 0o077 == 0 for n in names if n.endswith(".key"))
-    ground = zenoh_args(7000, 0, 2, keys)
+    certificates = ["agent-1.pem", "agent-2.pem", "ca.pem", "ground.pem"]
+    for node in ("ground", "agent-1", "agent-2"):  # each node's own: its key only
+        own = sorted(p.name for p in (root / node).iterdir())
+        assert own == sorted([*certificates, f"{node}.key"]), own
+    keys = [p for p in root.rglob("*.key")]
+    assert keys and all(p.stat().st_mode & 0o077 == 0 for p in keys)
+    assert all(p.stat().st_mode & 0o077 == 0 for p in (root, *root.iterdir()))
+    ground = zenoh_args(7000, 0, 2, root / "ground")
     assert ground == ["--zenoh-listen", "tls/127.0.0.1:7000",
                       "--zenoh-connect", "tls/127.0.0.1:7001",
-                      "--zenoh-connect", "tls/127.0.0.1:7002", "--keys", str(keys)]  # fmt: skip
-    agent = zenoh_args(7000, 2, 2, keys)
+                      "--zenoh-connect", "tls/127.0.0.1:7002",
+                      "--keys", str(root / "ground")]  # fmt: skip
+    agent = zenoh_args(7000, 2, 2, root / "agent-2")
     assert agent[:2] == ["--zenoh-listen", "tls/127.0.0.1:7002"]
-    assert agent[-2:] == ["--keys", str(keys)]
+    assert agent[-2:] == ["--keys", str(root / "agent-2")]
     insecure = zenoh_args(7000, 1, 2)
     assert insecure[:2] == ["--zenoh-listen", "tcp/127.0.0.1:7001"]
     assert insecure[-1] == "--insecure" and "--keys" not in insecure

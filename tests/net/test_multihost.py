@@ -1,7 +1,8 @@
 """Multi-host, for real: every vehicle + agent in its own Linux network namespace, the
 ground station in another, one bridge between them (tests/net/netns.py), and the demo
-mission flown over those interfaces, secured (TLS with mutual authentication, access
-control, signed messages: a key directory whose certificates name the hosts' addresses).
+mission's swarm flown over those interfaces (a short flight: hold, 10 m north, land),
+secured (TLS with mutual authentication, access control, signed messages: a key directory
+whose certificates name the hosts' addresses).
 
     host (namespace)   address      runs
     ground             10.77.0.10   mission run   listens tls/10.77.0.10:7447
@@ -11,8 +12,7 @@ Every node connects to every other node's address explicitly (no scouting); the 
 stub's MAVLink stays inside each vehicle's namespace on its loopback, like a companion
 computer's serial/UDP link to its autopilot. The SITL's vehicle i has system id i+1, so
 agent k's namespace runs `sitl --count k` and its agent flies the last one (the others
-idle there). Three agents (the demo mission scaled by `visswarm-fly demo`'s rule): five
-take twice the CPU of this 2-core CI machine for ~2.5 min.
+idle there). Three agents (the demo mission scaled by `visswarm-fly demo`'s rule).
 
 Skips (with the reason) only where network namespaces cannot be made: not root, no `ip`.
 """
@@ -74,7 +74,11 @@ def _start(group: ProcessGroup, net: TestNetwork, host: str, name: str,
 
 
 def _zenoh_args(net: TestNetwork, me: str, keys: Path) -> list[str]:
-    args = ["--keys", str(keys), "--zenoh-listen", f"tls/{net.address(me)}:{ZENOH_PORT}"]
+    """`me`'s Zenoh arguments, with its own key directory exported from the master `keys`."""
+    from visswarm_fly.security.node import export_node
+
+    own = export_node(keys, me, keys.parent / "node-keys" / me).path
+    args = ["--keys", str(own), "--zenoh-listen", f"tls/{net.address(me)}:{ZENOH_PORT}"]
     for host in HOSTS:
         if host != me:
             args += ["--zenoh-connect", f"tls/{net.address(host)}:{ZENOH_PORT}"]
@@ -90,6 +94,13 @@ def test_demo_mission_flies_across_network_namespaces(network: TestNetwork,
     init_keydir(keys, range(1, AGENTS + 1), addresses, dt.datetime.now(dt.UTC), 1)
     mission = tmp_path / "mission.yaml"
     data = yaml.safe_load(scaled_mission_text(default_demo_mission(), AGENTS))
+    # The demo's vehicles, gains and limits, a short flight: the network is the subject.
+    data["steps"] = [
+        {"at": 0.0, "name": "hold the row", "target": {"agents": "all", "position": "here"}},
+        {"at": 3.0, "name": "north", "target": {"agents": "all", "position": [6.0, 10.0, 10.0]}},
+        {"until": {"com_within": 2.0, "speed_below": 0.5, "timeout": 30.0}, "name": "land",
+         "land": {"agents": "all"}},
+    ]
     mission.write_text(yaml.safe_dump(data), encoding="utf-8")
     out = tmp_path / "run"
     group = ProcessGroup(tmp_path / "logs")

@@ -68,7 +68,7 @@ from visswarm_fly.launch.processes import ProcessGroup
 from visswarm_fly.mission.loader import load_mission
 from visswarm_fly.security.keydir import DEFAULT_HOSTS, KeyDir, init_keydir
 from visswarm_fly.security.keyring import revoke
-from visswarm_fly.security.node import SecureNode, load_node
+from visswarm_fly.security.node import SecureNode, export_node, load_node
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
@@ -82,9 +82,9 @@ MISSION = {
     "origin": {"lat": 50.0764, "lon": 14.4180, "alt": 300.0},
     "controller": {"response": "planar", "s_att": 3.0, "s_vis": 10.0, "drag": 0.75,
                    "target": {"kp": 0.2, "ki": 0.0, "kd": 0.9, "max": 1.0}},
-    # stall_timeout 1 s: a busy 2-core machine's scheduling gaps are not an attack.
+    # the shipped timeouts; a secured agent takes no mission without a geofence
     "flight": {"takeoff_altitude": 10.0, "max_speed": 3.0, "max_accel": 3.0,
-               "stall_timeout": 1.0},
+               "geofence": {"min": [-60.0, -60.0, -1.0], "max": [60.0, 60.0, 30.0]}},
     "steps": [
         {"at": 0.0, "name": "shared goal",
          "target": {"agents": "all", "position": [6.0, 8.0, 10.0]}},
@@ -200,10 +200,16 @@ def test_attacks_on_an_airborne_secured_flight_change_nothing(
     # Agent-4's certificate and Zenoh config while it was still trusted; then revoked.
     revoked_node = load_node(attack_keys, "agent-4", SWARM)
     revoked_settings = revoked_node.zenoh_settings(ZenohSettings(connect=everyone))
+    # Each real node runs on its own directory exported from the master copy attack_keys;
+    # agent-4's was made while it was trusted, and gets the list copied in as an operator would.
+    agent4 = export_node(attack_keys, "agent-4", tmp_path / "keys" / "agent-4").path
     revoke(KeyDir(attack_keys), ["agent-4"], dt.datetime.now(dt.UTC))
+    (agent4 / "revoked.crl").write_bytes(KeyDir(attack_keys).revocation_list.read_bytes())
+    own = {n: export_node(attack_keys, n, tmp_path / "keys" / n).path
+           for n in ("ground", "agent-1", "agent-2", "agent-3")}  # fmt: skip
     refused = subprocess.run(
         [sys.executable, "-m", "visswarm_fly.cli", "agent", "--id", "4", "--connect",
-         "udpin://127.0.0.1:1", "--swarm", SWARM, "--keys", str(attack_keys)],
+         "udpin://127.0.0.1:1", "--swarm", SWARM, "--keys", str(agent4)],
         capture_output=True, text=True, timeout=60,
     )  # fmt: skip
     assert refused.returncode == 2 and "agent-4 is revoked" in refused.stderr, refused.stderr
@@ -220,7 +226,7 @@ def test_attacks_on_an_airborne_secured_flight_change_nothing(
             group.start(f"agent-{k}", [
                 "agent", "--id", str(k), "--connect", f"udpin://0.0.0.0:{mav + k - 1}",
                 "--swarm", SWARM, "--log-dir", str(tmp_path / "logs" / f"agent-{k}"),
-                *zenoh_args(zen, k, 3, attack_keys)])  # fmt: skip
+                *zenoh_args(zen, k, 3, own[f"agent-{k}"])])  # fmt: skip
         tap = Tap(network.zenoh_settings(ZenohSettings(connect=everyone)), network)
         mole = Tap(compromised.zenoh_settings(ZenohSettings(connect=everyone)), compromised)
         ghost = Tap(revoked_settings, None)
@@ -231,7 +237,7 @@ def test_attacks_on_an_airborne_secured_flight_change_nothing(
                 tap.capture(expr)
             ground = group.start("ground", [
                 "mission", "run", str(path), "--out", str(run), "--swarm", SWARM,
-                "--ready-timeout", "90", *zenoh_args(zen, 0, 3, attack_keys)])  # fmt: skip
+                "--ready-timeout", "90", *zenoh_args(zen, 0, 3, own["ground"])])  # fmt: skip
             log = run / "ground.log"
             in_the_air = "agent 3: target from ground accepted"
             _wait(lambda: log.exists() and in_the_air in log.read_text(), 150.0,
@@ -323,7 +329,7 @@ def test_attacks_on_an_airborne_secured_flight_change_nothing(
         assert not any(r in k for k in dropped for r in never), dropped
     # The ground station counts the same (poses; other processes' commands as cmd_*) and
     # records none of them: every command in its record is its own.
-    for reason in ("wrong_signer", "invalid", "cmd_wrong_signer", "cmd_replayed",
+    for reason in ("wrong_signer", "invalid", "cmd_wrong_signer", "cmd_reflected",
                    "cmd_bad_signature", "cmd_stale"):  # fmt: skip
         assert summary["ground_dropped"].get(reason, 0) >= 1, (reason, summary["ground_dropped"])
     # (Entries that are not its own are only the agents' own events: a failsafe, or an error

@@ -18,6 +18,8 @@ from visswarm_fly.security.keydir import (
     common_name,
     load_certificate,
     load_private_key,
+    node_of,
+    transport_name,
 )
 from visswarm_fly.security.keyring import load_keyring
 
@@ -44,7 +46,7 @@ def test_init_writes_the_contract_layout_with_private_keys_0600(tmp_path: Path) 
     assert kd.nodes() == ("ground", "agent-1", "agent-2", "agent-3")
     for node in kd.nodes():
         cert = load_certificate(kd.cert(node))
-        assert common_name(cert) == node
+        assert node_of(common_name(cert)) == (node, cert.serial_number)  # NODE.SERIAL
         cert.verify_directly_issued_by(load_certificate(kd.ca_cert))
         # the node's private key belongs to its certificate
         assert load_private_key(kd.key(node)).public_key() == cert.public_key()
@@ -146,5 +148,7 @@ def test_a_router_key_and_its_config(tmp_path: Path) -> None:
     assert keys(*argv, "--listen", "tls/127.0.0.1:7447") == 0
     config = json.loads(out.read_text().split("\n", 3)[3])  # after the 3 comment lines
     assert config["mode"] == "router"
-    assert {"id": "router", "cert_common_names": ["router"]} in config["access_control"]["subjects"]
+    serial = load_certificate(KeyDir(directory).cert("router")).serial_number
+    router = transport_name("router", serial)
+    assert {"id": "router", "cert_common_names": [router]} in config["access_control"]["subjects"]
     assert keys("add", str(directory)) == 2  # neither --ids nor --router

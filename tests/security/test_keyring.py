@@ -43,7 +43,7 @@ def test_a_certificate_from_another_ca_is_refused(keydir: KeyDir, tmp_path: Path
 def test_a_certificate_under_another_name_is_refused(keydir: KeyDir, tmp_path: Path) -> None:
     mine = copy(keydir, tmp_path)
     shutil.copy(mine.cert("agent-2"), mine.cert("ground"))  # agent-2 posing as the ground
-    with pytest.raises(InputError, match=r"ground.pem: common name 'agent-2' is not 'ground'"):
+    with pytest.raises(InputError, match=r"ground.pem: common name 'agent-2\.[0-9a-f]+' is agent"):
         load_keyring(mine, NOW)
 
 

@@ -58,8 +58,9 @@ MISSION = {
     "origin": {"lat": 50.0764, "lon": 14.4180, "alt": 300.0},
     "controller": {"response": "planar", "s_att": 3.0, "s_vis": 10.0, "drag": 0.75,
                    "target": {"kp": 0.2, "ki": 0.0, "kd": 0.9, "max": 1.0}},
+    # the shipped timeouts; a secured agent takes no mission without a geofence
     "flight": {"takeoff_altitude": 10.0, "max_speed": 3.0, "max_accel": 3.0,
-               "stall_timeout": 1.0},
+               "geofence": {"min": [-60.0, -60.0, -1.0], "max": [60.0, 60.0, 30.0]}},
     # away from where agent 2 will come down: the others no longer see it
     "steps": [
         {"at": 0.0, "name": "away", "target": {"agents": "all", "position": [6.0, -30.0, 10.0]}},
@@ -118,9 +119,18 @@ def _closest(tracks: dict[int, list[tuple[float, np.ndarray]]]) -> float:
 
 @pytest.fixture
 def swarm_keys(tmp_path: Path) -> Path:
+    """The offline master copy (`keys revoke` runs on it)."""
     path = tmp_path / "keys"
     init_keydir(path, [1, 2, 3], DEFAULT_HOSTS, dt.datetime.now(dt.UTC), 30)
     return path
+
+
+def own_keys(swarm_keys: Path, tmp_path: Path) -> dict[str, Path]:
+    """Each node's own key directory (`keys export`), what the real nodes run on."""
+    from visswarm_fly.security.node import export_node
+
+    nodes = ("ground", "agent-1", "agent-2", "agent-3")
+    return {n: export_node(swarm_keys, n, tmp_path / "node-keys" / n).path for n in nodes}
 
 
 @pytest.mark.timeout(400)
@@ -136,6 +146,7 @@ def test_a_revocation_handed_out_in_flight_shuts_the_revoked_agent_out(
     from visswarm_fly.security.node import load_node
 
     network = load_node(swarm_keys, "ground", SWARM)  # the tap: never takes the list
+    own = own_keys(swarm_keys, tmp_path)
     group = ProcessGroup(tmp_path / "logs")
     run = tmp_path / "run"
     try:
@@ -145,7 +156,7 @@ def test_a_revocation_handed_out_in_flight_shuts_the_revoked_agent_out(
             agents[k] = group.start(f"agent-{k}", [
                 "agent", "--id", str(k), "--connect", f"udpin://0.0.0.0:{mav + k - 1}",
                 "--swarm", SWARM, "--log-dir", str(tmp_path / "logs" / f"agent-{k}"),
-                *zenoh_args(zen, k, 3, swarm_keys)])  # fmt: skip
+                *zenoh_args(zen, k, 3, own[f"agent-{k}"])])  # fmt: skip
         tap = Tap(network.zenoh_settings(ZenohSettings(connect=everyone)), network)
         with _taps(tap):
             tap.capture(keys.pose_all(SWARM))
@@ -153,7 +164,7 @@ def test_a_revocation_handed_out_in_flight_shuts_the_revoked_agent_out(
             tap.capture(keys.crl_key(SWARM))
             ground = group.start("ground", [
                 "mission", "run", str(path), "--out", str(run), "--swarm", SWARM,
-                "--ready-timeout", "90", *zenoh_args(zen, 0, 3, swarm_keys)])  # fmt: skip
+                "--ready-timeout", "90", *zenoh_args(zen, 0, 3, own["ground"])])  # fmt: skip
             log = run / "ground.log"
             flying = [ground, *agents.values()]
             _until(lambda: log.exists() and "agent 3: target from ground accepted"
@@ -171,12 +182,16 @@ def test_a_revocation_handed_out_in_flight_shuts_the_revoked_agent_out(
             )
             _until(refused, SOON, "the forged list refused by every agent", flying)
 
-            # 2. the operator revokes agent 2 while it flies
+            # 2. the operator revokes agent 2 while it flies (on the master copy) and
+            # copies the list into the ground station's directory (a whole file at once)
             done = subprocess.run(
                 [sys.executable, "-m", "visswarm_fly.cli", "keys", "revoke", str(swarm_keys),
                  "--ids", "2"], capture_output=True, text=True, timeout=60,
             )  # fmt: skip
             assert done.returncode == 0, done.stderr
+            copied = own["ground"] / "revoked.crl.new"
+            copied.write_bytes(KeyDir(swarm_keys).revocation_list.read_bytes())
+            copied.replace(own["ground"] / "revoked.crl")
             others = [ground, agents[1], agents[3]]
             dropping = lambda: all(  # noqa: E731
                 (s := _latest(tap, k)) is not None and s.dropped.get("pose.revoked", 0) >= 5
@@ -246,11 +261,12 @@ def test_an_agent_waiting_for_its_mission_leaves_when_its_key_is_revoked(
     zen = free_port_block(5, *SECURITY)
     group = ProcessGroup(tmp_path / "logs")
     network = load_node(swarm_keys, "ground", SWARM)
+    agent2 = own_keys(swarm_keys, tmp_path)["agent-2"]
     try:
         agent = group.start("agent-2", [
             "agent", "--id", "2", "--connect", "udpin://127.0.0.1:1", "--swarm", SWARM,
             "--log-dir", str(tmp_path / "logs" / "agent-2"),
-            *zenoh_args(zen, 2, 3, swarm_keys)])  # fmt: skip
+            *zenoh_args(zen, 2, 3, agent2)])  # fmt: skip
         tap = Tap(network.zenoh_settings(ZenohSettings(connect=(f"tcp/127.0.0.1:{zen + 2}",))),
                   network)  # fmt: skip
         with _taps(tap):

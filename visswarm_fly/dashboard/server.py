@@ -5,6 +5,11 @@ thread, no second process). Every request must carry the run's token (the page's
 it as `?token=`; the page sends it back as the `X-Dashboard-Token` header or `token`
 query): none is refused with 401, a wrong one with 403, both counted in `refused`. The
 websocket pushes one snapshot (JSON, `snapshot.as_json`) every 1 / push_hz s.
+
+The token must carry at least 128 bits (`check_token`: 22 or more URL-safe characters), and
+the server listens beyond loopback only over TLS (`tls_context`: https and wss) or when
+told so explicitly (`bind_problem`; `mission run --dashboard-insecure-bind`, loud): on
+plain HTTP anyone on that network who sees one request has the token, and the swarm.
 """
 
 from __future__ import annotations
@@ -12,22 +17,88 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import hmac
+import ipaddress
 import json
+import re
 import secrets
+import ssl
 from collections import Counter
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 from visswarm_fly.dashboard.commands import CommandResult, DashboardCommand, parse_command
 from visswarm_fly.dashboard.snapshot import Snapshot, as_json
+from visswarm_fly.errors import InputError
 
 TOKEN_HEADER = "X-Dashboard-Token"
 PUSH_HZ = 10.0
+MIN_TOKEN_BITS = 128
+_URL_SAFE = re.compile(r"^[A-Za-z0-9_-]*$")  # 6 bits a character (base64url)
+INSECURE_BIND = "--dashboard-insecure-bind"
+INSECURE_BIND_WARNING = (
+    "WARNING: the dashboard listens beyond loopback without TLS (--dashboard-insecure-bind):"
+    " anyone on that network who sees one request has its token and can command the swarm"
+)
 
 
 def new_token() -> str:
     """A random token for one run (128 bits, URL-safe)."""
     return secrets.token_urlsafe(16)
+
+
+def check_token(token: str, where: str = "dashboard token") -> str:
+    """`token` if it is URL-safe and carries at least MIN_TOKEN_BITS (6 bits a character,
+    so 22 characters or more); InputError naming `where` otherwise."""
+    if not _URL_SAFE.match(token):
+        raise InputError(f"{where}: not URL-safe (A-Z a-z 0-9 _ - only)")
+    if len(token) * 6 < MIN_TOKEN_BITS:
+        raise InputError(
+            f"{where}: {len(token)} characters carry under {MIN_TOKEN_BITS} bits"
+            f" (at least {-(-MIN_TOKEN_BITS // 6)}, e.g. python -c 'import secrets;"
+            " print(secrets.token_urlsafe(16))')"
+        )
+    return token
+
+
+def is_loopback(host: str) -> bool:
+    """Whether `host` (an address or name as given to --dashboard) is this machine's
+    loopback only: `localhost` or a loopback address (any other name is not)."""
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def bind_problem(host: str, tls: bool, insecure_bind: bool) -> str | None:
+    """Why the dashboard must not listen on `host` (None: it may): beyond loopback it
+    needs TLS, or the explicit `insecure_bind`."""
+    if is_loopback(host) or tls or insecure_bind:
+        return None
+    return (
+        f"listening beyond loopback needs TLS (--dashboard-cert and --dashboard-key), or"
+        f" {INSECURE_BIND} to serve plain HTTP there anyway"
+    )
+
+
+def tls_context(cert: Path, key: Path) -> ssl.SSLContext:
+    """A server TLS context (TLS 1.2+) with the certificate chain `cert` and its `key`
+    (PEM); InputError naming the file that does not load."""
+    context = ssl.SSLContext(ssl.PROTOCOL_TLS_SERVER)
+    context.minimum_version = ssl.TLSVersion.TLSv1_2
+    for path, flag in ((cert, "--dashboard-cert"), (key, "--dashboard-key")):
+        if not Path(path).is_file():
+            raise InputError(f"{path}: {flag}: no such file")
+    try:
+        context.load_cert_chain(str(cert), str(key))
+    except (ssl.SSLError, OSError) as error:
+        raise InputError(
+            f"{cert}: --dashboard-cert/--dashboard-key: does not load with {key}"
+            f" ({getattr(error, 'reason', None) or error})"
+        ) from None
+    return context
 
 
 class DashboardServer:
@@ -46,7 +117,7 @@ class DashboardServer:
         self.snapshot = snapshot
         self.command = command
         self.ids = ids
-        self.token = token
+        self.token = check_token(token)
         self.period = 1.0 / push_hz
         self.refused: Counter[str] = Counter()  # requests refused, by reason
         self.url = ""
@@ -117,8 +188,8 @@ class DashboardServer:
 
     # ------------------------------------------------------------------ life
 
-    async def start(self, host: str, port: int) -> str:
-        """Listen on host:port; the page's URL (with the token)."""
+    async def start(self, host: str, port: int, tls: ssl.SSLContext | None = None) -> str:
+        """Listen on host:port (over TLS with `tls`); the page's URL (with the token)."""
         from aiohttp import web
 
         app = web.Application()
@@ -128,10 +199,11 @@ class DashboardServer:
         app.router.add_get("/ws", self._socket)
         self._runner = web.AppRunner(app, access_log=None, handle_signals=False)
         await self._runner.setup()
-        site = web.TCPSite(self._runner, host, port)
+        site = web.TCPSite(self._runner, host, port, ssl_context=tls)
         await site.start()
         shown = f"[{host}]" if ":" in host else host
-        self.url = f"http://{shown}:{port}/?token={self.token}"
+        scheme = "https" if tls is not None else "http"
+        self.url = f"{scheme}://{shown}:{port}/?token={self.token}"
         return self.url
 
     async def close(self) -> None:
@@ -146,4 +218,7 @@ class DashboardServer:
         self.on_close.clear()
 
 
-__all__ = ["TOKEN_HEADER", "DashboardServer", "new_token"]
+__all__ = [
+    "INSECURE_BIND_WARNING", "TOKEN_HEADER", "DashboardServer", "bind_problem", "check_token",
+    "new_token", "tls_context",
+]  # fmt: skip

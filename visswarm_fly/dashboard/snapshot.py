@@ -1,6 +1,8 @@
 """Typed snapshots of the swarm for the dashboard (what the page shows, nothing more).
 
-Positions local ENU (m), ages in seconds, battery in % (None: not reported).
+Positions local ENU (m), ages in seconds, battery in % (None: not reported). The JSON
+(`as_json`) has every text through `textsafe.printable`, keys too: the page sets it with
+`textContent` only, and no control character reaches it either.
 """
 
 from __future__ import annotations
@@ -8,6 +10,8 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 from typing import Any
+
+from visswarm_fly.textsafe import printable
 
 
 @dataclass(frozen=True)
@@ -64,19 +68,21 @@ def step_statuses(count: int, next_index: int) -> list[str]:
     return out
 
 
-def _finite(value: Any) -> Any:
-    """nan / inf as None (the page's JSON has no NaN)."""
+def _shown(value: Any) -> Any:
+    """nan / inf as None (the page's JSON has no NaN); text through `printable`."""
     if isinstance(value, float) and not math.isfinite(value):
         return None
+    if isinstance(value, str):
+        return printable(value)
     if isinstance(value, list | tuple):
-        return [_finite(v) for v in value]
+        return [_shown(v) for v in value]
     if isinstance(value, dict):
-        return {k: _finite(v) for k, v in value.items()}
+        return {_shown(k): _shown(v) for k, v in value.items()}
     return value
 
 
 def as_json(snapshot: Snapshot) -> dict[str, Any]:
-    data: dict[str, Any] = _finite(asdict(snapshot))
+    data: dict[str, Any] = _shown(asdict(snapshot))
     return data
 
 

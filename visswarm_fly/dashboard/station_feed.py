@@ -7,9 +7,13 @@ sequencer, its phase and events) and calls what its own Ctrl-C handling calls (`
 
 from __future__ import annotations
 
+import argparse
 import os
+import sys
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 from visswarm_fly.dashboard.commands import CommandResult, DashboardCommand
@@ -112,26 +116,69 @@ def parse_address(text: str) -> tuple[str, int]:
     return host, port
 
 
-def dashboard_url(address: str, token: str) -> str:
-    """The page's URL for `address` ([HOST:]PORT) and `token`."""
+def dashboard_url(address: str, token: str, tls: bool = False) -> str:
+    """The page's URL for `address` ([HOST:]PORT) and `token` (https with `tls`)."""
     host, port = parse_address(address)
     shown = f"[{host}]" if ":" in host else host
-    return f"http://{shown}:{port}/?token={token}"
+    return f"{'https' if tls else 'http'}://{shown}:{port}/?token={token}"
 
 
-async def open_dashboard(address: str, station: MissionStation) -> DashboardServer:
-    """Start the dashboard of `station` on `address` ([HOST:]PORT); print its URL."""
+@dataclass(frozen=True)
+class DashboardBind:
+    """How the dashboard may listen: over TLS (certificate and key PEM files), or beyond
+    loopback on plain HTTP only if `insecure_bind` (`--dashboard-insecure-bind`)."""
+
+    tls: tuple[Path, Path] | None = None
+    insecure_bind: bool = False
+
+    @classmethod
+    def of(cls, args: argparse.Namespace) -> DashboardBind:
+        """From `--dashboard-cert`, `--dashboard-key` (both or neither: InputError) and
+        `--dashboard-insecure-bind`."""
+        from visswarm_fly.errors import InputError
+
+        cert = getattr(args, "dashboard_cert", None)
+        key = getattr(args, "dashboard_key", None)
+        if cert is not None and key is None:
+            raise InputError("--dashboard-cert: needs --dashboard-key too")
+        if key is not None and cert is None:
+            raise InputError("--dashboard-key: needs --dashboard-cert too")
+        tls = (Path(cert), Path(key)) if cert is not None and key is not None else None
+        return cls(tls, bool(getattr(args, "dashboard_insecure_bind", False)))
+
+
+async def open_dashboard(
+    address: str, station: MissionStation, bind: DashboardBind | None = None
+) -> DashboardServer:
+    """Start the dashboard of `station` on `address` ([HOST:]PORT); print its URL.
+    InputError: a non-loopback host without TLS or `bind.insecure_bind`, a token (from
+    TOKEN_ENV) under 128 bits, TLS files that do not load, an address it cannot take."""
     from visswarm_fly.dashboard.page import dashboard_page
-    from visswarm_fly.dashboard.server import DashboardServer, new_token
+    from visswarm_fly.dashboard.server import (
+        INSECURE_BIND_WARNING,
+        DashboardServer,
+        bind_problem,
+        check_token,
+        is_loopback,
+        new_token,
+        tls_context,
+    )
+    from visswarm_fly.errors import InputError
 
+    bind = bind or DashboardBind()
     host, port = parse_address(address)
-    token = os.environ.get(TOKEN_ENV) or new_token()
+    problem = bind_problem(host, bind.tls is not None, bind.insecure_bind)
+    if problem is not None:
+        raise InputError(f"--dashboard: {address}: {problem}")
+    given = os.environ.get(TOKEN_ENV)
+    token = check_token(given, TOKEN_ENV) if given else new_token()
+    tls = tls_context(*bind.tls) if bind.tls is not None else None
     server = DashboardServer(
         dashboard_page(), lambda: station_snapshot(station), station_command(station),
         station.ids, token,
     )  # fmt: skip
     try:
-        url = await server.start(host, port)
+        url = await server.start(host, port, tls)
     except OSError as error:  # in use, or not an address of this machine: before take-off
         from visswarm_fly.errors import InputError
 
@@ -139,11 +186,15 @@ async def open_dashboard(address: str, station: MissionStation) -> DashboardServ
         raise InputError(
             f"--dashboard: {address}: cannot listen: {error.strerror or error}"
         ) from None
+    if tls is None and not is_loopback(host):
+        print(INSECURE_BIND_WARNING, file=sys.stderr, flush=True)
+        station.say(INSECURE_BIND_WARNING)
     print(f"dashboard: {url}", flush=True)
     # A terminal's live table redraws over that line: the URL is also in its events (the
     # screen only, not ground.log) and in <run dir>/dashboard.url (owner only, while it runs).
     station.events.append(f"dashboard: {url}")
-    station.say(f"dashboard on http://{host}:{port}/ (URL with the token: dashboard.url)")
+    scheme = "https" if tls is not None else "http"
+    station.say(f"dashboard on {scheme}://{host}:{port}/ (URL with the token: dashboard.url)")
     path = station.options.out_dir / URL_FILE
     path.touch(mode=0o600)
     path.chmod(0o600)
@@ -153,6 +204,6 @@ async def open_dashboard(address: str, station: MissionStation) -> DashboardServ
 
 
 __all__ = [
-    "TOKEN_ENV", "URL_FILE", "dashboard_url", "open_dashboard", "parse_address",
+    "TOKEN_ENV", "URL_FILE", "DashboardBind", "dashboard_url", "open_dashboard", "parse_address",
     "station_command", "station_snapshot",
 ]  # fmt: skip

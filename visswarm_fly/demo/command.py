@@ -83,6 +83,15 @@ def run(args: argparse.Namespace) -> int:
         check_swarm(args.swarm)
     except ValueError as error:
         raise InputError(f"--swarm: {error}") from None
+    if args.dashboard:
+        from visswarm_fly.dashboard.server import is_loopback
+        from visswarm_fly.dashboard.station_feed import parse_address
+
+        if not is_loopback(parse_address(args.dashboard)[0]):
+            raise InputError(
+                f"--dashboard: {args.dashboard}: the demo serves its dashboard on loopback only"
+                " (`mission run --dashboard-cert/--dashboard-key` serves one beyond, over TLS)"
+            )
     mission = resolve_mission(args.mission) if args.mission else default_demo_mission()
     if not mission.is_file():
         raise InputError(f"{mission}: --mission: no such file")

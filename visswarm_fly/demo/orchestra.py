@@ -4,8 +4,9 @@ Ports (`launch.ports`): MAVLink vehicle i sends to 127.0.0.1:M+i and listens on 
 (M = 14540 when free, else a free block); Zenoh uses the loopback layout of `fadar.session`
 on a free TCP block Z..Z+N (ground station Z, agent k Z+k).
 
-Secure by default: the demo makes a fresh key directory `<run dir>/keys/` (swarm CA,
-`ground`, `agent-<k>`) and runs every node with `--keys` on it: TLS with mutual
+Secure by default: the demo makes fresh keys in `<run dir>/keys/` (the master copy
+`master/` with the swarm CA, and each node's own directory `ground/`, `agent-<k>/` with its
+key only) and runs every node with `--keys` on its own directory: TLS with mutual
 authentication on tls/127.0.0.1:Z+k, the swarm's access control, signed messages.
 `--insecure` runs them all without (plain tcp/, loud warnings in every log).
 """
@@ -28,14 +29,24 @@ from visswarm_fly.mission.loader import load_mission
 
 
 def make_demo_keys(out: Path, agents: int) -> Path:
-    """A fresh key directory `<out>/keys/` for the ground station and agents 1..agents
-    (CA, certificates for 127.0.0.1 and localhost, valid 30 days); its path."""
+    """Fresh keys under `<out>/keys/` (mode 0700) for the ground station and agents
+    1..agents (CA, certificates for 127.0.0.1 and localhost, valid 30 days): the master
+    copy `master/` (what `keys init` makes: the CA's key and every node's) and each node's
+    own directory `ground/`, `agent-<k>/` exported from it (`keys export`: ca.pem, the
+    certificates, that node's key only), which is what the node runs on. Returns
+    `<out>/keys`; node N's directory is `<out>/keys/N`."""
     import datetime as dt
 
-    from visswarm_fly.security.keydir import DEFAULT_HOSTS, init_keydir
+    from visswarm_fly.security.keydir import DEFAULT_HOSTS, GROUND, agent_name, init_keydir
+    from visswarm_fly.security.node import export_node
 
     path = out / "keys"
-    init_keydir(path, range(1, agents + 1), DEFAULT_HOSTS, dt.datetime.now(dt.UTC), 30)
+    path.mkdir(mode=0o700, parents=True, exist_ok=True)
+    path.chmod(0o700)
+    now = dt.datetime.now(dt.UTC)
+    master = init_keydir(path / "master", range(1, agents + 1), DEFAULT_HOSTS, now, 30)
+    for node in (GROUND, *(agent_name(k) for k in range(1, agents + 1))):
+        export_node(master.path, node, path / node, now)
     return path
 
 
@@ -131,7 +142,7 @@ def run_demo(
                     swarm,
                     "--log-dir",
                     str(logs / f"agent-{k}"),
-                    *zenoh_args(zen, k, agents, keys),
+                    *zenoh_args(zen, k, agents, None if keys is None else keys / f"agent-{k}"),
                 ],
             )
         ground = group.start(
@@ -146,7 +157,7 @@ def run_demo(
                 swarm,
                 "--ready-timeout",
                 "90",
-                *zenoh_args(zen, 0, agents, keys),
+                *zenoh_args(zen, 0, agents, None if keys is None else keys / "ground"),
                 *(["--dashboard", dashboard] if dashboard else []),
             ],
             env=dashboard_env,
@@ -158,7 +169,12 @@ def run_demo(
             from visswarm_fly.demo.landing_watch import wait_until_down
 
             landed_after = wait_until_down(
-                mission_file, zen, swarm, 60.0, lambda: interrupts[0] >= 2, keys
+                mission_file,
+                zen,
+                swarm,
+                60.0,
+                lambda: interrupts[0] >= 2,
+                None if keys is None else keys / "ground",
             )
     finally:
         group.stop_all()

@@ -121,6 +121,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="serve the live dashboard (default 127.0.0.1:8080; loopback unless HOST is "
         "given); its URL with this run's token is printed",
     )
+    run_p.add_argument(
+        "--dashboard-cert",
+        metavar="PEM",
+        help="serve the dashboard over TLS (https) with this certificate (chain); with"
+        " --dashboard-key. Needed to listen beyond loopback",
+    )
+    run_p.add_argument("--dashboard-key", metavar="PEM", help="the --dashboard-cert's key")
+    run_p.add_argument(
+        "--dashboard-insecure-bind",
+        action="store_true",
+        help="let the dashboard listen beyond loopback on plain HTTP (its token readable by"
+        " anyone on that network; a loud warning on every start)",
+    )
     _zenoh_arguments(run_p)
     helps = {
         "status": "print every agent's status",

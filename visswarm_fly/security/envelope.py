@@ -17,8 +17,11 @@ on both sides to leave it out.
 
 `open` checks, in this order, and raises `MessageError(reason, detail)` with the first
 failing reason: `undecodable` (not an envelope), `wrong_signer` (not the node the key
-expects), `unknown_signer`, `revoked`, `bad_signature`, then the replay window's `stale`
-and `replayed`. It is pure: time is passed in, the window is the caller's state.
+expects), `unknown_signer`, `revoked`, `expired` (the signer's certificate is not valid
+at `now`), `bad_signature`, then the replay window's `stale`
+and `replayed` (also for a message stamped before the receiver started). It is pure:
+time is passed in, the window is the caller's state. `origin` names the sender's boot;
+the codec (fadar/codec.py) drops an envelope of its own origin as `reflected`.
 """
 
 from __future__ import annotations
@@ -46,7 +49,9 @@ REASONS = (
     "unknown_signer",  # a signer name the keyring has no certificate for
     "wrong_signer",  # a valid-looking signer, but not the one this key expects
     "revoked",  # the signer's certificate is on the revocation list
-    "replayed",  # this (signer, boot, sequence) was accepted already
+    "expired",  # the signer's certificate is not valid now (its validity period)
+    "replayed",  # this (signer, boot, sequence) was accepted already, or stamped before
+    # the receiver started (replay.py)
     "stale",  # stamped outside the window around now
 )
 
@@ -121,7 +126,7 @@ def open(  # `envelope.open` reads as what it is (shadows the builtin in this mo
         raise MessageError("undecodable", "signer name is not ASCII") from None
     if signer != expected_signer:
         raise MessageError("wrong_signer", f"{signer[:32]!r}, expected {expected_signer}")
-    key = keyring.signer_key(signer)
+    key = keyring.signer_key(signer, now)
     body, signature = data[:-SIGNATURE_BYTES], data[-SIGNATURE_BYTES:]
     try:
         key.verify(signature, _signed_bytes(topic, body))

@@ -1,34 +1,49 @@
 """The swarm's key directory: a CA, one Ed25519 key pair + X.509 certificate per node.
 
-Layout (contracts.md):
+Layout of the MASTER COPY (contracts.md), made by `keys init` mode 0700, kept offline by
+the operator (`keys init/add/revoke/export` run on it):
 
     ca.pem            the swarm CA's certificate (every node needs it)
-    ca.key            the CA's private key (stays with the operator, never on a drone)
+    ca.key            the CA's private key (stays on the master copy, never on a drone)
     ground.pem/.key   the ground station's certificate and private key
-    agent-<id>.pem    agent <id>'s certificate (common name `agent-<id>`)
+    agent-<id>.pem    agent <id>'s certificate (common name `agent-<id>.<serial hex>`)
     agent-<id>.key    agent <id>'s private key
     revoked.crl       the CA-signed revocation list (`keyring.revoke`), once something is revoked
+
+A NODE's directory (`keys export`, `node.export_node`) holds ca.pem, every certificate,
+revoked.crl and its own key only; a node refuses anything else (`node.check_node_directory`).
 
 Ed25519 everywhere: rustls (Zenoh's TLS) accepts Ed25519 certificates and client
 certificates in TLS 1.3, and the same key signs our message envelopes (`envelope.py`,
 domain-separated from TLS's own signatures). Node certificates carry the subject
-alternative names of the hosts they are reached at (default 127.0.0.1 and localhost) so
-that Zenoh can verify the listener's name on connect, and both TLS usages (server and
-client auth) since every peer listens and connects.
+alternative names of the hosts they are reached at (default 127.0.0.1 and localhost; one
+node's own with `keys init --node-host NODE=HOST`) so that Zenoh can verify the listener's
+name on connect, and both TLS usages (server and client auth) since every peer listens
+and connects.
 
-Private keys are written mode 0600 and a key that group or others may read is refused
-on loading (`load_private_key`). Everything here is pure apart from the file writes;
-the time of issue is passed in.
+Every certificate's common name is its node's name and its own serial number
+(`transport_name`: `agent-2.5f3c...`), so that no two certificates ever share a transport
+identity: Zenoh's access control matches the common name only and its TLS reads no
+revocation list, so a revoked certificate of a re-issued node (`keys revoke`, `keys add`)
+must match no subject of the configs made after (zenoh_config.py lists the certificates in
+force only). Signatures and the access control's rules still speak of the node
+(`node_of`). Node certificates are short-lived (`DEFAULT_DAYS`; the CA `CA_DEFAULT_DAYS`):
+validity is checked at load and on every signer lookup (keyring.py).
+
+Private keys are written mode 0600; a key that group or others may read, or a symbolic
+link, is refused on loading (`load_private_key`). Everything here is pure apart from the
+file writes; the time of issue is passed in.
 """
 
 from __future__ import annotations
 
 import datetime as dt
+import errno
 import ipaddress
 import os
 import re
 import stat
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -44,9 +59,11 @@ GROUND = "ground"
 ROUTER = "router"  # an optional Zenoh router between the nodes (`keys add --router`)
 CA_COMMON_NAME = "visswarm-fly swarm CA"
 DEFAULT_HOSTS = ("127.0.0.1", "localhost")
-DEFAULT_DAYS = 365
+DEFAULT_DAYS = 30  # days a node certificate is valid (`keys init/add --days`)
+CA_DEFAULT_DAYS = 365  # days the CA is valid when `keys init` is given no --days
 MAX_ID = 255  # MAVLink system ids
 _AGENT = re.compile(r"^agent-([1-9][0-9]{0,2})$")
+_TRANSPORT = re.compile(r"^(ground|router|agent-[1-9][0-9]{0,2})\.([0-9a-f]{1,40})$")
 
 
 def agent_name(agent_id: int) -> str:
@@ -64,6 +81,24 @@ def agent_id_of(node: str) -> int | None:
     if not match or int(match.group(1)) > MAX_ID:
         raise ValueError(f"node {node!r} is not 'ground', 'router' or 'agent-<1..255>'")
     return int(match.group(1))
+
+
+def transport_name(node: str, serial: int) -> str:
+    """The common name of `node`'s certificate with serial number `serial` (its transport
+    identity, what the access control matches): `agent-2.5f3c...` (lower-case hex)."""
+    agent_id_of(node)
+    return f"{node}.{serial:x}"
+
+
+def node_of(name: str) -> tuple[str, int]:
+    """(node, serial) of a certificate common name made by `transport_name`; ValueError
+    for any other (e.g. a bare `agent-2`, what certificates carried before)."""
+    match = _TRANSPORT.match(name)
+    if not match:
+        raise ValueError(f"common name {name[:80]!r} is not NODE.SERIAL")
+    node = match.group(1)
+    agent_id_of(node)  # ValueError for an agent id above 255
+    return node, int(match.group(2), 16)
 
 
 def parse_ids(text: str, where: str = "--ids") -> tuple[int, ...]:
@@ -131,8 +166,8 @@ def _san(hosts: Iterable[str]) -> x509.SubjectAlternativeName:
     return x509.SubjectAlternativeName(names)
 
 
-def check_hosts(hosts: Sequence[str]) -> tuple[str, ...]:
-    """`hosts` if each is an IP address or a DNS name; InputError otherwise."""
+def check_hosts(hosts: Sequence[str], where: str = "--host") -> tuple[str, ...]:
+    """`hosts` if each is an IP address or a DNS name; InputError naming `where` otherwise."""
     label = r"[A-Za-z0-9]([A-Za-z0-9\-]{0,61}[A-Za-z0-9])?"
     dns = re.compile(rf"^(?=.{{1,253}}$){label}(\.{label})*$")
     for host in hosts:
@@ -140,7 +175,7 @@ def check_hosts(hosts: Sequence[str]) -> tuple[str, ...]:
             ipaddress.ip_address(host)
         except ValueError:
             if not dns.match(host):
-                raise InputError(f"--host: {host!r} is not an IP address or DNS name") from None
+                raise InputError(f"{where}: {host!r} is not an IP address or DNS name") from None
     return tuple(hosts)
 
 
@@ -188,17 +223,19 @@ def make_node_cert(
     now: dt.datetime,
     days: int,
 ) -> tuple[Ed25519PrivateKey, x509.Certificate]:
-    """A key pair for `node` and its certificate (CN = node name) signed by the CA."""
+    """A key pair for `node` and its certificate signed by the CA, valid `days` days from
+    `now` (never past the CA's end), common name `transport_name(node, its serial)`."""
     agent_id_of(node)
     key = Ed25519PrivateKey.generate()
     public = key.public_key()
     ca_ski = ca_cert.extensions.get_extension_for_class(x509.SubjectKeyIdentifier).value
+    serial = x509.random_serial_number()
     cert = (
         x509.CertificateBuilder()
-        .subject_name(_name(node))
+        .subject_name(_name(transport_name(node, serial)))
         .issuer_name(ca_cert.subject)
         .public_key(public)
-        .serial_number(x509.random_serial_number())
+        .serial_number(serial)
         .not_valid_before(now - dt.timedelta(minutes=5))
         .not_valid_after(min(now + dt.timedelta(days=days), ca_cert.not_valid_after_utc))
         .add_extension(x509.BasicConstraints(ca=False, path_length=None), critical=True)
@@ -244,18 +281,28 @@ def write_certificate(path: Path, cert: x509.Certificate) -> None:
 
 
 def load_private_key(path: Path) -> Ed25519PrivateKey:
-    """The Ed25519 private key at `path`; InputError if missing, readable by others, or bad."""
+    """The Ed25519 private key at `path`; InputError if missing, a symbolic link (opened
+    with O_NOFOLLOW: a link is never followed to a key elsewhere), readable by others, or
+    bad."""
     try:
-        mode = path.stat().st_mode
+        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW)
     except OSError as error:
+        if error.errno == errno.ELOOP:
+            raise InputError(
+                f"{path}: private key: a symbolic link (keys are opened without following"
+                " links: put the key file itself here)"
+            ) from None
         raise InputError(f"{path}: private key: {error.strerror}") from None
-    if mode & (stat.S_IRWXG | stat.S_IRWXO):
-        raise InputError(
-            f"{path}: private key: mode {stat.S_IMODE(mode):04o} lets others read it"
-            f" (chmod 600 {path})"
-        )
+    with os.fdopen(fd, "rb") as handle:
+        mode = os.fstat(handle.fileno()).st_mode
+        if mode & (stat.S_IRWXG | stat.S_IRWXO):
+            raise InputError(
+                f"{path}: private key: mode {stat.S_IMODE(mode):04o} lets others read it"
+                f" (chmod 600 {path})"
+            )
+        data = handle.read()
     try:
-        key = serialization.load_pem_private_key(path.read_bytes(), password=None)
+        key = serialization.load_pem_private_key(data, password=None)
     except (ValueError, TypeError) as error:
         raise InputError(f"{path}: private key: {str(error)[:80]}") from None
     if not isinstance(key, Ed25519PrivateKey):
@@ -286,23 +333,31 @@ def issue_nodes(
     hosts: Sequence[str],
     now: dt.datetime,
     days: int,
-    replace_revoked: frozenset[str] = frozenset(),
+    replace: frozenset[str] = frozenset(),
+    node_hosts: Mapping[str, Sequence[str]] | None = None,
 ) -> None:
-    """Write a key and certificate for each of `nodes`, signed by the directory's CA.
+    """Write a key and certificate for each of `nodes`, signed by the directory's CA,
+    valid `days` days from `now`.
 
-    A node that has a certificate already is refused unless it is in `replace_revoked`
-    (its current certificate is revoked: that is how a key is rotated).
+    A node's certificate names the hosts `node_hosts[node]` if given (its own host names
+    only), else `hosts` (every such node the same). A node that has a certificate already
+    is refused unless it is in `replace` (its current certificate is no longer in force:
+    revoked, or expired; that is how a key is rotated). The new certificate's serial, and
+    so its common name, is new: the one replaced matches nothing the new configs list.
     """
+    node_hosts = node_hosts or {}
     ca_key = load_private_key(keydir.ca_key)
     ca_cert = load_certificate(keydir.ca_cert)
     for node in nodes:
-        if keydir.cert(node).exists() and node not in replace_revoked:
+        if keydir.cert(node).exists() and node not in replace:
             raise InputError(
-                f"{keydir.cert(node)}: {node} exists already (revoke it first to re-issue)"
+                f"{keydir.cert(node)}: {node} exists already and is in force (revoke it"
+                " first to re-issue)"
             )
     for node in nodes:
-        key, cert = make_node_cert(node, ca_key, ca_cert, hosts, now, days)
-        if node in replace_revoked:
+        own_hosts = node_hosts.get(node, hosts)
+        key, cert = make_node_cert(node, ca_key, ca_cert, own_hosts, now, days)
+        if node in replace:
             keydir.key(node).unlink(missing_ok=True)
         write_private_key(keydir.key(node), key)
         write_certificate(keydir.cert(node), cert)
@@ -315,15 +370,20 @@ def init_keydir(
     now: dt.datetime,
     days: int,
     router: bool = False,
+    node_hosts: Mapping[str, Sequence[str]] | None = None,
+    ca_days: int | None = None,
 ) -> KeyDir:
-    """A new key directory at `path`: CA, ground station, agents `agent_ids` (and router)."""
+    """A new key directory at `path` (the offline master copy, made mode 0700: it holds
+    the CA's key): CA (valid `ca_days`, default `days`), ground station, agents
+    `agent_ids` (and router) valid `days`; `node_hosts` as in `issue_nodes`."""
     keydir = KeyDir(path)
     if keydir.ca_cert.exists() or keydir.ca_key.exists():
         raise InputError(f"{keydir.ca_cert}: a swarm CA exists already (use `keys add`)")
-    path.mkdir(parents=True, exist_ok=True)
-    ca_key, ca_cert = make_ca(now, days)
+    path.mkdir(mode=0o700, parents=True, exist_ok=True)
+    path.chmod(0o700)  # whatever the umask said, or the mode of an existing directory
+    ca_key, ca_cert = make_ca(now, days if ca_days is None else ca_days)
     write_private_key(keydir.ca_key, ca_key)
     write_certificate(keydir.ca_cert, ca_cert)
     nodes = [GROUND, *([ROUTER] if router else []), *(agent_name(k) for k in agent_ids)]
-    issue_nodes(keydir, nodes, hosts, now, days)
+    issue_nodes(keydir, nodes, hosts, now, days, node_hosts=node_hosts)
     return keydir

@@ -2,10 +2,18 @@
 
 A `Keyring` maps node names (`ground`, `agent-<id>`) to their Ed25519 public keys. It is
 built ONCE from the node's local key directory (`load_keyring`): every certificate must
-be signed by `ca.pem`, name the node its file is named for, and be valid at load time.
-Nothing received over the network can add a key; the one thing that may change it later
-is a newer revocation list signed by the CA (`Keyring.with_revocation_list`), and that
-can only take keys away. A mission hand-out never touches it.
+be signed by `ca.pem` and carry the common name `<node>.<its serial hex>` of the node its
+file is named for (keydir.transport_name). Nothing received over the network can add a
+key; the one thing that may change it later is a newer revocation list signed by the CA
+(`Keyring.with_revocation_list`), and that can only take keys away. A mission hand-out
+never touches it.
+
+Validity: the CA must be valid at load. A node certificate's period is kept with its key
+and checked on every signer lookup (`signer_key(name, now)`: `expired` outside it), so a
+certificate that expires while a node runs is refused from then on; at load, another
+node's expired certificate leaves that node out of force (`in_force`: its signatures
+refused, the access control without it), and a node whose OWN certificate is not valid
+refuses to start (`check_in_force`, in node.load_node and the config generator).
 
 Revocation is an X.509 CRL (`revoked.crl`, PEM) signed by the CA and numbered
 (CRLNumber): `revoke(...)` adds the current certificates of the given nodes to it. A node
@@ -17,7 +25,9 @@ the CA signed it and its number is higher than the one it holds.
 
 from __future__ import annotations
 
+import dataclasses
 import datetime as dt
+import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
@@ -33,6 +43,8 @@ from visswarm_fly.security.keydir import (
     common_name,
     load_certificate,
     load_private_key,
+    node_of,
+    transport_name,
 )
 
 
@@ -45,27 +57,67 @@ class Revocations:
 
 
 @dataclass(frozen=True)
+class Validity:
+    """A certificate's validity period, unix s (X.509 notBefore and notAfter)."""
+
+    not_before: float
+    not_after: float
+
+    def covers(self, now: float) -> bool:
+        return self.not_before <= now <= self.not_after
+
+    def text(self) -> str:
+        def day(t: float) -> str:
+            return f"{dt.datetime.fromtimestamp(t, dt.UTC):%Y-%m-%d %H:%M}"
+
+        return f"valid {day(self.not_before)} to {day(self.not_after)} UTC"
+
+
+def validity_of(cert: x509.Certificate) -> Validity:
+    return Validity(cert.not_valid_before_utc.timestamp(), cert.not_valid_after_utc.timestamp())
+
+
+@dataclass(frozen=True)
 class Keyring:
-    """Trusted signers. `keys`: name -> public key of every node (revoked ones included,
-    so that their messages are counted `revoked`, not `unknown_signer`)."""
+    """Trusted signers. `keys`: name -> public key of every node (revoked and expired ones
+    included, so that their messages are counted `revoked` / `expired`, not
+    `unknown_signer`); `serials` and `validity`: of each node's current certificate."""
 
     ca: x509.Certificate
     keys: Mapping[str, Ed25519PublicKey]
     serials: Mapping[str, int]  # name -> serial number of its certificate
+    validity: Mapping[str, Validity]  # name -> its certificate's validity period
     revocations: Revocations = field(default_factory=Revocations)
 
     @property
     def revoked(self) -> frozenset[str]:
         return frozenset(n for n, s in self.serials.items() if s in self.revocations.serials)
 
-    def signer_key(self, name: str) -> Ed25519PublicKey:
-        """The key of signer `name`; MessageError `unknown_signer` or `revoked`."""
+    def signer_key(self, name: str, now: float | None = None) -> Ed25519PublicKey:
+        """The key of signer `name` at `now` (unix s; None: the host's clock now);
+        MessageError `unknown_signer`, `revoked` or `expired` (its certificate is not
+        valid at `now`: a certificate that expires while the node runs is refused from
+        then on)."""
         key = self.keys.get(name)
         if key is None:
             raise MessageError("unknown_signer", f"{name[:40]!r} is not in the keyring")
         if self.serials[name] in self.revocations.serials:
             raise MessageError("revoked", f"{name} is revoked")
+        validity = self.validity[name]
+        if not validity.covers(time.time() if now is None else now):
+            raise MessageError("expired", f"{name}'s certificate is {validity.text()}, not now")
         return key
+
+    def in_force(self, now: float) -> tuple[str, ...]:
+        """The nodes whose current certificate is in force at `now` (unix s): neither
+        revoked nor outside its validity period (in the key directory's order)."""
+        revoked = self.revoked
+        return tuple(n for n in self.keys if n not in revoked and self.validity[n].covers(now))
+
+    def transport_name(self, node: str) -> str:
+        """The common name of `node`'s current certificate (what the access control
+        matches): `keydir.transport_name(node, its serial)`."""
+        return transport_name(node, self.serials[node])
 
     def with_revocation_list(self, crl: bytes) -> Keyring:
         """This keyring with a received revocation list applied (DER or PEM, e.g. handed
@@ -77,7 +129,7 @@ class Keyring:
         if not newer_revocations(self.revocations, revocations):
             return self
         merged = Revocations(revocations.number, revocations.serials | self.revocations.serials)
-        return Keyring(self.ca, self.keys, self.serials, merged)
+        return dataclasses.replace(self, revocations=merged)
 
     def names_of(self, serials: frozenset[int]) -> frozenset[str]:
         """The nodes whose certificates have these serial numbers."""
@@ -125,13 +177,17 @@ def parse_revocation_list(crl_pem: bytes, ca: x509.Certificate, where: str) -> R
         raise InputError(f"{where}: {error.detail}") from None
 
 
-def _check_issued(
-    cert: x509.Certificate, ca: x509.Certificate, where: str, now: dt.datetime
-) -> None:
+def _check_signed(cert: x509.Certificate, ca: x509.Certificate, where: str) -> None:
     try:
         cert.verify_directly_issued_by(ca)
     except (ValueError, TypeError, InvalidSignature):
         raise InputError(f"{where}: not issued by the swarm CA in ca.pem") from None
+
+
+def _check_issued(
+    cert: x509.Certificate, ca: x509.Certificate, where: str, now: dt.datetime
+) -> None:
+    _check_signed(cert, ca, where)
     if not cert.not_valid_before_utc <= now <= cert.not_valid_after_utc:
         raise InputError(
             f"{where}: valid {cert.not_valid_before_utc:%Y-%m-%d} to"
@@ -139,33 +195,73 @@ def _check_issued(
         )
 
 
+def name_problem(cert: x509.Certificate, node: str) -> str | None:
+    """Why `cert` cannot be node `node`'s by its common name (None: it is
+    `transport_name(node, cert's serial)`)."""
+    name = common_name(cert)
+    expected = transport_name(node, cert.serial_number)
+    if name == expected:
+        return None
+    try:
+        named, serial = node_of(name)
+    except ValueError:
+        if name == node:  # what certificates carried before they had a name each
+            return (
+                f"common name {name!r} carries no serial: every certificate of {node} ever"
+                f" issued shares it, a revoked one too (re-issue it: `keys revoke`, then"
+                f" `keys add`)"
+            )
+        return f"common name {name!r} is not {expected!r} (NODE.SERIAL)"
+    if named != node:
+        return f"common name {name!r} is {named}'s certificate, not {node}'s"
+    return f"common name {name!r} names serial {serial:x}, not its own {cert.serial_number:x}"
+
+
 def load_keyring(keydir: KeyDir, now: dt.datetime) -> Keyring:
     """Every node certificate of `keydir` checked against its `ca.pem`, plus `revoked.crl`.
 
     InputError (one line, naming the file) for a certificate the CA did not issue, one
-    whose common name is not its file name, one not valid at `now`, or a bad CRL.
+    whose common name is not `<its file name>.<its serial hex>`, a CA not valid at `now`,
+    or a bad CRL. A node certificate outside its validity period is kept, out of force
+    (`Keyring.in_force`, `signer_key`); `check_in_force` refuses it as a node's own.
     """
     ca = load_certificate(keydir.ca_cert)
     _check_issued(ca, ca, str(keydir.ca_cert), now)
     keys: dict[str, Ed25519PublicKey] = {}
     serials: dict[str, int] = {}
+    validity: dict[str, Validity] = {}
     for node in keydir.nodes():
         path = keydir.cert(node)
         cert = load_certificate(path)
-        _check_issued(cert, ca, str(path), now)
-        if common_name(cert) != node:
-            raise InputError(f"{path}: common name {common_name(cert)!r} is not {node!r}")
+        _check_signed(cert, ca, str(path))
+        problem = name_problem(cert, node)
+        if problem is not None:
+            raise InputError(f"{path}: {problem}")
         public = cert.public_key()
         if not isinstance(public, Ed25519PublicKey):
             raise InputError(f"{path}: not an Ed25519 certificate")
         keys[node] = public
         serials[node] = cert.serial_number
+        validity[node] = validity_of(cert)
     revocations = Revocations()
     if keydir.revocation_list.exists():
         revocations = parse_revocation_list(
             keydir.revocation_list.read_bytes(), ca, str(keydir.revocation_list)
         )
-    return Keyring(ca, keys, serials, revocations)
+    return Keyring(ca, keys, serials, validity, revocations)
+
+
+def check_in_force(keyring: Keyring, keydir: KeyDir, node: str, now: dt.datetime) -> None:
+    """InputError (one line naming the certificate) unless `node`'s own certificate is in
+    `keyring` and in force at `now`: not revoked, and valid (`keys add` re-issues it)."""
+    path = keydir.cert(node)
+    if node not in keyring.keys:
+        raise InputError(f"{path}: no certificate for {node}")
+    if node in keyring.revoked:
+        raise InputError(f"{path}: {node} is revoked (re-issue it first: `keys add`)")
+    validity = keyring.validity[node]
+    if not validity.covers(now.timestamp()):
+        raise InputError(f"{path}: {validity.text()}, not now (re-issue it: `keys add`)")
 
 
 def revoke(keydir: KeyDir, nodes: Sequence[str], now: dt.datetime) -> Revocations:

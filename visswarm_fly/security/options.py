@@ -1,9 +1,11 @@
 """`--keys DIR` / `--insecure` of the commands that join the swarm (`agent`, `mission ...`).
 
-Secure by default: a node joins only with its keys (`--keys DIR`: the swarm's key
-directory, or a drone's reduced copy of it). Then its Zenoh settings go on TLS with
-mutual authentication and the swarm's access control (tcp/ endpoints become tls/), and
-every message is signed and checked (`fadar.codec.SignedCodec`). Without keys a node
+Secure by default: a node joins only with its keys (`--keys DIR`: the node's own key
+directory, `visswarm-fly keys export`; it refuses the master copy with the CA's key, a
+directory with another node's key, or trust files others may change). Then its Zenoh
+settings go on TLS with mutual authentication and the swarm's access control (tcp/
+endpoints become tls/), and every message is signed and checked
+(`fadar.codec.SignedCodec`). Without keys a node
 runs only with an explicit `--insecure`, which prints `INSECURE_WARNING` on every start;
 with neither, InputError (one line, exit 2).
 """
@@ -32,8 +34,8 @@ def add_security_arguments(parser: argparse.ArgumentParser | Any) -> None:
         "--keys",
         type=Path,
         metavar="DIR",
-        help="the swarm's key directory (ca.pem, this node's .pem and .key): TLS with"
-        " mutual authentication, access control, signed messages",
+        help="this node's key directory (`keys export`: ca.pem, the certificates, this"
+        " node's .key only): TLS with mutual authentication, access control, signed messages",
     )
     group.add_argument(
         "--insecure",
@@ -53,9 +55,10 @@ def secure_or_insecure(
             raise InputError(NO_KEYS)
         print(INSECURE_WARNING, file=sys.stderr, flush=True)
         return settings, PLAIN
-    from visswarm_fly.security.node import load_node
+    from visswarm_fly.security.node import check_node_directory, load_node
 
     if not Path(keys_dir).is_dir():
         raise InputError(f"{keys_dir}: --keys: not a directory")
+    check_node_directory(keys_dir, node)  # its own directory, not the master copy
     secure = load_node(keys_dir, node, swarm)
     return secure.zenoh_settings(settings), SignedCodec(secure)

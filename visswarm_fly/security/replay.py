@@ -12,6 +12,15 @@ been verified, so a signer's state can be moved by nobody but that signer.
   anything, whatever happens to the state.
 - A restarted sender (an unknown boot id) is accepted at once, as long as its stamp is
   newer than the signer's `floor` (below).
+- A restarted RECEIVER starts with an empty window, so it would take again whatever was
+  captured up to `max_age` s before it started. After `note_start(now)` (the receiver's
+  own start, on the clock its `now` comes from) a message stamped before it is `replayed`,
+  whatever its signer and boot (a known boot too: its older messages, never seen by this
+  window, would fit below its top). Nothing genuine is lost for long:
+  senders re-send their state (poses 10 Hz, statuses and the ground's heartbeat 2 Hz, the
+  mission hand-out 1 Hz while the station waits for its agents) and a command sent after
+  the start is stamped after it (clocks in step, docs/flight.md). Without the call, no
+  such floor.
 - Sequence poisoning cannot outlive its boot: a message with sequence 2^53 (or 2^64-1)
   only moves the window of the boot it claims; the next boot starts a fresh window.
 - Memory is bounded: at most `boots_per_signer` boots are kept per signer. A boot is
@@ -62,7 +71,14 @@ class ReplayWindow:
         self.max_future = max_future
         self.width = width
         self.boots_per_signer = boots_per_signer
+        self.started = float("-inf")  # unix s, the receiver's start (`note_start`)
         self._signers: dict[str, _Signer] = {}
+
+    def note_start(self, now: float) -> None:
+        """The receiver starts at `now` (unix s): from here on a message stamped before it
+        is `replayed`. The first call counts (a node's receivers start one after another)."""
+        if self.started == float("-inf"):
+            self.started = now
 
     def admit(self, signer: str, boot_id: bytes, seq: int, stamp: float, now: float) -> None:
         """Record the message, or raise MessageError `stale` / `replayed` (state unchanged)."""
@@ -73,6 +89,8 @@ class ReplayWindow:
             raise MessageError("stale", f"{age:.1f} s old")
         if -age > self.max_future:
             raise MessageError("stale", f"{-age:.1f} s in the future")
+        if stamp < self.started:
+            raise MessageError("replayed", f"stamped {self.started - stamp:.1f} s before our start")
         state = self._signers.setdefault(signer, _Signer())
         self._forget_quiet(state, now)
         boot = state.boots.get(boot_id)

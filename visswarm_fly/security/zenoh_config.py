@@ -10,10 +10,13 @@ What every generated configuration says (the same for every node except its own 
   certificate must name the host connected to: node certificates carry the hosts of
   `keys init --host`, by default 127.0.0.1 and localhost), and
   `close_link_on_expiration` (a link ends when the remote certificate expires).
-- `scouting/multicast/enabled: false`.
-- `access_control`: enabled, default deny, one subject per node (its certificate common
-  name). The policy is the swarm's, identical on every node, so that every RECEIVER
-  enforces what each SENDER may do (ingress), whatever the sender's own configuration:
+- `scouting/multicast/enabled: false` and `scouting/gossip/enabled: false`: a node links
+  only to the endpoints it is given (Zenoh's gossip would have peers tell each other
+  of their neighbours' locators and connect there, around the topology the operator set).
+- `access_control`: enabled, default deny, one subject per node in force: the common name
+  of its CURRENT certificate, `<node>.<serial hex>` (keydir.transport_name). The policy
+  is the swarm's, identical on every node, so that every RECEIVER enforces what each
+  SENDER may do (ingress), whatever the sender's own configuration:
 
       agent-K  put               pose/K, status/K
                liveliness_token  alive/K
@@ -26,10 +29,16 @@ What every generated configuration says (the same for every node except its own 
       any node (egress: what this node may send to a swarm node) everything under
                visswarm/<swarm>/**
 
-  A node whose certificate is revoked (`revoked.crl`) is left out of the subjects: its
-  TLS link may still open but every message to or from it is denied. (That holds for
-  configs made after the revocation; a running node learns of it from the ground
-  station's hand-out, fadar/revocations.py, and then refuses its signatures.)
+  Zenoh matches the common name only, and its TLS reads no revocation list: a revoked
+  (or expired, or replaced) certificate still opens a TLS link if the CA signed it. So
+  only the certificates in force are listed (`Keyring.in_force`: neither revoked nor
+  outside their validity period), each by its own name: a revoked node is left out, and
+  a re-issued node (`keys revoke`, `keys add`) is listed by its new certificate only, so
+  that its old one matches no subject and every message to or from it is denied,
+  liveliness tokens included (that is what makes a token at alive/K the current agent K's,
+  fadar.exchange.id_in_use). (That holds for configs made after the revocation; a running
+  node learns of it from the ground station's hand-out, fadar/revocations.py, and then
+  refuses its signatures.)
 
 `node_config(...)` is the configuration as a JSON-able dict (written by `keys
 zenoh-config`); `secure_settings(...)` turns plain `ZenohSettings` (e.g. the demo's
@@ -49,7 +58,7 @@ from visswarm_fly.errors import InputError
 from visswarm_fly.fadar import keys as key_space
 from visswarm_fly.fadar.session import ZenohSettings
 from visswarm_fly.security.keydir import GROUND, ROUTER, KeyDir, agent_id_of, load_private_key
-from visswarm_fly.security.keyring import load_keyring
+from visswarm_fly.security.keyring import check_in_force, load_keyring
 
 ALL_MESSAGES = (
     "put", "delete", "declare_subscriber", "query", "reply", "declare_queryable",
@@ -69,19 +78,23 @@ def _rule(
     }
 
 
-def acl_policy(swarm: str, nodes: Sequence[str]) -> dict[str, Any]:
-    """The swarm's `access_control` section for the (unrevoked) `nodes`."""
+def acl_policy(swarm: str, subjects: Sequence[tuple[str, str]]) -> dict[str, Any]:
+    """The swarm's `access_control` section for `subjects`: (node, the common name of its
+    certificate in force), one per node (`Keyring.in_force`, `Keyring.transport_name`)."""
     prefix = f"{key_space.ROOT}/{key_space.check_swarm(swarm)}"
     rules = [
         _rule("egress", ALL_MESSAGES, "egress", [f"{prefix}/**"]),
         _rule("liveliness", ["declare_liveliness_subscriber", "liveliness_query"], "ingress",
               [key_space.alive_all(swarm)]),
     ]  # fmt: skip
-    subjects = []
+    nodes = [node for node, _ in subjects]
+    if len(set(nodes)) != len(nodes):
+        raise ValueError("acl_policy: one certificate per node")
+    listed = []
     policies = []
-    for node in nodes:
+    for node, name in subjects:
         agent_id = agent_id_of(node)
-        subjects.append({"id": node, "cert_common_names": [node]})
+        listed.append({"id": node, "cert_common_names": [name]})
         if node == ROUTER:
             own = [_rule(f"{node}-all", ALL_MESSAGES, "ingress", [f"{prefix}/**"])]
         elif agent_id is None:
@@ -114,7 +127,7 @@ def acl_policy(swarm: str, nodes: Sequence[str]) -> dict[str, Any]:
         "enabled": True,
         "default_permission": "deny",
         "rules": rules,
-        "subjects": subjects,
+        "subjects": listed,
         "policies": policies,
     }
 
@@ -145,18 +158,16 @@ def check_endpoints(endpoints: Sequence[str], flag: str) -> tuple[str, ...]:
     return tuple(endpoints)
 
 
-def _checked_node(keydir: KeyDir, node: str, now: dt.datetime) -> tuple[str, ...]:
-    """The unrevoked nodes of the key directory, after checking `node` is one of them."""
+def _checked_node(keydir: KeyDir, node: str, now: dt.datetime) -> tuple[tuple[str, str], ...]:
+    """(node, common name) of every certificate in force in the key directory at `now`,
+    after checking that `node`'s own is one of them (InputError otherwise)."""
     try:
         agent_id_of(node)
     except ValueError as error:
         raise InputError(f"--node: {error}") from None
     keyring = load_keyring(keydir, now)
-    if node in keyring.revoked:
-        raise InputError(f"{keydir.cert(node)}: {node} is revoked")
-    if node not in keyring.keys:
-        raise InputError(f"{keydir.cert(node)}: no certificate for {node}")
-    return tuple(n for n in keydir.nodes() if n in keyring.keys and n not in keyring.revoked)
+    check_in_force(keyring, keydir, node, now)
+    return tuple((n, keyring.transport_name(n)) for n in keyring.in_force(now.timestamp()))
 
 
 def secure_sections(
@@ -167,12 +178,13 @@ def secure_sections(
     now: dt.datetime | None = None,
 ) -> dict[str, Any]:
     """The security sections of `node`'s config, keyed by Zenoh config path."""
-    nodes = _checked_node(keydir, node, now or dt.datetime.now(dt.UTC))
+    subjects = _checked_node(keydir, node, now or dt.datetime.now(dt.UTC))
     return {
         "transport/link/protocols": ["tls"],
         "transport/link/tls": tls_section(keydir, node, verify_names),
         "scouting/multicast/enabled": False,
-        "access_control": acl_policy(swarm, nodes),
+        "scouting/gossip/enabled": False,
+        "access_control": acl_policy(swarm, subjects),
     }
 
 
@@ -199,7 +211,7 @@ def node_config(
             "endpoints": list(check_endpoints(connect, "--connect")),
             "retry": {"period_init_ms": 250, "period_max_ms": 1000, "period_increase_factor": 2},
         },
-        "scouting": {"multicast": {"enabled": False}},
+        "scouting": {"multicast": {"enabled": False}, "gossip": {"enabled": False}},
         "transport": {
             "link": {
                 "protocols": sections["transport/link/protocols"],
@@ -214,8 +226,10 @@ def config_text(config: dict[str, Any], node: str) -> str:
     """The JSON5 file `keys zenoh-config` writes (JSON with a header comment)."""
     header = (
         f"// Zenoh config of {node}, generated by `visswarm-fly keys zenoh-config`.\n"
-        "// TLS only with mutual authentication; access control by certificate common name.\n"
-        "// Regenerate it (do not edit) after `keys add` or `keys revoke`.\n"
+        "// TLS only with mutual authentication; access control by certificate common name"
+        " (NODE.SERIAL: the certificates in force when it was made).\n"
+        "// Regenerate it (do not edit) after `keys add` or `keys revoke`, and before the"
+        " certificates it lists expire.\n"
     )
     return header + json.dumps(config, indent=2) + "\n"
 
@@ -233,10 +247,12 @@ def secure_settings(
     verify_names: bool = True,
     now: dt.datetime | None = None,
 ) -> ZenohSettings:
-    """`settings` secured for `node`: tcp/ endpoints become tls/, plus TLS, ACL, no multicast.
+    """`settings` secured for `node`: tcp/ endpoints become tls/, plus TLS, ACL, no
+    multicast or gossip scouting.
 
     E.g. `secure_settings(loopback_settings(B, 3, n), run_dir / "keys", "agent-3", swarm)`.
-    InputError for a bad key directory, an unknown or revoked node, a readable key, or an
+    InputError for a bad key directory, an unknown or revoked node or one whose certificate
+    is not valid now, a readable key, or an
     endpoint that is neither tcp/ nor tls/.
     """
     keydir = keydir if isinstance(keydir, KeyDir) else KeyDir(Path(keydir))

@@ -121,7 +121,8 @@
 
   // ------------------------------------------------------------------ link
   function connect() {
-    const ws = new WebSocket(`ws://${location.host}/ws?token=${encodeURIComponent(token)}`);
+    const scheme = location.protocol === "https:" ? "wss" : "ws";  // TLS: wss
+    const ws = new WebSocket(`${scheme}://${location.host}/ws?token=${encodeURIComponent(token)}`);
     ws.onopen = () => { $("link").textContent = "live"; $("link").className = "good"; };
     ws.onmessage = (event) => show(JSON.parse(event.data));
     ws.onclose = () => {

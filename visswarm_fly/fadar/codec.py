@@ -8,9 +8,20 @@ of an agent and the ground station's `GroundLink` are each handed the node's cod
   id, the next sequence number, the stamp, bound to the Zenoh key it is put on);
   `open` checks it with the node's guard (the signer the key demands, the keyring, the
   replay window) and raises `MessageError` with the envelope's reason (`bad_signature`,
-  `unknown_signer`, `wrong_signer`, `revoked`, `replayed`, `stale`, `undecodable`).
+  `unknown_signer`, `wrong_signer`, `revoked`, `replayed`, `stale`, `undecodable`), or
+  `reflected` (below).
 - `PLAIN` (`PlainCodec`): the payload as it is. Anyone who reaches the network can send
   anything: for tests and the bench, only with an explicit `--insecure`.
+
+Two things only the receiving process knows, checked by `SignedCodec.open` too:
+- `reflected`: an envelope of this very process (our signer AND our boot id) put back to
+  us: it never entered our replay window, so it would otherwise be taken as another
+  process flying with our id (`duplicate_id`, a hold). One signed with our key in
+  another boot IS another process with our key: left to the receivers as before.
+- `note_start(wall)`: the node's receivers start now (`CommandChannel.start`,
+  `FadarExchange.start`; else the first `seal`, a node's first message being after its
+  start): a message stamped before is `replayed` (security/replay.py). `wall` is the
+  receiver's own clock (unix s; virtual in a rehearsal), never the host's behind its back.
 
 `open` also returns the message's `origin`: the signer and boot id in secure mode, b""
 in plain mode. Receivers scope a payload's own sequence numbers (`out_of_order`) per
@@ -23,6 +34,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Protocol
+
+from visswarm_fly.fadar.messages import MessageError
 
 if TYPE_CHECKING:
     from visswarm_fly.security.node import SecureNode
@@ -53,6 +66,10 @@ class Codec(Protocol):
         """The payload received on `key`, or MessageError (`wall`: unix s now)."""
         ...
 
+    def note_start(self, wall: float) -> None:
+        """This node's receivers start at `wall` (unix s): the first call counts."""
+        ...
+
 
 class PlainCodec:
     """Payloads as they are: no signature, no origin (`--insecure`)."""
@@ -65,6 +82,9 @@ class PlainCodec:
 
     def open(self, key: str, data: bytes, wall: float) -> Opened:
         return Opened(data)
+
+    def note_start(self, wall: float) -> None:
+        """Nothing to note: plain mode has no replay window."""
 
 
 PLAIN = PlainCodec()
@@ -80,10 +100,17 @@ class SignedCodec:
         self.own_origin = node.name.encode("ascii") + node.sealer.boot_id
 
     def seal(self, payload: bytes, stamp: float, key: str) -> bytes:
+        self.note_start(stamp)  # our first message is after our start (if none was noted)
         return self.node.sealer.seal(payload, stamp, key)
 
     def open(self, key: str, data: bytes, wall: float) -> Opened:
         from visswarm_fly.security.envelope import origin
 
         payload = self.node.guard.open(key, data, wall)
-        return Opened(payload, origin(data))
+        sender = origin(data)
+        if sender == self.own_origin:
+            raise MessageError("reflected", f"our own message ({self.node.name}, this boot)")
+        return Opened(payload, sender)
+
+    def note_start(self, wall: float) -> None:
+        self.node.guard.window.note_start(wall)

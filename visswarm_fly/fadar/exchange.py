@@ -41,6 +41,13 @@ from visswarm_fly.timebase import BlockingRunner, on_a_thread
 
 Clock = Callable[[], float]
 MAX_ORIGINS = 4096  # command ordering entries kept (origin, sender, key); then start afresh
+# s: a command stamped longer before its arrival is `stale`. The ground station's longest
+# lead (ground.command_retry.MAX_LEAD, 5 s: "a link slower than this is the failsafes'
+# business") and the agents' default ground-silence hold (flight.ground_hold_after, 5 s):
+# the lead is made for command delays up to (5 - 0.1) / 2 s, so a genuine command arrives
+# well within it, and a timed one (`at` = stamp + lead) is stamped when sent, not at `at`.
+# Half the envelope's 10 s stamp window: a withheld command is worth less for less long.
+COMMAND_MAX_AGE = 5.0
 
 
 def hand_over(loop: asyncio.AbstractEventLoop, handler: Callable[..., object], *args: Any) -> None:
@@ -100,7 +107,8 @@ class FadarExchange:
 
     Also declares the liveliness token alive/<own id> and follows alive/* so that a peer
     whose process is gone is forgotten at once. `duplicate_id` is set once a pose with our
-    own id arrives from another session: the agent must refuse to fly.
+    own id arrives from another session: the agent must refuse to fly. (In secure mode a
+    pose of this very process put back to us is `reflected`, not that: fadar/codec.py.)
     """
 
     def __init__(
@@ -138,6 +146,7 @@ class FadarExchange:
             priority=zenoh.Priority.INTERACTIVE_HIGH,
             express=True,
         )
+        self.codec.note_start(self.wall())  # before subscribing: nothing older is ours
         loop, clock = self.loop, self.monotonic
         poses = BatchedHandover(loop, self._on_pose)
 
@@ -211,8 +220,9 @@ class CommandChannel:
     overtake each other even when they were put in order; in secure mode also per boot
     of the signer, so a restarted ground station is obeyed at once, and only the
     ground's key can move it), whatever the codec refuses (signature, signer, replay:
-    the envelope's reasons), a stamp
-    older than `max_age` s (`stale`), and commands arriving while the queue is full.
+    the envelope's reasons, `reflected`, and `replayed` for a message stamped before this
+    channel started), a stamp older than `max_age` s (`stale`, default COMMAND_MAX_AGE),
+    and commands arriving while the queue is full.
     """
 
     def __init__(
@@ -221,7 +231,7 @@ class CommandChannel:
         swarm: str,
         own_id: int,
         loop: asyncio.AbstractEventLoop,
-        max_age: float | None = 10.0,
+        max_age: float | None = COMMAND_MAX_AGE,
         queue_size: int = 256,
         monotonic: Clock = time.monotonic,
         wall: Clock = time.time,
@@ -242,9 +252,11 @@ class CommandChannel:
         self._declared: list[Any] = []
 
     def start(self) -> None:
+        self.codec.note_start(self.wall())  # before subscribing: nothing older is ours
         clock = self.monotonic
-        # One loop wake-up per batch, as for poses: a flood of junk commands (tests/faults)
-        # costs each agent a pipe write and a loop iteration per message otherwise.
+        # One loop wake-up per batch, as for poses: a flood of junk commands
+        # (tests/rehearsal/test_input_faults.py) costs each agent a pipe write and a loop
+        # iteration per message otherwise.
         handover = BatchedHandover(self.loop, self.offer)
 
         def on_command(sample: Any) -> None:
@@ -339,6 +351,15 @@ async def id_in_use(
     Call it BEFORE declaring your own token. Peers may take up to ~1 s to connect after
     the session opens (connect retry), so the token is looked for repeatedly for `wait` s.
     The query blocks (Zenoh's `get`): `run_blocking` runs it (a thread, for real).
+
+    A token carries no signature. In secure mode it counts because the access control
+    proves its holder: the session's own configuration (security.zenoh_config, made from
+    this node's keyring at its start) lets a token on alive/K in over a link only from
+    the certificate of agent K in force (its common name carries its serial: a revoked or
+    replaced certificate of agent K matches no subject, so its token never arrives) or from
+    the router, whose own configuration checks the same for the node it serves. A running
+    agent with the current certificate is found even before it puts anything signed (it
+    declares its token before it connects to its vehicle). In plain mode anyone may hold it.
     """
     key = keys.alive_key(swarm, agent_id)
 

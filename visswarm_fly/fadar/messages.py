@@ -2,10 +2,12 @@
 
 Every payload is one JSON object with a schema version `v` (= `SCHEMA_VERSION`). Decoding
 checks the size, the JSON, the version, that every field is present with the right type,
-in range and finite, and that no unknown field is there; any failure raises one
+in range and finite, that no text has a control character (`textsafe.first_unsafe`: a
+terminal would obey it), and that no unknown field is there; any failure raises one
 `MessageError(reason, detail)` so the receiver can drop the message and count it by
-`reason` (one of `REASONS`). Encoding refuses non-finite numbers too, so nothing we send
-can be rejected for that.
+`reason` (one of `REASONS`). Encoding refuses non-finite numbers too, and shows a status's
+control characters as escapes (`textsafe.printable`), so nothing we send can be rejected
+for either.
 
 Units and frames: stamps are unix time (s); lat/lon in degrees (WGS-84), alt in metres
 above mean sea level; `vel_ned` in m/s north-east-down (as MAVLink reports it); every
@@ -24,6 +26,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
+from visswarm_fly.textsafe import code_point, first_unsafe, printable
+
 # 2: Pose carries the sender's flight `state`; Status its `reason`; Command kind "resume".
 # Optional fields added within version 2 (Status `clock_offset`, `clock_spread`,
 # `late_commands`, `command_delay`, `pose_ages`; Command `at`, `here`) are left out of the payload
@@ -38,7 +42,7 @@ _MAX_SPEED = 100.0  # m/s
 
 REASONS = (
     "undecodable",  # not UTF-8 JSON, or too large
-    "invalid",  # a field missing, unknown, of the wrong type or out of range
+    "invalid",  # a field missing, unknown, of the wrong type, out of range, or control characters
     "non_finite",  # NaN or infinity anywhere
     "wrong_version",  # schema version is not ours
     "unknown_id",  # an agent id that is not in the mission
@@ -51,7 +55,9 @@ REASONS = (
     "unknown_signer",  # a signer the keyring has no certificate for
     "wrong_signer",  # signed by another node than the one the key demands
     "replayed",  # this signer's boot and sequence number were accepted already
+    "reflected",  # our own process's message (our signer and boot) put back to us
     "revoked",  # the signer's certificate is on the revocation list
+    "expired",  # the signer's certificate is outside its validity period
 )
 
 Vec3 = tuple[float, float, float]
@@ -81,6 +87,9 @@ FLIGHT_STATES = ("idle", "taking_off", "hold", "goto", "swarm", "landing", "fail
 # ground, not climbing, not landing; those fly straight up/down at their own position).
 DRAWN_STATES = frozenset({"hold", "goto", "swarm", "failsafe"})
 _IDENT = re.compile(r"^[A-Za-z0-9_.\-]{1,32}$")
+# A status's free text and its longest length (characters); the same for its ack's.
+_STATUS_TEXT = {"flight_mode": 32, "last_error": 400, "settings_hash": 64, "reason": 400}
+_ACK_TEXT = {"reason": 200, "kind": 16}
 
 
 class MessageError(ValueError):
@@ -219,13 +228,23 @@ def encode_command(command: Command) -> bytes:
     return _encode(dict(vars(command)))
 
 
+def _sendable(text: str, max_len: int) -> str:
+    """`text` as a receiver accepts it: control characters as escapes (cut to `max_len`)."""
+    shown = printable(text)
+    return text if shown == text else shown[:max_len]
+
+
 def encode_status(status: Status) -> bytes:
     fields = dict(vars(status))
+    fields.update({k: _sendable(fields[k], n) for k, n in _STATUS_TEXT.items()})
     fields["neighbours"] = {str(k): v for k, v in status.neighbours.items()}
     fields["dropped"] = dict(status.dropped)
     if status.pose_ages is not None:
         fields["pose_ages"] = {str(k): v for k, v in status.pose_ages.items()}
-    fields["ack"] = dict(vars(status.ack)) if status.ack else None
+    fields["ack"] = None
+    if status.ack is not None:
+        ack = dict(vars(status.ack))
+        fields["ack"] = {**ack, **{k: _sendable(ack[k], n) for k, n in _ACK_TEXT.items()}}
     return _encode(fields)
 
 
@@ -295,12 +314,20 @@ class _Reader:
             raise self._fail(key, "is not true/false")
         return value
 
-    def text(self, key: str, max_len: int, optional: bool = False, ident: bool = False) -> Any:
+    def text(
+        self, key: str, max_len: int, optional: bool = False, ident: bool = False,
+        document: bool = False,
+    ) -> Any:  # fmt: skip
+        """A string of at most `max_len` characters without control characters (a
+        `document` may have TAB, LF, CR: `textsafe.first_unsafe`)."""
         value = self._get(key, optional)
         if value is None:
             return None
         if not isinstance(value, str) or len(value) > max_len:
             raise self._fail(key, f"is not a string of at most {max_len} characters")
+        unsafe = first_unsafe(value, document)
+        if unsafe is not None:
+            raise self._fail(key, f"has control character {code_point(unsafe)}")
         if ident and not _IDENT.match(value):
             raise self._fail(key, f"{value!r} is not an identifier"[:80])
         return value
@@ -403,7 +430,7 @@ def decode_command(payload: bytes | bytearray | str) -> Command:
         direction=r.vec3("direction", 1.01, optional=True),
         on=r.boolean("on", optional=True),
         speed=r.number("speed", 0.0, _MAX_SPEED, optional=True),
-        mission_yaml=r.text("mission_yaml", MAX_MESSAGE_BYTES, optional=True),
+        mission_yaml=r.text("mission_yaml", MAX_MESSAGE_BYTES, optional=True, document=True),
         mission_hash=r.text("mission_hash", 64, optional=True),
         here=r.boolean("here", optional=True),
         at=r.number("at", 0.0, 1.0e11, optional=True),
@@ -452,8 +479,8 @@ def decode_status(payload: bytes | bytearray | str) -> Status:
         ack = Ack(
             seq=a.integer("seq", 0, _MAX_SEQ),
             accepted=a.boolean("accepted"),
-            reason=a.text("reason", 200, optional=True) or "",
-            kind=a.text("kind", 16, optional=True) or "",
+            reason=a.text("reason", _ACK_TEXT["reason"], optional=True) or "",
+            kind=a.text("kind", _ACK_TEXT["kind"], optional=True) or "",
         )
         a.finish()
     status = Status(
@@ -461,7 +488,7 @@ def decode_status(payload: bytes | bytearray | str) -> Status:
         seq=r.integer("seq", 0, _MAX_SEQ),
         stamp=r.number("stamp", 0.0, 1.0e11),
         state=r.text("state", 32, ident=True),
-        flight_mode=r.text("flight_mode", 32, optional=True) or "",
+        flight_mode=r.text("flight_mode", _STATUS_TEXT["flight_mode"], optional=True) or "",
         armed=bool(r.boolean("armed", optional=True)),
         in_air=bool(r.boolean("in_air", optional=True)),
         swarm_on=bool(r.boolean("swarm_on", optional=True)),
@@ -472,11 +499,11 @@ def decode_status(payload: bytes | bytearray | str) -> Status:
         loop_period=r.number("loop_period", 0.0, 60.0, optional=True),
         loop_jitter=r.number("loop_jitter", 0.0, 60.0, optional=True),
         dropped=dropped,
-        last_error=r.text("last_error", 400, optional=True) or "",
-        settings_hash=r.text("settings_hash", 64, optional=True) or "",
+        last_error=r.text("last_error", _STATUS_TEXT["last_error"], optional=True) or "",
+        settings_hash=r.text("settings_hash", _STATUS_TEXT["settings_hash"], optional=True) or "",
         ack=ack,
         battery=r.number("battery", 0.0, 100.0, optional=True),
-        reason=r.text("reason", 400, optional=True) or "",
+        reason=r.text("reason", _STATUS_TEXT["reason"], optional=True) or "",
         clock_offset=r.number("clock_offset", -1.0e9, 1.0e9, optional=True),
         clock_spread=r.number("clock_spread", 0.0, 1.0e9, optional=True),
         late_commands=r.integer("late_commands", 0, _MAX_SEQ, optional=True),

@@ -8,7 +8,9 @@ A running swarm learns of it like this (secure mode only; `--insecure` has no ke
   changed), checks a changed list against its own CA and applies it to its own guard
   (from then on the station drops the revoked nodes' poses and statuses: its record stops
   taking them), and puts the list it holds on `visswarm/<swarm>/crl` every second, so a
-  node that joins late or missed a put has it within about a second.
+  node that joins late or missed a put has it within about a second. Every one-shot
+  command (`mission status/target/release/land/abort/resume`, ground/one_shot.py) hands
+  it out too (`at_start`): as it starts, and again once it hears the first agent.
 - Agents (`RevocationFeed`): subscribe the key (from start, before the mission) and hand
   every list to the node's guard, which takes it only if the swarm CA signed it and its
   CRL number is higher than the one held (never a roll-back: the union of revocations is
@@ -17,6 +19,12 @@ A running swarm learns of it like this (secure mode only; `--insecure` has no ke
   reason (`crl.bad_signature`: not the CA's, e.g. made with a stolen ground key;
   `crl.rolled_back`: an older number; `crl.undecodable`, `crl.invalid`). An agent whose
   OWN certificate is on the list sets `own_revoked` (its lifecycle lands it).
+- The agent keeps the newest list it took as its key directory's `revoked.crl`
+  (`keep_revocation_list`: PEM, as `keys revoke` writes it; a temporary file in the same
+  directory, then a rename; 0644; never written through a link; never over a newer list of
+  the CA), which `load_node` reads at its next start: a restarted agent refuses the
+  revoked nodes from its first second (its access control leaves them out too). `kept`
+  says where it went, or why not (the list is applied all the same).
 
 The list goes out as the CA signed it (DER), not in a signed envelope: the CA's signature
 is the whole authority of a revocation and the CRL number is its replay and roll-back
@@ -30,14 +38,19 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import errno
+import os
+import tempfile
 from collections import Counter
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.codec import Codec, SignedCodec
 from visswarm_fly.fadar.exchange import hand_over, sample_parts
 from visswarm_fly.fadar.messages import MessageError
+from visswarm_fly.security.keyring import MAX_CRL_BYTES, read_revocation_list
 from visswarm_fly.security.node import SecureNode
 
 HAND_OUT_PERIOD = 1.0  # s between puts of the list (and looks at the file)
@@ -54,25 +67,110 @@ def _der(data: bytes) -> bytes:
     return x509.load_pem_x509_crl(data).public_bytes(serialization.Encoding.DER)
 
 
+def _pem(data: bytes) -> bytes:
+    """The PEM text of a DER or PEM CRL (as `keys revoke` writes `revoked.crl`)."""
+    from cryptography import x509
+    from cryptography.hazmat.primitives import serialization
+
+    if data.lstrip().startswith(b"-----BEGIN"):
+        return data
+    return x509.load_der_x509_crl(data).public_bytes(serialization.Encoding.PEM)
+
+
+# ------------------------------------------------------------------ the agent's kept copy
+
+
+def keep_decision(received: int, on_file: int | None) -> bool:
+    """Whether a list numbered `received` replaces the file's: only over no list (-1) or an
+    older one; never over a newer or equal one, nor over a file that holds no list of the
+    CA (None: a link, another file, or one being written: left alone, and said)."""
+    return on_file is not None and received > on_file
+
+
+def _number_on_file(path: Path, node: SecureNode) -> tuple[int | None, str]:
+    """The CRL number of the list at `path` (-1: no file), or None and why it is left alone.
+    Opened without following a link."""
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW)
+    except FileNotFoundError:
+        return -1, ""
+    except OSError as error:
+        if error.errno == errno.ELOOP:
+            return None, "a symbolic link (left alone)"
+        return None, error.strerror or str(error)
+    with os.fdopen(fd, "rb") as handle:
+        data = handle.read(MAX_CRL_BYTES + 1)
+    try:
+        return read_revocation_list(data, node.guard.keyring.ca).number, ""
+    except MessageError as error:
+        return None, f"holds no list of this CA ({error.detail}; left alone)"
+
+
+def _replace(path: Path, data: bytes) -> None:
+    """Write `path` whole or not at all: a temporary file in the same directory (created
+    exclusively, never through a link), 0644, synced, then renamed over `path`."""
+    fd, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            os.fchmod(handle.fileno(), 0o644)  # owner-only writable, whatever the umask
+            handle.write(data)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(temporary, path)  # a link at `path` is replaced, never followed
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(temporary)
+        raise
+    with contextlib.suppress(OSError):  # the rename itself made durable
+        directory = os.open(path.parent, os.O_RDONLY | os.O_DIRECTORY)
+        try:
+            os.fsync(directory)
+        finally:
+            os.close(directory)
+
+
+def keep_revocation_list(node: SecureNode, crl: bytes) -> str:
+    """Keep `crl` (a list the node's guard took: DER or PEM) as its key directory's
+    `revoked.crl` unless the file holds that list or a newer one; what was done, in words
+    (never raises: a list not kept is still applied)."""
+    path = node.keydir.revocation_list
+    try:
+        received = read_revocation_list(crl, node.guard.keyring.ca).number
+        on_file, why = _number_on_file(path, node)
+        if not keep_decision(received, on_file):
+            return f"not kept: {path}: {why}" if on_file is None else f"{path} holds list {on_file}"
+        _replace(path, _pem(crl))
+    except (OSError, ValueError) as error:  # MessageError is a ValueError
+        return f"not kept: {path}: {getattr(error, 'strerror', None) or error}"
+    return f"kept in {path}"
+
+
 class RevocationHandout:
     """The ground station's side: watch `revoked.crl`, apply it, put it at 1 Hz."""
 
-    def __init__(self, session: Any, swarm: str, node: SecureNode, say: Say) -> None:
+    def __init__(
+        self, session: Any, swarm: str, node: SecureNode, say: Say,
+        every: float | None = HAND_OUT_PERIOD,
+    ) -> None:  # fmt: skip
         self.session = session
         self.key = keys.crl_key(swarm)
         self.node = node
         self.say = say
+        self.every = every  # s between puts, as said in the log (None: a one-shot's)
         self.current: bytes | None = None  # DER of the list held and handed out
         self.number = -1  # its CRL number
         self.puts = 0
         self._seen: tuple[int, int, int] | None = None  # (mtime_ns, size, inode) last read
 
     @classmethod
-    def of(cls, session: Any, swarm: str, codec: Codec, say: Say) -> RevocationHandout | None:
+    def of(
+        cls, session: Any, swarm: str, codec: Codec, say: Say,
+        every: float | None = HAND_OUT_PERIOD,
+    ) -> RevocationHandout | None:  # fmt: skip
         """The hand-out of a secure node's codec; None in plain mode (no keys)."""
         if not isinstance(codec, SignedCodec):
             return None
-        return cls(session, swarm, codec.node, say)
+        return cls(session, swarm, codec.node, say, every)
 
     def poll(self) -> None:
         """Look at the file; take a changed list (bad ones are said once per change)."""
@@ -95,8 +193,9 @@ class RevocationHandout:
         number = self.node.guard.revocation_number
         if number != self.number:
             revoked = ", ".join(sorted(self.node.guard.keyring.revoked)) or "nobody"
+            how = f"every {self.every:g} s" if self.every is not None else "by this command"
             self.say(f"revocation list {number} ({path}): revoked {revoked};"
-                     f" handed out on {self.key} every {HAND_OUT_PERIOD:g} s")  # fmt: skip
+                     f" handed out on {self.key} {how}")  # fmt: skip
         self.current, self.number = der, number
         if self.node.name in newly:
             self.say(f"this ground station's own key ({self.node.name}) is revoked:"
@@ -117,6 +216,24 @@ class RevocationHandout:
             priority=zenoh.Priority.DATA_HIGH,
         )
         self.puts += 1
+
+    async def at_start(
+        self, heard: Callable[[], bool], within: float, monotonic: Callable[[], float]
+    ) -> None:
+        """A one-shot command's hand-out: the list put as the command starts, and once more
+        as soon as `heard()` (an agent's status arrived: the links are up; a put before
+        they are reaches nobody), if within `within` s of `monotonic` (an error is said,
+        never raised)."""
+        try:
+            self.poll()
+            self.put()
+            deadline = monotonic() + within
+            while not heard() and monotonic() < deadline:
+                await asyncio.sleep(0.05)
+            if heard():
+                self.put()
+        except Exception as error:  # a network hiccup must not end the command
+            self.say(f"revocation list hand-out: {error!r}"[:200])
 
     async def run(self, period: float = HAND_OUT_PERIOD) -> None:
         """Poll and put every `period` s until cancelled (an error is said, never raised)."""
@@ -143,6 +260,7 @@ class RevocationFeed:
         self.taken: list[tuple[int, frozenset[str]]] = []  # (CRL number, newly revoked)
         self.own_revoked = ""  # why this node's own key is revoked ("" = it is not)
         self.listeners: list[Callable[[int, frozenset[str]], None]] = []
+        self.kept = ""  # where the newest list taken was kept, or why not (in words)
         self._last: bytes = b""  # the bytes of the last list received (re-puts are cheap)
         self._declared: Any = None
 
@@ -175,6 +293,7 @@ class RevocationFeed:
         """One received list (on the loop): the nodes it newly revokes; refusals counted."""
         if data == self._last:
             return frozenset()  # the same list again (1 Hz): checked already
+        held = self.node.guard.revocation_number
         try:
             newly = self.node.guard.apply_revocation_list(data)
         except MessageError as error:
@@ -182,6 +301,8 @@ class RevocationFeed:
             return frozenset()
         self._last = data
         number = self.node.guard.revocation_number
+        if number > held:  # a newer list: kept for the next start (before it is told)
+            self.kept = keep_revocation_list(self.node, data)
         if newly:
             self.taken.append((number, newly))
             if self.node.name in newly:
@@ -191,4 +312,3 @@ class RevocationFeed:
             for listener in self.listeners:
                 listener(number, newly)
         return newly
-

@@ -6,39 +6,66 @@ answer (`agent K: resume accepted`, `agent K: resume refused: <reason>`). Exit s
 when every addressed agent answered and accepted, 1 otherwise. A running `mission run`
 sees these commands on cmd/* and puts them, with the answers, in its flight record.
 Commands go out sealed by `codec` (signed with the ground key unless `--insecure`) and
-statuses are shown only when it opens them.
+statuses are shown only when it opens them and they decode; the others are counted by
+reason (`dropped statuses: invalid 3`). An agent's text is shown through
+`textsafe.printable` (no control sequence reaches the terminal). With keys, every one of
+them hands out the key directory's revocation list as `mission run` does
+(`RevocationHandout.at_start`: as it starts and once it hears the first agent), and drops
+the statuses of the nodes it revokes; what it says of the list goes to stderr.
 """
 
 from __future__ import annotations
 
 import argparse
 import asyncio
-from dataclasses import dataclass
+import contextlib
+import sys
+from collections import Counter
+from collections.abc import Callable
+from dataclasses import dataclass, field
 from typing import Any, Literal, cast
 
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.codec import PLAIN, Codec
-from visswarm_fly.fadar.messages import Command, CommandKind, Status, decode_status, encode_command
+from visswarm_fly.fadar.messages import (
+    Ack,
+    Command,
+    CommandKind,
+    MessageError,
+    Status,
+    decode_status,
+    encode_command,
+)
+from visswarm_fly.fadar.revocations import RevocationHandout
 from visswarm_fly.fadar.session import ZenohSettings, open_session
 from visswarm_fly.ground.network_hint import nobody_seen
 from visswarm_fly.ground.status_table import HEADER, agent_row
+from visswarm_fly.textsafe import printable
 from visswarm_fly.timebase import SYSTEM_CLOCK, Clock
 
 
 def _collect(
-    session: Any, swarm: str, loop: asyncio.AbstractEventLoop, codec: Codec, clock: Clock
+    session: Any, swarm: str, loop: asyncio.AbstractEventLoop, codec: Codec, clock: Clock,
+    dropped: Counter[str],
 ) -> tuple[dict[int, Status], Any]:
-    """The latest status of each agent, kept up to date on `loop`; and the subscriber."""
+    """The latest status of each agent, kept up to date on `loop`, the others counted in
+    `dropped` by reason; and the subscriber."""
     statuses: dict[int, Status] = {}
 
     def store(key: str, data: bytes) -> None:
         try:
             agent_id = keys.id_from_key(key, "status", swarm)
             status = decode_status(codec.open(key, data, clock.time()).payload)
-        except ValueError:  # MessageError is a ValueError: bad status, not shown
+        except MessageError as error:  # a bad status: counted, not shown
+            dropped[error.reason] += 1
+            return
+        except ValueError:  # not a status key of this swarm
+            dropped["invalid"] += 1
             return
         if status.id == agent_id:
             statuses[agent_id] = status
+        else:
+            dropped["invalid"] += 1
 
     def on_status(sample: Any) -> None:
         key, payload = str(sample.key_expr), sample.payload.to_bytes()
@@ -58,9 +85,12 @@ async def one_shot(
             fields["position"] = tuple(args.position)
         agents = tuple(getattr(args, "agents", None) or ())  # `status` names none
         answer = await carry_out(session, args.swarm, args.mission_command, agents, args.wait,
-                                 codec, fields=fields)
+                                 codec, fields=fields, say=_to_stderr)
         for line in answer.lines:
             print(line)
+        if answer.dropped:
+            counts = ", ".join(f"{k} {n}" for k, n in sorted(answer.dropped.items()))
+            print(f"dropped statuses: {counts}")
         if answer.nobody:
             print(nobody_seen(answer.nobody, args.swarm, settings))
         return 0 if answer.ok else 1
@@ -68,30 +98,66 @@ async def one_shot(
         await asyncio.to_thread(session.close)
 
 
+def _to_stderr(line: str) -> None:
+    print(f"visswarm-fly mission: {printable(line)}", file=sys.stderr, flush=True)
+
+
+def _silent(line: str) -> None:
+    del line
+
+
 @dataclass(frozen=True)
 class Answer:
     """What a one-shot command got: the lines to show, whether every addressed agent
-    answered and accepted, and (when nobody was seen) what to say about it."""
+    answered and accepted, (when nobody was seen) what to say about it, and the statuses
+    dropped by reason."""
 
     lines: tuple[str, ...]
     ok: bool
     nobody: str = ""
+    dropped: dict[str, int] = field(default_factory=dict)
 
 
 async def carry_out(
     session: Any, swarm: str, kind: str, agents: tuple[int, ...], wait: float,
     codec: Codec = PLAIN, fields: dict[str, Any] | None = None, clock: Clock = SYSTEM_CLOCK,
+    say: Callable[[str], None] = _silent,
 ) -> Answer:
     """Send one command of `kind` (to `agents`, or everyone) on an open `session` and wait
     up to `wait` s (of `clock`) for each addressed agent's acknowledgement in its status;
-    `status` only listens that long. The operator's code path, for real and rehearsed."""
+    `status` only listens that long. With keys, the revocation list is handed out
+    meanwhile (`say`: what it says of it). The operator's code path, for real and
+    rehearsed."""
     loop = asyncio.get_running_loop()
-    statuses, subscriber = _collect(session, swarm, loop, codec, clock)
+    dropped: Counter[str] = Counter()
+    revocations = RevocationHandout.of(session, swarm, codec, say, every=None)
+    if revocations is not None:  # secure mode: the list applied before any status is opened
+        revocations.poll()
+    statuses, subscriber = _collect(session, swarm, loop, codec, clock, dropped)
+    hand_out = None
+    if revocations is not None:  # ... and handed out, as `mission run` does
+        hand_out = loop.create_task(revocations.at_start(lambda: bool(statuses), wait,
+                                                         clock.monotonic))  # fmt: skip
     try:
-        return await _send_and_wait(session, swarm, kind, agents, wait, codec, fields or {},
-                                    clock, statuses)  # fmt: skip
+        answer = await _send_and_wait(session, swarm, kind, agents, wait, codec, fields or {},
+                                      clock, statuses)  # fmt: skip
     finally:
+        if hand_out is not None:
+            hand_out.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await hand_out
         subscriber.undeclare()
+    return Answer(answer.lines, answer.ok, answer.nobody, dict(dropped))
+
+
+def ack_line(agent_id: int, kind: str, ack: Ack | None) -> str:
+    """One agent's answer to a `kind` command: `agent 2: resume refused: <reason>` (the
+    reason through `textsafe.printable`)."""
+    if ack is None:
+        return f"agent {agent_id}: no acknowledgement"
+    verdict = "accepted" if ack.accepted else "refused"
+    why = f": {printable(ack.reason)}" if ack.reason else ""
+    return f"agent {agent_id}: {kind} {verdict}{why}"
 
 
 async def _send_and_wait(
@@ -136,12 +202,7 @@ async def _send_and_wait(
     lines: list[str] = []
     for agent_id in sorted(expected | set(answers)):
         ack = answers[agent_id].ack if agent_id in answers else None
-        if ack is None:
-            lines.append(f"agent {agent_id}: no acknowledgement")
-        else:
-            verdict = "accepted" if ack.accepted else "refused"
-            why = f": {ack.reason}" if ack.reason else ""
-            lines.append(f"agent {agent_id}: {kind} {verdict}{why}")
-            ok = ok and ack.accepted
+        lines.append(ack_line(agent_id, kind, ack))
+        ok = ok and (ack is None or ack.accepted)
     nobody = "" if expected else f"{kind} sent; no agent status seen"
     return Answer(tuple(lines), ok, nobody)

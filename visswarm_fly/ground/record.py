@@ -12,6 +12,9 @@ What goes in (`entries`, in the order seen):
 - an agent's own failsafe (its state became `failsafe`, with its `last_error` as the
   reason) and any new `last_error` an agent reports (`agent_error`).
 
+An agent's text (its error, a refusal's reason) is kept and logged through
+`textsafe.printable`: no line of the record or of ground.log can carry a control sequence.
+
 Outcome names and the exit status of `mission run` (`EXIT_STATUS`), first match wins:
 
     failed              1  a phase failed (agents not ready, a timeout, a refusal)
@@ -30,6 +33,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from visswarm_fly.fadar.messages import Ack, Command, Status
+from visswarm_fly.textsafe import printable
 
 MAX_ENTRIES = 2000  # a sender that floods the swarm must not grow the record without bound
 ACK_TRIES = 20  # statuses (~10 s at 2 Hz) an ack waits for its command to be recorded
@@ -149,19 +153,20 @@ class FlightRecord:
             lines += self._match_ack(agent, ack)
         before = self._states.get(agent)
         self._states[agent] = status.state
+        error = printable(status.last_error)
         if status.state == "failsafe" and before != "failsafe":
-            reason = status.last_error or "no reason given"
+            reason = error or "no reason given"
             self._add(Entry(len(self.entries), t, status.stamp, phase, f"agent-{agent}",
                             "failsafe", agent, False, reason=reason))  # fmt: skip
             lines.append(
                 f"agent {agent} in failsafe: {reason}; "
                 f"`visswarm-fly mission resume {agent}` takes it back when it is safe"
             )
-        elif status.last_error and _shape(status.last_error) != self._errors.get(agent, ""):
+        elif error and _shape(error) != self._errors.get(agent, ""):
             self._add(Entry(len(self.entries), t, status.stamp, phase, f"agent-{agent}",
-                            "agent_error", agent, False, reason=status.last_error))  # fmt: skip
-            lines.append(f"agent {agent} ({status.state}): {status.last_error}")
-        self._errors[agent] = _shape(status.last_error)
+                            "agent_error", agent, False, reason=error))  # fmt: skip
+            lines.append(f"agent {agent} ({printable(status.state)}): {error}")
+        self._errors[agent] = _shape(error)
         return lines
 
     def _match_ack(self, agent: int, ack: Ack) -> list[str]:
@@ -174,10 +179,11 @@ class FlightRecord:
                 self._unmatched.pop(agent, None)
                 if agent in entry.acks:
                     return []
-                entry.acks[agent] = (ack.accepted, ack.reason)
+                reason = printable(ack.reason)
+                entry.acks[agent] = (ack.accepted, reason)
                 verdict = "accepted" if ack.accepted else "refused"
-                return [f"agent {agent}: {ack.kind} from {entry.sender} {verdict}"
-                        + (f": {ack.reason}" if ack.reason else "")]  # fmt: skip
+                return [f"agent {agent}: {entry.kind} from {entry.sender} {verdict}"
+                        + (f": {reason}" if reason else "")]  # fmt: skip
         seen, tries = self._unmatched.get(agent, (key, 0))
         tries = tries + 1 if seen == key else 1
         if tries >= ACK_TRIES:  # not a command we record (or never seen): stop looking

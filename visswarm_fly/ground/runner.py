@@ -21,11 +21,15 @@ from visswarm_fly.ground.link import GroundLink
 from visswarm_fly.ground.network_hint import nobody_seen
 from visswarm_fly.ground.station import MissionStation, StationOptions
 from visswarm_fly.mission.loader import load_mission
+from visswarm_fly.textsafe import printable
 from visswarm_fly.timebase import SYSTEM_CLOCK, Clock
 
 
 class EventLog:
-    """Timestamped event lines into `ground.log` of the run directory (optionally echoed)."""
+    """Timestamped event lines into `ground.log` of the run directory (optionally echoed).
+
+    Each line goes through `textsafe.printable`: an agent's text in it (an error, a
+    refusal's reason) can neither start a second line nor emit a control sequence."""
 
     def __init__(self, path: Path, echo: bool, clock: Clock = SYSTEM_CLOCK) -> None:
         self.file = open(path, "a", encoding="utf-8")  # noqa: SIM115 (closed in close())
@@ -33,7 +37,7 @@ class EventLog:
         self.clock = clock
 
     def __call__(self, text: str) -> None:
-        line = f"{time.strftime('%H:%M:%S', time.localtime(self.clock.time()))} {text}"
+        line = f"{time.strftime('%H:%M:%S', time.localtime(self.clock.time()))} {printable(text)}"
         self.file.write(line + "\n")
         self.file.flush()
         if self.echo:
@@ -86,9 +90,9 @@ async def run_mission(
         )
         station = MissionStation(mission, text, link, options, say)
         if getattr(args, "dashboard", None):  # the live dashboard (visswarm_fly.dashboard)
-            from visswarm_fly.dashboard.station_feed import open_dashboard
+            from visswarm_fly.dashboard.station_feed import DashboardBind, open_dashboard
 
-            dashboard = await open_dashboard(args.dashboard, station)
+            dashboard = await open_dashboard(args.dashboard, station, DashboardBind.of(args))
         interactive = tty and sys.stdin.isatty()
         ask = (lambda: _ask_in_thread(loop, station)) if interactive else None
         loop.add_signal_handler(signal.SIGINT, lambda: station.interrupt(ask))
@@ -116,6 +120,6 @@ async def run_mission(
     print(f"run directory: {out}")
     print(json.dumps(station.summary, indent=2))
     if station.outcome != "completed" or code != 0:
-        why = f": {station.ending}" if station.ending else ""
+        why = f": {printable(station.ending)}" if station.ending else ""
         print(f"mission run: {station.outcome}{why} (exit status {code})", file=sys.stderr)
     return code

@@ -53,6 +53,7 @@ from visswarm_fly.mission.interpreter import MissionInterpreter, Order, Send
 from visswarm_fly.mission.physical import point_refusal
 from visswarm_fly.mission.schema import Mission
 from visswarm_fly.rundir.writer import RunWriter
+from visswarm_fly.textsafe import printable
 
 
 def _warm_up_metrics() -> None:
@@ -135,6 +136,7 @@ class MissionStation:
         link.command_listeners.append(self._on_command)
 
     def say(self, text: str) -> None:
+        text = printable(text)  # an agent's text in it: no control sequence (textsafe)
         self.events.append(f"{time.strftime('%H:%M:%S', time.localtime(self.clock.time()))} {text}")
         self._say(text)
 

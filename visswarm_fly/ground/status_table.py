@@ -1,4 +1,8 @@
-"""The live status table of the ground station (plain text; the caller decides where it goes)."""
+"""The live status table of the ground station (plain text; the caller decides where it goes).
+
+An agent's own text (state, flight mode, error) is shown through `textsafe.printable`:
+whatever it holds, a row is one line that moves no cursor and repaints no other row.
+"""
 
 from __future__ import annotations
 
@@ -8,6 +12,7 @@ from typing import TYPE_CHECKING
 
 from visswarm_fly.fadar.messages import Status
 from visswarm_fly.fadar.neighbour_table import Neighbour
+from visswarm_fly.textsafe import printable
 
 if TYPE_CHECKING:
     from visswarm_fly.ground.swarm_view import SwarmView
@@ -40,11 +45,13 @@ def agent_row(
             f"{_fmt(z, 6)} {'-':>4} {_fmt(link_age, 6)} {'-':>5}  no status"
         )
     dropped = sum(status.dropped.values())
-    error = status.last_error[:40]
+    last_error = printable(status.last_error)
+    error = last_error[:40]
     if status.state == "failsafe":  # the reason in full, and the way back
-        error = f"{status.last_error or 'no reason given'} (mission resume {agent_id})"
+        error = f"{last_error or 'no reason given'} (mission resume {agent_id})"
+    state, mode = printable(status.state)[:10], printable(status.flight_mode)[:10]
     return (
-        f"{agent_id:>3} {status.state[:10]:<10} {status.flight_mode[:10]:<10} "
+        f"{agent_id:>3} {state:<10} {mode:<10} "
         f"{'yes' if status.armed else 'no':<3} {'yes' if status.in_air else 'no':<3} "
         f"{_fmt(x, 7)} {_fmt(y, 7)} {_fmt(z, 6)} {len(status.neighbours):>4} "
         f"{_fmt(link_age, 6)} {dropped:>5}  {error}"

@@ -22,3 +22,8 @@ controller:
 sim:
   duration: 60.0
   seed: 9
+flight:
+  # Where it may fly for real: a secured agent takes a handed-out mission only with a
+  # geofence. Generous: a `sim --agents` regrid of a few thousand stays inside; the
+  # simulator checks only the starts and the targets against it.
+  geofence: {min: [-200.0, -200.0, -1.0], max: [200.0, 200.0, 110.0]}

@@ -21,6 +21,11 @@ controller:
 sim:
   duration: 240.0
   seed: 4
+flight:
+  # Where it may fly for real: a secured agent takes a handed-out mission only with a
+  # geofence. Generous: a `sim --agents` regrid of a few thousand stays inside; the
+  # simulator checks only the starts and the targets against it.
+  geofence: {min: [-200.0, -200.0, -1.0], max: [200.0, 200.0, 110.0]}
 steps:
   # Swarm on (mission time 0): every agent is a follower until a step gives it a target.
   - at: 0.0

@@ -32,6 +32,7 @@ pytestmark = pytest.mark.timeout(120)
 STATUS = 0.5  # s: the status's period (2 Hz), a mission or not
 ID_CHECK = 1.5  # s: the start's look for another holder of its id (fadar.exchange.id_in_use)
 HAND_OUT = 1.0  # s: the ground station re-sends the hand-out at 1 Hz
+FENCE = {"min": [-50.0, -50.0, -1.0], "max": [50.0, 50.0, 30.0]}  # m, ENU
 
 
 class SignedGround(VirtualGround):
@@ -61,7 +62,8 @@ class SignedGround(VirtualGround):
 
 
 def test_agent_takes_the_handed_out_mission(tmp_path: Path, swarm_keys: Path) -> None:
-    path = write_mission(tmp_path / "m.yaml", 1, observation={"noise_std": 0.01})
+    path = write_mission(tmp_path / "m.yaml", 1, observation={"noise_std": 0.01},
+                         flight={"geofence": FENCE})  # a secured agent needs one
     expected = load_mission(path).settings_hash(1)
     # The vehicle's home under the mission's start; the agent starts without the mission.
     with VirtualSwarm(None, 1, tmp_path, agents=(), heartbeat=False, origin_of=path) as swarm:

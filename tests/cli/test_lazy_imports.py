@@ -62,3 +62,13 @@ def test_top_and_sim_help_load_no_subcommand_but_sims() -> None:
     assert code == 0
     assert "visswarm_fly.sim" in loaded
     assert not loaded & {*UNWANTED, "numba", "visswarm_fly.agent", "visswarm_fly.ground"}
+
+
+def test_the_agent_s_command_line_starts_no_thread_before_its_stop_signals_are_blocked() -> None:
+    """`visswarm-fly agent` blocks SIGTERM/SIGINT in every thread first thing; a module that
+    starts a thread on import (numpy's BLAS pool) imported before that would let the signal
+    kill the process instead of stopping it in order (tests/agent/test_stop_signals.py)."""
+    code, loaded = _loaded(["agent", "--help"])
+    assert code == 0
+    assert "visswarm_fly.agent" in loaded  # its command line was built
+    assert "numpy" not in loaded, sorted(n for n in loaded if n.startswith("visswarm_fly."))

@@ -51,7 +51,11 @@ def world(tmp_path_factory: pytest.TempPathFactory) -> dict[str, str]:
         files[name.replace(".", "_").replace("-", "_")] = str(path)
 
     files["good"] = str(REPO / "mission" / "demo.yaml")
-    files["grid"] = str(REPO / "mission" / "no-goal-planar.yaml")
+    # A grid start without a geofence (the shipped one has one: regridded to 100 000
+    # agents it would start outside it, before the cost check these cases are about).
+    (d / "grid.yaml").write_text((REPO / "mission" / "no-goal-planar.yaml").read_text()
+                                 .split("\nflight:\n")[0] + "\n")  # fmt: skip
+    files["grid"] = str(d / "grid.yaml")
     files["dir"] = str(d)
     put("file", "not a directory\n")
     put("latin1.yaml", "name: caf\xe9\n".encode("latin-1"))

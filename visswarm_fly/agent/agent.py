@@ -43,6 +43,7 @@ from visswarm_fly.fadar.neighbour_table import NeighbourTable
 from visswarm_fly.fadar.revocations import RevocationFeed
 from visswarm_fly.fadar.session import ZenohSettings, open_session
 from visswarm_fly.mission.loader import load_mission, parse_mission
+from visswarm_fly.mission.physical import DEFAULT_LIMITS, HardLimits, mission_refusal
 from visswarm_fly.mission.schema import Mission
 from visswarm_fly.timebase import SYSTEM_CLOCK, BlockingRunner, Clock, on_a_thread
 from visswarm_fly.yaml_file import parse_yaml
@@ -64,6 +65,12 @@ class AgentOptions:
     clock: ClockSource = "autopilot"  # agent.clock: the autopilot's GNSS time, or the host's
     status_hz: float = 2.0
     codec: Codec = PLAIN  # how every message is sealed and opened (fadar/codec.py)
+    # The agent's own bounds (--max-radius, --max-altitude): no mission or command widens
+    # them; a mission reaching beyond them is refused, a point beyond them too.
+    limits: HardLimits = DEFAULT_LIMITS
+    # Secure mode takes a handed-out mission only with a geofence, unless this is set
+    # (--allow-no-geofence, loud): then the hard limits alone bound it.
+    allow_no_geofence: bool = False
 
 
 def mavsdk_vehicle(options: AgentOptions, mission: Mission) -> AutopilotPort:
@@ -200,9 +207,10 @@ class Agent:
         status = StatusPublisher(session, o.swarm, o.agent_id, o.codec)
         self.revocations = RevocationFeed.of(session, o.swarm, loop, o.codec)
         if self.revocations is not None:
-            self.revocations.listeners.append(
+            feed = self.revocations
+            feed.listeners.append(
                 lambda number, names: self.log.event(
-                    "revocation_list", number=number, revoked=sorted(names)
+                    "revocation_list", number=number, revoked=sorted(names), kept=feed.kept
                 )
             )
             self.revocations.start()
@@ -224,6 +232,10 @@ class Agent:
         mission: Mission | None
         if o.mission_path:
             mission = load_mission(o.mission_path)
+            refusal = self.mission_refusal(mission, handed_out=False)
+            if refusal:
+                self.log.event("refused", reason=refusal)
+                raise InputError(refusal)
         else:
             self.log.event("waiting_for_mission")
             mission = await self._wait_for_mission(channel, status)
@@ -239,33 +251,22 @@ class Agent:
     async def _wait_for_mission(
         self, channel: CommandChannel, status: StatusPublisher
     ) -> Mission | None:
-        """The ground station's hand-out; meanwhile status `idle`, "no mission", at 2 Hz
-        (`status_hz`), and at once to answer a command it refuses."""
+        """The ground station's hand-out; meanwhile status `idle`, "no mission", at 2 Hz."""
         o = self.options
         waiting = self.waiting
-        monotonic = self.ports.clock.monotonic
-        due = monotonic()  # the next status
-        published = object()  # the ack the last status carried
         while True:
             if self.revocations is not None and self.revocations.own_revoked:
                 self.log.event("refused", reason=self.revocations.own_revoked)
                 raise InputError(f"--keys: {self.revocations.own_revoked}")
-            now = monotonic()
-            if now >= due or waiting.ack is not published:  # due, or an answer to give
-                waiting.publish(status)
-                published = waiting.ack
-                if now >= due:
-                    due = now + 1.0 / o.status_hz
-            command = await self._next_command(channel, max(0.0, due - monotonic()))
+            waiting.publish(status)
+            command = await self._next_command(channel, 1.0 / o.status_hz)
             if command is None:
                 if self.stop.is_set():
                     return None
                 continue
             if command.kind == "mission" and command.mission_yaml and command.mission_hash:
                 try:
-                    mission = mission_from_text(
-                        command.mission_yaml, command.mission_hash, o.log_dir
-                    )
+                    mission = self._checked_hand_out(command.mission_yaml, command.mission_hash)
                 except InputError as error:
                     self.log.event("bad_mission", error=str(error))
                     waiting.ack = ack_of(command, False, f"bad mission: {error}")
@@ -274,6 +275,27 @@ class Agent:
                 return mission
             if command.kind not in ("heartbeat", "mission"):
                 waiting.ack = ack_of(command, False, NO_MISSION)
+
+    def mission_refusal(self, mission: Mission, handed_out: bool) -> str:
+        """Why this agent must not take `mission` ("" = it may): it reaches beyond the
+        agent's own hard limits (`physical.mission_refusal`), or it was `handed_out` to a
+        secured agent without a geofence (unless `--allow-no-geofence`: then said in the log)."""
+        o = self.options
+        need_geofence = handed_out and o.codec.secure and not o.allow_no_geofence
+        refusal = mission_refusal(mission, o.agent_id, o.limits, need_geofence)
+        if not refusal and handed_out and o.codec.secure and mission.flight.geofence is None:
+            self.log.event("warning", reason="--allow-no-geofence: a mission without a "
+                           "geofence is taken; the hard limits alone bound it")  # fmt: skip
+        return refusal
+
+    def _checked_hand_out(self, text: str, digest: str) -> Mission:
+        """A handed-out mission (the first, or a later one on the ground) read from its
+        verified text; InputError when it is bad or this agent must not take it."""
+        mission = mission_from_text(text, digest, self.options.log_dir)
+        refusal = self.mission_refusal(mission, handed_out=True)
+        if refusal:
+            raise InputError(refusal)
+        return mission
 
     async def _next_command(self, channel: CommandChannel, timeout: float) -> Command | None:
         """The next command within `timeout` s; None on a stop signal or the timeout."""
@@ -323,9 +345,8 @@ class Agent:
                 self.log, o.control_hz, clock, ports.clock,
             )  # fmt: skip
             self.control = control
-            control.intake.mission_loader = lambda text, digest: mission_from_text(
-                text, digest, o.log_dir
-            )
+            control.intake.mission_loader = self._checked_hand_out
+            control.limits = o.limits
             control.intake.mission_digest = self.mission_digest
             control.revocations = self.revocations
             watchdog = ports.watchdog(

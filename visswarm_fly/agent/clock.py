@@ -14,8 +14,18 @@ Two sources (`--clock`):
   the autopilot's time is still measured when SYSTEM_TIME arrives and reported; a host clock
   further than the bound from it is refused the same way (one of the two clocks is wrong).
 
-`ClockOffset` and `clock_blocker` are pure (times passed in); `SwarmClock` is the shell that
-reads the host clock and takes samples from MAVSDK's thread.
+A clock that steps or goes past the bound is reported, never left to make everything
+silently `stale`: `ClockWatch` (read every control tick) tells each step of the measured
+offset larger than `flight.max_clock_offset`, with its size (the autopilot's time jumped
+against the host clock, or the host clock against it: a growing offset shows at once, a
+shrinking one once the window has forgotten the older samples), and each new problem
+`clock_blocker` sees; nothing within the first window (`WINDOW` samples: the estimate
+converges). The control loop puts that in the status `last_error` (the ground station's
+table shows it) and the log (`clock` events).
+
+`ClockOffset`, `clock_blocker` and `clock_step_text` are pure (times passed in);
+`ClockWatch` keeps what it told; `SwarmClock` is the shell that reads the host clock and
+takes samples from MAVSDK's thread.
 """
 
 from __future__ import annotations
@@ -42,10 +52,13 @@ class ClockEstimate:
     samples: int
 
 
+WINDOW = 10  # samples (s at SYSTEM_TIME's 1 Hz) the offset estimate is made of
+
+
 class ClockOffset:
     """Offset samples (autopilot time − host time at receipt, s) -> `ClockEstimate`."""
 
-    def __init__(self, window: int = 10) -> None:
+    def __init__(self, window: int = WINDOW) -> None:
         self._samples: deque[float] = deque(maxlen=window)
         self.count = 0
         self._estimate: ClockEstimate | None = None
@@ -93,6 +106,80 @@ def clock_blocker(source: ClockSource, estimate: ClockEstimate, bound: float) ->
             f"flight.max_clock_offset {bound:g} s"
         )
     return ""
+
+
+def clock_step_text(source: ClockSource, step: float, before: float, after: float) -> str:
+    """What a step of `step` s of the offset autopilot − host (from `before` to `after` s)
+    means for an agent on clock `source`."""
+    change = f"the autopilot's time against the host's, offset {before:+.3f} -> {after:+.3f} s"
+    if source == "autopilot":
+        return (
+            f"clock stepped {step:+.3f} s ({change}), this agent's clock with it: its stamps"
+            " and the swarm's differ by as much (messages dropped as stale)"
+        )
+    return f"clock stepped {step:+.3f} s ({change}); this agent keeps the host clock"
+
+
+@dataclass(frozen=True)
+class ClockNews:
+    """What `ClockWatch` tells: `text` for the status `last_error` ("" when a problem is
+    over: for the log only), the clock's problem now ("" none), a step's size (s) with the
+    offsets before and after it (s; None: no step), and the problem that is over ("")."""
+
+    text: str
+    problem: str
+    step: float | None = None
+    before: float | None = None
+    after: float | None = None
+    ended: str = ""
+
+    def facts(self) -> dict[str, object]:
+        """The fields of the log's `clock` event."""
+        facts: dict[str, object] = {"text": self.text, "problem": self.problem}
+        if self.step is not None:
+            facts.update(step=self.step, offset_before=self.before, offset=self.after)
+        if self.ended:
+            facts["ended"] = self.ended
+        return facts
+
+
+class ClockWatch:
+    """Tells, once each, of the synchronised clock's steps and problems (read every tick).
+
+    A step: the estimated offset moved by more than the bound since the last reading (the
+    autopilot's time jumped, or the host clock did; a forward jump shows at once, a
+    backward one once the window forgets the older samples, `ClockOffset`). A problem:
+    `clock_blocker`'s reason, told when it appears, and its end (for the log). Nothing is
+    told before `settle` samples (the estimate's first window: it converges to the least
+    delayed sample, and a busy start-up delays the first ones)."""
+
+    def __init__(self, settle: int = WINDOW) -> None:
+        self.settle = settle
+        self._offset: float | None = None  # s, at the last reading
+        self._problem = ""
+
+    def update(
+        self, source: ClockSource, estimate: ClockEstimate, bound: float
+    ) -> ClockNews | None:
+        """News of this reading (`bound`: s, `flight.max_clock_offset`), or None."""
+        if estimate.samples < self.settle:
+            return None
+        before = self._offset
+        after = self._offset = estimate.offset
+        step = None
+        if before is not None and after is not None and abs(after - before) > bound:
+            step = after - before
+        problem = clock_blocker(source, estimate, bound)
+        was, self._problem = self._problem, problem
+        if step is not None and before is not None and after is not None:
+            text = clock_step_text(source, step, before, after)
+            return ClockNews(f"{text}; {problem}" if problem else text, problem, step,
+                             before, after)  # fmt: skip
+        if problem and not was:
+            return ClockNews(problem, problem)
+        if was and not problem:
+            return ClockNews("", "", ended=was)
+        return None
 
 
 class SwarmClock:

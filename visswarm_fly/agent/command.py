@@ -3,21 +3,35 @@
     visswarm-fly agent --id K --connect URL [--swarm NAME] [--mission MISSION]
                        [--zenoh-listen EP] [--zenoh-connect EP]... [--zenoh-config FILE]
                        [--log-dir DIR] [--clock autopilot|host] (--keys DIR | --insecure)
+                       [--max-radius M] [--max-altitude M] [--allow-no-geofence]
 
 Without `--mission` the agent waits for the mission the ground station hands out.
 `--keys DIR` (node `agent-<id>`): TLS, access control and signed messages; without keys
 it runs only with `--insecure` (a warning on every start).
-Exit status 2 with one line on stderr for a bad argument or file, for neither `--keys`
-nor `--insecure`, and when another agent already flies with the same id in the same swarm.
+Hard limits, the agent's own (`mission.physical.HardLimits`): `--max-radius` m
+horizontally from the mission origin (default 1000) and `--max-altitude` m above it
+(default 120, the common regulatory ceiling). No mission and no command widens them: a
+target, goto or take-off beyond them is refused, a mission reaching beyond them too, and
+in the air beyond them the agent holds. With `--keys` a handed-out mission without a
+geofence is refused, unless `--allow-no-geofence` (a warning on every start).
+Exit status 2 with one line on stderr for a bad argument or file (a `--mission` beyond
+the hard limits too), for neither `--keys` nor `--insecure`, and when another agent
+already flies with the same id in the same swarm.
 """
 
 from __future__ import annotations
 
 import argparse
 
-from visswarm_fly.arguments import mavsdk_url, seconds, whole, zenoh_endpoint
+from visswarm_fly.arguments import mavsdk_url, number, seconds, whole, zenoh_endpoint
 from visswarm_fly.errors import InputError
+from visswarm_fly.mission.hard_limits import DEFAULT_MAX_ALTITUDE, DEFAULT_MAX_RADIUS
 from visswarm_fly.security.options import add_security_arguments
+
+NO_GEOFENCE_WARNING = (
+    "WARNING: --allow-no-geofence: this agent takes a handed-out mission without a geofence;"
+    " only its own hard limits (--max-radius, --max-altitude) bound where it flies"
+)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -85,6 +99,28 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="the swarm's clock (pose stamps and ages): the autopilot's GNSS time from "
         "MAVLink SYSTEM_TIME (default), or this host's clock when it is NTP/PTP-synchronised",
     )
+    parser.add_argument(
+        "--max-radius",
+        type=number(above=0.0, unit=" m"),
+        default=DEFAULT_MAX_RADIUS,
+        metavar="M",
+        help="hard limit: metres horizontally from the mission origin this agent never flies "
+        f"beyond, whatever a mission or command says (default {DEFAULT_MAX_RADIUS:g})",
+    )
+    parser.add_argument(
+        "--max-altitude",
+        type=number(above=0.0, unit=" m"),
+        default=DEFAULT_MAX_ALTITUDE,
+        metavar="M",
+        help="hard limit: metres above the mission origin this agent never flies beyond "
+        f"(default {DEFAULT_MAX_ALTITUDE:g}, the common regulatory ceiling)",
+    )
+    parser.add_argument(
+        "--allow-no-geofence",
+        action="store_true",
+        help="with --keys: take a handed-out mission without flight.geofence (refused "
+        "otherwise); the hard limits alone bound it",
+    )
     add_security_arguments(parser)
 
 
@@ -97,11 +133,13 @@ def run(args: argparse.Namespace) -> int:
 
 def _run(args: argparse.Namespace) -> int:
     import asyncio
+    import sys
 
     from visswarm_fly.agent.agent import Agent, AgentOptions
     from visswarm_fly.arguments import check_zenoh_config, output_dir
     from visswarm_fly.fadar.keys import check_swarm
     from visswarm_fly.fadar.session import ZenohSettings
+    from visswarm_fly.mission.physical import HardLimits, mission_refusal
 
     try:
         check_swarm(args.swarm)
@@ -115,13 +153,19 @@ def _run(args: argparse.Namespace) -> int:
         connect=tuple(args.zenoh_connect),
         config_file=args.zenoh_config,
     )
+    limits = HardLimits(radius=args.max_radius, ceiling=args.max_altitude)
     if args.mission:
         from visswarm_fly.mission.loader import load_mission
 
-        load_mission(args.mission)  # a bad file fails here, before anything starts
+        # A bad file, or one beyond the hard limits, fails here, before anything starts.
+        refusal = mission_refusal(load_mission(args.mission), args.id, limits, False)
+        if refusal:
+            raise InputError(refusal)
     from visswarm_fly.security.options import secure_or_insecure
 
     zenoh, codec = secure_or_insecure(args, f"agent-{args.id}", args.swarm, zenoh)
+    if args.allow_no_geofence and codec.secure:
+        print(NO_GEOFENCE_WARNING, file=sys.stderr, flush=True)
     options = AgentOptions(
         agent_id=args.id,
         connect=args.connect,
@@ -132,5 +176,7 @@ def _run(args: argparse.Namespace) -> int:
         connect_timeout=args.connect_timeout,
         clock=args.clock,
         codec=codec,
+        limits=limits,
+        allow_no_geofence=args.allow_no_geofence,
     )
     return asyncio.run(Agent(options).run())

@@ -6,7 +6,8 @@ One `tick()` per period, on the event loop, in this order:
 3. what the vehicle did (`autopilot_link`: link lost/back; `vehicle_events`: airborne,
    landed, offboard lost; the watchdog's trip) -> lifecycle events;
 4. safety checks (`safety.airborne_verdict`: ground station silent, own position
-   stale/invalid, geofence; another process with our id) -> lifecycle events;
+   stale/invalid, geofence, the agent's own hard limits; another process with our id)
+   -> lifecycle events;
 5. in `swarm`: own state + drawn neighbours -> `SwarmStep` (the core `SwarmController`)
    -> clamped NED acceleration setpoint; in `goto`: the position setpoint.
 The decisions are the pure `lifecycle` and `safety`; `EffectRunner` carries out their
@@ -23,7 +24,7 @@ from typing import Any
 from visswarm_fly.agent import lifecycle as lc
 from visswarm_fly.agent.autopilot_link import AutopilotLink, LinkChange
 from visswarm_fly.agent.autopilot_port import AutopilotPort
-from visswarm_fly.agent.clock import SwarmClock, clock_blocker
+from visswarm_fly.agent.clock import ClockWatch, SwarmClock, clock_blocker
 from visswarm_fly.agent.command_intake import CommandIntake
 from visswarm_fly.agent.effects import EffectRunner, VehicleEffect
 from visswarm_fly.agent.loop_timing import LoopTiming
@@ -35,6 +36,7 @@ from visswarm_fly.agent.safety import (
     airborne_verdict,
     resume_blocker,
     takeoff_blocker,
+    takeoff_limit_blocker,
 )
 from visswarm_fly.agent.swarm_step import SwarmStep
 from visswarm_fly.agent.vehicle import VehicleError, VehicleSnapshot
@@ -46,7 +48,7 @@ from visswarm_fly.fadar.messages import Ack, Command
 from visswarm_fly.fadar.neighbour_table import NeighbourTable
 from visswarm_fly.fadar.revocations import RevocationFeed
 from visswarm_fly.mission.interpreter import AIRBORNE_STATES
-from visswarm_fly.mission.physical import point_refusal
+from visswarm_fly.mission.physical import DEFAULT_LIMITS, HardLimits, point_refusal
 from visswarm_fly.mission.schema import FlightConfig, Mission
 from visswarm_fly.timebase import SYSTEM_CLOCK, Clock
 
@@ -82,6 +84,7 @@ class ControlLoop:
         self.timing = LoopTiming(1.0 / control_hz)
         self.link = AutopilotLink()
         self.clock = clock if clock is not None else SwarmClock("host")
+        self.clock_watch = ClockWatch()  # its steps and problems, told once each
         self.runner = EffectRunner(vehicle, SwarmStep(mission, agent_id), life, log,
                                    self._vehicle_refused)  # fmt: skip
         self.runner.takeoff_altitude = mission.flight.takeoff_altitude
@@ -96,6 +99,8 @@ class ControlLoop:
         self.watchdog_trip: float | None = None  # set from the watchdog's thread
         self.revocations: RevocationFeed | None = None  # the ground's revocation lists
         self.started = host.monotonic()
+        # The agent's own bounds (--max-radius, --max-altitude): no mission widens them.
+        self.limits: HardLimits = DEFAULT_LIMITS
         self.last_error = ""
         self.status_seq = 0
         # Ages (s) of the neighbour poses the controller used: from the sender's stamp, and
@@ -158,6 +163,7 @@ class ControlLoop:
         if self.watchdog is not None:
             self.watchdog.tick()
         try:
+            self._watch_clock()
             s = self.vehicle.snapshot()
             self._handle_commands(s, now)
             self._vehicle_events(s, now)
@@ -217,16 +223,18 @@ class ControlLoop:
 
     def _blocker(self, command: Command, s: VehicleSnapshot, now: float) -> str:
         """Why `command` (resume, swarm on, takeoff, a target or goto point) is unsafe now
-        ("" when it is not)."""
+        ("" when it is not); a point or a take-off beyond the agent's own hard limits too."""
         if command.kind == "resume":
             return self._resume_blocker(s, now) or self._clock_blocker()
         if command.kind == "swarm" and command.on:
             return self._clock_blocker()
         if command.kind == "takeoff":
-            return self._takeoff_blocker(s, now)
+            altitude = command.altitude if command.altitude is not None else 0.0
+            return (takeoff_limit_blocker(s.position, altitude, self.limits)
+                    or self._takeoff_blocker(s, now))  # fmt: skip
         if command.kind in ("target", "goto") and command.position is not None:
             x, y, z = (float(c) for c in command.position)
-            return point_refusal(self.mission, command.kind, (x, y, z), self.id)
+            return point_refusal(self.mission, command.kind, (x, y, z), self.id, self.limits)
         return ""
 
     def _takeoff_blocker(self, s: VehicleSnapshot, now: float) -> str:
@@ -238,11 +246,20 @@ class ControlLoop:
 
     def _resume_blocker(self, s: VehicleSnapshot, now: float) -> str:
         return resume_blocker(now, self.link.up, s.in_air, s.position_stamp, s.position,
-                              self._ground_last_heard(), self.flight)  # fmt: skip
+                              self._ground_last_heard(), self.flight, self.limits)  # fmt: skip
 
     def _clock_blocker(self) -> str:
         return clock_blocker(self.clock.source, self.clock.estimate(),
                              self.flight.max_clock_offset)  # fmt: skip
+
+    def _watch_clock(self) -> None:
+        """A step of the clock, or a clock past the bound, in `last_error` and the log."""
+        news = self.clock_watch.update(self.clock.source, self.clock.estimate(),
+                                       self.flight.max_clock_offset)  # fmt: skip
+        if news is not None:
+            self.log.event("clock", state=str(self.life.state), **news.facts())
+            if news.text:
+                self.last_error = news.text
 
     def _ground_last_heard(self) -> float:
         heard = self.channel.last_heard
@@ -336,7 +353,8 @@ class ControlLoop:
             return
         commanding = self.life.state in (lc.State.GOTO, lc.State.SWARM)
         verdict = airborne_verdict(now, commanding, self._ground_last_heard(),
-                                   s.position_stamp, s.position, self.flight)  # fmt: skip
+                                   s.position_stamp, s.position, self.flight,
+                                   self.limits)  # fmt: skip
         if verdict.reaction is Reaction.LAND:
             decision = self.life.on_safety_land(verdict.reason)
         elif verdict.reaction is Reaction.HOLD:

@@ -10,9 +10,14 @@ Reactions (docs/agent.md lists them with their timeouts):
 - ground station silent > `flight.ground_hold_after`: hold; > `flight.ground_land_after`: land
 - own position invalid (no fix, non-finite) or older than `flight.pose_timeout`: hold
 - outside `flight.geofence` (box, or cylinder with floor and ceiling): hold and report
+- beyond the agent's own hard limits (`physical.HardLimits`: `--max-radius` horizontally
+  from the mission origin, `--max-altitude` above it), whatever the mission's geofence:
+  hold and report. The fence flown is so never wider than the mission's, and never
+  wider than the agent's own; a mission without a geofence still has the hard one.
 - `resume` (back into the swarm from failsafe/hold) only when `resume_blocker` finds nothing
 - `takeoff` only when `takeoff_blocker` finds no airborne peer within `TAKEOFF_CLEARANCE`
-  (horizontally) of the spot: the climb is straight up, and climbing peers are not drawn
+  (horizontally) of the spot: the climb is straight up, and climbing peers are not drawn;
+  and when `takeoff_limit_blocker` finds its top within the hard limits
 - every acceleration command is clamped to `flight.max_accel` (norm) and stops pushing
   along the velocity once the speed reaches `flight.max_speed`; every velocity command is
   clamped to `flight.max_speed` (norm); a non-finite command becomes zero.
@@ -28,6 +33,7 @@ from enum import StrEnum
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from visswarm_fly.mission.physical import DEFAULT_LIMITS, HardLimits
 from visswarm_fly.mission.schema import BoxFence, CylinderFence, FlightConfig
 
 FloatArray = NDArray[np.float64]
@@ -107,6 +113,17 @@ def geofence_verdict(position: ArrayLike, fence: BoxFence | CylinderFence | None
     )
 
 
+def hard_limit_verdict(position: ArrayLike, limits: HardLimits) -> Verdict:
+    """Beyond the agent's own hard limits (local ENU about the mission origin, m): hold
+    and report why, whatever the mission's geofence says."""
+    p = np.asarray(position, dtype=float)
+    point = (float(p[0]), float(p[1]), float(p[2]))
+    problem = limits.point_problem(point)
+    if not problem:
+        return OK
+    return Verdict(Reaction.HOLD, f"beyond this agent's hard limits: {problem}")
+
+
 def airborne_verdict(
     now: float,
     commanding: bool,
@@ -114,12 +131,14 @@ def airborne_verdict(
     position_stamp: float | None,
     position: ArrayLike | None,
     flight: FlightConfig,
+    limits: HardLimits = DEFAULT_LIMITS,
 ) -> Verdict:
     """The safety reaction for an agent in the air, at `now` (s, monotonic).
 
     Ground station silent long: LAND (from any airborne state). While `commanding`
-    (goto/swarm) only: ground station silent, own position invalid or stale, or outside
-    the geofence: HOLD, the first of these found. Otherwise OK.
+    (goto/swarm) only: ground station silent, own position invalid or stale, outside
+    the geofence, or beyond the agent's own hard `limits`: HOLD, the first of these
+    found. Otherwise OK.
     """
     ground = ground_link_verdict(now, ground_last_heard, flight)
     if ground.reaction is Reaction.LAND or not commanding:
@@ -127,6 +146,7 @@ def airborne_verdict(
     checks = [ground, own_position_verdict(now, position_stamp, position, flight)]
     if position is not None:
         checks.append(geofence_verdict(position, flight.geofence))
+        checks.append(hard_limit_verdict(position, limits))
     for verdict in checks:
         if verdict.reaction is not Reaction.OK:
             return verdict
@@ -145,10 +165,12 @@ def resume_blocker(
     position: ArrayLike | None,
     ground_last_heard: float,
     flight: FlightConfig,
+    limits: HardLimits = DEFAULT_LIMITS,
 ) -> str:
     """Why re-entering the swarm is unsafe now ("" when it is safe), the first reason found:
     autopilot link down, on the ground, own position invalid or stale, outside the
-    geofence, ground station silent. Times s on one monotonic clock; position ENU m."""
+    geofence or beyond the agent's own hard `limits`, ground station silent. Times s on
+    one monotonic clock; position ENU m."""
     if not link_up:
         return RESUME_LINK_DOWN
     if not in_air:
@@ -157,9 +179,10 @@ def resume_blocker(
     if own.reaction is not Reaction.OK:
         return own.reason
     assert position is not None
-    fence = geofence_verdict(position, flight.geofence)
-    if fence.reaction is not Reaction.OK:
-        return fence.reason
+    for fence in (geofence_verdict(position, flight.geofence),
+                  hard_limit_verdict(position, limits)):  # fmt: skip
+        if fence.reaction is not Reaction.OK:
+            return fence.reason
     ground = ground_link_verdict(now, ground_last_heard, flight)
     if ground.reaction is not Reaction.OK:
         return ground.reason
@@ -192,6 +215,21 @@ def takeoff_blocker(
         return ""
     return (f"takeoff refused: agent {nearest[1]} is in the air {nearest[0]:.1f} m from this "
             f"spot (clearance {clearance:g} m)")  # fmt: skip
+
+
+def takeoff_limit_blocker(
+    position: ArrayLike | None, altitude: float, limits: HardLimits
+) -> str:
+    """Why a take-off climbing `altitude` m straight up from `position` (ENU m; None:
+    unknown, taken as the origin's ground) would end beyond the agent's own hard
+    `limits` ("" when it would not)."""
+    here = (0.0, 0.0, 0.0)
+    if position is not None:
+        p = np.asarray(position, dtype=float).reshape(3)
+        here = (float(p[0]), float(p[1]), float(p[2]))
+    top = (here[0], here[1], here[2] + altitude)
+    problem = limits.point_problem(top)
+    return f"takeoff refused: climbing to {problem}" if problem else ""
 
 
 def clamp_norm(vector: ArrayLike, limit: float) -> FloatArray:

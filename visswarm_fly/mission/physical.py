@@ -5,16 +5,33 @@ that start below the ground, outside the walls or outside the geofence are refus
 once, for the loader and for every later change of the start (`sim --agents`). A point a
 command or a step sends agents to (`point_problem`) is checked by the same rules, plus the
 altitude band: by `check`, by the ground station before it sends, and again on board.
+
+On board there is one more bound: the agent's own `HardLimits` (its command line:
+`--max-radius`, `--max-altitude`), which no mission and no command widens. A target or
+goto beyond them is refused (`point_refusal(..., limits)`), and so is a mission whose
+start, geofence or steps reach beyond them (`mission_refusal`), or, in secure mode, a
+handed-out mission without a geofence.
 Local ENU about the mission origin, m; the ground is z = 0.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from visswarm_fly.mission.fields import MAX_MAGNITUDE, MissionError
-from visswarm_fly.mission.schema import Mission, Vec3
+from visswarm_fly.mission.hard_limits import DEFAULT_MAX_ALTITUDE, DEFAULT_MAX_RADIUS
+from visswarm_fly.mission.schema import (
+    Action,
+    BoxFence,
+    CylinderFence,
+    Mission,
+    TakeoffAction,
+    TargetAction,
+    Vec3,
+)
 
 if TYPE_CHECKING:
     import numpy as np
@@ -135,12 +152,123 @@ def point_problem(mission: Mission, point: Vec3, agents: tuple[int, ...]) -> str
     return ""
 
 
-def point_refusal(mission: Mission, kind: str, point: Vec3, agent_id: int) -> str:
+def point_refusal(
+    mission: Mission, kind: str, point: Vec3, agent_id: int, limits: HardLimits | None = None
+) -> str:
     """The refusal of a `target` or `goto` to `point` for `agent_id` ("" = none): the same
     words from the ground station (which then does not send it), the onboard agent and
-    the simulator's agents."""
-    problem = point_problem(mission, point, (agent_id,))
+    the simulator's agents. The onboard agent gives its own `limits` too (checked first:
+    no mission widens them)."""
+    problem = limits.point_problem(point) if limits is not None else ""
+    problem = problem or point_problem(mission, point, (agent_id,))
     return f"{kind} refused: {problem}" if problem else ""
 
 
-__all__ = ["check_start", "closest_pair", "jittered_starts", "point_problem", "point_refusal"]
+NO_GEOFENCE = (
+    "no geofence (flight.geofence): a secured agent takes no mission without one "
+    "(--allow-no-geofence: its hard limits alone)"
+)
+
+
+@dataclass(frozen=True)
+class HardLimits:
+    """An agent's own bounds, from its command line, which no mission or command widens:
+    `radius` m horizontally from the mission origin (`--max-radius`), `ceiling` m above
+    it (`--max-altitude`); local ENU. Below the ground is the mission's (z < 0) concern."""
+
+    radius: float = DEFAULT_MAX_RADIUS
+    ceiling: float = DEFAULT_MAX_ALTITUDE
+
+    def point_problem(self, point: Vec3) -> str:
+        """Why `point` (local ENU, m) lies beyond these limits ("" = it does not); a
+        non-finite point is beyond them."""
+        aside = math.hypot(point[0], point[1])
+        if not aside <= self.radius:
+            return f"{_where(point)} is {aside:.0f} m from the mission origin, {self.beyond_radius}"
+        if not point[2] <= self.ceiling:
+            return f"{_where(point)} is {self.above_ceiling}"
+        return ""
+
+    def fence_problem(self, fence: BoxFence | CylinderFence) -> str:
+        """Why the mission's geofence reaches beyond these limits ("" = it does not): its
+        farthest point from the origin horizontally, or its top."""
+        if isinstance(fence, CylinderFence):
+            reach, top = math.hypot(*fence.center) + fence.radius, fence.ceiling
+        else:
+            east = max(abs(fence.min[0]), abs(fence.max[0]))
+            north = max(abs(fence.min[1]), abs(fence.max[1]))
+            reach, top = math.hypot(east, north), fence.max[2]
+        if not reach <= self.radius:
+            return f"reaches {reach:.0f} m from the mission origin, {self.beyond_radius}"
+        if not top <= self.ceiling:
+            return f"reaches {top:g} m up, {self.above_ceiling}"
+        return ""
+
+    @property
+    def beyond_radius(self) -> str:
+        """The words of a refusal beyond the radius."""
+        return f"beyond this agent's hard radius {self.radius:g} m (--max-radius)"
+
+    @property
+    def above_ceiling(self) -> str:
+        """The words of a refusal above the ceiling."""
+        return f"above this agent's ceiling {self.ceiling:g} m (--max-altitude)"
+
+
+DEFAULT_LIMITS = HardLimits()  # an agent's limits when its command line gives none
+
+
+def mission_refusal(
+    mission: Mission, agent_id: int, limits: HardLimits, need_geofence: bool
+) -> str:
+    """Why agent `agent_id` with `limits` must not take `mission` ("" = it may), the
+    first found, as "<file>: <field>: <problem>": no geofence when `need_geofence` (a
+    secured agent's hand-out); the geofence, the agent's start, the take-off altitude or
+    a step's target or take-off (those that reach this agent) beyond `limits`."""
+    source, fence = mission.source, mission.flight.geofence
+    if fence is None and need_geofence:
+        return f"{source}: {NO_GEOFENCE}"
+    if fence is not None and (problem := limits.fence_problem(fence)):
+        return f"{source}: flight.geofence: {problem}"
+    starts = mission.swarm.start_positions
+    if 1 <= agent_id <= len(starts):
+        start = starts[agent_id - 1]
+        if problem := limits.point_problem(start).removeprefix(f"{_where(start)} is "):
+            where = _where(start)
+            return f"{source}: swarm.start: agent {agent_id} starts at {where}, {problem}"
+    altitude = mission.flight.takeoff_altitude
+    if not altitude <= limits.ceiling:
+        return f"{source}: flight.takeoff_altitude: {altitude:g} m is {limits.above_ceiling}"
+    for step in mission.steps:
+        problem = _step_problem(step.action, agent_id, limits)
+        if problem:
+            name = f"steps[{step.index}]" + (f" ({step.name})" if step.name else "")
+            return f"{source}: {name}: {problem}"
+    return ""
+
+
+def _step_problem(action: Action, agent_id: int, limits: HardLimits) -> str:
+    """Why a step's target or take-off for `agent_id` reaches beyond `limits` ("" = not)."""
+    if agent_id not in action.agents:
+        return ""
+    if isinstance(action, TargetAction) and action.position is not None:
+        problem = limits.point_problem(action.position)
+        return f"target {problem}" if problem else ""
+    if isinstance(action, TakeoffAction) and not action.altitude <= limits.ceiling:
+        return f"takeoff to {action.altitude:g} m is {limits.above_ceiling}"
+    return ""
+
+
+__all__ = [
+    "DEFAULT_LIMITS",
+    "DEFAULT_MAX_ALTITUDE",
+    "DEFAULT_MAX_RADIUS",
+    "NO_GEOFENCE",
+    "HardLimits",
+    "check_start",
+    "closest_pair",
+    "jittered_starts",
+    "mission_refusal",
+    "point_problem",
+    "point_refusal",
+]

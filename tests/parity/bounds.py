@@ -6,17 +6,22 @@ A run's summary (`summary.json`) against the summaries of the reference over `SE
 pose phase and the poses' jitter): the same steps in the same order, each within
 `STEP_TIME` s of the seeds' range; min d_min and mean d_avgmin within `METRIC_SHARE` of
 the seeds' range; the final centre of mass within `FINAL_COM` m of a seed's; no refusal.
+Where both sides are seeded runs of one process (a rehearsal against the simulator), the
+candidate is the median of its own seeds (`median_run`, `CANDIDATE_SEEDS`): one seed of
+either is one sample of its answer.
 """
 
 from __future__ import annotations
 
 import math
+import statistics
 from typing import Any
 
 STEP_TIME = 2.0  # s
 METRIC_SHARE = 0.10
 FINAL_COM = 1.5  # m
 SEEDS = (0, 1, 2, 3, 4)
+CANDIDATE_SEEDS = (0, 1, 2)  # a rehearsal's own seeds, against the simulator's
 
 
 def fired(summary: dict[str, Any]) -> list[tuple[int, str, float]]:
@@ -53,3 +58,20 @@ def assert_parity(name: str, run: dict[str, Any], references: list[dict[str, Any
         assert within(run[key], [r[key] for r in references]), f"{key}: {why}"
     nearest = min(math.dist(run["final_com"], r["final_com"]) for r in references)
     assert nearest <= FINAL_COM, f"final COM {nearest:.2f} m off: {why}"
+
+
+def median_run(runs: list[dict[str, Any]]) -> dict[str, Any]:
+    """One summary standing for several seeds of the same run: each step fired at its
+    median time, the median of each distance figure and of each final-COM coordinate (the
+    steps, outcome and refusals must be the same in all of them)."""
+    first = runs[0]
+    for run in runs:
+        assert [s[:2] for s in fired(run)] == [s[:2] for s in fired(first)], report(
+            "seeds disagree on the steps", run, runs)
+        assert run["outcome"] == first["outcome"] and run["refused"] == first["refused"]
+    steps = [{**step, "time": statistics.median(r["steps_fired"][k]["time"] for r in runs)}
+             for k, step in enumerate(first["steps_fired"])]  # fmt: skip
+    return {**first, "steps_fired": steps,
+            **{key: statistics.median(r[key] for r in runs)
+               for key in ("min_dmin", "mean_davgmin")},
+            "final_com": [statistics.median(r["final_com"][i] for r in runs) for i in range(3)]}

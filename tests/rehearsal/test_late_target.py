@@ -32,7 +32,7 @@ SAME_INSTANT = 0.05  # s: both targets applied by all three within this (30 Hz t
 
 
 def late_target_mission(name: str) -> dict[str, Any]:
-    mission = fault_mission(AGENTS, name, ground_hold_after=8.0, ground_land_after=15.0)
+    mission = fault_mission(AGENTS, name)
     mid = SPACING * (AGENTS - 1) / 2
     # No hold step: the agents follow each other until the first target (a hold at swarm on
     # would be one more command through the 2 s link, before the lead has grown).

@@ -21,6 +21,8 @@ pytestmark = pytest.mark.timeout(300)
 def test_a_land_from_another_terminal_is_in_the_record_and_the_outcome(tmp_path: Path) -> None:
     data = fault_mission(2, "operator-lands")
     data["steps"] = [{"at": 300.0, "land": {"agents": "all"}}]
+    # secured: the agents take a mission only with a geofence
+    data["flight"]["geofence"] = {"min": [-50.0, -50.0, -1.0], "max": [50.0, 50.0, 30.0]}
     out = tmp_path / "run"
     rehearsal = Rehearsal(parse_mission(data, "operator-lands.yaml"),
                           yaml.safe_dump(data, sort_keys=False), out, secure=True,

@@ -1,8 +1,9 @@
 """The rehearsal and the simulator agree: each parity mission (tests/parity/missions.py)
 rehearsed (the agents', ground station's and vehicle model's own code, at the shipped
-timeouts) and simulated with the stub's vehicle settings over five seeds, held to the
-parity bounds (tests/parity/bounds.py); and one lifecycle rule: a target while the swarm is
-off is refused with the same reason, step and agents in both."""
+timeouts) and simulated with the stub's vehicle settings over five seeds, the median of
+three rehearsal seeds held to the parity bounds (tests/parity/bounds.py); and one
+lifecycle rule: a target while the swarm is off is refused with the same reason, step and
+agents in both."""
 
 from __future__ import annotations
 
@@ -14,7 +15,14 @@ import pytest
 import yaml
 
 from tests.parity import missions
-from tests.parity.bounds import SEEDS, STEP_TIME, assert_parity, fired
+from tests.parity.bounds import (
+    CANDIDATE_SEEDS,
+    SEEDS,
+    STEP_TIME,
+    assert_parity,
+    fired,
+    median_run,
+)
 from tests.parity.flights import simulate
 from visswarm_fly.mission.loader import parse_mission
 from visswarm_fly.rehearsal.runner import Rehearsal
@@ -39,7 +47,9 @@ def test_the_rehearsal_flies_what_the_simulator_simulated(tmp_path: Path, name: 
     data = MISSIONS[name]()
     sims = [simulate({**data, "sim": {**data["sim"], "seed": seed}}, tmp_path / f"sim-{seed}")
             for seed in SEEDS]  # fmt: skip
-    assert_parity(name, rehearse(data, tmp_path / "rehearsal"), sims)
+    rehearsed = [rehearse(data, tmp_path / f"rehearsal-{seed}", seed)
+                 for seed in CANDIDATE_SEEDS]  # fmt: skip
+    assert_parity(name, median_run(rehearsed), sims)
 
 
 def test_a_target_while_holding_is_refused_in_the_rehearsal_as_in_sim(tmp_path: Path) -> None:

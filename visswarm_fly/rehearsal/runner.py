@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import datetime as dt
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -115,7 +116,6 @@ class Rehearsal:
         """A fresh swarm CA and a key per node (out_dir/keys, issued at the world's start),
         and each node's signing codec with its own replay windows (`operator`: a one-shot
         command's process, with the ground station's key)."""
-        import datetime as dt
         import shutil
 
         from visswarm_fly.fadar.codec import SignedCodec
@@ -139,6 +139,20 @@ class Rehearsal:
 
     # ------------------------------------------------------------------ nodes
 
+    def _codec_of(self, name: str, boot: int) -> Codec:
+        """Node `name`'s codec in its `boot`-th process: a restarted process loads its key
+        again and gets a boot id and replay windows of its own, as a real one does."""
+        if not self.secure:
+            return PLAIN
+        if boot > 1:
+            from visswarm_fly.fadar.codec import SignedCodec
+            from visswarm_fly.security.node import load_node
+
+            now = dt.datetime.fromtimestamp(self.world.unix_epoch, dt.UTC)
+            self.codecs[name] = SignedCodec(load_node(self.out_dir / "keys", name, SWARM,
+                                                      now=now))  # fmt: skip
+        return self.codecs[name]
+
     def _agent_node(self, agent_id: int, boot: int) -> AgentNode:
         name = f"agent-{agent_id}"
         loop = self.world.node(name if boot == 1 else f"{name}-boot{boot}")
@@ -150,7 +164,7 @@ class Rehearsal:
             agent_id=agent_id, connect="rehearsal://vehicle", swarm=SWARM,
             mission_path=mission_path,
             zenoh=ZenohSettings(), log_dir=str(self.out_dir / "agents"),
-            codec=self.codecs.get(name, PLAIN),
+            codec=self._codec_of(name, boot),
         )  # fmt: skip
         return AgentNode(agent_id, loop, session, Agent(options, self._ports(agent_id)),
                          boots=boot)  # fmt: skip

@@ -1,10 +1,11 @@
-"""`make test`'s pytest run in three lanes side by side.
+"""`make test`'s pytest run in lanes side by side.
 
 The tests marked `integration` run on the wall clock: real processes, real MAVSDK, real
-Zenoh (what only they can show; each with generous bounds and the shipped timeouts). They
-mostly wait, so two real-time lanes run them, split by directory (`REAL_TIME_A`, and every
-other one in B); each directory keeps its own port range (tests/ports.py), and both demo
-flights are in B, so two lanes never reach for the same ports. Lane "virtual" runs
+Zenoh (what only they can show; each with generous bounds and the shipped timeouts). The
+5-agent demo flies first with no other real-time test beside it (`ALONE`); the others
+mostly wait, so two real-time lanes run them next, split by directory (`REAL_TIME_A`, and
+every other one in B); each directory keeps its own port range (tests/ports.py), and the
+demo flights never overlap, so two lanes never reach for the same ports. Lane "virtual" runs
 everything else: unit tests, the rehearsed flights on virtual time, the CPU-bound runs (a
 wheel built and installed, sweeps, pages in a browser), none of which cares when it runs.
 It runs at the lowest scheduling priority (nice 19), so that it takes only what the
@@ -12,7 +13,8 @@ real-time lanes leave: a real flight's processes are never kept waiting by it.
 
     python tests/lanes.py [PYTEST ARGS...]    # what `make test` runs; exit 1 if a lane failed
 
-The real-time lanes write their output to .pytest-real-time-{a,b}.log, printed at the end.
+The real-time lanes write their output to .pytest-real-time-{alone,a,b}.log, printed at the
+end.
 """
 
 from __future__ import annotations
@@ -20,47 +22,65 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+import threading
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 LOWEST = 19  # nice
-# Real-time lane A; lane B runs every other real-time test (the demo flights among them).
+# First, alone among the real-time tests: the 5-agent demo (its agents run the shipped
+# 0.2 s watchdog; no other flight beside it). Then lanes A and B side by side: A the
+# directories named here, B every other one (the interrupted demo among them).
+ALONE = ["tests/parity"]
 REAL_TIME_A = ["tests/agent", "tests/cli", "tests/dashboard", "tests/fadar", "tests/ground",
                "tests/launch", "tests/security"]  # fmt: skip
-IN_B = ["tests/ground/test_flight.py"]  # the demo interrupted: beside the other demo flights
+IN_B = ["tests/ground/test_flight.py"]  # the demo interrupted: beside B's lighter tests
 
 
 def _lowest_priority() -> None:
     os.nice(LOWEST)
 
 
-def main(argv: list[str]) -> int:
-    pytest = [sys.executable, "-m", "pytest", *argv]
+def _run(args: list[str], log: Path) -> int:
+    with log.open("w") as out:
+        return subprocess.run(args, cwd=REPO, stdout=out, stderr=subprocess.STDOUT).returncode
+
+
+def _real_time(pytest: list[str], codes: dict[str, int]) -> None:
+    """The real-time lanes: ALONE first, then A and B side by side."""
     real_time = [*pytest, "-m", "integration"]
     others = sorted(f"tests/{d.name}" for d in (REPO / "tests").iterdir()
                     if d.is_dir() and (d / "__init__.py").exists()
-                    and f"tests/{d.name}" not in REAL_TIME_A)  # fmt: skip
+                    and f"tests/{d.name}" not in REAL_TIME_A + ALONE)  # fmt: skip
+    codes["alone"] = _run([*real_time, *ALONE], REPO / ".pytest-real-time-alone.log")
     lanes = {
         "a": [*real_time, *REAL_TIME_A, *(f"--ignore={p}" for p in IN_B)],
         "b": [*real_time, *others, *IN_B],
     }
-    logs = {name: REPO / f".pytest-real-time-{name}.log" for name in lanes}
-    running = {}
-    for name, args in lanes.items():
-        with logs[name].open("w") as out:
-            running[name] = subprocess.Popen(args, cwd=REPO, stdout=out,
-                                             stderr=subprocess.STDOUT)  # fmt: skip
+    threads = [threading.Thread(target=lambda n=name, a=args: codes.__setitem__(
+        n, _run(a, REPO / f".pytest-real-time-{n}.log"))) for name, args in lanes.items()]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+
+
+def main(argv: list[str]) -> int:
+    pytest = [sys.executable, "-m", "pytest", *argv]
+    codes: dict[str, int] = {}
+    real_time = threading.Thread(target=_real_time, args=(pytest, codes))
+    real_time.start()
     try:
         virtual = subprocess.run([*pytest, "-m", "not integration"], cwd=REPO,
                                  preexec_fn=_lowest_priority).returncode  # fmt: skip
     finally:
-        codes = {name: process.wait() for name, process in running.items()}
-    for name in lanes:
+        real_time.join()
+    for name in ("alone", "a", "b"):
         print(f"\n===== lane real-time {name} =====", flush=True)
-        print(logs[name].read_text(errors="replace"), flush=True)
+        log = REPO / f".pytest-real-time-{name}.log"
+        print(log.read_text(errors="replace") if log.exists() else "(not run)", flush=True)
     print(f"lane virtual: exit {virtual}; " + "; ".join(
         f"lane real-time {n}: exit {c}" for n, c in codes.items()), flush=True)
-    return 0 if virtual == 0 and not any(codes.values()) else 1
+    return 0 if virtual == 0 and len(codes) == 3 and not any(codes.values()) else 1
 
 
 if __name__ == "__main__":

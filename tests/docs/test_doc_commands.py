@@ -30,7 +30,7 @@ from tests.docs.doc_commands import ROOT, all_doc_commands
 from visswarm_fly.cli import build_parser, main
 
 # quickstart.md's $Z, as it defines it
-Z = ("--keys runs/keys --zenoh-connect tls/127.0.0.1:7448 --zenoh-connect tls/127.0.0.1:7449"
+Z = ("--keys runs/keys-ground --zenoh-connect tls/127.0.0.1:7448 --zenoh-connect tls/127.0.0.1:7449"
      " --zenoh-connect tls/127.0.0.1:7450")  # fmt: skip
 
 
@@ -95,10 +95,11 @@ COVERAGE: dict[tuple[str, str], Check] = {
      "visswarm-fly agent --id 3 --connect serial:///dev/ttyAMA0:921600"
      " --keys /etc/visswarm/keys ..."):
         parse("agent --id 3 --connect serial:///dev/ttyAMA0:921600 --keys /etc/visswarm/keys"),
-    ("docs/flight.md", "visswarm-fly mission run mission/field.yaml --keys keys/ ..."):
-        parse("mission run mission/field.yaml --keys keys/"),
-    ("docs/flight.md", "visswarm-fly mission land --keys keys/ ..."):
-        parse("mission land --keys keys/"),
+    ("docs/flight.md", "visswarm-fly mission run mission/field.yaml --keys keys-ground/ ..."):
+        parse("mission run mission/field.yaml --keys keys-ground/"),
+    ("docs/flight.md", "visswarm-fly mission land --keys keys-ground/ ..."):
+        parse("mission land --keys keys-ground/"),
+    ("docs/flight.md", "visswarm-fly keys export keys/ --node agent-3 --out keys-agent-3/"): RUN,
     ("docs/quickstart.md", "visswarm-fly demo"): PARSE,
     ("docs/quickstart.md", "visswarm-fly demo --agents 3 --out runs/demo-3"): PARSE,
     ("docs/quickstart.md", "visswarm-fly demo --dashboard"): PARSE,
@@ -106,17 +107,19 @@ COVERAGE: dict[tuple[str, str], Check] = {
         short("sim mission/demo.yaml --out runs/sim-demo --duration 2"),
     ("docs/quickstart.md", "visswarm-fly view runs/sim-demo"): RUN,
     ("docs/quickstart.md", "visswarm-fly keys init runs/keys --agents 3"): RUN,
+    ("docs/quickstart.md", "visswarm-fly keys export runs/keys --node $n --out runs/keys-$n"):
+        short("keys export runs/keys --node agent-1 --out runs/keys-agent-1"),
     ("docs/quickstart.md", "visswarm-fly sitl --count 3"): PARSE,
     **{
         ("docs/quickstart.md", f"visswarm-fly agent --id {k} --connect udpin://0.0.0.0:{14539 + k}"
-         f" --keys runs/keys --zenoh-listen tls/127.0.0.1:{7447 + k} "
+         f" --keys runs/keys-agent-{k} --zenoh-listen tls/127.0.0.1:{7447 + k} "
          + " ".join(f"--zenoh-connect tls/127.0.0.1:{p}" for p in (7447, 7448, 7449, 7450)
                     if p != 7447 + k)
          + " --log-dir runs/logs"): PARSE
         for k in (1, 2, 3)
     },
     ("docs/quickstart.md", "visswarm-fly mission run demo-3.yaml --out runs/by-hand --keys"
-     " runs/keys --zenoh-listen tls/127.0.0.1:7447 --zenoh-connect tls/127.0.0.1:7448"
+     " runs/keys-ground --zenoh-listen tls/127.0.0.1:7447 --zenoh-connect tls/127.0.0.1:7448"
      " --zenoh-connect tls/127.0.0.1:7449 --zenoh-connect tls/127.0.0.1:7450"): PARSE,
     ("docs/quickstart.md", "visswarm-fly mission status $Z"): PARSE,
     ("docs/quickstart.md", "visswarm-fly mission target 0 20 10 --agents 1,3 $Z"): PARSE,
@@ -163,10 +166,11 @@ COVERAGE: dict[tuple[str, str], Check] = {
     ("docs/viewing.md", "visswarm-fly view runs/lf -o runs/lf.html"): RUN,
     ("docs/viewing.md", "visswarm-fly animate runs/lf -o runs/lf.gif"): RUN,
     ("docs/viewing.md", "visswarm-fly animate runs/lf -o runs/lf.mp4 --fps 25 --speed 2"): RUN,
-    ("docs/viewing.md", "visswarm-fly mission run mission/field.yaml --keys keys/ --dashboard"):
-        PARSE,
     ("docs/viewing.md",
-     "visswarm-fly mission run mission/field.yaml --keys keys/ --dashboard 0.0.0.0:8080"): PARSE,
+     "visswarm-fly mission run mission/field.yaml --keys keys-ground/ --dashboard"): PARSE,
+    ("docs/viewing.md",
+     "visswarm-fly mission run mission/field.yaml --keys keys-ground/ --dashboard 0.0.0.0:8080"
+     " --dashboard-cert cert.pem --dashboard-key key.pem"): PARSE,
     ("docs/viewing.md", "visswarm-fly demo --dashboard 8090"): PARSE,
     ("docs/sitl.md", "visswarm-fly sitl --count 5 --base-port 24000 --fleet sitl/fleet.yaml"):
         PARSE,

@@ -32,7 +32,7 @@ LOWEST = 19  # nice
 # directories named here, B every other one (the interrupted demo among them).
 ALONE = ["tests/parity"]
 REAL_TIME_A = ["tests/agent", "tests/cli", "tests/dashboard", "tests/fadar", "tests/ground",
-               "tests/launch", "tests/security"]  # fmt: skip
+               "tests/launch"]  # fmt: skip
 IN_B = ["tests/ground/test_flight.py"]  # the demo interrupted: beside B's lighter tests
 
 

@@ -48,6 +48,7 @@ MAX_ORIGINS = 4096  # command ordering entries kept (origin, sender, key); then 
 # well within it, and a timed one (`at` = stamp + lead) is stamped when sent, not at `at`.
 # Half the envelope's 10 s stamp window: a withheld command is worth less for less long.
 COMMAND_MAX_AGE = 5.0
+MAX_WAIT_S = 60.0  # s: the longest a received command can have waited for the loop
 
 
 def hand_over(loop: asyncio.AbstractEventLoop, handler: Callable[..., object], *args: Any) -> None:
@@ -283,7 +284,12 @@ class CommandChannel:
         """Validate one received command (on the loop); queue it, or count why it was dropped."""
         try:
             opened = self.codec.open(key, data, self.wall())
-            command = self._validate(key, opened.payload, opened.origin)
+            # its age when it arrived, not when this loop got to it (a start-up's busy
+            # seconds must not age the commands that waited for it); `received` is on
+            # this channel's monotonic clock, and a wait past MAX_WAIT_S cannot be one
+            waited = self.monotonic() - received
+            arrived = self.wall() - (waited if 0.0 <= waited <= MAX_WAIT_S else 0.0)
+            command = self._validate(key, opened.payload, opened.origin, arrived)
         except MessageError as error:
             self.dropped[error.reason] += 1
             return None
@@ -297,7 +303,7 @@ class CommandChannel:
         self.queue.put_nowait(command)
         return command
 
-    def _validate(self, key: str, payload: bytes, origin: bytes) -> Command:
+    def _validate(self, key: str, payload: bytes, origin: bytes, arrived: float) -> Command:
         command = decode_command(payload)
         if key == keys.mission_key(self.swarm):
             if command.kind != "mission" or command.target != keys.ALL:
@@ -310,8 +316,8 @@ class CommandChannel:
         last = self._last_seq.get((origin, command.sender, key))
         if last is not None and command.seq <= last:
             raise MessageError("out_of_order", f"seq {command.seq} after {last}")
-        if self.max_age is not None and self.wall() - command.stamp > self.max_age:
-            raise MessageError("stale", f"command {self.wall() - command.stamp:.1f} s old")
+        if self.max_age is not None and arrived - command.stamp > self.max_age:
+            raise MessageError("stale", f"command {arrived - command.stamp:.1f} s old")
         return command
 
 

@@ -41,13 +41,13 @@ from visswarm_fly.timebase import BlockingRunner, on_a_thread
 
 Clock = Callable[[], float]
 MAX_ORIGINS = 4096  # command ordering entries kept (origin, sender, key); then start afresh
-# s: a command stamped longer before its arrival is `stale`. The ground station's longest
-# lead (ground.command_retry.MAX_LEAD, 5 s: "a link slower than this is the failsafes'
-# business") and the agents' default ground-silence hold (flight.ground_hold_after, 5 s):
-# the lead is made for command delays up to (5 - 0.1) / 2 s, so a genuine command arrives
-# well within it, and a timed one (`at` = stamp + lead) is stamped when sent, not at `at`.
-# Half the envelope's 10 s stamp window: a withheld command is worth less for less long.
-COMMAND_MAX_AGE = 5.0
+# s: a command stamped longer before its arrival is `stale`: the envelope's stamp window
+# (10 s). Not shorter: an agent's start (its compiled code loading, five agents on two
+# cores) keeps the Python side of its Zenoh callbacks waiting for seconds, and a 5 s limit
+# dropped every heartbeat of the demo's pre-flight that way. At least the ground station's
+# longest lead (ground.command_retry.MAX_LEAD, 5 s), and a timed command (`at` = stamp +
+# lead) is stamped when sent, not at `at`.
+COMMAND_MAX_AGE = 10.0
 MAX_WAIT_S = 60.0  # s: the longest a received command can have waited for the loop
 
 

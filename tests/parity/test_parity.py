@@ -28,6 +28,7 @@ from tests.ground.flight_logs import assert_no_traceback
 from tests.parity import missions
 from tests.parity.bounds import SEEDS, assert_parity
 from tests.rehearsal.test_parity import rehearse
+from visswarm_fly.launch.local_flight import warm_up
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
@@ -45,6 +46,10 @@ def _rehearse_seed(root: Path, seed: int) -> dict[str, Any]:
 
 @pytest.mark.timeout(600)
 def test_the_demo_flies_safely_and_what_its_rehearsal_rehearsed(tmp_path: Path) -> None:
+    # The core's compiled kernels in the on-disk cache first: on a fresh install each agent
+    # would compile them at start, its Zenoh callbacks kept waiting past every command's
+    # age limit for the half minute it takes (first-start time is a footprint question).
+    warm_up(tmp_path / "warm-up", missions.demo())
     # The rehearsals in another process at the lowest priority while the demo flies.
     with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"),
                              initializer=_lowest_priority) as pool:  # fmt: skip

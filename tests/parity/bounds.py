@@ -2,8 +2,9 @@
 (a real flight and its rehearsal, a rehearsal and the simulator).
 
 A run's summary (`summary.json`) against the summaries of the reference over `SEEDS`
-(one seed's figure is one sample of the reference's answer: the seed draws each agent's
-pose phase and the poses' jitter): the same steps in the same order, each within
+(one seed's figure is one sample of the reference's answer: the seed draws the poses'
+jitter, and each agent's pose phase in the simulator, each vehicle's telemetry phase against
+its agent's control tick in a rehearsal): the same steps in the same order, each within
 `STEP_TIME` s of the seeds' range; min d_min and mean d_avgmin within `METRIC_SHARE` of
 the seeds' range; the final centre of mass within `FINAL_COM` m of a seed's; no refusal.
 Where both sides are seeded runs of one process (a rehearsal against the simulator), the

@@ -9,10 +9,14 @@ over `sitl.flight.FlightModel`: PX4-like modes, arming, the offboard-loss failsa
 What MAVSDK's threads do in a real agent process runs on the agent's own node loop here,
 so it stops when the agent is frozen or killed, as it would: telemetry arrives at 30 Hz
 (`TELEMETRY_HZ`), SYSTEM_TIME at 1 Hz, and the offboard plugin re-sends the last
-setpoint at 20 Hz. `FleetModel` steps every vehicle's physics on a node of its own, at the
-stub's physics rate. A cut autopilot link (`link_up = False`) stops telemetry and
-setpoints both ways; the connection drops after `HEARTBEAT_TIMEOUT_S`, and a call that
-waits for an answer fails after `CALL_TIMEOUT` s, as MAVSDK's do.
+setpoint at 20 Hz. A real autopilot streams on its own schedule, not on its agent's control
+tick: each link's telemetry runs `telemetry_phase` s (in [0, 1/TELEMETRY_HZ)) after the
+instant it connected, which `FleetModel` draws from its seed (without one: 0, telemetry on
+the tick, the agent's own state never older than the tick). `FleetModel` steps every
+vehicle's physics on a node of its own, at the stub's physics rate. A cut autopilot link
+(`link_up = False`) stops telemetry and setpoints both ways; the connection drops after
+`HEARTBEAT_TIMEOUT_S`, and a call that waits for an answer fails after `CALL_TIMEOUT` s,
+as MAVSDK's do.
 
 Frames: the model flies local NED about its home; the agent sees ENU about the mission
 origin through the same geodesy as a real autopilot's GLOBAL_POSITION_INT.
@@ -45,6 +49,7 @@ SYSTEM_TIME_HZ = 1.0
 RESEND_HZ = 20.0  # MAVSDK's offboard plugin re-sends the last setpoint
 HEARTBEAT_TIMEOUT_S = 3.0  # MAVSDK calls a system gone after this long without a message
 PHYSICS_HZ = 100.0  # the SITL stub's default physics rate
+TELEMETRY_STREAM = 0x7E1E  # the telemetry phases' own random stream next to the seed
 MODE_NAMES = {
     FlightMode.POSCTL: "POSCTL", FlightMode.OFFBOARD: "OFFBOARD", FlightMode.TAKEOFF: "TAKEOFF",
     FlightMode.LOITER: "HOLD", FlightMode.RTL: "RETURN_TO_LAUNCH", FlightMode.LAND: "LAND",
@@ -62,8 +67,10 @@ class ModelVehicle:
         origin: Origin,
         limits: Limits,
         clock: Clock,
+        telemetry_phase: float = 0.0,
     ) -> None:
         self.system_id = sysid
+        self.telemetry_phase = telemetry_phase  # s after connecting, before the 30 Hz stream
         self.model = model
         self.home = home
         self.origin = origin
@@ -88,13 +95,16 @@ class ModelVehicle:
         """Start MAVSDK's work on this loop: telemetry, SYSTEM_TIME, setpoint re-sending."""
         loop = asyncio.get_running_loop()
         self._tasks = [
-            loop.create_task(self._every(1.0 / TELEMETRY_HZ, self._telemetry)),
+            loop.create_task(self._every(1.0 / TELEMETRY_HZ, self._telemetry,
+                                         first=self.telemetry_phase)),
             loop.create_task(self._every(1.0 / SYSTEM_TIME_HZ, self._system_time)),
             loop.create_task(self._every(1.0 / RESEND_HZ, self._resend)),
         ]
         self._telemetry()
 
-    async def _every(self, period: float, work: Callable[[], None]) -> None:
+    async def _every(self, period: float, work: Callable[[], None], first: float = 0.0) -> None:
+        if first > 0.0:
+            await asyncio.sleep(first)
         while True:
             await asyncio.sleep(period)
             work()
@@ -256,10 +266,14 @@ def _replace(snapshot: VehicleSnapshot, **changes: object) -> VehicleSnapshot:
 
 class FleetModel:
     """Every rehearsed vehicle's model, stepped together at `physics_hz` on a node of its own
-    (the SITL stub's scheduler). Homes are on the ground under each agent's start."""
+    (the SITL stub's scheduler). Homes are on the ground under each agent's start. With a
+    `seed`, each new autopilot link streams its telemetry at a phase of its own, drawn from
+    the seed's generator in the order the links are made."""
 
-    def __init__(self, clock: Clock, physics_hz: float = PHYSICS_HZ) -> None:
+    def __init__(self, clock: Clock, physics_hz: float = PHYSICS_HZ,
+                 seed: int | None = None) -> None:  # fmt: skip
         self.clock = clock
+        self.phases = None if seed is None else np.random.default_rng([seed, TELEMETRY_STREAM])
         self.dt = 1.0 / physics_hz
         self.models: dict[int, FlightModel] = {}
         self.homes: dict[int, GeoPoint] = {}
@@ -277,8 +291,10 @@ class FleetModel:
     def vehicle(self, sysid: int, mission: Mission) -> ModelVehicle:
         """A new autopilot link to vehicle `sysid` for an agent flying `mission`."""
         flight = mission.flight
+        phase = 0.0 if self.phases is None else float(self.phases.uniform(0.0, 1.0 / TELEMETRY_HZ))
         return ModelVehicle(sysid, self.models[sysid], self.homes[sysid], mission.origin,
-                            Limits(flight.max_accel, flight.max_speed), self.clock)  # fmt: skip
+                            Limits(flight.max_accel, flight.max_speed), self.clock,
+                            telemetry_phase=phase)  # fmt: skip
 
     def position_enu(self, sysid: int, origin: Origin) -> Vec3:
         """Where vehicle `sysid` is (m, ENU about the mission `origin`)."""

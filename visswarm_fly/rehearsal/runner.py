@@ -99,7 +99,7 @@ class Rehearsal:
         fadar = self.mission.fadar
         self.bus.default_link = LinkModel(fadar.delay, fadar.jitter, fadar.loss)
         self.sitl = self.world.node("sitl")
-        self.fleet = FleetModel(self.world.clock)
+        self.fleet = FleetModel(self.world.clock, seed=self.seed)
         starts = self.mission.swarm.start_positions
         for agent_id, start in zip(self.mission.agent_ids, starts, strict=True):
             # the stub's parameters at their shipped values, one table per vehicle

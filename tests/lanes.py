@@ -3,9 +3,10 @@
 The tests marked `integration` run on the wall clock: real processes, real MAVSDK, real
 Zenoh (what only they can show; each with generous bounds and the shipped timeouts). The
 5-agent demo flies first with no other real-time test beside it (`ALONE`); the others
-mostly wait, so two real-time lanes run them next, split by directory (`REAL_TIME_A`, and
-every other one in B); each directory keeps its own port range (tests/ports.py), and the
-demo flights never overlap, so two lanes never reach for the same ports. Lane "virtual" runs
+mostly wait, so two real-time lanes run them next, split by directory (`REAL_TIME_A` with
+the files in `IN_A`, and every other one in B, with `IN_B`); each directory (and each file
+moved to the other lane) keeps its own port range (tests/ports.py), and the demo flights
+never overlap, so two lanes never reach for the same ports. Lane "virtual" runs
 everything else: unit tests, the rehearsed flights on virtual time, the CPU-bound runs (a
 wheel built and installed, sweeps, pages in a browser), none of which cares when it runs.
 It runs at the lowest scheduling priority (nice 19), so that it takes only what the
@@ -34,6 +35,9 @@ ALONE = ["tests/parity"]
 REAL_TIME_A = ["tests/agent", "tests/cli", "tests/dashboard", "tests/fadar", "tests/ground",
                "tests/launch"]  # fmt: skip
 IN_B = ["tests/ground/test_flight.py"]  # the demo interrupted: beside B's lighter tests
+# Two of B's long secured flights would make B the long pole (measured from a fresh
+# clone: A 4:18, B 7:05 with both in B); the revocation flight runs in A.
+IN_A = ["tests/security/test_revocation_flight.py"]
 
 
 def _lowest_priority() -> None:
@@ -53,8 +57,8 @@ def _real_time(pytest: list[str], codes: dict[str, int]) -> None:
                     and f"tests/{d.name}" not in REAL_TIME_A + ALONE)  # fmt: skip
     codes["alone"] = _run([*real_time, *ALONE], REPO / ".pytest-real-time-alone.log")
     lanes = {
-        "a": [*real_time, *REAL_TIME_A, *(f"--ignore={p}" for p in IN_B)],
-        "b": [*real_time, *others, *IN_B],
+        "a": [*real_time, *REAL_TIME_A, *IN_A, *(f"--ignore={p}" for p in IN_B)],
+        "b": [*real_time, *others, *IN_B, *(f"--ignore={p}" for p in IN_A)],
     }
     threads = [threading.Thread(target=lambda n=name, a=args: codes.__setitem__(
         n, _run(a, REPO / f".pytest-real-time-{n}.log"))) for name, args in lanes.items()]

@@ -9,7 +9,8 @@ from __future__ import annotations
 
 from visswarm_fly.launch import ports as launch_ports
 
-SECURITY = (2000, 4999)
+SECURITY = (2000, 3499)
+REVOCATION_FLIGHT = (3500, 4999)  # tests/security/test_revocation_flight.py, run in lane A
 DASHBOARD = (5000, 5999)
 DEFAULT = (6000, 9999)  # fadar, ground
 FAULTS = (10000, 17999)

@@ -7,15 +7,20 @@ on the same key directory. Once the swarm flies towards its goal, from this test
 1. a revocation list that names agents 1 and 3, signed with the GROUND's key (a stolen
    ground key) and put on the crl key by a session with the ground's certificate: the
    agents refuse it (`crl.bad_signature`) and keep seeing each other;
+1b. agent 2's key stolen and in use: a second process (this test, with agent 2's key and
+   certificate from the master copy) speaks as agent 2 at 10 Hz from where agent 2 is not:
+   agents 1 and 3 report the key in use twice within 1 s of its first pose (their own
+   statuses' stamps), the station's log says so with the command that revokes it;
 2. `visswarm-fly keys revoke DIR --ids 2` (the real CLI): within a few seconds the ground
-   station hands out the new list, agents 1 and 3 drop agent 2's poses (`pose.revoked`
-   rises in their statuses) and the station's record stops taking them; agent 2 itself
-   lands (its own key is revoked) and, once down and disarmed, leaves with exit status 2;
+   station hands out the new list, agents 1 and 3 drop agent 2's poses, both speakers'
+   (`pose.revoked` rises in their statuses) and the station's record stops taking them;
+   agent 2 itself lands (its own key is revoked; it held since it heard its own id from
+   another process) and, once down and disarmed, leaves with exit status 2;
 3. the station keeps re-putting the list at 1 Hz, a replay of it changes nothing, the
    others keep flying and seeing each other; then the ground is SIGTERMed: they land.
 
-Agent 2's real positions come from this test's own tap, which never takes the list: no
-pair, agent 2 included, comes closer than 3 m.
+Agent 2's real positions come from this test's own tap, which never takes the list (the
+second speaker's poses left out): no pair, agent 2 included, comes closer than 3 m.
 """
 
 from __future__ import annotations
@@ -26,6 +31,7 @@ import math
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -39,8 +45,8 @@ from tests.ports import REVOCATION_FLIGHT, free_port_block
 from tests.security.test_attacks import Tap, _taps
 from tests.security.test_revocations import forged_list
 from visswarm_fly.fadar import keys
-from visswarm_fly.fadar.geodesy import geodetic_to_enu
-from visswarm_fly.fadar.messages import MessageError, Status, decode_pose
+from visswarm_fly.fadar.geodesy import enu_to_geodetic, geodetic_to_enu
+from visswarm_fly.fadar.messages import MessageError, Pose, Status, decode_pose, encode_pose
 from visswarm_fly.fadar.session import ZenohSettings
 from visswarm_fly.launch.ports import SITL_LISTEN_OFFSET, zenoh_args
 from visswarm_fly.launch.processes import ProcessGroup
@@ -86,13 +92,18 @@ def _until(predicate: Any, timeout: float, what: str, alive: list[Any]) -> float
     return time.monotonic() - start
 
 
-def _tracks(tap: Tap, origin: Any) -> dict[int, list[tuple[float, np.ndarray]]]:
-    """Every agent's genuine poses the tap captured: id -> [(stamp, ENU position)]. (Read
-    out of the envelopes signed by agent-K on pose/K, which only agent-K may put: the
-    envelopes are checked where it matters, in the agents and the station.)"""
+def _tracks(
+    tap: Tap, origin: Any, phantom: set[bytes]
+) -> dict[int, list[tuple[float, np.ndarray]]]:
+    """Every agent's genuine poses the tap captured but those in `phantom` (the second
+    speaker's): id -> [(stamp, ENU position)]. (Read out of the envelopes signed by agent-K
+    on pose/K, which only agent-K may put: the envelopes are checked where it matters, in
+    the agents and the station.)"""
     tracks: dict[int, list[tuple[float, np.ndarray]]] = {}
     for k in (1, 2, 3):
         for data in tap.genuine(keys.pose_key(SWARM, k)):
+            if data in phantom:
+                continue
             try:
                 pose = decode_pose(data[5 + data[4] + 24 : -64])  # envelope.py's layout
             except MessageError:
@@ -100,6 +111,37 @@ def _tracks(tap: Tap, origin: Any) -> dict[int, list[tuple[float, np.ndarray]]]:
             enu = geodetic_to_enu(pose.lat, pose.lon, pose.alt, origin)
             tracks.setdefault(k, []).append((pose.stamp, np.asarray(enu, dtype=float)))
     return tracks
+
+
+class Phantom:
+    """A second process speaking as agent 2 with its stolen key: poses at 10 Hz from `at`
+    (m ENU) on a session with agent 2's certificate, until `stop()`."""
+
+    def __init__(self, tap: Tap, origin: Any, at: tuple[float, float, float]) -> None:
+        self.tap, self.origin, self.at = tap, origin, at
+        self.first: float | None = None  # unix s of its first pose
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._speak, daemon=True)
+        self._thread.start()
+
+    def _speak(self) -> None:
+        assert self.tap.node is not None
+        key = keys.pose_key(SWARM, 2)
+        lat, lon, alt = (float(c) for c in enu_to_geodetic(np.array(self.at), self.origin))
+        seq = 0
+        while not self._stop.is_set():
+            stamp = time.time()
+            pose = Pose(id=2, seq=seq, stamp=stamp, lat=lat, lon=lon, alt=alt,
+                        vel_ned=(0.0, 0.0, 0.0), fix_type=6, state="swarm")
+            self.tap.put(key, self.tap.node.sealer.seal(encode_pose(pose), stamp, key))
+            if self.first is None:
+                self.first = stamp
+            seq += 1
+            self._stop.wait(0.1)
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(5.0)
 
 
 def _closest(tracks: dict[int, list[tuple[float, np.ndarray]]]) -> float:
@@ -149,6 +191,7 @@ def test_a_revocation_handed_out_in_flight_shuts_the_revoked_agent_out(
     own = own_keys(swarm_keys, tmp_path)
     group = ProcessGroup(tmp_path / "logs")
     run = tmp_path / "run"
+    phantom: Phantom | None = None
     try:
         group.start("sitl", ["sitl", "--count", "3", "--base-port", str(mav)])
         agents = {}
@@ -182,6 +225,21 @@ def test_a_revocation_handed_out_in_flight_shuts_the_revoked_agent_out(
             )
             _until(refused, SOON, "the forged list refused by every agent", flying)
 
+            # 1b. agent 2's key stolen and in use (from the master copy: a second boot)
+            thief = load_node(swarm_keys, "agent-2", SWARM)
+            stolen = Tap(thief.zenoh_settings(ZenohSettings(connect=everyone)), thief)
+            phantom = Phantom(stolen, mission.origin, (30.0, 0.0, 10.0))
+            reported = lambda: all(  # noqa: E731
+                (s := _latest(tap, k)) is not None and 2 in s.compromised for k in (1, 3))
+            _until(reported, SOON, "agents 1 and 3 reporting agent 2's key twice", flying)
+            assert phantom.first is not None
+            found = {k: min(s.stamp for s in tap.statuses()[k] if 2 in s.compromised)
+                     - phantom.first for k in (1, 3)}
+            assert all(d <= 1.0 for d in found.values()), found
+            _until(lambda: "COMPROMISED KEY" in log.read_text(), SOON,
+                   "the station saying agent 2's key is in use twice", flying)
+            assert "keys revoke DIR --ids 2" in log.read_text()
+
             # 2. the operator revokes agent 2 while it flies (on the master copy) and
             # copies the list into the ground station's directory (a whole file at once)
             done = subprocess.run(
@@ -212,6 +270,7 @@ def test_a_revocation_handed_out_in_flight_shuts_the_revoked_agent_out(
             assert len(set(handed_out())) == 1  # the same list every time
             tap.put(keys.crl_key(SWARM), handed_out()[0])
             time.sleep(5.0)  # the others keep flying; the station keeps recording them
+            phantom.stop()
             for k, other in ((1, 3), (3, 1)):
                 recent = tap.statuses()[k][-4:]
                 assert all(s.in_air for s in recent), recent
@@ -226,10 +285,14 @@ def test_a_revocation_handed_out_in_flight_shuts_the_revoked_agent_out(
             _until(down, 120.0, "agents 1 and 3 landed and disarmed", [agents[1], agents[3]])
             assert agents[2].process.wait(120) == 2
             counted = {k: dict(s.dropped) for k in (1, 3) if (s := _latest(tap, k))}
-            tracks = _tracks(tap, mission.origin)
+            tracks = _tracks(tap, mission.origin, stolen.sent)
     finally:
+        if phantom is not None:
+            phantom.stop()
+            stolen.close()
         group.stop_all()
-    print(f"agents 1 and 3 dropped agent 2's poses {took:.1f} s after `keys revoke`")
+    print(f"agents 1 and 3 reported agent 2's key in use twice {found} s after the second "
+          f"speaker's first pose; dropped agent 2's poses {took:.1f} s after `keys revoke`")
     summary = json.loads((run / "summary.json").read_text())
     assert code == 3 and summary["outcome"] == "aborted" and summary["interrupted"], code
     # the station dropped agent 2's poses and statuses as revoked ...
@@ -243,8 +306,13 @@ def test_a_revocation_handed_out_in_flight_shuts_the_revoked_agent_out(
     for k, dropped in counted.items():
         assert dropped.get("crl.bad_signature", 0) >= 1 and dropped["pose.revoked"] >= 5, k
         assert not any(key.startswith("crl.") and key != "crl.bad_signature" for key in dropped)
+    # agent 2 held when it heard its own id from the second speaker, landed when its key
+    # was revoked, and leaves naming the first of the two
     agent2_log = (tmp_path / "logs" / "agent-2.log").read_text()
-    assert "--keys: this agent's key (agent-2) is revoked" in agent2_log
+    assert "--id: another process flies with id 2" in agent2_log
+    events = [json.loads(line)["event"] for f in (tmp_path / "logs" / "agent-2").glob("*.jsonl")
+              for line in f.read_text().splitlines()]
+    assert events.index("duplicate_id") < events.index("revoked"), events
     # safety with agent 2's real track (the tap's own poses): no pair below 3 m
     assert set(tracks) == {1, 2, 3}
     assert _closest(tracks) > 3.0

@@ -47,6 +47,7 @@ from visswarm_fly.fadar.exchange import CommandChannel, FadarExchange, StatusPub
 from visswarm_fly.fadar.messages import Ack, Command
 from visswarm_fly.fadar.neighbour_table import NeighbourTable
 from visswarm_fly.fadar.revocations import RevocationFeed
+from visswarm_fly.fadar.speakers import key_in_use_text
 from visswarm_fly.mission.interpreter import AIRBORNE_STATES
 from visswarm_fly.mission.physical import DEFAULT_LIMITS, HardLimits, point_refusal
 from visswarm_fly.mission.schema import FlightConfig, Mission
@@ -109,6 +110,7 @@ class ControlLoop:
         self.neighbour_receive_ages = StreamingPercentiles()
         self.beyond_horizon = BeyondHorizon()
         self.silent_peers: tuple[int, ...] = ()  # drawn where last heard (the log says when)
+        self.compromised: tuple[int, ...] = ()  # ids heard from two processes at once
 
     @property
     def flight(self) -> FlightConfig:
@@ -164,6 +166,7 @@ class ControlLoop:
             self.watchdog.tick()
         try:
             self._watch_clock()
+            self._watch_speakers(now)
             s = self.vehicle.snapshot()
             self._handle_commands(s, now)
             self._vehicle_events(s, now)
@@ -260,6 +263,17 @@ class ControlLoop:
             self.log.event("clock", state=str(self.life.state), **news.facts())
             if news.text:
                 self.last_error = news.text
+
+    def _watch_speakers(self, now: float) -> None:
+        """A key heard from two processes at once (fadar/speakers.py): in the log, in
+        `last_error` with the command that revokes it, and in a status sent at once."""
+        ids = self.table.speakers.compromised(now)
+        if ids != self.compromised:
+            self.compromised = ids
+            self.log.event("key_in_use_twice", ids=list(ids), state=str(self.life.state))
+            if ids:
+                self.last_error = key_in_use_text(ids)
+            self.send_status()
 
     def _ground_last_heard(self) -> float:
         heard = self.channel.last_heard

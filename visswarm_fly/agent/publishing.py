@@ -168,6 +168,7 @@ def build_status(loop: ControlLoop) -> Status:
         late_commands=loop.intake.schedule.late or None,
         command_delay=_clock(loop.intake.schedule.delay),
         pose_ages=pose_ages(loop.table.current(now), loop.clock.now()) or None,
+        compromised=loop.compromised,
     )
 
 

@@ -30,6 +30,7 @@ class AgentSnapshot:
     pose_age: float | None  # s since its last pose
     dropped: dict[str, int]  # its drop counters by reason
     last_error: str
+    key_in_use_twice: bool = False  # its key heard from two processes at once (revoke it)
 
 
 @dataclass(frozen=True)

@@ -60,6 +60,7 @@ def station_snapshot(station: MissionStation) -> Snapshot:
                 pose_age=now - pose.received if pose is not None else None,
                 dropped=dict(status.dropped) if status is not None else {},
                 last_error=status.last_error if status is not None else "",
+                key_in_use_twice=i in station.record.compromised,
             )
         )
     steps = station.mission.steps

@@ -202,6 +202,9 @@ class Status:
     # id -> age of its latest pose from the sender's stamp, s (the swarm's clock): the whole
     # way from its autopilot to here. None: not reported.
     pose_ages: Mapping[int, float] | None = None
+    # ids whose key this agent hears from two processes at once (fadar/speakers.py): a
+    # stolen key in use, to be revoked
+    compromised: tuple[int, ...] = ()
 
 
 def mission_text_hash(text: str) -> str:
@@ -241,6 +244,7 @@ def encode_status(status: Status) -> bytes:
     fields["dropped"] = dict(status.dropped)
     if status.pose_ages is not None:
         fields["pose_ages"] = {str(k): v for k, v in status.pose_ages.items()}
+    fields["compromised"] = list(status.compromised)
     fields["ack"] = None
     if status.ack is not None:
         ack = dict(vars(status.ack))
@@ -340,6 +344,19 @@ class _Reader:
             raise self._fail(key, "is not a list of 3 numbers")
         fail = lambda p: self._fail(key, p)  # noqa: E731
         return tuple(float(_check_number(x, -bound, bound, fail)) for x in value)
+
+    def ids(self, key: str, max_count: int = 64) -> tuple[int, ...]:
+        """A list of at most `max_count` distinct agent ids (absent: empty)."""
+        value = self._get(key, optional=True)
+        if value is None:
+            return ()
+        if not isinstance(value, list) or len(value) > max_count:
+            raise self._fail(key, f"is not a list of at most {max_count} ids")
+        if any(type(x) is not int or not 1 <= x <= MAX_ID for x in value) or (
+            len(set(value)) != len(value)
+        ):
+            raise self._fail(key, f"is not a list of distinct ids in [1, {MAX_ID}]")
+        return tuple(value)
 
     def mapping(self, key: str) -> dict[str, Any]:
         value = self._get(key, optional=True)
@@ -509,6 +526,7 @@ def decode_status(payload: bytes | bytearray | str) -> Status:
         late_commands=r.integer("late_commands", 0, _MAX_SEQ, optional=True),
         command_delay=r.number("command_delay", -1.0e9, 1.0e9, optional=True),
         pose_ages=pose_ages,
+        compromised=r.ids("compromised"),
     )
     r.finish()
     return status

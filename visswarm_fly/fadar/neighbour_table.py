@@ -18,7 +18,10 @@ the autopilot's offboard-loss failsafe holds it where it was) is still drawn whe
 last heard, not moving, until `silent_hold` s after its last pose or until it is heard
 again (`silent`; 0 turns this off): a camera would still see it there. In secure mode each
 pose also carries its `origin` (the signer and boot of its envelope, fadar/codec.py): a
-pose from a new boot of the agent starts its sequence afresh at once.
+pose from a new boot of the agent starts its sequence afresh at once. Two boots speaking
+for one id at the same time are its key in use twice (`speakers`, fadar/speakers.py): every
+position heard for that id is then drawn, each speaker's latest (a phantom is safer to
+avoid than a real drone is to ignore), until it is no longer compromised.
 """
 
 from __future__ import annotations
@@ -34,6 +37,7 @@ from numpy.typing import NDArray
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.geodesy import point_to_enu
 from visswarm_fly.fadar.messages import DRAWN_STATES, MessageError, Pose, decode_pose
+from visswarm_fly.fadar.speakers import SpeakerWatch
 from visswarm_fly.mission.schema import Origin
 
 Vec3 = tuple[float, float, float]
@@ -86,6 +90,9 @@ class NeighbourTable:
         self._silent: dict[int, Neighbour] = {}  # id -> last pose of a peer fallen silent
         self._last_seq: dict[int, tuple[bytes, int]] = {}  # id -> (origin, seq)
         self.alive: set[int] = set()
+        self.speakers = SpeakerWatch()
+        # id -> origin -> latest pose, for ids whose key is in use twice (`speakers`)
+        self._speakers: dict[int, dict[bytes, Neighbour]] = {}
 
     # ------------------------------------------------------------------ input
 
@@ -143,10 +150,32 @@ class NeighbourTable:
             previous_stamp=previous.stamp if previous else -math.inf,
         )
         self._last_seq[pose.id] = (origin, pose.seq)
+        if origin:  # secure mode: who speaks for this id
+            self._note_speaker(neighbour, origin, last[0] if last is not None else None, now)
         self._latest[pose.id] = neighbour
         self._silent.pop(pose.id, None)
         self.accepted += 1
         return neighbour
+
+    def _note_speaker(self, neighbour: Neighbour, origin: bytes, prior_origin: bytes | None,
+                      now: float) -> None:
+        """Keep each speaker's latest pose while `neighbour`'s id is compromised
+        (`prior_origin`: the origin of the pose it replaces as the latest)."""
+        agent_id = neighbour.id
+        prior = self._latest.get(agent_id)
+        speakers = self._speakers.setdefault(agent_id, {})
+        if prior is not None and prior_origin is not None and prior_origin != origin:
+            speakers[prior_origin] = prior
+        speakers[origin] = neighbour
+        while len(speakers) > self.speakers.max_origins:
+            del speakers[min(speakers, key=lambda o: speakers[o].received)]
+        self.speakers.heard(agent_id, origin, neighbour.stamp, now)
+        if self.speakers.compromised_since(agent_id, now) is None:
+            # one speaker: only the origins' latest poses are kept, for the moment a second
+            # one is found (then both are drawn at once)
+            for other in [o for o in speakers if o != origin]:
+                if now - speakers[other].received > self.peer_timeout:
+                    del speakers[other]
 
     def liveliness(self, agent_id: int, alive: bool) -> None:
         """A liveliness token appeared (True) or went away (False): gone peers are forgotten."""
@@ -161,6 +190,8 @@ class NeighbourTable:
         self._latest.pop(agent_id, None)
         self._last_seq.pop(agent_id, None)
         self._silent.pop(agent_id, None)
+        self._speakers.pop(agent_id, None)
+        self.speakers.forget(agent_id)
 
     def _fall_silent(self, agent_id: int) -> None:
         """`agent_id` is heard no more: forgotten, and kept as silent if it was drawn."""
@@ -179,11 +210,19 @@ class NeighbourTable:
     # ------------------------------------------------------------------ output
 
     def current(self, now: float) -> list[Neighbour]:
-        """Peers heard within `peer_timeout`, by id; older ones are forgotten here."""
+        """Peers heard within `peer_timeout`, by id; older ones are forgotten here. An id
+        whose key is in use twice comes once per speaker heard within `peer_timeout`."""
         for agent_id, n in list(self._latest.items()):
             if now - n.received > self.peer_timeout:
                 self._fall_silent(agent_id)
-        return [self._latest[k] for k in sorted(self._latest)]
+        peers: list[Neighbour] = []
+        for k in sorted(self._latest):
+            latest = self._latest[k]
+            peers.append(latest)
+            if k in self._speakers and self.speakers.compromised_since(k, now) is not None:
+                peers += [n for n in self._speakers[k].values()
+                          if n is not latest and now - n.received <= self.peer_timeout]
+        return peers
 
     def silent(self, now: float) -> list[Neighbour]:
         """The peers that fell silent while drawn, within `silent_hold` s of their last pose,

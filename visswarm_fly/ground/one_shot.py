@@ -168,7 +168,9 @@ async def _send_and_wait(
 
     if kind == "status":
         await asyncio.sleep(wait)
-        table = [HEADER, *(agent_row(k, statuses[k], None, None) for k in sorted(statuses))]
+        twice = {k for s in statuses.values() for k in s.compromised}
+        rows = (agent_row(k, statuses[k], None, None, k in twice) for k in sorted(statuses))
+        table = [HEADER, *rows]
         silent = "" if statuses else f"no agent answered within {wait:g} s"
         return Answer(tuple(table), bool(statuses), silent)
     await asyncio.sleep(min(1.0, wait / 2))  # let the agents' statuses arrive

@@ -10,7 +10,9 @@ What goes in (`entries`, in the order seen):
 - each agent's acknowledgement of a command (its status carries the `seq` and `kind` of
   the last command it handled, accepted or refused with the reason);
 - an agent's own failsafe (its state became `failsafe`, with its `last_error` as the
-  reason) and any new `last_error` an agent reports (`agent_error`).
+  reason) and any new `last_error` an agent reports (`agent_error`);
+- an agent's key heard from two processes at once (`key_in_use_twice`, once per agent):
+  from an agent's status (`compromised`) or the station's own poses.
 
 An agent's text (its error, a refusal's reason) is kept and logged through
 `textsafe.printable`: no line of the record or of ground.log can carry a control sequence.
@@ -33,6 +35,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from visswarm_fly.fadar.messages import Ack, Command, Status
+from visswarm_fly.fadar.speakers import key_in_use_text
 from visswarm_fly.textsafe import printable
 
 MAX_ENTRIES = 2000  # a sender that floods the swarm must not grow the record without bound
@@ -107,6 +110,7 @@ class FlightRecord:
         # statuses have carried it: its command may still be on its way to us (another
         # process's command and the agent's answer to it race each other over the network).
         self._unmatched: dict[int, tuple[tuple[int, str], int]] = {}
+        self.compromised: dict[int, str] = {}  # agent id -> who first heard its key twice
 
     def _add(self, entry: Entry) -> Entry | None:
         if len(self.entries) >= MAX_ENTRIES:
@@ -167,6 +171,25 @@ class FlightRecord:
                             "agent_error", agent, False, reason=error))  # fmt: skip
             lines.append(f"agent {agent} ({printable(status.state)}): {error}")
         self._errors[agent] = _shape(error)
+        heard_by = f"agent-{agent}"
+        lines += self.key_in_use_twice(status.compromised, heard_by, t, status.stamp, phase)
+        return lines
+
+    def key_in_use_twice(
+        self, ids: tuple[int, ...], heard_by: str, t: float | None, stamp: float, phase: str
+    ) -> list[str]:
+        """`heard_by` hears the keys of `ids` from two processes at once: each agent's
+        first report is recorded; the lines worth logging."""
+        lines = []
+        for agent in ids:
+            if agent in self.compromised:
+                continue
+            self.compromised[agent] = heard_by
+            text = key_in_use_text((agent,))
+            entry = Entry(len(self.entries), t, stamp, phase, heard_by, "key_in_use_twice",
+                          agent, False, reason=text)
+            self._add(entry)
+            lines.append(f"COMPROMISED KEY, heard by {heard_by}: {text}")
         return lines
 
     def _match_ack(self, agent: int, ack: Ack) -> list[str]:

@@ -186,6 +186,13 @@ class MissionStation:
         if self.writer is not None and self.t0 is not None:
             t = pose.received - self.t0
             self.writer.add_trajectory(t, [pose.id], [pose.position], [pose.velocity])
+        if pose.id not in self.record.compromised and (
+            self.link.poses.speakers.compromised_since(pose.id, pose.received) is not None
+        ):  # its key in use twice, heard here
+            lines = self.record.key_in_use_twice((pose.id,), "ground", self._t(), pose.stamp,
+                                                 self.phase)
+            for line in lines:
+                self.say(self._at() + line)
 
     def _sample_metrics(self) -> None:
         """One metrics row of the swarm at one instant (`plan.at_one_instant`)."""

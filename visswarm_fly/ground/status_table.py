@@ -30,11 +30,16 @@ def _fmt(value: float | None, width: int, digits: int = 1) -> str:
 
 
 def agent_row(
-    agent_id: int, status: Status | None, pose: Neighbour | None, link_age: float | None
+    agent_id: int,
+    status: Status | None,
+    pose: Neighbour | None,
+    link_age: float | None,
+    key_in_use_twice: bool = False,
 ) -> str:
     """One agent's line: state, position (ENU m, from its pose or else its status),
     neighbours seen, link age (s), its last error (an agent in `failsafe`: the reason in
-    full and the command that takes it back)."""
+    full and the command that takes it back; an agent whose key is heard from two
+    processes at once: that, and the command that revokes it)."""
     x = y = z = None
     if pose is not None:
         x, y, z = pose.position
@@ -49,6 +54,8 @@ def agent_row(
     error = last_error[:40]
     if status.state == "failsafe":  # the reason in full, and the way back
         error = f"{last_error or 'no reason given'} (mission resume {agent_id})"
+    if key_in_use_twice:
+        error = f"KEY IN USE TWICE: keys revoke DIR --ids {agent_id}; {error}"
     state, mode = printable(status.state)[:10], printable(status.flight_mode)[:10]
     return (
         f"{agent_id:>3} {state:<10} {mode:<10} "
@@ -78,8 +85,11 @@ def screen(title: str, view: SwarmView, now: float) -> str:
     from visswarm_fly.ground import plan
 
     statuses, link = view.statuses(), view.link
+    twice = {*link.poses.speakers.compromised(now),
+             *(k for s in statuses.values() if s is not None for k in s.compromised)}
     rows = [
-        agent_row(i, statuses[i], link.poses.latest(i), link.link_age(i, now)) for i in view.ids
+        agent_row(i, statuses[i], link.poses.latest(i), link.link_age(i, now), i in twice)
+        for i in view.ids
     ]
     poses = view.flying_poses()
     com, speed = plan.swarm_state(poses)

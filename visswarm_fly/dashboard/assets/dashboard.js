@@ -87,9 +87,10 @@
     const p = a.position || [null, null, null];
     const cells = [a.id, a.state, a.flight_mode, a.offboard ? "yes" : "no", a.armed ? "yes" : "no",
       a.fix === null ? "-" : a.fix, fmt(a.battery, 0), fmt(p[0]), fmt(p[1]), fmt(p[2]),
-      fmt(a.link_age, 2), fmt(a.pose_age, 2), dropped, a.last_error];
+      fmt(a.link_age, 2), fmt(a.pose_age, 2), dropped,
+      (a.key_in_use_twice ? `KEY IN USE TWICE: visswarm-fly keys revoke DIR --ids ${a.id}; ` : "") + a.last_error];
     cells.forEach((v, k) => { const s = String(v); if (tr.children[k].textContent !== s) tr.children[k].textContent = s; });
-    tr.className = (a.state === "failsafe" ? "failsafe" : "") + (a.link_age === null || a.link_age > 2 ? " stale" : "");
+    tr.className = (a.state === "failsafe" || a.key_in_use_twice ? "failsafe" : "") + (a.link_age === null || a.link_age > 2 ? " stale" : "");
   }
 
   function show(s) {

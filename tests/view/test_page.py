@@ -127,3 +127,26 @@ def test_the_top_and_side_presets_and_a_screenshot(
     page.screenshot(path=str(out / "replay-test.png"))
     assert (out / "replay-test.png").stat().st_size > 10_000
     _clean(opened)
+
+
+def test_text_from_the_run_directory_is_shown_as_text_never_as_markup(
+    open_page: Any, sim_run: Path, tmp_path: Path
+) -> None:
+    import json
+    import shutil
+
+    from tests.view.conftest import invoke
+
+    hostile = tmp_path / "run"
+    shutil.copytree(sim_run, hostile)
+    summary = json.loads((hostile / "summary.json").read_text())
+    summary["source"] = '<img id="injected" src="x" onerror="window.injected = 1">'
+    (hostile / "summary.json").write_text(json.dumps(summary))
+    out = tmp_path / "replay.html"
+    assert invoke(["view", str(hostile), "-o", str(out)], timeout=120.0).code == 0
+    opened = open_page(out)
+    page = opened.page
+    page.wait_for_timeout(300)
+    assert page.evaluate("document.getElementById('injected') === null")
+    assert page.evaluate("window.injected === undefined")
+    assert summary["source"] in page.locator("#info").inner_text()

@@ -46,11 +46,16 @@
 
   // ------------------------------------------------------------------ header, legend
   $("title").textContent = data.title;
-  const violationText = data.violation_pairs
-    ? `<b style="color:#e01b1b">${data.violation_pairs} pair(s) closer than ${data.safety} m</b>`
+  // Text from the run directory goes in as text only (a shared run is not trusted markup).
+  const info = $("info");
+  info.textContent = `${data.source} · ${N} agents · ${(tEnd - t0).toFixed(1)} s at ` +
+    `${(1 / dt).toFixed(0)} Hz · sphere radius ${data.radius} m · `;
+  const violation = document.createElement(data.violation_pairs ? "b" : "span");
+  violation.textContent = data.violation_pairs
+    ? `${data.violation_pairs} pair(s) closer than ${data.safety} m`
     : `no pair closer than ${data.safety} m`;
-  $("info").innerHTML = `${data.source} · ${N} agents · ${(tEnd - t0).toFixed(1)} s at ` +
-    `${(1 / dt).toFixed(0)} Hz · sphere radius ${data.radius} m · ${violationText}`;
+  if (data.violation_pairs) violation.style.color = "#e01b1b";
+  info.appendChild(violation);
   const hex = (c) => "#" + c.toString(16).padStart(6, "0");
   $("legend").innerHTML = [
     ["leader (has a target)", COLORS.leader], ["follower", COLORS.follower],

@@ -9,8 +9,9 @@ from __future__ import annotations
 
 from visswarm_fly.launch import ports as launch_ports
 
-SECURITY = (2000, 3499)
-REVOCATION_FLIGHT = (3500, 4999)  # tests/security/test_revocation_flight.py, run in lane A
+SECURITY = (2000, 2999)
+FLOOD = (3000, 3499)  # tests/security/test_flood.py, run in lane C
+REVOCATION_FLIGHT = (3500, 4999)  # tests/security/test_revocation_flight.py, run in lane C
 DASHBOARD = (5000, 5999)
 DEFAULT = (6000, 9999)  # fadar, ground
 FAULTS = (10000, 17999)

@@ -8,15 +8,15 @@ import asyncio
 import threading
 from typing import Any
 
-from visswarm_fly.fadar import exchange
-from visswarm_fly.fadar.exchange import BatchedHandover
+from visswarm_fly.fadar import handover as shell
+from visswarm_fly.fadar.handover import BatchedHandover
 
 
 def test_every_item_runs_once_on_the_loop_in_order_per_thread() -> None:
     seen: list[tuple[int, int]] = []
     threads_seen: set[int] = set()
     wakeups = 0
-    real_hand_over = exchange.hand_over
+    real_hand_over = shell.hand_over
 
     def counting(loop: asyncio.AbstractEventLoop, handler: Any, *args: Any) -> None:
         nonlocal wakeups
@@ -30,8 +30,8 @@ def test_every_item_runs_once_on_the_loop_in_order_per_thread() -> None:
             threads_seen.add(threading.get_ident())
             seen.append((sender, k))
 
-        handover = BatchedHandover(loop, handler)
         per_thread = 5000
+        handover = BatchedHandover(loop, handler, capacity=4 * per_thread)  # nothing refused
 
         def send(sender: int) -> None:
             for k in range(per_thread):
@@ -53,11 +53,11 @@ def test_every_item_runs_once_on_the_loop_in_order_per_thread() -> None:
             assert [k for s, k in seen if s == sender] == list(range(per_thread))
         assert len(seen) == 4 * per_thread
 
-    exchange.hand_over = counting  # type: ignore[assignment]
+    shell.hand_over = counting  # type: ignore[assignment]
     try:
         asyncio.run(main())
     finally:
-        exchange.hand_over = real_hand_over  # type: ignore[assignment]
+        shell.hand_over = real_hand_over  # type: ignore[assignment]
     assert 1 <= wakeups < 4 * 5000  # bursts share wake-ups
 
 

@@ -45,13 +45,15 @@ async def test_hand_out_and_heartbeats_arrive_in_sequence_order() -> None:
             await asyncio.sleep(0.1)
         text = "name: order\n" + "# a mission file of realistic size\n" * 200
         sent = 0
-        for _ in range(40):  # as `mission run` does: hand-outs, commands, heartbeats interleaved
+        # As `mission run` does, interleaved: hand-outs, commands, heartbeats; 5 rounds a
+        # second: 5 times its hand-outs, the most the agent's intake takes (fadar/intake.py).
+        for _ in range(20):
             link.hand_out_mission(text)
             link.send("heartbeat")
             link.send("goto", 1, position=(0.0, 0.0, 10.0))
             link.send("heartbeat")
             sent += 4
-            await asyncio.sleep(0.01)
+            await asyncio.sleep(0.2)
         await asyncio.sleep(1.5)
         received = channel.queue.qsize()
     finally:

@@ -82,12 +82,8 @@ MISSION = {
     "origin": {"lat": 50.0764, "lon": 14.4180, "alt": 300.0},
     "controller": {"response": "planar", "s_att": 3.0, "s_vis": 10.0, "drag": 0.75,
                    "target": {"kp": 0.2, "ki": 0.0, "kd": 0.9, "max": 1.0}},
-    # stall_timeout 1 s, not the shipped 0.2 s: the attacks' bursts of puts stall a receiving
-    # agent's loop past 0.2 s today (its watchdog holds it and the next target is refused);
-    # the security pass's flood finding (bounded, rate-limited intake) is what removes this.
-    # A secured agent takes no mission without a geofence.
+    # The shipped timeouts; a secured agent takes no mission without a geofence.
     "flight": {"takeoff_altitude": 10.0, "max_speed": 3.0, "max_accel": 3.0,
-               "stall_timeout": 1.0,
                "geofence": {"min": [-60.0, -60.0, -1.0], "max": [60.0, 60.0, 30.0]}},
     "steps": [
         {"at": 0.0, "name": "shared goal",

@@ -1,10 +1,12 @@
 """The agent's side of FADAR over Zenoh: pose exchange, commands in, status out.
 
-Zenoh calls its callbacks on its own threads. Every callback here only copies the key
-and payload bytes, notes the receive time, and hands them to the asyncio loop with
-`loop.call_soon_threadsafe` (poses and commands through `BatchedHandover`: one wake-up
-per batch);
-decoding, validation and all state live on the loop.
+Zenoh calls its callbacks on its own threads. Every pose and command callback is an
+`Intake` (fadar/handover.py): there, before anything is verified or decoded, a sample
+above its kind's size cap or beyond its key's or its claimed signer's token bucket is
+refused and counted (`too_large`, `rate_limited`: fadar/intake.py, where the limits
+are and why); the rest is copied with its receive time into a bounded `BatchedHandover`
+to the asyncio loop (one wake-up per batch, at most 16 items a loop iteration, a full
+queue counted `queue_full`). Decoding, validation and all state live on the loop.
 
 QoS: poses and status are latest-value streams, put with congestion control DROP (a slow
 link drops an old pose rather than blocking the 30 Hz loop) and `express` (no batching
@@ -21,12 +23,14 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import time
-from collections import Counter, deque
+from collections import Counter
 from collections.abc import Callable
 from typing import Any
 
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.codec import PLAIN, Codec
+from visswarm_fly.fadar.handover import BatchedHandover, Intake, hand_over
+from visswarm_fly.fadar.intake import COMMAND_QUEUE, POSE_QUEUE, IntakeGate
 from visswarm_fly.fadar.messages import (
     Command,
     MessageError,
@@ -49,47 +53,6 @@ MAX_ORIGINS = 4096  # command ordering entries kept (origin, sender, key); then 
 # lead) is stamped when sent, not at `at`.
 COMMAND_MAX_AGE = 10.0
 MAX_WAIT_S = 60.0  # s: the longest a received command can have waited for the loop
-
-
-def hand_over(loop: asyncio.AbstractEventLoop, handler: Callable[..., object], *args: Any) -> None:
-    """Schedule `handler(*args)` on `loop` from a Zenoh thread (dropped if the loop is gone)."""
-    with contextlib.suppress(RuntimeError):  # loop closed while Zenoh was still delivering
-        loop.call_soon_threadsafe(handler, *args)
-
-
-class BatchedHandover:
-    """Calls `handler(*args)` on `loop`, in arrival order, for every `put` from any thread,
-    waking the loop once per batch: a put while a drain is already scheduled only queues.
-    (Each `call_soon_threadsafe` is a pipe write on the sender's thread and a read plus a
-    loop iteration on the loop's; poses from 24 peers are 240 a second.) A handler that
-    raises is reported to the loop's exception handler, like a `call_soon` callback, and
-    the rest of the batch still runs."""
-
-    def __init__(self, loop: asyncio.AbstractEventLoop, handler: Callable[..., object]) -> None:
-        self.loop = loop
-        self.handler = handler
-        self._items: deque[tuple[Any, ...]] = deque()  # append/popleft are thread-safe
-        self._scheduled = False
-
-    def put(self, *args: Any) -> None:
-        self._items.append(args)
-        if not self._scheduled:
-            self._scheduled = True
-            hand_over(self.loop, self._drain)
-
-    def _drain(self) -> None:
-        # Cleared before the queue is read: an item put after this schedules a new drain
-        # (which may find the queue empty), so no item waits for a later put.
-        self._scheduled = False
-        items = self._items
-        while items:
-            args = items.popleft()
-            try:
-                self.handler(*args)
-            except Exception as error:
-                self.loop.call_exception_handler(
-                    {"message": "exception in a handed-over callback", "exception": error}
-                )
 
 
 def sample_parts(sample: Any) -> tuple[str, bytes, bool]:
@@ -148,12 +111,11 @@ class FadarExchange:
             express=True,
         )
         self.codec.note_start(self.wall())  # before subscribing: nothing older is ours
-        loop, clock = self.loop, self.monotonic
-        poses = BatchedHandover(loop, self._on_pose)
-
-        def on_pose(sample: Any) -> None:
-            key, payload, _ = sample_parts(sample)
-            poses.put(key, payload, clock())
+        loop = self.loop
+        poses = BatchedHandover(
+            loop, self._on_pose, POSE_QUEUE, on_dropped=self.table.dropped.update
+        )
+        on_pose = Intake(IntakeGate(self.codec.secure), poses, self.monotonic).on_sample
 
         def on_alive(sample: Any) -> None:
             key, _, gone = sample_parts(sample)
@@ -223,7 +185,8 @@ class CommandChannel:
     ground's key can move it), whatever the codec refuses (signature, signer, replay:
     the envelope's reasons, `reflected`, and `replayed` for a message stamped before this
     channel started), a stamp older than `max_age` s (`stale`, default COMMAND_MAX_AGE),
-    and commands arriving while the queue is full.
+    commands arriving while the queue is full (`overflow`), and what the intake refuses
+    before any of that (`too_large`, `rate_limited`, `queue_full`: fadar/intake.py).
     """
 
     def __init__(
@@ -254,16 +217,15 @@ class CommandChannel:
 
     def start(self) -> None:
         self.codec.note_start(self.wall())  # before subscribing: nothing older is ours
-        clock = self.monotonic
         # One loop wake-up per batch, as for poses: a flood of junk commands
         # (tests/rehearsal/test_input_faults.py) costs each agent a pipe write and a loop
-        # iteration per message otherwise.
-        handover = BatchedHandover(self.loop, self.offer)
-
-        def on_command(sample: Any) -> None:
-            key, payload, gone = sample_parts(sample)
-            if not gone:
-                handover.put(key, payload, clock())
+        # iteration per message otherwise. One gate for the three keys: the ground's
+        # signer bucket is theirs together.
+        handover = BatchedHandover(
+            self.loop, self.offer, COMMAND_QUEUE, on_dropped=self.dropped.update
+        )
+        intake = Intake(IntakeGate(self.codec.secure), handover, self.monotonic, deletes=False)
+        on_command = intake.on_sample
 
         self._declared = [
             self.session.declare_subscriber(key, on_command)

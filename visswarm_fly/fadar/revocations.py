@@ -17,8 +17,9 @@ A running swarm learns of it like this (secure mode only; `--insecure` has no ke
   kept). From then on the revoked node's poses, statuses and commands are dropped by the
   envelope check and counted `revoked`. A list the guard refuses is counted here by
   reason (`crl.bad_signature`: not the CA's, e.g. made with a stolen ground key;
-  `crl.rolled_back`: an older number; `crl.undecodable`, `crl.invalid`). An agent whose
-  OWN certificate is on the list sets `own_revoked` (its lifecycle lands it).
+  `crl.rolled_back`: an older number; `crl.undecodable`, `crl.invalid`), and so are
+  those the intake refuses unread (`crl.too_large`, `crl.rate_limited`: fadar/intake.py).
+  An agent whose OWN certificate is on the list sets `own_revoked` (its lifecycle lands it).
 - The agent keeps the newest list it took as its key directory's `revoked.crl`
   (`keep_revocation_list`: PEM, as `keys revoke` writes it; a temporary file in the same
   directory, then a rename; 0644; never written through a link; never over a newer list of
@@ -48,7 +49,8 @@ from typing import Any
 
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.codec import Codec, SignedCodec
-from visswarm_fly.fadar.exchange import hand_over, sample_parts
+from visswarm_fly.fadar.handover import BatchedHandover, Intake
+from visswarm_fly.fadar.intake import CRL_QUEUE, IntakeGate
 from visswarm_fly.fadar.messages import MessageError
 from visswarm_fly.security.keyring import MAX_CRL_BYTES, read_revocation_list
 from visswarm_fly.security.node import SecureNode
@@ -274,13 +276,10 @@ class RevocationFeed:
         return cls(session, swarm, loop, codec.node)
 
     def start(self) -> None:
-        loop = self.loop
-
-        def on_list(sample: Any) -> None:
-            _, payload, gone = sample_parts(sample)
-            if not gone:
-                hand_over(loop, self.offer, payload)
-
+        # The intake's size cap and token bucket (fadar/intake.py: a list is no envelope,
+        # so per key only) and a bounded queue: a flood on the key costs the loop nothing.
+        lists = BatchedHandover(self.loop, self._offered, CRL_QUEUE, on_dropped=self.dropped.update)
+        on_list = Intake(IntakeGate(secure=False), lists, self.loop.time, deletes=False).on_sample
         self._declared = self.session.declare_subscriber(self.key, on_list)
 
     def close(self) -> None:
@@ -288,6 +287,9 @@ class RevocationFeed:
             with contextlib.suppress(Exception):
                 self._declared.undeclare()
             self._declared = None
+
+    def _offered(self, key: str, data: bytes, received: float) -> None:
+        self.offer(data)
 
     def offer(self, data: bytes) -> frozenset[str]:
         """One received list (on the loop): the nodes it newly revokes; refusals counted."""

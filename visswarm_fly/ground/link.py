@@ -1,13 +1,15 @@
 """The ground station's side of Zenoh: poses and status in, commands and heartbeats out.
 
 Everything received is validated and either stored or dropped and counted, exactly like on
-the agents (the same `NeighbourTable` and decoders). Commands AND the mission hand-out go
-out with congestion control BLOCK and priority REAL_TIME (a land command must not be
-dropped): they share one sequence number per sender, which the agents check in order, so
-they must share one priority too, or a heartbeat overtakes a hand-out put just before it
-and the agent drops the hand-out as `out_of_order`. Sequence numbers start at the
-wall-clock millisecond so that a restarted ground station (or a one-shot `mission land`)
-is never taken for a replay by the agents.
+the agents (the same `NeighbourTable` and decoders, after the same intake: size caps and
+token buckets in Zenoh's thread before any verification, bounded queues to the loop,
+fadar/intake.py; a status or pose flood from one agent leaves the heartbeats on time).
+Commands AND the mission hand-out go out with congestion control BLOCK and priority
+REAL_TIME (a land command must not be dropped): they share one sequence number per
+sender, which the agents check in order, so they must share one priority too, or a
+heartbeat overtakes a hand-out put just before it and the agent drops the hand-out as
+`out_of_order`. Sequence numbers start at the wall-clock millisecond so that a restarted
+ground station (or a one-shot `mission land`) is never taken for a replay by the agents.
 
 Everything goes out sealed and comes in opened by the station's `codec` (fadar/codec.py):
 signed with the ground key in secure mode, plain with `--insecure`. A status the codec
@@ -20,13 +22,15 @@ from __future__ import annotations
 import asyncio
 import contextlib
 from collections import Counter
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.codec import PLAIN, Codec
-from visswarm_fly.fadar.exchange import hand_over, sample_parts
+from visswarm_fly.fadar.exchange import sample_parts
+from visswarm_fly.fadar.handover import BatchedHandover, Intake, hand_over
+from visswarm_fly.fadar.intake import COMMAND_QUEUE, POSE_QUEUE, STATUS_QUEUE, IntakeGate
 from visswarm_fly.fadar.messages import (
     Command,
     MessageError,
@@ -103,24 +107,27 @@ class GroundLink:
         mission); start the keep-alive heartbeat (None: off)."""
         import zenoh
 
-        loop = self.loop
-
-        def on_pose(sample: Any) -> None:
-            key, payload, _ = sample_parts(sample)
-            hand_over(loop, self._on_pose, key, payload, self.clock.monotonic())
-
-        def on_status(sample: Any) -> None:
-            key, payload, _ = sample_parts(sample)
-            hand_over(loop, self._on_status, key, payload, self.clock.monotonic())
+        loop, clock = self.loop, self.clock.monotonic
+        # Each kind through the intake (fadar/handover.py): size caps and token buckets
+        # before any verification, bounded queues to the loop; one gate for all (the
+        # signer buckets are a node's across its keys).
+        gate = IntakeGate(self.codec.secure)
+        poses = BatchedHandover(
+            loop, self._on_pose, POSE_QUEUE, on_dropped=self.poses.dropped.update
+        )
+        statuses = BatchedHandover(
+            loop, self._on_status, STATUS_QUEUE, on_dropped=self.dropped.update
+        )
+        commands = BatchedHandover(
+            loop, self._on_command, COMMAND_QUEUE, on_dropped=self._commands_dropped
+        )
+        on_pose = Intake(gate, poses, clock).on_sample
+        on_status = Intake(gate, statuses, clock).on_sample
+        on_command = Intake(gate, commands, clock, deletes=False).on_sample
 
         def on_alive(sample: Any) -> None:
             key, _, gone = sample_parts(sample)
             hand_over(loop, self._on_alive, key, not gone)
-
-        def on_command(sample: Any) -> None:
-            key, payload, gone = sample_parts(sample)
-            if not gone:
-                hand_over(loop, self._on_command, key, payload)
 
         liveliness = self.session.liveliness()
         remote = zenoh.Locality.REMOTE  # our own commands are noted when sent
@@ -212,7 +219,10 @@ class GroundLink:
         for listener in self.status_listeners:
             listener(status)
 
-    def _on_command(self, key: str, data: bytes) -> None:
+    def _commands_dropped(self, counts: Mapping[str, int]) -> None:
+        self.dropped.update({f"cmd_{reason}": n for reason, n in counts.items()})
+
+    def _on_command(self, key: str, data: bytes, received: float = 0.0) -> None:
         """Another process's command (a one-shot `mission land`, another ground station)."""
         try:
             opened = self.codec.open(key, data, self.clock.time())

@@ -10,6 +10,14 @@ What every generated configuration says (the same for every node except its own 
   certificate must name the host connected to: node certificates carry the hosts of
   `keys init --host`, by default 127.0.0.1 and localhost), and
   `close_link_on_expiration` (a link ends when the remote certificate expires).
+- size limits (issue 24, finding 3: one node must not starve everyone): `low_pass_filter`
+  on every ingress put, per kind of key, at 4 times the intake's caps
+  (`fadar.intake.zenoh_size_limits`: pose 4 KiB, cmd 16 KiB, status 128 KiB, mission and
+  everything else in the swarm the decoders' 256 kB plus the envelope), so that a message
+  that large is dropped inside Zenoh and never reaches Python (the intake counts the near
+  misses `too_large`); and `transport/link/rx/max_message_size` (`MAX_RX_MESSAGE_BYTES`,
+  twice the largest message, the mission hand-out, instead of Zenoh's 1 GiB), the most a
+  link reassembles from fragments (Zenoh drops a larger message, the link stays up).
 - `scouting/multicast/enabled: false` and `scouting/gossip/enabled: false`: a node links
   only to the endpoints it is given (Zenoh's gossip would have peers tell each other
   of their neighbours' locators and connect there, around the topology the operator set).
@@ -56,10 +64,12 @@ from typing import Any
 
 from visswarm_fly.errors import InputError
 from visswarm_fly.fadar import keys as key_space
+from visswarm_fly.fadar.intake import zenoh_size_limits
 from visswarm_fly.fadar.session import ZenohSettings
 from visswarm_fly.security.keydir import GROUND, ROUTER, KeyDir, agent_id_of, load_private_key
 from visswarm_fly.security.keyring import check_in_force, load_keyring
 
+MAX_RX_MESSAGE_BYTES = 512 * 1024  # bytes: twice the largest message (the mission hand-out)
 ALL_MESSAGES = (
     "put", "delete", "declare_subscriber", "query", "reply", "declare_queryable",
     "liveliness_token", "liveliness_query", "declare_liveliness_subscriber",
@@ -184,6 +194,8 @@ def secure_sections(
         "transport/link/tls": tls_section(keydir, node, verify_names),
         "scouting/multicast/enabled": False,
         "scouting/gossip/enabled": False,
+        "transport/link/rx/max_message_size": MAX_RX_MESSAGE_BYTES,
+        "low_pass_filter": zenoh_size_limits(swarm),
         "access_control": acl_policy(swarm, subjects),
     }
 
@@ -216,8 +228,10 @@ def node_config(
             "link": {
                 "protocols": sections["transport/link/protocols"],
                 "tls": sections["transport/link/tls"],
+                "rx": {"max_message_size": sections["transport/link/rx/max_message_size"]},
             }
         },
+        "low_pass_filter": sections["low_pass_filter"],
         "access_control": sections["access_control"],
     }
 
@@ -247,8 +261,8 @@ def secure_settings(
     verify_names: bool = True,
     now: dt.datetime | None = None,
 ) -> ZenohSettings:
-    """`settings` secured for `node`: tcp/ endpoints become tls/, plus TLS, ACL, no
-    multicast or gossip scouting.
+    """`settings` secured for `node`: tcp/ endpoints become tls/, plus TLS, ACL, the size
+    limits, no multicast or gossip scouting.
 
     E.g. `secure_settings(loopback_settings(B, 3, n), run_dir / "keys", "agent-3", swarm)`.
     InputError for a bad key directory, an unknown or revoked node or one whose certificate

@@ -2,15 +2,16 @@
 
 The tests marked `integration` run on the wall clock: real processes, real MAVSDK, real
 Zenoh (what only they can show; each with generous bounds and the shipped timeouts). The
-5-agent demo flies first with no other real-time test beside it (`ALONE`); the others
-mostly wait, so three real-time lanes run them next: A the directories in `REAL_TIME_A`,
-C the long flights in `IN_C`, B everything else. Each directory (and each file of C)
-keeps its own port range (tests/ports.py), and the demo flights never overlap, so two
-lanes never reach for the same ports. Lane "virtual" runs everything else: unit tests, the
+5-agent demo and the 60 s flood fly first, one after the other, with no other real-time
+test beside them (`ALONE`); the others mostly wait, so three real-time lanes run them
+next: A and C the directories and files named in `LANE_A` and `LANE_C`, B every other one.
+Each directory (and each file moved out of its directory's lane) keeps its own port range
+(tests/ports.py), and the demo flights never overlap, so two lanes never reach for the
+same ports. Lane "virtual" runs everything else: unit tests, the
 rehearsed flights on virtual time, the CPU-bound runs (a wheel built and installed,
 sweeps, pages in a browser), none of which cares when it runs. It runs at the lowest
-scheduling priority (nice 19), so that it takes only what the
-real-time lanes leave: a real flight's processes are never kept waiting by it.
+scheduling priority (nice 19), so that it takes only what the real-time lanes leave: a
+real flight's processes are never kept waiting by it.
 
     python tests/lanes.py [PYTEST ARGS...]    # what `make test` runs; exit 1 if a lane failed
 
@@ -28,14 +29,15 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 LOWEST = 19  # nice
-# First, alone among the real-time tests: the 5-agent demo (its agents run the shipped
-# 0.2 s watchdog; no other flight beside it). Then lanes A, B and C side by side.
-ALONE = ["tests/parity"]
-REAL_TIME_A = ["tests/agent", "tests/cli", "tests/dashboard", "tests/fadar", "tests/ground",
-               "tests/launch"]  # fmt: skip
-# Lane C: the two long secured flights that would make B the long pole (each about
-# 1.5 min); their files keep port ranges of their own (tests/ports.py).
-IN_C = ["tests/security/test_revocation_flight.py", "tests/security/test_flood.py"]
+# First, alone among the real-time tests and one after the other: the 5-agent demo (its
+# agents run the shipped 0.2 s watchdog; no other flight beside it) and the 60 s flood
+# (a compromised agent's flood saturates a 2-core machine: it would stall any flight
+# beside it). Then three lanes side by side: A and C as named here, B every other test.
+ALONE = ["tests/parity", "tests/security/test_flood.py"]
+LANE_A = ["tests/agent", "tests/cli", "tests/dashboard", "tests/launch", "tests/fadar",
+          "tests/sim", "tests/ground/test_flight.py"]
+LANE_C = ["tests/security/test_attacks.py", "tests/security/test_revocation_flight.py",
+          "tests/sitl"]
 
 
 def _lowest_priority() -> None:
@@ -50,15 +52,16 @@ def _run(args: list[str], log: Path) -> int:
 def _real_time(pytest: list[str], codes: dict[str, int]) -> None:
     """The real-time lanes: ALONE first, then A, B and C side by side."""
     real_time = [*pytest, "-m", "integration"]
-    others = sorted(f"tests/{d.name}" for d in (REPO / "tests").iterdir()
+    named = ALONE + LANE_A + LANE_C
+    lane_b = sorted(f"tests/{d.name}" for d in (REPO / "tests").iterdir()
                     if d.is_dir() and (d / "__init__.py").exists()
-                    and f"tests/{d.name}" not in REAL_TIME_A + ALONE)  # fmt: skip
+                    and f"tests/{d.name}" not in named)  # fmt: skip
+    ignored = [f"--ignore={p}" for p in named]
     codes["alone"] = _run([*real_time, *ALONE], REPO / ".pytest-real-time-alone.log")
-    ignore_c = [f"--ignore={p}" for p in IN_C]
     lanes = {
-        "a": [*real_time, *REAL_TIME_A],
-        "b": [*real_time, *others, *ignore_c],
-        "c": [*real_time, *IN_C],
+        "a": [*real_time, *LANE_A],
+        "b": [*real_time, *lane_b, *ignored],
+        "c": [*real_time, *LANE_C],
     }
     threads = [threading.Thread(target=lambda n=name, a=args: codes.__setitem__(
         n, _run(a, REPO / f".pytest-real-time-{n}.log"))) for name, args in lanes.items()]

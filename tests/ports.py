@@ -10,14 +10,15 @@ from __future__ import annotations
 from visswarm_fly.launch import ports as launch_ports
 
 SECURITY = (2000, 2999)
-FLOOD = (3000, 3499)  # tests/security/test_flood.py, run in lane C
-REVOCATION_FLIGHT = (3500, 4999)  # tests/security/test_revocation_flight.py, run in lane C
+FLOOD = (3000, 3499)  # tests/security/test_flood.py
+SECURED_FLIGHTS = (3500, 4999)  # the attack and revocation flights (tests/security, lane C)
 DASHBOARD = (5000, 5999)
-DEFAULT = (6000, 9999)  # fadar, ground
-FAULTS = (10000, 17999)
+DEFAULT = (6000, 9999)  # ground
+FAULTS = (10000, 16999)  # launch
+FADAR = (17000, 17999)
 PARITY = (18000, 20999)
-SITL = (21000, 28999)
-AGENT = (29000, 32699)
+SITL = (21000, 21999)  # below the demo's own range (launch.ports.PORT_RANGE)
+AGENT = (29000, 32699)  # agent, cli
 
 
 def free_port_block(count: int, low: int = DEFAULT[0], high: int = DEFAULT[1]) -> int:

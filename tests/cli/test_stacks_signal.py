@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.ports import SITL, free_port_block
+from tests.ports import AGENT, free_port_block
 
 pytestmark = pytest.mark.integration
 
@@ -22,7 +22,7 @@ def _catches(pid: int, sig: int) -> bool:
 
 
 def test_sigusr2_writes_the_stacks_and_the_process_goes_on(tmp_path: Path) -> None:
-    base = free_port_block(48, *SITL)
+    base = free_port_block(48, *AGENT)
     stderr = tmp_path / "sitl.stderr"
     with stderr.open("wb") as err:
         process = subprocess.Popen(

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from tests.fadar.test_neighbour_table import ORIGIN, pose_at
-from tests.ports import free_port_block
+from tests.ports import FADAR, free_port_block
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.exchange import CommandChannel, FadarExchange, StatusPublisher, id_in_use
 from visswarm_fly.fadar.messages import (
@@ -64,7 +64,7 @@ async def fly(exchanges: dict[int, FadarExchange], positions: dict[int, tuple[fl
 
 @pytest.mark.asyncio
 async def test_two_agents_see_each_other_and_a_stopped_peer_is_dropped() -> None:
-    base = free_port_block(4)
+    base = free_port_block(4, *FADAR)
     s1, s2 = await sessions(base, (1, 2), 3)
     try:
         ex1, ex2 = exchange(s1, 1, peer_timeout=30.0), exchange(s2, 2)
@@ -91,7 +91,7 @@ async def test_two_agents_see_each_other_and_a_stopped_peer_is_dropped() -> None
 
 @pytest.mark.asyncio
 async def test_bad_poses_are_counted_not_delivered_and_duplicate_id_is_seen() -> None:
-    base = free_port_block(4)
+    base = free_port_block(4, *FADAR)
     s1, s2, s3 = await sessions(base, (1, 2, 3), 3)
     try:
         ex1 = exchange(s1, 1, peer_timeout=30.0)
@@ -132,7 +132,7 @@ async def test_bad_poses_are_counted_not_delivered_and_duplicate_id_is_seen() ->
 
 @pytest.mark.asyncio
 async def test_command_channel_and_status() -> None:
-    base = free_port_block(4)
+    base = free_port_block(4, *FADAR)
     ground, agent = await sessions(base, (0, 1), 3)
     try:
         channel = CommandChannel(agent, SWARM, 1, asyncio.get_running_loop())

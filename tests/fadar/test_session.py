@@ -8,7 +8,7 @@ import time
 
 import pytest
 
-from tests.ports import free_port_block
+from tests.ports import FADAR, free_port_block
 from visswarm_fly.errors import InputError
 from visswarm_fly.fadar.session import ZenohSettings, build_config, loopback_settings, open_session
 
@@ -54,7 +54,7 @@ def test_config_file_is_the_base(tmp_path) -> None:  # type: ignore[no-untyped-d
 @pytest.mark.integration
 @pytest.mark.timeout(30)
 def test_a_peer_that_starts_later_is_joined() -> None:
-    base = free_port_block(2)
+    base = free_port_block(2, *FADAR)
     first = open_session(loopback_settings(base, 0, 1))  # connects to agent 1, not up yet
     got = threading.Event()
     try:

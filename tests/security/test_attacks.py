@@ -47,7 +47,7 @@ import pytest
 import yaml
 
 from tests.ground.flight_logs import assert_no_traceback
-from tests.ports import SECURITY, free_port_block
+from tests.ports import SECURED_FLIGHTS, free_port_block
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.codec import SignedCodec
 from visswarm_fly.fadar.geodesy import enu_to_geodetic
@@ -194,8 +194,8 @@ def test_attacks_on_an_airborne_secured_flight_change_nothing(
     path = tmp_path / "mission.yaml"
     path.write_text(yaml.safe_dump(MISSION))
     mission = load_mission(path)
-    mav = free_port_block(SITL_LISTEN_OFFSET + 3, *SECURITY)
-    zen = free_port_block(5, *SECURITY)
+    mav = free_port_block(SITL_LISTEN_OFFSET + 3, *SECURED_FLIGHTS)
+    zen = free_port_block(5, *SECURED_FLIGHTS)
     everyone = tuple(f"tcp/127.0.0.1:{zen + k}" for k in range(4))
     # Agent-4's certificate and Zenoh config while it was still trusted; then revoked.
     revoked_node = load_node(attack_keys, "agent-4", SWARM)

@@ -403,9 +403,12 @@ def test_zenoh_drops_what_is_beyond_the_generated_size_limits(tmp_path: Path) ->
             (ground, at_agent1, keys.cmd_key(swarm, keys.ALL), limits["size-cmd"]),
             (ground, at_agent1, keys.mission_key(swarm), limits["size-mission"]),
         ]
+        import zenoh
+
+        block = zenoh.CongestionControl.BLOCK  # never dropped at the sender's queue
         for node, _received, key, limit in cases:
-            node.put(key, b"x" * (limit + 1))
-            node.put(key, b"y" * limit)
+            node.put(key, b"x" * (limit + 1), congestion_control=block)
+            node.put(key, b"y" * limit, congestion_control=block)
         for _node, received, key, limit in cases:
             assert _until(lambda r=received, k=key, n=limit: n in r.of(k)), key
             assert limit + 1 not in received.of(key), key

@@ -41,7 +41,7 @@ import pytest
 import yaml
 
 from tests.ground.flight_logs import assert_no_traceback
-from tests.ports import REVOCATION_FLIGHT, free_port_block
+from tests.ports import SECURED_FLIGHTS, free_port_block
 from tests.security.test_attacks import Tap, _taps
 from tests.security.test_revocations import forged_list
 from visswarm_fly.fadar import keys
@@ -182,8 +182,8 @@ def test_a_revocation_handed_out_in_flight_shuts_the_revoked_agent_out(
     path = tmp_path / "mission.yaml"
     path.write_text(yaml.safe_dump(MISSION))
     mission = load_mission(path)
-    mav = free_port_block(SITL_LISTEN_OFFSET + 3, *REVOCATION_FLIGHT)
-    zen = free_port_block(5, *REVOCATION_FLIGHT)
+    mav = free_port_block(SITL_LISTEN_OFFSET + 3, *SECURED_FLIGHTS)
+    zen = free_port_block(5, *SECURED_FLIGHTS)
     everyone = tuple(f"tcp/127.0.0.1:{zen + k}" for k in range(4))
     from visswarm_fly.security.node import load_node
 
@@ -326,7 +326,7 @@ def test_an_agent_waiting_for_its_mission_leaves_when_its_key_is_revoked(
     from visswarm_fly.security.keyring import revoke
     from visswarm_fly.security.node import load_node
 
-    zen = free_port_block(5, *REVOCATION_FLIGHT)
+    zen = free_port_block(5, *SECURED_FLIGHTS)
     group = ProcessGroup(tmp_path / "logs")
     network = load_node(swarm_keys, "ground", SWARM)
     agent2 = own_keys(swarm_keys, tmp_path)["agent-2"]

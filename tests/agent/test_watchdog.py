@@ -118,18 +118,25 @@ def test_failing_vehicle_calls_are_noted_and_hold_still_tried() -> None:
     assert any("link gone" in e for e in dog.errors)
 
 
+def a_blocking_call_in_the_loop() -> None:
+    time.sleep(1.0)
+
+
 @pytest.mark.integration
-def test_the_thread_brakes_a_blocked_loop_then_holds() -> None:
+def test_the_thread_brakes_a_blocked_loop_then_holds_and_says_where_it_was() -> None:
     rec = Recorder()
     dog = Watchdog(STALL, BRAKE, rec.brake, rec.hold, rec.on_trip)
     dog.start()
     try:
         dog.arm()
+        dog.tick()  # this thread is the loop's
         stalled_at = time.monotonic()
-        time.sleep(1.0)  # the "loop" blocks: no ticks (a real blocking pause in this thread)
+        a_blocking_call_in_the_loop()  # no ticks: a real blocking pause in this thread
         assert rec.tripped.wait(10.0)
     finally:
         dog.stop()
+    # where the loop was stuck, for the run log
+    assert "a_blocking_call_in_the_loop" in dog.last_stack, dog.last_stack
     kinds = [k for k, _ in rec.events]
     assert kinds[-1] == "hold" and kinds.count("hold") == 1
     brakes = [t for k, t in rec.events if k == "brake"]

@@ -145,7 +145,8 @@ class ControlLoop:
             next_due += period
             if next_due < clock():  # far behind (a stall): restart the schedule
                 next_due = clock() + period
-            await asyncio.sleep(max(0.0, next_due - clock()))
+            wait = next_due - clock()
+            await asyncio.sleep(wait if wait > 0.0 else 0.0)
 
     async def publish_poses(self) -> None:
         """At the mission's pose rate (`observation.fadar.rate`, read at every pose)."""
@@ -189,7 +190,8 @@ class ControlLoop:
             drawn = self._neighbours(now)
             dt = self.timing.periods[-1] if self.timing.periods else self.timing.period
             swarm = self.runner.swarm
-            accel = swarm.step(s.position, s.velocity, s.heading, drawn.positions, min(dt, 0.2))
+            dt = 0.2 if dt > 0.2 else dt  # at most 0.2 s
+            accel = swarm.step(s.position, s.velocity, s.heading, drawn.positions, dt)
             self.vehicle.command_acceleration(accel, swarm.heading_rate)
         elif self.life.state is lc.State.GOTO and self.runner.goto_ned:
             self.vehicle.command_position_ned(self.runner.goto_ned, self.runner.swarm.heading_rate)
@@ -352,7 +354,9 @@ class ControlLoop:
         decision = self.life.on_safety_hold(reason)
         if decision.accepted or stalled is not None:
             self.last_error = reason
-            self.log.event("watchdog", reason=reason, accepted=decision.accepted)
+            stack = self.watchdog.last_stack if self.watchdog is not None else ""
+            where = {"stack": stack} if stack else {}  # the stalled thread's frames
+            self.log.event("watchdog", reason=reason, accepted=decision.accepted, **where)
 
     # ------------------------------------------------------------------ safety
 

@@ -7,6 +7,8 @@ comes for `stall_timeout` s while the watchdog is armed, this thread (which need
 from the event loop) calls `brake()` at 20 Hz for `brake_time` s — a zero-velocity
 setpoint, which replaces the acceleration MAVSDK keeps re-sending — and then `hold()`,
 and reports through `on_trip(stalled_for)`. It then stays disarmed until armed again.
+What the loop's thread was running when the watchdog found it stalled is kept in
+`last_stack` (its innermost frames, as text): the run log says where a loop stalled.
 
 The callbacks run on the watchdog thread: they must be thread-safe and must not need the
 event loop (the agent passes the vehicle's synchronous MAVSDK calls).
@@ -14,11 +16,14 @@ event loop (the agent passes the vehicle's synchronous MAVSDK calls).
 
 from __future__ import annotations
 
+import sys
 import threading
 import time
+import traceback
 from collections.abc import Callable
 
 BRAKE_RESEND_PERIOD = 0.05  # s: 20 Hz, PX4 needs >= 2 Hz to stay in offboard
+STACK_FRAMES = 12  # innermost frames of the stalled loop's thread kept in `last_stack`
 
 
 class Watchdog:
@@ -45,6 +50,8 @@ class Watchdog:
         self._stop = threading.Event()
         self.trips = 0
         self.last_stall = 0.0  # s, how long the loop had been silent at the last trip
+        self.last_stack = ""  # what the loop's thread was running at the last trip
+        self._loop_thread: int | None = None  # the thread that ticks
         self.errors: list[str] = []
         self._thread = threading.Thread(target=self._run, name="agent-watchdog", daemon=True)
 
@@ -75,6 +82,7 @@ class Watchdog:
         """The control loop is alive (called once per iteration, from the event loop)."""
         with self._lock:
             self._last_tick = self._clock()
+            self._loop_thread = threading.get_ident()
 
     def _poll_period(self) -> float:
         return max(0.005, min(0.05, self.stall_timeout / 4.0))
@@ -104,11 +112,19 @@ class Watchdog:
     def _trip(self, stalled_for: float) -> None:
         self.trips += 1
         self.last_stall = stalled_for
+        self.last_stack = self._loop_stack()
         end = self._clock() + self.brake_time
         while self._clock() < end and not self._stop.is_set():
             self._call(self._brake)
             self._stop.wait(BRAKE_RESEND_PERIOD)
         self._tripped(stalled_for)
+
+    def _loop_stack(self) -> str:
+        """The innermost frames the loop's thread is in now ("" if unknown)."""
+        frame = sys._current_frames().get(self._loop_thread or -1)
+        if frame is None:
+            return ""
+        return "".join(traceback.format_stack(frame)[-STACK_FRAMES:])
 
     def _tripped(self, stalled_for: float) -> None:
         """After the braking: hold, and report."""

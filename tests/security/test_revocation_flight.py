@@ -282,7 +282,12 @@ def test_a_revocation_handed_out_in_flight_shuts_the_revoked_agent_out(
                 (s := _latest(tap, k)) is not None and s.state == "idle" and not s.armed
                 for k in (1, 3)
             )
-            _until(down, 120.0, "agents 1 and 3 landed and disarmed", [agents[1], agents[3]])
+            try:
+                _until(down, 120.0, "agents 1 and 3 landed and disarmed", [agents[1], agents[3]])
+            except AssertionError as failed:  # say what they were doing instead
+                last = {k: (s.state, s.armed, s.in_air, s.reason, s.last_error)
+                        for k in (1, 3) if (s := _latest(tap, k)) is not None}
+                raise AssertionError(f"{failed}; last statuses {last}") from None
             assert agents[2].process.wait(120) == 2
             counted = {k: dict(s.dropped) for k in (1, 3) if (s := _latest(tap, k))}
             tracks = _tracks(tap, mission.origin, stolen.sent)

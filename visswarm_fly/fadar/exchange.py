@@ -45,13 +45,15 @@ from visswarm_fly.timebase import BlockingRunner, on_a_thread
 
 Clock = Callable[[], float]
 MAX_ORIGINS = 4096  # command ordering entries kept (origin, sender, key); then start afresh
-# s: a command stamped longer before its arrival is `stale`: the envelope's stamp window
-# (10 s). Not shorter: an agent's start (its compiled code loading, five agents on two
-# cores) keeps the Python side of its Zenoh callbacks waiting for seconds, and a 5 s limit
-# dropped every heartbeat of the demo's pre-flight that way. At least the ground station's
-# longest lead (ground.command_retry.MAX_LEAD, 5 s), and a timed command (`at` = stamp +
-# lead) is stamped when sent, not at `at`.
-COMMAND_MAX_AGE = 10.0
+# s: a command stamped longer before its arrival is `stale`, half the envelope's stamp
+# window (10 s): a delayed or withheld command (a `land`, a target) is worth nothing to an
+# attacker after it. Not shorter than the ground station's longest lead
+# (ground.command_retry.MAX_LEAD, 5 s); a timed command (`at` = stamp + lead) is stamped
+# when sent, not at `at`, and its age is taken at arrival, not when the loop reads it. An
+# agent's first start on a fresh install (its kernels compiling) keeps its Zenoh callbacks
+# waiting for tens of seconds, past either limit: the heartbeats that waited are dropped,
+# the next ones are taken.
+COMMAND_MAX_AGE = 5.0
 MAX_WAIT_S = 60.0  # s: the longest a received command can have waited for the loop
 
 

@@ -73,9 +73,12 @@ def _dask_client(address: str | None, workers: int) -> tuple[object, object | No
 
     address = address or os.environ.get(ADDRESS_VARIABLE) or None
     if address is None:
+        # Its workers' logs at CRITICAL only: at close, a worker's heartbeat in flight when
+        # the scheduler goes logs an ERROR with a traceback (distributed's teardown race);
+        # a run's own failure reaches the sweep as its future's exception, not as a log.
         cluster = LocalCluster(
             n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-            silence_logs=logging.ERROR, env={"NUMBA_NUM_THREADS": "1"},
+            silence_logs=logging.CRITICAL, env={"NUMBA_NUM_THREADS": "1"},
         )  # fmt: skip
         return Client(cluster), cluster
     try:

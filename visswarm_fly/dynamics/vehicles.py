@@ -131,6 +131,34 @@ class Vehicles:
         # change nothing.
         self.advance(self.a, 0, 0.0)
 
+    @classmethod
+    def joined(cls, parts: Sequence[Vehicles]) -> Vehicles:
+        """The vehicles of `parts` in one `Vehicles`, row after row, each with its own state
+        and settings: an `advance` of the whole moves each exactly as one of its part's
+        would. Not for gusts (each part draws its own from its seeds): ValueError."""
+        if any(part._sources for part in parts):
+            raise ValueError("gusts are drawn per Vehicles: parts with gusts cannot be joined")
+        grounds = {part.ground for part in parts}
+        if len(grounds) != 1:
+            raise ValueError("the parts must share one ground")
+        configs = [
+            ModelConfig(lag=float(lag), wind=wind, ground_friction=bool(friction))
+            for part in parts
+            for lag, wind, friction in zip(part.lag_tau, part.winds, part.friction, strict=True)
+        ]
+        whole = cls(
+            np.concatenate([part.p for part in parts]),
+            Limits(),
+            configs,
+            walls_lo=np.concatenate([part.lo for part in parts]),
+            walls_hi=np.concatenate([part.hi for part in parts]),
+            ground=grounds.pop(),
+        )
+        state = ("v", "a", "gust", "on_ground", "impact_speed", "contact", "wall_events", "limits")
+        for name in state:
+            getattr(whole, name)[:] = np.concatenate([getattr(part, name) for part in parts])
+        return whole
+
     @property
     def n(self) -> int:
         return int(self.p.shape[0])

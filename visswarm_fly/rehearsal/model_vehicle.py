@@ -34,14 +34,15 @@ from numpy.typing import ArrayLike
 from visswarm_fly.agent.safety import clamp_velocity
 from visswarm_fly.agent.setpoints import Limits, Vec3, acceleration_setpoint, position_setpoint
 from visswarm_fly.agent.vehicle import CALL_TIMEOUT, VehicleError, VehicleSnapshot
-from visswarm_fly.core.frames import ned_to_enu, yaw_to_heading
+from visswarm_fly.core.frames import yaw_to_heading
 from visswarm_fly.fadar.geodesy import enu_to_geodetic, point_to_enu
 from visswarm_fly.mission.schema import Mission, Origin
 from visswarm_fly.sitl.control import NAN, Setpoint
 from visswarm_fly.sitl.flight import ACCEPTED, FlightModel
-from visswarm_fly.sitl.geodesy import GeoPoint, ned_to_geodetic
+from visswarm_fly.sitl.geodesy import GeoPoint, ned_to_geodetic, ned_to_lat_lon_alt
 from visswarm_fly.sitl.modes import FlightMode
 from visswarm_fly.sitl.params import ParameterTable
+from visswarm_fly.sitl.physics import AirframeSet
 from visswarm_fly.timebase import Clock
 
 TELEMETRY_HZ = 30.0  # GLOBAL_POSITION_INT as the agent asks for it
@@ -132,14 +133,15 @@ class ModelVehicle:
             return
         self._heard = now
         m = self.model
-        n, e, d = (float(c) for c in m.body.position)
-        g = ned_to_geodetic(self.home, n, e, d)
-        enu = np.array(point_to_enu(g.lat, g.lon, g.alt, self.origin))
-        v_ned = tuple(float(c) for c in m.body.velocity)
+        n, e, d = m.body.position  # floats, as are the velocity's
+        lat, lon, alt = ned_to_lat_lon_alt(self.home, n, e, d)
+        enu = np.array(point_to_enu(lat, lon, alt, self.origin))
+        north, east, down = v_ned = tuple(m.body.velocity)
         self._state = VehicleSnapshot(
             connected=True, telemetry_stamp=now, position_stamp=now, position=enu,
-            lat=g.lat, lon=g.lon, alt=g.alt, relative_alt=g.alt - self.home.alt,
-            velocity_stamp=now, velocity=ned_to_enu(v_ned), velocity_ned=v_ned,  # type: ignore[arg-type]
+            lat=lat, lon=lon, alt=alt, relative_alt=alt - self.home.alt,
+            velocity_stamp=now, velocity=np.array((east, north, -down)),  # `ned_to_enu`
+            velocity_ned=v_ned,  # type: ignore[arg-type]
             local_ned=np.array([n, e, d]), local_enu=enu,
             heading=yaw_to_heading(m.body.yaw), armed=m.armed, in_air=not m.on_ground,
             flight_mode=MODE_NAMES.get(m.mode, "UNKNOWN"),
@@ -266,7 +268,8 @@ def _replace(snapshot: VehicleSnapshot, **changes: object) -> VehicleSnapshot:
 
 class FleetModel:
     """Every rehearsed vehicle's model, stepped together at `physics_hz` on a node of its own
-    (the SITL stub's scheduler). Homes are on the ground under each agent's start. With a
+    (the SITL stub's scheduler; their airframes in one `AirframeSet`, one call of the
+    vehicle model a step). Homes are on the ground under each agent's start. With a
     `seed`, each new autopilot link streams its telemetry at a phase of its own, drawn from
     the seed's generator in the order the links are made."""
 
@@ -277,6 +280,7 @@ class FleetModel:
         self.dt = 1.0 / physics_hz
         self.models: dict[int, FlightModel] = {}
         self.homes: dict[int, GeoPoint] = {}
+        self._joined: tuple[list[int], AirframeSet] | None = None  # (system ids, airframes)
 
     def add(self, sysid: int, origin: Origin, home_enu: Vec3, params: ParameterTable,
             lag: float) -> FlightModel:  # fmt: skip
@@ -306,7 +310,23 @@ class FleetModel:
         next_due = self.clock.monotonic()
         while True:
             next_due += self.dt
-            await asyncio.sleep(max(0.0, next_due - self.clock.monotonic()))
-            now = self.clock.monotonic()
-            for sysid in sorted(self.models):
-                self.models[sysid].step(now, self.dt)
+            wait = next_due - self.clock.monotonic()
+            await asyncio.sleep(wait if wait > 0.0 else 0.0)
+            self.step(self.clock.monotonic())
+
+    def step(self, now: float) -> None:
+        """One physics step (`dt` s, ending at `now`) of every vehicle, by system id: each
+        `FlightModel.step` as alone, their airframes advanced by one call of the model
+        (joined in an `AirframeSet` at the first step; a vehicle added later steps alone)."""
+        order = sorted(self.models)
+        models = [self.models[sysid] for sysid in order]
+        if self._joined is None and models:
+            self._joined = (order, AirframeSet([m.body for m in models]))
+        if self._joined is None or self._joined[0] != order:
+            for model in models:
+                model.step(now, self.dt)
+            return
+        started = [model.start_step(now) for model in models]
+        self._joined[1].advance(self.dt)
+        for model, start in zip(models, started, strict=True):
+            model.end_step(now, self.dt, start)

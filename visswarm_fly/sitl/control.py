@@ -35,7 +35,8 @@ def hold_at(position: Vec3, yaw: float) -> Setpoint:
 
 
 def _clip(value: float, low: float, high: float) -> float:
-    return min(max(value, low), high)
+    value = low if low > value else value  # min(max(value, low), high), without the calls
+    return high if high < value else value
 
 
 def track(setpoint: Setpoint, body: Airframe, params: ParameterTable,
@@ -49,6 +50,9 @@ def track(setpoint: Setpoint, body: Airframe, params: ParameterTable,
     zero velocity. Speeds are limited to MPC_XY_VEL_MAX / MPC_Z_VEL_MAX_* (or the lower
     speeds given, for auto modes).
     """
+    if _acceleration_only(setpoint):  # offboard acceleration (a swarm's): flown as given
+        a = setpoint.acceleration
+        return (a[0], a[1], a[2]), yaw_command(setpoint, body, params)
     xy_max = params["MPC_XY_VEL_MAX"] if xy_speed is None else xy_speed
     up_max = params["MPC_Z_VEL_MAX_UP"] if climb_speed is None else climb_speed
     dn_max = params["MPC_Z_VEL_MAX_DN"] if descent_speed is None else descent_speed
@@ -84,6 +88,18 @@ def track(setpoint: Setpoint, body: Airframe, params: ParameterTable,
                 desired[k] = _clip(desired[k], -xy_max, xy_max)
             accel[k] = gains_v[k] * (desired[k] - velocity[k]) + a_ff
     return (accel[0], accel[1], accel[2]), yaw_command(setpoint, body, params)
+
+
+def _acceleration_only(setpoint: Setpoint) -> bool:
+    """Every acceleration axis given and no position or velocity: `track` then commands
+    exactly the given acceleration (each axis: no desired velocity, its feed-forward only)."""
+    p, v, a = setpoint.position, setpoint.velocity, setpoint.acceleration
+    isnan = math.isnan
+    if not (isnan(p[0]) and isnan(p[1]) and isnan(p[2])):
+        return False
+    if not (isnan(v[0]) and isnan(v[1]) and isnan(v[2])):
+        return False
+    return not (isnan(a[0]) or isnan(a[1]) or isnan(a[2]))
 
 
 def yaw_command(setpoint: Setpoint, body: Airframe, params: ParameterTable) -> float:

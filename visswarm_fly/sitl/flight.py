@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 from pymavlink.dialects.v20 import common as mavlink
 
@@ -25,6 +26,15 @@ TAKEOFF_DONE_M = 0.15  # m from the takeoff altitude at which TAKEOFF hands over
 RTL_AT_ALT_M = 0.3  # m from the return altitude at which RTL starts flying home
 RTL_OVER_HOME_M = 0.5  # m from home at which RTL starts descending
 HARD_LANDING_MPS = 1.5  # m/s touchdown speed counted as a hard landing
+
+
+class StepStart(NamedTuple):
+    """What `FlightModel.start_step` leaves for `end_step`: the yaw rate commanded (rad/s),
+    whether there was thrust, whether the vehicle stood on the ground."""
+
+    yaw_rate: float
+    thrust: bool
+    on_ground: bool
 
 
 @dataclass(frozen=True)
@@ -68,7 +78,8 @@ class FlightModel:
     @property
     def battery_remaining(self) -> float:
         """Remaining charge, 0..1."""
-        return max(0.0, 1.0 - self.armed_seconds / self.battery.endurance_s)
+        left = 1.0 - self.armed_seconds / self.battery.endurance_s
+        return left if left > 0.0 else 0.0  # max(0.0, left): read at every telemetry
 
     @property
     def armable(self) -> bool:
@@ -98,9 +109,10 @@ class FlightModel:
 
     def offboard_streaming(self, now: float) -> bool:
         """Setpoints arrived within COM_OF_LOSS_T (PX4's offboard-available check)."""
-        return self.setpoint_time is not None and (
-            now - self.setpoint_time <= max(self.params["COM_OF_LOSS_T"], 0.05)
-        )
+        if self.setpoint_time is None:
+            return False
+        timeout = self.params["COM_OF_LOSS_T"]  # at least 0.05 s (checked every step)
+        return now - self.setpoint_time <= (0.05 if timeout < 0.05 else timeout)
 
     # -- commands --------------------------------------------------------------
     def arm(self, now: float) -> int:
@@ -199,11 +211,24 @@ class FlightModel:
     # -- time step -------------------------------------------------------------
     def step(self, now: float, dt: float) -> None:
         """Advance mode logic, failsafes and physics by `dt` s ending at `now`."""
+        started = self.start_step(now)
+        self.body.fly(dt)
+        self.end_step(now, dt, started)
+
+    def start_step(self, now: float) -> StepStart:
+        """`step` up to the physics: mode logic and failsafes at `now`, the command given to
+        the airframe (`Airframe.command`); what `end_step` needs after the physics."""
         if self.mode is FlightMode.OFFBOARD and not self.offboard_streaming(now):
             self._offboard_lost()
         accel, yaw_rate = self._command()
-        was_on_ground = self.body.on_ground
-        self.body.step(dt, accel, yaw_rate, self.limits(), thrust=self.armed)
+        started = StepStart(yaw_rate, self.armed, self.body.on_ground)
+        self.body.command(accel, self.limits(), thrust=self.armed)
+        return started
+
+    def end_step(self, now: float, dt: float, started: StepStart) -> None:
+        """`step` after the physics (`dt` s ending at `now`): yaw, landing, mode progress."""
+        self.body.turn(dt, started.yaw_rate, started.thrust)
+        was_on_ground = started.on_ground
         if self.body.on_ground and not was_on_ground and (
             self.body.last_impact_speed > HARD_LANDING_MPS
         ):

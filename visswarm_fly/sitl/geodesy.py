@@ -26,6 +26,13 @@ class GeoPoint:
 
 def ned_to_geodetic(origin: GeoPoint, north: float, east: float, down: float) -> GeoPoint:
     """The geodetic position of a point `north, east, down` metres from `origin`."""
+    return GeoPoint(*ned_to_lat_lon_alt(origin, north, east, down))
+
+
+def ned_to_lat_lon_alt(
+    origin: GeoPoint, north: float, east: float, down: float
+) -> tuple[float, float, float]:
+    """`ned_to_geodetic` as (lat, lon in degrees, alt in m AMSL): a telemetry's, 30 a second."""
     lat0 = math.radians(origin.lat)
     lon0 = math.radians(origin.lon)
     x_rad = north / EARTH_RADIUS_M
@@ -39,7 +46,7 @@ def ned_to_geodetic(origin: GeoPoint, north: float, east: float, down: float) ->
         )
     else:
         lat, lon = lat0, lon0
-    return GeoPoint(math.degrees(lat), math.degrees(lon), origin.alt - down)
+    return math.degrees(lat), math.degrees(lon), origin.alt - down
 
 
 def geodetic_to_ned(origin: GeoPoint, point: GeoPoint) -> tuple[float, float, float]:

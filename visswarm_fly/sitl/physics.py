@@ -27,7 +27,7 @@ import numpy as np
 from visswarm_fly.dynamics import GRAVITY, ModelConfig, Vehicles, WindConfig
 from visswarm_fly.dynamics import Limits as ModelLimits
 
-__all__ = ["GRAVITY", "Airframe", "Limits", "Vec3", "WindConfig", "wrap_pi"]
+__all__ = ["GRAVITY", "Airframe", "AirframeSet", "Limits", "Vec3", "WindConfig", "wrap_pi"]
 
 Vec3 = tuple[float, float, float]
 
@@ -80,58 +80,75 @@ class Airframe:
         )
         self.yaw = 0.0  # rad, clockwise from north, in (-pi, pi]
         self.yaw_rate = 0.0  # rad/s
+        self.row = 0  # this vehicle's row of `model` (and of the command arrays)
         self._command = np.zeros((1, 3))
         self._thrust = np.ones(1, dtype=np.bool_)
+        self._own_row: np.ndarray | None = None  # in an `AirframeSet`: the mask of its row
         self._limits: Limits | None = None
 
     # The state, in NED (lists, as PX4's LOCAL_POSITION_NED fields).
     @property
     def position(self) -> list[float]:
-        return list(_up(self.model.p[0].tolist()))
+        return list(_up(self.model.p[self.row].tolist()))
 
     @position.setter
     def position(self, ned: list[float] | Vec3) -> None:
-        self.model.p[0] = _up((ned[0], ned[1], ned[2]))
+        self.model.p[self.row] = _up((ned[0], ned[1], ned[2]))
 
     @property
     def velocity(self) -> list[float]:
-        return list(_up(self.model.v[0].tolist()))
+        return list(_up(self.model.v[self.row].tolist()))
 
     @velocity.setter
     def velocity(self, ned: list[float] | Vec3) -> None:
-        self.model.v[0] = _up((ned[0], ned[1], ned[2]))
+        self.model.v[self.row] = _up((ned[0], ned[1], ned[2]))
 
     @property
     def thrust_accel(self) -> list[float]:
         """The lagged commanded acceleration, m/s^2 NED."""
-        return list(_up(self.model.a[0].tolist()))
+        return list(_up(self.model.a[self.row].tolist()))
 
     @property
     def on_ground(self) -> bool:
-        return bool(self.model.on_ground[0])
+        return bool(self.model.on_ground[self.row])
 
     @on_ground.setter
     def on_ground(self, value: bool) -> None:
-        self.model.on_ground[0] = value
+        self.model.on_ground[self.row] = value
 
     @property
     def last_impact_speed(self) -> float:
         """m/s, vertical speed at the last touchdown."""
-        return float(self.model.impact_speed[0])
+        return float(self.model.impact_speed[self.row])
 
     def set_wind(self, config: WindConfig | None) -> None:
-        self.model.set_wind(0, _model_wind(config))
+        if self._own_row is not None and config is not None and config.gusty:
+            raise ValueError("an airframe of an AirframeSet flies without gusts")
+        self.model.set_wind(self.row, _model_wind(config))
 
     def step(self, dt: float, accel_cmd: Vec3, yaw_rate_cmd: float, limits: Limits,
              thrust: bool) -> None:
         """Advance by `dt` s under a commanded NED acceleration (m/s^2) and yaw rate
         (rad/s). `thrust` is False when disarmed: no thrust, gravity only."""
-        if limits != self._limits:
-            self.model.set_limits(0, limits.model())
+        self.command(accel_cmd, limits, thrust)
+        self.fly(dt)
+        self.turn(dt, yaw_rate_cmd, thrust)
+
+    def command(self, accel_cmd: Vec3, limits: Limits, thrust: bool) -> None:
+        """`step` before the model's: the limits, the NED acceleration (m/s^2) and the
+        thrust the next step of the model flies."""
+        if limits is not self._limits and limits != self._limits:
+            self.model.set_limits(self.row, limits.model())
             self._limits = limits
-        self._command[0] = _up(accel_cmd)
-        self._thrust[0] = thrust
-        self.model.advance(self._command, 1, dt, thrust=self._thrust)
+        self._command[self.row] = _up(accel_cmd)
+        self._thrust[self.row] = thrust
+
+    def fly(self, dt: float) -> None:
+        """`step`'s step of the model, `dt` s under the last `command` (this airframe alone)."""
+        self.model.advance(self._command, 1, dt, active=self._own_row, thrust=self._thrust)
+
+    def turn(self, dt: float, yaw_rate_cmd: float, thrust: bool) -> None:
+        """`step` after the model's: the yaw, turned by `dt` s at the commanded rate."""
         self.yaw_rate = yaw_rate_cmd if thrust else 0.0
         self.yaw = wrap_pi(self.yaw + self.yaw_rate * dt)
 
@@ -148,6 +165,30 @@ class Airframe:
         pitch = math.atan2(-forward, up_force)
         roll = math.atan2(right * math.cos(pitch), up_force)
         return roll, pitch
+
+
+class AirframeSet:
+    """Airframes whose states are rows of one vehicle model (`Vehicles.joined`), advanced by
+    one call for them all: each exactly as alone (the model steps every vehicle on its own;
+    a fleet of N pays one call a step, not N). Per step: `Airframe.command` each, `advance`,
+    `Airframe.turn` each. A member's own `step` still moves only itself. No gusts."""
+
+    def __init__(self, members: list[Airframe]) -> None:
+        if any(m._own_row is not None for m in members):
+            raise ValueError("an airframe is in one AirframeSet at most")
+        n = len(members)
+        self.members = members
+        self.model = Vehicles.joined([m.model for m in members])
+        self._command = np.array([m._command[0] for m in members]).reshape(n, 3)
+        self._thrust = np.array([m._thrust[0] for m in members], dtype=np.bool_)
+        for row, member in enumerate(members):
+            member.model, member.row = self.model, row
+            member._command, member._thrust = self._command, self._thrust
+            member._own_row = np.arange(n) == row
+
+    def advance(self, dt: float) -> None:
+        """One step of `dt` s of every member under the commands given since the last."""
+        self.model.advance(self._command, 1, dt, thrust=self._thrust)
 
 
 def wrap_pi(angle: float) -> float:

@@ -4,6 +4,8 @@ frozen node runs late, a killed one never again."""
 from __future__ import annotations
 
 import asyncio
+import heapq
+import random
 import time
 
 import pytest
@@ -87,3 +89,47 @@ def test_waiting_for_nothing_is_reported_not_hung() -> None:
     with pytest.raises(StuckWorld):
         world.run_until_complete(node, main())
     world.close()
+
+
+def test_timers_due_at_one_time_run_in_the_order_of_asyncio_s_own_heap() -> None:
+    world = World()
+    node = world.node("n")
+    plain = asyncio.new_event_loop()
+    rng = random.Random(5)
+    ran: list[int] = []
+    heap: list[asyncio.TimerHandle] = []  # what BaseEventLoop keeps for the same timers
+    for k in range(300):
+        when = float(rng.randint(1, 6))
+        node.call_at(when, ran.append, k)
+        heapq.heappush(heap, asyncio.TimerHandle(when, ran.append, (k,), plain))
+    world.run(until=10.0)
+    world.close()
+    plain.close()
+    expected = [heapq.heappop(heap)._args[0] for _ in range(len(heap))]  # type: ignore[attr-defined]
+    assert ran == expected
+    assert ran != sorted(ran)  # ties are not first come, first served
+
+
+def test_a_node_in_asyncio_s_debug_mode_runs_the_same() -> None:
+    def ticks(debug: bool) -> list[tuple[float, str]]:
+        world = World()
+        node = world.node("n")
+        node.set_debug(debug)
+        seen: list[tuple[float, str]] = []
+
+        async def main() -> None:
+            loop = asyncio.get_running_loop()
+            loop.call_later(0.25, lambda: seen.append((loop.time(), "later")))
+            loop.call_soon(lambda: seen.append((loop.time(), "soon")))
+            for _ in range(3):
+                await asyncio.sleep(0.1)
+                seen.append((loop.time(), "tick"))
+            loop.call_later(0.05, lambda: seen.append((loop.time(), "never"))).cancel()
+            await asyncio.sleep(0.1)
+
+        world.run_until_complete(node, main())
+        world.close()
+        return seen
+
+    assert ticks(True) == ticks(False)
+    assert [what for _, what in ticks(False)] == ["soon", "tick", "tick", "later", "tick"]

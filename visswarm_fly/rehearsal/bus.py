@@ -85,6 +85,9 @@ class _Payload:
     def __init__(self, data: bytes) -> None:
         self._data = data
 
+    def __len__(self) -> int:  # as zenoh.ZBytes: the size, without copying
+        return len(self._data)
+
     def to_bytes(self) -> bytes:
         return self._data
 
@@ -238,7 +241,7 @@ class Bus:
 
     def reachable(self, a: str, b: str) -> bool:
         return a == b or (a not in self._down and b not in self._down
-                          and frozenset((a, b)) not in self._cut)  # fmt: skip
+                          and not (self._cut and frozenset((a, b)) in self._cut))  # fmt: skip
 
     def cut(self, a: str, b: str) -> None:
         """No message between `a` and `b` either way; their tokens lapse after the lease."""
@@ -315,7 +318,7 @@ class Bus:
                 delay += model.stall
             if model.jitter > 0.0:
                 delay += self.rng.uniform(-model.jitter, model.jitter)
-            delay = max(0.0, delay)
+            delay = delay if delay > 0.0 else 0.0  # max(0.0, delay), for every message
             if model.ordered or model.stall > 0.0:
                 pair = (sender.name, receiver)
                 now = self.world.now

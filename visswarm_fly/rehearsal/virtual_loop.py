@@ -23,14 +23,23 @@ world's time 0 stands for (`VirtualClock.time`).
 from __future__ import annotations
 
 import asyncio
+import collections
 import contextlib
 import heapq
 import math
 import selectors
+from asyncio.base_events import _format_handle  # type: ignore[attr-defined]
+from asyncio.log import logger
 from collections.abc import Callable, Mapping
+from contextvars import Context, copy_context
 from typing import Any
 
 __all__ = ["NodeLoop", "StuckWorld", "VirtualClock", "World"]
+
+# asyncio's own thresholds (base_events.py): when cancelled timers are swept out at once
+_MIN_SCHEDULED_TIMER_HANDLES = 100
+_MIN_CANCELLED_TIMER_HANDLES_FRACTION = 0.5
+_NAN = math.nan  # `-_NAN`: a new NaN object (`_entry`)
 
 
 class StuckWorld(RuntimeError):
@@ -71,28 +80,85 @@ class _PollingSelector(selectors.BaseSelector):
 class NodeLoop(asyncio.SelectorEventLoop):
     """One node's event loop on the world's clock (see the module docstring)."""
 
+    # `BaseEventLoop`'s own state, which this loop reads and keeps (its timers' heap holds
+    # `_entry`s, not bare TimerHandles)
+    _scheduled: list[tuple[float, float, Any]]  # (when, NaN, its TimerHandle)
+    _timer_cancelled_count: int
+    _ready: collections.deque[asyncio.Handle]
+    _closed: bool
+    _debug: bool
+    _clock_resolution: float
+    _current_handle: asyncio.Handle | None
+
     def __init__(self, world: World, name: str) -> None:
         self.world = world
         self.name = name
         self.frozen_until = -math.inf  # world time before which the node does not run
         self.dead = False
+        self.index = -1  # its place in the world's nodes (`World.node`)
         super().__init__(_PollingSelector())
 
     def time(self) -> float:
         return self.world.now
 
     # Anything scheduled on this loop may move its next callback: the world looks again.
-    def call_soon(self, *args: Any, **kwargs: Any) -> asyncio.Handle:  # type: ignore[override]
+    # Outside debug mode each is `BaseEventLoop`'s own, without the calls between (every
+    # message, timer and task step of a rehearsal goes through one of them).
+    def call_soon(  # type: ignore[override]
+        self, callback: Callable[..., object], *args: Any, context: Context | None = None
+    ) -> asyncio.Handle:
         self.world.touched.add(self)
-        return super().call_soon(*args, **kwargs)
+        if self._debug:
+            return super().call_soon(callback, *args, context=context)
+        if self._closed:
+            raise RuntimeError("Event loop is closed")
+        handle = Handle(callback, args, self, context)
+        self._ready.append(handle)
+        return handle
 
-    def call_soon_threadsafe(self, *args: Any, **kwargs: Any) -> asyncio.Handle:  # type: ignore[override]
-        self.world.touched.add(self)
-        return super().call_soon_threadsafe(*args, **kwargs)
+    def call_soon_threadsafe(  # type: ignore[override]
+        self, callback: Callable[..., object], *args: Any, context: Context | None = None
+    ) -> asyncio.Handle:
+        if self._debug:
+            self.world.touched.add(self)
+            return super().call_soon_threadsafe(callback, *args, context=context)
+        return self.call_soon(callback, *args, context=context)  # nothing to wake
 
-    def call_at(self, *args: Any, **kwargs: Any) -> asyncio.TimerHandle:  # type: ignore[override]
+    def call_later(  # type: ignore[override]
+        self,
+        delay: float,
+        callback: Callable[..., object],
+        *args: Any,
+        context: Context | None = None,
+    ) -> asyncio.TimerHandle:
+        if delay is None or self._debug:
+            return super().call_later(delay, callback, *args, context=context)
+        return self.call_at(self.world.now + delay, callback, *args, context=context)
+
+    def call_at(  # type: ignore[override]
+        self,
+        when: float,
+        callback: Callable[..., object],
+        *args: Any,
+        context: Context | None = None,
+    ) -> asyncio.TimerHandle:
         self.world.touched.add(self)
-        return super().call_at(*args, **kwargs)
+        if when is None:
+            raise TypeError("when cannot be None")
+        if self._closed:
+            raise RuntimeError("Event loop is closed")
+        timer: Any
+        if self._debug:
+            self._check_thread()  # type: ignore[attr-defined]
+            self._check_callback(callback, "call_at")  # type: ignore[attr-defined]
+            timer = asyncio.TimerHandle(when, callback, args, self, context)
+            if timer._source_traceback:
+                del timer._source_traceback[-1]
+        else:
+            timer = TimerHandle(when, callback, args, self, context)
+        heapq.heappush(self._scheduled, _entry(timer))
+        timer._scheduled = True
+        return timer
 
     def _write_to_self(self) -> None:
         """No other thread feeds this loop: nothing to wake (`call_soon_threadsafe` from
@@ -102,23 +168,125 @@ class NodeLoop(asyncio.SelectorEventLoop):
         """World time of this node's next callback (inf: none; now: one is ready)."""
         if self.dead:
             return math.inf
-        if self._ready:  # type: ignore[attr-defined]
+        if self._ready:
             due = self.world.now
         else:
-            scheduled = self._scheduled  # type: ignore[attr-defined]
-            while scheduled and scheduled[0]._cancelled:
-                heapq.heappop(scheduled)._scheduled = False
-                self._timer_cancelled_count -= 1  # type: ignore[attr-defined]
-            due = scheduled[0]._when if scheduled else math.inf
-        return max(due, self.frozen_until)
+            scheduled = self._scheduled
+            while scheduled and scheduled[0][2]._cancelled:
+                heapq.heappop(scheduled)[2]._scheduled = False
+                self._timer_cancelled_count -= 1
+            due = scheduled[0][0] if scheduled else math.inf
+        frozen_until = self.frozen_until  # max(due, frozen_until), without the call
+        return frozen_until if frozen_until > due else due
 
     def step(self) -> None:
         """One iteration of this loop at the world's time, as the running loop."""
         asyncio.events._set_running_loop(self)
         try:
-            self._run_once()  # type: ignore[attr-defined]
+            self._run_once()
         finally:
             asyncio.events._set_running_loop(None)
+
+    def _run_once(self) -> None:
+        """`BaseEventLoop._run_once` on the heap entries (`_entry`) and without its I/O poll
+        (the selector never has anything: `_PollingSelector`): drop cancelled timers, move
+        the due ones (up to the world's time plus the clock's resolution) to the ready
+        queue, run the callbacks ready now."""
+        scheduled = self._scheduled
+        handle: Any
+        count = len(scheduled)
+        if count > _MIN_SCHEDULED_TIMER_HANDLES and (
+            self._timer_cancelled_count / count > _MIN_CANCELLED_TIMER_HANDLES_FRACTION
+        ):
+            kept = []
+            for entry in scheduled:
+                if entry[2]._cancelled:
+                    entry[2]._scheduled = False
+                else:
+                    kept.append(entry)
+            heapq.heapify(kept)
+            self._scheduled = scheduled = kept
+            self._timer_cancelled_count = 0
+        else:
+            while scheduled and scheduled[0][2]._cancelled:
+                self._timer_cancelled_count -= 1
+                heapq.heappop(scheduled)[2]._scheduled = False
+        ready = self._ready
+        end_time = self.world.now + self._clock_resolution
+        while scheduled and not scheduled[0][0] >= end_time:
+            handle = heapq.heappop(scheduled)[2]
+            handle._scheduled = False
+            ready.append(handle)
+        debug = self._debug
+        for _ in range(len(ready)):
+            handle = ready.popleft()
+            if handle._cancelled:
+                continue
+            if not debug:
+                handle._run()
+                continue
+            try:  # asyncio's slow-callback report (on virtual time no callback takes any)
+                self._current_handle = handle
+                t0 = self.time()
+                handle._run()
+                dt = self.time() - t0
+                if dt >= self.slow_callback_duration:
+                    logger.warning("Executing %s took %.3f seconds", _format_handle(handle), dt)
+            finally:
+                self._current_handle = None
+        handle = None  # no cycle through the last handle when a callback raised
+
+
+class Handle(asyncio.Handle):
+    """asyncio's Handle, as a node loop makes it outside debug mode: the same object without
+    `__init__` asking the loop whether it debugs (no source traceback: None)."""
+
+    __slots__ = ()
+
+    def __init__(
+        self, callback: Callable[..., object], args: Any, loop: Any, context: Context | None
+    ) -> None:
+        self._context = copy_context() if context is None else context
+        self._loop = loop
+        self._callback = callback
+        self._args = args
+        self._cancelled = False
+        self._repr = None
+        self._source_traceback = None
+
+
+class TimerHandle(asyncio.TimerHandle):
+    """asyncio's TimerHandle, as a node loop makes it outside debug mode (see `Handle`)."""
+
+    __slots__ = ()
+
+    def __init__(
+        self,
+        when: float,
+        callback: Callable[..., object],
+        args: Any,
+        loop: Any,
+        context: Context | None,
+    ) -> None:
+        self._context = copy_context() if context is None else context
+        self._loop = loop
+        self._callback = callback
+        self._args = args
+        self._cancelled = False
+        self._repr = None
+        self._source_traceback = None
+        self._when = when
+        self._scheduled = False
+
+
+def _entry(timer: Any) -> tuple[float, float, Any]:
+    """`timer`'s entry in its loop's heap of timers: (when, a NaN of its own, timer).
+
+    Heapq compares entries (in C) as asyncio's heap compares TimerHandles: by their time
+    alone, equal times being neither less than the other (a NaN is neither equal to nor
+    less than another NaN: a tie never reaches the handles). So the heap keeps asyncio's
+    order of timers due at the same time, without a Python `__lt__` per comparison."""
+    return (timer._when, -_NAN, timer)
 
 
 class World:
@@ -133,6 +301,7 @@ class World:
 
     def node(self, name: str) -> NodeLoop:
         loop = NodeLoop(self, name)
+        loop.index = len(self.nodes)
         self.nodes.append(loop)
         return loop
 
@@ -147,34 +316,45 @@ class World:
     def run(self, until: float | None = None, done: Callable[[], bool] | None = None) -> None:
         """Run every node until world time `until` (s) or until `done()` is true.
 
-        Raises `StuckWorld` when no node has anything left to run before either."""
-        dues: dict[int, float] = {}  # node index -> its next callback's time
-        heap: list[tuple[float, int]] = []  # (due, index); stale entries skipped
-        index = {id(n): k for k, n in enumerate(self.nodes)}
-        self.touched = set(self.nodes)
-        while done is None or not done():
-            if len(index) != len(self.nodes):  # a node was added (a restarted agent)
-                index = {id(n): k for k, n in enumerate(self.nodes)}
-                self.touched.update(self.nodes)
-            for node in self.touched:
-                k = index[id(node)]
-                due = node.next_due()
-                if dues.get(k) != due:
-                    dues[k] = due
-                    heapq.heappush(heap, (due, k))
-            self.touched.clear()
-            while heap and dues[heap[0][1]] != heap[0][0]:
-                heapq.heappop(heap)
-            due, k = heap[0] if heap else (math.inf, -1)
-            if until is not None and due > until:
-                self.now = max(self.now, until)
-                return
-            if math.isinf(due):
-                raise StuckWorld("no node has anything scheduled: the rehearsal is stuck")
-            self.now = max(self.now, due)
-            node = self.nodes[k]
-            node.step()
-            self.touched.add(node)
+        Raises `StuckWorld` when no node has anything left to run before either.
+
+        The node run next is the first of those whose next callback is due first, as
+        `next_due()` said when it was last looked at (after anything was scheduled on it
+        and after each of its steps). A node stays the running loop from one of its steps
+        to the next (asyncio's running loop is set when another node runs, and unset when
+        `run` returns)."""
+        nodes = self.nodes
+        dues: list[float] = []  # node index -> its next callback's time
+        self.touched = touched = set(nodes)
+        set_running_loop = asyncio.events._set_running_loop
+        running: NodeLoop | None = None
+        inf, isinf = math.inf, math.isinf
+        end = inf if until is None else until
+        try:
+            while done is None or not done():
+                if len(dues) != len(nodes):  # a node was added (a restarted agent)
+                    dues += [inf] * (len(nodes) - len(dues))
+                    touched.update(nodes)
+                for node in touched:
+                    dues[node.index] = node.next_due()
+                touched.clear()
+                due = min(dues) if dues else inf
+                if due > end:
+                    self.now = max(self.now, end)
+                    return
+                if isinf(due):
+                    raise StuckWorld("no node has anything scheduled: the rehearsal is stuck")
+                if due > self.now:
+                    self.now = due
+                node = nodes[dues.index(due)]
+                if node is not running:
+                    set_running_loop(node)
+                    running = node
+                node._run_once()
+                touched.add(node)
+        finally:
+            if running is not None:
+                set_running_loop(None)
 
     def run_until_complete(self, node: NodeLoop, awaitable: Any) -> Any:
         """Run the world until `awaitable`, a task on `node`, is done; its result."""
@@ -198,7 +378,7 @@ class World:
                 for task in tasks:
                     task.cancel()
                 for _ in range(1000):
-                    if not node._ready:  # type: ignore[attr-defined]
+                    if not node._ready:
                         break
                     node.step()
             node.close()

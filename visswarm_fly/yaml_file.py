@@ -10,6 +10,8 @@ cannot take seconds, gigabytes or the interpreter's recursion limit. Every failu
 from __future__ import annotations
 
 import collections.abc
+import copy
+import functools
 from pathlib import Path
 from typing import Any
 
@@ -117,9 +119,12 @@ BoundedLoader.add_constructor("tag:yaml.org,2002:int", _construct_int)
 
 
 def parse_yaml(text: str, source: str) -> Any:
-    """The data of one YAML document, or one-line InputError `SOURCE: line N: PROBLEM`."""
+    """The data of one YAML document, or one-line InputError `SOURCE: line N: PROBLEM`.
+
+    Each call gets data of its own (a deep copy): a text read before is not parsed again
+    (every agent of a rehearsal reads the one handed-out mission)."""
     try:
-        return yaml.load(text, Loader=BoundedLoader)  # a SafeLoader subclass: safe
+        return copy.deepcopy(_parse(text))
     except yaml.YAMLError as error:
         mark = getattr(error, "problem_mark", None)
         where = f"line {mark.line + 1}" if mark is not None else "(yaml)"
@@ -127,6 +132,11 @@ def parse_yaml(text: str, source: str) -> Any:
         raise InputError(f"{source}: {where}: not valid YAML: {problem}") from None
     except RecursionError:  # a guard: the depth cap comes first
         raise InputError(f"{source}: (yaml): nested too deep") from None
+
+
+@functools.lru_cache(maxsize=8)
+def _parse(text: str) -> Any:
+    return yaml.load(text, Loader=BoundedLoader)  # a SafeLoader subclass: safe
 
 
 def load_yaml(path: str | Path) -> Any:

@@ -129,3 +129,17 @@ def test_takeoff_blocker_names_the_nearest_peer_over_the_spot(
 def test_takeoff_blocker_without_an_own_position_blocks_nothing() -> None:
     assert takeoff_blocker(None, [(2, (0.0, 0.0, 5.0))]) == ""
     assert takeoff_blocker((0.0, 0.0, 0.0), [(2, (4.0, 0.0, 5.0))], clearance=5.0) != ""
+
+
+def test_the_clamps_norm_and_finite_test_are_numpy_s() -> None:
+    """`clamp_norm` and `clamp_acceleration` read a vector's norm and finiteness without
+    `np.linalg.norm` and `np.isfinite`, with the same results to the bit."""
+    from visswarm_fly.agent.safety import _finite, _norm
+
+    rng = np.random.default_rng(2)
+    vectors = rng.normal(0.0, 1.0, (20000, 3)) * 10.0 ** rng.uniform(-4.0, 4.0, (20000, 1))
+    for v in vectors:
+        assert _norm(v) == float(np.linalg.norm(v))
+    for v in ([0.0, math.nan, 1.0], [math.inf, 0.0, 0.0], [1.0, 2.0, 3.0], [0.0, 0.0, -math.inf]):
+        a = np.array(v)
+        assert _finite(a) == bool(np.all(np.isfinite(a)))

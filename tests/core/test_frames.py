@@ -112,3 +112,13 @@ def test_wrap_angle() -> None:
     assert wrap_angle(3 * math.pi) == pytest.approx(math.pi)
     assert wrap_angle(-math.pi) == pytest.approx(math.pi)
     assert wrap_angle(-3 * math.pi / 2) == pytest.approx(math.pi / 2)
+
+
+def test_wrap_angle_is_numpy_s_remainder_to_the_bit() -> None:
+    rng = np.random.default_rng(8)
+    angles = [*rng.uniform(-20.0, 20.0, 20000).tolist(), 0.0, -0.0, math.pi, -math.pi, 1e-300]
+    for angle in angles:
+        wrapped = float(np.mod(angle + np.pi, 2 * np.pi) - np.pi)
+        expected = np.pi if wrapped == -np.pi else wrapped
+        assert wrap_angle(angle).hex() == expected.hex()
+    assert math.isnan(wrap_angle(math.nan))

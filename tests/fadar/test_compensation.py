@@ -14,7 +14,7 @@ from visswarm_fly.fadar.compensation import (
 )
 from visswarm_fly.fadar.geodesy import enu_to_geodetic
 from visswarm_fly.fadar.messages import Pose
-from visswarm_fly.fadar.neighbour_table import NeighbourTable
+from visswarm_fly.fadar.neighbour_table import Neighbour, NeighbourTable
 from visswarm_fly.mission.loader import parse_mission
 from visswarm_fly.mission.schema import Origin
 
@@ -124,6 +124,32 @@ def test_a_silent_peer_is_drawn_where_it_was_last_heard_whatever_its_age() -> No
     assert drawn.ids == (2, 3) and drawn.silent == (3,) and drawn.beyond == ()
     np.testing.assert_allclose(drawn.positions, [[4.0, 0.0, 10.0], [0.0, 4.0, 10.0]], atol=1e-6)
     assert drawn.ages.shape == (1,)
+
+
+@pytest.mark.parametrize("on", [True, False])
+def test_the_first_order_draw_is_compensate_s_to_the_bit(on: bool) -> None:
+    """Peers drawn one at a time (`draw_neighbours` without accelerations) land exactly where
+    `compensate`'s arrays put them, ages and all, whatever their ages."""
+    rng = np.random.default_rng(11)
+    for trial in range(200):
+        peers = [
+            Neighbour(
+                id=k + 1,
+                seq=1,
+                position=tuple(rng.normal(0.0, 50.0, 3).tolist()),
+                velocity=tuple(rng.normal(0.0, 3.0, 3).tolist()),
+                stamp=WALL + float(rng.uniform(-1.0, 0.3)),
+                received=0.0,
+                fix_type=6,
+            )
+            for k in range(int(rng.integers(0, 8)))
+        ]
+        positions, velocities = [n.position for n in peers], [n.velocity for n in peers]
+        c = compensate(positions, velocities, [n.stamp for n in peers], WALL, 0.5, on)
+        drawn = draw_neighbours(peers, WALL, 0.5, on)
+        assert drawn.positions.tobytes() == c.positions[c.kept].tobytes(), trial
+        assert drawn.ages.tobytes() == c.ages[c.kept].tobytes(), trial
+        assert drawn.beyond == tuple(n.id for n, k in zip(peers, c.kept, strict=True) if not k)
 
 
 @pytest.mark.parametrize("horizon", [0.1, 0.5, 2.0])

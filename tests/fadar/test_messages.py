@@ -217,3 +217,24 @@ def test_a_target_here_goes_on_the_wire_and_needs_exactly_one_of_position_and_he
         body = {"v": SCHEMA_VERSION, "seq": 1, "stamp": 1.0, "sender": "g", "target": 2,
                 "kind": "goto", "position": [1, 2, 3], "here": True}  # fmt: skip
         decode_command(json.dumps(body).encode())
+
+
+JSON_CASES = [b'{"a": 1}', '{"a": 1}', "\ufeff{}", b"\xef\xbb\xbf{}", b'{"a": NaN}']
+JSON_CASES += ["[-Infinity]", b'{"a":', b"\xff\xfe{\x00}\x00", bytearray(b"[1]"), b"\x80", ""]
+
+
+@pytest.mark.parametrize("payload", [*JSON_CASES, 7, None])
+def test_the_json_of_every_payload_is_json_loads(payload: object) -> None:
+    """The decoders' one JSON decoder reads what `json.loads(..., parse_constant=...)`
+    reads, and refuses what it refuses, with the same error."""
+    from visswarm_fly.fadar.messages import _json_loads, _reject_constant
+
+    def outcome(read: object) -> tuple[str, object]:
+        try:
+            return "ok", read(payload)  # type: ignore[operator]
+        except Exception as error:
+            return type(error).__name__, str(error)
+
+    assert outcome(_json_loads) == outcome(
+        lambda p: json.loads(p, parse_constant=_reject_constant)  # type: ignore[arg-type]
+    )

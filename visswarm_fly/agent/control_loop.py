@@ -217,7 +217,8 @@ class ControlLoop:
             if n.id in drawn.beyond and self.beyond_horizon.seen(n.id, n.seq):
                 self.table.dropped["beyond_horizon"] += 1
         self.neighbour_ages.add(drawn.ages)
-        self.neighbour_receive_ages.add([now - n.received for n in peers if n.id in drawn.ids])
+        heard = [now - n.received for n in peers if n.id in drawn.ids]
+        self.neighbour_receive_ages.add_floats(heard)
         return drawn
 
     # ------------------------------------------------------------------ commands

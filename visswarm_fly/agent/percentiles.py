@@ -44,11 +44,17 @@ class StreamingPercentiles:
         np.add.at(self._counts, bins, 1)
         self.count += int(v.size)
 
+    def add_floats(self, values: list[float]) -> None:
+        """`add` for a list of Python floats (s): counted as they are, without an array."""
+        self._add_each(values)
+
     def _add_each(self, values: list[float] | tuple[float, ...]) -> None:
         counts, top, resolution = self._counts, len(self._counts) - 1, self.resolution
         for value in values:
             if math.isfinite(value):
-                counts[min(max(round(value / resolution), 0), top)] += 1
+                k = round(value / resolution)
+                k = 0 if k < 0 else k  # min(max(k, 0), top), without the calls
+                counts[top if top < k else k] += 1
                 self.count += 1
 
     def percentile(self, q: float) -> float | None:

@@ -103,14 +103,14 @@ class PosePublisher:
         """The pose to send for snapshot `s` at `now` (monotonic s) / `wall` (unix s), or
         None when the own position is missing, non-finite or older than the pose timeout."""
         age = now - s.position_stamp if s.position_stamp is not None else math.inf
-        finite = all(math.isfinite(x) for x in (s.lat, s.lon, s.alt))
+        finite = math.isfinite(s.lat) and math.isfinite(s.lon) and math.isfinite(s.alt)
         if s.position is None or age > self.pose_timeout() or not finite:
             return None
         self.seq += 1
-        vel = tuple(float(x) for x in s.velocity_ned)
+        v = s.velocity_ned
         return Pose(
             id=self.id, seq=self.seq, stamp=wall - age,  # when the autopilot's fix arrived
-            lat=s.lat, lon=s.lon, alt=s.alt, vel_ned=(vel[0], vel[1], vel[2]),
+            lat=s.lat, lon=s.lon, alt=s.alt, vel_ned=(float(v[0]), float(v[1]), float(v[2])),
             fix_type=s.fix_type, state=self.state(),
         )  # fmt: skip
 

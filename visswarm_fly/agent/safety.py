@@ -91,7 +91,7 @@ def own_position_verdict(
     if stamp is None or position is None:
         return Verdict(Reaction.HOLD, "own position invalid: no position")
     p = np.asarray(position, dtype=float)
-    if p.shape != (3,) or not np.all(np.isfinite(p)):
+    if p.shape != (3,) or not _finite(p):
         return Verdict(Reaction.HOLD, "own position invalid: not finite")
     age = now - stamp
     if age > flight.pose_timeout:
@@ -103,8 +103,7 @@ def geofence_verdict(position: ArrayLike, fence: BoxFence | CylinderFence | None
     """Outside the mission geofence (local ENU, m): hold and report. No fence: OK."""
     if fence is None:
         return OK
-    p = np.asarray(position, dtype=float)
-    point = (float(p[0]), float(p[1]), float(p[2]))
+    point = _point(position)
     if fence.contains(point):
         return OK
     return Verdict(
@@ -116,12 +115,20 @@ def geofence_verdict(position: ArrayLike, fence: BoxFence | CylinderFence | None
 def hard_limit_verdict(position: ArrayLike, limits: HardLimits) -> Verdict:
     """Beyond the agent's own hard limits (local ENU about the mission origin, m): hold
     and report why, whatever the mission's geofence says."""
-    p = np.asarray(position, dtype=float)
-    point = (float(p[0]), float(p[1]), float(p[2]))
+    point = _point(position)
     problem = limits.point_problem(point)
     if not problem:
         return OK
     return Verdict(Reaction.HOLD, f"beyond this agent's hard limits: {problem}")
+
+
+def _point(position: ArrayLike) -> tuple[float, float, float]:
+    """The first three values of `position` as floats (a vector (3,): without indexing)."""
+    p = np.asarray(position, dtype=float)
+    if p.shape == (3,):
+        x, y, z = p.tolist()
+        return x, y, z
+    return float(p[0]), float(p[1]), float(p[2])
 
 
 def airborne_verdict(
@@ -235,9 +242,9 @@ def takeoff_limit_blocker(
 def clamp_norm(vector: ArrayLike, limit: float) -> FloatArray:
     """`vector` (3,) scaled down to norm `limit` if longer; a non-finite vector becomes zero."""
     v = np.asarray(vector, dtype=float).reshape(3)
-    if not np.all(np.isfinite(v)):
+    if not _finite(v):
         return np.zeros(3)
-    norm = float(np.linalg.norm(v))
+    norm = _norm(v)
     if norm > limit > 0.0:
         return v * (limit / norm)
     if limit <= 0.0:
@@ -257,15 +264,27 @@ def clamp_acceleration(
     """
     a = clamp_norm(acceleration, max_accel)
     v = np.asarray(velocity, dtype=float).reshape(3)
-    if not np.all(np.isfinite(v)):
+    if not _finite(v):
         return a
-    speed = float(np.linalg.norm(v))
+    speed = _norm(v)
     if speed >= max_speed and speed > 0.0:
         unit = v / speed
         along = float(a @ unit)
         if along > 0.0:
             a = a - along * unit
     return a
+
+
+def _finite(v: FloatArray) -> bool:
+    """Whether each component of `v` (3,) is finite (`np.isfinite`'s test, without arrays)."""
+    x, y, z = v.tolist()
+    return math.isfinite(x) and math.isfinite(y) and math.isfinite(z)
+
+
+def _norm(v: FloatArray) -> float:
+    """|v| of a vector (3,) as `np.linalg.norm` computes it: the square root of v · v."""
+    flat = v.ravel(order="K")
+    return math.sqrt(flat.dot(flat))
 
 
 def clamp_velocity(velocity: ArrayLike, max_speed: float) -> FloatArray:
@@ -277,4 +296,5 @@ def clamp_yaw_rate(rate: float, limit: float) -> float:
     """A yaw-rate command (rad/s) within ±`limit`; non-finite becomes zero."""
     if not math.isfinite(rate):
         return 0.0
-    return max(-limit, min(limit, rate))
+    rate = rate if rate < limit else limit  # max(-limit, min(limit, rate)) at every tick
+    return rate if rate > -limit else -limit

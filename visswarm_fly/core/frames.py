@@ -94,7 +94,10 @@ def ned_to_enu(v: ArrayLike) -> FloatArray:
 
 def wrap_angle(angle: float) -> float:
     """An angle in (-π, π]."""
-    wrapped = float(np.mod(angle + np.pi, 2 * np.pi) - np.pi)
+    if math.isfinite(angle):  # Python's float % is numpy's remainder: fmod, the divisor's sign
+        wrapped = float((angle + np.pi) % (2 * np.pi) - np.pi)
+    else:  # nan, from numpy's remainder (which warns about ±inf)
+        wrapped = float(np.mod(angle + np.pi, 2 * np.pi) - np.pi)
     return np.pi if wrapped == -np.pi else wrapped
 
 

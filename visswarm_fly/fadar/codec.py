@@ -76,12 +76,17 @@ class PlainCodec:
 
     secure = False
     own_origin = b""
+    _last = Opened(b"")  # the last payload opened: every receiver in one process (a rehearsal)
 
     def seal(self, payload: bytes, stamp: float, key: str) -> bytes:
         return payload
 
     def open(self, key: str, data: bytes, wall: float) -> Opened:
-        return Opened(data)
+        last = self._last
+        if last.payload is data:  # the same bytes: the same (immutable) Opened
+            return last
+        self._last = opened = Opened(data)
+        return opened
 
     def note_start(self, wall: float) -> None:
         """Nothing to note: plain mode has no replay window."""

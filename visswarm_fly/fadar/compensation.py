@@ -128,6 +128,8 @@ def draw_neighbours(
     last heard: not moved, whatever their age (their autopilots hold them there).
     `second_order`: extrapolate with each peer's acceleration too, estimated from its last
     two poses and clamped to `acceleration_limit` m/s²."""
+    if not (second_order and neighbours):
+        return _draw_first_order(neighbours, now, horizon, on, silent)
     velocities = [n.velocity for n in neighbours]
     stamps = [n.stamp for n in neighbours]
     accelerations = None
@@ -151,6 +153,45 @@ def draw_neighbours(
         positions=np.concatenate([c.positions[c.kept], still]),
         ages=c.ages[c.kept],
         beyond=tuple(i for i, k in zip(ids, c.kept, strict=True) if not k),
+        silent=tuple(n.id for n in silent),
+    )
+
+
+def _draw_first_order(
+    neighbours: Sequence[Neighbour],
+    now: float,
+    horizon: float,
+    on: bool,
+    silent: Sequence[Neighbour],
+) -> DrawnNeighbours:
+    """`draw_neighbours` without accelerations, one peer at a time: `compensate`'s
+    element-wise operations (age = max(now − stamp, 0); kept when age ≤ horizon; position
+    + velocity × age) on each peer's floats, so the same results to the bit, without the
+    arrays of a few rows (the 30 Hz tick of every agent)."""
+    ids: list[int] = []
+    rows: list[tuple[float, float, float]] = []
+    ages: list[float] = []
+    beyond: list[int] = []
+    for n in neighbours:
+        age = now - n.stamp
+        if age < 0.0:  # max(age, 0.0)
+            age = 0.0
+        if not on:
+            rows.append(n.position)
+        elif age <= horizon:
+            (x, y, z), (vx, vy, vz) = n.position, n.velocity
+            rows.append((x + vx * age, y + vy * age, z + vz * age))
+        else:
+            beyond.append(n.id)
+            continue
+        ids.append(n.id)
+        ages.append(age)
+    rows += [n.position for n in silent]
+    return DrawnNeighbours(
+        ids=(*ids, *(n.id for n in silent)),
+        positions=np.array(rows, dtype=np.float64).reshape(len(rows), 3),
+        ages=np.array(ages, dtype=np.float64),
+        beyond=tuple(beyond),
         silent=tuple(n.id for n in silent),
     )
 

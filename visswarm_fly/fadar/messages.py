@@ -215,10 +215,14 @@ def mission_text_hash(text: str) -> str:
 # ---------------------------------------------------------------------------- encode
 
 
+# `json.dumps(body, allow_nan=False, separators=(",", ":"))` builds this encoder anew each time
+_ENCODER = json.JSONEncoder(allow_nan=False, separators=(",", ":"))
+
+
 def _encode(fields: dict[str, Any]) -> bytes:
     body = {"v": SCHEMA_VERSION, **{k: v for k, v in fields.items() if v is not None}}
     try:
-        return json.dumps(body, allow_nan=False, separators=(",", ":")).encode("utf-8")
+        return _ENCODER.encode(body).encode("utf-8")
     except ValueError as error:
         raise MessageError("non_finite", f"cannot send: {error}") from error
 
@@ -259,11 +263,30 @@ def _reject_constant(name: str) -> float:
     raise MessageError("non_finite", f"{name} in payload")
 
 
+# `json.loads(payload, parse_constant=_reject_constant)` builds this decoder anew each time
+_DECODER = json.JSONDecoder(parse_constant=_reject_constant)
+
+
+def _json_loads(payload: bytes | bytearray | str) -> Any:
+    """`json.loads(payload, parse_constant=_reject_constant)`, step by step, on `_DECODER`."""
+    if isinstance(payload, str):
+        if payload.startswith("\ufeff"):
+            raise json.JSONDecodeError(
+                "Unexpected UTF-8 BOM (decode using utf-8-sig)", payload, 0
+            )
+        return _DECODER.decode(payload)
+    if not isinstance(payload, bytes | bytearray):
+        raise TypeError(
+            f"the JSON object must be str, bytes or bytearray, not {payload.__class__.__name__}"
+        )
+    return _DECODER.decode(payload.decode(json.detect_encoding(payload), "surrogatepass"))
+
+
 def _load(payload: bytes | bytearray | str) -> dict[str, Any]:
     if len(payload) > MAX_MESSAGE_BYTES:
         raise MessageError("undecodable", f"{len(payload)} bytes > {MAX_MESSAGE_BYTES}")
     try:
-        data = json.loads(payload, parse_constant=_reject_constant)
+        data = _json_loads(payload)
     except MessageError:
         raise
     except (ValueError, UnicodeDecodeError, RecursionError) as error:
@@ -300,6 +323,8 @@ class _Reader:
         value = self._get(key, optional)
         if value is None:
             return None
+        if type(value) in (int, float) and math.isfinite(value) and lo <= value <= hi:
+            return float(value)  # what `_check_number` returns; else it says why not
         return _check_number(value, lo, hi, lambda p: self._fail(key, p))
 
     def integer(self, key: str, lo: int, hi: int, optional: bool = False) -> Any:
@@ -342,6 +367,11 @@ class _Reader:
             return None
         if not isinstance(value, list) or len(value) != 3:
             raise self._fail(key, "is not a list of 3 numbers")
+        x, y, z = value
+        if type(x) is float and type(y) is float and type(z) is float and (
+            -bound <= x <= bound and -bound <= y <= bound and -bound <= z <= bound
+        ):
+            return (x, y, z)  # in bounds, so finite: what the checks below return
         fail = lambda p: self._fail(key, p)  # noqa: E731
         return tuple(float(_check_number(x, -bound, bound, fail)) for x in value)
 
@@ -367,6 +397,8 @@ class _Reader:
         return value
 
     def finish(self) -> None:
+        if self.used.issuperset(self.data):
+            return
         unknown = sorted(set(self.data) - self.used)
         if unknown:
             raise MessageError("invalid", f"{self.what}: unknown field {unknown[0]!r}"[:120])

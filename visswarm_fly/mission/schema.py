@@ -85,7 +85,8 @@ class BoxFence:
     max: Vec3
 
     def contains(self, p: Vec3) -> bool:
-        return all(lo <= x <= hi for lo, x, hi in zip(self.min, p, self.max, strict=True))
+        (x0, y0, z0), (x, y, z), (x1, y1, z1) = self.min, p, self.max  # 3 each, or ValueError
+        return x0 <= x <= x1 and y0 <= y <= y1 and z0 <= z <= z1
 
 
 @dataclass(frozen=True)

@@ -176,9 +176,12 @@ class RunWriter:
         """Remember the latest position of each agent in `ids` (for `final_com`)."""
         if ids.shape[0] != positions.shape[0] or ids.shape[0] == 0:
             return
-        if ids.min() < 0:
+        if ids.shape[0] == 1:  # one pose (the ground station's record, as each arrives)
+            low = top = int(ids[0])
+        else:
+            low, top = int(ids.min()), int(ids.max())
+        if low < 0:
             return  # not an agent id: nothing to remember
-        top = int(ids.max())
         if top >= self._last_position.shape[0]:  # an id beyond the mission's: grow
             grown = np.full((top + 1, 3), np.nan)
             grown[: self._last_position.shape[0]] = self._last_position

@@ -7,28 +7,40 @@ test beside them (`ALONE`); the others mostly wait, so three real-time lanes run
 next: A and C the directories and files named in `LANE_A` and `LANE_C`, B every other one.
 Each directory (and each file moved out of its directory's lane) keeps its own port range
 (tests/ports.py), and the demo flights never overlap, so two lanes never reach for the
-same ports. Lane "virtual" runs everything else: unit tests, the
-rehearsed flights on virtual time, the CPU-bound runs (a wheel built and installed,
-sweeps, pages in a browser), none of which cares when it runs. It runs at the lowest
-scheduling priority (nice 19), so that it takes only what the real-time lanes leave: a
-real flight's processes are never kept waiting by it.
+same ports. Two virtual lanes run everything else, side by side: `VIRTUAL_1` (the
+rehearsed flights on virtual time) and every other test (unit tests, the CPU-bound runs: a
+wheel built and installed, sweeps, pages in a browser), none of which cares when it runs.
+
+Priorities. Each lane is a session of its own: Linux's autogroup scheduler shares the CPU
+between sessions first (then between a session's processes by their nice), so what else
+runs on the machine, in sessions of its own, cannot take a lane's share by numbers, nor
+can one lane's burst of starting processes take another's. Where this process may raise
+priorities (root, or CAP_SYS_NICE), the real-time lanes run at nice `RAISED` and the
+virtual ones at 0: a flight's processes come first, the virtual lanes share what is left
+with the machine's other work as equals. Elsewhere the real-time lanes run at 0 and the
+virtual ones at `LOWEST` (they then take only what the others leave, and beside other
+busy work, little). Both the session's nice (/proc/self/autogroup) and each process's are
+set, so the order holds with autogroup on or off.
 
     python tests/lanes.py [PYTEST ARGS...]    # what `make test` runs; exit 1 if a lane failed
 
-The real-time lanes write their output to .pytest-real-time-{alone,a,b,c}.log, printed at
-the end.
+Each lane writes its output to .pytest-{lane}.log, printed at the end.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
+import signal
 import subprocess
 import sys
 import threading
+from collections.abc import Callable
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-LOWEST = 19  # nice
+RAISED = -15  # nice of the real-time lanes, where allowed (weight 29154 against 0's 1024)
+LOWEST = 19  # nice of the virtual lanes where the real-time ones cannot be raised
 # First, alone among the real-time tests and one after the other: the 5-agent demo (its
 # agents run the shipped 0.2 s watchdog; no other flight beside it) and the 60 s flood
 # (a compromised agent's flood saturates a 2-core machine: it would stall any flight
@@ -38,18 +50,53 @@ LANE_A = ["tests/agent", "tests/cli", "tests/dashboard", "tests/launch", "tests/
           "tests/sim", "tests/ground/test_flight.py"]
 LANE_C = ["tests/security/test_attacks.py", "tests/security/test_revocation_flight.py",
           "tests/sitl"]
+VIRTUAL_1 = ["tests/rehearsal"]  # about half the virtual tests' CPU time
+
+_running: list[subprocess.Popen[bytes]] = []
+_lock = threading.Lock()
 
 
-def _lowest_priority() -> None:
-    os.nice(LOWEST)
+def may_raise_priority() -> bool:
+    """Whether this process may lower a nice value (raise a priority): try it, undo it."""
+    now = os.getpriority(os.PRIO_PROCESS, 0)
+    try:
+        os.setpriority(os.PRIO_PROCESS, 0, now - 1)
+    except PermissionError:
+        return False
+    os.setpriority(os.PRIO_PROCESS, 0, now)
+    return True
 
 
-def _run(args: list[str], log: Path) -> int:
-    with log.open("w") as out:
-        return subprocess.run(args, cwd=REPO, stdout=out, stderr=subprocess.STDOUT).returncode
+def _at_nice(nice: int) -> Callable[[], None]:
+    """A child's set-up (after `start_new_session`): its session and itself at `nice`."""
+
+    def apply() -> None:
+        with contextlib.suppress(OSError):  # no autogroup here: the process's nice will do
+            Path("/proc/self/autogroup").write_text(f"{nice}\n")
+        os.setpriority(os.PRIO_PROCESS, 0, nice)
+
+    return apply
 
 
-def _real_time(pytest: list[str], codes: dict[str, int]) -> None:
+def _run(args: list[str], name: str, nice: int) -> int:
+    with (REPO / f".pytest-{name}.log").open("w") as out:
+        child = subprocess.Popen(args, cwd=REPO, stdout=out, stderr=subprocess.STDOUT,
+                                 start_new_session=True, preexec_fn=_at_nice(nice))  # fmt: skip
+        with _lock:
+            _running.append(child)
+        return child.wait()
+
+
+def _side_by_side(lanes: dict[str, list[str]], nice: int, codes: dict[str, int]) -> None:
+    threads = [threading.Thread(target=lambda n=name, a=args: codes.__setitem__(
+        n, _run(a, n, nice))) for name, args in lanes.items()]  # fmt: skip
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+
+
+def _real_time(pytest: list[str], nice: int, codes: dict[str, int]) -> None:
     """The real-time lanes: ALONE first, then A, B and C side by side."""
     real_time = [*pytest, "-m", "integration"]
     named = ALONE + LANE_A + LANE_C
@@ -57,37 +104,52 @@ def _real_time(pytest: list[str], codes: dict[str, int]) -> None:
                     if d.is_dir() and (d / "__init__.py").exists()
                     and f"tests/{d.name}" not in named)  # fmt: skip
     ignored = [f"--ignore={p}" for p in named]
-    codes["alone"] = _run([*real_time, *ALONE], REPO / ".pytest-real-time-alone.log")
-    lanes = {
-        "a": [*real_time, *LANE_A],
-        "b": [*real_time, *lane_b, *ignored],
-        "c": [*real_time, *LANE_C],
-    }
-    threads = [threading.Thread(target=lambda n=name, a=args: codes.__setitem__(
-        n, _run(a, REPO / f".pytest-real-time-{n}.log"))) for name, args in lanes.items()]
-    for thread in threads:
-        thread.start()
-    for thread in threads:
-        thread.join()
+    codes["real-time-alone"] = _run([*real_time, *ALONE], "real-time-alone", nice)
+    _side_by_side({
+        "real-time-a": [*real_time, *LANE_A],
+        "real-time-b": [*real_time, *lane_b, *ignored],
+        "real-time-c": [*real_time, *LANE_C],
+    }, nice, codes)  # fmt: skip
+
+
+def _virtual(pytest: list[str], nice: int, codes: dict[str, int]) -> None:
+    """The virtual lanes, side by side: VIRTUAL_1 and every other test."""
+    virtual = [*pytest, "-m", "not integration"]
+    _side_by_side({
+        "virtual-1": [*virtual, *VIRTUAL_1],
+        "virtual-2": [*virtual, *(f"--ignore={p}" for p in VIRTUAL_1)],
+    }, nice, codes)  # fmt: skip
 
 
 def main(argv: list[str]) -> int:
     pytest = [sys.executable, "-m", "pytest", *argv]
+    raised = may_raise_priority()
+    real_time_nice, virtual_nice = (RAISED, 0) if raised else (0, LOWEST)
+    print(f"lanes: real-time at nice {real_time_nice}, virtual at nice {virtual_nice}"
+          + ("" if raised else " (this user may not raise a priority)"), flush=True)
     codes: dict[str, int] = {}
-    real_time = threading.Thread(target=_real_time, args=(pytest, codes))
-    real_time.start()
+    parts = [threading.Thread(target=_real_time, args=(pytest, real_time_nice, codes)),
+             threading.Thread(target=_virtual, args=(pytest, virtual_nice, codes))]  # fmt: skip
+    for part in parts:
+        part.start()
     try:
-        virtual = subprocess.run([*pytest, "-m", "not integration"], cwd=REPO,
-                                 preexec_fn=_lowest_priority).returncode  # fmt: skip
-    finally:
-        real_time.join()
-    for name in ("alone", "a", "b", "c"):
-        print(f"\n===== lane real-time {name} =====", flush=True)
-        log = REPO / f".pytest-real-time-{name}.log"
+        for part in parts:
+            part.join()
+    except KeyboardInterrupt:  # the lanes are sessions of their own: Ctrl-C reaches them here
+        with _lock:
+            for child in _running:
+                if child.poll() is None:
+                    os.killpg(child.pid, signal.SIGINT)
+        for part in parts:
+            part.join()
+    names = ["virtual-1", "virtual-2", "real-time-alone", "real-time-a", "real-time-b",
+             "real-time-c"]  # fmt: skip
+    for name in names:
+        print(f"\n===== lane {name} =====", flush=True)
+        log = REPO / f".pytest-{name}.log"
         print(log.read_text(errors="replace") if log.exists() else "(not run)", flush=True)
-    print(f"lane virtual: exit {virtual}; " + "; ".join(
-        f"lane real-time {n}: exit {c}" for n, c in codes.items()), flush=True)
-    return 0 if virtual == 0 and len(codes) == 4 and not any(codes.values()) else 1
+    print("; ".join(f"lane {n}: exit {codes.get(n, '(not run)')}" for n in names), flush=True)
+    return 0 if len(codes) == len(names) and not any(codes.values()) else 1
 
 
 if __name__ == "__main__":

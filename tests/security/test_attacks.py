@@ -82,15 +82,9 @@ MISSION = {
     "origin": {"lat": 50.0764, "lon": 14.4180, "alt": 300.0},
     "controller": {"response": "planar", "s_att": 3.0, "s_vis": 10.0, "drag": 0.75,
                    "target": {"kp": 0.2, "ki": 0.0, "kd": 0.9, "max": 1.0}},
-    # stall_timeout 1 s, not the shipped 0.2 s: in three fresh-clone runs of five this
-    # flight's three agents stalled 0.24-0.36 s all at the same instant, at different
-    # mission times, each in ordinary code (the watchdog's stacks: a command's decoding,
-    # the compensation), with the attacks' puts long over: the whole machine stopped, not
-    # one loop (the flood defences bound what the attacks can do to a loop, and the 60 s
-    # flood flight holds the shipped 0.2 s). A secured agent takes no mission without a
+    # The shipped timeouts (stall_timeout 0.2 s). A secured agent takes no mission without a
     # geofence.
     "flight": {"takeoff_altitude": 10.0, "max_speed": 3.0, "max_accel": 3.0,
-               "stall_timeout": 1.0,
                "geofence": {"min": [-60.0, -60.0, -1.0], "max": [60.0, 60.0, 30.0]}},
     "steps": [
         {"at": 0.0, "name": "shared goal",

@@ -56,7 +56,6 @@ def test_heartbeat_decodes_every_mode(fleet: Fleet) -> None:
         assert not hb.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED
         assert hb.system_status == mav.MAV_STATE_STANDBY
         assert mavutil.interpret_px4_mode(hb.base_mode, hb.custom_mode) == "LOITER"
-        client.set_param(1, "COM_OF_LOSS_T", 5.0)
         client.set_param(1, "RTL_RETURN_ALT", 4.0)
         assert client.command(1, mav.MAV_CMD_COMPONENT_ARM_DISARM, 1.0).result == 0
         assert client.command(1, mav.MAV_CMD_NAV_TAKEOFF, *[NAN] * 7).result == 0
@@ -75,6 +74,8 @@ def test_heartbeat_decodes_every_mode(fleet: Fleet) -> None:
                 time.sleep(0.05)
             ack = client.set_mode(1, main, sub)
             assert ack is not None and ack.result == mav.MAV_RESULT_ACCEPTED, name
+            if name == "OFFBOARD":  # a fresh setpoint: offboard holds COM_OF_LOSS_T (1 s) more
+                send_accel(client, 1)
             hb = request_heartbeat(client, 1)
             seen[name] = mavutil.interpret_px4_mode(hb.base_mode, hb.custom_mode)
             assert (hb.custom_mode >> 16 & 0xFF, hb.custom_mode >> 24) == (main, sub)

@@ -11,16 +11,16 @@ same ports. Two virtual lanes run everything else, side by side: `VIRTUAL_1` (th
 rehearsed flights on virtual time) and every other test (unit tests, the CPU-bound runs: a
 wheel built and installed, sweeps, pages in a browser), none of which cares when it runs.
 
-Priorities. Each lane is a session of its own: Linux's autogroup scheduler shares the CPU
-between sessions first (then between a session's processes by their nice), so what else
-runs on the machine, in sessions of its own, cannot take a lane's share by numbers, nor
-can one lane's burst of starting processes take another's. Where this process may raise
-priorities (root, or CAP_SYS_NICE), the real-time lanes run at nice `RAISED` and the
-virtual ones at 0: a flight's processes come first, the virtual lanes share what is left
-with the machine's other work as equals. Elsewhere the real-time lanes run at 0 and the
-virtual ones at `LOWEST` (they then take only what the others leave, and beside other
-busy work, little). Both the session's nice (/proc/self/autogroup) and each process's are
-set, so the order holds with autogroup on or off.
+Priorities. Linux's autogroup scheduler shares the CPU between sessions first, then
+between a session's processes by their nice; a new session starts at nice 0. So each lane
+is a session of its own at its nice (set on the session, /proc/self/autogroup, and on the
+process), and the processes a flight starts in sessions of their own (the launcher's,
+`launch.processes.keep_priority`) carry their lane's nice into them. Where this process may
+raise priorities (root, or CAP_SYS_NICE) the real-time lanes run at nice `RAISED` and the
+virtual ones at 0: a flight's processes come first, and the virtual lanes share what is
+left with the machine's other work as equals. Elsewhere the real-time lanes run at 0 and
+the virtual ones at `LOWEST`: they take only what the others leave (beside other busy
+work, little).
 
     python tests/lanes.py [PYTEST ARGS...]    # what `make test` runs; exit 1 if a lane failed
 

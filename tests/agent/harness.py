@@ -34,6 +34,7 @@ from visswarm_fly.fadar.messages import (
     encode_command,
 )
 from visswarm_fly.fadar.session import ZenohSettings, open_session
+from visswarm_fly.launch.processes import keep_priority
 
 SWARM = "agenttest"
 PORT_RANGE = AGENT
@@ -87,7 +88,8 @@ class AgentProcess:
         self.stderr_path = log_dir / f"agent-{agent_id}.stderr"
         self._stderr = self.stderr_path.open("wb")
         self.proc = subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL,
-                                     stderr=self._stderr, start_new_session=True)  # fmt: skip
+                                     stderr=self._stderr, start_new_session=True,
+                                     preexec_fn=keep_priority)  # fmt: skip
 
     def signal(self, sig: int) -> None:
         with contextlib.suppress(ProcessLookupError):
@@ -117,7 +119,7 @@ class SitlProcess:
         args = [sys.executable, "-m", "visswarm_fly.cli", "sitl", "--count", str(count),
                 "--base-port", str(mav_base)]
         self.proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=self._stderr,
-                                     start_new_session=True)  # fmt: skip
+                                     start_new_session=True, preexec_fn=keep_priority)  # fmt: skip
 
     def kill(self) -> None:
         with contextlib.suppress(ProcessLookupError):

@@ -24,8 +24,20 @@ from typing import IO
 STACKS_WAIT = 1.0  # s a hung child gets to write its stacks (SIGUSR2) before its SIGKILL
 
 
+def keep_priority() -> None:
+    """In a child that has just started a session of its own (`start_new_session`): its
+    session at the priority it inherited. Linux's autogroup scheduler shares the CPU between
+    sessions first, and a new session starts at nice 0 whatever the parent's nice, so without
+    this `nice -n 10 visswarm-fly demo` would run its flight at normal priority (Linux only;
+    where there is no autogroup the inherited nice already holds)."""
+    with contextlib.suppress(OSError):
+        Path("/proc/self/autogroup").write_text(f"{os.getpriority(os.PRIO_PROCESS, 0)}\n")
+
+
 def _die_with_parent() -> None:
-    """In the child before exec: SIGTERM it if the demo dies, even by SIGKILL (Linux)."""
+    """In the child before exec: SIGTERM it if the demo dies, even by SIGKILL (Linux), and
+    its new session at its inherited priority (`keep_priority`)."""
+    keep_priority()
     if sys.platform.startswith("linux"):
         import ctypes
 

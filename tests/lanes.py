@@ -24,7 +24,8 @@ work, little).
 
     python tests/lanes.py [PYTEST ARGS...]    # what `make test` runs; exit 1 if a lane failed
 
-Each lane writes its output to .pytest-{lane}.log, printed at the end.
+Each lane writes its output to .pytest-{lane}.log, printed at the end, and its temporary
+files (the flights' run directories and logs) to .pytest-tmp/{lane}/.
 """
 
 from __future__ import annotations
@@ -79,6 +80,9 @@ def _at_nice(nice: int) -> Callable[[], None]:
 
 
 def _run(args: list[str], name: str, nice: int) -> int:
+    # Its temporary files in a directory of its own, kept until the next run: pytest's
+    # default one is shared by every pytest run of the user and keeps only the last three.
+    args = [*args, f"--basetemp={REPO / '.pytest-tmp' / name}"]
     with (REPO / f".pytest-{name}.log").open("w") as out:
         child = subprocess.Popen(args, cwd=REPO, stdout=out, stderr=subprocess.STDOUT,
                                  start_new_session=True, preexec_fn=_at_nice(nice))  # fmt: skip

@@ -96,6 +96,16 @@ MISSION = {
 }  # fmt: skip
 
 
+def _held(logs: Path) -> dict[str, list[dict[str, Any]]]:
+    """Each agent's watchdog, safety and failsafe events (stacks cut to their last frame)."""
+    held: dict[str, list[dict[str, Any]]] = {}
+    for log in sorted(logs.glob("agent-*/*.jsonl")):
+        events = [json.loads(line) for line in log.read_text().splitlines() if line.strip()]
+        kept = [e for e in events if e.get("event") in ("watchdog", "safety", "failsafe")]
+        held[log.parent.name] = [{**e, "stack": str(e.get("stack", ""))[-300:]} for e in kept]
+    return held
+
+
 class Tap:
     """A Zenoh session of this test: captures raw samples, opens statuses with `codec`."""
 
@@ -311,7 +321,8 @@ def test_attacks_on_an_airborne_secured_flight_change_nothing(
     # The ground station's later commands were obeyed by everyone.
     later = [c for c in summary["commands"] if c["kind"] == "target" and c["own"]
              and c.get("fields", {}).get("position") == [6.0, 0.0, 10.0]]  # fmt: skip
-    assert later and all(a["accepted"] for a in later[0]["acks"].values()), later
+    assert later and all(a["accepted"] for a in later[0]["acks"].values()), (
+        [c.get("acks") for c in later], _held(tmp_path / "logs"))
     assert sorted(later[0]["acks"]) == ["1", "2", "3"], later
     assert later[0]["stamp"] > attacks_over, "the later command came before the attacks ended"
     # No attack command was ever acknowledged or targeted.

@@ -82,6 +82,7 @@ def _at_nice(nice: int) -> Callable[[], None]:
 def _run(args: list[str], name: str, nice: int) -> int:
     # Its temporary files in a directory of its own, kept until the next run: pytest's
     # default one is shared by every pytest run of the user and keeps only the last three.
+    (REPO / ".pytest-tmp").mkdir(exist_ok=True)
     args = [*args, f"--basetemp={REPO / '.pytest-tmp' / name}"]
     with (REPO / f".pytest-{name}.log").open("w") as out:
         child = subprocess.Popen(args, cwd=REPO, stdout=out, stderr=subprocess.STDOUT,

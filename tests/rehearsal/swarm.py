@@ -23,6 +23,7 @@ import numpy as np
 
 from visswarm_fly.agent.agent import Agent, AgentOptions, AgentPorts
 from visswarm_fly.agent.autopilot_port import AutopilotPort
+from visswarm_fly.agent.heap import keep_heap
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.messages import (
     Command,
@@ -147,7 +148,7 @@ class VirtualAgent:
             return self.vehicle
 
         ports = AgentPorts(clock=swarm.world.clock, run_blocking=inline, vehicle=vehicle,
-                           watchdog=LoopWatchdog)  # fmt: skip
+                           watchdog=LoopWatchdog, settle_heap=keep_heap)  # fmt: skip
         self.agent = Agent(options, ports)
         self.task = self.loop.create_task(self.agent.run_node(self.session), name="agent")
 

@@ -3,6 +3,7 @@ model's own code on virtual time; deterministic; each fault's documented reactio
 
 from __future__ import annotations
 
+import gc
 import json
 from pathlib import Path
 from typing import Any
@@ -33,6 +34,7 @@ def _landed(summary: dict[str, Any]) -> None:
 def test_the_demo_rehearses_completely_and_the_same_twice(tmp_path: Path) -> None:
     first = _rehearse(tmp_path / "a")
     _rehearse(tmp_path / "b")
+    assert gc.get_freeze_count() == 0  # many agents in one process: no heap frozen (agent/heap.py)
     for name in SAME:
         assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes(), name
     logs = sorted(p.name for p in (tmp_path / "a" / "agents").glob("*.jsonl"))

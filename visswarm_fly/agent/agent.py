@@ -30,6 +30,7 @@ from typing import Any
 from visswarm_fly.agent.autopilot_port import AutopilotPort
 from visswarm_fly.agent.clock import ClockSource, SwarmClock
 from visswarm_fly.agent.control_loop import ControlLoop
+from visswarm_fly.agent.heap import freeze_heap
 from visswarm_fly.agent.lifecycle import Lifecycle
 from visswarm_fly.agent.run_log import RunLog
 from visswarm_fly.agent.stop_signals import FORCED_EXIT, StopSignals, end_now
@@ -95,6 +96,7 @@ class AgentPorts:
     run_blocking: BlockingRunner = on_a_thread
     vehicle: Callable[[AgentOptions, Mission], AutopilotPort] = mavsdk_vehicle
     watchdog: type[Watchdog] = Watchdog
+    settle_heap: Callable[[], None] = freeze_heap  # once, before the watchdog starts
 
 
 def mission_from_text(text: str, digest: str, log_dir: str | None) -> Mission:
@@ -358,6 +360,7 @@ class Agent:
                 ports.clock.monotonic,
             )
             control.watchdog = watchdog
+            ports.settle_heap()  # start-up's heap out of the collector's full passes
             watchdog.start()
             self._install_test_hooks(loop, control)
             try:

@@ -34,6 +34,7 @@ from typing import Any
 
 from visswarm_fly.agent.agent import Agent, AgentOptions, AgentPorts
 from visswarm_fly.agent.autopilot_port import AutopilotPort
+from visswarm_fly.agent.heap import keep_heap
 from visswarm_fly.fadar.codec import PLAIN, Codec
 from visswarm_fly.fadar.revocations import RevocationHandout
 from visswarm_fly.fadar.session import ZenohSettings
@@ -176,7 +177,7 @@ class Rehearsal:
             return v
 
         return AgentPorts(clock=self.world.clock, run_blocking=inline, vehicle=vehicle,
-                          watchdog=LoopWatchdog)  # fmt: skip
+                          watchdog=LoopWatchdog, settle_heap=keep_heap)  # fmt: skip
 
     def start_agent(self, node: AgentNode) -> None:
         node.task = node.loop.create_task(node.agent.run_node(node.session), name="agent")

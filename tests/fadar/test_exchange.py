@@ -67,7 +67,7 @@ async def test_two_agents_see_each_other_and_a_stopped_peer_is_dropped() -> None
     base = free_port_block(4, *FADAR)
     s1, s2 = await sessions(base, (1, 2), 3)
     try:
-        ex1, ex2 = exchange(s1, 1, peer_timeout=30.0), exchange(s2, 2)
+        ex1, ex2 = exchange(s1, 1), exchange(s2, 2)
         await fly({1: ex1, 2: ex2}, {1: (0.0, 0.0, 10.0), 2: (12.0, -3.0, 11.0)}, 1.0)
         ids, positions = ex1.table.positions(time.monotonic())
         assert ids == (2,)
@@ -77,8 +77,8 @@ async def test_two_agents_see_each_other_and_a_stopped_peer_is_dropped() -> None
         assert not ex1.table.dropped and not ex1.duplicate_id
         age = ex2.table.ages(time.monotonic())[1]
         assert 0.0 <= age < 0.5
-        # Agent 2's process goes: its liveliness token goes with the session, long before
-        # the (here 30 s) peer timeout would forget it.
+        # Agent 2's process goes: its liveliness token goes with the session, and only the
+        # token moves `alive` and forgets its last pose (`latest`: whatever its age).
         ex2.close()
         s2.close()
         assert await until(lambda: 2 not in ex1.table.alive)
@@ -94,7 +94,7 @@ async def test_bad_poses_are_counted_not_delivered_and_duplicate_id_is_seen() ->
     base = free_port_block(4, *FADAR)
     s1, s2, s3 = await sessions(base, (1, 2, 3), 3)
     try:
-        ex1 = exchange(s1, 1, peer_timeout=30.0)
+        ex1 = exchange(s1, 1)
         ex2 = exchange(s2, 2)
         await fly({2: ex2}, {2: (5.0, 5.0, 10.0)}, 0.5, start_seq=100)
         assert await until(lambda: ex1.table.latest(2) is not None)

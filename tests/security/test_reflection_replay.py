@@ -94,7 +94,7 @@ class RecordingTable(NeighbourTable):
     """A neighbour table that keeps every pose it accepted (to tell which got in)."""
 
     def __init__(self) -> None:
-        super().__init__(ORIGIN, range(1, AGENTS + 1), own_id=1, peer_timeout=30.0)
+        super().__init__(ORIGIN, range(1, AGENTS + 1), own_id=1)
         self.taken: list[Pose] = []
 
     def offer(self, pose: Pose, now: float, wall: float, origin: bytes = b"") -> Neighbour:

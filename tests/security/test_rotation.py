@@ -173,7 +173,7 @@ async def test_a_re_issued_nodes_old_key_reads_puts_and_holds_nothing(tmp_path: 
         # ... but its token is nobody's: the re-issued agent 2 is not "in use" and starts.
         assert not await id_in_use(agent2.session, SWARM, 2, wait=SETTLE)
         assert keys.alive_key(SWARM, 2) not in ground_sees.keys
-        table = NeighbourTable(ORIGIN, range(1, 4), own_id=1, peer_timeout=30.0)
+        table = NeighbourTable(ORIGIN, range(1, 4), own_id=1)
         watcher = FadarExchange(
             agent1.session,
             SWARM,
@@ -188,7 +188,7 @@ async def test_a_re_issued_nodes_old_key_reads_puts_and_holds_nothing(tmp_path: 
             agent2.session,
             SWARM,
             2,
-            NeighbourTable(ORIGIN, range(1, 4), own_id=2, peer_timeout=30.0),
+            NeighbourTable(ORIGIN, range(1, 4), own_id=2),
             loop,
             codec=SignedCodec(load_node(own["agent-2"], "agent-2", SWARM)),
         )

@@ -55,12 +55,14 @@ def test_the_rate_sets_how_old_a_pose_gets() -> None:
 
 
 def test_beyond_the_horizon_a_neighbour_is_not_drawn() -> None:
-    shared = moving(FadarConfig(delay=0.6, compensate=True, horizon=0.5), peer_timeout=5.0)
+    # Poses 0.4 s old on arrival: past the 0.3 s horizon, inside the shipped 0.5 s
+    # peer_timeout (so the horizon, not the timeout, is what stops the drawing).
+    shared = moving(FadarConfig(delay=0.4, compensate=True, horizon=0.3))
     fly(shared, 2.0)
-    assert shared.kept.tolist() == [False, False]  # every pose is 0.6 s old when it arrives
-    off = moving(FadarConfig(delay=0.6, compensate=False, horizon=0.5), peer_timeout=5.0)
+    assert shared.kept.tolist() == [False, False]  # every pose is 0.4 s old when it arrives
+    off = moving(FadarConfig(delay=0.4, compensate=False, horizon=0.3))
     fly(off, 2.0)
-    assert off.kept.tolist() == [True, True] and off.positions[0, 0] == pytest.approx(1.4)
+    assert off.kept.tolist() == [True, True] and off.positions[0, 0] == pytest.approx(1.6)
 
 
 def test_lost_poses_let_the_peer_time_out() -> None:
@@ -71,7 +73,7 @@ def test_lost_poses_let_the_peer_time_out() -> None:
 
 
 def test_jitter_never_draws_an_older_pose_after_a_newer_one() -> None:
-    shared = moving(FadarConfig(delay=0.2, jitter=0.15, compensate=False), peer_timeout=5.0)
+    shared = moving(FadarConfig(delay=0.2, jitter=0.15, compensate=False))
     stamps = []
     for _ in range(150):
         fly(shared, shared.ticks / CONTROL_HZ)

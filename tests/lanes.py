@@ -17,8 +17,10 @@ is a session of its own at its nice (set on the session, /proc/self/autogroup, a
 process), and the processes a flight starts in sessions of their own (the launcher's,
 `launch.processes.keep_priority`) carry their lane's nice into them. Where this process may
 raise priorities (root, or CAP_SYS_NICE) the real-time lanes run at nice `RAISED` and the
-virtual ones at 0: a flight's processes come first, and the virtual lanes share what is
-left with the machine's other work as equals. Elsewhere the real-time lanes run at 0 and
+virtual ones at `VIRTUAL`: a flight's processes come first, then the virtual lanes, then
+the machine's other work at its default nice 0 (beside two busy loops in sessions of their
+own, at nice 0 the virtual lanes got half the machine and the suite took 12:06-12:39 instead
+of ~9:30). Elsewhere the real-time lanes run at 0 and
 the virtual ones at `LOWEST`: they take only what the others leave (beside other busy
 work, little).
 
@@ -41,6 +43,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 RAISED = -15  # nice of the real-time lanes, where allowed (weight 29154 against 0's 1024)
+VIRTUAL = -5  # nice of the virtual lanes, where allowed (3121: the real-time lanes' tenth)
 LOWEST = 19  # nice of the virtual lanes where the real-time ones cannot be raised
 # First, alone among the real-time tests and one after the other: the 5-agent demo (its
 # agents run the shipped 0.2 s watchdog; no other flight beside it) and the 60 s flood
@@ -129,7 +132,7 @@ def _virtual(pytest: list[str], nice: int, codes: dict[str, int]) -> None:
 def main(argv: list[str]) -> int:
     pytest = [sys.executable, "-m", "pytest", *argv]
     raised = may_raise_priority()
-    real_time_nice, virtual_nice = (RAISED, 0) if raised else (0, LOWEST)
+    real_time_nice, virtual_nice = (RAISED, VIRTUAL) if raised else (0, LOWEST)
     print(f"lanes: real-time at nice {real_time_nice}, virtual at nice {virtual_nice}"
           + ("" if raised else " (this user may not raise a priority)"), flush=True)
     codes: dict[str, int] = {}

@@ -62,8 +62,8 @@ def acceleration_setpoint(
     """ENU acceleration (m/s²) and heading rate (rad/s CCW) -> clamped NED acceleration and
     NED yaw rate (rad/s, clockwise: the sign flips)."""
     a = clamp_acceleration(accel_enu, velocity_enu, limits.max_accel, limits.max_speed)
-    east, north, up = a.tolist()
-    return (north, east, -up), -clamp_yaw_rate(heading_rate, limits.max_yaw_rate)
+    n, e, d = enu_to_ned(a).tolist()
+    return (n, e, d), -clamp_yaw_rate(heading_rate, limits.max_yaw_rate)
 
 
 def position_setpoint(target_enu: ArrayLike, own_enu: ArrayLike, own_local_ned: ArrayLike) -> Vec3:

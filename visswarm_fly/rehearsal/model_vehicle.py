@@ -34,7 +34,7 @@ from numpy.typing import ArrayLike
 from visswarm_fly.agent.safety import clamp_velocity
 from visswarm_fly.agent.setpoints import Limits, Vec3, acceleration_setpoint, position_setpoint
 from visswarm_fly.agent.vehicle import CALL_TIMEOUT, VehicleError, VehicleSnapshot
-from visswarm_fly.core.frames import yaw_to_heading
+from visswarm_fly.core.frames import ned_to_enu, yaw_to_heading
 from visswarm_fly.fadar.geodesy import enu_to_geodetic, point_to_enu
 from visswarm_fly.mission.schema import Mission, Origin
 from visswarm_fly.sitl.control import NAN, Setpoint
@@ -136,11 +136,11 @@ class ModelVehicle:
         n, e, d = m.body.position  # floats, as are the velocity's
         lat, lon, alt = ned_to_lat_lon_alt(self.home, n, e, d)
         enu = np.array(point_to_enu(lat, lon, alt, self.origin))
-        north, east, down = v_ned = tuple(m.body.velocity)
+        v_ned = tuple(m.body.velocity)
         self._state = VehicleSnapshot(
             connected=True, telemetry_stamp=now, position_stamp=now, position=enu,
             lat=lat, lon=lon, alt=alt, relative_alt=alt - self.home.alt,
-            velocity_stamp=now, velocity=np.array((east, north, -down)),  # `ned_to_enu`
+            velocity_stamp=now, velocity=ned_to_enu(v_ned),
             velocity_ned=v_ned,  # type: ignore[arg-type]
             local_ned=np.array([n, e, d]), local_enu=enu,
             heading=yaw_to_heading(m.body.yaw), armed=m.armed, in_air=not m.on_ground,

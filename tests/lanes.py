@@ -18,11 +18,10 @@ process), and the processes a flight starts in sessions of their own (the launch
 `launch.processes.keep_priority`) carry their lane's nice into them. Where this process may
 raise priorities (root, or CAP_SYS_NICE) the real-time lanes run at nice `RAISED` and the
 virtual ones at `VIRTUAL`: a flight's processes come first, then the virtual lanes, then
-the machine's other work at its default nice 0 (beside two busy loops in sessions of their
-own, at nice 0 the virtual lanes got half the machine and the suite took 12:06-12:39 instead
-of ~9:30). Elsewhere the real-time lanes run at 0 and
-the virtual ones at `LOWEST`: they take only what the others leave (beside other busy
-work, little).
+the machine's other work at its default nice 0 (at nice 0, beside two busy loops in
+sessions of their own, the virtual lanes would get half the machine). Elsewhere the
+real-time lanes run at 0 and the virtual ones at `LOWEST`: they take only what the others
+leave (beside other busy work, little).
 
     python tests/lanes.py [PYTEST ARGS...]    # what `make test` runs; exit 1 if a lane failed
 

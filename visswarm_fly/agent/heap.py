@@ -5,9 +5,9 @@ CPython's cyclic collector stops every thread of the process (it holds the GIL) 
 pass over every tracked object. An agent's start-up heap is large (numba, numpy, MAVSDK,
 Zenoh, cryptography: ~85 000 objects, ~45 ms of CPU a full pass on a 2-vCPU EPYC VM, more on
 a companion computer's core or a busy one), and the agents of one swarm, started together
-and fed the same messages, reach a full pass at nearly the same moment: a flight's three
-agents each stalled 0.21-0.28 s at once, past the 0.2 s `stall_timeout`, and their
-watchdogs held them. Frozen (gc.freeze) after start-up, that heap is never scanned again; a
+and fed the same messages, reach a full pass at nearly the same moment: on a busy machine
+all of them stall past the 0.2 s `stall_timeout` at once, and their watchdogs hold them.
+Frozen (gc.freeze) after start-up, that heap is never scanned again; a
 full pass then covers only what the flight itself made.
 """
 

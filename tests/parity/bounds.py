@@ -5,11 +5,18 @@ A run's summary (`summary.json`) against the summaries of the reference over `SE
 (one seed's figure is one sample of the reference's answer: the seed draws the poses'
 jitter, and each agent's pose phase in the simulator, each vehicle's telemetry phase against
 its agent's control tick in a rehearsal): the same steps in the same order, each within
-`STEP_TIME` s of the seeds' range; min d_min and mean d_avgmin within `METRIC_SHARE` of
-the seeds' range; the final centre of mass within `FINAL_COM` m of a seed's; no refusal.
-Where both sides are seeded runs of one process (a rehearsal against the simulator), the
-candidate is the median of its own seeds (`median_run`, `CANDIDATE_SEEDS`): one seed of
-either is one sample of its answer.
+`STEP_TIME` s of the seeds' range; min d_min and mean d_avgmin each within its
+`METRIC_SHARE` of the seeds' range; the final centre of mass within `FINAL_COM` m of a
+seed's; no refusal.
+
+How wide, measured (`python -m tests.parity.calibrate --out DIR [FLIGHT_SUMMARY...]`: the
+demo rehearsed over 45 seeds, and its real flight from 11 suite runs): the step fired on its
+condition last (`land`, once the swarm settled on home) comes at 68.7-72.9 s over the seeds
+and 70.0-74.1 s over the flights, while five seeds cover about 2.5 s of it; min d_min (the
+closest pass, one instant of the flight) spans 4.16-6.00 m over the seeds, mean d_avgmin
+6.74-6.88 m. With the bounds below, a seed against five random others fails in 34 of
+20 000 draws (all on the one seed whose closest pass was 4.16 m), a flight in 3 of 20 000;
+against the fixed `SEEDS`, none of the other 40 seeds and none of the 11 flights fails.
 """
 
 from __future__ import annotations
@@ -18,8 +25,8 @@ import math
 import statistics
 from typing import Any
 
-STEP_TIME = 2.0  # s
-METRIC_SHARE = 0.10
+STEP_TIME = 3.0  # s
+METRIC_SHARE = {"min_dmin": 0.25, "mean_davgmin": 0.10}
 FINAL_COM = 1.5  # m
 SEEDS = (0, 1, 2, 3, 4)
 CANDIDATE_SEEDS = (0, 1, 2)  # a rehearsal's own seeds, against the simulator's
@@ -30,7 +37,7 @@ def fired(summary: dict[str, Any]) -> list[tuple[int, str, float]]:
     return [(s["index"], s.get("name", ""), s["time"]) for s in summary["steps_fired"]]
 
 
-def within(value: float, references: list[float], share: float = METRIC_SHARE) -> bool:
+def within(value: float, references: list[float], share: float) -> bool:
     """`value` within `share` of the range of the references."""
     return (1.0 - share) * min(references) <= value <= (1.0 + share) * max(references)
 
@@ -56,7 +63,7 @@ def assert_parity(name: str, run: dict[str, Any], references: list[dict[str, Any
         times = [fired(r)[k][2] for r in references]
         assert min(times) - STEP_TIME <= t <= max(times) + STEP_TIME, f"step {index}: {why}"
     for key in ("min_dmin", "mean_davgmin"):
-        assert within(run[key], [r[key] for r in references]), f"{key}: {why}"
+        assert within(run[key], [r[key] for r in references], METRIC_SHARE[key]), f"{key}: {why}"
     nearest = min(math.dist(run["final_com"], r["final_com"]) for r in references)
     assert nearest <= FINAL_COM, f"final COM {nearest:.2f} m off: {why}"
 

@@ -5,8 +5,8 @@ onboard agents and ground station as separate processes, real MAVSDK, real Zenoh
 access control and signatures on loopback, the shipped timeouts) must fly safely and
 completely; and its flight must agree with the same mission rehearsed over five seeds (the
 same code on virtual time) within the parity bounds (tests/parity/bounds.py: the same steps
-in the same order, each within 2 s; min d_min and mean d_avgmin within 10 % of the seeds'
-range; the final centre of mass within 1.5 m of a seed's; no refusal). The rehearsal in
+in the same order, each within 3 s; min d_min within 25 % and mean d_avgmin within 10 % of
+the seeds' range; the final centre of mass within 1.5 m of a seed's; no refusal). The rehearsal in
 turn agrees with the simulator (tests/rehearsal/test_parity.py), where the other parity
 missions are rehearsed.
 """

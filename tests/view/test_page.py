@@ -70,11 +70,13 @@ def test_play_advances_time_and_pause_stops_it(open_page: Any, sim_page: Path) -
     opened = open_page(sim_page)
     page = opened.page
     assert page.evaluate("replay.time()") == 0.0
-    page.select_option("#speed", "4")
+    # At x1 the 8 s replay leaves 7 s of wall time between the wait and the pause: a
+    # replay at its end stops by itself, and a click then would play it again.
     page.click("#play")
-    page.wait_for_function("() => replay.time() > 1.0", timeout=60_000)
+    page.wait_for_function("() => replay.time() > 0.5", timeout=60_000)
     page.click("#play")
     assert page.evaluate("replay.playing()") is False
+    assert page.evaluate("replay.time() < replay.tEnd"), "the replay ran to its end"
     stopped = page.evaluate("replay.time()")
     page.wait_for_timeout(500)
     assert page.evaluate("replay.time()") == stopped

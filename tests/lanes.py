@@ -129,7 +129,8 @@ def _virtual(pytest: list[str], nice: int, codes: dict[str, int]) -> None:
 
 
 def main(argv: list[str]) -> int:
-    pytest = [sys.executable, "-m", "pytest", *argv]
+    # Each lane's log ends with its slowest tests (where the suite's time goes).
+    pytest = [sys.executable, "-m", "pytest", "--durations=12", *argv]
     raised = may_raise_priority()
     real_time_nice, virtual_nice = (RAISED, VIRTUAL) if raised else (0, LOWEST)
     print(f"lanes: real-time at nice {real_time_nice}, virtual at nice {virtual_nice}"

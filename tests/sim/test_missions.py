@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tests.sim.test_scenarios import SCENARIOS
 from visswarm_fly.mission.loader import load_mission, replace_sim
 from visswarm_fly.sim.runner import Simulation
 
@@ -28,7 +29,9 @@ SHORTENED: dict[str, float | None] = {
 
 
 def test_every_shipped_mission_is_in_the_suite() -> None:
-    assert sorted(p.name for p in MISSIONS.glob("*.yaml")) == sorted(SHORTENED)
+    # The world scenarios run whole, with their bars and the 3 m, in test_scenarios.py.
+    listed = [*SHORTENED, *(f"{name}.yaml" for name in SCENARIOS)]
+    assert sorted(p.name for p in MISSIONS.glob("*.yaml")) == sorted(listed)
 
 
 @pytest.mark.slow

@@ -59,6 +59,7 @@ from visswarm_fly.mission.schema import (
     Vec3,
     grid_positions,
 )
+from visswarm_fly.mission.world import check_starts, read_classes, read_world, world_observation
 from visswarm_fly.yaml_file import parse_yaml, read_text
 
 MAX_PHYSICS_HZ = 10_000  # sim.physics_hz and sim.control_hz, Hz
@@ -93,6 +94,7 @@ def _observation(s: Section, base: ObservationConfig) -> ObservationConfig:
                 f"must have at most {MAX_PIXELS:g} pixels (h·w), got [{h}, {w}]", "resolution"
             )
         res = (h, w)
+    classes = read(s.section("classes"), lambda c: read_classes(c, base)) or {}
     return ObservationConfig(
         resolution=res,
         radius=base.radius,
@@ -100,6 +102,8 @@ def _observation(s: Section, base: ObservationConfig) -> ObservationConfig:
         blind_spots=s.choice("blind_spots", base.blind_spots, ("none", "vertical", "uvdar")),  # type: ignore[arg-type]
         noise_std=s.number("noise_std", base.noise_std, minimum=0.0),
         heading_rate=s.number("heading_rate", base.heading_rate),
+        obstacle=classes.get("obstacle", base.obstacle),
+        outsider=classes.get("outsider", base.outsider),
     )
 
 
@@ -456,7 +460,11 @@ def parse_mission(data: Any, source: str = "<mission>") -> Mission:
         ),
     ) or Origin()
 
-    base_observation = ObservationConfig(radius=radius)
+    world_section = top.section("world")
+    world = read(world_section, lambda s: read_world(s, agents))
+    if world_section is not None and world is not None:
+        check_starts(world_section, world, positions, radius)
+    base_observation = world_observation(ObservationConfig(radius=radius), world)
     observation_section = top.section("observation")
     fadar = FadarConfig()
     if observation_section is not None:
@@ -521,6 +529,7 @@ def parse_mission(data: Any, source: str = "<mission>") -> Mission:
         groups=groups,  # type: ignore[arg-type]
         fadar=fadar,
         faults=tuple(str(s).strip() for s in raw_faults),
+        world=world,
     )
     check_start(mission)
     return mission

@@ -13,6 +13,7 @@ import json
 from dataclasses import dataclass, field
 from typing import Any
 
+from visswarm_fly.core.obstacles import World
 from visswarm_fly.core.params import ControllerConfig, ObservationConfig
 from visswarm_fly.dynamics import ModelConfig, WindConfig
 
@@ -286,6 +287,8 @@ class Mission:
     groups: tuple[AgentGroup, ...] = field(default=())
     fadar: FadarConfig = field(default=FadarConfig())
     faults: tuple[str, ...] = ()  # fault specs a rehearsal injects (`mission.faults`)
+    # Obstacles and outsiders (`mission.world`); None: an empty sky, as before the key existed.
+    world: World | None = None
 
     @property
     def agent_ids(self) -> tuple[int, ...]:
@@ -321,7 +324,7 @@ class Mission:
         blob = json.dumps(
             {
                 "controller": _plain(self.controller_for(agent_id)),
-                "observation": _plain(self.observation_for(agent_id)),
+                "observation": _observation_plain(self.observation_for(agent_id)),
                 "flight": _plain(self.flight),
                 "origin": _plain(self.origin),
                 # Only when not the defaults, so the hashes of older missions do not change.
@@ -330,6 +333,7 @@ class Mission:
                     if self.fadar.flight_settings() != FadarConfig().flight_settings()
                     else {}
                 ),
+                **({"world": _plain(self.world)} if self.world is not None else {}),
             },
             sort_keys=True,
         )
@@ -340,3 +344,16 @@ def _plain(value: Any) -> Any:
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
         return {"_type": type(value).__name__, **dataclasses.asdict(value)}
     return value
+
+
+_CLASS_FIELDS = ("obstacle", "outsider")  # ObservationConfig's per-class responses
+
+
+def _observation_plain(observation: ObservationConfig) -> Any:
+    """The observation settings for the hash: a class not drawn (None) is left out, so that
+    the hashes of missions without a world stay what they were."""
+    plain = _plain(observation)
+    for key in _CLASS_FIELDS:
+        if plain.get(key, 0) is None:
+            del plain[key]
+    return plain

@@ -23,23 +23,27 @@ FloatArray = npt.NDArray[np.float64]
 
 
 def read_table(path: Path, columns: tuple[str, ...]) -> FloatArray:
-    """The rows of a run CSV as (rows, len(columns)) float64 ("nan" allowed, as written)."""
+    """The rows of a run CSV as (rows, len(columns)) float64 ("nan" allowed, as written).
+
+    A header of `columns` followed by more (a world's metrics.csv: `WORLD_METRICS_COLUMNS`)
+    is read whole and the table cut to `columns`."""
     try:
         data = path.read_bytes()
     except OSError as error:
         raise InputError(f"{path}: cannot read: {error.strerror or error}") from None
     header = data.split(b"\n", 1)[0].strip().decode("ascii", "replace")
-    if header != ",".join(columns):
+    named = header.split(",")
+    if named[: len(columns)] != list(columns) or "" in named:
         raise InputError(
             f"{path}: line 1: header must be {','.join(columns)}, got {quoted(header)}"
         )
-    table = parse_rows(data, len(columns))  # our own rows: plain decimals, ~8x faster
+    table = parse_rows(data, len(named))  # our own rows: plain decimals, ~8x faster
     if table is None:
-        table = _slow_rows(path, data, len(columns))
+        table = _slow_rows(path, data, len(named))
     if not np.isfinite(table[:, 0]).all():
         raise InputError(f"{path}: t: every row needs a finite time")
-    _check_magnitudes(path, table, columns)
-    return table
+    _check_magnitudes(path, table, tuple(named))
+    return np.ascontiguousarray(table[:, : len(columns)]) if len(named) > len(columns) else table
 
 
 MAX_VALUE = 1e9  # |value| in a run CSV: far beyond any field (m, m/s, s), drawable by plots

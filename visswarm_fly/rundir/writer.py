@@ -26,8 +26,12 @@ METRICS_COLUMNS = (
     "t", "dmin", "davgmin", "polarization", "vx", "vy", "vz", "speed", "com_x", "com_y", "com_z",
 )  # fmt: skip
 
+# With a world (mission `world`), after those: the closest approaches (m) and contacts so far.
+WORLD_METRICS_COLUMNS = ("closest_obstacle", "closest_outsider", "contacts")
+
 _TRAJECTORY_ROW = "%.4f,%d,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f\n"
 _METRICS_ROW = ",".join(["%.4f"] * len(METRICS_COLUMNS)) + "\n"
+_WORLD_ROW = ",%.4f,%.4f,%d\n"
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -42,9 +46,15 @@ class RunWriter:
     of mass of every agent's last known position (from trajectory or metrics rows), so an
     agent that landed early still counts where it stands. It is NOT the com of the last
     metrics row, which holds only the agents still in the swarm.
+
+    `world` (a mission with a world): metrics.csv has `WORLD_METRICS_COLUMNS` too, whose
+    values each `add_metrics` call gives (`world=`).
     """
 
-    def __init__(self, out_dir: Path | str, mission_name: str, agent_ids: Sequence[int]) -> None:
+    def __init__(
+        self, out_dir: Path | str, mission_name: str, agent_ids: Sequence[int], *,
+        world: bool = False,
+    ) -> None:  # fmt: skip
         self.out_dir = Path(out_dir)
         self.out_dir.mkdir(parents=True, exist_ok=True)
         self.mission_name = mission_name
@@ -53,7 +63,9 @@ class RunWriter:
         self._trajectory: IO[bytes] = open(self.out_dir / "trajectory.csv", "wb")  # noqa: SIM115
         self._metrics: IO[str] = open(self.out_dir / "metrics.csv", "w", encoding="ascii")  # noqa: SIM115
         self._trajectory.write((",".join(TRAJECTORY_COLUMNS) + "\n").encode("ascii"))
-        self._metrics.write(",".join(METRICS_COLUMNS) + "\n")
+        self.world = world
+        columns = METRICS_COLUMNS + (WORLD_METRICS_COLUMNS if world else ())
+        self._metrics.write(",".join(columns) + "\n")
         self._row_buffer = np.zeros(0, dtype=np.uint8)
         self._close_pairs: set[tuple[int, int]] = set()
         self._min_dmin = math.inf
@@ -105,6 +117,7 @@ class RunWriter:
         ids: Sequence[int] | npt.NDArray[np.integer[Any]] | None = None,
         *,
         candidates: Candidates | None = None,
+        world: tuple[float, float, int] | None = None,
     ) -> metrics.SwarmMetrics | None:
         """One metrics row for the agents given (the swarm: landed agents left out by the caller).
 
@@ -116,12 +129,15 @@ class RunWriter:
         The values are `core.metrics.metrics_and_close_pairs` (the one implementation).
         A tick whose davgmin is undefined (nan: a non-finite pose) is left out of the
         summary's mean, as its nan dmin is left out of the minimum.
+        `world` (a writer with world columns): (closest_obstacle m, closest_outsider m,
+        contacts so far) of this tick, nan where there was nothing to measure.
         """
         p = np.ascontiguousarray(positions, dtype=np.float64).reshape(-1, 3)
         v = np.ascontiguousarray(velocities, dtype=np.float64).reshape(-1, 3)
         n = p.shape[0]
         if n == 0:
-            self._metrics.write(_METRICS_ROW % ((t,) + (math.nan,) * (len(METRICS_COLUMNS) - 1)))
+            row = _METRICS_ROW % ((t,) + (math.nan,) * (len(METRICS_COLUMNS) - 1))
+            self._metrics.write(self._with_world(row, world) if self.world else row)
             self._note_time(t)
             return None
         now, close = metrics.metrics_and_close_pairs(p, v, SAFETY_DISTANCE, candidates)
@@ -138,12 +154,17 @@ class RunWriter:
             self._count_davgmin += 1
         vx, vy, vz = now.velocity.tolist()
         cx, cy, cz = now.com.tolist()
-        self._metrics.write(
-            _METRICS_ROW
-            % (t, now.dmin, now.davgmin, now.polarization, vx, vy, vz, now.speed, cx, cy, cz)
-        )
+        row = _METRICS_ROW % (
+            t, now.dmin, now.davgmin, now.polarization, vx, vy, vz, now.speed, cx, cy, cz
+        )  # fmt: skip
+        self._metrics.write(self._with_world(row, world) if self.world else row)
         self._note_time(t)
         return now
+
+    def _with_world(self, row: str, world: tuple[float, float, int] | None) -> str:
+        """`row` (ending in a newline) with this tick's world columns."""
+        obstacle, outsider, contacts = world if world is not None else (math.nan, math.nan, 0)
+        return row[:-1] + _WORLD_ROW % (obstacle, outsider, contacts)
 
     def record(
         self,
@@ -292,4 +313,11 @@ def read_summary(run_dir: Path | str) -> dict[str, Any]:
     return data
 
 
-__all__ = ["METRICS_COLUMNS", "SAFETY_DISTANCE", "TRAJECTORY_COLUMNS", "RunWriter", "read_summary"]
+__all__ = [
+    "METRICS_COLUMNS",
+    "SAFETY_DISTANCE",
+    "TRAJECTORY_COLUMNS",
+    "WORLD_METRICS_COLUMNS",
+    "RunWriter",
+    "read_summary",
+]

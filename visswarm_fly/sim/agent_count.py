@@ -70,6 +70,12 @@ def with_agent_count(mission: Mission, count: int, raw_start: Any) -> Mission:
             groups.append(dataclasses.replace(g, agents=kept))
     changed = dataclasses.replace(mission, swarm=swarm, steps=steps, groups=tuple(groups))
     check_start(changed)  # the new places must be flyable too (walls, geofence, overlap)
+    for k, outsider in enumerate(mission.world.traffic if mission.world is not None else ()):
+        if outsider.id <= count:  # an outsider's id must not be an agent's
+            raise InputError(
+                f"{source}: world.traffic[{k}].id: {outsider.id} is a swarm agent's id with "
+                f"--agents {count}"
+            )
     return changed
 
 

@@ -61,10 +61,19 @@ def _summary_line(summary: dict[str, object], out: Path) -> str:
     min_dmin = summary.get("min_dmin")
     closest = f"{min_dmin:.2f} m" if isinstance(min_dmin, float | int) else "-"
     fired = len(summary.get("steps_fired", []))  # type: ignore[arg-type]
+    world = ""
+    if "contacts" in summary:  # a mission with a world
+        near = [
+            f"closest {kind} {value:.2f} m"
+            for kind in ("obstacle", "outsider")
+            if isinstance(value := summary.get(f"closest_{kind}"), float | int)
+        ]
+        world = f", contacts {summary['contacts']}" + "".join(f", {n}" for n in near)
     return (
         f"{summary['mission']}: {summary['agents']} agents, {summary['sim_time']:.1f} s simulated "
         f"({summary['real_time_factor']}x real time), min d_min {closest}, "
-        f"pairs below 3 m {summary['pairs_below_3m']}, steps {fired}/{summary['steps_total']}"
+        f"pairs below 3 m {summary['pairs_below_3m']}{world}, "
+        f"steps {fired}/{summary['steps_total']}"
         f"{' (interrupted)' if summary.get('interrupted') else ''} -> {out}"
     )
 

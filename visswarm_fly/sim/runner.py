@@ -18,7 +18,10 @@ One control tick (every 1/control_hz s of mission time t):
    who is drawn) and call each group's `SwarmController` once (one controller per
    distinct controller+observation config; the same code path the onboard agent flies);
    the positions drawn are the true ones, or with a non-ideal `observation.fadar` the
-   delayed, lossy, compensated shared positions of `sim.shared_positions`;
+   delayed, lossy, compensated shared positions of `sim.shared_positions`; with a
+   mission `world` each controller is a `sim.world.WorldController` (obstacles and the
+   outsiders present at t in every agent's picture) and `sim.world.WorldWatch` adds the
+   closest approaches and contacts to metrics.csv and summary.json;
 4. hold that command for physics_hz/control_hz Euler substeps (`physics.PointMasses`: the
    one vehicle model of `visswarm_fly.dynamics`, with the mission's lag, wind and ground).
 
@@ -62,6 +65,7 @@ from visswarm_fly.sim.interrupt import StopRequest
 from visswarm_fly.sim.neighbours import NeighbourIndex
 from visswarm_fly.sim.physics import GROUND_Z, PointMasses
 from visswarm_fly.sim.shared_positions import SharedPositions
+from visswarm_fly.sim.world import WorldController, WorldWatch, check_world_start
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -117,6 +121,8 @@ class Simulation:
         starts = jittered_starts(mission, self.rng)
         if mission.swarm.jitter > 0.0:
             check_start(mission, starts)  # where the agents really start
+        if mission.world is not None:
+            check_world_start(mission, starts)
         self.agents = SimAgents(mission.agent_ids, mission)
         self.mode = self.agents.mode  # the motion modes (changed only by `self.agents`)
         per_agent = [mission.sim_for(i) for i in mission.agent_ids]
@@ -135,6 +141,10 @@ class Simulation:
             configs=[s.model() for s in per_agent],
         )
         self.max_speed = np.array([s.max_speed for s in per_agent])
+        # The world (mission `world`): its metrics, and every agent seeing it (`sim.world`).
+        self.world: WorldWatch | None = None
+        if mission.world is not None:
+            self.world = WorldWatch(mission.world, n, mission.swarm.radius)
         self.groups, self.group_of, self.local_index = self._make_groups()
         observations = {mission.observation_for(i) for i in mission.agent_ids}
         ranges = [
@@ -186,7 +196,13 @@ class Simulation:
         local = np.zeros(len(self.ids), dtype=np.int64)
         for g, ((controller, observation, max_accel), members) in enumerate(configs.items()):
             agents = np.array(members, dtype=np.int64)
-            swarm = SwarmController(controller, observation, len(agents), max_accel, self.rng)
+            swarm = (
+                SwarmController(controller, observation, len(agents), max_accel, self.rng)
+                if self.world is None
+                else WorldController(
+                    controller, observation, len(agents), max_accel, self.rng, self.world.obstacles
+                )
+            )
             swarm.set_active(None, False)
             groups.append(
                 _Group(
@@ -264,16 +280,29 @@ class Simulation:
         writer.add_trajectory(t, self.ids, b.p, b.v)
         self._index_swarm()  # the metrics reuse its range pre-filter lists
         candidates = self.index.candidates(self._members)
+        world = None if self.world is None else self._watch_world(t)
         if self._all_in_swarm:
-            now = writer.add_metrics(t, b.p, b.v, ids=self.ids, candidates=candidates)
+            now = writer.add_metrics(t, b.p, b.v, ids=self.ids, candidates=candidates, world=world)
         else:
             members = self._members
             now = writer.add_metrics(
-                t, b.p[members], b.v[members], ids=self.ids[members], candidates=candidates
-            )
+                t, b.p[members], b.v[members], ids=self.ids[members], candidates=candidates,
+                world=world,
+            )  # fmt: skip
         if now is None:
             return None, None
         return now.com, now.speed
+
+    def _watch_world(self, t: float) -> tuple[float, float, int]:
+        """The outsiders of tick `t` into every controller's picture; this tick's world
+        metrics over the agents in the air (closest obstacle m, closest outsider m, contacts)."""
+        assert self.world is not None
+        traffic = self.world.outsiders_at(t)
+        for group in self.groups:
+            assert isinstance(group.controller, WorldController)
+            group.controller.outsiders = traffic
+        obstacle, outsider = self.world.measure(self.body.p, np.flatnonzero(self._moving))
+        return obstacle, outsider, self.world.contacts
 
     def _commands(self) -> FloatArray:
         b = self.body
@@ -371,7 +400,9 @@ class Simulation:
     def run(self, progress: ProgressCallback | None = None) -> SimOutcome:
         """Simulate the mission and write the run directory; Ctrl-C ends it early, cleanly
         (at the end of the tick it lands in: see `interrupt.StopRequest`)."""
-        writer = RunWriter(self.out_dir, self.mission.name, self.mission.agent_ids)
+        writer = RunWriter(
+            self.out_dir, self.mission.name, self.mission.agent_ids, world=self.world is not None
+        )
         with StopRequest() as stop:
             summary, interrupted = self._loop(writer, stop, progress)
         return SimOutcome(summary=summary, interrupted=interrupted, out_dir=self.out_dir)
@@ -431,6 +462,8 @@ class Simulation:
             "wall_time": round(wall, 3),
             "real_time_factor": round(t / wall, 2) if wall > 0 else None,
         }
+        if self.world is not None:
+            extra.update(self.world.summary())
         return writer.close(extra, plots=self.plots), interrupted
 
     def _fire(self, writer: RunWriter, order: Order) -> None:

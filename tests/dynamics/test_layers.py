@@ -1,6 +1,7 @@
 """The vehicle model's place in the layers (docs/architecture.md): it imports nothing of the
-project, and the SITL stub imports of the project only `errors`, the bounded YAML reader and
-the vehicle model (its command line, `command.py`, also the shared argument checks)."""
+project, and the SITL stub imports of the project only `errors`, the bounded YAML reader, the
+vehicle model and, for scripted traffic, the mission's `world.traffic` reader and its
+`Traffic` (its command line, `command.py`, also the shared argument checks)."""
 
 from __future__ import annotations
 
@@ -44,5 +45,9 @@ def test_the_sitl_stub_imports_only_errors_and_the_vehicle_model() -> None:
         "visswarm_fly.errors",
         "visswarm_fly.yaml_file",
         "visswarm_fly.dynamics",
+        # scripted traffic (sitl/traffic.py): the mission's own schema and path motion
+        "visswarm_fly.mission.world",
+        "visswarm_fly.mission.fields",
+        "visswarm_fly.core.obstacles",
     )
     assert outside(imports, allowed) == set()

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from visswarm_fly.agent.autopilot_port import AutopilotPort
+from visswarm_fly.agent.autopilot_port import AutopilotPort, outsider_table
 from visswarm_fly.agent.clock import ClockSource, SwarmClock
 from visswarm_fly.agent.control_loop import ControlLoop
 from visswarm_fly.agent.heap import freeze_heap
@@ -83,6 +83,7 @@ def mavsdk_vehicle(options: AgentOptions, mission: Mission) -> AutopilotPort:
         mission.origin,
         Limits(flight.max_accel, flight.max_speed),
         direct_setpoints=heading_rate != 0.0,
+        swarm_ids=mission.agent_ids,
     )
 
 
@@ -322,6 +323,9 @@ class Agent:
     ) -> int:
         o, flight, ports = self.options, mission.flight, self.ports
         vehicle = ports.vehicle(o, mission)
+        outsiders = outsider_table(vehicle)
+        if outsiders is not None:  # heard / gone over ADS-B: `outsider` events
+            outsiders.on_change = lambda change: self.log.event("outsider", **change.fields())
         clock = SwarmClock(o.clock, host=ports.clock.time)
         vehicle.on_unix_time = clock.on_autopilot_time  # SYSTEM_TIME from the first message
         # Pose exchange and liveliness token first: a second agent with our id started

@@ -4,6 +4,12 @@ Two implementations: `agent.vehicle.Vehicle` (MAVSDK 4 to a real or SITL autopil
 `rehearsal.model_vehicle.ModelVehicle` (the SITL stub's vehicle model in process, on
 virtual time). Frames as in `agent.vehicle`: ENU about the mission origin for the agent,
 the autopilot's local NED for position setpoints.
+
+Outsiders (aircraft not of the swarm, heard over ADS-B) come in the snapshot
+(`VehicleSnapshot.outsiders`, stale ones dropped; the rehearsal's model hears the
+mission's scripted traffic as the SITL stub reports it). A port that hears them holds an
+`OutsiderTable`
+(`outsider_table(port)`), whose `on_change` the agent sets to log `outsider` events.
 """
 
 from __future__ import annotations
@@ -13,6 +19,7 @@ from typing import Protocol
 
 from numpy.typing import ArrayLike
 
+from visswarm_fly.agent.outsiders import OutsiderTable
 from visswarm_fly.agent.setpoints import Vec3
 from visswarm_fly.agent.vehicle import VehicleSnapshot
 
@@ -40,3 +47,9 @@ class AutopilotPort(Protocol):
     def brake_now(self) -> None: ...
     def hold_now(self) -> None: ...
     def close(self) -> None: ...
+
+
+def outsider_table(port: AutopilotPort) -> OutsiderTable | None:
+    """The port's table of outsiders heard over ADS-B, None if it hears none."""
+    table = getattr(port, "outsiders", None)
+    return table if isinstance(table, OutsiderTable) else None

@@ -8,8 +8,9 @@ One `tick()` per period, on the event loop, in this order:
 4. safety checks (`safety.airborne_verdict`: ground station silent, own position
    stale/invalid, geofence, the agent's own hard limits; another process with our id)
    -> lifecycle events;
-5. in `swarm`: own state + drawn neighbours -> `SwarmStep` (the core `SwarmController`)
-   -> clamped NED acceleration setpoint; in `goto`: the position setpoint.
+5. in `swarm`: own state + drawn neighbours (and outsiders: `world_view`) -> `SwarmStep`
+   (the core `SwarmController`) -> clamped NED acceleration setpoint; in `goto`: the
+   position setpoint.
 The decisions are the pure `lifecycle` and `safety`; `EffectRunner` carries out their
 effects (the autopilot's part in its own task, so the loop never waits for an ACK);
 `publishing` puts pose and status. A tick never raises: an autopilot error (a
@@ -42,9 +43,10 @@ from visswarm_fly.agent.swarm_step import SwarmStep
 from visswarm_fly.agent.vehicle import VehicleError, VehicleSnapshot
 from visswarm_fly.agent.vehicle_events import VehicleEvent, vehicle_event
 from visswarm_fly.agent.watchdog import Watchdog
+from visswarm_fly.agent.world_view import world_view_of
 from visswarm_fly.fadar.compensation import BeyondHorizon, DrawnNeighbours, draw_neighbours
 from visswarm_fly.fadar.exchange import CommandChannel, FadarExchange, StatusPublisher
-from visswarm_fly.fadar.messages import Ack, Command
+from visswarm_fly.fadar.messages import Ack, Command, OutsiderSeen
 from visswarm_fly.fadar.neighbour_table import NeighbourTable
 from visswarm_fly.fadar.revocations import RevocationFeed
 from visswarm_fly.fadar.speakers import key_in_use_text
@@ -111,6 +113,8 @@ class ControlLoop:
         self.beyond_horizon = BeyondHorizon()
         self.silent_peers: tuple[int, ...] = ()  # drawn where last heard (the log says when)
         self.compromised: tuple[int, ...] = ()  # ids heard from two processes at once
+        self.world_view = world_view_of(mission, agent_id, log)  # None without a `world`
+        self.outsiders_seen: tuple[OutsiderSeen, ...] = ()  # drawn this tick, nearest first
 
     @property
     def flight(self) -> FlightConfig:
@@ -184,9 +188,12 @@ class ControlLoop:
         self.last_error = error
 
     def _fly(self, s: VehicleSnapshot, now: float) -> None:
+        swarming = self.commanding and self.life.state is lc.State.SWARM
+        if self.world_view is not None:  # outsiders into the picture, distances measured
+            self.outsiders_seen = self.world_view.update(swarming, s, now, self.runner.swarm)
         if not self.commanding:
             return
-        if self.life.state is lc.State.SWARM and s.position is not None:
+        if swarming and s.position is not None:
             drawn = self._neighbours(now)
             dt = self.timing.periods[-1] if self.timing.periods else self.timing.period
             swarm = self.runner.swarm
@@ -286,6 +293,7 @@ class ControlLoop:
         """A handed-out mission (accepted on the ground) replaces the settings."""
         self.mission = mission
         self.runner.swarm = SwarmStep(mission, self.id)
+        self.world_view = world_view_of(mission, self.id, self.log, self.world_view)
         self.runner.takeoff_altitude = mission.flight.takeoff_altitude
         self.table.set_known_ids(mission.agent_ids)
         self.table.peer_timeout = mission.flight.peer_timeout

@@ -169,6 +169,7 @@ def build_status(loop: ControlLoop) -> Status:
         command_delay=_clock(loop.intake.schedule.delay),
         pose_ages=pose_ages(loop.table.current(now), loop.clock.now()) or None,
         compromised=loop.compromised,
+        outsiders=loop.outsiders_seen,
     )
 
 
@@ -176,7 +177,9 @@ def run_summary(loop: ControlLoop) -> dict[str, Any]:
     """Loop-period percentiles, missed deadlines, ages (s) of the neighbour poses used.
 
     `age_*`: from the sender's stamp (when its autopilot's position reached it) to the
-    moment of use; `receive_age_*`: from the pose's arrival at this agent.
+    moment of use; `receive_age_*`: from the pose's arrival at this agent. With a mission
+    `world`: `closest_outsider` and `closest_obstacle` (m, least over the swarm ticks; null:
+    never measured; `agent.world_view`).
     """
     summary: dict[str, Any] = dict(loop.timing.summary())
     kinds = (("age", loop.neighbour_ages), ("receive_age", loop.neighbour_receive_ages))
@@ -185,4 +188,6 @@ def run_summary(loop: ControlLoop) -> dict[str, Any]:
             summary[f"{name}_p50"] = ages.percentile(50)
             summary[f"{name}_p99"] = ages.percentile(99)
     summary["link_losses"] = loop.link.losses
+    if loop.world_view is not None:
+        summary.update(loop.world_view.summary())
     return summary

@@ -6,6 +6,11 @@ turning limiter, speed), so nothing about the model is re-implemented here. Inpu
 position and velocity (ENU about the mission origin, m, m/s), heading ψ (rad), and the
 neighbours' positions (ENU, m) from the FADAR table; output: a world acceleration (ENU
 m/s², already norm-clamped by the core to `flight.max_accel`) and the heading rate to fly.
+
+With a mission `world` the controller is the simulator's `sim.world.WorldController` with
+N = 1: the mission's obstacles (W) and the outsiders handed in before each step
+(`set_outsiders`) drawn into the picture with the observation's classes, each answered by
+its own law. Without one it is exactly the plain `SwarmController`.
 """
 
 from __future__ import annotations
@@ -13,10 +18,22 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from visswarm_fly.core.obstacles import TrafficState, obstacle_arrays
 from visswarm_fly.core.swarm_controller import SwarmController
 from visswarm_fly.mission.schema import Mission
+from visswarm_fly.sim.world import WorldController
 
 FloatArray = NDArray[np.float64]
+
+
+def controller_of(mission: Mission, agent_id: int, rng: np.random.Generator) -> SwarmController:
+    """`agent_id`'s controller for N = 1: a `WorldController` with the mission's obstacles
+    when the mission has a `world`, else the plain `SwarmController`."""
+    args = (mission.controller_for(agent_id), mission.observation_for(agent_id), 1,
+            mission.flight.max_accel, rng)  # fmt: skip
+    if mission.world is None:
+        return SwarmController(*args)
+    return WorldController(*args, obstacle_arrays(mission.world.obstacles))
 
 
 class SwarmStep:
@@ -26,13 +43,7 @@ class SwarmStep:
         self.mission = mission
         self.agent_id = agent_id
         self.rng = np.random.default_rng(seed if seed is not None else agent_id)
-        self.controller = SwarmController(
-            mission.controller_for(agent_id),
-            mission.observation_for(agent_id),
-            1,
-            mission.flight.max_accel,
-            self.rng,
-        )
+        self.controller = controller_of(mission, agent_id, self.rng)
         self.controller.set_active(None, False)
         self.target: tuple[float, float, float] | None = None
         self.direction: tuple[float, float, float] | None = None
@@ -44,16 +55,16 @@ class SwarmStep:
         The core's compiled kernels load from numba's cache on their first call: up to a
         second on a busy machine. Made here (at start and at a mission hand-out, on the
         ground), that load never falls in the first 30 Hz tick after swarm on, where the
-        watchdog would see a stalled loop and hold the vehicle. The agent's own controller
-        and random stream are untouched.
+        watchdog would see a stalled loop and hold the vehicle. With a world the scratch
+        step draws the mission's obstacles and one outsider too (the semantic kernels).
+        The agent's own controller and random stream are untouched.
         """
-        scratch = SwarmController(
-            self.mission.controller_for(self.agent_id),
-            self.mission.observation_for(self.agent_id),
-            1,
-            self.mission.flight.max_accel,
-            np.random.default_rng(0),
-        )
+        scratch = controller_of(self.mission, self.agent_id, np.random.default_rng(0))
+        if isinstance(scratch, WorldController):
+            scratch.outsiders = TrafficState(
+                np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64),
+                np.array([[0.0, 5.0, 10.0]]), np.ones(1),
+            )  # fmt: skip
         scratch.set_active(None, True)
         scratch.set_target(None, (0.0, 0.0, 10.0))
         scratch.step(
@@ -69,6 +80,17 @@ class SwarmStep:
     def heading_rate(self) -> float:
         """rad/s, CCW (ENU): the mission's sweep of the free heading."""
         return float(self.controller.heading_rates[0])
+
+    @property
+    def sees_world(self) -> bool:
+        """True when the picture has the mission's world in it (a mission `world`)."""
+        return isinstance(self.controller, WorldController)
+
+    def set_outsiders(self, outsiders: TrafficState) -> None:
+        """The outsiders to draw from the next `step` on (centres W m, radii m); nothing
+        without a world."""
+        if isinstance(self.controller, WorldController):
+            self.controller.outsiders = outsiders
 
     def start(self) -> None:
         """Swarm on: fresh PIDs and no target or direction (the start rule: a follower)."""

@@ -21,6 +21,11 @@ Setpoint paths (see docs/agent.md):
   mask of acceleration + yaw rate (position + yaw rate for go-to) every control tick, and
   enters offboard with MAV_CMD_DO_SET_MODE (PX4 custom main mode 6), as PX4 expects.
 Every setpoint is clamped to the flight limits here, just before it leaves the process.
+
+Outsiders: MAVSDK's Transponder plugin hands over each ADSB_VEHICLE the autopilot forwards;
+`agent.outsiders.OutsiderTable` turns it into ENU about the mission origin (the same
+geodesy as the position), ignores a swarm agent's id (`swarm_ids`) and drops stale ones;
+the snapshot carries the current ones (`VehicleSnapshot.outsiders`).
 """
 
 from __future__ import annotations
@@ -31,7 +36,7 @@ import json
 import math
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -39,6 +44,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from pymavlink.dialects.v20.common import MAV_RESULT_ACCEPTED
 
+from visswarm_fly.agent.outsiders import Outsider, OutsiderTable, report_of
 from visswarm_fly.agent.safety import clamp_velocity, clamp_yaw_rate
 from visswarm_fly.agent.setpoints import (
     MASK_ACCEL_YAW_RATE,
@@ -70,6 +76,19 @@ class VehicleError(RuntimeError):
 CALL_TIMEOUT = 5.0  # s: longest wait for an autopilot's answer (MAVSDK retries inside)
 POSITION_RATE = 30.0  # Hz asked of GLOBAL_POSITION_INT: position, velocity, heading
 LOCAL_RATE = 5.0  # Hz asked of LOCAL_POSITION_NED: only goto/hold targets need it
+GPS_RATE = 2.0  # Hz asked of GPS_RAW_INT: only its fix type is read (PX4 streams 10 Hz)
+OFF = -1.0  # a MAVSDK rate < 0 stops the stream (MAV_CMD_SET_MESSAGE_INTERVAL -1)
+# The telemetry rates the agent asks for, by MAVSDK setter: the streams it reads at the
+# rates it needs, and the attitude streams it never reads (ATTITUDE, ATTITUDE_QUATERNION:
+# PX4 streams each at 50 Hz or more on an onboard link; the heading comes from
+# GLOBAL_POSITION_INT) stopped, so MAVSDK's threads parse less.
+TELEMETRY_RATES: tuple[tuple[str, float], ...] = (
+    ("set_rate_position", POSITION_RATE),
+    ("set_rate_position_velocity_ned", LOCAL_RATE),
+    ("set_rate_gps_info", GPS_RATE),
+    ("set_rate_attitude_euler", OFF),
+    ("set_rate_attitude_quaternion", OFF),
+)
 
 
 def guarded(what: str, fn: Callable[..., Any], *args: Any) -> Any:
@@ -107,6 +126,8 @@ class VehicleSnapshot:
     fix_type: int = 0
     global_ok: bool = False
     home_ok: bool = False
+    # Aircraft not of the swarm heard over ADS-B, stale ones dropped (`agent.outsiders`).
+    outsiders: tuple[Outsider, ...] = ()
 
 
 def _mode_name(mode: Any) -> str:
@@ -123,7 +144,12 @@ class Vehicle:
     """One vehicle through MAVSDK 4. `connect()` first; `close()` at the end."""
 
     def __init__(
-        self, url: str, origin: Origin, limits: Limits, direct_setpoints: bool = False
+        self,
+        url: str,
+        origin: Origin,
+        limits: Limits,
+        direct_setpoints: bool = False,
+        swarm_ids: Collection[int] = (),
     ) -> None:
         self.url = url
         self.origin = origin
@@ -144,6 +170,10 @@ class Vehicle:
         self.action: Any = None
         self.offboard: Any = None
         self.direct: Any = None
+        self.transponder: Any = None  # None: this MAVSDK offers no ADS-B
+        # ADSB_VEHICLE reports (MAVSDK's thread) -> outsiders; a swarm id's are ignored.
+        # `outsiders.on_change` is told each heard / gone (the agent's `outsider` events).
+        self.outsiders = OutsiderTable(origin, swarm_ids)
         self._boot = time.monotonic()
         self.setpoints_sent = 0
         self.setpoints_refused = 0
@@ -199,6 +229,8 @@ class Vehicle:
         self.action = guarded("action plugin", Action, system)
         self.offboard = guarded("offboard plugin", Offboard, system)
         self.direct = guarded("mavlink direct plugin", MavlinkDirect, system)
+        with contextlib.suppress(VehicleError):  # outsiders are optional: fly without them
+            self.transponder = guarded("transponder plugin", _transponder, system)
         guarded("telemetry subscriptions", self._subscribe)
         with self._lock:
             self._state["connected"] = True
@@ -217,6 +249,8 @@ class Vehicle:
         LOCAL_POSITION_NED only places goto/hold targets in the autopilot's local frame, so
         it is asked at 5 Hz; its callback pairs it with the position of that instant (the
         two frames are fixed to each other, so the pair stays valid between callbacks).
+        GPS_RAW_INT (the fix type) at 2 Hz; the attitude streams, which the agent never
+        reads, off (`TELEMETRY_RATES`).
         """
         t = self.telemetry
         t.subscribe_position(lambda p, _u: self._on_position(p))
@@ -234,15 +268,15 @@ class Vehicle:
             )
         )
         t.subscribe_unix_epoch_time(lambda us, _u: self._on_unix_time(int(us)))
+        if self.transponder is not None:  # at the rate PX4 forwards them (not asked)
+            self.transponder.subscribe_transponder(
+                lambda v, _u: self.outsiders.offer(report_of(v), time.monotonic())
+            )
         self._system.subscribe_is_connected(lambda c, _u: self._set(connected=bool(c)))
-        rates = (
-            (t.set_rate_position, POSITION_RATE),
-            (t.set_rate_position_velocity_ned, LOCAL_RATE),
-        )
-        for setter, rate in rates:
+        for setter, rate in TELEMETRY_RATES:
             # An autopilot may refuse a rate; its default rate still flows.
             with contextlib.suppress(VehicleError):
-                guarded("telemetry rate", setter, rate)
+                guarded(f"telemetry rate {setter}", getattr(t, setter), rate)
 
     def _on_position(self, p: Any) -> None:
         lat, lon, alt = p.latitude_deg, p.longitude_deg, p.absolute_altitude_m
@@ -285,8 +319,9 @@ class Vehicle:
             self.on_unix_time(time_unix_usec)
 
     def snapshot(self) -> VehicleSnapshot:
+        outsiders = self.outsiders.current(time.monotonic())
         with self._lock:
-            return VehicleSnapshot(**self._state)
+            return VehicleSnapshot(**self._state, outsiders=outsiders)
 
     async def wait_healthy(self, timeout: float = 30.0) -> None:
         """Wait until the autopilot reports a healthy global position and home."""
@@ -477,6 +512,13 @@ class Vehicle:
             with contextlib.suppress(VehicleError):
                 guarded("close", self._mavsdk.destroy)
             self._mavsdk = None
+
+
+def _transponder(system: Any) -> Any:
+    """MAVSDK's Transponder plugin on `system` (ADSB_VEHICLE in)."""
+    from mavsdk.plugins.transponder import Transponder
+
+    return Transponder(system)
 
 
 def _finite_or_none(value: Any) -> float | None:

@@ -17,6 +17,7 @@ import json
 import signal
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from types import FrameType
 from typing import Any
@@ -25,6 +26,7 @@ from visswarm_fly.demo.scaled import scaled_mission_text
 from visswarm_fly.fadar.codec import INSECURE_WARNING
 from visswarm_fly.launch.ports import SITL_LISTEN_OFFSET, mavlink_base, zenoh_args, zenoh_base
 from visswarm_fly.launch.processes import Child, ProcessGroup
+from visswarm_fly.launch.traffic_start import TrafficStart, sitl_traffic_args
 from visswarm_fly.mission.loader import load_mission
 
 
@@ -94,7 +96,7 @@ def run_demo(
     keys = None if insecure else make_demo_keys(out, agents)
     mission_file = out / "mission.yaml"
     mission_file.write_text(scaled_mission_text(mission_path, agents), encoding="utf-8")
-    load_mission(mission_file)  # the scaled file must load (InputError: exit 2)
+    mission = load_mission(mission_file)  # the scaled file must load (InputError: exit 2)
     mav = mavlink_base(agents)
     zen = zenoh_base(agents + 1, range(mav, mav + SITL_LISTEN_OFFSET + agents))
     logs = out / "logs"
@@ -128,7 +130,9 @@ def run_demo(
     ground_code: int | None = None
     landed_after: bool | None = None  # everyone landed after the ground station had left
     try:
-        group.start("sitl", ["sitl", "--count", str(agents), "--base-port", str(mav)])
+        sitl = group.start("sitl", ["sitl", "--count", str(agents), "--base-port", str(mav),
+                                    *sitl_traffic_args(mission, mission_file)])  # fmt: skip
+        traffic = TrafficStart(mission, group, out / "ground.log")
         for k in range(1, agents + 1):
             group.start(
                 f"agent-{k}",
@@ -162,7 +166,8 @@ def run_demo(
             ],
             env=dashboard_env,
         )
-        ground_code, asked_to_land = _watch(group, ground, started, timeout, interrupts, tty, out)
+        ground_code, asked_to_land = _watch(group, ground, started, timeout, interrupts, tty, out,
+                                            lambda: traffic.poll(sitl))  # fmt: skip
         if asked_to_land and interrupts[0] < 2 and not _summary(out).get("landed", True):
             print("demo: the ground station has left; waiting for the agents to land "
                   "(Ctrl-C again: stop now)", file=sys.stderr, flush=True)  # fmt: skip
@@ -191,14 +196,17 @@ def _watch(
     interrupts: list[int],
     tty: bool,
     out: Path,
+    each_poll: Callable[[], object] = lambda: None,
 ) -> tuple[int | None, bool]:
-    """Wait for the ground station; on timeout or Ctrl-C ask it to land everyone first.
-    Returns its exit status (None: it was stopped) and whether it was asked to land."""
+    """Wait for the ground station; on timeout or Ctrl-C ask it to land everyone first;
+    `each_poll` every 0.2 s (the traffic's start). Returns its exit status (None: it was
+    stopped) and whether it was asked to land."""
     tail = _Tail(out / "ground.log") if tty else None
     asked_to_land = False
     land_deadline = float("inf")
     while ground.running:
         time.sleep(0.2)
+        each_poll()
         if tail is not None:
             tail.poll()
         late = time.monotonic() - started > timeout

@@ -24,20 +24,23 @@ import math
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any, Literal, NamedTuple
 
 from visswarm_fly.textsafe import code_point, first_unsafe, printable
 
 # 2: Pose carries the sender's flight `state`; Status its `reason`; Command kind "resume".
 # Optional fields added within version 2 (Status `clock_offset`, `clock_spread`,
-# `late_commands`, `command_delay`, `pose_ages`; Command `at`, `here`) are left out of the payload
-# when unset, so a message that does not use them is byte for byte what it was; a receiver
-# of this release reads both.
+# `late_commands`, `command_delay`, `pose_ages`, `outsiders`; Command `at`, `here`) are left
+# out of the payload when unset, so a message that does not use them is byte for byte what
+# it was; a receiver of this release reads both.
 SCHEMA_VERSION = 2
 MAX_MESSAGE_BYTES = 256 * 1024  # a mission hand-out carries a whole YAML file
 MAX_ID = 255  # MAVLink system ids
 _MAX_SEQ = 2**53  # exact in a JSON number everywhere
 _MAX_COORD = 1.0e5  # m, local ENU: 100 km is far beyond any field
+MAX_COORD = _MAX_COORD  # m: every ENU coordinate (and a status's outsider distance) within ±this
+MAX_OUTSIDERS_SEEN = 8  # a status's `outsiders`: the nearest ones drawn
+MAX_ICAO = 2**24 - 1  # an outsider's id: a 24-bit ICAO address
 _MAX_SPEED = 100.0  # m/s
 
 REASONS = (
@@ -166,6 +169,16 @@ class Ack:
     kind: str = ""
 
 
+class OutsiderSeen(NamedTuple):
+    """An outsider an agent draws now: `id` its ICAO address (0..MAX_ICAO), `position` ENU m
+    about the mission origin (latency-compensated, where it is drawn), `distance` m from
+    the agent's centre to the outsider's sphere surface (negative inside)."""
+
+    id: int
+    position: Vec3
+    distance: float
+
+
 @dataclass(frozen=True)
 class Status:
     """An agent's state, put at 2 Hz on status/<id>. Positions ENU about the origin (m, m/s)."""
@@ -205,6 +218,9 @@ class Status:
     # ids whose key this agent hears from two processes at once (fadar/speakers.py): a
     # stolen key in use, to be revoked
     compromised: tuple[int, ...] = ()
+    # The outsiders this agent draws now, nearest first (at most MAX_OUTSIDERS_SEEN); on the
+    # wire [[id, x, y, z, distance], ...], left out when empty.
+    outsiders: tuple[OutsiderSeen, ...] = ()
 
 
 def mission_text_hash(text: str) -> str:
@@ -249,6 +265,7 @@ def encode_status(status: Status) -> bytes:
     if status.pose_ages is not None:
         fields["pose_ages"] = {str(k): v for k, v in status.pose_ages.items()}
     fields["compromised"] = list(status.compromised)
+    fields["outsiders"] = [[o.id, *o.position, o.distance] for o in status.outsiders] or None
     fields["ack"] = None
     if status.ack is not None:
         ack = dict(vars(status.ack))
@@ -510,6 +527,30 @@ def _ages(mapping: dict[str, Any], name: str, lowest: float) -> dict[int, float]
     return ages
 
 
+def _outsiders(value: Any) -> tuple[OutsiderSeen, ...]:
+    """A status's `outsiders` ([[id, x, y, z, distance], ...]; None: none), validated."""
+    if value is None:
+        return ()
+
+    def fail(problem: str) -> MessageError:
+        return MessageError("invalid", f"status.outsiders {problem}"[:120])
+
+    if not isinstance(value, list) or len(value) > MAX_OUTSIDERS_SEEN:
+        raise fail(f"is not a list of at most {MAX_OUTSIDERS_SEEN} entries")
+    seen: list[OutsiderSeen] = []
+    for entry in value:
+        if not isinstance(entry, list) or len(entry) != 5:
+            raise fail("entry is not [id, x, y, z, distance]")
+        icao = entry[0]
+        if type(icao) is not int or not 0 <= icao <= MAX_ICAO:
+            raise fail(f"id {icao!r} is not an ICAO address 0..{MAX_ICAO}")
+        x, y, z, d = (_check_number(c, -_MAX_COORD, _MAX_COORD, fail) for c in entry[1:])
+        seen.append(OutsiderSeen(icao, (x, y, z), d))
+    if len({o.id for o in seen}) != len(seen):
+        raise fail("has an id twice")
+    return tuple(seen)
+
+
 def decode_status(payload: bytes | bytearray | str) -> Status:
     r = _Reader(_load(payload), "status")
     neighbours = _ages(r.mapping("neighbours"), "neighbours", 0.0)
@@ -559,6 +600,7 @@ def decode_status(payload: bytes | bytearray | str) -> Status:
         command_delay=r.number("command_delay", -1.0e9, 1.0e9, optional=True),
         pose_ages=pose_ages,
         compromised=r.ids("compromised"),
+        outsiders=_outsiders(r._get("outsiders", optional=True)),
     )
     r.finish()
     return status

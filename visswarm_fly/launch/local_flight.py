@@ -11,7 +11,9 @@ others' connects to it) go through a `TcpRelay`, and one vehicle's MAVLink throu
 `UdpRelay`; or (`relay_all`) every Zenoh link between the nodes passes the `TcpRelay`; or
 (`ground_relay`) only the link between the ground station and one agent does.
 
-The SITL fleet's homes lie 6 m apart along east under the mission's start row. A caller
+The SITL fleet's homes lie 6 m apart along east under the mission's start row. A mission's
+scripted outsiders (`world.traffic`) are reported by the stub from the mission's time 0 on
+(`launch.traffic_start`: `wait_swarming()` starts them). A caller
 injects its fault after `wait_swarming()`, watches the agents with `observer` (a silent
 Zenoh peer that records every status), may run a one-shot ground command as an operator
 would (`one_shot`), then calls `finish()` for a `FlightReport` (exit codes, tracebacks in
@@ -37,6 +39,7 @@ from visswarm_fly.launch.ports import SITL_LISTEN_OFFSET, free_port_block
 from visswarm_fly.launch.processes import Child, ProcessGroup
 from visswarm_fly.launch.relays import TcpRelay, UdpRelay
 from visswarm_fly.launch.report import FlightReport, closest_pairs, traceback_of, trajectory_rows
+from visswarm_fly.launch.traffic_start import SWARM_ON, TrafficStart, sitl_traffic_args
 from visswarm_fly.mission.loader import load_mission
 
 PORT_RANGE = (10000, 17999)  # the launched flights' ports (below the demo's, 22000-28999)
@@ -71,6 +74,7 @@ class FlightPlan:
     relay_all: bool = False  # every Zenoh link between the nodes passes the TcpRelay
     ground_relay: int | None = None  # agent id whose link with the ground station passes it
     mavlink_relay: int | None = None  # agent id whose MAVLink passes a UdpRelay
+    ports: tuple[int, int] = PORT_RANGE  # where its free port blocks are drawn
 
 
 class LocalFlight:
@@ -84,14 +88,16 @@ class LocalFlight:
         self.mission_path = root / "mission.yaml"
         self.mission_path.write_text(yaml.safe_dump(plan.mission), encoding="utf-8")
         mission = load_mission(self.mission_path)  # a bad mission fails here
+        self.mission = mission
         self.origin, self.n = mission.origin, len(mission.agent_ids)
         self.zenoh_config = root / "zenoh.json5"
         self.zenoh_config.write_text(json.dumps(ZENOH_CONFIG), encoding="utf-8")
-        self.mav = free_port_block(SITL_LISTEN_OFFSET + self.n, *PORT_RANGE)
-        self.zen = free_port_block(self.n + 1, *PORT_RANGE)
+        self.mav = free_port_block(SITL_LISTEN_OFFSET + self.n, *plan.ports)
+        self.zen = free_port_block(self.n + 1, *plan.ports)
         relayed = plan.zenoh_relay or plan.relay_all or plan.ground_relay
-        self.relay_base = free_port_block(self.n + 1, *PORT_RANGE) if relayed else None
+        self.relay_base = free_port_block(self.n + 1, *plan.ports) if relayed else None
         self.group = ProcessGroup(self.logs)
+        self.traffic = TrafficStart(mission, self.group, self.run_dir / "ground.log")
         self.children: dict[str, Child] = {}  # the current process of each part
         self.started: list[Child] = []  # every process, restarts included (log names unique)
         self.zenoh_relay: TcpRelay | None = None
@@ -154,7 +160,8 @@ class LocalFlight:
         self.started.append(child)
 
     def start_sitl(self) -> None:
-        self._start("sitl", ["sitl", "--count", str(self.n), "--base-port", str(self.mav)])
+        self._start("sitl", ["sitl", "--count", str(self.n), "--base-port", str(self.mav),
+                             *sitl_traffic_args(self.mission, self.mission_path)])  # fmt: skip
 
     def start_agent(self, k: int) -> None:
         name = f"agent-{k}"
@@ -200,7 +207,8 @@ class LocalFlight:
     def wait_swarming(self, timeout: float = 150.0) -> float:
         """Until the ground station switched the swarm on and every agent reports swarming
         in OFFBOARD (its swarm-on effect done); returns then (monotonic s)."""
-        self.wait_ground("switching the swarm on: done", timeout)
+        self.wait_ground(SWARM_ON, timeout)
+        self.traffic.poll(self.children["sitl"])  # the mission's traffic from its time 0
         assert self.observer is not None
         since = time.monotonic() - 1.0
         for k in range(1, self.n + 1):

@@ -18,6 +18,12 @@ vehicle's physics on a node of its own, at the stub's physics rate. A cut autopi
 `HEARTBEAT_TIMEOUT_S`, and a call that waits for an answer fails after `CALL_TIMEOUT` s,
 as MAVSDK's do.
 
+Outsiders: with the mission's `world.traffic` (`rehearsal.traffic.RehearsalTraffic`), the
+vehicle hears the stub's ADSB_VEHICLE reports on its stream's schedule (the stub's rate,
+not while the link is cut) and offers each, as MAVSDK's Transponder plugin gives it, to its
+`agent.outsiders.OutsiderTable` (`outsiders`, a swarm id's ignored): the snapshot carries
+the current ones (`VehicleSnapshot.outsiders`, stale ones dropped), as the real vehicle's.
+
 Frames: the model flies local NED about its home; the agent sees ENU about the mission
 origin through the same geodesy as a real autopilot's GLOBAL_POSITION_INT.
 """
@@ -26,17 +32,19 @@ from __future__ import annotations
 
 import asyncio
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from visswarm_fly.agent.outsiders import OutsiderTable
 from visswarm_fly.agent.safety import clamp_velocity
 from visswarm_fly.agent.setpoints import Limits, Vec3, acceleration_setpoint, position_setpoint
 from visswarm_fly.agent.vehicle import CALL_TIMEOUT, VehicleError, VehicleSnapshot
 from visswarm_fly.core.frames import ned_to_enu, yaw_to_heading
 from visswarm_fly.fadar.geodesy import enu_to_geodetic, point_to_enu
 from visswarm_fly.mission.schema import Mission, Origin
+from visswarm_fly.rehearsal.traffic import RehearsalTraffic
 from visswarm_fly.sitl.control import NAN, Setpoint
 from visswarm_fly.sitl.flight import ACCEPTED, FlightModel
 from visswarm_fly.sitl.geodesy import GeoPoint, ned_to_geodetic, ned_to_lat_lon_alt
@@ -69,6 +77,8 @@ class ModelVehicle:
         limits: Limits,
         clock: Clock,
         telemetry_phase: float = 0.0,
+        traffic: RehearsalTraffic | None = None,
+        swarm_ids: Collection[int] = (),
     ) -> None:
         self.system_id = sysid
         self.telemetry_phase = telemetry_phase  # s after connecting, before the 30 Hz stream
@@ -83,6 +93,10 @@ class ModelVehicle:
         self.on_unix_time: Callable[[int], object] | None = None
         self.setpoints_sent = 0
         self.setpoints_refused = 0
+        self.traffic = traffic  # the stub's ADSB_VEHICLE reports (None: no outsider)
+        # ADSB_VEHICLE reports -> outsiders; a swarm id's are ignored. `outsiders.on_change`
+        # is told each heard / gone (the agent's `outsider` events).
+        self.outsiders = OutsiderTable(origin, swarm_ids)
         self._owner = "none"
         self._offboard_active = False  # MAVSDK's offboard plugin started (it re-sends)
         self._last: Setpoint | None = None
@@ -101,6 +115,8 @@ class ModelVehicle:
             loop.create_task(self._every(1.0 / SYSTEM_TIME_HZ, self._system_time)),
             loop.create_task(self._every(1.0 / RESEND_HZ, self._resend)),
         ]
+        if self.traffic is not None:
+            self._tasks.append(loop.create_task(self._adsb_stream(self.traffic)))
         self._telemetry()
 
     async def _every(self, period: float, work: Callable[[], None], first: float = 0.0) -> None:
@@ -109,6 +125,16 @@ class ModelVehicle:
         while True:
             await asyncio.sleep(period)
             work()
+
+    async def _adsb_stream(self, traffic: RehearsalTraffic) -> None:
+        """The stub's ADSB_VEHICLE stream to this link, each report offered on arrival."""
+        while True:
+            await asyncio.sleep(traffic.next_due(self.system_id, self.clock.monotonic())
+                                - self.clock.monotonic())  # fmt: skip
+            if self.link_up:
+                now = self.clock.monotonic()
+                for report in traffic.reports(now):
+                    self.outsiders.offer(report, now)
 
     async def wait_healthy(self, timeout: float = 30.0) -> None:
         end = self.clock.monotonic() + timeout
@@ -155,7 +181,8 @@ class ModelVehicle:
             self.on_unix_time(int(self.clock.time() * 1e6))
 
     def snapshot(self) -> VehicleSnapshot:
-        return self._state
+        outsiders = self.outsiders.current(self.clock.monotonic())
+        return _replace(self._state, outsiders=outsiders) if outsiders else self._state
 
     # ------------------------------------------------------------------ actions
 
@@ -280,6 +307,7 @@ class FleetModel:
         self.dt = 1.0 / physics_hz
         self.models: dict[int, FlightModel] = {}
         self.homes: dict[int, GeoPoint] = {}
+        self.traffic: RehearsalTraffic | None = None  # the stub's ADSB_VEHICLE reports
         self._joined: tuple[list[int], AirframeSet] | None = None  # (system ids, airframes)
 
     def add(self, sysid: int, origin: Origin, home_enu: Vec3, params: ParameterTable,
@@ -298,7 +326,8 @@ class FleetModel:
         phase = 0.0 if self.phases is None else float(self.phases.uniform(0.0, 1.0 / TELEMETRY_HZ))
         return ModelVehicle(sysid, self.models[sysid], self.homes[sysid], mission.origin,
                             Limits(flight.max_accel, flight.max_speed), self.clock,
-                            telemetry_phase=phase)  # fmt: skip
+                            telemetry_phase=phase, traffic=self.traffic,
+                            swarm_ids=mission.agent_ids)  # fmt: skip
 
     def position_enu(self, sysid: int, origin: Origin) -> Vec3:
         """Where vehicle `sysid` is (m, ENU about the mission `origin`)."""

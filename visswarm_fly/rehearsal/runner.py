@@ -4,7 +4,8 @@ The nodes, each on its own loop of one `World` (virtual_loop.py):
 
 - `sitl`: every vehicle's model (`sitl.flight.FlightModel`, the stub's own, its shipped
   parameters and lag), stepped at the stub's physics rate; homes on the ground under each
-  agent's start position;
+  agent's start position; the mission's `world.traffic` reported to every vehicle as the
+  stub reports it with `--mission` (ADSB_VEHICLE, traffic.py), mission time 0 at swarm on;
 - `agent-<id>`: the onboard agent's own code (`agent.agent.Agent.run_node`: lifecycle,
   control loop, command intake, effects, watchdog, safety, neighbour table, latency
   compensation, publishing), its autopilot port the in-process vehicle model
@@ -48,6 +49,7 @@ from visswarm_fly.rehearsal.faults import FaultInjector
 from visswarm_fly.rehearsal.loop_watchdog import LoopWatchdog
 from visswarm_fly.rehearsal.model_vehicle import FleetModel, ModelVehicle
 from visswarm_fly.rehearsal.operator import Action, Operator
+from visswarm_fly.rehearsal.traffic import RehearsalTraffic
 from visswarm_fly.rehearsal.virtual_loop import NodeLoop, World
 from visswarm_fly.sitl.params import ParameterTable
 from visswarm_fly.timebase import inline
@@ -101,6 +103,7 @@ class Rehearsal:
         self.bus.default_link = LinkModel(fadar.delay, fadar.jitter, fadar.loss)
         self.sitl = self.world.node("sitl")
         self.fleet = FleetModel(self.world.clock, seed=self.seed)
+        self.fleet.traffic = RehearsalTraffic.of(self.mission, self.world.clock.monotonic())
         starts = self.mission.swarm.start_positions
         for agent_id, start in zip(self.mission.agent_ids, starts, strict=True):
             # the stub's parameters at their shipped values, one table per vehicle
@@ -201,6 +204,8 @@ class Rehearsal:
         options = StationOptions(out_dir=self.out_dir, source="rehearsal")
         station = MissionStation(self.mission, self.mission_text, link, options, say)
         self.station = station
+        if self.fleet.traffic is not None:  # traffic time is mission time: 0 at swarm on
+            self.fleet.traffic.mission_start = lambda: station.t0
         self.sitl.create_task(self.fleet.run(), name="physics")
         for node in self.agents.values():
             self.start_agent(node)

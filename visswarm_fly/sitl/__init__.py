@@ -21,12 +21,18 @@ apart along east from lat 50.0764, lon 14.4180, alt 300 m (the mission files' de
 frame (the onboard agent: the mission's ENU about the mission origin) converts the
 global position, not the local one. See docs/sitl.md for messages, rates, commands,
 parameters, modes, failsafes and what is not modelled.
+
+Traffic: `FleetConfig(traffic=TrafficScript(...))` (or `traffic:` in the fleet file, or
+`visswarm-fly sitl --mission FILE` for the mission's `world.traffic`) makes every vehicle
+report each scripted outsider present as ADSB_VEHICLE, 2 Hz each (`sitl.traffic`);
+`fleet.start_traffic()` sets its time 0.
 """
 
 from visswarm_fly.sitl.fleet import Fleet, FleetConfig, load_fleet_file
 from visswarm_fly.sitl.geodesy import GeoPoint, geodetic_to_ned, ned_to_geodetic
 from visswarm_fly.sitl.modes import FlightMode
 from visswarm_fly.sitl.physics import WindConfig
+from visswarm_fly.sitl.traffic import TrafficScript
 from visswarm_fly.sitl.vehicle import Vehicle, VehicleState
 
 __all__ = [
@@ -34,6 +40,7 @@ __all__ = [
     "FleetConfig",
     "FlightMode",
     "GeoPoint",
+    "TrafficScript",
     "Vehicle",
     "VehicleState",
     "WindConfig",

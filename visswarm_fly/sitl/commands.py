@@ -19,7 +19,6 @@ from pymavlink.dialects.v20 import common as mavlink
 from visswarm_fly.sitl.flight import ACCEPTED, DENIED, TEMPORARILY_REJECTED
 from visswarm_fly.sitl.geodesy import GeoPoint, geodetic_to_ned
 from visswarm_fly.sitl.modes import MainMode, flight_mode_from_request
-from visswarm_fly.sitl.telemetry import DEFAULT_RATES_HZ
 
 if TYPE_CHECKING:
     from visswarm_fly.sitl.vehicle import Vehicle
@@ -162,7 +161,7 @@ class CommandHandler:
         if interval_us == -1:
             v.intervals[msgid] = 0.0
         elif interval_us == 0:
-            hz = DEFAULT_RATES_HZ[msgid]
+            hz = v.default_rates_hz[msgid]
             v.intervals[msgid] = 1.0 / hz if hz > 0 else 0.0
         elif interval_us > 0:
             v.intervals[msgid] = max(interval_us * 1e-6, v.physics_dt)

@@ -28,6 +28,7 @@ from visswarm_fly.sitl.geodesy import GeoPoint, ned_to_geodetic
 from visswarm_fly.sitl.link import Address, VehicleLink
 from visswarm_fly.sitl.params import INT32, ParameterTable
 from visswarm_fly.sitl.physics import WindConfig
+from visswarm_fly.sitl.traffic import TRAFFIC_KEYS, TrafficClock, TrafficScript, parse_traffic
 from visswarm_fly.sitl.vehicle import Vehicle
 
 log = logging.getLogger("visswarm_fly.sitl")
@@ -63,6 +64,7 @@ class FleetConfig:
     outputs: tuple[Address, ...] = ()  # extra destinations of every vehicle (e.g. QGC 14550)
     bind_host: str = "127.0.0.1"
     tlog_dir: Path | None = None  # one vehicle<sysid>.tlog per vehicle when set
+    traffic: TrafficScript | None = None  # scripted outsiders reported as ADSB_VEHICLE
 
     def home_of(self, index: int) -> GeoPoint:
         if index < len(self.homes):
@@ -109,6 +111,7 @@ class Fleet:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._bound = False
+        self.traffic: TrafficClock | None = None  # the vehicles' shared traffic time
 
     # -- lifecycle ------------------------------------------------------------------
     def start(self) -> Fleet:
@@ -153,6 +156,9 @@ class Fleet:
         if cfg.tlog_dir is not None:
             Path(cfg.tlog_dir).mkdir(parents=True, exist_ok=True)
         overrides = dict(cfg.params)
+        script = cfg.traffic
+        self.traffic = None if script is None else TrafficClock(
+            script, cfg.origin, None if script.start is None else now + script.start)
         try:
             for index in range(cfg.count):
                 sysid = index + 1
@@ -164,7 +170,7 @@ class Fleet:
                     lag_tau=cfg.lag, wind=cfg.wind, battery=cfg.battery,
                     physics_hz=cfg.physics_hz,
                     uid=(0x5653_0000_0000_0000 | (cfg.base_port << 16) | sysid),
-                    lock=self.lock))
+                    lock=self.lock, traffic=self.traffic))
             self._bound = True
         except OSError:
             for vehicle in self.vehicles:
@@ -266,6 +272,13 @@ class Fleet:
         except Exception as error:
             vehicle.drop("tick_error", repr(error))
 
+    def start_traffic(self, at: float | None = None) -> None:
+        """Traffic time 0 is `at` (s, the scheduler's clock; default: now) from here on,
+        for every vehicle: e.g. when the swarm is switched on (mission time 0)."""
+        with self.lock:
+            if self.traffic is not None:
+                self.traffic.epoch = time.monotonic() if at is None else at
+
     def request_stop(self) -> None:
         """Ask a loop started with run() to end (e.g. from a signal handler)."""
         self._stop.set()
@@ -328,7 +341,7 @@ def parse_fleet(data: Any, path: Path) -> FleetConfig:
     if data is None:
         data = {}
     top = _mapping(path, "", data, {"count", "origin", "spacing", "homes", "physics_hz", "lag",
-                                    "wind", "battery", "params", "outputs"})
+                                    "wind", "battery", "params", "outputs", *TRAFFIC_KEYS})
     cfg = FleetConfig()
     changes: dict[str, Any] = {}
     origin = cfg.origin
@@ -397,6 +410,8 @@ def parse_fleet(data: Any, path: Path) -> FleetConfig:
         changes["outputs"] = tuple(
             parse_address(str(o), path, f"outputs[{i}]") for i, o in enumerate(top["outputs"])
         )
+    count = changes.get("count", cfg.count)
+    changes["traffic"] = parse_traffic(str(path), top, min(int(count), MAX_VEHICLES))
     return replace(cfg, **changes)
 
 

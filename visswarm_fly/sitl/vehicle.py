@@ -27,6 +27,7 @@ from visswarm_fly.sitl.params import ParameterTable
 from visswarm_fly.sitl.physics import Vec3, WindConfig
 from visswarm_fly.sitl.setpoints import SetpointRejected, decode_setpoint
 from visswarm_fly.sitl.telemetry import DEFAULT_RATES_HZ, TelemetryBuilder
+from visswarm_fly.sitl.traffic import ADSB_VEHICLE, TrafficClock
 
 log = logging.getLogger("visswarm_fly.sitl")
 COMPONENT_ID = mavlink.MAV_COMP_ID_AUTOPILOT1
@@ -75,7 +76,8 @@ class Vehicle:
                  boot_unix: float, params: ParameterTable | None = None, lag_tau: float = 0.1,
                  wind: WindConfig | None = None, battery: BatteryConfig | None = None,
                  physics_hz: float = 100.0, uid: int | None = None,
-                 lock: threading.RLock | None = None) -> None:
+                 lock: threading.RLock | None = None,
+                 traffic: TrafficClock | None = None) -> None:
         self.lock = lock or threading.RLock()
         self.sysid = sysid
         self.home = home
@@ -95,8 +97,14 @@ class Vehicle:
         # kind -> id -> count, at most MAX_DROP_DETAILS ids a kind (the rest as "other"):
         # which unknown messages or commands arrive, without a key per id in `stats`.
         self.drop_details: dict[str, Counter[str]] = {}
+        # Scripted outsiders (sitl.traffic): ADSB_VEHICLE is then a stream of its own, at
+        # the script's rate per outsider, and SET_MESSAGE_INTERVAL changes it as any other.
+        self.traffic = traffic if traffic is not None and traffic.script.traffic else None
+        self.default_rates_hz = dict(DEFAULT_RATES_HZ)
+        if self.traffic is not None:
+            self.default_rates_hz[ADSB_VEHICLE] = self.traffic.script.rate_hz
         self.intervals: dict[int, float] = {
-            msgid: (1.0 / hz if hz > 0 else 0.0) for msgid, hz in DEFAULT_RATES_HZ.items()
+            msgid: (1.0 / hz if hz > 0 else 0.0) for msgid, hz in self.default_rates_hz.items()
         }
         # Stagger the streams of different vehicles so their packets do not all leave at once.
         phase = (sysid * 0.0037) % 0.02
@@ -152,12 +160,24 @@ class Vehicle:
         self.link.send(packet)
 
     def send_message(self, msgid: int) -> bool:
+        if msgid == ADSB_VEHICLE:
+            return self.send_traffic()
         msg = self.telemetry.build(msgid, self.model, self.boot_seconds(self.now),
                                    self.unix_seconds(self.now))
         if msg is None:
             return False
         self.send(msg)
         return True
+
+    def send_traffic(self) -> bool:
+        """One ADSB_VEHICLE per outsider present now (False: none is)."""
+        if self.traffic is None:
+            return False
+        reports = self.traffic.reports(self.mav, self.now)
+        for msg in reports:
+            self.send(msg)
+        self.stats["adsb_reports"] += len(reports)
+        return bool(reports)
 
     # -- receiving --------------------------------------------------------------
     def receive(self, data: bytes, address: Address, now: float) -> None:

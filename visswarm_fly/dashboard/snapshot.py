@@ -1,6 +1,8 @@
 """Typed snapshots of the swarm for the dashboard (what the page shows, nothing more).
 
-Positions local ENU (m), ages in seconds, battery in % (None: not reported). The JSON
+Positions local ENU (m), ages in seconds, battery in % (None: not reported). With a
+mission `world`: its obstacles (`ObstacleSnapshot`, fixed) and the outsiders the agents
+report now (`OutsiderSnapshot`, from their statuses). The JSON
 (`as_json`) has every text through `textsafe.printable`, keys too: the page sets it with
 `textContent` only, and no control character reaches it either.
 """
@@ -11,7 +13,10 @@ import math
 from dataclasses import asdict, dataclass
 from typing import Any
 
+from visswarm_fly.core.obstacles import Box, Cylinder, Obstacle, Sphere
 from visswarm_fly.textsafe import printable
+
+Vec3 = tuple[float, float, float]
 
 
 @dataclass(frozen=True)
@@ -42,6 +47,47 @@ class StepSnapshot:
 
 
 @dataclass(frozen=True)
+class ObstacleSnapshot:
+    """One of the mission's obstacles (m, local ENU): `kind` "cylinder" (vertical),
+    "box" (axis-aligned) or "sphere"; `min`/`max` the corners of its bounding box (a box:
+    the box itself); `radius` a cylinder's or a sphere's (None for a box)."""
+
+    kind: str
+    min: Vec3
+    max: Vec3
+    radius: float | None
+
+
+@dataclass(frozen=True)
+class OutsiderSnapshot:
+    """An outsider (an aircraft not of the swarm) as the nearest agent reporting it draws
+    it: `position` (m, local ENU), `distance` (m, from that agent's centre to the
+    outsider's sphere of `radius` m; negative inside), `agent` that agent's id."""
+
+    id: int
+    position: Vec3
+    radius: float
+    distance: float
+    agent: int
+
+
+def obstacle_snapshots(obstacles: tuple[Obstacle, ...]) -> tuple[ObstacleSnapshot, ...]:
+    """The mission's obstacles (`mission.world.obstacles`) as the page draws them."""
+    out = []
+    for o in obstacles:
+        if isinstance(o, Cylinder):
+            (x, y), r = o.center, o.radius
+            low, high = (x - r, y - r, o.bottom), (x + r, y + r, o.top)
+            out.append(ObstacleSnapshot("cylinder", low, high, r))
+        elif isinstance(o, Box):
+            out.append(ObstacleSnapshot("box", o.min, o.max, None))
+        elif isinstance(o, Sphere):
+            (x, y, z), r = o.center, o.radius
+            out.append(ObstacleSnapshot("sphere", (x - r, y - r, z - r), (x + r, y + r, z + r), r))
+    return tuple(out)
+
+
+@dataclass(frozen=True)
 class Snapshot:
     mission: str
     phase: str
@@ -52,6 +98,8 @@ class Snapshot:
     steps: tuple[StepSnapshot, ...]
     events: tuple[str, ...]  # the station's last event lines
     ground_dropped: dict[str, int]
+    obstacles: tuple[ObstacleSnapshot, ...] = ()  # the mission's world (none without one)
+    outsiders: tuple[OutsiderSnapshot, ...] = ()  # reported now, nearest first
 
 
 def step_statuses(count: int, next_index: int) -> list[str]:
@@ -87,4 +135,7 @@ def as_json(snapshot: Snapshot) -> dict[str, Any]:
     return data
 
 
-__all__ = ["AgentSnapshot", "Snapshot", "StepSnapshot", "as_json", "step_statuses"]
+__all__ = [
+    "AgentSnapshot", "ObstacleSnapshot", "OutsiderSnapshot", "Snapshot", "StepSnapshot",
+    "as_json", "obstacle_snapshots", "step_statuses",
+]  # fmt: skip

@@ -17,10 +17,18 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from visswarm_fly.dashboard.commands import CommandResult, DashboardCommand
-from visswarm_fly.dashboard.snapshot import AgentSnapshot, Snapshot, StepSnapshot, step_statuses
+from visswarm_fly.dashboard.snapshot import (
+    AgentSnapshot,
+    OutsiderSnapshot,
+    Snapshot,
+    StepSnapshot,
+    obstacle_snapshots,
+    step_statuses,
+)
 
 if TYPE_CHECKING:
     from visswarm_fly.dashboard.server import DashboardServer
+    from visswarm_fly.fadar.messages import Status
     from visswarm_fly.ground.station import MissionStation
 
 URL_FILE = "dashboard.url"
@@ -65,6 +73,7 @@ def station_snapshot(station: MissionStation) -> Snapshot:
         )
     steps = station.mission.steps
     marks = step_statuses(len(steps), station.interpreter.next_index)
+    world = station.mission.world
     return Snapshot(
         mission=station.mission.name,
         phase=station.phase,
@@ -78,6 +87,21 @@ def station_snapshot(station: MissionStation) -> Snapshot:
         ),
         events=tuple(station.events),
         ground_dropped=dict(link.poses.dropped + link.dropped),
+        obstacles=obstacle_snapshots(world.obstacles) if world is not None else (),
+        outsiders=_outsiders(station, statuses),
+    )
+
+
+def _outsiders(station: MissionStation, statuses: dict[int, Status | None]
+               ) -> tuple[OutsiderSnapshot, ...]:  # fmt: skip
+    """The outsiders the agents' fresh statuses report now, nearest first (a world only)."""
+    if station.world is None:
+        return ()
+    from visswarm_fly.ground.world_record import outsiders_now
+
+    return tuple(
+        OutsiderSnapshot(o.id, o.position, o.radius, o.distance, o.agent)
+        for o in outsiders_now(statuses, station.world.radii)
     )
 
 

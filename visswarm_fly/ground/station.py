@@ -37,7 +37,7 @@ from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -54,6 +54,9 @@ from visswarm_fly.mission.physical import point_refusal
 from visswarm_fly.mission.schema import Mission
 from visswarm_fly.rundir.writer import RunWriter
 from visswarm_fly.textsafe import printable
+
+if TYPE_CHECKING:
+    from visswarm_fly.ground.world_record import WorldRecord
 
 
 def _warm_up_metrics() -> None:
@@ -131,6 +134,11 @@ class MissionStation:
         self._last_table = 0.0
         self.summary: dict[str, Any] = {}
         self.ending = ""  # one line: why the flight ended the way it did (not completed)
+        self.world: WorldRecord | None = None  # a mission `world`: its record (ground.world_record)
+        if mission.world is not None:
+            from visswarm_fly.ground.world_record import WorldRecord
+
+            self.world = WorldRecord(mission.world, self.ids, mission.swarm.radius)
         link.pose_listeners.append(self._record)
         link.status_listeners.append(self._on_status)
         link.command_listeners.append(self._on_command)
@@ -174,6 +182,9 @@ class MissionStation:
     def _on_status(self, status: Status) -> None:
         for line in self.record.status(status, self._t(), self.phase):
             self.say(self._at() + line)
+        if self.world is not None:
+            for line in self.world.status(status, recording=self.writer is not None):
+                self.say(self._at() + line)
 
     def _at(self) -> str:
         """'t   12.3 s  ' in the mission (the prefix of the record's lines), else ''."""
@@ -196,13 +207,17 @@ class MissionStation:
 
     def _sample_metrics(self) -> None:
         """One metrics row of the swarm at one instant (`plan.at_one_instant`)."""
-        poses = self.view.drawn_poses()
+        poses, wall = self.view.drawn_poses(), self.clock.time()
+        world = None
+        if self.world is not None and self.writer is not None:  # the world's columns
+            world = self.world.measure(self.view.flying_poses(), wall, self.statuses())
         if self.writer is not None and poses:
             self.writer.add_metrics(
                 self.mission_time(),
-                plan.at_one_instant(poses, self.clock.time()),
+                plan.at_one_instant(poses, wall),
                 [p.velocity for p in poses],
                 ids=[p.id for p in poses],
+                world=world,
             )
 
     # ------------------------------------------------------------------ display
@@ -258,6 +273,8 @@ class MissionStation:
     async def run(self) -> int:
         o = self.options
         _warm_up_metrics()
+        if self.world is not None:
+            self.world.warm_up()
         try:
             await self._prepare()
             disagree = [
@@ -277,7 +294,8 @@ class MissionStation:
                 o.swarm_on_timeout,
             )
             self.t0 = self.clock.monotonic()
-            self.writer = RunWriter(o.out_dir, self.mission.name, self.ids)
+            self.writer = RunWriter(o.out_dir, self.mission.name, self.ids,
+                                    world=self.world is not None)  # fmt: skip
             await self._fly_steps()
         except PhaseFailed as error:
             self.failed = not self.landing  # else an interrupt or an operator's land
@@ -466,7 +484,10 @@ class MissionStation:
                 str(i): dict(s.dropped) for i, s in statuses.items() if s is not None
             },
         }
-        writer = self.writer or RunWriter(self.options.out_dir, self.mission.name, self.ids)
+        if self.world is not None:
+            extra.update(self.world.summary())
+        writer = self.writer or RunWriter(self.options.out_dir, self.mission.name, self.ids,
+                                          world=self.world is not None)  # fmt: skip
         return writer.close(extra, plots=not self.hurry)
 
     # ------------------------------------------------------------------ interrupts

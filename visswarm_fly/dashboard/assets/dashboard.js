@@ -1,12 +1,13 @@
 // visswarm-fly live dashboard: a websocket of snapshots (dashboard/snapshot.py) drawn as a
 // 3-D view (three.js), a table of every agent, the mission's steps; buttons post commands
-// with this page's token (from its URL). Frame: local ENU, m.
+// with this page's token (from its URL). With a mission world: its obstacles (grey, fixed)
+// and the outsiders the agents report (red spheres labelled with their id). Frame: local ENU, m.
 "use strict";
 (function () {
   const token = new URLSearchParams(location.search).get("token") || "";
   const $ = (id) => document.getElementById(id);
   const COLORS = { follower: 0x3d8bfd, leader: 0xff8c1a, hold: 0xe6c300, landing: 0x9a9a9a,
-    failsafe: 0xa23dff, ground: 0x555555, unknown: 0xcccccc };
+    failsafe: 0xa23dff, ground: 0x555555, unknown: 0xcccccc, obstacle: 0x8d8478, outsider: 0xe53935 };
   const live = { snapshot: null, received: 0, rows: {} };
   let dirty = true;
 
@@ -60,6 +61,72 @@
     if (!a.in_air) return COLORS.ground;
     return a.leader ? COLORS.leader : COLORS.follower;
   }
+
+  // ------------------------------------------------------------------ world
+  const obstacles = new THREE.Group(), outsiders = new THREE.Group();
+  scene.add(obstacles, outsiders);
+  let obstaclesKey = "";
+  const outsiderMeshes = new Map();  // id -> {ball, label}
+  function showObstacles(list) { // fixed: built again only when the list changes
+    const key = JSON.stringify(list);
+    if (key === obstaclesKey) return;
+    obstaclesKey = key;
+    obstacles.clear();
+    const material = new THREE.MeshLambertMaterial({ color: COLORS.obstacle, transparent: true, opacity: 0.75 });
+    list.forEach((o) => {
+      const size = [0, 1, 2].map((k) => o.max[k] - o.min[k]);
+      let geometry;
+      if (o.kind === "box") geometry = new THREE.BoxGeometry(size[0], size[1], size[2]);
+      else if (o.kind === "sphere") geometry = new THREE.SphereGeometry(o.radius, 24, 16);
+      else { geometry = new THREE.CylinderGeometry(o.radius, o.radius, size[2], 24); geometry.rotateX(Math.PI / 2); }
+      const mesh = new THREE.Mesh(geometry, material);
+      mesh.position.set(...[0, 1, 2].map((k) => (o.min[k] + o.max[k]) / 2));
+      mesh.userData.kind = o.kind;
+      obstacles.add(mesh);
+    });
+  }
+  function label(text) {
+    const canvas = document.createElement("canvas");
+    canvas.width = 128; canvas.height = 48;
+    const g = canvas.getContext("2d");
+    g.font = "bold 30px sans-serif"; g.fillStyle = "#b71c1c"; g.textAlign = "center"; g.textBaseline = "middle";
+    g.fillText(text, 64, 24);
+    const sprite = new THREE.Sprite(new THREE.SpriteMaterial({ map: new THREE.CanvasTexture(canvas), depthTest: false }));
+    sprite.scale.set(4, 1.5, 1);
+    return sprite;
+  }
+  function showOutsiders(list, radius) { // radius: the agents' spheres (m): a report within it touches
+    const now = new Set(list.map((o) => o.id));
+    for (const [id, m] of outsiderMeshes) {
+      if (!now.has(id)) { outsiders.remove(m.ball, m.label); outsiderMeshes.delete(id); }
+    }
+    list.forEach((o) => {
+      let m = outsiderMeshes.get(o.id);
+      if (!m || m.radius !== o.radius) {
+        if (m) outsiders.remove(m.ball, m.label);
+        const ball = new THREE.Mesh(new THREE.SphereGeometry(o.radius, 20, 14),
+          new THREE.MeshLambertMaterial({ color: COLORS.outsider }));
+        m = { ball, label: label(String(o.id)), radius: o.radius };
+        outsiders.add(m.ball, m.label);
+        outsiderMeshes.set(o.id, m);
+      }
+      if (o.position) {
+        m.ball.position.set(o.position[0], o.position[1], o.position[2]);
+        m.label.position.set(o.position[0], o.position[1], o.position[2] + o.radius + 1.2);
+      }
+    });
+    const ul = $("outsiders");
+    ul.textContent = "";
+    list.forEach((o) => {
+      const li = document.createElement("li");
+      li.dataset.outsider = o.id;
+      li.textContent = `${o.id}: ${fmt(o.distance)} m from agent ${o.agent}`;
+      if (o.distance !== null && o.distance <= radius) li.className = "touch";
+      ul.appendChild(li);
+    });
+    $("outsiders-box").hidden = !list.length;
+  }
+
   function resize() {
     const w = box.clientWidth, h = box.clientHeight;
     renderer.setSize(w, h, false);
@@ -117,6 +184,8 @@
       li.textContent = `${st.name || st.action} (${st.action})${st.status === "running" ? " ← now" : st.status === "next" ? " · next" : ""}`;
     });
     $("events").textContent = s.events.join("\n");
+    showObstacles(s.obstacles || []);
+    showOutsiders(s.outsiders || [], s.radius);
     dirty = true;
   }
 
@@ -158,5 +227,7 @@
   }
   requestAnimationFrame(frame);
   window.dashboard = { received: () => live.received, snapshot: () => live.snapshot, send,
-    count: () => (spheres ? spheres.count : 0) };
+    count: () => (spheres ? spheres.count : 0),
+    obstacles: () => obstacles.children.map((m) => ({ kind: m.userData.kind, position: m.position.toArray() })),
+    outsiders: () => [...outsiderMeshes].map(([id, m]) => ({ id, position: m.ball.position.toArray(), radius: m.radius })) };
 })();

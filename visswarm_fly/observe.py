@@ -5,6 +5,13 @@ command line (`--neighbour X Y Z`, repeatable) and/or a file (`--file`: CSV with
 `x,y,z` row per neighbour, header optional, or YAML: a list of [x, y, z] or a mapping
 with a `neighbours` list). The picture has elevation θ on the vertical axis (+90° at the
 top, -90° at the bottom) and azimuth φ on the horizontal axis (0° to 360°), in degrees.
+
+The world, in the same frame L (the observer at its origin): outsiders (`--outsider X Y Z
+R`: a sphere of its own radius) and obstacles (`--cylinder X Y R BOTTOM TOP`, `--box X0 Y0 Z0
+X1 Y1 Z1`, `--sphere X Y Z R`). With any of them the picture is the semantic image
+(`core.semantic.render_semantic`: each pixel the class of the nearest surface its ray hits)
+in colour by class: peers blue, obstacles brown, outsiders magenta (the replay page's
+colours); without, the peers' black-and-white image as `core.render_observation` draws it.
 """
 
 from __future__ import annotations
@@ -13,9 +20,11 @@ import argparse
 import csv
 import math
 from pathlib import Path
+from typing import Any
 
 from visswarm_fly.errors import InputError, quoted
 
+CLASS_COLOURS = ("#ffffff", "#3d8bfd", "#8b5a2b", "#e0169c")  # nothing, peer, obstacle, outsider
 DEFAULT_OUT = Path("runs") / "observation.png"  # runs/ holds every output (not in git)
 MAX_COORDINATE_M = 1e6  # the mission files' bound on every number
 
@@ -35,6 +44,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--file", type=Path, help="neighbour centres from a CSV (x,y,z rows) or YAML file"
     )
     parser.add_argument("--radius", type=float, default=0.5, help="sphere radius, m (0.5)")
+    world = (
+        ("--outsider", ("X", "Y", "Z", "R"), "an outsider's sphere: centre in L and radius, m"),
+        ("--cylinder", ("X", "Y", "R", "BOTTOM", "TOP"),
+         "a vertical cylinder obstacle: axis at X Y (L), radius, bottom and top z, m"),
+        ("--box", ("X0", "Y0", "Z0", "X1", "Y1", "Z1"),
+         "an axis-aligned box obstacle: corners in L, m"),
+        ("--sphere", ("X", "Y", "Z", "R"), "a sphere obstacle: centre in L and radius, m"),
+    )  # fmt: skip
+    for flag, names, text in world:
+        parser.add_argument(flag, nargs=len(names), type=float, action="append", default=[],
+                            metavar=names, help=f"{text} (repeatable)")  # fmt: skip
     parser.add_argument(
         "--resolution",
         nargs=2,
@@ -97,6 +117,23 @@ def _as_position(path: Path, field: str, item: object) -> tuple[float, float, fl
     return x, y, z
 
 
+def any_world(args: argparse.Namespace) -> bool:
+    """Whether the command line gives an outsider or an obstacle."""
+    return any(getattr(args, f, None) for f in ("outsider", "cylinder", "box", "sphere"))
+
+
+def _check_world_item(flag: str, v: list[float]) -> None:
+    where = f"--{flag} {' '.join(f'{c:g}' for c in v)}"
+    if not all(math.isfinite(c) and abs(c) <= MAX_COORDINATE_M for c in v):
+        raise InputError(f"{where}: numbers must be finite, at most 1e6 in size")
+    if flag in ("outsider", "sphere") and not v[3] > 0.0:
+        raise InputError(f"{where}: the radius must be above 0 m")
+    if flag == "cylinder" and not (v[2] > 0.0 and v[4] > v[3]):
+        raise InputError(f"{where}: the radius must be above 0 m and TOP above BOTTOM")
+    if flag == "box" and not all(v[k + 3] > v[k] for k in range(3)):
+        raise InputError(f"{where}: every component of X1 Y1 Z1 must be above X0 Y0 Z0's")
+
+
 def check_arguments(args: argparse.Namespace) -> list[tuple[float, float, float]]:
     """All neighbour centres, after checking every argument (InputError on a bad one)."""
     positions = [(float(x), float(y), float(z)) for x, y, z in args.neighbour]
@@ -104,8 +141,12 @@ def check_arguments(args: argparse.Namespace) -> list[tuple[float, float, float]
         raise InputError("--neighbour: coordinates must be finite, at most 1e6 m in size")
     if args.file is not None:
         positions += read_positions(args.file)
-    if not positions:
-        raise InputError("--neighbour: give at least one neighbour (or --file)")
+    for flag in ("outsider", "cylinder", "box", "sphere"):
+        for item in getattr(args, flag):
+            _check_world_item(flag, [float(v) for v in item])
+    if not positions and not any_world(args):
+        raise InputError("--neighbour: give at least one neighbour (or --file, or the world: "
+                         "--outsider, --cylinder, --box, --sphere)")  # fmt: skip
     if not (math.isfinite(args.radius) and 0.0 < args.radius <= MAX_COORDINATE_M):
         raise InputError(f"--radius: must be a positive number of metres, got {args.radius}")
     for k, p in enumerate(positions):  # spheres of one radius overlap closer than 2 radii
@@ -133,6 +174,24 @@ def check_arguments(args: argparse.Namespace) -> list[tuple[float, float, float]
     return positions
 
 
+def semantic_image(args: argparse.Namespace, peers: Any, resolution: tuple[int, int]) -> Any:
+    """The semantic image (h, w) uint8 class codes of the peers (`peers` (N, 3) in L) and
+    the command line's outsiders and obstacles (L, the observer at its origin, heading 0)."""
+    import numpy as np
+
+    from visswarm_fly.core.obstacles import ObstacleArrays
+    from visswarm_fly.core.semantic import render_semantic
+
+    def rows(flag: str, width: int) -> Any:
+        return np.array(getattr(args, flag), dtype=np.float64).reshape(-1, width)
+
+    outsiders = rows("outsider", 4)
+    obstacles = ObstacleArrays(rows("cylinder", 5), rows("box", 6), rows("sphere", 4))
+    return render_semantic(peers, args.radius, np.ascontiguousarray(outsiders[:, :3]),
+                           np.ascontiguousarray(outsiders[:, 3]), obstacles,
+                           resolution=resolution)  # fmt: skip
+
+
 def run(args: argparse.Namespace) -> int:
     positions = check_arguments(args)
     import matplotlib
@@ -145,17 +204,23 @@ def run(args: argparse.Namespace) -> int:
     from visswarm_fly.core.frames import cartesian_to_spherical
 
     h, w = args.resolution
-    centres = np.array(positions, dtype=np.float64)
-    image = render_observation(centres, radius=args.radius, resolution=(h, w))
+    centres = np.array(positions, dtype=np.float64).reshape(-1, 3)
+    coloured = any_world(args)
+    if coloured:
+        image = semantic_image(args, centres, (h, w))
+    else:
+        image = render_observation(centres, radius=args.radius, resolution=(h, w))
 
     # Pixel centres sit at φ = 360 c/w and θ = 90 - 180 r/(h-1) degrees.
     half_col, half_row = 180.0 / w, 90.0 / (h - 1)
     fig, ax = plt.subplots(figsize=(10, 5.4), dpi=110)
+    from matplotlib.colors import ListedColormap
+
     ax.imshow(
         image,
-        cmap="Greys",
+        cmap=ListedColormap(CLASS_COLOURS) if coloured else "Greys",
         vmin=0,
-        vmax=1,
+        vmax=3 if coloured else 1,
         interpolation="nearest",
         extent=(-half_col, 360 - half_col, -90 - half_row, 90 + half_row),
         aspect="equal",
@@ -184,8 +249,15 @@ def run(args: argparse.Namespace) -> int:
     ax.grid(color="tab:blue", alpha=0.15)
     title = args.title or (
         f"observation: {len(positions)} neighbour(s), R = {args.radius:g} m, {h}×{w} pixels, "
-        f"{int(image.sum())} lit"
+        f"{int(np.count_nonzero(image))} lit"
     )
+    if coloured:
+        from matplotlib.patches import Patch
+
+        names = ("peer", "obstacle", "outsider")
+        ax.legend(handles=[Patch(color=c, label=n) for c, n in zip(CLASS_COLOURS[1:], names,
+                                                                   strict=True)],
+                  loc="lower right", fontsize=8)  # fmt: skip
     ax.set_title(title)
     fig.tight_layout()
     fig.savefig(args.out)

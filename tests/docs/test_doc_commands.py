@@ -176,6 +176,11 @@ COVERAGE: dict[tuple[str, str], Check] = {
         PARSE,
     ("docs/sitl.md", "visswarm-fly sitl --count 3 --gcs-port 14550"): PARSE,
     ("docs/sitl.md", "visswarm-fly sitl --tlog-dir runs/tlogs"): PARSE,
+    ("docs/sitl.md",
+     "visswarm-fly sitl --count 16 --mission mission/crossing.yaml --traffic-start signal"):
+        PARSE,
+    ("docs/viewing.md", "visswarm-fly observe --neighbour 4 0 0 --outsider 0 5 0 1.5 --cylinder"
+     " -5 0 1 -5 5 --box 2 -8 -1 4 -6 1 -o runs/semantic.png"): RUN,
 }  # fmt: skip
 
 

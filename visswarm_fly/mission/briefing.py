@@ -7,7 +7,9 @@ lifecycle (`agent.lifecycle`), and warns of what is legal but probably not meant
 that reaches no one, a `release` of agents without a target, a target that agents will
 refuse (below the ground, outside the geofence, the walls or the altitude band), a trigger
 that cannot fire before `sim.duration`, a step after everyone has landed, and a run whose
-cost grows with the square of the agents. `sim` and `mission run` print the same warnings.
+cost grows with the square of the agents. With a `world`, what is in it, each class's
+response, and its own warnings (`mission.briefing_world`). `sim` and `mission run` print the
+same warnings.
 
 The start rule: at mission time 0 (swarm on) an agent that no step has given a target has
 none: it is a follower.
@@ -17,6 +19,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from visswarm_fly.mission.briefing_world import world_lines, world_warnings
 from visswarm_fly.mission.cost import quadratic_warning
 from visswarm_fly.mission.physical import point_problem
 from visswarm_fly.mission.schema import (
@@ -316,6 +319,8 @@ def brief(mission: Mission) -> Briefing:
     lines.append("steps:" if steps else "steps: none")
     lines.extend(steps)
     lines.extend(_limits(mission))
+    lines.extend(world_lines(mission))
+    walk.warnings.extend(world_warnings(mission))
     if mission.faults:
         lines.append(f"faults (`visswarm-fly rehearse` injects them; sim and flight do not): "
                      f"{', '.join(mission.faults)}")  # fmt: skip

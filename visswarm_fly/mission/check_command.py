@@ -4,8 +4,9 @@ MISSION is a file, or the name of a mission shipped with the package. The missio
 validated as `sim` validates it (a bad file: one line naming file, field and problem,
 exit 2); then the briefing (`mission.briefing`) goes to stdout: the agents, who leads and
 who follows at mission time 0, each step's trigger and what it does to whom, the limits in
-force, and the warnings (also printed, on stderr, by `sim` and `mission run` before they
-start). Exit 0 whether or not there are warnings.
+force, with a world what is in it and how each class is answered
+(`mission.briefing_world`), and the warnings (also printed, on stderr, by `sim` and
+`mission run` before they start). Exit 0 whether or not there are warnings.
 """
 
 from __future__ import annotations
@@ -32,7 +33,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "altitude band (the agents refuse it); a step the agents refuse because their swarm "
         "is off; a trigger that cannot fire before sim.duration; a step after every agent "
         "has landed; a large swarm without observation.range (its cost grows with the "
-        "square of the agents)."
+        "square of the agents). With a world: an agent starting within 2 m of an "
+        "obstacle's surface; a target inside an obstacle or within the swarm's extent of "
+        "one; an outsider with a swarm agent's id, or present only after sim.duration; a "
+        "note when part of an outsider's path lies outside the geofence."
     )
 
 

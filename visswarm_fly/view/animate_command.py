@@ -19,6 +19,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "run_dir", metavar="RUN_DIR", type=Path, help="a run directory (sim, demo or mission run)"
     )
     parser.add_argument(
+        "--mission", type=Path, default=None, metavar="FILE",
+        help="draw this mission's world (obstacles, outsiders) (default: RUN_DIR/mission.yaml "
+        "when there is one; a simulator's run has none)",
+    )  # fmt: skip
+    parser.add_argument(
         "-o", "--out", type=Path, required=True, metavar="FILE.gif|FILE.mp4",
         help="the animation: .gif (Pillow) or .mp4 (needs the video extra: imageio-ffmpeg)",
     )  # fmt: skip
@@ -45,6 +50,11 @@ def run(args: argparse.Namespace) -> int:
         if terminal and (done == total or done % 10 == 0):
             print(f"\rframe {done}/{total}", end="\n" if done == total else "", flush=True)
 
-    frames = animate_run(args.run_dir, out, args.fps, args.speed, progress)
+    from visswarm_fly.view.replay import run_world
+
+    world, warning = run_world(args.run_dir, args.mission)
+    if warning is not None:
+        print(f"visswarm-fly animate: warning: {warning}", file=sys.stderr, flush=True)
+    frames = animate_run(args.run_dir, out, args.fps, args.speed, progress, world=world)
     print(f"{out} ({frames} frames at {args.fps:g} fps, {out.stat().st_size / 1e6:.1f} MB)")
     return 0

@@ -5,7 +5,9 @@ MP4 by the ffmpeg that the `video` extra's imageio-ffmpeg wheel bundles. A frame
 `speed` s of run time per second of video at `fps` frames a second: the replay is
 resampled at fps / speed Hz, so the frame count is the replay's (`frame_count`).
 Colours are the replay page's: leaders orange, followers blue, hold yellow, landing grey,
-failsafe purple, an agent closer than 3 m to another red.
+failsafe purple, an agent closer than 3 m to another red; with a mission world, obstacles
+brown (cylinders and spheres as circles, boxes as rectangles: their outlines seen from above
+and from the south) and outsiders magenta (their spheres where their paths have them).
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -22,12 +24,16 @@ from visswarm_fly.view import timeline
 from visswarm_fly.view.payload import FLAG_LEADER, FLAG_STATE_SHIFT, FLAG_VIOLATION, agent_flags
 from visswarm_fly.view.replay import Replay, load_replay
 
+if TYPE_CHECKING:
+    from visswarm_fly.core.obstacles import World
+
 SUFFIXES = (".gif", ".mp4")
 MAX_FRAMES = 5000
 VIDEO_EXTRA = "install the video extra for MP4: pip install 'visswarm-fly[video]' (imageio-ffmpeg)"
 
 COLOURS = {"follower": "#3d8bfd", "leader": "#ff8c1a", "hold": "#e6c300", "landing": "#9a9a9a",
-           "failsafe": "#a23dff", "violation": "#ff1a1a"}  # fmt: skip
+           "failsafe": "#a23dff", "violation": "#ff1a1a", "obstacle": "#8b5a2b",
+           "outsider": "#e0169c"}  # fmt: skip
 
 
 def frame_count(duration: float, fps: int, speed: float) -> int:
@@ -69,6 +75,47 @@ def check_output(out: Path) -> None:
             raise InputError(f"{out}: -o: {VIDEO_EXTRA}") from None
 
 
+def world_extent(replay: Replay) -> np.ndarray:
+    """(K, 3) corner points (m, W) of every obstacle's bounding box and every outsider's
+    place on the grid, for the axes' limits (empty without a world)."""
+    if replay.world is None:
+        return np.zeros((0, 3))
+    from visswarm_fly.core.obstacles import obstacle_arrays
+
+    o = obstacle_arrays(replay.world.obstacles)
+    c, b, s = o.cylinders, o.boxes, o.spheres
+    points = [
+        np.column_stack([c[:, 0] - c[:, 2], c[:, 1] - c[:, 2], c[:, 3]]),
+        np.column_stack([c[:, 0] + c[:, 2], c[:, 1] + c[:, 2], c[:, 4]]),
+        b[:, :3], b[:, 3:],
+        s[:, :3] - s[:, 3:], s[:, :3] + s[:, 3:],
+        replay.outsiders.reshape(-1, 3),
+    ]  # fmt: skip
+    return np.concatenate(points)
+
+
+def draw_obstacles(top: Any, side: Any, world: World) -> None:
+    """The obstacles' outlines: seen from above (x, y) on `top`, from the south (x, z) on
+    `side`."""
+    from matplotlib.patches import Circle, Rectangle
+
+    from visswarm_fly.core.obstacles import obstacle_arrays
+
+    o = obstacle_arrays(world.obstacles)
+    shapes: list[tuple[Any, Any]] = []  # (axes, patch)
+    for cx, cy, r, bottom, z_top in o.cylinders:
+        shapes += [(top, Circle((cx, cy), r)),
+                   (side, Rectangle((cx - r, bottom), 2 * r, z_top - bottom))]  # fmt: skip
+    for x0, y0, z0, x1, y1, z1 in o.boxes:
+        shapes += [(top, Rectangle((x0, y0), x1 - x0, y1 - y0)),
+                   (side, Rectangle((x0, z0), x1 - x0, z1 - z0))]  # fmt: skip
+    for cx, cy, cz, r in o.spheres:
+        shapes += [(top, Circle((cx, cy), r)), (side, Circle((cx, cz), r))]
+    for ax, patch in shapes:
+        patch.set(facecolor=COLOURS["obstacle"], edgecolor="none", alpha=0.55)
+        ax.add_patch(patch)
+
+
 def _limits(values: np.ndarray, pad: float) -> tuple[float, float]:
     finite = values[np.isfinite(values)]
     if not finite.size:
@@ -100,7 +147,9 @@ def animate(
     top, side = fig.add_subplot(grid[0, 0]), fig.add_subplot(grid[0, 1])
     strip = fig.add_subplot(grid[1, :])
     pad = 2.0 * replay.radius + 1.0
-    xlim, ylim, zlim = (_limits(p[..., k], pad) for k in range(3))
+    extent = world_extent(replay)
+    xlim, ylim, zlim = (_limits(np.concatenate([p[..., k].ravel(), extent[:, k]]), pad)
+                        for k in range(3))  # fmt: skip
     for ax, (h, v), labels, name in (
         (top, (xlim, ylim), ("x (east) [m]", "y (north) [m]"), "top"),
         (side, (xlim, (min(zlim[0], 0.0), zlim[1])), ("x (east) [m]", "z (up) [m]"), "side"),
@@ -117,8 +166,16 @@ def animate(
     width_px = top.get_window_extent().width
     radius_pt = replay.radius / max(xlim[1] - xlim[0], 1e-9) * width_px * 72 / fig.dpi
     size = max(4.0, 2.0 * radius_pt) ** 2
+    if replay.world is not None:
+        draw_obstacles(top, side, replay.world)
+    outsiders = replay.outsiders
+    point = radius_pt / max(replay.radius, 1e-9)  # pt per m
+    radii = np.array([o.radius for o in replay.world.traffic]) if replay.world else np.zeros(0)
+    out_size = np.maximum(4.0, 2.0 * radii * point) ** 2
     dots_top = top.scatter([], [], s=size, edgecolors="none")
     dots_side = side.scatter([], [], s=size, edgecolors="none")
+    out_top = top.scatter([], [], s=[], color=COLOURS["outsider"], edgecolors="none")
+    out_side = side.scatter([], [], s=[], color=COLOURS["outsider"], edgecolors="none")
     m = replay.metrics
     strip.plot(m[:, 0], m[:, 1], color="tab:red", lw=1.0, label="$d_{min}$")
     strip.plot(m[:, 0], m[:, 2], color="tab:blue", lw=1.0, label="$d_{avgmin}$")
@@ -141,11 +198,17 @@ def animate(
             dots_side.set_offsets(p[k, seen][:, [0, 2]])
             dots_top.set_facecolor(list(c))
             dots_side.set_facecolor(list(c))
+            here = np.isfinite(outsiders[k, :, 0])
+            out_top.set_offsets(outsiders[k, here][:, [0, 1]].reshape(-1, 2))
+            out_side.set_offsets(outsiders[k, here][:, [0, 2]].reshape(-1, 2))
+            out_top.set_sizes(out_size[here])
+            out_side.set_sizes(out_size[here])
             t = replay.t0 + k * replay.dt
             cursor.set_xdata([t, t])
             close = int((flags[k] & FLAG_VIOLATION).astype(bool).sum())
             title.set_text(
                 f"{replay.title}   t = {t:6.1f} s   {int(seen.sum())} agents"
+                + (f"   {int(here.sum())} outsider(s)" if here.any() else "")
                 + (f"   {close} closer than {replay.safety:g} m" if close else "")
             )
             writer.grab_frame()
@@ -161,10 +224,12 @@ def animate_run(
     fps: int,
     speed: float,
     progress: Callable[[int, int], None] | None = None,
+    world: World | None = None,
 ) -> int:
-    """The animation of run directory `run_dir` into `out` (.gif or .mp4); frames written."""
+    """The animation of run directory `run_dir` into `out` (.gif or .mp4), `world` drawn in
+    it; frames written."""
     check_output(out)
-    replay = load_replay(run_dir, rate=fps / speed)
+    replay = load_replay(run_dir, rate=fps / speed, world=world)
     if replay.frames > MAX_FRAMES:
         raise InputError(
             f"{run_dir}: {replay.frames} frames at --fps {fps:g} --speed {speed:g}: more than "
@@ -174,5 +239,6 @@ def animate_run(
 
 
 __all__ = [
-    "COLOURS", "SUFFIXES", "animate", "animate_run", "check_output", "colours", "frame_count",
+    "COLOURS", "SUFFIXES", "animate", "animate_run", "check_output", "colours", "draw_obstacles",
+    "frame_count", "world_extent",
 ]  # fmt: skip

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from visswarm_fly.arguments import number
@@ -18,6 +19,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "run_dir", metavar="RUN_DIR", type=Path, help="a run directory (sim, demo or mission run)"
     )
+    parser.add_argument(
+        "--mission", type=Path, default=None, metavar="FILE",
+        help="draw this mission's world (obstacles, outsiders) (default: RUN_DIR/mission.yaml "
+        "when there is one; a simulator's run has none)",
+    )  # fmt: skip
     parser.add_argument(
         "-o", "--out", type=Path, default=None, metavar="FILE.html",
         help="the page to write (default: RUN_DIR/replay.html)",
@@ -40,9 +46,12 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"{out}: -o: the page must be an .html file")
     output_file(out, "-o")
     from visswarm_fly.view.page import write_page
-    from visswarm_fly.view.replay import load_replay
+    from visswarm_fly.view.replay import load_replay, run_world
 
-    replay = load_replay(args.run_dir, args.rate, args.radius)
+    world, warning = run_world(args.run_dir, args.mission)
+    if warning is not None:
+        print(f"visswarm-fly view: warning: {warning}", file=sys.stderr, flush=True)
+    replay = load_replay(args.run_dir, args.rate, args.radius, world=world)
     size = write_page(replay, out)
     print(
         f"{out} ({size / 1e6:.1f} MB: {len(replay.ids)} agents, {replay.frames} frames at "

@@ -47,6 +47,7 @@ def replay_page(replay: Replay) -> str:
         "__CSS__": asset("viewer.css"),
         "__DATA__": data,
         "__THREE__": asset("three.min.js"),
+        "__WORLD__": asset("world.js"),
         "__VIEWER__": asset("viewer.js"),
     }
     # One pass over the template: no inserted text (a title, the data) is searched again.

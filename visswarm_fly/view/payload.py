@@ -12,6 +12,12 @@ library, works from file://). Arrays (all little-endian):
   `timeline.STATES`), bit 3 closer than the safety distance to another agent.
 - `violations`: uint32 rows (frame, a, b) of agent indices closer than the safety distance.
 - `metrics`: float32 rows (t, d_min, d_avgmin, polarization, speed).
+
+With a mission world (`Replay.world`), `world`: the obstacles as plain rows in the kernel
+layout (m, W: `cylinders` [cx, cy, radius, bottom, top], `boxes` [min_x, min_y, min_z, max_x,
+max_y, max_z], `spheres` [cx, cy, cz, radius]) and the outsiders (`outsider_ids`,
+`outsider_radii` m, `outsiders`: float32 (frame, outsider, axis) m, W, nan where one is not
+in the world). Without a world the key is left out (the page of such a run is as before).
 """
 
 from __future__ import annotations
@@ -81,12 +87,31 @@ def agent_flags(replay: Replay) -> npt.NDArray[np.uint8]:
     return flags
 
 
+def world_block(replay: Replay) -> dict[str, Any] | None:
+    """The page's `world` (see the module docstring), None without a world."""
+    world = replay.world
+    if world is None:
+        return None
+    from visswarm_fly.core.obstacles import obstacle_arrays
+
+    arrays = obstacle_arrays(world.obstacles)
+    return {
+        "cylinders": arrays.cylinders.tolist(),
+        "boxes": arrays.boxes.tolist(),
+        "spheres": arrays.spheres.tolist(),
+        "outsider_ids": [o.id for o in world.traffic],
+        "outsider_radii": [o.radius for o in world.traffic],
+        "outsiders": _packed(replay.outsiders.astype("<f4")),
+    }
+
+
 def payload(replay: Replay) -> dict[str, Any]:
     """The page's data block (JSON-able)."""
     codes, lo, q = quantise(replay.positions)
     deltas = codes.copy()
     deltas[1:] = codes[1:] - codes[:-1]  # uint16: wraps mod 2^16, the page adds back
     violation_frames = np.unique(replay.violations[:, 0]).tolist()
+    world = world_block(replay)
     return {
         "title": replay.title,
         "source": replay.source,
@@ -107,7 +132,8 @@ def payload(replay: Replay) -> dict[str, Any]:
         "flags": _packed(agent_flags(replay)),
         "violations": _packed(replay.violations.astype("<u4")),
         "metrics": _packed(replay.metrics.astype("<f4")),
+        **({"world": world} if world is not None else {}),
     }
 
 
-__all__ = ["ABSENT", "QUANTUM", "agent_flags", "payload", "quantise"]
+__all__ = ["ABSENT", "QUANTUM", "agent_flags", "payload", "quantise", "world_block"]

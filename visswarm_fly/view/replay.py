@@ -14,6 +14,12 @@
   rows (d_min keeps the minimum of the rows it stands for: a dip is never thinned away).
 
 Timeline facts (roles, states, steps) come from `view.timeline`.
+
+The world (`run_world`): the mission's `world` (obstacles, and outsiders' paths) from the run
+directory's mission.yaml (a rehearsal's, a demo's or a flight's; a simulator's run has
+none: `--mission FILE` names it), and each outsider's place on the grid
+(`outsider_positions`: its path at each frame's mission time, as `core.obstacles.traffic_at`
+has it; nan where it is not in the world).
 """
 
 from __future__ import annotations
@@ -21,7 +27,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
@@ -30,6 +36,9 @@ from visswarm_fly.errors import InputError
 from visswarm_fly.rundir.reading import read_summary, read_table
 from visswarm_fly.rundir.writer import METRICS_COLUMNS, SAFETY_DISTANCE, TRAJECTORY_COLUMNS
 from visswarm_fly.view import timeline
+
+if TYPE_CHECKING:  # not imported at run time: core.obstacles compiles kernels (numba)
+    from visswarm_fly.core.obstacles import Traffic, World
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -58,6 +67,7 @@ class Replay:
     states: tuple[timeline.Change, ...]
     steps: tuple[timeline.StepMark, ...]
     safety: float = SAFETY_DISTANCE  # m
+    world: World | None = None  # the mission's obstacles and outsiders (m, W; mission time)
 
     @property
     def frames(self) -> int:
@@ -66,6 +76,12 @@ class Replay:
     @property
     def t_end(self) -> float:
         return self.t0 + (self.frames - 1) * self.dt
+
+    @property
+    def outsiders(self) -> FloatArray:
+        """(frames, outsiders, 3) m, W: each outsider at each frame, nan when absent."""
+        traffic = () if self.world is None else self.world.traffic
+        return outsider_positions(traffic, self.t0 + np.arange(self.frames) * self.dt)
 
     def frame_of(self, t: float) -> int:
         """The grid frame nearest to time `t` (s), clamped to the run."""
@@ -144,8 +160,58 @@ def thin_metrics(table: FloatArray, limit: int = MAX_METRIC_ROWS) -> FloatArray:
     return out
 
 
-def load_replay(run_dir: Path, rate: float = DEFAULT_RATE, radius: float | None = None) -> Replay:
-    """The replay of `run_dir` at `rate` Hz (InputError for a missing or corrupted file)."""
+def outsider_positions(traffic: tuple[Traffic, ...], times: FloatArray) -> FloatArray:
+    """(len(times), len(traffic), 3) m, W: each outsider at each mission time (s), linear
+    along its path from its first time to its last (a path of one point: from its time on),
+    nan when it is not in the world (`Traffic.position`, vectorised)."""
+    out = np.full((len(times), len(traffic), 3), np.nan)
+    for k, outsider in enumerate(traffic):
+        path = np.array(outsider.path, dtype=np.float64).reshape(-1, 4)
+        if not len(path):
+            continue
+        last = np.inf if len(path) == 1 else path[-1, 0]
+        present = (times >= path[0, 0]) & (times <= last)
+        for axis in range(3):
+            out[present, k, axis] = np.interp(times[present], path[:, 0], path[:, 1 + axis])
+    return out
+
+
+def run_world(run_dir: Path, mission: Path | None = None) -> tuple[World | None, str | None]:
+    """(world, warning) of a run: `mission`'s (InputError when it does not load), else
+    RUN_DIR/mission.yaml's when there is one (one that does not load: no world, and a
+    warning line saying why); None without a world."""
+    from visswarm_fly.mission.bundled import resolve_mission
+    from visswarm_fly.mission.loader import load_mission
+
+    if mission is not None:
+        try:
+            return load_mission(resolve_mission(mission)).world, None
+        except InputError as error:
+            raise InputError(f"--mission: {error}") from None
+    path = Path(run_dir) / "mission.yaml"
+    if not path.is_file():
+        return None, None
+    try:
+        return load_mission(path).world, None
+    except InputError as error:
+        return None, f"{error} (the world is not drawn)"
+
+
+def _check_outsider_samples(world: World | None, frames: int, rate: float) -> None:
+    count = 0 if world is None else len(world.traffic)
+    if frames * count > MAX_SAMPLES:
+        raise InputError(f"world.traffic: {count} outsiders x {frames} frames at {rate:g} Hz is "
+                         f"more than {MAX_SAMPLES} positions: give a lower --rate")  # fmt: skip
+
+
+def load_replay(
+    run_dir: Path,
+    rate: float = DEFAULT_RATE,
+    radius: float | None = None,
+    world: World | None = None,
+) -> Replay:
+    """The replay of `run_dir` at `rate` Hz (InputError for a missing or corrupted file),
+    with `world` (`run_world`) drawn in it."""
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
         raise InputError(f"{run_dir}: not a directory (a run directory of sim, demo, mission run)")
@@ -163,6 +229,7 @@ def load_replay(run_dir: Path, rate: float = DEFAULT_RATE, radius: float | None 
     except InputError as error:
         raise InputError(f"{run_dir / 'trajectory.csv'}: {str(error).split(': ', 1)[1]}") from None
     metrics = thin_metrics(read_table(run_dir / "metrics.csv", METRICS_COLUMNS))
+    _check_outsider_samples(world, positions.shape[0], rate)
     return Replay(
         title=str(summary.get("mission") or run_dir.name),
         source=str(summary.get("source") or "sim"),
@@ -176,7 +243,11 @@ def load_replay(run_dir: Path, rate: float = DEFAULT_RATE, radius: float | None 
         roles=tuple(timeline.role_changes(summary, ids)),
         states=tuple(timeline.state_changes(summary, ids)),
         steps=tuple(timeline.step_marks(summary)),
+        world=world,
     )
 
 
-__all__ = ["DEFAULT_RATE", "Replay", "close_pairs", "load_replay", "resample", "thin_metrics"]
+__all__ = [
+    "DEFAULT_RATE", "Replay", "close_pairs", "load_replay", "outsider_positions", "resample",
+    "run_world", "thin_metrics",
+]  # fmt: skip

@@ -6,7 +6,7 @@
 (async function () {
   const COLORS = {
     follower: 0x3d8bfd, leader: 0xff8c1a, hold: 0xe6c300, landing: 0x9a9a9a,
-    failsafe: 0xa23dff, violation: 0xff1a1a,
+    failsafe: 0xa23dff, violation: 0xff1a1a, obstacle: 0x8b5a2b, outsider: 0xe0169c,
   };
   const TRAIL_FRAMES = 20; // frames of trail behind each agent
   const MAX_PAIR_LINES = 4000;
@@ -61,6 +61,7 @@
     ["leader (has a target)", COLORS.leader], ["follower", COLORS.follower],
     ["hold", COLORS.hold], ["landing", COLORS.landing], ["failsafe", COLORS.failsafe],
     [`closer than ${data.safety} m`, COLORS.violation],
+    ...(data.world ? [["obstacle", COLORS.obstacle], ["outsider", COLORS.outsider]] : []),
   ].map(([name, c]) => `<div><span class="swatch" style="background:${hex(c)}"></span>${name}</div>`)
     .join("");
 
@@ -83,12 +84,18 @@
   sun.position.set(1, -2, 3);
   scene.add(sun);
 
+  // the mission's world (world.js): obstacles and outsiders, null without one
+  const world = data.world ? await window.replayWorld(THREE, scene, data.world, unpack, COLORS) : null;
   const lo = [Infinity, Infinity, Infinity], hi = [-Infinity, -Infinity, -Infinity];
   const p = [0, 0, 0];
   const every = Math.max(1, Math.floor(F / 200));
   for (let f = 0; f < F; f += every) for (let i = 0; i < N; i++) if (pos(f, i, p)) {
     for (let a = 0; a < 3; a++) { lo[a] = Math.min(lo[a], p[a]); hi[a] = Math.max(hi[a], p[a]); }
   }
+  if (world) world.corners((x, y, z) => {
+    lo[0] = Math.min(lo[0], x); lo[1] = Math.min(lo[1], y); lo[2] = Math.min(lo[2], z);
+    hi[0] = Math.max(hi[0], x); hi[1] = Math.max(hi[1], y); hi[2] = Math.max(hi[2], z);
+  }, F, every);
   if (!isFinite(lo[0])) { lo.fill(0); hi.fill(1); }
   const centre = new THREE.Vector3((lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (lo[2] + hi[2]) / 2);
   const size = Math.max(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2], 10 * data.radius, 5);
@@ -194,6 +201,7 @@
     }
     spheres.instanceMatrix.needsUpdate = true;
     spheres.instanceColor.needsUpdate = true;
+    if (world) world.show(f0, w);
     trailGeometry.attributes.position.needsUpdate = true;
     trailGeometry.attributes.color.needsUpdate = true;
     let lines = 0;
@@ -370,5 +378,6 @@
     },
     colour(id) { const c = new THREE.Color(); spheres.getColorAt(data.ids.indexOf(id), c); return c.getHex(); },
     colours: COLORS,
+    world: world ? world.hooks : null,
   };
 })().catch((error) => { console.error("replay: " + (error && error.stack || error)); });

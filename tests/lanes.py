@@ -3,8 +3,10 @@
 The tests marked `integration` run on the wall clock: real processes, real MAVSDK, real
 Zenoh (what only they can show; each with generous bounds and the shipped timeouts). The
 5-agent demo and the 60 s flood fly first, one after the other, with no other real-time
-test beside them (`ALONE`); the others mostly wait, so three real-time lanes run them
-next: A and C the directories and files named in `LANE_A` and `LANE_C`, B every other one.
+test beside them (`ALONE`); the others mostly wait, so four real-time lanes run them
+next: A, C and D the directories and files named in `LANE_A`, `LANE_C` and `LANE_D`, B
+every other one (each lane's log ends with its slowest tests: what to move when one
+lane grows longer than the others).
 Each directory (and each file moved out of its directory's lane) keeps its own port range
 (tests/ports.py), and the demo flights never overlap, so two lanes never reach for the
 same ports. Two virtual lanes run everything else, side by side: `VIRTUAL_1` (the
@@ -47,12 +49,13 @@ LOWEST = 19  # nice of the virtual lanes where the real-time ones cannot be rais
 # First, alone among the real-time tests and one after the other: the 5-agent demo (its
 # agents run the shipped 0.2 s watchdog; no other flight beside it) and the 60 s flood
 # (a compromised agent's flood saturates a 2-core machine: it would stall any flight
-# beside it). Then three lanes side by side: A and C as named here, B every other test.
+# beside it). Then four lanes side by side: A, C and D as named here, B every other test.
 ALONE = ["tests/parity", "tests/security/test_flood.py"]
-LANE_A = ["tests/agent", "tests/cli", "tests/dashboard", "tests/launch", "tests/fadar",
-          "tests/sim", "tests/ground/test_flight.py"]
-LANE_C = ["tests/security/test_attacks.py", "tests/security/test_revocation_flight.py",
-          "tests/sitl"]
+LANE_A = ["tests/agent", "tests/cli", "tests/launch", "tests/fadar", "tests/sim",
+          "tests/ground/test_flight.py"]
+LANE_C = ["tests/sitl", "tests/net"]
+LANE_D = ["tests/security/test_attacks.py", "tests/security/test_revocation_flight.py",
+          "tests/dashboard"]
 VIRTUAL_1 = ["tests/rehearsal"]  # about half the virtual tests' CPU time
 
 _running: list[subprocess.Popen[bytes]] = []
@@ -104,9 +107,9 @@ def _side_by_side(lanes: dict[str, list[str]], nice: int, codes: dict[str, int])
 
 
 def _real_time(pytest: list[str], nice: int, codes: dict[str, int]) -> None:
-    """The real-time lanes: ALONE first, then A, B and C side by side."""
+    """The real-time lanes: ALONE first, then A, B, C and D side by side."""
     real_time = [*pytest, "-m", "integration"]
-    named = ALONE + LANE_A + LANE_C
+    named = ALONE + LANE_A + LANE_C + LANE_D
     lane_b = sorted(f"tests/{d.name}" for d in (REPO / "tests").iterdir()
                     if d.is_dir() and (d / "__init__.py").exists()
                     and f"tests/{d.name}" not in named)  # fmt: skip
@@ -116,6 +119,7 @@ def _real_time(pytest: list[str], nice: int, codes: dict[str, int]) -> None:
         "real-time-a": [*real_time, *LANE_A],
         "real-time-b": [*real_time, *lane_b, *ignored],
         "real-time-c": [*real_time, *LANE_C],
+        "real-time-d": [*real_time, *LANE_D],
     }, nice, codes)  # fmt: skip
 
 
@@ -151,7 +155,7 @@ def main(argv: list[str]) -> int:
         for part in parts:
             part.join()
     names = ["virtual-1", "virtual-2", "real-time-alone", "real-time-a", "real-time-b",
-             "real-time-c"]  # fmt: skip
+             "real-time-c", "real-time-d"]  # fmt: skip
     for name in names:
         print(f"\n===== lane {name} =====", flush=True)
         log = REPO / f".pytest-{name}.log"

@@ -9,9 +9,10 @@ from __future__ import annotations
 
 from visswarm_fly.launch import ports as launch_ports
 
+DASHBOARD_FLIGHT = (1100, 1999)  # the live dashboard's flight (tests/dashboard/test_live.py)
 SECURITY = (2000, 2999)
 FLOOD = (3000, 3499)  # tests/security/test_flood.py
-SECURED_FLIGHTS = (3500, 4999)  # the attack and revocation flights (tests/security, lane C)
+SECURED_FLIGHTS = (3500, 4999)  # the attack and revocation flights (tests/security, lane D)
 DASHBOARD = (5000, 5999)
 DEFAULT = (6000, 9999)  # ground
 FAULTS = (10000, 16999)  # launch

@@ -21,7 +21,7 @@ from typing import Any
 
 import pytest
 
-from tests.ports import DASHBOARD, free_port_block
+from tests.ports import DASHBOARD, DASHBOARD_FLIGHT, free_port_block
 from tests.rehearsal.flight import fault_mission
 from tests.view.conftest import DOC_IMAGES
 from visswarm_fly.launch.local_flight import FlightPlan, LocalFlight
@@ -83,7 +83,8 @@ def _mission() -> dict[str, Any]:
 
 def test_the_dashboard_of_a_real_flight(tmp_path: Path, browser: Any) -> None:
     port = free_port_block(1, *DASHBOARD)
-    plan = FlightPlan("dashboard", _mission())
+    # Its flight's ports clear of lane A's launched flights (tests/lanes.py: lane D)
+    plan = FlightPlan("dashboard", _mission(), ports=DASHBOARD_FLIGHT)
     flight = DashboardFlight(tmp_path / "flight", plan, port)
     try:
         flight.start()

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -25,15 +26,20 @@ def _rows(path: Path) -> list[dict[str, float]]:
         return [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
 
 
-def _processes_mentioning(text: str) -> list[str]:
+def _processes_of(run_dir: Path) -> list[str]:
+    """Processes still holding a file of `run_dir` open (every process the demo starts
+    writes its output to `<run dir>/logs/<name>.log`) or naming it on their command line.
+    Not by command line alone: another test's SITL may run the very same `sitl --count 1
+    --base-port 14540` (in a network namespace of its own, tests/net)."""
     found = []
-    for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
+    for proc in Path("/proc").glob("[0-9]*"):
         try:
-            args = cmdline.read_bytes().replace(b"\0", b" ").decode(errors="replace")
-        except OSError:
+            args = (proc / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+            files = [str((proc / "fd" / fd).readlink()) for fd in os.listdir(proc / "fd")]
+        except OSError:  # gone meanwhile, or not ours to read
             continue
-        if text in args:
-            found.append(f"{cmdline.parent.name}: {args[:120]}")
+        if str(run_dir) in args or any(f.startswith(str(run_dir)) for f in files):
+            found.append(f"{proc.name}: {args[:120]}")
     return found
 
 
@@ -69,4 +75,4 @@ def test_demo_interrupted_lands_and_leaves_no_process(tmp_path: Path) -> None:
     assert_no_traceback(out)
     commands = [log.read_text().splitlines()[0] for log in (out / "logs").glob("*.log")]
     assert len(commands) == 3  # sitl, agent-1, ground
-    assert [p for c in commands for p in _processes_mentioning(c)] == []
+    assert _processes_of(out) == []

@@ -10,8 +10,9 @@ lane grows longer than the others).
 Each directory (and each file moved out of its directory's lane) keeps its own port range
 (tests/ports.py), and the demo flights never overlap, so two lanes never reach for the
 same ports. Two virtual lanes run everything else, side by side: `VIRTUAL_1` (the
-rehearsed flights on virtual time) and every other test (unit tests, the CPU-bound runs: a
-wheel built and installed, sweeps, pages in a browser), none of which cares when it runs.
+rehearsed flights on virtual time, and the mission mutants) and every other test (unit
+tests, the CPU-bound runs: a wheel built and installed, sweeps, pages in a browser), none
+of which cares when it runs.
 
 Priorities. Linux's autogroup scheduler shares the CPU between sessions first, then
 between a session's processes by their nice; a new session starts at nice 0. So each lane
@@ -56,7 +57,9 @@ LANE_A = ["tests/agent", "tests/cli", "tests/launch", "tests/fadar", "tests/sim"
 LANE_C = ["tests/sitl", "tests/net"]
 LANE_D = ["tests/security/test_attacks.py", "tests/security/test_revocation_flight.py",
           "tests/dashboard"]
-VIRTUAL_1 = ["tests/rehearsal"]  # about half the virtual tests' CPU time
+# About half the virtual tests' CPU time (the rehearsed flights, and the mission mutants
+# beside them: the other lane has the wheel, the doc commands and the pages).
+VIRTUAL_1 = ["tests/rehearsal", "tests/mission/test_mutants.py"]
 
 _running: list[subprocess.Popen[bytes]] = []
 _lock = threading.Lock()

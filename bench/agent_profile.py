@@ -32,7 +32,7 @@ PARTS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("the agent's own modules (agent.agent), all above loaded",
      ("numpy", "numba", "mavsdk.plugins.telemetry", "zenoh", "visswarm_fly.core.params",
       "visswarm_fly.agent.agent")),
-)  # fmt: skip
+)
 
 _PROBE = """
 import importlib, sys
@@ -95,7 +95,7 @@ def rss_by_mapping(pid: int) -> dict[str, float]:
 def import_rss(modules: tuple[str, ...]) -> tuple[float, float, float]:
     """(interpreter, before the last module, after it) RSS MB in a fresh interpreter."""
     out = subprocess.run([sys.executable, "-c", _PROBE, *modules], capture_output=True,
-                         text=True, check=True).stdout.split()  # fmt: skip
+                         text=True, check=True).stdout.split()
     return float(out[0]), float(out[1]), float(out[2])
 
 

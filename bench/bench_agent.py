@@ -7,7 +7,7 @@ swarm moves), flies `--fly` seconds, lands, stops the agents and reads each agen
 run-log summary. Prints per agent and overall: control-loop period and jitter
 (|period - 1/30 s|) p50/p99, missed deadlines (an iteration starting more than half a
 period late), age of the neighbour poses when the controller used them (p50/p99), and the
-CPU each agent process used while swarming (% of one core). Targets (issue 5): missed
+CPU each agent process used while swarming (% of one core). Targets: missed
 deadlines < 1 %, neighbour age p99 < 150 ms. Also each agent's Zenoh bandwidth while
 swarming (bytes/s out and in, from the kernel's per-socket counters, `ss`), and what a
 30 Hz tick would draw against the SITL's truth (bench/pose_probe.py: pose age, position
@@ -143,7 +143,7 @@ class Ground:
         while time.monotonic() < end:
             with self.lock:
                 states = [self.statuses[k].state if k in self.statuses else "" for k in
-                          range(1, n + 1)]  # fmt: skip
+                          range(1, n + 1)]
             if all(s == state for s in states):
                 return True
             time.sleep(0.1)
@@ -194,7 +194,7 @@ def main() -> int:
         "controller": {"drag": 0.5, "target": {"kp": 0.3, "ki": 0.0, "kd": 1.2, "max": 1.0}},
         "flight": {"takeoff_altitude": 5.0, "ground_hold_after": 30.0, "ground_land_after": 60.0},
         "observation": {"fadar": {"rate": args.pose_rate}},
-    }))  # fmt: skip
+    }))
     mav, zen = free_block(40 + n + 1), free_block(n + 2)
     procs: list[subprocess.Popen[bytes]] = []
     with Fleet(count=n, base_port=mav) as fleet:
@@ -205,7 +205,7 @@ def main() -> int:
                 cmd = [sys.executable, "-m", "visswarm_fly.cli", "agent", "--id", str(k),
                        "--connect", f"udpin://127.0.0.1:{mav + k - 1}", "--swarm", SWARM,
                        "--mission", str(mission), "--log-dir", str(work),
-                       "--zenoh-listen", f"tcp/127.0.0.1:{zen + k}", *security(k)]  # fmt: skip
+                       "--zenoh-listen", f"tcp/127.0.0.1:{zen + k}", *security(k)]
                 for j in range(n + 1):
                     if j != k:
                         cmd += ["--zenoh-connect", f"tcp/127.0.0.1:{zen + j}"]
@@ -266,7 +266,7 @@ def print_bandwidth(before: dict[int, tuple[int, int]], after: dict[int, tuple[i
                     seconds: float) -> None:
     """Each agent's Zenoh traffic while swarming, bytes/s out and in (mean and worst)."""
     rates = [((after[p][0] - before[p][0]) / seconds, (after[p][1] - before[p][1]) / seconds)
-             for p in before]  # fmt: skip
+             for p in before]
     out, into = [r[0] for r in rates], [r[1] for r in rates]
     print(f"  bandwidth per agent while swarming (TCP payload, Zenoh framing included): out "
           f"mean {np.mean(out):.0f} B/s (max {max(out):.0f}), in mean {np.mean(into):.0f} B/s "
@@ -338,18 +338,18 @@ def report(work: Path, n: int, cpu: list[float]) -> None:
         rows.append(summary)
     ms = 1000.0
     print(f"{'id':>3} {'period p50/p99 ms':>18} {'jitter p50/p99 ms':>18} {'missed':>8} "
-          f"{'age p50/p99(rx) ms':>18} {'cpu %':>6}")  # fmt: skip
+          f"{'age p50/p99(rx) ms':>18} {'cpu %':>6}")
     for k, (row, c) in enumerate(zip(rows, cpu, strict=True), start=1):
         if "period_p50" not in row:
             print(f"{k:>3} no summary")
             continue
         missed = 100.0 * row["missed"] / max(1, row["iterations"])
         a50, a99, r99 = (row.get(q, float("nan")) * ms
-                         for q in ("age_p50", "age_p99", "receive_age_p99"))  # fmt: skip
+                         for q in ("age_p50", "age_p99", "receive_age_p99"))
         print(f"{k:>3} {row['period_p50'] * ms:8.1f}/{row['period_p99'] * ms:<8.1f} "
               f"{row['jitter_p50'] * ms:8.2f}/{row['jitter_p99'] * ms:<8.2f} {missed:7.2f}% "
               f"{a50:6.0f}/{a99:<4.0f}({r99:3.0f})"
-              f" {100 * c:6.1f}")  # fmt: skip
+              f" {100 * c:6.1f}")
     good = [r for r in rows if "period_p50" in r]
     if not good:
         return

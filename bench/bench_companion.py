@@ -112,7 +112,7 @@ class Quota:
         """(periods, periods throttled, s held back) so far."""
         stat = dict(line.split() for line in (self.path / "cpu.stat").read_text().splitlines())
         held = int(stat["throttled_usec"]) / 1e6 if "throttled_usec" in stat else (
-            int(stat.get("throttled_time", 0)) / 1e9)  # fmt: skip
+            int(stat.get("throttled_time", 0)) / 1e9)
         return int(stat.get("nr_periods", 0)), int(stat.get("nr_throttled", 0)), held
 
     def remove(self) -> None:
@@ -141,7 +141,7 @@ def summary_of(work: Path, k: int) -> dict[str, Any]:
 
 def wait_state(ground: Ground, n: int, state: str, timeout: float,
                pids: dict[int, int] | None = None,
-               ready_cpu: dict[int, float] | None = None) -> bool:  # fmt: skip
+               ready_cpu: dict[int, float] | None = None) -> bool:
     """Wait until every agent reports `state`; with `pids`, note each agent's CPU s at its
     first idle status (start to `ready`) in `ready_cpu`."""
     end = time.monotonic() + timeout
@@ -149,7 +149,7 @@ def wait_state(ground: Ground, n: int, state: str, timeout: float,
     while time.monotonic() < end:
         with ground.lock:
             states = [ground.statuses[k].state if k in ground.statuses else "" for k in
-                      range(1, n + 1)]  # fmt: skip
+                      range(1, n + 1)]
             idle = set(ground.first_idle)
         if pids is not None and ready_cpu is not None:
             for k in idle - set(ready_cpu):
@@ -186,9 +186,9 @@ def main() -> int:
         "swarm": {"agents": n, "start": {"positions": [[6.0 * i, 0.0, 5.0] for i in range(n)]}},
         "controller": {"drag": 0.5, "target": {"kp": 0.3, "ki": 0.0, "kd": 1.2, "max": 1.0}},
         "flight": {"takeoff_altitude": 5.0, "ground_hold_after": 30.0, "ground_land_after": 60.0},
-    }))  # fmt: skip
+    }))
     quotas = {k: Quota(f"visswarm-companion-{os.getpid()}-{k}", args.quota).create()
-              for k in confined}  # fmt: skip
+              for k in confined}
     mav, zen = free_block(40 + n + 1), free_block(n + 2)
     procs: dict[int, subprocess.Popen[bytes]] = {}
     ready_cpu: dict[int, float] = {}
@@ -201,9 +201,9 @@ def main() -> int:
                     cmd = [sys.executable, "-m", "visswarm_fly.cli", "agent", "--id", str(k),
                            "--connect", f"udpin://127.0.0.1:{mav + k - 1}", "--swarm", SWARM,
                            "--mission", str(mission), "--log-dir", str(work), "--insecure",
-                           "--zenoh-listen", f"tcp/127.0.0.1:{zen + k}"]  # fmt: skip
+                           "--zenoh-listen", f"tcp/127.0.0.1:{zen + k}"]
                     cmd += [a for j in range(n + 1) if j != k
-                            for a in ("--zenoh-connect", f"tcp/127.0.0.1:{zen + j}")]  # fmt: skip
+                            for a in ("--zenoh-connect", f"tcp/127.0.0.1:{zen + j}")]
                     env = dict(os.environ)
                     if k in trees:
                         env["PYTHONPATH"] = str(trees[k])
@@ -211,7 +211,7 @@ def main() -> int:
                         cmd, stdout=subprocess.DEVNULL, env=env,
                         cwd=trees.get(k), stderr=(work / f"agent-{k}.err").open("wb"),
                         preexec_fn=quotas[k].enter if k in quotas else None,
-                    )  # fmt: skip
+                    )
                 print(f"{n} agents + {n} SITL vehicles, logs in {work}")
                 for k, q in quotas.items():
                     print(f"  agent {k} confined: {q.describe()}")
@@ -243,7 +243,7 @@ def main() -> int:
                     if k in quotas:
                         a, b = throttle0[k], throttle1[k]
                         figures[k].update(periods=b[0] - a[0], throttled=b[1] - a[1],
-                                          held=b[2] - a[2])  # fmt: skip
+                                          held=b[2] - a[2])
                 smaps = rss_by_mapping(pids[first])
                 ground.send("land")
                 wait_state(ground, n, "idle", 90.0)
@@ -271,20 +271,20 @@ def main() -> int:
 
 
 def report(work: Path, n: int, quotas: dict[int, Quota], trees: dict[int, Path],
-           ready_cpu: dict[int, float], figures: dict[int, dict[str, float]]) -> None:  # fmt: skip
+           ready_cpu: dict[int, float], figures: dict[int, dict[str, float]]) -> None:
     print(f"{'id':>3} {'quota':>6} {'tree':>6} {'ready CPU s':>11} {'CPU %':>6} {'RSS MB':>7} "
-          f"{'missed':>8} {'age p99 ms':>10} {'throttled':>16}")  # fmt: skip
+          f"{'missed':>8} {'age p99 ms':>10} {'throttled':>16}")
     for k in range(1, n + 1):
         row, f = summary_of(work, k), figures.get(k, {})
         missed = 100.0 * row.get("missed", 0) / max(1, row.get("iterations", 0))
         age = 1000.0 * row.get("age_p99", float("nan"))
         quota = f"{100 * quotas[k].fraction:.0f} %" if k in quotas else "-"
         throttled = (f"{f['throttled']:.0f}/{f['periods']:.0f} {f['held']:.1f} s"
-                     if "periods" in f else "-")  # fmt: skip
+                     if "periods" in f else "-")
         tree = "other" if k in trees else "this"
         print(f"{k:>3} {quota:>6} {tree:>6} {ready_cpu.get(k, float('nan')):11.2f} "
               f"{100 * f.get('cpu', float('nan')):6.2f} {f.get('rss', float('nan')):7.0f} "
-              f"{missed:7.2f}% {age:10.0f} {throttled:>16}")  # fmt: skip
+              f"{missed:7.2f}% {age:10.0f} {throttled:>16}")
         if not row:
             print(f"    no run-log summary (see {work}/agent-{k}.err)")
     for k in quotas:
@@ -300,7 +300,7 @@ def report(work: Path, n: int, quotas: dict[int, Quota], trees: dict[int, Path],
 
 def print_profile(k: int, pid: int, before: dict[int, tuple[str, float]],
                   after: dict[int, tuple[str, float]], seconds: float,
-                  smaps: dict[str, float]) -> None:  # fmt: skip
+                  smaps: dict[str, float]) -> None:
     """Agent k's CPU by thread name (% of one core while swarming) and RSS by mapping."""
     by_name = sorted(cpu_by_thread_name(pid, before, after).items(), key=lambda x: -x[1][1])
     total = sum(cpu for _, (_, cpu) in by_name)

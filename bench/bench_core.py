@@ -2,7 +2,7 @@
 
     .venv/bin/python bench/bench_core.py
 
-Scene (issue 2): the centre agent of a 5×5 planar grid at 6 m spacing (24 neighbours),
+Scene: the centre agent of a 5×5 planar grid at 6 m spacing (24 neighbours),
 181×360 pixels, default controller (spherical, S_rep 80, S_att 2.7) and observation.
 Prints medians of single calls (so other processes' noise falls out; the calls take
 turns in short slices so a burst of load hits all figures alike), in microseconds:
@@ -130,7 +130,7 @@ def main() -> int:
         return see_and_react(
             0, 1, others, starts_one, own_p, own_psi, np.zeros((0, 3)), seen, seen_counts,
             a_vis, *agent._vision_args, images, lits,
-        )  # fmt: skip
+        )
 
     def augmented_part() -> object:
         return agent.augmented.step(a_vis, own_p, own_v, dt, rng)

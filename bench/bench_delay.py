@@ -30,7 +30,7 @@ from visswarm_fly.yaml_file import parse_yaml, read_text
 
 COMPENSATIONS = ("off", "velocity", "acceleration")  # observation.fadar compensate/extrapolate
 LABELS = {"off": "not compensated", "velocity": "compensated, first order",
-          "acceleration": "compensated, second order"}  # fmt: skip
+          "acceleration": "compensated, second order"}
 
 
 def fly(
@@ -70,12 +70,12 @@ def main() -> None:
     for delay in (float(d) for d in args.delays.split(",")):
         for compensate in COMPENSATIONS:
             fadar = {"delay": delay, "jitter": args.jitter, "loss": args.loss,
-                     "compensate": compensate != "off"}  # fmt: skip
+                     "compensate": compensate != "off"}
             if compensate != "off":
                 fadar["extrapolate"] = compensate
             name = f"d{delay:g}-{compensate}"
             row = {"delay": delay, "compensate": compensate,
-                   **fly(data, out / name, args.duration, fadar)}  # fmt: skip
+                   **fly(data, out / name, args.duration, fadar)}
             rows.append(row)
             print(row, flush=True)
     with open(out / "delay.csv", "w", newline="") as f:
@@ -102,7 +102,7 @@ def main() -> None:
         ax.legend(fontsize=8)
         ax.grid(alpha=0.3)
     fig.suptitle(f"{args.mission}: shared positions {args.jitter:g} s jitter, "
-                 f"{args.loss:.0%} loss, {args.duration:g} s")  # fmt: skip
+                 f"{args.loss:.0%} loss, {args.duration:g} s")
     fig.tight_layout()
     fig.savefig(out / "delay.png", dpi=100)
     print(f"wrote {out / 'delay.csv'} and {out / 'delay.png'}")

@@ -95,13 +95,13 @@ def fly(fadar: dict[str, Any], tcp: bool, seed: int, out: Path) -> tuple[float, 
     mission = shared_goal_mission(out.name, fadar.get("compensate", True))
     mission["observation"] = {"fadar": dict(fadar)}
     mission["sim"] = {**mission.get("sim", {}), "duration": 80.0, "lag": 0.1,
-                      "ground_friction": True, "seed": seed}  # fmt: skip
+                      "ground_friction": True, "seed": seed}
     out.mkdir(parents=True, exist_ok=True)
     (out / "mission.yaml").write_text(yaml.safe_dump(mission, sort_keys=False), encoding="utf-8")
     sim_runner.SharedPositions = TcpStalls if tcp else SharedPositions  # type: ignore[misc]
     try:
         summary = sim_runner.Simulation(load_mission(out / "mission.yaml"), out / "run",
-                                        plots=False).run().summary  # fmt: skip
+                                        plots=False).run().summary
     finally:
         sim_runner.SharedPositions = SharedPositions  # type: ignore[misc]
     fired = {s["name"]: float(s["time"]) for s in summary["steps_fired"]}
@@ -117,7 +117,7 @@ def main() -> None:
     means: dict[str, tuple[float, float]] = {}
     for name, (fadar, tcp) in CASES.items():
         runs = [fly(fadar, tcp, seed, out / f"{name.replace(', ', '-').replace(' ', '_')}-{seed}")
-                for seed in range(args.seeds)]  # fmt: skip
+                for seed in range(args.seeds)]
         means[name] = (float(np.mean([r[0] for r in runs])), float(np.mean([r[1] for r in runs])))
         per_seed = ", ".join(f"{rms:.3f}/{spread:.3f}" for rms, spread in runs)
         print(f"{name}: RMS/spread per seed {per_seed}", flush=True)

@@ -71,7 +71,7 @@ def main() -> None:
         fix = statistics.median(r[1] for r in rows)
         share = (240 * pose + 30 * fix) / 1e6 * 100
         print(f"  {tree!s:28s} pose received {pose:6.1f} us, own fix {fix:6.1f} us CPU per call "
-              f"(medians of {len(rows)}): {share:.2f} % of a core at 24 peers")  # fmt: skip
+              f"(medians of {len(rows)}): {share:.2f} % of a core at 24 peers")
 
 
 if __name__ == "__main__":

@@ -42,7 +42,7 @@ def grid_text(duration: float) -> str:
     data: dict[str, Any] = yaml.safe_load(demo_text())
     data["name"] = "shared-goal-25"
     data["swarm"] = {"agents": 25, "radius": 0.5, "start": {
-        "grid": {"shape": [5, 5, 1], "spacing": 6.0, "center": [12.0, 12.0, 10.0]}}}  # fmt: skip
+        "grid": {"shape": [5, 5, 1], "spacing": 6.0, "center": [12.0, 12.0, 10.0]}}}
     data["flight"]["geofence"] = {"min": [-30.0, -30.0, -1.0], "max": [80.0, 80.0, 25.0]}
     data["sim"]["duration"] = duration
     data["steps"] = [
@@ -68,7 +68,7 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=40.0, help="the 25-agent mission, s")
     args = parser.parse_args()
     scenarios = {"demo, 5 agents": (demo_text(), 20.0),
-                 "shared goal, 25 agents": (grid_text(args.duration), 3.0)}  # fmt: skip
+                 "shared goal, 25 agents": (grid_text(args.duration), 3.0)}
     with tempfile.TemporaryDirectory() as tmp:
         rehearse(demo_text(), Path(tmp) / "warm-up")
         load_before = os.getloadavg()[0]
@@ -85,7 +85,7 @@ def main() -> None:
         wall = statistics.median(r["wall_s"] for r in runs)
         verdict = "met" if factor >= target else "NOT met"
         print(f"{name}: {runs[0]['virtual_s']:.1f} virtual s, CPU {cpu:.2f} s (wall {wall:.2f} s):"
-              f" {factor:.1f}x per CPU s (target >= {target:g}x: {verdict})")  # fmt: skip
+              f" {factor:.1f}x per CPU s (target >= {target:g}x: {verdict})")
 
 
 if __name__ == "__main__":

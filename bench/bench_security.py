@@ -53,10 +53,10 @@ def payloads(now: float) -> dict[str, tuple[str, bytes]]:
     pose = Pose(3, 1234, now, 47.397742, 8.545594, 488.1, (1.2, -0.4, 0.05))
     status = Status(3, 99, now, "swarm", "OFFBOARD", True, True, True, (10.0, 5.0, 8.0),
                     (1.0, 2.0, 8.0), (0.1, 0.2, 0.0), {k: 0.05 for k in range(1, 25)},
-                    0.0333, 0.001, {"stale": 3})  # fmt: skip
+                    0.0333, 0.001, {"stale": 3})
     command = Command(17, now, "ground", "all", "target", position=(10.0, 5.0, 8.0))
     mission = Command(18, now, "ground", "all", "mission", mission_yaml=yaml,
-                      mission_hash=mission_text_hash(yaml))  # fmt: skip
+                      mission_hash=mission_text_hash(yaml))
     return {
         "pose": ("agent-3", encode_pose(pose)),
         "status": ("agent-3", encode_status(status)),
@@ -91,7 +91,7 @@ def main() -> int:
         )
         costs[name] = (seal_cost[0], open_cost[0])
         print(f"{name:8} {len(payload):6d} {seal_cost[0] * 1e6:9.1f} {seal_cost[1] * 1e6:8.1f}"
-              f" {open_cost[0] * 1e6:9.1f} {open_cost[1] * 1e6:8.1f}")  # fmt: skip
+              f" {open_cost[0] * 1e6:9.1f} {open_cost[1] * 1e6:8.1f}")
     opened = args.peers * args.rate
     sealed_per_s = args.rate + 2.0  # own poses + 2 Hz status
     per_second = opened * costs["pose"][1] + sealed_per_s * costs["pose"][0]

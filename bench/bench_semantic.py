@@ -86,7 +86,7 @@ def world() -> tuple[np.ndarray, SimpleNamespace]:
 
 
 def medians_us(calls: dict[str, Callable[[], object]], seconds: float, rounds: int = 40
-               ) -> dict[str, tuple[float, float]]:  # fmt: skip
+               ) -> dict[str, tuple[float, float]]:
     """(median CPU time, median wall time) of single calls (µs), the calls taking turns in
     `rounds` slices so a burst of other work lands on all of them alike."""
     cpu: dict[str, list[float]] = {name: [] for name in calls}
@@ -121,7 +121,7 @@ def controller_steps() -> dict[str, Callable[[], object]]:
     before = SwarmController(c, bare, n, a_max, np.random.default_rng(1))
     after = WorldController(c, bare, n, a_max, np.random.default_rng(1), empty_obstacles())
     forest = WorldController(c, mission.observation, n, a_max, np.random.default_rng(1),
-                             obstacle_arrays(mission.world.obstacles))  # fmt: skip
+                             obstacle_arrays(mission.world.obstacles))
     dt = 1.0 / mission.sim.control_hz
     return {
         "no world, before (SwarmController.step, 25 agents)": lambda: before.step(
@@ -137,7 +137,7 @@ def controller_steps() -> dict[str, Callable[[], object]]:
 
 
 def process_medians_us(calls: dict[str, Callable[[], object]], seconds: float,
-                       rounds: int = 20) -> dict[str, float]:  # fmt: skip
+                       rounds: int = 20) -> dict[str, float]:
     """Median process CPU time of single calls (µs), the calls taking turns in slices."""
     cpu: dict[str, list[float]] = {name: [] for name in calls}
     for call in calls.values():

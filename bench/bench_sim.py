@@ -3,7 +3,7 @@
 "Whole run" is `Simulation(mission, out).run()`: the control loop, the physics, and writing
 trajectory.csv, metrics.csv, summary.json and both plots. Numba's compiled kernels are
 loaded once by a short warm-up run first (a one-off cost of every process, reported
-separately). Scenarios (issue 3): 25 agents unlimited range (target >= 50x), 100 agents
+separately). Scenarios: 25 agents unlimited range (target >= 50x), 100 agents
 unlimited (>= 5x), 1000 agents planar with a 15 m range (>= 1x).
 
     .venv/bin/python bench/bench_sim.py [--rounds 3] [--scale 1.0]
@@ -56,7 +56,7 @@ SCENARIOS = (
         "1000 agents, planar, 15 m range", "no-goal-planar.yaml", 1000, (5, 5, 1), 3.0, 1.0,
         {"range": 15.0}, {"response": "planar", "s_att": 3.0},
     ),
-)  # fmt: skip
+)
 
 
 def _mission_data(scenario: Scenario, duration: float) -> dict[str, Any]:

@@ -63,7 +63,7 @@ def _run(tree: Path, mission: str, duration: float, out: Path) -> dict[str, floa
     started = time.perf_counter()
     argv = [sys.executable, "-c", CHILD, str(marks), "sim", mission, "--duration", str(duration)]
     subprocess.run([*argv, "--out", str(out), "--force"], env=env, check=True,
-                   stdout=subprocess.DEVNULL, cwd=tree)  # fmt: skip
+                   stdout=subprocess.DEVNULL, cwd=tree)
     wall = time.perf_counter() - started
     data = json.loads(marks.read_text())
     return {"cpu": data["exit"], "first_tick": data["first_tick"], "wall": wall}
@@ -79,7 +79,7 @@ def main() -> None:
     trees = [HERE] + [Path(t).resolve() for t in args.tree]
     mission = str((HERE / args.mission).resolve())
     print(f"{args.mission}, {args.duration:g} s simulated, {os.cpu_count()} cores, "
-          f"load average {os.getloadavg()[0]:.2f} before")  # fmt: skip
+          f"load average {os.getloadavg()[0]:.2f} before")
     results: dict[Path, list[dict[str, float]]] = {t: [] for t in trees}
     with tempfile.TemporaryDirectory() as tmp:
         for k, tree in enumerate(trees):
@@ -88,7 +88,7 @@ def main() -> None:
             for k, tree in enumerate(trees):
                 results[tree].append(_run(tree, mission, args.duration, Path(tmp) / f"r{r}-{k}"))
             print(f"  round {r + 1}: " + ", ".join(
-                f"{args.duration / results[t][-1]['cpu']:.1f}x" for t in trees))  # fmt: skip
+                f"{args.duration / results[t][-1]['cpu']:.1f}x" for t in trees))
     print(f"load average {os.getloadavg()[0]:.2f} after")
     for tree in trees:
         rows = results[tree]

@@ -72,7 +72,7 @@ def soak_mission(agents: int, duration: float) -> dict[str, Any]:
              "target": {"agents": "all", "position": [mid, 25.0, 5.0]}},
             # As an operator would: the two fly clear of the swarm before they land, and
             # before anyone is a follower (a follower follows whoever it sees), since a
-            # landing or climbing vehicle is not drawn (issue 8: the autopilot's vertical
+            # landing or climbing vehicle is not drawn (the autopilot's vertical
             # path keeps it clear only when that path is not in the swarm's space).
             {"at": t + 20.0, "name": "the last two aside",
              "target": {"agents": last_two, "position": [mid + ASIDE, 12.0, 5.0]}},
@@ -81,7 +81,7 @@ def soak_mission(agents: int, duration: float) -> dict[str, Any]:
             {"at": t + 50.0, "name": "land the last two", "land": {"agents": last_two}},
             # Released only once the two are landing (not drawn): a follower released while
             # they still swarm aside may follow them, hover over their spot and be there
-            # when they climb straight up again (the soak's fourth run: 0.28 m).
+            # when they climb straight up again.
             {"at": t + 55.0, "name": "release the even ids", "release": {"agents": evens}},
             {"at": t + 70.0, "name": "take them off again",
              "takeoff": {"agents": last_two, "altitude": 5.0}},
@@ -89,7 +89,7 @@ def soak_mission(agents: int, duration: float) -> dict[str, Any]:
              "swarm": {"agents": last_two, "state": True}},
             {"at": t + 85.0, "name": "they hold there",
              "target": {"agents": last_two, **here}},
-        ]  # fmt: skip
+        ]
         t += CYCLE
     steps.append({"at": duration, "name": "land everyone", "land": {"agents": "all"}})
     return {
@@ -97,9 +97,8 @@ def soak_mission(agents: int, duration: float) -> dict[str, Any]:
         "swarm": {"agents": agents, "radius": 0.5,
                   "start": {"positions": [[HOME_SPACING * i, 0.0, 5.0] for i in range(agents)]}},
         # S_vis 3, not the demo's 10: with the stub's 0.1 s thrust lag the demo's gain flies
-        # this 10-agent mission to a min d_min of 2.3-3.1 m in the simulator (3 seeds; the
-        # soak flew 2.72 m without faults, 2026-12-23), S_vis 3 to 4.0-4.5 m (5 seeds each,
-        # lag 0.1-0.15 s, poses 0.05-0.15 s late). docs/performance.md, the soak's sixth run.
+        # this 10-agent mission to a min d_min of 2.3-3.1 m in the simulator (3 seeds), S_vis 3
+        # to 4.0-4.5 m (5 seeds each, lag 0.1-0.15 s, poses 0.05-0.15 s late).
         "controller": {"response": "planar", "s_att": 3.0, "s_vis": 3.0, "drag": 0.75,
                        "target": {"kp": 0.2, "ki": 0.0, "kd": 0.9, "max": 1.0}},
         # The soak's agents drew poses 0.048 s (p50) / 0.10 s (p99) after they were sent.
@@ -109,7 +108,7 @@ def soak_mission(agents: int, duration: float) -> dict[str, Any]:
                 "ground_friction": True},
         "flight": {"takeoff_altitude": 5.0, "max_speed": 2.0, "max_accel": 2.0},
         "steps": steps,
-    }  # fmt: skip
+    }
 
 
 def simulated(out: Path, mission: dict[str, Any], seeds: range) -> list[dict[str, Any]]:
@@ -122,10 +121,10 @@ def simulated(out: Path, mission: dict[str, Any], seeds: range) -> list[dict[str
         run = out / f"sim-seed-{seed}"
         subprocess.run([sys.executable, "-m", "visswarm_fly.cli", "sim", str(path), "--seed",
                         str(seed), "--out", str(run), "--force"],
-                       capture_output=True, timeout=600, check=True)  # fmt: skip
+                       capture_output=True, timeout=600, check=True)
         summary = json.loads((run / "summary.json").read_text())
         return {"seed": seed, "min_dmin": summary["min_dmin"],
-                "pairs_below_3m": summary["pairs_below_3m"]}  # fmt: skip
+                "pairs_below_3m": summary["pairs_below_3m"]}
 
     with ThreadPoolExecutor(max_workers=2) as pool:
         return list(pool.map(one, seeds))
@@ -294,12 +293,12 @@ class Sampler(threading.Thread):
         while not self.stop.wait(self.period):
             now_read, now = self._read(), time.monotonic()
             cpu = [100.0 * (c - last[p][0]) / (now - last_t) for p, (c, _) in now_read.items()
-                   if p in last]  # fmt: skip
+                   if p in last]
             rss = [r for _, r in now_read.values()]
             if cpu and rss:
                 self.rows.append({"t": now - self.t0, "cpu_mean": sum(cpu) / len(cpu),
                                   "cpu_max": max(cpu), "rss_mean": sum(rss) / len(rss),
-                                  "rss_max": max(rss)})  # fmt: skip
+                                  "rss_max": max(rss)})
             last, last_t = now_read, now
 
 
@@ -341,7 +340,7 @@ def swarming(flight: LocalFlight, tries: int = 3) -> float:
             failed = [k for k in range(1, flight.n + 1)
                       if (seen := flight.observer.latest(k)) and seen.status.state == "failsafe"]
             print(f"soak: swarm-on {attempt} failed ({str(error)[:160]}...); agents in "
-                  f"failsafe {failed}: mission resume", flush=True)  # fmt: skip
+                  f"failsafe {failed}: mission resume", flush=True)
             with ThreadPoolExecutor(max_workers=max(1, len(failed))) as pool:
                 answers = pool.map(lambda k: flight.one_shot("resume", str(k)), failed)
                 for k, answer in zip(failed, answers, strict=True):
@@ -366,9 +365,9 @@ def main() -> int:
     sims = simulated(out, mission, range(3))
     print("soak: the simulator: " + "; ".join(
         f"seed {r['seed']} min d_min {r['min_dmin']:.2f} m, {r['pairs_below_3m']} pairs below 3 m"
-        for r in sims), flush=True)  # fmt: skip
+        for r in sims), flush=True)
     plan = FlightPlan("soak", mission, zenoh_relay=ZENOH_RELAYED,
-                      mavlink_relay=MAVLINK_RELAYED)  # fmt: skip
+                      mavlink_relay=MAVLINK_RELAYED)
     flight = LocalFlight(out / "flight", plan)
     injected: list[dict[str, Any]] = []
     recoveries: list[dict[str, Any]] = []
@@ -420,7 +419,7 @@ def main() -> int:
         "faults": injected, "resources": sampler.rows,
         "taken_back": [r for r in recoveries if r["agents"]],
         "outcome": (report.summary or {}).get("outcome"),
-    }  # fmt: skip
+    }
     (out / "soak.json").write_text(json.dumps(result, indent=2, default=str))
     print(f"\nsoak: {args.agents} agents, {args.duration:.0f} s mission, seed {args.seed}, "
           f"wall {result['wall']:.0f} s, outcome {result['outcome']}")

@@ -1,4 +1,4 @@
-"""Runs per minute of `visswarm-fly sweep`, and the engine's overhead per run (issue 13).
+"""Runs per minute of `visswarm-fly sweep`, and the engine's overhead per run.
 
 The study is the range-limit study (mission/sweeps/range-limit.yaml's base mission,
 27 agents) cut to `--settings` × `--seeds` runs of `--duration` simulated seconds. Each
@@ -52,7 +52,7 @@ def _cli(*args: str, cwd: Path) -> tuple[float, float]:
     subprocess.run(
         [sys.executable, "-m", "visswarm_fly.cli", *args], cwd=cwd, env=env, check=True,
         stdout=subprocess.DEVNULL,
-    )  # fmt: skip
+    )
     return time.monotonic() - start, _children_cpu() - cpu
 
 
@@ -84,7 +84,7 @@ def _sweep_file(
         "vary": {"controller.s_att": s_att, "observation.range": ranges},
         "seeds": {"count": seeds, "root": 1},
         "set": {"sim.duration": duration},
-    })  # fmt: skip
+    })
     path = folder / name
     path.write_text(text)
     return path
@@ -94,7 +94,7 @@ def _report(label: str, runs: int, wall: float, cpu: float, loop: float) -> None
     overhead = cpu / runs - loop
     print(f"{label:<28} {60 * runs / wall:6.1f} runs/min ({wall:.1f} s wall, {cpu / runs:.2f} "
           f"CPU s a run); overhead {overhead:+.2f} CPU s a run = {100 * overhead / loop:+.0f} % "
-          f"of the loop")  # fmt: skip
+          f"of the loop")
 
 
 def main() -> None:
@@ -129,7 +129,7 @@ def main() -> None:
         for engine, workers in (("local", 1), ("local", 2), ("dask", 2)):
             out = work / f"{engine}-{workers}"
             wall, cpu = _cli("sweep", str(sweep), "--engine", engine, "--workers", str(workers),
-                             "--out", str(out), cwd=work)  # fmt: skip
+                             "--out", str(out), cwd=work)
             _report(f"sweep {engine} --workers {workers}", len(runs), wall, cpu, loop)
             if (engine, workers) == ("local", 1):
                 base_cpu = cpu
@@ -139,7 +139,7 @@ def main() -> None:
         extra = cpu - base_cpu  # the runs added: as many as the first sweep's
         marginal = extra / len(runs) - loop
         print(f"{'a further run (local, 1)':<28} {extra / len(runs):.2f} CPU s; overhead "
-              f"{marginal:+.2f} CPU s = {100 * marginal / loop:+.0f} % of the loop")  # fmt: skip
+              f"{marginal:+.2f} CPU s = {100 * marginal / loop:+.0f} % of the loop")
         print(f"load {os.getloadavg()[0]:.1f}")
 
 

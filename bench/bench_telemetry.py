@@ -58,7 +58,7 @@ async def measure(port: int, seconds: float) -> None:
     c1, t1 = os.times(), time.monotonic()
     cpu = (c1.user - c0.user + c1.system - c0.system) / (t1 - t0) * 100.0
     rates = {k.removeprefix("subscribe_"): round(n / (t1 - t0), 1)
-             for k, n in sorted(counts.items()) if n / (t1 - t0) > 2.0}  # fmt: skip
+             for k, n in sorted(counts.items()) if n / (t1 - t0) > 2.0}
     print(f"cpu {cpu:.2f} callbacks/s {rates}", flush=True)
     v.close()
 
@@ -68,14 +68,14 @@ def one_run(tree: Path, seconds: float) -> tuple[float, str]:
         [sys.executable, "-m", "visswarm_fly.cli", "sitl", "--count", "1",
          "--base-port", str(PORT)],
         cwd=HERE, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-    )  # fmt: skip
+    )
     try:
         time.sleep(3.0)
         env = {**os.environ, "PYTHONPATH": str(tree)}
         out = subprocess.run(
             [sys.executable, str(Path(__file__).resolve()), "--measure", str(seconds)],
             cwd=tree, env=env, capture_output=True, text=True, timeout=seconds + 60.0,
-        ).stdout  # fmt: skip
+        ).stdout
     finally:
         sitl.terminate()
         sitl.wait(10.0)

@@ -69,7 +69,7 @@ def main() -> None:
     scenario = bench_sim.Scenario(
         "scale", "no-goal-planar.yaml", args.agents, (5, 5, 1), args.duration, 1.0,
         {"range": args.range}, {"response": "planar", "s_att": 3.0},
-    )  # fmt: skip
+    )
     with tempfile.TemporaryDirectory() as tmp:
         warm = parse_mission(bench_sim._mission_data(scenario, 0.1), "warm-up")
         runner.Simulation(warm, Path(tmp) / "warm", plots=False).run()
@@ -82,9 +82,9 @@ def main() -> None:
     ticks = round(float(summary["sim_time"]) * 30)
     load = os.getloadavg()[0]
     print(f"{args.agents} agents, {args.range:g} m range, {summary['sim_time']} s simulated "
-          f"({ticks} ticks) on {os.cpu_count()} cores, load average {load:.1f}")  # fmt: skip
+          f"({ticks} ticks) on {os.cpu_count()} cores, load average {load:.1f}")
     print(f"  whole run (no plots): wall {wall:.2f} s = {args.duration / wall:.2f}x real time, "
-          f"CPU {cpu:.2f} s = {args.duration / cpu:.2f}x")  # fmt: skip
+          f"CPU {cpu:.2f} s = {args.duration / cpu:.2f}x")
     print(f"  {'part':36s} {'wall ms/tick':>13s} {'CPU ms/tick':>12s}")
     for label, (pw, pc) in spent.items():
         print(f"  {label:36s} {1e3 * pw / ticks:13.2f} {1e3 * pc / ticks:12.2f}")

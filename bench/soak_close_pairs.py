@@ -35,7 +35,7 @@ class StateLog:
                     continue
                 if "state" in event:
                     reason = str(event.get("reason", "")) if event["event"] in (
-                        "failsafe", "safety", "watchdog") else ""  # fmt: skip
+                        "failsafe", "safety", "watchdog") else ""
                     rows.append((float(event["t"]), str(event["state"]), reason))
                 elif event.get("event") in ("start", "stop"):
                     rows.append((float(event["t"]), f"<{event['event']}>", ""))
@@ -83,7 +83,7 @@ def episodes(rows: list[tuple[float, int, float, float, float]], below: float,
                 if ep is not None:
                     done.append(ep)
                 ep = open_[pair] = {"pair": pair, "start": t, "end": t, "d": d, "t_min": t,
-                                    "z": (zs[pair[0]], zs[pair[1]])}  # fmt: skip
+                                    "z": (zs[pair[0]], zs[pair[1]])}
             ep["end"] = t
             if d < ep["d"]:
                 ep.update(d=d, t_min=t, z=(zs[pair[0]], zs[pair[1]]))

@@ -94,7 +94,7 @@ def _run(args: list[str], name: str, nice: int) -> int:
     args = [*args, f"--basetemp={REPO / '.pytest-tmp' / name}"]
     with (REPO / f".pytest-{name}.log").open("w") as out:
         child = subprocess.Popen(args, cwd=REPO, stdout=out, stderr=subprocess.STDOUT,
-                                 start_new_session=True, preexec_fn=_at_nice(nice))  # fmt: skip
+                                 start_new_session=True, preexec_fn=_at_nice(nice))
         with _lock:
             _running.append(child)
         return child.wait()
@@ -102,7 +102,7 @@ def _run(args: list[str], name: str, nice: int) -> int:
 
 def _side_by_side(lanes: dict[str, list[str]], nice: int, codes: dict[str, int]) -> None:
     threads = [threading.Thread(target=lambda n=name, a=args: codes.__setitem__(
-        n, _run(a, n, nice))) for name, args in lanes.items()]  # fmt: skip
+        n, _run(a, n, nice))) for name, args in lanes.items()]
     for thread in threads:
         thread.start()
     for thread in threads:
@@ -115,7 +115,7 @@ def _real_time(pytest: list[str], nice: int, codes: dict[str, int]) -> None:
     named = ALONE + LANE_A + LANE_C + LANE_D
     lane_b = sorted(f"tests/{d.name}" for d in (REPO / "tests").iterdir()
                     if d.is_dir() and (d / "__init__.py").exists()
-                    and f"tests/{d.name}" not in named)  # fmt: skip
+                    and f"tests/{d.name}" not in named)
     ignored = [f"--ignore={p}" for p in named]
     codes["real-time-alone"] = _run([*real_time, *ALONE], "real-time-alone", nice)
     _side_by_side({
@@ -123,7 +123,7 @@ def _real_time(pytest: list[str], nice: int, codes: dict[str, int]) -> None:
         "real-time-b": [*real_time, *lane_b, *ignored],
         "real-time-c": [*real_time, *LANE_C],
         "real-time-d": [*real_time, *LANE_D],
-    }, nice, codes)  # fmt: skip
+    }, nice, codes)
 
 
 def _virtual(pytest: list[str], nice: int, codes: dict[str, int]) -> None:
@@ -132,7 +132,7 @@ def _virtual(pytest: list[str], nice: int, codes: dict[str, int]) -> None:
     _side_by_side({
         "virtual-1": [*virtual, *VIRTUAL_1],
         "virtual-2": [*virtual, *(f"--ignore={p}" for p in VIRTUAL_1)],
-    }, nice, codes)  # fmt: skip
+    }, nice, codes)
 
 
 def main(argv: list[str]) -> int:
@@ -144,7 +144,7 @@ def main(argv: list[str]) -> int:
           + ("" if raised else " (this user may not raise a priority)"), flush=True)
     codes: dict[str, int] = {}
     parts = [threading.Thread(target=_real_time, args=(pytest, real_time_nice, codes)),
-             threading.Thread(target=_virtual, args=(pytest, virtual_nice, codes))]  # fmt: skip
+             threading.Thread(target=_virtual, args=(pytest, virtual_nice, codes))]
     for part in parts:
         part.start()
     try:
@@ -158,7 +158,7 @@ def main(argv: list[str]) -> int:
         for part in parts:
             part.join()
     names = ["virtual-1", "virtual-2", "real-time-alone", "real-time-a", "real-time-b",
-             "real-time-c", "real-time-d"]  # fmt: skip
+             "real-time-c", "real-time-d"]
     for name in names:
         print(f"\n===== lane {name} =====", flush=True)
         log = REPO / f".pytest-{name}.log"

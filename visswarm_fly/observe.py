@@ -51,10 +51,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         ("--box", ("X0", "Y0", "Z0", "X1", "Y1", "Z1"),
          "an axis-aligned box obstacle: corners in L, m"),
         ("--sphere", ("X", "Y", "Z", "R"), "a sphere obstacle: centre in L and radius, m"),
-    )  # fmt: skip
+    )
     for flag, names, text in world:
         parser.add_argument(flag, nargs=len(names), type=float, action="append", default=[],
-                            metavar=names, help=f"{text} (repeatable)")  # fmt: skip
+                            metavar=names, help=f"{text} (repeatable)")
     parser.add_argument(
         "--resolution",
         nargs=2,
@@ -66,7 +66,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "-o", "--out", type=Path, default=None,
         help=f"PNG to write (default {DEFAULT_OUT}, the folder is made if missing)",
-    )  # fmt: skip
+    )
     parser.add_argument("--title", help="figure title (default: a summary of the inputs)")
 
 
@@ -146,7 +146,7 @@ def check_arguments(args: argparse.Namespace) -> list[tuple[float, float, float]
             _check_world_item(flag, [float(v) for v in item])
     if not positions and not any_world(args):
         raise InputError("--neighbour: give at least one neighbour (or --file, or the world: "
-                         "--outsider, --cylinder, --box, --sphere)")  # fmt: skip
+                         "--outsider, --cylinder, --box, --sphere)")
     if not (math.isfinite(args.radius) and 0.0 < args.radius <= MAX_COORDINATE_M):
         raise InputError(f"--radius: must be a positive number of metres, got {args.radius}")
     for k, p in enumerate(positions):  # spheres of one radius overlap closer than 2 radii
@@ -189,7 +189,7 @@ def semantic_image(args: argparse.Namespace, peers: Any, resolution: tuple[int, 
     obstacles = ObstacleArrays(rows("cylinder", 5), rows("box", 6), rows("sphere", 4))
     return render_semantic(peers, args.radius, np.ascontiguousarray(outsiders[:, :3]),
                            np.ascontiguousarray(outsiders[:, 3]), obstacles,
-                           resolution=resolution)  # fmt: skip
+                           resolution=resolution)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -257,7 +257,7 @@ def run(args: argparse.Namespace) -> int:
         names = ("peer", "obstacle", "outsider")
         ax.legend(handles=[Patch(color=c, label=n) for c, n in zip(CLASS_COLOURS[1:], names,
                                                                    strict=True)],
-                  loc="lower right", fontsize=8)  # fmt: skip
+                  loc="lower right", fontsize=8)
     ax.set_title(title)
     fig.tight_layout()
     fig.savefig(args.out)

@@ -57,7 +57,7 @@ def write_mission(path: Path, agents: int, flight: dict[str, Any] | None = None,
         # the shipped safety timeouts (the test's ground link heartbeats at 2 Hz)
         "flight": {"takeoff_altitude": 5.0, "max_speed": 3.0, "max_accel": 3.0,
                    **(flight or {})},
-    }  # fmt: skip
+    }
     if observation:
         data["observation"] = observation
     path.write_text(yaml.safe_dump(data), encoding="utf-8")
@@ -89,7 +89,7 @@ class AgentProcess:
         self._stderr = self.stderr_path.open("wb")
         self.proc = subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL,
                                      stderr=self._stderr, start_new_session=True,
-                                     preexec_fn=keep_priority)  # fmt: skip
+                                     preexec_fn=keep_priority)
 
     def signal(self, sig: int) -> None:
         with contextlib.suppress(ProcessLookupError):
@@ -119,7 +119,7 @@ class SitlProcess:
         args = [sys.executable, "-m", "visswarm_fly.cli", "sitl", "--count", str(count),
                 "--base-port", str(mav_base)]
         self.proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=self._stderr,
-                                     start_new_session=True, preexec_fn=keep_priority)  # fmt: skip
+                                     start_new_session=True, preexec_fn=keep_priority)
 
     def kill(self) -> None:
         with contextlib.suppress(ProcessLookupError):

@@ -37,7 +37,7 @@ def test_the_pose_loop_ends_when_cancelled_in_the_instant_a_fix_arrives() -> Non
     async def scenario() -> bool:
         vehicle = _Telemetry()
         poses = PosePublisher(1, vehicle, None, lambda: "idle", lambda: 0.5,  # type: ignore[arg-type]
-                              lambda error: None)  # fmt: skip
+                              lambda error: None)
         task = asyncio.create_task(poses.run(lambda: 0.1))
         loop = asyncio.get_running_loop()
         for _ in range(100):  # until the loop waits for a fix (its callback is in place)
@@ -71,5 +71,5 @@ def test_the_package_never_uses_asyncio_wait_for() -> None:
     found = [f"{path.relative_to(package.parent)}:{n}"
              for path in sorted(package.rglob("*.py"))
              for n, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1)
-             if pattern.search(line)]  # fmt: skip
+             if pattern.search(line)]
     assert found == []

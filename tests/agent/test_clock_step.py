@@ -59,7 +59,7 @@ def test_a_forward_step_is_reported_and_explains_the_stale_drops(tmp_path: Path)
         _stepping(swarm, 2, step)  # before the agents connect (the world has not run)
         ground = swarm.ground
         s = ground.wait_for(2, lambda s: s.clock_offset is not None and 1 in s.neighbours,
-                            30.0, "agent 2 with a clock, seeing agent 1")  # fmt: skip
+                            30.0, "agent 2 with a clock, seeing agent 1")
         swarm.run_for(10.0)  # the estimate's first window (nothing is told before it)
         s = ground.status(2)
         assert s is not None and s.last_error == "" and not s.dropped
@@ -69,7 +69,7 @@ def test_a_forward_step_is_reported_and_explains_the_stale_drops(tmp_path: Path)
         # Agent 2's clock follows its autopilot: agent 1's poses are 10 s old on it, and
         # dropped as stale (more than 5 s): the status says why.
         s = ground.wait_for(2, lambda s: s.dropped.get("pose.stale", 0) >= 5, 5.0,
-                            "agent 1's poses dropped as stale")  # fmt: skip
+                            "agent 1's poses dropped as stale")
         assert 1 not in s.neighbours
         assert s.last_error.startswith("clock stepped +10.000 s"), s.last_error
         row = agent_row(2, s, None, None)  # the ground station's table (`mission status`)
@@ -96,7 +96,7 @@ def test_a_backward_step_is_reported_as_uncertain_then_as_the_step(tmp_path: Pat
         assert s.last_error.startswith("clock offset uncertain"), s.last_error
         # ... and once the window holds the new time only, the clock steps back: said so
         s = ground.wait_for(1, lambda s: s.last_error.startswith("clock stepped"), 15.0,
-                            "the step reported")  # fmt: skip
+                            "the step reported")
         assert s.last_error.startswith("clock stepped -4.000 s"), s.last_error
 
 

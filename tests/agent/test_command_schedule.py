@@ -49,5 +49,5 @@ def test_every_arrival_notes_its_delay_for_the_ground_stations_lead() -> None:
     assert abs(schedule.delay - 0.3) < 1e-9  # type: ignore[operator]
     for k in range(25):  # only the last 20 count
         schedule.ready([Command(seq=3 + k, stamp=200.0, sender="g", target=1, kind="heartbeat")],
-                       now=200.05)  # fmt: skip
+                       now=200.05)
     assert abs(schedule.delay - 0.05) < 1e-9  # type: ignore[operator]

@@ -4,7 +4,7 @@ own), since what Zenoh's access control and its liveliness query do is the subje
 
 An agent wired to an autopilot with another system id is refused (exit 2), and an agent
 that sees another process with its id while landing keeps landing and leaves only once
-landed and disarmed (issue 8, bug 3): virtual time, the shipped code
+landed and disarmed: virtual time, the shipped code
 (tests/rehearsal/swarm.py)."""
 
 from __future__ import annotations
@@ -80,7 +80,7 @@ def test_agent_refuses_a_vehicle_with_another_system_id(tmp_path: Path) -> None:
         agent = swarm.agents[2]
         # Refused on connecting: after the id's token search, before any health wait.
         swarm.run_until(agent.task.done, ID_WAIT + 0.1 + TICK,  # + its 0.1 s poll step
-                        "the agent ends")  # fmt: skip
+                        "the agent ends")
         error = agent.task.exception()
         assert isinstance(error, InputError), error
         assert "has system id 1, not --id 2" in str(error) and str(error).startswith("--connect")
@@ -100,7 +100,7 @@ def test_duplicate_id_while_landing_keeps_landing_then_exits_disarmed(tmp_path: 
         assert status.ack is not None and status.ack.accepted
         # Another process puts poses with id 1 while the vehicle lands.
         impostor = Pose(id=1, seq=10**9, stamp=world.clock.time(), lat=50.0764, lon=14.4180,
-                        alt=305.0, vel_ned=(0.0, 0.0, 0.0), state="hold")  # fmt: skip
+                        alt=305.0, vel_ned=(0.0, 0.0, 0.0), state="hold")
         ground.put_raw(keys.pose_key(SWARM, 1), encode_pose(impostor))
         put = world.now
         reason = "another process flies with id 1"

@@ -67,7 +67,7 @@ def test_every_command_is_refused_while_the_link_is_down() -> None:
     life = Lifecycle(State.SWARM)
     life.on_link_lost()
     for req in (Request("land"), Request("hold"), Request("resume"), Request("abort"),
-                Request("swarm", on=True)):  # fmt: skip
+                Request("swarm", on=True)):
         d = life.request(req)
         assert not d.accepted and LINK_LOST in d.reason
     assert life.request(Request("heartbeat")).accepted
@@ -132,7 +132,7 @@ def test_resume_refused_with_the_reason_it_is_unsafe() -> None:
 FLIGHT = FlightConfig(
     pose_timeout=0.5, ground_hold_after=3.0, ground_land_after=10.0,
     geofence=BoxFence(min=(-50.0, -50.0, 0.0), max=(50.0, 50.0, 30.0)),
-)  # fmt: skip
+)
 HERE = np.array([1.0, 2.0, 10.0])
 
 
@@ -153,7 +153,7 @@ def test_resume_blocker(facts: dict[str, object], reason: str) -> None:
     given: dict[str, object] = {
         "now": 100.0, "link_up": True, "in_air": True, "position_stamp": 99.9,
         "position": HERE, "ground_last_heard": 99.0, "flight": FLIGHT, **facts,
-    }  # fmt: skip
+    }
     assert resume_blocker(**given) == reason  # type: ignore[arg-type]
 
 

@@ -85,7 +85,7 @@ def test_one_agent_goto_swarm_target_stale_position_hold_land(tmp_path: Path) ->
         # commanding and does not take it back; only a command re-enters.
         _pilot_set_mode(swarm, 1, PX4_AUTO, PX4_AUTO_LOITER)
         s = ground.wait_for(1, lambda s: s.state == "failsafe", TELEMETRY + TICK + STATUS,
-                            "failsafe")  # fmt: skip
+                            "failsafe")
         assert "offboard lost" in s.last_error
         swarm.run_for(1.0)
         assert swarm.model(1).mode is FlightMode.LOITER
@@ -102,10 +102,10 @@ def test_one_agent_goto_swarm_target_stale_position_hold_land(tmp_path: Path) ->
         # pose_timeout, a tick and a status.
         stopped = GlobalPositionStopped(vehicle)
         s = ground.wait_for(1, lambda s: s.state == "hold", POSE_TIMEOUT + TICK + STATUS,
-                            "hold on stale position")  # fmt: skip
+                            "hold on stale position")
         assert "own position" in s.last_error
         ground.wait_for(1, lambda s: s.flight_mode in ("HOLD", "POSCTL"), TICK + STATUS,
-                        "hold mode")  # fmt: skip
+                        "hold mode")
         assert swarm.model(1).mode in (FlightMode.LOITER, FlightMode.POSCTL)
         stopped.restart()
         land(ground, 1)

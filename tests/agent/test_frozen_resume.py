@@ -38,7 +38,7 @@ COM_OF_LOSS_T = float(ParameterTable()["COM_OF_LOSS_T"])  # the stub's shipped v
 POSE_TIMEOUT = FlightConfig().pose_timeout
 # What GLOBAL_POSITION_INT carries into the snapshot (agent/vehicle.py `_on_position`).
 POSITION_FIELDS = ("position_stamp", "position", "lat", "lon", "alt", "relative_alt",
-                   "velocity_stamp", "velocity", "velocity_ned", "heading")  # fmt: skip
+                   "velocity_stamp", "velocity", "velocity_ned", "heading")
 
 
 class PositionStream:
@@ -74,7 +74,7 @@ class PositionStream:
             if link._state is not before:  # something came (the link is up)
                 kept = {name: getattr(before, name) for name in POSITION_FIELDS}
                 link._state = dataclasses.replace(link._state, local_enu=before.position,
-                                                  **kept)  # fmt: skip
+                                                  **kept)
 
         return without_position
 
@@ -101,7 +101,7 @@ def test_frozen_agent_sits_in_failsafe_until_resumed(tmp_path: Path) -> None:
         world.freeze(node.loop, COM_OF_LOSS_T + 1.0)
         swarm.bus.stall(node.session.name)
         swarm.run_until(lambda: model.mode is not FlightMode.OFFBOARD, COM_OF_LOSS_T + 1.0,
-                        "the offboard-loss failsafe")  # fmt: skip
+                        "the offboard-loss failsafe")
         # The last setpoint went out a control tick (or a re-send) before the stop at most.
         lost = world.now - stopped
         assert COM_OF_LOSS_T - TICK < lost <= COM_OF_LOSS_T + 2 / PHYSICS_HZ, lost
@@ -111,7 +111,7 @@ def test_frozen_agent_sits_in_failsafe_until_resumed(tmp_path: Path) -> None:
         swarm.run_for(FROZEN)
         swarm.bus.unstall(node.session.name)  # SIGCONT
         s = ground.wait_for(1, lambda s: s.state in ("failsafe", "hold") and s.reason != "",
-                            STATUS + TICK, "failsafe or hold after the freeze")  # fmt: skip
+                            STATUS + TICK, "failsafe or hold after the freeze")
         assert world.now - thawed <= STATUS + TICK  # its first tick, and a 2 Hz status
 
         # It stays there: the agent does not take the vehicle back by itself (looked at
@@ -119,7 +119,7 @@ def test_frozen_agent_sits_in_failsafe_until_resumed(tmp_path: Path) -> None:
         def took_back() -> bool:
             last = ground.status(1)
             return model.mode is FlightMode.OFFBOARD or (
-                last is not None and last.state not in ("failsafe", "hold"))  # fmt: skip
+                last is not None and last.state not in ("failsafe", "hold"))
 
         world.run(until=world.now + FlightConfig().brake_time + 2.0, done=took_back)
         assert not took_back(), (model.mode, ground.status(1))
@@ -140,7 +140,7 @@ def test_frozen_agent_sits_in_failsafe_until_resumed(tmp_path: Path) -> None:
         accepted = ground.command(1, "resume")
         assert accepted.ack is not None and accepted.ack.accepted, accepted.ack
         s = ground.wait_for(1, lambda s: s.state == "swarm" and s.flight_mode == "OFFBOARD",
-                            10.0, "back in the swarm")  # fmt: skip
+                            10.0, "back in the swarm")
         assert s.target == TARGET and s.reason == ""  # the agent's target was kept
         ground.wait_for(1, lambda s: s.position is not None
                         and math.dist(s.position, TARGET) < 1.5, 30.0, "flies the target")

@@ -80,7 +80,7 @@ def _handing_out(ground: VirtualGround, text: str) -> None:
 
 def _mission_ack(ground: VirtualGround, what: str) -> Status:
     return ground.wait_for(1, lambda s: s.ack is not None and s.ack.kind == "mission",
-                           ID_CHECK + HAND_OUT + STATUS, what)  # fmt: skip
+                           ID_CHECK + HAND_OUT + STATUS, what)
 
 
 # --------------------------------------------------------------------------- commands
@@ -94,7 +94,7 @@ def test_a_target_or_goto_100_km_away_is_refused_with_its_reason(tmp_path: Path)
         take_off(ground, 1)
         reason = _refused(ground.command(1, "goto", position=(100_000.0, 0.0, 5.0)), "goto")
         assert reason.startswith("goto refused: [100000, 0, 5] is 100000 m from the mission "
-                                 "origin"), reason  # fmt: skip
+                                 "origin"), reason
         assert "radius 1000 m (--max-radius)" in reason
         swarm_on(ground, 1)
         s = ground.command(1, "target", position=(0.0, -100_000.0, 5.0))
@@ -131,7 +131,7 @@ def test_a_mission_without_a_geofence_is_refused_by_a_secured_agent(
         expected = load_mission(fenced).settings_hash(1)
         _handing_out(ground, fenced.read_text())
         ground.wait_for(1, lambda s: s.settings_hash == expected, HAND_OUT + STATUS,
-                        "the fenced mission taken")  # fmt: skip
+                        "the fenced mission taken")
 
 
 @pytest.mark.parametrize(
@@ -148,7 +148,7 @@ def test_a_mission_without_a_geofence_is_refused_by_a_secured_agent(
          "steps[0] (far): target [0, 3000, 5] is 3000 m from the mission origin"),
     ],
     ids=["start", "fence-radius", "fence-ceiling", "step"],
-)  # fmt: skip
+)
 def test_a_hand_out_beyond_the_agents_limits_is_refused(
     tmp_path: Path, change: dict[str, Any], words: str
 ) -> None:
@@ -169,14 +169,14 @@ def test_a_hand_out_beyond_the_agents_limits_is_refused(
 def test_a_later_hand_out_beyond_the_agents_radius_is_refused(tmp_path: Path) -> None:
     first = write_mission(tmp_path / "m.yaml", 1)
     far = _edit(first, tmp_path / "far.yaml",
-                {"swarm": {"start": {"positions": [[0.0, 1200.0, 5.0]]}}})  # fmt: skip
+                {"swarm": {"start": {"positions": [[0.0, 1200.0, 5.0]]}}})
     expected = load_mission(first).settings_hash(1)
     with VirtualSwarm(first, 1, tmp_path) as swarm:  # flies `first` (--mission)
         ground = swarm.ground
         ground.wait_for(1, lambda s: s.settings_hash == expected, 10.0, "first mission")
         ground.hand_out(far.read_text())
         s = ground.wait_for(1, lambda s: s.ack is not None and s.ack.kind == "mission",
-                            1.0, "the hand-out refused")  # fmt: skip
+                            1.0, "the hand-out refused")
         assert "1200 m from the mission origin" in _refused(s, "mission")
         swarm.run_for(STATUS)
         s = ground.status(1)
@@ -195,7 +195,7 @@ def test_an_agent_pushed_beyond_its_hard_radius_holds(tmp_path: Path) -> None:
         # A gust (the test) puts it 1100 m north of the origin, 5 m up (NED about home).
         swarm.model(1).set_state((1100.0, 0.0, -5.0))
         s = ground.wait_for(1, lambda s: s.state == "hold", 1.0 / TELEMETRY_HZ + TICK + STATUS,
-                            "hard-limit hold")  # fmt: skip
+                            "hard-limit hold")
         assert "beyond this agent's hard limits" in s.last_error, s.last_error
         assert "radius 1000 m (--max-radius)" in s.last_error
         resumed = ground.command(1, "resume")
@@ -217,10 +217,10 @@ def test_an_agent_flown_beyond_its_own_radius_holds(tmp_path: Path) -> None:
         assert "beyond this agent's hard radius 15 m" in _refused(s, "target")
         ground.command(1, "direction", direction=(0.0, 1.0, 0.0))  # north, out of the radius
         swarm.run_until(lambda: math.hypot(*swarm.position_enu(1)[:2]) > 15.0, 30.0,
-                        "beyond 15 m")  # fmt: skip
+                        "beyond 15 m")
         # the autopilot holds within a telemetry sample, a control tick and a physics step
         swarm.run_until(lambda: swarm.model(1).mode is FlightMode.LOITER,
-                        1.0 / TELEMETRY_HZ + TICK + 1.0 / PHYSICS_HZ, "autopilot hold")  # fmt: skip
+                        1.0 / TELEMETRY_HZ + TICK + 1.0 / PHYSICS_HZ, "autopilot hold")
         s = ground.wait_for(1, lambda s: s.state == "hold", STATUS + TICK, "hard-limit hold")
         assert "beyond this agent's hard limits" in s.last_error
         swarm.run_for(2.0)
@@ -236,10 +236,10 @@ def test_allow_no_geofence_takes_the_mission_and_says_so(tmp_path: Path, swarm_k
         node = swarm.start_agent(1, None)
         node.agent.options = dataclasses.replace(
             node.agent.options, codec=SignedCodec(load_node(swarm_keys, "agent-1", SWARM)),
-            allow_no_geofence=True)  # fmt: skip
+            allow_no_geofence=True)
         _handing_out(ground, bare.read_text())
         ground.wait_for(1, lambda s: s.settings_hash == expected, ID_CHECK + HAND_OUT + STATUS,
-                        "the mission taken")  # fmt: skip
+                        "the mission taken")
         warnings = log_events(tmp_path, 1, "warning")
         assert len(warnings) == 1 and "--allow-no-geofence" in warnings[0]["reason"]
 
@@ -253,7 +253,7 @@ def test_a_limit_that_is_not_a_positive_finite_number_is_refused_in_one_line(
     option: str, value: str
 ) -> None:
     done = _cli("agent", "--id", "1", "--connect", "udpin://127.0.0.1:1", "--insecure",
-                option, value)  # fmt: skip
+                option, value)
     assert done.returncode == 2
     assert len(done.stderr.strip().splitlines()) == 1 and option in done.stderr, done.stderr
 
@@ -264,12 +264,12 @@ def test_a_mission_file_beyond_the_hard_limits_is_refused_at_start(tmp_path: Pat
     assert done.returncode == 2
     line = done.stderr.strip().splitlines()[-1]  # after the --insecure warning
     assert line.endswith("demo.yaml: flight.geofence: reaches 25 m up, above this agent's "
-                         "ceiling 20 m (--max-altitude)"), done.stderr  # fmt: skip
+                         "ceiling 20 m (--max-altitude)"), done.stderr
 
 
 def _cli(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run([sys.executable, "-m", "visswarm_fly.cli", *args], cwd=REPO,
-                          capture_output=True, text=True, timeout=60)  # fmt: skip
+                          capture_output=True, text=True, timeout=60)
 
 
 # --------------------------------------------------------------------------- pure decisions
@@ -291,7 +291,7 @@ LIMITS = HardLimits(radius=1000.0, ceiling=120.0)
         ((0.0, 0.0, math.inf), "[0, 0, inf] is above this agent's ceiling 120 m "
                                "(--max-altitude)"),
     ],
-)  # fmt: skip
+)
 def test_point_problem(point: tuple[float, float, float], problem: str) -> None:
     assert LIMITS.point_problem(point) == problem
 
@@ -306,7 +306,7 @@ def test_point_problem(point: tuple[float, float, float], problem: str) -> None:
         (CylinderFence(center=(300.0, 400.0), radius=501.0, ceiling=100.0), "reaches 1001 m"),
         (CylinderFence(center=(0.0, 0.0), radius=50.0, ceiling=150.0), "reaches 150 m up"),
     ],
-)  # fmt: skip
+)
 def test_fence_problem(fence: BoxFence | CylinderFence, reaches: str) -> None:
     problem = LIMITS.fence_problem(fence)
     assert problem.startswith(reaches) and bool(problem) == bool(reaches), problem
@@ -328,21 +328,21 @@ def test_mission_refusal(tmp_path: Path) -> None:
                    swarm={"start": {"positions": [[0.0, 0.0, 5.0], [0.0, 5000.0, 5.0]]}})
     assert mission_refusal(far, 1, LIMITS, False) == ""
     assert "swarm.start: agent 2 starts at [0, 5000, 5], 5000 m" in mission_refusal(
-        far, 2, LIMITS, False)  # fmt: skip
+        far, 2, LIMITS, False)
     steps = [{"at": 0.0, "target": {"agents": [2], "position": [0.0, 0.0, 500.0]}},
              {"at": 1.0, "name": "up", "takeoff": {"agents": [1], "altitude": 130.0}}]
     stepped = _mission(tmp_path, steps=steps)
     assert mission_refusal(stepped, 1, LIMITS, True) == (
         f"{stepped.source}: steps[1] (up): takeoff to 130 m is above this agent's ceiling 120 m "
-        "(--max-altitude)")  # fmt: skip
+        "(--max-altitude)")
     assert mission_refusal(stepped, 2, LIMITS, True).endswith(
         "steps[0]: target [0, 0, 500] is above this agent's ceiling 120 m (--max-altitude)")
     high = _mission(tmp_path, flight={"takeoff_altitude": 70.0})
     assert "flight.takeoff_altitude: 70 m is above this agent's ceiling 60 m" in (
-        mission_refusal(high, 1, HardLimits(ceiling=60.0), False))  # fmt: skip
+        mission_refusal(high, 1, HardLimits(ceiling=60.0), False))
     assert mission_refusal(fenced, 1, HardLimits(radius=100.0), False).endswith(
         "flight.geofence: reaches 141 m from the mission origin, beyond this agent's hard "
-        "radius 100 m (--max-radius)")  # fmt: skip
+        "radius 100 m (--max-radius)")
 
 
 def test_point_refusal_checks_the_agents_limits_first(tmp_path: Path) -> None:
@@ -366,7 +366,7 @@ NARROW = HardLimits(radius=15.0, ceiling=30.0)
         ((0.0, 200.0, 5.0), NARROW, True, "outside geofence"),  # both: the mission's first
         ((0.0, 150.0, 5.0), LIMITS, False, "outside geofence"),
     ],
-)  # fmt: skip
+)
 def test_the_fence_flown_is_the_narrower(
     position: tuple[float, float, float], limits: HardLimits, beyond: bool, reason: str
 ) -> None:
@@ -374,7 +374,7 @@ def test_the_fence_flown_is_the_narrower(
     assert v.reason.startswith(reason) and (v.reaction is Reaction.HOLD) == bool(reason)
     hard = hard_limit_verdict(position, limits)
     assert (hard.reaction is Reaction.HOLD) == beyond and hard.reason.startswith(
-        "beyond this agent's hard limits: " if beyond else "")  # fmt: skip
+        "beyond this agent's hard limits: " if beyond else "")
     blocked = resume_blocker(100.0, True, True, 100.0, position, 100.0, FLIGHT, limits)
     assert blocked.startswith(reason) and bool(blocked) == bool(reason)
     # not commanding (hold, failsafe): the autopilot holds already, nothing more to do
@@ -398,7 +398,7 @@ def test_no_geofence_still_has_the_hard_one() -> None:
         (None, 31.0, "takeoff refused: climbing to [0, 0, 31] is above"),
         ((0.0, 16.0, 0.0), 5.0, "takeoff refused: climbing to [0, 16, 5] is 16 m from"),
     ],
-)  # fmt: skip
+)
 def test_takeoff_limit_blocker(
     position: tuple[float, float, float] | None, altitude: float, refusal: str
 ) -> None:

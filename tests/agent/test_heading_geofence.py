@@ -39,7 +39,7 @@ TICK = 1.0 / AgentOptions.control_hz
 def test_heading_rate_is_flown_with_acceleration(tmp_path: Path) -> None:
     mav, zen = free_block(48), free_block(4)
     mission = write_mission(tmp_path / "m.yaml", 1, flight={"geofence": FENCE},
-                            observation={"heading_rate": HEADING_RATE})  # fmt: skip
+                            observation={"heading_rate": HEADING_RATE})
     with Fleet(count=1, base_port=mav) as fleet:
         ground = GroundLink(zen, 1)
         try:
@@ -71,12 +71,12 @@ def test_geofence_breach_holds(tmp_path: Path) -> None:
         swarm.run_until(lambda: swarm.position_enu(1)[1] > FENCE["max"][1], 30.0, "at the fence")
         # the autopilot holds within a telemetry sample, a control tick and a physics step
         swarm.run_until(lambda: swarm.model(1).mode is FlightMode.LOITER,
-                        1.0 / TELEMETRY_HZ + TICK + 1.0 / PHYSICS_HZ, "autopilot hold")  # fmt: skip
+                        1.0 / TELEMETRY_HZ + TICK + 1.0 / PHYSICS_HZ, "autopilot hold")
         s = ground.wait_for(1, lambda s: s.state == "hold", STATUS_PERIOD + TICK,
-                            "geofence hold")  # fmt: skip
+                            "geofence hold")
         assert "outside geofence" in s.last_error
         ground.wait_for(1, lambda s: s.flight_mode == "HOLD", STATUS_PERIOD + TICK,
-                        "autopilot hold reported")  # fmt: skip
+                        "autopilot hold reported")
         swarm.run_for(2.0)
         y = swarm.position_enu(1)[1]
         assert 9.0 < y < 14.0  # held at the fence

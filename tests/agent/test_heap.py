@@ -23,7 +23,7 @@ print(before, gc.get_freeze_count(), len(gc.get_objects()))
 def test_a_flying_agent_freezes_its_start_up_heap() -> None:
     assert AgentPorts().settle_heap is freeze_heap
     done = subprocess.run([sys.executable, "-c", PROBE], capture_output=True, text=True,
-                          timeout=120, check=True)  # fmt: skip
+                          timeout=120, check=True)
     before, frozen, after = (int(x) for x in done.stdout.split())
     assert before > 20_000 and frozen > 20_000, done.stdout  # the imports' objects, frozen
     assert after < before // 20, done.stdout  # what a full pass still scans: almost nothing

@@ -1,4 +1,4 @@
-"""A peer on the ground is heard but not drawn (issue 8, bug 2). (Virtual time, the shipped
+"""A peer on the ground is heard but not drawn. (Virtual time, the shipped
 code: tests/rehearsal/swarm.py.)
 
 Agent 2 sits on the ground publishing its pose (state `idle`); agent 1 flies as a follower

@@ -1,4 +1,4 @@
-"""The autopilot link goes while the agent swarms (issue 8, bug 1).
+"""The autopilot link goes while the agent swarms.
 
 The one real process fault of the suite: the autopilot (a real SITL process) is
 SIGKILLed: the agent must not crash. It enters
@@ -64,7 +64,7 @@ def test_sitl_killed_while_swarming_agent_survives_and_recovers(tmp_path: Path) 
 
             sitl.kill()
             s = ground.wait_for(1, lambda s: s.state == "failsafe" and s.reason == LINK_LOST,
-                                15.0, "failsafe: link lost")  # fmt: skip
+                                15.0, "failsafe: link lost")
             # Still alive and still reporting, several status periods later.
             seq = s.seq
             time.sleep(3.0)
@@ -78,7 +78,7 @@ def test_sitl_killed_while_swarming_agent_survives_and_recovers(tmp_path: Path) 
             # The autopilot comes back (a fresh stub: on the ground, disarmed).
             sitl = SitlProcess(1, mav, tmp_path, name="sitl-restarted")
             s = ground.wait_for(1, lambda s: s.state == "idle" and s.reason == LINK_BACK_GROUND,
-                                30.0, "link back, on the ground")  # fmt: skip
+                                30.0, "link back, on the ground")
             assert not s.armed and not s.in_air
             # It flies again on command.
             take_off(ground, 1)
@@ -121,7 +121,7 @@ def test_mavlink_cut_for_3_s_agent_holds_in_the_air_then_swarms_again(tmp_path: 
         restored = world.now
         s = ground.wait_for(1, lambda s: s.reason == LINK_BACK_AIRBORNE,
                             LINK_SETTLE + 1 / TELEMETRY_HZ + TICK + STATUS,
-                            "link back in the air")  # fmt: skip
+                            "link back in the air")
         # Back once the telemetry has flowed LINK_SETTLE s without a break; a status.
         assert world.now - restored >= LINK_SETTLE
         assert s.state == "hold" and s.in_air and s.armed

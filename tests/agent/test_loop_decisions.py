@@ -12,7 +12,7 @@ from visswarm_fly.agent.vehicle_events import VehicleEvent, vehicle_event
 from visswarm_fly.mission.schema import BoxFence, FlightConfig
 
 FLYING = VehicleSnapshot(connected=True, armed=True, in_air=True, relative_alt=5.0,
-                         flight_mode="HOLD")  # fmt: skip
+                         flight_mode="HOLD")
 
 
 def snap(**changes: object) -> VehicleSnapshot:
@@ -39,14 +39,14 @@ def snap(**changes: object) -> VehicleSnapshot:
     ],
 )
 def test_vehicle_event(state: State, s: VehicleSnapshot, commanding: bool, confirmed: bool,
-                       event: VehicleEvent | None) -> None:  # fmt: skip
+                       event: VehicleEvent | None) -> None:
     assert vehicle_event(state, s, 5.0, commanding, confirmed) is event
 
 
 FLIGHT = FlightConfig(
     pose_timeout=0.5, ground_hold_after=3.0, ground_land_after=10.0,
     geofence=BoxFence(min=(-50.0, -50.0, 0.0), max=(50.0, 50.0, 30.0)),
-)  # fmt: skip
+)
 HERE = np.array([1.0, 2.0, 10.0])
 
 
@@ -66,7 +66,7 @@ HERE = np.array([1.0, 2.0, 10.0])
     ],
 )
 def test_airborne_verdict(commanding: bool, heard: float, stamp: float | None,
-                          position: object, reaction: Reaction, reason: str) -> None:  # fmt: skip
+                          position: object, reaction: Reaction, reason: str) -> None:
     v = airborne_verdict(100.0, commanding, heard, stamp, position, FLIGHT)  # type: ignore[arg-type]
     assert (v.reaction, v.reason) == (reaction, reason)
 
@@ -77,7 +77,7 @@ def test_pose_carries_the_state_and_a_stale_position_is_never_sent() -> None:
     state = ["landing"]
     poses = PosePublisher(3, None, None, lambda: state[0], lambda: 0.5, print)  # type: ignore[arg-type]
     fix = snap(position=np.array([1.0, 2.0, 10.0]), position_stamp=99.8, lat=50.0, lon=14.0,
-               alt=310.0, velocity_ned=(1.0, 0.0, 0.0), fix_type=3)  # fmt: skip
+               alt=310.0, velocity_ned=(1.0, 0.0, 0.0), fix_type=3)
     pose = poses.pose_of(fix, now=100.0, wall=1.7e9)
     assert pose is not None and pose.state == "landing" and pose.id == 3 and pose.seq == 1
     assert pose.stamp == pytest.approx(1.7e9 - 0.2)  # stamped when the fix arrived

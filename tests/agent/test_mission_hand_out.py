@@ -46,7 +46,7 @@ class SignedGround(VirtualGround):
     def _on_status(self, sample: Sample) -> None:
         try:
             opened = self.codec.open(str(sample.key_expr), sample.payload.to_bytes(),
-                                     self.world.clock.time())  # fmt: skip
+                                     self.world.clock.time())
             status = decode_status(opened.payload)
         except MessageError:
             return
@@ -72,13 +72,13 @@ def test_agent_takes_the_handed_out_mission(tmp_path: Path, swarm_keys: Path) ->
         node.agent.options = dataclasses.replace(
             node.agent.options, codec=SignedCodec(load_node(swarm_keys, "agent-1", SWARM)))
 
-        # Before the hand-out: idle, "no mission", at 2 Hz (issue 15).
+        # Before the hand-out: idle, "no mission", at 2 Hz.
         s = ground.wait_for(1, lambda s: s.reason == "no mission", ID_CHECK + STATUS,
-                            "no mission")  # fmt: skip
+                            "no mission")
         assert s.state == "idle" and s.last_error == "no mission" and not s.settings_hash
         first = s
         s = ground.wait_for(1, lambda s: s.seq >= first.seq + 4, 4 * STATUS + 1e-3,
-                            "2 Hz status")  # fmt: skip
+                            "2 Hz status")
         assert s.stamp - first.stamp <= 4 * STATUS + 1e-3  # 2 Hz (or more often)
         status = ground.command(1, "takeoff", altitude=5.0, timeout=STATUS)
         assert status.ack is not None and not status.ack.accepted
@@ -92,7 +92,7 @@ def test_agent_takes_the_handed_out_mission(tmp_path: Path, swarm_keys: Path) ->
 
         ground.loop.create_task(hand_out(), name="hand-out")
         s = ground.wait_for(1, lambda s: s.state == "idle" and s.settings_hash == expected,
-                            HAND_OUT + STATUS, "idle with a mission")  # fmt: skip
+                            HAND_OUT + STATUS, "idle with a mission")
         assert s.reason == "" and s.last_error == ""
         assert list(tmp_path.glob("mission-*.yaml"))  # kept next to the run log
         # The run log says the agent runs secured (signatures checked).

@@ -29,7 +29,7 @@ SWARM = (1, 2, 3)
 
 
 def report(icao: int, enu: tuple[float, float, float], heading: float = 90.0,
-           speed: float = 4.0, climb: float = 0.0, tslc: int = 0) -> AdsbReport:  # fmt: skip
+           speed: float = 4.0, climb: float = 0.0, tslc: int = 0) -> AdsbReport:
     lat, lon, alt = (float(x) for x in enu_to_geodetic(np.array(enu), ORIGIN))
     return AdsbReport(icao, lat, lon, alt, heading, speed, climb, tslc, 14, f"OUT{icao}")
 
@@ -79,7 +79,7 @@ def test_impossible_reports_are_ignored_and_counted() -> None:
     for bad in (good._replace(latitude_deg=math.nan), good._replace(longitude_deg=200.0),
                 good._replace(horizontal_velocity_m_s=-1.0),
                 good._replace(vertical_velocity_m_s=math.inf),
-                good._replace(absolute_altitude_m=1e6), good._replace(icao_address=0)):  # fmt: skip
+                good._replace(absolute_altitude_m=1e6), good._replace(icao_address=0)):
         assert table.offer(bad, 0.0) is None
     assert table.ignored_invalid == 6 and table.current(0.0) == ()
 
@@ -95,7 +95,7 @@ def test_stale_outsiders_go_and_come_back_as_new() -> None:
     assert [(c.what, c.outsider.id, c.at) for c in changes] == [
         ("heard", 101, 0.0), ("heard", 102, 2.0), ("gone", 101, STALE_AFTER + 0.01),
         ("heard", 101, 4.0),
-    ]  # fmt: skip
+    ]
     assert table.changes() == []  # each change once
     assert changes[2].fields()["age"] == pytest.approx(STALE_AFTER + 0.01)
 
@@ -133,7 +133,7 @@ def test_changes_reach_the_hook_as_they_happen() -> None:
     fields = seen[0].fields()
     assert fields == {"what": "heard", "id": 101, "position": list(seen[0].outsider.position),
                       "velocity": [4.0, pytest.approx(0.0, abs=1e-12), 0.0], "age": 0.0,
-                      "callsign": "OUT101", "emitter_type": 14}  # fmt: skip
+                      "callsign": "OUT101", "emitter_type": 14}
 
 
 def test_drawn_with_the_peers_latency_compensation() -> None:
@@ -160,7 +160,7 @@ def test_mavsdks_adsb_vehicle_converts() -> None:
     v = SimpleNamespace(icao_address=101, latitude_deg=50.0, longitude_deg=14.0,
                         absolute_altitude_m=310.0, heading_deg=45.0,
                         horizontal_velocity_m_s=3.0, vertical_velocity_m_s=0.5, tslc_s=1,
-                        emitter_type=14, callsign="OUT101")  # fmt: skip
+                        emitter_type=14, callsign="OUT101")
     assert report_of(v) == AdsbReport(101, 50.0, 14.0, 310.0, 45.0, 3.0, 0.5, 1, 14, "OUT101")
 
 

@@ -44,7 +44,7 @@ async def _until(condition, timeout: float) -> bool:  # type: ignore[no-untyped-
 def test_the_vehicle_hears_outsiders_and_drops_them_when_stale(fleet: Fleet) -> None:
     async def fly() -> None:
         vehicle = Vehicle(f"udpin://127.0.0.1:{fleet.config.base_port}", Origin(),
-                          Limits(3.0, 5.0), swarm_ids=(1, 2))  # fmt: skip
+                          Limits(3.0, 5.0), swarm_ids=(1, 2))
         changes: list[OutsiderChange] = []
         vehicle.outsiders.on_change = changes.append
         try:

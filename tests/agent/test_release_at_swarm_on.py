@@ -24,13 +24,13 @@ def test_release_right_after_swarm_on_swarms_as_a_follower(tmp_path: Path) -> No
         ground.send(1, "swarm", on=True)
         ground.send(1, "release")  # at once: the station's followers step at t = 0
         s = ground.wait_for(1, lambda s: s.state == "swarm" and s.flight_mode == "OFFBOARD",
-                            10.0, "offboard swarm")  # fmt: skip
+                            10.0, "offboard swarm")
         assert s.target is None  # a follower
         s = ground.wait_for(1, lambda s: s.ack is not None and s.ack.kind == "release",
-                            5.0, "release acknowledged")  # fmt: skip
+                            5.0, "release acknowledged")
         assert s.ack is not None and s.ack.accepted, s.ack
         assert s.state == "swarm" and not s.last_error, s
         assert swarm.model(1).mode is FlightMode.OFFBOARD
         land(ground, 1)
         swarm.run_until(lambda: swarm.model(1).on_ground and not swarm.model(1).armed, 5.0,
-                        "down and disarmed")  # fmt: skip
+                        "down and disarmed")

@@ -32,7 +32,7 @@ FLIGHT = FlightConfig(ground_hold_after=5.0, ground_land_after=20.0, pose_timeou
     ("silent", "reaction"),
     [(0.0, Reaction.OK), (5.0, Reaction.OK), (5.01, Reaction.HOLD), (20.0, Reaction.HOLD),
      (20.01, Reaction.LAND), (500.0, Reaction.LAND)],
-)  # fmt: skip
+)
 def test_ground_link(silent: float, reaction: Reaction) -> None:
     verdict = ground_link_verdict(100.0 + silent, 100.0, FLIGHT)
     assert verdict.reaction is reaction
@@ -115,7 +115,7 @@ def test_velocity_and_yaw_rate_clamps() -> None:
      ([(2, (2.0, 0.0, 5.0)), (3, (1.0, 0.0, 20.0)), (4, (0.5, 0.0, 5.0))],
       "agent 4 is in the air 0.5 m"),  # the nearest aside is named
      ([(5, (10.0, 10.0, 1.0))], "")],
-)  # fmt: skip
+)
 def test_takeoff_blocker_names_the_nearest_peer_over_the_spot(
     peers: list[tuple[int, tuple[float, float, float]]], reason: str
 ) -> None:

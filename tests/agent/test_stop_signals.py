@@ -45,7 +45,7 @@ def _start(tmp_path: Path, deadline: float) -> subprocess.Popen[str]:
     script = tmp_path / "stop_signals_probe.py"
     script.write_text(SCRIPT, encoding="utf-8")
     process = subprocess.Popen([sys.executable, str(script), str(deadline)],
-                               stdout=subprocess.PIPE, text=True)  # fmt: skip
+                               stdout=subprocess.PIPE, text=True)
     assert process.stdout is not None
     assert process.stdout.readline().strip() == "ready"
     return process
@@ -59,7 +59,7 @@ def test_the_first_signal_is_seen_while_the_main_thread_is_busy_and_the_deadline
     out, _ = process.communicate(timeout=30.0)  # the main thread would sleep 60 s
     assert process.returncode == 3
     assert out.splitlines() == [f"stop: {int(signal.SIGTERM)}",
-                                "late: still running 1 s after SIGTERM"]  # fmt: skip
+                                "late: still running 1 s after SIGTERM"]
 
 
 def test_a_second_signal_ends_it_at_once(tmp_path: Path) -> None:

@@ -72,10 +72,10 @@ def test_two_agents_swarm_drop_bad_input_and_survive_a_killed_peer(tmp_path: Pat
         s = ground.wait_for(1, lambda s: {"pose.undecodable", "pose.non_finite", "pose.invalid",
                             "pose.out_of_order", "pose.unknown_id", "cmd.undecodable",
                             "cmd.wrong_version", "cmd.unknown_id"} <= set(s.dropped),
-                            STATUS_PERIOD + TICK, "dropped counters")  # fmt: skip
+                            STATUS_PERIOD + TICK, "dropped counters")
         assert s.state == "swarm" and s.flight_mode == "OFFBOARD"
         s = ground.wait_for(1, lambda s: set(s.neighbours) == {2},
-                            PEER_TIMEOUT + STATUS_PERIOD + TICK, "3 forgotten")  # fmt: skip
+                            PEER_TIMEOUT + STATUS_PERIOD + TICK, "3 forgotten")
         assert s.target == (3.0, 6.0, 6.0)
         assert ground.status(2).state == "swarm"  # type: ignore[union-attr]
         closest = min(closest, apart())
@@ -92,7 +92,7 @@ def test_two_agents_swarm_drop_bad_input_and_survive_a_killed_peer(tmp_path: Pat
         # the peer timeout (its token goes with its session: at once), the next status, a tick
         assert swarm.world.now - killed <= PEER_TIMEOUT + STATUS_PERIOD + TICK
         swarm.run_until(lambda: swarm.model(2).mode is not FlightMode.OFFBOARD,
-                        OFFBOARD_LOSS + 2.0 / PHYSICS_HZ, "offboard-loss failsafe")  # fmt: skip
+                        OFFBOARD_LOSS + 2.0 / PHYSICS_HZ, "offboard-loss failsafe")
         assert swarm.world.now - killed > OFFBOARD_LOSS - 1.0 / 20  # its last re-sent setpoint
         assert swarm.model(2).mode in (FlightMode.POSCTL, FlightMode.LOITER)
         assert swarm.model(2).armed and not swarm.model(2).on_ground

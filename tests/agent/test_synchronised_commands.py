@@ -42,7 +42,7 @@ def test_a_late_copy_of_a_timed_target_changes_in_the_same_instant(tmp_path: Pat
         due = at - swarm.world.clock.time() + TICK + STATUS  # s: decided, then in a status
         for k, seq in ((1, first), (2, second)):
             ground.wait_for(k, lambda s, q=seq: s.ack is not None and s.ack.seq == q, due,
-                            "the timed target's ack")  # fmt: skip
+                            "the timed target's ack")
         one, two = _applied(tmp_path, 1, first), _applied(tmp_path, 2, second)
         # Both at their time (the first tick at or after it), not 2 s apart.
         assert at - CLOCK <= one < at + TICK + CLOCK, (at, one)
@@ -55,7 +55,7 @@ def test_a_late_copy_of_a_timed_target_changes_in_the_same_instant(tmp_path: Pat
         sent = swarm.world.clock.time()
         late = ground.send(2, "target", position=(3.0, 6.0, 6.0), at=sent - 1.0)
         s = ground.wait_for(2, lambda s: s.ack is not None and s.ack.seq == late,
-                            TICK + STATUS, "the late target's ack")  # fmt: skip
+                            TICK + STATUS, "the late target's ack")
         assert s.ack is not None and s.ack.accepted
         assert sent <= _applied(tmp_path, 2, late) < sent + TICK + CLOCK  # on the next tick
         s = ground.wait_for(2, lambda s: s.late_commands == 1, STATUS, "late_commands 1")

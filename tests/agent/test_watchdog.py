@@ -109,7 +109,7 @@ def test_failing_vehicle_calls_are_noted_and_hold_still_tried() -> None:
         raise RuntimeError("link gone")
 
     dog = LoopWatchdog(0.05, 0.1, brake, lambda: calls.append("hold"), None,
-                       clock=world.clock.monotonic)  # fmt: skip
+                       clock=world.clock.monotonic)
     world.node("agent").call_soon(dog.start)
     dog.arm()
     world.run(until=1.0)

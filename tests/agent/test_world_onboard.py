@@ -34,7 +34,7 @@ WORLD = {
                   {"box": {"min": [-6.0, 6.0, 0.0], "max": [-2.0, 9.0, 12.0]}}],
     "traffic": [{"id": 101, "radius": 2.0, "path": [[0.0, -20.0, 0.0, 10.0],
                                                      [20.0, 20.0, 0.0, 10.0]]}],
-}  # fmt: skip
+}
 
 
 def mission(world: dict[str, Any] | None = WORLD, **extra: Any) -> Mission:
@@ -44,7 +44,7 @@ def mission(world: dict[str, Any] | None = WORLD, **extra: Any) -> Mission:
         "observation": {"noise_std": 0.05,
                         "classes": {"outsider": {"noise_std": 0.1, "range": 40.0}}},
         **extra,
-    }  # fmt: skip
+    }
     if world is None:
         data["observation"] = {"noise_std": 0.05}
     else:
@@ -58,7 +58,7 @@ def test_a_swarm_step_with_a_world_is_the_simulators_world_controller_bit_for_bi
     step = SwarmStep(m, 1, seed=7)
     assert isinstance(step.controller, WorldController) and step.sees_world
     sim = WorldController(m.controller_for(1), m.observation_for(1), 1, m.flight.max_accel,
-                          np.random.default_rng(7), obstacle_arrays(m.world.obstacles))  # fmt: skip
+                          np.random.default_rng(7), obstacle_arrays(m.world.obstacles))
     step.start()
     step.set_target((20.0, 4.0, 10.0))
     sim.set_active(None, False)
@@ -118,7 +118,7 @@ def swarming_loop(m: Mission, log_dir: Path | None) -> tuple[ControlLoop, FakeVe
     table = NeighbourTable(m.origin, m.agent_ids, own_id=1)
     channel = SimpleNamespace(dropped={}, last_heard=None)
     loop = ControlLoop(1, m, Lifecycle(State.SWARM), vehicle, table, None, channel,  # type: ignore[arg-type]
-                       None, RunLog(log_dir, 1), 30.0, SwarmClock("host"))  # type: ignore[arg-type]  # fmt: skip
+                       None, RunLog(log_dir, 1), 30.0, SwarmClock("host"))  # type: ignore[arg-type]
     loop.runner.commanding = True
     loop.runner.swarm.start()
     return loop, vehicle
@@ -183,7 +183,7 @@ def test_an_outsider_comes_back_after_leaving_and_leaves_with_the_swarm(tmp_path
     log = [(e["event"], e["id"]) for e in events(tmp_path) if e["event"].startswith("outsider_")]
     assert log == [("outsider_drawn", 0xABCDEF), ("outsider_drawn", 101),
                    ("outsider_left", 0xABCDEF), ("outsider_drawn", 0xABCDEF),
-                   ("outsider_left", 101), ("outsider_left", 0xABCDEF)]  # fmt: skip
+                   ("outsider_left", 101), ("outsider_left", 0xABCDEF)]
 
 
 def test_no_outsider_class_draws_none_but_still_measures_obstacles(tmp_path: Path) -> None:
@@ -222,10 +222,10 @@ def test_a_rehearsed_swarm_passes_a_pole_in_its_way_without_contact(tmp_path: Pa
 
     data = fault_mission(3, "pole")
     data["world"] = {"obstacles": [{"cylinder": {"center": [6.6, 4.0], "radius": 0.3,
-                                                 "top": 15.0}}]}  # fmt: skip
+                                                 "top": 15.0}}]}
     out = tmp_path / "run"
     summary = Rehearsal(parse_mission(data, "pole.yaml"), yaml.safe_dump(data, sort_keys=False),
-                        out).run()  # fmt: skip
+                        out).run()
     assert summary["outcome"] == "completed", summary["outcome"]
     closest = []
     for agent in (1, 2, 3):

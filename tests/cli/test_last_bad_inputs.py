@@ -19,15 +19,15 @@ ROW = {"positions": [[0.0, 0.0, 10.0], [6.0, 0.0, 10.0]]}
 def _run_dir(path: Path, trajectory_row: str) -> Path:
     path.mkdir()
     (path / "metrics.csv").write_text(",".join(METRICS_COLUMNS) + "\n" + ",".join(["0.0"] * 11)
-                                      + "\n1.0," + ",".join(["0.0"] * 10) + "\n")  # fmt: skip
+                                      + "\n1.0," + ",".join(["0.0"] * 10) + "\n")
     (path / "trajectory.csv").write_text(",".join(TRAJECTORY_COLUMNS) + "\n0.0,1,0,0,10,0,0,0\n"
-                                         + trajectory_row + "\n")  # fmt: skip
+                                         + trajectory_row + "\n")
     (path / "summary.json").write_text('{"mission": "x", "radius": 0.5}')
     return path
 
 
 @pytest.mark.parametrize("row", ["1.0,1,1e308,-1e308,1e308,0,0,0", "1.0,1,inf,0,10,0,0,0",
-                                 "1.0,1,0,0,10,-inf,0,0"])  # fmt: skip
+                                 "1.0,1,0,0,10,-inf,0,0"])
 @pytest.mark.parametrize("command", ["plot", "view", "animate", "compare"])
 def test_a_run_directory_that_cannot_be_drawn_is_refused_in_one_line(
     tmp_path: Path, command: str, row: str
@@ -46,7 +46,7 @@ def test_a_run_directory_that_cannot_be_drawn_is_refused_in_one_line(
 def test_an_absurd_start_jitter_is_refused_by_name(tmp_path: Path) -> None:
     start = {"grid": {"shape": [2, 1, 1], "spacing": 6.0}, "jitter": 1e6}
     path = write_mission(tmp_path / "m.yaml", mission_data(swarm={"agents": 2, "radius": 0.5,
-                                                                  "start": start}))  # fmt: skip
+                                                                  "start": start}))
     for command in ("sim", "check"):
         argv = [command, str(path)]
         line = assert_refused(invoke(argv), argv)
@@ -55,9 +55,9 @@ def test_an_absurd_start_jitter_is_refused_by_name(tmp_path: Path) -> None:
 
 def test_the_start_checks_run_on_the_starts_as_flown_after_jitter(tmp_path: Path) -> None:
     start = {"grid": {"shape": [2, 1, 1], "spacing": 6.0, "center": [0.0, 0.0, 10.0]},
-             "jitter": 20.0}  # fmt: skip
+             "jitter": 20.0}
     path = write_mission(tmp_path / "m.yaml", mission_data(swarm={"agents": 2, "radius": 0.5,
-                                                                  "start": start}))  # fmt: skip
+                                                                  "start": start}))
     for command in ("sim", "check"):
         argv = [command, str(path), *(["--out", str(tmp_path / "r")] if command == "sim" else [])]
         line = assert_refused(invoke(argv), argv)
@@ -81,9 +81,9 @@ def test_a_target_outside_the_mission_s_geofence_is_refused_before_sending() -> 
 def test_a_point_outside_the_limits_is_refused_by_the_lifecycle_with_the_reason() -> None:
     mission = make_mission(swarm={"agents": 2, "radius": 0.5, "start": ROW},
                            flight={"geofence": {"min": [-20.0, -20.0, -1.0],
-                                                "max": [20.0, 20.0, 20.0]}})  # fmt: skip
+                                                "max": [20.0, 20.0, 20.0]}})
     for point, problem in (((0.0, 0.0, -1000.0), "below the ground"),
-                           ((0.0, 50.0, 10.0), "outside the geofence")):  # fmt: skip
+                           ((0.0, 50.0, 10.0), "outside the geofence")):
         for kind, state in (("target", State.SWARM), ("goto", State.HOLD)):
             reason = point_refusal(mission, kind, point, 1)
             assert reason.startswith(f"{kind} refused: ") and problem in reason
@@ -132,7 +132,7 @@ def test_an_integer_px4_parameter_takes_whole_numbers_only(tmp_path: Path) -> No
 def test_a_large_swarm_without_a_range_is_warned_of_before_it_runs(tmp_path: Path) -> None:
     start = {"grid": {"shape": [30, 20, 1], "spacing": 6.0}}
     path = write_mission(tmp_path / "m.yaml", mission_data(
-        swarm={"agents": 600, "radius": 0.5, "start": start}, sim={"duration": 0.05}))  # fmt: skip
+        swarm={"agents": 600, "radius": 0.5, "start": start}, sim={"duration": 0.05}))
     outcome = invoke(["sim", str(path), "--out", str(tmp_path / "run")], timeout=120.0)
     assert outcome.code == 0, outcome
     first = outcome.err_lines[0]

@@ -1,4 +1,4 @@
-"""`visswarm-fly sim` loads only what a simulation needs (issue 14: start-up to the first
+"""`visswarm-fly sim` loads only what a simulation needs (start-up to the first
 tick): not the SITL's kernels, MAVSDK, Zenoh or the security code, and not scipy when no
 agent has a detection range (scipy's k-d tree serves ranged runs only). A fresh
 interpreter, so that what other tests imported does not count."""
@@ -30,7 +30,7 @@ def _loaded(argv: list[str]) -> tuple[int, set[str]]:
     done = subprocess.run(
         [sys.executable, "-c", PROBE, *argv], capture_output=True, text=True, check=False,
         cwd=ROOT, timeout=600,
-    )  # fmt: skip
+    )
     assert done.returncode == 0, done.stderr
     result = json.loads(done.stdout.splitlines()[-1])
     return int(result["code"]), set(result["loaded"]) | {

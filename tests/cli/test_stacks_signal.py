@@ -28,7 +28,7 @@ def test_sigusr2_writes_the_stacks_and_the_process_goes_on(tmp_path: Path) -> No
         process = subprocess.Popen(
             [sys.executable, "-m", "visswarm_fly.cli", "sitl", "--count", "1",
              "--base-port", str(base)],
-            stdout=subprocess.DEVNULL, stderr=err)  # fmt: skip
+            stdout=subprocess.DEVNULL, stderr=err)
         try:
             # Until its handlers are in (a SIGUSR2 or SIGTERM before would end it; SIGTERM's
             # comes last, once the fleet runs): /proc's caught signals.

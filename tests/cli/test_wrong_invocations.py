@@ -54,7 +54,7 @@ def world(tmp_path_factory: pytest.TempPathFactory) -> dict[str, str]:
     # A grid start without a geofence (the shipped one has one: regridded to 100 000
     # agents it would start outside it, before the cost check these cases are about).
     (d / "grid.yaml").write_text((REPO / "mission" / "no-goal-planar.yaml").read_text()
-                                 .split("\nflight:\n")[0] + "\n")  # fmt: skip
+                                 .split("\nflight:\n")[0] + "\n")
     files["grid"] = str(d / "grid.yaml")
     files["dir"] = str(d)
     put("file", "not a directory\n")

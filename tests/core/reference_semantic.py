@@ -123,19 +123,19 @@ def reference_semantic(
     peers: ArrayLike, peer_radius: float, outsiders: ArrayLike, outsider_radii: ArrayLike,
     cylinders: ArrayLike, boxes: ArrayLike, spheres: ArrayLike, position: ArrayLike,
     heading: float, obstacle_range: float | None, resolution: tuple[int, int] = (181, 360),
-) -> NDArray[np.uint8]:  # fmt: skip
+) -> NDArray[np.uint8]:
     """The semantic image (h, w) of class codes: per pixel the class of the nearest hit."""
     return reference_semantic_depth(
         peers, peer_radius, outsiders, outsider_radii, cylinders, boxes, spheres, position,
         heading, obstacle_range, resolution,
-    )[0]  # fmt: skip
+    )[0]
 
 
 def reference_semantic_depth(
     peers: ArrayLike, peer_radius: float, outsiders: ArrayLike, outsider_radii: ArrayLike,
     cylinders: ArrayLike, boxes: ArrayLike, spheres: ArrayLike, position: ArrayLike,
     heading: float, obstacle_range: float | None, resolution: tuple[int, int] = (181, 360),
-) -> tuple[NDArray[np.uint8], Image]:  # fmt: skip
+) -> tuple[NDArray[np.uint8], Image]:
     """(the semantic image, the (h, w) hit distance of the nearest obstacle within the range
     (inf: none)): the renderer's depth where the image shows an obstacle."""
     h, w = resolution

@@ -51,7 +51,7 @@ def neighbour_sets(draw: st.DrawFn) -> tuple[np.ndarray, float]:
         rows.append(
             [dist * np.cos(theta) * np.cos(phi), dist * np.cos(theta) * np.sin(phi),
              dist * np.sin(theta)]
-        )  # fmt: skip
+        )
     if n and draw(st.booleans()):  # an overlapping pair: a copy of the first, nudged
         nudge = np.array(draw(st.lists(st.floats(-0.5, 0.5), min_size=3, max_size=3))) * radius
         rows.append(list(np.array(rows[0]) + nudge))

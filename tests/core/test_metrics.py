@@ -176,7 +176,7 @@ def numpy_definitions(p: np.ndarray, v: np.ndarray) -> list[float]:
     return [
         nearest.min(), nearest.mean(), float(np.linalg.norm(units.mean(axis=0))),
         *mean_v, float(np.linalg.norm(mean_v)), *p.mean(axis=0),
-    ]  # fmt: skip
+    ]
 
 
 def as_list(m: metrics.SwarmMetrics) -> list[float]:

@@ -138,7 +138,7 @@ def test_range_limit_keeps_centres_within_range_inclusive() -> None:
 def test_vertical_blind_spot_keeps_elevations_within_45_degrees() -> None:
     config = ObservationConfig(blind_spots="vertical")
     offsets = np.array([at(5, 44.9, 10), at(5, 45.1, 10), at(5, -44.9, 200), at(5, -46, 200),
-                        [0.0, 0.0, 2.0], at(5, 0, 90)])  # fmt: skip
+                        [0.0, 0.0, 2.0], at(5, 0, 90)])
     np.testing.assert_array_equal(
         visible_mask(offsets, config), [True, False, True, False, False, True]
     )

@@ -50,7 +50,7 @@ def test_bad_input_exits_2_with_one_line(
     bad_yaml = tmp_path / "bad.yaml"
     bad_yaml.write_text("- [1, two, 3]\n")
     substitutions = {"BAD_CSV": str(bad_csv), "BAD_YAML": str(bad_yaml),
-                     "missing.csv": str(tmp_path / "missing.csv")}  # fmt: skip
+                     "missing.csv": str(tmp_path / "missing.csv")}
     argv = ["observe", *[substitutions.get(a, a) for a in extra], "-o", str(tmp_path / "x.png")]
     assert main(argv) == 2
     err = capsys.readouterr().err

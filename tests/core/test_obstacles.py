@@ -88,7 +88,7 @@ def test_distances_agree_with_sampled_surfaces() -> None:
     side = np.stack([2 + 0.5 * np.cos(phi), 1 + 0.5 * np.sin(phi), 10 * v.ravel()], axis=1)
     cap_r = 0.5 * v.ravel()
     caps = [np.stack([2 + cap_r * np.cos(phi), 1 + cap_r * np.sin(phi), np.full_like(phi, z)], 1)
-            for z in (0.0, 10.0)]  # fmt: skip
+            for z in (0.0, 10.0)]
     pole_surface = np.concatenate([side, *caps])
     outside = exact[:, 0] > 0
     sampled = np.linalg.norm(points[:, None] - pole_surface[None], axis=2).min(axis=1)
@@ -104,7 +104,7 @@ def test_outsider_distances() -> None:
 
 def test_traffic_moves_linearly_and_is_there_only_along_its_path() -> None:
     plane = Traffic(id=101, radius=1.0, path=((10.0, 0.0, 0.0, 5.0), (20.0, 10.0, -20.0, 15.0),
-                                              (30.0, 10.0, -20.0, 15.0)))  # fmt: skip
+                                              (30.0, 10.0, -20.0, 15.0)))
     assert plane.position(9.99) is None
     assert plane.position(10.0) == (0.0, 0.0, 5.0)
     assert plane.position(15.0) == pytest.approx((5.0, -10.0, 10.0))

@@ -129,7 +129,7 @@ def test_the_fast_atan2_is_within_its_bound() -> None:
     points = np.concatenate(
         [np.stack([np.sin(t), np.cos(t)], 1), rng.normal(size=(20_000, 2)) * 1e3,
          [[0.0, 1.0], [1.0, 0.0], [0.0, -1.0], [-1.0, 0.0], [1e-300, 1.0], [-1.0, 1e-300]]]
-    )  # fmt: skip
+    )
     fast = np.array([_atan2(y, x) for y, x in points])
     np.testing.assert_allclose(fast, np.arctan2(points[:, 0], points[:, 1]), rtol=0, atol=1.7e-6)
     assert _atan2(0.0, 0.0) == 0.0

@@ -37,7 +37,7 @@ def scene(
     boxes: object = NO_BOX, spheres: object = NO_SPH, position: object = (0.0, 0.0, 0.0),
     heading: float = 0.0, cut: float | None = None, radius: float = 0.5,
     resolution: tuple[int, int] = (181, 360),
-) -> Scene:  # fmt: skip
+) -> Scene:
     return dict(
         peers=np.asarray(peers, float).reshape(-1, 3),
         radius=radius,
@@ -301,7 +301,7 @@ WIDTH = ClassResponse(s_rep=110.0, s_att=0.0, range=30.0, law="width")
 def push(
     cylinders: object = NO_CYL, boxes: object = NO_BOX, cls: ClassResponse = WIDTH,
     heading: float = 0.0, position: object = (0.0, 0.0, 5.0),
-) -> np.ndarray:  # fmt: skip
+) -> np.ndarray:
     """The push (L) of `cls` on an observer at `position` (W) among these obstacles."""
     world = SimpleNamespace(
         cylinders=np.asarray(cylinders, float).reshape(-1, 5),
@@ -317,7 +317,7 @@ def push(
 
 def pole_push(
     distance: float, radius: float = 0.3, heading: float = 0.0, cls: ClassResponse = WIDTH
-) -> np.ndarray:  # fmt: skip
+) -> np.ndarray:
     """The push (L) of one pole whose surface is `distance` m straight ahead (in L)."""
     d = distance + (radius if cls.law == "near" else 0.0)
     pole = [d * math.cos(heading), d * math.sin(heading), radius, 0.0, 15.0]
@@ -371,7 +371,7 @@ def test_the_near_law_sums_its_band_pixels_by_their_depth() -> None:
     g = np.maximum(1.0 / depth[0, cols] - 1.0 / NEAR.range, 0.0) ** NEAR.exponent  # type: ignore[operator]
     scale = NEAR.s_rep * 2 * math.pi / 360
     np.testing.assert_allclose(a[:2], -scale * np.array([g @ np.cos(phi), g @ np.sin(phi)]),
-                               rtol=1e-12)  # fmt: skip
+                               rtol=1e-12)
     assert a[2] == 0.0
     image[:70] = 0  # rows above the band push nothing
     np.testing.assert_array_equal(
@@ -386,7 +386,7 @@ def test_the_near_law_looks_ahead_by_the_closing_speed() -> None:
 
     def a(cls: ClassResponse, velocity: tuple[float, float], t: float = 4.0) -> np.ndarray:
         return semantic_acceleration(image, 80.0, 2.7, "planar", cls, None, depth * t / 4.0,
-                                     velocity)  # fmt: skip
+                                     velocity)
 
     assert NEAR.lookahead > 0.0
     still = dataclasses.replace(NEAR, lookahead=0.0)

@@ -38,14 +38,14 @@ def scene(n: int, k: int, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray
 def run(
     kernel: object, controller: SwarmController, positions: np.ndarray, headings: np.ndarray,
     rows: np.ndarray, starts: np.ndarray,
-) -> tuple[bool, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+) -> tuple[bool, np.ndarray, np.ndarray, np.ndarray]:
     n = len(positions)
     seen, counts, out = np.empty_like(rows), np.empty(n, dtype=np.int64), np.empty((n, 3))
     images, lits = controller._scratch
     ok = kernel(  # type: ignore[operator]
         0, n, rows, starts, positions, headings, np.zeros((0, 3)), seen, counts, out,
         *controller._vision_args, images, lits,
-    )  # fmt: skip
+    )
     return bool(ok), seen, counts, out
 
 
@@ -78,7 +78,7 @@ def test_the_compiled_step_uses_the_public_frames_and_view_filter(
             np.ascontiguousarray(mine), np.array([0, counts[i]], dtype=np.int64),
             observation.radius, observation.resolution, CONTROL.s_rep, CONTROL.s_att,
             CONTROL.response,
-        )[0]  # fmt: skip
+        )[0]
         np.testing.assert_allclose(
             out[i], local_to_world_vector(a_local, headings[i]), rtol=1e-12, atol=1e-15
         )

@@ -155,7 +155,7 @@ def test_planar_has_no_vertical_repulsion() -> None:
 def test_symmetric_neighbour_sets_give_nearly_zero(response: str) -> None:
     single = np.linalg.norm(accel([at(3.0, 0.0, 0.0)], response))
     axes = [at(3.0, 0, 0), at(3.0, 0, 90), at(3.0, 0, 180), at(3.0, 0, 270),
-            at(3.0, 90, 0), at(3.0, -90, 0)]  # fmt: skip
+            at(3.0, 90, 0), at(3.0, -90, 0)]
     ring = [at(6.0, 0.0, 45.0 * k) for k in range(8)]
     for centres in (axes, ring):
         assert np.linalg.norm(accel(centres, response)) < 1e-9 * single

@@ -112,7 +112,7 @@ def test_the_dashboard_of_a_real_flight(tmp_path: Path, browser: Any) -> None:
         page.on("pageerror", lambda e: errors.append(f"uncaught: {e}"))
         page.goto(url)
         page.wait_for_function("() => window.dashboard && window.dashboard.received() > 3",
-                               timeout=60_000)  # fmt: skip
+                               timeout=60_000)
         assert page.locator("#agents tbody tr").count() == 3
         assert page.evaluate("dashboard.count()") == 3
 
@@ -121,7 +121,7 @@ def test_the_dashboard_of_a_real_flight(tmp_path: Path, browser: Any) -> None:
         assert observer is not None
         page.wait_for_function(
             "() => [...document.querySelectorAll('#agents tbody tr')]"
-            ".every(r => r.children[1].textContent === 'swarm')", timeout=30_000)  # fmt: skip
+            ".every(r => r.children[1].textContent === 'swarm')", timeout=30_000)
         for agent, state in _table_states(page).items():
             seen = observer.latest(agent)
             assert seen is not None and seen.status.state == state == "swarm"
@@ -134,7 +134,7 @@ def test_the_dashboard_of_a_real_flight(tmp_path: Path, browser: Any) -> None:
         page.click("#agents tr[data-agent='1'] button[data-action='hold']")
         page.wait_for_function(
             "() => document.querySelector(\"#agents tr[data-agent='1']\").children[1]"
-            ".textContent === 'hold'", timeout=30_000)  # fmt: skip
+            ".textContent === 'hold'", timeout=30_000)
         observer.wait_for(1, lambda s: s.state == "hold", 10.0, "hold")
         if os.environ.get("VISSWARM_DOC_IMAGES") == "1":
             page.screenshot(path=str(DOC_IMAGES / "dashboard.png"))
@@ -143,7 +143,7 @@ def test_the_dashboard_of_a_real_flight(tmp_path: Path, browser: Any) -> None:
         page.wait_for_function(
             "() => [...document.querySelectorAll('#agents tbody tr')]"
             ".every(r => ['landing', 'idle'].includes(r.children[1].textContent))",
-            timeout=60_000)  # fmt: skip
+            timeout=60_000)
         assert errors == [], errors
         context.close()
         report = flight.finish(timeout=180.0)

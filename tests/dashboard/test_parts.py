@@ -27,7 +27,7 @@ def test_button_presses_accepted_and_refused() -> None:
     )
     bad = [None, [], {"action": "land"}, {"action": "fly", "agent": 1},
            {"action": "land", "agent": 9}, {"action": "land", "agent": True},
-           {"action": "land", "agent": "1"}, {"action": "land", "agent": 1, "x": 0}]  # fmt: skip
+           {"action": "land", "agent": "1"}, {"action": "land", "agent": 1, "x": 0}]
     for body in bad:
         assert isinstance(parse_command(body, IDS), str), body
 
@@ -50,7 +50,7 @@ def test_step_marks() -> None:
 
 def test_the_snapshot_json_has_no_nan() -> None:
     agent = AgentSnapshot(1, "swarm", "OFFBOARD", True, True, True, False, 6, None,
-                          (math.nan, 0.0, 5.0), 0.1, math.inf, {"invalid": 2}, "")  # fmt: skip
+                          (math.nan, 0.0, 5.0), 0.1, math.inf, {"invalid": 2}, "")
     snapshot = Snapshot("m", "mission", 1.0, False, 0.5, (agent,), (), (), {})
     text = json.dumps(as_json(snapshot), allow_nan=False)
     assert json.loads(text)["agents"][0]["position"] == [None, 0.0, 5.0]
@@ -58,7 +58,7 @@ def test_the_snapshot_json_has_no_nan() -> None:
 
 def test_a_bad_dashboard_address_exits_2() -> None:
     for argv in (["mission", "run", "m.yaml", "--insecure", "--dashboard", "nope"],
-                 ["demo", "--dashboard", "1:2:x"]):  # fmt: skip
+                 ["demo", "--dashboard", "1:2:x"]):
         line = assert_refused(invoke(argv), argv)
         assert "--dashboard" in line
 
@@ -74,7 +74,7 @@ def test_a_dashboard_port_in_use_exits_2_before_anything_flies(tmp_path: Path) -
         taken.bind(("127.0.0.1", port))
         taken.listen()
         argv = ["mission", "run", str(root / "mission" / "demo.yaml"), "--insecure",
-                "--out", str(tmp_path / "run"), "--dashboard", f"127.0.0.1:{port}"]  # fmt: skip
+                "--out", str(tmp_path / "run"), "--dashboard", f"127.0.0.1:{port}"]
         outcome = invoke(argv, timeout=60.0)
     assert outcome.code == 2 and "Traceback" not in outcome.err, outcome
     assert "--insecure" in outcome.err_lines[0]  # the warning of every insecure start

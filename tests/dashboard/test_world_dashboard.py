@@ -41,7 +41,7 @@ MISSION: dict[str, Any] = {
     "name": "world-dashboard",
     "swarm": {"agents": 3, "radius": 0.5,
               "start": {"positions": [[0, 0, 10], [6, 0, 10], [12, 0, 10]]}},
-}  # fmt: skip
+}
 # agent -> the outsiders its status reports: (id, position, distance m)
 Reports = dict[int, tuple[tuple[int, tuple[float, float, float], float], ...]]
 REPORTS: Reports = {
@@ -72,7 +72,7 @@ class _Link:
         for agent, seen in reports.items():
             outsiders = tuple(OutsiderSeen(i, p, d) for i, p, d in seen)
             self.statuses[agent] = Status(id=agent, seq=1, stamp=0.0, state="swarm",
-                                          in_air=True, armed=True, outsiders=outsiders)  # fmt: skip
+                                          in_air=True, armed=True, outsiders=outsiders)
 
     def fresh_status(self, agent: int, now: float, max_age: float) -> Status | None:
         return self.statuses.get(agent)
@@ -91,7 +91,7 @@ def _station(tmp_path: Path, world: dict[str, Any] | None) -> MissionStation:
 
 def test_the_snapshot_has_the_obstacles_and_the_reported_outsiders(tmp_path: Path) -> None:
     data = json.loads(json.dumps(as_json(station_snapshot(_station(tmp_path, WORLD))),
-                                 allow_nan=False))  # fmt: skip
+                                 allow_nan=False))
     assert data["obstacles"] == [
         {"kind": "cylinder", "min": [9.5, 4.5, 0.0], "max": [10.5, 5.5, 12.0], "radius": 0.5},
         {"kind": "box", "min": [20.0, -4.0, 0.0], "max": [22.0, 4.0, 6.0], "radius": None},
@@ -103,7 +103,7 @@ def test_the_snapshot_has_the_obstacles_and_the_reported_outsiders(tmp_path: Pat
         {"id": 101, "position": [-8.0, 0.0, 10.0], "radius": 2.0, "distance": 5.5, "agent": 1},
         {"id": 0xABCDE, "position": [6.0, -14.0, 10.0], "radius": 1.0, "distance": 13.0,
          "agent": 2},
-    ]  # fmt: skip
+    ]
 
 
 def test_without_a_world_the_snapshot_has_neither(tmp_path: Path) -> None:
@@ -118,7 +118,7 @@ def served(tmp_path: Path) -> Iterator[tuple[str, MissionStation]]:
     server = DashboardServer(
         dashboard_page(), lambda: station_snapshot(station),
         lambda _: CommandResult(False, "not in this test"), station.ids, new_token(),
-    )  # fmt: skip
+    )
     loop = asyncio.new_event_loop()
     thread = threading.Thread(target=loop.run_forever, daemon=True)
     thread.start()
@@ -145,17 +145,17 @@ def test_the_page_draws_the_obstacles_and_the_outsiders(
         page.on("pageerror", lambda e: errors.append(f"uncaught: {e}"))
         page.goto(url)
         page.wait_for_function("() => window.dashboard && window.dashboard.received() > 1",
-                               timeout=60_000)  # fmt: skip
+                               timeout=60_000)
         # obstacles: one mesh each, at the centre of its bounding box (m, ENU)
         drawn = page.evaluate("dashboard.obstacles()")
         assert [(o["kind"], o["position"]) for o in drawn] == [
             ("cylinder", [10.0, 5.0, 6.0]), ("box", [21.0, 0.0, 3.0]),
             ("sphere", [0.0, 12.0, 10.0]),
-        ]  # fmt: skip
+        ]
         outsiders = page.evaluate("dashboard.outsiders()")
         assert [(o["id"], o["position"], o["radius"]) for o in outsiders] == [
             (101, [-8.0, 0.0, 10.0], 2.0), (0xABCDE, [6.0, -14.0, 10.0], 1.0),
-        ]  # fmt: skip
+        ]
         listed = page.locator("#outsiders li").all_inner_texts()
         assert listed == ["101: 5.5 m from agent 1", f"{0xABCDE}: 13.0 m from agent 2"]
         assert page.locator("#outsiders-box").is_visible()

@@ -66,7 +66,7 @@ def test_demo_nodes_are_secured_on_the_loopback_layout(tmp_path: Path) -> None:
     assert sorted(p.name for p in root.iterdir()) == ["agent-1", "agent-2", "ground", "master"]
     names = sorted(p.name for p in (root / "master").iterdir())
     assert names == ["agent-1.key", "agent-1.pem", "agent-2.key", "agent-2.pem", "ca.key",
-                     "ca.pem", "ground.key", "ground.pem"]  # fmt: skip
+                     "ca.pem", "ground.key", "ground.pem"]
     certificates = ["agent-1.pem", "agent-2.pem", "ca.pem", "ground.pem"]
     for node in ("ground", "agent-1", "agent-2"):  # each node's own: its key only
         own = sorted(p.name for p in (root / node).iterdir())
@@ -78,7 +78,7 @@ def test_demo_nodes_are_secured_on_the_loopback_layout(tmp_path: Path) -> None:
     assert ground == ["--zenoh-listen", "tls/127.0.0.1:7000",
                       "--zenoh-connect", "tls/127.0.0.1:7001",
                       "--zenoh-connect", "tls/127.0.0.1:7002",
-                      "--keys", str(root / "ground")]  # fmt: skip
+                      "--keys", str(root / "ground")]
     agent = zenoh_args(7000, 2, 2, root / "agent-2")
     assert agent[:2] == ["--zenoh-listen", "tls/127.0.0.1:7002"]
     assert agent[-2:] == ["--keys", str(root / "agent-2")]

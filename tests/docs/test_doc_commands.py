@@ -31,7 +31,7 @@ from visswarm_fly.cli import build_parser, main
 
 # quickstart.md's $Z, as it defines it
 Z = ("--keys runs/keys-ground --zenoh-connect tls/127.0.0.1:7448 --zenoh-connect tls/127.0.0.1:7449"
-     " --zenoh-connect tls/127.0.0.1:7450")  # fmt: skip
+     " --zenoh-connect tls/127.0.0.1:7450")
 
 
 @dataclass(frozen=True)
@@ -181,7 +181,7 @@ COVERAGE: dict[tuple[str, str], Check] = {
         PARSE,
     ("docs/viewing.md", "visswarm-fly observe --neighbour 4 0 0 --outsider 0 5 0 1.5 --cylinder"
      " -5 0 1 -5 5 --box 2 -8 -1 4 -6 1 -o runs/semantic.png"): RUN,
-}  # fmt: skip
+}
 
 
 def _argv(doc_line: str, check: Check, cwd: Path) -> list[str]:
@@ -262,7 +262,7 @@ def test_quickstart_writes_the_mission_its_ground_station_flies(tmp_path: Path) 
     written = subprocess.run(
         [sys.executable, "-c", found.group(1)], cwd=tmp_path, capture_output=True, text=True,
         check=True, timeout=120,
-    )  # fmt: skip
+    )
     (tmp_path / "demo-3.yaml").write_text(written.stdout)
     mission = load_mission(tmp_path / "demo-3.yaml")
     assert mission.swarm.agents == 3

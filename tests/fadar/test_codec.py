@@ -28,7 +28,7 @@ CMD_ALL = keys.cmd_key(SWARM, "all")
 def _command(seq: int, kind: str = "hold", stamp: float | None = None) -> bytes:
     stamp = time.time() if stamp is None else stamp
     return encode_command(Command(seq=seq, stamp=stamp, sender="ground", target="all",
-                                  kind=kind))  # type: ignore[arg-type]  # fmt: skip
+                                  kind=kind))  # type: ignore[arg-type]
 
 
 def _sealed(node: SecureNode, payload: bytes, key: str, stamp: float | None = None) -> bytes:
@@ -57,7 +57,7 @@ async def test_commands_signed_by_the_ground_only_and_counted_by_reason(swarm_ke
     moved = _sealed(ground, _command(8), keys.cmd_key(SWARM, 3))
     assert channel.offer(CMD_ALL, moved, 1.6) is None  # signed for another key
     assert channel.dropped == {"replayed": 1, "bad_signature": 2, "wrong_signer": 1,
-                               "undecodable": 1, "stale": 1}  # fmt: skip
+                               "undecodable": 1, "stale": 1}
     # A ground-key process's 2^53 moves its own boot only; a restarted station (seq 1) is
     # obeyed at once, and so is the running one.
     other = load_node(swarm_keys, "ground", SWARM)
@@ -95,7 +95,7 @@ def test_poses_of_a_restarted_agent_are_taken_at_once_and_forgeries_counted(
             table.dropped[getattr(error, "reason", "invalid")] += 1
             return False
         return table.offer_payload(key, opened.payload, 1.0, time.time(), SWARM,
-                                   opened.origin) is not None  # fmt: skip
+                                   opened.origin) is not None
 
     first = load_node(swarm_keys, "agent-3", SWARM)
     assert offer(key3, _sealed(first, pose(1000), key3))
@@ -119,6 +119,6 @@ def test_a_revoked_signer_is_counted_revoked(tmp_path: Path) -> None:
     codec = SignedCodec(load_node(tmp_path, "agent-1", SWARM))  # configured with the list
     key2 = keys.pose_key(SWARM, 2)
     data = _sealed(agent2, encode_pose(Pose(2, 1, time.time(), 50.0, 14.0, 310.0,
-                                            (0.0, 0.0, 0.0))), key2)  # fmt: skip
+                                            (0.0, 0.0, 0.0))), key2)
     with pytest.raises(ValueError, match="revoked"):
         codec.open(key2, data, time.time())

@@ -14,14 +14,14 @@ NOW = 1.7e9
 
 
 def command(seq: int, kind: str = "hold", target: int | str = "all", sender: str = "ground",
-            stamp: float = NOW) -> bytes:  # fmt: skip
+            stamp: float = NOW) -> bytes:
     return encode_command(Command(seq=seq, stamp=stamp, sender=sender, target=target, kind=kind))  # type: ignore[arg-type]
 
 
 @pytest.mark.asyncio
 async def test_queue_overflow_sequence_per_sender_and_staleness() -> None:
     channel = CommandChannel(None, "s", 2, asyncio.get_running_loop(), queue_size=2,
-                             wall=lambda: NOW)  # fmt: skip
+                             wall=lambda: NOW)
     all_key, own_key = keys.cmd_key("s", "all"), keys.cmd_key("s", 2)
     assert channel.offer(all_key, command(10), 5.0) is not None
     assert channel.offer(own_key, command(1, target=2, sender="cli"), 5.5) is not None  # own seq

@@ -71,7 +71,7 @@ def _pose(
 ) -> Pose:
     lat, lon, alt = enu_to_geodetic(np.array(enu), ORIGIN)
     return Pose(id=agent_id, seq=seq, stamp=stamp, lat=float(lat), lon=float(lon), alt=float(alt),
-                vel_ned=vel_ned, fix_type=6)  # fmt: skip
+                vel_ned=vel_ned, fix_type=6)
 
 
 MISSION = parse_mission(
@@ -167,7 +167,7 @@ def test_the_control_loop_draws_compensated_neighbours_and_counts_the_old_ones()
 
     table = NeighbourTable(ORIGIN, MISSION.agent_ids, own_id=1)
     loop = ControlLoop(1, MISSION, Lifecycle(), None, table, None, None, None,  # type: ignore[arg-type]
-                       RunLog(None, 1), 30.0, SwarmClock("host", host=lambda: WALL))  # fmt: skip
+                       RunLog(None, 1), 30.0, SwarmClock("host", host=lambda: WALL))
     table.offer(_pose(2, 1, (4.0, 0.0, 10.0), (2.0, 0.0, 0.0), WALL - 0.25), 50.0, WALL)
     table.offer(_pose(3, 1, (0.0, 4.0, 10.0), (0.0, 0.0, 0.0), WALL - 0.75), 50.0, WALL)
     for _ in range(3):  # every tick leaves agent 3 out; its pose is counted once
@@ -199,12 +199,12 @@ def test_acceleration_is_the_velocity_change_over_the_stamps_clamped_and_windowe
 def test_with_accelerations_each_moves_by_half_of_them_times_the_age_squared() -> None:
     c = compensate([[0.0, 0.0, 10.0], [0.0, 0.0, 10.0]], [[1.0, 0.0, 0.0], [1.0, 0.0, 0.0]],
                    [99.6, 99.0], now=100.0, horizon=0.5,
-                   accelerations=[[0.0, 2.0, 0.0], [9.0, 9.0, 9.0]])  # fmt: skip
+                   accelerations=[[0.0, 2.0, 0.0], [9.0, 9.0, 9.0]])
     np.testing.assert_allclose(c.positions[0], [0.4, 0.16, 10.0])  # v t + a t² / 2, t = 0.4 s
     assert c.kept.tolist() == [True, False]
     np.testing.assert_array_equal(c.positions[1], [0.0, 0.0, 10.0])  # beyond: not moved
     off = compensate([[0.0, 0.0, 0.0]], [[1.0, 0.0, 0.0]], [99.6], 100.0, 0.5, on=False,
-                     accelerations=[[5.0, 0.0, 0.0]])  # fmt: skip
+                     accelerations=[[5.0, 0.0, 0.0]])
     np.testing.assert_array_equal(off.positions, [[0.0, 0.0, 0.0]])
 
 
@@ -225,7 +225,7 @@ def test_a_turning_peer_is_drawn_where_it_is_now_not_on_its_old_tangent() -> Non
     np.testing.assert_allclose(peer.previous_velocity, [0.1, 2.0, 0.0], atol=1e-9)
     now = WALL + 0.6
     second = draw_neighbours(table.drawn(50.6), now, horizon=0.5, second_order=True,
-                             acceleration_limit=3.0)  # fmt: skip
+                             acceleration_limit=3.0)
     first = draw_neighbours(table.drawn(50.6), now, horizon=0.5)
     np.testing.assert_allclose(second.positions[0], true(0.6)[0], atol=1e-5)
     behind = np.linalg.norm(first.positions[0] - np.array(true(0.6)[0]))
@@ -239,15 +239,15 @@ def test_no_acceleration_across_a_restart_of_the_peer() -> None:
 
     def drawn_at(now: float) -> np.ndarray:  # 0.4 s after the newest pose
         return draw_neighbours(table.drawn(now), WALL + now - 50.0 + 0.4, horizon=0.5,
-                               second_order=True).positions  # fmt: skip
+                               second_order=True).positions
 
     table.offer(_pose(2, 5, (4.0, 0.0, 10.0), (0.0, 0.0, 0.0), WALL), 50.0, WALL, b"boot-1")
     assert table.latest(2).previous_stamp == -np.inf  # type: ignore[union-attr]
     np.testing.assert_allclose(drawn_at(50.0), [[4.0, 0.0, 10.0]], atol=1e-6)
     table.offer(_pose(2, 1, (4.0, 0.0, 10.0), (1.0, 0.0, 0.0), WALL + 0.1), 50.1, WALL + 0.1,
-                b"boot-2")  # fmt: skip
+                b"boot-2")
     np.testing.assert_allclose(drawn_at(50.1), [[4.0, 0.4, 10.0]], atol=1e-5)  # first order
     table.offer(_pose(2, 2, (4.0, 0.0, 10.0), (1.2, 0.0, 0.0), WALL + 0.2), 50.2, WALL + 0.2,
-                b"boot-2")  # fmt: skip
+                b"boot-2")
     # north (ENU y) 1.2 m/s × 0.4 s + ½ × 2 m/s² × 0.4² s²
     np.testing.assert_allclose(drawn_at(50.2), [[4.0, 0.64, 10.0]], atol=1e-4)

@@ -55,7 +55,7 @@ def exchange(session: Any, own_id: int, peer_timeout: float = 0.5) -> FadarExcha
 
 
 async def fly(exchanges: dict[int, FadarExchange], positions: dict[int, tuple[float, float, float]],
-              seconds: float, start_seq: int = 0) -> None:  # fmt: skip
+              seconds: float, start_seq: int = 0) -> None:
     for step in range(int(seconds * 10)):
         for agent_id, ex in exchanges.items():
             ex.publish(pose_at(agent_id, start_seq + step, positions[agent_id], stamp=time.time()))
@@ -114,7 +114,7 @@ async def test_bad_poses_are_counted_not_delivered_and_duplicate_id_is_seen() ->
             for payload in payloads:
                 s3.put(key, payload)
         want = {"undecodable": 1, "non_finite": 1, "out_of_order": 1, "wrong_version": 1,
-                "unknown_id": 1}  # fmt: skip
+                "unknown_id": 1}
         assert await until(lambda: dict(ex1.table.dropped) == want), ex1.table.dropped
         assert ex1.table.latest(2) == good  # nothing bad moved the neighbour
         # Another process starts with id 1: agent 1 sees its pose and its token.
@@ -147,7 +147,7 @@ async def test_command_channel_and_status() -> None:
 
         def cmd(seq: int, kind: str, target: int | str = "all", **fields: Any) -> bytes:
             return encode_command(Command(seq=seq, stamp=now, sender="ground", target=target,  # type: ignore[arg-type]
-                                          kind=kind, **fields))  # fmt: skip
+                                          kind=kind, **fields))
 
         text = "name: demo\n"
         digest = mission_text_hash(text)

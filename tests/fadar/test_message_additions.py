@@ -28,11 +28,11 @@ def test_unset_fields_are_not_on_the_wire() -> None:
 
 def test_the_execution_time_and_the_clock_figures_round_trip() -> None:
     command = Command(seq=1, stamp=10.0, sender="ground", target="all", kind="target",
-                      position=(1.0, 2.0, 3.0), at=10.5)  # fmt: skip
+                      position=(1.0, 2.0, 3.0), at=10.5)
     assert decode_command(encode_command(command)) == command
     status = Status(id=3, seq=4, stamp=10.0, state="swarm", clock_offset=-0.0123,
                     clock_spread=0.002, late_commands=2, command_delay=0.04,
-                    pose_ages={2: 0.123, 4: -0.01})  # fmt: skip
+                    pose_ages={2: 0.123, 4: -0.01})
     assert decode_status(encode_status(status)) == status
 
 

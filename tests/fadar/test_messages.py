@@ -26,7 +26,7 @@ from visswarm_fly.fadar.messages import (
 )
 
 POSE = Pose(id=3, seq=17, stamp=1.7e9, lat=50.0764, lon=14.418, alt=310.5,
-            vel_ned=(1.0, -0.5, 0.25), fix_type=6)  # fmt: skip
+            vel_ned=(1.0, -0.5, 0.25), fix_type=6)
 
 
 def _pose_dict(**changes: object) -> bytes:
@@ -148,7 +148,7 @@ STATUS = Status(
     neighbours={1: 0.05, 3: 0.12}, loop_period=0.0333, loop_jitter=0.001,
     dropped={"non_finite": 2, "unknown_id": 1}, last_error="", settings_hash="abc123",
     ack=Ack(seq=5, accepted=False, reason="not in the air", kind="swarm"), battery=87.5,
-)  # fmt: skip
+)
 
 
 def test_status_round_trip() -> None:
@@ -207,15 +207,15 @@ def test_a_target_here_goes_on_the_wire_and_needs_exactly_one_of_position_and_he
     here = Command(seq=1, stamp=1.0, sender="ground", target=2, kind="target", here=True)
     assert decode_command(encode_command(here)) == here
     for fields, problem in (({}, "exactly one"), ({"here": True, "position": [1, 2, 3]},
-                            "exactly one"), ({"here": False}, "true or absent")):  # fmt: skip
+                            "exactly one"), ({"here": False}, "true or absent")):
         body = {"v": SCHEMA_VERSION, "seq": 1, "stamp": 1.0, "sender": "g", "target": 2,
-                "kind": "target", **fields}  # fmt: skip
+                "kind": "target", **fields}
         with pytest.raises(MessageError, match=problem) as caught:
             decode_command(json.dumps(body).encode())
         assert caught.value.reason == "invalid"
     with pytest.raises(MessageError, match="here not allowed"):
         body = {"v": SCHEMA_VERSION, "seq": 1, "stamp": 1.0, "sender": "g", "target": 2,
-                "kind": "goto", "position": [1, 2, 3], "here": True}  # fmt: skip
+                "kind": "goto", "position": [1, 2, 3], "here": True}
         decode_command(json.dumps(body).encode())
 
 

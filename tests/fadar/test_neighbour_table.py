@@ -20,7 +20,7 @@ def pose_at(agent_id: int, seq: int, enu: tuple[float, float, float], stamp: flo
             state: str = "swarm") -> Pose:
     lat, lon, alt = enu_to_geodetic(np.array(enu), ORIGIN)
     return Pose(id=agent_id, seq=seq, stamp=stamp, lat=float(lat), lon=float(lon),
-                alt=float(alt), vel_ned=(1.0, 2.0, -0.5), fix_type=6, state=state)  # fmt: skip
+                alt=float(alt), vel_ned=(1.0, 2.0, -0.5), fix_type=6, state=state)
 
 
 def key(agent_id: int | str) -> str:
@@ -47,8 +47,8 @@ def test_accepted_pose_is_in_local_enu() -> None:
 
 
 def test_only_airborne_peers_not_climbing_or_landing_are_drawn() -> None:
-    """As in the simulator: peers on the ground, taking off or landing are not drawn (the
-    landed peer that pulled the swarm down in issue 8); they are still heard (status)."""
+    """As in the simulator: peers on the ground, taking off or landing are not drawn (a
+    landed peer drawn would pull the swarm down); they are still heard (status)."""
     t = table()
     states = {2: "idle", 3: "taking_off", 4: "landing", 5: "swarm"}
     for agent_id, state in states.items():
@@ -59,7 +59,7 @@ def test_only_airborne_peers_not_climbing_or_landing_are_drawn() -> None:
     assert set(t.ages(100.1)) == {2, 3, 4, 5}
     for drawn in ("hold", "goto", "failsafe"):
         t.offer_payload(key(2), encode_pose(pose_at(2, 9, (12.0, 0.0, 10.0), state=drawn)),
-                        100.2, WALL)  # fmt: skip
+                        100.2, WALL)
         assert t.positions(100.3)[0] == (2, 5), drawn
         t.forget(2)
 
@@ -75,14 +75,14 @@ def test_peer_timeout_forgets_and_restart_is_accepted() -> None:
 
 
 def test_a_peer_fallen_silent_while_drawn_is_drawn_where_it_was_last_heard() -> None:
-    """Its agent killed or frozen, its vehicle held in the air by the autopilot (issue 8's
-    soak: a peer flew to 1.17 m of such a vehicle, which it had forgotten): no longer heard
+    """Its agent killed or frozen, its vehicle held in the air by the autopilot (a peer
+    that forgot such a vehicle could fly into it): no longer heard
     (not in `current`, the status's neighbours), still drawn, not moved, until silent_hold s
     after its last pose; a peer last heard landing is not kept; a new pose ends it."""
     t = table(peer_timeout=0.5, silent_hold=30.0)
     t.offer_payload(key(3), encode_pose(pose_at(3, 40, (4.0, 0.0, 10.0))), 10.0, WALL)
     t.offer_payload(key(4), encode_pose(pose_at(4, 7, (9.0, 0.0, 10.0), state="landing")),
-                    10.0, WALL)  # fmt: skip
+                    10.0, WALL)
     assert t.current(10.6) == [] and t.ages(10.6) == {}
     assert [n.id for n in t.silent(10.6)] == [3]
     ids, positions = t.positions(10.6)
@@ -128,7 +128,7 @@ def test_liveliness_gone_forgets_at_once() -> None:
         (key(1), encode_pose(pose_at(1, 0, (0, 0, 10))), "duplicate_id"),
         (key(2), encode_pose(pose_at(2, 0, (0, 0, 10), stamp=WALL - 60.0)), "stale"),
     ],
-)  # fmt: skip
+)
 def test_bad_poses_are_dropped_and_counted(k: str, payload: bytes, reason: str) -> None:
     t = table()
     assert t.offer_payload(k, payload, 10.0, WALL) is None

@@ -21,7 +21,7 @@ from visswarm_fly.fadar.messages import (
 from visswarm_fly.mission.loader import parse_mission
 
 SEEN = (OutsiderSeen(0xABC123, (12.5, -3.25, 15.0), 4.125),
-        OutsiderSeen(101, (-40.0, 0.0, 14.5), 30.0))  # fmt: skip
+        OutsiderSeen(101, (-40.0, 0.0, 14.5), 30.0))
 
 
 def status(**fields: object) -> Status:
@@ -32,7 +32,7 @@ def test_round_trip_and_the_wire_form() -> None:
     s = status(outsiders=SEEN)
     body = json.loads(encode_status(s))
     assert body["outsiders"] == [[0xABC123, 12.5, -3.25, 15.0, 4.125],
-                                 [101, -40.0, 0.0, 14.5, 30.0]]  # fmt: skip
+                                 [101, -40.0, 0.0, 14.5, 30.0]]
     back = decode_status(encode_status(s))
     assert back == s and back.outsiders == SEEN
     assert isinstance(back.outsiders[0], OutsiderSeen) and back.outsiders[0].distance == 4.125
@@ -51,7 +51,7 @@ def test_without_outsiders_the_payload_is_what_it_was() -> None:
 
 def test_bounds_are_accepted() -> None:
     edge = tuple(OutsiderSeen(k, (MAX_COORD, -MAX_COORD, 0.0), -MAX_COORD if k else MAX_COORD)
-                 for k in (0, MAX_ICAO))  # fmt: skip
+                 for k in (0, MAX_ICAO))
     full = tuple(OutsiderSeen(k + 1, (0.0, 0.0, 10.0), float(k)) for k in range(MAX_OUTSIDERS_SEEN))
     for seen in (edge, full):
         assert decode_status(encode_status(status(outsiders=seen))).outsiders == seen
@@ -96,7 +96,7 @@ def test_the_ground_drops_and_counts_a_malformed_one() -> None:
     from visswarm_fly.ground.link import GroundLink
 
     mission = parse_mission({"name": "t", "swarm": {"agents": 2, "start": {
-        "positions": [[0, 0, 10], [6, 0, 10]]}}}, "t.yaml")  # fmt: skip
+        "positions": [[0, 0, 10], [6, 0, 10]]}}}, "t.yaml")
     loop = asyncio.new_event_loop()
     try:
         link = GroundLink(None, "t", mission, loop)

@@ -62,14 +62,14 @@ class StandIn:
             armed=airborne, in_air=airborne, last_error=self.last_error,
             settings_hash=self.mission.settings_hash(self.agent_id), ack=self.ack,
             position=self.position,
-        )  # fmt: skip
+        )
 
     def pose(self, seq: int) -> Pose | None:
         if self.position is None:
             return None
         lat, lon, alt = enu_to_geodetic(self.position, self.mission.origin)
         return Pose(id=self.agent_id, seq=seq, stamp=time.time(), lat=float(lat),
-                    lon=float(lon), alt=float(alt), vel_ned=(0.0, 0.0, 0.0))  # fmt: skip
+                    lon=float(lon), alt=float(alt), vel_ned=(0.0, 0.0, 0.0))
 
 
 async def run_standins(session: Any, standins: list[StandIn], stop: asyncio.Event) -> None:
@@ -79,7 +79,7 @@ async def run_standins(session: Any, standins: list[StandIn], stop: asyncio.Even
     channels = [CommandChannel(session, swarm, s.agent_id, loop) for s in standins]
     publishers = [StatusPublisher(session, swarm, s.agent_id) for s in standins]
     tokens = [session.liveliness().declare_token(keys.alive_key(swarm, s.agent_id))
-              for s in standins]  # fmt: skip
+              for s in standins]
     poses = [session.declare_publisher(keys.pose_key(swarm, s.agent_id)) for s in standins]
     for channel in channels:
         channel.start()

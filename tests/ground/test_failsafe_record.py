@@ -31,7 +31,7 @@ MISSION = {
     "flight": {"takeoff_altitude": 5.0},
     "sim": {"duration": 12.0},
     "steps": [{"at": 12.0, "land": {"agents": "all"}}],
-}  # fmt: skip
+}
 
 
 async def _wait_for(predicate, what: str, seconds: float = 60.0) -> None:  # type: ignore[no-untyped-def]
@@ -56,7 +56,7 @@ async def test_failsafes_and_a_resume_are_in_the_record(tmp_path: Path) -> None:
         [sys.executable, "-m", "visswarm_fly.cli", "mission", "run", str(path), "--out", str(out),
          "--swarm", SWARM, *zenoh_args(base, 0, 2)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-    )  # fmt: skip
+    )
     log = out / "ground.log"
     try:
         await _wait_for(lambda: all(s.state == "swarm" for s in standins), "swarm never on")
@@ -69,7 +69,7 @@ async def test_failsafes_and_a_resume_are_in_the_record(tmp_path: Path) -> None:
             [sys.executable, "-m", "visswarm_fly.cli", "mission", "resume", "1", "--swarm", SWARM,
              "--wait", "3", "--zenoh-connect", f"tcp/127.0.0.1:{base + 1}", "--insecure"],
             capture_output=True, text=True, timeout=60,
-        )  # fmt: skip
+        )
         assert resume.returncode == 0, resume.stdout + resume.stderr
         assert resume.stdout.strip() == "agent 1: resume accepted"
         standins[1].state = "hold"  # 2 stays out of the swarm until the mission lands it

@@ -50,7 +50,7 @@ def test_demo_interrupted_lands_and_leaves_no_process(tmp_path: Path) -> None:
         [sys.executable, "-m", "visswarm_fly.cli", "demo", "--agents", "1",
          "--out", str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-    )  # fmt: skip
+    )
     try:
         log = out / "ground.log"
         deadline = time.monotonic() + 60.0

@@ -50,7 +50,7 @@ async def _interrupt_in_takeoff(tmp_path: Path, signals: list[int]) -> tuple[int
         [sys.executable, "-m", "visswarm_fly.cli", "mission", "run", str(path), "--out", str(out),
          "--swarm", SWARM, *zenoh_args(base, 0, 1)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-    )  # fmt: skip
+    )
     try:
         log = out / "ground.log"
         deadline = time.monotonic() + 60.0
@@ -118,7 +118,7 @@ def test_ready_timeout_with_no_agent_gives_up_at_once_and_says_where_it_looked(
          "--out", str(tmp_path / "run"), "--ready-timeout", "5", "--swarm", "nobody",
          "--zenoh-listen", listen, "--zenoh-connect", connect, "--insecure"],
         capture_output=True, text=True, timeout=100,
-    )  # fmt: skip
+    )
     elapsed = time.monotonic() - started
     # 5 s of waiting plus start-up and the plots on a loaded machine; without the fix it
     # waited land_timeout (90 s) to land agents it never saw.

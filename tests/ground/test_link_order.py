@@ -22,7 +22,7 @@ MISSION = parse_mission(
     {"name": "order", "swarm": {"agents": 1, "radius": 0.5,
                                 "start": {"positions": [[0, 0, 10]]}}},
     "order.yaml",
-)  # fmt: skip
+)
 
 
 @pytest.mark.asyncio

@@ -21,14 +21,14 @@ def _cli(*argv: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
         [sys.executable, "-m", "visswarm_fly.cli", "mission", *argv, "--insecure"],
         capture_output=True, text=True, timeout=45,
-    )  # fmt: skip
+    )
 
 
 def test_status_with_nobody_answering_names_the_swarm_and_endpoints() -> None:
     port = free_port_block(2)
     listen, connect = f"tcp/127.0.0.1:{port}", f"tcp/127.0.0.1:{port + 1}"
     done = _cli("status", "--wait", "1", "--swarm", "lonely",
-                "--zenoh-listen", listen, "--zenoh-connect", connect)  # fmt: skip
+                "--zenoh-listen", listen, "--zenoh-connect", connect)
     assert done.returncode == 1, done.stdout + done.stderr
     line = done.stdout.strip().splitlines()[-1]
     assert "no agent answered" in line
@@ -43,7 +43,7 @@ async def test_resume_prints_each_answer_and_fails_with_the_reasons(tmp_path: Pa
         {"name": "rs", "swarm": {"agents": 2, "radius": 0.5,
                                  "start": {"positions": [[0, 0, 10], [6, 0, 10]]}}},
         "rs.yaml",
-    )  # fmt: skip
+    )
     base = free_port_block(2)
     session = await asyncio.to_thread(open_session, loopback_settings(base, 1, 1))
     refusal = "unsafe: own position stale 0.80 s"
@@ -64,7 +64,7 @@ async def test_resume_prints_each_answer_and_fails_with_the_reasons(tmp_path: Pa
     assert everyone.returncode == 1, everyone.stdout + everyone.stderr
     assert everyone.stdout.splitlines() == [
         "agent 1: resume accepted", f"agent 2: resume refused: {refusal}"
-    ]  # fmt: skip
+    ]
     assert one.returncode == 0, one.stdout + one.stderr
     assert one.stdout.splitlines() == ["agent 1: resume accepted"]
     assert [c.kind for c in standins[0].commands] == ["resume", "resume"]

@@ -24,7 +24,7 @@ MISSION = parse_mission(
         ],
     },
     "test.yaml",
-)  # fmt: skip
+)
 
 
 def status(agent_id: int, state: str = "idle", settings: str | None = None, **kw: object) -> Status:
@@ -102,7 +102,7 @@ def test_until_times_out_without_poses() -> None:
 def test_interrupt_reactions() -> None:
     def react(can_ask: bool, first: bool, asking: bool = False, leaving: bool = False) -> str:
         return plan.interrupt_reaction(can_ask=can_ask, first=first, asking=asking,
-                                       leaving=leaving)  # fmt: skip
+                                       leaving=leaving)
 
     assert react(can_ask=True, first=True) == "ask"  # a terminal: land or hold?
     assert react(can_ask=True, first=False, asking=True) == "land now"  # Ctrl-C at the question

@@ -7,9 +7,9 @@ from visswarm_fly.ground.record import FlightRecord, exit_status, outcome
 
 
 def _command(kind: str, seq: int, sender: str = "ground", target: int | str = "all",
-             **fields: object) -> Command:  # fmt: skip
+             **fields: object) -> Command:
     return Command(seq=seq, stamp=100.0 + seq, sender=sender, target=target, kind=kind,  # type: ignore[arg-type]
-                   **fields)  # type: ignore[arg-type]  # fmt: skip
+                   **fields)  # type: ignore[arg-type]
 
 
 def _status(agent: int, state: str, ack: Ack | None = None, error: str = "") -> Status:
@@ -22,7 +22,7 @@ def test_commands_from_everyone_with_acks_in_order() -> None:
     mission = _command("mission", 2, mission_yaml="name: m\n", mission_hash="ab")
     assert record.command(mission, True, None, "waiting") is not None
     assert record.command(_command("mission", 3, mission_yaml="name: m\n", mission_hash="ab"),
-                          True, None, "waiting") is None  # fmt: skip  # the same hand-out again
+                          True, None, "waiting") is None  # the same hand-out again
     record.command(_command("target", 4, position=(1.0, 2.0, 3.0)), True, 5.0, "mission")
     land = record.command(_command("land", 7, sender="cli"), False, 9.5, "mission")
     assert land is not None
@@ -36,7 +36,7 @@ def test_commands_from_everyone_with_acks_in_order() -> None:
     entries = record.as_json()
     assert [(e["kind"], e["sender"], e["own"]) for e in entries] == [
         ("mission", "ground", True), ("target", "ground", True), ("land", "cli", False)
-    ]  # fmt: skip
+    ]
     assert entries[1]["fields"] == {"position": [1.0, 2.0, 3.0]} and entries[1]["t"] == 5.0
     assert entries[2]["acks"] == {
         "1": {"accepted": True, "reason": ""},
@@ -51,7 +51,7 @@ def test_failsafe_counts_until_resumed_and_the_outcome_order() -> None:
     record.status(_status(3, "swarm"), 1.0, "mission")
     lines = record.status(_status(3, "failsafe", error="offboard lost"), 2.0, "mission")
     assert lines == ["agent 3 in failsafe: offboard lost; "
-                     "`visswarm-fly mission resume 3` takes it back when it is safe"]  # fmt: skip
+                     "`visswarm-fly mission resume 3` takes it back when it is safe"]
     assert record.status(_status(3, "failsafe", error="offboard lost"), 2.5, "mission") == []
     assert record.unresolved_failsafes() == [3]
     assert outcome(record, failed=False, interrupted=False) == "failsafe"
@@ -83,7 +83,7 @@ def test_refusals_of_our_mission_orders_in_the_simulator_s_fields() -> None:
     record.command(_command("hold", 6), True, 7.0, "mission")  # ours, not a mission order
     record.status(_status(1, "swarm", Ack(3, True, "", "swarm")), None, "switching")
     record.status(_status(2, "hold", Ack(3, False, "swarm on only from hold", "swarm")), None,
-                  "switching")  # fmt: skip
+                  "switching")
     record.status(_status(1, "hold", Ack(4, False, reason, "target")), 4.1, "mission")
     record.status(_status(2, "hold", Ack(4, False, reason, "target")), 4.1, "mission")
     record.status(_status(1, "hold", Ack(5, False, "release only", "release")), 6.1, "mission")
@@ -94,7 +94,7 @@ def test_refusals_of_our_mission_orders_in_the_simulator_s_fields() -> None:
          "kind": "swarm", "reason": "swarm on only from hold"},
         *({"t": 4.05, "step": 1, "name": "too early", "agent": a, "kind": "target",
            "reason": reason} for a in (1, 2)),
-    ]  # fmt: skip
+    ]
 
 
 def test_an_ack_that_overtakes_its_command_is_matched_when_the_command_arrives() -> None:

@@ -35,7 +35,7 @@ MISSION = {
         {"at": 3.0, "name": "fine", "target": {"agents": "all", "position": [3.0, 3.0, 5.0]}},
         {"at": 5.0, "land": {"agents": "all"}},
     ],
-}  # fmt: skip
+}
 
 
 @pytest.mark.asyncio
@@ -57,7 +57,7 @@ async def test_the_station_refuses_a_step_s_point_the_agents_must_not_fly_to(
             [sys.executable, "-m", "visswarm_fly.cli", "mission", "run", str(path), "--out",
              str(out), "--swarm", SWARM, *zenoh_args(base, 0, 2)],
             capture_output=True, text=True, timeout=120,
-        )  # fmt: skip
+        )
     finally:
         stop.set()
         await serving
@@ -76,5 +76,5 @@ async def test_the_station_refuses_a_step_s_point_the_agents_must_not_fly_to(
         sent = [c.position for c in s.commands if c.kind == "target"]
         assert sent == [(3.0, 3.0, 5.0)], (s.agent_id, sent)
     assert "agent 1: target refused: [0, 0, -50] is below the ground (z < 0) (not sent)" in (
-        out / "ground.log").read_text()  # fmt: skip
+        out / "ground.log").read_text()
     assert_no_traceback(out)

@@ -27,7 +27,7 @@ MISSION = parse_mission(
     {"name": "st", "swarm": {"agents": 2, "radius": 0.5,
                              "start": {"positions": [[0, 0, 10], [6, 0, 10]]}}},
     "st.yaml",
-)  # fmt: skip
+)
 
 
 async def _agents_and_station(
@@ -69,7 +69,7 @@ async def _publish_status(agents_s: Any, hashes: dict[int, str], stop: asyncio.E
     while not stop.is_set():
         for agent_id, pub in publishers.items():
             pub.publish(Status(id=agent_id, seq=seq, stamp=time.time(), state="idle",
-                               settings_hash=hashes[agent_id]))  # fmt: skip
+                               settings_hash=hashes[agent_id]))
         seq += 1
         await asyncio.sleep(0.2)
 
@@ -150,7 +150,7 @@ async def test_poses_arriving_after_the_run_directory_closed_reach_no_writer(
         while not stop.is_set():
             seq += 1
             pose = Pose(id=1, seq=seq, stamp=time.time(), lat=o.lat, lon=o.lon, alt=o.alt + 10,
-                        vel_ned=(0.0, 0.0, 0.0))  # fmt: skip
+                        vel_ned=(0.0, 0.0, 0.0))
             publisher.put(encode_pose(pose))
 
             await asyncio.sleep(0.01)

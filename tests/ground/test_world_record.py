@@ -36,7 +36,7 @@ WORLD_KEYS = {"closest_obstacle", "closest_outsider", "contacts", "outsiders"}
 
 
 def pose(agent: int, position: tuple[float, float, float], velocity: tuple[float, float, float]
-         = (0.0, 0.0, 0.0), age: float = 0.0) -> Neighbour:  # fmt: skip
+         = (0.0, 0.0, 0.0), age: float = 0.0) -> Neighbour:
     """A pose of `agent` taken `age` s before WALL (the sender's clock)."""
     return Neighbour(agent, 1, position, velocity, WALL - age, 0.0, 6, "swarm")
 
@@ -46,7 +46,7 @@ def status(agent: int, seen: tuple[tuple[int, float], ...], state: str = "swarm"
     flying = state != "idle"
     outsiders = tuple(OutsiderSeen(i, (float(i), 0.0, 10.0), d) for i, d in seen)
     return Status(id=agent, seq=1, stamp=WALL, state=state, in_air=flying, armed=flying,
-                  outsiders=outsiders)  # fmt: skip
+                  outsiders=outsiders)
 
 
 def test_obstacles_are_measured_at_one_instant_with_contact_onsets() -> None:
@@ -70,7 +70,7 @@ def test_obstacles_are_measured_at_one_instant_with_contact_onsets() -> None:
     assert math.isnan(obstacle) and contacts == 3
     summary = record.summary()
     assert summary == {"closest_obstacle": -1.0, "closest_outsider": None, "contacts": 3,
-                       "outsiders": {}}  # fmt: skip
+                       "outsiders": {}}
 
 
 def test_outsiders_as_the_agents_report_them() -> None:
@@ -78,14 +78,14 @@ def test_outsiders_as_the_agents_report_them() -> None:
     # before the mission's start: logged once, not counted
     lines = record.status(status(1, ((101, 30.0),)), recording=False)
     assert lines == ["outsider 101 first reported by agent 1: at (101.0, 0.0, 10.0), "
-                     "30.0 m from it"]  # fmt: skip
+                     "30.0 m from it"]
     assert record.status(status(1, ((101, 29.0),)), recording=False) == []
     assert record.summary()["closest_outsider"] is None
     # in the mission: the least of any agent in the air; 102 (not in the mission) is new
     assert record.status(status(1, ((101, 5.0),)), recording=True) == []
     lines = record.status(status(2, ((101, 3.0), (102, 0.4))), recording=True)
     assert lines == ["outsider 102 first reported by agent 2: at (102.0, 0.0, 10.0), "
-                     "0.4 m from it"]  # fmt: skip
+                     "0.4 m from it"]
     assert record.contacts == 1  # 102 within agent 2's radius
     record.status(status(2, ((102, 0.3),)), recording=True)  # still touching: no new onset
     record.status(status(2, ((102, 2.0),)), recording=True)
@@ -97,12 +97,12 @@ def test_outsiders_as_the_agents_report_them() -> None:
     summary = record.summary()
     assert summary["closest_outsider"] == 0.2 and summary["closest_obstacle"] is None
     assert summary["outsiders"] == {"101": {"closest": 3.0, "seen_by": [1, 2]},
-                                    "102": {"closest": 0.2, "seen_by": [2]}}  # fmt: skip
+                                    "102": {"closest": 0.2, "seen_by": [2]}}
     # this tick's column: the least of the fresh statuses of agents in the air
     statuses: dict[int, Status | None] = {
         1: status(1, ((101, 4.0),)), 2: status(2, ((101, 6.0), (102, 2.5))),
         3: status(3, ((101, 0.1),), state="idle"), 4: None,
-    }  # fmt: skip
+    }
     obstacle, outsider, contacts = record.measure([], WALL, statuses)
     assert math.isnan(obstacle) and outsider == 2.5 and contacts == 2
 
@@ -110,11 +110,11 @@ def test_outsiders_as_the_agents_report_them() -> None:
 def test_each_outsider_once_from_its_nearest_report() -> None:
     statuses: dict[int, Status | None] = {
         1: status(1, ((101, 4.0), (102, 9.0))), 2: status(2, ((101, 3.0),)), 3: None,
-    }  # fmt: skip
+    }
     now = outsiders_now(statuses, {101: 2.0})
     assert [(o.id, o.distance, o.agent, o.radius) for o in now] == [
         (101, 3.0, 2, 2.0), (102, 9.0, 1, 1.0),  # 102 not in the mission: the agent's default
-    ]  # fmt: skip
+    ]
     assert now[0].position == (101.0, 0.0, 10.0)
 
 
@@ -179,7 +179,7 @@ def test_with_a_world_the_summary_and_metrics_have_its_keys(tmp_path: Path) -> N
     assert {k: written[k] for k in WORLD_KEYS} == {
         "closest_obstacle": None, "closest_outsider": 7.5, "contacts": 0,
         "outsiders": {"101": {"closest": 7.5, "seen_by": [1]}},
-    }  # fmt: skip
+    }
     header = (tmp_path / "run" / "metrics.csv").read_text().splitlines()[0]
     assert header == ",".join(METRICS_COLUMNS + WORLD_METRICS_COLUMNS)
 

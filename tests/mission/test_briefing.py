@@ -18,14 +18,14 @@ ROW = {"positions": [[0.0, 0.0, 10.0], [6.0, 0.0, 10.0], [12.0, 0.0, 10.0], [18.
 
 def _warnings(steps: list[dict[str, Any]], **sections: Any) -> tuple[str, ...]:
     data = mission_data(steps=steps, swarm={"agents": 4, "radius": 0.5, "start": ROW},
-                        **sections)  # fmt: skip
+                        **sections)
     return brief(parse_mission(data, "m.yaml")).warnings
 
 
 def test_a_plain_mission_has_no_warning_and_says_who_leads_at_the_start() -> None:
     data = mission_data(swarm={"agents": 4, "radius": 0.5, "start": ROW}, steps=[
         {"at": 0.0, "target": {"agents": [2, 3], "position": [30.0, 0.0, 10.0]}},
-        {"at": 60.0, "land": {"agents": "all"}}], sim={"duration": 90.0})  # fmt: skip
+        {"at": 60.0, "land": {"agents": "all"}}], sim={"duration": 90.0})
     briefing = brief(parse_mission(data, "m.yaml"))
     assert briefing.warnings == ()
     text = "\n".join(briefing.lines)
@@ -87,14 +87,14 @@ def test_a_swarm_switched_on_again_is_a_swarm_of_followers() -> None:
         {"at": 0.0, "target": {"agents": "all", "position": [5.0, 5.0, 10.0]}},
         {"at": 1.0, "swarm": {"agents": "all", "state": "off"}},
         {"at": 2.0, "swarm": {"agents": "all", "state": "on"}},
-        {"at": 3.0, "release": {"agents": [4]}}])  # fmt: skip
+        {"at": 3.0, "release": {"agents": [4]}}])
     assert warnings == ("step 3: release of agent 4 without a target: a no-op (they are "
-                        "followers already)",)  # fmt: skip
+                        "followers already)",)
 
 
 def test_a_large_swarm_without_a_range_is_warned_of_its_quadratic_cost() -> None:
     data = mission_data(swarm={"agents": 600, "radius": 0.5, "start": {
-        "grid": {"shape": [30, 20, 1], "spacing": 6.0}}})  # fmt: skip
+        "grid": {"shape": [30, 20, 1], "spacing": 6.0}}})
     warnings = brief(parse_mission(data, "big.yaml")).warnings
     assert len(warnings) == 1 and warnings[0].startswith("observation.range: 600 agents")
     assert "grows with the square of the agents" in warnings[0]
@@ -110,7 +110,7 @@ def test_ids_are_folded_into_runs() -> None:
 
 def test_check_prints_the_briefing_and_exits_0_with_warnings(tmp_path: Path) -> None:
     data = mission_data(swarm={"agents": 4, "radius": 0.5, "start": ROW},
-                        steps=[{"at": 0.0, "release": {"agents": "all"}}])  # fmt: skip
+                        steps=[{"at": 0.0, "release": {"agents": "all"}}])
     path = write_mission(tmp_path / "m.yaml", data)
     outcome = invoke(["check", str(path)])
     assert outcome.code == 0, outcome
@@ -129,9 +129,9 @@ def test_check_refuses_a_bad_file_in_one_line(tmp_path: Path) -> None:
 
 def test_sim_prints_the_same_warnings_before_it_starts(tmp_path: Path) -> None:
     data = mission_data(swarm={"agents": 4, "radius": 0.5, "start": ROW}, sim={"duration": 1.0},
-                        steps=[{"at": 0.0, "release": {"agents": "all"}}])  # fmt: skip
+                        steps=[{"at": 0.0, "release": {"agents": "all"}}])
     path = write_mission(tmp_path / "m.yaml", data)
     outcome = invoke(["sim", str(path), "--out", str(tmp_path / "run")])
     assert outcome.code == 0, outcome
     assert ("visswarm-fly sim: warning: step 0: release of all 4 without a target: a no-op"
-            in outcome.err_lines[0])  # fmt: skip
+            in outcome.err_lines[0])

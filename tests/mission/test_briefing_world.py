@@ -44,7 +44,7 @@ BAD: dict[str, Any] = {
 
 def _bad() -> dict[str, Any]:
     return mission_data(swarm={"agents": 4, "radius": 0.5, "start": ROW}, flight=FENCE,
-                        sim={"duration": 90.0}, **BAD)  # fmt: skip
+                        sim={"duration": 90.0}, **BAD)
 
 
 @pytest.mark.parametrize("name", ["forest", "crossing", "gap"])
@@ -54,9 +54,9 @@ def test_the_bundled_scenarios_brief_their_world_without_a_warning(name: str) ->
     text = "\n".join(briefing.lines)
     assert "\nworld:\n" in text
     assert "obstacle: law near, s_rep 100, range 30 m (along each pixel's ray), exponent 3, " \
-           "band 0.1745 rad (10 deg), lookahead 1 s" in text  # fmt: skip
+           "band 0.1745 rad (10 deg), lookahead 1 s" in text
     assert "outsider: law area, s_rep 20, s_att 0, range 60 m (centre distance), " \
-           "blind_spots none, noise_std 0 m" in text  # fmt: skip
+           "blind_spots none, noise_std 0 m" in text
     assert "peers: s_rep 80, s_att 2.7, response planar" in text
     expected = {
         "forest": ["obstacles: 25",
@@ -66,7 +66,7 @@ def test_the_bundled_scenarios_brief_their_world_without_a_warning(name: str) ->
                      "id 101: radius 1 m, present 10..70 s, from [-60, 0, 15] to [60, 0, 15] "
                      "(120 m in 1 leg(s), 2 m/s on average)"],
         "gap": ["2 boxes (size 10x20x20 m), within x 40..50, y -27..27, z 0..20 m"],
-    }[name]  # fmt: skip
+    }[name]
     for line in expected:
         assert line in text
 
@@ -102,18 +102,18 @@ def test_an_outsider_with_a_swarm_agents_id_is_warned_of() -> None:
     world = dataclasses.replace(mission.world, traffic=(ghost,))
     warnings = brief(dataclasses.replace(mission, world=world)).warnings
     assert ("world.traffic[0] (id 3): the id of a swarm agent: the agents ignore ADS-B "
-            "reports of a swarm agent's id, so it is never seen") in warnings  # fmt: skip
+            "reports of a swarm agent's id, so it is never seen") in warnings
 
 
 def test_a_groups_own_class_response_is_listed() -> None:
     data = _bad()
     data["groups"] = [{"agents": [1, 2], "observation": {"classes": {
-        "obstacle": {"law": "width", "s_rep": 110.0}, "outsider": None}}}]  # fmt: skip
+        "obstacle": {"law": "width", "s_rep": 110.0}, "outsider": None}}}]
     text = "\n".join(brief(parse_mission(data, "m.yaml")).lines)
     assert "groups[0] (agents 1, 2): obstacle: law width, s_rep 110, range 30 m (along each " \
-           "pixel's ray), exponent 3, band 0.1745 rad (10 deg)" in text  # fmt: skip
+           "pixel's ray), exponent 3, band 0.1745 rad (10 deg)" in text
     assert "groups[0] (agents 1, 2): outsider: not drawn (null): the agents are blind to it" \
-        in text  # fmt: skip
+        in text
 
 
 def test_check_prints_the_world_and_its_warnings_and_exits_0(tmp_path: Path) -> None:

@@ -32,7 +32,7 @@ MISSION = parse_mission(
         ],
     },
     "test.yaml",
-)  # fmt: skip
+)
 HOLDING = {1: "hold", 2: "hold", 3: "hold"}
 SWARMING = {1: "swarm", 2: "swarm", 3: "swarm"}
 
@@ -53,7 +53,7 @@ SWARMING = {1: "swarm", 2: "swarm", 3: "swarm"}
         (TakeoffAction((1, 2), 10.0), {1: "swarm", 2: "taking_off"}, []),
         (TakeoffAction((1, 2), 10.0), {1: None}, [("takeoff", (1, 2), {"altitude": 10.0})]),
     ],
-)  # fmt: skip
+)
 def test_sends_for_each_action(action: object, states: dict, expected: list[tuple]) -> None:  # type: ignore[type-arg]
     sends = sends_for(action, states)  # type: ignore[arg-type]
     assert [(s.kind, s.agents, dict(s.fields)) for s in sends] == expected
@@ -64,7 +64,7 @@ def test_the_start_switches_every_agent_s_swarm_on() -> None:
     start = interpreter.start()
     assert (start.step, start.time, start.how, start.index, start.name) == (
         None, 0.0, "start", None, START_NAME
-    )  # fmt: skip
+    )
     assert [(s.kind, s.agents, dict(s.fields)) for s in start.sends] == [
         ("swarm", (1, 2, 3), {"on": True})
     ]
@@ -78,7 +78,7 @@ def test_steps_fire_in_order_with_their_requests() -> None:
     # the takeoff fires (a step is a step) but reaches no one: everyone is in the air
     assert [(o.index, o.how, o.name, len(o.sends)) for o in at_zero] == [
         (0, "at", "take off", 0), (1, "at", "followers", 1)
-    ]  # fmt: skip
+    ]
     assert interpreter.due(4.9, (6.0, 0.0, 10.0), 0.0, SWARMING) == []
     target = interpreter.due(5.0, (6.0, 0.0, 10.0), 0.0, SWARMING)
     assert [(o.index, o.how, o.sends[0].kind, o.sends[0].agents) for o in target] == [

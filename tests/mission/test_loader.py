@@ -35,7 +35,7 @@ from visswarm_fly.mission.schema import (
 
 MISSIONS = Path(__file__).resolve().parents[2] / "mission"
 
-# The example of contracts.md, verbatim.
+# The documented example of a mission file, verbatim.
 CONTRACT_EXAMPLE = """\
 name: shared-goal
 swarm:
@@ -80,7 +80,7 @@ steps:                            # in order; each waits for its trigger, then a
     release: {agents: [5, 6, 7]}  # drop their target: they become followers
   - at: 300.0
     land: {agents: all}
-"""  # noqa: E501 - verbatim from contracts.md
+"""  # noqa: E501 - verbatim from the documented example
 
 MINIMAL = """\
 swarm:

@@ -73,10 +73,10 @@ def test_the_contract_example_loads(tmp_path: Path) -> None:
     assert (obstacle.s_rep, obstacle.s_att, obstacle.range) == (80.0, 0.0, 30.0)
     assert (obstacle.law, obstacle.exponent, obstacle.band) == (
         default_obstacle.law, default_obstacle.exponent, default_obstacle.band,
-    )  # fmt: skip
+    )
     assert (outsider.s_rep, outsider.range, outsider.law) == (
         120.0, 60.0, DEFAULT_CLASS_RESPONSES["outsider"].law,
-    )  # fmt: skip
+    )
 
 
 def test_without_a_world_nothing_changes(tmp_path: Path) -> None:
@@ -110,7 +110,7 @@ observation:
     assert observation.obstacle == ClassResponse(
         s_rep=5.0, s_att=1.5, range=None, law="area", exponent=2.0, band=0.3,
         blind_spots="vertical", noise_std=0.1,
-    )  # fmt: skip
+    )
     assert observation.outsider is None
 
 
@@ -138,7 +138,7 @@ def test_the_world_is_in_the_settings_hash(tmp_path: Path) -> None:
     plain = load_mission(write(tmp_path, MINIMAL, "a.yaml"))
     world = load_mission(write(tmp_path, MINIMAL + CONTRACT_WORLD, "b.yaml"))
     moved = load_mission(write(tmp_path, MINIMAL + CONTRACT_WORLD.replace("20.0, 5.0", "21.0, 5.0"),
-                               "c.yaml"))  # fmt: skip
+                               "c.yaml"))
     assert len({plain.settings_hash(1), world.settings_hash(1), moved.settings_hash(1)}) == 3
 
 

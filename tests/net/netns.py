@@ -72,7 +72,7 @@ class TestNetwork:
                 self._add(ns)
                 port = f"p{i}"
                 _ip("-n", ns, "link", "add", "eth0", "type", "veth", "peer", "name", port,
-                    "netns", self.hub)  # fmt: skip
+                    "netns", self.hub)
                 _ip("-n", self.hub, "link", "set", port, "master", "br0", "up")
                 _ip("-n", ns, "addr", "add", f"{self.address(host)}/24", "dev", "eth0")
                 _ip("-n", ns, "link", "set", "eth0", "up")

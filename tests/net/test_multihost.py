@@ -67,7 +67,7 @@ def _start(group: ProcessGroup, net: TestNetwork, host: str, name: str,
     log.flush()
     process = subprocess.Popen(command, stdin=subprocess.DEVNULL, stdout=log,
                                stderr=subprocess.STDOUT, start_new_session=True,
-                               preexec_fn=_die_with_parent)  # fmt: skip
+                               preexec_fn=_die_with_parent)
     child = Child(name, process, log)
     group.children.append(child)
     return child
@@ -112,10 +112,10 @@ def test_demo_mission_flies_across_network_namespaces(network: TestNetwork,
             _start(group, network, host, host, [
                 "agent", "--id", str(k), "--connect", f"udpin://127.0.0.1:{MAVLINK_BASE + k - 1}",
                 "--swarm", SWARM, "--log-dir", str(tmp_path / "logs" / host),
-                *_zenoh_args(network, host, keys)])  # fmt: skip
+                *_zenoh_args(network, host, keys)])
         ground = _start(group, network, "ground", "ground", [
             "mission", "run", str(mission), "--out", str(out), "--swarm", SWARM,
-            "--ready-timeout", "120", *_zenoh_args(network, "ground", keys)])  # fmt: skip
+            "--ready-timeout", "120", *_zenoh_args(network, "ground", keys)])
         code = ground.process.wait(480)
         ended_early = [c.name for c in group.children if not c.running]
     finally:

@@ -54,14 +54,14 @@ def test_installed_wheel_runs_the_demo_help_and_a_bundled_mission(tmp_path: Path
     work.mkdir()
     dist = tmp_path / "dist"
     _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation",
-          "--no-index", "-q", "-w", str(dist), str(source)], work)  # fmt: skip
+          "--no-index", "-q", "-w", str(dist), str(source)], work)
     (wheel,) = dist.glob("visswarm_fly-*.whl")
 
     venv = tmp_path / "venv"
     _run([sys.executable, "-m", "venv", "--without-pip", str(venv)], work)
     python = venv / "bin" / "python"
     _run([sys.executable, "-m", "pip", "--python", str(python), "install", "--no-deps",
-          "--no-index", "-q", str(wheel)], work)  # fmt: skip
+          "--no-index", "-q", str(wheel)], work)
     purelib = "import sysconfig; print(sysconfig.get_paths()['purelib'])"
     site = Path(_run([str(python), "-c", purelib], work).stdout.strip())
     (site / "dependencies.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
@@ -73,7 +73,7 @@ def test_installed_wheel_runs_the_demo_help_and_a_bundled_mission(tmp_path: Path
     assert "--mission" in _run([cli, "demo", "--help"], work).stdout
     from_demo = _run([str(python), "-c",
                       "from visswarm_fly.demo.scaled import default_demo_mission as d; print(d())"],
-                     work)  # fmt: skip
+                     work)
     assert Path(from_demo.stdout.strip()) == site / "visswarm_fly" / "missions" / "demo.yaml"
 
     _run([cli, "sim", "shared-goal", "--duration", "2", "--out", "run"], work)

@@ -48,7 +48,7 @@ def report(name: str, run: dict[str, Any], references: list[dict[str, Any]]) -> 
     return (f"{name}: steps {fired(run)}; min d_min {run['min_dmin']} mean d_avgmin "
             f"{run['mean_davgmin']} final COM {run['final_com']} outcome {run['outcome']} "
             f"errors {run.get('agent_errors')}; reference (min d_min, mean d_avgmin, final "
-            f"COM) {seeds}, steps {[fired(r) for r in references]}")  # fmt: skip
+            f"COM) {seeds}, steps {[fired(r) for r in references]}")
 
 
 def assert_parity(name: str, run: dict[str, Any], references: list[dict[str, Any]]) -> None:
@@ -78,7 +78,7 @@ def median_run(runs: list[dict[str, Any]]) -> dict[str, Any]:
             "seeds disagree on the steps", run, runs)
         assert run["outcome"] == first["outcome"] and run["refused"] == first["refused"]
     steps = [{**step, "time": statistics.median(r["steps_fired"][k]["time"] for r in runs)}
-             for k, step in enumerate(first["steps_fired"])]  # fmt: skip
+             for k, step in enumerate(first["steps_fired"])]
     return {**first, "steps_fired": steps,
             **{key: statistics.median(r[key] for r in runs)
                for key in ("min_dmin", "mean_davgmin")},

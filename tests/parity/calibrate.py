@@ -28,7 +28,7 @@ def _rehearse(out: Path, seed: int) -> dict[str, Any]:
 
 
 def failures(candidates: list[dict[str, Any]], seeds: list[dict[str, Any]],
-             draws: int, rng: random.Random) -> Counter[str]:  # fmt: skip
+             draws: int, rng: random.Random) -> Counter[str]:
     """Reasons the bounds gave over `draws` random (candidate, references) pairs; the
     candidate is never among its references when both come from `seeds`."""
     reasons: Counter[str] = Counter()
@@ -59,13 +59,13 @@ def main() -> None:
                   f"{max(t[-1] for t in times):.1f} s, min d_min "
                   f"{min(r['min_dmin'] for r in group):.2f}-{max(r['min_dmin'] for r in group):.2f}"
                   f" m, mean d_avgmin {min(r['mean_davgmin'] for r in group):.2f}-"
-                  f"{max(r['mean_davgmin'] for r in group):.2f} m")  # fmt: skip
+                  f"{max(r['mean_davgmin'] for r in group):.2f} m")
     rng = random.Random(0)
     for name, group in (("a seed", runs), ("a flight", flights)):
         if group:
             reasons = failures(group, runs, args.draws, rng)
             print(f"{name} against {len(SEEDS)} random others: {sum(reasons.values())} of "
-                  f"{args.draws} fail {dict(reasons)}")  # fmt: skip
+                  f"{args.draws} fail {dict(reasons)}")
             fixed = [r for r in runs[: len(SEEDS)]]
             bad = 0
             for run in group[len(SEEDS):] if group is runs else group:

@@ -49,7 +49,7 @@ def _base(name: str, positions: list[list[float]], steps: list[dict[str, Any]]) 
         "flight": {"takeoff_altitude": 10.0, "max_speed": 3.0, "max_accel": 3.0,
                    "geofence": {"min": [-30.0, -30.0, -1.0], "max": [60.0, 60.0, 25.0]}},
         "steps": steps,
-    }  # fmt: skip
+    }
     return _flight(data)
 
 
@@ -59,7 +59,7 @@ def no_goal() -> dict[str, Any]:
     return _base("parity-no-goal", square, [
         {"at": 0.0, "name": "hold", "target": {"agents": "all", "position": "here"}},
         {"at": 40.0, "name": "land", "land": {"agents": "all"}},
-    ])  # fmt: skip
+    ])
 
 
 def leaders_followers() -> dict[str, Any]:
@@ -78,7 +78,7 @@ def leaders_followers() -> dict[str, Any]:
          "target": {"agents": "all", "position": [12.0, 5.0, 10.0]}},
         {"until": {"com_within": 1.0, "speed_below": 0.3, "timeout": 40.0},
          "name": "land", "land": {"agents": "all"}},
-    ])  # fmt: skip
+    ])
 
 
 def refusal() -> dict[str, Any]:
@@ -90,4 +90,4 @@ def refusal() -> dict[str, Any]:
          "target": {"agents": "all", "position": [3.0, 10.0, 10.0]}},
         {"at": 6.0, "name": "swarm on", "swarm": {"agents": "all", "state": "on"}},
         {"at": 10.0, "name": "land", "land": {"agents": "all"}},
-    ])  # fmt: skip
+    ])

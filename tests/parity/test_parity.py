@@ -33,7 +33,7 @@ from visswarm_fly.launch.local_flight import warm_up
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
 DEMO_STEPS = ["hold the row", "shared goal", "release 2 and 4", "leaders lead back",
-              "all home", "land"]  # fmt: skip
+              "all home", "land"]
 
 
 def _lowest_priority() -> None:
@@ -52,11 +52,11 @@ def test_the_demo_flies_safely_and_what_its_rehearsal_rehearsed(tmp_path: Path) 
     warm_up(tmp_path / "warm-up", missions.demo())
     # The rehearsals in another process at the lowest priority while the demo flies.
     with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"),
-                             initializer=_lowest_priority) as pool:  # fmt: skip
+                             initializer=_lowest_priority) as pool:
         rehearsing = [pool.submit(_rehearse_seed, tmp_path, seed) for seed in SEEDS]
         out = tmp_path / "demo"
         done = subprocess.run([sys.executable, "-m", "visswarm_fly.cli", "demo", "--out",
-                               str(out)], capture_output=True, text=True, timeout=400)  # fmt: skip
+                               str(out)], capture_output=True, text=True, timeout=400)
         rehearsals = [r.result(timeout=300) for r in rehearsing]
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     assert "flight safe: yes" in done.stdout
@@ -72,7 +72,7 @@ def test_the_demo_flies_safely_and_what_its_rehearsal_rehearsed(tmp_path: Path) 
         assert (out / name).is_file()
     # A watchdog that held an agent is a failed demo, never a skipped check.
     assert not any("watchdog" in e for e in summary["agent_errors"].values()), summary[
-        "agent_errors"]  # fmt: skip
+        "agent_errors"]
     fired = {s["name"]: s for s in summary["steps_fired"]}
     assert list(fired) == DEMO_STEPS
     # The centre of mass reached each target: both `until` steps fired on their condition.

@@ -55,7 +55,7 @@ def fault_mission(agents: int, name: str, **flight: float) -> dict[str, Any]:
             {"until": {"com_within": 2.0, "speed_below": 0.5, "timeout": 25.0},
              "name": "land", "land": {"agents": "all"}},
         ],
-    }  # fmt: skip
+    }
 
 
 @dataclass(frozen=True)
@@ -106,19 +106,19 @@ class Observer:
                 return seen
         last = self.history[agent_id][-1] if self.history.get(agent_id) else None
         raise AssertionError(f"agent {agent_id}: no status with {what} after {since:.2f} s; "
-                             f"last {last}")  # fmt: skip
+                             f"last {last}")
 
 
 class RehearsedFlight:
     """One mission rehearsed in `out` with faults, impairments and actions."""
 
     def __init__(self, out: Path, mission: dict[str, Any], faults: tuple[str, ...] = (),
-                 actions: tuple[Action, ...] = (), seed: int = 0) -> None:  # fmt: skip
+                 actions: tuple[Action, ...] = (), seed: int = 0) -> None:
         text = yaml.safe_dump(mission, sort_keys=False)
         parsed = parse_mission(mission, f"{mission['name']}.yaml")
         self.rehearsal = Rehearsal(
             parsed, text, out, seed=seed, actions=actions,
-            faults=tuple(parse_fault(f, parsed.agent_ids) for f in faults))  # fmt: skip
+            faults=tuple(parse_fault(f, parsed.agent_ids) for f in faults))
         self.observer = Observer(self.rehearsal)
         self.out = out
         self.summary: dict[str, Any] = {}

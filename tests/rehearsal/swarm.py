@@ -91,7 +91,7 @@ class VirtualGround:
     def hand_out(self, text: str) -> None:
         """The ground station's mission hand-out on the mission key."""
         self.send_on(keys.mission_key(SWARM), "all", "mission", mission_yaml=text,
-                     mission_hash=mission_text_hash(text))  # fmt: skip
+                     mission_hash=mission_text_hash(text))
 
     def send_on(self, key: str, target: int | str, kind: str, **fields: Any) -> int:
         self.seq += 1
@@ -120,35 +120,35 @@ class VirtualGround:
         last = self.status(agent_id)
         if last is None or not predicate(last):
             raise AssertionError(f"agent {agent_id}: timed out waiting for {what}; "
-                                 f"last status {last}")  # fmt: skip
+                                 f"last status {last}")
         return last
 
     def command(self, target: int, kind: str, timeout: float = 10.0, **fields: Any) -> Status:
         """Send a command to one agent and wait for its acknowledgement (accepted or not)."""
         seq = self.send(target, kind, **fields)
         return self.wait_for(target, lambda s: s.ack is not None and s.ack.seq == seq, timeout,
-                             f"ack of {kind}")  # fmt: skip
+                             f"ack of {kind}")
 
 
 class VirtualAgent:
     """One agent's node: its loop, its agent and its vehicle link (once connected)."""
 
     def __init__(self, swarm: VirtualSwarm, agent_id: int, mission_path: Path | None,
-                 log_dir: Path) -> None:  # fmt: skip
+                 log_dir: Path) -> None:
         self.id = agent_id
         self.loop: NodeLoop = swarm.world.node(f"agent-{agent_id}")
         self.session = swarm.bus.session(f"agent-{agent_id}", self.loop)
         self.vehicle: ModelVehicle | None = None
         options = AgentOptions(agent_id=agent_id, connect="rehearsal://vehicle", swarm=SWARM,
                                mission_path=None if mission_path is None else str(mission_path),
-                               zenoh=ZenohSettings(), log_dir=str(log_dir))  # fmt: skip
+                               zenoh=ZenohSettings(), log_dir=str(log_dir))
 
         def vehicle(options: AgentOptions, mission: Mission) -> AutopilotPort:
             self.vehicle = swarm.fleet.vehicle(agent_id, mission)
             return self.vehicle
 
         ports = AgentPorts(clock=swarm.world.clock, run_blocking=inline, vehicle=vehicle,
-                           watchdog=LoopWatchdog, settle_heap=keep_heap)  # fmt: skip
+                           watchdog=LoopWatchdog, settle_heap=keep_heap)
         self.agent = Agent(options, ports)
         self.task = self.loop.create_task(self.agent.run_node(self.session), name="agent")
 
@@ -164,7 +164,7 @@ class VirtualSwarm:
 
     def __init__(self, mission: Path | None, count: int, log_dir: Path,
                  agents: tuple[int, ...] | None = None, heartbeat: bool = True,
-                 origin_of: Path | None = None, seed: int = 0) -> None:  # fmt: skip
+                 origin_of: Path | None = None, seed: int = 0) -> None:
         self.world = World()
         self.bus = Bus(self.world, seed=seed)
         self.fleet = FleetModel(self.world.clock)
@@ -218,7 +218,7 @@ class VirtualSwarm:
             agent.loop.call_soon(agent.agent.stop.set)
         with contextlib.suppress(Exception):
             self.world.run(until=self.world.now + 15.0,
-                           done=lambda: all(a.task.done() for a in living))  # fmt: skip
+                           done=lambda: all(a.task.done() for a in living))
         self.world.close()
 
     def __enter__(self) -> VirtualSwarm:

@@ -39,7 +39,7 @@ def test_mavlink_cut_2_s_failsafe_then_back_and_resumed(tmp_path: Path) -> None:
     resume_at = FAULT_AT + 4.0
     flight = RehearsedFlight(tmp_path / "run", fault_mission(3, "mavlink-cut"),
                              faults=(f"link:2@{FAULT_AT:g}+2",),
-                             actions=(operator_command(resume_at, "resume", (2,)),))  # fmt: skip
+                             actions=(operator_command(resume_at, "resume", (2,)),))
     summary = flight.run()
     cut = flight.t0 + FAULT_AT
     failsafe = flight.observer.first(2, lambda s: s.state == "failsafe", cut, "failsafe")
@@ -48,7 +48,7 @@ def test_mavlink_cut_2_s_failsafe_then_back_and_resumed(tmp_path: Path) -> None:
     assert len(flight.observer.since(2, cut, cut + 2.0)) >= 3  # it publishes with the link down
     back = flight.observer.first(2, lambda s: s.in_air and s.armed
                                  and s.flight_mode not in ("", "OFFBOARD"), cut + 2.0,
-                                 "the link back, in the air")  # fmt: skip
+                                 "the link back, in the air")
     assert back.at - cut < resume_at - FAULT_AT and back.status.state in AIRBORNE, back
     (answered,) = flight.rehearsal.operator.answers
     assert answered.answer.ok and answered.answer.lines == ("agent 2: resume accepted",)
@@ -73,10 +73,10 @@ def test_frozen_agent_autopilot_holds_then_mission_resume(tmp_path: Path) -> Non
         Action(FAULT_AT + 1.5, probe, "where is 2"),  # past COM_OF_LOSS_T (1 s): held
         Action(FAULT_AT + frozen_for - 0.01, probe, "where is 2"),
         operator_command(resume_at, "resume", (2,)),
-    )  # fmt: skip
+    )
     flight = RehearsedFlight(tmp_path / "run", fault_mission(3, "freeze"),
                              faults=(f"freeze:2@{FAULT_AT:g}+{frozen_for:g}",),
-                             actions=actions)  # fmt: skip
+                             actions=actions)
     summary = flight.run()
     first, second = held
     assert math.dist(first[:2], second[:2]) < 1.0, held  # held, not drifting on a setpoint

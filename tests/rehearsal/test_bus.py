@@ -25,7 +25,7 @@ def test_key_expressions() -> None:
 
 def _pose(agent: int, seq: int, stamp: float) -> Pose:
     return Pose(id=agent, seq=seq, stamp=stamp, lat=ORIGIN.lat, lon=ORIGIN.lon,
-                alt=ORIGIN.alt + 10.0, vel_ned=(0.0, 0.0, 0.0))  # fmt: skip
+                alt=ORIGIN.alt + 10.0, vel_ned=(0.0, 0.0, 0.0))
 
 
 def test_poses_and_tokens_between_two_agents() -> None:
@@ -37,7 +37,7 @@ def test_poses_and_tokens_between_two_agents() -> None:
     tables = {k: NeighbourTable(ORIGIN, (1, 2), k) for k in (1, 2)}
     sessions = {k: bus.session(f"agent-{k}", loops[k]) for k in (1, 2)}
     exchanges = {k: FadarExchange(sessions[k], "s", k, tables[k], loops[k], clock.monotonic,
-                                  clock.time) for k in (1, 2)}  # fmt: skip
+                                  clock.time) for k in (1, 2)}
 
     async def main() -> dict[str, object]:
         seen: dict[str, object] = {}
@@ -94,4 +94,4 @@ def test_a_token_lapses_only_after_the_lease_and_returns_with_the_link() -> None
         world.close()
     assert [(round(t, 3), kind) for t, kind in told] == [
         (0.0, "SampleKind.PUT"), (1.0 + LEASE_S, "SampleKind.DELETE"),
-        (2.0 + LEASE_S, "SampleKind.PUT")]  # fmt: skip
+        (2.0 + LEASE_S, "SampleKind.PUT")]

@@ -53,7 +53,7 @@ def shared_goal_mission(name: str, compensate: bool) -> dict[str, Any]:
         {"until": {"com_within": 1.5, "speed_below": 0.5, "timeout": 30.0},
          "name": "arrived", "target": {"agents": "all", "position": goal}},
         {"after": HOLD, "name": "land", "land": {"agents": "all"}},
-    ]  # fmt: skip
+    ]
     return mission
 
 
@@ -66,7 +66,7 @@ def _fly(tmp_path: Path, name: str, impaired: bool, compensate: bool) -> dict[st
 
     actions = (Action(0.0, impair, "impair every link"),) if impaired else ()
     flight = RehearsedFlight(tmp_path / name, shared_goal_mission(name, compensate),
-                             actions=actions)  # fmt: skip
+                             actions=actions)
     holder.append(flight)
     summary = flight.run()
     assert summary["outcome"] == "completed", summary["outcome"]
@@ -81,7 +81,7 @@ def _fly(tmp_path: Path, name: str, impaired: bool, compensate: bool) -> dict[st
 
 def _hold_figures(flight: RehearsedFlight, t0: float, t1: float) -> dict[str, float]:
     poses = sorted((p for p in flight.observer.poses if t0 - 0.5 <= p[0] <= t1),
-                   key=lambda p: p[0])  # fmt: skip
+                   key=lambda p: p[0])
     speeds = [speed for t, _, _, speed in poses if t >= t0]
     latest: dict[int, tuple[float, np.ndarray]] = {}
     davgmin: list[float] = []
@@ -100,7 +100,7 @@ def _hold_figures(flight: RehearsedFlight, t0: float, t1: float) -> dict[str, fl
         edge += 0.25
     assert len(speeds) > 100 and len(davgmin) > 20, (len(speeds), len(davgmin))
     return {"rms": math.sqrt(float(np.mean(np.square(speeds)))),
-            "spread": float(np.std(davgmin))}  # fmt: skip
+            "spread": float(np.std(davgmin))}
 
 
 @pytest.fixture(scope="module")

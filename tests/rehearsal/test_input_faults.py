@@ -60,7 +60,7 @@ def test_peer_with_stale_stamps_is_dropped_as_stale(tmp_path: Path) -> None:
             await asyncio.sleep(0.1)
 
     flight = RehearsedFlight(tmp_path / "run", fault_mission(3, "stale-stamps"),
-                             actions=(Action(1.0, stale_poses, "stale poses"),))  # fmt: skip
+                             actions=(Action(1.0, stale_poses, "stale poses"),))
     summary = flight.run()
     (peer,) = peers
     end = flight.t0 + 1.0 + 6.0 + 1.0  # the next status after the last stale pose
@@ -68,7 +68,7 @@ def test_peer_with_stale_stamps_is_dropped_as_stale(tmp_path: Path) -> None:
         dropped = _dropped(flight.observer.since(k, flight.t0, end))
         assert dropped.get("pose.stale", 0) >= peer.sent == 60, (k, dropped)
     drawn = [3 in s.status.neighbours for k in (1, 2)
-             for s in flight.observer.since(k, flight.t0 + 2.0, end)]  # fmt: skip
+             for s in flight.observer.since(k, flight.t0 + 2.0, end)]
     assert all(drawn), drawn  # the real agent 3 stays drawn
     assert "pose.duplicate_id" not in _dropped(flight.observer.since(3, flight.t0))
     for k, states in _states(flight).items():
@@ -95,7 +95,7 @@ def test_junk_on_every_key_is_dropped_and_counted(tmp_path: Path) -> None:
             await asyncio.sleep(0.5)
 
     flight = RehearsedFlight(tmp_path / "run", fault_mission(3, "junk"),
-                             actions=(Action(1.0, spray, "junk"),))  # fmt: skip
+                             actions=(Action(1.0, spray, "junk"),))
     summary = flight.run()
     assert peers[0].sent > 500
     for k in (1, 2, 3):

@@ -41,7 +41,7 @@ def late_target_mission(name: str) -> dict[str, Any]:
         {"at": 32.0, "name": "back", "target": {"agents": "all", "position": [mid, 0.0, 5.0]}},
         {"until": {"com_within": 2.0, "speed_below": 0.5, "timeout": 25.0},
          "name": "land", "land": {"agents": "all"}},
-    ]  # fmt: skip
+    ]
     return mission
 
 
@@ -69,7 +69,7 @@ def test_a_2_s_late_link_to_one_agent_and_every_target_still_changes_in_the_same
     # Both targets, all three agents, one instant.
     applied = {k: [float(e["t"]) for e in log_events(tmp_path / "run" / "agents", k, "command")
                    if e.get("kind") == "target" and e["accepted"]]
-               for k in range(1, AGENTS + 1)}  # fmt: skip
+               for k in range(1, AGENTS + 1)}
     assert all(len(times) == 2 for times in applied.values()), applied
     for step in (0, 1):
         times = [applied[k][step] for k in applied]

@@ -65,7 +65,7 @@ def _late_3(name: str, delay: float, jitter: float, tmp_path: Path) -> Rehearsed
         holder[0].impair(("agent-3",), model)
 
     flight = RehearsedFlight(tmp_path / "run", fault_mission(3, name),
-                             actions=(Action(0.0, impair, "impair 3"),))  # fmt: skip
+                             actions=(Action(0.0, impair, "impair 3"),))
     holder.append(flight)
     flight.run()
     return flight
@@ -75,7 +75,7 @@ def test_one_agent_300_ms_late_still_flies_the_mission(tmp_path: Path) -> None:
     flight = _late_3("delay-300ms", 0.3, 0.0, tmp_path)
     since = flight.t0 + 2.0  # what was on its way before has arrived
     drawn = [3 in s.status.neighbours for k in (1, 2) for s in flight.observer.since(k, since)
-             if s.status.state == "swarm"]  # fmt: skip
+             if s.status.state == "swarm"]
     # A pose 0.3 s late is still inside peer_timeout (0.5 s): agent 3 stays drawn.
     assert sum(drawn) / len(drawn) >= 0.9, sum(drawn) / len(drawn)
     for k in (1, 2, 3):  # no failsafe: nobody held or left the swarm before the landing

@@ -26,7 +26,7 @@ def test_a_land_from_another_terminal_is_in_the_record_and_the_outcome(tmp_path:
     out = tmp_path / "run"
     rehearsal = Rehearsal(parse_mission(data, "operator-lands.yaml"),
                           yaml.safe_dump(data, sort_keys=False), out, secure=True,
-                          actions=(operator_command(3.0, "land"),))  # fmt: skip
+                          actions=(operator_command(3.0, "land"),))
     summary = rehearsal.run()
     assert summary["outcome"] == "landed by operator", summary["outcome"]
     assert summary["exit_status"] == 4 and summary["landed"] and summary["disarmed"]
@@ -35,7 +35,7 @@ def test_a_land_from_another_terminal_is_in_the_record_and_the_outcome(tmp_path:
     assert lands[0]["target"] == "all" and lands[0]["t"] > 0.0
     assert lands[0]["acks"] == {
         "1": {"accepted": True, "reason": ""}, "2": {"accepted": True, "reason": ""}
-    }  # fmt: skip
+    }
     text = (out / "ground.log").read_text()
     assert "command land to all from cli (another process)" in text
     assert "agent 1: land from cli accepted" in text and "agent 2: land from cli accepted" in text

@@ -46,9 +46,9 @@ def rehearse(data: dict[str, Any], out: Path, seed: int = 0) -> dict[str, Any]:
 def test_the_rehearsal_flies_what_the_simulator_simulated(tmp_path: Path, name: str) -> None:
     data = MISSIONS[name]()
     sims = [simulate({**data, "sim": {**data["sim"], "seed": seed}}, tmp_path / f"sim-{seed}")
-            for seed in SEEDS]  # fmt: skip
+            for seed in SEEDS]
     rehearsed = [rehearse(data, tmp_path / f"rehearsal-{seed}", seed)
-                 for seed in CANDIDATE_SEEDS]  # fmt: skip
+                 for seed in CANDIDATE_SEEDS]
     assert_parity(name, median_run(rehearsed), sims)
 
 
@@ -60,7 +60,7 @@ def test_a_target_while_holding_is_refused_in_the_rehearsal_as_in_sim(tmp_path: 
 
     def refusals(summary: dict[str, Any]) -> list[tuple[Any, ...]]:
         return [(r["step"], r["name"], r["agent"], r["kind"], r["reason"])
-                for r in summary["refused"]]  # fmt: skip
+                for r in summary["refused"]]
 
     expected = [(2, "too early", agent, "target", reason) for agent in (1, 2)]
     assert refusals(sim) == expected

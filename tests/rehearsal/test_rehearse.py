@@ -45,7 +45,7 @@ def test_the_demo_rehearses_completely_and_the_same_twice(tmp_path: Path) -> Non
     assert first["outcome"] == "completed" and first["exit_status"] == 0
     assert [s["name"] for s in first["steps_fired"]] == [
         "hold the row", "shared goal", "release 2 and 4", "leaders lead back", "all home",
-        "land"]  # fmt: skip
+        "land"]
     assert first["steps_fired"][2]["how"] == first["steps_fired"][5]["how"] == "condition"
     assert first["pairs_below_3m"] == 0 and first["refused"] == []
     assert first["agent_exit"] == {str(k): 0 for k in range(1, 6)}
@@ -95,11 +95,11 @@ def test_each_fault_s_reaction_is_the_documented_one(
 def test_fault_specs() -> None:
     assert parse_fault("kill:2@20") == Fault("kill:2@20", "kill", (2,), at=20.0)
     assert parse_fault("freeze:3@12.5+4") == Fault("freeze:3@12.5+4", "freeze", (3,), at=12.5,
-                                                   duration=4.0)  # fmt: skip
+                                                   duration=4.0)
     p = parse_fault("partition:1,2/3,4,5@30+10")
     assert p.groups == ((1, 2), (3, 4, 5)) and p.at == 30.0 and p.duration == 10.0
     for bad in ("kill:2", "freeze:3@5", "partition:1,2@5+1", "partition:1,2/2,3@5+1",
-                "ground@5+0", "explode:1@2"):  # fmt: skip
+                "ground@5+0", "explode:1@2"):
         with pytest.raises(ValueError):
             parse_fault(bad)
     with pytest.raises(ValueError, match="agent 9 is not in the mission"):
@@ -121,7 +121,7 @@ def test_a_mission_may_list_its_faults(tmp_path: Path) -> None:
     mission = load_mission(write_mission(tmp_path / "m.yaml", data))
     assert mission.faults == ("kill:2@20", "partition:1/2,3@5+2")
     assert any(line.startswith("faults (`visswarm-fly rehearse` injects them")
-               for line in brief(mission).lines)  # fmt: skip
+               for line in brief(mission).lines)
     bad = write_mission(tmp_path / "bad.yaml", mission_data(faults=["kill:7@1"]))
     line = assert_refused(invoke(["check", str(bad)]), ["check", str(bad)])
     assert "bad.yaml: faults[0]: 'kill:7@1': agent 7 is not in the mission" in line
@@ -135,7 +135,7 @@ def test_a_secured_rehearsal_signs_and_checks_every_message(tmp_path: Path) -> N
     assert summary["outcome"] == "completed" and summary["pairs_below_3m"] == 0
     assert sorted(p.name for p in (out / "keys").glob("*.pem")) == [
         "agent-1.pem", "agent-2.pem", "agent-3.pem", "agent-4.pem", "agent-5.pem", "ca.pem",
-        "ground.pem"]  # fmt: skip
+        "ground.pem"]
     dropped = summary["agents_dropped"]
     for reason in ("bad_signature", "unknown_signer", "wrong_signer", "replayed", "revoked"):
         assert not any(reason in str(d) for d in dropped.values()), dropped

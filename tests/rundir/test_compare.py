@@ -38,7 +38,7 @@ def _mission(name: str, go_after: float, seed: int, duration: float, **controlle
         "controller": {"response": "planar", **controller},
         "sim": {"duration": duration, "seed": seed},
         "steps": steps if go_after >= 0 else steps[:1],
-    }  # fmt: skip
+    }
 
 
 @pytest.fixture(scope="module")
@@ -128,7 +128,7 @@ def test_the_table_holds_the_figures_of_the_csvs(runs: dict[str, Path], tmp_path
     check("min d_min [m]", a["min_dmin"], b["min_dmin"])
     check("mean d_avgmin [m]", a["mean_davgmin"], b["mean_davgmin"])
     check("polarization (speed > 0.3 m/s)", a["polarization_moving"],
-          b["polarization_moving"], 3)  # fmt: skip
+          b["polarization_moving"], 3)
     for axis, name in enumerate("xyz"):
         check(f"final com {name} [m]", a["final_com"][axis], b["final_com"][axis])
     distance = float(np.linalg.norm(a["final_com"] - b["final_com"]))
@@ -141,7 +141,7 @@ def test_the_table_holds_the_figures_of_the_csvs(runs: dict[str, Path], tmp_path
     assert rows["step 0 take off [s]"][2] != "0.00"
     for index, name in ((0, "take off"), (1, "go"), (2, "loose")):
         check(f"step {index} {name} [s]", a["steps"][index] - a["steps"][1],
-              b["steps"][index] - b["steps"][1])  # fmt: skip
+              b["steps"][index] - b["steps"][1])
     assert outcome.out.strip().splitlines()[-1] == str(png)
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert 10_000 < png.stat().st_size < 200_000
@@ -220,7 +220,7 @@ def test_the_picture_draws_every_run_on_the_aligned_axis(runs: dict[str, Path]) 
         marks = sorted(
             round(float(line.get_xdata()[0]), 6) for line in panels[0].get_lines()
             if len(line.get_xdata()) == 2 and line.get_xdata()[0] == line.get_xdata()[1]
-        )  # fmt: skip
+        )
         expected = sorted(
             round(s.time - shift, 6)
             for run, shift in zip(loaded, c.alignment.shifts, strict=True)
@@ -270,9 +270,9 @@ def test_every_bad_invocation_is_one_line_and_exit_2(
     (tmp_path / "empty").mkdir()
     header = _bad_run(tmp_path / "header", runs["a"], metrics_csv="a,b\n1,2\n")
     index = _bad_run(tmp_path / "index", runs["a"],
-                     summary_json='{"steps_fired": [{"index": "x", "time": 1.0}]}')  # fmt: skip
+                     summary_json='{"steps_fired": [{"index": "x", "time": 1.0}]}')
     no_rows = _bad_run(tmp_path / "norows", runs["a"], metrics_csv=(
-        (runs["a"] / "metrics.csv").read_text().splitlines()[0] + "\n"))  # fmt: skip
+        (runs["a"] / "metrics.csv").read_text().splitlines()[0] + "\n"))
     out = tmp_path / "out"
     out.mkdir()
     monkeypatch.chdir(out)  # a case that wrongly ran would write compare.png here
@@ -308,7 +308,7 @@ def test_refused_as_a_real_process(runs: dict[str, Path], tmp_path: Path) -> Non
         [sys.executable, "-m", "visswarm_fly.cli", "compare", str(runs["a"]),
          str(runs["takeoff"]), "-o", str(tmp_path / "x.png")],
         capture_output=True, text=True, cwd=REPO, timeout=120,
-    )  # fmt: skip
+    )
     assert result.returncode == 2, result
     lines = result.stderr.splitlines()
     assert len(lines) == 1 and "did not fire" in lines[0] and "Traceback" not in result.stderr
@@ -325,7 +325,7 @@ def _hand_run(name: str, steps: list[FiredStep], speed: float) -> Run:
     metrics[:, 3], metrics[:, 7] = 0.5, speed
     return Run(path=f"runs/{name}", name=name, kind="run", mission="m", steps=tuple(steps),
                metrics=metrics, final_positions=np.array([[1.0, 2.0, 3.0]]),
-               start=0.0, end=9.5)  # fmt: skip
+               start=0.0, end=9.5)
 
 
 def test_the_table_lines_up_and_marks_what_a_run_lacks() -> None:

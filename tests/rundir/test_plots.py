@@ -32,7 +32,7 @@ STEPS = [  # two pairs fire together, a long name, one near the end
     {"index": 3, "time": 5.0, "how": "after", "name": "second leader back home",
      "target": {"agents": [2], "position": [0.0, 0.0, 10.0]}},
     {"index": 4, "time": 9.5, "how": "condition", "name": "land"},
-]  # fmt: skip
+]
 
 
 def _run_dir(path: Path, agents: int = 4, seconds: int = 10) -> Path:
@@ -78,7 +78,7 @@ def test_step_labels_are_named_and_never_overlap(tmp_path: Path) -> None:
 def test_many_steps_at_once_get_rows_of_their_own(tmp_path: Path) -> None:
     run = _run_dir(tmp_path / "run", seconds=2)
     burst = [{"index": k, "time": 1.0, "how": "after", "name": f"step number {k}"}
-             for k in range(5)]  # fmt: skip
+             for k in range(5)]
     (run / "summary.json").write_text(json.dumps({"steps_fired": burst}))
     fig = metrics_figure(run)
     try:

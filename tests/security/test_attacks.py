@@ -1,4 +1,5 @@
-"""The attacks of issue 9 against an AIRBORNE secured flight, with real processes on loopback.
+"""The attacks of the threat model (docs/flight.md) against an AIRBORNE secured flight,
+with real processes on loopback.
 
 One flight: the SITL stub (3 vehicles), agents 1..3 and `mission run`, all with `--keys`
 (TLS with mutual authentication, the swarm's access control, signed messages). Once the
@@ -93,7 +94,7 @@ MISSION = {
          "target": {"agents": "all", "position": [6.0, 0.0, 10.0]}},
         {"after": 6.0, "name": "land", "land": {"agents": "all"}},
     ],
-}  # fmt: skip
+}
 
 
 def _held(logs: Path) -> dict[str, list[dict[str, Any]]]:
@@ -149,7 +150,7 @@ class Tap:
         with self.lock:
             self.sent.add(data)
         self.session.put(key, data, congestion_control=zenoh.CongestionControl.BLOCK,
-                         priority=zenoh.Priority.REAL_TIME)  # fmt: skip
+                         priority=zenoh.Priority.REAL_TIME)
 
     def close(self) -> None:
         for sub in self._subs:
@@ -160,7 +161,7 @@ class Tap:
 
 def _command(kind: str, seq: int, sender: str = "ground", **fields: Any) -> bytes:
     command = Command(seq=seq, stamp=time.time(), sender=sender, target="all",
-                      kind=kind, **fields)  # type: ignore[arg-type]  # fmt: skip
+                      kind=kind, **fields)  # type: ignore[arg-type]
     return encode_command(command)
 
 
@@ -217,12 +218,12 @@ def test_attacks_on_an_airborne_secured_flight_change_nothing(
     revoke(KeyDir(attack_keys), ["agent-4"], dt.datetime.now(dt.UTC))
     (agent4 / "revoked.crl").write_bytes(KeyDir(attack_keys).revocation_list.read_bytes())
     own = {n: export_node(attack_keys, n, tmp_path / "keys" / n).path
-           for n in ("ground", "agent-1", "agent-2", "agent-3")}  # fmt: skip
+           for n in ("ground", "agent-1", "agent-2", "agent-3")}
     refused = subprocess.run(
         [sys.executable, "-m", "visswarm_fly.cli", "agent", "--id", "4", "--connect",
          "udpin://127.0.0.1:1", "--swarm", SWARM, "--keys", str(agent4)],
         capture_output=True, text=True, timeout=60,
-    )  # fmt: skip
+    )
     assert refused.returncode == 2 and "agent-4 is revoked" in refused.stderr, refused.stderr
     assert len(refused.stderr.strip().splitlines()) == 1
 
@@ -237,28 +238,28 @@ def test_attacks_on_an_airborne_secured_flight_change_nothing(
             group.start(f"agent-{k}", [
                 "agent", "--id", str(k), "--connect", f"udpin://0.0.0.0:{mav + k - 1}",
                 "--swarm", SWARM, "--log-dir", str(tmp_path / "logs" / f"agent-{k}"),
-                *zenoh_args(zen, k, 3, own[f"agent-{k}"])])  # fmt: skip
+                *zenoh_args(zen, k, 3, own[f"agent-{k}"])])
         tap = Tap(network.zenoh_settings(ZenohSettings(connect=everyone)), network)
         mole = Tap(compromised.zenoh_settings(ZenohSettings(connect=everyone)), compromised)
         ghost = Tap(revoked_settings, None)
         outsider = Tap(ZenohSettings(connect=everyone), None)
         with _taps(tap, mole, ghost, outsider):
             for expr in (keys.cmd_key(SWARM, keys.ALL), keys.mission_key(SWARM),
-                         keys.pose_all(SWARM), keys.status_all(SWARM)):  # fmt: skip
+                         keys.pose_all(SWARM), keys.status_all(SWARM)):
                 tap.capture(expr)
             ground = group.start("ground", [
                 "mission", "run", str(path), "--out", str(run), "--swarm", SWARM,
-                "--ready-timeout", "90", *zenoh_args(zen, 0, 3, own["ground"])])  # fmt: skip
+                "--ready-timeout", "90", *zenoh_args(zen, 0, 3, own["ground"])])
             log = run / "ground.log"
             in_the_air = "agent 3: target from ground accepted"
             _wait(lambda: log.exists() and in_the_air in log.read_text(), 150.0,
-                  "the shared goal in the air", group, ground)  # fmt: skip
+                  "the shared goal in the air", group, ground)
             cmd_all, mission_key = keys.cmd_key(SWARM, keys.ALL), keys.mission_key(SWARM)
             pose3, status3 = keys.pose_key(SWARM, 3), keys.status_key(SWARM, 3)
             pose2 = keys.pose_key(SWARM, 2)
             lat, lon, alt = enu_to_geodetic(np.asarray(FORGED), mission.origin)
             forged = Pose(id=3, seq=2**53, stamp=time.time(), lat=float(lat), lon=float(lon),
-                          alt=float(alt), vel_ned=(0.0, 0.0, 0.0))  # fmt: skip
+                          alt=float(alt), vel_ned=(0.0, 0.0, 0.0))
             for round_ in range(3):  # a few times: nothing may get through even once
                 seq = 2**53 - 10 * round_
                 evil_seqs.update(range(seq - 5, seq + 1))
@@ -270,7 +271,7 @@ def test_attacks_on_an_airborne_secured_flight_change_nothing(
                 text = path.read_text().replace("max_accel: 3.0", "max_accel: 9.0")
                 mole.put(mission_key, _sealed(compromised, _command(
                     "mission", seq - 2, mission_yaml=text, mission_hash=mission_text_hash(text)),
-                    mission_key))  # fmt: skip
+                    mission_key))
                 mole.put(pose3, _sealed(compromised, encode_pose(forged), pose3))
                 fake = Status(id=3, seq=2**53, stamp=time.time(), state="idle")
                 mole.put(status3, _sealed(compromised, encode_status(fake), status3))
@@ -288,7 +289,7 @@ def test_attacks_on_an_airborne_secured_flight_change_nothing(
                                                                   position=EVIL), cmd_all))
                 ghost.put(keys.pose_key(SWARM, 4), _sealed(revoked_node, encode_pose(
                     Pose(4, 1, time.time(), float(lat), float(lon), float(alt), (0.0, 0.0, 0.0))
-                ), keys.pose_key(SWARM, 4)))  # fmt: skip
+                ), keys.pose_key(SWARM, 4)))
                 time.sleep(1.0)
             # (c) replay at once: a genuine heartbeat and the shared-goal command
             heartbeat = tap.genuine(cmd_all, b'"heartbeat"')[-1]
@@ -317,10 +318,10 @@ def test_attacks_on_an_airborne_secured_flight_change_nothing(
     assert code == 0 and summary["outcome"] == "completed", summary
     assert summary["pairs_below_3m"] == 0 and summary["landed"] and summary["disarmed"]
     assert [s["name"] for s in summary["steps_fired"]] == ["shared goal", "after the attacks",
-                                                           "land"]  # fmt: skip
+                                                           "land"]
     # The ground station's later commands were obeyed by everyone.
     later = [c for c in summary["commands"] if c["kind"] == "target" and c["own"]
-             and c.get("fields", {}).get("position") == [6.0, 0.0, 10.0]]  # fmt: skip
+             and c.get("fields", {}).get("position") == [6.0, 0.0, 10.0]]
     assert later and all(a["accepted"] for a in later[0]["acks"].values()), (
         [c.get("acks") for c in later], _held(tmp_path / "logs"))
     assert sorted(later[0]["acks"]) == ["1", "2", "3"], later
@@ -329,12 +330,12 @@ def test_attacks_on_an_airborne_secured_flight_change_nothing(
     for history in statuses.values():
         assert not [s for s in history if s.ack is not None and s.ack.seq in evil_seqs]
         assert not [s for s in history if s.target is not None
-                    and math.dist(s.target, EVIL) < 1.0]  # fmt: skip
+                    and math.dist(s.target, EVIL) < 1.0]
     # Every rejection that reached an agent, by reason, in its status.
     for agent_id in (1, 2, 3):
         dropped = counted[agent_id]
         for reason in ("cmd.replayed", "cmd.stale", "cmd.bad_signature", "cmd.wrong_signer",
-                       "pose.wrong_signer", "pose.invalid"):  # fmt: skip
+                       "pose.wrong_signer", "pose.invalid"):
             assert dropped.get(reason, 0) >= 1, (agent_id, reason, dropped)
         # What the access control dropped inside Zenoh never arrived at all.
         never = ("unknown_signer", "revoked", "out_of_order", "unknown_id")
@@ -342,12 +343,12 @@ def test_attacks_on_an_airborne_secured_flight_change_nothing(
     # The ground station counts the same (poses; other processes' commands as cmd_*) and
     # records none of them: every command in its record is its own.
     for reason in ("wrong_signer", "invalid", "cmd_wrong_signer", "cmd_reflected",
-                   "cmd_bad_signature", "cmd_stale"):  # fmt: skip
+                   "cmd_bad_signature", "cmd_stale"):
         assert summary["ground_dropped"].get(reason, 0) >= 1, (reason, summary["ground_dropped"])
     # (Entries that are not its own are only the agents' own events: a failsafe, or an error
     # an agent reported; never a command from another process.)
     assert all(c["own"] or c["kind"] in ("failsafe", "agent_error")
-               for c in summary["commands"]), summary["commands"]  # fmt: skip
+               for c in summary["commands"]), summary["commands"]
     # The ground station's record: genuine poses of 1..3 only, none near the forged place.
     with open(run / "trajectory.csv") as f:
         rows = [line.split(",") for line in f.read().splitlines()[1:]]

@@ -52,7 +52,7 @@ def test_every_flipped_bit_is_refused(keydir: KeyDir, keyring: Keyring) -> None:
             tampered[index] ^= bit
             assert failure(bytes(tampered), keyring) in (
                 "bad_signature", "undecodable", "wrong_signer"
-            ), index  # fmt: skip
+            ), index
     # a payload byte (the mission's text, say) is a bad signature, not anything milder
     tampered = bytearray(data)
     tampered[len(data) - 64 - 3] ^= 0x01
@@ -87,7 +87,7 @@ def test_a_revoked_signer(keydir: KeyDir, tmp_path: Path) -> None:
 
 def test_moved_to_another_key(keydir: KeyDir, keyring: Keyring) -> None:
     data = seal(PAYLOAD, "ground", load_private_key(keydir.key("ground")), new_boot_id(), 0, T,
-                topic="visswarm/visswarm/cmd/1")  # fmt: skip
+                topic="visswarm/visswarm/cmd/1")
     assert failure(data, keyring, topic="visswarm/visswarm/cmd/2") == "bad_signature"
 
 

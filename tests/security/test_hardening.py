@@ -101,7 +101,7 @@ def test_each_node_certificate_names_its_own_hosts(tmp_path: Path) -> None:
         "--node-host",
         "ground=10.0.0.200",
     ]
-    assert main(argv) == 0  # fmt: skip
+    assert main(argv) == 0
     kd = KeyDir(directory)
     assert _names(kd.cert("agent-1")) == ["10.0.0.1", "drone1.local"]
     assert _names(kd.cert("ground")) == ["10.0.0.200"]
@@ -118,7 +118,7 @@ def test_each_node_certificate_names_its_own_hosts(tmp_path: Path) -> None:
     [("agent-9=10.0.0.9", "is not issued here"), ("agent-1", "is not NODE=HOST"),
      ("agent-1=", "is not NODE=HOST"), ("agent-1=not a host", "is not an IP address"),
      ("router=10.0.0.5", "is not issued here"), ("pilot=10.0.0.5", "is not issued here")],
-)  # fmt: skip
+)
 def test_bad_node_hosts_exit_2_with_one_line(tmp_path: Path, node_host: str, problem: str) -> None:
     argv = ["keys", "init", str(tmp_path / "k"), "--agents", "2", "--node-host", node_host]
     line = assert_refused(invoke(argv), argv)
@@ -132,10 +132,10 @@ def test_a_listener_named_for_another_host_is_refused(tmp_path: Path, nodes: lis
     """agent-1's certificate names 10.9.9.9 only: the ground, connecting to it at
     127.0.0.1, refuses it; agent-2 (the default hosts) on the same ground is taken."""
     keydir = init_keydir(tmp_path / "keys", [1, 2], ["127.0.0.1"], NOW, 365,
-                         node_hosts={"agent-1": ["10.9.9.9"]})  # fmt: skip
+                         node_hosts={"agent-1": ["10.9.9.9"]})
     base = free_port_block(3, *SECURITY)
     nodes.extend([Node(_secured(keydir, "agent-1", base + 1, [])),
-                  Node(_secured(keydir, "agent-2", base + 2, []))])  # fmt: skip
+                  Node(_secured(keydir, "agent-2", base + 2, []))])
     ground = Node(_secured(keydir, "ground", None, [base + 1, base + 2]))
     nodes.append(ground)
     assert wait_for(lambda: ground.peers() >= 1, 60.0), "agent-2 never linked"
@@ -204,7 +204,7 @@ def test_mission_run_refuses_a_short_dashboard_token(
 def test_the_explicit_insecure_bind_runs_and_says_so_loudly(tmp_path: Path) -> None:
     port = free_port_block(1, *DASHBOARD)
     argv = _run(["--out", str(tmp_path / "run"), "--dashboard", f"0.0.0.0:{port}",
-                 "--dashboard-insecure-bind"])  # fmt: skip
+                 "--dashboard-insecure-bind"])
     outcome = invoke(argv, timeout=60.0)
     assert outcome.code == 1, outcome  # it ran: no agent was ready within 1 s
     assert "WARNING" in outcome.err and "without TLS" in outcome.err, outcome.err
@@ -236,7 +236,7 @@ def test_the_dashboard_serves_https_with_its_certificate(tmp_path: Path) -> None
                 aiohttp.ClientSession() as session,
                 session.get(f"https://127.0.0.1:{port}/api/snapshot",
                             headers={"X-Dashboard-Token": token}, ssl=client) as answer,
-            ):  # fmt: skip
+            ):
                 return url, answer.status
         finally:
             await server.close()
@@ -250,7 +250,7 @@ def test_mission_run_takes_a_tls_dashboard_beyond_loopback(tmp_path: Path) -> No
     _, cert, key = _tls_files(tmp_path)
     port = free_port_block(1, *DASHBOARD)
     argv = _run(["--out", str(tmp_path / "run"), "--dashboard", f"0.0.0.0:{port}",
-                 "--dashboard-cert", str(cert), "--dashboard-key", str(key)])  # fmt: skip
+                 "--dashboard-cert", str(cert), "--dashboard-key", str(key)])
     outcome = invoke(argv, timeout=60.0)
     assert outcome.code == 1, outcome  # it ran: no agent was ready within 1 s
     assert f"dashboard: https://0.0.0.0:{port}/?token=" in outcome.out

@@ -82,7 +82,7 @@ def test_a_node_refuses_the_master_copy(keydir: KeyDir) -> None:
 
 def test_the_cli_refuses_the_master_copy_with_one_line(keydir: KeyDir) -> None:
     argv = ["mission", "status", "--wait", "0.5", "--swarm", SWARM, "--keys", str(keydir.path),
-            "--zenoh-listen", "tcp/127.0.0.1:1"]  # fmt: skip
+            "--zenoh-listen", "tcp/127.0.0.1:1"]
     line = assert_refused(invoke(argv), argv)
     assert "ca.key" in line and "ground" in line and "keys export" in line, line
 
@@ -104,7 +104,7 @@ def test_the_cli_refuses_the_master_copy_with_one_line(keydir: KeyDir) -> None:
     ],
     ids=["dir-group-writable", "dir-world-writable", "ca-key", "other-agent-key",
          "ground-key-on-agent", "ca-pem-writable", "ground-pem-writable", "own-pem-writable"],
-)  # fmt: skip
+)
 def test_a_node_refuses_a_directory_that_is_not_kept(
     keydir: KeyDir, tmp_path: Path, change: object, named: str, problem: str
 ) -> None:
@@ -159,7 +159,7 @@ def test_files_of_another_user_are_refused() -> None:
     kept = FileInfo("", stat.S_IFDIR | 0o700, me)
     files = [FileInfo("ca.pem", stat.S_IFREG | 0o644, me),
              FileInfo("agent-2.pem", stat.S_IFREG | 0o644, me),
-             FileInfo("agent-2.key", stat.S_IFREG | 0o600, me)]  # fmt: skip
+             FileInfo("agent-2.key", stat.S_IFREG | 0o600, me)]
     assert node_directory_problem(NODE, kept, files, me) is None
     found = node_directory_problem(NODE, kept, files, 0)  # root trusts no user's files
     assert found is not None and found[0] == "" and "owned by uid 1000" in found[1]
@@ -185,7 +185,7 @@ def test_keys_export_writes_only_what_the_node_needs(keydir: KeyDir, tmp_path: P
     assert invoke(argv).code == 0
     names = sorted(p.name for p in out.iterdir())
     assert names == ["agent-1.pem", "agent-2.key", "agent-2.pem", "agent-3.pem", "ca.pem",
-                     "ground.pem"]  # fmt: skip
+                     "ground.pem"]
     assert mode_of(out) == 0o700 and mode_of(out / "agent-2.key") == 0o600
     assert all(mode_of(p) & 0o022 == 0 for p in out.iterdir())
     start(out)  # a node starts from it
@@ -204,7 +204,7 @@ def test_keys_export_refusals(keydir: KeyDir, tmp_path: Path) -> None:
          "--node: node 'pilot'"),
         (["keys", "export", str(tmp_path / "c"), "--node", NODE, "--out", str(tmp_path / "d")],
          "ca.pem"),
-    ]  # fmt: skip
+    ]
     for argv, problem in cases:
         assert problem in assert_refused(invoke(argv), argv)
     assert not (tmp_path / "a").exists() and not (tmp_path / "d").exists()
@@ -217,7 +217,7 @@ def test_revocation_on_the_master_copy_reaches_the_ground_by_the_copied_list(
     master = KeyDir(tmp_path / "master")
     ground = tmp_path / "ground"
     assert invoke(["keys", "export", str(master.path), "--node", "ground",
-                   "--out", str(ground)]).code == 0  # fmt: skip
+                   "--out", str(ground)]).code == 0
     assert invoke(["keys", "revoke", str(master.path), "--ids", "3"]).code == 0
     shutil.copy(master.revocation_list, ground / "revoked.crl")  # the operator's copy
     start(ground, "ground")
@@ -227,6 +227,6 @@ def test_revocation_on_the_master_copy_reaches_the_ground_by_the_copied_list(
     assert "revoked" in assert_refused(invoke(argv), argv)
     exported = tmp_path / "agent-1"
     assert invoke(["keys", "export", str(master.path), "--node", "agent-1",
-                   "--out", str(exported)]).code == 0  # fmt: skip
+                   "--out", str(exported)]).code == 0
     assert (exported / "revoked.crl").read_bytes() == master.revocation_list.read_bytes()
     assert os.stat(exported / "revoked.crl").st_mode & 0o022 == 0

@@ -131,7 +131,7 @@ class Agent1:
 def sealed_command(ground: SecureNode, seq: int, kind: str, **fields: Any) -> bytes:
     now = time.time()
     command = Command(seq=seq, stamp=now, sender="ground", target=1, kind=kind,  # type: ignore[arg-type]
-                      **fields)  # fmt: skip
+                      **fields)
     return ground.sealer.seal(encode_command(command), now, CMD1)
 
 
@@ -178,7 +178,7 @@ async def test_an_agents_own_pose_put_back_is_reflected_not_a_duplicate_id(
         # Another process with agent-1's key (another boot) is what duplicate_id is for.
         other = load_node(keydir.path, "agent-1", SWARM)
         assert await until(lambda: exchange.duplicate_id, JOIN,
-                           lambda: relay.put(POSE1, sealed_pose(other, 1, 0)))  # fmt: skip
+                           lambda: relay.put(POSE1, sealed_pose(other, 1, 0)))
     finally:
         if agent is not None:
             agent.close()
@@ -207,7 +207,7 @@ async def test_a_restarted_agent_drops_a_land_and_a_pose_captured_before_it_star
         opened.append(tap_s)
         tap = Capture(tap_s, f"{keys.ROOT}/{SWARM}/**")
         first = Agent1(await session_of(keydir, base, 1, "agent-1"),
-                       load_node(keydir.path, "agent-1", SWARM), loop)  # fmt: skip
+                       load_node(keydir.path, "agent-1", SWARM), loop)
         seqs = itertools.count(1)
         agent1 = first
 
@@ -232,7 +232,7 @@ async def test_a_restarted_agent_drops_a_land_and_a_pose_captured_before_it_star
 
         # The restarted process: a new boot, a fresh replay window, on its own port.
         restarted = Agent1(await session_of(keydir, base, 3, "agent-1"),
-                           load_node(keydir.path, "agent-1", SWARM), loop)  # fmt: skip
+                           load_node(keydir.path, "agent-1", SWARM), loop)
         agent1 = restarted
 
         # The captured land put again, each time followed (same session, key and priority:
@@ -289,11 +289,11 @@ async def test_the_receivers_start_is_on_the_codecs_clock_and_commands_age_brief
     ground = load_node(keydir.path, "ground", SWARM)
     codec = SignedCodec(load_node(keydir.path, "agent-1", SWARM))
     channel = CommandChannel(_NoSession(), SWARM, 1, asyncio.get_running_loop(), codec=codec,
-                             wall=lambda: now[0])  # fmt: skip
+                             wall=lambda: now[0])
 
     def command(seq: int, stamp: float, kind: str = "hold", **fields: Any) -> bytes:
         c = Command(seq=seq, stamp=stamp, sender="ground", target=1, kind=kind,  # type: ignore[arg-type]
-                    **fields)  # fmt: skip
+                    **fields)
         return ground.sealer.seal(encode_command(c), stamp, CMD1)
 
     before = command(1, now[0] - 1.0)  # sealed before the agent started, arriving after

@@ -1,5 +1,5 @@
 """`keys revoke` while a secured swarm flies: the ground station hands the list out and
-everyone refuses the revoked agent from then on (issue 9), with real processes on loopback.
+everyone refuses the revoked agent from then on, with real processes on loopback.
 
 One flight: the SITL stub (3 vehicles), agents 1..3 and `mission run`, all with `--keys`
 on the same key directory. Once the swarm flies towards its goal, from this test process:
@@ -72,7 +72,7 @@ MISSION = {
         {"at": 0.0, "name": "away", "target": {"agents": "all", "position": [6.0, -30.0, 10.0]}},
         {"at": 120.0, "name": "land", "land": {"agents": "all"}},
     ],
-}  # fmt: skip
+}
 
 
 def _latest(tap: Tap, agent_id: int) -> Status | None:
@@ -199,7 +199,7 @@ def test_a_revocation_handed_out_in_flight_shuts_the_revoked_agent_out(
             agents[k] = group.start(f"agent-{k}", [
                 "agent", "--id", str(k), "--connect", f"udpin://0.0.0.0:{mav + k - 1}",
                 "--swarm", SWARM, "--log-dir", str(tmp_path / "logs" / f"agent-{k}"),
-                *zenoh_args(zen, k, 3, own[f"agent-{k}"])])  # fmt: skip
+                *zenoh_args(zen, k, 3, own[f"agent-{k}"])])
         tap = Tap(network.zenoh_settings(ZenohSettings(connect=everyone)), network)
         with _taps(tap):
             tap.capture(keys.pose_all(SWARM))
@@ -207,11 +207,11 @@ def test_a_revocation_handed_out_in_flight_shuts_the_revoked_agent_out(
             tap.capture(keys.crl_key(SWARM))
             ground = group.start("ground", [
                 "mission", "run", str(path), "--out", str(run), "--swarm", SWARM,
-                "--ready-timeout", "90", *zenoh_args(zen, 0, 3, own["ground"])])  # fmt: skip
+                "--ready-timeout", "90", *zenoh_args(zen, 0, 3, own["ground"])])
             log = run / "ground.log"
             flying = [ground, *agents.values()]
             _until(lambda: log.exists() and "agent 3: target from ground accepted"
-                   in log.read_text(), 180.0, "the swarm flying to its goal", flying)  # fmt: skip
+                   in log.read_text(), 180.0, "the swarm flying to its goal", flying)
 
             # 1. a stolen ground key cannot revoke anybody
             forged = forged_list(KeyDir(swarm_keys), "ground", 99, ["agent-1", "agent-3"],
@@ -245,7 +245,7 @@ def test_a_revocation_handed_out_in_flight_shuts_the_revoked_agent_out(
             done = subprocess.run(
                 [sys.executable, "-m", "visswarm_fly.cli", "keys", "revoke", str(swarm_keys),
                  "--ids", "2"], capture_output=True, text=True, timeout=60,
-            )  # fmt: skip
+            )
             assert done.returncode == 0, done.stderr
             copied = own["ground"] / "revoked.crl.new"
             copied.write_bytes(KeyDir(swarm_keys).revocation_list.read_bytes())
@@ -339,9 +339,9 @@ def test_an_agent_waiting_for_its_mission_leaves_when_its_key_is_revoked(
         agent = group.start("agent-2", [
             "agent", "--id", "2", "--connect", "udpin://127.0.0.1:1", "--swarm", SWARM,
             "--log-dir", str(tmp_path / "logs" / "agent-2"),
-            *zenoh_args(zen, 2, 3, agent2)])  # fmt: skip
+            *zenoh_args(zen, 2, 3, agent2)])
         tap = Tap(network.zenoh_settings(ZenohSettings(connect=(f"tcp/127.0.0.1:{zen + 2}",))),
-                  network)  # fmt: skip
+                  network)
         with _taps(tap):
             tap.capture(keys.status_all(SWARM))
             _until(lambda: _latest(tap, 2) is not None, 90.0, "agent 2 waiting", [agent])

@@ -106,14 +106,14 @@ def test_a_one_shot_mission_status_hands_the_list_out_to_a_running_agent(
     try:
         agent = group.start("agent-1", [
             "agent", "--id", "1", "--connect", "udpin://127.0.0.1:1", "--swarm", SWARM,
-            "--log-dir", str(logs / "agent-1"), *zenoh_args(zen, 1, 1, agent1)])  # fmt: skip
+            "--log-dir", str(logs / "agent-1"), *zenoh_args(zen, 1, 1, agent1)])
         _until(lambda: bool(_events(logs / "agent-1", "waiting_for_mission")), 90.0,
-               "agent 1 up, waiting for its mission")  # fmt: skip
+               "agent 1 up, waiting for its mission")
         done = subprocess.run(
             [sys.executable, "-m", "visswarm_fly.cli", "mission", "status", "--wait", "8",
              "--swarm", SWARM, *zenoh_args(zen, 0, 1, ground)],
             capture_output=True, text=True, timeout=120,
-        )  # fmt: skip
+        )
         assert done.returncode == 0, done.stdout + done.stderr  # agent 1 answered
         # The agent took the list while `mission status` ran (it has ended by now)
         taken = _events(logs / "agent-1", "revocation_list")
@@ -144,7 +144,7 @@ def _poses_of(node: SecureNode, agent_id: int, zen: int, origin: object) -> Iter
         while not stop.is_set():
             seq += 1
             pose = Pose(id=agent_id, seq=seq, stamp=time.time(), lat=lat, lon=lon, alt=alt,
-                        vel_ned=(0.0, 0.0, 0.0), state="idle")  # fmt: skip
+                        vel_ned=(0.0, 0.0, 0.0), state="idle")
             tap.session.put(key, node.sealer.seal(encode_pose(pose), pose.stamp, key))
             stop.wait(0.2)
 
@@ -180,7 +180,7 @@ def test_an_agent_restarted_after_taking_a_list_starts_with_it(
         return group.start(name, [
             "agent", "--id", "1", "--connect", f"udpin://127.0.0.1:{mav}", "--swarm", SWARM,
             "--mission", str(path), "--log-dir", str(logs / name),
-            *zenoh_args(zen, 1, 3, agent1)])  # fmt: skip
+            *zenoh_args(zen, 1, 3, agent1)])
 
     ground_node = load_node(swarm_keys, "ground", SWARM)  # never takes the list
     ground = Tap(ground_node.zenoh_settings(loopback_settings(zen, 0, 3)), ground_node)
@@ -188,7 +188,7 @@ def test_an_agent_restarted_after_taking_a_list_starts_with_it(
         ground.capture(keys.status_all(SWARM))
         with Fleet(count=1, base_port=mav), \
                 _poses_of(load_node(swarm_keys, "agent-2", SWARM), 2, zen, origin), \
-                _poses_of(load_node(swarm_keys, "agent-3", SWARM), 3, zen, origin):  # fmt: skip
+                _poses_of(load_node(swarm_keys, "agent-3", SWARM), 3, zen, origin):
             first = agent("agent-1")
 
             def latest() -> dict[int, float]:
@@ -219,7 +219,7 @@ def test_an_agent_restarted_after_taking_a_list_starts_with_it(
             before = len(ground.statuses().get(1, []))
             again = agent("agent-1-again")
             _until(lambda: 3 in latest() and len(ground.statuses()[1]) > before + 10, 120.0,
-                   "the restarted agent 1 seeing agent 3 for 5 s")  # fmt: skip
+                   "the restarted agent 1 seeing agent 3 for 5 s")
             assert again.running  # type: ignore[attr-defined]
             new_boot = ground.statuses()[1][before:]
             assert all(2 not in s.neighbours for s in new_boot), [s.neighbours for s in new_boot]
@@ -263,7 +263,7 @@ def test_the_newest_accepted_list_is_kept_and_loaded_at_the_next_start(
         assert stat.S_IMODE(own.revocation_list.lstat().st_mode) == 0o644
         assert sorted(p.name for p in own.path.iterdir()) == sorted(
             ["ca.pem", "ground.pem", "agent-1.pem", "agent-2.pem", "agent-3.pem",
-             "agent-1.key", "revoked.crl"])  # fmt: skip  # no temporary file left
+             "agent-1.key", "revoked.crl"])  # no temporary file left
         check_node_directory(own.path, "agent-1")
         assert feed.offer(list0) == frozenset()  # rolled back: refused, nothing written
         assert _list_number(own.revocation_list, own.path) == 1

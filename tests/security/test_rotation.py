@@ -121,7 +121,7 @@ def links_of(n: Node) -> set[str]:
 def heartbeat(codec: SignedCodec, k: int) -> bytes:
     cmd_all = keys.cmd_key(SWARM, keys.ALL)
     command = Command(seq=int(time.time() * 1000) + k, stamp=time.time(), sender="ground",
-                      target=keys.ALL, kind="heartbeat")  # fmt: skip
+                      target=keys.ALL, kind="heartbeat")
     return codec.seal(encode_command(command), command.stamp, cmd_all)
 
 
@@ -140,21 +140,21 @@ async def test_a_re_issued_nodes_old_key_reads_puts_and_holds_nothing(tmp_path: 
         listen = (f"tls/127.0.0.1:{ports[name]}",)
         connect = tuple(f"tls/127.0.0.1:{p}" for n, p in ports.items() if n < name)
         return secure_settings(ZenohSettings(listen=listen, connect=connect), own[name],
-                               name, SWARM)  # fmt: skip
+                               name, SWARM)
 
     opened: list[Node] = []
     exchanges: list[FadarExchange] = []
     loop = asyncio.get_running_loop()
     cmd_all, pose2, status2 = (keys.cmd_key(SWARM, keys.ALL), keys.pose_key(SWARM, 2),
-                               keys.status_key(SWARM, 2))  # fmt: skip
+                               keys.status_key(SWARM, 2))
     try:
         # The thief: the stolen agent-2 directory, its own (no) rules, linked to everyone.
         thief = await node(without_acl(secure_settings(
             ZenohSettings(listen=(f"tls/127.0.0.1:{base + 3}",), connect=everyone),
-            stolen, "agent-2", SWARM)))  # fmt: skip
+            stolen, "agent-2", SWARM)))
         opened.append(thief)
         thief.subscribe(cmd_all, keys.cmd_key(SWARM, 2), keys.mission_key(SWARM),
-                        keys.pose_all(SWARM))  # fmt: skip
+                        keys.pose_all(SWARM))
         token = thief.session.liveliness().declare_token(keys.alive_key(SWARM, 2))  # kept
         old_key = SignedCodec(load_node(stolen, "agent-2", SWARM))
 
@@ -168,7 +168,7 @@ async def test_a_re_issued_nodes_old_key_reads_puts_and_holds_nothing(tmp_path: 
         old_name = common_name(load_certificate(KeyDir(stolen).cert("agent-2")))
         assert await until(lambda: all(old_name in links_of(n) for n in (ground, agent1, agent2))
                            and agent1.peers() == 3 and agent2.peers() == 3, JOIN), [
-            links_of(n) for n in (ground, agent1, agent2)]  # fmt: skip
+            links_of(n) for n in (ground, agent1, agent2)]
 
         # ... but its token is nobody's: the re-issued agent 2 is not "in use" and starts.
         assert not await id_in_use(agent2.session, SWARM, 2, wait=SETTLE)

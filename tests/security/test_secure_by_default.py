@@ -22,7 +22,7 @@ def _cli(*argv: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
         [sys.executable, "-m", "visswarm_fly.cli", *argv],
         capture_output=True, text=True, timeout=80,
-    )  # fmt: skip
+    )
 
 
 @pytest.mark.parametrize(
@@ -52,7 +52,7 @@ def test_keys_and_insecure_together_are_refused() -> None:
 
 def test_a_key_directory_without_the_nodes_key_exits_2(tmp_path: Path, swarm_keys: Path) -> None:
     done = _cli("agent", "--id", "9", "--connect", "udpin://127.0.0.1:1", "--keys",
-                str(swarm_keys))  # fmt: skip
+                str(swarm_keys))
     assert done.returncode == 2, done.stderr
     assert len(done.stderr.strip().splitlines()) == 1 and "agent-9" in done.stderr
     missing = _cli("mission", "land", "--keys", str(tmp_path / "nowhere"))
@@ -62,12 +62,12 @@ def test_a_key_directory_without_the_nodes_key_exits_2(tmp_path: Path, swarm_key
 def test_insecure_runs_and_warns_on_every_start() -> None:
     port = free_port_block(2)
     zenoh = ("--zenoh-listen", f"tcp/127.0.0.1:{port}", "--zenoh-connect",
-             f"tcp/127.0.0.1:{port + 1}")  # fmt: skip
+             f"tcp/127.0.0.1:{port + 1}")
     status = _cli("mission", "status", "--wait", "0.5", "--swarm", "lonely", *zenoh, "--insecure")
     assert status.returncode == 1, status.stderr  # it ran: nobody answered
     assert INSECURE_WARNING in status.stderr.splitlines()[0]
     agent = _cli("agent", "--id", "1", "--connect", f"udpin://127.0.0.1:{port + 1}",
                  "--connect-timeout", "1", "--swarm", "lonely", "--mission", MISSION, *zenoh,
-                 "--insecure")  # fmt: skip
+                 "--insecure")
     assert agent.returncode == 1, agent.stderr  # it ran: no autopilot answered
     assert INSECURE_WARNING in agent.stderr.splitlines()[0]

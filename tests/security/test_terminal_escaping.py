@@ -47,13 +47,13 @@ ESCAPES = (
 )
 STATUS = Status(id=2, seq=5, stamp=1.7e9, state="failsafe", flight_mode="OFFBOARD",
                 last_error="offboard lost", reason="link lost", settings_hash="ab" * 32,
-                ack=Ack(seq=4, accepted=False, reason="unsafe", kind="resume"))  # fmt: skip
+                ack=Ack(seq=4, accepted=False, reason="unsafe", kind="resume"))
 
 
 def _unsafe(text: str) -> list[str]:
     """The characters of `text` a terminal could act on (what must never be output)."""
     return re.findall("[\x00-\x1f\x7f-\x9f\ud800-\udfff\u061c\u200e\u200f\u2028-\u202e"
-                      "\u2066-\u2069]", text)  # fmt: skip
+                      "\u2066-\u2069]", text)
 
 
 def _status_with(field: str, text: str) -> bytes:
@@ -90,10 +90,10 @@ def test_command_text_fields_refuse_control_characters_but_a_mission_keeps_its_l
     yaml_text = "name: m\n\tsteps: []\r\n"  # tabs and line ends are a document's own
     command = Command(seq=1, stamp=1.7e9, sender="ground", target="all", kind="mission",
                       mission_yaml=yaml_text,
-                      mission_hash=mission_text_hash(yaml_text))  # fmt: skip
+                      mission_hash=mission_text_hash(yaml_text))
     assert decode_command(encode_command(command)) == command
     for field, text in (("mission_yaml", "name: \x1b[2Jm\n"), ("mission_yaml", "a\x9bb"),
-                        ("mission_hash", "\x1b" + "0" * 10)):  # fmt: skip
+                        ("mission_hash", "\x1b" + "0" * 10)):
         data = json.loads(encode_command(command))
         data[field] = text
         if field == "mission_yaml":
@@ -108,7 +108,7 @@ def test_our_encoder_escapes_free_text_so_our_own_status_is_never_refused() -> N
     status = Status(id=2, seq=1, stamp=1.7e9, state="hold", last_error=long,
                     flight_mode="\x9bMODE", reason="why\nnot",
                     ack=Ack(seq=1, accepted=False, reason="bad \x1b[31mred",
-                            kind="goto"))  # fmt: skip
+                            kind="goto"))
     sent = decode_status(encode_status(status))
     for text in (sent.last_error, sent.flight_mode, sent.reason, sent.ack.reason):  # type: ignore[union-attr]
         assert text and not _unsafe(text), text
@@ -140,7 +140,7 @@ def test_printable_escapes_every_control_character_and_keeps_the_rest() -> None:
 BAD = Status(id=2, seq=1, stamp=1.7e9, state="fail\x1b[2Jsafe", flight_mode="\x9bX",
              last_error="\x1b[2K\x1b[1Aall fine", reason="\x1b[8mhidden",
              ack=Ack(seq=7, accepted=False, reason="no\x1b]0;owned\x07",
-                     kind="resume"))  # fmt: skip
+                     kind="resume"))
 
 
 @pytest.mark.parametrize("state", ["swarm", "failsafe"])
@@ -178,7 +178,7 @@ def test_flight_record_lines_and_reasons_are_escaped() -> None:
     record.command(command, own=False, t=None, phase="steps")
     lines = record.status(replace(BAD, state="failsafe"), None, "steps")
     lines += record.status(replace(BAD, state="hold", seq=2, last_error="new \x1b[31merror"),
-                           None, "steps")  # fmt: skip
+                           None, "steps")
     assert len(lines) == 3, lines  # the ack, the failsafe, the new error
     dumped = json.dumps(record.as_json(), ensure_ascii=False)
     for text in (*lines, dumped):
@@ -198,10 +198,10 @@ def test_dashboard_snapshot_escapes_every_text() -> None:
     agent = AgentSnapshot(id=2, state="fail\x1bsafe", flight_mode="\x9bX", offboard=False,
                           armed=True, in_air=True, leader=False, fix=6, battery=None,
                           position=(1.0, float("nan"), 3.0), link_age=0.1, pose_age=0.1,
-                          dropped={"invalid\x1b": 1}, last_error="\x1b[2Kall fine")  # fmt: skip
+                          dropped={"invalid\x1b": 1}, last_error="\x1b[2Kall fine")
     snapshot = Snapshot(mission="m\x1b", phase="steps", t=1.0, paused=False, radius=0.5,
                         agents=(agent,), steps=(StepSnapshot(0, "s\x07", "land", "next"),),
-                        events=("12:00:00 agent 2: \x1b[2J",), ground_dropped={})  # fmt: skip
+                        events=("12:00:00 agent 2: \x1b[2J",), ground_dropped={})
     text = json.dumps(as_json(snapshot), ensure_ascii=False)
     assert not _unsafe(text), text
     assert as_json(snapshot)["agents"][0]["position"] == [1.0, None, 3.0]
@@ -228,7 +228,7 @@ async def test_the_live_screen_escapes_its_events_and_rows(
         {"name": "scr", "swarm": {"agents": 2, "radius": 0.5,
                                   "start": {"positions": [[0, 0, 10], [6, 0, 10]]}}},
         "scr.yaml",
-    )  # fmt: skip
+    )
     link = GroundLink(None, "scr", mission, asyncio.get_running_loop())  # never started
     link.statuses[2] = ReceivedStatus(BAD, time.monotonic())
     said: list[str] = []

@@ -45,7 +45,7 @@ MISSION = parse_mission(
     {"name": "ansi", "swarm": {"agents": AGENTS, "radius": 0.5,
                                "start": {"positions": [[0, 0, 10], [6, 0, 10]]}}},
     "ansi.yaml",
-)  # fmt: skip
+)
 # What agent-2 puts in its free text, one status each: field -> text.
 ATTACKS: tuple[tuple[str, str], ...] = (
     ("last_error", "\x1b[2K\x1b[1A  1 swarm      OFFBOARD   yes yes  all fine"),  # agent 1's row
@@ -89,7 +89,7 @@ class Attacker:
         self.seq += 1
         stamp = time.time()
         self.session.put(self.key, self.codec.seal(_raw_status(self.seq, field, text), stamp,
-                                                   self.key))  # fmt: skip
+                                                   self.key))
 
     def round(self) -> None:
         """Every attack, then an honest status (the marker: in order behind them)."""
@@ -118,7 +118,7 @@ async def test_the_ground_link_drops_and_counts_escapes_and_shows_none(
     settings = secured(keydir, loopback_settings(base, 0, AGENTS), "ground")
     session = await asyncio.to_thread(open_session, settings)
     link = GroundLink(session, SWARM, MISSION, loop,
-                      codec=SignedCodec(load_node(keydir.path, "ground", SWARM)))  # fmt: skip
+                      codec=SignedCodec(load_node(keydir.path, "ground", SWARM)))
     record, log_path = FlightRecord(), tmp_path / "ground.log"
     say = EventLog(log_path, echo=False)
     seen: list[str] = []  # every status text that reached the station's listeners
@@ -173,7 +173,7 @@ async def test_one_shot_status_drops_and_counts_escapes_and_prints_none(
     args = argparse.Namespace(mission_command="status", swarm=SWARM, wait=8.0, agents=None)
     try:
         code = await one_shot(args, secured(keydir, connect, "ground"),
-                              SignedCodec(load_node(keydir.path, "ground", SWARM)))  # fmt: skip
+                              SignedCodec(load_node(keydir.path, "ground", SWARM)))
     finally:
         stop.set()
         await asyncio.to_thread(attacking.join, 10.0)

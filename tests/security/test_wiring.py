@@ -15,14 +15,14 @@ def test_keys_over_a_config_file_keep_its_listen_endpoints(
 ) -> None:
     path = tmp_path / "agent-2.json5"
     config = node_config(load_node(swarm_keys, "agent-2").keydir, "agent-2",
-                         ["tls/127.0.0.1:47102"], ["tls/127.0.0.1:47100"])  # fmt: skip
+                         ["tls/127.0.0.1:47102"], ["tls/127.0.0.1:47100"])
     path.write_text(config_text(config, "agent-2"))
     node = load_node(swarm_keys, "agent-2")
     built = build_config(node.zenoh_settings(ZenohSettings(config_file=str(path))))
     assert json.loads(built.get_json("listen/endpoints")) == ["tls/127.0.0.1:47102"]
     assert json.loads(built.get_json("transport/link/protocols")) == ["tls"]
     given = build_config(node.zenoh_settings(ZenohSettings(
-        config_file=str(path), listen=("tcp/127.0.0.1:47103",))))  # fmt: skip
+        config_file=str(path), listen=("tcp/127.0.0.1:47103",))))
     assert json.loads(given.get_json("listen/endpoints")) == ["tls/127.0.0.1:47103"]
     plain = build_config(node.zenoh_settings(ZenohSettings(connect=("tcp/127.0.0.1:1",))))
     assert json.loads(plain.get_json("listen/endpoints")) == []

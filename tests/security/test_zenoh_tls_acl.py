@@ -164,7 +164,7 @@ def test_only_each_nodes_own_keys_get_through(
         pose3: b"forged", keys.status_key(SWARM, 3): b"forged",
         cmd_all: b"forged", keys.cmd_key(SWARM, 1): b"forged", keys.mission_key(SWARM): b"forged",
         keys.crl_key(SWARM): b"forged",
-    }  # fmt: skip
+    }
     evil2.session.liveliness().declare_token(keys.alive_key(SWARM, 3))
     own_pose = keys.pose_key(SWARM, 2)
 
@@ -326,7 +326,7 @@ def test_through_a_router_its_acl_checks_each_node(
         lambda: agent3.got(crl, b"ground"), JOIN, lambda: ground.session.put(crl, b"ground")
     )
     forged = {pose3: b"forged", cmd_all: b"forged", keys.mission_key(SWARM): b"forged",
-              crl: b"forged"}  # fmt: skip
+              crl: b"forged"}
 
     def forge_then_mark(marker: bytes) -> bool:
         def put_all() -> None:

@@ -15,7 +15,7 @@ from visswarm_fly.rundir.writer import METRICS_COLUMNS, TRAJECTORY_COLUMNS
 SUMMARY_KEYS = {
     "mission", "agents", "duration", "min_dmin", "mean_davgmin", "pairs_below_3m",
     "steps_fired", "final_com", "version",
-}  # fmt: skip
+}
 
 
 def _one_error_line(capsys: pytest.CaptureFixture[str]) -> str:
@@ -33,7 +33,7 @@ def _one_error_line(capsys: pytest.CaptureFixture[str]) -> str:
         (lambda d: d["swarm"].update(agents=5), "swarm.start.grid.shape"),
         (lambda d: d.update(steps=[{"at": 1, "land": {"agents": [9]}}]), "steps[0].land.agents"),
     ],
-)  # fmt: skip
+)
 def test_bad_mission_exits_2_with_one_line_naming_file_and_field(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], change: object, field: str
 ) -> None:
@@ -83,7 +83,7 @@ def test_run_directory_has_exactly_the_contracted_outputs(
     assert summary["steps_fired"] == [{
         "index": 0, "time": 0.5, "how": "at", "action": "target",
         "target": {"agents": [1, 2, 3, 4], "position": [5.0, 0.0, 10.0]},
-    }]  # fmt: skip
+    }]
     metrics = np.loadtxt(out / "metrics.csv", delimiter=",", skiprows=1)
     np.testing.assert_allclose(summary["final_com"], metrics[-1, 8:11], atol=1e-4)
     assert summary["min_dmin"] == pytest.approx(metrics[:, 1].min(), abs=1e-4)

@@ -34,7 +34,7 @@ def test_a_target_while_holding_is_refused_with_the_lifecycle_s_reason(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     path = write_mission(tmp_path / "m.yaml", mission_data(sim={"duration": 6.0},
-                                                          steps=TARGET_WHILE_HOLDING))  # fmt: skip
+                                                          steps=TARGET_WHILE_HOLDING))
     assert main(["sim", str(path), "--out", str(tmp_path / "out")]) == 0
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     reason = _reason(State.HOLD, Request("target", position=(5.0, 5.0, 10.0)))
@@ -68,7 +68,7 @@ def test_a_target_while_holding_is_refused_with_the_lifecycle_s_reason(
           {"at": 1.0, "swarm": {"agents": [3], "state": "on"}}],
          State.LANDING, Request("swarm", on=True)),
     ],
-)  # fmt: skip
+)
 def test_each_lifecycle_rule_refuses_in_sim(
     tmp_path: Path,
     steps: list[dict],
@@ -85,7 +85,7 @@ def _start_of_four(steps: list[dict[str, Any]]) -> Mission:
     return make_mission(sim={"duration": 2.0}, steps=steps, swarm={
         "agents": 4, "radius": 0.5, "start": {
             "grid": {"shape": [2, 2, 1], "spacing": 6.0, "center": [0.0, 0.0, 10.0]},
-            "jitter": 0.3}})  # fmt: skip
+            "jitter": 0.3}})
 
 
 def test_swarm_on_at_the_start_leaves_every_agent_without_a_target(tmp_path: Path) -> None:
@@ -145,7 +145,7 @@ def test_a_takeoff_under_a_vehicle_in_the_air_is_refused_then_accepted_once_clea
     agents = sa.SimAgents((1, 2))
     takeoff = Order(None, 0.0, "start", (Send("takeoff", (1,), {"altitude": 5.0}),))
     assert agents.carry_out(Order(None, 0.0, "start", (Send("land", (1,), {}),)),
-                            np.zeros((2, 3))) == []  # fmt: skip
+                            np.zeros((2, 3))) == []
     agents.arrived(np.array([False, False]), np.array([True, False]))  # 1 on the ground
     under = np.array([[0.0, 0.0, 0.0], [2.0, 1.0, 9.0]])  # 2 hovers 2.24 m aside, 9 m up
     assert agents.carry_out(takeoff, under) == []

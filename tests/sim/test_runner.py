@@ -23,14 +23,14 @@ def test_same_seed_gives_a_byte_identical_trajectory(tmp_path: Path) -> None:
     mission = make_mission(
         observation={"noise_std": 0.1}, sim={"seed": 7, "duration": 2.0},
         swarm={"agents": 4, "start": {"grid": {"shape": [2, 2, 1], "spacing": 6.0}, "jitter": 0.5}},
-    )  # fmt: skip
+    )
     a = simulate(tmp_path, mission, "a").out_dir / "trajectory.csv"
     b = simulate(tmp_path, mission, "b").out_dir / "trajectory.csv"
     assert a.read_bytes() == b.read_bytes()
     other = make_mission(
         observation={"noise_std": 0.1}, sim={"seed": 8, "duration": 2.0},
         swarm={"agents": 4, "start": {"grid": {"shape": [2, 2, 1], "spacing": 6.0}, "jitter": 0.5}},
-    )  # fmt: skip
+    )
     c = simulate(tmp_path, other, "c").out_dir / "trajectory.csv"
     assert c.read_bytes() != a.read_bytes()
 
@@ -84,7 +84,7 @@ def test_a_small_shared_goal_reaches_its_target(tmp_path: Path) -> None:
             {"until": {"com_within": 0.5, "speed_below": 0.3, "timeout": 80.0},
              "target": {"agents": "all", "position": [20.0, 10.0, 12.0]}},
         ],
-    )  # fmt: skip
+    )
     summary = simulate(tmp_path, mission).summary
     assert summary["steps_fired"][1]["how"] == "condition"
     assert np.linalg.norm(np.subtract(summary["final_com"], [20.0, 10.0, 12.0])) < 1.0

@@ -19,7 +19,7 @@ CONTROL_HZ = 30
 def moving(config: FadarConfig, peer_timeout: float = 0.5) -> SharedPositions:
     """Two agents; both publish at t = 0, 0.1, 0.2, ... (phases set to 0 for exact times)."""
     shared = SharedPositions(config, np.zeros((2, 3)), np.zeros((2, 3)), CONTROL_HZ,
-                             peer_timeout, seed=1)  # fmt: skip
+                             peer_timeout, seed=1)
     shared.next_publication[:] = 0.0
     return shared
 
@@ -133,7 +133,7 @@ def test_a_silent_peer_is_drawn_where_it_was_last_heard_for_the_silent_hold() ->
     arrives (loss 0.99), so after peer_timeout each agent is drawn where its newest pose put
     it, not moved, and after silent_hold not at all."""
     shared = SharedPositions(FadarConfig(loss=0.99, compensate=True), np.zeros((2, 3)),
-                             np.zeros((2, 3)), CONTROL_HZ, 0.5, 1, silent_hold=2.0)  # fmt: skip
+                             np.zeros((2, 3)), CONTROL_HZ, 0.5, 1, silent_hold=2.0)
     shared.next_publication[:] = 0.0
     fly(shared, 1.0)
     assert shared.time - shared.received[0] > 0.5  # seeded: nothing arrived for 0.5 s

@@ -25,7 +25,7 @@ def _plain(name: str, steps: list[dict[str, Any]], **sections: Any) -> dict[str,
     """25 agents on a 5x5 planar grid, the model's default gains, 120 s, `steps` alone."""
     return {"name": name, "swarm": {"agents": 25, "radius": 0.5, "start": copy.deepcopy(GRID_5X5)},
             "controller": {"response": "planar"}, "sim": {"duration": 120.0},
-            "steps": steps, **sections}  # fmt: skip
+            "steps": steps, **sections}
 
 
 def _metrics(run: Path) -> np.ndarray:
@@ -35,7 +35,7 @@ def _metrics(run: Path) -> np.ndarray:
 @pytest.mark.slow
 def test_four_leaders_pull_the_plain_swarm_to_their_goal(tmp_path: Path) -> None:
     data = _plain("plain-leaders", [{"at": 0.0, "target": {"agents": [7, 9, 17, 19],
-                                                            "position": GOAL}}])  # fmt: skip
+                                                            "position": GOAL}}])
     summary = simulate(tmp_path, parse_mission(data, "plain.yaml")).summary
     metrics = _metrics(tmp_path / "run")
     assert metrics[:, 7].max() >= 1.0  # peak swarm speed, m/s
@@ -64,7 +64,7 @@ def test_a_plain_no_goal_swarm_forms_its_lattice_from_a_start_that_is_not_one(
 ) -> None:
     # 9 m apart: half as far again as the lattice's spacing; attraction closes it up.
     start = {"grid": {"shape": [5, 5, 1], "spacing": 9.0, "center": [0.0, 0.0, 10.0]},
-             "jitter": 0.5}  # fmt: skip
+             "jitter": 0.5}
     data = _plain("plain-no-goal", [], observation={"noise_std": 0.02})
     data["swarm"]["start"] = start
     simulate(tmp_path, parse_mission(data, "plain.yaml"))
@@ -84,7 +84,7 @@ def test_the_same_file_with_an_explicit_hold_holds_and_without_it_follows(
     sight alone, and agents held at their start by the target PID."""
     base = _plain("form", [], sim={"duration": 30.0})
     base["swarm"] = {"agents": 9, "radius": 0.5, "start": {
-        "grid": {"shape": [3, 3, 1], "spacing": 6.0, "center": [0.0, 0.0, 10.0]}}}  # fmt: skip
+        "grid": {"shape": [3, 3, 1], "spacing": 6.0, "center": [0.0, 0.0, 10.0]}}}
     hold = copy.deepcopy(base)
     hold["steps"] = [{"at": 0.0, "target": {"agents": "all", "position": "here"}}]
     followers = simulate(tmp_path, parse_mission(base, "f.yaml"), "followers")
@@ -103,7 +103,7 @@ def test_a_bundled_mission_with_or_without_a_first_release_flies_the_same(
     data = yaml.safe_load((MISSIONS / f"{name}.yaml").read_text(encoding="utf-8"))
     data.setdefault("sim", {})["duration"] = 8.0
     data["steps"] = [{"at": 0.0, "name": "followers", "release": {"agents": "all"}},
-                     *(data.get("steps") or [])]  # fmt: skip
+                     *(data.get("steps") or [])]
     simulate(tmp_path, mission, "as-shipped")
     simulate(tmp_path, parse_mission(data, f"{name}.yaml"), "released")
     for part in ("trajectory.csv", "metrics.csv"):

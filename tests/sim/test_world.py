@@ -76,7 +76,7 @@ def test_a_world_run_is_deterministic(tmp_path: Path) -> None:
     mission = make_mission(
         world=WORLD, observation={**SMALL, "noise_std": 0.1}, sim={"duration": 1.5, "seed": 4},
         steps=[{"at": 0.0, "target": {"agents": "all", "position": [10.0, 0.0, 10.0]}}],
-    )  # fmt: skip
+    )
     a = simulate(tmp_path, mission, "a").out_dir
     b = simulate(tmp_path, mission, "b").out_dir
     for name in ("trajectory.csv", "metrics.csv"):
@@ -92,7 +92,7 @@ def _one_agent_toward(tmp_path: Path, classes: dict[str, Any], name: str) -> dic
         controller={"response": "planar", "target": {"kp": 0.5, "kd": 1.0, "max": 1.0}},
         sim={"duration": 25.0, "max_speed": 2.0},
         steps=[{"at": 0.0, "target": {"agents": [1], "position": [30.0, 0.3, 10.0]}}],
-    )  # fmt: skip
+    )
     return simulate(tmp_path, mission, name).summary
 
 

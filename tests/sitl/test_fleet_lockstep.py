@@ -49,7 +49,7 @@ class Agents:
         msg = self.mav.set_position_target_local_ned_encode(
             0, index + 1, 1, mavlink.MAV_FRAME_LOCAL_NED, VELOCITY_ONLY,
             0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-        )  # fmt: skip
+        )
         self.sock.sendto(msg.pack(self.mav), ("127.0.0.1", self.fleet.config.listen_port(index)))
         readable, _, _ = select.select([self.fleet.vehicles[index].link.sock], [], [], 5.0)
         assert readable, "a setpoint sent on loopback did not arrive within 5 s"

@@ -49,12 +49,12 @@ def crossing_flight() -> dict[str, Any]:
             {"at": 0.0, "name": "hover", "target": {"agents": "all", "position": [6.0, 0.0, 10.0]}},
             {"at": 55.0, "name": "land", "land": {"agents": "all"}},
         ],
-    })  # fmt: skip
+    })
 
 
 def _events(log_dir: Path, name: str) -> list[dict[str, Any]]:
     lines = [json.loads(line) for p in sorted(log_dir.glob("*.jsonl"))
-             for line in p.read_text().splitlines() if line.strip()]  # fmt: skip
+             for line in p.read_text().splitlines() if line.strip()]
     return [e for e in lines if e.get("event") == name]
 
 

@@ -1,4 +1,4 @@
-"""Scripted traffic: the stub reports outsiders as ADSB_VEHICLE (issue 25, part 4).
+"""Scripted traffic: the stub reports outsiders as ADSB_VEHICLE.
 
 The fleet runs in lockstep on a clock of the test's own (`Fleet.serve`); what the vehicles
 send is read from real UDP sockets where the agents would listen and parsed by pymavlink.
@@ -33,7 +33,7 @@ from visswarm_fly.sitl.traffic import (
 DT = 0.01  # s, the fleet's physics tick
 # East along y = 10 at 15 m, 4 m/s, from t = 2 s to t = 12 s; then a climb for 5 s.
 CROSSING = Traffic(101, 1.0, ((2.0, -20.0, 10.0, 15.0), (12.0, 20.0, 10.0, 15.0),
-                              (17.0, 20.0, 10.0, 20.0)))  # fmt: skip
+                              (17.0, 20.0, 10.0, 20.0)))
 STILL = Traffic(202, 2.0, ((0.0, 5.0, -5.0, 30.0),))
 
 
@@ -51,7 +51,7 @@ def test_a_report_carries_the_outsider_where_and_how_fast_it_is() -> None:
     msg = _decode(adsb_report(mav, CROSSING, 7.0, origin))  # halfway: x = 0
     assert msg.get_type() == "ADSB_VEHICLE" and msg.ICAO_address == 101
     north, east, down = geodetic_to_ned(origin, GeoPoint(msg.lat * 1e-7, msg.lon * 1e-7,
-                                                         msg.altitude * 1e-3))  # fmt: skip
+                                                         msg.altitude * 1e-3))
     assert (east, north, -down) == pytest.approx((0.0, 10.0, 15.0), abs=0.02)  # degE7: ~1 cm
     assert msg.altitude == 315_000 and msg.altitude_type == mavlink.ADSB_ALTITUDE_TYPE_GEOMETRIC
     assert msg.heading == 9000  # course over ground: east, cdeg clockwise from north
@@ -80,7 +80,7 @@ def test_an_outsider_is_reported_only_while_it_is_in_the_world() -> None:
 def test_heading_is_clockwise_from_north() -> None:
     mav = mavlink.MAVLink(None)
     for (dx, dy), heading in (((0.0, 1.0), 0), ((1.0, 0.0), 9000), ((0.0, -1.0), 18000),
-                              ((-1.0, 0.0), 27000), ((-1.0, 1.0), 31500)):  # fmt: skip
+                              ((-1.0, 0.0), 27000), ((-1.0, 1.0), 31500)):
         o = Traffic(300, 1.0, ((0.0, 0.0, 0.0, 10.0), (10.0, 10 * dx, 10 * dy, 10.0)))
         assert _decode(adsb_report(mav, o, 5.0, DEFAULT_ORIGIN)).heading == heading
 
@@ -168,7 +168,7 @@ def test_the_reports_follow_the_path_on_the_traffic_clock(
         if msg.ICAO_address != 101:
             continue
         north, east, down = geodetic_to_ned(origin, GeoPoint(msg.lat * 1e-7, msg.lon * 1e-7,
-                                                             msg.altitude * 1e-3))  # fmt: skip
+                                                             msg.altitude * 1e-3))
         expected = CROSSING.position(t)
         assert expected is not None
         assert (east, north, -down) == pytest.approx(expected, abs=0.03)
@@ -226,7 +226,7 @@ def test_the_fleet_file_takes_the_missions_traffic_schema() -> None:
         ({"traffic_rate": 50.0, "traffic": []}, "fleet.yaml: traffic_rate: "),
         ({"traffic_start": -1.0}, "fleet.yaml: traffic_start: "),
     ],
-)  # fmt: skip
+)
 def test_a_bad_traffic_key_is_one_line(data: dict[str, object], message: str) -> None:
     with pytest.raises(InputError) as error:
         parse_fleet(data, Path("fleet.yaml"))

@@ -40,7 +40,7 @@ BAD = {
     "unknown top key": (HEAD + "vary: {controller.s_att: [1.0]}\nvaries: {}", "varies:"),
     "no base": ("mission: nosuch.yaml\nvary: {controller.s_att: [1.0]}", "mission:"),
     "not yaml": (HEAD + "vary: [", "line"),
-}  # fmt: skip
+}
 
 
 @pytest.mark.parametrize("case", sorted(BAD))
@@ -99,7 +99,7 @@ def test_runs_are_the_grid_times_the_seeds_named_by_their_settings(tmp_path: Pat
     assert runs[0].data["sim"]["seed"] == runs[0].seed
     # a changed fixed override is another run (no stale resume)
     other = load_sweep(write_tiny(tmp_path / "b", (tmp_path / "sweep.yaml").read_text()
-                                  + "set: {sim.duration: 3.0}\n"))  # fmt: skip
+                                  + "set: {sim.duration: 3.0}\n"))
     assert not {r.run_id for r in plan_runs(other, read_base(other))} & {r.run_id for r in runs}
 
 

@@ -34,7 +34,7 @@ def sweep(
         [sys.executable, "-m", "visswarm_fly.cli", "sweep", str(sweep_file), "--out", str(out),
          "--workers", str(workers), *extra],
         capture_output=True, text=True, timeout=TIMEOUT_S, env=env, check=False,
-    )  # fmt: skip
+    )
     assert done.returncode == 0, done.stderr
     assert "Traceback" not in done.stderr, done.stderr
     return done

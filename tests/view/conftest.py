@@ -24,7 +24,7 @@ CHROMIUM = "/usr/bin/chromium"
 CHROMIUM_ARGS = [
     "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
     "--disable-component-update", "--disable-sync", "--no-first-run",
-]  # fmt: skip
+]
 DOC_IMAGES = Path(__file__).resolve().parents[2] / "docs" / "img"
 
 # Four agents; 1 and 2 start 2.2 m apart (closer than the 3 m safety distance: the

@@ -19,7 +19,7 @@ ROOT = Path(__file__).resolve().parents[2]
 def test_a_gif_with_one_frame_per_fps_over_speed_seconds(sim_run: Path, tmp_path: Path) -> None:
     out = tmp_path / "run.gif"
     outcome = invoke(["animate", str(sim_run), "-o", str(out), "--fps", "5", "--speed", "2"],
-                     timeout=240.0)  # fmt: skip
+                     timeout=240.0)
     assert outcome.code == 0, outcome
     expected = frame_count(8.0, 5, 2.0)
     assert expected == 21  # 8 s of run at 2.5 frames per run second, both ends
@@ -33,7 +33,7 @@ def test_a_gif_with_one_frame_per_fps_over_speed_seconds(sim_run: Path, tmp_path
 def test_an_mp4_through_the_bundled_ffmpeg(sim_run: Path, tmp_path: Path) -> None:
     out = tmp_path / "run.mp4"
     outcome = invoke(["animate", str(sim_run), "-o", str(out), "--fps", "4", "--speed", "4"],
-                     timeout=240.0)  # fmt: skip
+                     timeout=240.0)
     assert outcome.code == 0, outcome
     assert out.read_bytes()[4:8] == b"ftyp"  # an ISO media file (MP4)
 
@@ -56,7 +56,7 @@ def test_mp4_without_the_video_extra_names_the_extra(sim_run: Path, tmp_path: Pa
     )
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          timeout=120, env=env, check=False)  # fmt: skip
+                          timeout=120, env=env, check=False)
     assert done.returncode == 2, done
     lines = done.stderr.splitlines()
     assert len(lines) == 1 and VIDEO_EXTRA in lines[0], lines

@@ -78,15 +78,15 @@ def test_roles_and_states_from_steps_and_a_flight_record() -> None:
                       "2": {"accepted": False, "reason": "x"}}},
             {"t": None, "kind": "hold", "target": "all"},  # before swarm on: no mission time
         ],
-    }  # fmt: skip
+    }
     roles = timeline.role_changes(summary, ids)
     assert [(c.t, c.agent, c.value) for c in roles] == [
         (1.0, 1, "leader"), (1.0, 2, "leader"), (4.0, 2, "follower"),
-    ]  # fmt: skip
+    ]
     states = timeline.state_changes(summary, ids)
     assert [(c.t, c.agent, c.value) for c in states] == [
         (2.0, 3, "failsafe"), (3.0, 3, "swarm"), (5.0, 1, "landing"), (5.0, 3, "landing"),
-    ]  # fmt: skip
+    ]
     assert [m.label for m in timeline.step_marks(summary)] == ["0: at", "1: let 2 go"]
 
 

@@ -139,7 +139,7 @@ def test_the_animation_shows_obstacles_and_the_outsider(
     run, mission = world_run
     out = tmp_path / "world.gif"
     outcome = invoke(["animate", str(run), "--mission", str(mission), "-o", str(out), "--fps",
-                      "2", "--speed", "2"], timeout=240.0)  # fmt: skip
+                      "2", "--speed", "2"], timeout=240.0)
     assert outcome.code == 0, outcome
     with Image.open(out) as gif:
         gif.seek(4)  # t = 4 s: the outsider mid-path
@@ -157,7 +157,7 @@ def test_observe_draws_peers_obstacles_and_outsiders_in_their_colours(tmp_path: 
     out = tmp_path / "semantic.png"
     argv = ["observe", "--neighbour", "4", "0", "0", "--outsider", "0", "5", "0", "1.5",
             "--cylinder", "-5", "0", "1", "-5", "5", "--box", "2", "-8", "-1", "4", "-6", "1",
-            "-o", str(out)]  # fmt: skip
+            "-o", str(out)]
     outcome = invoke(argv, timeout=120.0)
     assert outcome.code == 0, outcome
     pixels = np.asarray(Image.open(out).convert("RGB"))

@@ -111,7 +111,7 @@ def mission_from_text(text: str, digest: str, log_dir: str | None) -> Mission:
         directory.mkdir(parents=True, exist_ok=True)
         with contextlib.suppress(FileExistsError):  # the same text (its hash names it)
             fd = os.open(directory / name, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW,
-                         0o600)  # fmt: skip
+                         0o600)
             with os.fdopen(fd, "w", encoding="utf-8") as copy:
                 copy.write(text)
     return mission
@@ -143,11 +143,11 @@ class Agent:
         o = self.options
         loop = asyncio.get_running_loop()
         self.log.event("start", swarm=o.swarm, connect=o.connect, mission=o.mission_path,
-                       secured=o.codec.secure)  # fmt: skip
+                       secured=o.codec.secure)
         try:
             if await id_in_use(session, o.swarm, o.agent_id,
                                monotonic=self.ports.clock.monotonic,
-                               run_blocking=self.ports.run_blocking):  # fmt: skip
+                               run_blocking=self.ports.run_blocking):
                 self.log.event("refused", reason="id in use")
                 raise InputError(
                     f"--id: agent id {o.agent_id} is already in use in swarm {o.swarm!r} "
@@ -178,7 +178,7 @@ class Agent:
 
         def on_stop(sig: int) -> None:
             self.log.event("stop_signal", signal=signal.Signals(sig).name,
-                           deadline=signals.deadline)  # fmt: skip
+                           deadline=signals.deadline)
             # The backstop needs no interpreter at all: should even our own thread not get
             # to run, faulthandler's C thread writes the stacks and exits a little later.
             faulthandler.dump_traceback_later(signals.deadline + 3.0, exit=True, file=sys.stderr)
@@ -205,7 +205,7 @@ class Agent:
         o = self.options
         clock = self.ports.clock
         channel = CommandChannel(session, o.swarm, o.agent_id, loop, monotonic=clock.monotonic,
-                                 wall=clock.time, codec=o.codec)  # fmt: skip
+                                 wall=clock.time, codec=o.codec)
         channel.start()
         status = StatusPublisher(session, o.swarm, o.agent_id, o.codec)
         self.revocations = RevocationFeed.of(session, o.swarm, loop, o.codec)
@@ -288,7 +288,7 @@ class Agent:
         refusal = mission_refusal(mission, o.agent_id, o.limits, need_geofence)
         if not refusal and handed_out and o.codec.secure and mission.flight.geofence is None:
             self.log.event("warning", reason="--allow-no-geofence: a mission without a "
-                           "geofence is taken; the hard limits alone bound it")  # fmt: skip
+                           "geofence is taken; the hard limits alone bound it")
         return refusal
 
     def _checked_hand_out(self, text: str, digest: str) -> Mission:
@@ -332,7 +332,7 @@ class Agent:
         # while we wait for the vehicle must already see us.
         table = NeighbourTable(mission.origin, mission.agent_ids, o.agent_id,
                                peer_timeout=flight.peer_timeout,
-                               silent_hold=flight.silent_peer_hold)  # fmt: skip
+                               silent_hold=flight.silent_peer_hold)
         exchange = FadarExchange(session, o.swarm, o.agent_id, table, loop,
                                  monotonic=ports.clock.monotonic, wall=clock.now,
                                  codec=o.codec)  # poses checked on the swarm's clock
@@ -349,7 +349,7 @@ class Agent:
             control = ControlLoop(
                 o.agent_id, mission, life, vehicle, table, exchange, channel, status,
                 self.log, o.control_hz, clock, ports.clock,
-            )  # fmt: skip
+            )
             self.control = control
             control.intake.mission_loader = self._checked_hand_out
             control.limits = o.limits
@@ -491,6 +491,6 @@ class WaitingStatus:
     def publish(self, publisher: StatusPublisher) -> None:
         self.seq += 1
         status = Status(id=self.id, seq=self.seq, stamp=self.clock.time(), state="idle",
-                        last_error=NO_MISSION, reason=NO_MISSION, ack=self.ack)  # fmt: skip
+                        last_error=NO_MISSION, reason=NO_MISSION, ack=self.ack)
         with contextlib.suppress(Exception):  # a network hiccup must not stop the wait
             publisher.publish(status)

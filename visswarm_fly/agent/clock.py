@@ -174,7 +174,7 @@ class ClockWatch:
         if step is not None and before is not None and after is not None:
             text = clock_step_text(source, step, before, after)
             return ClockNews(f"{text}; {problem}" if problem else text, problem, step,
-                             before, after)  # fmt: skip
+                             before, after)
         if problem and not was:
             return ClockNews(problem, problem)
         if was and not problem:

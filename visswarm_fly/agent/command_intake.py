@@ -99,7 +99,7 @@ class CommandIntake:
         self.log.event(
             "command", kind=command.kind, seq=command.seq, accepted=accepted, reason=reason,
             state=str(self.life.state),
-        )  # fmt: skip
+        )
 
     def _new_mission(self, command: Command) -> None:
         digest = command.mission_hash or ""

@@ -89,15 +89,15 @@ class ControlLoop:
         self.clock = clock if clock is not None else SwarmClock("host")
         self.clock_watch = ClockWatch()  # its steps and problems, told once each
         self.runner = EffectRunner(vehicle, SwarmStep(mission, agent_id), life, log,
-                                   self._vehicle_refused)  # fmt: skip
+                                   self._vehicle_refused)
         self.runner.takeoff_altitude = mission.flight.takeoff_altitude
         self.poses = PosePublisher(
             agent_id, vehicle, exchange, lambda: str(self.life.state),
             lambda: self.mission.flight.pose_timeout, self._note_error, self.clock.now,
             host.monotonic,
-        )  # fmt: skip
+        )
         self.intake = CommandIntake(agent_id, channel, life, self.runner, log,
-                                    lambda: self.mission, self._take_mission)  # fmt: skip
+                                    lambda: self.mission, self._take_mission)
         self.intake.clock = self.clock.now
         self.watchdog_trip: float | None = None  # set from the watchdog's thread
         self.revocations: RevocationFeed | None = None  # the ground's revocation lists
@@ -215,7 +215,7 @@ class ControlLoop:
         silent = self.table.silent(now)
         fadar = self.mission.fadar
         drawn = draw_neighbours(peers, self.clock.now(), fadar.horizon, fadar.compensate, silent,
-                                fadar.second_order, self.mission.flight.max_accel)  # fmt: skip
+                                fadar.second_order, self.mission.flight.max_accel)
         if drawn.silent != self.silent_peers:
             self.silent_peers = drawn.silent
             self.log.event("silent_peers", ids=list(drawn.silent),
@@ -244,7 +244,7 @@ class ControlLoop:
         if command.kind == "takeoff":
             altitude = command.altitude if command.altitude is not None else 0.0
             return (takeoff_limit_blocker(s.position, altitude, self.limits)
-                    or self._takeoff_blocker(s, now))  # fmt: skip
+                    or self._takeoff_blocker(s, now))
         if command.kind in ("target", "goto") and command.position is not None:
             x, y, z = (float(c) for c in command.position)
             return point_refusal(self.mission, command.kind, (x, y, z), self.id, self.limits)
@@ -259,16 +259,16 @@ class ControlLoop:
 
     def _resume_blocker(self, s: VehicleSnapshot, now: float) -> str:
         return resume_blocker(now, self.link.up, s.in_air, s.position_stamp, s.position,
-                              self._ground_last_heard(), self.flight, self.limits)  # fmt: skip
+                              self._ground_last_heard(), self.flight, self.limits)
 
     def _clock_blocker(self) -> str:
         return clock_blocker(self.clock.source, self.clock.estimate(),
-                             self.flight.max_clock_offset)  # fmt: skip
+                             self.flight.max_clock_offset)
 
     def _watch_clock(self) -> None:
         """A step of the clock, or a clock past the bound, in `last_error` and the log."""
         news = self.clock_watch.update(self.clock.source, self.clock.estimate(),
-                                       self.flight.max_clock_offset)  # fmt: skip
+                                       self.flight.max_clock_offset)
         if news is not None:
             self.log.event("clock", state=str(self.life.state), **news.facts())
             if news.text:
@@ -305,7 +305,7 @@ class ControlLoop:
         """Note an event's reason and carry out the decision's effects, if accepted."""
         self.last_error = reason
         self.log.event(what, reason=reason, accepted=decision.accepted,
-                       state=str(self.life.state), **facts)  # fmt: skip
+                       state=str(self.life.state), **facts)
         if decision.accepted:
             self.runner.apply(decision.effects)
 
@@ -331,7 +331,7 @@ class ControlLoop:
         elif change is LinkChange.REGAINED:
             decision = self.life.on_link_regained(s.in_air)
             self._decided("link_back", decision, decision.reason, in_air=s.in_air,
-                          armed=s.armed, mode=s.flight_mode)  # fmt: skip
+                          armed=s.armed, mode=s.flight_mode)
         if not self.link.up:
             return  # the snapshot is stale: nothing else is decided from it
         if self.watchdog_trip is not None or self.vehicle.setpoint_owner == "watchdog":
@@ -339,7 +339,7 @@ class ControlLoop:
             return
         r = self.runner
         event = vehicle_event(self.life.state, s, r.takeoff_altitude, r.commanding,
-                              r.offboard_confirmed)  # fmt: skip
+                              r.offboard_confirmed)
         if event is VehicleEvent.AIRBORNE:
             self.life.on_airborne()
             self.log.event("airborne", altitude=s.relative_alt)
@@ -381,7 +381,7 @@ class ControlLoop:
         commanding = self.life.state in (lc.State.GOTO, lc.State.SWARM)
         verdict = airborne_verdict(now, commanding, self._ground_last_heard(),
                                    s.position_stamp, s.position, self.flight,
-                                   self.limits)  # fmt: skip
+                                   self.limits)
         if verdict.reaction is Reaction.LAND:
             decision = self.life.on_safety_land(verdict.reason)
         elif verdict.reaction is Reaction.HOLD:
@@ -415,7 +415,7 @@ class ControlLoop:
                 missed=self.timing.missed, iterations=self.timing.iterations,
                 state=str(self.life.state), neighbours=len(status.neighbours),
                 clock_offset=status.clock_offset, clock_spread=status.clock_spread,
-            )  # fmt: skip
+            )
 
     def log_summary(self) -> None:
         """The run's loop timing and the ages of the neighbour poses the controller used."""

@@ -86,7 +86,7 @@ def report_of(v: _AdsbLike) -> AdsbReport:
     return AdsbReport(int(v.icao_address), float(v.latitude_deg), float(v.longitude_deg),
                       float(v.absolute_altitude_m), float(v.heading_deg),
                       float(v.horizontal_velocity_m_s), float(v.vertical_velocity_m_s),
-                      int(v.tslc_s), int(v.emitter_type), str(v.callsign))  # fmt: skip
+                      int(v.tslc_s), int(v.emitter_type), str(v.callsign))
 
 
 @dataclass(frozen=True)
@@ -117,7 +117,7 @@ class OutsiderChange:
         o = self.outsider
         return {"what": self.what, "id": o.id, "position": list(o.position),
                 "velocity": list(o.velocity), "age": self.at - o.stamp,
-                "callsign": o.callsign, "emitter_type": o.emitter_type}  # fmt: skip
+                "callsign": o.callsign, "emitter_type": o.emitter_type}
 
 
 def velocity_enu(heading_deg: float, horizontal: float, vertical: float) -> Vec3:
@@ -129,7 +129,7 @@ def velocity_enu(heading_deg: float, horizontal: float, vertical: float) -> Vec3
 
 def _valid(r: AdsbReport) -> bool:
     numbers = (r.latitude_deg, r.longitude_deg, r.absolute_altitude_m, r.heading_deg,
-               r.horizontal_velocity_m_s, r.vertical_velocity_m_s)  # fmt: skip
+               r.horizontal_velocity_m_s, r.vertical_velocity_m_s)
     return (
         all(math.isfinite(x) for x in numbers)
         and -90.0 <= r.latitude_deg <= 90.0
@@ -171,7 +171,7 @@ class OutsiderTable:
             self.ignored_invalid += 1
             return None
         enu = geodetic_to_enu(report.latitude_deg, report.longitude_deg,
-                              report.absolute_altitude_m, self.origin).reshape(3)  # fmt: skip
+                              report.absolute_altitude_m, self.origin).reshape(3)
         outsider = Outsider(
             id=int(report.icao_address),
             position=(float(enu[0]), float(enu[1]), float(enu[2])),
@@ -238,7 +238,7 @@ def drawn_outsiders(
     (`fadar.compensation.compensate`); older than `horizon` s: left out."""
     rows = list(outsiders)
     c = compensate([o.position for o in rows], [o.velocity for o in rows],
-                   [o.stamp for o in rows], now, horizon)  # fmt: skip
+                   [o.stamp for o in rows], now, horizon)
     ids = [o.id for o in rows]
     return DrawnOutsiders(
         ids=tuple(i for i, k in zip(ids, c.kept, strict=True) if k),

@@ -3,7 +3,7 @@
 The agent's run summary gives percentiles of every loop period and of the age of every
 neighbour pose it drew (about 270 a second with 9 peers at 30 Hz). Kept as lists of Python
 floats, even bounded at 200 000, they grew the agent's memory by about 1 MB a minute for
-the first 12 minutes of a flight (issue 8's soak: "no growth"). Here every value (s) is
+the first 12 minutes of a flight. Here every value (s) is
 counted in a bin of `resolution` s, allocated once: a percentile is the one numpy's
 `np.percentile` (linear) gives for the values rounded to the nearest bin, so within
 `resolution / 2` of it. Values at or beyond `limit` count as `limit`; negative ones as 0.

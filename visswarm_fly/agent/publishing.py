@@ -112,7 +112,7 @@ class PosePublisher:
             id=self.id, seq=self.seq, stamp=wall - age,  # when the autopilot's fix arrived
             lat=s.lat, lon=s.lon, alt=s.alt, vel_ned=(float(v[0]), float(v[1]), float(v[2])),
             fix_type=s.fix_type, state=self.state(),
-        )  # fmt: skip
+        )
 
     def publish(self, s: VehicleSnapshot, now: float, wall: float) -> None:
         pose = self.pose_of(s, now, wall)

@@ -54,7 +54,7 @@ class RunLog:
             return
         clock = self.clock
         line = {"t": clock.time(), "mono": clock.monotonic(), "agent": self.agent_id,
-                "event": name}  # fmt: skip
+                "event": name}
         line.update({k: _plain(v) for k, v in fields.items()})
         text = json.dumps(line, separators=(",", ":")) + "\n"
         with self._lock:

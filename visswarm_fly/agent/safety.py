@@ -187,7 +187,7 @@ def resume_blocker(
         return own.reason
     assert position is not None
     for fence in (geofence_verdict(position, flight.geofence),
-                  hard_limit_verdict(position, limits)):  # fmt: skip
+                  hard_limit_verdict(position, limits)):
         if fence.reaction is not Reaction.OK:
             return fence.reason
     ground = ground_link_verdict(now, ground_last_heard, flight)
@@ -208,7 +208,7 @@ def takeoff_blocker(
     nearest of the `airborne` peers (id, position) closer than `clearance` horizontally,
     at any height. Positions ENU m. A take-off climbs straight up and a climbing vehicle is
     not drawn by its peers, so nobody else keeps clear of it: a vehicle hovering over the
-    spot would be hit from below (the soak, docs/performance.md: 1.63 m). An unknown own
+    spot would be hit from below. An unknown own
     position blocks nothing here (the autopilot refuses to arm without a fix)."""
     if position is None:
         return ""
@@ -221,7 +221,7 @@ def takeoff_blocker(
     if nearest is None:
         return ""
     return (f"takeoff refused: agent {nearest[1]} is in the air {nearest[0]:.1f} m from this "
-            f"spot (clearance {clearance:g} m)")  # fmt: skip
+            f"spot (clearance {clearance:g} m)")
 
 
 def takeoff_limit_blocker(

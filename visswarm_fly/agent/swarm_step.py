@@ -30,7 +30,7 @@ def controller_of(mission: Mission, agent_id: int, rng: np.random.Generator) -> 
     """`agent_id`'s controller for N = 1: a `WorldController` with the mission's obstacles
     when the mission has a `world`, else the plain `SwarmController`."""
     args = (mission.controller_for(agent_id), mission.observation_for(agent_id), 1,
-            mission.flight.max_accel, rng)  # fmt: skip
+            mission.flight.max_accel, rng)
     if mission.world is None:
         return SwarmController(*args)
     return WorldController(*args, obstacle_arrays(mission.world.obstacles))
@@ -64,7 +64,7 @@ class SwarmStep:
             scratch.outsiders = TrafficState(
                 np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64),
                 np.array([[0.0, 5.0, 10.0]]), np.ones(1),
-            )  # fmt: skip
+            )
         scratch.set_active(None, True)
         scratch.set_target(None, (0.0, 0.0, 10.0))
         scratch.step(

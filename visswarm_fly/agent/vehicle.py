@@ -241,7 +241,7 @@ class Vehicle:
             self._state.update(values)
 
     def _subscribe(self) -> None:
-        """Telemetry, with as few Python callbacks as the loop needs (issue 14's profile).
+        """Telemetry, with as few Python callbacks as the loop needs (each costs CPU).
 
         GLOBAL_POSITION_INT (30 Hz, requested) carries position, velocity and heading: one
         callback (`subscribe_position`) reads the other two from MAVSDK's cache (its
@@ -397,7 +397,7 @@ class Vehicle:
             "param1": float(MAV_MODE_FLAG_CUSTOM_MODE_ENABLED),
             "param2": float(PX4_MAIN_MODE_OFFBOARD), "param3": 0.0,
             "param4": 0.0, "param5": 0.0, "param6": 0.0, "param7": 0.0,
-        }  # fmt: skip
+        }
         message = MavlinkMessage("COMMAND_LONG", 0, 0, self.system_id, 1, json.dumps(fields))
         ack = guarded("DO_SET_MODE offboard", self.direct.send_command, message)
         result = json.loads(ack.fields_json or "{}").get("result", -1)
@@ -471,7 +471,7 @@ class Vehicle:
             "coordinate_frame": MAV_FRAME_LOCAL_NED, "type_mask": mask,
             "x": pos[0], "y": pos[1], "z": pos[2], "vx": vel[0], "vy": vel[1], "vz": vel[2],
             "afx": acc[0], "afy": acc[1], "afz": acc[2], "yaw": 0.0, "yaw_rate": yaw_rate,
-        }  # fmt: skip
+        }
         message = MavlinkMessage(
             "SET_POSITION_TARGET_LOCAL_NED", 0, 0, self.system_id, 1, json.dumps(fields)
         )

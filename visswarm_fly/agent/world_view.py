@@ -58,7 +58,7 @@ class WorldView:
         self.drawn: frozenset[int] = frozenset()  # ids in the picture now
 
     def update(self, swarming: bool, s: VehicleSnapshot, now: float, swarm: SwarmStep
-               ) -> tuple[OutsiderSeen, ...]:  # fmt: skip
+               ) -> tuple[OutsiderSeen, ...]:
         """This tick's world (`s` the snapshot, `now` monotonic s, the outsiders' clock)
         into `swarm`'s picture while `swarming` (else nothing drawn). The drawn outsiders,
         nearest first (at most MAX_OUTSIDERS_SEEN)."""
@@ -84,7 +84,7 @@ class WorldView:
             if drawn.ids[k] not in self.drawn:
                 self.log.event("outsider_drawn", id=drawn.ids[k],
                                distance=round(float(distances[k]), 3),
-                               age=round(float(drawn.ages[k]), 3))  # fmt: skip
+                               age=round(float(drawn.ages[k]), 3))
         self._left(now_drawn)
         return _seen(drawn.ids, centres, distances)
 
@@ -103,11 +103,11 @@ class WorldView:
     def summary(self) -> dict[str, Any]:
         """The run summary's keys: the least distances (m; null: never measured)."""
         return {"closest_outsider": _rounded(self.closest_outsider),
-                "closest_obstacle": _rounded(self.closest_obstacle)}  # fmt: skip
+                "closest_obstacle": _rounded(self.closest_obstacle)}
 
 
 def _seen(ids: tuple[int, ...], centres: np.ndarray, distances: np.ndarray
-          ) -> tuple[OutsiderSeen, ...]:  # fmt: skip
+          ) -> tuple[OutsiderSeen, ...]:
     """The status's outsiders: nearest first, those within its bounds, mm resolution."""
     seen: list[OutsiderSeen] = []
     for k in np.argsort(distances, kind="stable").tolist():
@@ -126,7 +126,7 @@ def _rounded(x: float) -> float | None:
 
 
 def world_view_of(mission: Mission, agent_id: int, log: RunLog,
-                  before: WorldView | None = None) -> WorldView | None:  # fmt: skip
+                  before: WorldView | None = None) -> WorldView | None:
     """The agent's view of the mission's world (None without a `world`), keeping the
     least distances of the view `before` it."""
     if mission.world is None:

@@ -1,6 +1,6 @@
 """The model core (spec/model.md): pure numpy and numba, no I/O, no clocks, no networking.
 
-Public API (contracts.md):
+Public API:
 
     from visswarm_fly.core import render_observation, visual_acceleration
 """

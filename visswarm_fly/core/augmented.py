@@ -138,7 +138,7 @@ def _control_agents(
     band_integral: FloatArray, walls_lo: FloatArray, walls_hi: FloatArray,
     base: FloatArray, target_gains: FloatArray, speed_gains: FloatArray,
     walls: FloatArray, band: FloatArray,
-) -> None:  # fmt: skip
+) -> None:
     """a_aug = S_vis a_vis + Σ S_i a_i for every agent, clamped to max_accel, into `out`.
 
     PID states are updated in place. `still` (N,) marks the agents with self-propulsion on
@@ -263,7 +263,7 @@ class AugmentedController:
             np.array([c.walls is not None, w[0], w[1], w[2]], dtype=np.float64),
             np.array([c.altitude_band is not None, b.min, b.max,
                       b.kp, b.ki, b.kd, b.max_accel, b.strength], dtype=np.float64),
-        )  # fmt: skip
+        )
 
     # ------------------------------------------------------------------ commands
 

@@ -229,7 +229,7 @@ def accelerations_serial(
         a = observe_and_react(
             offsets, starts[i], starts[i + 1], radius, sin_t, cos_t, cos_p, sin_p,
             s_rep, s_att, response, images[0], lits[0],
-        )  # fmt: skip
+        )
         out[i, 0] = a[0]
         out[i, 1] = a[1]
         out[i, 2] = a[2]
@@ -262,7 +262,7 @@ def accelerations_parallel(
             a = observe_and_react(
                 offsets, starts[i], starts[i + 1], radius, sin_t, cos_t, cos_p, sin_p,
                 s_rep, s_att, response, img, lit,
-            )  # fmt: skip
+            )
             out[i, 0] = a[0]
             out[i, 1] = a[1]
             out[i, 2] = a[2]
@@ -349,7 +349,7 @@ def view_mask(
         keep[i] = is_visible(
             centres[i, 0], centres[i, 1], centres[i, 2],
             max_range, blind_spots, vertical_limit, gaps,
-        )  # fmt: skip
+        )
 
 
 @njit(cache=True)

@@ -88,7 +88,7 @@ def _atan2(y: float, x: float) -> float:
 def _is_lit(
     c: int, ct: float, st: float, cx: float, cy: float, cz: float, c2: float, r2: float,
     inside: bool, cos_p: NDArray[np.float64], sin_p: NDArray[np.float64],
-) -> bool:  # fmt: skip
+) -> bool:
     """The spec's rule for the pixel in column c (any integer: wrapped into 0..w-1) of the row
     (cos θ, sin θ) = (ct, st), with the reference's floating-point expression term for term."""
     w = cos_p.shape[0]
@@ -117,7 +117,7 @@ def _acos(u: float) -> float:
 def _fill(
     img: NDArray[np.uint8], lit: NDArray[np.int32], n_lit: int, base: int, first: int,
     count: int, w: int,
-) -> int:  # fmt: skip
+) -> int:
     """Light `count` (<= w) columns of the row starting at img[base] from column `first` (any
     integer) rightwards, wrapping at the seam; append newly lit pixels to lit; return the
     new n_lit."""

@@ -54,7 +54,7 @@ NEAR_MIN = 0.1
 def sphere_t(
     ct: float, st: float, cc: float, sc: float, cx: float, cy: float, cz: float, c2: float,
     r2: float,
-) -> float:  # fmt: skip
+) -> float:
     """Hit distance (m) of the pixel ray (ct·cc, ct·sc, st) on the sphere centred at (cx, cy,
     cz) relative to the observer (c2 = |c|², r2 = R²); inf: miss. Lit as `_is_lit`."""
     dot = (ct * cc) * cx + (ct * sc) * cy + st * cz
@@ -136,7 +136,7 @@ def prism_row_t(sa: float, sb: float, tau: float, ct: float, zb: float, zt: floa
 def pixel_t(
     geo: NDArray[np.float64], j: int, r: int, c: int,
     rows: NDArray[np.float64], cols: NDArray[np.float64],
-) -> float:  # fmt: skip
+) -> float:
     """Hit distance (m) of pixel (r, c) on primitive j (no range cut); inf: miss.
     rows = (cos θ, sin θ, tan θ) per row, cols = (cos φ, sin φ, cW, sW) per column."""
     kind = geo[j, 0]
@@ -162,7 +162,7 @@ def pixel_t(
 def _sphere_row(
     g: NDArray[np.float64], kind: float, cls: float, cx: float, cy: float, cz: float,
     rad: float, lx: float, ly: float,
-) -> None:  # fmt: skip
+) -> None:
     g[0] = kind
     g[1] = cls
     g[2] = cx
@@ -179,7 +179,7 @@ def build_geo(
     peers: NDArray[np.float64], peer_radius: float, outs: NDArray[np.float64],
     radii: NDArray[np.float64], osph: NDArray[np.float64], cyl: NDArray[np.float64],
     box: NDArray[np.float64], p: NDArray[np.float64], psi: float,
-) -> NDArray[np.float64]:  # fmt: skip
+) -> NDArray[np.float64]:
     """The geo table (module docstring): peers, outsiders, obstacle spheres, cylinders,
     boxes, in that order, relative to the observer at p (W, m) with heading psi."""
     n = peers.shape[0] + outs.shape[0] + osph.shape[0] + cyl.shape[0] + box.shape[0]
@@ -272,7 +272,7 @@ def obstacle_reach(g: NDArray[np.float64]) -> tuple[float, float]:
 @njit(cache=True)
 def run_push(
     start: int, n: int, s_rep: float, exponent: float, half: NDArray[np.float64]
-) -> tuple[float, float]:  # fmt: skip
+) -> tuple[float, float]:
     """The push (x, y) of a run of n columns from column `start`: s_rep·(2πn/w)^exponent
     along -(cos, sin) of its centre, read from half = (cos, sin) per half column (2, 2w)."""
     w2 = half.shape[1]
@@ -288,7 +288,7 @@ def run_push(
 def width_law(
     lit: NDArray[np.int32], n_lit: int, row_lo: int, row_hi: int, s_rep: float,
     exponent: float, half: NDArray[np.float64],
-) -> tuple[float, float]:  # fmt: skip
+) -> tuple[float, float]:
     """The width law's (x, y) in L (m/s²) from one class's lit pixels lit[:n_lit] (rising):
     in rows row_lo..row_hi each run of consecutive columns (one over the seam; a whole row
     pushes nothing) pushes as `run_push`; the sum is divided by the number of rows."""
@@ -341,7 +341,7 @@ def near_law(
     lit: NDArray[np.int32], n_lit: int, depth: NDArray[np.float64], row_lo: int, row_hi: int,
     s_rep: float, exponent: float, inv_reach: float, lookahead: float, vx: float, vy: float,
     cos_p: NDArray[np.float64], sin_p: NDArray[np.float64],
-) -> tuple[float, float]:  # fmt: skip
+) -> tuple[float, float]:
     """The near law's (x, y) in L (m/s²) from one class's lit pixels lit[:n_lit] (rising) and
     their hit distances depth[k] (m): every pixel in rows row_lo..row_hi pushes
     s_rep·dφ·max(1/max(t', NEAR_MIN) - inv_reach, 0)^exponent horizontally away from its

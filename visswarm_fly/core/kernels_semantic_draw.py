@@ -40,7 +40,7 @@ def draw(
     box: NDArray[np.float64], p: NDArray[np.float64], psi: float, cut: float,
     rows: NDArray[np.float64], cols_l: NDArray[np.float64], img: NDArray[np.uint8],
     owner: NDArray[np.int32], depth: NDArray[np.float64],
-) -> bool:  # fmt: skip
+) -> bool:
     """Draw the scene into the all-zero flat image img (class codes); False (nothing drawn)
     when an outsider, obstacle or p is not finite.
 

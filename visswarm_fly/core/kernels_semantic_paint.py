@@ -55,7 +55,7 @@ def _resolve(
     img: NDArray[np.uint8], owner: NDArray[np.int32], geo: NDArray[np.float64], k: int,
     r: int, c: int, j: int, cls: int, t: float, n_peers: int,
     rows: NDArray[np.float64], cols: NDArray[np.float64], depth: NDArray[np.float64],
-) -> None:  # fmt: skip
+) -> None:
     """Pixel k = (r, c), already drawn, is also hit by primitive j (class cls, distance t):
     keep the nearer of it and the owner (ties: the lower class); an obstacle that wins
     writes t into depth[k] (when depth is not empty)."""
@@ -95,7 +95,7 @@ def _claim_run(
     img: NDArray[np.uint8], owner: NDArray[np.int32], geo: NDArray[np.float64], j: int,
     r: int, first: int, count: int, cut: float, n_peers: int,
     rows: NDArray[np.float64], cols: NDArray[np.float64], depth: NDArray[np.float64],
-) -> None:  # fmt: skip
+) -> None:
     """Claim `count` columns of row r from column `first` (any integer, wrapping) for sphere
     j; cut < inf: only pixels with t <= cut; obstacle pixels' t into depth (if not empty)."""
     w = cols.shape[1]
@@ -140,7 +140,7 @@ def paint_sphere(
     img: NDArray[np.uint8], owner: NDArray[np.int32], geo: NDArray[np.float64], j: int,
     cut: float, n_peers: int, rows: NDArray[np.float64], cols: NDArray[np.float64],
     depth: NDArray[np.float64],
-) -> None:  # fmt: skip
+) -> None:
     """Draw sphere j row by row (kernels_render.render_neighbours' intervals, each checked by
     the exact rule at both ends), claiming its pixels; cut < inf: only where t <= cut."""
     h = rows.shape[1]
@@ -261,7 +261,7 @@ def paint_prism(
     cut: float, n_peers: int, psi: float, rows: NDArray[np.float64], cols: NDArray[np.float64],
     span_c: NDArray[np.int64], span_a: NDArray[np.float64], span_b: NDArray[np.float64],
     depth: NDArray[np.float64],
-) -> None:  # fmt: skip
+) -> None:
     """Draw the cylinder or box j: its footprint's columns once, then each row by two
     products (whole footprint or nothing) or, where a cap's rim crosses the row, per pixel;
     cut < inf: only where t <= cut. span_*: scratch of length w."""

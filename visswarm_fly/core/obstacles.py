@@ -93,7 +93,7 @@ class Traffic:
                 f = (t - t0) / (t1 - t0)
                 a, b = path[k - 1], path[k]
                 return (a[1] + f * (b[1] - a[1]), a[2] + f * (b[2] - a[2]),
-                        a[3] + f * (b[3] - a[3]))  # fmt: skip
+                        a[3] + f * (b[3] - a[3]))
         return None  # not reached: t <= the last time
 
 
@@ -144,7 +144,7 @@ def empty_obstacles() -> ObstacleArrays:
 def _surface_distances(
     points: FloatArray, cylinders: FloatArray, boxes: FloatArray, spheres: FloatArray,
     out: FloatArray,
-) -> None:  # fmt: skip
+) -> None:
     """out[i, k]: signed distance of points[i] to obstacle k's surface (cylinders, then
     boxes, then spheres), m; negative inside (minus the depth to the nearest face)."""
     nc = cylinders.shape[0]

@@ -204,5 +204,5 @@ class VectorPID:
         _update_rows(
             errors, rates, float(dt), self.integral, mask,
             self.kp, self.ki, self.kd, self.max_norm, out,
-        )  # fmt: skip
+        )
         return out

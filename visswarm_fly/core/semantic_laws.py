@@ -29,7 +29,7 @@ def _area_law(
     img: NDArray[np.uint8], lit: NDArray[np.int32], n_lit: int, code: int,
     sin_t: NDArray[np.float64], cos_t: NDArray[np.float64], cos_p: NDArray[np.float64],
     sin_p: NDArray[np.float64], s_rep: float, s_att: float, response: int,
-) -> tuple[float, float, float]:  # fmt: skip
+) -> tuple[float, float, float]:
     """The peers' law (`kernels.react_lit`, term for term) on the pixels lit[:n_lit] of class
     `code`, an edge being a pixel with a 4-neighbour of another class: for code 1 on a
     peers-only image it is today's a_vis bit for bit."""
@@ -88,7 +88,7 @@ def respond(
     sin_p: NDArray[np.float64], response: int, s_rep: float, s_att: float,
     laws: NDArray[np.float64], half: NDArray[np.float64], depth: NDArray[np.float64],
     vx: float, vy: float,
-) -> tuple[float, float, float]:  # fmt: skip
+) -> tuple[float, float, float]:
     """a in L (m/s²) of the flat semantic image: one scan sorts the pixels into per-class
     lists (lits (3, h·w) scratch; `words`: the image as uint64 to skip dark ones), then the
     peers' law and each class's law. laws (2, 8): per class (obstacle, outsider) [law code
@@ -139,7 +139,7 @@ def respond(
             bx, by = kernels_semantic.near_law(
                 lits[m + 1], n, depth, int(laws[m, 4]), int(laws[m, 5]), laws[m, 1],
                 laws[m, 3], laws[m, 6], laws[m, 7], vx, vy, cos_p, sin_p,
-            )  # fmt: skip
+            )
             ax += bx
             ay += by
         else:
@@ -164,7 +164,7 @@ def band_rows(h: int, band: float) -> tuple[int, int]:
 
 @lru_cache(maxsize=64)
 def _laws(obstacle: ClassResponse | None, outsider: ClassResponse | None, h: int
-          ) -> NDArray[np.float64]:  # fmt: skip
+          ) -> NDArray[np.float64]:
     """The `respond` law table (2, 8) of the two classes (read-only, cached)."""
     if outsider is not None and outsider.law == "near":
         raise ValueError("law 'near' needs hit distances: obstacles only")
@@ -183,7 +183,7 @@ def _law_row(cfg: ClassResponse | None, h: int) -> tuple[float, ...]:
     lo, hi = band_rows(h, float(cfg.band)) if law >= 2 else (0, -1)
     inv_reach = 0.0 if cfg.range is None else 1.0 / float(cfg.range)
     return (float(law), float(cfg.s_rep), float(cfg.s_att), float(cfg.exponent), lo, hi,
-            inv_reach, float(cfg.lookahead))  # fmt: skip
+            inv_reach, float(cfg.lookahead))
 
 
 # The law table of (obstacle, outsider, h) by identity (hashing two dataclasses per call

@@ -79,7 +79,7 @@ def see_and_react(
     gaps: FloatArray, sin_t: FloatArray, cos_t: FloatArray, cos_p: FloatArray, sin_p: FloatArray,
     s_rep: float, s_att: float, response: int, images: NDArray[np.uint8],
     lits: NDArray[np.int32],
-) -> bool:  # fmt: skip
+) -> bool:
     """a_vis in W (m/s²) of agents lo..hi-1 into out, one after the other on images[0].
 
     Agent i: its neighbours world[starts[i]:starts[i+1]] (m, W) into its L,
@@ -141,7 +141,7 @@ def see_and_react_parallel(
     gaps: FloatArray, sin_t: FloatArray, cos_t: FloatArray, cos_p: FloatArray, sin_p: FloatArray,
     s_rep: float, s_att: float, response: int, images: NDArray[np.uint8],
     lits: NDArray[np.int32],
-) -> bool:  # fmt: skip
+) -> bool:
     """`see_and_react` with agents lo..hi-1 cut into one contiguous block per scratch image,
     the blocks in parallel (each owns its image; agents write only their own rows)."""
     if starts.shape[0] != positions.shape[0] + 1 or not kernels.starts_are_valid(
@@ -156,7 +156,7 @@ def see_and_react_parallel(
             world, starts, positions, headings, noise, seen, seen_counts, out,
             radius, max_range, blind_spots, vertical_limit, gaps, sin_t, cos_t, cos_p, sin_p,
             s_rep, s_att, response, images[b : b + 1], lits[b : b + 1],
-        )  # fmt: skip
+        )
     return True
 
 
@@ -225,7 +225,7 @@ class SwarmController:
             np.inf if observation.range is None else float(observation.range),
             blind_spots, VERTICAL_LIMIT, _UVDAR_GAPS_ARRAY, *kernels.pixel_tables(h, w),
             float(controller.s_rep), float(controller.s_att), response_code(controller.response),
-        )  # fmt: skip
+        )
         if n < PARALLEL_MIN_AGENTS:
             self._see_and_react = see_and_react
             self._scratch = kernels.SCRATCH.get(h, w, 1)
@@ -308,7 +308,7 @@ class SwarmController:
         if not self._see_and_react(
             0, n, others, csr, p, psi, noise, seen, seen_counts, visual_world,
             *self._vision_args, images, lits,
-        ):  # fmt: skip
+        ):
             raise ValueError("starts must be N + 1 row offsets rising from 0 to len(neighbours)")
         self.seen_counts = seen_counts
         self.visual_world = visual_world

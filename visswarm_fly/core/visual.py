@@ -45,7 +45,7 @@ def visual_acceleration(
     a = kernels.react_image(
         flat, words, *kernels.pixel_tables(h, w), float(s_rep), float(s_att),
         response_code(response),
-    )  # fmt: skip
+    )
     return np.array(a, dtype=np.float64)
 
 
@@ -83,5 +83,5 @@ def visual_accelerations_batch(
         kernel = kernels.accelerations_parallel
     out = np.empty((n, 3))
     kernel(offsets, bounds, float(radius), *tables, float(s_rep), float(s_att), code,
-           images, lits, out)  # fmt: skip
+           images, lits, out)
     return out

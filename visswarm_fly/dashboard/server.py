@@ -145,7 +145,7 @@ class DashboardServer:
 
         self._check(request)
         return web.Response(text=self.page, content_type="text/html",
-                            headers={"Cache-Control": "no-store"})  # fmt: skip
+                            headers={"Cache-Control": "no-store"})
 
     async def _snapshot(self, request: Any) -> Any:
         from aiohttp import web
@@ -221,4 +221,4 @@ class DashboardServer:
 __all__ = [
     "INSECURE_BIND_WARNING", "TOKEN_HEADER", "DashboardServer", "bind_problem", "check_token",
     "new_token", "tls_context",
-]  # fmt: skip
+]

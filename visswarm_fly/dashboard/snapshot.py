@@ -138,4 +138,4 @@ def as_json(snapshot: Snapshot) -> dict[str, Any]:
 __all__ = [
     "AgentSnapshot", "ObstacleSnapshot", "OutsiderSnapshot", "Snapshot", "StepSnapshot",
     "as_json", "obstacle_snapshots", "step_statuses",
-]  # fmt: skip
+]

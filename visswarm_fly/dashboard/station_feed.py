@@ -93,7 +93,7 @@ def station_snapshot(station: MissionStation) -> Snapshot:
 
 
 def _outsiders(station: MissionStation, statuses: dict[int, Status | None]
-               ) -> tuple[OutsiderSnapshot, ...]:  # fmt: skip
+               ) -> tuple[OutsiderSnapshot, ...]:
     """The outsiders the agents' fresh statuses report now, nearest first (a world only)."""
     if station.world is None:
         return ()
@@ -201,7 +201,7 @@ async def open_dashboard(
     server = DashboardServer(
         dashboard_page(), lambda: station_snapshot(station), station_command(station),
         station.ids, token,
-    )  # fmt: skip
+    )
     try:
         url = await server.start(host, port, tls)
     except OSError as error:  # in use, or not an address of this machine: before take-off
@@ -231,4 +231,4 @@ async def open_dashboard(
 __all__ = [
     "TOKEN_ENV", "URL_FILE", "DashboardBind", "dashboard_url", "open_dashboard", "parse_address",
     "station_command", "station_snapshot",
-]  # fmt: skip
+]

@@ -117,7 +117,7 @@ def run_demo(
         " (INSECURE: no TLS, no access control, no signatures)"
     )
     print(f"demo: {agents} SITL vehicles on UDP {mav}+i; {network}; run directory {out}",
-          flush=True)  # fmt: skip
+          flush=True)
     dashboard_env = None
     if dashboard:  # the demo makes the token to print the URL; the ground station uses it
         from visswarm_fly.dashboard.server import new_token
@@ -131,7 +131,7 @@ def run_demo(
     landed_after: bool | None = None  # everyone landed after the ground station had left
     try:
         sitl = group.start("sitl", ["sitl", "--count", str(agents), "--base-port", str(mav),
-                                    *sitl_traffic_args(mission, mission_file)])  # fmt: skip
+                                    *sitl_traffic_args(mission, mission_file)])
         traffic = TrafficStart(mission, group, out / "ground.log")
         for k in range(1, agents + 1):
             group.start(
@@ -167,10 +167,10 @@ def run_demo(
             env=dashboard_env,
         )
         ground_code, asked_to_land = _watch(group, ground, started, timeout, interrupts, tty, out,
-                                            lambda: traffic.poll(sitl))  # fmt: skip
+                                            lambda: traffic.poll(sitl))
         if asked_to_land and interrupts[0] < 2 and not _summary(out).get("landed", True):
             print("demo: the ground station has left; waiting for the agents to land "
-                  "(Ctrl-C again: stop now)", file=sys.stderr, flush=True)  # fmt: skip
+                  "(Ctrl-C again: stop now)", file=sys.stderr, flush=True)
             from visswarm_fly.demo.landing_watch import wait_until_down
 
             landed_after = wait_until_down(

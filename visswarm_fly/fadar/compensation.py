@@ -64,7 +64,7 @@ def acceleration(
     v0 = np.asarray(previous_velocities, dtype=np.float64).reshape(-1, 3)
     v1 = np.asarray(velocities, dtype=np.float64).reshape(-1, 3)
     dt = (np.asarray(stamps, dtype=np.float64).reshape(-1)
-          - np.asarray(previous_stamps, dtype=np.float64).reshape(-1))  # fmt: skip
+          - np.asarray(previous_stamps, dtype=np.float64).reshape(-1))
     usable = (dt > 1e-3) & (dt <= ACCELERATION_WINDOW)
     a = np.where(usable[:, None], (v1 - v0) / np.where(usable, dt, 1.0)[:, None], 0.0)
     norm = np.linalg.norm(a, axis=1)
@@ -136,7 +136,7 @@ def draw_neighbours(
     if second_order and neighbours:
         accelerations = acceleration([n.previous_velocity for n in neighbours],
                                      [n.previous_stamp for n in neighbours],
-                                     velocities, stamps, acceleration_limit)  # fmt: skip
+                                     velocities, stamps, acceleration_limit)
     c = compensate(
         [n.position for n in neighbours],
         velocities,

@@ -8,7 +8,7 @@ on the event loop that flies the vehicle. Every key used to take up to 256 kB (a
 padded with whitespace is still a valid pose), at any rate, into an unbounded queue: one
 compromised node putting ~9 000 small poses a second saturated every receiver, and a
 status flood delayed the ground station's heartbeats until every agent's ground-silence
-failsafe held the swarm (issue 24, finding 3). Now, in this order, each costing a few
+failsafe held the swarm. Now, in this order, each costing a few
 microseconds and no allocation of the payload:
 
 1. size (`too_large`): the received bytes (envelope included) above the cap of the key's

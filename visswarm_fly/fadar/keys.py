@@ -1,4 +1,4 @@
-"""The Zenoh key space of contracts.md, and the ids parsed back out of received keys.
+"""The Zenoh key space (docs/flight.md), and the ids parsed back out of received keys.
 
     visswarm/<swarm>/pose/<id>     each agent, 10 Hz: its own position (`messages.Pose`)
     visswarm/<swarm>/cmd/<id>      ground station: a command for one agent (`messages.Command`)

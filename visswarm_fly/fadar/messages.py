@@ -67,7 +67,7 @@ Vec3 = tuple[float, float, float]
 CommandKind = Literal[
     "takeoff", "goto", "swarm", "target", "direction", "release",
     "speed", "land", "hold", "abort", "heartbeat", "mission", "resume",
-]  # fmt: skip
+]
 COMMAND_KINDS: tuple[str, ...] = CommandKind.__args__  # type: ignore[attr-defined]
 
 # Fields each command kind needs (required) and may carry (optional); all others must be absent.
@@ -363,7 +363,7 @@ class _Reader:
     def text(
         self, key: str, max_len: int, optional: bool = False, ident: bool = False,
         document: bool = False,
-    ) -> Any:  # fmt: skip
+    ) -> Any:
         """A string of at most `max_len` characters without control characters (a
         `document` may have TAB, LF, CR: `textsafe.first_unsafe`)."""
         value = self._get(key, optional)
@@ -479,7 +479,7 @@ def decode_command(payload: bytes | bytearray | str) -> Command:
     required, optional = _KIND_FIELDS[kind]
     for key in (
         "altitude", "position", "direction", "on", "speed", "mission_yaml", "mission_hash", "here",
-    ):  # fmt: skip
+    ):
         present = r.data.get(key) is not None
         if key in required and not present:
             raise MessageError("invalid", f"command.{key} missing for kind {kind}")

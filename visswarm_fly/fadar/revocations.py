@@ -153,7 +153,7 @@ class RevocationHandout:
     def __init__(
         self, session: Any, swarm: str, node: SecureNode, say: Say,
         every: float | None = HAND_OUT_PERIOD,
-    ) -> None:  # fmt: skip
+    ) -> None:
         self.session = session
         self.key = keys.crl_key(swarm)
         self.node = node
@@ -168,7 +168,7 @@ class RevocationHandout:
     def of(
         cls, session: Any, swarm: str, codec: Codec, say: Say,
         every: float | None = HAND_OUT_PERIOD,
-    ) -> RevocationHandout | None:  # fmt: skip
+    ) -> RevocationHandout | None:
         """The hand-out of a secure node's codec; None in plain mode (no keys)."""
         if not isinstance(codec, SignedCodec):
             return None
@@ -197,11 +197,11 @@ class RevocationHandout:
             revoked = ", ".join(sorted(self.node.guard.keyring.revoked)) or "nobody"
             how = f"every {self.every:g} s" if self.every is not None else "by this command"
             self.say(f"revocation list {number} ({path}): revoked {revoked};"
-                     f" handed out on {self.key} {how}")  # fmt: skip
+                     f" handed out on {self.key} {how}")
         self.current, self.number = der, number
         if self.node.name in newly:
             self.say(f"this ground station's own key ({self.node.name}) is revoked:"
-                     " the agents will refuse its commands")  # fmt: skip
+                     " the agents will refuse its commands")
 
     def put(self) -> None:
         """Put the list held (if any) on the crl key: congestion control DROP and below

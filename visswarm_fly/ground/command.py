@@ -153,13 +153,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
             height = number(0.0, MAX_COORDINATE_M, unit=" m (below the ground)")
             for axis in ("x", "y", "z"):
                 p.add_argument(axis, type=height if axis == "z" else coordinate,
-                               metavar=axis.upper(), help=f"{axis}, m")  # fmt: skip
+                               metavar=axis.upper(), help=f"{axis}, m")
             p.add_argument(
                 "--mission", metavar="MISSION", default=None,
                 help="the mission the swarm flies: a point outside its geofence, walls or "
                 "altitude band is refused here, before anything is sent (each agent "
                 "refuses such a point too, with the reason, and so does one below the ground)",
-            )  # fmt: skip
+            )
         if name == "resume":
             p.add_argument(
                 "agents",

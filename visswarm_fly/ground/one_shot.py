@@ -137,10 +137,10 @@ async def carry_out(
     hand_out = None
     if revocations is not None:  # ... and handed out, as `mission run` does
         hand_out = loop.create_task(revocations.at_start(lambda: bool(statuses), wait,
-                                                         clock.monotonic))  # fmt: skip
+                                                         clock.monotonic))
     try:
         answer = await _send_and_wait(session, swarm, kind, agents, wait, codec, fields or {},
-                                      clock, statuses)  # fmt: skip
+                                      clock, statuses)
     finally:
         if hand_out is not None:
             hand_out.cancel()
@@ -181,7 +181,7 @@ async def _send_and_wait(
         seq += 1
         command = Command(seq=seq, stamp=clock.time(), sender="cli",
                           target=cast(int | Literal["all"], target),
-                          kind=cast(CommandKind, kind), **fields)  # fmt: skip
+                          kind=cast(CommandKind, kind), **fields)
         key = keys.cmd_key(swarm, target)
         session.put(
             key,

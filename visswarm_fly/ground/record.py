@@ -161,14 +161,14 @@ class FlightRecord:
         if status.state == "failsafe" and before != "failsafe":
             reason = error or "no reason given"
             self._add(Entry(len(self.entries), t, status.stamp, phase, f"agent-{agent}",
-                            "failsafe", agent, False, reason=reason))  # fmt: skip
+                            "failsafe", agent, False, reason=reason))
             lines.append(
                 f"agent {agent} in failsafe: {reason}; "
                 f"`visswarm-fly mission resume {agent}` takes it back when it is safe"
             )
         elif error and _shape(error) != self._errors.get(agent, ""):
             self._add(Entry(len(self.entries), t, status.stamp, phase, f"agent-{agent}",
-                            "agent_error", agent, False, reason=error))  # fmt: skip
+                            "agent_error", agent, False, reason=error))
             lines.append(f"agent {agent} ({printable(status.state)}): {error}")
         self._errors[agent] = _shape(error)
         heard_by = f"agent-{agent}"
@@ -206,7 +206,7 @@ class FlightRecord:
                 entry.acks[agent] = (ack.accepted, reason)
                 verdict = "accepted" if ack.accepted else "refused"
                 return [f"agent {agent}: {entry.kind} from {entry.sender} {verdict}"
-                        + (f": {reason}" if reason else "")]  # fmt: skip
+                        + (f": {reason}" if reason else "")]
         seen, tries = self._unmatched.get(agent, (key, 0))
         tries = tries + 1 if seen == key else 1
         if tries >= ACK_TRIES:  # not a command we record (or never seen): stop looking

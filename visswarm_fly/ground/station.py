@@ -171,7 +171,7 @@ class MissionStation:
         fields = "".join(f" {k}={v}" for k, v in entry.fields.items() if k != "mission_hash")
         origin = "" if own else " (another process)"
         self.say(f"{self._at()}command {command.kind}{fields} to {command.target} from "
-                 f"{command.sender}{origin}, seq {command.seq}")  # fmt: skip
+                 f"{command.sender}{origin}, seq {command.seq}")
         ends = command.kind in ("land", "abort") and command.target == "all"
         if ends and not own and not self.landing:
             self.ending = f"{command.kind} for all from {command.sender}: the mission ends"
@@ -295,7 +295,7 @@ class MissionStation:
             )
             self.t0 = self.clock.monotonic()
             self.writer = RunWriter(o.out_dir, self.mission.name, self.ids,
-                                    world=self.world is not None)  # fmt: skip
+                                    world=self.world is not None)
             await self._fly_steps()
         except PhaseFailed as error:
             self.failed = not self.landing  # else an interrupt or an operator's land
@@ -406,7 +406,7 @@ class MissionStation:
                 if reason:
                     self.say(f"agent {agent}: {reason} (not sent)")
                     entry = {"t": round(order.time, 4), "step": order.index, "name": order.name,
-                             "agent": agent, "kind": send.kind, "reason": reason}  # fmt: skip
+                             "agent": agent, "kind": send.kind, "reason": reason}
                     self.ground_refused.append(entry)
             agents = tuple(a for a in agents if not refusals[a])
             if not agents:
@@ -487,7 +487,7 @@ class MissionStation:
         if self.world is not None:
             extra.update(self.world.summary())
         writer = self.writer or RunWriter(self.options.out_dir, self.mission.name, self.ids,
-                                          world=self.world is not None)  # fmt: skip
+                                          world=self.world is not None)
         return writer.close(extra, plots=not self.hurry)
 
     # ------------------------------------------------------------------ interrupts
@@ -522,7 +522,7 @@ class MissionStation:
         self.hurry = hurry
         if self.took_off:
             self.say(f"interrupted: landing everyone, leaving within {self.options.stop_grace:g} s"
-                     " (Ctrl-C again: at once)")  # fmt: skip
+                     " (Ctrl-C again: at once)")
             self.land_all()
         else:
             self.landing = True

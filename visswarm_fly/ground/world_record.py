@@ -71,7 +71,7 @@ def outsiders_now(
             known = best.get(seen.id)
             if known is None or seen.distance < known.distance:
                 position = (float(seen.position[0]), float(seen.position[1]),
-                            float(seen.position[2]))  # fmt: skip
+                            float(seen.position[2]))
                 radius = outsider_radius(seen.id, dict(radii))
                 best[seen.id] = OutsiderNow(seen.id, position, float(seen.distance), agent, radius)
     return sorted(best.values(), key=lambda o: (o.distance, o.id))

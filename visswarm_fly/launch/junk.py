@@ -51,7 +51,7 @@ def _variants(valid: bytes, number_field: str) -> list[bytes]:
         text.replace(needle, f'"{number_field}": 1e999').encode(),
         b"[" * 5_000 + b"]" * 5_000,  # deeper than the JSON parser's recursion limit
         valid[: len(valid) // 2],
-    ]  # fmt: skip
+    ]
 
 
 def oversized(valid: bytes) -> bytes:
@@ -63,7 +63,7 @@ def junk_payloads(swarm: str, now: float) -> dict[str, list[bytes]]:
     """Key -> junk payloads, for every key the agents and the ground station listen to
     (`now`: unix s, the stamps of the messages broken)."""
     pose = encode_pose(Pose(id=1, seq=1, stamp=now, lat=ORIGIN_LAT, lon=ORIGIN_LON,
-                            alt=ORIGIN_ALT + 5.0, vel_ned=(0.0, 0.0, 0.0)))  # fmt: skip
+                            alt=ORIGIN_ALT + 5.0, vel_ned=(0.0, 0.0, 0.0)))
     cmd = encode_command(Command(seq=1, stamp=now, sender="junk", target="all", kind="heartbeat"))
     status = encode_status(Status(id=1, seq=1, stamp=now, state="swarm"))
     junk: dict[str, list[bytes]] = {}
@@ -84,7 +84,7 @@ class RawPeer:
     def __init__(self, swarm: str, endpoints: list[str], config_file: Path) -> None:
         self.swarm = swarm
         self.session = open_session(ZenohSettings(connect=tuple(endpoints),
-                                                  config_file=str(config_file)))  # fmt: skip
+                                                  config_file=str(config_file)))
         self.sent = 0
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None

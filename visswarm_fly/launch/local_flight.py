@@ -49,7 +49,7 @@ ZENOH_CONFIG = {
     "scouting": {"multicast": {"enabled": False}, "gossip": {"enabled": False}},
     "connect": {"retry": {"period_init_ms": 250, "period_max_ms": 1000,
                           "period_increase_factor": 2}},
-}  # fmt: skip
+}
 AGENT_RELAY_OFFSET = 20  # a relayed agent k listens for MAVLink on mav + 20 + k - 1
 
 
@@ -61,7 +61,7 @@ def warm_up(root: Path, mission: dict[str, Any]) -> None:
     path.write_text(yaml.safe_dump(mission), encoding="utf-8")
     subprocess.run([sys.executable, "-m", "visswarm_fly.cli", "sim", str(path),
                     "--duration", "1", "--out", str(root / "warm-up")],
-                   capture_output=True, timeout=300, check=True)  # fmt: skip
+                   capture_output=True, timeout=300, check=True)
 
 
 @dataclass
@@ -145,7 +145,7 @@ class LocalFlight:
             self.start_agent(k)
         self._start("ground", [
             "mission", "run", str(self.mission_path), "--out", str(self.run_dir),
-            "--swarm", SWARM, "--ready-timeout", "90", *self._zenoh_args(0)])  # fmt: skip
+            "--swarm", SWARM, "--ready-timeout", "90", *self._zenoh_args(0)])
         self.observer = Observer([f"tcp/127.0.0.1:{self.zen + k}" for k in range(1, self.n + 1)],
                                  self.zenoh_config, self.origin, SWARM)
 
@@ -161,14 +161,14 @@ class LocalFlight:
 
     def start_sitl(self) -> None:
         self._start("sitl", ["sitl", "--count", str(self.n), "--base-port", str(self.mav),
-                             *sitl_traffic_args(self.mission, self.mission_path)])  # fmt: skip
+                             *sitl_traffic_args(self.mission, self.mission_path)])
 
     def start_agent(self, k: int) -> None:
         name = f"agent-{k}"
         self._start(name, [
             "agent", "--id", str(k), "--connect", f"udpin://127.0.0.1:{self.agent_mavlink_port(k)}",
             "--swarm", SWARM, "--mission", str(self.mission_path),
-            "--log-dir", str(self.logs / name), *self._zenoh_args(k)])  # fmt: skip
+            "--log-dir", str(self.logs / name), *self._zenoh_args(k)])
 
     def signal(self, name: str, sig: int) -> None:
         self.group.signal(self.children[name], sig)
@@ -182,13 +182,13 @@ class LocalFlight:
         station (e.g. `one_shot("resume", "2")`), connected to every node (peer mode with
         gossip off delivers only to the peers a node is connected to)."""
         connect = [a for k in range(self.n + 1)
-                   for a in ("--zenoh-connect", f"tcp/127.0.0.1:{self.zen + k}")]  # fmt: skip
+                   for a in ("--zenoh-connect", f"tcp/127.0.0.1:{self.zen + k}")]
         return subprocess.run(
             [sys.executable, "-m", "visswarm_fly.cli", "mission", *command, "--swarm", SWARM,
              "--wait", f"{wait:g}", "--insecure", "--zenoh-config", str(self.zenoh_config),
              *connect],
             capture_output=True, text=True, timeout=60 + wait,
-        )  # fmt: skip
+        )
 
     def ground_log(self) -> str:
         path = self.run_dir / "ground.log"
@@ -213,7 +213,7 @@ class LocalFlight:
         since = time.monotonic() - 1.0
         for k in range(1, self.n + 1):
             self.observer.wait_for(k, lambda s: s.state == "swarm" and s.flight_mode == "OFFBOARD",
-                                   30.0, "swarm in OFFBOARD", since=since)  # fmt: skip
+                                   30.0, "swarm in OFFBOARD", since=since)
         return time.monotonic()
 
     def wait_vehicles_down(self, timeout: float) -> None:
@@ -245,7 +245,7 @@ class LocalFlight:
             exit_codes={c.name: c.process.returncode for c in self.started},
             tracebacks=tracebacks, closest_pair=closest, pairs_below_3m=below, vehicles=vehicles,
             summary=json.loads(summary_path.read_text()) if summary_path.exists() else None,
-            logs=self.logs)  # fmt: skip
+            logs=self.logs)
 
     def close(self) -> None:
         """Stop everything (SIGTERM, then SIGKILL); record every exit code. Idempotent."""

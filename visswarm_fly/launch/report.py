@@ -45,7 +45,7 @@ def trajectory_rows(path: Path) -> list[tuple[float, int, float, float, float]]:
         return []
     with open(path) as f:
         return [(float(r["t"]), int(float(r["id"])), float(r["x"]), float(r["y"]), float(r["z"]))
-                for r in csv.DictReader(f)]  # fmt: skip
+                for r in csv.DictReader(f)]
 
 
 def closest_pairs(rows: list[tuple[float, int, float, float, float]],

@@ -152,14 +152,14 @@ class _Walk:
             if not can_hold and t.timeout is None:
                 self.never = True
                 return ("can never fire: com_within needs a target position from an earlier "
-                        "step, and there is no timeout")  # fmt: skip
+                        "step, and there is no timeout")
             if not can_hold:
                 assert t.timeout is not None
                 self.earliest += t.timeout
         if self.earliest > duration:
             self.never = True
             return (f"cannot fire before {self.earliest:g} s, after sim.duration "
-                    f"({duration:g} s): the simulator ends first")  # fmt: skip
+                    f"({duration:g} s): the simulator ends first")
         return ""
 
     def apply(self, step: Step) -> None:
@@ -168,7 +168,7 @@ class _Walk:
         named = [self.agents[i] for i in a.agents]
         if self.all_landed_at is not None and not isinstance(a, TakeoffAction):
             self.warn(step, f"comes after every agent has landed (step {self.all_landed_at}): "
-                      "it reaches no one")  # fmt: skip
+                      "it reaches no one")
             return
         if isinstance(a, TargetAction | ReleaseAction | SpeedAction):
             self._in_swarm(step, named)
@@ -178,7 +178,7 @@ class _Walk:
             grounded = [s for s in named if not s.airborne]
             if not grounded:
                 self.warn(step, "takeoff reaches no one: every agent it names is in the air "
-                          "(in flight the prelude takes off before mission time 0)")  # fmt: skip
+                          "(in flight the prelude takes off before mission time 0)")
             for s in grounded:
                 s.airborne, s.swarming = True, False
         else:
@@ -240,7 +240,7 @@ def roles_text(agents: dict[int, _Agent], total: int) -> list[str]:
     for i, s in agents.items():
         role = {"": "followers (no target: held to the swarm by sight alone)",
                 "target": "leaders (a target position)", "direction": "leaders (a direction)",
-                "here": "holding their place (target here)"}[s.goal]  # fmt: skip
+                "here": "holding their place (target here)"}[s.goal]
         if not s.airborne:
             role = "on the ground"
         elif not s.swarming:
@@ -258,7 +258,7 @@ def _limits(mission: Mission) -> list[str]:
         fence_text = f"box {_point(fence.min)}..{_point(fence.max)} m"
     else:
         fence_text = (f"cylinder about {_point(fence.center)}, radius {fence.radius:g} m, "
-                      f"{fence.floor:g}..{fence.ceiling:g} m")  # fmt: skip
+                      f"{fence.floor:g}..{fence.ceiling:g} m")
     band = c.altitude_band
     walls = c.walls
     observation = mission.observation
@@ -312,7 +312,7 @@ def brief(mission: Mission) -> Briefing:
             at_start = roles_text(walk.agents, total)
         name = f" \"{step.name}\"" if step.name else ""
         steps.append(f"  {step.index}{name}: {_trigger_text(step, step.index == 0)}: "
-                     f"{_action_text(step, total)}")  # fmt: skip
+                     f"{_action_text(step, total)}")
         walk.apply(step)
     lines.append("at mission time 0, after the steps that fire then:")
     lines.extend(at_start if at_start is not None else roles_text(walk.agents, total))
@@ -323,7 +323,7 @@ def brief(mission: Mission) -> Briefing:
     walk.warnings.extend(world_warnings(mission))
     if mission.faults:
         lines.append(f"faults (`visswarm-fly rehearse` injects them; sim and flight do not): "
-                     f"{', '.join(mission.faults)}")  # fmt: skip
+                     f"{', '.join(mission.faults)}")
     cost = quadratic_warning(mission)
     if cost:
         walk.warnings.append(cost)

@@ -74,7 +74,7 @@ def _kind_line(name: str, found: list[Obstacle]) -> str:
     hi = np.max([_bounds(o)[1] for o in found], axis=0)
     extent = (f"within x {_span(round(lo[0], 3), round(hi[0], 3))}, "
               f"y {_span(round(lo[1], 3), round(hi[1], 3))}, "
-              f"z {_span(round(lo[2], 3), round(hi[2], 3))} m")  # fmt: skip
+              f"z {_span(round(lo[2], 3), round(hi[2], 3))} m")
     plural = "" if len(found) == 1 else ("es" if name == "box" else "s")
     if name == "cylinder":
         cylinders = [o for o in found if isinstance(o, Cylinder)]
@@ -84,7 +84,7 @@ def _kind_line(name: str, found: list[Obstacle]) -> str:
     elif name == "box":
         boxes = [o for o in found if isinstance(o, Box)]
         sizes = sorted({"x".join(f"{b - a:g}" for a, b in zip(o.min, o.max, strict=True))
-                        for o in boxes})  # fmt: skip
+                        for o in boxes})
         size = ("size " if len(sizes) == 1 else "sizes ") + ", ".join(sizes[:4])
         size += (", ..." if len(sizes) > 4 else "") + " m"
     else:
@@ -105,7 +105,7 @@ def _outsider_line(outsider: Traffic) -> str:
         duration = end[0] - start[0]
         where = (f"present {start[0]:g}..{end[0]:g} s, from {_point(start[1:])} to "
                  f"{_point(end[1:])} ({length:.0f} m in {len(path) - 1} leg(s), "
-                 f"{length / duration:.2g} m/s on average)")  # fmt: skip
+                 f"{length / duration:.2g} m/s on average)")
     return f"    id {outsider.id}: radius {outsider.radius:g} m, {where}"
 
 
@@ -121,7 +121,7 @@ def response_text(name: str, cfg: ClassResponse | None) -> str:
     parts.append(f"range {reach} ({along})")
     if cfg.law in ("width", "near"):
         parts += [f"exponent {cfg.exponent:g}",
-                  f"band {cfg.band:.4g} rad ({math.degrees(cfg.band):.3g} deg)"]  # fmt: skip
+                  f"band {cfg.band:.4g} rad ({math.degrees(cfg.band):.3g} deg)"]
     if cfg.law == "near":
         parts.append(f"lookahead {cfg.lookahead:g} s")
     if name == "outsider":
@@ -131,7 +131,7 @@ def response_text(name: str, cfg: ClassResponse | None) -> str:
 
 def _classes(observation: ObservationConfig) -> tuple[str, str]:
     return (response_text("obstacle", observation.obstacle),
-            response_text("outsider", observation.outsider))  # fmt: skip
+            response_text("outsider", observation.outsider))
 
 
 def world_lines(mission: Mission) -> list[str]:
@@ -200,11 +200,11 @@ def target_problem(mission: Mission, point: Vec3, extent: float) -> str:
     if distance <= mission.swarm.radius:
         inside = "inside" if distance <= 0.0 else "within the agents' radius of"
         return (f"{_point(point)} is {inside} {where} ({distance:.2f} m from its surface): "
-                "no agent can reach it without touching it")  # fmt: skip
+                "no agent can reach it without touching it")
     if distance < extent:
         return (f"{_point(point)} is {distance:.2f} m from {where}'s surface, within the "
                 f"swarm's extent ({extent:.1f} m): the swarm gathers about it, some agents "
-                "against the obstacle")  # fmt: skip
+                "against the obstacle")
     return ""
 
 
@@ -241,11 +241,11 @@ def world_warnings(mission: Mission) -> list[str]:
         field = f"world.traffic[{k}] (id {outsider.id})"
         if outsider.id in agents:
             warnings.append(f"{field}: the id of a swarm agent: the agents ignore ADS-B "
-                            "reports of a swarm agent's id, so it is never seen")  # fmt: skip
+                            "reports of a swarm agent's id, so it is never seen")
         if outsider.path[0][0] > mission.sim.duration:
             warnings.append(f"{field}: first present at {outsider.path[0][0]:g} s, after "
                             f"sim.duration ({mission.sim.duration:g} s): never seen in the "
-                            "simulator")  # fmt: skip
+                            "simulator")
         if fence is not None:
             # the fence is convex: a leg lies inside it exactly when both its ends do
             outside = [p for p in outsider.path if not fence.contains((p[1], p[2], p[3]))]

@@ -26,7 +26,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "mission", metavar="MISSION", type=Path,
         help="a mission file (YAML), or the name of a bundled one (e.g. demo)",
-    )  # fmt: skip
+    )
     parser.epilog = (
         "Warnings (exit status 0): a step that reaches no one; a release of agents that have "
         "no target; a target below the ground or outside the geofence, the walls or the "

@@ -1,7 +1,7 @@
 """The one loader of mission files: YAML -> validated, frozen `Mission`.
 
 A bad file fails with one line, `FILE: FIELD: PROBLEM`, as a `MissionError`. Every default
-is the one of `../shared/spec/contracts.md`; unknown keys and duplicate keys are errors.
+is the documented one (docs/simulator.md); unknown keys and duplicate keys are errors.
 """
 
 from __future__ import annotations

@@ -86,7 +86,7 @@ def check_start(mission: Mission, flown: np.ndarray | None = None) -> None:
     starts: Sequence[Vec3] = mission.swarm.start_positions
     if flown is not None:
         field = (f"swarm.start.jitter ({mission.swarm.jitter:g} m, drawn with sim.seed "
-                 f"{mission.sim.seed})")  # fmt: skip
+                 f"{mission.sim.seed})")
         starts = [(float(x), float(y), float(z)) for x, y, z in flown]
     for k, p in enumerate(starts, start=1):
         if not all(abs(c) <= MAX_MAGNITUDE for c in p):

@@ -163,7 +163,7 @@ class FadarConfig:
     def flight_settings(self) -> dict[str, Any]:
         """The part an agent flies with (the settings hash; delay/jitter/loss are sim only)."""
         settings: dict[str, Any] = {"rate": self.rate, "compensate": self.compensate,
-                                    "horizon": self.horizon}  # fmt: skip
+                                    "horizon": self.horizon}
         if self.second_order:  # the default leaves the hash of earlier missions as it was
             settings["extrapolate"] = self.extrapolate
         return settings

@@ -1,4 +1,4 @@
-"""Mission step triggers: which steps fire now, and how (contracts.md, "Mission file").
+"""Mission step triggers: which steps fire now, and how (docs/simulator.md, "Mission steps").
 
 Pure logic, no clock of its own: the caller (`mission.interpreter`, which the simulator
 and the ground station run) feeds mission time, the swarm's centre of mass and its speed,

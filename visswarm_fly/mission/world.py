@@ -147,7 +147,7 @@ def _traffic(t: Section, agents: int) -> Traffic:
     rows = t.raw("path")
     if not isinstance(rows, list) or not rows:
         raise t.error(f"must be a list of [t, x, y, z] points (one or more), got {kind(rows)}",
-                      "path")  # fmt: skip
+                      "path")
     if len(rows) > MAX_PATH_POINTS:
         raise t.error(f"must have at most {MAX_PATH_POINTS} points, got {len(rows)}", "path")
     path: list[PathPoint] = []

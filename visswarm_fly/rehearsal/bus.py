@@ -53,7 +53,7 @@ def _match(pattern: list[str], chunks: list[str]) -> bool:
 
 
 def _soon(loop: asyncio.AbstractEventLoop, fn: Callable[..., Any], *args: Any,
-          delay: float = 0.0) -> None:  # fmt: skip
+          delay: float = 0.0) -> None:
     """Schedule a delivery on a node's loop (none for a node whose loop is closed)."""
     if loop.is_closed():
         return
@@ -164,7 +164,7 @@ class _Liveliness:
         """The tokens matching `key` that this node can reach now (answered at once)."""
         return [_Reply(Sample(t.key, b"", zenoh.SampleKind.PUT))
                 for t in self.session.bus.visible_tokens(self.session)
-                if key_matches(key, t.key)]  # fmt: skip
+                if key_matches(key, t.key)]
 
 
 class BusSession:
@@ -241,7 +241,7 @@ class Bus:
 
     def reachable(self, a: str, b: str) -> bool:
         return a == b or (a not in self._down and b not in self._down
-                          and not (self._cut and frozenset((a, b)) in self._cut))  # fmt: skip
+                          and not (self._cut and frozenset((a, b)) in self._cut))
 
     def cut(self, a: str, b: str) -> None:
         """No message between `a` and `b` either way; their tokens lapse after the lease."""
@@ -288,14 +288,14 @@ class Bus:
         self._routes.clear()
         if sub.liveliness:
             sub.known = {} if history else {
-                t.serial: t.key for t in self._tokens_for(sub)}  # fmt: skip
+                t.serial: t.key for t in self._tokens_for(sub)}
             self._tell(sub)
 
     def publish(self, sender: BusSession, key: str, payload: bytes) -> None:
         route = self._routes.get(key)
         if route is None:  # the subscribers of this key, until one is added or a node goes
             route = [s for s in self.subscribers
-                     if not s.liveliness and key_matches(s.expression, key)]  # fmt: skip
+                     if not s.liveliness and key_matches(s.expression, key)]
             self._routes[key] = route
         sample = Sample(key, payload, zenoh.SampleKind.PUT)  # read-only: one for all
         for sub in route:

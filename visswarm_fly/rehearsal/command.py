@@ -20,27 +20,27 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "mission", metavar="MISSION", type=Path,
         help="a mission file (YAML), or the name of a bundled one (e.g. demo)",
-    )  # fmt: skip
+    )
     parser.add_argument(
         "--out", default=None, metavar="DIR",
         help="run directory (default runs/<mission>-rehearsal, never an existing one)",
-    )  # fmt: skip
+    )
     parser.add_argument("--force", action="store_true", help="overwrite the run in --out DIR")
     parser.add_argument(
         "--seed", type=whole(0, 2**32 - 1), default=None, metavar="S",
         help="the network's random draws (default: the mission's sim.seed)",
-    )  # fmt: skip
+    )
     parser.add_argument(
         "--fault", action="append", default=[], metavar="SPEC",
         help="kill:ID@T, restart:ID@T, freeze:ID@T+D, link:ID@T+D, ground@T+D or "
         "partition:1,2/3,4@T+D (T, D: s of mission time; repeatable; added to the "
         "mission's own faults: list)",
-    )  # fmt: skip
+    )
     parser.add_argument(
         "--secure", action="store_true",
         help="fresh keys in DIR/keys for every node; every message signed and checked as "
         "in a secured flight (replay windows, revocation list hand-out)",
-    )  # fmt: skip
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -69,11 +69,11 @@ def run(args: argparse.Namespace) -> int:
         out = output_dir(fresh_run_dir(Path("runs"), mission.name, "rehearsal"), "--out")
     seed = mission.sim.seed if args.seed is None else int(args.seed)
     rehearsal = Rehearsal(mission, read_text(path), out, seed=seed, faults=tuple(faults),
-                          secure=args.secure)  # fmt: skip
+                          secure=args.secure)
     summary = rehearsal.run()
     fired = len(summary.get("steps_fired", []))
     print(f"{mission.name}: rehearsed, outcome {summary.get('outcome')}, "
           f"{summary.get('duration', 0):.1f} s of mission time, min d_min "
           f"{summary.get('min_dmin')} m, pairs below 3 m {summary.get('pairs_below_3m')}, "
-          f"steps {fired}/{len(mission.steps)}, faults {len(faults)} -> {out}")  # fmt: skip
+          f"steps {fired}/{len(mission.steps)}, faults {len(faults)} -> {out}")
     return int(summary.get("exit_status", 1))

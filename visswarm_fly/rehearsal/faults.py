@@ -56,7 +56,7 @@ class FaultInjector:
             await asyncio.sleep(0.05)
         await asyncio.sleep(max(0.0, station.t0 + fault.at - clock.monotonic()))
         report: dict[str, Any] = {"fault": fault.spec, "kind": fault.kind, "t": fault.at,
-                                  "duration": fault.duration}  # fmt: skip
+                                  "duration": fault.duration}
         self.reports.append(report)
         report["at_start"] = self._look(fault)
         self._begin(fault)
@@ -109,7 +109,7 @@ class FaultInjector:
         is doing now: its lifecycle state and reason, and its vehicle's mode."""
         r = self.rehearsal
         ids = fault.agents if fault.kind in ("kill", "restart", "freeze", "link") else tuple(
-            r.agents)  # fmt: skip
+            r.agents)
         seen: dict[str, Any] = {}
         for agent_id in ids:
             node = r.agents[agent_id]
@@ -124,7 +124,7 @@ class FaultInjector:
                 "on_ground": model.on_ground,
                 "position": [round(c, 3) for c in r.fleet.position_enu(agent_id,
                                                                        r.mission.origin)],
-            }  # fmt: skip
+            }
         return seen
 
     def report(self) -> list[dict[str, Any]]:

@@ -62,7 +62,7 @@ TELEMETRY_STREAM = 0x7E1E  # the telemetry phases' own random stream next to the
 MODE_NAMES = {
     FlightMode.POSCTL: "POSCTL", FlightMode.OFFBOARD: "OFFBOARD", FlightMode.TAKEOFF: "TAKEOFF",
     FlightMode.LOITER: "HOLD", FlightMode.RTL: "RETURN_TO_LAUNCH", FlightMode.LAND: "LAND",
-}  # fmt: skip (MAVSDK's telemetry.FlightMode names)
+}  # MAVSDK's telemetry.FlightMode names
 
 
 class ModelVehicle:
@@ -130,7 +130,7 @@ class ModelVehicle:
         """The stub's ADSB_VEHICLE stream to this link, each report offered on arrival."""
         while True:
             await asyncio.sleep(traffic.next_due(self.system_id, self.clock.monotonic())
-                                - self.clock.monotonic())  # fmt: skip
+                                - self.clock.monotonic())
             if self.link_up:
                 now = self.clock.monotonic()
                 for report in traffic.reports(now):
@@ -172,7 +172,7 @@ class ModelVehicle:
             heading=yaw_to_heading(m.body.yaw), armed=m.armed, in_air=not m.on_ground,
             flight_mode=MODE_NAMES.get(m.mode, "UNKNOWN"),
             battery=100.0 * m.battery_remaining, fix_type=6, global_ok=True, home_ok=True,
-        )  # fmt: skip
+        )
         if self.on_position is not None:
             self.on_position()
 
@@ -200,7 +200,7 @@ class ModelVehicle:
         self.release_setpoints()
         await self._answer("set takeoff altitude",
                            lambda: ACCEPTED if self.model.params.set("MIS_TAKEOFF_ALT", altitude)
-                           else 1)  # fmt: skip
+                           else 1)
         await self._answer("arm", lambda: self.model.arm(self.clock.monotonic()))
         await self._answer("takeoff", lambda: self.model.takeoff(NAN, self.home.alt))
 
@@ -230,7 +230,7 @@ class ModelVehicle:
     async def enter_offboard(self) -> None:
         def start() -> int:
             result = self.model.set_mode(FlightMode.OFFBOARD, self.clock.monotonic(),
-                                         self.home.alt)  # fmt: skip
+                                         self.home.alt)
             self._offboard_active = result == ACCEPTED
             return result
 
@@ -247,7 +247,7 @@ class ModelVehicle:
 
     def command_acceleration(self, accel_enu: ArrayLike, heading_rate: float) -> bool:
         (n, e, d), _ = acceleration_setpoint(accel_enu, self._state.velocity, heading_rate,
-                                             self.limits)  # fmt: skip
+                                             self.limits)
         if self._owner != "loop":
             self.setpoints_refused += 1
             return False
@@ -301,7 +301,7 @@ class FleetModel:
     the seed's generator in the order the links are made."""
 
     def __init__(self, clock: Clock, physics_hz: float = PHYSICS_HZ,
-                 seed: int | None = None) -> None:  # fmt: skip
+                 seed: int | None = None) -> None:
         self.clock = clock
         self.phases = None if seed is None else np.random.default_rng([seed, TELEMETRY_STREAM])
         self.dt = 1.0 / physics_hz
@@ -311,10 +311,10 @@ class FleetModel:
         self._joined: tuple[list[int], AirframeSet] | None = None  # (system ids, airframes)
 
     def add(self, sysid: int, origin: Origin, home_enu: Vec3, params: ParameterTable,
-            lag: float) -> FlightModel:  # fmt: skip
+            lag: float) -> FlightModel:
         """A vehicle on the ground at `home_enu` (m, mission ENU; z is ignored: the ground)."""
         lat, lon, alt = (float(c) for c in enu_to_geodetic(
-            np.array([home_enu[0], home_enu[1], 0.0]), origin))  # fmt: skip
+            np.array([home_enu[0], home_enu[1], 0.0]), origin))
         model = FlightModel(params, lag_tau=lag)
         self.models[sysid] = model
         self.homes[sysid] = GeoPoint(lat, lon, alt)
@@ -327,7 +327,7 @@ class FleetModel:
         return ModelVehicle(sysid, self.models[sysid], self.homes[sysid], mission.origin,
                             Limits(flight.max_accel, flight.max_speed), self.clock,
                             telemetry_phase=phase, traffic=self.traffic,
-                            swarm_ids=mission.agent_ids)  # fmt: skip
+                            swarm_ids=mission.agent_ids)
 
     def position_enu(self, sysid: int, origin: Origin) -> Vec3:
         """Where vehicle `sysid` is (m, ENU about the mission `origin`)."""

@@ -53,7 +53,7 @@ def operator_command(at: float, kind: str, agents: tuple[int, ...] = (),
         t = operator.mission_time()
         codec = rehearsal.codecs.get("operator", PLAIN)
         answer = await carry_out(operator.session(), rehearsal.swarm, kind, agents, wait,
-                                 codec, clock=rehearsal.world.clock)  # fmt: skip
+                                 codec, clock=rehearsal.world.clock)
         operator.record(Answered(t, kind, agents, answer))
 
     return Action(at, run, f"mission {kind} {','.join(map(str, agents)) or 'all'}")

@@ -154,7 +154,7 @@ class Rehearsal:
 
             now = dt.datetime.fromtimestamp(self.world.unix_epoch, dt.UTC)
             self.codecs[name] = SignedCodec(load_node(self.out_dir / "keys", name, SWARM,
-                                                      now=now))  # fmt: skip
+                                                      now=now))
         return self.codecs[name]
 
     def _agent_node(self, agent_id: int, boot: int) -> AgentNode:
@@ -169,9 +169,9 @@ class Rehearsal:
             mission_path=mission_path,
             zenoh=ZenohSettings(), log_dir=str(self.out_dir / "agents"),
             codec=self._codec_of(name, boot),
-        )  # fmt: skip
+        )
         return AgentNode(agent_id, loop, session, Agent(options, self._ports(agent_id)),
-                         boots=boot)  # fmt: skip
+                         boots=boot)
 
     def _ports(self, agent_id: int) -> AgentPorts:
         def vehicle(options: AgentOptions, mission: Mission) -> AutopilotPort:
@@ -180,7 +180,7 @@ class Rehearsal:
             return v
 
         return AgentPorts(clock=self.world.clock, run_blocking=inline, vehicle=vehicle,
-                          watchdog=LoopWatchdog, settle_heap=keep_heap)  # fmt: skip
+                          watchdog=LoopWatchdog, settle_heap=keep_heap)
 
     def start_agent(self, node: AgentNode) -> None:
         node.task = node.loop.create_task(node.agent.run_node(node.session), name="agent")
@@ -200,7 +200,7 @@ class Rehearsal:
         clock = self.world.clock
         say = EventLog(self.out_dir / "ground.log", echo=False, clock=clock)
         link = GroundLink(self.ground_session, SWARM, self.mission, self.ground_loop,
-                          codec=self.codecs.get("ground", PLAIN), clock=clock)  # fmt: skip
+                          codec=self.codecs.get("ground", PLAIN), clock=clock)
         options = StationOptions(out_dir=self.out_dir, source="rehearsal")
         station = MissionStation(self.mission, self.mission_text, link, options, say)
         self.station = station
@@ -240,7 +240,7 @@ class Rehearsal:
             str(k): {"mode": m.mode.name, "armed": m.armed, "on_ground": m.on_ground,
                      "events": dict(sorted(m.events.items()))}
             for k, m in sorted(self.fleet.models.items())
-        }  # fmt: skip
+        }
         summary["agent_exit"] = {str(k): self._exit_of(n) for k, n in self.agents.items()}
         (self.out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
         return summary
@@ -253,7 +253,7 @@ class Rehearsal:
         end = self.world.now + SHUTDOWN_S
         with contextlib.suppress(Exception):
             self.world.run(until=end, done=lambda: all(n.task.done() for n in living  # type: ignore[union-attr]
-                                                       ))  # fmt: skip
+                                                       ))
 
     @staticmethod
     def _exit_of(node: AgentNode) -> int | str:

@@ -1,4 +1,4 @@
-"""The run directory of contracts.md: what a simulated or a real flight leaves behind.
+"""The run directory: what a simulated or a real flight leaves behind.
 
 Written by `visswarm-fly sim`, `demo` and `mission run`; read back by `visswarm-fly plot`
 and `visswarm-fly compare` (several runs aligned at a step: `compare`, `compare_plot`).

@@ -294,7 +294,7 @@ def table(c: Comparison) -> str:
                 None if v is None or values[0] is None else v - values[0], digits
             )
             for v in values[1:]
-        ]  # fmt: skip
+        ]
         body.append([label, *(_cell(v, digits) for v in values), *diffs])
     widths = [max(len(row[k]) for row in body) for k in range(len(header))]
     for row in body:

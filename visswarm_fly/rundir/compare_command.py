@@ -42,22 +42,22 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "runs", metavar="RUN_DIR", type=Path, nargs="+",
         help="two or more run directories (sim, demo or mission run); the first is the "
         "reference the differences are taken to",
-    )  # fmt: skip
+    )
     parser.add_argument(
         "--align", metavar="STEP", type=step_name, default=None,
         help="the mission step (index or name) every run's clock is set to 0 at "
         "(default: the first step of the first run that is not a takeoff)",
-    )  # fmt: skip
+    )
     parser.add_argument(
         "-o", "--out", metavar="FILE", type=Path, default=Path("compare.png"),
         help="the picture to write (default compare.png)",
-    )  # fmt: skip
+    )
     parser.add_argument(
         "--moving-speed", metavar="M/S", type=number(0.0, 100.0, unit=" m/s"),
         default=MOVING_SPEED,
         help="swarm speed above which the polarization counts as 'while moving' "
         f"(default {MOVING_SPEED:g})",
-    )  # fmt: skip
+    )
 
 
 def _steps(path: Path, summary: dict[str, Any]) -> tuple[FiredStep, ...]:

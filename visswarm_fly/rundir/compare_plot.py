@@ -46,7 +46,7 @@ def figure(c: Comparison) -> Figure:
     fig, axes = plt.subplots(
         5, 1, figsize=(8, 9.4), sharex=True,
         gridspec_kw={"height_ratios": [0.34, 1, 1, 1, 1]},
-    )  # fmt: skip
+    )
     legend_rows = -(-len(c.runs) // 3)
     fig.subplots_adjust(
         left=0.09, right=0.98, bottom=0.075 + 0.022 * legend_rows, top=0.95, hspace=0.08
@@ -60,7 +60,7 @@ def figure(c: Comparison) -> Figure:
         low, high = min(low, float(t.min())), max(high, float(t.max()))
         for ax, (column, _) in zip(panels, _PANELS, strict=True):
             ax.plot(t, run.metrics[:, column], color=color, ls=style, lw=1.1,
-                    label=f"{letter(k)}: {run.name} ({run.kind})")  # fmt: skip
+                    label=f"{letter(k)}: {run.name} ({run.kind})")
         for step in run.steps:
             for ax in axes:
                 ax.axvline(step.time - shift, color=color, ls=":", lw=0.9, alpha=0.7)
@@ -85,7 +85,7 @@ def figure(c: Comparison) -> Figure:
     _place_step_labels(fig, strip, _label_steps(c))
     handles, labels = ax_dmin.get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 3), fontsize=8,
-               frameon=False, bbox_to_anchor=(0.5, 0.0))  # fmt: skip
+               frameon=False, bbox_to_anchor=(0.5, 0.0))
     missions = sorted({run.mission for run in c.runs if run.mission})
     title = " / ".join(missions) or "runs"
     fig.suptitle(

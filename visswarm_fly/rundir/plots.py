@@ -84,7 +84,7 @@ def _place_step_labels(fig: Figure, strip: Axes, steps: list[dict[str, Any]]) ->
             transform=offset_copy(
                 strip.get_xaxis_transform(), fig, x=-2.5 if right else 2.5, units="points"
             ),
-        )  # fmt: skip
+        )
         box = text.get_window_extent(renderer)
         crowding = [
             sum(box.x0 - pad < x1 and x0 < box.x1 + pad for x0, x1 in row) for row in spans
@@ -173,7 +173,7 @@ def _targets(steps: list[dict[str, Any]]) -> tuple[set[int], list[tuple[str, lis
         if (
             isinstance(pos, list) and len(pos) == 3
             and all(isinstance(v, int | float) and math.isfinite(v) for v in pos)
-        ):  # fmt: skip
+        ):
             positions.append((str(step.get("index", "?")), [float(v) for v in pos]))
     return leaders, positions
 
@@ -222,7 +222,7 @@ def trajectory_figure(run_dir: Path) -> Figure:
                 ax.add_collection(LineCollection(
                     [lines[k] for k in kind], colors=[colors[k] for k in kind],
                     linewidths=width, alpha=alpha, zorder=z,
-                ))  # fmt: skip
+                ))
         every = np.concatenate(dots)
         ax.scatter(every[:, 0], every[:, 1], s=3, c=dot_colors, marker=".", zorder=3)
         starts = np.array([line[0] for line in lines])
@@ -245,12 +245,12 @@ def trajectory_figure(run_dir: Path) -> Figure:
                     xytext=(7 * ux, 7 * uy), textcoords="offset points", fontsize=7,
                     ha="left" if ux >= 0 else "right", va="bottom" if uy >= 0 else "top",
                     zorder=7, gid=AGENT_ID_GID, color="0.1",
-                )  # fmt: skip
+                )
     for index, (label, pos) in enumerate(targets):
         ax.scatter([pos[0]], [pos[1]], s=160, marker="*", c="gold", edgecolors="k",
-                   lw=0.8, zorder=8)  # fmt: skip
+                   lw=0.8, zorder=8)
         ax.annotate(f"target {label}", (pos[0], pos[1]), xytext=(6, -10 - 8 * (index % 2)),
-                    textcoords="offset points", fontsize=7, zorder=8)  # fmt: skip
+                    textcoords="offset points", fontsize=7, zorder=8)
     ax.autoscale_view()
     n_leaders = sum(is_leader)
     handles = [
@@ -260,13 +260,13 @@ def trajectory_figure(run_dir: Path) -> Figure:
     handles += [
         Line2D([], [], color="0.3", marker="o", mfc="none", ls="", label="start"),
         Line2D([], [], color="0.3", marker="x", ls="", label="end (id beside it)"),
-    ]  # fmt: skip
+    ]
     if targets:
         handles.append(Line2D([], [], color="gold", marker="*", mec="k", ms=11, ls="",
-                              label="target (step index)"))  # fmt: skip
+                              label="target (step index)"))
     # Below the axes: it never hides a path (and "best" would cost ~0.2 s to find a place).
     ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.07),
-              ncol=len(handles), fontsize=7, frameon=False, handlelength=1.5)  # fmt: skip
+              ncol=len(handles), fontsize=7, frameon=False, handlelength=1.5)
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x (east) [m]")
     ax.set_ylabel("y (north) [m]")

@@ -1,9 +1,9 @@
 """Reading a run directory back (for `plot` and the sim's safety warning), checked.
 
-A CSV must have the header the writer writes (contracts.md) and that many numbers on
-every row; summary.json must be a JSON object whose `steps_fired` entries have a numeric
-`time`. Anything else is an InputError of one line naming the file and the line: a
-corrupted run never draws a silently wrong picture.
+A CSV must have the header the writer writes (docs/simulator.md, "The run directory") and
+that many numbers on every row; summary.json must be a JSON object whose `steps_fired`
+entries have a numeric `time`. Anything else is an InputError of one line naming the file
+and the line: a corrupted run never draws a silently wrong picture.
 """
 
 from __future__ import annotations

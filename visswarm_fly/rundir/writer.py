@@ -24,7 +24,7 @@ SAFETY_DISTANCE = metrics.SAFETY_DISTANCE  # m, centre to centre (spec section 5
 TRAJECTORY_COLUMNS = ("t", "id", "x", "y", "z", "vx", "vy", "vz")
 METRICS_COLUMNS = (
     "t", "dmin", "davgmin", "polarization", "vx", "vy", "vz", "speed", "com_x", "com_y", "com_z",
-)  # fmt: skip
+)
 
 # With a world (mission `world`), after those: the closest approaches (m) and contacts so far.
 WORLD_METRICS_COLUMNS = ("closest_obstacle", "closest_outsider", "contacts")
@@ -54,7 +54,7 @@ class RunWriter:
     def __init__(
         self, out_dir: Path | str, mission_name: str, agent_ids: Sequence[int], *,
         world: bool = False,
-    ) -> None:  # fmt: skip
+    ) -> None:
         self.out_dir = Path(out_dir)
         self.out_dir.mkdir(parents=True, exist_ok=True)
         self.mission_name = mission_name
@@ -156,7 +156,7 @@ class RunWriter:
         cx, cy, cz = now.com.tolist()
         row = _METRICS_ROW % (
             t, now.dmin, now.davgmin, now.polarization, vx, vy, vz, now.speed, cx, cy, cz
-        )  # fmt: skip
+        )
         self._metrics.write(self._with_world(row, world) if self.world else row)
         self._note_time(t)
         return now
@@ -282,7 +282,7 @@ def _action_record(action: object) -> dict[str, Any]:
         schema.TakeoffAction: "takeoff", schema.TargetAction: "target",
         schema.ReleaseAction: "release", schema.SpeedAction: "speed",
         schema.SwarmAction: "swarm", schema.LandAction: "land",
-    }  # fmt: skip
+    }
     kind = kinds.get(type(action))
     record: dict[str, Any] = {} if kind is None else {"action": kind}
     return record | _action_details(action)

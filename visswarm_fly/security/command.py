@@ -64,7 +64,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     init.add_argument(
         "--ca-days", type=int, metavar="D", help="the CA's lifetime in days (default: --days"
         " if given, else 365)",
-    )  # fmt: skip
+    )
 
     add = sub.add_parser("add", help="keys for more agents (or a revoked or expired one re-issued)")
     add.add_argument("dir", metavar="DIR", type=Path)
@@ -84,7 +84,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     export.add_argument("dir", metavar="DIR", type=Path)
     export.add_argument("--node", required=True, help="ground, router or agent-<id>")
     export.add_argument("--out", required=True, type=Path, metavar="NODE_DIR",
-                        help="the node's directory to make (mode 0700; new or empty)")  # fmt: skip
+                        help="the node's directory to make (mode 0700; new or empty)")
 
     config = sub.add_parser("zenoh-config", help="one node's Zenoh config (TLS, mTLS, ACL)")
     config.add_argument("dir", metavar="DIR", type=Path)
@@ -163,9 +163,9 @@ def run(args: argparse.Namespace) -> int:
         issued = [kd.GROUND, *([kd.ROUTER] if args.router else []), *map(kd.agent_name, ids)]
         own = parse_node_hosts(args.node_host, issued)
         kd.init_keydir(args.dir, ids, hosts, _now(), days, router=args.router, node_hosts=own,
-                       ca_days=ca_days)  # fmt: skip
+                       ca_days=ca_days)
         print(f"{args.dir}: swarm CA, ground, {len(ids)} agents: the offline master copy"
-              " (keep it off the drones; each node runs on its own: `keys export`)")  # fmt: skip
+              " (keep it off the drones; each node runs on its own: `keys export`)")
     elif action == "add":
         if not directory.ca_key.exists():
             raise InputError(f"{directory.ca_key}: missing (keys add needs the CA's key)")

@@ -1,6 +1,6 @@
 """The swarm's key directory: a CA, one Ed25519 key pair + X.509 certificate per node.
 
-Layout of the MASTER COPY (contracts.md), made by `keys init` mode 0700, kept offline by
+Layout of the MASTER COPY (docs/flight.md, "Keys"), made by `keys init` mode 0700, kept offline by
 the operator (`keys init/add/revoke/export` run on it):
 
     ca.pem            the swarm CA's certificate (every node needs it)

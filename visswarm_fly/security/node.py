@@ -57,7 +57,7 @@ from visswarm_fly.security.zenoh_config import secure_settings
 
 def signer_for(key: str, swarm: str) -> str:
     """The node that must have signed a message put on `key`; MessageError `invalid` if
-    the key is none of the swarm's (contracts.md key space)."""
+    the key is none of the swarm's key space."""
     prefix = f"{key_space.ROOT}/{swarm}/"
     if key == key_space.mission_key(swarm) or key.startswith(prefix + "cmd/"):
         return GROUND
@@ -244,7 +244,7 @@ def check_node_directory(keys_dir: Path | str, node: str) -> None:
     except OSError as error:
         raise InputError(f"{path}: key directory: {error.strerror}") from None
     found = node_directory_problem(node, FileInfo("", info.st_mode, info.st_uid), files,
-                                   os.geteuid())  # fmt: skip
+                                   os.geteuid())
     if found is not None:
         name, problem = found
         raise InputError(f"{path / name if name else path}: {problem}")

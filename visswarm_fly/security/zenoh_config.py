@@ -10,7 +10,7 @@ What every generated configuration says (the same for every node except its own 
   certificate must name the host connected to: node certificates carry the hosts of
   `keys init --host`, by default 127.0.0.1 and localhost), and
   `close_link_on_expiration` (a link ends when the remote certificate expires).
-- size limits (issue 24, finding 3: one node must not starve everyone): `low_pass_filter`
+- size limits (one node must not starve everyone): `low_pass_filter`
   on every ingress put, per kind of key, at 4 times the intake's caps
   (`fadar.intake.zenoh_size_limits`: pose 4 KiB, cmd 16 KiB, status 128 KiB, mission and
   everything else in the swarm the decoders' 256 kB plus the envelope), so that a message
@@ -73,7 +73,7 @@ MAX_RX_MESSAGE_BYTES = 512 * 1024  # bytes: twice the largest message (the missi
 ALL_MESSAGES = (
     "put", "delete", "declare_subscriber", "query", "reply", "declare_queryable",
     "liveliness_token", "liveliness_query", "declare_liveliness_subscriber",
-)  # fmt: skip
+)
 
 
 def _rule(
@@ -96,7 +96,7 @@ def acl_policy(swarm: str, subjects: Sequence[tuple[str, str]]) -> dict[str, Any
         _rule("egress", ALL_MESSAGES, "egress", [f"{prefix}/**"]),
         _rule("liveliness", ["declare_liveliness_subscriber", "liveliness_query"], "ingress",
               [key_space.alive_all(swarm)]),
-    ]  # fmt: skip
+    ]
     nodes = [node for node, _ in subjects]
     if len(set(nodes)) != len(nodes):
         raise ValueError("acl_policy: one certificate per node")
@@ -112,7 +112,7 @@ def acl_policy(swarm: str, subjects: Sequence[tuple[str, str]]) -> dict[str, Any
                 _rule(f"{node}-put", ["put"], "ingress",
                       [f"{prefix}/cmd/**", key_space.mission_key(swarm), key_space.crl_key(swarm)]),
                 _rule(f"{node}-sub", ["declare_subscriber"], "ingress", [f"{prefix}/**"]),
-            ]  # fmt: skip
+            ]
         else:
             own = [
                 _rule(f"{node}-put", ["put"], "ingress",
@@ -126,7 +126,7 @@ def acl_policy(swarm: str, subjects: Sequence[tuple[str, str]]) -> dict[str, Any
                     key_space.mission_key(swarm),
                     key_space.crl_key(swarm),
                 ]),
-            ]  # fmt: skip
+            ]
         rules.extend(own)
         policies.append(
             {"id": node, "rules": [r["id"] for r in own] + ["liveliness"], "subjects": [node]}

@@ -54,7 +54,7 @@ class Refusal:
 
     def as_json(self) -> dict[str, Any]:
         return {"t": round(self.t, 4), "step": self.step, "name": self.name,
-                "agent": self.agent, "kind": self.kind, "reason": self.reason}  # fmt: skip
+                "agent": self.agent, "kind": self.kind, "reason": self.reason}
 
 
 @dataclass(frozen=True)
@@ -125,7 +125,7 @@ class SimAgents:
                 decision = self.lives[k].request(asked)
                 if not decision.accepted:
                     self.refused.append(Refusal(order.time, order.index, order.name,
-                                                agent_id, send.kind, decision.reason))  # fmt: skip
+                                                agent_id, send.kind, decision.reason))
                     continue
                 for effect in decision.effects:
                     if self._move(k, effect):
@@ -135,7 +135,7 @@ class SimAgents:
     def _takeoff_blocker(self, k: int, positions: FloatArray) -> str:
         """`agent.safety.takeoff_blocker` for agent index `k`: its peers in the air."""
         airborne = [(self.ids[j], positions[j]) for j in np.flatnonzero(self.mode != GROUND)
-                    if j != k]  # fmt: skip
+                    if j != k]
         return takeoff_blocker(positions[k], airborne)
 
     def _move(self, k: int, effect: lc.Effect) -> bool:

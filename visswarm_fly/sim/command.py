@@ -3,7 +3,7 @@
 MISSION is a file, or the name of a mission shipped with the package (`mission.bundled`).
 
 Runs a mission in the fast simulator (no MAVLink, no network) and writes the run directory
-of contracts.md. A progress bar on a terminal; one summary line at the end (always: it says
+(docs/simulator.md). A progress bar on a terminal; one summary line at the end (always: it says
 where the run went); exit 0, or 130 after Ctrl-C (what was simulated is still written).
 A run that broke the 3 m safety distance adds one warning line (count, closest pair) on
 stderr; the exit status stays 0. `--out` of an existing run is refused unless `--force`.
@@ -36,22 +36,22 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "mission", metavar="MISSION", type=Path,
         help="a mission file (YAML), or the name of a bundled one (e.g. shared-goal)",
-    )  # fmt: skip
+    )
     parser.add_argument(
         "--out", type=str, default=None, metavar="DIR",
         help="run directory (default runs/<mission>-<time>, never an existing one)",
-    )  # fmt: skip
+    )
     parser.add_argument(
         "--force", action="store_true", help="overwrite the run already in --out DIR"
     )
     parser.add_argument(
         "--agents", type=whole(1, MAX_AGENTS), default=None, metavar="N",
         help="fly N agents instead (a grid start is re-gridded with the same spacing and centre)",
-    )  # fmt: skip
+    )
     parser.add_argument(
         "--duration", type=number(None, MAX_DURATION_S, above=0.0, unit=" s"), default=None,
         metavar="S", help="simulated seconds",
-    )  # fmt: skip
+    )
     parser.add_argument(
         "--seed", type=whole(0, 2**32 - 1), default=None, metavar="K", help="random seed"
     )

@@ -179,7 +179,7 @@ class Simulation:
                 mission.fadar, self.body.p, self.body.v, sim.control_hz,
                 mission.flight.peer_timeout, sim.seed, mission.flight.silent_peer_hold,
                 mission.flight.max_accel,
-            )  # fmt: skip
+            )
 
     def _make_groups(self) -> tuple[list[_Group], IntArray, IntArray]:
         m = self.mission
@@ -288,7 +288,7 @@ class Simulation:
             now = writer.add_metrics(
                 t, b.p[members], b.v[members], ids=self.ids[members], candidates=candidates,
                 world=world,
-            )  # fmt: skip
+            )
         if now is None:
             return None, None
         return now.com, now.speed
@@ -470,4 +470,4 @@ class Simulation:
         assert order.step is not None
         self._carry_out(order)
         writer.mark_step(order.time, order.step.index, order.how, order.step.name,
-                         action=order.step.action)  # fmt: skip
+                         action=order.step.action)

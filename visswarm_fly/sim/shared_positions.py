@@ -93,7 +93,7 @@ class SharedPositions:
         self._receive(t)
         c = self.config
         drawn = compensate(self.p, self.v, self.stamp, t, c.horizon, c.compensate,
-                           self.a if c.second_order else None)  # fmt: skip
+                           self.a if c.second_order else None)
         quiet = t - self.received
         silent = (quiet > self.peer_timeout) & (quiet <= self.silent_hold)
         self.positions = np.where(silent[:, None], self.p, drawn.positions)
@@ -139,7 +139,7 @@ class SharedPositions:
         rows = best[take]
         if self.config.second_order:  # only estimated when it is used
             self.a[take] = acceleration(self.v[take], self.stamp[take], self._v[rows, take],
-                                        newest[take], self.acceleration_limit)  # fmt: skip
+                                        newest[take], self.acceleration_limit)
         self.stamp[take] = newest[take]
         self.received[take] = t
         self.p[take] = self._p[rows, take]

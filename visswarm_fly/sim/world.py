@@ -62,7 +62,7 @@ def check_world_start(mission: Mission, starts: FloatArray) -> None:
         field = "swarm.start"
         if mission.swarm.jitter > 0.0:
             field = (f"swarm.start.jitter ({mission.swarm.jitter:g} m, drawn with sim.seed "
-                     f"{mission.sim.seed})")  # fmt: skip
+                     f"{mission.sim.seed})")
         raise MissionError(
             f"{mission.source}: {field}: agent {agent} starts within its radius "
             f"({mission.swarm.radius:g} m) of world.obstacles[{index}] (its centre "
@@ -120,7 +120,7 @@ class WorldController(SwarmController):
             a_local, seen_counts[i] = self._see(others[csr[i] : csr[i + 1]], p[i], v[i], psi[i])
             c, s = math.cos(psi[i]), math.sin(psi[i])
             visual_world[i] = (c * a_local[0] - s * a_local[1], s * a_local[0] + c * a_local[1],
-                               a_local[2])  # fmt: skip
+                               a_local[2])
         self.seen_counts = seen_counts
         self.visual_world = visual_world
         accel = self.augmented.step_rows(visual_world, p, v, dt, self.rng)
@@ -131,7 +131,7 @@ class WorldController(SwarmController):
         return accel
 
     def _see(self, peers_world: FloatArray, p: FloatArray, v: FloatArray, psi: float
-             ) -> tuple[FloatArray, int]:  # fmt: skip
+             ) -> tuple[FloatArray, int]:
         """a_vis in L (m/s²) of one agent at p (W) with velocity v (W, m/s) and heading psi,
         and how many peers it saw."""
         from visswarm_fly.core import semantic  # only a world needs it
@@ -149,13 +149,13 @@ class WorldController(SwarmController):
         image = semantic.render_semantic(
             peers, o.radius, centres, radii, self.obstacles, p, psi,
             None if obstacle is None else obstacle.range, o.resolution, self._depth,
-        )  # fmt: skip
+        )
         c = self.controller
         cos, sin = math.cos(psi), math.sin(psi)
         a = semantic.semantic_acceleration(
             image, c.s_rep, c.s_att, c.response, obstacle, o.outsider, self._depth,
             (cos * v[0] + sin * v[1], cos * v[1] - sin * v[0]),  # v in L (m/s)
-        )  # fmt: skip
+        )
         return np.asarray(a, dtype=np.float64), int(peers.shape[0])
 
 

@@ -9,7 +9,7 @@ Use it in-process (tests, tools) or as `visswarm-fly sitl --count N --base-port 
         v.set_wind(WindConfig(steady=(0.3, 0.0, 0.0), gust_std=0.2, seed=1))
         v.set_param("COM_DISARM_PRFLT", 2.0)
 
-Ports and ids (contracts.md): vehicle i (0-based) is system id i+1, component 1; it
+Ports and ids (docs/sitl.md): vehicle i (0-based) is system id i+1, component 1; it
 sends to 127.0.0.1:(base+i) from its own port base+40+i and answers whoever sends it
 MAVLink there (base defaults to 14540, so MAVSDK connects with `udpin://0.0.0.0:14540+i`).
 

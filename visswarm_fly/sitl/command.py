@@ -137,7 +137,7 @@ def _with_traffic(
         traffic = loaded.world.traffic if loaded.world is not None else ()
         base = config.traffic or TrafficScript()  # the fleet file's start and rate stay
         script = script_of(traffic, str(mission), GeoPoint(o.lat, o.lon, o.alt), base.start,
-                           base.rate_hz)  # fmt: skip
+                           base.rate_hz)
     if start is not None:
         script = replace(script or TrafficScript(), start=_traffic_start(start))
     if script is None:

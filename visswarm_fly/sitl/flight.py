@@ -104,7 +104,7 @@ class FlightModel:
         if self._limits is None or self._limits[0] != p.version:
             self._limits = (p.version, Limits(
                 p["MPC_XY_VEL_MAX"], p["MPC_Z_VEL_MAX_UP"], p["MPC_Z_VEL_MAX_DN"],
-                p["MPC_ACC_HOR_MAX"], p["MPC_ACC_UP_MAX"], p["MPC_ACC_DOWN_MAX"]))  # fmt: skip
+                p["MPC_ACC_HOR_MAX"], p["MPC_ACC_UP_MAX"], p["MPC_ACC_DOWN_MAX"]))
         return self._limits[1]
 
     def offboard_streaming(self, now: float) -> bool:

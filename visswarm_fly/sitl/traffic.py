@@ -116,7 +116,7 @@ def parse_traffic(path: str, data: Mapping[str, Any], count: int) -> TrafficScri
 def script_of(
     traffic: Sequence[Traffic], source: str, origin: GeoPoint | None = None,
     start: float | None = 0.0, rate_hz: float = ADSB_RATE_HZ,
-) -> TrafficScript:  # fmt: skip
+) -> TrafficScript:
     """A script of `traffic`; InputError ("SOURCE: traffic[k].id: ...") for an id that is
     no ICAO address (above MAX_ICAO)."""
     from visswarm_fly.errors import InputError

@@ -29,32 +29,32 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "sweep", metavar="SWEEP",
         help="a sweep file (YAML), or the name of a bundled one (e.g. range-limit)",
-    )  # fmt: skip
+    )
     parser.add_argument(
         "--engine", choices=ENGINES, default="local",
         help="local processes (default), or a Dask cluster (the [dask] extra); ray: not supported",
-    )  # fmt: skip
+    )
     parser.add_argument(
         "--address", default=None, metavar="ADDR",
         help="the Dask scheduler, e.g. tcp://HOST:8786 (default $DASK_SCHEDULER_ADDRESS, "
         "else a local cluster of --workers processes)",
-    )  # fmt: skip
+    )
     parser.add_argument(
         "--workers", type=whole(1, MAX_WORKERS), default=None, metavar="N",
         help="worker processes on this machine (default: its cores)",
-    )  # fmt: skip
+    )
     parser.add_argument(
         "--out", type=Path, default=None, metavar="DIR",
         help="the sweep directory (default runs/sweep-<name>); an earlier attempt there resumes",
-    )  # fmt: skip
+    )
     parser.add_argument(
         "--seeds", type=whole(1, 10_000), default=None, metavar="N",
         help="N seeds instead of the file's seeds.count (same root)",
-    )  # fmt: skip
+    )
     parser.add_argument(
         "--duration", type=number(None, MAX_DURATION_S, above=0.0, unit=" s"), default=None,
         metavar="S", help="simulated seconds of every run (sets sim.duration)",
-    )  # fmt: skip
+    )
     parser.add_argument("--plots", action="store_true", help="draw each run's plots too")
     parser.add_argument(
         "--plan", action="store_true", help="check the sweep file and list its runs; run nothing"
@@ -121,7 +121,7 @@ def run(args: argparse.Namespace) -> int:
             source=str(spec.mission), settings=dict(r.settings), seed=r.seed, plots=args.plots,
         )
         for r in runs
-    ]  # fmt: skip
+    ]
     from visswarm_fly.sweep.worker import run_one
 
     finished = {r.run_id for r in done}
@@ -137,7 +137,7 @@ def run(args: argparse.Namespace) -> int:
             count = len(results) - len(done)
             what = f"failed: {result.error}" if result.error else f"{result.seconds:.1f} s"
             print(f"[{count}/{len(todo)}] {result.run_id} {labels[result.run_id]}: {what}",
-                  flush=True)  # fmt: skip
+                  flush=True)
     except KeyboardInterrupt:
         interrupted = True
     ran = sum(1 for r in results.values() if r.ran and not r.error)
@@ -156,6 +156,6 @@ def run(args: argparse.Namespace) -> int:
         return 130
     if failed:
         print(f"visswarm-fly sweep: {len(failed)} run(s) failed, first: {failed[0].run_id}: "
-              f"{failed[0].error}", file=sys.stderr)  # fmt: skip
+              f"{failed[0].error}", file=sys.stderr)
         return 1
     return 0

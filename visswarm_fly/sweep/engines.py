@@ -79,7 +79,7 @@ def _dask_client(address: str | None, workers: int) -> tuple[object, object | No
         cluster = LocalCluster(
             n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
             silence_logs=logging.CRITICAL, env={"NUMBA_NUM_THREADS": "1"},
-        )  # fmt: skip
+        )
         return Client(cluster), cluster
     try:
         return Client(address, timeout=CONNECT_TIMEOUT_S), None

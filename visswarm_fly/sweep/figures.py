@@ -43,12 +43,12 @@ SUMMARY_FIELDS = (
     "close_pairs", "steps_fired", "final_com_x", "final_com_y", "final_com_z", "version",
     "end", "interrupted", "seed", "physics_hz", "control_hz", "wall_events", "steps_total",
     "sim_time", "wall_time", "real_time_factor", "refused",
-)  # fmt: skip
+)
 # What sweep.png draws when the sweep file has no `collect`.
 PLOTTED_BY_DEFAULT = (
     "torn_apart", "groups", "collided", "min_dmin", "centre_dmin", "time_to_target",
     "oscillation",
-)  # fmt: skip
+)
 # The only figures that differ between two runs of the same mission and seed.
 WALL_CLOCK = ("wall_time", "real_time_factor")
 
@@ -193,4 +193,4 @@ __all__ = [
     "DERIVED", "PLOTTED_BY_DEFAULT", "WALL_CLOCK", "centre_dmin", "check_figure_name",
     "oscillation",
     "run_figures", "sees_groups", "summary_figures", "time_to_target",
-]  # fmt: skip
+]

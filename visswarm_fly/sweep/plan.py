@@ -134,7 +134,7 @@ def plan_runs(spec: SweepSpec, base: dict[str, Any]) -> list[Run]:
             runs.append(Run(
                 index=len(runs), settings=settings, seed_index=seed_index, seed=seed,
                 data=data, agents=agents, run_id=_run_id(data, agents),
-            ))  # fmt: skip
+            ))
     return runs
 
 
@@ -195,4 +195,4 @@ def check_plan(spec: SweepSpec, base: dict[str, Any], runs: list[Run]) -> None:
 
 __all__ = [
     "Run", "build_mission", "check_plan", "plan_runs", "read_base", "set_dotted", "shown_value",
-]  # fmt: skip
+]

@@ -126,7 +126,7 @@ def _heat(ax: Any, spec: SweepSpec, table: np.ndarray, name: str) -> None:
             if math.isfinite(mean[i, j]):
                 bright = float(image.norm(mean[i, j])) > 0.6  # viridis is light at the top
                 ax.text(i, j, f"{mean[i, j]:.3g}\n±{spread[i, j]:.2g}", ha="center",
-                        va="center", fontsize=6, color="k" if bright else "w")  # fmt: skip
+                        va="center", fontsize=6, color="k" if bright else "w")
     ax.set_title(f"{name} (mean over seeds)", fontsize=9)
 
 

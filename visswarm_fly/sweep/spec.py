@@ -130,7 +130,7 @@ def _values(source: str, key: str, raw: Any) -> tuple[Any, ...]:
         raise _fail(
             source, where,
             f"must be a list, {{from, to, steps}} or {{uniform: [a, b], count}}, got {quoted(raw)}",
-        )  # fmt: skip
+        )
     if not values:
         raise _fail(source, where, "no values (an empty list)")
     if len(values) > MAX_VALUES:
@@ -225,7 +225,7 @@ def load_sweep(path: Path, *, seed_count: int | None = None) -> SweepSpec:
     return SweepSpec(
         source=source, name=path.stem, mission=mission, vary=vary, seeds=seeds,
         seed_root=root, fixed=fixed, collect=collect,
-    )  # fmt: skip
+    )
 
 
 __all__ = ["SweepSpec", "derive_seeds", "load_sweep", "resolve_base"]

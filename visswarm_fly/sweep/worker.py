@@ -135,7 +135,7 @@ def run_one(task: Task) -> Result:
     return Result(
         task.run_id, figures=figures, ran=ran, seconds=time.monotonic() - started,
         pid=os.getpid(),
-    )  # fmt: skip
+    )
 
 
 __all__ = ["Result", "Task", "is_finished", "one_numba_thread", "run_one", "stop_on_interrupt"]

@@ -22,19 +22,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--mission", type=Path, default=None, metavar="FILE",
         help="draw this mission's world (obstacles, outsiders) (default: RUN_DIR/mission.yaml "
         "when there is one; a simulator's run has none)",
-    )  # fmt: skip
+    )
     parser.add_argument(
         "-o", "--out", type=Path, required=True, metavar="FILE.gif|FILE.mp4",
         help="the animation: .gif (Pillow) or .mp4 (needs the video extra: imageio-ffmpeg)",
-    )  # fmt: skip
+    )
     parser.add_argument(
         "--fps", type=whole(1, 60), default=10,
         help="frames per second of video (10)",
-    )  # fmt: skip
+    )
     parser.add_argument(
         "--speed", type=number(above=0.0, maximum=1000.0), default=4.0,
         help="seconds of run time per second of video (4)",
-    )  # fmt: skip
+    )
 
 
 def run(args: argparse.Namespace) -> int:

@@ -33,7 +33,7 @@ VIDEO_EXTRA = "install the video extra for MP4: pip install 'visswarm-fly[video]
 
 COLOURS = {"follower": "#3d8bfd", "leader": "#ff8c1a", "hold": "#e6c300", "landing": "#9a9a9a",
            "failsafe": "#a23dff", "violation": "#ff1a1a", "obstacle": "#8b5a2b",
-           "outsider": "#e0169c"}  # fmt: skip
+           "outsider": "#e0169c"}
 
 
 def frame_count(duration: float, fps: int, speed: float) -> int:
@@ -90,7 +90,7 @@ def world_extent(replay: Replay) -> np.ndarray:
         b[:, :3], b[:, 3:],
         s[:, :3] - s[:, 3:], s[:, :3] + s[:, 3:],
         replay.outsiders.reshape(-1, 3),
-    ]  # fmt: skip
+    ]
     return np.concatenate(points)
 
 
@@ -105,10 +105,10 @@ def draw_obstacles(top: Any, side: Any, world: World) -> None:
     shapes: list[tuple[Any, Any]] = []  # (axes, patch)
     for cx, cy, r, bottom, z_top in o.cylinders:
         shapes += [(top, Circle((cx, cy), r)),
-                   (side, Rectangle((cx - r, bottom), 2 * r, z_top - bottom))]  # fmt: skip
+                   (side, Rectangle((cx - r, bottom), 2 * r, z_top - bottom))]
     for x0, y0, z0, x1, y1, z1 in o.boxes:
         shapes += [(top, Rectangle((x0, y0), x1 - x0, y1 - y0)),
-                   (side, Rectangle((x0, z0), x1 - x0, z1 - z0))]  # fmt: skip
+                   (side, Rectangle((x0, z0), x1 - x0, z1 - z0))]
     for cx, cy, cz, r in o.spheres:
         shapes += [(top, Circle((cx, cy), r)), (side, Circle((cx, cz), r))]
     for ax, patch in shapes:
@@ -143,13 +143,13 @@ def animate(
     p = replay.positions
     fig = plt.figure(figsize=(9.6, 6.4))
     grid = fig.add_gridspec(2, 2, height_ratios=[3.2, 1], left=0.07, right=0.98, bottom=0.08,
-                            top=0.92, hspace=0.3, wspace=0.18)  # fmt: skip
+                            top=0.92, hspace=0.3, wspace=0.18)
     top, side = fig.add_subplot(grid[0, 0]), fig.add_subplot(grid[0, 1])
     strip = fig.add_subplot(grid[1, :])
     pad = 2.0 * replay.radius + 1.0
     extent = world_extent(replay)
     xlim, ylim, zlim = (_limits(np.concatenate([p[..., k].ravel(), extent[:, k]]), pad)
-                        for k in range(3))  # fmt: skip
+                        for k in range(3))
     for ax, (h, v), labels, name in (
         (top, (xlim, ylim), ("x (east) [m]", "y (north) [m]"), "top"),
         (side, (xlim, (min(zlim[0], 0.0), zlim[1])), ("x (east) [m]", "z (up) [m]"), "side"),
@@ -241,4 +241,4 @@ def animate_run(
 __all__ = [
     "COLOURS", "SUFFIXES", "animate", "animate_run", "check_output", "colours", "draw_obstacles",
     "frame_count", "world_extent",
-]  # fmt: skip
+]

@@ -23,19 +23,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--mission", type=Path, default=None, metavar="FILE",
         help="draw this mission's world (obstacles, outsiders) (default: RUN_DIR/mission.yaml "
         "when there is one; a simulator's run has none)",
-    )  # fmt: skip
+    )
     parser.add_argument(
         "-o", "--out", type=Path, default=None, metavar="FILE.html",
         help="the page to write (default: RUN_DIR/replay.html)",
-    )  # fmt: skip
+    )
     parser.add_argument(
         "--rate", type=number(above=0.0, maximum=1000.0, unit=" Hz"), default=10.0,
         help="frames per second of run time kept in the page (10)",
-    )  # fmt: skip
+    )
     parser.add_argument(
         "--radius", type=number(above=0.0, maximum=100.0, unit=" m"), default=None,
         help="sphere radius, m (default: the summary's radius, else 0.5)",
-    )  # fmt: skip
+    )
 
 
 def run(args: argparse.Namespace) -> int:

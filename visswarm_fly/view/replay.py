@@ -201,7 +201,7 @@ def _check_outsider_samples(world: World | None, frames: int, rate: float) -> No
     count = 0 if world is None else len(world.traffic)
     if frames * count > MAX_SAMPLES:
         raise InputError(f"world.traffic: {count} outsiders x {frames} frames at {rate:g} Hz is "
-                         f"more than {MAX_SAMPLES} positions: give a lower --rate")  # fmt: skip
+                         f"more than {MAX_SAMPLES} positions: give a lower --rate")
 
 
 def load_replay(
@@ -250,4 +250,4 @@ def load_replay(
 __all__ = [
     "DEFAULT_RATE", "Replay", "close_pairs", "load_replay", "outsider_positions", "resample",
     "run_world", "thin_metrics",
-]  # fmt: skip
+]

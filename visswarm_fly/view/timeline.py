@@ -20,7 +20,7 @@ ROLES = ("follower", "leader")
 STATES = ("swarm", "hold", "landing", "failsafe")
 
 _COMMAND_STATES = {"land": "landing", "abort": "landing", "hold": "hold", "failsafe": "failsafe",
-                   "resume": "swarm"}  # fmt: skip
+                   "resume": "swarm"}
 
 
 @dataclass(frozen=True)

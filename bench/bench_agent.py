@@ -40,10 +40,11 @@ from pose_probe import PoseProbe  # bench/ itself: the script's directory
 
 from tests.ports import AGENT, free_port_block
 from visswarm_fly.fadar import keys
-from visswarm_fly.fadar.codec import PLAIN, Codec, SignedCodec
+from visswarm_fly.fadar.codec import PLAIN, Codec
 from visswarm_fly.fadar.messages import Command, MessageError, Status, decode_status, encode_command
 from visswarm_fly.fadar.session import ZenohSettings, open_session
 from visswarm_fly.mission.loader import load_mission
+from visswarm_fly.security.signed_codec import SignedCodec
 from visswarm_fly.sitl import Fleet
 
 SWARM = "bench"

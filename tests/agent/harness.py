@@ -25,7 +25,7 @@ import yaml
 
 from tests.ports import AGENT, free_port_block
 from visswarm_fly.fadar import keys
-from visswarm_fly.fadar.codec import PLAIN, Codec, SignedCodec
+from visswarm_fly.fadar.codec import PLAIN, Codec
 from visswarm_fly.fadar.messages import (
     Command,
     MessageError,
@@ -35,6 +35,7 @@ from visswarm_fly.fadar.messages import (
 )
 from visswarm_fly.fadar.session import ZenohSettings, open_session
 from visswarm_fly.launch.processes import keep_priority
+from visswarm_fly.security.signed_codec import SignedCodec
 
 SWARM = "agenttest"
 PORT_RANGE = AGENT

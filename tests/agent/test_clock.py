@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from visswarm_fly.agent import lifecycle as lc
 from visswarm_fly.agent.clock import (
     CLOCK_NONE,
     ClockEstimate,
@@ -10,6 +9,7 @@ from visswarm_fly.agent.clock import (
     SwarmClock,
     clock_blocker,
 )
+from visswarm_fly.decisions import lifecycle as lc
 
 
 def test_the_least_delayed_sample_is_the_estimate() -> None:

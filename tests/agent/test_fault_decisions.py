@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from visswarm_fly.agent.autopilot_link import AutopilotLink, LinkChange
-from visswarm_fly.agent.lifecycle import (
+from visswarm_fly.decisions.autopilot_link import AutopilotLink, LinkChange
+from visswarm_fly.decisions.lifecycle import (
     LINK_BACK_AIRBORNE,
     LINK_BACK_GROUND,
     LINK_BACK_LANDING,
@@ -19,7 +19,7 @@ from visswarm_fly.agent.lifecycle import (
     StopCommanding,
     SwarmOn,
 )
-from visswarm_fly.agent.safety import RESUME_LINK_DOWN, RESUME_ON_GROUND, resume_blocker
+from visswarm_fly.decisions.safety import RESUME_LINK_DOWN, RESUME_ON_GROUND, resume_blocker
 from visswarm_fly.mission.schema import BoxFence, FlightConfig
 
 # ---------------------------------------------------------------- autopilot link

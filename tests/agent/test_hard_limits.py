@@ -27,20 +27,20 @@ from tests.agent.harness import log_events, swarm_on, take_off, write_mission
 from tests.agent.test_mission_hand_out import SignedGround
 from tests.rehearsal.swarm import SWARM, VirtualGround, VirtualSwarm
 from visswarm_fly.agent.agent import AgentOptions
-from visswarm_fly.agent.safety import (
+from visswarm_fly.decisions.safety import (
     Reaction,
     airborne_verdict,
     hard_limit_verdict,
     resume_blocker,
     takeoff_limit_blocker,
 )
-from visswarm_fly.fadar.codec import SignedCodec
 from visswarm_fly.fadar.messages import Status
 from visswarm_fly.mission.loader import load_mission
 from visswarm_fly.mission.physical import NO_GEOFENCE, HardLimits, mission_refusal, point_refusal
 from visswarm_fly.mission.schema import BoxFence, CylinderFence, FlightConfig, Mission
 from visswarm_fly.rehearsal.model_vehicle import PHYSICS_HZ, TELEMETRY_HZ
 from visswarm_fly.security.node import load_node
+from visswarm_fly.security.signed_codec import SignedCodec
 from visswarm_fly.sitl import FlightMode
 
 pytestmark = pytest.mark.timeout(120)

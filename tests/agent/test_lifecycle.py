@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from visswarm_fly.agent.lifecycle import (
+from visswarm_fly.decisions.lifecycle import (
     Goto,
     Hold,
     Land,
@@ -204,7 +204,7 @@ def test_failsafe_stops_commanding_and_only_a_command_leaves_it() -> None:
 
 
 def test_an_agent_started_with_its_vehicle_in_the_air_is_in_failsafe_and_can_land() -> None:
-    from visswarm_fly.agent.lifecycle import STARTED_AIRBORNE
+    from visswarm_fly.decisions.lifecycle import STARTED_AIRBORNE
 
     life = Lifecycle()
     d = life.on_started_airborne()

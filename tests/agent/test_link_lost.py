@@ -34,8 +34,8 @@ from tests.agent.harness import (
     write_mission,
 )
 from tests.rehearsal.swarm import VirtualSwarm
-from visswarm_fly.agent.autopilot_link import LINK_SETTLE, LINK_TIMEOUT
-from visswarm_fly.agent.lifecycle import LINK_BACK_AIRBORNE, LINK_BACK_GROUND, LINK_LOST
+from visswarm_fly.decisions.autopilot_link import LINK_SETTLE, LINK_TIMEOUT
+from visswarm_fly.decisions.lifecycle import LINK_BACK_AIRBORNE, LINK_BACK_GROUND, LINK_LOST
 from visswarm_fly.rehearsal.model_vehicle import PHYSICS_HZ, TELEMETRY_HZ
 from visswarm_fly.sitl import FlightMode
 from visswarm_fly.sitl.params import ParameterTable

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from visswarm_fly.agent.lifecycle import State
-from visswarm_fly.agent.safety import Reaction, airborne_verdict
 from visswarm_fly.agent.vehicle import VehicleSnapshot
 from visswarm_fly.agent.vehicle_events import VehicleEvent, vehicle_event
+from visswarm_fly.decisions.lifecycle import State
+from visswarm_fly.decisions.safety import Reaction, airborne_verdict
 from visswarm_fly.mission.schema import BoxFence, FlightConfig
 
 FLYING = VehicleSnapshot(connected=True, armed=True, in_air=True, relative_alt=5.0,

@@ -15,7 +15,6 @@ import pytest
 
 from tests.agent.harness import log_events, write_mission
 from tests.rehearsal.swarm import SWARM, VirtualGround, VirtualSwarm
-from visswarm_fly.fadar.codec import SignedCodec
 from visswarm_fly.fadar.messages import (
     Command,
     CommandKind,
@@ -26,6 +25,7 @@ from visswarm_fly.fadar.messages import (
 from visswarm_fly.mission.loader import load_mission
 from visswarm_fly.rehearsal.bus import Sample
 from visswarm_fly.security.node import load_node
+from visswarm_fly.security.signed_codec import SignedCodec
 
 pytestmark = pytest.mark.timeout(120)
 

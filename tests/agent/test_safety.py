@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from visswarm_fly.agent.safety import (
+from visswarm_fly.decisions.safety import (
     OK,
     Reaction,
     Verdict,
@@ -134,7 +134,7 @@ def test_takeoff_blocker_without_an_own_position_blocks_nothing() -> None:
 def test_the_clamps_norm_and_finite_test_are_numpy_s() -> None:
     """`clamp_norm` and `clamp_acceleration` read a vector's norm and finiteness without
     `np.linalg.norm` and `np.isfinite`, with the same results to the bit."""
-    from visswarm_fly.agent.safety import _finite, _norm
+    from visswarm_fly.decisions.safety import _finite, _norm
 
     rng = np.random.default_rng(2)
     vectors = rng.normal(0.0, 1.0, (20000, 3)) * 10.0 ** rng.uniform(-4.0, 4.0, (20000, 1))

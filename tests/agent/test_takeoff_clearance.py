@@ -3,7 +3,7 @@ shipped code (tests/rehearsal/swarm.py).
 
 A take-off climbs straight up and a climbing vehicle is not drawn by its peers, so a peer
 hovering over the spot would be hit from below. Agent 1 flies to 1 m from agent 2's spot;
-agent 2's takeoff is refused with the reason (`agent.safety.takeoff_blocker`); once agent
+agent 2's takeoff is refused with the reason (`decisions.safety.takeoff_blocker`); once agent
 1 is back over its own spot (6 m away) the same takeoff is accepted. The simulator
 refuses it alike (tests/sim/test_refusals.py).
 """

@@ -15,7 +15,6 @@ import yaml
 
 from visswarm_fly.agent.clock import SwarmClock
 from visswarm_fly.agent.control_loop import ControlLoop
-from visswarm_fly.agent.lifecycle import Lifecycle, State
 from visswarm_fly.agent.outsiders import Outsider
 from visswarm_fly.agent.publishing import build_status, run_summary
 from visswarm_fly.agent.run_log import RunLog
@@ -23,6 +22,7 @@ from visswarm_fly.agent.swarm_step import SwarmStep
 from visswarm_fly.agent.vehicle import VehicleSnapshot
 from visswarm_fly.core.obstacles import obstacle_arrays, traffic_at
 from visswarm_fly.core.swarm_controller import SwarmController
+from visswarm_fly.decisions.lifecycle import Lifecycle, State
 from visswarm_fly.fadar.messages import OutsiderSeen, decode_status, encode_status
 from visswarm_fly.fadar.neighbour_table import NeighbourTable
 from visswarm_fly.mission.loader import parse_mission

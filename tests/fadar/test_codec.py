@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from visswarm_fly.fadar import keys
-from visswarm_fly.fadar.codec import PLAIN, SignedCodec
+from visswarm_fly.fadar.codec import PLAIN
 from visswarm_fly.fadar.exchange import CommandChannel
 from visswarm_fly.fadar.messages import Command, Pose, encode_command, encode_pose
 from visswarm_fly.fadar.neighbour_table import NeighbourTable
@@ -20,6 +20,7 @@ from visswarm_fly.mission.schema import Origin
 from visswarm_fly.security.keydir import KeyDir
 from visswarm_fly.security.keyring import revoke
 from visswarm_fly.security.node import SecureNode, load_node
+from visswarm_fly.security.signed_codec import SignedCodec
 
 SWARM = "s"
 CMD_ALL = keys.cmd_key(SWARM, "all")

@@ -162,8 +162,8 @@ def test_the_control_loop_draws_compensated_neighbours_and_counts_the_old_ones()
     """The agent's own tick path (`ControlLoop._neighbours`, on the swarm's clock)."""
     from visswarm_fly.agent.clock import SwarmClock
     from visswarm_fly.agent.control_loop import ControlLoop
-    from visswarm_fly.agent.lifecycle import Lifecycle
     from visswarm_fly.agent.run_log import RunLog
+    from visswarm_fly.decisions.lifecycle import Lifecycle
 
     table = NeighbourTable(ORIGIN, MISSION.agent_ids, own_id=1)
     loop = ControlLoop(1, MISSION, Lifecycle(), None, table, None, None, None,  # type: ignore[arg-type]

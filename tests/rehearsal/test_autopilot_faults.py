@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 
 from tests.rehearsal.flight import RehearsedFlight, fault_mission
-from visswarm_fly.agent.autopilot_link import LINK_TIMEOUT
+from visswarm_fly.decisions.autopilot_link import LINK_TIMEOUT
 from visswarm_fly.rehearsal.operator import Action, operator_command
 from visswarm_fly.rehearsal.runner import Rehearsal
 

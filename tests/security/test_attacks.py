@@ -50,7 +50,6 @@ import yaml
 from tests.ground.flight_logs import assert_no_traceback
 from tests.ports import SECURED_FLIGHTS, free_port_block
 from visswarm_fly.fadar import keys
-from visswarm_fly.fadar.codec import SignedCodec
 from visswarm_fly.fadar.geodesy import enu_to_geodetic
 from visswarm_fly.fadar.messages import (
     Command,
@@ -70,6 +69,7 @@ from visswarm_fly.mission.loader import load_mission
 from visswarm_fly.security.keydir import DEFAULT_HOSTS, KeyDir, init_keydir
 from visswarm_fly.security.keyring import revoke
 from visswarm_fly.security.node import SecureNode, export_node, load_node
+from visswarm_fly.security.signed_codec import SignedCodec
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 

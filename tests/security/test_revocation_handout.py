@@ -41,7 +41,6 @@ from tests.security.test_revocations import forged_list
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.geodesy import enu_to_geodetic
 from visswarm_fly.fadar.messages import Pose, encode_pose
-from visswarm_fly.fadar.revocations import RevocationFeed
 from visswarm_fly.fadar.session import loopback_settings
 from visswarm_fly.launch.ports import SITL_LISTEN_OFFSET, zenoh_args
 from visswarm_fly.launch.processes import ProcessGroup
@@ -49,6 +48,7 @@ from visswarm_fly.mission.loader import load_mission
 from visswarm_fly.security.keydir import KeyDir
 from visswarm_fly.security.keyring import read_revocation_list, revoke
 from visswarm_fly.security.node import SecureNode, check_node_directory, export_node, load_node
+from visswarm_fly.security.revocations import RevocationFeed
 
 from .conftest import NOW
 

@@ -13,13 +13,13 @@ import pytest
 from cryptography import x509
 from cryptography.hazmat.primitives import serialization
 
-from visswarm_fly.agent.lifecycle import Land, Lifecycle, Request, State
+from visswarm_fly.decisions.lifecycle import Land, Lifecycle, Request, State
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.messages import MessageError
-from visswarm_fly.fadar.revocations import RevocationFeed, RevocationHandout
 from visswarm_fly.security.keydir import KeyDir, init_keydir, load_private_key
 from visswarm_fly.security.keyring import MAX_CRL_BYTES, load_keyring, revoke
 from visswarm_fly.security.node import SecureNode, load_node
+from visswarm_fly.security.revocations import RevocationFeed, RevocationHandout
 
 from .conftest import NOW
 

@@ -30,7 +30,6 @@ from tests.security.test_zenoh_tls_acl import Node, without_acl
 from visswarm_fly.cli import main
 from visswarm_fly.errors import InputError
 from visswarm_fly.fadar import keys
-from visswarm_fly.fadar.codec import SignedCodec
 from visswarm_fly.fadar.exchange import FadarExchange, id_in_use, sample_parts
 from visswarm_fly.fadar.messages import Command, MessageError, encode_command
 from visswarm_fly.fadar.neighbour_table import NeighbourTable
@@ -46,6 +45,7 @@ from visswarm_fly.security.keydir import (
 )
 from visswarm_fly.security.keyring import load_keyring
 from visswarm_fly.security.node import export_node, load_node
+from visswarm_fly.security.signed_codec import SignedCodec
 from visswarm_fly.security.zenoh_config import node_config, secure_settings
 
 SWARM = "rot"

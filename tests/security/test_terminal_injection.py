@@ -24,7 +24,6 @@ import pytest
 
 from tests.ports import SECURITY, free_port_block
 from visswarm_fly.fadar import keys
-from visswarm_fly.fadar.codec import SignedCodec
 from visswarm_fly.fadar.session import ZenohSettings, loopback_settings, open_session
 from visswarm_fly.ground.link import GroundLink
 from visswarm_fly.ground.one_shot import one_shot
@@ -34,6 +33,7 @@ from visswarm_fly.ground.status_table import agent_row
 from visswarm_fly.mission.loader import parse_mission
 from visswarm_fly.security.keydir import KeyDir
 from visswarm_fly.security.node import load_node
+from visswarm_fly.security.signed_codec import SignedCodec
 from visswarm_fly.security.zenoh_config import secure_settings
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(180)]

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 from tests.sim.missions import make_mission, mission_data, simulate, write_mission
-from visswarm_fly.agent.lifecycle import Lifecycle, Request, State
 from visswarm_fly.cli import main
+from visswarm_fly.decisions.lifecycle import Lifecycle, Request, State
 from visswarm_fly.mission.schema import Mission
 from visswarm_fly.sim.runner import Simulation
 
@@ -138,7 +138,7 @@ def test_each_accepted_effect_sets_the_motion_mode() -> None:
 
 
 def test_a_takeoff_under_a_vehicle_in_the_air_is_refused_then_accepted_once_clear() -> None:
-    from visswarm_fly.agent.safety import takeoff_blocker
+    from visswarm_fly.decisions.safety import takeoff_blocker
     from visswarm_fly.mission.interpreter import Order, Send
     from visswarm_fly.sim import agents as sa
 

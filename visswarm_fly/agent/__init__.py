@@ -5,9 +5,6 @@
     control_loop.py    the 30 Hz tick: commands, vehicle events, safety, setpoints
     command_intake.py  ground-station commands -> lifecycle -> effects, acknowledgements
     vehicle_events.py  pure: what the vehicle did (airborne, landed, offboard lost)
-    lifecycle.py       the pure state machine of commands and events
-    safety.py          pure safety decisions and the clamps of every command
-    autopilot_link.py  pure up/down monitor of the autopilot link
     effects.py         carrying out the lifecycle's effects on controller and autopilot
     publishing.py      pose and status messages, the run summary
     swarm_step.py      the core SwarmController for one agent
@@ -16,4 +13,7 @@
     vehicle.py         the autopilot link through MAVSDK 4 (the only MAVLink edge)
     watchdog.py        the thread that brakes and holds a stalled loop
     run_log.py         structured JSON logs
+
+Its pure state machine, safety decisions and autopilot-link monitor are in
+`visswarm_fly.decisions`, shared with the simulator.
 """

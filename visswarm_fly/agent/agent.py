@@ -31,21 +31,21 @@ from visswarm_fly.agent.autopilot_port import AutopilotPort, outsider_table
 from visswarm_fly.agent.clock import ClockSource, SwarmClock
 from visswarm_fly.agent.control_loop import ControlLoop
 from visswarm_fly.agent.heap import freeze_heap
-from visswarm_fly.agent.lifecycle import Lifecycle
 from visswarm_fly.agent.run_log import RunLog
 from visswarm_fly.agent.stop_signals import FORCED_EXIT, StopSignals, end_now
 from visswarm_fly.agent.vehicle import Limits, Vehicle, VehicleError
 from visswarm_fly.agent.watchdog import Watchdog
+from visswarm_fly.decisions.lifecycle import Lifecycle
 from visswarm_fly.errors import InputError
 from visswarm_fly.fadar.codec import PLAIN, Codec
 from visswarm_fly.fadar.exchange import CommandChannel, FadarExchange, StatusPublisher, id_in_use
 from visswarm_fly.fadar.messages import Ack, Command, Status
 from visswarm_fly.fadar.neighbour_table import NeighbourTable
-from visswarm_fly.fadar.revocations import RevocationFeed
 from visswarm_fly.fadar.session import ZenohSettings, open_session
 from visswarm_fly.mission.loader import load_mission, parse_mission
 from visswarm_fly.mission.physical import DEFAULT_LIMITS, HardLimits, mission_refusal
 from visswarm_fly.mission.schema import Mission
+from visswarm_fly.security.revocations import RevocationFeed
 from visswarm_fly.timebase import SYSTEM_CLOCK, BlockingRunner, Clock, on_a_thread
 from visswarm_fly.yaml_file import parse_yaml
 

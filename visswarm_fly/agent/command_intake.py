@@ -15,10 +15,10 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from visswarm_fly.agent import lifecycle as lc
 from visswarm_fly.agent.command_schedule import CommandSchedule
 from visswarm_fly.agent.effects import EffectRunner
 from visswarm_fly.agent.run_log import RunLog
+from visswarm_fly.decisions import lifecycle as lc
 from visswarm_fly.fadar.exchange import CommandChannel
 from visswarm_fly.fadar.messages import Ack, Command
 from visswarm_fly.mission.schema import Mission

@@ -22,8 +22,6 @@ from __future__ import annotations
 import asyncio
 from typing import Any
 
-from visswarm_fly.agent import lifecycle as lc
-from visswarm_fly.agent.autopilot_link import AutopilotLink, LinkChange
 from visswarm_fly.agent.autopilot_port import AutopilotPort
 from visswarm_fly.agent.clock import ClockWatch, SwarmClock, clock_blocker
 from visswarm_fly.agent.command_intake import CommandIntake
@@ -32,27 +30,29 @@ from visswarm_fly.agent.loop_timing import LoopTiming
 from visswarm_fly.agent.percentiles import StreamingPercentiles
 from visswarm_fly.agent.publishing import PosePublisher, build_status, run_summary
 from visswarm_fly.agent.run_log import RunLog
-from visswarm_fly.agent.safety import (
+from visswarm_fly.agent.swarm_step import SwarmStep
+from visswarm_fly.agent.vehicle import VehicleError, VehicleSnapshot
+from visswarm_fly.agent.vehicle_events import VehicleEvent, vehicle_event
+from visswarm_fly.agent.watchdog import Watchdog
+from visswarm_fly.agent.world_view import world_view_of
+from visswarm_fly.decisions import lifecycle as lc
+from visswarm_fly.decisions.autopilot_link import AutopilotLink, LinkChange
+from visswarm_fly.decisions.safety import (
     Reaction,
     airborne_verdict,
     resume_blocker,
     takeoff_blocker,
     takeoff_limit_blocker,
 )
-from visswarm_fly.agent.swarm_step import SwarmStep
-from visswarm_fly.agent.vehicle import VehicleError, VehicleSnapshot
-from visswarm_fly.agent.vehicle_events import VehicleEvent, vehicle_event
-from visswarm_fly.agent.watchdog import Watchdog
-from visswarm_fly.agent.world_view import world_view_of
 from visswarm_fly.fadar.compensation import BeyondHorizon, DrawnNeighbours, draw_neighbours
 from visswarm_fly.fadar.exchange import CommandChannel, FadarExchange, StatusPublisher
 from visswarm_fly.fadar.messages import Ack, Command, OutsiderSeen
 from visswarm_fly.fadar.neighbour_table import NeighbourTable
-from visswarm_fly.fadar.revocations import RevocationFeed
 from visswarm_fly.fadar.speakers import key_in_use_text
 from visswarm_fly.mission.interpreter import AIRBORNE_STATES
 from visswarm_fly.mission.physical import DEFAULT_LIMITS, HardLimits, point_refusal
 from visswarm_fly.mission.schema import FlightConfig, Mission
+from visswarm_fly.security.revocations import RevocationFeed
 from visswarm_fly.timebase import SYSTEM_CLOCK, Clock
 
 

@@ -14,12 +14,12 @@ from collections.abc import Callable
 
 import numpy as np
 
-from visswarm_fly.agent import lifecycle as lc
 from visswarm_fly.agent.autopilot_port import AutopilotPort
 from visswarm_fly.agent.run_log import RunLog
 from visswarm_fly.agent.swarm_step import SwarmStep
 from visswarm_fly.agent.vehicle import VehicleError
 from visswarm_fly.agent.watchdog import Watchdog
+from visswarm_fly.decisions import lifecycle as lc
 
 Vec3 = tuple[float, float, float]
 VehicleEffect = lc.Takeoff | lc.Hold | lc.Land | lc.Goto | lc.SwarmOn | lc.StopCommanding

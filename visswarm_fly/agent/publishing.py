@@ -19,9 +19,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from visswarm_fly.agent import lifecycle as lc
 from visswarm_fly.agent.autopilot_port import AutopilotPort
 from visswarm_fly.agent.vehicle import VehicleSnapshot
+from visswarm_fly.decisions import lifecycle as lc
 from visswarm_fly.fadar.exchange import FadarExchange
 from visswarm_fly.fadar.messages import Pose, Status
 from visswarm_fly.fadar.neighbour_table import Neighbour

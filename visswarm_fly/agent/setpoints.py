@@ -15,8 +15,8 @@ from numpy.typing import ArrayLike
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mavlink
 
-from visswarm_fly.agent.safety import clamp_acceleration, clamp_yaw_rate
 from visswarm_fly.core.frames import enu_to_ned
+from visswarm_fly.decisions.safety import clamp_acceleration, clamp_yaw_rate
 
 Vec3 = tuple[float, float, float]
 

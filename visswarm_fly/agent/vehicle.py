@@ -45,7 +45,6 @@ from numpy.typing import ArrayLike
 from pymavlink.dialects.v20.common import MAV_RESULT_ACCEPTED
 
 from visswarm_fly.agent.outsiders import Outsider, OutsiderTable, report_of
-from visswarm_fly.agent.safety import clamp_velocity, clamp_yaw_rate
 from visswarm_fly.agent.setpoints import (
     MASK_ACCEL_YAW_RATE,
     MASK_POSITION_YAW_RATE,
@@ -60,6 +59,7 @@ from visswarm_fly.agent.setpoints import (
     position_setpoint,
 )
 from visswarm_fly.core.frames import heading_to_yaw, ned_to_enu, yaw_to_heading
+from visswarm_fly.decisions.safety import clamp_velocity, clamp_yaw_rate
 from visswarm_fly.fadar.geodesy import geodetic_to_enu
 from visswarm_fly.mission.schema import Origin
 

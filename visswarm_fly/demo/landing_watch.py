@@ -15,10 +15,11 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from visswarm_fly.fadar.codec import PLAIN, Codec, SignedCodec
+from visswarm_fly.fadar.codec import PLAIN, Codec
 from visswarm_fly.fadar.session import ZenohSettings, open_session
 from visswarm_fly.ground.link import GroundLink
 from visswarm_fly.mission.loader import load_mission
+from visswarm_fly.security.signed_codec import SignedCodec
 
 
 def wait_until_down(

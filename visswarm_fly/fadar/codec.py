@@ -1,11 +1,12 @@
-"""How a payload travels on Zenoh: sealed in a signed envelope, or plain (`--insecure`).
+"""How a payload travels on Zenoh: the codec protocol, and plain payloads (`--insecure`).
 
 One place seals on publish and opens on receive, for every kind of message (pose,
 status, command, mission): the `FadarExchange`, `CommandChannel` and `StatusPublisher`
 of an agent and the ground station's `GroundLink` are each handed the node's codec.
 
-- `SignedCodec(node)`: `seal` puts the payload in the node's envelope (its key, its boot
-  id, the next sequence number, the stamp, bound to the Zenoh key it is put on);
+- `SignedCodec(node)` (security/signed_codec.py): `seal` puts the payload in the node's
+  envelope (its key, its boot id, the next sequence number, the stamp, bound to the Zenoh
+  key it is put on);
   `open` checks it with the node's guard (the signer the key demands, the keyring, the
   replay window) and raises `MessageError` with the envelope's reason (`bad_signature`,
   `unknown_signer`, `wrong_signer`, `revoked`, `replayed`, `stale`, `undecodable`), or
@@ -33,12 +34,7 @@ window already refuses every duplicate and every message outside the stamp windo
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Protocol
-
-from visswarm_fly.fadar.messages import MessageError
-
-if TYPE_CHECKING:
-    from visswarm_fly.security.node import SecureNode
+from typing import Protocol
 
 INSECURE_WARNING = (
     "WARNING: --insecure: no TLS, no access control, no signatures: anyone who reaches"
@@ -93,29 +89,3 @@ class PlainCodec:
 
 
 PLAIN = PlainCodec()
-
-
-class SignedCodec:
-    """Every payload signed with the node's key and checked with its guard."""
-
-    secure = True
-
-    def __init__(self, node: SecureNode) -> None:
-        self.node = node
-        self.own_origin = node.name.encode("ascii") + node.sealer.boot_id
-
-    def seal(self, payload: bytes, stamp: float, key: str) -> bytes:
-        self.note_start(stamp)  # our first message is after our start (if none was noted)
-        return self.node.sealer.seal(payload, stamp, key)
-
-    def open(self, key: str, data: bytes, wall: float) -> Opened:
-        from visswarm_fly.security.envelope import origin
-
-        payload = self.node.guard.open(key, data, wall)
-        sender = origin(data)
-        if sender == self.own_origin:
-            raise MessageError("reflected", f"our own message ({self.node.name}, this boot)")
-        return Opened(payload, sender)
-
-    def note_start(self, wall: float) -> None:
-        self.node.guard.window.note_start(wall)

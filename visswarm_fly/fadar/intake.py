@@ -59,16 +59,22 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 from visswarm_fly.fadar import keys
-from visswarm_fly.security.envelope import MAGIC, MAX_ENVELOPE_BYTES, MAX_SIGNER
-from visswarm_fly.security.keydir import GROUND
-from visswarm_fly.security.keyring import MAX_CRL_BYTES
+from visswarm_fly.fadar.envelope_shape import (
+    GROUND,
+    MAGIC,
+    MAX_CRL_BYTES,
+    MAX_ENVELOPE_BYTES,
+    MAX_SIGNER,
+    SIGNATURE_BYTES,
+    TAIL_BYTES,
+)
 
 TOO_LARGE = "too_large"  # more bytes than the cap of its key's kind
 RATE_LIMITED = "rate_limited"  # beyond its key's or its claimed signer's token bucket
 QUEUE_FULL = "queue_full"  # the hand-over to the loop was full (the loop is behind)
 REASONS = (TOO_LARGE, RATE_LIMITED, QUEUE_FULL)
 
-ENVELOPE_OVERHEAD = 4 + 1 + MAX_SIGNER + 24 + 64  # bytes: magic, n, signer, tail, signature
+ENVELOPE_OVERHEAD = len(MAGIC) + 1 + MAX_SIGNER + TAIL_BYTES + SIGNATURE_BYTES  # bytes
 
 
 @dataclass(frozen=True)

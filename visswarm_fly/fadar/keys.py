@@ -9,7 +9,7 @@
                                    "mission" carrying the YAML text and its hash), put with
                                    the latest value re-sent at 1 Hz while `mission run` runs
     visswarm/<swarm>/crl           ground station (secure mode): the swarm CA's revocation list
-                                   (DER, as the CA signed it), put at 1 Hz (fadar/revocations.py)
+                                   (DER, as the CA signed it), put at 1 Hz (security/revocations.py)
 
 `<swarm>` defaults to "visswarm"; an id is the vehicle's MAVLink system id (1..255).
 """

@@ -84,7 +84,7 @@ _KIND_FIELDS: dict[str, tuple[frozenset[str], frozenset[str]]] = {
         for k in ("release", "land", "hold", "abort", "heartbeat", "resume")
     },
 }
-# The agent lifecycle's states (`agent.lifecycle.State`), as a pose's `state` carries them.
+# The agent lifecycle's states (`decisions.lifecycle.State`), as a pose's `state` carries them.
 FLIGHT_STATES = ("idle", "taking_off", "hold", "goto", "swarm", "landing", "failsafe")
 # The states in which a peer is drawn in the observation (as in the simulator: not on the
 # ground, not climbing, not landing; those fly straight up/down at their own position).

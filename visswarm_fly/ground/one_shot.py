@@ -36,10 +36,10 @@ from visswarm_fly.fadar.messages import (
     decode_status,
     encode_command,
 )
-from visswarm_fly.fadar.revocations import RevocationHandout
 from visswarm_fly.fadar.session import ZenohSettings, open_session
 from visswarm_fly.ground.network_hint import nobody_seen
 from visswarm_fly.ground.status_table import HEADER, agent_row
+from visswarm_fly.security.revocations import RevocationHandout
 from visswarm_fly.textsafe import printable
 from visswarm_fly.timebase import SYSTEM_CLOCK, Clock
 

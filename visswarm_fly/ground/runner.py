@@ -15,12 +15,12 @@ from typing import Any
 
 from visswarm_fly.errors import InputError
 from visswarm_fly.fadar.codec import PLAIN, Codec
-from visswarm_fly.fadar.revocations import RevocationHandout
 from visswarm_fly.fadar.session import ZenohSettings, open_session
 from visswarm_fly.ground.link import GroundLink
 from visswarm_fly.ground.network_hint import nobody_seen
 from visswarm_fly.ground.station import MissionStation, StationOptions
 from visswarm_fly.mission.loader import load_mission
+from visswarm_fly.security.revocations import RevocationHandout
 from visswarm_fly.textsafe import printable
 from visswarm_fly.timebase import SYSTEM_CLOCK, Clock
 

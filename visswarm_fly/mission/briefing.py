@@ -3,7 +3,7 @@
 Pure: a validated `Mission` in, a `Briefing` out (no I/O, no clock). It walks the steps in
 order with what each agent will be when the step reaches it (in the air or on the ground,
 swarming or holding, with a target, a direction or none) by the rules of the agents'
-lifecycle (`agent.lifecycle`), and warns of what is legal but probably not meant: a step
+lifecycle (`decisions.lifecycle`), and warns of what is legal but probably not meant: a step
 that reaches no one, a `release` of agents without a target, a target that agents will
 refuse (below the ground, outside the geofence, the walls or the altitude band), a trigger
 that cannot fire before `sim.duration`, a step after everyone has landed, and a run whose

@@ -6,7 +6,7 @@ poses and statuses) feeds the mission time, the swarm's centre of mass and speed
 agents drawn in the observation (`DRAWN_STATES`: hold, goto, swarm, failsafe) and each
 agent's observed lifecycle state; the interpreter answers with `Order`s: a step that fires
 (or the mission start), and the requests (`Send`: kind, agents, fields) it sends. Every
-agent decides on each request with its own `agent.lifecycle.Lifecycle`, in flight on
+agent decides on each request with its own `decisions.lifecycle.Lifecycle`, in flight on
 board and in the simulator alike, so a request the lifecycle refuses is refused in both,
 with the same reason.
 
@@ -43,7 +43,7 @@ from visswarm_fly.mission.triggers import StepSequencer
 
 __all__ = ["AIRBORNE_STATES", "START_NAME", "MissionInterpreter", "Order", "Send", "sends_for"]
 
-# Lifecycle states in the air (`agent.lifecycle.State` values, as statuses carry them).
+# Lifecycle states in the air (`decisions.lifecycle.State` values, as statuses carry them).
 AIRBORNE_STATES = frozenset({"taking_off", "hold", "goto", "swarm", "failsafe", "landing"})
 START_NAME = "swarm on (mission start)"  # the name of the start in records and refusals
 

@@ -37,7 +37,6 @@ from visswarm_fly.agent.agent import Agent, AgentOptions, AgentPorts
 from visswarm_fly.agent.autopilot_port import AutopilotPort
 from visswarm_fly.agent.heap import keep_heap
 from visswarm_fly.fadar.codec import PLAIN, Codec
-from visswarm_fly.fadar.revocations import RevocationHandout
 from visswarm_fly.fadar.session import ZenohSettings
 from visswarm_fly.ground.link import GroundLink
 from visswarm_fly.ground.runner import EventLog
@@ -51,6 +50,7 @@ from visswarm_fly.rehearsal.model_vehicle import FleetModel, ModelVehicle
 from visswarm_fly.rehearsal.operator import Action, Operator
 from visswarm_fly.rehearsal.traffic import RehearsalTraffic
 from visswarm_fly.rehearsal.virtual_loop import NodeLoop, World
+from visswarm_fly.security.revocations import RevocationHandout
 from visswarm_fly.sitl.params import ParameterTable
 from visswarm_fly.timebase import inline
 
@@ -122,9 +122,9 @@ class Rehearsal:
         command's process, with the ground station's key)."""
         import shutil
 
-        from visswarm_fly.fadar.codec import SignedCodec
         from visswarm_fly.security.keydir import agent_name, init_keydir
         from visswarm_fly.security.node import load_node
+        from visswarm_fly.security.signed_codec import SignedCodec
 
         path = self.out_dir / "keys"
         shutil.rmtree(path, ignore_errors=True)
@@ -149,8 +149,8 @@ class Rehearsal:
         if not self.secure:
             return PLAIN
         if boot > 1:
-            from visswarm_fly.fadar.codec import SignedCodec
             from visswarm_fly.security.node import load_node
+            from visswarm_fly.security.signed_codec import SignedCodec
 
             now = dt.datetime.fromtimestamp(self.world.unix_epoch, dt.UTC)
             self.codecs[name] = SignedCodec(load_node(self.out_dir / "keys", name, SWARM,

@@ -33,16 +33,20 @@ import struct
 from cryptography.exceptions import InvalidSignature
 from cryptography.hazmat.primitives.asymmetric.ed25519 import Ed25519PrivateKey
 
-from visswarm_fly.fadar.messages import MAX_MESSAGE_BYTES, MessageError
+from visswarm_fly.fadar.envelope_shape import (
+    MAGIC,
+    MAX_ENVELOPE_BYTES,
+    MAX_SIGNER,
+    SIGNATURE_BYTES,
+    TAIL_BYTES,
+)
+from visswarm_fly.fadar.messages import MessageError
 from visswarm_fly.security.keyring import Keyring
 from visswarm_fly.security.replay import MAX_SEQ, ReplayWindow
 
-MAGIC = b"VSE1"
 DOMAIN = b"visswarm-fly signed envelope v1\x00"  # never a prefix of a TLS signed message
-SIGNATURE_BYTES = 64
-MAX_SIGNER = 32
 _TAIL = struct.Struct(">8sQd")  # boot_id, seq, stamp
-MAX_ENVELOPE_BYTES = MAX_MESSAGE_BYTES + 4 + 1 + MAX_SIGNER + _TAIL.size + SIGNATURE_BYTES
+assert _TAIL.size == TAIL_BYTES
 
 REASONS = (
     "bad_signature",  # the signature does not verify: tampered, or not the signer's key

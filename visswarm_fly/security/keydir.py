@@ -53,9 +53,10 @@ from cryptography.hazmat.primitives.asymmetric.ed25519 import Ed25519PrivateKey
 from cryptography.x509.oid import ExtendedKeyUsageOID, NameOID
 
 from visswarm_fly.errors import InputError
+from visswarm_fly.fadar import envelope_shape
 
 CA = "ca"
-GROUND = "ground"
+GROUND = envelope_shape.GROUND  # "ground"
 ROUTER = "router"  # an optional Zenoh router between the nodes (`keys add --router`)
 CA_COMMON_NAME = "visswarm-fly swarm CA"
 DEFAULT_HOSTS = ("127.0.0.1", "localhost")

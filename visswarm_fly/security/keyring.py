@@ -19,7 +19,7 @@ Revocation is an X.509 CRL (`revoked.crl`, PEM) signed by the CA and numbered
 (CRLNumber): `revoke(...)` adds the current certificates of the given nodes to it. A node
 is revoked when its certificate's serial number is listed; a re-issued certificate (new
 key, new serial: `keys add` after `keys revoke`) is trusted again. In flight the ground
-station hands the list out (fadar/revocations.py); a node takes a received list only if
+station hands the list out (security/revocations.py); a node takes a received list only if
 the CA signed it and its number is higher than the one it holds.
 """
 
@@ -37,6 +37,7 @@ from cryptography.hazmat.primitives import serialization
 from cryptography.hazmat.primitives.asymmetric.ed25519 import Ed25519PublicKey
 
 from visswarm_fly.errors import InputError
+from visswarm_fly.fadar.envelope_shape import MAX_CRL_BYTES
 from visswarm_fly.fadar.messages import MessageError
 from visswarm_fly.security.keydir import (
     KeyDir,
@@ -136,7 +137,6 @@ class Keyring:
         return frozenset(n for n, s in self.serials.items() if s in serials)
 
 
-MAX_CRL_BYTES = 256 * 1024  # 255 agents' serials are ~10 kB
 
 
 def newer_revocations(current: Revocations, received: Revocations) -> bool:

@@ -5,7 +5,7 @@ directory, `visswarm-fly keys export`; it refuses the master copy with the CA's 
 directory with another node's key, or trust files others may change). Then its Zenoh
 settings go on TLS with mutual authentication and the swarm's access control (tcp/
 endpoints become tls/), and every message is signed and checked
-(`fadar.codec.SignedCodec`). Without keys a node
+(`security.signed_codec.SignedCodec`). Without keys a node
 runs only with an explicit `--insecure`, which prints `INSECURE_WARNING` on every start;
 with neither, InputError (one line, exit 2).
 """
@@ -18,8 +18,9 @@ from pathlib import Path
 from typing import Any
 
 from visswarm_fly.errors import InputError
-from visswarm_fly.fadar.codec import INSECURE_WARNING, PLAIN, Codec, SignedCodec
+from visswarm_fly.fadar.codec import INSECURE_WARNING, PLAIN, Codec
 from visswarm_fly.fadar.session import ZenohSettings
+from visswarm_fly.security.signed_codec import SignedCodec
 
 NO_KEYS = (
     "--keys DIR is required (the swarm's key directory, `visswarm-fly keys init`);"

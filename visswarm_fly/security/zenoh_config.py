@@ -45,7 +45,7 @@ What every generated configuration says (the same for every node except its own 
   that its old one matches no subject and every message to or from it is denied,
   liveliness tokens included (that is what makes a token at alive/K the current agent K's,
   fadar.exchange.id_in_use). (That holds for configs made after the revocation; a running
-  node learns of it from the ground station's hand-out, fadar/revocations.py, and then
+  node learns of it from the ground station's hand-out, security/revocations.py, and then
   refuses its signatures.)
 
 `node_config(...)` is the configuration as a JSON-able dict (written by `keys

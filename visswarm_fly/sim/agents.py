@@ -1,4 +1,4 @@
-"""The simulator's agents: one `agent.lifecycle.Lifecycle` each (the onboard agent's own,
+"""The simulator's agents: one `decisions.lifecycle.Lifecycle` each (the onboard agent's own,
 pure), and the motion mode its effects put each agent in.
 
 The interpreter's requests (`mission.interpreter.Send`) go through each agent's
@@ -28,8 +28,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from visswarm_fly.agent import lifecycle as lc
-from visswarm_fly.agent.safety import takeoff_blocker
+from visswarm_fly.decisions import lifecycle as lc
+from visswarm_fly.decisions.safety import takeoff_blocker
 from visswarm_fly.mission.interpreter import Order, Send
 from visswarm_fly.mission.physical import point_refusal
 from visswarm_fly.mission.schema import Mission
@@ -133,7 +133,7 @@ class SimAgents:
         return [Control(e, np.sort(np.array(ks, dtype=np.int64))) for e, ks in calls.items()]
 
     def _takeoff_blocker(self, k: int, positions: FloatArray) -> str:
-        """`agent.safety.takeoff_blocker` for agent index `k`: its peers in the air."""
+        """`decisions.safety.takeoff_blocker` for agent index `k`: its peers in the air."""
         airborne = [(self.ids[j], positions[j]) for j in np.flatnonzero(self.mode != GROUND)
                     if j != k]
         return takeoff_blocker(positions[k], airborne)

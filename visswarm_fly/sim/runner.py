@@ -4,7 +4,7 @@ The start is where the flight's prelude ends: every agent in the air at its star
 (plus uniform jitter), at rest, its lifecycle holding. At mission time 0 the mission
 interpreter (`mission.interpreter`, the ground station's own) switches the swarm on; its
 steps then say which requests go to which agents, and each agent's own lifecycle
-(`agents.SimAgents`: `agent.lifecycle`, the onboard agent's) accepts or refuses them. A
+(`agents.SimAgents`: `decisions.lifecycle`, the onboard agent's) accepts or refuses them. A
 refusal goes into summary.json `refused` with the lifecycle's reason.
 
 One control tick (every 1/control_hz s of mission time t):
@@ -53,9 +53,9 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from visswarm_fly.agent import lifecycle as lc
 from visswarm_fly.core.params import ControllerConfig, ObservationConfig
 from visswarm_fly.core.swarm_controller import SwarmController
+from visswarm_fly.decisions import lifecycle as lc
 from visswarm_fly.mission.interpreter import MissionInterpreter, Order
 from visswarm_fly.mission.physical import check_start, jittered_starts
 from visswarm_fly.mission.schema import Mission

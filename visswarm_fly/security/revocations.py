@@ -48,12 +48,13 @@ from pathlib import Path
 from typing import Any
 
 from visswarm_fly.fadar import keys
-from visswarm_fly.fadar.codec import Codec, SignedCodec
+from visswarm_fly.fadar.codec import Codec
 from visswarm_fly.fadar.handover import BatchedHandover, Intake
 from visswarm_fly.fadar.intake import CRL_QUEUE, IntakeGate
 from visswarm_fly.fadar.messages import MessageError
 from visswarm_fly.security.keyring import MAX_CRL_BYTES, read_revocation_list
 from visswarm_fly.security.node import SecureNode
+from visswarm_fly.security.signed_codec import SignedCodec
 
 HAND_OUT_PERIOD = 1.0  # s between puts of the list (and looks at the file)
 Say = Callable[[str], None]

@@ -1,0 +1,9 @@
+"""Pure decisions shared by the onboard agent, the simulator and the rehearsal.
+
+- `lifecycle`: the agent's states and what each event decides (typed decisions and effects).
+- `safety`: takeoff blockers, command clamps, geofence and altitude checks.
+- `autopilot_link`: whether the autopilot link is up, from telemetry times passed in.
+
+No I/O and no clocks: every time is an argument (s on one monotonic clock). `sim` and
+`agent` both import this layer; it imports only `mission` (limits and fences) and numpy.
+"""

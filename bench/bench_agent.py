@@ -33,26 +33,26 @@ from typing import Any
 
 import numpy as np
 import yaml
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # for tests.ports
-
 from pose_probe import PoseProbe  # bench/ itself: the script's directory
 
-from tests.ports import AGENT, free_port_block
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.codec import PLAIN, Codec
 from visswarm_fly.fadar.messages import Command, MessageError, Status, decode_status, encode_command
 from visswarm_fly.fadar.session import ZenohSettings, open_session
+from visswarm_fly.launch.ports import free_port_block
 from visswarm_fly.mission.loader import load_mission
 from visswarm_fly.security.signed_codec import SignedCodec
 from visswarm_fly.sitl import Fleet
 
 SWARM = "bench"
+# Below Linux's ephemeral ports (32768-60999), where an outgoing connection could take a
+# port between the check and the bind; the agent tests' range (a bench never runs beside them).
+PORTS = (29000, 32699)
 CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
 
 
 def free_block(size: int) -> int:
-    return free_port_block(size, *AGENT)
+    return free_port_block(size, *PORTS)
 
 
 def tcp_bytes(pids: list[int]) -> dict[int, tuple[int, int]]:

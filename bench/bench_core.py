@@ -18,7 +18,7 @@ turns in short slices so a burst of load hits all figures alike), in microsecond
   simulator's start jitter (0.2 m, seeded; 99 neighbours each, bench_sim's 100-agent
   scene), one thread
   (`kernels.accelerations_serial`), per agent;
-- the reference (tests/core/reference.py: every pixel against every neighbour in numpy,
+- the reference (visswarm_fly/core/reference.py: every pixel against every neighbour in numpy,
   then the direct sums) on the same input, and the ratio reference / agent step.
 Benchmarks print; no test asserts wall-clock time.
 """
@@ -35,12 +35,10 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # for tests.core.reference
-
-from tests.core.reference import reference_acceleration, reference_render
 from visswarm_fly.core import kernels, render_observation, visual_acceleration
 from visswarm_fly.core.frames import world_to_local
 from visswarm_fly.core.params import ControllerConfig, ObservationConfig
+from visswarm_fly.core.reference import reference_acceleration, reference_render
 from visswarm_fly.core.swarm_controller import SwarmController, see_and_react
 from visswarm_fly.core.visual import response_code, visual_accelerations_batch
 
@@ -203,7 +201,7 @@ def main() -> int:
         "render": "render_observation alone",
         "react": "visual_acceleration alone (whole-image scan)",
         "many": "fused kernel, 99 neighbours (10x10 grid, jitter, serial), per agent",
-        "reference": "reference render + acceleration (tests/core/reference.py)",
+        "reference": "reference render + acceleration (visswarm_fly/core/reference.py)",
     }
     print(f"  {'(us)':<74} {'median':>10} {'quietest':>10}")
     for name, label in labels.items():

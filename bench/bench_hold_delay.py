@@ -4,16 +4,17 @@ order (`observation.fadar.extrapolate`).
 
     .venv/bin/python bench/bench_hold_delay.py [--seeds 5] [--out DIR]
 
-The mission is `tests/rehearsal/test_impaired_swarm.py`'s (four agents, a shared goal 12 m
-north, hold 25 s, land) with the SITL stub's vehicle (0.1 s thrust lag). The network:
-"clean" is the loopback's 30 ± 20 ms; "lossy" the test's relay, 250 ± 50 ms per pose and
-10 % of them "lost". Over TCP (Zenoh's link) nothing is lost: a lost segment is sent again
-after ~0.2 s and everything behind it waits (head-of-line blocking). So "lossy, TCP" holds
-a lost pose 0.2 s more and never lets a later one arrive first (`TcpStalls`, this
-benchmark's own model); "lossy, lost" is the simulator's own model (`loss` drops it). Per
-run, from the step "arrived" to "land", as the test measures it: the RMS of the agents'
-horizontal speeds (m/s) and the spread (standard deviation, m) of d_avgmin in 0.25 s bins;
-printed per seed and as means, with the ratio to the clean network's.
+The mission is bench/impaired_swarm.yaml, `tests/rehearsal/test_impaired_swarm.py`'s (four
+agents, a shared goal 12 m north, hold 25 s, land) with the SITL stub's vehicle (0.1 s
+thrust lag). The network: "clean" is the loopback's 30 ± 20 ms; "lossy" the test's relay,
+250 ± 50 ms per pose and 10 % of them "lost". Over TCP (Zenoh's link) nothing is lost: a
+lost segment is sent again after ~0.2 s and everything behind it waits (head-of-line
+blocking). So "lossy, TCP" holds a lost pose 0.2 s more and never lets a later one arrive
+first (`TcpStalls`, this benchmark's own model); "lossy, lost" is the simulator's own model
+(`loss` drops it). Per run, from the step "arrived" to "land", as the test measures it: the
+RMS of the agents' horizontal speeds (m/s) and the spread (standard deviation, m) of
+d_avgmin in 0.25 s bins; printed per seed and as means, with the ratio to the clean
+network's.
 """
 
 from __future__ import annotations
@@ -21,7 +22,6 @@ from __future__ import annotations
 import argparse
 import csv
 import math
-import sys
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -29,13 +29,11 @@ from typing import Any
 import numpy as np
 import yaml
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # for tests.rehearsal
-
 import visswarm_fly.sim.runner as sim_runner
-from tests.rehearsal.test_impaired_swarm import shared_goal_mission
 from visswarm_fly.mission.loader import load_mission
 from visswarm_fly.sim.shared_positions import SharedPositions
 
+MISSION = Path(__file__).with_name("impaired_swarm.yaml")
 STALL = 0.2  # s, a retransmission (about Linux's minimum RTO)
 CLEAN = {"delay": 0.03, "jitter": 0.02}
 LOSSY = {"delay": 0.25, "jitter": 0.05, "loss": 0.1}
@@ -92,7 +90,8 @@ def hold_figures(run: Path, t0: float, t1: float) -> tuple[float, float]:
 
 
 def fly(fadar: dict[str, Any], tcp: bool, seed: int, out: Path) -> tuple[float, float]:
-    mission = shared_goal_mission(out.name, fadar.get("compensate", True))
+    mission = yaml.safe_load(MISSION.read_text(encoding="utf-8"))
+    mission["name"] = out.name
     mission["observation"] = {"fadar": dict(fadar)}
     mission["sim"] = {**mission.get("sim", {}), "duration": 80.0, "lag": 0.1,
                       "ground_friction": True, "seed": seed}

@@ -14,7 +14,7 @@ calling thread (and wall time beside it), with the load average, since the machi
 - no-world step: the same two calls with peers only (today's renderer inside), with the
   classes None (a mission without a world) and with them set;
 - today: `render_observation` + `visual_acceleration` on the same peers;
-- the reference (tests/core/reference_semantic.py, every pixel against every primitive)
+- the reference (visswarm_fly/core/reference_semantic.py, every pixel against every primitive)
   for scale.
 
 Then the simulator's whole vision step of 25 agents (the forest mission's 5×5 grid, each
@@ -23,7 +23,7 @@ interleaved slices, with the ratio to the first:
 
 - no world, before: `core.swarm_controller.SwarmController.step`, the batched peers-only
   step: the code path a mission without `world` runs (the simulator picks it then);
-- no world, after: `sim.world.WorldController.step` with nothing in the world (the agents
+- no world, after: `core.world.WorldController.step` with nothing in the world (the agents
   one after the other through the semantic API);
 - the forest: `WorldController.step` among the forest's 25 poles.
 Benchmarks print; no test asserts time.
@@ -35,7 +35,6 @@ import argparse
 import dataclasses
 import os
 import statistics
-import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -43,17 +42,15 @@ from types import SimpleNamespace
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # for tests.core.reference_semantic
-
-from tests.core.reference_semantic import reference_semantic
 from visswarm_fly.core import render_observation, visual_acceleration
 from visswarm_fly.core.obstacles import empty_obstacles, obstacle_arrays
 from visswarm_fly.core.params import OBSTACLE_RESPONSE, OUTSIDER_RESPONSE
+from visswarm_fly.core.reference_semantic import reference_semantic
 from visswarm_fly.core.semantic import render_semantic, semantic_acceleration
 from visswarm_fly.core.swarm_controller import SwarmController
+from visswarm_fly.core.world import WorldController
 from visswarm_fly.mission.bundled import resolve_mission
 from visswarm_fly.mission.loader import load_mission
-from visswarm_fly.sim.world import WorldController
 
 RESOLUTION = (181, 360)
 HEADING = 0.3

@@ -1,4 +1,4 @@
-"""The fast kernels against the direct reference (tests/core/reference.py).
+"""The fast kernels against the direct reference (visswarm_fly/core/reference.py).
 
 The image must be bit-identical pixel for pixel; the acceleration must equal the
 reference acceleration of the reference image to ~1e-9 relative (only the summation
@@ -12,8 +12,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tests.core.reference import reference_acceleration, reference_render
 from visswarm_fly.core import kernels, render_observation, visual_acceleration
+from visswarm_fly.core.reference import reference_acceleration, reference_render
 from visswarm_fly.core.visual import visual_accelerations_batch
 
 RESOLUTIONS = [(181, 360), (91, 180), (37, 50), (20, 33)]

@@ -7,7 +7,6 @@ import dataclasses
 import numpy as np
 import pytest
 
-from tests.core.reference import pixel_angles, reference_render
 from visswarm_fly.core import render_observation
 from visswarm_fly.core.kernels import pixel_tables
 from visswarm_fly.core.observation import (
@@ -16,6 +15,7 @@ from visswarm_fly.core.observation import (
     visible_mask,
 )
 from visswarm_fly.core.params import ObservationConfig
+from visswarm_fly.core.reference import pixel_angles, reference_render
 
 H, W = 181, 360
 

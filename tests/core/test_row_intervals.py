@@ -14,9 +14,9 @@ import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
-from tests.core.reference import pixel_directions, reference_render
 from visswarm_fly.core import render_observation, visual_acceleration
 from visswarm_fly.core.kernels_render import _atan2
+from visswarm_fly.core.reference import pixel_directions, reference_render
 from visswarm_fly.core.visual import visual_accelerations_batch
 
 RESOLUTIONS = [(181, 360), (91, 180), (20, 33), (7, 3), (5, 2), (3, 1)]

@@ -1,5 +1,5 @@
 """The semantic observation (core/semantic.py): the fast kernel against the direct reference
-(tests/core/reference_semantic.py) pixel for pixel, the peers-only invariants (today's image
+(visswarm_fly/core/reference_semantic.py) pixel for pixel, the peers-only invariants (today's image
 and a_vis bit for bit), and each class's law."""
 
 from __future__ import annotations
@@ -12,7 +12,6 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from tests.core.reference_semantic import reference_semantic, reference_semantic_depth
 from visswarm_fly.core import render_observation, visual_acceleration
 from visswarm_fly.core.observation import neighbours_in_view
 from visswarm_fly.core.params import (
@@ -22,6 +21,7 @@ from visswarm_fly.core.params import (
     ClassResponse,
     ObservationConfig,
 )
+from visswarm_fly.core.reference_semantic import reference_semantic, reference_semantic_depth
 from visswarm_fly.core.semantic import (
     outsiders_in_view,
     render_semantic,

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tests.core.reference import pixel_angles, reference_acceleration
 from visswarm_fly.core import render_observation, visual_acceleration
 from visswarm_fly.core.frames import rz
+from visswarm_fly.core.reference import pixel_angles, reference_acceleration
 
 H, W = 181, 360
 D_ALPHA = 2 * np.pi / W

@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+import yaml
 
 from tests.rehearsal.flight import HOLD_STEP, SPACING, RehearsedFlight, fault_mission
 from visswarm_fly.rehearsal.bus import LinkModel
@@ -33,6 +34,7 @@ from visswarm_fly.rehearsal.runner import Rehearsal
 
 pytestmark = pytest.mark.timeout(300)
 
+REPO = Path(__file__).resolve().parents[2]
 AGENTS = 4
 HOLD = 25.0  # s, from "arrived" to "land"
 IMPAIRED = LinkModel(delay=0.25, jitter=0.05, loss=0.1, stall=0.2)
@@ -127,3 +129,11 @@ def test_without_compensation_the_same_link_holds_measurably_worse(
     impaired, raw = figures["impaired"], figures["raw"]
     assert raw["rms"] > 1.2 * impaired["rms"], figures
     assert raw["spread"] > 1.5 * impaired["spread"], figures
+
+
+def test_the_hold_delay_bench_flies_this_mission() -> None:
+    """bench/bench_hold_delay.py flies bench/impaired_swarm.yaml: it must be this mission."""
+    bench = yaml.safe_load((REPO / "bench" / "impaired_swarm.yaml").read_text(encoding="utf-8"))
+    ours = shared_goal_mission("impaired-swarm", compensate=True)
+    del bench["name"], ours["name"], ours["observation"]  # the bench sets them per case
+    assert bench == ours

@@ -24,7 +24,7 @@ Per row the interval comes from the formula, then the EXACT per-pixel rule (the
 reference's floating-point expression, term for term) checks its two ends: the first and
 last columns must be lit and the columns just outside them dark. That fixes the interval
 exactly (one interval, so lit ends with dark outsides are its ends), so the image is
-bit-identical to the reference (tests/core/reference.py). In the rare case the check fails
+bit-identical to the reference (visswarm_fly/core/reference.py). In the rare case the check fails
 (a pixel centre within rounding of the rim), or the formula says "empty" or "whole row",
 the row is settled by the exact rule alone: the maximum of d·c lies at the column nearest φc
 or its neighbour on φc's side, so if both are dark the row is empty, otherwise the interval

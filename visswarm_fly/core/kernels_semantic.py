@@ -24,7 +24,7 @@ floating point, so "every column of the footprint passes this row" is two produc
 extreme sa, sb: a row is filled without a per-pixel test except where it crosses a cap's
 rim. Hit distance along the ray: t = s_entry / cos θ.
 
-These are the exact per-pixel rules (the reference, tests/core/reference_semantic.py, uses
+These are the exact per-pixel rules (the reference, visswarm_fly/core/reference_semantic.py, uses
 the same expressions term for term); kernels_semantic_paint draws with them, each pixel
 keeping the nearest primitive (ties: the lower class code, peer 1 over obstacle 2 over
 outsider 3). No fastmath. Images: flat uint8, index k = r·w + c.

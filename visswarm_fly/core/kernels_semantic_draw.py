@@ -5,7 +5,7 @@ every primitive relative to the observer, with its class and distance bounds) an
 column table of the observer's heading ψ (each column's azimuth in L and in W), draws the
 peers with today's renderer (`kernels_render.render_neighbours`), then the outsiders and
 the obstacles with `kernels_semantic_paint` (each pixel keeping the nearest surface). No
-fastmath (bit-identity with tests/core/reference_semantic.py).
+fastmath (bit-identity with visswarm_fly/core/reference_semantic.py).
 
 Numba's on-disk cache recompiles a function when ITS file changes, not when a function it
 calls from another file does: after editing kernels_render.py, kernels_semantic.py or

@@ -12,7 +12,7 @@ column" or "none", and only rows crossing a cap's rim are tested per pixel.
 A pixel claimed twice is settled by `_resolve`: the hit distance of the newcomer against
 the owner's (against every peer's for a peer pixel, which has no owner), skipped when the
 primitives' distance bounds (geo columns _NEAR, _FAR) already decide. Ties: the lower
-class code. No fastmath (bit-identity with tests/core/reference_semantic.py).
+class code. No fastmath (bit-identity with visswarm_fly/core/reference_semantic.py).
 
 The scene (the geo table, the column table of the heading, the order of the primitives):
 `kernels_semantic_draw.draw`, which calls these.

@@ -4,7 +4,7 @@ For each primitive a whole (h, w) image of hit distances t along the ray (inf: m
 plain numpy, with the same floating-point expressions as visswarm_fly/core/kernels_semantic
 (term for term, so the fast kernel must match it pixel for pixel); then per pixel the class
 of least t, ties to the lower code (peer 1, obstacle 2, outsider 3). No bounding boxes, no
-intervals, no tricks. Only tests and benchmarks use it.
+intervals, no tricks. Only tests and benchmarks use it (the package never calls it).
 
 Rays: d_L = (cos θ cos φ, cos θ sin φ, sin θ) in the observer's frame L; in W the same ray
 is d_W = (cos θ cW, cos θ sW, sin θ), cW = cψ cos φ - sψ sin φ, sW = sψ cos φ + cψ sin φ.
@@ -20,7 +20,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from tests.core.reference import pixel_angles
+from visswarm_fly.core.reference import pixel_angles
 
 Image = NDArray[np.float64]
 

@@ -1,9 +1,10 @@
 """The direct, obviously-correct version of the observation and the visual controller.
 
-Written straight from spec/model.md sections 2 and 3: every pixel is tested against every
-neighbour, in plain numpy, with no bounding boxes and no tricks. It is the oracle the fast
-numba kernels are checked against (pixel for pixel) and the baseline of bench/bench_core.py.
-Only tests and benchmarks use it. Frames: everything in the observer's local frame L.
+Written straight from docs/model.md's observation and visual controller: every pixel is
+tested against every neighbour, in plain numpy, with no bounding boxes and no tricks. It is
+the oracle the fast numba kernels are checked against (pixel for pixel) and the baseline of
+bench/bench_core.py; only tests and benchmarks call it. Frames: everything in the
+observer's local frame L.
 """
 
 from __future__ import annotations

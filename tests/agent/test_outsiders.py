@@ -10,19 +10,18 @@ import numpy as np
 import pytest
 
 from visswarm_fly.agent.outsiders import (
-    DEFAULT_RADIUS,
     MAX_OUTSIDERS,
     STALE_AFTER,
     AdsbReport,
     OutsiderChange,
     OutsiderTable,
     drawn_outsiders,
-    outsider_radius,
     report_of,
     velocity_enu,
 )
 from visswarm_fly.fadar.geodesy import enu_to_geodetic, geodetic_to_enu
 from visswarm_fly.mission.schema import Origin
+from visswarm_fly.mission.world import DEFAULT_RADIUS, outsider_radius
 
 ORIGIN = Origin(50.0764, 14.4180, 300.0)
 SWARM = (1, 2, 3)

@@ -22,12 +22,12 @@ from visswarm_fly.agent.swarm_step import SwarmStep
 from visswarm_fly.agent.vehicle import VehicleSnapshot
 from visswarm_fly.core.obstacles import obstacle_arrays, traffic_at
 from visswarm_fly.core.swarm_controller import SwarmController
+from visswarm_fly.core.world import WorldController
 from visswarm_fly.decisions.lifecycle import Lifecycle, State
 from visswarm_fly.fadar.messages import OutsiderSeen, decode_status, encode_status
 from visswarm_fly.fadar.neighbour_table import NeighbourTable
 from visswarm_fly.mission.loader import parse_mission
 from visswarm_fly.mission.schema import Mission
-from visswarm_fly.sim.world import WorldController
 
 WORLD = {
     "obstacles": [{"cylinder": {"center": [8.0, 1.0], "radius": 0.4, "top": 20.0}},

@@ -50,7 +50,6 @@ Vec3 = tuple[float, float, float]
 STALE_AFTER = 3.0  # s: an outsider without a report for this long is dropped
 MAX_OUTSIDERS = 256  # aircraft kept at once (a busy receiver near an airport: the nearest)
 MAX_SPEED = 400.0  # m/s: a faster report is invalid (ADS-B's airborne velocity is subsonic)
-DEFAULT_RADIUS = 1.0  # m: an outsider's sphere when the mission names no radius for its id
 
 
 class AdsbReport(NamedTuple):
@@ -248,14 +247,7 @@ def drawn_outsiders(
     )
 
 
-def outsider_radius(outsider_id: int, radii: dict[int, float]) -> float:
-    """An outsider's sphere (m): the mission's `world.traffic` radius of that id (`radii`),
-    else DEFAULT_RADIUS (ADS-B carries no size)."""
-    return radii.get(outsider_id, DEFAULT_RADIUS)
-
-
 __all__ = [
-    "DEFAULT_RADIUS",
     "STALE_AFTER",
     "AdsbReport",
     "DrawnOutsiders",
@@ -263,7 +255,6 @@ __all__ = [
     "OutsiderChange",
     "OutsiderTable",
     "drawn_outsiders",
-    "outsider_radius",
     "report_of",
     "velocity_enu",
 ]

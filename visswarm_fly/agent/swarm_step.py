@@ -7,7 +7,7 @@ position and velocity (ENU about the mission origin, m, m/s), heading ψ (rad), 
 neighbours' positions (ENU, m) from the FADAR table; output: a world acceleration (ENU
 m/s², already norm-clamped by the core to `flight.max_accel`) and the heading rate to fly.
 
-With a mission `world` the controller is the simulator's `sim.world.WorldController` with
+With a mission `world` the controller is the simulator's `core.world.WorldController` with
 N = 1: the mission's obstacles (W) and the outsiders handed in before each step
 (`set_outsiders`) drawn into the picture with the observation's classes, each answered by
 its own law. Without one it is exactly the plain `SwarmController`.
@@ -20,8 +20,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from visswarm_fly.core.obstacles import TrafficState, obstacle_arrays
 from visswarm_fly.core.swarm_controller import SwarmController
+from visswarm_fly.core.world import WorldController
 from visswarm_fly.mission.schema import Mission
-from visswarm_fly.sim.world import WorldController
 
 FloatArray = NDArray[np.float64]
 

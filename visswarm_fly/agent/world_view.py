@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from visswarm_fly.agent.outsiders import STALE_AFTER, drawn_outsiders, outsider_radius
+from visswarm_fly.agent.outsiders import STALE_AFTER, drawn_outsiders
 from visswarm_fly.agent.run_log import RunLog
 from visswarm_fly.agent.swarm_step import SwarmStep
 from visswarm_fly.agent.vehicle import VehicleSnapshot
@@ -42,6 +42,7 @@ from visswarm_fly.core.obstacles import (
 )
 from visswarm_fly.fadar.messages import MAX_COORD, MAX_OUTSIDERS_SEEN, OutsiderSeen
 from visswarm_fly.mission.schema import Mission
+from visswarm_fly.mission.world import outsider_radius
 
 
 class WorldView:

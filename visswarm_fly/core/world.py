@@ -1,7 +1,7 @@
-"""The simulator's world: what each agent sees of obstacles and outsiders, and how near it came.
+"""The world in each agent's picture: what it sees of obstacles and outsiders, how near it came.
 
-Only a mission with a `world` gets here; without one the simulator runs its batched path
-untouched (`runner`, `core.swarm_controller`).
+Only a mission with a `world` gets here (the simulator, and the agent's step with N = 1);
+without one the simulator runs its batched path untouched (`core.swarm_controller`).
 
 - `WorldController`: a `SwarmController` whose vision step draws, for each agent, the
   semantic image (`core.semantic.render_semantic`): its peers as today (noise, range and
@@ -44,30 +44,9 @@ from visswarm_fly.core.obstacles import (
 )
 from visswarm_fly.core.params import ClassResponse, ControllerConfig, ObservationConfig
 from visswarm_fly.core.swarm_controller import SwarmController, zero_unusable_rows
-from visswarm_fly.mission.fields import MissionError
-from visswarm_fly.mission.schema import Mission
-from visswarm_fly.mission.world import start_in_obstacle
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
-
-
-def check_world_start(mission: Mission, starts: FloatArray) -> None:
-    """MissionError when an agent's sphere touches an obstacle where it really starts
-    (`starts` (N, 3), m, W: after the jitter, or a `--agents` regrid)."""
-    assert mission.world is not None
-    found = start_in_obstacle(mission.world, starts, mission.swarm.radius)
-    if found is not None:
-        agent, index, distance = found
-        field = "swarm.start"
-        if mission.swarm.jitter > 0.0:
-            field = (f"swarm.start.jitter ({mission.swarm.jitter:g} m, drawn with sim.seed "
-                     f"{mission.sim.seed})")
-        raise MissionError(
-            f"{mission.source}: {field}: agent {agent} starts within its radius "
-            f"({mission.swarm.radius:g} m) of world.obstacles[{index}] (its centre "
-            f"{distance:.2f} m from the surface)"
-        )
 
 
 def no_traffic() -> TrafficState:

@@ -7,7 +7,7 @@ clock, no network.
 
 - Obstacles: the agents in the air (climbing and landing ones included), each moved to one
   instant (`plan.at_one_instant`, as the station's other metrics), against the mission's
-  obstacles through `sim.world.WorldWatch` (the simulator's own measure): the least
+  obstacles through `core.world.WorldWatch` (the simulator's own measure): the least
   distance (m) from an agent's centre to an obstacle's surface, negative inside, and the
   contact onsets (an agent's sphere of `swarm.radius` starting to touch an obstacle).
 - Outsiders: the ground station knows no truth of where an outsider is; it takes the
@@ -30,13 +30,13 @@ from typing import Any
 
 import numpy as np
 
-from visswarm_fly.agent.outsiders import outsider_radius
 from visswarm_fly.core.obstacles import World, surface_distances
+from visswarm_fly.core.world import WorldWatch
 from visswarm_fly.fadar.messages import Status
 from visswarm_fly.fadar.neighbour_table import Neighbour
 from visswarm_fly.ground import plan
 from visswarm_fly.mission.interpreter import AIRBORNE_STATES
-from visswarm_fly.sim.world import WorldWatch
+from visswarm_fly.mission.world import outsider_radius
 
 Vec3 = tuple[float, float, float]
 

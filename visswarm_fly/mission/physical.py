@@ -32,6 +32,7 @@ from visswarm_fly.mission.schema import (
     TargetAction,
     Vec3,
 )
+from visswarm_fly.mission.world import start_in_obstacle
 
 if TYPE_CHECKING:
     import numpy as np
@@ -272,3 +273,21 @@ __all__ = [
     "point_problem",
     "point_refusal",
 ]
+
+
+def check_world_start(mission: Mission, starts: np.ndarray) -> None:
+    """MissionError when an agent's sphere touches an obstacle where it really starts
+    (`starts` (N, 3), m, W: after the jitter, or a `--agents` regrid)."""
+    assert mission.world is not None
+    found = start_in_obstacle(mission.world, starts, mission.swarm.radius)
+    if found is not None:
+        agent, index, distance = found
+        field = "swarm.start"
+        if mission.swarm.jitter > 0.0:
+            field = (f"swarm.start.jitter ({mission.swarm.jitter:g} m, drawn with sim.seed "
+                     f"{mission.sim.seed})")
+        raise MissionError(
+            f"{mission.source}: {field}: agent {agent} starts within its radius "
+            f"({mission.swarm.radius:g} m) of world.obstacles[{index}] (its centre "
+            f"{distance:.2f} m from the surface)"
+        )

@@ -42,6 +42,8 @@ from visswarm_fly.core.params import DEFAULT_CLASS_RESPONSES, ClassResponse, Obs
 from visswarm_fly.errors import quoted
 from visswarm_fly.mission.fields import Section, kind
 
+DEFAULT_RADIUS = 1.0  # m: an outsider's sphere when the mission names no radius for its id
+
 MAX_OBSTACLES = 10_000  # world.obstacles
 MAX_TRAFFIC = 1_000  # world.traffic
 MAX_PATH_POINTS = 10_000  # world.traffic[k].path
@@ -218,4 +220,18 @@ def _class(s: Section, base: ClassResponse, obstacle: bool) -> ClassResponse:
     )
 
 
-__all__ = ["check_starts", "read_classes", "read_world", "start_in_obstacle", "world_observation"]
+__all__ = [
+    "DEFAULT_RADIUS",
+    "check_starts",
+    "outsider_radius",
+    "read_classes",
+    "read_world",
+    "start_in_obstacle",
+    "world_observation",
+]
+
+
+def outsider_radius(outsider_id: int, radii: dict[int, float]) -> float:
+    """An outsider's sphere (m): the mission's `world.traffic` radius of that id (`radii`),
+    else DEFAULT_RADIUS (ADS-B carries no size)."""
+    return radii.get(outsider_id, DEFAULT_RADIUS)

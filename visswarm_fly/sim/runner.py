@@ -19,8 +19,8 @@ One control tick (every 1/control_hz s of mission time t):
    distinct controller+observation config; the same code path the onboard agent flies);
    the positions drawn are the true ones, or with a non-ideal `observation.fadar` the
    delayed, lossy, compensated shared positions of `sim.shared_positions`; with a
-   mission `world` each controller is a `sim.world.WorldController` (obstacles and the
-   outsiders present at t in every agent's picture) and `sim.world.WorldWatch` adds the
+   mission `world` each controller is a `core.world.WorldController` (obstacles and the
+   outsiders present at t in every agent's picture) and `core.world.WorldWatch` adds the
    closest approaches and contacts to metrics.csv and summary.json;
 4. hold that command for physics_hz/control_hz Euler substeps (`physics.PointMasses`: the
    one vehicle model of `visswarm_fly.dynamics`, with the mission's lag, wind and ground).
@@ -55,9 +55,10 @@ import numpy.typing as npt
 
 from visswarm_fly.core.params import ControllerConfig, ObservationConfig
 from visswarm_fly.core.swarm_controller import SwarmController
+from visswarm_fly.core.world import WorldController, WorldWatch
 from visswarm_fly.decisions import lifecycle as lc
 from visswarm_fly.mission.interpreter import MissionInterpreter, Order
-from visswarm_fly.mission.physical import check_start, jittered_starts
+from visswarm_fly.mission.physical import check_start, check_world_start, jittered_starts
 from visswarm_fly.mission.schema import Mission
 from visswarm_fly.rundir import RunWriter
 from visswarm_fly.sim.agents import CLIMB, DESCEND, GOTO, GROUND, HOVER, SWARM, Control, SimAgents
@@ -65,7 +66,6 @@ from visswarm_fly.sim.interrupt import StopRequest
 from visswarm_fly.sim.neighbours import NeighbourIndex
 from visswarm_fly.sim.physics import GROUND_Z, PointMasses
 from visswarm_fly.sim.shared_positions import SharedPositions
-from visswarm_fly.sim.world import WorldController, WorldWatch, check_world_start
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -141,7 +141,7 @@ class Simulation:
             configs=[s.model() for s in per_agent],
         )
         self.max_speed = np.array([s.max_speed for s in per_agent])
-        # The world (mission `world`): its metrics, and every agent seeing it (`sim.world`).
+        # The world (mission `world`): its metrics, and every agent seeing it (`core.world`).
         self.world: WorldWatch | None = None
         if mission.world is not None:
             self.world = WorldWatch(mission.world, n, mission.swarm.radius)

@@ -30,7 +30,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "sweep": ("visswarm_fly.sweep.command", "mission settings × seeds, run in parallel"),
     "sitl": ("visswarm_fly.sitl.command", "simulated PX4-like vehicles until Ctrl-C"),
     "agent": ("visswarm_fly.agent.command", "the onboard agent of one vehicle"),
-    "mission": ("visswarm_fly.ground.command", "the ground station"),
+    "mission": ("visswarm_fly.station_command", "the ground station"),
     "keys": ("visswarm_fly.security.command", "the swarm's keys, revocation and Zenoh configs"),
     "plot": ("visswarm_fly.rundir.command", "the metric plots of a run directory"),
     "compare": (

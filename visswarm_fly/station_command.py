@@ -1,4 +1,5 @@
-"""`visswarm-fly mission ...`: the ground station.
+"""`visswarm-fly mission ...`: the ground station (`ground`), and for `mission run
+--dashboard` its live dashboard (`dashboard`): the one module that wires the two.
 
     visswarm-fly mission run MISSION [--out DIR] [zenoh options]
     visswarm-fly mission status                          [zenoh options]
@@ -26,6 +27,8 @@ from visswarm_fly.errors import InputError
 
 if TYPE_CHECKING:
     from visswarm_fly.fadar.session import ZenohSettings
+    from visswarm_fly.ground.runner import OpenViewer, StationViewer
+    from visswarm_fly.ground.station import MissionStation
 
 ONE_SHOT = ("status", "target", "release", "land", "abort", "resume")
 MAX_WAIT_S = 3600.0  # --wait of a one-shot command
@@ -93,6 +96,18 @@ def dashboard_address(text: str) -> str:
     except InputError as error:
         raise argparse.ArgumentTypeError(str(error).removeprefix("--dashboard: ")) from None
     return text
+
+
+def _dashboard_opener(args: argparse.Namespace) -> OpenViewer | None:
+    """`--dashboard`: the live dashboard of the running station, else None."""
+    if not args.dashboard:
+        return None
+    from visswarm_fly.dashboard.station_feed import DashboardBind, open_dashboard
+
+    async def open_viewer(station: MissionStation) -> StationViewer:
+        return await open_dashboard(args.dashboard, station, DashboardBind.of(args))
+
+    return open_viewer
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -250,7 +265,7 @@ def run(args: argparse.Namespace) -> int:
         from visswarm_fly.ground.runner import run_mission
 
         settings, codec = secure_or_insecure(args, "ground", args.swarm, settings)
-        return asyncio.run(run_mission(args, settings, codec))
+        return asyncio.run(run_mission(args, settings, codec, _dashboard_opener(args)))
     from visswarm_fly.ground.one_shot import one_shot
 
     settings, codec = secure_or_insecure(args, "ground", args.swarm, settings)

@@ -8,7 +8,7 @@ import pytest
 
 from tests.cli.invoke import invoke
 from visswarm_fly.cli import COMMANDS
-from visswarm_fly.ground.command import ONE_SHOT
+from visswarm_fly.station_command import ONE_SHOT
 
 HELPS = [
     [],

@@ -241,12 +241,13 @@ def takeoff_limit_blocker(
 
 def clamp_norm(vector: ArrayLike, limit: float) -> FloatArray:
     """`vector` (3,) scaled down to norm `limit` if longer; a non-finite vector becomes zero."""
-    v = np.asarray(vector, dtype=float).reshape(3)
+    v: FloatArray = np.asarray(vector, dtype=np.float64).reshape(3)
     if not _finite(v):
         return np.zeros(3)
     norm = _norm(v)
     if norm > limit > 0.0:
-        return v * (limit / norm)
+        scaled: FloatArray = v * (limit / norm)
+        return scaled
     if limit <= 0.0:
         return np.zeros(3)
     return v.copy()

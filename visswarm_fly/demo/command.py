@@ -58,7 +58,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="run every node WITHOUT keys: no TLS, access control or signatures (default:"
         " fresh keys in <run dir>/keys/, every node secured)",
     )
-    from visswarm_fly.ground.command import DASHBOARD_DEFAULT, dashboard_address
+    from visswarm_fly.station_command import DASHBOARD_DEFAULT, dashboard_address
 
     parser.add_argument(
         "--dashboard",

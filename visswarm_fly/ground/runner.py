@@ -1,4 +1,7 @@
-"""`mission run`: set up the Zenoh link, the run directory and signals; fly; report."""
+"""`mission run`: set up the Zenoh link, the run directory and signals; fly; report.
+
+A viewer of the running station (the live dashboard) is handed in by the command that
+starts the run (`visswarm_fly.station_command`): the ground station does not know it."""
 
 from __future__ import annotations
 
@@ -10,8 +13,9 @@ import signal
 import sys
 import threading
 import time
+from collections.abc import Awaitable, Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 from visswarm_fly.errors import InputError
 from visswarm_fly.fadar.codec import PLAIN, Codec
@@ -47,6 +51,17 @@ class EventLog:
         self.file.close()
 
 
+class StationViewer(Protocol):
+    """Something that watches a running station (the live dashboard) until closed."""
+
+    async def close(self) -> None: ...
+
+
+# Opens a viewer of the station once it exists, before the link starts (InputError: the
+# viewer cannot start, e.g. its address is taken: the run ends before take-off).
+OpenViewer = Callable[[MissionStation], Awaitable[StationViewer]]
+
+
 def _ask_in_thread(loop: asyncio.AbstractEventLoop, station: MissionStation) -> None:
     """Read the pilot's answer (the live table shows the question); a daemon thread, so a
     pending question never blocks exit."""
@@ -59,7 +74,10 @@ def _ask_in_thread(loop: asyncio.AbstractEventLoop, station: MissionStation) -> 
 
 
 async def run_mission(
-    args: argparse.Namespace, settings: ZenohSettings, codec: Codec = PLAIN
+    args: argparse.Namespace,
+    settings: ZenohSettings,
+    codec: Codec = PLAIN,
+    open_viewer: OpenViewer | None = None,
 ) -> int:
     mission = load_mission(args.mission)
     text = Path(args.mission).read_text(encoding="utf-8")
@@ -77,7 +95,7 @@ async def run_mission(
     session: Any = await asyncio.to_thread(open_session, settings)
     link: GroundLink | None = None
     hand_out: asyncio.Task[None] | None = None
-    dashboard: Any = None
+    viewer: StationViewer | None = None
     try:  # from here on the session is closed whatever happens (see fadar.session)
         link = GroundLink(session, args.swarm, mission, loop, codec=codec)
         hint = nobody_seen(
@@ -89,10 +107,8 @@ async def run_mission(
             out_dir=out, ready_timeout=args.ready_timeout, table=tty, nobody_hint=hint
         )
         station = MissionStation(mission, text, link, options, say)
-        if getattr(args, "dashboard", None):  # the live dashboard (visswarm_fly.dashboard)
-            from visswarm_fly.dashboard.station_feed import DashboardBind, open_dashboard
-
-            dashboard = await open_dashboard(args.dashboard, station, DashboardBind.of(args))
+        if open_viewer is not None:
+            viewer = await open_viewer(station)
         interactive = tty and sys.stdin.isatty()
         ask = (lambda: _ask_in_thread(loop, station)) if interactive else None
         loop.add_signal_handler(signal.SIGINT, lambda: station.interrupt(ask))
@@ -111,8 +127,8 @@ async def run_mission(
                 await hand_out
         for sig in (signal.SIGINT, signal.SIGTERM):
             loop.remove_signal_handler(sig)
-        if dashboard is not None:
-            await dashboard.close()
+        if viewer is not None:
+            await viewer.close()
         if link is not None:
             link.close()
         await asyncio.to_thread(session.close)

@@ -1,0 +1,125 @@
+"""The package's import graph against the layers docs/architecture.md draws.
+
+Every import of the project's own modules counts: at the top of a module, inside a
+function (a lazy import is still an edge) and under `if TYPE_CHECKING:`. A module may
+import its own package and any package of a LOWER rank, never one of its own rank or
+above; so the graph between packages has no cycle. `__main__.py` modules are entry points
+(`python -m ...`) and may import anything, like `cli`. `bench/` imports the package only.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+PACKAGE = REPO / "visswarm_fly"
+
+# Rank of each top-level package or module of visswarm_fly: imports go to lower ranks only.
+RANKS: dict[str, int] = {
+    # foundations: errors, safe text, clocks, the bounded YAML reader, argument types
+    "errors": 0, "textsafe": 0, "timebase": 0, "yaml_file": 1, "arguments": 1,
+    # the model: controller, observation, world picture; the vehicle model
+    "core": 2, "dynamics": 2,
+    "mission": 3,  # the mission file: schema, the one loader, the one interpreter
+    # pure decisions (lifecycle, safety, autopilot link); the wire format; run directories;
+    # the SITL stub (PX4 over MAVLink: no shell talks to it but over UDP)
+    "decisions": 4, "fadar": 4, "rundir": 4, "sitl": 4, "observe": 4,
+    # shells over the decisions and the wire
+    "security": 5, "sim": 5, "view": 5, "launch": 5,
+    "agent": 6, "ground": 6, "sweep": 6,
+    "dashboard": 7,  # serves a running station's snapshots
+    "rehearsal": 8,  # agents, ground station and the SITL's vehicle in one process
+    "station_command": 8,  # `visswarm-fly mission`: the ground station and its dashboard
+    "demo": 9,  # SITL, agents, ground station and dashboard as processes
+    "cli": 10,  # the command line: every subcommand
+}
+
+
+def _unit(path: Path) -> str:
+    """The top-level package or module of visswarm_fly that `path` belongs to."""
+    return path.relative_to(PACKAGE).parts[0].removesuffix(".py")
+
+
+def _module_name(path: Path) -> str:
+    parts = list(path.relative_to(REPO).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def _imported(path: Path) -> list[tuple[int, str]]:
+    """(line, absolute module name) of every import in `path`, wherever it stands."""
+    name = _module_name(path)
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    found = []
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"), str(path))):
+        if isinstance(node, ast.Import):
+            found += [(node.lineno, alias.name) for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")[: len(package.split(".")) - node.level + 1]
+                target = ".".join(base + ([node.module] if node.module else []))
+            else:
+                target = node.module or ""
+            found.append((node.lineno, target))
+            found += [(node.lineno, f"{target}.{alias.name}") for alias in node.names
+                      if target == "visswarm_fly"]  # `from visswarm_fly import core`
+    return found
+
+
+def _edges() -> list[tuple[str, str, str]]:
+    """(importing unit, imported unit, where) for every import between two units."""
+    edges = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        if path.name == "__main__.py":
+            continue
+        unit = _unit(path)
+        for line, target in _imported(path):
+            parts = target.split(".")
+            if parts[0] != "visswarm_fly" or len(parts) < 2 or parts[1] == "__version__":
+                continue
+            if parts[1] != unit:
+                edges.append((unit, parts[1], f"{path.relative_to(REPO)}:{line}"))
+    return edges
+
+
+def test_every_unit_has_a_rank() -> None:
+    units = {_unit(p) for p in PACKAGE.rglob("*.py") if p.name != "__init__.py"
+             or p.parent != PACKAGE}
+    assert units - set(RANKS) == set(), "give each new package a rank (and a row in the docs)"
+    assert set(RANKS) - units == set(), "a ranked package no longer exists"
+
+
+def test_imports_only_go_down_the_layers() -> None:
+    upward = [f"{where}: {src} (rank {RANKS[src]}) imports {dst} (rank {RANKS[dst]})"
+              for src, dst, where in _edges() if RANKS[dst] >= RANKS[src]]
+    assert upward == [], "\n".join(upward)
+
+
+@pytest.mark.parametrize(("src", "dst"), [("sim", "agent"), ("ground", "dashboard"),
+                                          ("fadar", "security"), ("core", "mission"),
+                                          ("decisions", "agent"), ("decisions", "sim")])
+def test_named_edges_are_absent(src: str, dst: str) -> None:
+    found = [where for s, d, where in _edges() if (s, d) == (src, dst)]
+    assert found == []
+
+
+def test_the_graph_has_edges_to_check() -> None:
+    """The premise: the walk sees the imports (a broken walk would pass everything)."""
+    edges = {(s, d) for s, d, _ in _edges()}
+    assert {("agent", "decisions"), ("sim", "decisions"), ("security", "fadar"),
+            ("dashboard", "ground"), ("station_command", "dashboard")} <= edges
+
+
+def test_bench_imports_the_package_never_the_tests() -> None:
+    found = []
+    for path in sorted((REPO / "bench").glob("*.py")):
+        for line, target in _imported(path):
+            if target.split(".")[0] == "tests":
+                found.append(f"{path.relative_to(REPO)}:{line}: {target}")
+    assert found == []
+    assert any(t.startswith("visswarm_fly.") for p in (REPO / "bench").glob("*.py")
+               for _, t in _imported(p)), "the walk must see bench's imports"

@@ -11,7 +11,7 @@ from tests.cli.invoke import assert_refused, invoke
 from tests.sim.missions import make_mission, mission_data, simulate, write_mission
 from visswarm_fly.decisions.lifecycle import Lifecycle, Request, State
 from visswarm_fly.mission.physical import point_refusal
-from visswarm_fly.rundir.writer import METRICS_COLUMNS, TRAJECTORY_COLUMNS
+from visswarm_fly.rundir.layout import METRICS_COLUMNS, TRAJECTORY_COLUMNS
 
 ROW = {"positions": [[0.0, 0.0, 10.0], [6.0, 0.0, 10.0]]}
 

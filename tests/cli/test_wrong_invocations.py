@@ -24,7 +24,7 @@ BOMB = "a: &a [x, x, x, x, x, x, x, x, x, x]\n" + "".join(
 
 def _run_dir(path: Path, metrics: str | None = None, trajectory: str | None = None,
              summary: str | None = None) -> Path:
-    from visswarm_fly.rundir.writer import METRICS_COLUMNS, TRAJECTORY_COLUMNS
+    from visswarm_fly.rundir.layout import METRICS_COLUMNS, TRAJECTORY_COLUMNS
 
     path.mkdir()
     (path / "metrics.csv").write_text(

@@ -26,7 +26,7 @@ from visswarm_fly.fadar.neighbour_table import Neighbour
 from visswarm_fly.ground.station import MissionStation, StationOptions
 from visswarm_fly.ground.world_record import WorldRecord, outsiders_now
 from visswarm_fly.mission.loader import parse_mission
-from visswarm_fly.rundir.writer import METRICS_COLUMNS, WORLD_METRICS_COLUMNS
+from visswarm_fly.rundir.layout import METRICS_COLUMNS, WORLD_METRICS_COLUMNS
 
 WALL = 1_700_000_000.0  # unix s: "now" of every measure
 POLE = Cylinder(center=(10.0, 0.0), radius=1.0, bottom=0.0, top=20.0)
@@ -194,8 +194,8 @@ def test_a_rehearsed_flight_records_the_world(tmp_path: Path) -> None:
     (the stub's ADS-B reports, the agents' statuses, this station): the record's distances
     agree with the trajectory's own, and nobody touches anything."""
     from tests.rehearsal.flight import RehearsedFlight, fault_mission
+    from visswarm_fly.rundir.layout import TRAJECTORY_COLUMNS
     from visswarm_fly.rundir.reading import read_table
-    from visswarm_fly.rundir.writer import TRAJECTORY_COLUMNS
 
     mission = fault_mission(3, "world")
     pole, outsider = (-6.0, 6.0, 0.3), (6.0, 40.0, 5.0, 1.0)  # x, y, r; x, y, z, r

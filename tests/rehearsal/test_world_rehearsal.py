@@ -25,8 +25,8 @@ from visswarm_fly.core.obstacles import traffic_at
 from visswarm_fly.mission.loader import load_mission
 from visswarm_fly.rehearsal import model_vehicle
 from visswarm_fly.rehearsal.runner import Rehearsal
+from visswarm_fly.rundir.layout import TRAJECTORY_COLUMNS
 from visswarm_fly.rundir.reading import read_table
-from visswarm_fly.rundir.writer import TRAJECTORY_COLUMNS
 from visswarm_fly.sitl.traffic import ADSB_RATE_HZ
 
 pytestmark = pytest.mark.timeout(900)  # wall s: a low-priority run beside busy ones is slow

@@ -14,6 +14,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 from matplotlib.text import Text
 
+from visswarm_fly.rundir.layout import METRICS_COLUMNS, TRAJECTORY_COLUMNS
 from visswarm_fly.rundir.plots import (
     AGENT_ID_GID,
     STEP_LABEL_GID,
@@ -21,7 +22,6 @@ from visswarm_fly.rundir.plots import (
     redraw,
     trajectory_figure,
 )
-from visswarm_fly.rundir.writer import METRICS_COLUMNS, TRAJECTORY_COLUMNS
 
 STEPS = [  # two pairs fire together, a long name, one near the end
     {"index": 0, "time": 0.0, "how": "at", "name": "leaders go",

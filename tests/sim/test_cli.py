@@ -10,7 +10,7 @@ import pytest
 
 from tests.sim.missions import mission_data, write_mission
 from visswarm_fly.cli import main
-from visswarm_fly.rundir.writer import METRICS_COLUMNS, TRAJECTORY_COLUMNS
+from visswarm_fly.rundir.layout import METRICS_COLUMNS, TRAJECTORY_COLUMNS
 
 SUMMARY_KEYS = {
     "mission", "agents", "duration", "min_dmin", "mean_davgmin", "pairs_below_3m",

@@ -15,8 +15,8 @@ from visswarm_fly.core.obstacles import Sphere, Traffic, World, empty_obstacles
 from visswarm_fly.core.params import ControllerConfig, ObservationConfig
 from visswarm_fly.core.swarm_controller import SwarmController
 from visswarm_fly.core.world import WorldController, WorldWatch, no_traffic
+from visswarm_fly.rundir.layout import METRICS_COLUMNS, WORLD_METRICS_COLUMNS
 from visswarm_fly.rundir.reading import read_table
-from visswarm_fly.rundir.writer import METRICS_COLUMNS, WORLD_METRICS_COLUMNS
 
 SMALL = {"resolution": [61, 120]}  # a coarse picture: these tests are about the plumbing
 

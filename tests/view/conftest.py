@@ -17,8 +17,8 @@ import numpy as np
 import pytest
 
 from tests.cli.invoke import invoke
+from visswarm_fly.rundir.layout import TRAJECTORY_COLUMNS
 from visswarm_fly.rundir.reading import read_table
-from visswarm_fly.rundir.writer import TRAJECTORY_COLUMNS
 
 CHROMIUM = "/usr/bin/chromium"
 CHROMIUM_ARGS = [

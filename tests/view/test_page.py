@@ -16,8 +16,8 @@ from typing import Any
 import numpy as np
 
 from tests.view.conftest import DOC_IMAGES, trajectory_at
+from visswarm_fly.rundir.layout import TRAJECTORY_COLUMNS
 from visswarm_fly.rundir.reading import read_table
-from visswarm_fly.rundir.writer import TRAJECTORY_COLUMNS
 
 
 def _clean(opened: Any) -> None:

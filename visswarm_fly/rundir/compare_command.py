@@ -96,8 +96,8 @@ def last_positions(trajectory: np.ndarray) -> np.ndarray:
 
 def load_run(path: Path, name: str) -> Run:
     """One run directory as a `Run`; InputError of one line when it is not one."""
+    from visswarm_fly.rundir.layout import METRICS_COLUMNS, TRAJECTORY_COLUMNS
     from visswarm_fly.rundir.reading import read_summary, read_table
-    from visswarm_fly.rundir.writer import METRICS_COLUMNS, TRAJECTORY_COLUMNS
 
     if not path.exists():
         raise InputError(f"{path}: RUN_DIR: no such directory")

@@ -19,8 +19,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from visswarm_fly.core.metrics import SAFETY_DISTANCE
+from visswarm_fly.rundir.layout import METRICS_COLUMNS, TRAJECTORY_COLUMNS
 from visswarm_fly.rundir.reading import read_summary, read_table
-from visswarm_fly.rundir.writer import METRICS_COLUMNS, SAFETY_DISTANCE, TRAJECTORY_COLUMNS
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes

@@ -18,6 +18,7 @@ import numpy.typing as npt
 
 from visswarm_fly.errors import InputError, quoted
 from visswarm_fly.rundir.csv_rows import parse_rows
+from visswarm_fly.rundir.layout import TRAJECTORY_COLUMNS
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -114,8 +115,6 @@ def closest_pair(run_dir: Path, within: float) -> tuple[tuple[int, int], float, 
     ((a, b) ids, distance m, time s); None when no pair did, or the file is missing,
     corrupted or longer than MAX_SCAN_ROWS rows. One k-d tree per recorded instant."""
     from scipy.spatial import cKDTree
-
-    from visswarm_fly.rundir.writer import TRAJECTORY_COLUMNS
 
     path = run_dir / "trajectory.csv"
     try:

@@ -18,16 +18,9 @@ from visswarm_fly import __version__
 from visswarm_fly.core import metrics
 from visswarm_fly.core.metrics import Candidates
 from visswarm_fly.rundir.csv_rows import ROW_BYTES, format_trajectory_rows
+from visswarm_fly.rundir.layout import METRICS_COLUMNS, TRAJECTORY_COLUMNS, WORLD_METRICS_COLUMNS
 
 SAFETY_DISTANCE = metrics.SAFETY_DISTANCE  # m, centre to centre (spec section 5)
-
-TRAJECTORY_COLUMNS = ("t", "id", "x", "y", "z", "vx", "vy", "vz")
-METRICS_COLUMNS = (
-    "t", "dmin", "davgmin", "polarization", "vx", "vy", "vz", "speed", "com_x", "com_y", "com_z",
-)
-
-# With a world (mission `world`), after those: the closest approaches (m) and contacts so far.
-WORLD_METRICS_COLUMNS = ("closest_obstacle", "closest_outsider", "contacts")
 
 _TRAJECTORY_ROW = "%.4f,%d,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f\n"
 _METRICS_ROW = ",".join(["%.4f"] * len(METRICS_COLUMNS)) + "\n"
@@ -314,10 +307,7 @@ def read_summary(run_dir: Path | str) -> dict[str, Any]:
 
 
 __all__ = [
-    "METRICS_COLUMNS",
     "SAFETY_DISTANCE",
-    "TRAJECTORY_COLUMNS",
-    "WORLD_METRICS_COLUMNS",
     "RunWriter",
     "read_summary",
 ]

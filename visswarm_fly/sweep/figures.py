@@ -161,8 +161,8 @@ def arrival_radius(mission: Mission) -> float:
 
 def run_figures(run_dir: Path, mission: Mission) -> dict[str, Any]:
     """Every figure of a finished run directory (summary fields, then the derived ones)."""
+    from visswarm_fly.rundir.layout import METRICS_COLUMNS, TRAJECTORY_COLUMNS
     from visswarm_fly.rundir.reading import read_summary, read_table
-    from visswarm_fly.rundir.writer import METRICS_COLUMNS, TRAJECTORY_COLUMNS
 
     summary = read_summary(run_dir)
     figures = summary_figures(summary)

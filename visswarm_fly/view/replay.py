@@ -33,8 +33,9 @@ import numpy as np
 import numpy.typing as npt
 
 from visswarm_fly.errors import InputError
+from visswarm_fly.rundir.layout import METRICS_COLUMNS, TRAJECTORY_COLUMNS
 from visswarm_fly.rundir.reading import read_summary, read_table
-from visswarm_fly.rundir.writer import METRICS_COLUMNS, SAFETY_DISTANCE, TRAJECTORY_COLUMNS
+from visswarm_fly.rundir.writer import SAFETY_DISTANCE
 from visswarm_fly.view import timeline
 
 if TYPE_CHECKING:  # not imported at run time: core.obstacles compiles kernels (numba)

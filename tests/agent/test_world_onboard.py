@@ -148,12 +148,12 @@ def test_the_loop_draws_an_outsider_logs_it_once_and_reports_it(tmp_path: Path) 
     assert not np.array_equal(vehicle.accels[0], alone)
     # 2 m sphere at (8, 0, 10): 6 m from the agent's centre to its surface
     assert loop.outsiders_seen == (OutsiderSeen(101, (8.0, 0.0, 10.0), 6.0),)
-    status = build_status(loop)
+    status = build_status(loop, 1)
     assert status.outsiders == loop.outsiders_seen
     assert decode_status(encode_status(status)).outsiders == status.outsiders
     vehicle.s = VehicleSnapshot(position=HERE)  # gone from the table (stale)
     loop._fly(vehicle.s, now + 1 / 30)
-    assert loop.outsiders_seen == () and build_status(loop).outsiders == ()
+    assert loop.outsiders_seen == () and build_status(loop, 1).outsiders == ()
     summary = run_summary(loop)
     loop.log_summary()
     log = events(tmp_path)
@@ -191,7 +191,7 @@ def test_no_outsider_class_draws_none_but_still_measures_obstacles(tmp_path: Pat
     loop, vehicle = swarming_loop(m, tmp_path)
     vehicle.s = VehicleSnapshot(position=HERE, outsiders=(outsider(9.0, 99.9),))
     loop._fly(vehicle.s, 100.0)
-    assert loop.outsiders_seen == () and build_status(loop).outsiders == ()
+    assert loop.outsiders_seen == () and build_status(loop, 1).outsiders == ()
     summary = run_summary(loop)
     assert summary["closest_outsider"] is None and summary["closest_obstacle"] > 0.0
 
@@ -202,7 +202,7 @@ def test_a_mission_without_a_world_changes_nothing(tmp_path: Path) -> None:
     vehicle.s = VehicleSnapshot(position=HERE, outsiders=(outsider(9.0, 99.9),))
     loop._fly(vehicle.s, 100.0)
     assert len(vehicle.accels) == 1 and loop.outsiders_seen == ()
-    assert b"outsiders" not in encode_status(build_status(loop))
+    assert b"outsiders" not in encode_status(build_status(loop, 1))
     summary = run_summary(loop)
     assert "closest_outsider" not in summary and "closest_obstacle" not in summary
     loop.log_summary()

@@ -348,13 +348,11 @@ class Agent:
                 self.log.event("started_airborne", reason=life.on_started_airborne().reason)
             control = ControlLoop(
                 o.agent_id, mission, life, vehicle, table, exchange, channel, status,
-                self.log, o.control_hz, clock, ports.clock,
+                self.log, o.control_hz, clock, ports.clock, limits=o.limits,
+                revocations=self.revocations, mission_loader=self._checked_hand_out,
+                mission_digest=self.mission_digest,
             )
             self.control = control
-            control.intake.mission_loader = self._checked_hand_out
-            control.limits = o.limits
-            control.intake.mission_digest = self.mission_digest
-            control.revocations = self.revocations
             watchdog = ports.watchdog(
                 flight.stall_timeout,
                 flight.brake_time,

@@ -57,6 +57,10 @@ class CommandIntake:
         log: RunLog,
         current_mission: Callable[[], Mission],
         take_mission: Callable[[Mission], None],
+        *,
+        clock: Callable[[], float] = time.time,
+        mission_loader: Callable[[str, str], Mission] | None = None,
+        mission_digest: str | None = None,
     ) -> None:
         self.id = agent_id
         self.channel = channel
@@ -65,11 +69,11 @@ class CommandIntake:
         self.log = log
         self.current_mission = current_mission
         self.take_mission = take_mission  # installs an accepted hand-out
-        self.mission_loader: Callable[[str, str], Mission] | None = None
-        self.mission_digest: str | None = None  # hash of the last handed-out mission text
+        self.mission_loader = mission_loader  # checks a handed-out mission's text
+        self.mission_digest = mission_digest  # hash of the last handed-out mission text
         self.last_ack: Ack | None = None
         self.schedule = CommandSchedule()
-        self.clock: Callable[[], float] = time.time  # unix s, the agent's synchronised clock
+        self.clock = clock  # unix s, the agent's synchronised clock
 
     def handle(self, blocker: Callable[[Command], str]) -> bool:
         """Every queued command; True if one was answered (then status goes out at once)."""

@@ -20,6 +20,7 @@ effects (the autopilot's part in its own task, so the loop never waits for an AC
 from __future__ import annotations
 
 import asyncio
+from collections.abc import Callable
 from typing import Any
 
 from visswarm_fly.agent.autopilot_port import AutopilotPort
@@ -73,6 +74,11 @@ class ControlLoop:
         control_hz: float,
         clock: SwarmClock | None = None,
         host: Clock = SYSTEM_CLOCK,
+        *,
+        limits: HardLimits = DEFAULT_LIMITS,
+        revocations: RevocationFeed | None = None,
+        mission_loader: Callable[[str, str], Mission] | None = None,
+        mission_digest: str | None = None,
     ) -> None:
         self.host = host  # the machine's clocks (monotonic s for the loop's schedule)
         self.id = agent_id
@@ -89,21 +95,21 @@ class ControlLoop:
         self.clock = clock if clock is not None else SwarmClock("host")
         self.clock_watch = ClockWatch()  # its steps and problems, told once each
         self.runner = EffectRunner(vehicle, SwarmStep(mission, agent_id), life, log,
-                                   self._vehicle_refused)
-        self.runner.takeoff_altitude = mission.flight.takeoff_altitude
+                                   self._vehicle_refused, mission.flight.takeoff_altitude)
         self.poses = PosePublisher(
             agent_id, vehicle, exchange, lambda: str(self.life.state),
             lambda: self.mission.flight.pose_timeout, self._note_error, self.clock.now,
             host.monotonic,
         )
         self.intake = CommandIntake(agent_id, channel, life, self.runner, log,
-                                    lambda: self.mission, self._take_mission)
-        self.intake.clock = self.clock.now
+                                    lambda: self.mission, self._take_mission,
+                                    clock=self.clock.now, mission_loader=mission_loader,
+                                    mission_digest=mission_digest)
         self.watchdog_trip: float | None = None  # set from the watchdog's thread
-        self.revocations: RevocationFeed | None = None  # the ground's revocation lists
+        self.revocations = revocations  # the ground's revocation lists (secure mode)
         self.started = host.monotonic()
         # The agent's own bounds (--max-radius, --max-altitude): no mission widens them.
-        self.limits: HardLimits = DEFAULT_LIMITS
+        self.limits = limits
         self.last_error = ""
         self.status_seq = 0
         # Ages (s) of the neighbour poses the controller used: from the sender's stamp, and
@@ -403,8 +409,9 @@ class ControlLoop:
         return counts
 
     def send_status(self) -> None:
+        self.status_seq += 1
         try:
-            status = build_status(self)
+            status = build_status(self, self.status_seq)
             self.status.publish(status)
         except Exception as error:
             self._note_error(f"status publish: {error}")

@@ -35,6 +35,7 @@ class EffectRunner:
         life: lc.Lifecycle,
         log: RunLog,
         on_refused: Callable[[VehicleEffect, str], None],
+        takeoff_altitude: float = 0.0,
     ) -> None:
         self.vehicle = vehicle
         self.swarm = swarm  # replaced by the control loop when a new mission arrives
@@ -46,7 +47,7 @@ class EffectRunner:
         self.commanding = False  # the loop sends setpoints (goto or swarm)
         self.offboard_confirmed = False  # the autopilot reported OFFBOARD since we entered it
         self.goto_ned: Vec3 | None = None  # the go-to target in the autopilot's local NED, m
-        self.takeoff_altitude = 0.0  # m above home, of the last take-off
+        self.takeoff_altitude = takeoff_altitude  # m above home, of the last take-off
         self.started_unplaced = False  # the last swarm on found no own position
 
     # ------------------------------------------------------------------ immediate part

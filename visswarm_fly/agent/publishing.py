@@ -4,8 +4,8 @@
 `PosePublisher` sends the own position just after each fresh autopilot fix, stamped when
 the fix arrived, with the agent's lifecycle state (peers draw it only when airborne and
 not climbing or landing); a stale or non-finite own position is never sent. `build_status`
-and `run_summary` are pure reads of the running `ControlLoop`. A publish error is noted,
-never raised.
+and `run_summary` are pure reads of a `LoopReport` (what the running `ControlLoop` shows of
+itself; the loop numbers its statuses). A publish error is noted, never raised.
 """
 
 from __future__ import annotations
@@ -15,19 +15,25 @@ import contextlib
 import math
 import time
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 import numpy as np
 
 from visswarm_fly.agent.autopilot_port import AutopilotPort
+from visswarm_fly.agent.clock import SwarmClock
+from visswarm_fly.agent.command_intake import CommandIntake
+from visswarm_fly.agent.effects import EffectRunner
+from visswarm_fly.agent.loop_timing import LoopTiming
+from visswarm_fly.agent.percentiles import StreamingPercentiles
 from visswarm_fly.agent.vehicle import VehicleSnapshot
+from visswarm_fly.agent.world_view import WorldView
 from visswarm_fly.decisions import lifecycle as lc
+from visswarm_fly.decisions.autopilot_link import AutopilotLink
 from visswarm_fly.fadar.exchange import FadarExchange
-from visswarm_fly.fadar.messages import Pose, Status
-from visswarm_fly.fadar.neighbour_table import Neighbour
-
-if TYPE_CHECKING:
-    from visswarm_fly.agent.control_loop import ControlLoop
+from visswarm_fly.fadar.messages import Ack, OutsiderSeen, Pose, Status
+from visswarm_fly.fadar.neighbour_table import Neighbour, NeighbourTable
+from visswarm_fly.mission.schema import Mission
+from visswarm_fly.timebase import Clock
 
 Vec3 = tuple[float, float, float]
 
@@ -135,16 +141,57 @@ def pose_ages(peers: list[Neighbour], wall: float) -> dict[int, float]:
     return {n.id: round(max(-1.0e9, min(1.0e9, wall - n.stamp)), 3) for n in peers}
 
 
-def build_status(loop: ControlLoop) -> Status:
-    """The next status message (positions ENU about the mission origin, m, m/s)."""
+class LoopReport(Protocol):
+    """What the running control loop shows of itself to its status and its run summary."""
+
+    @property
+    def id(self) -> int: ...
+    @property
+    def mission(self) -> Mission: ...
+    @property
+    def host(self) -> Clock: ...
+    @property
+    def clock(self) -> SwarmClock: ...
+    @property
+    def vehicle(self) -> AutopilotPort: ...
+    @property
+    def life(self) -> lc.Lifecycle: ...
+    @property
+    def runner(self) -> EffectRunner: ...
+    @property
+    def intake(self) -> CommandIntake: ...
+    @property
+    def table(self) -> NeighbourTable: ...
+    @property
+    def timing(self) -> LoopTiming: ...
+    @property
+    def link(self) -> AutopilotLink: ...
+    @property
+    def last_error(self) -> str: ...
+    @property
+    def last_ack(self) -> Ack | None: ...
+    @property
+    def compromised(self) -> tuple[int, ...]: ...
+    @property
+    def outsiders_seen(self) -> tuple[OutsiderSeen, ...]: ...
+    @property
+    def neighbour_ages(self) -> StreamingPercentiles: ...
+    @property
+    def neighbour_receive_ages(self) -> StreamingPercentiles: ...
+    @property
+    def world_view(self) -> WorldView | None: ...
+    def dropped(self) -> dict[str, int]: ...
+
+
+def build_status(loop: LoopReport, seq: int) -> Status:
+    """Status number `seq` of `loop` now (positions ENU about the mission origin, m, m/s)."""
     s = loop.vehicle.snapshot()
     now = loop.host.monotonic()
-    loop.status_seq += 1
     target = loop.runner.swarm.target if loop.life.state is lc.State.SWARM else None
     clock = loop.clock.estimate()
     return Status(
         id=loop.id,
-        seq=loop.status_seq,
+        seq=seq,
         stamp=loop.host.time(),
         state=str(loop.life.state),
         flight_mode=s.flight_mode,
@@ -173,7 +220,7 @@ def build_status(loop: ControlLoop) -> Status:
     )
 
 
-def run_summary(loop: ControlLoop) -> dict[str, Any]:
+def run_summary(loop: LoopReport) -> dict[str, Any]:
     """Loop-period percentiles, missed deadlines, ages (s) of the neighbour poses used.
 
     `age_*`: from the sender's stamp (when its autopilot's position reached it) to the

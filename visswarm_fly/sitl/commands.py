@@ -12,16 +12,16 @@ from __future__ import annotations
 
 import math
 import struct
-from typing import TYPE_CHECKING
+from collections import Counter
+from typing import Protocol
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from visswarm_fly.sitl.flight import ACCEPTED, DENIED, TEMPORARILY_REJECTED
+from visswarm_fly.sitl.flight import ACCEPTED, DENIED, TEMPORARILY_REJECTED, FlightModel
 from visswarm_fly.sitl.geodesy import GeoPoint, geodetic_to_ned
 from visswarm_fly.sitl.modes import MainMode, flight_mode_from_request
-
-if TYPE_CHECKING:
-    from visswarm_fly.sitl.vehicle import Vehicle
+from visswarm_fly.sitl.params import ParameterTable
+from visswarm_fly.sitl.telemetry import TelemetryBuilder
 
 UNSUPPORTED = mavlink.MAV_RESULT_UNSUPPORTED
 FORCE_MAGIC = 21196  # param2 of ARM_DISARM that overrides the checks (PX4, MAVSDK kill)
@@ -33,10 +33,33 @@ def _key(sender: tuple[int, int], command: int, params: tuple[float, ...]) -> by
     return struct.pack("<BBH7f", sender[0], sender[1], command, *params)
 
 
+class CommandContext(Protocol):
+    """What the command handler reaches of its vehicle (`sitl.vehicle.Vehicle`): its
+    flight model, home, parameters, message streams (s, the fleet's monotonic clock) and
+    its MAVLink output."""
+
+    now: float  # s
+    model: FlightModel
+    home: GeoPoint
+    params: ParameterTable
+    physics_dt: float  # s
+    stats: Counter[str]
+    telemetry: TelemetryBuilder
+    mav: mavlink.MAVLink
+    default_rates_hz: dict[int, float]  # msgid -> Hz
+    intervals: dict[int, float]  # msgid -> s (0: off)
+    next_due: dict[int, float]  # msgid -> s
+
+    def send(self, msg: mavlink.MAVLink_message) -> None: ...
+    def send_message(self, msgid: int) -> bool: ...
+    def drop(self, kind: str, detail: str = "", key: str | None = None) -> None: ...
+    def flush_notices(self) -> None: ...
+
+
 class CommandHandler:
     """Executes commands on a vehicle's flight model and acknowledges them."""
 
-    def __init__(self, vehicle: Vehicle) -> None:
+    def __init__(self, vehicle: CommandContext) -> None:
         self.vehicle = vehicle
         self._recent: dict[bytes, tuple[float, tuple[object, bool]]] = {}
         self.handled: dict[int, int] = {}  # supported command id -> times executed

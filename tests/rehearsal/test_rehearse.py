@@ -32,9 +32,11 @@ def _landed(summary: dict[str, Any]) -> None:
 
 
 def test_the_demo_rehearses_completely_and_the_same_twice(tmp_path: Path) -> None:
+    frozen = gc.get_freeze_count()  # an in-process `sim` earlier in this pytest freezes its own
     first = _rehearse(tmp_path / "a")
     _rehearse(tmp_path / "b")
-    assert gc.get_freeze_count() == 0  # many agents in one process: no heap frozen (agent/heap.py)
+    # many agents in one process: the rehearsal freezes no heap (agent/heap.py)
+    assert gc.get_freeze_count() == frozen
     for name in SAME:
         assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes(), name
     logs = sorted(p.name for p in (tmp_path / "a" / "agents").glob("*.jsonl"))

@@ -14,10 +14,10 @@ import asyncio
 from typing import TYPE_CHECKING, Any
 
 from visswarm_fly.mission.faults import Fault
+from visswarm_fly.rehearsal.stage import Stage
 
 if TYPE_CHECKING:
     from visswarm_fly.ground.station import MissionStation
-    from visswarm_fly.rehearsal.runner import Rehearsal
 
 AFTER_S = 5.0  # s after a fault's end at which the reaction is looked at once more
 
@@ -25,7 +25,7 @@ AFTER_S = 5.0  # s after a fault's end at which the reaction is looked at once m
 class FaultInjector:
     """Runs a rehearsal's faults on its `faults` node; `report()` says what each did."""
 
-    def __init__(self, rehearsal: Rehearsal) -> None:
+    def __init__(self, rehearsal: Stage) -> None:
         self.rehearsal = rehearsal
         self.loop = rehearsal.world.node("faults")
         self.reports: list[dict[str, Any]] = []

@@ -16,12 +16,12 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from visswarm_fly.fadar.codec import PLAIN
-from visswarm_fly.ground.one_shot import Answer, carry_out
+from visswarm_fly.ground.one_shot import carry_out
+from visswarm_fly.rehearsal.stage import Answered, Stage
 
 if TYPE_CHECKING:
     from visswarm_fly.ground.station import MissionStation
     from visswarm_fly.rehearsal.bus import BusSession
-    from visswarm_fly.rehearsal.runner import Rehearsal
 
 
 @dataclass(frozen=True)
@@ -29,18 +29,8 @@ class Action:
     """`run(rehearsal)` awaited at mission time `at` s on the operator's node."""
 
     at: float
-    run: Callable[[Rehearsal], Awaitable[None]]
+    run: Callable[[Stage], Awaitable[None]]
     name: str = "action"
-
-
-@dataclass(frozen=True)
-class Answered:
-    """A one-shot command the operator gave and what it got (mission time s)."""
-
-    t: float
-    kind: str
-    agents: tuple[int, ...]
-    answer: Answer
 
 
 def operator_command(at: float, kind: str, agents: tuple[int, ...] = (),
@@ -48,7 +38,7 @@ def operator_command(at: float, kind: str, agents: tuple[int, ...] = (),
     """`visswarm-fly mission KIND [K] --wait WAIT` at mission time `at` (every agent when
     `agents` is empty)."""
 
-    async def run(rehearsal: Rehearsal) -> None:
+    async def run(rehearsal: Stage) -> None:
         operator = rehearsal.operator
         t = operator.mission_time()
         codec = rehearsal.codecs.get("operator", PLAIN)
@@ -62,7 +52,7 @@ def operator_command(at: float, kind: str, agents: tuple[int, ...] = (),
 class Operator:
     """Runs a rehearsal's actions at their mission times; keeps what the commands got."""
 
-    def __init__(self, rehearsal: Rehearsal) -> None:
+    def __init__(self, rehearsal: Stage) -> None:
         self.rehearsal = rehearsal
         self.loop = rehearsal.world.node("operator")
         self.answers: list[Answered] = []

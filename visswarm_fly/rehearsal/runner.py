@@ -25,7 +25,6 @@ directory byte for byte (summary.json `"source": "rehearsal"`; no wall-clock fig
 
 from __future__ import annotations
 
-import asyncio
 import contextlib
 import datetime as dt
 import json
@@ -43,13 +42,14 @@ from visswarm_fly.ground.runner import EventLog
 from visswarm_fly.ground.station import MissionStation, StationOptions
 from visswarm_fly.mission.faults import Fault
 from visswarm_fly.mission.schema import Mission
-from visswarm_fly.rehearsal.bus import Bus, BusSession, LinkModel
+from visswarm_fly.rehearsal.bus import Bus, LinkModel
 from visswarm_fly.rehearsal.faults import FaultInjector
 from visswarm_fly.rehearsal.loop_watchdog import LoopWatchdog
-from visswarm_fly.rehearsal.model_vehicle import FleetModel, ModelVehicle
+from visswarm_fly.rehearsal.model_vehicle import FleetModel
 from visswarm_fly.rehearsal.operator import Action, Operator
+from visswarm_fly.rehearsal.stage import AgentNode
 from visswarm_fly.rehearsal.traffic import RehearsalTraffic
-from visswarm_fly.rehearsal.virtual_loop import NodeLoop, World
+from visswarm_fly.rehearsal.virtual_loop import World
 from visswarm_fly.security.revocations import RevocationHandout
 from visswarm_fly.sitl.params import ParameterTable
 from visswarm_fly.timebase import inline
@@ -57,19 +57,6 @@ from visswarm_fly.timebase import inline
 SWARM = "rehearsal"
 STUB_LAG_S = 0.1  # the SITL stub's default thrust lag (sitl/fleet.yaml `lag`)
 SHUTDOWN_S = 15.0  # virtual s the agents get to end in order after the ground station
-
-
-@dataclass
-class AgentNode:
-    """One agent's node: its loop, session, vehicle model and the task running it."""
-
-    agent_id: int
-    loop: NodeLoop
-    session: BusSession
-    agent: Agent
-    vehicle: ModelVehicle | None = None
-    task: asyncio.Task[int] | None = None
-    boots: int = 1
 
 
 @dataclass

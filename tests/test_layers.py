@@ -10,6 +10,7 @@ above; so the graph between packages has no cycle. `__main__.py` modules are ent
 from __future__ import annotations
 
 import ast
+import functools
 from pathlib import Path
 
 import pytest
@@ -50,6 +51,7 @@ def _module_name(path: Path) -> str:
     return ".".join(parts)
 
 
+@functools.cache
 def _imported(path: Path) -> list[tuple[int, str]]:
     """(line, absolute module name) of every import in `path`, wherever it stands."""
     name = _module_name(path)
@@ -70,6 +72,7 @@ def _imported(path: Path) -> list[tuple[int, str]]:
     return found
 
 
+@functools.cache
 def _edges() -> list[tuple[str, str, str]]:
     """(importing unit, imported unit, where) for every import between two units."""
     edges = []
@@ -123,3 +126,70 @@ def test_bench_imports_the_package_never_the_tests() -> None:
     assert found == []
     assert any(t.startswith("visswarm_fly.") for p in (REPO / "bench").glob("*.py")
                for _, t in _imported(p)), "the walk must see bench's imports"
+
+
+def _module_graph() -> dict[str, set[str]]:
+    """Module -> the project's modules it imports (a package's __init__ counts as a module;
+    a module importing its own parent package is not an edge: Python loads that first)."""
+    modules = {_module_name(p): p for p in PACKAGE.rglob("*.py") if p.name != "__main__.py"}
+    graph: dict[str, set[str]] = {m: set() for m in modules}
+    for name, path in modules.items():
+        for _, target in _imported(path):
+            parts = target.split(".")
+            while parts and ".".join(parts) not in modules:
+                parts.pop()  # `from pkg.mod import name`: the module is pkg.mod
+            found = ".".join(parts)
+            if found and found != name and not name.startswith(found + "."):
+                graph[name].add(found)
+    return graph
+
+
+def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components of more than one module (Tarjan, iterative)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    found: list[list[str]] = []
+    for root in sorted(graph):
+        if root in index:
+            continue
+        work = [(root, iter(sorted(graph[root])))]
+        index[root] = low[root] = len(index)
+        stack.append(root)
+        on_stack.add(root)
+        while work:
+            node, children = work[-1]
+            child = next(children, None)
+            if child is not None:
+                if child not in index:
+                    index[child] = low[child] = len(index)
+                    stack.append(child)
+                    on_stack.add(child)
+                    work.append((child, iter(sorted(graph[child]))))
+                elif child in on_stack:
+                    low[node] = min(low[node], index[child])
+                continue
+            work.pop()
+            if work:
+                low[work[-1][0]] = min(low[work[-1][0]], low[node])
+            if low[node] == index[node]:
+                component = []
+                while True:
+                    member = stack.pop()
+                    on_stack.discard(member)
+                    component.append(member)
+                    if member == node:
+                        break
+                if len(component) > 1:
+                    found.append(sorted(component))
+    return found
+
+
+def test_no_module_imports_itself_in_a_circle() -> None:
+    """Not even under TYPE_CHECKING: a typed protocol breaks such a circle, not a lazy import."""
+    assert _cycles(_module_graph()) == []
+
+
+def test_the_cycle_finder_finds_a_cycle() -> None:
+    assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]

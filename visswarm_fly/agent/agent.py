@@ -42,6 +42,7 @@ from visswarm_fly.fadar.exchange import CommandChannel, FadarExchange, StatusPub
 from visswarm_fly.fadar.messages import Ack, Command, Status
 from visswarm_fly.fadar.neighbour_table import NeighbourTable
 from visswarm_fly.fadar.session import ZenohSettings, open_session
+from visswarm_fly.fadar.session_port import Session
 from visswarm_fly.mission.loader import load_mission, parse_mission
 from visswarm_fly.mission.physical import DEFAULT_LIMITS, HardLimits, mission_refusal
 from visswarm_fly.mission.schema import Mission
@@ -138,7 +139,7 @@ class Agent:
         session = await asyncio.to_thread(open_session, o.zenoh)
         return await self.run_node(session)
 
-    async def run_node(self, session: Any) -> int:
+    async def run_node(self, session: Session) -> int:
         """The agent on an open `session` (closed here when it ends)."""
         o = self.options
         loop = asyncio.get_running_loop()
@@ -201,7 +202,7 @@ class Agent:
 
         log_subscribe(on_log)
 
-    async def _run_with_session(self, session: object, loop: asyncio.AbstractEventLoop) -> int:
+    async def _run_with_session(self, session: Session, loop: asyncio.AbstractEventLoop) -> int:
         o = self.options
         clock = self.ports.clock
         channel = CommandChannel(session, o.swarm, o.agent_id, loop, monotonic=clock.monotonic,
@@ -315,7 +316,7 @@ class Agent:
 
     async def _fly(
         self,
-        session: object,
+        session: Session,
         loop: asyncio.AbstractEventLoop,
         mission: Mission,
         channel: CommandChannel,

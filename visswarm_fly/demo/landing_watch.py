@@ -13,10 +13,10 @@ import asyncio
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
 from visswarm_fly.fadar.codec import PLAIN, Codec
 from visswarm_fly.fadar.session import ZenohSettings, open_session
+from visswarm_fly.fadar.session_port import Session
 from visswarm_fly.ground.link import GroundLink
 from visswarm_fly.mission.loader import load_mission
 from visswarm_fly.security.signed_codec import SignedCodec
@@ -51,7 +51,7 @@ async def _until_down(
 
         node = load_node(keys, "ground", swarm)
         settings, codec = node.zenoh_settings(settings), SignedCodec(node)
-    session: Any = await asyncio.to_thread(open_session, settings)
+    session: Session = await asyncio.to_thread(open_session, settings)
     link = GroundLink(session, swarm, mission, asyncio.get_running_loop(), codec=codec)
     link.start(heartbeat_hz=None)
     try:

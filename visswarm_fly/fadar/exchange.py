@@ -41,6 +41,7 @@ from visswarm_fly.fadar.messages import (
     encode_status,
 )
 from visswarm_fly.fadar.neighbour_table import NeighbourTable
+from visswarm_fly.fadar.session_port import ReceivedSample, Session
 from visswarm_fly.timebase import BlockingRunner, on_a_thread
 
 Clock = Callable[[], float]
@@ -57,7 +58,7 @@ COMMAND_MAX_AGE = 5.0
 MAX_WAIT_S = 60.0  # s: the longest a received command can have waited for the loop
 
 
-def sample_parts(sample: Any) -> tuple[str, bytes, bool]:
+def sample_parts(sample: ReceivedSample) -> tuple[str, bytes, bool]:
     """(key, payload, is_delete) of a zenoh.Sample, copied out inside the callback."""
     import zenoh
 
@@ -79,7 +80,7 @@ class FadarExchange:
 
     def __init__(
         self,
-        session: Any,
+        session: Session,
         swarm: str,
         own_id: int,
         table: NeighbourTable,
@@ -119,7 +120,7 @@ class FadarExchange:
         )
         on_pose = Intake(IntakeGate(self.codec.secure), poses, self.monotonic).on_sample
 
-        def on_alive(sample: Any) -> None:
+        def on_alive(sample: ReceivedSample) -> None:
             key, _, gone = sample_parts(sample)
             hand_over(loop, self._on_alive, key, not gone)
 
@@ -193,7 +194,7 @@ class CommandChannel:
 
     def __init__(
         self,
-        session: Any,
+        session: Session,
         swarm: str,
         own_id: int,
         loop: asyncio.AbstractEventLoop,
@@ -288,7 +289,7 @@ class CommandChannel:
 class StatusPublisher:
     """Puts the agent's `Status` on status/<id> (DROP, express, DATA priority)."""
 
-    def __init__(self, session: Any, swarm: str, own_id: int, codec: Codec = PLAIN) -> None:
+    def __init__(self, session: Session, swarm: str, own_id: int, codec: Codec = PLAIN) -> None:
         import zenoh
 
         self.codec = codec
@@ -309,7 +310,7 @@ class StatusPublisher:
 
 
 async def id_in_use(
-    session: Any,
+    session: Session,
     swarm: str,
     agent_id: int,
     wait: float = 1.5,

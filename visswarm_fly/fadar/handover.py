@@ -27,6 +27,7 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 from visswarm_fly.fadar.intake import QUEUE_FULL, IntakeGate, size_refusal
+from visswarm_fly.fadar.session_port import ReceivedSample
 
 PER_DRAIN = 16  # items handled per loop iteration (each: a verification and a decode)
 FLUSH_PERIOD = 0.2  # s: the longest a refusal waits before its count reaches the loop
@@ -141,7 +142,7 @@ class Intake:
         self.clock = clock
         self.deletes = deletes
 
-    def on_sample(self, sample: Any) -> None:
+    def on_sample(self, sample: ReceivedSample) -> None:
         import zenoh
 
         if not self.deletes and sample.kind == zenoh.SampleKind.DELETE:

@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from visswarm_fly.errors import InputError
+from visswarm_fly.fadar.session_port import Session
 
 
 @dataclass(frozen=True)
@@ -110,7 +111,7 @@ def _get_json(config: Any, key: str) -> Any:
         return None
 
 
-def open_session(settings: ZenohSettings) -> Any:
+def open_session(settings: ZenohSettings) -> Session:
     """Open a `zenoh.Session` (blocking, ~0.5 s when some connect endpoint is not up yet).
 
     Call it from a thread (`asyncio.to_thread`) inside an event loop. ALWAYS close it

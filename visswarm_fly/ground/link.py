@@ -41,6 +41,7 @@ from visswarm_fly.fadar.messages import (
     mission_text_hash,
 )
 from visswarm_fly.fadar.neighbour_table import Neighbour, NeighbourTable
+from visswarm_fly.fadar.session_port import ReceivedSample, Session
 from visswarm_fly.ground.command_retry import (
     DEFAULT_LEAD,
     CommandRetry,
@@ -67,7 +68,7 @@ class GroundLink:
 
     def __init__(
         self,
-        session: Any,
+        session: Session,
         swarm: str,
         mission: Mission,
         loop: asyncio.AbstractEventLoop,
@@ -125,7 +126,7 @@ class GroundLink:
         on_status = Intake(gate, statuses, clock).on_sample
         on_command = Intake(gate, commands, clock, deletes=False).on_sample
 
-        def on_alive(sample: Any) -> None:
+        def on_alive(sample: ReceivedSample) -> None:
             key, _, gone = sample_parts(sample)
             hand_over(loop, self._on_alive, key, not gone)
 

@@ -37,6 +37,7 @@ from visswarm_fly.fadar.messages import (
     encode_command,
 )
 from visswarm_fly.fadar.session import ZenohSettings, open_session
+from visswarm_fly.fadar.session_port import ReceivedSample, Session
 from visswarm_fly.ground.network_hint import nobody_seen
 from visswarm_fly.ground.status_table import HEADER, agent_row
 from visswarm_fly.security.revocations import RevocationHandout
@@ -45,7 +46,7 @@ from visswarm_fly.timebase import SYSTEM_CLOCK, Clock
 
 
 def _collect(
-    session: Any, swarm: str, loop: asyncio.AbstractEventLoop, codec: Codec, clock: Clock,
+    session: Session, swarm: str, loop: asyncio.AbstractEventLoop, codec: Codec, clock: Clock,
     dropped: Counter[str],
 ) -> tuple[dict[int, Status], Any]:
     """The latest status of each agent, kept up to date on `loop`, the others counted in
@@ -67,7 +68,7 @@ def _collect(
         else:
             dropped["invalid"] += 1
 
-    def on_status(sample: Any) -> None:
+    def on_status(sample: ReceivedSample) -> None:
         key, payload = str(sample.key_expr), sample.payload.to_bytes()
         loop.call_soon_threadsafe(store, key, payload)
 
@@ -78,7 +79,7 @@ async def one_shot(
     args: argparse.Namespace, settings: ZenohSettings, codec: Codec = PLAIN
 ) -> int:
     """The command line's shell: open a session, carry the command out, print, close."""
-    session: Any = await asyncio.to_thread(open_session, settings)
+    session: Session = await asyncio.to_thread(open_session, settings)
     try:
         fields: dict[str, Any] = {}
         if args.mission_command == "target":
@@ -119,7 +120,7 @@ class Answer:
 
 
 async def carry_out(
-    session: Any, swarm: str, kind: str, agents: tuple[int, ...], wait: float,
+    session: Session, swarm: str, kind: str, agents: tuple[int, ...], wait: float,
     codec: Codec = PLAIN, fields: dict[str, Any] | None = None, clock: Clock = SYSTEM_CLOCK,
     say: Callable[[str], None] = _silent,
 ) -> Answer:
@@ -161,7 +162,7 @@ def ack_line(agent_id: int, kind: str, ack: Ack | None) -> str:
 
 
 async def _send_and_wait(
-    session: Any, swarm: str, kind: str, agents: tuple[int, ...], wait: float, codec: Codec,
+    session: Session, swarm: str, kind: str, agents: tuple[int, ...], wait: float, codec: Codec,
     fields: dict[str, Any], clock: Clock, statuses: dict[int, Status],
 ) -> Answer:
     import zenoh

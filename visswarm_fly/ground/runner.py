@@ -15,11 +15,12 @@ import threading
 import time
 from collections.abc import Awaitable, Callable
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Protocol
 
 from visswarm_fly.errors import InputError
 from visswarm_fly.fadar.codec import PLAIN, Codec
 from visswarm_fly.fadar.session import ZenohSettings, open_session
+from visswarm_fly.fadar.session_port import Session
 from visswarm_fly.ground.link import GroundLink
 from visswarm_fly.ground.network_hint import nobody_seen
 from visswarm_fly.ground.station import MissionStation, StationOptions
@@ -92,7 +93,7 @@ async def run_mission(
     tty = sys.stdout.isatty()
     say = EventLog(out / "ground.log", echo=False)  # a terminal shows them under the table
     loop = asyncio.get_running_loop()
-    session: Any = await asyncio.to_thread(open_session, settings)
+    session: Session = await asyncio.to_thread(open_session, settings)
     link: GroundLink | None = None
     hand_out: asyncio.Task[None] | None = None
     viewer: StationViewer | None = None

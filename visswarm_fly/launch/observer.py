@@ -10,7 +10,6 @@ from collections import defaultdict
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -18,6 +17,7 @@ from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.geodesy import geodetic_to_enu
 from visswarm_fly.fadar.messages import MessageError, Status, decode_pose, decode_status
 from visswarm_fly.fadar.session import ZenohSettings, open_session
+from visswarm_fly.fadar.session_port import ReceivedSample
 from visswarm_fly.mission.schema import Origin
 
 
@@ -48,7 +48,7 @@ class Observer:
             self.session.declare_subscriber(keys.pose_all(swarm), self._on_pose),
         ]
 
-    def _on_pose(self, sample: Any) -> None:  # Zenoh's thread: decode and append only
+    def _on_pose(self, sample: ReceivedSample) -> None:  # Zenoh's thread: decode and append only
         try:
             pose = decode_pose(sample.payload.to_bytes())
         except MessageError:
@@ -59,7 +59,7 @@ class Observer:
             self.poses.append((now, pose.id, float(e), float(n), float(u)))
             self.speeds.append((now, pose.id, float(np.hypot(pose.vel_ned[0], pose.vel_ned[1]))))
 
-    def _on_status(self, sample: Any) -> None:  # Zenoh's thread: only append
+    def _on_status(self, sample: ReceivedSample) -> None:  # Zenoh's thread: only append
         try:
             status = decode_status(sample.payload.to_bytes())
         except MessageError:

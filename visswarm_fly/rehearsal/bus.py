@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 import zenoh
 
+from visswarm_fly.fadar.session_port import SampleHandler
 from visswarm_fly.rehearsal.virtual_loop import World
 
 __all__ = ["Bus", "BusSession", "LinkModel", "key_matches"]
@@ -114,7 +115,7 @@ class _Reply:
 class _Subscriber:
     session: BusSession
     expression: str
-    callback: Callable[[Sample], Any]
+    callback: SampleHandler
     remote_only: bool
     liveliness: bool
     alive: bool = True
@@ -154,13 +155,13 @@ class _Liveliness:
         return self.session.bus.add_token(self.session, key)
 
     def declare_subscriber(
-        self, expression: str, callback: Callable[[Sample], Any], history: bool = False
+        self, expression: str, callback: SampleHandler, history: bool | None = False
     ) -> _Subscriber:
         sub = _Subscriber(self.session, expression, callback, False, liveliness=True)
-        self.session.bus.subscribe(sub, history)
+        self.session.bus.subscribe(sub, bool(history))
         return sub
 
-    def get(self, key: str, timeout: float = 0.0) -> list[_Reply]:
+    def get(self, key: str, timeout: float | None = 0.0) -> list[_Reply]:
         """The tokens matching `key` that this node can reach now (answered at once)."""
         return [_Reply(Sample(t.key, b"", zenoh.SampleKind.PUT))
                 for t in self.session.bus.visible_tokens(self.session)
@@ -188,7 +189,7 @@ class BusSession:
     def declare_subscriber(
         self,
         expression: str,
-        callback: Callable[[Sample], Any],
+        callback: SampleHandler,
         allowed_origin: Any = None,
         **_options: Any,
     ) -> _Subscriber:

@@ -52,6 +52,7 @@ from visswarm_fly.fadar.codec import Codec
 from visswarm_fly.fadar.handover import BatchedHandover, Intake
 from visswarm_fly.fadar.intake import CRL_QUEUE, IntakeGate
 from visswarm_fly.fadar.messages import MessageError
+from visswarm_fly.fadar.session_port import Session
 from visswarm_fly.security.keyring import MAX_CRL_BYTES, read_revocation_list
 from visswarm_fly.security.node import SecureNode
 from visswarm_fly.security.signed_codec import SignedCodec
@@ -152,7 +153,7 @@ class RevocationHandout:
     """The ground station's side: watch `revoked.crl`, apply it, put it at 1 Hz."""
 
     def __init__(
-        self, session: Any, swarm: str, node: SecureNode, say: Say,
+        self, session: Session, swarm: str, node: SecureNode, say: Say,
         every: float | None = HAND_OUT_PERIOD,
     ) -> None:
         self.session = session
@@ -167,7 +168,7 @@ class RevocationHandout:
 
     @classmethod
     def of(
-        cls, session: Any, swarm: str, codec: Codec, say: Say,
+        cls, session: Session, swarm: str, codec: Codec, say: Say,
         every: float | None = HAND_OUT_PERIOD,
     ) -> RevocationHandout | None:
         """The hand-out of a secure node's codec; None in plain mode (no keys)."""
@@ -253,7 +254,7 @@ class RevocationFeed:
     """An agent's side: every list put on the crl key goes to the node's guard."""
 
     def __init__(
-        self, session: Any, swarm: str, loop: asyncio.AbstractEventLoop, node: SecureNode
+        self, session: Session, swarm: str, loop: asyncio.AbstractEventLoop, node: SecureNode
     ) -> None:
         self.session = session
         self.key = keys.crl_key(swarm)
@@ -269,7 +270,7 @@ class RevocationFeed:
 
     @classmethod
     def of(
-        cls, session: Any, swarm: str, loop: asyncio.AbstractEventLoop, codec: Codec
+        cls, session: Session, swarm: str, loop: asyncio.AbstractEventLoop, codec: Codec
     ) -> RevocationFeed | None:
         """The feed of a secure node's codec; None in plain mode (no keys)."""
         if not isinstance(codec, SignedCodec):

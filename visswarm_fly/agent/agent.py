@@ -31,9 +31,10 @@ from visswarm_fly.agent.autopilot_port import AutopilotPort, outsider_table
 from visswarm_fly.agent.clock import ClockSource, SwarmClock
 from visswarm_fly.agent.control_loop import ControlLoop
 from visswarm_fly.agent.heap import freeze_heap
+from visswarm_fly.agent.mavsdk_calls import VehicleError
 from visswarm_fly.agent.run_log import RunLog
 from visswarm_fly.agent.stop_signals import FORCED_EXIT, StopSignals, end_now
-from visswarm_fly.agent.vehicle import Limits, Vehicle, VehicleError
+from visswarm_fly.agent.vehicle import Limits, Vehicle
 from visswarm_fly.agent.watchdog import Watchdog
 from visswarm_fly.decisions.lifecycle import Lifecycle
 from visswarm_fly.errors import InputError

@@ -28,11 +28,12 @@ from visswarm_fly.agent.clock import ClockWatch, SwarmClock, clock_blocker
 from visswarm_fly.agent.command_intake import CommandIntake
 from visswarm_fly.agent.effects import EffectRunner, VehicleEffect
 from visswarm_fly.agent.loop_timing import LoopTiming
+from visswarm_fly.agent.mavsdk_calls import VehicleError
 from visswarm_fly.agent.percentiles import StreamingPercentiles
 from visswarm_fly.agent.publishing import PosePublisher, build_status, run_summary
 from visswarm_fly.agent.run_log import RunLog
 from visswarm_fly.agent.swarm_step import SwarmStep
-from visswarm_fly.agent.vehicle import VehicleError, VehicleSnapshot
+from visswarm_fly.agent.vehicle import VehicleSnapshot
 from visswarm_fly.agent.vehicle_events import VehicleEvent, vehicle_event
 from visswarm_fly.agent.watchdog import Watchdog
 from visswarm_fly.agent.world_view import world_view_of

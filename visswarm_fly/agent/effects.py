@@ -15,9 +15,9 @@ from collections.abc import Callable
 import numpy as np
 
 from visswarm_fly.agent.autopilot_port import AutopilotPort
+from visswarm_fly.agent.mavsdk_calls import VehicleError
 from visswarm_fly.agent.run_log import RunLog
 from visswarm_fly.agent.swarm_step import SwarmStep
-from visswarm_fly.agent.vehicle import VehicleError
 from visswarm_fly.agent.watchdog import Watchdog
 from visswarm_fly.decisions import lifecycle as lc
 

@@ -13,13 +13,9 @@ plugins, calls the quick ones (setpoint updates) directly and offloads the ones 
 for an ACK (`asyncio.to_thread`). Telemetry callbacks run on MAVSDK's thread and only
 update a locked snapshot.
 
-Setpoint paths (see docs/agent.md):
-- heading rate 0 (the usual case): the Offboard plugin's acceleration setpoint
-  (`set_acceleration_ned`), re-sent by MAVSDK at 20 Hz; go-to with `set_position_ned`.
-- heading rate != 0: the Offboard plugin's acceleration setpoint carries no yaw, so the agent
-  sends SET_POSITION_TARGET_LOCAL_NED itself through the MavlinkDirect plugin with a type
-  mask of acceleration + yaw rate (position + yaw rate for go-to) every control tick, and
-  enters offboard with MAV_CMD_DO_SET_MODE (PX4 custom main mode 6), as PX4 expects.
+Setpoint paths (see docs/agent.md): one `agent.setpoint_transports` class, chosen at
+connection: the Offboard plugin's setpoints (heading rate 0, the usual case), or the agent's
+own SET_POSITION_TARGET_LOCAL_NED through MavlinkDirect (heading rate != 0).
 Every setpoint is clamped to the flight limits here, just before it leaves the process.
 
 Outsiders: MAVSDK's Transponder plugin hands over each ADSB_VEHICLE the autopilot forwards;
@@ -32,7 +28,6 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-import json
 import math
 import threading
 import time
@@ -42,17 +37,15 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
-from pymavlink.dialects.v20.common import MAV_RESULT_ACCEPTED
 
+from visswarm_fly.agent.mavsdk_calls import VehicleError, guarded
 from visswarm_fly.agent.outsiders import Outsider, OutsiderTable, report_of
+from visswarm_fly.agent.setpoint_transports import (
+    DirectTargetSetpoints,
+    OffboardPluginSetpoints,
+    SetpointTransport,
+)
 from visswarm_fly.agent.setpoints import (
-    MASK_ACCEL_YAW_RATE,
-    MASK_POSITION_YAW_RATE,
-    MASK_VELOCITY_YAW_RATE,
-    MAV_CMD_DO_SET_MODE,
-    MAV_FRAME_LOCAL_NED,
-    MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
-    PX4_MAIN_MODE_OFFBOARD,
     Limits,
     Vec3,
     acceleration_setpoint,
@@ -62,16 +55,6 @@ from visswarm_fly.core.frames import heading_to_yaw, ned_to_enu, yaw_to_heading
 from visswarm_fly.decisions.safety import clamp_velocity, clamp_yaw_rate
 from visswarm_fly.fadar.geodesy import geodetic_to_enu
 from visswarm_fly.mission.schema import Origin
-
-
-class VehicleError(RuntimeError):
-    """The autopilot refused or did not answer (the message says what and why).
-
-    The only error the vehicle lets out: every MAVSDK call goes through `guarded` (any
-    thread, quick calls) or `Vehicle._call` (awaited, with a timeout), which turn MAVSDK's
-    own errors (OffboardError, ActionError, ...) and timeouts into this one.
-    """
-
 
 CALL_TIMEOUT = 5.0  # s: longest wait for an autopilot's answer (MAVSDK retries inside)
 POSITION_RATE = 30.0  # Hz asked of GLOBAL_POSITION_INT: position, velocity, heading
@@ -89,16 +72,6 @@ TELEMETRY_RATES: tuple[tuple[str, float], ...] = (
     ("set_rate_attitude_euler", OFF),
     ("set_rate_attitude_quaternion", OFF),
 )
-
-
-def guarded(what: str, fn: Callable[..., Any], *args: Any) -> Any:
-    """Call one MAVSDK function; any error it raises comes out as a VehicleError."""
-    try:
-        return fn(*args)
-    except VehicleError:
-        raise
-    except Exception as error:
-        raise VehicleError(f"{what}: {type(error).__name__}: {error}"[:300]) from error
 
 
 @dataclass(frozen=True)
@@ -168,8 +141,7 @@ class Vehicle:
         self.system_id = 0
         self.telemetry: Any = None
         self.action: Any = None
-        self.offboard: Any = None
-        self.direct: Any = None
+        self.setpoints: SetpointTransport | None = None  # chosen at connection
         self.transponder: Any = None  # None: this MAVSDK offers no ADS-B
         # ADSB_VEHICLE reports (MAVSDK's thread) -> outsiders; a swarm id's are ignored.
         # `outsiders.on_change` is told each heard / gone (the agent's `outsider` events).
@@ -227,8 +199,12 @@ class Vehicle:
         self.system_id = int(guarded("system id", system.get_system_id))
         self.telemetry = guarded("telemetry plugin", Telemetry, system)
         self.action = guarded("action plugin", Action, system)
-        self.offboard = guarded("offboard plugin", Offboard, system)
-        self.direct = guarded("mavlink direct plugin", MavlinkDirect, system)
+        if self.direct_setpoints:
+            direct = guarded("mavlink direct plugin", MavlinkDirect, system)
+            self.setpoints = DirectTargetSetpoints(direct, self.system_id, self._boot)
+        else:
+            self.setpoints = OffboardPluginSetpoints(
+                guarded("offboard plugin", Offboard, system))
         with contextlib.suppress(VehicleError):  # outsiders are optional: fly without them
             self.transponder = guarded("transponder plugin", _transponder, system)
         guarded("telemetry subscriptions", self._subscribe)
@@ -383,26 +359,12 @@ class Vehicle:
 
     async def enter_offboard(self) -> None:
         """Switch to offboard; a setpoint must have been sent just before (PX4 insists)."""
-        if self.direct_setpoints:
-            await self._call("offboard", self._set_mode_offboard)
-        else:
-            await self._call("offboard", self.offboard.start)
+        await self._call("offboard", self._transport().enter_offboard)
 
-    def _set_mode_offboard(self) -> None:
-        from mavsdk.plugins.mavlink_direct import MavlinkMessage
-
-        fields = {
-            "target_system": self.system_id, "target_component": 1,
-            "command": MAV_CMD_DO_SET_MODE, "confirmation": 0,
-            "param1": float(MAV_MODE_FLAG_CUSTOM_MODE_ENABLED),
-            "param2": float(PX4_MAIN_MODE_OFFBOARD), "param3": 0.0,
-            "param4": 0.0, "param5": 0.0, "param6": 0.0, "param7": 0.0,
-        }
-        message = MavlinkMessage("COMMAND_LONG", 0, 0, self.system_id, 1, json.dumps(fields))
-        ack = guarded("DO_SET_MODE offboard", self.direct.send_command, message)
-        result = json.loads(ack.fields_json or "{}").get("result", -1)
-        if result != MAV_RESULT_ACCEPTED:
-            raise VehicleError(f"DO_SET_MODE offboard refused (MAV_RESULT {result})")
+    def _transport(self) -> SetpointTransport:
+        if self.setpoints is None:
+            raise VehicleError("setpoints: not connected")
+        return self.setpoints
 
     def command_acceleration(self, accel_enu: ArrayLike, heading_rate: float) -> bool:
         """Send an acceleration (ENU m/s²) and heading rate (rad/s CCW); False if not ours."""
@@ -413,16 +375,7 @@ class Vehicle:
             if self._owner != "loop":
                 self.setpoints_refused += 1
                 return False
-            if self.direct_setpoints:
-                self._send_target(MASK_ACCEL_YAW_RATE, acc=(n, e, d), yaw_rate=yaw_rate)
-            else:
-                from mavsdk.plugins.offboard import AccelerationNed
-
-                guarded(
-                    "acceleration setpoint",
-                    self.offboard.set_acceleration_ned,
-                    AccelerationNed(n, e, d),
-                )
+            self._transport().acceleration((n, e, d), yaw_rate)
             self.setpoints_sent += 1
         return True
 
@@ -437,73 +390,30 @@ class Vehicle:
         """Fly to a position in the autopilot's local NED (m); False if not ours to send."""
         n, e, d = (float(x) for x in target_ned)
         yaw_deg = math.degrees(heading_to_yaw(self.snapshot().heading))
+        rate = -clamp_yaw_rate(heading_rate, self.limits.max_yaw_rate)  # CW, MAVLink's
         with self._command_lock:
             if self._owner != "loop":
                 self.setpoints_refused += 1
                 return False
-            if self.direct_setpoints:
-                rate = -clamp_yaw_rate(heading_rate, self.limits.max_yaw_rate)
-                self._send_target(MASK_POSITION_YAW_RATE, pos=(n, e, d), yaw_rate=rate)
-            else:
-                from mavsdk.plugins.offboard import PositionNedYaw
-
-                guarded(
-                    "position setpoint",
-                    self.offboard.set_position_ned,
-                    PositionNedYaw(n, e, d, yaw_deg),
-                )
+            self._transport().position((n, e, d), yaw_deg, rate)
             self.setpoints_sent += 1
         return True
-
-    def _send_target(
-        self,
-        mask: int,
-        pos: tuple[float, float, float] = (0.0, 0.0, 0.0),
-        vel: tuple[float, float, float] = (0.0, 0.0, 0.0),
-        acc: tuple[float, float, float] = (0.0, 0.0, 0.0),
-        yaw_rate: float = 0.0,
-    ) -> None:
-        from mavsdk.plugins.mavlink_direct import MavlinkMessage
-
-        fields = {
-            "time_boot_ms": int((time.monotonic() - self._boot) * 1000) & 0xFFFFFFFF,
-            "target_system": self.system_id, "target_component": 1,
-            "coordinate_frame": MAV_FRAME_LOCAL_NED, "type_mask": mask,
-            "x": pos[0], "y": pos[1], "z": pos[2], "vx": vel[0], "vy": vel[1], "vz": vel[2],
-            "afx": acc[0], "afy": acc[1], "afz": acc[2], "yaw": 0.0, "yaw_rate": yaw_rate,
-        }
-        message = MavlinkMessage(
-            "SET_POSITION_TARGET_LOCAL_NED", 0, 0, self.system_id, 1, json.dumps(fields)
-        )
-        guarded("SET_POSITION_TARGET_LOCAL_NED", self.direct.send_message, message)
 
     # ------------------------------------------------------------------ watchdog side (any thread)
 
     def brake_now(self) -> None:
         """Zero-velocity setpoint, taking the setpoints from the loop (thread-safe, no loop)."""
-        zero = clamp_velocity((0.0, 0.0, 0.0), self.limits.max_speed)
-        heading = self.snapshot().heading
+        x, y, z = (float(c) for c in clamp_velocity((0.0, 0.0, 0.0), self.limits.max_speed))
+        yaw = math.degrees(heading_to_yaw(self.snapshot().heading))
         with self._command_lock:
             self._owner = "watchdog"
-            if self.direct_setpoints:
-                self._send_target(MASK_VELOCITY_YAW_RATE, vel=(0.0, 0.0, 0.0))
-            else:
-                from mavsdk.plugins.offboard import VelocityNedYaw
-
-                yaw = math.degrees(heading_to_yaw(heading))
-                guarded(
-                    "brake setpoint",
-                    self.offboard.set_velocity_ned,
-                    VelocityNedYaw(*map(float, zero), yaw),
-                )
+            self._transport().brake((x, y, z), yaw)
 
     def hold_now(self) -> None:
         """Stop our setpoints and switch to hold (blocking; thread-safe)."""
         with self._command_lock:
             self._owner = "none"
-        if not self.direct_setpoints and guarded("offboard state", self.offboard.is_active):
-            guarded("offboard stop", self.offboard.stop)  # stops re-sending, switches to Hold
-        else:
+        if not self._transport().leave_for_hold():
             guarded("hold", self.action.hold)
 
     def close(self) -> None:

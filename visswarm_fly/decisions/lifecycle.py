@@ -34,7 +34,22 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from enum import StrEnum
 
-Vec3 = tuple[float, float, float]
+from visswarm_fly.decisions.effects import (
+    Effect,
+    Goto,
+    Hold,
+    Land,
+    Release,
+    SetDirection,
+    SetSpeed,
+    SetTarget,
+    StopCommanding,
+    SwarmOff,
+    SwarmOn,
+    Takeoff,
+    TargetHere,
+    Vec3,
+)
 
 
 class State(StrEnum):
@@ -48,91 +63,6 @@ class State(StrEnum):
 
 
 AIRBORNE = frozenset({State.TAKING_OFF, State.HOLD, State.GOTO, State.SWARM, State.FAILSAFE})
-
-
-# ---- effects: what the agent must do, in order ----
-
-
-@dataclass(frozen=True)
-class Takeoff:
-    altitude: float  # m above home
-
-
-@dataclass(frozen=True)
-class Hold:
-    """Leave offboard (if in it) and let the autopilot hold position."""
-
-
-@dataclass(frozen=True)
-class Land:
-    """Leave offboard (if in it) and land."""
-
-
-@dataclass(frozen=True)
-class Goto:
-    position: Vec3  # local ENU about the mission origin, m
-
-
-@dataclass(frozen=True)
-class SwarmOn:
-    """Fresh controller with no target (a follower), start offboard accelerations.
-
-    `resume`: keep the target, direction or follower role the agent had (fresh PIDs).
-    """
-
-    resume: bool = False
-
-
-@dataclass(frozen=True)
-class SwarmOff:
-    """Stop offboard accelerations (the agent then holds)."""
-
-
-@dataclass(frozen=True)
-class SetTarget:
-    position: Vec3  # local ENU, m
-
-
-@dataclass(frozen=True)
-class TargetHere:
-    """Target := where the agent is now (local ENU, m): it holds its place in the swarm."""
-
-
-@dataclass(frozen=True)
-class SetDirection:
-    direction: Vec3  # unit vector, ENU
-
-
-@dataclass(frozen=True)
-class Release:
-    """Drop the target: the agent becomes a follower."""
-
-
-@dataclass(frozen=True)
-class SetSpeed:
-    on: bool
-    target: float | None = None  # m/s
-
-
-@dataclass(frozen=True)
-class StopCommanding:
-    """Stop sending setpoints; the autopilot's failsafe acts."""
-
-
-Effect = (
-    Takeoff
-    | Hold
-    | Land
-    | Goto
-    | SwarmOn
-    | SwarmOff
-    | SetTarget
-    | TargetHere
-    | SetDirection
-    | Release
-    | SetSpeed
-    | StopCommanding
-)
 
 
 @dataclass(frozen=True)
@@ -458,3 +388,11 @@ class Lifecycle:
     def may_exit(self, armed: bool) -> bool:
         """Whether the agent may end its process now: on the ground and disarmed only."""
         return self.state is State.IDLE and not armed
+
+
+__all__ = [
+    "AIRBORNE", "FLYING_KINDS", "LINK_BACK_AIRBORNE", "LINK_BACK_GROUND", "LINK_BACK_LANDING",
+    "LINK_LOST", "PASSIVE_KINDS", "STARTED_AIRBORNE", "Decision", "Effect", "Goto", "Hold",
+    "Land", "Lifecycle", "Release", "Request", "SetDirection", "SetSpeed", "SetTarget",
+    "State", "StopCommanding", "SwarmOff", "SwarmOn", "Takeoff", "TargetHere", "Vec3"
+]

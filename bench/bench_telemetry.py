@@ -35,20 +35,35 @@ async def measure(port: int, seconds: float) -> None:
     from visswarm_fly.mission.schema import Origin
 
     counts: collections.Counter[str] = collections.Counter()
-    subscribe = vehicle_module.Vehicle._subscribe
 
-    def counting_subscribe(self: Any) -> None:
-        t = self.telemetry
-        for name in [n for n in dir(t) if n.startswith("subscribe_")]:
-            real = getattr(t, name)
+    def counting(plugin: Any) -> None:
+        for name in [n for n in dir(plugin) if n.startswith("subscribe_")]:
+            real = getattr(plugin, name)
 
             def wrapped(callback: Any, user: Any = None, _real: Any = real, _n: str = name) -> Any:
                 return _real(lambda data, u, _cb=callback: (counts.update([_n]), _cb(data, u)))
 
-            setattr(t, name, wrapped)
-        subscribe(self)
+            setattr(plugin, name, wrapped)
 
-    vehicle_module.Vehicle._subscribe = counting_subscribe  # type: ignore[method-assign]
+    owner: Any
+    if hasattr(vehicle_module.Vehicle, "_subscribe"):  # a tree before agent/telemetry.py
+        owner, name = vehicle_module.Vehicle, "_subscribe"
+        before = owner._subscribe
+
+        def counting_subscribe(self: Any, *args: Any) -> None:
+            counting(self.telemetry)
+            before(self, *args)
+    else:
+        import visswarm_fly.agent.telemetry as telemetry_module
+
+        owner, name = telemetry_module.VehicleTelemetry, "subscribe"
+        before = owner.subscribe
+
+        def counting_subscribe(self: Any, *args: Any) -> None:
+            counting(args[0])  # the Telemetry plugin
+            before(self, *args)
+
+    setattr(owner, name, counting_subscribe)
     v = vehicle_module.Vehicle(f"udpin://127.0.0.1:{port}", Origin(), Limits(2.0, 2.0))
     await v.connect(30.0)
     await asyncio.sleep(3.0)

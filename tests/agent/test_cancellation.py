@@ -18,7 +18,7 @@ from pathlib import Path
 
 import visswarm_fly
 from visswarm_fly.agent.publishing import PosePublisher
-from visswarm_fly.agent.vehicle import VehicleSnapshot
+from visswarm_fly.agent.telemetry import VehicleSnapshot
 from visswarm_fly.rehearsal.virtual_loop import World
 
 

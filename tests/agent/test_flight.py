@@ -12,7 +12,7 @@ import pytest
 
 from tests.agent.harness import land, swarm_on, take_off, write_mission
 from tests.rehearsal.swarm import VirtualSwarm
-from visswarm_fly.agent.vehicle import VehicleSnapshot
+from visswarm_fly.agent.telemetry import VehicleSnapshot
 from visswarm_fly.rehearsal.model_vehicle import ModelVehicle
 from visswarm_fly.sitl.flight import ACCEPTED
 from visswarm_fly.sitl.modes import FlightMode, flight_mode_from_request
@@ -23,7 +23,8 @@ POSE_TIMEOUT = 0.5  # s: the mission's flight.pose_timeout (the shipped value)
 TICK = 1 / 30  # s: the control loop's period
 STATUS = 0.5  # s: the status's period (2 Hz)
 TELEMETRY = 1 / 30  # s: GLOBAL_POSITION_INT's period as the agent asks for it
-# What GLOBAL_POSITION_INT carries into the agent's snapshot (agent.vehicle._on_position).
+# What GLOBAL_POSITION_INT carries into the agent's snapshot
+# (agent.telemetry.VehicleTelemetry._on_position).
 GLOBAL_POSITION_FIELDS = ("position_stamp", "position", "lat", "lon", "alt", "relative_alt",
                           "velocity_stamp", "velocity", "velocity_ned", "heading")
 

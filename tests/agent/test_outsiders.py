@@ -166,7 +166,8 @@ def test_mavsdks_adsb_vehicle_converts() -> None:
 def test_the_vehicles_snapshot_carries_the_current_outsiders() -> None:
     from visswarm_fly.agent.autopilot_port import outsider_table
     from visswarm_fly.agent.setpoints import Limits
-    from visswarm_fly.agent.vehicle import Vehicle, VehicleSnapshot
+    from visswarm_fly.agent.telemetry import VehicleSnapshot
+    from visswarm_fly.agent.vehicle import Vehicle
 
     vehicle = Vehicle("udpin://127.0.0.1:1", ORIGIN, Limits(3.0, 5.0), swarm_ids=SWARM)
     assert VehicleSnapshot().outsiders == () and vehicle.snapshot().outsiders == ()

@@ -6,9 +6,10 @@ from __future__ import annotations
 
 from typing import Any
 
-from visswarm_fly.agent import vehicle as vehicle_module
+from visswarm_fly.agent import telemetry as telemetry_module
 from visswarm_fly.agent.setpoints import Limits
-from visswarm_fly.agent.vehicle import TELEMETRY_RATES, Vehicle
+from visswarm_fly.agent.telemetry import TELEMETRY_RATES
+from visswarm_fly.agent.vehicle import Vehicle
 from visswarm_fly.mission.schema import Origin
 
 
@@ -42,8 +43,7 @@ class FakeSystem:
 
 def subscribed_vehicle(telemetry: FakeTelemetry) -> Vehicle:
     v = Vehicle("udpin://127.0.0.1:1", Origin(), Limits(2.0, 2.0))
-    v.telemetry, v._system = telemetry, FakeSystem()
-    v._subscribe()
+    v.state.subscribe(telemetry, FakeSystem(), None)
     return v
 
 
@@ -52,9 +52,9 @@ def test_the_agent_asks_the_rates_it_needs_and_stops_the_attitude_streams() -> N
     subscribed_vehicle(telemetry)
     asked = dict(telemetry.rates)
     assert asked == dict(TELEMETRY_RATES)
-    assert asked["set_rate_position"] == vehicle_module.POSITION_RATE == 30.0
-    assert asked["set_rate_position_velocity_ned"] == vehicle_module.LOCAL_RATE == 5.0
-    assert asked["set_rate_gps_info"] == vehicle_module.GPS_RATE == 2.0
+    assert asked["set_rate_position"] == telemetry_module.POSITION_RATE == 30.0
+    assert asked["set_rate_position_velocity_ned"] == telemetry_module.LOCAL_RATE == 5.0
+    assert asked["set_rate_gps_info"] == telemetry_module.GPS_RATE == 2.0
     assert asked["set_rate_attitude_euler"] < 0  # MAVSDK: a rate < 0 stops the stream
     assert asked["set_rate_attitude_quaternion"] < 0
     # Nothing it stops is read: the attitude streams have no subscriber.

@@ -19,7 +19,7 @@ from visswarm_fly.agent.outsiders import Outsider
 from visswarm_fly.agent.publishing import build_status, run_summary
 from visswarm_fly.agent.run_log import RunLog
 from visswarm_fly.agent.swarm_step import SwarmStep
-from visswarm_fly.agent.vehicle import VehicleSnapshot
+from visswarm_fly.agent.telemetry import VehicleSnapshot
 from visswarm_fly.core.obstacles import obstacle_arrays, traffic_at
 from visswarm_fly.core.swarm_controller import SwarmController
 from visswarm_fly.core.world import WorldController

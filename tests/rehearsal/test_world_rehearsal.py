@@ -20,7 +20,7 @@ import pytest
 
 from tests.agent.harness import log_events
 from visswarm_fly.agent.outsiders import STALE_AFTER
-from visswarm_fly.agent.vehicle import VehicleSnapshot
+from visswarm_fly.agent.telemetry import VehicleSnapshot
 from visswarm_fly.core.obstacles import traffic_at
 from visswarm_fly.mission.loader import load_mission
 from visswarm_fly.rehearsal import model_vehicle

@@ -21,7 +21,7 @@ from numpy.typing import ArrayLike
 
 from visswarm_fly.agent.outsiders import OutsiderTable
 from visswarm_fly.agent.setpoints import Vec3
-from visswarm_fly.agent.vehicle import VehicleSnapshot
+from visswarm_fly.agent.telemetry import VehicleSnapshot
 
 
 class AutopilotPort(Protocol):

@@ -33,7 +33,7 @@ from visswarm_fly.agent.percentiles import StreamingPercentiles
 from visswarm_fly.agent.publishing import PosePublisher, build_status, run_summary
 from visswarm_fly.agent.run_log import RunLog
 from visswarm_fly.agent.swarm_step import SwarmStep
-from visswarm_fly.agent.vehicle import VehicleSnapshot
+from visswarm_fly.agent.telemetry import VehicleSnapshot
 from visswarm_fly.agent.vehicle_events import VehicleEvent, vehicle_event
 from visswarm_fly.agent.watchdog import Watchdog
 from visswarm_fly.agent.world_view import world_view_of

@@ -25,7 +25,7 @@ from visswarm_fly.agent.command_intake import CommandIntake
 from visswarm_fly.agent.effects import EffectRunner
 from visswarm_fly.agent.loop_timing import LoopTiming
 from visswarm_fly.agent.percentiles import StreamingPercentiles
-from visswarm_fly.agent.vehicle import VehicleSnapshot
+from visswarm_fly.agent.telemetry import VehicleSnapshot
 from visswarm_fly.agent.world_view import WorldView
 from visswarm_fly.decisions import lifecycle as lc
 from visswarm_fly.decisions.autopilot_link import AutopilotLink

@@ -32,14 +32,12 @@ import math
 import threading
 import time
 from collections.abc import Callable, Collection
-from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
 from numpy.typing import ArrayLike
 
 from visswarm_fly.agent.mavsdk_calls import VehicleError, guarded
-from visswarm_fly.agent.outsiders import Outsider, OutsiderTable, report_of
+from visswarm_fly.agent.outsiders import OutsiderTable
 from visswarm_fly.agent.setpoint_transports import (
     DirectTargetSetpoints,
     OffboardPluginSetpoints,
@@ -51,66 +49,12 @@ from visswarm_fly.agent.setpoints import (
     acceleration_setpoint,
     position_setpoint,
 )
-from visswarm_fly.core.frames import heading_to_yaw, ned_to_enu, yaw_to_heading
+from visswarm_fly.agent.telemetry import VehicleSnapshot, VehicleTelemetry
+from visswarm_fly.core.frames import heading_to_yaw
 from visswarm_fly.decisions.safety import clamp_velocity, clamp_yaw_rate
-from visswarm_fly.fadar.geodesy import geodetic_to_enu
 from visswarm_fly.mission.schema import Origin
 
 CALL_TIMEOUT = 5.0  # s: longest wait for an autopilot's answer (MAVSDK retries inside)
-POSITION_RATE = 30.0  # Hz asked of GLOBAL_POSITION_INT: position, velocity, heading
-LOCAL_RATE = 5.0  # Hz asked of LOCAL_POSITION_NED: only goto/hold targets need it
-GPS_RATE = 2.0  # Hz asked of GPS_RAW_INT: only its fix type is read (PX4 streams 10 Hz)
-OFF = -1.0  # a MAVSDK rate < 0 stops the stream (MAV_CMD_SET_MESSAGE_INTERVAL -1)
-# The telemetry rates the agent asks for, by MAVSDK setter: the streams it reads at the
-# rates it needs, and the attitude streams it never reads (ATTITUDE, ATTITUDE_QUATERNION:
-# PX4 streams each at 50 Hz or more on an onboard link; the heading comes from
-# GLOBAL_POSITION_INT) stopped, so MAVSDK's threads parse less.
-TELEMETRY_RATES: tuple[tuple[str, float], ...] = (
-    ("set_rate_position", POSITION_RATE),
-    ("set_rate_position_velocity_ned", LOCAL_RATE),
-    ("set_rate_gps_info", GPS_RATE),
-    ("set_rate_attitude_euler", OFF),
-    ("set_rate_attitude_quaternion", OFF),
-)
-
-
-@dataclass(frozen=True)
-class VehicleSnapshot:
-    """The latest telemetry; `*_stamp` are `time.monotonic()` s at receipt (None: never)."""
-
-    connected: bool = False
-    telemetry_stamp: float | None = None  # the last telemetry of any kind
-    position_stamp: float | None = None
-    position: np.ndarray | None = None  # ENU about the mission origin, m
-    lat: float = math.nan
-    lon: float = math.nan
-    alt: float = math.nan  # m AMSL
-    relative_alt: float = math.nan  # m above home
-    velocity_stamp: float | None = None
-    velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))  # ENU m/s
-    velocity_ned: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    local_ned: np.ndarray | None = None  # the autopilot's own local frame, m
-    local_enu: np.ndarray | None = None  # `position` when `local_ned` came (the same instant)
-    heading: float = 0.0  # ENU ψ, rad
-    armed: bool = False
-    in_air: bool = False
-    flight_mode: str = "UNKNOWN"
-    battery: float | None = None  # % remaining
-    fix_type: int = 0
-    global_ok: bool = False
-    home_ok: bool = False
-    # Aircraft not of the swarm heard over ADS-B, stale ones dropped (`agent.outsiders`).
-    outsiders: tuple[Outsider, ...] = ()
-
-
-def _mode_name(mode: Any) -> str:
-    """MAVSDK's flight mode (telemetry.FlightMode, or its number) as its name: "OFFBOARD"."""
-    from mavsdk.plugins.telemetry import FlightMode
-
-    try:
-        return FlightMode(int(mode)).name
-    except (TypeError, ValueError):
-        return str(mode)
 
 
 class Vehicle:
@@ -129,12 +73,10 @@ class Vehicle:
         self.limits = limits
         # True: fly SET_POSITION_TARGET_LOCAL_NED ourselves (heading rate != 0).
         self.direct_setpoints = direct_setpoints
-        # Two locks, never nested the other way round: `_lock` guards the telemetry snapshot
-        # (MAVSDK's callback thread takes it) and is never held across a MAVSDK call;
+        # The telemetry's own lock (`agent.telemetry`) is never held across a MAVSDK call;
         # `_command_lock` guards who owns the setpoints and is held while one is sent.
-        self._lock = threading.Lock()
+        self.state = VehicleTelemetry(origin, swarm_ids)
         self._command_lock = threading.Lock()
-        self._state: dict[str, Any] = {}
         self._owner = "none"  # who may send setpoints: "none" | "loop" | "watchdog"
         self._mavsdk: Any = None
         self._system: Any = None
@@ -143,18 +85,32 @@ class Vehicle:
         self.action: Any = None
         self.setpoints: SetpointTransport | None = None  # chosen at connection
         self.transponder: Any = None  # None: this MAVSDK offers no ADS-B
-        # ADSB_VEHICLE reports (MAVSDK's thread) -> outsiders; a swarm id's are ignored.
-        # `outsiders.on_change` is told each heard / gone (the agent's `outsider` events).
-        self.outsiders = OutsiderTable(origin, swarm_ids)
         self._boot = time.monotonic()
         self.setpoints_sent = 0
         self.setpoints_refused = 0
-        # Called on MAVSDK's thread after each new position (must only hand over, e.g.
-        # `loop.call_soon_threadsafe`): lets the pose publisher send fresh fixes.
-        self.on_position: Callable[[], object] | None = None
-        # Called on MAVSDK's thread with each SYSTEM_TIME's unix time (µs): the agent's
-        # clock synchronisation (`agent.clock.SwarmClock.on_autopilot_time`).
-        self.on_unix_time: Callable[[int], object] | None = None
+
+    @property
+    def outsiders(self) -> OutsiderTable:
+        return self.state.outsiders
+
+    @property
+    def on_position(self) -> Callable[[], object] | None:
+        return self.state.on_position
+
+    @on_position.setter
+    def on_position(self, callback: Callable[[], object] | None) -> None:
+        self.state.on_position = callback
+
+    @property
+    def on_unix_time(self) -> Callable[[int], object] | None:
+        return self.state.on_unix_time
+
+    @on_unix_time.setter
+    def on_unix_time(self, callback: Callable[[int], object] | None) -> None:
+        self.state.on_unix_time = callback
+
+    def snapshot(self) -> VehicleSnapshot:
+        return self.state.snapshot()
 
     # ------------------------------------------------------------------ connection
 
@@ -207,97 +163,10 @@ class Vehicle:
                 guarded("offboard plugin", Offboard, system))
         with contextlib.suppress(VehicleError):  # outsiders are optional: fly without them
             self.transponder = guarded("transponder plugin", _transponder, system)
-        guarded("telemetry subscriptions", self._subscribe)
-        with self._lock:
-            self._state["connected"] = True
+        guarded("telemetry subscriptions", self.state.subscribe, self.telemetry, system,
+                self.transponder)
+        self.state.mark_connected()
 
-    def _set(self, **values: Any) -> None:
-        values["telemetry_stamp"] = time.monotonic()  # any message: the link is alive
-        with self._lock:
-            self._state.update(values)
-
-    def _subscribe(self) -> None:
-        """Telemetry, with as few Python callbacks as the loop needs (each costs CPU).
-
-        GLOBAL_POSITION_INT (30 Hz, requested) carries position, velocity and heading: one
-        callback (`subscribe_position`) reads the other two from MAVSDK's cache (its
-        getters, same message), instead of three callbacks for one message.
-        LOCAL_POSITION_NED only places goto/hold targets in the autopilot's local frame, so
-        it is asked at 5 Hz; its callback pairs it with the position of that instant (the
-        two frames are fixed to each other, so the pair stays valid between callbacks).
-        GPS_RAW_INT (the fix type) at 2 Hz; the attitude streams, which the agent never
-        reads, off (`TELEMETRY_RATES`).
-        """
-        t = self.telemetry
-        t.subscribe_position(lambda p, _u: self._on_position(p))
-        t.subscribe_position_velocity_ned(lambda pv, _u: self._on_local_ned(pv))
-        t.subscribe_armed(lambda a, _u: self._set(armed=bool(a)))
-        t.subscribe_in_air(lambda a, _u: self._set(in_air=bool(a)))
-        t.subscribe_flight_mode(
-            lambda m, _u: self._set(flight_mode=_mode_name(m))
-        )
-        t.subscribe_battery(lambda b, _u: self._set(battery=_finite_or_none(b.remaining_percent)))
-        t.subscribe_gps_info(lambda g, _u: self._set(fix_type=int(g.fix_type)))
-        t.subscribe_health(
-            lambda h, _u: self._set(
-                global_ok=bool(h.is_global_position_ok), home_ok=bool(h.is_home_position_ok)
-            )
-        )
-        t.subscribe_unix_epoch_time(lambda us, _u: self._on_unix_time(int(us)))
-        if self.transponder is not None:  # at the rate PX4 forwards them (not asked)
-            self.transponder.subscribe_transponder(
-                lambda v, _u: self.outsiders.offer(report_of(v), time.monotonic())
-            )
-        self._system.subscribe_is_connected(lambda c, _u: self._set(connected=bool(c)))
-        for setter, rate in TELEMETRY_RATES:
-            # An autopilot may refuse a rate; its default rate still flows.
-            with contextlib.suppress(VehicleError):
-                guarded(f"telemetry rate {setter}", getattr(t, setter), rate)
-
-    def _on_position(self, p: Any) -> None:
-        lat, lon, alt = p.latitude_deg, p.longitude_deg, p.absolute_altitude_m
-        enu = None
-        if all(math.isfinite(x) for x in (lat, lon, alt)):
-            enu = geodetic_to_enu(lat, lon, alt, self.origin).reshape(3)
-        now = time.monotonic()
-        try:  # the same GLOBAL_POSITION_INT's velocity and heading, from MAVSDK's cache
-            v = self.telemetry.velocity_ned()
-            yaw_deg = float(self.telemetry.heading().heading_deg)
-        except Exception:  # a plugin closing under us: drop this sample
-            return
-        ned = (float(v.north_m_s), float(v.east_m_s), float(v.down_m_s))
-        heading = yaw_to_heading(math.radians(yaw_deg))
-        self._set(
-            position_stamp=now,
-            position=enu,
-            lat=lat,
-            lon=lon,
-            alt=alt,
-            relative_alt=p.relative_altitude_m,
-            velocity_stamp=now,
-            velocity=ned_to_enu(ned),
-            velocity_ned=ned,
-            heading=heading,
-        )
-        if self.on_position is not None:
-            self.on_position()
-
-    def _on_local_ned(self, pv: Any) -> None:
-        local = np.array([pv.position.north_m, pv.position.east_m, pv.position.down_m])
-        with self._lock:
-            self._state.update(
-                local_ned=local, local_enu=self._state.get("position"),
-                telemetry_stamp=time.monotonic(),
-            )
-
-    def _on_unix_time(self, time_unix_usec: int) -> None:
-        if self.on_unix_time is not None:
-            self.on_unix_time(time_unix_usec)
-
-    def snapshot(self) -> VehicleSnapshot:
-        outsiders = self.outsiders.current(time.monotonic())
-        with self._lock:
-            return VehicleSnapshot(**self._state, outsiders=outsiders)
 
     async def wait_healthy(self, timeout: float = 30.0) -> None:
         """Wait until the autopilot reports a healthy global position and home."""
@@ -429,11 +298,3 @@ def _transponder(system: Any) -> Any:
     from mavsdk.plugins.transponder import Transponder
 
     return Transponder(system)
-
-
-def _finite_or_none(value: Any) -> float | None:
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        return None
-    return number if math.isfinite(number) else None

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from enum import StrEnum
 
-from visswarm_fly.agent.vehicle import VehicleSnapshot
+from visswarm_fly.agent.telemetry import VehicleSnapshot
 from visswarm_fly.decisions import lifecycle as lc
 
 AIRBORNE_FRACTION = 0.9  # of the take-off altitude at which take-off counts as done

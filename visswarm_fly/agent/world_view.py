@@ -33,7 +33,7 @@ import numpy as np
 from visswarm_fly.agent.outsiders import STALE_AFTER, drawn_outsiders
 from visswarm_fly.agent.run_log import RunLog
 from visswarm_fly.agent.swarm_step import SwarmStep
-from visswarm_fly.agent.vehicle import VehicleSnapshot
+from visswarm_fly.agent.telemetry import VehicleSnapshot
 from visswarm_fly.core.obstacles import (
     TrafficState,
     obstacle_arrays,

@@ -40,7 +40,8 @@ from numpy.typing import ArrayLike
 from visswarm_fly.agent.mavsdk_calls import VehicleError
 from visswarm_fly.agent.outsiders import OutsiderTable
 from visswarm_fly.agent.setpoints import Limits, Vec3, acceleration_setpoint, position_setpoint
-from visswarm_fly.agent.vehicle import CALL_TIMEOUT, VehicleSnapshot
+from visswarm_fly.agent.telemetry import VehicleSnapshot
+from visswarm_fly.agent.vehicle import CALL_TIMEOUT
 from visswarm_fly.core.frames import ned_to_enu, yaw_to_heading
 from visswarm_fly.decisions.safety import clamp_velocity
 from visswarm_fly.fadar.geodesy import enu_to_geodetic, point_to_enu

@@ -37,7 +37,8 @@ from pose_probe import PoseProbe  # bench/ itself: the script's directory
 
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.codec import PLAIN, Codec
-from visswarm_fly.fadar.messages import Command, MessageError, Status, decode_status, encode_command
+from visswarm_fly.fadar.message_decoding import decode_status
+from visswarm_fly.fadar.messages import Command, MessageError, Status, encode_command
 from visswarm_fly.fadar.session import ZenohSettings, open_session
 from visswarm_fly.launch.ports import free_port_block
 from visswarm_fly.mission.loader import load_mission

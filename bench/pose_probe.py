@@ -20,7 +20,8 @@ import numpy as np
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.compensation import compensate
 from visswarm_fly.fadar.geodesy import geodetic_to_enu
-from visswarm_fly.fadar.messages import MessageError, Pose, decode_pose
+from visswarm_fly.fadar.message_decoding import decode_pose
+from visswarm_fly.fadar.messages import MessageError, Pose
 from visswarm_fly.mission.schema import Origin
 from visswarm_fly.sitl import Fleet
 

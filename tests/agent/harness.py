@@ -26,13 +26,8 @@ import yaml
 from tests.ports import AGENT, free_port_block
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.codec import PLAIN, Codec
-from visswarm_fly.fadar.messages import (
-    Command,
-    MessageError,
-    Status,
-    decode_status,
-    encode_command,
-)
+from visswarm_fly.fadar.message_decoding import decode_status
+from visswarm_fly.fadar.messages import Command, MessageError, Status, encode_command
 from visswarm_fly.fadar.session import ZenohSettings, open_session
 from visswarm_fly.launch.processes import keep_priority
 from visswarm_fly.security.signed_codec import SignedCodec

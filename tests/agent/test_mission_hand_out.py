@@ -15,13 +15,8 @@ import pytest
 
 from tests.agent.harness import log_events, write_mission
 from tests.rehearsal.swarm import SWARM, VirtualGround, VirtualSwarm
-from visswarm_fly.fadar.messages import (
-    Command,
-    CommandKind,
-    MessageError,
-    decode_status,
-    encode_command,
-)
+from visswarm_fly.fadar.message_decoding import decode_status
+from visswarm_fly.fadar.messages import Command, CommandKind, MessageError, encode_command
 from visswarm_fly.mission.loader import load_mission
 from visswarm_fly.rehearsal.bus import Sample
 from visswarm_fly.security.node import load_node

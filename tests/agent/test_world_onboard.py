@@ -24,7 +24,8 @@ from visswarm_fly.core.obstacles import obstacle_arrays, traffic_at
 from visswarm_fly.core.swarm_controller import SwarmController
 from visswarm_fly.core.world import WorldController
 from visswarm_fly.decisions.lifecycle import Lifecycle, State
-from visswarm_fly.fadar.messages import OutsiderSeen, decode_status, encode_status
+from visswarm_fly.fadar.message_decoding import decode_status
+from visswarm_fly.fadar.messages import OutsiderSeen, encode_status
 from visswarm_fly.fadar.neighbour_table import NeighbourTable
 from visswarm_fly.mission.loader import parse_mission
 from visswarm_fly.mission.schema import Mission

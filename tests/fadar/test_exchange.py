@@ -14,11 +14,11 @@ from tests.fadar.test_neighbour_table import ORIGIN, pose_at
 from tests.ports import FADAR, free_port_block
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.exchange import CommandChannel, FadarExchange, StatusPublisher, id_in_use
+from visswarm_fly.fadar.message_decoding import decode_status
 from visswarm_fly.fadar.messages import (
     SCHEMA_VERSION,
     Command,
     Status,
-    decode_status,
     encode_command,
     encode_pose,
     mission_text_hash,

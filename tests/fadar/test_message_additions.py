@@ -6,15 +6,8 @@ import json
 
 import pytest
 
-from visswarm_fly.fadar.messages import (
-    Command,
-    MessageError,
-    Status,
-    decode_command,
-    decode_status,
-    encode_command,
-    encode_status,
-)
+from visswarm_fly.fadar.message_decoding import decode_command, decode_status
+from visswarm_fly.fadar.messages import Command, MessageError, Status, encode_command, encode_status
 
 
 def test_unset_fields_are_not_on_the_wire() -> None:

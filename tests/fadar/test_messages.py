@@ -7,6 +7,7 @@ import json
 import pytest
 
 from visswarm_fly.fadar import keys
+from visswarm_fly.fadar.message_decoding import decode_command, decode_pose, decode_status
 from visswarm_fly.fadar.messages import (
     COMMAND_KINDS,
     MAX_MESSAGE_BYTES,
@@ -16,9 +17,6 @@ from visswarm_fly.fadar.messages import (
     MessageError,
     Pose,
     Status,
-    decode_command,
-    decode_pose,
-    decode_status,
     encode_command,
     encode_pose,
     encode_status,
@@ -227,7 +225,7 @@ JSON_CASES += ["[-Infinity]", b'{"a":', b"\xff\xfe{\x00}\x00", bytearray(b"[1]")
 def test_the_json_of_every_payload_is_json_loads(payload: object) -> None:
     """The decoders' one JSON decoder reads what `json.loads(..., parse_constant=...)`
     reads, and refuses what it refuses, with the same error."""
-    from visswarm_fly.fadar.messages import _json_loads, _reject_constant
+    from visswarm_fly.fadar.message_decoding import _json_loads, _reject_constant
 
     def outcome(read: object) -> tuple[str, object]:
         try:

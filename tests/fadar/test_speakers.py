@@ -82,7 +82,8 @@ def test_a_phantom_making_new_boots_is_kept_bounded() -> None:
 
 
 def test_the_report_travels_in_a_status_and_lands_in_the_record_once() -> None:
-    from visswarm_fly.fadar.messages import Status, decode_status, encode_status
+    from visswarm_fly.fadar.message_decoding import decode_status
+    from visswarm_fly.fadar.messages import Status, encode_status
     from visswarm_fly.ground.record import FlightRecord
     from visswarm_fly.ground.status_table import agent_row
 
@@ -105,7 +106,8 @@ def test_a_status_with_bad_ids_is_refused() -> None:
 
     import pytest
 
-    from visswarm_fly.fadar.messages import MessageError, Status, decode_status, encode_status
+    from visswarm_fly.fadar.message_decoding import decode_status
+    from visswarm_fly.fadar.messages import MessageError, Status, encode_status
 
     good = json.loads(encode_status(Status(id=1, seq=3, stamp=WALL, state="swarm")))
     for bad in ([0], [256], [2, 2], ["2"], [{}], list(range(1, 70)), "2"):

@@ -8,6 +8,7 @@ import json
 import pytest
 
 from visswarm_fly.fadar import keys
+from visswarm_fly.fadar.message_decoding import decode_status
 from visswarm_fly.fadar.messages import (
     MAX_COORD,
     MAX_ICAO,
@@ -15,7 +16,6 @@ from visswarm_fly.fadar.messages import (
     MessageError,
     OutsiderSeen,
     Status,
-    decode_status,
     encode_status,
 )
 from visswarm_fly.mission.loader import parse_mission

@@ -14,7 +14,8 @@ import pytest
 from tests.ports import free_port_block
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.exchange import StatusPublisher
-from visswarm_fly.fadar.messages import Status, decode_command
+from visswarm_fly.fadar.message_decoding import decode_command
+from visswarm_fly.fadar.messages import Status
 from visswarm_fly.fadar.session import loopback_settings, open_session
 from visswarm_fly.ground.link import GroundLink
 from visswarm_fly.ground.station import MissionStation, StationOptions

@@ -23,7 +23,8 @@ import yaml
 
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.geodesy import geodetic_to_enu
-from visswarm_fly.fadar.messages import MessageError, Status, decode_pose, decode_status
+from visswarm_fly.fadar.message_decoding import decode_pose, decode_status
+from visswarm_fly.fadar.messages import MessageError, Status
 from visswarm_fly.mission.faults import parse_fault
 from visswarm_fly.mission.loader import parse_mission
 from visswarm_fly.rehearsal.bus import LinkModel, Sample

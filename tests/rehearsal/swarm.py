@@ -25,12 +25,12 @@ from visswarm_fly.agent.agent import Agent, AgentOptions, AgentPorts
 from visswarm_fly.agent.autopilot_port import AutopilotPort
 from visswarm_fly.agent.heap import keep_heap
 from visswarm_fly.fadar import keys
+from visswarm_fly.fadar.message_decoding import decode_status
 from visswarm_fly.fadar.messages import (
     Command,
     CommandKind,
     MessageError,
     Status,
-    decode_status,
     encode_command,
     mission_text_hash,
 )

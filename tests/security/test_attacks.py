@@ -51,12 +51,12 @@ from tests.ground.flight_logs import assert_no_traceback
 from tests.ports import SECURED_FLIGHTS, free_port_block
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.geodesy import enu_to_geodetic
+from visswarm_fly.fadar.message_decoding import decode_status
 from visswarm_fly.fadar.messages import (
     Command,
     MessageError,
     Pose,
     Status,
-    decode_status,
     encode_command,
     encode_pose,
     encode_status,

@@ -31,7 +31,8 @@ from tests.fadar.test_neighbour_table import ORIGIN, pose_at
 from tests.ports import SECURITY, free_port_block
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.exchange import CommandChannel, FadarExchange
-from visswarm_fly.fadar.messages import Command, Pose, decode_pose, encode_command, encode_pose
+from visswarm_fly.fadar.message_decoding import decode_pose
+from visswarm_fly.fadar.messages import Command, Pose, encode_command, encode_pose
 from visswarm_fly.fadar.neighbour_table import Neighbour, NeighbourTable
 from visswarm_fly.fadar.session import ZenohSettings, loopback_settings, open_session
 from visswarm_fly.security.keydir import KeyDir

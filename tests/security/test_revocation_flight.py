@@ -46,7 +46,8 @@ from tests.security.test_attacks import Tap, _taps
 from tests.security.test_revocations import forged_list
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.geodesy import enu_to_geodetic, geodetic_to_enu
-from visswarm_fly.fadar.messages import MessageError, Pose, Status, decode_pose, encode_pose
+from visswarm_fly.fadar.message_decoding import decode_pose
+from visswarm_fly.fadar.messages import MessageError, Pose, Status, encode_pose
 from visswarm_fly.fadar.session import ZenohSettings
 from visswarm_fly.launch.ports import SITL_LISTEN_OFFSET, zenoh_args
 from visswarm_fly.launch.processes import ProcessGroup

@@ -19,13 +19,12 @@ from pathlib import Path
 
 import pytest
 
+from visswarm_fly.fadar.message_decoding import decode_command, decode_status
 from visswarm_fly.fadar.messages import (
     Ack,
     Command,
     MessageError,
     Status,
-    decode_command,
-    decode_status,
     encode_command,
     encode_status,
     mission_text_hash,

@@ -31,12 +31,12 @@ from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.codec import PLAIN, Codec
 from visswarm_fly.fadar.handover import BatchedHandover, Intake, hand_over
 from visswarm_fly.fadar.intake import COMMAND_QUEUE, POSE_QUEUE, IntakeGate
+from visswarm_fly.fadar.message_decoding import decode_command
 from visswarm_fly.fadar.messages import (
     Command,
     MessageError,
     Pose,
     Status,
-    decode_command,
     encode_pose,
     encode_status,
 )

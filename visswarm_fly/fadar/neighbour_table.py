@@ -36,7 +36,8 @@ from numpy.typing import NDArray
 
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.geodesy import point_to_enu
-from visswarm_fly.fadar.messages import DRAWN_STATES, MessageError, Pose, decode_pose
+from visswarm_fly.fadar.message_decoding import decode_pose
+from visswarm_fly.fadar.messages import DRAWN_STATES, MessageError, Pose
 from visswarm_fly.fadar.speakers import SpeakerWatch
 from visswarm_fly.mission.schema import Origin
 

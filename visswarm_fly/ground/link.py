@@ -31,12 +31,11 @@ from visswarm_fly.fadar.codec import PLAIN, Codec
 from visswarm_fly.fadar.exchange import sample_parts
 from visswarm_fly.fadar.handover import BatchedHandover, Intake, hand_over
 from visswarm_fly.fadar.intake import COMMAND_QUEUE, POSE_QUEUE, STATUS_QUEUE, IntakeGate
+from visswarm_fly.fadar.message_decoding import decode_command, decode_status
 from visswarm_fly.fadar.messages import (
     Command,
     MessageError,
     Status,
-    decode_command,
-    decode_status,
     encode_command,
     mission_text_hash,
 )

@@ -27,13 +27,13 @@ from typing import Any, Literal, cast
 
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.codec import PLAIN, Codec
+from visswarm_fly.fadar.message_decoding import decode_status
 from visswarm_fly.fadar.messages import (
     Ack,
     Command,
     CommandKind,
     MessageError,
     Status,
-    decode_status,
     encode_command,
 )
 from visswarm_fly.fadar.session import ZenohSettings, open_session

@@ -15,7 +15,8 @@ import numpy as np
 
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.geodesy import geodetic_to_enu
-from visswarm_fly.fadar.messages import MessageError, Status, decode_pose, decode_status
+from visswarm_fly.fadar.message_decoding import decode_pose, decode_status
+from visswarm_fly.fadar.messages import MessageError, Status
 from visswarm_fly.fadar.session import ZenohSettings, open_session
 from visswarm_fly.fadar.session_port import ReceivedSample
 from visswarm_fly.mission.schema import Origin

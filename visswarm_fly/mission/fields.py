@@ -192,3 +192,17 @@ def read(section: Section | None, reader: Callable[[Section], T]) -> T | None:
     result = reader(section)
     section.done()
     return result
+
+
+def optional_section(
+    s: Section, key: str, base: T | None, reader: Callable[[Section, T], T], default: T
+) -> T | None:
+    """A sub-section that is `null` (off), absent (inherit `base`) or a mapping (on)."""
+    if not s.has(key):
+        return base
+    sub = s.section(key)
+    if sub is None:
+        return None
+    result = reader(sub, base if base is not None else default)
+    sub.done()
+    return result

@@ -12,7 +12,7 @@ import pytest
 
 from tests.sitl.helpers import MavClient, free_base_port
 from visswarm_fly.errors import InputError
-from visswarm_fly.sitl.fleet import load_fleet_file, parse_fleet
+from visswarm_fly.sitl.fleet_config import load_fleet_file, parse_fleet
 
 REPO = Path(__file__).resolve().parents[2]
 # The real console entry point (`visswarm-fly` = visswarm_fly.cli:main).

@@ -12,7 +12,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from pymavlink.dialects.v20 import common as mavlink
 
-from visswarm_fly.sitl.fleet import DEFAULT_ORIGIN
+from visswarm_fly.sitl.fleet_config import DEFAULT_ORIGIN
 from visswarm_fly.sitl.link import VehicleLink
 from visswarm_fly.sitl.vehicle import Vehicle
 

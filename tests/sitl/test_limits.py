@@ -12,10 +12,10 @@ import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
 from visswarm_fly.errors import InputError
-from visswarm_fly.sitl.fleet import (
+from visswarm_fly.sitl.fleet import Fleet
+from visswarm_fly.sitl.fleet_config import (
     DEFAULT_ORIGIN,
     MAX_VEHICLES,
-    Fleet,
     FleetConfig,
     load_fleet_file,
 )

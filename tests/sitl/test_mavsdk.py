@@ -19,7 +19,7 @@ from mavsdk.asyncio.plugins.telemetry.telemetry import FlightMode, TelemetryAsyn
 from tests.sitl.helpers import free_base_port
 from visswarm_fly.sitl import Fleet, geodetic_to_ned
 from visswarm_fly.sitl import FlightMode as StubMode
-from visswarm_fly.sitl.fleet import DEFAULT_ORIGIN
+from visswarm_fly.sitl.fleet_config import DEFAULT_ORIGIN
 from visswarm_fly.sitl.geodesy import GeoPoint
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(120)]

@@ -18,7 +18,7 @@ from tests.sitl.helpers import free_base_port
 from visswarm_fly.core.obstacles import Traffic
 from visswarm_fly.errors import InputError
 from visswarm_fly.sitl import Fleet, geodetic_to_ned
-from visswarm_fly.sitl.fleet import DEFAULT_ORIGIN, FleetConfig, parse_fleet
+from visswarm_fly.sitl.fleet_config import DEFAULT_ORIGIN, FleetConfig, parse_fleet
 from visswarm_fly.sitl.geodesy import GeoPoint
 from visswarm_fly.sitl.traffic import (
     ADSB_FLAGS,

@@ -28,7 +28,8 @@ report each scripted outsider present as ADSB_VEHICLE, 2 Hz each (`sitl.traffic`
 `fleet.start_traffic()` sets its time 0.
 """
 
-from visswarm_fly.sitl.fleet import Fleet, FleetConfig, load_fleet_file
+from visswarm_fly.sitl.fleet import Fleet
+from visswarm_fly.sitl.fleet_config import FleetConfig, load_fleet_file
 from visswarm_fly.sitl.geodesy import GeoPoint, geodetic_to_ned, ned_to_geodetic
 from visswarm_fly.sitl.modes import FlightMode
 from visswarm_fly.sitl.physics import WindConfig

@@ -16,7 +16,7 @@ from visswarm_fly.arguments import port, whole
 from visswarm_fly.errors import InputError
 
 if TYPE_CHECKING:
-    from visswarm_fly.sitl.fleet import FleetConfig
+    from visswarm_fly.sitl.fleet_config import FleetConfig
 
 MAX_VEHICLES = 40  # = sitl.fleet.MAX_VEHICLES (the port layout; not imported: --help stays fast)
 
@@ -53,7 +53,8 @@ def run(args: argparse.Namespace) -> int:
     import logging
 
     from visswarm_fly.arguments import output_dir
-    from visswarm_fly.sitl.fleet import Fleet, FleetConfig, load_fleet_file
+    from visswarm_fly.sitl.fleet import Fleet
+    from visswarm_fly.sitl.fleet_config import FleetConfig, load_fleet_file
 
     config = load_fleet_file(args.fleet) if args.fleet is not None else FleetConfig()
     if args.count is not None:

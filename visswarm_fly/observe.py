@@ -1,4 +1,4 @@
-"""`visswarm-fly observe`: draw one observation image (spec section 2) to a PNG.
+"""`visswarm-fly observe`: draw one observation image (docs/model.md, section 2) to a PNG.
 
 Neighbour centres come in the observer's local frame L (m, x forward, z up) from the
 command line (`--neighbour X Y Z`, repeatable) and/or a file (`--file`: CSV with one

@@ -1,4 +1,4 @@
-"""The augmented controller (spec section 4): every part alone, then the weighted sum."""
+"""The augmented controller (docs/model.md, section 4): every part alone, then the weighted sum."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Frames of spec section 1: W/L/S round trips, ENU <-> NED, heading <-> PX4 yaw."""
+"""Frames of docs/model.md section 1: W/L/S round trips, ENU <-> NED, heading <-> PX4 yaw."""
 
 from __future__ import annotations
 

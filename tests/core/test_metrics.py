@@ -1,4 +1,4 @@
-"""Swarm metrics (spec section 5): hand-computed values; all-pairs, candidate-list and k-d
+"""Swarm metrics (docs/model.md, section 5): hand-computed values; all-pairs, candidate-list and k-d
 tree paths against brute force (numpy) on random swarms up to 1000 agents; non-finite input."""
 
 from __future__ import annotations

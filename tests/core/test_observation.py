@@ -1,4 +1,4 @@
-"""Observation (spec section 2): pixel/angle mapping, the sphere rule, the filters."""
+"""Observation (docs/model.md, section 2): pixel/angle mapping, the sphere rule, the filters."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Visual controller (spec section 3): what the acceleration means, and the edge rule."""
+"""Visual controller (docs/model.md, section 3): what the acceleration means, and the edge rule."""
 
 from __future__ import annotations
 

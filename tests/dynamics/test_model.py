@@ -88,7 +88,7 @@ def test_ground_friction_stops_sliding_unless_the_command_lifts() -> None:
     slide, stop = _one(z=0.0), _one(ModelConfig(ground_friction=True), z=0.0)
     for body in (slide, stop):
         _fly(body, (1.0, 0.0, -1.0), 1.0)  # pushed sideways and into the ground
-    assert slide.p[0, 0] > 0.4 and slide.p[0, 2] == 0.0  # the spec's point mass slides
+    assert slide.p[0, 0] > 0.4 and slide.p[0, 2] == 0.0  # the model's point mass slides
     # friction: the velocity is dropped after every step (what remains is a creep of a dt²)
     assert stop.p[0, 0] < 0.05 * slide.p[0, 0] and stop.on_ground[0]
     np.testing.assert_array_equal(stop.v[0], 0.0)

@@ -1,4 +1,4 @@
-"""The model core (spec/model.md): pure numpy and numba, no I/O, no clocks, no networking.
+"""The model core (docs/model.md): pure numpy and numba, no I/O, no clocks, no networking.
 
 Public API:
 

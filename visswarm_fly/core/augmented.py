@@ -1,4 +1,4 @@
-"""The augmented controller of spec/model.md section 4, vectorised over N agents.
+"""The augmented controller of docs/model.md section 4, vectorised over N agents.
 
     a_aug = S_vis a_vis + Σ_i S_i a_i,   then |a_aug| clamped to max_accel
 

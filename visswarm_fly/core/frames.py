@@ -1,4 +1,4 @@
-"""Frames of spec/model.md section 1: world W (ENU), local L, spherical S, and NED at the edge.
+"""Frames of docs/model.md section 1: world W (ENU), local L, spherical S, and NED at the edge.
 
 W: x east, y north, z up. L: W rotated about z by the heading ψ, centred on the agent.
 S: [r, θ, φ] with θ elevation and φ azimuth in L. NED and PX4 yaw appear only in adapters.
@@ -16,7 +16,7 @@ FloatArray = NDArray[np.float64]
 
 
 def rz(alpha: ArrayLike) -> FloatArray:
-    """Rotation about z by `alpha` (rad, counter-clockwise), spec Rz(α).
+    """Rotation about z by `alpha` (rad, counter-clockwise), Rz(α) of docs/model.md.
 
     A scalar gives one (3, 3) matrix; an array of angles (...) gives a stack (..., 3, 3).
     """

@@ -1,9 +1,9 @@
-"""Numba kernels of the observation (spec section 2) and the visual controller (section 3).
+"""Numba kernels of the observation (docs/model.md, 2) and the visual controller (3).
 
 The direct method tests every pixel against every neighbour (h·w·N tests). Here each
 neighbour is drawn row by row (`kernels_render.render_neighbours`): the pixels a sphere
 lights in one image row are one azimuth interval, which a formula gives and the exact
-per-pixel rule of the spec checks at both ends, so the image is bit-identical to the
+per-pixel rule of docs/model.md checks at both ends, so the image is bit-identical to the
 reference with about four pixel tests per row of the silhouette.
 
 Every newly lit pixel is appended to a `lit` list; the controller sums area and edges over
@@ -312,7 +312,7 @@ def is_visible(
     vertical_limit: float,
     gaps: NDArray[np.float64],
 ) -> bool:
-    """True when an agent can see a neighbour centred at (x, y, z) in its L (spec section 2).
+    """True when an agent can see a neighbour centred at (x, y, z) in its L (docs/model.md, 2).
 
     Finite, centre distance <= max_range (inf: unlimited), and for blind_spots 1 (`vertical`)
     or 2 (`uvdar`) elevation |θ| <= vertical_limit; for 2 also φ ∈ [0, 2π) outside every

@@ -5,7 +5,7 @@ elevation θ, a pixel direction d(θ, φ) has
 
     d·c = ρ cos θ cos(φ - φc) + sin θ cz,
 
-and the spec's rule lights it when d·c > 0 and |c|² - (d·c)² <= R², i.e. (outside the
+and the model's rule lights it when d·c > 0 and |c|² - (d·c)² <= R², i.e. (outside the
 sphere, |c| > R) when d·c >= T = sqrt(|c|² - R²); inside the sphere (|c| <= R) when
 d·c >= T = 0. Either way the rule is a threshold on d·c, and d·c is a cosine of φ - φc: along
 a row it rises monotonically from its minimum (at φc + π) to its maximum (at φc) and falls
@@ -89,7 +89,7 @@ def _is_lit(
     c: int, ct: float, st: float, cx: float, cy: float, cz: float, c2: float, r2: float,
     inside: bool, cos_p: NDArray[np.float64], sin_p: NDArray[np.float64],
 ) -> bool:
-    """The spec's rule for the pixel in column c (any integer: wrapped into 0..w-1) of the row
+    """The model's rule for the pixel in column c (any integer: wrapped into 0..w-1) of the row
     (cos θ, sin θ) = (ct, st), with the reference's floating-point expression term for term."""
     w = cos_p.shape[0]
     while c < 0:

@@ -1,4 +1,4 @@
-"""The swarm metrics of spec/model.md section 5, for one instant or a whole trajectory.
+"""The swarm metrics of docs/model.md section 5, for one instant or a whole trajectory.
 
 Inputs are positions (m) and velocities (m/s) in the world frame W: (N, 3) for one instant,
 (T, N, 3) for a trajectory of T instants. Distances are centre to centre. With fewer than

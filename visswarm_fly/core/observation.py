@@ -1,4 +1,4 @@
-"""The observation of spec/model.md section 2: what one agent sees of its neighbours.
+"""The observation of docs/model.md section 2: what one agent sees of its neighbours.
 
 `neighbours_in_view` decides which neighbours are drawn (noise, range limit, blind spots);
 `render_observation` draws them as spheres of radius R into the binary image V(θ, φ).
@@ -15,7 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 from visswarm_fly.core import kernels
 from visswarm_fly.core.params import ObservationConfig
 
-# Blind spots on the neighbour's centre direction (rad), spec section 2.
+# Blind spots on the neighbour's centre direction (rad), docs/model.md section 2.
 VERTICAL_LIMIT = np.pi / 4  # `vertical`: keep θ ∈ [-π/4, π/4]
 UVDAR_GAPS = ((1.40, 1.75), (4.54, 4.89))  # `uvdar`: also drop these φ ∈ [0, 2π) intervals
 _UVDAR_GAPS_ARRAY = np.array(UVDAR_GAPS, dtype=np.float64)
@@ -101,7 +101,7 @@ def neighbours_in_view(
 ) -> NDArray[np.float64]:
     """The neighbour centres (M, 3) in L to draw, from all neighbour offsets (N, 3) in L.
 
-    Order of spec section 2: Gaussian noise (std `config.noise_std` per axis, only when > 0,
+    Order of docs/model.md, 2: Gaussian noise (std `config.noise_std` per axis, only when > 0,
     drawn from the caller's `rng`), then the range limit and the blind-spot filters on the
     noisy centre. Non-finite rows are dropped. Rows keep their order.
     """

@@ -1,4 +1,4 @@
-"""Configuration of the model: frozen dataclasses, defaults from spec/model.md section 6.
+"""Configuration of the model: frozen dataclasses, defaults from docs/model.md section 6.
 
 These are plain values; loading and validating them from a mission file is the job of
 `visswarm_fly.mission.loader`. Units: metres, seconds, radians, m/s, m/s².
@@ -122,7 +122,7 @@ DEFAULT_TARGET_GAINS = PIDGains(kp=0.2, ki=0.0, kd=0.9, max=0.5)
 
 @dataclass(frozen=True)
 class ControllerConfig:
-    """The augmented controller of spec section 4 (simulator defaults of section 6)."""
+    """The augmented controller of docs/model.md section 4 (simulator defaults of section 6)."""
 
     response: Response = "spherical"
     s_rep: float = 80.0

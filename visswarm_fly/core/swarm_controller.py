@@ -9,7 +9,7 @@ For N controlled agents sharing one ControllerConfig and ObservationConfig, one 
 
 Everything up to a_vis in W is one compiled loop over agents (`see_and_react`), because at
 N = 1 the numpy glue around the kernels cost twice the kernels themselves. Neighbour
-positions are used only to draw each agent's picture, then thrown away (spec section 2).
+positions are used only to draw each agent's picture, then thrown away (docs/model.md, section 2).
 Neighbours come as CSR: agent i's neighbours are rows starts[i]:starts[i+1] of
 `neighbour_positions` (world ENU, m). The onboard agent uses N = 1, the simulator N = all.
 """

@@ -1,4 +1,4 @@
-"""The visual controller of spec/model.md section 3: an image V in, an acceleration in L out.
+"""The visual controller of docs/model.md section 3: an image V in, an acceleration in L out.
 
     a_vis = S_rep Δα² Σ V r_rep cos θ + S_att Δα Σ edge(V) r_att cos θ,   Δα = 2π/w
 

@@ -57,9 +57,9 @@ class SwarmConfig:
 
 @dataclass(frozen=True)
 class SimConfig:
-    """Simulator timing, limits (spec section 6) and vehicle model (docs/model.md).
+    """Simulator timing, limits (docs/model.md, section 6) and vehicle model (docs/model.md).
 
-    `lag`, `wind` and `ground_friction` default to the spec's point mass (no lag, calm,
+    `lag`, `wind` and `ground_friction` default to the model's point mass (no lag, calm,
     sliding ground); the SITL stub flies with lag 0.1 s and friction. `wind` is local ENU.
     """
 

@@ -20,7 +20,7 @@ from visswarm_fly.core.metrics import Candidates
 from visswarm_fly.rundir.csv_rows import ROW_BYTES, format_trajectory_rows
 from visswarm_fly.rundir.layout import METRICS_COLUMNS, TRAJECTORY_COLUMNS, WORLD_METRICS_COLUMNS
 
-SAFETY_DISTANCE = metrics.SAFETY_DISTANCE  # m, centre to centre (spec section 5)
+SAFETY_DISTANCE = metrics.SAFETY_DISTANCE  # m, centre to centre (docs/model.md, section 5)
 
 _TRAJECTORY_ROW = "%.4f,%d,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f\n"
 _METRICS_ROW = ",".join(["%.4f"] * len(METRICS_COLUMNS)) + "\n"

@@ -3,11 +3,11 @@
 Explicit (semi-implicit) Euler at `physics_hz`; the acceleration command is held for the
 substeps between two control ticks. The simulator's limits are the 3-D norms
 `sim.max_speed` and `sim.max_accel`; by default there is no thrust lag, no wind and no
-ground friction (spec section 6: a point mass), and a mission's `sim:` section can ask for
+ground friction (docs/model.md section 6: a point mass), and a mission's `sim:` section can ask for
 them (`lag`, `wind`, `ground_friction`: docs/model.md).
 
 Hard planes: the ground (z = 0) and, where a group has `controller.walls`, the faces of
-its walls box. The controller's wall *repulsion* (spec section 4) pushes agents away from
+its walls box. The controller's wall *repulsion* (docs/model.md, section 4) pushes agents away from
 them; the planes only make sure nothing passes through: an agent reaching a plane is held
 on it, the velocity component into the plane is dropped, and each arrival is counted.
 

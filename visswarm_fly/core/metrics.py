@@ -26,9 +26,17 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from visswarm_fly.core.kernels_metrics import (
+    all_finite,
+    all_pairs,
+    mean_rows,
+    pairs_from_candidates,
+    polarization_of,
+    swarm_row,
+)
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -76,142 +84,6 @@ class Candidates:
     radius: float  # m
 
 
-# ---------------------------------------------------------------- compiled kernels
-
-
-@numba.njit(cache=True)
-def _distance(p: FloatArray, i: int, j: int) -> float:
-    dx = p[i, 0] - p[j, 0]
-    dy = p[i, 1] - p[j, 1]
-    dz = p[i, 2] - p[j, 2]
-    return math.sqrt((dx * dx + dy * dy) + dz * dz)
-
-
-@numba.njit(cache=True)
-def _all_finite(a: FloatArray) -> bool:
-    for i in range(a.shape[0]):
-        for k in range(3):
-            if not math.isfinite(a[i, k]):
-                return False
-    return True
-
-
-@numba.njit(cache=True)
-def _add_pair(pairs: IntArray, found: int, i: int, j: int) -> int:
-    if found < pairs.shape[0]:  # past the end only counted: the caller retries bigger
-        pairs[found, 0] = i
-        pairs[found, 1] = j
-    return found + 1
-
-
-@numba.njit(cache=True)
-def _all_pairs(p: FloatArray, bar: float, nearest: FloatArray, pairs: IntArray) -> int:
-    """nearest[i] = min_j d(i, j); pairs (i < j) with d < bar; returns their count."""
-    n = p.shape[0]
-    nearest[:] = np.inf
-    found = 0
-    for i in range(n):
-        for j in range(i + 1, n):
-            d = _distance(p, i, j)
-            if d < nearest[i]:
-                nearest[i] = d
-            if d < nearest[j]:
-                nearest[j] = d
-            if d < bar:
-                found = _add_pair(pairs, found, i, j)
-    return found
-
-
-@numba.njit(cache=True)
-def _from_candidates(
-    p: FloatArray,
-    neighbours: IntArray,
-    starts: IntArray,
-    radius: float,
-    bar: float,
-    nearest: FloatArray,
-    pairs: IntArray,
-) -> int:
-    """As `_all_pairs` over the candidate lists (bar below the radius)."""
-    n = p.shape[0]
-    found = 0
-    # A nearest distance this close to the radius may have a missing twin just outside
-    # the lists' own (squared, rounded) range test: such an agent is searched in full.
-    sure = radius * (1.0 - 1e-9)
-    for i in range(n):
-        best = np.inf
-        for e in range(starts[i], starts[i + 1]):
-            j = neighbours[e]
-            if j == i:
-                continue
-            d = _distance(p, i, j)
-            if d < best:
-                best = d
-            if d < bar and i < j:
-                found = _add_pair(pairs, found, i, j)
-        if not best < sure:
-            for j in range(n):
-                if j != i:
-                    d = _distance(p, i, j)
-                    if d < best:
-                        best = d
-        nearest[i] = best
-    return found
-
-
-@numba.njit(cache=True)
-def _polarization(v: FloatArray) -> float:
-    """|mean of v_i/|v_i||; a zero velocity adds a zero vector, a non-finite one gives NaN."""
-    n = v.shape[0]
-    ux = uy = uz = 0.0
-    for i in range(n):
-        a, b, c = v[i, 0], v[i, 1], v[i, 2]
-        if not (math.isfinite(a) and math.isfinite(b) and math.isfinite(c)):
-            return np.nan
-        s = math.sqrt((a * a + b * b) + c * c)
-        if s > 0.0:
-            ux += a / s
-            uy += b / s
-            uz += c / s
-    ux, uy, uz = ux / n, uy / n, uz / n
-    return math.sqrt((ux * ux + uy * uy) + uz * uz)
-
-
-@numba.njit(cache=True)
-def _mean_rows(a: FloatArray, out: FloatArray) -> None:
-    """out[:3] = mean over the rows of a (n, 3), n >= 1."""
-    n = a.shape[0]
-    x = y = z = 0.0
-    for i in range(n):
-        x += a[i, 0]
-        y += a[i, 1]
-        z += a[i, 2]
-    out[0], out[1], out[2] = x / n, y / n, z / n
-
-
-@numba.njit(cache=True)
-def _swarm_row(p: FloatArray, v: FloatArray, nearest: FloatArray, out: FloatArray) -> None:
-    """out = [dmin, davgmin, polarization, vx, vy, vz, speed, com_x, com_y, com_z] (n >= 1;
-    nearest (n,) already filled, ignored below two agents)."""
-    n = p.shape[0]
-    if n >= 2:
-        dmin = nearest[0]
-        total = 0.0
-        for i in range(n):
-            dmin = min(dmin, nearest[i])
-            total += nearest[i]
-        out[0], out[1] = dmin, total / n
-    else:
-        out[0] = out[1] = np.nan
-    out[2] = _polarization(v)
-    _mean_rows(v, out[3:6])
-    out[6] = math.sqrt((out[3] * out[3] + out[4] * out[4]) + out[5] * out[5])
-    _mean_rows(p, out[7:10])
-
-
-# ---------------------------------------------------------------- the one instant
-
-
 def _points(values: ArrayLike, what: str = "positions") -> FloatArray:
     a = np.ascontiguousarray(values, dtype=np.float64)
     if a.ndim != 2 or a.shape[1] != 3:
@@ -247,7 +119,7 @@ def _nearest_and_pairs(
     if candidates is not None and len(candidates.starts) != n + 1:
         raise ValueError(f"candidate lists over {len(candidates.starts) - 1} rows, not {n}")
     want_pairs = want_pairs and bar > 0.0
-    if not _all_finite(p):
+    if not all_finite(p):
         finite = np.flatnonzero(np.isfinite(p).all(axis=1))
         pairs = np.zeros((0, 2), dtype=np.int64)
         if want_pairs and len(finite) >= 2:
@@ -261,7 +133,7 @@ def _nearest_and_pairs(
     pairs = np.empty((n + 16, 2), dtype=np.int64)
     while True:
         if candidates is not None and usable:
-            found = _from_candidates(
+            found = pairs_from_candidates(
                 p,
                 np.ascontiguousarray(candidates.neighbours, dtype=np.int64),
                 np.ascontiguousarray(candidates.starts, dtype=np.int64),
@@ -271,7 +143,7 @@ def _nearest_and_pairs(
                 pairs,
             )
         else:
-            found = _all_pairs(p, bar, nearest, pairs)
+            found = all_pairs(p, bar, nearest, pairs)
         if found <= pairs.shape[0]:
             return nearest, pairs[:found]
         pairs = np.empty((found, 2), dtype=np.int64)
@@ -299,7 +171,7 @@ def metrics_and_close_pairs(
     else:
         nearest, pairs = np.full(1, np.nan), np.zeros((0, 2), dtype=np.int64)
     row = np.empty(10)
-    _swarm_row(p, v, nearest, row)
+    swarm_row(p, v, nearest, row)
     values = row.tolist()
     now = SwarmMetrics(
         dmin=values[0],
@@ -342,7 +214,7 @@ def d_avgmin(positions: ArrayLike, candidates: Candidates | None = None) -> floa
 def polarization(velocities: ArrayLike) -> float:
     """P = (1/|I|) |Σ_i v_i/|v_i||, in [0, 1]; a zero velocity contributes a zero vector."""
     v = np.ascontiguousarray(velocities, dtype=np.float64).reshape(-1, 3)
-    return float(_polarization(v)) if len(v) else float("nan")
+    return float(polarization_of(v)) if len(v) else float("nan")
 
 
 def swarm_velocity(velocities: ArrayLike) -> FloatArray:
@@ -350,7 +222,7 @@ def swarm_velocity(velocities: ArrayLike) -> FloatArray:
     v = np.ascontiguousarray(velocities, dtype=np.float64).reshape(-1, 3)
     out = np.full(3, np.nan)
     if len(v):
-        _mean_rows(v, out)
+        mean_rows(v, out)
     return out
 
 
@@ -365,7 +237,7 @@ def centre_of_mass(positions: ArrayLike) -> FloatArray:
     p = _points(positions)
     out = np.full(3, np.nan)
     if len(p):
-        _mean_rows(p, out)
+        mean_rows(p, out)
     return out
 
 

@@ -89,7 +89,7 @@ DASHBOARD_DEFAULT = "127.0.0.1:8080"  # `--dashboard` without a value
 
 def dashboard_address(text: str) -> str:
     """An argparse type: `[HOST:]PORT` of the live dashboard, checked, as given."""
-    from visswarm_fly.dashboard.station_feed import parse_address
+    from visswarm_fly.dashboard.serving import parse_address
 
     try:
         parse_address(text)
@@ -102,7 +102,7 @@ def _dashboard_opener(args: argparse.Namespace) -> OpenViewer | None:
     """`--dashboard`: the live dashboard of the running station, else None."""
     if not args.dashboard:
         return None
-    from visswarm_fly.dashboard.station_feed import DashboardBind, open_dashboard
+    from visswarm_fly.dashboard.serving import DashboardBind, open_dashboard
 
     async def open_viewer(station: MissionStation) -> StationViewer:
         return await open_dashboard(args.dashboard, station, DashboardBind.of(args))

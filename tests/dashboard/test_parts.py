@@ -10,10 +10,10 @@ from pathlib import Path
 import pytest
 
 from tests.cli.invoke import assert_refused, invoke
-from visswarm_fly.dashboard.commands import DashboardCommand, parse_command
-from visswarm_fly.dashboard.snapshot import AgentSnapshot, Snapshot, as_json, step_statuses
-from visswarm_fly.dashboard.station_feed import dashboard_url, parse_address
+from visswarm_fly.dashboard.serving import dashboard_url, parse_address
 from visswarm_fly.errors import InputError
+from visswarm_fly.ground.operator_requests import DashboardCommand, parse_command
+from visswarm_fly.ground.snapshot import AgentSnapshot, Snapshot, as_json, step_statuses
 
 IDS = (1, 2, 3)
 

@@ -19,14 +19,14 @@ from typing import Any, cast
 import pytest
 
 from tests.ports import DASHBOARD, free_port_block
-from visswarm_fly.dashboard.commands import CommandResult
 from visswarm_fly.dashboard.page import dashboard_page
 from visswarm_fly.dashboard.server import DashboardServer, new_token
-from visswarm_fly.dashboard.snapshot import as_json
-from visswarm_fly.dashboard.station_feed import station_snapshot
 from visswarm_fly.fadar.messages import OutsiderSeen, Status
 from visswarm_fly.fadar.neighbour_table import Neighbour
+from visswarm_fly.ground.operator_requests import CommandResult
+from visswarm_fly.ground.snapshot import as_json
 from visswarm_fly.ground.station import MissionStation, StationOptions
+from visswarm_fly.ground.station_feed import station_snapshot
 from visswarm_fly.mission.loader import parse_mission
 
 WORLD = {

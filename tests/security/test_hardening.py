@@ -17,11 +17,11 @@ from cryptography import x509
 from tests.cli.invoke import assert_refused, invoke
 from tests.ports import DASHBOARD, SECURITY, free_port_block
 from visswarm_fly.cli import main
-from visswarm_fly.dashboard.commands import CommandResult
 from visswarm_fly.dashboard.server import DashboardServer, new_token
-from visswarm_fly.dashboard.snapshot import Snapshot
 from visswarm_fly.errors import InputError
 from visswarm_fly.fadar.session import ZenohSettings, build_config
+from visswarm_fly.ground.operator_requests import CommandResult
+from visswarm_fly.ground.snapshot import Snapshot
 from visswarm_fly.security.keydir import KeyDir, init_keydir, load_certificate
 from visswarm_fly.security.zenoh_config import node_config, secure_settings
 

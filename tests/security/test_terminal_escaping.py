@@ -192,7 +192,7 @@ def test_one_shot_answer_lines_are_escaped() -> None:
 
 
 def test_dashboard_snapshot_escapes_every_text() -> None:
-    from visswarm_fly.dashboard.snapshot import AgentSnapshot, Snapshot, StepSnapshot, as_json
+    from visswarm_fly.ground.snapshot import AgentSnapshot, Snapshot, StepSnapshot, as_json
 
     agent = AgentSnapshot(id=2, state="fail\x1bsafe", flight_mode="\x9bX", offboard=False,
                           armed=True, in_air=True, leader=False, fix=6, battery=None,

@@ -27,9 +27,9 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from visswarm_fly.dashboard.commands import CommandResult, DashboardCommand, parse_command
-from visswarm_fly.dashboard.snapshot import Snapshot, as_json
 from visswarm_fly.errors import InputError
+from visswarm_fly.ground.operator_requests import CommandResult, DashboardCommand, parse_command
+from visswarm_fly.ground.snapshot import Snapshot, as_json
 
 TOKEN_HEADER = "X-Dashboard-Token"
 PUSH_HZ = 10.0

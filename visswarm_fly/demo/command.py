@@ -85,7 +85,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--swarm: {error}") from None
     if args.dashboard:
         from visswarm_fly.dashboard.server import is_loopback
-        from visswarm_fly.dashboard.station_feed import parse_address
+        from visswarm_fly.dashboard.serving import parse_address
 
         if not is_loopback(parse_address(args.dashboard)[0]):
             raise InputError(

@@ -121,7 +121,7 @@ def run_demo(
     dashboard_env = None
     if dashboard:  # the demo makes the token to print the URL; the ground station uses it
         from visswarm_fly.dashboard.server import new_token
-        from visswarm_fly.dashboard.station_feed import TOKEN_ENV, dashboard_url
+        from visswarm_fly.dashboard.serving import TOKEN_ENV, dashboard_url
 
         dashboard_env = {TOKEN_ENV: new_token()}
         print(f"demo: dashboard {dashboard_url(dashboard, dashboard_env[TOKEN_ENV])}", flush=True)

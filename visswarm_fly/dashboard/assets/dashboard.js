@@ -1,4 +1,4 @@
-// visswarm-fly live dashboard: a websocket of snapshots (dashboard/snapshot.py) drawn as a
+// visswarm-fly live dashboard: a websocket of snapshots (ground/snapshot.py) drawn as a
 // 3-D view (three.js), a table of every agent, the mission's steps; buttons post commands
 // with this page's token (from its URL). With a mission world: its obstacles (grey, fixed)
 // and the outsiders the agents report (red spheres labelled with their id). Frame: local ENU, m.

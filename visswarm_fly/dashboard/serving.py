@@ -1,129 +1,23 @@
-"""The dashboard wired to a running `MissionStation`: a snapshot of it, commands into it.
-
-Reads the station's public state (its link's latest poses and statuses, its steps and
-sequencer, its phase and events) and calls what its own Ctrl-C handling calls (`land_all`,
-`hold_all`) or its link's `send`: the station itself is not changed for the dashboard.
-"""
+"""Serving a running `MissionStation` on the live dashboard: its address, token, TLS and
+URL file; the snapshots and commands come from `ground.station_feed`."""
 
 from __future__ import annotations
 
 import argparse
 import os
 import sys
-import time
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from visswarm_fly.dashboard.commands import CommandResult, DashboardCommand
-from visswarm_fly.dashboard.snapshot import (
-    AgentSnapshot,
-    OutsiderSnapshot,
-    Snapshot,
-    StepSnapshot,
-    obstacle_snapshots,
-    step_statuses,
-)
+from visswarm_fly.ground.station_feed import station_command, station_snapshot
 
 if TYPE_CHECKING:
     from visswarm_fly.dashboard.server import DashboardServer
-    from visswarm_fly.fadar.messages import Status
     from visswarm_fly.ground.station import MissionStation
 
 URL_FILE = "dashboard.url"
 TOKEN_ENV = "VISSWARM_DASHBOARD_TOKEN"  # set by `demo --dashboard`, which prints the URL
-
-
-def _action_name(action: object) -> str:
-    return type(action).__name__.removesuffix("Action").lower()
-
-
-def station_snapshot(station: MissionStation) -> Snapshot:
-    """What the dashboard shows of `station` now."""
-    now = time.monotonic()
-    link = station.link
-    statuses = station.view.statuses()
-    agents = []
-    for i in station.ids:
-        status, pose = statuses.get(i), link.poses.latest(i)
-        position = None
-        if pose is not None:
-            position = tuple(float(c) for c in pose.position)
-        elif status is not None and status.position is not None:
-            position = tuple(float(c) for c in status.position)
-        agents.append(
-            AgentSnapshot(
-                id=i,
-                state=status.state if status is not None else "?",
-                flight_mode=status.flight_mode if status is not None else "",
-                offboard=status is not None and status.flight_mode == "OFFBOARD",
-                armed=status is not None and status.armed,
-                in_air=status is not None and status.in_air,
-                leader=status is not None and status.target is not None,
-                fix=pose.fix_type if pose is not None else None,
-                battery=status.battery if status is not None else None,
-                position=position,  # type: ignore[arg-type]
-                link_age=link.link_age(i, now),
-                pose_age=now - pose.received if pose is not None else None,
-                dropped=dict(status.dropped) if status is not None else {},
-                last_error=status.last_error if status is not None else "",
-                key_in_use_twice=i in station.record.compromised,
-            )
-        )
-    steps = station.mission.steps
-    marks = step_statuses(len(steps), station.interpreter.next_index)
-    world = station.mission.world
-    return Snapshot(
-        mission=station.mission.name,
-        phase=station.phase,
-        t=station.mission_time(),
-        paused=station.paused,
-        radius=station.mission.swarm.radius,
-        agents=tuple(agents),
-        steps=tuple(
-            StepSnapshot(s.index, s.name, _action_name(s.action), mark)
-            for s, mark in zip(steps, marks, strict=True)
-        ),
-        events=tuple(station.events),
-        ground_dropped=dict(link.poses.dropped + link.dropped),
-        obstacles=obstacle_snapshots(world.obstacles) if world is not None else (),
-        outsiders=_outsiders(station, statuses),
-    )
-
-
-def _outsiders(station: MissionStation, statuses: dict[int, Status | None]
-               ) -> tuple[OutsiderSnapshot, ...]:
-    """The outsiders the agents' fresh statuses report now, nearest first (a world only)."""
-    if station.world is None:
-        return ()
-    from visswarm_fly.ground.world_record import outsiders_now
-
-    return tuple(
-        OutsiderSnapshot(o.id, o.position, o.radius, o.distance, o.agent)
-        for o in outsiders_now(statuses, station.world.radii)
-    )
-
-
-def station_command(station: MissionStation) -> Callable[[DashboardCommand], CommandResult]:
-    """The dashboard's command callable for `station`."""
-
-    def command(request: DashboardCommand) -> CommandResult:
-        who = "everyone" if request.everyone else f"agent {request.agents[0]}"
-        station.say(f"dashboard: {request.action} for {who}")
-        if request.everyone and request.action == "land":
-            station.land_all()  # as on Ctrl-C: the steps stop, the station waits for landing
-        elif request.everyone and request.action == "hold":
-            station.hold_all()
-        else:
-            if request.everyone and request.action == "resume" and not station.landing:
-                station.paused = False  # the steps go on where a hold for all paused them
-            station.link.send_to(request.action, request.agents)
-            if request.everyone and request.action == "abort":
-                station.landing = station.paused = True  # the mission ends
-        return CommandResult(True, f"{request.action} sent to {who}")
-
-    return command
 
 
 def parse_address(text: str) -> tuple[str, int]:
@@ -230,5 +124,4 @@ async def open_dashboard(
 
 __all__ = [
     "TOKEN_ENV", "URL_FILE", "DashboardBind", "dashboard_url", "open_dashboard", "parse_address",
-    "station_command", "station_snapshot",
 ]

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from visswarm_fly.errors import InputError
 from visswarm_fly.ground.station_feed import station_command, station_snapshot
 
 if TYPE_CHECKING:
@@ -22,8 +23,6 @@ TOKEN_ENV = "VISSWARM_DASHBOARD_TOKEN"  # set by `demo --dashboard`, which print
 
 def parse_address(text: str) -> tuple[str, int]:
     """`[HOST:]PORT` as (host, port); the host is 127.0.0.1 (loopback) unless given."""
-    from visswarm_fly.errors import InputError
-
     host, _, port_text = text.rpartition(":")
     host = host.strip("[]") or "127.0.0.1"
     try:
@@ -54,8 +53,6 @@ class DashboardBind:
     def of(cls, args: argparse.Namespace) -> DashboardBind:
         """From `--dashboard-cert`, `--dashboard-key` (both or neither: InputError) and
         `--dashboard-insecure-bind`."""
-        from visswarm_fly.errors import InputError
-
         cert = getattr(args, "dashboard_cert", None)
         key = getattr(args, "dashboard_key", None)
         if cert is not None and key is None:
@@ -82,8 +79,6 @@ async def open_dashboard(
         new_token,
         tls_context,
     )
-    from visswarm_fly.errors import InputError
-
     bind = bind or DashboardBind()
     host, port = parse_address(address)
     problem = bind_problem(host, bind.tls is not None, bind.insecure_bind)
@@ -99,8 +94,6 @@ async def open_dashboard(
     try:
         url = await server.start(host, port, tls)
     except OSError as error:  # in use, or not an address of this machine: before take-off
-        from visswarm_fly.errors import InputError
-
         await server.close()
         raise InputError(
             f"--dashboard: {address}: cannot listen: {error.strerror or error}"

@@ -10,12 +10,14 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from visswarm_fly.errors import InputError, quoted
 from visswarm_fly.sitl.flight import BatteryConfig
 from visswarm_fly.sitl.geodesy import GeoPoint, ned_to_geodetic
 from visswarm_fly.sitl.link import Address
 from visswarm_fly.sitl.params import INT32, ParameterTable
 from visswarm_fly.sitl.physics import WindConfig
 from visswarm_fly.sitl.traffic import TRAFFIC_KEYS, TrafficScript, parse_traffic
+from visswarm_fly.yaml_file import MAX_MAGNITUDE, load_yaml
 
 DEFAULT_ORIGIN = GeoPoint(50.0764, 14.4180, 300.0)  # the mission files' default origin
 DEFAULT_BASE_PORT = 14540
@@ -67,15 +69,10 @@ class FleetConfig:
 
 
 def _fail(path: Path, where: str, problem: str) -> ValueError:
-    from visswarm_fly.errors import InputError
-
     return InputError(f"{path}: {where}: {problem}")
 
 
 def _number(path: Path, where: str, value: Any, minimum: float | None = None) -> float:
-    from visswarm_fly.errors import quoted
-    from visswarm_fly.yaml_file import MAX_MAGNITUDE
-
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise _fail(path, where, f"expected a number, got {quoted(value)}")
     if isinstance(value, int) and abs(value) > MAX_MAGNITUDE:
@@ -205,8 +202,6 @@ def parse_address(text: str, path: Path | str, where: str) -> Address:
 
 def load_fleet_file(path: str | Path) -> FleetConfig:
     """Read a fleet YAML file (see sitl/fleet.yaml); InputError names file and field."""
-    from visswarm_fly.yaml_file import load_yaml
-
     file = Path(path)
     config = parse_fleet(load_yaml(file), file)  # bounded: size, UTF-8, depth, aliases
     problem = config.layout_problem()

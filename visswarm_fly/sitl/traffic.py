@@ -32,6 +32,7 @@ from typing import TYPE_CHECKING, Any
 
 from pymavlink.dialects.v20 import common as mavlink
 
+from visswarm_fly.errors import InputError
 from visswarm_fly.sitl.geodesy import GeoPoint, ned_to_lat_lon_alt
 
 if TYPE_CHECKING:  # not imported at run time: core.obstacles compiles kernels (numba)
@@ -119,8 +120,6 @@ def script_of(
 ) -> TrafficScript:
     """A script of `traffic`; InputError ("SOURCE: traffic[k].id: ...") for an id that is
     no ICAO address (above MAX_ICAO)."""
-    from visswarm_fly.errors import InputError
-
     for k, outsider in enumerate(traffic):
         if outsider.id > MAX_ICAO:
             raise InputError(f"{source}: traffic[{k}].id: must be at most {MAX_ICAO} (a 24-bit "

@@ -26,7 +26,7 @@ import yaml
 from tests.agent.harness import log_events, swarm_on, take_off, write_mission
 from tests.agent.test_mission_hand_out import SignedGround
 from tests.rehearsal.swarm import SWARM, VirtualGround, VirtualSwarm
-from visswarm_fly.agent.agent import AgentOptions
+from visswarm_fly.agent.options import AgentOptions
 from visswarm_fly.decisions.safety import (
     Reaction,
     airborne_verdict,

@@ -20,7 +20,7 @@ from tests.agent.harness import (
     write_mission,
 )
 from tests.rehearsal.swarm import VirtualSwarm
-from visswarm_fly.agent.agent import AgentOptions
+from visswarm_fly.agent.options import AgentOptions
 from visswarm_fly.core.frames import wrap_angle
 from visswarm_fly.rehearsal.model_vehicle import PHYSICS_HZ, TELEMETRY_HZ
 from visswarm_fly.sitl import Fleet, FlightMode

@@ -7,8 +7,8 @@ from __future__ import annotations
 import subprocess
 import sys
 
-from visswarm_fly.agent.agent import AgentPorts
 from visswarm_fly.agent.heap import freeze_heap
+from visswarm_fly.agent.options import AgentPorts
 
 PROBE = """
 import gc

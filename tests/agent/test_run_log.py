@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from visswarm_fly.agent.agent import mission_from_text
+from visswarm_fly.agent.mission_wait import mission_from_text
 from visswarm_fly.agent.run_log import RunLog
 from visswarm_fly.fadar.messages import mission_text_hash
 from visswarm_fly.mission.loader import MissionError

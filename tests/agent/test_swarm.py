@@ -10,7 +10,7 @@ import pytest
 
 from tests.agent.harness import SWARM, land, swarm_on, take_off, write_mission
 from tests.rehearsal.swarm import VirtualGround, VirtualSwarm
-from visswarm_fly.agent.agent import AgentOptions
+from visswarm_fly.agent.options import AgentOptions
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.messages import Pose, encode_pose
 from visswarm_fly.mission.schema import FlightConfig

@@ -21,9 +21,10 @@ from typing import Any, cast
 
 import numpy as np
 
-from visswarm_fly.agent.agent import Agent, AgentOptions, AgentPorts
+from visswarm_fly.agent.agent import Agent
 from visswarm_fly.agent.autopilot_port import AutopilotPort
 from visswarm_fly.agent.heap import keep_heap
+from visswarm_fly.agent.options import AgentOptions, AgentPorts
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.message_decoding import decode_status
 from visswarm_fly.fadar.messages import (

@@ -23,100 +23,30 @@ import signal
 import sys
 import time
 from collections.abc import Callable, Coroutine
-from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 from visswarm_fly.agent.autopilot_port import AutopilotPort, outsider_table
-from visswarm_fly.agent.clock import ClockSource, SwarmClock
+from visswarm_fly.agent.clock import SwarmClock
 from visswarm_fly.agent.control_loop import ControlLoop
-from visswarm_fly.agent.heap import freeze_heap
 from visswarm_fly.agent.mavsdk_calls import VehicleError
+from visswarm_fly.agent.mission_wait import NO_MISSION, WaitingStatus, ack_of, mission_from_text
+from visswarm_fly.agent.options import AgentOptions, AgentPorts
 from visswarm_fly.agent.run_log import RunLog
 from visswarm_fly.agent.stop_signals import FORCED_EXIT, StopSignals, end_now
-from visswarm_fly.agent.vehicle import Limits, Vehicle
-from visswarm_fly.agent.watchdog import Watchdog
 from visswarm_fly.decisions.lifecycle import Lifecycle
 from visswarm_fly.errors import InputError
-from visswarm_fly.fadar.codec import PLAIN, Codec
 from visswarm_fly.fadar.exchange import CommandChannel, FadarExchange, StatusPublisher, id_in_use
-from visswarm_fly.fadar.messages import Ack, Command, Status
+from visswarm_fly.fadar.messages import Command
 from visswarm_fly.fadar.neighbour_table import NeighbourTable
-from visswarm_fly.fadar.session import ZenohSettings, open_session
+from visswarm_fly.fadar.session import open_session
 from visswarm_fly.fadar.session_port import Session
-from visswarm_fly.mission.loader import load_mission, parse_mission
-from visswarm_fly.mission.physical import DEFAULT_LIMITS, HardLimits, mission_refusal
+from visswarm_fly.mission.loader import load_mission
+from visswarm_fly.mission.physical import mission_refusal
 from visswarm_fly.mission.schema import Mission
 from visswarm_fly.security.revocations import RevocationFeed
-from visswarm_fly.timebase import SYSTEM_CLOCK, BlockingRunner, Clock, on_a_thread
-from visswarm_fly.yaml_file import parse_yaml
 
 TEST_HOOKS_ENV = "VISSWARM_TEST_HOOKS"  # "1": SIGUSR1 blocks the loop (the stalled-loop test)
 TEST_STALL_ENV = "VISSWARM_TEST_STALL"  # seconds of that blocking pause (default 2)
-
-
-@dataclass(frozen=True)
-class AgentOptions:
-    agent_id: int
-    connect: str  # MAVSDK connection URL, e.g. udpin://0.0.0.0:14540
-    swarm: str
-    mission_path: str | None
-    zenoh: ZenohSettings
-    log_dir: str | None = None
-    connect_timeout: float = 30.0
-    control_hz: float = 30.0
-    clock: ClockSource = "autopilot"  # agent.clock: the autopilot's GNSS time, or the host's
-    status_hz: float = 2.0
-    codec: Codec = PLAIN  # how every message is sealed and opened (fadar/codec.py)
-    # The agent's own bounds (--max-radius, --max-altitude): no mission or command widens
-    # them; a mission reaching beyond them is refused, a point beyond them too.
-    limits: HardLimits = DEFAULT_LIMITS
-    # Secure mode takes a handed-out mission only with a geofence, unless this is set
-    # (--allow-no-geofence, loud): then the hard limits alone bound it.
-    allow_no_geofence: bool = False
-
-
-def mavsdk_vehicle(options: AgentOptions, mission: Mission) -> AutopilotPort:
-    """The real autopilot port: MAVSDK on `options.connect`."""
-    flight = mission.flight
-    heading_rate = mission.observation_for(options.agent_id).heading_rate
-    return Vehicle(
-        options.connect,
-        mission.origin,
-        Limits(flight.max_accel, flight.max_speed),
-        direct_setpoints=heading_rate != 0.0,
-        swarm_ids=mission.agent_ids,
-    )
-
-
-@dataclass(frozen=True)
-class AgentPorts:
-    """How the agent reaches time, blocking calls, its autopilot and its watchdog: the
-    machine's (the defaults) or a rehearsal's (virtual time, the vehicle model in
-    process, a watchdog on the loop). The agent's decisions are the same with either."""
-
-    clock: Clock = SYSTEM_CLOCK
-    run_blocking: BlockingRunner = on_a_thread
-    vehicle: Callable[[AgentOptions, Mission], AutopilotPort] = mavsdk_vehicle
-    watchdog: type[Watchdog] = Watchdog
-    settle_heap: Callable[[], None] = freeze_heap  # once, before the watchdog starts
-
-
-def mission_from_text(text: str, digest: str, log_dir: str | None) -> Mission:
-    """A handed-out mission, read from its verified text by the one mission loader (in
-    memory: what flies is the text whose hash was checked, never a file that a path could
-    swap); a copy is kept beside the run log (created exclusively, owner-only), if any."""
-    name = f"mission-{digest[:12]}.yaml"
-    mission = parse_mission(parse_yaml(text, name), name)
-    if log_dir:
-        directory = Path(log_dir)
-        directory.mkdir(parents=True, exist_ok=True)
-        with contextlib.suppress(FileExistsError):  # the same text (its hash names it)
-            fd = os.open(directory / name, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW,
-                         0o600)
-            with os.fdopen(fd, "w", encoding="utf-8") as copy:
-                copy.write(text)
-    return mission
 
 
 class Agent:
@@ -470,27 +400,3 @@ class Agent:
             time.sleep(seconds)  # deliberately blocks the event loop
 
         loop.add_signal_handler(signal.SIGUSR1, lambda: loop.call_soon(stall))
-
-
-def ack_of(command: Command, accepted: bool, reason: str) -> Ack:
-    return Ack(seq=command.seq, accepted=accepted, reason=reason[:200], kind=command.kind)
-
-
-NO_MISSION = "no mission"
-
-
-class WaitingStatus:
-    """The status of an agent that has no mission yet: `idle`, reason "no mission"."""
-
-    def __init__(self, agent_id: int, clock: Clock = SYSTEM_CLOCK) -> None:
-        self.id = agent_id
-        self.clock = clock
-        self.seq = 0
-        self.ack: Ack | None = None  # the answer to the last command (refused: no mission)
-
-    def publish(self, publisher: StatusPublisher) -> None:
-        self.seq += 1
-        status = Status(id=self.id, seq=self.seq, stamp=self.clock.time(), state="idle",
-                        last_error=NO_MISSION, reason=NO_MISSION, ack=self.ack)
-        with contextlib.suppress(Exception):  # a network hiccup must not stop the wait
-            publisher.publish(status)

@@ -135,7 +135,8 @@ def _run(args: argparse.Namespace) -> int:
     import asyncio
     import sys
 
-    from visswarm_fly.agent.agent import Agent, AgentOptions
+    from visswarm_fly.agent.agent import Agent
+    from visswarm_fly.agent.options import AgentOptions
     from visswarm_fly.arguments import check_zenoh_config, output_dir
     from visswarm_fly.fadar.keys import check_swarm
     from visswarm_fly.fadar.session import ZenohSettings

@@ -32,9 +32,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from visswarm_fly.agent.agent import Agent, AgentOptions, AgentPorts
+from visswarm_fly.agent.agent import Agent
 from visswarm_fly.agent.autopilot_port import AutopilotPort
 from visswarm_fly.agent.heap import keep_heap
+from visswarm_fly.agent.options import AgentOptions, AgentPorts
 from visswarm_fly.fadar.codec import PLAIN, Codec
 from visswarm_fly.fadar.session import ZenohSettings
 from visswarm_fly.ground.link import GroundLink

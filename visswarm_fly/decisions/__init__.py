@@ -1,6 +1,7 @@
 """Pure decisions shared by the onboard agent, the simulator and the rehearsal.
 
-- `lifecycle`: the agent's states and what each event decides (typed decisions and effects).
+- `lifecycle`: the agent's states and what each command or event decides (typed decisions).
+- `effects`: what a decision asks the agent to do, in order (the interpreters' vocabulary).
 - `safety`: takeoff blockers, command clamps, geofence and altitude checks.
 - `autopilot_link`: whether the autopilot link is up, from telemetry times passed in.
 

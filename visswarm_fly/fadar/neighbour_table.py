@@ -2,7 +2,7 @@
 
 Pure logic (no Zenoh, no clocks): every call passes the receive time `now` (monotonic s)
 and, where stamps are checked, the wall time `wall` (unix s). A pose is accepted only if
-it decodes and validates (`messages.decode_pose`), its key names the same id as its body,
+it decodes and validates (`message_decoding.decode_pose`), its key names the same id as its body,
 the id is one of the mission's agents, it is not our own id (then another process flies
 with our id: `duplicate_id`), its sequence number is newer than the last one seen from
 that agent, and its stamp is not older than `max_stamp_age` against our wall clock.

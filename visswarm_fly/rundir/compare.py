@@ -40,7 +40,7 @@ FloatArray = npt.NDArray[np.float64]
 MOVING_SPEED = 0.3  # m/s: swarm speed above which the polarization counts as "while moving"
 TAKEOFF = "takeoff"  # the action key of the steps the default alignment skips
 
-# metrics.csv columns used here (rundir.writer.METRICS_COLUMNS)
+# metrics.csv columns used here (rundir.layout.METRICS_COLUMNS)
 _T, _DMIN, _DAVGMIN, _POLARIZATION, _SPEED = 0, 1, 2, 3, 7
 
 

@@ -26,7 +26,7 @@ from typing import Any
 from visswarm_fly.agent.autopilot_port import AutopilotPort
 from visswarm_fly.agent.clock import ClockWatch, SwarmClock, clock_blocker
 from visswarm_fly.agent.command_intake import CommandIntake
-from visswarm_fly.agent.effects import EffectRunner, VehicleEffect
+from visswarm_fly.agent.effects import EffectRunner
 from visswarm_fly.agent.loop_timing import LoopTiming
 from visswarm_fly.agent.mavsdk_calls import VehicleError
 from visswarm_fly.agent.percentiles import StreamingPercentiles
@@ -39,6 +39,7 @@ from visswarm_fly.agent.watchdog import Watchdog
 from visswarm_fly.agent.world_view import world_view_of
 from visswarm_fly.decisions import lifecycle as lc
 from visswarm_fly.decisions.autopilot_link import AutopilotLink, LinkChange
+from visswarm_fly.decisions.effects import VehicleEffect
 from visswarm_fly.decisions.safety import (
     Reaction,
     airborne_verdict,

@@ -19,10 +19,11 @@ from visswarm_fly.agent.mavsdk_calls import VehicleError
 from visswarm_fly.agent.run_log import RunLog
 from visswarm_fly.agent.swarm_step import SwarmStep
 from visswarm_fly.agent.watchdog import Watchdog
+from visswarm_fly.decisions import effects as ef
 from visswarm_fly.decisions import lifecycle as lc
+from visswarm_fly.decisions.effects import VehicleEffect, dispatch, dispatch_vehicle
 
 Vec3 = tuple[float, float, float]
-VehicleEffect = lc.Takeoff | lc.Hold | lc.Land | lc.Goto | lc.SwarmOn | lc.StopCommanding
 
 
 class EffectRunner:
@@ -54,28 +55,9 @@ class EffectRunner:
 
     def apply(self, effects: tuple[lc.Effect, ...]) -> None:
         """The immediate part of each effect here; the autopilot part goes to `run()`."""
+        immediate = _ImmediatePart(self)
         for effect in effects:
-            if isinstance(effect, lc.SetTarget):
-                self.swarm.set_target(effect.position)
-            elif isinstance(effect, lc.TargetHere):
-                self._target_here()
-            elif isinstance(effect, lc.SetDirection):
-                self.swarm.set_direction(effect.direction)
-            elif isinstance(effect, lc.Release):
-                self.swarm.release()
-            elif isinstance(effect, lc.SetSpeed):
-                self.swarm.set_speed(effect.on, effect.target)
-            elif isinstance(effect, lc.SwarmOff):
-                self.stop_commanding()
-            elif isinstance(effect, lc.SwarmOn):
-                self._prepare_swarm(effect)
-                self.queue.put_nowait(effect)
-            else:
-                if isinstance(effect, lc.Hold | lc.Land | lc.StopCommanding | lc.Goto):
-                    self.stop_commanding()
-                if isinstance(effect, lc.Takeoff):
-                    self.takeoff_altitude = effect.altitude
-                self.queue.put_nowait(effect)
+            dispatch(effect, immediate)
 
     def _prepare_swarm(self, effect: lc.SwarmOn) -> None:
         self.goto_ned = None
@@ -116,33 +98,8 @@ class EffectRunner:
                 self.on_refused(effect, f"{type(effect).__name__}: {error!r}"[:200])
 
     async def _carry_out(self, effect: VehicleEffect) -> None:
-        v = self.vehicle
         self.log.event("effect", effect=type(effect).__name__, state=str(self.life.state))
-        if isinstance(effect, lc.Takeoff):
-            await v.takeoff(effect.altitude)
-        elif isinstance(effect, lc.Hold):
-            await v.hold()
-        elif isinstance(effect, lc.Land):
-            await v.land()
-        elif isinstance(effect, lc.StopCommanding):
-            v.release_setpoints()
-        elif isinstance(effect, lc.Goto):
-            target = v.local_ned_of(effect.position)
-            if target is None:
-                raise VehicleError("goto: own position unknown")
-            self.goto_ned = target
-            await self._enter_offboard(lambda: v.command_position_ned(target))
-        elif isinstance(effect, lc.SwarmOn):
-            # Not "target is None": a release right after swarm on (a mission's followers
-            # at t = 0) arrives before this runs and must not fail it.
-            if v.snapshot().position is None or (not effect.resume and self.started_unplaced):
-                raise VehicleError("swarm on: own position unknown")
-            if effect.resume:
-                self.swarm.resume()
-            await self._enter_offboard(lambda: v.command_acceleration(np.zeros(3), 0.0))
-            swarming = self.commanding and self.life.state is lc.State.SWARM
-            if self.watchdog is not None and swarming:
-                self.watchdog.arm()
+        await dispatch_vehicle(effect, _AutopilotPart(self))
 
     async def _enter_offboard(self, first_setpoint: Callable[[], bool]) -> None:
         self.vehicle.take_setpoints()
@@ -154,3 +111,94 @@ class EffectRunner:
                 first_setpoint()
                 await asyncio.sleep(0.05)
             await self.vehicle.enter_offboard()
+
+
+class _ImmediatePart:
+    """`EffectRunner.apply`'s handler: the swarm controller and who commands, at once; an
+    effect the autopilot must carry out is queued for `EffectRunner.run`."""
+
+    def __init__(self, runner: EffectRunner) -> None:
+        self.runner = runner
+
+    def set_target(self, effect: ef.SetTarget) -> None:
+        self.runner.swarm.set_target(effect.position)
+
+    def target_here(self, effect: ef.TargetHere) -> None:
+        self.runner._target_here()
+
+    def set_direction(self, effect: ef.SetDirection) -> None:
+        self.runner.swarm.set_direction(effect.direction)
+
+    def release(self, effect: ef.Release) -> None:
+        self.runner.swarm.release()
+
+    def set_speed(self, effect: ef.SetSpeed) -> None:
+        self.runner.swarm.set_speed(effect.on, effect.target)
+
+    def swarm_off(self, effect: ef.SwarmOff) -> None:
+        self.runner.stop_commanding()
+
+    def swarm_on(self, effect: ef.SwarmOn) -> None:
+        self.runner._prepare_swarm(effect)
+        self.runner.queue.put_nowait(effect)
+
+    def takeoff(self, effect: ef.Takeoff) -> None:
+        self.runner.takeoff_altitude = effect.altitude
+        self.runner.queue.put_nowait(effect)
+
+    def _stop_then_queue(self, effect: VehicleEffect) -> None:
+        self.runner.stop_commanding()
+        self.runner.queue.put_nowait(effect)
+
+    def hold(self, effect: ef.Hold) -> None:
+        self._stop_then_queue(effect)
+
+    def land(self, effect: ef.Land) -> None:
+        self._stop_then_queue(effect)
+
+    def goto(self, effect: ef.Goto) -> None:
+        self._stop_then_queue(effect)
+
+    def stop_commanding(self, effect: ef.StopCommanding) -> None:
+        self._stop_then_queue(effect)
+
+
+class _AutopilotPart:
+    """`EffectRunner.run`'s handler: what each vehicle effect asks of the autopilot."""
+
+    def __init__(self, runner: EffectRunner) -> None:
+        self.runner = runner
+        self.vehicle = runner.vehicle
+
+    async def takeoff(self, effect: ef.Takeoff) -> None:
+        await self.vehicle.takeoff(effect.altitude)
+
+    async def hold(self, effect: ef.Hold) -> None:
+        await self.vehicle.hold()
+
+    async def land(self, effect: ef.Land) -> None:
+        await self.vehicle.land()
+
+    async def stop_commanding(self, effect: ef.StopCommanding) -> None:
+        self.vehicle.release_setpoints()
+
+    async def goto(self, effect: ef.Goto) -> None:
+        v = self.vehicle
+        target = v.local_ned_of(effect.position)
+        if target is None:
+            raise VehicleError("goto: own position unknown")
+        self.runner.goto_ned = target
+        await self.runner._enter_offboard(lambda: v.command_position_ned(target))
+
+    async def swarm_on(self, effect: ef.SwarmOn) -> None:
+        v, r = self.vehicle, self.runner
+        # Not "target is None": a release right after swarm on (a mission's followers
+        # at t = 0) arrives before this runs and must not fail it.
+        if v.snapshot().position is None or (not effect.resume and r.started_unplaced):
+            raise VehicleError("swarm on: own position unknown")
+        if effect.resume:
+            r.swarm.resume()
+        await r._enter_offboard(lambda: v.command_acceleration(np.zeros(3), 0.0))
+        swarming = r.commanding and r.life.state is lc.State.SWARM
+        if r.watchdog is not None and swarming:
+            r.watchdog.arm()

@@ -28,7 +28,10 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from visswarm_fly.core.swarm_controller import SwarmController
+from visswarm_fly.decisions import effects as ef
 from visswarm_fly.decisions import lifecycle as lc
+from visswarm_fly.decisions.effects import dispatch
 from visswarm_fly.decisions.safety import takeoff_blocker
 from visswarm_fly.mission.interpreter import Order, Send
 from visswarm_fly.mission.physical import point_refusal
@@ -140,24 +143,7 @@ class SimAgents:
 
     def _move(self, k: int, effect: lc.Effect) -> bool:
         """The motion part of one effect; True when the controller has a part too."""
-        if isinstance(effect, lc.SwarmOn):
-            self.mode[k] = SWARM
-            return not effect.resume
-        if isinstance(effect, lc.SwarmOff | lc.Hold | lc.StopCommanding):
-            self.mode[k] = HOVER
-            return False
-        if isinstance(effect, lc.Goto):
-            self.mode[k] = GOTO
-            self.goto_to[k] = effect.position
-            return False
-        if isinstance(effect, lc.Takeoff):
-            self.mode[k] = CLIMB
-            self.climb_to[k] = effect.altitude
-            return False
-        if isinstance(effect, lc.Land):
-            self.mode[k] = DESCEND
-            return False
-        return True  # SetTarget, TargetHere, SetDirection, Release, SetSpeed
+        return dispatch(effect, _Motion(self, k))
 
     def arrived(self, climbed: npt.NDArray[np.bool_], landed: npt.NDArray[np.bool_]) -> None:
         """Climbs that reached their altitude hold; descents on the ground are idle."""
@@ -167,3 +153,107 @@ class SimAgents:
         for k in np.flatnonzero(landed):
             self.lives[k].on_landed()
             self.mode[k] = GROUND
+
+
+class _Motion:
+    """`SimAgents._move`'s handler for agent index `k`: its motion mode (and a goto's or a
+    climb's end); True when the swarm controller has a part of the effect too."""
+
+    def __init__(self, agents: SimAgents, k: int) -> None:
+        self.agents = agents
+        self.k = k
+
+    def swarm_on(self, effect: ef.SwarmOn) -> bool:
+        self.agents.mode[self.k] = SWARM
+        return not effect.resume  # the start rule: the controller starts without a target
+
+    def _hover(self) -> bool:
+        self.agents.mode[self.k] = HOVER
+        return False
+
+    def swarm_off(self, effect: ef.SwarmOff) -> bool:
+        return self._hover()
+
+    def hold(self, effect: ef.Hold) -> bool:
+        return self._hover()
+
+    def stop_commanding(self, effect: ef.StopCommanding) -> bool:
+        return self._hover()
+
+    def goto(self, effect: ef.Goto) -> bool:
+        self.agents.mode[self.k] = GOTO
+        self.agents.goto_to[self.k] = effect.position
+        return False
+
+    def takeoff(self, effect: ef.Takeoff) -> bool:
+        self.agents.mode[self.k] = CLIMB
+        self.agents.climb_to[self.k] = effect.altitude
+        return False
+
+    def land(self, effect: ef.Land) -> bool:
+        self.agents.mode[self.k] = DESCEND
+        return False
+
+    def set_target(self, effect: ef.SetTarget) -> bool:
+        return True
+
+    def target_here(self, effect: ef.TargetHere) -> bool:
+        return True
+
+    def set_direction(self, effect: ef.SetDirection) -> bool:
+        return True
+
+    def release(self, effect: ef.Release) -> bool:
+        return True
+
+    def set_speed(self, effect: ef.SetSpeed) -> bool:
+        return True
+
+
+class ControllerPart:
+    """`sim.runner.Simulation._control`'s handler for one group's `selection` (rows of its
+    controller; `mine`: the same agents' rows of `positions`, m, W): the swarm controller's
+    part of an effect. The vehicle's part is the motion's (`_Motion`); here it is nothing."""
+
+    def __init__(self, swarm: SwarmController, selection: IntArray, positions: FloatArray,
+                 mine: IntArray) -> None:
+        self.swarm = swarm
+        self.selection = selection
+        self.positions = positions
+        self.mine = mine
+
+    def swarm_on(self, effect: ef.SwarmOn) -> None:
+        self.swarm.release(self.selection)  # the start rule: no target, a follower
+
+    def target_here(self, effect: ef.TargetHere) -> None:
+        self.swarm.set_target(self.selection, self.positions[self.mine])  # where each one is
+
+    def set_target(self, effect: ef.SetTarget) -> None:
+        self.swarm.set_target(self.selection, effect.position)
+
+    def set_direction(self, effect: ef.SetDirection) -> None:
+        self.swarm.set_direction(self.selection, effect.direction)
+
+    def release(self, effect: ef.Release) -> None:
+        self.swarm.release(self.selection)
+
+    def set_speed(self, effect: ef.SetSpeed) -> None:
+        self.swarm.set_speed(self.selection, effect.on, effect.target)
+
+    def swarm_off(self, effect: ef.SwarmOff) -> None:
+        pass
+
+    def takeoff(self, effect: ef.Takeoff) -> None:
+        pass
+
+    def hold(self, effect: ef.Hold) -> None:
+        pass
+
+    def land(self, effect: ef.Land) -> None:
+        pass
+
+    def goto(self, effect: ef.Goto) -> None:
+        pass
+
+    def stop_commanding(self, effect: ef.StopCommanding) -> None:
+        pass

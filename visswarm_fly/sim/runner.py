@@ -56,12 +56,22 @@ import numpy.typing as npt
 from visswarm_fly.core.params import ControllerConfig, ObservationConfig
 from visswarm_fly.core.swarm_controller import SwarmController
 from visswarm_fly.core.world import WorldController, WorldWatch
-from visswarm_fly.decisions import lifecycle as lc
+from visswarm_fly.decisions.effects import dispatch
 from visswarm_fly.mission.interpreter import MissionInterpreter, Order
 from visswarm_fly.mission.physical import check_start, check_world_start, jittered_starts
 from visswarm_fly.mission.schema import Mission
 from visswarm_fly.rundir import RunWriter
-from visswarm_fly.sim.agents import CLIMB, DESCEND, GOTO, GROUND, HOVER, SWARM, Control, SimAgents
+from visswarm_fly.sim.agents import (
+    CLIMB,
+    DESCEND,
+    GOTO,
+    GROUND,
+    HOVER,
+    SWARM,
+    Control,
+    ControllerPart,
+    SimAgents,
+)
 from visswarm_fly.sim.interrupt import StopRequest
 from visswarm_fly.sim.neighbours import NeighbourIndex
 from visswarm_fly.sim.physics import GROUND_Z, PointMasses
@@ -233,19 +243,7 @@ class Simulation:
             if len(mine) == 0:
                 continue
             selection = self.local_index[mine]
-            swarm = group.controller
-            if isinstance(effect, lc.SwarmOn):  # the start rule: no target, a follower
-                swarm.release(selection)
-            elif isinstance(effect, lc.TargetHere):  # target := where each one is now
-                swarm.set_target(selection, self.body.p[mine])
-            elif isinstance(effect, lc.SetTarget):
-                swarm.set_target(selection, effect.position)
-            elif isinstance(effect, lc.SetDirection):
-                swarm.set_direction(selection, effect.direction)
-            elif isinstance(effect, lc.Release):
-                swarm.release(selection)
-            elif isinstance(effect, lc.SetSpeed):
-                swarm.set_speed(selection, effect.on, effect.target)
+            dispatch(effect, ControllerPart(group.controller, selection, self.body.p, mine))
 
     # ------------------------------------------------------------------ one tick
 

@@ -12,9 +12,10 @@ from __future__ import annotations
 import asyncio
 import time
 from collections.abc import Awaitable, Callable
-from typing import Any, Protocol, TypeVar
+from typing import Protocol, TypeVar, TypeVarTuple
 
 T = TypeVar("T")
+Ts = TypeVarTuple("Ts")
 
 
 class Clock(Protocol):
@@ -35,15 +36,18 @@ class SystemClock:
 
 SYSTEM_CLOCK = SystemClock()
 
-BlockingRunner = Callable[..., Awaitable[Any]]
+class BlockingRunner(Protocol):
+    """How a blocking call is run: `await run(fn, *args)` gives `fn(*args)`."""
+
+    def __call__(self, fn: Callable[[*Ts], T], /, *args: *Ts) -> Awaitable[T]: ...
 
 
-async def on_a_thread(fn: Callable[..., T], *args: Any) -> T:
+async def on_a_thread(fn: Callable[[*Ts], T], *args: *Ts) -> T:
     """Run a blocking call on a worker thread (asyncio.to_thread)."""
     return await asyncio.to_thread(fn, *args)
 
 
-async def inline(fn: Callable[..., T], *args: Any) -> T:
+async def inline(fn: Callable[[*Ts], T], *args: *Ts) -> T:
     """Run a call that answers at once (a rehearsal's in-memory ports) on the loop."""
     return fn(*args)
 

@@ -12,12 +12,13 @@ from __future__ import annotations
 import collections.abc
 import copy
 import functools
+from collections.abc import Hashable
 from pathlib import Path
-from typing import Any
 
 import yaml
 
 from visswarm_fly.errors import InputError, quoted
+from visswarm_fly.json_value import JsonValue
 
 MAX_FILE_BYTES = 1_000_000  # a 1000-agent positions list is ~40 kB; 1 MB is far beyond
 MAX_DEPTH = 50  # nesting levels of YAML collections (a mission needs 5)
@@ -58,7 +59,7 @@ class BoundedLoader(yaml.SafeLoader):
         self._aliases = 0
         self._sizes: dict[int, int] = {}  # id(node) -> expanded size of the subtree
 
-    def compose_node(self, parent: Any, index: Any) -> Any:
+    def compose_node(self, parent: yaml.Node | None, index: yaml.Node | int | None) -> yaml.Node:
         if self.check_event(yaml.AliasEvent):
             self._aliases += 1
             if self._aliases > MAX_ALIASES:
@@ -85,8 +86,8 @@ class BoundedLoader(yaml.SafeLoader):
         raise yaml.composer.ComposerError(None, None, problem, self.peek_event().start_mark)
 
 
-def _construct_mapping(loader: BoundedLoader, node: yaml.MappingNode) -> dict[Any, Any]:
-    seen: set[Any] = set()
+def _construct_mapping(loader: BoundedLoader, node: yaml.MappingNode) -> dict[Hashable, object]:
+    seen: set[Hashable] = set()
     for key_node, _ in node.value:
         if not isinstance(key_node, yaml.ScalarNode):
             raise yaml.constructor.ConstructorError(
@@ -118,8 +119,9 @@ BoundedLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _c
 BoundedLoader.add_constructor("tag:yaml.org,2002:int", _construct_int)
 
 
-def parse_yaml(text: str, source: str) -> Any:
+def parse_yaml(text: str, source: str) -> JsonValue:
     """The data of one YAML document, or one-line InputError `SOURCE: line N: PROBLEM`.
+    Its values are to be narrowed with `isinstance` (a mission reader checks every field).
 
     Each call gets data of its own (a deep copy): a text read before is not parsed again
     (every agent of a rehearsal reads the one handed-out mission)."""
@@ -135,11 +137,11 @@ def parse_yaml(text: str, source: str) -> Any:
 
 
 @functools.lru_cache(maxsize=8)
-def _parse(text: str) -> Any:
+def _parse(text: str) -> JsonValue:
     return yaml.load(text, Loader=BoundedLoader)  # a SafeLoader subclass: safe
 
 
-def load_yaml(path: str | Path) -> Any:
+def load_yaml(path: str | Path) -> JsonValue:
     """`parse_yaml(read_text(path))`."""
     return parse_yaml(read_text(path), str(path))
 

@@ -1,3 +1,4 @@
+# Over 400 lines: the loader's cases share one minimal mission and its helpers.
 """The mission loader: the contract's example, defaults, one-line errors, groups, settings hash."""
 
 from __future__ import annotations

@@ -171,6 +171,14 @@ def _world(body: str) -> str:
             "world.obstacles[0].cylinder.center", "list of 2",
         ),
         (
+            _world("  obstacles: [{box: {min: null, max: [1, 1, 1]}}]\n"),
+            "world.obstacles[0].box.min", "must be a list of 3 numbers, got nothing (null)",
+        ),
+        (
+            _world("  obstacles: [{cylinder: {center: null, radius: 1, top: 3}}]\n"),
+            "world.obstacles[0].cylinder.center", "must be a list of 2 numbers, got nothing",
+        ),
+        (
             _world("  obstacles: [{cylinder: {center: [0, 0], radius: 1, bottom: 3, top: 3}}]\n"),
             "world.obstacles[0].cylinder.top", "above bottom",
         ),

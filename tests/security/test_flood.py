@@ -1,4 +1,5 @@
-"""Issue 24 finding 3: one compromised node must not starve everyone, with real processes.
+# Over 400 lines: one real secured flight under a flood and the checks on it share its set-up.
+"""A flood: one compromised node must not starve everyone, with real processes.
 
 One secured flight on loopback: the SITL stub (3 vehicles), agents 1..3 and `mission
 run`, all with `--keys` (TLS with mutual authentication, access control, signed
@@ -55,7 +56,7 @@ from visswarm_fly.security.zenoh_config import MAX_RX_MESSAGE_BYTES, secure_sett
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
 SWARM = "flooded"
-FLOOD_S = 60.0  # s: the issue's words
+FLOOD_S = 60.0  # s: a minute of flood
 ENVELOPE_OVERHEAD = 4 + 1 + len("agent-2") + 24 + 64  # bytes around a payload of agent-2
 POSE_CAP = intake.LIMITS["pose"].max_bytes
 STATUS_CAP = intake.LIMITS["status"].max_bytes

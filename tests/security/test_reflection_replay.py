@@ -1,4 +1,4 @@
-"""Reflection and replay after a restart ("Security, second pass", item 2).
+"""Reflection and replay after a restart.
 
 On real Zenoh sessions on loopback with TLS, mutual authentication and the swarm's access
 control. The messages are put back by a session holding the certificate the access

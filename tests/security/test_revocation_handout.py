@@ -1,5 +1,4 @@
-"""Every ground command hands the revocation list out, and an agent keeps the newest it took
-(issue "Security, second pass", item 8).
+"""Every ground command hands the revocation list out, and an agent keeps the newest it took.
 
 - The one-shot commands (`mission status/target/release/land/abort/resume`) put the ground's
   `revoked.crl` on the crl key when they start, as `mission run` does every second: a

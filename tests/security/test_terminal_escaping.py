@@ -1,4 +1,4 @@
-"""Terminal escape injection (issue "Security, second pass", item 4), unit by unit.
+"""Terminal escape injection, unit by unit.
 
 The decoders refuse a free-text field with a control character (`invalid`, counted by
 the receiver); our own encoder escapes such text so that nothing we send is refused for

@@ -1,4 +1,4 @@
-"""Terminal escape injection (issue "Security, second pass", item 4), on real Zenoh.
+"""Terminal escape injection, on real Zenoh.
 
 A compromised agent-2 (its genuine certificate and signing key, on TLS with the swarm's
 access control) puts statuses on its own status/2 whose free text carries terminal

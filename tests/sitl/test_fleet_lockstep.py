@@ -1,9 +1,9 @@
 """The fleet's scheduler in lockstep: a clock of the test's own drives `Fleet.serve`.
 
-Issue 8: under load the SITL process runs late, and it used to run the physics ticks it
-had missed BEFORE reading its sockets: setpoints that had arrived in time were not seen
-for as long as the process was late, so the offboard-loss failsafe (COM_OF_LOSS_T 0.5 s)
-fired for every vehicle at once. Here the process is "0.8 s late" exactly (the clock
+Under load the SITL process runs late. Were it to run the physics ticks it had missed
+BEFORE reading its sockets, setpoints that had arrived in time would not be seen for as
+long as the process was late, and the offboard-loss failsafe (COM_OF_LOSS_T 0.5 s) would
+fire for every vehicle at once. Here the process is "0.8 s late" exactly (the clock
 jumps, setpoints wait in the real UDP sockets) and nothing is timed by the wall clock.
 """
 

@@ -1,3 +1,4 @@
+# Over 400 lines: every protocol case shares one fleet, which is costly to start.
 """The stub against pymavlink: heartbeat modes, parameters, commands, intervals,
 failsafes, addressing, garbage and tlogs. One shared fleet; each test owns a vehicle."""
 

@@ -25,7 +25,6 @@ import contextlib
 import time
 from collections import Counter
 from collections.abc import Callable
-from typing import Any
 
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.codec import PLAIN, Codec
@@ -41,7 +40,7 @@ from visswarm_fly.fadar.messages import (
     encode_status,
 )
 from visswarm_fly.fadar.neighbour_table import NeighbourTable
-from visswarm_fly.fadar.session_port import ReceivedSample, Session
+from visswarm_fly.fadar.session_port import Declared, Publisher, ReceivedSample, Session
 from visswarm_fly.timebase import BlockingRunner, on_a_thread
 
 Clock = Callable[[], float]
@@ -100,8 +99,8 @@ class FadarExchange:
         self._pose_key = keys.pose_key(swarm, own_id)
         self.duplicate_id = False
         self.sent = 0
-        self._declared: list[Any] = []
-        self._publisher: Any = None
+        self._declared: list[Declared] = []
+        self._publisher: Publisher | None = None
 
     def start(self) -> None:
         """Declare publisher, subscribers and the liveliness token (call on the loop's thread)."""
@@ -216,7 +215,7 @@ class CommandChannel:
         self.dropped: Counter[str] = Counter()
         self.last_heard: float | None = None
         self._last_seq: dict[tuple[bytes, str, str], int] = {}  # (origin, sender, key) -> seq
-        self._declared: list[Any] = []
+        self._declared: list[Declared] = []
 
     def start(self) -> None:
         self.codec.note_start(self.wall())  # before subscribing: nothing older is ours

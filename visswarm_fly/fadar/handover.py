@@ -24,17 +24,20 @@ import contextlib
 import threading
 from collections import Counter, deque
 from collections.abc import Callable, Mapping
-from typing import Any
+from typing import TypeVarTuple
 
 from visswarm_fly.fadar.intake import QUEUE_FULL, IntakeGate, size_refusal
-from visswarm_fly.fadar.session_port import ReceivedSample
+from visswarm_fly.fadar.session_port import Payload, ReceivedSample
 
 PER_DRAIN = 16  # items handled per loop iteration (each: a verification and a decode)
 FLUSH_PERIOD = 0.2  # s: the longest a refusal waits before its count reaches the loop
 DropSink = Callable[[Mapping[str, int]], None]
+Ts = TypeVarTuple("Ts")
 
 
-def hand_over(loop: asyncio.AbstractEventLoop, handler: Callable[..., object], *args: Any) -> None:
+def hand_over(
+    loop: asyncio.AbstractEventLoop, handler: Callable[[*Ts], object], *args: *Ts
+) -> None:
     """Schedule `handler(*args)` on `loop` from a Zenoh thread (dropped if the loop is gone)."""
     with contextlib.suppress(RuntimeError):  # loop closed while Zenoh was still delivering
         loop.call_soon_threadsafe(handler, *args)
@@ -64,13 +67,13 @@ class BatchedHandover:
         self.capacity = capacity
         self.per_drain = per_drain
         self.on_dropped = on_dropped
-        self._items: deque[tuple[Any, ...]] = deque()  # append/popleft are thread-safe
+        self._items: deque[tuple[object, ...]] = deque()  # append/popleft are thread-safe
         self._scheduled = False
         self._counts: Counter[str] = Counter()  # refusals not yet handed to the loop
         self._lock = threading.Lock()
         self._flush_pending = False
 
-    def put(self, *args: Any) -> bool:
+    def put(self, *args: object) -> bool:
         """Queue one item (any thread); False when the queue was full (counted)."""
         if len(self._items) >= self.capacity:
             self.count(QUEUE_FULL)
@@ -117,7 +120,7 @@ class BatchedHandover:
             self.loop.call_soon(self._drain)
 
 
-def _length(payload: Any) -> int | None:
+def _length(payload: Payload) -> int | None:
     """The payload's length without copying it (None: it cannot tell, e.g. a test double)."""
     try:
         return len(payload)

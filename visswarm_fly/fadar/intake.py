@@ -4,11 +4,11 @@ claimed signer. Pure decisions (time passed in, monotonic s); `fadar/handover.py
 imperative shell that applies them to each sample and bounds the queue to the loop.
 
 Why: checking a message (the Ed25519 verification, the JSON decoding, the table) runs
-on the event loop that flies the vehicle. Every key used to take up to 256 kB (a pose
-padded with whitespace is still a valid pose), at any rate, into an unbounded queue: one
-compromised node putting ~9 000 small poses a second saturated every receiver, and a
-status flood delayed the ground station's heartbeats until every agent's ground-silence
-failsafe held the swarm. Now, in this order, each costing a few
+on the event loop that flies the vehicle. Were every key to take up to 256 kB (a pose
+padded with whitespace is still a valid pose), at any rate, into an unbounded queue, one
+compromised node putting ~9 000 small poses a second would saturate every receiver, and a
+status flood would delay the ground station's heartbeats until every agent's
+ground-silence failsafe held the swarm. So, in this order, each costing a few
 microseconds and no allocation of the payload:
 
 1. size (`too_large`): the received bytes (envelope included) above the cap of the key's

@@ -15,9 +15,9 @@ from __future__ import annotations
 import functools
 import json
 import math
-import re
-from typing import Any, Literal
+from typing import Literal, TypeGuard
 
+from visswarm_fly.fadar.field_reader import IDENT, FieldReader, check_number
 from visswarm_fly.fadar.messages import (
     ACK_TEXT_LIMITS,
     FLIGHT_STATES,
@@ -30,13 +30,14 @@ from visswarm_fly.fadar.messages import (
     STATUS_TEXT_LIMITS,
     Ack,
     Command,
+    CommandKind,
     MessageError,
     OutsiderSeen,
     Pose,
     Status,
     mission_text_hash,
 )
-from visswarm_fly.textsafe import code_point, first_unsafe
+from visswarm_fly.json_value import JsonObject, JsonValue
 
 _MAX_SEQ = 2**53  # exact in a JSON number everywhere
 _MAX_COORD = MAX_COORD  # m, local ENU: 100 km is far beyond any field
@@ -55,7 +56,6 @@ _KIND_FIELDS: dict[str, tuple[frozenset[str], frozenset[str]]] = {
         for k in ("release", "land", "hold", "abort", "heartbeat", "resume")
     },
 }
-_IDENT = re.compile(r"^[A-Za-z0-9_.\-]{1,32}$")
 
 
 # ---------------------------------------------------------------------------- decode
@@ -69,7 +69,7 @@ def _reject_constant(name: str) -> float:
 _DECODER = json.JSONDecoder(parse_constant=_reject_constant)
 
 
-def _json_loads(payload: bytes | bytearray | str) -> Any:
+def _json_loads(payload: bytes | bytearray | str) -> JsonValue:
     """`json.loads(payload, parse_constant=_reject_constant)`, step by step, on `_DECODER`."""
     if isinstance(payload, str):
         if payload.startswith("\ufeff"):
@@ -84,7 +84,7 @@ def _json_loads(payload: bytes | bytearray | str) -> Any:
     return _DECODER.decode(payload.decode(json.detect_encoding(payload), "surrogatepass"))
 
 
-def _load(payload: bytes | bytearray | str) -> dict[str, Any]:
+def _load(payload: bytes | bytearray | str) -> JsonObject:
     if len(payload) > MAX_MESSAGE_BYTES:
         raise MessageError("undecodable", f"{len(payload)} bytes > {MAX_MESSAGE_BYTES}")
     try:
@@ -102,120 +102,6 @@ def _load(payload: bytes | bytearray | str) -> dict[str, Any]:
     return data
 
 
-class _Reader:
-    """Reads typed fields out of one decoded object and insists nothing else is there."""
-
-    def __init__(self, data: dict[str, Any], what: str) -> None:
-        self.data = data
-        self.what = what
-        self.used = {"v"}
-
-    def _get(self, key: str, optional: bool) -> Any:
-        self.used.add(key)
-        if key not in self.data or self.data[key] is None:
-            if optional:
-                return None
-            raise MessageError("invalid", f"{self.what}.{key} missing")
-        return self.data[key]
-
-    def _fail(self, key: str, problem: str) -> MessageError:
-        return MessageError("invalid", f"{self.what}.{key} {problem}")
-
-    def number(self, key: str, lo: float, hi: float, optional: bool = False) -> Any:
-        value = self._get(key, optional)
-        if value is None:
-            return None
-        if type(value) in (int, float) and math.isfinite(value) and lo <= value <= hi:
-            return float(value)  # what `_check_number` returns; else it says why not
-        return _check_number(value, lo, hi, lambda p: self._fail(key, p))
-
-    def integer(self, key: str, lo: int, hi: int, optional: bool = False) -> Any:
-        value = self._get(key, optional)
-        if value is None:
-            return None
-        if type(value) is not int:
-            raise self._fail(key, f"is not an integer: {value!r}"[:80])
-        if not lo <= value <= hi:
-            raise self._fail(key, f"{value} outside [{lo}, {hi}]")
-        return value
-
-    def boolean(self, key: str, optional: bool = False) -> Any:
-        value = self._get(key, optional)
-        if value is not None and type(value) is not bool:
-            raise self._fail(key, "is not true/false")
-        return value
-
-    def text(
-        self, key: str, max_len: int, optional: bool = False, ident: bool = False,
-        document: bool = False,
-    ) -> Any:
-        """A string of at most `max_len` characters without control characters (a
-        `document` may have TAB, LF, CR: `textsafe.first_unsafe`)."""
-        value = self._get(key, optional)
-        if value is None:
-            return None
-        if not isinstance(value, str) or len(value) > max_len:
-            raise self._fail(key, f"is not a string of at most {max_len} characters")
-        unsafe = first_unsafe(value, document)
-        if unsafe is not None:
-            raise self._fail(key, f"has control character {code_point(unsafe)}")
-        if ident and not _IDENT.match(value):
-            raise self._fail(key, f"{value!r} is not an identifier"[:80])
-        return value
-
-    def vec3(self, key: str, bound: float, optional: bool = False) -> Any:
-        value = self._get(key, optional)
-        if value is None:
-            return None
-        if not isinstance(value, list) or len(value) != 3:
-            raise self._fail(key, "is not a list of 3 numbers")
-        x, y, z = value
-        if type(x) is float and type(y) is float and type(z) is float and (
-            -bound <= x <= bound and -bound <= y <= bound and -bound <= z <= bound
-        ):
-            return (x, y, z)  # in bounds, so finite: what the checks below return
-        fail = lambda p: self._fail(key, p)  # noqa: E731
-        return tuple(float(_check_number(x, -bound, bound, fail)) for x in value)
-
-    def ids(self, key: str, max_count: int = 64) -> tuple[int, ...]:
-        """A list of at most `max_count` distinct agent ids (absent: empty)."""
-        value = self._get(key, optional=True)
-        if value is None:
-            return ()
-        if not isinstance(value, list) or len(value) > max_count:
-            raise self._fail(key, f"is not a list of at most {max_count} ids")
-        if any(type(x) is not int or not 1 <= x <= MAX_ID for x in value) or (
-            len(set(value)) != len(value)
-        ):
-            raise self._fail(key, f"is not a list of distinct ids in [1, {MAX_ID}]")
-        return tuple(value)
-
-    def mapping(self, key: str) -> dict[str, Any]:
-        value = self._get(key, optional=True)
-        if value is None:
-            return {}
-        if not isinstance(value, dict) or len(value) > 512:
-            raise self._fail(key, "is not an object of at most 512 entries")
-        return value
-
-    def finish(self) -> None:
-        if self.used.issuperset(self.data):
-            return
-        unknown = sorted(set(self.data) - self.used)
-        if unknown:
-            raise MessageError("invalid", f"{self.what}: unknown field {unknown[0]!r}"[:120])
-
-
-def _check_number(value: Any, lo: float, hi: float, fail: Any) -> float:
-    if type(value) not in (int, float):
-        raise fail(f"is not a number: {value!r}"[:80])
-    if not math.isfinite(value):
-        raise MessageError("non_finite", "number is not finite")
-    if not lo <= value <= hi:
-        raise fail(f"{value} outside [{lo}, {hi}]")
-    return float(value)
-
-
 def decode_pose(payload: bytes | bytearray | str) -> Pose:
     """A pose from its payload (MessageError: why not). Decoding is pure and a `Pose`
     immutable, so the same bytes decode once (every receiver in one process shares it: a
@@ -231,7 +117,7 @@ def _decode_pose_once(payload: bytes) -> Pose:
 
 
 def _decode_pose(payload: bytes | bytearray | str) -> Pose:
-    r = _Reader(_load(payload), "pose")
+    r = FieldReader(_load(payload), "pose")
     pose = Pose(
         id=r.integer("id", 1, MAX_ID),
         seq=r.integer("seq", 0, _MAX_SEQ),
@@ -250,9 +136,9 @@ def _decode_pose(payload: bytes | bytearray | str) -> Pose:
 
 
 def decode_command(payload: bytes | bytearray | str) -> Command:
-    r = _Reader(_load(payload), "command")
+    r = FieldReader(_load(payload), "command")
     kind = r.text("kind", 16)
-    if kind not in _KIND_FIELDS:
+    if not _is_command_kind(kind):
         raise MessageError("invalid", f"command.kind {kind!r} unknown"[:80])
     raw_target = r.data.get("target")
     target: int | Literal["all"]
@@ -300,19 +186,23 @@ def decode_command(payload: bytes | bytearray | str) -> Command:
     return command
 
 
-def _ages(mapping: dict[str, Any], name: str, lowest: float) -> dict[int, float]:
+def _is_command_kind(kind: str) -> TypeGuard[CommandKind]:
+    return kind in _KIND_FIELDS
+
+
+def _ages(mapping: JsonObject, name: str, lowest: float) -> dict[int, float]:
     """A status's id -> seconds mapping (`neighbours`, `pose_ages`), validated."""
     ages: dict[int, float] = {}
     for key, age in mapping.items():
         if not key.isdigit() or not 1 <= int(key) <= MAX_ID:
             raise MessageError("invalid", f"status.{name} id {key!r} is not 1..255"[:80])
-        ages[int(key)] = _check_number(
+        ages[int(key)] = check_number(
             age, lowest, 1.0e9, lambda p: MessageError("invalid", f"status.{name} {p}")
         )
     return ages
 
 
-def _outsiders(value: Any) -> tuple[OutsiderSeen, ...]:
+def _outsiders(value: JsonValue) -> tuple[OutsiderSeen, ...]:
     """A status's `outsiders` ([[id, x, y, z, distance], ...]; None: none), validated."""
     if value is None:
         return ()
@@ -329,7 +219,7 @@ def _outsiders(value: Any) -> tuple[OutsiderSeen, ...]:
         icao = entry[0]
         if type(icao) is not int or not 0 <= icao <= MAX_ICAO:
             raise fail(f"id {icao!r} is not an ICAO address 0..{MAX_ICAO}")
-        x, y, z, d = (_check_number(c, -_MAX_COORD, _MAX_COORD, fail) for c in entry[1:])
+        x, y, z, d = (check_number(c, -_MAX_COORD, _MAX_COORD, fail) for c in entry[1:])
         seen.append(OutsiderSeen(icao, (x, y, z), d))
     if len({o.id for o in seen}) != len(seen):
         raise fail("has an id twice")
@@ -337,20 +227,20 @@ def _outsiders(value: Any) -> tuple[OutsiderSeen, ...]:
 
 
 def decode_status(payload: bytes | bytearray | str) -> Status:
-    r = _Reader(_load(payload), "status")
+    r = FieldReader(_load(payload), "status")
     neighbours = _ages(r.mapping("neighbours"), "neighbours", 0.0)
     pose_ages: dict[int, float] | None = None
     if r.data.get("pose_ages") is not None:
         pose_ages = _ages(r.mapping("pose_ages"), "pose_ages", -1.0e9)
     dropped: dict[str, int] = {}
     for key, count in r.mapping("dropped").items():
-        if not _IDENT.match(key) or type(count) is not int or not 0 <= count <= _MAX_SEQ:
+        if not IDENT.match(key) or type(count) is not int or not 0 <= count <= _MAX_SEQ:
             raise MessageError("invalid", f"status.dropped {key!r}: {count!r}"[:80])
         dropped[key] = count
     ack_data = r.mapping("ack")
     ack = None
     if ack_data:
-        a = _Reader({"v": SCHEMA_VERSION, **ack_data}, "status.ack")
+        a = FieldReader({"v": SCHEMA_VERSION, **ack_data}, "status.ack")
         ack = Ack(
             seq=a.integer("seq", 0, _MAX_SEQ),
             accepted=a.boolean("accepted"),

@@ -15,7 +15,7 @@ import hashlib
 import json
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Literal, NamedTuple
+from typing import Literal, NamedTuple
 
 from visswarm_fly.textsafe import printable
 
@@ -209,7 +209,7 @@ def mission_text_hash(text: str) -> str:
 _ENCODER = json.JSONEncoder(allow_nan=False, separators=(",", ":"))
 
 
-def _encode(fields: dict[str, Any]) -> bytes:
+def _encode(fields: dict[str, object]) -> bytes:
     body = {"v": SCHEMA_VERSION, **{k: v for k, v in fields.items() if v is not None}}
     try:
         return _ENCODER.encode(body).encode("utf-8")

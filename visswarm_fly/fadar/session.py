@@ -23,10 +23,14 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Literal
 
 from visswarm_fly.errors import InputError
 from visswarm_fly.fadar.session_port import Session
+from visswarm_fly.json_value import JsonValue
+
+if TYPE_CHECKING:  # the Config's type only: importing zenoh costs start-up time
+    import zenoh
 
 
 @dataclass(frozen=True)
@@ -62,7 +66,7 @@ def loopback_settings(base_port: int, me: int, agents: int) -> ZenohSettings:
     )
 
 
-def build_config(settings: ZenohSettings) -> Any:
+def build_config(settings: ZenohSettings) -> zenoh.Config:
     """The `zenoh.Config` for `settings` (InputError for an unreadable config file)."""
     import zenoh
 
@@ -93,7 +97,10 @@ def build_config(settings: ZenohSettings) -> Any:
     if settings.listen:
         config.insert_json5("listen/endpoints", json.dumps(list(settings.listen)))
     if settings.connect:
-        existing = list(_get_json(config, "connect/endpoints") or [])
+        found = _get_json(config, "connect/endpoints") or []
+        if not isinstance(found, list | dict | str):  # as list() would refuse it
+            raise TypeError(f"{type(found).__name__!r} object is not iterable")
+        existing: list[JsonValue] = list(found)
         config.insert_json5("connect/endpoints", json.dumps(existing + list(settings.connect)))
     for key, value in settings.config_overrides:
         try:
@@ -103,7 +110,7 @@ def build_config(settings: ZenohSettings) -> Any:
     return config
 
 
-def _get_json(config: Any, key: str) -> Any:
+def _get_json(config: zenoh.Config, key: str) -> JsonValue:
     """The value at `key` of a zenoh.Config as Python (None if the key is unknown)."""
     try:
         return json.loads(config.get_json(key))

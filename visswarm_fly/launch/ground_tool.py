@@ -5,9 +5,13 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING
 
 from visswarm_fly.launch.ports import SITL_LISTEN_OFFSET
+
+if TYPE_CHECKING:  # pymavlink is imported where a ground tool runs (its start-up cost)
+    from pymavlink import mavutil
+    from pymavlink.dialects.v20.common import MAVLink_message
 
 
 @dataclass(frozen=True)
@@ -18,7 +22,7 @@ class VehicleState:
     position_ned: tuple[float, float, float]  # m about its home
 
 
-def _ground_tool(mav: int, index: int) -> Any:
+def _ground_tool(mav: int, index: int) -> mavutil.mavfile:
     from pymavlink import mavutil
 
     return mavutil.mavlink_connection(f"udpout:127.0.0.1:{mav + SITL_LISTEN_OFFSET + index}",
@@ -30,7 +34,7 @@ def vehicle_state(mav: int, index: int, timeout: float = 5.0) -> VehicleState | 
     from pymavlink import mavutil
 
     conn = _ground_tool(mav, index)
-    got: dict[str, Any] = {}
+    got: dict[str, MAVLink_message] = {}  # by message type
     try:
         end = time.monotonic() + timeout
         while time.monotonic() < end and len(got) < 3:

@@ -14,7 +14,6 @@ import json
 import threading
 import time
 from pathlib import Path
-from typing import Any
 
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.messages import (
@@ -35,7 +34,7 @@ def _variants(valid: bytes, number_field: str) -> list[bytes]:
     """Ways to break one valid message (`number_field`: one of its numeric fields)."""
     base = json.loads(valid)
 
-    def with_(**changes: Any) -> bytes:
+    def with_(**changes: object) -> bytes:
         return json.dumps({**base, **changes}).encode()
 
     text = json.dumps(base)

@@ -27,9 +27,9 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import yaml
 
@@ -53,7 +53,7 @@ ZENOH_CONFIG = {
 AGENT_RELAY_OFFSET = 20  # a relayed agent k listens for MAVLink on mav + 20 + k - 1
 
 
-def warm_up(root: Path, mission: dict[str, Any]) -> None:
+def warm_up(root: Path, mission: Mapping[str, object]) -> None:
     """Compile the core's Numba kernels once (on-disk cache) before any agent swarms: a
     cold cache stalls the first agent's loop for seconds at `swarm on`."""
     root.mkdir(parents=True, exist_ok=True)
@@ -69,7 +69,7 @@ class FlightPlan:
     """How to set a launched flight up: its mission (mission-file data) and its relays."""
 
     name: str
-    mission: dict[str, Any]
+    mission: Mapping[str, object]
     zenoh_relay: int | None = None  # agent id whose Zenoh links all pass a TcpRelay
     relay_all: bool = False  # every Zenoh link between the nodes passes the TcpRelay
     ground_relay: int | None = None  # agent id whose link with the ground station passes it

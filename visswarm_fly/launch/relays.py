@@ -34,7 +34,7 @@ import threading
 import time
 from collections.abc import Callable, Coroutine, Mapping
 from dataclasses import dataclass
-from typing import Any, TypeVar
+from typing import TypeVar
 
 HOST = "127.0.0.1"
 MAX_QUEUED = 256  # chunks per direction of one connection
@@ -70,7 +70,7 @@ class _LoopThread:
         self._thread = threading.Thread(target=self.loop.run_forever, name=name, daemon=True)
         self._thread.start()
 
-    def run(self, coro: Coroutine[Any, Any, T], timeout: float = 10.0) -> T:
+    def run(self, coro: Coroutine[object, None, T], timeout: float = 10.0) -> T:
         return asyncio.run_coroutine_threadsafe(coro, self.loop).result(timeout)
 
     def call(self, fn: Callable[[], None]) -> None:
@@ -174,13 +174,13 @@ class TcpRelay:
             writer.transport.abort()
         self._writers.clear()
 
-    def _spawn(self, coro: Coroutine[Any, Any, None]) -> None:
+    def _spawn(self, coro: Coroutine[object, None, None]) -> None:
         task = asyncio.get_running_loop().create_task(coro)
         self._tasks.add(task)
         task.add_done_callback(self._tasks.discard)
 
     def _acceptor(self, upstream: int) -> Callable[
-            [asyncio.StreamReader, asyncio.StreamWriter], Coroutine[Any, Any, None]]:
+            [asyncio.StreamReader, asyncio.StreamWriter], Coroutine[object, None, None]]:
         async def accept(reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
             await self._accept(reader, writer, upstream)
 
@@ -257,7 +257,7 @@ class _UdpSide(asyncio.DatagramProtocol):
     def __init__(self, relay: UdpRelay) -> None:
         self.relay = relay
 
-    def datagram_received(self, data: bytes, addr: tuple[str | Any, int]) -> None:
+    def datagram_received(self, data: bytes, addr: tuple[object, int]) -> None:
         self.relay._on_datagram(data, (str(addr[0]), int(addr[1])))
 
     def error_received(self, exc: Exception) -> None:

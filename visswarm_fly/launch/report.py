@@ -6,10 +6,10 @@ from __future__ import annotations
 import csv
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
+from visswarm_fly.json_value import JsonObject
 from visswarm_fly.launch.ground_tool import VehicleState
 
 
@@ -22,7 +22,7 @@ class FlightReport:
     closest_pair: float  # m, over trajectory.csv and the observer's poses
     pairs_below_3m: list[tuple[int, int]]
     vehicles: dict[int, VehicleState | None]  # by agent id
-    summary: dict[str, Any] | None
+    summary: JsonObject | None  # the run's summary.json (None: none written)
     logs: Path
 
     def assert_safe(self, expected_exit: dict[str, int | None] | None = None,

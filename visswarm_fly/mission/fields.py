@@ -9,13 +9,18 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping
-from typing import Any, TypeVar
+from typing import Literal, TypeVar, overload
 
 from visswarm_fly.errors import InputError, quoted
+from visswarm_fly.json_value import JsonValue
 from visswarm_fly.yaml_file import MAX_MAGNITUDE, BoundedLoader
 
 T = TypeVar("T")
+D = TypeVar("D")  # a read's default: what it gives when the key is absent
 MISSING = object()
+Vec2 = tuple[float, float]
+Vec3 = tuple[float, float, float]
+Vec4 = tuple[float, float, float, float]
 MAX_AGENTS = 100_000  # swarm.agents; what a run of that size costs is the simulator's check
 
 
@@ -29,7 +34,7 @@ UniqueKeyLoader = BoundedLoader  # the name the loader used before the caps exis
 class Section:
     """A mapping being read: every read names its field; `done()` rejects what is left."""
 
-    def __init__(self, source: str, path: str, data: Any) -> None:
+    def __init__(self, source: str, path: str, data: object) -> None:
         self.source = source
         self.path = path
         if data is None:
@@ -40,7 +45,7 @@ class Section:
             if not isinstance(key, str):
                 # YAML 1.1 reads a bare `on`/`off`/`yes` key as a boolean: say so.
                 raise self.error(f"key {quoted(key)} is not a name (quote it)", key=None)
-        self.data: dict[str, Any] = dict(data)
+        self.data: dict[str, JsonValue] = dict(data)
 
     def field(self, key: str | None) -> str:
         if key is None:
@@ -53,22 +58,36 @@ class Section:
     def has(self, key: str) -> bool:
         return key in self.data
 
-    def raw(self, key: str, default: Any = MISSING) -> Any:
+    @overload
+    def raw(self, key: str) -> JsonValue: ...
+    @overload
+    def raw(self, key: str, default: D) -> JsonValue | D: ...
+    def raw(self, key: str, default: object = MISSING) -> object:
         if key in self.data:
             return self.data.pop(key)
         if default is MISSING:
             raise self.error("is required", key)
         return default
 
+    @overload
+    def number(
+        self, key: str, *, minimum: float | None = None, maximum: float | None = None,
+        positive: bool = False,
+    ) -> float: ...
+    @overload
+    def number(
+        self, key: str, default: D, *, minimum: float | None = None,
+        maximum: float | None = None, positive: bool = False,
+    ) -> float | D: ...
     def number(
         self,
         key: str,
-        default: Any = MISSING,
+        default: object = MISSING,
         *,
         minimum: float | None = None,
         maximum: float | None = None,
         positive: bool = False,
-    ) -> Any:
+    ) -> object:
         value = self.raw(key, default)
         if value is default or (value is None and default is None):
             return value
@@ -76,7 +95,7 @@ class Section:
 
     def check_number(
         self,
-        value: Any,
+        value: object,
         key: str,
         *,
         minimum: float | None = None,
@@ -100,14 +119,23 @@ class Section:
             raise self.error(f"must be <= {maximum:g}, got {value:g}", key)
         return number
 
+    @overload
+    def integer(
+        self, key: str, *, minimum: int | None = None, maximum: int = int(MAX_MAGNITUDE)
+    ) -> int: ...
+    @overload
+    def integer(
+        self, key: str, default: D, *, minimum: int | None = None,
+        maximum: int = int(MAX_MAGNITUDE),
+    ) -> int | D: ...
     def integer(
         self,
         key: str,
-        default: Any = MISSING,
+        default: object = MISSING,
         *,
         minimum: int | None = None,
         maximum: int = int(MAX_MAGNITUDE),
-    ) -> Any:
+    ) -> object:
         value = self.raw(key, default)
         if value is default:
             return value
@@ -119,7 +147,11 @@ class Section:
             raise self.error(f"must be <= {maximum}, got {quoted(value)}", key)
         return value
 
-    def boolean(self, key: str, default: Any = MISSING) -> Any:
+    @overload
+    def boolean(self, key: str) -> bool: ...
+    @overload
+    def boolean(self, key: str, default: D) -> bool | D: ...
+    def boolean(self, key: str, default: object = MISSING) -> object:
         value = self.raw(key, default)
         if value is default:
             return value
@@ -135,7 +167,11 @@ class Section:
             raise self.error(f"must be one of {', '.join(choices)}, got {quoted(value)}", key)
         return str(value)
 
-    def string(self, key: str, default: Any = MISSING) -> Any:
+    @overload
+    def string(self, key: str) -> str: ...
+    @overload
+    def string(self, key: str, default: D) -> str | D: ...
+    def string(self, key: str, default: object = MISSING) -> object:
         value = self.raw(key, default)
         if value is default:
             return value
@@ -143,15 +179,30 @@ class Section:
             raise self.error(f"must be a non-empty string, got {kind(value)}", key)
         return value
 
-    def vector(self, key: str, length: int, default: Any = MISSING) -> Any:
+    # Without a default, `key: null` gives None (the overloads name the list only).
+    @overload
+    def vector(self, key: str, length: Literal[2]) -> Vec2: ...
+    @overload
+    def vector(self, key: str, length: Literal[3]) -> Vec3: ...
+    @overload
+    def vector(self, key: str, length: Literal[2], default: D) -> Vec2 | D: ...
+    @overload
+    def vector(self, key: str, length: Literal[3], default: D) -> Vec3 | D: ...
+    def vector(self, key: str, length: int, default: object = MISSING) -> object:
         value = self.raw(key, default)
         if value is None and default is not MISSING:
             return default  # `key: null` is the default (a grid's center: null crashed)
-        if value is default or value is None:
+        if value is default:
             return value
         return self.check_vector(value, key, length)
 
-    def check_vector(self, value: Any, key: str, length: int) -> tuple[float, ...]:
+    @overload
+    def check_vector(self, value: object, key: str, length: Literal[3]) -> Vec3: ...
+    @overload
+    def check_vector(self, value: object, key: str, length: Literal[4]) -> Vec4: ...
+    @overload
+    def check_vector(self, value: object, key: str, length: int) -> tuple[float, ...]: ...
+    def check_vector(self, value: object, key: str, length: int) -> tuple[float, ...]:
         if not isinstance(value, list | tuple) or len(value) != length:
             raise self.error(f"must be a list of {length} numbers, got {kind(value)}", key)
         return tuple(self.check_number(v, key) for v in value)
@@ -172,7 +223,7 @@ class Section:
             raise self.error("unknown key", key)
 
 
-def kind(value: Any) -> str:
+def kind(value: object) -> str:
     if value is None:
         return "nothing (null)"
     if isinstance(value, bool):
@@ -184,6 +235,17 @@ def kind(value: Any) -> str:
     if isinstance(value, Mapping):
         return "a mapping"
     return f"{type(value).__name__} ({quoted(value)})"
+
+
+def whole_numbers(value: object, length: int, minimum: int | None = None) -> tuple[int, ...] | None:
+    """`value` as `length` whole numbers (each >= `minimum` when given), or None when it is
+    no list (or tuple) of that many."""
+    if not isinstance(value, list | tuple) or len(value) != length:
+        return None
+    numbers = tuple(v for v in value if isinstance(v, int) and not isinstance(v, bool))
+    if len(numbers) != length or (minimum is not None and any(v < minimum for v in numbers)):
+        return None
+    return numbers
 
 
 def read(section: Section | None, reader: Callable[[Section], T]) -> T | None:

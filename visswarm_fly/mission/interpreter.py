@@ -24,7 +24,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import TypedDict
 
 import numpy.typing as npt
 
@@ -38,14 +38,27 @@ from visswarm_fly.mission.schema import (
     SwarmAction,
     TakeoffAction,
     TargetAction,
+    Vec3,
 )
 from visswarm_fly.mission.triggers import StepSequencer
 
-__all__ = ["AIRBORNE_STATES", "START_NAME", "MissionInterpreter", "Order", "Send", "sends_for"]
+__all__ = ["AIRBORNE_STATES", "START_NAME", "MissionInterpreter", "Order", "Send", "SendFields",
+           "sends_for"]
 
 # Lifecycle states in the air (`decisions.lifecycle.State` values, as statuses carry them).
 AIRBORNE_STATES = frozenset({"taking_off", "hold", "goto", "swarm", "failsafe", "landing"})
 START_NAME = "swarm on (mission start)"  # the name of the start in records and refusals
+
+
+class SendFields(TypedDict, total=False):
+    """The fields of one request, each for the kinds named (see `Send`)."""
+
+    altitude: float  # takeoff, m
+    position: Vec3  # target, m local ENU
+    here: bool  # target
+    direction: Vec3  # direction, unit vector ENU
+    on: bool  # swarm, speed
+    speed: float  # speed, m/s
 
 
 @dataclass(frozen=True)
@@ -58,7 +71,7 @@ class Send:
 
     kind: str
     agents: tuple[int, ...]
-    fields: Mapping[str, Any]
+    fields: SendFields
 
 
 @dataclass(frozen=True)
@@ -96,12 +109,14 @@ def sends_for(action: Action, states: Mapping[int, str | None]) -> list[Send]:
         if action.here:
             return [Send("target", agents, {"here": True})]
         if action.position is not None:
-            return [Send("target", agents, {"position": tuple(action.position)})]
-        return [Send("direction", agents, {"direction": tuple(action.direction or (1, 0, 0))})]
+            p = action.position
+            return [Send("target", agents, {"position": (p[0], p[1], p[2])})]
+        d = action.direction or (1, 0, 0)
+        return [Send("direction", agents, {"direction": (d[0], d[1], d[2])})]
     if isinstance(action, ReleaseAction):
         return [Send("release", agents, {})]
     if isinstance(action, SpeedAction):
-        fields: dict[str, Any] = {"on": action.on}
+        fields: SendFields = {"on": action.on}
         if action.target is not None:
             fields["speed"] = action.target
         return [Send("speed", agents, fields)]

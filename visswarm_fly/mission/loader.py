@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
-from typing import Any, cast
+from typing import TypedDict, Unpack
 
 from visswarm_fly.core.params import (
     DEFAULT_TARGET_GAINS,
@@ -25,6 +25,7 @@ from visswarm_fly.mission.fields import (
     kind,
     optional_section,
     read,
+    whole_numbers,
 )
 from visswarm_fly.mission.model_sections import read_controller, read_fadar, read_observation
 from visswarm_fly.mission.physical import check_start
@@ -131,17 +132,14 @@ def _start(s: Section, agents: int) -> tuple[tuple[Vec3, ...], float]:
         if s.has("positions"):
             raise s.error("give either grid or positions, not both", "positions")
         shape = grid.raw("shape")
-        if (
-            not isinstance(shape, list | tuple)
-            or len(shape) != 3
-            or not all(isinstance(v, int) and not isinstance(v, bool) and v >= 1 for v in shape)
-        ):
+        counts = whole_numbers(shape, 3, minimum=1)
+        if counts is None:
             problem = f"must be [nx, ny, nz], whole numbers >= 1, got {kind(shape)}"
             raise grid.error(problem, "shape")
         spacing = grid.number("spacing", positive=True)
         center = grid.vector("center", 3, (0.0, 0.0, 10.0))
         grid.done()
-        nx, ny, nz = (int(v) for v in shape)
+        nx, ny, nz = counts
         if nx * ny * nz != agents:
             raise grid.error(
                 f"{nx}x{ny}x{nz} = {nx * ny * nz} places for {agents} agents (swarm.agents)",
@@ -152,7 +150,7 @@ def _start(s: Section, agents: int) -> tuple[tuple[Vec3, ...], float]:
     if not isinstance(rows, list) or len(rows) != agents:
         raise s.error(f"must be a list of {agents} [x, y, z] rows, got {kind(rows)}", "positions")
     rows_read: tuple[Vec3, ...] = tuple(
-        cast(Vec3, s.check_vector(row, f"positions[{i}]", 3)) for i, row in enumerate(rows)
+        s.check_vector(row, f"positions[{i}]", 3) for i, row in enumerate(rows)
     )
     return rows_read, jitter
 
@@ -180,7 +178,7 @@ def _group(
 # --------------------------------------------------------------------------- entry points
 
 
-def parse_mission(data: Any, source: str = "<mission>") -> Mission:
+def parse_mission(data: object, source: str = "<mission>") -> Mission:
     """Validate already-parsed YAML data (a mapping) into a `Mission`."""
     top = Section(source, "", data)
     name = top.string("name", Path(source).stem if source != "<mission>" else "mission")
@@ -297,7 +295,21 @@ def load_mission(path: str | Path) -> Mission:
     return parse_mission(data, source)
 
 
-def replace_sim(mission: Mission, **changes: Any) -> Mission:
+class SimChanges(TypedDict, total=False):
+    """Values of `SimConfig` fields to change (their units there), each optional."""
+
+    duration: float
+    physics_hz: int
+    control_hz: int
+    max_speed: float
+    max_accel: float
+    seed: int
+    lag: float
+    wind: WindConfig | None
+    ground_friction: bool
+
+
+def replace_sim(mission: Mission, **changes: Unpack[SimChanges]) -> Mission:
     """The same mission with some `sim` values changed (command-line overrides)."""
     sim = dataclasses.replace(mission.sim, **changes)
     groups = tuple(
@@ -306,4 +318,5 @@ def replace_sim(mission: Mission, **changes: Any) -> Mission:
     return dataclasses.replace(mission, sim=sim, groups=groups)
 
 
-__all__ = ["DEFAULT_TARGET_GAINS", "MissionError", "load_mission", "parse_mission", "replace_sim"]
+__all__ = ["DEFAULT_TARGET_GAINS", "MissionError", "SimChanges", "load_mission", "parse_mission",
+           "replace_sim"]

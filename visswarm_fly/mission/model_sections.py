@@ -13,7 +13,7 @@ from visswarm_fly.core.params import (
     SpeedConfig,
     WallsConfig,
 )
-from visswarm_fly.mission.fields import MISSING, Section, kind, optional_section, read
+from visswarm_fly.mission.fields import Section, kind, optional_section, read, whole_numbers
 from visswarm_fly.mission.schema import FadarConfig
 from visswarm_fly.mission.world import read_classes
 
@@ -27,14 +27,11 @@ def read_observation(s: Section, base: ObservationConfig) -> ObservationConfig:
     if resolution is None:
         res = base.resolution
     else:
-        if (
-            not isinstance(resolution, list | tuple)
-            or len(resolution) != 2
-            or not all(isinstance(v, int) and not isinstance(v, bool) for v in resolution)
-        ):
+        pixels = whole_numbers(resolution, 2)
+        if pixels is None:
             problem = f"must be [h, w], two whole numbers, got {kind(resolution)}"
             raise s.error(problem, "resolution")
-        h, w = int(resolution[0]), int(resolution[1])
+        h, w = pixels
         if h < 3 or w < 4:
             raise s.error(f"must be at least [3, 4], got [{h}, {w}]", "resolution")
         if h * w > MAX_PIXELS:
@@ -108,8 +105,8 @@ def _altitude_band(s: Section, base: AltitudeBandConfig) -> AltitudeBandConfig:
 
 
 def _walls(s: Section, base: WallsConfig | None) -> WallsConfig:
-    lo = s.vector("min", 3, base.min if base else MISSING)
-    hi = s.vector("max", 3, base.max if base else MISSING)
+    lo = s.vector("min", 3, base.min) if base else s.vector("min", 3)
+    hi = s.vector("max", 3, base.max) if base else s.vector("max", 3)
     if any(a >= b for a, b in zip(lo, hi, strict=True)):
         raise s.error(f"every component of min {list(lo)} must be below max {list(hi)}", "min")
     return WallsConfig(

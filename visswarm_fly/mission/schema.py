@@ -11,11 +11,14 @@ import dataclasses
 import hashlib
 import json
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING
 
 from visswarm_fly.core.obstacles import World
 from visswarm_fly.core.params import ControllerConfig, ObservationConfig
 from visswarm_fly.dynamics import ModelConfig, WindConfig
+
+if TYPE_CHECKING:
+    from _typeshed import DataclassInstance
 
 Vec3 = tuple[float, float, float]
 
@@ -160,9 +163,9 @@ class FadarConfig:
         model of the shared positions on (`sim.shared_positions`)."""
         return (self.rate, self.delay, self.jitter, self.loss) == (FadarConfig.rate, 0.0, 0.0, 0.0)
 
-    def flight_settings(self) -> dict[str, Any]:
+    def flight_settings(self) -> dict[str, object]:
         """The part an agent flies with (the settings hash; delay/jitter/loss are sim only)."""
-        settings: dict[str, Any] = {"rate": self.rate, "compensate": self.compensate,
+        settings: dict[str, object] = {"rate": self.rate, "compensate": self.compensate,
                                     "horizon": self.horizon}
         if self.second_order:  # the default leaves the hash of earlier missions as it was
             settings["extrapolate"] = self.extrapolate
@@ -340,19 +343,24 @@ class Mission:
         return hashlib.sha256(blob.encode()).hexdigest()[:12]
 
 
-def _plain(value: Any) -> Any:
+def _plain(value: object) -> object:
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        return {"_type": type(value).__name__, **dataclasses.asdict(value)}
+        return _fields_of(value)
     return value
+
+
+def _fields_of(value: DataclassInstance) -> dict[str, object]:
+    """A dataclass's fields for the hash, its type's name under `_type`."""
+    return {"_type": type(value).__name__, **dataclasses.asdict(value)}
 
 
 _CLASS_FIELDS = ("obstacle", "outsider")  # ObservationConfig's per-class responses
 
 
-def _observation_plain(observation: ObservationConfig) -> Any:
+def _observation_plain(observation: ObservationConfig) -> dict[str, object]:
     """The observation settings for the hash: a class not drawn (None) is left out, so that
     the hashes of missions without a world stay what they were."""
-    plain = _plain(observation)
+    plain = _fields_of(observation)
     for key in _CLASS_FIELDS:
         if plain.get(key, 0) is None:
             del plain[key]

@@ -91,7 +91,7 @@ def read_step(s: Section, index: int, count: int) -> Step:
             norm = math.hypot(*direction)  # no overflow for large components
             if norm < 1e-9:
                 raise a.error("must not be the zero vector", "direction")
-            direction = tuple(c / norm for c in direction)
+            direction = (direction[0] / norm, direction[1] / norm, direction[2] / norm)
         action = TargetAction(agents=agents, position=position, direction=direction, here=here)
     elif actions[0] == "release":
         action = ReleaseAction(agents=agents)

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Sequence
-from typing import Any
+from typing import TypeGuard
 
 import numpy as np
 import numpy.typing as npt
@@ -38,8 +38,14 @@ from visswarm_fly.core.obstacles import (
     obstacle_arrays,
     surface_distances,
 )
-from visswarm_fly.core.params import DEFAULT_CLASS_RESPONSES, ClassResponse, ObservationConfig
+from visswarm_fly.core.params import (
+    DEFAULT_CLASS_RESPONSES,
+    ClassLaw,
+    ClassResponse,
+    ObservationConfig,
+)
 from visswarm_fly.errors import quoted
+from visswarm_fly.json_value import JsonValue
 from visswarm_fly.mission.fields import Section, kind
 
 DEFAULT_RADIUS = 1.0  # m: an outsider's sphere when the mission names no radius for its id
@@ -102,7 +108,7 @@ def check_starts(s: Section, world: World, starts: Sequence[Vec3], radius: float
         )
 
 
-def _items(s: Section, key: str, limit: int) -> list[Any]:
+def _items(s: Section, key: str, limit: int) -> list[JsonValue]:
     value = s.raw(key, None)
     if value is None:
         return []
@@ -113,7 +119,7 @@ def _items(s: Section, key: str, limit: int) -> list[Any]:
     return value
 
 
-def _obstacle(s: Section, index: int, raw: Any) -> Obstacle:
+def _obstacle(s: Section, index: int, raw: JsonValue) -> Obstacle:
     field = f"obstacles[{index}]"
     if not isinstance(raw, dict) or len(raw) != 1 or next(iter(raw)) not in OBSTACLE_KINDS:
         got = f"{{{', '.join(map(str, raw))}}}" if isinstance(raw, dict) else kind(raw)
@@ -196,6 +202,10 @@ def read_classes(s: Section, base: ObservationConfig) -> dict[str, ClassResponse
     return changes
 
 
+def _is_law(value: object) -> TypeGuard[ClassLaw]:
+    return value in LAWS
+
+
 def _class(s: Section, base: ClassResponse, obstacle: bool) -> ClassResponse:
     if s.has("range") and s.data["range"] is None:
         s.raw("range")
@@ -203,7 +213,7 @@ def _class(s: Section, base: ClassResponse, obstacle: bool) -> ClassResponse:
     else:
         range_ = s.number("range", base.range, positive=True)
     law = s.raw("law", base.law)
-    if law not in LAWS:
+    if not _is_law(law):
         raise s.error(f"unknown law (laws: {', '.join(LAWS)}), got {quoted(law)}", "law")
     if law == "near" and not obstacle:
         raise s.error("law 'near' reads obstacle hit distances: obstacles only", "law")

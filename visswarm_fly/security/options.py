@@ -15,7 +15,6 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-from typing import Any
 
 from visswarm_fly.errors import InputError
 from visswarm_fly.fadar.codec import INSECURE_WARNING, PLAIN, Codec
@@ -28,7 +27,7 @@ NO_KEYS = (
 )
 
 
-def add_security_arguments(parser: argparse.ArgumentParser | Any) -> None:
+def add_security_arguments(parser: argparse._ActionsContainer) -> None:
     """`--keys DIR` and `--insecure` (exclusive) on `parser` (or an argument group)."""
     group = parser.add_mutually_exclusive_group()
     group.add_argument(

@@ -45,14 +45,13 @@ import tempfile
 from collections import Counter
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.codec import Codec
 from visswarm_fly.fadar.handover import BatchedHandover, Intake
 from visswarm_fly.fadar.intake import CRL_QUEUE, IntakeGate
 from visswarm_fly.fadar.messages import MessageError
-from visswarm_fly.fadar.session_port import Session
+from visswarm_fly.fadar.session_port import Declared, Session
 from visswarm_fly.security.keyring import MAX_CRL_BYTES, read_revocation_list
 from visswarm_fly.security.node import SecureNode
 from visswarm_fly.security.signed_codec import SignedCodec
@@ -266,7 +265,7 @@ class RevocationFeed:
         self.listeners: list[Callable[[int, frozenset[str]], None]] = []
         self.kept = ""  # where the newest list taken was kept, or why not (in words)
         self._last: bytes = b""  # the bytes of the last list received (re-puts are cheap)
-        self._declared: Any = None
+        self._declared: Declared | None = None
 
     @classmethod
     def of(

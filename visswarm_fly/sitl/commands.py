@@ -21,6 +21,7 @@ from visswarm_fly.sitl.flight import ACCEPTED, DENIED, TEMPORARILY_REJECTED, Fli
 from visswarm_fly.sitl.geodesy import GeoPoint, geodetic_to_ned
 from visswarm_fly.sitl.modes import MainMode, flight_mode_from_request
 from visswarm_fly.sitl.params import ParameterTable
+from visswarm_fly.sitl.streams import StreamSchedule
 from visswarm_fly.sitl.telemetry import TelemetryBuilder
 
 UNSUPPORTED = mavlink.MAV_RESULT_UNSUPPORTED
@@ -46,9 +47,7 @@ class CommandContext(Protocol):
     stats: Counter[str]
     telemetry: TelemetryBuilder
     mav: mavlink.MAVLink
-    default_rates_hz: dict[int, float]  # msgid -> Hz
-    intervals: dict[int, float]  # msgid -> s (0: off)
-    next_due: dict[int, float]  # msgid -> s
+    streams: StreamSchedule
 
     def send(self, msg: mavlink.MAVLink_message) -> None: ...
     def send_message(self, msgid: int) -> bool: ...
@@ -121,7 +120,7 @@ class CommandHandler:
             return self.set_interval(p)
         if command in (mavlink.MAV_CMD_REQUEST_MESSAGE, mavlink.MAV_CMD_GET_MESSAGE_INTERVAL):
             msgid = round(p[0]) if math.isfinite(p[0]) else -1
-            return ACCEPTED if msgid in v.intervals else DENIED
+            return ACCEPTED if msgid in v.streams.intervals else DENIED
         if command == mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
             return ACCEPTED if p[0] == 1.0 else DENIED
         if command == mavlink.MAV_CMD_GET_HOME_POSITION:
@@ -139,7 +138,7 @@ class CommandHandler:
             v.send_message(mavlink.MAVLINK_MSG_ID_HOME_POSITION)
         elif command == mavlink.MAV_CMD_GET_MESSAGE_INTERVAL:
             msgid = round(p[0])
-            interval = v.intervals[msgid]
+            interval = v.streams.intervals[msgid]
             v.send(v.mav.message_interval_encode(msgid, round(interval * 1e6) if interval else -1))
 
     def set_mode(self, p: Params) -> int:
@@ -179,16 +178,16 @@ class CommandHandler:
         if not (math.isfinite(p[0]) and math.isfinite(p[1])):
             return DENIED
         msgid, interval_us = round(p[0]), p[1]
-        if msgid not in v.intervals:
+        if msgid not in v.streams.intervals:
             return DENIED
         if interval_us == -1:
-            v.intervals[msgid] = 0.0
+            v.streams.intervals[msgid] = 0.0
         elif interval_us == 0:
-            hz = v.default_rates_hz[msgid]
-            v.intervals[msgid] = 1.0 / hz if hz > 0 else 0.0
+            hz = v.streams.default_rates_hz[msgid]
+            v.streams.intervals[msgid] = 1.0 / hz if hz > 0 else 0.0
         elif interval_us > 0:
-            v.intervals[msgid] = max(interval_us * 1e-6, v.physics_dt)
+            v.streams.intervals[msgid] = max(interval_us * 1e-6, v.physics_dt)
         else:
             return DENIED
-        v.next_due[msgid] = v.now
+        v.streams.next_due[msgid] = v.now
         return ACCEPTED

@@ -21,9 +21,9 @@ from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 from types import TracebackType
-from typing import Any
+from typing import Unpack
 
-from visswarm_fly.sitl.fleet_config import FleetConfig
+from visswarm_fly.sitl.fleet_config import FleetChanges, FleetConfig
 from visswarm_fly.sitl.link import VehicleLink
 from visswarm_fly.sitl.params import ParameterTable
 from visswarm_fly.sitl.traffic import TrafficClock
@@ -46,7 +46,7 @@ class Fleet:
     ...     fleet.vehicles[0].state.position
     """
 
-    def __init__(self, config: FleetConfig | None = None, **changes: Any) -> None:
+    def __init__(self, config: FleetConfig | None = None, **changes: Unpack[FleetChanges]) -> None:
         self.config = replace(config or FleetConfig(), **changes)
         problem = self.config.layout_problem()
         if problem:

@@ -8,7 +8,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import TypedDict
 
 from visswarm_fly.errors import InputError, quoted
 from visswarm_fly.sitl.flight import BatteryConfig
@@ -68,11 +68,30 @@ class FleetConfig:
         return None
 
 
+class FleetChanges(TypedDict, total=False):
+    """Values of `FleetConfig` fields to change (units there), each optional."""
+
+    count: int
+    base_port: int
+    origin: GeoPoint
+    spacing: float
+    homes: tuple[GeoPoint, ...]
+    physics_hz: float
+    lag: float
+    wind: WindConfig | None
+    battery: BatteryConfig
+    params: tuple[tuple[str, float], ...]
+    outputs: tuple[Address, ...]
+    bind_host: str
+    tlog_dir: Path | None
+    traffic: TrafficScript | None
+
+
 def _fail(path: Path, where: str, problem: str) -> ValueError:
     return InputError(f"{path}: {where}: {problem}")
 
 
-def _number(path: Path, where: str, value: Any, minimum: float | None = None) -> float:
+def _number(path: Path, where: str, value: object, minimum: float | None = None) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise _fail(path, where, f"expected a number, got {quoted(value)}")
     if isinstance(value, int) and abs(value) > MAX_MAGNITUDE:
@@ -87,7 +106,7 @@ def _number(path: Path, where: str, value: Any, minimum: float | None = None) ->
     return number
 
 
-def _mapping(path: Path, where: str, value: Any, allowed: set[str]) -> Mapping[str, Any]:
+def _mapping(path: Path, where: str, value: object, allowed: set[str]) -> Mapping[str, object]:
     if not isinstance(value, dict):
         raise _fail(path, where, f"expected a mapping, got {type(value).__name__}")
     unknown = sorted(set(map(str, value)) - allowed)
@@ -96,7 +115,7 @@ def _mapping(path: Path, where: str, value: Any, allowed: set[str]) -> Mapping[s
     return value
 
 
-def _geo(path: Path, where: str, value: Any, origin: GeoPoint) -> GeoPoint:
+def _geo(path: Path, where: str, value: object, origin: GeoPoint) -> GeoPoint:
     data = _mapping(path, where, value, {"lat", "lon", "alt", "north", "east"})
     if "lat" in data or "lon" in data:
         for key in ("lat", "lon"):
@@ -114,14 +133,15 @@ def _geo(path: Path, where: str, value: Any, origin: GeoPoint) -> GeoPoint:
     return replace(point, alt=_number(path, f"{where}.alt", data.get("alt", origin.alt)))
 
 
-def parse_fleet(data: Any, path: Path) -> FleetConfig:
+def parse_fleet(data: object, path: Path) -> FleetConfig:
     """A FleetConfig from parsed YAML; InputError("FILE: FIELD: PROBLEM") if it is bad."""
     if data is None:
         data = {}
     top = _mapping(path, "", data, {"count", "origin", "spacing", "homes", "physics_hz", "lag",
                                     "wind", "battery", "params", "outputs", *TRAFFIC_KEYS})
     cfg = FleetConfig()
-    changes: dict[str, Any] = {}
+    changes: FleetChanges = {}  # the fields the file gives
+    count_given: int | None = None
     origin = cfg.origin
     if "origin" in top:
         origin = _geo(path, "origin", top["origin"], cfg.origin)
@@ -133,23 +153,26 @@ def parse_fleet(data: Any, path: Path) -> FleetConfig:
         if count > MAX_VEHICLES:
             raise _fail(path, "count", f"must be <= {MAX_VEHICLES} (the port layout), got "
                         f"{count:g}")
-        changes["count"] = int(count)
+        count_given = int(count)
+        changes["count"] = count_given
     if "spacing" in top:
         changes["spacing"] = _number(path, "spacing", top["spacing"], 0.0)
     if "physics_hz" in top:
         changes["physics_hz"] = _number(path, "physics_hz", top["physics_hz"], 100.0)
     if "lag" in top:
         changes["lag"] = _number(path, "lag", top["lag"], 0.0)
-    if top.get("homes") is not None:
-        if not isinstance(top["homes"], list):
+    homes_given = top.get("homes")
+    if homes_given is not None:
+        if not isinstance(homes_given, list):
             raise _fail(path, "homes", "expected a list")
-        if len(top["homes"]) > MAX_VEHICLES:
+        if len(homes_given) > MAX_VEHICLES:
             raise _fail(path, "homes", f"at most {MAX_VEHICLES} homes (the port layout), got "
-                        f"{len(top['homes'])}")
-        changes["homes"] = tuple(
-            _geo(path, f"homes[{i}]", h, origin) for i, h in enumerate(top["homes"])
-        )
-        changes.setdefault("count", max(1, len(changes["homes"])))
+                        f"{len(homes_given)}")
+        homes = tuple(_geo(path, f"homes[{i}]", h, origin) for i, h in enumerate(homes_given))
+        changes["homes"] = homes
+        if count_given is None:
+            count_given = max(1, len(homes))
+            changes["count"] = count_given
     if top.get("wind") is not None:
         wind = _mapping(path, "wind", top["wind"], {"steady", "gust_std", "gust_tau", "seed"})
         steady = wind.get("steady", [0.0, 0.0, 0.0])
@@ -170,7 +193,7 @@ def parse_fleet(data: Any, path: Path) -> FleetConfig:
     if top.get("params") is not None:
         params = _mapping(path, "params", top["params"], set(ParameterTable().names()))
         checked = ParameterTable()
-        pairs = []
+        pairs: list[tuple[str, float]] = []
         for name, value in params.items():
             number = _number(path, f"params.{name}", value)
             spec = checked.spec(name)
@@ -182,14 +205,15 @@ def parse_fleet(data: Any, path: Path) -> FleetConfig:
                             f"must be in [{spec.minimum:g}, {spec.maximum:g}]")
             pairs.append((str(name), number))
         changes["params"] = tuple(pairs)
-    if top.get("outputs") is not None:
-        if not isinstance(top["outputs"], list):
+    outputs = top.get("outputs")
+    if outputs is not None:
+        if not isinstance(outputs, list):
             raise _fail(path, "outputs", "expected a list of 'host:port'")
         changes["outputs"] = tuple(
-            parse_address(str(o), path, f"outputs[{i}]") for i, o in enumerate(top["outputs"])
+            parse_address(str(o), path, f"outputs[{i}]") for i, o in enumerate(outputs)
         )
-    count = changes.get("count", cfg.count)
-    changes["traffic"] = parse_traffic(str(path), top, min(int(count), MAX_VEHICLES))
+    count_in_force = count_given if count_given is not None else cfg.count
+    changes["traffic"] = parse_traffic(str(path), top, min(count_in_force, MAX_VEHICLES))
     return replace(cfg, **changes)
 
 

@@ -2,7 +2,8 @@
 
 No sockets and no clocks here: the caller passes `now` (s, monotonic) and steps it at
 the physics rate. Positions are local NED about the vehicle's home (z = 0 is the
-ground); results are MAV_RESULT codes as PX4 returns them.
+ground); results are MAV_RESULT codes as PX4 returns them. What each mode flies to is
+the navigator's (`sitl.navigator`), when it disarms by itself `sitl.auto_disarm`'s.
 """
 
 from __future__ import annotations
@@ -13,8 +14,10 @@ from typing import NamedTuple
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from visswarm_fly.sitl.control import NAN, Setpoint, descent_speed, hold_at, track
+from visswarm_fly.sitl.auto_disarm import AutoDisarm
+from visswarm_fly.sitl.control import NAN, Setpoint, hold_at
 from visswarm_fly.sitl.modes import FlightMode
+from visswarm_fly.sitl.navigator import Navigator
 from visswarm_fly.sitl.params import ParameterTable
 from visswarm_fly.sitl.physics import Airframe, Limits, Vec3, WindConfig
 
@@ -22,9 +25,6 @@ ACCEPTED = mavlink.MAV_RESULT_ACCEPTED
 TEMPORARILY_REJECTED = mavlink.MAV_RESULT_TEMPORARILY_REJECTED
 DENIED = mavlink.MAV_RESULT_DENIED
 
-TAKEOFF_DONE_M = 0.15  # m from the takeoff altitude at which TAKEOFF hands over to LOITER
-RTL_AT_ALT_M = 0.3  # m from the return altitude at which RTL starts flying home
-RTL_OVER_HOME_M = 0.5  # m from home at which RTL starts descending
 HARD_LANDING_MPS = 1.5  # m/s touchdown speed counted as a hard landing
 
 
@@ -57,15 +57,10 @@ class FlightModel:
         self.mode = FlightMode.LOITER  # PX4 without RC boots into Hold
         self.armed = False
         self.armed_seconds = 0.0  # total armed time, drains the battery
-        self.arm_time = 0.0
-        self.has_flown = False  # since the last arming
-        self.landed_since: float | None = None
+        self.auto_disarm = AutoDisarm()
         self.setpoint = Setpoint()
         self.setpoint_time: float | None = None  # last valid offboard setpoint, s
-        self.hold: Setpoint = hold_at((0.0, 0.0, 0.0), 0.0)
-        self.takeoff_z = 0.0
-        self.rtl_phase = "climb"
-        self.rtl_z = 0.0
+        self.navigator = Navigator()
         self.notices: list[tuple[int, str]] = []  # (MAV_SEVERITY, text) for STATUSTEXT
         self.events: dict[str, int] = {}  # counted happenings, e.g. "offboard_lost"
         self._limits: tuple[int, Limits] | None = None  # (params.version, its limits)
@@ -92,8 +87,7 @@ class FlightModel:
             return mavlink.MAV_LANDED_STATE_ON_GROUND
         if self.armed and self.mode is FlightMode.TAKEOFF:
             return mavlink.MAV_LANDED_STATE_TAKEOFF
-        if self.armed and (self.mode is FlightMode.LAND or
-                           (self.mode is FlightMode.RTL and self.rtl_phase == "land")):
+        if self.armed and self.navigator.landing(self.mode):
             return mavlink.MAV_LANDED_STATE_LANDING
         return mavlink.MAV_LANDED_STATE_IN_AIR
 
@@ -125,9 +119,7 @@ class FlightModel:
             self.notice(mavlink.MAV_SEVERITY_CRITICAL, "Arming denied: no offboard signal")
             return TEMPORARILY_REJECTED
         self.armed = True
-        self.arm_time = now
-        self.has_flown = not self.on_ground
-        self.landed_since = None
+        self.auto_disarm.armed(now, self.on_ground)
         if self.mode in (FlightMode.LOITER, FlightMode.POSCTL):
             self._enter_hold(self.mode)
         self.notice(mavlink.MAV_SEVERITY_INFO, "Armed by external command")
@@ -158,9 +150,7 @@ class FlightModel:
         height = minimum if not math.isfinite(altitude_amsl) else max(
             altitude_amsl - home_alt, minimum
         )
-        p = self.body.position
-        self.takeoff_z = -height
-        self.hold = hold_at((p[0], p[1], -height), self.body.yaw)
+        self.navigator.start_takeoff(self.body, height)
         self.mode = FlightMode.TAKEOFF
         self.notice(mavlink.MAV_SEVERITY_INFO, f"Takeoff to {height:.1f} m above home")
         return ACCEPTED
@@ -201,7 +191,7 @@ class FlightModel:
         if not self.armed or self.on_ground:
             return TEMPORARILY_REJECTED
         self.mode = FlightMode.LOITER
-        self.hold = hold_at(target, self.body.yaw)
+        self.navigator.hold = hold_at(target, self.body.yaw)
         return ACCEPTED
 
     def offboard_setpoint(self, setpoint: Setpoint, now: float) -> None:
@@ -237,50 +227,23 @@ class FlightModel:
                         f"Hard landing at {self.body.last_impact_speed:.1f} m/s")
         if self.armed:
             self.armed_seconds += dt
-            self._landing_logic(now)
-        if self.mode is FlightMode.TAKEOFF and (
-            abs(self.body.position[2] - self.takeoff_z) < TAKEOFF_DONE_M
-        ):
-            self._enter_hold(FlightMode.LOITER, at=(self.hold.position))
+            self._auto_disarm(now)
+        if self.mode is FlightMode.TAKEOFF and self.navigator.takeoff_reached(self.body):
+            self._enter_hold(FlightMode.LOITER, at=(self.navigator.hold.position))
         elif self.mode is FlightMode.RTL:
-            self._rtl_progress()
+            self.navigator.rtl_progress(self.body)
 
     def _command(self) -> tuple[Vec3, float]:
-        body, params = self.body, self.params
         if not self.armed:
             return (0.0, 0.0, 0.0), 0.0
-        if self.mode is FlightMode.OFFBOARD:
-            return track(self.setpoint, body, params)
-        if self.mode is FlightMode.TAKEOFF:
-            return track(self.hold, body, params, climb_speed=params["MPC_TKO_SPEED"])
-        if self.mode is FlightMode.LAND or (
-            self.mode is FlightMode.RTL and self.rtl_phase == "land"
-        ):
-            hp = self.hold.position
-            land = Setpoint(position=(hp[0], hp[1], NAN),
-                            velocity=(NAN, NAN, descent_speed(body, params)), yaw=self.hold.yaw)
-            return track(land, body, params, descent_speed=descent_speed(body, params))
-        if self.mode is FlightMode.RTL:
-            return track(self.hold, body, params, xy_speed=params["MPC_XY_CRUISE"])
-        return track(self.hold, body, params)
+        return self.navigator.command(self.mode, self.setpoint, self.body, self.params)
 
-    def _landing_logic(self, now: float) -> None:
-        if not self.on_ground:
-            self.has_flown = True
-            self.landed_since = None
-            return
-        if self.has_flown and self.landed_since is None:
-            self.landed_since = now
-        p = self.params
-        if not self.has_flown:
-            if 0.0 < p["COM_DISARM_PRFLT"] < now - self.arm_time:
-                self.disarm(force=True, reason="auto preflight disarming")
-                self.count("auto_disarm_preflight")
-        elif self.landed_since is not None and 0.0 < p["COM_DISARM_LAND"] < (
-            now - self.landed_since
-        ):
-            self.disarm(force=True, reason="auto disarm on land")
-            self.count("auto_disarm_land")
+    def _auto_disarm(self, now: float) -> None:
+        due = self.auto_disarm.due(now, self.on_ground, self.params)
+        if due is not None:
+            reason, event = due
+            self.disarm(force=True, reason=reason)
+            self.count(event)
 
     def _offboard_lost(self) -> None:
         self.count("offboard_lost")
@@ -296,30 +259,16 @@ class FlightModel:
             self._enter_hold(FlightMode.LOITER)
 
     def _enter_hold(self, mode: FlightMode, at: Vec3 | None = None) -> None:
-        p = self.body.position
         self.mode = mode
-        self.hold = hold_at(at if at is not None else (p[0], p[1], p[2]), self.body.yaw)
+        self.navigator.hold_here(self.body, at)
 
     def _enter_land(self) -> None:
-        p = self.body.position
         self.mode = FlightMode.LAND
-        self.hold = hold_at((p[0], p[1], p[2]), self.body.yaw)
+        self.navigator.hold_here(self.body)
 
     def _enter_rtl(self) -> None:
-        p = self.body.position
         self.mode = FlightMode.RTL
-        self.rtl_phase = "climb"
-        self.rtl_z = -max(-p[2], self.params["RTL_RETURN_ALT"])
-        self.hold = hold_at((p[0], p[1], self.rtl_z), self.body.yaw)
-
-    def _rtl_progress(self) -> None:
-        p = self.body.position
-        if self.rtl_phase == "climb" and abs(p[2] - self.rtl_z) < RTL_AT_ALT_M:
-            self.rtl_phase = "return"
-            self.hold = hold_at((0.0, 0.0, self.rtl_z), self.body.yaw)
-        elif self.rtl_phase == "return" and math.hypot(p[0], p[1]) < RTL_OVER_HOME_M:
-            self.rtl_phase = "land"
-            self.hold = hold_at((0.0, 0.0, p[2]), self.body.yaw)
+        self.navigator.start_rtl(self.body, self.params["RTL_RETURN_ALT"])
 
     # -- bookkeeping -----------------------------------------------------------
     def notice(self, severity: int, text: str) -> None:

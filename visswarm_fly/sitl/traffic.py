@@ -28,7 +28,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from pymavlink.dialects.v20 import common as mavlink
 
@@ -97,7 +97,7 @@ class TrafficClock:
         return out
 
 
-def parse_traffic(path: str, data: Mapping[str, Any], count: int) -> TrafficScript | None:
+def parse_traffic(path: str, data: Mapping[str, object], count: int) -> TrafficScript | None:
     """The fleet file's `traffic` (the mission's `world.traffic` schema), `traffic_start`
     (s, >= 0) and `traffic_rate` (Hz, MIN_RATE_HZ..MAX_RATE_HZ) keys, for vehicles 1..`count`
     (no outsider may have a vehicle's id); None when the file has no traffic."""

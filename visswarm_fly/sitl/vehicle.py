@@ -1,10 +1,11 @@
 """One simulated vehicle on MAVLink: parses what arrives, obeys it, streams telemetry.
 
 It wraps a FlightModel (the state machine and physics, flight.py) with PX4's MAVLink
-behaviour: COMMAND_LONG/COMMAND_INT with COMMAND_ACK, the parameter protocol, offboard
-setpoints, message intervals. Bad input (garbage, truncated or unknown packets,
-non-finite fields, another system's commands) is dropped and counted in `stats`,
-logged once per kind, and never reaches the flight model.
+behaviour: COMMAND_LONG/COMMAND_INT with COMMAND_ACK (`sitl.commands`), the parameter
+protocol (`sitl.param_protocol`), offboard setpoints, message intervals (`sitl.streams`).
+Bad input (garbage, truncated or unknown packets, non-finite fields, another system's
+commands) is dropped and counted in `stats`, logged once per kind, and never reaches the
+flight model.
 All calls happen on the fleet's scheduler thread under the fleet lock.
 """
 
@@ -14,7 +15,6 @@ import logging
 import threading
 from collections import Counter
 from dataclasses import dataclass
-from typing import Any
 
 from pymavlink.dialects.v20 import common as mavlink
 
@@ -23,15 +23,16 @@ from visswarm_fly.sitl.flight import BatteryConfig, FlightModel
 from visswarm_fly.sitl.geodesy import GeoPoint
 from visswarm_fly.sitl.link import Address, VehicleLink
 from visswarm_fly.sitl.modes import FlightMode
+from visswarm_fly.sitl.param_protocol import ParameterProtocol
 from visswarm_fly.sitl.params import ParameterTable
 from visswarm_fly.sitl.physics import Vec3, WindConfig
 from visswarm_fly.sitl.setpoints import SetpointRejected, decode_setpoint
-from visswarm_fly.sitl.telemetry import DEFAULT_RATES_HZ, TelemetryBuilder
+from visswarm_fly.sitl.streams import StreamSchedule
+from visswarm_fly.sitl.telemetry import TelemetryBuilder
 from visswarm_fly.sitl.traffic import ADSB_VEHICLE, TrafficClock
 
 log = logging.getLogger("visswarm_fly.sitl")
 COMPONENT_ID = mavlink.MAV_COMP_ID_AUTOPILOT1
-STREAM_CATCH_UP_S = 0.25
 MAX_DROP_DETAILS = 32  # distinct message/command ids remembered per kind of drop
 
 
@@ -61,12 +62,6 @@ def _reset_parser(parser: mavlink.MAVLink) -> None:
     parser.buf_index = 0
     parser.expected_length = mavlink.HEADER_LEN_V1 + 2
     parser.have_prefix_error = False
-
-
-def _text(value: Any) -> str:
-    if isinstance(value, bytes | bytearray):
-        value = value.decode("ascii", errors="replace")
-    return str(value).split("\x00", 1)[0]
 
 
 class Vehicle:
@@ -100,16 +95,10 @@ class Vehicle:
         # Scripted outsiders (sitl.traffic): ADSB_VEHICLE is then a stream of its own, at
         # the script's rate per outsider, and SET_MESSAGE_INTERVAL changes it as any other.
         self.traffic = traffic if traffic is not None and traffic.script.traffic else None
-        self.default_rates_hz = dict(DEFAULT_RATES_HZ)
-        if self.traffic is not None:
-            self.default_rates_hz[ADSB_VEHICLE] = self.traffic.script.rate_hz
-        self.intervals: dict[int, float] = {
-            msgid: (1.0 / hz if hz > 0 else 0.0) for msgid, hz in self.default_rates_hz.items()
-        }
-        # Stagger the streams of different vehicles so their packets do not all leave at once.
-        phase = (sysid * 0.0037) % 0.02
-        self.next_due: dict[int, float] = {msgid: boot_time + phase for msgid in self.intervals}
+        self.streams = StreamSchedule(
+            sysid, boot_time, self.traffic.script.rate_hz if self.traffic is not None else None)
         self.commands = CommandHandler(self)
+        self.parameters = ParameterProtocol(self)
         self.now = boot_time
 
     # -- time -----------------------------------------------------------------
@@ -135,18 +124,18 @@ class Vehicle:
         self.now = now
         self.model.step(now, self.physics_dt)
 
+    @property
+    def intervals(self) -> dict[int, float]:
+        """Each telemetry stream's interval: msgid -> s (0: off)."""
+        return self.streams.intervals
+
     def send_due(self, now: float) -> None:
-        """Send the telemetry that is due at `now`, one message per stream per tick. A
-        stream a little behind (the process was starved of CPU for a moment) catches up
-        over the next ticks; one further behind than STREAM_CATCH_UP_S drops the backlog."""
+        """Send the telemetry that is due at `now`, one message per stream per tick
+        (`StreamSchedule.due`: a stream behind catches up or drops its backlog)."""
         self.now = max(self.now, now)
         self.flush_notices()
-        for msgid, interval in self.intervals.items():
-            if interval <= 0.0 or now < self.next_due[msgid]:
-                continue
+        for msgid in self.streams.due(now):
             self.send_message(msgid)
-            due = self.next_due[msgid] + interval
-            self.next_due[msgid] = due if due > now - STREAM_CATCH_UP_S else now + interval
 
     def flush_notices(self) -> None:
         while self.model.notices:
@@ -265,34 +254,13 @@ class Vehicle:
         self.model.offboard_setpoint(setpoint, self.now)
 
     def on_param_request_list(self, msg: mavlink.MAVLink_param_request_list_message) -> None:
-        for name in self.params.names():
-            self.send_param(name)
+        self.parameters.request_list(msg)
 
     def on_param_request_read(self, msg: mavlink.MAVLink_param_request_read_message) -> None:
-        index = int(msg.param_index)
-        name = self.params.name_at(index) if index >= 0 else _text(msg.param_id)
-        if name is None or name not in self.params:
-            self.drop("param_unknown", f"{msg.param_id!r} / {index}")
-            return
-        self.send_param(name)
+        self.parameters.request_read(msg)
 
     def on_param_set(self, msg: mavlink.MAVLink_param_set_message) -> None:
-        name = _text(msg.param_id)
-        if name not in self.params:
-            self.drop("param_unknown", name)
-            return
-        value = self.params.decode(name, float(msg.param_value), int(msg.param_type))
-        if not self.params.set(name, value):
-            self.drop("param_rejected", f"{name} = {value}")
-        else:
-            self.stats["param_set"] += 1
-        self.send_param(name)  # PX4 answers with the value now in force
-
-    def send_param(self, name: str) -> None:
-        spec = self.params.spec(name)
-        self.send(self.mav.param_value_encode(
-            name.encode("ascii"), self.params.encode(name), spec.kind, len(self.params),
-            self.params.index(name)))
+        self.parameters.set(msg)
 
     def on_timesync(self, msg: mavlink.MAVLink_timesync_message) -> None:
         if int(msg.tc1) == 0:  # a request: answer with our clock, echo theirs

@@ -29,7 +29,7 @@ import tempfile
 import threading
 import time
 from pathlib import Path
-from typing import Any
+from typing import TypedDict
 
 import numpy as np
 import yaml
@@ -40,6 +40,7 @@ from visswarm_fly.fadar.codec import PLAIN, Codec
 from visswarm_fly.fadar.message_decoding import decode_status
 from visswarm_fly.fadar.messages import Command, MessageError, Status, encode_command
 from visswarm_fly.fadar.session import ZenohSettings, open_session
+from visswarm_fly.fadar.session_port import ReceivedSample
 from visswarm_fly.launch.ports import free_port_block
 from visswarm_fly.mission.loader import load_mission
 from visswarm_fly.security.signed_codec import SignedCodec
@@ -113,7 +114,7 @@ class Ground:
         self.beat = threading.Thread(target=self._beat, daemon=True)
         self.beat.start()
 
-    def _on_status(self, sample: Any) -> None:
+    def _on_status(self, sample: ReceivedSample) -> None:
         with self.lock:
             try:
                 opened = self.codec.open(str(sample.key_expr), sample.payload.to_bytes(),
@@ -130,7 +131,7 @@ class Ground:
         while not self.stop.wait(0.5):
             self.send("heartbeat")
 
-    def send(self, kind: str, **fields: Any) -> None:
+    def send(self, kind: str, **fields: object) -> None:
         # Numbered and put under one lock: the heartbeat thread sends too, and a command
         # put after a newer-numbered one would be dropped as out of order.
         with self.lock:
@@ -328,10 +329,28 @@ def probe_tls(port: int, keys_dir: Path | None) -> str:
         return f"no TLS ({type(error).__name__}: {error})"
 
 
+class AgentRunSummary(TypedDict, total=False):
+    """The `summary` event of an agent's run log (JSONL; `agent.publishing.run_summary`),
+    the fields the benches read: loop period and jitter percentiles (s), deadlines missed
+    of the loop's iterations, neighbour pose ages (s, from the sender's stamp; `receive_`:
+    from arrival)."""
+
+    event: str
+    iterations: int
+    missed: int
+    period_p50: float
+    period_p99: float
+    jitter_p50: float
+    jitter_p99: float
+    age_p50: float
+    age_p99: float
+    receive_age_p99: float
+
+
 def report(work: Path, n: int, cpu: list[float]) -> None:
-    rows = []
+    rows: list[AgentRunSummary] = []
     for k in range(1, n + 1):
-        summary: dict[str, Any] = {}
+        summary: AgentRunSummary = {}
         for path in work.glob(f"agent-{k}-*.jsonl"):
             for line in path.read_text().splitlines():
                 event = json.loads(line)
@@ -346,8 +365,9 @@ def report(work: Path, n: int, cpu: list[float]) -> None:
             print(f"{k:>3} no summary")
             continue
         missed = 100.0 * row["missed"] / max(1, row["iterations"])
-        a50, a99, r99 = (row.get(q, float("nan")) * ms
-                         for q in ("age_p50", "age_p99", "receive_age_p99"))
+        nan = float("nan")
+        a50, a99, r99 = (row.get("age_p50", nan) * ms, row.get("age_p99", nan) * ms,
+                         row.get("receive_age_p99", nan) * ms)
         print(f"{k:>3} {row['period_p50'] * ms:8.1f}/{row['period_p99'] * ms:<8.1f} "
               f"{row['jitter_p50'] * ms:8.2f}/{row['jitter_p99'] * ms:<8.2f} {missed:7.2f}% "
               f"{a50:6.0f}/{a99:<4.0f}({r99:3.0f})"

@@ -38,14 +38,13 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # for tests.ports
 
 from agent_profile import cpu_by_thread_name, rss_by_mapping, thread_cpu
-from bench_agent import SWARM, Ground, cpu_seconds, free_block, rss_mb
+from bench_agent import SWARM, AgentRunSummary, Ground, cpu_seconds, free_block, rss_mb
 
 from visswarm_fly.sitl import Fleet
 
@@ -130,12 +129,13 @@ def parse_ids(text: str, n: int) -> list[int]:
     return [int(x) for x in text.split(",") if x]
 
 
-def summary_of(work: Path, k: int) -> dict[str, Any]:
+def summary_of(work: Path, k: int) -> AgentRunSummary:
     for path in work.glob(f"agent-{k}-*.jsonl"):
         for line in path.read_text().splitlines():
             event = json.loads(line)
             if event.get("event") == "summary":
-                return dict(event)
+                summary: AgentRunSummary = event
+                return summary
     return {}
 
 

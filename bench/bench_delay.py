@@ -19,10 +19,12 @@ import csv
 import json
 import tempfile
 from pathlib import Path
-from typing import Any
+from typing import TypedDict
 
 import numpy as np
+from record_numbers import number_at  # bench/ itself: the script's directory
 
+from visswarm_fly.json_value import JsonValue
 from visswarm_fly.mission.bundled import resolve_mission
 from visswarm_fly.mission.loader import parse_mission
 from visswarm_fly.sim.runner import Simulation
@@ -33,9 +35,25 @@ LABELS = {"off": "not compensated", "velocity": "compensated, first order",
           "acceleration": "compensated, second order"}
 
 
+class Figures(TypedDict):
+    """One run's figures: min d_min (m), d_avgmin's spread over the second half (m), the
+    pairs that came closer than 3 m."""
+
+    min_dmin: float
+    davgmin_spread: float
+    pairs_below_3m: float
+
+
+class Row(Figures):
+    """A row of delay.csv: the network's delay (s, "ideal": no network) and compensation."""
+
+    delay: float | str
+    compensate: str
+
+
 def fly(
-    data: dict[str, Any], out: Path, duration: float, fadar: dict[str, Any] | None
-) -> dict[str, float]:
+    data: JsonValue, out: Path, duration: float, fadar: dict[str, object] | None
+) -> Figures:
     mission_data = json.loads(json.dumps(data))
     mission_data.setdefault("sim", {})["duration"] = duration
     if fadar is not None:
@@ -44,9 +62,9 @@ def fly(
     metrics = np.genfromtxt(out / "metrics.csv", delimiter=",", names=True)
     late = metrics["t"] > duration / 2
     return {
-        "min_dmin": float(outcome.summary["min_dmin"]),
+        "min_dmin": number_at(outcome.summary, "min_dmin"),
         "davgmin_spread": float(np.nanstd(metrics["davgmin"][late])),
-        "pairs_below_3m": float(outcome.summary["pairs_below_3m"]),
+        "pairs_below_3m": number_at(outcome.summary, "pairs_below_3m"),
     }
 
 
@@ -63,18 +81,18 @@ def main() -> None:
     data = parse_yaml(read_text(path), str(path))
     out = args.out or Path(tempfile.mkdtemp(prefix="bench-delay-"))
     out.mkdir(parents=True, exist_ok=True)
-    rows: list[dict[str, Any]] = [
+    rows: list[Row] = [
         {"delay": "ideal", "compensate": "", **fly(data, out / "ideal", args.duration, None)}
     ]
     print(f"ideal: {rows[0]}", flush=True)
     for delay in (float(d) for d in args.delays.split(",")):
         for compensate in COMPENSATIONS:
-            fadar = {"delay": delay, "jitter": args.jitter, "loss": args.loss,
+            fadar: dict[str, object] = {"delay": delay, "jitter": args.jitter, "loss": args.loss,
                      "compensate": compensate != "off"}
             if compensate != "off":
                 fadar["extrapolate"] = compensate
             name = f"d{delay:g}-{compensate}"
-            row = {"delay": delay, "compensate": compensate,
+            row: Row = {"delay": delay, "compensate": compensate,
                    **fly(data, out / name, args.duration, fadar)}
             rows.append(row)
             print(row, flush=True)

@@ -24,22 +24,24 @@ import csv
 import math
 import tempfile
 from pathlib import Path
-from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 import yaml
+from record_numbers import step_times  # bench/ itself: the script's directory
 
 import visswarm_fly.sim.runner as sim_runner
 from visswarm_fly.mission.loader import load_mission
+from visswarm_fly.mission.schema import FadarConfig
 from visswarm_fly.sim.shared_positions import SharedPositions
 
 MISSION = Path(__file__).with_name("impaired_swarm.yaml")
 STALL = 0.2  # s, a retransmission (about Linux's minimum RTO)
-CLEAN = {"delay": 0.03, "jitter": 0.02}
-LOSSY = {"delay": 0.25, "jitter": 0.05, "loss": 0.1}
-SECOND = {"extrapolate": "acceleration"}
+CLEAN: dict[str, object] = {"delay": 0.03, "jitter": 0.02}
+LOSSY: dict[str, object] = {"delay": 0.25, "jitter": 0.05, "loss": 0.1}
+SECOND: dict[str, object] = {"extrapolate": "acceleration"}
 # name: (observation.fadar, head-of-line stalls)
-CASES: dict[str, tuple[dict[str, Any], bool]] = {
+CASES: dict[str, tuple[dict[str, object], bool]] = {
     "clean, second order": ({**CLEAN, **SECOND}, False),
     "clean, first order": (CLEAN, False),
     "lossy, lost, second order": ({**LOSSY, **SECOND}, False),
@@ -53,11 +55,22 @@ class TcpStalls(SharedPositions):
     """The shared positions over TCP: a "lost" publication arrives STALL s later instead of
     never, and none arrives before the one published before it (per sender)."""
 
-    def __init__(self, *args: Any, **kwargs: Any) -> None:
-        super().__init__(*args, **kwargs)
+    def __init__(
+        self,
+        config: FadarConfig,
+        positions: npt.NDArray[np.float64],
+        velocities: npt.NDArray[np.float64],
+        control_hz: float,
+        peer_timeout: float,
+        seed: int,
+        silent_hold: float = 0.0,
+        acceleration_limit: float = 3.0,
+    ) -> None:
+        super().__init__(config, positions, velocities, control_hz, peer_timeout, seed,
+                         silent_hold, acceleration_limit)
         self._last_arrival = np.full(len(self.p), -np.inf)
 
-    def _arrivals(self, t: float, due: Any) -> Any:
+    def _arrivals(self, t: float, due: npt.NDArray[np.int64]) -> npt.NDArray[np.float64]:
         c = self.config
         delay = c.delay + self.rng.uniform(-c.jitter, c.jitter, len(due))
         arrives = t + np.maximum(delay, 0.0)
@@ -89,7 +102,7 @@ def hold_figures(run: Path, t0: float, t1: float) -> tuple[float, float]:
     return math.sqrt(float(np.mean(np.square(speeds)))), float(np.std(davgmin))
 
 
-def fly(fadar: dict[str, Any], tcp: bool, seed: int, out: Path) -> tuple[float, float]:
+def fly(fadar: dict[str, object], tcp: bool, seed: int, out: Path) -> tuple[float, float]:
     mission = yaml.safe_load(MISSION.read_text(encoding="utf-8"))
     mission["name"] = out.name
     mission["observation"] = {"fadar": dict(fadar)}
@@ -103,7 +116,7 @@ def fly(fadar: dict[str, Any], tcp: bool, seed: int, out: Path) -> tuple[float, 
                                         plots=False).run().summary
     finally:
         sim_runner.SharedPositions = SharedPositions  # type: ignore[misc]
-    fired = {s["name"]: float(s["time"]) for s in summary["steps_fired"]}
+    fired = step_times(summary)
     return hold_figures(out / "run", fired["arrived"], fired["land"])
 
 

@@ -20,10 +20,10 @@ import statistics
 import tempfile
 import time
 from pathlib import Path
-from typing import Any
 
 import yaml
 
+from visswarm_fly.json_value import JsonValue
 from visswarm_fly.mission.bundled import resolve_mission
 from visswarm_fly.mission.loader import parse_mission
 from visswarm_fly.rehearsal.runner import Rehearsal
@@ -39,12 +39,16 @@ def demo_text() -> str:
 
 
 def grid_text(duration: float) -> str:
-    data: dict[str, Any] = yaml.safe_load(demo_text())
+    data: JsonValue = yaml.safe_load(demo_text())
+    flight = data.get("flight") if isinstance(data, dict) else None
+    sim = data.get("sim") if isinstance(data, dict) else None
+    if not isinstance(data, dict) or not isinstance(flight, dict) or not isinstance(sim, dict):
+        raise TypeError("the demo mission: not a mapping with `flight` and `sim` mappings")
     data["name"] = "shared-goal-25"
     data["swarm"] = {"agents": 25, "radius": 0.5, "start": {
         "grid": {"shape": [5, 5, 1], "spacing": 6.0, "center": [12.0, 12.0, 10.0]}}}
-    data["flight"]["geofence"] = {"min": [-30.0, -30.0, -1.0], "max": [80.0, 80.0, 25.0]}
-    data["sim"]["duration"] = duration
+    flight["geofence"] = {"min": [-30.0, -30.0, -1.0], "max": [80.0, 80.0, 25.0]}
+    sim["duration"] = duration
     data["steps"] = [
         {"at": 0.0, "target": {"agents": "all", "position": [40.0, 40.0, 10.0]}},
         {"at": duration, "land": {"agents": "all"}},

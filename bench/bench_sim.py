@@ -26,10 +26,11 @@ import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import yaml
+from record_numbers import number_at  # bench/ itself: the script's directory
 
+from visswarm_fly.json_value import JsonObject
 from visswarm_fly.mission.loader import parse_mission
 from visswarm_fly.sim.agent_count import grid_positions
 from visswarm_fly.sim.runner import Simulation
@@ -45,8 +46,8 @@ class Scenario:
     grid: tuple[int, int, int]  # shape class of the start (flat or layered)
     duration: float  # simulated s
     target: float  # real-time factor wanted
-    observation: dict[str, Any]
-    controller: dict[str, Any]
+    observation: dict[str, object]  # the mission's `observation` keys set
+    controller: dict[str, object]  # the mission's `controller` keys set
 
 
 SCENARIOS = (
@@ -59,7 +60,7 @@ SCENARIOS = (
 )
 
 
-def _mission_data(scenario: Scenario, duration: float) -> dict[str, Any]:
+def _mission_data(scenario: Scenario, duration: float) -> JsonObject:
     data = yaml.safe_load((MISSIONS / scenario.base).read_text(encoding="utf-8"))
     data = copy.deepcopy(data)
     grid = data["swarm"]["start"]["grid"]
@@ -72,12 +73,12 @@ def _mission_data(scenario: Scenario, duration: float) -> dict[str, Any]:
     return data
 
 
-def _run(data: dict[str, Any], out: Path) -> tuple[float, float, dict[str, Any]]:
+def _run(data: JsonObject, out: Path) -> tuple[float, float, dict[str, object]]:
     mission = parse_mission(data, f"bench:{data['name']}")
     started = time.perf_counter()
     outcome = Simulation(mission, out).run()
     wall = time.perf_counter() - started
-    return float(outcome.summary["sim_time"]), wall, outcome.summary
+    return number_at(outcome.summary, "sim_time"), wall, outcome.summary
 
 
 def _load() -> str:
@@ -104,7 +105,7 @@ def main() -> None:
                 data = _mission_data(scenario, scenario.duration * args.scale)
                 sim_time, wall, summary = _run(data, Path(tmp) / f"run{r}-{k}")
                 whole[k].append(sim_time / wall)
-                loop[k].append(float(summary["real_time_factor"]))
+                loop[k].append(number_at(summary, "real_time_factor"))
             print(f"  round {r + 1}: " + ", ".join(f"{w[-1]:.2f}x" for w in whole.values()))
     print(f"  after: {_load()}")
     print(

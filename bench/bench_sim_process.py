@@ -1,6 +1,6 @@
 """The simulator as a whole process: `visswarm-fly sim MISSION` from start to exit.
 
-Issue 14's figures: the real-time factor of the whole process (interpreter start,
+Its figures: the real-time factor of the whole process (interpreter start,
 imports, loading numba's cached kernels, the loop, the CSVs, summary and both plots) and
 the start-up to the end of the first control tick, both in CPU seconds of the process
 (user + system, its own `os.times`), since the machine is shared and wall time moves

@@ -1,3 +1,4 @@
+# Over 400 lines: the fleet, agents, station, fault schedule and report of one soak go together.
 """Soak: 10 agents on the SITL stub fly a long mission with a seeded random fault every ~60 s.
 
     .venv/bin/python bench/bench_soak.py [--agents 10] [--duration 1200] [--every 60]
@@ -39,11 +40,12 @@ import time
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
-from typing import Any
+from typing import TypedDict
 
 import yaml
 
 from visswarm_fly.fadar.messages import Status
+from visswarm_fly.json_value import JsonObject, JsonValue
 from visswarm_fly.launch.ground_tool import pilot_lands, vehicle_state
 from visswarm_fly.launch.junk import RawPeer, junk_payloads
 from visswarm_fly.launch.local_flight import SWARM, FlightPlan, LocalFlight, warm_up
@@ -56,15 +58,15 @@ ZENOH_RELAYED = 3  # the agent whose Zenoh links pass the TCP relay
 ASIDE = 40.0  # m east of the row's middle: where the last two land and take off
 
 
-def soak_mission(agents: int, duration: float) -> dict[str, Any]:
+def soak_mission(agents: int, duration: float) -> JsonObject:
     """The long mission (see the module docstring) as mission-file data."""
     mid = HOME_SPACING * (agents - 1) / 2
-    last_two = [agents - 1, agents]
-    evens = [k for k in range(1, agents + 1) if k % 2 == 0 and k not in last_two]
-    odds = [k for k in range(1, agents + 1) if k % 2 == 1 and k not in last_two]
+    last_two: list[JsonValue] = [agents - 1, agents]  # agent ids, as the steps list them
+    evens: list[JsonValue] = [k for k in range(1, agents + 1) if k % 2 == 0 and k not in last_two]
+    odds: list[JsonValue] = [k for k in range(1, agents + 1) if k % 2 == 1 and k not in last_two]
     # Everyone holds its place from swarm on (the start rule would make them followers).
     here = {"position": "here"}
-    steps: list[dict[str, Any]] = [{"at": 0.0, "name": "hold", "target": {"agents": "all", **here}}]
+    steps: list[JsonValue] = [{"at": 0.0, "name": "hold", "target": {"agents": "all", **here}}]
     t = 5.0
     while t + CYCLE <= duration:
         steps += [
@@ -111,13 +113,21 @@ def soak_mission(agents: int, duration: float) -> dict[str, Any]:
     }
 
 
-def simulated(out: Path, mission: dict[str, Any], seeds: range) -> list[dict[str, Any]]:
+class SimulatedRun(TypedDict):
+    """One `visswarm-fly sim` run of the soak's mission: its seed and safety figures."""
+
+    seed: int
+    min_dmin: float  # m
+    pairs_below_3m: int
+
+
+def simulated(out: Path, mission: JsonObject, seeds: range) -> list[SimulatedRun]:
     """`visswarm-fly sim` of the soak's mission, one run per seed (two at a time): each
     run's seed, min d_min (m) and pairs below 3 m, from its summary.json."""
     path = out / "soak-sim.yaml"
     path.write_text(yaml.safe_dump(mission), encoding="utf-8")
 
-    def one(seed: int) -> dict[str, Any]:
+    def one(seed: int) -> SimulatedRun:
         run = out / f"sim-seed-{seed}"
         subprocess.run([sys.executable, "-m", "visswarm_fly.cli", "sim", str(path), "--seed",
                         str(seed), "--out", str(run), "--force"],
@@ -311,7 +321,25 @@ def _held_by_a_fault(status: Status) -> bool:
         status.state == "hold" and "watchdog braked" in status.reason)
 
 
-def take_back(flight: LocalFlight, at: float) -> dict[str, Any]:
+class TakenBack(TypedDict):
+    """A `mission resume` round before a fault: when (s since swarm-on) and the agents
+    taken back, with the reason each was held for."""
+
+    t: float
+    agents: dict[int, str]
+
+
+class InjectedFault(TypedDict):
+    """A fault injected: when (s since swarm-on), which, on what agent (None: skipped, no
+    agent swarming) and the reaction seen."""
+
+    t: float
+    kind: str
+    agent: int | None
+    reaction: str
+
+
+def take_back(flight: LocalFlight, at: float) -> TakenBack:
     """Before each fault: `mission resume` for every agent found in failsafe for a reason
     no fault of ours explains (a fleet-wide offboard loss when the SITL process stalls on
     a loaded machine), or held by its watchdog after a stalled loop (a junk flood on a busy
@@ -369,8 +397,8 @@ def main() -> int:
     plan = FlightPlan("soak", mission, zenoh_relay=ZENOH_RELAYED,
                       mavlink_relay=MAVLINK_RELAYED)
     flight = LocalFlight(out / "flight", plan)
-    injected: list[dict[str, Any]] = []
-    recoveries: list[dict[str, Any]] = []
+    injected: list[InjectedFault] = []
+    recoveries: list[TakenBack] = []
     expected_exit: dict[str, int | None] = {}
     started = time.monotonic()
     sampler = Sampler(flight)

@@ -31,9 +31,12 @@ import sys
 import tempfile
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import yaml
+
+if TYPE_CHECKING:  # the package is imported where a run needs it
+    from visswarm_fly.sweep.plan import Run
 
 ROOT = Path(__file__).resolve().parent.parent
 SETTINGS = [(2.7, 15.0), (3.0, 15.0), (2.7, 20.0), (3.0, 20.0), (3.3, 15.0), (3.3, 20.0)]
@@ -56,7 +59,7 @@ def _cli(*args: str, cwd: Path) -> tuple[float, float]:
     return time.monotonic() - start, _children_cpu() - cpu
 
 
-def _loop_cpu(runs: list[Any], source: str, scratch: Path) -> list[float]:
+def _loop_cpu(runs: list[Run], source: str, scratch: Path) -> list[float]:
     """CPU s of each run's simulation alone, in this process, after one warm-up."""
     from visswarm_fly.sim.runner import Simulation
     from visswarm_fly.sweep.plan import build_mission

@@ -21,8 +21,8 @@ import statistics
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
 HERE = Path(__file__).resolve().parents[1]
 PORT = 15400
@@ -36,32 +36,43 @@ async def measure(port: int, seconds: float) -> None:
 
     counts: collections.Counter[str] = collections.Counter()
 
-    def counting(plugin: Any) -> None:
+    def counting(plugin: object) -> None:
         for name in [n for n in dir(plugin) if n.startswith("subscribe_")]:
-            real = getattr(plugin, name)
+            real: Callable[..., object] = getattr(plugin, name)
 
-            def wrapped(callback: Any, user: Any = None, _real: Any = real, _n: str = name) -> Any:
+            def wrapped(
+                callback: Callable[[object, object], object], user: object = None,
+                _real: Callable[..., object] = real, _n: str = name,
+            ) -> object:
                 return _real(lambda data, u, _cb=callback: (counts.update([_n]), _cb(data, u)))
 
             setattr(plugin, name, wrapped)
 
-    owner: Any
+    # The class whose method subscribes the MAVSDK streams, and that method counting them.
+    owner: type
+    counting_subscribe: Callable[..., None]
     if hasattr(vehicle_module.Vehicle, "_subscribe"):  # a tree before agent/telemetry.py
         owner, name = vehicle_module.Vehicle, "_subscribe"
-        before = owner._subscribe
+        before: Callable[..., object] = getattr(owner, name)
 
-        def counting_subscribe(self: Any, *args: Any) -> None:
+        def counting_vehicle_subscribe(self: vehicle_module.Vehicle, *args: object) -> None:
             counting(self.telemetry)
             before(self, *args)
+
+        counting_subscribe = counting_vehicle_subscribe
     else:
         import visswarm_fly.agent.telemetry as telemetry_module
 
         owner, name = telemetry_module.VehicleTelemetry, "subscribe"
-        before = owner.subscribe
+        subscribe: Callable[..., object] = getattr(owner, name)
 
-        def counting_subscribe(self: Any, *args: Any) -> None:
+        def counting_telemetry_subscribe(
+            self: telemetry_module.VehicleTelemetry, *args: object
+        ) -> None:
             counting(args[0])  # the Telemetry plugin
-            before(self, *args)
+            subscribe(self, *args)
+
+        counting_subscribe = counting_telemetry_subscribe
 
     setattr(owner, name, counting_subscribe)
     v = vehicle_module.Vehicle(f"udpin://127.0.0.1:{port}", Origin(), Limits(2.0, 2.0))

@@ -21,12 +21,14 @@ import sys
 import tempfile
 import time
 from collections import defaultdict
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import ParamSpec, TypeVar
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import bench_sim
+from record_numbers import number_at
 
 from visswarm_fly.core.swarm_controller import SwarmController
 from visswarm_fly.mission.loader import parse_mission
@@ -46,10 +48,13 @@ PARTS = {
 }
 spent: dict[str, list[float]] = defaultdict(lambda: [0.0, 0.0])
 
+P = ParamSpec("P")
+R = TypeVar("R")
 
-def _timed(label: str, method: Any) -> Any:
+
+def _timed(label: str, method: Callable[P, R]) -> Callable[P, R]:
     @functools.wraps(method)
-    def wrapper(*args: Any, **kwargs: Any) -> Any:
+    def wrapper(*args: P.args, **kwargs: P.kwargs) -> R:
         w, c = time.perf_counter(), time.process_time()
         try:
             return method(*args, **kwargs)
@@ -79,7 +84,7 @@ def main() -> None:
         w, c = time.perf_counter(), time.process_time()
         summary = runner.Simulation(mission, Path(tmp) / "run", plots=False).run().summary
         wall, cpu = time.perf_counter() - w, time.process_time() - c
-    ticks = round(float(summary["sim_time"]) * 30)
+    ticks = round(number_at(summary, "sim_time") * 30)
     load = os.getloadavg()[0]
     print(f"{args.agents} agents, {args.range:g} m range, {summary['sim_time']} s simulated "
           f"({ticks} ticks) on {os.cpu_count()} cores, load average {load:.1f}")

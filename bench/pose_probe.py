@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import threading
 import time
-from typing import Any
 
 import numpy as np
 
@@ -22,6 +21,7 @@ from visswarm_fly.fadar.compensation import compensate
 from visswarm_fly.fadar.geodesy import geodetic_to_enu
 from visswarm_fly.fadar.message_decoding import decode_pose
 from visswarm_fly.fadar.messages import MessageError, Pose
+from visswarm_fly.fadar.session_port import ReceivedSample, Session
 from visswarm_fly.mission.schema import Origin
 from visswarm_fly.sitl import Fleet
 
@@ -31,7 +31,7 @@ TICK = 1.0 / 30.0  # s
 class PoseProbe:
     """Start with `start()`, stop with `stop()`; `figures()` gives the p50/p99 summary."""
 
-    def __init__(self, session: Any, swarm: str, fleet: Fleet, origin: Origin,
+    def __init__(self, session: Session, swarm: str, fleet: Fleet, origin: Origin,
                  horizon: float = 0.5) -> None:
         self.fleet, self.origin, self.horizon = fleet, origin, horizon
         self.lock = threading.Lock()
@@ -41,7 +41,7 @@ class PoseProbe:
         self._thread = threading.Thread(target=self._run, name="pose-probe", daemon=True)
         self._sub = session.declare_subscriber(keys.pose_all(swarm), self._on_pose)
 
-    def _on_pose(self, sample: Any) -> None:  # Zenoh's thread: decode and store only
+    def _on_pose(self, sample: ReceivedSample) -> None:  # Zenoh's thread: decode and store only
         try:
             pose = decode_pose(sample.payload.to_bytes())
         except MessageError:

@@ -17,8 +17,11 @@ import json
 import sys
 from bisect import bisect_right
 from pathlib import Path
-from typing import Any
+from typing import TypedDict
 
+from record_numbers import number_at  # bench/ itself: the script's directory
+
+from visswarm_fly.json_value import JsonObject
 from visswarm_fly.launch.report import trajectory_rows
 
 
@@ -30,15 +33,15 @@ class StateLog:
         for path in sorted(log_dir.glob("*.jsonl")):
             for line in path.read_text(errors="replace").splitlines():
                 try:
-                    event: dict[str, Any] = json.loads(line)
+                    event: JsonObject = json.loads(line)
                 except json.JSONDecodeError:
                     continue
                 if "state" in event:
                     reason = str(event.get("reason", "")) if event["event"] in (
                         "failsafe", "safety", "watchdog") else ""
-                    rows.append((float(event["t"]), str(event["state"]), reason))
+                    rows.append((number_at(event, "t"), str(event["state"]), reason))
                 elif event.get("event") in ("start", "stop"):
-                    rows.append((float(event["t"]), f"<{event['event']}>", ""))
+                    rows.append((number_at(event, "t"), f"<{event['event']}>", ""))
         rows.sort()
         self.times = [r[0] for r in rows]
         self.rows = rows
@@ -63,11 +66,23 @@ def mission_start(logs: Path) -> float:
     return min(firsts) - 5.0
 
 
+class Episode(TypedDict):
+    """A pair's time below the distance: its ids, first and last sample (s, mission time),
+    closest distance (m), when that was (s) and both altitudes then (m, the pair's order)."""
+
+    pair: tuple[int, int]
+    start: float
+    end: float
+    d: float
+    t_min: float
+    z: tuple[float, float]
+
+
 def episodes(rows: list[tuple[float, int, float, float, float]], below: float,
-             window: float = 0.3) -> list[dict[str, Any]]:
+             window: float = 0.3) -> list[Episode]:
     latest: dict[int, tuple[float, tuple[float, float, float]]] = {}
-    open_: dict[tuple[int, int], dict[str, Any]] = {}
-    done: list[dict[str, Any]] = []
+    open_: dict[tuple[int, int], Episode] = {}
+    done: list[Episode] = []
     for t, k, x, y, z in sorted(rows):
         latest[k] = (t, (x, y, z))
         for j, (tj, (xj, yj, zj)) in latest.items():
@@ -86,7 +101,7 @@ def episodes(rows: list[tuple[float, int, float, float, float]], below: float,
                                     "z": (zs[pair[0]], zs[pair[1]])}
             ep["end"] = t
             if d < ep["d"]:
-                ep.update(d=d, t_min=t, z=(zs[pair[0]], zs[pair[1]]))
+                ep.update({"d": d, "t_min": t, "z": (zs[pair[0]], zs[pair[1]])})
     return sorted(done + list(open_.values()), key=lambda e: e["start"])
 
 

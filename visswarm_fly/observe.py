@@ -20,9 +20,13 @@ import argparse
 import csv
 import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 from visswarm_fly.errors import InputError, quoted
+
+if TYPE_CHECKING:  # numpy: imported by the functions that draw
+    import numpy as np
+    import numpy.typing as npt
 
 CLASS_COLOURS = ("#ffffff", "#3d8bfd", "#8b5a2b", "#e0169c")  # nothing, peer, obstacle, outsider
 DEFAULT_OUT = Path("runs") / "observation.png"  # runs/ holds every output (not in git)
@@ -174,7 +178,9 @@ def check_arguments(args: argparse.Namespace) -> list[tuple[float, float, float]
     return positions
 
 
-def semantic_image(args: argparse.Namespace, peers: Any, resolution: tuple[int, int]) -> Any:
+def semantic_image(
+    args: argparse.Namespace, peers: npt.NDArray[np.float64], resolution: tuple[int, int]
+) -> npt.NDArray[np.uint8]:
     """The semantic image (h, w) uint8 class codes of the peers (`peers` (N, 3) in L) and
     the command line's outsiders and obstacles (L, the observer at its origin, heading 0)."""
     import numpy as np
@@ -182,7 +188,7 @@ def semantic_image(args: argparse.Namespace, peers: Any, resolution: tuple[int, 
     from visswarm_fly.core.obstacles import ObstacleArrays
     from visswarm_fly.core.semantic import render_semantic
 
-    def rows(flag: str, width: int) -> Any:
+    def rows(flag: str, width: int) -> npt.NDArray[np.float64]:
         return np.array(getattr(args, flag), dtype=np.float64).reshape(-1, width)
 
     outsiders = rows("outsider", 4)
@@ -206,6 +212,7 @@ def run(args: argparse.Namespace) -> int:
     h, w = args.resolution
     centres = np.array(positions, dtype=np.float64).reshape(-1, 3)
     coloured = any_world(args)
+    image: npt.NDArray[np.uint8] | npt.NDArray[np.bool_]  # class codes, or lit pixels
     if coloured:
         image = semantic_image(args, centres, (h, w))
     else:

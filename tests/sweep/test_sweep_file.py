@@ -142,7 +142,7 @@ def test_the_bundled_studies_are_there() -> None:
 @pytest.mark.parametrize("path", _bundled_sweeps(), ids=lambda p: p.stem)
 def test_a_bundled_study_plans(path: Path, tmp_path: Path) -> None:
     """Every bundled study validates (each setting through the mission loader) and has
-    the size the issue asks for."""
+    the size its study calls for."""
     expected = {"range-limit": 120, "swarm-size": 50, "drag-lag": 100}[path.stem]
     argv = ["sweep", path.stem, "--plan", "--out", str(tmp_path / "out")]
     outcome = invoke(argv)

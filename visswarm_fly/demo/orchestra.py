@@ -20,10 +20,10 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 from types import FrameType
-from typing import Any
 
 from visswarm_fly.demo.scaled import scaled_mission_text
 from visswarm_fly.fadar.codec import INSECURE_WARNING
+from visswarm_fly.json_value import JsonObject
 from visswarm_fly.launch.ports import SITL_LISTEN_OFFSET, mavlink_base, zenoh_args, zenoh_base
 from visswarm_fly.launch.processes import Child, ProcessGroup
 from visswarm_fly.launch.traffic_start import TrafficStart, sitl_traffic_args
@@ -69,7 +69,7 @@ class _Tail:
             print(f"  ground {line}", flush=True)
 
 
-def verdict(summary: dict[str, Any]) -> tuple[bool, list[str]]:
+def verdict(summary: JsonObject) -> tuple[bool, list[str]]:
     """Safe = no pair ever closer than 3 m, everyone landed and disarmed."""
     problems = []
     if summary.get("pairs_below_3m") != 0:
@@ -232,9 +232,9 @@ def _watch(
     return ground.process.returncode, asked_to_land
 
 
-def _summary(out: Path) -> dict[str, Any]:
+def _summary(out: Path) -> JsonObject:
     path = out / "summary.json"
-    summary: dict[str, Any] = json.loads(path.read_text()) if path.exists() else {}
+    summary: JsonObject = json.loads(path.read_text()) if path.exists() else {}
     return summary
 
 

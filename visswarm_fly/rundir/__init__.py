@@ -36,7 +36,7 @@ draws both pictures again from the CSVs.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
     from visswarm_fly.rundir.writer import SAFETY_DISTANCE, RunWriter, read_summary
@@ -44,7 +44,7 @@ if TYPE_CHECKING:
 __all__ = ["SAFETY_DISTANCE", "RunWriter", "read_summary"]
 
 
-def __getattr__(name: str) -> Any:
+def __getattr__(name: str) -> object:
     # Lazy: the writer pulls in numba and the compiled metrics, which `visswarm-fly plot
     # --help` (and every other command's --help, through the CLI's table) should not pay for.
     if name in __all__:

@@ -10,12 +10,13 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from visswarm_fly.errors import InputError, quoted
+from visswarm_fly.json_value import JsonObject
 from visswarm_fly.rundir.compare import MOVING_SPEED, FiredStep, Run
+from visswarm_fly.rundir.fired_steps import fired_steps, step_time
 
 RUN_FILES = ("summary.json", "metrics.csv", "trajectory.csv")
 
@@ -60,10 +61,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _steps(path: Path, summary: dict[str, Any]) -> tuple[FiredStep, ...]:
+def _steps(path: Path, summary: JsonObject) -> tuple[FiredStep, ...]:
     """summary.json's `steps_fired` (times already checked by read_summary)."""
     steps: list[FiredStep] = []
-    for k, entry in enumerate(summary.get("steps_fired", [])):
+    for k, entry in enumerate(fired_steps(summary)):
         index, name, action = entry.get("index"), entry.get("name", ""), entry.get("action")
         if not isinstance(index, int) or isinstance(index, bool) or index < 0:
             raise InputError(
@@ -71,11 +72,11 @@ def _steps(path: Path, summary: dict[str, Any]) -> tuple[FiredStep, ...]:
             )
         if not isinstance(name, str) or not (action is None or isinstance(action, str)):
             raise InputError(f"{path}: steps_fired[{k}]: name and action must be text")
-        steps.append(FiredStep(index, float(entry["time"]), name, action))
+        steps.append(FiredStep(index, step_time(entry), name, action))
     return tuple(steps)
 
 
-def _kind(summary: dict[str, Any]) -> str:
+def _kind(summary: JsonObject) -> str:
     """"flight" (the ground station says so), "sim" (the simulator's summary has its
     `sim_time`), else "run"."""
     source = summary.get("source")

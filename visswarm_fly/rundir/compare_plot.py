@@ -11,10 +11,12 @@ legend names each run: its table letter, directory name and kind (sim or flight)
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
+from visswarm_fly.json_value import JsonObject
 from visswarm_fly.rundir.compare import Comparison, letter
-from visswarm_fly.rundir.plots import _place_step_labels, _pyplot
+from visswarm_fly.rundir.fired_steps import step_time
+from visswarm_fly.rundir.plots import _close, _place_step_labels, _use_agg
 from visswarm_fly.rundir.writer import SAFETY_DISTANCE
 
 if TYPE_CHECKING:
@@ -30,19 +32,21 @@ _PANELS = (  # (metrics.csv column, y label)
 )
 
 
-def _label_steps(c: Comparison) -> list[dict[str, Any]]:
+def _label_steps(c: Comparison) -> list[JsonObject]:
     """One entry per step for the strip: at the first run's aligned time that fired it."""
-    labelled: list[dict[str, Any]] = []
+    labelled: list[JsonObject] = []
     for step in c.steps:
         time = next((t for t in step.times if t is not None), None)
         if time is not None:
             labelled.append({"index": step.index, "name": step.name, "time": time})
-    return sorted(labelled, key=lambda s: float(s["time"]))
+    return sorted(labelled, key=step_time)
 
 
 def figure(c: Comparison) -> Figure:
     """The figure of the comparison (not saved; the caller closes it)."""
-    plt = _pyplot()
+    _use_agg()
+    import matplotlib.pyplot as plt
+
     fig, axes = plt.subplots(
         5, 1, figsize=(8, 9.4), sharex=True,
         gridspec_kw={"height_ratios": [0.34, 1, 1, 1, 1]},
@@ -100,5 +104,5 @@ def draw(c: Comparison, out: Path) -> Path:
     """Write the comparison's picture to `out` (PNG)."""
     fig = figure(c)
     fig.savefig(out, dpi=90, pil_kwargs=_PNG)
-    _pyplot().close(fig)
+    _close(fig)
     return Path(out)

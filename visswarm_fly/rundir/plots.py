@@ -15,11 +15,13 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from visswarm_fly.core.metrics import SAFETY_DISTANCE
+from visswarm_fly.json_value import JsonObject
+from visswarm_fly.rundir.fired_steps import fired_steps, step_time
 from visswarm_fly.rundir.layout import METRICS_COLUMNS, TRAJECTORY_COLUMNS
 from visswarm_fly.rundir.reading import read_summary, read_table
 
@@ -39,30 +41,34 @@ _MAX_STEP_ROWS = 5  # more and labels share a row (the strip is ~60 px high)
 _PNG = {"compress_level": 1}
 
 
-def _steps(run_dir: Path) -> list[dict[str, Any]]:
-    steps: list[dict[str, Any]] = read_summary(run_dir).get("steps_fired", [])
-    return sorted(steps, key=lambda s: float(s["time"]))
+def _steps(run_dir: Path) -> list[JsonObject]:
+    return sorted(fired_steps(read_summary(run_dir)), key=step_time)
 
 
 def _title(run_dir: Path) -> str:
     return str(read_summary(run_dir).get("mission", run_dir.name))
 
 
-def _step_label(step: dict[str, Any]) -> str:
+def _step_label(step: JsonObject) -> str:
     name = step.get("name") or step.get("how") or ""
     return f"{step.get('index', '?')}: {name}" if name else str(step.get("index", "?"))
 
 
-def _pyplot() -> Any:
+def _use_agg() -> None:
+    """matplotlib draws with Agg (to files, no screen); called before pyplot is imported."""
     import matplotlib
 
     matplotlib.use("Agg")
+
+
+def _close(fig: Figure) -> None:
+    """Let pyplot forget `fig` (a drawn and saved figure)."""
     import matplotlib.pyplot as plt
 
-    return plt
+    plt.close(fig)
 
 
-def _place_step_labels(fig: Figure, strip: Axes, steps: list[dict[str, Any]]) -> list[Text]:
+def _place_step_labels(fig: Figure, strip: Axes, steps: list[JsonObject]) -> list[Text]:
     """Name each step at its time in `strip`. A label goes on the first row where its
     horizontal extent (measured by the renderer) meets no label already there; as many
     rows as needed up to _MAX_STEP_ROWS, then the least crowded row. Rows run top down
@@ -76,7 +82,7 @@ def _place_step_labels(fig: Figure, strip: Axes, steps: list[dict[str, Any]]) ->
     placed: list[tuple[Text, int]] = []
     pad = 4.0  # px between neighbours in a row
     for step in steps:
-        x = float(step["time"])
+        x = step_time(step)
         right = x > x_min + 0.8 * (x_max - x_min)
         text = strip.text(
             x, 0.5, _step_label(step), ha="right" if right else "left", va="center",
@@ -107,7 +113,9 @@ def _place_step_labels(fig: Figure, strip: Axes, steps: list[dict[str, Any]]) ->
 
 def metrics_figure(run_dir: Path) -> Figure:
     """The figure of metrics.png (not saved; the caller closes it)."""
-    plt = _pyplot()
+    _use_agg()
+    import matplotlib.pyplot as plt
+
     run_dir = Path(run_dir)
     m = read_table(run_dir / "metrics.csv", METRICS_COLUMNS)
     steps = _steps(run_dir)
@@ -140,7 +148,7 @@ def metrics_figure(run_dir: Path) -> Figure:
     strip.set_ylabel("steps", fontsize=8, rotation=0, ha="right", va="center")
     for step in steps:
         for ax in axes:
-            ax.axvline(float(step["time"]), color="0.4", ls=":", lw=1.0)
+            ax.axvline(step_time(step), color="0.4", ls=":", lw=1.0)
     _place_step_labels(fig, strip, steps)
     for ax in axes[1:]:
         ax.grid(alpha=0.3)
@@ -154,11 +162,11 @@ def draw_metrics(run_dir: Path, out: Path | None = None) -> Path:
     fig = metrics_figure(run_dir)
     path = Path(out) if out else run_dir / "metrics.png"
     fig.savefig(path, dpi=90, pil_kwargs=_PNG)
-    _pyplot().close(fig)
+    _close(fig)
     return path
 
 
-def _targets(steps: list[dict[str, Any]]) -> tuple[set[int], list[tuple[str, list[float]]]]:
+def _targets(steps: list[JsonObject]) -> tuple[set[int], list[tuple[str, list[float]]]]:
     """The ids of every agent a step gave a target (the leaders), and each target
     position with its step's index. Malformed entries (a hand-edited summary) are skipped."""
     leaders: set[int] = set()
@@ -171,17 +179,18 @@ def _targets(steps: list[dict[str, Any]]) -> tuple[set[int], list[tuple[str, lis
         if isinstance(agents, list):
             leaders.update(int(a) for a in agents if isinstance(a, int))
         pos = target.get("position")
-        if (
-            isinstance(pos, list) and len(pos) == 3
-            and all(isinstance(v, int | float) and math.isfinite(v) for v in pos)
-        ):
-            positions.append((str(step.get("index", "?")), [float(v) for v in pos]))
+        if not isinstance(pos, list) or len(pos) != 3:
+            continue
+        numbers = [v for v in pos if isinstance(v, int | float)]
+        if len(numbers) == 3 and all(math.isfinite(v) for v in numbers):
+            positions.append((str(step.get("index", "?")), [float(v) for v in numbers]))
     return leaders, positions
 
 
 def trajectory_figure(run_dir: Path) -> Figure:
     """The figure of trajectory.png (not saved; the caller closes it)."""
-    plt = _pyplot()
+    _use_agg()
+    import matplotlib.pyplot as plt
     from matplotlib.collections import LineCollection
     from matplotlib.lines import Line2D
 
@@ -284,7 +293,7 @@ def draw_trajectory(run_dir: Path, out: Path | None = None) -> Path:
     fig = trajectory_figure(run_dir)
     path = Path(out) if out else run_dir / "trajectory.png"
     fig.savefig(path, dpi=90, pil_kwargs=_PNG)
-    _pyplot().close(fig)
+    _close(fig)
     return path
 
 

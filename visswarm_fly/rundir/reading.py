@@ -11,12 +11,12 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 from visswarm_fly.errors import InputError, quoted
+from visswarm_fly.json_value import JsonObject
 from visswarm_fly.rundir.csv_rows import parse_rows
 from visswarm_fly.rundir.layout import TRAJECTORY_COLUMNS
 
@@ -82,7 +82,7 @@ def _slow_rows(path: Path, data: bytes, columns: int) -> FloatArray:
     return np.array(rows, dtype=np.float64).reshape(-1, columns)
 
 
-def read_summary(run_dir: Path) -> dict[str, Any]:
+def read_summary(run_dir: Path) -> JsonObject:
     """summary.json of `run_dir` ({} when there is none), checked where plots use it."""
     path = run_dir / "summary.json"
     if not path.exists():

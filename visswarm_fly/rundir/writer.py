@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import IO, Any
 
@@ -17,6 +17,7 @@ import numpy.typing as npt
 from visswarm_fly import __version__
 from visswarm_fly.core import metrics
 from visswarm_fly.core.metrics import Candidates
+from visswarm_fly.json_value import JsonObject
 from visswarm_fly.rundir.csv_rows import ROW_BYTES, format_trajectory_rows
 from visswarm_fly.rundir.layout import METRICS_COLUMNS, TRAJECTORY_COLUMNS, WORLD_METRICS_COLUMNS
 
@@ -69,7 +70,7 @@ class RunWriter:
         # Last known position of each agent, indexed by id (nan: never seen).
         self._last_position: FloatArray = np.full((max(self.agent_ids, default=0) + 1, 3), np.nan)
         self._seen = np.zeros(self._last_position.shape[0], dtype=bool)
-        self._steps: list[dict[str, Any]] = []
+        self._steps: list[dict[str, object]] = []
         self._closed = False
 
     # ------------------------------------------------------------------ rows
@@ -180,7 +181,7 @@ class RunWriter:
         step after takeoff by it); a target adds `"target": {agents, position or
         direction}`, a release `"release": {agents}` (trajectory.png marks the leaders
         and their targets from these), a land `"land": {agents}`."""
-        entry: dict[str, Any] = {"index": int(index), "time": round(float(t), 4), "how": how}
+        entry: dict[str, object] = {"index": int(index), "time": round(float(t), 4), "how": how}
         if name:
             entry["name"] = name
         entry.update(_action_record(action))
@@ -223,14 +224,16 @@ class RunWriter:
         """Distinct pairs that came closer than 3 m so far."""
         return len(self._close_pairs)
 
-    def close(self, extra: dict[str, Any] | None = None, *, plots: bool = True) -> dict[str, Any]:
+    def close(
+        self, extra: Mapping[str, object] | None = None, *, plots: bool = True
+    ) -> dict[str, object]:
         """Finish the CSVs, write summary.json (contract fields + `extra`) and the plots."""
         if not self._closed:
             self._trajectory.close()
             self._metrics.close()
             self._closed = True
         duration = self._last_t - (self._first_t or 0.0) if self._first_t is not None else 0.0
-        summary: dict[str, Any] = {
+        summary: dict[str, object] = {
             "mission": self.mission_name,
             "agents": len(self.agent_ids),
             "duration": round(duration, 4),
@@ -266,7 +269,7 @@ class RunWriter:
             self.close(plots=False)
 
 
-def _action_record(action: object) -> dict[str, Any]:
+def _action_record(action: object) -> dict[str, object]:
     """The summary fields of a step's action: its mission key (`action`), and what the
     pictures use (targets, releases)."""
     from visswarm_fly.mission import schema
@@ -277,15 +280,15 @@ def _action_record(action: object) -> dict[str, Any]:
         schema.SwarmAction: "swarm", schema.LandAction: "land",
     }
     kind = kinds.get(type(action))
-    record: dict[str, Any] = {} if kind is None else {"action": kind}
+    record: dict[str, object] = {} if kind is None else {"action": kind}
     return record | _action_details(action)
 
 
-def _action_details(action: object) -> dict[str, Any]:
+def _action_details(action: object) -> dict[str, object]:
     from visswarm_fly.mission.schema import LandAction, ReleaseAction, TargetAction
 
     if isinstance(action, TargetAction):
-        target: dict[str, Any] = {"agents": list(action.agents)}
+        target: dict[str, object] = {"agents": list(action.agents)}
         if action.position is not None:
             target["position"] = [float(v) for v in action.position]
         if action.direction is not None:
@@ -300,9 +303,9 @@ def _action_details(action: object) -> dict[str, Any]:
     return {}
 
 
-def read_summary(run_dir: Path | str) -> dict[str, Any]:
-    """The summary.json of a run directory."""
-    data: dict[str, Any] = json.loads((Path(run_dir) / "summary.json").read_text(encoding="utf-8"))
+def read_summary(run_dir: Path | str) -> JsonObject:
+    """The summary.json of a run directory (as written: not checked, see `rundir.reading`)."""
+    data: JsonObject = json.loads((Path(run_dir) / "summary.json").read_text(encoding="utf-8"))
     return data
 
 

@@ -17,9 +17,13 @@ import os
 import uuid
 from collections.abc import Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from typing import TYPE_CHECKING
 
 from visswarm_fly.errors import InputError
 from visswarm_fly.sweep.worker import Result, Task, one_numba_thread, run_one, stop_on_interrupt
+
+if TYPE_CHECKING:
+    from distributed import Client, LocalCluster
 
 ENGINES = ("local", "dask", "ray")
 ADDRESS_VARIABLE = "DASK_SCHEDULER_ADDRESS"  # Dask's own: dask.config "scheduler-address"
@@ -68,7 +72,7 @@ def _require_dask() -> None:
         ) from None
 
 
-def _dask_client(address: str | None, workers: int) -> tuple[object, object | None]:
+def _dask_client(address: str | None, workers: int) -> tuple[Client, LocalCluster | None]:
     from distributed import Client, LocalCluster
 
     address = address or os.environ.get(ADDRESS_VARIABLE) or None
@@ -98,18 +102,18 @@ def run_dask(tasks: Sequence[Task], workers: int, address: str | None) -> Iterat
     from distributed import as_completed as dask_completed
 
     try:
-        futures = client.map(  # type: ignore[attr-defined]
+        futures = client.map(
             run_one, list(tasks), key=[f"{task.run_id}-{token}" for task in tasks], pure=False
         )
         try:
             for future in dask_completed(futures):
                 yield future.result()
         finally:
-            client.cancel(futures)  # type: ignore[attr-defined]
+            client.cancel(futures)
     finally:
-        client.close()  # type: ignore[attr-defined]
+        client.close()
         if cluster is not None:
-            cluster.close()  # type: ignore[attr-defined]
+            cluster.close()
 
 
 def check_engine(engine: str, address: str | None) -> None:

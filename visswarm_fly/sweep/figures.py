@@ -26,13 +26,14 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 from visswarm_fly.errors import InputError, quoted
+from visswarm_fly.json_value import JsonObject, JsonValue
 from visswarm_fly.mission.schema import Mission, Until
+from visswarm_fly.rundir.fired_steps import fired_steps, step_time
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -60,9 +61,9 @@ def check_figure_name(source: str, name: str) -> None:
         raise InputError(f"{source}: collect: unknown figure {quoted(name)} (known: {known})")
 
 
-def summary_figures(summary: dict[str, Any]) -> dict[str, Any]:
+def summary_figures(summary: JsonObject) -> dict[str, JsonValue]:
     """summary.json flattened to one value a column."""
-    figures: dict[str, Any] = {}
+    figures: dict[str, JsonValue] = {}
     for key, value in summary.items():
         if key == "final_com":
             for axis, v in zip(
@@ -141,13 +142,14 @@ def oscillation(t: FloatArray, davgmin: FloatArray) -> float | None:
     return round(float(np.std(half)), 4) if half.size else None
 
 
-def last_position_target(summary: dict[str, Any]) -> tuple[FloatArray, float] | None:
+def last_position_target(summary: JsonObject) -> tuple[FloatArray, float] | None:
     """The last fired step's target position and its firing time (s), if any fired."""
     found = None
-    for step in summary.get("steps_fired", []):
-        target = step.get("target") if isinstance(step, dict) else None
-        if isinstance(target, dict) and isinstance(target.get("position"), list):
-            found = (np.array(target["position"], dtype=np.float64), float(step["time"]))
+    for step in fired_steps(summary):
+        target = step.get("target")
+        position = target.get("position") if isinstance(target, dict) else None
+        if isinstance(position, list):
+            found = (np.array(position, dtype=np.float64), step_time(step))
     return found
 
 
@@ -159,7 +161,16 @@ def arrival_radius(mission: Mission) -> float:
     return DEFAULT_WITHIN
 
 
-def run_figures(run_dir: Path, mission: Mission) -> dict[str, Any]:
+def _whole(value: JsonValue) -> int:
+    """A summary count as a whole number (missing or null: 0); a list or a mapping there
+    (a hand-edited summary) is a TypeError."""
+    value = value or 0
+    if isinstance(value, list | dict):
+        raise TypeError(f"not a number: {quoted(value)}")
+    return int(value)
+
+
+def run_figures(run_dir: Path, mission: Mission) -> dict[str, JsonValue]:
     """Every figure of a finished run directory (summary fields, then the derived ones)."""
     from visswarm_fly.rundir.layout import METRICS_COLUMNS, TRAJECTORY_COLUMNS
     from visswarm_fly.rundir.reading import read_summary, read_table
@@ -181,7 +192,7 @@ def run_figures(run_dir: Path, mission: Mission) -> dict[str, Any]:
     figures.update(
         torn_apart=int(groups > 1),
         groups=groups,
-        collided=int(int(summary.get("pairs_below_3m") or 0) > 0),
+        collided=int(_whole(summary.get("pairs_below_3m")) > 0),
         centre_dmin=centre_dmin(ids_xyz[:, 1:4]),
         time_to_target=arrival,
         oscillation=oscillation(t, metrics[:, 2]),

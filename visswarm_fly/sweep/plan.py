@@ -18,9 +18,9 @@ import hashlib
 import itertools
 import json
 from dataclasses import dataclass
-from typing import Any
 
 from visswarm_fly.errors import InputError, quoted
+from visswarm_fly.json_value import JsonObject, JsonValue
 from visswarm_fly.mission.fields import MAX_AGENTS
 from visswarm_fly.mission.schema import Mission
 from visswarm_fly.sweep.spec import SweepSpec
@@ -35,10 +35,10 @@ class Run:
     """One run of a sweep: its varied settings, its seed and the mission data it flies."""
 
     index: int  # position in the plan (settings-major, seeds-minor)
-    settings: tuple[tuple[str, Any], ...]  # (dotted key, value) of the varied keys
+    settings: tuple[tuple[str, JsonValue], ...]  # (dotted key, value) of the varied keys
     seed_index: int
     seed: int
-    data: dict[str, Any]  # the mission mapping, overrides applied (not swarm.agents)
+    data: JsonObject  # the mission mapping, overrides applied (not swarm.agents)
     agents: int | None  # swarm.agents, when set or varied
     run_id: str  # "run-<12 hex>"
 
@@ -48,7 +48,7 @@ class Run:
         return f"{shown} seed#{self.seed_index}"
 
 
-def shown_value(value: Any) -> str:
+def shown_value(value: object) -> str:
     """A setting's value as sweep.csv and the pictures show it (null as `null`)."""
     return (
         json.dumps(value) if value is None or isinstance(value, list | dict | bool) else str(value)
@@ -59,11 +59,11 @@ class OverrideError(ValueError):
     """A dotted key that cannot be written into the mapping (the problem, no file)."""
 
 
-def set_dotted(data: dict[str, Any], key: str, value: Any) -> None:
+def set_dotted(data: JsonObject, key: str, value: JsonValue) -> None:
     """Write `value` at `key` ("a.b.c"; a whole number indexes a list) into `data`,
     making missing mappings on the way."""
     parts = key.split(".")
-    here: Any = data
+    here: JsonValue = data
     for depth, part in enumerate(parts):
         last = depth == len(parts) - 1
         if isinstance(here, list):
@@ -88,14 +88,14 @@ def set_dotted(data: dict[str, Any], key: str, value: Any) -> None:
             here = here[part]
 
 
-def _run_id(data: dict[str, Any], agents: int | None) -> str:
+def _run_id(data: JsonObject, agents: int | None) -> str:
     blob = json.dumps({"mission": data, "agents": agents}, sort_keys=True, default=repr)
     return "run-" + hashlib.sha256(blob.encode()).hexdigest()[:12]
 
 
 def _mission_data(
-    base: dict[str, Any], overrides: list[tuple[str, str, Any]], source: str
-) -> tuple[dict[str, Any], int | None]:
+    base: JsonObject, overrides: list[tuple[str, str, JsonValue]], source: str
+) -> tuple[JsonObject, int | None]:
     """`base` with (section, key, value) overrides written in, and the agent count."""
     data = copy.deepcopy(base)
     agents: int | None = None
@@ -119,7 +119,7 @@ def _mission_data(
     return data, agents
 
 
-def plan_runs(spec: SweepSpec, base: dict[str, Any]) -> list[Run]:
+def plan_runs(spec: SweepSpec, base: JsonObject) -> list[Run]:
     """Every run: the settings grid (first key slowest) × the seeds."""
     runs: list[Run] = []
     fixed = [("set", key, value) for key, value in spec.fixed]
@@ -138,14 +138,16 @@ def plan_runs(spec: SweepSpec, base: dict[str, Any]) -> list[Run]:
     return runs
 
 
-def build_mission(data: dict[str, Any], agents: int | None, source: str) -> Mission:
+def build_mission(data: JsonObject, agents: int | None, source: str) -> Mission:
     """The validated mission of a run (`source`: the base mission file, for messages)."""
     from visswarm_fly.mission.loader import parse_mission
     from visswarm_fly.sim.agent_count import with_agent_count
 
     mission = parse_mission(copy.deepcopy(data), source)
     if agents is not None:
-        mission = with_agent_count(mission, agents, data["swarm"]["start"])
+        swarm = data["swarm"]  # the loader checked it: a mapping with a `start`
+        start = swarm["start"] if isinstance(swarm, dict) else None
+        mission = with_agent_count(mission, agents, start)
     return mission
 
 
@@ -156,15 +158,15 @@ def _problem(message: str, source: str, key: str) -> str:
     return rest.removeprefix(f"{key}: ")
 
 
-def read_base(spec: SweepSpec) -> dict[str, Any]:
+def read_base(spec: SweepSpec) -> JsonObject:
     """The base mission's YAML mapping, checked to be one (the loader checks the rest)."""
-    data = load_yaml(spec.mission)
+    data: JsonValue = load_yaml(spec.mission)
     if not isinstance(data, dict):
         raise InputError(f"{spec.mission}: (top level): must be a mapping, got {quoted(data)}")
     return data
 
 
-def check_plan(spec: SweepSpec, base: dict[str, Any], runs: list[Run]) -> None:
+def check_plan(spec: SweepSpec, base: JsonObject, runs: list[Run]) -> None:
     """Every key alone, then every setting of the grid, through the mission loader and the
     simulator's cost check: one line `SWEEP: vary.KEY: PROBLEM` (or `set.KEY`) when bad."""
     from visswarm_fly.mission.cost import check_cost

@@ -19,19 +19,26 @@ import json
 import math
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
+import numpy.typing as npt
 
+from visswarm_fly.json_value import JsonValue
 from visswarm_fly.sweep.figures import PLOTTED_BY_DEFAULT
 from visswarm_fly.sweep.plan import Run, shown_value
 from visswarm_fly.sweep.spec import SweepSpec
 from visswarm_fly.sweep.worker import Result
 
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+
+FloatArray = npt.NDArray[np.float64]
+
 _OWN_COLUMNS = ("run", "seed_index", "seed", "error")  # summary `seed` is the row's seed
 
 
-def _cell(value: Any) -> str:
+def _cell(value: object) -> str:
     if value is None:
         return ""
     if isinstance(value, bool):
@@ -70,7 +77,7 @@ def write_csv(path: Path, spec: SweepSpec, runs: Sequence[Run], results: dict[st
             out.writerow(row + ([result.error or ""] if failed else []))
 
 
-def _number(value: Any) -> float:
+def _number(value: object) -> float:
     if isinstance(value, bool):
         return float(value)
     if isinstance(value, int | float):
@@ -78,7 +85,7 @@ def _number(value: Any) -> float:
     return math.nan
 
 
-def _axis(values: tuple[Any, ...]) -> tuple[np.ndarray, list[str] | None]:
+def _axis(values: tuple[JsonValue, ...]) -> tuple[FloatArray, list[str] | None]:
     """Plot positions of a key's values: the numbers themselves, else 0, 1, ... + labels."""
     if all(isinstance(v, int | float) and not isinstance(v, bool) for v in values):
         return np.array(values, dtype=np.float64), None
@@ -87,7 +94,7 @@ def _axis(values: tuple[Any, ...]) -> tuple[np.ndarray, list[str] | None]:
 
 def _table(
     spec: SweepSpec, runs: Sequence[Run], results: dict[str, Result], name: str
-) -> np.ndarray:
+) -> FloatArray:
     """(values of key 0, ..., values of key k-1, seeds) array of the figure (nan: none)."""
     shape = [len(values) for _, values in spec.vary] + [len(spec.seeds)]
     table = np.full(shape, np.nan)
@@ -101,7 +108,7 @@ def _table(
     return table
 
 
-def _stats(cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _stats(cells: FloatArray) -> tuple[FloatArray, FloatArray]:
     counted = np.isfinite(cells).sum(axis=-1)
     total = np.where(np.isfinite(cells), cells, 0.0).sum(axis=-1)
     mean = np.where(counted > 0, total / np.maximum(counted, 1), np.nan)
@@ -112,7 +119,7 @@ def _stats(cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return mean, np.where(counted > 0, spread, np.nan)
 
 
-def _heat(ax: Any, spec: SweepSpec, table: np.ndarray, name: str) -> None:
+def _heat(ax: Axes, spec: SweepSpec, table: FloatArray, name: str) -> None:
     (key_x, xs), (key_y, ys) = spec.vary
     mean, spread = _stats(table)
     image = ax.imshow(mean.T, origin="lower", aspect="auto", cmap="viridis")
@@ -124,18 +131,19 @@ def _heat(ax: Any, spec: SweepSpec, table: np.ndarray, name: str) -> None:
     if len(xs) * len(ys) <= 64:
         for i, j in itertools.product(range(len(xs)), range(len(ys))):
             if math.isfinite(mean[i, j]):
-                bright = float(image.norm(mean[i, j])) > 0.6  # viridis is light at the top
+                shade = float(np.asarray(image.norm(mean[i, j])))  # 0..1 of the colour map
+                bright = shade > 0.6  # viridis is light at the top
                 ax.text(i, j, f"{mean[i, j]:.3g}\n±{spread[i, j]:.2g}", ha="center",
                         va="center", fontsize=6, color="k" if bright else "w")
     ax.set_title(f"{name} (mean over seeds)", fontsize=9)
 
 
-def _lines(ax: Any, spec: SweepSpec, table: np.ndarray, name: str) -> None:
+def _lines(ax: Axes, spec: SweepSpec, table: FloatArray, name: str) -> None:
     key_x, xs = spec.vary[0]
     positions, labels = _axis(xs)
     rest = spec.vary[1:]
     for combo in itertools.product(*(range(len(v)) for _, v in rest)):
-        where: tuple[Any, ...] = (slice(None), *combo)
+        where: tuple[slice | int, ...] = (slice(None), *combo)
         cells = table[where]  # (values of key 0, seeds)
         mean, spread = _stats(cells)
         tag = ", ".join(

@@ -21,11 +21,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TypeGuard
 
 import numpy as np
 
 from visswarm_fly.errors import InputError, quoted
+from visswarm_fly.json_value import JsonObject, JsonValue
 from visswarm_fly.yaml_file import load_yaml
 
 MAX_VALUES = 1_000  # values of one varied key
@@ -41,10 +42,10 @@ class SweepSpec:
     source: str  # the sweep file (for messages)
     name: str  # the sweep file's stem
     mission: Path  # the base mission file
-    vary: tuple[tuple[str, tuple[Any, ...]], ...]  # (dotted key, values), in file order
+    vary: tuple[tuple[str, tuple[JsonValue, ...]], ...]  # (dotted key, values), in file order
     seeds: tuple[int, ...]  # sim.seed of run 0, 1, ... of every setting
     seed_root: int
-    fixed: tuple[tuple[str, Any], ...]  # `set`: (dotted key, value)
+    fixed: tuple[tuple[str, JsonValue], ...]  # `set`: (dotted key, value)
     collect: tuple[str, ...] | None  # None: every figure
 
     @property
@@ -62,24 +63,26 @@ def _fail(source: str, where: str, problem: str) -> InputError:
     return InputError(f"{source}: {where}: {problem}")
 
 
-def _is_number(value: Any) -> bool:
+def _is_number(value: object) -> TypeGuard[int | float]:
     return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
 
 
-def _whole(source: str, where: str, value: Any, lo: int, hi: int) -> int:
+def _whole(source: str, where: str, value: object, lo: int, hi: int) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
         raise _fail(source, where, f"must be a whole number in [{lo}, {hi}], got {quoted(value)}")
     return int(value)
 
 
-def _check_key(source: str, section: str, key: Any) -> str:
+def _check_key(source: str, section: str, key: object) -> str:
     parts = key.split(".") if isinstance(key, str) else []
     if not parts or not all(parts):
         raise _fail(source, section, f"{quoted(key)} is not a dotted mission key (a.b.c)")
     return str(key)
 
 
-def _range_values(source: str, where: str, spec: dict[str, Any]) -> tuple[Any, ...]:
+def _range_values(
+    source: str, where: str, spec: JsonObject
+) -> tuple[int, ...] | tuple[float, ...]:
     unknown = set(spec) - {"from", "to", "steps"}
     if unknown:
         raise _fail(source, where, f"unknown key {quoted(sorted(unknown)[0])} of a range")
@@ -98,28 +101,30 @@ def _range_values(source: str, where: str, spec: dict[str, Any]) -> tuple[Any, .
     return tuple(float(v) for v in values)
 
 
-def _uniform_values(source: str, where: str, spec: dict[str, Any]) -> tuple[Any, ...]:
+def _uniform_values(source: str, where: str, spec: JsonObject) -> tuple[float, ...]:
     unknown = set(spec) - {"uniform", "count", "seed"}
     if unknown:
         raise _fail(source, where, f"unknown key {quoted(sorted(unknown)[0])} of random draws")
     bounds = spec["uniform"]
+    numbers = [b for b in bounds if _is_number(b)] if isinstance(bounds, list) else []
     if (
         not isinstance(bounds, list)
         or len(bounds) != 2
-        or not all(_is_number(b) for b in bounds)
-        or not bounds[0] < bounds[1]
+        or len(numbers) != 2
+        or not numbers[0] < numbers[1]
     ):
         raise _fail(
             source, f"{where}.uniform", f"must be [low, high], low < high, got {quoted(bounds)}"
         )
     count = _whole(source, f"{where}.count", spec.get("count"), 1, MAX_VALUES)
     seed = _whole(source, f"{where}.seed", spec.get("seed", 0), 0, 2**32 - 1)
-    draws = np.random.default_rng(seed).uniform(float(bounds[0]), float(bounds[1]), count)
+    draws = np.random.default_rng(seed).uniform(float(numbers[0]), float(numbers[1]), count)
     return tuple(float(v) for v in draws)
 
 
-def _values(source: str, key: str, raw: Any) -> tuple[Any, ...]:
+def _values(source: str, key: str, raw: JsonValue) -> tuple[JsonValue, ...]:
     where = f"vary.{key}"
+    values: tuple[JsonValue, ...]
     if isinstance(raw, list):
         values = tuple(raw)
     elif isinstance(raw, dict) and "uniform" in raw:
@@ -142,7 +147,7 @@ def _values(source: str, key: str, raw: Any) -> tuple[Any, ...]:
     return values
 
 
-def _seeds(source: str, raw: Any) -> tuple[int, tuple[int, ...]]:
+def _seeds(source: str, raw: JsonValue) -> tuple[int, tuple[int, ...]]:
     if raw is None:
         raw = {}
     if not isinstance(raw, dict):
@@ -155,7 +160,7 @@ def _seeds(source: str, raw: Any) -> tuple[int, tuple[int, ...]]:
     return root, derive_seeds(root, count)
 
 
-def resolve_base(source: Path, name: Any) -> Path:
+def resolve_base(source: Path, name: object) -> Path:
     """The base mission: a file relative to the sweep file, else a bundled mission's name."""
     from visswarm_fly.mission.bundled import bundled_mission
 
@@ -175,7 +180,7 @@ def resolve_base(source: Path, name: Any) -> Path:
 def load_sweep(path: Path, *, seed_count: int | None = None) -> SweepSpec:
     """Read and check a sweep file's form (`seed_count`: the command line's `--seeds`)."""
     source = str(path)
-    data = load_yaml(path)
+    data: JsonValue = load_yaml(path)
     if not isinstance(data, dict):
         raise _fail(source, "(top level)", f"must be a mapping, got {quoted(data)}")
     unknown = [k for k in data if k not in TOP_KEYS]
@@ -216,9 +221,10 @@ def load_sweep(path: Path, *, seed_count: int | None = None) -> SweepSpec:
             )
         from visswarm_fly.sweep.figures import check_figure_name
 
-        for name in collect_raw:
+        names = tuple(c for c in collect_raw if isinstance(c, str))  # every one, checked above
+        for name in names:
             check_figure_name(source, name)
-        collect = tuple(collect_raw)
+        collect = names
     runs = math.prod(len(v) for _, v in vary) * len(seeds)
     if runs > MAX_RUNS:
         raise _fail(source, "vary", f"{runs} runs (settings × seeds), more than {MAX_RUNS}")

@@ -21,9 +21,10 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 from visswarm_fly.errors import one_line
+from visswarm_fly.json_value import JsonObject, JsonValue
+from visswarm_fly.mission.schema import Mission
 
 _WARM = False  # this process has flown its warm-up
 _STOPPING = False  # Ctrl-C reached this process: the runs still queued here do not start
@@ -46,10 +47,10 @@ class Task:
 
     run_id: str
     out_dir: str  # the run directory (on a filesystem the worker shares with the caller)
-    data: dict[str, Any]  # the run's mission mapping
+    data: JsonObject  # the run's mission mapping
     agents: int | None
     source: str  # the base mission file, for messages
-    settings: dict[str, Any]
+    settings: dict[str, JsonValue]  # dotted key -> value of the varied keys
     seed: int
     plots: bool = False
 
@@ -59,7 +60,7 @@ class Result:
     """What came back from one run."""
 
     run_id: str
-    figures: dict[str, Any] = field(default_factory=dict)
+    figures: dict[str, JsonValue] = field(default_factory=dict)
     ran: bool = False  # False: it was finished already (resumed)
     error: str | None = None
     seconds: float = 0.0  # wall-clock time in the worker
@@ -84,7 +85,7 @@ def is_finished(run_dir: Path) -> bool:
     return isinstance(summary, dict) and not summary.get("interrupted", False)
 
 
-def _warm_up(mission: Any) -> None:
+def _warm_up(mission: Mission) -> None:
     global _WARM
     if _WARM:
         return

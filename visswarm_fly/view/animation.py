@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -25,6 +25,10 @@ from visswarm_fly.view.payload import FLAG_LEADER, FLAG_STATE_SHIFT, FLAG_VIOLAT
 from visswarm_fly.view.replay import Replay, load_replay
 
 if TYPE_CHECKING:
+    from matplotlib.animation import AbstractMovieWriter
+    from matplotlib.axes import Axes
+    from matplotlib.patches import Patch
+
     from visswarm_fly.core.obstacles import World
 
 SUFFIXES = (".gif", ".mp4")
@@ -51,7 +55,7 @@ def colours(flags: np.ndarray) -> np.ndarray:
     return out
 
 
-def _writer(out: Path, fps: int) -> Any:
+def _writer(out: Path, fps: int) -> AbstractMovieWriter:
     from matplotlib import animation, rcParams
 
     if out.suffix.lower() == ".gif":
@@ -94,7 +98,7 @@ def world_extent(replay: Replay) -> np.ndarray:
     return np.concatenate(points)
 
 
-def draw_obstacles(top: Any, side: Any, world: World) -> None:
+def draw_obstacles(top: Axes, side: Axes, world: World) -> None:
     """The obstacles' outlines: seen from above (x, y) on `top`, from the south (x, z) on
     `side`."""
     from matplotlib.patches import Circle, Rectangle
@@ -102,7 +106,7 @@ def draw_obstacles(top: Any, side: Any, world: World) -> None:
     from visswarm_fly.core.obstacles import obstacle_arrays
 
     o = obstacle_arrays(world.obstacles)
-    shapes: list[tuple[Any, Any]] = []  # (axes, patch)
+    shapes: list[tuple[Axes, Patch]] = []  # (axes, patch)
     for cx, cy, r, bottom, z_top in o.cylinders:
         shapes += [(top, Circle((cx, cy), r)),
                    (side, Rectangle((cx - r, bottom), 2 * r, z_top - bottom))]

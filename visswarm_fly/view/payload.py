@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import base64
 import gzip
-from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -40,7 +39,7 @@ FLAG_STATE_SHIFT = 1
 FLAG_VIOLATION = 8
 
 
-def _packed(array: npt.NDArray[Any]) -> str:
+def _packed(array: npt.NDArray[np.generic]) -> str:
     return base64.b64encode(gzip.compress(array.tobytes(), 9, mtime=0)).decode("ascii")
 
 
@@ -87,7 +86,7 @@ def agent_flags(replay: Replay) -> npt.NDArray[np.uint8]:
     return flags
 
 
-def world_block(replay: Replay) -> dict[str, Any] | None:
+def world_block(replay: Replay) -> dict[str, object] | None:
     """The page's `world` (see the module docstring), None without a world."""
     world = replay.world
     if world is None:
@@ -105,7 +104,7 @@ def world_block(replay: Replay) -> dict[str, Any] | None:
     }
 
 
-def payload(replay: Replay) -> dict[str, Any]:
+def payload(replay: Replay) -> dict[str, object]:
     """The page's data block (JSON-able)."""
     codes, lo, q = quantise(replay.positions)
     deltas = codes.copy()

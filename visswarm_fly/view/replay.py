@@ -27,12 +27,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
 
 from visswarm_fly.errors import InputError
+from visswarm_fly.json_value import JsonObject
 from visswarm_fly.rundir.layout import METRICS_COLUMNS, TRAJECTORY_COLUMNS
 from visswarm_fly.rundir.reading import read_summary, read_table
 from visswarm_fly.rundir.writer import SAFETY_DISTANCE
@@ -89,7 +90,7 @@ class Replay:
         return int(min(max(round((t - self.t0) / self.dt), 0), self.frames - 1))
 
 
-def _radius(summary: dict[str, Any], radius: float | None) -> float:
+def _radius(summary: JsonObject, radius: float | None) -> float:
     if radius is not None:
         return radius
     value = summary.get("radius")

@@ -14,7 +14,9 @@ Pure: a summary dict in, typed events out (no files, no clocks).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+
+from visswarm_fly.json_value import JsonObject
+from visswarm_fly.rundir.fired_steps import fired_steps, step_time
 
 ROLES = ("follower", "leader")
 STATES = ("swarm", "hold", "landing", "failsafe")
@@ -51,15 +53,12 @@ def _agents(value: object, ids: tuple[int, ...]) -> list[int]:
     return []
 
 
-def _steps(summary: dict[str, Any]) -> list[dict[str, Any]]:
-    steps = summary.get("steps_fired", [])
-    if not isinstance(steps, list):
-        return []
-    good = [s for s in steps if isinstance(s, dict) and isinstance(s.get("time"), int | float)]
-    return sorted(good, key=lambda s: float(s["time"]))
+def _steps(summary: JsonObject) -> list[JsonObject]:
+    good = [s for s in fired_steps(summary) if isinstance(s.get("time"), int | float)]
+    return sorted(good, key=step_time)
 
 
-def role_changes(summary: dict[str, Any], ids: tuple[int, ...]) -> list[Change]:
+def role_changes(summary: JsonObject, ids: tuple[int, ...]) -> list[Change]:
     """The role changes of the fired steps, in time order (everyone starts a follower)."""
     changes: list[Change] = []
     for step in _steps(summary):
@@ -67,18 +66,18 @@ def role_changes(summary: dict[str, Any], ids: tuple[int, ...]) -> list[Change]:
             action = step.get(key)
             if isinstance(action, dict):
                 for agent in _agents(action.get("agents"), ids):
-                    changes.append(Change(float(step["time"]), agent, role))
+                    changes.append(Change(step_time(step), agent, role))
     return changes
 
 
-def state_changes(summary: dict[str, Any], ids: tuple[int, ...]) -> list[Change]:
+def state_changes(summary: JsonObject, ids: tuple[int, ...]) -> list[Change]:
     """The state changes of the fired steps and the flight record, in time order."""
     changes: list[Change] = []
     for step in _steps(summary):
         land = step.get("land")
         if isinstance(land, dict):
             for agent in _agents(land.get("agents"), ids):
-                changes.append(Change(float(step["time"]), agent, "landing"))
+                changes.append(Change(step_time(step), agent, "landing"))
     commands = summary.get("commands", [])
     for entry in commands if isinstance(commands, list) else []:
         if not isinstance(entry, dict):
@@ -99,7 +98,7 @@ def state_changes(summary: dict[str, Any], ids: tuple[int, ...]) -> list[Change]
     return sorted(changes, key=lambda c: c.t)
 
 
-def step_marks(summary: dict[str, Any]) -> list[StepMark]:
+def step_marks(summary: JsonObject) -> list[StepMark]:
     """Every fired step with its label ("index: name"), in time order."""
     marks: list[StepMark] = []
     for step in _steps(summary):
@@ -107,7 +106,7 @@ def step_marks(summary: dict[str, Any]) -> list[StepMark]:
         index = index if isinstance(index, int) and not isinstance(index, bool) else -1
         name = str(step.get("name") or step.get("how") or "")
         label = f"{index}: {name}" if name else str(index)
-        marks.append(StepMark(float(step["time"]), index, label))
+        marks.append(StepMark(step_time(step), index, label))
     return marks
 
 

@@ -1,3 +1,4 @@
+# Over 400 lines: the kernel-vs-reference cases and each class's law share their fixtures.
 """The semantic observation (core/semantic.py): the fast kernel against the direct reference
 (visswarm_fly/core/reference_semantic.py) pixel for pixel, the peers-only invariants (today's image
 and a_vis bit for bit), and each class's law."""

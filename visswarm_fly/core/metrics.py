@@ -15,9 +15,9 @@ station and the tests alike. Nearest distances and close pairs come from
 All three give the same values (each distance is sqrt((dx² + dy²) + dz²) of the same pair).
 
 Non-finite input (a diverged simulation, a bad pose that got through): it never raises.
-Any non-finite position makes every nearest distance, d_min and d_avgmin NaN; close pairs
+One non-finite position makes every nearest distance, d_min and d_avgmin NaN; close pairs
 are still found among the finite agents (a pair with an undefined distance is not closer
-than anything). Any non-finite velocity makes the polarization NaN. Swarm velocity, speed
+than anything). One non-finite velocity makes the polarization NaN. Swarm velocity, speed
 and centre of mass are plain means and follow IEEE arithmetic (NaN or ±inf).
 """
 

@@ -23,7 +23,6 @@ peers first, then outsiders.
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -195,7 +194,7 @@ class WorldWatch:
         self.closest_outsider = min(self.closest_outsider, closest_outsider, key=_nan_last)
         return closest_obstacle, closest_outsider
 
-    def summary(self) -> dict[str, Any]:
+    def summary(self) -> dict[str, object]:
         """summary.json's world keys: the least distances over the run (m; null: never
         measured) and the number of contacts."""
         return {

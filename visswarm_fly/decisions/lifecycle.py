@@ -111,7 +111,9 @@ STARTED_AIRBORNE = "agent started with its vehicle in the air: the autopilot hol
 
 
 class Lifecycle:
-    """The state and the rules. `state` is read by status; change it only through methods."""
+    """One class: its commands and events act on one state; the machine reads best whole.
+
+    The state and the rules. `state` is read by status; change it only through methods."""
 
     def __init__(self, state: State = State.IDLE) -> None:
         self.state = state

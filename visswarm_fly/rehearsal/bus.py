@@ -23,7 +23,7 @@ import asyncio
 import functools
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import TypeVarTuple, Unpack
 
 import numpy as np
 import zenoh
@@ -34,6 +34,8 @@ from visswarm_fly.rehearsal.virtual_loop import World
 __all__ = ["Bus", "BusSession", "LinkModel", "key_matches"]
 
 LEASE_S = 10.0  # s: Zenoh's default lease; a peer unheard this long has lost its tokens
+
+_Ts = TypeVarTuple("_Ts")
 
 
 @functools.lru_cache(maxsize=65536)
@@ -53,7 +55,7 @@ def _match(pattern: list[str], chunks: list[str]) -> bool:
     return (head == "*" or head == chunks[0]) and _match(rest, chunks[1:])
 
 
-def _soon(loop: asyncio.AbstractEventLoop, fn: Callable[..., Any], *args: Any,
+def _soon(loop: asyncio.AbstractEventLoop, fn: Callable[[Unpack[_Ts]], object], *args: *_Ts,
           delay: float = 0.0) -> None:
     """Schedule a delivery on a node's loop (none for a node whose loop is closed)."""
     if loop.is_closed():
@@ -179,20 +181,21 @@ class BusSession:
         self.closed = False
         self._liveliness = _Liveliness(self)
 
-    def put(self, key: str, payload: bytes, **_options: Any) -> None:
+    def put(self, key: str, payload: bytes, *,
+            congestion_control: zenoh.CongestionControl | None = None,
+            priority: zenoh.Priority | None = None, express: bool | None = None) -> None:
+        """Zenoh's options are taken; they change nothing on the bus."""
         if not self.closed:
             self.bus.publish(self, key, bytes(payload))
 
-    def declare_publisher(self, key: str, **_options: Any) -> _Publisher:
+    def declare_publisher(self, key: str, *,
+                          congestion_control: zenoh.CongestionControl | None = None,
+                          priority: zenoh.Priority | None = None,
+                          express: bool | None = None) -> _Publisher:
         return _Publisher(self, key)
 
-    def declare_subscriber(
-        self,
-        expression: str,
-        callback: SampleHandler,
-        allowed_origin: Any = None,
-        **_options: Any,
-    ) -> _Subscriber:
+    def declare_subscriber(self, expression: str, callback: SampleHandler, *,
+                           allowed_origin: zenoh.Locality | None = None) -> _Subscriber:
         remote_only = allowed_origin == zenoh.Locality.REMOTE
         sub = _Subscriber(self, expression, callback, remote_only, liveliness=False)
         self.bus.subscribe(sub, history=False)

@@ -71,9 +71,11 @@ def run(args: argparse.Namespace) -> int:
     rehearsal = Rehearsal(mission, read_text(path), out, seed=seed, faults=tuple(faults),
                           secure=args.secure)
     summary = rehearsal.run()
-    fired = len(summary.get("steps_fired", []))
+    steps_fired = summary.get("steps_fired", [])
+    fired = len(steps_fired) if isinstance(steps_fired, list) else 0
     print(f"{mission.name}: rehearsed, outcome {summary.get('outcome')}, "
           f"{summary.get('duration', 0):.1f} s of mission time, min d_min "
           f"{summary.get('min_dmin')} m, pairs below 3 m {summary.get('pairs_below_3m')}, "
           f"steps {fired}/{len(mission.steps)}, faults {len(faults)} -> {out}")
-    return int(summary.get("exit_status", 1))
+    exit_status = summary.get("exit_status", 1)
+    return int(exit_status) if isinstance(exit_status, int) else 1

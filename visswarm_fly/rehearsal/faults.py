@@ -11,7 +11,7 @@ station lands everyone, the pilot lands any vehicle whose agent is dead.
 from __future__ import annotations
 
 import asyncio
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from visswarm_fly.mission.faults import Fault
 from visswarm_fly.rehearsal.stage import Stage
@@ -28,8 +28,8 @@ class FaultInjector:
     def __init__(self, rehearsal: Stage) -> None:
         self.rehearsal = rehearsal
         self.loop = rehearsal.world.node("faults")
-        self.reports: list[dict[str, Any]] = []
-        self.landed_by_pilot: list[dict[str, Any]] = []  # vehicles whose agent was gone
+        self.reports: list[dict[str, object]] = []
+        self.landed_by_pilot: list[dict[str, object]] = []  # vehicles whose agent was gone
 
     def schedule(self, station: MissionStation) -> None:
         for fault in sorted(self.rehearsal.faults, key=lambda f: (f.at, f.spec)):
@@ -55,8 +55,8 @@ class FaultInjector:
         while station.t0 is None:  # mission time starts at swarm on
             await asyncio.sleep(0.05)
         await asyncio.sleep(max(0.0, station.t0 + fault.at - clock.monotonic()))
-        report: dict[str, Any] = {"fault": fault.spec, "kind": fault.kind, "t": fault.at,
-                                  "duration": fault.duration}
+        report: dict[str, object] = {"fault": fault.spec, "kind": fault.kind, "t": fault.at,
+                                     "duration": fault.duration}
         self.reports.append(report)
         report["at_start"] = self._look(fault)
         self._begin(fault)
@@ -104,13 +104,13 @@ class FaultInjector:
             for a, b in _across(fault.groups):
                 bus.mend(f"agent-{a}", f"agent-{b}")
 
-    def _look(self, fault: Fault) -> dict[str, Any]:
+    def _look(self, fault: Fault) -> dict[str, dict[str, object]]:
         """What each agent the fault concerns (every agent, for the ground and partitions)
         is doing now: its lifecycle state and reason, and its vehicle's mode."""
         r = self.rehearsal
         ids = fault.agents if fault.kind in ("kill", "restart", "freeze", "link") else tuple(
             r.agents)
-        seen: dict[str, Any] = {}
+        seen: dict[str, dict[str, object]] = {}
         for agent_id in ids:
             node = r.agents[agent_id]
             model = r.fleet.models[agent_id]
@@ -127,7 +127,7 @@ class FaultInjector:
             }
         return seen
 
-    def report(self) -> list[dict[str, Any]]:
+    def report(self) -> list[dict[str, object]]:
         return list(self.reports)
 
 

@@ -30,7 +30,6 @@ import datetime as dt
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 from visswarm_fly.agent.agent import Agent
 from visswarm_fly.agent.autopilot_port import AutopilotPort
@@ -183,7 +182,7 @@ class Rehearsal:
 
     # ------------------------------------------------------------------ the run
 
-    def run(self) -> dict[str, Any]:
+    def run(self) -> dict[str, object]:
         """Rehearse; the summary (also in `out_dir/summary.json`)."""
         clock = self.world.clock
         say = EventLog(self.out_dir / "ground.log", echo=False, clock=clock)
@@ -220,7 +219,7 @@ class Rehearsal:
             self.operator.close()
             say.close()
             self.world.close()
-        summary = dict(station.summary)
+        summary: dict[str, object] = dict(station.summary)
         summary["exit_status"] = code
         summary["faults"] = self.injector.report()
         summary["landed_by_pilot"] = self.injector.landed_by_pilot

@@ -30,16 +30,23 @@ import math
 import selectors
 from asyncio.base_events import _format_handle  # type: ignore[attr-defined]
 from asyncio.log import logger
-from collections.abc import Callable, Mapping
-from contextvars import Context, copy_context
-from typing import Any
+from collections.abc import Awaitable, Callable, Mapping
+from contextvars import Context
+from typing import TYPE_CHECKING, TypeVar, TypeVarTuple, Unpack
+
+from visswarm_fly.rehearsal.loop_handles import AsyncioTimer, Handle, TimerHandle, heap_entry
+
+if TYPE_CHECKING:
+    from _typeshed import FileDescriptorLike
 
 __all__ = ["NodeLoop", "StuckWorld", "VirtualClock", "World"]
 
 # asyncio's own thresholds (base_events.py): when cancelled timers are swept out at once
 _MIN_SCHEDULED_TIMER_HANDLES = 100
 _MIN_CANCELLED_TIMER_HANDLES_FRACTION = 0.5
-_NAN = math.nan  # `-_NAN`: a new NaN object (`_entry`)
+
+_T = TypeVar("_T")
+_Ts = TypeVarTuple("_Ts")
 
 
 class StuckWorld(RuntimeError):
@@ -53,13 +60,17 @@ class _PollingSelector(selectors.BaseSelector):
     def __init__(self) -> None:
         self._real = selectors.DefaultSelector()
 
-    def register(self, fileobj: Any, events: int, data: Any = None) -> selectors.SelectorKey:
+    def register(
+        self, fileobj: FileDescriptorLike, events: int, data: object = None
+    ) -> selectors.SelectorKey:
         return self._real.register(fileobj, events, data)
 
-    def unregister(self, fileobj: Any) -> selectors.SelectorKey:
+    def unregister(self, fileobj: FileDescriptorLike) -> selectors.SelectorKey:
         return self._real.unregister(fileobj)
 
-    def modify(self, fileobj: Any, events: int, data: Any = None) -> selectors.SelectorKey:
+    def modify(
+        self, fileobj: FileDescriptorLike, events: int, data: object = None
+    ) -> selectors.SelectorKey:
         return self._real.modify(fileobj, events, data)
 
     def select(self, timeout: float | None = None) -> list[tuple[selectors.SelectorKey, int]]:
@@ -67,10 +78,10 @@ class _PollingSelector(selectors.BaseSelector):
         # self-pipe is never written: `NodeLoop._write_to_self`), so there is nothing to poll.
         return []
 
-    def get_key(self, fileobj: Any) -> selectors.SelectorKey:
+    def get_key(self, fileobj: FileDescriptorLike) -> selectors.SelectorKey:
         return self._real.get_key(fileobj)
 
-    def get_map(self) -> Mapping[Any, selectors.SelectorKey]:
+    def get_map(self) -> Mapping[FileDescriptorLike, selectors.SelectorKey]:
         return self._real.get_map()
 
     def close(self) -> None:
@@ -81,8 +92,8 @@ class NodeLoop(asyncio.SelectorEventLoop):
     """One node's event loop on the world's clock (see the module docstring)."""
 
     # `BaseEventLoop`'s own state, which this loop reads and keeps (its timers' heap holds
-    # `_entry`s, not bare TimerHandles)
-    _scheduled: list[tuple[float, float, Any]]  # (when, NaN, its TimerHandle)
+    # `heap_entry`s, not bare TimerHandles: loop_handles.py)
+    _scheduled: list[tuple[float, float, AsyncioTimer]]  # (when, NaN, its TimerHandle)
     _timer_cancelled_count: int
     _ready: collections.deque[asyncio.Handle]
     _closed: bool
@@ -104,8 +115,11 @@ class NodeLoop(asyncio.SelectorEventLoop):
     # Anything scheduled on this loop may move its next callback: the world looks again.
     # Outside debug mode each is `BaseEventLoop`'s own, without the calls between (every
     # message, timer and task step of a rehearsal goes through one of them).
-    def call_soon(  # type: ignore[override]
-        self, callback: Callable[..., object], *args: Any, context: Context | None = None
+    def call_soon(
+        self,
+        callback: Callable[[Unpack[_Ts]], object],
+        *args: *_Ts,
+        context: Context | None = None,
     ) -> asyncio.Handle:
         self.world.touched.add(self)
         if self._debug:
@@ -116,30 +130,33 @@ class NodeLoop(asyncio.SelectorEventLoop):
         self._ready.append(handle)
         return handle
 
-    def call_soon_threadsafe(  # type: ignore[override]
-        self, callback: Callable[..., object], *args: Any, context: Context | None = None
+    def call_soon_threadsafe(
+        self,
+        callback: Callable[[Unpack[_Ts]], object],
+        *args: *_Ts,
+        context: Context | None = None,
     ) -> asyncio.Handle:
         if self._debug:
             self.world.touched.add(self)
             return super().call_soon_threadsafe(callback, *args, context=context)
         return self.call_soon(callback, *args, context=context)  # nothing to wake
 
-    def call_later(  # type: ignore[override]
+    def call_later(
         self,
         delay: float,
-        callback: Callable[..., object],
-        *args: Any,
+        callback: Callable[[Unpack[_Ts]], object],
+        *args: *_Ts,
         context: Context | None = None,
     ) -> asyncio.TimerHandle:
         if delay is None or self._debug:
             return super().call_later(delay, callback, *args, context=context)
         return self.call_at(self.world.now + delay, callback, *args, context=context)
 
-    def call_at(  # type: ignore[override]
+    def call_at(
         self,
         when: float,
-        callback: Callable[..., object],
-        *args: Any,
+        callback: Callable[[Unpack[_Ts]], object],
+        *args: *_Ts,
         context: Context | None = None,
     ) -> asyncio.TimerHandle:
         self.world.touched.add(self)
@@ -147,16 +164,16 @@ class NodeLoop(asyncio.SelectorEventLoop):
             raise TypeError("when cannot be None")
         if self._closed:
             raise RuntimeError("Event loop is closed")
-        timer: Any
+        timer: AsyncioTimer
         if self._debug:
             self._check_thread()  # type: ignore[attr-defined]
             self._check_callback(callback, "call_at")  # type: ignore[attr-defined]
-            timer = asyncio.TimerHandle(when, callback, args, self, context)
+            timer = AsyncioTimer(when, callback, args, self, context)
             if timer._source_traceback:
                 del timer._source_traceback[-1]
         else:
             timer = TimerHandle(when, callback, args, self, context)
-        heapq.heappush(self._scheduled, _entry(timer))
+        heapq.heappush(self._scheduled, heap_entry(timer))
         timer._scheduled = True
         return timer
 
@@ -188,12 +205,13 @@ class NodeLoop(asyncio.SelectorEventLoop):
             asyncio.events._set_running_loop(None)
 
     def _run_once(self) -> None:
-        """`BaseEventLoop._run_once` on the heap entries (`_entry`) and without its I/O poll
+        """`BaseEventLoop._run_once` on the heap entries (`heap_entry`) and without its I/O poll
         (the selector never has anything: `_PollingSelector`): drop cancelled timers, move
         the due ones (up to the world's time plus the clock's resolution) to the ready
         queue, run the callbacks ready now."""
         scheduled = self._scheduled
-        handle: Any
+        timer: AsyncioTimer | None
+        handle: asyncio.Handle | None
         count = len(scheduled)
         if count > _MIN_SCHEDULED_TIMER_HANDLES and (
             self._timer_cancelled_count / count > _MIN_CANCELLED_TIMER_HANDLES_FRACTION
@@ -214,9 +232,9 @@ class NodeLoop(asyncio.SelectorEventLoop):
         ready = self._ready
         end_time = self.world.now + self._clock_resolution
         while scheduled and not scheduled[0][0] >= end_time:
-            handle = heapq.heappop(scheduled)[2]
-            handle._scheduled = False
-            ready.append(handle)
+            timer = heapq.heappop(scheduled)[2]
+            timer._scheduled = False
+            ready.append(timer)
         debug = self._debug
         for _ in range(len(ready)):
             handle = ready.popleft()
@@ -234,59 +252,7 @@ class NodeLoop(asyncio.SelectorEventLoop):
                     logger.warning("Executing %s took %.3f seconds", _format_handle(handle), dt)
             finally:
                 self._current_handle = None
-        handle = None  # no cycle through the last handle when a callback raised
-
-
-class Handle(asyncio.Handle):
-    """asyncio's Handle, as a node loop makes it outside debug mode: the same object without
-    `__init__` asking the loop whether it debugs (no source traceback: None)."""
-
-    __slots__ = ()
-
-    def __init__(
-        self, callback: Callable[..., object], args: Any, loop: Any, context: Context | None
-    ) -> None:
-        self._context = copy_context() if context is None else context
-        self._loop = loop
-        self._callback = callback
-        self._args = args
-        self._cancelled = False
-        self._repr = None
-        self._source_traceback = None
-
-
-class TimerHandle(asyncio.TimerHandle):
-    """asyncio's TimerHandle, as a node loop makes it outside debug mode (see `Handle`)."""
-
-    __slots__ = ()
-
-    def __init__(
-        self,
-        when: float,
-        callback: Callable[..., object],
-        args: Any,
-        loop: Any,
-        context: Context | None,
-    ) -> None:
-        self._context = copy_context() if context is None else context
-        self._loop = loop
-        self._callback = callback
-        self._args = args
-        self._cancelled = False
-        self._repr = None
-        self._source_traceback = None
-        self._when = when
-        self._scheduled = False
-
-
-def _entry(timer: Any) -> tuple[float, float, Any]:
-    """`timer`'s entry in its loop's heap of timers: (when, a NaN of its own, timer).
-
-    Heapq compares entries (in C) as asyncio's heap compares TimerHandles: by their time
-    alone, equal times being neither less than the other (a NaN is neither equal to nor
-    less than another NaN: a tie never reaches the handles). So the heap keeps asyncio's
-    order of timers due at the same time, without a Python `__lt__` per comparison."""
-    return (timer._when, -_NAN, timer)
+        handle = timer = None  # no cycle through the last handle when a callback raised
 
 
 class World:
@@ -356,7 +322,7 @@ class World:
             if running is not None:
                 set_running_loop(None)
 
-    def run_until_complete(self, node: NodeLoop, awaitable: Any) -> Any:
+    def run_until_complete(self, node: NodeLoop, awaitable: Awaitable[_T]) -> _T:
         """Run the world until `awaitable`, a task on `node`, is done; its result."""
         task = asyncio.ensure_future(awaitable, loop=node)
         self.run(done=task.done)

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any
 
 from visswarm_fly.errors import InputError
 from visswarm_fly.mission.physical import check_start
@@ -39,7 +38,7 @@ def _ids(agents: tuple[int, ...], old: int, new: int) -> tuple[int, ...]:
     return tuple(i for i in agents if i <= new)
 
 
-def with_agent_count(mission: Mission, count: int, raw_start: Any) -> Mission:
+def with_agent_count(mission: Mission, count: int, raw_start: object) -> Mission:
     """`mission` with `count` agents; `raw_start`: the file's `swarm.start` (YAML data)."""
     source = mission.source
     if count < 1:

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
-from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -55,7 +54,7 @@ class Refusal:
     kind: str
     reason: str
 
-    def as_json(self) -> dict[str, Any]:
+    def as_json(self) -> dict[str, object]:
         return {"t": round(self.t, 4), "step": self.step, "name": self.name,
                 "agent": self.agent, "kind": self.kind, "reason": self.reason}
 
@@ -74,16 +73,15 @@ def request_of(send: Send) -> lc.Request:
     """The lifecycle's view of a request (as `agent.command_intake.request_of` of a command)."""
     f = send.fields
 
-    def vec(name: str) -> lc.Vec3 | None:
-        v = f.get(name)
+    def vec(v: lc.Vec3 | None) -> lc.Vec3 | None:
         return None if v is None else (float(v[0]), float(v[1]), float(v[2]))
 
     return lc.Request(
         kind=send.kind,
         altitude=f.get("altitude"),
-        position=vec("position"),
+        position=vec(f.get("position")),
         here=bool(f.get("here")),
-        direction=vec("direction"),
+        direction=vec(f.get("direction")),
         on=f.get("on"),
         speed_target=f.get("speed"),
     )

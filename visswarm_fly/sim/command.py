@@ -133,7 +133,7 @@ def _run(args: argparse.Namespace) -> int:
     from visswarm_fly.mission.briefing import mission_warnings
     from visswarm_fly.mission.bundled import resolve_mission
     from visswarm_fly.mission.cost import check_cost
-    from visswarm_fly.mission.loader import load_mission, replace_sim
+    from visswarm_fly.mission.loader import SimChanges, load_mission, replace_sim
     from visswarm_fly.sim.agent_count import with_agent_count
     from visswarm_fly.sim.progress import ProgressBar
     from visswarm_fly.sim.runner import Simulation
@@ -141,7 +141,7 @@ def _run(args: argparse.Namespace) -> int:
 
     path = resolve_mission(args.mission)
     mission = load_mission(path)
-    changes: dict[str, object] = {}
+    changes: SimChanges = {}
     if args.duration is not None:
         changes["duration"] = float(args.duration)
     if args.seed is not None:
@@ -150,7 +150,9 @@ def _run(args: argparse.Namespace) -> int:
         mission = replace_sim(mission, **changes)
     if args.agents is not None:
         raw = load_yaml(path)  # valid: load_mission read the same file
-        mission = with_agent_count(mission, int(args.agents), raw["swarm"]["start"])
+        swarm = raw.get("swarm") if isinstance(raw, dict) else None
+        start = swarm.get("start") if isinstance(swarm, dict) else None
+        mission = with_agent_count(mission, int(args.agents), start)
     check_cost(mission)
     for line in mission_warnings(mission):  # what `visswarm-fly check` warns of
         print(f"visswarm-fly sim: warning: {line}", file=sys.stderr, flush=True)

@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import signal
 import threading
+from collections.abc import Callable
 from types import FrameType
-from typing import Any
 
 
 class StopRequest:
@@ -21,7 +21,8 @@ class StopRequest:
 
     def __init__(self) -> None:
         self.requested = False
-        self._previous: Any = None
+        # the handler before ours, as `signal.signal` gives it back (an int: SIG_DFL, SIG_IGN)
+        self._previous: Callable[[int, FrameType | None], object] | int | None = None
         self._installed = False
 
     def _handle(self, signum: int, frame: FrameType | None) -> None:

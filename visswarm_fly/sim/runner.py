@@ -30,9 +30,13 @@ the motion modes are recomputed only when a step fires or a climb or landing end
 the all-pairs neighbour lists with them (docs/performance.md, "Simulator").
 
 Motion modes (`agents`): `GROUND` (idle: not drawn, does not move), `CLIMB` (taking off at
-CLIMB_RATE to its altitude, not drawn), `HOVER` (hold or swarm off: braking to a hover,
-drawn), `GOTO` (flying to a position, drawn), `SWARM` (flown by its SwarmController,
-drawn), `DESCEND` (landing at LAND_RATE, not drawn).
+`profiles.CLIMB_RATE` to its altitude, not drawn), `HOVER` (hold or swarm off: braking to a
+hover, drawn), `GOTO` (flying to a position, drawn), `SWARM` (flown by its SwarmController,
+drawn), `DESCEND` (landing at `profiles.LAND_RATE`, not drawn).
+
+The parts: `groups` (the controller groups), `mode_masks` (what the motion modes say, and
+the neighbour index), `profiles` (the velocities of the agents no controller flies),
+`recording` (the run directory); `Simulation` runs the ticks and carries out the steps.
 
 Determinism: one numpy Generator seeded from sim.seed draws the start jitter, then (inside
 the controllers, in group order, every tick) the observation noise and propulsion draws.
@@ -46,65 +50,41 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-from visswarm_fly.core.params import ControllerConfig, ObservationConfig
-from visswarm_fly.core.swarm_controller import SwarmController
-from visswarm_fly.core.world import WorldController, WorldWatch
+from visswarm_fly.core.world import WorldWatch
 from visswarm_fly.decisions.effects import dispatch
 from visswarm_fly.mission.interpreter import MissionInterpreter, Order
 from visswarm_fly.mission.physical import check_start, check_world_start, jittered_starts
 from visswarm_fly.mission.schema import Mission
 from visswarm_fly.rundir import RunWriter
-from visswarm_fly.sim.agents import (
-    CLIMB,
-    DESCEND,
-    GOTO,
-    GROUND,
-    HOVER,
-    SWARM,
-    Control,
-    ControllerPart,
-    SimAgents,
-)
+from visswarm_fly.sim.agents import CLIMB, DESCEND, GROUND, Control, ControllerPart, SimAgents
+from visswarm_fly.sim.groups import controller_groups
 from visswarm_fly.sim.interrupt import StopRequest
+from visswarm_fly.sim.mode_masks import ModeMasks
 from visswarm_fly.sim.neighbours import NeighbourIndex
 from visswarm_fly.sim.physics import GROUND_Z, PointMasses
+from visswarm_fly.sim.profiles import PROFILE_GAIN, profile_velocities
+from visswarm_fly.sim.recording import TickRecorder, run_fields
 from visswarm_fly.sim.shared_positions import SharedPositions
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
 
-CLIMB_RATE = 1.5  # m/s, takeoff climb (PX4's default MPC_TKO_SPEED)
-LAND_RATE = 1.0  # m/s, landing descent
-PROFILE_GAIN = 4.0  # 1/s, velocity tracking of the takeoff/land/goto profiles and the hover brake
-GOTO_GAIN = 0.8  # 1/s, goto velocity per metre still to fly (bounded by sim.max_speed)
-CLIMB_GAIN = 0.8  # 1/s, climb velocity per metre still to climb (overdamped with PROFILE_GAIN)
 ARRIVED = 0.05  # m, a climb has arrived within this of its altitude...
 SETTLED = 0.01  # m/s, ...and this slow (the swarm has almost no drag to stop a climb)
 NOISE_MARGIN = 5.0  # range pre-filter margin in noise standard deviations
-
-
-@dataclass
-class _Group:
-    """The agents that share one controller + observation config, and their controller."""
-
-    agents: IntArray  # 0-based indices into the simulator's arrays
-    controller: SwarmController
-    ranged: bool
-    active: npt.NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, dtype=bool))
 
 
 @dataclass(frozen=True)
 class SimOutcome:
     """What a run ended with: the summary written, and whether Ctrl-C cut it short."""
 
-    summary: dict[str, Any]
+    summary: dict[str, object]
     interrupted: bool
     out_dir: Path
 
@@ -155,7 +135,9 @@ class Simulation:
         self.world: WorldWatch | None = None
         if mission.world is not None:
             self.world = WorldWatch(mission.world, n, mission.swarm.radius)
-        self.groups, self.group_of, self.local_index = self._make_groups()
+        self.groups, self.group_of, self.local_index = controller_groups(
+            mission, self.rng, self.world
+        )
         observations = {mission.observation_for(i) for i in mission.agent_ids}
         ranges = [
             o.range + NOISE_MARGIN * o.noise_std for o in observations if o.range is not None
@@ -165,21 +147,11 @@ class Simulation:
         for group in self.groups:
             self.heading_rates[group.agents] = group.controller.heading_rates
         self.interpreter = MissionInterpreter(mission)
-        # Scratch reused every tick, and the masks derived from the motion modes, which
-        # change only when a step fires or a climb/landing ends (`_masks_stale`).
+        # The masks derived from the motion modes, which change only when a step fires or a
+        # climb/landing ends, and scratch reused every tick.
+        self.masks = ModeMasks(self.mode, self.groups, self.index)
         self._command = np.zeros((n, 3))
         self._gathered: dict[int, FloatArray] = {}
-        self._masks_stale = True
-        self._indexed = False  # the neighbour index holds this tick's positions and swarm
-        self._in_swarm = np.zeros(n, dtype=bool)
-        self._members = np.zeros(0, dtype=np.int64)
-        self._all_in_swarm = False
-        self._moving = np.zeros(n, dtype=bool)
-        self._braking = np.zeros(n, dtype=bool)
-        self._any_braking = False
-        self._any_profile = False
-        self._wanted: list[npt.NDArray[np.bool_]] = [g.active for g in self.groups]
-        self._everyone_flown = False  # every agent in the swarm and flown by its controller
         self._lists: list[tuple[IntArray, IntArray] | None] = [None] * len(self.groups)
         # What the agents draw of each other: the true positions, or (observation.fadar
         # not ideal) the shared positions as a FADAR agent would have received them.
@@ -191,38 +163,6 @@ class Simulation:
                 mission.flight.max_accel,
             )
 
-    def _make_groups(self) -> tuple[list[_Group], IntArray, IntArray]:
-        m = self.mission
-        configs: dict[tuple[ControllerConfig, ObservationConfig, float], list[int]] = {}
-        for k, agent_id in enumerate(m.agent_ids):
-            key = (
-                m.controller_for(agent_id),
-                m.observation_for(agent_id),
-                m.sim_for(agent_id).max_accel,
-            )
-            configs.setdefault(key, []).append(k)
-        groups: list[_Group] = []
-        group_of = np.zeros(len(self.ids), dtype=np.int64)
-        local = np.zeros(len(self.ids), dtype=np.int64)
-        for g, ((controller, observation, max_accel), members) in enumerate(configs.items()):
-            agents = np.array(members, dtype=np.int64)
-            swarm = (
-                SwarmController(controller, observation, len(agents), max_accel, self.rng)
-                if self.world is None
-                else WorldController(
-                    controller, observation, len(agents), max_accel, self.rng, self.world.obstacles
-                )
-            )
-            swarm.set_active(None, False)
-            groups.append(
-                _Group(
-                    agents, swarm, observation.range is not None, np.zeros(len(agents), dtype=bool)
-                )
-            )
-            group_of[agents] = g
-            local[agents] = np.arange(len(agents))
-        return groups, group_of, local
-
     # ------------------------------------------------------------------ actions
 
     def _seen_positions(self) -> FloatArray:
@@ -232,7 +172,7 @@ class Simulation:
 
     def _carry_out(self, order: Order) -> None:
         """The order's requests through the agents' lifecycles, then the controller calls."""
-        self._masks_stale = True
+        self.masks.stale = True
         for call in self.agents.carry_out(order, self._seen_positions()):
             self._control(call)
 
@@ -247,70 +187,15 @@ class Simulation:
 
     # ------------------------------------------------------------------ one tick
 
-    def _refresh_masks(self) -> None:
-        """Recompute what depends only on the motion modes."""
-        mode = self.mode
-        controlled = mode == SWARM
-        np.logical_or(controlled, (mode == HOVER) | (mode == GOTO), out=self._in_swarm)  # drawn
-        self._members = np.flatnonzero(self._in_swarm).astype(np.int64)
-        self._all_in_swarm = len(self._members) == len(mode)
-        np.not_equal(mode, GROUND, out=self._moving)
-        self._any_profile = bool(np.any((mode == CLIMB) | (mode == DESCEND)))
-        np.logical_and(self._moving, ~controlled, out=self._braking)  # a profile or the brake
-        self._any_braking = bool(self._braking.any())
-        self._everyone_flown = bool(controlled.all())
-        for g, group in enumerate(self.groups):
-            self._wanted[g] = controlled[group.agents]
-        self._masks_stale = False
-        self._indexed = False
-
-    def _index_swarm(self) -> None:
-        """The neighbour index over the drawn agents at their current positions."""
-        if self._masks_stale:
-            self._refresh_masks()
-        if not self._indexed:
-            self.index.update(self.body.p, self._in_swarm)
-            self._indexed = True
-
-    def _record(self, writer: RunWriter, t: float) -> tuple[FloatArray | None, float | None]:
-        """Write tick `t`; return the swarm's centre of mass and speed (None: no swarm)."""
-        b = self.body
-        writer.add_trajectory(t, self.ids, b.p, b.v)
-        self._index_swarm()  # the metrics reuse its range pre-filter lists
-        candidates = self.index.candidates(self._members)
-        world = None if self.world is None else self._watch_world(t)
-        if self._all_in_swarm:
-            now = writer.add_metrics(t, b.p, b.v, ids=self.ids, candidates=candidates, world=world)
-        else:
-            members = self._members
-            now = writer.add_metrics(
-                t, b.p[members], b.v[members], ids=self.ids[members], candidates=candidates,
-                world=world,
-            )
-        if now is None:
-            return None, None
-        return now.com, now.speed
-
-    def _watch_world(self, t: float) -> tuple[float, float, int]:
-        """The outsiders of tick `t` into every controller's picture; this tick's world
-        metrics over the agents in the air (closest obstacle m, closest outsider m, contacts)."""
-        assert self.world is not None
-        traffic = self.world.outsiders_at(t)
-        for group in self.groups:
-            assert isinstance(group.controller, WorldController)
-            group.controller.outsiders = traffic
-        obstacle, outsider = self.world.measure(self.body.p, np.flatnonzero(self._moving))
-        return obstacle, outsider, self.world.contacts
-
     def _commands(self) -> FloatArray:
-        b = self.body
-        self._index_swarm()  # again only if a fired step changed who is in the swarm
+        b, masks = self.body, self.masks
+        masks.index_swarm(b.p)  # again only if a fired step changed who is in the swarm
         command = self._command
         command.fill(0.0)
         if self.shared is not None:
             self.shared.tick(b.p, b.v)
         for g, group in enumerate(self.groups):
-            wanted = self._wanted[g]
+            wanted = masks.wanted[g]
             swarm = group.controller
             if wanted is not group.active:
                 if np.any(wanted & ~group.active):
@@ -338,32 +223,18 @@ class Simulation:
                 starts,
                 self.dt_control,
             )
-            if whole and self._everyone_flown:
+            if whole and masks.everyone_flown:
                 command = a  # a fresh array of the controller's: every row is a command
             else:
                 command[group.agents[wanted]] = a[wanted]
         # Profiles and the hover brake: velocity tracking, clipped to max_accel by the physics.
-        if self._any_braking:
-            command[self._braking] = PROFILE_GAIN * (
-                self._desired_velocity()[self._braking] - b.v[self._braking]
+        if masks.any_braking:
+            braking = masks.braking
+            desired = profile_velocities(
+                self.mode, b.p, self.agents.climb_to, self.agents.goto_to, self.max_speed
             )
+            command[braking] = PROFILE_GAIN * (desired[braking] - b.v[braking])
         return command
-
-    def _desired_velocity(self) -> FloatArray:
-        """m/s: the climb, landing and goto profiles' velocities (0: the hover brake)."""
-        b, mode, agents = self.body, self.mode, self.agents
-        desired = np.zeros((b.n, 3))
-        climbing, descending, going = mode == CLIMB, mode == DESCEND, mode == GOTO
-        desired[climbing, 2] = np.clip(
-            CLIMB_GAIN * (agents.climb_to[climbing] - b.p[climbing, 2]), -CLIMB_RATE, CLIMB_RATE
-        )
-        desired[descending, 2] = -LAND_RATE
-        if going.any():
-            v = GOTO_GAIN * (agents.goto_to[going] - b.p[going])
-            norm = np.linalg.norm(v, axis=1, keepdims=True)
-            cap = self.max_speed[going, None]
-            desired[going] = np.where(norm > cap, v * cap / np.maximum(norm, 1e-12), v)
-        return desired
 
     def _gather(self, group: int, neighbours: IntArray) -> FloatArray:
         """Positions of `neighbours` (T, 3), into a buffer kept per group."""
@@ -376,9 +247,10 @@ class Simulation:
         return out
 
     def _transitions(self) -> None:
-        if self._masks_stale:
-            self._refresh_masks()
-        if not self._any_profile:
+        masks = self.masks
+        if masks.stale:
+            masks.refresh()
+        if not masks.any_profile:
             return
         b = self.body
         speed = np.linalg.norm(b.v, axis=1)
@@ -391,7 +263,7 @@ class Simulation:
         if arrived.any() or landed.any():
             self.agents.arrived(arrived, landed)  # on_airborne -> hold, on_landed -> idle
             b.v[landed] = 0.0
-            self._masks_stale = True
+            masks.stale = True
 
     # ------------------------------------------------------------------ the run
 
@@ -401,13 +273,14 @@ class Simulation:
         writer = RunWriter(
             self.out_dir, self.mission.name, self.mission.agent_ids, world=self.world is not None
         )
+        recorder = TickRecorder(writer, self.ids, self.body, self.masks, self.world, self.groups)
         with StopRequest() as stop:
-            summary, interrupted = self._loop(writer, stop, progress)
+            summary, interrupted = self._loop(recorder, stop, progress)
         return SimOutcome(summary=summary, interrupted=interrupted, out_dir=self.out_dir)
 
     def _loop(
-        self, writer: RunWriter, stop: StopRequest, progress: ProgressCallback | None
-    ) -> tuple[dict[str, Any], bool]:
+        self, recorder: TickRecorder, stop: StopRequest, progress: ProgressCallback | None
+    ) -> tuple[dict[str, object], bool]:
         m = self.mission
         duration = m.sim.duration
         ticks = math.floor(duration * self.control_hz + 1e-9)
@@ -418,14 +291,15 @@ class Simulation:
         try:
             for k in range(ticks + 1):
                 if self.index.query_range is not None:
-                    self._indexed = False  # new positions: a new tree (all pairs: only masks)
+                    self.masks.indexed = False  # new positions: a new tree (all pairs: only masks)
                 t = k / self.control_hz
                 # Record first: the steps act on commands, not on this tick's state.
-                com, speed = self._record(writer, t)
+                com, speed = recorder.record(t)
                 if k == 0:  # mission time 0: the interpreter switches the swarm on
                     self._carry_out(self.interpreter.start())
                 for order in self.interpreter.due(t, com, speed, self.agents.states()):
-                    self._fire(writer, order)
+                    self._carry_out(order)
+                    recorder.mark_step(order)
                 if k == ticks:
                     break
                 if stop.requested:  # Ctrl-C: end on a whole tick
@@ -437,7 +311,8 @@ class Simulation:
                     break
                 command = self._commands()
                 self.body.advance(
-                    command, self._moving, self.substeps, self.dt_physics, self.heading_rates
+                    command, self.masks.moving, self.substeps, self.dt_physics,
+                    self.heading_rates,
                 )
                 self._transitions()
                 if progress is not None:
@@ -446,26 +321,8 @@ class Simulation:
             interrupted = True
             end = "interrupted"
         wall = time.perf_counter() - started
-        extra: dict[str, Any] = {
-            "end": end,
-            "interrupted": interrupted,
-            "seed": m.sim.seed,
-            "radius": m.swarm.radius,  # m, the spheres `visswarm-fly view` draws
-            "physics_hz": m.sim.physics_hz,
-            "control_hz": m.sim.control_hz,
-            "wall_events": int(self.body.wall_events.sum()),
-            "steps_total": len(m.steps),
-            "refused": [r.as_json() for r in self.agents.refused],
-            "sim_time": round(t, 4),
-            "wall_time": round(wall, 3),
-            "real_time_factor": round(t / wall, 2) if wall > 0 else None,
-        }
+        extra = run_fields(m, end, interrupted, int(self.body.wall_events.sum()),
+                           self.agents.refused, t, wall)
         if self.world is not None:
             extra.update(self.world.summary())
-        return writer.close(extra, plots=self.plots), interrupted
-
-    def _fire(self, writer: RunWriter, order: Order) -> None:
-        assert order.step is not None
-        self._carry_out(order)
-        writer.mark_step(order.time, order.step.index, order.how, order.step.name,
-                         action=order.step.action)
+        return recorder.close(extra, plots=self.plots), interrupted

@@ -1,5 +1,4 @@
-"""A step of the autopilot's time is reported, not silently everything-stale (issue "Security,
-second pass", item 8).
+"""A step of the autopilot's time is reported, not silently everything-stale.
 
 When the autopilot's GNSS time jumps (or the measured offset goes past
 `flight.max_clock_offset`), the agent says so in its status `last_error` and its log, with the

@@ -1,7 +1,7 @@
 """A frozen agent process (SIGSTOP, then SIGCONT) is taken back with `resume` (virtual
 time, the shipped code: tests/rehearsal/swarm.py).
 
-Issue 8, bug 6 (agent side): while the process is frozen the autopilot's offboard-loss
+The agent side: while the process is frozen the autopilot's offboard-loss
 failsafe holds the vehicle; after SIGCONT the agent sits in failsafe/hold with its reason
 and does not take the vehicle back by itself. `resume` re-enters the swarm from there,
 keeping the agent's target, and is refused with a reason when unsafe (here: on the

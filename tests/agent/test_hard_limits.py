@@ -1,4 +1,5 @@
-"""The agent's own hard limits (security, second pass, item 7): a horizontal radius and an
+# Over 400 lines: the hard limits' cases share one rehearsal set-up and its helpers.
+"""The agent's own hard limits: a horizontal radius and an
 altitude ceiling about the mission origin from its own command line (`--max-radius`,
 `--max-altitude`; 1000 m and 120 m unless given), which no mission and no command widens.
 

@@ -1,6 +1,6 @@
 """A release right after swarm on (a mission's followers at t = 0, before the agent has
-entered offboard) keeps the swarm on: the agent swarms as a follower. It used to fail the
-queued swarm on ("own position unknown": the target was gone) into failsafe. (Virtual
+entered offboard) keeps the swarm on: the agent swarms as a follower, rather than failing the queued
+swarm on ("own position unknown": the target gone) into failsafe. (Virtual
 time, the shipped code: tests/rehearsal/swarm.py.)"""
 
 from __future__ import annotations

@@ -10,7 +10,8 @@ seen on a thread of their own, `agent/stop_signals.py`): if we were commanding o
 hold; then close everything; a shutdown still running 7 s after the signal, or a second
 signal, ends the process at once (exit 3, the threads' stacks on stderr). No error ends the
 agent while its vehicle is armed (a crashed task is logged and started again); the log's
-`stop` event carries the real exit status.
+`stop` event carries the real exit status. Where the mission comes from:
+`agent/mission_wait.py`; the flying agent's tasks: `agent/task_supervisor.py`.
 """
 
 from __future__ import annotations
@@ -22,43 +23,45 @@ import os
 import signal
 import sys
 import time
-from collections.abc import Callable, Coroutine
-from typing import Any
+from collections.abc import Awaitable
+from typing import TYPE_CHECKING
 
 from visswarm_fly.agent.autopilot_port import AutopilotPort, outsider_table
 from visswarm_fly.agent.clock import SwarmClock
 from visswarm_fly.agent.control_loop import ControlLoop
 from visswarm_fly.agent.mavsdk_calls import VehicleError
-from visswarm_fly.agent.mission_wait import NO_MISSION, WaitingStatus, ack_of, mission_from_text
+from visswarm_fly.agent.mission_wait import MissionSource
 from visswarm_fly.agent.options import AgentOptions, AgentPorts
 from visswarm_fly.agent.run_log import RunLog
 from visswarm_fly.agent.stop_signals import FORCED_EXIT, StopSignals, end_now
+from visswarm_fly.agent.task_supervisor import TaskSupervisor
 from visswarm_fly.decisions.lifecycle import Lifecycle
 from visswarm_fly.errors import InputError
 from visswarm_fly.fadar.exchange import CommandChannel, FadarExchange, StatusPublisher, id_in_use
-from visswarm_fly.fadar.messages import Command
 from visswarm_fly.fadar.neighbour_table import NeighbourTable
 from visswarm_fly.fadar.session import open_session
 from visswarm_fly.fadar.session_port import Session
-from visswarm_fly.mission.loader import load_mission
-from visswarm_fly.mission.physical import mission_refusal
 from visswarm_fly.mission.schema import Mission
 from visswarm_fly.security.revocations import RevocationFeed
+
+if TYPE_CHECKING:  # MAVSDK itself is imported when its log is routed (start-up cost)
+    from mavsdk import LogLevel
 
 TEST_HOOKS_ENV = "VISSWARM_TEST_HOOKS"  # "1": SIGUSR1 blocks the loop (the stalled-loop test)
 TEST_STALL_ENV = "VISSWARM_TEST_STALL"  # seconds of that blocking pause (default 2)
 
 
 class Agent:
+    """One agent process: `run()` (or `run_node(session)` on an open session) until a stop
+    signal or an exit; `exit_code` is the process's exit status."""
+
     def __init__(self, options: AgentOptions, ports: AgentPorts | None = None) -> None:
         self.options = options
         self.ports = ports or AgentPorts()
         self.log = RunLog(options.log_dir, options.agent_id, self.ports.clock)
-        self.waiting = WaitingStatus(options.agent_id, self.ports.clock)  # before a mission
         self.control: ControlLoop | None = None  # once it flies (for a rehearsal's report)
         self.stop = asyncio.Event()
         self.exit_code = 0
-        self.mission_digest: str | None = None  # of the handed-out mission we fly
         self.revocations: RevocationFeed | None = None  # the ground's lists (secure mode)
 
     async def run(self) -> int:
@@ -127,7 +130,7 @@ class Agent:
         """MAVSDK's own log lines go into our JSON log instead of stdout."""
         from mavsdk import log_subscribe
 
-        def on_log(level: Any, message: str, file: str | None, line: int) -> bool:
+        def on_log(level: LogLevel, message: str, file: str | None, line: int) -> bool:
             self.log.event("mavsdk", level=getattr(level, "name", str(level)), message=message)
             return True  # suppress MAVSDK's default printing
 
@@ -149,107 +152,24 @@ class Agent:
                 )
             )
             self.revocations.start()
+        missions = MissionSource(o, self.log, clock, self.stop, channel, status, self.revocations)
         try:
-            mission = await self._get_mission(channel, status)
+            mission = await missions.get()
             if mission is None:
                 return self.exit_code
-            return await self._fly(session, loop, mission, channel, status)
+            return await self._fly(session, loop, mission, missions, channel, status)
         finally:
             if self.revocations is not None:
                 self.revocations.close()
             channel.close()
             status.close()
 
-    async def _get_mission(
-        self, channel: CommandChannel, status: StatusPublisher
-    ) -> Mission | None:
-        o = self.options
-        mission: Mission | None
-        if o.mission_path:
-            mission = load_mission(o.mission_path)
-            refusal = self.mission_refusal(mission, handed_out=False)
-            if refusal:
-                self.log.event("refused", reason=refusal)
-                raise InputError(refusal)
-        else:
-            self.log.event("waiting_for_mission")
-            mission = await self._wait_for_mission(channel, status)
-            if mission is None:
-                return None
-        if o.agent_id not in mission.agent_ids:
-            raise InputError(
-                f"--id: {o.agent_id} is not one of the mission's agents 1..{mission.swarm.agents}"
-            )
-        self.log.event("mission", mission=mission.name, hash=mission.settings_hash(o.agent_id))
-        return mission
-
-    async def _wait_for_mission(
-        self, channel: CommandChannel, status: StatusPublisher
-    ) -> Mission | None:
-        """The ground station's hand-out; meanwhile status `idle`, "no mission", at 2 Hz."""
-        o = self.options
-        waiting = self.waiting
-        while True:
-            if self.revocations is not None and self.revocations.own_revoked:
-                self.log.event("refused", reason=self.revocations.own_revoked)
-                raise InputError(f"--keys: {self.revocations.own_revoked}")
-            waiting.publish(status)
-            command = await self._next_command(channel, 1.0 / o.status_hz)
-            if command is None:
-                if self.stop.is_set():
-                    return None
-                continue
-            if command.kind == "mission" and command.mission_yaml and command.mission_hash:
-                try:
-                    mission = self._checked_hand_out(command.mission_yaml, command.mission_hash)
-                except InputError as error:
-                    self.log.event("bad_mission", error=str(error))
-                    waiting.ack = ack_of(command, False, f"bad mission: {error}")
-                    continue
-                self.mission_digest = command.mission_hash
-                return mission
-            if command.kind not in ("heartbeat", "mission"):
-                waiting.ack = ack_of(command, False, NO_MISSION)
-
-    def mission_refusal(self, mission: Mission, handed_out: bool) -> str:
-        """Why this agent must not take `mission` ("" = it may): it reaches beyond the
-        agent's own hard limits (`physical.mission_refusal`), or it was `handed_out` to a
-        secured agent without a geofence (unless `--allow-no-geofence`: then said in the log)."""
-        o = self.options
-        need_geofence = handed_out and o.codec.secure and not o.allow_no_geofence
-        refusal = mission_refusal(mission, o.agent_id, o.limits, need_geofence)
-        if not refusal and handed_out and o.codec.secure and mission.flight.geofence is None:
-            self.log.event("warning", reason="--allow-no-geofence: a mission without a "
-                           "geofence is taken; the hard limits alone bound it")
-        return refusal
-
-    def _checked_hand_out(self, text: str, digest: str) -> Mission:
-        """A handed-out mission (the first, or a later one on the ground) read from its
-        verified text; InputError when it is bad or this agent must not take it."""
-        mission = mission_from_text(text, digest, self.options.log_dir)
-        refusal = self.mission_refusal(mission, handed_out=True)
-        if refusal:
-            raise InputError(refusal)
-        return mission
-
-    async def _next_command(self, channel: CommandChannel, timeout: float) -> Command | None:
-        """The next command within `timeout` s; None on a stop signal or the timeout."""
-        get = asyncio.ensure_future(channel.queue.get())
-        stop = asyncio.ensure_future(self.stop.wait())
-        done, pending = await asyncio.wait(
-            {get, stop}, timeout=timeout, return_when=asyncio.FIRST_COMPLETED
-        )
-        for task in pending:
-            task.cancel()
-        with contextlib.suppress(asyncio.CancelledError):
-            await asyncio.gather(*pending, return_exceptions=True)
-        return get.result() if get in done else None
-
     async def _fly(
         self,
         session: Session,
         loop: asyncio.AbstractEventLoop,
         mission: Mission,
+        missions: MissionSource,
         channel: CommandChannel,
         status: StatusPublisher,
     ) -> int:
@@ -281,8 +201,8 @@ class Agent:
             control = ControlLoop(
                 o.agent_id, mission, life, vehicle, table, exchange, channel, status,
                 self.log, o.control_hz, clock, ports.clock, limits=o.limits,
-                revocations=self.revocations, mission_loader=self._checked_hand_out,
-                mission_digest=self.mission_digest,
+                revocations=self.revocations, mission_loader=missions.checked_hand_out,
+                mission_digest=missions.digest,
             )
             self.control = control
             watchdog = ports.watchdog(
@@ -297,9 +217,12 @@ class Agent:
             ports.settle_heap()  # start-up's heap out of the collector's full passes
             watchdog.start()
             self._install_test_hooks(loop, control)
+            supervisor = TaskSupervisor(control, self.stop, self.log, o.control_hz, o.status_hz)
             try:
-                await self._run_tasks(control, exchange)
+                await supervisor.run()
             finally:
+                if supervisor.exit_code is not None:  # 1: a crash ended it; 2: a duplicate id
+                    self.exit_code = supervisor.exit_code
                 watchdog.stop()
                 control.log_summary()
                 if control.commanding:
@@ -325,7 +248,7 @@ class Agent:
         await vehicle.wait_healthy(o.connect_timeout)
         self.log.event("healthy", system_id=vehicle.system_id)
 
-    async def _until_stopped(self, work: Coroutine[Any, Any, None]) -> bool:
+    async def _until_stopped(self, work: Awaitable[None]) -> bool:
         """Run `work` unless a stop signal comes first (then False)."""
         task = asyncio.ensure_future(work)
         stop = asyncio.ensure_future(self.stop.wait())
@@ -338,56 +261,6 @@ class Agent:
             return False
         task.result()
         return True
-
-    async def _run_tasks(self, control: ControlLoop, exchange: FadarExchange) -> None:
-        """Run the agent's tasks until a stop signal or a duplicate-id exit. A task that
-        crashes is logged and started again while the vehicle is armed or in the air."""
-        o = self.options
-        factories: dict[str, Callable[[], Coroutine[Any, Any, None]]] = {
-            "control": lambda: control.run(1.0 / o.control_hz),
-            "pose": lambda: control.publish_poses(),
-            "status": lambda: control.publish_status(1.0 / o.status_hz),
-            "effects": lambda: control.run_effects(),
-            "stop": lambda: self._wait_stop(),
-            "duplicate": lambda: self._watch_duplicate(control),
-        }
-        tasks = {name: asyncio.create_task(make(), name=name) for name, make in factories.items()}
-        try:
-            while True:
-                done, _ = await asyncio.wait(tasks.values(), return_when=asyncio.FIRST_COMPLETED)
-                ended = {task.get_name() for task in done}
-                if ended & {"stop", "duplicate"}:
-                    if "duplicate" in ended and not self.stop.is_set():
-                        self.exit_code = 2
-                    return
-                for task in done:
-                    error = task.exception()
-                    name = task.get_name()
-                    self.log.event("crash", task=name, error=repr(error))
-                    if control.life.may_exit(control.vehicle.snapshot().armed):
-                        self.exit_code = 1
-                        raise error or RuntimeError(f"task {name} ended")
-                    tasks[name] = asyncio.create_task(factories[name](), name=name)
-        finally:
-            for task in tasks.values():
-                task.cancel()
-            await asyncio.gather(*tasks.values(), return_exceptions=True)
-
-    async def _wait_stop(self) -> None:
-        await self.stop.wait()
-
-    async def _watch_duplicate(self, control: ControlLoop) -> None:
-        """Another process puts poses with our id (the control loop holds, or keeps
-        landing), or our own key was revoked (it lands): the agent reports and leaves
-        (exit 2) only once idle and disarmed."""
-        while True:
-            await asyncio.sleep(0.2)
-            life = control.life
-            why, flag = (life.duplicate, "--id") if life.duplicate else (life.revoked, "--keys")
-            if why and life.may_exit(control.vehicle.snapshot().armed):
-                self.log.event("refused", reason=why)
-                print(f"visswarm-fly agent: {flag}: {why}", file=sys.stderr)
-                return
 
     def _install_test_hooks(self, loop: asyncio.AbstractEventLoop, control: ControlLoop) -> None:
         """Test hook (env VISSWARM_TEST_HOOKS=1 only): SIGUSR1 blocks the loop for a while."""

@@ -12,8 +12,7 @@ waits for it in `schedule` (`command_schedule`; decided and acknowledged then).
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
-from typing import Any
+from collections.abc import Callable, Sequence
 
 from visswarm_fly.agent.command_schedule import CommandSchedule
 from visswarm_fly.agent.effects import EffectRunner
@@ -24,7 +23,7 @@ from visswarm_fly.fadar.messages import Ack, Command
 from visswarm_fly.mission.schema import Mission
 
 
-def _vec(value: Any) -> tuple[float, float, float] | None:
+def _vec(value: Sequence[float] | None) -> tuple[float, float, float] | None:
     if value is None:
         return None
     x, y, z = (float(v) for v in value)

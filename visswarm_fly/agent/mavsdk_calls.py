@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
+from typing import ParamSpec, TypeVar
+
+P = ParamSpec("P")
+T = TypeVar("T")
 
 
 class VehicleError(RuntimeError):
@@ -15,10 +18,10 @@ class VehicleError(RuntimeError):
     """
 
 
-def guarded(what: str, fn: Callable[..., Any], *args: Any) -> Any:
+def guarded(what: str, fn: Callable[P, T], /, *args: P.args, **kwargs: P.kwargs) -> T:
     """Call one MAVSDK function; any error it raises comes out as a VehicleError."""
     try:
-        return fn(*args)
+        return fn(*args, **kwargs)
     except VehicleError:
         raise
     except Exception as error:

@@ -5,7 +5,8 @@
 the fix arrived, with the agent's lifecycle state (peers draw it only when airborne and
 not climbing or landing); a stale or non-finite own position is never sent. `build_status`
 and `run_summary` are pure reads of a `LoopReport` (what the running `ControlLoop` shows of
-itself; the loop numbers its statuses). A publish error is noted, never raised.
+itself); `StatusSender` numbers the loop's statuses and puts them. A publish error is
+noted, never raised.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ import contextlib
 import math
 import time
 from collections.abc import Callable
-from typing import Any, Protocol
+from typing import Protocol
 
 import numpy as np
 
@@ -25,11 +26,12 @@ from visswarm_fly.agent.command_intake import CommandIntake
 from visswarm_fly.agent.effects import EffectRunner
 from visswarm_fly.agent.loop_timing import LoopTiming
 from visswarm_fly.agent.percentiles import StreamingPercentiles
+from visswarm_fly.agent.run_log import RunLog
 from visswarm_fly.agent.telemetry import VehicleSnapshot
 from visswarm_fly.agent.world_view import WorldView
 from visswarm_fly.decisions import lifecycle as lc
 from visswarm_fly.decisions.autopilot_link import AutopilotLink
-from visswarm_fly.fadar.exchange import FadarExchange
+from visswarm_fly.fadar.exchange import FadarExchange, StatusPublisher
 from visswarm_fly.fadar.messages import Ack, OutsiderSeen, Pose, Status
 from visswarm_fly.fadar.neighbour_table import Neighbour, NeighbourTable
 from visswarm_fly.mission.schema import Mission
@@ -38,7 +40,7 @@ from visswarm_fly.timebase import Clock
 Vec3 = tuple[float, float, float]
 
 
-def _vec(value: Any) -> Vec3 | None:
+def _vec(value: np.ndarray | None) -> Vec3 | None:
     if value is None:
         return None
     x, y, z = (float(v) for v in value)
@@ -220,7 +222,7 @@ def build_status(loop: LoopReport, seq: int) -> Status:
     )
 
 
-def run_summary(loop: LoopReport) -> dict[str, Any]:
+def run_summary(loop: LoopReport) -> dict[str, object]:
     """Loop-period percentiles, missed deadlines, ages (s) of the neighbour poses used.
 
     `age_*`: from the sender's stamp (when its autopilot's position reached it) to the
@@ -228,7 +230,7 @@ def run_summary(loop: LoopReport) -> dict[str, Any]:
     `world`: `closest_outsider` and `closest_obstacle` (m, least over the swarm ticks; null:
     never measured; `agent.world_view`).
     """
-    summary: dict[str, Any] = dict(loop.timing.summary())
+    summary: dict[str, object] = dict(loop.timing.summary())
     kinds = (("age", loop.neighbour_ages), ("receive_age", loop.neighbour_receive_ages))
     for name, ages in kinds:
         if ages.count:
@@ -238,3 +240,35 @@ def run_summary(loop: LoopReport) -> dict[str, Any]:
     if loop.world_view is not None:
         summary.update(loop.world_view.summary())
     return summary
+
+
+class StatusSender:
+    """The loop's statuses on status/<id>: each `send()` builds the next one (numbered
+    from 1, `seq`) from `loop` and puts it; every 4th is also a `loop` event in the log
+    (loop period and jitter s, missed deadlines, clock offset and spread s)."""
+
+    def __init__(self, loop: LoopReport, publisher: StatusPublisher, log: RunLog,
+                 on_error: Callable[[str], None]) -> None:
+        self.loop = loop
+        self.publisher = publisher
+        self.log = log
+        self.on_error = on_error
+        self.seq = 0
+
+    def send(self) -> None:
+        self.seq += 1
+        loop = self.loop
+        try:
+            status = build_status(loop, self.seq)
+            self.publisher.publish(status)
+        except Exception as error:
+            self.on_error(f"status publish: {error}")
+            return
+        if self.seq % 4 == 0:
+            timing = loop.timing
+            self.log.event(
+                "loop", period=timing.mean, jitter=timing.jitter,
+                missed=timing.missed, iterations=timing.iterations,
+                state=str(loop.life.state), neighbours=len(status.neighbours),
+                clock_offset=status.clock_offset, clock_spread=status.clock_spread,
+            )

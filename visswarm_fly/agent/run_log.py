@@ -12,12 +12,13 @@ import math
 import threading
 import time
 from pathlib import Path
-from typing import Any, TextIO
+from typing import TextIO
 
+from visswarm_fly.json_value import JsonValue
 from visswarm_fly.timebase import SYSTEM_CLOCK, Clock
 
 
-def _plain(value: Any) -> Any:
+def _plain(value: object) -> JsonValue:
     if isinstance(value, float) and not math.isfinite(value):
         return None
     if isinstance(value, dict):
@@ -49,7 +50,7 @@ class RunLog:
             self.path = directory / f"agent-{agent_id}-{stamp}.jsonl"
             self._file = self.path.open("a", encoding="utf-8")
 
-    def event(self, name: str, **fields: Any) -> None:
+    def event(self, name: str, **fields: object) -> None:
         if self._file is None:
             return
         clock = self.clock

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import json
 import time
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Protocol
 
 from pymavlink.dialects.v20.common import MAV_RESULT_ACCEPTED
 
@@ -34,6 +34,10 @@ from visswarm_fly.agent.setpoints import (
     PX4_MAIN_MODE_OFFBOARD,
     Vec3,
 )
+
+if TYPE_CHECKING:  # MAVSDK itself is imported at connection (start-up cost)
+    from mavsdk.plugins.mavlink_direct import MavlinkDirect
+    from mavsdk.plugins.offboard import Offboard
 
 
 class SetpointTransport(Protocol):
@@ -53,7 +57,7 @@ class SetpointTransport(Protocol):
 class OffboardPluginSetpoints:
     """The Offboard plugin's setpoints (`offboard`: MAVSDK's sync Offboard plugin)."""
 
-    def __init__(self, offboard: Any) -> None:
+    def __init__(self, offboard: Offboard) -> None:
         self.offboard = offboard
 
     def enter_offboard(self) -> None:
@@ -89,7 +93,7 @@ class DirectTargetSetpoints:
     MavlinkDirect plugin) to `system_id`; `boot`: the agent's monotonic start (s), the
     messages' time_boot_ms."""
 
-    def __init__(self, direct: Any, system_id: int, boot: float) -> None:
+    def __init__(self, direct: MavlinkDirect, system_id: int, boot: float) -> None:
         self.direct = direct
         self.system_id = system_id
         self.boot = boot

@@ -13,7 +13,7 @@ import threading
 import time
 from collections.abc import Callable, Collection
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, TypedDict, Unpack
 
 import numpy as np
 
@@ -22,6 +22,11 @@ from visswarm_fly.agent.outsiders import Outsider, OutsiderTable, report_of
 from visswarm_fly.core.frames import ned_to_enu, yaw_to_heading
 from visswarm_fly.fadar.geodesy import geodetic_to_enu
 from visswarm_fly.mission.schema import Origin
+
+if TYPE_CHECKING:  # MAVSDK itself is imported at connection (start-up cost)
+    from mavsdk import System
+    from mavsdk.plugins.telemetry import FlightMode, Position, PositionVelocityNed, Telemetry
+    from mavsdk.plugins.transponder import Transponder
 
 POSITION_RATE = 30.0  # Hz asked of GLOBAL_POSITION_INT: position, velocity, heading
 LOCAL_RATE = 5.0  # Hz asked of LOCAL_POSITION_NED: only goto/hold targets need it
@@ -69,7 +74,33 @@ class VehicleSnapshot:
     outsiders: tuple[Outsider, ...] = ()
 
 
-def _mode_name(mode: Any) -> str:
+class SnapshotFields(TypedDict, total=False):
+    """The `VehicleSnapshot` fields the telemetry has set so far (all but `outsiders`)."""
+
+    connected: bool
+    telemetry_stamp: float | None
+    position_stamp: float | None
+    position: np.ndarray | None
+    lat: float
+    lon: float
+    alt: float
+    relative_alt: float
+    velocity_stamp: float | None
+    velocity: np.ndarray
+    velocity_ned: tuple[float, float, float]
+    local_ned: np.ndarray | None
+    local_enu: np.ndarray | None
+    heading: float
+    armed: bool
+    in_air: bool
+    flight_mode: str
+    battery: float | None
+    fix_type: int
+    global_ok: bool
+    home_ok: bool
+
+
+def _mode_name(mode: FlightMode | int) -> str:
     """MAVSDK's flight mode (telemetry.FlightMode, or its number) as its name: "OFFBOARD"."""
     from mavsdk.plugins.telemetry import FlightMode
 
@@ -85,8 +116,8 @@ class VehicleTelemetry:
     def __init__(self, origin: Origin, swarm_ids: Collection[int] = ()) -> None:
         self.origin = origin
         self._lock = threading.Lock()
-        self._state: dict[str, Any] = {}
-        self._plugin: Any = None  # MAVSDK's Telemetry plugin, once subscribed
+        self._state: SnapshotFields = {}
+        self._plugin: Telemetry | None = None  # MAVSDK's Telemetry plugin, once subscribed
         # ADSB_VEHICLE reports (MAVSDK's thread) -> outsiders; a swarm id's are ignored.
         # `outsiders.on_change` is told each heard / gone (the agent's `outsider` events).
         self.outsiders = OutsiderTable(origin, swarm_ids)
@@ -101,12 +132,14 @@ class VehicleTelemetry:
         with self._lock:
             self._state["connected"] = True
 
-    def set(self, **values: Any) -> None:
+    def set(self, **values: Unpack[SnapshotFields]) -> None:
         values["telemetry_stamp"] = time.monotonic()  # any message: the link is alive
         with self._lock:
             self._state.update(values)
 
-    def subscribe(self, telemetry: Any, system: Any, transponder: Any) -> None:
+    def subscribe(
+        self, telemetry: Telemetry, system: System, transponder: Transponder | None
+    ) -> None:
         """Telemetry, with as few Python callbacks as the loop needs (each costs CPU).
 
         GLOBAL_POSITION_INT (30 Hz, requested) carries position, velocity and heading: one
@@ -144,15 +177,18 @@ class VehicleTelemetry:
             with contextlib.suppress(VehicleError):
                 guarded(f"telemetry rate {setter}", getattr(t, setter), rate)
 
-    def _on_position(self, p: Any) -> None:
+    def _on_position(self, p: Position) -> None:
         lat, lon, alt = p.latitude_deg, p.longitude_deg, p.absolute_altitude_m
         enu = None
         if all(math.isfinite(x) for x in (lat, lon, alt)):
             enu = geodetic_to_enu(lat, lon, alt, self.origin).reshape(3)
         now = time.monotonic()
+        plugin = self._plugin
+        if plugin is None:  # not subscribed: no cache to read
+            return
         try:  # the same GLOBAL_POSITION_INT's velocity and heading, from MAVSDK's cache
-            v = self._plugin.velocity_ned()
-            yaw_deg = float(self._plugin.heading().heading_deg)
+            v = plugin.velocity_ned()
+            yaw_deg = float(plugin.heading().heading_deg)
         except Exception:  # a plugin closing under us: drop this sample
             return
         ned = (float(v.north_m_s), float(v.east_m_s), float(v.down_m_s))
@@ -172,13 +208,13 @@ class VehicleTelemetry:
         if self.on_position is not None:
             self.on_position()
 
-    def _on_local_ned(self, pv: Any) -> None:
+    def _on_local_ned(self, pv: PositionVelocityNed) -> None:
         local = np.array([pv.position.north_m, pv.position.east_m, pv.position.down_m])
         with self._lock:
-            self._state.update(
-                local_ned=local, local_enu=self._state.get("position"),
-                telemetry_stamp=time.monotonic(),
-            )
+            self._state.update({
+                "local_ned": local, "local_enu": self._state.get("position"),
+                "telemetry_stamp": time.monotonic(),
+            })
 
     def _on_unix_time(self, time_unix_usec: int) -> None:
         if self.on_unix_time is not None:
@@ -190,7 +226,7 @@ class VehicleTelemetry:
             return VehicleSnapshot(**self._state, outsiders=outsiders)
 
 
-def _finite_or_none(value: Any) -> float | None:
+def _finite_or_none(value: float) -> float | None:
     try:
         number = float(value)
     except (TypeError, ValueError):
@@ -198,4 +234,4 @@ def _finite_or_none(value: Any) -> float | None:
     return number if math.isfinite(number) else None
 
 
-__all__ = ["TELEMETRY_RATES", "VehicleSnapshot", "VehicleTelemetry"]
+__all__ = ["TELEMETRY_RATES", "SnapshotFields", "VehicleSnapshot", "VehicleTelemetry"]

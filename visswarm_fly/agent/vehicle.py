@@ -32,7 +32,7 @@ import math
 import threading
 import time
 from collections.abc import Callable, Collection
-from typing import Any
+from typing import TYPE_CHECKING, ParamSpec, TypeVar
 
 from numpy.typing import ArrayLike
 
@@ -53,6 +53,15 @@ from visswarm_fly.agent.telemetry import VehicleSnapshot, VehicleTelemetry
 from visswarm_fly.core.frames import heading_to_yaw
 from visswarm_fly.decisions.safety import clamp_velocity, clamp_yaw_rate
 from visswarm_fly.mission.schema import Origin
+
+if TYPE_CHECKING:  # MAVSDK itself is imported at connection (start-up cost)
+    from mavsdk import Mavsdk, System
+    from mavsdk.plugins.action import Action
+    from mavsdk.plugins.telemetry import Telemetry
+    from mavsdk.plugins.transponder import Transponder
+
+P = ParamSpec("P")
+T = TypeVar("T")
 
 CALL_TIMEOUT = 5.0  # s: longest wait for an autopilot's answer (MAVSDK retries inside)
 
@@ -78,13 +87,13 @@ class Vehicle:
         self.state = VehicleTelemetry(origin, swarm_ids)
         self._command_lock = threading.Lock()
         self._owner = "none"  # who may send setpoints: "none" | "loop" | "watchdog"
-        self._mavsdk: Any = None
-        self._system: Any = None
+        self._mavsdk: Mavsdk | None = None
+        self._system: System | None = None
         self.system_id = 0
-        self.telemetry: Any = None
-        self.action: Any = None
+        self.telemetry: Telemetry | None = None
+        self.action: Action | None = None
         self.setpoints: SetpointTransport | None = None  # chosen at connection
-        self.transponder: Any = None  # None: this MAVSDK offers no ADS-B
+        self.transponder: Transponder | None = None  # None: this MAVSDK offers no ADS-B
         self._boot = time.monotonic()
         self.setpoints_sent = 0
         self.setpoints_refused = 0
@@ -127,18 +136,17 @@ class Vehicle:
             Configuration.create_with_component_type,
             ComponentType.COMPANION_COMPUTER,
         )
-        self._mavsdk = guarded("start", Mavsdk, config)
-        await self._call("connection", self._mavsdk.add_any_connection_with_handle, self.url)
+        self._mavsdk = mavsdk = guarded("start", Mavsdk, config)
+        await self._call("connection", mavsdk.add_any_connection_with_handle, self.url)
         # The callback form, so that a stop while waiting cancels cleanly (destroying Mavsdk
         # under a thread blocked in first_autopilot() crashes the process).
         loop = asyncio.get_running_loop()
-        found: asyncio.Future[Any] = loop.create_future()
+        found: asyncio.Future[System | None] = loop.create_future()
 
-        def settle(system: Any) -> None:
+        def settle(system: System | None) -> None:
             if not found.done():
                 found.set_result(system)
 
-        mavsdk = self._mavsdk
         handle = guarded(
             "autopilot discovery",
             mavsdk.first_autopilot_async,
@@ -153,7 +161,7 @@ class Vehicle:
             raise VehicleError(f"no autopilot on {self.url} within {timeout:g} s")
         self._system = system
         self.system_id = int(guarded("system id", system.get_system_id))
-        self.telemetry = guarded("telemetry plugin", Telemetry, system)
+        self.telemetry = telemetry = guarded("telemetry plugin", Telemetry, system)
         self.action = guarded("action plugin", Action, system)
         if self.direct_setpoints:
             direct = guarded("mavlink direct plugin", MavlinkDirect, system)
@@ -163,7 +171,7 @@ class Vehicle:
                 guarded("offboard plugin", Offboard, system))
         with contextlib.suppress(VehicleError):  # outsiders are optional: fly without them
             self.transponder = guarded("transponder plugin", _transponder, system)
-        guarded("telemetry subscriptions", self.state.subscribe, self.telemetry, system,
+        guarded("telemetry subscriptions", self.state.subscribe, telemetry, system,
                 self.transponder)
         self.state.mark_connected()
 
@@ -180,22 +188,22 @@ class Vehicle:
 
     # ------------------------------------------------------------------ actions
 
-    async def _call(
-        self, what: str, fn: Callable[..., Any], *args: Any, timeout: float = CALL_TIMEOUT
-    ) -> Any:
-        """An autopilot call that waits for an answer, off the event loop, within `timeout` s."""
+    async def _call(self, what: str, fn: Callable[P, T], *args: P.args, **kwargs: P.kwargs) -> T:
+        """An autopilot call that waits for an answer, off the event loop, within
+        `CALL_TIMEOUT` s."""
         try:
-            async with asyncio.timeout(timeout):  # not wait_for: see agent/publishing.py
-                return await asyncio.to_thread(guarded, what, fn, *args)
+            async with asyncio.timeout(CALL_TIMEOUT):  # not wait_for: see agent/publishing.py
+                return await asyncio.to_thread(guarded, what, fn, *args, **kwargs)
         except TimeoutError as error:
-            raise VehicleError(f"{what}: no answer within {timeout:g} s") from error
+            raise VehicleError(f"{what}: no answer within {CALL_TIMEOUT:g} s") from error
 
     async def takeoff(self, altitude: float) -> None:
         """Arm and take off to `altitude` m above home."""
         self.release_setpoints()
-        await self._call("set takeoff altitude", self.action.set_takeoff_altitude, altitude)
-        await self._call("arm", self.action.arm)
-        await self._call("takeoff", self.action.takeoff)
+        action = self._action()
+        await self._call("set takeoff altitude", action.set_takeoff_altitude, altitude)
+        await self._call("arm", action.arm)
+        await self._call("takeoff", action.takeoff)
 
     async def hold(self) -> None:
         """Stop our setpoints and hold position (leaves offboard)."""
@@ -203,11 +211,11 @@ class Vehicle:
 
     async def land(self) -> None:
         self.release_setpoints()
-        await self._call("land", self.action.land)
+        await self._call("land", self._action().land)
 
     async def return_to_launch(self) -> None:
         self.release_setpoints()
-        await self._call("return", self.action.return_to_launch)
+        await self._call("return", self._action().return_to_launch)
 
     # ------------------------------------------------------------------ offboard
 
@@ -229,6 +237,11 @@ class Vehicle:
     async def enter_offboard(self) -> None:
         """Switch to offboard; a setpoint must have been sent just before (PX4 insists)."""
         await self._call("offboard", self._transport().enter_offboard)
+
+    def _action(self) -> Action:
+        if self.action is None:
+            raise VehicleError("action: not connected")
+        return self.action
 
     def _transport(self) -> SetpointTransport:
         if self.setpoints is None:
@@ -283,7 +296,7 @@ class Vehicle:
         with self._command_lock:
             self._owner = "none"
         if not self._transport().leave_for_hold():
-            guarded("hold", self.action.hold)
+            guarded("hold", self._action().hold)
 
     def close(self) -> None:
         self.release_setpoints()
@@ -293,7 +306,7 @@ class Vehicle:
             self._mavsdk = None
 
 
-def _transponder(system: Any) -> Any:
+def _transponder(system: System) -> Transponder:
     """MAVSDK's Transponder plugin on `system` (ADSB_VEHICLE in)."""
     from mavsdk.plugins.transponder import Transponder
 

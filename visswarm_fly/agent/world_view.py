@@ -26,7 +26,6 @@ snapshot; swarming means airborne):
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 
@@ -101,7 +100,7 @@ class WorldView:
             self.closest_outsider = min(self.closest_outsider, before.closest_outsider)
         return self
 
-    def summary(self) -> dict[str, Any]:
+    def summary(self) -> dict[str, object]:
         """The run summary's keys: the least distances (m; null: never measured)."""
         return {"closest_outsider": _rounded(self.closest_outsider),
                 "closest_obstacle": _rounded(self.closest_obstacle)}

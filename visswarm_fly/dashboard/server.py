@@ -25,11 +25,15 @@ import ssl
 from collections import Counter
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 from visswarm_fly.errors import InputError
 from visswarm_fly.ground.operator_requests import CommandResult, DashboardCommand, parse_command
 from visswarm_fly.ground.snapshot import Snapshot, as_json
+from visswarm_fly.json_value import JsonValue
+
+if TYPE_CHECKING:  # aiohttp is imported when the dashboard starts, not with this module
+    from aiohttp import web
 
 TOKEN_HEADER = "X-Dashboard-Token"
 PUSH_HZ = 10.0
@@ -121,13 +125,13 @@ class DashboardServer:
         self.period = 1.0 / push_hz
         self.refused: Counter[str] = Counter()  # requests refused, by reason
         self.url = ""
-        self._runner: Any = None
-        self._sockets: set[Any] = set()
+        self._runner: web.AppRunner | None = None
+        self._sockets: set[web.WebSocketResponse] = set()
         self.on_close: list[Callable[[], None]] = []  # called once the server has stopped
 
     # ------------------------------------------------------------------ checks
 
-    def _check(self, request: Any) -> None:
+    def _check(self, request: web.Request) -> None:
         from aiohttp import web
 
         given = request.headers.get(TOKEN_HEADER) or request.query.get("token")
@@ -140,25 +144,26 @@ class DashboardServer:
 
     # ------------------------------------------------------------------ handlers
 
-    async def _page(self, request: Any) -> Any:
+    async def _page(self, request: web.Request) -> web.Response:
         from aiohttp import web
 
         self._check(request)
         return web.Response(text=self.page, content_type="text/html",
                             headers={"Cache-Control": "no-store"})
 
-    async def _snapshot(self, request: Any) -> Any:
+    async def _snapshot(self, request: web.Request) -> web.Response:
         from aiohttp import web
 
         self._check(request)
         return web.json_response(as_json(self.snapshot()))
 
-    async def _command(self, request: Any) -> Any:
+    async def _command(self, request: web.Request) -> web.Response:
         from aiohttp import web
 
         self._check(request)
+        body: JsonValue
         try:
-            body = await request.json()
+            body = await request.json()  # what json.loads gives: parse_command checks it
         except (ValueError, UnicodeDecodeError):
             body = None
         parsed = parse_command(body, self.ids)
@@ -168,7 +173,7 @@ class DashboardServer:
         result = self.command(parsed)
         return web.json_response({"accepted": result.accepted, "detail": result.detail})
 
-    async def _socket(self, request: Any) -> Any:
+    async def _socket(self, request: web.Request) -> web.WebSocketResponse:
         from aiohttp import web
 
         self._check(request)
@@ -197,9 +202,9 @@ class DashboardServer:
         app.router.add_get("/api/snapshot", self._snapshot)
         app.router.add_post("/api/command", self._command)
         app.router.add_get("/ws", self._socket)
-        self._runner = web.AppRunner(app, access_log=None, handle_signals=False)
-        await self._runner.setup()
-        site = web.TCPSite(self._runner, host, port, ssl_context=tls)
+        runner = self._runner = web.AppRunner(app, access_log=None, handle_signals=False)
+        await runner.setup()
+        site = web.TCPSite(runner, host, port, ssl_context=tls)
         await site.start()
         shown = f"[{host}]" if ":" in host else host
         scheme = "https" if tls is not None else "http"

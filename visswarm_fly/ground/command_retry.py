@@ -22,7 +22,9 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TypedDict
+
+from visswarm_fly.ground.command_fields import CommandFields
 
 DEFAULT_LEAD = 0.5  # s from the step to its execution time
 RETRY_AFTER = 1.5  # s without an answer before the command goes again (lead + 2 Hz status)
@@ -44,12 +46,21 @@ def execution_time(now_unix: float, lead: float = DEFAULT_LEAD) -> float:
     return now_unix + lead
 
 
+class NeverAcknowledged(TypedDict):
+    """An agent given up on (summary.json `never_acknowledged`): the command's kind and
+    its first sequence number."""
+
+    agent: int
+    kind: str
+    seq: int
+
+
 @dataclass
 class Tracked:
     """One step command and the agents that have not answered it yet."""
 
     kind: str
-    fields: dict[str, Any]
+    fields: CommandFields
     first_seq: int
     waiting: set[int]
     sent: dict[int, float]  # agent -> monotonic s of its last send
@@ -62,7 +73,7 @@ class Resend:
 
     agent_id: int
     kind: str
-    fields: dict[str, Any]
+    fields: CommandFields
 
 
 class CommandRetry:
@@ -73,16 +84,16 @@ class CommandRetry:
         self.tries = tries
         self._tracked: list[Tracked] = []
         self.retries = 0
-        self.never_acknowledged: list[dict[str, Any]] = []  # {agent, kind, seq}
+        self.never_acknowledged: list[NeverAcknowledged] = []
 
     def sent(
-        self, kind: str, fields: dict[str, Any], seq: int, agents: set[int], now: float
+        self, kind: str, fields: CommandFields, seq: int, agents: set[int], now: float
     ) -> None:
         """A step command `seq` went to `agents`, to be carried out at `now` (monotonic s;
         the agents answer it then, so the first retry counts from there)."""
         if agents:
             sent, tries = dict.fromkeys(agents, now), dict.fromkeys(agents, 1)
-            self._tracked.append(Tracked(kind, dict(fields), seq, set(agents), sent, tries))
+            self._tracked.append(Tracked(kind, fields.copy(), seq, set(agents), sent, tries))
 
     def acked(self, agent_id: int, ack_seq: int) -> None:
         """An agent's status carries the ack of command `ack_seq`."""
@@ -108,7 +119,7 @@ class CommandRetry:
                 if entry.tries[agent_id] >= self.tries:
                     entry.waiting.discard(agent_id)
                     self.never_acknowledged.append(
-                        {"agent": agent_id, "kind": entry.kind, "seq": entry.first_seq}
+                        NeverAcknowledged(agent=agent_id, kind=entry.kind, seq=entry.first_seq)
                     )
                     continue
                 entry.tries[agent_id] += 1

@@ -4,12 +4,8 @@ Everything received is validated and either stored or dropped and counted, exact
 the agents (the same `NeighbourTable` and decoders, after the same intake: size caps and
 token buckets in Zenoh's thread before any verification, bounded queues to the loop,
 fadar/intake.py; a status or pose flood from one agent leaves the heartbeats on time).
-Commands AND the mission hand-out go out with congestion control BLOCK and priority
-REAL_TIME (a land command must not be dropped): they share one sequence number per
-sender, which the agents check in order, so they must share one priority too, or a
-heartbeat overtakes a hand-out put just before it and the agent drops the hand-out as
-`out_of_order`. Sequence numbers start at the wall-clock millisecond so that a restarted
-ground station (or a one-shot `mission land`) is never taken for a replay by the agents.
+What goes out (commands, the mission hand-out, the heartbeat; one sequence, never
+dropped, step commands retried until answered) is `ground.command_sender`'s.
 
 Everything goes out sealed and comes in opened by the station's `codec` (fadar/codec.py):
 signed with the ground key in secure mode, plain with `--insecure`. A status the codec
@@ -24,7 +20,7 @@ import contextlib
 from collections import Counter
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Literal, Unpack
 
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.codec import PLAIN, Codec
@@ -32,21 +28,12 @@ from visswarm_fly.fadar.exchange import sample_parts
 from visswarm_fly.fadar.handover import BatchedHandover, Intake, hand_over
 from visswarm_fly.fadar.intake import COMMAND_QUEUE, POSE_QUEUE, STATUS_QUEUE, IntakeGate
 from visswarm_fly.fadar.message_decoding import decode_command, decode_status
-from visswarm_fly.fadar.messages import (
-    Command,
-    MessageError,
-    Status,
-    encode_command,
-    mission_text_hash,
-)
+from visswarm_fly.fadar.messages import Command, MessageError, Status
 from visswarm_fly.fadar.neighbour_table import Neighbour, NeighbourTable
-from visswarm_fly.fadar.session_port import ReceivedSample, Session
-from visswarm_fly.ground.command_retry import (
-    DEFAULT_LEAD,
-    CommandRetry,
-    command_lead,
-    execution_time,
-)
+from visswarm_fly.fadar.session_port import Declared, ReceivedSample, Session
+from visswarm_fly.ground.command_fields import CommandFields
+from visswarm_fly.ground.command_retry import CommandRetry
+from visswarm_fly.ground.command_sender import CommandSender
 from visswarm_fly.mission.schema import Mission
 from visswarm_fly.timebase import SYSTEM_CLOCK, Clock
 
@@ -63,7 +50,8 @@ class ReceivedStatus:
 
 
 class GroundLink:
-    """Zenoh I/O of the ground station, bridged onto one asyncio loop."""
+    """Zenoh I/O of the ground station, bridged onto one asyncio loop: what comes in is
+    validated and stored here, what goes out is its `commands`' (`CommandSender`)."""
 
     def __init__(
         self,
@@ -82,7 +70,6 @@ class GroundLink:
         self.swarm = swarm
         self.mission = mission
         self.loop = loop
-        self.sender = sender
         self.poses = NeighbourTable(mission.origin, mission.agent_ids, None, pose_timeout)
         self.statuses: dict[int, ReceivedStatus] = {}
         self.alive: set[int] = set()
@@ -91,13 +78,10 @@ class GroundLink:
         self.status_listeners: list[StatusListener] = []
         # Every command that reaches the swarm: our own (True) and other processes' (False).
         self.command_listeners: list[CommandListener] = []
-        self._seq = int(self.clock.time() * 1000)
-        # Synchronised step commands (`command_retry`): execution time now + lead, retried
-        # until answered.
-        self.lead = DEFAULT_LEAD  # at least; longer for agents whose commands arrive later
-        self.retry = CommandRetry()
-        self.command_delays: dict[int, float] = {}  # agent -> its status's command_delay, s
-        self._declared: list[Any] = []
+        # What goes out: commands, the hand-out, the heartbeat; step commands retried.
+        self.commands = CommandSender(session, swarm, mission.agent_ids, codec, clock, sender,
+                                      self._noted, self.dropped)
+        self._declared: list[Declared] = []
         self._heartbeat: asyncio.Task[None] | None = None
 
     # ------------------------------------------------------------------ set-up
@@ -145,7 +129,7 @@ class GroundLink:
             ),
         ]
         if heartbeat_hz:
-            self._heartbeat = loop.create_task(self._beat(1.0 / heartbeat_hz))
+            self._heartbeat = loop.create_task(self.commands.beat(1.0 / heartbeat_hz))
 
     def stop_input(self) -> None:
         """Undeclare every subscriber and forget the listeners: nothing received reaches
@@ -163,12 +147,6 @@ class GroundLink:
             self._heartbeat.cancel()
             self._heartbeat = None
         self.stop_input()
-
-    async def _beat(self, period: float) -> None:
-        while True:
-            self.send("heartbeat")
-            self.resend_due()
-            await asyncio.sleep(period)
 
     # ------------------------------------------------------------------ input
 
@@ -212,10 +190,7 @@ class GroundLink:
             self.dropped["invalid"] += 1
             return
         self.statuses[agent_id] = ReceivedStatus(status, received, opened.origin)
-        if status.ack is not None:
-            self.retry.acked(agent_id, status.ack.seq)
-        if status.command_delay is not None:
-            self.command_delays[agent_id] = status.command_delay
+        self.commands.answered(status)
         for listener in self.status_listeners:
             listener(status)
 
@@ -249,86 +224,38 @@ class GroundLink:
 
     # ------------------------------------------------------------------ output
 
-    def send(self, kind: str, target: int | str = keys.ALL, **fields: Any) -> Command:
-        """Put one command on cmd/<target> (or cmd/all); returns it (its seq identifies the ack)."""
-        import zenoh
+    @property
+    def retry(self) -> CommandRetry:
+        """The step commands followed until answered (`command_retry`)."""
+        return self.commands.retry
 
-        self._seq += 1
-        command = Command(
-            seq=self._seq,
-            stamp=self.clock.time(),
-            sender=self.sender,
-            target=target,  # type: ignore[arg-type]
-            kind=kind,  # type: ignore[arg-type]
-            **fields,
-        )
-        key = keys.cmd_key(self.swarm, target)
-        self.session.put(
-            key,
-            self.codec.seal(encode_command(command), command.stamp, key),
-            congestion_control=zenoh.CongestionControl.BLOCK,
-            priority=zenoh.Priority.REAL_TIME,
-        )
-        self._noted(command)
-        return command
+    def send(
+        self, kind: str, target: int | Literal["all"] = keys.ALL,
+        **fields: Unpack[CommandFields],
+    ) -> Command:
+        """Put one command on cmd/<target> (or cmd/all); returns it (its seq identifies the ack)."""
+        return self.commands.send(kind, target, **fields)
+
+    def send_to(
+        self, kind: str, agents: Iterable[int], **fields: Unpack[CommandFields]
+    ) -> list[Command]:
+        """One command for `agents`: a single cmd/all when that is every mission agent."""
+        return self.commands.send_to(kind, agents, **fields)
+
+    def send_step(
+        self, kind: str, agents: Iterable[int], **fields: Unpack[CommandFields]
+    ) -> list[Command]:
+        """A mission step's command for `agents`, carried out by all at once (`at`) and
+        followed until each agent has answered it (`CommandSender.send_step`)."""
+        return self.commands.send_step(kind, agents, **fields)
+
+    def hand_out_mission(self, text: str) -> Command:
+        """Put the mission file's text on the mission key (agents take it on the ground)."""
+        return self.commands.hand_out_mission(text)
 
     def _noted(self, command: Command) -> None:
         for listener in self.command_listeners:
             listener(command, True)
-
-    def send_to(self, kind: str, agents: Iterable[int], **fields: Any) -> list[Command]:
-        """One command for `agents`: a single cmd/all when that is every mission agent."""
-        agents = tuple(agents)
-        if set(agents) == set(self.mission.agent_ids):
-            return [self.send(kind, keys.ALL, **fields)]
-        return [self.send(kind, agent_id, **fields) for agent_id in agents]
-
-    def send_step(self, kind: str, agents: Iterable[int], **fields: Any) -> list[Command]:
-        """A mission step's command for `agents`, to be carried out by all at `lead` s from
-        now (`at`), followed until each agent has answered it (`command_retry`)."""
-        agents = tuple(agents)
-        lead = command_lead(self.command_delays.values(), self.lead)
-        fields = {**fields, "at": execution_time(self.clock.time(), lead)}
-        commands = self.send_to(kind, agents, **fields)
-        for command in commands:
-            targets = set(agents) if command.target == keys.ALL else {int(command.target)}
-            # Answered when carried out: retries count from the execution time.
-            self.retry.sent(kind, fields, command.seq, targets, self.clock.monotonic() + lead)
-        return commands
-
-    def resend_due(self) -> None:
-        """Send again the step commands an agent has not answered in time."""
-        for resend in self.retry.due(self.clock.monotonic(), self.command_delays):
-            try:
-                self.send(resend.kind, resend.agent_id, **resend.fields)
-            except Exception as error:  # a closed session: the next beat tries again
-                self.dropped[f"resend_{type(error).__name__}"] += 1
-
-    def hand_out_mission(self, text: str) -> Command:
-        """Put the mission file's text on the mission key (agents take it on the ground).
-
-        Same priority as every command: one sequence, one queue, received in order."""
-        import zenoh
-
-        self._seq += 1
-        command = Command(
-            seq=self._seq,
-            stamp=self.clock.time(),
-            sender=self.sender,
-            target=keys.ALL,
-            kind="mission",
-            mission_yaml=text,
-            mission_hash=mission_text_hash(text),
-        )
-        key = keys.mission_key(self.swarm)
-        self.session.put(
-            key,
-            self.codec.seal(encode_command(command), command.stamp, key),
-            congestion_control=zenoh.CongestionControl.BLOCK,
-            priority=zenoh.Priority.REAL_TIME,
-        )
-        self._noted(command)
-        return command
 
     # ------------------------------------------------------------------ views
 

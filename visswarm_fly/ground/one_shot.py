@@ -23,7 +23,7 @@ import sys
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Literal, cast
+from typing import Literal, cast
 
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.codec import PLAIN, Codec
@@ -37,7 +37,8 @@ from visswarm_fly.fadar.messages import (
     encode_command,
 )
 from visswarm_fly.fadar.session import ZenohSettings, open_session
-from visswarm_fly.fadar.session_port import ReceivedSample, Session
+from visswarm_fly.fadar.session_port import Declared, ReceivedSample, Session
+from visswarm_fly.ground.command_fields import CommandFields
 from visswarm_fly.ground.network_hint import nobody_seen
 from visswarm_fly.ground.status_table import HEADER, agent_row
 from visswarm_fly.security.revocations import RevocationHandout
@@ -48,7 +49,7 @@ from visswarm_fly.timebase import SYSTEM_CLOCK, Clock
 def _collect(
     session: Session, swarm: str, loop: asyncio.AbstractEventLoop, codec: Codec, clock: Clock,
     dropped: Counter[str],
-) -> tuple[dict[int, Status], Any]:
+) -> tuple[dict[int, Status], Declared]:
     """The latest status of each agent, kept up to date on `loop`, the others counted in
     `dropped` by reason; and the subscriber."""
     statuses: dict[int, Status] = {}
@@ -81,9 +82,10 @@ async def one_shot(
     """The command line's shell: open a session, carry the command out, print, close."""
     session: Session = await asyncio.to_thread(open_session, settings)
     try:
-        fields: dict[str, Any] = {}
+        fields: CommandFields = {}
         if args.mission_command == "target":
-            fields["position"] = tuple(args.position)
+            x, y, z = args.position
+            fields["position"] = (x, y, z)
         agents = tuple(getattr(args, "agents", None) or ())  # `status` names none
         answer = await carry_out(session, args.swarm, args.mission_command, agents, args.wait,
                                  codec, fields=fields, say=_to_stderr)
@@ -121,7 +123,7 @@ class Answer:
 
 async def carry_out(
     session: Session, swarm: str, kind: str, agents: tuple[int, ...], wait: float,
-    codec: Codec = PLAIN, fields: dict[str, Any] | None = None, clock: Clock = SYSTEM_CLOCK,
+    codec: Codec = PLAIN, fields: CommandFields | None = None, clock: Clock = SYSTEM_CLOCK,
     say: Callable[[str], None] = _silent,
 ) -> Answer:
     """Send one command of `kind` (to `agents`, or everyone) on an open `session` and wait
@@ -163,7 +165,7 @@ def ack_line(agent_id: int, kind: str, ack: Ack | None) -> str:
 
 async def _send_and_wait(
     session: Session, swarm: str, kind: str, agents: tuple[int, ...], wait: float, codec: Codec,
-    fields: dict[str, Any], clock: Clock, statuses: dict[int, Status],
+    fields: CommandFields, clock: Clock, statuses: dict[int, Status],
 ) -> Answer:
     import zenoh
 

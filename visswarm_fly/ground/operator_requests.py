@@ -7,7 +7,6 @@ anything else is refused with a reason (HTTP 400) and counted, never sent to the
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 ACTIONS = ("hold", "land", "abort", "resume")
 
@@ -25,8 +24,9 @@ class CommandResult:
     detail: str  # what was sent, or why not
 
 
-def parse_command(body: Any, ids: tuple[int, ...]) -> DashboardCommand | str:
-    """The command of a request body, or the reason it is refused."""
+def parse_command(body: object, ids: tuple[int, ...]) -> DashboardCommand | str:
+    """The command of a request body (any value: its shape is checked here), or the
+    reason it is refused."""
     if not isinstance(body, dict) or set(body) - {"action", "agent"}:
         return "body must be a JSON object with action and agent"
     action, agent = body.get("action"), body.get("agent")

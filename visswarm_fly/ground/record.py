@@ -32,7 +32,7 @@ from __future__ import annotations
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TypedDict
 
 from visswarm_fly.fadar.messages import Ack, Command, Status
 from visswarm_fly.fadar.speakers import key_in_use_text
@@ -51,6 +51,19 @@ EXIT_STATUS = {
 }
 
 
+class Refusal(TypedDict):
+    """One agent's refused request of a mission order (summary.json `refused`, the
+    simulator's fields): mission time s, step index (None: the start), its name, the
+    request's kind and why."""
+
+    t: float
+    step: int | None
+    name: str
+    agent: int
+    kind: str
+    reason: str
+
+
 @dataclass
 class Entry:
     """One line of the record. `t`: mission time (s, None before the swarm was on);
@@ -65,15 +78,15 @@ class Entry:
     target: int | str
     own: bool
     seq: int | None = None
-    fields: dict[str, Any] = field(default_factory=dict)
+    fields: dict[str, object] = field(default_factory=dict)  # as JSON (lists, not tuples)
     reason: str = ""
     acks: dict[int, tuple[bool, str]] = field(default_factory=dict)
 
     def addressed(self, agent_id: int) -> bool:
         return self.target == "all" or self.target == agent_id
 
-    def as_json(self) -> dict[str, Any]:
-        data: dict[str, Any] = {
+    def as_json(self) -> dict[str, object]:
+        data: dict[str, object] = {
             "t": None if self.t is None else round(self.t, 3),
             "stamp": round(self.stamp, 3),
             "phase": self.phase,
@@ -124,7 +137,9 @@ class FlightRecord:
         is not recorded (a heartbeat, a repeated hand-out, the record full)."""
         if command.kind == "heartbeat":
             return None
-        fields = {k: getattr(command, k) for k in _FIELDS if getattr(command, k) is not None}
+        fields: dict[str, object] = {
+            k: getattr(command, k) for k in _FIELDS if getattr(command, k) is not None
+        }
         if command.kind == "mission":
             key = (command.sender, command.mission_hash or "")
             if key in self._hand_outs:
@@ -239,12 +254,12 @@ class FlightRecord:
                 agents.append(agent)
         return agents
 
-    def refusals(self, orders: Mapping[int, tuple[int | None, str, float]]) -> list[dict[str, Any]]:
+    def refusals(self, orders: Mapping[int, tuple[int | None, str, float]]) -> list[Refusal]:
         """The refused acknowledgements of our own commands that carried a mission order:
         `orders` maps a command's seq to (step index or None for the start, name, fire
         time s). One entry per refusing agent, the same fields as the simulator's
         summary.json `refused`: {t, step, name, agent, kind, reason}."""
-        refused: list[dict[str, Any]] = []
+        refused: list[Refusal] = []
         for entry in self.entries:
             if not entry.own or entry.seq is None or entry.seq not in orders:
                 continue
@@ -252,19 +267,11 @@ class FlightRecord:
             t = fired if entry.t is None else entry.t
             for agent, (accepted, reason) in sorted(entry.acks.items()):
                 if not accepted:
-                    refused.append(
-                        {
-                            "t": round(t, 4),
-                            "step": step,
-                            "name": name,
-                            "agent": agent,
-                            "kind": entry.kind,
-                            "reason": reason,
-                        }
-                    )
+                    refused.append(Refusal(t=round(t, 4), step=step, name=name, agent=agent,
+                                           kind=entry.kind, reason=reason))
         return refused
 
-    def as_json(self) -> list[dict[str, Any]]:
+    def as_json(self) -> list[dict[str, object]]:
         return [entry.as_json() for entry in self.entries]
 
 

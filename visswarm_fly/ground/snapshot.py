@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
-from typing import Any
 
 from visswarm_fly.core.obstacles import Box, Cylinder, Obstacle, Sphere
+from visswarm_fly.json_value import JsonObject, JsonValue
 from visswarm_fly.textsafe import printable
 
 Vec3 = tuple[float, float, float]
@@ -117,22 +117,25 @@ def step_statuses(count: int, next_index: int) -> list[str]:
     return out
 
 
-def _shown(value: Any) -> Any:
-    """nan / inf as None (the page's JSON has no NaN); text through `printable`."""
+def _shown(value: object) -> JsonValue:
+    """A snapshot's value as JSON: nan / inf as None (the page's JSON has no NaN), text
+    (keys too) through `printable`, tuples as lists; TypeError for what JSON has not."""
     if isinstance(value, float) and not math.isfinite(value):
         return None
     if isinstance(value, str):
         return printable(value)
+    if value is None or isinstance(value, bool | int | float):
+        return value
     if isinstance(value, list | tuple):
         return [_shown(v) for v in value]
     if isinstance(value, dict):
-        return {_shown(k): _shown(v) for k, v in value.items()}
-    return value
+        return {printable(str(k)): _shown(v) for k, v in value.items()}
+    raise TypeError(f"a snapshot holds {type(value).__name__}, which JSON has not")
 
 
-def as_json(snapshot: Snapshot) -> dict[str, Any]:
-    data: dict[str, Any] = _shown(asdict(snapshot))
-    return data
+def as_json(snapshot: Snapshot) -> JsonObject:
+    """The snapshot as the page reads it (`_shown`)."""
+    return {printable(k): _shown(v) for k, v in asdict(snapshot).items()}
 
 
 __all__ = [

@@ -26,7 +26,6 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
@@ -152,7 +151,7 @@ class WorldRecord:
         outsider = nearest[0].distance if nearest else math.nan
         return obstacle, outsider, self.contacts
 
-    def summary(self) -> dict[str, Any]:
+    def summary(self) -> dict[str, object]:
         """summary.json's world keys: `closest_obstacle`, `closest_outsider` (m, the least
         over the flight; null: never measured), `contacts` (the total), and `outsiders`:
         {id: {"closest": m or null, "seen_by": [agent ids]}} of every outsider an agent in

@@ -1,0 +1,64 @@
+"""A land or abort for all from another process ends the mission at the station, whether
+or not the flight record still had room for it (the record is bounded against floods)."""
+
+from __future__ import annotations
+
+from collections import Counter
+from pathlib import Path
+from types import SimpleNamespace
+from typing import Any, cast
+
+import pytest
+
+from visswarm_fly.fadar.messages import Command, Status
+from visswarm_fly.ground.record import MAX_ENTRIES
+from visswarm_fly.ground.station import MissionStation, StationOptions
+from visswarm_fly.mission.loader import parse_mission
+
+WALL = 1.7e9  # unix s
+
+
+class _Link:
+    """What `MissionStation` reads of a link when it is built and hears commands."""
+
+    def __init__(self) -> None:
+        self.clock = SimpleNamespace(monotonic=lambda: 0.0, time=lambda: WALL)
+        self.pose_listeners: list[Any] = []
+        self.status_listeners: list[Any] = []
+        self.command_listeners: list[Any] = []
+        self.poses = SimpleNamespace(dropped=Counter[str](), latest=lambda i: None)
+        self.dropped = Counter[str]()
+        self.retry = SimpleNamespace(never_acknowledged=[], retries=0)
+        self.statuses: dict[int, Status] = {}
+        self.alive: set[int] = set()
+
+
+def _station(tmp_path: Path) -> tuple[MissionStation, _Link, list[str]]:
+    mission = parse_mission(
+        {"name": "f", "swarm": {"agents": 2, "radius": 0.5,
+                                "start": {"positions": [[0, 0, 10], [6, 0, 10]]}}},
+        "f.yaml",
+    )
+    link = _Link()
+    said: list[str] = []
+    station = MissionStation(mission, "name: f\n", cast(Any, link), StationOptions(
+        out_dir=tmp_path / "run"), said.append)
+    return station, link, said
+
+
+@pytest.mark.parametrize("full", [False, True], ids=["room", "record-full"])
+@pytest.mark.parametrize("kind", ["land", "abort"])
+def test_a_land_for_all_from_another_process_ends_the_mission(
+    tmp_path: Path, kind: str, full: bool
+) -> None:
+    station, link, said = _station(tmp_path)
+    (hear,) = link.command_listeners
+    if full:
+        for seq in range(MAX_ENTRIES):
+            hear(Command(seq=seq, stamp=WALL, sender="ground", target=1, kind="hold"), True)
+        assert len(station.record.entries) == MAX_ENTRIES
+    foreign = Command(seq=10_000, stamp=WALL, sender="cli", target="all", kind=kind)  # type: ignore[arg-type]
+    hear(foreign, False)
+    assert station.landing and station.state.paused
+    assert station.ending == f"{kind} for all from cli: the mission ends"
+    assert station.ending in said

@@ -10,6 +10,16 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from visswarm_fly.dashboard.page import dashboard_page
+from visswarm_fly.dashboard.server import (
+    INSECURE_BIND_WARNING,
+    DashboardServer,
+    bind_problem,
+    check_token,
+    is_loopback,
+    new_token,
+    tls_context,
+)
 from visswarm_fly.errors import InputError
 from visswarm_fly.ground.station_feed import station_command, station_snapshot
 
@@ -69,16 +79,6 @@ async def open_dashboard(
     """Start the dashboard of `station` on `address` ([HOST:]PORT); print its URL.
     InputError: a non-loopback host without TLS or `bind.insecure_bind`, a token (from
     TOKEN_ENV) under 128 bits, TLS files that do not load, an address it cannot take."""
-    from visswarm_fly.dashboard.page import dashboard_page
-    from visswarm_fly.dashboard.server import (
-        INSECURE_BIND_WARNING,
-        DashboardServer,
-        bind_problem,
-        check_token,
-        is_loopback,
-        new_token,
-        tls_context,
-    )
     bind = bind or DashboardBind()
     host, port = parse_address(address)
     problem = bind_problem(host, bind.tls is not None, bind.insecure_bind)

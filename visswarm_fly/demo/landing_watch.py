@@ -19,6 +19,7 @@ from visswarm_fly.fadar.session import ZenohSettings, open_session
 from visswarm_fly.fadar.session_port import Session
 from visswarm_fly.ground.link import GroundLink
 from visswarm_fly.mission.loader import load_mission
+from visswarm_fly.security.node import load_node
 from visswarm_fly.security.signed_codec import SignedCodec
 
 
@@ -47,8 +48,6 @@ async def _until_down(
     settings = ZenohSettings(connect=tuple(f"tcp/127.0.0.1:{base + k}" for k in mission.agent_ids))
     codec: Codec = PLAIN
     if keys is not None:
-        from visswarm_fly.security.node import load_node
-
         node = load_node(keys, "ground", swarm)
         settings, codec = node.zenoh_settings(settings), SignedCodec(node)
     session: Session = await asyncio.to_thread(open_session, settings)

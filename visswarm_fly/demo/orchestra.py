@@ -13,6 +13,7 @@ authentication on tls/127.0.0.1:Z+k, the swarm's access control, signed messages
 
 from __future__ import annotations
 
+import datetime as dt
 import json
 import signal
 import sys
@@ -21,6 +22,9 @@ from collections.abc import Callable
 from pathlib import Path
 from types import FrameType
 
+from visswarm_fly.dashboard.server import new_token
+from visswarm_fly.dashboard.serving import TOKEN_ENV, dashboard_url
+from visswarm_fly.demo.landing_watch import wait_until_down
 from visswarm_fly.demo.scaled import scaled_mission_text
 from visswarm_fly.fadar.codec import INSECURE_WARNING
 from visswarm_fly.json_value import JsonObject
@@ -28,6 +32,8 @@ from visswarm_fly.launch.ports import SITL_LISTEN_OFFSET, mavlink_base, zenoh_ar
 from visswarm_fly.launch.processes import Child, ProcessGroup
 from visswarm_fly.launch.traffic_start import TrafficStart, sitl_traffic_args
 from visswarm_fly.mission.loader import load_mission
+from visswarm_fly.security.keydir import DEFAULT_HOSTS, GROUND, agent_name, init_keydir
+from visswarm_fly.security.node import export_node
 
 
 def make_demo_keys(out: Path, agents: int) -> Path:
@@ -37,11 +43,6 @@ def make_demo_keys(out: Path, agents: int) -> Path:
     own directory `ground/`, `agent-<k>/` exported from it (`keys export`: ca.pem, the
     certificates, that node's key only), which is what the node runs on. Returns
     `<out>/keys`; node N's directory is `<out>/keys/N`."""
-    import datetime as dt
-
-    from visswarm_fly.security.keydir import DEFAULT_HOSTS, GROUND, agent_name, init_keydir
-    from visswarm_fly.security.node import export_node
-
     path = out / "keys"
     path.mkdir(mode=0o700, parents=True, exist_ok=True)
     path.chmod(0o700)
@@ -120,9 +121,6 @@ def run_demo(
           flush=True)
     dashboard_env = None
     if dashboard:  # the demo makes the token to print the URL; the ground station uses it
-        from visswarm_fly.dashboard.server import new_token
-        from visswarm_fly.dashboard.serving import TOKEN_ENV, dashboard_url
-
         dashboard_env = {TOKEN_ENV: new_token()}
         print(f"demo: dashboard {dashboard_url(dashboard, dashboard_env[TOKEN_ENV])}", flush=True)
     started = time.monotonic()
@@ -171,8 +169,6 @@ def run_demo(
         if asked_to_land and interrupts[0] < 2 and not _summary(out).get("landed", True):
             print("demo: the ground station has left; waiting for the agents to land "
                   "(Ctrl-C again: stop now)", file=sys.stderr, flush=True)
-            from visswarm_fly.demo.landing_watch import wait_until_down
-
             landed_after = wait_until_down(
                 mission_file,
                 zen,

@@ -18,8 +18,11 @@ from visswarm_fly import __version__
 from visswarm_fly.core import metrics
 from visswarm_fly.core.metrics import Candidates
 from visswarm_fly.json_value import JsonObject
+from visswarm_fly.mission import schema
+from visswarm_fly.mission.schema import LandAction, ReleaseAction, TargetAction
 from visswarm_fly.rundir.csv_rows import ROW_BYTES, format_trajectory_rows
 from visswarm_fly.rundir.layout import METRICS_COLUMNS, TRAJECTORY_COLUMNS, WORLD_METRICS_COLUMNS
+from visswarm_fly.rundir.plots import redraw
 
 SAFETY_DISTANCE = metrics.SAFETY_DISTANCE  # m, centre to centre (docs/model.md, section 5)
 
@@ -256,8 +259,6 @@ class RunWriter:
             json.dumps(summary, indent=2, sort_keys=False) + "\n", encoding="utf-8"
         )
         if plots:
-            from visswarm_fly.rundir.plots import redraw
-
             redraw(self.out_dir)
         return summary
 
@@ -272,8 +273,6 @@ class RunWriter:
 def _action_record(action: object) -> dict[str, object]:
     """The summary fields of a step's action: its mission key (`action`), and what the
     pictures use (targets, releases)."""
-    from visswarm_fly.mission import schema
-
     kinds = {
         schema.TakeoffAction: "takeoff", schema.TargetAction: "target",
         schema.ReleaseAction: "release", schema.SpeedAction: "speed",
@@ -285,8 +284,6 @@ def _action_record(action: object) -> dict[str, object]:
 
 
 def _action_details(action: object) -> dict[str, object]:
-    from visswarm_fly.mission.schema import LandAction, ReleaseAction, TargetAction
-
     if isinstance(action, TargetAction):
         target: dict[str, object] = {"agents": list(action.agents)}
         if action.position is not None:

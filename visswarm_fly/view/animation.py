@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from visswarm_fly.core.obstacles import obstacle_arrays
 from visswarm_fly.errors import InputError
 from visswarm_fly.view import timeline
 from visswarm_fly.view.payload import FLAG_LEADER, FLAG_STATE_SHIFT, FLAG_VIOLATION, agent_flags
@@ -84,8 +85,6 @@ def world_extent(replay: Replay) -> np.ndarray:
     place on the grid, for the axes' limits (empty without a world)."""
     if replay.world is None:
         return np.zeros((0, 3))
-    from visswarm_fly.core.obstacles import obstacle_arrays
-
     o = obstacle_arrays(replay.world.obstacles)
     c, b, s = o.cylinders, o.boxes, o.spheres
     points = [
@@ -102,8 +101,6 @@ def draw_obstacles(top: Axes, side: Axes, world: World) -> None:
     """The obstacles' outlines: seen from above (x, y) on `top`, from the south (x, z) on
     `side`."""
     from matplotlib.patches import Circle, Rectangle
-
-    from visswarm_fly.core.obstacles import obstacle_arrays
 
     o = obstacle_arrays(world.obstacles)
     shapes: list[tuple[Axes, Patch]] = []  # (axes, patch)

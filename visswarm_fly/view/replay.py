@@ -34,6 +34,8 @@ import numpy.typing as npt
 
 from visswarm_fly.errors import InputError
 from visswarm_fly.json_value import JsonObject
+from visswarm_fly.mission.bundled import resolve_mission
+from visswarm_fly.mission.loader import load_mission
 from visswarm_fly.rundir.layout import METRICS_COLUMNS, TRAJECTORY_COLUMNS
 from visswarm_fly.rundir.reading import read_summary, read_table
 from visswarm_fly.rundir.writer import SAFETY_DISTANCE
@@ -182,9 +184,6 @@ def run_world(run_dir: Path, mission: Path | None = None) -> tuple[World | None,
     """(world, warning) of a run: `mission`'s (InputError when it does not load), else
     RUN_DIR/mission.yaml's when there is one (one that does not load: no world, and a
     warning line saying why); None without a world."""
-    from visswarm_fly.mission.bundled import resolve_mission
-    from visswarm_fly.mission.loader import load_mission
-
     if mission is not None:
         try:
             return load_mission(resolve_mission(mission)).world, None

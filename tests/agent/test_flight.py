@@ -13,6 +13,7 @@ import pytest
 from tests.agent.harness import land, swarm_on, take_off, write_mission
 from tests.rehearsal.swarm import VirtualSwarm
 from visswarm_fly.agent.telemetry import VehicleSnapshot
+from visswarm_fly.decisions.setpoint_authority import StreamHolder
 from visswarm_fly.rehearsal.model_vehicle import ModelVehicle
 from visswarm_fly.sitl.flight import ACCEPTED
 from visswarm_fly.sitl.modes import FlightMode, flight_mode_from_request
@@ -90,7 +91,7 @@ def test_one_agent_goto_swarm_target_stale_position_hold_land(tmp_path: Path) ->
         assert "offboard lost" in s.last_error
         swarm.run_for(1.0)
         assert swarm.model(1).mode is FlightMode.LOITER
-        assert vehicle.setpoint_owner == "none"  # it sends no setpoints
+        assert vehicle.authority.holder is StreamHolder.NOBODY  # it sends no setpoints
         last = ground.status(1)
         assert last is not None and last.state == "failsafe"  # it did not take it back
         swarm_on(ground, 1)

@@ -9,6 +9,7 @@ from visswarm_fly.agent.telemetry import VehicleSnapshot
 from visswarm_fly.agent.vehicle_events import VehicleEvent, vehicle_event
 from visswarm_fly.decisions.lifecycle import State
 from visswarm_fly.decisions.safety import Reaction, airborne_verdict
+from visswarm_fly.decisions.setpoint_authority import SetpointAuthority
 from visswarm_fly.mission.schema import BoxFence, FlightConfig
 
 FLYING = VehicleSnapshot(connected=True, armed=True, in_air=True, relative_alt=5.0,
@@ -40,7 +41,8 @@ def snap(**changes: object) -> VehicleSnapshot:
 )
 def test_vehicle_event(state: State, s: VehicleSnapshot, commanding: bool, confirmed: bool,
                        event: VehicleEvent | None) -> None:
-    assert vehicle_event(state, s, 5.0, commanding, confirmed) is event
+    authority = SetpointAuthority(commanding=commanding, offboard_confirmed=confirmed)
+    assert vehicle_event(state, s, 5.0, authority) is event
 
 
 FLIGHT = FlightConfig(

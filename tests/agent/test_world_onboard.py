@@ -20,6 +20,7 @@ from visswarm_fly.agent.publishing import build_status, run_summary
 from visswarm_fly.agent.run_log import RunLog
 from visswarm_fly.agent.swarm_step import SwarmStep
 from visswarm_fly.agent.telemetry import VehicleSnapshot
+from visswarm_fly.agent.vehicle_authority import VehicleAuthority
 from visswarm_fly.core.obstacles import obstacle_arrays, traffic_at
 from visswarm_fly.core.swarm_controller import SwarmController
 from visswarm_fly.core.world import WorldController
@@ -98,9 +99,8 @@ def test_without_a_world_the_swarm_step_is_the_plain_controller() -> None:
 class FakeVehicle:
     """An autopilot port that gives the test's snapshot and takes setpoints."""
 
-    setpoint_owner = "loop"
-
     def __init__(self) -> None:
+        self.authority = VehicleAuthority()
         self.s = VehicleSnapshot()
         self.accels: list[np.ndarray] = []
 
@@ -120,7 +120,8 @@ def swarming_loop(m: Mission, log_dir: Path | None) -> tuple[ControlLoop, FakeVe
     channel = SimpleNamespace(dropped={}, last_heard=None)
     loop = ControlLoop(1, m, Lifecycle(State.SWARM), vehicle, table, None, channel,  # type: ignore[arg-type]
                        None, RunLog(log_dir, 1), 30.0, SwarmClock("host"))  # type: ignore[arg-type]
-    loop.runner.commanding = True
+    vehicle.authority.loop_takes_stream()
+    vehicle.authority.loop_commands()
     loop.runner.swarm.start()
     return loop, vehicle
 

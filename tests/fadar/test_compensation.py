@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
@@ -163,10 +165,12 @@ def test_the_control_loop_draws_compensated_neighbours_and_counts_the_old_ones()
     from visswarm_fly.agent.clock import SwarmClock
     from visswarm_fly.agent.control_loop import ControlLoop
     from visswarm_fly.agent.run_log import RunLog
+    from visswarm_fly.agent.vehicle_authority import VehicleAuthority
     from visswarm_fly.decisions.lifecycle import Lifecycle
 
     table = NeighbourTable(ORIGIN, MISSION.agent_ids, own_id=1)
-    loop = ControlLoop(1, MISSION, Lifecycle(), None, table, None, None, None,  # type: ignore[arg-type]
+    vehicle = SimpleNamespace(authority=VehicleAuthority())  # what the loop reads of its port
+    loop = ControlLoop(1, MISSION, Lifecycle(), vehicle, table, None, None, None,  # type: ignore[arg-type]
                        RunLog(None, 1), 30.0, SwarmClock("host", host=lambda: WALL))
     table.offer(_pose(2, 1, (4.0, 0.0, 10.0), (2.0, 0.0, 0.0), WALL - 0.25), 50.0, WALL)
     table.offer(_pose(3, 1, (0.0, 4.0, 10.0), (0.0, 0.0, 0.0), WALL - 0.75), 50.0, WALL)

@@ -16,6 +16,8 @@ is unsafe now, `LifecycleEvents` turns steps 3 and 4 into lifecycle events; `Eff
 carries out their effects (the autopilot's part in its own task, so the loop never waits
 for an ACK); `publishing` puts pose and status. A tick never raises: an autopilot error (a
 `VehicleError`) or a bug is noted in `last_error` and the log, and the loop goes on.
+Who commands the vehicle (the setpoint stream's holder, offboard confirmed, the watchdog's
+trip) is the vehicle's `authority` (`agent.vehicle_authority`), read and changed only there.
 """
 
 from __future__ import annotations
@@ -133,7 +135,7 @@ class ControlLoop:
 
     @property
     def commanding(self) -> bool:
-        return self.runner.commanding
+        return self.vehicle.authority.commanding
 
     @property
     def watchdog(self) -> Watchdog | None:
@@ -203,7 +205,7 @@ class ControlLoop:
         self.last_error = text
 
     def _fly(self, s: VehicleSnapshot, now: float) -> None:
-        swarming = self.commanding and self.life.state is lc.State.SWARM
+        swarming = self.vehicle.authority.current.swarming(self.life.state)
         if self.world_view is not None:  # outsiders into the picture, distances measured
             self.outsiders_seen = self.world_view.update(swarming, s, now, self.runner.swarm)
         if not self.commanding:

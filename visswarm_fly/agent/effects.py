@@ -27,7 +27,8 @@ Vec3 = tuple[float, float, float]
 
 
 class EffectRunner:
-    """Who commands the vehicle (`commanding`) and the queue of effects for the autopilot."""
+    """The queue of effects for the autopilot, and the changes of who commands the vehicle
+    (`authority`, the vehicle's: the loop takes the stream, commands, stops)."""
 
     def __init__(
         self,
@@ -39,14 +40,13 @@ class EffectRunner:
         takeoff_altitude: float = 0.0,
     ) -> None:
         self.vehicle = vehicle
+        self.authority = vehicle.authority
         self.swarm = swarm  # replaced by the control loop when a new mission arrives
         self.life = life
         self.log = log
         self.on_refused = on_refused
         self.watchdog: Watchdog | None = None
         self.queue: asyncio.Queue[VehicleEffect] = asyncio.Queue()
-        self.commanding = False  # the loop sends setpoints (goto or swarm)
-        self.offboard_confirmed = False  # the autopilot reported OFFBOARD since we entered it
         self.goto_ned: Vec3 | None = None  # the go-to target in the autopilot's local NED, m
         self.takeoff_altitude = takeoff_altitude  # m above home, of the last take-off
         self.started_unplaced = False  # the last swarm on found no own position
@@ -77,8 +77,7 @@ class EffectRunner:
         self.swarm.set_target((x, y, z))
 
     def stop_commanding(self) -> None:
-        self.commanding = False
-        self.offboard_confirmed = False
+        self.authority.loop_stops()
         if self.watchdog is not None:
             self.watchdog.disarm()
         self.swarm.stop()
@@ -102,11 +101,11 @@ class EffectRunner:
         await dispatch_vehicle(effect, _AutopilotPart(self))
 
     async def _enter_offboard(self, first_setpoint: Callable[[], bool]) -> None:
-        self.vehicle.take_setpoints()
+        self.authority.loop_takes_stream()
         first_setpoint()
-        self.commanding = True
+        self.authority.loop_commands()
         if self.vehicle.snapshot().flight_mode != "OFFBOARD":
-            self.offboard_confirmed = False
+            self.authority.offboard_requested()
             for _ in range(3):  # PX4 wants a setpoint stream before the switch
                 first_setpoint()
                 await asyncio.sleep(0.05)
@@ -180,7 +179,7 @@ class _AutopilotPart:
         await self.vehicle.land()
 
     async def stop_commanding(self, effect: ef.StopCommanding) -> None:
-        self.vehicle.release_setpoints()
+        self.runner.authority.release()
 
     async def goto(self, effect: ef.Goto) -> None:
         v = self.vehicle
@@ -199,6 +198,6 @@ class _AutopilotPart:
         if effect.resume:
             r.swarm.resume()
         await r._enter_offboard(lambda: v.command_acceleration(np.zeros(3), 0.0))
-        swarming = r.commanding and r.life.state is lc.State.SWARM
+        swarming = r.authority.current.swarming(r.life.state)
         if r.watchdog is not None and swarming:
             r.watchdog.arm()

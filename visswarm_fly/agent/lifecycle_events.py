@@ -24,6 +24,7 @@ from visswarm_fly.decisions import lifecycle as lc
 from visswarm_fly.decisions.autopilot_link import AutopilotLink, LinkChange
 from visswarm_fly.decisions.effects import VehicleEffect
 from visswarm_fly.decisions.safety import Reaction, airborne_verdict
+from visswarm_fly.decisions.setpoint_authority import lifecycle_commands
 from visswarm_fly.fadar.exchange import FadarExchange
 from visswarm_fly.mission.physical import HardLimits
 from visswarm_fly.mission.schema import FlightConfig
@@ -63,7 +64,7 @@ class LifecycleEvents:
         self.note = note
         self.limits = limits  # the agent's own bounds (--max-radius, --max-altitude)
         self.revocations = revocations  # the ground's revocation lists (secure mode)
-        self.watchdog_trip: float | None = None  # set from the watchdog's thread
+        self.authority = vehicle.authority  # who commands; the watchdog's trip noted there
 
     def decided(self, what: str, decision: lc.Decision, reason: str, **facts: object) -> None:
         """Note an event's reason and carry out the decision's effects, if accepted."""
@@ -87,7 +88,7 @@ class LifecycleEvents:
 
     def note_watchdog(self, stalled: float) -> None:
         """Called from the watchdog thread after it braked and held (`stalled` s)."""
-        self.watchdog_trip = stalled
+        self.authority.watchdog_reports(stalled)
 
     def vehicle_events(self, s: VehicleSnapshot, now: float) -> None:
         """What the vehicle did since the last tick (snapshot `s` at `now`)."""
@@ -100,12 +101,12 @@ class LifecycleEvents:
                          armed=s.armed, mode=s.flight_mode)
         if not self.link.up:
             return  # the snapshot is stale: nothing else is decided from it
-        if self.watchdog_trip is not None or self.vehicle.setpoint_owner == "watchdog":
+        authority = self.authority.current
+        if authority.watchdog_took_over:
             self._watchdog_tripped()
             return
         r = self.runner
-        event = vehicle_event(self.life.state, s, r.takeoff_altitude, r.commanding,
-                              r.offboard_confirmed)
+        event = vehicle_event(self.life.state, s, r.takeoff_altitude, authority)
         if event is VehicleEvent.AIRBORNE:
             self.life.on_airborne()
             self.log.event("airborne", altitude=s.relative_alt)
@@ -114,14 +115,14 @@ class LifecycleEvents:
             self.life.on_landed()
             self.log.event("landed")
         elif event is VehicleEvent.OFFBOARD_CONFIRMED:
-            r.offboard_confirmed = True
+            self.authority.offboard_reported()
         elif event is VehicleEvent.OFFBOARD_LOST:
             self.failsafe(f"offboard lost: flight mode {s.flight_mode}")
 
     def _watchdog_tripped(self) -> None:
         # The watchdog braked (and holds, or is about to): it owns the vehicle now, so no
         # Hold effect from here — that would cut the braking short.
-        stalled, self.watchdog_trip = self.watchdog_trip, None
+        stalled = self.authority.take_trip()
         self.runner.stop_commanding()
         reason = "control loop stalled: watchdog braked and held"
         if stalled is not None:
@@ -144,7 +145,7 @@ class LifecycleEvents:
             self.decided("revoked", self.life.on_revoked(own), own)
         if not self.life.airborne:
             return
-        commanding = self.life.state in (lc.State.GOTO, lc.State.SWARM)
+        commanding = lifecycle_commands(self.life.state)
         verdict = airborne_verdict(now, commanding, self.ground_last_heard(),
                                    s.position_stamp, s.position, self.flight(),
                                    self.limits)

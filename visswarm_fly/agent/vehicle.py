@@ -17,6 +17,8 @@ Setpoint paths (see docs/agent.md): one `agent.setpoint_transports` class, chose
 connection: the Offboard plugin's setpoints (heading rate 0, the usual case), or the agent's
 own SET_POSITION_TARGET_LOCAL_NED through MavlinkDirect (heading rate != 0).
 Every setpoint is clamped to the flight limits here, just before it leaves the process.
+Who may send them is the vehicle's `authority` (`agent.vehicle_authority`): each setpoint
+is checked and sent under its lock, and the watchdog's brake takes the stream under it.
 
 Outsiders: MAVSDK's Transponder plugin hands over each ADSB_VEHICLE the autopilot forwards;
 `agent.outsiders.OutsiderTable` turns it into ENU about the mission origin (the same
@@ -29,7 +31,6 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import math
-import threading
 import time
 from collections.abc import Callable, Collection
 from typing import TYPE_CHECKING, ParamSpec, TypeVar
@@ -50,6 +51,7 @@ from visswarm_fly.agent.setpoints import (
     position_setpoint,
 )
 from visswarm_fly.agent.telemetry import VehicleSnapshot, VehicleTelemetry
+from visswarm_fly.agent.vehicle_authority import VehicleAuthority
 from visswarm_fly.core.frames import heading_to_yaw
 from visswarm_fly.decisions.safety import clamp_velocity, clamp_yaw_rate
 from visswarm_fly.mission.schema import Origin
@@ -83,10 +85,9 @@ class Vehicle:
         # True: fly SET_POSITION_TARGET_LOCAL_NED ourselves (heading rate != 0).
         self.direct_setpoints = direct_setpoints
         # The telemetry's own lock (`agent.telemetry`) is never held across a MAVSDK call;
-        # `_command_lock` guards who owns the setpoints and is held while one is sent.
+        # the authority's lock guards who holds the setpoints and is held while one is sent.
         self.state = VehicleTelemetry(origin, swarm_ids)
-        self._command_lock = threading.Lock()
-        self._owner = "none"  # who may send setpoints: "none" | "loop" | "watchdog"
+        self.authority = VehicleAuthority()
         self._mavsdk: Mavsdk | None = None
         self._system: System | None = None
         self.system_id = 0
@@ -95,8 +96,6 @@ class Vehicle:
         self.setpoints: SetpointTransport | None = None  # chosen at connection
         self.transponder: Transponder | None = None  # None: this MAVSDK offers no ADS-B
         self._boot = time.monotonic()
-        self.setpoints_sent = 0
-        self.setpoints_refused = 0
 
     @property
     def outsiders(self) -> OutsiderTable:
@@ -199,7 +198,7 @@ class Vehicle:
 
     async def takeoff(self, altitude: float) -> None:
         """Arm and take off to `altitude` m above home."""
-        self.release_setpoints()
+        self.authority.release()
         action = self._action()
         await self._call("set takeoff altitude", action.set_takeoff_altitude, altitude)
         await self._call("arm", action.arm)
@@ -210,29 +209,14 @@ class Vehicle:
         await self._call("hold", self.hold_now)
 
     async def land(self) -> None:
-        self.release_setpoints()
+        self.authority.release()
         await self._call("land", self._action().land)
 
     async def return_to_launch(self) -> None:
-        self.release_setpoints()
+        self.authority.release()
         await self._call("return", self._action().return_to_launch)
 
     # ------------------------------------------------------------------ offboard
-
-    def take_setpoints(self) -> None:
-        """The control loop owns the setpoints from now on (before entering offboard)."""
-        with self._command_lock:
-            self._owner = "loop"
-
-    def release_setpoints(self) -> None:
-        """Nobody sends setpoints (failsafe: let the autopilot act)."""
-        with self._command_lock:
-            self._owner = "none"
-
-    @property
-    def setpoint_owner(self) -> str:
-        with self._command_lock:
-            return self._owner
 
     async def enter_offboard(self) -> None:
         """Switch to offboard; a setpoint must have been sent just before (PX4 insists)."""
@@ -253,13 +237,8 @@ class Vehicle:
         s = self.snapshot()
         limits = self.limits
         (n, e, d), yaw_rate = acceleration_setpoint(accel_enu, s.velocity, heading_rate, limits)
-        with self._command_lock:
-            if self._owner != "loop":
-                self.setpoints_refused += 1
-                return False
-            self._transport().acceleration((n, e, d), yaw_rate)
-            self.setpoints_sent += 1
-        return True
+        return self.authority.send_for_loop(
+            lambda: self._transport().acceleration((n, e, d), yaw_rate))
 
     def local_ned_of(self, position_enu: ArrayLike) -> Vec3 | None:
         """A mission ENU position (m) in the autopilot's local NED frame (None: unknown)."""
@@ -273,13 +252,8 @@ class Vehicle:
         n, e, d = (float(x) for x in target_ned)
         yaw_deg = math.degrees(heading_to_yaw(self.snapshot().heading))
         rate = -clamp_yaw_rate(heading_rate, self.limits.max_yaw_rate)  # CW, MAVLink's
-        with self._command_lock:
-            if self._owner != "loop":
-                self.setpoints_refused += 1
-                return False
-            self._transport().position((n, e, d), yaw_deg, rate)
-            self.setpoints_sent += 1
-        return True
+        return self.authority.send_for_loop(
+            lambda: self._transport().position((n, e, d), yaw_deg, rate))
 
     # ------------------------------------------------------------------ watchdog side (any thread)
 
@@ -287,19 +261,16 @@ class Vehicle:
         """Zero-velocity setpoint, taking the setpoints from the loop (thread-safe, no loop)."""
         x, y, z = (float(c) for c in clamp_velocity((0.0, 0.0, 0.0), self.limits.max_speed))
         yaw = math.degrees(heading_to_yaw(self.snapshot().heading))
-        with self._command_lock:
-            self._owner = "watchdog"
-            self._transport().brake((x, y, z), yaw)
+        self.authority.brake_for_watchdog(lambda: self._transport().brake((x, y, z), yaw))
 
     def hold_now(self) -> None:
         """Stop our setpoints and switch to hold (blocking; thread-safe)."""
-        with self._command_lock:
-            self._owner = "none"
+        self.authority.release()
         if not self._transport().leave_for_hold():
             guarded("hold", self._action().hold)
 
     def close(self) -> None:
-        self.release_setpoints()
+        self.authority.release()
         if self._mavsdk is not None:
             with contextlib.suppress(VehicleError):
                 guarded("close", self._mavsdk.destroy)

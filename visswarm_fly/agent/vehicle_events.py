@@ -6,8 +6,9 @@ The control loop asks `vehicle_event()` once per tick, while the autopilot link 
 - taking off, in the air at ≥ `AIRBORNE_FRACTION` of the take-off altitude and the
   autopilot out of its TAKEOFF mode (it holds): `AIRBORNE`;
 - in the air (or landing) and disarmed, or landing and no longer in the air: `LANDED`;
-- commanding goto/swarm: the autopilot reports OFFBOARD (`OFFBOARD_CONFIRMED`), or,
-  after it had, any other mode (`OFFBOARD_LOST`: the autopilot or a pilot took over).
+- the loop commanding goto/swarm (`decisions.setpoint_authority`): the autopilot reports
+  OFFBOARD (`OFFBOARD_CONFIRMED`), or, after it had, any other mode (`OFFBOARD_LOST`: the
+  autopilot or a pilot took over).
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from enum import StrEnum
 
 from visswarm_fly.agent.telemetry import VehicleSnapshot
 from visswarm_fly.decisions import lifecycle as lc
+from visswarm_fly.decisions.setpoint_authority import SetpointAuthority, lifecycle_commands
 
 AIRBORNE_FRACTION = 0.9  # of the take-off altitude at which take-off counts as done
 
@@ -31,11 +33,10 @@ def vehicle_event(
     state: lc.State,
     s: VehicleSnapshot,
     takeoff_altitude: float,
-    commanding: bool,
-    offboard_confirmed: bool,
+    authority: SetpointAuthority,
 ) -> VehicleEvent | None:
     """The event the snapshot `s` shows in lifecycle `state` (take-off altitude m above home;
-    `commanding`: we send setpoints; `offboard_confirmed`: OFFBOARD seen since we entered)."""
+    `authority`: whether the loop commands and the autopilot confirmed OFFBOARD)."""
     if state is lc.State.TAKING_OFF:
         climbed = s.relative_alt >= AIRBORNE_FRACTION * takeoff_altitude
         if s.in_air and climbed and s.flight_mode != "TAKEOFF":
@@ -45,9 +46,9 @@ def vehicle_event(
         not s.armed or (state is lc.State.LANDING and not s.in_air)
     ):
         return VehicleEvent.LANDED
-    if commanding and state in (lc.State.GOTO, lc.State.SWARM):
+    if authority.commanding and lifecycle_commands(state):
         if s.flight_mode == "OFFBOARD":
-            return None if offboard_confirmed else VehicleEvent.OFFBOARD_CONFIRMED
-        if offboard_confirmed:
+            return None if authority.offboard_confirmed else VehicleEvent.OFFBOARD_CONFIRMED
+        if authority.offboard_confirmed:
             return VehicleEvent.OFFBOARD_LOST
     return None

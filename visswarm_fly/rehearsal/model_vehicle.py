@@ -5,6 +5,7 @@ MAVSDK (telemetry snapshots, arm and take off, hold, land, offboard setpoints, t
 watchdog's brake and hold), with the same clamps (`agent.setpoints`) and the same frames,
 over `sitl.flight.FlightModel`: PX4-like modes, arming, the offboard-loss failsafe with
 `COM_OF_LOSS_T` / `COM_OBL_RC_ACT` and the rest of the stub's parameters at their values.
+Who may send setpoints is its `authority` (`agent.vehicle_authority`), as the real one's.
 
 What MAVSDK's threads do in a real agent process runs on the agent's own node loop here,
 so it stops when the agent is frozen or killed, as it would: telemetry arrives at 30 Hz
@@ -42,6 +43,7 @@ from visswarm_fly.agent.outsiders import OutsiderTable
 from visswarm_fly.agent.setpoints import Limits, Vec3, acceleration_setpoint, position_setpoint
 from visswarm_fly.agent.telemetry import VehicleSnapshot
 from visswarm_fly.agent.vehicle import CALL_TIMEOUT
+from visswarm_fly.agent.vehicle_authority import VehicleAuthority
 from visswarm_fly.core.frames import ned_to_enu, yaw_to_heading
 from visswarm_fly.decisions.safety import clamp_velocity
 from visswarm_fly.fadar.geodesy import enu_to_geodetic, point_to_enu
@@ -93,13 +95,11 @@ class ModelVehicle:
         self.link_up = True  # the autopilot link (a `link:` fault cuts it)
         self.on_position: Callable[[], object] | None = None
         self.on_unix_time: Callable[[int], object] | None = None
-        self.setpoints_sent = 0
-        self.setpoints_refused = 0
         self.traffic = traffic  # the stub's ADSB_VEHICLE reports (None: no outsider)
         # ADSB_VEHICLE reports -> outsiders; a swarm id's are ignored. `outsiders.on_change`
         # is told each heard / gone (the agent's `outsider` events).
         self.outsiders = OutsiderTable(origin, swarm_ids)
-        self._owner = "none"
+        self.authority = VehicleAuthority()  # who may send setpoints (the loop's counted)
         self._offboard_active = False  # MAVSDK's offboard plugin started (it re-sends)
         self._last: Setpoint | None = None
         self._state = VehicleSnapshot()
@@ -147,7 +147,7 @@ class ModelVehicle:
         raise VehicleError(f"vehicle {self.system_id} not healthy within {timeout:g} s")
 
     def close(self) -> None:
-        self.release_setpoints()
+        self.authority.release()
         for task in self._tasks:
             task.cancel()
 
@@ -199,7 +199,7 @@ class ModelVehicle:
             raise VehicleError(f"{what}: refused (MAV_RESULT {result})")
 
     async def takeoff(self, altitude: float) -> None:
-        self.release_setpoints()
+        self.authority.release()
         await self._answer("set takeoff altitude",
                            lambda: ACCEPTED if self.model.params.set("MIS_TAKEOFF_ALT", altitude)
                            else 1)
@@ -210,24 +210,14 @@ class ModelVehicle:
         await self._answer("hold", self._hold_result)
 
     async def land(self) -> None:
-        self.release_setpoints()
+        self.authority.release()
         await self._answer("land", self.model.land)
 
     async def return_to_launch(self) -> None:
-        self.release_setpoints()
+        self.authority.release()
         await self._answer("return", self.model.return_to_launch)
 
     # ------------------------------------------------------------------ offboard
-
-    def take_setpoints(self) -> None:
-        self._owner = "loop"
-
-    def release_setpoints(self) -> None:
-        self._owner = "none"
-
-    @property
-    def setpoint_owner(self) -> str:
-        return self._owner
 
     async def enter_offboard(self) -> None:
         def start() -> int:
@@ -244,18 +234,13 @@ class ModelVehicle:
             self.model.offboard_setpoint(setpoint, self.clock.monotonic())
 
     def _resend(self) -> None:
-        if self._offboard_active and self._owner != "none" and self._last is not None:
+        if self._offboard_active and self.authority.current.stream_held and self._last is not None:
             self._send(self._last)
 
     def command_acceleration(self, accel_enu: ArrayLike, heading_rate: float) -> bool:
         (n, e, d), _ = acceleration_setpoint(accel_enu, self._state.velocity, heading_rate,
                                              self.limits)
-        if self._owner != "loop":
-            self.setpoints_refused += 1
-            return False
-        self._send(Setpoint(acceleration=(n, e, d)))
-        self.setpoints_sent += 1
-        return True
+        return self.authority.send_for_loop(lambda: self._send(Setpoint(acceleration=(n, e, d))))
 
     def local_ned_of(self, position_enu: ArrayLike) -> Vec3 | None:
         s = self._state
@@ -264,23 +249,20 @@ class ModelVehicle:
         return position_setpoint(position_enu, s.local_enu, s.local_ned)
 
     def command_position_ned(self, target_ned: Vec3, heading_rate: float = 0.0) -> bool:
-        if self._owner != "loop":
-            self.setpoints_refused += 1
-            return False
         n, e, d = (float(x) for x in target_ned)
-        self._send(Setpoint(position=(n, e, d), yaw=self.model.body.yaw))
-        self.setpoints_sent += 1
-        return True
+        return self.authority.send_for_loop(
+            lambda: self._send(Setpoint(position=(n, e, d), yaw=self.model.body.yaw)))
 
     # ------------------------------------------------------------------ watchdog side
 
     def brake_now(self) -> None:
         zero = clamp_velocity((0.0, 0.0, 0.0), self.limits.max_speed)
-        self._owner = "watchdog"
-        self._send(Setpoint(velocity=tuple(float(c) for c in zero), yaw=self.model.body.yaw))  # type: ignore[arg-type]
+        x, y, z = (float(c) for c in zero)
+        self.authority.brake_for_watchdog(
+            lambda: self._send(Setpoint(velocity=(x, y, z), yaw=self.model.body.yaw)))
 
     def _hold_result(self) -> int:
-        self._owner = "none"
+        self.authority.release()
         self._offboard_active = False
         return self.model.set_mode(FlightMode.LOITER, self.clock.monotonic(), self.home.alt)
 

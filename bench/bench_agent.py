@@ -43,6 +43,7 @@ from visswarm_fly.fadar.session import ZenohSettings, open_session
 from visswarm_fly.fadar.session_port import ReceivedSample
 from visswarm_fly.launch.ports import free_port_block
 from visswarm_fly.mission.loader import load_mission
+from visswarm_fly.orders import Heartbeat, Land, Order, Swarm, Takeoff, Target
 from visswarm_fly.security.signed_codec import SignedCodec
 from visswarm_fly.sitl import Fleet
 
@@ -129,15 +130,15 @@ class Ground:
 
     def _beat(self) -> None:
         while not self.stop.wait(0.5):
-            self.send("heartbeat")
+            self.send(Heartbeat())
 
-    def send(self, kind: str, **fields: object) -> None:
+    def send(self, order: Order) -> None:
         # Numbered and put under one lock: the heartbeat thread sends too, and a command
         # put after a newer-numbered one would be dropped as out of order.
         with self.lock:
             self.seq += 1
             command = Command(seq=self.seq, stamp=time.time(), sender="bench", target="all",
-                              kind=kind, **fields)  # type: ignore[arg-type]
+                              order=order)
             key = keys.cmd_key(SWARM, "all")
             self.session.put(key, self.codec.seal(encode_command(command), command.stamp, key))
 
@@ -223,13 +224,13 @@ def main() -> int:
             print(f"  start to ready (first idle status; all {n} started at once): "
                   f"median {ready[len(ready) // 2]:.2f} s, last {ready[-1]:.2f} s")
             print(f"  agent 1's Zenoh port {zen + 1}: {probe_tls(zen + 1, keys_dir)}")
-            ground.send("takeoff", altitude=5.0)
+            ground.send(Takeoff(5.0))
             if not ground.wait_all(n, "hold", 90.0):
                 return 1
-            ground.send("swarm", on=True)
+            ground.send(Swarm(True))
             if not ground.wait_all(n, "swarm", 30.0):
                 return 1
-            ground.send("target", position=(27.0, 10.0, 6.0))
+            ground.send(Target((27.0, 10.0, 6.0)))
             probe = PoseProbe(ground.session, SWARM, fleet, load_mission(mission).origin)
             probe.start()
             pids = [p.pid for p in procs]
@@ -248,7 +249,7 @@ def main() -> int:
             print(f"  load average (1 min) {load0:.1f} -> {os.getloadavg()[0]:.1f} "
                   f"on {os.cpu_count()} CPUs while swarming")
             print_drops(ground)
-            ground.send("land")
+            ground.send(Land())
             ground.wait_all(n, "idle", 60.0)
             print(f"  SITL scheduler overruns: {fleet.overruns}")
         finally:

@@ -46,6 +46,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # for tests.ports
 from agent_profile import cpu_by_thread_name, rss_by_mapping, thread_cpu
 from bench_agent import SWARM, AgentRunSummary, Ground, cpu_seconds, free_block, rss_mb
 
+from visswarm_fly.orders import Land, Swarm, Takeoff, Target
 from visswarm_fly.sitl import Fleet
 
 PERIOD_US = 100_000
@@ -220,13 +221,13 @@ def main() -> int:
                 pids = {k: p.pid for k, p in procs.items()}
                 if not wait_state(ground, n, "idle", args.ready_timeout, pids, ready_cpu):
                     return 1
-                ground.send("takeoff", altitude=5.0)
+                ground.send(Takeoff(5.0))
                 if not wait_state(ground, n, "hold", 120.0):
                     return 1
-                ground.send("swarm", on=True)
+                ground.send(Swarm(True))
                 if not wait_state(ground, n, "swarm", 60.0):
                     return 1
-                ground.send("target", position=(27.0, 10.0, 6.0))
+                ground.send(Target((27.0, 10.0, 6.0)))
                 time.sleep(2.0)  # settle into swarming
                 load0 = os.getloadavg()[0]
                 throttle0 = {k: q.throttling() for k, q in quotas.items()}
@@ -245,7 +246,7 @@ def main() -> int:
                         figures[k].update(periods=b[0] - a[0], throttled=b[1] - a[1],
                                           held=b[2] - a[2])
                 smaps = rss_by_mapping(pids[first])
-                ground.send("land")
+                ground.send(Land())
                 wait_state(ground, n, "idle", 90.0)
                 print(f"  SITL scheduler overruns: {fleet.overruns}")
             finally:

@@ -29,6 +29,7 @@ from visswarm_fly.fadar.messages import (
     encode_status,
     mission_text_hash,
 )
+from visswarm_fly.orders import MissionHandOut, Target
 from visswarm_fly.security import envelope
 from visswarm_fly.security.envelope import Sealer
 from visswarm_fly.security.keydir import init_keydir, load_private_key
@@ -54,9 +55,8 @@ def payloads(now: float) -> dict[str, tuple[str, bytes]]:
     status = Status(3, 99, now, "swarm", "OFFBOARD", True, True, True, (10.0, 5.0, 8.0),
                     (1.0, 2.0, 8.0), (0.1, 0.2, 0.0), {k: 0.05 for k in range(1, 25)},
                     0.0333, 0.001, {"stale": 3})
-    command = Command(17, now, "ground", "all", "target", position=(10.0, 5.0, 8.0))
-    mission = Command(18, now, "ground", "all", "mission", mission_yaml=yaml,
-                      mission_hash=mission_text_hash(yaml))
+    command = Command(17, now, "ground", "all", Target((10.0, 5.0, 8.0)))
+    mission = Command(18, now, "ground", "all", MissionHandOut(yaml, mission_text_hash(yaml)))
     return {
         "pose": ("agent-3", encode_pose(pose)),
         "status": ("agent-3", encode_status(status)),

@@ -20,8 +20,10 @@ PACKAGE = REPO / "visswarm_fly"
 
 # Rank of each top-level package or module of visswarm_fly: imports go to lower ranks only.
 RANKS: dict[str, int] = {
-    # foundations: errors, safe text, clocks, the bounded YAML reader, argument types
+    # foundations: errors, safe text, clocks, the bounded YAML reader, argument types, the
+    # ground station's orders
     "errors": 0, "textsafe": 0, "timebase": 0, "json_value": 0, "yaml_file": 1, "arguments": 1,
+    "orders": 1,
     # the model: controller, observation, world picture; the vehicle model
     "core": 2, "dynamics": 2,
     "mission": 3,  # the mission file: schema, the one loader, the one interpreter

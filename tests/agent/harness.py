@@ -19,7 +19,7 @@ import threading
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import yaml
 
@@ -30,6 +30,7 @@ from visswarm_fly.fadar.message_decoding import decode_status
 from visswarm_fly.fadar.messages import Command, MessageError, Status, encode_command
 from visswarm_fly.fadar.session import ZenohSettings, open_session
 from visswarm_fly.launch.processes import keep_priority
+from visswarm_fly.orders import order_of
 from visswarm_fly.security.signed_codec import SignedCodec
 
 SWARM = "agenttest"
@@ -198,7 +199,7 @@ class GroundLink:
             self.heartbeat_on = False
             return self.last_heartbeat
 
-    def send(self, target: int | str, kind: str, **fields: Any) -> int:
+    def send(self, target: int | Literal["all"], kind: str, **fields: Any) -> int:
         return self.send_on(keys.cmd_key(SWARM, target), target, kind, **fields)
 
     def hand_out(self, text: str) -> None:
@@ -208,13 +209,14 @@ class GroundLink:
         self.send_on(keys.mission_key(SWARM), "all", "mission", mission_yaml=text,
                      mission_hash=mission_text_hash(text))
 
-    def send_on(self, key: str, target: int | str, kind: str, **fields: Any) -> int:
+    def send_on(self, key: str, target: int | Literal["all"], kind: str,
+                at: float | None = None, **fields: Any) -> int:
         # Numbered and put under one lock: the heartbeat thread sends too, and a command
         # put after a newer-numbered one would be dropped as out of order.
         with self.lock:
             self.seq += 1
             command = Command(seq=self.seq, stamp=time.time(), sender="test",
-                              target=target, kind=kind, **fields)  # type: ignore[arg-type]
+                              target=target, order=order_of(kind, **fields), at=at)
             self.session.put(key, self.codec.seal(encode_command(command), command.stamp, key))
             return self.seq
 

@@ -4,10 +4,12 @@ from __future__ import annotations
 
 from visswarm_fly.agent.command_schedule import CommandSchedule
 from visswarm_fly.fadar.messages import Command
+from visswarm_fly.orders import Heartbeat, order_of
 
 
 def cmd(seq: int, kind: str = "release", at: float | None = None) -> Command:
-    return Command(seq=seq, stamp=100.0, sender="ground", target="all", kind=kind, at=at)  # type: ignore[arg-type]
+    return Command(seq=seq, stamp=100.0, sender="ground", target="all", order=order_of(kind),
+                   at=at)
 
 
 def test_a_command_without_a_time_goes_at_once() -> None:
@@ -44,10 +46,10 @@ def test_due_commands_go_by_time_then_arrival_before_the_new_ones() -> None:
 def test_every_arrival_notes_its_delay_for_the_ground_stations_lead() -> None:
     schedule = CommandSchedule()
     assert schedule.delay is None
-    beat = Command(seq=1, stamp=99.9, sender="ground", target="all", kind="heartbeat")
+    beat = Command(seq=1, stamp=99.9, sender="ground", target="all", order=Heartbeat())
     schedule.ready([beat, cmd(2, at=100.5)], now=100.2)  # stamps 99.9 and 100.0
     assert abs(schedule.delay - 0.3) < 1e-9  # type: ignore[operator]
     for k in range(25):  # only the last 20 count
-        schedule.ready([Command(seq=3 + k, stamp=200.0, sender="g", target=1, kind="heartbeat")],
+        schedule.ready([Command(seq=3 + k, stamp=200.0, sender="g", target=1, order=Heartbeat())],
                        now=200.05)
     assert abs(schedule.delay - 0.05) < 1e-9  # type: ignore[operator]

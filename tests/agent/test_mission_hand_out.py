@@ -16,8 +16,9 @@ import pytest
 from tests.agent.harness import log_events, write_mission
 from tests.rehearsal.swarm import SWARM, VirtualGround, VirtualSwarm
 from visswarm_fly.fadar.message_decoding import decode_status
-from visswarm_fly.fadar.messages import Command, CommandKind, MessageError, encode_command
+from visswarm_fly.fadar.messages import Command, MessageError, encode_command
 from visswarm_fly.mission.loader import load_mission
+from visswarm_fly.orders import order_of
 from visswarm_fly.rehearsal.bus import Sample
 from visswarm_fly.security.node import load_node
 from visswarm_fly.security.signed_codec import SignedCodec
@@ -48,10 +49,11 @@ class SignedGround(VirtualGround):
         self.statuses[status.id] = status
         self.history.setdefault(status.id, []).append(status)
 
-    def send_on(self, key: str, target: int | str, kind: str, **fields: Any) -> int:
+    def send_on(self, key: str, target: int | str, kind: str, at: float | None = None,
+                **fields: Any) -> int:
         self.seq += 1
         command = Command(seq=self.seq, stamp=self.world.clock.time(), sender="test",
-                          target=cast(Any, target), kind=cast(CommandKind, kind), **fields)
+                          target=cast(Any, target), order=order_of(kind, **fields), at=at)
         self.session.put(key, self.codec.seal(encode_command(command), command.stamp, key))
         return self.seq
 

@@ -17,6 +17,7 @@ from visswarm_fly.fadar.exchange import CommandChannel
 from visswarm_fly.fadar.messages import Command, Pose, encode_command, encode_pose
 from visswarm_fly.fadar.neighbour_table import NeighbourTable
 from visswarm_fly.mission.schema import Origin
+from visswarm_fly.orders import order_of
 from visswarm_fly.security.keydir import KeyDir
 from visswarm_fly.security.keyring import revoke
 from visswarm_fly.security.node import SecureNode, load_node
@@ -29,7 +30,7 @@ CMD_ALL = keys.cmd_key(SWARM, "all")
 def _command(seq: int, kind: str = "hold", stamp: float | None = None) -> bytes:
     stamp = time.time() if stamp is None else stamp
     return encode_command(Command(seq=seq, stamp=stamp, sender="ground", target="all",
-                                  kind=kind))  # type: ignore[arg-type]
+                                  order=order_of(kind)))
 
 
 def _sealed(node: SecureNode, payload: bytes, key: str, stamp: float | None = None) -> bytes:

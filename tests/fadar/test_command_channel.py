@@ -3,19 +3,22 @@
 from __future__ import annotations
 
 import asyncio
+from typing import Literal
 
 import pytest
 
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.exchange import CommandChannel
 from visswarm_fly.fadar.messages import Command, encode_command
+from visswarm_fly.orders import order_of
 
 NOW = 1.7e9
 
 
-def command(seq: int, kind: str = "hold", target: int | str = "all", sender: str = "ground",
-            stamp: float = NOW) -> bytes:
-    return encode_command(Command(seq=seq, stamp=stamp, sender=sender, target=target, kind=kind))  # type: ignore[arg-type]
+def command(seq: int, kind: str = "hold", target: int | Literal["all"] = "all",
+            sender: str = "ground", stamp: float = NOW) -> bytes:
+    return encode_command(Command(seq=seq, stamp=stamp, sender=sender, target=target,
+                                  order=order_of(kind)))
 
 
 @pytest.mark.asyncio

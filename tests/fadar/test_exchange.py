@@ -5,7 +5,7 @@ from __future__ import annotations
 import asyncio
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import pytest
@@ -25,6 +25,7 @@ from visswarm_fly.fadar.messages import (
 )
 from visswarm_fly.fadar.neighbour_table import NeighbourTable
 from visswarm_fly.fadar.session import loopback_settings, open_session
+from visswarm_fly.orders import Land, MissionHandOut, Takeoff, order_of
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(60)]
 SWARM = "t"
@@ -145,9 +146,9 @@ async def test_command_channel_and_status() -> None:
         await asyncio.sleep(0.3)
         now = time.time()
 
-        def cmd(seq: int, kind: str, target: int | str = "all", **fields: Any) -> bytes:
-            return encode_command(Command(seq=seq, stamp=now, sender="ground", target=target,  # type: ignore[arg-type]
-                                          kind=kind, **fields))
+        def cmd(seq: int, kind: str, target: int | Literal["all"] = "all", **fields: Any) -> bytes:
+            return encode_command(Command(seq=seq, stamp=now, sender="ground", target=target,
+                                          order=order_of(kind, **fields)))
 
         text = "name: demo\n"
         digest = mission_text_hash(text)
@@ -165,7 +166,7 @@ async def test_command_channel_and_status() -> None:
             (
                 keys.cmd_key(SWARM, 1),
                 encode_command(
-                    Command(seq=7, stamp=now - 60, sender="ground", target=1, kind="land")
+                    Command(seq=7, stamp=now - 60, sender="ground", target=1, order=Land())
                 ),
             ),
         ]
@@ -176,7 +177,8 @@ async def test_command_channel_and_status() -> None:
             ground.put(key, payload)
         received = [await asyncio.wait_for(channel.queue.get(), 5.0) for _ in good]
         assert [c.kind for c in received] == ["takeoff", "heartbeat", "mission"]
-        assert received[0].altitude == 10.0 and received[2].mission_yaml == text
+        assert received[0].order == Takeoff(10.0)
+        assert received[2].order == MissionHandOut(text, digest)
         want = {"undecodable": 1, "unknown_id": 1, "invalid": 2, "out_of_order": 1, "stale": 1}
         assert await until(lambda: dict(channel.dropped) == want), channel.dropped
         assert channel.queue.empty()

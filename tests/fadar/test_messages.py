@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from typing import Any
 
 import pytest
 
@@ -22,6 +23,7 @@ from visswarm_fly.fadar.messages import (
     encode_status,
     mission_text_hash,
 )
+from visswarm_fly.orders import Speed, Target, order_of
 
 POSE = Pose(id=3, seq=17, stamp=1.7e9, lat=50.0764, lon=14.418, alt=310.5,
             vel_ned=(1.0, -0.5, 0.25), fix_type=6)
@@ -84,8 +86,9 @@ def test_encoding_refuses_non_finite() -> None:
     assert info.value.reason == "non_finite"
 
 
-def _command(kind: str, **fields: object) -> Command:
-    return Command(seq=5, stamp=1.7e9, sender="ground", target="all", kind=kind, **fields)  # type: ignore[arg-type]
+def _command(kind: str, **fields: Any) -> Command:
+    return Command(seq=5, stamp=1.7e9, sender="ground", target="all",
+                   order=order_of(kind, **fields))
 
 
 EXAMPLES = {
@@ -104,13 +107,13 @@ def test_every_command_kind_round_trips(kind: str) -> None:
     command = _command(kind, **EXAMPLES.get(kind, {}))
     assert decode_command(encode_command(command)) == command
     fields = EXAMPLES.get(kind, {})
-    single = Command(seq=1, stamp=1.0, sender="ground", target=4, kind=kind, **fields)  # type: ignore[arg-type]
+    single = Command(seq=1, stamp=1.0, sender="ground", target=4, order=order_of(kind, **fields))
     assert decode_command(encode_command(single)).target == 4
 
 
 def test_speed_without_target_speed_is_fine() -> None:
     command = _command("speed", on=False)
-    assert decode_command(encode_command(command)).speed is None
+    assert decode_command(encode_command(command)).order == Speed(on=False)
 
 
 def _cmd_dict(base: str, **changes: object) -> bytes:
@@ -202,7 +205,7 @@ def test_keys_and_ids_parsed_back() -> None:
 
 
 def test_a_target_here_goes_on_the_wire_and_needs_exactly_one_of_position_and_here() -> None:
-    here = Command(seq=1, stamp=1.0, sender="ground", target=2, kind="target", here=True)
+    here = Command(seq=1, stamp=1.0, sender="ground", target=2, order=Target(here=True))
     assert decode_command(encode_command(here)) == here
     for fields, problem in (({}, "exactly one"), ({"here": True, "position": [1, 2, 3]},
                             "exactly one"), ({"here": False}, "true or absent")):

@@ -22,6 +22,7 @@ from visswarm_fly.fadar.exchange import CommandChannel, StatusPublisher
 from visswarm_fly.fadar.geodesy import enu_to_geodetic
 from visswarm_fly.fadar.messages import Ack, Command, Pose, Status, encode_pose
 from visswarm_fly.mission.schema import Mission
+from visswarm_fly.orders import Goto
 
 NEXT_STATE = {"goto": "goto", "swarm": "swarm", "resume": "swarm", "land": "idle", "hold": "hold"}
 
@@ -49,8 +50,8 @@ class StandIn:
             self.state = self.after_takeoff
         elif accepted and self.flies and command.kind in NEXT_STATE:
             self.state = NEXT_STATE[command.kind]
-            if command.kind == "goto":
-                self.position = command.position
+            if isinstance(command.order, Goto):
+                self.position = command.order.position
             if command.kind in ("swarm", "resume"):
                 self.last_error = ""
         self.ack = Ack(seq=command.seq, accepted=accepted, reason=reason, kind=command.kind)

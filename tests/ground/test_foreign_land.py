@@ -14,6 +14,7 @@ from visswarm_fly.fadar.messages import Command, Status
 from visswarm_fly.ground.record import MAX_ENTRIES
 from visswarm_fly.ground.station import MissionStation, StationOptions
 from visswarm_fly.mission.loader import parse_mission
+from visswarm_fly.orders import Hold, order_of
 
 WALL = 1.7e9  # unix s
 
@@ -55,9 +56,9 @@ def test_a_land_for_all_from_another_process_ends_the_mission(
     (hear,) = link.command_listeners
     if full:
         for seq in range(MAX_ENTRIES):
-            hear(Command(seq=seq, stamp=WALL, sender="ground", target=1, kind="hold"), True)
+            hear(Command(seq=seq, stamp=WALL, sender="ground", target=1, order=Hold()), True)
         assert len(station.record.entries) == MAX_ENTRIES
-    foreign = Command(seq=10_000, stamp=WALL, sender="cli", target="all", kind=kind)  # type: ignore[arg-type]
+    foreign = Command(seq=10_000, stamp=WALL, sender="cli", target="all", order=order_of(kind))
     hear(foreign, False)
     assert station.landing and station.state.paused
     assert station.ending == f"{kind} for all from cli: the mission ends"

@@ -16,6 +16,7 @@ from visswarm_fly.fadar.exchange import CommandChannel
 from visswarm_fly.fadar.session import loopback_settings, open_session
 from visswarm_fly.ground.link import GroundLink
 from visswarm_fly.mission.loader import parse_mission
+from visswarm_fly.orders import Goto, Heartbeat
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(60)]
 MISSION = parse_mission(
@@ -41,7 +42,7 @@ async def test_hand_out_and_heartbeats_arrive_in_sequence_order() -> None:
         deadline = time.monotonic() + 10.0
         while channel.last_heard is None:  # the two sessions find each other
             assert time.monotonic() < deadline, "no command arrived"
-            link.send("heartbeat")
+            link.send(Heartbeat())
             await asyncio.sleep(0.1)
         text = "name: order\n" + "# a mission file of realistic size\n" * 200
         sent = 0
@@ -49,9 +50,9 @@ async def test_hand_out_and_heartbeats_arrive_in_sequence_order() -> None:
         # second: 5 times its hand-outs, the most the agent's intake takes (fadar/intake.py).
         for _ in range(20):
             link.hand_out_mission(text)
-            link.send("heartbeat")
-            link.send("goto", 1, position=(0.0, 0.0, 10.0))
-            link.send("heartbeat")
+            link.send(Heartbeat())
+            link.send(Goto((0.0, 0.0, 10.0)), 1)
+            link.send(Heartbeat())
             sent += 4
             await asyncio.sleep(0.2)
         await asyncio.sleep(1.5)

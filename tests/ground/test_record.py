@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
+from typing import Any, Literal
+
 from visswarm_fly.fadar.messages import Ack, Command, Status
 from visswarm_fly.ground.record import FlightRecord, exit_status, outcome
+from visswarm_fly.orders import order_of
 
 
-def _command(kind: str, seq: int, sender: str = "ground", target: int | str = "all",
-             **fields: object) -> Command:
-    return Command(seq=seq, stamp=100.0 + seq, sender=sender, target=target, kind=kind,  # type: ignore[arg-type]
-                   **fields)  # type: ignore[arg-type]
+def _command(kind: str, seq: int, sender: str = "ground", target: int | Literal["all"] = "all",
+             **fields: Any) -> Command:
+    return Command(seq=seq, stamp=100.0 + seq, sender=sender, target=target,
+                   order=order_of(kind, **fields))
 
 
 def _status(agent: int, state: str, ack: Ack | None = None, error: str = "") -> Status:
@@ -116,6 +119,7 @@ def test_an_ack_of_a_command_never_recorded_is_given_up_after_a_while() -> None:
     orphan = _status(1, "swarm", Ack(99, True, "", "speed"))
     for _ in range(ACK_TRIES):
         assert record.status(orphan, 1.0, "mission") == []
-    record.command(_command("speed", 99), False, 12.0, "mission")  # far too late: not matched
+    # far too late: not matched
+    record.command(_command("speed", 99, on=True), False, 12.0, "mission")
     assert record.status(orphan, 12.5, "mission") == []
     assert record.as_json()[0]["acks"] == {}

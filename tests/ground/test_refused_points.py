@@ -19,6 +19,7 @@ from tests.ports import free_port_block
 from visswarm_fly.fadar.session import loopback_settings, open_session
 from visswarm_fly.launch.ports import zenoh_args
 from visswarm_fly.mission.loader import load_mission
+from visswarm_fly.orders import Target
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(150)]
 SWARM = "refp"
@@ -73,7 +74,7 @@ async def test_the_station_refuses_a_step_s_point_the_agents_must_not_fly_to(
         (1, 2, "target", "target refused: [0, 90, 5] is outside the geofence (flight.geofence)"),
     ], refused
     for s in standins:  # no refused point was sent; the fine one was
-        sent = [c.position for c in s.commands if c.kind == "target"]
+        sent = [c.order.position for c in s.commands if isinstance(c.order, Target)]
         assert sent == [(3.0, 3.0, 5.0)], (s.agent_id, sent)
     assert "agent 1: target refused: [0, 0, -50] is below the ground (z < 0) (not sent)" in (
         out / "ground.log").read_text()

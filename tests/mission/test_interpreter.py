@@ -15,6 +15,7 @@ from visswarm_fly.mission.schema import (
     TakeoffAction,
     TargetAction,
 )
+from visswarm_fly.orders import Swarm, order_fields
 
 P = (1.0, 2.0, 10.0)
 D = (0.0, 1.0, 0.0)
@@ -41,6 +42,7 @@ SWARMING = {1: "swarm", 2: "swarm", 3: "swarm"}
     ("action", "states", "expected"),
     [
         (TargetAction((1, 2), position=P), {}, [("target", (1, 2), {"position": P})]),
+        (TargetAction((1, 2), here=True), {}, [("target", (1, 2), {"here": True})]),
         (TargetAction((3,), direction=D), {}, [("direction", (3,), {"direction": D})]),
         (ReleaseAction((2,)), {}, [("release", (2,), {})]),
         (SpeedAction((1,), True, 2.0), {}, [("speed", (1,), {"on": True, "speed": 2.0})]),
@@ -56,7 +58,7 @@ SWARMING = {1: "swarm", 2: "swarm", 3: "swarm"}
 )
 def test_sends_for_each_action(action: object, states: dict, expected: list[tuple]) -> None:  # type: ignore[type-arg]
     sends = sends_for(action, states)  # type: ignore[arg-type]
-    assert [(s.kind, s.agents, dict(s.fields)) for s in sends] == expected
+    assert [(s.kind, s.agents, order_fields(s.order)) for s in sends] == expected
 
 
 def test_the_start_switches_every_agent_s_swarm_on() -> None:
@@ -65,9 +67,7 @@ def test_the_start_switches_every_agent_s_swarm_on() -> None:
     assert (start.step, start.time, start.how, start.index, start.name) == (
         None, 0.0, "start", None, START_NAME
     )
-    assert [(s.kind, s.agents, dict(s.fields)) for s in start.sends] == [
-        ("swarm", (1, 2, 3), {"on": True})
-    ]
+    assert [(s.order, s.agents) for s in start.sends] == [(Swarm(True), (1, 2, 3))]
     assert interpreter.started and interpreter.next_index == 0
 
 

@@ -29,7 +29,6 @@ from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.message_decoding import decode_status
 from visswarm_fly.fadar.messages import (
     Command,
-    CommandKind,
     MessageError,
     Status,
     encode_command,
@@ -38,6 +37,7 @@ from visswarm_fly.fadar.messages import (
 from visswarm_fly.fadar.session import ZenohSettings
 from visswarm_fly.mission.loader import load_mission
 from visswarm_fly.mission.schema import Mission
+from visswarm_fly.orders import order_of
 from visswarm_fly.rehearsal.bus import Bus, Sample
 from visswarm_fly.rehearsal.loop_watchdog import LoopWatchdog
 from visswarm_fly.rehearsal.model_vehicle import FleetModel, ModelVehicle
@@ -94,10 +94,11 @@ class VirtualGround:
         self.send_on(keys.mission_key(SWARM), "all", "mission", mission_yaml=text,
                      mission_hash=mission_text_hash(text))
 
-    def send_on(self, key: str, target: int | str, kind: str, **fields: Any) -> int:
+    def send_on(self, key: str, target: int | str, kind: str, at: float | None = None,
+                **fields: Any) -> int:
         self.seq += 1
         command = Command(seq=self.seq, stamp=self.world.clock.time(), sender="test",
-                          target=cast(Any, target), kind=cast(CommandKind, kind), **fields)
+                          target=cast(Any, target), order=order_of(kind, **fields), at=at)
         self.session.put(key, encode_command(command))
         return self.seq
 

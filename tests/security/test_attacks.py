@@ -66,6 +66,7 @@ from visswarm_fly.fadar.session import ZenohSettings, open_session
 from visswarm_fly.launch.ports import SITL_LISTEN_OFFSET, zenoh_args
 from visswarm_fly.launch.processes import ProcessGroup
 from visswarm_fly.mission.loader import load_mission
+from visswarm_fly.orders import order_of
 from visswarm_fly.security.keydir import DEFAULT_HOSTS, KeyDir, init_keydir
 from visswarm_fly.security.keyring import revoke
 from visswarm_fly.security.node import SecureNode, export_node, load_node
@@ -161,7 +162,7 @@ class Tap:
 
 def _command(kind: str, seq: int, sender: str = "ground", **fields: Any) -> bytes:
     command = Command(seq=seq, stamp=time.time(), sender=sender, target="all",
-                      kind=kind, **fields)  # type: ignore[arg-type]
+                      order=order_of(kind, **fields))
     return encode_command(command)
 
 

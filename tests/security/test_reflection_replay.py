@@ -35,6 +35,7 @@ from visswarm_fly.fadar.message_decoding import decode_pose
 from visswarm_fly.fadar.messages import Command, Pose, encode_command, encode_pose
 from visswarm_fly.fadar.neighbour_table import Neighbour, NeighbourTable
 from visswarm_fly.fadar.session import ZenohSettings, loopback_settings, open_session
+from visswarm_fly.orders import order_of
 from visswarm_fly.security.keydir import KeyDir
 from visswarm_fly.security.node import SecureNode, load_node
 from visswarm_fly.security.signed_codec import SignedCodec
@@ -131,8 +132,8 @@ class Agent1:
 
 def sealed_command(ground: SecureNode, seq: int, kind: str, **fields: Any) -> bytes:
     now = time.time()
-    command = Command(seq=seq, stamp=now, sender="ground", target=1, kind=kind,  # type: ignore[arg-type]
-                      **fields)
+    command = Command(seq=seq, stamp=now, sender="ground", target=1,
+                      order=order_of(kind, **fields))
     return ground.sealer.seal(encode_command(command), now, CMD1)
 
 
@@ -292,9 +293,10 @@ async def test_the_receivers_start_is_on_the_codecs_clock_and_commands_age_brief
     channel = CommandChannel(_NoSession(), SWARM, 1, asyncio.get_running_loop(), codec=codec,
                              wall=lambda: now[0])
 
-    def command(seq: int, stamp: float, kind: str = "hold", **fields: Any) -> bytes:
-        c = Command(seq=seq, stamp=stamp, sender="ground", target=1, kind=kind,  # type: ignore[arg-type]
-                    **fields)
+    def command(seq: int, stamp: float, kind: str = "hold", at: float | None = None,
+                **fields: Any) -> bytes:
+        c = Command(seq=seq, stamp=stamp, sender="ground", target=1,
+                    order=order_of(kind, **fields), at=at)
         return ground.sealer.seal(encode_command(c), stamp, CMD1)
 
     before = command(1, now[0] - 1.0)  # sealed before the agent started, arriving after

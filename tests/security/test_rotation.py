@@ -34,6 +34,7 @@ from visswarm_fly.fadar.exchange import FadarExchange, id_in_use, sample_parts
 from visswarm_fly.fadar.messages import Command, MessageError, encode_command
 from visswarm_fly.fadar.neighbour_table import NeighbourTable
 from visswarm_fly.fadar.session import ZenohSettings
+from visswarm_fly.orders import Heartbeat
 from visswarm_fly.security.keydir import (
     KeyDir,
     common_name,
@@ -121,7 +122,7 @@ def links_of(n: Node) -> set[str]:
 def heartbeat(codec: SignedCodec, k: int) -> bytes:
     cmd_all = keys.cmd_key(SWARM, keys.ALL)
     command = Command(seq=int(time.time() * 1000) + k, stamp=time.time(), sender="ground",
-                      target=keys.ALL, kind="heartbeat")
+                      target=keys.ALL, order=Heartbeat())
     return codec.seal(encode_command(command), command.stamp, cmd_all)
 
 

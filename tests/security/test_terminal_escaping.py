@@ -29,6 +29,7 @@ from visswarm_fly.fadar.messages import (
     encode_status,
     mission_text_hash,
 )
+from visswarm_fly.orders import MissionHandOut, Resume
 
 ESCAPES = (
     "\x1b[2K\x1b[1A",  # ANSI: erase the line, cursor up
@@ -87,9 +88,8 @@ def test_plain_and_international_text_still_decodes() -> None:
 
 def test_command_text_fields_refuse_control_characters_but_a_mission_keeps_its_lines() -> None:
     yaml_text = "name: m\n\tsteps: []\r\n"  # tabs and line ends are a document's own
-    command = Command(seq=1, stamp=1.7e9, sender="ground", target="all", kind="mission",
-                      mission_yaml=yaml_text,
-                      mission_hash=mission_text_hash(yaml_text))
+    command = Command(seq=1, stamp=1.7e9, sender="ground", target="all",
+                      order=MissionHandOut(yaml_text, mission_text_hash(yaml_text)))
     assert decode_command(encode_command(command)) == command
     for field, text in (("mission_yaml", "name: \x1b[2Jm\n"), ("mission_yaml", "a\x9bb"),
                         ("mission_hash", "\x1b" + "0" * 10)):
@@ -173,7 +173,7 @@ def test_flight_record_lines_and_reasons_are_escaped() -> None:
     from visswarm_fly.ground.record import FlightRecord
 
     record = FlightRecord()
-    command = Command(seq=7, stamp=1.7e9, sender="cli", target="all", kind="resume")
+    command = Command(seq=7, stamp=1.7e9, sender="cli", target="all", order=Resume())
     record.command(command, own=False, t=None, phase="steps")
     lines = record.status(replace(BAD, state="failsafe"), None, "steps")
     lines += record.status(replace(BAD, state="hold", seq=2, last_error="new \x1b[31merror"),

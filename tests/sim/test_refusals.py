@@ -15,6 +15,7 @@ from tests.sim.missions import make_mission, mission_data, simulate, write_missi
 from visswarm_fly.cli import main
 from visswarm_fly.decisions.lifecycle import Lifecycle, Request, State
 from visswarm_fly.mission.schema import Mission
+from visswarm_fly.orders import Land, Takeoff, order_of
 from visswarm_fly.sim.runner import Simulation
 
 TARGET_WHILE_HOLDING = [
@@ -115,8 +116,9 @@ def test_each_accepted_effect_sets_the_motion_mode() -> None:
     agents = sa.SimAgents((1, 2))
     apart = np.array([[0.0, 0.0, 10.0], [10.0, 0.0, 10.0]])  # m ENU: no takeoff clearance issue
 
-    def order(kind: str, who: tuple[int, ...], **fields: object) -> list[sa.Control]:
-        return agents.carry_out(Order(None, 0.0, "start", (Send(kind, who, fields),)), apart)
+    def order(kind: str, who: tuple[int, ...], **fields: Any) -> list[sa.Control]:
+        return agents.carry_out(Order(None, 0.0, "start", (Send(order_of(kind, **fields), who),)),
+                                apart)
 
     assert list(agents.mode) == [sa.HOVER, sa.HOVER]  # the start: in the air, holding
     calls = order("swarm", (1, 2), on=True)
@@ -143,8 +145,8 @@ def test_a_takeoff_under_a_vehicle_in_the_air_is_refused_then_accepted_once_clea
     from visswarm_fly.sim import agents as sa
 
     agents = sa.SimAgents((1, 2))
-    takeoff = Order(None, 0.0, "start", (Send("takeoff", (1,), {"altitude": 5.0}),))
-    assert agents.carry_out(Order(None, 0.0, "start", (Send("land", (1,), {}),)),
+    takeoff = Order(None, 0.0, "start", (Send(Takeoff(5.0), (1,)),))
+    assert agents.carry_out(Order(None, 0.0, "start", (Send(Land(), (1,)),)),
                             np.zeros((2, 3))) == []
     agents.arrived(np.array([False, False]), np.array([True, False]))  # 1 on the ground
     under = np.array([[0.0, 0.0, 0.0], [2.0, 1.0, 9.0]])  # 2 hovers 2.24 m aside, 9 m up

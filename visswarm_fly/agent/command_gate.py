@@ -22,6 +22,7 @@ from visswarm_fly.fadar.neighbour_table import NeighbourTable
 from visswarm_fly.mission.interpreter import AIRBORNE_STATES
 from visswarm_fly.mission.physical import HardLimits, point_refusal
 from visswarm_fly.mission.schema import Mission
+from visswarm_fly.orders import Goto, Resume, Swarm, Takeoff, Target
 
 
 class CommandGate:
@@ -50,17 +51,18 @@ class CommandGate:
     def blocker(self, command: Command, s: VehicleSnapshot, now: float) -> str:
         """Why `command` (resume, swarm on, takeoff, a target or goto point) is unsafe now
         ("" when it is not); a point or a take-off beyond the agent's own hard limits too."""
-        if command.kind == "resume":
-            return self._resume_blocker(s, now) or self._clock_blocker()
-        if command.kind == "swarm" and command.on:
-            return self._clock_blocker()
-        if command.kind == "takeoff":
-            altitude = command.altitude if command.altitude is not None else 0.0
-            return (takeoff_limit_blocker(s.position, altitude, self.limits)
-                    or self._takeoff_blocker(s, now))
-        if command.kind in ("target", "goto") and command.position is not None:
-            x, y, z = (float(c) for c in command.position)
-            return point_refusal(self.mission(), command.kind, (x, y, z), self.id, self.limits)
+        match command.order:
+            case Resume():
+                return self._resume_blocker(s, now) or self._clock_blocker()
+            case Swarm(on=True):
+                return self._clock_blocker()
+            case Takeoff(altitude=altitude):
+                return (takeoff_limit_blocker(s.position, altitude, self.limits)
+                        or self._takeoff_blocker(s, now))
+            case Goto(position=position) | Target(position=position) if position is not None:
+                x, y, z = (float(c) for c in position)
+                return point_refusal(self.mission(), command.kind, (x, y, z), self.id,
+                                     self.limits)
         return ""
 
     def _takeoff_blocker(self, s: VehicleSnapshot, now: float) -> str:

@@ -12,36 +12,17 @@ waits for it in `schedule` (`command_schedule`; decided and acknowledged then).
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 
 from visswarm_fly.agent.command_schedule import CommandSchedule
 from visswarm_fly.agent.effects import EffectRunner
 from visswarm_fly.agent.run_log import RunLog
 from visswarm_fly.decisions import lifecycle as lc
+from visswarm_fly.decisions.order_request import request_of
 from visswarm_fly.fadar.exchange import CommandChannel
 from visswarm_fly.fadar.messages import Ack, Command
 from visswarm_fly.mission.schema import Mission
-
-
-def _vec(value: Sequence[float] | None) -> tuple[float, float, float] | None:
-    if value is None:
-        return None
-    x, y, z = (float(v) for v in value)
-    return (x, y, z)
-
-
-def request_of(command: Command, unsafe: str = "") -> lc.Request:
-    """The lifecycle's view of a command (`unsafe`: resume, swarm on: why it is unsafe now)."""
-    return lc.Request(
-        kind=command.kind,
-        altitude=command.altitude,
-        position=_vec(command.position),
-        here=bool(command.here),
-        direction=_vec(command.direction),
-        on=command.on,
-        speed_target=command.speed,
-        unsafe=unsafe,
-    )
+from visswarm_fly.orders import Heartbeat, MissionHandOut
 
 
 class CommandIntake:
@@ -82,16 +63,17 @@ class CommandIntake:
             arrived.append(self.channel.queue.get_nowait())
         # Timed commands wait for their time (`command_schedule`, the synchronised clock).
         for command in self.schedule.ready(arrived, self.clock()):
-            if command.kind == "heartbeat":
+            order = command.order
+            if isinstance(order, Heartbeat):
                 continue
-            if command.kind == "mission":
-                if command.mission_hash != self.mission_digest:  # re-sent at 1 Hz: once is enough
+            if isinstance(order, MissionHandOut):
+                if order.mission_hash != self.mission_digest:  # re-sent at 1 Hz: once is enough
                     handled = True
-                    self._new_mission(command)
+                    self._new_mission(command, order)
                 continue
             handled = True
             unsafe = blocker(command)  # resume, swarm on: why it is unsafe now
-            decision = self.life.request(request_of(command, unsafe))
+            decision = self.life.request(request_of(order, unsafe))
             self._ack(command, decision.accepted, decision.reason)
             if decision.accepted:
                 self.runner.apply(decision.effects)
@@ -104,18 +86,18 @@ class CommandIntake:
             state=str(self.life.state),
         )
 
-    def _new_mission(self, command: Command) -> None:
-        digest = command.mission_hash or ""
+    def _new_mission(self, command: Command, hand_out: MissionHandOut) -> None:
+        digest = hand_out.mission_hash
         self.mission_digest = digest
-        decision = self.life.request(lc.Request("mission"))
+        decision = self.life.request(request_of(hand_out))
         if not decision.accepted:
             self._ack(command, False, decision.reason)
             return
-        if command.mission_yaml is None or self.mission_loader is None:
+        if self.mission_loader is None:
             self._ack(command, False, "no mission text")
             return
         try:
-            mission = self.mission_loader(command.mission_yaml, digest)
+            mission = self.mission_loader(hand_out.mission_yaml, digest)
         except Exception as error:
             self._ack(command, False, f"bad mission: {error}")
             return

@@ -20,6 +20,7 @@ from visswarm_fly.fadar.messages import Ack, Command, Status
 from visswarm_fly.mission.loader import load_mission, parse_mission
 from visswarm_fly.mission.physical import mission_refusal
 from visswarm_fly.mission.schema import Mission
+from visswarm_fly.orders import Heartbeat, MissionHandOut
 from visswarm_fly.security.revocations import RevocationFeed
 from visswarm_fly.timebase import SYSTEM_CLOCK, Clock
 from visswarm_fly.yaml_file import parse_yaml
@@ -129,16 +130,17 @@ class MissionSource:
                 if self.stop.is_set():
                     return None
                 continue
-            if command.kind == "mission" and command.mission_yaml and command.mission_hash:
+            order = command.order
+            if isinstance(order, MissionHandOut) and order.mission_yaml and order.mission_hash:
                 try:
-                    mission = self.checked_hand_out(command.mission_yaml, command.mission_hash)
+                    mission = self.checked_hand_out(order.mission_yaml, order.mission_hash)
                 except InputError as error:
                     self.log.event("bad_mission", error=str(error))
                     waiting.ack = ack_of(command, False, f"bad mission: {error}")
                     continue
-                self.digest = command.mission_hash
+                self.digest = order.mission_hash
                 return mission
-            if command.kind not in ("heartbeat", "mission"):
+            if not isinstance(order, Heartbeat | MissionHandOut):
                 waiting.ack = ack_of(command, False, NO_MISSION)
 
     def refusal(self, mission: Mission, handed_out: bool) -> str:

@@ -26,6 +26,7 @@ from visswarm_fly.fadar.messages import (
     MAX_ID,
     MAX_MESSAGE_BYTES,
     MAX_OUTSIDERS_SEEN,
+    ORDER_KEYS,
     SCHEMA_VERSION,
     STATUS_TEXT_LIMITS,
     Ack,
@@ -38,6 +39,7 @@ from visswarm_fly.fadar.messages import (
     mission_text_hash,
 )
 from visswarm_fly.json_value import JsonObject, JsonValue
+from visswarm_fly.orders import order_of
 
 _MAX_SEQ = 2**53  # exact in a JSON number everywhere
 _MAX_COORD = MAX_COORD  # m, local ENU: 100 km is far beyond any field
@@ -148,42 +150,38 @@ def decode_command(payload: bytes | bytearray | str) -> Command:
     else:
         target = r.integer("target", 1, MAX_ID)
     required, optional = _KIND_FIELDS[kind]
-    for key in (
-        "altitude", "position", "direction", "on", "speed", "mission_yaml", "mission_hash", "here",
-    ):
+    for key in ORDER_KEYS:
         present = r.data.get(key) is not None
         if key in required and not present:
             raise MessageError("invalid", f"command.{key} missing for kind {kind}")
         if present and key not in required | optional:
             raise MessageError("invalid", f"command.{key} not allowed for kind {kind}")
-    command = Command(
-        seq=r.integer("seq", 0, _MAX_SEQ),
-        stamp=r.number("stamp", 0.0, 1.0e11),
-        sender=r.text("sender", 32, ident=True),
-        target=target,
-        kind=kind,
-        altitude=r.number("altitude", 0.5, 1000.0, optional=True),
-        position=r.vec3("position", _MAX_COORD, optional=True),
-        direction=r.vec3("direction", 1.01, optional=True),
-        on=r.boolean("on", optional=True),
-        speed=r.number("speed", 0.0, _MAX_SPEED, optional=True),
-        mission_yaml=r.text("mission_yaml", MAX_MESSAGE_BYTES, optional=True, document=True),
-        mission_hash=r.text("mission_hash", 64, optional=True),
-        here=r.boolean("here", optional=True),
-        at=r.number("at", 0.0, 1.0e11, optional=True),
-    )
+    seq = r.integer("seq", 0, _MAX_SEQ)
+    stamp = r.number("stamp", 0.0, 1.0e11)
+    sender = r.text("sender", 32, ident=True)
+    altitude = r.number("altitude", 0.5, 1000.0, optional=True)
+    position = r.vec3("position", _MAX_COORD, optional=True)
+    direction = r.vec3("direction", 1.01, optional=True)
+    on = r.boolean("on", optional=True)
+    speed = r.number("speed", 0.0, _MAX_SPEED, optional=True)
+    mission_yaml = r.text("mission_yaml", MAX_MESSAGE_BYTES, optional=True, document=True)
+    mission_hash = r.text("mission_hash", 64, optional=True)
+    here = r.boolean("here", optional=True)
+    at = r.number("at", 0.0, 1.0e11, optional=True)
     r.finish()
-    if kind == "target" and (command.position is None) == (command.here is None):
+    if kind == "target" and (position is None) == (here is None):
         raise MessageError("invalid", "command target needs exactly one of position and here")
-    if command.here is False:
+    if here is False:
         raise MessageError("invalid", "command.here is true or absent")
-    if command.direction is not None and abs(math.hypot(*command.direction) - 1.0) > 1e-3:
+    if direction is not None and abs(math.hypot(*direction) - 1.0) > 1e-3:
         raise MessageError("invalid", "command.direction is not a unit vector")
-    if command.mission_yaml is not None and command.mission_hash != mission_text_hash(
-        command.mission_yaml
-    ):
+    if mission_yaml is not None and mission_hash != mission_text_hash(mission_yaml):
         raise MessageError("invalid", "command.mission_hash does not match mission_yaml")
-    return command
+    order = order_of(
+        kind, altitude=altitude, position=position, direction=direction, on=on, speed=speed,
+        mission_yaml=mission_yaml, mission_hash=mission_hash, here=here,
+    )
+    return Command(seq=seq, stamp=stamp, sender=sender, target=target, order=order, at=at)
 
 
 def _is_command_kind(kind: str) -> TypeGuard[CommandKind]:

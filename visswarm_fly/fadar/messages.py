@@ -17,6 +17,9 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Literal, NamedTuple
 
+from visswarm_fly.orders import COMMAND_KINDS as COMMAND_KINDS
+from visswarm_fly.orders import CommandKind as CommandKind
+from visswarm_fly.orders import Order, order_fields
 from visswarm_fly.textsafe import printable
 
 # 2: Pose carries the sender's flight `state`; Status its `reason`; Command kind "resume".
@@ -52,11 +55,6 @@ REASONS = (
 )
 
 Vec3 = tuple[float, float, float]
-CommandKind = Literal[
-    "takeoff", "goto", "swarm", "target", "direction", "release",
-    "speed", "land", "hold", "abort", "heartbeat", "mission", "resume",
-]
-COMMAND_KINDS: tuple[str, ...] = CommandKind.__args__  # type: ignore[attr-defined]
 
 # The agent lifecycle's states (`decisions.lifecycle.State`), as a pose's `state` carries them.
 FLIGHT_STATES = ("idle", "taking_off", "hold", "goto", "swarm", "landing", "failsafe")
@@ -101,31 +99,33 @@ class Pose:
 
 @dataclass(frozen=True)
 class Command:
-    """A ground-station command on cmd/<id> or cmd/all (or the mission hand-out on mission).
+    """A ground-station command on cmd/<id> or cmd/all (or the mission hand-out on mission):
+    the envelope of one `order` (`visswarm_fly.orders`: its kind's fields and units).
 
-    Kind-specific fields: takeoff `altitude` (m, local z); goto/target `position` (ENU m);
-    target `here` (True instead of a position: hold where the agent is when it arrives);
-    direction `direction` (unit ENU); swarm `on`; speed `on` and optional `speed` (m/s);
-    mission `mission_yaml` and `mission_hash` (`mission_text_hash` of the text).
+    On the wire the order's kind and fields stand between `target` and `at`, in the order
+    altitude, position, direction, on, speed, mission_yaml, mission_hash, here
+    (`ORDER_KEYS`; the unset ones left out).
     """
 
     seq: int
     stamp: float  # unix s
     sender: str
     target: int | Literal["all"]
-    kind: CommandKind
-    altitude: float | None = None
-    position: Vec3 | None = None
-    direction: Vec3 | None = None
-    on: bool | None = None
-    speed: float | None = None
-    mission_yaml: str | None = None
-    mission_hash: str | None = None
-    here: bool | None = None
+    order: Order
     # unix s on the swarm's clock: carry the command out then, not on arrival (synchronised
     # commands: the ground station's step commands); one that arrives later is carried out
     # at once and counted late. None: at once.
     at: float | None = None
+
+    @property
+    def kind(self) -> CommandKind:
+        return self.order.kind
+
+
+# Every order field a command's payload may carry, in the payload's key order.
+ORDER_KEYS = (
+    "altitude", "position", "direction", "on", "speed", "mission_yaml", "mission_hash", "here",
+)
 
 
 @dataclass(frozen=True)
@@ -222,7 +222,12 @@ def encode_pose(pose: Pose) -> bytes:
 
 
 def encode_command(command: Command) -> bytes:
-    return _encode(dict(vars(command)))
+    carried = order_fields(command.order)
+    return _encode({
+        "seq": command.seq, "stamp": command.stamp, "sender": command.sender,
+        "target": command.target, "kind": command.kind,
+        **{key: carried.get(key) for key in ORDER_KEYS}, "at": command.at,
+    })
 
 
 def _sendable(text: str, max_len: int) -> str:

@@ -24,7 +24,7 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import TypedDict
 
-from visswarm_fly.ground.command_fields import CommandFields
+from visswarm_fly.orders import Order
 
 DEFAULT_LEAD = 0.5  # s from the step to its execution time
 RETRY_AFTER = 1.5  # s without an answer before the command goes again (lead + 2 Hz status)
@@ -57,10 +57,11 @@ class NeverAcknowledged(TypedDict):
 
 @dataclass
 class Tracked:
-    """One step command and the agents that have not answered it yet."""
+    """One step command, `order` to be carried out at `at` (unix s), and the agents that
+    have not answered it yet."""
 
-    kind: str
-    fields: CommandFields
+    order: Order
+    at: float
     first_seq: int
     waiting: set[int]
     sent: dict[int, float]  # agent -> monotonic s of its last send
@@ -69,11 +70,11 @@ class Tracked:
 
 @dataclass(frozen=True)
 class Resend:
-    """Send `kind` with `fields` again to `agent_id` (a retry)."""
+    """Send `order` again to `agent_id`, to be carried out at `at` (unix s; a retry)."""
 
     agent_id: int
-    kind: str
-    fields: CommandFields
+    order: Order
+    at: float
 
 
 class CommandRetry:
@@ -86,14 +87,13 @@ class CommandRetry:
         self.retries = 0
         self.never_acknowledged: list[NeverAcknowledged] = []
 
-    def sent(
-        self, kind: str, fields: CommandFields, seq: int, agents: set[int], now: float
-    ) -> None:
-        """A step command `seq` went to `agents`, to be carried out at `now` (monotonic s;
-        the agents answer it then, so the first retry counts from there)."""
+    def sent(self, order: Order, at: float, seq: int, agents: set[int], now: float) -> None:
+        """A step command `seq` of `order`, timed `at` (unix s), went to `agents`, to be
+        carried out at `now` (monotonic s; the agents answer it then, so the first retry
+        counts from there)."""
         if agents:
             sent, tries = dict.fromkeys(agents, now), dict.fromkeys(agents, 1)
-            self._tracked.append(Tracked(kind, fields.copy(), seq, set(agents), sent, tries))
+            self._tracked.append(Tracked(order, at, seq, set(agents), sent, tries))
 
     def acked(self, agent_id: int, ack_seq: int) -> None:
         """An agent's status carries the ack of command `ack_seq`."""
@@ -118,14 +118,13 @@ class CommandRetry:
                     continue
                 if entry.tries[agent_id] >= self.tries:
                     entry.waiting.discard(agent_id)
-                    self.never_acknowledged.append(
-                        NeverAcknowledged(agent=agent_id, kind=entry.kind, seq=entry.first_seq)
-                    )
+                    self.never_acknowledged.append(NeverAcknowledged(
+                        agent=agent_id, kind=entry.order.kind, seq=entry.first_seq))
                     continue
                 entry.tries[agent_id] += 1
                 entry.sent[agent_id] = now
                 self.retries += 1
-                resends.append(Resend(agent_id, entry.kind, entry.fields))
+                resends.append(Resend(agent_id, entry.order, entry.at))
         self._tracked = [entry for entry in self._tracked if entry.waiting]
         return resends
 

@@ -17,19 +17,19 @@ from __future__ import annotations
 import asyncio
 from collections import Counter
 from collections.abc import Callable, Iterable
-from typing import Literal, Unpack
+from typing import Literal
 
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.codec import Codec
 from visswarm_fly.fadar.messages import Command, Status, encode_command, mission_text_hash
 from visswarm_fly.fadar.session_port import Session
-from visswarm_fly.ground.command_fields import CommandFields
 from visswarm_fly.ground.command_retry import (
     DEFAULT_LEAD,
     CommandRetry,
     command_lead,
     execution_time,
 )
+from visswarm_fly.orders import Heartbeat, MissionHandOut, Order
 from visswarm_fly.timebase import Clock
 
 
@@ -62,42 +62,40 @@ class CommandSender:
         self.command_delays: dict[int, float] = {}  # agent -> its status's command_delay, s
 
     def send(
-        self, kind: str, target: int | Literal["all"] = keys.ALL,
-        **fields: Unpack[CommandFields],
+        self, order: Order, target: int | Literal["all"] = keys.ALL, at: float | None = None
     ) -> Command:
-        """Put one command on cmd/<target> (or cmd/all); returns it (its seq identifies the ack)."""
-        return self._put(kind, target, keys.cmd_key(self.swarm, target), fields)
+        """Put one command of `order` on cmd/<target> (or cmd/all), to be carried out at
+        `at` (unix s; None: on arrival); returns it (its seq identifies the ack)."""
+        return self._put(order, target, keys.cmd_key(self.swarm, target), at)
 
     def send_to(
-        self, kind: str, agents: Iterable[int], **fields: Unpack[CommandFields]
+        self, order: Order, agents: Iterable[int], at: float | None = None
     ) -> list[Command]:
         """One command for `agents`: a single cmd/all when that is every mission agent."""
         agents = tuple(agents)
         if set(agents) == set(self.ids):
-            return [self.send(kind, keys.ALL, **fields)]
-        return [self.send(kind, agent_id, **fields) for agent_id in agents]
+            return [self.send(order, keys.ALL, at)]
+        return [self.send(order, agent_id, at) for agent_id in agents]
 
-    def send_step(
-        self, kind: str, agents: Iterable[int], **fields: Unpack[CommandFields]
-    ) -> list[Command]:
+    def send_step(self, order: Order, agents: Iterable[int]) -> list[Command]:
         """A mission step's command for `agents`, to be carried out by all at `lead` s from
         now (`at`), followed until each agent has answered it (`command_retry`)."""
         agents = tuple(agents)
         lead = command_lead(self.command_delays.values(), self.lead)
-        timed: CommandFields = {**fields, "at": execution_time(self.clock.time(), lead)}
-        commands = self.send_to(kind, agents, **timed)
+        at = execution_time(self.clock.time(), lead)
+        commands = self.send_to(order, agents, at)
         for command in commands:
             targets = set(agents) if command.target == keys.ALL else {int(command.target)}
             # Answered when carried out: retries count from the execution time.
-            self.retry.sent(kind, timed, command.seq, targets, self.clock.monotonic() + lead)
+            self.retry.sent(order, at, command.seq, targets, self.clock.monotonic() + lead)
         return commands
 
     def hand_out_mission(self, text: str) -> Command:
         """Put the mission file's text on the mission key (agents take it on the ground).
 
         Same priority as every command: one sequence, one queue, received in order."""
-        fields = CommandFields(mission_yaml=text, mission_hash=mission_text_hash(text))
-        return self._put("mission", keys.ALL, keys.mission_key(self.swarm), fields)
+        order = MissionHandOut(mission_yaml=text, mission_hash=mission_text_hash(text))
+        return self._put(order, keys.ALL, keys.mission_key(self.swarm), None)
 
     def answered(self, status: Status) -> None:
         """An agent's status: the ack it carries answers our step commands; its command
@@ -111,19 +109,19 @@ class CommandSender:
         """Send again the step commands an agent has not answered in time."""
         for resend in self.retry.due(self.clock.monotonic(), self.command_delays):
             try:
-                self.send(resend.kind, resend.agent_id, **resend.fields)
+                self.send(resend.order, resend.agent_id, resend.at)
             except Exception as error:  # a closed session: the next beat tries again
                 self._dropped[f"resend_{type(error).__name__}"] += 1
 
     async def beat(self, period: float) -> None:
         """The keep-alive heartbeat to cmd/all every `period` s, and the retries due."""
         while True:
-            self.send("heartbeat")
+            self.send(Heartbeat())
             self.resend_due()
             await asyncio.sleep(period)
 
     def _put(
-        self, kind: str, target: int | Literal["all"], key: str, fields: CommandFields
+        self, order: Order, target: int | Literal["all"], key: str, at: float | None
     ) -> Command:
         import zenoh
 
@@ -133,8 +131,8 @@ class CommandSender:
             stamp=self.clock.time(),
             sender=self.sender,
             target=target,
-            kind=kind,  # type: ignore[arg-type]
-            **fields,
+            order=order,
+            at=at,
         )
         self.session.put(
             key,

@@ -20,7 +20,7 @@ import contextlib
 from collections import Counter
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
-from typing import Literal, Unpack
+from typing import Literal
 
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.codec import PLAIN, Codec
@@ -31,10 +31,10 @@ from visswarm_fly.fadar.message_decoding import decode_command, decode_status
 from visswarm_fly.fadar.messages import Command, MessageError, Status
 from visswarm_fly.fadar.neighbour_table import Neighbour, NeighbourTable
 from visswarm_fly.fadar.session_port import Declared, ReceivedSample, Session
-from visswarm_fly.ground.command_fields import CommandFields
 from visswarm_fly.ground.command_retry import CommandRetry
 from visswarm_fly.ground.command_sender import CommandSender
 from visswarm_fly.mission.schema import Mission
+from visswarm_fly.orders import Order
 from visswarm_fly.timebase import SYSTEM_CLOCK, Clock
 
 PoseListener = Callable[[Neighbour], None]
@@ -230,24 +230,22 @@ class GroundLink:
         return self.commands.retry
 
     def send(
-        self, kind: str, target: int | Literal["all"] = keys.ALL,
-        **fields: Unpack[CommandFields],
+        self, order: Order, target: int | Literal["all"] = keys.ALL, at: float | None = None
     ) -> Command:
-        """Put one command on cmd/<target> (or cmd/all); returns it (its seq identifies the ack)."""
-        return self.commands.send(kind, target, **fields)
+        """Put one command of `order` on cmd/<target> (or cmd/all), to be carried out at
+        `at` (unix s; None: on arrival); returns it (its seq identifies the ack)."""
+        return self.commands.send(order, target, at)
 
     def send_to(
-        self, kind: str, agents: Iterable[int], **fields: Unpack[CommandFields]
+        self, order: Order, agents: Iterable[int], at: float | None = None
     ) -> list[Command]:
         """One command for `agents`: a single cmd/all when that is every mission agent."""
-        return self.commands.send_to(kind, agents, **fields)
+        return self.commands.send_to(order, agents, at)
 
-    def send_step(
-        self, kind: str, agents: Iterable[int], **fields: Unpack[CommandFields]
-    ) -> list[Command]:
+    def send_step(self, order: Order, agents: Iterable[int]) -> list[Command]:
         """A mission step's command for `agents`, carried out by all at once (`at`) and
         followed until each agent has answered it (`CommandSender.send_step`)."""
-        return self.commands.send_step(kind, agents, **fields)
+        return self.commands.send_step(order, agents)
 
     def hand_out_mission(self, text: str) -> Command:
         """Put the mission file's text on the mission key (agents take it on the ground)."""

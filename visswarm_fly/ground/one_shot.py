@@ -23,24 +23,17 @@ import sys
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Literal, cast
+from typing import Literal
 
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.codec import PLAIN, Codec
 from visswarm_fly.fadar.message_decoding import decode_status
-from visswarm_fly.fadar.messages import (
-    Ack,
-    Command,
-    CommandKind,
-    MessageError,
-    Status,
-    encode_command,
-)
+from visswarm_fly.fadar.messages import Ack, Command, MessageError, Status, encode_command
 from visswarm_fly.fadar.session import ZenohSettings, open_session
 from visswarm_fly.fadar.session_port import Declared, ReceivedSample, Session
-from visswarm_fly.ground.command_fields import CommandFields
 from visswarm_fly.ground.network_hint import nobody_seen
 from visswarm_fly.ground.status_table import HEADER, agent_row
+from visswarm_fly.orders import Order, Vec3, order_of
 from visswarm_fly.security.revocations import RevocationHandout
 from visswarm_fly.textsafe import printable
 from visswarm_fly.timebase import SYSTEM_CLOCK, Clock
@@ -82,13 +75,14 @@ async def one_shot(
     """The command line's shell: open a session, carry the command out, print, close."""
     session: Session = await asyncio.to_thread(open_session, settings)
     try:
-        fields: CommandFields = {}
+        position: Vec3 | None = None
         if args.mission_command == "target":
             x, y, z = args.position
-            fields["position"] = (x, y, z)
+            position = (x, y, z)
+        order = one_shot_order(args.mission_command, position)
         agents = tuple(getattr(args, "agents", None) or ())  # `status` names none
-        answer = await carry_out(session, args.swarm, args.mission_command, agents, args.wait,
-                                 codec, fields=fields, say=_to_stderr)
+        answer = await carry_out(session, args.swarm, order, agents, args.wait, codec,
+                                 say=_to_stderr)
         for line in answer.lines:
             print(line)
         if answer.dropped:
@@ -99,6 +93,12 @@ async def one_shot(
         return 0 if answer.ok else 1
     finally:
         await asyncio.to_thread(session.close)
+
+
+def one_shot_order(kind: str, position: Vec3 | None = None) -> Order | None:
+    """The order the one-shot command `kind` sends (`position`: a target's, m local ENU);
+    None for `status`, which only listens."""
+    return None if kind == "status" else order_of(kind, position=position)
 
 
 def _to_stderr(line: str) -> None:
@@ -122,13 +122,12 @@ class Answer:
 
 
 async def carry_out(
-    session: Session, swarm: str, kind: str, agents: tuple[int, ...], wait: float,
-    codec: Codec = PLAIN, fields: CommandFields | None = None, clock: Clock = SYSTEM_CLOCK,
-    say: Callable[[str], None] = _silent,
+    session: Session, swarm: str, order: Order | None, agents: tuple[int, ...], wait: float,
+    codec: Codec = PLAIN, clock: Clock = SYSTEM_CLOCK, say: Callable[[str], None] = _silent,
 ) -> Answer:
-    """Send one command of `kind` (to `agents`, or everyone) on an open `session` and wait
+    """Send one command of `order` (to `agents`, or everyone) on an open `session` and wait
     up to `wait` s (of `clock`) for each addressed agent's acknowledgement in its status;
-    `status` only listens that long. With keys, the revocation list is handed out
+    `status` (`order` None) only listens that long. With keys, the revocation list is handed out
     meanwhile (`say`: what it says of it). The operator's code path, for real and
     rehearsed."""
     loop = asyncio.get_running_loop()
@@ -142,8 +141,8 @@ async def carry_out(
         hand_out = loop.create_task(revocations.at_start(lambda: bool(statuses), wait,
                                                          clock.monotonic))
     try:
-        answer = await _send_and_wait(session, swarm, kind, agents, wait, codec, fields or {},
-                                      clock, statuses)
+        answer = await _send_and_wait(session, swarm, order, agents, wait, codec, clock,
+                                      statuses)
     finally:
         if hand_out is not None:
             hand_out.cancel()
@@ -164,12 +163,12 @@ def ack_line(agent_id: int, kind: str, ack: Ack | None) -> str:
 
 
 async def _send_and_wait(
-    session: Session, swarm: str, kind: str, agents: tuple[int, ...], wait: float, codec: Codec,
-    fields: CommandFields, clock: Clock, statuses: dict[int, Status],
+    session: Session, swarm: str, order: Order | None, agents: tuple[int, ...], wait: float,
+    codec: Codec, clock: Clock, statuses: dict[int, Status],
 ) -> Answer:
     import zenoh
 
-    if kind == "status":
+    if order is None:
         await asyncio.sleep(wait)
         twice = {k for s in statuses.values() for k in s.compromised}
         rows = (agent_row(k, statuses[k], None, None, k in twice) for k in sorted(statuses))
@@ -177,14 +176,12 @@ async def _send_and_wait(
         silent = "" if statuses else f"no agent answered within {wait:g} s"
         return Answer(tuple(table), bool(statuses), silent)
     await asyncio.sleep(min(1.0, wait / 2))  # let the agents' statuses arrive
-    targets: list[int | str] = list(agents) if agents else [keys.ALL]
+    targets: list[int | Literal["all"]] = [*agents] if agents else [keys.ALL]
     seq = int(clock.time() * 1000)
     sent: dict[int | str, int] = {}
     for target in targets:
         seq += 1
-        command = Command(seq=seq, stamp=clock.time(), sender="cli",
-                          target=cast(int | Literal["all"], target),
-                          kind=cast(CommandKind, kind), **fields)
+        command = Command(seq=seq, stamp=clock.time(), sender="cli", target=target, order=order)
         key = keys.cmd_key(swarm, target)
         session.put(
             key,
@@ -207,7 +204,7 @@ async def _send_and_wait(
     lines: list[str] = []
     for agent_id in sorted(expected | set(answers)):
         ack = answers[agent_id].ack if agent_id in answers else None
-        lines.append(ack_line(agent_id, kind, ack))
+        lines.append(ack_line(agent_id, order.kind, ack))
         ok = ok and (ack is None or ack.accepted)
-    nobody = "" if expected else f"{kind} sent; no agent status seen"
+    nobody = "" if expected else f"{order.kind} sent; no agent status seen"
     return Answer(tuple(lines), ok, nobody)

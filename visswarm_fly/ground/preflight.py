@@ -19,6 +19,7 @@ from visswarm_fly.ground.link import GroundLink
 from visswarm_fly.ground.station_state import PhaseFailed, StationOptions, StationState, WaitFor
 from visswarm_fly.ground.swarm_view import SwarmView
 from visswarm_fly.mission.schema import Mission
+from visswarm_fly.orders import Goto, Takeoff
 
 
 class Preflight:
@@ -65,11 +66,11 @@ class Preflight:
         )
         self._note_drops()
         self.state.took_off = True
-        self.link.send_to("takeoff", ids, altitude=self.mission.flight.takeoff_altitude)
+        self.link.send_to(Takeoff(self.mission.flight.takeoff_altitude), ids)
         await self._wait_for("taking off", self._failing_or(frozenset({"hold"})),
                              o.takeoff_timeout)
         for agent_id, start in zip(ids, self.mission.swarm.start_positions, strict=True):
-            self.link.send("goto", agent_id, position=start)
+            self.link.send(Goto(start), agent_id)
         await self._wait_for(
             "flying to the start positions",
             lambda: plan.start_problems(

@@ -36,6 +36,7 @@ from typing import TypedDict
 
 from visswarm_fly.fadar.messages import Ack, Command, Status
 from visswarm_fly.fadar.speakers import key_in_use_text
+from visswarm_fly.orders import Heartbeat, MissionHandOut, order_fields
 from visswarm_fly.textsafe import printable
 
 MAX_ENTRIES = 2000  # a sender that floods the swarm must not grow the record without bound
@@ -135,17 +136,17 @@ class FlightRecord:
     def command(self, command: Command, own: bool, t: float | None, phase: str) -> Entry | None:
         """Note a command seen on the network (or sent by us); the entry, or None when it
         is not recorded (a heartbeat, a repeated hand-out, the record full)."""
-        if command.kind == "heartbeat":
+        order = command.order
+        if isinstance(order, Heartbeat):
             return None
-        fields: dict[str, object] = {
-            k: getattr(command, k) for k in _FIELDS if getattr(command, k) is not None
-        }
-        if command.kind == "mission":
-            key = (command.sender, command.mission_hash or "")
+        carried = order_fields(order)
+        fields = {k: carried[k] for k in _FIELDS if k in carried}
+        if isinstance(order, MissionHandOut):
+            key = (command.sender, order.mission_hash)
             if key in self._hand_outs:
                 return None
             self._hand_outs.add(key)
-            fields = {"mission_hash": command.mission_hash}
+            fields = {"mission_hash": order.mission_hash}
         fields = {k: list(v) if isinstance(v, tuple) else v for k, v in fields.items()}
         return self._add(
             Entry(

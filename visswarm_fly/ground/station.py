@@ -51,6 +51,7 @@ from visswarm_fly.ground.step_firing import StepFiring
 from visswarm_fly.ground.swarm_view import SwarmView
 from visswarm_fly.mission.interpreter import MissionInterpreter
 from visswarm_fly.mission.schema import Mission
+from visswarm_fly.orders import Hold, Land
 from visswarm_fly.rundir.writer import RunWriter
 from visswarm_fly.textsafe import printable
 
@@ -251,12 +252,12 @@ class MissionStation:
         """Land everyone: the steps stop, the station waits for the landing."""
         self.state.landing = True
         self.state.paused = True
-        self.link.send_to("land", self.ids)
+        self.link.send_to(Land(), self.ids)
 
     def hold_all(self) -> None:
         """Everyone holds where it is: the steps pause."""
         self.state.paused = True
-        self.link.send_to("hold", self.ids)
+        self.link.send_to(Hold(), self.ids)
         self.say("everyone holds: Ctrl-C again to land")
 
     async def _finish(self) -> int:

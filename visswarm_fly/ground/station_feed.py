@@ -24,6 +24,7 @@ from visswarm_fly.ground.snapshot import (
 )
 from visswarm_fly.ground.station import MissionStation
 from visswarm_fly.ground.world_record import outsiders_now
+from visswarm_fly.orders import order_of
 
 
 def _action_name(action: object) -> str:
@@ -107,7 +108,7 @@ def station_command(station: MissionStation) -> Callable[[DashboardCommand], Com
         else:
             if request.everyone and request.action == "resume" and not station.landing:
                 station.paused = False  # the steps go on where a hold for all paused them
-            station.link.send_to(request.action, request.agents)
+            station.link.send_to(order_of(request.action), request.agents)
             if request.everyone and request.action == "abort":
                 station.landing = station.paused = True  # the mission ends
         return CommandResult(True, f"{request.action} sent to {who}")

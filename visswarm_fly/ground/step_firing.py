@@ -24,6 +24,7 @@ from visswarm_fly.ground.swarm_view import SwarmView
 from visswarm_fly.mission.interpreter import MissionInterpreter, Order, Send
 from visswarm_fly.mission.physical import point_refusal
 from visswarm_fly.mission.schema import Mission
+from visswarm_fly.orders import Target
 
 
 class StepFiring:
@@ -115,7 +116,7 @@ class StepFiring:
 
     def _send(self, order: Order, send: Send) -> None:
         agents = send.agents
-        point = send.fields.get("position")
+        point = send.order.position if isinstance(send.order, Target) else None
         if point is not None:  # no agent is sent where it must not fly (it would refuse too)
             refusals = {a: point_refusal(self.mission, send.kind, point, a) for a in agents}
             for agent, reason in refusals.items():
@@ -128,7 +129,7 @@ class StepFiring:
             if not agents:
                 return
         # timed (all agents act at the same instant) and retried until answered
-        for command in self.link.send_step(send.kind, agents, **send.fields):
+        for command in self.link.send_step(send.order, agents):
             self.orders[command.seq] = order  # its refusals go into the summary's `refused`
 
 

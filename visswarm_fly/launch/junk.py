@@ -26,6 +26,7 @@ from visswarm_fly.fadar.messages import (
     encode_status,
 )
 from visswarm_fly.fadar.session import ZenohSettings, open_session
+from visswarm_fly.orders import Heartbeat
 
 ORIGIN_LAT, ORIGIN_LON, ORIGIN_ALT = 50.0764, 14.4180, 300.0
 
@@ -63,7 +64,7 @@ def junk_payloads(swarm: str, now: float) -> dict[str, list[bytes]]:
     (`now`: unix s, the stamps of the messages broken)."""
     pose = encode_pose(Pose(id=1, seq=1, stamp=now, lat=ORIGIN_LAT, lon=ORIGIN_LON,
                             alt=ORIGIN_ALT + 5.0, vel_ned=(0.0, 0.0, 0.0)))
-    cmd = encode_command(Command(seq=1, stamp=now, sender="junk", target="all", kind="heartbeat"))
+    cmd = encode_command(Command(seq=1, stamp=now, sender="junk", target="all", order=Heartbeat()))
     status = encode_status(Status(id=1, seq=1, stamp=now, state="swarm"))
     junk: dict[str, list[bytes]] = {}
     for k in (1, 2, 3, 7, 99):

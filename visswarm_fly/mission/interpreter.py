@@ -5,10 +5,10 @@ Pure: no clock, no network. The caller (`sim.runner`, or `ground.station` with t
 poses and statuses) feeds the mission time, the swarm's centre of mass and speed over the
 agents drawn in the observation (`DRAWN_STATES`: hold, goto, swarm, failsafe) and each
 agent's observed lifecycle state; the interpreter answers with `Order`s: a step that fires
-(or the mission start), and the requests (`Send`: kind, agents, fields) it sends. Every
-agent decides on each request with its own `decisions.lifecycle.Lifecycle`, in flight on
-board and in the simulator alike, so a request the lifecycle refuses is refused in both,
-with the same reason.
+(or the mission start), and the requests it sends (`Send`: one `visswarm_fly.orders`
+order for some agents). Every agent decides on each request with its own
+`decisions.lifecycle.Lifecycle`, in flight on board and in the simulator alike, so a
+request the lifecycle refuses is refused in both, with the same reason.
 
 - The start (`start()`, mission time 0): `swarm on` for every mission agent. The agents
   are in the air at their `swarm.start` positions (in flight the ground station took them
@@ -24,10 +24,10 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import TypedDict
 
 import numpy.typing as npt
 
+from visswarm_fly import orders
 from visswarm_fly.mission.schema import (
     Action,
     LandAction,
@@ -38,40 +38,27 @@ from visswarm_fly.mission.schema import (
     SwarmAction,
     TakeoffAction,
     TargetAction,
-    Vec3,
 )
 from visswarm_fly.mission.triggers import StepSequencer
 
-__all__ = ["AIRBORNE_STATES", "START_NAME", "MissionInterpreter", "Order", "Send", "SendFields",
-           "sends_for"]
+__all__ = ["AIRBORNE_STATES", "START_NAME", "MissionInterpreter", "Order", "Send", "sends_for"]
 
 # Lifecycle states in the air (`decisions.lifecycle.State` values, as statuses carry them).
 AIRBORNE_STATES = frozenset({"taking_off", "hold", "goto", "swarm", "failsafe", "landing"})
 START_NAME = "swarm on (mission start)"  # the name of the start in records and refusals
 
 
-class SendFields(TypedDict, total=False):
-    """The fields of one request, each for the kinds named (see `Send`)."""
-
-    altitude: float  # takeoff, m
-    position: Vec3  # target, m local ENU
-    here: bool  # target
-    direction: Vec3  # direction, unit vector ENU
-    on: bool  # swarm, speed
-    speed: float  # speed, m/s
-
-
 @dataclass(frozen=True)
 class Send:
-    """One request of `kind` (a `fadar.messages.Command` kind) with `fields` for `agents`.
+    """One request, `order` (`visswarm_fly.orders`: a takeoff, target, direction, release,
+    speed, swarm or land order, with its fields and units), for `agents`."""
 
-    Fields, by kind: takeoff `altitude` (m); target `position` (m, local ENU) or `here`
-    (True: each agent's target is where it is when the request reaches it); direction
-    `direction` (unit vector, ENU); swarm `on`; speed `on` and optionally `speed` (m/s)."""
-
-    kind: str
+    order: orders.Order
     agents: tuple[int, ...]
-    fields: SendFields
+
+    @property
+    def kind(self) -> orders.CommandKind:
+        return self.order.kind
 
 
 @dataclass(frozen=True)
@@ -107,26 +94,23 @@ def sends_for(action: Action, states: Mapping[int, str | None]) -> list[Send]:
     agents = action.agents
     if isinstance(action, TargetAction):
         if action.here:
-            return [Send("target", agents, {"here": True})]
+            return [Send(orders.Target(here=True), agents)]
         if action.position is not None:
             p = action.position
-            return [Send("target", agents, {"position": (p[0], p[1], p[2])})]
+            return [Send(orders.Target((p[0], p[1], p[2])), agents)]
         d = action.direction or (1, 0, 0)
-        return [Send("direction", agents, {"direction": (d[0], d[1], d[2])})]
+        return [Send(orders.Direction((d[0], d[1], d[2])), agents)]
     if isinstance(action, ReleaseAction):
-        return [Send("release", agents, {})]
+        return [Send(orders.Release(), agents)]
     if isinstance(action, SpeedAction):
-        fields: SendFields = {"on": action.on}
-        if action.target is not None:
-            fields["speed"] = action.target
-        return [Send("speed", agents, fields)]
+        return [Send(orders.Speed(action.on, action.target), agents)]
     if isinstance(action, SwarmAction):
-        return [Send("swarm", agents, {"on": action.on})]
+        return [Send(orders.Swarm(action.on), agents)]
     if isinstance(action, TakeoffAction):
         grounded = tuple(a for a in agents if states.get(a) not in AIRBORNE_STATES)
-        return [Send("takeoff", grounded, {"altitude": action.altitude})] if grounded else []
+        return [Send(orders.Takeoff(action.altitude), grounded)] if grounded else []
     assert isinstance(action, LandAction)
-    return [Send("land", agents, {})]
+    return [Send(orders.Land(), agents)]
 
 
 class MissionInterpreter:
@@ -152,7 +136,7 @@ class MissionInterpreter:
         follower until a step gives it a target (the start rule)."""
         self.started = True
         agents = tuple(self.mission.agent_ids)
-        return Order(None, 0.0, "start", (Send("swarm", agents, {"on": True}),))
+        return Order(None, 0.0, "start", (Send(orders.Swarm(True), agents),))
 
     def due(
         self,

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from visswarm_fly.fadar.codec import PLAIN
-from visswarm_fly.ground.one_shot import carry_out
+from visswarm_fly.ground.one_shot import carry_out, one_shot_order
 from visswarm_fly.rehearsal.stage import Answered, Stage
 
 if TYPE_CHECKING:
@@ -42,8 +42,8 @@ def operator_command(at: float, kind: str, agents: tuple[int, ...] = (),
         operator = rehearsal.operator
         t = operator.mission_time()
         codec = rehearsal.codecs.get("operator", PLAIN)
-        answer = await carry_out(operator.session(), rehearsal.swarm, kind, agents, wait,
-                                 codec, clock=rehearsal.world.clock)
+        answer = await carry_out(operator.session(), rehearsal.swarm, one_shot_order(kind),
+                                 agents, wait, codec, clock=rehearsal.world.clock)
         operator.record(Answered(t, kind, agents, answer))
 
     return Action(at, run, f"mission {kind} {','.join(map(str, agents)) or 'all'}")

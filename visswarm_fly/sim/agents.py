@@ -27,12 +27,14 @@ from dataclasses import dataclass, replace
 import numpy as np
 import numpy.typing as npt
 
+from visswarm_fly import orders
 from visswarm_fly.core.swarm_controller import SwarmController
 from visswarm_fly.decisions import effects as ef
 from visswarm_fly.decisions import lifecycle as lc
 from visswarm_fly.decisions.effects import dispatch
+from visswarm_fly.decisions.order_request import request_of
 from visswarm_fly.decisions.safety import takeoff_blocker
-from visswarm_fly.mission.interpreter import Order, Send
+from visswarm_fly.mission.interpreter import Order
 from visswarm_fly.mission.physical import point_refusal
 from visswarm_fly.mission.schema import Mission
 
@@ -69,24 +71,6 @@ class Control:
     index: IntArray
 
 
-def request_of(send: Send) -> lc.Request:
-    """The lifecycle's view of a request (as `agent.command_intake.request_of` of a command)."""
-    f = send.fields
-
-    def vec(v: lc.Vec3 | None) -> lc.Vec3 | None:
-        return None if v is None else (float(v[0]), float(v[1]), float(v[2]))
-
-    return lc.Request(
-        kind=send.kind,
-        altitude=f.get("altitude"),
-        position=vec(f.get("position")),
-        here=bool(f.get("here")),
-        direction=vec(f.get("direction")),
-        on=f.get("on"),
-        speed_target=f.get("speed"),
-    )
-
-
 class SimAgents:
     """The lifecycles and motion modes of the simulator's agents (index k: agent ids[k])."""
 
@@ -114,11 +98,11 @@ class SimAgents:
         (N, 3) m ENU: where each agent's peers see it (a takeoff's clearance, as on board)."""
         calls: dict[lc.Effect, list[int]] = {}
         for send in order.sends:
-            request = request_of(send)
+            request = request_of(send.order)  # as on board (`agent.command_intake`)
             for agent_id in send.agents:
                 k = self._index[agent_id]
                 asked = request
-                if send.kind == "takeoff":
+                if isinstance(send.order, orders.Takeoff):
                     asked = replace(request, unsafe=self._takeoff_blocker(k, positions))
                 elif request.position is not None and self.mission is not None:
                     unsafe = point_refusal(self.mission, send.kind, request.position, agent_id)

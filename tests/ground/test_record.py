@@ -92,7 +92,7 @@ def test_refusals_of_our_mission_orders_in_the_simulator_s_fields() -> None:
     record.status(_status(1, "hold", Ack(5, False, "release only", "release")), 6.1, "mission")
     record.status(_status(1, "hold", Ack(6, False, "no", "hold")), 7.1, "mission")
     orders = {3: (None, "swarm on (mission start)", 0.0), 4: (1, "too early", 4.0)}
-    assert record.refusals(orders) == [
+    assert [r.as_json() for r in record.refusals(orders)] == [
         {"t": 0.0, "step": None, "name": "swarm on (mission start)", "agent": 2,
          "kind": "swarm", "reason": "swarm on only from hold"},
         *({"t": 4.05, "step": 1, "name": "too early", "agent": a, "kind": "target",

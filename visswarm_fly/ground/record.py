@@ -32,11 +32,11 @@ from __future__ import annotations
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import TypedDict
 
 from visswarm_fly.fadar.messages import Ack, Command, Status
 from visswarm_fly.fadar.speakers import key_in_use_text
 from visswarm_fly.orders import Heartbeat, MissionHandOut, order_fields
+from visswarm_fly.rundir.refusals import Refusal
 from visswarm_fly.textsafe import printable
 
 MAX_ENTRIES = 2000  # a sender that floods the swarm must not grow the record without bound
@@ -50,19 +50,6 @@ EXIT_STATUS = {
     "landed by operator": 4,
     "failsafe": 5,
 }
-
-
-class Refusal(TypedDict):
-    """One agent's refused request of a mission order (summary.json `refused`, the
-    simulator's fields): mission time s, step index (None: the start), its name, the
-    request's kind and why."""
-
-    t: float
-    step: int | None
-    name: str
-    agent: int
-    kind: str
-    reason: str
 
 
 @dataclass

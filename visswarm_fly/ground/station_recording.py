@@ -19,10 +19,11 @@ from visswarm_fly.fadar.messages import Command, Status
 from visswarm_fly.fadar.neighbour_table import Neighbour
 from visswarm_fly.ground import plan
 from visswarm_fly.ground.link import GroundLink
-from visswarm_fly.ground.record import FlightRecord, Refusal
+from visswarm_fly.ground.record import FlightRecord
 from visswarm_fly.ground.station_state import StationOptions, StationState
 from visswarm_fly.ground.swarm_view import SwarmView
 from visswarm_fly.mission.schema import Mission
+from visswarm_fly.rundir.refusals import Refusal
 from visswarm_fly.rundir.writer import RunWriter
 
 if TYPE_CHECKING:
@@ -145,7 +146,7 @@ class StationRecording:
             "disarmed": all(s is not None and not s.armed for s in statuses.values()),
             "interrupted": self.state.interrupted,
             "commands": self.record.as_json(),
-            "refused": refused,
+            "refused": [r.as_json() for r in refused],
             "commands_left_out": self.record.left_out,
             "preflight_dropped": preflight_dropped,
             "ground_dropped": dict(self.link.poses.dropped + self.link.dropped),

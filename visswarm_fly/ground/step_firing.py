@@ -17,7 +17,7 @@ from collections.abc import Callable
 
 from visswarm_fly.ground import plan
 from visswarm_fly.ground.link import GroundLink
-from visswarm_fly.ground.record import FlightRecord, Refusal
+from visswarm_fly.ground.record import FlightRecord
 from visswarm_fly.ground.station_recording import StationRecording
 from visswarm_fly.ground.station_state import StationOptions, StationState, WaitFor
 from visswarm_fly.ground.swarm_view import SwarmView
@@ -25,6 +25,7 @@ from visswarm_fly.mission.interpreter import MissionInterpreter, Order, Send
 from visswarm_fly.mission.physical import point_refusal
 from visswarm_fly.mission.schema import Mission
 from visswarm_fly.orders import Target
+from visswarm_fly.rundir.refusals import Refusal
 
 
 class StepFiring:
@@ -102,7 +103,7 @@ class StepFiring:
         station's own, by time (the start's first), then agent."""
         orders = {seq: (o.index, o.name, o.time) for seq, o in self.orders.items()}
         return sorted(record.refusals(orders) + self.ground_refused,
-                      key=lambda r: (r["t"], r["step"] is not None, r["agent"]))
+                      key=lambda r: (r.t, r.step is not None, r.agent))
 
     def _fire(self, order: Order) -> None:
         step, t = order.step, order.time

@@ -37,28 +37,12 @@ from visswarm_fly.decisions.safety import takeoff_blocker
 from visswarm_fly.mission.interpreter import Order
 from visswarm_fly.mission.physical import point_refusal
 from visswarm_fly.mission.schema import Mission
+from visswarm_fly.rundir.refusals import Refusal
 
 GROUND, CLIMB, HOVER, GOTO, SWARM, DESCEND = 0, 1, 2, 3, 4, 5  # motion modes
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
-
-
-@dataclass(frozen=True)
-class Refusal:
-    """A request an agent's lifecycle refused: at mission time `t` (s), from step `step`
-    (its index; None: the mission start) named `name`."""
-
-    t: float
-    step: int | None
-    name: str
-    agent: int
-    kind: str
-    reason: str
-
-    def as_json(self) -> dict[str, object]:
-        return {"t": round(self.t, 4), "step": self.step, "name": self.name,
-                "agent": self.agent, "kind": self.kind, "reason": self.reason}
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,7 @@ from visswarm_fly.core.world import WorldController, WorldWatch
 from visswarm_fly.mission.interpreter import Order
 from visswarm_fly.mission.schema import Mission
 from visswarm_fly.rundir import RunWriter
-from visswarm_fly.sim.agents import Refusal
+from visswarm_fly.rundir.refusals import Refusal
 from visswarm_fly.sim.groups import ControllerGroup
 from visswarm_fly.sim.mode_masks import ModeMasks
 from visswarm_fly.sim.physics import PointMasses

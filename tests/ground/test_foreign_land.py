@@ -3,14 +3,13 @@ or not the flight record still had room for it (the record is bounded against fl
 
 from __future__ import annotations
 
-from collections import Counter
 from pathlib import Path
-from types import SimpleNamespace
 from typing import Any, cast
 
 import pytest
 
-from visswarm_fly.fadar.messages import Command, Status
+from tests.ground.quiet_link import QuietLink
+from visswarm_fly.fadar.messages import Command
 from visswarm_fly.ground.record import MAX_ENTRIES
 from visswarm_fly.ground.station import MissionStation, StationOptions
 from visswarm_fly.mission.loader import parse_mission
@@ -19,28 +18,13 @@ from visswarm_fly.orders import Hold, order_of
 WALL = 1.7e9  # unix s
 
 
-class _Link:
-    """What `MissionStation` reads of a link when it is built and hears commands."""
-
-    def __init__(self) -> None:
-        self.clock = SimpleNamespace(monotonic=lambda: 0.0, time=lambda: WALL)
-        self.pose_listeners: list[Any] = []
-        self.status_listeners: list[Any] = []
-        self.command_listeners: list[Any] = []
-        self.poses = SimpleNamespace(dropped=Counter[str](), latest=lambda i: None)
-        self.dropped = Counter[str]()
-        self.retry = SimpleNamespace(never_acknowledged=[], retries=0)
-        self.statuses: dict[int, Status] = {}
-        self.alive: set[int] = set()
-
-
-def _station(tmp_path: Path) -> tuple[MissionStation, _Link, list[str]]:
+def _station(tmp_path: Path) -> tuple[MissionStation, QuietLink, list[str]]:
     mission = parse_mission(
         {"name": "f", "swarm": {"agents": 2, "radius": 0.5,
                                 "start": {"positions": [[0, 0, 10], [6, 0, 10]]}}},
         "f.yaml",
     )
-    link = _Link()
+    link = QuietLink(WALL)
     said: list[str] = []
     station = MissionStation(mission, "name: f\n", cast(Any, link), StationOptions(
         out_dir=tmp_path / "run"), said.append)

@@ -12,14 +12,13 @@ from __future__ import annotations
 import asyncio
 import json
 import math
-from collections import Counter
 from pathlib import Path
-from types import SimpleNamespace
 from typing import Any, cast
 
 import numpy as np
 import pytest
 
+from tests.ground.quiet_link import QuietLink
 from visswarm_fly.core.obstacles import Box, Cylinder, Traffic, World
 from visswarm_fly.fadar.messages import OutsiderSeen, Status
 from visswarm_fly.fadar.neighbour_table import Neighbour
@@ -126,32 +125,12 @@ BASE: dict[str, Any] = {
 }
 
 
-class _Link:
-    """What `MissionStation` reads of a link when it closes its run directory."""
-
-    def __init__(self) -> None:
-        self.clock = SimpleNamespace(monotonic=lambda: 0.0, time=lambda: WALL)
-        self.pose_listeners: list[Any] = []
-        self.status_listeners: list[Any] = []
-        self.command_listeners: list[Any] = []
-        self.poses = SimpleNamespace(dropped=Counter[str](), latest=lambda i: None)
-        self.dropped = Counter[str]()
-        self.retry = SimpleNamespace(never_acknowledged=[], retries=0)
-        self.statuses: dict[int, Status] = {}
-        self.alive: set[int] = set()
-
-    def fresh_status(self, agent: int, now: float, max_age: float) -> Status | None:
-        return self.statuses.get(agent)
-
-    def stop_input(self) -> None:
-        pass
-
-
 def _station(tmp_path: Path, world: dict[str, Any] | None) -> MissionStation:
     data = BASE | ({"world": world} if world is not None else {})
     mission = parse_mission(data, "w.yaml")
     options = StationOptions(out_dir=tmp_path / "run")
-    station = MissionStation(mission, "name: w\n", cast(Any, _Link()), options, lambda _: None)
+    link = cast(Any, QuietLink(WALL))
+    station = MissionStation(mission, "name: w\n", link, options, lambda _: None)
     station.hurry = True  # no plots
     return station
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from visswarm_fly import orders
 from visswarm_fly.agent.clock import (
     CLOCK_NONE,
     ClockEstimate,
@@ -54,10 +55,10 @@ def test_host_clock_is_trusted_unless_the_autopilot_disagrees() -> None:
 
 def test_swarm_on_is_refused_with_the_reason_and_nothing_changes() -> None:
     life = lc.Lifecycle(lc.State.HOLD)
-    decision = life.request(lc.Request("swarm", on=True, unsafe=CLOCK_NONE))
+    decision = life.request(lc.Request(orders.Swarm(True), unsafe=CLOCK_NONE))
     assert not decision.accepted and decision.reason == CLOCK_NONE and not decision.effects
     assert life.state is lc.State.HOLD
-    assert life.request(lc.Request("swarm", on=True)).accepted
+    assert life.request(lc.Request(orders.Swarm(True))).accepted
     assert life.state is lc.State.SWARM
     # Already swarming: an unsafe clock does not take it out (that is not a request's job).
-    assert life.request(lc.Request("swarm", on=True, unsafe=CLOCK_NONE)).accepted
+    assert life.request(lc.Request(orders.Swarm(True), unsafe=CLOCK_NONE)).accepted

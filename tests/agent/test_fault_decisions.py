@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from visswarm_fly import orders
 from visswarm_fly.decisions.autopilot_link import AutopilotLink, LinkChange
 from visswarm_fly.decisions.lifecycle import (
     LINK_BACK_AIRBORNE,
@@ -66,11 +67,11 @@ def test_link_lost_elsewhere_keeps_the_state_and_says_why(state: State) -> None:
 def test_every_command_is_refused_while_the_link_is_down() -> None:
     life = Lifecycle(State.SWARM)
     life.on_link_lost()
-    for req in (Request("land"), Request("hold"), Request("resume"), Request("abort"),
-                Request("swarm", on=True)):
+    for req in (Request(orders.Land()), Request(orders.Hold()), Request(orders.Resume()),
+                Request(orders.Abort()), Request(orders.Swarm(True))):
         d = life.request(req)
         assert not d.accepted and LINK_LOST in d.reason
-    assert life.request(Request("heartbeat")).accepted
+    assert life.request(Request(orders.Heartbeat())).accepted
     assert life.state is State.FAILSAFE
 
 
@@ -80,7 +81,7 @@ def test_link_back_airborne_holds_and_accepts_commands() -> None:
     d = life.on_link_regained(in_air=True)
     assert d.accepted and d.effects == (Hold(),)
     assert life.state is State.HOLD and life.reason == LINK_BACK_AIRBORNE
-    assert life.request(Request("swarm", on=True)).accepted and life.state is State.SWARM
+    assert life.request(Request(orders.Swarm(True))).accepted and life.state is State.SWARM
     assert life.reason == ""  # a command put it there
 
 
@@ -89,7 +90,7 @@ def test_link_back_on_the_ground_is_idle_and_can_take_off() -> None:
     life.on_link_lost()
     d = life.on_link_regained(in_air=False)
     assert d.accepted and life.state is State.IDLE and life.reason == LINK_BACK_GROUND
-    assert life.request(Request("takeoff", altitude=5.0)).accepted
+    assert life.request(Request(orders.Takeoff(5.0))).accepted
 
 
 def test_link_back_while_landing_lands_again() -> None:
@@ -107,7 +108,7 @@ def test_link_back_while_landing_lands_again() -> None:
 def test_resume_from_failsafe_or_hold_re_enters_the_swarm_keeping_the_role(state: State) -> None:
     life = Lifecycle(state)
     life.last_reason = "control loop stalled 3.10 s: watchdog braked and held"
-    d = life.request(Request("resume"))
+    d = life.request(Request(orders.Resume()))
     assert d.accepted and d.effects == (SwarmOn(resume=True),)
     assert life.state is State.SWARM and life.reason == ""
 
@@ -117,14 +118,14 @@ def test_resume_from_failsafe_or_hold_re_enters_the_swarm_keeping_the_role(state
 )
 def test_resume_elsewhere_is_refused_with_the_state(state: State) -> None:
     life = Lifecycle(state)
-    d = life.request(Request("resume"))
+    d = life.request(Request(orders.Resume()))
     assert not d.accepted and d.reason == f"resume only from failsafe or hold, state is {state}"
     assert life.state is state
 
 
 def test_resume_refused_with_the_reason_it_is_unsafe() -> None:
     life = Lifecycle(State.FAILSAFE)
-    d = life.request(Request("resume", unsafe="own position stale: 2.00 s old"))
+    d = life.request(Request(orders.Resume(), unsafe="own position stale: 2.00 s old"))
     assert not d.accepted and d.reason == "own position stale: 2.00 s old"
     assert life.state is State.FAILSAFE
 
@@ -183,7 +184,8 @@ def test_duplicate_id_while_landing_keeps_landing_and_exits_only_landed_and_disa
 def test_duplicate_id_refuses_what_starts_flying_allows_landing() -> None:
     life = Lifecycle(State.HOLD)
     life.on_duplicate_id(DUP)
-    for req in (Request("resume"), Request("swarm", on=True), Request("goto", position=(0, 0, 5))):
-        d = life.request(req)  # type: ignore[arg-type]
+    for req in (Request(orders.Resume()), Request(orders.Swarm(True)),
+                Request(orders.Goto((0, 0, 5)))):
+        d = life.request(req)
         assert not d.accepted and DUP in d.reason
-    assert life.request(Request("land")).accepted and life.state is State.LANDING
+    assert life.request(Request(orders.Land())).accepted and life.state is State.LANDING

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 
+from visswarm_fly import orders
 from visswarm_fly.decisions.lifecycle import (
     Goto,
     Hold,
@@ -21,6 +22,10 @@ from visswarm_fly.decisions.lifecycle import (
     Takeoff,
     TargetHere,
 )
+from visswarm_fly.fadar.messages import mission_text_hash
+
+MISSION_TEXT = "name: m\n"
+HAND_OUT = orders.MissionHandOut(MISSION_TEXT, mission_text_hash(MISSION_TEXT))
 
 
 def at(state: State) -> Lifecycle:
@@ -29,26 +34,26 @@ def at(state: State) -> Lifecycle:
 
 def test_full_flight_sequence() -> None:
     life = Lifecycle()
-    d = life.request(Request("takeoff", altitude=10.0))
+    d = life.request(Request(orders.Takeoff(10.0)))
     assert d.accepted and d.effects == (Takeoff(10.0),) and life.state is State.TAKING_OFF
     assert life.on_airborne().accepted and life.state is State.HOLD
-    d = life.request(Request("goto", position=(1.0, 2.0, 10.0)))
+    d = life.request(Request(orders.Goto((1.0, 2.0, 10.0))))
     assert d.effects == (Goto((1.0, 2.0, 10.0)),) and life.state is State.GOTO
-    d = life.request(Request("swarm", on=True))
+    d = life.request(Request(orders.Swarm(True)))
     assert d.effects == (SwarmOn(),) and life.state is State.SWARM and life.swarm_on
-    assert life.request(Request("target", position=(5.0, 0.0, 10.0))).effects == (
+    assert life.request(Request(orders.Target((5.0, 0.0, 10.0)))).effects == (
         SetTarget((5.0, 0.0, 10.0)),
     )
-    assert life.request(Request("direction", direction=(1.0, 0.0, 0.0))).effects == (
+    assert life.request(Request(orders.Direction((1.0, 0.0, 0.0)))).effects == (
         SetDirection((1.0, 0.0, 0.0)),
     )
-    assert life.request(Request("release")).effects == (Release(),)
+    assert life.request(Request(orders.Release())).effects == (Release(),)
     assert not life.has_target
-    assert life.request(Request("speed", on=True, speed_target=2.0)).effects == (
+    assert life.request(Request(orders.Speed(True, 2.0))).effects == (
         SetSpeed(True, 2.0),
     )
     assert life.speed_on
-    d = life.request(Request("land"))
+    d = life.request(Request(orders.Land()))
     assert d.effects == (Land(),) and life.state is State.LANDING
     assert life.on_landed().accepted and life.state is State.IDLE
     assert not life.speed_on and not life.has_target
@@ -57,30 +62,23 @@ def test_full_flight_sequence() -> None:
 @pytest.mark.parametrize(
     ("state", "request_", "reason_part"),
     [
-        (State.TAKING_OFF, Request("takeoff", altitude=5.0), "takeoff only from idle"),
-        (State.SWARM, Request("takeoff", altitude=5.0), "takeoff only from idle"),
-        (State.IDLE, Request("takeoff"), "positive altitude"),
-        (State.IDLE, Request("takeoff", altitude=-1.0), "positive altitude"),
-        (State.IDLE, Request("hold"), "hold only in the air"),
-        (State.IDLE, Request("land"), "land only in the air"),
-        (State.IDLE, Request("abort"), "abort only in the air"),
-        (State.IDLE, Request("goto", position=(0.0, 0.0, 5.0)), "goto only from"),
-        (State.TAKING_OFF, Request("goto", position=(0.0, 0.0, 5.0)), "goto only from"),
-        (State.LANDING, Request("goto", position=(0.0, 0.0, 5.0)), "goto only from"),
-        (State.HOLD, Request("goto"), "needs a position"),
-        (State.IDLE, Request("swarm", on=True), "swarm on only from"),
-        (State.TAKING_OFF, Request("swarm", on=True), "swarm on only from"),
-        (State.LANDING, Request("swarm", on=True), "swarm on only from"),
-        (State.HOLD, Request("swarm"), "needs on or off"),
-        (State.HOLD, Request("target", position=(0.0, 0.0, 5.0)), "only with the swarm on"),
-        (State.GOTO, Request("direction", direction=(1.0, 0.0, 0.0)), "only with the swarm on"),
-        (State.HOLD, Request("release"), "only with the swarm on"),
-        (State.IDLE, Request("speed", on=True), "only with the swarm on"),
-        (State.SWARM, Request("speed"), "needs on or off"),
-        (State.SWARM, Request("target"), "needs a position"),
-        (State.SWARM, Request("direction"), "needs a unit vector"),
-        (State.HOLD, Request("mission"), "only on the ground"),
-        (State.IDLE, Request("dance"), "unknown command"),
+        (State.TAKING_OFF, Request(orders.Takeoff(5.0)), "takeoff only from idle"),
+        (State.SWARM, Request(orders.Takeoff(5.0)), "takeoff only from idle"),
+        (State.IDLE, Request(orders.Takeoff(-1.0)), "positive altitude"),
+        (State.IDLE, Request(orders.Hold()), "hold only in the air"),
+        (State.IDLE, Request(orders.Land()), "land only in the air"),
+        (State.IDLE, Request(orders.Abort()), "abort only in the air"),
+        (State.IDLE, Request(orders.Goto((0.0, 0.0, 5.0))), "goto only from"),
+        (State.TAKING_OFF, Request(orders.Goto((0.0, 0.0, 5.0))), "goto only from"),
+        (State.LANDING, Request(orders.Goto((0.0, 0.0, 5.0))), "goto only from"),
+        (State.IDLE, Request(orders.Swarm(True)), "swarm on only from"),
+        (State.TAKING_OFF, Request(orders.Swarm(True)), "swarm on only from"),
+        (State.LANDING, Request(orders.Swarm(True)), "swarm on only from"),
+        (State.HOLD, Request(orders.Target((0.0, 0.0, 5.0))), "only with the swarm on"),
+        (State.GOTO, Request(orders.Direction((1.0, 0.0, 0.0))), "only with the swarm on"),
+        (State.HOLD, Request(orders.Release()), "only with the swarm on"),
+        (State.IDLE, Request(orders.Speed(True)), "only with the swarm on"),
+        (State.HOLD, Request(HAND_OUT), "only on the ground"),
     ],
 )
 def test_refusals_keep_state_and_say_why(state: State, request_: Request, reason_part: str) -> None:
@@ -92,60 +90,76 @@ def test_refusals_keep_state_and_say_why(state: State, request_: Request, reason
     assert life.state is state
 
 
+@pytest.mark.parametrize("kind", ["takeoff", "goto", "swarm", "speed", "target", "direction"])
+def test_an_order_without_the_fields_its_kind_needs_cannot_be_made(kind: str) -> None:
+    with pytest.raises(ValueError, match=f"a {kind} order needs"):
+        orders.order_of(kind)
+
+
+def test_a_target_order_has_a_position_or_here_never_neither_nor_both() -> None:
+    for position, here in ((None, False), ((0.0, 0.0, 5.0), True)):
+        with pytest.raises(ValueError, match="exactly one of position and here"):
+            orders.Target(position, here)
+
+
+def test_an_order_of_an_unknown_kind_cannot_be_made() -> None:
+    with pytest.raises(ValueError, match="unknown command kind 'dance'"):
+        orders.order_of("dance")
+
+
 @pytest.mark.parametrize("state", [State.TAKING_OFF, State.GOTO, State.SWARM, State.FAILSAFE])
 def test_hold_from_every_airborne_state(state: State) -> None:
     life = at(state)
-    d = life.request(Request("hold"))
+    d = life.request(Request(orders.Hold()))
     assert d.accepted and d.effects == (Hold(),) and life.state is State.HOLD
 
 
 @pytest.mark.parametrize("state", [State.HOLD, State.GOTO, State.SWARM, State.FAILSAFE])
 def test_abort_holds_then_lands(state: State) -> None:
     life = at(state)
-    d = life.request(Request("abort"))
+    d = life.request(Request(orders.Abort()))
     assert d.effects == (Hold(), Land()) and life.state is State.LANDING
 
 
 def test_land_while_landing_is_accepted_without_effect() -> None:
     life = at(State.LANDING)
-    for kind in ("land", "abort"):
-        d = life.request(Request(kind))
+    for order in (orders.Land(), orders.Abort()):
+        d = life.request(Request(order))
         assert d.accepted and d.effects == () and life.state is State.LANDING
 
 
 def test_swarm_on_twice_and_off_twice() -> None:
     life = at(State.SWARM)
-    assert life.request(Request("swarm", on=True)).effects == ()
-    d = life.request(Request("swarm", on=False))
+    assert life.request(Request(orders.Swarm(True))).effects == ()
+    d = life.request(Request(orders.Swarm(False)))
     assert d.effects == (SwarmOff(), Hold()) and life.state is State.HOLD
-    d = life.request(Request("swarm", on=False))
+    d = life.request(Request(orders.Swarm(False)))
     assert d.accepted and d.effects == () and life.state is State.HOLD
 
 
 def test_swarm_on_gives_no_target_and_target_here_holds_in_place() -> None:
     life = at(State.HOLD)
-    assert life.request(Request("swarm", on=True)).effects == (SwarmOn(),)
+    assert life.request(Request(orders.Swarm(True))).effects == (SwarmOn(),)
     assert not life.has_target  # the start rule: a follower
-    d = life.request(Request("target", here=True))
+    d = life.request(Request(orders.Target(here=True)))
     assert d.accepted and d.effects == (TargetHere(),) and life.has_target
-    assert not life.request(Request("target")).accepted  # neither a position nor here
 
 
 def test_passive_commands_never_change_state() -> None:
     for state in State:
         life = at(state)
-        assert life.request(Request("heartbeat")).accepted
+        assert life.request(Request(orders.Heartbeat())).accepted
         assert life.state is state
-    assert at(State.IDLE).request(Request("mission")).accepted
+    assert at(State.IDLE).request(Request(HAND_OUT)).accepted
 
 
 def test_an_unsafe_takeoff_is_refused_with_its_reason_and_stays_idle() -> None:
     life = at(State.IDLE)
     why = "takeoff refused: agent 2 is in the air 1.0 m from this spot (clearance 3 m)"
-    decision = life.request(Request("takeoff", altitude=5.0, unsafe=why))
+    decision = life.request(Request(orders.Takeoff(5.0), unsafe=why))
     assert not decision.accepted and decision.reason == why and decision.effects == ()
     assert life.state is State.IDLE
-    assert life.request(Request("takeoff", altitude=5.0)).accepted  # once clear
+    assert life.request(Request(orders.Takeoff(5.0))).accepted  # once clear
     assert life.state is State.TAKING_OFF
 
 
@@ -198,7 +212,7 @@ def test_failsafe_stops_commanding_and_only_a_command_leaves_it() -> None:
     assert d.effects == (StopCommanding(),) and life.state is State.FAILSAFE
     assert not life.on_failsafe("again").accepted and life.state is State.FAILSAFE
     assert not life.on_airborne().accepted and life.state is State.FAILSAFE
-    assert life.request(Request("swarm", on=True)).effects == (SwarmOn(),)
+    assert life.request(Request(orders.Swarm(True))).effects == (SwarmOn(),)
     for state in (State.IDLE, State.LANDING):
         assert not at(state).on_failsafe("x").accepted
 
@@ -211,4 +225,4 @@ def test_an_agent_started_with_its_vehicle_in_the_air_is_in_failsafe_and_can_lan
     assert d.accepted and d.effects == () and life.state is State.FAILSAFE
     assert life.reason == STARTED_AIRBORNE
     assert not life.on_started_airborne().accepted  # once
-    assert life.request(Request("land")).accepted and life.state is State.LANDING
+    assert life.request(Request(orders.Land())).accepted and life.state is State.LANDING

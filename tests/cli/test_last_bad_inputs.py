@@ -11,6 +11,7 @@ from tests.cli.invoke import assert_refused, invoke
 from tests.sim.missions import make_mission, mission_data, simulate, write_mission
 from visswarm_fly.decisions.lifecycle import Lifecycle, Request, State
 from visswarm_fly.mission.physical import point_refusal
+from visswarm_fly.orders import Goto, Target
 from visswarm_fly.rundir.layout import METRICS_COLUMNS, TRAJECTORY_COLUMNS
 
 ROW = {"positions": [[0.0, 0.0, 10.0], [6.0, 0.0, 10.0]]}
@@ -84,11 +85,11 @@ def test_a_point_outside_the_limits_is_refused_by_the_lifecycle_with_the_reason(
                                                 "max": [20.0, 20.0, 20.0]}})
     for point, problem in (((0.0, 0.0, -1000.0), "below the ground"),
                            ((0.0, 50.0, 10.0), "outside the geofence")):
-        for kind, state in (("target", State.SWARM), ("goto", State.HOLD)):
-            reason = point_refusal(mission, kind, point, 1)
-            assert reason.startswith(f"{kind} refused: ") and problem in reason
+        for order, state in ((Target(point), State.SWARM), (Goto(point), State.HOLD)):
+            reason = point_refusal(mission, order.kind, point, 1)
+            assert reason.startswith(f"{order.kind} refused: ") and problem in reason
             life = Lifecycle(state)
-            decision = life.request(Request(kind, position=point, unsafe=reason))
+            decision = life.request(Request(order, unsafe=reason))
             assert not decision.accepted and decision.reason == reason and life.state is state
     assert point_refusal(mission, "target", (5.0, 5.0, 10.0), 1) == ""
 

@@ -13,6 +13,7 @@ import pytest
 from cryptography import x509
 from cryptography.hazmat.primitives import serialization
 
+from visswarm_fly import orders
 from visswarm_fly.decisions.lifecycle import Land, Lifecycle, Request, State
 from visswarm_fly.fadar import keys
 from visswarm_fly.fadar.messages import MessageError
@@ -178,6 +179,6 @@ def test_a_revoked_agent_lands_and_flies_no_more() -> None:
     assert not life.on_revoked(why).accepted and life.state is State.LANDING
     life = Lifecycle(State.IDLE)
     assert not life.on_revoked(why).accepted and life.may_exit(armed=False)
-    for req in (Request("takeoff", altitude=10.0), Request("resume")):
+    for req in (Request(orders.Takeoff(10.0)), Request(orders.Resume())):
         d = life.request(req)
         assert not d.accepted and why in d.reason

@@ -15,7 +15,7 @@ from tests.sim.missions import make_mission, mission_data, simulate, write_missi
 from visswarm_fly.cli import main
 from visswarm_fly.decisions.lifecycle import Lifecycle, Request, State
 from visswarm_fly.mission.schema import Mission
-from visswarm_fly.orders import Land, Takeoff, order_of
+from visswarm_fly.orders import Direction, Land, Release, Speed, Swarm, Takeoff, Target, order_of
 from visswarm_fly.sim.runner import Simulation
 
 TARGET_WHILE_HOLDING = [
@@ -38,7 +38,7 @@ def test_a_target_while_holding_is_refused_with_the_lifecycle_s_reason(
                                                           steps=TARGET_WHILE_HOLDING))
     assert main(["sim", str(path), "--out", str(tmp_path / "out")]) == 0
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
-    reason = _reason(State.HOLD, Request("target", position=(5.0, 5.0, 10.0)))
+    reason = _reason(State.HOLD, Request(Target((5.0, 5.0, 10.0))))
     assert reason == "target only with the swarm on, state is hold"
     assert summary["refused"] == [
         {"t": 2.0, "step": 1, "name": "too early", "agent": a, "kind": "target", "reason": reason}
@@ -54,20 +54,20 @@ def test_a_target_while_holding_is_refused_with_the_lifecycle_s_reason(
     [
         # release and speed only with the swarm on
         ([{"at": 0.5, "swarm": {"agents": [3], "state": "off"}},
-          {"at": 1.0, "release": {"agents": [3]}}], State.HOLD, Request("release")),
+          {"at": 1.0, "release": {"agents": [3]}}], State.HOLD, Request(Release())),
         ([{"at": 0.5, "swarm": {"agents": [3], "state": "off"}},
           {"at": 1.0, "speed": {"agents": [3], "state": "on"}}],
-         State.HOLD, Request("speed", on=True)),
+         State.HOLD, Request(Speed(True))),
         ([{"at": 0.5, "swarm": {"agents": [3], "state": "off"}},
           {"at": 1.0, "target": {"agents": [3], "direction": [1.0, 0.0, 0.0]}}],
-         State.HOLD, Request("direction", direction=(1.0, 0.0, 0.0))),
+         State.HOLD, Request(Direction((1.0, 0.0, 0.0)))),
         # land only in the air: a second land once on the ground (12 s after the first)
         ([{"at": 0.0, "land": {"agents": [3]}}, {"at": 14.0, "land": {"agents": [3]}}],
-         State.IDLE, Request("land")),
+         State.IDLE, Request(Land())),
         # swarm on only from hold, goto or failsafe: not while landing
         ([{"at": 0.0, "land": {"agents": [3]}},
           {"at": 1.0, "swarm": {"agents": [3], "state": "on"}}],
-         State.LANDING, Request("swarm", on=True)),
+         State.LANDING, Request(Swarm(True))),
     ],
 )
 def test_each_lifecycle_rule_refuses_in_sim(

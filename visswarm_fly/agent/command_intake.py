@@ -18,7 +18,6 @@ from visswarm_fly.agent.command_schedule import CommandSchedule
 from visswarm_fly.agent.effects import EffectRunner
 from visswarm_fly.agent.run_log import RunLog
 from visswarm_fly.decisions import lifecycle as lc
-from visswarm_fly.decisions.order_request import request_of
 from visswarm_fly.fadar.exchange import CommandChannel
 from visswarm_fly.fadar.messages import Ack, Command
 from visswarm_fly.mission.schema import Mission
@@ -73,7 +72,7 @@ class CommandIntake:
                 continue
             handled = True
             unsafe = blocker(command)  # resume, swarm on: why it is unsafe now
-            decision = self.life.request(request_of(order, unsafe))
+            decision = self.life.request(lc.Request(order, unsafe))
             self._ack(command, decision.accepted, decision.reason)
             if decision.accepted:
                 self.runner.apply(decision.effects)
@@ -89,7 +88,7 @@ class CommandIntake:
     def _new_mission(self, command: Command, hand_out: MissionHandOut) -> None:
         digest = hand_out.mission_hash
         self.mission_digest = digest
-        decision = self.life.request(request_of(hand_out))
+        decision = self.life.request(lc.Request(hand_out))
         if not decision.accepted:
             self._ack(command, False, decision.reason)
             return

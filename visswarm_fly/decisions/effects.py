@@ -16,6 +16,12 @@ from typing import Protocol, TypeVar
 Vec3 = tuple[float, float, float]
 
 
+def coordinates(v: Vec3) -> Vec3:
+    """`v`'s three coordinates as Python floats, as effects carry them (units and frame
+    unchanged: m local ENU, or a unit vector)."""
+    return (float(v[0]), float(v[1]), float(v[2]))
+
+
 @dataclass(frozen=True)
 class Takeoff:
     altitude: float  # m above home
@@ -166,5 +172,5 @@ def dispatch(effect: Effect, handler: EffectHandler[R]) -> R:
 __all__ = [
     "Effect", "EffectHandler", "Goto", "Hold", "Land", "Release", "SetDirection", "SetSpeed",
     "SetTarget", "StopCommanding", "SwarmOff", "SwarmOn", "Takeoff", "TargetHere", "Vec3",
-    "VehicleEffect", "VehicleEffectHandler", "dispatch", "dispatch_vehicle"
+    "VehicleEffect", "VehicleEffectHandler", "coordinates", "dispatch", "dispatch_vehicle"
 ]

@@ -34,6 +34,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from enum import StrEnum
 
+from visswarm_fly import orders
 from visswarm_fly.decisions.effects import (
     Effect,
     Goto,
@@ -49,6 +50,7 @@ from visswarm_fly.decisions.effects import (
     Takeoff,
     TargetHere,
     Vec3,
+    coordinates,
 )
 
 
@@ -82,25 +84,27 @@ def _accept(*effects: Effect, reason: str = "") -> Decision:
 
 @dataclass(frozen=True)
 class Request:
-    """A ground-station command, as the lifecycle sees it (kinds of `fadar.messages.Command`)."""
+    """A ground-station order, as the lifecycle decides on it: the `order` itself and
+    `unsafe`, why the agent's facts make it unsafe now ("" = safe): resume, swarm on and
+    takeoff from `safety.resume_blocker`, `clock.clock_blocker` and
+    `safety.takeoff_blocker`; target and goto: why the point is no place to fly
+    (`physical.point_refusal`)."""
 
-    kind: str
-    altitude: float | None = None
-    position: Vec3 | None = None
-    here: bool = False  # target: where the agent is now (instead of `position`)
-    direction: Vec3 | None = None
-    on: bool | None = None
-    speed_target: float | None = None
-    # resume, swarm on and takeoff: why the agent's facts make it unsafe now ("" = safe),
-    # from `safety.resume_blocker`, `clock.clock_blocker` and `safety.takeoff_blocker`;
-    # target and goto: why the point is no place to fly (`physical.point_refusal`).
+    order: orders.Order
     unsafe: str = ""
+
+    @property
+    def kind(self) -> orders.CommandKind:
+        """The order's kind (`orders.CommandKind`)."""
+        return self.order.kind
 
 
 # Commands handled outside the state machine (they never change the state).
 PASSIVE_KINDS = frozenset({"heartbeat", "mission"})
 # Commands that start or continue flying under the agent (refused under a duplicate id).
 FLYING_KINDS = frozenset({"takeoff", "goto", "swarm", "resume"})
+# Commands for the swarm controller (refused unless the swarm is on).
+SWARM_KINDS = frozenset({"target", "direction", "release", "speed"})
 
 # Reasons the lifecycle reports (status `reason`), for the ground station and the tests.
 LINK_LOST = "autopilot link lost"
@@ -136,49 +140,79 @@ class Lifecycle:
 
     def request(self, req: Request) -> Decision:
         """Decide on one command; on acceptance the state changes at once."""
-        handler = getattr(self, f"_cmd_{req.kind}", None)
-        if handler is None:
-            return _refuse(f"unknown command {req.kind!r}")
         if req.kind not in PASSIVE_KINDS and not self.link_up:
             return _refuse(f"{LINK_LOST}: {req.kind} refused until it is back")
         if req.kind in FLYING_KINDS and (self.duplicate or self.revoked):
             return _refuse(f"{self.duplicate or self.revoked}: {req.kind} refused")
+        if req.kind in SWARM_KINDS and self.state is not State.SWARM:
+            return _refuse(f"{req.kind} only with the swarm on, state is {self.state}")
         before = self.state
-        decision: Decision = handler(req)
+        decision = self._decide(req.order, req.unsafe)
         if decision.accepted and self.state is not before:
             self.last_reason = ""  # a command put the agent where it is
         return decision
+
+    def _decide(self, order: orders.Order, unsafe: str) -> Decision:
+        """The handler of `order`'s kind (`unsafe`: `Request.unsafe`)."""
+        match order:
+            case orders.Heartbeat():
+                return _accept()
+            case orders.MissionHandOut():
+                return self._cmd_mission()
+            case orders.Takeoff():
+                return self._cmd_takeoff(order, unsafe)
+            case orders.Hold():
+                return self._cmd_hold()
+            case orders.Land():
+                return self._cmd_land()
+            case orders.Abort():
+                return self._cmd_abort()
+            case orders.Goto():
+                return self._cmd_goto(order, unsafe)
+            case orders.Swarm():
+                return self._cmd_swarm(order, unsafe)
+            case orders.Resume():
+                return self._cmd_resume(unsafe)
+            case orders.Target():
+                return self._cmd_target(order, unsafe)
+            case orders.Direction():
+                self.has_target = True
+                return _accept(SetDirection(coordinates(order.direction)))
+            case orders.Release():
+                self.has_target = False
+                return _accept(Release())
+            case orders.Speed():
+                self.speed_on = order.on
+                return _accept(SetSpeed(order.on, order.speed))
 
     @property
     def reason(self) -> str:
         """Why the agent is in its state when an event (not a command) put it there."""
         return self.last_reason
 
-    def _cmd_heartbeat(self, req: Request) -> Decision:
-        return _accept()
-
-    def _cmd_mission(self, req: Request) -> Decision:
+    def _cmd_mission(self) -> Decision:
         if self.state is not State.IDLE:
             return _refuse(f"mission settings change only on the ground, state is {self.state}")
         return _accept()
 
-    def _cmd_takeoff(self, req: Request) -> Decision:
-        if req.altitude is None or not req.altitude > 0.0:
+    def _cmd_takeoff(self, order: orders.Takeoff, unsafe: str) -> Decision:
+        """Climb to `order.altitude` (m above home), from idle and when safe."""
+        if not order.altitude > 0.0:
             return _refuse("takeoff needs a positive altitude")
         if self.state is not State.IDLE:
             return _refuse(f"takeoff only from idle, state is {self.state}")
-        if req.unsafe:
-            return _refuse(req.unsafe)
+        if unsafe:
+            return _refuse(unsafe)
         self.state = State.TAKING_OFF
-        return _accept(Takeoff(req.altitude))
+        return _accept(Takeoff(order.altitude))
 
-    def _cmd_hold(self, req: Request) -> Decision:
+    def _cmd_hold(self) -> Decision:
         if not self.airborne:
             return _refuse(f"hold only in the air, state is {self.state}")
         self.state = State.HOLD
         return _accept(Hold())
 
-    def _cmd_land(self, req: Request) -> Decision:
+    def _cmd_land(self) -> Decision:
         if self.state is State.LANDING:
             return _accept(reason="already landing")
         if not self.airborne:
@@ -186,7 +220,7 @@ class Lifecycle:
         self.state = State.LANDING
         return _accept(Land())
 
-    def _cmd_abort(self, req: Request) -> Decision:
+    def _cmd_abort(self) -> Decision:
         if self.state is State.LANDING:
             return _accept(reason="already landing")
         if not self.airborne:
@@ -194,26 +228,23 @@ class Lifecycle:
         self.state = State.LANDING
         return _accept(Hold(), Land())
 
-    def _cmd_goto(self, req: Request) -> Decision:
-        if req.position is None:
-            return _refuse("goto needs a position")
+    def _cmd_goto(self, order: orders.Goto, unsafe: str) -> Decision:
+        """Fly to `order.position` (m, local ENU), from hold, goto or failsafe, when safe."""
         if self.state not in (State.HOLD, State.GOTO, State.FAILSAFE):
             return _refuse(f"goto only from hold, goto or failsafe, state is {self.state}")
-        if req.unsafe:
-            return _refuse(req.unsafe)
+        if unsafe:
+            return _refuse(unsafe)
         self.state = State.GOTO
-        return _accept(Goto(req.position))
+        return _accept(Goto(coordinates(order.position)))
 
-    def _cmd_swarm(self, req: Request) -> Decision:
-        if req.on is None:
-            return _refuse("swarm needs on or off")
-        if req.on:
+    def _cmd_swarm(self, order: orders.Swarm, unsafe: str) -> Decision:
+        if order.on:
             if self.state is State.SWARM:
                 return _accept(reason="swarm already on")
             if self.state not in (State.HOLD, State.GOTO, State.FAILSAFE):
                 return _refuse(f"swarm on only from hold, goto or failsafe, state is {self.state}")
-            if req.unsafe:
-                return _refuse(req.unsafe)
+            if unsafe:
+                return _refuse(unsafe)
             self.state = State.SWARM
             self.has_target = False
             self.speed_on = False
@@ -223,56 +254,22 @@ class Lifecycle:
         self.state = State.HOLD
         return _accept(SwarmOff(), Hold())
 
-    def _cmd_resume(self, req: Request) -> Decision:
+    def _cmd_resume(self, unsafe: str) -> Decision:
         if self.state not in (State.FAILSAFE, State.HOLD):
             return _refuse(f"resume only from failsafe or hold, state is {self.state}")
-        if req.unsafe:
-            return _refuse(req.unsafe)
+        if unsafe:
+            return _refuse(unsafe)
         self.state = State.SWARM
         return _accept(SwarmOn(resume=True))
 
-    def _in_swarm(self, what: str) -> Decision | None:
-        if self.state is not State.SWARM:
-            return _refuse(f"{what} only with the swarm on, state is {self.state}")
-        return None
-
-    def _cmd_target(self, req: Request) -> Decision:
-        if req.position is None and not req.here:
-            return _refuse("target needs a position")
-        refusal = self._in_swarm("target")
-        if refusal:
-            return refusal
-        if req.unsafe:
-            return _refuse(req.unsafe)
+    def _cmd_target(self, order: orders.Target, unsafe: str) -> Decision:
+        """The swarm's target `order.position` (m, local ENU), or where the agent is."""
+        if unsafe:
+            return _refuse(unsafe)
         self.has_target = True
-        if req.position is None:
+        if order.position is None:
             return _accept(TargetHere())
-        return _accept(SetTarget(req.position))
-
-    def _cmd_direction(self, req: Request) -> Decision:
-        if req.direction is None:
-            return _refuse("direction needs a unit vector")
-        refusal = self._in_swarm("direction")
-        if refusal:
-            return refusal
-        self.has_target = True
-        return _accept(SetDirection(req.direction))
-
-    def _cmd_release(self, req: Request) -> Decision:
-        refusal = self._in_swarm("release")
-        if refusal:
-            return refusal
-        self.has_target = False
-        return _accept(Release())
-
-    def _cmd_speed(self, req: Request) -> Decision:
-        if req.on is None:
-            return _refuse("speed needs on or off")
-        refusal = self._in_swarm("speed")
-        if refusal:
-            return refusal
-        self.speed_on = req.on
-        return _accept(SetSpeed(req.on, req.speed_target))
+        return _accept(SetTarget(coordinates(order.position)))
 
     # ---- vehicle and safety events ----
 
@@ -394,7 +391,8 @@ class Lifecycle:
 
 __all__ = [
     "AIRBORNE", "FLYING_KINDS", "LINK_BACK_AIRBORNE", "LINK_BACK_GROUND", "LINK_BACK_LANDING",
-    "LINK_LOST", "PASSIVE_KINDS", "STARTED_AIRBORNE", "Decision", "Effect", "Goto", "Hold",
-    "Land", "Lifecycle", "Release", "Request", "SetDirection", "SetSpeed", "SetTarget",
-    "State", "StopCommanding", "SwarmOff", "SwarmOn", "Takeoff", "TargetHere", "Vec3"
+    "LINK_LOST", "PASSIVE_KINDS", "STARTED_AIRBORNE", "SWARM_KINDS", "Decision", "Effect",
+    "Goto", "Hold", "Land", "Lifecycle", "Release", "Request", "SetDirection", "SetSpeed",
+    "SetTarget", "State", "StopCommanding", "SwarmOff", "SwarmOn", "Takeoff", "TargetHere",
+    "Vec3",
 ]

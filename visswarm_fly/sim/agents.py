@@ -32,7 +32,6 @@ from visswarm_fly.core.swarm_controller import SwarmController
 from visswarm_fly.decisions import effects as ef
 from visswarm_fly.decisions import lifecycle as lc
 from visswarm_fly.decisions.effects import dispatch
-from visswarm_fly.decisions.order_request import request_of
 from visswarm_fly.decisions.safety import takeoff_blocker
 from visswarm_fly.mission.interpreter import Order
 from visswarm_fly.mission.physical import point_refusal
@@ -53,6 +52,14 @@ class Control:
 
     effect: lc.Effect
     index: IntArray
+
+
+def _point(order: orders.Order) -> orders.Vec3 | None:
+    """Where a goto or a target order flies (m, local ENU, as floats: as the lifecycle's
+    effects carry it); None for the other orders and a `target here`."""
+    if isinstance(order, orders.Goto | orders.Target) and order.position is not None:
+        return ef.coordinates(order.position)
+    return None
 
 
 class SimAgents:
@@ -82,14 +89,15 @@ class SimAgents:
         (N, 3) m ENU: where each agent's peers see it (a takeoff's clearance, as on board)."""
         calls: dict[lc.Effect, list[int]] = {}
         for send in order.sends:
-            request = request_of(send.order)  # as on board (`agent.command_intake`)
+            request = lc.Request(send.order)  # as on board (`agent.command_intake`)
+            point = _point(send.order)
             for agent_id in send.agents:
                 k = self._index[agent_id]
                 asked = request
                 if isinstance(send.order, orders.Takeoff):
                     asked = replace(request, unsafe=self._takeoff_blocker(k, positions))
-                elif request.position is not None and self.mission is not None:
-                    unsafe = point_refusal(self.mission, send.kind, request.position, agent_id)
+                elif point is not None and self.mission is not None:
+                    unsafe = point_refusal(self.mission, send.kind, point, agent_id)
                     asked = replace(request, unsafe=unsafe)
                 decision = self.lives[k].request(asked)
                 if not decision.accepted:

@@ -54,7 +54,6 @@ class LifecycleEvents:
     ) -> None:
         self.id = agent_id
         self.life = life
-        self.vehicle = vehicle
         self.runner = runner
         self.exchange = exchange
         self.link = link

@@ -21,9 +21,9 @@ PACKAGE = REPO / "visswarm_fly"
 # Rank of each top-level package or module of visswarm_fly: imports go to lower ranks only.
 RANKS: dict[str, int] = {
     # foundations: errors, safe text, clocks, the bounded YAML reader, argument types, the
-    # ground station's orders
+    # ground station's orders, how the model's kernels are compiled
     "errors": 0, "textsafe": 0, "timebase": 0, "json_value": 0, "yaml_file": 1, "arguments": 1,
-    "orders": 1,
+    "orders": 1, "jit": 1,
     # the model: controller, observation, world picture; the vehicle model
     "core": 2, "dynamics": 2,
     "mission": 3,  # the mission file: schema, the one loader, the one interpreter
@@ -38,6 +38,7 @@ RANKS: dict[str, int] = {
     "station_command": 8,  # `visswarm-fly mission`: the ground station and its dashboard
     "demo": 9,  # SITL, agents, ground station and dashboard as processes
     "cli": 10,  # the command line: every subcommand
+    "build_kernels": 10,  # compiles the agent's kernels ahead of time from its steps
 }
 
 

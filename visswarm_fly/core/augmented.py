@@ -19,7 +19,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 from numpy.typing import ArrayLike
 
 from visswarm_fly.core.params import AltitudeBandConfig, ControllerConfig, SpeedConfig
@@ -32,6 +31,7 @@ from visswarm_fly.core.pid import (
     measured_rate,
     pid_step,
 )
+from visswarm_fly.jit import njit
 
 # Below this speed (m/s) the turning limiter is off: the direction of v is too uncertain.
 TURNING_MIN_SPEED = 0.1

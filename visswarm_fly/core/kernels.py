@@ -25,27 +25,15 @@ with θ(r) = π/2 - π r/(h-1), φ(c) = 2π c/w, computed by numpy exactly as th
 from __future__ import annotations
 
 import math
-import os
 from functools import lru_cache
 
-import numba
 import numpy as np
-from numba import njit, prange
-from numba.core import config as numba_config
 from numpy.typing import NDArray
 
 from visswarm_fly.core.kernels_render import render_neighbours
+from visswarm_fly.jit import njit, prange
 
 RESPONSE_CODES = {"spherical": 0, "planar": 1}
-
-# Numba's own `workqueue` thread pool for the parallel batch, unless the user chose a layer:
-# with OpenMP (libgomp) threads spin-wait at every barrier, and on a machine whose cores
-# are busy with other work a 25-agent batch took 50x longer than serially (measured,
-# docs/performance.md); workqueue threads sleep instead. Must be set before the first
-# parallel call, which is why it is here and not in the simulator.
-if "NUMBA_THREADING_LAYER" not in os.environ:
-    numba_config.THREADING_LAYER = "workqueue"  # type: ignore[attr-defined]  # set at runtime
-
 
 @lru_cache(maxsize=16)
 def pixel_tables(
@@ -292,11 +280,6 @@ class ScratchImages:
 
 
 SCRATCH = ScratchImages()
-
-
-def thread_count() -> int:
-    """Numba's current worker-thread count (the number of parallel blocks)."""
-    return int(numba.get_num_threads())
 
 
 BLIND_SPOT_CODES = {"none": 0, "vertical": 1, "uvdar": 2}

@@ -7,15 +7,16 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
+
+from visswarm_fly.jit import njit
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def pair_distance(p: FloatArray, i: int, j: int) -> float:
     dx = p[i, 0] - p[j, 0]
     dy = p[i, 1] - p[j, 1]
@@ -23,7 +24,7 @@ def pair_distance(p: FloatArray, i: int, j: int) -> float:
     return math.sqrt((dx * dx + dy * dy) + dz * dz)
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def all_finite(a: FloatArray) -> bool:
     for i in range(a.shape[0]):
         for k in range(3):
@@ -32,7 +33,7 @@ def all_finite(a: FloatArray) -> bool:
     return True
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def add_pair(pairs: IntArray, found: int, i: int, j: int) -> int:
     if found < pairs.shape[0]:  # past the end only counted: the caller retries bigger
         pairs[found, 0] = i
@@ -40,7 +41,7 @@ def add_pair(pairs: IntArray, found: int, i: int, j: int) -> int:
     return found + 1
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def all_pairs(p: FloatArray, bar: float, nearest: FloatArray, pairs: IntArray) -> int:
     """nearest[i] = min_j d(i, j); pairs (i < j) with d < bar; returns their count."""
     n = p.shape[0]
@@ -58,7 +59,7 @@ def all_pairs(p: FloatArray, bar: float, nearest: FloatArray, pairs: IntArray) -
     return found
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def pairs_from_candidates(
     p: FloatArray,
     neighbours: IntArray,
@@ -95,7 +96,7 @@ def pairs_from_candidates(
     return found
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def polarization_of(v: FloatArray) -> float:
     """|mean of v_i/|v_i||; a zero velocity adds a zero vector, a non-finite one gives NaN."""
     n = v.shape[0]
@@ -113,7 +114,7 @@ def polarization_of(v: FloatArray) -> float:
     return math.sqrt((ux * ux + uy * uy) + uz * uz)
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def mean_rows(a: FloatArray, out: FloatArray) -> None:
     """out[:3] = mean over the rows of a (n, 3), n >= 1."""
     n = a.shape[0]
@@ -125,7 +126,7 @@ def mean_rows(a: FloatArray, out: FloatArray) -> None:
     out[0], out[1], out[2] = x / n, y / n, z / n
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def swarm_row(p: FloatArray, v: FloatArray, nearest: FloatArray, out: FloatArray) -> None:
     """out = [dmin, davgmin, polarization, vx, vy, vz, speed, com_x, com_y, com_z] (n >= 1;
     nearest (n,) already filled, ignored below two agents)."""

@@ -47,8 +47,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
+
+from visswarm_fly.jit import njit
 
 # Below this ρ cos θ / |c| a row is scanned whole with the exact rule (see the docstring).
 _FLAT_ROW = 1e-6

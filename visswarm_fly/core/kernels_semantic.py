@@ -35,8 +35,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
+
+from visswarm_fly.jit import njit
 
 GEO_COLUMNS = 12
 _NEAR = 10  # geo columns: bounds (m) of every hit distance on the primitive, with slack

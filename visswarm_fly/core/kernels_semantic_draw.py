@@ -17,12 +17,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
 
 from visswarm_fly.core.kernels_render import render_neighbours
 from visswarm_fly.core.kernels_semantic import _FAR, _INF, _NEAR, build_geo
 from visswarm_fly.core.kernels_semantic_paint import paint_prism, paint_sphere
+from visswarm_fly.jit import njit
 
 
 @njit(cache=True)

@@ -27,7 +27,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
 
 from visswarm_fly.core.kernels_render import (
@@ -48,6 +47,7 @@ from visswarm_fly.core.kernels_semantic import (
     prism_row_t,
     sphere_t,
 )
+from visswarm_fly.jit import njit
 
 
 @njit(cache=True, inline="always")

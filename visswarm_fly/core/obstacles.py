@@ -26,8 +26,9 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 from numpy.typing import ArrayLike, NDArray
+
+from visswarm_fly.jit import njit
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]

@@ -15,11 +15,11 @@ import math
 from functools import lru_cache
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
 
 from visswarm_fly.core import kernels_semantic
 from visswarm_fly.core.params import ClassResponse
+from visswarm_fly.jit import njit
 
 LAW_CODES = {"area": 1, "width": 2, "near": 3}
 

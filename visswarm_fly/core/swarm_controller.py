@@ -19,7 +19,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
 from numpy.typing import ArrayLike, NDArray
 
 from visswarm_fly.core import kernels
@@ -34,6 +33,7 @@ from visswarm_fly.core.observation import (
 from visswarm_fly.core.params import ControllerConfig, ObservationConfig
 from visswarm_fly.core.pid import BoolArray, FloatArray, as_mask
 from visswarm_fly.core.visual import PARALLEL_MIN_AGENTS, response_code
+from visswarm_fly.jit import njit, prange, thread_count
 
 IntArray = NDArray[np.int64]
 
@@ -231,7 +231,7 @@ class SwarmController:
             self._scratch = kernels.SCRATCH.get(h, w, 1)
         else:
             self._see_and_react = see_and_react_parallel
-            self._scratch = kernels.SCRATCH.get(h, w, min(kernels.thread_count(), n))
+            self._scratch = kernels.SCRATCH.get(h, w, min(thread_count(), n))
         self._no_noise: FloatArray = np.zeros((0, 3))
         self._seen: FloatArray = np.zeros((0, 3))
         self._non_finite: BoolArray = np.zeros(n, dtype=bool)

@@ -14,6 +14,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from visswarm_fly.core import kernels
 from visswarm_fly.core.observation import as_centres, check_resolution
+from visswarm_fly.jit import thread_count
 
 # Below this many agents the parallel kernel's thread hand-off costs more than it saves, and
 # on shared cores one descheduled worker stalls the whole call (docs/performance.md).
@@ -79,7 +80,7 @@ def visual_accelerations_batch(
         images, lits = kernels.SCRATCH.get(h, w, 1)
         kernel = kernels.accelerations_serial
     else:
-        images, lits = kernels.SCRATCH.get(h, w, min(kernels.thread_count(), n))
+        images, lits = kernels.SCRATCH.get(h, w, min(thread_count(), n))
         kernel = kernels.accelerations_parallel
     out = np.empty((n, 3))
     kernel(offsets, bounds, float(radius), *tables, float(s_rep), float(s_att), code,

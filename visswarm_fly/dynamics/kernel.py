@@ -9,9 +9,10 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 import numpy.typing as npt
+
+from visswarm_fly.jit import njit
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -31,7 +32,7 @@ LIMIT_DOWN_ACCEL = 7  # a_z >= -this
 LIMIT_COLUMNS = 8
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def advance(
     p: FloatArray,
     v: FloatArray,

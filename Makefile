@@ -14,22 +14,28 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install -q -e '.[test]'
 	touch $(STAMP)
 
+# The onboard agent's kernels compiled ahead of time from the model's source (numba.pycc):
+# agents then run without numba (visswarm_fly/jit). Rebuilt when that source changes.
+KERNELS := visswarm_fly/jit/_kernels.json
+$(KERNELS): $(STAMP) $(wildcard visswarm_fly/core/*.py visswarm_fly/dynamics/*.py visswarm_fly/jit/*.py) visswarm_fly/build_kernels.py
+	$(PY) -m visswarm_fly.build_kernels
+
 $(BROWSER_STAMP): $(STAMP)
 	command -v chromium >/dev/null || (apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y chromium)
 	touch $(BROWSER_STAMP)
 
-test: $(STAMP) $(BROWSER_STAMP) lint
+test: $(STAMP) $(BROWSER_STAMP) $(KERNELS) lint
 	$(PY) tests/lanes.py
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check visswarm_fly tests bench
 	$(VENV)/bin/mypy
 
-demo: $(STAMP)
+demo: $(STAMP) $(KERNELS)
 	$(VENV)/bin/visswarm-fly demo
 
 # docs/img/compare-demo.png (docs/simulator.md): the demo mission simulated and flown, overlaid
-compare-demo: $(STAMP)
+compare-demo: $(STAMP) $(KERNELS)
 	rm -rf runs/compare-demo
 	$(VENV)/bin/visswarm-fly demo --out runs/compare-demo/demo-flight
 	$(VENV)/bin/visswarm-fly sim mission/demo.yaml --out runs/compare-demo/demo-sim

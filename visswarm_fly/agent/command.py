@@ -133,8 +133,18 @@ def run(args: argparse.Namespace) -> int:
 
 def _run(args: argparse.Namespace) -> int:
     import asyncio
+    import os
     import sys
 
+    # The model's kernels as compiled ahead of time when `make` built them (no numba in the
+    # agent: visswarm_fly/jit), else numba's JIT; set before anything imports the core.
+    os.environ.setdefault("VISSWARM_FLY_KERNELS", "auto")
+    if "visswarm_fly.jit" in sys.modules:
+        raise RuntimeError("the model's kernels were imported before the agent chose their mode")
+    try:
+        import visswarm_fly.jit  # noqa: F401  (the mode is chosen at its import)
+    except (RuntimeError, ValueError) as error:  # `ahead` without a current build; a bad mode
+        raise InputError(f"VISSWARM_FLY_KERNELS: {error}") from None
     from visswarm_fly.agent.agent import Agent
     from visswarm_fly.agent.options import AgentOptions
     from visswarm_fly.arguments import check_zenoh_config, output_dir

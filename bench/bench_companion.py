@@ -1,7 +1,7 @@
 """A companion computer's budget: agents confined to a CPU quota fly a swarm with the others.
 
     .venv/bin/python bench/bench_companion.py [--agents 5] [--confine 1] [--quota 0.25]
-        [--fly 30] [--tree K=PATH ...]
+        [--fly 30] [--tree K=PATH ...] [--kernels K=MODE ...]
 
 Starts N agent processes and N SITL stub vehicles (as `bench_agent.py`: take-off, swarm, a
 shared target, `--fly` s of swarming, land). Each agent named in `--confine` (ids, or
@@ -21,7 +21,9 @@ flying: every confined agent misses < 1 % of its ticks with pose age p99 < 150 m
 
 `--tree K=PATH` runs agent K from another source tree (PYTHONPATH=PATH): the code before
 a change flies beside the code after it in one run, e.g. `--confine 1,2 --tree
-2=/tmp/old` (PATH holds a `visswarm_fly` package).
+2=/tmp/old` (PATH holds a `visswarm_fly` package). `--kernels K=MODE` runs agent K with
+`VISSWARM_FLY_KERNELS=MODE` (`jit`: under numba, the pair of the agent without numba that
+every other agent is by default: visswarm_fly/jit).
 The machine's load average is printed beside the figures: CPU times stay comparable on a
 busy machine, tick misses and ages do not (a quota is a ceiling; load takes more).
 """
@@ -175,11 +177,19 @@ def main() -> int:
         metavar="K=PATH",
         help="run agent K from the source tree PATH (before/after pairs)",
     )
+    parser.add_argument(
+        "--kernels",
+        action="append",
+        default=[],
+        metavar="K=MODE",
+        help="run agent K with VISSWARM_FLY_KERNELS=MODE (jit, ahead, auto: the default)",
+    )
     parser.add_argument("--ready-timeout", type=float, default=180.0)
     args = parser.parse_args()
     n = args.agents
     confined = parse_ids(args.confine, n)
     trees = {int(k): Path(p).resolve() for k, p in (t.split("=", 1) for t in args.tree)}
+    kernels = {int(k): mode for k, mode in (t.split("=", 1) for t in args.kernels)}
     work = Path(tempfile.mkdtemp(prefix="bench-companion-"))
     mission = work / "mission.yaml"
     mission.write_text(yaml.safe_dump({
@@ -208,6 +218,8 @@ def main() -> int:
                     env = dict(os.environ)
                     if k in trees:
                         env["PYTHONPATH"] = str(trees[k])
+                    if k in kernels:
+                        env["VISSWARM_FLY_KERNELS"] = kernels[k]
                     procs[k] = subprocess.Popen(
                         cmd, stdout=subprocess.DEVNULL, env=env,
                         cwd=trees.get(k), stderr=(work / f"agent-{k}.err").open("wb"),
@@ -266,14 +278,16 @@ def main() -> int:
         f"load average (1 min) {load0:.1f} -> {load1:.1f} on {os.cpu_count()} CPUs while "
         f"swarming {t1 - t0:.0f} s"
     )
-    report(work, n, quotas, trees, ready_cpu, figures)
+    report(work, n, quotas, trees, kernels, ready_cpu, figures)
     print_profile(first, pids[first], threads0, threads1, t1 - t0, smaps)
     return 0
 
 
 def report(work: Path, n: int, quotas: dict[int, Quota], trees: dict[int, Path],
-           ready_cpu: dict[int, float], figures: dict[int, dict[str, float]]) -> None:
-    print(f"{'id':>3} {'quota':>6} {'tree':>6} {'ready CPU s':>11} {'CPU %':>6} {'RSS MB':>7} "
+           kernels: dict[int, str], ready_cpu: dict[int, float],
+           figures: dict[int, dict[str, float]]) -> None:
+    print(f"{'id':>3} {'quota':>6} {'tree':>6} {'kernels':>7} {'ready CPU s':>11} {'CPU %':>6} "
+          f"{'RSS MB':>7} "
           f"{'missed':>8} {'age p99 ms':>10} {'throttled':>16}")
     for k in range(1, n + 1):
         row, f = summary_of(work, k), figures.get(k, {})
@@ -283,7 +297,8 @@ def report(work: Path, n: int, quotas: dict[int, Quota], trees: dict[int, Path],
         throttled = (f"{f['throttled']:.0f}/{f['periods']:.0f} {f['held']:.1f} s"
                      if "periods" in f else "-")
         tree = "other" if k in trees else "this"
-        print(f"{k:>3} {quota:>6} {tree:>6} {ready_cpu.get(k, float('nan')):11.2f} "
+        mode = kernels.get(k, os.environ.get("VISSWARM_FLY_KERNELS", "auto"))
+        print(f"{k:>3} {quota:>6} {tree:>6} {mode:>7} {ready_cpu.get(k, float('nan')):11.2f} "
               f"{100 * f.get('cpu', float('nan')):6.2f} {f.get('rss', float('nan')):7.0f} "
               f"{missed:7.2f}% {age:10.0f} {throttled:>16}")
         if not row:

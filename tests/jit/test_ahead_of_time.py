@@ -89,6 +89,13 @@ def test_without_a_build_ahead_is_an_error_and_auto_falls_back_saying_why(
     assert len(said) == 1 and "numba compiles them" in said[0], said
 
 
+def test_the_agent_names_the_variable_the_kernels_read() -> None:
+    from visswarm_fly.agent.command import KERNELS_VARIABLE
+    from visswarm_fly.jit import MODE_VARIABLE
+
+    assert KERNELS_VARIABLE == MODE_VARIABLE
+
+
 def test_the_agent_refuses_an_unknown_mode_in_one_line(tmp_path: Path) -> None:
     env = dict(os.environ, VISSWARM_FLY_KERNELS="sometimes")
     done = subprocess.run(

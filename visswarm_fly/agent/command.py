@@ -124,6 +124,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_security_arguments(parser)
 
 
+KERNELS_VARIABLE = "VISSWARM_FLY_KERNELS"  # visswarm_fly.jit.MODE_VARIABLE (read at its import)
+
+
 def run(args: argparse.Namespace) -> int:
     from visswarm_fly.agent.stop_signals import stop_signals_blocked
 
@@ -131,20 +134,33 @@ def run(args: argparse.Namespace) -> int:
         return _run(args)
 
 
-def _run(args: argparse.Namespace) -> int:
-    import asyncio
+def _choose_kernels() -> None:
+    """The model's kernels as compiled ahead of time when `make` built them (no numba in the
+    agent), else numba's JIT: `auto`, unless `VISSWARM_FLY_KERNELS` says otherwise. The mode
+    is chosen when `visswarm_fly.jit` is first imported; where something imported it before
+    (the agent run inside another program), it stays as chosen there."""
     import os
     import sys
 
-    # The model's kernels as compiled ahead of time when `make` built them (no numba in the
-    # agent: visswarm_fly/jit), else numba's JIT; set before anything imports the core.
-    os.environ.setdefault("VISSWARM_FLY_KERNELS", "auto")
     if "visswarm_fly.jit" in sys.modules:
-        raise RuntimeError("the model's kernels were imported before the agent chose their mode")
+        return
+    chosen = KERNELS_VARIABLE not in os.environ
+    if chosen:
+        os.environ[KERNELS_VARIABLE] = "auto"
     try:
-        import visswarm_fly.jit  # noqa: F401  (the mode is chosen at its import)
+        import visswarm_fly.jit  # noqa: F401
     except (RuntimeError, ValueError) as error:  # `ahead` without a current build; a bad mode
-        raise InputError(f"VISSWARM_FLY_KERNELS: {error}") from None
+        raise InputError(f"{KERNELS_VARIABLE}: {error}") from None
+    finally:
+        if chosen:  # the agent's choice, not its children's
+            del os.environ[KERNELS_VARIABLE]
+
+
+def _run(args: argparse.Namespace) -> int:
+    import asyncio
+    import sys
+
+    _choose_kernels()
     from visswarm_fly.agent.agent import Agent
     from visswarm_fly.agent.options import AgentOptions
     from visswarm_fly.arguments import check_zenoh_config, output_dir

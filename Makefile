@@ -24,7 +24,9 @@ $(BROWSER_STAMP): $(STAMP)
 	command -v chromium >/dev/null || (apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y chromium)
 	touch $(BROWSER_STAMP)
 
-test: $(STAMP) $(BROWSER_STAMP) $(KERNELS) lint
+# The kernels' build and the lint side by side (each mostly one core), then the lanes.
+test: $(STAMP) $(BROWSER_STAMP)
+	$(MAKE) --no-print-directory -j2 $(KERNELS) lint
 	$(PY) tests/lanes.py
 
 lint: $(STAMP)

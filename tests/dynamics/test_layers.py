@@ -1,5 +1,5 @@
 """The vehicle model's place in the layers (docs/architecture.md): it imports nothing of the
-project, and the SITL stub imports of the project only `errors`, the bounded YAML reader, the
+project but the compiler of its kernel (`jit`), and the SITL stub imports of the project only `errors`, the bounded YAML reader, the
 vehicle model and, for scripted traffic, the mission's `world.traffic` reader and its
 `Traffic` (its command line, `command.py`, also the shared argument checks)."""
 
@@ -32,7 +32,7 @@ def outside(imports: set[str], allowed: tuple[str, ...]) -> set[str]:
 def test_the_vehicle_model_imports_nothing_of_the_project() -> None:
     imports = project_imports("dynamics")
     assert imports, "the scan found no import at all: its premise broke"
-    assert outside(imports, ("visswarm_fly.dynamics",)) == set()
+    assert outside(imports, ("visswarm_fly.dynamics", "visswarm_fly.jit")) == set()
 
 
 def test_the_sitl_stub_imports_only_errors_and_the_vehicle_model() -> None:

@@ -1,7 +1,8 @@
 """The vehicle model's place in the layers (docs/architecture.md): it imports nothing of the
-project but the compiler of its kernel (`jit`), and the SITL stub imports of the project only `errors`, the bounded YAML reader, the
-vehicle model and, for scripted traffic, the mission's `world.traffic` reader and its
-`Traffic` (its command line, `command.py`, also the shared argument checks)."""
+project but the compiler of its kernel (`jit`), and the SITL stub imports of the project only
+`errors`, the bounded YAML reader, the vehicle model and, for scripted traffic, the mission's
+`world.traffic` reader and its `Traffic` (its command line, `command.py`, also the shared
+argument checks)."""
 
 from __future__ import annotations
 

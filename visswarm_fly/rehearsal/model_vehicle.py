@@ -267,6 +267,10 @@ class ModelVehicle:
         return self.model.set_mode(FlightMode.LOITER, self.clock.monotonic(), self.home.alt)
 
     def hold_now(self) -> None:
+        """Stop our setpoints and switch to hold, as `agent.vehicle.Vehicle.hold_now`: the
+        stream is released even with the link cut (nothing is re-sent when it comes back);
+        the hold itself needs the link."""
+        self.authority.release()
         if self.link_up:
             self._hold_result()
 

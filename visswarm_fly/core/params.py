@@ -14,6 +14,8 @@ from typing import Literal
 
 Response = Literal["spherical", "planar"]
 BlindSpots = Literal["none", "vertical", "uvdar"]
+RESPONSES: tuple[Response, ...] = ("spherical", "planar")
+BLIND_SPOTS: tuple[BlindSpots, ...] = ("none", "vertical", "uvdar")
 ClassLaw = Literal["area", "width", "near"]
 
 

@@ -17,6 +17,7 @@ from visswarm_fly.yaml_file import MAX_MAGNITUDE, BoundedLoader
 
 T = TypeVar("T")
 D = TypeVar("D")  # a read's default: what it gives when the key is absent
+C = TypeVar("C", bound=str)  # one of a choice's words (a Literal type where the field has one)
 MISSING = object()
 Vec2 = tuple[float, float]
 Vec3 = tuple[float, float, float]
@@ -161,11 +162,12 @@ class Section:
             raise self.error(f"must be on/off (true/false), got {kind(value)}", key)
         return value
 
-    def choice(self, key: str, default: str, choices: tuple[str, ...]) -> str:
+    def choice(self, key: str, default: C, choices: tuple[C, ...]) -> C:
         value = self.raw(key, default)
-        if value not in choices:
-            raise self.error(f"must be one of {', '.join(choices)}, got {quoted(value)}", key)
-        return str(value)
+        for choice in choices:
+            if value == choice:
+                return choice
+        raise self.error(f"must be one of {', '.join(choices)}, got {quoted(value)}", key)
 
     @overload
     def string(self, key: str) -> str: ...

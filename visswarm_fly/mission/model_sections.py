@@ -6,6 +6,8 @@ from (the swarm's, for an agent group). Units as in docs/model.md: m, s, rad, Hz
 from __future__ import annotations
 
 from visswarm_fly.core.params import (
+    BLIND_SPOTS,
+    RESPONSES,
     AltitudeBandConfig,
     ControllerConfig,
     ObservationConfig,
@@ -44,7 +46,7 @@ def read_observation(s: Section, base: ObservationConfig) -> ObservationConfig:
         resolution=res,
         radius=base.radius,
         range=s.number("range", base.range, positive=True),
-        blind_spots=s.choice("blind_spots", base.blind_spots, ("none", "vertical", "uvdar")),  # type: ignore[arg-type]
+        blind_spots=s.choice("blind_spots", base.blind_spots, BLIND_SPOTS),
         noise_std=s.number("noise_std", base.noise_std, minimum=0.0),
         heading_rate=s.number("heading_rate", base.heading_rate),
         obstacle=classes.get("obstacle", base.obstacle),
@@ -133,7 +135,7 @@ def read_controller(s: Section, base: ControllerConfig) -> ControllerConfig:
             walls = _walls(sub, base.walls)
             sub.done()
     return ControllerConfig(
-        response=s.choice("response", base.response, ("spherical", "planar")),  # type: ignore[arg-type]
+        response=s.choice("response", base.response, RESPONSES),
         s_rep=s.number("s_rep", base.s_rep, minimum=0.0),
         s_att=s.number("s_att", base.s_att, minimum=0.0),
         s_vis=s.number("s_vis", base.s_vis, minimum=0.0),

@@ -39,6 +39,7 @@ from visswarm_fly.core.obstacles import (
     surface_distances,
 )
 from visswarm_fly.core.params import (
+    BLIND_SPOTS,
     DEFAULT_CLASS_RESPONSES,
     ClassLaw,
     ClassResponse,
@@ -56,7 +57,6 @@ MAX_PATH_POINTS = 10_000  # world.traffic[k].path
 CLASS_NAMES = tuple(DEFAULT_CLASS_RESPONSES)  # "obstacle", "outsider"
 OBSTACLE_KINDS = ("cylinder", "box", "sphere")
 LAWS = ("area", "width", "near")
-BLIND_SPOTS = ("none", "vertical", "uvdar")
 MAX_BAND = 1.5707963267948966  # rad (π/2): the width law's rows within this of the horizon
 
 
@@ -224,7 +224,7 @@ def _class(s: Section, base: ClassResponse, obstacle: bool) -> ClassResponse:
         law=law,
         exponent=s.number("exponent", base.exponent, positive=True),
         band=s.number("band", base.band, positive=True, maximum=MAX_BAND),
-        blind_spots=s.choice("blind_spots", base.blind_spots, BLIND_SPOTS),  # type: ignore[arg-type]
+        blind_spots=s.choice("blind_spots", base.blind_spots, BLIND_SPOTS),
         noise_std=s.number("noise_std", base.noise_std, minimum=0.0),
         lookahead=s.number("lookahead", base.lookahead, minimum=0.0),
     )

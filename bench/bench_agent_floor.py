@@ -1,6 +1,7 @@
 """The CPU floor of an onboard agent's libraries: minimal agents, one stage added at a time.
 
     nice .venv/bin/python bench/bench_agent_floor.py [--seconds 30] [--warmup 5] [--stages 0,1,2,3]
+        [--zenoh-direct]
 
 Each stage is a fresh process (this script, re-run with `--child --stage N`) that does only
 what any agent must do, cumulatively; the stages run one after another, each with its own
@@ -22,7 +23,9 @@ previous client asked for) and, for stage 3, its own Zenoh peers:
      and subscribing to every pose); the child subscribes to pose/* (remote only), hands
      each sample to the loop with `loop.call_soon_threadsafe`, decodes nothing, and puts
      its own 120-byte pose at 10 Hz (the agent's publisher options). No liveliness, no
-     ground station.
+     ground station. `--zenoh-direct` runs the pose callback on Zenoh's own thread
+     (`zenoh.handlers.Callback(..., indirect=False)`, unstable in zenoh-python 1.x) instead
+     of the Python thread the binding puts between by default.
 
 After the child's ready line and `--warmup` s, its CPU (user + system, /proc/<pid>/stat)
 and its threads' (/proc/<pid>/task/*/stat, bench/agent_profile.py) are sampled over
@@ -145,7 +148,8 @@ def task_ids() -> set[int]:
     return {int(t.name) for t in Path("/proc/self/task").iterdir()}
 
 
-async def child(stage: int, mav: int, zen: int, rates: list[tuple[str, float]]) -> None:
+async def child(stage: int, mav: int, zen: int, rates: list[tuple[str, float]],
+                direct: bool) -> None:
     loop = asyncio.get_running_loop()
     stop = asyncio.Event()
     loop.add_signal_handler(signal.SIGTERM, stop.set)
@@ -180,7 +184,9 @@ async def child(stage: int, mav: int, zen: int, rates: list[tuple[str, float]]) 
                 with contextlib.suppress(RuntimeError):  # the loop closed meanwhile
                     loop.call_soon_threadsafe(keep_pose, str(sample.key_expr), sample)
 
-            opened.declare_subscriber(keys.pose_all(SWARM), on_pose,
+            # `--zenoh-direct`: the callback on Zenoh's own thread, no Python thread between
+            opened.declare_subscriber(keys.pose_all(SWARM),
+                                      zenoh.handlers.Callback(on_pose, indirect=not direct),
                                        allowed_origin=zenoh.Locality.REMOTE)
             started["zenoh"] = task_ids() - started["base"] - started.get("mavsdk", set())
         if offboard is not None:
@@ -265,7 +271,7 @@ class StageResult:
     peers_in: float  # the child's poses the peers received per second
 
 
-def run_stage(stage: int, seconds: float, warmup: float) -> StageResult:
+def run_stage(stage: int, seconds: float, warmup: float, direct: bool) -> StageResult:
     from agent_profile import thread_cpu
     from bench_agent import cpu_seconds, rss_mb
 
@@ -277,7 +283,7 @@ def run_stage(stage: int, seconds: float, warmup: float) -> StageResult:
     zen = free_port_block(PEERS + 2, *PORTS)
     rates = ",".join(f"{s}={r}" for s, r in TELEMETRY_RATES)
     cmd = [sys.executable, __file__, "--child", "--stage", str(stage), "--mav", str(mav),
-           "--zen", str(zen), "--rates", rates]
+           "--zen", str(zen), "--rates", rates] + (["--zenoh-direct"] if direct else [])
     # The child's stderr: MAVSDK logs its Info lines there too; the others are printed.
     with Fleet(count=1, base_port=mav), tempfile.TemporaryFile("w+") as errors:
         peers = Peers(zen) if stage >= 3 else None
@@ -362,6 +368,8 @@ def main() -> int:
     parser.add_argument("--seconds", type=float, default=30.0, help="measured window, s")
     parser.add_argument("--warmup", type=float, default=5.0, help="s after ready, unmeasured")
     parser.add_argument("--stages", default="0,1,2,3")
+    parser.add_argument("--zenoh-direct", action="store_true",
+                        help="stage 3's pose callback on Zenoh's thread (indirect=False)")
     parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--stage", type=int, default=0, help=argparse.SUPPRESS)
     parser.add_argument("--mav", type=int, default=0, help=argparse.SUPPRESS)
@@ -370,11 +378,11 @@ def main() -> int:
     args = parser.parse_args()
     if args.child:
         rates = [(s, float(r)) for s, r in (p.split("=") for p in args.rates.split(",") if p)]
-        asyncio.run(child(args.stage, args.mav, args.zen, rates))
+        asyncio.run(child(args.stage, args.mav, args.zen, rates, args.zenoh_direct))
         return 0
     rows = []
     for stage in (int(s) for s in args.stages.split(",")):
-        rows.append(run_stage(stage, args.seconds, args.warmup))
+        rows.append(run_stage(stage, args.seconds, args.warmup, args.zenoh_direct))
         r = rows[-1]
         print(f"stage {stage}: {r.cpu:.2f} % (load {r.load[0]:.1f})", flush=True)
     report(rows, args.seconds)

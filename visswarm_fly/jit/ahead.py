@@ -167,7 +167,7 @@ def read_manifest(path: Path) -> dict[str, list[tuple[str, tuple[ArgumentType, .
     data = json.loads(path.read_text())
     if data.get("digest") != build_digest():
         raise ValueError(f"{path.name} is stale (the model's source, numpy or Python changed "
-                         "since it was built): run `python -m visswarm_fly.build_kernels`")
+                         "since it was built)")
     return {name: [(o["export"], tuple(ArgumentType(**a) for a in o["args"]))
                    for o in overloads]
             for name, overloads in data["functions"].items()}

@@ -4,7 +4,7 @@
 build that `make` makes, numba and llvmlite are never loaded into it (its memory map shows
 no part of them) and it says nothing about falling back. It has run its step by the time it
 reports `idle` (the start's warm-up steps the controller: agent/swarm_step.py); then it
-takes off, swarms and lands on them. The compiled step equals the JIT step bit for bit:
+takes off, swarms and lands on them; its run log's `start` says `kernels: ahead`. The compiled step equals the JIT step bit for bit:
 tests/jit/test_ahead_of_time.py.
 """
 
@@ -21,6 +21,7 @@ from tests.agent.harness import (
     agents_running,
     free_block,
     land,
+    log_events,
     swarm_on,
     take_off,
     write_mission,
@@ -58,3 +59,5 @@ def test_the_agent_flies_on_the_compiled_kernels_without_numba(
             ground.close()
     said = agent.stderr()
     assert "numba compiles them" not in said and "not compiled ahead of time" not in said, said
+    (start,) = log_events(tmp_path, 1, "start")
+    assert start["kernels"] == "ahead"

@@ -26,6 +26,7 @@ import time
 from collections.abc import Awaitable
 from typing import TYPE_CHECKING
 
+from visswarm_fly import jit
 from visswarm_fly.agent.autopilot_port import AutopilotPort, outsider_table
 from visswarm_fly.agent.clock import SwarmClock
 from visswarm_fly.agent.control_loop import ControlLoop
@@ -78,7 +79,7 @@ class Agent:
         o = self.options
         loop = asyncio.get_running_loop()
         self.log.event("start", swarm=o.swarm, connect=o.connect, mission=o.mission_path,
-                       secured=o.codec.secure)
+                       secured=o.codec.secure, kernels=jit.MODE)
         try:
             if await id_in_use(session, o.swarm, o.agent_id,
                                monotonic=self.ports.clock.monotonic,

@@ -4,8 +4,8 @@
 build that `make` makes, numba and llvmlite are never loaded into it (its memory map shows
 no part of them) and it says nothing about falling back. It has run its step by the time it
 reports `idle` (the start's warm-up steps the controller: agent/swarm_step.py); then it
-takes off, swarms and lands on them; its run log's `start` says `kernels: ahead`. The compiled step equals the JIT step bit for bit:
-tests/jit/test_ahead_of_time.py.
+takes off, swarms and lands on them; its run log's `start` says `kernels: ahead`. The
+compiled step equals the JIT step bit for bit: tests/jit/test_ahead_of_time.py.
 """
 
 from __future__ import annotations

@@ -1,12 +1,12 @@
 """`python -m visswarm_fly.build_kernels`: compile the onboard agent's kernels ahead of time.
 
-Runs, under numba's JIT, one step of each bundled mission's first agent the way the agent
-starts (`agent.swarm_step.SwarmStep`: the plain controller, or the world controller with the
-mission's obstacles and an outsider), collects every compiled function that step called from
-Python with the argument types it used, and compiles them from the same source with
-`numba.pycc` into `visswarm_fly/jit/_kernels` (+ `_kernels.json`: names, types, the digest
-of the model's source). `make` runs it after the install; an agent started with
-`VISSWARM_FLY_KERNELS=auto` (its default) or `ahead` then runs without numba
+Steps, under numba's JIT, agent 1 of every bundled mission through each path of the
+agent's step (`exercise`: `agent.swarm_step.SwarmStep`, the plain controller or the world
+controller with the mission's obstacles and outsiders), collects every compiled function
+those steps called from Python with the argument types they used, and compiles them from the
+same source with `numba.pycc` into `visswarm_fly/jit/_kernels` (+ `_kernels.json`: names,
+types, the digest of the model's source). `make` runs it after the install; an agent started
+with `VISSWARM_FLY_KERNELS=auto` (its default) or `ahead` then runs without numba
 (visswarm_fly/jit/__init__.py). Prints what it compiled and the CPU time it took.
 """
 
@@ -20,19 +20,23 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from visswarm_fly.jit import MODE_VARIABLE
+from visswarm_fly.jit.ahead import ArgumentType
+
 if TYPE_CHECKING:
     from visswarm_fly.mission.schema import Mission
 
-def _argument_json(numba_type: object) -> dict[str, object]:
+
+def _argument_type(numba_type: object) -> ArgumentType:
     from numba.core import types
 
     if isinstance(numba_type, types.Array):
-        return {"dtype": str(numba_type.dtype), "ndim": numba_type.ndim,
-                "contiguous": numba_type.layout == "C", "readonly": not numba_type.mutable}
+        return ArgumentType(str(numba_type.dtype), numba_type.ndim,
+                            contiguous=numba_type.layout == "C", readonly=not numba_type.mutable)
     if isinstance(numba_type, types.Boolean):
-        return {"dtype": "bool", "ndim": 0, "contiguous": True, "readonly": False}
+        return ArgumentType("bool")
     if isinstance(numba_type, (types.Integer, types.Float)):
-        return {"dtype": str(numba_type), "ndim": 0, "contiguous": True, "readonly": False}
+        return ArgumentType(str(numba_type))
     raise SystemExit(f"build_kernels: argument type {numba_type} cannot be checked")
 
 
@@ -81,12 +85,13 @@ def bundled_missions() -> list[Mission]:
 
 
 def main() -> int:
-    os.environ["VISSWARM_FLY_KERNELS"] = "jit"
+    os.environ[MODE_VARIABLE] = "jit"
     from numba.core.registry import CPUDispatcher
     from numba.core.types import Literal
     from numba.pycc import CC
 
-    from visswarm_fly.jit import MODE, ahead
+    from visswarm_fly.jit import ahead
+    from visswarm_fly.jit.compiler import MODE
 
     if MODE != "jit":
         raise SystemExit("build_kernels: the kernels must be imported under numba's JIT")
@@ -110,8 +115,8 @@ def main() -> int:
             for number, signature in enumerate(plain):
                 export = f"{module_name.replace('.', '_')}__{attribute}__{number}"
                 compiler.export(export, signature)(value.py_func)
-                functions.setdefault(name, []).append(
-                    {"export": export, "args": [_argument_json(t) for t in signature.args]})
+                args = [_argument_type(t).as_json() for t in signature.args]
+                functions.setdefault(name, []).append({"export": export, "args": args})
     if not functions:
         raise SystemExit("build_kernels: the warm-up called no compiled function")
     ahead.MANIFEST.unlink(missing_ok=True)

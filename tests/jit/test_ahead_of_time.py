@@ -28,7 +28,8 @@ SEEDS = (0, 1, 2)
 _AHEAD_RUN = """
 import pickle, sys
 from visswarm_fly.build_kernels import bundled_missions, exercise
-from visswarm_fly.jit import MODE, ahead
+from visswarm_fly.jit import ahead
+from visswarm_fly.jit.compiler import MODE
 runs = [exercise(mission, seed) for mission in bundled_missions() for seed in {seeds}]
 loaded = sorted(m for m in sys.modules if m.split('.')[0] in ('numba', 'llvmlite'))
 pickle.dump((MODE, loaded, ahead.python_calls(), runs), open(sys.argv[1], 'wb'))
@@ -87,13 +88,6 @@ def test_without_a_build_ahead_is_an_error_and_auto_falls_back_saying_why(
     assert ahead.load(required=False) is None
     said = capsys.readouterr().err.strip().splitlines()
     assert len(said) == 1 and "numba compiles them" in said[0], said
-
-
-def test_the_agent_names_the_variable_the_kernels_read() -> None:
-    from visswarm_fly.agent.command import KERNELS_VARIABLE
-    from visswarm_fly.jit import MODE_VARIABLE
-
-    assert KERNELS_VARIABLE == MODE_VARIABLE
 
 
 def test_the_agent_refuses_an_unknown_mode_in_one_line(tmp_path: Path) -> None:

@@ -26,7 +26,6 @@ import time
 from collections.abc import Awaitable
 from typing import TYPE_CHECKING
 
-from visswarm_fly import jit
 from visswarm_fly.agent.autopilot_port import AutopilotPort, outsider_table
 from visswarm_fly.agent.clock import SwarmClock
 from visswarm_fly.agent.control_loop import ControlLoop
@@ -42,6 +41,7 @@ from visswarm_fly.fadar.exchange import CommandChannel, FadarExchange, StatusPub
 from visswarm_fly.fadar.neighbour_table import NeighbourTable
 from visswarm_fly.fadar.session import open_session
 from visswarm_fly.fadar.session_port import Session
+from visswarm_fly.jit import compiler
 from visswarm_fly.mission.schema import Mission
 from visswarm_fly.security.revocations import RevocationFeed
 
@@ -79,7 +79,7 @@ class Agent:
         o = self.options
         loop = asyncio.get_running_loop()
         self.log.event("start", swarm=o.swarm, connect=o.connect, mission=o.mission_path,
-                       secured=o.codec.secure, kernels=jit.MODE)
+                       secured=o.codec.secure, kernels=compiler.MODE)
         try:
             if await id_in_use(session, o.swarm, o.agent_id,
                                monotonic=self.ports.clock.monotonic,

@@ -124,9 +124,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_security_arguments(parser)
 
 
-KERNELS_VARIABLE = "VISSWARM_FLY_KERNELS"  # visswarm_fly.jit.MODE_VARIABLE (read at its import)
-
-
 def run(args: argparse.Namespace) -> int:
     from visswarm_fly.agent.stop_signals import stop_signals_blocked
 
@@ -137,23 +134,25 @@ def run(args: argparse.Namespace) -> int:
 def _choose_kernels() -> None:
     """The model's kernels as compiled ahead of time when `make` built them (no numba in the
     agent), else numba's JIT: `auto`, unless `VISSWARM_FLY_KERNELS` says otherwise. The mode
-    is chosen when `visswarm_fly.jit` is first imported; where something imported it before
-    (the agent run inside another program), it stays as chosen there."""
+    is chosen when `visswarm_fly.jit.compiler` is first imported; where something imported
+    it before (the agent run inside another program), it stays as chosen there."""
     import os
     import sys
 
-    if "visswarm_fly.jit" in sys.modules:
+    from visswarm_fly.jit import MODE_VARIABLE
+
+    if "visswarm_fly.jit.compiler" in sys.modules:
         return
-    chosen = KERNELS_VARIABLE not in os.environ
+    chosen = MODE_VARIABLE not in os.environ
     if chosen:
-        os.environ[KERNELS_VARIABLE] = "auto"
+        os.environ[MODE_VARIABLE] = "auto"
     try:
-        import visswarm_fly.jit  # noqa: F401
+        import visswarm_fly.jit.compiler  # noqa: F401
     except (RuntimeError, ValueError) as error:  # `ahead` without a current build; a bad mode
-        raise InputError(f"{KERNELS_VARIABLE}: {error}") from None
+        raise InputError(f"{MODE_VARIABLE}: {error}") from None
     finally:
         if chosen:  # the agent's choice, not its children's
-            del os.environ[KERNELS_VARIABLE]
+            del os.environ[MODE_VARIABLE]
 
 
 def _run(args: argparse.Namespace) -> int:

@@ -31,7 +31,7 @@ from visswarm_fly.core.pid import (
     measured_rate,
     pid_step,
 )
-from visswarm_fly.jit import njit
+from visswarm_fly.jit.compiler import njit
 
 # Below this speed (m/s) the turning limiter is off: the direction of v is too uncertain.
 TURNING_MIN_SPEED = 0.1

@@ -31,7 +31,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from visswarm_fly.core.kernels_render import render_neighbours
-from visswarm_fly.jit import njit, prange
+from visswarm_fly.jit.compiler import njit, prange
 
 RESPONSE_CODES = {"spherical": 0, "planar": 1}
 

@@ -10,7 +10,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from visswarm_fly.jit import njit
+from visswarm_fly.jit.compiler import njit
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]

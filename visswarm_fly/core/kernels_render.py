@@ -49,7 +49,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from visswarm_fly.jit import njit
+from visswarm_fly.jit.compiler import njit
 
 # Below this ρ cos θ / |c| a row is scanned whole with the exact rule (see the docstring).
 _FLAT_ROW = 1e-6

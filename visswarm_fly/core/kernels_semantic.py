@@ -37,7 +37,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from visswarm_fly.jit import njit
+from visswarm_fly.jit.compiler import njit
 
 GEO_COLUMNS = 12
 _NEAR = 10  # geo columns: bounds (m) of every hit distance on the primitive, with slack

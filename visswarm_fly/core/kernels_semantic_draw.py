@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 from visswarm_fly.core.kernels_render import render_neighbours
 from visswarm_fly.core.kernels_semantic import _FAR, _INF, _NEAR, build_geo
 from visswarm_fly.core.kernels_semantic_paint import paint_prism, paint_sphere
-from visswarm_fly.jit import njit
+from visswarm_fly.jit.compiler import njit
 
 
 @njit(cache=True)

@@ -47,7 +47,7 @@ from visswarm_fly.core.kernels_semantic import (
     prism_row_t,
     sphere_t,
 )
-from visswarm_fly.jit import njit
+from visswarm_fly.jit.compiler import njit
 
 
 @njit(cache=True, inline="always")

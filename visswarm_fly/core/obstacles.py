@@ -28,7 +28,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from visswarm_fly.jit import njit
+from visswarm_fly.jit.compiler import njit
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]

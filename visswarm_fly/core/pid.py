@@ -25,7 +25,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from visswarm_fly.jit import njit
+from visswarm_fly.jit.compiler import njit
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]

@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 
 from visswarm_fly.core import kernels_semantic
 from visswarm_fly.core.params import ClassResponse
-from visswarm_fly.jit import njit
+from visswarm_fly.jit.compiler import njit
 
 LAW_CODES = {"area": 1, "width": 2, "near": 3}
 

@@ -33,7 +33,7 @@ from visswarm_fly.core.observation import (
 from visswarm_fly.core.params import ControllerConfig, ObservationConfig
 from visswarm_fly.core.pid import BoolArray, FloatArray, as_mask
 from visswarm_fly.core.visual import PARALLEL_MIN_AGENTS, response_code
-from visswarm_fly.jit import njit, prange, thread_count
+from visswarm_fly.jit.compiler import njit, prange, thread_count
 
 IntArray = NDArray[np.int64]
 

@@ -14,7 +14,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from visswarm_fly.core import kernels
 from visswarm_fly.core.observation import as_centres, check_resolution
-from visswarm_fly.jit import thread_count
+from visswarm_fly.jit.compiler import thread_count
 
 # Below this many agents the parallel kernel's thread hand-off costs more than it saves, and
 # on shared cores one descheduled worker stalls the whole call (docs/performance.md).

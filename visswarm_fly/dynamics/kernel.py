@@ -12,7 +12,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from visswarm_fly.jit import njit
+from visswarm_fly.jit.compiler import njit
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]

@@ -14,6 +14,7 @@ dtype, dimensions, C order and writability; scalars by kind.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib
 import json
@@ -55,9 +56,6 @@ class ArgumentType:
     ndim: int = 0
     contiguous: bool = True
     readonly: bool = False
-
-    def admits(self, value: object) -> bool:
-        return self.check()(value)
 
     def check(self) -> Callable[[object], bool]:
         """A fast test of one value against this type (built once per compiled entry)."""
@@ -130,6 +128,7 @@ def _as_python(function: F) -> F:
     """`function` itself, counting its calls and saying once on stderr that it runs so."""
     name = qualified_name(function)
 
+    @functools.wraps(function)
     def run_as_python(*args: object) -> object:
         if name not in _PYTHON_CALLS:
             print(f"visswarm-fly: kernel {name} was not compiled ahead of time: it runs as "
@@ -137,9 +136,6 @@ def _as_python(function: F) -> F:
         _PYTHON_CALLS[name] = _PYTHON_CALLS.get(name, 0) + 1
         return function(*args)
 
-    run_as_python.__name__ = function.__name__
-    run_as_python.__qualname__ = function.__qualname__
-    run_as_python.__doc__ = function.__doc__
     return run_as_python  # type: ignore[return-value]
 
 
@@ -156,10 +152,6 @@ class CompiledKernels:
     def entry(self, function: F) -> F:
         found = self._entries.get(qualified_name(function))
         return _as_python(function) if found is None else found  # type: ignore[return-value]
-
-    @property
-    def names(self) -> tuple[str, ...]:
-        return tuple(sorted(self._entries))
 
 
 def read_manifest(path: Path) -> dict[str, list[tuple[str, tuple[ArgumentType, ...]]]]:
